@@ -1,0 +1,1 @@
+"""numpy-only modules written by ``grainmech derive``; never edit by hand."""

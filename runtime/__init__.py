@@ -1,0 +1,1 @@
+"""Numerical half of grainmech (numpy + scipy, never sympy at import time)."""
