@@ -45,3 +45,93 @@ class Contacts:
         """``s = (-n2, n1)``, eq. (28), [nc, 2]."""
         n = self.normal
         return np.stack([-n[:, 1], n[:, 0]], axis=1)
+
+
+def find_contacts(centres: np.ndarray, radii: np.ndarray, cell: np.ndarray, rel_tol: float = 1e-9) -> Contacts:
+    """Disks that touch or overlap: ``|l| <= (R_a + R_b)(1 + rel_tol)``, each pair once, periodic.
+
+    Neighbour search with ``scipy.spatial.cKDTree`` over the grains and their
+    eight periodic images (works for any cell, rectangular or oblique), never
+    an all-pairs loop.  A contact between ``a`` and an image of ``b`` is kept
+    once: pairs with ``a < b`` for every shift, and ``a == b`` (a grain touching
+    its own image, possible only in tiny cells) for half of the shifts.
+    Returned sorted by ``(a, b, shift)`` so the list does not depend on the
+    order the tree reports pairs.
+    """
+    from scipy.spatial import cKDTree
+
+    centres = np.asarray(centres, dtype=float)
+    radii = np.asarray(radii, dtype=float)
+    cell = np.asarray(cell, dtype=float)
+    n = centres.shape[0]
+    # the 3x3 block of images; index = image * n + grain
+    offs = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=float)
+    shifts = offs @ cell.T  # [9, 2]
+    images = (centres[None, :, :] + shifts[:, None, :]).reshape(-1, 2)
+    r_max = float(radii.max())
+    tree = cKDTree(images)
+    base = cKDTree(centres)
+    # candidate pairs: a real grain against every image within 2 r_max (1 + tol)
+    pairs = base.query_ball_tree(tree, r=2.0 * r_max * (1.0 + rel_tol))
+    a = np.repeat(np.arange(n), [len(p) for p in pairs])
+    j = np.fromiter((q for p in pairs for q in p), dtype=np.int64, count=int(sum(len(p) for p in pairs)))
+    img, b = np.divmod(j, n)
+    shift = shifts[img]
+    lvec = centres[b] + shift - centres[a]
+    dist = np.hypot(lvec[:, 0], lvec[:, 1])
+    touching = dist <= (radii[a] + radii[b]) * (1.0 + rel_tol)
+    not_self = dist > 0.0
+    # each contact once: a < b, or a == b with the image shift in one half-plane
+    half = (offs[img, 0] > 0) | ((offs[img, 0] == 0) & (offs[img, 1] > 0))
+    keep = touching & not_self & ((a < b) | ((a == b) & half))
+    a, b, shift, lvec = a[keep], b[keep], shift[keep], lvec[keep]
+    order = np.lexsort((shift[:, 1], shift[:, 0], b, a))
+    return Contacts(a=a[order], b=b[order], shift=shift[order], l=lvec[order])
+
+
+@dataclass(frozen=True)
+class Fabric:
+    """Fabric of an assembly (Section 4.3, conventions 'Averaging and inversion').
+
+    ``N_p`` contacts per unit area [1/mm^2]; ``l2N_p = sum |l|^2 / area`` [-];
+    ``l4N_p = sum |l|^4 / area`` [mm^2].  ``harmonics*`` are the even
+    harmonics ``a2, b2, a4, b4, a6, b6`` of the measured density of contact
+    directions (each contact counts for ``n`` and ``-n``, so odd ones vanish):
+    ``a_m = 2 sum_c w_c cos(m t_c) / sum_c w_c``, with weights ``w = 1``,
+    ``|l|^2`` and ``|l|^4``.  With the ``|l|^2`` weights, eq. (29) with
+    ``l^2 N_p = l2N_p`` reproduces the affine (Voigt) ``C^M`` of the assembly
+    exactly; with ``|l|^4`` weights eq. (31a) reproduces the affine ``A^g``.
+    """
+
+    N_p: float
+    l2N_p: float
+    l4N_p: float
+    harmonics: dict
+    harmonics_l2: dict
+    harmonics_l4: dict
+
+    def to_dict(self) -> dict:
+        return {"N_p": self.N_p, "l2N_p": self.l2N_p, "l4N_p": self.l4N_p, "harmonics": self.harmonics,
+                "harmonics_l2": self.harmonics_l2, "harmonics_l4": self.harmonics_l4}
+
+
+def _harmonics(theta: np.ndarray, w: np.ndarray) -> dict:
+    out = {}
+    for m in (2, 4, 6):
+        out[f"a{m}"] = float(2.0 * np.sum(w * np.cos(m * theta)) / np.sum(w))
+        out[f"b{m}"] = float(2.0 * np.sum(w * np.sin(m * theta)) / np.sum(w))
+    return out
+
+
+def fabric(contacts: Contacts, area: float) -> Fabric:
+    """Fabric measures of a contact list in a cell of the given area (mm^2)."""
+    L2 = np.sum(contacts.l**2, axis=1)
+    theta = np.arctan2(contacts.l[:, 1], contacts.l[:, 0])
+    return Fabric(
+        N_p=contacts.n_contacts / area,
+        l2N_p=float(L2.sum() / area),
+        l4N_p=float((L2**2).sum() / area),
+        harmonics=_harmonics(theta, np.ones_like(L2)),
+        harmonics_l2=_harmonics(theta, L2),
+        harmonics_l4=_harmonics(theta, L2**2),
+    )
