@@ -1,0 +1,176 @@
+"""``grainmech derive``: regenerate ``generated/``, check it, or derive for a user's density.
+
+* ``grainmech derive`` writes ``generated/closed_forms_2d.py`` (isotropic density) and
+  ``generated/fourier_2d.py`` (any density, through its harmonics a2..b6), the closed forms
+  of eqs. (29)-(31) / (35)-(37), into the directory of the installed ``generated`` package
+  (or ``--out DIR``).
+* ``grainmech derive --check`` exits 1 with a diff summary when the committed modules differ
+  from what derive produces now, 0 otherwise.  It compares the rendered text byte for byte; the
+  summary says whether the inputs hash changed too (the derivation, the template or the printer
+  settings changed) or not (only the printed text changed, e.g. CSE output of another sympy
+  version: regenerate, the numerical tests are the guarantee).
+* ``grainmech derive --xi EXPR --name NAME --out DIR [--normalize]`` writes an importable
+  ``DIR/NAME.py`` for the density ``xi(t) = EXPR`` (parsed safely by ``derive.density``);
+  its functions take the density's free parameters as keyword-only arguments.
+* ``--latex`` / ``--json`` print the closed forms (isotropic, or of ``--xi``) instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import keyword
+import shlex
+import sys
+import time
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--check", action="store_true",
+                        help="exit 1 with a diff summary if the modules on disk differ from what derive produces now")
+    parser.add_argument("--xi", metavar="EXPR",
+                        help="density of contact directions xi(t) in the variable t, e.g. '(1 + e*cos(2*(t - t0)))/(2*pi)'")
+    parser.add_argument("--name", metavar="NAME", help="with --xi: module name (a Python identifier); writes NAME.py")
+    parser.add_argument("--out", metavar="DIR",
+                        help="directory to write into (required with --xi; default: the installed generated/ package)")
+    parser.add_argument("--normalize", action="store_true",
+                        help="with --xi: divide xi by its integral over [0, 2 pi) (eq. 17a) instead of requiring 1")
+    fmt = parser.add_mutually_exclusive_group()
+    fmt.add_argument("--latex", action="store_true", help="print the closed forms as LaTeX instead of writing modules")
+    fmt.add_argument("--json", action="store_true", help="print the closed forms as JSON instead of writing modules")
+
+
+def generated_dir() -> Path:
+    """Directory of the installed ``generated`` package (the modules are written next to its ``__init__``)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("generated")
+    if spec is None or not spec.submodule_search_locations:
+        raise FileNotFoundError("cannot locate the 'generated' package; is grainmech importable from here?")
+    return Path(list(spec.submodule_search_locations)[0])
+
+
+def _validate(args) -> None:
+    if args.xi is None:
+        for flag, value in (("--name", args.name), ("--normalize", args.normalize)):
+            if value:
+                raise ValueError(f"{flag} needs --xi EXPR")
+        return
+    if not (args.latex or args.json):
+        if not args.name:
+            raise ValueError("--xi needs --name NAME (the module to write)")
+        if not args.out:
+            raise ValueError("--xi needs --out DIR (where to write NAME.py)")
+    if args.name is not None and (not args.name.isidentifier() or keyword.iskeyword(args.name)):
+        raise ValueError(f"--name {args.name!r} is not a Python identifier (letters, digits, underscores; "
+                         "not starting with a digit; not a keyword)")
+
+
+def user_command(args) -> str:
+    """The exact command that regenerates a user's module, written into its header."""
+    parts = ["grainmech", "derive", "--xi", args.xi, "--name", args.name, "--out", args.out]
+    if args.normalize:
+        parts.append("--normalize")
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def _plan(args, report) -> dict[Path, str]:
+    """``{path: text}`` of every module this invocation produces."""
+    from derive import codegen
+
+    if args.xi is None:
+        out = Path(args.out) if args.out else generated_dir()
+        return {out / name: text for name, text in codegen.package_modules().items()}
+    spec = codegen.density_spec(args.xi, args.name, user_command(args), normalize=args.normalize, report=report)
+    return {Path(args.out) / f"{args.name}.py": codegen.render(spec)}
+
+
+def _diff_summary(path: Path, old: str, new: str, max_lines: int = 20) -> list[str]:
+    import difflib
+
+    from derive import codegen
+
+    import sympy
+
+    old_hash, new_hash = codegen.header_hash(old), codegen.header_hash(new)
+    diff = list(difflib.unified_diff(old.splitlines(), new.splitlines(), f"{path} (on disk)",
+                                     f"{path} (derive now)", lineterm="", n=1))
+    changed = sum(1 for d in diff if d[:1] in "+-" and not d.startswith(("+++", "---")))
+    if old_hash != new_hash:
+        why = f"inputs changed (sha256 {str(old_hash)[:12]} -> {new_hash[:12]})"
+    else:
+        why = (f"same inputs sha256 {new_hash[:12]} but different printed text: the printer/CSE output "
+               f"changed (sympy {sympy.__version__} here); regenerate with `grainmech derive`")
+    lines = [f"DIFFERS {path}: {changed} changed lines; {why}"]
+    lines += ["    " + d for d in diff[:max_lines]]
+    if len(diff) > max_lines:
+        lines.append(f"    ... {len(diff) - max_lines} more diff lines")
+    return lines
+
+
+def _forms(args, report):
+    """(closed forms, metadata) for --latex / --json."""
+    from derive import codegen, tensors
+
+    if args.xi is None:
+        return codegen.isotropic_forms(), {"density": "1/(2*pi)", "kind": "isotropic", "params": [],
+                                           "harmonics": {}, "method": "exact"}
+    return codegen.density_forms(args.xi, normalize=args.normalize, report=report)
+
+
+def run(args) -> int:
+    _validate(args)
+    notes: list[str] = []
+    report = notes.append
+    t0 = time.perf_counter()
+    if args.latex or args.json:
+        cf, meta = _forms(args, report)
+        for n in notes:
+            print(f"note: {n}", file=sys.stderr)
+        if args.json:
+            import json
+
+            doc = dict(meta, matrices={k: [[str(e) for e in row] for row in M.tolist()] for k, M in cf.matrices().items()},
+                       symbols={"stiffness": ["k_n", "k_s", "k_ns", "G"], "geometry": ["l", "N_p"]},
+                       orders={"C_M": "(11, 22, 12), strain (e11, e22, 2 e12)", "C_m": "(11, 22, 12, 21)",
+                               "A": "rows (ijk), columns (lmn): 111, 112, 121, 122, 211, 212, 221, 222"})
+            print(json.dumps(doc, indent=2))
+        else:
+            import sympy as sp
+
+            print(f"% closed forms for xi(t) = {meta['density']} ({meta['kind']}); eqs. (35)-(37)")
+            for k, M in cf.matrices().items():
+                print(f"{k} = {sp.latex(M)}")
+        return 0
+
+    plan = _plan(args, report)
+    elapsed = time.perf_counter() - t0
+    for n in notes:
+        print(f"note: {n}")
+    if args.check:
+        bad: list[str] = []
+        for path, text in plan.items():
+            if not path.exists():
+                bad.append(f"MISSING {path}")
+                continue
+            old = path.read_text(encoding="utf-8")
+            if old != text:
+                bad += _diff_summary(path, old, text)
+            else:
+                print(f"up to date: {path}")
+        if bad:
+            print("\n".join(bad))
+            print(f"grainmech derive --check: {sum(1 for b in bad if not b.startswith('    '))} module(s) differ; "
+                  "run `grainmech derive` to regenerate", file=sys.stderr)
+            return 1
+        return 0
+
+    from derive import codegen
+
+    for path, text in plan.items():
+        if not path.parent.is_dir():
+            raise FileNotFoundError(f"--out directory {path.parent} does not exist")
+        codegen.write_atomic(path, text)
+        print(f"wrote {path} ({len(text.splitlines())} lines, inputs sha256 {codegen.header_hash(text)[:12]})")
+    print(f"derived and rendered in {elapsed:.2f} s")
+    return 0

@@ -1,0 +1,350 @@
+"""Print the closed forms of eqs. (29)-(31) as numpy modules and render them with jinja2.
+
+The three stages stay apart (pystencils / devito style):
+
+1. derive: :func:`derive.tensors.closed_forms` gives the matrices of eqs. (35)-(37)
+   and the full-index tensors of eqs. (29)-(31) as sympy expressions;
+2. print: :class:`GrainmechPrinter`, a :class:`sympy.printing.numpy.NumPyPrinter`
+   subclass, prints every expression (after :func:`sympy.cse` over all entries of one
+   function) and records the modules it needs in ``module_imports``;
+3. render: the jinja2 template ``templates/module.tmpl.py`` lays the statements out and
+   writes the recorded imports at the module head.
+
+Generated functions are numpy-only and vectorised: all arguments broadcast together and a
+function returns ``np.broadcast(*args).shape + shape`` (``(3, 3)`` for ``C_M``, ``(4, 4)``
+for ``C_m``, ``(8, 8)`` for ``A_g`` / ``A_u``, ``(2,)*4`` / ``(2,)*6`` for the tensors);
+zero entries are never assigned (``out`` starts as ``np.zeros``).
+
+Each module carries a header naming the command that regenerates it and
+``# inputs sha256: <hash>`` over its inputs: the density (kind and text), the template
+sources, the printer settings and the ``srepr`` of every expression before CSE.  The sympy
+version is not hashed, so the hash is stable across sympy upgrades as long as the derived
+expressions are; but the *rendered text* can still change with the sympy version (CSE's
+choice and order of subexpressions and the printer's term order are known to change
+between releases).  ``grainmech derive --check`` therefore compares the rendered text,
+byte for byte, and says whether a difference comes with a changed inputs hash (the inputs
+changed) or not (only the printing changed, e.g. another sympy version); the generated
+functions are verified numerically, not textually, by ``tests/test_closed_forms.py``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from jinja2 import Environment, PackageLoader, StrictUndefined
+from sympy.printing.numpy import NumPyPrinter
+
+from derive import tensors
+from derive.average import EVEN_ORDERS, HARMONIC_SYMBOLS
+
+#: Template of every generated module.
+TEMPLATE = "module.tmpl.py"
+#: Names a generated module uses for itself; a density parameter may not take them.
+RESERVED_NAMES = frozenset({"k_n", "k_s", "k_ns", "G", "l", "N_p", "t", "np", "scipy", "out", "xi",
+                            "batch", "total", "m", "_T", "_N_TRAPEZOID", "HARMONICS", "harmonics", "_xi"}
+                           | {str(s) for pair in HARMONIC_SYMBOLS.values() for s in pair})
+#: The Fourier harmonics of the generated Fourier module, in signature order.
+FOURIER_SYMBOLS: tuple[sp.Symbol, ...] = tuple(s for m in EVEN_ORDERS for s in HARMONIC_SYMBOLS[m])
+#: Points of the trapezoid rule of user modules without exact harmonics (call-time quadrature).
+N_TRAPEZOID = 256
+
+ARGS_K = ("k_n", "k_s", "k_ns", "l", "N_p")
+ARGS_U = ("G", "l", "N_p")
+
+
+class Ive(sp.Function):
+    """Exponentially scaled modified Bessel function ``ive(nu, x) = I_nu(x) exp(-|x|)`` (scipy.special.ive)."""
+
+    nargs = 2
+
+
+def bessel_to_ive(expr: sp.Expr) -> sp.Expr:
+    """Write ``besseli(nu, x)`` as ``Ive(nu, x) exp(|x|)`` so that ratios ``I_m/I_0`` cancel the exponentials.
+
+    ``I_m(kappa)/I_0(kappa)`` then prints as ``ive(m, kappa)/ive(0, kappa)``, which stays finite
+    where ``iv`` overflows (kappa > ~700) and keeps full relative precision.
+    """
+    return sp.sympify(expr).replace(sp.besseli, lambda nu, x: Ive(nu, x) * sp.exp(sp.Abs(x)))
+
+
+class GrainmechPrinter(NumPyPrinter):
+    """NumPyPrinter writing ``np.`` for numpy, ``scipy.special.ive`` for Bessel I, recording imports.
+
+    ``module_imports`` (inherited) maps each module to the names used from it; :meth:`imports`
+    turns it into the import statements the template writes at the module head.
+    """
+
+    #: Printer settings: part of every generated module's inputs hash.
+    SETTINGS = {"fully_qualified_modules": True, "standard": "python3", "precision": 17,
+                "inline": True, "strict": True, "allow_unknown_functions": False}
+    #: Import aliases.
+    ALIASES = {"numpy": "np"}
+
+    def __init__(self):
+        super().__init__(dict(self.SETTINGS))
+
+    def _module_format(self, fqn, register=True):
+        module, _, name = fqn.rpartition(".")
+        root = module.split(".")[0]
+        if root in self.ALIASES:
+            if register:
+                self.module_imports[root].add(fqn[len(root) + 1:])
+            return self.ALIASES[root] + fqn[len(root):]
+        return super()._module_format(fqn, register)
+
+    def _print_Ive(self, expr):
+        nu, x = expr.args
+        return f"{self._module_format('scipy.special.ive')}({self._print(nu)}, {self._print(x)})"
+
+    def _print_besseli(self, expr):
+        return self._print(bessel_to_ive(expr))
+
+    def require(self, *fqns: str) -> None:
+        """Record names the template itself uses (``np.zeros``, ``np.broadcast``, ...)."""
+        for fqn in fqns:
+            self._module_format(fqn)
+
+    def imports(self) -> list[dict]:
+        """``[{"module": "numpy", "alias": "np"}, ...]``, sorted, for the template."""
+        return [{"module": m, "alias": self.ALIASES.get(m)} for m in sorted(self.module_imports)]
+
+
+# --------------------------------------------------------------------------- specs
+
+@dataclass(frozen=True)
+class FunctionSpec:
+    """One generated function: its name, signature, docstring and entries ``index -> expr``."""
+
+    name: str
+    doc: str
+    args: tuple[str, ...]
+    shape: tuple[int, ...]
+    entries: tuple[tuple[tuple[int, ...], sp.Expr], ...]
+
+
+@dataclass(frozen=True)
+class ModuleSpec:
+    """Everything that determines a generated module's text (and its inputs hash).
+
+    ``harmonics`` says where ``a2..b6`` come from inside the functions: ``"none"`` (substituted
+    away), ``"arguments"`` (keyword-only arguments defaulting to 0), ``"constants"`` (baked
+    numeric values, ``harmonic_values``) or ``"trapezoid"`` (computed at call time from the
+    printed density ``xi_expr`` in ``t`` and ``params``).
+    """
+
+    name: str
+    command: str
+    title: str
+    description: str
+    density_kind: str
+    density_text: str
+    functions: tuple[FunctionSpec, ...]
+    params: tuple[str, ...] = ()
+    harmonics: str = "none"
+    harmonic_values: tuple[float, ...] = ()
+    xi_expr: sp.Expr | None = None
+    normalize: bool = False
+    extra: dict = field(default_factory=dict)
+
+
+def _entries(a) -> tuple[tuple[tuple[int, ...], sp.Expr], ...]:
+    arr = np.asarray(a, dtype=object) if not isinstance(a, sp.MatrixBase) else np.array(a.tolist(), dtype=object)
+    out = []
+    for idx in np.ndindex(arr.shape):
+        e = sp.sympify(arr[idx])
+        if e != 0:
+            out.append((tuple(int(i) for i in idx), e))
+    return tuple(out)
+
+
+FUNCTION_DOCS = {
+    "C_M": "Eqs. (29), (35): C^M as the 3x3 matrix over (11, 22, 12) acting on (e11, e22, 2 e12).\n\n"
+           "The matrix of the minor-symmetric projection of ``l^2 N_p <K_ik n_j n_l>`` (``derive.notation``).",
+    "C_m": "Eqs. (30), (36): C^m as the 4x4 matrix over (11, 22, 12, 21) acting on gamma_ij.",
+    "A_g": "Eqs. (31a), (37): A^g as the 8x8 matrix, rows (ijk), columns (lmn), order 111..222.",
+    "A_u": "Eqs. (31b), (37): A^u as the 8x8 matrix, rows (ijk), columns (lmn), order 111..222.",
+    "C_M_tensor": "Eq. (29): the full-index (unsymmetrised) C^M_ijkl = l^2 N_p <K_ik n_j n_l>, [2, 2, 2, 2].",
+    "C_m_tensor": "Eq. (30): the full-index C^m_ijkl = l^2 N_p <K_ik n_j n_l>, [2, 2, 2, 2].",
+    "A_g_tensor": "Eq. (31a): the full-index A^g_ijklmn = (l^4 N_p / 4) <K_il n_j n_k n_m n_n>, [2]*6.",
+    "A_u_tensor": "Eq. (31b): the full-index A^u_ijklmn = l^2 N_p <G e_lm3 e_ij3 n_k n_n>, [2]*6.",
+}
+
+
+def function_specs(cf: tensors.ClosedForms) -> tuple[FunctionSpec, ...]:
+    """The eight generated functions of one set of closed forms, in module order."""
+    mats = cf.matrices()
+    parts = [("C_M", ARGS_K, mats["C_M"], (3, 3)), ("C_m", ARGS_K, mats["C_m"], (4, 4)),
+             ("A_g", ARGS_K, mats["A_g"], (8, 8)), ("A_u", ARGS_U, mats["A_u"], (8, 8)),
+             ("C_M_tensor", ARGS_K, cf.C_tensor, (2,) * 4), ("C_m_tensor", ARGS_K, cf.C_tensor, (2,) * 4),
+             ("A_g_tensor", ARGS_K, cf.A_g_tensor, (2,) * 6), ("A_u_tensor", ARGS_U, cf.A_u_tensor, (2,) * 6)]
+    return tuple(FunctionSpec(name, FUNCTION_DOCS[name], args, shape, _entries(a)) for name, args, a, shape in parts)
+
+
+@lru_cache(maxsize=None)
+def fourier_forms() -> tensors.ClosedForms:
+    """Closed forms in the symbols a2..b6 (cached for the run)."""
+    return tensors.closed_forms(None)
+
+
+@lru_cache(maxsize=None)
+def isotropic_forms() -> tensors.ClosedForms:
+    """Closed forms of the isotropic density (cached for the run)."""
+    return tensors.closed_forms(tensors.isotropic_harmonics())
+
+
+PACKAGE_COMMAND = "grainmech derive"
+
+ISOTROPIC_DESCRIPTION = """\
+The density of contact directions is uniform, xi(t) = 1/(2 pi) (eq. 17a), and the
+directional averages of eqs. (29)-(31) are done exactly (``derive.average``): these are the
+closed forms of eqs. (35)-(37).  With n = (cos t, sin t), s = (-sin t, cos t) (eq. 28) and
+K_ij = k_n n_i n_j + k_s s_i s_j + k_ns (n_i s_j + s_i n_j) (eq. 34), one set
+(k_n, k_s, k_ns) per kind M, m, g, and the moment stiffness G for A^u."""
+
+FOURIER_DESCRIPTION = """\
+The density of contact directions is written in its Fourier form (eq. 17a generalised)
+
+    xi(t) = (1/2pi) [1 + sum_m (a_m cos m t + b_m sin m t)],  a_m = 2 int xi cos(m t) dt,
+                                                              b_m = 2 int xi sin(m t) dt,
+
+and the keyword-only arguments a2, b2, a4, b4, a6, b6 (default 0: isotropic) are its
+harmonics of order 2, 4, 6.  These closed forms are exact for *every* normalised density, not
+an approximation: the integrands of eqs. (29)-(31) are even trigonometric polynomials of degree
+<= 6 (K n n has degree 4, K n n n n degree 6, n n degree 2; each a product of an even number of
+cos t / sin t factors), so by orthogonality only the constant and the harmonics 2, 4, 6 of xi
+survive the integral; odd harmonics and harmonics above 6 never contribute.  With
+n = (cos t, sin t), s = (-sin t, cos t) (eq. 28) and
+K_ij = k_n n_i n_j + k_s s_i s_j + k_ns (n_i s_j + s_i n_j) (eq. 34)."""
+
+
+def isotropic_spec() -> ModuleSpec:
+    """The committed module ``generated/closed_forms_2d.py``."""
+    return ModuleSpec(
+        name="closed_forms_2d", command=PACKAGE_COMMAND,
+        title="Closed forms of eqs. (29)-(31), Misra & Poorsolhjouy (2015) Appendix I, isotropic density.",
+        description=ISOTROPIC_DESCRIPTION, density_kind="isotropic", density_text="1/(2*pi)",
+        functions=function_specs(isotropic_forms()))
+
+
+def fourier_spec() -> ModuleSpec:
+    """The committed module ``generated/fourier_2d.py``."""
+    return ModuleSpec(
+        name="fourier_2d", command=PACKAGE_COMMAND,
+        title="Closed forms of eqs. (29)-(31), Misra & Poorsolhjouy (2015) Appendix I, any density "
+              "(even Fourier form, exact).",
+        description=FOURIER_DESCRIPTION, density_kind="fourier",
+        density_text="(1/(2*pi))*(1 + a2*cos(2*t) + b2*sin(2*t) + a4*cos(4*t) + b4*sin(4*t) + a6*cos(6*t) + b6*sin(6*t))",
+        functions=function_specs(fourier_forms()), harmonics="arguments")
+
+
+# --------------------------------------------------------------------------- printing
+
+@dataclass
+class _Printed:
+    name: str
+    doc: str
+    args: tuple[str, ...]
+    kwargs: list[dict]
+    shape: tuple[int, ...]
+    arrays: tuple[str, ...]
+    harmonics_call: bool
+    cse: list[tuple[str, str]]
+    assignments: list[tuple[str, str]]
+
+
+def _print_function(f: FunctionSpec, spec: ModuleSpec, printer: GrainmechPrinter) -> _Printed:
+    exprs = [bessel_to_ive(e) for _, e in f.entries]
+    free = set().union(*(e.free_symbols for e in exprs)) if exprs else set()
+    uses_harmonics = any(s in free for s in FOURIER_SYMBOLS)
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"), order="canonical")
+    kwargs: list[dict] = []
+    if spec.harmonics == "arguments":
+        kwargs = [{"name": str(s), "default": "0.0"} for s in FOURIER_SYMBOLS]
+    if spec.harmonics in ("trapezoid",) or (spec.harmonics == "none" and spec.params):
+        kwargs = [{"name": p, "default": None} for p in spec.params]
+    arrays = f.args + tuple(k["name"] for k in kwargs)
+    return _Printed(
+        name=f.name, doc=f.doc, args=f.args, kwargs=kwargs, shape=f.shape, arrays=arrays,
+        harmonics_call=spec.harmonics in ("trapezoid", "constants") and uses_harmonics,
+        cse=[(printer.doprint(s), printer.doprint(e)) for s, e in replacements],
+        assignments=[(", ".join(str(i) for i in idx), printer.doprint(e))
+                     for (idx, _), e in zip(f.entries, reduced)],
+    )
+
+
+def _environment() -> Environment:
+    return Environment(loader=PackageLoader("derive", "templates"), undefined=StrictUndefined,
+                       keep_trailing_newline=True)
+
+
+def inputs_hash(spec: ModuleSpec, template_source: str) -> str:
+    """sha256 of a module's inputs: density, template source, printer settings, expressions' srepr."""
+    payload = {
+        "module": spec.name, "density": {"kind": spec.density_kind, "text": spec.density_text},
+        "params": list(spec.params), "harmonics": spec.harmonics,
+        "harmonic_values": [repr(float(v)) for v in spec.harmonic_values],
+        "xi": sp.srepr(spec.xi_expr) if spec.xi_expr is not None else None,
+        "normalize": spec.normalize, "n_trapezoid": N_TRAPEZOID if spec.harmonics == "trapezoid" else None,
+        "template": template_source,
+        "printer": {"class": GrainmechPrinter.__name__, "settings": GrainmechPrinter.SETTINGS,
+                    "aliases": GrainmechPrinter.ALIASES, "cse": {"symbols": "_c", "order": "canonical"}},
+        "functions": [{"name": f.name, "args": list(f.args), "shape": list(f.shape),
+                       "entries": [[list(i), sp.srepr(e)] for i, e in f.entries]} for f in spec.functions],
+        "extra": spec.extra,
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def render(spec: ModuleSpec) -> str:
+    """The text of one generated module."""
+    env = _environment()
+    template = env.get_template(TEMPLATE)
+    source = env.loader.get_source(env, TEMPLATE)[0]
+    printer = GrainmechPrinter()
+    printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast")
+    functions = [_print_function(f, spec, printer) for f in spec.functions]
+    xi_code = None
+    if spec.harmonics == "trapezoid":
+        printer.require("numpy.linspace", "numpy.pi", "numpy.cos", "numpy.sin", "numpy.broadcast_to")
+        xi_code = printer.doprint(bessel_to_ive(spec.xi_expr))
+    return template.render(
+        spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),
+        all_names=[f.name for f in spec.functions], xi_code=xi_code, n_trapezoid=N_TRAPEZOID,
+        harmonic_names=[str(s) for s in FOURIER_SYMBOLS],
+        harmonic_values=[repr(float(v)) for v in spec.harmonic_values],
+    )
+
+
+def header_hash(text: str) -> str | None:
+    """The ``# inputs sha256:`` value of a generated module's text, or None."""
+    for line in text.splitlines()[:60]:
+        if line.startswith("# inputs sha256: "):
+            return line.split(": ", 1)[1].strip()
+    return None
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def package_modules() -> dict[str, str]:
+    """``{file name: text}`` of the committed modules of ``generated/``."""
+    return {f"{spec.name}.py": render(spec) for spec in (isotropic_spec(), fourier_spec())}
