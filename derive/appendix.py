@@ -1,0 +1,550 @@
+"""Appendix I as printed (eqs. 35-37), entry by entry, and its comparison with the derivation.
+
+The paper's closed forms for the isotropic density ``xi = 1/(2 pi)``:
+
+* eq. (35): ``C^M`` 3x3 over ``(11, 22, 12)`` with ``C11 = l^2 N_p (3k_n + k_s)/8``,
+  ``C12 = l^2 N_p (k_n - k_s)/8``, ``C33 = l^2 N_p (k_n + k_s)/8``;
+* eq. (36): ``C^m`` 4x4 over ``(11, 22, 12, 21)``, printed as a pattern of named
+  constants ``C^m_11 .. C^m_14`` whose formulas are not in our OCR copy; only the
+  first two rows are legible;
+* eq. (37): ``A^g`` 8x8 over ``111 .. 222`` with the prefactor ``(1/16) l^4 N_p``;
+  rows 4, 5, 6 and 8 are partly garbled in the OCR, and ``A^u`` is missing
+  ("and" followed by nothing).
+
+The transcription is data built directly as sympy expressions in the symbols of
+:mod:`derive.tensors` (``k_n, k_s, k_ns, G, l, N_p``; the paper's superscripts
+M, m, g are dropped because each matrix involves one kind only).  Entries that
+cannot be read are :class:`Illegible` (with the raw OCR snippet), entries the
+copy does not contain are :class:`Missing`, and eq. (36)'s named constants are
+:class:`Named`.
+
+:func:`compare` finds, for each matrix, the constant ratio printed/derived that
+explains most legible nonzero entries (the *factor*, reported separately), then
+compares every entry after removing it, and tests hypotheses for the
+mismatches by re-deriving ``A^g`` (eq. 31a) under alternative conventions with
+:func:`derive.average.average`.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import Counter
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+
+from derive import notation
+from derive.average import average, c, isotropic, s
+from derive.tensors import G, N_p, closed_forms, isotropic_harmonics, k_n, k_ns, k_s, l
+
+# ---------------------------------------------------------------------------
+# markers for entries that are not a legible formula
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Illegible:
+    """An entry the OCR garbled: ``raw`` is the OCR text at that place, ``reading`` our guess (not used)."""
+
+    raw: str
+    reading: str = ""
+
+
+@dataclass(frozen=True)
+class Missing:
+    """An entry (or a whole matrix) that our copy of the paper does not contain."""
+
+    why: str
+
+
+@dataclass(frozen=True)
+class Named:
+    """A named constant printed in place of a formula (eq. 36: ``C^m_11`` ..)."""
+
+    name: str
+
+
+#: Status of a compared entry.
+STATUSES = ("match", "mismatch", "illegible", "missing")
+
+# ---------------------------------------------------------------------------
+# eq. (35): C^M
+# ---------------------------------------------------------------------------
+
+#: Eq. (35) as printed: the three constants ...
+C_M_CONSTANTS: dict[str, sp.Expr] = {
+    "C11": sp.Rational(1, 8) * l**2 * N_p * (3 * k_n + k_s),
+    "C33": sp.Rational(1, 8) * l**2 * N_p * (k_n + k_s),
+    "C12": sp.Rational(1, 8) * l**2 * N_p * (k_n - k_s),
+}
+#: ... and the matrix pattern (acting on the printed vector (eps11, eps22, eps12)).
+C_M_PATTERN = (("C11", "C12", "0"),
+               ("C12", "C11", "0"),
+               ("0", "0", "C33"))
+
+
+def printed_C_M() -> list[list[sp.Expr]]:
+    """Eq. (35): the printed 3x3 C^M, ``[3, 3]`` list of sympy expressions."""
+    return [[sp.Integer(0) if name == "0" else C_M_CONSTANTS[name] for name in row] for row in C_M_PATTERN]
+
+
+# ---------------------------------------------------------------------------
+# eq. (36): C^m
+# ---------------------------------------------------------------------------
+
+#: Raw OCR of eq. (36) after its second row: about 25 rows of repeated C^m_12 .. C^m_14
+#: fragments, no fourth column structure; the first ones are kept here.
+C_m_OCR_AFTER_ROW2 = (r"C_{12}^{m} & C_{13}^{m} & C_{13}^{m} & C_{12}^{m} \\ "
+                      r"C_{13}^{m} & C_{13}^{m} & C_{12}^{m} & C_{12}^{m} \\ "
+                      r"C_{14}^{m} & C_{12}^{m} & C_{33}^{m} & C_{12}^{m} \\ "
+                      r"C_{14}^{m} & C_{12}^{m} & C_{33}^{m} & C_{12}^{m} \\ ...")
+
+
+def printed_C_m() -> list[list[object]]:
+    """Eq. (36) as far as legible: rows 1-2 as named constants, rows 3-4 :class:`Illegible`."""
+    ill = Illegible(raw=C_m_OCR_AFTER_ROW2,
+                    reading="probably C13 C13 C33 C34 / C14 C14 C34 C44 (OCR repeats fragments)")
+    return [[Named("C^m_11"), Named("C^m_12"), Named("C^m_13"), Named("C^m_14")],
+            [Named("C^m_12"), Named("C^m_11"), Named("C^m_13"), Named("C^m_14")],
+            [ill] * 4,
+            [ill] * 4]
+
+
+def printed_C_m_constants() -> dict[str, object]:
+    """Values of eq. (36)'s named constants that the paper gives.
+
+    Eq. (36)'s own formulas are not in the OCR.  The paper states below eq. (37)
+    that C^M and C^m "are formally similar ... the only difference" being the
+    grain-pair constants, so ``C^m_1111 = C^M_1111`` and ``C^m_1122 = C^M_1122``
+    follow from eq. (35) (these two components are not changed by C^M's
+    symmetrisation).  ``C^m_13 = C^m_1112`` and ``C^m_14 = C^m_1121`` carry k_ns,
+    which eq. (35) symmetrises away: their formulas are missing.
+    """
+    return {"C^m_11": C_M_CONSTANTS["C11"], "C^m_12": C_M_CONSTANTS["C12"],
+            "C^m_13": Missing("eq. (36)'s formula for C^m_13 is not in the OCR"),
+            "C^m_14": Missing("eq. (36)'s formula for C^m_14 is not in the OCR")}
+
+
+# ---------------------------------------------------------------------------
+# eq. (37): A^g (and the missing A^u)
+# ---------------------------------------------------------------------------
+
+#: Eq. (37): the printed prefactor of [A^g]_8x8.
+A_G_PRINTED_PREFACTOR = sp.Rational(1, 16) * l**4 * N_p
+
+#: The OCR text of eq. (37)'s A^g matrix, one line per OCR row (superscripts ^{g} removed):
+#: nine lines for eight rows.
+A_G_OCR_LINES = (
+    "5k_{n} + k_{s} & -2k_{ns} & -2k_{ns} & k_{n} + k_{s} & 4k_{ns} & k_{n} - k_{s} & k_{n} - k_{s} & 0",
+    "-2k_{ns} & k_{n} + k_{s} & k_{n} + k_{s} & -2k_{ns} & k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s}",
+    "-2k_{ns} & k_{n} + k_{s} & k_{n} + k_{s} & -2k_{ns} & k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s}",
+    "-2k_{ns} & k_{n} + k_{s} & k_{n} + k_{s} & -2k_{ns} & k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s}",
+    "+k_{n} & k_{n} - k_{s} & k_{n} - 2k_{ns} & k_{n} + 5k_{s} & 0 & k_{n} - k_{s} & k_{n} - k_{s}",
+    "+k_{ns} & k_{n} - k_{s} & k_{n} - k_{s} & 0 & k_{n} + 5k_{s} & -2k_{ns} & -2k_{ns} & k_{n} + k_{s}",
+    "+k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s} & -2k_{ns} & k_{n} + k_{s} & -2k_{ns} & k_{n} + k_{s} & -2k_{ns}",
+    "k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s} & -2k_{ns} & k_{n} + k_{s} & k_{n} + k_{s} & -2k_{ns}",
+    "0 & k_{n} - k_{s} & k_{n} - k_{s} & -k_{s} & -2k_{ns} & k_{n} + k_{s} & -2k_{ns} & -2k_{ns} & 5k_{n} + k_{s}",
+)
+
+#: How the nine OCR lines map to the eight rows (1-based), with the reason.
+A_G_ROW_READING = (
+    "OCR lines 1-3 are rows 1-3 (8 entries each, clean).",
+    "OCR line 4 repeats line 3 verbatim and is taken as an OCR duplicate: line 5 carries row 4's "
+    "diagonal k_n + 5k_s in column 4, so line 5 is row 4.",
+    "Row 4 (OCR line 5) has 7 entries: columns 4-7 line up with the diagonal, columns 1-3 are "
+    "scrambled ('+k_n', 'k_n - k_s', 'k_n - 2k_ns'), column 8 is absent.",
+    "Row 5 (OCR line 6): column 1 reads '+k_ns' (coefficient lost; probably '4k_ns' with the 4 "
+    "read as '+', as printed symmetrically at row 1, column 5).",
+    "Row 6 (OCR line 7) has 9 entries: columns 1-6 are read left-aligned (the stray '+' before "
+    "column 1's k_n - k_s is dropped); the last three entries cannot be assigned to columns 7-8.",
+    "Row 7 (OCR line 8) is clean.",
+    "Row 8 (OCR line 9) has 9 entries: columns 1-3 left-aligned, columns 5-8 right-aligned (ending "
+    "in the diagonal 5k_n + k_s); the two entries between ('-k_s', '-2k_ns') are column 4, illegible.",
+)
+
+
+def printed_A_g_entries() -> list[list[object]]:
+    """Eq. (37): the entries of [A^g] inside the printed prefactor, ``[8, 8]``, rows as printed."""
+    kn, ks, kns = k_n, k_s, k_ns
+    z = sp.Integer(0)
+    r6_tail = Illegible(raw="-2k_{ns}^{g} & k_{n}^{g} + k_{s}^{g} & -2k_{ns}^{g}",
+                        reading="three entries for two columns; probably k_n + k_s, -2k_ns as row 7")
+    return [
+        [5 * kn + ks, -2 * kns, -2 * kns, kn + ks, 4 * kns, kn - ks, kn - ks, z],
+        [-2 * kns, kn + ks, kn + ks, -2 * kns, kn - ks, z, z, kn - ks],
+        [-2 * kns, kn + ks, kn + ks, -2 * kns, kn - ks, z, z, kn - ks],
+        [Illegible("+k_{n}^{g}", "probably k_n + k_s"),
+         Illegible("k_{n}^{g} - k_{s}^{g}", "probably -2k_ns"),
+         Illegible("k_{n}^{g} - 2k_{ns}^{g}", "probably -2k_ns"),
+         kn + 5 * ks, z, kn - ks, kn - ks,
+         Illegible("", "absent: the OCR row has 7 entries")],
+        [Illegible("+k_{ns}^{g}", "probably 4k_ns"),
+         kn - ks, kn - ks, z, kn + 5 * ks, -2 * kns, -2 * kns, kn + ks],
+        [kn - ks, z, z, kn - ks, -2 * kns, kn + ks, r6_tail, r6_tail],
+        [kn - ks, z, z, kn - ks, -2 * kns, kn + ks, kn + ks, -2 * kns],
+        [z, kn - ks, kn - ks, Illegible("-k_{s}^{g} & -2k_{ns}^{g}", "probably -4k_ns"),
+         kn + ks, -2 * kns, -2 * kns, 5 * kn + ks],
+    ]
+
+
+def printed_A_g() -> list[list[object]]:
+    """Eq. (37): [A^g] as printed, prefactor ``(1/16) l^4 N_p`` multiplied in, ``[8, 8]``."""
+    return [[A_G_PRINTED_PREFACTOR * e if isinstance(e, sp.Expr) else e for e in row]
+            for row in printed_A_g_entries()]
+
+
+#: Eq. (37)'s A^u: the OCR has "and" after A^g followed by the closing remarks.
+A_U_MISSING = Missing("eq. (37)'s [A^u] is absent from the OCR ('and' followed by nothing)")
+
+# ---------------------------------------------------------------------------
+# Tables 3-4 (the few printed numbers that test the k_ns signs of A^g)
+# ---------------------------------------------------------------------------
+
+#: Table 4, K^g of the irregular assemblies (kN/mm): (k_n, k_s, k_ns).
+TABLE_4_K_G = {576: (0.6, 0.5, -7.7e-3), 1152: (0.4, 0.3, 2.5e-3)}
+#: Table 3, column "model results" (1e-5 kN): A computed by the authors from Table 4's constants.
+TABLE_3_MODEL = {
+    576: {"A_111111": 100.2, "A_111112": 0.5, "A_112122": 0.5, "A_111211": -0.9, "A_122222": 0.9,
+          "A_211212": -0.5, "A_212222": -0.5, "A_221222": -0.5},
+    1152: {"A_111111": 33.9, "A_111112": -0.1, "A_112122": -0.1, "A_111211": 0.1, "A_122222": -0.1,
+           "A_211212": 0.1, "A_212222": 0.1, "A_221222": 0.1},
+}
+#: Table 2, C^M_11 "model results" (GPa) and Table 4 K^M, to estimate l^2 = l^4N_p / l^2N_p.
+TABLE_2_C_M_11 = {288: 17.7, 576: 19.0, 1152: 18.3}
+TABLE_4_K_M = {288: (16.8, 7.5), 576: (17.1, 7.5), 1152: (16.8, 7.2)}
+TABLE_3_A_111111 = {288: 257.9, 576: 100.2, 1152: 33.9}
+TABLE_4_K_G_ALL = {288: (0.8, 0.7), 576: (0.6, 0.5), 1152: (0.4, 0.3)}
+#: Section 4.2: radii 19, 22, 28 um in proportions 52, 26, 22 %.
+RADII_UM = ((19.0, 0.52), (22.0, 0.26), (28.0, 0.22))
+
+# ---------------------------------------------------------------------------
+# re-derivations of A^g under alternative conventions (hypotheses for mismatches)
+# ---------------------------------------------------------------------------
+
+
+def _K(s_sign: int = 1, coupling_sign: int = 1, k22_coupling_sign: int = 1):
+    """Eq. (34) with optional sign changes: s -> s_sign * s (eq. 28), k_ns -> coupling_sign * k_ns (eq. 33),
+    and the k_ns term of K_22 alone multiplied by ``k22_coupling_sign``."""
+    n = (c, s)
+    t = (-s * s_sign, c * s_sign)
+    K = [[k_n * n[i] * n[j] + k_s * t[i] * t[j] + coupling_sign * k_ns * (n[i] * t[j] + t[i] * n[j])
+          for j in range(2)] for i in range(2)]
+    if k22_coupling_sign != 1:
+        K[1][1] = k_n * n[1] ** 2 + k_s * t[1] ** 2 + k22_coupling_sign * coupling_sign * 2 * k_ns * n[1] * t[1]
+    return K
+
+
+def derive_A_g(**signs) -> np.ndarray:
+    """Eq. (31a), isotropic: ``(l^4 N_p/4) <K_il n_j n_k n_m n_n>`` as ``[2]*6`` with the signs of :func:`_K`."""
+    K = _K(**signs)
+    n = (c, s)
+    out = np.empty((2,) * 6, dtype=object)
+    for i, j, k, m, p, q in itertools.product(range(2), repeat=6):
+        out[i, j, k, m, p, q] = sp.expand(l**4 * N_p / 4 * isotropic(average(K[i][m] * n[j] * n[k] * n[p] * n[q])))
+    return out
+
+
+def _mirror_rows(A: np.ndarray) -> np.ndarray:
+    """Rows i = 2 rebuilt from rows i = 1 by relabelling 1 <-> 2 *without* the k_ns sign change a reflection implies."""
+    B = A.copy()
+    flip = lambda idx: tuple(1 - x for x in idx)  # noqa: E731
+    for idx in itertools.product(range(2), repeat=6):
+        if idx[0] == 1:
+            B[idx] = A[flip(idx)]
+    return B
+
+
+@lru_cache(maxsize=None)
+def hypotheses() -> dict[str, tuple[str, sp.Matrix]]:
+    """Alternative derivations of the isotropic A^g 8x8: name -> (description, matrix)."""
+    base = derive_A_g()
+    M = lambda a: sp.Matrix(notation.A_matrix(a).tolist())  # noqa: E731
+    out = {
+        "conventions": ("eqs. (28), (31a), (34) as in docs/conventions.md", M(base)),
+        "s_reversed": ("s = (sin t, -cos t) instead of eq. (28)'s (-sin t, cos t)", M(derive_A_g(s_sign=-1))),
+        "coupling_reversed": ("k_ns -> -k_ns in eqs. (33)-(34)", M(derive_A_g(coupling_sign=-1))),
+        "K22_coupling_reversed": ("the k_ns term of K_22 alone with the opposite sign (a slip in one component)",
+                                  M(derive_A_g(k22_coupling_sign=-1))),
+        "rows_i2_by_relabelling": ("rows 211..222 copied from rows 111..122 by 1<->2 relabelling, keeping k_ns "
+                                   "(a reflection reverses the (n, s) handedness and so k_ns)", M(_mirror_rows(base))),
+        "transposed": ("rows (lmn) and columns (ijk) swapped", M(base).T),
+    }
+    for pr in itertools.permutations(range(3)):
+        for pc in itertools.permutations(range(3)):
+            if pr == (0, 1, 2) and pc == (0, 1, 2):
+                continue
+            a = np.transpose(base, pr + tuple(3 + x for x in pc))
+            name = "index_order_" + "".join("ijk"[x] for x in pr) + "_" + "".join("lmn"[x] for x in pc)
+            out[name] = (f"rows ordered by ({', '.join('ijk'[x] for x in pr)}), columns by "
+                         f"({', '.join('lmn'[x] for x in pc)})", M(a))
+    return out
+
+
+# ---------------------------------------------------------------------------
+# the comparison
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One printed entry beside the derived one; row, col 1-based as in the paper."""
+
+    matrix: str
+    row: int
+    col: int
+    printed: str
+    derived: str
+    status: str
+    note: str = ""
+    printed_expr: sp.Expr | None = field(default=None, compare=False, repr=False)
+    derived_expr: sp.Expr | None = field(default=None, compare=False, repr=False)
+
+    def to_json_dict(self) -> dict:
+        return {"matrix": self.matrix, "row": self.row, "col": self.col, "printed": self.printed,
+                "derived": self.derived, "status": self.status, "note": self.note}
+
+
+@dataclass
+class AppendixReport:
+    """Result of :func:`compare`: entries, one common factor per matrix, findings in words."""
+
+    entries: list[Entry]
+    factors: list[dict]
+    findings: list[str]
+
+    def counts(self) -> dict[str, dict[str, int]]:
+        out: dict[str, dict[str, int]] = {}
+        for e in self.entries:
+            out.setdefault(e.matrix, {st: 0 for st in STATUSES})[e.status] += 1
+        return out
+
+    def to_json_dict(self) -> dict:
+        return {"entries": [e.to_json_dict() for e in self.entries],
+                "factors": [dict(f) for f in self.factors],
+                "findings": list(self.findings)}
+
+    def to_table(self) -> str:
+        head = ("matrix", "row", "col", "status", "printed", "derived", "note")
+        rows = [(e.matrix, str(e.row), str(e.col), e.status, e.printed, e.derived, e.note) for e in self.entries]
+        cap = (6, 3, 3, 9, 40, 40, 0)
+        widths = [min(max(len(r[i]) for r in rows + [head]), cap[i] or 10**6) for i in range(len(head))]
+
+        def fmt(r):
+            cells = []
+            for i, x in enumerate(r):
+                if cap[i] and len(x) > widths[i]:
+                    x = x[: widths[i] - 3] + "..."
+                cells.append(x.ljust(widths[i]) if i < len(r) - 1 else x)
+            return "  ".join(cells).rstrip()
+
+        lines = [fmt(head), "  ".join("-" * w for w in widths[:-1]) + "  ----"]
+        lines += [fmt(r) for r in rows]
+        lines += ["", "common factors (printed = factor x derived):"]
+        lines += [f"  {f['matrix']}: {f['factor']}  ({f['explanation']})" for f in self.factors]
+        lines += ["", "counts:"]
+        lines += [f"  {m}: " + ", ".join(f"{k} {v}" for k, v in cnt.items() if v) for m, cnt in self.counts().items()]
+        lines += ["", "findings:"] + [f"  - {x}" for x in self.findings]
+        return "\n".join(lines)
+
+
+def _str(e: sp.Expr) -> str:
+    return str(sp.factor(e)) if e != 0 else "0"
+
+
+def _common_factor(pairs: list[tuple[sp.Expr, sp.Expr]]) -> tuple[sp.Expr, int, int]:
+    """The most frequent ratio printed/derived over legible pairs with both nonzero: (ratio, how many, of how many)."""
+    ratios = [sp.simplify(p / d) for p, d in pairs if p != 0 and d != 0]
+    if not ratios:
+        return sp.Integer(1), 0, 0
+    ratio, count = Counter(ratios).most_common(1)[0]
+    return ratio, count, len(ratios)
+
+
+def _compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
+                    named: dict[str, object] | None = None) -> tuple[list[Entry], sp.Expr, int, int]:
+    named = named or {}
+
+    def value(p):
+        if isinstance(p, Named):
+            v = named.get(p.name, Missing(f"no value for {p.name}"))
+            return v if isinstance(v, sp.Expr) else None
+        return p if isinstance(p, sp.Expr) else None
+
+    pairs = [(value(printed[i][j]), derived[i, j]) for i in range(derived.rows) for j in range(derived.cols)
+             if value(printed[i][j]) is not None]
+    factor, count, total = _common_factor(pairs)
+    # positions of each named constant, to check eq. (36)'s pattern where the value is unknown
+    positions: dict[str, list[tuple[int, int]]] = {}
+    for i, row in enumerate(printed):
+        for j, p in enumerate(row):
+            if isinstance(p, Named):
+                positions.setdefault(p.name, []).append((i, j))
+    entries = []
+    for i in range(derived.rows):
+        for j in range(derived.cols):
+            p, d = printed[i][j], derived[i, j]
+            v = value(p)
+            ds = _str(d)
+            if isinstance(p, Illegible):
+                note = f"raw OCR: '{p.raw}'" + (f"; {p.reading}" if p.reading else "")
+                entries.append(Entry(name, i + 1, j + 1, "ILLEGIBLE", ds, "illegible", note, None, d))
+                continue
+            if v is None:  # missing: a whole matrix, or a named constant without formula
+                if isinstance(p, Named):
+                    same = [derived[a, b] for a, b in positions[p.name]]
+                    consistent = all(sp.simplify(x - same[0]) == 0 for x in same)
+                    where = ", ".join(f"({a + 1},{b + 1})" for a, b in positions[p.name])
+                    why = named.get(p.name).why if isinstance(named.get(p.name), Missing) else ""
+                    note = (f"{why}; the pattern puts {p.name} at {where}: derived entries there "
+                            + ("are equal" if consistent else "DIFFER"))
+                    entries.append(Entry(name, i + 1, j + 1, p.name, ds, "missing" if consistent else "mismatch",
+                                         note, None, d))
+                else:
+                    entries.append(Entry(name, i + 1, j + 1, "MISSING", ds, "missing", p.why, None, d))
+                continue
+            ok = sp.simplify(v / factor - d) == 0
+            ps = _str(v) if not isinstance(p, Named) else f"{p.name} = {_str(v)}"
+            note = ""
+            if not ok:
+                r = sp.simplify(v / d) if d != 0 else None
+                note = f"printed/derived = {r}" if r is not None else "derived is 0"
+            entries.append(Entry(name, i + 1, j + 1, ps, ds, "match" if ok else "mismatch", note, v, d))
+    return entries, factor, count, total
+
+
+def _hypothesis_scores(printed_entries: list[list[object]], factor: sp.Expr) -> list[tuple[str, str, int, int, list]]:
+    """For each hypothesis: how many legible printed A^g entries (after ``factor``) it reproduces."""
+    legible = [(i, j, printed_entries[i][j] * A_G_PRINTED_PREFACTOR / factor)
+               for i in range(8) for j in range(8) if isinstance(printed_entries[i][j], sp.Expr)]
+    out = []
+    for name, (desc, H) in hypotheses().items():
+        bad = [(i + 1, j + 1) for i, j, v in legible if sp.expand(v - H[i, j]) != 0]
+        out.append((name, desc, len(legible) - len(bad), len(legible), bad))
+    out.sort(key=lambda x: -x[2])
+    return out
+
+
+def _table3_sign_evidence() -> str:
+    """Which k_ns signs of A^g did the authors' own "model results" (Table 3) use? Uses Tables 3-4 as printed."""
+    derived = hypotheses()["conventions"][1]
+    printed = hypotheses()["K22_coupling_reversed"][1]
+    votes = Counter()
+    detail = []
+    for N, (kn, ks, kns) in TABLE_4_K_G.items():
+        vals = {k_n: kn, k_s: ks, k_ns: kns}
+        for comp, tv in TABLE_3_MODEL[N].items():
+            if comp == "A_111111":
+                continue
+            _, r, cc = notation.parse_component(comp)
+            a0 = TABLE_3_MODEL[N]["A_111111"]  # the ratio to A_111111 removes l^4 N_p
+            pd = a0 * float((derived[r, cc] / derived[0, 0]).subs(vals))
+            pp = a0 * float((printed[r, cc] / printed[0, 0]).subs(vals))
+            who = "derived" if abs(pd - tv) < abs(pp - tv) else "printed"
+            if abs(pd - pp) > 1e-12:  # only entries where the two sign choices differ can vote
+                votes[who] += 1
+                detail.append(f"{comp}(N={N}): table {tv:+.1f}, derived {pd:+.2f}, printed {pp:+.2f}")
+    return (f"Table 3's 'model results' (computed by the authors from Table 4's K^g) follow the derived k_ns "
+            f"signs in {votes['derived']} of {sum(votes.values())} entries of the i=l=2 block where eq. (37) "
+            f"prints -2k_ns (N = 576, 1152; the i=l=1 block and row 1's 4k_ns agree with both): " + "; ".join(detail))
+
+
+def _prefactor_evidence() -> str:
+    """Implied length sqrt(l^4N_p / l^2N_p) from Tables 2-4 under the printed 1/16 and the derived 1/64."""
+    mean_r = sum(r * w for r, w in RADII_UM)
+    parts = []
+    for N in TABLE_2_C_M_11:
+        knM, ksM = TABLE_4_K_M[N]
+        l2Np = TABLE_2_C_M_11[N] * 8 / (3 * knM + ksM)          # eq. (35), kN/mm^2 per kN/mm
+        kng, ksg = TABLE_4_K_G_ALL[N]
+        l4Np_16 = TABLE_3_A_111111[N] * 1e-5 * 16 / (5 * kng + ksg)  # eq. (37) as printed
+        for pref, l4Np in (("1/16", l4Np_16), ("1/64", 4 * l4Np_16)):
+            parts.append(f"N={N} {pref}: {1000 * np.sqrt(l4Np / l2Np):.0f} um")
+    return ("Tables 2-4 cannot fix A^g's prefactor (l^4 N_p of the assemblies is not printed): the length "
+            "sqrt(l^4N_p / l^2N_p) they imply is " + ", ".join(parts)
+            + f", against l ~ 2<R> = {2 * mean_r:.1f} um; the printed 1/16 is closer but the spread between "
+              "assemblies (factor 2) makes this inconclusive.")
+
+
+def compare() -> AppendixReport:
+    """Compare eqs. (35)-(37) as printed with the derivation (``closed_forms(isotropic_harmonics())``)."""
+    cf = closed_forms(isotropic_harmonics())
+    entries: list[Entry] = []
+    factors: list[dict] = []
+    findings: list[str] = []
+
+    # eq. (35)
+    e, f, n, tot = _compare_matrix("C^M", printed_C_M(), cf.C_M)
+    entries += e
+    factors.append({"matrix": "C^M", "factor": str(f),
+                    "explanation": f"ratio printed/derived of {n} of {tot} legible nonzero entries"})
+    findings.append("Eq. (35) C^M agrees with the derivation entry by entry (factor 1). Its printed strain vector "
+                    "is (eps11, eps22, eps12); with that literal vector tau12 = (C_1212 + C_1221) eps12 = "
+                    "2 C33 eps12, so the printed C33 = l^2N_p(k_n+k_s)/8 presumes the engineering shear "
+                    "2 eps12 of docs/conventions.md (a notational slip of the paper, not a different C33).")
+
+    # eq. (36)
+    e, f, n, tot = _compare_matrix("C^m", printed_C_m(), cf.C_m, printed_C_m_constants())
+    entries += e
+    factors.append({"matrix": "C^m", "factor": str(f),
+                    "explanation": f"ratio printed/derived of {n} of {tot} entries with a known value "
+                                   "(C^m_11, C^m_12 from eq. (35) via the 'formally similar' remark)"})
+    findings.append("Eq. (36) C^m: the formulas of its constants are not in the OCR; only rows 1-2 of the pattern "
+                    "are legible (rows 3-4 are repeated fragments, 8 entries illegible). The legible pattern "
+                    "(C11 C12 C13 C14 / C12 C11 C13 C14) is consistent with the derivation, which gives "
+                    f"C^m_13 = {_str(cf.C_m[0, 2])}, C^m_14 = {_str(cf.C_m[0, 3])} = -C^m_13, "
+                    f"C^m_33 = C^m_44 = {_str(cf.C_m[2, 2])}, C^m_34 = {_str(cf.C_m[2, 3])}. The printed "
+                    "stress vector (s11, s22, s12, s12) should end in s21.")
+
+    # eq. (37), A^g
+    pe = printed_A_g_entries()
+    e, f, n, tot = _compare_matrix("A^g", printed_A_g(), cf.A_g)
+    entries += e
+    d111 = cf.A_g[0, 0]
+    factors.append({"matrix": "A^g", "factor": str(f),
+                    "explanation": f"ratio printed/derived of {n} of {tot} legible nonzero entries; printed "
+                                   f"prefactor (1/16) l^4 N_p vs derived {_str(d111 / (5 * k_n + k_s))}: "
+                                   "eq. (37) drops the 1/4 of eq. (31a) (J_mn J_jk = (l^4/4) n n n n with "
+                                   "J = l l/2, eq. 4); the entries carry no compensating 1/4"})
+    findings.append(f"A^g factor {f}: (1/16) l^4 N_p (5k_n + k_s) is l^4 N_p <K_11 n1^4> = l^4 N_p (5k_n+k_s)/16 "
+                    "without the 1/4 of eq. (31a); the 1/4 is dropped, not moved (it is in no entry: the ratio "
+                    f"is {f} for {n} of {tot} legible nonzero entries, and -{f} for the rest). "
+                    "We keep eq. (31a) with its 1/4.")
+    findings.append("Eq. (37) OCR row reading: " + " ".join(A_G_ROW_READING))
+    mism = [x for x in e if x.status == "mismatch"]
+    if mism:
+        findings.append("A^g mismatches (after the factor): " + ", ".join(
+            f"({x.row},{x.col}) printed {sp.factor(x.printed_expr / f)} vs derived {x.derived}" for x in mism)
+            + ": all are k_ns entries of the i = l = 2 block (rows and columns 211..222) printed -2k_ns where "
+              "the derivation gives +2k_ns; the printed matrix stays symmetric.")
+    scores = _hypothesis_scores(pe, f)
+    full = [s_ for s_ in scores if s_[2] == s_[3]]
+    top = ", ".join(f"{nm} {ok}/{tot_}" for nm, _, ok, tot_, _ in scores[:8])
+    findings.append("Hypotheses for the A^g mismatches, re-derived with derive.average.average (legible entries "
+                    "reproduced): " + top + ". "
+                    + ("Fully explained by: " + "; ".join(f"{nm} ({d})" for nm, d, *_ in full) + ". "
+                       if full else "No hypothesis explains every legible entry. ")
+                    + "Reversing s (eq. 28) or the coupling sign (eqs. 33-34) flips every k_ns entry, including "
+                      "the (i=l=1) block and row 1's 4k_ns that the paper prints as we derive them; no transposition "
+                      "or index order helps (A^g is symmetric and its n-factors commute).")
+    for nm in ("K22_coupling_reversed", "rows_i2_by_relabelling"):
+        H = hypotheses()[nm][1]
+        pred = ", ".join(f"({i + 1},{j + 1}) {_str(H[i, j] * 64 / (l**4 * N_p))}"
+                         for i, j in ((4, 0), (7, 3), (3, 7), (5, 7)))
+        findings.append(f"{nm} predicts, for illegible entries (x 64/(l^4N_p)): {pred}.")
+    findings.append("Verdict on the k_ns signs: a typo of the paper, not a convention of ours. Both hypotheses "
+                    "that reproduce every legible entry are slips confined to the i=l=2 block (the garbled "
+                    "'+k_ns' at (5,1) and '-k_s' at (8,4) point to 4k_ns and -4k_ns, i.e. a symmetric matrix "
+                    "with only K_22's coupling sign slipped), and the paper's own computations used our signs: "
+                    + _table3_sign_evidence())
+    findings.append(_prefactor_evidence())
+
+    # eq. (37), A^u
+    e, *_ = _compare_matrix("A^u", [[A_U_MISSING] * 8 for _ in range(8)], cf.A_u)
+    entries += e
+    factors.append({"matrix": "A^u", "factor": "none", "explanation": A_U_MISSING.why})
+    nz = sum(1 for x in cf.A_u if x != 0)
+    findings.append(f"A^u (eq. 37) is missing from the OCR: all 64 entries recorded as missing; the derivation "
+                    f"(eq. 31b) has {nz} nonzero entries, +-G l^2 N_p/2 at (ijk, lmn) with i != j, l != m, k = n.")
+    return AppendixReport(entries=entries, factors=factors, findings=findings)
