@@ -1,16 +1,44 @@
 """Immutable grain assemblies (Section 3.1, Section 4): disks in a periodic cell.
 
-Units: mm.  An :class:`Assembly` is a frozen dataclass of numpy arrays.
+Units: mm.  An :class:`Assembly` is a frozen dataclass of read-only numpy
+arrays, validated on construction (shapes, finite values, positive radii,
+a nonsingular cell, centres inside the cell, no duplicate disks).
 
-(Builders, validation and IO are being filled in; this file fixes the
-interface the rest of the runtime codes against.)
+Builders: :func:`hexagonal`, :func:`paper_assembly` (A, B, C of Section 4.1),
+``runtime.packing.tridisperse`` (Section 4.2), :func:`from_spec` (the CLI's
+textual form).  IO: :func:`save` / :func:`load` for ``.npz`` and ``.json``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+#: fractional coordinates may exceed [0, 1) by this much (round-off of builders)
+FRACTION_TOL = 1e-9
+#: two centres closer than this times the smallest radius are the same disk
+DUPLICATE_TOL = 1e-9
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+def _float_array(value, what: str, shape_text: str, ndim: int, last: int | None = None) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what} must be a numeric array {shape_text}: {exc}") from None
+    if a.ndim != ndim or (last is not None and a.shape[-1] != last):
+        raise ValueError(f"{what} must have shape {shape_text}, got {list(a.shape)}")
+    return a
 
 
 @dataclass(frozen=True)
@@ -32,6 +60,11 @@ class Assembly:
         branch vector ``l`` from the adjacent boundary grain used in
         ``gamma.l`` and ``J = l l / 2`` (eqs. 3-4); NaN rows elsewhere.  None
         means the default deterministic rule of ``runtime.experiments``.
+
+    Construction validates every field and stores read-only copies of the
+    arrays, so an Assembly cannot change after it is made.  A centre may lie
+    outside [0, 1) by at most ``FRACTION_TOL`` in fractional coordinates.
+    Raises ValueError naming the field, the grain index and what is wrong.
     """
 
     centres: np.ndarray
@@ -41,6 +74,91 @@ class Assembly:
     boundary: np.ndarray | None = None
     anchor_branch: np.ndarray | None = None
 
+    def __post_init__(self):
+        put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen dataclass)
+        if not isinstance(self.name, str):
+            raise ValueError(f"name must be a str, got {type(self.name).__name__}")
+        cell = _float_array(self.cell, "cell", "[2, 2]", 2, 2)
+        if cell.shape != (2, 2):
+            raise ValueError(f"cell must have shape [2, 2], got {list(cell.shape)}")
+        if not np.all(np.isfinite(cell)):
+            raise ValueError(f"cell must be finite, got {cell.tolist()}")
+        scale = float(np.prod(np.linalg.norm(cell, axis=0)))
+        det = float(np.linalg.det(cell))
+        if not scale > 0 or abs(det) <= 1e-12 * scale:
+            raise ValueError(f"cell is singular (its columns are the lattice vectors): {cell.tolist()}")
+        radii = _float_array(self.radii, "radii", "[n]", 1)
+        n = radii.shape[0]
+        if n < 1:
+            raise ValueError("an assembly needs at least one grain")
+        centres = _float_array(self.centres, "centres", f"[n, 2] (n = {n} radii)", 2, 2)
+        if centres.shape[0] != n:
+            raise ValueError(f"centres has {centres.shape[0]} rows but radii has {n} entries")
+        bad = np.flatnonzero(~np.isfinite(radii))
+        if bad.size:
+            raise ValueError(f"radius of grain {bad[0]} is not finite ({radii[bad[0]]!r})")
+        bad = np.flatnonzero(radii <= 0)
+        if bad.size:
+            raise ValueError(f"radius of grain {bad[0]} must be positive, got {radii[bad[0]]!r}")
+        bad = np.flatnonzero(~np.all(np.isfinite(centres), axis=1))
+        if bad.size:
+            raise ValueError(f"centre of grain {bad[0]} is not finite ({centres[bad[0]].tolist()})")
+        frac = np.linalg.solve(cell, centres.T).T
+        out = (frac < -FRACTION_TOL) | (frac >= 1.0 + FRACTION_TOL)
+        bad = np.flatnonzero(out.any(axis=1))
+        if bad.size:
+            k = bad[0]
+            raise ValueError(
+                f"centre of grain {k} {centres[k].tolist()} is outside the cell (fractional coordinates "
+                f"{frac[k].tolist()}, expected in [0, 1)); {bad.size} grain(s) outside")
+        self._check_duplicates(centres, radii, cell)
+        boundary = self.boundary
+        if boundary is not None:
+            boundary = np.asarray(boundary)
+            if boundary.dtype != bool:
+                raise ValueError(f"boundary must be a bool array [n], got dtype {boundary.dtype}")
+            if boundary.shape != (n,):
+                raise ValueError(f"boundary must have shape [{n}], got {list(boundary.shape)}")
+            boundary = _readonly(boundary)
+        anchor = self.anchor_branch
+        if anchor is not None:
+            anchor = _float_array(anchor, "anchor_branch", f"[{n}, 2]", 2, 2)
+            if anchor.shape[0] != n:
+                raise ValueError(f"anchor_branch must have shape [{n}, 2], got {list(anchor.shape)}")
+            bad = np.flatnonzero(np.isinf(anchor).any(axis=1))
+            if bad.size:
+                raise ValueError(f"anchor_branch of grain {bad[0]} is infinite (use NaN rows for 'none')")
+            anchor = _readonly(anchor)
+        put("centres", _readonly(centres))
+        put("radii", _readonly(radii))
+        put("cell", _readonly(cell))
+        put("boundary", boundary)
+        put("anchor_branch", anchor)
+
+    @staticmethod
+    def _check_duplicates(centres, radii, cell):
+        """Two centres closer than ``DUPLICATE_TOL * min(radii)`` (periodic distance) are an error."""
+        from scipy.spatial import cKDTree
+
+        eps = DUPLICATE_TOL * float(radii.min())
+        n = centres.shape[0]
+        offs = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=float)
+        images = (centres[None, :, :] + (offs @ cell.T)[:, None, :]).reshape(-1, 2)
+        # nearest two images of every centre: one is the grain itself (distance 0)
+        dist, idx = cKDTree(images).query(centres, k=2)
+        own = 4 * n + np.arange(n)  # index of the unshifted copy (offset (0, 0) is image 4)
+        other = np.where(idx[:, 0] == own, idx[:, 1], idx[:, 0])
+        d_other = np.where(idx[:, 0] == own, dist[:, 1], dist[:, 0])
+        bad = np.flatnonzero(d_other < eps)
+        if bad.size:
+            a = int(bad[0])
+            img, b = divmod(int(other[a]), n)
+            if b == a:
+                raise ValueError(f"grain {a} coincides with its own periodic image: the cell is too small")
+            raise ValueError(
+                f"grains {min(a, b)} and {max(a, b)} are duplicate disks: centres {centres[a].tolist()} and "
+                f"{centres[b].tolist()} closer than {eps:g} mm (periodic distance)")
+
     @property
     def n_grains(self) -> int:
         return int(self.radii.shape[0])
@@ -49,6 +167,11 @@ class Assembly:
     def area(self) -> float:
         """Cell area in mm^2 (= volume in mm^3 at the conventions' 1 mm thickness)."""
         return float(abs(np.linalg.det(self.cell)))
+
+    @property
+    def packing_fraction(self) -> float:
+        """Area fraction of the disks, ``sum pi R^2 / area`` (overlaps counted twice)."""
+        return float(np.pi * np.sum(self.radii**2) / self.area)
 
 
 SQRT3 = float(np.sqrt(3.0))
@@ -119,3 +242,168 @@ def paper_assembly(name: str, repeat: tuple[int, int] = (1, 1), diameter: float 
     label = key if (rx, ry) == (1, 1) else f"{key} x{rx}x{ry}"
     return Assembly(centres=x, radii=np.full(len(x), diameter / 2.0), cell=cell, name=label,
                     boundary=boundary, anchor_branch=anchor)
+
+
+# ---------------------------------------------------------------------------------------------
+# IO: .npz and .json, with a format tag and version, written atomically
+# ---------------------------------------------------------------------------------------------
+
+FORMAT = "grainmech-assembly"
+FORMAT_VERSION = 1
+_REQUIRED = ("format", "version", "name", "centres", "radii", "cell")
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _suffix(path: Path) -> str:
+    s = path.suffix.lower()
+    if s not in (".npz", ".json"):
+        raise ValueError(f"{path}: unknown assembly file type {path.suffix!r}; expected .npz or .json")
+    return s
+
+
+def save(assembly: Assembly, path) -> Path:
+    """Write ``assembly`` to ``path`` (``.npz`` or ``.json``, by suffix), atomically.
+
+    Both forms hold ``format``, ``version``, ``name``, ``centres`` [n, 2],
+    ``radii`` [n], ``cell`` [2, 2] and, where the assembly has them,
+    ``boundary`` [n] and ``anchor_branch`` [n, 2] (JSON writes NaN as null).
+    Floats round-trip exactly in both forms.
+    """
+    path = Path(path)
+    kind = _suffix(path)
+    if not path.parent.exists():
+        raise FileNotFoundError(f"{path}: directory {path.parent} does not exist")
+    if kind == ".npz":
+        arrays = dict(format=np.array(FORMAT), version=np.array(FORMAT_VERSION), name=np.array(assembly.name),
+                      centres=assembly.centres, radii=assembly.radii, cell=assembly.cell)
+        if assembly.boundary is not None:
+            arrays["boundary"] = assembly.boundary
+        if assembly.anchor_branch is not None:
+            arrays["anchor_branch"] = assembly.anchor_branch
+        _atomic_write(path, lambda fh: np.savez(fh, **arrays))
+    else:
+        doc = dict(format=FORMAT, version=FORMAT_VERSION, name=assembly.name,
+                   centres=assembly.centres.tolist(), radii=assembly.radii.tolist(), cell=assembly.cell.tolist())
+        if assembly.boundary is not None:
+            doc["boundary"] = assembly.boundary.tolist()
+        if assembly.anchor_branch is not None:
+            doc["anchor_branch"] = [[None if np.isnan(v) else float(v) for v in row]
+                                    for row in assembly.anchor_branch]
+        text = json.dumps(doc, allow_nan=False)
+        _atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
+    return path
+
+
+def load(path) -> Assembly:
+    """Read an assembly written by :func:`save` (``.npz`` without pickles, or ``.json``).
+
+    Raises FileNotFoundError for a missing file and ValueError naming the file
+    and the missing or bad key.
+    """
+    path = Path(path)
+    kind = _suffix(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such assembly file")
+    if kind == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                doc = {k: z[k] for k in z.files}
+        except (ValueError, OSError, EOFError) as exc:
+            raise ValueError(f"{path}: not a readable .npz assembly file ({exc})") from None
+        for k in ("format", "name"):
+            if k in doc:
+                if doc[k].dtype.kind != "U" or doc[k].ndim != 0:
+                    raise ValueError(f"{path}: key {k!r} must be a string")
+                doc[k] = str(doc[k])
+        if "version" in doc:
+            doc["version"] = doc["version"].tolist()
+    else:
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: not a valid JSON assembly file ({exc})") from None
+        if not isinstance(doc, dict):
+            raise ValueError(f"{path}: the JSON document must be an object with keys {', '.join(_REQUIRED)}")
+        if doc.get("anchor_branch") is not None:
+            try:
+                doc["anchor_branch"] = [[np.nan if v is None else v for v in row] for row in doc["anchor_branch"]]
+            except TypeError:
+                raise ValueError(f"{path}: key 'anchor_branch' must be a list of [x, y] rows") from None
+    missing = [k for k in _REQUIRED if k not in doc]
+    if missing:
+        raise ValueError(f"{path}: missing key(s) {', '.join(repr(k) for k in missing)}")
+    if doc["format"] != FORMAT:
+        raise ValueError(f"{path}: key 'format' is {doc['format']!r}, expected {FORMAT!r}")
+    if not isinstance(doc["version"], int) or isinstance(doc["version"], bool) or doc["version"] > FORMAT_VERSION \
+            or doc["version"] < 1:
+        raise ValueError(f"{path}: key 'version' is {doc['version']!r}; this grainmech reads versions 1..{FORMAT_VERSION}")
+    if not isinstance(doc["name"], str):
+        raise ValueError(f"{path}: key 'name' must be a string")
+    boundary = doc.get("boundary")
+    if boundary is not None:
+        boundary = np.asarray(boundary)
+        if boundary.dtype != bool:
+            raise ValueError(f"{path}: key 'boundary' must hold booleans, got dtype {boundary.dtype}")
+    try:
+        return Assembly(centres=doc["centres"], radii=doc["radii"], cell=doc["cell"], name=doc["name"],
+                        boundary=boundary, anchor_branch=doc.get("anchor_branch"))
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+
+
+# ---------------------------------------------------------------------------------------------
+# textual specification for the command line
+# ---------------------------------------------------------------------------------------------
+
+SPEC_HELP = ("an assembly: A | B | C (Section 4.1), hexagonal:NX:NY[:D], tridisperse:N:SEED (Section 4.2), "
+             "or a path to a .npz/.json file written by grainmech")
+
+
+def _spec_int(text: str, what: str, spec: str) -> int:
+    try:
+        v = int(text, 10)
+    except ValueError:
+        raise ValueError(f"assembly spec {spec!r}: {what} must be an integer, got {text!r}") from None
+    return v
+
+
+def from_spec(spec: str) -> Assembly:
+    """Build an assembly from text: ``A``/``B``/``C``, ``hexagonal:NX:NY[:D]``,
+    ``tridisperse:N:SEED``, or a path ending in ``.npz``/``.json``.  Never evaluates the text."""
+    spec = str(spec).strip()
+    head, *rest = spec.split(":")
+    key = head.lower()
+    if spec.upper() in PAPER_LAYOUTS:
+        return paper_assembly(spec.upper())
+    if key == "hexagonal" and len(rest) in (2, 3):
+        nx, ny = (_spec_int(t, w, spec) for t, w in zip(rest[:2], ("NX", "NY")))
+        d = 1.0
+        if len(rest) == 3:
+            try:
+                d = float(rest[2])
+            except ValueError:
+                raise ValueError(f"assembly spec {spec!r}: D must be a number of mm, got {rest[2]!r}") from None
+        return hexagonal(nx, ny, d)
+    if key == "tridisperse" and len(rest) == 2:
+        from runtime.packing import tridisperse
+
+        n, seed = (_spec_int(t, w, spec) for t, w in zip(rest, ("N", "SEED")))
+        return tridisperse(n, seed)
+    if spec.lower().endswith((".npz", ".json")):
+        return load(spec)
+    raise ValueError(f"cannot read assembly spec {spec!r}; expected {SPEC_HELP}")
