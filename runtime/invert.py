@@ -1,0 +1,322 @@
+"""Grain-pair constants from stiffness tensors by linear least squares (Section 4.3, Table 4).
+
+The closed forms of eqs. (29)-(31) (``generated/``) are linear in the grain-pair
+constants, so a measured tensor ``M`` (a unit cell's, or an RVE's from
+``runtime.averaging``) gives them by linear least squares on a design matrix
+whose columns are the closed forms at unit constants:
+
+* ``C^M`` (eq. 29, 3x3)  -> ``K_n^M, K_s^M, K_ns^M``;
+* ``C^m`` (eq. 30, 4x4)  -> ``K_n^m, K_s^m, K_ns^m``;
+* ``A = A^g + A^u`` (eq. 31, 8x8) -> ``K_n^g, K_s^g, K_ns^g, G``.
+
+Fabric (conventions, 'Averaging and inversion'): ``l = 1`` and ``N_p = l2N_p``
+for ``C^M``, ``C^m`` and ``A^u`` (so ``l^2 N_p -> sum |l|^2 / area``), ``N_p =
+l4N_p`` for ``A^g`` (so ``l^4 N_p / 4 -> l4N_p / 4``).  ``density="isotropic"``
+uses ``generated.closed_forms_2d`` (``xi = 1/2pi``, right for an RVE);
+``density="measured"`` uses ``generated.fourier_2d`` with the measured
+harmonics of the contact directions: ``harmonics_l2`` for ``C^M``, ``C^m``,
+``A^u`` and ``harmonics_l4`` for ``A^g`` (the weights that make the closed form
+reproduce the assembly's affine tensors exactly).
+
+Fit and weighting.  The data matrix is symmetrised, ``(M + M^T)/2`` (the model
+is major-symmetric; the input's asymmetry is reported), and every entry of its
+upper triangle including the diagonal is one equation with weight 1: entries
+equal by major symmetry count once, in the conventions' matrix forms (so the
+``C^M_33`` entry is ``(C_1212 + C_1221)/2`` of the strain ``(e11, e22, 2e12)``).
+
+The ``A`` experiments of eq. (27) see only the part of ``psi_ij,k`` symmetric
+in ``(j, k)``: such an ``A`` has identical rows/columns 112/121 and 212/221.
+``A^g`` is symmetric in ``(j, k)`` and ``(m, n)`` already, but ``A^u`` (built on
+``e_ij``) is not.  With ``subspace="auto"`` (default) such a symmetric ``A`` is
+fitted against ``P (A^g + A^u) P``, ``P`` the projector onto ``(j,k)``-symmetric
+``psi``: the part of the model the experiment can see.  ``P A^u P`` is not zero
+(the gradient of the rotation ``e_ij u_i,jk`` of a second gradient ``u_i,jk``)
+and is independent of the three ``A^g`` columns, so ``G`` stays identifiable
+from such an ``A`` (the smallest relative singular value of the scaled design is
+about 0.05 for an isotropic density); it is undetermined only for data
+restricted to psi with no rotation gradient (pass that projector as
+``subspace``).
+
+Diagnostics (never silent numbers).  Columns are scaled to unit norm (the
+constants have different units: ``G`` is in the units of ``A``); a column of
+norm ``<= rtol * max column norm`` counts as zero.  From the SVD of the scaled
+design, singular values ``<= rtol * s_max`` span the numerical null space; a
+constant with a component ``> 1e-8`` in a null vector cannot be determined by
+the data, is named in ``undetermined`` and returned as NaN.  The others are
+the unique least-squares values (the minimum-norm solution, stored in
+``min_norm`` for rebuilding the model tensor, which does not depend on the
+undetermined part).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from runtime.contacts import Fabric
+
+#: Constant names (Table 4) per tensor kind, in the order of the closed forms' arguments.
+NAMES: dict[str, tuple[str, ...]] = {
+    "C_M": ("K_n^M", "K_s^M", "K_ns^M"),
+    "C_m": ("K_n^m", "K_s^m", "K_ns^m"),
+    "A": ("K_n^g", "K_s^g", "K_ns^g", "G"),
+}
+SHAPES = {"C_M": (3, 3), "C_m": (4, 4), "A": (8, 8)}
+DENSITIES = ("isotropic", "measured")
+HARMONIC_KEYS = ("a2", "b2", "a4", "b4", "a6", "b6")
+#: Indices of the A matrix rows 112, 121, 212, 221 (order 111..222).
+_JK_PAIRS = ((1, 2), (5, 6))
+
+
+def as_fabric(f) -> Fabric:
+    """A :class:`Fabric`, or the dict of ``Fabric.to_dict()`` (validated) -> Fabric."""
+    if isinstance(f, Fabric):
+        return f
+    if not isinstance(f, dict):
+        raise ValueError(f"fabric must be a Fabric or a dict of Fabric.to_dict(), got {type(f).__name__}")
+    missing = [k for k in ("N_p", "l2N_p", "l4N_p", "harmonics", "harmonics_l2", "harmonics_l4") if k not in f]
+    if missing:
+        raise ValueError(f"fabric is missing the keys {missing}")
+    out = {}
+    for k in ("N_p", "l2N_p", "l4N_p"):
+        try:
+            v = float(f[k])
+        except (TypeError, ValueError):
+            raise ValueError(f"fabric[{k!r}] must be a number, got {f[k]!r}") from None
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"fabric[{k!r}] must be positive and finite, got {v}")
+        out[k] = v
+    for k in ("harmonics", "harmonics_l2", "harmonics_l4"):
+        h = f[k]
+        if not isinstance(h, dict):
+            raise ValueError(f"fabric[{k!r}] must be a dict with keys {HARMONIC_KEYS}")
+        hh = {}
+        for key in HARMONIC_KEYS:
+            try:
+                hh[key] = float(h.get(key, 0.0))
+            except (TypeError, ValueError):
+                raise ValueError(f"fabric[{k!r}][{key!r}] must be a number, got {h.get(key)!r}") from None
+            if not np.isfinite(hh[key]):
+                raise ValueError(f"fabric[{k!r}][{key!r}] is not finite")
+        out[k] = hh
+    return Fabric(**out)
+
+
+def _check_density(density: str) -> None:
+    if density not in DENSITIES:
+        raise ValueError(f"density must be one of {DENSITIES}, got {density!r}")
+
+
+def model_matrix(kind: str, constants, fabric, density: str = "isotropic") -> np.ndarray:
+    """The closed form (eqs. 29-31) of ``kind`` at the given constants, in the conventions' matrix form.
+
+    ``constants``: a sequence in the order of :data:`NAMES` or a dict keyed by those names.
+    ``A`` is ``A^g + A^u``.  Shapes [3, 3], [4, 4], [8, 8].
+    """
+    _check_density(density)
+    if kind not in NAMES:
+        raise ValueError(f"unknown tensor kind {kind!r}; expected one of {', '.join(NAMES)}")
+    fab = as_fabric(fabric)
+    if isinstance(constants, dict):
+        c = [float(constants[n]) for n in NAMES[kind]]
+    else:
+        c = [float(v) for v in constants]
+    if len(c) != len(NAMES[kind]):
+        raise ValueError(f"{kind} needs {len(NAMES[kind])} constants {NAMES[kind]}, got {len(c)}")
+    if density == "isotropic":
+        from generated import closed_forms_2d as f
+
+        h2 = h4 = {}
+    else:
+        from generated import fourier_2d as f
+
+        h2, h4 = dict(fab.harmonics_l2), dict(fab.harmonics_l4)
+    if kind == "C_M":
+        return f.C_M(*c, 1.0, fab.l2N_p, **h2)
+    if kind == "C_m":
+        return f.C_m(*c, 1.0, fab.l2N_p, **h2)
+    return f.A_g(*c[:3], 1.0, fab.l4N_p, **h4) + f.A_u(c[3], 1.0, fab.l2N_p, **h2)
+
+
+def projector_sym_jk() -> np.ndarray:
+    """[8, 8] orthogonal projector onto ``psi_ij,k`` symmetric in ``(j, k)`` (order 111..222)."""
+    P = np.eye(8)
+    for a, b in _JK_PAIRS:
+        P[a, a] = P[b, b] = P[a, b] = P[b, a] = 0.5
+    return P
+
+
+def is_sym_jk(A, rtol: float = 1e-9) -> bool:
+    """Rows and columns 112/121 and 212/221 of the 8x8 ``A`` coincide (to ``rtol * max|A|``)."""
+    A = np.asarray(A, dtype=float)
+    tol = rtol * max(float(np.max(np.abs(A))), np.finfo(float).tiny)
+    return all(np.all(np.abs(A[a] - A[b]) <= tol) and np.all(np.abs(A[:, a] - A[:, b]) <= tol)
+               for a, b in _JK_PAIRS)
+
+
+def _projector(kind: str, data: np.ndarray, subspace) -> tuple[np.ndarray | None, str]:
+    if isinstance(subspace, str):
+        if subspace == "full":
+            return None, "full"
+        if subspace == "sym_jk":
+            if kind != "A":
+                raise ValueError("subspace 'sym_jk' applies to A only")
+            return projector_sym_jk(), "sym_jk"
+        if subspace == "auto":
+            if kind == "A" and is_sym_jk(data):
+                return projector_sym_jk(), "sym_jk"
+            return None, "full"
+        raise ValueError(f"subspace must be 'auto', 'full', 'sym_jk' or a projector matrix, got {subspace!r}")
+    P = np.asarray(subspace, dtype=float)
+    d = SHAPES[kind][0]
+    if P.shape != (d, d) or not np.allclose(P, P.T, atol=1e-12) or not np.allclose(P @ P, P, atol=1e-10):
+        raise ValueError(f"subspace for {kind} must be a symmetric idempotent {d}x{d} projector")
+    return P, "custom"
+
+
+def _triu(M: np.ndarray) -> np.ndarray:
+    i, j = np.triu_indices(M.shape[-1])
+    return M[..., i, j]
+
+
+def design_matrix(kind: str, fabric, density: str = "isotropic", projector: np.ndarray | None = None) -> np.ndarray:
+    """Columns = upper triangles (incl. diagonal) of the closed form at unit constants, [n_entries, n_constants]."""
+    cols = []
+    for k in range(len(NAMES[kind])):
+        e = np.zeros(len(NAMES[kind]))
+        e[k] = 1.0
+        M = model_matrix(kind, e, fabric, density)
+        if projector is not None:
+            M = projector @ M @ projector
+        cols.append(_triu(M))
+    return np.stack(cols, axis=1)
+
+
+@dataclass(frozen=True)
+class Inversion:
+    """Least-squares grain-pair constants of one tensor, with diagnostics (Section 4.3).
+
+    Attributes
+    ----------
+    tensor : "C_M", "C_m" or "A".
+    constants : name -> value (Table 4 names), NaN for the undetermined ones.
+    residual : ``|D x - y|_2`` over the fitted entries (units of the tensor).
+    rel_residual : ``residual / |y|`` (0 when ``y = 0``).
+    cond : ``np.linalg.cond`` of the column-scaled design matrix (inf when rank deficient).
+    singular_values : of the column-scaled design matrix, descending.
+    undetermined : names of the constants the data cannot determine.
+    density : "isotropic" or "measured".
+    cond_unscaled, singular_values_unscaled : the same for the unscaled design matrix.
+    cond_determined : ``s_max / s_min`` over the retained singular values (the
+        error amplification of the determined constants, scaled variables).
+    min_norm : the minimum-norm least-squares constants (finite everywhere; the
+        fitted tensor is ``D @ min_norm`` whatever the undetermined part is).
+    subspace : "full", "sym_jk" (A fitted on (j,k)-symmetric psi) or "custom".
+    asymmetry : ``|M - M^T| / |M|`` of the input (the fit used the symmetric part).
+    n_entries : number of fitted equations.
+    """
+
+    tensor: str
+    constants: dict
+    residual: float
+    rel_residual: float
+    cond: float
+    singular_values: np.ndarray
+    undetermined: list
+    density: str
+    cond_unscaled: float = float("nan")
+    singular_values_unscaled: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cond_determined: float = float("nan")
+    min_norm: dict = field(default_factory=dict)
+    subspace: str = "full"
+    projector: np.ndarray | None = None
+    asymmetry: float = 0.0
+    n_entries: int = 0
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict; undetermined constants (NaN) become None, inf condition numbers the string 'inf'."""
+        def num(v):
+            v = float(v)
+            if np.isnan(v):
+                return None
+            return "inf" if np.isinf(v) else v
+
+        return {"tensor": self.tensor, "constants": {k: num(v) for k, v in self.constants.items()},
+                "residual": num(self.residual), "rel_residual": num(self.rel_residual), "cond": num(self.cond),
+                "cond_unscaled": num(self.cond_unscaled), "cond_determined": num(self.cond_determined),
+                "singular_values": [float(s) for s in self.singular_values],
+                "singular_values_unscaled": [float(s) for s in self.singular_values_unscaled],
+                "undetermined": list(self.undetermined), "density": self.density, "subspace": self.subspace,
+                "asymmetry": self.asymmetry, "n_entries": self.n_entries,
+                "min_norm": {k: float(v) for k, v in self.min_norm.items()}}
+
+
+def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto", rtol: float = 1e-10) -> Inversion:
+    """Constants of ``kind`` from its matrix ``matrix`` (Section 4.3): see the module docstring."""
+    _check_density(density)
+    if kind not in NAMES:
+        raise ValueError(f"unknown tensor kind {kind!r}; expected one of {', '.join(NAMES)}")
+    M = np.asarray(matrix, dtype=float)
+    if M.shape != SHAPES[kind]:
+        raise ValueError(f"{kind} must be a {SHAPES[kind][0]}x{SHAPES[kind][1]} matrix, got shape {M.shape}")
+    if not np.all(np.isfinite(M)):
+        raise ValueError(f"{kind} has non-finite entries")
+    norm = float(np.linalg.norm(M))
+    asym = float(np.linalg.norm(M - M.T) / norm) if norm > 0 else 0.0
+    S = (M + M.T) / 2
+    P, sub = _projector(kind, S, subspace)
+    if P is not None:
+        S = P @ S @ P
+    y = _triu(S)
+    D = design_matrix(kind, fabric, density, P)
+    names = NAMES[kind]
+
+    colnorm = np.linalg.norm(D, axis=0)
+    zero_col = colnorm <= rtol * max(float(colnorm.max()), np.finfo(float).tiny)
+    scale = np.where(zero_col, 1.0, colnorm)
+    Ds = np.where(zero_col[None, :], 0.0, D / scale)
+    U, s, Vt = np.linalg.svd(Ds, full_matrices=False)
+    s_max = float(s[0]) if s.size else 0.0
+    keep = s > rtol * s_max if s_max > 0 else np.zeros_like(s, dtype=bool)
+    # solution in scaled variables, truncated SVD = minimum-norm least squares
+    xs = Vt[keep].T @ ((U[:, keep].T @ y) / s[keep])
+    x = xs / scale
+    null = Vt[~keep]  # rows: null vectors in scaled variables
+    undetermined_mask = np.any(np.abs(null) > 1e-8, axis=0) if null.size else np.zeros(len(names), dtype=bool)
+    resid = float(np.linalg.norm(D @ x - y))
+    ynorm = float(np.linalg.norm(y))
+    constants = {n: (float("nan") if undetermined_mask[k] else float(x[k])) for k, n in enumerate(names)}
+    with np.errstate(divide="ignore"):
+        cond = float(np.linalg.cond(Ds)) if np.all(s > 0) else float("inf")
+        cond_u = float(np.linalg.cond(D))
+    return Inversion(
+        tensor=kind, constants=constants, residual=resid, rel_residual=resid / ynorm if ynorm > 0 else 0.0,
+        cond=cond, singular_values=s, undetermined=[n for k, n in enumerate(names) if undetermined_mask[k]],
+        density=density, cond_unscaled=cond_u, singular_values_unscaled=np.linalg.svd(D, compute_uv=False),
+        cond_determined=float(s_max / s[keep][-1]) if keep.any() else float("nan"),
+        min_norm={n: float(x[k]) for k, n in enumerate(names)}, subspace=sub, projector=P, asymmetry=asym,
+        n_entries=int(y.size))
+
+
+def invert_all(tensors: dict, fabric, density: str = "isotropic", subspace="auto") -> dict[str, Inversion]:
+    """:func:`invert` for each of "C_M", "C_m", "A" present (and not None) in ``tensors``."""
+    return {k: invert(tensors[k], k, fabric, density, subspace if k == "A" else "auto")
+            for k in NAMES if tensors.get(k) is not None}
+
+
+def model_tensors(inversions: dict[str, Inversion], fabric, density: str | None = None) -> dict[str, np.ndarray]:
+    """The tensors rebuilt from the inverted constants ("model results" of Tables 2-3).
+
+    Uses each inversion's ``min_norm`` constants (an undetermined constant does not change
+    the fitted tensor) and its own density unless ``density`` is given.  An ``A`` fitted on
+    the ``(j, k)``-symmetric subspace is returned projected, ``P (A^g + A^u) P``: the tensor
+    the experiment of eq. (27) would measure.
+    """
+    out = {}
+    for kind, inv in inversions.items():
+        M = model_matrix(kind, inv.min_norm, fabric, density or inv.density)
+        if inv.projector is not None:
+            M = inv.projector @ M @ inv.projector
+        out[kind] = M
+    return out
