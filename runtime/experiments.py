@@ -1,0 +1,597 @@
+"""The identification experiments of Section 3.2 (eqs. 25-27) as one linear problem, and its solution.
+
+Every experiment has ``nL`` load parameters ``lambda`` and imposes, per contact,
+
+    q = B u + T lambda,
+
+where ``B`` is the kinematic matrix of :mod:`runtime.stiffness` (q_c =
+(delta.n, delta.s, theta)).  Some DOFs are prescribed, ``u_p = P lambda``; the
+others (``f``) are free and relax.  The energy per unit volume (thickness 1 mm)
+
+    W(lambda) = min_{u_f} 1/(2V) q.D.q = 1/2 lambda.M.lambda
+
+defines the tensor ``M`` (the conventions' ``W = 1/2 e.C.e``).  By static
+condensation (the Schur complement)
+
+    Q = B_p P + T,   X = B_f^T D Q,   K_ff = B_f^T D B_f,
+    M = (1/V) [Q^T D Q - X^T K_ff^{-1} X],
+
+with ``K_ff`` factored once and solved for all ``nL`` right-hand sides at once.
+
+Load parameters (``lambda``) and the per-contact imposed deformation ``T``:
+
+* ``C_M``: ``lambda = (e11, e22, 2 e12)``, ``delta = e.l`` (the affine part of
+  ``u = e.x + u~``; ``u`` below is the fluctuation ``u~``), nothing on theta.
+* ``C_m``: ``lambda = (g11, g22, g12, g21)``, ``delta = gamma.l`` (eq. 4).
+* ``A``: ``lambda = psi_ijk`` in the order 111..222, ``delta_i = psi_ijk J_jk``
+  with ``J = l l / 2`` (eq. 4) and ``theta = e_3jk psi_kj,p l_p =
+  (psi_21p - psi_12p) l_p`` (eq. 5 with ``phi_i,jk = psi_ij,k``; the same sign
+  as eq. 11's ``e_jil``).  In the ``affine`` and ``paper`` modes and whenever
+  ``G = 0`` the sign of theta does not change any energy.
+
+``M`` is then directly the matrix of the conventions: C^M 3x3, C^m 4x4, A 8x8.
+
+Boundary modes (``docs/experiments.md`` has the full discussion):
+
+* ``affine``: every DOF prescribed to ``u~ = 0, w = 0``, ``T`` as above: the
+  Voigt bound, equal to eqs. (29)-(31) with the measured fabric.
+* ``periodic``: ``T`` as above, every DOF free (periodic fluctuations and
+  rotations) except one grain's ``u1, u2`` (the rigid-translation null space;
+  and its ``w`` as well when ``K_s = 0`` everywhere, where a uniform rotation
+  is a null mode).  ``M = C_aff - Xi^T H^+ Xi``, the relaxed homogenisation.
+  For ``C_m`` and ``A`` this is the per-contact imposed deformation of eq. (4)
+  with the periodic fluctuations relaxed.
+* ``paper``: boundary grains (the assembly's own ``boundary`` mask, else the
+  grains with a contact crossing the cell edge), their immediate neighbours
+  (non-boundary grains in contact with a boundary grain), the rest free.
+  C^M (eq. 25): ``T = e.l``, boundary grains and neighbours ``u~ = 0, w = 0``.
+  C^m (eq. 26): ``T = 0``, boundary grains fixed, each neighbour
+  ``u = gamma.l0, w = 0``.  A (eq. 27): ``T = 0``, boundary fixed,
+  neighbours ``u_i = psi_ijk J0_jk``, ``J0 = l0 l0 / 2``.  ``l0`` is the
+  neighbour's anchor branch vector: ``assembly.anchor_branch`` where given,
+  else :func:`anchor_branches` (the branch from the adjacent boundary grain
+  with the shortest branch, ties by the smallest angle in [0, 2 pi)).
+  All three experiments share one DOF partition (boundary + neighbours
+  prescribed), so one factor serves them all.
+
+Load-bearing set: rattlers (grains with fewer than 2 contacts, removed
+iteratively) are removed before solving; when ``K_s = K_ns = G = 0`` on every
+contact no energy depends on a rotation and the ``w`` DOFs are dropped.  A
+remaining singular ``K_ff`` (a floppy mode) raises :class:`FloppyModeError`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from runtime.contacts import Contacts
+from runtime.stiffness import ContactStiffness, kinematic_matrix, stiffness_block_matrix, stiffness_matrix
+
+TENSORS = ("C_M", "C_m", "A")
+BOUNDARY_MODES = ("paper", "periodic", "affine")
+ANCHOR_RULES = ("shortest", "longest")
+SOLVERS = ("auto", "splu", "cholmod")
+N_LOAD = {"C_M": 3, "C_m": 4, "A": 8}
+#: relative size of a pivot below which K_ff is declared singular (a floppy mode)
+PIVOT_TOL = 1e-12
+#: relative residual of the solves above which the result is refused
+RESIDUAL_TOL = 1e-8
+#: relative tolerance for equal branch lengths in the anchor rule
+LENGTH_TOL = 1e-9
+
+
+class FloppyModeError(ValueError):
+    """``K_ff`` is singular: the load-bearing assembly has a mechanism (floppy mode)."""
+
+
+# ---- load-bearing set ------------------------------------------------------------------------------
+
+def _rattlers_fallback(contacts: Contacts, n_grains: int, min_contacts: int = 2) -> np.ndarray:
+    """Grains left with fewer than ``min_contacts`` contacts after removing rattlers iteratively, sorted."""
+    alive = np.ones(n_grains, dtype=bool)
+    a, b = np.asarray(contacts.a), np.asarray(contacts.b)
+    while True:
+        live = alive[a] & alive[b]
+        z = np.bincount(a[live], minlength=n_grains) + np.bincount(b[live], minlength=n_grains)
+        drop = alive & (z < min_contacts)
+        if not drop.any():
+            return np.flatnonzero(~alive)
+        alive &= ~drop
+
+
+def find_rattlers(contacts: Contacts, n_grains: int, min_contacts: int = 2) -> np.ndarray:
+    """Indices [k] of the rattlers: ``runtime.contacts.rattlers`` when it exists, else the same rule here."""
+    try:
+        from runtime.contacts import rattlers  # written by another module owner
+    except ImportError:
+        return _rattlers_fallback(contacts, n_grains, min_contacts)
+    r = np.asarray(rattlers(contacts, n_grains, min_contacts=min_contacts))
+    if r.dtype == bool:
+        r = np.flatnonzero(r)
+    return np.sort(r.astype(np.int64))
+
+
+def subset_contacts(contacts: Contacts, keep: np.ndarray) -> Contacts:
+    """The contacts selected by ``keep`` ([nc] bool)."""
+    return Contacts(a=contacts.a[keep], b=contacts.b[keep], shift=contacts.shift[keep], l=contacts.l[keep])
+
+
+@dataclass(frozen=True)
+class System:
+    """The load-bearing part of an assembly, ready for the experiments.
+
+    Grain numbering is the assembly's own; rattlers keep their index but own no
+    active DOF and no contact.
+
+    Attributes
+    ----------
+    contacts : load-bearing contacts (neither end a rattler), nc of them.
+    stiffness : their constants of eq. (19).
+    centres : [ng, 2] mm; radii : [ng] mm; volume : cell area x 1 mm (mm^3).
+    rattlers : [k] int, grain indices removed.
+    rotations : bool, whether the ``w`` DOFs are kept (False when no contact has K_s, K_ns or G).
+    dofs : [nd] int, the active DOFs (indices into the 3 ng DOF vector, ``3 g + {0, 1, 2}``).
+    B : [3 nc, 3 ng] csr, D : [3 nc, 3 nc] csr, S : [3 ng, 3 ng] csr (eq. 23).
+    """
+
+    contacts: Contacts
+    stiffness: ContactStiffness
+    centres: np.ndarray
+    radii: np.ndarray
+    volume: float
+    rattlers: np.ndarray
+    rotations: bool
+    dofs: np.ndarray
+    B: sp.csr_matrix
+    D: sp.csr_matrix
+    S: sp.csr_matrix
+    boundary_mask: np.ndarray | None = None
+    anchor_branch: np.ndarray | None = None
+
+    @property
+    def n_grains(self) -> int:
+        return int(self.radii.shape[0])
+
+    @property
+    def load_bearing(self) -> np.ndarray:
+        """[ng] bool: grains that are not rattlers."""
+        m = np.ones(self.n_grains, dtype=bool)
+        m[self.rattlers] = False
+        return m
+
+
+def build_system(centres, radii, volume: float, contacts: Contacts, stiffness: ContactStiffness,
+                 boundary=None, anchor_branch=None) -> System:
+    """Remove rattlers (iteratively, < 2 contacts), drop ``w`` if no rotation carries stiffness, build B, D, S."""
+    centres = np.asarray(centres, dtype=float)
+    radii = np.asarray(radii, dtype=float)
+    ng = radii.shape[0]
+    ratt = find_rattlers(contacts, ng, min_contacts=2)
+    alive = np.ones(ng, dtype=bool)
+    alive[ratt] = False
+    keep = alive[contacts.a] & alive[contacts.b]
+    c = subset_contacts(contacts, keep)
+    k = stiffness.subset(keep)
+    if c.n_contacts == 0:
+        raise ValueError("no load-bearing contacts: every grain is a rattler (fewer than 2 contacts)")
+    rotations = k.rotations_carry_stiffness
+    per_grain = np.arange(3) if rotations else np.arange(2)
+    g = np.flatnonzero(alive)
+    dofs = (3 * g[:, None] + per_grain[None, :]).ravel()
+    B = kinematic_matrix(c, radii, ng)
+    D = stiffness_block_matrix(k)
+    S = stiffness_matrix(B, D)
+    return System(contacts=c, stiffness=k, centres=centres, radii=radii, volume=float(volume), rattlers=ratt,
+                  rotations=rotations, dofs=dofs, B=B, D=D, S=S,
+                  boundary_mask=None if boundary is None else np.asarray(boundary, dtype=bool),
+                  anchor_branch=None if anchor_branch is None else np.asarray(anchor_branch, dtype=float))
+
+
+# ---- load parameters -------------------------------------------------------------------------------
+
+def imposed_delta(tensor: str, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Relative displacement ``delta`` [m, nL, 2] and rotation ``theta`` [m, nL] per unit load parameter.
+
+    ``l`` [m, 2] branch vectors.  ``C_M``: ``delta = e.l`` for ``lambda = (e11,
+    e22, 2 e12)``; ``C_m``: ``delta = gamma.l`` (eq. 4); ``A``: ``delta_i =
+    psi_ijk J_jk``, ``J = l l/2`` (eq. 4), ``theta = (psi_21p - psi_12p) l_p`` (eq. 5).
+    """
+    l = np.asarray(l, dtype=float)
+    m = l.shape[0]
+    if tensor == "C_M":
+        grads = np.zeros((3, 2, 2))
+        grads[0, 0, 0] = 1.0
+        grads[1, 1, 1] = 1.0
+        grads[2, 0, 1] = grads[2, 1, 0] = 0.5   # lambda_3 = 2 e12
+        return np.einsum("Lij,mj->mLi", grads, l), np.zeros((m, 3))
+    if tensor == "C_m":
+        grads = np.zeros((4, 2, 2))
+        for L, (i, j) in enumerate(((0, 0), (1, 1), (0, 1), (1, 0))):
+            grads[L, i, j] = 1.0
+        return np.einsum("Lij,mj->mLi", grads, l), np.zeros((m, 4))
+    if tensor == "A":
+        J = 0.5 * l[:, :, None] * l[:, None, :]               # [m, 2, 2]
+        psi = np.eye(8).reshape(8, 2, 2, 2)                    # [L, i, j, k], order 111..222
+        delta = np.einsum("Lijk,mjk->mLi", psi, J)
+        theta = np.einsum("Lk,mk->mL", psi[:, 1, 0, :] - psi[:, 0, 1, :], l)
+        return delta, theta
+    raise ValueError(f"unknown tensor {tensor!r}; expected one of {', '.join(TENSORS)}")
+
+
+def imposed_q(tensor: str, contacts: Contacts) -> np.ndarray:
+    """``T`` [3 nc, nL]: the per-contact imposed ``q = (delta.n, delta.s, theta)`` per unit load parameter."""
+    delta, theta = imposed_delta(tensor, contacts.l)
+    n, s = contacts.normal, contacts.tangent
+    T = np.empty((3 * contacts.n_contacts, delta.shape[1]))
+    T[0::3] = np.einsum("mLi,mi->mL", delta, n)
+    T[1::3] = np.einsum("mLi,mi->mL", delta, s)
+    T[2::3] = theta
+    return T
+
+
+# ---- the paper's boundary sets ---------------------------------------------------------------------
+
+def boundary_sets(system: System) -> tuple[np.ndarray, np.ndarray]:
+    """``(boundary, neighbours)`` [ng] bool masks of the ``paper`` mode (load-bearing grains only).
+
+    Boundary grains: the assembly's own mask where it has one, else grains with
+    a contact of nonzero image shift (crossing the cell edge).  Neighbours:
+    non-boundary grains in contact with a boundary grain.
+    """
+    c = system.contacts
+    ng = system.n_grains
+    alive = system.load_bearing
+    if system.boundary_mask is not None:
+        boundary = system.boundary_mask & alive
+    else:
+        crossing = np.any(c.shift != 0.0, axis=1)
+        boundary = np.zeros(ng, dtype=bool)
+        boundary[c.a[crossing]] = True
+        boundary[c.b[crossing]] = True
+    touch = np.zeros(ng, dtype=bool)
+    touch[c.b[boundary[c.a]]] = True
+    touch[c.a[boundary[c.b]]] = True
+    neighbours = touch & ~boundary & alive
+    return boundary, neighbours
+
+
+def anchor_branches(system: System, boundary: np.ndarray, neighbours: np.ndarray,
+                    rule: str = "shortest") -> np.ndarray:
+    """Default anchor branch vectors ``l0`` [ng, 2] (NaN except on neighbours), deterministic.
+
+    For each neighbour, among its contacts with boundary grains, ``l0 = x_neighbour
+    - x_boundary`` (with the image shift).  ``rule='shortest'`` keeps the
+    shortest branch, lengths equal within ``LENGTH_TOL`` relative being ties
+    broken by the smallest angle ``atan2(l0_2, l0_1)`` in [0, 2 pi) (the
+    default).  ``'longest'`` is the opposite extreme, used only to measure how
+    much the result depends on the choice: the longest branch, ties broken by
+    the largest angle (so it differs from the default also on monodisperse
+    assemblies, where every branch has the same length).  Both are independent
+    of the grain numbering.
+    """
+    if rule not in ANCHOR_RULES:
+        raise ValueError(f"unknown anchor rule {rule!r}; expected one of {', '.join(ANCHOR_RULES)}")
+    c = system.contacts
+    m1 = boundary[c.a] & neighbours[c.b]     # boundary a -> neighbour b: l0 = l
+    m2 = boundary[c.b] & neighbours[c.a]     # boundary b -> neighbour a: l0 = -l
+    grain = np.concatenate([c.b[m1], c.a[m2]])
+    l0 = np.concatenate([c.l[m1], -c.l[m2]])
+    ng = system.n_grains
+    out = np.full((ng, 2), np.nan)
+    if grain.size == 0:
+        return out
+    L = np.hypot(l0[:, 0], l0[:, 1])
+    ang = np.mod(np.arctan2(l0[:, 1], l0[:, 0]), 2.0 * np.pi)
+    ang[ang >= 2.0 * np.pi - 1e-12] = 0.0
+    if rule == "shortest":
+        best = np.full(ng, np.inf)
+        np.minimum.at(best, grain, L)
+        cand = L <= best[grain] * (1.0 + LENGTH_TOL)
+    else:
+        best = np.zeros(ng)
+        np.maximum.at(best, grain, L)
+        cand = L >= best[grain] * (1.0 - LENGTH_TOL)
+    g, a_, v = grain[cand], ang[cand], l0[cand]
+    order = np.lexsort((a_ if rule == "shortest" else -a_, g))
+    g, v = g[order], v[order]
+    first = np.concatenate([[True], g[1:] != g[:-1]])
+    out[g[first]] = v[first]
+    return out
+
+
+# ---- experiments -----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Experiment:
+    """One identification experiment: ``q = B u + T lambda``, ``u_p = P lambda``.
+
+    Attributes
+    ----------
+    tensor : 'C_M', 'C_m' or 'A'; bc : boundary mode.
+    T : [3 nc, nL] imposed contact deformation per unit load parameter.
+    prescribed : [nd] bool over ``system.dofs``.
+    P : [3 ng, nL] prescribed DOF values per unit load parameter (zero on free DOFs).
+    anchor_rule : the rule for l0 ('assembly', 'shortest', 'longest') or None when unused.
+    """
+
+    tensor: str
+    bc: str
+    T: np.ndarray
+    prescribed: np.ndarray
+    P: np.ndarray
+    anchor_rule: str | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def n_load(self) -> int:
+        return int(self.T.shape[1])
+
+    @property
+    def partition_key(self) -> bytes:
+        return self.prescribed.tobytes()
+
+
+def _pin(system: System) -> np.ndarray:
+    """Prescribed mask of the periodic mode: the first load-bearing grain's u1, u2 (and w if K_s = 0 everywhere)."""
+    g0 = int(np.flatnonzero(system.load_bearing)[0])
+    pinned = [3 * g0, 3 * g0 + 1]
+    if system.rotations and not np.any(system.stiffness.k_s != 0):
+        pinned.append(3 * g0 + 2)   # uniform rotation is a null mode when no contact has shear stiffness
+    return np.isin(system.dofs, pinned)
+
+
+def make_experiment(system: System, tensor: str, bc: str, anchor_rule: str = "shortest") -> Experiment:
+    """Build the experiment of ``tensor`` in boundary mode ``bc`` (see the module docstring)."""
+    if tensor not in TENSORS:
+        raise ValueError(f"unknown tensor {tensor!r}; expected one of {', '.join(TENSORS)}")
+    if bc not in BOUNDARY_MODES:
+        raise ValueError(f"unknown boundary mode {bc!r}; expected one of {', '.join(BOUNDARY_MODES)}")
+    nL = N_LOAD[tensor]
+    ng = system.n_grains
+    P = np.zeros((3 * ng, nL))
+    if bc == "affine":
+        return Experiment(tensor, bc, imposed_q(tensor, system.contacts),
+                          np.ones(system.dofs.shape[0], dtype=bool), P)
+    if bc == "periodic":
+        return Experiment(tensor, bc, imposed_q(tensor, system.contacts), _pin(system), P)
+    boundary, neighbours = boundary_sets(system)
+    if not boundary.any():
+        raise ValueError("paper boundary mode: the assembly has no boundary grains (no contact crosses the cell "
+                         "edge and no boundary mask given)")
+    presc_grain = boundary | neighbours
+    prescribed = presc_grain[system.dofs // 3]
+    info = {"n_boundary": int(boundary.sum()), "n_neighbours": int(neighbours.sum()),
+            "n_free_grains": int((system.load_bearing & ~presc_grain).sum())}
+    if tensor == "C_M":
+        return Experiment(tensor, bc, imposed_q(tensor, system.contacts), prescribed, P, info=info)
+    l0 = np.full((ng, 2), np.nan)
+    used = "shortest" if anchor_rule is None else anchor_rule
+    if system.anchor_branch is not None:
+        l0 = system.anchor_branch.copy()
+        used = "assembly"
+    missing = neighbours & np.isnan(l0).any(axis=1)
+    if missing.any():
+        default = anchor_branches(system, boundary, neighbours, anchor_rule)
+        l0[missing] = default[missing]
+        used = anchor_rule if used != "assembly" else f"assembly+{anchor_rule}"
+    info["n_default_anchors"] = int(missing.sum())
+    nb = np.flatnonzero(neighbours)
+    delta, _ = imposed_delta(tensor, l0[nb])                  # [nn, nL, 2]
+    P[3 * nb] = delta[:, :, 0]
+    P[3 * nb + 1] = delta[:, :, 1]
+    T = np.zeros((3 * system.contacts.n_contacts, nL))
+    return Experiment(tensor, bc, T, prescribed, P, anchor_rule=used, info=info)
+
+
+# ---- factorisation ---------------------------------------------------------------------------------
+
+def cholmod_available() -> bool:
+    try:
+        import sksparse.cholmod  # noqa: F401
+    except Exception:
+        return False
+    return True
+
+
+def _null_mode(K: sp.spmatrix) -> np.ndarray:
+    """Positions (in K) of the DOFs a near-null vector of the PSD ``K`` moves: shifted inverse iteration.
+
+    Used only to name the grains of a floppy mode in an error message.
+    """
+    from scipy.sparse.linalg import splu
+
+    n = K.shape[0]
+    d = np.abs(K.diagonal())
+    eps = 1e-8 * max(float(d.max()), 1e-300)
+    lu = splu(sp.csc_matrix(K + eps * sp.eye(n)), permc_spec="MMD_AT_PLUS_A")
+    x = np.random.default_rng(0).standard_normal(n)
+    for _ in range(3):
+        x = lu.solve(x)
+        x /= np.linalg.norm(x)
+    return np.flatnonzero(np.abs(x) > 0.1 * np.abs(x).max())
+
+
+class Factor:
+    """A factorisation of the symmetric positive definite ``K_ff``, made once, solved many times.
+
+    ``solver``: 'splu' (``scipy.sparse.linalg.splu`` with ``permc_spec='MMD_AT_PLUS_A'``),
+    'cholmod' (``sksparse.cholmod.cholesky``) or 'auto' (cholmod when importable).
+    Raises :class:`FloppyModeError` when ``K_ff`` is singular: SuperLU reports
+    an exactly singular factor, or a pivot is below ``PIVOT_TOL`` times the
+    largest, or CHOLMOD finds the matrix not positive definite.  ``dof_names``
+    [n] (original DOF indices) lets the message name the grains involved.
+    """
+
+    def __init__(self, K: sp.spmatrix, solver: str = "auto", dof_names: np.ndarray | None = None):
+        if solver not in SOLVERS:
+            raise ValueError(f"unknown solver {solver!r}; expected one of {', '.join(SOLVERS)}")
+        if solver == "cholmod" and not cholmod_available():
+            raise ValueError("solver='cholmod' needs scikit-sparse (sksparse.cholmod), which is not importable; "
+                             "use solver='splu' or 'auto'")
+        if solver == "auto":
+            solver = "cholmod" if cholmod_available() else "splu"
+        self.K = sp.csc_matrix(K)
+        self.n = self.K.shape[0]
+        self.solver = solver if self.n else "none"
+        self.dof_names = np.arange(self.n) if dof_names is None else np.asarray(dof_names)
+        t0 = time.perf_counter()
+        if self.n == 0:
+            self._solve = lambda rhs: np.zeros_like(rhs)
+        elif solver == "splu":
+            self._factor_splu()
+        else:
+            self._factor_cholmod()
+        self.seconds = time.perf_counter() - t0
+
+    def _floppy(self, positions: np.ndarray, how: str):
+        if positions.size:
+            what = f"{positions.size} near-zero pivot(s) at DOFs of grain(s)"
+        else:
+            positions = _null_mode(self.K)
+            what = "a null mode (shifted inverse iteration) moving grain(s)"
+        grains = np.unique(self.dof_names[positions] // 3)
+        shown = ", ".join(str(int(g)) for g in grains[:20]) + (" ..." if grains.size > 20 else "")
+        raise FloppyModeError(
+            f"the stiffness matrix of the {self.n} free DOFs is singular ({how}): {what} {shown}. The "
+            f"load-bearing assembly has a floppy mode (a mechanism); add contacts or shear/rotational stiffness, "
+            f"or remove those grains.")
+
+    def _factor_splu(self):
+        from scipy.sparse.linalg import splu
+
+        try:
+            lu = splu(self.K, permc_spec="MMD_AT_PLUS_A")
+        except RuntimeError as exc:  # "Factor is exactly singular"
+            self._floppy(np.arange(0), f"SuperLU: {exc}")
+        d = np.abs(lu.U.diagonal())
+        small = np.flatnonzero(d < PIVOT_TOL * d.max())
+        if small.size:
+            # column j of L U is column i of K with perm_c[i] = j
+            inv = np.empty_like(lu.perm_c)
+            inv[lu.perm_c] = np.arange(lu.perm_c.size)
+            self._floppy(inv[small], "SuperLU pivots below 1e-12 of the largest")
+        self._solve = lu.solve
+
+    def _factor_cholmod(self):
+        from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
+
+        try:
+            f = cholesky(self.K)
+        except CholmodNotPositiveDefiniteError as exc:
+            self._floppy(np.arange(0), f"CHOLMOD: {exc}")
+        L = f.L()
+        dL = L.diagonal() ** 2
+        diagK = self.K.diagonal()[f.P()]
+        small = np.flatnonzero(dL < PIVOT_TOL * diagK.max())
+        if small.size:
+            self._floppy(f.P()[small], "CHOLMOD pivots below 1e-12 of the largest diagonal")
+        self._solve = f.solve_A if hasattr(f, "solve_A") else f
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``K^{-1} rhs`` for [n] or [n, k]; refuses a relative residual above ``RESIDUAL_TOL``."""
+        rhs = np.asarray(rhs, dtype=float)
+        if self.n == 0:
+            return np.zeros_like(rhs)
+        x = np.asarray(self._solve(rhs))
+        x = x.reshape(rhs.shape)
+        res = self.K @ x - rhs
+        scale = np.linalg.norm(rhs)
+        if scale > 0 and np.linalg.norm(res) > RESIDUAL_TOL * scale:
+            raise FloppyModeError(f"the solve of K_ff has a relative residual {np.linalg.norm(res) / scale:.2e} "
+                                  f"> {RESIDUAL_TOL}: K_ff is (nearly) singular, a floppy mode")
+        return x
+
+
+class FactorCache:
+    """One :class:`Factor` per DOF partition of a system (experiments sharing a partition share it)."""
+
+    def __init__(self, system: System, solver: str = "auto"):
+        self.system = system
+        self.solver = solver
+        self._factors: dict[bytes, Factor] = {}
+
+    def get(self, exp: Experiment) -> Factor:
+        key = exp.partition_key
+        if key not in self._factors:
+            free = self.system.dofs[~exp.prescribed]
+            K = self.system.S[free][:, free]
+            self._factors[key] = Factor(K, self.solver, dof_names=free)
+        return self._factors[key]
+
+    @property
+    def factors(self) -> list[Factor]:
+        return list(self._factors.values())
+
+
+# ---- the two identification methods ----------------------------------------------------------------
+
+def _Q(system: System, exp: Experiment) -> np.ndarray:
+    """``Q = B_p P + T`` [3 nc, nL] (P is zero on free DOFs, so ``B P`` = ``B_p P``)."""
+    return system.B @ exp.P + exp.T
+
+
+def condensation(system: System, exp: Experiment, factor: Factor) -> np.ndarray:
+    """``M = (1/V) [Q^T D Q - X^T K_ff^{-1} X]``, ``X = B_f^T D Q`` [nf, nL]: all components at once."""
+    Q = _Q(system, exp)
+    DQ = system.D @ Q
+    free = system.dofs[~exp.prescribed]
+    X = (system.B.T @ DQ)[free]
+    M = Q.T @ DQ
+    if free.size:
+        M = M - X.T @ factor.solve(X)
+    M = 0.5 * (M + M.T)
+    return M / system.volume
+
+
+def fields(system: System, exp: Experiment, factor: Factor, lam: np.ndarray) -> np.ndarray:
+    """Equilibrium DOF vectors ``u`` [3 ng, k] for the load vectors ``lam`` [nL, k] (free DOFs relaxed)."""
+    lam = np.asarray(lam, dtype=float)
+    u = exp.P @ lam
+    free = system.dofs[~exp.prescribed]
+    if free.size:
+        # K_ff u_f = -B_f^T D (B_p u_p + T lambda)
+        rhs = -(system.B.T @ (system.D @ (system.B @ u + exp.T @ lam)))[free]
+        u[free] = factor.solve(rhs)
+    return u
+
+
+def energies(system: System, exp: Experiment, factor: Factor, lam: np.ndarray) -> np.ndarray:
+    """Energy per unit volume ``W = 1/(2V) q.D.q`` [k], ``q = B u + T lambda``, for ``lam`` [nL, k]."""
+    lam = np.asarray(lam, dtype=float)
+    u = fields(system, exp, factor, lam)
+    q = system.B @ u + exp.T @ lam
+    return 0.5 * np.einsum("ik,ik->k", q, system.D @ q) / system.volume
+
+
+def energy_load_cases(n: int) -> np.ndarray:
+    """The load vectors of the energy method [n, n(n+1)/2]: ``e_I`` then ``e_I + e_J`` for I < J."""
+    cols = [np.eye(n)[:, i] for i in range(n)]
+    cols += [np.eye(n)[:, i] + np.eye(n)[:, j] for i in range(n) for j in range(i + 1, n)]
+    return np.stack(cols, axis=1)
+
+
+def by_energy(system: System, exp: Experiment, factor: Factor) -> tuple[np.ndarray, dict]:
+    """The paper's route (Section 3.2): energies of n(n+1)/2 load cases, least squares for symmetric ``M``.
+
+    For each case ``lambda`` the free DOFs are solved separately (reusing the
+    factor) and ``W`` is computed directly from ``q = B u + T lambda``; then
+    ``W = 1/2 sum_IJ M_IJ lambda_I lambda_J`` is solved by ``numpy.linalg.lstsq``
+    for the n(n+1)/2 entries ``M_IJ, I <= J``.  Returns ``(M, info)`` with the
+    rank and singular values of the design matrix and the residual.
+    """
+    n = exp.n_load
+    cases = energy_load_cases(n)
+    W = np.array([energies(system, exp, factor, cases[:, [k]])[0] for k in range(cases.shape[1])])
+    iu, ju = np.triu_indices(n)
+    design = np.where(iu == ju, 0.5, 1.0)[None, :] * cases[iu, :].T * cases[ju, :].T
+    m, res, rank, sv = np.linalg.lstsq(design, W, rcond=None)
+    M = np.zeros((n, n))
+    M[iu, ju] = m
+    M[ju, iu] = m
+    resid = float(np.linalg.norm(design @ m - W))
+    return M, {"rank": int(rank), "n_unknowns": int(m.size), "n_cases": int(cases.shape[1]),
+               "singular_values": [float(x) for x in sv], "residual": resid}

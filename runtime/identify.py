@@ -1,0 +1,204 @@
+"""Identification of C^M, C^m and A on an assembly by the discrete experiments of Section 3.2 (eqs. 24-27).
+
+:func:`identify` runs, for each requested tensor, the experiment of
+:mod:`runtime.experiments` in the chosen boundary mode and returns the
+matrices of the conventions (``W = 1/2 e.C.e``):
+
+* ``C_M`` [3, 3] over ``(11, 22, 12)`` acting on ``(e11, e22, 2 e12)``, GPa;
+* ``C_m`` [4, 4] over ``(11, 22, 12, 21)``, GPa;
+* ``A`` [8, 8] over ``111..222``, kN.
+
+Units: lengths mm, ``k_n, k_s, k_ns`` kN/mm, ``G`` kN mm, thickness 1 mm, so
+``V`` = cell area x 1 mm (mm^3) and ``sum k l^2 / V`` is kN/mm^2 = GPa,
+``sum k l^4 / V`` is kN.
+
+Two methods, which agree to round-off:
+
+* ``condensation``: the Schur complement ``M = (1/V)[Q^T D Q - X^T K_ff^{-1} X]``,
+  all components at once.
+* ``energy``: the paper's route: energies of the load cases ``e_I`` and
+  ``e_I + e_J`` (I < J), each solved separately, then least squares for the
+  n(n+1)/2 entries of the symmetric ``M`` (rank and singular values in the
+  diagnostics).
+
+With ``G = 0`` the energy sees only the part of ``psi_ij,k`` symmetric in
+``(j, k)`` (``J = l l/2`` is symmetric and theta carries no stiffness): rows and
+columns 112 and 121 of ``A`` (and 212 and 221) are then identical, ``A`` has
+rank <= 6 and only 21 combinations are independent; the diagnostics list them.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from derive import notation
+from runtime import experiments as ex
+from runtime.contacts import Contacts, Fabric, fabric as measure_fabric, find_contacts
+from runtime.stiffness import contact_stiffness
+
+METHODS = ("condensation", "energy")
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Result of :func:`identify`: tensors (None where not requested), fabric, diagnostics.
+
+    ``C_M`` [3, 3] GPa, ``C_m`` [4, 4] GPa, ``A`` [8, 8] kN; ``fabric`` of the
+    load-bearing contacts; ``diagnostics`` a JSON-ready dict (see :func:`identify`).
+    """
+
+    C_M: np.ndarray | None
+    C_m: np.ndarray | None
+    A: np.ndarray | None
+    fabric: Fabric
+    diagnostics: dict = field(default_factory=dict)
+    bc: str = "paper"
+    method: str = "condensation"
+
+    def tensor(self, name: str) -> np.ndarray | None:
+        if name not in ex.TENSORS:
+            raise ValueError(f"unknown tensor {name!r}; expected one of {', '.join(ex.TENSORS)}")
+        return getattr(self, name)
+
+    def to_dict(self) -> dict:
+        """JSON-ready: matrices as nested lists with their units, fabric, diagnostics."""
+        out = {"bc": self.bc, "method": self.method, "units": {"C_M": "GPa", "C_m": "GPa", "A": "kN"}}
+        for name in ex.TENSORS:
+            m = getattr(self, name)
+            out[name] = None if m is None else np.asarray(m).tolist()
+        out["fabric"] = self.fabric.to_dict()
+        out["diagnostics"] = self.diagnostics
+        return out
+
+
+def _check_choice(value, allowed, what):
+    if value not in allowed:
+        raise ValueError(f"unknown {what} {value!r}; expected one of {', '.join(map(str, allowed))}")
+
+
+def identifiable_components(M: np.ndarray | None = None, G_zero: bool = True) -> dict:
+    """Which components of ``A`` the experiments determine independently.
+
+    With ``G = 0``: the energy depends on ``psi_ij,k`` only through its part
+    symmetric in ``(j, k)``: 6 combinations ``psi_1(11), psi_1(12), psi_1(22),
+    psi_2(11), psi_2(12), psi_2(22)``, hence 21 independent entries of the 8x8
+    ``A``; the rest follow from ``A[:, 112] = A[:, 121]`` and
+    ``A[:, 212] = A[:, 221]`` (same for rows).  With ``G > 0`` all 36 are independent.
+    """
+    labels = notation.LABELS_A
+    if not G_zero:
+        return {"n_independent": 36, "duplicates": [], "note": "G > 0: all 36 entries of the symmetric A are independent"}
+    reps = ["111", "112", "122", "211", "212", "222"]
+    idx = [labels.index(r) for r in reps]
+    indep = [notation.component_name("A", idx[i], idx[j]) for i in range(6) for j in range(i, 6)]
+    out = {"n_independent": len(indep), "independent": indep,
+           "duplicates": ["121 = 112 (rows and columns)", "221 = 212 (rows and columns)"],
+           "note": ("G = 0: the energy sees only psi_ij,k symmetric in (j, k) (J = l l/2 symmetric, theta carries "
+                    "no stiffness), so A has rank <= 6 and 21 independent combinations")}
+    if M is not None:
+        i112, i121, i212, i221 = (labels.index(x) for x in ("112", "121", "212", "221"))
+        scale = max(float(np.max(np.abs(M))), 1e-300)
+        out["max_duplicate_mismatch"] = float(max(np.max(np.abs(M[i112] - M[i121])),
+                                                  np.max(np.abs(M[i212] - M[i221]))) / scale)
+    return out
+
+
+def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=("C_M", "C_m", "A"), bc="paper",
+             method="condensation", solver="auto", contacts: Contacts | None = None) -> Identification:
+    """Identify the requested tensors on ``assembly`` by the experiments of eqs. (25)-(27).
+
+    Parameters
+    ----------
+    assembly : :class:`runtime.assembly.Assembly` (its ``boundary`` and
+        ``anchor_branch`` are used by ``bc='paper'``).
+    k_n, k_s, k_ns, G : grain-pair constants of eq. (19), scalars or [nc]
+        arrays over ``contacts`` (kN/mm; G in kN mm).  K_n > 0, K_s >= 0,
+        K_n K_s >= K_ns^2, G >= 0, finite.
+    tensors : any of 'C_M', 'C_m', 'A'; only their load cases are run.
+    bc : 'paper' (eqs. 25-27), 'periodic' (relaxed homogenisation) or 'affine' (Voigt).
+    method : 'condensation' (Schur complement) or 'energy' (the paper's energies + least squares).
+    solver : 'auto', 'splu' or 'cholmod'.
+    contacts : precomputed contacts (default ``find_contacts`` of the assembly).
+
+    Diagnostics: ``n_grains``, ``n_contacts`` (load-bearing), ``rattlers``
+    (grain indices removed), ``rotations`` (whether ``w`` DOFs were kept),
+    ``n_dofs``, ``n_free_dofs`` per tensor, ``solver`` and ``factor_seconds``
+    per factorisation, ``energy_method`` (rank, singular values) when
+    ``method='energy'``, ``anchor`` (rule and, for the default rule, the max
+    relative change of C^m / A under the 'longest' rule), ``identifiable``
+    (components of A) and the ``paper`` boundary set sizes.
+    """
+    t_start = time.perf_counter()
+    if isinstance(tensors, str):
+        tensors = (tensors,)
+    tensors = tuple(tensors)
+    for t in tensors:
+        _check_choice(t, ex.TENSORS, "tensor")
+    if not tensors:
+        raise ValueError(f"no tensor requested; expected some of {', '.join(ex.TENSORS)}")
+    _check_choice(bc, ex.BOUNDARY_MODES, "boundary mode")
+    _check_choice(method, METHODS, "method")
+    _check_choice(solver, ex.SOLVERS, "solver")
+    if solver == "cholmod" and not ex.cholmod_available():
+        raise ValueError("solver='cholmod' needs scikit-sparse (sksparse.cholmod), which is not importable; "
+                         "use solver='splu' or 'auto'")
+    if contacts is None:
+        contacts = find_contacts(assembly.centres, assembly.radii, assembly.cell)
+    if contacts.n_contacts == 0:
+        raise ValueError(f"assembly {assembly.name!r} has no contacts")
+    stiff = contact_stiffness(contacts.n_contacts, k_n, k_s, k_ns, G)
+    system = ex.build_system(assembly.centres, assembly.radii, assembly.area * 1.0, contacts, stiff,
+                             boundary=getattr(assembly, "boundary", None) if bc == "paper" else None,
+                             anchor_branch=getattr(assembly, "anchor_branch", None) if bc == "paper" else None)
+    cache = ex.FactorCache(system, solver)
+    diag: dict = {
+        "assembly": getattr(assembly, "name", "assembly"),
+        "n_grains": int(assembly.n_grains),
+        "n_contacts": int(system.contacts.n_contacts),
+        "n_contacts_found": int(contacts.n_contacts),
+        "rattlers": [int(g) for g in system.rattlers],
+        "rotations": bool(system.rotations),
+        "n_dofs": int(system.dofs.size),
+        "bc": bc, "method": method,
+    }
+    if not system.rotations:
+        diag["rotations_note"] = "K_s = K_ns = G = 0 on every contact: rotations carry no stiffness, w DOFs dropped"
+    results: dict = {t: None for t in ex.TENSORS}
+    per_tensor: dict = {}
+    for t in tensors:
+        exp = ex.make_experiment(system, t, bc)
+        factor = cache.get(exp)
+        entry = {"n_free_dofs": int((~exp.prescribed).sum()), "n_prescribed_dofs": int(exp.prescribed.sum()),
+                 "solver": factor.solver if factor.n else "none (no free DOFs)"}
+        entry.update(exp.info)
+        t0 = time.perf_counter()
+        if method == "condensation":
+            M = ex.condensation(system, exp, factor)
+        else:
+            M, info = ex.by_energy(system, exp, factor)
+            entry["energy_method"] = info
+        entry["solve_seconds"] = time.perf_counter() - t0
+        if exp.anchor_rule is not None:
+            entry["anchor_rule"] = exp.anchor_rule
+            if exp.anchor_rule == "shortest":
+                alt = ex.make_experiment(system, t, bc, anchor_rule="longest")
+                Ma = ex.condensation(system, alt, cache.get(alt))
+                scale = float(np.max(np.abs(M)))
+                entry["anchor_sensitivity"] = {
+                    "alternative_rule": "longest",
+                    "max_relative_difference": float(np.max(np.abs(Ma - M)) / scale) if scale > 0 else 0.0}
+        if t == "A":
+            entry["identifiable"] = identifiable_components(M, G_zero=not np.any(system.stiffness.G != 0))
+        results[t] = M
+        per_tensor[t] = entry
+    diag["tensors"] = per_tensor
+    diag["factors"] = [{"solver": f.solver, "n": int(f.n), "seconds": float(f.seconds)} for f in cache.factors]
+    diag["solver"] = sorted({f.solver for f in cache.factors if f.n}) or ["none (no free DOFs)"]
+    diag["factor_seconds"] = float(sum(f.seconds for f in cache.factors))
+    diag["seconds"] = time.perf_counter() - t_start
+    return Identification(C_M=results["C_M"], C_m=results["C_m"], A=results["A"],
+                          fabric=measure_fabric(system.contacts, assembly.area),
+                          diagnostics=diag, bc=bc, method=method)
