@@ -1,0 +1,129 @@
+"""Contact kinematics B, contact stiffness D and S = B^T D B (Section 3.1, eqs. 19, 23).
+
+Expected values come from the conventions' contact kinematics written out by
+hand below (dense loops), never from runtime.stiffness itself.
+"""
+
+import numpy as np
+import pytest
+
+from runtime.assembly import Assembly, hexagonal
+from runtime.contacts import Contacts, find_contacts
+from runtime.stiffness import contact_stiffness, energy, kinematic_matrix, stiffness_block_matrix, stiffness_matrix
+
+
+def _disordered(seed=0):
+    """Hexagonal 4x4 with radii shrunk at random: a disordered, still periodic contact network."""
+    h = hexagonal(4, 4)
+    rng = np.random.default_rng(seed)
+    r = h.radii * (1.0 + 0.02 * rng.random(h.n_grains))   # overlaps of up to 2 %
+    return Assembly(centres=h.centres, radii=r, cell=h.cell)
+
+
+def _dense_q(c: Contacts, radii, u):
+    """q_c = (delta.n, delta.s, theta) with delta = (u_b - u_a) - (R_a w_a + R_b w_b) s (conventions)."""
+    u = u.reshape(-1, 3)
+    q = np.zeros(3 * c.n_contacts)
+    for k in range(c.n_contacts):
+        a, b = c.a[k], c.b[k]
+        L = np.hypot(*c.l[k])
+        n = c.l[k] / L
+        s = np.array([-n[1], n[0]])
+        delta = (u[b, :2] - u[a, :2]) - (radii[a] * u[a, 2] + radii[b] * u[b, 2]) * s
+        q[3 * k:3 * k + 3] = (delta @ n, delta @ s, u[b, 2] - u[a, 2])
+    return q
+
+
+def test_kinematic_matrix_matches_hand_written_contact_kinematics():
+    asm = _disordered()
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    B = kinematic_matrix(c, asm.radii, asm.n_grains)
+    assert B.shape == (3 * c.n_contacts, 3 * asm.n_grains)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        u = rng.standard_normal(3 * asm.n_grains)
+        np.testing.assert_allclose(B @ u, _dense_q(c, asm.radii, u), rtol=0, atol=1e-13)
+
+
+def test_two_disk_contact_rows_by_hand():
+    # disks a at (0,0) R=1 and b at (0,3) R=2: l = (0,3), n = (0,1), s = (-1,0)
+    c = Contacts(a=np.array([0]), b=np.array([1]), shift=np.zeros((1, 2)), l=np.array([[0.0, 3.0]]))
+    B = kinematic_matrix(c, np.array([1.0, 2.0]), 2).toarray()
+    expected = np.array([
+        # u1a  u2a  wa    u1b  u2b  wb
+        [0.0, -1.0, 0.0, 0.0, 1.0, 0.0],     # delta.n = u2b - u2a
+        [1.0, 0.0, -1.0, -1.0, 0.0, -2.0],   # delta.s = -(u1b - u1a) - (1 wa + 2 wb)
+        [0.0, 0.0, -1.0, 0.0, 0.0, 1.0],     # theta = wb - wa
+    ])
+    np.testing.assert_array_equal(B, expected)
+
+
+def test_rigid_translation_stores_no_energy():
+    asm = _disordered()
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    k = contact_stiffness(c.n_contacts, 17.5, 8.75, 1.0, 0.3)
+    B, D = kinematic_matrix(c, asm.radii, asm.n_grains), stiffness_block_matrix(k)
+    u = np.tile([0.37, -1.2, 0.0], asm.n_grains)
+    assert np.max(np.abs(B @ u)) < 1e-14
+    assert abs(energy(B @ u, D)) < 1e-25
+
+
+@pytest.mark.parametrize("x0", [(0.0, 0.0), (3.3, -7.1)])
+def test_rigid_rotation_of_touching_disks_stores_no_energy(x0):
+    # a finite cluster (no periodic images): a hexagonal patch in a big cell
+    h = hexagonal(4, 4)
+    cell = 10.0 * h.cell
+    asm = Assembly(centres=h.centres + 1.0, radii=h.radii, cell=cell)
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    assert np.all(c.shift == 0.0) and c.n_contacts > 20
+    omega = 0.013
+    x = asm.centres - np.asarray(x0)
+    u = np.column_stack([-omega * x[:, 1], omega * x[:, 0], np.full(asm.n_grains, omega)]).ravel()
+    k = contact_stiffness(c.n_contacts, 17.5, 8.75, 2.0, 0.5)
+    q = kinematic_matrix(c, asm.radii, asm.n_grains) @ u
+    assert np.max(np.abs(q)) < 1e-14
+    assert abs(energy(q, stiffness_block_matrix(k))) < 1e-28
+
+
+def test_rigid_rotation_of_overlapping_disks_strains_the_shear_spring():
+    # delta.s = omega (|l| - R_a - R_b) by hand when the disks overlap
+    R = 0.6
+    c = Contacts(a=np.array([0]), b=np.array([1]), shift=np.zeros((1, 2)), l=np.array([[1.0, 0.0]]))
+    x = np.array([[0.0, 0.0], [1.0, 0.0]])
+    omega = 0.1
+    u = np.column_stack([-omega * x[:, 1], omega * x[:, 0], [omega, omega]]).ravel()
+    q = kinematic_matrix(c, np.array([R, R]), 2) @ u
+    np.testing.assert_allclose(q, [0.0, omega * (1.0 - 2 * R), 0.0], atol=1e-15)
+
+
+def test_stiffness_matrix_is_BtDB_and_symmetric_psd():
+    asm = _disordered(3)
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    rng = np.random.default_rng(2)
+    kn = 10 + rng.random(c.n_contacts)
+    ks = 5 * rng.random(c.n_contacts)
+    kns = 0.5 * np.sqrt(kn * ks) * rng.uniform(-1, 1, c.n_contacts)
+    k = contact_stiffness(c.n_contacts, kn, ks, kns, rng.random(c.n_contacts))
+    B, D = kinematic_matrix(c, asm.radii, asm.n_grains), stiffness_block_matrix(k)
+    S = stiffness_matrix(B, D).toarray()
+    # D block of contact 0 by hand (eq. 19 in the local frame)
+    np.testing.assert_array_equal(D[:3, :3].toarray(), [[kn[0], kns[0], 0], [kns[0], ks[0], 0], [0, 0, k.G[0]]])
+    np.testing.assert_allclose(S, S.T, atol=1e-12)
+    assert np.linalg.eigvalsh(S).min() > -1e-10
+    u = rng.standard_normal(S.shape[0])
+    q = _dense_q(c, asm.radii, u)
+    Dd = D.toarray()
+    np.testing.assert_allclose(0.5 * u @ S @ u, 0.5 * q @ Dd @ q, rtol=1e-12)
+
+
+@pytest.mark.parametrize("kw, word", [
+    (dict(k_n=0.0, k_s=1.0), "K_n > 0"),
+    (dict(k_n=1.0, k_s=-1.0), "K_s >= 0"),
+    (dict(k_n=1.0, k_s=1.0, k_ns=2.0), "K_ns^2"),
+    (dict(k_n=1.0, k_s=1.0, G=-1.0), "G >= 0"),
+    (dict(k_n=np.nan, k_s=1.0), "finite"),
+    (dict(k_n=np.ones(3), k_s=1.0), "shape"),
+])
+def test_contact_stiffness_rejects_bad_constants(kw, word):
+    with pytest.raises(ValueError, match=word.replace("^", r"\^")):
+        contact_stiffness(5, **kw)
