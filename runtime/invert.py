@@ -33,9 +33,10 @@ fitted against ``P (A^g + A^u) P``, ``P`` the projector onto ``(j,k)``-symmetric
 (the gradient of the rotation ``e_ij u_i,jk`` of a second gradient ``u_i,jk``)
 and is independent of the three ``A^g`` columns, so ``G`` stays identifiable
 from such an ``A`` (the smallest relative singular value of the scaled design is
-about 0.05 for an isotropic density); it is undetermined only for data
-restricted to psi with no rotation gradient (pass that projector as
-``subspace``).
+0.21 for an isotropic density, cond about 4.8); it is undetermined only for
+data restricted to psi with no rotation gradient, ``e_ij psi_ij,k = 0`` (pass
+that projector as ``subspace``).  With an isotropic density ``K_ns^g`` too acts
+only through rotation-gradient modes, so such data cannot see it either.
 
 Diagnostics (never silent numbers).  Columns are scaled to unit norm (the
 constants have different units: ``G`` is in the units of ``A``); a column of

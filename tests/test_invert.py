@@ -1,0 +1,303 @@
+"""Least-squares grain-pair constants (Section 4.3): runtime.invert and `grainmech invert`.
+
+Independent expectations: the tensors of eqs. (29)-(31) by adaptive quadrature
+over theta (scipy quad_vec, not derive/ nor generated/) at known constants;
+eq. (35) inverted by hand; Table 1 of the paper; the isolated constants
+K_n = 2 K_s = 17.5 kN/mm of the discrete runs (Section 4.1).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.integrate import quad_vec
+
+from derive import notation
+from runtime import invert as iv
+from runtime.contacts import Fabric
+
+RNG = np.random.default_rng(43)
+KEYS = ("a2", "b2", "a4", "b4", "a6", "b6")
+ZERO = {k: 0.0 for k in KEYS}
+
+
+def e2(i, j):
+    return (j - i) if i != j else 0
+
+
+def quad_matrices(c, fab: Fabric, measured: bool):
+    """C^M, C^m, A matrices from eqs. (29)-(31) by quadrature; c = dict with K_n^M .. G.
+
+    Fabric mapping of the conventions: l^2 N_p = l2N_p with harmonics_l2 for C and A^u,
+    l^4 N_p = l4N_p with harmonics_l4 for A^g."""
+    eps = np.array([[e2(i, j) for j in range(2)] for i in range(2)], dtype=float)
+
+    def xi(t, h):
+        h = h if measured else ZERO
+        return (1 + sum(h[f"a{m}"] * np.cos(m * t) + h[f"b{m}"] * np.sin(m * t) for m in (2, 4, 6))) / (2 * np.pi)
+
+    def K(t, kn, ks, kns):
+        n = np.array([np.cos(t), np.sin(t)])
+        s = np.array([-np.sin(t), np.cos(t)])
+        return n, kn * np.outer(n, n) + ks * np.outer(s, s) + kns * (np.outer(n, s) + np.outer(s, n))
+
+    def C_of(kn, ks, kns):
+        def f(t):
+            n, k = K(t, kn, ks, kns)
+            return (fab.l2N_p * np.einsum("ik,j,l->ijkl", k, n, n) * xi(t, fab.harmonics_l2)).ravel()
+        return quad_vec(f, 0, 2 * np.pi, epsabs=1e-14, epsrel=1e-13)[0].reshape((2,) * 4)
+
+    def fA(t):
+        n, k = K(t, c["K_n^g"], c["K_s^g"], c["K_ns^g"])
+        Ag = fab.l4N_p / 4 * np.einsum("il,j,k,m,n->ijklmn", k, n, n, n, n) * xi(t, fab.harmonics_l4)
+        Au = fab.l2N_p * c["G"] * np.einsum("lm,ij,k,n->ijklmn", eps, eps, n, n) * xi(t, fab.harmonics_l2)
+        return (Ag + Au).ravel()
+
+    CM = notation.C_M_matrix(C_of(c["K_n^M"], c["K_s^M"], c["K_ns^M"]))
+    Cm = notation.C_m_matrix(C_of(c["K_n^m"], c["K_s^m"], c["K_ns^m"]))
+    A = notation.A_matrix(quad_vec(fA, 0, 2 * np.pi, epsabs=1e-14, epsrel=1e-13)[0].reshape((2,) * 6))
+    return {"C_M": CM, "C_m": Cm, "A": A}
+
+
+def random_fabric(amplitude=0.1):
+    h = lambda: {k: float(amplitude * RNG.uniform(-1, 1)) for k in KEYS}  # noqa: E731
+    return Fabric(N_p=2.1, l2N_p=float(RNG.uniform(1, 4)), l4N_p=float(RNG.uniform(0.01, 1)),
+                  harmonics=h(), harmonics_l2=h(), harmonics_l4=h())
+
+
+def random_constants():
+    c = {}
+    for sup in ("M", "m", "g"):
+        kn = RNG.uniform(1, 20)
+        c[f"K_n^{sup}"], c[f"K_s^{sup}"], c[f"K_ns^{sup}"] = kn, RNG.uniform(0.2, 1) * kn, RNG.uniform(-0.3, 0.3) * kn
+    c["G"] = RNG.uniform(0.01, 1)
+    return c
+
+
+def sym_jk_projector():
+    # psi_ij,k -> its part symmetric in (j, k), in the order 111, 112, 121, 122, 211, 212, 221, 222
+    P = np.zeros((8, 8))
+    idx = lambda i, j, k: 4 * i + 2 * j + k  # noqa: E731
+    for i in range(2):
+        for j in range(2):
+            for k in range(2):
+                P[idx(i, j, k), idx(i, j, k)] += 0.5
+                P[idx(i, j, k), idx(i, k, j)] += 0.5
+    return P
+
+
+# ------------------------------------------------------------------ closed forms vs quadrature
+
+
+@pytest.mark.parametrize("density", ["isotropic", "measured"])
+def test_model_matrix_matches_quadrature_of_eqs_29_31(density):
+    fab, c = random_fabric(), random_constants()
+    expected = quad_matrices(c, fab, density == "measured")
+    for kind in ("C_M", "C_m", "A"):
+        got = iv.model_matrix(kind, c, fab, density)
+        assert np.allclose(got, expected[kind], rtol=1e-10, atol=1e-12), kind
+
+
+# ------------------------------------------------------------------------------ round trips
+
+
+@pytest.mark.parametrize("density", ["isotropic", "measured"])
+def test_round_trip_constants_from_quadrature_tensors(density):
+    for _ in range(2):
+        fab, c = random_fabric(), random_constants()
+        data = quad_matrices(c, fab, density == "measured")
+        for kind, inv in iv.invert_all(data, fab, density).items():
+            assert inv.rel_residual < 1e-11, kind
+            for name in iv.NAMES[kind]:
+                if density == "isotropic" and name == "K_ns^M":
+                    # an isotropic C^M does not depend on K_ns (eq. 35): named, NaN
+                    assert name in inv.undetermined and np.isnan(inv.constants[name])
+                    continue
+                assert inv.constants[name] == pytest.approx(c[name], rel=1e-10, abs=1e-10 * abs(c[f"K_n^{name[-1]}"])
+                                                            if name != "G" else 1e-12), (kind, name)
+            if not (density == "isotropic" and kind == "C_M"):
+                assert inv.undetermined == []
+
+
+def test_isotropic_C_M_eq35_inverted_by_hand():
+    # eq. (35): C11 + C12 = L kn / 2 and C11 - 3 C12 = L ks / 2
+    kn, ks, L = 12.0, 5.0, 2.7
+    M = np.array([[L * (3 * kn + ks) / 8, L * (kn - ks) / 8, 0], [L * (kn - ks) / 8, L * (3 * kn + ks) / 8, 0],
+                  [0, 0, L * (kn + ks) / 8]])
+    fab = Fabric(1.0, L, 1.0, ZERO, ZERO, ZERO)
+    inv = iv.invert(M, "C_M", fab)
+    assert inv.constants["K_n^M"] == pytest.approx(2 * (M[0, 0] + M[0, 1]) / L, rel=1e-12)
+    assert inv.constants["K_s^M"] == pytest.approx(2 * (M[0, 0] - 3 * M[0, 1]) / L, rel=1e-12)
+    assert inv.undetermined == ["K_ns^M"] and np.isnan(inv.constants["K_ns^M"])
+    assert not np.isfinite(inv.cond) and inv.singular_values[-1] == 0.0
+
+
+def test_table1_assembly_A_C_M_gives_the_isolated_constants_not_table4():
+    # Table 1, assembly A: C11 = 26.5, C12 = 3.8, C33 = 11.4 GPa.  Hexagonal packing of disks of diameter d:
+    # 3 contacts per grain (each counted once), |l| = d, grain area sqrt(3)/2 d^2, so l^2 N_p = 2 sqrt 3.
+    # The inversion gives back K_n = 17.5, K_s = 8.75 (the paper's Table 4 prints 15.2, 7.6).
+    M = np.array([[26.5, 3.8, 0], [3.8, 26.5, 0], [0, 0, 11.4]])
+    fab = Fabric(1.0, 2 * np.sqrt(3), 1.0, ZERO, ZERO, ZERO)
+    inv = iv.invert(M, "C_M", fab)
+    assert inv.constants["K_n^M"] == pytest.approx(17.5, abs=0.1)
+    assert inv.constants["K_s^M"] == pytest.approx(8.75, abs=0.1)
+    assert inv.rel_residual < 5e-3  # the printed table is rounded to 0.1 GPa
+
+
+# ------------------------------------------------------------------------ identifiability of G
+
+
+def test_G_is_identifiable_from_a_jk_symmetric_A():
+    # the eq.-(27) experiments give P A P (P: psi symmetric in (j, k)); P A^u P != 0, so G is still determined
+    fab, c = random_fabric(), random_constants()
+    P = sym_jk_projector()
+    for density in ("isotropic", "measured"):
+        A = P @ quad_matrices(c, fab, density == "measured")["A"] @ P
+        inv = iv.invert(A, "A", fab, density)
+        assert inv.subspace == "sym_jk" and inv.undetermined == []
+        assert inv.constants["G"] == pytest.approx(c["G"], rel=1e-9)
+        assert inv.constants["K_n^g"] == pytest.approx(c["K_n^g"], rel=1e-9)
+        assert inv.cond < 50
+
+
+def test_G_undetermined_without_rotation_gradient():
+    # restrict the data to psi symmetric in (j, k) with zero rotation gradient e_ij psi_ij,k = 0 (k = 1, 2):
+    # there psi.A^u.psi = G <(e_ij psi_ijk n_k)^2> = 0, so no such data can see G
+    P = sym_jk_projector()
+    idx = lambda i, j, k: 4 * i + 2 * j + k  # noqa: E731
+    cons = np.zeros((8, 2))
+    for k in range(2):
+        cons[idx(0, 1, k), k], cons[idx(1, 0, k), k] = 1.0, -1.0
+    B = P @ cons
+    Qb, _ = np.linalg.qr(B)
+    Pr = P - Qb @ Qb.T
+    fab, c = random_fabric(), random_constants()
+    # isotropic density: K_ns^g too acts only through rotation-gradient modes (checked by quadrature of a
+    # K_ns^g-only A), so on this subspace both K_ns^g and G are undetermined
+    only_kns = {k: 0.0 for k in c}
+    only_kns["K_ns^g"] = 1.0
+    assert np.abs(Pr @ quad_matrices(only_kns, fab, False)["A"] @ Pr).max() < 1e-14
+    assert np.abs(Pr @ quad_matrices(only_kns, fab, True)["A"] @ Pr).max() > 1e-5
+    for density, lost in (("isotropic", ["K_ns^g", "G"]), ("measured", ["G"])):
+        A = quad_matrices(c, fab, density == "measured")["A"]
+        inv = iv.invert(Pr @ A @ Pr, "A", fab, density, subspace=Pr)
+        assert inv.undetermined == lost and all(np.isnan(inv.constants[n]) for n in lost)
+        assert inv.subspace == "custom"
+        for name in ("K_n^g", "K_s^g", "K_ns^g"):
+            if name not in lost:
+                assert inv.constants[name] == pytest.approx(c[name], rel=1e-9)
+
+
+def test_zero_tensor_gives_zero_constants_not_undetermined():
+    # assembly A's C^m and A vanish (Table 1): all constants are determined and zero
+    fab = random_fabric()
+    inv = iv.invert(np.zeros((4, 4)), "C_m", fab, "measured")
+    assert inv.undetermined == [] and all(v == 0 for v in inv.constants.values()) and inv.rel_residual == 0
+
+
+# ------------------------------------------------------------------------------------ noise
+
+
+@pytest.mark.parametrize("kind", ["C_M", "C_m", "A"])
+def test_noise_amplification_bounded_by_condition_number(kind):
+    # for a consistent full-rank least-squares problem |dx|/|x| <= cond(D) |dy|/|y| (both unscaled and in the
+    # column-scaled variables)
+    fab, c = random_fabric(), random_constants()
+    clean = quad_matrices(c, fab, True)[kind]
+    base = iv.invert(clean, kind, fab, "measured")
+    names = iv.NAMES[kind]
+    x = np.array([c[n] for n in names])
+    D = iv.design_matrix(kind, fab, "measured")
+    scale = np.linalg.norm(D, axis=0)
+    i, j = np.triu_indices(clean.shape[0])
+    ratios = []
+    for eps in (1e-6, 1e-4, 1e-2):
+        noisy = clean + eps * np.abs(clean).max() * RNG.normal(size=clean.shape)
+        inv = iv.invert(noisy, kind, fab, "measured")
+        dy = ((noisy + noisy.T) / 2 - clean)[i, j]
+        y = clean[i, j]
+        dx = np.array([inv.constants[n] for n in names]) - x
+        rel_y = np.linalg.norm(dy) / np.linalg.norm(y)
+        assert np.linalg.norm(dx) / np.linalg.norm(x) <= base.cond_unscaled * rel_y * (1 + 1e-8)
+        assert np.linalg.norm(dx * scale) / np.linalg.norm(x * scale) <= base.cond * rel_y * (1 + 1e-8)
+        ratios.append(np.linalg.norm(dx * scale) / np.linalg.norm(x * scale) / rel_y)
+    print(f"{kind}: cond {base.cond:.3g}, observed amplification {np.round(ratios, 3)}")
+
+
+# ------------------------------------------------------------------------------ model tensors
+
+
+def test_model_tensors_rebuild_the_fitted_tensors():
+    fab, c = random_fabric(), random_constants()
+    data = quad_matrices(c, fab, False)
+    invs = iv.invert_all(data, fab, "isotropic")
+    model = iv.model_tensors(invs, fab)
+    for kind in data:
+        assert np.allclose(model[kind], data[kind], rtol=1e-10, atol=1e-12), kind
+    # a jk-symmetric A comes back projected, as the experiment would see it
+    P = sym_jk_projector()
+    inv = iv.invert(P @ data["A"] @ P, "A", fab)
+    assert np.allclose(iv.model_tensors({"A": inv}, fab)["A"], P @ data["A"] @ P, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- input and output
+
+
+def test_to_dict_is_strict_json_and_fabric_from_dict():
+    fab = random_fabric()
+    inv = iv.invert(quad_matrices(random_constants(), fab, False)["C_M"], "C_M", fab.to_dict())
+    d = json.loads(json.dumps(inv.to_dict(), allow_nan=False))
+    assert d["constants"]["K_ns^M"] is None and d["undetermined"] == ["K_ns^M"] and d["cond"] == "inf"
+
+
+def test_bad_input_is_a_value_error():
+    fab = random_fabric()
+    with pytest.raises(ValueError, match="3x3"):
+        iv.invert(np.eye(4), "C_M", fab)
+    with pytest.raises(ValueError, match="density"):
+        iv.invert(np.eye(3), "C_M", fab, "anisotropic")
+    with pytest.raises(ValueError, match="missing"):
+        iv.invert(np.eye(3), "C_M", {"N_p": 1.0})
+    with pytest.raises(ValueError, match="positive"):
+        iv.invert(np.eye(3), "C_M", dict(fab.to_dict(), l2N_p=-1.0))
+    with pytest.raises(ValueError, match="projector"):
+        iv.invert(np.eye(8), "A", fab, subspace=np.ones((8, 8)))
+
+
+def test_cli_invert_json_and_table(tmp_path, capsys):
+    from runtime.cli import main
+
+    fab, c = random_fabric(), random_constants()
+    data = quad_matrices(c, fab, True)
+    f = tmp_path / "tensors.json"
+    f.write_text(json.dumps({"C_M": data["C_M"].tolist(), "C_m": data["C_m"].tolist(), "A": None,
+                             "fabric": fab.to_dict()}))
+    assert main(["invert", "--tensors", str(f), "--density", "measured", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["inversions"]["C_m"]["constants"]["K_ns^m"] == pytest.approx(c["K_ns^m"], rel=1e-9)
+    assert "A" not in out["inversions"]
+    assert main(["invert", "--tensors", str(f)]) == 0
+    text = capsys.readouterr().out
+    assert "K_ns^M" in text and "undetermined" in text and "cond" in text
+    assert main(["invert", "--tensors", str(tmp_path / "missing.json")]) == 1
+
+
+# ------------------------------------------------------------------------------- assembly A
+
+
+def test_assembly_A_inversion_returns_the_isolated_constants():
+    # Section 4.1: every grain of A's unit cell is a boundary grain, so C^M is affine and, with the measured
+    # fabric, the inversion must give back K_n = 2 K_s = 17.5 kN/mm exactly.  (Table 4 prints 15.2, 7.6: not
+    # reproducible with the fabric of a hexagonal packing; see the report.)
+    identify = pytest.importorskip("runtime.identify")
+    from runtime.assembly import from_spec
+
+    r = identify.identify(from_spec("A"), k_n=17.5, k_s=8.75)
+    for density in ("isotropic", "measured"):
+        inv = iv.invert(r.C_M, "C_M", r.fabric, density)
+        assert inv.constants["K_n^M"] == pytest.approx(17.5, rel=1e-10)
+        assert inv.constants["K_s^M"] == pytest.approx(8.75, rel=1e-10)
+        # 6-fold contact directions: a2 = b2 = a4 = b4 = 0, so C^M cannot see K_ns^M
+        assert inv.undetermined == ["K_ns^M"]
