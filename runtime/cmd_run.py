@@ -1,0 +1,41 @@
+"""``grainmech run SCENE.toml``: run a scene file; ``--plan`` prints what would run and what is skipped.
+
+The scene is validated completely before anything runs (``runtime.scene.load_scene``); with
+``--plan`` nothing heavy happens (no assembly, no derivation, no solver import).  Progress goes
+to stderr; the outputs (``results.json``, ``results.md``, ``results.csv``) go to the scene's
+``[output] dir`` (or ``--out``).  The schema is in ``docs/scenes.md``.
+"""
+
+from __future__ import annotations
+
+import sys
+
+
+def add_arguments(p) -> None:
+    p.add_argument("scene", help="scene file (TOML); see docs/scenes.md. Shipped examples: runtime/scenes/*.toml")
+    p.add_argument("--plan", action="store_true", help="print the steps it will run and the ones it skips, "
+                                                       "and why, without running anything heavy")
+    p.add_argument("--out", metavar="DIR", help="output folder (overrides [output] dir)")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def run(args) -> int:
+    from dataclasses import replace
+    from pathlib import Path
+
+    from runtime import scene as sc
+
+    s = sc.load_scene(args.scene)
+    if args.out:
+        s = replace(s, output=replace(s.output, dir=Path(args.out).expanduser().resolve()))
+    steps = sc.plan(s)
+    if args.plan:
+        print(sc.format_plan(s, steps))
+        return 0
+    progress = None if args.quiet else (lambda msg: print(f"[grainmech run {s.name}] {msg}", file=sys.stderr))
+    result = sc.run_scene(s, progress=progress)
+    if not args.quiet:
+        print(f"[grainmech run {s.name}] wrote {', '.join(result['outputs'])} ({result['seconds']:.2f} s)",
+              file=sys.stderr)
+    print(sc.format_plan(s, [sc.Step(**st) for st in result["plan"]]))
+    return 0
