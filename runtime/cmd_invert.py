@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 UNITS = {"C_M": "kN/mm", "C_m": "kN/mm", "A": "kN/mm (G: units of A, kN)"}
+# the "+-" printed beside a constant is its least-squares standard error (runtime.invert.Inversion.stderr)
 
 
 def add_arguments(p) -> None:
@@ -89,7 +90,9 @@ def run(args) -> int:
     for kind, inv in inversions.items():
         lines.append(f"{kind}  (fit on {inv.n_entries} entries, subspace {inv.subspace})")
         for name, v in inv.constants.items():
-            lines.append(f"  {name:<8} {_fmt(v):>14}  {UNITS[kind] if name != 'G' else 'kN'}")
+            se = inv.stderr.get(name, float("nan"))
+            se_txt = "" if math.isnan(v) or math.isnan(se) else f" +- {se:.2g}"
+            lines.append(f"  {name:<8} {_fmt(v):>14}{se_txt:<12}  {UNITS[kind] if name != 'G' else 'kN'}")
         lines.append(f"  residual {inv.residual:.3e}   relative residual {inv.rel_residual:.3e}")
         lines.append(f"  cond (column-scaled) {_fmt(inv.cond)}   cond (unscaled) {_fmt(inv.cond_unscaled)}   "
                      f"cond (determined part) {_fmt(inv.cond_determined)}")

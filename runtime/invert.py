@@ -216,6 +216,11 @@ class Inversion:
     subspace : "full", "sym_jk" (A fitted on (j,k)-symmetric psi) or "custom".
     asymmetry : ``|M - M^T| / |M|`` of the input (the fit used the symmetric part).
     n_entries : number of fitted equations.
+    stderr : name -> standard error of the constant, ``s sqrt(diag((D^T D)^+))`` with
+        ``s^2 = residual^2 / (n_entries - rank)``: the scatter the fit would have if the residual
+        were independent noise on the entries.  A measured tensor's misfit is not noise, so read it
+        as "a constant smaller than its stderr is not resolved by this data"; NaN when undetermined
+        or when there are no spare equations.
     """
 
     tensor: str
@@ -234,6 +239,7 @@ class Inversion:
     projector: np.ndarray | None = None
     asymmetry: float = 0.0
     n_entries: int = 0
+    stderr: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """JSON-ready dict; undetermined constants (NaN) become None, inf condition numbers the string 'inf'."""
@@ -250,7 +256,8 @@ class Inversion:
                 "singular_values_unscaled": [float(s) for s in self.singular_values_unscaled],
                 "undetermined": list(self.undetermined), "density": self.density, "subspace": self.subspace,
                 "asymmetry": self.asymmetry, "n_entries": self.n_entries,
-                "min_norm": {k: float(v) for k, v in self.min_norm.items()}}
+                "min_norm": {k: float(v) for k, v in self.min_norm.items()},
+                "stderr": {k: num(v) for k, v in self.stderr.items()}}
 
 
 def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto", rtol: float = 1e-10) -> Inversion:
@@ -287,6 +294,14 @@ def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto
     undetermined_mask = np.any(np.abs(null) > 1e-8, axis=0) if null.size else np.zeros(len(names), dtype=bool)
     resid = float(np.linalg.norm(D @ x - y))
     ynorm = float(np.linalg.norm(y))
+    dof = int(y.size) - int(keep.sum())
+    if dof > 0 and keep.any():
+        s2 = resid**2 / dof
+        cov = (Vt[keep].T / s[keep] ** 2) @ Vt[keep] * s2  # scaled variables
+        se = np.sqrt(np.diag(cov)) / scale
+    else:
+        se = np.full(len(names), np.nan)
+    se = np.where(undetermined_mask, np.nan, se)
     constants = {n: (float("nan") if undetermined_mask[k] else float(x[k])) for k, n in enumerate(names)}
     with np.errstate(divide="ignore"):
         cond = float(np.linalg.cond(Ds)) if np.all(s > 0) else float("inf")
@@ -297,7 +312,7 @@ def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto
         density=density, cond_unscaled=cond_u, singular_values_unscaled=np.linalg.svd(D, compute_uv=False),
         cond_determined=float(s_max / s[keep][-1]) if keep.any() else float("nan"),
         min_norm={n: float(x[k]) for k, n in enumerate(names)}, subspace=sub, projector=P, asymmetry=asym,
-        n_entries=int(y.size))
+        n_entries=int(y.size), stderr={n: float(se[k]) for k, n in enumerate(names)})
 
 
 def invert_all(tensors: dict, fabric, density: str = "isotropic", subspace="auto") -> dict[str, Inversion]:

@@ -226,6 +226,27 @@ def test_noise_amplification_bounded_by_condition_number(kind):
     print(f"{kind}: cond {base.cond:.3g}, observed amplification {np.round(ratios, 3)}")
 
 
+def test_stderr_matches_monte_carlo_scatter():
+    # i.i.d. noise of std sigma on each fitted (upper-triangle) entry: the reported stderr must match the
+    # empirical scatter of the constants over many noisy repeats (to sampling error), and vanish for exact data
+    fab, c = random_fabric(), random_constants()
+    clean = quad_matrices(c, fab, True)["C_m"]
+    assert max(iv.invert(clean, "C_m", fab, "measured").stderr.values()) < 1e-10
+    sigma, n_rep = 1e-3, 400
+    i, j = np.triu_indices(4)
+    xs, ses = [], []
+    for _ in range(n_rep):
+        E = np.zeros((4, 4))
+        E[i, j] = sigma * RNG.normal(size=i.size)
+        E = np.triu(E) + np.triu(E, 1).T  # symmetric: each fitted entry gets one draw
+        inv = iv.invert(clean + E, "C_m", fab, "measured")
+        xs.append([inv.constants[n] for n in iv.NAMES["C_m"]])
+        ses.append([inv.stderr[n] for n in iv.NAMES["C_m"]])
+    emp = np.std(xs, axis=0)
+    rep = np.sqrt(np.mean(np.square(ses), axis=0))
+    assert np.allclose(emp, rep, rtol=0.15)
+
+
 # ------------------------------------------------------------------------------ model tensors
 
 
