@@ -14,7 +14,8 @@ import json
 import math
 from pathlib import Path
 
-UNITS = {"C_M": "kN/mm", "C_m": "kN/mm", "A": "kN/mm (G: units of A, kN)"}
+#: K in kN/mm; G in kN mm (A in kN = G l^2 N_p with l^2 N_p = sum |l|^2 / V, V = area x 1 mm)
+UNITS = {"K": "kN/mm", "G": "kN mm"}
 # the "+-" printed beside a constant is its least-squares standard error (runtime.invert.Inversion.stderr)
 
 
@@ -92,7 +93,7 @@ def run(args) -> int:
         for name, v in inv.constants.items():
             se = inv.stderr.get(name, float("nan"))
             se_txt = "" if math.isnan(v) or math.isnan(se) else f" +- {se:.2g}"
-            lines.append(f"  {name:<8} {_fmt(v):>14}{se_txt:<12}  {UNITS[kind] if name != 'G' else 'kN'}")
+            lines.append(f"  {name:<8} {_fmt(v):>14}{se_txt:<12}  {UNITS['G' if name == 'G' else 'K']}")
         lines.append(f"  residual {inv.residual:.3e}   relative residual {inv.rel_residual:.3e}")
         lines.append(f"  cond (column-scaled) {_fmt(inv.cond)}   cond (unscaled) {_fmt(inv.cond_unscaled)}   "
                      f"cond (determined part) {_fmt(inv.cond_determined)}")

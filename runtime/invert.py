@@ -39,7 +39,7 @@ that projector as ``subspace``).  With an isotropic density ``K_ns^g`` too acts
 only through rotation-gradient modes, so such data cannot see it either.
 
 Diagnostics (never silent numbers).  Columns are scaled to unit norm (the
-constants have different units: ``G`` is in the units of ``A``); a column of
+constants have different units: ``K`` in kN/mm, ``G`` in kN mm); a column of
 norm ``<= rtol * max column norm`` counts as zero.  From the SVD of the scaled
 design, singular values ``<= rtol * s_max`` span the numerical null space; a
 constant with a component ``> 1e-8`` in a null vector cannot be determined by
