@@ -222,9 +222,43 @@ def imposed_delta(tensor: str, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     raise ValueError(f"unknown tensor {tensor!r}; expected one of {', '.join(TENSORS)}")
 
 
-def imposed_q(tensor: str, contacts: Contacts) -> np.ndarray:
-    """``T`` [3 nc, nL]: the per-contact imposed ``q = (delta.n, delta.s, theta)`` per unit load parameter."""
+ORIENTATIONS = ("upper", "right")
+
+
+def orientation_sign(l: np.ndarray, orientation: str = "upper") -> np.ndarray:
+    """[m] +1 where the branch ``l`` points into the chosen half plane, else -1.
+
+    ``'upper'``: angle of ``l`` in [0, pi) (``l2 > 0``, or ``l2 = 0`` and
+    ``l1 > 0``, within 1e-9 |l|); ``'right'``: angle in [-pi/2, pi/2).
+    """
+    l = np.asarray(l, dtype=float)
+    tol = 1e-9 * np.hypot(l[:, 0], l[:, 1])
+    if orientation == "upper":
+        p, q = l[:, 1], l[:, 0]
+    elif orientation == "right":
+        p, q = l[:, 0], -l[:, 1]
+    else:
+        raise ValueError(f"unknown orientation {orientation!r}; expected one of {', '.join(ORIENTATIONS)}")
+    pos = (p > tol) | ((np.abs(p) <= tol) & (q > 0))
+    return np.where(pos, 1.0, -1.0)
+
+
+def imposed_q(tensor: str, contacts: Contacts, orientation: str = "upper") -> np.ndarray:
+    """``T`` [3 nc, nL]: the per-contact imposed ``q = (delta.n, delta.s, theta)`` per unit load parameter.
+
+    ``delta = e.l`` and ``gamma.l`` are odd in ``l``, so they do not depend on
+    which end of a contact is ``a``.  ``psi.J`` is even in ``l``: the relative
+    displacement it prescribes depends on the grain the Taylor expansion
+    (eqs. 2-3) starts from.  For ``A`` it is therefore imposed from the end
+    that makes ``l`` point into the ``orientation`` half plane (see
+    :func:`orientation_sign`): a geometric choice, independent of the grain
+    numbering and of repeating the cell.  It matters only in the ``periodic``
+    mode (the ``affine`` energy is even in each ``delta``); :func:`identify`
+    reports the change under the other choice.
+    """
     delta, theta = imposed_delta(tensor, contacts.l)
+    if tensor == "A":
+        delta = delta * orientation_sign(contacts.l, orientation)[:, None, None]
     n, s = contacts.normal, contacts.tangent
     T = np.empty((3 * contacts.n_contacts, delta.shape[1]))
     T[0::3] = np.einsum("mLi,mi->mL", delta, n)
@@ -344,8 +378,13 @@ def _pin(system: System) -> np.ndarray:
     return np.isin(system.dofs, pinned)
 
 
-def make_experiment(system: System, tensor: str, bc: str, anchor_rule: str = "shortest") -> Experiment:
-    """Build the experiment of ``tensor`` in boundary mode ``bc`` (see the module docstring)."""
+def make_experiment(system: System, tensor: str, bc: str, anchor_rule: str = "shortest",
+                    orientation: str = "upper") -> Experiment:
+    """Build the experiment of ``tensor`` in boundary mode ``bc`` (see the module docstring).
+
+    ``anchor_rule`` (paper mode, C_m and A): see :func:`anchor_branches`;
+    ``orientation`` (A, periodic and affine modes): see :func:`imposed_q`.
+    """
     if tensor not in TENSORS:
         raise ValueError(f"unknown tensor {tensor!r}; expected one of {', '.join(TENSORS)}")
     if bc not in BOUNDARY_MODES:
@@ -354,10 +393,11 @@ def make_experiment(system: System, tensor: str, bc: str, anchor_rule: str = "sh
     ng = system.n_grains
     P = np.zeros((3 * ng, nL))
     if bc == "affine":
-        return Experiment(tensor, bc, imposed_q(tensor, system.contacts),
+        return Experiment(tensor, bc, imposed_q(tensor, system.contacts, orientation),
                           np.ones(system.dofs.shape[0], dtype=bool), P)
     if bc == "periodic":
-        return Experiment(tensor, bc, imposed_q(tensor, system.contacts), _pin(system), P)
+        info = {"orientation": orientation} if tensor == "A" else {}
+        return Experiment(tensor, bc, imposed_q(tensor, system.contacts, orientation), _pin(system), P, info=info)
     boundary, neighbours = boundary_sets(system)
     if not boundary.any():
         raise ValueError("paper boundary mode: the assembly has no boundary grains (no contact crosses the cell "

@@ -190,6 +190,15 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=("C_M", "C_m", "A")
                 entry["anchor_sensitivity"] = {
                     "alternative_rule": "longest",
                     "max_relative_difference": float(np.max(np.abs(Ma - M)) / scale) if scale > 0 else 0.0}
+        if t == "A" and bc == "periodic":
+            alt = ex.make_experiment(system, t, bc, orientation="right")
+            Ma = ex.condensation(system, alt, cache.get(alt))
+            scale = float(np.max(np.abs(M)))
+            entry["orientation_sensitivity"] = {
+                "orientation": "upper", "alternative": "right",
+                "max_relative_difference": float(np.max(np.abs(Ma - M)) / scale) if scale > 0 else 0.0,
+                "note": ("psi.J is even in l: the periodic A depends on which end of each contact the imposed "
+                         "relative displacement starts from (here: l in the upper half plane)")}
         if t == "A":
             entry["identifiable"] = identifiable_components(M, G_zero=not np.any(system.stiffness.G != 0))
         results[t] = M

@@ -1,0 +1,315 @@
+"""The experiments of Section 3.2 (eqs. 25-27) in the paper / periodic / affine modes.
+
+Independent references: dense matrices built with explicit loops in this file
+(the conventions' kinematics, eqs. 4-5 for the imposed deformations) with
+numpy.linalg.pinv for the relaxed homogenisation; the direct sums of
+eqs. (14)-(16) for the affine mode; hand-derived lattice facts.
+"""
+
+import numpy as np
+import pytest
+
+from derive import notation
+from runtime import experiments as ex
+from runtime.assembly import Assembly, hexagonal, paper_assembly
+from runtime.contacts import find_contacts
+from runtime.stiffness import contact_stiffness
+
+E2 = np.array([[0.0, 1.0], [-1.0, 0.0]])   # e_12 = 1, e_21 = -1
+
+
+def vacancy_lattice(nx, ny, vacancies, d=1.0):
+    h = hexagonal(nx, ny, d)
+    keep = np.ones(h.n_grains, dtype=bool)
+    keep[list(vacancies)] = False
+    return Assembly(centres=h.centres[keep], radii=h.radii[keep], cell=h.cell)
+
+
+def system_of(asm, kn=17.5, ks=8.75, kns=0.0, G=0.0, paper=False, contacts=None):
+    c = find_contacts(asm.centres, asm.radii, asm.cell) if contacts is None else contacts
+    k = contact_stiffness(c.n_contacts, kn, ks, kns, G)
+    return ex.build_system(asm.centres, asm.radii, asm.area, c, k,
+                           boundary=asm.boundary if paper else None,
+                           anchor_branch=asm.anchor_branch if paper else None)
+
+
+def identify_M(system, tensor, bc, solver="splu"):
+    exp = ex.make_experiment(system, tensor, bc)
+    return ex.condensation(system, exp, ex.FactorCache(system, solver).get(exp))
+
+
+# ---- independent dense reference ---------------------------------------------------------------
+
+def dense_reference(asm, tensor, kn, ks, kns, G):
+    """Relaxed periodic M = (1/V)[T^T D T - Xi^T pinv(H) Xi] with dense loops (conventions' kinematics)."""
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    nc, ng = c.n_contacts, asm.n_grains
+    B = np.zeros((3 * nc, 3 * ng))
+    D = np.zeros((3 * nc, 3 * nc))
+    nL = {"C_M": 3, "C_m": 4, "A": 8}[tensor]
+    T = np.zeros((3 * nc, nL))
+    for k in range(nc):
+        a, b, l = c.a[k], c.b[k], c.l[k]
+        n = l / np.linalg.norm(l)
+        s = np.array([-n[1], n[0]])
+        Ra, Rb = asm.radii[a], asm.radii[b]
+        # delta.n, delta.s, theta as functions of (u_a, w_a, u_b, w_b)
+        B[3 * k, 3 * a:3 * a + 2] -= n
+        B[3 * k, 3 * b:3 * b + 2] += n
+        B[3 * k + 1, 3 * a:3 * a + 2] -= s
+        B[3 * k + 1, 3 * b:3 * b + 2] += s
+        B[3 * k + 1, 3 * a + 2] -= Ra
+        B[3 * k + 1, 3 * b + 2] -= Rb
+        B[3 * k + 2, 3 * a + 2] -= 1.0
+        B[3 * k + 2, 3 * b + 2] += 1.0
+        D[3 * k:3 * k + 3, 3 * k:3 * k + 3] = [[kn, kns, 0], [kns, ks, 0], [0, 0, G]]
+        for L in range(nL):
+            if tensor == "C_M":
+                e = np.zeros((2, 2))
+                if L == 2:
+                    e[0, 1] = e[1, 0] = 0.5      # lambda_3 = 2 e_12
+                else:
+                    e[L, L] = 1.0
+                delta, theta = e @ l, 0.0
+            elif tensor == "C_m":
+                g = np.zeros((2, 2))
+                g[notation.PAIRS_m[L]] = 1.0
+                delta, theta = g @ l, 0.0
+            else:
+                psi = np.zeros((2, 2, 2))
+                psi[notation.TRIPLES[L]] = 1.0
+                delta = np.einsum("ijk,j,k->i", psi, l, l) / 2.0            # eq. (4)
+                # psi.J is even in l: imposed from the end that makes l point upwards (angle in [0, pi))
+                upward = l[1] > 1e-9 * np.linalg.norm(l) or (abs(l[1]) <= 1e-9 * np.linalg.norm(l) and l[0] > 0)
+                delta = delta if upward else -delta
+                theta = (psi[1, 0, :] - psi[0, 1, :]) @ l                     # eq. (5)
+            T[3 * k:3 * k + 3, L] = (delta @ n, delta @ s, theta)
+    H = B.T @ D @ B
+    Xi = B.T @ D @ T
+    return (T.T @ D @ T - Xi.T @ np.linalg.pinv(H, rcond=1e-10) @ Xi) / asm.area
+
+
+@pytest.mark.parametrize("tensor", ["C_M", "C_m", "A"])
+@pytest.mark.parametrize("kns, G", [(0.0, 0.0), (2.0, 0.7)])
+def test_periodic_relaxed_matches_dense_pinv_reference(tensor, kns, G):
+    asm = vacancy_lattice(4, 4, [5, 10])       # hexagonal 4x4 with two vacancies: disordered enough to relax
+    M = identify_M(system_of(asm, 17.5, 8.75, kns, G), tensor, "periodic")
+    ref = dense_reference(asm, tensor, 17.5, 8.75, kns, G)
+    scale = np.max(np.abs(ref))
+    np.testing.assert_allclose(M, ref, rtol=0, atol=1e-10 * scale)
+    # the relaxation matters here (so the test exercises the solver)
+    aff = identify_M(system_of(asm, 17.5, 8.75, kns, G), tensor, "affine")
+    assert np.max(np.abs(aff - M)) > 1e-3 * scale
+
+
+def test_periodic_relaxed_with_polydisperse_overlaps_matches_dense():
+    h = hexagonal(4, 4)
+    rng = np.random.default_rng(7)
+    frac = np.linalg.solve(h.cell, (h.centres + 0.01 * rng.standard_normal((16, 2))).T).T % 1.0
+    asm = Assembly(centres=frac @ h.cell.T, radii=h.radii * (1.0 + 0.03 * rng.random(16)), cell=h.cell)
+    M = identify_M(system_of(asm, 17.5, 8.75, 1.0, 0.2), "C_M", "periodic")
+    ref = dense_reference(asm, "C_M", 17.5, 8.75, 1.0, 0.2)
+    np.testing.assert_allclose(M, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+
+
+# ---- affine mode = eqs. (14)-(16) summed over contacts ------------------------------------------
+
+def test_affine_mode_equals_direct_sums_of_eqs_14_16():
+    asm = vacancy_lattice(4, 4, [3, 9])
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    rng = np.random.default_rng(4)
+    kn = 10 + 10 * rng.random(c.n_contacts)
+    ks = 8 * rng.random(c.n_contacts)
+    kns = 0.3 * np.sqrt(kn * ks) * rng.uniform(-1, 1, c.n_contacts)
+    G = rng.random(c.n_contacts)
+    system = ex.build_system(asm.centres, asm.radii, asm.area, c, contact_stiffness(c.n_contacts, kn, ks, kns, G))
+    V = asm.area
+    C = np.zeros((2,) * 4)
+    A = np.zeros((2,) * 6)
+    for k in range(c.n_contacts):
+        l = c.l[k]
+        n = l / np.linalg.norm(l)
+        s = np.array([-n[1], n[0]])
+        K = kn[k] * np.outer(n, n) + ks[k] * np.outer(s, s) + kns[k] * (np.outer(n, s) + np.outer(s, n))  # eq. (19)
+        J = np.outer(l, l) / 2
+        C += np.einsum("ik,j,l->ijkl", K, l, l) / V                                       # eqs. (14)-(15)
+        A += (np.einsum("il,mn,jk->ijklmn", K, J, J)
+              + G[k] * np.einsum("ij,lm,k,n->ijklmn", E2, E2, l, l)) / V                 # eq. (16), 2-D
+    np.testing.assert_allclose(identify_M(system, "C_M", "affine"), notation.C_M_matrix(C), atol=1e-12)
+    np.testing.assert_allclose(identify_M(system, "C_m", "affine"), notation.C_m_matrix(C), atol=1e-12)
+    np.testing.assert_allclose(identify_M(system, "A", "affine"), notation.A_matrix(A), atol=1e-12)
+
+
+# ---- patch tests ---------------------------------------------------------------------------------
+
+def test_uniform_strain_of_perfect_lattice_leaves_grains_at_affine_positions():
+    # on a perfect lattice every grain is a centre of symmetry: the affine field is in equilibrium
+    # (with K_ns != 0 it is not: the normal forces then carry shear, and all grains spin together)
+    system = system_of(hexagonal(4, 4), 17.5, 8.75, 0.0, 0.3)
+    exp = ex.make_experiment(system, "C_M", "periodic")
+    u = ex.fields(system, exp, ex.FactorCache(system, "splu").get(exp), np.eye(3))
+    assert np.max(np.abs(u)) < 1e-12
+
+
+def test_periodic_rigid_rotation_stores_no_energy_and_grains_spin_with_it():
+    # gamma = omega [[0, -1], [1, 0]]: a rigid rotation; touching disks relax by w = omega (no energy)
+    system = system_of(vacancy_lattice(4, 4, [5, 10]), 17.5, 8.75, 0.0, 0.4)
+    exp = ex.make_experiment(system, "C_m", "periodic")
+    fac = ex.FactorCache(system, "splu").get(exp)
+    omega = 0.01
+    lam = np.array([[0.0], [0.0], [-omega], [omega]])          # (g11, g22, g12, g21)
+    assert abs(ex.energies(system, exp, fac, lam)[0]) < 1e-16
+    u = ex.fields(system, exp, fac, lam)[:, 0].reshape(-1, 3)
+    np.testing.assert_allclose(u[:, 2], omega, atol=1e-13)
+
+
+@pytest.mark.parametrize("bc", ["periodic", "paper", "affine"])
+def test_energy_is_quadratic_in_the_load(bc):
+    asm = vacancy_lattice(8, 8, [18, 27, 45])
+    system = system_of(asm, 17.5, 8.75, 0.5, 0.2)
+    exp = ex.make_experiment(system, "A", bc)
+    fac = ex.FactorCache(system, "splu").get(exp)
+    lam = np.random.default_rng(0).standard_normal((8, 1))
+    W1 = ex.energies(system, exp, fac, lam)[0]
+    W3 = ex.energies(system, exp, fac, -3.0 * lam)[0]
+    assert W1 > 0
+    np.testing.assert_allclose(W3, 9.0 * W1, rtol=1e-12)
+
+
+def test_paper_C_M_lies_between_periodic_and_affine():
+    # more prescribed DOFs -> stiffer: periodic <= paper <= affine (as quadratic forms)
+    asm = vacancy_lattice(8, 8, [18, 27, 45])
+    system = system_of(asm)
+    Ms = {bc: identify_M(system, "C_M", bc) for bc in ("periodic", "paper", "affine")}
+    assert np.linalg.eigvalsh(Ms["affine"] - Ms["paper"]).min() > -1e-10
+    assert np.linalg.eigvalsh(Ms["paper"] - Ms["periodic"]).min() > -1e-10
+    exp = ex.make_experiment(system, "C_M", "paper")
+    assert exp.info["n_free_grains"] > 0
+
+
+# ---- invariances ---------------------------------------------------------------------------------
+
+def _tile(asm, rx, ry):
+    a1, a2 = asm.cell[:, 0], asm.cell[:, 1]
+    x = np.concatenate([asm.centres + i * a1 + j * a2 for i in range(rx) for j in range(ry)])
+    return Assembly(centres=x, radii=np.tile(asm.radii, rx * ry), cell=asm.cell @ np.diag([rx, ry]))
+
+
+@pytest.mark.parametrize("tensor", ["C_M", "C_m", "A"])
+def test_periodic_result_unchanged_by_repeating_the_cell_and_renumbering(tensor):
+    asm = vacancy_lattice(2, 4, [0])
+    kw = dict(kn=17.5, ks=8.75, kns=1.0, G=0.3)
+    M1 = identify_M(system_of(asm, **kw), tensor, "periodic")
+    big = _tile(asm, 2, 2)
+    M2 = identify_M(system_of(big, **kw), tensor, "periodic")
+    perm = np.random.default_rng(5).permutation(big.n_grains)
+    shuffled = Assembly(centres=big.centres[perm], radii=big.radii[perm], cell=big.cell)
+    M3 = identify_M(system_of(shuffled, **kw), tensor, "periodic")
+    scale = np.max(np.abs(M1))
+    np.testing.assert_allclose(M2, M1, atol=1e-10 * scale)
+    np.testing.assert_allclose(M3, M1, atol=1e-10 * scale)
+
+
+def test_default_anchor_rule_reproduces_the_paper_anchors_of_B_and_C():
+    # Conventions: the branch vectors (d/2, sqrt3 d/2) and (d, 0) of B and C; the default rule
+    # (shortest, smallest angle) picks them from the lattice alone.
+    for name in "BC":
+        asm = paper_assembly(name)
+        bare = Assembly(centres=asm.centres, radii=asm.radii, cell=asm.cell, boundary=asm.boundary)
+        for tensor in ("C_m", "A"):
+            np.testing.assert_allclose(identify_M(system_of(bare, paper=True), tensor, "paper"),
+                                       identify_M(system_of(asm, paper=True), tensor, "paper"), atol=1e-12)
+        s = system_of(bare, paper=True)
+        b, nb = ex.boundary_sets(s)
+        l0 = ex.anchor_branches(s, b, nb)
+        np.testing.assert_allclose(l0[nb], asm.anchor_branch[nb], atol=1e-12)
+
+
+def test_paper_mode_with_default_rules_is_independent_of_grain_numbering():
+    asm = vacancy_lattice(8, 8, [18, 27, 45])
+    perm = np.random.default_rng(2).permutation(asm.n_grains)
+    shuffled = Assembly(centres=asm.centres[perm], radii=asm.radii[perm], cell=asm.cell)
+    for tensor in ("C_M", "C_m", "A"):
+        for rule in ("shortest", "longest"):
+            s1, s2 = system_of(asm), system_of(shuffled)
+            e1, e2 = ex.make_experiment(s1, tensor, "paper", rule), ex.make_experiment(s2, tensor, "paper", rule)
+            M1 = ex.condensation(s1, e1, ex.FactorCache(s1, "splu").get(e1))
+            M2 = ex.condensation(s2, e2, ex.FactorCache(s2, "splu").get(e2))
+            np.testing.assert_allclose(M2, M1, atol=1e-10 * np.max(np.abs(M1)))
+
+
+def test_longest_rule_differs_from_default_on_monodisperse_lattice():
+    s = system_of(vacancy_lattice(8, 8, [18, 27, 45]))
+    b, nb = ex.boundary_sets(s)
+    short, long_ = ex.anchor_branches(s, b, nb, "shortest"), ex.anchor_branches(s, b, nb, "longest")
+    assert np.all(np.isfinite(short[nb])) and np.all(np.isnan(short[~nb]))
+    assert np.any(np.abs(short[nb] - long_[nb]) > 1e-9)
+
+
+# ---- load-bearing set, floppy modes, factors -----------------------------------------------------
+
+def test_rattler_is_removed_and_does_not_change_the_result():
+    base = vacancy_lattice(4, 4, [5])
+    vac_site = hexagonal(4, 4).centres[5]
+    # a small disk inside the vacancy touching exactly one neighbour (at distance 1 - 0.3 = 0.5 + 0.2)
+    nb = hexagonal(4, 4).centres[4]
+    x = vac_site + 0.3 * (nb - vac_site) / np.linalg.norm(nb - vac_site)
+    asm = Assembly(centres=np.vstack([base.centres, x]), radii=np.append(base.radii, 0.2), cell=base.cell)
+    s = system_of(asm)
+    assert s.rattlers.tolist() == [asm.n_grains - 1]
+    assert not np.any(np.isin(s.dofs // 3, s.rattlers))
+    for tensor in ("C_M", "A"):
+        np.testing.assert_allclose(identify_M(s, tensor, "periodic"), identify_M(system_of(base), tensor, "periodic"),
+                                   atol=1e-10)
+
+
+def test_chain_has_a_floppy_mode_and_raises():
+    n = 6
+    chain = Assembly(centres=np.c_[np.arange(n) + 0.5, np.full(n, 2.0)], radii=np.full(n, 0.5),
+                     cell=np.diag([float(n), 5.0]))
+    for ks in (0.0, 8.75):           # transverse mode / counter-rotating gear mode
+        s = system_of(chain, ks=ks)
+        assert s.rattlers.size == 0
+        exp = ex.make_experiment(s, "C_M", "periodic")
+        for solver in ["splu"] + (["cholmod"] if ex.cholmod_available() else []):
+            with pytest.raises(ex.FloppyModeError, match="floppy mode.*") as info:
+                ex.FactorCache(s, solver).get(exp)
+            assert "grain(s)" in str(info.value)
+
+
+def test_rotations_dropped_without_shear_or_moment_stiffness():
+    # K_s = G = 0: affine = relaxed on the perfect lattice = eq. (35) with k_s = 0, l^2 N_p = 2 sqrt 3
+    s = system_of(hexagonal(2, 4), kn=17.5, ks=0.0)
+    assert not s.rotations and s.dofs.size == 2 * s.n_grains
+    kn = 17.5
+    ref = 2 * np.sqrt(3) / 8 * np.array([[3 * kn, kn, 0], [kn, 3 * kn, 0], [0, 0, kn]])
+    np.testing.assert_allclose(identify_M(s, "C_M", "periodic"), ref, atol=1e-12)
+
+
+def test_experiments_sharing_a_partition_share_one_factor():
+    s = system_of(vacancy_lattice(8, 8, [18, 27, 45]))
+    for bc in ("periodic", "paper"):
+        cache = ex.FactorCache(s, "splu")
+        for tensor in ("C_M", "C_m", "A"):
+            cache.get(ex.make_experiment(s, tensor, bc))
+        assert len(cache.factors) == 1
+
+
+@pytest.mark.skipif(not ex.cholmod_available(), reason="scikit-sparse not installed")
+def test_cholmod_and_splu_agree():
+    s = system_of(vacancy_lattice(8, 8, [18, 27, 45]), kns=1.0, G=0.2)
+    for bc in ("periodic", "paper"):
+        exp = ex.make_experiment(s, "A", bc)
+        M1 = ex.condensation(s, exp, ex.FactorCache(s, "splu").get(exp))
+        M2 = ex.condensation(s, exp, ex.FactorCache(s, "cholmod").get(exp))
+        np.testing.assert_allclose(M2, M1, atol=1e-11 * np.max(np.abs(M1)))
+
+
+def test_unknown_names_are_rejected():
+    s = system_of(hexagonal(2, 2))
+    with pytest.raises(ValueError, match="C_M, C_m, A"):
+        ex.make_experiment(s, "C_x", "paper")
+    with pytest.raises(ValueError, match="paper, periodic, affine"):
+        ex.make_experiment(s, "C_M", "free")
+    with pytest.raises(ValueError, match="shortest, longest"):
+        ex.anchor_branches(s, *ex.boundary_sets(s), rule="middle")
