@@ -450,3 +450,17 @@ def test_packaged_scene_writes_relative_to_cwd(tmp_path, monkeypatch):
     assert s.output.dir == (tmp_path / "out" / "closed_form_fourier").resolve()
     user = _scene(tmp_path / "", "mine", BASE_CF)
     assert sc.load_scene(user).output.dir == (tmp_path / "out" / "mine").resolve()
+
+
+def test_docs_full_example_is_a_valid_scene(tmp_path):
+    text = (ROOT / "docs" / "scenes.md").read_text(encoding="utf-8")
+    block = text.split("```toml\n", 1)[1].split("```", 1)[0]
+    # the example has both [assembly] and [fabric] to show every key; a real scene has one of them
+    asm = block.replace(block[block.index("[fabric]"):block.index("[contacts]")], "")
+    s = sc.load_scene(_scene(tmp_path, "doc", asm))
+    assert s.assembly.name == "B" and s.density.params == {"kappa": 2.0, "t0": 0.3}
+    cf = asm.replace(asm[asm.index("[assembly]"):asm.index("[contacts]")],
+                     "[fabric]\nl = 1.0\nN_p = 3.0\n")
+    cf = cf.replace(cf[cf.index("[experiment]"):cf.index("[average]")], "")
+    s = sc.load_scene(_scene(tmp_path, "doc2", cf))
+    assert s.closed_form_only and s.output.formats == ("json", "md", "csv")
