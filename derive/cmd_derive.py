@@ -51,6 +51,10 @@ def generated_dir() -> Path:
 
 
 def _validate(args) -> None:
+    if args.check and (args.latex or args.json):
+        raise ValueError("--check compares modules on disk; it cannot be combined with --latex or --json")
+    if args.out and not (args.latex or args.json) and not Path(args.out).is_dir():
+        raise FileNotFoundError(f"--out directory {args.out} does not exist")
     if args.xi is None:
         for flag, value in (("--name", args.name), ("--normalize", args.normalize)):
             if value:
@@ -88,9 +92,9 @@ def _plan(args, report) -> dict[Path, str]:
 def _diff_summary(path: Path, old: str, new: str, max_lines: int = 20) -> list[str]:
     import difflib
 
-    from derive import codegen
-
     import sympy
+
+    from derive import codegen
 
     old_hash, new_hash = codegen.header_hash(old), codegen.header_hash(new)
     diff = list(difflib.unified_diff(old.splitlines(), new.splitlines(), f"{path} (on disk)",
