@@ -181,18 +181,23 @@ def test_tridisperse_288_scene_below_voigt_bound(tmp_path):
 
 # ---------------------------------------------------------------- closed-form-only scenes never import the solvers
 
-def test_closed_form_scene_never_imports_sparse_solvers(tmp_path):
+@pytest.mark.parametrize("name, heavy", [
+    ("closed_form_fourier", ("sympy", "jinja2")),      # committed module: no symbolic stack at all
+    ("closed_form_von_mises", ()),                     # validated with sympy, derived with jinja2
+])
+def test_closed_form_scene_never_imports_sparse_solvers(tmp_path, name, heavy):
     code = (
         "import sys\n"
         "from dataclasses import replace\n"
         "from pathlib import Path\n"
         "from runtime import scene as sc\n"
-        f"s = sc.load_scene({str(SCENES / 'closed_form_fourier.toml')!r})\n"
-        f"s = replace(s, output=replace(s.output, dir=Path({str(tmp_path / 'out')!r})))\n"
+        f"s = sc.load_scene({str(SCENES / (name + '.toml'))!r})\n"
+        f"s = replace(s, output=replace(s.output, dir=Path({str(tmp_path / 'out')!r}), "
+        f"cache_dir=Path({str(tmp_path / 'cache')!r})))\n"
         "r = sc.run_scene(s)\n"
         "assert 'closed_form' in r\n"
-        "bad = [m for m in ('scipy.sparse.linalg', 'runtime.identify', 'runtime.experiments', 'sympy', 'jinja2')"
-        " if m in sys.modules]\n"
+        f"bad = [m for m in ('scipy.sparse', 'scipy.sparse.linalg', 'runtime.identify', 'runtime.experiments') "
+        f"+ {heavy!r} if m in sys.modules]\n"
         "print('LOADED', bad)\n")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60,
                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
@@ -315,6 +320,10 @@ INVALID = [
     (BASE_CF + '[density]\nkind = "fourier"\ncoefficients = { a2 = 1.5 }\n', "[density] coefficients", "negative"),
     (BASE_CF + '[density]\nkind = "fourier"\ncoefficients = { a3 = 0.1 }\n', "[density] a3", "unknown key"),
     (BASE_CF + '[density]\nkind = "expression"\nexpr = "cos(2*t)/(2*pi)"\n', "[density] expr", "negative"),
+    # a dip 1e-5 rad wide, 6 widths from the nearest of the 4096 samples: found by the refinement
+    (BASE_CF + '[density]\nkind = "expression"\n'
+     'expr = "(1 + 1e-6 - 1.000002*exp(-((t - 1.0001)/0.00001)**2))/(2*pi)"\nnormalize = true\n',
+     "[density] expr", "negative"),
     (BASE_CF + '[density]\nkind = "expression"\nexpr = "(1 + 0.5*cos(2*t))/pi"\n', "[density] expr",
      "normalize = true"),
     (BASE_CF + '[density]\nkind = "expression"\nexpr = "__import__(\'os\').system(\'true\')"\n',
