@@ -113,7 +113,7 @@ def closed_forms(harmonics: dict[sp.Symbol, sp.Expr] | None = None) -> ClosedFor
     C = sub(C_tensor())
     Ag = sub(A_g_tensor())
     Au = sub(A_u_tensor())
-    to_matrix = lambda a: sp.Matrix(_simplify(a).tolist())  # noqa: E731
+    to_matrix = lambda a: sp.Matrix(a.tolist())  # noqa: E731  (entries already simplified by sub)
     return ClosedForms(
         C_M=to_matrix(notation.C_M_matrix(C)),
         C_m=to_matrix(notation.C_m_matrix(C)),
