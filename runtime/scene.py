@@ -346,6 +346,12 @@ def _table(w, section, v) -> dict:
 
 # ----------------------------------------------------------------------------- sections
 
+def _num(x: float) -> str:
+    """6 significant digits, always with a decimal point (1.0, 153.125, 2.5e-07)."""
+    s = f"{x:.6g}"
+    return s + ".0" if s.lstrip("-").isdigit() else s
+
+
 def _contacts(w, t: dict | None) -> ContactsConfig:
     if t is None:
         raise w.err("contacts", None, "missing section; a scene needs [contacts] with k_n and k_s (kN/mm)")
@@ -364,7 +370,7 @@ def _contacts(w, t: dict | None) -> ContactsConfig:
     if G < 0:
         raise w.err("contacts", "G", f"G = {G:g} must be >= 0 (kN mm)")
     if k_n * k_s < k_ns**2:
-        raise w.err("contacts", "k_ns", f"K_n K_s = {k_n * k_s:g} < K_ns^2 = {k_ns**2:g}; the contact stiffness "
+        raise w.err("contacts", "k_ns", f"K_n K_s = {_num(k_n * k_s)} < K_ns^2 = {_num(k_ns**2)}; the contact stiffness "
                                         "must be positive semi-definite (eq. 33)")
     return ContactsConfig(k_n, k_s, k_ns, G)
 

@@ -316,7 +316,7 @@ INVALID = [
     (BASE_CF.replace("k_s = 5.0", "k_s = -1.0"), "[contacts] k_s", ">= 0"),
     (BASE_CF.replace("k_s = 5.0", "k_s = 5.0\nG = -1.0"), "[contacts] G", ">= 0"),
     (BASE_CF.replace("k_n = 10.0", "k_n = 1.0").replace("k_s = 5.0", "k_s = 1.0\nk_ns = 2.0"),
-     "[contacts] k_ns: K_n K_s = 1 < K_ns^2 = 4; the contact stiffness must be positive semi-definite", ""),
+     "[contacts] k_ns: K_n K_s = 1.0 < K_ns^2 = 4.0; the contact stiffness must be positive semi-definite", ""),
     (BASE_CF + '[density]\nkind = "fourier"\ncoefficients = { a2 = 1.5 }\n', "[density] coefficients", "negative"),
     (BASE_CF + '[density]\nkind = "fourier"\ncoefficients = { a3 = 0.1 }\n', "[density] a3", "unknown key"),
     (BASE_CF + '[density]\nkind = "expression"\nexpr = "cos(2*t)/(2*pi)"\n', "[density] expr", "negative"),
