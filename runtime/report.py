@@ -37,6 +37,8 @@ K_N, K_S = 17.5, 8.75  # kN/mm, the paper's runs: K_n = 2 K_s = 17.5, K_ns = G =
 SEED = 2015
 SIZES = (288, 576, 1152)
 QUICK_SIZES = (288,)
+#: rows of the minimal periodic cells of A, B, C (conventions: 1 x 2, 2 x 4, 2 x 6 sites)
+PAPER_ROWS = {"A": 2, "B": 4, "C": 6}
 
 
 @dataclass
@@ -95,13 +97,16 @@ def _value_of(component: str, mats: dict[str, np.ndarray]) -> float:
     return float(mats[kind][i, j])
 
 
-def _fit_scale(pairs: list[tuple[float, float]]) -> tuple[float, float]:
-    """Least-squares factor f with paper ~ f * ours, and the max relative misfit after it."""
+def _fit_scale(pairs: list[tuple[float, float]], outlier: float = 0.05) -> tuple[float, float, list[int]]:
+    """Robust factor f with paper ~ f * ours: the median of the ratios (one mis-printed entry must not
+    move it), the max relative misfit of the entries within ``outlier`` of it, and the outliers' indices."""
     p = np.array([a for a, _ in pairs])
     o = np.array([b for _, b in pairs])
-    f = float(p @ o / (o @ o))
-    misfit = float(np.max(np.abs(f * o - p) / np.abs(p)))
-    return f, misfit
+    f = float(np.median(p / o))
+    rel = np.abs(f * o - p) / np.abs(p)
+    out = [int(k) for k in np.flatnonzero(rel > outlier)]
+    inl = rel[rel <= outlier]
+    return f, float(inl.max()) if inl.size else float("nan"), out
 
 
 def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = SEED) -> Reproduction:
@@ -124,25 +129,31 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
         _progress(f"assembly {name}: identification experiments (bc=paper)", quiet)
         ident = identify(paper_assembly(name), k_n=K_N, k_s=K_S, bc="paper")
         regular[name] = ident
-    # the diameter the printed A values imply (A ~ d^2; ours computed at d = 1 mm, in N)
-    pairs = []
+    # the diameter the printed A values imply (A ~ d^2; ours computed at d = 1 mm, in N), per assembly
+    d2 = {"A": 1.0}
     for name in "BC":
-        for comp, pv in paper_tables.lookup(printed, 1, name).items():
-            if comp.startswith("A_") and pv.value != 0:
-                pairs.append((pv.value, 1e3 * _value_of(comp, {"A": regular[name].A})))
-    d2, misfit = _fit_scale(pairs)
-    d_fit = math.sqrt(d2)
-    out.meta["diameter_fit_mm"] = d_fit
-    out.findings.append({
-        "topic": "diameter of assemblies A, B, C",
-        "text": (f"The paper does not state the disk diameter. A scales with d^2; one least-squares factor over "
-                 f"the {len(pairs)} printed non-zero A entries of B and C gives d = {d_fit:.4f} mm "
-                 f"(1/(2 sqrt 3) = {1 / (2 * math.sqrt(3)):.4f} mm), max relative misfit {misfit:.1%} after the fit. "
-                 f"Table 1's 'ours' A values use this fitted d."),
-    })
+        comps = [(comp, pv) for comp, pv in paper_tables.lookup(printed, 1, name).items()
+                 if comp.startswith("A_") and pv.value != 0]
+        pairs = [(pv.value, 1e3 * _value_of(comp, {"A": regular[name].A})) for comp, pv in comps]
+        d2[name], misfit, outliers = _fit_scale(pairs)
+        d = math.sqrt(d2[name])
+        ny = PAPER_ROWS[name]
+        height = ny * math.sqrt(3) / 2 * d
+        out.meta[f"diameter_fit_mm_{name}"] = d
+        out.findings.append({
+            "topic": f"diameter of assembly {name}",
+            "text": (f"The paper does not state the disk diameter; A scales with d^2. One scale factor (the median "
+                     f"of the printed/ours ratios of the {len(pairs)} printed non-zero A entries of {name}) gives d = {d:.4f} mm; "
+                     f"{len(pairs) - len(outliers)} entries then agree within {misfit:.1%} (the printed rounding)"
+                     + (f", and {', '.join(comps[k][0] for k in outliers)} do not (see below)" if outliers else "")
+                     + f". Its {ny}-row unit cell is then "
+                     f"{ny} (sqrt 3/2) d = {height:.4f} mm high: the printed A values of B and C are those of unit "
+                     f"cells 1 mm high (d = 1/(2 sqrt 3) mm for B, 1/(3 sqrt 3) mm for C). Table 1's 'ours' A "
+                     f"values of {name} use this fitted d."),
+        })
     for name in "ABC":
         ident = regular[name]
-        mats = {"C_M": ident.C_M, "C_m": ident.C_m, "A": ident.A * d2}
+        mats = {"C_M": ident.C_M, "C_m": ident.C_m, "A": ident.A * d2[name]}
         listed = paper_tables.lookup(printed, 1, name)
         for comp, pv in listed.items():
             scale = paper_tables.UNIT_FACTORS[pv.unit]
@@ -159,8 +170,8 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
         _progress(f"tridisperse N={n}: identification experiments (bc=paper)", quiet)
         ident = identify(asm, k_n=K_N, k_s=K_S, bc="paper")
         hill = {kind: vrh(getattr(ident, kind), kind).hill for kind in ("C_M", "C_m", "A")}
-        inv = {kind: invert.invert(kind, hill[kind], ident.fabric) for kind in ("C_M", "C_m", "A")}
-        model = invert.model_tensors(list(inv.values()), ident.fabric)
+        inv = invert.invert_all(hill, ident.fabric)
+        model = invert.model_tensors(inv, ident.fabric)
         rve[n] = (ident, hill, inv, model)
         for table, kind, unit in (("2", "C_M", "GPa"), ("2", "C_m", "GPa"), ("3", "A", "1e-5 kN")):
             scale = paper_tables.UNIT_FACTORS[unit]
@@ -176,9 +187,9 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
         ident = regular[name]
         kinds = ("C_M",) if name == "A" else ("C_M", "C_m", "A")
         for kind in kinds:
-            mat = ident.A * d2 if kind == "A" else getattr(ident, kind)
-            fab = ident.fabric if kind != "A" else _scaled_fabric(ident.fabric, d2)
-            res = invert.invert(kind, mat, fab)
+            mat = ident.A * d2[name] if kind == "A" else getattr(ident, kind)
+            fab = ident.fabric if kind != "A" else _scaled_fabric(ident.fabric, d2[name])
+            res = invert.invert(mat, kind, fab)
             _table4_rows(out, name, res, printed)
     for n, (_, _, inv, _) in rve.items():
         for res in inv.values():
@@ -210,7 +221,7 @@ def _table1_unlisted(regular, printed, d2) -> list[Row]:
     rows = []
     for name in "BC":
         listed = paper_tables.lookup(printed, 1, name)
-        A = 1e3 * regular[name].A * d2
+        A = 1e3 * regular[name].A * d2[name]
         for comp, val in _entries("A", A):
             if comp in listed or abs(val) < 1e-9 * np.abs(A).max():
                 continue
@@ -250,6 +261,17 @@ def _findings(out: Reproduction, regular, printed) -> list[dict]:
                   "text": ("The printed 'model results' of C^m_12 (2.8, 3.1, 3.0 GPa) repeat those of C^M_12 while "
                            "the unit cell and RVE columns print 0.1-0.2 GPa: a copy error in the paper's Table 2 "
                            f"(assemblies {', '.join(sorted(copies, key=int))}).")})
+    t1A = {(r.component, r.assembly): r for r in out.table("1") if r.component.startswith("A_")}
+    for (comp, asm), r in sorted(t1A.items()):
+        if r.note or r.rel_diff is None or abs(r.rel_diff) <= 0.05:
+            continue
+        other = "B" if asm == "C" else "C"
+        twin = t1A.get((comp, other))
+        why = (f" The printed value equals the one printed for {other} ({twin.paper}), and ours for {asm} agrees "
+               f"with every other entry of {asm} at the same diameter: a copy error in Table 1."
+               if twin is not None and twin.paper == r.paper else "")
+        f.append({"topic": f"Table 1, {comp} of {asm}",
+                  "text": f"Paper {r.paper} N, ours {r.ours:.2f} N ({r.rel_diff:+.1%}).{why}"})
     unlisted = [r for r in out.table("1") if r.note.startswith("printed as")]
     if unlisted:
         big = max(unlisted, key=lambda r: abs(r.ours))
