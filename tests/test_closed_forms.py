@@ -436,3 +436,18 @@ def test_user_module_normalised_von_mises_text_needs_no_flag(tmp_path):
     p = random_stiffness(np.random.default_rng(29))
     xi = von_mises(3.0, -0.4)
     check_module_against(mod, xi, p, trapezoid_reference(xi, p, 256), kappa=3.0, t0=-0.4)
+
+
+@pytest.mark.parametrize("module", [iso, four], ids=["isotropic", "fourier"])
+def test_pruned_no_kns_kernels_match_quadrature_with_k_ns_zero(module):
+    # reference: quadrature of eqs. (29)-(31a) with k_ns = 0 (independent of the generated code)
+    rng = np.random.default_rng(11)
+    p = dict(random_stiffness(rng), k_ns=0.0)
+    coeffs = {2: (0.2, -0.1), 4: (0.05, 0.1), 6: (-0.05, 0.02)} if module is four else {}
+    kw = {f"{ab}{m}": v for m, pair in coeffs.items() for ab, v in zip("ab", pair)}
+    C, Ag, Au = quad_reference(fourier_density(coeffs), p)
+    ref = matrices(C, Ag, Au)
+    args = (p["k_n"], p["k_s"], p["l"], p["N_p"])
+    for name in ("C_M", "C_m", "A_g"):
+        got = getattr(module, f"{name}_no_kns")(*args, **kw)
+        assert_close(got, ref[name], what=f"{name}_no_kns")
