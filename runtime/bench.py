@@ -1,0 +1,1362 @@
+"""Benchmarks of run time against error (``grainmech bench``).
+
+Four benchmarks, each written as one JSON file (and a PNG plot when matplotlib is
+importable) into an output folder, every file atomically (temporary file + rename):
+
+* ``derive``: the exact derivation of eqs. (29)-(31) + code generation (fresh process per
+  repeat, so no ``lru_cache`` is warm) against the same entries done with
+  ``sympy.integrate`` over t; and the generated functions for many parameter sets against
+  ``sympy.lambdify`` of the raw expressions, per-entry ``scipy.integrate.quad`` and the
+  time to merely write output arrays of the same shapes.
+* ``closed-forms``: generated closed forms (``generated/fourier_2d`` with the exact von
+  Mises harmonics of ``derive.density``) against lambdify and against trapezoid /
+  Gauss-Legendre quadrature with n points and ``scipy.integrate.quad``: time for many
+  parameter sets against the max relative error to a 30-digit mpmath reference.
+* ``identify``: ``runtime.identify.identify`` on tridisperse packings (Section 4.2) and on
+  hexagonal lattices with random vacancies (solver scaling; labelled so), each size and
+  tensor set in a fresh subprocess whose peak RSS is read from ``os.wait4`` (the per-child
+  form of ``getrusage(RUSAGE_CHILDREN).ru_maxrss``; tracemalloc misses C allocations);
+  the error of the RVE (Hill-averaged) tensors against the largest assembly; the fitted
+  exponent of time in N.
+* ``solvers``: the condensed system ``K_ff`` of the paper's boundary mode with its 15
+  right-hand sides (3 + 4 + 8 load parameters): factor once and solve all, against
+  ``spsolve`` per load case (the paper's route), SuperLU with MMD_AT_PLUS_A against
+  COLAMD, CHOLMOD (scikit-sparse, optional) and CG with a smoothed-aggregation AMG
+  preconditioner (pyamg, optional); time against residual.
+
+Every JSON holds ``machine`` (cpu count and model, Python / numpy / scipy versions, the
+BLAS libraries loaded and their threads from threadpoolctl, or ``numpy.show_config``,
+whether ``OPENBLAS_CORETYPE`` is set, the load average), the number of repeats behind each
+median, ratios measured in the same run, and which optional paths ran.  Speed is
+measured, never asserted.
+
+This module imports only numpy / scipy at import time; sympy, mpmath, matplotlib and the
+optional solvers are imported inside the functions that need them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+BENCHMARKS = ("derive", "closed-forms", "identify", "solvers")
+SCHEMA = "grainmech-bench/1"
+#: Paper's grain-pair constants (Section 4): K_n = 2 K_s = 17.5 kN/mm.
+K_N, K_S = 17.5, 8.75
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+# =============================================================================================
+# machine, timing, output
+# =============================================================================================
+
+def blas_info() -> dict:
+    """The BLAS libraries loaded in this process, with threads, via threadpoolctl (else numpy.show_config)."""
+    try:
+        import threadpoolctl
+    except ImportError:
+        threadpoolctl = None
+    if threadpoolctl is not None:
+        libs = [{k: v for k, v in d.items() if k in ("user_api", "internal_api", "prefix", "filepath", "version",
+                                                     "num_threads", "threading_layer", "architecture")}
+                for d in threadpoolctl.threadpool_info()]
+        return {"source": "threadpoolctl " + threadpoolctl.__version__, "libraries": libs}
+    try:
+        cfg = np.show_config(mode="dicts")
+        blas = cfg.get("Build Dependencies", {}).get("blas", {})
+        return {"source": "numpy.show_config (threadpoolctl not installed: threads unknown)",
+                "libraries": [{"name": blas.get("name"), "version": blas.get("version"),
+                               "openblas configuration": blas.get("openblas configuration")}]}
+    except Exception as exc:  # pragma: no cover - very old numpy
+        return {"source": f"unavailable ({exc})", "libraries": []}
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _mem_total_gb() -> float | None:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal:"):
+                return round(int(line.split()[1]) / 2**20, 1)
+    except OSError:
+        pass
+    return None
+
+
+def optional_packages() -> dict:
+    """Which optional packages are importable here (the paths that can run)."""
+    out = {}
+    for name, mod in (("matplotlib", "matplotlib"), ("threadpoolctl", "threadpoolctl"),
+                      ("scikit-sparse (CHOLMOD)", "sksparse.cholmod"), ("pyamg", "pyamg"), ("mpmath", "mpmath")):
+        try:
+            m = __import__(mod, fromlist=["_"])
+            top = sys.modules[mod.split(".")[0]]
+            out[name] = getattr(top, "__version__", "installed")
+            del m
+        except Exception:
+            out[name] = None
+    return out
+
+
+def machine_info() -> dict:
+    import scipy
+
+    try:  # load CHOLMOD's BLAS too, so threadpoolctl lists it beside numpy's
+        import sksparse.cholmod  # noqa: F401
+    except Exception:
+        pass
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    env = {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THREADS",
+                                          "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    return {
+        "cpu_count": os.cpu_count(), "cpu_model": _cpu_model(), "memory_gb": _mem_total_gb(),
+        "platform": platform.platform(), "python": platform.python_version(),
+        "numpy": np.__version__, "scipy": scipy.__version__,
+        "blas": blas_info(), "optional": optional_packages(),
+        "openblas_coretype_set": env["OPENBLAS_CORETYPE"] is not None, "environment": env,
+        "load_average_at_start": None if load is None else [round(x, 2) for x in load],
+        "note": "a shared virtual machine: read times as medians on a possibly noisy host",
+    }
+
+
+def timed(fn, repeats: int) -> dict:
+    """Run ``fn`` ``repeats`` times: ``{"median": s, "min": s, "times": [...], "repeats": n}``."""
+    times = []
+    for _ in range(max(1, int(repeats))):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return {"median": float(np.median(times)), "min": float(min(times)), "times": [float(t) for t in times],
+            "repeats": len(times)}
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        x = float(x)
+        return x if math.isfinite(x) else str(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def write_json(path: Path, doc: dict) -> Path:
+    """Write ``doc`` as JSON through a temporary file in the same folder and ``os.replace`` (atomic)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(_jsonable(doc), fh, indent=1, allow_nan=False)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        return plt
+    except Exception:
+        return None
+
+
+def save_png(fig, path: Path) -> Path:
+    """``fig.savefig`` to a temporary file, then rename (atomic)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _fit_exponent(n, t, lo=1e3, hi=1e5) -> dict | None:
+    """Least squares ``log t = a + p log N`` over ``lo <= N <= hi``."""
+    n, t = np.asarray(n, dtype=float), np.asarray(t, dtype=float)
+    sel = (n >= lo * 0.999) & (n <= hi * 1.001) & np.isfinite(t) & (t > 0)
+    if sel.sum() < 2:
+        return None
+    p, a = np.polyfit(np.log(n[sel]), np.log(t[sel]), 1)
+    return {"exponent": float(p), "n_points": int(sel.sum()), "range": [float(n[sel].min()), float(n[sel].max())]}
+
+
+# =============================================================================================
+# subprocess runner: each size in a fresh process, peak RSS from wait4
+# =============================================================================================
+
+def run_child(task: dict, timeout: float = 3600.0) -> dict:
+    """Run ``_child_main`` on ``task`` in a fresh Python; return its JSON result plus the child's peak RSS.
+
+    The peak RSS is ``ru_maxrss`` of the rusage that ``os.wait4`` returns for that child (the
+    per-child value of ``getrusage(RUSAGE_CHILDREN)``, which itself is a maximum over all
+    children ever waited for).  A child that fails or times out returns ``{"error": ...}``.
+    """
+    fd, out = tempfile.mkstemp(prefix="grainmech-bench-", suffix=".json")
+    os.close(fd)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO_ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    cmd = [sys.executable, "-c", "import sys; from runtime.bench import _child_main; _child_main(sys.argv[1:])",
+           json.dumps(task), out]
+    t0 = time.perf_counter()
+    errf = tempfile.TemporaryFile()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=errf, env=env, cwd=str(REPO_ROOT))
+    deadline = time.monotonic() + timeout
+    status, usage, timed_out = None, None, False
+    while True:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            break
+        if time.monotonic() > deadline:
+            proc.kill()
+            _, status, usage = os.wait4(proc.pid, 0)
+            timed_out = True
+            break
+        time.sleep(0.02)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    wall = time.perf_counter() - t0
+    try:
+        res = json.loads(Path(out).read_text()) if Path(out).stat().st_size else {}
+    except (OSError, ValueError):
+        res = {}
+    finally:
+        if os.path.exists(out):
+            os.unlink(out)
+    if proc.returncode != 0 or timed_out or not res:
+        errf.seek(0)
+        tail = errf.read().decode(errors="replace").strip().splitlines()[-6:]
+        res = dict(res, error=("timed out after %.0f s" % timeout) if timed_out else
+                   f"exit {proc.returncode}: " + " | ".join(tail))
+    errf.close()
+    res["peak_rss_mb"] = usage.ru_maxrss / 1024.0  # Linux: kB
+    res["child_wall_s"] = wall
+    return res
+
+
+def _child_main(argv) -> None:
+    task = json.loads(argv[0])
+    kind = task.pop("kind")
+    fn = {"derive": _child_derive, "identify": _child_identify, "solver": _child_solver,
+          "integrate": _child_integrate}[kind]
+    res = fn(**task)
+    import resource
+
+    res["self_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    Path(argv[1]).write_text(json.dumps(_jsonable(res)))
+
+
+# =============================================================================================
+# 1. derive
+# =============================================================================================
+
+def _child_derive(which: str) -> dict:
+    t0 = time.perf_counter()
+    import jinja2  # noqa: F401
+    import sympy  # noqa: F401
+    t1 = time.perf_counter()
+    from derive import codegen
+    t2 = time.perf_counter()
+    spec = codegen.isotropic_spec() if which == "isotropic" else codegen.fourier_spec()
+    t3 = time.perf_counter()
+    text = codegen.render(spec)
+    t4 = time.perf_counter()
+    return {"import_sympy_jinja2_s": t1 - t0, "import_derive_s": t2 - t1, "derive_s": t3 - t2, "render_s": t4 - t3,
+            "derive_render_s": t4 - t2, "lines": len(text.splitlines())}
+
+
+def _independent_integrands():
+    """The integrands of eqs. (29)-(31) written directly in sympy cos(t), sin(t) (not via derive.average).
+
+    Returns ``(t, entries)``: ``entries`` maps ``("C", idx)``, ``("A_g", idx)``, ``("A_u", idx)`` of the
+    full-index tensors to ``integrand * xi`` for the isotropic density.
+    """
+    import itertools
+
+    import sympy as sp
+
+    t = sp.Symbol("t", real=True)
+    k_n, k_s, k_ns, G = sp.symbols("k_n k_s k_ns G", real=True)
+    l, N_p = sp.symbols("l N_p", positive=True)
+    n = (sp.cos(t), sp.sin(t))
+    s = (-sp.sin(t), sp.cos(t))
+    K = [[k_n * n[i] * n[j] + k_s * s[i] * s[j] + k_ns * (n[i] * s[j] + s[i] * n[j]) for j in range(2)]
+         for i in range(2)]
+    eps = lambda i, j: (j - i) if i != j else 0  # noqa: E731  e_ij3, 0-based
+    out = {}
+    for i, j, k, m in itertools.product(range(2), repeat=4):
+        out[("C", (i, j, k, m))] = l**2 * N_p * K[i][k] * n[j] * n[m]
+    for i, j, k, m, p, q in itertools.product(range(2), repeat=6):
+        out[("A_g", (i, j, k, m, p, q))] = l**4 * N_p / 4 * K[i][m] * n[j] * n[k] * n[p] * n[q]
+        out[("A_u", (i, j, k, m, p, q))] = l**2 * N_p * G * eps(m, p) * eps(i, j) * n[k] * n[q]
+    return t, out
+
+
+def _child_integrate(which: str, max_entries: int | None, seed: int = 0, expand: bool = True) -> dict:
+    """sympy.integrate over t of every (or a sample of) full-index entry, timed, checked against derive."""
+    import random
+
+    import sympy as sp
+
+    from derive import codegen
+    from derive.average import HARMONIC_SYMBOLS
+
+    t, entries = _independent_integrands()
+    xi = 1 / (2 * sp.pi)
+    if which == "fourier":
+        xi = xi * (1 + sum(HARMONIC_SYMBOLS[m][0] * sp.cos(m * t) + HARMONIC_SYMBOLS[m][1] * sp.sin(m * t)
+                           for m in (2, 4, 6)))
+    keys = list(entries)
+    nonzero = [k for k in keys if entries[k] != 0]
+    sample = keys
+    if max_entries is not None and max_entries < len(nonzero):
+        # a spread over the three tensors, deterministic
+        rng = random.Random(seed)
+        per = {name: [k for k in keys if k[0] == name and entries[k] != 0] for name in ("C", "A_g", "A_u")}
+        sample = []
+        while len(sample) < max_entries:
+            for name in ("C", "A_g", "A_u"):
+                if len(sample) < max_entries and per[name]:
+                    sample.append(per[name].pop(rng.randrange(len(per[name]))))
+    forms = codegen.isotropic_forms() if which == "isotropic" else codegen.fourier_forms()
+    table = {"C": forms.C_tensor, "A_g": forms.A_g_tensor, "A_u": forms.A_u_tensor}
+    times, mismatches = [], 0
+    syms = sorted(set().union(*(sp.sympify(e).free_symbols for e in entries.values())) - {t}, key=str)
+    syms += [s for m in (2, 4, 6) for s in HARMONIC_SYMBOLS[m]]
+    rng = random.Random(1)
+    point = {s: sp.Rational(rng.randint(1, 97), rng.randint(1, 13)) for s in syms}
+    for key in sample:
+        f = sp.expand(entries[key] * xi) if expand else entries[key] * xi
+        t0 = time.perf_counter()
+        val = sp.integrate(f, (t, 0, 2 * sp.pi))
+        times.append(time.perf_counter() - t0)
+        expected = sp.sympify(table[key[0]][key[1]])
+        if sp.nsimplify(sp.simplify((val - expected).subs(point))) != 0:
+            mismatches += 1
+    total = float(sum(times))
+    sampled = len(sample) < len(keys)
+    return {"which": which, "expand": expand, "n_entries_total": len(keys), "n_entries_nonzero": len(nonzero),
+            "n_entries_timed": len(sample),
+            "timed_s": total, "extrapolated_total_s": total * len(nonzero) / max(1, len(sample)) if sampled else total,
+            "extrapolated": sampled, "mismatches_vs_derive": mismatches,
+            "note": ("integrand expanded, then " if expand else "integrand as written (not expanded), ")
+                    + "sympy.integrate(f, (t, 0, 2*pi)) per full-index entry (16 of C, 64 of A^g, 64 of A^u: the "
+                    "entries the derivation produces); a sample is drawn from the nonzero entries and scaled to "
+                    "their number (zero integrands cost nothing)"}
+
+
+def _random_params(n: int, seed: int = 0) -> dict:
+    rng = np.random.default_rng(seed)
+    k_n = rng.uniform(1.0, 30.0, n)
+    k_s = k_n * rng.uniform(0.05, 1.0, n)
+    k_ns = np.sqrt(k_n * k_s) * rng.uniform(-0.5, 0.5, n)
+    return {"k_n": k_n, "k_s": k_s, "k_ns": k_ns, "G": rng.uniform(0.0, 1.0, n),
+            "l": rng.uniform(0.02, 0.06, n), "N_p": rng.uniform(200.0, 2000.0, n)}
+
+
+SHAPES = {"C_M": (3, 3), "C_m": (4, 4), "A_g": (8, 8), "A_u": (8, 8)}
+
+
+def _generated_all(mod, p, sl=slice(None), **harm):
+    h = {k: v[sl] if np.ndim(v) else v for k, v in harm.items()}
+    return {"C_M": mod.C_M(p["k_n"][sl], p["k_s"][sl], p["k_ns"][sl], p["l"][sl], p["N_p"][sl], **h),
+            "C_m": mod.C_m(p["k_n"][sl], p["k_s"][sl], p["k_ns"][sl], p["l"][sl], p["N_p"][sl], **h),
+            "A_g": mod.A_g(p["k_n"][sl], p["k_s"][sl], p["k_ns"][sl], p["l"][sl], p["N_p"][sl], **h),
+            "A_u": mod.A_u(p["G"][sl], p["l"][sl], p["N_p"][sl], **h)}
+
+
+def _write_baseline(n: int) -> None:
+    """Allocate and fill arrays of the four output shapes: the floor of any evaluation."""
+    for shp in SHAPES.values():
+        a = np.empty((n,) + shp)
+        a.fill(1.0)
+
+
+def _chunked_generated(mod, p, n, chunk=8192, **harm):
+    out = {k: np.empty((n,) + s) for k, s in SHAPES.items()}
+    for i in range(0, n, chunk):
+        sl = slice(i, min(n, i + chunk))
+        r = _generated_all(mod, p, sl, **harm)
+        for k in out:
+            out[k][sl] = r[k]
+    return out
+
+
+def _lambdified(forms, fourier: bool):
+    """``sympy.lambdify`` of each raw (not CSE'd) matrix entry; returns an evaluator filling [n, r, c] arrays."""
+    import sympy as sp
+
+    from derive import tensors as T
+    from derive.average import HARMONIC_SYMBOLS
+
+    hs = [s for m in (2, 4, 6) for s in HARMONIC_SYMBOLS[m]] if fourier else []
+    argk = [T.k_n, T.k_s, T.k_ns, T.l, T.N_p] + hs
+    argu = [T.G, T.l, T.N_p] + hs
+    funcs = {}
+    for name, M in forms.matrices().items():
+        args = argu if name == "A_u" else argk
+        items = [(i, j, sp.lambdify(args, M[i, j], "numpy", cse=False))
+                 for i in range(M.rows) for j in range(M.cols) if M[i, j] != 0]
+        funcs[name] = (name == "A_u", items)
+
+    def evaluate(p, harm, n):
+        hv = [harm[str(s)] for s in hs]
+        out = {}
+        for name, (is_u, items) in funcs.items():
+            a = np.zeros((n,) + SHAPES[name])
+            args = ([p["G"], p["l"], p["N_p"]] if is_u else [p["k_n"], p["k_s"], p["k_ns"], p["l"], p["N_p"]]) + hv
+            for i, j, f in items:
+                a[:, i, j] = f(*args)
+            out[name] = a
+        return out
+
+    return evaluate
+
+
+# ---- numeric integrands (for quadrature), independent of derive.average and generated/ ---------
+
+def integrand_basis(t: np.ndarray) -> dict:
+    """Integrands of eqs. (29)-(31) at angles ``t`` [n], split by constant, packed as the conventions' matrices.
+
+    Returns ``{("C_M", "k_n"): [n, 3, 3], ..., ("A_u", "G"): [n, 8, 8]}``: the matrix of
+    ``K_ik n_j n_l`` (C), ``K_il n_j n_k n_m n_n / 4`` (A^g) with ``K`` the part of eq. (34)
+    multiplying ``k_n``, ``k_s`` or ``k_ns``, and ``e_lm e_ij n_k n_n`` (A^u).  The prefactors
+    ``l^2 N_p`` (C, A^u), ``l^4 N_p`` (A^g) and the density are left out.
+    """
+    from derive import notation
+
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    n = np.stack([np.cos(t), np.sin(t)], -1)
+    s = np.stack([-np.sin(t), np.cos(t)], -1)
+    parts = {"k_n": np.einsum("ti,tj->tij", n, n), "k_s": np.einsum("ti,tj->tij", s, s),
+             "k_ns": np.einsum("ti,tj->tij", n, s) + np.einsum("ti,tj->tij", s, n)}
+    out = {}
+    for kname, Kp in parts.items():
+        C = np.einsum("tik,tj,tl->tijkl", Kp, n, n)
+        out[("C_M", kname)] = notation.C_M_matrix(C)
+        out[("C_m", kname)] = notation.C_m_matrix(C)
+        Ag = np.einsum("til,tj,tk,tm,tn->tijklmn", Kp, n, n, n, n) / 4.0
+        out[("A_g", kname)] = notation.A_matrix(Ag)
+    eps = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    Au = np.einsum("lm,ij,tk,tn->tijklmn", eps, eps, n, n)
+    out[("A_u", "G")] = notation.A_matrix(Au)
+    return out
+
+
+BASIS_KEYS = [(name, k) for name in ("C_M", "C_m", "A_g") for k in ("k_n", "k_s", "k_ns")] + [("A_u", "G")]
+
+
+def _basis_matrix(t: np.ndarray) -> np.ndarray:
+    b = integrand_basis(t)
+    return np.concatenate([b[key].reshape(len(t), -1) for key in BASIS_KEYS], axis=1)  # [n, 331]
+
+
+def _combine(Y: np.ndarray, p: dict, sl) -> dict:
+    """Tensor values from basis integrals ``Y`` [m, 331] and the constants of the sets ``sl``."""
+    out, col = {}, 0
+    m = Y.shape[0]
+    l2 = p["l"][sl] ** 2 * p["N_p"][sl]
+    l4 = p["l"][sl] ** 4 * p["N_p"][sl]
+    for name in ("C_M", "C_m", "A_g"):
+        size = int(np.prod(SHAPES[name]))
+        acc = np.zeros((m, size))
+        for k in ("k_n", "k_s", "k_ns"):
+            acc += p[k][sl][:, None] * Y[:, col:col + size]
+            col += size
+        pref = l4 if name == "A_g" else l2
+        out[name] = (pref[:, None] * acc).reshape((m,) + SHAPES[name])
+    out["A_u"] = ((p["G"][sl] * l2)[:, None] * Y[:, col:col + 64]).reshape((m, 8, 8))
+    return out
+
+
+def _xi_values(t: np.ndarray, kappa: float | None, t0: np.ndarray) -> np.ndarray:
+    """Density at angles ``t`` [n] for each set's orientation ``t0`` [m]: [m, n]."""
+    if kappa is None:
+        return np.full((t0.shape[0], t.shape[0]), 1.0 / (2 * np.pi))
+    from scipy.special import ive
+
+    # exp(kappa cos 2(t - t0)) / (2 pi I0(kappa)) = exp(kappa (cos - 1)) / (2 pi ive(0, kappa))
+    return np.exp(kappa * (np.cos(2.0 * (t[None, :] - t0[:, None])) - 1.0)) / (2 * np.pi * ive(0, kappa))
+
+
+def quadrature_rule(rule: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights on [0, 2 pi): 'trapezoid' (periodic, equal weights) or 'gauss' (Gauss-Legendre)."""
+    if rule == "trapezoid":
+        return 2 * np.pi * np.arange(n) / n, np.full(n, 2 * np.pi / n)
+    x, w = np.polynomial.legendre.leggauss(n)
+    return np.pi * (x + 1.0), np.pi * w
+
+
+def quadrature_all(rule: str, n_points: int, p: dict, m: int, kappa, t0, chunk: int = 16384) -> dict:
+    """The four tensors of ``m`` parameter sets by an ``n_points`` quadrature rule, vectorised.
+
+    Per chunk: density values [chunk, n] times the weights, one BLAS product with the basis
+    [n, 331] of :func:`integrand_basis`, then the constants.  Exploits only the linearity of
+    the integrands in the constants, not their closed form.
+    """
+    t, w = quadrature_rule(rule, n_points)
+    basis = _basis_matrix(t)
+    out = {k: np.empty((m,) + s) for k, s in SHAPES.items()}
+    for i in range(0, m, chunk):
+        sl = slice(i, min(m, i + chunk))
+        X = _xi_values(t, kappa, t0[sl]) * w[None, :]
+        r = _combine(X @ basis, p, sl)
+        for k in out:
+            out[k][sl] = r[k]
+    return out
+
+
+DEGREE = {"C_M": 4, "C_m": 4, "A_g": 6, "A_u": 2}
+_COEFS: dict = {}
+
+
+def monomial_coefficients() -> dict:
+    """Exact monomial coefficients of every integrand of :func:`integrand_basis`.
+
+    The integrands are homogeneous polynomials in (cos t, sin t) of degree 4 (C), 6 (A^g) and
+    2 (A^u): ``sum_q c_q cos^(d-q) sin^q``.  ``c`` comes from a Vandermonde solve at d + 1
+    angles, rounded to the dyadic rationals (multiples of 1/1024) that it must be; returns
+    ``{key: [d + 1, entries] float array}`` (exact binary values).
+    """
+    if not _COEFS:
+        for key in BASIS_KEYS:
+            d = DEGREE[key[0]]
+            tt = np.linspace(0.1, 1.4, d + 1)
+            V = np.stack([np.cos(tt) ** (d - q) * np.sin(tt) ** q for q in range(d + 1)], 1)
+            c = np.linalg.solve(V, integrand_basis(tt)[key].reshape(d + 1, -1))
+            cr = np.round(c * 1024) / 1024
+            if np.max(np.abs(c - cr)) > 1e-9:
+                raise AssertionError("integrand coefficients are not dyadic rationals")
+            _COEFS[key] = cr
+    return _COEFS
+
+
+def quad_all(p: dict, idx: np.ndarray, kappa, t0) -> tuple[dict, float]:
+    """Per-entry ``scipy.integrate.quad`` of every matrix entry (153 per set) for the sets ``idx``; (values, s).
+
+    Each entry's integrand is a scalar Python function (its monomial expansion times xi), as
+    a careful user of quad would write it; ``epsabs=0, epsrel=1e-13, limit=200``, breakpoints
+    at the von Mises peaks.
+    """
+    import math as m_
+
+    from scipy.integrate import quad
+    from scipy.special import ive
+
+    coefs = monomial_coefficients()
+    out = {k: np.zeros((len(idx),) + s) for k, s in SHAPES.items()}
+    t_start = time.perf_counter()
+    for r, i in enumerate(idx):
+        pts = None
+        if kappa is None:
+            xi = lambda tt: 1.0 / (2 * m_.pi)  # noqa: E731
+        else:
+            tz, norm = float(t0[i]), 2 * m_.pi * float(ive(0, kappa))
+            xi = lambda tt, tz=tz, norm=norm: m_.exp(kappa * (m_.cos(2.0 * (tt - tz)) - 1.0)) / norm  # noqa: E731
+            pts = sorted({float(np.mod(tz, np.pi)), float(np.mod(tz, np.pi) + np.pi)})
+        for name, shp in SHAPES.items():
+            d = DEGREE[name]
+            ks = ("G",) if name == "A_u" else ("k_n", "k_s", "k_ns")
+            c = sum(p[k][i] * coefs[(name, k)] for k in ks)  # [d+1, entries]
+            pref = p["l"][i] ** (4 if name == "A_g" else 2) * p["N_p"][i]
+            for e in range(c.shape[1]):
+                terms = [(float(c[q, e]), d - q, q) for q in range(d + 1) if c[q, e] != 0.0]
+
+                def f(tt, terms=terms):
+                    co, si = m_.cos(tt), m_.sin(tt)
+                    return sum(cf * co ** a * si ** b for cf, a, b in terms) * xi(tt)
+                with warnings.catch_warnings():  # epsrel 1e-13 is at round-off: quad says so; the error is measured
+                    warnings.simplefilter("ignore")
+                    val = quad(f, 0.0, 2 * m_.pi, points=pts, epsabs=0.0, epsrel=1e-13, limit=200)[0]
+                out[name][r].flat[e] = pref * val
+    return out, time.perf_counter() - t_start
+
+
+def reference_all(p: dict, idx: np.ndarray, kappa, t0, dps: int = 30) -> dict:
+    """High-precision reference of the four tensors for the sets ``idx``.
+
+    The exact monomial coefficients of :func:`monomial_coefficients` combined with the
+    moments ``int cos^p sin^q xi dt`` computed by ``mpmath.quad`` at ``dps`` digits
+    (breakpoints at the density's peaks).  Independent of ``derive`` and ``generated``.
+    """
+    import mpmath as mp
+
+    mp.mp.dps = dps
+    coefs = monomial_coefficients()
+    out = {k: np.zeros((len(idx),) + s) for k, s in SHAPES.items()}
+    two_pi = 2 * mp.pi
+    for r, i in enumerate(idx):
+        if kappa is None:
+            xi = lambda x: 1 / two_pi  # noqa: E731
+            pts = [0, mp.pi / 2, mp.pi, 3 * mp.pi / 2, two_pi]
+        else:
+            K = mp.mpf(kappa)
+            tz = mp.mpf(float(t0[i]))
+            norm = two_pi * mp.besseli(0, K) * mp.exp(-K)
+            xi = lambda x, K=K, tz=tz, norm=norm: mp.exp(K * (mp.cos(2 * (x - tz)) - 1)) / norm  # noqa: E731
+            pts = [tz + j * mp.pi / 2 for j in range(5)]  # peaks at tz and tz + pi are breakpoints
+        mom = {}
+        for d in (2, 4, 6):
+            for q in range(d + 1):
+                mom[(d - q, q)] = mp.quad(lambda x: mp.cos(x) ** (d - q) * mp.sin(x) ** q * xi(x), pts)
+        l, Np = mp.mpf(float(p["l"][i])), mp.mpf(float(p["N_p"][i]))
+        for name, shp in SHAPES.items():
+            ks = ("G",) if name == "A_u" else ("k_n", "k_s", "k_ns")
+            d = DEGREE[name]
+            pref = (l**4 if name == "A_g" else l**2) * Np
+            size = int(np.prod(shp))
+            vals = [mp.mpf(0)] * size
+            for k in ks:
+                cf = coefs[(name, k)]
+                kk = mp.mpf(float(p[k][i]))
+                for e in range(size):
+                    vals[e] += kk * mp.fsum(mp.mpf(float(cf[q, e])) * mom[(d - q, q)]
+                                            for q in range(d + 1) if cf[q, e] != 0)
+            out[name][r] = np.array([float(pref * v) for v in vals]).reshape(shp)
+    return out
+
+
+def max_rel_error(vals: dict, ref: dict, rows=None) -> float:
+    """max over sets and the four tensors of ``max|X - X_ref| / max|X_ref|`` (per tensor, per set)."""
+    worst = 0.0
+    for k in SHAPES:
+        v = vals[k] if rows is None else vals[k][rows]
+        r = ref[k]
+        scale = np.max(np.abs(r.reshape(len(r), -1)), axis=1)
+        err = np.max(np.abs((v - r).reshape(len(r), -1)), axis=1) / np.where(scale > 0, scale, 1.0)
+        worst = max(worst, float(np.max(err)))
+    return worst
+
+
+def bench_derive(quick: bool = False, log=print) -> dict:
+    import sympy
+
+    from derive import codegen
+
+    reps = 1 if quick else 3
+    res: dict = {"benchmark": "derive", "quick": quick}
+    # (a) derivation + code generation, fresh process each repeat (no warm lru_cache)
+    for which in ("isotropic", "fourier"):
+        runs = [run_child({"kind": "derive", "which": which}, timeout=600) for _ in range(reps)]
+        ok = [r for r in runs if "error" not in r]
+        if not ok:
+            res[f"derive_{which}"] = {"error": runs[0].get("error")}
+            continue
+        res[f"derive_{which}"] = {
+            "repeats": len(ok),
+            **{f"{k}_median": float(np.median([r[k] for r in ok]))
+               for k in ("import_sympy_jinja2_s", "import_derive_s", "derive_s", "render_s", "derive_render_s")},
+            "fresh_process_total_median_s": float(np.median([r["import_sympy_jinja2_s"] + r["import_derive_s"]
+                                                             + r["derive_render_s"] for r in ok])),
+        }
+        log(f"derive {which}: derive+render {res[f'derive_{which}']['derive_render_s_median']:.3f} s")
+    # (b) sympy.integrate of the same entries (fresh process; a sample, extrapolated, where stated)
+    iso_entries = 6 if quick else None
+    res["sympy_integrate_isotropic"] = run_child({"kind": "integrate", "which": "isotropic",
+                                                  "max_entries": iso_entries}, timeout=3000)
+    res["sympy_integrate_isotropic_as_written"] = run_child({"kind": "integrate", "which": "isotropic",
+                                                             "max_entries": 3 if quick else None, "expand": False},
+                                                            timeout=3000)
+    if quick:
+        res["sympy_integrate_fourier"] = {"skipped": "not run with --quick (about 20-40 s per entry)"}
+    else:
+        res["sympy_integrate_fourier"] = run_child({"kind": "integrate", "which": "fourier", "max_entries": 3},
+                                                   timeout=3000)
+    for which, key in (("isotropic", "isotropic"), ("fourier", "fourier"), ("isotropic", "isotropic_as_written")):
+        d, s = res.get(f"derive_{which}", {}), res.get(f"sympy_integrate_{key}", {})
+        if "derive_render_s_median" in d and "extrapolated_total_s" in s:
+            s["ratio_sympy_integrate_over_derive_render"] = s["extrapolated_total_s"] / d["derive_render_s_median"]
+    # (c) the generated functions for many parameter sets
+    import generated.closed_forms_2d as iso_mod
+    import generated.fourier_2d as four_mod
+
+    n = 20_000 if quick else 1_000_000
+    r_eval = 2 if quick else 5
+    p = _random_params(n, seed=0)
+    rng = np.random.default_rng(7)
+    harm = {h: rng.uniform(-0.15, 0.15, n) for h in ("a2", "b2", "a4", "b4", "a6", "b6")}
+    ev: dict = {"n_sets": n, "repeats": r_eval, "tensors": list(SHAPES),
+                "output_bytes": int(n * sum(np.prod(s) for s in SHAPES.values()) * 8)}
+    ev["write_baseline"] = timed(lambda: _write_baseline(n), r_eval)
+    ev["generated_isotropic"] = timed(lambda: _generated_all(iso_mod, p), r_eval)
+    ev["generated_fourier"] = timed(lambda: _generated_all(four_mod, p, **harm), r_eval)
+    ev["generated_isotropic_chunked_8192"] = timed(lambda: _chunked_generated(iso_mod, p, n), r_eval)
+    ev["generated_fourier_chunked_8192"] = timed(lambda: _chunked_generated(four_mod, p, n, **harm), r_eval)
+    lam_iso = _lambdified(codegen.isotropic_forms(), fourier=False)
+    lam_four = _lambdified(codegen.fourier_forms(), fourier=True)
+    ev["lambdify_isotropic"] = timed(lambda: lam_iso(p, {}, n), max(1, r_eval // 2))
+    ev["lambdify_fourier"] = timed(lambda: lam_four(p, harm, n), max(1, r_eval // 2))
+    n_quad = 1 if quick else 8
+    idx = np.arange(n_quad)
+    qv, qs = quad_all(p, idx, None, np.zeros(n))
+    ev["quad_isotropic"] = {"n_sets_timed": n_quad, "entries_per_set": int(sum(np.prod(s) for s in SHAPES.values())),
+                            "timed_s": qs, "extrapolated_s": qs * n / n_quad, "extrapolated": True,
+                            "note": "scipy.integrate.quad per matrix entry (epsrel 1e-13), timed on a subsample of "
+                                    "parameter sets and scaled linearly to n_sets"}
+    gv = _generated_all(iso_mod, p, slice(0, n_quad))
+    lv = lam_iso({k: v[:n_quad] for k, v in p.items()}, {}, n_quad)
+    ev["agreement_generated_vs_quad"] = max_rel_error(gv, qv)
+    ev["agreement_lambdify_vs_generated"] = max_rel_error(lv, gv)
+    base = ev["write_baseline"]["median"]
+    ev["ratios"] = {
+        "generated_isotropic_over_write": ev["generated_isotropic"]["median"] / base,
+        "generated_fourier_over_write": ev["generated_fourier"]["median"] / base,
+        "generated_isotropic_chunked_over_write": ev["generated_isotropic_chunked_8192"]["median"] / base,
+        "lambdify_isotropic_over_generated": ev["lambdify_isotropic"]["median"] / ev["generated_isotropic"]["median"],
+        "lambdify_fourier_over_generated": ev["lambdify_fourier"]["median"] / ev["generated_fourier"]["median"],
+        "quad_over_generated_isotropic": ev["quad_isotropic"]["extrapolated_s"] / ev["generated_isotropic"]["median"],
+    }
+    res["evaluation"] = ev
+    log(f"derive: generated iso {ev['generated_isotropic']['median']:.3f} s for {n} sets; "
+        f"write {base:.3f} s; ratio {ev['ratios']['generated_isotropic_over_write']:.2f}")
+    # goals
+    d_iso, s_iso = res.get("derive_isotropic", {}), res.get("sympy_integrate_isotropic", {})
+    goals = {}
+    if "derive_render_s_median" in d_iso:
+        goals["isotropic_derive_codegen_under_1s"] = {
+            "value_s": d_iso["derive_render_s_median"], "pass": d_iso["derive_render_s_median"] < 1.0,
+            "note": "derivation + rendering in a fresh process, sympy/jinja2 import excluded "
+                    f"(import adds {d_iso['import_sympy_jinja2_s_median']:.2f} s)"}
+    if "ratio_sympy_integrate_over_derive_render" in s_iso:
+        goals["isotropic_50x_faster_than_sympy_integrate"] = {
+            "ratio": s_iso["ratio_sympy_integrate_over_derive_render"],
+            "pass": s_iso["ratio_sympy_integrate_over_derive_render"] >= 50,
+            "extrapolated": s_iso.get("extrapolated", False),
+            "baseline": "sympy.integrate of the expanded integrands (the faster way to call it)",
+            "ratio_vs_unexpanded_integrands": res.get("sympy_integrate_isotropic_as_written", {}).get(
+                "ratio_sympy_integrate_over_derive_render")}
+    goals["four_tensors_within_3x_of_writing_outputs"] = {
+        "ratio": ev["ratios"]["generated_isotropic_over_write"],
+        "pass": ev["ratios"]["generated_isotropic_over_write"] <= 3.0,
+        "ratio_fourier": ev["ratios"]["generated_fourier_over_write"],
+        "ratio_chunked": ev["ratios"]["generated_isotropic_chunked_over_write"], "n_sets": n}
+    res["goals"] = goals
+    res["sympy"] = sympy.__version__
+    return res
+
+
+def plot_derive(res: dict, path: Path, plt) -> Path:
+    ev = res["evaluation"]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    labels, vals = [], []
+    for which in ("isotropic", "fourier"):
+        d, s = res.get(f"derive_{which}", {}), res.get(f"sympy_integrate_{which}", {})
+        if "derive_render_s_median" in d:
+            labels.append(f"{which}\nderive+codegen"); vals.append(d["derive_render_s_median"])
+        if "extrapolated_total_s" in s:
+            labels.append(f"{which}\nsympy.integrate" + ("*" if s.get("extrapolated") else ""))
+            vals.append(s["extrapolated_total_s"])
+    ax[0].bar(range(len(vals)), vals, color=["C0", "C3"] * 2)
+    ax[0].set_xticks(range(len(vals)), labels, fontsize=8)
+    ax[0].set_yscale("log"); ax[0].set_ylabel("seconds"); ax[0].set_title("derivation (* extrapolated)")
+    items = [("write outputs", ev["write_baseline"]["median"]),
+             ("generated iso", ev["generated_isotropic"]["median"]),
+             ("generated iso\nchunked", ev["generated_isotropic_chunked_8192"]["median"]),
+             ("generated fourier", ev["generated_fourier"]["median"]),
+             ("lambdify iso", ev["lambdify_isotropic"]["median"]),
+             ("lambdify fourier", ev["lambdify_fourier"]["median"]),
+             ("quad iso*", ev["quad_isotropic"]["extrapolated_s"])]
+    ax[1].bar(range(len(items)), [v for _, v in items], color="C0")
+    ax[1].set_xticks(range(len(items)), [k for k, _ in items], fontsize=7, rotation=30)
+    ax[1].set_yscale("log"); ax[1].set_ylabel("seconds")
+    ax[1].set_title(f"C_M, C_m, A_g, A_u for {ev['n_sets']:.0e} parameter sets")
+    fig.suptitle(_machine_line(res))
+    out = save_png(fig, path)
+    plt.close(fig)
+    return out
+
+
+def _machine_line(res: dict) -> str:
+    m = res.get("machine", {})
+    libs = m.get("blas", {}).get("libraries", [])
+    blas = ", ".join(f"{d.get('internal_api', d.get('name'))} {d.get('version')} ({d.get('architecture', '?')})"
+                     for d in libs if d.get("user_api", "blas") == "blas")
+    return f"{m.get('cpu_count')} cores, {m.get('cpu_model', '')}; BLAS: {blas}"
+
+
+# =============================================================================================
+# 2. closed forms vs quadrature
+# =============================================================================================
+
+def bench_closed_forms(quick: bool = False, log=print) -> dict:
+    import generated.closed_forms_2d as iso_mod
+    import generated.fourier_2d as four_mod
+    from derive import codegen
+    from derive.density import von_mises_harmonics
+
+    n = 10_000 if quick else 1_000_000
+    n_ref = 1 if quick else 12
+    n_quad = 1 if quick else 3
+    reps = 1 if quick else 3
+    ns = (8, 32, 128) if quick else (8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512)
+    p = _random_params(n, seed=1)
+    t0 = np.random.default_rng(3).uniform(0.0, np.pi, n)
+    lam_four = _lambdified(codegen.fourier_forms(), fourier=True)
+    res: dict = {"benchmark": "closed-forms", "quick": quick, "n_sets": n, "repeats": reps,
+                 "n_reference_sets": n_ref, "quadrature_points": list(ns),
+                 "error_metric": "max over reference sets and the four tensors of max|X - X_ref| / max|X_ref|",
+                 "reference": "mpmath.quad at 30 digits of the moments int cos^p sin^q xi dt (breakpoints at the "
+                              "peaks), times the integrands' exact monomial coefficients",
+                 "parameter_sets": "random k_n, k_s, k_ns, G, l, N_p and a random orientation t0 per set "
+                                   "(von Mises xi = exp(kappa cos 2(t - t0)) / (2 pi I0(kappa)))",
+                 "densities": {}}
+    idx = np.arange(n_ref)
+    densities = (("isotropic", None), ("kappa=1", 1.0), ("kappa=10", 10.0), ("kappa=100", 100.0),
+                 ("kappa=1000", 1000.0))
+    if quick:  # the goal's density and the isotropic one only
+        densities = (densities[0], densities[2])
+    for label, kappa in densities:
+        tic = time.perf_counter()
+        ref = reference_all(p, idx, kappa, t0)
+        entry: dict = {"kappa": kappa, "reference_s": time.perf_counter() - tic, "methods": []}
+
+        if kappa is None:
+            gen = lambda sl=slice(None): _generated_all(iso_mod, p, sl)  # noqa: E731
+            gen_label = "generated closed_forms_2d"
+        else:
+            def gen(sl=slice(None), kappa=kappa):
+                a, b = von_mises_harmonics(kappa, t0[sl], m=2, order=6)
+                h = {f"a{m}": a[:, m] for m in (2, 4, 6)} | {f"b{m}": b[:, m] for m in (2, 4, 6)}
+                return _generated_all(four_mod, {k: v[sl] for k, v in p.items()}, **h)
+            gen_label = "generated fourier_2d + von_mises_harmonics"
+        tm = timed(lambda: gen(), reps)
+        err = max_rel_error(gen(slice(0, n_ref)), ref)
+        entry["methods"].append({"method": "generated", "label": gen_label, "time": tm, "max_rel_error": err})
+
+        def lam(sl=slice(None), kappa=kappa):
+            m = len(t0[sl])
+            if kappa is None:
+                h = {k: np.zeros(m) for k in ("a2", "b2", "a4", "b4", "a6", "b6")}
+            else:
+                a, b = von_mises_harmonics(kappa, t0[sl], m=2, order=6)
+                h = {f"a{j}": a[:, j] for j in (2, 4, 6)} | {f"b{j}": b[:, j] for j in (2, 4, 6)}
+            return lam_four({k: v[sl] for k, v in p.items()}, h, m)
+        tl = timed(lambda: lam(), max(1, reps - 1))
+        entry["methods"].append({"method": "lambdify", "label": "sympy.lambdify of the raw Fourier expressions",
+                                 "time": tl, "max_rel_error": max_rel_error(lam(slice(0, n_ref)), ref)})
+        for rule in ("trapezoid", "gauss"):
+            for npts in ns:
+                tq = timed(lambda: quadrature_all(rule, npts, p, n, kappa, t0), 1 if npts > 64 else reps)
+                v = quadrature_all(rule, npts, {k: x[:n_ref] for k, x in p.items()}, n_ref, kappa, t0[:n_ref])
+                entry["methods"].append({"method": rule, "n_points": npts, "time": tq,
+                                         "max_rel_error": max_rel_error(v, ref)})
+        qv, qs = quad_all(p, np.arange(n_quad), kappa, t0)
+        entry["methods"].append({"method": "scipy_quad", "label": "scipy.integrate.quad per entry, epsrel 1e-13",
+                                 "n_sets_timed": n_quad, "timed_s": qs, "extrapolated": True,
+                                 "time": {"median": qs * n / n_quad, "repeats": 1},
+                                 "max_rel_error": max_rel_error(qv, {k: v[:n_quad] for k, v in ref.items()})})
+        g = entry["methods"][0]
+        entry["agreement_generated_vs_quad"] = max_rel_error(gen(slice(0, n_quad)), qv)
+        # cheapest quadrature reaching 1e-12
+        best = None
+        for mth in entry["methods"]:
+            if mth["method"] in ("trapezoid", "gauss") and mth["max_rel_error"] <= 1e-12:
+                if best is None or mth["time"]["median"] < best["time"]["median"]:
+                    best = mth
+        if best is not None:
+            entry["cheapest_quadrature_at_1e-12"] = {"method": best["method"], "n_points": best["n_points"],
+                                                     "time_s": best["time"]["median"],
+                                                     "ratio_over_generated": best["time"]["median"] / g["time"]["median"]}
+        else:
+            entry["cheapest_quadrature_at_1e-12"] = None
+        entry["ratio_scipy_quad_over_generated"] = entry["methods"][-1]["time"]["median"] / g["time"]["median"]
+        res["densities"][label] = entry
+        log(f"closed-forms {label}: generated {g['time']['median']:.3f} s err {g['max_rel_error']:.1e}; "
+            f"best quad@1e-12 {entry['cheapest_quadrature_at_1e-12']}")
+    k10 = res["densities"]["kappa=10"]
+    best = k10["cheapest_quadrature_at_1e-12"]
+    res["goals"] = {"generated_100x_faster_than_quadrature_at_1e-12_kappa10": {
+        "vectorised_quadrature": None if best is None else {
+            "ratio": best["ratio_over_generated"], "pass": best["ratio_over_generated"] >= 100,
+            "method": f"{best['method']} n={best['n_points']}"},
+        "scipy_quad": {"ratio": k10["ratio_scipy_quad_over_generated"],
+                       "pass": k10["ratio_scipy_quad_over_generated"] >= 100,
+                       "max_rel_error": k10["methods"][-1]["max_rel_error"]},
+        "generated_max_rel_error": k10["methods"][0]["max_rel_error"]}}
+    return res
+
+
+def plot_closed_forms(res: dict, path: Path, plt) -> Path:
+    dens = res["densities"]
+    fig, axes = plt.subplots(1, len(dens), figsize=(4.2 * len(dens), 4), sharey=True)
+    for ax, (label, e) in zip(np.atleast_1d(axes), dens.items()):
+        for rule, mk in (("trapezoid", "o-"), ("gauss", "s-")):
+            pts = [(m["max_rel_error"], m["time"]["median"], m["n_points"]) for m in e["methods"] if m["method"] == rule]
+            x = [max(a, 1e-17) for a, _, _ in pts]
+            ax.plot(x, [b for _, b, _ in pts], mk, ms=3, label=rule)
+            for a, b, c in pts[::2]:
+                ax.annotate(str(c), (max(a, 1e-17), b), fontsize=6)
+        for m, mk in (("generated", "*"), ("lambdify", "^"), ("scipy_quad", "x")):
+            for r in (r for r in e["methods"] if r["method"] == m):
+                ax.plot(max(r["max_rel_error"], 1e-17), r["time"]["median"], mk, ms=10, label=m)
+        ax.axvline(1e-12, color="grey", lw=0.5)
+        ax.set_xscale("log"); ax.set_yscale("log"); ax.set_title(label); ax.set_xlabel("max relative error")
+    np.atleast_1d(axes)[0].set_ylabel(f"seconds for {res['n_sets']:.0e} sets (4 tensors)")
+    np.atleast_1d(axes)[0].legend(fontsize=7)
+    fig.suptitle(_machine_line(res) + "   (scipy_quad extrapolated from a subsample)", fontsize=8)
+    out = save_png(fig, path)
+    plt.close(fig)
+    return out
+
+
+# =============================================================================================
+# 3. identify, 4. solvers: assemblies
+# =============================================================================================
+
+def lattice_with_vacancies(n_target: int, vacancy: float = 0.05, seed: int = 0):
+    """Hexagonal lattice of unit-diameter disks, about ``n_target`` sites, a fraction ``vacancy`` removed at random.
+
+    A solver-scaling stand-in for a jammed packing (labelled so in every result): the
+    vacancies give the disorder without which the affine field is already in equilibrium.
+    """
+    from runtime.assembly import Assembly, hexagonal_sites
+
+    side = max(2, int(round(math.sqrt(n_target / (1 - vacancy)))))
+    nx, ny = side, side + (side % 2)
+    jj, ii = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
+    ii, jj = ii.ravel(), jj.ravel()
+    rng = np.random.default_rng(seed)
+    keep = rng.random(ii.size) >= vacancy
+    x = hexagonal_sites(ii[keep], jj[keep], 1.0)
+    cell = np.diag([nx * 1.0, ny * math.sqrt(3) / 2])
+    return Assembly(centres=x, radii=np.full(len(x), 0.5), cell=cell,
+                    name=f"hexagonal lattice {nx}x{ny}, {vacancy:.0%} vacancies, seed {seed}")
+
+
+def _assembly_for(source: str, n: int, cache_dir: str | None):
+    from runtime import assembly as asm
+
+    if source == "lattice":
+        return lattice_with_vacancies(n)
+    if cache_dir:
+        f = Path(cache_dir) / f"tridisperse_N{n}_seed1.npz"
+        if f.is_file():
+            return asm.load(f)
+    from runtime.packing import tridisperse
+
+    return tridisperse(n, 1)
+
+
+def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, solver: str = "auto",
+                    bc: str = "paper") -> dict:
+    from runtime.identify import identify
+
+    t0 = time.perf_counter()
+    a = _assembly_for(source, n, cache_dir)
+    t1 = time.perf_counter()
+    import resource
+
+    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    r = identify(a, k_n=K_N, k_s=K_S, tensors=tuple(tensors), bc=bc, solver=solver)
+    t2 = time.perf_counter()
+    out = {"n_grains": int(a.n_grains), "assembly": a.name, "load_s": t1 - t0, "identify_s": t2 - t1,
+           "peak_rss_before_identify_mb": rss_before, "tensors": tensors, "bc": bc,
+           "diagnostics": {k: v for k, v in r.diagnostics.items() if k != "rattlers"},
+           "n_rattlers": len(r.diagnostics.get("rattlers", []))}
+    from runtime.averaging import vrh
+
+    for name in ("C_M", "C_m", "A"):
+        m = getattr(r, name)
+        if m is not None:
+            out[name] = np.asarray(m).tolist()
+            try:
+                out[name + "_hill"] = vrh(np.asarray(m), name).hill.tolist()
+            except Exception as exc:  # a singular tensor the averaging refuses
+                out[name + "_hill_error"] = str(exc)
+    return out
+
+
+def _diag_solver(d: dict) -> str | None:
+    for k in ("solver", "solvers"):
+        if k in d:
+            return str(d[k])
+    for v in d.values():
+        if isinstance(v, dict) and "solver" in v:
+            return str(v["solver"])
+    return None
+
+
+def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: Path | None = None, log=print) -> dict:
+    from runtime.experiments import cholmod_available
+
+    cache = Path(out_dir) / "cache" if out_dir else None
+    if cache:
+        cache.mkdir(parents=True, exist_ok=True)
+    cap = max_grains if max_grains else (2000 if quick else 1_000_000)
+    tri_sizes = [288] if quick else [288, 1152, 4608, 18432]
+    lat_sizes = [300, 1200] if quick else [1000, 4000, 16000, 32000, 64000, 100000]
+    tri_sizes = [s for s in tri_sizes if s <= cap]
+    lat_sizes = [s for s in lat_sizes if s <= cap]
+    sets = [["C_M"], ["C_m"], ["A"], ["C_M", "C_m", "A"]]
+    res: dict = {"benchmark": "identify", "quick": quick, "bc": "paper", "method": "condensation",
+                 "k_n": K_N, "k_s": K_S, "cholmod_available": cholmod_available(), "series": {},
+                 "memory": "peak RSS of a fresh child process per run (os.wait4 ru_maxrss), including the "
+                           "Python + numpy + scipy baseline and the assembly"}
+    # packing times
+    packing = {}
+    for n in tri_sizes:
+        f = cache / f"tridisperse_N{n}_seed1.json" if cache else None
+        if f and f.is_file():
+            packing[n] = json.loads(f.read_text())["seconds"]
+        else:
+            from runtime.assembly import save
+            from runtime.packing import tridisperse
+
+            tic = time.perf_counter()
+            a = tridisperse(n, 1)
+            packing[n] = time.perf_counter() - tic
+            if cache:
+                save(a, cache / f"tridisperse_N{n}_seed1.npz")
+                write_json(cache / f"tridisperse_N{n}_seed1.json", {"n_grains": n, "seed": 1, "seconds": packing[n]})
+        log(f"identify: tridisperse packing N={n}: {packing[n]:.1f} s")
+    fit = _fit_exponent(list(packing), list(packing.values()), lo=1e3, hi=1e6)
+    res["tridisperse_packing"] = {
+        "seconds": {str(k): v for k, v in packing.items()}, "fit": fit,
+        "extrapolated_1e5_s": None if not fit else float(
+            packing[max(packing)] * (1e5 / max(packing)) ** fit["exponent"]),
+        "note": "runtime.packing.tridisperse(n, seed=1) (compression + FIRE relaxation), one run each; "
+                "larger jammed packings were not generated because of this time"}
+    for source, sizes in (("tridisperse", tri_sizes), ("lattice", lat_sizes)):
+        rows = []
+        for n in sizes:
+            for ts in (sets if not quick else sets[-1:]):  # --quick: all three tensors only
+                r = run_child({"kind": "identify", "source": source, "n": n, "tensors": ts,
+                               "cache_dir": str(cache) if cache else None}, timeout=3600)
+                r["tensors"] = ts
+                rows.append(r)
+                log(f"identify {source} N={n} {'+'.join(ts)}: "
+                    + (r["error"] if "error" in r else f"{r['identify_s']:.2f} s, {r['peak_rss_mb']:.0f} MB"))
+        res["series"][source] = {"rows": rows, "label": (
+            "jammed tridisperse packings (Section 4.2)" if source == "tridisperse" else
+            "hexagonal lattice with 5 % random vacancies (solver scaling stand-in, NOT a jammed packing)")}
+    # 1e6 grains, C^M only, only with a sparse Cholesky
+    if not quick and cap >= 1_000_000:
+        if cholmod_available():
+            r = run_child({"kind": "identify", "source": "lattice", "n": 1_000_000, "tensors": ["C_M"],
+                           "cache_dir": None, "solver": "cholmod"}, timeout=1500)
+            r["tensors"] = ["C_M"]
+            res["C_M_1e6"] = r
+            log("identify 1e6 C_M: " + (r.get("error") or f"{r['identify_s']:.1f} s, {r['peak_rss_mb']:.0f} MB"))
+        else:
+            res["C_M_1e6"] = {"skipped": "no sparse Cholesky (scikit-sparse) installed; SuperLU fails at 1e6 grains "
+                                         "(performance notes: SystemError in gstrf)"}
+    # scaling, RVE error
+    for source, s in res["series"].items():
+        ok = [r for r in s["rows"] if "error" not in r]
+        s["fits"] = {}
+        for ts in sets:
+            key = "+".join(ts)
+            pts = [(r["n_grains"], r["identify_s"]) for r in ok if r["tensors"] == ts]
+            if pts:
+                s["fits"][key] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
+        full = [r for r in ok if r["tensors"] == ["C_M", "C_m", "A"]]
+        if len(full) >= 2:
+            big = max(full, key=lambda r: r["n_grains"])
+            s["rve_error_vs_largest"] = {"largest_n": big["n_grains"], "metric": "||Hill(N) - Hill(largest)||_F / "
+                                         "||Hill(largest)||_F", "rows": []}
+            for r in sorted(full, key=lambda r: r["n_grains"]):
+                e = {"n_grains": r["n_grains"]}
+                for name in ("C_M", "C_m", "A"):
+                    h, hb = r.get(name + "_hill"), big.get(name + "_hill")
+                    if h is not None and hb is not None:
+                        e[name] = float(np.linalg.norm(np.subtract(h, hb)) / np.linalg.norm(hb))
+                s["rve_error_vs_largest"]["rows"].append(e)
+    goals = {}
+    lat = [r for r in res["series"].get("lattice", {}).get("rows", []) if "error" not in r]
+    at1e5 = [r for r in lat if r["tensors"] == ["C_M", "C_m", "A"] and r["n_grains"] >= 0.9e5]
+    if at1e5:
+        r = at1e5[0]
+        goals["all_three_at_1e5_under_60s_4GB"] = {
+            "n_grains": r["n_grains"], "seconds": r["identify_s"], "peak_rss_mb": r["peak_rss_mb"],
+            "solver": _diag_solver(r["diagnostics"]), "assembly": "lattice with vacancies",
+            "pass": r["identify_s"] < 60 and r["peak_rss_mb"] < 4096}
+    fitv = res["series"].get("lattice", {}).get("fits", {}).get("C_M+C_m+A")
+    if fitv:
+        goals["growth_no_faster_than_N^1.5"] = {"exponent": fitv["exponent"], "range": fitv["range"],
+                                                "pass": fitv["exponent"] <= 1.5}
+    c6 = res.get("C_M_1e6")
+    if c6 and "identify_s" in c6:
+        goals["C_M_1e6_under_10min_16GB"] = {"seconds": c6["identify_s"], "peak_rss_mb": c6["peak_rss_mb"],
+                                             "n_grains": c6["n_grains"],
+                                             "pass": c6["identify_s"] < 600 and c6["peak_rss_mb"] < 16384}
+    elif c6:
+        goals["C_M_1e6_under_10min_16GB"] = {"pass": False, "why": c6.get("error") or c6.get("skipped")}
+    res["goals"] = goals
+    return res
+
+
+def plot_identify(res: dict, path: Path, plt) -> Path:
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for source, s in res["series"].items():
+        ok = [r for r in s["rows"] if "error" not in r]
+        for j, ts in enumerate(sorted({"+".join(r["tensors"]) for r in ok})):
+            pts = sorted((r["n_grains"], r["identify_s"], r["peak_rss_mb"]) for r in ok if "+".join(r["tensors"]) == ts)
+            mk = "o-" if source == "tridisperse" else "s--"
+            ax[0].plot([p[0] for p in pts], [p[1] for p in pts], mk, ms=3, label=f"{source} {ts}", color=f"C{j}")
+            ax[1].plot([p[0] for p in pts], [p[2] for p in pts], mk, ms=3, color=f"C{j}")
+    c6 = res.get("C_M_1e6", {})
+    if "identify_s" in c6:
+        ax[0].plot([c6["n_grains"]], [c6["identify_s"]], "k*", ms=10, label="lattice C_M (cholmod)")
+        ax[1].plot([c6["n_grains"]], [c6["peak_rss_mb"]], "k*", ms=10)
+    n = np.array([1e3, 1e6])
+    ax[0].plot(n, 0.5 * (n / 1e4) ** 1.5, "k:", lw=0.8, label="N^1.5")
+    for a in ax:
+        a.set_xscale("log"); a.set_yscale("log"); a.set_xlabel("grains")
+    ax[0].set_ylabel("identify() seconds"); ax[1].set_ylabel("peak RSS of the child process, MB")
+    ax[0].legend(fontsize=6)
+    fig.suptitle(_machine_line(res), fontsize=8)
+    out = save_png(fig, path)
+    plt.close(fig)
+    return out
+
+
+# =============================================================================================
+# 4. solvers
+# =============================================================================================
+
+def condensed_system(n: int):
+    """``K_ff`` [nf, nf] and the 15 right-hand sides ``X`` [nf, 15] of the paper mode (C^M, C^m, A) on a lattice."""
+    from runtime import experiments as ex
+    from runtime.contacts import find_contacts
+    from runtime.stiffness import contact_stiffness
+
+    a = lattice_with_vacancies(n)
+    c = find_contacts(a.centres, a.radii, a.cell)
+    k = contact_stiffness(c.n_contacts, K_N, K_S)
+    system = ex.build_system(a.centres, a.radii, a.area, c, k)
+    cols, free = [], None
+    for tensor in ("C_M", "C_m", "A"):
+        e = ex.make_experiment(system, tensor, "paper")
+        f = system.dofs[~e.prescribed]
+        if free is None:
+            free = f
+        Q = system.B @ e.P + e.T
+        cols.append((system.B.T @ (system.D @ Q))[free])
+    K = system.S[free][:, free].tocsc()
+    return a, K, np.concatenate(cols, axis=1)
+
+
+def _residual(K, x, b) -> float:
+    r = K @ x - b
+    return float(np.max(np.linalg.norm(r, axis=0) / np.maximum(np.linalg.norm(b, axis=0), 1e-300)))
+
+
+def _child_solver(n: int, method: str, max_cases: int | None = None) -> dict:
+    t0 = time.perf_counter()
+    a, K, X = condensed_system(n)
+    out = {"n_grains": int(a.n_grains), "n_free_dofs": int(K.shape[0]), "nnz": int(K.nnz), "n_rhs": int(X.shape[1]),
+           "build_s": time.perf_counter() - t0, "method": method}
+    import scipy.sparse.linalg as sla
+
+    if method in ("splu_mmd", "splu_colamd"):
+        spec = "MMD_AT_PLUS_A" if method == "splu_mmd" else "COLAMD"
+        t1 = time.perf_counter()
+        lu = sla.splu(K, permc_spec=spec)
+        t2 = time.perf_counter()
+        x = lu.solve(X)
+        t3 = time.perf_counter()
+        out.update(factor_s=t2 - t1, solve_s=t3 - t2, total_s=t3 - t1, permc_spec=spec,
+                   fill_nnz=int(lu.L.nnz + lu.U.nnz), residual=_residual(K, x, X))
+    elif method == "cholmod":
+        from sksparse.cholmod import cholesky
+
+        t1 = time.perf_counter()
+        f = cholesky(K)
+        t2 = time.perf_counter()
+        x = f(X)
+        t3 = time.perf_counter()
+        out.update(factor_s=t2 - t1, solve_s=t3 - t2, total_s=t3 - t1, residual=_residual(K, x, X),
+                   blas=blas_info())
+    elif method == "pyamg_cg":
+        import pyamg
+
+        t1 = time.perf_counter()
+        ml = pyamg.smoothed_aggregation_solver(K.tocsr(), symmetry="symmetric")
+        t2 = time.perf_counter()
+        xs, its = [], []
+        for j in range(X.shape[1]):
+            resid: list = []
+            xs.append(ml.solve(X[:, j], tol=1e-10, accel="cg", maxiter=2000, residuals=resid))
+            its.append(len(resid))
+        t3 = time.perf_counter()
+        x = np.stack(xs, axis=1)
+        out.update(setup_s=t2 - t1, solve_s=t3 - t2, total_s=t3 - t1, iterations=its, residual=_residual(K, x, X),
+                   tol=1e-10, levels=len(ml.levels))
+    elif method == "spsolve_per_case":
+        cases = X.shape[1] if max_cases is None else min(max_cases, X.shape[1])
+        t1 = time.perf_counter()
+        xs = [sla.spsolve(K, X[:, j]) for j in range(cases)]
+        t2 = time.perf_counter()
+        per = (t2 - t1) / cases
+        out.update(cases_timed=cases, per_case_s=per, total_s=per * X.shape[1], extrapolated=cases < X.shape[1],
+                   energy_method_52_cases_s=per * 52,
+                   residual=_residual(K, np.stack(xs, 1), X[:, :cases]),
+                   note="scipy.sparse.linalg.spsolve (SuperLU, default COLAMD) re-factoring for each load case")
+    else:
+        raise ValueError(f"unknown method {method!r}")
+    return out
+
+
+def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print) -> dict:
+    from runtime.experiments import cholmod_available
+
+    cap = max_grains if max_grains else (2000 if quick else 100_000)
+    sizes = [s for s in ([1200] if quick else [1000, 4000, 10000, 30000, 100000]) if s <= cap]
+    methods = ["splu_mmd", "splu_colamd", "spsolve_per_case"]
+    have = {"cholmod": cholmod_available(), "pyamg": True}
+    try:
+        import pyamg  # noqa: F401
+    except ImportError:
+        have["pyamg"] = False
+    if have["cholmod"]:
+        methods.append("cholmod")
+    if have["pyamg"]:
+        methods.append("pyamg_cg")
+    res: dict = {"benchmark": "solvers", "quick": quick, "available": have, "methods": methods,
+                 "problem": "K_ff of the paper boundary mode (boundary grains + immediate neighbours prescribed) and "
+                            "its 15 right-hand sides (C^M 3, C^m 4, A 8) on a hexagonal lattice with 5 % random "
+                            "vacancies, K_n = 2 K_s = 17.5 kN/mm; one fresh process per (size, method)",
+                 "rows": []}
+    for n in sizes:
+        for m in methods:
+            if m == "splu_colamd" and n > 30000:
+                continue  # 5x slower than MMD (performance notes); skip at the top size
+            task = {"kind": "solver", "n": n, "method": m}
+            if m == "spsolve_per_case" and n > 10000:
+                task["max_cases"] = 2
+            r = run_child(task, timeout=3000)
+            res["rows"].append(r)
+            log(f"solvers N={n} {m}: " + (r["error"] if "error" in r else
+                                         f"{r['total_s']:.2f} s, residual {r['residual']:.1e}, "
+                                         f"{r['peak_rss_mb']:.0f} MB"))
+    ok = [r for r in res["rows"] if "error" not in r]
+    res["ratios"] = []
+    for n in sizes:
+        by = {r["method"]: r for r in ok if r.get("n_grains") and abs(r["n_grains"] - n) / n < 0.1}
+        row = {"n_target": n}
+        if "splu_mmd" in by and "spsolve_per_case" in by:
+            row["per_case_over_factor_once_splu_mmd"] = by["spsolve_per_case"]["total_s"] / by["splu_mmd"]["total_s"]
+            row["per_case_extrapolated"] = by["spsolve_per_case"].get("extrapolated", False)
+        if "splu_mmd" in by and "splu_colamd" in by:
+            row["colamd_over_mmd"] = by["splu_colamd"]["total_s"] / by["splu_mmd"]["total_s"]
+        if "splu_mmd" in by and "cholmod" in by:
+            row["splu_mmd_over_cholmod"] = by["splu_mmd"]["total_s"] / by["cholmod"]["total_s"]
+        if "splu_mmd" in by and "pyamg_cg" in by:
+            row["pyamg_cg_over_splu_mmd"] = by["pyamg_cg"]["total_s"] / by["splu_mmd"]["total_s"]
+        res["ratios"].append(row)
+    for m in methods:
+        pts = [(r["n_grains"], r["total_s"]) for r in ok if r["method"] == m]
+        if pts:
+            res.setdefault("fits", {})[m] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
+    rat = [r["per_case_over_factor_once_splu_mmd"] for r in res["ratios"] if "per_case_over_factor_once_splu_mmd" in r]
+    big = [r for r in res["ratios"] if "per_case_over_factor_once_splu_mmd" in r]
+    if big:
+        top = big[-1]
+        res["goals"] = {"factor_once_10x_faster_than_per_case": {
+            "n_target": top["n_target"], "ratio": top["per_case_over_factor_once_splu_mmd"],
+            "extrapolated": top.get("per_case_extrapolated", False), "all_ratios": rat,
+            "pass": top["per_case_over_factor_once_splu_mmd"] >= 10}}
+    return res
+
+
+def plot_solvers(res: dict, path: Path, plt) -> Path:
+    ok = [r for r in res["rows"] if "error" not in r]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for j, m in enumerate(res["methods"]):
+        pts = sorted((r["n_grains"], r["total_s"], r["residual"]) for r in ok if r["method"] == m)
+        if not pts:
+            continue
+        ax[0].plot([p[0] for p in pts], [p[1] for p in pts], "o-", ms=3, label=m, color=f"C{j}")
+        ax[1].plot([max(p[2], 1e-17) for p in pts], [p[1] for p in pts], "o", label=m, color=f"C{j}")
+    for a in ax:
+        a.set_yscale("log")
+    ax[0].set_xscale("log"); ax[0].set_xlabel("grains"); ax[0].set_ylabel("seconds, 15 right-hand sides")
+    ax[1].set_xscale("log"); ax[1].set_xlabel("max relative residual")
+    ax[0].legend(fontsize=7)
+    fig.suptitle(_machine_line(res) + "  (spsolve per case extrapolated from 2 cases above 1e4)", fontsize=8)
+    out = save_png(fig, path)
+    plt.close(fig)
+    return out
+
+
+# =============================================================================================
+# driver
+# =============================================================================================
+
+def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick: bool = False,
+                   max_grains: int | None = None, log=print) -> list[Path]:
+    """Run the chosen benchmark(s); write ``<name>.json`` (+ ``.png``) into ``out``; return the paths."""
+    if which != "all" and which not in BENCHMARKS:
+        raise ValueError(f"unknown benchmark {which!r}; choose from {', '.join(BENCHMARKS)} or all")
+    if max_grains is not None and max_grains < 100:
+        raise ValueError(f"--max-grains must be at least 100, got {max_grains}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = BENCHMARKS if which == "all" else (which,)
+    plt = _pyplot()
+    paths = []
+    for name in names:
+        machine = machine_info()
+        tic = time.perf_counter()
+        if name == "derive":
+            res, plot = bench_derive(quick, log), plot_derive
+        elif name == "closed-forms":
+            res, plot = bench_closed_forms(quick, log), plot_closed_forms
+        elif name == "identify":
+            res, plot = bench_identify(quick, max_grains, out, log), plot_identify
+        else:
+            res, plot = bench_solvers(quick, max_grains, log), plot_solvers
+        doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": time.perf_counter() - tic,
+               "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+               "command": "grainmech bench " + name + (" --quick" if quick else "")
+                          + (f" --max-grains {max_grains}" if max_grains else ""),
+               "plot": None}
+        doc.update(res)
+        stem = name.replace("-", "_")
+        if plt is not None:
+            try:
+                paths.append(plot(doc, out / f"{stem}.png", plt))
+                doc["plot"] = f"{stem}.png"
+            except Exception as exc:  # a plot must never lose the measurements
+                doc["plot"] = f"failed: {exc}"
+        else:
+            doc["plot"] = "matplotlib not installed: JSON only (pip install matplotlib)"
+        paths.insert(len(paths) - (1 if plt is not None and doc["plot"] == f"{stem}.png" else 0),
+                     write_json(out / f"{stem}.json", doc))
+        log(f"wrote {out / (stem + '.json')}" + (f" and {stem}.png" if doc['plot'] == f'{stem}.png' else ""))
+    return paths

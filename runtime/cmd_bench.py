@@ -1,0 +1,31 @@
+"""``grainmech bench``: benchmarks of run time against error (see :mod:`runtime.bench`).
+
+``grainmech bench [derive|closed-forms|identify|solvers|all] [--out DIR] [--quick] [--max-grains N]``
+writes ``DIR/<name>.json`` (machine, BLAS, medians, repeats, ratios, goals, which optional
+paths ran) and ``DIR/<name>.png`` when matplotlib is installed, each file atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("which", nargs="?", default="all",
+                        choices=["derive", "closed-forms", "identify", "solvers", "all"],
+                        help="which benchmark to run (default: all)")
+    parser.add_argument("--out", metavar="DIR", default="bench-results",
+                        help="folder for the JSON and PNG files (default: bench-results/)")
+    parser.add_argument("--quick", action="store_true",
+                        help="small sizes and few repeats (a smoke run of about a minute; numbers not for quoting)")
+    parser.add_argument("--max-grains", metavar="N", type=int, default=None,
+                        help="largest assembly of the identify and solvers benchmarks "
+                             "(default 1e6 for identify's C^M run and 1e5 otherwise; 2000 with --quick)")
+
+
+def run(args) -> int:
+    from runtime.bench import run_benchmarks
+
+    paths = run_benchmarks(args.which, args.out, quick=args.quick, max_grains=args.max_grains)
+    print(f"grainmech bench: wrote {len(paths)} file(s) to {args.out}")
+    return 0

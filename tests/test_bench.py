@@ -1,0 +1,150 @@
+"""Smoke test of ``grainmech bench all --quick``: the JSON schema and the errors it reports.
+
+Speed is measured, never asserted here.  The accuracy checks compare the generated closed
+forms with independently obtained values that the benchmark computes itself:
+``scipy.integrate.quad`` per entry and a 30-digit ``mpmath.quad`` reference of the moments of
+the density (``runtime.bench.reference_all``), ``sympy.integrate`` over t of the integrands
+written directly in cos t, sin t (``runtime.bench._independent_integrands``), and the
+residual ``|K x - b| / |b|`` of every solver.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from runtime import cli
+from runtime.bench import (SHAPES, integrand_basis, monomial_coefficients, quadrature_all, reference_all,
+                           write_json)
+
+MACHINE_KEYS = {"cpu_count", "python", "numpy", "scipy", "blas", "openblas_coretype_set", "optional"}
+
+
+def _finite_numbers(x, path="$"):
+    """Every float in a JSON document is finite (write_json refuses NaN / inf, but check the text too)."""
+    if isinstance(x, dict):
+        for k, v in x.items():
+            _finite_numbers(v, f"{path}.{k}")
+    elif isinstance(x, list):
+        for i, v in enumerate(x):
+            _finite_numbers(v, f"{path}[{i}]")
+    elif isinstance(x, float):
+        assert math.isfinite(x), path
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    assert cli.main(["bench", "all", "--quick", "--out", str(out)]) == 0
+    docs = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
+    return out, docs
+
+
+def test_quick_run_writes_one_json_per_benchmark_with_machine_info(quick_run):
+    out, docs = quick_run
+    assert set(docs) == {"derive", "closed_forms", "identify", "solvers"}
+    assert not list(out.glob(".*.tmp")), "temporary files left behind (writes must be atomic)"
+    for name, d in docs.items():
+        assert d["schema"] == "grainmech-bench/1"
+        assert d["quick"] is True
+        assert MACHINE_KEYS <= set(d["machine"]), name
+        assert d["machine"]["cpu_count"] >= 1
+        assert d["machine"]["blas"]["libraries"], "the BLAS in use must be named"
+        assert "goals" in d
+        for goal in d["goals"].values():
+            assert isinstance(goal, dict)
+        _finite_numbers(d)
+        if d["plot"] and d["plot"].endswith(".png"):
+            assert (out / d["plot"]).stat().st_size > 0
+
+
+def test_derive_benchmark_checks_itself_against_sympy_integrate_and_quad(quick_run):
+    d = quick_run[1]["derive"]
+    # sympy.integrate over t of the independently written integrands agrees with the derivation
+    assert d["sympy_integrate_isotropic"]["mismatches_vs_derive"] == 0
+    assert d["sympy_integrate_isotropic"]["n_entries_timed"] >= 1
+    ev = d["evaluation"]
+    assert ev["agreement_generated_vs_quad"] < 1e-12   # scipy.integrate.quad per entry
+    assert ev["agreement_lambdify_vs_generated"] < 1e-12
+    for key in ("write_baseline", "generated_isotropic", "generated_fourier", "lambdify_isotropic"):
+        assert ev[key]["repeats"] >= 1 and ev[key]["median"] > 0
+    assert ev["quad_isotropic"]["extrapolated"] is True
+
+
+def test_closed_forms_agree_with_mpmath_and_quad_to_1e_12(quick_run):
+    d = quick_run[1]["closed_forms"]
+    assert "kappa=10" in d["densities"]
+    for label, e in d["densities"].items():
+        gen = e["methods"][0]
+        assert gen["method"] == "generated"
+        assert gen["max_rel_error"] < 1e-12, label          # vs 30-digit mpmath reference
+        assert e["agreement_generated_vs_quad"] < 1e-12, label
+        for m in e["methods"]:
+            assert m["time"]["median"] > 0
+    # the trapezoid rule is exact for the isotropic density once n > 6 (integrands of degree <= 6)
+    iso = {m["n_points"]: m["max_rel_error"] for m in d["densities"]["isotropic"]["methods"]
+           if m["method"] == "trapezoid"}
+    assert iso[8] < 1e-13
+
+
+def test_solver_residuals_are_small_and_each_row_says_which_path_ran(quick_run):
+    d = quick_run[1]["solvers"]
+    assert {"splu_mmd", "splu_colamd", "spsolve_per_case"} <= set(d["methods"])
+    assert set(d["available"]) == {"cholmod", "pyamg"}
+    for r in d["rows"]:
+        assert "error" not in r, r.get("error")
+        tol = 1e-6 if r["method"] == "pyamg_cg" else 1e-9
+        assert r["residual"] < tol, r["method"]
+        assert r["peak_rss_mb"] > 0
+
+
+def test_identify_rows_ran_and_rve_errors_are_finite(quick_run):
+    d = quick_run[1]["identify"]
+    assert "tridisperse_packing" in d
+    for source, s in d["series"].items():
+        for r in s["rows"]:
+            assert "error" not in r, r.get("error")
+            assert r["identify_s"] > 0 and r["peak_rss_mb"] > 0
+        rve = s.get("rve_error_vs_largest")
+        if rve:
+            last = rve["rows"][-1]
+            assert last["n_grains"] == rve["largest_n"]
+            assert last["C_M"] == 0.0      # the largest against itself
+
+
+def test_quadrature_basis_matches_the_isotropic_closed_form_by_hand():
+    # Hand derivation: for xi = 1/(2 pi), <n1^4> = 3/8, <n1^2 n2^2> = 1/8, so the k_n part of
+    # C^M_11 is 3/8 and the k_s part 1/8 (eq. 35: C_11 = l^2 N_p (3 k_n + k_s)/8).
+    p = {"k_n": np.array([1.0]), "k_s": np.array([0.0]), "k_ns": np.array([0.0]), "G": np.array([0.0]),
+         "l": np.array([1.0]), "N_p": np.array([1.0])}
+    v = quadrature_all("trapezoid", 16, p, 1, None, np.zeros(1))
+    assert v["C_M"][0, 0, 0] == pytest.approx(3 / 8, rel=1e-14)
+    p["k_n"], p["k_s"] = np.array([0.0]), np.array([1.0])
+    v = quadrature_all("trapezoid", 16, p, 1, None, np.zeros(1))
+    assert v["C_M"][0, 0, 0] == pytest.approx(1 / 8, rel=1e-14)
+    ref = reference_all(p, np.arange(1), None, np.zeros(1))
+    assert ref["C_M"][0, 0, 0] == pytest.approx(1 / 8, rel=1e-25)
+
+
+def test_monomial_coefficients_reproduce_the_integrands():
+    coefs = monomial_coefficients()
+    t = np.array([0.3, 1.1, 2.5, 4.0])
+    basis = integrand_basis(t)
+    for (name, k), c in coefs.items():
+        d = c.shape[0] - 1
+        V = np.stack([np.cos(t) ** (d - q) * np.sin(t) ** q for q in range(d + 1)], 1)
+        np.testing.assert_allclose(V @ c, basis[(name, k)].reshape(len(t), -1), atol=1e-14)
+    assert set(SHAPES) == {"C_M", "C_m", "A_g", "A_u"}
+
+
+def test_write_json_refuses_nan_and_leaves_no_partial_file(tmp_path):
+    target = tmp_path / "x.json"
+    write_json(target, {"a": 1.0})
+    write_json(target, {"a": np.float64(2.0), "b": np.arange(3)})
+    assert json.loads(target.read_text()) == {"a": 2.0, "b": [0, 1, 2]}
+    write_json(target, {"bad": float("nan")})    # non-finite floats become strings, never NaN tokens
+    assert json.loads(target.read_text()) == {"bad": "nan"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json"]
