@@ -135,3 +135,44 @@ def fabric(contacts: Contacts, area: float) -> Fabric:
         harmonics_l2=_harmonics(theta, L2),
         harmonics_l4=_harmonics(theta, L2**2),
     )
+
+
+def coordination(contacts: Contacts, n_grains: int, active: np.ndarray | None = None) -> np.ndarray:
+    """Contacts per grain, [n_grains] int.  A grain touching its own periodic image counts it
+    twice (it touches the image on either side).  With ``active`` ([n] bool), only contacts
+    between two active grains count."""
+    a, b = contacts.a, contacts.b
+    if active is not None:
+        keep = active[a] & active[b]
+        a, b = a[keep], b[keep]
+    return np.bincount(a, minlength=n_grains) + np.bincount(b, minlength=n_grains)
+
+
+def rattlers(contacts: Contacts, n_grains: int, min_contacts: int = 2) -> np.ndarray:
+    """Grains that cannot carry load: [n_grains] bool, True for a rattler.
+
+    Iteratively removes grains with fewer than ``min_contacts`` contacts among the
+    grains still present (conventions: in 2-D with tangential stiffness a grain with
+    fewer than 2 contacts cannot carry load; 3 is the frictionless criterion), until
+    every remaining grain has at least ``min_contacts``.  Each pass is vectorised
+    (``np.bincount``); the number of passes is the depth of the removal cascade.
+    """
+    if int(min_contacts) != min_contacts or min_contacts < 0:
+        raise ValueError(f"min_contacts must be a non-negative integer, got {min_contacts!r}")
+    removed = np.zeros(n_grains, dtype=bool)
+    while True:
+        z = coordination(contacts, n_grains, ~removed)
+        new = ~removed & (z < min_contacts)
+        if not new.any():
+            return removed
+        removed |= new
+
+
+def crossing_grains(contacts: Contacts, n_grains: int) -> np.ndarray:
+    """Grains with a contact crossing the cell edge (a nonzero image shift): [n_grains] bool.
+    The conventions' default boundary set of the ``paper`` boundary mode."""
+    out = np.zeros(n_grains, dtype=bool)
+    cross = np.any(contacts.shift != 0.0, axis=1)
+    out[contacts.a[cross]] = True
+    out[contacts.b[cross]] = True
+    return out

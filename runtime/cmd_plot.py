@@ -1,0 +1,130 @@
+"""``grainmech plot-assembly``: draw an assembly as in Figures 3 and 4 of the paper.
+
+Disks, the contact network (lines between centres; a contact that crosses the
+cell edge is drawn from each of its grains to the other's periodic image), the
+unit cell outline, and the boundary grains of the ``paper`` boundary mode
+highlighted: the assembly's own boundary set where it has one, else the grains
+with a contact crossing the cell edge (conventions, Section 3.2).
+
+matplotlib is the optional ``plot`` extra; it is imported only when drawing.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+MISSING = "install the 'plot' extra: pip install grainmech[plot]"
+
+
+def add_arguments(parser) -> None:
+    import argparse
+
+    from runtime.assembly import SPEC_HELP
+
+    parser.add_argument("spec", help=SPEC_HELP)
+    parser.add_argument("--out", default=None, help="PNG file to write (default: <spec name>.png in the current directory)")
+    parser.add_argument("--contacts", action=argparse.BooleanOptionalAction, default=True,
+                        help="draw the contact network (default: yes)")
+    parser.add_argument("--dpi", type=int, default=150, help="resolution of the PNG (default 150)")
+
+
+def boundary_grains(assembly, contacts) -> np.ndarray:
+    """[n] bool: the assembly's own boundary set, else grains with a contact crossing the cell edge."""
+    from runtime.contacts import crossing_grains
+
+    if assembly.boundary is not None:
+        return np.asarray(assembly.boundary, dtype=bool)
+    return crossing_grains(contacts, assembly.n_grains)
+
+
+def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=True, title=None):
+    """Draw ``assembly`` on a matplotlib axis (a new figure if ``ax`` is None); returns the axis.
+
+    ``contacts``: True (find them), False, or a :class:`runtime.contacts.Contacts`.
+    ``boundary``: highlight the boundary grains (see :func:`boundary_grains`).
+    ``rattlers``: draw grains with fewer than 2 contacts hollow.
+    """
+    import matplotlib
+
+    if ax is None:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import EllipseCollection, LineCollection
+    from matplotlib.patches import Polygon
+
+    from runtime.contacts import Contacts, find_contacts
+    from runtime.contacts import rattlers as find_rattlers
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 7))
+    x, R, cell, n = assembly.centres, assembly.radii, assembly.cell, assembly.n_grains
+    c = contacts if isinstance(contacts, Contacts) else find_contacts(x, R, cell)
+    bnd = boundary_grains(assembly, c) if boundary else np.zeros(n, dtype=bool)
+    rat = find_rattlers(c, n) if rattlers else np.zeros(n, dtype=bool)
+    face = np.where(bnd[:, None], np.array([[0.55, 0.62, 0.80, 1.0]]), np.array([[0.85, 0.85, 0.85, 1.0]]))
+    face[rat] = (1.0, 1.0, 1.0, 1.0)
+    d = 2.0 * R
+    ax.add_collection(EllipseCollection(d, d, np.zeros(n), units="xy", offsets=x, offset_transform=ax.transData,
+                                        facecolors=face, edgecolors="0.3", linewidths=0.5, zorder=1))
+    if contacts is not False and c.n_contacts:
+        start, end = x[c.a], x[c.a] + c.l
+        cross = np.any(c.shift != 0.0, axis=1)
+        # the other half of a crossing contact: from b back to a's image
+        segs = np.concatenate([np.stack([start, end], 1), np.stack([x[c.b[cross]], x[c.b[cross]] - c.l[cross]], 1)])
+        ax.add_collection(LineCollection(segs, colors="firebrick", linewidths=0.8, zorder=2))
+    corners = np.array([[0.0, 0.0], cell[:, 0], cell[:, 0] + cell[:, 1], cell[:, 1]])
+    ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor="k", linewidth=1.2, linestyle="--", zorder=3))
+    lo = np.minimum(corners.min(0), (x - R[:, None]).min(0))
+    hi = np.maximum(corners.max(0), (x + R[:, None]).max(0))
+    pad = 0.05 * float(np.max(hi - lo))
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x1 [mm]")
+    ax.set_ylabel("x2 [mm]")
+    ax.set_title(title if title is not None else
+                 f"{assembly.name}: {n} grains, {c.n_contacts} contacts, {int(bnd.sum())} boundary grains")
+    return ax
+
+
+def _default_out(name: str) -> Path:
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name).strip("_") or "assembly"
+    return Path(f"{safe}.png")
+
+
+def run(args) -> int:
+    try:
+        import matplotlib
+    except ImportError:
+        print(MISSING, file=sys.stderr)
+        return 1
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from runtime.assembly import from_spec
+
+    assembly = from_spec(args.spec)
+    out = Path(args.out) if args.out else _default_out(assembly.name)
+    if out.suffix.lower() != ".png":
+        raise ValueError(f"--out {out}: expected a .png file name")
+    if not out.parent.exists():
+        raise FileNotFoundError(f"--out {out}: directory {out.parent} does not exist")
+    fig, ax = plt.subplots(figsize=(7, 7))
+    plot_assembly(assembly, ax, contacts=args.contacts)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=args.dpi, bbox_inches="tight")
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+    print(f"wrote {out}")
+    return 0
