@@ -1,0 +1,140 @@
+"""Jammed tridisperse packings (Section 4.2): proportions, reproducibility, mechanical stability.
+
+Mechanical checks recompute everything here by brute force over all pairs (minimum image in
+the square cell), independently of the code's neighbour lists: harmonic normal forces
+``f = k delta n`` with uniform k, the law the packing is relaxed with.
+"""
+
+import time
+
+import numpy as np
+import pytest
+
+from runtime.contacts import find_contacts, rattlers
+from runtime.packing import packing_diagnostics, tridisperse, tridisperse_counts
+
+TOL = 1e-6
+
+
+@pytest.mark.parametrize("n, expected", [
+    # n * (0.52, 0.26, 0.22) by hand, largest remainder: 288 -> 149.76, 74.88, 63.36
+    (288, [150, 75, 63]),
+    (576, [299, 150, 127]),   # 299.52, 149.76, 126.72
+    (1152, [599, 300, 253]),  # 599.04, 299.52, 253.44
+    (100, [52, 26, 22]),
+    (33, [17, 9, 7]),         # 17.16, 8.58, 7.26
+])
+def test_counts_follow_section_4_2(n, expected):
+    assert tridisperse_counts(n).tolist() == expected
+
+
+@pytest.fixture(scope="module")
+def packing():
+    return tridisperse(288, 7, tol=TOL)
+
+
+def _brute_force_network(a):
+    x, R = a.centres, a.radii
+    L = a.cell[0, 0]
+    assert np.allclose(a.cell, np.diag([L, L]))
+    d = x[None, :, :] - x[:, None, :]
+    d -= L * np.rint(d / L)
+    r = np.hypot(d[..., 0], d[..., 1])
+    sig = R[:, None] + R[None, :]
+    np.fill_diagonal(r, np.inf)
+    delta = sig - r
+    touch = r <= sig * (1 + 1e-9)  # find_contacts' default tolerance
+    f = np.where(delta > 0, delta, 0.0)[..., None] * d / np.where(np.isinf(r), 1.0, r)[..., None]
+    F = -f.sum(axis=1)  # net force on i: each overlapping j pushes i along -(x_j - x_i)
+    return touch, delta, F
+
+
+def test_sizes_and_name(packing):
+    r, counts = np.unique(packing.radii, return_counts=True)
+    assert r.tolist() == [0.019, 0.022, 0.028]
+    assert counts.tolist() == [150, 75, 63]
+    assert packing.name == "tridisperse N=288 seed=7"
+
+
+def test_mechanically_stable(packing):
+    touch, delta, F = _brute_force_network(packing)
+    n = packing.n_grains
+    # load-bearing set by an independent iterative removal of grains with < 2 contacts
+    alive = np.ones(n, dtype=bool)
+    while True:
+        z = (touch & alive[None, :] & alive[:, None]).sum(axis=1)
+        drop = alive & (z < 2)
+        if not drop.any():
+            break
+        alive &= ~drop
+    live_pairs = touch & alive[None, :] & alive[:, None]
+    mean_f = np.maximum(delta[live_pairs], 0).mean()
+    resid = np.hypot(F[alive, 0], F[alive, 1]).max() / mean_f
+    assert resid < 2 * TOL  # the code converges max|F| / mean f over all touching pairs to TOL
+    # every grain, rattlers included, is at rest
+    assert np.hypot(F[:, 0], F[:, 1]).max() / mean_f < 2 * TOL
+    # overlaps are small and positive: just above jamming
+    assert 0 < np.max(delta[touch]) / 0.038 < 1e-2
+    # coordination of the load-bearing grains: above 3 (frictional isostatic), near 4 (frictionless)
+    z_mean = live_pairs.sum() / alive.sum()
+    assert 3.0 < z_mean < 5.0
+    assert 3.9 < z_mean < 4.3
+    # the code's contact list and rattler set agree with the brute force
+    c = find_contacts(packing.centres, packing.radii, packing.cell)
+    assert c.n_contacts == touch.sum() // 2
+    assert np.array_equal(~rattlers(c, n), alive)
+    rep = packing_diagnostics(packing)
+    assert rep.z == pytest.approx(z_mean, rel=1e-12)
+    assert rep.max_residual == pytest.approx(resid, rel=1e-6)
+    assert rep.connected
+    assert rep.n_rattlers == n - alive.sum()
+    # O'Hern et al. 2003: random jamming of 2-D polydisperse disks at phi ~ 0.84
+    assert 0.82 < rep.phi < 0.86
+    assert rep.phi == pytest.approx(np.pi * np.sum(packing.radii**2) / packing.area)
+
+
+def test_no_rattler_left_in_the_load_bearing_set(packing):
+    c = find_contacts(packing.centres, packing.radii, packing.cell)
+    rat = rattlers(c, packing.n_grains)
+    keep = ~rat[c.a] & ~rat[c.b]
+    z = np.bincount(c.a[keep], minlength=packing.n_grains) + np.bincount(c.b[keep], minlength=packing.n_grains)
+    assert np.all(z[~rat] >= 2)
+    assert rat.sum() < 0.1 * packing.n_grains
+
+
+def test_reproducible_from_the_seed():
+    a, b = tridisperse(96, 3), tridisperse(96, 3)
+    assert np.array_equal(a.centres, b.centres) and np.array_equal(a.radii, b.radii)
+    assert np.array_equal(a.cell, b.cell)
+    c = tridisperse(96, 4)
+    assert not np.array_equal(a.centres, c.centres)
+    assert not np.array_equal(a.radii, c.radii)  # sizes are assigned to grains at random
+
+
+def test_fixed_packing_fraction():
+    a = tridisperse(96, 2, phi_target=0.87)
+    assert a.packing_fraction == pytest.approx(0.87, rel=1e-12)
+    assert packing_diagnostics(a).max_residual < 2 * TOL
+    with pytest.raises(ValueError, match="below the jamming point"):
+        tridisperse(96, 2, phi_target=0.75)
+
+
+@pytest.mark.parametrize("bad", [dict(n_grains=10), dict(n_grains=100.5), dict(seed=-1),
+                                 dict(phi_target=1.2), dict(overlap=0.0), dict(tol=0.0)])
+def test_bad_arguments(bad):
+    kw = dict(n_grains=100, seed=0)
+    kw.update(bad)
+    with pytest.raises(ValueError):
+        tridisperse(kw.pop("n_grains"), kw.pop("seed"), **kw)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n, budget", [(1152, 30.0), (10_000, 120.0)])
+def test_large_packings_are_jammed_in_time(n, budget):
+    t = time.perf_counter()
+    a = tridisperse(n, 1)
+    elapsed = time.perf_counter() - t
+    rep = packing_diagnostics(a)
+    print(f"N={n}: {elapsed:.1f} s; {rep}")
+    assert rep.connected and rep.max_residual < 2 * TOL and 3.9 < rep.z < 4.3
+    assert elapsed < budget
