@@ -759,8 +759,10 @@ def _module_label(scene: Scene) -> str:
 def _pruned_names(scene: Scene, wanted_fns) -> dict[str, str] | None:
     """Pruned (k_ns-free) kernels a generated module offers, ``{fn: fn_no_kns}``; None if not all exist.
 
-    No generated module provides them today; the hook is a function ``<name>_no_kns`` beside
-    ``<name>``.  Only the committed modules are inspected (a cached user module is not imported here).
+    Every generated module has them (``derive.codegen`` prints ``C_M_no_kns``, ``C_m_no_kns``,
+    ``A_g_no_kns`` with k_ns = 0 substituted); only the committed modules are inspected here (a
+    cached user module is not imported by the plan), and ``_closed_forms`` calls them whenever
+    k_ns = 0 and the module has them.
     """
     k = scene.density.kind
     if k == "expression":
@@ -943,13 +945,20 @@ def _closed_forms(scene: Scene, mod, fabric) -> dict[str, np.ndarray]:
     else:
         lC, nC, lA, nA = 1.0, fabric.l2N_p, 1.0, fabric.l4N_p
         kwC, kwA = (dict(fabric.harmonics_l2), dict(fabric.harmonics_l4)) if d.kind == "measured" else (extra, extra)
+    def kernel(name):
+        # k_ns = 0: call the pruned kernel <name>_no_kns (no k_ns terms computed) where the module has it
+        pruned = getattr(mod, f"{name}_no_kns", None) if c.k_ns == 0 else None
+        if pruned is not None:
+            return lambda kn, ks, kns, l, N_p, **kw: pruned(kn, ks, l, N_p, **kw)
+        return getattr(mod, name)
+
     out = {}
     if "C_M" in scene.tensors.wanted:
-        out["C_M"] = np.asarray(mod.C_M(c.k_n, c.k_s, c.k_ns, lC, nC, **kwC))
+        out["C_M"] = np.asarray(kernel("C_M")(c.k_n, c.k_s, c.k_ns, lC, nC, **kwC))
     if "C_m" in scene.tensors.wanted:
-        out["C_m"] = np.asarray(mod.C_m(c.k_n, c.k_s, c.k_ns, lC, nC, **kwC))
+        out["C_m"] = np.asarray(kernel("C_m")(c.k_n, c.k_s, c.k_ns, lC, nC, **kwC))
     if "A" in scene.tensors.wanted:
-        A = np.asarray(mod.A_g(c.k_n, c.k_s, c.k_ns, lA, nA, **kwA))
+        A = np.asarray(kernel("A_g")(c.k_n, c.k_s, c.k_ns, lA, nA, **kwA))
         if c.G != 0:
             A = A + np.asarray(mod.A_u(c.G, lC, nC, **kwC))
         out["A"] = A

@@ -282,11 +282,21 @@ def test_plan_and_run_K_s_zero_G_zero_drop_rotations(tmp_path):
     assert st["rotational DOFs"].status == "run"
 
 
-def test_plan_k_ns_zero_says_no_pruned_kernel_exists(tmp_path):
+def test_plan_k_ns_zero_uses_the_pruned_kernels(tmp_path, monkeypatch):
     st = _steps(tmp_path, BASE_CF)
     p = st["prune k_ns terms"]
-    assert p.status == "skip"
-    assert "no pruned kernel exists" in p.reason and "nothing is pruned" in p.reason
+    assert p.status == "run"
+    assert "C_M_no_kns" in p.reason
+    # the run really calls the pruned kernel: make the full one unusable and run the scene
+    import generated.closed_forms_2d as iso
+
+    def refuse(*a, **k):
+        raise AssertionError("the full kernel was called although k_ns = 0")
+
+    for name in ("C_M", "C_m", "A_g"):
+        monkeypatch.setattr(iso, name, refuse)
+    s = sc.load_scene(_scene(tmp_path, "prune", BASE_CF + f'[output]\ndir = "{tmp_path / "p"}"\n'))
+    sc.run_scene(s)
     st = _steps(tmp_path, BASE_CF.replace("k_s = 5.0", "k_s = 5.0\nk_ns = 1.0"))
     assert st["prune k_ns terms"].status == "skip" and "needed" in st["prune k_ns terms"].reason
 
