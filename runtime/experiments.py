@@ -447,7 +447,7 @@ def _null_mode(K: sp.spmatrix) -> np.ndarray:
     n = K.shape[0]
     d = np.abs(K.diagonal())
     eps = 1e-8 * max(float(d.max()), 1e-300)
-    lu = splu(sp.csc_matrix(K + eps * sp.eye(n)), permc_spec="MMD_AT_PLUS_A")
+    lu = splu(sp.csc_matrix(K + eps * sp.eye(n)), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
     x = np.random.default_rng(0).standard_normal(n)
     for _ in range(3):
         x = lu.solve(x)
@@ -458,7 +458,8 @@ def _null_mode(K: sp.spmatrix) -> np.ndarray:
 class Factor:
     """A factorisation of the symmetric positive definite ``K_ff``, made once, solved many times.
 
-    ``solver``: 'splu' (``scipy.sparse.linalg.splu`` with ``permc_spec='MMD_AT_PLUS_A'``),
+    ``solver``: 'splu' (``scipy.sparse.linalg.splu`` with ``permc_spec='MMD_AT_PLUS_A'`` and
+    ``SymmetricMode``),
     'cholmod' (``sksparse.cholmod.cholesky``) or 'auto' (cholmod when importable).
     Raises :class:`FloppyModeError` when ``K_ff`` is singular: SuperLU reports
     an exactly singular factor, or a pivot is below ``PIVOT_TOL`` times the
@@ -504,7 +505,9 @@ class Factor:
         from scipy.sparse.linalg import splu
 
         try:
-            lu = splu(self.K, permc_spec="MMD_AT_PLUS_A")
+            # SymmetricMode (diagonal pivots preferred) keeps the symmetric MMD ordering: measured 1.1 s
+            # instead of 405 s for 3e4 DOFs (periodic hexagonal, 1e4 grains), the same fill
+            lu = splu(self.K, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
         except RuntimeError as exc:  # "Factor is exactly singular"
             self._floppy(np.arange(0), f"SuperLU: {exc}")
         d = np.abs(lu.U.diagonal())

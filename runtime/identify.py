@@ -204,6 +204,7 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=("C_M", "C_m", "A")
         results[t] = M
         per_tensor[t] = entry
     diag["tensors"] = per_tensor
+    diag["n_free_dofs"] = {t: e["n_free_dofs"] for t, e in per_tensor.items()}
     diag["factors"] = [{"solver": f.solver, "n": int(f.n), "seconds": float(f.seconds)} for f in cache.factors]
     diag["solver"] = sorted({f.solver for f in cache.factors if f.n}) or ["none (no free DOFs)"]
     diag["factor_seconds"] = float(sum(f.seconds for f in cache.factors))
