@@ -45,6 +45,11 @@ parameters, ``method="exact"``, ``error_bound=0``) for
     ``P = 1`` this is ``int exp(B cos(k(t - t0))) cos(j t) dt = 2 pi I_{j/k}(B)
     cos(j t0)`` when ``k | j``, 0 otherwise (sin: ``sin(j t0)``).
 
+The exact reduction has a size budget (:data:`_MAX_WORK` term products,
+harmonics up to :data:`_MAX_DEGREE`) so that hostile input such as
+``((1 + cos(t))**64)**64`` costs at most a couple of seconds before it falls
+back to the numeric path.
+
 Anything else is NUMERIC (``method="numeric"``) when it has no free
 parameters: the trapezoid rule on ``N`` equispaced points (exponentially
 convergent for smooth periodic integrands), ``N`` doubled from 64 until the
@@ -71,6 +76,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+import scipy.optimize
 import scipy.special
 import sympy as sp
 
@@ -168,9 +174,18 @@ class Density:
         exact = _exact_harmonics(self.expr, order)
         if exact is not None:
             A0, coeffs, notes = exact
+            clash = sorted(p.name for p in self.params if p in coeffs)
+            if clash:
+                notes.append(f"parameter(s) {', '.join(clash)} have the names of harmonic symbols: substitute "
+                             "these harmonics simultaneously (subs(..., simultaneous=True) or xreplace)")
             return Harmonics(coeffs=coeffs, A0=A0, method="exact", error_bound=0.0, notes=list(notes))
         if self.params:
             names = ", ".join(p.name for p in self.params)
+            if _too_large(self.expr):
+                raise ValueError(
+                    f"xi = {self.source!r} has free parameters ({names}) and is too large to reduce exactly "
+                    f"(more than {_MAX_WORK} term products or harmonics above {_MAX_DEGREE}); give the "
+                    "parameters values and use harmonics_numeric(values)")
             raise ValueError(
                 f"xi = {self.source!r} has free parameters ({names}) and is neither a trigonometric "
                 "polynomial nor of von Mises type C*exp(B*cos(k*t + c)), so it has no exact harmonics; "
@@ -291,7 +306,7 @@ def _numpy_function(expr: sp.Expr, params: tuple[sp.Symbol, ...]):
 
 
 @lru_cache(maxsize=1024)
-def _lambdified_constant(expr: sp.Expr, names: tuple[str, ...]):
+def _lambdified_constant(expr: sp.Expr):
     syms = sorted(expr.free_symbols, key=lambda s: s.name)
     fn = sp.lambdify(syms, _scale_bessel(expr), modules=_MODULES, dummify=True)
     return fn, tuple(s.name for s in syms)
@@ -299,7 +314,7 @@ def _lambdified_constant(expr: sp.Expr, names: tuple[str, ...]):
 
 def _evaluate(expr: sp.Expr, values: dict[str, float]) -> float:
     """A t-free expression at the parameter values (Bessel functions scaled)."""
-    fn, names = _lambdified_constant(sp.sympify(expr), tuple(sorted(values)))
+    fn, names = _lambdified_constant(sp.sympify(expr))
     with np.errstate(all="ignore"):
         out = complex(fn(*(values[nm] for nm in names)))
     if abs(out.imag) > 1e-12 * max(1.0, abs(out.real)) or not math.isfinite(out.real):
@@ -380,8 +395,16 @@ class _NotReducible(Exception):
     pass
 
 
+class _TooLarge(_NotReducible):
+    """Reducible in principle, but beyond the size budget of the exact reduction."""
+
+
+def _nterms(c: sp.Expr) -> int:
+    return len(sp.Add.make_args(c))
+
+
 _MAX_DEGREE = 4096
-_MAX_WORK = 200_000
+_MAX_WORK = 30_000     # term products allowed in one reduction (bounds its time)
 
 
 class _Reducer:
@@ -452,17 +475,20 @@ class _Reducer:
         return out
 
     def _conv(self, P, Q):
-        self.work += len(P) * len(Q)
+        # cost = number of term-by-term products; the coefficients are kept expanded so that
+        # repeated squaring cannot build exponentially nested trees
+        self.work += sum(_nterms(c) for c in P.values()) * sum(_nterms(c) for c in Q.values())
         if self.work > _MAX_WORK:
-            raise _NotReducible
+            raise _TooLarge
         out: dict[int, sp.Expr] = {}
         for k1, c1 in P.items():
             for k2, c2 in Q.items():
                 k = k1 + k2
                 if abs(k) > _MAX_DEGREE:
-                    raise _NotReducible
+                    raise _TooLarge
                 out[k] = out.get(k, 0) + c1 * c2
-        return out
+        out = {k: sp.expand(c, trig=False) for k, c in out.items()}
+        return {k: c for k, c in out.items() if c != 0} or {0: sp.Integer(0)}
 
     def _mul(self, s1, s2):
         out: list = []
@@ -505,6 +531,17 @@ def _series(expr: sp.Expr):
         return _Reducer().series(expr)
     except _NotReducible:
         return None
+
+
+@lru_cache(maxsize=256)
+def _too_large(expr: sp.Expr) -> bool:
+    try:
+        _Reducer().series(expr)
+    except _TooLarge:
+        return True
+    except _NotReducible:
+        return False
+    return False
 
 
 def _z_coefficient(series, j: int) -> sp.Expr:
@@ -608,7 +645,8 @@ def fourier(coeffs: dict[str, float]) -> Density:
     for key in sorted(coeffs):
         mt = _FOURIER_KEY.match(str(key))
         if not mt:
-            raise ValueError(f"unknown Fourier coefficient {key!r}: expected a1, b1, a2, b2, ... (a_m cos mt, b_m sin mt)")
+            raise ValueError(f"unknown Fourier coefficient {key!r}: expected a1, b1, a2, b2, ... "
+                             "(a_m cos mt, b_m sin mt)")
         try:
             v = float(coeffs[key])
         except (TypeError, ValueError):
@@ -958,8 +996,8 @@ def check_nonnegative(d: Density, values: dict | None = None, n_samples: int = 4
             return None
         if cond == sp.false:
             raise ValueError(f"xi = {d.source!r} is negative at some angle for every value of ({names}) (eq. 17a)")
-        raise ValueError(f"xi = {d.source!r} is >= 0 only where {_pretty(cond)}; give parameter values (values={{...}}) "
-                         "to check a particular choice")
+        raise ValueError(f"xi = {d.source!r} is >= 0 only where {_pretty(cond)}; give parameter values "
+                         "(values={...}) to check a particular choice")
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 16:
         raise ValueError(f"n_samples must be an integer >= 16, got {n_samples!r}")
     vals = _check_values(d, values)
@@ -977,9 +1015,8 @@ def check_nonnegative(d: Density, values: dict | None = None, n_samples: int = 4
     cand = np.flatnonzero(is_min)
     cand = cand[np.argsort(x[cand])][:8]
     best_t, best_x = float(tt[int(np.argmin(x))]), float(np.min(x))
-    from scipy.optimize import minimize_scalar
     for i in cand:
-        r = minimize_scalar(lambda s: float(f(np.array([s]), **vals)[0]), bounds=(tt[i] - h, tt[i] + h),
+        r = scipy.optimize.minimize_scalar(lambda s: float(f(np.array([s]), **vals)[0]), bounds=(tt[i] - h, tt[i] + h),
                             method="bounded", options={"xatol": 1e-12})
         if r.success and np.isfinite(r.fun) and r.fun < best_x:
             best_t, best_x = float(r.x) % (2 * np.pi), float(r.fun)
