@@ -107,8 +107,10 @@ def closed_forms(harmonics: dict[sp.Symbol, sp.Expr] | None = None) -> ClosedFor
     subs = {} if harmonics is None else {sym: harmonics.get(sym, 0)
                                          for m in EVEN_ORDERS for sym in HARMONIC_SYMBOLS[m]}
 
+    # xreplace is simultaneous: a user parameter that shares a harmonic's name (a density
+    # "(1 + a4 cos 2t)/(2 pi)" has a2 = a4) must not be substituted a second time
     def sub(a):
-        return _simplify(np.vectorize(lambda e: sp.sympify(e).subs(subs), otypes=[object])(a)) if subs else _simplify(a)
+        return _simplify(np.vectorize(lambda e: sp.sympify(e).xreplace(subs), otypes=[object])(a)) if subs else _simplify(a)
 
     C = sub(C_tensor())
     Ag = sub(A_g_tensor())
