@@ -76,7 +76,6 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-import scipy.optimize
 import scipy.special
 import sympy as sp
 
@@ -976,6 +975,27 @@ def nonnegativity_condition(d: Density):
     return _decide(sp.And(sp.Ge(A0, 0), sp.Ge(q, 0)))
 
 
+def _lowest_value(f, tt: np.ndarray, x: np.ndarray, vals: dict, n_minima: int = 8) -> tuple[float, float]:
+    """Lowest value of a periodic ``f`` sampled as ``x = f(tt)``: the lowest sampled local minima are
+    refined by nested grids (each pass shrinks the bracket 32-fold, 6 passes: ~1e-9 of the spacing),
+    because a narrow dip may fall between samples.  numpy only: scipy.optimize would import
+    scipy.sparse.linalg, which closed-form-only scenes must never load."""
+    is_min = (x <= np.roll(x, 1)) & (x <= np.roll(x, -1))
+    cand = np.flatnonzero(is_min)
+    best_t, best_x = float(tt[int(np.argmin(x))]), float(np.min(x))
+    h0 = 2 * np.pi / tt.size
+    for i in cand[np.argsort(x[cand])][:n_minima]:
+        c, h = float(tt[i]), h0
+        for _ in range(6):
+            g = np.linspace(c - h, c + h, 65)
+            v = f(g, **vals)
+            k = int(np.argmin(v))
+            c, h = float(g[k]), h / 32
+            if np.isfinite(v[k]) and v[k] < best_x:
+                best_t, best_x = c % (2 * np.pi), float(v[k])
+    return best_t, best_x
+
+
 def check_nonnegative(d: Density, values: dict | None = None, n_samples: int = 4096) -> None:
     """Eq. (17a): ValueError naming an angle where ``xi < 0`` (and the value there).
 
@@ -1009,17 +1029,7 @@ def check_nonnegative(d: Density, values: dict | None = None, n_samples: int = 4
         raise ValueError(f"xi = {d.source!r} is not finite at t = {tt[bad[0]]:.6f} rad: xi = {x[bad[0]]}")
     scale = max(1.0, float(np.max(np.abs(x))))
     tol = 1e-12 * scale
-    # refine the lowest local minima of the samples (a narrow dip may fall between samples)
-    h = 2.0 * np.pi / n_samples
-    is_min = (x <= np.roll(x, 1)) & (x <= np.roll(x, -1))
-    cand = np.flatnonzero(is_min)
-    cand = cand[np.argsort(x[cand])][:8]
-    best_t, best_x = float(tt[int(np.argmin(x))]), float(np.min(x))
-    for i in cand:
-        r = scipy.optimize.minimize_scalar(lambda s: float(f(np.array([s]), **vals)[0]), bounds=(tt[i] - h, tt[i] + h),
-                            method="bounded", options={"xatol": 1e-12})
-        if r.success and np.isfinite(r.fun) and r.fun < best_x:
-            best_t, best_x = float(r.x) % (2 * np.pi), float(r.fun)
+    best_t, best_x = _lowest_value(f, tt, x, vals)
     if best_x < -tol:
         raise ValueError(f"xi = {d.source!r} is negative at t = {best_t:.6f} rad ({np.degrees(best_t):.3f} deg): "
                          f"xi = {best_x:.6g}; a density of contact directions must be >= 0 (eq. 17a)")

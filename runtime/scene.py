@@ -513,48 +513,15 @@ def _check_expression(w, expr: str, params: dict, normalize: bool) -> None:
             raise w.err("density", f"params.{k}", f"not a parameter of expr {expr!r}; "
                                                   f"{_closest(k, free)}its free parameters: {', '.join(free) or 'none'}")
     try:
-        _check_nonnegative(d, params)
+        dens.check_nonnegative(d, params, n_samples=NONNEG_SAMPLES)
     except ValueError as exc:
-        raise w.err("density", "expr", f"{exc}; a density of contact directions must be >= 0 (eq. 17a)") from None
+        raise w.err("density", "expr", str(exc)) from None
     if not normalize:
         try:
             dens.check_normalisation(d, params)
         except ValueError as exc:
             raise w.err("density", "expr", f"{exc}; xi must integrate to 1 over [0, 2 pi) (eq. 17a), or set "
                                            "normalize = true") from None
-
-
-def _check_nonnegative(d, params: dict, n: int = NONNEG_SAMPLES) -> None:
-    """xi >= 0 (eq. 17a) at the parameter values, numpy only.
-
-    The same test as ``derive.density.check_nonnegative`` (samples on ``n`` angles, then the
-    lowest local minima refined), but refined by nested dense grids instead of
-    ``scipy.optimize.minimize_scalar``: scipy.optimize imports scipy.sparse.linalg, which a
-    closed-form-only scene must never load.
-    """
-    f = d.numpy_function()
-    tt = 2 * np.pi * np.arange(n) / n
-    x = f(tt, **params)
-    bad = np.flatnonzero(~np.isfinite(x))
-    if bad.size:
-        raise ValueError(f"xi is not finite at t = {tt[bad[0]]:.6f} rad (xi = {x[bad[0]]})")
-    tol = 1e-12 * max(1.0, float(np.max(np.abs(x))))
-    is_min = (x <= np.roll(x, 1)) & (x <= np.roll(x, -1))
-    cand = np.flatnonzero(is_min)
-    best_t, best_x = float(tt[int(np.argmin(x))]), float(np.min(x))
-    h0 = 2 * np.pi / n
-    for i in cand[np.argsort(x[cand])][:8]:
-        c, h = float(tt[i]), h0
-        for _ in range(6):                      # each pass shrinks the bracket 32-fold
-            g = np.linspace(c - h, c + h, 65)
-            v = f(g, **params)
-            k = int(np.argmin(v))
-            c, h = float(g[k]), h / 32
-            if np.isfinite(v[k]) and v[k] < best_x:
-                best_t, best_x = c % (2 * np.pi), float(v[k])
-    if best_x < -tol:
-        raise ValueError(f"xi = {d.source!r} is negative at t = {best_t:.6f} rad ({np.degrees(best_t):.3f} deg): "
-                         f"xi = {best_x:.6g}")
 
 
 def package_dir() -> Path:
