@@ -20,7 +20,7 @@ from derive.density import parse_density, von_mises_harmonics
 from generated import closed_forms_2d as iso
 from generated import fourier_2d as four
 from runtime import experiments as ex
-from runtime.assembly import SQRT3, Assembly, hexagonal, hexagonal_sites, paper_assembly
+from runtime.assembly import SQRT3, Assembly, hexagonal, paper_assembly
 from runtime.averaging import from_full, rotate, to_full
 from runtime.contacts import find_contacts
 from runtime.experiments import FloppyModeError
@@ -766,19 +766,36 @@ def _import_file(path, name):
     return module
 
 
-@pytest.mark.slow
-def test_kappa_sweep_on_generated_von_mises_module(tmp_path):
-    from scipy.special import ive
-
+@pytest.fixture(scope="module")
+def vm_module(tmp_path_factory):
     from runtime.cli import main
 
-    assert main(["derive", "--xi", "exp(kappa*cos(2*(t - t0)))", "--name", "vm_stress", "--out", str(tmp_path),
+    out = tmp_path_factory.mktemp("vm_stress")
+    assert main(["derive", "--xi", "exp(kappa*cos(2*(t - t0)))", "--name", "vm_stress", "--out", str(out),
                  "--normalize"]) == 0
-    mod = _import_file(tmp_path / "vm_stress.py", "_stress_vm")
+    return _import_file(out / "vm_stress.py", "_stress_vm")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "generated user modules of `grainmech derive --xi` von Mises densities evaluate the harmonics with "
+    "scipy.special.ive (derive/density.py, _MODULES / codegen), which returns NaN above 2**30: C_M at "
+    "kappa = 1e10 is NaN instead of the single-direction limit"))
+def test_generated_von_mises_module_for_huge_kappa(vm_module):
+    kn, ks, kns, l, Np, t0 = 17.5, 8.75, 3.0, 1.3, 0.7, 0.3
+    got = vm_module.C_M(kn, ks, kns, l, Np, kappa=1e10, t0=t0)
+    lim = delta_limit(t0, kn, ks, kns, 0.0, l, Np)["C_M"]
+    assert rel(got, lim) <= 1e-8
+
+
+@pytest.mark.slow
+def test_kappa_sweep_on_generated_von_mises_module(vm_module):
+    from scipy.special import ive
+
+    mod = vm_module
     kn, ks, kns, G, l, Np, t0 = 17.5, 8.75, 3.0, 0.4, 1.3, 0.7, 0.3
     lim = delta_limit(t0, kn, ks, kns, G, l, Np)
     N = 2**15           # peak width 1/(2 sqrt 1e4) = 5e-3 >> 2 pi / N = 1.9e-4
-    t = 2 * np.pi * np.arange(N) / N
     for kappa in np.logspace(-2, 4, 13):
         # reference: trapezoid quadrature of eqs. (29)-(31) with xi = exp(kappa (cos 2(t-t0) - 1))/(2 pi ive(0, kappa))
         xi = lambda tt, kappa=kappa: np.exp(kappa * (np.cos(2 * (tt - t0)) - 1)) / (2 * np.pi * ive(0, kappa))  # noqa
@@ -787,4 +804,4 @@ def test_kappa_sweep_on_generated_von_mises_module(tmp_path):
         for k in got:
             check_tensor(got[k], f"user module {k} kappa={kappa}")
             assert np.max(np.abs(got[k] - ref[k])) <= 1e-12 * np.max(np.abs(ref[k])), (k, kappa)
-            assert np.max(np.abs(got[k] - lim[k])) <= 36 / (8 * kappa) * np.max(np.abs(lim[k])) + 1e-12 or kappa < 1
+            assert np.max(np.abs(got[k] - lim[k])) <= 36 / (8 * kappa) * np.max(np.abs(lim[k])) + 1e-12
