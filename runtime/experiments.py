@@ -480,6 +480,16 @@ class Factor:
         self.solver = solver if self.n else "none"
         self.dof_names = np.arange(self.n) if dof_names is None else np.asarray(dof_names)
         t0 = time.perf_counter()
+        # Jacobi scaling: factor Ks = S K S with S = diag(K)^-1/2, so the pivot test below compares
+        # dimensionless pivots (translations ~ K_n and rotations ~ K_s R^2 have different units, and an
+        # unscaled 1e-12 test flagged positive definite systems as floppy at K_s/K_n = 1e-9)
+        diag = self.K.diagonal() if self.n else np.zeros(0)
+        dead = np.flatnonzero(~(diag > 0))
+        if dead.size:
+            self._floppy(dead, "DOFs with no stiffness at all")
+        self.scale = 1.0 / np.sqrt(diag)
+        Sd = sp.diags(self.scale)
+        self.Ks = sp.csc_matrix(Sd @ self.K @ Sd)
         if self.n == 0:
             self._solve = lambda rhs: np.zeros_like(rhs)
         elif solver == "splu":
@@ -507,32 +517,41 @@ class Factor:
         try:
             # SymmetricMode (diagonal pivots preferred) keeps the symmetric MMD ordering: measured 1.1 s
             # instead of 405 s for 3e4 DOFs (periodic hexagonal, 1e4 grains), the same fill
-            lu = splu(self.K, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+            lu = splu(self.Ks, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
         except RuntimeError as exc:  # "Factor is exactly singular"
             self._floppy(np.arange(0), f"SuperLU: {exc}")
         d = np.abs(lu.U.diagonal())
-        small = np.flatnonzero(d < PIVOT_TOL * d.max())
+        small = np.flatnonzero(d < PIVOT_TOL)  # the scaled matrix has unit diagonal
         if small.size:
             # column j of L U is column i of K with perm_c[i] = j
             inv = np.empty_like(lu.perm_c)
             inv[lu.perm_c] = np.arange(lu.perm_c.size)
-            self._floppy(inv[small], "SuperLU pivots below 1e-12 of the largest")
-        self._solve = lu.solve
+            self._floppy(inv[small], "SuperLU pivots of the Jacobi-scaled matrix below 1e-12")
+        self._solve = self._unscaled(lu.solve)
 
     def _factor_cholmod(self):
         from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
 
         try:
-            f = cholesky(self.K)
+            f = cholesky(self.Ks)
         except CholmodNotPositiveDefiniteError as exc:
             self._floppy(np.arange(0), f"CHOLMOD: {exc}")
         L = f.L()
         dL = L.diagonal() ** 2
-        diagK = self.K.diagonal()[f.P()]
-        small = np.flatnonzero(dL < PIVOT_TOL * diagK.max())
+        small = np.flatnonzero(dL < PIVOT_TOL)  # the scaled matrix has unit diagonal
         if small.size:
-            self._floppy(f.P()[small], "CHOLMOD pivots below 1e-12 of the largest diagonal")
-        self._solve = f.solve_A if hasattr(f, "solve_A") else f
+            self._floppy(f.P()[small], "CHOLMOD pivots of the Jacobi-scaled matrix below 1e-12")
+        self._solve = self._unscaled(f.solve_A if hasattr(f, "solve_A") else f)
+
+    def _unscaled(self, solve_scaled):
+        """``K^-1 rhs = S Ks^-1 (S rhs)`` from a solver of the scaled matrix."""
+        s = self.scale
+
+        def solve(rhs):
+            sc = s if rhs.ndim == 1 else s[:, None]
+            return sc * np.asarray(solve_scaled(sc * rhs)).reshape(rhs.shape)
+
+        return solve
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """``K^{-1} rhs`` for [n] or [n, k]; refuses a relative residual above ``RESIDUAL_TOL``."""

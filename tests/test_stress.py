@@ -208,7 +208,7 @@ def test_identify_over_stiffness_ratios(tri64, name, bc):
 
 def test_assembly_A_is_eq35_at_every_ratio():
     kn = 17.5
-    for ratio in (0.0, 1e-11, 1e-9, 1e-6, 1.0, 1e4):     # 1e-12: the periodic mode raises (xfail below)
+    for ratio in (0.0, 1e-12, 1e-11, 1e-9, 1e-6, 1.0, 1e4):
         ks = ratio * kn
         hand = 2 * SQRT3 / 8 * np.array([[3 * kn + ks, kn - ks, 0], [kn - ks, 3 * kn + ks, 0], [0, 0, kn + ks]])
         for bc in BCS:
@@ -216,23 +216,15 @@ def test_assembly_A_is_eq35_at_every_ratio():
             assert rel(ident.C_M, hand) <= 1e-12, (ratio, bc)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "runtime/experiments.py Factor._factor_splu/_factor_cholmod: the floppy-mode pivot test compares every "
-    "pivot with the largest one (PIVOT_TOL = 1e-12) although K_ff mixes translation DOFs (~K_n) and rotation "
-    "DOFs (~K_s R^2, other units): tridisperse 64 (R ~ 0.02 mm) with K_s/K_n = 1e-9 raises FloppyModeError "
-    "although K_ff is positive definite (Jacobi-scaled condition number ~1e4), while the same packing "
-    "scaled by 1e3 (mm -> um) is accepted: the diagnosis depends on the length unit"))
+# fixed: Factor now applies its pivot test to the Jacobi-scaled K_ff (it was unit dependent)
 @pytest.mark.parametrize("bc", ["periodic", "paper"])
 def test_small_shear_stiffness_is_not_a_floppy_mode(tri64, bc):
     kw = dict(k_n=1.0, k_s=1e-9, tensors=("C_M",), bc=bc)
     big = identify(scaled(tri64, 1e3), **kw)          # accepted: the same physics in micrometres
-    small = identify(tri64, **kw)                      # raises FloppyModeError today
+    small = identify(tri64, **kw)                      # raised FloppyModeError before the fix
     assert rel(small.C_M, big.C_M) <= 1e-8             # C^M is invariant under a change of length unit
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "runtime/experiments.py Factor: same unit-dependent pivot test; assembly A (2 grains, R = 0.5 mm) "
-    "periodic with K_s/K_n = 1e-12 raises FloppyModeError although eq. (35) holds exactly at 1e-11"))
 def test_assembly_A_periodic_at_ratio_1e_12():
     kn, ks = 17.5, 17.5e-12
     hand = 2 * SQRT3 / 8 * np.array([[3 * kn + ks, kn - ks, 0], [kn - ks, 3 * kn + ks, 0], [0, 0, kn + ks]])
@@ -241,9 +233,9 @@ def test_assembly_A_periodic_at_ratio_1e_12():
 
 
 def test_small_shear_stiffness_pivots_are_only_a_unit_artefact(tri64):
-    # the xfail above, made precise: K_ff of the periodic C^M experiment (K_s/K_n = 1e-9) has a pivot ratio
-    # below 1e-12 only because rotation and translation DOFs have different units; its Jacobi-scaled form
-    # D^-1/2 K D^-1/2 (unit free) is well conditioned, so the system is not floppy.
+    # K_ff of the periodic C^M experiment (K_s/K_n = 1e-9) has an eigenvalue ratio below 1e-12 only because
+    # rotation and translation DOFs have different units; its Jacobi-scaled form D^-1/2 K D^-1/2 (unit
+    # free, what Factor's pivot test now looks at) is well conditioned, so the system is not floppy.
     c = find_contacts(tri64.centres, tri64.radii, tri64.cell)
     system = ex.build_system(tri64.centres, tri64.radii, tri64.area, c,
                              contact_stiffness(c.n_contacts, 1.0, 1e-9, 0.0, 0.0))
@@ -255,8 +247,8 @@ def test_small_shear_stiffness_pivots_are_only_a_unit_artefact(tri64):
     ws = np.linalg.eigvalsh(K / d[:, None] / d[None, :])
     assert w.min() > 0 and w.min() / w.max() < 1e-12      # what the relative pivot test sees
     assert ws.min() / ws.max() > 1e-6                      # unit free: far from singular
-    with pytest.raises(FloppyModeError):
-        identify(tri64, k_n=1.0, k_s=1e-9, tensors=("C_M",), bc="periodic")
+    got = identify(tri64, k_n=1.0, k_s=1e-9, tensors=("C_M",), bc="periodic")
+    check_tensor(got.C_M, "tri64 periodic K_s/K_n = 1e-9")
 
 
 @pytest.mark.parametrize("method", ["condensation", "energy"])
