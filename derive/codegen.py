@@ -61,6 +61,9 @@ ARGS_U = ("G", "l", "N_p")
 #: Signature of the pruned kernels ``*_no_kns``: the closed forms with k_ns = 0 substituted, so a
 #: scene with no normal-tangential coupling evaluates none of its terms (issue: skip what is not needed).
 ARGS_K0 = ("k_n", "k_s", "l", "N_p")
+#: From this argument on, generated modules evaluate ive(nu, x) by its large-argument expansion
+#: (4 terms: the next is below 1e-30 relative there) since scipy.special.ive returns NaN from 2**30 on.
+IVE_ASYMPTOTIC_FROM = 1e8
 
 
 class Ive(sp.Function):
@@ -96,6 +99,7 @@ class GrainmechPrinter(NumPyPrinter):
 
     def __init__(self):
         super().__init__(dict(self.SETTINGS))
+        self.uses_ive = False
 
     def _module_format(self, fqn, register=True):
         module, _, name = fqn.rpartition(".")
@@ -107,8 +111,12 @@ class GrainmechPrinter(NumPyPrinter):
         return super()._module_format(fqn, register)
 
     def _print_Ive(self, expr):
+        # _ive is scipy.special.ive with its large-argument expansion where scipy returns NaN
+        # (x >= 2**30); the template defines it whenever scipy.special is imported
         nu, x = expr.args
-        return f"{self._module_format('scipy.special.ive')}({self._print(nu)}, {self._print(x)})"
+        self.uses_ive = True
+        self._module_format('scipy.special.ive')
+        return f"_ive({self._print(nu)}, {self._print(x)})"
 
     def _print_besseli(self, expr):
         return self._print(bessel_to_ive(expr))
@@ -332,7 +340,8 @@ def render(spec: ModuleSpec) -> str:
         spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),
         all_names=[f.name for f in spec.functions], xi_code=xi_code, n_trapezoid=N_TRAPEZOID,
         harmonic_names=[str(s) for s in FOURIER_SYMBOLS],
-        harmonic_values=[repr(float(v)) for v in spec.harmonic_values],
+        harmonic_values=[repr(float(v)) for v in spec.harmonic_values], uses_ive=printer.uses_ive,
+        ive_switch=repr(IVE_ASYMPTOTIC_FROM),
     )
 
 

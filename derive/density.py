@@ -277,7 +277,7 @@ def _scale_bessel(expr: sp.Expr) -> sp.Expr:
     return sp.powsimp(scaled, combine="exp")
 
 
-_MODULES = ["numpy", {"ive": scipy.special.ive, "besseli": scipy.special.iv}]
+_MODULES = ["numpy", {"ive": lambda nu, x: ive(nu, x), "besseli": scipy.special.iv}]  # ive: defined below
 
 
 @lru_cache(maxsize=256)
@@ -360,12 +360,35 @@ def _trapezoid_harmonics(f, order: int, n: int | None):
         N *= 2
 
 
+#: From this argument on, :func:`ive` uses the large-argument expansion (scipy's ive is NaN from 2**30).
+IVE_ASYMPTOTIC_FROM = 1e8
+
+
+def ive(nu, x) -> np.ndarray:
+    """``I_nu(x) exp(-|x|)`` for x >= 0: ``scipy.special.ive`` below ``IVE_ASYMPTOTIC_FROM``, above it the
+    large-argument expansion ``(1 - (mu-1)/(8x) + (mu-1)(mu-9)/(2(8x)^2) - (mu-1)(mu-9)(mu-25)/(6(8x)^3))
+    / sqrt(2 pi x)``, ``mu = 4 nu^2``, whose next term is below 1e-30 relative there (scipy 1.17 returns
+    NaN from x = 2**30 on).  The generated modules carry the same function (``derive/templates``)."""
+    x = np.asarray(x, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    big = x >= IVE_ASYMPTOTIC_FROM
+    out = scipy.special.ive(nu, np.where(big, 1.0, x))
+    if np.any(big):
+        xb = np.where(big, x, 1.0)
+        mu = 4.0 * nu**2
+        z = 8.0 * xb
+        series = (1.0 - (mu - 1.0) / z + (mu - 1.0) * (mu - 9.0) / (2.0 * z**2)
+                  - (mu - 1.0) * (mu - 9.0) * (mu - 25.0) / (6.0 * z**3))
+        out = np.where(big, series / np.sqrt(2.0 * np.pi * xb), out)
+    return out
+
+
 def von_mises_harmonics(kappa, t0, m: int = 2, order: int = 6) -> tuple[np.ndarray, np.ndarray]:
     """Exact harmonics of the von Mises density ``exp(kappa cos(m(t - t0)))/(2 pi I_0(kappa))``.
 
     ``a_j = 2 cos(j t0) I_{j/m}(kappa)/I_0(kappa)``, ``b_j = 2 sin(j t0) I_{j/m}(kappa)/I_0(kappa)``
     when ``m`` divides ``j``, else 0 (``a[..., 0] = A0 = 1``).  The Bessel ratios
-    are ``ive(j/m, kappa)/ive(0, kappa)``: no overflow for any kappa >= 0.
+    are ``ive(j/m, kappa)/ive(0, kappa)`` (:func:`ive`): no overflow, no NaN for any finite kappa >= 0.
     ``kappa`` and ``t0`` broadcast together to shape ``S``; returns ``a, b`` of
     shape ``S + (order + 1,)``.
     """
@@ -377,7 +400,7 @@ def von_mises_harmonics(kappa, t0, m: int = 2, order: int = 6) -> tuple[np.ndarr
         raise ValueError("von Mises concentration kappa must be finite and >= 0")
     j = np.arange(order + 1)
     ratio = np.where(j % m == 0,
-                     scipy.special.ive((j // m), kappa[..., None]) / scipy.special.ive(0, kappa[..., None]), 0.0)
+                     ive(j // m, kappa[..., None]) / ive(0, kappa[..., None]), 0.0)
     a = 2.0 * ratio * np.cos(j * t0[..., None])
     b = 2.0 * ratio * np.sin(j * t0[..., None])
     a[..., 0] = 1.0

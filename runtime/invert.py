@@ -35,8 +35,9 @@ and is independent of the three ``A^g`` columns, so ``G`` stays identifiable
 from such an ``A`` (the smallest relative singular value of the scaled design is
 0.21 for an isotropic density, cond about 4.8); it is undetermined only for
 data restricted to psi with no rotation gradient, ``e_ij psi_ij,k = 0`` (pass
-that projector as ``subspace``).  With an isotropic density ``K_ns^g`` too acts
-only through rotation-gradient modes, so such data cannot see it either.
+that projector as ``subspace``); ``K_ns^g`` remains determined by such data
+(``P A_g(K_ns^g = 1) P`` keeps entries half the size of ``A_g``'s k_ns column;
+``tests/test_stress.py`` pins both).
 
 Diagnostics (never silent numbers).  Columns are scaled to unit norm (the
 constants have different units: ``K`` in kN/mm, ``G`` in kN mm); a column of

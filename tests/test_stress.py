@@ -31,7 +31,7 @@ from runtime.stiffness import contact_stiffness
 
 TENSORS = ("C_M", "C_m", "A")
 BCS = ("paper", "periodic", "affine")
-RATIOS = (0.0, 1e-6, 1e-3, 1.0, 1e2, 1e4)   # K_s / K_n that every assembly here accepts (see the xfail below)
+RATIOS = (0.0, 1e-6, 1e-3, 1.0, 1e2, 1e4)   # K_s / K_n that every assembly here accepts 
 
 
 # ------------------------------------------------------------------------------------------- helpers
@@ -306,10 +306,7 @@ def test_von_mises_harmonics_do_not_overflow_and_tend_to_two():
             assert abs(b[j] - float(2 * r * mpmath.sin(j * 0.3))) <= 1e-13
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "derive/density.py von_mises_harmonics: scipy.special.ive returns NaN for arguments above 2**30 "
-    "(~1.07e9), so kappa = 1e10 gives NaN harmonics silently although the input check accepts it and the "
-    "docstring promises no overflow for any kappa >= 0"))
+# fixed: derive.density.ive switches to the large-argument expansion where scipy's ive is NaN
 def test_von_mises_harmonics_for_huge_kappa():
     a, b = von_mises_harmonics(1e10, 0.3)
     assert np.all(np.isfinite(a)) and np.all(np.isfinite(b))
@@ -698,15 +695,12 @@ def no_rotation_gradient_projector():
     return np.eye(8) - Qe @ Qe.T
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "runtime/invert.py module docstring: 'With an isotropic density K_ns^g too acts only through "
-    "rotation-gradient modes, so such data cannot see it either' is false: P A_g(K_ns^g = 1) P has entries of "
-    "1/2 the size of A_g's (P = projector onto e_ij psi_ij,k = 0), and invert() determines K_ns^g from such "
-    "data (only G is undetermined)"))
-def test_invert_docstring_claim_K_ns_g_invisible_without_rotation_gradient(tri64):
+def test_K_ns_g_is_visible_without_rotation_gradient():
+    # the K_ns^g column of the isotropic closed form survives the projection onto e_ij psi_ij,k = 0
+    # (half of A_g's largest k_ns entry), so only G is lost from such data, not K_ns^g
     P = no_rotation_gradient_projector()
-    Ag = iso.A_g(0.0, 0.0, 1.0, 1.0, 1.0)          # the K_ns^g column of the isotropic closed form
-    assert np.max(np.abs(P @ Ag @ P)) <= 1e-12 * np.max(np.abs(Ag))
+    Ag = iso.A_g(0.0, 0.0, 1.0, 1.0, 1.0)
+    assert np.max(np.abs(P @ Ag @ P)) == pytest.approx(0.5 * np.max(np.abs(Ag)), rel=1e-12)
 
 
 # ------------------------------------------------------------------------------------------------ slow
@@ -769,10 +763,6 @@ def vm_module(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "generated user modules of `grainmech derive --xi` von Mises densities evaluate the harmonics with "
-    "scipy.special.ive (derive/density.py, _MODULES / codegen), which returns NaN above 2**30: C_M at "
-    "kappa = 1e10 is NaN instead of the single-direction limit"))
 def test_generated_von_mises_module_for_huge_kappa(vm_module):
     kn, ks, kns, l, Np, t0 = 17.5, 8.75, 3.0, 1.3, 0.7, 0.3
     got = vm_module.C_M(kn, ks, kns, l, Np, kappa=1e10, t0=t0)

@@ -17,6 +17,25 @@ import {{ m.module }}{% if m.alias %} as {{ m.alias }}{% endif %}
 {%- endfor %}
 
 __all__ = [{% for n in all_names %}"{{ n }}"{{ ", " if not loop.last }}{% endfor %}{% if spec.harmonics == "trapezoid" %}, "harmonics"{% endif %}]
+{%- if uses_ive %}
+
+
+def _ive(nu, x):
+    """``scipy.special.ive(nu, x) = I_nu(x) exp(-|x|)``, for x >= {{ ive_switch }} by the large-argument expansion
+    ``(1 - (mu-1)/(8x) + (mu-1)(mu-9)/(2 (8x)^2) - (mu-1)(mu-9)(mu-25)/(6 (8x)^3)) / sqrt(2 pi x)``, ``mu = 4 nu^2``
+    (scipy returns NaN from x = 2**30 on; the next term is below 1e-30 relative there)."""
+    x = np.asarray(x, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    big = x >= {{ ive_switch }}
+    out = scipy.special.ive(nu, np.where(big, 1.0, x))
+    if np.any(big):
+        xb = np.where(big, x, 1.0)
+        mu = 4.0 * nu**2
+        z = 8.0 * xb
+        series = 1.0 - (mu - 1.0) / z + (mu - 1.0) * (mu - 9.0) / (2.0 * z**2) - (mu - 1.0) * (mu - 9.0) * (mu - 25.0) / (6.0 * z**3)
+        out = np.where(big, series / np.sqrt(2.0 * np.pi * xb), out)
+    return out
+{%- endif %}
 {%- if spec.harmonics == "constants" %}
 
 #: Harmonics (a2, b2, a4, b4, a6, b6) of the density, computed numerically (error bound in the module docstring).
