@@ -67,6 +67,8 @@ class Reproduction:
     rows: list[Row] = field(default_factory=list)
     findings: list[dict] = field(default_factory=list)
     meta: dict = field(default_factory=dict)
+    #: the tridisperse assemblies built for Tables 2-4 (for the figures; not serialised)
+    assemblies: dict = field(default_factory=dict, repr=False)
 
     def table(self, name: str) -> list[Row]:
         return [r for r in self.rows if r.table == name]
@@ -167,6 +169,7 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
     for n in sizes:
         _progress(f"tridisperse N={n}: jammed packing (seed {seed})", quiet)
         asm = tridisperse(n, seed)
+        out.assemblies[n] = asm
         _progress(f"tridisperse N={n}: identification experiments (bc=paper)", quiet)
         ident = identify(asm, k_n=K_N, k_s=K_S, bc="paper")
         hill = {kind: vrh(getattr(ident, kind), kind).hill for kind in ("C_M", "C_m", "A")}
@@ -196,6 +199,7 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
             _table4_rows(out, str(n), res, printed)
 
     out.findings.extend(_findings(out, regular, printed))
+    out.findings.extend(_tridisperse_findings(out, rve, printed))
     out.meta["seconds"] = time.perf_counter() - t0
     return out
 
@@ -228,6 +232,42 @@ def _table1_unlisted(regular, printed, d2) -> list[Row]:
             rows.append(Row("1", comp, name, "unit cell", 0.0, val, "N",
                             note="printed as 'otherwise 0.0'"))
     return rows
+
+
+def _tridisperse_findings(out: Reproduction, rve: dict, printed) -> list[dict]:
+    """Why Tables 2-4 differ: the paper's C^M exceeds the affine (Voigt) bound of our packings."""
+    f = []
+    for n, (ident, hill, _, _) in rve.items():
+        pv = paper_tables.lookup(printed, 2, str(n), "RVE").get("C^M_11")
+        if pv is None:
+            continue
+        l2 = ident.fabric.l2N_p
+        voigt = l2 * (3 * K_N + K_S) / 8  # eq. (35) with the measured fabric: the affine, Voigt bound
+        need = pv.value / ((3 * K_N + K_S) / 8)
+        f.append({"topic": f"Tables 2-4, tridisperse N = {n}",
+                  "text": (f"The paper's RVE C^M_11 = {pv.value} GPa exceeds even the affine (Voigt) bound of our "
+                           f"packing, l^2 N_p (3 K_n + K_s)/8 = {voigt:.2f} GPa with our measured "
+                           f"l^2 N_p = {l2:.3f}; our relaxed RVE gives {hill['C_M'][0, 0]:.2f} GPa. Eq. (35) needs "
+                           f"l^2 N_p >= {need:.3f} to reach the paper's value even without relaxation, so the "
+                           f"paper's assemblies carry more contact length per area than ours, which are "
+                           f"jammed just above the onset (z ~ 4, mean overlap 1e-4 of the radii): denser, "
+                           f"compressed further, or built by another protocol that the paper does not describe. "
+                           f"The randomness and this difference in packing explain the tridisperse rows.")})
+    sizes = sorted(rve)
+    if len(sizes) >= 2:
+        ours = [rve[n][1]["A"][0, 0] for n in sizes]
+        paper = [paper_tables.lookup(printed, 3, str(n), "RVE")["A_111111"].value for n in sizes]
+        slope = lambda y: float(np.polyfit(np.log(sizes), np.log(np.abs(y)), 1)[0])  # noqa: E731
+        f.append({"topic": "Table 3, A against the number of grains",
+                  "text": (f"The RVE A_111111 falls with the assembly size in both: as N^{slope(paper):.2f} in the "
+                           f"paper ({', '.join(f'{p:g}' for p in paper)} x 1e-5 kN for N = "
+                           f"{', '.join(map(str, sizes))}) and as N^{slope(ours):.2f} in ours "
+                           f"({', '.join(f'{1e5 * o:.1f}' for o in ours)}). In the experiment of eq. (27) only the "
+                           f"grains next to the boundary band are moved, so A measures a boundary layer: its energy "
+                           f"grows with the cell's perimeter while the volume grows with its area, which alone "
+                           f"gives N^-0.5. A from this protocol is therefore not a size-independent material "
+                           f"constant; the paper's steeper fall is not explained by its text.")})
+    return f
 
 
 def _findings(out: Reproduction, regular, printed) -> list[dict]:
@@ -367,7 +407,8 @@ def write_figures(rep: Reproduction, folder) -> str:
     sizes = rep.meta["sizes"]
     fig, axes = plt.subplots(1, len(sizes), figsize=(4.5 * len(sizes), 4.5), squeeze=False)
     for ax, n in zip(axes[0], sizes):
-        plot_assembly(tridisperse(n, rep.meta["seed"]), ax=ax)
+        asm = rep.assemblies.get(n) or tridisperse(n, rep.meta["seed"])
+        plot_assembly(asm, ax=ax)
         ax.set_title(f"tridisperse N = {n}")
     fig.tight_layout()
     fig.savefig(folder / "figure4_tridisperse_assemblies.png", dpi=110)
