@@ -75,6 +75,10 @@ def test_mechanically_stable(packing):
     assert np.hypot(F[:, 0], F[:, 1]).max() / mean_f < 2 * TOL
     # overlaps are small and positive: just above jamming
     assert 0 < np.max(delta[touch]) / 0.038 < 1e-2
+    # the documented target: mean relative overlap <delta / (R_a + R_b)> within 1.5x of 1e-4
+    sig = packing.radii[:, None] + packing.radii[None, :]
+    rel = (delta / sig)[touch & (delta > 0)]
+    assert 1e-4 / 1.5 < rel.mean() < 1.5e-4
     # coordination of the load-bearing grains: above 3 (frictional isostatic), near 4 (frictionless)
     z_mean = live_pairs.sum() / alive.sum()
     assert 3.0 < z_mean < 5.0
@@ -142,3 +146,26 @@ def test_large_packings_are_jammed_in_time(n, budget):
     print(f"N={n}: {elapsed:.1f} s; {rep}")
     assert rep.connected and rep.max_residual < 2 * TOL and 3.9 < rep.z < 4.3
     assert elapsed < budget
+
+
+def test_newton_stiffness_is_the_derivative_of_the_forces():
+    # the Newton finish's stiffness matrix against central differences of the net forces (the
+    # definition H = -dF/dx), at a random overlapping state of 40 disks in a periodic box
+    from runtime.packing import _Soft, _side
+
+    rng = np.random.default_rng(5)
+    R = rng.choice([0.019, 0.022, 0.028], size=40)
+    L = _side(R, 0.9)
+    x = rng.random((40, 2)) * L
+    sys = _Soft(R, L)
+    H = sys.hessian(x).toarray() - 1e-8 * np.eye(80)  # without the Newton shift
+    h = 1e-7
+    num = np.empty((80, 80))
+    for k in range(80):
+        e = np.zeros(80)
+        e[k] = h
+        Fp = sys.forces(x + e.reshape(-1, 2))[0].ravel()
+        Fm = sys.forces(x - e.reshape(-1, 2))[0].ravel()
+        num[:, k] = -(Fp - Fm) / (2 * h)
+    assert np.max(np.abs(H - num)) < 1e-6 * np.max(np.abs(H))
+    assert np.allclose(H, H.T, atol=0)
