@@ -135,8 +135,10 @@ def test_bad_arguments(bad):
 @pytest.mark.slow
 @pytest.mark.parametrize("n, budget", [
     (1152, 30.0),
-    # target of the brief: 1e4 grains in < 1 min; measured 305 s (FIRE near jamming, loaded 2-core machine)
-    pytest.param(10_000, 60.0, marks=pytest.mark.xfail(reason="1e4 grains take ~5 min with FIRE alone", strict=False)),
+    # target of the brief: 1e4 grains in < 1 min; measured 305 s with FIRE stages (loaded 2-core machine),
+    # 143 s with L-BFGS + one enthalpy relaxation (~60k iterations near jamming at ~2 ms each)
+    pytest.param(10_000, 60.0, marks=pytest.mark.xfail(reason="1e4 grains take ~2.5 min: L-BFGS near jamming",
+                                                       strict=False)),
 ])
 def test_large_packings_are_jammed_in_time(n, budget):
     t = time.perf_counter()
