@@ -820,10 +820,10 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
     from derive.density import von_mises_harmonics
 
     n = 10_000 if quick else 1_000_000
-    n_ref = 1 if quick else 12
+    n_ref = 1 if quick else 8
     n_quad = 1 if quick else 3
     reps = 1 if quick else 3
-    ns = (8, 32, 128) if quick else (8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512)
+    ns = (8, 32, 128) if quick else (8, 16, 32, 48, 64, 96, 128, 256, 512)
     p = _random_params(n, seed=1)
     t0 = np.random.default_rng(3).uniform(0.0, np.pi, n)
     lam_four = _lambdified(codegen.fourier_forms(), fourier=True)
@@ -985,6 +985,7 @@ def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, s
     r = identify(a, k_n=K_N, k_s=K_S, tensors=tuple(tensors), bc=bc, solver=solver)
     t2 = time.perf_counter()
     out = {"n_grains": int(a.n_grains), "assembly": a.name, "load_s": t1 - t0, "identify_s": t2 - t1,
+           "solver": _diag_solver(r.diagnostics),
            "peak_rss_before_identify_mb": rss_before, "tensors": tensors, "bc": bc,
            "diagnostics": {k: v for k, v in r.diagnostics.items() if k != "rattlers"},
            "n_rattlers": len(r.diagnostics.get("rattlers", []))}
@@ -1002,13 +1003,11 @@ def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, s
 
 
 def _diag_solver(d: dict) -> str | None:
-    for k in ("solver", "solvers"):
-        if k in d:
-            return str(d[k])
-    for v in d.values():
-        if isinstance(v, dict) and "solver" in v:
-            return str(v["solver"])
-    return None
+    """The solver(s) identify() used, from its diagnostics (per tensor)."""
+    found = {str(v["solver"]) for v in d.get("tensors", {}).values() if isinstance(v, dict) and "solver" in v}
+    if "solver" in d:
+        found.add(str(d["solver"]))
+    return ",".join(sorted(found)) or None
 
 
 def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: Path | None = None, log=print) -> dict:
@@ -1019,7 +1018,7 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
         cache.mkdir(parents=True, exist_ok=True)
     cap = max_grains if max_grains else (2000 if quick else 1_000_000)
     tri_sizes = [288] if quick else [288, 1152, 4608, 18432]
-    lat_sizes = [300, 1200] if quick else [1000, 4000, 16000, 32000, 64000, 100000]
+    lat_sizes = [300, 1200] if quick else [1000, 4000, 16000, 32000, 100000]
     tri_sizes = [s for s in tri_sizes if s <= cap]
     lat_sizes = [s for s in lat_sizes if s <= cap]
     sets = [["C_M"], ["C_m"], ["A"], ["C_M", "C_m", "A"]]
@@ -1028,11 +1027,15 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
                  "memory": "peak RSS of a fresh child process per run (os.wait4 ru_maxrss), including the "
                            "Python + numpy + scipy baseline and the assembly"}
     # packing times
-    packing = {}
-    for n in tri_sizes:
+    packing, skipped = {}, []
+    for n in list(tri_sizes):
         f = cache / f"tridisperse_N{n}_seed1.json" if cache else None
         if f and f.is_file():
             packing[n] = json.loads(f.read_text())["seconds"]
+        elif n > 5000:  # about N^1.6 growth: 18432 grains take 10-30 min; only used when already cached
+            tri_sizes.remove(n)
+            skipped.append(n)
+            continue
         else:
             from runtime.assembly import save
             from runtime.packing import tridisperse
@@ -1049,8 +1052,10 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
         "seconds": {str(k): v for k, v in packing.items()}, "fit": fit,
         "extrapolated_1e5_s": None if not fit else float(
             packing[max(packing)] * (1e5 / max(packing)) ** fit["exponent"]),
-        "note": "runtime.packing.tridisperse(n, seed=1) (compression + FIRE relaxation), one run each; "
-                "larger jammed packings were not generated because of this time"}
+        "not_generated": skipped,
+        "note": "runtime.packing.tridisperse(n, seed=1) (compression + FIRE relaxation), one run each, cached in "
+                "DIR/cache; sizes above 5000 are used only when already cached; 1e5 grains were not generated "
+                "because of this time (extrapolated above)"}
     for source, sizes in (("tridisperse", tri_sizes), ("lattice", lat_sizes)):
         rows = []
         for n in sizes:
@@ -1237,7 +1242,7 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print)
 
     cap = max_grains if max_grains else (2000 if quick else 100_000)
     sizes = [s for s in ([1200] if quick else [1000, 4000, 10000, 30000, 100000]) if s <= cap]
-    methods = ["splu_mmd", "splu_colamd", "spsolve_per_case"]
+    methods = ["splu_colamd", "splu_mmd", "spsolve_per_case"]
     have = {"cholmod": cholmod_available(), "pyamg": True}
     try:
         import pyamg  # noqa: F401
@@ -1254,11 +1259,11 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print)
                  "rows": []}
     for n in sizes:
         for m in methods:
-            if m == "splu_colamd" and n > 30000:
-                continue  # 5x slower than MMD (performance notes); skip at the top size
+            if m == "splu_mmd" and n > 10000:
+                continue  # on this K_ff MMD_AT_PLUS_A fills in badly: 18 s and 0.7 GB at 1e4 vs 0.4 s for COLAMD
             task = {"kind": "solver", "n": n, "method": m}
             if m == "spsolve_per_case" and n > 10000:
-                task["max_cases"] = 2
+                task["max_cases"] = 2 if n < 50000 else 1  # about 80 s per case at 1e5 grains
             r = run_child(task, timeout=3000)
             res["rows"].append(r)
             log(f"solvers N={n} {m}: " + (r["error"] if "error" in r else
@@ -1269,28 +1274,33 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print)
     for n in sizes:
         by = {r["method"]: r for r in ok if r.get("n_grains") and abs(r["n_grains"] - n) / n < 0.1}
         row = {"n_target": n}
-        if "splu_mmd" in by and "spsolve_per_case" in by:
-            row["per_case_over_factor_once_splu_mmd"] = by["spsolve_per_case"]["total_s"] / by["splu_mmd"]["total_s"]
+        if "splu_colamd" in by and "spsolve_per_case" in by:
+            # same library and ordering (spsolve = SuperLU with COLAMD): only the factor-once differs
+            row["per_case_over_factor_once_splu_colamd"] = (by["spsolve_per_case"]["total_s"]
+                                                            / by["splu_colamd"]["total_s"])
             row["per_case_extrapolated"] = by["spsolve_per_case"].get("extrapolated", False)
+        if "cholmod" in by and "spsolve_per_case" in by:
+            row["per_case_over_factor_once_cholmod"] = by["spsolve_per_case"]["total_s"] / by["cholmod"]["total_s"]
         if "splu_mmd" in by and "splu_colamd" in by:
             row["colamd_over_mmd"] = by["splu_colamd"]["total_s"] / by["splu_mmd"]["total_s"]
-        if "splu_mmd" in by and "cholmod" in by:
-            row["splu_mmd_over_cholmod"] = by["splu_mmd"]["total_s"] / by["cholmod"]["total_s"]
-        if "splu_mmd" in by and "pyamg_cg" in by:
-            row["pyamg_cg_over_splu_mmd"] = by["pyamg_cg"]["total_s"] / by["splu_mmd"]["total_s"]
+        if "splu_colamd" in by and "cholmod" in by:
+            row["splu_colamd_over_cholmod"] = by["splu_colamd"]["total_s"] / by["cholmod"]["total_s"]
+        if "splu_colamd" in by and "pyamg_cg" in by:
+            row["pyamg_cg_over_splu_colamd"] = by["pyamg_cg"]["total_s"] / by["splu_colamd"]["total_s"]
         res["ratios"].append(row)
     for m in methods:
         pts = [(r["n_grains"], r["total_s"]) for r in ok if r["method"] == m]
         if pts:
             res.setdefault("fits", {})[m] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
-    rat = [r["per_case_over_factor_once_splu_mmd"] for r in res["ratios"] if "per_case_over_factor_once_splu_mmd" in r]
-    big = [r for r in res["ratios"] if "per_case_over_factor_once_splu_mmd" in r]
+    key = "per_case_over_factor_once_splu_colamd"
+    big = [r for r in res["ratios"] if key in r]
+    res["goals"] = {}
     if big:
         top = big[-1]
-        res["goals"] = {"factor_once_10x_faster_than_per_case": {
-            "n_target": top["n_target"], "ratio": top["per_case_over_factor_once_splu_mmd"],
-            "extrapolated": top.get("per_case_extrapolated", False), "all_ratios": rat,
-            "pass": top["per_case_over_factor_once_splu_mmd"] >= 10}}
+        res["goals"]["factor_once_10x_faster_than_per_case"] = {
+            "n_target": top["n_target"], "ratio": top[key], "comparison": "splu(COLAMD) once + 15 solves vs "
+            "spsolve (SuperLU, COLAMD) per load case", "extrapolated": top.get("per_case_extrapolated", False),
+            "all_ratios": {str(r["n_target"]): r[key] for r in big}, "pass": top[key] >= 10}
     return res
 
 
@@ -1308,7 +1318,7 @@ def plot_solvers(res: dict, path: Path, plt) -> Path:
     ax[0].set_xscale("log"); ax[0].set_xlabel("grains"); ax[0].set_ylabel("seconds, 15 right-hand sides")
     ax[1].set_xscale("log"); ax[1].set_xlabel("max relative residual")
     ax[0].legend(fontsize=7)
-    fig.suptitle(_machine_line(res) + "  (spsolve per case extrapolated from 2 cases above 1e4)", fontsize=8)
+    fig.suptitle(_machine_line(res) + "  (spsolve per case extrapolated from 2 cases above 1e4, 1 case at 1e5)", fontsize=8)
     out = save_png(fig, path)
     plt.close(fig)
     return out
