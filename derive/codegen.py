@@ -64,6 +64,8 @@ ARGS_K0 = ("k_n", "k_s", "l", "N_p")
 #: From this argument on, generated modules evaluate ive(nu, x) by its large-argument expansion
 #: (4 terms: the next is below 1e-30 relative there) since scipy.special.ive returns NaN from 2**30 on.
 IVE_ASYMPTOTIC_FROM = 1e8
+#: Parameter sets per chunk in the generated functions (``grainmech bench derive`` measures it).
+CHUNK = 1024
 
 
 class Ive(sp.Function):
@@ -330,7 +332,7 @@ def render(spec: ModuleSpec) -> str:
     template = env.get_template(TEMPLATE)
     source = env.loader.get_source(env, TEMPLATE)[0]
     printer = GrainmechPrinter()
-    printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast")
+    printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod")
     functions = [_print_function(f, spec, printer) for f in spec.functions]
     xi_code = None
     if spec.harmonics == "trapezoid":
@@ -339,8 +341,8 @@ def render(spec: ModuleSpec) -> str:
     return template.render(
         spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),
         all_names=[f.name for f in spec.functions], xi_code=xi_code, n_trapezoid=N_TRAPEZOID,
-        harmonic_names=[str(s) for s in FOURIER_SYMBOLS],
-        harmonic_values=[repr(float(v)) for v in spec.harmonic_values], uses_ive=printer.uses_ive,
+        harmonic_names=tuple(str(s) for s in FOURIER_SYMBOLS),
+        harmonic_values=[repr(float(v)) for v in spec.harmonic_values], uses_ive=printer.uses_ive, chunk=CHUNK,
         ive_switch=repr(IVE_ASYMPTOTIC_FROM),
     )
 

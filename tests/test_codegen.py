@@ -94,10 +94,10 @@ def test_check_reports_drift_with_a_diff_summary(tmp_path, capsys):
     capsys.readouterr()
     # 1) an edit of the code only: the hash in the header is unchanged
     p = tmp_path / "closed_forms_2d.py"
-    p.write_text(p.read_text().replace("    return out\n", "    return out * 1.0\n", 1))
+    p.write_text(p.read_text().replace("    return out.reshape(batch + shape)\n", "    return out.reshape(batch + shape) * 1.0\n", 1))
     assert main(["derive", "--check", "--out", str(tmp_path)]) == 1
     out = capsys.readouterr().out
-    assert f"DIFFERS {p}" in out and "same inputs sha256" in out and "+    return out\n" in out + "\n"
+    assert f"DIFFERS {p}" in out and "same inputs sha256" in out and "+    return out.reshape(batch + shape)\n" in out + "\n"
     assert f"up to date: {tmp_path / 'fourier_2d.py'}" in out
     # 2) a stale hash: the inputs changed
     q = tmp_path / "fourier_2d.py"

@@ -86,6 +86,24 @@ def harmonics(*, {% for p in spec.params %}{{ p }}{{ ", " if not loop.last }}{% 
         out.append(4.0 * np.pi * (xi * np.sin(m * _T)).mean(axis=-1))
     return tuple(out)
 {%- endif %}
+
+
+#: Sets per chunk: each function evaluates its batch in chunks of this many parameter sets, so
+#: the common subexpressions stay in cache (a whole 1e6-set batch makes every one a 8 MB array).
+_CHUNK = {{ chunk }}
+
+
+def _chunked(kernel, shape, *args):
+    """Evaluate ``kernel(out, *args)`` over the broadcast batch of ``args``, ``_CHUNK`` sets at a time."""
+    args = [np.asarray(a, dtype=float) for a in args]
+    batch = np.broadcast_shapes(*(a.shape for a in args))
+    n = int(np.prod(batch))
+    out = np.zeros((n,) + shape)
+    flat = [a.reshape(()) if a.size == 1 else np.broadcast_to(a, batch).reshape(-1) for a in args]
+    for s in range(0, n, _CHUNK):
+        e = min(s + _CHUNK, n)
+        kernel(out[s:e], *(a if a.ndim == 0 else a[s:e] for a in flat))
+    return out.reshape(batch + shape)
 {% for f in functions %}
 
 def {{ f.name }}({{ f.args|join(", ") }}{% if f.kwargs %}, *, {% for k in f.kwargs %}{{ k.name }}{% if k.default is not none %}={{ k.default }}{% endif %}{{ ", " if not loop.last }}{% endfor %}{% endif %}):
@@ -93,22 +111,24 @@ def {{ f.name }}({{ f.args|join(", ") }}{% if f.kwargs %}, *, {% for k in f.kwar
 
     Returns a float array of shape ``batch + {{ f.shape }}``, batch = the broadcast shape of the arguments.
     """
-{%- for a in f.arrays %}
-    {{ a }} = np.asarray({{ a }}, dtype=float)
-{%- endfor %}
-    out = np.zeros(np.broadcast({{ f.arrays|join(", ") }}).shape + {{ f.shape }})
 {%- if f.harmonics_call %}
 {%- if spec.harmonics == "constants" %}
     {{ harmonic_names|join(", ") }} = HARMONICS
 {%- else %}
     {{ harmonic_names|join(", ") }} = harmonics({% for p in spec.params %}{{ p }}={{ p }}{{ ", " if not loop.last }}{% endfor %})
 {%- endif %}
+    return _chunked(_{{ f.name }}, {{ f.shape }}, {{ (f.arrays + harmonic_names)|join(", ") }})
+{%- else %}
+    return _chunked(_{{ f.name }}, {{ f.shape }}, {{ f.arrays|join(", ") }})
 {%- endif %}
+
+
+def _{{ f.name }}(out, {{ (f.arrays + harmonic_names if f.harmonics_call else f.arrays)|join(", ") }}):
+    """Kernel of :func:`{{ f.name }}`: fills ``out`` [chunk, {{ f.shape|join(", ") }}] (zero entries left as they are)."""
 {%- for name, code in f.cse %}
     {{ name }} = {{ code }}
 {%- endfor %}
 {%- for index, code in f.assignments %}
-    out[..., {{ index }}] = {{ code }}
+    out[:, {{ index }}] = {{ code }}
 {%- endfor %}
-    return out
 {% endfor %}
