@@ -52,25 +52,28 @@ def _tensor(rank: int, entry) -> np.ndarray:
 
 
 @lru_cache(maxsize=None)
-def C_tensor() -> np.ndarray:
-    """Eqs. (29)/(30): ``l^2 N_p <K_ik n_j n_l>`` as a [2,2,2,2] object array, xi in Fourier form."""
+def C_tensor(orders: tuple[int, ...] = EVEN_ORDERS) -> np.ndarray:
+    """Eqs. (29)/(30): ``l^2 N_p <K_ik n_j n_l>`` as a [2,2,2,2] object array.
+
+    xi in Fourier form with the harmonics of ``orders``; ``orders=()`` is the isotropic density
+    (no harmonic symbols at all, the fast path of the isotropic module)."""
     K = K_matrix()
-    return _tensor(4, lambda i, j, k, m: l**2 * N_p * average(K[i][k] * n_vec[j] * n_vec[m]))
+    return _tensor(4, lambda i, j, k, m: l**2 * N_p * average(K[i][k] * n_vec[j] * n_vec[m], orders))
 
 
 @lru_cache(maxsize=None)
-def A_g_tensor() -> np.ndarray:
-    """Eq. (31a): ``(l^4 N_p / 4) <K_il n_j n_k n_m n_n>`` as a [2]*6 object array."""
+def A_g_tensor(orders: tuple[int, ...] = EVEN_ORDERS) -> np.ndarray:
+    """Eq. (31a): ``(l^4 N_p / 4) <K_il n_j n_k n_m n_n>`` as a [2]*6 object array (``orders`` as in C_tensor)."""
     K = K_matrix()
     return _tensor(6, lambda i, j, k, m, p, q: l**4 * N_p / 4
-                   * average(K[i][m] * n_vec[j] * n_vec[k] * n_vec[p] * n_vec[q]))
+                   * average(K[i][m] * n_vec[j] * n_vec[k] * n_vec[p] * n_vec[q], orders))
 
 
 @lru_cache(maxsize=None)
-def A_u_tensor() -> np.ndarray:
+def A_u_tensor(orders: tuple[int, ...] = EVEN_ORDERS) -> np.ndarray:
     """Eq. (31b): ``l^2 N_p <G e_lm3 e_ij3 n_k n_n>`` as a [2]*6 object array (indices i,j,k,l,m,n)."""
     return _tensor(6, lambda i, j, k, m, p, q: l**2 * N_p * G * levi_civita_2d(m, p) * levi_civita_2d(i, j)
-                   * average(n_vec[k] * n_vec[q]))
+                   * average(n_vec[k] * n_vec[q], orders))
 
 
 def _simplify(a: np.ndarray) -> np.ndarray:
@@ -106,15 +109,19 @@ def closed_forms(harmonics: dict[sp.Symbol, sp.Expr] | None = None) -> ClosedFor
     """
     subs = {} if harmonics is None else {sym: harmonics.get(sym, 0)
                                          for m in EVEN_ORDERS for sym in HARMONIC_SYMBOLS[m]}
+    # the isotropic density: average with no harmonics at all instead of substituting zeros
+    orders = () if subs and all(sp.sympify(v) == 0 for v in subs.values()) else EVEN_ORDERS
+    if not orders:
+        subs = {}
 
     # xreplace is simultaneous: a user parameter that shares a harmonic's name (a density
     # "(1 + a4 cos 2t)/(2 pi)" has a2 = a4) must not be substituted a second time
     def sub(a):
         return _simplify(np.vectorize(lambda e: sp.sympify(e).xreplace(subs), otypes=[object])(a)) if subs else _simplify(a)
 
-    C = sub(C_tensor())
-    Ag = sub(A_g_tensor())
-    Au = sub(A_u_tensor())
+    C = sub(C_tensor(orders))
+    Ag = sub(A_g_tensor(orders))
+    Au = sub(A_u_tensor(orders))
     to_matrix = lambda a: sp.Matrix(a.tolist())  # noqa: E731  (entries already simplified by sub)
     return ClosedForms(
         C_M=to_matrix(notation.C_M_matrix(C)),
