@@ -1004,9 +1004,12 @@ def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, s
 
 def _diag_solver(d: dict) -> str | None:
     """The solver(s) identify() used, from its diagnostics (per tensor)."""
-    found = {str(v["solver"]) for v in d.get("tensors", {}).values() if isinstance(v, dict) and "solver" in v}
-    if "solver" in d:
-        found.add(str(d["solver"]))
+    found: set = set()
+    for v in [d.get("solver")] + [t.get("solver") for t in d.get("tensors", {}).values() if isinstance(t, dict)]:
+        if isinstance(v, (list, tuple)):
+            found.update(str(x) for x in v)
+        elif v is not None:
+            found.add(str(v))
     return ",".join(sorted(found)) or None
 
 
