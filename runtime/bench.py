@@ -1194,7 +1194,9 @@ def _child_solver(n: int, method: str, max_cases: int | None = None) -> dict:
     if method in ("splu_mmd", "splu_colamd"):
         spec = "MMD_AT_PLUS_A" if method == "splu_mmd" else "COLAMD"
         t1 = time.perf_counter()
-        lu = sla.splu(K, permc_spec=spec)
+        # SymmetricMode as in runtime.experiments.Factor: without it SuperLU's partial pivoting
+        # destroys the symmetric MMD ordering (19 s instead of 0.2 s at 1e4 grains, same fill)
+        lu = sla.splu(K, permc_spec=spec, options={"SymmetricMode": True})
         t2 = time.perf_counter()
         x = lu.solve(X)
         t3 = time.perf_counter()
@@ -1262,8 +1264,6 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print)
                  "rows": []}
     for n in sizes:
         for m in methods:
-            if m == "splu_mmd" and n > 10000:
-                continue  # on this K_ff MMD_AT_PLUS_A fills in badly: 18 s and 0.7 GB at 1e4 vs 0.4 s for COLAMD
             task = {"kind": "solver", "n": n, "method": m}
             if m == "spsolve_per_case" and n > 10000:
                 task["max_cases"] = 2 if n < 50000 else 1  # about 80 s per case at 1e5 grains
