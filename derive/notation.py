@@ -139,3 +139,20 @@ def parse_component(name: str) -> tuple[str, int, int]:
     if name.startswith("A_") and len(name) == 8:
         return "A", LABELS_A.index(name[2:5]), LABELS_A.index(name[5:8])
     raise ValueError(f"not a tensor component name: {name!r} (expected e.g. C^M_11, C^m_34, A_112122)")
+
+
+#: Matrix shape of each tensor kind in the conventions' forms.
+MATRIX_SHAPES: dict[str, tuple[int, int]] = {"C_M": (3, 3), "C_m": (4, 4), "A": (8, 8)}
+
+
+def check_matrix(matrix, kind: str) -> np.ndarray:
+    """``matrix`` as a float array after checking it is a finite matrix of the shape ``kind`` has."""
+    if kind not in MATRIX_SHAPES:
+        raise ValueError(f"unknown tensor kind {kind!r}; expected one of {', '.join(MATRIX_SHAPES)}")
+    M = np.asarray(matrix, dtype=float)
+    shape = MATRIX_SHAPES[kind]
+    if M.shape != shape:
+        raise ValueError(f"{kind} must be a {shape[0]}x{shape[1]} matrix, got shape {M.shape}")
+    if not np.all(np.isfinite(M)):
+        raise ValueError(f"{kind} has non-finite entries")
+    return M

@@ -61,7 +61,7 @@ from derive import notation
 #: Tensor kinds and their full-index rank.
 RANKS = {"C_M": 4, "C_m": 4, "A": 6}
 #: Matrix shapes of the conventions' forms.
-SHAPES = {"C_M": (3, 3), "C_m": (4, 4), "A": (8, 8)}
+SHAPES = notation.MATRIX_SHAPES
 
 
 def rotation_matrix(phi) -> np.ndarray:
@@ -179,13 +179,7 @@ class VRH:
 
 def to_full(matrix, kind: str) -> np.ndarray:
     """Conventions' matrix form -> full-index tensor (``C^M``: its minor-symmetric tensor)."""
-    if kind not in RANKS:
-        raise ValueError(f"unknown tensor kind {kind!r}; expected one of {', '.join(RANKS)}")
-    M = np.asarray(matrix, dtype=float)
-    if M.shape != SHAPES[kind]:
-        raise ValueError(f"{kind} must be a {SHAPES[kind][0]}x{SHAPES[kind][1]} matrix, got shape {M.shape}")
-    if not np.all(np.isfinite(M)):
-        raise ValueError(f"{kind} has non-finite entries")
+    M = notation.check_matrix(matrix, kind)
     return {"C_M": notation.C_M_full, "C_m": notation.C_m_full, "A": notation.A_full}[kind](M)
 
 

@@ -56,6 +56,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from derive import notation
 from runtime.contacts import Fabric
 
 #: Constant names (Table 4) per tensor kind, in the order of the closed forms' arguments.
@@ -64,7 +65,7 @@ NAMES: dict[str, tuple[str, ...]] = {
     "C_m": ("K_n^m", "K_s^m", "K_ns^m"),
     "A": ("K_n^g", "K_s^g", "K_ns^g", "G"),
 }
-SHAPES = {"C_M": (3, 3), "C_m": (4, 4), "A": (8, 8)}
+SHAPES = notation.MATRIX_SHAPES
 DENSITIES = ("isotropic", "measured")
 HARMONIC_KEYS = ("a2", "b2", "a4", "b4", "a6", "b6")
 #: Indices of the A matrix rows 112, 121, 212, 221 (order 111..222).
@@ -264,13 +265,7 @@ class Inversion:
 def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto", rtol: float = 1e-10) -> Inversion:
     """Constants of ``kind`` from its matrix ``matrix`` (Section 4.3): see the module docstring."""
     _check_density(density)
-    if kind not in NAMES:
-        raise ValueError(f"unknown tensor kind {kind!r}; expected one of {', '.join(NAMES)}")
-    M = np.asarray(matrix, dtype=float)
-    if M.shape != SHAPES[kind]:
-        raise ValueError(f"{kind} must be a {SHAPES[kind][0]}x{SHAPES[kind][1]} matrix, got shape {M.shape}")
-    if not np.all(np.isfinite(M)):
-        raise ValueError(f"{kind} has non-finite entries")
+    M = notation.check_matrix(matrix, kind)
     norm = float(np.linalg.norm(M))
     asym = float(np.linalg.norm(M - M.T) / norm) if norm > 0 else 0.0
     S = (M + M.T) / 2
