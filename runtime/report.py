@@ -35,6 +35,12 @@ from runtime import paper_tables
 
 K_N, K_S = 17.5, 8.75  # kN/mm, the paper's runs: K_n = 2 K_s = 17.5, K_ns = G = 0
 SEED = 2015
+#: Mean relative overlap of the tridisperse packings (``runtime.packing.tridisperse(overlap=...)``).
+#: The paper does not describe its packing protocol. Packings at the jamming onset (overlap 1e-4,
+#: z ~ 4.0) have a Voigt bound below the paper's C^M, so the paper's assemblies are compressed;
+#: 1e-2 (z ~ 4.5) is the round value we use, and the report compares it with the onset packings.
+OVERLAP = 1e-2
+ONSET_OVERLAP = 1e-4
 SIZES = (288, 576, 1152)
 QUICK_SIZES = (288,)
 #: rows of the minimal periodic cells of A, B, C (conventions: 1 x 2, 2 x 4, 2 x 6 sites)
@@ -123,7 +129,7 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
     out = Reproduction()
     sizes = tuple(sizes) if sizes is not None else (QUICK_SIZES if quick else SIZES)
     out.meta = {"K_n": K_N, "K_s": K_S, "K_ns": 0.0, "G": 0.0, "seed": seed, "sizes": list(sizes),
-                "quick": bool(quick)}
+                "quick": bool(quick), "overlap": OVERLAP}
 
     # ---- Table 1 and Table 4 (regular assemblies) -------------------------------------------------
     regular = {}
@@ -167,8 +173,8 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
 
     rve = {}
     for n in sizes:
-        _progress(f"tridisperse N={n}: jammed packing (seed {seed})", quiet)
-        asm = tridisperse(n, seed)
+        _progress(f"tridisperse N={n}: jammed packing (seed {seed}, mean overlap {OVERLAP:g})", quiet)
+        asm = tridisperse(n, seed, overlap=OVERLAP)
         out.assemblies[n] = asm
         _progress(f"tridisperse N={n}: identification experiments (bc=paper)", quiet)
         ident = identify(asm, k_n=K_N, k_s=K_S, bc="paper")
@@ -199,7 +205,7 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
             _table4_rows(out, str(n), res, printed)
 
     out.findings.extend(_findings(out, regular, printed))
-    out.findings.extend(_tridisperse_findings(out, rve, printed))
+    out.findings.extend(_tridisperse_findings(out, rve, printed, seed, quiet))
     out.meta["seconds"] = time.perf_counter() - t0
     return out
 
@@ -234,25 +240,49 @@ def _table1_unlisted(regular, printed, d2) -> list[Row]:
     return rows
 
 
-def _tridisperse_findings(out: Reproduction, rve: dict, printed) -> list[dict]:
-    """Why Tables 2-4 differ: the paper's C^M exceeds the affine (Voigt) bound of our packings."""
+def _tridisperse_findings(out: Reproduction, rve: dict, printed, seed: int, quiet: bool) -> list[dict]:
+    """Why Tables 2-4 differ: the packing protocol (compression) and the randomness of the assemblies."""
+    from runtime.averaging import vrh
+    from runtime.identify import identify
+    from runtime.packing import packing_diagnostics, tridisperse
+
     f = []
     for n, (ident, hill, _, _) in rve.items():
         pv = paper_tables.lookup(printed, 2, str(n), "RVE").get("C^M_11")
         if pv is None:
             continue
-        l2 = ident.fabric.l2N_p
-        voigt = l2 * (3 * K_N + K_S) / 8  # eq. (35) with the measured fabric: the affine, Voigt bound
-        need = pv.value / ((3 * K_N + K_S) / 8)
-        f.append({"topic": f"Tables 2-4, tridisperse N = {n}",
-                  "text": (f"The paper's RVE C^M_11 = {pv.value} GPa exceeds even the affine (Voigt) bound of our "
-                           f"packing, l^2 N_p (3 K_n + K_s)/8 = {voigt:.2f} GPa with our measured "
-                           f"l^2 N_p = {l2:.3f}; our relaxed RVE gives {hill['C_M'][0, 0]:.2f} GPa. Eq. (35) needs "
-                           f"l^2 N_p >= {need:.3f} to reach the paper's value even without relaxation, so the "
-                           f"paper's assemblies carry more contact length per area than ours, which are "
-                           f"jammed just above the onset (z ~ 4, mean overlap 1e-4 of the radii): denser, "
-                           f"compressed further, or built by another protocol that the paper does not describe. "
-                           f"The randomness and this difference in packing explain the tridisperse rows.")})
+        _progress(f"tridisperse N={n}: packing at the jamming onset for comparison", quiet)
+        onset = tridisperse(n, seed, overlap=ONSET_OVERLAP)
+        o = identify(onset, k_n=K_N, k_s=K_S, bc="paper", tensors=("C_M",))
+        o_hill = vrh(o.C_M, "C_M").hill[0, 0]
+        coef = (3 * K_N + K_S) / 8  # eq. (35): C_11 = l^2 N_p (3 K_n + K_s) / 8, the affine (Voigt) value
+        z_used = packing_diagnostics(out.assemblies[n]).z
+        z_onset = packing_diagnostics(onset).z
+        f.append({"topic": f"Tables 2-4, tridisperse N = {n}: packing protocol",
+                  "text": (f"The paper does not describe how its packings were made. At the jamming onset (mean "
+                           f"overlap {ONSET_OVERLAP:g}, z = {z_onset:.2f}) our packing has l^2 N_p = "
+                           f"{o.fabric.l2N_p:.3f}, an affine (Voigt) C^M_11 = {coef * o.fabric.l2N_p:.2f} GPa and an "
+                           f"RVE C^M_11 = {o_hill:.2f} GPa: below the paper's {pv.value} GPa, which needs "
+                           f"l^2 N_p >= {pv.value / coef:.3f} even without relaxation. The tables therefore use "
+                           f"packings compressed to a mean overlap of {OVERLAP:g} (z = {z_used:.2f}, l^2 N_p = "
+                           f"{ident.fabric.l2N_p:.3f}), whose RVE C^M_11 = {hill['C_M'][0, 0]:.2f} GPa; the other "
+                           f"components are not fitted. Our assemblies are new random packings, so the rest of "
+                           f"the difference is the randomness of the assemblies.")})
+    t4 = {(r.component, r.assembly): r for r in out.table("4")}
+    ratios = {name: [t4[(name, str(n))].ours / t4[(name, str(n))].paper for n in sorted(rve)
+                     if (name, str(n)) in t4 and t4[(name, str(n))].paper and t4[(name, str(n))].ours is not None]
+              for name in ("K_n^M", "K_s^M", "K_n^m", "K_s^m", "K_n^g", "K_s^g")}
+    if ratios["K_n^g"]:
+        fmt = lambda v: ", ".join(f"{x:.2f}" for x in v)  # noqa: E731
+        f.append({"topic": "Table 4, tridisperse: second-gradient constants",
+                  "text": (f"Ours / paper for N = {', '.join(str(n) for n in sorted(rve))}: K_n^M {fmt(ratios['K_n^M'])}, "
+                           f"K_s^M {fmt(ratios['K_s^M'])}, K_n^m {fmt(ratios['K_n^m'])}, K_s^m {fmt(ratios['K_s^m'])}, "
+                           f"but K_n^g {fmt(ratios['K_n^g'])} and K_s^g {fmt(ratios['K_s^g'])}. The K^g ratios are "
+                           f"of the order of the factor 4 between eq. (37)'s printed prefactor (1/16) l^4 N_p and "
+                           f"eq. (31a)'s (l^4 N_p/4)(1/16): an inversion with the printed prefactor returns "
+                           f"constants 4 times smaller than ours. That, the fabric l^4 N_p the paper does not "
+                           f"print, and the boundary-layer nature of A (below) are the candidates; the data "
+                           f"cannot separate them.")})
     sizes = sorted(rve)
     if len(sizes) >= 2:
         ours = [rve[n][1]["A"][0, 0] for n in sizes]

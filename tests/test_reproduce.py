@@ -94,3 +94,15 @@ def test_tridisperse_rows_are_reported_beside_the_paper(quick_report):
     # the RVE is isotropic: Hill averages have C_11 = C_22 (exact rotation average)
     r22 = _row(payload, "2", "C^M_22", "288", "RVE")
     assert r22["ours"] == pytest.approx(r["ours"], rel=1e-12)
+
+
+def test_compressed_packings_reach_the_papers_C_M_and_onset_ones_cannot(quick_report):
+    # docs/conventions.md: the report packs to a mean overlap of 1e-2 because the jamming-onset
+    # packings' affine bound is below Table 2; the paper's RVE C^M_11 = 17.7 GPa (N = 288)
+    _, payload = quick_report
+    topics = {f["topic"]: f["text"] for f in payload["findings"]}
+    assert "Tables 2-4, tridisperse N = 288: packing protocol" in topics
+    r = _row(payload, "2", "C^M_11", "288", "RVE")
+    assert abs(r["ours"] - 17.7) / 17.7 < 0.05
+    k = _row(payload, "4", "K_n^M", "288")
+    assert abs(k["ours"] - 16.8) / 16.8 < 0.05
