@@ -399,8 +399,10 @@ def von_mises_harmonics(kappa, t0, m: int = 2, order: int = 6) -> tuple[np.ndarr
     if np.any(kappa < 0) or not np.all(np.isfinite(kappa)):
         raise ValueError("von Mises concentration kappa must be finite and >= 0")
     j = np.arange(order + 1)
-    ratio = np.where(j % m == 0,
-                     ive(j // m, kappa[..., None]) / ive(0, kappa[..., None]), 0.0)
+    # Bessel ratios once per distinct kappa (a batch of orientations usually shares one kappa)
+    uk, inv = np.unique(kappa, return_inverse=True)
+    r = np.where(j % m == 0, ive(j // m, uk[:, None]) / ive(0, uk[:, None]), 0.0)
+    ratio = r[inv.reshape(kappa.shape)]
     a = 2.0 * ratio * np.cos(j * t0[..., None])
     b = 2.0 * ratio * np.sin(j * t0[..., None])
     a[..., 0] = 1.0

@@ -1282,6 +1282,12 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print)
             row["per_case_over_factor_once_splu_colamd"] = (by["spsolve_per_case"]["total_s"]
                                                             / by["splu_colamd"]["total_s"])
             row["per_case_extrapolated"] = by["spsolve_per_case"].get("extrapolated", False)
+        if "splu_mmd" in by and "spsolve_per_case" in by:
+            # the goal: the runtime's factor-once path (runtime.experiments.Factor: SuperLU, MMD_AT_PLUS_A,
+            # SymmetricMode) against the paper's route, one spsolve per load case
+            row["per_case_over_factor_once_runtime_splu"] = (by["spsolve_per_case"]["total_s"]
+                                                             / by["splu_mmd"]["total_s"])
+            row["per_case_extrapolated"] = by["spsolve_per_case"].get("extrapolated", False)
         if "cholmod" in by and "spsolve_per_case" in by:
             row["per_case_over_factor_once_cholmod"] = by["spsolve_per_case"]["total_s"] / by["cholmod"]["total_s"]
         if "splu_mmd" in by and "splu_colamd" in by:
@@ -1295,14 +1301,14 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print)
         pts = [(r["n_grains"], r["total_s"]) for r in ok if r["method"] == m]
         if pts:
             res.setdefault("fits", {})[m] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
-    key = "per_case_over_factor_once_splu_colamd"
+    key = "per_case_over_factor_once_runtime_splu"
     big = [r for r in res["ratios"] if key in r]
     res["goals"] = {}
     if big:
         top = big[-1]
         res["goals"]["factor_once_10x_faster_than_per_case"] = {
-            "n_target": top["n_target"], "ratio": top[key], "comparison": "splu(COLAMD) once + 15 solves vs "
-            "spsolve (SuperLU, COLAMD) per load case", "extrapolated": top.get("per_case_extrapolated", False),
+            "n_target": top["n_target"], "ratio": top[key], "comparison": "the runtime's splu (MMD_AT_PLUS_A, "
+            "SymmetricMode) once + 15 solves vs spsolve (SuperLU defaults) per load case, as in the paper", "extrapolated": top.get("per_case_extrapolated", False),
             "all_ratios": {str(r["n_target"]): r[key] for r in big}, "pass": top[key] >= 10}
     return res
 
