@@ -12,12 +12,12 @@ textual form).  IO: :func:`save` / :func:`load` for ``.npz`` and ``.json``.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from runtime.atomic import atomic_write
 
 #: fractional coordinates may exceed [0, 1) by this much (round-off of builders)
 FRACTION_TOL = 1e-9
@@ -255,18 +255,7 @@ _REQUIRED = ("format", "version", "name", "centres", "radii", "cell")
 
 def _atomic_write(path: Path, write) -> None:
     """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    atomic_write(path, write, "wb")
 
 
 def _suffix(path: Path) -> str:

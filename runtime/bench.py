@@ -167,18 +167,9 @@ def _jsonable(x):
 
 def write_json(path: Path, doc: dict) -> Path:
     """Write ``doc`` as JSON through a temporary file in the same folder and ``os.replace`` (atomic)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(_jsonable(doc), fh, indent=1, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    from runtime.atomic import atomic_write_text
+
+    return atomic_write_text(path, json.dumps(_jsonable(doc), indent=1, allow_nan=False) + "\n")
 
 
 def _pyplot():
@@ -194,17 +185,9 @@ def _pyplot():
 
 def save_png(fig, path: Path) -> Path:
     """``fig.savefig`` to a temporary file, then rename (atomic)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    from runtime.atomic import atomic_write
+
+    return atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight"))
 
 
 def _fit_exponent(n, t, lo=1e3, hi=1e5) -> dict | None:

@@ -11,9 +11,7 @@ matplotlib is the optional ``plot`` extra; it is imported only when drawing.
 
 from __future__ import annotations
 
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -116,14 +114,10 @@ def run(args) -> int:
         raise FileNotFoundError(f"--out {out}: directory {out.parent} does not exist")
     fig, ax = plt.subplots(figsize=(7, 7))
     plot_assembly(assembly, ax, contacts=args.contacts)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    from runtime.atomic import atomic_write
+
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=args.dpi, bbox_inches="tight")
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=args.dpi, bbox_inches="tight"))
     finally:
         plt.close(fig)
     print(f"wrote {out}")

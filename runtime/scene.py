@@ -33,8 +33,6 @@ import hashlib
 import json
 import math
 import os
-import sys
-import tempfile
 import time
 import tomllib
 from dataclasses import asdict, dataclass, field
@@ -1249,14 +1247,7 @@ def _write_text(fh, text: str) -> None:
 
 def write_atomic(path: Path, text: str) -> None:
     """Write through a temporary file in the same folder, then ``os.replace`` (never half a file)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            _write_text(fh, text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    from runtime.atomic import atomic_write
+
+    # _write_text is looked up at call time: tests replace it to simulate a failure mid-write
+    atomic_write(path, lambda fh: _write_text(fh, text), "w", encoding="utf-8", newline="\n")
