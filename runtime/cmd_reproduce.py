@@ -63,7 +63,8 @@ def run(args) -> int:
     try:
         parts = ["# grainmech reproduction of Misra & Poorsolhjouy (2015), Section 4", "",
                  f"K_n = 2 K_s = {report.K_N} kN/mm, K_ns = G = 0; tridisperse seed {rep.meta['seed']}, "
-                 f"sizes {rep.meta['sizes']}; run time {rep.meta['seconds']:.1f} s.", "",
+                 f"sizes {rep.meta['sizes']}, mean contact overlap {rep.meta['overlap']:g}; "
+                 f"run time {rep.meta['seconds']:.1f} s.", "",
                  report.findings_markdown(rep, appendix_findings)]
         for name in ("1", "2", "3", "4"):
             md = report.table_markdown(rep, name)
