@@ -56,6 +56,9 @@ N_TRAPEZOID = 256
 
 ARGS_K = ("k_n", "k_s", "k_ns", "l", "N_p")
 ARGS_U = ("G", "l", "N_p")
+#: Generated names that are the same function: eq. (30) is formally eq. (29) (Appendix I), so the
+#: full-index C^m is C^M's tensor, printed once.
+FUNCTION_ALIASES = {"C_m_tensor": "C_M_tensor"}
 #: Signature of the pruned kernels ``*_no_kns``: the closed forms with k_ns = 0 substituted, so a
 #: scene with no normal-tangential coupling evaluates none of its terms (issue: skip what is not needed).
 ARGS_K0 = ("k_n", "k_s", "l", "N_p")
@@ -186,7 +189,6 @@ FUNCTION_DOCS = {
     "A_g": "Eqs. (31a), (37): A^g as the 8x8 matrix, rows (ijk), columns (lmn), order 111..222.",
     "A_u": "Eqs. (31b), (37): A^u as the 8x8 matrix, rows (ijk), columns (lmn), order 111..222.",
     "C_M_tensor": "Eq. (29): the full-index (unsymmetrised) C^M_ijkl = l^2 N_p <K_ik n_j n_l>, [2, 2, 2, 2].",
-    "C_m_tensor": "Eq. (30): the full-index C^m_ijkl = l^2 N_p <K_ik n_j n_l>, [2, 2, 2, 2].",
     "A_g_tensor": "Eq. (31a): the full-index A^g_ijklmn = (l^4 N_p / 4) <K_il n_j n_k n_m n_n>, [2]*6.",
     "A_u_tensor": "Eq. (31b): the full-index A^u_ijklmn = l^2 N_p <G e_lm3 e_ij3 n_k n_n>, [2]*6.",
 }
@@ -197,7 +199,7 @@ def function_specs(cf: tensors.ClosedForms) -> tuple[FunctionSpec, ...]:
     mats = cf.matrices()
     parts = [("C_M", ARGS_K, mats["C_M"], (3, 3)), ("C_m", ARGS_K, mats["C_m"], (4, 4)),
              ("A_g", ARGS_K, mats["A_g"], (8, 8)), ("A_u", ARGS_U, mats["A_u"], (8, 8)),
-             ("C_M_tensor", ARGS_K, cf.C_tensor, (2,) * 4), ("C_m_tensor", ARGS_K, cf.C_tensor, (2,) * 4),
+             ("C_M_tensor", ARGS_K, cf.C_tensor, (2,) * 4),
              ("A_g_tensor", ARGS_K, cf.A_g_tensor, (2,) * 6), ("A_u_tensor", ARGS_U, cf.A_u_tensor, (2,) * 6)]
     specs = [FunctionSpec(name, FUNCTION_DOCS[name], args, shape, _entries(a)) for name, args, a, shape in parts]
     # pruned kernels: k_ns = 0 substituted before printing, so their terms are never computed
@@ -338,7 +340,8 @@ def render(spec: ModuleSpec) -> str:
         xi_code = printer.doprint(bessel_to_ive(spec.xi_expr))
     return template.render(
         spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),
-        all_names=[f.name for f in spec.functions], xi_code=xi_code, n_trapezoid=N_TRAPEZOID,
+        all_names=[f.name for f in spec.functions] + list(FUNCTION_ALIASES),
+        aliases=FUNCTION_ALIASES, xi_code=xi_code, n_trapezoid=N_TRAPEZOID,
         harmonic_names=tuple(str(s) for s in FOURIER_SYMBOLS),
         harmonic_values=[repr(float(v)) for v in spec.harmonic_values], uses_ive=printer.uses_ive, chunk=CHUNK,
         ive_switch=repr(IVE_ASYMPTOTIC_FROM),

@@ -132,3 +132,8 @@ def _{{ f.name }}(out, {{ (f.arrays + harmonic_names if f.harmonics_call else f.
     out[:, {{ index }}] = {{ code }}
 {%- endfor %}
 {% endfor %}
+{%- for name, target in aliases.items() %}
+
+#: Eq. (30) has the form of eq. (29): the full-index C^m_ijkl = l^2 N_p <K_ik n_j n_l> is this function.
+{{ name }} = {{ target }}
+{%- endfor %}
