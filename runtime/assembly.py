@@ -244,6 +244,30 @@ def paper_assembly(name: str, repeat: tuple[int, int] = (1, 1), diameter: float 
                     boundary=boundary, anchor_branch=anchor)
 
 
+def tile(assembly: Assembly, nx: int, ny: int) -> Assembly:
+    """The periodic supercell of ``nx`` x ``ny`` copies of ``assembly``'s cell.
+
+    Copy ``(p, q)`` holds grains ``(q nx + p) n .. + n - 1`` at ``centre + p a_1 + q a_2``
+    (``a_1, a_2`` the cell's columns); the cell becomes ``[nx a_1, ny a_2]``.  A contact that
+    crossed the original cell's edge joins two neighbouring copies, so the supercell has
+    exactly ``nx ny`` times the contacts and, in the periodic and affine modes, the same
+    tensors per unit volume.  An explicit ``boundary`` set and ``anchor_branch`` are repeated
+    in every copy (as :func:`paper_assembly` does with ``repeat``).  Used to build 1e6-grain
+    assemblies from a jammed 1e5-grain packing in seconds instead of hours of relaxation.
+    """
+    for v, what in ((nx, "nx"), (ny, "ny")):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"tile: {what} must be an integer >= 1, got {v!r}")
+    q, p = np.divmod(np.arange(nx * ny), nx)
+    shift = np.stack([p, q], 1).astype(float) @ assembly.cell.T  # [copies, 2]
+    centres = (assembly.centres[None, :, :] + shift[:, None, :]).reshape(-1, 2)
+    rep = lambda a: None if a is None else np.tile(a, (nx * ny,) + (1,) * (a.ndim - 1))  # noqa: E731
+    return Assembly(centres=centres, radii=np.tile(assembly.radii, nx * ny),
+                    cell=assembly.cell @ np.diag([float(nx), float(ny)]),
+                    name=f"{assembly.name} tiled {nx}x{ny}" if (nx, ny) != (1, 1) else assembly.name,
+                    boundary=rep(assembly.boundary), anchor_branch=rep(assembly.anchor_branch))
+
+
 # ---------------------------------------------------------------------------------------------
 # IO: .npz and .json, with a format tag and version, written atomically
 # ---------------------------------------------------------------------------------------------

@@ -142,3 +142,34 @@ def test_from_spec():
     for bad in ("D", "hexagonal:2", "hexagonal:x:2", "hexagonal:2:4:nan", "tridisperse:10", "__import__('os')"):
         with pytest.raises(ValueError):
             from_spec(bad)
+
+
+def test_tile_repeats_the_cell_and_keeps_the_tensors_per_unit_volume():
+    """Tiling a periodic packing: exactly nx*ny times the contacts, and the same periodic-mode
+    C^M, C^m and affine A (an exact invariance: the original fluctuation field is also the
+    supercell's equilibrium, and the energy is convex)."""
+    from runtime.assembly import tile
+    from runtime.contacts import find_contacts
+    from runtime.identify import identify
+    from runtime.packing import tridisperse
+
+    a = tridisperse(64, 1)
+    t = tile(a, 2, 3)
+    assert t.n_grains == 6 * a.n_grains and np.isclose(t.area, 6 * a.area, rtol=1e-14)
+    np.testing.assert_array_equal(t.radii, np.tile(a.radii, 6))
+    ca, ct = find_contacts(a.centres, a.radii, a.cell), find_contacts(t.centres, t.radii, t.cell)
+    assert ct.n_contacts == 6 * ca.n_contacts
+    for bc, tensors in (("periodic", ("C_M", "C_m")), ("affine", ("C_M", "C_m", "A"))):
+        ra = identify(a, k_n=17.5, k_s=8.75, tensors=tensors, bc=bc, solver="splu")
+        rt = identify(t, k_n=17.5, k_s=8.75, tensors=tensors, bc=bc, solver="splu")
+        for name in tensors:
+            x, y = np.asarray(getattr(ra, name)), np.asarray(getattr(rt, name))
+            assert np.max(np.abs(x - y)) <= 1e-10 * np.max(np.abs(x)), (bc, name)
+
+
+@pytest.mark.parametrize("nx, ny", [(0, 1), (1.5, 1), (True, 2), (2, -1)])
+def test_tile_rejects_bad_counts(nx, ny):
+    from runtime.assembly import tile
+
+    with pytest.raises(ValueError, match="tile: n[xy] must be an integer >= 1"):
+        tile(hexagonal(1, 2), nx, ny)
