@@ -455,6 +455,10 @@ def _null_mode(K: sp.spmatrix) -> np.ndarray:
     return np.flatnonzero(np.abs(x) > 0.1 * np.abs(x).max())
 
 
+class SuperLULimitError(RuntimeError):
+    """SuperLU failed on a system too large for it (not a floppy mode): use the sparse Cholesky."""
+
+
 class Factor:
     """A factorisation of the symmetric positive definite ``K_ff``, made once, solved many times.
 
@@ -520,6 +524,14 @@ class Factor:
             lu = splu(self.Ks, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
         except RuntimeError as exc:  # "Factor is exactly singular"
             self._floppy(np.arange(0), f"SuperLU: {exc}")
+        except (SystemError, MemoryError) as exc:
+            # SuperLU's 32-bit index arrays overflow (or memory runs out) near 1e6 grains (3e6 DOFs):
+            # measured SystemError in gstrf; a sparse Cholesky reaches these sizes
+            raise SuperLULimitError(
+                f"SuperLU could not factor the {self.n} free DOFs ({type(exc).__name__}: {exc}); it stops short of "
+                f"about 1e6 grains on this kind of machine. Install the optional sparse Cholesky "
+                f"(pip install '.[fast]': scikit-sparse's CHOLMOD, needs libsuitesparse-dev) and use "
+                f"solver='auto' or 'cholmod', or identify on a smaller assembly.") from exc
         d = np.abs(lu.U.diagonal())
         small = np.flatnonzero(d < PIVOT_TOL)  # the scaled matrix has unit diagonal
         if small.size:

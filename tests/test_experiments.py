@@ -313,3 +313,19 @@ def test_unknown_names_are_rejected():
         ex.make_experiment(s, "C_M", "free")
     with pytest.raises(ValueError, match="shortest, longest"):
         ex.anchor_branches(s, *ex.boundary_sets(s), rule="middle")
+
+
+def test_superlu_failing_on_a_huge_system_says_what_to_install(monkeypatch):
+    """SuperLU's gstrf raises SystemError near 1e6 grains (performance notes); the Factor turns
+    it into an error that names the size and the optional sparse Cholesky, not a bare SystemError."""
+    import scipy.sparse.linalg as sla
+
+    def boom(*a, **k):
+        raise SystemError("gstrf was called with invalid arguments")
+
+    monkeypatch.setattr(sla, "splu", boom)
+    import scipy.sparse as sp
+
+    K = sp.identity(7, format="csc") * 2.0
+    with pytest.raises(ex.SuperLULimitError, match=r"7 free DOFs \(SystemError.*pip install '\.\[fast\]'"):
+        ex.Factor(K, solver="splu")
