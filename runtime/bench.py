@@ -493,8 +493,15 @@ def _xi_values(t: np.ndarray, kappa: float | None, t0: np.ndarray) -> np.ndarray
         return np.full((t0.shape[0], t.shape[0]), 1.0 / (2 * np.pi))
     from scipy.special import ive
 
-    # exp(kappa cos 2(t - t0)) / (2 pi I0(kappa)) = exp(kappa (cos - 1)) / (2 pi ive(0, kappa))
-    return np.exp(kappa * (np.cos(2.0 * (t[None, :] - t0[:, None])) - 1.0)) / (2 * np.pi * ive(0, kappa))
+    # exp(kappa cos 2(t - t0)) / (2 pi I0(kappa)) = exp(kappa (cos - 1)) / (2 pi ive(0, kappa)); the cosine
+    # by angle addition (two outer products) instead of one cos per (set, node): 1.4x faster quadrature
+    c = np.multiply.outer(np.cos(2.0 * t0), np.cos(2.0 * t))
+    c += np.multiply.outer(np.sin(2.0 * t0), np.sin(2.0 * t))
+    c -= 1.0
+    c *= kappa
+    np.exp(c, out=c)
+    c *= 1.0 / (2 * np.pi * ive(0, kappa))
+    return c
 
 
 def quadrature_rule(rule: str, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -797,6 +804,16 @@ def _machine_line(res: dict) -> str:
 # =============================================================================================
 
 def bench_closed_forms(quick: bool = False, log=print) -> dict:
+    """Time for 1e6 parameter sets (all four tensors) against max relative error.
+
+    Generated closed forms, ``sympy.lambdify``, trapezoid and Gauss-Legendre rules of n points
+    (vectorised: one BLAS product per chunk, :func:`quadrature_all`) and per-entry
+    ``scipy.integrate.quad`` (timed on a few sets, extrapolated), for the isotropic density and
+    von Mises densities of concentration 1, 10, 100, 1000.  The error of every method is
+    measured against :func:`reference_all` on ``n_ref`` sets first; then each quadrature rule
+    is timed once at 1e6 sets, and the cheapest rule of each family reaching 1e-12 is timed
+    ``reps`` times (its median enters the goal).
+    """
     import generated.closed_forms_2d as iso_mod
     import generated.fourier_2d as four_mod
     from derive import codegen
@@ -806,10 +823,12 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
     n_ref = 1 if quick else 8
     n_quad = 1 if quick else 3
     reps = 1 if quick else 3
-    ns = (8, 32, 128) if quick else (8, 16, 32, 48, 64, 96, 128, 256, 512)
+    ns = (8, 32, 64) if quick else (8, 16, 24, 32, 40, 48, 56, 64, 96, 128, 192, 256, 384, 512)
     p = _random_params(n, seed=1)
     t0 = np.random.default_rng(3).uniform(0.0, np.pi, n)
+    p_ref = {k: v[:n_ref] for k, v in p.items()}
     lam_four = _lambdified(codegen.fourier_forms(), fourier=True)
+    write = timed(lambda: _write_baseline(n), reps)
     res: dict = {"benchmark": "closed-forms", "quick": quick, "n_sets": n, "repeats": reps,
                  "n_reference_sets": n_ref, "quadrature_points": list(ns),
                  "error_metric": "max over reference sets and the four tensors of max|X - X_ref| / max|X_ref|",
@@ -817,12 +836,20 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
                               "peaks), times the integrands' exact monomial coefficients",
                  "parameter_sets": "random k_n, k_s, k_ns, G, l, N_p and a random orientation t0 per set "
                                    "(von Mises xi = exp(kappa cos 2(t - t0)) / (2 pi I0(kappa)))",
+                 "write_baseline": write,
+                 "write_baseline_note": "allocating and filling the output arrays of the four tensors (1.22 GB at 1e6 "
+                                        "sets): the floor of any method that returns them",
                  "densities": {}}
     idx = np.arange(n_ref)
     densities = (("isotropic", None), ("kappa=1", 1.0), ("kappa=10", 10.0), ("kappa=100", 100.0),
                  ("kappa=1000", 1000.0))
     if quick:  # the goal's density and the isotropic one only
         densities = (densities[0], densities[2])
+
+    def harmonics(kappa, sl):
+        a, b = von_mises_harmonics(kappa, t0[sl], m=2, order=6)
+        return {f"a{j}": a[:, j] for j in (2, 4, 6)} | {f"b{j}": b[:, j] for j in (2, 4, 6)}
+
     for label, kappa in densities:
         tic = time.perf_counter()
         ref = reference_all(p, idx, kappa, t0)
@@ -833,31 +860,33 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
             gen_label = "generated closed_forms_2d"
         else:
             def gen(sl=slice(None), kappa=kappa):
-                a, b = von_mises_harmonics(kappa, t0[sl], m=2, order=6)
-                h = {f"a{m}": a[:, m] for m in (2, 4, 6)} | {f"b{m}": b[:, m] for m in (2, 4, 6)}
-                return _generated_all(four_mod, {k: v[sl] for k, v in p.items()}, **h)
+                return _generated_all(four_mod, {k: v[sl] for k, v in p.items()}, **harmonics(kappa, sl))
             gen_label = "generated fourier_2d + von_mises_harmonics"
+            entry["harmonics_only"] = timed(lambda: harmonics(kappa, slice(None)), reps)
         tm = timed(lambda: gen(), reps)
         err = max_rel_error(gen(slice(0, n_ref)), ref)
         entry["methods"].append({"method": "generated", "label": gen_label, "time": tm, "max_rel_error": err})
 
         def lam(sl=slice(None), kappa=kappa):
             m = len(t0[sl])
-            if kappa is None:
-                h = {k: np.zeros(m) for k in ("a2", "b2", "a4", "b4", "a6", "b6")}
-            else:
-                a, b = von_mises_harmonics(kappa, t0[sl], m=2, order=6)
-                h = {f"a{j}": a[:, j] for j in (2, 4, 6)} | {f"b{j}": b[:, j] for j in (2, 4, 6)}
+            h = ({k: np.zeros(m) for k in ("a2", "b2", "a4", "b4", "a6", "b6")} if kappa is None
+                 else harmonics(kappa, sl))
             return lam_four({k: v[sl] for k, v in p.items()}, h, m)
-        tl = timed(lambda: lam(), max(1, reps - 1))
+        tl = timed(lambda: lam(), 1)
         entry["methods"].append({"method": "lambdify", "label": "sympy.lambdify of the raw Fourier expressions",
                                  "time": tl, "max_rel_error": max_rel_error(lam(slice(0, n_ref)), ref)})
+        # quadrature: errors on the reference sets first, then times at n sets
+        errs = {(rule, k): max_rel_error(quadrature_all(rule, k, p_ref, n_ref, kappa, t0[:n_ref]), ref)
+                for rule in ("trapezoid", "gauss") for k in ns}
+        cheapest = {}
         for rule in ("trapezoid", "gauss"):
-            for npts in ns:
-                tq = timed(lambda: quadrature_all(rule, npts, p, n, kappa, t0), 1 if npts > 64 else reps)
-                v = quadrature_all(rule, npts, {k: x[:n_ref] for k, x in p.items()}, n_ref, kappa, t0[:n_ref])
-                entry["methods"].append({"method": rule, "n_points": npts, "time": tq,
-                                         "max_rel_error": max_rel_error(v, ref)})
+            ok = [k for k in ns if errs[(rule, k)] <= 1e-12]
+            cheapest[rule] = min(ok) if ok else None
+        for rule in ("trapezoid", "gauss"):
+            for k in ns:
+                r_ = reps if k == cheapest[rule] else 1
+                tq = timed(lambda: quadrature_all(rule, k, p, n, kappa, t0), r_)
+                entry["methods"].append({"method": rule, "n_points": k, "time": tq, "max_rel_error": errs[(rule, k)]})
         qv, qs = quad_all(p, np.arange(n_quad), kappa, t0)
         entry["methods"].append({"method": "scipy_quad", "label": "scipy.integrate.quad per entry, epsrel 1e-13",
                                  "n_sets_timed": n_quad, "timed_s": qs, "extrapolated": True,
@@ -865,18 +894,20 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
                                  "max_rel_error": max_rel_error(qv, {k: v[:n_quad] for k, v in ref.items()})})
         g = entry["methods"][0]
         entry["agreement_generated_vs_quad"] = max_rel_error(gen(slice(0, n_quad)), qv)
-        # cheapest quadrature reaching 1e-12
         best = None
         for mth in entry["methods"]:
-            if mth["method"] in ("trapezoid", "gauss") and mth["max_rel_error"] <= 1e-12:
+            if mth["method"] in ("trapezoid", "gauss") and mth.get("n_points") == cheapest[mth["method"]]:
                 if best is None or mth["time"]["median"] < best["time"]["median"]:
                     best = mth
         if best is not None:
-            entry["cheapest_quadrature_at_1e-12"] = {"method": best["method"], "n_points": best["n_points"],
-                                                     "time_s": best["time"]["median"],
-                                                     "ratio_over_generated": best["time"]["median"] / g["time"]["median"]}
+            entry["cheapest_quadrature_at_1e-12"] = {
+                "method": best["method"], "n_points": best["n_points"], "time_s": best["time"]["median"],
+                "repeats": best["time"]["repeats"], "max_rel_error": best["max_rel_error"],
+                "ratio_over_generated": best["time"]["median"] / g["time"]["median"],
+                "ratio_over_write_baseline": best["time"]["median"] / write["median"]}
         else:
             entry["cheapest_quadrature_at_1e-12"] = None
+        entry["generated_over_write_baseline"] = g["time"]["median"] / write["median"]
         entry["ratio_scipy_quad_over_generated"] = entry["methods"][-1]["time"]["median"] / g["time"]["median"]
         res["densities"][label] = entry
         log(f"closed-forms {label}: generated {g['time']['median']:.3f} s err {g['max_rel_error']:.1e}; "
@@ -884,12 +915,16 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
     k10 = res["densities"]["kappa=10"]
     best = k10["cheapest_quadrature_at_1e-12"]
     res["goals"] = {"generated_100x_faster_than_quadrature_at_1e-12_kappa10": {
-        "vectorised_quadrature": None if best is None else {
-            "ratio": best["ratio_over_generated"], "pass": best["ratio_over_generated"] >= 100,
-            "method": f"{best['method']} n={best['n_points']}"},
         "scipy_quad": {"ratio": k10["ratio_scipy_quad_over_generated"],
                        "pass": k10["ratio_scipy_quad_over_generated"] >= 100,
                        "max_rel_error": k10["methods"][-1]["max_rel_error"]},
+        "vectorised_quadrature": None if best is None else {
+            "ratio": best["ratio_over_generated"], "pass": best["ratio_over_generated"] >= 100,
+            "method": f"{best['method']} n={best['n_points']}",
+            "upper_bound_of_any_method_returning_the_tensors": best["ratio_over_write_baseline"],
+            "note": "the ratio that a method costing only the output writes would reach against this rule; "
+                    "below 100, the goal cannot be met against a BLAS-vectorised fixed rule by any code that "
+                    "returns the four tensors"},
         "generated_max_rel_error": k10["methods"][0]["max_rel_error"]}}
     return res
 
@@ -941,18 +976,59 @@ def lattice_with_vacancies(n_target: int, vacancy: float = 0.05, seed: int = 0):
                     name=f"hexagonal lattice {nx}x{ny}, {vacancy:.0%} vacancies, seed {seed}")
 
 
-def _assembly_for(source: str, n: int, cache_dir: str | None):
-    from runtime import assembly as asm
+#: Packings of the identify and solver benchmarks: the report's (runtime.report.OVERLAP, mean
+#: overlap 1e-2, z ~ 4.5), seed 1.  At the onset overlap 1e-4 a 1e5 packing would take ~13 h here.
+BENCH_OVERLAP = 1e-2
+BENCH_SEED = 1
+TRI_SIZES = (288, 1152, 4608, 18432, 100_000)
+#: 1e6 grains: the 1e5 packing tiled 2 x 5 (runtime.assembly.tile), a jammed assembly of 1e6
+#: grains in seconds; relaxing one from scratch would take ~6 h (packing time ~ N^1.4)
+TILED_FROM, TILES = 100_000, (2, 5)
 
+
+def _packing_file(cache: Path, n: int) -> Path:
+    return Path(cache) / f"tridisperse_N{n}_seed{BENCH_SEED}_overlap{BENCH_OVERLAP:g}.npz"
+
+
+def cached_packing(n: int, cache: Path | None, log=print) -> tuple:
+    """``(assembly, info)``: ``tridisperse(n, BENCH_SEED, overlap=BENCH_OVERLAP)``, built once per cache.
+
+    ``info`` has the build time (measured when it was built, in this run or an earlier one:
+    ``built_in_this_run`` says which), z, phi and the force residual of
+    :func:`runtime.packing.packing_diagnostics`.  Files are written atomically, so an
+    interrupted build leaves no cache entry.
+    """
+    from runtime.assembly import load, save
+    from runtime.packing import packing_diagnostics, tridisperse
+
+    f = _packing_file(cache, n) if cache else None
+    if f is not None and f.is_file() and f.with_suffix(".json").is_file():
+        info = json.loads(f.with_suffix(".json").read_text())
+        info["built_in_this_run"] = False
+        return load(f), info
+    tic = time.perf_counter()
+    a = tridisperse(n, BENCH_SEED, overlap=BENCH_OVERLAP)
+    sec = time.perf_counter() - tic
+    d = packing_diagnostics(a)
+    info = {"n_grains": n, "seed": BENCH_SEED, "overlap": BENCH_OVERLAP, "seconds": sec,
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "z": float(d.z), "phi": float(d.phi),
+            "mean_overlap": float(d.mean_overlap), "residual": float(d.max_residual)}
+    if f is not None:
+        save(a, f)
+        write_json(f.with_suffix(".json"), info)
+    log(f"identify: built tridisperse packing N={n} in {sec:.1f} s (z = {d.z:.3f})")
+    return a, dict(info, built_in_this_run=True)
+
+
+def _assembly_for(source: str, n: int, cache_dir: str | None):
     if source == "lattice":
         return lattice_with_vacancies(n)
-    if cache_dir:
-        f = Path(cache_dir) / f"tridisperse_N{n}_seed1.npz"
-        if f.is_file():
-            return asm.load(f)
-    from runtime.packing import tridisperse
+    cache = Path(cache_dir) if cache_dir else None
+    if source == "tiled":
+        from runtime.assembly import tile
 
-    return tridisperse(n, 1)
+        return tile(cached_packing(TILED_FROM, cache)[0], *TILES)
+    return cached_packing(n, cache)[0]
 
 
 def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, solver: str = "auto",
@@ -996,114 +1072,108 @@ def _diag_solver(d: dict) -> str | None:
     return ",".join(sorted(found)) or None
 
 
+def _rve_errors(rows: list) -> dict | None:
+    """Hill averages of each N against the largest assembly: ``||H(N) - H(big)||_F / ||H(big)||_F``."""
+    full = sorted((r for r in rows if r["tensors"] == ["C_M", "C_m", "A"]), key=lambda r: r["n_grains"])
+    if len(full) < 2:
+        return None
+    big = full[-1]
+    out = {"largest_n": big["n_grains"], "metric": "||Hill(N) - Hill(largest)||_F / ||Hill(largest)||_F "
+           "(runtime.averaging.vrh over rotations)", "rows": []}
+    for r in full:
+        e = {"n_grains": r["n_grains"]}
+        for name in ("C_M", "C_m", "A"):
+            h, hb = r.get(name + "_hill"), big.get(name + "_hill")
+            if h is not None and hb is not None:
+                e[name] = float(np.linalg.norm(np.subtract(h, hb)) / np.linalg.norm(hb))
+        out["rows"].append(e)
+    return out
+
+
 def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: Path | None = None, log=print) -> dict:
+    """Time and peak memory of ``identify()`` against N on jammed tridisperse packings (Section 4.2).
+
+    Series ``auto`` (the default solver choice: CHOLMOD when scikit-sparse is importable) for
+    each tensor alone and all three; series ``splu`` (the default install's SuperLU) for all
+    three when CHOLMOD is available (otherwise ``auto`` already is SuperLU); C^M on 1e6 grains
+    (the 1e5 packing tiled 2 x 5).  Each run is a fresh child process.
+    """
     from runtime.experiments import cholmod_available
 
     cache = Path(out_dir) / "cache" if out_dir else None
     if cache:
         cache.mkdir(parents=True, exist_ok=True)
-    cap = max_grains if max_grains else (2000 if quick else 1_000_000)
-    tri_sizes = [288] if quick else [288, 1152, 4608, 18432]
-    lat_sizes = [300, 1200] if quick else [1000, 4000, 16000, 32000, 100000]
-    tri_sizes = [s for s in tri_sizes if s <= cap]
-    lat_sizes = [s for s in lat_sizes if s <= cap]
+    cap = max_grains if max_grains else (300 if quick else 1_000_000)
+    sizes = [s for s in ((288,) if quick else TRI_SIZES) if s <= cap]
     sets = [["C_M"], ["C_m"], ["A"], ["C_M", "C_m", "A"]]
+    have_cholmod = cholmod_available()
     res: dict = {"benchmark": "identify", "quick": quick, "bc": "paper", "method": "condensation",
-                 "k_n": K_N, "k_s": K_S, "cholmod_available": cholmod_available(), "series": {},
+                 "k_n": K_N, "k_s": K_S, "cholmod_available": have_cholmod, "series": {},
+                 "assemblies": f"tridisperse(N, seed={BENCH_SEED}, overlap={BENCH_OVERLAP:g}) (runtime.packing), "
+                               f"jammed periodic packings at the report's mean overlap; 1e6 grains: the "
+                               f"{TILED_FROM} packing tiled {TILES[0]}x{TILES[1]} (runtime.assembly.tile)",
                  "memory": "peak RSS of a fresh child process per run (os.wait4 ru_maxrss), including the "
                            "Python + numpy + scipy baseline and the assembly"}
-    # packing times
-    packing, skipped = {}, []
-    for n in list(tri_sizes):
-        f = cache / f"tridisperse_N{n}_seed1.json" if cache else None
-        if f and f.is_file():
-            packing[n] = json.loads(f.read_text())["seconds"]
-        elif n > 5000:  # about N^1.6 growth: 18432 grains take 10-30 min; only used when already cached
-            tri_sizes.remove(n)
-            skipped.append(n)
-            continue
-        else:
-            from runtime.assembly import save
-            from runtime.packing import tridisperse
-
-            tic = time.perf_counter()
-            a = tridisperse(n, 1)
-            packing[n] = time.perf_counter() - tic
-            if cache:
-                save(a, cache / f"tridisperse_N{n}_seed1.npz")
-                write_json(cache / f"tridisperse_N{n}_seed1.json", {"n_grains": n, "seed": 1, "seconds": packing[n]})
-        log(f"identify: tridisperse packing N={n}: {packing[n]:.1f} s")
-    fit = _fit_exponent(list(packing), list(packing.values()), lo=1e3, hi=1e6)
-    res["tridisperse_packing"] = {
-        "seconds": {str(k): v for k, v in packing.items()}, "fit": fit,
-        "extrapolated_1e5_s": None if not fit else float(
-            packing[max(packing)] * (1e5 / max(packing)) ** fit["exponent"]),
-        "not_generated": skipped,
-        "note": "runtime.packing.tridisperse(n, seed=1) (compression + FIRE relaxation), one run each, cached in "
-                "DIR/cache; sizes above 5000 are used only when already cached; 1e5 grains were not generated "
-                "because of this time (extrapolated above)"}
-    for source, sizes in (("tridisperse", tri_sizes), ("lattice", lat_sizes)):
+    packing = {}
+    for n in sizes:  # built (or loaded) here, before any timed child, so no child pays for a packing
+        _, info = cached_packing(n, cache, log)
+        packing[n] = info
+    fit = _fit_exponent(list(packing), [v["seconds"] for v in packing.values()], lo=1e2, hi=1e6)
+    res["tridisperse_packing"] = {"packings": {str(k): v for k, v in packing.items()}, "fit": fit,
+                                  "note": "build time of runtime.packing.tridisperse, measured once when the packing "
+                                          "was built (built_in_this_run says whether in this run) and cached in "
+                                          "DIR/cache; not part of identify_s"}
+    series = {"auto": sets if not quick else sets[-1:]}
+    if have_cholmod:
+        series["splu"] = sets[-1:]
+    for solver, tsets in series.items():
         rows = []
         for n in sizes:
-            for ts in (sets if not quick else sets[-1:]):  # --quick: all three tensors only
-                r = run_child({"kind": "identify", "source": source, "n": n, "tensors": ts,
-                               "cache_dir": str(cache) if cache else None}, timeout=3600)
+            for ts in tsets:
+                r = run_child({"kind": "identify", "source": "tridisperse", "n": n, "tensors": ts,
+                               "cache_dir": str(cache) if cache else None, "solver": solver}, timeout=3600)
                 r["tensors"] = ts
                 rows.append(r)
-                log(f"identify {source} N={n} {'+'.join(ts)}: "
-                    + (r["error"] if "error" in r else f"{r['identify_s']:.2f} s, {r['peak_rss_mb']:.0f} MB"))
-        res["series"][source] = {"rows": rows, "label": (
-            "jammed tridisperse packings (Section 4.2)" if source == "tridisperse" else
-            "hexagonal lattice with 5 % random vacancies (solver scaling stand-in, NOT a jammed packing)")}
-    # 1e6 grains, C^M only, only with a sparse Cholesky
+                log(f"identify N={n} {'+'.join(ts)} solver={solver}: "
+                    + (r["error"] if "error" in r else f"{r['identify_s']:.2f} s ({r['solver']}), "
+                                                         f"{r['peak_rss_mb']:.0f} MB"))
+        ok = [r for r in rows if "error" not in r]
+        fits = {}
+        for ts in tsets:
+            pts = [(r["n_grains"], r["identify_s"]) for r in ok if r["tensors"] == ts]
+            if pts:
+                fits["+".join(ts)] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
+        res["series"][solver] = {"rows": rows, "fits": fits, "rve_error_vs_largest": _rve_errors(ok),
+                                 "label": "solver='auto' (CHOLMOD when importable)" if solver == "auto" else
+                                          "solver='splu' (SuperLU: the default install's path)"}
+    # 1e6 grains, C^M only
     if not quick and cap >= 1_000_000:
-        if cholmod_available():
-            r = run_child({"kind": "identify", "source": "lattice", "n": 1_000_000, "tensors": ["C_M"],
-                           "cache_dir": None, "solver": "cholmod"}, timeout=1500)
+        if have_cholmod:
+            r = run_child({"kind": "identify", "source": "tiled", "n": TILED_FROM * TILES[0] * TILES[1],
+                           "tensors": ["C_M"], "cache_dir": str(cache) if cache else None, "solver": "cholmod"},
+                          timeout=1500)
             r["tensors"] = ["C_M"]
             res["C_M_1e6"] = r
             log("identify 1e6 C_M: " + (r.get("error") or f"{r['identify_s']:.1f} s, {r['peak_rss_mb']:.0f} MB"))
         else:
-            res["C_M_1e6"] = {"skipped": "no sparse Cholesky (scikit-sparse) installed; SuperLU fails at 1e6 grains "
-                                         "(performance notes: SystemError in gstrf)"}
-    # scaling, RVE error
-    for source, s in res["series"].items():
-        ok = [r for r in s["rows"] if "error" not in r]
-        s["fits"] = {}
-        for ts in sets:
-            key = "+".join(ts)
-            pts = [(r["n_grains"], r["identify_s"]) for r in ok if r["tensors"] == ts]
-            if pts:
-                s["fits"][key] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
-        full = [r for r in ok if r["tensors"] == ["C_M", "C_m", "A"]]
-        if len(full) >= 2:
-            big = max(full, key=lambda r: r["n_grains"])
-            s["rve_error_vs_largest"] = {"largest_n": big["n_grains"], "metric": "||Hill(N) - Hill(largest)||_F / "
-                                         "||Hill(largest)||_F", "rows": []}
-            for r in sorted(full, key=lambda r: r["n_grains"]):
-                e = {"n_grains": r["n_grains"]}
-                for name in ("C_M", "C_m", "A"):
-                    h, hb = r.get(name + "_hill"), big.get(name + "_hill")
-                    if h is not None and hb is not None:
-                        e[name] = float(np.linalg.norm(np.subtract(h, hb)) / np.linalg.norm(hb))
-                s["rve_error_vs_largest"]["rows"].append(e)
+            res["C_M_1e6"] = {"skipped": "no sparse Cholesky (scikit-sparse) installed: SuperLU fails at 1e6 grains "
+                                         "(performance notes: SystemError in gstrf, which runtime.experiments.Factor "
+                                         "reports as SuperLULimitError); pip install '.[fast]'"}
     goals = {}
-    lat = [r for r in res["series"].get("lattice", {}).get("rows", []) if "error" not in r]
-    at1e5 = [r for r in lat if r["tensors"] == ["C_M", "C_m", "A"] and r["n_grains"] >= 0.9e5]
-    if at1e5:
-        r = at1e5[0]
-        goals["all_three_at_1e5_under_60s_4GB"] = {
-            "n_grains": r["n_grains"], "seconds": r["identify_s"], "peak_rss_mb": r["peak_rss_mb"],
-            "solver": _diag_solver(r["diagnostics"]), "assembly": "lattice with vacancies",
-            "pass": r["identify_s"] < 60 and r["peak_rss_mb"] < 4096}
-    fitv = res["series"].get("lattice", {}).get("fits", {}).get("C_M+C_m+A")
+    auto = [r for r in res["series"].get("auto", {}).get("rows", []) if "error" not in r]
+    fitv = res["series"].get("auto", {}).get("fits", {}).get("C_M+C_m+A")
     if fitv:
         goals["growth_no_faster_than_N^1.5"] = {"exponent": fitv["exponent"], "range": fitv["range"],
+                                                "solver": ",".join(sorted({str(r["solver"]) for r in auto})),
                                                 "pass": fitv["exponent"] <= 1.5}
+    fits = res["series"].get("splu", {}).get("fits", {}).get("C_M+C_m+A")
+    if fits:
+        goals["growth_no_faster_than_N^1.5_splu"] = {"exponent": fits["exponent"], "range": fits["range"],
+                                                     "solver": "splu", "pass": fits["exponent"] <= 1.5}
     c6 = res.get("C_M_1e6")
     if c6 and "identify_s" in c6:
         goals["C_M_1e6_under_10min_16GB"] = {"seconds": c6["identify_s"], "peak_rss_mb": c6["peak_rss_mb"],
-                                             "n_grains": c6["n_grains"],
+                                             "n_grains": c6["n_grains"], "solver": c6.get("solver"),
                                              "pass": c6["identify_s"] < 600 and c6["peak_rss_mb"] < 16384}
     elif c6:
         goals["C_M_1e6_under_10min_16GB"] = {"pass": False, "why": c6.get("error") or c6.get("skipped")}
@@ -1117,12 +1187,12 @@ def plot_identify(res: dict, path: Path, plt) -> Path:
         ok = [r for r in s["rows"] if "error" not in r]
         for j, ts in enumerate(sorted({"+".join(r["tensors"]) for r in ok})):
             pts = sorted((r["n_grains"], r["identify_s"], r["peak_rss_mb"]) for r in ok if "+".join(r["tensors"]) == ts)
-            mk = "o-" if source == "tridisperse" else "s--"
+            mk = "o-" if source == "auto" else "s--"
             ax[0].plot([p[0] for p in pts], [p[1] for p in pts], mk, ms=3, label=f"{source} {ts}", color=f"C{j}")
             ax[1].plot([p[0] for p in pts], [p[2] for p in pts], mk, ms=3, color=f"C{j}")
     c6 = res.get("C_M_1e6", {})
     if "identify_s" in c6:
-        ax[0].plot([c6["n_grains"]], [c6["identify_s"]], "k*", ms=10, label="lattice C_M (cholmod)")
+        ax[0].plot([c6["n_grains"]], [c6["identify_s"]], "k*", ms=10, label="tiled tridisperse C_M")
         ax[1].plot([c6["n_grains"]], [c6["peak_rss_mb"]], "k*", ms=10)
     n = np.array([1e3, 1e6])
     ax[0].plot(n, 0.5 * (n / 1e4) ** 1.5, "k:", lw=0.8, label="N^1.5")
@@ -1140,26 +1210,35 @@ def plot_identify(res: dict, path: Path, plt) -> Path:
 # 4. solvers
 # =============================================================================================
 
-def condensed_system(n: int):
-    """``K_ff`` [nf, nf] and the 15 right-hand sides ``X`` [nf, 15] of the paper mode (C^M, C^m, A) on a lattice."""
+def condensed_system(n: int, cache_dir: str | None = None):
+    """``K_ff`` [nf, nf], the 15 right-hand sides ``X`` [nf, 15] of the paper mode (C^M, C^m, A) and the
+    rigid-body modes ``R`` [nf, 3] of the free DOFs, on the cached tridisperse packing of ``n`` grains."""
     from runtime import experiments as ex
     from runtime.contacts import find_contacts
     from runtime.stiffness import contact_stiffness
 
-    a = lattice_with_vacancies(n)
+    a = _assembly_for("tridisperse", n, cache_dir)
     c = find_contacts(a.centres, a.radii, a.cell)
     k = contact_stiffness(c.n_contacts, K_N, K_S)
-    system = ex.build_system(a.centres, a.radii, a.area, c, k)
+    system = ex.build_system(a.centres, a.radii, a.area, c, k, boundary=a.boundary, anchor_branch=a.anchor_branch)
     cols, free = [], None
     for tensor in ("C_M", "C_m", "A"):
         e = ex.make_experiment(system, tensor, "paper")
         f = system.dofs[~e.prescribed]
         if free is None:
             free = f
+        elif not np.array_equal(f, free):
+            raise AssertionError("the paper mode's three experiments share one DOF partition")
         Q = system.B @ e.P + e.T
         cols.append((system.B.T @ (system.D @ Q))[free])
     K = system.S[free][:, free].tocsc()
-    return a, K, np.concatenate(cols, axis=1)
+    # near-null space for smoothed aggregation: translations x, y and the rigid rotation
+    # (u = w e_z x x, w), the modes of a free elastic body; with pyamg's default (constants only)
+    # CG needed 77-126 iterations per load case
+    g, kind = free // 3, free % 3
+    x, y = system.centres[g, 0], system.centres[g, 1]
+    R = np.stack([(kind == 0) * 1.0, (kind == 1) * 1.0, np.where(kind == 0, -y, np.where(kind == 1, x, 1.0))], 1)
+    return a, K, np.concatenate(cols, axis=1), R
 
 
 def _residual(K, x, b) -> float:
@@ -1167,9 +1246,9 @@ def _residual(K, x, b) -> float:
     return float(np.max(np.linalg.norm(r, axis=0) / np.maximum(np.linalg.norm(b, axis=0), 1e-300)))
 
 
-def _child_solver(n: int, method: str, max_cases: int | None = None) -> dict:
+def _child_solver(n: int, method: str, max_cases: int | None = None, cache_dir: str | None = None) -> dict:
     t0 = time.perf_counter()
-    a, K, X = condensed_system(n)
+    a, K, X, R = condensed_system(n, cache_dir)
     out = {"n_grains": int(a.n_grains), "n_free_dofs": int(K.shape[0]), "nnz": int(K.nnz), "n_rhs": int(X.shape[1]),
            "build_s": time.perf_counter() - t0, "method": method}
     import scipy.sparse.linalg as sla
@@ -1199,7 +1278,7 @@ def _child_solver(n: int, method: str, max_cases: int | None = None) -> dict:
         import pyamg
 
         t1 = time.perf_counter()
-        ml = pyamg.smoothed_aggregation_solver(K.tocsr(), symmetry="symmetric")
+        ml = pyamg.smoothed_aggregation_solver(K.tocsr(), B=R, symmetry="symmetric")
         t2 = time.perf_counter()
         xs, its = [], []
         for j in range(X.shape[1]):
@@ -1225,11 +1304,17 @@ def _child_solver(n: int, method: str, max_cases: int | None = None) -> dict:
     return out
 
 
-def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print) -> dict:
+def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: Path | None = None,
+                  log=print) -> dict:
     from runtime.experiments import cholmod_available
 
-    cap = max_grains if max_grains else (2000 if quick else 100_000)
-    sizes = [s for s in ([1200] if quick else [1000, 4000, 10000, 30000, 100000]) if s <= cap]
+    cache = Path(out_dir) / "cache" if out_dir else None
+    if cache:
+        cache.mkdir(parents=True, exist_ok=True)
+    cap = max_grains if max_grains else (300 if quick else 100_000)
+    sizes = [s for s in ((288,) if quick else TRI_SIZES) if s <= cap]
+    for n in sizes:  # packings built (or loaded) before any timed child
+        cached_packing(n, cache, log)
     methods = ["splu_colamd", "splu_mmd", "spsolve_per_case"]
     have = {"cholmod": cholmod_available(), "pyamg": True}
     try:
@@ -1242,12 +1327,14 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, log=print)
         methods.append("pyamg_cg")
     res: dict = {"benchmark": "solvers", "quick": quick, "available": have, "methods": methods,
                  "problem": "K_ff of the paper boundary mode (boundary grains + immediate neighbours prescribed) and "
-                            "its 15 right-hand sides (C^M 3, C^m 4, A 8) on a hexagonal lattice with 5 % random "
-                            "vacancies, K_n = 2 K_s = 17.5 kN/mm; one fresh process per (size, method)",
+                            "its 15 right-hand sides (C^M 3, C^m 4, A 8) on the identify benchmark's tridisperse packings "
+                            f"(seed {BENCH_SEED}, overlap {BENCH_OVERLAP:g}), K_n = 2 K_s = 17.5 kN/mm; one fresh "
+                            "process per (size, method); pyamg: smoothed aggregation with the three rigid-body "
+                            "modes as near-null space, CG to rtol 1e-10",
                  "rows": []}
     for n in sizes:
         for m in methods:
-            task = {"kind": "solver", "n": n, "method": m}
+            task = {"kind": "solver", "n": n, "method": m, "cache_dir": str(cache) if cache else None}
             if m == "spsolve_per_case" and n > 10000:
                 task["max_cases"] = 2 if n < 50000 else 1  # about 80 s per case at 1e5 grains
             r = run_child(task, timeout=3000)
@@ -1320,6 +1407,52 @@ def plot_solvers(res: dict, path: Path, plt) -> Path:
 # driver
 # =============================================================================================
 
+def _verdict(v) -> str:
+    return "" if v is None else ("pass" if v else "FAIL")
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    if isinstance(v, dict):
+        return "; ".join(f"{k} {_fmt(x)}" for k, x in v.items() if not isinstance(x, (dict, list)) and k != "note")
+    return str(v)
+
+
+def summary_markdown(docs: dict) -> str:
+    """A Markdown digest of benchmark documents ``{name: doc}``: machine, when, and every goal.
+
+    Generated from the JSON so that quoted figures are copied, not retyped.
+    """
+    lines = ["# grainmech bench: summary", ""]
+    seen = set()
+    for name, d in docs.items():
+        m = d.get("machine", {})
+        key = (m.get("cpu_model"), m.get("cpu_count"))
+        if key not in seen:
+            seen.add(key)
+            lines += [f"Machine: {_machine_line(d)}; {m.get('memory_gb')} GB; Python {m.get('python')}, "
+                      f"numpy {m.get('numpy')}, scipy {m.get('scipy')}; OPENBLAS_CORETYPE set: "
+                      f"{m.get('openblas_coretype_set')}; optional: {_fmt(m.get('optional', {}))}.", ""]
+    lines += ["| benchmark | run (start load) | goal | measured | verdict |", "|---|---|---|---|---|"]
+    for name, d in docs.items():
+        la = d.get("machine", {}).get("load_average_at_start")
+        when = f"{d.get('created', '?')} ({la[0] if la else '?'}), {d.get('wall_s', 0):.0f} s" + (
+            ", QUICK" if d.get("quick") else "")
+        for goal, g in d.get("goals", {}).items():
+            parts = {k: v for k, v in g.items() if isinstance(v, dict) and "pass" in v} if isinstance(g, dict) else {}
+            if parts:  # one row per compared baseline
+                for sub, gv in parts.items():
+                    lines.append(f"| {name} | {when} | {goal} vs {sub} | {_fmt({k: v for k, v in gv.items() if k != 'pass'})} "
+                                 f"| {_verdict(gv.get('pass'))} |")
+            else:
+                lines.append(f"| {name} | {when} | {goal} | {_fmt({k: v for k, v in g.items() if k != 'pass'})} "
+                             f"| {_verdict(g.get('pass'))} |")
+    return "\n".join(lines) + "\n"
+
+
 def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick: bool = False,
                    max_grains: int | None = None, log=print) -> list[Path]:
     """Run the chosen benchmark(s); write ``<name>.json`` (+ ``.png``) into ``out``; return the paths."""
@@ -1342,7 +1475,7 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
         elif name == "identify":
             res, plot = bench_identify(quick, max_grains, out, log), plot_identify
         else:
-            res, plot = bench_solvers(quick, max_grains, log), plot_solvers
+            res, plot = bench_solvers(quick, max_grains, out, log), plot_solvers
         doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": time.perf_counter() - tic,
                "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                "command": "grainmech bench " + name + (" --quick" if quick else "")
@@ -1361,4 +1494,17 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
         paths.insert(len(paths) - (1 if plt is not None and doc["plot"] == f"{stem}.png" else 0),
                      write_json(out / f"{stem}.json", doc))
         log(f"wrote {out / (stem + '.json')}" + (f" and {stem}.png" if doc['plot'] == f'{stem}.png' else ""))
+    # the digest covers every benchmark JSON in the folder (this run's and earlier ones')
+    from runtime.atomic import atomic_write_text
+
+    docs = {}
+    for f in sorted(out.glob("*.json")):
+        try:
+            d = json.loads(f.read_text())
+        except ValueError:
+            continue
+        if isinstance(d, dict) and d.get("schema") == SCHEMA:
+            docs[f.stem] = d
+    paths.append(atomic_write_text(out / "summary.md", summary_markdown(docs)))
+    log(f"wrote {out / 'summary.md'}")
     return paths

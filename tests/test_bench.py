@@ -148,3 +148,18 @@ def test_write_json_refuses_nan_and_leaves_no_partial_file(tmp_path):
     write_json(target, {"bad": float("nan")})    # non-finite floats become strings, never NaN tokens
     assert json.loads(target.read_text()) == {"bad": "nan"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json"]
+
+
+def test_summary_lists_every_goal_of_every_json_with_its_verdict(quick_run):
+    out, docs = quick_run
+    text = (out / "summary.md").read_text()
+    assert "Machine:" in text and "BLAS:" in text
+    rows = [ln for ln in text.splitlines() if ln.startswith("| ") and not ln.startswith("| benchmark")]
+    for name, d in docs.items():
+        for goal, g in d["goals"].items():
+            mine = [r for r in rows if r.startswith(f"| {name} |") and f"| {goal}" in r]
+            assert mine, (name, goal)
+            flags = ([v["pass"] for v in g.values() if isinstance(v, dict) and "pass" in v]
+                     or ([g["pass"]] if "pass" in g else []))
+            shown = [r.rstrip(" |").rsplit("| ", 1)[-1] for r in mine if r.rstrip(" |").endswith(("pass", "FAIL"))]
+            assert shown == ["pass" if f else "FAIL" for f in flags], (name, goal)
