@@ -1251,29 +1251,46 @@ def _child_solver(n: int, method: str, max_cases: int | None = None, cache_dir: 
     a, K, X, R = condensed_system(n, cache_dir)
     out = {"n_grains": int(a.n_grains), "n_free_dofs": int(K.shape[0]), "nnz": int(K.nnz), "n_rhs": int(X.shape[1]),
            "build_s": time.perf_counter() - t0, "method": method}
+    import scipy.sparse as sp
     import scipy.sparse.linalg as sla
 
-    if method in ("splu_mmd", "splu_colamd"):
-        spec = "MMD_AT_PLUS_A" if method == "splu_mmd" else "COLAMD"
-        t1 = time.perf_counter()
-        # SymmetricMode as in runtime.experiments.Factor: without it SuperLU's partial pivoting
-        # destroys the symmetric MMD ordering (19 s instead of 0.2 s at 1e4 grains, same fill)
-        lu = sla.splu(K, permc_spec=spec, options={"SymmetricMode": True})
-        t2 = time.perf_counter()
-        x = lu.solve(X)
-        t3 = time.perf_counter()
-        out.update(factor_s=t2 - t1, solve_s=t3 - t2, total_s=t3 - t1, permc_spec=spec,
-                   fill_nnz=int(lu.L.nnz + lu.U.nnz), residual=_residual(K, x, X))
-    elif method == "cholmod":
-        from sksparse.cholmod import cholesky
+    from runtime.experiments import Factor
 
+    if method in ("factor_once", "cholmod"):
+        # the runtime's own path: Jacobi scaling, SuperLU (MMD_AT_PLUS_A, SymmetricMode, diagonal pivots)
+        # or CHOLMOD, one factorisation, all right-hand sides in one solve
         t1 = time.perf_counter()
-        f = cholesky(K)
+        f = Factor(K, solver="splu" if method == "factor_once" else "cholmod")
         t2 = time.perf_counter()
-        x = f(X)
+        x = f.solve(X)
         t3 = time.perf_counter()
         out.update(factor_s=t2 - t1, solve_s=t3 - t2, total_s=t3 - t1, residual=_residual(K, x, X),
-                   blas=blas_info())
+                   solver=f.solver, note="runtime.experiments.Factor")
+        if method == "factor_once":
+            out["fill_nnz"] = int(f.fill_nnz)
+        else:
+            out["blas"] = blas_info()
+    elif method == "factor_per_case":
+        # the same factorisation made anew for every load case (the paper's one experiment per case)
+        cases = X.shape[1] if max_cases is None else min(max_cases, X.shape[1])
+        t1 = time.perf_counter()
+        xs = [Factor(K, solver="splu").solve(X[:, j]) for j in range(cases)]
+        t2 = time.perf_counter()
+        per = (t2 - t1) / cases
+        out.update(cases_timed=cases, per_case_s=per, total_s=per * X.shape[1], extrapolated=cases < X.shape[1],
+                   energy_method_52_cases_s=per * 52, residual=_residual(K, np.stack(xs, 1), X[:, :cases]),
+                   note="runtime.experiments.Factor(solver='splu') re-made for each load case")
+    elif method == "splu_colamd":
+        # the runtime's SuperLU call with SuperLU's default column ordering instead of MMD_AT_PLUS_A
+        d = 1.0 / np.sqrt(K.diagonal())
+        Ks = (sp.diags(d) @ K @ sp.diags(d)).tocsc()
+        t1 = time.perf_counter()
+        lu = sla.splu(Ks, permc_spec="COLAMD", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        t2 = time.perf_counter()
+        x = d[:, None] * lu.solve(d[:, None] * X)
+        t3 = time.perf_counter()
+        out.update(factor_s=t2 - t1, solve_s=t3 - t2, total_s=t3 - t1, permc_spec="COLAMD",
+                   fill_nnz=int(lu.L.nnz + lu.U.nnz), residual=_residual(K, x, X))
     elif method == "pyamg_cg":
         import pyamg
 
@@ -1315,7 +1332,7 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: P
     sizes = [s for s in ((288,) if quick else TRI_SIZES) if s <= cap]
     for n in sizes:  # packings built (or loaded) before any timed child
         cached_packing(n, cache, log)
-    methods = ["splu_colamd", "splu_mmd", "spsolve_per_case"]
+    methods = ["factor_once", "factor_per_case", "splu_colamd", "spsolve_per_case"]
     have = {"cholmod": cholmod_available(), "pyamg": True}
     try:
         import pyamg  # noqa: F401
@@ -1335,8 +1352,10 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: P
     for n in sizes:
         for m in methods:
             task = {"kind": "solver", "n": n, "method": m, "cache_dir": str(cache) if cache else None}
-            if m == "spsolve_per_case" and n > 10000:
-                task["max_cases"] = 2 if n < 50000 else 1  # about 80 s per case at 1e5 grains
+            if m == "spsolve_per_case" and n > 5000:
+                task["max_cases"] = 2 if n < 50000 else 1  # minutes per case at 1e5 grains
+            if m == "factor_per_case" and n > 5000:
+                task["max_cases"] = 3
             r = run_child(task, timeout=3000)
             res["rows"].append(r)
             log(f"solvers N={n} {m}: " + (r["error"] if "error" in r else
@@ -1344,42 +1363,37 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: P
                                          f"{r['peak_rss_mb']:.0f} MB"))
     ok = [r for r in res["rows"] if "error" not in r]
     res["ratios"] = []
+    pairs = {  # name: (slower, faster) -- each a ratio of total seconds measured in this run
+        "per_case_over_factor_once": ("factor_per_case", "factor_once"),
+        "naive_spsolve_per_case_over_factor_once": ("spsolve_per_case", "factor_once"),
+        "colamd_over_mmd": ("splu_colamd", "factor_once"),
+        "splu_over_cholmod": ("factor_once", "cholmod"),
+        "pyamg_cg_over_factor_once": ("pyamg_cg", "factor_once"),
+    }
     for n in sizes:
-        by = {r["method"]: r for r in ok if r.get("n_grains") and abs(r["n_grains"] - n) / n < 0.1}
-        row = {"n_target": n}
-        if "splu_colamd" in by and "spsolve_per_case" in by:
-            # same library and ordering (spsolve = SuperLU with COLAMD): only the factor-once differs
-            row["per_case_over_factor_once_splu_colamd"] = (by["spsolve_per_case"]["total_s"]
-                                                            / by["splu_colamd"]["total_s"])
-            row["per_case_extrapolated"] = by["spsolve_per_case"].get("extrapolated", False)
-        if "splu_mmd" in by and "spsolve_per_case" in by:
-            # the goal: the runtime's factor-once path (runtime.experiments.Factor: SuperLU, MMD_AT_PLUS_A,
-            # SymmetricMode) against the paper's route, one spsolve per load case
-            row["per_case_over_factor_once_runtime_splu"] = (by["spsolve_per_case"]["total_s"]
-                                                             / by["splu_mmd"]["total_s"])
-            row["per_case_extrapolated"] = by["spsolve_per_case"].get("extrapolated", False)
-        if "cholmod" in by and "spsolve_per_case" in by:
-            row["per_case_over_factor_once_cholmod"] = by["spsolve_per_case"]["total_s"] / by["cholmod"]["total_s"]
-        if "splu_mmd" in by and "splu_colamd" in by:
-            row["colamd_over_mmd"] = by["splu_colamd"]["total_s"] / by["splu_mmd"]["total_s"]
-        if "splu_colamd" in by and "cholmod" in by:
-            row["splu_colamd_over_cholmod"] = by["splu_colamd"]["total_s"] / by["cholmod"]["total_s"]
-        if "splu_colamd" in by and "pyamg_cg" in by:
-            row["pyamg_cg_over_splu_colamd"] = by["pyamg_cg"]["total_s"] / by["splu_colamd"]["total_s"]
+        by = {r["method"]: r for r in ok if r.get("n_grains") == n}
+        row = {"n_grains": n}
+        for key, (slow, fast) in pairs.items():
+            if slow in by and fast in by:
+                row[key] = by[slow]["total_s"] / by[fast]["total_s"]
+        row["extrapolated"] = [m for m in ("factor_per_case", "spsolve_per_case") if by.get(m, {}).get("extrapolated")]
         res["ratios"].append(row)
     for m in methods:
         pts = [(r["n_grains"], r["total_s"]) for r in ok if r["method"] == m]
         if pts:
             res.setdefault("fits", {})[m] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
-    key = "per_case_over_factor_once_runtime_splu"
-    big = [r for r in res["ratios"] if key in r]
+    big = [r for r in res["ratios"] if "per_case_over_factor_once" in r]
     res["goals"] = {}
     if big:
         top = big[-1]
         res["goals"]["factor_once_10x_faster_than_per_case"] = {
-            "n_target": top["n_target"], "ratio": top[key], "comparison": "the runtime's splu (MMD_AT_PLUS_A, "
-            "SymmetricMode) once + 15 solves vs spsolve (SuperLU defaults) per load case, as in the paper", "extrapolated": top.get("per_case_extrapolated", False),
-            "all_ratios": {str(r["n_target"]): r[key] for r in big}, "pass": top[key] >= 10}
+            "n_grains": top["n_grains"], "ratio": top["per_case_over_factor_once"],
+            "comparison": "runtime.experiments.Factor(solver='splu') once + 15 solves vs the same factorisation "
+                          "made anew for each of the 15 load cases (the paper's one experiment per case)",
+            "naive_spsolve_ratio": top.get("naive_spsolve_per_case_over_factor_once"),
+            "extrapolated": top["extrapolated"],
+            "all_ratios": {str(r["n_grains"]): r["per_case_over_factor_once"] for r in big},
+            "pass": top["per_case_over_factor_once"] >= 10}
     return res
 
 
@@ -1397,7 +1411,8 @@ def plot_solvers(res: dict, path: Path, plt) -> Path:
     ax[0].set_xscale("log"); ax[0].set_xlabel("grains"); ax[0].set_ylabel("seconds, 15 right-hand sides")
     ax[1].set_xscale("log"); ax[1].set_xlabel("max relative residual")
     ax[0].legend(fontsize=7)
-    fig.suptitle(_machine_line(res) + "  (spsolve per case extrapolated from 2 cases above 1e4, 1 case at 1e5)", fontsize=8)
+    fig.suptitle(_machine_line(res) + "  (per-case methods above 5e3 grains extrapolated from 1-3 timed cases)",
+                 fontsize=8)
     out = save_png(fig, path)
     plt.close(fig)
     return out

@@ -519,9 +519,12 @@ class Factor:
         from scipy.sparse.linalg import splu
 
         try:
-            # SymmetricMode (diagonal pivots preferred) keeps the symmetric MMD ordering: measured 1.1 s
-            # instead of 405 s for 3e4 DOFs (periodic hexagonal, 1e4 grains), the same fill
-            lu = splu(self.Ks, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+            # SymmetricMode with diagonal pivots (K_ff is symmetric positive semi-definite, so no pivoting is
+            # needed, as in Cholesky) keeps the symmetric MMD ordering: 1.1 s instead of 405 s for 3e4 DOFs
+            # (periodic hexagonal, 1e4 grains). diag_pivot_thresh=0: SuperLU's default threshold 1 still
+            # swapped rows whenever an off-diagonal entry was larger (rotation columns, K_s R vs K_s R^2):
+            # 18.7 s and 40x the fill on an unscaled tridisperse K_ff of 4608 grains, 0.04 s with it
+            lu = splu(self.Ks, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
         except RuntimeError as exc:  # "Factor is exactly singular"
             self._floppy(np.arange(0), f"SuperLU: {exc}")
         except (SystemError, MemoryError) as exc:
@@ -532,6 +535,7 @@ class Factor:
                 f"about 1e6 grains on this kind of machine. Install the optional sparse Cholesky "
                 f"(pip install '.[fast]': scikit-sparse's CHOLMOD, needs libsuitesparse-dev) and use "
                 f"solver='auto' or 'cholmod', or identify on a smaller assembly.") from exc
+        self.fill_nnz = int(lu.L.nnz + lu.U.nnz)
         d = np.abs(lu.U.diagonal())
         small = np.flatnonzero(d < PIVOT_TOL)  # the scaled matrix has unit diagonal
         if small.size:

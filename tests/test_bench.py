@@ -92,7 +92,7 @@ def test_closed_forms_agree_with_mpmath_and_quad_to_1e_12(quick_run):
 
 def test_solver_residuals_are_small_and_each_row_says_which_path_ran(quick_run):
     d = quick_run[1]["solvers"]
-    assert {"splu_mmd", "splu_colamd", "spsolve_per_case"} <= set(d["methods"])
+    assert {"factor_once", "factor_per_case", "splu_colamd", "spsolve_per_case"} <= set(d["methods"])
     assert set(d["available"]) == {"cholmod", "pyamg"}
     for r in d["rows"]:
         assert "error" not in r, r.get("error")
