@@ -12,17 +12,20 @@ importable) into an output folder, every file atomically (temporary file + renam
   Mises harmonics of ``derive.density``) against lambdify and against trapezoid /
   Gauss-Legendre quadrature with n points and ``scipy.integrate.quad``: time for many
   parameter sets against the max relative error to a 30-digit mpmath reference.
-* ``identify``: ``runtime.identify.identify`` on tridisperse packings (Section 4.2) and on
-  hexagonal lattices with random vacancies (solver scaling; labelled so), each size and
-  tensor set in a fresh subprocess whose peak RSS is read from ``os.wait4`` (the per-child
-  form of ``getrusage(RUSAGE_CHILDREN).ru_maxrss``; tracemalloc misses C allocations);
+* ``identify``: ``runtime.identify.identify`` on jammed tridisperse packings (Section 4.2,
+  288 to 1e5 grains, built once and cached; 1e6 grains as the 1e5 packing tiled 2 x 5),
+  each size and tensor set in a fresh subprocess whose peak RSS is its own VmHWM
+  (tracemalloc misses C allocations; a child's ``ru_maxrss`` keeps the parent's peak);
   the error of the RVE (Hill-averaged) tensors against the largest assembly; the fitted
   exponent of time in N.
 * ``solvers``: the condensed system ``K_ff`` of the paper's boundary mode with its 15
-  right-hand sides (3 + 4 + 8 load parameters): factor once and solve all, against
-  ``spsolve`` per load case (the paper's route), SuperLU with MMD_AT_PLUS_A against
+  right-hand sides (3 + 4 + 8 load parameters), on the same packings: the runtime's
+  ``Factor`` once for all cases against the same factorisation made anew per load case (the
+  paper's route) and against plain ``spsolve`` per case, SuperLU with MMD_AT_PLUS_A against
   COLAMD, CHOLMOD (scikit-sparse, optional) and CG with a smoothed-aggregation AMG
   preconditioner (pyamg, optional); time against residual.
+
+``summary.md`` in the output folder digests every goal of every JSON there.
 
 Every JSON holds ``machine`` (cpu count and model, Python / numpy / scipy versions, the
 BLAS libraries loaded and their threads from threadpoolctl, or ``numpy.show_config``,
@@ -207,9 +210,10 @@ def _fit_exponent(n, t, lo=1e3, hi=1e5) -> dict | None:
 def run_child(task: dict, timeout: float = 3600.0) -> dict:
     """Run ``_child_main`` on ``task`` in a fresh Python; return its JSON result plus the child's peak RSS.
 
-    The peak RSS is ``ru_maxrss`` of the rusage that ``os.wait4`` returns for that child (the
-    per-child value of ``getrusage(RUSAGE_CHILDREN)``, which itself is a maximum over all
-    children ever waited for).  A child that fails or times out returns ``{"error": ...}``.
+    The peak RSS is the child's VmHWM (``/proc/self/status``, reset by exec), read by the child
+    itself; where that is unavailable, ``ru_maxrss`` of the rusage ``os.wait4`` returns, which
+    on Linux also counts the parent's peak at fork.  A child that fails or times out returns
+    ``{"error": ...}``.
     """
     fd, out = tempfile.mkstemp(prefix="grainmech-bench-", suffix=".json")
     os.close(fd)
@@ -247,9 +251,27 @@ def run_child(task: dict, timeout: float = 3600.0) -> dict:
         res = dict(res, error=("timed out after %.0f s" % timeout) if timed_out else
                    f"exit {proc.returncode}: " + " | ".join(tail))
     errf.close()
-    res["peak_rss_mb"] = usage.ru_maxrss / 1024.0  # Linux: kB
+    # The child's own high-water mark (VmHWM, reset by exec) when it could read it: ru_maxrss of a
+    # child keeps the *parent's* peak across fork + exec on Linux (measured: every child of a
+    # 1.7 GB parent reported 1687 MB), so it is only the fallback
+    if res.get("vm_hwm_mb"):
+        res["peak_rss_mb"], res["peak_rss_source"] = res["vm_hwm_mb"], "child's /proc/self/status VmHWM"
+    else:
+        res["peak_rss_mb"] = usage.ru_maxrss / 1024.0  # Linux: kB
+        res["peak_rss_source"] = "os.wait4 ru_maxrss (includes the parent's peak at fork)"
     res["child_wall_s"] = wall
     return res
+
+
+def _vm_hwm_mb() -> float | None:
+    """Peak resident set of this process since its exec, from ``/proc/self/status`` (Linux), in MB."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0  # kB
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
 
 
 def _child_main(argv) -> None:
@@ -261,6 +283,7 @@ def _child_main(argv) -> None:
     import resource
 
     res["self_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    res["vm_hwm_mb"] = _vm_hwm_mb()
     Path(argv[1]).write_text(json.dumps(_jsonable(res)))
 
 
@@ -1112,7 +1135,7 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
                  "assemblies": f"tridisperse(N, seed={BENCH_SEED}, overlap={BENCH_OVERLAP:g}) (runtime.packing), "
                                f"jammed periodic packings at the report's mean overlap; 1e6 grains: the "
                                f"{TILED_FROM} packing tiled {TILES[0]}x{TILES[1]} (runtime.assembly.tile)",
-                 "memory": "peak RSS of a fresh child process per run (os.wait4 ru_maxrss), including the "
+                 "memory": "peak RSS of a fresh child process per run (its VmHWM), including the "
                            "Python + numpy + scipy baseline and the assembly"}
     packing = {}
     for n in sizes:  # built (or loaded) here, before any timed child, so no child pays for a packing
