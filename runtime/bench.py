@@ -845,7 +845,9 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
     n = 10_000 if quick else 1_000_000
     n_ref = 1 if quick else 8
     n_quad = 1 if quick else 3
-    reps = 1 if quick else 3
+    # 5 repeats: at 1e6 sets the first call of a method often takes 2-4x longer (fresh pages for its
+    # 1.2 GB of outputs on this VM), so the median of 3 could land on a slow call
+    reps = 1 if quick else 5
     ns = (8, 32, 64) if quick else (8, 16, 24, 32, 40, 48, 56, 64, 96, 128, 192, 256, 384, 512)
     p = _random_params(n, seed=1)
     t0 = np.random.default_rng(3).uniform(0.0, np.pi, n)
