@@ -517,7 +517,8 @@ def _xi_values(t: np.ndarray, kappa: float | None, t0: np.ndarray) -> np.ndarray
     from scipy.special import ive
 
     # exp(kappa cos 2(t - t0)) / (2 pi I0(kappa)) = exp(kappa (cos - 1)) / (2 pi ive(0, kappa)); the cosine
-    # by angle addition (two outer products) instead of one cos per (set, node): 1.4x faster quadrature
+    # by angle addition (two outer products) instead of one cos per (set, node), so the baseline is not
+    # slowed by a cost the fixed rule does not need
     c = np.multiply.outer(np.cos(2.0 * t0), np.cos(2.0 * t))
     c += np.multiply.outer(np.sin(2.0 * t0), np.sin(2.0 * t))
     c -= 1.0
@@ -981,33 +982,13 @@ def plot_closed_forms(res: dict, path: Path, plt) -> Path:
 # 3. identify, 4. solvers: assemblies
 # =============================================================================================
 
-def lattice_with_vacancies(n_target: int, vacancy: float = 0.05, seed: int = 0):
-    """Hexagonal lattice of unit-diameter disks, about ``n_target`` sites, a fraction ``vacancy`` removed at random.
-
-    A solver-scaling stand-in for a jammed packing (labelled so in every result): the
-    vacancies give the disorder without which the affine field is already in equilibrium.
-    """
-    from runtime.assembly import Assembly, hexagonal_sites
-
-    side = max(2, int(round(math.sqrt(n_target / (1 - vacancy)))))
-    nx, ny = side, side + (side % 2)
-    jj, ii = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
-    ii, jj = ii.ravel(), jj.ravel()
-    rng = np.random.default_rng(seed)
-    keep = rng.random(ii.size) >= vacancy
-    x = hexagonal_sites(ii[keep], jj[keep], 1.0)
-    cell = np.diag([nx * 1.0, ny * math.sqrt(3) / 2])
-    return Assembly(centres=x, radii=np.full(len(x), 0.5), cell=cell,
-                    name=f"hexagonal lattice {nx}x{ny}, {vacancy:.0%} vacancies, seed {seed}")
-
-
 #: Packings of the identify and solver benchmarks: the report's (runtime.report.OVERLAP, mean
 #: overlap 1e-2, z ~ 4.5), seed 1.  At the onset overlap 1e-4 a 1e5 packing would take ~13 h here.
 BENCH_OVERLAP = 1e-2
 BENCH_SEED = 1
 TRI_SIZES = (288, 1152, 4608, 18432, 100_000)
 #: 1e6 grains: the 1e5 packing tiled 2 x 5 (runtime.assembly.tile), a jammed assembly of 1e6
-#: grains in seconds; relaxing one from scratch would take ~6 h (packing time ~ N^1.4)
+#: grains in seconds; relaxing one from scratch would take ~3.5 h (packing time ~ N^1.3)
 TILED_FROM, TILES = 100_000, (2, 5)
 
 
@@ -1046,8 +1027,7 @@ def cached_packing(n: int, cache: Path | None, log=print) -> tuple:
 
 
 def _assembly_for(source: str, n: int, cache_dir: str | None):
-    if source == "lattice":
-        return lattice_with_vacancies(n)
+    """``'tridisperse'``: the cached packing of ``n`` grains; ``'tiled'``: the 1e5 packing tiled."""
     cache = Path(cache_dir) if cache_dir else None
     if source == "tiled":
         from runtime.assembly import tile
@@ -1457,7 +1437,10 @@ def _fmt(v) -> str:
     if isinstance(v, float):
         return f"{v:.3g}"
     if isinstance(v, dict):
-        return "; ".join(f"{k} {_fmt(x)}" for k, x in v.items() if not isinstance(x, (dict, list)) and k != "note")
+        return "; ".join(f"{k} {_fmt(x)}" for k, x in v.items()
+                         if not isinstance(x, dict) and k != "note" and not (isinstance(x, list) and len(x) > 4))
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
     return str(v)
 
 
@@ -1476,7 +1459,7 @@ def summary_markdown(docs: dict) -> str:
             lines += [f"Machine: {_machine_line(d)}; {m.get('memory_gb')} GB; Python {m.get('python')}, "
                       f"numpy {m.get('numpy')}, scipy {m.get('scipy')}; OPENBLAS_CORETYPE set: "
                       f"{m.get('openblas_coretype_set')}; optional: {_fmt(m.get('optional', {}))}.", ""]
-    lines += ["| benchmark | run (start load) | goal | measured | verdict |", "|---|---|---|---|---|"]
+    lines += ["| benchmark | finished (load at start), wall | goal | measured | verdict |", "|---|---|---|---|---|"]
     for name, d in docs.items():
         la = d.get("machine", {}).get("load_average_at_start")
         when = f"{d.get('created', '?')} ({la[0] if la else '?'}), {d.get('wall_s', 0):.0f} s" + (
