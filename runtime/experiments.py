@@ -471,7 +471,8 @@ class Factor:
     [n] (original DOF indices) lets the message name the grains involved.
     """
 
-    def __init__(self, K: sp.spmatrix, solver: str = "auto", dof_names: np.ndarray | None = None):
+    def __init__(self, K: sp.spmatrix, solver: str = "auto", dof_names: np.ndarray | None = None, *,
+                 overwrite_K: bool = False):
         if solver not in SOLVERS:
             raise ValueError(f"unknown solver {solver!r}; expected one of {', '.join(SOLVERS)}")
         if solver == "cholmod" and not cholmod_available():
@@ -479,21 +480,25 @@ class Factor:
                              "use solver='splu' or 'auto'")
         if solver == "auto":
             solver = "cholmod" if cholmod_available() else "splu"
-        self.K = sp.csc_matrix(K)
-        self.n = self.K.shape[0]
+        # The Factor holds one copy of K_ff, the Jacobi-scaled Ks, scaled in place (in K's own arrays when
+        # overwrite_K and K is a float CSC matrix): at 1e6 grains every copy is ~1.6 GB, and the three it
+        # used to hold during the factorisation (K, its CSC copy, Ks) put SuperLU above 16 GB
+        Ks = sp.csc_matrix(K, dtype=float, copy=not overwrite_K)
+        self.n = Ks.shape[0]
         self.solver = solver if self.n else "none"
         self.dof_names = np.arange(self.n) if dof_names is None else np.asarray(dof_names)
         t0 = time.perf_counter()
         # Jacobi scaling: factor Ks = S K S with S = diag(K)^-1/2, so the pivot test below compares
         # dimensionless pivots (translations ~ K_n and rotations ~ K_s R^2 have different units, and an
         # unscaled 1e-12 test flagged positive definite systems as floppy at K_s/K_n = 1e-9)
-        diag = self.K.diagonal() if self.n else np.zeros(0)
+        diag = Ks.diagonal() if self.n else np.zeros(0)
         dead = np.flatnonzero(~(diag > 0))
         if dead.size:
             self._floppy(dead, "DOFs with no stiffness at all")
         self.scale = 1.0 / np.sqrt(diag)
-        Sd = sp.diags(self.scale)
-        self.Ks = sp.csc_matrix(Sd @ self.K @ Sd)
+        Ks.data *= self.scale[Ks.indices]                           # rows
+        Ks.data *= np.repeat(self.scale, np.diff(Ks.indptr))        # columns
+        self.Ks = Ks
         if self.n == 0:
             self._solve = lambda rhs: np.zeros_like(rhs)
         elif solver == "splu":
@@ -501,6 +506,12 @@ class Factor:
         else:
             self._factor_cholmod()
         self.seconds = time.perf_counter() - t0
+
+    @property
+    def K(self) -> sp.csc_matrix:
+        """``K_ff`` itself, rebuilt from ``Ks`` (a new matrix; for error diagnostics and checks)."""
+        d = sp.diags(1.0 / self.scale)
+        return sp.csc_matrix(d @ self.Ks @ d)
 
     def _floppy(self, positions: np.ndarray, how: str):
         if positions.size:
@@ -576,7 +587,8 @@ class Factor:
             return np.zeros_like(rhs)
         x = np.asarray(self._solve(rhs))
         x = x.reshape(rhs.shape)
-        res = self.K @ x - rhs
+        sc = self.scale if rhs.ndim == 1 else self.scale[:, None]
+        res = (self.Ks @ (x / sc)) / sc - rhs  # K x - rhs, K = S^-1 Ks S^-1, without a copy of K
         scale = np.linalg.norm(rhs)
         if scale > 0 and np.linalg.norm(res) > RESIDUAL_TOL * scale:
             raise FloppyModeError(f"the solve of K_ff has a relative residual {np.linalg.norm(res) / scale:.2e} "
@@ -596,8 +608,9 @@ class FactorCache:
         key = exp.partition_key
         if key not in self._factors:
             free = self.system.dofs[~exp.prescribed]
-            K = self.system.S[free][:, free]
-            self._factors[key] = Factor(K, self.solver, dof_names=free)
+            # a fresh CSC submatrix that only the Factor will hold: it is scaled in place
+            self._factors[key] = Factor(self.system.S[free][:, free].tocsc(), self.solver, dof_names=free,
+                                        overwrite_K=True)
         return self._factors[key]
 
     @property

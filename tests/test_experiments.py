@@ -329,3 +329,24 @@ def test_superlu_failing_on_a_huge_system_says_what_to_install(monkeypatch):
     K = sp.identity(7, format="csc") * 2.0
     with pytest.raises(ex.SuperLULimitError, match=r"7 free DOFs \(SystemError.*pip install '\.\[fast\]'"):
         ex.Factor(K, solver="splu")
+
+
+@pytest.mark.parametrize("solver", ["splu"] + (["cholmod"] if ex.cholmod_available() else []))
+def test_factor_keeps_the_callers_matrix_unless_told_to_overwrite_it(solver):
+    """Factor holds one (scaled) copy of K_ff; by default the caller's K is untouched, with
+    overwrite_K=True its arrays are scaled in place; both solve K x = b (checked by hand: K b_true)."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(3)
+    A = sp.random(40, 40, density=0.1, random_state=4)
+    K = sp.csc_matrix(A @ A.T + sp.diags(rng.uniform(1e-3, 1e3, 40)))
+    x_true = rng.standard_normal((40, 3))
+    b = K @ x_true
+    K0 = K.copy()
+    f = ex.Factor(K, solver=solver)
+    assert (K != K0).nnz == 0
+    np.testing.assert_allclose(f.solve(b), x_true, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(f.K.toarray(), K0.toarray(), rtol=1e-14, atol=0)
+    g = ex.Factor(K, solver=solver, overwrite_K=True)
+    assert g.Ks.data is K.data or np.shares_memory(g.Ks.data, K.data)
+    np.testing.assert_allclose(g.solve(b), x_true, rtol=1e-9, atol=1e-12)
