@@ -1151,19 +1151,16 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
         res["series"][solver] = {"rows": rows, "fits": fits, "rve_error_vs_largest": _rve_errors(ok),
                                  "label": "solver='auto' (CHOLMOD when importable)" if solver == "auto" else
                                           "solver='splu' (SuperLU: the default install's path)"}
-    # 1e6 grains, C^M only
+    # 1e6 grains, C^M only: the default choice (CHOLMOD when importable) and the default install's SuperLU
     if not quick and cap >= 1_000_000:
-        if have_cholmod:
+        for solver in (["cholmod"] if have_cholmod else []) + ["splu"]:
             r = run_child({"kind": "identify", "source": "tiled", "n": TILED_FROM * TILES[0] * TILES[1],
-                           "tensors": ["C_M"], "cache_dir": str(cache) if cache else None, "solver": "cholmod"},
-                          timeout=1500)
+                           "tensors": ["C_M"], "cache_dir": str(cache) if cache else None, "solver": solver},
+                          timeout=1800)
             r["tensors"] = ["C_M"]
-            res["C_M_1e6"] = r
-            log("identify 1e6 C_M: " + (r.get("error") or f"{r['identify_s']:.1f} s, {r['peak_rss_mb']:.0f} MB"))
-        else:
-            res["C_M_1e6"] = {"skipped": "no sparse Cholesky (scikit-sparse) installed: SuperLU fails at 1e6 grains "
-                                         "(performance notes: SystemError in gstrf, which runtime.experiments.Factor "
-                                         "reports as SuperLULimitError); pip install '.[fast]'"}
+            res.setdefault("C_M_1e6", {})[solver] = r
+            log(f"identify 1e6 C_M {solver}: " + (r.get("error") or f"{r['identify_s']:.1f} s, "
+                                                              f"{r['peak_rss_mb']:.0f} MB"))
     goals = {}
     auto = [r for r in res["series"].get("auto", {}).get("rows", []) if "error" not in r]
     fitv = res["series"].get("auto", {}).get("fits", {}).get("C_M+C_m+A")
@@ -1175,13 +1172,13 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
     if fits:
         goals["growth_no_faster_than_N^1.5_splu"] = {"exponent": fits["exponent"], "range": fits["range"],
                                                      "solver": "splu", "pass": fits["exponent"] <= 1.5}
-    c6 = res.get("C_M_1e6")
-    if c6 and "identify_s" in c6:
-        goals["C_M_1e6_under_10min_16GB"] = {"seconds": c6["identify_s"], "peak_rss_mb": c6["peak_rss_mb"],
-                                             "n_grains": c6["n_grains"], "solver": c6.get("solver"),
-                                             "pass": c6["identify_s"] < 600 and c6["peak_rss_mb"] < 16384}
-    elif c6:
-        goals["C_M_1e6_under_10min_16GB"] = {"pass": False, "why": c6.get("error") or c6.get("skipped")}
+    for solver, c6 in res.get("C_M_1e6", {}).items():
+        key = f"C_M_1e6_under_10min_16GB_{solver}"
+        if "identify_s" in c6:
+            goals[key] = {"seconds": c6["identify_s"], "peak_rss_mb": c6["peak_rss_mb"], "n_grains": c6["n_grains"],
+                          "solver": c6.get("solver"), "pass": c6["identify_s"] < 600 and c6["peak_rss_mb"] < 16384}
+        else:
+            goals[key] = {"solver": solver, "pass": False, "why": c6.get("error")}
     res["goals"] = goals
     return res
 
@@ -1195,10 +1192,11 @@ def plot_identify(res: dict, path: Path, plt) -> Path:
             mk = "o-" if source == "auto" else "s--"
             ax[0].plot([p[0] for p in pts], [p[1] for p in pts], mk, ms=3, label=f"{source} {ts}", color=f"C{j}")
             ax[1].plot([p[0] for p in pts], [p[2] for p in pts], mk, ms=3, color=f"C{j}")
-    c6 = res.get("C_M_1e6", {})
-    if "identify_s" in c6:
-        ax[0].plot([c6["n_grains"]], [c6["identify_s"]], "k*", ms=10, label="tiled tridisperse C_M")
-        ax[1].plot([c6["n_grains"]], [c6["peak_rss_mb"]], "k*", ms=10)
+    for solver, c6 in res.get("C_M_1e6", {}).items():
+        if "identify_s" in c6:
+            mk = "k*" if solver == "cholmod" else "b*"
+            ax[0].plot([c6["n_grains"]], [c6["identify_s"]], mk, ms=10, label=f"tiled tridisperse C_M ({solver})")
+            ax[1].plot([c6["n_grains"]], [c6["peak_rss_mb"]], mk, ms=10)
     n = np.array([1e3, 1e6])
     ax[0].plot(n, 0.5 * (n / 1e4) ** 1.5, "k:", lw=0.8, label="N^1.5")
     for a in ax:

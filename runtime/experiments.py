@@ -539,11 +539,11 @@ class Factor:
         except RuntimeError as exc:  # "Factor is exactly singular"
             self._floppy(np.arange(0), f"SuperLU: {exc}")
         except (SystemError, MemoryError) as exc:
-            # SuperLU's 32-bit index arrays overflow (or memory runs out) near 1e6 grains (3e6 DOFs):
-            # measured SystemError in gstrf; a sparse Cholesky reaches these sizes
+            # out of memory or SuperLU's 32-bit indices overflowing: the performance notes record SystemError
+            # in gstrf at 1e6 grains; this Factor (one scaled copy of K_ff) measured 192 s and 16.1 GiB there
             raise SuperLULimitError(
-                f"SuperLU could not factor the {self.n} free DOFs ({type(exc).__name__}: {exc}); it stops short of "
-                f"about 1e6 grains on this kind of machine. Install the optional sparse Cholesky "
+                f"SuperLU could not factor the {self.n} free DOFs ({type(exc).__name__}: {exc}); it needs about 16 GB "
+                f"at 1e6 grains (3e6 DOFs), a sparse Cholesky half that. Install the optional one "
                 f"(pip install '.[fast]': scikit-sparse's CHOLMOD, needs libsuitesparse-dev) and use "
                 f"solver='auto' or 'cholmod', or identify on a smaller assembly.") from exc
         self.fill_nnz = int(lu.L.nnz + lu.U.nnz)
