@@ -1175,8 +1175,11 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
     for solver, c6 in res.get("C_M_1e6", {}).items():
         key = f"C_M_1e6_under_10min_16GB_{solver}"
         if "identify_s" in c6:
+            # "16 GB" read as 16 GiB: peak_rss_mb is in MiB (VmHWM kB / 1024); 16e9 bytes would be 15 259 MiB
             goals[key] = {"seconds": c6["identify_s"], "peak_rss_mb": c6["peak_rss_mb"], "n_grains": c6["n_grains"],
-                          "solver": c6.get("solver"), "pass": c6["identify_s"] < 600 and c6["peak_rss_mb"] < 16384}
+                          "solver": c6.get("solver"), "memory_limit_mib": 16384,
+                          "within_16e9_bytes": c6["peak_rss_mb"] * 2**20 < 16e9,
+                          "pass": c6["identify_s"] < 600 and c6["peak_rss_mb"] < 16384}
         else:
             goals[key] = {"solver": solver, "pass": False, "why": c6.get("error")}
     res["goals"] = goals
