@@ -1043,9 +1043,7 @@ def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, s
     t0 = time.perf_counter()
     a = _assembly_for(source, n, cache_dir)
     t1 = time.perf_counter()
-    import resource
-
-    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    rss_before = _vm_hwm_mb()  # this process's own peak so far (ru_maxrss would include the parent's)
     r = identify(a, k_n=K_N, k_s=K_S, tensors=tuple(tensors), bc=bc, solver=solver)
     t2 = time.perf_counter()
     out = {"n_grains": int(a.n_grains), "assembly": a.name, "load_s": t1 - t0, "identify_s": t2 - t1,

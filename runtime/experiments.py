@@ -481,8 +481,8 @@ class Factor:
         if solver == "auto":
             solver = "cholmod" if cholmod_available() else "splu"
         # The Factor holds one copy of K_ff, the Jacobi-scaled Ks, scaled in place (in K's own arrays when
-        # overwrite_K and K is a float CSC matrix): at 1e6 grains every copy is ~1.6 GB, and the three it
-        # used to hold during the factorisation (K, its CSC copy, Ks) put SuperLU above 16 GB
+        # overwrite_K and K is a float CSC matrix): at 1e6 grains every copy is ~0.6 GB, and holding three
+        # during the factorisation (K, its CSC copy, Ks) put SuperLU at 16 647 MiB instead of 16 133 MiB
         Ks = sp.csc_matrix(K, dtype=float, copy=not overwrite_K)
         self.n = Ks.shape[0]
         self.solver = solver if self.n else "none"
@@ -540,7 +540,7 @@ class Factor:
             self._floppy(np.arange(0), f"SuperLU: {exc}")
         except (SystemError, MemoryError) as exc:
             # out of memory or SuperLU's 32-bit indices overflowing: the performance notes record SystemError
-            # in gstrf at 1e6 grains; this Factor (one scaled copy of K_ff) measured 192 s and 16.1 GiB there
+            # in gstrf at 1e6 grains; this Factor (one scaled copy of K_ff) measured 186-192 s and 15.8 GiB there
             raise SuperLULimitError(
                 f"SuperLU could not factor the {self.n} free DOFs ({type(exc).__name__}: {exc}); it needs about 16 GB "
                 f"at 1e6 grains (3e6 DOFs), a sparse Cholesky half that. Install the optional one "
