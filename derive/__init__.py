@@ -1,6 +1,6 @@
 """Symbolic half of grainmech (sympy + jinja2).
 
 Nothing in this package is imported by ``runtime/`` at run time except
-``derive.notation``, which is pure numpy and is the single place where the
+``grainmech.derive.notation``, which is pure numpy and is the single place where the
 index orders of the conventions live.
 """

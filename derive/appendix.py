@@ -12,7 +12,7 @@ The paper's closed forms for the isotropic density ``xi = 1/(2 pi)``:
   ("and" followed by nothing).
 
 The transcription is data built directly as sympy expressions in the symbols of
-:mod:`derive.tensors` (``k_n, k_s, k_ns, G, l, N_p``; the paper's superscripts
+:mod:`grainmech.derive.tensors` (``k_n, k_s, k_ns, G, l, N_p``; the paper's superscripts
 M, m, g are dropped because each matrix involves one kind only).  Entries that
 cannot be read are :class:`Illegible` (with the raw OCR snippet), entries the
 copy does not contain are :class:`Missing`, and eq. (36)'s named constants are
@@ -22,7 +22,7 @@ copy does not contain are :class:`Missing`, and eq. (36)'s named constants are
 explains most legible nonzero entries (the *factor*, reported separately), then
 compares every entry after removing it, and tests hypotheses for the
 mismatches by re-deriving ``A^g`` (eq. 31a) under alternative conventions with
-:func:`derive.average.average`.
+:func:`grainmech.derive.average.average`.
 """
 
 from __future__ import annotations
@@ -35,9 +35,9 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-from derive import notation
-from derive.average import average, c, isotropic, s
-from derive.tensors import G, N_p, closed_forms, isotropic_harmonics, k_n, k_ns, k_s, l
+from grainmech.derive import notation
+from grainmech.derive.average import average, c, isotropic, s
+from grainmech.derive.tensors import G, N_p, closed_forms, isotropic_harmonics, k_n, k_ns, k_s, l
 
 # ---------------------------------------------------------------------------
 # markers for entries that are not a legible formula
@@ -521,7 +521,7 @@ def compare() -> AppendixReport:
     scores = _hypothesis_scores(pe, f)
     full = [s_ for s_ in scores if s_[2] == s_[3]]
     top = ", ".join(f"{nm} {ok}/{tot_}" for nm, _, ok, tot_, _ in scores[:8])
-    findings.append("Hypotheses for the A^g mismatches, re-derived with derive.average.average (legible entries "
+    findings.append("Hypotheses for the A^g mismatches, re-derived with grainmech.derive.average.average (legible entries "
                     "reproduced): " + top + ". "
                     + ("Fully explained by: " + "; ".join(f"{nm} ({d})" for nm, d, *_ in full) + ". "
                        if full else "No hypothesis explains every legible entry. ")

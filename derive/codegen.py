@@ -2,7 +2,7 @@
 
 The three stages stay apart (pystencils / devito style):
 
-1. derive: :func:`derive.tensors.closed_forms` gives the matrices of eqs. (35)-(37)
+1. derive: :func:`grainmech.derive.tensors.closed_forms` gives the matrices of eqs. (35)-(37)
    and the full-index tensors of eqs. (29)-(31) as sympy expressions;
 2. print: :class:`GrainmechPrinter`, a :class:`sympy.printing.numpy.NumPyPrinter`
    subclass, prints every expression (after :func:`sympy.cse` over all entries of one
@@ -40,8 +40,8 @@ import sympy as sp
 from jinja2 import Environment, PackageLoader, StrictUndefined
 from sympy.printing.numpy import NumPyPrinter
 
-from derive import tensors
-from derive.average import EVEN_ORDERS, HARMONIC_SYMBOLS
+from grainmech.derive import tensors
+from grainmech.derive.average import EVEN_ORDERS, HARMONIC_SYMBOLS
 
 #: Template of every generated module.
 TEMPLATE = "module.tmpl.py"
@@ -184,7 +184,7 @@ def _entries(a) -> tuple[tuple[tuple[int, ...], sp.Expr], ...]:
 
 FUNCTION_DOCS = {
     "C_M": "Eqs. (29), (35): C^M as the 3x3 matrix over (11, 22, 12) acting on (e11, e22, 2 e12).\n\n"
-           "The matrix of the minor-symmetric projection of ``l^2 N_p <K_ik n_j n_l>`` (``derive.notation``).",
+           "The matrix of the minor-symmetric projection of ``l^2 N_p <K_ik n_j n_l>`` (``grainmech.derive.notation``).",
     "C_m": "Eqs. (30), (36): C^m as the 4x4 matrix over (11, 22, 12, 21) acting on gamma_ij.",
     "A_g": "Eqs. (31a), (37): A^g as the 8x8 matrix, rows (ijk), columns (lmn), order 111..222.",
     "A_u": "Eqs. (31b), (37): A^u as the 8x8 matrix, rows (ijk), columns (lmn), order 111..222.",
@@ -227,7 +227,7 @@ PACKAGE_COMMAND = "grainmech derive"
 
 ISOTROPIC_DESCRIPTION = """\
 The density of contact directions is uniform, xi(t) = 1/(2 pi) (eq. 17a), and the
-directional averages of eqs. (29)-(31) are done exactly (``derive.average``): these are the
+directional averages of eqs. (29)-(31) are done exactly (``grainmech.derive.average``): these are the
 closed forms of eqs. (35)-(37).  With n = (cos t, sin t), s = (-sin t, cos t) (eq. 28) and
 K_ij = k_n n_i n_j + k_s s_i s_j + k_ns (n_i s_j + s_i n_j) (eq. 34), one set
 (k_n, k_s, k_ns) per kind M, m, g, and the moment stiffness G for A^u."""
@@ -304,7 +304,7 @@ def _print_function(f: FunctionSpec, spec: ModuleSpec, printer: GrainmechPrinter
 
 
 def _environment() -> Environment:
-    return Environment(loader=PackageLoader("derive", "templates"), undefined=StrictUndefined,
+    return Environment(loader=PackageLoader("grainmech.derive", "templates"), undefined=StrictUndefined,
                        keep_trailing_newline=True)
 
 
@@ -358,7 +358,7 @@ def header_hash(text: str) -> str | None:
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
-    from runtime.atomic import atomic_write_text
+    from grainmech.atomic import atomic_write_text
 
     atomic_write_text(path, text)
 
@@ -375,10 +375,10 @@ class UserDensity:
     """A parsed, validated user density and how its harmonics are obtained (see :func:`analyse_density`)."""
 
     text: str
-    density: object  # derive.density.Density
+    density: object  # grainmech.derive.density.Density
     params: tuple[str, ...]
     method: str  # "exact", "numeric" or "trapezoid"
-    harmonics: object | None  # derive.density.Harmonics, None for "trapezoid"
+    harmonics: object | None  # grainmech.derive.density.Harmonics, None for "trapezoid"
     normalize: bool
     notes: tuple[str, ...]
 
@@ -393,7 +393,7 @@ def _check_param_names(params: tuple[str, ...], text: str) -> None:
 
 
 def analyse_density(text: str, normalize: bool = False, report=None) -> UserDensity:
-    """Parse ``text`` safely (``derive.density.parse_density``), normalise or check normalisation and
+    """Parse ``text`` safely (``grainmech.derive.density.parse_density``), normalise or check normalisation and
     non-negativity (eq. 17a), and decide how the generated module gets the harmonics a2..b6:
 
     * ``"exact"``: exact harmonics (trigonometric polynomial, von Mises type) substituted into the
@@ -406,7 +406,7 @@ def analyse_density(text: str, normalize: bool = False, report=None) -> UserDens
     ``report(note)`` receives notes (odd harmonics, parameter ranges where xi >= 0, ...).
     Raises ValueError (with the parser's message) for invalid, unsafe or inadmissible densities.
     """
-    from derive import density as D
+    from grainmech.derive import density as D
 
     notes: list[str] = []
     d = D.parse_density(text)
@@ -512,12 +512,12 @@ def density_spec(text: str, name: str, command: str, normalize: bool = False, re
                       + ", ".join(u.params) + " (arrays broadcast with the other arguments).\n")
     notes_doc = "".join(f"\nNote: {n}" for n in u.notes)
     if u.method == "exact" and not u.params:
-        how = ("Its harmonics are exact (sympy, ``derive.density``) and have no free parameter: they are "
+        how = ("Its harmonics are exact (sympy, ``grainmech.derive.density``) and have no free parameter: they are "
                "evaluated to double precision (30 digits, then rounded) and baked in as HARMONICS, so these "
                "functions are exact up to rounding.")
         subst = "evaluated at the constants HARMONICS"
     elif u.method == "exact":
-        how = ("Its harmonics are exact (sympy, ``derive.density``) and are substituted into the Fourier "
+        how = ("Its harmonics are exact (sympy, ``grainmech.derive.density``) and are substituted into the Fourier "
                "forms, so these functions are exact too.")
         subst = "with the exact harmonics substituted"
         if any(e.has(Ive) for e in _harmonic_subs(u).values()):

@@ -6,13 +6,13 @@ integrands are even trigonometric polynomials of degree <= 6, so by
 orthogonality only the harmonics ``a_m, b_m`` of xi with even ``m <= 6``
 contribute (odd harmonics and harmonics above 6 never do, whatever xi is).
 
-Harmonic convention (fixed; the one of ``derive.average`` / ``derive.tensors``)::
+Harmonic convention (fixed; the one of ``grainmech.derive.average`` / ``grainmech.derive.tensors``)::
 
     xi(t) = (1/2pi) [A0 + sum_{m>=1} (a_m cos m t + b_m sin m t)]
     A0  = int_0^{2pi} xi dt                 (1 when xi is normalised)
     a_m = 2 int_0^{2pi} xi cos(m t) dt,     b_m = 2 int_0^{2pi} xi sin(m t) dt.
 
-``derive.tensors.closed_forms(density.harmonics().coeffs)`` gives the closed
+``grainmech.derive.tensors.closed_forms(density.harmonics().coeffs)`` gives the closed
 forms of (29)-(31) for the density; they assume ``A0 = 1`` (use
 :func:`normalized` first).
 
@@ -79,7 +79,7 @@ import numpy as np
 import scipy.special
 import sympy as sp
 
-from derive.average import HARMONIC_SYMBOLS
+from grainmech.derive.average import HARMONIC_SYMBOLS
 
 #: The angle of the contact normal ``n = (cos t, sin t)``, eq. (28).
 t = sp.Symbol("t", real=True)
@@ -106,7 +106,7 @@ _IVE = sp.Function("ive")   # exponentially scaled I_nu, evaluated by scipy.spec
 
 
 def harmonic_symbol(kind: str, m: int) -> sp.Symbol:
-    """``a_m`` (kind 'a') or ``b_m`` (kind 'b'): the symbols of ``derive.average`` for m <= 6."""
+    """``a_m`` (kind 'a') or ``b_m`` (kind 'b'): the symbols of ``grainmech.derive.average`` for m <= 6."""
     if m in HARMONIC_SYMBOLS:
         return HARMONIC_SYMBOLS[m][0 if kind == "a" else 1]
     return sp.Symbol(f"{kind}{m}", real=True)
@@ -122,7 +122,7 @@ class Harmonics:
     """Harmonics of xi in the convention of the module docstring.
 
     ``coeffs`` maps every ``a_m, b_m`` (m = 1..order; the symbols of
-    ``derive.average.HARMONIC_SYMBOLS``) to an exact sympy expression in the
+    ``grainmech.derive.average.HARMONIC_SYMBOLS``) to an exact sympy expression in the
     density's parameters (or a Float when ``method == "numeric"``).
     ``error_bound`` is 0.0 when exact, else the trapezoid estimate difference.
     """
@@ -901,11 +901,11 @@ def check_normalisation(d: Density, values: dict | None = None, tol: float = 1e-
         if sp.simplify(A0 - 1) == 0:
             return 1.0
         raise ValueError(f"int xi dt = {A0} for xi = {d.source!r} depends on the parameters; give values, or "
-                         "rescale with --normalize (derive.density.normalized)")
+                         "rescale with --normalize (grainmech.derive.density.normalized)")
     val = float(A0)
     if not math.isfinite(val) or abs(val - 1.0) > tol + err:
         raise ValueError(f"xi = {d.source!r} is not normalised: int_0^2pi xi dt = {val:.12g}, not 1 within "
-                         f"{tol:g} (eq. 17a); rescale it with --normalize (derive.density.normalized)")
+                         f"{tol:g} (eq. 17a); rescale it with --normalize (grainmech.derive.density.normalized)")
     return val
 
 

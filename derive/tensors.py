@@ -7,10 +7,10 @@
 * eq. (31b): ``A^u_ijklmn = l^2 N_p <G e_lm3 e_ij3 n_k n_n>``.
 
 All four are derived once in terms of the harmonics ``a2, b2, a4, b4, a6,
-b6`` of xi (``derive.average``), which is exact for every density; the
+b6`` of xi (``grainmech.derive.average``), which is exact for every density; the
 isotropic forms set them to zero, and a user's density substitutes its own
-harmonics (``derive.density``).  Full-index tensors are numpy object arrays of
-sympy expressions; matrices follow ``derive.notation``.
+harmonics (``grainmech.derive.density``).  Full-index tensors are numpy object arrays of
+sympy expressions; matrices follow ``grainmech.derive.notation``.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-from derive import notation
-from derive.average import EVEN_ORDERS, HARMONIC_SYMBOLS, average, c, s
+from grainmech.derive import notation
+from grainmech.derive.average import EVEN_ORDERS, HARMONIC_SYMBOLS, average, c, s
 
 k_n, k_s, k_ns, G = sp.symbols("k_n k_s k_ns G", real=True)
 l, N_p = sp.symbols("l N_p", positive=True)

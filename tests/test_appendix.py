@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-from derive import appendix
+from grainmech.derive import appendix
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT.parent / "shared" / "paper" / "misra_poorsolhjouy_2015_memocs.txt"
@@ -100,7 +100,7 @@ def test_entries_marked_match_equal_derivation(report):
     assert matched
     for e in matched:
         assert sp.simplify(e.printed_expr / factor[e.matrix] - e.derived_expr) == 0, e
-    # re-check a few against sympy.integrate (independent of derive.average)
+    # re-check a few against sympy.integrate (independent of grainmech.derive.average)
     for row, col in ((1, 5), (2, 2), (4, 4), (5, 2), (7, 6), (8, 8)):
         e = _entry(report, "A^g", row, col)
         assert e.status == "match"
@@ -191,13 +191,13 @@ def test_json_schema(report):
 
 
 def test_cli_check_appendix_json_runs():
-    out = subprocess.run([sys.executable, "-m", "runtime", "check-appendix", "--json"], cwd=ROOT,
+    out = subprocess.run([sys.executable, "-m", "grainmech", "check-appendix", "--json"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     assert len(d["entries"]) == 153
     g = {(e["row"], e["col"]): e for e in d["entries"] if e["matrix"] == "A^g"}
     assert g[(5, 6)]["status"] == "mismatch" and g[(1, 1)]["status"] == "match"
-    table = subprocess.run([sys.executable, "-m", "runtime", "check-appendix"], cwd=ROOT,
+    table = subprocess.run([sys.executable, "-m", "grainmech", "check-appendix"], cwd=ROOT,
                            capture_output=True, text=True, timeout=120)
     assert table.returncode == 0 and "common factors" in table.stdout

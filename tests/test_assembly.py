@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from runtime.assembly import Assembly, from_spec, hexagonal, load, paper_assembly, save
+from grainmech.runtime.assembly import Assembly, from_spec, hexagonal, load, paper_assembly, save
 
 CELL = np.diag([1.0, 2.0])
 
@@ -148,10 +148,10 @@ def test_tile_repeats_the_cell_and_keeps_the_tensors_per_unit_volume():
     """Tiling a periodic packing: exactly nx*ny times the contacts, and the same periodic-mode
     C^M, C^m and affine A (an exact invariance: the original fluctuation field is also the
     supercell's equilibrium, and the energy is convex)."""
-    from runtime.assembly import tile
-    from runtime.contacts import find_contacts
-    from runtime.identify import identify
-    from runtime.packing import tridisperse
+    from grainmech.runtime.assembly import tile
+    from grainmech.runtime.mechanics.contacts import find_contacts
+    from grainmech.runtime.mechanics.identify import identify
+    from grainmech.runtime.packing import tridisperse
 
     a = tridisperse(64, 1)
     t = tile(a, 2, 3)
@@ -169,7 +169,7 @@ def test_tile_repeats_the_cell_and_keeps_the_tensors_per_unit_volume():
 
 @pytest.mark.parametrize("nx, ny", [(0, 1), (1.5, 1), (True, 2), (2, -1)])
 def test_tile_rejects_bad_counts(nx, ny):
-    from runtime.assembly import tile
+    from grainmech.runtime.assembly import tile
 
     with pytest.raises(ValueError, match="tile: n[xy] must be an integer >= 1"):
         tile(hexagonal(1, 2), nx, ny)

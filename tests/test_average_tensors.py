@@ -1,12 +1,12 @@
-"""derive.average and derive.tensors against sympy.integrate and numerical quadrature."""
+"""grainmech.derive.average and grainmech.derive.tensors against sympy.integrate and numerical quadrature."""
 
 import numpy as np
 import pytest
 import sympy as sp
 from scipy.integrate import quad
 
-from derive import average, tensors
-from derive.density import parse_density
+from grainmech.derive import average, tensors
+from grainmech.derive.density import parse_density
 
 T = sp.Symbol("t", real=True)
 

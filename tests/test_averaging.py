@@ -1,4 +1,4 @@
-"""Voigt / Reuss / Hill rotation averages (Section 4.2): runtime.averaging.
+"""Voigt / Reuss / Hill rotation averages (Section 4.2): grainmech.runtime.continuum.averaging.
 
 Independent expectations: hand rotation Q T Q^T, scipy.integrate.quad_vec over
 the angle, the hand formulas of eq. (35), quadrature of eqs. (29)-(31) with an
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad_vec
 
-from derive import notation
-from runtime import averaging as av
+from grainmech.derive import notation
+from grainmech.runtime.continuum import averaging as av
 
 RNG = np.random.default_rng(20150101)
 

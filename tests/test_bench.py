@@ -3,8 +3,8 @@
 Speed is measured, never asserted here.  The accuracy checks compare the generated closed
 forms with independently obtained values that the benchmark computes itself:
 ``scipy.integrate.quad`` per entry and a 30-digit ``mpmath.quad`` reference of the moments of
-the density (``runtime.bench.reference_all``), ``sympy.integrate`` over t of the integrands
-written directly in cos t, sin t (``runtime.bench._independent_integrands``), and the
+the density (``grainmech.runtime.bench.benchmarks.reference_all``), ``sympy.integrate`` over t of the integrands
+written directly in cos t, sin t (``grainmech.runtime.bench.benchmarks._independent_integrands``), and the
 residual ``|K x - b| / |b|`` of every solver.
 """
 
@@ -16,8 +16,8 @@ import math
 import numpy as np
 import pytest
 
-from runtime import cli
-from runtime.bench import (SHAPES, integrand_basis, monomial_coefficients, quadrature_all, reference_all,
+from grainmech.runtime import cli
+from grainmech.runtime.bench.benchmarks import (SHAPES, integrand_basis, monomial_coefficients, quadrature_all, reference_all,
                            write_json)
 
 MACHINE_KEYS = {"cpu_count", "python", "numpy", "scipy", "blas", "openblas_coretype_set", "optional"}

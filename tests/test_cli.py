@@ -15,7 +15,7 @@ PROBE = """
 import sys, runpy
 sys.argv = ["grainmech"] + {args!r}
 try:
-    from runtime.cli import main
+    from grainmech.runtime.cli import main
     rc = main(sys.argv[1:])
 finally:
     heavy = [m for m in ("sympy", "jinja2", "matplotlib") if m in sys.modules]
@@ -31,7 +31,7 @@ def _probe(args):
 
 
 @pytest.mark.parametrize("args", [["--help"], ["identify", "--assembly", "B", "--json"],
-                                  ["invert", "--assembly", "A"], ["run", "--plan", "runtime/scenes/paper_A.toml"]])
+                                  ["invert", "--assembly", "A"], ["run", "--plan", "runtime/jobs/scenes/paper_A.toml"]])
 def test_numeric_subcommands_do_not_import_sympy(args):
     proc, heavy = _probe(args)
     assert proc.returncode == 0, proc.stderr
@@ -45,14 +45,14 @@ def test_derive_check_needs_sympy_and_says_up_to_date():
 
 
 def test_unknown_subcommand_is_a_clear_error():
-    proc = subprocess.run([sys.executable, "-m", "runtime", "frobnicate"], capture_output=True, text=True,
+    proc = subprocess.run([sys.executable, "-m", "grainmech", "frobnicate"], capture_output=True, text=True,
                           env=ENV, cwd=ROOT, timeout=60)
     assert proc.returncode == 2
     assert "unknown command 'frobnicate'" in proc.stderr and "reproduce" in proc.stderr
 
 
 def test_bad_assembly_spec_is_a_clear_error_without_traceback():
-    proc = subprocess.run([sys.executable, "-m", "runtime", "identify", "--assembly", "D"], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "grainmech", "identify", "--assembly", "D"], capture_output=True,
                           text=True, env=ENV, cwd=ROOT, timeout=60)
     assert proc.returncode != 0
     assert "Traceback" not in proc.stderr and "'D'" in proc.stderr

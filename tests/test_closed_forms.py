@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from derive import notation
-from generated import closed_forms_2d as iso
-from generated import fourier_2d as four
+from grainmech.derive import notation
+from grainmech.generated import closed_forms_2d as iso
+from grainmech.generated import fourier_2d as four
 
 RTOL = 1e-12
 RNG = np.random.default_rng(20150601)
@@ -106,7 +106,7 @@ def quad_reference(xi, p):
 
 
 def matrices(C, Ag, Au):
-    """Hand packing of the conventions (not derive.notation): C^M over (11,22,12) of the minor-symmetric
+    """Hand packing of the conventions (not grainmech.derive.notation): C^M over (11,22,12) of the minor-symmetric
     projection, C^m over (11,22,12,21), A as rows (ijk), columns (lmn) in order 111..222."""
     Cs = (C + C.transpose(1, 0, 2, 3) + C.transpose(0, 1, 3, 2) + C.transpose(1, 0, 3, 2)) / 4
     pM = [(0, 0), (1, 1), (0, 1)]
@@ -323,7 +323,7 @@ def _import_file(path, name):
 
 
 def derive_user_module(tmp_path, xi_text, name, *extra):
-    from runtime.cli import main
+    from grainmech.runtime.cli import main
 
     rc = main(["derive", "--xi", xi_text, "--name", name, "--out", str(tmp_path), *extra])
     assert rc == 0

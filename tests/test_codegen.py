@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from runtime.cli import main
+from grainmech.runtime.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
@@ -23,10 +23,10 @@ MODULES = ("closed_forms_2d.py", "fourier_2d.py")
 
 
 def run_cli(*args, env=None):
-    """`python -m runtime ARGS` in a subprocess (exit code, stdout, stderr)."""
+    """`python -m grainmech ARGS` in a subprocess (exit code, stdout, stderr)."""
     env = dict(os.environ if env is None else env)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    p = subprocess.run([sys.executable, "-m", "runtime", *args], cwd=ROOT, capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "grainmech", *args], cwd=ROOT, capture_output=True, text=True,
                        env=env, timeout=300)
     return p.returncode, p.stdout, p.stderr
 
@@ -70,14 +70,14 @@ def test_header_names_the_regenerating_command_and_an_inputs_hash(name):
 
 
 def test_the_two_modules_have_different_input_hashes():
-    from derive import codegen
+    from grainmech.derive import codegen
 
     h = [codegen.header_hash((GENERATED / n).read_text()) for n in MODULES]
     assert h[0] != h[1]
 
 
 def test_inputs_hash_changes_with_the_template_and_the_density():
-    from derive import codegen
+    from grainmech.derive import codegen
 
     spec = codegen.isotropic_spec()
     base = codegen.inputs_hash(spec, "template A")
@@ -111,7 +111,7 @@ def test_check_reports_drift_with_a_diff_summary(tmp_path, capsys):
 
 
 def test_generated_modules_import_no_sympy_jinja2_or_scipy():
-    code = ("import sys, generated.fourier_2d, generated.closed_forms_2d; "
+    code = ("import sys, grainmech.generated.fourier_2d, grainmech.generated.closed_forms_2d; "
             "bad = [m for m in ('sympy', 'jinja2', 'scipy', 'derive') if m in sys.modules]; "
             "assert not bad, bad")
     p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
@@ -144,7 +144,7 @@ def test_user_module_reports_odd_harmonics(tmp_path, capsys):
     "lambda t: t",
 ])
 def test_invalid_or_unsafe_xi_exits_nonzero_with_the_parser_message(tmp_path, expr, capsys):
-    from derive.density import parse_density
+    from grainmech.derive.density import parse_density
 
     with pytest.raises(ValueError) as exc:
         parse_density(expr)

@@ -5,8 +5,8 @@ import itertools
 import numpy as np
 import pytest
 
-from runtime.assembly import Assembly, hexagonal
-from runtime.contacts import Contacts, coordination, crossing_grains, fabric, find_contacts, rattlers
+from grainmech.runtime.assembly import Assembly, hexagonal
+from grainmech.runtime.mechanics.contacts import Contacts, coordination, crossing_grains, fabric, find_contacts, rattlers
 
 
 def _contacts(a):

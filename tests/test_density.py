@@ -1,4 +1,4 @@
-"""Tests of derive.density: the density xi(t) of eq. (17a) and its harmonics.
+"""Tests of grainmech.derive.density: the density xi(t) of eq. (17a) and its harmonics.
 
 Every expected value is independent of the code under test: scipy.integrate.quad of a
 hand-written xi, sympy.integrate, mpmath's high-precision Bessel functions, or a hand
@@ -16,8 +16,8 @@ import scipy.integrate
 import scipy.special
 import sympy as sp
 
-from derive import density as D
-from derive.average import HARMONIC_SYMBOLS
+from grainmech.derive import density as D
+from grainmech.derive.average import HARMONIC_SYMBOLS
 
 
 def quad_harmonics(xi, order=6, points=None, epsabs=1e-13):
@@ -223,7 +223,7 @@ def test_isotropic_and_fourier():
 
 def test_harmonics_feed_the_closed_forms():
     # reference: quad of eq. (29) C_1111 = l^2 N_p <K_11 n_1 n_1> = <k_n c^4 + k_s c^2 s^2> (l = N_p = 1)
-    from derive.tensors import closed_forms, k_n, k_s, k_ns, l, N_p
+    from grainmech.derive.tensors import closed_forms, k_n, k_s, k_ns, l, N_p
     d = D.fourier({"a2": 0.3, "b2": 0.1, "a4": -0.2, "b6": 0.05})
     C = closed_forms(d.harmonics().coeffs).C_M[0, 0]
     val = float(C.subs({k_n: 2.0, k_s: 0.7, k_ns: 0.0, l: 1, N_p: 1}))

@@ -9,11 +9,11 @@ eqs. (14)-(16) for the affine mode; hand-derived lattice facts.
 import numpy as np
 import pytest
 
-from derive import notation
-from runtime import experiments as ex
-from runtime.assembly import Assembly, hexagonal, paper_assembly
-from runtime.contacts import find_contacts
-from runtime.stiffness import contact_stiffness
+from grainmech.derive import notation
+from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly
+from grainmech.runtime.mechanics.contacts import find_contacts
+from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
 E2 = np.array([[0.0, 1.0], [-1.0, 0.0]])   # e_12 = 1, e_21 = -1
 

@@ -12,10 +12,10 @@ import json
 import numpy as np
 import pytest
 
-from runtime import cli
-from runtime.assembly import Assembly, hexagonal, paper_assembly
-from runtime.experiments import cholmod_available
-from runtime.identify import identify
+from grainmech.runtime import cli
+from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly
+from grainmech.runtime.mechanics.experiments import cholmod_available
+from grainmech.runtime.mechanics.identify import identify
 
 KN, KS = 17.5, 8.75
 SQ3 = np.sqrt(3.0)
@@ -126,7 +126,7 @@ def test_floppy_assembly_raises_a_clear_error():
 def test_per_contact_arrays_equal_scalars():
     asm = vacancy_lattice(4, 4, [5, 10])
     a = identify(asm, k_n=KN, k_s=KS, bc="periodic")
-    from runtime.contacts import find_contacts
+    from grainmech.runtime.mechanics.contacts import find_contacts
 
     c = find_contacts(asm.centres, asm.radii, asm.cell)
     b = identify(asm, k_n=np.full(c.n_contacts, KN), k_s=np.full(c.n_contacts, KS), bc="periodic", contacts=c)

@@ -1,4 +1,4 @@
-"""Least-squares grain-pair constants (Section 4.3): runtime.invert and `grainmech invert`.
+"""Least-squares grain-pair constants (Section 4.3): grainmech.runtime.continuum.invert and `grainmech invert`.
 
 Independent expectations: the tensors of eqs. (29)-(31) by adaptive quadrature
 over theta (scipy quad_vec, not derive/ nor generated/) at known constants;
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad_vec
 
-from derive import notation
-from runtime import invert as iv
-from runtime.contacts import Fabric
+from grainmech.derive import notation
+from grainmech.runtime.continuum import invert as iv
+from grainmech.runtime.mechanics.contacts import Fabric
 
 RNG = np.random.default_rng(43)
 KEYS = ("a2", "b2", "a4", "b4", "a6", "b6")
@@ -288,7 +288,7 @@ def test_bad_input_is_a_value_error():
 
 
 def test_cli_invert_json_and_table(tmp_path, capsys):
-    from runtime.cli import main
+    from grainmech.runtime.cli import main
 
     fab, c = random_fabric(), random_constants()
     data = quad_matrices(c, fab, True)
@@ -312,8 +312,8 @@ def test_assembly_A_inversion_returns_the_isolated_constants():
     # Section 4.1: every grain of A's unit cell is a boundary grain, so C^M is affine and, with the measured
     # fabric, the inversion must give back K_n = 2 K_s = 17.5 kN/mm exactly.  (Table 4 prints 15.2, 7.6: not
     # reproducible with the fabric of a hexagonal packing; see the report.)
-    identify = pytest.importorskip("runtime.identify")
-    from runtime.assembly import from_spec
+    identify = pytest.importorskip("grainmech.runtime.mechanics.identify")
+    from grainmech.runtime.assembly import from_spec
 
     r = identify.identify(from_spec("A"), k_n=17.5, k_s=8.75)
     for density in ("isotropic", "measured"):

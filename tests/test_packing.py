@@ -10,8 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from runtime.contacts import find_contacts, rattlers
-from runtime.packing import packing_diagnostics, tridisperse, tridisperse_counts
+from grainmech.runtime.mechanics.contacts import find_contacts, rattlers
+from grainmech.runtime.packing import packing_diagnostics, tridisperse, tridisperse_counts
 
 TOL = 1e-6
 
@@ -153,7 +153,7 @@ def test_large_packings_are_jammed_in_time(n, budget):
 def test_newton_stiffness_is_the_derivative_of_the_forces():
     # the Newton finish's stiffness matrix against central differences of the net forces (the
     # definition H = -dF/dx), at a random overlapping state of 40 disks in a periodic box
-    from runtime.packing import _Soft, _side
+    from grainmech.runtime.packing import _Soft, _side
 
     rng = np.random.default_rng(5)
     R = rng.choice([0.019, 0.022, 0.028], size=40)

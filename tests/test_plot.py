@@ -14,7 +14,7 @@ def test_plot_assembly_writes_a_png(tmp_path):
     pytest.importorskip("matplotlib")
     out = tmp_path / "b.png"
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
-    proc = subprocess.run([sys.executable, "-m", "runtime", "plot-assembly", "B", "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "grainmech", "plot-assembly", "B", "--out", str(out)],
                           capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
     assert proc.returncode == 0, proc.stderr
     data = out.read_bytes()
@@ -24,7 +24,7 @@ def test_plot_assembly_writes_a_png(tmp_path):
 
 def test_plot_assembly_rejects_an_unknown_spec(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
-    proc = subprocess.run([sys.executable, "-m", "runtime", "plot-assembly", "nonsense:1", "--out",
+    proc = subprocess.run([sys.executable, "-m", "grainmech", "plot-assembly", "nonsense:1", "--out",
                            str(tmp_path / "x.png")], capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
     assert proc.returncode != 0
     assert "nonsense" in proc.stderr

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro") / "reproduction"
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.run([sys.executable, "-m", "runtime", "reproduce", "--quick", "--json", "--no-figures",
+    proc = subprocess.run([sys.executable, "-m", "grainmech", "reproduce", "--quick", "--json", "--no-figures",
                            "--out", str(out)], capture_output=True, text=True, env=env, cwd=ROOT, timeout=600)
     assert proc.returncode == 0, proc.stderr
     return out, json.loads(proc.stdout)

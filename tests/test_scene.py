@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import scene as sc
+from grainmech.runtime.jobs import scene as sc
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = ROOT / "runtime" / "scenes"
+SCENES = ROOT / "runtime" / "jobs" / "scenes"
 SQRT3 = math.sqrt(3.0)
 KN, KS = 17.5, 8.75  # the paper's runs (Section 4.1)
 
@@ -160,8 +160,8 @@ def test_closed_form_von_mises_scene_matches_quadrature(tmp_path):
 
 
 def test_tridisperse_288_scene_below_voigt_bound(tmp_path):
-    from runtime.contacts import find_contacts
-    from runtime.packing import tridisperse
+    from grainmech.runtime.mechanics.contacts import find_contacts
+    from grainmech.runtime.packing import tridisperse
 
     r = sc.run_scene(_shipped("tridisperse_288", tmp_path))
     asm = tridisperse(288, 2015)
@@ -190,13 +190,13 @@ def test_closed_form_scene_never_imports_sparse_solvers(tmp_path, name, heavy):
         "import sys\n"
         "from dataclasses import replace\n"
         "from pathlib import Path\n"
-        "from runtime import scene as sc\n"
+        "from grainmech.runtime.jobs import scene as sc\n"
         f"s = sc.load_scene({str(SCENES / (name + '.toml'))!r})\n"
         f"s = replace(s, output=replace(s.output, dir=Path({str(tmp_path / 'out')!r}), "
         f"cache_dir=Path({str(tmp_path / 'cache')!r})))\n"
         "r = sc.run_scene(s)\n"
         "assert 'closed_form' in r\n"
-        f"bad = [m for m in ('scipy.sparse', 'scipy.sparse.linalg', 'runtime.identify', 'runtime.experiments') "
+        f"bad = [m for m in ('scipy.sparse', 'scipy.sparse.linalg', 'grainmech.runtime.mechanics.identify', 'grainmech.runtime.mechanics.experiments') "
         f"+ {heavy!r} if m in sys.modules]\n"
         "print('LOADED', bad)\n")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60,
@@ -288,7 +288,7 @@ def test_plan_k_ns_zero_uses_the_pruned_kernels(tmp_path, monkeypatch):
     assert p.status == "run"
     assert "C_M_no_kns" in p.reason
     # the run really calls the pruned kernel: make the full one unusable and run the scene
-    import generated.closed_forms_2d as iso
+    import grainmech.generated.closed_forms_2d as iso
 
     def refuse(*a, **k):
         raise AssertionError("the full kernel was called although k_ns = 0")
@@ -307,7 +307,7 @@ def test_plan_factorisation_shared_by_wanted_experiments(tmp_path):
 
 
 def test_cli_plan_prints_skips_without_running(tmp_path, capsys):
-    from runtime.cli import main
+    from grainmech.runtime.cli import main
 
     p = _scene(tmp_path, "cf", BASE_CF + f'[output]\ndir = "{tmp_path / "never"}"\n')
     assert main(["run", "--plan", str(p)]) == 0
@@ -359,7 +359,7 @@ INVALID = [
 
 @pytest.mark.parametrize("text, where, what", INVALID)
 def test_invalid_scene_fails_before_any_work_naming_file_and_key(tmp_path, monkeypatch, text, where, what):
-    import runtime.scene as mod
+    import grainmech.runtime.jobs.scene as mod
 
     def boom(*a, **k):
         raise AssertionError("work started before validation finished")
@@ -383,7 +383,7 @@ def test_missing_assembly_file_is_named(tmp_path):
 
 
 def test_solver_names_copy_matches_experiments():
-    from runtime import experiments
+    from grainmech.runtime.mechanics import experiments
 
     assert sc.solver_names() == tuple(experiments.SOLVERS)
 
@@ -415,7 +415,7 @@ def test_second_run_imports_the_cached_module_without_deriving(tmp_path, monkeyp
     assert {x.name: x for x in sc.plan(s)}["derive density module"].status == "run"
     r1 = sc.run_scene(s)
     assert sc.cached_module_path(s).is_file()
-    from derive import codegen
+    from grainmech.derive import codegen
 
     def boom(*a, **k):
         raise AssertionError("derived again")
@@ -444,7 +444,7 @@ def test_cache_dir_defaults_to_env(tmp_path, monkeypatch):
 # ---------------------------------------------------------------- outputs: atomic, and never in the package
 
 def test_failure_mid_write_leaves_previous_outputs_intact(tmp_path, monkeypatch):
-    import runtime.scene as mod
+    import grainmech.runtime.jobs.scene as mod
 
     p = _scene(tmp_path, "w", BASE_CF + f'[output]\ndir = "{tmp_path / "out"}"\n')
     sc.run_scene(sc.load_scene(p))

@@ -1,15 +1,15 @@
 """Contact kinematics B, contact stiffness D and S = B^T D B (Section 3.1, eqs. 19, 23).
 
 Expected values come from the conventions' contact kinematics written out by
-hand below (dense loops), never from runtime.stiffness itself.
+hand below (dense loops), never from grainmech.runtime.mechanics.stiffness itself.
 """
 
 import numpy as np
 import pytest
 
-from runtime.assembly import Assembly, hexagonal
-from runtime.contacts import Contacts, find_contacts
-from runtime.stiffness import contact_stiffness, energy, kinematic_matrix, stiffness_block_matrix, stiffness_matrix
+from grainmech.runtime.assembly import Assembly, hexagonal
+from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
+from grainmech.runtime.mechanics.stiffness import contact_stiffness, energy, kinematic_matrix, stiffness_block_matrix, stiffness_matrix
 
 
 def _disordered(seed=0):

@@ -15,19 +15,19 @@ import importlib.util
 import numpy as np
 import pytest
 
-from derive import notation
-from derive.density import parse_density, von_mises_harmonics
-from generated import closed_forms_2d as iso
-from generated import fourier_2d as four
-from runtime import experiments as ex
-from runtime.assembly import SQRT3, Assembly, hexagonal, paper_assembly
-from runtime.averaging import from_full, rotate, to_full
-from runtime.contacts import find_contacts
-from runtime.experiments import FloppyModeError
-from runtime.identify import identify
-from runtime.invert import NAMES, design_matrix, invert, model_matrix
-from runtime.packing import tridisperse
-from runtime.stiffness import contact_stiffness
+from grainmech.derive import notation
+from grainmech.derive.density import parse_density, von_mises_harmonics
+from grainmech.generated import closed_forms_2d as iso
+from grainmech.generated import fourier_2d as four
+from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.assembly import SQRT3, Assembly, hexagonal, paper_assembly
+from grainmech.runtime.continuum.averaging import from_full, rotate, to_full
+from grainmech.runtime.mechanics.contacts import find_contacts
+from grainmech.runtime.mechanics.experiments import FloppyModeError
+from grainmech.runtime.mechanics.identify import identify
+from grainmech.runtime.continuum.invert import NAMES, design_matrix, invert, model_matrix
+from grainmech.runtime.packing import tridisperse
+from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
 TENSORS = ("C_M", "C_m", "A")
 BCS = ("paper", "periodic", "affine")
@@ -306,7 +306,7 @@ def test_von_mises_harmonics_do_not_overflow_and_tend_to_two():
             assert abs(b[j] - float(2 * r * mpmath.sin(j * 0.3))) <= 1e-13
 
 
-# fixed: derive.density.ive switches to the large-argument expansion where scipy's ive is NaN
+# fixed: grainmech.derive.density.ive switches to the large-argument expansion where scipy's ive is NaN
 def test_von_mises_harmonics_for_huge_kappa():
     a, b = von_mises_harmonics(1e10, 0.3)
     assert np.all(np.isfinite(a)) and np.all(np.isfinite(b))
@@ -611,7 +611,7 @@ def test_rotated_cell_paper_mode_monodisperse_tie_break_is_not_covariant():
 # ---------------------------------------------------------------------------------- noisy inversion
 
 def fabric_of(asm):
-    from runtime.contacts import fabric
+    from grainmech.runtime.mechanics.contacts import fabric
 
     return fabric(find_contacts(asm.centres, asm.radii, asm.cell), asm.area)
 
@@ -754,7 +754,7 @@ def _import_file(path, name):
 
 @pytest.fixture(scope="module")
 def vm_module(tmp_path_factory):
-    from runtime.cli import main
+    from grainmech.runtime.cli import main
 
     out = tmp_path_factory.mktemp("vm_stress")
     assert main(["derive", "--xi", "exp(kappa*cos(2*(t - t0)))", "--name", "vm_stress", "--out", str(out),

@@ -4,7 +4,7 @@
 
 Every function takes numbers or arrays that broadcast together and returns a float array of
 shape ``np.broadcast(*arguments).shape + shape``: ``C_M`` [..., 3, 3], ``C_m`` [..., 4, 4],
-``A_g``, ``A_u`` [..., 8, 8] (index orders of ``derive.notation``: (11, 22, 12) with strain
+``A_g``, ``A_u`` [..., 8, 8] (index orders of ``grainmech.derive.notation``: (11, 22, 12) with strain
 (e11, e22, 2 e12); (11, 22, 12, 21); rows (ijk), columns (lmn), 111..222), and the full-index
 tensors ``C_M_tensor``, ``C_m_tensor`` [..., 2, 2, 2, 2], ``A_g_tensor``, ``A_u_tensor``
 [..., 2, 2, 2, 2, 2, 2] (indices 0-based).  This module needs numpy

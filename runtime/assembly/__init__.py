@@ -5,7 +5,7 @@ arrays, validated on construction (shapes, finite values, positive radii,
 a nonsingular cell, centres inside the cell, no duplicate disks).
 
 Builders: :func:`hexagonal`, :func:`paper_assembly` (A, B, C of Section 4.1),
-``runtime.packing.tridisperse`` (Section 4.2), :func:`from_spec` (the CLI's
+``grainmech.runtime.packing.tridisperse`` (Section 4.2), :func:`from_spec` (the CLI's
 textual form).  IO: :func:`save` / :func:`load` for ``.npz`` and ``.json``.
 """
 
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime.atomic import atomic_write
+from grainmech.atomic import atomic_write
 
 #: fractional coordinates may exceed [0, 1) by this much (round-off of builders)
 FRACTION_TOL = 1e-9
@@ -59,7 +59,7 @@ class Assembly:
         ``paper`` mode prescribes (immediate neighbours of the boundary), the
         branch vector ``l`` from the adjacent boundary grain used in
         ``gamma.l`` and ``J = l l / 2`` (eqs. 3-4); NaN rows elsewhere.  None
-        means the default deterministic rule of ``runtime.experiments``.
+        means the default deterministic rule of ``grainmech.runtime.mechanics.experiments``.
 
     Construction validates every field and stores read-only copies of the
     arrays, so an Assembly cannot change after it is made.  A centre may lie
@@ -413,7 +413,7 @@ def from_spec(spec: str) -> Assembly:
                 raise ValueError(f"assembly spec {spec!r}: D must be a number of mm, got {rest[2]!r}") from None
         return hexagonal(nx, ny, d)
     if key == "tridisperse" and len(rest) == 2:
-        from runtime.packing import tridisperse
+        from grainmech.runtime.packing import tridisperse
 
         n, seed = (_spec_int(t, w, spec) for t, w in zip(rest, ("N", "SEED")))
         return tridisperse(n, seed)

@@ -9,10 +9,10 @@ importable) into an output folder, every file atomically (temporary file + renam
   ``sympy.lambdify`` of the raw expressions, per-entry ``scipy.integrate.quad`` and the
   time to merely write output arrays of the same shapes.
 * ``closed-forms``: generated closed forms (``generated/fourier_2d`` with the exact von
-  Mises harmonics of ``derive.density``) against lambdify and against trapezoid /
+  Mises harmonics of ``grainmech.derive.density``) against lambdify and against trapezoid /
   Gauss-Legendre quadrature with n points and ``scipy.integrate.quad``: time for many
   parameter sets against the max relative error to a 30-digit mpmath reference.
-* ``identify``: ``runtime.identify.identify`` on jammed tridisperse packings (Section 4.2,
+* ``identify``: ``grainmech.runtime.mechanics.identify.identify`` on jammed tridisperse packings (Section 4.2,
   288 to 1e5 grains, built once and cached; 1e6 grains as the 1e5 packing tiled 2 x 5),
   each size and tensor set in a fresh subprocess whose peak RSS is its own VmHWM
   (tracemalloc misses C allocations; a child's ``ru_maxrss`` keeps the parent's peak);
@@ -50,13 +50,17 @@ import time
 import warnings
 from pathlib import Path
 
+import grainmech
+
 import numpy as np
 
 BENCHMARKS = ("derive", "closed-forms", "identify", "solvers")
 SCHEMA = "grainmech-bench/1"
 #: Paper's grain-pair constants (Section 4): K_n = 2 K_s = 17.5 kN/mm.
 K_N, K_S = 17.5, 8.75
-REPO_ROOT = Path(__file__).resolve().parent.parent
+#: The folder that holds the ``grainmech`` package (a checkout's root, or site-packages): children run with it on
+#: their path, so they import the same grainmech as the parent.
+REPO_ROOT = Path(grainmech.__file__).resolve().parents[1]
 
 
 # =============================================================================================
@@ -170,7 +174,7 @@ def _jsonable(x):
 
 def write_json(path: Path, doc: dict) -> Path:
     """Write ``doc`` as JSON through a temporary file in the same folder and ``os.replace`` (atomic)."""
-    from runtime.atomic import atomic_write_text
+    from grainmech.atomic import atomic_write_text
 
     return atomic_write_text(path, json.dumps(_jsonable(doc), indent=1, allow_nan=False) + "\n")
 
@@ -188,7 +192,7 @@ def _pyplot():
 
 def save_png(fig, path: Path) -> Path:
     """``fig.savefig`` to a temporary file, then rename (atomic)."""
-    from runtime.atomic import atomic_write
+    from grainmech.atomic import atomic_write
 
     return atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight"))
 
@@ -219,7 +223,7 @@ def run_child(task: dict, timeout: float = 3600.0) -> dict:
     os.close(fd)
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO_ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    cmd = [sys.executable, "-c", "import sys; from runtime.bench import _child_main; _child_main(sys.argv[1:])",
+    cmd = [sys.executable, "-c", "import sys; from grainmech.runtime.bench.benchmarks import _child_main; _child_main(sys.argv[1:])",
            json.dumps(task), out]
     t0 = time.perf_counter()
     errf = tempfile.TemporaryFile()
@@ -296,7 +300,7 @@ def _child_derive(which: str) -> dict:
     import jinja2  # noqa: F401
     import sympy  # noqa: F401
     t1 = time.perf_counter()
-    from derive import codegen
+    from grainmech.derive import codegen
     t2 = time.perf_counter()
     spec = codegen.isotropic_spec() if which == "isotropic" else codegen.fourier_spec()
     t3 = time.perf_counter()
@@ -307,7 +311,7 @@ def _child_derive(which: str) -> dict:
 
 
 def _independent_integrands():
-    """The integrands of eqs. (29)-(31) written directly in sympy cos(t), sin(t) (not via derive.average).
+    """The integrands of eqs. (29)-(31) written directly in sympy cos(t), sin(t) (not via grainmech.derive.average).
 
     Returns ``(t, entries)``: ``entries`` maps ``("C", idx)``, ``("A_g", idx)``, ``("A_u", idx)`` of the
     full-index tensors to ``integrand * xi`` for the isotropic density.
@@ -339,8 +343,8 @@ def _child_integrate(which: str, max_entries: int | None, seed: int = 0, expand:
 
     import sympy as sp
 
-    from derive import codegen
-    from derive.average import HARMONIC_SYMBOLS
+    from grainmech.derive import codegen
+    from grainmech.derive.average import HARMONIC_SYMBOLS
 
     t, entries = _independent_integrands()
     xi = 1 / (2 * sp.pi)
@@ -427,8 +431,8 @@ def _lambdified(forms, fourier: bool):
     """``sympy.lambdify`` of each raw (not CSE'd) matrix entry; returns an evaluator filling [n, r, c] arrays."""
     import sympy as sp
 
-    from derive import tensors as T
-    from derive.average import HARMONIC_SYMBOLS
+    from grainmech.derive import tensors as T
+    from grainmech.derive.average import HARMONIC_SYMBOLS
 
     hs = [s for m in (2, 4, 6) for s in HARMONIC_SYMBOLS[m]] if fourier else []
     argk = [T.k_n, T.k_s, T.k_ns, T.l, T.N_p] + hs
@@ -454,7 +458,7 @@ def _lambdified(forms, fourier: bool):
     return evaluate
 
 
-# ---- numeric integrands (for quadrature), independent of derive.average and generated/ ---------
+# ---- numeric integrands (for quadrature), independent of grainmech.derive.average and generated/ ---------
 
 def integrand_basis(t: np.ndarray) -> dict:
     """Integrands of eqs. (29)-(31) at angles ``t`` [n], split by constant, packed as the conventions' matrices.
@@ -464,7 +468,7 @@ def integrand_basis(t: np.ndarray) -> dict:
     multiplying ``k_n``, ``k_s`` or ``k_ns``, and ``e_lm e_ij n_k n_n`` (A^u).  The prefactors
     ``l^2 N_p`` (C, A^u), ``l^4 N_p`` (A^g) and the density are left out.
     """
-    from derive import notation
+    from grainmech.derive import notation
 
     t = np.atleast_1d(np.asarray(t, dtype=float))
     n = np.stack([np.cos(t), np.sin(t)], -1)
@@ -680,7 +684,7 @@ def max_rel_error(vals: dict, ref: dict, rows=None) -> float:
 def bench_derive(quick: bool = False, log=print) -> dict:
     import sympy
 
-    from derive import codegen
+    from grainmech.derive import codegen
 
     reps = 1 if quick else 3
     res: dict = {"benchmark": "derive", "quick": quick}
@@ -716,8 +720,8 @@ def bench_derive(quick: bool = False, log=print) -> dict:
         if "derive_render_s_median" in d and "extrapolated_total_s" in s:
             s["ratio_sympy_integrate_over_derive_render"] = s["extrapolated_total_s"] / d["derive_render_s_median"]
     # (c) the generated functions for many parameter sets
-    import generated.closed_forms_2d as iso_mod
-    import generated.fourier_2d as four_mod
+    import grainmech.generated.closed_forms_2d as iso_mod
+    import grainmech.generated.fourier_2d as four_mod
 
     n = 20_000 if quick else 1_000_000
     r_eval = 2 if quick else 5
@@ -838,10 +842,10 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
     is timed once at 1e6 sets, and the cheapest rule of each family reaching 1e-12 is timed
     ``reps`` times (its median enters the goal).
     """
-    import generated.closed_forms_2d as iso_mod
-    import generated.fourier_2d as four_mod
-    from derive import codegen
-    from derive.density import von_mises_harmonics
+    import grainmech.generated.closed_forms_2d as iso_mod
+    import grainmech.generated.fourier_2d as four_mod
+    from grainmech.derive import codegen
+    from grainmech.derive.density import von_mises_harmonics
 
     n = 10_000 if quick else 1_000_000
     n_ref = 1 if quick else 8
@@ -982,12 +986,12 @@ def plot_closed_forms(res: dict, path: Path, plt) -> Path:
 # 3. identify, 4. solvers: assemblies
 # =============================================================================================
 
-#: Packings of the identify and solver benchmarks: the report's (runtime.report.OVERLAP, mean
+#: Packings of the identify and solver benchmarks: the report's (grainmech.runtime.report.reproduce.OVERLAP, mean
 #: overlap 1e-2, z ~ 4.5), seed 1.  At the onset overlap 1e-4 a 1e5 packing would take ~13 h here.
 BENCH_OVERLAP = 1e-2
 BENCH_SEED = 1
 TRI_SIZES = (288, 1152, 4608, 18432, 100_000)
-#: 1e6 grains: the 1e5 packing tiled 2 x 5 (runtime.assembly.tile), a jammed assembly of 1e6
+#: 1e6 grains: the 1e5 packing tiled 2 x 5 (grainmech.runtime.assembly.tile), a jammed assembly of 1e6
 #: grains in seconds; relaxing one from scratch would take ~3.5 h (packing time ~ N^1.3)
 TILED_FROM, TILES = 100_000, (2, 5)
 
@@ -1001,11 +1005,11 @@ def cached_packing(n: int, cache: Path | None, log=print) -> tuple:
 
     ``info`` has the build time (measured when it was built, in this run or an earlier one:
     ``built_in_this_run`` says which), z, phi and the force residual of
-    :func:`runtime.packing.packing_diagnostics`.  Files are written atomically, so an
+    :func:`grainmech.runtime.packing.packing_diagnostics`.  Files are written atomically, so an
     interrupted build leaves no cache entry.
     """
-    from runtime.assembly import load, save
-    from runtime.packing import packing_diagnostics, tridisperse
+    from grainmech.runtime.assembly import load, save
+    from grainmech.runtime.packing import packing_diagnostics, tridisperse
 
     f = _packing_file(cache, n) if cache else None
     if f is not None and f.is_file() and f.with_suffix(".json").is_file():
@@ -1030,7 +1034,7 @@ def _assembly_for(source: str, n: int, cache_dir: str | None):
     """``'tridisperse'``: the cached packing of ``n`` grains; ``'tiled'``: the 1e5 packing tiled."""
     cache = Path(cache_dir) if cache_dir else None
     if source == "tiled":
-        from runtime.assembly import tile
+        from grainmech.runtime.assembly import tile
 
         return tile(cached_packing(TILED_FROM, cache)[0], *TILES)
     return cached_packing(n, cache)[0]
@@ -1038,7 +1042,7 @@ def _assembly_for(source: str, n: int, cache_dir: str | None):
 
 def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, solver: str = "auto",
                     bc: str = "paper") -> dict:
-    from runtime.identify import identify
+    from grainmech.runtime.mechanics.identify import identify
 
     t0 = time.perf_counter()
     a = _assembly_for(source, n, cache_dir)
@@ -1051,7 +1055,7 @@ def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, s
            "peak_rss_before_identify_mb": rss_before, "tensors": tensors, "bc": bc,
            "diagnostics": {k: v for k, v in r.diagnostics.items() if k != "rattlers"},
            "n_rattlers": len(r.diagnostics.get("rattlers", []))}
-    from runtime.averaging import vrh
+    from grainmech.runtime.continuum.averaging import vrh
 
     for name in ("C_M", "C_m", "A"):
         m = getattr(r, name)
@@ -1082,7 +1086,7 @@ def _rve_errors(rows: list) -> dict | None:
         return None
     big = full[-1]
     out = {"largest_n": big["n_grains"], "metric": "||Hill(N) - Hill(largest)||_F / ||Hill(largest)||_F "
-           "(runtime.averaging.vrh over rotations)", "rows": []}
+           "(grainmech.runtime.continuum.averaging.vrh over rotations)", "rows": []}
     for r in full:
         e = {"n_grains": r["n_grains"]}
         for name in ("C_M", "C_m", "A"):
@@ -1101,7 +1105,7 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
     three when CHOLMOD is available (otherwise ``auto`` already is SuperLU); C^M on 1e6 grains
     (the 1e5 packing tiled 2 x 5).  Each run is a fresh child process.
     """
-    from runtime.experiments import cholmod_available
+    from grainmech.runtime.mechanics.experiments import cholmod_available
 
     cache = Path(out_dir) / "cache" if out_dir else None
     if cache:
@@ -1112,9 +1116,9 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
     have_cholmod = cholmod_available()
     res: dict = {"benchmark": "identify", "quick": quick, "bc": "paper", "method": "condensation",
                  "k_n": K_N, "k_s": K_S, "cholmod_available": have_cholmod, "series": {},
-                 "assemblies": f"tridisperse(N, seed={BENCH_SEED}, overlap={BENCH_OVERLAP:g}) (runtime.packing), "
+                 "assemblies": f"tridisperse(N, seed={BENCH_SEED}, overlap={BENCH_OVERLAP:g}) (grainmech.runtime.packing), "
                                f"jammed periodic packings at the report's mean overlap; 1e6 grains: the "
-                               f"{TILED_FROM} packing tiled {TILES[0]}x{TILES[1]} (runtime.assembly.tile)",
+                               f"{TILED_FROM} packing tiled {TILES[0]}x{TILES[1]} (grainmech.runtime.assembly.tile)",
                  "memory": "peak RSS of a fresh child process per run (its VmHWM), including the "
                            "Python + numpy + scipy baseline and the assembly"}
     packing = {}
@@ -1123,7 +1127,7 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
         packing[n] = info
     fit = _fit_exponent(list(packing), [v["seconds"] for v in packing.values()], lo=1e2, hi=1e6)
     res["tridisperse_packing"] = {"packings": {str(k): v for k, v in packing.items()}, "fit": fit,
-                                  "note": "build time of runtime.packing.tridisperse, measured once when the packing "
+                                  "note": "build time of grainmech.runtime.packing.tridisperse, measured once when the packing "
                                           "was built (built_in_this_run says whether in this run) and cached in "
                                           "DIR/cache; not part of identify_s"}
     series = {"auto": sets if not quick else sets[-1:]}
@@ -1217,9 +1221,9 @@ def plot_identify(res: dict, path: Path, plt) -> Path:
 def condensed_system(n: int, cache_dir: str | None = None):
     """``K_ff`` [nf, nf], the 15 right-hand sides ``X`` [nf, 15] of the paper mode (C^M, C^m, A) and the
     rigid-body modes ``R`` [nf, 3] of the free DOFs, on the cached tridisperse packing of ``n`` grains."""
-    from runtime import experiments as ex
-    from runtime.contacts import find_contacts
-    from runtime.stiffness import contact_stiffness
+    from grainmech.runtime.mechanics import experiments as ex
+    from grainmech.runtime.mechanics.contacts import find_contacts
+    from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
     a = _assembly_for("tridisperse", n, cache_dir)
     c = find_contacts(a.centres, a.radii, a.cell)
@@ -1258,7 +1262,7 @@ def _child_solver(n: int, method: str, max_cases: int | None = None, cache_dir: 
     import scipy.sparse as sp
     import scipy.sparse.linalg as sla
 
-    from runtime.experiments import Factor
+    from grainmech.runtime.mechanics.experiments import Factor
 
     if method in ("factor_once", "cholmod"):
         # the runtime's own path: Jacobi scaling, SuperLU (MMD_AT_PLUS_A, SymmetricMode, diagonal pivots)
@@ -1269,7 +1273,7 @@ def _child_solver(n: int, method: str, max_cases: int | None = None, cache_dir: 
         x = f.solve(X)
         t3 = time.perf_counter()
         out.update(factor_s=t2 - t1, solve_s=t3 - t2, total_s=t3 - t1, residual=_residual(K, x, X),
-                   solver=f.solver, note="runtime.experiments.Factor")
+                   solver=f.solver, note="grainmech.runtime.mechanics.experiments.Factor")
         if method == "factor_once":
             out["fill_nnz"] = int(f.fill_nnz)
         else:
@@ -1283,7 +1287,7 @@ def _child_solver(n: int, method: str, max_cases: int | None = None, cache_dir: 
         per = (t2 - t1) / cases
         out.update(cases_timed=cases, per_case_s=per, total_s=per * X.shape[1], extrapolated=cases < X.shape[1],
                    energy_method_52_cases_s=per * 52, residual=_residual(K, np.stack(xs, 1), X[:, :cases]),
-                   note="runtime.experiments.Factor(solver='splu') re-made for each load case")
+                   note="grainmech.runtime.mechanics.experiments.Factor(solver='splu') re-made for each load case")
     elif method == "splu_colamd":
         # the runtime's SuperLU call with SuperLU's default column ordering instead of MMD_AT_PLUS_A
         d = 1.0 / np.sqrt(K.diagonal())
@@ -1327,7 +1331,7 @@ def _child_solver(n: int, method: str, max_cases: int | None = None, cache_dir: 
 
 def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: Path | None = None,
                   log=print) -> dict:
-    from runtime.experiments import cholmod_available
+    from grainmech.runtime.mechanics.experiments import cholmod_available
 
     cache = Path(out_dir) / "cache" if out_dir else None
     if cache:
@@ -1392,7 +1396,7 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: P
         top = big[-1]
         res["goals"]["factor_once_10x_faster_than_per_case"] = {
             "n_grains": top["n_grains"], "ratio": top["per_case_over_factor_once"],
-            "comparison": "runtime.experiments.Factor(solver='splu') once + 15 solves vs the same factorisation "
+            "comparison": "grainmech.runtime.mechanics.experiments.Factor(solver='splu') once + 15 solves vs the same factorisation "
                           "made anew for each of the 15 load cases (the paper's one experiment per case)",
             "naive_spsolve_ratio": top.get("naive_spsolve_per_case_over_factor_once"),
             "extrapolated": top["extrapolated"],
@@ -1517,7 +1521,7 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
                      write_json(out / f"{stem}.json", doc))
         log(f"wrote {out / (stem + '.json')}" + (f" and {stem}.png" if doc['plot'] == f'{stem}.png' else ""))
     # the digest covers every benchmark JSON in the folder (this run's and earlier ones')
-    from runtime.atomic import atomic_write_text
+    from grainmech.atomic import atomic_write_text
 
     docs = {}
     for f in sorted(out.glob("*.json")):

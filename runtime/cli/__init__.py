@@ -14,14 +14,14 @@ import sys
 
 #: subcommand -> (module, one-line help).  Modules are imported lazily.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "reproduce": ("runtime.cmd_reproduce", "reproduce the paper's Tables 1-4 and write a report"),
-    "derive": ("derive.cmd_derive", "regenerate generated/ (or --check it, or derive for a user's density)"),
-    "check-appendix": ("derive.cmd_appendix", "compare the paper's printed appendix matrices with the derivation"),
-    "identify": ("runtime.cmd_identify", "identify C^M, C^m, A on an assembly by discrete experiments"),
-    "invert": ("runtime.cmd_invert", "invert stiffness tensors to grain-pair constants"),
-    "plot-assembly": ("runtime.cmd_plot", "draw an assembly (needs the 'plot' extra: matplotlib)"),
-    "run": ("runtime.cmd_run", "run a scene file (TOML), or print its --plan"),
-    "bench": ("runtime.cmd_bench", "benchmarks of run time against error"),
+    "reproduce": ("grainmech.runtime.cli.reproduce", "reproduce the paper's Tables 1-4 and write a report"),
+    "derive": ("grainmech.runtime.cli.derive", "regenerate generated/ (or --check it, or derive for a user's density)"),
+    "check-appendix": ("grainmech.runtime.cli.appendix", "compare the paper's printed appendix matrices with the derivation"),
+    "identify": ("grainmech.runtime.cli.identify", "identify C^M, C^m, A on an assembly by discrete experiments"),
+    "invert": ("grainmech.runtime.cli.invert", "invert stiffness tensors to grain-pair constants"),
+    "plot-assembly": ("grainmech.runtime.cli.plot", "draw an assembly (needs the 'plot' extra: matplotlib)"),
+    "run": ("grainmech.runtime.cli.run", "run a scene file (TOML), or print its --plan"),
+    "bench": ("grainmech.runtime.cli.bench", "benchmarks of run time against error"),
 }
 
 

@@ -19,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from derive.appendix import compare  # sympy is imported only when the command runs
+    from grainmech.derive.appendix import compare  # sympy is imported only when the command runs
 
     report = compare()
     if args.json:

@@ -1,4 +1,4 @@
-"""``grainmech bench``: benchmarks of run time against error (see :mod:`runtime.bench`).
+"""``grainmech bench``: benchmarks of run time against error (see :mod:`grainmech.runtime.bench.benchmarks`).
 
 ``grainmech bench [derive|closed-forms|identify|solvers|all] [--out DIR] [--quick] [--max-grains N]``
 writes ``DIR/<name>.json`` (machine, BLAS, medians, repeats, ratios, goals, which optional
@@ -24,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from runtime.bench import run_benchmarks
+    from grainmech.runtime.bench.benchmarks import run_benchmarks
 
     paths = run_benchmarks(args.which, args.out, quick=args.quick, max_grains=args.max_grains)
     print(f"grainmech bench: wrote {len(paths)} file(s) to {args.out}")

@@ -10,7 +10,7 @@
   settings changed) or not (only the printed text changed, e.g. CSE output of another sympy
   version: regenerate, the numerical tests are the guarantee).
 * ``grainmech derive --xi EXPR --name NAME --out DIR [--normalize]`` writes an importable
-  ``DIR/NAME.py`` for the density ``xi(t) = EXPR`` (parsed safely by ``derive.density``);
+  ``DIR/NAME.py`` for the density ``xi(t) = EXPR`` (parsed safely by ``grainmech.derive.density``);
   its functions take the density's free parameters as keyword-only arguments.
 * ``--latex`` / ``--json`` print the closed forms (isotropic, or of ``--xi``) instead.
 """
@@ -44,9 +44,9 @@ def generated_dir() -> Path:
     """Directory of the installed ``generated`` package (the modules are written next to its ``__init__``)."""
     import importlib.util
 
-    spec = importlib.util.find_spec("generated")
+    spec = importlib.util.find_spec("grainmech.generated")
     if spec is None or not spec.submodule_search_locations:
-        raise FileNotFoundError("cannot locate the 'generated' package; is grainmech importable from here?")
+        raise FileNotFoundError("cannot locate the 'grainmech.generated' package; is grainmech importable from here?")
     return Path(list(spec.submodule_search_locations)[0])
 
 
@@ -80,7 +80,7 @@ def user_command(args) -> str:
 
 def _plan(args, report) -> dict[Path, str]:
     """``{path: text}`` of every module this invocation produces."""
-    from derive import codegen
+    from grainmech.derive import codegen
 
     if args.xi is None:
         out = Path(args.out) if args.out else generated_dir()
@@ -94,7 +94,7 @@ def _diff_summary(path: Path, old: str, new: str, max_lines: int = 20) -> list[s
 
     import sympy
 
-    from derive import codegen
+    from grainmech.derive import codegen
 
     old_hash, new_hash = codegen.header_hash(old), codegen.header_hash(new)
     diff = list(difflib.unified_diff(old.splitlines(), new.splitlines(), f"{path} (on disk)",
@@ -114,7 +114,7 @@ def _diff_summary(path: Path, old: str, new: str, max_lines: int = 20) -> list[s
 
 def _forms(args, report):
     """(closed forms, metadata) for --latex / --json."""
-    from derive import codegen, tensors
+    from grainmech.derive import codegen, tensors
 
     if args.xi is None:
         return codegen.isotropic_forms(), {"density": "1/(2*pi)", "kind": "isotropic", "params": [],
@@ -169,7 +169,7 @@ def run(args) -> int:
             return 1
         return 0
 
-    from derive import codegen
+    from grainmech.derive import codegen
 
     for path, text in plan.items():
         if not path.parent.is_dir():

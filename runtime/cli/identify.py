@@ -2,7 +2,7 @@
 
 Prints labelled tables (components named as in the paper: ``C^M_11``,
 ``C^m_34``, ``A_112122``; C in GPa, A in kN and N) or, with ``--json``, the
-:meth:`runtime.identify.Identification.to_dict` of the result.
+:meth:`grainmech.runtime.mechanics.identify.Identification.to_dict` of the result.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _table(name: str, M, unit: str, scale: float = 1.0) -> list[str]:
-    from derive import notation
+    from grainmech.derive import notation
 
     n = M.shape[0]
     labels = {"C_M": notation.LABELS_M, "C_m": notation.LABELS_m, "A": notation.LABELS_A}[name]
@@ -51,7 +51,7 @@ def _clean(M):
 
 def _entries(name: str, M, unit: str, scale: float = 1.0) -> list[str]:
     """The upper triangle as ``name = value`` lines (paper's component names)."""
-    from derive import notation
+    from grainmech.derive import notation
 
     n = M.shape[0]
     M = _clean(M)
@@ -64,8 +64,8 @@ def run(args) -> int:
 
     import numpy as np
 
-    from runtime.assembly import from_spec
-    from runtime.identify import identify
+    from grainmech.runtime.assembly import from_spec
+    from grainmech.runtime.mechanics.identify import identify
 
     tensors = tuple(t.strip() for t in str(args.tensors).split(",") if t.strip())
     asm = from_spec(args.assembly)

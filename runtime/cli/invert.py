@@ -3,9 +3,9 @@
 Input: ``--tensors FILE.json`` as printed by ``grainmech identify --json``
 (keys ``C_M``, ``C_m``, ``A``: nested lists or null; ``fabric``: the keys of
 ``Fabric.to_dict()``), or ``--assembly SPEC`` to identify first with the
-paper's ``K_n = 2 K_s = 17.5 kN/mm`` (``runtime.identify``).  Prints the
+paper's ``K_n = 2 K_s = 17.5 kN/mm`` (``grainmech.runtime.mechanics.identify``).  Prints the
 constants with residuals, condition numbers and the undetermined constants
-(``runtime.invert``), or one JSON object with ``--json``.
+(``grainmech.runtime.continuum.invert``), or one JSON object with ``--json``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 
 #: K in kN/mm; G in kN mm (A in kN = G l^2 N_p with l^2 N_p = sum |l|^2 / V, V = area x 1 mm)
 UNITS = {"K": "kN/mm", "G": "kN mm"}
-# the "+-" printed beside a constant is its least-squares standard error (runtime.invert.Inversion.stderr)
+# the "+-" printed beside a constant is its least-squares standard error (grainmech.runtime.continuum.invert.Inversion.stderr)
 
 
 def add_arguments(p) -> None:
@@ -57,16 +57,16 @@ def _fmt(v) -> str:
 def run(args) -> int:
     import numpy as np
 
-    from runtime import invert as iv
+    from grainmech.runtime.continuum import invert as iv
 
     if args.assembly is not None:
         try:
-            from runtime import identify as idf
+            from grainmech.runtime.mechanics import identify as idf
         except ImportError:
-            print("grainmech invert: --assembly needs runtime.identify, which is not available yet; "
+            print("grainmech invert: --assembly needs grainmech.runtime.mechanics.identify, which is not available yet; "
                   "use --tensors FILE.json", flush=True)
             return 2
-        from runtime.assembly import from_spec
+        from grainmech.runtime.assembly import from_spec
 
         ident = idf.identify(from_spec(args.assembly), k_n=17.5, k_s=8.75)
         data = ident.to_dict()

@@ -22,7 +22,7 @@ MISSING = "install the 'plot' extra: pip install grainmech[plot]"
 def add_arguments(parser) -> None:
     import argparse
 
-    from runtime.assembly import SPEC_HELP
+    from grainmech.runtime.assembly import SPEC_HELP
 
     parser.add_argument("spec", help=SPEC_HELP)
     parser.add_argument("--out", default=None, help="PNG file to write (default: <spec name>.png in the current directory)")
@@ -33,7 +33,7 @@ def add_arguments(parser) -> None:
 
 def boundary_grains(assembly, contacts) -> np.ndarray:
     """[n] bool: the assembly's own boundary set, else grains with a contact crossing the cell edge."""
-    from runtime.contacts import crossing_grains
+    from grainmech.runtime.mechanics.contacts import crossing_grains
 
     if assembly.boundary is not None:
         return np.asarray(assembly.boundary, dtype=bool)
@@ -43,7 +43,7 @@ def boundary_grains(assembly, contacts) -> np.ndarray:
 def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=True, title=None):
     """Draw ``assembly`` on a matplotlib axis (a new figure if ``ax`` is None); returns the axis.
 
-    ``contacts``: True (find them), False, or a :class:`runtime.contacts.Contacts`.
+    ``contacts``: True (find them), False, or a :class:`grainmech.runtime.mechanics.contacts.Contacts`.
     ``boundary``: highlight the boundary grains (see :func:`boundary_grains`).
     ``rattlers``: draw grains with fewer than 2 contacts hollow.
     """
@@ -55,8 +55,8 @@ def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=T
     from matplotlib.collections import EllipseCollection, LineCollection
     from matplotlib.patches import Polygon
 
-    from runtime.contacts import Contacts, find_contacts
-    from runtime.contacts import rattlers as find_rattlers
+    from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
+    from grainmech.runtime.mechanics.contacts import rattlers as find_rattlers
 
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 7))
@@ -96,6 +96,15 @@ def _default_out(name: str) -> Path:
 
 
 def run(args) -> int:
+    from grainmech.runtime.assembly import from_spec
+
+    # the user's input is checked first, so a bad spec is named even without the plot extra
+    assembly = from_spec(args.spec)
+    out = Path(args.out) if args.out else _default_out(assembly.name)
+    if out.suffix.lower() != ".png":
+        raise ValueError(f"--out {out}: expected a .png file name")
+    if not out.parent.exists():
+        raise FileNotFoundError(f"--out {out}: directory {out.parent} does not exist")
     try:
         import matplotlib
     except ImportError:
@@ -104,17 +113,9 @@ def run(args) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from runtime.assembly import from_spec
-
-    assembly = from_spec(args.spec)
-    out = Path(args.out) if args.out else _default_out(assembly.name)
-    if out.suffix.lower() != ".png":
-        raise ValueError(f"--out {out}: expected a .png file name")
-    if not out.parent.exists():
-        raise FileNotFoundError(f"--out {out}: directory {out.parent} does not exist")
     fig, ax = plt.subplots(figsize=(7, 7))
     plot_assembly(assembly, ax, contacts=args.contacts)
-    from runtime.atomic import atomic_write
+    from grainmech.atomic import atomic_write
 
     try:
         atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=args.dpi, bbox_inches="tight"))

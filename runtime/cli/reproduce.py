@@ -41,7 +41,7 @@ def _swap_in(tmp: Path, out: Path) -> None:
 
 
 def run(args) -> int:
-    from runtime import report
+    from grainmech.runtime.report import reproduce as report
 
     out = Path(args.out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -49,7 +49,7 @@ def run(args) -> int:
     rep = report.reproduce(quick=args.quick, **kw)
 
     try:
-        from derive.appendix import compare
+        from grainmech.derive.appendix import compare
 
         appendix = compare()
         appendix_text = appendix.to_table()

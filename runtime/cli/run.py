@@ -1,6 +1,6 @@
 """``grainmech run SCENE.toml``: run a scene file; ``--plan`` prints what would run and what is skipped.
 
-The scene is validated completely before anything runs (``runtime.scene.load_scene``); with
+The scene is validated completely before anything runs (``grainmech.runtime.jobs.scene.load_scene``); with
 ``--plan`` nothing heavy happens (no assembly, no derivation, no solver import).  Progress goes
 to stderr; the outputs (``results.json``, ``results.md``, ``results.csv``) go to the scene's
 ``[output] dir`` (or ``--out``).  The schema is in ``docs/scenes.md``.
@@ -12,7 +12,7 @@ import sys
 
 
 def add_arguments(p) -> None:
-    p.add_argument("scene", help="scene file (TOML); see docs/scenes.md. Shipped examples: runtime/scenes/*.toml")
+    p.add_argument("scene", help="scene file (TOML); see docs/scenes.md. Shipped examples: runtime/jobs/scenes/*.toml")
     p.add_argument("--plan", action="store_true", help="print the steps it will run and the ones it skips, "
                                                        "and why, without running anything heavy")
     p.add_argument("--out", metavar="DIR", help="output folder (overrides [output] dir)")
@@ -23,7 +23,7 @@ def run(args) -> int:
     from dataclasses import replace
     from pathlib import Path
 
-    from runtime import scene as sc
+    from grainmech.runtime.jobs import scene as sc
 
     s = sc.load_scene(args.scene)
     if args.out:

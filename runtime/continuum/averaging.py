@@ -28,7 +28,7 @@ rotated compliance is the rotation of the compliance, again a trigonometric
 polynomial of degree ``r``, and the same rule averages it exactly.
 
 Singular tensors (stated, never hidden).  ``C^M`` as a full tensor is its
-minor-symmetric projection (``derive.notation``): the antisymmetric strain
+minor-symmetric projection (``grainmech.derive.notation``): the antisymmetric strain
 ``(e12 - e21)/sqrt 2`` is always in its null space.  An ``A`` identified by
 the experiments of eq. (27) sees only the part of ``psi_ij,k`` symmetric in
 ``(j, k)`` (``J_jk = l_j l_k / 2`` is symmetric), so its rows/columns 112/121
@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from derive import notation
+from grainmech.derive import notation
 
 #: Tensor kinds and their full-index rank.
 RANKS = {"C_M": 4, "C_m": 4, "A": 6}

@@ -2,7 +2,7 @@
 
 The closed forms of eqs. (29)-(31) (``generated/``) are linear in the grain-pair
 constants, so a measured tensor ``M`` (a unit cell's, or an RVE's from
-``runtime.averaging``) gives them by linear least squares on a design matrix
+``grainmech.runtime.continuum.averaging``) gives them by linear least squares on a design matrix
 whose columns are the closed forms at unit constants:
 
 * ``C^M`` (eq. 29, 3x3)  -> ``K_n^M, K_s^M, K_ns^M``;
@@ -12,8 +12,8 @@ whose columns are the closed forms at unit constants:
 Fabric (conventions, 'Averaging and inversion'): ``l = 1`` and ``N_p = l2N_p``
 for ``C^M``, ``C^m`` and ``A^u`` (so ``l^2 N_p -> sum |l|^2 / area``), ``N_p =
 l4N_p`` for ``A^g`` (so ``l^4 N_p / 4 -> l4N_p / 4``).  ``density="isotropic"``
-uses ``generated.closed_forms_2d`` (``xi = 1/2pi``, right for an RVE);
-``density="measured"`` uses ``generated.fourier_2d`` with the measured
+uses ``grainmech.generated.closed_forms_2d`` (``xi = 1/2pi``, right for an RVE);
+``density="measured"`` uses ``grainmech.generated.fourier_2d`` with the measured
 harmonics of the contact directions: ``harmonics_l2`` for ``C^M``, ``C^m``,
 ``A^u`` and ``harmonics_l4`` for ``A^g`` (the weights that make the closed form
 reproduce the assembly's affine tensors exactly).
@@ -56,8 +56,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from derive import notation
-from runtime.contacts import Fabric
+from grainmech.derive import notation
+from grainmech.runtime.mechanics.contacts import Fabric
 
 #: Constant names (Table 4) per tensor kind, in the order of the closed forms' arguments.
 NAMES: dict[str, tuple[str, ...]] = {
@@ -128,11 +128,11 @@ def model_matrix(kind: str, constants, fabric, density: str = "isotropic") -> np
     if len(c) != len(NAMES[kind]):
         raise ValueError(f"{kind} needs {len(NAMES[kind])} constants {NAMES[kind]}, got {len(c)}")
     if density == "isotropic":
-        from generated import closed_forms_2d as f
+        from grainmech.generated import closed_forms_2d as f
 
         h2 = h4 = {}
     else:
-        from generated import fourier_2d as f
+        from grainmech.generated import fourier_2d as f
 
         h2, h4 = dict(fab.harmonics_l2), dict(fab.harmonics_l4)
     if kind == "C_M":

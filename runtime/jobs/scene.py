@@ -12,7 +12,7 @@ Three stages, kept apart so that ``grainmech run --plan`` never does heavy work:
   work: unknown sections and keys (with the closest valid key), types, the contact stiffness
   (``K_n > 0``, ``K_s >= 0``, ``G >= 0``, ``K_n K_s >= K_ns^2``), the density (non-negative,
   normalised unless ``normalize = true``; user text goes through
-  :func:`derive.density.parse_density`, never ``eval``), tensor names, the assembly file, the
+  :func:`grainmech.derive.density.parse_density`, never ``eval``), tensor names, the assembly file, the
   output formats.  Every error is a ValueError (FileNotFoundError for a missing assembly file)
   whose message starts with ``<file>: [section] key:``.
 * :func:`plan` lists the :class:`Step` s with ``status`` ``"run"`` or ``"skip"`` and why.
@@ -162,7 +162,7 @@ class TensorsConfig:
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """[experiment]: the identification of Section 3.2 (``runtime.identify``).
+    """[experiment]: the identification of Section 3.2 (``grainmech.runtime.mechanics.identify``).
 
     bc: "paper" (eqs. 25-27), "periodic" (relaxed homogenisation), "affine" (Voigt bound).
     method: "condensation" or "energy".   solver: passed to identify ("auto" picks one).
@@ -202,7 +202,7 @@ class OutputConfig:
 
     dir: output folder (resolved, absolute).  A relative ``dir`` is relative to the scene
         file's folder, except for scenes shipped inside the grainmech package
-        (``runtime/scenes``), whose relative paths resolve against the current working
+        (``runtime/jobs/scenes``), whose relative paths resolve against the current working
         directory so nothing is written into the installed package.  Default ``out/<scene>``.
     formats: subset of ["json", "md", "csv"].
     cache_dir: cache of derived density modules (default $GRAINMECH_CACHE or ~/.cache/grainmech).
@@ -494,8 +494,8 @@ def _check_fourier_nonnegative(w, c: dict) -> None:
 
 
 def _check_expression(w, expr: str, params: dict, normalize: bool) -> None:
-    """Parse safely (derive.density), check parameters, non-negativity and normalisation."""
-    from derive import density as dens
+    """Parse safely (grainmech.derive.density), check parameters, non-negativity and normalisation."""
+    from grainmech.derive import density as dens
 
     try:
         d = dens.parse_density(expr)
@@ -523,8 +523,12 @@ def _check_expression(w, expr: str, params: dict, normalize: bool) -> None:
 
 
 def package_dir() -> Path:
-    """The folder of the installed grainmech packages (``runtime``'s parent)."""
-    return Path(__file__).resolve().parent.parent
+    """The folder of the ``grainmech.derive`` package, against which :data:`DERIVE_SOURCES` are read
+    (located without importing it, so a plan never imports sympy)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("grainmech.derive")
+    return Path(list(spec.submodule_search_locations)[0])
 
 
 def _is_packaged(path: Path) -> bool:
@@ -633,10 +637,10 @@ def load_scene(path) -> Scene:
 
 
 def solver_names() -> tuple[str, ...]:
-    """Solver names ``runtime.identify`` accepts (``runtime.experiments.SOLVERS``).
+    """Solver names ``grainmech.runtime.mechanics.identify`` accepts (``grainmech.runtime.mechanics.experiments.SOLVERS``).
 
     Kept here as a copy so that validating a closed-form-only scene never imports
-    ``runtime.experiments`` (and with it scipy.sparse); ``tests/test_scene.py`` pins the copy.
+    ``grainmech.runtime.mechanics.experiments`` (and with it scipy.sparse); ``tests/test_scene.py`` pins the copy.
     """
     return ("auto", "splu", "cholmod")
 
@@ -644,8 +648,8 @@ def solver_names() -> tuple[str, ...]:
 # ----------------------------------------------------------------------------- the derived-module cache
 
 #: Files whose text determines a derived density module (hashed into the cache key).
-DERIVE_SOURCES = ("derive/templates/module.tmpl.py", "derive/codegen.py", "derive/density.py",
-                  "derive/tensors.py", "derive/average.py", "derive/notation.py")
+DERIVE_SOURCES = ("templates/module.tmpl.py", "codegen.py", "density.py", "tensors.py", "average.py",
+                  "notation.py")
 
 
 def grainmech_version() -> str:
@@ -680,7 +684,7 @@ def cached_module_path(scene: Scene) -> Path:
 
 def derive_module(scene: Scene) -> Path:
     """Derive, render and write (atomically) the module of an expression density; returns its path."""
-    from derive import codegen
+    from grainmech.derive import codegen
 
     path = cached_module_path(scene)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -724,7 +728,7 @@ def _module_label(scene: Scene) -> str:
 def _pruned_names(scene: Scene, wanted_fns) -> dict[str, str] | None:
     """Pruned (k_ns-free) kernels a generated module offers, ``{fn: fn_no_kns}``; None if not all exist.
 
-    Every generated module has them (``derive.codegen`` prints ``C_M_no_kns``, ``C_m_no_kns``,
+    Every generated module has them (``grainmech.derive.codegen`` prints ``C_M_no_kns``, ``C_m_no_kns``,
     ``A_g_no_kns`` with k_ns = 0 substituted); only the committed modules are inspected here (a
     cached user module is not imported by the plan), and ``_closed_forms`` calls them whenever
     k_ns = 0 and the module has them.
@@ -734,7 +738,7 @@ def _pruned_names(scene: Scene, wanted_fns) -> dict[str, str] | None:
         return None
     import importlib
 
-    mod = importlib.import_module("generated.closed_forms_2d" if k == "isotropic" else "generated.fourier_2d")
+    mod = importlib.import_module("grainmech.generated.closed_forms_2d" if k == "isotropic" else "grainmech.generated.fourier_2d")
     names = {f: f"{f}_no_kns" for f in wanted_fns}
     return names if all(hasattr(mod, n) for n in names.values()) else None
 
@@ -873,9 +877,9 @@ def format_plan(scene: Scene, steps: list[Step]) -> str:
 def _closed_form_module(scene: Scene, module_path: Path | None):
     k = scene.density.kind
     if k == "isotropic":
-        from generated import closed_forms_2d as mod
+        from grainmech.generated import closed_forms_2d as mod
     elif k in ("fourier", "measured"):
-        from generated import fourier_2d as mod
+        from grainmech.generated import fourier_2d as mod
     else:
         mod = import_module_file(module_path)
     return mod
@@ -888,7 +892,7 @@ def _density_harmonics(scene: Scene) -> dict:
         return {k: 0.0 for k in HARMONIC_NAMES}
     if d.kind == "fourier":
         return {k: float(d.coefficients.get(k, 0.0)) for k in HARMONIC_NAMES}
-    from derive import density as dens
+    from grainmech.derive import density as dens
 
     a, b, _ = dens.parse_density(d.expr).harmonics_numeric(d.params or None, order=6)
     a0 = a[0] if d.normalize else 1.0
@@ -900,7 +904,7 @@ def _closed_forms(scene: Scene, mod, fabric) -> dict[str, np.ndarray]:
 
     Geometry: closed-form scenes use [fabric] ``l, N_p``; assembly scenes the measured fabric with
     ``l = 1``, ``N_p = l^2 N_p`` (C^M, C^m, A^u) and ``N_p = l^4 N_p`` (A^g), and for the measured
-    density the harmonics weighted by ``|l|^2`` and ``|l|^4`` (``runtime.invert``'s convention).
+    density the harmonics weighted by ``|l|^2`` and ``|l|^4`` (``grainmech.runtime.continuum.invert``'s convention).
     """
     c, d = scene.contacts, scene.density
     extra = dict(d.coefficients) if d.kind == "fourier" else dict(d.params) if d.kind == "expression" else {}
@@ -931,14 +935,14 @@ def _closed_forms(scene: Scene, mod, fabric) -> dict[str, np.ndarray]:
 
 
 def _build_assembly(a: AssemblyConfig):
-    from runtime import assembly as am
+    from grainmech.runtime import assembly as am
 
     if a.builder == "paper":
         return am.paper_assembly(a.name, tuple(a.repeat), a.diameter)
     if a.builder == "hexagonal":
         return am.hexagonal(a.nx, a.ny, a.diameter)
     if a.builder == "tridisperse":
-        from runtime.packing import tridisperse
+        from grainmech.runtime.packing import tridisperse
 
         return tridisperse(a.n_grains, a.seed)
     return am.load(a.path)
@@ -997,8 +1001,8 @@ def run_scene(scene: Scene, progress=None) -> dict:
     fabric = None
     ident = None
     if scene.assembly is not None:
-        from runtime.contacts import find_contacts
-        from runtime.identify import identify
+        from grainmech.runtime.mechanics.contacts import find_contacts
+        from grainmech.runtime.mechanics.identify import identify
 
         st = clock.start("build assembly")
         asm = _build_assembly(scene.assembly)
@@ -1056,7 +1060,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
     st = clock.by_name["VRH rotation average (Section 4.2)"]
     hill = None
     if st.status == "run":
-        from runtime.averaging import vrh
+        from grainmech.runtime.continuum.averaging import vrh
 
         st = clock.start(st.name)
         avg = {t: vrh(M, t) for t, M in primary.items()}
@@ -1067,7 +1071,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
                              for t, a in avg.items()}
     st = clock.by_name["invert to grain-pair constants (Section 4.3)"]
     if st.status == "run":
-        from runtime import invert as inv
+        from grainmech.runtime.continuum import invert as inv
 
         st = clock.start(st.name)
         fab = fabric if fabric is not None else _closed_fabric(scene)
@@ -1097,7 +1101,7 @@ def _invert_hill(scene: Scene) -> bool:
 
 
 def _closed_fabric(scene: Scene):
-    from runtime.contacts import Fabric
+    from grainmech.runtime.mechanics.contacts import Fabric
 
     f = scene.fabric
     h = _density_harmonics(scene)
@@ -1115,7 +1119,7 @@ def _density_doc(scene: Scene) -> dict:
 
 
 def _labels(kind: str) -> tuple[tuple[str, ...], str]:
-    from derive import notation
+    from grainmech.derive import notation
 
     return {"C_M": (notation.LABELS_M, "GPa"), "C_m": (notation.LABELS_m, "GPa"), "A": (notation.LABELS_A, "kN")}[kind]
 
@@ -1247,7 +1251,7 @@ def _write_text(fh, text: str) -> None:
 
 def write_atomic(path: Path, text: str) -> None:
     """Write through a temporary file in the same folder, then ``os.replace`` (never half a file)."""
-    from runtime.atomic import atomic_write
+    from grainmech.atomic import atomic_write
 
     # _write_text is looked up at call time: tests replace it to simulate a failure mid-write
     atomic_write(path, lambda fh: _write_text(fh, text), "w", encoding="utf-8", newline="\n")

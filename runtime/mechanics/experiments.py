@@ -4,7 +4,7 @@ Every experiment has ``nL`` load parameters ``lambda`` and imposes, per contact,
 
     q = B u + T lambda,
 
-where ``B`` is the kinematic matrix of :mod:`runtime.stiffness` (q_c =
+where ``B`` is the kinematic matrix of :mod:`grainmech.runtime.mechanics.stiffness` (q_c =
 (delta.n, delta.s, theta)).  Some DOFs are prescribed, ``u_p = P lambda``; the
 others (``f``) are free and relax.  The energy per unit volume (thickness 1 mm)
 
@@ -68,8 +68,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from runtime.contacts import Contacts
-from runtime.stiffness import ContactStiffness, kinematic_matrix, stiffness_block_matrix, stiffness_matrix
+from grainmech.runtime.mechanics.contacts import Contacts
+from grainmech.runtime.mechanics.stiffness import ContactStiffness, kinematic_matrix, stiffness_block_matrix, stiffness_matrix
 
 TENSORS = ("C_M", "C_m", "A")
 BOUNDARY_MODES = ("paper", "periodic", "affine")
@@ -104,9 +104,9 @@ def _rattlers_fallback(contacts: Contacts, n_grains: int, min_contacts: int = 2)
 
 
 def find_rattlers(contacts: Contacts, n_grains: int, min_contacts: int = 2) -> np.ndarray:
-    """Indices [k] of the rattlers: ``runtime.contacts.rattlers`` when it exists, else the same rule here."""
+    """Indices [k] of the rattlers: ``grainmech.runtime.mechanics.contacts.rattlers`` when it exists, else the same rule here."""
     try:
-        from runtime.contacts import rattlers  # written by another module owner
+        from grainmech.runtime.mechanics.contacts import rattlers  # written by another module owner
     except ImportError:
         return _rattlers_fallback(contacts, n_grains, min_contacts)
     r = np.asarray(rattlers(contacts, n_grains, min_contacts=min_contacts))

@@ -1,7 +1,7 @@
 """Identification of C^M, C^m and A on an assembly by the discrete experiments of Section 3.2 (eqs. 24-27).
 
 :func:`identify` runs, for each requested tensor, the experiment of
-:mod:`runtime.experiments` in the chosen boundary mode and returns the
+:mod:`grainmech.runtime.mechanics.experiments` in the chosen boundary mode and returns the
 matrices of the conventions (``W = 1/2 e.C.e``):
 
 * ``C_M`` [3, 3] over ``(11, 22, 12)`` acting on ``(e11, e22, 2 e12)``, GPa;
@@ -34,10 +34,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from derive import notation
-from runtime import experiments as ex
-from runtime.contacts import Contacts, Fabric, fabric as measure_fabric, find_contacts
-from runtime.stiffness import contact_stiffness
+from grainmech.derive import notation
+from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.contacts import Contacts, Fabric, fabric as measure_fabric, find_contacts
+from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
 METHODS = ("condensation", "energy")
 
@@ -112,7 +112,7 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=("C_M", "C_m", "A")
 
     Parameters
     ----------
-    assembly : :class:`runtime.assembly.Assembly` (its ``boundary`` and
+    assembly : :class:`grainmech.runtime.assembly.Assembly` (its ``boundary`` and
         ``anchor_branch`` are used by ``bc='paper'``).
     k_n, k_s, k_ns, G : grain-pair constants of eq. (19), scalars or [nc]
         arrays over ``contacts`` (kN/mm; G in kN mm).  K_n > 0, K_s >= 0,

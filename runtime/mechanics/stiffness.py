@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from runtime.contacts import Contacts
+from grainmech.runtime.mechanics.contacts import Contacts
 
 
 @dataclass(frozen=True)

@@ -38,8 +38,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from runtime.assembly import Assembly
-from runtime.contacts import Contacts, find_contacts, rattlers
+from grainmech.runtime.assembly import Assembly
+from grainmech.runtime.mechanics.contacts import Contacts, find_contacts, rattlers
 
 #: Section 4.2: radii (mm) and their number fractions
 TRIDISPERSE_RADII = (0.019, 0.022, 0.028)
@@ -389,7 +389,7 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
     Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
     square cell; ``find_contacts`` with its default tolerance finds every
     overlapping pair.  Rattlers (grains with too few contacts to be held) are kept:
-    find them with :func:`runtime.contacts.rattlers`.
+    find them with :func:`grainmech.runtime.mechanics.contacts.rattlers`.
     """
     import time
 
@@ -508,7 +508,7 @@ def packing_diagnostics(assembly: Assembly, contacts: Contacts | None = None) ->
     Forces are harmonic with a uniform stiffness: ``f_c = k max(delta_c, 0) n_c``
     (the same law :func:`tridisperse` relaxes); the residual is
     ``max_i |sum_c f_c| / mean_c |f_c|`` over the load-bearing grains (those
-    left after :func:`runtime.contacts.rattlers` with ``min_contacts=2``).
+    left after :func:`grainmech.runtime.mechanics.contacts.rattlers` with ``min_contacts=2``).
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components

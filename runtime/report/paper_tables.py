@@ -1,4 +1,4 @@
-"""The paper's Tables 1-4 as printed, from the package's own copy (``runtime/data/paper_tables.csv``).
+"""The paper's Tables 1-4 as printed, from the package's own copy (``runtime/report/data/paper_tables.csv``).
 
 The CSV's first line says where the numbers came from.  Units are as printed:
 GPa (C^M, C^m), N (Table 1's A), 1e-5 kN (Table 3), kN/mm (Table 4).  Table 1's
@@ -28,7 +28,7 @@ class PaperValue:
 
 def load() -> list[PaperValue]:
     """Every printed value, one per row of the CSV (comment lines skipped)."""
-    text = resources.files("runtime").joinpath("data/paper_tables.csv").read_text(encoding="utf-8")
+    text = resources.files("grainmech.runtime.report").joinpath("data/paper_tables.csv").read_text(encoding="utf-8")
     lines = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
     rows = list(csv.DictReader(lines))
     need = {"table", "component", "assembly", "column", "value", "unit"}

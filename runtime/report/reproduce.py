@@ -1,10 +1,10 @@
 """Section 4 end to end: Tables 1-4 beside the paper, and the findings.
 
 Pipeline (the paper's order): assemblies -> identification experiments
-(Section 3.2, ``runtime.identify``) -> RVE averaging (Section 4.2,
-``runtime.averaging``) -> inversion to grain-pair constants (Section 4.3,
-``runtime.invert``) -> comparison with the printed tables
-(``runtime.paper_tables``).
+(Section 3.2, ``grainmech.runtime.mechanics.identify``) -> RVE averaging (Section 4.2,
+``grainmech.runtime.continuum.averaging``) -> inversion to grain-pair constants (Section 4.3,
+``grainmech.runtime.continuum.invert``) -> comparison with the printed tables
+(``grainmech.runtime.report.paper_tables``).
 
 Decisions, each visible in the report:
 
@@ -30,12 +30,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from derive import notation
-from runtime import paper_tables
+from grainmech.derive import notation
+from grainmech.runtime.report import paper_tables
 
 K_N, K_S = 17.5, 8.75  # kN/mm, the paper's runs: K_n = 2 K_s = 17.5, K_ns = G = 0
 SEED = 2015
-#: Mean relative overlap of the tridisperse packings (``runtime.packing.tridisperse(overlap=...)``).
+#: Mean relative overlap of the tridisperse packings (``grainmech.runtime.packing.tridisperse(overlap=...)``).
 #: The paper does not describe its packing protocol. Packings at the jamming onset (overlap 1e-4,
 #: z ~ 4.0) have a Voigt bound below the paper's C^M, so the paper's assemblies are compressed;
 #: 1e-2 (z ~ 4.5) is the round value we use, and the report compares it with the onset packings.
@@ -119,10 +119,10 @@ def _fit_scale(pairs: list[tuple[float, float]], outlier: float = 0.05) -> tuple
 
 def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = SEED) -> Reproduction:
     """Run Section 4: Tables 1-4 and the findings."""
-    from runtime.assembly import paper_assembly
-    from runtime.averaging import vrh
-    from runtime.identify import identify
-    from runtime import invert
+    from grainmech.runtime.assembly import paper_assembly
+    from grainmech.runtime.continuum.averaging import vrh
+    from grainmech.runtime.mechanics.identify import identify
+    from grainmech.runtime.continuum import invert
 
     t0 = time.perf_counter()
     printed = paper_tables.load()
@@ -169,7 +169,7 @@ def reproduce(quick: bool = False, quiet: bool = False, sizes=None, seed: int = 
     out.rows.extend(_table1_unlisted(regular, printed, d2))
 
     # ---- Tables 2-3 (tridisperse) ------------------------------------------------------------------
-    from runtime.packing import tridisperse
+    from grainmech.runtime.packing import tridisperse
 
     rve = {}
     for n in sizes:
@@ -242,9 +242,9 @@ def _table1_unlisted(regular, printed, d2) -> list[Row]:
 
 def _tridisperse_findings(out: Reproduction, rve: dict, printed, seed: int, quiet: bool) -> list[dict]:
     """Why Tables 2-4 differ: the packing protocol (compression) and the randomness of the assemblies."""
-    from runtime.averaging import vrh
-    from runtime.identify import identify
-    from runtime.packing import packing_diagnostics, tridisperse
+    from grainmech.runtime.continuum.averaging import vrh
+    from grainmech.runtime.mechanics.identify import identify
+    from grainmech.runtime.packing import packing_diagnostics, tridisperse
 
     f = []
     for n, (ident, hill, _, _) in rve.items():
@@ -420,9 +420,9 @@ def write_figures(rep: Reproduction, folder) -> str:
         return "Figures skipped: matplotlib is not installed (pip install 'grainmech[plot]')."
     from pathlib import Path
 
-    from runtime.assembly import paper_assembly
-    from runtime.cmd_plot import plot_assembly
-    from runtime.packing import tridisperse
+    from grainmech.runtime.assembly import paper_assembly
+    from grainmech.runtime.cli.plot import plot_assembly
+    from grainmech.runtime.packing import tridisperse
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
