@@ -11,6 +11,7 @@ import pytest
 
 from grainmech.derive import notation
 from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics import factor
 from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly
 from grainmech.runtime.mechanics.contacts import find_contacts
 from grainmech.runtime.mechanics.stiffness import contact_stiffness
@@ -35,7 +36,7 @@ def system_of(asm, kn=17.5, ks=8.75, kns=0.0, G=0.0, paper=False, contacts=None)
 
 def identify_M(system, tensor, bc, solver="splu"):
     exp = ex.make_experiment(system, tensor, bc)
-    return ex.condensation(system, exp, ex.FactorCache(system, solver).get(exp))
+    return ex.condensation(system, exp, factor.FactorCache(system, solver).get(exp))
 
 
 # ---- independent dense reference ---------------------------------------------------------------
@@ -147,7 +148,7 @@ def test_uniform_strain_of_perfect_lattice_leaves_grains_at_affine_positions():
     # (with K_ns != 0 it is not: the normal forces then carry shear, and all grains spin together)
     system = system_of(hexagonal(4, 4), 17.5, 8.75, 0.0, 0.3)
     exp = ex.make_experiment(system, "C_M", "periodic")
-    u = ex.fields(system, exp, ex.FactorCache(system, "splu").get(exp), np.eye(3))
+    u = ex.fields(system, exp, factor.FactorCache(system, "splu").get(exp), np.eye(3))
     assert np.max(np.abs(u)) < 1e-12
 
 
@@ -155,7 +156,7 @@ def test_periodic_rigid_rotation_stores_no_energy_and_grains_spin_with_it():
     # gamma = omega [[0, -1], [1, 0]]: a rigid rotation; touching disks relax by w = omega (no energy)
     system = system_of(vacancy_lattice(4, 4, [5, 10]), 17.5, 8.75, 0.0, 0.4)
     exp = ex.make_experiment(system, "C_m", "periodic")
-    fac = ex.FactorCache(system, "splu").get(exp)
+    fac = factor.FactorCache(system, "splu").get(exp)
     omega = 0.01
     lam = np.array([[0.0], [0.0], [-omega], [omega]])          # (g11, g22, g12, g21)
     assert abs(ex.energies(system, exp, fac, lam)[0]) < 1e-16
@@ -168,7 +169,7 @@ def test_energy_is_quadratic_in_the_load(bc):
     asm = vacancy_lattice(8, 8, [18, 27, 45])
     system = system_of(asm, 17.5, 8.75, 0.5, 0.2)
     exp = ex.make_experiment(system, "A", bc)
-    fac = ex.FactorCache(system, "splu").get(exp)
+    fac = factor.FactorCache(system, "splu").get(exp)
     lam = np.random.default_rng(0).standard_normal((8, 1))
     W1 = ex.energies(system, exp, fac, lam)[0]
     W3 = ex.energies(system, exp, fac, -3.0 * lam)[0]
@@ -233,8 +234,8 @@ def test_paper_mode_with_default_rules_is_independent_of_grain_numbering():
         for rule in ("shortest", "longest"):
             s1, s2 = system_of(asm), system_of(shuffled)
             e1, e2 = ex.make_experiment(s1, tensor, "paper", rule), ex.make_experiment(s2, tensor, "paper", rule)
-            M1 = ex.condensation(s1, e1, ex.FactorCache(s1, "splu").get(e1))
-            M2 = ex.condensation(s2, e2, ex.FactorCache(s2, "splu").get(e2))
+            M1 = ex.condensation(s1, e1, factor.FactorCache(s1, "splu").get(e1))
+            M2 = ex.condensation(s2, e2, factor.FactorCache(s2, "splu").get(e2))
             np.testing.assert_allclose(M2, M1, atol=1e-10 * np.max(np.abs(M1)))
 
 
@@ -271,9 +272,9 @@ def test_chain_has_a_floppy_mode_and_raises():
         s = system_of(chain, ks=ks)
         assert s.rattlers.size == 0
         exp = ex.make_experiment(s, "C_M", "periodic")
-        for solver in ["splu"] + (["cholmod"] if ex.cholmod_available() else []):
-            with pytest.raises(ex.FloppyModeError, match="floppy mode.*") as info:
-                ex.FactorCache(s, solver).get(exp)
+        for solver in ["splu"] + (["cholmod"] if factor.cholmod_available() else []):
+            with pytest.raises(factor.FloppyModeError, match="floppy mode.*") as info:
+                factor.FactorCache(s, solver).get(exp)
             assert "grain(s)" in str(info.value)
 
 
@@ -289,19 +290,19 @@ def test_rotations_dropped_without_shear_or_moment_stiffness():
 def test_experiments_sharing_a_partition_share_one_factor():
     s = system_of(vacancy_lattice(8, 8, [18, 27, 45]))
     for bc in ("periodic", "paper"):
-        cache = ex.FactorCache(s, "splu")
+        cache = factor.FactorCache(s, "splu")
         for tensor in ("C_M", "C_m", "A"):
             cache.get(ex.make_experiment(s, tensor, bc))
         assert len(cache.factors) == 1
 
 
-@pytest.mark.skipif(not ex.cholmod_available(), reason="scikit-sparse not installed")
+@pytest.mark.skipif(not factor.cholmod_available(), reason="scikit-sparse not installed")
 def test_cholmod_and_splu_agree():
     s = system_of(vacancy_lattice(8, 8, [18, 27, 45]), kns=1.0, G=0.2)
     for bc in ("periodic", "paper"):
         exp = ex.make_experiment(s, "A", bc)
-        M1 = ex.condensation(s, exp, ex.FactorCache(s, "splu").get(exp))
-        M2 = ex.condensation(s, exp, ex.FactorCache(s, "cholmod").get(exp))
+        M1 = ex.condensation(s, exp, factor.FactorCache(s, "splu").get(exp))
+        M2 = ex.condensation(s, exp, factor.FactorCache(s, "cholmod").get(exp))
         np.testing.assert_allclose(M2, M1, atol=1e-11 * np.max(np.abs(M1)))
 
 
@@ -327,11 +328,11 @@ def test_superlu_failing_on_a_huge_system_says_what_to_install(monkeypatch):
     import scipy.sparse as sp
 
     K = sp.identity(7, format="csc") * 2.0
-    with pytest.raises(ex.SuperLULimitError, match=r"7 free DOFs \(SystemError.*pip install '\.\[fast\]'"):
-        ex.Factor(K, solver="splu")
+    with pytest.raises(factor.SuperLULimitError, match=r"7 free DOFs \(SystemError.*pip install '\.\[fast\]'"):
+        factor.Factor(K, solver="splu")
 
 
-@pytest.mark.parametrize("solver", ["splu"] + (["cholmod"] if ex.cholmod_available() else []))
+@pytest.mark.parametrize("solver", ["splu"] + (["cholmod"] if factor.cholmod_available() else []))
 def test_factor_keeps_the_callers_matrix_unless_told_to_overwrite_it(solver):
     """Factor holds one (scaled) copy of K_ff; by default the caller's K is untouched, with
     overwrite_K=True its arrays are scaled in place; both solve K x = b (checked by hand: K b_true)."""
@@ -343,10 +344,10 @@ def test_factor_keeps_the_callers_matrix_unless_told_to_overwrite_it(solver):
     x_true = rng.standard_normal((40, 3))
     b = K @ x_true
     K0 = K.copy()
-    f = ex.Factor(K, solver=solver)
+    f = factor.Factor(K, solver=solver)
     assert (K != K0).nnz == 0
     np.testing.assert_allclose(f.solve(b), x_true, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(f.K.toarray(), K0.toarray(), rtol=1e-14, atol=0)
-    g = ex.Factor(K, solver=solver, overwrite_K=True)
+    g = factor.Factor(K, solver=solver, overwrite_K=True)
     assert g.Ks.data is K.data or np.shares_memory(g.Ks.data, K.data)
     np.testing.assert_allclose(g.solve(b), x_true, rtol=1e-9, atol=1e-12)

@@ -14,7 +14,7 @@ import pytest
 
 from grainmech.runtime import cli
 from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly
-from grainmech.runtime.mechanics.experiments import cholmod_available
+from grainmech.runtime.mechanics.factor import cholmod_available
 from grainmech.runtime.mechanics.identify import identify
 
 KN, KS = 17.5, 8.75

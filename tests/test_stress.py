@@ -23,7 +23,8 @@ from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.assembly import SQRT3, Assembly, hexagonal, paper_assembly
 from grainmech.runtime.continuum.averaging import from_full, rotate, to_full
 from grainmech.runtime.mechanics.contacts import find_contacts
-from grainmech.runtime.mechanics.experiments import FloppyModeError
+from grainmech.runtime.mechanics import factor
+from grainmech.runtime.mechanics.factor import FloppyModeError
 from grainmech.runtime.mechanics.identify import identify
 from grainmech.runtime.continuum.invert import NAMES, design_matrix, invert, model_matrix
 from grainmech.runtime.packing import tridisperse
@@ -562,7 +563,7 @@ def test_rotated_cell_periodic_A_follows_the_upper_half_plane_rule(tri64, name):
     c = find_contacts(asm.centres, asm.radii, asm.cell)
     system = ex.build_system(asm.centres, asm.radii, asm.area, c, contact_stiffness(c.n_contacts, **k))
     exp = ex.make_experiment(system, "A", "periodic", orientation="right")
-    right = ex.condensation(system, exp, ex.FactorCache(system, "splu").get(exp))
+    right = ex.condensation(system, exp, factor.FactorCache(system, "splu").get(exp))
     assert rel(got, rotate_matrix(right, "A", np.pi / 2)) <= 1e-12
     check_tensor(got, "periodic A")
 
