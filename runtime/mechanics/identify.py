@@ -36,7 +36,7 @@ import numpy as np
 
 from grainmech.derive import notation
 from grainmech.runtime.mechanics import experiments as ex
-from grainmech.runtime.mechanics import factor
+from grainmech.runtime.mechanics import factor as fa
 from grainmech.runtime.mechanics.contacts import Contacts, Fabric, fabric as measure_fabric, find_contacts
 from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
@@ -142,8 +142,8 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=("C_M", "C_m", "A")
         raise ValueError(f"no tensor requested; expected some of {', '.join(ex.TENSORS)}")
     _check_choice(bc, ex.BOUNDARY_MODES, "boundary mode")
     _check_choice(method, METHODS, "method")
-    _check_choice(solver, factor.SOLVERS, "solver")
-    if solver == "cholmod" and not factor.cholmod_available():
+    _check_choice(solver, fa.SOLVERS, "solver")
+    if solver == "cholmod" and not fa.cholmod_available():
         raise ValueError("solver='cholmod' needs scikit-sparse (sksparse.cholmod), which is not importable; "
                          "use solver='splu' or 'auto'")
     if contacts is None:
@@ -154,7 +154,7 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=("C_M", "C_m", "A")
     system = ex.build_system(assembly.centres, assembly.radii, assembly.area * 1.0, contacts, stiff,
                              boundary=getattr(assembly, "boundary", None) if bc == "paper" else None,
                              anchor_branch=getattr(assembly, "anchor_branch", None) if bc == "paper" else None)
-    cache = factor.FactorCache(system, solver)
+    cache = fa.FactorCache(system, solver)
     diag: dict = {
         "assembly": getattr(assembly, "name", "assembly"),
         "n_grains": int(assembly.n_grains),
