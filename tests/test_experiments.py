@@ -1,9 +1,9 @@
 """The experiments of Section 3.2 (eqs. 25-27) in the paper / periodic / affine modes.
 
-Independent references: dense matrices built with explicit loops in this file
-(the conventions' kinematics, eqs. 4-5 for the imposed deformations) with
-numpy.linalg.pinv for the relaxed homogenisation; the direct sums of
-eqs. (14)-(16) for the affine mode; hand-derived lattice facts.
+Independent references: tests/reference_experiments.py (written from eqs. 3-5, 19, 25-27 and the
+conventions' kinematics, brute-force contacts, relaxation by dense least squares), on small random
+periodic packings with K_ns != 0 and G > 0 as well as on lattices; the direct sums of eqs. (14)-(16)
+for the affine mode; hand-derived lattice facts.
 """
 
 import numpy as np
@@ -15,6 +15,8 @@ from grainmech.runtime.mechanics import factor
 from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly
 from grainmech.runtime.mechanics.contacts import find_contacts
 from grainmech.runtime.mechanics.stiffness import contact_stiffness
+
+import reference_experiments as reference
 
 E2 = np.array([[0.0, 1.0], [-1.0, 0.0]])   # e_12 = 1, e_21 = -1
 
@@ -39,78 +41,66 @@ def identify_M(system, tensor, bc, solver="splu"):
     return ex.condensation(system, exp, factor.FactorCache(system, solver).get(exp))
 
 
-# ---- independent dense reference ---------------------------------------------------------------
+# ---- independent reference (tests/reference_experiments.py) -----------------------------------
 
-def dense_reference(asm, tensor, kn, ks, kns, G):
-    """Relaxed periodic M = (1/V)[T^T D T - Xi^T pinv(H) Xi] with dense loops (conventions' kinematics)."""
-    c = find_contacts(asm.centres, asm.radii, asm.cell)
-    nc, ng = c.n_contacts, asm.n_grains
-    B = np.zeros((3 * nc, 3 * ng))
-    D = np.zeros((3 * nc, 3 * nc))
-    nL = {"C_M": 3, "C_m": 4, "A": 8}[tensor]
-    T = np.zeros((3 * nc, nL))
-    for k in range(nc):
-        a, b, l = c.a[k], c.b[k], c.l[k]
-        n = l / np.linalg.norm(l)
-        s = np.array([-n[1], n[0]])
-        Ra, Rb = asm.radii[a], asm.radii[b]
-        # delta.n, delta.s, theta as functions of (u_a, w_a, u_b, w_b)
-        B[3 * k, 3 * a:3 * a + 2] -= n
-        B[3 * k, 3 * b:3 * b + 2] += n
-        B[3 * k + 1, 3 * a:3 * a + 2] -= s
-        B[3 * k + 1, 3 * b:3 * b + 2] += s
-        B[3 * k + 1, 3 * a + 2] -= Ra
-        B[3 * k + 1, 3 * b + 2] -= Rb
-        B[3 * k + 2, 3 * a + 2] -= 1.0
-        B[3 * k + 2, 3 * b + 2] += 1.0
-        D[3 * k:3 * k + 3, 3 * k:3 * k + 3] = [[kn, kns, 0], [kns, ks, 0], [0, 0, G]]
-        for L in range(nL):
-            if tensor == "C_M":
-                e = np.zeros((2, 2))
-                if L == 2:
-                    e[0, 1] = e[1, 0] = 0.5      # lambda_3 = 2 e_12
-                else:
-                    e[L, L] = 1.0
-                delta, theta = e @ l, 0.0
-            elif tensor == "C_m":
-                g = np.zeros((2, 2))
-                g[notation.PAIRS_m[L]] = 1.0
-                delta, theta = g @ l, 0.0
-            else:
-                psi = np.zeros((2, 2, 2))
-                psi[notation.TRIPLES[L]] = 1.0
-                delta = np.einsum("ijk,j,k->i", psi, l, l) / 2.0            # eq. (4)
-                # psi.J is even in l: imposed from the end that makes l point upwards (angle in [0, pi))
-                upward = l[1] > 1e-9 * np.linalg.norm(l) or (abs(l[1]) <= 1e-9 * np.linalg.norm(l) and l[0] > 0)
-                delta = delta if upward else -delta
-                theta = (psi[1, 0, :] - psi[0, 1, :]) @ l                     # eq. (5)
-            T[3 * k:3 * k + 3, L] = (delta @ n, delta @ s, theta)
-    H = B.T @ D @ B
-    Xi = B.T @ D @ T
-    return (T.T @ D @ T - Xi.T @ np.linalg.pinv(H, rcond=1e-10) @ Xi) / asm.area
+def random_cell(nx=4, ny=4, seed=7):
+    """A small random periodic packing: a hexagonal nx x ny cell with every centre moved by ~0.01 d
+    and every radius grown by 0-3 %: overlapping polydisperse disks, no symmetry left to hide a sign."""
+    h = hexagonal(nx, ny)
+    rng = np.random.default_rng(seed)
+    frac = np.linalg.solve(h.cell, (h.centres + 0.01 * rng.standard_normal((nx * ny, 2))).T).T % 1.0
+    return Assembly(centres=frac @ h.cell.T, radii=h.radii * (1.0 + 0.03 * rng.random(nx * ny)), cell=h.cell)
+
+
+CASES = {   # assembly, (k_n, k_s, k_ns, G)
+    "random 4x4, K_ns and G": (random_cell, (17.5, 8.75, 2.0, 0.7)),
+    "random 4x4 seed 3, K_ns < 0": (lambda: random_cell(seed=3), (17.5, 8.75, -3.0, 0.2)),
+    "vacancies 4x4, K_ns = G = 0": (lambda: vacancy_lattice(4, 4, [5, 10]), (17.5, 8.75, 0.0, 0.0)),
+}
 
 
 @pytest.mark.parametrize("tensor", ["C_M", "C_m", "A"])
-@pytest.mark.parametrize("kns, G", [(0.0, 0.0), (2.0, 0.7)])
-def test_periodic_relaxed_matches_dense_pinv_reference(tensor, kns, G):
-    asm = vacancy_lattice(4, 4, [5, 10])       # hexagonal 4x4 with two vacancies: disordered enough to relax
-    M = identify_M(system_of(asm, 17.5, 8.75, kns, G), tensor, "periodic")
-    ref = dense_reference(asm, tensor, 17.5, 8.75, kns, G)
+@pytest.mark.parametrize("bc", ["periodic", "paper", "affine"])
+@pytest.mark.parametrize("case", list(CASES))
+def test_experiments_match_the_independent_reference(case, bc, tensor):
+    make, (kn, ks, kns, G) = CASES[case]
+    asm = make()
+    M = identify_M(system_of(asm, kn, ks, kns, G), tensor, bc)
+    ref = reference.relaxed_M(asm, tensor, bc, kn, ks, kns, G)
     scale = np.max(np.abs(ref))
     np.testing.assert_allclose(M, ref, rtol=0, atol=1e-10 * scale)
-    # the relaxation matters here (so the test exercises the solver)
-    aff = identify_M(system_of(asm, 17.5, 8.75, kns, G), tensor, "affine")
-    assert np.max(np.abs(aff - M)) > 1e-3 * scale
+    if bc == "periodic":
+        # the relaxation matters here (so the comparison exercises the solver)
+        aff = reference.relaxed_M(asm, tensor, "affine", kn, ks, kns, G)
+        assert np.max(np.abs(aff - M)) > 1e-3 * scale
 
 
-def test_periodic_relaxed_with_polydisperse_overlaps_matches_dense():
-    h = hexagonal(4, 4)
-    rng = np.random.default_rng(7)
-    frac = np.linalg.solve(h.cell, (h.centres + 0.01 * rng.standard_normal((16, 2))).T).T % 1.0
-    asm = Assembly(centres=frac @ h.cell.T, radii=h.radii * (1.0 + 0.03 * rng.random(16)), cell=h.cell)
-    M = identify_M(system_of(asm, 17.5, 8.75, 1.0, 0.2), "C_M", "periodic")
-    ref = dense_reference(asm, "C_M", 17.5, 8.75, 1.0, 0.2)
-    np.testing.assert_allclose(M, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+def test_sign_of_theta_in_eq5_is_visible_on_a_random_packing():
+    # The sign of theta = e_3jk psi_kj,p l_p (eq. 5) changes the periodic A when G > 0 and K_ns != 0 on a
+    # packing without symmetry: flipping it in the reference moves A by ~1e-2 relative, so the comparison
+    # above (1e-10) tells the two signs apart; the code follows the printed sign.
+    asm = random_cell()
+    kn, ks, kns, G = CASES["random 4x4, K_ns and G"][1]
+    printed = reference.relaxed_M(asm, "A", "periodic", kn, ks, kns, G)
+    flipped = reference.relaxed_M(asm, "A", "periodic", kn, ks, kns, G, eq5_sign=-1.0)
+    scale = np.max(np.abs(printed))
+    assert np.max(np.abs(flipped - printed)) > 1e-3 * scale
+    M = identify_M(system_of(asm, kn, ks, kns, G), "A", "periodic")
+    np.testing.assert_allclose(M, printed, rtol=0, atol=1e-10 * scale)
+
+
+def test_orientation_rule_of_the_periodic_A_is_visible_on_a_random_packing():
+    asm = random_cell()
+    kn, ks, kns, G = CASES["random 4x4, K_ns and G"][1]
+    system = system_of(asm, kn, ks, kns, G)
+    refs = {}
+    for rule in ("upper", "right"):
+        exp = ex.make_experiment(system, "A", "periodic", orientation=rule)
+        M = ex.condensation(system, exp, factor.FactorCache(system, "splu").get(exp))
+        refs[rule] = reference.relaxed_M(asm, "A", "periodic", kn, ks, kns, G, half_plane=rule)
+        np.testing.assert_allclose(M, refs[rule], rtol=0, atol=1e-10 * np.max(np.abs(refs[rule])))
+    # the convention matters (docs/experiments.md: tens of percent)
+    assert np.max(np.abs(refs["right"] - refs["upper"])) > 1e-2 * np.max(np.abs(refs["upper"]))
 
 
 # ---- affine mode = eqs. (14)-(16) summed over contacts ------------------------------------------
@@ -136,9 +126,9 @@ def test_affine_mode_equals_direct_sums_of_eqs_14_16():
         C += np.einsum("ik,j,l->ijkl", K, l, l) / V                                       # eqs. (14)-(15)
         A += (np.einsum("il,mn,jk->ijklmn", K, J, J)
               + G[k] * np.einsum("ij,lm,k,n->ijklmn", E2, E2, l, l)) / V                 # eq. (16), 2-D
-    np.testing.assert_allclose(identify_M(system, "C_M", "affine"), notation.C_M_matrix(C), atol=1e-12)
-    np.testing.assert_allclose(identify_M(system, "C_m", "affine"), notation.C_m_matrix(C), atol=1e-12)
-    np.testing.assert_allclose(identify_M(system, "A", "affine"), notation.A_matrix(A), atol=1e-12)
+    np.testing.assert_allclose(identify_M(system, "C_M", "affine"), reference.matrix_form(C, "C_M"), atol=1e-12)
+    np.testing.assert_allclose(identify_M(system, "C_m", "affine"), reference.matrix_form(C, "C_m"), atol=1e-12)
+    np.testing.assert_allclose(identify_M(system, "A", "affine"), reference.matrix_form(A, "A"), atol=1e-12)
 
 
 # ---- patch tests ---------------------------------------------------------------------------------
