@@ -1,7 +1,7 @@
 """An independent implementation of the identification experiments of Section 3.2, for the tests.
 
 It is written from the equations and from docs/conventions.md, and shares no code with
-``grainmech.runtime.mechanics`` (it imports nothing from grainmech):
+``grainmech.runtime.mechanics`` (it imports nothing from grainmech, only numpy):
 
 * contacts by brute force over every pair and the 3 x 3 periodic images, ``|l| <= (R_a + R_b)(1 +
   1e-9)`` ("The discrete model"); rattlers (fewer than 2 contacts) removed iteratively;
@@ -24,7 +24,7 @@ It is written from the equations and from docs/conventions.md, and shares no cod
   x_a`` points up, ``-psi.J`` when it points down;
 * the relaxation by a different algorithm than the code's Schur complement: the energy is the
   squared norm of the weighted residual ``r = D^1/2 q`` (``D^1/2`` from an eigendecomposition of
-  each contact's 3 x 3 ``D_c``), minimised over the free DOFs by dense ``numpy.linalg.lstsq``; with
+  each contact's 3 x 3 ``D_c``), minimised over the free DOFs by dense ``numpy.linalg.lstsq`` (SVD); with
   the relaxed residuals ``r_I`` of the unit loads, ``W(lambda) = 1/(2V) |sum_I lambda_I r_I|^2 =
   1/2 lambda.M.lambda`` gives ``M_IJ = r_I.r_J / V``.
 
@@ -229,7 +229,7 @@ def relaxed_M(asm, tensor, bc, k_n, k_s, k_ns=0.0, G=0.0, half_plane="upper", eq
     rhs = W @ (Bu @ dof_value + Tq)
     Af = W @ Bu[:, free]
     if Af.shape[1]:
-        u, *_ = np.linalg.lstsq(Af, -rhs, rcond=None)
+        u, *_ = np.linalg.lstsq(Af, -rhs, rcond=None)     # SVD: minimum norm on the rigid-body null space
         resid = Af @ u + rhs
     else:
         resid = rhs

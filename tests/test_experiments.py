@@ -9,7 +9,6 @@ for the affine mode; hand-derived lattice facts.
 import numpy as np
 import pytest
 
-from grainmech.derive import notation
 from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.mechanics import factor
 from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly

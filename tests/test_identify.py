@@ -66,8 +66,12 @@ def test_assembly_B_C_m_and_A_by_hand_and_table_1(d):
     J0 = np.outer(l0, l0) / 2
     A = np.einsum("il,jk,mn->ijklmn", S, J0, J0) / V
     np.testing.assert_allclose(ident.A, A.reshape(8, 8), rtol=0, atol=1e-12)
-    np.testing.assert_allclose([ident.A[0, 0], ident.A[7, 7], ident.A[3, 3]],
-                               np.array([0.0987, 1.243, 0.888]) * d**2, rtol=2e-3)
+    # the same three entries written out (J0 = d^2/8 [[1, sqrt3], [sqrt3, 3]]): A_111111 = S_11 J0_11^2 / V,
+    # A_222222 = S_22 J0_22^2 / V, A_122122 = S_11 J0_22^2 / V; docs/experiments.md quotes them as
+    # 0.0987, 1.243 and 0.888 d^2 kN
+    hand = np.array([KN + 3 * KS, 9 * (3 * KN + KS), 9 * (KN + 3 * KS)]) / (256 * SQ3) * d**2
+    np.testing.assert_allclose([ident.A[0, 0], ident.A[7, 7], ident.A[3, 3]], hand, rtol=1e-12)
+    np.testing.assert_allclose(hand / d**2, [0.0987, 1.243, 0.888], atol=5e-4)
     # C^M of B: 3/4 of A's (conventions), printed 19.9, 8.5, 2.8 GPa
     np.testing.assert_allclose(ident.C_M, 0.75 * eq35_hexagonal(KN, KS), atol=1e-12)
 

@@ -312,8 +312,8 @@ def test_assembly_A_inversion_returns_the_isolated_constants():
     # Section 4.1: every grain of A's unit cell is a boundary grain, so C^M is affine and, with the measured
     # fabric, the inversion must give back K_n = 2 K_s = 17.5 kN/mm exactly.  (Table 4 prints 15.2, 7.6: not
     # reproducible with the fabric of a hexagonal packing; see the report.)
-    identify = pytest.importorskip("grainmech.runtime.mechanics.identify")
     from grainmech.runtime.assembly import from_spec
+    from grainmech.runtime.mechanics import identify
 
     r = identify.identify(from_spec("A"), k_n=17.5, k_s=8.75)
     for density in ("isotropic", "measured"):

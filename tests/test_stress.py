@@ -23,12 +23,13 @@ from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.assembly import SQRT3, Assembly, hexagonal, paper_assembly
 from grainmech.runtime.continuum.averaging import from_full, rotate, to_full
 from grainmech.runtime.mechanics.contacts import find_contacts
-from grainmech.runtime.mechanics import factor
 from grainmech.runtime.mechanics.factor import FloppyModeError
 from grainmech.runtime.mechanics.identify import identify
 from grainmech.runtime.continuum.invert import NAMES, design_matrix, invert, model_matrix
 from grainmech.runtime.packing import tridisperse
 from grainmech.runtime.mechanics.stiffness import contact_stiffness
+
+import reference_experiments as reference
 
 TENSORS = ("C_M", "C_m", "A")
 BCS = ("paper", "periodic", "affine")
@@ -535,6 +536,27 @@ def rot_assembly(tri64, name):
     return assemblies(tri64)[name]
 
 
+# ------------------------------------------------------------ the bases of the metamorphic tests
+
+# The scaling, renumbering and rotation tests below compare the code with itself (exact laws); their
+# base values are pinned here to the independent reference (tests/reference_experiments.py), on every
+# assembly they use, with the constants they use (K_ns != 0, G > 0) and at a small stiffness ratio.
+BASE_CONSTANTS = {"K_ns, G": dict(k_n=17.5, k_s=8.75, k_ns=1.0, G=0.3),
+                  "K_s/K_n = 1e-3": dict(k_n=17.5, k_s=17.5e-3, k_ns=0.0, G=0.0)}
+
+
+@pytest.mark.parametrize("bc", BCS)
+@pytest.mark.parametrize("name, constants", [(name, "K_ns, G") for name in ROT_ASSEMBLIES]
+                         + [("tri64", "K_s/K_n = 1e-3"), ("vac6x6", "K_s/K_n = 1e-3")])
+def test_bases_of_the_metamorphic_tests_match_the_independent_reference(tri64, name, bc, constants):
+    asm = rot_assembly(tri64, name)
+    k = BASE_CONSTANTS[constants]
+    got = identify(asm, bc=bc, **k)
+    for t in TENSORS:
+        ref = reference.relaxed_M(asm, t, bc, **k)
+        assert rel(got.tensor(t), ref) <= 1e-10, (t, rel(got.tensor(t), ref))
+
+
 @pytest.mark.parametrize("name", ROT_ASSEMBLIES)
 def test_rotated_cell_C_tensors_are_covariant(tri64, name):
     asm = rot_assembly(tri64, name)
@@ -560,11 +582,8 @@ def test_rotated_cell_periodic_A_follows_the_upper_half_plane_rule(tri64, name):
     asm = rot_assembly(tri64, name)
     k = dict(k_n=17.5, k_s=8.75, k_ns=1.0, G=0.3)
     got = identify(rotated(asm, np.pi / 2), bc="periodic", tensors=("A",), **k).A
-    c = find_contacts(asm.centres, asm.radii, asm.cell)
-    system = ex.build_system(asm.centres, asm.radii, asm.area, c, contact_stiffness(c.n_contacts, **k))
-    exp = ex.make_experiment(system, "A", "periodic", orientation="right")
-    right = ex.condensation(system, exp, factor.FactorCache(system, "splu").get(exp))
-    assert rel(got, rotate_matrix(right, "A", np.pi / 2)) <= 1e-12
+    right = reference.relaxed_M(asm, "A", "periodic", **k, half_plane="right")     # the independent reference
+    assert rel(got, rotate_matrix(right, "A", np.pi / 2)) <= 1e-10
     check_tensor(got, "periodic A")
 
 
