@@ -25,6 +25,8 @@ from functools import lru_cache
 
 import sympy as sp
 
+from grainmech.derive import notation
+
 #: Polynomial variables standing for cos t and sin t.
 c, s = sp.symbols("c s", real=True)
 
@@ -35,7 +37,7 @@ HARMONIC_SYMBOLS: dict[int, tuple[sp.Symbol, sp.Symbol]] = {
     m: (sp.Symbol(f"a{m}", real=True), sp.Symbol(f"b{m}", real=True)) for m in range(1, MAX_ORDER + 1)
 }
 #: The even harmonics used by the generated Fourier module.
-EVEN_ORDERS = (2, 4, 6)
+EVEN_ORDERS = notation.HARMONIC_ORDERS
 
 
 def _double_factorial(n: int) -> int:

@@ -26,6 +26,16 @@ import itertools
 
 import numpy as np
 
+#: The tensors identified on an assembly (eqs. 25-27) and averaged, in the order of Tables 1-3:
+#: ``C_M`` (eq. 29), ``C_m`` (eq. 30), ``A = A^g + A^u`` (eq. 31).
+TENSORS: tuple[str, ...] = ("C_M", "C_m", "A")
+#: The closed forms of the generated modules: ``A`` as its two parts ``A_g`` (eq. 31a), ``A_u`` (eq. 31b).
+CLOSED_FORMS: tuple[str, ...] = ("C_M", "C_m", "A_g", "A_u")
+#: The harmonics of xi that eqs. (29)-(31) can see (conventions: degree <= 6, odd ones never enter),
+#: and their keys ``a_m`` (cos), ``b_m`` (sin) in every dict of harmonics.
+HARMONIC_ORDERS: tuple[int, ...] = (2, 4, 6)
+HARMONIC_KEYS: tuple[str, ...] = tuple(f"{ab}{m}" for m in HARMONIC_ORDERS for ab in "ab")
+
 #: Index pairs (0-based) of the 3x3 matrix of C^M: (11, 22, 12).
 PAIRS_M: tuple[tuple[int, int], ...] = ((0, 0), (1, 1), (0, 1))
 #: Index pairs (0-based) of the 4x4 matrix of C^m: (11, 22, 12, 21).
@@ -100,25 +110,6 @@ def A_full(M: np.ndarray) -> np.ndarray:
     return M.reshape(M.shape[:-2] + (2,) * 6)
 
 
-def strain_vector_M(e: np.ndarray) -> np.ndarray:
-    """Symmetric strain ``batch+(2,2)`` -> ``(e11, e22, 2 e12)``, the vector C^M's matrix acts on."""
-    e = np.asarray(e)
-    return np.stack([e[..., 0, 0], e[..., 1, 1], e[..., 0, 1] + e[..., 1, 0]], axis=-1)
-
-
-def gamma_vector(g: np.ndarray) -> np.ndarray:
-    """``gamma_ij`` ``batch+(2,2)`` -> ``(g11, g22, g12, g21)``."""
-    g = np.asarray(g)
-    i, j = _pairs_index(PAIRS_m)
-    return g[..., i, j]
-
-
-def psi_vector(p: np.ndarray) -> np.ndarray:
-    """``psi_ij,k`` ``batch+(2,2,2)`` -> 8-vector in the order 111..222."""
-    p = np.asarray(p)
-    return p.reshape(p.shape[:-3] + (8,))
-
-
 def component_name(tensor: str, row: int, col: int) -> str:
     """Name of a matrix entry as printed in the paper: ``C^M_11``, ``C^m_34``, ``A_112122`` (0-based row/col)."""
     if tensor == "C_M":
@@ -143,6 +134,8 @@ def parse_component(name: str) -> tuple[str, int, int]:
 
 #: Matrix shape of each tensor kind in the conventions' forms.
 MATRIX_SHAPES: dict[str, tuple[int, int]] = {"C_M": (3, 3), "C_m": (4, 4), "A": (8, 8)}
+#: Matrix shape of each closed form (A^g and A^u have A's 8x8 form).
+CLOSED_FORM_SHAPES: dict[str, tuple[int, int]] = {"C_M": (3, 3), "C_m": (4, 4), "A_g": (8, 8), "A_u": (8, 8)}
 
 
 def check_matrix(matrix, kind: str) -> np.ndarray:

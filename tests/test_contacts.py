@@ -153,3 +153,13 @@ def test_rattler_in_a_lattice_vacancy():
     b = Assembly(centres=x, radii=r, cell=a.cell)
     rat = rattlers(_contacts(b), b.n_grains)
     assert rat.tolist() == [False] * (b.n_grains - 1) + [True]
+
+
+def test_harmonic_keys_are_the_conventions_and_notations():
+    # conventions: only a_m, b_m for m = 2, 4, 6 enter eqs. (29)-(31); one list of keys for the whole tool
+    from grainmech.derive import notation
+
+    assert notation.HARMONIC_KEYS == ("a2", "b2", "a4", "b4", "a6", "b6")
+    f = fabric(_contacts(hexagonal(2, 2)), 1.0)
+    for h in (f.harmonics, f.harmonics_l2, f.harmonics_l4):
+        assert tuple(h) == notation.HARMONIC_KEYS

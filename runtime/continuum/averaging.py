@@ -58,11 +58,6 @@ import numpy as np
 
 from grainmech.derive import notation
 
-#: Tensor kinds and their full-index rank.
-RANKS = {"C_M": 4, "C_m": 4, "A": 6}
-#: Matrix shapes of the conventions' forms.
-SHAPES = notation.MATRIX_SHAPES
-
 
 def rotation_matrix(phi) -> np.ndarray:
     """``Q(phi) = [[cos, -sin], [sin, cos]]``, shape ``phi.shape + (2, 2)`` (counter-clockwise)."""

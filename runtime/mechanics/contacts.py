@@ -1,13 +1,12 @@
-"""Periodic contact detection (Section 3.1): contact list with image shifts, fabric.
-
-(Being filled in; this file fixes the interface.)
-"""
+"""Periodic contact detection (Section 3.1): contact list with image shifts, fabric, rattlers."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+
+from grainmech.derive import notation
 
 
 @dataclass(frozen=True)
@@ -117,7 +116,7 @@ class Fabric:
 
 def _harmonics(theta: np.ndarray, w: np.ndarray) -> dict:
     out = {}
-    for m in (2, 4, 6):
+    for m in notation.HARMONIC_ORDERS:
         out[f"a{m}"] = float(2.0 * np.sum(w * np.cos(m * theta)) / np.sum(w))
         out[f"b{m}"] = float(2.0 * np.sum(w * np.sin(m * theta)) / np.sum(w))
     return out

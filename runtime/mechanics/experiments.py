@@ -67,44 +67,26 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from grainmech.runtime.mechanics.contacts import Contacts
+from grainmech.derive import notation
+from grainmech.runtime.mechanics.contacts import Contacts, rattlers
 from grainmech.runtime.mechanics.factor import (  # noqa: F401  (re-exported: the backend lived here)
     PIVOT_TOL, RESIDUAL_TOL, SOLVERS, Factor, FactorCache, FloppyModeError, SuperLULimitError, cholmod_available)
 from grainmech.runtime.mechanics.stiffness import ContactStiffness, kinematic_matrix, stiffness_block_matrix, stiffness_matrix
 
-TENSORS = ("C_M", "C_m", "A")
+TENSORS = notation.TENSORS
 BOUNDARY_MODES = ("paper", "periodic", "affine")
 ANCHOR_RULES = ("shortest", "longest")
-N_LOAD = {"C_M": 3, "C_m": 4, "A": 8}
+#: load parameters per experiment: the order of the tensor's matrix form
+N_LOAD = {t: notation.MATRIX_SHAPES[t][0] for t in TENSORS}
 #: relative tolerance for equal branch lengths in the anchor rule
 LENGTH_TOL = 1e-9
 
 
 # ---- load-bearing set ------------------------------------------------------------------------------
 
-def _rattlers_fallback(contacts: Contacts, n_grains: int, min_contacts: int = 2) -> np.ndarray:
-    """Grains left with fewer than ``min_contacts`` contacts after removing rattlers iteratively, sorted."""
-    alive = np.ones(n_grains, dtype=bool)
-    a, b = np.asarray(contacts.a), np.asarray(contacts.b)
-    while True:
-        live = alive[a] & alive[b]
-        z = np.bincount(a[live], minlength=n_grains) + np.bincount(b[live], minlength=n_grains)
-        drop = alive & (z < min_contacts)
-        if not drop.any():
-            return np.flatnonzero(~alive)
-        alive &= ~drop
-
-
 def find_rattlers(contacts: Contacts, n_grains: int, min_contacts: int = 2) -> np.ndarray:
-    """Indices [k] of the rattlers: ``grainmech.runtime.mechanics.contacts.rattlers`` when it exists, else the same rule here."""
-    try:
-        from grainmech.runtime.mechanics.contacts import rattlers  # written by another module owner
-    except ImportError:
-        return _rattlers_fallback(contacts, n_grains, min_contacts)
-    r = np.asarray(rattlers(contacts, n_grains, min_contacts=min_contacts))
-    if r.dtype == bool:
-        r = np.flatnonzero(r)
-    return np.sort(r.astype(np.int64))
+    """Indices [k] of the rattlers, sorted: :func:`grainmech.runtime.mechanics.contacts.rattlers`."""
+    return np.flatnonzero(rattlers(contacts, n_grains, min_contacts=min_contacts)).astype(np.int64)
 
 
 def subset_contacts(contacts: Contacts, keep: np.ndarray) -> Contacts:

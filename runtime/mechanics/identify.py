@@ -107,7 +107,7 @@ def identifiable_components(M: np.ndarray | None = None, G_zero: bool = True) ->
     return out
 
 
-def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=("C_M", "C_m", "A"), bc="paper",
+def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, bc="paper",
              method="condensation", solver="auto", contacts: Contacts | None = None) -> Identification:
     """Identify the requested tensors on ``assembly`` by the experiments of eqs. (25)-(27).
 
