@@ -127,3 +127,60 @@ def test_stiffness_matrix_is_BtDB_and_symmetric_psd():
 def test_contact_stiffness_rejects_bad_constants(kw, word):
     with pytest.raises(ValueError, match=word.replace("^", r"\^")):
         contact_stiffness(5, **kw)
+
+
+def test_contact_stiffness_defaults_and_broadcasting():
+    # eq. (19) without K_ns and G: both default to zero; scalars and lists become float [nc] arrays
+    k = contact_stiffness(3, 17, [8, 8, 9])
+    for name, want in (("k_n", [17.0] * 3), ("k_s", [8.0, 8.0, 9.0]), ("k_ns", [0.0] * 3), ("G", [0.0] * 3)):
+        arr = getattr(k, name)
+        assert arr.dtype == np.float64, name
+        np.testing.assert_array_equal(arr, want)
+
+
+@pytest.mark.parametrize("name", ["k_n", "k_s", "k_ns", "G"])
+def test_contact_stiffness_errors_name_the_parameter_contact_and_value(name):
+    good = dict(k_n=np.full(4, 2.0), k_s=np.full(4, 1.0), k_ns=np.zeros(4), G=np.zeros(4))
+    bad = {"k_n": -1.0, "k_s": -0.5, "k_ns": 3.0, "G": -2.0}[name]
+    kw = {**good, name: np.where(np.arange(4) == 2, bad, good[name])}      # only contact 2 is wrong
+    with pytest.raises(ValueError, match=rf"^{name}: .* contact 2 has .*{name.replace('k_', 'K_')}={bad!r}"):
+        contact_stiffness(4, **kw)
+    kw = {**good, name: np.where(np.arange(4) == 3, np.inf, good[name])}   # one non-finite value
+    with pytest.raises(ValueError, match=rf"^{name} must be finite; contact 3 has inf$"):
+        contact_stiffness(4, **kw)
+    with pytest.raises(ValueError, match=rf"^{name} must be a number or an array of numbers, got 'soft'$"):
+        contact_stiffness(4, **{**good, name: "soft"})
+
+
+def test_positive_semi_definite_bound_is_inclusive_within_1e_12():
+    # K_n K_s >= K_ns^2: the bound itself is admissible (a rank-one D_c), and rounding of 1e-13 relative
+    # too; 1e-9 beyond it is refused
+    for kns in (3.0, 3.0 * (1 + 4e-14)):
+        contact_stiffness(1, 3.0, 3.0, kns)
+        contact_stiffness(1, 9.0, 1.0, -kns)
+    with pytest.raises(ValueError, match="K_ns"):
+        contact_stiffness(1, 3.0, 3.0, 3.0 * (1 + 1e-9))
+
+
+def test_energy_is_half_q_D_q_per_column():
+    rng = np.random.default_rng(5)
+    k = contact_stiffness(4, 10 + rng.random(4), 5 + rng.random(4), rng.random(4), rng.random(4))
+    D = stiffness_block_matrix(k).toarray()
+    q = rng.standard_normal((12, 3))
+    np.testing.assert_allclose(energy(q, stiffness_block_matrix(k)), [0.5 * c @ D @ c for c in q.T], rtol=1e-14)
+    np.testing.assert_allclose(energy(q[:, 0], stiffness_block_matrix(k)), 0.5 * q[:, 0] @ D @ q[:, 0], rtol=1e-14)
+
+
+def test_small_integer_index_types_do_not_overflow():
+    # 3 g + 2 overflows int8 from grain 42 on: the rows and columns are built in int64 whatever the
+    # index type of the contact list
+    h = hexagonal(8, 8)
+    c = find_contacts(h.centres, h.radii, h.cell)
+    small = Contacts(a=c.a.astype(np.int8), b=c.b.astype(np.int8), shift=c.shift, l=c.l)
+    B = kinematic_matrix(c, h.radii, h.n_grains)
+    np.testing.assert_array_equal(kinematic_matrix(small, h.radii, h.n_grains).toarray(), B.toarray())
+
+
+def test_no_contacts_give_empty_matrices():
+    k = contact_stiffness(0, 1.0, 1.0)
+    assert stiffness_block_matrix(k).shape == (0, 0)

@@ -80,7 +80,7 @@ def contact_stiffness(n_contacts: int, k_n, k_s, k_ns=0.0, G=0.0) -> ContactStif
                              f"got shape {list(arr.shape)}")
         bad = ~np.isfinite(arr)
         if bad.any():
-            raise ValueError(f"{name} must be finite; contact {int(np.argmax(bad))} has {arr[bad][0]!r}")
+            raise ValueError(f"{name} must be finite; contact {int(np.argmax(bad))} has {float(arr[bad][0])!r}")
         out[name] = arr.copy()
     checks = (("k_n", out["k_n"] <= 0, "K_n > 0"), ("k_s", out["k_s"] < 0, "K_s >= 0"),
               ("G", out["G"] < 0, "G >= 0"),
@@ -90,7 +90,8 @@ def contact_stiffness(n_contacts: int, k_n, k_s, k_ns=0.0, G=0.0) -> ContactStif
         if bad.any():
             c = int(np.argmax(bad))
             raise ValueError(f"{name}: the contact stiffness must satisfy {rule}; contact {c} has "
-                             f"K_n={out['k_n'][c]!r}, K_s={out['k_s'][c]!r}, K_ns={out['k_ns'][c]!r}, G={out['G'][c]!r}")
+                             f"K_n={float(out['k_n'][c])!r}, K_s={float(out['k_s'][c])!r}, "
+                             f"K_ns={float(out['k_ns'][c])!r}, G={float(out['G'][c])!r}")
     return ContactStiffness(**out)
 
 
