@@ -1,0 +1,95 @@
+"""Mutation testing of the numerical core with mutmut (docs/testing.md): one module at a time.
+
+    python tools/mutation.py MODULE [--workdir DIR] [--max-children N] [--timeout SECONDS] [--only NAME ...]
+
+``MODULE`` is a key of :data:`TARGETS` (for example ``experiments``).  mutmut names a mutant after
+the file's path, so the tests must import the module under that same dotted name: the script
+stages a copy of the checkout in the installed layout (``src/grainmech/{derive,generated,runtime}``,
+what ``pip install .`` builds), writes mutmut's settings for the module into the copy's
+pyproject.toml, and runs ``mutmut run`` there against the module's own test files only.  The
+checkout itself is never modified.  At the end it prints the score and every surviving mutant
+with its diff (``mutmut show``).  Needs the ``dev`` extra (``pip install '.[dev]'``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: module -> (file in the installed layout, the test files that exercise it)
+TARGETS = {
+    "average": ("src/grainmech/derive/average.py",
+                ["tests/test_average_tensors.py", "tests/test_closed_forms.py"]),
+    "tensors": ("src/grainmech/derive/tensors.py",
+                ["tests/test_average_tensors.py", "tests/test_closed_forms.py"]),
+    "stiffness": ("src/grainmech/runtime/mechanics/stiffness.py",
+                  ["tests/test_stiffness.py", "tests/test_experiments.py"]),
+    "experiments": ("src/grainmech/runtime/mechanics/experiments.py",
+                    ["tests/test_experiments.py", "tests/test_identify.py"]),
+    "averaging": ("src/grainmech/runtime/continuum/averaging.py", ["tests/test_averaging.py"]),
+    "invert": ("src/grainmech/runtime/continuum/invert.py", ["tests/test_invert.py"]),
+}
+
+
+def stage(workdir: Path, target: str, tests: list[str]) -> None:
+    """Copy the checkout into ``workdir`` in the installed layout and configure mutmut there."""
+    if workdir.exists():
+        shutil.rmtree(workdir)
+    pkg = workdir / "src" / "grainmech"
+    pkg.mkdir(parents=True)
+    for f in (ROOT / "grainmech").glob("*.py"):
+        shutil.copy2(f, pkg / f.name)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for sub in ("derive", "generated", "runtime"):
+        shutil.copytree(ROOT / sub, pkg / sub, ignore=ignore)
+    for sub in ("tests", "docs"):
+        shutil.copytree(ROOT / sub, workdir / sub, ignore=ignore)
+    text = (ROOT / "pyproject.toml").read_text()
+    settings = {"source_paths": ["src"], "only_mutate": [target],
+                "pytest_add_cli_args_test_selection": tests,
+                "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q"]}
+    lines = ["", "[tool.mutmut]"] + [f"{k} = {json.dumps(v)}" for k, v in settings.items()]
+    (workdir / "pyproject.toml").write_text(text + "\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("module", choices=sorted(TARGETS))
+    p.add_argument("--workdir", type=Path, default=None,
+                   help="staging folder (default: build/mutation/MODULE in the checkout)")
+    p.add_argument("--max-children", type=int, default=1, help="parallel test processes (default 1)")
+    p.add_argument("--timeout", type=float, default=3600.0, help="bound on the whole run, seconds")
+    p.add_argument("--only", nargs="*", default=[],
+                   help="run only these mutants (names or globs as mutmut prints them), e.g. to re-check survivors")
+    args = p.parse_args(argv)
+    target, tests = TARGETS[args.module]
+    workdir = args.workdir or ROOT / "build" / "mutation" / args.module
+    stage(workdir, target, tests)
+    mutmut = [sys.executable, "-m", "mutmut"]
+    try:
+        subprocess.run(mutmut + ["run", "--max-children", str(args.max_children)] + args.only, cwd=workdir,
+                       timeout=args.timeout, check=False)
+    except subprocess.TimeoutExpired:
+        print(f"mutmut run stopped after {args.timeout:.0f} s: the results below are partial")
+    subprocess.run(mutmut + ["export-cicd-stats"], cwd=workdir, check=False)
+    stats = json.loads((workdir / "mutants" / "mutmut-cicd-stats.json").read_text())
+    tested = stats["total"] - stats["skipped"] - stats["no_tests"]
+    killed = stats["killed"] + stats["timeout"]
+    print(f"{args.module}: {killed}/{tested} mutants killed "
+          f"({100.0 * killed / max(tested, 1):.1f} %), stats {stats}")
+    out = subprocess.run(mutmut + ["results"], cwd=workdir, capture_output=True, text=True).stdout
+    for line in out.splitlines():
+        name = line.split(":")[0].strip()
+        if name and "survived" in line:
+            print(subprocess.run(mutmut + ["show", name], cwd=workdir, capture_output=True, text=True).stdout)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
