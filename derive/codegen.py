@@ -365,7 +365,10 @@ def write_atomic(path: Path, text: str) -> None:
 
 def package_modules() -> dict[str, str]:
     """``{file name: text}`` of the committed modules of ``generated/``."""
-    return {f"{spec.name}.py": render(spec) for spec in (isotropic_spec(), fourier_spec())}
+    from grainmech.derive import codegen_3d  # the 3-D modules (imports this module)
+
+    return {**{f"{spec.name}.py": render(spec) for spec in (isotropic_spec(), fourier_spec())},
+            **codegen_3d.package_modules()}
 
 
 # --------------------------------------------------------------------------- a user's density
