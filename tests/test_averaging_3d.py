@@ -1,0 +1,188 @@
+"""SO(3) averages (Voigt, Reuss, Hill) and the 3-D inversion against independent values.
+
+* an Euler-angle product quadrature over SO(3) (trapezoid in alpha, gamma; Gauss-Legendre in
+  cos beta), exact for the rotated tensors' polynomial entries, written here with its own einsum;
+* Hill's (1952) closed-form Voigt and Reuss moduli of a cubic crystal;
+* the closed forms: the rotation average of <K n n>_xi is the isotropic closed form for every xi;
+* inversion round trips and a direct sum over contacts for the measured fabric.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grainmech.derive import notation_3d as N3
+from grainmech.generated import closed_forms_3d as iso
+from grainmech.generated import harmonics_3d as harm
+from grainmech.runtime.continuum import averaging_3d as av
+from grainmech.runtime.continuum import invert_3d as inv
+
+
+def euler_rule(n_ag=8, n_b=6):
+    """ZYZ Euler rotations and Haar weights: exact for rotated tensors of rank <= 6 (degree <= 6 per angle)."""
+    a = np.arange(n_ag) * 2 * np.pi / n_ag
+    x, wx = np.polynomial.legendre.leggauss(n_b)
+    b = np.arccos(x)
+
+    def Rz(t):
+        c, s = np.cos(t), np.sin(t)
+        return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+    def Ry(t):
+        c, s = np.cos(t), np.sin(t)
+        return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
+
+    Qs, ws = [], []
+    for al in a:
+        for k, be in enumerate(b):
+            for ga in a:
+                Qs.append(Rz(al) @ Ry(be) @ Rz(ga))
+                ws.append(wx[k] / 2 / n_ag**2)
+    return np.array(Qs), np.array(ws)
+
+
+QS, WS = euler_rule()
+
+
+def quad_average(T):
+    """Sum over the rule of R M R^T, R = Q (x) Q (x) .. (r/2 factors), M = T as a matrix (row-major)."""
+    half = T.ndim // 2
+    M = T.reshape(3**half, 3**half)
+    out = np.zeros_like(M)
+    for Q, w in zip(QS, WS):
+        R = Q
+        for _ in range(half - 1):
+            R = np.kron(R, Q)
+        out += w * R @ M @ R.T
+    return out.reshape(T.shape)
+
+
+def test_rule_is_a_rotation_design():
+    assert abs(WS.sum() - 1) < 1e-14
+    assert np.allclose(np.einsum("qij,qkj->qik", QS, QS), np.eye(3))
+
+
+@pytest.mark.parametrize("rank", [4, 6])
+def test_rotation_average_equals_so3_quadrature(rank):
+    rng = np.random.default_rng(rank)
+    T = rng.normal(size=(3,) * rank)      # no symmetry at all
+    np.testing.assert_allclose(av.rotation_average(T), quad_average(T), atol=1e-13)
+
+
+def test_isotropic_tensor_unchanged_and_rotation_invariance():
+    rng = np.random.default_rng(1)
+    C = iso.C_M_tensor(2.0, 0.7, 1.0, 1.5)
+    np.testing.assert_allclose(av.rotation_average(C), C, atol=1e-14)
+    T = rng.normal(size=(3,) * 6)
+    Q = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    np.testing.assert_allclose(av.rotation_average(av.rotate(T, Q)), av.rotation_average(T), atol=1e-13)
+
+
+def test_voigt_of_any_density_is_the_isotropic_closed_form():
+    # the mean over rotations of xi is 1/(4 pi), and eqs. (29)-(31) are linear in xi
+    rng = np.random.default_rng(2)
+    kw = {n: rng.uniform(-0.05, 0.05) for n in harm.COEFFICIENTS}
+    kn, ks, G, Gt, l, Np = 2.0, 0.6, 0.3, 0.9, 1.2, 1.7
+    r = av.vrh(harm.C_M(kn, ks, l, Np, **kw), "C_M")
+    np.testing.assert_allclose(r.voigt, iso.C_M(kn, ks, l, Np), atol=1e-14)
+    r = av.vrh(harm.C_m(kn, ks, l, Np, **kw), "C_m")
+    np.testing.assert_allclose(r.voigt, iso.C_m(kn, ks, l, Np), atol=1e-14)
+    A = harm.A_g(kn, ks, l, Np, **kw) + harm.A_u(G, Gt, l, Np, **kw)
+    r = av.vrh(A, "A")
+    np.testing.assert_allclose(r.voigt, iso.A_g(kn, ks, l, Np) + iso.A_u(G, Gt, l, Np), atol=1e-14)
+
+
+def test_cubic_crystal_voigt_and_reuss_moduli_of_hill():
+    # Hill (1952): cubic C11, C12, C44: K_V = K_R = (C11 + 2 C12)/3, mu_V = (C11 - C12 + 3 C44)/5,
+    # mu_R = 5 (C11 - C12) C44 / (4 C44 + 3 (C11 - C12))
+    C11, C12, C44 = 5.0, 2.0, 0.8
+    M = np.zeros((6, 6))
+    M[:3, :3] = C12
+    M[np.arange(3), np.arange(3)] = C11
+    M[np.arange(3, 6), np.arange(3, 6)] = C44
+    r = av.vrh(M, "C_M")
+    K = (C11 + 2 * C12) / 3
+    muV = (C11 - C12 + 3 * C44) / 5
+    muR = 5 * (C11 - C12) * C44 / (4 * C44 + 3 * (C11 - C12))
+
+    def lame(k, mu):
+        out = np.zeros((6, 6))
+        out[:3, :3] = k - 2 * mu / 3
+        out[np.arange(3), np.arange(3)] = k + 4 * mu / 3
+        out[np.arange(3, 6), np.arange(3, 6)] = mu
+        return out
+
+    np.testing.assert_allclose(r.voigt, lame(K, muV), atol=1e-13)
+    np.testing.assert_allclose(r.reuss, lame(K, muR), atol=1e-13)
+    np.testing.assert_allclose(r.hill, (lame(K, muV) + lame(K, muR)) / 2, atol=1e-13)
+    assert r.null_space_invariant and r.rank == 6 and "rotation invariant" in r.note
+    # isotropic coefficients of the Voigt average: lambda, mu, mu
+    np.testing.assert_allclose(r.isotropic, [K - 2 * muV / 3, muV, muV], atol=1e-13)
+
+
+def test_reuss_with_a_non_invariant_null_space_is_stated():
+    T = np.zeros((3, 3, 3, 3))
+    T[0, 0, 0, 0] = 1.0                   # rank 1: its null space is not rotation invariant
+    r = av.vrh(N3.C_m_matrix(T), "C_m")
+    assert not r.null_space_invariant and r.soft_span_dim == 9
+    np.testing.assert_allclose(r.reuss, 0.0, atol=1e-15)
+    assert "NOT rotation invariant" in r.note
+
+
+def test_inversion_round_trip_isotropic():
+    fab = inv.Fabric3D(N_p=3.0, l2N_p=2.5, l4N_p=2.2)
+    truth = {"C_M": [17.5, 8.75], "C_m": [12.0, 4.0], "A": [9.0, 3.0, 0.4, 0.7]}
+    for kind, c in truth.items():
+        M = inv.model_matrix(kind, c, fab)
+        r = inv.invert(M, kind, fab)
+        np.testing.assert_allclose([r.constants[n] for n in inv.NAMES[kind]], c, rtol=1e-12)
+        assert r.rel_residual < 1e-13 and not r.undetermined and np.isfinite(r.cond)
+
+
+def test_measured_fabric_reproduces_direct_sums_and_inverts():
+    rng = np.random.default_rng(4)
+    L = rng.normal(size=(40, 3)) * rng.uniform(0.8, 1.2, (40, 1))
+    L[:, 2] *= 1.6                       # anisotropic
+    V = 7.0
+    fab = inv.fabric_from_branches(L, V)
+    kn, ks = 3.0, 1.2
+    # direct sum: C_ijkl = (1/V) sum K_ik l_j l_l, K = kn nn + ks (I - nn)
+    n = L / np.linalg.norm(L, axis=1)[:, None]
+    K = kn * np.einsum("ci,ck->cik", n, n) + ks * (np.eye(3) - np.einsum("ci,ck->cik", n, n))
+    C = np.einsum("cik,cj,cl->ijkl", K, L, L) / V
+    np.testing.assert_allclose(inv.model_matrix("C_m", [kn, ks], fab, "measured"), N3.C_m_matrix(C), atol=1e-12)
+    Ag = np.einsum("cil,cj,ck,cm,cn->ijklmn", K, L, L, L, L) / (4 * V)
+    np.testing.assert_allclose(harm.A_g(kn, ks, 1.0, fab.l4N_p, **fab.coeffs_l4), N3.A_matrix(Ag), atol=1e-12)
+    r = inv.invert(N3.C_M_matrix(C), "C_M", fab, "measured")
+    np.testing.assert_allclose([r.constants["K_n^M"], r.constants["K_s^M"]], [kn, ks], rtol=1e-11)
+
+
+def test_sym_jk_subspace_and_undetermined_constants():
+    fab = inv.Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
+    c = [9.0, 3.0, 0.4, 0.7]
+    P = inv.projector_sym_jk()
+    A = P @ inv.model_matrix("A", c, fab) @ P
+    r = inv.invert(A, "A", fab)
+    assert r.subspace == "sym_jk"
+    np.testing.assert_allclose([r.constants[k] for k in inv.NAMES["A"]], c, rtol=1e-11)
+    # a projector onto psi symmetric in (i, j) removes A^u entirely: G and G_t are undetermined
+    Pij = np.zeros((27, 27))
+    for a, (i, j, k) in enumerate(N3.TRIPLES):
+        Pij[a, a] += 0.5
+        Pij[a, N3.TRIPLES.index((j, i, k))] += 0.5
+    r = inv.invert(Pij @ inv.model_matrix("A", c, fab) @ Pij, "A", fab, subspace=Pij)
+    assert set(r.undetermined) == {"G", "G_t"} and np.isnan(r.constants["G"])
+    np.testing.assert_allclose([r.constants["K_n^g"], r.constants["K_s^g"]], c[:2], rtol=1e-11)
+
+
+def test_bad_input():
+    fab = inv.Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
+    with pytest.raises(ValueError, match="6x6"):
+        inv.invert(np.eye(3), "C_M", fab)
+    with pytest.raises(ValueError, match="non-finite"):
+        av.vrh(np.full((6, 6), np.nan), "C_M")
+    with pytest.raises(ValueError, match="positive"):
+        inv.Fabric3D(N_p=-1.0, l2N_p=1.0, l4N_p=1.0)
+    with pytest.raises(ValueError, match="zero length"):
+        inv.fabric_from_branches(np.zeros((2, 3)), 1.0)
