@@ -22,6 +22,7 @@ its own: its exact coefficients substituted, its free parameters keyword-only ar
 from __future__ import annotations
 
 import builtins
+import itertools
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -32,8 +33,9 @@ from grainmech.derive import codegen, sphere, tensors_3d
 from grainmech.derive.codegen import FunctionSpec, ModuleSpec, _entries
 
 TEMPLATE = "module_3d.tmpl.py"
-#: Parameter sets per chunk (the 27x27 outputs: 256 sets x 729 entries = 1.5 MB per chunk).
-CHUNK = 256
+#: Parameter sets per chunk: 1024 was the fastest of 256, 1024, 4096 for all four 3-D tensors at 1e5 sets
+#: (``runtime/bench/closed_forms_3d.py``); the table of distinct entries is then <= 0.6 MB.
+CHUNK = 1024
 ALIASES = {"C_m_tensor": "C_M_tensor"}
 RESHAPES = {"A_g_tensor": "A_g", "A_u_tensor": "A_u"}
 RESERVED = frozenset(set(codegen.RESERVED_NAMES) | set(tensors_3d.ARGS_K) | set(tensors_3d.ARGS_U)
@@ -137,7 +139,8 @@ class _Printed:
     shape: tuple
     arrays: tuple
     cse: list
-    assignments: list
+    values: list
+    map: list
 
 
 def _kwargs(f: FunctionSpec, spec: ModuleSpec) -> list[dict]:
@@ -150,11 +153,21 @@ def _print_function(f: FunctionSpec, spec: ModuleSpec, printer) -> _Printed:
     exprs = [e for _, e in f.entries]
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"), order="canonical")
     kwargs = _kwargs(f, spec)
+    # entries with the same reduced expression (equal by symmetry) share one column of the value table
+    index = {idx: k for k, idx in enumerate(itertools.product(*(range(d) for d in f.shape)))}
+    column: dict[str, int] = {}
+    values: list[tuple[int, str]] = []
+    table = [0] * len(index)
+    for (idx, _), e in zip(f.entries, reduced):
+        code = printer.doprint(e)
+        if code not in column:
+            column[code] = len(values) + 1
+            values.append((column[code], code))
+        table[index[idx]] = column[code]
     return _Printed(name=f.name, doc=f.doc, args=f.args, kwargs=kwargs, shape=f.shape,
                     arrays=f.args + tuple(k["name"] for k in kwargs),
                     cse=[(printer.doprint(s), printer.doprint(e)) for s, e in replacements],
-                    assignments=[(", ".join(str(i) for i in idx), printer.doprint(e))
-                                 for (idx, _), e in zip(f.entries, reduced)])
+                    values=values, map=table)
 
 
 def render(spec: ModuleSpec) -> str:
@@ -164,7 +177,8 @@ def render(spec: ModuleSpec) -> str:
     template = env.get_template(TEMPLATE)
     source = env.loader.get_source(env, TEMPLATE)[0]
     printer = codegen.GrainmechPrinter()
-    printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod")
+    printer.require("numpy.asarray", "numpy.empty", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod",
+                    "numpy.take", "numpy.array", "numpy.intp")
     functions = [_print_function(f, spec, printer) for f in spec.functions]
     by_name = {f.name: f for f in functions}
     reshapes = []

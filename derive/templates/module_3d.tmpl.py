@@ -28,7 +28,7 @@ COEFFICIENTS = ({% for n in coefficient_names %}"{{ n }}"{{ ", " if not loop.las
 
 
 #: Sets per chunk: each function evaluates its batch in chunks of this many parameter sets, so
-#: the common subexpressions stay in cache and the strided writes into ``out`` stay in L2.
+#: the common subexpressions and the table of distinct entries stay in cache.
 _CHUNK = {{ chunk }}
 
 
@@ -37,7 +37,7 @@ def _chunked(kernel, shape, *args):
     args = [np.asarray(a, dtype=float) for a in args]
     batch = np.broadcast_shapes(*(a.shape for a in args))
     n = int(np.prod(batch))
-    out = np.zeros((n,) + shape)
+    out = np.empty((n,) + shape)
     flat = [a.reshape(()) if a.size == 1 else np.broadcast_to(a, batch).reshape(-1) for a in args]
     for s in range(0, n, _CHUNK):
         e = min(s + _CHUNK, n)
@@ -53,14 +53,25 @@ def {{ f.name }}({{ f.args|join(", ") }}{% if f.kwargs %}, *, {% for k in f.kwar
     return _chunked(_{{ f.name }}, {{ f.shape }}, {{ f.arrays|join(", ") }})
 
 
+#: Entry -> column of the distinct values of :func:`_{{ f.name }}` (0: a zero entry), row-major over {{ f.shape }}.
+_MAP_{{ f.name }} = np.array([{{ f.map|join(", ") }}], dtype=np.intp)
+
+
 def _{{ f.name }}(out, {{ f.arrays|join(", ") }}):
-    """Kernel of :func:`{{ f.name }}`: fills ``out`` [chunk, {{ f.shape|join(", ") }}] (zero entries left as they are)."""
+    """Kernel of :func:`{{ f.name }}`: fills ``out`` [chunk, {{ f.shape|join(", ") }}].
+
+    Computes the {{ f.values|length }} distinct entries once into ``v`` [chunk, {{ f.values|length + 1 }}] (column 0 is 0) and
+    scatters them with one ``np.take`` (entries equal by symmetry are written, not recomputed)."""
 {%- for name, code in f.cse %}
     {{ name }} = {{ code }}
 {%- endfor %}
-{%- for index, code in f.assignments %}
-    out[:, {{ index }}] = {{ code }}
+    v = np.empty((len(out), {{ f.values|length + 1 }}))
+    v[:, 0] = 0.0
+{%- for k, code in f.values %}
+    v[:, {{ k }}] = {{ code }}
 {%- endfor %}
+    np.take(v, _MAP_{{ f.name }}, axis=1, out=out.reshape(len(out), -1), mode="clip")  # indices valid by construction; "clip" does not buffer
+
 {% endfor %}
 {%- for r in reshapes %}
 
