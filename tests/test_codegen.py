@@ -19,7 +19,7 @@ from grainmech.runtime.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
-MODULES = ("closed_forms_2d.py", "fourier_2d.py")
+MODULES = ("closed_forms_2d.py", "fourier_2d.py", "closed_forms_3d.py", "harmonics_3d.py")
 
 
 def run_cli(*args, env=None):

@@ -8,7 +8,7 @@ shape ``np.broadcast(*arguments).shape + shape``: ``C_M`` [..., 6, 6] (Voigt ord
 33, 23, 13, 12, 32, 31, 21), ``A_g``, ``A_u`` [..., 27, 27] (rows (ijk), columns (lmn), order
 111, 112, ..., 333), and the full-index tensors ``C_M_tensor``, ``C_m_tensor`` [..., 3, 3, 3, 3],
 ``A_g_tensor``, ``A_u_tensor`` [..., 3, 3, 3, 3, 3, 3] (indices 0-based; index orders of
-``grainmech.derive.notation_3d``).  The contact stiffness is
+``grainmech.derive.notation_3d``).  The contact stiffness is the 3-D form of eq. 34,
 K_ij = k_n n_i n_j + k_s (delta_ij - n_i n_j) (no k_ns in 3-D: ``grainmech.derive.tensors_3d``), the
 rotational stiffness G_pq = G (delta_pq - n_p n_q) + G_t n_p n_q.  This module needs numpy
 {%- for m in imports if m.module != "numpy" %} and {{ m.module }}{% else %} only{% endfor %}.

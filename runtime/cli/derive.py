@@ -33,6 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--name", metavar="NAME", help="with --xi: module name (a Python identifier); writes NAME.py")
     parser.add_argument("--out", metavar="DIR",
                         help="directory to write into (required with --xi; default: the installed generated/ package)")
+    parser.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                        help="3: the 3-D closed forms (generated/closed_forms_3d.py, harmonics_3d.py; --xi in theta, phi "
+                             "on the sphere, eq. 17b: grainmech.derive.codegen_3d)")
     parser.add_argument("--normalize", action="store_true",
                         help="with --xi: divide xi by its integral over [0, 2 pi) (eq. 17a) instead of requiring 1")
     fmt = parser.add_mutually_exclusive_group()
@@ -72,7 +75,8 @@ def _validate(args) -> None:
 
 def user_command(args) -> str:
     """The exact command that regenerates a user's module, written into its header."""
-    parts = ["grainmech", "derive", "--xi", args.xi, "--name", args.name, "--out", args.out]
+    parts = ["grainmech", "derive"] + (["--dim", "3"] if getattr(args, "dim", 2) == 3 else []) + [
+        "--xi", args.xi, "--name", args.name, "--out", args.out]
     if args.normalize:
         parts.append("--normalize")
     return " ".join(shlex.quote(p) for p in parts)
@@ -82,6 +86,14 @@ def _plan(args, report) -> dict[Path, str]:
     """``{path: text}`` of every module this invocation produces."""
     from grainmech.derive import codegen
 
+    if args.dim == 3:
+        from grainmech.derive import codegen_3d
+
+        if args.xi is None:
+            out = Path(args.out) if args.out else generated_dir()
+            return {out / name: text for name, text in codegen_3d.package_modules().items()}
+        spec = codegen_3d.density_spec(args.xi, args.name, user_command(args), normalize=args.normalize, report=report)
+        return {Path(args.out) / f"{args.name}.py": codegen_3d.render(spec)}
     if args.xi is None:
         out = Path(args.out) if args.out else generated_dir()
         return {out / name: text for name, text in codegen.package_modules().items()}
@@ -116,6 +128,14 @@ def _forms(args, report):
     """(closed forms, metadata) for --latex / --json."""
     from grainmech.derive import codegen, tensors
 
+    if args.dim == 3:
+        from grainmech.derive import codegen_3d
+
+        if args.xi is None:
+            return codegen_3d.isotropic_forms(), {"density": "1/(4*pi)", "kind": "isotropic", "params": [], "dim": 3}
+        cf, d = codegen_3d.density_forms(args.xi, normalize=args.normalize, report=report)
+        return cf, {"density": args.xi, "kind": "expression", "params": list(d.params), "dim": 3,
+                    "harmonics": {str(k): str(v) for k, v in d.coeffs_used().items() if v != 0}}
     if args.xi is None:
         return codegen.isotropic_forms(), {"density": "1/(2*pi)", "kind": "isotropic", "params": [],
                                            "harmonics": {}, "method": "exact"}
@@ -138,6 +158,11 @@ def run(args) -> int:
                        symbols={"stiffness": ["k_n", "k_s", "k_ns", "G"], "geometry": ["l", "N_p"]},
                        orders={"C_M": "(11, 22, 12), strain (e11, e22, 2 e12)", "C_m": "(11, 22, 12, 21)",
                                "A": "rows (ijk), columns (lmn): 111, 112, 121, 122, 211, 212, 221, 222"})
+            if args.dim == 3:
+                doc.update(symbols={"stiffness": ["k_n", "k_s", "G", "G_t"], "geometry": ["l", "N_p"]},
+                           orders={"C_M": "Voigt (11, 22, 33, 23, 13, 12), strain (e11, e22, e33, 2 e23, 2 e13, 2 e12)",
+                                   "C_m": "(11, 22, 33, 23, 13, 12, 32, 31, 21)",
+                                   "A": "rows (ijk), columns (lmn): 111, 112, ..., 333 (row-major)"})
             print(json.dumps(doc, indent=2))
         else:
             import sympy as sp
