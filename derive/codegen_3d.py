@@ -3,8 +3,9 @@
 The same three stages as ``grainmech.derive.codegen`` and its pieces: the specs are
 :class:`~grainmech.derive.codegen.ModuleSpec` / :class:`~grainmech.derive.codegen.FunctionSpec`,
 expressions are printed by :class:`~grainmech.derive.codegen.GrainmechPrinter` after
-:func:`sympy.cse`, and every module carries the ``# inputs sha256`` of
-:func:`~grainmech.derive.codegen.inputs_hash` (here over the 3-D template's source).  The
+:func:`sympy.cse`, and every module carries an ``# inputs sha256`` over the payload of
+:func:`~grainmech.derive.codegen.inputs_hash` (:func:`inputs_hash`: the 3-D template's source,
+and each distinct expression's ``srepr`` computed once).  The
 template is ``templates/module_3d.tmpl.py``: the 2-D one states 2-D shapes and signatures in its
 docstring and has no keyword-only harmonic coefficients with defaults of this kind.
 
@@ -22,7 +23,9 @@ its own: its exact coefficients substituted, its free parameters keyword-only ar
 from __future__ import annotations
 
 import builtins
+import hashlib
 import itertools
+import json
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -150,32 +153,64 @@ def _kwargs(f: FunctionSpec, spec: ModuleSpec) -> list[dict]:
 
 
 def _print_function(f: FunctionSpec, spec: ModuleSpec, printer) -> _Printed:
-    exprs = [e for _, e in f.entries]
-    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"), order="canonical")
-    kwargs = _kwargs(f, spec)
-    # entries with the same reduced expression (equal by symmetry) share one column of the value table
+    # entries equal by symmetry (the same sympy expression) share one column of the value table:
+    # CSE and printing see each distinct expression once
+    column: dict[sp.Expr, int] = {}
+    for _, e in f.entries:
+        column.setdefault(e, len(column) + 1)
+    distinct = list(column)
+    replacements, reduced = sp.cse(distinct, symbols=sp.numbered_symbols("_c"), order="canonical")
     index = {idx: k for k, idx in enumerate(itertools.product(*(range(d) for d in f.shape)))}
-    column: dict[str, int] = {}
-    values: list[tuple[int, str]] = []
     table = [0] * len(index)
-    for (idx, _), e in zip(f.entries, reduced):
-        code = printer.doprint(e)
-        if code not in column:
-            column[code] = len(values) + 1
-            values.append((column[code], code))
-        table[index[idx]] = column[code]
+    for idx, e in f.entries:
+        table[index[idx]] = column[e]
+    kwargs = _kwargs(f, spec)
     return _Printed(name=f.name, doc=f.doc, args=f.args, kwargs=kwargs, shape=f.shape,
                     arrays=f.args + tuple(k["name"] for k in kwargs),
                     cse=[(printer.doprint(s), printer.doprint(e)) for s, e in replacements],
-                    values=values, map=table)
+                    values=[(k + 1, printer.doprint(e)) for k, e in enumerate(reduced)], map=table)
+
+
+def inputs_hash(spec: ModuleSpec, template_source: str) -> str:
+    """sha256 of a 3-D module's inputs, the payload of :func:`grainmech.derive.codegen.inputs_hash`.
+
+    Every entry's ``srepr`` is hashed, as there, but computed once per distinct expression (the
+    729 entries of ``A_g`` have 70 distinct ones; ``srepr`` of each costs milliseconds)."""
+    memo: dict[sp.Expr, str] = {}
+
+    def srepr(e):
+        if e not in memo:
+            memo[e] = sp.srepr(e)
+        return memo[e]
+
+    payload = {
+        "module": spec.name, "density": {"kind": spec.density_kind, "text": spec.density_text},
+        "params": list(spec.params), "template": template_source,
+        "printer": {"class": codegen.GrainmechPrinter.__name__, "settings": codegen.GrainmechPrinter.SETTINGS,
+                    "aliases": codegen.GrainmechPrinter.ALIASES, "cse": {"symbols": "_c", "order": "canonical"}},
+        "functions": [{"name": f.name, "args": list(f.args), "shape": list(f.shape),
+                       "entries": [[list(i), srepr(e)] for i, e in f.entries]} for f in spec.functions],
+        "extra": spec.extra,
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def _environment() -> Environment:
+    return Environment(loader=PackageLoader("grainmech.derive", "templates"), undefined=StrictUndefined,
+                       keep_trailing_newline=True)
+
+
+def template_source() -> str:
+    """The source of ``templates/module_3d.tmpl.py`` (part of every 3-D module's inputs hash)."""
+    env = _environment()
+    return env.loader.get_source(env, TEMPLATE)[0]
 
 
 def render(spec: ModuleSpec) -> str:
     """The text of one generated 3-D module."""
-    env = Environment(loader=PackageLoader("grainmech.derive", "templates"), undefined=StrictUndefined,
-                      keep_trailing_newline=True)
+    env = _environment()
     template = env.get_template(TEMPLATE)
-    source = env.loader.get_source(env, TEMPLATE)[0]
+    source = template_source()
     printer = codegen.GrainmechPrinter()
     printer.require("numpy.asarray", "numpy.empty", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod",
                     "numpy.take", "numpy.array", "numpy.intp")
@@ -188,7 +223,7 @@ def render(spec: ModuleSpec) -> str:
                          "shape": (3,) * 6, "doc": DOCS[name]})
     names = [f.name for f in functions] + list(RESHAPES) + list(ALIASES)
     return template.render(spec=spec, functions=functions, imports=printer.imports(),
-                           hash=codegen.inputs_hash(spec, source), all_names=names, aliases=ALIASES,
+                           hash=inputs_hash(spec, source), all_names=names, aliases=ALIASES,
                            reshapes=reshapes, chunk=CHUNK,
                            coefficient_names=sphere.COEFF_NAMES if spec.name == "harmonics_3d" else ())
 

@@ -74,8 +74,12 @@ def C_tensor(degrees: tuple[int, ...] = sphere.EVEN_DEGREES) -> np.ndarray:
     """Eqs. (29)/(30) in 3-D, [3, 3, 3, 3]; ``degrees=()`` is the isotropic density."""
     M2, M4 = moment_tensor(2, degrees), moment_tensor(4, degrees)
     out = np.empty((3,) * 4, dtype=object)
+    memo: dict = {}   # entries equal by the moments' symmetry are built once (the derivation's cost)
     for i, j, k, m in itertools.product(range(3), repeat=4):
-        out[i, j, k, m] = l**2 * N_p * ((k_n - k_s) * M4[i, k, j, m] + k_s * _delta(i, k) * M2[j, m])
+        key = (M4[i, k, j, m], _delta(i, k) * M2[j, m])
+        if key not in memo:
+            memo[key] = l**2 * N_p * ((k_n - k_s) * key[0] + k_s * key[1])
+        out[i, j, k, m] = memo[key]
     return out
 
 
@@ -84,9 +88,12 @@ def A_g_tensor(degrees: tuple[int, ...] = sphere.EVEN_DEGREES) -> np.ndarray:
     """Eq. (31a) in 3-D, [3]*6."""
     M4, M6 = moment_tensor(4, degrees), moment_tensor(6, degrees)
     out = np.empty((3,) * 6, dtype=object)
+    memo: dict = {}
     for i, j, k, p, m, q in itertools.product(range(3), repeat=6):
-        out[i, j, k, p, m, q] = l**4 * N_p / 4 * ((k_n - k_s) * M6[i, p, j, k, m, q]
-                                                  + k_s * _delta(i, p) * M4[j, k, m, q])
+        key = (M6[i, p, j, k, m, q], _delta(i, p) * M4[j, k, m, q])
+        if key not in memo:
+            memo[key] = l**4 * N_p / 4 * ((k_n - k_s) * key[0] + k_s * key[1])
+        out[i, j, k, p, m, q] = memo[key]
     return out
 
 

@@ -67,3 +67,21 @@ def test_json_dim3_prints_the_lame_form(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["dim"] == 3 and len(doc["matrices"]["C_M"]) == 6 and len(doc["matrices"]["A_g"]) == 27
     assert doc["symbols"]["stiffness"] == ["k_n", "k_s", "G", "G_t"]
+
+
+def test_3d_inputs_hash_changes_with_template_density_and_expressions():
+    import dataclasses
+
+    import sympy as sp
+
+    from grainmech.derive import codegen, codegen_3d
+
+    spec = codegen_3d.isotropic_spec()
+    base = codegen_3d.inputs_hash(spec, "template A")
+    assert codegen_3d.inputs_hash(spec, "template B") != base
+    assert codegen_3d.inputs_hash(dataclasses.replace(spec, density_text="other"), "template A") != base
+    f = spec.functions[0]
+    g = dataclasses.replace(f, entries=((f.entries[0][0], f.entries[0][1] + sp.Integer(1)),) + f.entries[1:])
+    assert codegen_3d.inputs_hash(dataclasses.replace(spec, functions=(g,) + spec.functions[1:]), "template A") != base
+    text = (GENERATED / "closed_forms_3d.py").read_text()
+    assert codegen.header_hash(text) == codegen_3d.inputs_hash(spec, codegen_3d.template_source())
