@@ -1,0 +1,81 @@
+"""Jamming diagnostics of an assembly, recomputed from its geometry alone."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from grainmech.runtime.assembly import Assembly
+from grainmech.runtime.mechanics.contacts import Contacts, find_contacts, rattlers
+
+
+@dataclass(frozen=True)
+class JamReport:
+    """How jammed an assembly is (see :func:`packing_diagnostics`)."""
+
+    n_grains: int
+    phi: float  #: packing fraction sum pi R^2 / area
+    n_contacts: int  #: all contacts (find_contacts, default tolerance)
+    n_rattlers: int  #: grains with < 2 contacts, removed iteratively (conventions)
+    n_rattlers_frictionless: int  #: grains with < 3 contacts, removed iteratively
+    z: float  #: mean coordination of the load-bearing grains (2 N_c' / N')
+    z_all: float  #: 2 N_c / N over all grains
+    excess_contacts: int  #: N_c' - 2 (N' - 1) for the frictionless (< 3) load-bearing set
+    mean_overlap: float  #: <delta / (R_a + R_b)> over contacts
+    max_overlap: float
+    max_residual: float  #: max |net harmonic force| on a load-bearing grain / mean contact force
+    connected: bool  #: the load-bearing grains form one contact cluster
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def __str__(self) -> str:
+        return (f"N={self.n_grains} phi={self.phi:.5f} contacts={self.n_contacts} z={self.z:.4f} "
+                f"(all {self.z_all:.4f}) rattlers={self.n_rattlers} (frictionless {self.n_rattlers_frictionless}) "
+                f"excess={self.excess_contacts} overlap mean={self.mean_overlap:.2e} max={self.max_overlap:.2e} "
+                f"residual={self.max_residual:.2e} connected={self.connected}")
+
+
+def packing_diagnostics(assembly: Assembly, contacts: Contacts | None = None) -> JamReport:
+    """Jamming diagnostics of an assembly, recomputed from its geometry alone.
+
+    Forces are harmonic with a uniform stiffness: ``f_c = k max(delta_c, 0) n_c``
+    (the same law :func:`tridisperse` relaxes); the residual is
+    ``max_i |sum_c f_c| / mean_c |f_c|`` over the load-bearing grains (those
+    left after :func:`grainmech.runtime.mechanics.contacts.rattlers` with ``min_contacts=2``).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    c = find_contacts(assembly.centres, assembly.radii, assembly.cell) if contacts is None else contacts
+    n = assembly.n_grains
+    R = assembly.radii
+    sig = R[c.a] + R[c.b]
+    delta = sig - c.length
+    rat = rattlers(c, n, min_contacts=2)
+    rat3 = rattlers(c, n, min_contacts=3)
+    live = ~rat[c.a] & ~rat[c.b]
+    live3 = ~rat3[c.a] & ~rat3[c.b]
+    n_live = int(np.sum(~rat))
+    f = np.maximum(delta, 0.0)[:, None] * c.normal  # on b
+    F = np.stack([np.bincount(c.b, weights=f[:, k], minlength=n) - np.bincount(c.a, weights=f[:, k], minlength=n)
+                  for k in (0, 1)], axis=1)
+    mean_f = float(np.maximum(delta[live], 0).mean()) if live.any() else 0.0
+    resid = float(np.hypot(F[~rat, 0], F[~rat, 1]).max() / mean_f) if n_live and mean_f > 0 else float("inf")
+    if n_live:
+        g = coo_matrix((np.ones(int(live.sum())), (c.a[live], c.b[live])), shape=(n, n))
+        n_comp, lab = connected_components(g, directed=False)
+        connected = bool(np.unique(lab[~rat]).size == 1)
+    else:
+        connected = False
+    rel = delta / sig
+    return JamReport(
+        n_grains=n, phi=assembly.packing_fraction, n_contacts=c.n_contacts,
+        n_rattlers=int(rat.sum()), n_rattlers_frictionless=int(rat3.sum()),
+        z=2.0 * int(live.sum()) / n_live if n_live else 0.0,
+        z_all=2.0 * c.n_contacts / n,
+        excess_contacts=int(live3.sum()) - 2 * (int(np.sum(~rat3)) - 1),
+        mean_overlap=float(rel.mean()) if rel.size else 0.0,
+        max_overlap=float(rel.max()) if rel.size else 0.0,
+        max_residual=resid, connected=connected)
