@@ -17,6 +17,9 @@ def add_arguments(p) -> None:
                                                        "and why, without running anything heavy")
     p.add_argument("--out", metavar="DIR", help="output folder (overrides [output] dir)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    from grainmech.runtime.cli import run_ensemble  # options of scenes with an [ensemble] section
+
+    run_ensemble.add_arguments(p)
 
 
 def run(args) -> int:
@@ -24,7 +27,12 @@ def run(args) -> int:
     from pathlib import Path
 
     from grainmech.runtime.jobs import scene as sc
+    from grainmech.runtime.jobs.ensemble import is_ensemble
 
+    if is_ensemble(args.scene):  # many members on Dask: docs/ensembles.md
+        from grainmech.runtime.cli import run_ensemble
+
+        return run_ensemble.run(args)
     s = sc.load_scene(args.scene)
     if args.out:
         s = replace(s, output=replace(s.output, dir=Path(args.out).expanduser().resolve()))

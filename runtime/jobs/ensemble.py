@@ -1,0 +1,419 @@
+"""Ensemble scenes: one scene file, an ``[ensemble]`` section, many members.
+
+An ensemble sweeps scalar keys of a scene (dotted paths such as ``"assembly.n_grains"``,
+``"contacts.k_s"``, ``"density.params.kappa"``) over lists, as their Cartesian product or zipped
+element by element, and runs each combination (a *sweep point*) for several packing seeds::
+
+    [ensemble]
+    mode = "product"                # "product" (default) | "zip"
+    seeds = 4                       # per point: seeds assembly.seed, +1, +2, +3 (or a list [7, 11])
+    store = "out/store"             # the results store (default $GRAINMECH_STORE, else out/store)
+    [ensemble.sweep]
+    "assembly.n_grains" = [288, 576, 1152]
+    "contacts.k_s" = [4.375, 8.75]
+
+Every member is an ordinary scene (the file with the member's values put in), validated by
+:func:`grainmech.runtime.jobs.scene.parse_scene`; a member whose values are bad input is recorded
+as failed and does not stop the others.  Members that differ only in ``assembly.seed`` form one
+sweep point, over which :mod:`grainmech.runtime.jobs.stats` computes means and intervals.
+Schema and examples: ``docs/ensembles.md``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import json
+import math
+import os
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from grainmech.runtime.jobs import scene as sc
+from grainmech.runtime.jobs import store as st
+
+ENSEMBLE_KEYS = ("mode", "seeds", "sweep", "store")
+MODES = ("product", "zip")
+SEED_KEY = "assembly.seed"
+#: keys whose value is a table of numbers (a third path component picks one entry)
+TABLE_KEYS = {("density", "params"), ("density", "coefficients")}
+#: sections a sweep may not touch: where outputs go changes no number
+NOT_SWEPT = ("output",)
+
+
+@dataclass
+class Member:
+    """One member: its place in the sweep, its scene and its store keys.
+
+    point: ((dotted key, value), ...) of the swept keys other than the seed (the sweep point).
+    seed: its packing seed (None: the builder takes none).   error: why it is bad input, else None.
+    key: the store key of its result; packing_key: of its assembly (None: closed-form scene).
+    """
+
+    index: int
+    point: tuple
+    seed: int | None
+    overrides: dict
+    doc: dict
+    scene: sc.Scene | None = None
+    error: str | None = None
+    key: str | None = None
+    packing_key: str | None = None
+    inputs: dict = field(default_factory=dict)
+    packing_inputs: dict | None = None
+
+    @property
+    def label(self) -> str:
+        parts = [f"{k} = {_fmt(v)}" for k, v in self.overrides.items()]
+        return f"#{self.index} " + (", ".join(parts) if parts else "(base scene)")
+
+
+@dataclass
+class Ensemble:
+    """A validated ensemble: the base scene, the sweep, the members, the store folder."""
+
+    path: Path
+    name: str
+    base: sc.Scene
+    mode: str
+    sweep: dict
+    seeds: tuple | None
+    store: Path
+    members: list[Member]
+
+    @property
+    def points(self) -> list[tuple]:
+        seen = []
+        for m in self.members:
+            if m.point not in seen:
+                seen.append(m.point)
+        return seen
+
+
+def _fmt(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else repr(v) if isinstance(v, str) else str(v).lower() \
+        if isinstance(v, bool) else str(v)
+
+
+def _err(path: Path, key: str | None, msg: str) -> ValueError:
+    return ValueError(f"{path.name}: [ensemble]{' ' + key if key else ''}: {msg}")
+
+
+def _closest(word: str, valid) -> str:
+    hit = difflib.get_close_matches(word, list(valid), n=1, cutoff=0.5)
+    return f"did you mean {hit[0]!r}? " if hit else ""
+
+
+# ----------------------------------------------------------------------------- TOML text of a document
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        return ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)   # a JSON string is a TOML basic string (same escapes)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{json.dumps(str(k))} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(f"cannot write {type(v).__name__} as TOML")
+
+
+def to_toml(doc: dict) -> str:
+    """TOML text of a scene document (top-level scalars, then one [section] per table).
+
+    Values are only written as TOML literals (never code); :func:`tomllib.loads` of the text gives
+    ``doc`` back, which is how a member's document reaches :func:`scene.parse_scene`.
+    """
+    lines = [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict)]
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            lines += ["", f"[{json.dumps(k)}]"] + [f"{json.dumps(kk)} = {_toml_value(x)}" for kk, x in v.items()]
+    return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------- the [ensemble] section
+
+def is_ensemble(path) -> bool:
+    """True when ``path`` is a TOML file with an ``[ensemble]`` section (False for anything unreadable:
+    :func:`scene.load_scene` then reports it)."""
+    try:
+        return isinstance(tomllib.loads(Path(path).read_text(encoding="utf-8")).get("ensemble"), dict)
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False
+
+
+def _check_path(path: Path, dotted: str) -> tuple[str, ...]:
+    parts = tuple(dotted.split("."))
+    if len(parts) < 2 or any(not p for p in parts):
+        raise _err(path, f"sweep {dotted!r}", "expected a dotted key 'section.key' (e.g. 'assembly.n_grains', "
+                                              "'contacts.k_s', 'density.params.kappa')")
+    section, key = parts[0], parts[1]
+    valid = [s for s in sc.SECTION_KEYS if s not in NOT_SWEPT]
+    if section not in valid:
+        why = "outputs change no number; " if section in NOT_SWEPT else ""
+        raise _err(path, f"sweep {dotted!r}", f"unknown section {section!r}; {why}{_closest(section, valid)}"
+                                              f"sections that can be swept: {', '.join(valid)}")
+    if key not in sc.SECTION_KEYS[section]:
+        raise _err(path, f"sweep {dotted!r}", f"unknown key {key!r} of [{section}]; "
+                                              f"{_closest(key, sc.SECTION_KEYS[section])}"
+                                              f"valid keys: {', '.join(sc.SECTION_KEYS[section])}")
+    if len(parts) == 3 and (section, key) not in TABLE_KEYS:
+        raise _err(path, f"sweep {dotted!r}", f"[{section}] {key} is not a table; only "
+                                              + ", ".join(f"{s}.{k}.NAME" for s, k in sorted(TABLE_KEYS))
+                                              + " take a third part")
+    if len(parts) > 3 or (len(parts) == 2 and (section, key) in TABLE_KEYS):
+        raise _err(path, f"sweep {dotted!r}", f"[{section}] {key} is a table: sweep one entry, "
+                                              f"'{section}.{key}.NAME'" if len(parts) == 2 else "too many parts")
+    return parts
+
+
+def _values(path: Path, dotted: str, v) -> list:
+    if not isinstance(v, list) or not v:
+        raise _err(path, f"sweep {dotted!r}", f"expected a non-empty array of values, got {v!r}")
+    for x in v:
+        if isinstance(x, (list, dict)):
+            raise _err(path, f"sweep {dotted!r}", f"expected scalar values (number, string, boolean), got {x!r}")
+    if len(set(map(repr, v))) != len(v):
+        raise _err(path, f"sweep {dotted!r}", f"a value is listed twice in {v!r}")
+    return list(v)
+
+
+def _set(doc: dict, parts: tuple[str, ...], value) -> None:
+    t = doc
+    for p in parts[:-1]:
+        t = t.setdefault(p, {})
+        if not isinstance(t, dict):
+            raise ValueError(f"{'.'.join(parts)}: {p} is not a table in the scene")
+    t[parts[-1]] = value
+
+
+def _seeds(path: Path, v) -> tuple | None:
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, list)):
+        raise _err(path, "seeds", f"expected a number of seeds per point (integer >= 1) or an array of seeds, got {v!r}")
+    if isinstance(v, int):
+        if v < 1:
+            raise _err(path, "seeds", f"expected an integer >= 1, got {v}")
+        return (v,)
+    if not v or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in v) or len(set(v)) != len(v):
+        raise _err(path, "seeds", f"expected an array of distinct non-negative integers, got {v!r}")
+    return ("list", *v)
+
+
+def default_store(path: Path) -> Path:
+    env = os.environ.get("GRAINMECH_STORE")
+    return Path(env).expanduser() if env else _base_dir(path) / "out" / "store"
+
+
+def _base_dir(path: Path) -> Path:
+    """Relative paths of a scene resolve against its folder, of a packaged scene against the cwd
+    (the rule of [output] dir, docs/scenes.md)."""
+    pkg = Path(sc.__file__).resolve().parent
+    try:
+        path.resolve().relative_to(pkg)
+        return Path.cwd()
+    except ValueError:
+        return path.resolve().parent
+
+
+def parse_ensemble(text: str, path, store=None) -> Ensemble:
+    """Validate an ensemble scene (TOML ``text`` of the file ``path``) and expand its members.
+
+    The section itself is validated completely (ValueError naming ``[ensemble]`` and the key);
+    the base scene (the file without [ensemble]) must be a valid scene; each member is validated
+    as a scene and, if its values are bad input, carries the message in ``Member.error``.
+    ``store`` overrides ``[ensemble] store``.
+    """
+    path = Path(path)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path.name}: not valid TOML: {exc}") from None
+    ens = doc.pop("ensemble", None)
+    if not isinstance(ens, dict):
+        raise ValueError(f"{path.name}: no [ensemble] table")
+    for k in ens:
+        if k not in ENSEMBLE_KEYS:
+            raise _err(path, k, f"unknown key; {_closest(k, ENSEMBLE_KEYS)}valid keys: {', '.join(ENSEMBLE_KEYS)}")
+    mode = ens.get("mode", "product")
+    if mode not in MODES:
+        raise _err(path, "mode", f"unknown value {mode!r}; expected 'product' or 'zip'")
+    sweep_t = ens.get("sweep", {})
+    if not isinstance(sweep_t, dict):
+        raise _err(path, "sweep", f"expected a table of dotted keys -> arrays, got {sweep_t!r}")
+    sweep = {k: _values(path, k, v) for k, v in sweep_t.items()}
+    parts = {k: _check_path(path, k) for k in sweep}
+    seeds = _seeds(path, ens.get("seeds"))
+    if seeds is not None and SEED_KEY in sweep:
+        raise _err(path, "seeds", f"both seeds and a sweep of {SEED_KEY!r}: give the seeds one way")
+    if mode == "zip" and len({len(v) for v in sweep.values()}) > 1:
+        raise _err(path, "sweep", "mode = 'zip' needs arrays of one length, got "
+                   + ", ".join(f"{k}: {len(v)}" for k, v in sweep.items()))
+    if not sweep and seeds is None:
+        raise _err(path, None, "nothing to sweep: give [ensemble.sweep] keys and/or seeds")
+    if "store" in ens and not isinstance(ens["store"], str):
+        raise _err(path, "store", f"expected a folder name, got {ens['store']!r}")
+    if store is not None:
+        store_dir = Path(store).expanduser().resolve()
+    elif "store" in ens:
+        p = Path(ens["store"]).expanduser()
+        store_dir = (p if p.is_absolute() else _base_dir(path) / p).resolve()
+    else:
+        store_dir = default_store(path).resolve()
+
+    base = sc.parse_scene(to_toml(doc), path)   # the base scene must be valid on its own
+    doc = _resolved(doc, base)
+    names = list(sweep)
+    combos = (list(itertools.product(*sweep.values())) if mode == "product" else list(zip(*sweep.values()))) \
+        if sweep else [()]
+    members: list[Member] = []
+    for combo in combos:
+        values = dict(zip(names, combo))
+        point = tuple((k, v) for k, v in values.items() if k != SEED_KEY)
+        if seeds is None:
+            seed_list = [values.get(SEED_KEY)]
+        elif seeds[0] == "list":
+            seed_list = list(seeds[1:])
+        else:
+            first = _base_seed(doc, values)
+            seed_list = [first + i for i in range(seeds[0])]
+        for seed in seed_list:
+            over = dict(values)
+            if seeds is not None:
+                over[SEED_KEY] = seed
+            m = Member(len(members), point, seed, over, json.loads(json.dumps(doc)))
+            _member_scene(m, parts | {SEED_KEY: tuple(SEED_KEY.split("."))}, path)
+            members.append(m)
+    name = base.name
+    return Ensemble(path=path.resolve(), name=name, base=base, mode=mode, sweep=sweep, seeds=seeds,
+                    store=store_dir, members=members)
+
+
+def _base_seed(doc: dict, values: dict) -> int:
+    a = doc.get("assembly", {})
+    return int(values.get(SEED_KEY, a.get("seed", sc.AssemblyConfig.__dataclass_fields__["seed"].default)))
+
+
+def _resolved(doc: dict, base: sc.Scene) -> dict:
+    """The document with its relative paths made absolute (members are parsed elsewhere)."""
+    doc = json.loads(json.dumps(doc))
+    if base.assembly is not None and base.assembly.path is not None:
+        doc["assembly"]["path"] = str(base.assembly.path)
+    out = doc.setdefault("output", {})
+    out["dir"] = str(base.output.dir)
+    out["cache_dir"] = str(Path(base.output.cache_dir).expanduser().resolve())
+    return doc
+
+
+def _member_scene(m: Member, parts: dict, path: Path) -> None:
+    for k, v in m.overrides.items():
+        _set(m.doc, parts[k], v)
+    if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") != "tridisperse":
+        m.error = (f"bad input: {SEED_KEY} = {m.overrides[SEED_KEY]} but builder "
+                   f"{m.doc.get('assembly', {}).get('builder')!r} takes no seed (only 'tridisperse' does)")
+        return
+    try:
+        m.scene = sc.parse_scene(to_toml(m.doc), path)
+    except (ValueError, FileNotFoundError) as exc:
+        m.error = f"bad input: {exc}"
+        return
+    m.packing_inputs = packing_inputs(m.scene)
+    m.packing_key = None if m.packing_inputs is None else st.key_of(m.packing_inputs)
+    m.inputs = member_inputs(m.scene, m.packing_key)
+    m.key = st.key_of(m.inputs)
+
+
+def _plain(x):
+    return json.loads(json.dumps(x, default=str))
+
+
+def packing_inputs(scene: sc.Scene) -> dict | None:
+    """What a member's assembly depends on: its builder's keys (a file: the file's sha256)."""
+    a = scene.assembly
+    if a is None:
+        return None
+    keys = sc.BUILDER_KEYS[a.builder]
+    d = {"kind": "packing", "builder": a.builder}
+    for k in keys:
+        v = getattr(a, k)
+        d[k] = {"sha256": st.sha256_file(v)} if k == "path" else _plain(v)
+    return d
+
+
+def member_inputs(scene: sc.Scene, packing_key: str | None) -> dict:
+    """What a member's result depends on: every computing section of its scene and its packing."""
+    d = {"kind": "member", "packing": packing_key}
+    for name in ("density", "contacts", "fabric", "tensors", "experiment", "average", "invert"):
+        v = getattr(scene, name)
+        d[name] = None if v is None else _plain(asdict(v))
+    return d
+
+
+def load_ensemble(path, store=None) -> Ensemble:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such scene file")
+    return parse_ensemble(path.read_text(encoding="utf-8"), path, store=store)
+
+
+# ----------------------------------------------------------------------------- plan
+
+def _computes(scene: sc.Scene) -> list[str]:
+    return [s.name for s in sc.plan(scene) if s.status == "run" and s.name != "write outputs"]
+
+
+def member_status(ens: Ensemble, store: st.Store) -> list[dict]:
+    """Per member: label, status in the store (done / failed / interrupted / corrupt / todo / bad input),
+    detail, packing status, and the steps it computes."""
+    rows = []
+    for m in ens.members:
+        if m.error is not None:
+            rows.append({"index": m.index, "label": m.label, "status": "bad input", "detail": m.error,
+                         "packing": "-", "computes": [], "key": None})
+            continue
+        status, detail = store.status(m.key)
+        pk = store.packing_status(m.packing_key)[0] if m.packing_key else "-"
+        rows.append({"index": m.index, "label": m.label, "status": status, "detail": detail, "packing": pk,
+                     "computes": _computes(m.scene), "key": m.key})
+    return rows
+
+
+def format_plan(ens: Ensemble, rows: list[dict]) -> str:
+    """The ``--plan`` text: the sweep, the first member's full plan, then one line per member."""
+    n = len(ens.members)
+    sweep = ", ".join(f"{k} = [{', '.join(_fmt(x) for x in v)}]" for k, v in ens.sweep.items()) or "(none)"
+    seeds = ("-" if ens.seeds is None else f"{ens.seeds[0]} per point" if ens.seeds[0] != "list"
+             else f"{list(ens.seeds[1:])} per point")
+    lines = [f"ensemble {ens.name} ({ens.path})", f"  sweep ({ens.mode}): {sweep}; seeds: {seeds}",
+             f"  {n} members at {len(ens.points)} sweep point(s); store {ens.store}", ""]
+    first = next((m for m in ens.members if m.scene is not None), None)
+    ref = _computes(first.scene) if first else []
+    if first is not None:
+        lines += ["each member runs the scene plan (member " + f"#{first.index}):"]
+        lines += ["  " + x for x in sc.format_plan(first.scene, sc.plan(first.scene)).splitlines()[1:]] + [""]
+    w = max([len(r["label"]) for r in rows] + [10])
+    todo = {"done": "skip", "failed": "rerun", "interrupted": "rerun", "corrupt": "recompute", "todo": "run",
+            "bad input": "fail"}
+    lines.append(f"  {'member':<{w}}  {'store':<11}  {'packing':<7}  action     computes")
+    for r in rows:
+        diff = set(r["computes"]) ^ set(ref)
+        comp = ("as #%d" % first.index if not diff else
+                "; ".join(("+" if x in r["computes"] else "-") + x for x in sorted(diff))) if r["computes"] else ""
+        line = f"  {r['label']:<{w}}  {r['status']:<11}  {r['packing']:<7}  {todo[r['status']]:<9}  {comp}"
+        if r["detail"]:
+            line += f"  ({r['detail']})"
+        lines.append(line)
+    count = {s: sum(r["status"] == s for r in rows) for s in todo}
+    lines.append("")
+    lines.append(f"{count['done']} done (skipped), {n - count['done'] - count['bad input']} to run "
+                 f"({count['interrupted']} interrupted, {count['failed']} failed before, {count['corrupt']} corrupt), "
+                 f"{count['bad input']} bad input")
+    return "\n".join(lines)

@@ -1,0 +1,144 @@
+"""The outputs of an ensemble: ``ensemble.json``, ``ensemble.md``, ``ensemble.csv``, ``convergence.png``.
+
+* ``ensemble.json``: the document of :func:`grainmech.runtime.jobs.ensemble_run.collect` (members
+  with status, error, whether this run computed them; per sweep point the statistics of every
+  quantity; the convergence fits).
+* ``ensemble.csv``: one row per (sweep point, quantity): the point's values, n, mean, std, sem,
+  the 95 % interval and its half-width.
+* ``ensemble.md``: members, then per point the Hill averages and inverted constants as
+  mean +- half-width, then the N at which each half-width falls below 1 %.
+* ``convergence.png`` (only when ``assembly.n_grains`` is swept and matplotlib is installed): mean
+  and 95 % band against N on a log axis for the leading components.
+
+Each file is rendered in memory and written atomically (:func:`grainmech.atomic.atomic_write`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+from grainmech.atomic import atomic_write, atomic_write_text
+
+#: the quantities drawn in convergence.png (those present)
+FIGURE_QUANTITIES = ("hill:C_M_11", "hill:C_M_12", "hill:C_M_33", "hill:C_m_33", "hill:A_111111",
+                     "inversion:C_M:K_n^M", "inversion:C_M:K_s^M")
+
+
+def _g(v) -> str:
+    return "" if v is None else f"{v:.6g}"
+
+
+def render_csv(doc: dict) -> str:
+    keys = list(doc["sweep"])
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([*keys, "quantity", "n", "mean", "std", "sem", "ci_low", "ci_high", "half_width"])
+    for pt in doc["points"]:
+        vals = [pt["values"].get(k, "") for k in keys]
+        for q, s in pt["statistics"].items():
+            w.writerow([*vals, q, s["n"], *("" if s[k] is None else repr(s[k])
+                                            for k in ("mean", "std", "sem", "ci_low", "ci_high", "half_width"))])
+    return buf.getvalue()
+
+
+def render_markdown(doc: dict) -> str:
+    c = doc["counts"]
+    out = [f"# Ensemble {doc['ensemble']}", "",
+           f"- file: `{doc['file']}`; store: `{doc['store']}`; {doc['version']}",
+           f"- sweep ({doc['mode']}): " + (", ".join(f"{k} = {v}" for k, v in doc["sweep"].items()) or "-")
+           + "; seeds: " + ("-" if doc["seeds"] is None else f"{doc['seeds'][0]} per point" if doc["seeds"][0] != "list"
+                             else f"{doc['seeds'][1:]} per point"),
+           f"- {c['members']} members: {c['done']} done ({c['ran']} computed by this run, {c['skipped']} found in "
+           f"the store), {c['failed']} failed", "",
+           f"Intervals: {doc['confidence']:.0%} Student-t interval of the mean over the seeds of a point "
+           "(mean +- t s / sqrt(n)); C in GPa, A in kN, K in kN/mm, G in kN mm.", "",
+           "## Members", "", "| member | status | seconds | worker | error |", "|---|---|---|---|---|"]
+    for m in doc["members"]:
+        out.append(f"| {m['label']} | {m['status']}{' (ran)' if m['ran'] else ''} | {_g(m['seconds'])} | "
+                   f"{m['worker'] or ''} | {(m['error'] or '').replace('|', '/')} |")
+    out.append("")
+    for pt in doc["points"]:
+        title = ", ".join(f"{k} = {v}" for k, v in pt["values"].items()) or "all members"
+        out += [f"## Point {title} (n = {pt['n']})", "", "| quantity | mean | std | sem | 95 % interval |",
+                "|---|---|---|---|---|"]
+        for q, s in pt["statistics"].items():
+            if q.startswith(("hill:", "inversion:")) or not any(k.startswith("hill:") for k in pt["statistics"]):
+                ci = "" if s["ci_low"] is None else f"[{s['ci_low']:.6g}, {s['ci_high']:.6g}]"
+                out.append(f"| {q} | {s['mean']:.6g} | {_g(s['std'])} | {_g(s['sem'])} | {ci} |")
+        out.append("")
+    for conv in doc["convergence"]:
+        rest = ", ".join(f"{k} = {v}" for k, v in conv["values"].items()) or "all"
+        out += [f"## Convergence with N ({rest}): N at which the half-width falls below 1 %", "",
+                "Relative half-width h = half-width / |mean| fitted as h = c N^b (b: measured slope); "
+                "'N^-1/2' anchors h ~ N^-1/2 at the largest N.", "",
+                "| quantity | " + " | ".join(f"h at N = {n}" for n in conv["sizes"]) + " | slope b | N_1% (fit) | "
+                "N_1% (N^-1/2) |", "|---" * (len(conv["sizes"]) + 4) + "|"]
+        for q, f in conv["quantities"].items():
+            if q.startswith(("hill:", "inversion:")):
+                hs = " | ".join(_g(h) for h in f["rel_half_width"])
+                out.append(f"| {q} | {hs} | {_g(f['slope'])} | {_g(f['N_target_fit'])} | {_g(f['N_target_sqrt'])} |")
+        out.append("")
+    return "\n".join(out) + "\n"
+
+
+def render_figure(doc: dict) -> bytes | None:
+    """convergence.png: mean and 95 % band against N (log axis); None without matplotlib or an N sweep."""
+    if not doc["convergence"]:
+        return None
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    names = [q for q in FIGURE_QUANTITIES if any(q in c["quantities"] for c in doc["convergence"])]
+    if not names:
+        return None
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.0), squeeze=False)
+    for ax, q in zip(axes[0], names):
+        for conv in doc["convergence"]:
+            pts = [p for p in doc["points"] if q in p["statistics"] and
+                   all(p["values"].get(k) == v for k, v in conv["values"].items()) and
+                   p["values"].get("assembly.n_grains") in conv["sizes"]]
+            pts.sort(key=lambda p: p["values"]["assembly.n_grains"])
+            N = [p["values"]["assembly.n_grains"] for p in pts]
+            s = [p["statistics"][q] for p in pts]
+            mean = [x["mean"] for x in s]
+            label = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in conv["values"].items()) or None
+            line, = ax.plot(N, mean, "o-", label=label)
+            lo = [x["ci_low"] if x["ci_low"] is not None else x["mean"] for x in s]
+            hi = [x["ci_high"] if x["ci_high"] is not None else x["mean"] for x in s]
+            ax.fill_between(N, lo, hi, color=line.get_color(), alpha=0.25)
+        ax.set_xscale("log")
+        ax.set_xlabel("N (grains)")
+        ax.set_title(q, fontsize=9)
+        if len(doc["convergence"]) > 1:
+            ax.legend(fontsize=7)
+    fig.suptitle(f"{doc['ensemble']}: mean and {doc['confidence']:.0%} interval over seeds", fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def write_outputs(doc: dict, out_dir, formats=("json", "md", "csv")) -> list[str]:
+    """Render everything in memory, then write each file atomically into ``out_dir``; the paths."""
+    out_dir = Path(out_dir)
+    texts = {}
+    if "json" in formats:
+        texts["ensemble.json"] = json.dumps(doc, indent=1, allow_nan=False, default=str) + "\n"
+    if "md" in formats:
+        texts["ensemble.md"] = render_markdown(doc)
+    if "csv" in formats:
+        texts["ensemble.csv"] = render_csv(doc)
+    png = render_figure(doc)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [str(atomic_write_text(out_dir / name, text)) for name, text in texts.items()]
+    if png is not None:
+        paths.append(str(atomic_write(out_dir / "convergence.png", lambda fh: fh.write(png))))
+    return paths

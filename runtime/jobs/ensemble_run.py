@@ -1,0 +1,121 @@
+"""Run an ensemble: what the store lacks on Dask, then statistics and outputs.
+
+:func:`run_ensemble` reads the store first (:func:`grainmech.runtime.jobs.ensemble.member_status`):
+finished members are skipped, interrupted, failed and corrupt ones (a hash that does not match)
+are computed again, bad-input members are recorded with their error.  The rest run as Dask tasks
+(:mod:`grainmech.runtime.jobs.cluster`).  Then every result is read back from the store (its hash
+checked), the statistics of :mod:`grainmech.runtime.jobs.stats` are computed per sweep point, and
+``ensemble.json``, ``ensemble.md``, ``ensemble.csv`` (and ``convergence.png`` when N is swept and
+matplotlib is installed) are written into the scene's ``[output] dir``
+(:mod:`grainmech.runtime.jobs.ensemble_report`).
+"""
+
+from __future__ import annotations
+
+import time
+
+from grainmech.runtime.jobs import cluster, stats
+from grainmech.runtime.jobs.ensemble import SEED_KEY, Ensemble, member_status
+from grainmech.runtime.jobs.member import task_of
+from grainmech.runtime.jobs.store import Store, StoreError, code_version
+
+N_KEY = "assembly.n_grains"
+RERUN = ("todo", "failed", "interrupted", "corrupt")
+
+
+def run_ensemble(ens: Ensemble, *, client=None, scheduler: str | None = None, n_workers: int | None = None,
+                 progress: bool = True, stream=None, write: bool = True) -> dict:
+    """Compute the members the store lacks, then the statistics; returns the ``ensemble.json`` document.
+
+    ``client``: an open ``distributed.Client`` to use (else :func:`cluster.open_client` with
+    ``scheduler`` / ``n_workers``).  ``progress``: the progress line on ``stream`` (stderr).
+    """
+    t0 = time.perf_counter()
+    store = Store(ens.store)
+    store.root.mkdir(parents=True, exist_ok=True)
+    before = member_status(ens, store)
+    todo = [m for m, r in zip(ens.members, before) if r["status"] in RERUN]
+    keys = [m.key for m in ens.members if m.key] + [m.packing_key for m in ens.members if m.packing_key]
+    store.put_refs(ens.name, ens.path, keys)
+    tasks = []
+    for m in todo:
+        t = task_of(m, store.root)
+        t["packing_cached"] = m.packing_key is not None and store.packing_status(m.packing_key)[0] == "cached"
+        tasks.append(t)
+    records: list[dict] = []
+    if tasks:
+        bar = cluster.Progress(len(tasks), stream=stream, enabled=progress)
+        if client is not None:
+            records = cluster.execute(client, tasks, bar)
+        else:
+            with cluster.open_client(cluster.scheduler_address(scheduler), n_workers) as c:
+                records = cluster.execute(c, tasks, bar)
+    ran = {r["key"]: r for r in records}
+    doc = collect(ens, store, before, ran)
+    doc["seconds"] = time.perf_counter() - t0
+    if write:
+        from grainmech.runtime.jobs.ensemble_report import write_outputs
+
+        doc["outputs"] = write_outputs(doc, ens.base.output.dir, ens.base.output.formats)
+    return doc
+
+
+def collect(ens: Ensemble, store: Store, before: list[dict], ran: dict) -> dict:
+    """Members (status, error, whether this run computed them), statistics per point, convergence."""
+    members, payloads = [], {}
+    for m, row in zip(ens.members, before):
+        rec = {"index": m.index, "label": m.label, "overrides": m.overrides, "point": dict(m.point), "seed": m.seed,
+               "key": m.key, "packing_key": m.packing_key, "status_before": row["status"],
+               "ran": m.key in ran, "seconds": None, "worker": None, "error": None}
+        if m.error is not None:
+            rec.update(status="failed", error=m.error)
+        else:
+            r = ran.get(m.key)
+            try:
+                entry = store.get_result(m.key)
+                payloads[m.index] = entry["payload"]
+                rec.update(status="done", seconds=entry.get("seconds"), worker=entry.get("worker"))
+            except StoreError as exc:
+                failed = store.get_failed(m.key)
+                err = (r or {}).get("error") or (failed or {}).get("error") or str(exc)
+                rec.update(status="failed", error=err)
+            if r is not None:
+                rec["worker"] = r.get("worker") or rec["worker"]
+        members.append(rec)
+    points = []
+    for p in ens.points:
+        idx = [m.index for m in ens.members if m.point == p and m.index in payloads]
+        pt = {"values": dict(p), "members": [m.index for m in ens.members if m.point == p], "n": len(idx),
+              "statistics": stats.point_statistics([payloads[i] for i in idx]) if idx else {}}
+        points.append(pt)
+    return {"ensemble": ens.name, "file": str(ens.path), "store": str(ens.store), "version": code_version(),
+            "mode": ens.mode, "sweep": ens.sweep, "seeds": None if ens.seeds is None else list(ens.seeds),
+            "confidence": stats.CONFIDENCE, "members": members, "points": points,
+            "convergence": convergence_table(points),
+            "counts": {"members": len(members), "ran": sum(r["ran"] for r in members),
+                       "skipped": sum(r["status_before"] == "done" for r in members),
+                       "done": sum(r["status"] == "done" for r in members),
+                       "failed": sum(r["status"] == "failed" for r in members)}}
+
+
+def convergence_table(points: list[dict]) -> list[dict]:
+    """For each setting of the swept keys other than N: every quantity's relative half-width
+    against N and its fits (:func:`stats.convergence`); empty unless ``assembly.n_grains`` is swept
+    over at least two sizes."""
+    groups: dict[tuple, list[dict]] = {}
+    for pt in points:
+        if N_KEY not in pt["values"] or not pt["statistics"]:
+            continue
+        rest = tuple((k, v) for k, v in pt["values"].items() if k not in (N_KEY, SEED_KEY))
+        groups.setdefault(rest, []).append(pt)
+    out = []
+    for rest, pts in groups.items():
+        if len(pts) < 2:
+            continue
+        pts = sorted(pts, key=lambda p: p["values"][N_KEY])
+        rel = [stats.relative_half_widths(p["statistics"]) for p in pts]
+        names = list(dict.fromkeys(k for p in pts for k in p["statistics"]))
+        sizes = [p["values"][N_KEY] for p in pts]
+        out.append({"values": dict(rest), "sizes": sizes,
+                    "quantities": {k: stats.convergence(sizes, [r.get(k) for r in rel]) for k in names}})
+    return out

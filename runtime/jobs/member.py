@@ -1,0 +1,147 @@
+"""One ensemble member, as a Dask task: build (or reuse) its packing, run its scene, store the result.
+
+:func:`run_member` runs in a worker process.  Its argument and its return value are small
+(a task description of a few hundred bytes; a record of status, seconds and worker): the packing
+(npz) and the result (JSON) go to the store (:mod:`grainmech.runtime.jobs.store`), never through
+the scheduler.  A member that fails for its own reason (bad input found late, a floppy assembly, a
+solver error, a non-finite result) is recorded in the store with its error and returns a
+``failed`` record; a worker that dies leaves the member's "running" marker behind and Dask runs the
+task again on another worker, where it recomputes everything from its inputs, so the numbers are
+those of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import time
+import tomllib
+import traceback
+from pathlib import Path
+
+
+def task_of(member, store_root) -> dict:
+    """The (small, plain) description of ``member`` that travels to a worker."""
+    from grainmech.runtime.jobs.ensemble import to_toml
+
+    return {"key": member.key, "packing_key": member.packing_key, "label": member.label,
+            "inputs": member.inputs, "packing_inputs": member.packing_inputs,
+            "toml": to_toml(member.doc), "scene_path": str(member.scene.path), "store": str(store_root)}
+
+
+def _build(scene):
+    """The assembly of the member's [assembly] (the builders of docs/scenes.md)."""
+    from grainmech.runtime import assembly as am
+
+    a = scene.assembly
+    if a.builder == "paper":
+        return am.paper_assembly(a.name, tuple(a.repeat), a.diameter)
+    if a.builder == "hexagonal":
+        return am.hexagonal(a.nx, a.ny, a.diameter)
+    if a.builder == "tridisperse":
+        from grainmech.runtime.packing import tridisperse
+
+        return tridisperse(a.n_grains, a.seed)
+    return am.load(a.path)
+
+
+def _packing(store, task: dict, scene) -> tuple[Path, bool]:
+    """The npz of the member's packing: from the store if it is there and intact, else built and stored."""
+    from grainmech.runtime.jobs.store import StoreError
+
+    key = task["packing_key"]
+    try:
+        return store.check_packing(key), False
+    except StoreError:
+        pass
+    return store.put_packing(key, task["packing_inputs"], _build(scene)), True
+
+
+def build_packing(task: dict) -> dict:
+    """A Dask task that builds one packing shared by several members before they start (so no two
+    workers build the same packing); returns ``{key, status, seconds, error}``."""
+    from grainmech.runtime.jobs import scene as sc
+    from grainmech.runtime.jobs.store import Store
+
+    t0 = time.perf_counter()
+    try:
+        _, built = _packing(Store(task["store"]), task, sc.parse_scene(task["toml"], Path(task["scene_path"])))
+        return {"key": task["packing_key"], "status": "done", "built": built, "seconds": time.perf_counter() - t0,
+                "error": None}
+    except Exception as exc:  # reported by each member that needs it
+        return {"key": task["packing_key"], "status": "failed", "built": False, "seconds": time.perf_counter() - t0,
+                "error": f"packing: {type(exc).__name__}: {exc}"}
+
+
+def _payload(result: dict) -> dict:
+    """The numbers of a scene result, without what differs from run to run (timings, paths)."""
+    drop = ("seconds", "outputs", "file", "plan")
+    out = {k: v for k, v in result.items() if k not in drop}
+    diag = dict(out.get("identify_diagnostics") or {})
+    for k in [k for k in diag if k.endswith("seconds")]:
+        diag.pop(k)
+    if "tensors" in diag:
+        diag["tensors"] = {t: {k: v for k, v in d.items() if not k.endswith("seconds")}
+                           for t, d in diag["tensors"].items()}
+    if "factors" in diag:
+        diag["factors"] = [{k: v for k, v in f.items() if not k.endswith("seconds")} for f in diag["factors"]]
+    if diag:
+        out["identify_diagnostics"] = diag
+    if "assembly" in out:
+        out["assembly"] = {k: v for k, v in out["assembly"].items() if k not in ("identify_seconds", "config")}
+    out["steps"] = [{"name": s["name"], "status": s["status"]} for s in result.get("plan", [])]
+    return out
+
+
+def run_member(task: dict, packing: dict | None = None) -> dict:
+    """Compute one member and store it; returns ``{key, status, seconds, worker, packing_built, error}``.
+
+    ``status`` is "done" or "failed" (the error is in the record and in ``<store>/failed/``).
+    ``packing``: the record of the :func:`build_packing` task this member waited for, if any (a
+    failed packing fails the member with its error instead of building it again).
+    """
+    from dataclasses import replace
+
+    from grainmech.runtime.jobs import scene as sc
+    from grainmech.runtime.jobs.store import Store
+
+    t0 = time.perf_counter()
+    store = Store(task["store"])
+    key = task["key"]
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    store.mark_running(key, task["label"])
+    scratch = store.scratch(key)
+    built = False
+    try:
+        if packing is not None and packing["status"] != "done":
+            raise RuntimeError(packing["error"])
+        scene_path = Path(task["scene_path"])
+        doc = tomllib.loads(task["toml"])
+        scene = sc.parse_scene(task["toml"], scene_path)
+        if scene.assembly is not None:
+            npz, built = _packing(store, task, scene)
+            doc["assembly"] = {"builder": "file", "path": str(npz)}
+        scratch.mkdir(parents=True, exist_ok=True)
+        doc["output"] = dict(doc.get("output", {}), dir=str(scratch), formats=["json"])
+        from grainmech.runtime.jobs.ensemble import to_toml
+
+        run = sc.parse_scene(to_toml(doc), scene_path)
+        run = replace(run, name=scene.name)
+        result = sc.run_scene(run)
+        payload = _payload(result)
+        seconds = time.perf_counter() - t0
+        store.put_result(key, task["inputs"], payload, label=task["label"], seconds=seconds, worker=worker,
+                         packing_built=built)
+        return {"key": key, "status": "done", "seconds": seconds, "worker": worker, "packing_built": built,
+                "error": None}
+    except Exception as exc:  # a member's own failure: recorded, and the others go on
+        seconds = time.perf_counter() - t0
+        error = f"{type(exc).__name__}: {exc}"
+        store.put_failed(key, task["inputs"], error, label=task["label"], worker=worker, seconds=seconds,
+                         traceback=traceback.format_exc(limit=6))
+        return {"key": key, "status": "failed", "seconds": seconds, "worker": worker, "packing_built": built,
+                "error": error}
+    finally:
+        store.clear_running(key)
+        shutil.rmtree(scratch, ignore_errors=True)
