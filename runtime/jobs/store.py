@@ -34,6 +34,9 @@ from pathlib import Path
 from grainmech.atomic import atomic_write, atomic_write_text
 
 KINDS = ("packings", "results", "failed", "running", "refs", "tmp")
+#: folders of a checkout whose Python sources key the store (:func:`code_version`)
+NUMERIC_SOURCES = ("derive", "generated", "runtime/assembly", "runtime/packing", "runtime/mechanics",
+                   "runtime/continuum", "runtime/jobs")
 
 
 def canonical(doc) -> str:
@@ -59,8 +62,8 @@ def code_version() -> str:
 
     An installed grainmech: ``"grainmech <version>"``.  A checkout (no installed metadata): the
     version of ``grainmech/__init__.py`` plus a sha256 over the text of every ``.py`` file of
-    grainmech, derive, generated and runtime, since "source" alone would let results of edited
-    code pass for current ones.
+    ``grainmech/`` and of :data:`NUMERIC_SOURCES` (the folders that compute numbers), since
+    "source" alone would let results of edited code pass for current ones.
     """
     from importlib import metadata
 
@@ -73,7 +76,8 @@ def code_version() -> str:
     h = hashlib.sha256()
     here = Path(grainmech.__file__).resolve().parent
     files = sorted(here.glob("*.py"))
-    for sub in ("derive", "generated", "runtime"):
+    # what computes numbers; the command line, benchmarks and reports do not change a result
+    for sub in NUMERIC_SOURCES:
         files += sorted((here.parent / sub).rglob("*.py"))
     for f in files:
         h.update(str(f.relative_to(here.parent)).encode() + b"\0" + f.read_bytes() + b"\0")
