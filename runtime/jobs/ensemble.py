@@ -380,7 +380,9 @@ def member_status(ens: Ensemble, store: st.Store) -> list[dict]:
                          "packing": "-", "computes": [], "key": None})
             continue
         status, detail = store.status(m.key)
-        pk = store.packing_status(m.packing_key)[0] if m.packing_key else "-"
+        pk, pdetail = store.packing_status(m.packing_key) if m.packing_key else ("-", "")
+        if status == "done" and pk == "corrupt":   # the store heals: rebuild the packing, recompute the member
+            status, detail = "corrupt", pdetail
         rows.append({"index": m.index, "label": m.label, "status": status, "detail": detail, "packing": pk,
                      "computes": _computes(m.scene), "key": m.key})
     return rows

@@ -1,0 +1,223 @@
+"""Ensemble scenes (runtime/jobs/ensemble*.py, member.py, cluster.py): the [ensemble] section, the
+plan, and runs end to end on a real LocalCluster of 2 worker processes, one of which is killed."""
+
+import json
+import os
+import signal
+import threading
+import time
+import tomllib
+
+import numpy as np
+import pytest
+
+from grainmech.runtime import assembly as am
+from grainmech.runtime.jobs import ensemble as en
+from grainmech.runtime.jobs import scene as sc
+from grainmech.runtime.jobs.ensemble_run import run_ensemble
+from grainmech.runtime.jobs.store import Store
+
+PAPER = """
+name = "ens"
+[assembly]
+builder = "paper"
+name = "A"
+[contacts]
+k_n = 17.5
+k_s = 8.75
+[invert]
+enabled = true
+source = "unit_cell"
+"""
+
+TRI = """
+name = "tri"
+[assembly]
+builder = "tridisperse"
+n_grains = 32
+seed = 3
+[contacts]
+k_n = 17.5
+k_s = 8.75
+[tensors]
+wanted = ["C_M"]
+[invert]
+enabled = true
+"""
+
+
+def _write(tmp_path, text, name="ens.toml"):
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+# ----------------------------------------------------------------------------- the section
+
+def test_product_sweep_with_seeds_expands_every_combination(tmp_path):
+    p = _write(tmp_path, TRI + '[ensemble]\nseeds = 3\n[ensemble.sweep]\n"assembly.n_grains" = [32, 64]\n'
+                                '"contacts.k_s" = [4.0, 8.0]\n')
+    ens = en.load_ensemble(p)
+    assert len(ens.members) == 2 * 2 * 3 and len(ens.points) == 4
+    m = ens.members[4]   # (32, 8.0), second seed
+    assert m.overrides == {"assembly.n_grains": 32, "contacts.k_s": 8.0, "assembly.seed": 4}
+    assert m.scene.assembly.n_grains == 32 and m.scene.assembly.seed == 4 and m.scene.contacts.k_s == 8.0
+    assert m.point == (("assembly.n_grains", 32), ("contacts.k_s", 8.0))
+    assert len({x.key for x in ens.members}) == 12
+    # the packing does not depend on k_s: two members per packing
+    assert len({x.packing_key for x in ens.members}) == 6
+
+
+def test_zip_sweep_pairs_values_and_seed_lists(tmp_path):
+    p = _write(tmp_path, TRI + '[ensemble]\nmode = "zip"\nseeds = [7, 11]\n[ensemble.sweep]\n'
+                                '"assembly.n_grains" = [32, 64]\n"contacts.k_s" = [4.0, 8.0]\n')
+    ens = en.load_ensemble(p)
+    got = [(m.scene.assembly.n_grains, m.scene.contacts.k_s, m.seed) for m in ens.members]
+    assert got == [(32, 4.0, 7), (32, 4.0, 11), (64, 8.0, 7), (64, 8.0, 11)]
+
+
+def test_a_table_entry_can_be_swept(tmp_path):
+    text = ('[density]\nkind = "fourier"\ncoefficients = { a2 = 0.1 }\n[fabric]\nl = 1.0\nN_p = 3.0\n'
+            '[contacts]\nk_n = 1.0\nk_s = 0.5\n[ensemble.sweep]\n"density.coefficients.a2" = [0.0, 0.2]\n')
+    ens = en.load_ensemble(_write(tmp_path, text))
+    assert [m.scene.density.coefficients["a2"] for m in ens.members] == [0.0, 0.2]
+
+
+@pytest.mark.parametrize("section, message", [
+    ('[ensemble.sweep]\n"contacts.ks" = [1.0]\n', "did you mean 'k_s'"),
+    ('[ensemble.sweep]\n"output.dir" = ["a"]\n', "outputs change no number"),
+    ('[ensemble.sweep]\n"contacts" = [1.0]\n', "dotted key"),
+    ('[ensemble]\nmode = "zip"\n[ensemble.sweep]\n"contacts.k_s" = [1.0, 2.0]\n"contacts.k_n" = [1.0]\n', "one length"),
+    ('[ensemble]\nseeds = 2\n[ensemble.sweep]\n"assembly.seed" = [1, 2]\n', "give the seeds one way"),
+    ('[ensemble]\nmode = "grid"\nseeds = 2\n', "unknown value 'grid'"),
+    ('[ensemble]\nseed = 2\n', "did you mean 'seeds'"),
+    ('[ensemble]\nseeds = 0\n', "integer >= 1"),
+    ('[ensemble.sweep]\n"contacts.k_s" = []\n', "non-empty array"),
+    ('[ensemble.sweep]\n"contacts.k_s" = [1.0, 1.0]\n', "listed twice"),
+])
+def test_a_bad_ensemble_section_is_an_error_naming_the_key(tmp_path, section, message):
+    with pytest.raises(ValueError, match=message) as exc:
+        en.load_ensemble(_write(tmp_path, TRI + section))
+    assert str(exc.value).startswith("ens.toml: [ensemble]")
+
+
+def test_a_member_with_bad_values_is_bad_input_and_the_others_are_not(tmp_path):
+    ens = en.load_ensemble(_write(tmp_path, TRI + '[ensemble.sweep]\n"contacts.k_s" = [8.0, -1.0]\n'
+                                                  '"assembly.n_grains" = [32, 16]\n'))
+    errors = [m.error for m in ens.members]
+    assert errors[0] is None
+    assert "k_s" in errors[2] and "must be >= 0" in errors[2]
+    assert "n_grains" in errors[1] and ">= 32" in errors[1]
+
+
+def test_member_toml_round_trips(tmp_path):
+    doc = {"name": "x", "assembly": {"builder": "paper", "name": "A", "repeat": [1, 2]},
+           "density": {"kind": "expression", "expr": 'exp(k*cos(2*t))/(2*pi*besseli(0, "k"))\n',
+                       "params": {"k": 1e-05}}, "contacts": {"k_n": float("inf"), "k_s": 8.75, "G": 0}}
+    assert tomllib.loads(en.to_toml(doc)) == doc
+
+
+def test_plan_lists_members_what_they_compute_and_the_store(tmp_path):
+    p = _write(tmp_path, PAPER + '[ensemble]\nstore = "st"\n[ensemble.sweep]\n"contacts.k_s" = [4.375, 8.75]\n')
+    ens = en.load_ensemble(p)
+    store = Store(ens.store)
+    assert ens.store == (tmp_path / "st").resolve()
+    text = en.format_plan(ens, en.member_status(ens, store))
+    assert "#0 contacts.k_s = 4.375" in text and "#1 contacts.k_s = 8.75" in text
+    assert "experiment C_M (eq. 25)" in text and "0 done (skipped), 2 to run" in text
+
+
+def test_ensemble_help_lists_the_cluster_options(capsys):
+    from grainmech.runtime.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    out = capsys.readouterr().out
+    assert "--scheduler" in out and "GRAINMECH_SCHEDULER" in out and "--json" in out
+
+
+# ----------------------------------------------------------------------------- on a LocalCluster
+
+@pytest.fixture(scope="module")
+def client():
+    from grainmech.runtime.jobs.cluster import open_client
+
+    with open_client(n_workers=2) as c:
+        c.wait_for_workers(2, timeout=60)
+        yield c
+
+
+def test_members_on_the_cluster_equal_the_scene_run_directly(tmp_path, client):
+    good = am.save(am.paper_assembly("B"), tmp_path / "B.npz")
+    (tmp_path / "bad.npz").write_bytes(b"not an npz archive")
+    text = PAPER + '[ensemble.sweep]\n"contacts.k_s" = [4.375, 8.75, -2.0]\n'
+    ens = en.load_ensemble(_write(tmp_path, text))
+    doc = run_ensemble(ens, client=client, progress=False)
+    assert doc["counts"] == {"members": 3, "ran": 2, "skipped": 0, "done": 2, "failed": 1}
+    assert "must be >= 0" in doc["members"][2]["error"]
+    store = Store(ens.store)
+    for m in ens.members[:2]:
+        direct = sc.run_scene(m.scene)
+        got = store.get_result(m.key)["payload"]
+        for t in ("C_M", "C_m", "A"):
+            np.testing.assert_array_equal(got["identified"][t]["matrix"], direct["identified"][t]["matrix"])
+            assert got["inversion"][t]["constants"] == direct["inversion"][t]["constants"]
+        # a point of one member: its mean is its value
+        pt = next(p for p in doc["points"] if p["values"] == {"contacts.k_s": m.scene.contacts.k_s})
+        assert pt["statistics"]["identified:C_M_11"]["mean"] == direct["identified"]["C_M"]["matrix"][0][0]
+    out = ens.base.output.dir
+    assert json.loads((out / "ensemble.json").read_text())["counts"]["done"] == 2
+    assert (out / "ensemble.md").is_file() and (out / "ensemble.csv").read_text().startswith("contacts.k_s,quantity")
+    # a member whose input is bad only when it runs (an unreadable assembly file) is recorded too
+    text2 = ('[assembly]\nbuilder = "file"\npath = "B.npz"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
+             '[ensemble.sweep]\n"assembly.path" = ["B.npz", "bad.npz"]\n')
+    ens2 = en.load_ensemble(_write(tmp_path, text2, "files.toml"))
+    doc2 = run_ensemble(ens2, client=client, progress=False)
+    assert [m["status"] for m in doc2["members"]] == ["done", "failed"]
+    assert "not a readable .npz" in doc2["members"][1]["error"]
+    assert "not a readable .npz" in Store(ens2.store).get_failed(ens2.members[1].key)["error"]
+    assert good.is_file()
+
+
+def _killer(store_root, done: threading.Event, killed: list):
+    """Kill (SIGKILL) the worker process of the first member seen running."""
+    running = store_root / "running"
+    t_end = time.time() + 60
+    while not done.is_set() and time.time() < t_end:
+        for f in running.glob("*.json") if running.is_dir() else []:
+            try:
+                info = json.loads(f.read_text())
+            except ValueError:
+                continue
+            time.sleep(0.3)   # let it get into its packing
+            os.kill(info["pid"], signal.SIGKILL)
+            killed.append(info)
+            return
+        time.sleep(0.02)
+
+
+def test_a_worker_killed_mid_member_gives_the_numbers_of_an_uninterrupted_run(tmp_path, client):
+    text = TRI + '[ensemble]\nseeds = 2\nstore = "STORE"\n'
+    ref = en.load_ensemble(_write(tmp_path, text.replace("STORE", "ref")))
+    ref_doc = run_ensemble(ref, client=client, progress=False, write=False)
+    ens = en.load_ensemble(_write(tmp_path, text.replace("STORE", "killed"), "killed.toml"))
+    done, killed = threading.Event(), []
+    th = threading.Thread(target=_killer, args=(ens.store, done, killed), daemon=True)
+    th.start()
+    try:
+        doc = run_ensemble(ens, client=client, progress=False, write=False)
+    finally:
+        done.set()
+        th.join(5)
+    assert killed, "no member was seen running"
+    assert doc["counts"]["done"] == 2 and doc["counts"]["failed"] == 0
+    pid = killed[0]["pid"]
+    # the killed member was finished by a worker other than the one killed
+    key = killed[0]["key"]
+    assert Store(ens.store).get_result(key)["worker"].split(":")[1] != str(pid)
+    for a, b in zip(ref.members, ens.members):
+        assert a.key == b.key
+        pa, pb = Store(ref.store).get_result(a.key)["payload"], Store(ens.store).get_result(b.key)["payload"]
+        assert pa == pb
+    assert ref_doc["points"][0]["statistics"] == doc["points"][0]["statistics"]
+    client.wait_for_workers(2, timeout=60)   # the nanny restarted the killed worker
