@@ -221,3 +221,22 @@ def test_a_worker_killed_mid_member_gives_the_numbers_of_an_uninterrupted_run(tm
         assert pa == pb
     assert ref_doc["points"][0]["statistics"] == doc["points"][0]["statistics"]
     client.wait_for_workers(2, timeout=60)   # the nanny restarted the killed worker
+
+
+def test_the_example_of_docs_ensembles_md_expands_as_documented(tmp_path):
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "ensembles.md").read_text(encoding="utf-8")
+    example = text.split("```toml\n", 1)[1].split("```", 1)[0]
+    ens = en.load_ensemble(_write(tmp_path, example, "tridisperse_convergence.toml"))
+    assert len(ens.members) == 3 * 2 * 4 and len(ens.points) == 6
+    assert sorted({m.seed for m in ens.members}) == [2015, 2016, 2017, 2018]
+    assert ens.store == (tmp_path / "out" / "store").resolve()
+    # the two messages quoted in the docs
+    for line in text.split("```\nens.toml: ", 1)[1].split("```", 1)[0].strip().splitlines():
+        msg = line.removeprefix("ens.toml: ")
+        bad = TRI + ('[ensemble.sweep]\n"contacts.ks" = [1.0]\n' if "ks" in msg else
+                     '[ensemble]\nmode = "zip"\n[ensemble.sweep]\n"contacts.k_s" = [1.0, 2.0]\n"contacts.k_n" = [1.0]\n')
+        with pytest.raises(ValueError) as exc:
+            en.load_ensemble(_write(tmp_path, bad))
+        assert str(exc.value) == "ens.toml: " + msg

@@ -98,8 +98,21 @@ def render_figure(doc: dict) -> bytes | None:
     names = [q for q in FIGURE_QUANTITIES if any(q in c["quantities"] for c in doc["convergence"])]
     if not names:
         return None
-    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.0), squeeze=False)
-    for ax, q in zip(axes[0], names):
+    from matplotlib.ticker import NullFormatter
+
+    ncol = 4
+    nrow = -(-(len(names) + 1) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.3 * ncol, 2.9 * nrow), squeeze=False)
+    flat = list(axes.ravel())
+    sizes = sorted({n for c in doc["convergence"] for n in c["sizes"]})
+
+    def n_axis(ax):
+        ax.set_xscale("log")
+        ax.set_xticks(sizes, [str(n) for n in sizes])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel("N (grains)")
+
+    for ax, q in zip(flat, names):
         for conv in doc["convergence"]:
             pts = [p for p in doc["points"] if q in p["statistics"] and
                    all(p["values"].get(k) == v for k, v in conv["values"].items()) and
@@ -113,11 +126,24 @@ def render_figure(doc: dict) -> bytes | None:
             lo = [x["ci_low"] if x["ci_low"] is not None else x["mean"] for x in s]
             hi = [x["ci_high"] if x["ci_high"] is not None else x["mean"] for x in s]
             ax.fill_between(N, lo, hi, color=line.get_color(), alpha=0.25)
-        ax.set_xscale("log")
-        ax.set_xlabel("N (grains)")
+        n_axis(ax)
         ax.set_title(q, fontsize=9)
         if len(doc["convergence"]) > 1:
             ax.legend(fontsize=7)
+    # the relative half-widths themselves, with the N^-1/2 law through the largest N
+    ax = flat[len(names)]
+    for q in names:
+        for conv in doc["convergence"][:1]:
+            f = conv["quantities"].get(q)
+            if f and any(h for h in f["rel_half_width"] if h):
+                ax.plot(f["sizes"], f["rel_half_width"], "o-", label=q, lw=1)
+    ax.plot(sizes, [0.01] * len(sizes), "k--", lw=0.8, label="1 %")
+    ax.set_yscale("log")
+    n_axis(ax)
+    ax.set_title("half-width / |mean|", fontsize=9)
+    ax.legend(fontsize=6)
+    for ax in flat[len(names) + 1:]:
+        ax.set_visible(False)
     fig.suptitle(f"{doc['ensemble']}: mean and {doc['confidence']:.0%} interval over seeds", fontsize=10)
     fig.tight_layout()
     buf = io.BytesIO()
