@@ -240,3 +240,44 @@ def test_the_example_of_docs_ensembles_md_expands_as_documented(tmp_path):
         with pytest.raises(ValueError) as exc:
             en.load_ensemble(_write(tmp_path, bad))
         assert str(exc.value) == "ens.toml: " + msg
+
+
+def test_progress_line_counts_members_and_time_left():
+    import io
+
+    from grainmech.runtime.jobs.cluster import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    stream = Tty()
+    bar = Progress(10, stream=stream)
+    line = bar.line(done=4, running=2, failed=1, mean_seconds=30.0, workers=2)
+    # 10 - 4 - 1 = 5 members left, 30 s each on 2 workers: 75 s
+    assert line.startswith("[ensemble] 4/10 done, 2 running, 1 failed;") and line.endswith("~1m15s left")
+    bar.update(4, 2, 1, 30.0, 2)
+    bar.close()
+    assert stream.getvalue().startswith("\r[ensemble] 4/10 done") and stream.getvalue().endswith("\n")
+    quiet = io.StringIO()
+    Progress(10, stream=quiet, enabled=False).update(1, 1, 0, 1.0, 2)
+    assert quiet.getvalue() == ""
+
+
+def test_cli_json_on_an_existing_scheduler_from_the_environment(tmp_path, client, capsys, monkeypatch):
+    from grainmech.runtime.cli import main
+
+    p = _write(tmp_path, PAPER.replace('name = "A"', 'name = "C"') + '[ensemble.sweep]\n"contacts.k_s" = [2.0, 3.0]\n')
+    monkeypatch.setenv("GRAINMECH_SCHEDULER", client.scheduler.address)
+    assert main(["run", str(p), "--json"]) == 0
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    assert doc["counts"]["done"] == 2 and cap.err == ""       # --json: no progress line
+    workers = {f"{w['host']}:{w['pid']}" for w in client.run(lambda: {"host": __import__("socket").gethostname(),
+                                                                         "pid": os.getpid()}).values()}
+    assert {m["worker"] for m in doc["members"]} <= workers   # ran on that cluster's workers
+    monkeypatch.delenv("GRAINMECH_SCHEDULER")
+    assert main(["run", str(p), "--plan"]) == 0
+    assert "2 done (skipped), 0 to run" in capsys.readouterr().out
+    assert main(["run", str(p), "--scheduler", client.scheduler.address, "--quiet"]) == 0
+    assert "2 done (0 computed now, 2 from the store)" in capsys.readouterr().out
