@@ -281,3 +281,8 @@ def test_cli_json_on_an_existing_scheduler_from_the_environment(tmp_path, client
     assert "2 done (skipped), 0 to run" in capsys.readouterr().out
     assert main(["run", str(p), "--scheduler", client.scheduler.address, "--quiet"]) == 0
     assert "2 done (0 computed now, 2 from the store)" in capsys.readouterr().out
+
+
+def test_seeds_need_a_seeded_builder(tmp_path):
+    with pytest.raises(ValueError, match="only \\[assembly\\] builder = 'tridisperse' takes a seed; this scene's builder is 'paper'"):
+        en.load_ensemble(_write(tmp_path, PAPER + "[ensemble]\nseeds = 2\n"))

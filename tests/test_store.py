@@ -76,11 +76,14 @@ def test_gc_removes_what_is_not_referred_to_and_stray_files(tmp_path):
     other = key_of({"kind": "member", "packing": None, "other": 1})
     s.put_result(other, {}, {"x": 1})
     (s.root / "results" / rk[:2] / f".{rk}.json.abc.tmp").write_text("half")
+    s.mark_running(other, "a member of a scene that changed")
+    s.mark_running(rk, "a member still referred to")
     gone = s.gc({pk, rk}, dry_run=True)
     assert s.result_path(other) in gone and s.result_path(other).is_file()
     gone = s.gc({pk, rk})
     assert not s.result_path(other).exists() and s.result_path(rk).is_file() and s.packing_npz(pk).is_file()
     assert not list(s.root.rglob("*.tmp"))
+    assert not s.running_path(other).exists() and s.running_path(rk).is_file()
 
 
 def test_store_cli_verify_exits_1_on_a_bad_entry(tmp_path, capsys):

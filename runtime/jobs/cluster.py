@@ -21,6 +21,7 @@ import logging
 import os
 import sys
 import time
+import uuid
 
 SCHEDULER_ENV = "GRAINMECH_SCHEDULER"
 
@@ -108,10 +109,11 @@ def execute(client, tasks: list[dict], progress: Progress | None = None, poll: f
     for t in tasks:
         if t["packing_key"] is not None and not t.get("packing_cached"):
             share.setdefault(t["packing_key"], []).append(t)
-    packs = {k: client.submit(build_packing, ts[0], key=f"packing-{k[:24]}", pure=False)
+    run_id = uuid.uuid4().hex[:8]   # Dask keys unique to this run: a finished task of another run is never reused
+    packs = {k: client.submit(build_packing, ts[0], key=f"packing-{k[:16]}-{run_id}", pure=False)
              for k, ts in share.items() if len(ts) > 1}
-    futures = [client.submit(run_member, t, packs.get(t["packing_key"]), key=f"member-{t['key'][:24]}", pure=False)
-               for t in tasks]
+    futures = [client.submit(run_member, t, packs.get(t["packing_key"]), key=f"member-{t['key'][:16]}-{run_id}",
+                             pure=False) for t in tasks]
     records: list[dict | None] = [None] * len(tasks)
     workers = max(sum(client.nthreads().values()), 1)
     running_dir = None

@@ -270,6 +270,10 @@ def parse_ensemble(text: str, path, store=None) -> Ensemble:
         store_dir = default_store(path).resolve()
 
     base = sc.parse_scene(to_toml(doc), path)   # the base scene must be valid on its own
+    if seeds is not None and "assembly.builder" not in sweep and (base.assembly is None
+                                                                 or base.assembly.builder != "tridisperse"):
+        raise _err(path, "seeds", "only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is "
+                                  + (repr(base.assembly.builder) if base.assembly else "none (no [assembly])"))
     doc = _resolved(doc, base)
     names = list(sweep)
     combos = (list(itertools.product(*sweep.values())) if mode == "product" else list(zip(*sweep.values()))) \

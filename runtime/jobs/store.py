@@ -248,12 +248,16 @@ class Store:
             for f in sorted(base.glob("*.json")):
                 yield "failed", f.stem, [f]
 
-    def stray_files(self) -> list[Path]:
-        """Temporary files of interrupted writes and scratch folders of members that died."""
+    def stray_files(self, keep: set[str] | None = None) -> list[Path]:
+        """Temporary files of interrupted writes, scratch folders of members that died, and (with
+        ``keep``) "running" markers of members no scene refers to."""
         out = [p for p in self.root.rglob(".*.tmp")] if self.root.is_dir() else []
         tmp = self.root / "tmp"
         if tmp.is_dir():
             out += sorted(tmp.iterdir())
+        running = self.root / "running"
+        if keep is not None and running.is_dir():
+            out += [p for p in sorted(running.glob("*.json")) if p.stem not in keep]
         return out
 
     def verify(self) -> list[tuple[str, str, str]]:
@@ -283,7 +287,7 @@ class Store:
         for kind, key, paths in list(self.entries()):
             if key not in keep:
                 gone += paths if dry_run else self.remove(kind, key)
-        for p in self.stray_files():
+        for p in self.stray_files(keep):
             gone.append(p)
             if not dry_run:
                 shutil.rmtree(p) if p.is_dir() else p.unlink(missing_ok=True)
