@@ -112,7 +112,7 @@ k_s = 8.75
 [tensors]
 wanted = ["C_M"]
 [ensemble]
-seeds = 3
+seeds = 2
 store = "st"
 """
 
@@ -155,29 +155,32 @@ def test_interrupted_run_reruns_only_unfinished_members_and_tampered_entries_are
     before = en.member_status(ens, store)
     status = [r["status"] for r in before]
     finished = {m.key for m, s in zip(ens.members, status) if s == "done"}
-    assert 1 <= len(finished) < 3, status
-    assert "interrupted" in status            # the member under way left its running marker
+    assert status == ["done", "interrupted"], status   # the member under way left its running marker
     plan = en.format_plan(ens, before)
-    assert f"{len(finished)} done (skipped), {3 - len(finished)} to run" in plan
+    assert "1 done (skipped), 1 to run (1 interrupted" in plan
     mtimes = {k: store.result_path(k).stat().st_mtime_ns for k in finished}
 
     doc = run_ensemble(ens, client=client, progress=False, write=False)
     ran = {m["key"] for m in doc["members"] if m["ran"]}
     assert ran == {m.key for m in ens.members} - finished
     assert {k: store.result_path(k).stat().st_mtime_ns for k in finished} == mtimes
-    assert doc["counts"]["done"] == 3 and store.verify() == []
+    assert doc["counts"]["done"] == 2 and store.verify() == []
     payloads = {m.key: store.get_result(m.key)["payload"] for m in ens.members}
 
-    # tamper with one result, truncate another member's packing: verify sees both, a rerun heals them
-    k0, k2 = ens.members[0].key, ens.members[2].key
+    # tamper with a result and truncate the packing of the same member: verify sees both, a rerun heals
+    # them by recomputing that member only
+    k0, k1 = ens.members[0].key, ens.members[1].key
     p = store.result_path(k0)
     doc0 = json.loads(p.read_text())
     doc0["payload"]["identified"]["C_M"]["matrix"][0][0] *= 1.01
     p.write_text(json.dumps(doc0))
-    npz = store.packing_npz(ens.members[2].packing_key)
+    npz = store.packing_npz(ens.members[0].packing_key)
     npz.write_bytes(npz.read_bytes()[:200])
-    assert {(k, key) for k, key, _ in store.verify()} == {("results", k0), ("packings", ens.members[2].packing_key)}
+    assert {(k, key) for k, key, _ in store.verify()} == {("results", k0), ("packings", ens.members[0].packing_key)}
+    assert [r["status"] for r in en.member_status(ens, store)] == ["corrupt", "done"]
+    m1 = store.result_path(k1).stat().st_mtime_ns
     doc = run_ensemble(ens, client=client, progress=False, write=False)
-    assert {m["key"] for m in doc["members"] if m["ran"]} == {k0, k2}
+    assert {m["key"] for m in doc["members"] if m["ran"]} == {k0}
+    assert store.result_path(k1).stat().st_mtime_ns == m1
     assert store.verify() == []
     assert {m.key: store.get_result(m.key)["payload"] for m in ens.members} == payloads
