@@ -286,3 +286,12 @@ def test_cli_json_on_an_existing_scheduler_from_the_environment(tmp_path, client
 def test_seeds_need_a_seeded_builder(tmp_path):
     with pytest.raises(ValueError, match="only \\[assembly\\] builder = 'tridisperse' takes a seed; this scene's builder is 'paper'"):
         en.load_ensemble(_write(tmp_path, PAPER + "[ensemble]\nseeds = 2\n"))
+
+
+def test_a_non_finite_tensor_entry_fails_the_member():
+    from grainmech.runtime.jobs.member import _check_finite
+
+    doc = {"matrix": [[1.0, None], [0.0, 2.0]], "labels": ["a", "b"], "unit": "GPa"}
+    with pytest.raises(ValueError, match=r"non-finite result: identified C_M\[0\]\[1\] = None"):
+        _check_finite({"identified": {"C_M": doc}})
+    _check_finite({"identified": {"C_M": {"matrix": [[1.0]]}}, "average": {"C_M": {"hill": {"matrix": [[1.0]]}}}})

@@ -94,6 +94,24 @@ def _payload(result: dict) -> dict:
     return out
 
 
+def _check_finite(payload: dict) -> None:
+    """A non-finite tensor entry (written as null by the scene's JSON) is the member's error."""
+    import math
+
+    for src in ("identified", "closed_form"):
+        for kind, doc in payload.get(src, {}).items():
+            _finite_matrix(f"{src} {kind}", doc["matrix"], math)
+    for kind, avg in payload.get("average", {}).items():
+        _finite_matrix(f"hill {kind}", avg["hill"]["matrix"], math)
+
+
+def _finite_matrix(what: str, M, math) -> None:
+    for i, row in enumerate(M):
+        for j, v in enumerate(row):
+            if v is None or not math.isfinite(v):
+                raise ValueError(f"non-finite result: {what}[{i}][{j}] = {v!r}")
+
+
 def run_member(task: dict, packing: dict | None = None) -> dict:
     """Compute one member and store it; returns ``{key, status, seconds, worker, packing_built, error}``.
 
@@ -130,6 +148,7 @@ def run_member(task: dict, packing: dict | None = None) -> dict:
         run = replace(run, name=scene.name)
         result = sc.run_scene(run)
         payload = _payload(result)
+        _check_finite(payload)
         seconds = time.perf_counter() - t0
         store.put_result(key, task["inputs"], payload, label=task["label"], seconds=seconds, worker=worker,
                          packing_built=built)

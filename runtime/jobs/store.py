@@ -31,7 +31,7 @@ import time
 from functools import lru_cache
 from pathlib import Path
 
-from grainmech.atomic import atomic_write, atomic_write_text
+from grainmech.atomic import atomic_write_text
 
 KINDS = ("packings", "results", "failed", "running", "refs", "tmp")
 #: folders of a checkout whose Python sources key the store (:func:`code_version`)
