@@ -404,7 +404,10 @@ def format_plan(ens: Ensemble, rows: list[dict]) -> str:
     ref = _computes(first.scene) if first else []
     if first is not None:
         lines += ["each member runs the scene plan (member " + f"#{first.index}):"]
-        lines += ["  " + x for x in sc.format_plan(first.scene, sc.plan(first.scene)).splitlines()[1:]] + [""]
+        steps = [x for x in sc.plan(first.scene) if x.name != "write outputs"]
+        lines += ["  " + x for x in sc.format_plan(first.scene, steps).splitlines()[1:]]
+        lines += ["  (each member writes its packing (npz) and result (JSON) into the store; the ensemble writes "
+                  f"ensemble.json, ensemble.md, ensemble.csv into {ens.base.output.dir})", ""]
     w = max([len(r["label"]) for r in rows] + [10])
     todo = {"done": "skip", "failed": "rerun", "interrupted": "rerun", "corrupt": "recompute", "todo": "run",
             "bad input": "fail"}
