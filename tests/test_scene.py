@@ -359,7 +359,7 @@ INVALID = [
 
 @pytest.mark.parametrize("text, where, what", INVALID)
 def test_invalid_scene_fails_before_any_work_naming_file_and_key(tmp_path, monkeypatch, text, where, what):
-    import grainmech.runtime.jobs.scene as mod
+    import grainmech.runtime.jobs.execute as mod
 
     def boom(*a, **k):
         raise AssertionError("work started before validation finished")
@@ -444,7 +444,7 @@ def test_cache_dir_defaults_to_env(tmp_path, monkeypatch):
 # ---------------------------------------------------------------- outputs: atomic, and never in the package
 
 def test_failure_mid_write_leaves_previous_outputs_intact(tmp_path, monkeypatch):
-    import grainmech.runtime.jobs.scene as mod
+    import grainmech.runtime.jobs.render as mod
 
     p = _scene(tmp_path, "w", BASE_CF + f'[output]\ndir = "{tmp_path / "out"}"\n')
     sc.run_scene(sc.load_scene(p))

@@ -1,0 +1,259 @@
+"""Execution of a scene: the plan's steps in order, then the outputs.
+
+sympy is imported (inside ``derive``) only to validate or derive an expression density, and
+scipy's sparse solvers only when an assembly is identified.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from grainmech.runtime.jobs.cache import cached_module_path, derive_module, grainmech_version, import_module_file
+from grainmech.runtime.jobs.plan import _invert_hill, _module_label, plan
+from grainmech.runtime.jobs.render import _jsonable, _matrix_doc, render_outputs, write_atomic
+from grainmech.runtime.jobs.schema import HARMONIC_NAMES, AssemblyConfig, Scene, Step
+
+# ----------------------------------------------------------------------------- run
+
+def _closed_form_module(scene: Scene, module_path: Path | None):
+    k = scene.density.kind
+    if k == "isotropic":
+        from grainmech.generated import closed_forms_2d as mod
+    elif k in ("fourier", "measured"):
+        from grainmech.generated import fourier_2d as mod
+    else:
+        mod = import_module_file(module_path)
+    return mod
+
+
+def _density_harmonics(scene: Scene) -> dict:
+    """a2..b6 of the scene's own density (closed-form scenes: for the inversion's 'measured' design)."""
+    d = scene.density
+    if d.kind == "isotropic":
+        return {k: 0.0 for k in HARMONIC_NAMES}
+    if d.kind == "fourier":
+        return {k: float(d.coefficients.get(k, 0.0)) for k in HARMONIC_NAMES}
+    from grainmech.derive import density as dens
+
+    a, b, _ = dens.parse_density(d.expr).harmonics_numeric(d.params or None, order=6)
+    a0 = a[0] if d.normalize else 1.0
+    return {f"{ab}{m}": float((a if ab == "a" else b)[m] / a0) for m in (2, 4, 6) for ab in ("a", "b")}
+
+
+def _closed_forms(scene: Scene, mod, fabric) -> dict[str, np.ndarray]:
+    """Eqs. (29)-(31) for the wanted tensors; A = A^g (+ A^u only when G != 0).
+
+    Geometry: closed-form scenes use [fabric] ``l, N_p``; assembly scenes the measured fabric with
+    ``l = 1``, ``N_p = l^2 N_p`` (C^M, C^m, A^u) and ``N_p = l^4 N_p`` (A^g), and for the measured
+    density the harmonics weighted by ``|l|^2`` and ``|l|^4`` (``grainmech.runtime.continuum.invert``'s convention).
+    """
+    c, d = scene.contacts, scene.density
+    extra = dict(d.coefficients) if d.kind == "fourier" else dict(d.params) if d.kind == "expression" else {}
+    if scene.assembly is None:
+        lC, nC, lA, nA = scene.fabric.l, scene.fabric.N_p, scene.fabric.l, scene.fabric.N_p
+        kwC = kwA = extra
+    else:
+        lC, nC, lA, nA = 1.0, fabric.l2N_p, 1.0, fabric.l4N_p
+        kwC, kwA = (dict(fabric.harmonics_l2), dict(fabric.harmonics_l4)) if d.kind == "measured" else (extra, extra)
+    def kernel(name):
+        # k_ns = 0: call the pruned kernel <name>_no_kns (no k_ns terms computed) where the module has it
+        pruned = getattr(mod, f"{name}_no_kns", None) if c.k_ns == 0 else None
+        if pruned is not None:
+            return lambda kn, ks, kns, l, N_p, **kw: pruned(kn, ks, l, N_p, **kw)
+        return getattr(mod, name)
+
+    out = {}
+    if "C_M" in scene.tensors.wanted:
+        out["C_M"] = np.asarray(kernel("C_M")(c.k_n, c.k_s, c.k_ns, lC, nC, **kwC))
+    if "C_m" in scene.tensors.wanted:
+        out["C_m"] = np.asarray(kernel("C_m")(c.k_n, c.k_s, c.k_ns, lC, nC, **kwC))
+    if "A" in scene.tensors.wanted:
+        A = np.asarray(kernel("A_g")(c.k_n, c.k_s, c.k_ns, lA, nA, **kwA))
+        if c.G != 0:
+            A = A + np.asarray(mod.A_u(c.G, lC, nC, **kwC))
+        out["A"] = A
+    return out
+
+
+def _build_assembly(a: AssemblyConfig):
+    from grainmech.runtime import assembly as am
+
+    if a.builder == "paper":
+        return am.paper_assembly(a.name, tuple(a.repeat), a.diameter)
+    if a.builder == "hexagonal":
+        return am.hexagonal(a.nx, a.ny, a.diameter)
+    if a.builder == "tridisperse":
+        from grainmech.runtime.packing import tridisperse
+
+        return tridisperse(a.n_grains, a.seed)
+    return am.load(a.path)
+
+
+class _Clock:
+    """Runs the steps of a plan in order, timing each, reporting progress."""
+
+    def __init__(self, steps: list[Step], progress):
+        self.by_name = {st.name: st for st in steps}
+        self.progress = progress
+
+    def start(self, name: str) -> Step:
+        st = self.by_name[name]
+        if self.progress:
+            self.progress(f"{st.name}: {st.reason}")
+        st._t0 = time.perf_counter()
+        return st
+
+    def stop(self, st: Step, extra: float = 0.0) -> None:
+        st.seconds = time.perf_counter() - st._t0 + extra
+        del st._t0
+
+    def find(self, prefix: str) -> Step | None:
+        return next((st for n, st in self.by_name.items() if n.startswith(prefix)), None)
+
+
+def run_scene(scene: Scene, progress=None) -> dict:
+    """Execute :func:`plan` and write the outputs; returns the results (the JSON document).
+
+    ``progress(message)`` (e.g. ``print`` to stderr) is called before each step that runs.
+    """
+    t_start = time.perf_counter()
+    steps = plan(scene)
+    clock = _Clock(steps, progress)
+    wanted = scene.tensors.wanted
+    result: dict = {"scene": scene.name, "description": scene.description, "file": str(scene.path),
+                    "grainmech_version": grainmech_version(),
+                    "units": {"lengths": "mm", "k_n, k_s, k_ns": "kN/mm", "G": "kN mm", "C_M": "GPa",
+                              "C_m": "GPa", "A": "kN"},
+                    "orders": {"C_M": "(11, 22, 12) acting on (e11, e22, 2 e12)", "C_m": "(11, 22, 12, 21)",
+                               "A": "rows (ijk), columns (lmn): 111, 112, 121, 122, 211, 212, 221, 222"},
+                    "contacts": asdict(scene.contacts), "density": _density_doc(scene)}
+
+    module_path = None
+    st = clock.by_name["derive density module"]
+    if scene.density.kind == "expression":
+        module_path = cached_module_path(scene)
+        if st.status == "run":
+            st = clock.start(st.name)
+            module_path = derive_module(scene)
+            clock.stop(st)
+    mod = _closed_form_module(scene, module_path)
+    result["density"]["module"] = str(module_path) if module_path else _module_label(scene)
+
+    fabric = None
+    ident = None
+    if scene.assembly is not None:
+        from grainmech.runtime.mechanics.contacts import find_contacts
+        from grainmech.runtime.mechanics.identify import identify
+
+        st = clock.start("build assembly")
+        asm = _build_assembly(scene.assembly)
+        clock.stop(st)
+        st = clock.start("contacts and fabric")
+        contacts = find_contacts(asm.centres, asm.radii, asm.cell)
+        clock.stop(st)
+        for t in wanted:
+            clock.start(clock.find(f"experiment {t}").name)
+        fac = clock.by_name.get("factorisation")
+        c = scene.contacts
+        t0 = time.perf_counter()
+        ident = identify(asm, k_n=c.k_n, k_s=c.k_s, k_ns=c.k_ns, G=c.G, tensors=wanted, bc=scene.experiment.bc,
+                         method=scene.experiment.method, solver=scene.experiment.solver, contacts=contacts)
+        wall = time.perf_counter() - t0
+        diag = ident.diagnostics
+        for t in wanted:
+            est = clock.find(f"experiment {t}")
+            del est._t0
+            est.seconds = float(diag["tensors"][t].get("solve_seconds", 0.0))
+        if fac is not None:
+            factors = [f for f in diag.get("factors", []) if f["n"]]
+            fac.seconds = float(diag.get("factor_seconds", 0.0))
+            fac.reason += (f"; executed: {len(factors)} factorisation(s) ("
+                           + ", ".join(f"{f['solver']}, n = {f['n']}" for f in factors)
+                           + f") for {len(wanted)} experiment(s)") if factors else "; executed: no free DOFs"
+        rot = clock.by_name["rotational DOFs"]
+        if bool(diag.get("rotations")) != (rot.status == "run"):  # never let the plan claim what did not happen
+            rot.status = "run" if diag.get("rotations") else "skip"
+            rot.reason += f"; identify reported rotations = {diag.get('rotations')}"
+        fabric = ident.fabric
+        result["assembly"] = {"config": _jsonable(asdict(scene.assembly)), "name": asm.name,
+                              "n_grains": asm.n_grains, "area_mm2": asm.area,
+                              "packing_fraction": asm.packing_fraction, "identify_seconds": wall}
+        result["identified"] = {t: _matrix_doc(t, getattr(ident, t)) for t in wanted}
+        result["identify_diagnostics"] = diag
+        result["fabric"] = fabric.to_dict()
+    else:
+        result["fabric"] = {"l": scene.fabric.l, "N_p": scene.fabric.N_p, "l2N_p": scene.fabric.l2N_p,
+                            "l4N_p": scene.fabric.l4N_p, "source": "[fabric]"}
+
+    cf_steps = [clock.find(f"closed form {t}") for t in ("C_M", "C_m", "A^g", "A^u")]
+    cf_steps = [x for x in cf_steps if x is not None and x.status == "run"]
+    t0 = time.perf_counter()
+    if progress:
+        for x in cf_steps:
+            progress(f"{x.name}: {x.reason}")
+    closed = _closed_forms(scene, mod, fabric)
+    dt = (time.perf_counter() - t0) / max(len(cf_steps), 1)
+    for x in cf_steps:
+        x.seconds = dt
+    result["closed_form"] = {t: _matrix_doc(t, M) for t, M in closed.items()}
+
+    primary = {t: getattr(ident, t) for t in wanted} if ident is not None else closed
+    st = clock.by_name["VRH rotation average (Section 4.2)"]
+    hill = None
+    if st.status == "run":
+        from grainmech.runtime.continuum.averaging import vrh
+
+        st = clock.start(st.name)
+        avg = {t: vrh(M, t) for t, M in primary.items()}
+        clock.stop(st)
+        hill = {t: a.hill for t, a in avg.items()}
+        result["average"] = {t: {"voigt": _matrix_doc(t, a.voigt), "reuss": _matrix_doc(t, a.reuss),
+                                 "hill": _matrix_doc(t, a.hill), "rank": a.rank, "note": a.note}
+                             for t, a in avg.items()}
+    st = clock.by_name["invert to grain-pair constants (Section 4.3)"]
+    if st.status == "run":
+        from grainmech.runtime.continuum import invert as inv
+
+        st = clock.start(st.name)
+        fab = fabric if fabric is not None else _closed_fabric(scene)
+        source = hill if (ident is not None and _invert_hill(scene)) else primary
+        res = inv.invert_all(source, fab, scene.invert.density)
+        model = inv.model_tensors(res, fab)
+        clock.stop(st)
+        result["inversion"] = {t: dict(r.to_dict(), model=_matrix_doc(t, model[t])) for t, r in res.items()}
+        result["inversion_source"] = ("hill" if source is hill else "identified" if ident is not None
+                                      else "closed_form")
+
+    st = clock.start("write outputs")
+    result["seconds"] = time.perf_counter() - t_start
+    result["plan"] = [asdict(x) for x in steps]
+    texts = render_outputs(result, scene.output.formats)   # everything rendered before anything is written
+    scene.output.dir.mkdir(parents=True, exist_ok=True)
+    for fname, text in texts.items():
+        write_atomic(scene.output.dir / fname, text)
+    clock.stop(st)
+    result["plan"] = [asdict(x) for x in steps]
+    result["outputs"] = [str(scene.output.dir / f) for f in texts]
+    return result
+
+
+def _closed_fabric(scene: Scene):
+    from grainmech.runtime.mechanics.contacts import Fabric
+
+    f = scene.fabric
+    h = _density_harmonics(scene)
+    return Fabric(N_p=f.N_p, l2N_p=f.l2N_p, l4N_p=f.l4N_p, harmonics=h, harmonics_l2=h, harmonics_l4=h)
+
+
+def _density_doc(scene: Scene) -> dict:
+    d = scene.density
+    out = {"kind": d.kind}
+    if d.kind == "fourier":
+        out["coefficients"] = dict(d.coefficients)
+    if d.kind == "expression":
+        out.update(expr=d.expr, params=dict(d.params), normalize=d.normalize)
+    return out

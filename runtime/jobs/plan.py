@@ -1,0 +1,177 @@
+"""The plan of a scene: the steps :func:`grainmech.runtime.jobs.execute.run_scene` runs, what it
+skips, and why; ``grainmech run --plan`` prints it without any heavy work.
+"""
+
+from __future__ import annotations
+
+from grainmech.runtime.jobs.cache import cached_module_path
+from grainmech.runtime.jobs.schema import TENSORS, ContactsConfig, Scene, Step
+
+# ----------------------------------------------------------------------------- plan
+
+def _fmt_k(c: ContactsConfig) -> str:
+    return f"K_n = {c.k_n:g}, K_s = {c.k_s:g}, K_ns = {c.k_ns:g} kN/mm, G = {c.G:g} kN mm"
+
+
+def _rotations_dropped(c: ContactsConfig) -> bool:
+    return c.k_s == 0 and c.k_ns == 0 and c.G == 0
+
+
+def _module_label(scene: Scene) -> str:
+    k = scene.density.kind
+    if k == "isotropic":
+        return "generated/closed_forms_2d.py"
+    if k in ("fourier", "measured"):
+        return "generated/fourier_2d.py"
+    return str(cached_module_path(scene))
+
+
+def _pruned_names(scene: Scene, wanted_fns) -> dict[str, str] | None:
+    """Pruned (k_ns-free) kernels a generated module offers, ``{fn: fn_no_kns}``; None if not all exist.
+
+    Every generated module has them (``grainmech.derive.codegen`` prints ``C_M_no_kns``, ``C_m_no_kns``,
+    ``A_g_no_kns`` with k_ns = 0 substituted); only the committed modules are inspected here (a
+    cached user module is not imported by the plan), and ``_closed_forms`` calls them whenever
+    k_ns = 0 and the module has them.
+    """
+    k = scene.density.kind
+    if k == "expression":
+        return None
+    import importlib
+
+    mod = importlib.import_module("grainmech.generated.closed_forms_2d" if k == "isotropic" else "grainmech.generated.fourier_2d")
+    names = {f: f"{f}_no_kns" for f in wanted_fns}
+    return names if all(hasattr(mod, n) for n in names.values()) else None
+
+
+def plan(scene: Scene) -> list[Step]:
+    """What :func:`run_scene` will do, step by step, and what it skips and why (no heavy work)."""
+    s: list[Step] = []
+    c, d, wanted = scene.contacts, scene.density, scene.tensors.wanted
+    asm = scene.assembly
+
+    # -- density -> closed-form module
+    if d.kind == "isotropic":
+        s.append(Step("derive density module", "skip", "isotropic density: the committed "
+                      "generated/closed_forms_2d.py (eqs. 35-37) is used; nothing to derive"))
+    elif d.kind == "fourier":
+        coeffs = ", ".join(f"{k} = {v:g}" for k, v in d.coefficients.items()) or "all zero"
+        s.append(Step("derive density module", "skip", f"Fourier density ({coeffs}): the committed "
+                      "generated/fourier_2d.py (exact in a2..b6) is used; nothing to derive"))
+    elif d.kind == "measured":
+        s.append(Step("derive density module", "skip", "measured density: the harmonics of the assembly's "
+                      "contact directions go into the committed generated/fourier_2d.py; nothing to derive"))
+    else:
+        p = cached_module_path(scene)
+        if p.is_file():
+            s.append(Step("derive density module", "skip", f"cached: {p} (key = sha256 of the density text, "
+                          "normalize flag, grainmech version, template and derive sources) is imported"))
+        else:
+            s.append(Step("derive density module", "run", f"derive: no cached module for xi = {d.expr!r}; "
+                          f"derive (sympy) + render (jinja2) + write atomically to {p}"))
+
+    # -- assembly and experiments
+    if asm is None:
+        for name in ("build assembly", "contacts and fabric", "identification experiments"):
+            s.append(Step(name, "skip", "closed-form-only scene (no [assembly]): no assembly is built and "
+                          "scipy.sparse / the solvers are never imported"))
+    else:
+        what = {"paper": f"paper assembly {asm.name}, repeat {list(asm.repeat)}, d = {asm.diameter:g} mm",
+                "hexagonal": f"hexagonal {asm.nx} x {asm.ny} sites, d = {asm.diameter:g} mm",
+                "tridisperse": f"tridisperse jammed packing, N = {asm.n_grains}, seed {asm.seed}",
+                "file": f"assembly file {asm.path}"}[asm.builder]
+        s.append(Step("build assembly", "run", what))
+        s.append(Step("contacts and fabric", "run", "periodic neighbour search; N_p, l^2 N_p, l^4 N_p, harmonics"))
+        if _rotations_dropped(c):
+            s.append(Step("rotational DOFs", "skip", "K_s = 0 and G = 0 (so K_ns = 0): no energy depends on a "
+                          "rotation; identify drops the w DOFs (2 DOFs per grain instead of 3)"))
+        else:
+            s.append(Step("rotational DOFs", "run", f"kept (K_s = {c.k_s:g}, K_ns = {c.k_ns:g}, G = {c.G:g}): "
+                          "3 DOFs per grain (u1, u2, w)"))
+        bc = scene.experiment.bc
+        eq = {"C_M": "eq. 25", "C_m": "eq. 26", "A": "eq. 27"}
+        for t in TENSORS:
+            if t in wanted:
+                s.append(Step(f"experiment {t} ({eq[t]})", "run", f"bc = {bc}, method = {scene.experiment.method}"
+                              + ("; where the assembly carries no anchor branches identify also runs the "
+                                 "'longest' anchor rule (same partition) for the sensitivity report"
+                                 if bc == "paper" and t != "C_M" and asm.builder != "paper" else "")))
+            else:
+                s.append(Step(f"experiment {t} ({eq[t]})", "skip", f"{t} is not in [tensors] wanted: its load "
+                              "cases are not run"))
+        share = ", ".join(wanted)
+        if bc == "affine":
+            s.append(Step("factorisation", "skip", "bc = affine: every DOF is prescribed; nothing to factor"))
+        else:
+            part = ("boundary grains and their immediate neighbours prescribed, the rest free" if bc == "paper"
+                    else "one grain's translations pinned, every other DOF free")
+            s.append(Step("factorisation", "run", f"solver = {scene.experiment.solver}; one factorisation of "
+                          f"K_ff per DOF partition ({part}): shared by {share}"
+                          + (" (one partition)" if len(wanted) > 1 else "")))
+
+    # -- closed forms (eqs. 29-31)
+    geom = ("l, N_p of [fabric]" if asm is None else
+            "the measured fabric (l^2 N_p, l^4 N_p" + (", harmonics" if d.kind == "measured" else "") + ")")
+    names = {"C_M": "closed form C_M (eqs. 29, 35)", "C_m": "closed form C_m (eqs. 30, 36)"}
+    for t in ("C_M", "C_m"):
+        if t in wanted:
+            s.append(Step(names[t], "run", f"{_module_label(scene)} at {_fmt_k(c)}, {geom}"))
+        else:
+            s.append(Step(names[t], "skip", f"{t} is not in [tensors] wanted = {list(wanted)}"))
+    if "A" in wanted:
+        s.append(Step("closed form A^g (eqs. 31a, 37)", "run", f"{_module_label(scene)}, {geom}"))
+        if c.G == 0:
+            s.append(Step("closed form A^u (eqs. 31b, 37)", "skip",
+                          "G = 0: A^u is linear in G and vanishes identically; not evaluated (A = A^g)"))
+        else:
+            s.append(Step("closed form A^u (eqs. 31b, 37)", "run", f"G = {c.G:g} kN mm: A = A^g + A^u"))
+    else:
+        s.append(Step("closed form A (eq. 31)", "skip", f"A is not in [tensors] wanted = {list(wanted)}"))
+    fns = [f for t in wanted for f in {"C_M": ["C_M"], "C_m": ["C_m"], "A": ["A_g"]}[t]]
+    if c.k_ns == 0:
+        pruned = _pruned_names(scene, fns)
+        if pruned:
+            s.append(Step("prune k_ns terms", "run", "k_ns = 0: the pruned kernels "
+                          + ", ".join(pruned.values()) + " are evaluated"))
+        else:
+            s.append(Step("prune k_ns terms", "skip", "k_ns = 0, but no pruned kernel exists in "
+                          f"{_module_label(scene)} (codegen generates none): the full generated functions are "
+                          "evaluated with k_ns = 0; nothing is pruned"))
+    else:
+        s.append(Step("prune k_ns terms", "skip", f"k_ns = {c.k_ns:g} != 0: the k_ns terms are needed"))
+
+    # -- averaging, inversion, outputs
+    subject = "identified unit-cell tensors" if asm is not None else "closed-form tensors"
+    if not scene.average.vrh:
+        s.append(Step("VRH rotation average (Section 4.2)", "skip", "[average] vrh = false"))
+    elif asm is None and d.kind == "isotropic":
+        s.append(Step("VRH rotation average (Section 4.2)", "skip", "isotropic density: the closed forms are "
+                      "rotation invariant, so Voigt = Reuss = Hill = the tensor itself; not computed"))
+    else:
+        s.append(Step("VRH rotation average (Section 4.2)", "run", f"Voigt, Reuss, Hill of the {subject}: "
+                      + ", ".join(wanted)))
+    if not scene.invert.enabled:
+        s.append(Step("invert to grain-pair constants (Section 4.3)", "skip", "[invert] enabled = false"))
+    else:
+        src = ("closed-form tensors" if asm is None else "Hill averages" if _invert_hill(scene)
+               else "identified unit-cell tensors")
+        s.append(Step("invert to grain-pair constants (Section 4.3)", "run",
+                      f"least squares on the {src}, density = {scene.invert.density}: " + ", ".join(wanted)))
+    s.append(Step("write outputs", "run", f"{', '.join(scene.output.formats)} into {scene.output.dir} "
+                  "(each file via a temporary file + rename)"))
+    return s
+
+
+def format_plan(scene: Scene, steps: list[Step]) -> str:
+    lines = [f"scene {scene.name} ({scene.path})"]
+    w = max(len(st.name) for st in steps)
+    for st in steps:
+        t = "" if st.seconds is None else f"  [{st.seconds:.3f} s]"
+        lines.append(f"  {st.status.upper():4}  {st.name:<{w}}  {st.reason}{t}")
+    n_run = sum(st.status == "run" for st in steps)
+    lines.append(f"{n_run} steps run, {len(steps) - n_run} skipped")
+    return "\n".join(lines)
+
+
+def _invert_hill(scene: Scene) -> bool:
+    return scene.invert.source == "hill" or (scene.invert.source == "auto" and scene.average.vrh)

@@ -1,0 +1,150 @@
+"""Rendering of a scene's results: ``results.json``, ``results.md``, ``results.csv``.
+
+Everything is rendered in memory before anything is written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+def _labels(kind: str) -> tuple[tuple[str, ...], str]:
+    from grainmech.derive import notation
+
+    return {"C_M": (notation.LABELS_M, "GPa"), "C_m": (notation.LABELS_m, "GPa"), "A": (notation.LABELS_A, "kN")}[kind]
+
+
+def _matrix_doc(kind: str, M) -> dict:
+    labels, unit = _labels(kind)
+    return {"matrix": np.asarray(M, dtype=float).tolist(), "labels": list(labels), "unit": unit}
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, Path):
+        return str(x)
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    return x
+
+
+# ----------------------------------------------------------------------------- outputs
+
+def _tables(result: dict):
+    """Rows (source, tensor, component, value, unit) of every matrix in the results."""
+    rows = []
+
+    def add(source, kind, doc):
+        M = np.asarray(doc["matrix"])
+        for i, a in enumerate(doc["labels"]):
+            for j, b in enumerate(doc["labels"]):
+                if j >= i:
+                    comp = f"{kind}_{a}{b}" if kind == "A" else f"{kind}_{i + 1}{j + 1}"
+                    rows.append((source, kind, comp, float(M[i, j]), doc["unit"]))
+
+    for kind, doc in result.get("closed_form", {}).items():
+        add("closed_form", kind, doc)
+    for kind, doc in result.get("identified", {}).items():
+        add("identified", kind, doc)
+    for kind, avg in result.get("average", {}).items():
+        for which in ("voigt", "reuss", "hill"):
+            add(which, kind, avg[which])
+    for kind, inv in result.get("inversion", {}).items():
+        add("model", kind, inv["model"])
+    return rows
+
+
+def render_csv(result: dict) -> str:
+    import csv
+    import io
+
+    buf = io.StringIO()
+    wr = csv.writer(buf, lineterminator="\n")
+    wr.writerow(["source", "tensor", "component", "value", "unit"])
+    for r in _tables(result):
+        wr.writerow([r[0], r[1], r[2], repr(r[3]), r[4]])
+    for kind, inv in result.get("inversion", {}).items():
+        for name, v in inv["constants"].items():
+            unit = "kN mm" if name == "G" else "kN/mm"
+            wr.writerow(["inversion", kind, name, "" if v is None else repr(float(v)), unit])
+    return buf.getvalue()
+
+
+def _md_matrix(doc: dict) -> list[str]:
+    labels = doc["labels"]
+    lines = ["| | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+    for lab, row in zip(labels, doc["matrix"]):
+        lines.append(f"| **{lab}** | " + " | ".join(f"{v:.6g}" for v in row) + " |")
+    return lines
+
+
+def render_markdown(result: dict) -> str:
+    out = [f"# Scene {result['scene']}", ""]
+    if result.get("description"):
+        out += [result["description"], ""]
+    c = result["contacts"]
+    out += [f"- file: `{result['file']}`", f"- contacts: K_n = {c['k_n']:g}, K_s = {c['k_s']:g}, "
+            f"K_ns = {c['k_ns']:g} kN/mm, G = {c['G']:g} kN mm",
+            f"- density: {result['density']['kind']} ({result['density'].get('module', '')})",
+            f"- fabric: l^2 N_p = {result['fabric']['l2N_p']:.6g}, l^4 N_p = {result['fabric']['l4N_p']:.6g}",
+            f"- run time {result['seconds']:.3f} s; grainmech {result['grainmech_version']}", "",
+            "Units: C in GPa, A in kN; orders of the conventions (C^M over (11, 22, 12) with strain "
+            "(e11, e22, 2 e12); C^m over (11, 22, 12, 21); A rows (ijk), columns (lmn)).", ""]
+    for title, key in (("Closed forms (eqs. 29-31)", "closed_form"), ("Identified (Section 3.2)", "identified")):
+        for kind, doc in result.get(key, {}).items():
+            out += [f"## {title}: {kind} [{doc['unit']}]", ""] + _md_matrix(doc) + [""]
+    for kind, avg in result.get("average", {}).items():
+        out += [f"## Hill average (Section 4.2): {kind} [{avg['hill']['unit']}]", ""] + _md_matrix(avg["hill"])
+        out += ["", f"Voigt and Reuss in the JSON and CSV. {avg['note']}", ""]
+    if result.get("inversion"):
+        out += [f"## Grain-pair constants (Section 4.3), from the {result['inversion_source']} tensors", "",
+                "| tensor | constants | rel. residual | cond | undetermined |", "|---|---|---|---|---|"]
+        for kind, inv in result["inversion"].items():
+            cs = ", ".join(f"{k} = {'n/a' if v is None else f'{v:.6g}'}" for k, v in inv["constants"].items())
+            out.append(f"| {kind} | {cs} | {inv['rel_residual']:.2e} | {inv['cond']} | "
+                       f"{', '.join(inv['undetermined']) or '-'} |")
+        out.append("")
+    out += ["## Plan as executed", "", "| step | status | reason | seconds |", "|---|---|---|---|"]
+    for st in result["plan"]:
+        sec = "" if st["seconds"] is None else f"{st['seconds']:.4f}"
+        out.append(f"| {st['name']} | {st['status']} | {st['reason']} | {sec} |")
+    return "\n".join(out) + "\n"
+
+
+def render_outputs(result: dict, formats) -> dict[str, str]:
+    """``{file name: text}`` of the requested formats (results.json, results.md, results.csv)."""
+    texts = {}
+    if "json" in formats:
+        texts["results.json"] = json.dumps(_jsonable(result), indent=1, allow_nan=False) + "\n"
+    if "md" in formats:
+        texts["results.md"] = render_markdown(result)
+    if "csv" in formats:
+        texts["results.csv"] = render_csv(result)
+    return texts
+
+
+def _write_text(fh, text: str) -> None:
+    """Write ``text`` in chunks (a seam for tests that simulate a failure mid-write)."""
+    for i in range(0, len(text), 65536):
+        fh.write(text[i:i + 65536])
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write through a temporary file in the same folder, then ``os.replace`` (never half a file)."""
+    from grainmech.atomic import atomic_write
+
+    # _write_text is looked up at call time: tests replace it to simulate a failure mid-write
+    atomic_write(path, lambda fh: _write_text(fh, text), "w", encoding="utf-8", newline="\n")

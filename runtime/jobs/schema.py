@@ -1,0 +1,215 @@
+"""The schema of a scene file: one frozen dataclass per section, each field documented.
+
+The sections and their keys are described with a full example in ``docs/scenes.md``; the
+validation that builds these objects from TOML is :mod:`grainmech.runtime.jobs.validate`.
+Units (conventions): mm, kN; ``k`` in kN/mm, ``G`` in kN mm, ``C`` in GPa, ``A`` in kN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+# ----------------------------------------------------------------------------- schema
+
+TENSORS = ("C_M", "C_m", "A")
+DENSITY_KINDS = ("isotropic", "fourier", "expression", "measured")
+BUILDERS = ("paper", "hexagonal", "tridisperse", "file")
+BCS = ("paper", "periodic", "affine")
+METHODS = ("condensation", "energy")
+FORMATS = ("json", "md", "csv")
+INVERT_DENSITIES = ("isotropic", "measured")
+INVERT_SOURCES = ("auto", "unit_cell", "hill")
+HARMONIC_NAMES = ("a2", "b2", "a4", "b4", "a6", "b6")
+#: xi of a Fourier scene is checked for negativity on this many equally spaced angles
+#: (a trigonometric polynomial of degree 6: its minimum is found to ~1e-7 relative)
+NONNEG_SAMPLES = 4096
+
+#: Keys of each section, for the "did you mean" suggestions and the docs.
+SECTION_KEYS: dict[str, tuple[str, ...]] = {
+    "density": ("kind", "coefficients", "expr", "params", "normalize"),
+    "assembly": ("builder", "name", "repeat", "diameter", "nx", "ny", "n_grains", "seed", "path"),
+    "contacts": ("k_n", "k_s", "k_ns", "G"),
+    "fabric": ("l", "N_p", "l2N_p", "l4N_p"),
+    "tensors": ("wanted",),
+    "experiment": ("bc", "method", "solver"),
+    "average": ("vrh",),
+    "invert": ("enabled", "density", "source"),
+    "output": ("dir", "formats", "cache_dir"),
+}
+TOP_KEYS = ("name", "description")
+#: Keys of [assembly] that each builder takes (besides ``builder``).
+BUILDER_KEYS = {
+    "paper": ("name", "repeat", "diameter"),
+    "hexagonal": ("nx", "ny", "diameter"),
+    "tridisperse": ("n_grains", "seed"),
+    "file": ("path",),
+}
+
+
+@dataclass(frozen=True)
+class DensityConfig:
+    """[density]: the density of contact directions xi(t) (eq. 17a) used by the closed forms.
+
+    kind: "isotropic" (xi = 1/2pi, ``generated/closed_forms_2d.py``), "fourier" (the even
+        Fourier form with ``coefficients``, ``generated/fourier_2d.py``), "expression" (``expr``
+        in t with ``params``; a module generated for it and cached), or "measured" (the
+        harmonics of the assembly's contact directions; assembly scenes only, the default there).
+    coefficients: {a2, b2, a4, b4, a6, b6} of xi = (1/2pi)[1 + sum a_m cos mt + b_m sin mt].
+    expr: xi(t) as text, e.g. "exp(kappa*cos(2*(t - t0)))/(2*pi*besseli(0, kappa))".
+    params: numeric values of the free parameters of ``expr``.
+    normalize: divide xi by its integral instead of requiring it to integrate to 1.
+    """
+
+    kind: str = "isotropic"
+    coefficients: dict = field(default_factory=dict)
+    expr: str | None = None
+    params: dict = field(default_factory=dict)
+    normalize: bool = False
+
+
+@dataclass(frozen=True)
+class AssemblyConfig:
+    """[assembly]: the grains to identify on (absent: a closed-form-only scene).
+
+    builder: "paper" (A, B, C of Section 4.1), "hexagonal", "tridisperse" (Section 4.2), "file".
+    name: paper assembly "A" | "B" | "C".   repeat: [rx, ry] copies of the paper's unit cell.
+    diameter: disk diameter in mm (paper, hexagonal; default 1).   nx, ny: hexagonal sites.
+    n_grains, seed: tridisperse packing.   path: .npz/.json assembly file (resolved, absolute).
+    """
+
+    builder: str
+    name: str = "A"
+    repeat: tuple[int, int] = (1, 1)
+    diameter: float = 1.0
+    nx: int = 1
+    ny: int = 2
+    n_grains: int = 288
+    seed: int = 2015
+    path: Path | None = None
+
+
+@dataclass(frozen=True)
+class ContactsConfig:
+    """[contacts]: grain-pair constants of eqs. (19), (33): k_n, k_s, k_ns in kN/mm, G in kN mm.
+
+    Required: ``K_n > 0``, ``K_s >= 0``, ``G >= 0`` and ``K_n K_s >= K_ns^2`` (the 2x2 matrix
+    of eq. 33 positive semi-definite).
+    """
+
+    k_n: float
+    k_s: float
+    k_ns: float = 0.0
+    G: float = 0.0
+
+
+@dataclass(frozen=True)
+class FabricConfig:
+    """[fabric]: the geometry of a closed-form-only scene, ``l`` (mm) and ``N_p`` (1/mm^2).
+
+    Either ``l`` and ``N_p``, or the two moments ``l2N_p = l^2 N_p`` and ``l4N_p = l^4 N_p``
+    (then l = sqrt(l4N_p / l2N_p), N_p = l2N_p^2 / l4N_p).  Assembly scenes measure it instead.
+    """
+
+    l: float
+    N_p: float
+
+    @property
+    def l2N_p(self) -> float:
+        return self.l**2 * self.N_p
+
+    @property
+    def l4N_p(self) -> float:
+        return self.l**4 * self.N_p
+
+
+@dataclass(frozen=True)
+class TensorsConfig:
+    """[tensors]: wanted = a subset of ["C_M", "C_m", "A"] (default all three)."""
+
+    wanted: tuple[str, ...] = TENSORS
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """[experiment]: the identification of Section 3.2 (``grainmech.runtime.mechanics.identify``).
+
+    bc: "paper" (eqs. 25-27), "periodic" (relaxed homogenisation), "affine" (Voigt bound).
+    method: "condensation" or "energy".   solver: passed to identify ("auto" picks one).
+    """
+
+    bc: str = "paper"
+    method: str = "condensation"
+    solver: str = "auto"
+
+
+@dataclass(frozen=True)
+class AverageConfig:
+    """[average]: vrh = true computes the Voigt, Reuss, Hill rotation averages (Section 4.2)."""
+
+    vrh: bool = True
+
+
+@dataclass(frozen=True)
+class InvertConfig:
+    """[invert]: least-squares grain-pair constants from the tensors (Section 4.3).
+
+    enabled: run it.  density: "isotropic" or "measured": the design matrix uses the harmonics of
+        the assembly's contact directions, or in a closed-form-only scene those of [density].
+    source: "unit_cell" (the identified tensors, as Table 4 does for A, B, C), "hill" (their Hill
+        averages, as for the tridisperse RVEs), or "auto" (Hill when [average] vrh ran, else the
+        unit cell).  Closed-form-only scenes invert the closed forms.
+    """
+
+    enabled: bool = False
+    density: str = "isotropic"
+    source: str = "auto"
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """[output]: where and what to write.
+
+    dir: output folder (resolved, absolute).  A relative ``dir`` is relative to the scene
+        file's folder, except for scenes shipped inside the grainmech package
+        (``runtime/jobs/scenes``), whose relative paths resolve against the current working
+        directory so nothing is written into the installed package.  Default ``out/<scene>``.
+    formats: subset of ["json", "md", "csv"].
+    cache_dir: cache of derived density modules (default $GRAINMECH_CACHE or ~/.cache/grainmech).
+    """
+
+    dir: Path
+    formats: tuple[str, ...] = FORMATS
+    cache_dir: Path = Path("~/.cache/grainmech")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One validated scene: every section's config, the file it came from, its name."""
+
+    path: Path
+    name: str
+    description: str
+    density: DensityConfig
+    contacts: ContactsConfig
+    tensors: TensorsConfig
+    experiment: ExperimentConfig
+    average: AverageConfig
+    invert: InvertConfig
+    output: OutputConfig
+    assembly: AssemblyConfig | None = None
+    fabric: FabricConfig | None = None
+
+    @property
+    def closed_form_only(self) -> bool:
+        return self.assembly is None
+
+
+@dataclass
+class Step:
+    """One step of a plan: ``status`` is "run" or "skip"; ``reason`` says why; ``seconds`` once run."""
+
+    name: str
+    status: str
+    reason: str
+    seconds: float | None = None
