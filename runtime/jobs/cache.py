@@ -24,7 +24,9 @@ def package_dir() -> Path:
 
 
 #: Files whose text determines a derived density module (hashed into the cache key).
-DERIVE_SOURCES = ("templates/module.tmpl.py", "codegen.py", "density.py", "tensors.py", "average.py",
+DERIVE_SOURCES = ("templates/module.tmpl.py", "codegen.py", "printer.py", "user_density.py", "numerics.py",
+                  "density/__init__.py", "density/symbols.py", "density/model.py", "density/reduce.py",
+                  "density/parser.py", "density/checks.py", "tensors.py", "average.py",
                   "notation.py")
 
 
