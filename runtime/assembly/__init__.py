@@ -12,12 +12,14 @@ textual form).  IO: :func:`save` / :func:`load` for ``.npz`` and ``.json``.
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from grainmech.atomic import atomic_write
+from grainmech.runtime.assembly.limits import MAX_GRAINS, check_grains, npz_members
 
 #: fractional coordinates may exceed [0, 1) by this much (round-off of builders)
 FRACTION_TOL = 1e-9
@@ -32,8 +34,17 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def _float_array(value, what: str, shape_text: str, ndim: int, last: int | None = None) -> np.ndarray:
+    # real numbers only: complex values would lose their imaginary part, strings and booleans are not lengths
     try:
-        a = np.asarray(value, dtype=float)
+        raw = np.asarray(value) if not isinstance(value, np.ndarray) else value
+    except (TypeError, ValueError, RecursionError) as exc:
+        raise ValueError(f"{what} must be a numeric array {shape_text}: {exc}") from None
+    if raw.dtype.kind not in "iuf" and not (raw.dtype.kind == "O" and raw.size == 0):
+        kind = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "non-numeric"}.get(raw.dtype.kind,
+                                                                                              str(raw.dtype))
+        raise ValueError(f"{what} must be a real numeric array {shape_text}, got {kind} values (dtype {raw.dtype})")
+    try:
+        a = np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{what} must be a numeric array {shape_text}: {exc}") from None
     if a.ndim != ndim or (last is not None and a.shape[-1] != last):
@@ -185,14 +196,21 @@ def hexagonal_sites(i: np.ndarray, j: np.ndarray, diameter: float) -> np.ndarray
 
 
 def _lattice(nx: int, ny: int, diameter: float, vacancies=(), name="hexagonal"):
+    for v, what in ((nx, "nx"), (ny, "ny")):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"hexagonal cell: {what} must be an integer, got {v!r}")
     if nx < 1 or ny < 2 or ny % 2:
         raise ValueError(f"hexagonal cell needs nx >= 1 and an even ny >= 2 (rows alternate); got nx={nx}, ny={ny}")
-    if not (diameter > 0 and np.isfinite(diameter)):
+    if isinstance(diameter, bool) or not isinstance(diameter, (int, float, np.integer, np.floating)) \
+            or not (diameter > 0 and np.isfinite(diameter)):
         raise ValueError(f"diameter must be a positive finite number of mm, got {diameter!r}")
+    check_grains(int(nx) * int(ny), f"hexagonal cell {nx} x {ny}", identify=False)  # before anything is allocated
     jj, ii = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
     ii, jj = ii.ravel(), jj.ravel()
-    vac = set(vacancies)
-    keep = np.array([(int(a), int(b)) not in vac for a, b in zip(ii, jj)], dtype=bool)
+    keep = np.ones(ii.size, dtype=bool)
+    if len(vacancies):
+        vac = np.asarray(vacancies, dtype=np.int64).reshape(-1, 2)
+        keep = ~np.isin(jj * np.int64(nx) + ii, vac[:, 1] * np.int64(nx) + vac[:, 0])
     cell = np.diag([nx * diameter, ny * (SQRT3 / 2.0) * diameter])
     return ii[keep], jj[keep], hexagonal_sites(ii[keep], jj[keep], diameter), cell
 
@@ -225,20 +243,26 @@ def paper_assembly(name: str, repeat: tuple[int, int] = (1, 1), diameter: float 
     key = str(name).upper()
     if key not in PAPER_LAYOUTS:
         raise ValueError(f"unknown paper assembly {name!r}; expected 'A', 'B' or 'C'")
-    rx, ry = repeat
-    if int(rx) != rx or int(ry) != ry or rx < 1 or ry < 1:
+    try:
+        rx, ry = repeat
+    except (TypeError, ValueError):
+        raise ValueError(f"repeat must be two positive integers, got {repeat!r}") from None
+    if any(isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < 1 for r in (rx, ry)):
         raise ValueError(f"repeat must be two positive integers, got {repeat!r}")
+    rx, ry = int(rx), int(ry)
     lay = PAPER_LAYOUTS[key]
     nx, ny = lay["cell"]
-    vac = [(a + nx * p, b + ny * q) for (a, b) in lay["vacancies"] for p in range(rx) for q in range(ry)]
-    ii, jj, x, cell = _lattice(nx * rx, ny * ry, diameter, vac)
+    check_grains(nx * rx * ny * ry, f"paper assembly {key} repeat [{rx}, {ry}]", identify=False)
+    p, q = np.meshgrid(np.arange(rx), np.arange(ry), indexing="ij")
+    vac = [np.stack([a + nx * p.ravel(), b + ny * q.ravel()], 1) for (a, b) in lay["vacancies"]]
+    ii, jj, x, cell = _lattice(nx * rx, ny * ry, diameter, np.concatenate(vac) if vac else ())
     boundary = np.ones(len(x), dtype=bool)
     anchor = np.full((len(x), 2), np.nan)
-    for k, (a, b) in enumerate(zip(ii, jj)):
-        site = (int(a) % nx, int(b) % ny)
-        if site in lay["inner"]:
-            boundary[k] = False
-            anchor[k] = np.asarray(lay["inner"][site]) * diameter
+    site = (ii % nx) * ny + (jj % ny)          # the site of each grain in the unit cell, as one integer
+    for (a, b), branch in lay["inner"].items():  # a loop over the (at most 3) inner sites, not over grains
+        sel = site == a * ny + b
+        boundary[sel] = False
+        anchor[sel] = np.asarray(branch) * diameter
     label = key if (rx, ry) == (1, 1) else f"{key} x{rx}x{ry}"
     return Assembly(centres=x, radii=np.full(len(x), diameter / 2.0), cell=cell, name=label,
                     boundary=boundary, anchor_branch=anchor)
@@ -258,6 +282,7 @@ def tile(assembly: Assembly, nx: int, ny: int) -> Assembly:
     for v, what in ((nx, "nx"), (ny, "ny")):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise ValueError(f"tile: {what} must be an integer >= 1, got {v!r}")
+    check_grains(assembly.n_grains * int(nx) * int(ny), f"tile {nx} x {ny} of {assembly.n_grains} grains", identify=False)
     q, p = np.divmod(np.arange(nx * ny), nx)
     shift = np.stack([p, q], 1).astype(float) @ assembly.cell.T  # [copies, 2]
     centres = (assembly.centres[None, :, :] + shift[:, None, :]).reshape(-1, 2)
@@ -275,6 +300,8 @@ def tile(assembly: Assembly, nx: int, ny: int) -> Assembly:
 FORMAT = "grainmech-assembly"
 FORMAT_VERSION = 1
 _REQUIRED = ("format", "version", "name", "centres", "radii", "cell")
+#: Largest JSON text per grain (centre, radius, boundary, anchor at 17 digits: ~150 bytes) with room to spare.
+JSON_BYTES_PER_GRAIN = 400
 
 
 def _atomic_write(path: Path, write) -> None:
@@ -333,10 +360,16 @@ def load(path) -> Assembly:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such assembly file")
     if kind == ".npz":
+        members = npz_members(path)   # declared shapes and dtypes, before anything is decompressed
+        for k, (shape, dtype) in members.items():
+            if dtype.kind == "c":
+                raise ValueError(f"{path}: key {k!r} holds complex numbers; an assembly is real")
+        if "radii" in members and members["radii"][0] and members["radii"][0][0] > MAX_GRAINS:
+            check_grains(members["radii"][0][0], str(path), identify=False)
         try:
             with np.load(path, allow_pickle=False) as z:
                 doc = {k: z[k] for k in z.files}
-        except (ValueError, OSError, EOFError) as exc:
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
             raise ValueError(f"{path}: not a readable .npz assembly file ({exc})") from None
         for k in ("format", "name"):
             if k in doc:
@@ -346,10 +379,16 @@ def load(path) -> Assembly:
         if "version" in doc:
             doc["version"] = doc["version"].tolist()
     else:
+        size = path.stat().st_size
+        if size > JSON_BYTES_PER_GRAIN * MAX_GRAINS:
+            raise ValueError(f"{path}: {size / 2**30:.3g} GiB is more than a JSON assembly of {MAX_GRAINS:.3g} "
+                             "grains can hold; use .npz")
         try:
             doc = json.loads(path.read_text(encoding="utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise ValueError(f"{path}: not a valid JSON assembly file ({exc})") from None
+        except RecursionError:
+            raise ValueError(f"{path}: JSON nested too deeply (an assembly file has at most 3 levels)") from None
         if not isinstance(doc, dict):
             raise ValueError(f"{path}: the JSON document must be an object with keys {', '.join(_REQUIRED)}")
         if doc.get("anchor_branch") is not None:
