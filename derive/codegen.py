@@ -30,7 +30,11 @@ functions are verified numerically, not textually, by ``tests/test_closed_forms.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
+import keyword
+import re
+import sys
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -39,7 +43,7 @@ import numpy as np
 import sympy as sp
 from jinja2 import Environment, PackageLoader, StrictUndefined
 
-from grainmech.derive import tensors
+from grainmech.derive import numerics, tensors
 from grainmech.derive.average import EVEN_ORDERS, HARMONIC_SYMBOLS
 from grainmech.derive.printer import GrainmechPrinter, Ive, bessel_to_ive  # noqa: F401  (public here too)
 
@@ -47,7 +51,8 @@ from grainmech.derive.printer import GrainmechPrinter, Ive, bessel_to_ive  # noq
 TEMPLATE = "module.tmpl.py"
 #: Names a generated module uses for itself; a density parameter may not take them.
 RESERVED_NAMES = frozenset({"k_n", "k_s", "k_ns", "G", "l", "N_p", "t", "np", "scipy", "out", "xi",
-                            "batch", "total", "m", "_T", "_N_TRAPEZOID", "HARMONICS", "harmonics", "_xi"}
+                            "batch", "total", "m", "_T", "_N_TRAPEZOID", "HARMONICS", "harmonics", "_xi",
+                            "ive", "IVE_ASYMPTOTIC_FROM", "DENSITY", "COMMAND", "NOTES"}
                            | {str(s) for pair in HARMONIC_SYMBOLS.values() for s in pair})
 #: The Fourier harmonics of the generated Fourier module, in signature order.
 FOURIER_SYMBOLS: tuple[sp.Symbol, ...] = tuple(s for m in EVEN_ORDERS for s in HARMONIC_SYMBOLS[m])
@@ -62,9 +67,10 @@ FUNCTION_ALIASES = {"C_m_tensor": "C_M_tensor"}
 #: Signature of the pruned kernels ``*_no_kns``: the closed forms with k_ns = 0 substituted, so a
 #: scene with no normal-tangential coupling evaluates none of its terms (issue: skip what is not needed).
 ARGS_K0 = ("k_n", "k_s", "l", "N_p")
-#: From this argument on, generated modules evaluate ive(nu, x) by its large-argument expansion
-#: (4 terms: the next is below 1e-30 relative there) since scipy.special.ive returns NaN from 2**30 on.
-IVE_ASYMPTOTIC_FROM = 1e8
+#: Longest module name ``grainmech derive --name`` accepts (file names stay far below 255 bytes).
+MAX_MODULE_NAME = 100
+#: Modules a generated module must never shadow when its folder is on sys.path.
+SHADOWED = frozenset(sys.stdlib_module_names) | {"numpy", "scipy", "sympy", "jinja2", "grainmech", "mpmath"}
 #: Parameter sets per chunk in the generated functions (``grainmech bench derive`` measures it).
 CHUNK = 1024
 
@@ -105,6 +111,8 @@ class ModuleSpec:
     xi_expr: sp.Expr | None = None
     normalize: bool = False
     extra: dict = field(default_factory=dict)
+    #: ``(NAME, text)``: user text (the density as typed, the command) written only as ``NAME = repr(text)``
+    data: tuple[tuple[str, str], ...] = ()
 
 
 def _entries(a) -> tuple[tuple[tuple[int, ...], sp.Expr], ...]:
@@ -256,31 +264,68 @@ def inputs_hash(spec: ModuleSpec, template_source: str) -> str:
                     "aliases": GrainmechPrinter.ALIASES, "cse": {"symbols": "_c", "order": "canonical"}},
         "functions": [{"name": f.name, "args": list(f.args), "shape": list(f.shape),
                        "entries": [[list(i), sp.srepr(e)] for i, e in f.entries]} for f in spec.functions],
-        "extra": spec.extra,
+        "extra": spec.extra, "data": [list(d) for d in spec.data],
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
+#: Title, description and command of a module are project text, never user text: printable ASCII
+#: lines without backslashes or triple quotes (user text goes into ``ModuleSpec.data``).
+_PROJECT_TEXT = re.compile(r"[ -~\n]*\Z")
+
+
+def _check_project_text(spec: ModuleSpec) -> None:
+    for what, text in (("title", spec.title), ("description", spec.description), ("command", spec.command)):
+        if not _PROJECT_TEXT.match(text) or '"""' in text or "\\" in text or (what != "description" and "\n" in text):
+            raise ValueError(f"internal error: the {what} of module {spec.name!r} is not plain project text; "
+                             "user text belongs in ModuleSpec.data")
+    for name, text in spec.data:
+        if not (name.isidentifier() and name.isupper()) or not isinstance(text, str):
+            raise ValueError(f"internal error: module data {name!r} must be an upper-case name and a string")
+
+
+def check_module_name(name: str) -> str:
+    """``name`` if it can name a generated module ``NAME.py``; else ValueError saying why.
+
+    An ASCII identifier that is not a keyword, at most :data:`MAX_MODULE_NAME` characters, and not
+    the name of a module it would shadow when imported (the standard library, numpy, scipy, ...).
+    """
+    if not isinstance(name, str) or not name.isascii() or not name.isidentifier() or keyword.iskeyword(name):
+        raise ValueError(f"module name {name!r} is not a Python identifier (ASCII letters, digits, underscores; "
+                         "not starting with a digit; not a keyword)")
+    if len(name) > MAX_MODULE_NAME:
+        raise ValueError(f"module name is {len(name)} characters long; at most {MAX_MODULE_NAME} are accepted")
+    if name in SHADOWED:
+        raise ValueError(f"module name {name!r} would shadow the module {name!r} of Python or a dependency "
+                         "wherever the folder is on sys.path; choose another name")
+    return name
+
+
 def render(spec: ModuleSpec) -> str:
-    """The text of one generated module."""
+    """The text of one generated module (compiled once here, so a broken module is never written)."""
+    _check_project_text(spec)
     env = _environment()
     template = env.get_template(TEMPLATE)
     source = env.loader.get_source(env, TEMPLATE)[0]
     printer = GrainmechPrinter()
     printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod")
     functions = [_print_function(f, spec, printer) for f in spec.functions]
+    aliases = {a: f for a, f in FUNCTION_ALIASES.items() if any(g.name == f for g in spec.functions)}
     xi_code = None
     if spec.harmonics == "trapezoid":
         printer.require("numpy.linspace", "numpy.pi", "numpy.cos", "numpy.sin", "numpy.broadcast_to")
         xi_code = printer.doprint(bessel_to_ive(spec.xi_expr))
-    return template.render(
+    text = template.render(
         spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),
-        all_names=[f.name for f in spec.functions] + list(FUNCTION_ALIASES),
-        aliases=FUNCTION_ALIASES, xi_code=xi_code, n_trapezoid=N_TRAPEZOID,
+        all_names=[f.name for f in spec.functions] + list(aliases),
+        aliases=aliases, xi_code=xi_code, n_trapezoid=N_TRAPEZOID,
         harmonic_names=tuple(str(s) for s in FOURIER_SYMBOLS),
         harmonic_values=[repr(float(v)) for v in spec.harmonic_values], uses_ive=printer.uses_ive, chunk=CHUNK,
-        ive_switch=repr(IVE_ASYMPTOTIC_FROM),
+        ive_switch=repr(numerics.IVE_ASYMPTOTIC_FROM), ive_source=inspect.getsource(numerics.ive).rstrip(),
+        data=[(name, repr(text)) for name, text in spec.data],
     )
+    compile(text, f"{spec.name}.py", "exec")   # SyntaxError here is a bug of the generator, never the user's
+    return text
 
 
 def header_hash(text: str) -> str | None:

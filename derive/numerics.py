@@ -67,7 +67,8 @@ def ive(nu, x) -> np.ndarray:
     """``I_nu(x) exp(-|x|)`` for x >= 0: ``scipy.special.ive`` below ``IVE_ASYMPTOTIC_FROM``, above it the
     large-argument expansion ``(1 - (mu-1)/(8x) + (mu-1)(mu-9)/(2(8x)^2) - (mu-1)(mu-9)(mu-25)/(6(8x)^3))
     / sqrt(2 pi x)``, ``mu = 4 nu^2``, whose next term is below 1e-30 relative there (scipy 1.17 returns
-    NaN from x = 2**30 on).  The generated modules carry the same function (``derive/templates``)."""
+    NaN from x = 2**30 on).  The one implementation: ``grainmech.derive.codegen`` renders this
+    function's source verbatim into every generated module that evaluates Bessel functions."""
     x = np.asarray(x, dtype=float)
     nu = np.asarray(nu, dtype=float)
     big = x >= IVE_ASYMPTOTIC_FROM

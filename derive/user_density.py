@@ -10,8 +10,8 @@ import numpy as np
 import sympy as sp
 
 from grainmech.derive import tensors
-from grainmech.derive.codegen import (FOURIER_SYMBOLS, N_TRAPEZOID, RESERVED_NAMES, ModuleSpec, fourier_forms,
-                                      function_specs)
+from grainmech.derive.codegen import (FOURIER_SYMBOLS, N_TRAPEZOID, RESERVED_NAMES, ModuleSpec, check_module_name,
+                                      fourier_forms, function_specs)
 from grainmech.derive.printer import Ive, bessel_to_ive
 
 
@@ -136,9 +136,8 @@ def density_forms(text: str, normalize: bool = False, report=None):
 
 
 USER_DESCRIPTION = """\
-Density of contact directions (eq. 17a), as given to ``grainmech derive --xi``:
-
-    xi(t) = {text}{normalised}
+Density of contact directions (eq. 17a): xi(t) is the text DENSITY below, as given to
+``grainmech derive --xi`` (kept verbatim as data, never as code or comment){normalised}.
 
 {how}
 The closed forms are those of ``generated/fourier_2d.py`` (eqs. 29-31 in the harmonics a2..b6 of
@@ -150,12 +149,13 @@ K_ij = k_n n_i n_j + k_s s_i s_j + k_ns (n_i s_j + s_i n_j) (eq. 34).
 
 def density_spec(text: str, name: str, command: str, normalize: bool = False, report=None) -> ModuleSpec:
     """The module ``NAME.py`` of a user density (``grainmech derive --xi TEXT --name NAME``)."""
+    check_module_name(name)
     u = analyse_density(text, normalize, report)
     params_doc = ""
     if u.params:
         params_doc = ("\nEvery function takes the density's free parameters as keyword-only arguments: "
                       + ", ".join(u.params) + " (arrays broadcast with the other arguments).\n")
-    notes_doc = "".join(f"\nNote: {n}" for n in u.notes)
+    notes_doc = "\nNotes of the derivation: NOTES below." if u.notes else ""
     if u.method == "exact" and not u.params:
         how = ("Its harmonics are exact (sympy, ``grainmech.derive.density``) and have no free parameter: they are "
                "evaluated to double precision (30 digits, then rounded) and baked in as HARMONICS, so these "
@@ -181,7 +181,7 @@ def density_spec(text: str, name: str, command: str, normalize: bool = False, re
                "error of harmonics of order >= {0} (geometrically small for a smooth xi).".format(N_TRAPEZOID - 6))
         subst = "evaluated at those harmonics"
     description = USER_DESCRIPTION.format(
-        text=text, normalised="\n\nnormalised (--normalize) to integrate to 1." if normalize else "",
+        normalised=", normalised (--normalize) to integrate to 1" if normalize else "",
         how=how, subst=subst, params=params_doc, notes=notes_doc).rstrip()
     if u.method == "exact" and u.params:
         cf = substituted_forms(_harmonic_subs(u))
@@ -194,9 +194,10 @@ def density_spec(text: str, name: str, command: str, normalize: bool = False, re
         cf = fourier_forms()
         harmonics, values, xi_expr = "trapezoid", (), u.density.expr
     return ModuleSpec(
-        name=name, command=command,
-        title=f"Closed forms of eqs. (29)-(31), Misra & Poorsolhjouy (2015) Appendix I, for xi(t) = {text}.",
+        name=name, command="grainmech derive --xi (the exact command: COMMAND)",
+        title="Closed forms of eqs. (29)-(31), Misra & Poorsolhjouy (2015) Appendix I, for a user's density DENSITY.",
         description=description, density_kind=f"expression/{u.method}", density_text=text,
         functions=function_specs(cf), params=u.params, harmonics=harmonics, harmonic_values=values,
         xi_expr=xi_expr, normalize=normalize,
+        data=(("DENSITY", text), ("COMMAND", command)) + ((("NOTES", "\n".join(u.notes)),) if u.notes else ()),
         extra={"error_bound": repr(float(u.harmonics.error_bound)) if u.harmonics is not None else None})

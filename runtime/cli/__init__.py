@@ -25,6 +25,27 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+#: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
+INTERRUPTED = 130
+
+
+def _user_errors() -> tuple[type[BaseException], ...]:
+    from grainmech.errors import GrainmechError
+
+    # ValueError: bad input throughout the tree; OSError: a path that cannot be read or written
+    # (missing, unwritable, a folder where a file is expected, a name too long)
+    return (GrainmechError, ValueError, OSError)
+
+
+USER_ERRORS = _user_errors()
+
+
+def _message(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}"
+    return str(exc)
+
+
 class _LazyHelpFormatter(argparse.RawDescriptionHelpFormatter):
     pass
 
@@ -48,14 +69,22 @@ def main(argv: list[str] | None = None) -> int:
     if name not in SUBCOMMANDS:
         print(f"grainmech: unknown command {name!r}; choose from {', '.join(SUBCOMMANDS)}", file=sys.stderr)
         return 2
-    parser = _parser_for(name)
-    args = parser.parse_args(rest)
-    module = importlib.import_module(SUBCOMMANDS[name][0])
     try:
+        parser = _parser_for(name)
+        args = parser.parse_args(rest)
+        module = importlib.import_module(SUBCOMMANDS[name][0])
         return int(module.run(args) or 0)
-    except (ValueError, FileNotFoundError, KeyError) as exc:
-        # errors meant for the user: say what is wrong without a traceback
-        print(f"grainmech {name}: error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        # Ctrl-C: one line and the shell's status for SIGINT; outputs are swapped in whole or not at all
+        print(f"grainmech {name}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except USER_ERRORS as exc:
+        # errors meant for the user: say what is wrong without a traceback.  A KeyError or any other
+        # exception is a bug and keeps its traceback.
+        print(f"grainmech {name}: error: {_message(exc)}", file=sys.stderr)
+        return 1
+    except MemoryError:
+        print(f"grainmech {name}: error: out of memory", file=sys.stderr)
         return 1
 
 
