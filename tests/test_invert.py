@@ -215,7 +215,7 @@ def test_noise_amplification_bounded_by_condition_number(kind):
     ratios = []
     for eps in (1e-6, 1e-4, 1e-2):
         noisy = clean + eps * np.abs(clean).max() * RNG.normal(size=clean.shape)
-        inv = iv.invert(noisy, kind, fab, "measured")
+        inv = iv.invert(noisy, kind, fab, "measured", fit_anyway=True)  # asymmetric noise on purpose
         dy = ((noisy + noisy.T) / 2 - clean)[i, j]
         y = clean[i, j]
         dx = np.array([inv.constants[n] for n in names]) - x
@@ -270,7 +270,7 @@ def test_to_dict_is_strict_json_and_fabric_from_dict():
     fab = random_fabric()
     inv = iv.invert(quad_matrices(random_constants(), fab, False)["C_M"], "C_M", fab.to_dict())
     d = json.loads(json.dumps(inv.to_dict(), allow_nan=False))
-    assert d["constants"]["K_ns^M"] is None and d["undetermined"] == ["K_ns^M"] and d["cond"] == "inf"
+    assert d["constants"]["K_ns^M"] is None and d["undetermined"] == ["K_ns^M"] and d["cond"] is None and d["rank_deficient"]
 
 
 def test_bad_input_is_a_value_error():

@@ -48,6 +48,16 @@ the data, is named in ``undetermined`` and returned as NaN.  The others are
 the unique least-squares values (the minimum-norm solution, stored in
 ``min_norm`` for rebuilding the model tensor, which does not depend on the
 undetermined part).
+
+Admissibility (never silent nonsense).  The input must be a stiffness: symmetric (to
+:data:`SYMMETRY_RTOL` relative) and positive semi-definite (its lowest eigenvalue not below
+``-PSD_RTOL`` times the largest magnitude); otherwise :func:`invert` raises ValueError unless
+``fit_anyway=True`` (then the symmetric part is fitted and the finding is in ``notes``).  The
+fitted constants are checked against the one rule of
+``grainmech.runtime.mechanics.admissibility`` (``K_n > 0``, ``K_s >= 0``, ``G >= 0``,
+``K_n K_s >= K_ns^2``); a determined constant that breaks it is named in ``inadmissible``
+(e.g. a negative K_n from -C^M, K_n = 0 from a zero matrix): such numbers are not grain-pair
+constants of any assembly.
 """
 
 from __future__ import annotations
@@ -68,6 +78,10 @@ NAMES: dict[str, tuple[str, ...]] = {
 SHAPES = notation.MATRIX_SHAPES
 DENSITIES = ("isotropic", "measured")
 HARMONIC_KEYS = ("a2", "b2", "a4", "b4", "a6", "b6")
+#: Relative asymmetry ``|M - M^T| / |M|`` above which the input is not a stiffness.
+SYMMETRY_RTOL = 1e-8
+#: Lowest eigenvalue of the input allowed, relative to its largest magnitude (round-off of a PSD matrix).
+PSD_RTOL = 1e-8
 #: Indices of the A matrix rows 112, 121, 212, 221 (order 111..222).
 _JK_PAIRS = ((1, 2), (5, 6))
 
@@ -242,32 +256,83 @@ class Inversion:
     asymmetry: float = 0.0
     n_entries: int = 0
     stderr: dict = field(default_factory=dict)
+    #: determined constants that break the admissibility rule, in words ("K_n^M = -17.5: K_n > 0")
+    inadmissible: list = field(default_factory=list)
+    #: findings about the input (asymmetric or indefinite and fitted anyway)
+    notes: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
-        """JSON-ready dict; undetermined constants (NaN) become None, inf condition numbers the string 'inf'."""
+        """JSON-ready dict with one policy for non-finite numbers: ``None`` (JSON null) for an undetermined
+        constant (named in ``undetermined``) and for the condition number of a rank-deficient design
+        (``rank_deficient`` true); no NaN or inf is ever in it."""
         def num(v):
             v = float(v)
-            if np.isnan(v):
-                return None
-            return "inf" if np.isinf(v) else v
+            return v if np.isfinite(v) else None
 
         return {"tensor": self.tensor, "constants": {k: num(v) for k, v in self.constants.items()},
+                "rank_deficient": bool(not np.isfinite(self.cond)), "inadmissible": list(self.inadmissible),
                 "residual": num(self.residual), "rel_residual": num(self.rel_residual), "cond": num(self.cond),
                 "cond_unscaled": num(self.cond_unscaled), "cond_determined": num(self.cond_determined),
-                "singular_values": [float(s) for s in self.singular_values],
+                "singular_values": [num(s) for s in self.singular_values],
                 "singular_values_unscaled": [float(s) for s in self.singular_values_unscaled],
                 "undetermined": list(self.undetermined), "density": self.density, "subspace": self.subspace,
                 "asymmetry": self.asymmetry, "n_entries": self.n_entries,
                 "min_norm": {k: float(v) for k, v in self.min_norm.items()},
-                "stderr": {k: num(v) for k, v in self.stderr.items()}}
+                "stderr": {k: num(v) for k, v in self.stderr.items()}, "notes": list(self.notes)}
 
 
-def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto", rtol: float = 1e-10) -> Inversion:
-    """Constants of ``kind`` from its matrix ``matrix`` (Section 4.3): see the module docstring."""
-    _check_density(density)
-    M = notation.check_matrix(matrix, kind)
+def _check_input(M: np.ndarray, kind: str, fit_anyway: bool) -> tuple[float, list[str]]:
+    """Relative asymmetry of ``M`` and the notes of fitting it anyway; ValueError when it is not a
+    stiffness (asymmetric or indefinite) and ``fit_anyway`` is False."""
     norm = float(np.linalg.norm(M))
     asym = float(np.linalg.norm(M - M.T) / norm) if norm > 0 else 0.0
+    notes = []
+    if asym > SYMMETRY_RTOL:
+        msg = f"{kind} is not symmetric: |M - M^T| / |M| = {asym:.3g} > {SYMMETRY_RTOL:g}"
+        if not fit_anyway:
+            raise ValueError(msg + "; a stiffness is symmetric (fit its symmetric part with fit_anyway=True)")
+        notes.append(msg + "; its symmetric part was fitted")
+    ev = np.linalg.eigvalsh((M + M.T) / 2)
+    scale = float(np.max(np.abs(ev))) if ev.size else 0.0
+    if scale > 0 and ev[0] < -PSD_RTOL * scale:
+        msg = f"{kind} is not positive semi-definite: its lowest eigenvalue is {ev[0]:.6g} (largest |eigenvalue| {scale:.6g})"
+        if not fit_anyway:
+            raise ValueError(msg + "; a stiffness stores no negative energy (fit it anyway with fit_anyway=True)")
+        notes.append(msg + "; fitted anyway")
+    return asym, notes
+
+
+def inadmissible_constants(kind: str, constants: dict) -> list[str]:
+    """The determined constants of ``kind`` that break the admissibility rule, in words."""
+    from grainmech.runtime.mechanics.admissibility import rules
+
+    names = NAMES[kind]
+    val = {n.split("^")[0]: constants[n] for n in names}          # K_n, K_s, K_ns (, G)
+    k_n, k_s, k_ns, G = val["K_n"], val["K_s"], val["K_ns"], val.get("G", 0.0)
+    out = []
+    label = {"k_n": names[0], "k_s": names[1], "k_ns": names[2], "G": "G"}
+    for key, bad, rule in rules(k_n, k_s, 0.0 if np.isnan(k_ns) else k_ns, 0.0 if np.isnan(G) else G):
+        v = {"k_n": k_n, "k_s": k_s, "k_ns": k_ns, "G": G}[key]
+        if key == "k_ns" and (np.isnan(k_n) or np.isnan(k_s) or np.isnan(k_ns)):
+            continue
+        if not np.isnan(v) and bool(bad):
+            out.append(f"{label[key]} = {v:.6g} breaks {rule}" if key != "k_ns" else
+                       f"{names[0]} {names[1]} = {k_n * k_s:.6g} < {names[2]}^2 = {k_ns**2:.6g}: {rule}")
+    return out
+
+
+def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto", rtol: float = 1e-10,
+           fit_anyway: bool = False) -> Inversion:
+    """Constants of ``kind`` from its matrix ``matrix`` (Section 4.3): see the module docstring.
+
+    ``rtol`` (0 < rtol < 1) is the relative threshold of zero columns and singular values;
+    ``fit_anyway`` fits an asymmetric or indefinite input instead of refusing it.
+    """
+    _check_density(density)
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.floating)) or not (0 < rtol < 1):
+        raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
+    M = notation.check_matrix(matrix, kind)
+    asym, notes = _check_input(M, kind, fit_anyway)
     S = (M + M.T) / 2
     P, sub = _projector(kind, S, subspace)
     if P is not None:
@@ -308,12 +373,14 @@ def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto
         density=density, cond_unscaled=cond_u, singular_values_unscaled=np.linalg.svd(D, compute_uv=False),
         cond_determined=float(s_max / s[keep][-1]) if keep.any() else float("nan"),
         min_norm={n: float(x[k]) for k, n in enumerate(names)}, subspace=sub, projector=P, asymmetry=asym,
-        n_entries=int(y.size), stderr={n: float(se[k]) for k, n in enumerate(names)})
+        n_entries=int(y.size), stderr={n: float(se[k]) for k, n in enumerate(names)},
+        inadmissible=inadmissible_constants(kind, constants), notes=notes)
 
 
-def invert_all(tensors: dict, fabric, density: str = "isotropic", subspace="auto") -> dict[str, Inversion]:
+def invert_all(tensors: dict, fabric, density: str = "isotropic", subspace="auto",
+               fit_anyway: bool = False) -> dict[str, Inversion]:
     """:func:`invert` for each of "C_M", "C_m", "A" present (and not None) in ``tensors``."""
-    return {k: invert(tensors[k], k, fabric, density, subspace if k == "A" else "auto")
+    return {k: invert(tensors[k], k, fabric, density, subspace if k == "A" else "auto", fit_anyway=fit_anyway)
             for k in NAMES if tensors.get(k) is not None}
 
 

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from grainmech.runtime.mechanics.admissibility import rules
 from grainmech.runtime.mechanics.contacts import Contacts
 
 
@@ -82,10 +83,7 @@ def contact_stiffness(n_contacts: int, k_n, k_s, k_ns=0.0, G=0.0) -> ContactStif
         if bad.any():
             raise ValueError(f"{name} must be finite; contact {int(np.argmax(bad))} has {arr[bad][0]!r}")
         out[name] = arr.copy()
-    checks = (("k_n", out["k_n"] <= 0, "K_n > 0"), ("k_s", out["k_s"] < 0, "K_s >= 0"),
-              ("G", out["G"] < 0, "G >= 0"),
-              ("k_ns", out["k_n"] * out["k_s"] < out["k_ns"] ** 2 * (1 - 1e-12),
-               "K_n K_s >= K_ns^2 (positive semi-definite contact stiffness)"))
+    checks = rules(out["k_n"], out["k_s"], out["k_ns"], out["G"])  # the one rule (admissibility.py)
     for name, bad, rule in checks:
         if bad.any():
             c = int(np.argmax(bad))
