@@ -164,7 +164,7 @@ def test_tridisperse_288_scene_below_voigt_bound(tmp_path):
     from grainmech.runtime.packing import tridisperse
 
     r = sc.run_scene(_shipped("tridisperse_288", tmp_path))
-    asm = tridisperse(288, 2015)
+    asm = tridisperse(288, 2015, overlap=1e-2)  # the packing the scene (and the report) builds
     con = find_contacts(asm.centres, asm.radii, asm.cell)
     # affine (Voigt) C^M summed by hand over the contacts: (1/V) sum K_ik l_j l_l
     l = con.l
@@ -365,7 +365,9 @@ def test_invalid_scene_fails_before_any_work_naming_file_and_key(tmp_path, monke
         raise AssertionError("work started before validation finished")
 
     monkeypatch.setattr(mod, "_build_assembly", boom)
-    monkeypatch.setattr(mod, "derive_module", boom)
+    import grainmech.runtime.jobs.cache as cache
+
+    monkeypatch.setattr(cache, "derive_module", boom)
     p = _scene(tmp_path, "bad", text + f'\n[output]\ndir = "{tmp_path / "out"}"\n'
                if "[output]" not in text and "toml [" not in text else text)
     with pytest.raises(ValueError) as exc:
@@ -477,7 +479,7 @@ def test_docs_full_example_is_a_valid_scene(tmp_path):
     # the example has both [assembly] and [fabric] to show every key; a real scene has one of them
     asm = block.replace(block[block.index("[fabric]"):block.index("[contacts]")], "")
     s = sc.load_scene(_scene(tmp_path, "doc", asm))
-    assert s.assembly.name == "B" and s.density.params == {"kappa": 2.0, "t0": 0.3}
+    assert s.assembly.options["name"] == "B" and s.density.params == {"kappa": 2.0, "t0": 0.3}
     cf = asm.replace(asm[asm.index("[assembly]"):asm.index("[contacts]")],
                      "[fabric]\nl = 1.0\nN_p = 3.0\n")
     cf = cf.replace(cf[cf.index("[experiment]"):cf.index("[average]")], "")

@@ -1,9 +1,13 @@
 """``grainmech run SCENE.toml``: run a scene file; ``--plan`` prints what would run and what is skipped.
 
 The scene is validated completely before anything runs (``grainmech.runtime.jobs.scene.load_scene``); with
-``--plan`` nothing heavy happens (no assembly, no derivation, no solver import).  Progress goes
-to stderr; the outputs (``results.json``, ``results.md``, ``results.csv``) go to the scene's
-``[output] dir`` (or ``--out``).  The schema is in ``docs/scenes.md``.
+``--plan`` nothing heavy happens (no assembly, no derivation, no solver import), and a scene that
+cannot run on this machine (too large for its memory, a missing solver) is printed as REFUSED with
+the reason and exit status 1, exactly as the run would refuse it.  Progress goes to stderr; the
+outputs (``results.json``, ``results.md``, ``results.csv``) go to the scene's ``[output] dir`` (or
+``--out``), swapped in as a whole folder.  Paths of a scene stay inside its folder unless
+``--out`` (for the output) or ``--allow-outside`` (for every path) is given.  The schema is in
+``docs/scenes.md``.
 """
 
 from __future__ import annotations
@@ -15,23 +19,20 @@ def add_arguments(p) -> None:
     p.add_argument("scene", help="scene file (TOML); see docs/scenes.md. Shipped examples: runtime/jobs/scenes/*.toml")
     p.add_argument("--plan", action="store_true", help="print the steps it will run and the ones it skips, "
                                                        "and why, without running anything heavy")
-    p.add_argument("--out", metavar="DIR", help="output folder (overrides [output] dir)")
+    p.add_argument("--out", metavar="DIR", help="output folder (overrides [output] dir; may be anywhere)")
+    p.add_argument("--allow-outside", action="store_true",
+                   help="let the scene's own paths (output dir, cache_dir, assembly path) leave its folder")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
 def run(args) -> int:
-    from dataclasses import replace
-    from pathlib import Path
-
     from grainmech.runtime.jobs import scene as sc
 
-    s = sc.load_scene(args.scene)
-    if args.out:
-        s = replace(s, output=replace(s.output, dir=Path(args.out).expanduser().resolve()))
+    s = sc.load_scene(args.scene, out=args.out, allow_outside=args.allow_outside)
     steps = sc.plan(s)
     if args.plan:
         print(sc.format_plan(s, steps))
-        return 0
+        return 1 if s.refusals else 0
     progress = None if args.quiet else (lambda msg: print(f"[grainmech run {s.name}] {msg}", file=sys.stderr))
     result = sc.run_scene(s, progress=progress)
     if not args.quiet:

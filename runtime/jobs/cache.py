@@ -1,21 +1,38 @@
-"""The cache of derived density modules (expression densities of scenes).
+"""The cache of derived density modules (expression densities of scenes): content-addressed, verified.
 
 A module is derived once per density text and ``normalize`` flag and imported from its file on
-later runs; the key and the file layout are described in ``docs/scenes.md``.
+later runs.  Nothing in the cache is trusted unchecked:
+
+* the **key** is the sha256 of the inputs (density text, ``normalize``, grainmech version, and the
+  text of every source file of ``grainmech.derive`` with its templates, read as files);
+* the file ``<cache_dir>/densities/xi_<key[:20]>.py`` starts with one line
+  ``# grainmech density cache: key <key> body-sha256 <sha256 of the rest of the file>``;
+* before a cached module is used, :func:`verify` checks that line, the key and the hash of the body;
+  a file that is empty, truncated, edited, written for another key, or not a cache file at all is
+  reported in one line and regenerated, never imported;
+* :func:`import_verified` executes exactly the bytes it verified (read once: a file swapped after
+  the check is never run);
+* files are written through a temporary file and ``os.replace`` (``grainmech.atomic``).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import re
+import types
 from pathlib import Path
 
 from grainmech.runtime.jobs.schema import DensityConfig, Scene
 
-# ----------------------------------------------------------------------------- the derived-module cache
+#: First line of every cache file.
+HEADER = re.compile(rb"# grainmech density cache: key ([0-9a-f]{64}) body-sha256 ([0-9a-f]{64})\n")
+#: Largest cache file read (a derived module is ~100 kB).
+MAX_MODULE_BYTES = 20_000_000
+
 
 def package_dir() -> Path:
-    """The folder of the ``grainmech.derive`` package, against which :data:`DERIVE_SOURCES` are read
+    """The folder of the ``grainmech.derive`` package, whose sources are hashed into the key
     (located without importing it, so a plan never imports sympy)."""
     import importlib.util
 
@@ -23,11 +40,12 @@ def package_dir() -> Path:
     return Path(list(spec.submodule_search_locations)[0])
 
 
-#: Files whose text determines a derived density module (hashed into the cache key).
-DERIVE_SOURCES = ("templates/module.tmpl.py", "codegen.py", "printer.py", "user_density.py", "numerics.py",
-                  "density/__init__.py", "density/symbols.py", "density/model.py", "density/reduce.py",
-                  "density/parser.py", "density/checks.py", "tensors.py", "average.py",
-                  "notation.py")
+def derive_sources() -> list[str]:
+    """Every file whose text determines a derived module: the ``.py`` files and templates of
+    ``grainmech.derive``, relative paths, sorted (a new module of derive/ is hashed without a list)."""
+    root = package_dir()
+    files = [p for p in root.rglob("*.py") if "__pycache__" not in p.parts]
+    return sorted(str(p.relative_to(root)) for p in files)
 
 
 def grainmech_version() -> str:
@@ -40,15 +58,13 @@ def grainmech_version() -> str:
 
 
 def cache_key(density: DensityConfig) -> str:
-    """sha256 over what a derived module depends on: density text, normalize flag, grainmech
-    version and the text of the template and of the derive modules (read, not imported)."""
+    """sha256 over what a derived module depends on (see the module docstring)."""
     h = hashlib.sha256()
     h.update(json.dumps({"expr": density.expr, "normalize": density.normalize,
                          "version": grainmech_version()}, sort_keys=True).encode())
     root = package_dir()
-    for rel in DERIVE_SOURCES:
-        p = root / rel
-        h.update(rel.encode() + b"\0" + (p.read_bytes() if p.is_file() else b"<missing>") + b"\0")
+    for rel in derive_sources():
+        h.update(rel.encode() + b"\0" + (root / rel).read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -60,8 +76,45 @@ def cached_module_path(scene: Scene) -> Path:
     return scene.output.cache_dir / "densities" / f"{module_name(scene.density)}.py"
 
 
+def cache_text(key: str, body: str) -> str:
+    """The file content for ``body`` under ``key``: the verification line, then the module."""
+    return (f"# grainmech density cache: key {key} body-sha256 "
+            f"{hashlib.sha256(body.encode('utf-8')).hexdigest()}\n" + body)
+
+
+def verify(path: Path, key: str) -> tuple[bytes | None, str]:
+    """``(body, "")`` when ``path`` is a cache file of ``key`` whose body matches its hash, else
+    ``(None, reason)`` with the reason in words."""
+    try:
+        size = path.stat().st_size
+        if size > MAX_MODULE_BYTES:
+            return None, f"{size} bytes is too large for a derived module"
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return None, "not cached"
+    except OSError as exc:
+        return None, f"unreadable ({exc.strerror or exc})"
+    if not data:
+        return None, "empty file"
+    first, sep, body = data.partition(b"\n")
+    m = HEADER.fullmatch(first + sep)
+    if m is None:
+        return None, "not a grainmech cache file (no verification line)"
+    if m.group(1).decode() != key:
+        return None, "written for another key"
+    if hashlib.sha256(body).hexdigest() != m.group(2).decode():
+        return None, "its body does not match its sha256 (edited or truncated)"
+    try:
+        body.decode("utf-8")
+    except UnicodeDecodeError:
+        return None, "not UTF-8 text"
+    return body, ""
+
+
 def derive_module(scene: Scene) -> Path:
-    """Derive, render and write (atomically) the module of an expression density; returns its path."""
+    """Derive, render and write (atomically, with its verification line) the module of an expression
+    density; returns its path."""
+    from grainmech.atomic import atomic_write_text
     from grainmech.derive import codegen
 
     path = cached_module_path(scene)
@@ -70,15 +123,29 @@ def derive_module(scene: Scene) -> Path:
     cmd = f"grainmech run {scene.path.name}  (= grainmech derive --xi {d.expr!r} --name {path.stem}" \
           + (" --normalize" if d.normalize else "") + f" --out {path.parent})"
     spec = codegen.density_spec(d.expr, path.stem, cmd, normalize=d.normalize)
-    codegen.write_atomic(path, codegen.render(spec))
+    atomic_write_text(path, cache_text(cache_key(d), codegen.render(spec)))
     return path
 
 
-def import_module_file(path: Path):
-    """Import a generated module from its file (no sys.path change; numpy/scipy.special only)."""
-    import importlib.util
+def ensure_module(scene: Scene, notice=None) -> tuple[Path, bytes]:
+    """The verified ``(path, body)`` of the scene's density module, derived when it is missing and
+    regenerated (``notice`` gets one line) when the cached file fails :func:`verify`."""
+    path = cached_module_path(scene)
+    key = cache_key(scene.density)
+    body, why = verify(path, key)
+    if body is None:
+        if why != "not cached" and notice is not None:
+            notice(f"cached module {path} failed verification ({why}); regenerating it")
+        derive_module(scene)
+        body, why = verify(path, key)
+        if body is None:
+            raise OSError(f"{path}: the module just written does not verify ({why})")
+    return path, body
 
-    spec = importlib.util.spec_from_file_location(f"grainmech_cache_{path.stem}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+
+def import_verified(path: Path, body: bytes) -> types.ModuleType:
+    """Execute the verified ``body`` as a module named for ``path`` (no sys.path change, no re-read)."""
+    mod = types.ModuleType(f"grainmech_cache_{path.stem}")
+    mod.__file__ = str(path)
+    exec(compile(body, str(path), "exec"), mod.__dict__)   # the bytes verify() checked, nothing else
     return mod

@@ -12,31 +12,51 @@ from pathlib import Path
 
 import numpy as np
 
-from grainmech.runtime.jobs.cache import cached_module_path, derive_module, grainmech_version, import_module_file
-from grainmech.runtime.jobs.plan import _invert_hill, _module_label, plan
+from grainmech.errors import NonFiniteResultError, RefusedError
+from grainmech.runtime.jobs import outdir
+from grainmech.runtime.jobs.cache import ensure_module, grainmech_version, import_verified
+from grainmech.runtime.jobs.plan import PRUNED, _fmt_k, _invert_hill, _module_label, plan
 from grainmech.runtime.jobs.render import _jsonable, _matrix_doc, render_outputs, write_atomic
-from grainmech.runtime.jobs.schema import HARMONIC_NAMES, AssemblyConfig, Scene, Step
+from grainmech.runtime.jobs.schema import BUILDERS, AssemblyConfig, Scene, Step, harmonic_names
 
 # ----------------------------------------------------------------------------- run
 
-def _closed_form_module(scene: Scene, module_path: Path | None):
+def _closed_form_module(scene: Scene, verified: tuple[Path, bytes] | None):
     k = scene.density.kind
     if k == "isotropic":
         from grainmech.generated import closed_forms_2d as mod
     elif k in ("fourier", "measured"):
         from grainmech.generated import fourier_2d as mod
     else:
-        mod = import_module_file(module_path)
+        mod = import_verified(*verified)
     return mod
+
+
+def check_finite(name: str, M, scene: Scene, source: str) -> np.ndarray:
+    """``M`` as a float array, or :class:`NonFiniteResultError` naming the tensor and the inputs."""
+    a = np.asarray(M, dtype=float)
+    bad = ~np.isfinite(a)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        d = scene.density
+        dens = d.kind + (f" {d.coefficients}" if d.kind == "fourier" else
+                         f" {d.expr!r} with {d.params}" if d.kind == "expression" else "")
+        geom = (f"l = {scene.fabric.l:g} mm, N_p = {scene.fabric.N_p:g}/mm^2" if scene.fabric is not None
+                else "the measured fabric")
+        raise NonFiniteResultError(
+            f"{scene.path.name}: {source} {name} has {int(bad.sum())} non-finite entries (first at {list(idx)}: "
+            f"{a[idx]}); inputs: {_fmt_k(scene.contacts)}, density {dens}, {geom}: the numbers overflow "
+            "double precision; nothing was written")
+    return a
 
 
 def _density_harmonics(scene: Scene) -> dict:
     """a2..b6 of the scene's own density (closed-form scenes: for the inversion's 'measured' design)."""
     d = scene.density
     if d.kind == "isotropic":
-        return {k: 0.0 for k in HARMONIC_NAMES}
+        return {k: 0.0 for k in harmonic_names()}
     if d.kind == "fourier":
-        return {k: float(d.coefficients.get(k, 0.0)) for k in HARMONIC_NAMES}
+        return {k: float(d.coefficients.get(k, 0.0)) for k in harmonic_names()}
     from grainmech.derive import density as dens
 
     a, b, _ = dens.parse_density(d.expr).harmonics_numeric(d.params or None, order=6)
@@ -80,17 +100,12 @@ def _closed_forms(scene: Scene, mod, fabric) -> dict[str, np.ndarray]:
 
 
 def _build_assembly(a: AssemblyConfig):
-    from grainmech.runtime import assembly as am
+    """The builder of ``a.builder`` called with the scene's options (or the file loaded)."""
+    import importlib
 
-    if a.builder == "paper":
-        return am.paper_assembly(a.name, tuple(a.repeat), a.diameter)
-    if a.builder == "hexagonal":
-        return am.hexagonal(a.nx, a.ny, a.diameter)
-    if a.builder == "tridisperse":
-        from grainmech.runtime.packing import tridisperse
-
-        return tridisperse(a.n_grains, a.seed)
-    return am.load(a.path)
+    module, name = BUILDERS[a.builder]
+    fn = getattr(importlib.import_module(module), name)
+    return fn(a.path) if a.builder == "file" else fn(**a.options)
 
 
 class _Clock:
@@ -115,11 +130,22 @@ class _Clock:
         return next((st for n, st in self.by_name.items() if n.startswith(prefix)), None)
 
 
+def progress_notice(progress):
+    """One-line notices (a cache file regenerated) go where the progress goes, else to stderr."""
+    if progress is not None:
+        return progress
+    import sys
+
+    return lambda msg: print(f"grainmech: {msg}", file=sys.stderr)
+
+
 def run_scene(scene: Scene, progress=None) -> dict:
     """Execute :func:`plan` and write the outputs; returns the results (the JSON document).
 
     ``progress(message)`` (e.g. ``print`` to stderr) is called before each step that runs.
     """
+    if scene.refusals:
+        raise RefusedError("; ".join(scene.refusals))
     t_start = time.perf_counter()
     steps = plan(scene)
     clock = _Clock(steps, progress)
@@ -132,16 +158,21 @@ def run_scene(scene: Scene, progress=None) -> dict:
                                "A": "rows (ijk), columns (lmn): 111, 112, 121, 122, 211, 212, 221, 222"},
                     "contacts": asdict(scene.contacts), "density": _density_doc(scene)}
 
-    module_path = None
+    verified = None
     st = clock.by_name["derive density module"]
     if scene.density.kind == "expression":
-        module_path = cached_module_path(scene)
+        # verified now (not when planned): a cache file that changed since is regenerated, not imported
         if st.status == "run":
             st = clock.start(st.name)
-            module_path = derive_module(scene)
+        verified = ensure_module(scene, notice=progress_notice(progress))
+        if st.status == "run":
             clock.stop(st)
-    mod = _closed_form_module(scene, module_path)
-    result["density"]["module"] = str(module_path) if module_path else _module_label(scene)
+    mod = _closed_form_module(scene, verified)
+    result["density"]["module"] = str(verified[0]) if verified else _module_label(scene)
+    prune = clock.by_name.get("prune k_ns terms")
+    if prune is not None and prune.status == "run" and not all(hasattr(mod, f) for f in PRUNED.values()):
+        prune.status = "skip"       # never let the plan claim what did not happen
+        prune.reason += "; the module has no pruned kernels: the full functions ran with k_ns = 0"
 
     fabric = None
     ident = None
@@ -182,7 +213,8 @@ def run_scene(scene: Scene, progress=None) -> dict:
         result["assembly"] = {"config": _jsonable(asdict(scene.assembly)), "name": asm.name,
                               "n_grains": asm.n_grains, "area_mm2": asm.area,
                               "packing_fraction": asm.packing_fraction, "identify_seconds": wall}
-        result["identified"] = {t: _matrix_doc(t, getattr(ident, t)) for t in wanted}
+        result["identified"] = {t: _matrix_doc(t, check_finite(t, getattr(ident, t), scene, "identified"))
+                                for t in wanted}
         result["identify_diagnostics"] = diag
         result["fabric"] = fabric.to_dict()
     else:
@@ -195,7 +227,8 @@ def run_scene(scene: Scene, progress=None) -> dict:
     if progress:
         for x in cf_steps:
             progress(f"{x.name}: {x.reason}")
-    closed = _closed_forms(scene, mod, fabric)
+    with np.errstate(all="ignore"):      # overflow is reported by check_finite, naming the tensor
+        closed = {t: check_finite(t, M, scene, "closed-form") for t, M in _closed_forms(scene, mod, fabric).items()}
     dt = (time.perf_counter() - t0) / max(len(cf_steps), 1)
     for x in cf_steps:
         x.seconds = dt
@@ -209,6 +242,9 @@ def run_scene(scene: Scene, progress=None) -> dict:
 
         st = clock.start(st.name)
         avg = {t: vrh(M, t) for t, M in primary.items()}
+        for t, a in avg.items():
+            for which in ("voigt", "reuss", "hill"):
+                check_finite(t, getattr(a, which), scene, f"{which.capitalize()} average of the")
         clock.stop(st)
         hill = {t: a.hill for t, a in avg.items()}
         result["average"] = {t: {"voigt": _matrix_doc(t, a.voigt), "reuss": _matrix_doc(t, a.reuss),
@@ -222,7 +258,8 @@ def run_scene(scene: Scene, progress=None) -> dict:
         fab = fabric if fabric is not None else _closed_fabric(scene)
         source = hill if (ident is not None and _invert_hill(scene)) else primary
         res = inv.invert_all(source, fab, scene.invert.density)
-        model = inv.model_tensors(res, fab)
+        model = {t: check_finite(t, M, scene, "model (inverted constants)")
+                 for t, M in inv.model_tensors(res, fab).items()}
         clock.stop(st)
         result["inversion"] = {t: dict(r.to_dict(), model=_matrix_doc(t, model[t])) for t, r in res.items()}
         result["inversion_source"] = ("hill" if source is hill else "identified" if ident is not None
@@ -232,9 +269,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
     result["seconds"] = time.perf_counter() - t_start
     result["plan"] = [asdict(x) for x in steps]
     texts = render_outputs(result, scene.output.formats)   # everything rendered before anything is written
-    scene.output.dir.mkdir(parents=True, exist_ok=True)
-    for fname, text in texts.items():
-        write_atomic(scene.output.dir / fname, text)
+    outdir.write_folder(scene.output.dir, texts, write_atomic)   # swapped in whole: old or new, never mixed
     clock.stop(st)
     result["plan"] = [asdict(x) for x in steps]
     result["outputs"] = [str(scene.output.dir / f) for f in texts]

@@ -4,7 +4,7 @@ skips, and why; ``grainmech run --plan`` prints it without any heavy work.
 
 from __future__ import annotations
 
-from grainmech.runtime.jobs.cache import cached_module_path
+from grainmech.runtime.jobs.cache import cache_key, cached_module_path, verify
 from grainmech.runtime.jobs.schema import TENSORS, ContactsConfig, Scene, Step
 
 # ----------------------------------------------------------------------------- plan
@@ -26,22 +26,43 @@ def _module_label(scene: Scene) -> str:
     return str(cached_module_path(scene))
 
 
-def _pruned_names(scene: Scene, wanted_fns) -> dict[str, str] | None:
-    """Pruned (k_ns-free) kernels a generated module offers, ``{fn: fn_no_kns}``; None if not all exist.
+#: The k_ns-free kernels of every generated module (``grainmech.derive.codegen.function_specs``).
+PRUNED = {"C_M": "C_M_no_kns", "C_m": "C_m_no_kns", "A_g": "A_g_no_kns"}
 
-    Every generated module has them (``grainmech.derive.codegen`` prints ``C_M_no_kns``, ``C_m_no_kns``,
-    ``A_g_no_kns`` with k_ns = 0 substituted); only the committed modules are inspected here (a
-    cached user module is not imported by the plan), and ``_closed_forms`` calls them whenever
-    k_ns = 0 and the module has them.
+
+def _defined_functions(body: bytes) -> set[str]:
+    """Names of the functions a module's text defines (read with ast: nothing is imported or run)."""
+    import ast
+
+    return {n.name for n in ast.parse(body).body if isinstance(n, ast.FunctionDef)}
+
+
+def _pruned_names(scene: Scene, wanted_fns) -> tuple[dict[str, str] | None, str]:
+    """``({fn: fn_no_kns}, where)`` of the pruned (k_ns-free) kernels the run will call, or
+    ``(None, why)`` when the module lacks one.
+
+    The committed modules are imported (numpy only); a cached expression module is read as text
+    after :func:`~grainmech.runtime.jobs.cache.verify` (never imported by the plan); a module still
+    to be derived is written by ``grainmech.derive.codegen``, which prints the pruned kernels into
+    every module.  ``_closed_forms`` calls them whenever k_ns = 0 and the module has them.
     """
+    names = {f: PRUNED[f] for f in wanted_fns}
     k = scene.density.kind
     if k == "expression":
-        return None
+        path = cached_module_path(scene)
+        body, why = verify(path, cache_key(scene.density))
+        if body is None:
+            return names, "the module derived for this density (codegen prints them into every module)"
+        have = _defined_functions(body)
+        return (names, f"the cached module {path.name}") if set(names.values()) <= have else \
+            (None, f"the cached module {path.name} has no " + ", ".join(sorted(set(names.values()) - have)))
     import importlib
 
-    mod = importlib.import_module("grainmech.generated.closed_forms_2d" if k == "isotropic" else "grainmech.generated.fourier_2d")
-    names = {f: f"{f}_no_kns" for f in wanted_fns}
-    return names if all(hasattr(mod, n) for n in names.values()) else None
+    label = "closed_forms_2d" if k == "isotropic" else "fourier_2d"
+    mod = importlib.import_module(f"grainmech.generated.{label}")
+    missing = [n for n in names.values() if not hasattr(mod, n)]
+    return (None, f"generated/{label}.py has no {', '.join(missing)}") if missing else \
+        (names, f"generated/{label}.py")
 
 
 def plan(scene: Scene) -> list[Step]:
@@ -63,12 +84,17 @@ def plan(scene: Scene) -> list[Step]:
                       "contact directions go into the committed generated/fourier_2d.py; nothing to derive"))
     else:
         p = cached_module_path(scene)
-        if p.is_file():
+        body, why = verify(p, cache_key(d))
+        if body is not None:
             s.append(Step("derive density module", "skip", f"cached: {p} (key = sha256 of the density text, "
-                          "normalize flag, grainmech version, template and derive sources) is imported"))
-        else:
+                          "normalize flag, grainmech version, derive sources; its body matches its sha256) "
+                          "is imported"))
+        elif why == "not cached":
             s.append(Step("derive density module", "run", f"derive: no cached module for xi = {d.expr!r}; "
                           f"derive (sympy) + render (jinja2) + write atomically to {p}"))
+        else:
+            s.append(Step("derive density module", "run", f"regenerate: the cached {p} failed verification "
+                          f"({why}); it is never imported: derive (sympy) + render (jinja2) + write atomically"))
 
     # -- assembly and experiments
     if asm is None:
@@ -76,11 +102,13 @@ def plan(scene: Scene) -> list[Step]:
             s.append(Step(name, "skip", "closed-form-only scene (no [assembly]): no assembly is built and "
                           "scipy.sparse / the solvers are never imported"))
     else:
-        what = {"paper": f"paper assembly {asm.name}, repeat {list(asm.repeat)}, d = {asm.diameter:g} mm",
-                "hexagonal": f"hexagonal {asm.nx} x {asm.ny} sites, d = {asm.diameter:g} mm",
-                "tridisperse": f"tridisperse jammed packing, N = {asm.n_grains}, seed {asm.seed}",
-                "file": f"assembly file {asm.path}"}[asm.builder]
-        s.append(Step("build assembly", "run", what))
+        opts = ", ".join(f"{k} = {list(v) if isinstance(v, tuple) else v}" for k, v in asm.options.items())
+        what = f"assembly file {asm.path}" if asm.builder == "file" else f"builder {asm.builder} ({opts})"
+        what += f": {asm.n_grains} grains" if asm.n_grains else ""
+        if scene.refusals:
+            s.append(Step("build assembly", "refused", "; ".join(scene.refusals)))
+        else:
+            s.append(Step("build assembly", "run", what))
         s.append(Step("contacts and fabric", "run", "periodic neighbour search; N_p, l^2 N_p, l^4 N_p, harmonics"))
         if _rotations_dropped(c):
             s.append(Step("rotational DOFs", "skip", "K_s = 0 and G = 0 (so K_ns = 0): no energy depends on a "
@@ -129,13 +157,12 @@ def plan(scene: Scene) -> list[Step]:
         s.append(Step("closed form A (eq. 31)", "skip", f"A is not in [tensors] wanted = {list(wanted)}"))
     fns = [f for t in wanted for f in {"C_M": ["C_M"], "C_m": ["C_m"], "A": ["A_g"]}[t]]
     if c.k_ns == 0:
-        pruned = _pruned_names(scene, fns)
+        pruned, where = _pruned_names(scene, fns)
         if pruned:
             s.append(Step("prune k_ns terms", "run", "k_ns = 0: the pruned kernels "
-                          + ", ".join(pruned.values()) + " are evaluated"))
+                          + ", ".join(pruned.values()) + f" of {where} are evaluated (no k_ns terms computed)"))
         else:
-            s.append(Step("prune k_ns terms", "skip", "k_ns = 0, but no pruned kernel exists in "
-                          f"{_module_label(scene)} (codegen generates none): the full generated functions are "
+            s.append(Step("prune k_ns terms", "skip", f"k_ns = 0, but {where}: the full generated functions are "
                           "evaluated with k_ns = 0; nothing is pruned"))
     else:
         s.append(Step("prune k_ns terms", "skip", f"k_ns = {c.k_ns:g} != 0: the k_ns terms are needed"))
@@ -158,7 +185,9 @@ def plan(scene: Scene) -> list[Step]:
         s.append(Step("invert to grain-pair constants (Section 4.3)", "run",
                       f"least squares on the {src}, density = {scene.invert.density}: " + ", ".join(wanted)))
     s.append(Step("write outputs", "run", f"{', '.join(scene.output.formats)} into {scene.output.dir} "
-                  "(each file via a temporary file + rename)"))
+                  "(written into a new folder beside it, then swapped in whole: old or new, never mixed)"))
+    if scene.refusals and asm is None:
+        s.insert(0, Step("scene", "refused", "; ".join(scene.refusals)))
     return s
 
 
@@ -169,7 +198,11 @@ def format_plan(scene: Scene, steps: list[Step]) -> str:
         t = "" if st.seconds is None else f"  [{st.seconds:.3f} s]"
         lines.append(f"  {st.status.upper():4}  {st.name:<{w}}  {st.reason}{t}")
     n_run = sum(st.status == "run" for st in steps)
-    lines.append(f"{n_run} steps run, {len(steps) - n_run} skipped")
+    n_ref = sum(st.status == "refused" for st in steps)
+    if n_ref:
+        lines.append(f"REFUSED: {n_ref} step(s) cannot run on this machine; nothing will run")
+    else:
+        lines.append(f"{n_run} steps run, {len(steps) - n_run} skipped")
     return "\n".join(lines)
 
 

@@ -1,6 +1,12 @@
 """Rendering of a scene's results: ``results.json``, ``results.md``, ``results.csv``.
 
 Everything is rendered in memory before anything is written.
+
+One policy for non-finite numbers in every JSON a scene writes: a computed tensor is never NaN
+or inf (``execute.check_finite`` raises before rendering); ``null`` appears only where the
+schema gives it a meaning (an undetermined inverted constant, listed in ``undetermined``; the
+condition number of a rank-deficient design, flagged ``rank_deficient``); any other non-finite
+number reaching :func:`_jsonable` is an error naming its key, never written.
 """
 
 from __future__ import annotations
@@ -22,16 +28,21 @@ def _matrix_doc(kind: str, M) -> dict:
     return {"matrix": np.asarray(M, dtype=float).tolist(), "labels": list(labels), "unit": unit}
 
 
-def _jsonable(x):
+def _jsonable(x, where: str = "results"):
+    """``x`` with numpy types made plain; a non-finite float is a NonFiniteResultError naming ``where``."""
     if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
+        return {k: _jsonable(v, f"{where}.{k}") for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [_jsonable(v, f"{where}[{i}]") for i, v in enumerate(x)]
     if isinstance(x, Path):
         return str(x)
     if isinstance(x, (np.floating, float)):
         v = float(x)
-        return v if math.isfinite(v) else None
+        if not math.isfinite(v):
+            from grainmech.errors import NonFiniteResultError
+
+            raise NonFiniteResultError(f"{where} is {v}: a non-finite number is never written as data")
+        return v
     if isinstance(x, np.integer):
         return int(x)
     if isinstance(x, np.bool_):

@@ -29,12 +29,13 @@ solvers only when an assembly is identified.
 
 from __future__ import annotations
 
-from grainmech.runtime.jobs.cache import (DERIVE_SOURCES, cache_key, cached_module_path, derive_module,  # noqa: F401
-                                          grainmech_version, import_module_file, module_name, package_dir)
-from grainmech.runtime.jobs.execute import _build_assembly, run_scene  # noqa: F401
+from grainmech.runtime.jobs.cache import (cache_key, cached_module_path, derive_module,  # noqa: F401
+                                          derive_sources, ensure_module, grainmech_version, import_verified,
+                                          module_name, package_dir, verify)
+from grainmech.runtime.jobs.execute import _build_assembly, check_finite, run_scene  # noqa: F401
 from grainmech.runtime.jobs.plan import format_plan, plan  # noqa: F401
 from grainmech.runtime.jobs.render import render_csv, render_markdown, render_outputs, write_atomic  # noqa: F401
 from grainmech.runtime.jobs.schema import *  # noqa: F401,F403
-from grainmech.runtime.jobs.schema import Scene, Step  # noqa: F401
+from grainmech.runtime.jobs.schema import Scene, Step, harmonic_names  # noqa: F401
 from grainmech.runtime.jobs.validate import (default_cache_dir, fourier_xi, load_scene, parse_scene,  # noqa: F401
-                                             solver_names)
+                                             section_keys, solver_names)

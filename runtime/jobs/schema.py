@@ -14,37 +14,36 @@ from pathlib import Path
 
 TENSORS = ("C_M", "C_m", "A")
 DENSITY_KINDS = ("isotropic", "fourier", "expression", "measured")
-BUILDERS = ("paper", "hexagonal", "tridisperse", "file")
 BCS = ("paper", "periodic", "affine")
 METHODS = ("condensation", "energy")
 FORMATS = ("json", "md", "csv")
 INVERT_DENSITIES = ("isotropic", "measured")
 INVERT_SOURCES = ("auto", "unit_cell", "hill")
-HARMONIC_NAMES = ("a2", "b2", "a4", "b4", "a6", "b6")
 #: xi of a Fourier scene is checked for negativity on this many equally spaced angles
 #: (a trigonometric polynomial of degree 6: its minimum is found to ~1e-7 relative)
 NONNEG_SAMPLES = 4096
+#: Assembly builders of [assembly] builder: (module, function).  Their keys are the function's
+#: own parameters (``inspect.signature``), passed through unchanged, so a new builder option is a
+#: scene key without a change here; ``file`` takes ``path`` (resolved against the scene's folder).
+BUILDERS: dict[str, tuple[str, str]] = {
+    "paper": ("grainmech.runtime.assembly", "paper_assembly"),
+    "hexagonal": ("grainmech.runtime.assembly", "hexagonal"),
+    "tridisperse": ("grainmech.runtime.packing", "tridisperse"),
+    "file": ("grainmech.runtime.assembly", "load"),
+}
+#: Deepest nesting of tables and arrays a scene needs ([density] params = {...}: 2); deeper is refused.
+MAX_NESTING = 4
 
-#: Keys of each section, for the "did you mean" suggestions and the docs.
-SECTION_KEYS: dict[str, tuple[str, ...]] = {
-    "density": ("kind", "coefficients", "expr", "params", "normalize"),
-    "assembly": ("builder", "name", "repeat", "diameter", "nx", "ny", "n_grains", "seed", "path"),
-    "contacts": ("k_n", "k_s", "k_ns", "G"),
-    "fabric": ("l", "N_p", "l2N_p", "l4N_p"),
-    "tensors": ("wanted",),
-    "experiment": ("bc", "method", "solver"),
-    "average": ("vrh",),
-    "invert": ("enabled", "density", "source"),
-    "output": ("dir", "formats", "cache_dir"),
-}
-TOP_KEYS = ("name", "description")
-#: Keys of [assembly] that each builder takes (besides ``builder``).
-BUILDER_KEYS = {
-    "paper": ("name", "repeat", "diameter"),
-    "hexagonal": ("nx", "ny", "diameter"),
-    "tridisperse": ("n_grains", "seed"),
-    "file": ("path",),
-}
+
+def harmonic_names() -> tuple[str, ...]:
+    """The Fourier harmonics a scene may give, in order: the keyword-only arguments of the committed
+    ``generated/fourier_2d.py`` (printed from ``grainmech.derive.average.HARMONIC_SYMBOLS``), read from
+    its signature so the names exist once (numpy only; sympy is not imported)."""
+    import inspect
+
+    from grainmech.generated import fourier_2d
+
+    return tuple(n for n, p in inspect.signature(fourier_2d.C_M).parameters.items() if p.kind is p.KEYWORD_ONLY)
 
 
 @dataclass(frozen=True)
@@ -72,21 +71,19 @@ class DensityConfig:
 class AssemblyConfig:
     """[assembly]: the grains to identify on (absent: a closed-form-only scene).
 
-    builder: "paper" (A, B, C of Section 4.1), "hexagonal", "tridisperse" (Section 4.2), "file".
-    name: paper assembly "A" | "B" | "C".   repeat: [rx, ry] copies of the paper's unit cell.
-    diameter: disk diameter in mm (paper, hexagonal; default 1).   nx, ny: hexagonal sites.
-    n_grains, seed: tridisperse packing.   path: .npz/.json assembly file (resolved, absolute).
+    builder: a key of :data:`BUILDERS`: "paper" (A, B, C of Section 4.1), "hexagonal",
+        "tridisperse" (Section 4.2; every option of ``grainmech.runtime.packing.tridisperse``,
+        e.g. ``overlap``), "file".
+    options: the keyword arguments of the builder (validated against its signature).
+    path: .npz/.json assembly file of builder "file" (resolved, absolute).
+    n_grains: grains the builder will make (from the options or the file's declared shapes),
+        checked against the size limits before anything is built.
     """
 
     builder: str
-    name: str = "A"
-    repeat: tuple[int, int] = (1, 1)
-    diameter: float = 1.0
-    nx: int = 1
-    ny: int = 2
-    n_grains: int = 288
-    seed: int = 2015
+    options: dict = field(default_factory=dict)
     path: Path | None = None
+    n_grains: int = 0
 
 
 @dataclass(frozen=True)
@@ -113,6 +110,9 @@ class FabricConfig:
 
     l: float
     N_p: float
+
+    #: keys accepted instead of ``l`` and ``N_p``
+    MOMENT_KEYS = ("l2N_p", "l4N_p")
 
     @property
     def l2N_p(self) -> float:
@@ -171,11 +171,12 @@ class OutputConfig:
     """[output]: where and what to write.
 
     dir: output folder (resolved, absolute).  A relative ``dir`` is relative to the scene
-        file's folder, except for scenes shipped inside the grainmech package
-        (``runtime/jobs/scenes``), whose relative paths resolve against the current working
-        directory so nothing is written into the installed package.  Default ``out/<scene>``.
+        file's folder and may not leave it (unless ``--out`` or ``--allow-outside``), except for
+        scenes shipped inside the grainmech package (``runtime/jobs/scenes``), whose outputs go
+        under the current working directory, never into the installed package.  Default ``out/<scene>``.
     formats: subset of ["json", "md", "csv"].
-    cache_dir: cache of derived density modules (default $GRAINMECH_CACHE or ~/.cache/grainmech).
+    cache_dir: cache of derived density modules (default $GRAINMECH_CACHE or ~/.cache/grainmech);
+        a scene's own ``cache_dir`` is relative to its folder and may not leave it either.
     """
 
     dir: Path
@@ -199,15 +200,26 @@ class Scene:
     output: OutputConfig
     assembly: AssemblyConfig | None = None
     fabric: FabricConfig | None = None
+    #: why this scene cannot run here although it is valid (memory, a missing solver); run_scene
+    #: raises RefusedError with them before any work, ``--plan`` prints them as REFUSED
+    refusals: tuple[str, ...] = ()
 
     @property
     def closed_form_only(self) -> bool:
         return self.assembly is None
 
 
+#: [section] -> its dataclass; the keys of a section are the dataclass's fields.
+SECTIONS = {"density": DensityConfig, "assembly": AssemblyConfig, "contacts": ContactsConfig,
+            "fabric": FabricConfig, "tensors": TensorsConfig, "experiment": ExperimentConfig,
+            "average": AverageConfig, "invert": InvertConfig, "output": OutputConfig}
+#: Top-level keys of a scene file.
+TOP_KEYS = ("name", "description")
+
+
 @dataclass
 class Step:
-    """One step of a plan: ``status`` is "run" or "skip"; ``reason`` says why; ``seconds`` once run."""
+    """One step of a plan: ``status`` is "run", "skip" or "refused"; ``reason`` says why; ``seconds`` once run."""
 
     name: str
     status: str
