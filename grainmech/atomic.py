@@ -5,6 +5,10 @@ figures) goes through :func:`atomic_write`: the content is written to a temporar
 the target's own folder and renamed into place with ``os.replace`` (atomic on POSIX), so a
 failure leaves the previous file intact and no temporary file behind.  Standard library only:
 ``derive/`` uses it too.
+
+The file gets the permissions an ordinary ``open(path, "w")`` would give it: ``0o666`` less the
+user's umask (``tempfile.mkstemp`` creates its file ``0o600``, which would make every generated
+module, figure and benchmark file private to its writer).
 """
 
 from __future__ import annotations
@@ -14,11 +18,19 @@ import tempfile
 from pathlib import Path
 
 
+def _umask() -> int:
+    """The process umask (reading it means setting it; it is restored at once)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path, write, mode: str = "wb", **open_kwargs) -> Path:
     """Call ``write(fileobj)`` on a temporary file beside ``path`` (opened with ``mode``), then rename it."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.chmod(tmp, 0o666 & ~_umask())
         with os.fdopen(fd, mode, **open_kwargs) as fh:
             write(fh)
             fh.flush()
