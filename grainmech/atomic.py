@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 
 
-def _umask() -> int:
+def umask() -> int:
     """The process umask (reading it means setting it; it is restored at once)."""
     mask = os.umask(0o022)
     os.umask(mask)
@@ -30,7 +30,7 @@ def atomic_write(path, write, mode: str = "wb", **open_kwargs) -> Path:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, 0o666 & ~umask())
         with os.fdopen(fd, mode, **open_kwargs) as fh:
             write(fh)
             fh.flush()

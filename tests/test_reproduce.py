@@ -23,6 +23,7 @@ def quick_report(tmp_path_factory):
     proc = subprocess.run([sys.executable, "-m", "grainmech", "reproduce", "--quick", "--json", "--no-figures",
                            "--out", str(out)], capture_output=True, text=True, env=env, cwd=ROOT, timeout=600)
     assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == "", "--json is quiet: no progress lines"
     return out, json.loads(proc.stdout)
 
 
@@ -39,7 +40,8 @@ def test_quickstart_writes_every_table_and_the_report(quick_report):
                  "table1.md", "table1.csv", "table2.md", "table2.csv", "table3.md", "table3.csv",
                  "table4.md", "table4.csv"):
         assert (out / name).is_file(), name
-    assert set(payload) == {"tables", "findings"}
+    assert set(payload) == {"tables", "findings", "claims"}
+    assert (out / "claims.md").is_file()
     assert set(payload["tables"]) == {"1", "2", "3", "4"}
     for rows in payload["tables"].values():
         for r in rows:
@@ -101,8 +103,92 @@ def test_compressed_packings_reach_the_papers_C_M_and_onset_ones_cannot(quick_re
     # packings' affine bound is below Table 2; the paper's RVE C^M_11 = 17.7 GPa (N = 288)
     _, payload = quick_report
     topics = {f["topic"]: f["text"] for f in payload["findings"]}
-    assert "Tables 2-4, tridisperse N = 288: packing protocol" in topics
+    assert "Tables 2-4, tridisperse N = 288: packing protocol and randomness" in topics
     r = _row(payload, "2", "C^M_11", "288", "RVE")
     assert abs(r["ours"] - 17.7) / 17.7 < 0.05
     k = _row(payload, "4", "K_n^M", "288")
     assert abs(k["ours"] - 16.8) / 16.8 < 0.05
+
+
+def test_json_keeps_runtime_units_and_tables_use_the_papers(quick_report):
+    # Table 1 prints A_111111 of B as 8.2 N (the paper's text); the JSON keeps kN, the table N
+    out, payload = quick_report
+    r = _row(payload, "1", "A_111111", "B")
+    assert (r["unit"], r["paper_unit"], r["tensor"]) == ("kN", "N", "A")
+    assert r["paper"] == pytest.approx(8.2e-3, rel=1e-12)
+    t3 = _row(payload, "3", "A_111111", "288", "RVE")   # Table 3: 257.9 x 1e-5 kN
+    assert (t3["unit"], t3["paper_unit"]) == ("kN", "1e-5 kN") and t3["paper"] == pytest.approx(257.9e-5)
+    md = (out / "table1.md").read_text()
+    assert "### A [N]" in md and "| A_111111 | B | unit cell | 8.2 |" in md
+    assert "### A [1e-5 kN]" in (out / "table3.md").read_text()
+    assert "paper [kN/mm]" in (out / "table4.md").read_text()
+
+
+def test_tables_are_grouped_by_tensor_and_notes_written_once(quick_report):
+    out, _ = quick_report
+    md = (out / "table1.md").read_text()
+    heads = [ln for ln in md.splitlines() if ln.startswith("### ")]
+    assert heads == ["### C^M [GPa]", "### C^m [GPa]", "### A [N]"]
+    # every row sits under the header of its own tensor
+    current = None
+    for ln in md.splitlines():
+        if ln.startswith("### "):
+            current = ln.split()[1]
+        elif ln.startswith("| C^M_") or ln.startswith("| C^m_") or ln.startswith("| A_"):
+            assert ln[2:].startswith(current), (current, ln)
+    # the 'otherwise 0.0' note of 16 rows is written once, as a footnote
+    assert md.count("otherwise 0.0") == 1
+    assert "OCR" not in (out / "report.md").read_text().split("## The appendix")[0]
+
+
+def test_near_zero_entries_have_no_relative_difference(quick_report):
+    _, payload = quick_report
+    for rows in payload["tables"].values():
+        for r in rows:
+            if r["paper"] == 0.0:
+                assert r["rel_diff"] is None and r["near_zero"] is True, r
+    # Table 4 prints K_ns^m = -4.9e-3 for N = 288 beside K_n^m = 3.6: near zero (< 5 % of 3.6)
+    k = _row(payload, "4", "K_ns^m", "288")
+    assert k["near_zero"] and k["rel_diff"] is None and k["abs_diff"] is not None
+
+
+def test_every_large_difference_has_a_finding(quick_report):
+    # threshold of the report: 10 % relative, or 5 % of the group's largest printed value when near zero
+    _, payload = quick_report
+    covered = {k for f in payload["findings"] for k in f["rows"]}
+    scale = {}
+    for t, rows in payload["tables"].items():
+        for r in rows:
+            if r["paper"] is not None:
+                g = (t, r["tensor"], r["assembly"], r["column"])
+                scale[g] = max(scale.get(g, 0.0), abs(r["paper"]))
+    for t, rows in payload["tables"].items():
+        for r in rows:
+            if r["abs_diff"] is None:
+                continue
+            big = (abs(r["rel_diff"]) > 0.10 if r["rel_diff"] is not None
+                   else abs(r["abs_diff"]) > 0.05 * scale[(t, r["tensor"], r["assembly"], r["column"])])
+            if big:
+                assert f"{t}|{r['component']}|{r['assembly']}|{r['column']}" in covered, r
+    assert not [f for f in payload["findings"] if f["topic"] == "Differences without an explanation"]
+    topics = {f["topic"] for f in payload["findings"]}
+    assert {"Table 4, K^m and K^g of B", "Table 4, K^m and K^g of C"} <= topics
+
+
+def test_claims_of_the_text_are_checked(quick_report):
+    _, payload = quick_report
+    claims = payload["claims"]
+    assert all(set(c) >= {"where", "claim", "check", "paper", "ours", "verdict"} for c in claims)
+    by = {c["claim"][:40]: c for c in claims}
+    energy = [c for c in claims if c["where"].startswith("Section 3.2, eqs. (24)")][0]
+    # hand derivation: W/V of eps_11 = 1e-3 on the hexagonal lattice is 1/2 C_1111 eps^2 with eq. (35),
+    # C_1111 = 2 sqrt 3 (3 k_n + k_s)/8 = 26.52 GPa: the printed W = C eps eps is off by the factor 2
+    c11 = 2 * math.sqrt(3) * (3 * 17.5 + 8.75) / 8
+    assert f"C^M_11 = W / eps_11^2 = {c11 / 2:.2f} GPa" in energy["check"]
+    assert energy["verdict"] == "does not hold"
+    assert any("26 remaining" in c["claim"] and "28" in c["ours"] for c in claims)
+    bc = [c for c in claims if "periodic boundary conditions" in c["claim"]][0]
+    assert "only bc=paper" in bc["ours"]
+    ratio = [c for c in claims if "K_s^M/K_n^M remains 2" in c["claim"]][0]
+    assert ratio["verdict"] == "partly" and "A 0.500" in ratio["ours"]
+    assert len(by) == len(claims) >= 15

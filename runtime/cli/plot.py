@@ -4,7 +4,8 @@ Disks, the contact network (lines between centres; a contact that crosses the
 cell edge is drawn from each of its grains to the other's periodic image), the
 unit cell outline, and the boundary grains of the ``paper`` boundary mode
 highlighted: the assembly's own boundary set where it has one, else the grains
-with a contact crossing the cell edge (conventions, Section 3.2).
+with a contact crossing the cell edge (conventions, Section 3.2); their neighbours,
+the free grains and the rattlers apart.  A legend names every colour and line.
 
 matplotlib is the optional ``plot`` extra; it is imported only when drawing.
 """
@@ -40,12 +41,19 @@ def boundary_grains(assembly, contacts) -> np.ndarray:
     return crossing_grains(contacts, assembly.n_grains)
 
 
-def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=True, title=None):
+#: colours of the drawing, one per kind of element (the legend names each)
+COLOURS = {"boundary": (0.55, 0.62, 0.80, 1.0), "neighbour": (0.80, 0.72, 0.50, 1.0), "free": (0.85, 0.85, 0.85, 1.0),
+           "rattler": (1.0, 1.0, 1.0, 1.0), "contact": "firebrick", "cell": "k"}
+
+
+def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=True, title=None, legend=True):
     """Draw ``assembly`` on a matplotlib axis (a new figure if ``ax`` is None); returns the axis.
 
     ``contacts``: True (find them), False, or a :class:`grainmech.runtime.mechanics.contacts.Contacts`.
-    ``boundary``: highlight the boundary grains (see :func:`boundary_grains`).
+    ``boundary``: colour the boundary grains (see :func:`boundary_grains`) and, apart, their
+    neighbours (the grains of Section 3.2 moved in the C^m and A experiments); the rest are free.
     ``rattlers``: draw grains with fewer than 2 contacts hollow.
+    ``legend``: a legend naming every colour, line and line style drawn.
     """
     import matplotlib
 
@@ -53,7 +61,8 @@ def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=T
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import EllipseCollection, LineCollection
-    from matplotlib.patches import Polygon
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Polygon
 
     from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
     from grainmech.runtime.mechanics.contacts import rattlers as find_rattlers
@@ -63,20 +72,30 @@ def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=T
     x, R, cell, n = assembly.centres, assembly.radii, assembly.cell, assembly.n_grains
     c = contacts if isinstance(contacts, Contacts) else find_contacts(x, R, cell)
     bnd = boundary_grains(assembly, c) if boundary else np.zeros(n, dtype=bool)
+    nbr = np.zeros(n, dtype=bool)
+    if boundary and c.n_contacts:
+        touch = bnd[c.a] | bnd[c.b]
+        nbr[c.a[touch]] = True
+        nbr[c.b[touch]] = True
+        nbr &= ~bnd
     rat = find_rattlers(c, n) if rattlers else np.zeros(n, dtype=bool)
-    face = np.where(bnd[:, None], np.array([[0.55, 0.62, 0.80, 1.0]]), np.array([[0.85, 0.85, 0.85, 1.0]]))
-    face[rat] = (1.0, 1.0, 1.0, 1.0)
+    face = np.tile(np.array([COLOURS["free"]]), (n, 1))
+    face[nbr] = COLOURS["neighbour"]
+    face[bnd] = COLOURS["boundary"]
+    face[rat] = COLOURS["rattler"]
     d = 2.0 * R
     ax.add_collection(EllipseCollection(d, d, np.zeros(n), units="xy", offsets=x, offset_transform=ax.transData,
                                         facecolors=face, edgecolors="0.3", linewidths=0.5, zorder=1))
-    if contacts is not False and c.n_contacts:
+    drawn_contacts = contacts is not False and c.n_contacts > 0
+    if drawn_contacts:
         start, end = x[c.a], x[c.a] + c.l
         cross = np.any(c.shift != 0.0, axis=1)
         # the other half of a crossing contact: from b back to a's image
         segs = np.concatenate([np.stack([start, end], 1), np.stack([x[c.b[cross]], x[c.b[cross]] - c.l[cross]], 1)])
-        ax.add_collection(LineCollection(segs, colors="firebrick", linewidths=0.8, zorder=2))
+        ax.add_collection(LineCollection(segs, colors=COLOURS["contact"], linewidths=0.8, zorder=2))
     corners = np.array([[0.0, 0.0], cell[:, 0], cell[:, 0] + cell[:, 1], cell[:, 1]])
-    ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor="k", linewidth=1.2, linestyle="--", zorder=3))
+    ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor=COLOURS["cell"], linewidth=1.2, linestyle="--",
+                         zorder=3))
     lo = np.minimum(corners.min(0), (x - R[:, None]).min(0))
     hi = np.maximum(corners.max(0), (x + R[:, None]).max(0))
     pad = 0.05 * float(np.max(hi - lo))
@@ -87,6 +106,18 @@ def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=T
     ax.set_ylabel("x2 [mm]")
     ax.set_title(title if title is not None else
                  f"{assembly.name}: {n} grains, {c.n_contacts} contacts, {int(bnd.sum())} boundary grains")
+    if legend:
+        handles = []
+        for key, label, mask in (("boundary", "boundary grains (fixed or moved as the load case says)", bnd),
+                                 ("neighbour", "neighbours of boundary grains (moved by eq. 3)", nbr),
+                                 ("free", "free grains (equilibrium)", ~(bnd | nbr | rat)),
+                                 ("rattler", "rattlers (< 2 contacts, removed)", rat)):
+            if mask.any():
+                handles.append(Patch(facecolor=COLOURS[key], edgecolor="0.3", label=label))
+        if drawn_contacts:
+            handles.append(Line2D([], [], color=COLOURS["contact"], lw=0.8, label="contacts (branch vectors)"))
+        handles.append(Line2D([], [], color=COLOURS["cell"], lw=1.2, ls="--", label="periodic cell"))
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=2, frameon=False)
     return ax
 
 

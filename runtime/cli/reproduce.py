@@ -1,9 +1,11 @@
 """``grainmech reproduce``: the paper's Section 4 end to end, written to a report folder.
 
-Writes into ``--out`` (default ``reproduction/``): ``report.md`` (everything),
-``table1.md`` ... ``table4.md`` and ``.csv`` (paper, ours, difference per
-component), ``findings.md``, ``appendix.md`` (the ``check-appendix``
-comparison), ``report.json`` and, with the ``plot`` extra, ``figures/*.png``.
+Writes into ``--out`` (default ``reproduction/`` in the current directory): ``report.md``
+(everything), ``table1.md`` ... ``table4.md`` and ``.csv`` (paper, ours, difference per component,
+in the paper's units), ``findings.md``, ``claims.md`` (the statements of the paper's text,
+checked), ``appendix.md`` (the ``check-appendix`` comparison), ``report.json`` (runtime units)
+and, with the ``plot`` extra, ``figures/*.png``.  Progress goes to stderr (a live line with the
+time left on a terminal); ``--quiet`` or ``--json`` silence it.
 The folder is written next to the target and swapped in at the end, so an
 interrupted run leaves the previous report intact and a second run overwrites
 cleanly.
@@ -14,7 +16,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 
@@ -25,6 +26,7 @@ def add_arguments(p) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object {tables, findings} on stdout")
     p.add_argument("--seed", type=int, default=None, help="seed of the tridisperse packings (default 2015)")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures even if matplotlib is installed")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
 def _swap_in(tmp: Path, out: Path) -> None:
@@ -41,9 +43,16 @@ def _swap_in(tmp: Path, out: Path) -> None:
 
 
 def run(args) -> int:
+    from grainmech.runtime import progress
+    from grainmech.runtime.report import render
     from grainmech.runtime.report import reproduce as report
+    from grainmech.runtime.report.figures import write_figures
 
+    if args.quiet or args.json:
+        progress.set_quiet(True)
     out = Path(args.out).resolve()
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {args.out} exists and is not a folder")
     out.parent.mkdir(parents=True, exist_ok=True)
     kw = {} if args.seed is None else {"seed": args.seed}
     rep = report.reproduce(quick=args.quick, **kw)
@@ -60,27 +69,28 @@ def run(args) -> int:
         appendix_json, appendix_findings = None, []
 
     tmp = Path(tempfile.mkdtemp(prefix=out.name + ".new-", dir=out.parent))
+    from grainmech.atomic import umask
+
+    os.chmod(tmp, 0o777 & ~umask())  # mkdtemp makes it 0700; the report is an ordinary folder
     try:
-        parts = ["# grainmech reproduction of Misra & Poorsolhjouy (2015), Section 4", "",
-                 f"K_n = 2 K_s = {report.K_N} kN/mm, K_ns = G = 0; tridisperse seed {rep.meta['seed']}, "
-                 f"sizes {rep.meta['sizes']}, mean contact overlap {rep.meta['overlap']:g}; "
-                 f"run time {rep.meta['seconds']:.1f} s.", "",
-                 report.findings_markdown(rep, appendix_findings)]
+        findings_md = render.findings_markdown(rep, appendix_findings)
+        claims_md = render.claims_markdown(rep)
+        parts = [render.header(rep, report.K_N), findings_md, claims_md]
         for name in ("1", "2", "3", "4"):
-            md = report.table_markdown(rep, name)
+            md = render.table_markdown(rep, name)
             (tmp / f"table{name}.md").write_text(md, encoding="utf-8")
-            (tmp / f"table{name}.csv").write_text(report.table_csv(rep, name), encoding="utf-8")
+            (tmp / f"table{name}.csv").write_text(render.table_csv(rep, name), encoding="utf-8")
             parts.append(md)
-        (tmp / "findings.md").write_text(report.findings_markdown(rep, appendix_findings), encoding="utf-8")
+        (tmp / "findings.md").write_text(findings_md, encoding="utf-8")
+        (tmp / "claims.md").write_text(claims_md, encoding="utf-8")
         (tmp / "appendix.md").write_text("```\n" + appendix_text + "```\n", encoding="utf-8")
         parts += ["## The appendix matrices, entry by entry", "", "```", appendix_text, "```"]
         payload = rep.to_json_dict()
         if appendix_json is not None:
             payload["appendix"] = appendix_json
-        (tmp / "report.json").write_text(json.dumps(payload, indent=1, allow_nan=False, default=_nan_none),
-                                         encoding="utf-8")
+        (tmp / "report.json").write_text(json.dumps(payload, indent=1, allow_nan=False), encoding="utf-8")
         if not args.no_figures:
-            note = report.write_figures(rep, tmp / "figures")
+            note = write_figures(rep, tmp / "figures")
             if note:
                 parts += ["", note]
         (tmp / "report.md").write_text("\n".join(parts) + "\n", encoding="utf-8")
@@ -88,13 +98,9 @@ def run(args) -> int:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    print(f"[grainmech reproduce] wrote {out}/report.md and tables 1-4 ({rep.meta['seconds']:.1f} s)",
-          file=sys.stderr)
+    progress.message(f"[grainmech reproduce] wrote {out}/report.md and tables 1-4 ({rep.meta['seconds']:.1f} s)")
     if args.json:
-        print(json.dumps({"tables": payload["tables"], "findings": payload["findings"]}, indent=1,
-                         default=_nan_none))
+        print(json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},
+                         indent=1, allow_nan=False))
     return 0
 
-
-def _nan_none(x):
-    return None

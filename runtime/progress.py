@@ -1,0 +1,182 @@
+"""Progress of long work (packing, identification, benchmarks, the report): one mechanism for all.
+
+Usage::
+
+    from grainmech.runtime import progress
+
+    with progress.task("tridisperse assemblies", total=3) as t:
+        for n in sizes:
+            ...
+            t.advance(note=f"N = {n} done")
+
+* On a terminal (``stream.isatty()``) a task is one live line on stderr, redrawn about once a
+  second: its label, ``done/total``, the elapsed time and an estimate of the time left
+  (``elapsed x (total - done) / done``; with ``expected_seconds`` instead of a total, the time
+  left of that expectation, marked "estimate").
+* Elsewhere (a log file, a pipe, a test) there is no redrawing: the task's start, its notes and
+  its end are plain lines, so logs stay readable.
+* Quiet (``set_quiet(True)``, what ``--json`` and ``--quiet`` do): nothing at all.
+
+:func:`message` prints one line under the same rules.  The switch is process-wide because the
+work that reports progress (a benchmark, a reproduction) runs deep below the command that knows
+whether the user asked for quiet.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from contextlib import contextmanager
+
+_state = {"quiet": False}
+#: seconds between redraws of a live line (the redraw thread sleeps this long)
+REDRAW_S = 1.0
+
+
+def set_quiet(flag: bool = True) -> None:
+    """Silence (or restore) every progress line of this process."""
+    _state["quiet"] = bool(flag)
+
+
+def is_quiet() -> bool:
+    return _state["quiet"]
+
+
+def _stream(stream):
+    return sys.stderr if stream is None else stream
+
+
+def _live(stream) -> bool:
+    isatty = getattr(stream, "isatty", None)
+    try:
+        return bool(isatty and isatty())
+    except (ValueError, OSError):  # a closed stream
+        return False
+
+
+def format_seconds(s: float) -> str:
+    """``42 s``, ``3 min 20 s``, ``1 h 05 min`` (rounded; for people, not for parsing)."""
+    s = max(0.0, float(s))
+    if s < 60:
+        return f"{s:.0f} s"
+    if s < 3600:
+        return f"{int(s // 60)} min {int(s % 60):02d} s"
+    return f"{int(s // 3600)} h {int(s % 3600 // 60):02d} min"
+
+
+def time_left(elapsed: float, done: float, total: float | None, expected: float | None = None) -> float | None:
+    """Estimated seconds left: linear in the work done, else the rest of ``expected``, else None."""
+    if total and done > 0:
+        return elapsed * max(total - done, 0.0) / done
+    if expected is not None:
+        return max(expected - elapsed, 0.0)
+    return None
+
+
+def message(text: str, stream=None) -> None:
+    """One line of progress text (nothing when quiet)."""
+    if _state["quiet"]:
+        return
+    stream = _stream(stream)
+    if _live(stream):
+        stream.write("\r\033[K")
+    print(text, file=stream, flush=True)
+
+
+class Task:
+    """A unit of long work with an optional ``total`` (in any unit: steps, grains, load cases)."""
+
+    def __init__(self, label: str, total: float | None = None, expected_seconds: float | None = None,
+                 stream=None):
+        self.label = label
+        self.total = total
+        self.expected = expected_seconds
+        self.done = 0.0
+        self.stream = _stream(stream)
+        self.live = _live(self.stream) and not _state["quiet"]
+        self.t0 = time.perf_counter()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = None
+
+    # -- the line -----------------------------------------------------------------------------
+    def line(self) -> str:
+        """The status text: label, done/total, elapsed, time left."""
+        el = time.perf_counter() - self.t0
+        parts = [self.label]
+        if self.total:
+            parts.append(f"{self.done:g}/{self.total:g}")
+        parts.append(f"{format_seconds(el)} elapsed")
+        left = time_left(el, self.done, self.total, self.expected)
+        if left is not None:
+            est = "" if self.total and self.done else " (estimate)"
+            parts.append(f"about {format_seconds(left)} left{est}")
+        return ", ".join(parts)
+
+    def _draw(self) -> None:
+        with self._lock:
+            self.stream.write("\r\033[K" + self.line())
+            self.stream.flush()
+
+    def _redraw_loop(self) -> None:
+        while not self._stop.wait(REDRAW_S):
+            self._draw()
+
+    # -- the API ------------------------------------------------------------------------------
+    def advance(self, amount: float = 1.0, note: str | None = None) -> None:
+        """``amount`` more of the total is done; ``note``: a line to keep (printed above the live line)."""
+        self.done += amount
+        if note:
+            self.note(note)
+        elif self.live:
+            self._draw()
+
+    def note(self, text: str) -> None:
+        """A line of text that stays (a result, a step finished)."""
+        if _state["quiet"]:
+            return
+        if self.live:
+            with self._lock:
+                self.stream.write("\r\033[K" + text + "\n")
+            self._draw()
+        else:
+            print(text, file=self.stream, flush=True)
+
+    def _start(self) -> None:
+        if _state["quiet"]:
+            return
+        if self.live:
+            self._draw()
+            self._thread = threading.Thread(target=self._redraw_loop, daemon=True)
+            self._thread.start()
+        else:
+            print(f"{self.label} ...", file=self.stream, flush=True)
+
+    def _finish(self, ok: bool) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        if _state["quiet"]:
+            return
+        el = format_seconds(time.perf_counter() - self.t0)
+        end = f"{self.label}: {'done' if ok else 'stopped'} in {el}"
+        if self.live:
+            with self._lock:
+                self.stream.write("\r\033[K" + end + "\n")
+                self.stream.flush()
+        else:
+            print(end, file=self.stream, flush=True)
+
+
+@contextmanager
+def task(label: str, total: float | None = None, *, expected_seconds: float | None = None, stream=None):
+    """A :class:`Task` shown while the block runs; its end line says whether it finished."""
+    t = Task(label, total, expected_seconds, stream)
+    t._start()
+    ok = False
+    try:
+        yield t
+        ok = True
+    finally:
+        t._finish(ok)

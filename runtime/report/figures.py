@@ -1,0 +1,145 @@
+"""Figures of the report: the assemblies (as the paper's Figures 3-4) and paper against ours per tensor.
+
+Each figure function returns a matplotlib ``Figure`` (tests read its legends); :func:`write_figures`
+saves them.  Every colour, line style and marker has a legend entry.  The comparison figure has one
+panel per tensor (C^M, C^m, A, K), both axes in the paper's printed unit of that tensor, the
+line ours = paper, and every large difference (:func:`grainmech.runtime.report.findings.large`)
+labelled with its component and assembly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from grainmech.runtime.report.findings import key, large
+from grainmech.runtime.report.rows import Reproduction
+
+#: marker per column of the tables
+MARKERS = {"unit cell": "o", "RVE": "s", "model results": "^", "inverted": "D"}
+#: panels of the comparison: title -> (tensors, tables)
+PANELS = {"C^M": (("C^M",), ("1", "2")), "C^m": (("C^m",), ("1", "2")), "A, Table 1 (N)": (("A",), ("1",)),
+          "A, Table 3 (1e-5 kN)": (("A",), ("3",)), "K (Table 4)": (("K^M", "K^m", "K^g"), ("4",))}
+
+
+#: at most this many labelled points per panel (the largest differences; the rest are in the tables)
+MAX_LABELS = 10
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def figure_regular():
+    """Figure 3: assemblies A, B, C (2 x 2 unit cells each)."""
+    from grainmech.runtime.assembly import paper_assembly
+    from grainmech.runtime.cli.plot import plot_assembly
+
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 5.5))
+    for ax, name in zip(axes, "ABC"):
+        plot_assembly(paper_assembly(name, repeat=(2, 2)), ax=ax, title=f"assembly {name} (2 x 2 unit cells)")
+    _one_legend(fig, axes)
+    return fig
+
+
+def _one_legend(fig, axes) -> None:
+    """The panels' legends merged into one figure legend below them (every entry once)."""
+    handles: dict = {}
+    for ax in axes:
+        leg = ax.get_legend()
+        if leg is None:
+            continue
+        for h, t in zip(leg.legend_handles, leg.get_texts()):
+            handles.setdefault(t.get_text(), h)
+        leg.remove()
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=3, fontsize=8, frameon=False)
+
+
+def figure_tridisperse(rep: Reproduction):
+    """Figure 4: the tridisperse packings of the report."""
+    from grainmech.runtime.cli.plot import plot_assembly
+    from grainmech.runtime.packing import tridisperse
+
+    plt = _plt()
+    sizes = rep.meta["sizes"]
+    fig, axes = plt.subplots(1, len(sizes), figsize=(5 * len(sizes), 5.8), squeeze=False)
+    for ax, n in zip(axes[0], sizes):
+        asm = rep.assemblies.get(n) or tridisperse(n, rep.meta["seed"], overlap=rep.meta["overlap"])
+        plot_assembly(asm, ax=ax, title=f"tridisperse N = {n}")
+    _one_legend(fig, axes[0])
+    return fig
+
+
+def figure_comparison(rep: Reproduction):
+    """Paper (x) against ours (y), one panel per tensor, in the paper's units; large differences labelled."""
+    plt = _plt()
+    flagged = {key(r) for r in large(rep)}
+    fig, grid = plt.subplots(2, 3, figsize=(16, 10.5))
+    axes = grid.ravel()
+    axes[-1].axis("off")
+    assemblies = list(dict.fromkeys(r.assembly for r in rep.rows))
+    colours = {a: plt.cm.tab10(k % 10) for k, a in enumerate(assemblies)}
+    for ax, (title, (tensors, tables)) in zip(axes, PANELS.items()):
+        rows = [r for r in rep.rows if r.tensor in tensors and r.table in tables
+                and r.paper is not None and r.ours is not None]
+        unit = rows[0].paper_unit if rows else ""
+        seen = set()
+        for r in rows:
+            lab = f"{r.assembly}, {r.column}"
+            ax.scatter(r.printed(r.paper), r.printed(r.ours), s=18, marker=MARKERS[r.column],
+                       color=colours[r.assembly], label=None if lab in seen else lab, zorder=3)
+            seen.add(lab)
+        # label the largest differences; entries at the same point (duplicates such as A_112122 =
+        # A_121122) share one label
+        worst = sorted((r for r in rows if key(r) in flagged), key=lambda r: -abs(r.abs_diff))[:MAX_LABELS]
+        spots: dict = {}
+        for r in worst:
+            xy = (r.printed(r.paper), r.printed(r.ours))
+            spots.setdefault((round(xy[0], 6), round(xy[1], 6)), (xy, []))[1].append(f"{r.component} {r.assembly}")
+        for xy, names in spots.values():
+            ax.annotate(", ".join(names), xy, fontsize=6, xytext=(3, 3), textcoords="offset points")
+        if rows:
+            v = np.array([[r.printed(r.paper), r.printed(r.ours)] for r in rows])
+            lo, hi = float(v.min()), float(v.max())
+            ax.plot([lo, hi], [lo, hi], "k--", lw=0.8, label="ours = paper", zorder=1)
+        ax.set_xlabel(f"paper [{unit}]")
+        ax.set_ylabel(f"ours [{unit}]")
+        ax.set_title(title)
+        if rows:
+            ax.legend(fontsize=7, loc="upper left", title=f"assembly, column (labelled: the {MAX_LABELS} largest "
+                      "differences)", title_fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no compared values", ha="center", va="center", transform=ax.transAxes)
+    fig.tight_layout()
+    return fig
+
+
+def write_figures(rep: Reproduction, folder) -> str:
+    """Save the figures (PNG, atomically) into ``folder``; returns a note for the report."""
+    try:
+        plt = _plt()
+    except ImportError:
+        return "Figures skipped: matplotlib is not installed (pip install 'grainmech[plot]')."
+    from grainmech.atomic import atomic_write
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    names = []
+    for name, make in (("figure3_regular_assemblies.png", figure_regular),
+                       ("figure4_tridisperse_assemblies.png", lambda: figure_tridisperse(rep)),
+                       ("paper_vs_ours_by_tensor.png", lambda: figure_comparison(rep))):
+        fig = make()
+        try:
+            atomic_write(folder / name, lambda fh: fig.savefig(fh, format="png", dpi=110))
+        finally:
+            plt.close(fig)
+        names.append(f"figures/{name}")
+    return "Figures: " + ", ".join(names) + "."

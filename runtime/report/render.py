@@ -1,0 +1,123 @@
+"""The report as Markdown and CSV: tables grouped by tensor, in the paper's units, notes written once.
+
+Every table set beside the paper is in the paper's printed unit, named in its header (the JSON
+keeps the runtime units, :mod:`.rows`).  Within a table the rows are grouped by tensor (C^M,
+C^m, A; K^M, K^m, K^g, G), never interleaved.  A note that applies to several rows is written once
+under the table and referenced by a letter.  Near-zero entries show the absolute difference
+only (:data:`.rows.NEAR_ZERO`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+from grainmech.runtime.report.rows import NEAR_ZERO, TENSOR_ORDER, Reproduction, Row
+
+TABLE_TITLES = {
+    "1": "Table 1: regular unit cells A, B, C",
+    "2": "Table 2: tridisperse assemblies, C^M and C^m",
+    "3": "Table 3: tridisperse assemblies, A",
+    "4": "Table 4: inverted grain-pair constants",
+}
+TRANSCRIPTION = ("The paper's values are those of its text as transcribed (`runtime/report/data/paper_tables.csv`, "
+                 "typos included).")
+NEAR_ZERO_NOTE = (f"Entries that the paper prints as 0, or where either side is below {NEAR_ZERO:.0%} of the largest "
+                  "printed value of the same tensor and column, show the absolute difference only: a relative "
+                  "difference there measures the printed rounding, not the agreement.")
+
+
+def _fmt(x, digits: int = 4) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, float) and not math.isfinite(x):
+        return "nan"
+    return f"{x:.{digits}g}"
+
+
+def _groups(rows: list[Row]) -> list[tuple[str, list[Row]]]:
+    by: dict[str, list[Row]] = {}
+    for r in rows:
+        by.setdefault(r.tensor, []).append(r)
+    return [(t, by[t]) for t in TENSOR_ORDER if t in by]
+
+
+def _order(rows: list[Row]) -> list[Row]:
+    """Within a tensor: by assembly, then column, in the order they were computed."""
+    asm = list(dict.fromkeys(r.assembly for r in rows))
+    col = list(dict.fromkeys(r.column for r in rows))
+    return sorted(rows, key=lambda r: (asm.index(r.assembly), col.index(r.column)))
+
+
+def table_markdown(rep: Reproduction, name: str) -> str:
+    rows = rep.table(name)
+    lines = [f"## {TABLE_TITLES[name]}", ""]
+    notes: dict[str, str] = {}
+    for tensor, group in _groups(rows):
+        unit = group[0].paper_unit
+        lines += [f"### {tensor} [{unit}]", "",
+                  f"| component | assembly | column | paper [{unit}] | ours [{unit}] | difference [{unit}] | "
+                  "rel. difference | note |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in _order(group):
+            mark = ""
+            if r.note:
+                mark = notes.setdefault(r.note, "abcdefghijklmnopqrstuvwxyz"[len(notes)])
+            rel = "" if r.rel_diff is None else f"{r.rel_diff:+.1%}"
+            lines.append(f"| {r.component} | {r.assembly} | {r.column} | {_fmt(r.printed(r.paper))} | "
+                         f"{_fmt(r.printed(r.ours))} | {_fmt(r.printed(r.abs_diff), 3)} | {rel} | "
+                         f"{f'({mark})' if mark else ''} |")
+        lines.append("")
+    for text, mark in notes.items():
+        lines.append(f"({mark}) {text}.")
+    if notes:
+        lines.append("")
+    return "\n".join(lines)
+
+
+def table_csv(rep: Reproduction, name: str) -> str:
+    """The table in the paper's units (the column ``unit`` names it), grouped by tensor."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["tensor", "component", "assembly", "column", "paper", "ours", "abs_diff", "rel_diff", "unit", "note"])
+    for tensor, group in _groups(rep.table(name)):
+        for r in _order(group):
+            w.writerow([tensor, r.component, r.assembly, r.column, "" if r.paper is None else repr(r.printed(r.paper)),
+                        "" if r.ours is None else repr(r.printed(r.ours)),
+                        "" if r.abs_diff is None else repr(r.printed(r.abs_diff)),
+                        "" if r.rel_diff is None else repr(r.rel_diff), r.paper_unit, r.note])
+    return buf.getvalue()
+
+
+def findings_markdown(rep: Reproduction, appendix_findings: list[str] | None = None) -> str:
+    lines = ["## Findings: where our results and the paper differ, and why", ""]
+    for k, f in enumerate(rep.findings, 1):
+        lines.append(f"{k}. **{f['topic']}.** {f['text']}")
+    if appendix_findings:
+        lines += ["", "### The appendix matrices (`grainmech check-appendix`)", ""]
+        lines += [f"- {t}" for t in appendix_findings]
+    return "\n".join(lines) + "\n"
+
+
+def claims_markdown(rep: Reproduction) -> str:
+    lines = ["## The paper's statements, checked", "",
+             "Statements of the paper's text (Sections 3.2-5) that can be computed, with the paper's own numbers "
+             "and ours.", "",
+             "| where | the paper says | checked | paper's numbers | ours | verdict |", "|---|---|---|---|---|---|"]
+    for c in rep.claims:
+        cells = [c["where"], c["claim"], c["check"] + (f". {c['note']}" if c.get("note") else ""), c["paper"],
+                 c["ours"], c["verdict"]]
+        lines.append("| " + " | ".join(str(x).replace("|", "/") for x in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def header(rep: Reproduction, k_n: float) -> str:
+    m = rep.meta
+    return "\n".join([
+        "# grainmech reproduction of Misra & Poorsolhjouy (2015), Section 4", "",
+        f"K_n = 2 K_s = {k_n} kN/mm, K_ns = G = 0; tridisperse seed {m['seed']}, sizes {m['sizes']}, mean contact "
+        f"overlap {m['overlap']:g}; run time {m['seconds']:.1f} s.", "",
+        f"Units: each table is in the paper's printed units, named in its headers (C in GPa; Table 1's A in N; "
+        f"Table 3 in 1e-5 kN; K in kN/mm; G in N mm); `report.json` keeps the runtime units (GPa, kN, kN/mm, "
+        f"kN mm). {TRANSCRIPTION} {NEAR_ZERO_NOTE}", ""])
