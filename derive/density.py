@@ -612,7 +612,10 @@ def _exact_harmonics_cached(expr: sp.Expr, order: int):
     A0 = _real(two_pi * _z_coefficient(series, 0))
     notes = _odd_notes(coeffs, order)
     if any(V is not None for _, V in series):
-        notes.append("von Mises factor: xi has harmonics of every order; only the even ones up to 6 "
+        # exp(B cos(k t - c)) times z^p has harmonics p + n k only: their common divisor is the step
+        step = math.gcd(*(V[1] for _, V in series if V is not None), *(p for P, _ in series for p in P))
+        which = "every order" if step == 1 else "every even order" if step == 2 else f"every order divisible by {step}"
+        notes.append(f"von Mises factor: xi has harmonics of {which}; only the even ones up to 6 "
                      "enter (29)-(31)")
     else:
         degree = max((abs(k) for P, _ in series for k, c in P.items() if sp.expand(c) != 0), default=0)
@@ -712,7 +715,8 @@ class _Parser:
 
     def convert(self, node, depth: int = 0) -> sp.Expr:
         if depth > _MAX_DEPTH:
-            self.fail("expression nested too deeply near", self.segment(node), node)
+            self.fail(f"expression too deep: more than {_MAX_DEPTH} operations nested or chained (a sum of more "
+                      f"than {_MAX_DEPTH} terms is a chain that deep) near", self.segment(node), node)
         d = depth + 1
         if isinstance(node, ast.Constant):
             v = node.value
@@ -859,7 +863,7 @@ def parse_density(text: str) -> Density:
     try:
         expr = _Parser(wrapped, shift=1).convert(tree.body)
     except RecursionError:
-        raise ValueError("xi expression is nested too deeply") from None
+        raise ValueError(f"xi expression too deep: more than {_MAX_DEPTH} operations nested or chained") from None
     if expr.has(sp.I):
         raise ValueError(f"xi = {text!r} is not real: it evaluates to {expr}, which contains the imaginary unit")
     if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
@@ -1013,7 +1017,7 @@ def _lowest_value(f, tt: np.ndarray, x: np.ndarray, vals: dict, n_minima: int = 
         c, h = float(tt[i]), h0
         for _ in range(6):
             g = np.linspace(c - h, c + h, 65)
-            v = f(g, **vals)
+            v = f(g % (2 * np.pi), **vals)  # the density on [0, 2 pi) (eq. 17a), also for a non-periodic text
             k = int(np.argmin(v))
             c, h = float(g[k]), h / 32
             if np.isfinite(v[k]) and v[k] < best_x:

@@ -38,10 +38,16 @@ def test_numeric_subcommands_do_not_import_sympy(args):
     assert "sympy" not in heavy and "jinja2" not in heavy, heavy
 
 
-def test_derive_check_needs_sympy_and_says_up_to_date():
-    proc, heavy = _probe(["derive", "--check"])
+def test_derive_check_needs_sympy_and_checks_the_checkout_it_runs_in():
+    # run from a subfolder of the checkout, it names the checkout's generated/ (the installed-copy and
+    # outside-a-checkout cases are the wheel test's, tests/test_install.py)
+    proc = subprocess.run([sys.executable, "-c", PROBE.format(args=["derive", "--check"])], capture_output=True,
+                          text=True, env=ENV, cwd=ROOT / "docs", timeout=300)
+    heavy = ast.literal_eval([ln for ln in proc.stderr.splitlines() if ln.startswith("HEAVY")][-1][len("HEAVY "):])
     assert proc.returncode == 0, proc.stderr
     assert "sympy" in heavy
+    assert f"checking {ROOT / 'generated'} against the derivation in {ROOT / 'derive'}" in proc.stdout
+    assert "up to date" in proc.stdout
 
 
 def test_unknown_subcommand_is_a_clear_error():
@@ -56,3 +62,52 @@ def test_bad_assembly_spec_is_a_clear_error_without_traceback():
                           text=True, env=ENV, cwd=ROOT, timeout=60)
     assert proc.returncode != 0
     assert "Traceback" not in proc.stderr and "'D'" in proc.stderr
+
+
+def _derive(args, cwd=ROOT, env=ENV):
+    return subprocess.run([sys.executable, "-m", "grainmech", "derive", *args], capture_output=True, text=True,
+                          env=env, cwd=cwd, timeout=300)
+
+
+def test_derive_out_is_created_when_missing_and_a_file_is_refused(tmp_path):
+    target = tmp_path / "new" / "deeper"
+    proc = _derive(["--xi", "(1 + cos(2*t))/(2*pi)", "--name", "m2", "--out", str(target)])
+    assert proc.returncode == 0, proc.stderr
+    assert (target / "m2.py").is_file()
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("x")
+    proc = _derive(["--xi", "1/(2*pi)", "--name", "m", "--out", str(a_file)])
+    assert proc.returncode == 1
+    assert f"--out {a_file} is a file" in proc.stderr and "does not exist" not in proc.stderr
+
+
+def test_a_flat_long_sum_is_called_too_deep_not_nested():
+    from grainmech.derive.density import parse_density
+
+    with pytest.raises(ValueError) as err:
+        parse_density("(" + "+".join(["t"] * 250) + ")/(2*pi)")
+    assert "a sum of more than 200 terms" in str(err.value)
+
+
+def test_a_density_is_checked_on_0_2pi_not_beyond():
+    # xi = t / (2 pi^2) is >= 0 on [0, 2 pi) and integrates to 1 there (eq. 17a); below 0 it would be
+    # negative, but the density is defined on [0, 2 pi) only
+    import numpy as np
+
+    from grainmech.derive.density import check_nonnegative, parse_density
+
+    assert check_nonnegative(parse_density("t/(2*pi**2)")) is None
+    with pytest.raises(ValueError) as err:   # (1 - 1.5 cos t)/(2 pi) < 0 around t = 0: the message's t is in range
+        check_nonnegative(parse_density("(1 - 1.5*cos(t + 0.3))/(2*pi)"))
+    t = float(str(err.value).split("at t = ")[1].split(" rad")[0])
+    assert 0 <= t < 2 * np.pi
+    assert abs(np.cos(t + 0.3) - 1) < 1e-8       # the minimum of 1 - 1.5 cos(t + 0.3) is at t = -0.3 (mod 2 pi)
+
+
+def test_von_mises_note_says_even_harmonics_only():
+    from grainmech.derive.density import parse_density
+
+    d = parse_density("exp(kappa*cos(2*(t - t0)))/(2*pi*besseli(0, kappa))")
+    notes = " ".join(d.harmonics().notes)
+    # Jacobi-Anger: exp(kappa cos 2u) = I_0(kappa) + 2 sum_n I_n(kappa) cos(2 n u): even orders only
+    assert "every even order" in notes and "every order;" not in notes

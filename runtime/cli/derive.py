@@ -8,7 +8,11 @@
   from what derive produces now, 0 otherwise.  It compares the rendered text byte for byte; the
   summary says whether the inputs hash changed too (the derivation, the template or the printer
   settings changed) or not (only the printed text changed, e.g. CSE output of another sympy
-  version: regenerate, the numerical tests are the guarantee).
+  version: regenerate, the numerical tests are the guarantee).  It checks the tree it is run in:
+  run inside a checkout (the current directory or a parent holds grainmech's pyproject.toml with
+  derive/ and generated/), it runs that checkout's derivation against that checkout's
+  generated/, even when another copy of grainmech is installed (it re-runs itself with the
+  checkout first on the path); elsewhere it checks the installed package and says so.
 * ``grainmech derive --xi EXPR --name NAME --out DIR [--normalize]`` writes an importable
   ``DIR/NAME.py`` for the density ``xi(t) = EXPR`` (parsed safely by ``grainmech.derive.density``);
   its functions take the density's free parameters as keyword-only arguments.
@@ -32,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="density of contact directions xi(t) in the variable t, e.g. '(1 + e*cos(2*(t - t0)))/(2*pi)'")
     parser.add_argument("--name", metavar="NAME", help="with --xi: module name (a Python identifier); writes NAME.py")
     parser.add_argument("--out", metavar="DIR",
-                        help="directory to write into (required with --xi; default: the installed generated/ package)")
+                        help="directory to write into, created if missing (required with --xi; default: the "
+                             "generated/ package grainmech is imported from)")
     parser.add_argument("--normalize", action="store_true",
                         help="with --xi: divide xi by its integral over [0, 2 pi) (eq. 17a) instead of requiring 1")
     fmt = parser.add_mutually_exclusive_group()
@@ -50,11 +55,47 @@ def generated_dir() -> Path:
     return Path(list(spec.submodule_search_locations)[0])
 
 
+def find_checkout(start: Path | None = None) -> Path | None:
+    """The grainmech checkout that holds ``start`` (default: the current directory), or None: the
+    nearest folder upwards with a ``pyproject.toml`` naming the project grainmech beside ``derive/``
+    and ``generated/``."""
+    import tomllib
+
+    here = Path.cwd() if start is None else Path(start)
+    for folder in (here.resolve(), *here.resolve().parents):
+        pyproject = folder / "pyproject.toml"
+        if not (pyproject.is_file() and (folder / "derive").is_dir() and (folder / "generated").is_dir()):
+            continue
+        try:
+            name = tomllib.loads(pyproject.read_text(encoding="utf-8")).get("project", {}).get("name")
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+            continue
+        if name == "grainmech":
+            return folder
+    return None
+
+
+#: set in the environment of the re-run in a checkout, so that it never re-runs itself again
+_TREE_ENV = "GRAINMECH_DERIVE_CHECK_TREE"
+
+
+def _check_in_checkout(root: Path) -> int:
+    """``grainmech derive --check`` re-run with ``root`` first on the path (its own derive/ and generated/)."""
+    import os
+    import subprocess
+
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep))
+    env[_TREE_ENV] = str(root)
+    print(f"checking the checkout {root} (grainmech is imported here from {generated_dir().parent})")
+    return subprocess.run([sys.executable, "-m", "grainmech", "derive", "--check"], cwd=root, env=env).returncode
+
+
 def _validate(args) -> None:
     if args.check and (args.latex or args.json):
         raise ValueError("--check compares modules on disk; it cannot be combined with --latex or --json")
-    if args.out and not (args.latex or args.json) and not Path(args.out).is_dir():
-        raise FileNotFoundError(f"--out directory {args.out} does not exist")
+    if args.out and not (args.latex or args.json) and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise ValueError(f"--out {args.out} is a file; give a directory (the modules are written into it, "
+                         "and it is created if missing)")
     if args.xi is None:
         for flag, value in (("--name", args.name), ("--normalize", args.normalize)):
             if value:
@@ -147,6 +188,16 @@ def run(args) -> int:
                 print(f"{k} = {sp.latex(M)}")
         return 0
 
+    if args.check and args.xi is None and not args.out:
+        import os
+
+        root = find_checkout()
+        here = generated_dir().resolve()
+        if root is not None and here != (root / "generated").resolve() and not os.environ.get(_TREE_ENV):
+            return _check_in_checkout(root)
+        if root is None:
+            print(f"not inside a grainmech checkout: checking the installed package {here.parent}")
+        print(f"checking {here} against the derivation in {(here.parent / 'derive').resolve()}")
     plan = _plan(args, report)
     elapsed = time.perf_counter() - t0
     for n in notes:
@@ -172,8 +223,7 @@ def run(args) -> int:
     from grainmech.derive import codegen
 
     for path, text in plan.items():
-        if not path.parent.is_dir():
-            raise FileNotFoundError(f"--out directory {path.parent} does not exist")
+        path.parent.mkdir(parents=True, exist_ok=True)
         codegen.write_atomic(path, text)
         print(f"wrote {path} ({len(text.splitlines())} lines, inputs sha256 {codegen.header_hash(text)[:12]})")
     print(f"derived and rendered in {elapsed:.2f} s")
