@@ -5,16 +5,16 @@ The paper's closed forms for the isotropic density ``xi = 1/(2 pi)``:
 * eq. (35): ``C^M`` 3x3 over ``(11, 22, 12)`` with ``C11 = l^2 N_p (3k_n + k_s)/8``,
   ``C12 = l^2 N_p (k_n - k_s)/8``, ``C33 = l^2 N_p (k_n + k_s)/8``;
 * eq. (36): ``C^m`` 4x4 over ``(11, 22, 12, 21)``, printed as a pattern of named
-  constants ``C^m_11 .. C^m_14`` whose formulas are not in our OCR copy; only the
+  constants ``C^m_11 .. C^m_14`` whose formulas are not in the transcription; only the
   first two rows are legible;
 * eq. (37): ``A^g`` 8x8 over ``111 .. 222`` with the prefactor ``(1/16) l^4 N_p``;
-  rows 4, 5, 6 and 8 are partly garbled in the OCR, and ``A^u`` is missing
+  rows 4, 5, 6 and 8 are partly garbled in the transcription, and ``A^u`` is missing
   ("and" followed by nothing).
 
 The transcription is data built directly as sympy expressions in the symbols of
 :mod:`grainmech.derive.tensors` (``k_n, k_s, k_ns, G, l, N_p``; the paper's superscripts
 M, m, g are dropped because each matrix involves one kind only).  Entries that
-cannot be read are :class:`Illegible` (with the raw OCR snippet), entries the
+cannot be read are :class:`Illegible` (with the transcribed snippet), entries the
 copy does not contain are :class:`Missing`, and eq. (36)'s named constants are
 :class:`Named`.
 
@@ -46,7 +46,7 @@ from grainmech.derive.tensors import G, N_p, closed_forms, isotropic_harmonics, 
 
 @dataclass(frozen=True)
 class Illegible:
-    """An entry the OCR garbled: ``raw`` is the OCR text at that place, ``reading`` our guess (not used)."""
+    """An entry the transcription garbled: ``raw`` is its text at that place, ``reading`` our guess (not used)."""
 
     raw: str
     reading: str = ""
@@ -54,7 +54,7 @@ class Illegible:
 
 @dataclass(frozen=True)
 class Missing:
-    """An entry (or a whole matrix) that our copy of the paper does not contain."""
+    """An entry (or a whole matrix) that the transcription of the paper does not contain."""
 
     why: str
 
@@ -66,8 +66,11 @@ class Named:
     name: str
 
 
-#: Status of a compared entry.
-STATUSES = ("match", "mismatch", "illegible", "missing")
+#: Status of a compared entry: ``equal`` (printed = derived), ``equal up to the common factor``
+#: (printed = factor x derived, the factor of its matrix reported apart), ``mismatch``,
+#: ``illegible`` (the transcription garbles it), ``missing`` (the transcription does not hold it).
+EQUAL, EQUAL_UP_TO_FACTOR = "equal", "equal up to the common factor"
+STATUSES = (EQUAL, EQUAL_UP_TO_FACTOR, "mismatch", "illegible", "missing")
 
 # ---------------------------------------------------------------------------
 # eq. (35): C^M
@@ -94,9 +97,9 @@ def printed_C_M() -> list[list[sp.Expr]]:
 # eq. (36): C^m
 # ---------------------------------------------------------------------------
 
-#: Raw OCR of eq. (36) after its second row: about 25 rows of repeated C^m_12 .. C^m_14
+#: The transcription of eq. (36) after its second row: about 25 rows of repeated C^m_12 .. C^m_14
 #: fragments, no fourth column structure; the first ones are kept here.
-C_m_OCR_AFTER_ROW2 = (r"C_{12}^{m} & C_{13}^{m} & C_{13}^{m} & C_{12}^{m} \\ "
+C_m_TRANSCRIBED_AFTER_ROW2 = (r"C_{12}^{m} & C_{13}^{m} & C_{13}^{m} & C_{12}^{m} \\ "
                       r"C_{13}^{m} & C_{13}^{m} & C_{12}^{m} & C_{12}^{m} \\ "
                       r"C_{14}^{m} & C_{12}^{m} & C_{33}^{m} & C_{12}^{m} \\ "
                       r"C_{14}^{m} & C_{12}^{m} & C_{33}^{m} & C_{12}^{m} \\ ...")
@@ -104,8 +107,8 @@ C_m_OCR_AFTER_ROW2 = (r"C_{12}^{m} & C_{13}^{m} & C_{13}^{m} & C_{12}^{m} \\ "
 
 def printed_C_m() -> list[list[object]]:
     """Eq. (36) as far as legible: rows 1-2 as named constants, rows 3-4 :class:`Illegible`."""
-    ill = Illegible(raw=C_m_OCR_AFTER_ROW2,
-                    reading="probably C13 C13 C33 C34 / C14 C14 C34 C44 (OCR repeats fragments)")
+    ill = Illegible(raw=C_m_TRANSCRIBED_AFTER_ROW2,
+                    reading="probably C13 C13 C33 C34 / C14 C14 C34 C44 (the transcription repeats fragments)")
     return [[Named("C^m_11"), Named("C^m_12"), Named("C^m_13"), Named("C^m_14")],
             [Named("C^m_12"), Named("C^m_11"), Named("C^m_13"), Named("C^m_14")],
             [ill] * 4,
@@ -115,7 +118,7 @@ def printed_C_m() -> list[list[object]]:
 def printed_C_m_constants() -> dict[str, object]:
     """Values of eq. (36)'s named constants that the paper gives.
 
-    Eq. (36)'s own formulas are not in the OCR.  The paper states below eq. (37)
+    Eq. (36)'s own formulas are not in the transcription.  The paper states below eq. (37)
     that C^M and C^m "are formally similar ... the only difference" being the
     grain-pair constants, so ``C^m_1111 = C^M_1111`` and ``C^m_1122 = C^M_1122``
     follow from eq. (35) (these two components are not changed by C^M's
@@ -123,8 +126,8 @@ def printed_C_m_constants() -> dict[str, object]:
     which eq. (35) symmetrises away: their formulas are missing.
     """
     return {"C^m_11": C_M_CONSTANTS["C11"], "C^m_12": C_M_CONSTANTS["C12"],
-            "C^m_13": Missing("eq. (36)'s formula for C^m_13 is not in the OCR"),
-            "C^m_14": Missing("eq. (36)'s formula for C^m_14 is not in the OCR")}
+            "C^m_13": Missing("eq. (36)'s formula for C^m_13 is not in the transcription"),
+            "C^m_14": Missing("eq. (36)'s formula for C^m_14 is not in the transcription")}
 
 
 # ---------------------------------------------------------------------------
@@ -134,33 +137,40 @@ def printed_C_m_constants() -> dict[str, object]:
 #: Eq. (37): the printed prefactor of [A^g]_8x8.
 A_G_PRINTED_PREFACTOR = sp.Rational(1, 16) * l**4 * N_p
 
-#: The OCR text of eq. (37)'s A^g matrix, one line per OCR row (superscripts ^{g} removed):
+#: The transcribed text of eq. (37)'s A^g matrix, one line per transcribed row (superscripts ^{g} removed):
 #: nine lines for eight rows.
-A_G_OCR_LINES = (
-    "5k_{n} + k_{s} & -2k_{ns} & -2k_{ns} & k_{n} + k_{s} & 4k_{ns} & k_{n} - k_{s} & k_{n} - k_{s} & 0",
-    "-2k_{ns} & k_{n} + k_{s} & k_{n} + k_{s} & -2k_{ns} & k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s}",
-    "-2k_{ns} & k_{n} + k_{s} & k_{n} + k_{s} & -2k_{ns} & k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s}",
-    "-2k_{ns} & k_{n} + k_{s} & k_{n} + k_{s} & -2k_{ns} & k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s}",
-    "+k_{n} & k_{n} - k_{s} & k_{n} - 2k_{ns} & k_{n} + 5k_{s} & 0 & k_{n} - k_{s} & k_{n} - k_{s}",
-    "+k_{ns} & k_{n} - k_{s} & k_{n} - k_{s} & 0 & k_{n} + 5k_{s} & -2k_{ns} & -2k_{ns} & k_{n} + k_{s}",
-    "+k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s} & -2k_{ns} & k_{n} + k_{s} & -2k_{ns} & k_{n} + k_{s} & -2k_{ns}",
-    "k_{n} - k_{s} & 0 & 0 & k_{n} - k_{s} & -2k_{ns} & k_{n} + k_{s} & k_{n} + k_{s} & -2k_{ns}",
-    "0 & k_{n} - k_{s} & k_{n} - k_{s} & -k_{s} & -2k_{ns} & k_{n} + k_{s} & -2k_{ns} & -2k_{ns} & 5k_{n} + k_{s}",
-)
+def transcribed_text() -> str:
+    """Appendix I from eq. (35) on, as transcribed (``derive/data/appendix_I.txt``; its header says whence)."""
+    from importlib import resources
 
-#: How the nine OCR lines map to the eight rows (1-based), with the reason.
+    text = resources.files("grainmech.derive").joinpath("data/appendix_I.txt").read_text(encoding="utf-8")
+    return "\n".join(ln for ln in text.splitlines() if not ln.startswith("#"))
+
+
+def transcribed_A_g_lines() -> tuple[str, ...]:
+    """The rows of eq. (37)'s A^g matrix in the transcription, ``^{g}`` removed (nine lines for eight rows)."""
+    import re
+
+    m = re.search(r"\\frac\{1\}\{16\} l\^\{4\} N_\{p\}.*?\\begin\{matrix\}(.*?)\\end\{matrix\}", transcribed_text(), re.S)
+    if m is None:
+        raise ValueError("data/appendix_I.txt: eq. (37)'s A^g matrix not found")
+    return tuple(x.strip().replace("^{g}", "") for x in m.group(1).split(r"\\") if x.strip())
+
+
+
+#: How the nine transcribed lines map to the eight rows (1-based), with the reason.
 A_G_ROW_READING = (
-    "OCR lines 1-3 are rows 1-3 (8 entries each, clean).",
-    "OCR line 4 repeats line 3 verbatim and is taken as an OCR duplicate: line 5 carries row 4's "
+    "Transcribed lines 1-3 are rows 1-3 (8 entries each, clean).",
+    "Line 4 repeats line 3 verbatim and is taken as a duplicate of the transcription: line 5 carries row 4's "
     "diagonal k_n + 5k_s in column 4, so line 5 is row 4.",
-    "Row 4 (OCR line 5) has 7 entries: columns 4-7 line up with the diagonal, columns 1-3 are "
+    "Row 4 (line 5) has 7 entries: columns 4-7 line up with the diagonal, columns 1-3 are "
     "scrambled ('+k_n', 'k_n - k_s', 'k_n - 2k_ns'), column 8 is absent.",
-    "Row 5 (OCR line 6): column 1 reads '+k_ns' (coefficient lost; probably '4k_ns' with the 4 "
+    "Row 5 (line 6): column 1 reads '+k_ns' (coefficient lost; probably '4k_ns' with the 4 "
     "read as '+', as printed symmetrically at row 1, column 5).",
-    "Row 6 (OCR line 7) has 9 entries: columns 1-6 are read left-aligned (the stray '+' before "
+    "Row 6 (line 7) has 9 entries: columns 1-6 are read left-aligned (the stray '+' before "
     "column 1's k_n - k_s is dropped); the last three entries cannot be assigned to columns 7-8.",
-    "Row 7 (OCR line 8) is clean.",
-    "Row 8 (OCR line 9) has 9 entries: columns 1-3 left-aligned, columns 5-8 right-aligned (ending "
+    "Row 7 (line 8) is clean.",
+    "Row 8 (line 9) has 9 entries: columns 1-3 left-aligned, columns 5-8 right-aligned (ending "
     "in the diagonal 5k_n + k_s); the two entries between ('-k_s', '-2k_ns') are column 4, illegible.",
 )
 
@@ -179,7 +189,7 @@ def printed_A_g_entries() -> list[list[object]]:
          Illegible("k_{n}^{g} - k_{s}^{g}", "probably -2k_ns"),
          Illegible("k_{n}^{g} - 2k_{ns}^{g}", "probably -2k_ns"),
          kn + 5 * ks, z, kn - ks, kn - ks,
-         Illegible("", "absent: the OCR row has 7 entries")],
+         Illegible("", "absent: the transcribed row has 7 entries")],
         [Illegible("+k_{ns}^{g}", "probably 4k_ns"),
          kn - ks, kn - ks, z, kn + 5 * ks, -2 * kns, -2 * kns, kn + ks],
         [kn - ks, z, z, kn - ks, -2 * kns, kn + ks, r6_tail, r6_tail],
@@ -195,27 +205,41 @@ def printed_A_g() -> list[list[object]]:
             for row in printed_A_g_entries()]
 
 
-#: Eq. (37)'s A^u: the OCR has "and" after A^g followed by the closing remarks.
-A_U_MISSING = Missing("eq. (37)'s [A^u] is absent from the OCR ('and' followed by nothing)")
+#: Eq. (37)'s A^u: the transcription has "and" after A^g followed by the closing remarks.
+A_U_MISSING = Missing("eq. (37)'s [A^u] is absent from the transcription ('and' followed by nothing)")
 
 # ---------------------------------------------------------------------------
 # Tables 3-4 (the few printed numbers that test the k_ns signs of A^g)
 # ---------------------------------------------------------------------------
 
-#: Table 4, K^g of the irregular assemblies (kN/mm): (k_n, k_s, k_ns).
-TABLE_4_K_G = {576: (0.6, 0.5, -7.7e-3), 1152: (0.4, 0.3, 2.5e-3)}
-#: Table 3, column "model results" (1e-5 kN): A computed by the authors from Table 4's constants.
-TABLE_3_MODEL = {
-    576: {"A_111111": 100.2, "A_111112": 0.5, "A_112122": 0.5, "A_111211": -0.9, "A_122222": 0.9,
-          "A_211212": -0.5, "A_212222": -0.5, "A_221222": -0.5},
-    1152: {"A_111111": 33.9, "A_111112": -0.1, "A_112122": -0.1, "A_111211": 0.1, "A_122222": -0.1,
-           "A_211212": 0.1, "A_212222": 0.1, "A_221222": 0.1},
-}
-#: Table 2, C^M_11 "model results" (GPa) and Table 4 K^M, to estimate l^2 = l^4N_p / l^2N_p.
-TABLE_2_C_M_11 = {288: 17.7, 576: 19.0, 1152: 18.3}
-TABLE_4_K_M = {288: (16.8, 7.5), 576: (17.1, 7.5), 1152: (16.8, 7.2)}
-TABLE_3_A_111111 = {288: 257.9, 576: 100.2, 1152: 33.9}
-TABLE_4_K_G_ALL = {288: (0.8, 0.7), 576: (0.6, 0.5), 1152: (0.4, 0.3)}
+#: Table 3's entries of the i = l = 2 block (and i = l = 1) that test the k_ns signs of eq. (37)
+TABLE_3_SIGN_ENTRIES = ("A_111112", "A_112122", "A_111211", "A_122222", "A_211212", "A_212222", "A_221222")
+
+
+def _printed(table: int, component: str, assembly: int, column: str) -> float:
+    """One number of the paper's Tables 2-4 as printed (``derive/data/paper_tables.csv``)."""
+    from grainmech.derive import paper_tables
+
+    return paper_tables.value(_tables(), table, component, str(assembly), column)
+
+
+@lru_cache(maxsize=1)
+def _tables():
+    from grainmech.derive import paper_tables
+
+    return tuple(paper_tables.load())
+
+
+def table_4_K_g(N: int) -> tuple[float, float, float]:
+    """Table 4, K^g of a tridisperse assembly (kN/mm): (k_n, k_s, k_ns)."""
+    return tuple(_printed(4, c, N, "inverted") for c in ("K_n^g", "K_s^g", "K_ns^g"))
+
+
+def table_3_model(N: int) -> dict[str, float]:
+    """Table 3, column "model results" (1e-5 kN): A computed by the authors from Table 4's constants."""
+    return {c: _printed(3, c, N, "model results") for c in ("A_111111",) + TABLE_3_SIGN_ENTRIES}
+
+
 #: Section 4.2: radii 19, 22, 28 um in proportions 52, 26, 22 %.
 RADII_UM = ((19.0, 0.52), (22.0, 0.26), (28.0, 0.22))
 
@@ -325,10 +349,20 @@ class AppendixReport:
                 "factors": [dict(f) for f in self.factors],
                 "findings": list(self.findings)}
 
+    def mismatches(self) -> list[Entry]:
+        return [e for e in self.entries if e.status == "mismatch"]
+
     def to_table(self) -> str:
+        """Plain text: one line per entry; a note shared by several entries is written once, below."""
+        notes: dict[str, int] = {}
+        for e in self.entries:
+            if e.note:
+                notes[e.note] = notes.get(e.note, 0) + 1
+        marks = {t: f"[{k}]" for k, t in enumerate((t for t, n in notes.items() if n > 1), 1)}
         head = ("matrix", "row", "col", "status", "printed", "derived", "note")
-        rows = [(e.matrix, str(e.row), str(e.col), e.status, e.printed, e.derived, e.note) for e in self.entries]
-        cap = (6, 3, 3, 9, 40, 40, 0)
+        rows = [(e.matrix, str(e.row), str(e.col), e.status, e.printed, e.derived, marks.get(e.note, e.note))
+                for e in self.entries]
+        cap = (6, 3, 3, 29, 40, 40, 0)
         widths = [min(max(len(r[i]) for r in rows + [head]), cap[i] or 10**6) for i in range(len(head))]
 
         def fmt(r):
@@ -341,7 +375,10 @@ class AppendixReport:
 
         lines = [fmt(head), "  ".join("-" * w for w in widths[:-1]) + "  ----"]
         lines += [fmt(r) for r in rows]
-        lines += ["", "common factors (printed = factor x derived):"]
+        if marks:
+            lines += ["", "notes:"] + [f"  {m} ({notes[t]} entries) {t}" for t, m in marks.items()]
+        lines += ["", "common factors (printed = factor x derived; entries equal after it read "
+                  f"'{EQUAL_UP_TO_FACTOR}'):"]
         lines += [f"  {f['matrix']}: {f['factor']}  ({f['explanation']})" for f in self.factors]
         lines += ["", "counts:"]
         lines += [f"  {m}: " + ", ".join(f"{k} {v}" for k, v in cnt.items() if v) for m, cnt in self.counts().items()]
@@ -388,7 +425,7 @@ def _compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
             v = value(p)
             ds = _str(d)
             if isinstance(p, Illegible):
-                note = f"raw OCR: '{p.raw}'" + (f"; {p.reading}" if p.reading else "")
+                note = f"transcribed as '{p.raw}'" + (f"; {p.reading}" if p.reading else "")
                 entries.append(Entry(name, i + 1, j + 1, "ILLEGIBLE", ds, "illegible", note, None, d))
                 continue
             if v is None:  # missing: a whole matrix, or a named constant without formula
@@ -410,7 +447,8 @@ def _compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
             if not ok:
                 r = sp.simplify(v / d) if d != 0 else None
                 note = f"printed/derived = {r}" if r is not None else "derived is 0"
-            entries.append(Entry(name, i + 1, j + 1, ps, ds, "match" if ok else "mismatch", note, v, d))
+            status = "mismatch" if not ok else EQUAL if factor == 1 else EQUAL_UP_TO_FACTOR
+            entries.append(Entry(name, i + 1, j + 1, ps, ds, status, note, v, d))
     return entries, factor, count, total
 
 
@@ -432,13 +470,15 @@ def _table3_sign_evidence() -> str:
     printed = hypotheses()["K22_coupling_reversed"][1]
     votes = Counter()
     detail = []
-    for N, (kn, ks, kns) in TABLE_4_K_G.items():
+    for N in (576, 1152):  # N = 288's k_ns^g (1.2e-4) is too small to move the printed digit
+        kn, ks, kns = table_4_K_g(N)
         vals = {k_n: kn, k_s: ks, k_ns: kns}
-        for comp, tv in TABLE_3_MODEL[N].items():
+        model = table_3_model(N)
+        for comp, tv in model.items():
             if comp == "A_111111":
                 continue
             _, r, cc = notation.parse_component(comp)
-            a0 = TABLE_3_MODEL[N]["A_111111"]  # the ratio to A_111111 removes l^4 N_p
+            a0 = model["A_111111"]  # the ratio to A_111111 removes l^4 N_p
             pd = a0 * float((derived[r, cc] / derived[0, 0]).subs(vals))
             pp = a0 * float((printed[r, cc] / printed[0, 0]).subs(vals))
             who = "derived" if abs(pd - tv) < abs(pp - tv) else "printed"
@@ -454,11 +494,11 @@ def _prefactor_evidence() -> str:
     """Implied length sqrt(l^4N_p / l^2N_p) from Tables 2-4 under the printed 1/16 and the derived 1/64."""
     mean_r = sum(r * w for r, w in RADII_UM)
     parts = []
-    for N in TABLE_2_C_M_11:
-        knM, ksM = TABLE_4_K_M[N]
-        l2Np = TABLE_2_C_M_11[N] * 8 / (3 * knM + ksM)          # eq. (35), kN/mm^2 per kN/mm
-        kng, ksg = TABLE_4_K_G_ALL[N]
-        l4Np_16 = TABLE_3_A_111111[N] * 1e-5 * 16 / (5 * kng + ksg)  # eq. (37) as printed
+    for N in (288, 576, 1152):
+        knM, ksM = (_printed(4, c, N, "inverted") for c in ("K_n^M", "K_s^M"))
+        l2Np = _printed(2, "C^M_11", N, "model results") * 8 / (3 * knM + ksM)   # eq. (35), kN/mm^2 per kN/mm
+        kng, ksg, _ = table_4_K_g(N)
+        l4Np_16 = _printed(3, "A_111111", N, "model results") * 1e-5 * 16 / (5 * kng + ksg)  # eq. (37) as printed
         for pref, l4Np in (("1/16", l4Np_16), ("1/64", 4 * l4Np_16)):
             parts.append(f"N={N} {pref}: {1000 * np.sqrt(l4Np / l2Np):.0f} um")
     return ("Tables 2-4 cannot fix A^g's prefactor (l^4 N_p of the assemblies is not printed): the length "
@@ -490,7 +530,7 @@ def compare() -> AppendixReport:
     factors.append({"matrix": "C^m", "factor": str(f),
                     "explanation": f"ratio printed/derived of {n} of {tot} entries with a known value "
                                    "(C^m_11, C^m_12 from eq. (35) via the 'formally similar' remark)"})
-    findings.append("Eq. (36) C^m: the formulas of its constants are not in the OCR; only rows 1-2 of the pattern "
+    findings.append("Eq. (36) C^m: the formulas of its constants are not in the transcription; only rows 1-2 of the pattern "
                     "are legible (rows 3-4 are repeated fragments, 8 entries illegible). The legible pattern "
                     "(C11 C12 C13 C14 / C12 C11 C13 C14) is consistent with the derivation, which gives "
                     f"C^m_13 = {_str(cf.C_m[0, 2])}, C^m_14 = {_str(cf.C_m[0, 3])} = -C^m_13, "
@@ -511,7 +551,7 @@ def compare() -> AppendixReport:
                     "without the 1/4 of eq. (31a); the 1/4 is dropped, not moved (it is in no entry: the ratio "
                     f"is {f} for {n} of {tot} legible nonzero entries, and -{f} for the rest). "
                     "We keep eq. (31a) with its 1/4.")
-    findings.append("Eq. (37) OCR row reading: " + " ".join(A_G_ROW_READING))
+    findings.append("Eq. (37), how the transcribed rows are read: " + " ".join(A_G_ROW_READING))
     mism = [x for x in e if x.status == "mismatch"]
     if mism:
         findings.append("A^g mismatches (after the factor): " + ", ".join(
@@ -545,6 +585,6 @@ def compare() -> AppendixReport:
     entries += e
     factors.append({"matrix": "A^u", "factor": "none", "explanation": A_U_MISSING.why})
     nz = sum(1 for x in cf.A_u if x != 0)
-    findings.append(f"A^u (eq. 37) is missing from the OCR: all 64 entries recorded as missing; the derivation "
+    findings.append(f"A^u (eq. 37) is missing from the transcription: all 64 entries recorded as missing; the derivation "
                     f"(eq. 31b) has {nz} nonzero entries, +-G l^2 N_p/2 at (ijk, lmn) with i != j, l != m, k = n.")
     return AppendixReport(entries=entries, factors=factors, findings=findings)

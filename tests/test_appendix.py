@@ -2,8 +2,8 @@
 
 Expected values come from ``sympy.integrate`` over t of the integrands of
 eqs. (29)-(31a) written out here from eqs. (28) and (34), from hand counts of
-the OCR text of eq. (37), and from the OCR text itself; never from the code's
-own output.
+the transcribed text of eq. (37) (``derive/data/appendix_I.txt``, shipped with the
+package), and from that text itself; never from the code's own output.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ import sympy as sp
 from grainmech.derive import appendix
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT.parent / "shared" / "paper" / "misra_poorsolhjouy_2015_memocs.txt"
 
 t = sp.Symbol("t", real=True)
 kn, ks, kns = sp.symbols("k_n k_s k_ns", real=True)
@@ -94,24 +93,29 @@ def test_A_g_printed_prefactor_is_4_times_eq_31a(report):
     assert {x["matrix"]: x["factor"] for x in report.factors}["C^M"] == "1"
 
 
-def test_entries_marked_match_equal_derivation(report):
+def test_entries_marked_equal_are_equal_and_up_to_the_factor_only_with_it(report):
     factor = {f["matrix"]: sp.sympify(f["factor"]) for f in report.factors if f["factor"] != "none"}
-    matched = [e for e in report.entries if e.status == "match"]
-    assert matched
-    for e in matched:
-        assert sp.simplify(e.printed_expr / factor[e.matrix] - e.derived_expr) == 0, e
+    equal = [e for e in report.entries if e.status == "equal"]
+    scaled = [e for e in report.entries if e.status == "equal up to the common factor"]
+    assert equal and scaled
+    for e in equal:      # equal as printed, no factor
+        assert sp.simplify(e.printed_expr - e.derived_expr) == 0, e
+    for e in scaled:     # A^g: printed = 4 x derived (eq. 37's 1/16 against eq. 31a's 1/64), never equal as printed
+        assert factor[e.matrix] == 4
+        assert sp.simplify(e.printed_expr / 4 - e.derived_expr) == 0, e
+        assert e.derived_expr == 0 or sp.simplify(e.printed_expr - e.derived_expr) != 0, e
     # re-check a few against sympy.integrate (independent of grainmech.derive.average)
     for row, col in ((1, 5), (2, 2), (4, 4), (5, 2), (7, 6), (8, 8)):
         e = _entry(report, "A^g", row, col)
-        assert e.status == "match"
+        assert e.status == "equal up to the common factor"
         idx = triple(appendix.notation.LABELS_A[row - 1]) + triple(appendix.notation.LABELS_A[col - 1])
         assert sp.simplify(e.printed_expr / 4 - A_g_full(idx)) == 0, (row, col)
     e = _entry(report, "C^m", 2, 1)                   # C^m_12 = C^m_2211
-    assert e.status == "match" and sp.simplify(e.printed_expr - C_full(1, 1, 0, 0)) == 0
+    assert e.status == "equal" and sp.simplify(e.printed_expr - C_full(1, 1, 0, 0)) == 0
 
 
 def test_A_g_mismatches_are_the_k_ns_signs_of_the_i2_l2_block(report):
-    # hand reading of the OCR of eq. (37): -2k_ns at these places where +2k_ns is expected
+    # hand reading of the transcription of eq. (37): -2k_ns at these places where +2k_ns is expected
     expected = {(5, 6), (5, 7), (6, 5), (7, 5), (7, 8), (8, 6), (8, 7)}
     got = {(e.row, e.col) for e in report.entries if e.matrix == "A^g" and e.status == "mismatch"}
     assert got == expected
@@ -143,22 +147,23 @@ def test_hypothesis_K22_slip_reproduces_every_legible_entry():
 
 def test_illegible_and_missing_counts(report):
     counts = report.counts()
-    # hand count of the OCR of eq. (37): row 4 cols 1-3 and 8, row 5 col 1, row 6 cols 7-8, row 8 col 4
-    assert counts["A^g"] == {"match": 49, "mismatch": 7, "illegible": 8, "missing": 0}
+    # hand count of the transcription of eq. (37): row 4 cols 1-3 and 8, row 5 col 1, row 6 cols 7-8, row 8 col 4
+    assert counts["A^g"] == {"equal": 0, "equal up to the common factor": 49, "mismatch": 7, "illegible": 8,
+                             "missing": 0}
     assert {(e.row, e.col) for e in report.entries if e.matrix == "A^g" and e.status == "illegible"} == {
         (4, 1), (4, 2), (4, 3), (4, 8), (5, 1), (6, 7), (6, 8), (8, 4)}
     assert counts["C^m"]["illegible"] == 8        # rows 3-4 of eq. (36)
-    assert counts["A^u"] == {"match": 0, "mismatch": 0, "illegible": 0, "missing": 64}
-    assert counts["C^M"]["match"] == 9
+    assert counts["A^u"]["missing"] == 64 and sum(counts["A^u"].values()) == 64
+    assert counts["C^M"]["equal"] == 9
 
 
-def test_ocr_lines_are_the_papers_text():
-    if not PAPER.exists():
-        pytest.skip(f"paper text not found at {PAPER}")
-    text = PAPER.read_text()
+def test_transcribed_lines_are_the_papers_text():
+    # the shipped transcription (derive/data/appendix_I.txt), read here with its own regular expression
+    text = (ROOT / "derive" / "data" / "appendix_I.txt").read_text()
+    assert "doi:10.2140/memocs.2015.3.285" in text.splitlines()[0]
     m = re.search(r"\\frac\{1\}\{16\} l\^\{4\} N_\{p\}.*?\\begin\{matrix\}(.*?)\\end\{matrix\}", text, re.S)
     lines = [x.strip().replace("^{g}", "") for x in m.group(1).split(r"\\") if x.strip()]
-    assert tuple(lines) == appendix.A_G_OCR_LINES
+    assert tuple(lines) == appendix.transcribed_A_g_lines()
     assert [len(x.split("&")) for x in lines] == [8, 8, 8, 8, 7, 8, 9, 8, 9]
 
     def parse(cell):  # a tiny LaTeX reader for the clean rows: "5k_{n} + k_{s}" -> 5*k_n + k_s
@@ -166,8 +171,8 @@ def test_ocr_lines_are_the_papers_text():
         return sp.sympify(cell, locals={"k_n": kn, "k_s": ks, "k_ns": kns})
 
     entries = appendix.printed_A_g_entries()
-    for row, line in ((1, 1), (2, 2), (3, 3), (7, 8)):   # clean rows: row -> OCR line
-        assert [parse(x) for x in appendix.A_G_OCR_LINES[line - 1].split("&")] == entries[row - 1]
+    for row, line in ((1, 1), (2, 2), (3, 3), (7, 8)):   # clean rows: row -> transcribed line
+        assert [parse(x) for x in lines[line - 1].split("&")] == entries[row - 1]
 
 
 def test_json_schema(report):
@@ -179,15 +184,19 @@ def test_json_schema(report):
         assert e["matrix"] in ("C^M", "C^m", "A^g", "A^u")
         size = {"C^M": 3, "C^m": 4, "A^g": 8, "A^u": 8}[e["matrix"]]
         assert 1 <= e["row"] <= size and 1 <= e["col"] <= size
-        assert e["status"] in ("match", "mismatch", "illegible", "missing")
+        assert e["status"] in ("equal", "equal up to the common factor", "mismatch", "illegible", "missing")
         assert isinstance(e["printed"], str) and isinstance(e["derived"], str)
         if e["status"] == "illegible":
-            assert e["printed"] == "ILLEGIBLE" and "raw OCR" in e["note"]
+            assert e["printed"] == "ILLEGIBLE" and "transcribed as" in e["note"]
     assert len(d["entries"]) == 9 + 16 + 64 + 64
     for f in d["factors"]:
         assert set(f) == {"matrix", "factor", "explanation"}
     assert all(isinstance(x, str) for x in d["findings"]) and d["findings"]
-    assert "A^g" in report.to_table() and "findings:" in report.to_table()
+    table = report.to_table()
+    assert "A^g" in table and "findings:" in table
+    # the note of the 64 missing A^u entries is written once, with its count
+    entries_and_notes = table.split("common factors")[0]
+    assert entries_and_notes.count("[A^u] is absent from the transcription") == 1 and "(64 entries)" in table
 
 
 def test_cli_check_appendix_json_runs():
@@ -197,7 +206,9 @@ def test_cli_check_appendix_json_runs():
     d = json.loads(out.stdout)
     assert len(d["entries"]) == 153
     g = {(e["row"], e["col"]): e for e in d["entries"] if e["matrix"] == "A^g"}
-    assert g[(5, 6)]["status"] == "mismatch" and g[(1, 1)]["status"] == "match"
-    table = subprocess.run([sys.executable, "-m", "grainmech", "check-appendix"], cwd=ROOT,
-                           capture_output=True, text=True, timeout=120)
-    assert table.returncode == 0 and "common factors" in table.stdout
+    assert g[(5, 6)]["status"] == "mismatch" and g[(1, 1)]["status"] == "equal up to the common factor"
+    strict = subprocess.run([sys.executable, "-m", "grainmech", "check-appendix", "--strict"], cwd=ROOT,
+                            capture_output=True, text=True, timeout=120)
+    # the 7 k_ns signs of eq. (37) (test above) are mismatches: --strict fails and names them
+    assert strict.returncode == 1 and "common factors" in strict.stdout
+    assert "7 printed entries mismatch" in strict.stderr and "A^g(5,6)" in strict.stderr

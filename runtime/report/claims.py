@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from grainmech.runtime.report import paper_tables
+from grainmech.derive import paper_tables
 
 HOLDS, FAILS, PAPER_ONLY, OURS_ONLY, PARTLY = ("holds", "does not hold", "holds in the paper's numbers only",
                                               "holds in ours only", "partly")

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from grainmech.derive import notation
-from grainmech.runtime.report import paper_tables
+from grainmech.derive import paper_tables
 
 #: rows of the minimal periodic cells of A, B, C (conventions: 1 x 2, 2 x 4, 2 x 6 sites)
 PAPER_ROWS = {"A": 2, "B": 4, "C": 6}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from grainmech.runtime.report import paper_tables
+from grainmech.derive import paper_tables
 from grainmech.runtime.report.rows import NEAR_ZERO, Reproduction, Row
 
 #: a relative difference above this needs a finding

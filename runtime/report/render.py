@@ -21,7 +21,7 @@ TABLE_TITLES = {
     "3": "Table 3: tridisperse assemblies, A",
     "4": "Table 4: inverted grain-pair constants",
 }
-TRANSCRIPTION = ("The paper's values are those of its text as transcribed (`runtime/report/data/paper_tables.csv`, "
+TRANSCRIPTION = ("The paper's values are those of its text as transcribed (`derive/data/paper_tables.csv`, "
                  "typos included).")
 NEAR_ZERO_NOTE = (f"Entries that the paper prints as 0, or where either side is below {NEAR_ZERO:.0%} of the largest "
                   "printed value of the same tensor and column, show the absolute difference only: a relative "

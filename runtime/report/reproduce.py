@@ -26,7 +26,7 @@ from dataclasses import replace
 
 from grainmech.derive import notation
 from grainmech.runtime import progress
-from grainmech.runtime.report import paper_tables
+from grainmech.derive import paper_tables
 from grainmech.runtime.report.diameter import implied_diameter
 from grainmech.runtime.report.rows import Reproduction, classify, make_row
 
