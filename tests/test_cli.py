@@ -111,3 +111,36 @@ def test_von_mises_note_says_even_harmonics_only():
     notes = " ".join(d.harmonics().notes)
     # Jacobi-Anger: exp(kappa cos 2u) = I_0(kappa) + 2 sum_n I_n(kappa) cos(2 n u): even orders only
     assert "every even order" in notes and "every order;" not in notes
+
+
+def _cli(*args):
+    proc = subprocess.run([sys.executable, "-m", "grainmech", *args], capture_output=True, text=True, env=ENV,
+                          cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def test_identify_names_the_diameter_and_the_one_table_1_implies():
+    # B's unit cell has 4 rows of height (sqrt 3 / 2) d (conventions); Table 1's A is that of a cell 1 mm
+    # high, i.e. d = 1/(2 sqrt 3) = 0.2887 mm; the default d = 1 mm is said to be the default
+    out = _cli("identify", "--assembly", "B", "--tensors", "A")
+    assert "disk diameter d = 1 mm (the default" in out
+    d = float(out.split("implies d = ")[1].split(" mm")[0])
+    assert abs(d - 1 / (2 * 3 ** 0.5)) < 2e-3
+    assert "A [N at d = 1 mm (the default diameter)]" in out
+    # at the implied diameter A_111111 is Table 1's 8.2 N (printed with one decimal)
+    at = _cli("identify", "--assembly", "B", "--tensors", "A", "--diameter", f"{1 / (2 * 3 ** 0.5):.6f}")
+    row = [ln.split() for ln in at.splitlines() if ln.split()[:1] == ["111"] and len(ln.split()) == 9][0]
+    assert abs(float(row[1]) - 8.2) <= 0.05 + 1e-3
+
+
+def test_invert_explains_its_output():
+    a = _cli("invert", "--assembly", "A")
+    assert "+- : the least-squares standard error" in a and "cond inf" in a
+    assert "K_ns^M is undetermined" in a
+    # assembly A: every grain of its unit cell is a boundary grain (Section 4.1), so C^m = A = 0
+    assert "C_m is exactly zero (in assembly A every grain of the unit cell is a boundary grain" in a
+    assert "A is exactly zero" in a
+    c = _cli("invert", "--assembly", "C")
+    assert "relative residual 0.48" in c and "isotropic model explains only" in c
+    assert "G = 0.112" in c and "not resolved" in c and "the simulation used G = 0" in c

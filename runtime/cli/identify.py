@@ -1,8 +1,16 @@
 """``grainmech identify``: C^M, C^m, A of an assembly by the discrete experiments of Section 3.2.
 
 Prints labelled tables (components named as in the paper: ``C^M_11``,
-``C^m_34``, ``A_112122``; C in GPa, A in kN and N) or, with ``--json``, the
-:meth:`grainmech.runtime.mechanics.identify.Identification.to_dict` of the result.
+``C^m_34``, ``A_112122``; C in GPa, A in N) or, with ``--json``, the
+:meth:`grainmech.runtime.mechanics.identify.Identification.to_dict` of the result (A in kN) with
+the disk diameter used.
+
+The paper does not state the disk diameter of its assemblies A, B, C.  They are built with
+``--diameter`` (default 1 mm); C^M and C^m do not depend on it, A scales with its square, and the
+output says which diameter the paper's printed A of Table 1 implies (unit cells 1 mm high:
+``grainmech.runtime.report.diameter``).  Above :data:`LONG` grains the packing and the
+identification show progress with an estimate of the time left on a terminal (the estimate scales
+the benchmark medians of ``docs/benchmarks.md``); ``--json`` and ``--quiet`` keep stderr silent.
 """
 
 from __future__ import annotations
@@ -10,6 +18,12 @@ from __future__ import annotations
 import argparse
 
 DEFAULTS = {"kn": 17.5, "ks": 8.75, "kns": 0.0, "G": 0.0}
+#: above this many grains the work shows progress
+LONG = 10_000
+#: medians of docs/benchmarks.md (2-core machine, 1e5 grains) and their fitted exponents in N: the
+#: time-left estimates of the progress line
+PACKING_S_1E5, PACKING_EXPONENT = 665.0, 1.28
+IDENTIFY_S_1E5, IDENTIFY_EXPONENT = 10.2, 1.06
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +37,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--G", type=float, default=DEFAULTS["G"], help="moment stiffness G, kN mm (default 0)")
     parser.add_argument("--method", default="condensation", help="condensation (Schur complement) or energy")
     parser.add_argument("--solver", default="auto", help="auto, splu or cholmod")
+    parser.add_argument("--diameter", type=float, default=None, metavar="D",
+                        help="disk diameter of the paper's assemblies A, B, C in mm (default 1; the paper does not "
+                             "state it: the output names the one its Table 1 implies)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
 def _table(name: str, M, unit: str, scale: float = 1.0) -> list[str]:
@@ -59,20 +77,75 @@ def _entries(name: str, M, unit: str, scale: float = 1.0) -> list[str]:
             for i in range(n) for j in range(i, n)]
 
 
+def _build(spec: str, diameter: float | None):
+    """The assembly of ``spec`` (A, B, C at ``diameter``), with progress for a large packing."""
+    from grainmech.runtime import progress
+    from grainmech.runtime.assembly import PAPER_LAYOUTS, from_spec, paper_assembly
+
+    key = str(spec).strip().upper()
+    if key in PAPER_LAYOUTS:
+        d = 1.0 if diameter is None else float(diameter)
+        if not (d > 0 and d < float("inf")):
+            raise ValueError(f"--diameter must be a positive number of mm, got {diameter!r}")
+        return paper_assembly(key, diameter=d), d
+    if diameter is not None:
+        raise ValueError(f"--diameter applies to the paper's assemblies A, B, C only, not to {spec!r}")
+    head, *rest = str(spec).split(":")
+    if head.lower() == "tridisperse" and len(rest) == 2 and rest[0].isdigit() and int(rest[0]) > LONG:
+        n = int(rest[0])
+        with progress.task(f"packing {n} grains", expected_seconds=PACKING_S_1E5 * (n / 1e5) ** PACKING_EXPONENT):
+            return from_spec(spec), None
+    return from_spec(spec), None
+
+
+def diameter_lines(name: str, d: float, A) -> list[str]:
+    """What the output says about the diameter of assembly ``name`` (A [8, 8] kN computed at ``d``)."""
+    from grainmech.runtime.report.diameter import implied_diameter
+
+    lines = [f"disk diameter d = {d:g} mm ({'the default' if d == 1.0 else '--diameter'}; the paper does not "
+             "state it): C^M and C^m do not depend on it, A scales with d^2"]
+    if A is None:
+        return lines
+    fit = implied_diameter(name, A / d ** 2)
+    if fit is None:
+        lines.append("  (Table 1 prints no A for assembly A: it is zero there)")
+        return lines
+    lines.append(f"  the paper's printed A of {name} (Table 1) implies d = {fit['d']:.4f} mm (a unit cell "
+                 f"{fit['cell_height']:.3f} mm high): at that d every A entry is {fit['d2'] / d ** 2:.4g} times the "
+                 f"values below; `--diameter {fit['d']:.4f}` computes them there")
+    return lines
+
+
 def run(args) -> int:
     import json
 
     import numpy as np
 
-    from grainmech.runtime.assembly import from_spec
     from grainmech.runtime.mechanics.identify import identify
 
+    from grainmech.runtime import progress
+
+    if args.json or args.quiet:
+        progress.set_quiet(True)
     tensors = tuple(t.strip() for t in str(args.tensors).split(",") if t.strip())
-    asm = from_spec(args.assembly)
-    ident = identify(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, tensors=tensors, bc=args.bc,
-                     method=args.method, solver=args.solver)
+    asm, diameter = _build(args.assembly, args.diameter)
+    kw = dict(k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, tensors=tensors, bc=args.bc, method=args.method,
+              solver=args.solver)
+    if asm.n_grains > LONG:
+        expected = IDENTIFY_S_1E5 * (asm.n_grains / 1e5) ** IDENTIFY_EXPONENT * len(tensors) / 3
+        with progress.task(f"identify {'+'.join(tensors)} on {asm.n_grains} grains", expected_seconds=expected):
+            ident = identify(asm, **kw)
+    else:
+        ident = identify(asm, **kw)
     if args.json:
-        print(json.dumps(ident.to_dict(), indent=2))
+        out = ident.to_dict()
+        if diameter is not None:
+            from grainmech.runtime.report.diameter import implied_diameter
+
+            fit = None if ident.A is None else implied_diameter(asm.name, ident.A / diameter ** 2)
+            out["diameter_mm"] = diameter
+            out["diameter_implied_by_table_1_mm"] = None if fit is None else fit["d"]
+        print(json.dumps(out, indent=2))
         return 0
     d = ident.diagnostics
     print(f"assembly {d['assembly']}: {d['n_grains']} grains, {d['n_contacts']} load-bearing contacts, "
@@ -80,13 +153,16 @@ def run(args) -> int:
           f"solver={', '.join(d['solver'])}, factor {d['factor_seconds']:.3g} s")
     if not d["rotations"]:
         print("  " + d["rotations_note"])
+    if diameter is not None:
+        print("\n".join(diameter_lines(asm.name, diameter, ident.A)))
     for name in ("C_M", "C_m", "A"):
         M = ident.tensor(name)
         if M is None:
             continue
         print()
         if name == "A":
-            print("\n".join(_table(name, M, "N", 1e3)))
+            at = "" if diameter is None else f" at d = {diameter:g} mm" + (" (the default diameter)" if diameter == 1.0 else "")
+            print("\n".join(_table(name, M, "N" + at, 1e3)))
         else:
             print("\n".join(_table(name, M, "GPa")))
         entry = d["tensors"][name]

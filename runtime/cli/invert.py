@@ -6,6 +6,13 @@ Input: ``--tensors FILE.json`` as printed by ``grainmech identify --json``
 paper's ``K_n = 2 K_s = 17.5 kN/mm`` (``grainmech.runtime.mechanics.identify``).  Prints the
 constants with residuals, condition numbers and the undetermined constants
 (``grainmech.runtime.continuum.invert``), or one JSON object with ``--json``.
+
+The table explains itself (:func:`explain`): what ``+-`` means, what an infinite condition number
+means, which constants the data cannot determine and why, when a tensor is zero (every constant
+is then 0 because the data hold no stiffness, not because the grain pairs have none), and when
+the isotropic model fits a tensor badly (a large relative residual: the constants are then a
+least-squares projection, and a constant smaller than twice its ``+-`` is not resolved, like the
+G = 0.11 kN mm of assembly C whose grains have G = 0).
 """
 
 from __future__ import annotations
@@ -16,7 +23,21 @@ from pathlib import Path
 
 #: K in kN/mm; G in kN mm (A in kN = G l^2 N_p with l^2 N_p = sum |l|^2 / V, V = area x 1 mm)
 UNITS = {"K": "kN/mm", "G": "kN mm"}
-# the "+-" printed beside a constant is its least-squares standard error (grainmech.runtime.continuum.invert.Inversion.stderr)
+#: the assumed grain-pair constants of --assembly (the paper's runs)
+SIMULATED = {"K_n": 17.5, "K_s": 8.75, "K_ns": 0.0, "G": 0.0}
+#: a relative residual above this means the isotropic model does not describe the tensor
+BAD_FIT = 0.1
+#: what each tensor's experiment measures (for the zero-tensor explanation)
+MEASURES = {"C_M": "macro-strain", "C_m": "fluctuation", "A": "second-gradient"}
+
+LEGEND = [
+    "+- : the least-squares standard error of the constant, s sqrt(diag((D^T D)^+)) with s^2 = residual^2 / "
+    "(equations - rank): the scatter the fit would have if its residual were noise. A measured tensor's misfit "
+    "is not noise: read it as 'a constant smaller than twice its +- is not resolved by these data'. '+- 0' with "
+    "residual 0 means the fit is exact, not that the constant is known beyond the data.",
+    "cond inf : the fit's matrix is singular because some constant does not enter the model tensor at all "
+    "(listed as undetermined); 'cond (determined part)' is the error amplification of the other constants.",
+]
 
 
 def add_arguments(p) -> None:
@@ -54,6 +75,38 @@ def _fmt(v) -> str:
     return f"{v:.6g}"
 
 
+def explain(kind: str, inv, tensor, assembly: str | None = None) -> list[str]:
+    """Lines that say what the numbers of one inversion mean (see the module docstring)."""
+    import numpy as np
+
+    out = []
+    for name in inv.undetermined:
+        out.append(f"  {name} is undetermined: it does not enter the isotropic model of {kind} (eqs. 35-37; k_ns "
+                   "cancels in the symmetric C^M), so no tensor determines it; hence cond = inf.")
+    M = np.asarray(tensor, dtype=float)
+    if M.size and float(np.max(np.abs(M))) == 0.0:
+        why = (" (in assembly A every grain of the unit cell is a boundary grain, so the experiment moves no "
+               "grain relative to the imposed field)" if assembly and assembly.strip().upper() == "A" else "")
+        out.append(f"  {kind} is exactly zero{why}: every constant fits as 0 with +- 0. The data hold no "
+                   f"{MEASURES.get(kind, '')} stiffness; it says nothing about the stiffness of the grain "
+                   "pairs.")
+        return out
+    if inv.rel_residual > BAD_FIT:
+        out.append(f"  relative residual {inv.rel_residual:.2f}: the isotropic model explains only "
+                   f"{1 - inv.rel_residual ** 2:.0%} of the squared norm of this {kind}; the constants are the "
+                   "closest isotropic fit to an anisotropic tensor, not grain-pair properties.")
+    weak = [n for n, v in inv.constants.items()
+            if n not in inv.undetermined and math.isfinite(inv.stderr.get(n, float("nan")))
+            and inv.stderr[n] > 0 and abs(v) < 2 * inv.stderr[n]]
+    for n in weak:
+        v, se = inv.constants[n], inv.stderr[n]
+        sim = SIMULATED.get(n.split("^")[0]) if assembly else None
+        known = f" (the simulation used {n.split('^')[0]} = {sim:g})" if sim is not None else ""
+        out.append(f"  {n} = {v:.3g} +- {se:.2g} is not resolved (|value| < 2 x its +-){known}: it absorbs part of "
+                   "the misfit.")
+    return out
+
+
 def run(args) -> int:
     import numpy as np
 
@@ -70,7 +123,8 @@ def run(args) -> int:
 
         ident = idf.identify(from_spec(args.assembly), k_n=17.5, k_s=8.75)
         data = ident.to_dict()
-        source = f"assembly {args.assembly} (identified, K_n = 2 K_s = 17.5 kN/mm)"
+        source = (f"assembly {args.assembly} (identified with K_n = 2 K_s = 17.5 kN/mm, K_ns = G = 0; the disk "
+                  "diameter does not change the constants)")
     else:
         data = _load_tensors(args.tensors)
         source = args.tensors
@@ -88,6 +142,7 @@ def run(args) -> int:
         print(json.dumps(out, indent=2, allow_nan=False))
         return 0
     lines = [f"grain-pair constants from {source}; density: {args.density}", ""]
+    lines += [f"note: {x}" for x in LEGEND] + [""]
     for kind, inv in inversions.items():
         lines.append(f"{kind}  (fit on {inv.n_entries} entries, subspace {inv.subspace})")
         for name, v in inv.constants.items():
@@ -101,6 +156,7 @@ def run(args) -> int:
         lines.append("  undetermined: " + (", ".join(inv.undetermined) if inv.undetermined else "none"))
         if inv.asymmetry > 1e-12:
             lines.append(f"  input asymmetry |M - M^T|/|M| = {inv.asymmetry:.2e} (fitted its symmetric part)")
+        lines += explain(kind, inv, tensors[kind], args.assembly)
         lines.append("")
     print("\n".join(lines).rstrip())
     return 0
