@@ -1,0 +1,121 @@
+"""Running the benchmarks and the summary: ``run_benchmarks`` writes each benchmark's JSON (and PNG)
+and ``summary.md``, the digest of every goal of every benchmark JSON in the folder.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from grainmech.runtime.bench.harness import BENCHMARKS, SCHEMA, _machine_line, _pyplot, machine_info, write_json
+from grainmech.runtime.bench.derive import bench_derive, plot_derive
+from grainmech.runtime.bench.closed_forms import bench_closed_forms, plot_closed_forms
+from grainmech.runtime.bench.identify import bench_identify, plot_identify
+from grainmech.runtime.bench.solvers import bench_solvers, plot_solvers
+
+
+def _verdict(v) -> str:
+    return "" if v is None else ("pass" if v else "FAIL")
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    if isinstance(v, dict):
+        return "; ".join(f"{k} {_fmt(x)}" for k, x in v.items()
+                         if not isinstance(x, dict) and k != "note" and not (isinstance(x, list) and len(x) > 4))
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def summary_markdown(docs: dict) -> str:
+    """A Markdown digest of benchmark documents ``{name: doc}``: machine, when, and every goal.
+
+    Generated from the JSON so that quoted figures are copied, not retyped.
+    """
+    lines = ["# grainmech bench: summary", ""]
+    seen = set()
+    for name, d in docs.items():
+        m = d.get("machine", {})
+        key = (m.get("cpu_model"), m.get("cpu_count"))
+        if key not in seen:
+            seen.add(key)
+            lines += [f"Machine: {_machine_line(d)}; {m.get('memory_gb')} GB; Python {m.get('python')}, "
+                      f"numpy {m.get('numpy')}, scipy {m.get('scipy')}; OPENBLAS_CORETYPE set: "
+                      f"{m.get('openblas_coretype_set')}; optional: {_fmt(m.get('optional', {}))}.", ""]
+    lines += ["| benchmark | finished (load at start), wall | goal | measured | verdict |", "|---|---|---|---|---|"]
+    for name, d in docs.items():
+        la = d.get("machine", {}).get("load_average_at_start")
+        when = f"{d.get('created', '?')} ({la[0] if la else '?'}), {d.get('wall_s', 0):.0f} s" + (
+            ", QUICK" if d.get("quick") else "")
+        for goal, g in d.get("goals", {}).items():
+            parts = {k: v for k, v in g.items() if isinstance(v, dict) and "pass" in v} if isinstance(g, dict) else {}
+            if parts:  # one row per compared baseline
+                for sub, gv in parts.items():
+                    lines.append(f"| {name} | {when} | {goal} vs {sub} | {_fmt({k: v for k, v in gv.items() if k != 'pass'})} "
+                                 f"| {_verdict(gv.get('pass'))} |")
+            else:
+                lines.append(f"| {name} | {when} | {goal} | {_fmt({k: v for k, v in g.items() if k != 'pass'})} "
+                             f"| {_verdict(g.get('pass'))} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick: bool = False,
+                   max_grains: int | None = None, log=print) -> list[Path]:
+    """Run the chosen benchmark(s); write ``<name>.json`` (+ ``.png``) into ``out``; return the paths."""
+    if which != "all" and which not in BENCHMARKS:
+        raise ValueError(f"unknown benchmark {which!r}; choose from {', '.join(BENCHMARKS)} or all")
+    if max_grains is not None and max_grains < 100:
+        raise ValueError(f"--max-grains must be at least 100, got {max_grains}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = BENCHMARKS if which == "all" else (which,)
+    plt = _pyplot()
+    paths = []
+    for name in names:
+        machine = machine_info()
+        tic = time.perf_counter()
+        if name == "derive":
+            res, plot = bench_derive(quick, log), plot_derive
+        elif name == "closed-forms":
+            res, plot = bench_closed_forms(quick, log), plot_closed_forms
+        elif name == "identify":
+            res, plot = bench_identify(quick, max_grains, out, log), plot_identify
+        else:
+            res, plot = bench_solvers(quick, max_grains, out, log), plot_solvers
+        doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": time.perf_counter() - tic,
+               "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+               "command": "grainmech bench " + name + (" --quick" if quick else "")
+                          + (f" --max-grains {max_grains}" if max_grains else ""),
+               "plot": None}
+        doc.update(res)
+        stem = name.replace("-", "_")
+        if plt is not None:
+            try:
+                paths.append(plot(doc, out / f"{stem}.png", plt))
+                doc["plot"] = f"{stem}.png"
+            except Exception as exc:  # a plot must never lose the measurements
+                doc["plot"] = f"failed: {exc}"
+        else:
+            doc["plot"] = "matplotlib not installed: JSON only (pip install matplotlib)"
+        paths.insert(len(paths) - (1 if plt is not None and doc["plot"] == f"{stem}.png" else 0),
+                     write_json(out / f"{stem}.json", doc))
+        log(f"wrote {out / (stem + '.json')}" + (f" and {stem}.png" if doc['plot'] == f'{stem}.png' else ""))
+    # the digest covers every benchmark JSON in the folder (this run's and earlier ones')
+    from grainmech.atomic import atomic_write_text
+
+    docs = {}
+    for f in sorted(out.glob("*.json")):
+        try:
+            d = json.loads(f.read_text())
+        except ValueError:
+            continue
+        if isinstance(d, dict) and d.get("schema") == SCHEMA:
+            docs[f.stem] = d
+    paths.append(atomic_write_text(out / "summary.md", summary_markdown(docs)))
+    log(f"wrote {out / 'summary.md'}")
+    return paths
