@@ -159,7 +159,7 @@ def _lowest_value(f, tt: np.ndarray, x: np.ndarray, vals: dict, n_minima: int = 
         c, h = float(tt[i]), h0
         for _ in range(6):
             g = np.linspace(c - h, c + h, 65)
-            v = f(g, **vals)
+            v = f(g % (2 * np.pi), **vals)  # the density on [0, 2 pi) (eq. 17a), also for a non-periodic text
             k = int(np.argmin(v))
             c, h = float(g[k]), h / 32
             if np.isfinite(v[k]) and v[k] < best_x:

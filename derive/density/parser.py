@@ -56,7 +56,8 @@ class _Parser:
 
     def convert(self, node, depth: int = 0) -> sp.Expr:
         if depth > _MAX_DEPTH:
-            self.fail("expression nested too deeply near", self.segment(node), node)
+            self.fail(f"expression too deep: more than {_MAX_DEPTH} operations nested or chained (a sum of more "
+                      f"than {_MAX_DEPTH} terms is a chain that deep) near", self.segment(node), node)
         d = depth + 1
         if isinstance(node, ast.Constant):
             v = node.value
@@ -203,7 +204,7 @@ def parse_density(text: str) -> Density:
     try:
         expr = _Parser(wrapped, shift=1).convert(tree.body)
     except RecursionError:
-        raise ValueError("xi expression is nested too deeply") from None
+        raise ValueError(f"xi expression too deep: more than {_MAX_DEPTH} operations nested or chained") from None
     if expr.has(sp.I):
         raise ValueError(f"xi = {text!r} is not real: it evaluates to {expr}, which contains the imaginary unit")
     if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo):

@@ -4,6 +4,7 @@ times at most one von Mises factor (Jacobi-Anger), within a size budget.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import sympy as sp
@@ -212,7 +213,10 @@ def _exact_harmonics_cached(expr: sp.Expr, order: int):
     A0 = _real(two_pi * _z_coefficient(series, 0))
     notes = _odd_notes(coeffs, order)
     if any(V is not None for _, V in series):
-        notes.append("von Mises factor: xi has harmonics of every order; only the even ones up to 6 "
+        # exp(B cos(k t - c)) times z^p has harmonics p + n k only: their common divisor is the step
+        step = math.gcd(*(V[1] for _, V in series if V is not None), *(p for P, _ in series for p in P))
+        which = "every order" if step == 1 else "every even order" if step == 2 else f"every order divisible by {step}"
+        notes.append(f"von Mises factor: xi has harmonics of {which}; only the even ones up to 6 "
                      "enter (29)-(31)")
     else:
         degree = max((abs(k) for P, _ in series for k, c in P.items() if sp.expand(c) != 0), default=0)
