@@ -1,0 +1,351 @@
+"""Bloch dispersion of a periodic grain assembly: ``K(k) U = omega^2 M U`` with the contact model of Section 3.1.
+
+Degrees of freedom and contact kinematics are those of :mod:`grainmech.runtime.mechanics.stiffness`
+(``q_c = (delta.n, delta.s, theta)``, ``delta = (u_b - u_a) - (R_a w_a + R_b w_b) s``,
+``theta = w_b - w_a``, eq. 19 for ``D_c``).  A Bloch wave ``u_g(x) = U_g exp(i k.x_g)`` over
+every periodic image: factoring ``exp(i k.x_a)`` out of contact ``c`` leaves the phase
+``exp(i k.l_c)`` on every entry of its ``b`` end, so
+
+    B(k) = B_a + Phi(k) B_b,    Phi(k) = diag(exp(i k.l_c)) (each contact's three rows),
+    K(k) = B(k)^H D B(k)                                     (Hermitian, eq. 23 at k = 0),
+
+with ``B_a + B_b = B`` the kinematic matrix.  ``K(k)`` is assembled as this one sparse product
+(no loop over contacts).  This is the gauge in which ``K(k)`` is analytic in ``k`` and a
+uniform ``U`` is a long plane wave (:mod:`grainmech.runtime.mechanics.longwave` expands it).
+
+Inertia (``M`` diagonal): a disk of radius ``R`` and thickness ``t = 1 mm`` (conventions) has
+the mass ``m = rho pi R^2 t`` and the rotational inertia ``I = m R^2 / 2``.
+
+Units.  Lengths mm, forces kN (conventions), so ``K`` is in kN/mm (translations), kN (coupling)
+and kN mm (rotations).  The consistent mass unit is kN s^2/mm = 10^6 kg, so with
+``rho`` in kg/m^3::
+
+    m = rho * 1e-15 * pi R^2 t      [kN s^2/mm]      (1 kg/m^3 = 1e-15 kN s^2/mm^4)
+
+and ``omega`` comes out in rad/s with no further factor.  Wave vectors are in 1/mm.
+
+Rattlers (grains with fewer than 2 contacts) are removed exactly as in ``identify``
+(:func:`grainmech.runtime.mechanics.experiments.build_system`), with their mass; when no contact
+has ``K_s``, ``K_ns`` or ``G`` the rotations carry no stiffness and their DOFs are dropped.
+
+Eigenproblem: with ``M^-1/2`` the problem is the standard Hermitian ``Kt = M^-1/2 K M^-1/2``.
+Small cells (``n_dofs <= dense_limit``) use ``numpy.linalg.eigh``; large ones shift-invert
+Arnoldi (``scipy.sparse.linalg.eigs``) with one complex SuperLU factorisation of
+``Kt - sigma I`` per wave vector, ``sigma < 0`` just below the spectrum (``Kt`` is positive
+semi-definite, so ``Kt - sigma I`` is positive definite and needs no pivoting).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
+from grainmech.runtime.mechanics.stiffness import contact_stiffness
+
+#: Out-of-plane thickness of every disk, mm (conventions, "Units").
+THICKNESS = 1.0
+#: 1 kg/m^3 in the consistent mass-density unit kN s^2/mm^4 (kN s^2/mm = 1e6 kg, 1 m^3 = 1e9 mm^3).
+KG_PER_M3 = 1e-15
+#: Default grain density, kg/m^3 (quartz).
+RHO_DEFAULT = 2650.0
+#: Largest number of DOFs solved densely.
+DENSE_LIMIT = 1500
+#: Shift of the sparse solver: ``sigma = -SHIFT * mean(diag(Kt))``.
+SHIFT = 1e-7
+
+
+@dataclass(frozen=True)
+class BlochSystem:
+    """Everything the dispersion of one assembly needs, built once.
+
+    Attributes
+    ----------
+    system : the load-bearing :class:`~grainmech.runtime.mechanics.experiments.System` (rattlers removed).
+    B_a, B_b : [3 nc, nd] csr, the kinematic matrix split by contact end (``B_a + B_b = B``
+        restricted to the active DOFs ``system.dofs``).
+    l : [nc, 2] mm, branch vectors.
+    mass : [nd] kN s^2/mm (translations) and kN s^2 mm (rotations), the diagonal of ``M``.
+    kind : [nd] int, 0 = u1, 1 = u2, 2 = w, for each active DOF.
+    rho : grain density, kg/m^3.  volume : cell area x 1 mm, mm^3.
+    """
+
+    system: ex.System
+    B_a: sp.csr_matrix
+    B_b: sp.csr_matrix
+    l: np.ndarray
+    mass: np.ndarray
+    kind: np.ndarray
+    rho: float
+    volume: float
+
+    @property
+    def n_dofs(self) -> int:
+        return int(self.mass.shape[0])
+
+    @property
+    def mean_density(self) -> float:
+        """``rho_bar``: mass of the load-bearing grains per cell volume, kN s^2/mm^4 (x 1e15 for kg/m^3)."""
+        return float(self.mass[self.kind == 0].sum() / self.volume)
+
+    @property
+    def n_acoustic(self) -> int:
+        """Branches with ``omega -> 0`` as ``k -> 0``: the rigid modes of ``K(0)`` (two translations;
+        a uniform rotation too when rotations are kept but no contact has ``K_s``)."""
+        s = self.system
+        extra = bool(s.rotations and not np.any(s.stiffness.k_s != 0))
+        return 2 + int(extra)
+
+    def K(self, k: np.ndarray) -> sp.csr_matrix:
+        """``K(k) = B(k)^H D B(k)`` [nd, nd] complex Hermitian for one wave vector ``k`` [2] (1/mm)."""
+        phase = np.exp(1j * (self.l @ np.asarray(k, dtype=float)))
+        Bk = self.B_a + sp.diags(np.repeat(phase, 3)) @ self.B_b
+        return (Bk.conj().T @ (self.system.D @ Bk)).tocsr()
+
+
+def split_kinematic_matrix(contacts: Contacts, radii: np.ndarray, n_grains: int) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """``(B_a, B_b)`` [3 nc, 3 ng]: the entries of the kinematic matrix (stiffness.kinematic_matrix) on the
+    ``a`` end and on the ``b`` end of each contact, so that ``B_a + B_b = B``::
+
+        3c   : -n.u_a          |  +n.u_b
+        3c+1 : -s.u_a - R_a w_a |  +s.u_b - R_b w_b
+        3c+2 : -w_a            |  +w_b
+    """
+    radii = np.asarray(radii, dtype=float)
+    a = np.asarray(contacts.a, dtype=np.int64)
+    b = np.asarray(contacts.b, dtype=np.int64)
+    nc = a.shape[0]
+    n, s = contacts.normal, contacts.tangent
+    c3 = 3 * np.arange(nc, dtype=np.int64)
+    rows = np.concatenate([c3, c3, c3 + 1, c3 + 1, c3 + 1, c3 + 2])
+    shape = (3 * nc, 3 * n_grains)
+
+    def end(g, sign):
+        cols = np.concatenate([3 * g, 3 * g + 1, 3 * g, 3 * g + 1, 3 * g + 2, 3 * g + 2])
+        vals = np.concatenate([sign * n[:, 0], sign * n[:, 1], sign * s[:, 0], sign * s[:, 1],
+                               -radii[g], sign * np.ones(nc)])
+        return sp.coo_matrix((vals, (rows, cols)), shape=shape).tocsr()
+
+    return end(a, -1.0), end(b, 1.0)
+
+
+def _check_rho(rho) -> float:
+    try:
+        r = float(rho)
+    except (TypeError, ValueError):
+        raise ValueError(f"rho must be a grain density in kg/m^3, got {rho!r}") from None
+    if not (np.isfinite(r) and r > 0):
+        raise ValueError(f"rho must be a positive finite grain density in kg/m^3, got {rho!r}")
+    return r
+
+
+def bloch_system(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT,
+                 contacts: Contacts | None = None) -> BlochSystem:
+    """Build the :class:`BlochSystem` of a periodic assembly (contacts, rattlers removed, B_a, B_b, M).
+
+    ``k_n, k_s, k_ns, G`` as in ``identify`` (eq. 19; scalars or one value per contact found);
+    ``rho`` grain density in kg/m^3.  Raises ValueError for a non-positive density or an
+    assembly without contacts (an assembly is always periodic: its cell is the period).
+    """
+    rho = _check_rho(rho)
+    if contacts is None:
+        contacts = find_contacts(assembly.centres, assembly.radii, assembly.cell)
+    if contacts.n_contacts == 0:
+        raise ValueError(f"assembly {getattr(assembly, 'name', '')!r} has no contacts: no wave propagates")
+    stiff = contact_stiffness(contacts.n_contacts, k_n, k_s, k_ns, G)
+    system = ex.build_system(assembly.centres, assembly.radii, assembly.area * THICKNESS, contacts, stiff)
+    Ba, Bb = split_kinematic_matrix(system.contacts, system.radii, system.n_grains)
+    dofs = system.dofs
+    grain, kind = np.divmod(dofs, 3)
+    R = system.radii[grain]
+    m = rho * KG_PER_M3 * np.pi * R**2 * THICKNESS
+    mass = np.where(kind == 2, m * R**2 / 2.0, m)
+    return BlochSystem(system=system, B_a=Ba[:, dofs].tocsr(), B_b=Bb[:, dofs].tocsr(), l=system.contacts.l,
+                       mass=mass, kind=kind, rho=rho, volume=system.volume)
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """Result of :func:`dispersion`.
+
+    Attributes
+    ----------
+    wavevectors : [m, 2] 1/mm.
+    omega : [m, nb] rad/s, ascending at each wave vector (branches sorted, crossings not tracked).
+    shares : [m, nb, 3] kinetic-energy shares of each mode: longitudinal (translation along k),
+        transverse (translation across k), rotational (``I |w|^2``); NaN for L, T at ``k = 0``.
+    labels : [nb] 'acoustic' for the ``n_acoustic`` lowest sorted branches (those with
+        ``omega -> 0`` as ``k -> 0``), 'optical' for the others.
+    modes : [m, nd, nb] complex or None: ``U`` with ``U^H M U = 1`` over the active DOFs ``dofs``.
+    dofs : [nd] int, the DOF index ``3 g + {0, 1, 2}`` of each mode row.
+    diagnostics : method (dense / shift-invert), seconds, sizes, rho_bar.
+    """
+
+    wavevectors: np.ndarray
+    omega: np.ndarray
+    shares: np.ndarray
+    labels: tuple[str, ...]
+    modes: np.ndarray | None
+    dofs: np.ndarray
+    diagnostics: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"units": {"wavevectors": "1/mm", "omega": "rad/s"},
+                "wavevectors": self.wavevectors.tolist(), "omega": self.omega.tolist(),
+                "shares": {"order": ["longitudinal", "transverse", "rotational"], "values": self.shares.tolist()},
+                "labels": list(self.labels), "diagnostics": self.diagnostics}
+
+
+def _check_wavevectors(wavevectors) -> np.ndarray:
+    try:
+        k = np.asarray(wavevectors, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"wavevectors must be a numeric array [m, 2] in 1/mm, got {wavevectors!r}") from None
+    if k.ndim == 1 and k.shape == (2,):
+        k = k[None, :]
+    if k.ndim != 2 or k.shape[1] != 2 or k.shape[0] < 1:
+        raise ValueError(f"wavevectors must have shape [m, 2] (1/mm), got {list(k.shape)}")
+    if not np.all(np.isfinite(k)):
+        raise ValueError("wavevectors must be finite")
+    return k
+
+
+def _shares(bs: BlochSystem, U: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """[nb, 3] kinetic-energy shares (L, T, R) of the modes ``U`` [nd, nb] at wave vector ``k`` [2]."""
+    e = bs.mass[:, None] * np.abs(U) ** 2
+    total = e.sum(axis=0)
+    rot = e[bs.kind == 2].sum(axis=0)
+    kk = float(np.hypot(*k))
+    if kk == 0.0:
+        return np.stack([np.full_like(total, np.nan), np.full_like(total, np.nan), rot / total], axis=1)
+    n = k / kk
+    u1, u2 = U[bs.kind == 0], U[bs.kind == 1]
+    m = bs.mass[bs.kind == 0][:, None]
+    long_ = (m * np.abs(n[0] * u1 + n[1] * u2) ** 2).sum(axis=0)
+    trans = (m * np.abs(-n[1] * u1 + n[0] * u2) ** 2).sum(axis=0)
+    return np.stack([long_ / total, trans / total, rot / total], axis=1)
+
+
+def _dense(Kt: sp.spmatrix, nb: int) -> tuple[np.ndarray, np.ndarray]:
+    w, V = np.linalg.eigh(Kt.toarray())
+    return w[:nb], V[:, :nb]
+
+
+def _shift_invert(Kt: sp.csr_matrix, nb: int, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ``nb`` lowest eigenpairs of the Hermitian PSD ``Kt``: Arnoldi on ``(Kt - sigma I)^-1``, one complex LU."""
+    from scipy.sparse.linalg import LinearOperator, eigs, splu
+
+    n = Kt.shape[0]
+    A = sp.csc_matrix(Kt - sigma * sp.eye(n, format="csr"))
+    # Hermitian positive definite: diagonal pivots suffice (as ex.Factor), symmetric MMD ordering
+    lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    op = LinearOperator((n, n), matvec=lu.solve, dtype=complex)
+    mu, V = eigs(op, k=nb, which="LM", tol=0.0, ncv=min(n - 1, max(2 * nb + 1, 24)))
+    lam = sigma + 1.0 / mu.real
+    order = np.argsort(lam)
+    V = V[:, order]
+    V /= np.linalg.norm(V, axis=0)
+    return lam[order], V
+
+
+def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, n_branches=6,
+               return_modes: bool | None = None, method: str = "auto", dense_limit: int = DENSE_LIMIT,
+               bloch: BlochSystem | None = None) -> Dispersion:
+    """The ``n_branches`` lowest branches ``omega(k)`` of a periodic assembly (Bloch waves, Section 3.1 model).
+
+    Parameters
+    ----------
+    assembly : :class:`grainmech.runtime.assembly.Assembly` (its cell is the period).
+    wavevectors : [m, 2] wave vectors in 1/mm.
+    k_n, k_s, k_ns, G : grain-pair constants of eq. (19) (kN/mm; G in kN mm), as in ``identify``.
+    rho : grain density in kg/m^3 (default 2650).
+    n_branches : number of branches (at most the number of active DOFs).
+    return_modes : keep the mode vectors (default: only when ``m * n_dofs <= 2e6``).
+    method : 'auto' (dense up to ``dense_limit`` DOFs), 'dense' or 'sparse'.
+    bloch : a prebuilt :func:`bloch_system` (then ``assembly`` and the constants are not used).
+
+    Returns a :class:`Dispersion`: ``omega`` [m, n_branches] rad/s ascending, mode shares and
+    labels, and the modes.
+    """
+    t0 = time.perf_counter()
+    k = _check_wavevectors(wavevectors)
+    if isinstance(n_branches, bool) or int(n_branches) != n_branches or n_branches < 1:
+        raise ValueError(f"n_branches must be a positive integer, got {n_branches!r}")
+    if method not in ("auto", "dense", "sparse"):
+        raise ValueError(f"unknown method {method!r}; expected 'auto', 'dense' or 'sparse'")
+    bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho)
+    nd = bs.n_dofs
+    nb = int(n_branches)
+    if nb > nd:
+        raise ValueError(f"n_branches = {nb} exceeds the {nd} degrees of freedom of the load-bearing assembly")
+    use_dense = method == "dense" or (method == "auto" and nd <= dense_limit)
+    if not use_dense and nb >= nd - 1:
+        raise ValueError(f"n_branches = {nb} needs the dense solver for {nd} DOFs (method='dense')")
+    if return_modes is None:
+        return_modes = k.shape[0] * nd <= 2_000_000
+    s = 1.0 / np.sqrt(bs.mass)
+    Sm = sp.diags(s)
+    lam = np.empty((k.shape[0], nb))
+    shares = np.empty((k.shape[0], nb, 3))
+    modes = np.empty((k.shape[0], nd, nb), dtype=complex) if return_modes else None
+    sigma = None
+    for i, kv in enumerate(k):
+        Kt = (Sm @ bs.K(kv) @ Sm).tocsr()
+        if use_dense:
+            w, V = _dense(Kt, nb)
+        else:
+            if sigma is None:
+                sigma = -SHIFT * float(np.mean(Kt.diagonal().real))
+            w, V = _shift_invert(Kt, nb, sigma)
+        U = s[:, None] * V      # U^H M U = V^H V = 1
+        lam[i] = w
+        shares[i] = _shares(bs, U, kv)
+        if modes is not None:
+            modes[i] = U
+    scale = max(float(np.max(np.abs(lam))), 1e-300)
+    if not np.all(np.isfinite(lam)):
+        raise FloatingPointError("the dispersion eigenproblem returned non-finite omega^2")
+    # omega^2 >= 0 (K PSD): round-off negatives of the zero modes at k = 0 are clipped, larger ones are errors
+    if np.any(lam < -1e-9 * scale):
+        raise FloatingPointError(f"negative omega^2 = {lam.min():.3e} (relative {lam.min() / scale:.2e}): "
+                                 "the stiffness matrix is not positive semi-definite")
+    omega = np.sqrt(np.clip(lam, 0.0, None))
+    na = min(bs.n_acoustic, nb)
+    labels = tuple(["acoustic"] * na + ["optical"] * (nb - na))
+    diag = {"assembly": getattr(assembly, "name", "assembly") if assembly is not None else "assembly",
+            "n_grains": int(bs.system.n_grains), "n_rattlers": int(bs.system.rattlers.size),
+            "n_contacts": int(bs.system.contacts.n_contacts), "n_dofs": nd, "rotations": bool(bs.system.rotations),
+            "method": "dense (numpy.linalg.eigh)" if use_dense else "shift-invert Arnoldi, one complex SuperLU per k",
+            "sigma": sigma, "rho": bs.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,
+            "n_acoustic": int(bs.n_acoustic), "seconds": time.perf_counter() - t0}
+    return Dispersion(wavevectors=k, omega=omega, shares=shares, labels=labels, modes=modes,
+                      dofs=bs.system.dofs.copy(), diagnostics=diag)
+
+
+def path(points, n_per_segment: int) -> np.ndarray:
+    """Wave vectors [m, 2] along the polyline through ``points`` [p, 2] (1/mm), ``n_per_segment`` per segment,
+    the last point included."""
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 2:
+        raise ValueError(f"a path needs at least two points [p, 2], got shape {list(p.shape)}")
+    if int(n_per_segment) != n_per_segment or n_per_segment < 1:
+        raise ValueError(f"n_per_segment must be a positive integer, got {n_per_segment!r}")
+    t = np.arange(n_per_segment) / n_per_segment
+    segs = [p[i] + t[:, None] * (p[i + 1] - p[i]) for i in range(p.shape[0] - 1)]
+    return np.concatenate(segs + [p[-1:]], axis=0)
+
+
+def direction(angle_deg: float, k_max: float, n: int, k_min: float = 0.0) -> np.ndarray:
+    """``n`` wave vectors [n, 2] along the direction ``angle_deg`` (degrees from x1), ``|k|`` from k_min to k_max (1/mm)."""
+    if not (np.isfinite(angle_deg) and np.isfinite(k_max) and k_max > k_min >= 0):
+        raise ValueError(f"direction needs finite angle and 0 <= k_min < k_max, got angle={angle_deg!r}, "
+                         f"k_min={k_min!r}, k_max={k_max!r}")
+    if int(n) != n or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    t = np.deg2rad(angle_deg)
+    mag = np.linspace(k_min, k_max, int(n))
+    return mag[:, None] * np.array([np.cos(t), np.sin(t)])[None, :]

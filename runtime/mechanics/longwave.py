@@ -1,0 +1,280 @@
+"""Exact long-wave expansion of the acoustic branches: ``rho_bar omega^2 = c(n) k^2 + d(n) k^4 + O(k^6)``.
+
+The Bloch matrix of :mod:`grainmech.runtime.mechanics.dispersion`, ``K(k) = B(k)^H D B(k)`` with
+``B(k) = B_a + diag(exp(i k.l)) B_b``, is expanded along a direction ``n`` (``k = eps n``)::
+
+    B(eps) = sum_p eps^p B_p,   B_0 = B,   B_p = (i^p / p!) diag((n.l)^p) B_b   (p >= 1),
+    K(eps) = sum_p eps^p K_p,   K_p = sum_{a+b=p} B_a^H D B_b.
+
+``K_0 = S`` (eq. 23) has the uniform translations ``E`` [nd, 2] as null space.  Writing a mode
+as ``U = E a + Q y`` with ``Q`` the M-orthogonal complement of ``E`` and eliminating ``y``
+(Schur complement, exact) gives the 2x2 problem ``H_eff(lambda, eps) a = lambda m a``
+(``m`` = translational mass of the cell), with the reduced resolvent
+``R_0 = Q (Q^H K_0 Q)^-1 Q^H``: the solution of ``K_0 x = r - M E (E^H r)/m`` with zero
+mass-weighted mean translation, computed with the factorisation of the periodic
+identification (``experiments.make_experiment(system, 'C_M', 'periodic')``: one grain pinned).
+With ``W_p = K_p E``, ``X_1 = R_0 W_1``, ``X_2 = R_0 W_2``, ``Y = K_1 X_1``::
+
+    H_2 = E^H K_2 E - X_1^H W_1
+    H_3 = E^H K_3 E - X_1^H W_2 - W_2^H X_1 + X_1^H K_1 X_1
+    H_4 = E^H K_4 E - X_1^H W_3 - W_3^H X_1 - W_2^H X_2 + X_1^H K_1 X_2 + X_2^H K_1 X_1
+          + X_1^H K_2 X_1 - Y^H R_0 Y
+    J   = X_1^H M X_1                                      (inertia of the fluctuation field)
+    H_eff = eps^2 H_2 + eps^3 H_3 + eps^4 H_4 - lambda eps^2 J + O(eps^5).
+
+So ``lambda = eps^2 h_i/m + eps^4 nu4_i``, ``h_i, a_i`` the eigenpairs of ``H_2``, and
+
+    nu4_i = [a_i^H (H_4 - (h_i/m) J) a_i + sum_{j != i} |a_j^H H_3 a_i|^2 / (h_i - h_j)] / m,
+    c_i = h_i / V,   d_i = m nu4_i / V,   rho_bar = m / V.
+
+``H_2 / V`` is the Christoffel matrix ``C_ijkl n_j n_l`` of the relaxed periodic gradient
+stiffness (the periodic ``C^M`` where the contacts touch; overlapping contacts couple the
+antisymmetric gradient through ``delta = omega (|l| - R_a - R_b) s``, which the report
+quantifies).  Every ``K_p`` is a polynomial in ``n``: all right-hand sides are solved once
+per monomial (4 for ``X_1``, 6 for ``X_2``, 6 for ``R_0 Y``: 16 solves with one real
+factorisation), and ``c(n)``, ``d(n)`` for any number of directions are small dense contractions.
+No finite differences in ``k`` and no fit.
+
+Units: ``c`` in GPa (kN/mm^2), ``d`` in GPa mm^2 = kN, ``rho_bar`` in kN s^2/mm^4 (x 1e15 for
+kg/m^3); with ``k`` in 1/mm, ``omega^2 = (c k^2 + d k^4) / rho_bar`` is in (rad/s)^2.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.dispersion import BlochSystem, KG_PER_M3, RHO_DEFAULT, bloch_system
+
+#: A polynomial in the direction n = (n1, n2): {(p, q): coefficient array} for n1^p n2^q.
+Poly = dict
+
+
+def _add(out: Poly, key, value) -> None:
+    out[key] = out[key] + value if key in out else value
+
+
+def _B_weights(bs: BlochSystem, p: int) -> Poly:
+    """Row weights of ``B_p = (i^p/p!) diag((n.l)^p) B_b`` as a polynomial: {(q, p-q): [3 nc] complex}."""
+    l1, l2 = bs.l[:, 0], bs.l[:, 1]
+    c = (1j ** p) / math.factorial(p)
+    return {(q, p - q): np.repeat(c * math.comb(p, q) * l1**q * l2 ** (p - q), 3) for q in range(p + 1)}
+
+
+class _Expansion:
+    """The operators ``B_p``, ``B_p^H``, ``K_p`` applied to polynomial vectors, and ``R_0``."""
+
+    def __init__(self, bs: BlochSystem, factor: ex.Factor, free: np.ndarray):
+        self.bs = bs
+        self.B = (bs.B_a + bs.B_b).tocsr()
+        self.Bb = bs.B_b
+        self.BbT = bs.B_b.T.tocsr()
+        self.BT = self.B.T.tocsr()
+        self.D = bs.system.D
+        self.factor = factor
+        self.free = free
+        nd = bs.n_dofs
+        self.E = np.zeros((nd, 2))
+        self.E[bs.kind == 0, 0] = 1.0
+        self.E[bs.kind == 1, 1] = 1.0
+        self.m = float(bs.mass[bs.kind == 0].sum())
+        self._w = {p: _B_weights(bs, p) for p in range(1, 5)}
+        self.n_solves = 0
+
+    def Bp(self, p: int, X: Poly) -> Poly:
+        if p == 0:
+            return {k: self.B @ v for k, v in X.items()}
+        out: Poly = {}
+        for kx, v in X.items():
+            Bv = self.Bb @ v
+            for kw, w in self._w[p].items():
+                _add(out, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * Bv)
+        return out
+
+    def BpH(self, p: int, Q: Poly) -> Poly:
+        if p == 0:
+            return {k: self.BT @ v for k, v in Q.items()}
+        out: Poly = {}
+        for kq, v in Q.items():
+            for kw, w in self._w[p].items():
+                _add(out, (kq[0] + kw[0], kq[1] + kw[1]), self.BbT @ (np.conj(w)[:, None] * v))
+        return out
+
+    def K(self, p: int, X: Poly) -> Poly:
+        out: Poly = {}
+        for a in range(p + 1):
+            Q = self.Bp(p - a, X)
+            for k, v in self.BpH(a, {k: self.D @ v for k, v in Q.items()}).items():
+                _add(out, k, v)
+        return out
+
+    def R0(self, X: Poly) -> Poly:
+        """``R_0 r``: project out ``M E``, solve the pinned ``K_0``, remove the mass-weighted mean translation."""
+        M, E, m = self.bs.mass, self.E, self.m
+        keys = list(X)
+        cols = [X[k] for k in keys]
+        widths = [c.shape[1] for c in cols]
+        r = np.concatenate(cols, axis=1)
+        r = r - (M[:, None] * E) @ (E.T @ r) / m
+        rr = np.concatenate([r.real, r.imag], axis=1)[self.free]
+        self.n_solves += rr.shape[1]
+        sol = np.zeros((self.bs.n_dofs, rr.shape[1]))
+        sol[self.free] = self.factor.solve(rr)
+        x = sol[:, : r.shape[1]] + 1j * sol[:, r.shape[1]:]
+        x = x - E @ (E.T @ (M[:, None] * x)) / m
+        out, s = {}, 0
+        for k, w in zip(keys, widths):
+            out[k] = x[:, s:s + w]
+            s += w
+        return out
+
+
+def _inner(X: Poly, Y: Poly) -> Poly:
+    """``X^H Y`` as a polynomial of [c_x, c_y] matrices."""
+    out: Poly = {}
+    for kx, u in X.items():
+        for ky, v in Y.items():
+            _add(out, (kx[0] + ky[0], kx[1] + ky[1]), u.conj().T @ v)
+    return out
+
+
+def _sum(*terms: tuple[float, Poly]) -> Poly:
+    out: Poly = {}
+    for c, P in terms:
+        for k, v in P.items():
+            _add(out, k, c * v)
+    return out
+
+
+def _herm(P: Poly) -> Poly:
+    return {k: v.conj().T for k, v in P.items()}
+
+
+def evaluate(P: Poly, n: np.ndarray) -> np.ndarray:
+    """Evaluate a polynomial of [2, 2] matrices at the directions ``n`` [m, 2]: [m, 2, 2]."""
+    n = np.atleast_2d(np.asarray(n, dtype=float))
+    out = 0
+    for (p, q), v in P.items():
+        out = out + (n[:, 0] ** p * n[:, 1] ** q)[:, None, None] * v[None]
+    return np.broadcast_to(out, (n.shape[0], 2, 2)).copy() if np.isscalar(out) else out
+
+
+@dataclass(frozen=True)
+class LongWave:
+    """Polynomial coefficients of the expansion (see the module docstring), for any direction.
+
+    ``H2, H3, H4, J`` : {(p, q): [2, 2] complex} polynomials in ``n`` (degrees 2, 3, 4, 2);
+    ``mass`` kN s^2/mm, ``volume`` mm^3; ``diagnostics`` sizes, solves, seconds.
+    """
+
+    H2: Poly
+    H3: Poly
+    H4: Poly
+    J: Poly
+    mass: float
+    volume: float
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def rho_bar(self) -> float:
+        """Mean density of the load-bearing grains, kN s^2/mm^4 (x 1e15 for kg/m^3)."""
+        return self.mass / self.volume
+
+    def christoffel(self, n) -> np.ndarray:
+        """``H_2(n)/V`` [m, 2, 2] GPa: the Christoffel matrix of the relaxed periodic stiffness."""
+        return evaluate(self.H2, _unit(n)).real / self.volume
+
+    def coefficients(self, n) -> tuple[np.ndarray, np.ndarray]:
+        """``(c, d)`` [m, 2] for the unit directions ``n`` [m, 2] (or angles [m] in radians):
+        ``rho_bar omega^2 = c k^2 + d k^4``, c in GPa, d in GPa mm^2 = kN, branches by ascending ``c``."""
+        n = _unit(n)
+        H2 = evaluate(self.H2, n)
+        H3 = evaluate(self.H3, n)
+        H4 = evaluate(self.H4, n)
+        J = evaluate(self.J, n)
+        h, a = np.linalg.eigh(0.5 * (H2 + np.conj(np.swapaxes(H2, -1, -2))))
+        m = self.mass
+        c = h / self.volume
+        d = np.empty_like(c)
+        for i in range(2):
+            ai = a[:, :, i]
+            aj = a[:, :, 1 - i]
+            first = np.einsum("mk,mkl,ml->m", ai.conj(), H4 - (h[:, i] / m)[:, None, None] * J, ai).real
+            gap = h[:, i] - h[:, 1 - i]
+            coupling = np.abs(np.einsum("mk,mkl,ml->m", aj.conj(), H3, ai)) ** 2
+            with np.errstate(divide="ignore", invalid="ignore"):
+                second = np.where(coupling == 0.0, 0.0, coupling / gap)
+            d[:, i] = (first + second) / self.volume
+        return c, d
+
+    def to_dict(self, angles_deg) -> dict:
+        t = np.deg2rad(np.asarray(angles_deg, dtype=float))
+        c, d = self.coefficients(t)
+        return {"units": {"c": "GPa", "d": "kN (GPa mm^2)", "rho_bar": "kg/m^3"},
+                "angles_deg": np.asarray(angles_deg, dtype=float).tolist(), "c": c.tolist(), "d": d.tolist(),
+                "rho_bar": self.rho_bar / KG_PER_M3, "diagnostics": self.diagnostics}
+
+
+def _unit(n) -> np.ndarray:
+    n = np.asarray(n, dtype=float)
+    if n.ndim <= 1 and (n.ndim == 0 or n.shape[-1] != 2):
+        t = np.atleast_1d(n)
+        return np.stack([np.cos(t), np.sin(t)], axis=1)
+    n = np.atleast_2d(n)
+    if n.shape[-1] != 2:
+        raise ValueError(f"directions must be angles [m] (radians) or vectors [m, 2], got shape {list(n.shape)}")
+    norm = np.hypot(n[:, 0], n[:, 1])
+    if np.any(~(norm > 0)) or not np.all(np.isfinite(norm)):
+        raise ValueError("a zero (or non-finite) wave vector has no direction: the long-wave expansion needs a "
+                         "direction n != 0")
+    return n / norm[:, None]
+
+
+def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="auto",
+              bloch: BlochSystem | None = None) -> LongWave:
+    """The exact ``k^2`` and ``k^4`` coefficients of the acoustic branches of ``assembly`` (module docstring).
+
+    Parameters as :func:`grainmech.runtime.mechanics.dispersion.dispersion`; ``solver`` as
+    ``identify``.  Raises ValueError where the expansion does not apply (a uniform rotation in
+    the null space of ``K(0)``: rotations kept but no contact has ``K_s``).
+    """
+    t0 = time.perf_counter()
+    bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho)
+    if bs.n_acoustic != 2:
+        raise ValueError("long-wave expansion: K(0) has a uniform-rotation null mode (rotations carry stiffness "
+                         "but no contact has K_s > 0); only the two translational acoustic branches are expanded")
+    system = bs.system
+    exp = ex.make_experiment(system, "C_M", "periodic")
+    free_dofs = system.dofs[~exp.prescribed]
+    factor = ex.FactorCache(system, solver).get(exp)
+    free = ~exp.prescribed
+    t_factor = time.perf_counter() - t0
+    x = _Expansion(bs, factor, free)
+    E = {(0, 0): x.E.astype(complex)}
+    W1, W2, W3 = x.K(1, E), x.K(2, E), x.K(3, E)
+    X1 = x.R0(W1)
+    X2 = x.R0(W2)
+    Y = x.K(1, X1)
+    Z = x.R0(Y)
+    K1X1 = Y
+    K1X2 = x.K(1, X2)
+    K2X1 = x.K(2, X1)
+    EK = lambda p: _inner(E, x.K(p, E))  # noqa: E731
+    H2 = _sum((1, EK(2)), (-1, _inner(X1, W1)))
+    H3 = _sum((1, EK(3)), (-1, _inner(X1, W2)), (-1, _inner(W2, X1)), (1, _inner(X1, K1X1)))
+    X1hK1X2 = _inner(X1, K1X2)
+    H4 = _sum((1, EK(4)), (-1, _inner(X1, W3)), (-1, _inner(W3, X1)), (-1, _inner(W2, X2)),
+              (1, X1hK1X2), (1, _herm(X1hK1X2)), (1, _inner(X1, K2X1)), (-1, _inner(Y, Z)))
+    MX1 = {k: bs.mass[:, None] * v for k, v in X1.items()}
+    J = _inner(X1, MX1)
+    if factor.n != free_dofs.size:  # pragma: no cover - consistency of the experiment's partition
+        raise RuntimeError("factor and free DOFs disagree")
+    diag = {"n_grains": int(system.n_grains), "n_rattlers": int(system.rattlers.size), "n_dofs": bs.n_dofs,
+            "n_contacts": int(system.contacts.n_contacts), "solver": factor.solver, "factor_seconds": float(factor.seconds),
+            "n_real_solves": int(x.n_solves), "setup_seconds": t_factor, "seconds": time.perf_counter() - t0,
+            "rho_bar_kg_m3": bs.mean_density / KG_PER_M3}
+    return LongWave(H2=H2, H3=H3, H4=H4, J=J, mass=x.m, volume=bs.volume, diagnostics=diag)
