@@ -1,0 +1,226 @@
+"""Bloch dispersion of assemblies (runtime.mechanics.dispersion) against independent references.
+
+References written here from the equations:
+* the monatomic hexagonal lattice with central springs: ``m omega^2`` are the eigenvalues of
+  ``sum_b 2 k_n (1 - cos k.l_b) n_b n_b`` over its three bond directions (a textbook result);
+  the rectangular 2-grain cell of ``hexagonal(1, 2)`` folds it by ``b2 = (0, 2 pi/(sqrt 3 d))``;
+* the Bloch matrix built contact by contact from the conventions' kinematics (a Python loop, in
+  the test only), with ``exp(i k.l)`` on the ``b`` end;
+* folding: the full spectrum of an nx x ny supercell at ``k`` is the union of the unit cell's
+  spectra at ``k + G`` over the supercell's reciprocal vectors that the unit cell does not have;
+* ``k -> 0``: ``rho_bar omega^2 / k^2`` against the Christoffel matrix of the periodic C^M that
+  ``identify`` computes (a different code path: static condensation of the load cases).
+"""
+
+import numpy as np
+import pytest
+
+from grainmech.derive import notation
+from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly, tile
+from grainmech.runtime.mechanics.contacts import find_contacts
+from grainmech.runtime.mechanics.dispersion import (KG_PER_M3, bloch_system, direction, dispersion, path,
+                                                    split_kinematic_matrix)
+from grainmech.runtime.mechanics.identify import identify
+from grainmech.runtime.mechanics.stiffness import kinematic_matrix
+from grainmech.runtime.packing import tridisperse
+
+KN, KS = 17.5, 8.75
+RHO = 2650.0
+SQ3 = np.sqrt(3.0)
+
+
+@pytest.fixture(scope="module")
+def packing():
+    return tridisperse(32, 3, overlap=1e-2)
+
+
+def hexagonal_closed_form(k, kn, m, d=1.0):
+    """m omega^2: eigenvalues of sum over the three bond directions of 2 k_n (1 - cos k.l) n n."""
+    D = np.zeros((2, 2))
+    for t in (0.0, np.pi / 3, 2 * np.pi / 3):
+        n = np.array([np.cos(t), np.sin(t)])
+        D += 2.0 * kn * (1.0 - np.cos(d * k @ n)) * np.outer(n, n)
+    return np.linalg.eigvalsh(D / m)
+
+
+def test_monatomic_hexagonal_central_springs_matches_closed_form_to_1e_12():
+    a = hexagonal(1, 2)
+    m = RHO * 1e-15 * np.pi * 0.25          # kN s^2/mm for R = 0.5 mm, t = 1 mm
+    k = np.random.default_rng(1).uniform(-5.0, 5.0, (12, 2))
+    res = dispersion(a, k, k_n=KN, k_s=0.0, n_branches=4)
+    b2 = np.array([0.0, 2 * np.pi / SQ3])
+    for kv, w in zip(k, res.omega):
+        ref = np.sort(np.concatenate([hexagonal_closed_form(kv, KN, m), hexagonal_closed_form(kv + b2, KN, m)]))
+        np.testing.assert_allclose(w**2, ref, rtol=1e-12, atol=1e-12 * ref.max())
+    assert res.diagnostics["rotations"] is False     # K_s = G = 0: rotations dropped as in identify
+
+
+def test_split_kinematic_matrix_sums_to_B(packing):
+    c = find_contacts(packing.centres, packing.radii, packing.cell)
+    Ba, Bb = split_kinematic_matrix(c, packing.radii, packing.n_grains)
+    B = kinematic_matrix(c, packing.radii, packing.n_grains)
+    assert abs(Ba + Bb - B).max() < 1e-15
+
+
+def reference_bloch_matrix(bs, k):
+    """K(k) contact by contact: delta = u_b e^{ik.l} - u_a - (R_a w_a + R_b w_b e^{ik.l}) s, theta = ..."""
+    s = bs.system
+    nd = bs.n_dofs
+    pos = {int(g): i for i, g in enumerate(s.dofs)}
+    K = np.zeros((nd, nd), dtype=complex)
+    c = s.contacts
+    for j in range(c.n_contacts):
+        a, b, l = int(c.a[j]), int(c.b[j]), c.l[j]
+        n = l / np.linalg.norm(l)
+        t = np.array([-n[1], n[0]])
+        ph = np.exp(1j * k @ l)
+        row = np.zeros((3, nd), dtype=complex)   # q = (delta.n, delta.s, theta)
+        def put(r, g, comp, v):
+            if 3 * g + comp in pos:
+                row[r, pos[3 * g + comp]] += v
+        for comp in (0, 1):
+            put(0, a, comp, -n[comp]); put(0, b, comp, n[comp] * ph)
+            put(1, a, comp, -t[comp]); put(1, b, comp, t[comp] * ph)
+        put(1, a, 2, -s.radii[a]); put(1, b, 2, -s.radii[b] * ph)
+        put(2, a, 2, -1.0); put(2, b, 2, ph)
+        D = np.array([[s.stiffness.k_n[j], s.stiffness.k_ns[j], 0], [s.stiffness.k_ns[j], s.stiffness.k_s[j], 0],
+                      [0, 0, s.stiffness.G[j]]])
+        K += row.conj().T @ D @ row
+    return K
+
+
+@pytest.mark.parametrize("G, kns", [(0.0, 0.0), (0.003, 2.0)])
+def test_bloch_matrix_equals_contact_by_contact_reference(packing, G, kns):
+    bs = bloch_system(packing, k_n=KN, k_s=KS, k_ns=kns, G=G)
+    for k in ([3.1, -7.4], [40.0, 15.0]):
+        K = bs.K(np.array(k)).toarray()
+        ref = reference_bloch_matrix(bs, np.array(k))
+        assert np.max(np.abs(K - ref)) < 1e-12 * np.max(np.abs(ref))
+    # k = 0 is the stiffness matrix S of eq. (23)
+    S = bs.system.S[bs.system.dofs][:, bs.system.dofs].toarray()
+    assert np.max(np.abs(bs.K(np.zeros(2)).toarray() - S)) < 1e-13 * np.abs(S).max()
+
+
+def test_masses_and_rotational_inertia_in_consistent_units():
+    bs = bloch_system(paper_assembly("A"), k_n=KN, k_s=KS, rho=RHO)
+    m = RHO * np.pi * (0.5e-3) ** 2 * 1e-3          # kg, from SI lengths
+    m_unit = m / 1e6                                  # kN s^2/mm = 1e6 kg
+    np.testing.assert_allclose(bs.mass[bs.kind == 0], m_unit, rtol=1e-14)
+    np.testing.assert_allclose(bs.mass[bs.kind == 2], m_unit * 0.25 / 2, rtol=1e-14)
+    np.testing.assert_allclose(bs.mean_density / KG_PER_M3, RHO * np.pi / (2 * SQ3), rtol=1e-14)
+
+
+@pytest.mark.parametrize("name, tiles", [("B", (2, 2)), ("C", (1, 2)), ("A", (3, 2))])
+def test_supercell_spectrum_is_the_folded_unit_cell_spectrum(name, tiles):
+    unit = paper_assembly(name)
+    nx, ny = tiles
+    sup = tile(unit, nx, ny)
+    k = np.array([0.37, -0.81])
+    full_sup = bloch_system(sup, k_n=KN, k_s=KS, G=0.05).n_dofs
+    res = dispersion(sup, k, k_n=KN, k_s=KS, G=0.05, n_branches=full_sup, method="dense")
+    recip = 2 * np.pi * np.linalg.inv(unit.cell).T     # columns: reciprocal vectors of the unit cell
+    folds = [k + recip[:, 0] * p / nx + recip[:, 1] * q / ny for p in range(nx) for q in range(ny)]
+    nd = bloch_system(unit, k_n=KN, k_s=KS, G=0.05).n_dofs
+    ref = dispersion(unit, np.array(folds), k_n=KN, k_s=KS, G=0.05, n_branches=nd, method="dense")
+    np.testing.assert_allclose(res.omega[0], np.sort(ref.omega.ravel()), rtol=1e-9, atol=1e-6)
+
+
+def test_sparse_shift_invert_matches_dense(packing):
+    k = np.array([[0.0, 0.0], [2.0, 1.0], [-9.0, 30.0]])
+    d = dispersion(packing, k, k_n=KN, k_s=KS, n_branches=6, method="dense")
+    s = dispersion(packing, k, k_n=KN, k_s=KS, n_branches=6, method="sparse")
+    np.testing.assert_allclose(s.omega, d.omega, rtol=1e-9, atol=1e-6 * d.omega.max())
+    assert "shift-invert" in s.diagnostics["method"]
+
+
+def christoffel(C_M, n):
+    Cf = notation.C_M_full(C_M)
+    return np.linalg.eigvalsh(np.einsum("ijkl,mj,ml->mik", Cf, n, n))
+
+
+def converges(lim_of, ref, eps_pair, tol=1e-4):
+    """Relative errors of lim_of(eps) against ref at two eps: both small and shrinking as eps^2."""
+    e = [np.max(np.abs(lim_of(eps) - ref) / ref.max()) for eps in eps_pair]
+    ratio = (eps_pair[0] / eps_pair[1]) ** 2
+    assert e[1] < tol and 0.7 * ratio < e[0] / e[1] < 1.3 * ratio, e
+    return e
+
+
+@pytest.mark.parametrize("name", ["A", "B", "C"])
+def test_long_waves_tend_to_christoffel_of_periodic_C_M_on_A_B_C(name):
+    asm = paper_assembly(name)
+    th = np.array([0.0, 0.5, 1.3, 2.2])
+    n = np.stack([np.cos(th), np.sin(th)], axis=1)
+    bs = bloch_system(asm, k_n=KN, k_s=KS)
+    rho_bar = RHO * KG_PER_M3 * np.pi * np.sum(asm.radii**2) / asm.area
+    C = identify(asm, k_n=KN, k_s=KS, bc="periodic", tensors=("C_M",)).C_M
+
+    def lim(eps):
+        res = dispersion(None, eps * n, k_n=KN, k_s=KS, n_branches=2, bloch=bs)
+        assert res.labels == ("acoustic", "acoustic")
+        return rho_bar * res.omega**2 / eps**2
+
+    converges(lim, christoffel(C, n), (2e-2, 1e-2))
+
+
+def test_long_waves_on_a_packing_tend_to_christoffel_of_relaxed_gradient_stiffness(packing):
+    """On a packing the contacts overlap (|l| < R_a + R_b): a rigid rotation then strains the tangential
+    springs, and the antisymmetric displacement gradient of a plane wave couples to the strain.  The
+    limit is the Christoffel matrix of the relaxed *full-gradient* periodic stiffness (identify's
+    periodic C^m, gamma.l on every contact); it differs from the periodic C^M's by O(overlap K_s/K_n)
+    (here 3e-4) and equals it when K_s = 0."""
+    th = np.array([0.0, 0.7, 1.9])
+    n = np.stack([np.cos(th), np.sin(th)], axis=1)
+    d = 2 * packing.radii.mean()
+    for ks in (KS, 0.0):
+        bs = bloch_system(packing, k_n=KN, k_s=ks)
+        ident = identify(packing, k_n=KN, k_s=ks, bc="periodic", tensors=("C_M", "C_m"))
+        full = np.linalg.eigvalsh(np.einsum("ijkl,mj,ml->mik", notation.C_m_full(ident.C_m), n, n))
+
+        def lim(eps):
+            res = dispersion(None, eps * n, k_n=KN, k_s=ks, n_branches=2, bloch=bs)
+            return bs.mean_density * res.omega**2 / eps**2
+
+        converges(lim, full, (2e-2 / d, 1e-2 / d), tol=1e-3)
+        gap = np.max(np.abs(full - christoffel(ident.C_M, n)) / full.max())
+        if ks == 0.0:
+            assert gap < 1e-12
+        else:
+            assert 1e-5 < gap < 2e-3
+
+
+def test_mode_shares_and_labels_on_hexagonal_lattice():
+    k = direction(0.0, 0.5, 3, k_min=0.1)
+    res = dispersion(paper_assembly("A"), k, k_n=KN, k_s=KS, n_branches=6)
+    np.testing.assert_allclose(res.shares.sum(axis=2), 1.0, rtol=1e-12)
+    # along x1 on the hexagonal lattice the lowest branch is transverse, the second longitudinal
+    assert np.all(res.shares[:, 0, 1] > 0.99) and np.all(res.shares[:, 1, 0] > 0.99)
+    assert res.labels[:2] == ("acoustic", "acoustic") and set(res.labels[2:]) == {"optical"}
+    # modes are M-orthonormal
+    bs = bloch_system(paper_assembly("A"), k_n=KN, k_s=KS)
+    U = res.modes[1]
+    np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(6), atol=1e-10)
+
+
+def test_path_and_direction_helpers():
+    p = path([[0, 0], [1, 0], [1, 1]], 4)
+    assert p.shape == (9, 2) and np.allclose(p[4], [1, 0]) and np.allclose(p[-1], [1, 1])
+    d = direction(90.0, 2.0, 3)
+    np.testing.assert_allclose(d, [[0, 0], [0, 1], [0, 2]], atol=1e-15)
+
+
+def test_bad_input_is_a_clear_error():
+    A = paper_assembly("A")
+    with pytest.raises(ValueError, match="rho"):
+        dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, rho=-1.0)
+    with pytest.raises(ValueError, match=r"\[m, 2\]"):
+        dispersion(A, [[0.1, 0, 0]], k_n=KN, k_s=KS)
+    with pytest.raises(ValueError, match="n_branches"):
+        dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=7)
+    with pytest.raises(ValueError, match="finite"):
+        dispersion(A, [[np.nan, 0]], k_n=KN, k_s=KS)
+    lonely = Assembly(centres=[[0.5, 0.5]], radii=[0.1], cell=np.eye(2) * 10)
+    with pytest.raises(ValueError, match="no contacts"):
+        dispersion(lonely, [[0.1, 0]], k_n=KN, k_s=KS)
+    with pytest.raises(ValueError, match="direction"):
+        direction(0.0, 0.0, 3)
