@@ -120,10 +120,14 @@ class _Expansion:
         widths = [c.shape[1] for c in cols]
         r = np.concatenate(cols, axis=1)
         r = r - (M[:, None] * E) @ (E.T @ r) / m
-        rr = np.concatenate([r.real, r.imag], axis=1)[self.free]
-        self.n_solves += rr.shape[1]
+        # the factor is real: solve the real and imaginary parts, skipping the parts that vanish (K_p is
+        # real for even p and imaginary for odd p, so every right-hand side here is real or imaginary)
+        rr = np.concatenate([r.real, r.imag], axis=1)
+        used = np.flatnonzero(np.any(rr != 0.0, axis=0))
+        self.n_solves += used.size
         sol = np.zeros((self.bs.n_dofs, rr.shape[1]))
-        sol[self.free] = self.factor.solve(rr)
+        if used.size:
+            sol[np.ix_(self.free, used)] = self.factor.solve(rr[self.free][:, used])
         x = sol[:, : r.shape[1]] + 1j * sol[:, r.shape[1]:]
         x = x - E @ (E.T @ (M[:, None] * x)) / m
         out, s = {}, 0

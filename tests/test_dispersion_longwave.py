@@ -1,0 +1,140 @@
+"""Exact long-wave expansion (runtime.mechanics.longwave) against a high-precision fit of exact branches.
+
+Reference: the Bloch matrix built in mpmath (32 digits) contact by contact from the conventions'
+kinematics, its two lowest eigenvalues (``mpmath.eighe``) at four small ``|k|`` along a direction,
+and the polynomial ``lambda/k^2 = p0 + p1 k^2 + p2 k^4 + p3 k^6`` through them (exact
+interpolation, truncation ~k^8): ``c = rho_bar p0``, ``d = rho_bar p1``.  Independent of the
+perturbation code (no reduced resolvent, no factorisation, no polynomial bookkeeping).
+"""
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+from grainmech.runtime.assembly import paper_assembly
+from grainmech.runtime.mechanics.dispersion import bloch_system
+from grainmech.runtime.mechanics.identify import identify
+from grainmech.runtime.mechanics.longwave import long_wave
+from grainmech.runtime.packing import tridisperse
+from grainmech.derive import notation
+
+KN, KS = 17.5, 8.75
+
+
+def mp_lowest_two(bs, k):
+    """The two lowest eigenvalues of M^-1/2 K(k) M^-1/2 in mpmath (k an mp 2-vector)."""
+    s = bs.system
+    nd = bs.n_dofs
+    pos = {int(g): i for i, g in enumerate(s.dofs)}
+    K = mp.zeros(nd, nd)
+    c = s.contacts
+    for j in range(c.n_contacts):
+        a, b = int(c.a[j]), int(c.b[j])
+        l = [mp.mpf(float(x)) for x in c.l[j]]
+        L = mp.sqrt(l[0] ** 2 + l[1] ** 2)
+        n = [l[0] / L, l[1] / L]
+        t = [-n[1], n[0]]
+        ph = mp.expj(k[0] * l[0] + k[1] * l[1])
+        rows = [dict(), dict(), dict()]
+
+        def put(r, g, comp, v):
+            if 3 * g + comp in pos:
+                i = pos[3 * g + comp]
+                rows[r][i] = rows[r].get(i, 0) + v
+        for comp in (0, 1):
+            put(0, a, comp, -n[comp]); put(0, b, comp, n[comp] * ph)
+            put(1, a, comp, -t[comp]); put(1, b, comp, t[comp] * ph)
+        put(1, a, 2, -mp.mpf(float(s.radii[a]))); put(1, b, 2, -mp.mpf(float(s.radii[b])) * ph)
+        put(2, a, 2, mp.mpf(-1)); put(2, b, 2, ph)
+        D = [[KN, s.stiffness.k_ns[j], 0], [s.stiffness.k_ns[j], s.stiffness.k_s[j], 0], [0, 0, s.stiffness.G[j]]]
+        for r1 in range(3):
+            for r2 in range(3):
+                if D[r1][r2] == 0:
+                    continue
+                dv = mp.mpf(float(D[r1][r2]))
+                for i, u in rows[r1].items():
+                    for jj, v in rows[r2].items():
+                        K[i, jj] += mp.conj(u) * dv * v
+    m = [mp.mpf(float(x)) for x in bs.mass]
+    for i in range(nd):
+        for jj in range(nd):
+            K[i, jj] /= mp.sqrt(m[i] * m[jj])
+    E = mp.eighe(K, eigvals_only=True)
+    return sorted(E)[:2]
+
+
+def mp_coefficients(bs, theta, d):
+    mp.mp.dps = 32
+    n = [mp.cos(mp.mpf(theta)), mp.sin(mp.mpf(theta))]
+    eps = [mp.mpf(j) * mp.mpf("1e-3") / mp.mpf(d) for j in (1, 2, 3, 4)]
+    lam = [mp_lowest_two(bs, [e * n[0], e * n[1]]) for e in eps]
+    rho_bar = mp.mpf(float(bs.mean_density))
+    out = []
+    for br in range(2):
+        A = mp.matrix([[e ** (2 * p) for p in range(4)] for e in eps])
+        y = mp.matrix([lam[i][br] / eps[i] ** 2 for i in range(4)])
+        p = mp.lu_solve(A, y)
+        out.append((float(rho_bar * p[0]), float(rho_bar * p[1])))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name, thetas", [("B", (0.9,)), pytest.param("C", (0.0, 0.9), marks=pytest.mark.slow)])
+def test_expansion_matches_mpmath_fit_on_paper_assemblies(name, thetas):
+    asm = paper_assembly(name)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, G=0.01)
+    lw = long_wave(None, k_n=KN, k_s=KS, bloch=bs)
+    for theta in thetas:
+        ref = mp_coefficients(bs, theta, 1.0)
+        c, d = lw.coefficients(np.array([theta]))
+        np.testing.assert_allclose(c[0], ref[:, 0], rtol=1e-10)
+        np.testing.assert_allclose(d[0], ref[:, 1], rtol=1e-6, atol=1e-8 * np.abs(ref[:, 1]).max())
+
+
+@pytest.mark.slow
+def test_expansion_matches_mpmath_fit_on_a_packing_with_coupling():
+    """A packing (no symmetry: H_3 != 0, the k^3 coupling enters d at second order) with K_ns."""
+    asm = tridisperse(32, 5, overlap=1e-2)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=3.0)
+    lw = long_wave(None, k_n=KN, k_s=KS, bloch=bs)
+    assert max(np.abs(v).max() for v in lw.H3.values()) > 1e-6
+    theta = 0.4
+    ref = mp_coefficients(bs, theta, 2 * asm.radii.mean())
+    c, d = lw.coefficients(np.array([theta]))
+    np.testing.assert_allclose(c[0], ref[:, 0], rtol=1e-10)
+    np.testing.assert_allclose(d[0], ref[:, 1], rtol=1e-6, atol=1e-8 * np.abs(ref[:, 1]).max())
+
+
+def test_monatomic_chain_limit_of_hexagonal_lattice_central_springs():
+    """Central springs on the hexagonal lattice: no fluctuation (every grain a centre of symmetry), so
+    d(n) is the k^4 term of 2 k_n (1 - cos k.l) = k_n (k.l)^2 - k_n (k.l)^4/12: per unit area
+    Lambda(n) = -(k_n/12) sum_b (n.l_b)^4 n_b n_b / A_grain, A_grain = sqrt3/2 d^2."""
+    asm = paper_assembly("A")
+    lw = long_wave(asm, k_n=KN, k_s=0.0)
+    for theta in (0.0, 0.3, 1.0):
+        n = np.array([np.cos(theta), np.sin(theta)])
+        G2 = np.zeros((2, 2))
+        L4 = np.zeros((2, 2))
+        for t in (0.0, np.pi / 3, 2 * np.pi / 3):
+            b = np.array([np.cos(t), np.sin(t)])
+            G2 += KN * (n @ b) ** 2 * np.outer(b, b)
+            L4 += -KN / 12 * (n @ b) ** 4 * np.outer(b, b)
+        area = np.sqrt(3) / 2
+        h, a = np.linalg.eigh(G2 / area)
+        c, d = lw.coefficients(np.array([theta]))
+        np.testing.assert_allclose(c[0], h, rtol=1e-12)
+        np.testing.assert_allclose(d[0], [a[:, i] @ (L4 / area) @ a[:, i] for i in range(2)], rtol=1e-10)
+
+
+def test_christoffel_of_expansion_is_periodic_C_M_on_B():
+    asm = paper_assembly("B")
+    lw = long_wave(asm, k_n=KN, k_s=KS)
+    C = notation.C_M_full(identify(asm, k_n=KN, k_s=KS, bc="periodic", tensors=("C_M",)).C_M)
+    th = np.linspace(0, np.pi, 5)
+    n = np.stack([np.cos(th), np.sin(th)], axis=1)
+    np.testing.assert_allclose(lw.christoffel(th), np.einsum("ijkl,mj,ml->mik", C, n, n), atol=1e-12 * np.abs(C).max())
+
+
+def test_zero_direction_is_an_error():
+    lw = long_wave(paper_assembly("A"), k_n=KN, k_s=KS)
+    with pytest.raises(ValueError, match="direction"):
+        lw.coefficients(np.array([[0.0, 0.0]]))
