@@ -365,7 +365,11 @@ def write_atomic(path: Path, text: str) -> None:
 
 def package_modules() -> dict[str, str]:
     """``{file name: text}`` of the committed modules of ``generated/``."""
-    return {f"{spec.name}.py": render(spec) for spec in (isotropic_spec(), fourier_spec())}
+    from grainmech.derive import continuum  # plane-wave dispersion: its own template, this printer and hash
+
+    out = {f"{spec.name}.py": render(spec) for spec in (isotropic_spec(), fourier_spec())}
+    out[f"{continuum.MODULE}.py"] = continuum.render()
+    return out
 
 
 # --------------------------------------------------------------------------- a user's density

@@ -168,6 +168,20 @@ def bloch_system(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT,
                        mass=mass, kind=kind, rho=rho, volume=system.volume)
 
 
+def micro_inertia(bs: BlochSystem) -> float:
+    """``ell2`` [mm^2]: the micro-inertia per unit mass of the micromorphic continuum, from the grains.
+
+    ``rho_bar ell2 = (1/V) sum_g m_g R_g^2 / 4``: the second moment ``int x'_j x'_k dm = m R^2/4 delta_jk``
+    of each disk's own mass about its centre, so that ``1/2 rho_bar ell2 |psi_t|^2`` of a micro-rotation
+    ``psi = w (e2 e1 - e1 e2)`` (``|psi|^2 = 2 w^2``) is the grains' rotational kinetic energy
+    ``sum I w_t^2 / 2`` per volume with ``I = m R^2 / 2`` (derive/continuum.py, docs/dispersion.md).
+    """
+    s = bs.system
+    alive = s.load_bearing
+    m = bs.rho * KG_PER_M3 * np.pi * s.radii[alive] ** 2 * THICKNESS
+    return float(np.sum(m * s.radii[alive] ** 2 / 4.0) / np.sum(m))
+
+
 @dataclass(frozen=True)
 class Dispersion:
     """Result of :func:`dispersion`.

@@ -1,0 +1,206 @@
+"""Plane waves in the three continua of the paper: dynamical matrices whose eigenvalues are omega^2.
+
+Plane wave ``u = a exp(i(k.x - omega t))`` (and ``psi = b exp(i(k.x - omega t))`` in the
+micromorphic medium).  Each model's energy density (eq. 24 with the conventions' ``W = 1/2 ...``)
+is a Hermitian form in the amplitudes; ``K(k)`` is its matrix, ``M`` the kinetic one, and the
+generated functions return ``M^-1/2 K(k) M^-1/2`` (real symmetric), whose eigenvalues are
+``omega^2``:
+
+(a) Cauchy, C^M (eq. 14): ``W = 1/2 e.C^M.e``, ``e = sym(grad u)`` as ``(e11, e22, 2 e12)``.
+    With ``grad u = i a k`` this is ``1/2 v.C^M.v``, ``v = (a1 k1, a2 k2, a1 k2 + a2 k1)``.
+(b) strain gradient, C^M and A: ``W = 1/2 e.C^M.e + 1/2 u_i,jk A_ijklmn u_l,mn`` (eq. 16 with
+    ``phi_i,jk = u_i,jk``); ``u_i,jk = -a_i k_j k_k``.
+(c) micromorphic (Section 2): macro displacement ``u``, micro-deformation ``psi_ij``,
+    relative deformation ``gamma_ij = u_i,j - psi_ij`` (eq. 1) and micro-deformation gradient
+    ``psi_ij,k``: ``W = 1/2 e.C^M.e + 1/2 gamma.C^m.gamma + 1/2 psi_ij,k A psi_lm,n``
+    (eqs. 14-16, 24).  With ``b = i b'`` (the micro-deformation a quarter period behind the
+    displacement) every term is real: ``gamma = i (a k - b')``, ``psi_ij,k = -b'_ij k_k``.
+    Unknowns ``(a1, a2, b'11, b'22, b'12, b'21)``.  Kinetic energy ``1/2 rho |u_t|^2 +
+    1/2 rho ell2 |psi_t|^2``: the micro-inertia ``rho ell2`` is the second moment of the
+    grains' own mass about their centres, ``ell2 = sum m_g R_g^2/4 / sum m_g`` for disks
+    (``runtime.mechanics.dispersion.micro_inertia``), the only choice that makes the kinetic
+    energy of a micro-rotation ``psi = w (e2 e1 - e1 e2)`` equal the grains' rotational
+    kinetic energy ``sum I w_t^2 / 2`` with ``I = m R^2/2`` (docs/dispersion.md).
+
+Units: C in GPa (kN/mm^2), A in kN, k in 1/mm, ``rho`` in kg/m^3, ``ell2`` in mm^2; the unit
+``kN s^2/mm^4 = 1e15 kg/m^3`` makes ``omega^2 = 1e15 K / rho`` in (rad/s)^2.
+
+The module is printed by :mod:`grainmech.derive.codegen`'s printer and rendered with the
+template ``templates/dispersion.tmpl.py``: wrappers take the matrices of the conventions
+(``C_M`` [..., 3, 3], ``C_m`` [..., 4, 4], ``A`` [..., 8, 8], symmetrised), ``k`` [..., 2].
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+
+from grainmech.derive import notation
+
+#: kN s^2/mm^4 in kg/m^3: omega^2 = UNIT * stiffness / rho.
+UNIT = sp.Integer(10) ** 15
+TEMPLATE = "dispersion.tmpl.py"
+MODULE = "dispersion_2d"
+
+k1, k2 = sp.symbols("k1 k2", real=True)
+rho = sp.Symbol("rho", positive=True)
+ell2 = sp.Symbol("ell2", positive=True)
+
+
+def sym_matrix(prefix: str, labels: tuple[str, ...]) -> tuple[sp.Matrix, list[tuple[sp.Symbol, int, int]]]:
+    """A symmetric matrix of symbols ``prefix_LiLj`` (i <= j) and the list ``(symbol, i, j)``."""
+    n = len(labels)
+    M = sp.zeros(n, n)
+    entries = []
+    for i in range(n):
+        for j in range(i, n):
+            s = sp.Symbol(f"{prefix}_{labels[i]}{labels[j]}" if prefix == "A" else f"{prefix}_{i + 1}{j + 1}", real=True)
+            M[i, j] = M[j, i] = s
+            entries.append((s, i, j))
+    return M, entries
+
+
+C_M, C_M_entries = sym_matrix("C_M", notation.LABELS_M)
+C_m, C_m_entries = sym_matrix("C_m", notation.LABELS_m)
+A, A_entries = sym_matrix("A", notation.LABELS_A)
+
+
+def _quadratic(v: sp.Matrix, C: sp.Matrix) -> sp.Expr:
+    return sp.Rational(1, 2) * (v.T * C * v)[0, 0]
+
+
+def _hessian(W: sp.Expr, z: list[sp.Symbol]) -> sp.Matrix:
+    return sp.Matrix([[sp.expand(sp.diff(W, p, q)) for q in z] for p in z])
+
+
+a = sp.symbols("a1 a2", real=True)
+b = sp.symbols("b11 b22 b12 b21", real=True)   # b' in the order of C^m: (11, 22, 12, 21)
+kvec = (k1, k2)
+
+
+def strain_voigt() -> sp.Matrix:
+    """``(e11, e22, 2 e12)`` of ``grad u = a k`` (the factor i taken out)."""
+    return sp.Matrix([a[0] * k1, a[1] * k2, a[0] * k2 + a[1] * k1])
+
+
+def second_gradient_vector() -> sp.Matrix:
+    """``u_i,jk = -a_i k_j k_k`` in the order 111..222 (conventions)."""
+    return sp.Matrix([-a[i] * kvec[j] * kvec[k] for (i, j, k) in notation.TRIPLES])
+
+
+def relative_deformation() -> sp.Matrix:
+    """``gamma'_ij = a_i k_j - b'_ij`` in the order (11, 22, 12, 21) (eq. 1, the factor i taken out)."""
+    return sp.Matrix([a[i] * kvec[j] - b[n] for n, (i, j) in enumerate(notation.PAIRS_m)])
+
+
+def micro_gradient() -> sp.Matrix:
+    """``psi_ij,k = -b'_ij k_k`` in the order 111..222."""
+    index = {p: n for n, p in enumerate(notation.PAIRS_m)}
+    return sp.Matrix([-b[index[(i, j)]] * kvec[k] for (i, j, k) in notation.TRIPLES])
+
+
+@lru_cache(maxsize=None)
+def stiffness_matrices() -> dict[str, sp.Matrix]:
+    """``K(k)`` of each model (Hessians of the plane-wave energies), units GPa (and GPa mm^2 k^2 terms)."""
+    W_M = _quadratic(strain_voigt(), C_M)
+    W_g = _quadratic(second_gradient_vector(), A)
+    W_m = _quadratic(relative_deformation(), C_m)
+    W_A = _quadratic(micro_gradient(), A)
+    za = list(a)
+    return {"cauchy": _hessian(W_M, za), "strain_gradient": _hessian(W_M + W_g, za),
+            "micromorphic": _hessian(W_M + W_m + W_A, za + list(b))}
+
+
+@lru_cache(maxsize=None)
+def dynamical_matrices() -> dict[str, sp.Matrix]:
+    """``M^-1/2 K(k) M^-1/2`` of each model, (rad/s)^2 for rho in kg/m^3 (eigenvalues omega^2)."""
+    K = stiffness_matrices()
+    out = {name: (UNIT / rho * K[name]).applyfunc(sp.expand) for name in ("cauchy", "strain_gradient")}
+    scale = [1] * 2 + [1 / sp.sqrt(ell2)] * 4
+    Km = K["micromorphic"]
+    out["micromorphic"] = sp.Matrix(6, 6, lambda i, j: sp.expand(UNIT / rho * scale[i] * scale[j] * Km[i, j]))
+    return out
+
+
+DOCS = {
+    "cauchy": "Cauchy continuum with C^M (eq. 14): ``omega^2`` are the eigenvalues of ``C^M_ijkl k_j k_l / rho``,\n"
+              "[..., 2, 2] over (u1, u2).  C_M [..., 3, 3] GPa on (e11, e22, 2 e12), k [..., 2] 1/mm, rho kg/m^3.",
+    "strain_gradient": "Strain-gradient continuum with C^M and A (eqs. 14, 16 with phi_i,jk = u_i,jk):\n"
+                       "``(C^M_ijkl k_j k_l + A_ijklmn k_j k_k k_m k_n) / rho`` [..., 2, 2].  A [..., 8, 8] kN\n"
+                       "(rows ijk, columns lmn, 111..222); C_M, k, rho as in :func:`cauchy`.",
+    "micromorphic": "The paper's micromorphic continuum (C^M on e, C^m on gamma = grad u - psi, A on grad psi):\n"
+                    "``M^-1/2 K(k) M^-1/2`` [..., 6, 6] over (u1, u2, psi'11, psi'22, psi'12, psi'21),\n"
+                    "``psi = i psi'``, ``M = rho diag(1, 1, ell2, ell2, ell2, ell2)``.  C_m [..., 4, 4] GPa over\n"
+                    "(11, 22, 12, 21); ell2 mm^2, the micro-inertia per unit mass; the rest as in :func:`strain_gradient`.",
+}
+
+
+def _sources(name: str) -> tuple[list[str], list[dict], list[tuple[sp.Symbol, str]]]:
+    """Wrapper parameters, argument checks and ``(kernel symbol, source expression)`` in kernel order."""
+    params = ["C_M"]
+    checks = [{"name": "C_M", "shape": (3, 3), "symmetric": True}]
+    pairs = [(s, f"C_M[..., {i}, {j}]") for s, i, j in C_M_entries]
+    if name == "micromorphic":
+        params.append("C_m")
+        checks.append({"name": "C_m", "shape": (4, 4), "symmetric": True})
+        pairs += [(s, f"C_m[..., {i}, {j}]") for s, i, j in C_m_entries]
+    if name in ("strain_gradient", "micromorphic"):
+        params.append("A")
+        checks.append({"name": "A", "shape": (8, 8), "symmetric": True})
+        pairs += [(s, f"A[..., {i}, {j}]") for s, i, j in A_entries]
+    params += ["k", "rho"]
+    checks.append({"name": "k", "shape": (2,), "symmetric": False})
+    pairs += [(k1, "k[..., 0]"), (k2, "k[..., 1]"), (rho, "rho")]
+    if name == "micromorphic":
+        params.append("ell2")
+        pairs.append((ell2, "ell2"))
+    return params, checks, pairs
+
+
+def module_spec(command: str = "grainmech derive"):
+    """The :class:`grainmech.derive.codegen.ModuleSpec` of ``generated/dispersion_2d.py``."""
+    from grainmech.derive.codegen import FunctionSpec, ModuleSpec, _entries
+
+    D = dynamical_matrices()
+    functions, wrappers = [], {}
+    for name in ("cauchy", "strain_gradient", "micromorphic"):
+        params, checks, pairs = _sources(name)
+        used = D[name].free_symbols
+        pairs = [(s, src) for s, src in pairs if s in used or s in (k1, k2, rho)]
+        functions.append(FunctionSpec(name=name, doc=DOCS[name], args=tuple(str(s) for s, _ in pairs),
+                                      shape=D[name].shape, entries=_entries(D[name])))
+        wrappers[name] = {"params": params, "checks": [dict(c, shape=list(c["shape"])) for c in checks],
+                          "sources": [src for _, src in pairs]}
+    title = "Plane-wave dispersion of the Cauchy, strain-gradient and micromorphic continua (Misra & Poorsolhjouy 2015)."
+    description = (__doc__.split("\n\n", 1)[1].split("The module is printed")[0].rstrip())
+    return ModuleSpec(name=MODULE, command=command, title=title, description=description,
+                      density_kind="dispersion", density_text="", functions=tuple(functions),
+                      extra={"template": TEMPLATE, "wrappers": wrappers})
+
+
+def render() -> str:
+    """The text of ``generated/dispersion_2d.py``: codegen's printer and hash, this module's template."""
+    from grainmech.derive.codegen import CHUNK, GrainmechPrinter, _environment, _print_function, inputs_hash
+
+    spec = module_spec()
+    env = _environment()
+    template = env.get_template(TEMPLATE)
+    source = env.loader.get_source(env, TEMPLATE)[0]
+    printer = GrainmechPrinter()
+    printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod")
+    functions = [_print_function(f, spec, printer) for f in spec.functions]
+    wrappers = {name: dict(w, checks=[dict(c, shape=tuple(c["shape"])) for c in w["checks"]])
+                for name, w in spec.extra["wrappers"].items()}
+    return template.render(spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),
+                           all_names=[f.name for f in spec.functions], wrappers=wrappers, chunk=CHUNK)
+
+
+def plane_wave_check_matrix(name: str, C_M_num, C_m_num, A_num, k_num, rho_num, ell2_num) -> np.ndarray:
+    """The sympy matrix of ``name`` evaluated at numbers (for tests of the generated functions)."""
+    subs = {k1: k_num[0], k2: k_num[1], rho: rho_num, ell2: ell2_num}
+    subs.update({s: C_M_num[i][j] for s, i, j in C_M_entries})
+    subs.update({s: C_m_num[i][j] for s, i, j in C_m_entries})
+    subs.update({s: A_num[i][j] for s, i, j in A_entries})
+    return np.array(dynamical_matrices()[name].xreplace(subs).evalf(), dtype=float)
