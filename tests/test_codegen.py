@@ -19,7 +19,9 @@ from grainmech.runtime.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
-MODULES = ("closed_forms_2d.py", "fourier_2d.py")
+#: the closed forms of eqs. (29)-(31), then the plane-wave dispersion of the continua (derive/continuum.py)
+CLOSED_FORM_MODULES = ("closed_forms_2d.py", "fourier_2d.py")
+MODULES = CLOSED_FORM_MODULES + ("dispersion_2d.py",)
 
 
 def run_cli(*args, env=None):
@@ -57,7 +59,7 @@ def test_rendering_does_not_depend_on_the_hash_seed(tmp_path):
         assert (tmp_path / name).read_bytes() == (GENERATED / name).read_bytes()
 
 
-@pytest.mark.parametrize("name", MODULES)
+@pytest.mark.parametrize("name", CLOSED_FORM_MODULES)
 def test_header_names_the_regenerating_command_and_an_inputs_hash(name):
     text = (GENERATED / name).read_text()
     lines = text.splitlines()
@@ -73,7 +75,7 @@ def test_the_two_modules_have_different_input_hashes():
     from grainmech.derive import codegen
 
     h = [codegen.header_hash((GENERATED / n).read_text()) for n in MODULES]
-    assert h[0] != h[1]
+    assert len(set(h)) == len(h)
 
 
 def test_inputs_hash_changes_with_the_template_and_the_density():
