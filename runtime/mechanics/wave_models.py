@@ -1,0 +1,195 @@
+"""The continua's branches beside the assembly's, and the range where each model follows them.
+
+Models (generated/dispersion_2d.py, derived in derive/continuum.py):
+
+* ``cauchy``: C^M only;
+* ``gradient``: C^M and A (strain gradient);
+* ``micromorphic``: C^M, C^m, A and the grains' micro-inertia ``ell2``
+  (:func:`grainmech.runtime.mechanics.dispersion.micro_inertia`).
+
+:func:`validity` compares the acoustic branches (the two lowest) of a model with the discrete
+ones along a line of wave vectors from ``k = 0``: a model is valid up to the last ``|k|`` before
+the first relative frequency error above the tolerance (1 % and 5 % in the reports), given as
+the frequency ``omega`` (rad/s) and the wavelength ``2 pi / |k|`` in mean grain diameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+
+from grainmech.generated import dispersion_2d as gen
+from grainmech.runtime.mechanics import wave_constants as wc
+
+MODELS = ("cauchy", "gradient", "micromorphic")
+#: constants each model needs
+NEEDS = {"cauchy": ("C_M",), "gradient": ("C_M", "A"), "micromorphic": ("C_M", "C_m", "A", "ell2")}
+
+
+def effective_A(values: np.ndarray) -> np.ndarray:
+    """An 8x8 A [kN] whose plane-wave sums (wave_constants.combinations) are ``values`` [15]:
+    each sum spread evenly over its C(4, p) index arrangements (the totally symmetric choice)."""
+    from math import comb
+
+    values = np.asarray(values, dtype=float)
+    Af = np.zeros((2,) * 6)
+    for r, ((i, l), p) in enumerate(product(wc.PAIRS, wc.POWERS)):
+        for j, k, m, q in product((0, 1), repeat=4):
+            if j + k + m + q == p:
+                Af[i, j, k, l, m, q] = values[r] / comb(4, p)
+                Af[l, m, q, i, j, k] = values[r] / comb(4, p)
+    return Af.reshape(8, 8)
+
+
+def model_omega(model: str, constants: dict, wavevectors: np.ndarray, rho_bar_kg_m3: float,
+                acoustic_only: bool = False) -> np.ndarray:
+    """Branches ``omega`` [m, nb] rad/s (ascending) of a continuum model at ``wavevectors`` [m, 2] 1/mm.
+
+    ``constants``: ``C_M`` [3, 3] GPa, ``C_m`` [4, 4] GPa, ``A`` [8, 8] kN, ``ell2`` mm^2, as the
+    model needs (ValueError naming a missing one); ``rho_bar_kg_m3`` the continuum's density.
+    Negative ``omega^2`` (an indefinite A at large k) gives NaN: no propagating wave.
+    ``acoustic_only``: of the micromorphic model's six branches keep the two whose modes carry the
+    largest macro-displacement share (its acoustic pair).
+    """
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
+    missing = [c for c in NEEDS[model] if constants.get(c) is None]
+    if missing:
+        raise ValueError(f"model {model!r} needs {', '.join(missing)}, which {'was' if len(missing) == 1 else 'were'} "
+                         f"not identified for it")
+    k = np.asarray(wavevectors, dtype=float)
+    if model == "cauchy":
+        D = gen.cauchy(constants["C_M"], k, rho_bar_kg_m3)
+    elif model == "gradient":
+        D = gen.strain_gradient(constants["C_M"], constants["A"], k, rho_bar_kg_m3)
+    else:
+        D = gen.micromorphic(constants["C_M"], constants["C_m"], constants["A"], k, rho_bar_kg_m3, constants["ell2"])
+    w2, V = np.linalg.eigh(D)
+    if acoustic_only and model == "micromorphic":
+        # the two branches whose modes are mostly macro displacement (u1, u2): the model's acoustic pair,
+        # whatever the optical cut-offs C^m / (rho ell2) are (zero on assembly A, whose C^m vanishes)
+        share = np.sum(V[..., :2, :] ** 2, axis=-2)
+        pick = np.sort(np.argsort(-share, axis=-1)[..., :2], axis=-1)
+        w2 = np.take_along_axis(w2, pick, axis=-1)
+    with np.errstate(invalid="ignore"):
+        return np.where(w2 >= 0, np.sqrt(np.abs(w2)), np.nan)
+
+
+@dataclass(frozen=True)
+class Validity:
+    """Where a model follows the discrete acoustic branches within ``tol`` (relative frequency error).
+
+    ``k`` 1/mm (NaN when even the first sampled |k| misses), ``omega`` rad/s (the discrete
+    frequency of the upper acoustic branch there), ``wavelength_d`` = 2 pi / (k d) with ``d``
+    the mean grain diameter; ``whole_range`` True when the model never left the tolerance.
+    """
+
+    tol: float
+    k: float
+    omega: float
+    wavelength_d: float
+    whole_range: bool
+
+    def to_dict(self) -> dict:
+        return {"tol": self.tol, "k_per_mm": self.k, "omega_rad_s": self.omega, "wavelength_in_diameters": self.wavelength_d,
+                "whole_range": self.whole_range}
+
+
+def validity(k_mag: np.ndarray, omega_discrete: np.ndarray, omega_model: np.ndarray, tol: float,
+             diameter: float) -> Validity:
+    """Validity of a model along one line: ``k_mag`` [m] ascending 1/mm, ``omega_*`` [m, >= 2] rad/s."""
+    k_mag = np.asarray(k_mag, dtype=float)
+    wd = np.asarray(omega_discrete, dtype=float)[:, :2]
+    wm = np.asarray(omega_model, dtype=float)[:, :2]
+    ok_k = k_mag > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        err = np.max(np.abs(wm - wd) / wd, axis=1)
+    bad = ok_k & ~(err <= tol)                     # NaN (no propagating wave) counts as a miss
+    idx = np.flatnonzero(ok_k)
+    first_bad = np.flatnonzero(bad)
+    if first_bad.size == 0:
+        last = idx[-1]
+        whole = True
+    else:
+        good = idx[idx < first_bad[0]]
+        if good.size == 0:
+            return Validity(tol, float("nan"), float("nan"), float("nan"), False)
+        last = good[-1]
+        whole = False
+    kk = float(k_mag[last])
+    return Validity(tol, kk, float(wd[last, 1]), float(2 * np.pi / (kk * diameter)), whole)
+
+
+#: where the gradient model's A and the micromorphic model's C^m, A come from
+A_SOURCES = ("longwave", "paper", "periodic")
+MICRO_SOURCES = ("paper", "periodic")
+
+
+def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.0, 90.0), k_max=None, n_k=32,
+          n_branches=6, models=MODELS, A_from="longwave", micro_from="paper", tolerances=(0.01, 0.05)) -> dict:
+    """Discrete branches, continuum branches and validity ranges of ``assembly`` along ``directions_deg``.
+
+    ``k_max`` 1/mm (default ``pi / d``, d the mean grain diameter: half the first zone of the
+    grain scale); ``n_k`` wave vectors per direction from 0.  C^M is the periodic one (the exact
+    k -> 0 limit on touching contacts); the gradient model's A is ``A_from`` ('longwave': the
+    effective A of the plane-wave fit of the expansion's d(n); 'paper' / 'periodic': identify's);
+    the micromorphic model's C^m and A are identify's in the ``micro_from`` mode.
+    Returns a JSON-ready dict (numbers in the units of each field's name).
+    """
+    from grainmech.runtime.mechanics.dispersion import KG_PER_M3, bloch_system, direction, dispersion, micro_inertia
+    from grainmech.runtime.mechanics.identify import identify
+    from grainmech.runtime.mechanics.longwave import long_wave
+
+    for m in models:
+        if m not in MODELS:
+            raise ValueError(f"unknown model {m!r}; expected some of {', '.join(MODELS)}")
+    if A_from not in A_SOURCES:
+        raise ValueError(f"unknown A source {A_from!r}; expected one of {', '.join(A_SOURCES)}")
+    if micro_from not in MICRO_SOURCES:
+        raise ValueError(f"the micromorphic model needs C^m, which the long waves do not identify; micro_from must "
+                         f"be one of {', '.join(MICRO_SOURCES)}, got {micro_from!r}")
+    bs = bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho)
+    d_mean = float(2 * np.mean(bs.system.radii[bs.system.load_bearing]))
+    if k_max is None:
+        k_max = np.pi / d_mean
+    rho_bar = bs.mean_density / KG_PER_M3
+    consts = dict(k_n=k_n, k_s=k_s, k_ns=k_ns, G=G)
+    C_M = identify(assembly, bc="periodic", tensors=("C_M",), **consts).C_M
+    lw = long_wave(None, bloch=bs, **consts)
+    th = np.linspace(0.0, np.pi, 73)[:-1]
+    c, d = lw.coefficients(th)
+    fit = wc.fit_plane_wave_part(lw.christoffel(th), d, th)
+    A_of = {"longwave": effective_A(fit.values)}
+    need_paper = (A_from == "paper") or ("micromorphic" in models and micro_from == "paper")
+    need_periodic = (A_from == "periodic") or ("micromorphic" in models and micro_from == "periodic")
+    micro = {}
+    for bc, needed in (("paper", need_paper), ("periodic", need_periodic)):
+        if needed:
+            ident = identify(assembly, bc=bc, tensors=("C_m", "A"), **consts)
+            A_of[bc] = ident.A
+            micro[bc] = ident.C_m
+    ell2 = micro_inertia(bs)
+    per_model = {"cauchy": {"C_M": C_M}, "gradient": {"C_M": C_M, "A": A_of[A_from]},
+                 "micromorphic": {"C_M": C_M, "C_m": micro.get(micro_from), "A": A_of.get(micro_from), "ell2": ell2}}
+    out = {"assembly": getattr(assembly, "name", "assembly"), "units": {"k": "1/mm", "omega": "rad/s", "c": "GPa",
+                                                                        "d": "kN", "rho_bar": "kg/m^3", "ell2": "mm^2"},
+           "rho": rho, "rho_bar": rho_bar, "mean_diameter_mm": d_mean, "ell2": ell2, "k_max": float(k_max),
+           "constants": {"C_M": "periodic", "A (gradient)": A_from, "C_m, A (micromorphic)": micro_from},
+           "long_wave": {"angles_deg": np.rad2deg(th).tolist(), "c": c.tolist(), "d": d.tolist(),
+                         "plane_wave_fit": fit.to_dict(), "diagnostics": lw.diagnostics},
+           "directions": []}
+    for ang in directions_deg:
+        kv = direction(float(ang), float(k_max), int(n_k))
+        kmag = np.hypot(kv[:, 0], kv[:, 1])
+        disc = dispersion(None, kv, bloch=bs, n_branches=n_branches, k_n=k_n, k_s=k_s, return_modes=False)
+        entry = {"angle_deg": float(ang), "k": kmag.tolist(), "omega": disc.omega.tolist(),
+                 "labels": list(disc.labels), "shares": disc.shares.tolist(), "models": {}}
+        for m in models:
+            wm = model_omega(m, per_model[m], kv, rho_bar)
+            wa = model_omega(m, per_model[m], kv, rho_bar, acoustic_only=True)
+            entry["models"][m] = {"omega": np.where(np.isfinite(wm), wm, None).tolist(),
+                                  "validity": [validity(kmag, disc.omega, wa, t, d_mean).to_dict() for t in tolerances]}
+        out["directions"].append(entry)
+    return out

@@ -1,0 +1,45 @@
+"""Continuum branches beside the discrete ones (runtime.mechanics.wave_models): validity ranges, inputs."""
+
+import numpy as np
+import pytest
+
+from grainmech.runtime.assembly import paper_assembly
+from grainmech.runtime.mechanics import wave_constants as wc
+from grainmech.runtime.mechanics.wave_models import effective_A, model_omega, study, validity
+
+
+def test_effective_A_has_the_requested_plane_wave_sums():
+    v = np.random.default_rng(0).standard_normal(15)
+    A = effective_A(v)
+    np.testing.assert_allclose(A, A.T, atol=1e-15)
+    np.testing.assert_allclose(wc.combinations(A), v, rtol=1e-13, atol=1e-13)
+
+
+def test_validity_by_hand():
+    k = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    wd = np.array([[0, 0], [1, 2], [2, 4], [3, 6], [4, 8]], dtype=float)
+    wm = wd * np.array([1, 1.001, 1.02, 1.004, 1.2])[:, None]   # the 1 % range ends at k = 1 (error 2 % at k = 2)
+    v1 = validity(k, wd, wm, 0.01, diameter=0.5)
+    assert v1.k == 1.0 and v1.omega == 2.0 and np.isclose(v1.wavelength_d, 2 * np.pi / 0.5) and not v1.whole_range
+    v5 = validity(k, wd, wm, 0.05, diameter=0.5)
+    assert v5.k == 3.0 and not v5.whole_range
+    assert validity(k, wd, wm, 0.5, diameter=0.5).whole_range
+
+
+def test_a_model_without_its_constants_is_a_clear_error():
+    with pytest.raises(ValueError, match="needs C_m"):
+        model_omega("micromorphic", {"C_M": np.eye(3), "A": np.eye(8), "ell2": 0.1}, np.zeros((1, 2)), 2650.0)
+    with pytest.raises(ValueError, match="long waves do not identify"):
+        study(paper_assembly("A"), k_n=17.5, k_s=8.75, micro_from="longwave")
+
+
+def test_study_on_B_cauchy_is_exact_at_long_waves_and_gradient_reaches_further():
+    r = study(paper_assembly("B"), k_n=17.5, k_s=8.75, n_k=16, directions_deg=(0.0,))
+    e = r["directions"][0]
+    wd = np.array(e["omega"])[:, :2]
+    wc_ = np.array(e["models"]["cauchy"]["omega"], dtype=float)
+    rel = np.abs(wc_[1:3, :2] - wd[1:3]) / wd[1:3]          # first two samples, k and 2k
+    np.testing.assert_allclose(rel[1] / rel[0], 4.0, rtol=0.1)   # the Cauchy error is O(k^2): exact as k -> 0
+    vc = e["models"]["cauchy"]["validity"][0]["k_per_mm"]
+    vg = e["models"]["gradient"]["validity"][0]["k_per_mm"]
+    assert vg >= vc
