@@ -34,7 +34,7 @@ def test_a_model_without_its_constants_is_a_clear_error():
 
 
 def test_study_on_B_cauchy_is_exact_at_long_waves_and_gradient_reaches_further():
-    r = study(paper_assembly("B"), k_n=17.5, k_s=8.75, n_k=16, directions_deg=(0.0,))
+    r = study(paper_assembly("B"), k_n=17.5, k_s=8.75, n_k=64, directions_deg=(0.0,))
     e = r["directions"][0]
     wd = np.array(e["omega"])[:, :2]
     wc_ = np.array(e["models"]["cauchy"]["omega"], dtype=float)
