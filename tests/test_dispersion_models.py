@@ -43,3 +43,22 @@ def test_study_on_B_cauchy_is_exact_at_long_waves_and_gradient_reaches_further()
     vc = e["models"]["cauchy"]["validity"][0]["k_per_mm"]
     vg = e["models"]["gradient"]["validity"][0]["k_per_mm"]
     assert vg >= vc
+
+
+def test_cli_dispersion_json_and_errors(capsys, tmp_path):
+    import json
+
+    from grainmech.runtime.cli import main
+
+    assert main(["dispersion", "--assembly", "A", "--nk", "8", "--direction", "30", "--json",
+                 "--out", str(tmp_path)]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["directions"][0]["angle_deg"] == 30.0 and len(r["directions"][0]["omega"]) == 8
+    assert set(r["directions"][0]["models"]) == {"cauchy", "gradient", "micromorphic"}
+    assert json.loads((tmp_path / "dispersion.json").read_text())["assembly"] == "A"
+    assert main(["dispersion", "--assembly", "A", "--models", "cauchy,elastic"]) == 1
+    assert "unknown model 'elastic'" in capsys.readouterr().err
+    assert main(["dispersion", "--assembly", "A", "--path", "0,0;1"]) == 1
+    assert "--path point 2" in capsys.readouterr().err
+    assert main(["dispersion", "--assembly", "A", "--rho", "-3"]) == 1
+    assert "rho" in capsys.readouterr().err

@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "plot-assembly": ("grainmech.runtime.cli.plot", "draw an assembly (needs the 'plot' extra: matplotlib)"),
     "run": ("grainmech.runtime.cli.run", "run a scene file (TOML), or print its --plan"),
     "bench": ("grainmech.runtime.cli.bench", "benchmarks of run time against error"),
+    "dispersion": ("grainmech.runtime.cli.dispersion", "Bloch dispersion of an assembly beside the Cauchy, gradient and micromorphic continua"),
 }
 
 

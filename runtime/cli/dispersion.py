@@ -1,0 +1,201 @@
+"""``grainmech dispersion``: Bloch branches of an assembly beside the Cauchy, gradient and micromorphic continua.
+
+Along directions (``--direction DEG``, repeatable; default 0 and 90) it prints, per model, the
+frequency and the wavelength (in mean grain diameters) up to which the model's acoustic branches
+follow the assembly's within 1 % and 5 %, and the long-wave constants ``c(n)``, ``d(n)``.  Along
+a ``--path`` of wave vectors it prints the branches.  ``--json`` prints everything as JSON;
+``--out DIR`` writes ``dispersion.json`` and, with matplotlib, ``dispersion.png``.
+
+Units: wave vectors in 1/mm, omega in rad/s, c in GPa, d in kN (GPa mm^2), rho in kg/m^3.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+DEFAULTS = {"kn": 17.5, "ks": 8.75, "kns": 0.0, "G": 0.0, "rho": 2650.0}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from grainmech.runtime.assembly import SPEC_HELP
+
+    parser.add_argument("--assembly", required=True, help=SPEC_HELP)
+    parser.add_argument("--direction", type=float, action="append", default=None,
+                        help="direction of the wave vectors, degrees from x1 (repeatable; default 0 and 90)")
+    parser.add_argument("--path", default=None,
+                        help="polyline of wave vectors in 1/mm, 'k1,k2;k1,k2;...' (instead of --direction)")
+    parser.add_argument("--kmax", type=float, default=None, help="largest |k| along a direction, 1/mm (default pi/d)")
+    parser.add_argument("--nk", type=int, default=32, help="wave vectors per direction or path segment (default 32)")
+    parser.add_argument("--branches", type=int, default=6, help="number of branches (default 6)")
+    parser.add_argument("--models", default="cauchy,gradient,micromorphic",
+                        help="comma-separated subset of cauchy,gradient,micromorphic ('' for none)")
+    parser.add_argument("--A-from", dest="A_from", default="longwave",
+                        help="A of the gradient model: longwave (fit of the expansion), paper or periodic (identify)")
+    parser.add_argument("--micro-from", dest="micro_from", default="paper",
+                        help="C^m and A of the micromorphic model: paper (eqs. 26-27) or periodic")
+    parser.add_argument("--kn", type=float, default=DEFAULTS["kn"], help="K_n, kN/mm (default 17.5)")
+    parser.add_argument("--ks", type=float, default=DEFAULTS["ks"], help="K_s, kN/mm (default 8.75)")
+    parser.add_argument("--kns", type=float, default=DEFAULTS["kns"], help="K_ns, kN/mm (default 0)")
+    parser.add_argument("--G", type=float, default=DEFAULTS["G"], help="moment stiffness G, kN mm (default 0)")
+    parser.add_argument("--rho", type=float, default=DEFAULTS["rho"], help="grain density, kg/m^3 (default 2650)")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of text")
+    parser.add_argument("--out", default=None, help="folder for dispersion.json and dispersion.png")
+
+
+def parse_path(text: str):
+    """'k1,k2;k1,k2;...' -> [p, 2] floats (a whitelist parser: numbers, commas, semicolons)."""
+    import numpy as np
+
+    pts = []
+    for i, part in enumerate(str(text).split(";")):
+        bits = [b.strip() for b in part.split(",")]
+        if len(bits) != 2:
+            raise ValueError(f"--path point {i + 1} {part!r}: expected 'k1,k2' (1/mm)")
+        try:
+            pts.append([float(bits[0]), float(bits[1])])
+        except ValueError:
+            raise ValueError(f"--path point {i + 1} {part!r}: not two numbers") from None
+    p = np.array(pts)
+    if p.shape[0] < 2 or not np.all(np.isfinite(p)):
+        raise ValueError("--path needs at least two finite points 'k1,k2;k1,k2'")
+    return p
+
+
+def _models(text: str) -> tuple[str, ...]:
+    from grainmech.runtime.mechanics.wave_models import MODELS
+
+    models = tuple(m.strip() for m in str(text).split(",") if m.strip())
+    for m in models:
+        if m not in MODELS:
+            raise ValueError(f"--models: unknown model {m!r}; expected some of {', '.join(MODELS)}")
+    return models
+
+
+def _path_result(asm, args, models) -> dict:
+    import numpy as np
+
+    from grainmech.runtime.mechanics.dispersion import dispersion, path
+
+    kv = path(parse_path(args.path), args.nk)
+    res = dispersion(asm, kv, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho,
+                     n_branches=args.branches, return_modes=False)
+    out = res.to_dict()
+    out["assembly"] = asm.name
+    if models:
+        from grainmech.runtime.mechanics.wave_models import study
+
+        s = study(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho, directions_deg=(),
+                  models=models, A_from=args.A_from, micro_from=args.micro_from)
+        out["long_wave"] = s["long_wave"]
+        out["note"] = "models along a path are not compared (validity ranges are computed along --direction)"
+    out["cumulative_k"] = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(kv, axis=0).T))]).tolist()
+    return out
+
+
+def _text(r: dict) -> list[str]:
+    lines = [f"assembly {r['assembly']}: rho = {r['rho']:g} kg/m^3, rho_bar = {r['rho_bar']:.6g} kg/m^3, mean diameter "
+             f"{r['mean_diameter_mm']:.4g} mm, micro-inertia ell2 = {r['ell2']:.4g} mm^2",
+             f"constants: {', '.join(f'{k} from {v}' for k, v in r['constants'].items())}", ""]
+    lw = r["long_wave"]
+    lines.append("long waves: rho_bar omega^2 = c k^2 + d k^4 (c GPa, d kN), branches by ascending c")
+    for i in range(0, len(lw["angles_deg"]), 12):
+        c, d = lw["c"][i], lw["d"][i]
+        lines.append(f"  {lw['angles_deg'][i]:6.1f} deg: c = {c[0]:.6g}, {c[1]:.6g}   d = {d[0]:.6g}, {d[1]:.6g}")
+    fit = lw["plane_wave_fit"]
+    lines.append(f"  plane-wave part of A: {fit['rank']} of 15 combinations determined, condition {fit['condition']:.3g}, "
+                 f"fit residual {fit['residual']:.2g}")
+    for e in r["directions"]:
+        lines += ["", f"direction {e['angle_deg']:g} deg, |k| up to {max(e['k']):.4g} 1/mm:"]
+        for m, me in e["models"].items():
+            parts = []
+            for v in me["validity"]:
+                if v["k_per_mm"] != v["k_per_mm"]:
+                    parts.append(f"{100 * v['tol']:g} %: not even at the first |k|")
+                else:
+                    tail = " (whole range)" if v["whole_range"] else ""
+                    parts.append(f"{100 * v['tol']:g} %: omega <= {v['omega_rad_s']:.4g} rad/s, wavelength >= "
+                                 f"{v['wavelength_in_diameters']:.3g} d{tail}")
+            lines.append(f"  {m:<13} " + "; ".join(parts))
+    return lines
+
+
+def write_figure(r: dict, path) -> str | None:
+    """Discrete branches as points, the models as lines, one panel per direction; None without matplotlib."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    import numpy as np
+
+    from grainmech.atomic import atomic_write
+
+    dirs = r["directions"]
+    fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 4.5), squeeze=False)
+    styles = {"cauchy": "-", "gradient": "--", "micromorphic": ":"}
+    for ax, e in zip(axes[0], dirs):
+        k = np.array(e["k"])
+        w = np.array(e["omega"])
+        for b in range(w.shape[1]):
+            ax.plot(k, w[:, b], "o", ms=3, color="k", label="assembly (Bloch)" if b == 0 else None)
+        for m, me in e["models"].items():
+            wm = np.array(me["omega"], dtype=float)
+            for b in range(wm.shape[1]):
+                ax.plot(k, wm[:, b], styles.get(m, "-"), lw=1.2, color=f"C{list(styles).index(m)}",
+                        label=m if b == 0 else None)
+        top = np.nanmax(w) * 1.1
+        ax.set_ylim(0, top)
+        ax.set_xlabel("|k| [1/mm]")
+        ax.set_ylabel("omega [rad/s]")
+        ax.set_title(f"{r['assembly']}, direction {e['angle_deg']:g} deg")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
+    plt.close(fig)
+    return str(path)
+
+
+def run(args) -> int:
+    import json
+    from pathlib import Path
+
+    from grainmech.atomic import atomic_write_text
+    from grainmech.runtime.assembly import from_spec
+    from grainmech.runtime.mechanics.wave_models import study
+
+    models = _models(args.models)
+    if args.path is not None and args.direction:
+        raise ValueError("give either --direction or --path, not both")
+    if args.nk < 2:
+        raise ValueError(f"--nk must be at least 2, got {args.nk}")
+    if args.path is not None:
+        parse_path(args.path)   # bad input before heavy work
+    asm = from_spec(args.assembly)
+    if args.path is not None:
+        r = _path_result(asm, args, models)
+    else:
+        r = study(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho,
+                  directions_deg=tuple(args.direction or (0.0, 90.0)), k_max=args.kmax, n_k=args.nk,
+                  n_branches=args.branches, models=models, A_from=args.A_from, micro_from=args.micro_from)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / "dispersion.json", json.dumps(r, indent=1))
+        if args.path is None:
+            fig = write_figure(r, out / "dispersion.png")
+            r_note = f"wrote {out / 'dispersion.json'}" + (f" and {fig}" if fig else " (no figure: matplotlib missing)")
+        else:
+            r_note = f"wrote {out / 'dispersion.json'}"
+    if args.json:
+        print(json.dumps(r, indent=1))
+    elif args.path is None:
+        print("\n".join(_text(r)))
+    else:
+        print(f"assembly {r['assembly']}: {len(r['wavevectors'])} wave vectors along the path; omega [rad/s]:")
+        for kv, w in zip(r["wavevectors"], r["omega"]):
+            print(f"  k = ({kv[0]: .4g}, {kv[1]: .4g}) 1/mm: " + " ".join(f"{x:.5g}" for x in w))
+    if args.out and not args.json:
+        print(r_note)
+    return 0
