@@ -346,9 +346,12 @@ def write_atomic(path: Path, text: str) -> None:
 def package_modules() -> dict[str, str]:
     """``{file name: text}`` of the committed modules of ``generated/``."""
     from grainmech.derive import codegen_3d  # the 3-D modules (imports this module)
+    from grainmech.derive import continuum  # plane-wave dispersion: its own template, this printer and hash
 
-    return {**{f"{spec.name}.py": render(spec) for spec in (isotropic_spec(), fourier_spec())},
-            **codegen_3d.package_modules()}
+    out = {f"{spec.name}.py": render(spec) for spec in (isotropic_spec(), fourier_spec())}
+    out.update(codegen_3d.package_modules())
+    out[f"{continuum.MODULE}.py"] = continuum.render()
+    return out
 
 
 #: Entry points of the user-density analysis (grainmech.derive.user_density), reachable here too.

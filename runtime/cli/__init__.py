@@ -23,6 +23,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("grainmech.runtime.cli.run", "run a scene file (TOML), or print its --plan"),
     "bench": ("grainmech.runtime.cli.bench", "benchmarks of run time against error"),
     "store": ("grainmech.runtime.cli.store", "ls | verify | gc the results store of ensembles"),
+    "dispersion": ("grainmech.runtime.cli.dispersion", "Bloch dispersion of an assembly beside the Cauchy, gradient and micromorphic continua"),
 }
 
 
