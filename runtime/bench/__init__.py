@@ -1,0 +1,1 @@
+"""Benchmarks of run time against error (``grainmech bench``): one module per benchmark and a shared harness."""

@@ -1,0 +1,1 @@
+"""The discrete mechanics of Section 3: contacts, the stiffness S = B^T D B (eq. 23), the identification experiments (eqs. 25-27) with their factorisation backend, identify, and the Bloch dispersion."""
