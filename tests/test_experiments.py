@@ -12,7 +12,7 @@ import pytest
 from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.mechanics import factor
 from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly
-from grainmech.runtime.mechanics.contacts import find_contacts
+from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
 from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
 import reference_experiments as reference
@@ -55,6 +55,8 @@ CASES = {   # assembly, (k_n, k_s, k_ns, G)
     "random 4x4, K_ns and G": (random_cell, (17.5, 8.75, 2.0, 0.7)),
     "random 4x4 seed 3, K_ns < 0": (lambda: random_cell(seed=3), (17.5, 8.75, -3.0, 0.2)),
     "vacancies 4x4, K_ns = G = 0": (lambda: vacancy_lattice(4, 4, [5, 10]), (17.5, 8.75, 0.0, 0.0)),
+    # K_s = K_ns = 0 with G > 0: rotations carry stiffness only through theta, a uniform spin is free
+    "random 4x4, K_s = 0, G > 0": (random_cell, (17.5, 0.0, 0.0, 0.5)),
 }
 
 
@@ -340,3 +342,40 @@ def test_factor_keeps_the_callers_matrix_unless_told_to_overwrite_it(solver):
     g = factor.Factor(K, solver=solver, overwrite_K=True)
     assert g.Ks.data is K.data or np.shares_memory(g.Ks.data, K.data)
     np.testing.assert_allclose(g.solve(b), x_true, rtol=1e-9, atol=1e-12)
+
+
+def test_anchor_tie_break_wraps_angles_just_below_two_pi_to_zero():
+    # docs/experiments.md: equal branches are broken by the smallest angle in [0, 2 pi); an angle that
+    # rounds to 2 pi (a branch along +x with y = -1e-14) is angle 0.  Grain 0 is the neighbour of the
+    # boundary grains 1 and 2 with branches of equal length.
+    from types import SimpleNamespace
+
+    def anchor(l1, l2):
+        c = Contacts(a=np.array([1, 2]), b=np.array([0, 0]), shift=np.zeros((2, 2)), l=np.array([l1, l2]))
+        s = SimpleNamespace(contacts=c, n_grains=3)
+        return ex.anchor_branches(s, np.array([False, True, True]), np.array([True, False, False]))[0]
+
+    below = [1.0, -1e-14]                                  # angle 2 pi - 1e-14: wraps to 0
+    np.testing.assert_array_equal(anchor(below, [np.cos(0.5), np.sin(0.5)]), below)
+    np.testing.assert_array_equal(anchor([np.cos(0.5), np.sin(0.5)], below), below)
+    far = [np.cos(-0.5), np.sin(-0.5)]                     # angle 2 pi - 0.5: no wrap
+    up = [np.cos(np.pi / 3), np.sin(np.pi / 3)]
+    np.testing.assert_array_equal(anchor(far, up), up)
+
+
+def test_condensation_with_both_prescribed_dofs_and_imposed_deformation():
+    # q = B u + T lambda with u_p = P lambda: no built-in experiment has both P and T nonzero, but the
+    # Schur complement must hold for any; compare with the energies of the relaxed fields (W = 1/2 l.M.l)
+    asm = random_cell()
+    system = system_of(asm, 17.5, 8.75, 2.0, 0.7)
+    base = ex.make_experiment(system, "C_M", "paper")
+    rng = np.random.default_rng(3)
+    P = np.zeros_like(base.P)
+    presc = system.dofs[base.prescribed]
+    P[presc] = rng.standard_normal((presc.size, base.n_load))
+    exp = ex.Experiment("C_M", "paper", base.T, base.prescribed, P)
+    fac = factor.FactorCache(system, "splu").get(exp)
+    M = ex.condensation(system, exp, fac)
+    lam = rng.standard_normal((3, 4))
+    np.testing.assert_allclose(ex.energies(system, exp, fac, lam), 0.5 * np.einsum("ik,ij,jk->k", lam, M, lam),
+                               rtol=1e-10)
