@@ -207,8 +207,8 @@ def _check_grid(n_theta: int = 96, n_phi: int = 192) -> np.ndarray:
 def check_nonnegative(d: SphereDensity, **params) -> None:
     """Eq. (17b) requires xi >= 0: checked at 96 x 192 (theta, phi) points and the poles.
 
-    A sampled check (a density of degree <= 6 cannot dip far below its sampled minimum on
-    this grid, but it is not a proof); raises ValueError naming the lowest value found."""
+    A sampled check, not a proof (a dip narrower than the grid spacing, about 2 degrees, could
+    pass); raises ValueError naming the lowest value found and where."""
     grid = _check_grid()
     xi = d.evaluate(grid, **params)
     k = int(np.argmin(xi))
@@ -233,12 +233,16 @@ def from_harmonics(coeffs: dict, check: bool = True) -> SphereDensity:
     out, notes = {}, []
     for key, v in coeffs.items():
         lm = _parse_key(key)
-        try:
-            val = sp.Rational(repr(float(v))) if not isinstance(v, sp.Basic) else sp.sympify(v)
-        except (TypeError, ValueError):
-            raise ValueError(f"coefficient {key!r} must be a number, got {v!r}") from None
-        if isinstance(v, (int, float)) and not math.isfinite(float(v)):
-            raise ValueError(f"coefficient {key!r} is not finite: {v!r}")
+        if isinstance(v, sp.Basic):
+            val = v
+        else:
+            try:
+                fv = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"coefficient {key!r} must be a number, got {v!r}") from None
+            if not math.isfinite(fv):
+                raise ValueError(f"coefficient {key!r} is not finite: {v!r}")
+            val = sp.Rational(repr(fv))
         if val != 0:
             out[lm] = val
     odd = sorted(lm for lm in out if lm[0] % 2)

@@ -22,8 +22,9 @@ def test_dim3_check_passes_on_the_committed_tree(capsys):
         assert f"up to date: {GENERATED / name}" in out
 
 
-def test_3d_modules_import_numpy_only():
+def test_3d_modules_and_runtime_import_no_sympy_jinja2_or_scipy():
     code = ("import sys, grainmech.generated.closed_forms_3d, grainmech.generated.harmonics_3d; "
+            "import grainmech.runtime.continuum.averaging_3d, grainmech.runtime.continuum.invert_3d; "
             "bad = [m for m in ('sympy', 'jinja2', 'scipy') if m in sys.modules]; assert not bad, bad")
     p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr

@@ -310,3 +310,9 @@ def test_odd_harmonics_are_noted_and_dropped():
         sphere.from_harmonics({(7, 0): 0.1})
     with pytest.raises(ValueError, match="negative"):
         sphere.from_harmonics({(2, 0): 2.0})
+    with pytest.raises(ValueError, match="not finite"):
+        sphere.from_harmonics({"a2_0": float("nan")})
+    with pytest.raises(ValueError, match="must be a number"):
+        sphere.from_harmonics({"a2_0": "x"})
+    with pytest.raises(ValueError, match="form a<l>_<m>"):
+        sphere.from_harmonics({"b2_0": 0.1})

@@ -71,7 +71,6 @@ def _{{ f.name }}(out, {{ f.arrays|join(", ") }}):
     v[:, {{ k }}] = {{ code }}
 {%- endfor %}
     np.take(v, _MAP_{{ f.name }}, axis=1, out=out.reshape(len(out), -1), mode="clip")  # indices valid by construction; "clip" does not buffer
-
 {% endfor %}
 {%- for r in reshapes %}
 
