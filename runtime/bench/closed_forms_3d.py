@@ -60,7 +60,7 @@ print(json.dumps({"import_sympy_jinja2_s": t1 - t0, "import_derive_s": t2 - t1, 
 
 def _machine() -> dict:
     info = {"python": platform.python_version(), "numpy": np.__version__, "cpu_count": os.cpu_count(),
-            "platform": platform.platform(), "OPENBLAS_CORETYPE_set": "OPENBLAS_CORETYPE" in os.environ}
+            "platform": platform.platform(), "cpu": platform.processor(), "OPENBLAS_CORETYPE_set": "OPENBLAS_CORETYPE" in os.environ}
     try:
         info["loadavg"] = list(os.getloadavg())
     except OSError:
@@ -69,7 +69,9 @@ def _machine() -> dict:
         import threadpoolctl
 
         info["blas"] = {"source": "threadpoolctl " + threadpoolctl.__version__,
-                        "libraries": [{k: d.get(k) for k in ("internal_api", "version", "num_threads", "filepath")}
+                        # the library's file name only: no paths of the machine in the results
+                        "libraries": [{**{k: d.get(k) for k in ("internal_api", "version", "num_threads")},
+                                       "library": Path(d.get("filepath") or "").name}
                                       for d in threadpoolctl.threadpool_info()]}
     except ImportError:
         info["blas"] = {"source": "threadpoolctl not installed"}
