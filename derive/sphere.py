@@ -176,6 +176,10 @@ class SphereDensity:
             raise ValueError(f"density {self.source!r}: non-finite harmonic coefficients at {params}")
         return out
 
+    def coefficients(self, **params) -> dict[str, float]:
+        """``{name: a_lm}`` of the 27 used coefficients, the keyword arguments of ``generated/harmonics_3d.py``."""
+        return dict(zip(COEFF_NAMES, map(float, self.values(**params))))
+
     def evaluate(self, n: np.ndarray, **params) -> np.ndarray:
         """xi at unit vectors ``n`` [..., 3] from all its coefficients (odd ones too), [...]."""
         n = np.asarray(n, dtype=float)

@@ -130,6 +130,19 @@ def test_reuss_with_a_non_invariant_null_space_is_stated():
     assert "NOT rotation invariant" in r.note
 
 
+def test_reuss_of_a_sym_jk_A_has_an_invariant_null_space():
+    # an A seen only through psi symmetric in (j, k): psi antisymmetric in (j, k) (9 dimensions) is its null
+    # space, and Q maps it onto itself, so Reuss is the plain pseudo-inverse average
+    P = inv.projector_sym_jk()
+    fab = inv.Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
+    A = P @ inv.model_matrix("A", [9.0, 3.0, 0.4, 0.7], fab) @ P
+    r = av.vrh(A, "A")
+    assert r.rank == 18 and r.null_space_invariant and r.soft_span_dim == 9
+    np.testing.assert_allclose(P @ r.reuss @ P, r.reuss, atol=1e-12)
+    # Reuss <= Voigt on the range (Hill 1952): Voigt - Reuss is positive semi-definite
+    assert np.linalg.eigvalsh((r.voigt - r.reuss + (r.voigt - r.reuss).T) / 2).min() > -1e-12
+
+
 def test_inversion_round_trip_isotropic():
     fab = inv.Fabric3D(N_p=3.0, l2N_p=2.5, l4N_p=2.2)
     truth = {"C_M": [17.5, 8.75], "C_m": [12.0, 4.0], "A": [9.0, 3.0, 0.4, 0.7]}

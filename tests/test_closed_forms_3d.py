@@ -236,7 +236,8 @@ def test_axisymmetric_fabric_by_hand():
     # its C^M: <n3^4> = int (1 + a P2) x^4 dx / 2 = 1/5 + a (3/7 - 1/5)/2 ... by hand for C_3333 with ks = 0
     a = 0.8
     m4 = 1 / 5 + a * (3 * (1 / 7) - 1 / 5) / 2     # (1/2) int_{-1}^{1} x^4 (1 + a (3x^2 - 1)/2) dx
-    kw = {sphere.coefficient_name(*k): float(v) for k, v in d.coeffs.items()}
+    kw = d.coefficients()
+    assert set(kw) == set(harm.COEFFICIENTS)
     assert abs(harm.C_M(1.0, 0.0, 1.0, 1.0, **kw)[2, 2] - m4) < 1e-15
     for bad in (-1.5, 2.5):
         with pytest.raises(ValueError, match="xi < 0"):
