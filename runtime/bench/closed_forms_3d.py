@@ -60,7 +60,8 @@ print(json.dumps({"import_sympy_jinja2_s": t1 - t0, "import_derive_s": t2 - t1, 
 
 def _machine() -> dict:
     info = {"python": platform.python_version(), "numpy": np.__version__, "cpu_count": os.cpu_count(),
-            "platform": platform.platform(), "cpu": platform.processor(), "OPENBLAS_CORETYPE_set": "OPENBLAS_CORETYPE" in os.environ}
+            "platform": platform.platform(), "cpu": platform.processor(),
+            "OPENBLAS_CORETYPE_set": "OPENBLAS_CORETYPE" in os.environ}
     try:
         info["loadavg"] = list(os.getloadavg())
     except OSError:

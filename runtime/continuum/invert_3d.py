@@ -117,7 +117,9 @@ def _check(kind: str, density: str) -> None:
 
 
 def model_matrix(kind: str, constants, fabric: Fabric3D, density: str = "isotropic") -> np.ndarray:
-    """The 3-D closed form of ``kind`` at ``constants`` (sequence in :data:`NAMES` order or dict): [6, 6], [9, 9], [27, 27]."""
+    """The 3-D closed form of ``kind`` at ``constants`` (sequence in :data:`NAMES` order or dict).
+
+    Shapes [6, 6], [9, 9], [27, 27]; ``A`` is ``A^g + A^u``."""
     _check(kind, density)
     if not isinstance(fabric, Fabric3D):
         raise ValueError(f"fabric must be a Fabric3D, got {type(fabric).__name__}")
