@@ -10,6 +10,12 @@ from grainmech.runtime.packing.sizes import TRIDISPERSE_RADII, tridisperse_count
 from grainmech.runtime.packing.soft import _Soft
 
 PHI_START = 0.88  # a random quench here is well above the jamming point (~0.84 in 2-D)
+#: residual at which the preconditioned solver hands the first-order loop over to the
+#: preconditioned one: the contact network changes wholesale above it (decompression from the
+#: quench), where a factorised stiffness goes stale within an iteration; 1e-2 .. 3e-2 measured
+#: best at N = 1152 (1e-1: 15x more preconditioned iterations)
+HANDOFF = 1e-2
+SOLVERS = ("preconditioned", "lbfgs")
 PHI_JAM = 0.845  # about where these packings jam (O'Hern et al. 2003: ~0.84 in 2-D); sets the first pressure
 
 
@@ -18,7 +24,8 @@ def _side(radii: np.ndarray, phi: float) -> float:
 
 
 def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, overlap: float = 1e-4,
-                tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False) -> Assembly:
+                tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False,
+                solver: str = "preconditioned") -> Assembly:
     """A jammed tridisperse periodic packing of Section 4.2, reproducible from ``seed``.
 
     Parameters
@@ -34,6 +41,13 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
     tol : the final state has ``max_i |net force on i| < tol * mean contact force``
         (harmonic forces ``k delta``; :func:`packing_diagnostics` recomputes it).
     max_steps : iteration limit of each minimisation (RuntimeError beyond it).
+    verbose : print each stage's iterations, overlap, residual and elapsed time.
+    solver : ``"preconditioned"`` (default): the quench and the first part of the pressure
+        relaxation (down to a residual of 1e-2) by plain L-BFGS, the rest of it and the fixed-box
+        finish by L-BFGS preconditioned with the factorised contact stiffness
+        (:mod:`grainmech.runtime.packing.precondition`).  ``"lbfgs"``: the previous protocol,
+        plain L-BFGS throughout with Newton steps on the sparse stiffness in the finish (kept
+        as the benchmark's reference, ``grainmech bench packing``).  Both reach the same ``tol``.
 
     Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
     square cell; ``find_contacts`` with its default tolerance finds every
@@ -52,6 +66,9 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         raise ValueError(f"overlap must be in (0, 0.1), got {overlap!r}")
     if not (0 < tol < 1):
         raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+    pre = solver == "preconditioned"
     n, seed = int(n_grains), int(seed)
     t0 = time.perf_counter()
     rng = np.random.Generator(np.random.PCG64(seed))
@@ -77,7 +94,7 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
             Lt = _side(radii, phi_target)
             x, L = x * (Lt / L), Lt
             sys = _Soft(radii, L)
-            x, st, it, ok = _relax_box(sys, x, coarse, floor, max_steps)
+            x, st, it, ok = _relax_box(sys, x, max(coarse, HANDOFF) if pre else coarse, floor, max_steps)
             log(f"decompressed to phi={phi_target:.4f}: {it} iterations, overlap {st.overlap:.3e}")
         if st.overlap_max < floor:
             raise ValueError(f"phi_target={phi_target} is below the jamming point of this packing (seed {seed}): "
@@ -91,7 +108,12 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         P = overlap * 1.95 * n * float(np.mean((radii[i] + radii[j]) ** 2)) / (2.0 * _side(radii, PHI_JAM) ** 2)
         xt, lam, sysp = x, 0.0, _Soft(radii, L)
         for _ in range(8):
-            xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps)
+            if pre:
+                xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, max(coarse, HANDOFF), max_steps)
+                log(f"at pressure {P:.3e}, first order: {it} iterations, residual {st.residual:.2e}")
+                if not ok:
+                    fail("the pressure relaxation", st)
+            xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps, precondition=pre)
             log(f"at pressure {P:.3e}: {it} iterations, phi={phi * np.exp(-2 * lam):.6f}, "
                 f"overlap {st.overlap:.3e}, residual {st.residual:.2e}")
             if not ok:
@@ -104,7 +126,11 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         L = L * float(np.exp(lam))
         x = xt * float(np.exp(lam))
         sys = _Soft(radii, L)
-    x, st, ok = _finish(sys, x, tol, floor, max_steps, log)
+    if pre:
+        x, st, it, ok = _relax_box(sys, x, tol, floor, max_steps, precondition=True)
+        log(f"finish, preconditioned: {it} iterations, residual {st.residual:.2e}")
+    else:
+        x, st, ok = _finish(sys, x, tol, floor, max_steps, log)
     log(f"final: phi={np.pi * np.sum(radii**2) / L**2:.6f} overlap {st.overlap:.3e} residual {st.residual:.2e} "
         f"({sys.evals} force evaluations, {sys.rebuilds} neighbour lists)")
     if st.overlap_max < floor:

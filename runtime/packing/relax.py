@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from grainmech.runtime.packing.precondition import REFRESH, box_preconditioner, enthalpy_preconditioner
 from grainmech.runtime.packing.soft import _dot, _Soft, _state
 
 
-def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10):
+def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10, precondition=None,
+           refresh: int = REFRESH):
     """L-BFGS (Nocedal & Wright 2006, Alg. 7.4) with a line search that trusts the gradient.
+
+    ``precondition``: None (the initial inverse Hessian is the scalar ``s.z / z.z``) or
+    ``make(y) -> apply`` (:mod:`grainmech.runtime.packing.precondition`): ``apply(q)`` is the initial
+    inverse Hessian times ``q``, rebuilt at the current ``y`` every ``refresh`` iterations.
 
     ``fun(y) -> (energy, gradient)``; ``done()`` is asked after every accepted step.  Steps move
     no coordinate by more than ``cap``.  Near jamming the energy changes by less than its
@@ -18,23 +24,29 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
     """
     E, g = fun(y)
     S, Y = [], []
+    H0 = None
     for it in range(max_iter):
         if done():
             return y, it, True
+        if precondition is not None and it % refresh == 0:
+            H0 = precondition(y)
         q = g.copy()
         alphas = []
         for s, z in zip(reversed(S), reversed(Y)):
             a = _dot(s, q) / _dot(z, s)
             alphas.append(a)
             q -= a * z
-        q *= _dot(S[-1], Y[-1]) / _dot(Y[-1], Y[-1]) if S else 0.25  # 1 / (z k) with k = 1
+        if H0 is not None:
+            q = H0(q)
+        else:
+            q *= _dot(S[-1], Y[-1]) / _dot(Y[-1], Y[-1]) if S else 0.25  # 1 / (z k) with k = 1
         for (s, z), a in zip(zip(S, Y), reversed(alphas)):
             q += (a - _dot(z, q) / _dot(z, s)) * s
         p = -q
         gp = _dot(g, p)
         if not gp < 0:  # lost descent: restart from steepest descent
             S, Y = [], []
-            p = -0.25 * g
+            p = -H0(g) if H0 is not None else -0.25 * g
             gp = _dot(g, p)
         pm = float(np.max(np.abs(p)))
         t = min(1.0, cap / pm) if pm > 0 else 1.0
@@ -56,9 +68,11 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
     return y, max_iter, done()
 
 
-def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int):
+def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int, precondition: bool = False):
     """L-BFGS in the fixed box until ``residual < tol`` or the largest relative overlap is below
-    ``floor`` (unjammed).  Returns ``(x, state, iterations, done)``."""
+    ``floor`` (unjammed); ``precondition``: with the factorised contact stiffness
+    (:func:`~grainmech.runtime.packing.precondition.box_preconditioner`).  Returns ``(x, state,
+    iterations, done)``."""
     box = {}
 
     def fun(y):
@@ -70,15 +84,19 @@ def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: in
         st = box["st"]
         return st.overlap_max < floor or st.residual < tol
 
-    y, it, ok = _lbfgs(fun, x.ravel().copy(), done, 0.1 * float(sys.R.min()), max_iter)
+    pre = box_preconditioner(sys) if precondition else None
+    y, it, ok = _lbfgs(fun, x.ravel().copy(), done, 0.1 * float(sys.R.min()), max_iter, precondition=pre)
     return y.reshape(-1, 2), box["st"], it, ok
 
 
-def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float, max_iter: int):
+def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float, max_iter: int,
+                    precondition: bool = False):
     """L-BFGS on the enthalpy ``U + P A`` over the positions and the box (``A = (L0 e^lam)^2``):
     the box follows the packing down to the pressure ``P = sum f . l / (2 A)`` without stages of
     decompression.  Stops when the residual force and ``|1 - sum f . l / (2 P A)|`` are below
-    ``tol``.  Returns ``(xt, lam, state, iterations, done)``."""
+    ``tol``.  ``precondition``: with the factorised bordered stiffness of positions and box
+    (:func:`~grainmech.runtime.packing.precondition.enthalpy_preconditioner`).  Returns ``(xt, lam,
+    state, iterations, done)``."""
     n = sys.n
     c = np.sqrt(n) * float(np.mean(2.0 * sys.R))  # lam in length units: its stiffness ~ k
     box = {}
@@ -99,7 +117,8 @@ def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float
         return box["st"].residual < tol and box["mismatch"] < tol
 
     y0 = np.concatenate([xt.ravel(), [c * lam]])
-    y, it, ok = _lbfgs(fun, y0, done, 0.1 * float(sys.R.min()), max_iter)
+    pre = enthalpy_preconditioner(sys, c, P) if precondition else None
+    y, it, ok = _lbfgs(fun, y0, done, 0.1 * float(sys.R.min()), max_iter, precondition=pre)
     return y[:-1].reshape(-1, 2), float(y[-1] / c), box["st"], it, ok
 
 

@@ -111,15 +111,22 @@ class _Soft:
         m = delta > 0
         return F, delta[m], self.sig[m], _dot(delta, r)
 
-    def hessian(self, x: np.ndarray):
-        """Stiffness matrix ``d^2 U / dx dx`` [2n, 2n] (csc) of the fixed box (``lam = 0``), contact
-        block ``k (n n - (delta / r)(I - n n))``, rows ``2 a + c`` for grain a, component c."""
+    def hessian(self, xt: np.ndarray, lam: float = 0.0, *, gauss_newton: bool = False,
+                shift: float = NEWTON_SHIFT):
+        """Stiffness ``d^2 U / dxt dxt`` [2n, 2n] (csc), rows ``2 a + c`` for grain a, component c.
+
+        Contact block ``k (n n - (delta / r)(I - n n))`` times ``e^(2 lam)`` (the chain rule of
+        ``x = e^lam xt``); with ``gauss_newton`` only its first term ``k n n``, which is positive
+        semi-definite everywhere (the preconditioner of :func:`relax._lbfgs`).  ``shift`` is added
+        to the diagonal: it lifts the translations and the rattlers' null modes."""
         import scipy.sparse as sp
 
-        i, j, d, r, delta, _ = self.pairs(x)
+        i, j, d, r, delta, _ = self.pairs(xt, lam)
         nx, ny = d[:, 0] / r, d[:, 1] / r
-        t = delta / r
-        K = (nx * nx - t * (1 - nx * nx), nx * ny * (1 + t), nx * ny * (1 + t), ny * ny - t * (1 - ny * ny))
+        t = np.zeros_like(r) if gauss_newton else delta / r
+        e2 = float(np.exp(2.0 * lam))
+        K = tuple(e2 * k for k in (nx * nx - t * (1 - nx * nx), nx * ny * (1 + t), nx * ny * (1 + t),
+                                   ny * ny - t * (1 - ny * ny)))
         rows, cols, vals = [], [], []
         for p, q, sgn in ((2 * i, 2 * i, 1.0), (2 * j, 2 * j, 1.0), (2 * i, 2 * j, -1.0), (2 * j, 2 * i, -1.0)):
             for a in (0, 1):
@@ -130,8 +137,26 @@ class _Soft:
         n2 = 2 * self.n
         rows.append(np.arange(n2))
         cols.append(np.arange(n2))
-        vals.append(np.full(n2, NEWTON_SHIFT))  # lifts translations and rattlers' null modes
+        vals.append(np.full(n2, shift))
         return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n2, n2))
+
+    def box_coupling(self, xt: np.ndarray, lam: float, *, gauss_newton: bool = False):
+        """Second derivatives of ``U(e^lam xt)`` that involve the box variable ``lam``.
+
+        Returns ``B`` [2n] = ``d^2 U / dxt dlam`` and ``U_ll`` = ``d^2 U / dlam^2``.  A branch vector
+        scales as ``dl / dlam = l``, so per contact ``d/dlam (dU/dl) = H_c l = k r n`` and
+        ``d/dlam (-k delta r) = k r (r - delta)``; with the chain factor ``e^lam`` of ``xt``,
+        ``B_j = e^lam sum_c (+-) k (r - delta) n`` (+ on ``j``, - on ``i``).  With ``gauss_newton``
+        the first-derivative parts drop (weights ``r`` and ``r^2``), consistent with
+        :meth:`hessian`'s ``gauss_newton`` block, so the bordered matrix stays positive definite."""
+        i, j, d, r, delta, _ = self.pairs(xt, lam)
+        w = r if gauss_newton else r - delta
+        e = float(np.exp(lam))
+        B = np.empty(2 * self.n)
+        for c in (0, 1):
+            wc = w * d[:, c] / r
+            B[c::2] = e * (np.bincount(j, weights=wc, minlength=self.n) - np.bincount(i, weights=wc, minlength=self.n))
+        return B, _dot(r, w)
 
 
 @dataclass
