@@ -199,39 +199,3 @@ def test_gauss_newton_stiffness_drops_only_the_tension_term():
     assert np.abs(ref).max() > 0.5
     assert np.allclose(K, ref, atol=1e-12)
     assert np.linalg.eigvalsh(K).min() > -1e-12  # positive semi-definite: a valid preconditioner
-
-
-def test_enthalpy_preconditioner_inverts_the_enthalpy_hessian():
-    # with gauss_newton=False the bordered preconditioner is the inverse of the exact Hessian of
-    # H(xt, s) = U(e^(s/c) xt) + P (L0 e^(s/c))^2 (+ shift on the position block): its inverse, built
-    # column by column, against central differences of H's gradient (dH/dxt = -e^lam F,
-    # dH/ds = (2 P A - sum delta r) / c, from the net forces and the virial)
-    from grainmech.runtime.packing import _Soft, _side
-    from grainmech.runtime.packing.precondition import enthalpy_preconditioner
-
-    rng = np.random.default_rng(8)
-    n = 24
-    R = rng.choice([0.019, 0.022, 0.028], size=n)
-    L0 = _side(R, 0.9)
-    sys = _Soft(R, L0)
-    c, P, lam, shift = 0.7, 3e-3, 0.01, 1e-3
-    y = np.concatenate([(rng.random((n, 2)) * L0).ravel(), [c * lam]])
-
-    def grad(y):
-        la = y[-1] / c
-        F, _, _, virial = sys.forces(y[:-1].reshape(-1, 2), la)
-        A = (L0 * np.exp(la)) ** 2
-        return np.concatenate([-np.exp(la) * F.ravel(), [(2 * P * A - virial) / c]])
-
-    m = 2 * n + 1
-    H = np.empty((m, m))
-    h = 1e-7
-    for k in range(m):
-        e = np.zeros(m)
-        e[k] = h
-        H[:, k] = (grad(y + e) - grad(y - e)) / (2 * h)
-    H[:-1, :-1] += shift * np.eye(m - 1)
-    apply = enthalpy_preconditioner(sys, c, P, shift=shift, gauss_newton=False)(y)
-    Minv = np.column_stack([apply(np.eye(m)[k]) for k in range(m)])
-    assert np.abs(H[:-1, -1]).max() > 1e-3  # the box couples to the positions
-    assert np.allclose(Minv @ H, np.eye(m), atol=1e-5)

@@ -10,12 +10,7 @@ from grainmech.runtime.packing.sizes import TRIDISPERSE_RADII, tridisperse_count
 from grainmech.runtime.packing.soft import _Soft
 
 PHI_START = 0.88  # a random quench here is well above the jamming point (~0.84 in 2-D)
-#: residual at which the preconditioned solver hands the first-order loop over to the
-#: preconditioned one: the contact network changes wholesale above it (decompression from the
-#: quench), where a factorised stiffness goes stale within an iteration; 1e-2 .. 3e-2 measured
-#: best at N = 1152 (1e-1: 15x more preconditioned iterations)
-HANDOFF = 1e-2
-SOLVERS = ("preconditioned", "lbfgs")
+SOLVERS = ("preconditioned", "lbfgs")  #: values of tridisperse(solver=...)
 PHI_JAM = 0.845  # about where these packings jam (O'Hern et al. 2003: ~0.84 in 2-D); sets the first pressure
 
 
@@ -42,10 +37,9 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         (harmonic forces ``k delta``; :func:`packing_diagnostics` recomputes it).
     max_steps : iteration limit of each minimisation (RuntimeError beyond it).
     verbose : print each stage's iterations, overlap, residual and elapsed time.
-    solver : ``"preconditioned"`` (default): the quench and the first part of the pressure
-        relaxation (down to a residual of 1e-2) by plain L-BFGS, the rest of it and the fixed-box
-        finish by L-BFGS preconditioned with the factorised contact stiffness
-        (:mod:`grainmech.runtime.packing.precondition`).  ``"lbfgs"``: the previous protocol,
+    solver : ``"preconditioned"`` (default): the quench and the pressure relaxation by plain
+        L-BFGS, the fixed-box finish (from a residual of 1e-3 to ``tol``) by L-BFGS preconditioned
+        with the factorised contact stiffness (:mod:`grainmech.runtime.packing.precondition`).  ``"lbfgs"``: the previous protocol,
         plain L-BFGS throughout with Newton steps on the sparse stiffness in the finish (kept
         as the benchmark's reference, ``grainmech bench packing``).  Both reach the same ``tol``.
 
@@ -94,7 +88,7 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
             Lt = _side(radii, phi_target)
             x, L = x * (Lt / L), Lt
             sys = _Soft(radii, L)
-            x, st, it, ok = _relax_box(sys, x, max(coarse, HANDOFF) if pre else coarse, floor, max_steps)
+            x, st, it, ok = _relax_box(sys, x, coarse, floor, max_steps)
             log(f"decompressed to phi={phi_target:.4f}: {it} iterations, overlap {st.overlap:.3e}")
         if st.overlap_max < floor:
             raise ValueError(f"phi_target={phi_target} is below the jamming point of this packing (seed {seed}): "
@@ -108,12 +102,7 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         P = overlap * 1.95 * n * float(np.mean((radii[i] + radii[j]) ** 2)) / (2.0 * _side(radii, PHI_JAM) ** 2)
         xt, lam, sysp = x, 0.0, _Soft(radii, L)
         for _ in range(8):
-            if pre:
-                xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, max(coarse, HANDOFF), max_steps)
-                log(f"at pressure {P:.3e}, first order: {it} iterations, residual {st.residual:.2e}")
-                if not ok:
-                    fail("the pressure relaxation", st)
-            xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps, precondition=pre)
+            xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps)
             log(f"at pressure {P:.3e}: {it} iterations, phi={phi * np.exp(-2 * lam):.6f}, "
                 f"overlap {st.overlap:.3e}, residual {st.residual:.2e}")
             if not ok:

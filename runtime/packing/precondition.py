@@ -9,7 +9,11 @@ preconditioner is the Gauss-Newton stiffness ``sum_c k n n`` of the current cont
 (positive semi-definite everywhere, unlike the full stiffness) plus ``SHIFT k`` on the
 diagonal, factorised by SuperLU (``splu``: MMD on A^T + A, symmetric mode, diagonal pivots as
 in :class:`grainmech.runtime.mechanics.experiments.Factor`), refactorised every ``REFRESH``
-iterations as the network changes.  Deterministic (SuperLU is serial), so packings stay
+iterations as the network changes.  It serves the fixed-box finish, where the network has
+settled (12-31 iterations from a residual of 1e-3 to 1e-6 at N = 288-1152).  The same idea on the
+enthalpy (positions and box, the bordered stiffness by block elimination) was measured and
+dropped: it needed 24 iterations on one packing and 1368 on another (N = 1152, overlap 1e-2),
+where the line search cut nearly every step as contacts opened and closed.  Deterministic (SuperLU is serial), so packings stay
 bit-identical from a seed.
 """
 
@@ -17,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from grainmech.runtime.packing.soft import _dot, _Soft
+from grainmech.runtime.packing.soft import _Soft
 
 #: shift of the preconditioner's diagonal, in units of the contact stiffness k.  It bounds the
 #: step along the network's floppy directions (rattlers, grains whose contacts opened since the
@@ -39,40 +43,5 @@ def box_preconditioner(sys: _Soft, shift: float = SHIFT):
 
     def make(y: np.ndarray):
         return _factor(sys.hessian(y.reshape(-1, 2), gauss_newton=True, shift=shift)).solve
-
-    return make
-
-
-def enthalpy_preconditioner(sys: _Soft, c: float, P: float, shift: float = SHIFT, gauss_newton: bool = True):
-    """``make(y) -> apply`` for the enthalpy ``H = U(e^lam xt) + P (L0 e^lam)^2`` over
-    ``y = (xt.ravel(), c lam)`` [2n + 1]: the inverse of the bordered matrix
-
-        M = [[K, b], [b^T, h]],  K = d^2H/dxt^2 + shift I,  b = d^2H/dxt ds,  h = d^2H/ds^2
-
-    (``s = c lam``; :meth:`_Soft.hessian`, :meth:`_Soft.box_coupling`; ``d^2 (P A)/dlam^2 =
-    4 P A``) by block elimination: one factorisation of ``K``, ``w = K^-1 b`` once, then per
-    application one solve and the Schur complement ``h - b.w`` (the relaxed stiffness of the box,
-    positive for a jammed packing with ``gauss_newton``).  ``gauss_newton=False`` gives the exact
-    Hessian of ``H`` (plus the shift), used by the tests."""
-
-    def make(y: np.ndarray):
-        lam = float(y[-1]) / c
-        xt = y[:-1].reshape(-1, 2)
-        lu = _factor(sys.hessian(xt, lam, gauss_newton=gauss_newton, shift=shift))
-        B, U_ll = sys.box_coupling(xt, lam, gauss_newton=gauss_newton)
-        b = B / c
-        h = (U_ll + 4.0 * P * (sys.L0 * np.exp(lam)) ** 2) / c**2
-        w = lu.solve(b)
-        schur = h - _dot(b, w)
-
-        def apply(v: np.ndarray) -> np.ndarray:
-            a = lu.solve(v[:-1])
-            zs = (v[-1] - _dot(b, a)) / schur
-            out = np.empty_like(v)
-            out[:-1] = a - w * zs
-            out[-1] = zs
-            return out
-
-        return apply
 
     return make

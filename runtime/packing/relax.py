@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from grainmech.runtime.packing.precondition import REFRESH, box_preconditioner, enthalpy_preconditioner
+from grainmech.runtime.packing.precondition import REFRESH, box_preconditioner
 from grainmech.runtime.packing.soft import _dot, _Soft, _state
 
 
@@ -89,14 +89,11 @@ def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: in
     return y.reshape(-1, 2), box["st"], it, ok
 
 
-def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float, max_iter: int,
-                    precondition: bool = False):
+def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float, max_iter: int):
     """L-BFGS on the enthalpy ``U + P A`` over the positions and the box (``A = (L0 e^lam)^2``):
     the box follows the packing down to the pressure ``P = sum f . l / (2 A)`` without stages of
     decompression.  Stops when the residual force and ``|1 - sum f . l / (2 P A)|`` are below
-    ``tol``.  ``precondition``: with the factorised bordered stiffness of positions and box
-    (:func:`~grainmech.runtime.packing.precondition.enthalpy_preconditioner`).  Returns ``(xt, lam,
-    state, iterations, done)``."""
+    ``tol``.  Returns ``(xt, lam, state, iterations, done)``."""
     n = sys.n
     c = np.sqrt(n) * float(np.mean(2.0 * sys.R))  # lam in length units: its stiffness ~ k
     box = {}
@@ -117,8 +114,7 @@ def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float
         return box["st"].residual < tol and box["mismatch"] < tol
 
     y0 = np.concatenate([xt.ravel(), [c * lam]])
-    pre = enthalpy_preconditioner(sys, c, P) if precondition else None
-    y, it, ok = _lbfgs(fun, y0, done, 0.1 * float(sys.R.min()), max_iter, precondition=pre)
+    y, it, ok = _lbfgs(fun, y0, done, 0.1 * float(sys.R.min()), max_iter)
     return y[:-1].reshape(-1, 2), float(y[-1] / c), box["st"], it, ok
 
 

@@ -117,7 +117,7 @@ class _Soft:
 
         Contact block ``k (n n - (delta / r)(I - n n))`` times ``e^(2 lam)`` (the chain rule of
         ``x = e^lam xt``); with ``gauss_newton`` only its first term ``k n n``, which is positive
-        semi-definite everywhere (the preconditioner of :func:`relax._lbfgs`).  ``shift`` is added
+        semi-definite everywhere (the preconditioner of the finish, :mod:`.precondition`).  ``shift`` is added
         to the diagonal: it lifts the translations and the rattlers' null modes."""
         import scipy.sparse as sp
 
@@ -139,24 +139,6 @@ class _Soft:
         cols.append(np.arange(n2))
         vals.append(np.full(n2, shift))
         return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n2, n2))
-
-    def box_coupling(self, xt: np.ndarray, lam: float, *, gauss_newton: bool = False):
-        """Second derivatives of ``U(e^lam xt)`` that involve the box variable ``lam``.
-
-        Returns ``B`` [2n] = ``d^2 U / dxt dlam`` and ``U_ll`` = ``d^2 U / dlam^2``.  A branch vector
-        scales as ``dl / dlam = l``, so per contact ``d/dlam (dU/dl) = H_c l = k r n`` and
-        ``d/dlam (-k delta r) = k r (r - delta)``; with the chain factor ``e^lam`` of ``xt``,
-        ``B_j = e^lam sum_c (+-) k (r - delta) n`` (+ on ``j``, - on ``i``).  With ``gauss_newton``
-        the first-derivative parts drop (weights ``r`` and ``r^2``), consistent with
-        :meth:`hessian`'s ``gauss_newton`` block, so the bordered matrix stays positive definite."""
-        i, j, d, r, delta, _ = self.pairs(xt, lam)
-        w = r if gauss_newton else r - delta
-        e = float(np.exp(lam))
-        B = np.empty(2 * self.n)
-        for c in (0, 1):
-            wc = w * d[:, c] / r
-            B[c::2] = e * (np.bincount(j, weights=wc, minlength=self.n) - np.bincount(i, weights=wc, minlength=self.n))
-        return B, _dot(r, w)
 
 
 @dataclass
