@@ -199,3 +199,15 @@ def test_gauss_newton_stiffness_drops_only_the_tension_term():
     assert np.abs(ref).max() > 0.5
     assert np.allclose(K, ref, atol=1e-12)
     assert np.linalg.eigvalsh(K).min() > -1e-12  # positive semi-definite: a valid preconditioner
+
+
+def test_size_distribution_is_the_conventions_one():
+    # one source of truth for Section 4.2's sizes, as docs/conventions.md states them
+    from pathlib import Path
+
+    from grainmech.runtime.packing import TRIDISPERSE_FRACTIONS, TRIDISPERSE_RADII
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "conventions.md").read_text()
+    assert "52 % radius 19 um, 26 % 22 um, 22 % 28 um" in text
+    assert TRIDISPERSE_RADII == (0.019, 0.022, 0.028)  # mm
+    assert TRIDISPERSE_FRACTIONS == (0.52, 0.26, 0.22)

@@ -144,6 +144,10 @@ def bench_packing(quick: bool = False, repeats: int | None = None, log=print, ca
     """Run every case with the three solvers; return the JSON document (see the module docstring)."""
     cases = cases or (QUICK_CASES if quick else FULL_CASES)
     repeats = repeats or 1
+    from grainmech.runtime.packing import tridisperse
+
+    for solver in ("preconditioned", "lbfgs"):  # imports (scipy.sparse.linalg, spatial) outside the clock
+        tridisperse(64, 0, overlap=1e-2, solver=solver)
     rows = []
     for n, ov in cases:
         row = {"n_grains": n, "overlap": ov, "tol": TOL, "seed": SEED, "repeats": repeats}

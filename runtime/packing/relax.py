@@ -23,7 +23,7 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
     secant root of the directional derivative.  Returns ``(y, iterations, done)``.
     """
     E, g = fun(y)
-    S, Y = [], []
+    S, Y, ZS = [], [], []
     H0 = None
     for it in range(max_iter):
         if done():
@@ -32,20 +32,20 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
             H0 = precondition(y)
         q = g.copy()
         alphas = []
-        for s, z in zip(reversed(S), reversed(Y)):
-            a = _dot(s, q) / _dot(z, s)
+        for s, z, zs in zip(reversed(S), reversed(Y), reversed(ZS)):
+            a = _dot(s, q) / zs
             alphas.append(a)
             q -= a * z
         if H0 is not None:
             q = H0(q)
         else:
-            q *= _dot(S[-1], Y[-1]) / _dot(Y[-1], Y[-1]) if S else 0.25  # 1 / (z k) with k = 1
-        for (s, z), a in zip(zip(S, Y), reversed(alphas)):
-            q += (a - _dot(z, q) / _dot(z, s)) * s
+            q *= ZS[-1] / _dot(Y[-1], Y[-1]) if S else 0.25  # 1 / (z k) with k = 1
+        for s, z, zs, a in zip(S, Y, ZS, reversed(alphas)):
+            q += (a - _dot(z, q) / zs) * s
         p = -q
         gp = _dot(g, p)
         if not gp < 0:  # lost descent: restart from steepest descent
-            S, Y = [], []
+            S, Y, ZS = [], [], []
             p = -H0(g) if H0 is not None else -0.25 * g
             gp = _dot(g, p)
         pm = float(np.max(np.abs(p)))
@@ -58,12 +58,15 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
                 break
             t *= min(0.9, max(0.1, -gp / (dn - gp))) if dn > 0 else 0.5
         s, z = t * p, gn - g
-        if _dot(s, z) > 0:
+        zs = _dot(s, z)
+        if zs > 0:  # z.s is kept: each pair's curvature enters both loops (half the dot products)
             S.append(s)
             Y.append(z)
+            ZS.append(zs)
             if len(S) > memory:
                 S.pop(0)
                 Y.pop(0)
+                ZS.pop(0)
         y, g, E = yn, gn, En
     return y, max_iter, done()
 
