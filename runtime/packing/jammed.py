@@ -10,6 +10,7 @@ from grainmech.runtime.packing.sizes import TRIDISPERSE_RADII, tridisperse_count
 from grainmech.runtime.packing.soft import _Soft
 
 PHI_START = 0.88  # a random quench here is well above the jamming point (~0.84 in 2-D)
+SOLVERS = ("preconditioned", "lbfgs")  #: values of tridisperse(solver=...)
 PHI_JAM = 0.845  # about where these packings jam (O'Hern et al. 2003: ~0.84 in 2-D); sets the first pressure
 
 
@@ -18,7 +19,8 @@ def _side(radii: np.ndarray, phi: float) -> float:
 
 
 def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, overlap: float = 1e-4,
-                tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False) -> Assembly:
+                tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False,
+                solver: str = "preconditioned") -> Assembly:
     """A jammed tridisperse periodic packing of Section 4.2, reproducible from ``seed``.
 
     Parameters
@@ -34,6 +36,12 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
     tol : the final state has ``max_i |net force on i| < tol * mean contact force``
         (harmonic forces ``k delta``; :func:`packing_diagnostics` recomputes it).
     max_steps : iteration limit of each minimisation (RuntimeError beyond it).
+    verbose : print each stage's iterations, overlap, residual and elapsed time.
+    solver : ``"preconditioned"`` (default): the quench and the pressure relaxation by plain
+        L-BFGS, the fixed-box finish (from a residual of 1e-3 to ``tol``) by L-BFGS preconditioned
+        with the factorised contact stiffness (:mod:`grainmech.runtime.packing.precondition`).  ``"lbfgs"``: the previous protocol,
+        plain L-BFGS throughout with Newton steps on the sparse stiffness in the finish (kept
+        as the benchmark's reference, ``grainmech bench packing``).  Both reach the same ``tol``.
 
     Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
     square cell; ``find_contacts`` with its default tolerance finds every
@@ -52,6 +60,9 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         raise ValueError(f"overlap must be in (0, 0.1), got {overlap!r}")
     if not (0 < tol < 1):
         raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+    pre = solver == "preconditioned"
     n, seed = int(n_grains), int(seed)
     t0 = time.perf_counter()
     rng = np.random.Generator(np.random.PCG64(seed))
@@ -104,7 +115,11 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         L = L * float(np.exp(lam))
         x = xt * float(np.exp(lam))
         sys = _Soft(radii, L)
-    x, st, ok = _finish(sys, x, tol, floor, max_steps, log)
+    if pre:
+        x, st, it, ok = _relax_box(sys, x, tol, floor, max_steps, precondition=True)
+        log(f"finish, preconditioned: {it} iterations, residual {st.residual:.2e}")
+    else:
+        x, st, ok = _finish(sys, x, tol, floor, max_steps, log)
     log(f"final: phi={np.pi * np.sum(radii**2) / L**2:.6f} overlap {st.overlap:.3e} residual {st.residual:.2e} "
         f"({sys.evals} force evaluations, {sys.rebuilds} neighbour lists)")
     if st.overlap_max < floor:

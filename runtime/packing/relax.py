@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from grainmech.runtime.packing.precondition import REFRESH, box_preconditioner
 from grainmech.runtime.packing.soft import _dot, _Soft, _state
 
 
-def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10):
+def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10, precondition=None,
+           refresh: int = REFRESH):
     """L-BFGS (Nocedal & Wright 2006, Alg. 7.4) with a line search that trusts the gradient.
+
+    ``precondition``: None (the initial inverse Hessian is the scalar ``s.z / z.z``) or
+    ``make(y) -> apply`` (:mod:`grainmech.runtime.packing.precondition`): ``apply(q)`` is the initial
+    inverse Hessian times ``q``, rebuilt at the current ``y`` every ``refresh`` iterations.
 
     ``fun(y) -> (energy, gradient)``; ``done()`` is asked after every accepted step.  Steps move
     no coordinate by more than ``cap``.  Near jamming the energy changes by less than its
@@ -17,24 +23,30 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
     secant root of the directional derivative.  Returns ``(y, iterations, done)``.
     """
     E, g = fun(y)
-    S, Y = [], []
+    S, Y, ZS = [], [], []
+    H0 = None
     for it in range(max_iter):
         if done():
             return y, it, True
+        if precondition is not None and it % refresh == 0:
+            H0 = precondition(y)
         q = g.copy()
         alphas = []
-        for s, z in zip(reversed(S), reversed(Y)):
-            a = _dot(s, q) / _dot(z, s)
+        for s, z, zs in zip(reversed(S), reversed(Y), reversed(ZS)):
+            a = _dot(s, q) / zs
             alphas.append(a)
             q -= a * z
-        q *= _dot(S[-1], Y[-1]) / _dot(Y[-1], Y[-1]) if S else 0.25  # 1 / (z k) with k = 1
-        for (s, z), a in zip(zip(S, Y), reversed(alphas)):
-            q += (a - _dot(z, q) / _dot(z, s)) * s
+        if H0 is not None:
+            q = H0(q)
+        else:
+            q *= ZS[-1] / _dot(Y[-1], Y[-1]) if S else 0.25  # 1 / (z k) with k = 1
+        for s, z, zs, a in zip(S, Y, ZS, reversed(alphas)):
+            q += (a - _dot(z, q) / zs) * s
         p = -q
         gp = _dot(g, p)
         if not gp < 0:  # lost descent: restart from steepest descent
-            S, Y = [], []
-            p = -0.25 * g
+            S, Y, ZS = [], [], []
+            p = -H0(g) if H0 is not None else -0.25 * g
             gp = _dot(g, p)
         pm = float(np.max(np.abs(p)))
         t = min(1.0, cap / pm) if pm > 0 else 1.0
@@ -46,19 +58,24 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
                 break
             t *= min(0.9, max(0.1, -gp / (dn - gp))) if dn > 0 else 0.5
         s, z = t * p, gn - g
-        if _dot(s, z) > 0:
+        zs = _dot(s, z)
+        if zs > 0:  # z.s is kept: each pair's curvature enters both loops (half the dot products)
             S.append(s)
             Y.append(z)
+            ZS.append(zs)
             if len(S) > memory:
                 S.pop(0)
                 Y.pop(0)
+                ZS.pop(0)
         y, g, E = yn, gn, En
     return y, max_iter, done()
 
 
-def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int):
+def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int, precondition: bool = False):
     """L-BFGS in the fixed box until ``residual < tol`` or the largest relative overlap is below
-    ``floor`` (unjammed).  Returns ``(x, state, iterations, done)``."""
+    ``floor`` (unjammed); ``precondition``: with the factorised contact stiffness
+    (:func:`~grainmech.runtime.packing.precondition.box_preconditioner`).  Returns ``(x, state,
+    iterations, done)``."""
     box = {}
 
     def fun(y):
@@ -70,7 +87,8 @@ def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: in
         st = box["st"]
         return st.overlap_max < floor or st.residual < tol
 
-    y, it, ok = _lbfgs(fun, x.ravel().copy(), done, 0.1 * float(sys.R.min()), max_iter)
+    pre = box_preconditioner(sys) if precondition else None
+    y, it, ok = _lbfgs(fun, x.ravel().copy(), done, 0.1 * float(sys.R.min()), max_iter, precondition=pre)
     return y.reshape(-1, 2), box["st"], it, ok
 
 

@@ -111,15 +111,22 @@ class _Soft:
         m = delta > 0
         return F, delta[m], self.sig[m], _dot(delta, r)
 
-    def hessian(self, x: np.ndarray):
-        """Stiffness matrix ``d^2 U / dx dx`` [2n, 2n] (csc) of the fixed box (``lam = 0``), contact
-        block ``k (n n - (delta / r)(I - n n))``, rows ``2 a + c`` for grain a, component c."""
+    def hessian(self, xt: np.ndarray, lam: float = 0.0, *, gauss_newton: bool = False,
+                shift: float = NEWTON_SHIFT):
+        """Stiffness ``d^2 U / dxt dxt`` [2n, 2n] (csc), rows ``2 a + c`` for grain a, component c.
+
+        Contact block ``k (n n - (delta / r)(I - n n))`` times ``e^(2 lam)`` (the chain rule of
+        ``x = e^lam xt``); with ``gauss_newton`` only its first term ``k n n``, which is positive
+        semi-definite everywhere (the preconditioner of the finish, :mod:`.precondition`).  ``shift`` is added
+        to the diagonal: it lifts the translations and the rattlers' null modes."""
         import scipy.sparse as sp
 
-        i, j, d, r, delta, _ = self.pairs(x)
+        i, j, d, r, delta, _ = self.pairs(xt, lam)
         nx, ny = d[:, 0] / r, d[:, 1] / r
-        t = delta / r
-        K = (nx * nx - t * (1 - nx * nx), nx * ny * (1 + t), nx * ny * (1 + t), ny * ny - t * (1 - ny * ny))
+        t = np.zeros_like(r) if gauss_newton else delta / r
+        e2 = float(np.exp(2.0 * lam))
+        K = tuple(e2 * k for k in (nx * nx - t * (1 - nx * nx), nx * ny * (1 + t), nx * ny * (1 + t),
+                                   ny * ny - t * (1 - ny * ny)))
         rows, cols, vals = [], [], []
         for p, q, sgn in ((2 * i, 2 * i, 1.0), (2 * j, 2 * j, 1.0), (2 * i, 2 * j, -1.0), (2 * j, 2 * i, -1.0)):
             for a in (0, 1):
@@ -130,7 +137,7 @@ class _Soft:
         n2 = 2 * self.n
         rows.append(np.arange(n2))
         cols.append(np.arange(n2))
-        vals.append(np.full(n2, NEWTON_SHIFT))  # lifts translations and rattlers' null modes
+        vals.append(np.full(n2, shift))
         return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n2, n2))
 
 
