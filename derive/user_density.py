@@ -112,7 +112,9 @@ def substituted_forms(subs: dict) -> tensors.ClosedForms:
     contain Bessel functions and trigonometric functions of the parameters.
     """
     f = fourier_forms()
-    sub = lambda e: sp.expand(sp.sympify(e).xreplace(subs))  # noqa: E731
+    # no expand: the forms are linear in the harmonics, and expanding sums over tens of parameters
+    # made the time grow much faster than the number of parameters; CSE shares the harmonics instead
+    sub = lambda e: sp.sympify(e).xreplace(subs)  # noqa: E731
     arr = lambda a: np.vectorize(sub, otypes=[object])(a)  # noqa: E731
     mat = lambda M: M.applyfunc(sub)  # noqa: E731
     return tensors.ClosedForms(C_M=mat(f.C_M), C_m=mat(f.C_m), A_g=mat(f.A_g), A_u=mat(f.A_u),

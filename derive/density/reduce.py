@@ -191,9 +191,15 @@ def _real(x: sp.Expr) -> sp.Expr:
     return _tidy(re_part)
 
 
+#: trigsimp (cosmetic: the harmonics are exact without it) only for coefficients of at most this many
+#: terms: its cost grows exponentially with the terms, which made densities with tens of free
+#: parameters take minutes (each harmonic then is a sum over the parameters).
+TRIGSIMP_MAX_TERMS = 3
+
+
 def _tidy(x: sp.Expr) -> sp.Expr:
     x = sp.expand(x, trig=False)
-    if x.has(sp.sin, sp.cos) and sp.count_ops(x) < 60:
+    if x.has(sp.sin, sp.cos) and len(sp.Add.make_args(x)) <= TRIGSIMP_MAX_TERMS and sp.count_ops(x) < 60:
         x = sp.trigsimp(x)
     return sp.factor_terms(x)
 
