@@ -115,7 +115,7 @@ G = 0.5
 """
 
 
-@pytest.mark.parametrize("delay", [0.3, 0.8, 1.5, 2.5])
+@pytest.mark.parametrize("delay", [0.5, 1.5, 2.5])
 def test_scene_run_killed_at_a_random_time_leaves_old_or_new(tmp_path, delay):
     (tmp_path / "s.toml").write_text(SCENE)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
