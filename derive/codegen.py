@@ -94,7 +94,8 @@ class ModuleSpec:
 
     ``harmonics`` says where ``a2..b6`` come from inside the functions: ``"none"`` (substituted
     away), ``"arguments"`` (keyword-only arguments defaulting to 0), ``"constants"`` (baked
-    numeric values, ``harmonic_values``) or ``"trapezoid"`` (computed at call time from the
+    numeric values, ``harmonic_values``), ``"exact"`` (the exact expressions ``harmonic_exprs`` in
+    ``params``, evaluated at call time) or ``"trapezoid"`` (computed at call time from the
     printed density ``xi_expr`` in ``t`` and ``params``).
     """
 
@@ -111,6 +112,8 @@ class ModuleSpec:
     xi_expr: sp.Expr | None = None
     normalize: bool = False
     extra: dict = field(default_factory=dict)
+    #: ``harmonics == "exact"``: a2..b6 as exact expressions in ``params`` (evaluated at call time)
+    harmonic_exprs: tuple = ()
     #: ``(NAME, text)``: user text (the density as typed, the command) written only as ``NAME = repr(text)``
     data: tuple[tuple[str, str], ...] = ()
 
@@ -234,12 +237,12 @@ def _print_function(f: FunctionSpec, spec: ModuleSpec, printer: GrainmechPrinter
     kwargs: list[dict] = []
     if spec.harmonics == "arguments":
         kwargs = [{"name": str(s), "default": "0.0"} for s in FOURIER_SYMBOLS]
-    if spec.harmonics in ("trapezoid",) or (spec.harmonics == "none" and spec.params):
+    if spec.harmonics in ("trapezoid", "exact") or (spec.harmonics == "none" and spec.params):
         kwargs = [{"name": p, "default": None} for p in spec.params]
     arrays = f.args + tuple(k["name"] for k in kwargs)
     return _Printed(
         name=f.name, doc=f.doc, args=f.args, kwargs=kwargs, shape=f.shape, arrays=arrays,
-        harmonics_call=spec.harmonics in ("trapezoid", "constants") and uses_harmonics,
+        harmonics_call=spec.harmonics in ("trapezoid", "constants", "exact") and uses_harmonics,
         cse=[(printer.doprint(s), printer.doprint(e)) for s, e in replacements],
         assignments=[(", ".join(str(i) for i in idx), printer.doprint(e))
                      for (idx, _), e in zip(f.entries, reduced)],
@@ -258,6 +261,7 @@ def inputs_hash(spec: ModuleSpec, template_source: str) -> str:
         "params": list(spec.params), "harmonics": spec.harmonics,
         "harmonic_values": [repr(float(v)) for v in spec.harmonic_values],
         "xi": sp.srepr(spec.xi_expr) if spec.xi_expr is not None else None,
+        "harmonic_exprs": [sp.srepr(e) for e in spec.harmonic_exprs],
         "normalize": spec.normalize, "n_trapezoid": N_TRAPEZOID if spec.harmonics == "trapezoid" else None,
         "template": template_source,
         "printer": {"class": GrainmechPrinter.__name__, "settings": GrainmechPrinter.SETTINGS,
@@ -312,13 +316,16 @@ def render(spec: ModuleSpec) -> str:
     functions = [_print_function(f, spec, printer) for f in spec.functions]
     aliases = {a: f for a, f in FUNCTION_ALIASES.items() if any(g.name == f for g in spec.functions)}
     xi_code = None
+    harmonic_code = [printer.doprint(bessel_to_ive(e)) for e in spec.harmonic_exprs]
+    if spec.harmonics == "exact":
+        printer.require("numpy.broadcast", "numpy.broadcast_to")
     if spec.harmonics == "trapezoid":
         printer.require("numpy.linspace", "numpy.pi", "numpy.cos", "numpy.sin", "numpy.broadcast_to")
         xi_code = printer.doprint(bessel_to_ive(spec.xi_expr))
     text = template.render(
         spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),
         all_names=[f.name for f in spec.functions] + list(aliases),
-        aliases=aliases, xi_code=xi_code, n_trapezoid=N_TRAPEZOID,
+        aliases=aliases, xi_code=xi_code, harmonic_code=harmonic_code, n_trapezoid=N_TRAPEZOID,
         harmonic_names=tuple(str(s) for s in FOURIER_SYMBOLS),
         harmonic_values=[repr(float(v)) for v in spec.harmonic_values], uses_ive=printer.uses_ive, chunk=CHUNK,
         ive_switch=repr(numerics.IVE_ASYMPTOTIC_FROM), ive_source=inspect.getsource(numerics.ive).rstrip(),

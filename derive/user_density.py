@@ -164,9 +164,9 @@ def density_spec(text: str, name: str, command: str, normalize: bool = False, re
                "functions are exact up to rounding.")
         subst = "evaluated at the constants HARMONICS"
     elif u.method == "exact":
-        how = ("Its harmonics are exact (sympy, ``grainmech.derive.density``) and are substituted into the Fourier "
-               "forms, so these functions are exact too.")
-        subst = "with the exact harmonics substituted"
+        how = ("Its harmonics are exact (sympy, ``grainmech.derive.density``); ``harmonics`` evaluates them at "
+               "the parameters of each call and the Fourier forms use them, so these functions are exact too.")
+        subst = "evaluated at those exact harmonics"
         if any(e.has(Ive) for e in _harmonic_subs(u).values()):
             how += ("\nBessel functions I_nu are evaluated as exponentially scaled ``scipy.special.ive`` "
                     "(ratios I_m/I_0 as ive(m)/ive(0): no overflow for large arguments), so this module "
@@ -185,9 +185,14 @@ def density_spec(text: str, name: str, command: str, normalize: bool = False, re
     description = USER_DESCRIPTION.format(
         normalised=", normalised (--normalize) to integrate to 1" if normalize else "",
         how=how, subst=subst, params=params_doc, notes=notes_doc).rstrip()
+    exprs = ()
     if u.method == "exact" and u.params:
-        cf = substituted_forms(_harmonic_subs(u))
-        harmonics, values, xi_expr = "none", (), None
+        # the Fourier forms, and the exact harmonics as expressions evaluated at call time: the work
+        # is that of the committed fourier_2d plus six expressions, whatever the number of parameters
+        # (substituting them into the forms grew much faster than the number of parameters)
+        cf = fourier_forms()
+        harmonics, values, xi_expr = "exact", (), None
+        exprs = tuple(sp.sympify(u.harmonics.coeffs.get(s, 0)) for s in FOURIER_SYMBOLS)
     elif u.method in ("exact", "numeric"):
         cf = fourier_forms()
         harmonics, xi_expr = "constants", None
@@ -200,6 +205,6 @@ def density_spec(text: str, name: str, command: str, normalize: bool = False, re
         title="Closed forms of eqs. (29)-(31), Misra & Poorsolhjouy (2015) Appendix I, for a user's density DENSITY.",
         description=description, density_kind=f"expression/{u.method}", density_text=text,
         functions=function_specs(cf), params=u.params, harmonics=harmonics, harmonic_values=values,
-        xi_expr=xi_expr, normalize=normalize,
+        xi_expr=xi_expr, normalize=normalize, harmonic_exprs=exprs,
         data=(("DENSITY", text), ("COMMAND", command)) + ((("NOTES", "\n".join(u.notes)),) if u.notes else ()),
         extra={"error_bound": repr(float(u.harmonics.error_bound)) if u.harmonics is not None else None})

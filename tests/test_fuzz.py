@@ -122,20 +122,33 @@ value = st.one_of(scalar, st.lists(scalar, max_size=4),
                   st.dictionaries(st.sampled_from(["a2", "b2", "a4", "a7", "kappa"]), scalar, max_size=3))
 
 
+VALID = {"k_n": [17.5, 1.0, 1e-9, 1e12], "k_s": [8.75, 0.0, 1e-12], "k_ns": [0.0, 1.0, -2.0], "G": [0.0, 0.4],
+         "l": [1.0, 1e-3], "N_p": [3.0, 1e6], "kind": ["isotropic", "fourier"], "coefficients": [{"a2": 0.3},
+         {"a2": 0.5, "b4": -0.2}, {"a6": 0.9}], "wanted": [["C_M"], ["C_m", "A"]], "vrh": [True, False],
+         "enabled": [True, False], "density": ["isotropic", "measured"], "source": ["auto", "unit_cell"],
+         "formats": [["json"], ["md", "csv"]], "dir": ["out/a", "out"], "normalize": [False]}
+
+
 @st.composite
 def scene_text(draw):
+    """A valid closed-form scene with 0-4 keys changed to valid or hostile values, or extra sections."""
+    doc = {"contacts": {"k_n": 17.5, "k_s": 8.75}, "fabric": {"l": 1.0, "N_p": 3.0}}
+    for _ in range(draw(st.integers(0, 4))):
+        sec = draw(st.sampled_from(list(KEYS)))
+        key = draw(st.sampled_from(KEYS[sec]))
+        if key in VALID and draw(st.integers(0, 2)):
+            v = draw(st.sampled_from(VALID[key]))
+        elif key in ("dir", "cache_dir", "expr") and draw(st.booleans()):
+            v = draw(st.sampled_from(["out/x", "../x", "/tmp/x", "(1 + cos(2*t))/(2*pi)"]))
+        else:
+            v = draw(value)
+        doc.setdefault(sec, {})[key] = v
+    if doc.get("density", {}).get("kind") == "fourier" and draw(st.booleans()):
+        doc["density"].setdefault("coefficients", {"a2": 0.4})
     lines = []
-    sections = draw(st.lists(st.sampled_from(list(KEYS)), max_size=6, unique=True))
-    if draw(st.booleans()):   # most scenes that get anywhere have these two
-        sections = list(dict.fromkeys(["contacts", "fabric"] + sections))
-    for sec in sections:
+    for sec, table in doc.items():
         lines.append(f"[{sec}]")
-        keys = draw(st.lists(st.sampled_from(KEYS[sec]), max_size=4, unique=True))
-        for k in keys:
-            v = draw(value) if draw(st.integers(0, 3)) else draw(st.sampled_from([17.5, 8.75, 1.0, 0.5, 3.0]))
-            if k in ("dir", "cache_dir", "expr") and draw(st.booleans()):
-                v = draw(st.sampled_from(["out/x", "../x", "/tmp/x", "(1 + cos(2*t))/(2*pi)"]))
-            lines.append(f"{k} = {_toml_value(v)}")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
 
 

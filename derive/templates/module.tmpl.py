@@ -27,7 +27,7 @@ import {{ m.module }}{% if m.alias %} as {{ m.alias }}{% endif %}
 {%- endfor %}
 {%- endif %}
 
-__all__ = [{% for n in all_names %}"{{ n }}"{{ ", " if not loop.last }}{% endfor %}{% if spec.harmonics == "trapezoid" %}, "harmonics"{% endif %}]
+__all__ = [{% for n in all_names %}"{{ n }}"{{ ", " if not loop.last }}{% endfor %}{% if spec.harmonics in ("trapezoid", "exact") %}, "harmonics"{% endif %}]
 {%- if uses_ive %}
 
 #: From this argument on, ``ive`` uses its large-argument expansion (grainmech.derive.numerics).
@@ -43,6 +43,21 @@ _ive = ive
 
 #: Harmonics (a2, b2, a4, b4, a6, b6) of the density, computed numerically (error bound in the module docstring).
 HARMONICS = ({% for v in harmonic_values %}{{ v }}{{ ", " if not loop.last }}{% endfor %})
+{%- endif %}
+{%- if spec.harmonics == "exact" %}
+
+
+def harmonics(*, {% for p in spec.params %}{{ p }}{{ ", " if not loop.last }}{% endfor %}):
+    """Exact harmonics (a2, b2, a4, b4, a6, b6) of xi at these parameters (grainmech.derive.density), each [batch]."""
+{%- for p in spec.params %}
+    {{ p }} = np.asarray({{ p }}, dtype=float)
+{%- endfor %}
+    batch = np.broadcast({% for p in spec.params %}{{ p }}{{ ", " if not loop.last }}{% endfor %}{{ "," if spec.params|length == 1 }}).shape
+    return tuple(np.broadcast_to(np.asarray(v, dtype=float), batch) for v in (
+{%- for code in harmonic_code %}
+        {{ code }},
+{%- endfor %}
+    ))
 {%- endif %}
 {%- if spec.harmonics == "trapezoid" %}
 
