@@ -163,6 +163,8 @@ def _check_tensor(M):
 def _check_scene(text, folder: Path, run: bool):
     from grainmech.runtime.jobs import scene as sc
 
+    base, folder = folder, folder / "scene"          # base: private to this example; folder: the scene's
+    folder.mkdir()
     p = folder / "fz.toml"
     p.write_text(text, encoding="utf-8")
     try:
@@ -172,7 +174,7 @@ def _check_scene(text, folder: Path, run: bool):
     assert s.output.dir.is_relative_to(folder.resolve()) and s.output.cache_dir is not None
     if not run or s.assembly is not None or s.density.kind == "expression" or s.refusals:
         return "valid"
-    before = set(folder.parent.rglob("*"))
+    before = set(base.rglob("*"))
     try:
         r = sc.run_scene(s)
     except NonFiniteResultError:
@@ -180,7 +182,7 @@ def _check_scene(text, folder: Path, run: bool):
     for kind, doc in r["closed_form"].items():
         if kind == "C_M" or kind == "C_m" or s.contacts.G == 0:
             _check_tensor(doc["matrix"])
-    new = set(folder.parent.rglob("*")) - before
+    new = set(base.rglob("*")) - before
     assert all(q.resolve().is_relative_to(folder.resolve()) for q in new)   # nothing outside its folder
     return "ran"
 
