@@ -139,7 +139,7 @@ def scene_text(draw):
         if key in VALID and draw(st.integers(0, 2)):
             v = draw(st.sampled_from(VALID[key]))
         elif key in ("dir", "cache_dir", "expr") and draw(st.booleans()):
-            v = draw(st.sampled_from(["out/x", "../x", "/tmp/x", "(1 + cos(2*t))/(2*pi)"]))
+            v = draw(st.sampled_from(["out/x", "../x", "/elsewhere/x", "(1 + cos(2*t))/(2*pi)"]))
         else:
             v = draw(value)
         doc.setdefault(sec, {})[key] = v

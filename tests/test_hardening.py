@@ -149,7 +149,7 @@ def test_cache_dir_that_is_a_file_is_a_clean_error(tmp_path):
 
 # ------------------------------------------------------------------------------ paths
 
-@pytest.mark.parametrize("key, value", [("dir", "../escape"), ("dir", "/tmp/elsewhere"), ("cache_dir", "../c"),
+@pytest.mark.parametrize("key, value", [("dir", "../escape"), ("dir", "/elsewhere/out"), ("cache_dir", "../c"),
                                         ("dir", "a/../../b")])
 def test_scene_paths_may_not_leave_the_scene_folder(tmp_path, key, value):
     p = _write(tmp_path / "scenes", "s", CF + f'[output]\n{key} = "{value}"\n')
