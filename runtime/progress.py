@@ -16,6 +16,8 @@ Usage::
 * Elsewhere (a log file, a pipe, a test) there is no redrawing: the task's start, its notes and
   its end are plain lines, so logs stay readable.
 * Quiet (``set_quiet(True)``, what ``--json`` and ``--quiet`` do): nothing at all.
+* Tasks nest (a benchmark inside ``grainmech bench all``): only the innermost one draws its live
+  line; the outer one draws again when the inner one ends.
 
 :func:`message` prints one line under the same rules.  The switch is process-wide because the
 work that reports progress (a benchmark, a reproduction) runs deep below the command that knows
@@ -29,7 +31,7 @@ import threading
 import time
 from contextlib import contextmanager
 
-_state = {"quiet": False}
+_state = {"quiet": False, "stack": []}
 #: seconds between redraws of a live line (the redraw thread sleeps this long)
 REDRAW_S = 1.0
 
@@ -115,6 +117,8 @@ class Task:
         return ", ".join(parts)
 
     def _draw(self) -> None:
+        if _state["stack"] and _state["stack"][-1] is not self:
+            return  # an inner task owns the line
         with self._lock:
             self.stream.write("\r\033[K" + self.line())
             self.stream.flush()
@@ -144,6 +148,7 @@ class Task:
             print(text, file=self.stream, flush=True)
 
     def _start(self) -> None:
+        _state["stack"].append(self)
         if _state["quiet"]:
             return
         if self.live:
@@ -157,6 +162,8 @@ class Task:
         self._stop.set()
         if self._thread is not None:
             self._thread.join()
+        if self in _state["stack"]:
+            _state["stack"].remove(self)
         if _state["quiet"]:
             return
         el = format_seconds(time.perf_counter() - self.t0)
@@ -165,6 +172,8 @@ class Task:
             with self._lock:
                 self.stream.write("\r\033[K" + end + "\n")
                 self.stream.flush()
+            if _state["stack"] and _state["stack"][-1].live:
+                _state["stack"][-1]._draw()
         else:
             print(end, file=self.stream, flush=True)
 

@@ -1,11 +1,11 @@
 """Smoke test of ``grainmech bench all --quick``: the JSON schema and the errors it reports.
 
-Speed is measured, never asserted here.  The accuracy checks compare the generated closed
-forms with independently obtained values that the benchmark computes itself:
-``scipy.integrate.quad`` per entry and a 30-digit ``mpmath.quad`` reference of the moments of
-the density (``grainmech.runtime.bench.benchmarks.reference_all``), ``sympy.integrate`` over t of the integrands
-written directly in cos t, sin t (``grainmech.runtime.bench.benchmarks._independent_integrands``), and the
-residual ``|K x - b| / |b|`` of every solver.
+Speed is measured, never asserted here.  The benchmark's own accuracy columns (generated closed
+forms against ``scipy.integrate.quad`` and a 30-digit ``mpmath.quad`` reference,
+``grainmech.runtime.bench.reference``) are themselves checked against values obtained apart from
+the benchmark: hand derivations of eq. (35) for the isotropic and the von Mises density (Bessel
+functions, Jacobi-Anger), hand counts of the problem sizes, eq. (35)'s affine (Voigt) bound, and
+``identify()`` run here on the benchmark's own cached packing.
 """
 
 from __future__ import annotations
@@ -150,10 +150,15 @@ def test_write_json_refuses_nan_and_leaves_no_partial_file(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json"]
 
 
-def test_summary_lists_every_goal_of_every_json_with_its_verdict(quick_run):
+def test_summary_lists_every_goal_and_judges_none_of_a_quick_run(quick_run):
     out, docs = quick_run
     text = (out / "summary.md").read_text()
     assert "Machine:" in text and "BLAS:" in text
+    assert "{" not in text and "'" + "method" + "'" not in text, "no raw Python dicts in the summary"
+    # the BLAS is described completely: kernels, threads, threading layer and library file (threadpoolctl)
+    if docs["derive"]["machine"]["blas"]["source"].startswith("threadpoolctl"):
+        blas = text.split("BLAS: ")[1].split("\n")[0]
+        assert "kernels" in blas and "thread" in blas and ("OPENBLAS_CORETYPE" in blas)
     rows = [ln for ln in text.splitlines() if ln.startswith("| ") and not ln.startswith("| benchmark")]
     for name, d in docs.items():
         for goal, g in d["goals"].items():
@@ -161,5 +166,49 @@ def test_summary_lists_every_goal_of_every_json_with_its_verdict(quick_run):
             assert mine, (name, goal)
             flags = ([v["pass"] for v in g.values() if isinstance(v, dict) and "pass" in v]
                      or ([g["pass"]] if "pass" in g else []))
-            shown = [r.rstrip(" |").rsplit("| ", 1)[-1] for r in mine if r.rstrip(" |").endswith(("pass", "FAIL"))]
-            assert shown == ["pass" if f else "FAIL" for f in flags], (name, goal)
+            shown = [r.rstrip(" |").rsplit("| ", 1)[-1] for r in mine]
+            assert d["quick"] and shown == ["not judged (--quick)"] * max(len(flags), 1), (name, goal, shown)
+            assert "FAIL" not in "".join(mine)
+            assert g.get("judged") is False
+
+
+def test_reference_matches_eq_35_for_a_von_mises_density_by_hand():
+    # xi = exp(kappa cos 2t) / (2 pi I0(kappa)): <cos 2t> = I1/I0, <cos 4t> = I2/I0 (Jacobi-Anger), and with
+    # k_ns = 0, C^M_11 = l^2 N_p <k_n cos^4 + k_s cos^2 sin^2>, cos^4 = 3/8 + cos 2t / 2 + cos 4t / 8,
+    # cos^2 sin^2 = 1/8 - cos 4t / 8 (hand derivation)
+    from scipy.special import iv
+
+    kappa, kn, ks = 10.0, 17.5, 8.75
+    p = {"k_n": np.array([kn]), "k_s": np.array([ks]), "k_ns": np.array([0.0]), "G": np.array([0.0]),
+         "l": np.array([0.05]), "N_p": np.array([400.0])}
+    r1, r2 = iv(1, kappa) / iv(0, kappa), iv(2, kappa) / iv(0, kappa)
+    hand = 0.05**2 * 400 * (kn * (3 / 8 + r1 / 2 + r2 / 8) + ks * (1 / 8 - r2 / 8))
+    ref = reference_all(p, np.arange(1), kappa, np.zeros(1))
+    assert ref["C_M"][0, 0, 0] == pytest.approx(hand, rel=1e-13)
+
+
+def test_derive_benchmark_problem_size_is_the_four_tensors(quick_run):
+    # hand count: C^M 3x3 + C^m 4x4 + A^g 8x8 + A^u 8x8 = 153 doubles per parameter set
+    ev = quick_run[1]["derive"]["evaluation"]
+    assert ev["output_bytes"] == ev["n_sets"] * (9 + 16 + 64 + 64) * 8
+
+
+def test_identify_benchmark_reports_what_identify_computes_within_the_voigt_bound(quick_run):
+    # independent of the benchmark: identify() run here on the packing the benchmark cached, and eq. (35)'s
+    # affine bound C^M_11 <= l^2 N_p (3 K_n + K_s) / 8 (the relaxed energy is below the affine one)
+    from grainmech.runtime.assembly import load
+    from grainmech.runtime.mechanics.identify import identify
+
+    out, docs = quick_run
+    row = [r for r in docs["identify"]["series"]["auto"]["rows"] if r["n_grains"] == 288][0]
+    (npz,) = list((out / "cache").glob("tridisperse_N288_*.npz"))
+    here = identify(load(npz), k_n=17.5, k_s=8.75, bc="paper")
+    np.testing.assert_allclose(row["C_M"], here.C_M, rtol=1e-10, atol=1e-12)
+    l2Np = here.fabric.l2N_p
+    assert 0 < row["C_M"][0][0] <= l2Np * (3 * 17.5 + 8.75) / 8 * (1 + 1e-12)
+
+
+def test_solver_benchmark_solves_the_15_load_cases_of_the_paper_mode(quick_run):
+    # hand count of Section 3.2's load parameters: eps (3), gamma (4), psi (8)
+    rows = quick_run[1]["solvers"]["rows"]
+    assert rows and all(r["n_rhs"] == 3 + 4 + 8 for r in rows if "n_rhs" in r)

@@ -59,3 +59,15 @@ def test_a_failed_task_says_it_stopped():
         with progress.task("bench", stream=out):
             raise RuntimeError("boom")
     assert out.getvalue().splitlines()[-1] == "bench: stopped in 0 s"
+
+
+def test_nested_tasks_draw_only_the_innermost_line():
+    out = Tty()
+    with progress.task("bench all", total=2, stream=out) as outer:
+        with progress.task("identify", total=3, stream=out) as inner:
+            outer.advance()          # the outer line must not be drawn over the inner one
+            inner.advance()
+        outer.advance()
+    text = out.getvalue()
+    assert "bench all, 1/2" not in text.split("identify: done")[0]
+    assert "identify, 1/3" in text and "bench all, 2/2" in text

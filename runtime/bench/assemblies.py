@@ -8,20 +8,15 @@ import json
 import time
 from pathlib import Path
 
+from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import write_json
 
 
 #: Packings of the identify and solver benchmarks: the report's (grainmech.runtime.report.reproduce.OVERLAP, mean
 #: overlap 1e-2, z ~ 4.5), seed 1.  At the onset overlap 1e-4 a 1e5 packing would take ~13 h here.
 BENCH_OVERLAP = 1e-2
-
-
 BENCH_SEED = 1
-
-
 TRI_SIZES = (288, 1152, 4608, 18432, 100_000)
-
-
 #: 1e6 grains: the 1e5 packing tiled 2 x 5 (grainmech.runtime.assembly.tile), a jammed assembly of 1e6
 #: grains in seconds; relaxing one from scratch would take ~3.5 h (packing time ~ N^1.3)
 TILED_FROM, TILES = 100_000, (2, 5)
@@ -31,7 +26,7 @@ def _packing_file(cache: Path, n: int) -> Path:
     return Path(cache) / f"tridisperse_N{n}_seed{BENCH_SEED}_overlap{BENCH_OVERLAP:g}.npz"
 
 
-def cached_packing(n: int, cache: Path | None, log=print) -> tuple:
+def cached_packing(n: int, cache: Path | None, log=progress.message) -> tuple:
     """``(assembly, info)``: ``tridisperse(n, BENCH_SEED, overlap=BENCH_OVERLAP)``, built once per cache.
 
     ``info`` has the build time (measured when it was built, in this run or an earlier one:

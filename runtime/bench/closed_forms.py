@@ -11,12 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
+from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import _machine_line, save_png, timed
 from grainmech.runtime.bench.reference import max_rel_error, quad_all, quadrature_all, reference_all
 from grainmech.runtime.bench.evaluators import _generated_all, _lambdified, _random_params, _write_baseline
 
 
-def bench_closed_forms(quick: bool = False, log=print) -> dict:
+def bench_closed_forms(quick: bool = False, log=progress.message) -> dict:
     """Time for 1e6 parameter sets (all four tensors) against max relative error.
 
     Generated closed forms, ``sympy.lambdify``, trapezoid and Gauss-Legendre rules of n points
@@ -125,8 +126,12 @@ def bench_closed_forms(quick: bool = False, log=print) -> dict:
         entry["generated_over_write_baseline"] = g["time"]["median"] / write["median"]
         entry["ratio_scipy_quad_over_generated"] = entry["methods"][-1]["time"]["median"] / g["time"]["median"]
         res["densities"][label] = entry
-        log(f"closed-forms {label}: generated {g['time']['median']:.3f} s err {g['max_rel_error']:.1e}; "
-            f"best quad@1e-12 {entry['cheapest_quadrature_at_1e-12']}")
+        cq = entry["cheapest_quadrature_at_1e-12"]
+        best_txt = ("no rule reached 1e-12" if cq is None else
+                    f"cheapest rule at 1e-12: {cq['method']} n={cq['n_points']}, {cq['time_s']:.3f} s "
+                    f"({cq['ratio_over_generated']:.1f}x generated)")
+        log(f"closed-forms {label}: generated {g['time']['median']:.3f} s, max rel. error {g['max_rel_error']:.1e}; "
+            + best_txt)
     k10 = res["densities"]["kappa=10"]
     best = k10["cheapest_quadrature_at_1e-12"]
     res["goals"] = {"generated_100x_faster_than_quadrature_at_1e-12_kappa10": {

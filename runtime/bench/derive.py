@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import _machine_line, run_child, save_png, timed
 from grainmech.runtime.bench.reference import SHAPES, _independent_integrands, max_rel_error, quad_all
 from grainmech.runtime.bench.evaluators import _chunked_generated, _generated_all, _lambdified, _random_params, _write_baseline
@@ -85,7 +86,7 @@ def _child_integrate(which: str, max_entries: int | None, seed: int = 0, expand:
                     "their number (zero integrands cost nothing)"}
 
 
-def bench_derive(quick: bool = False, log=print) -> dict:
+def bench_derive(quick: bool = False, log=progress.message) -> dict:
     import sympy
 
     from grainmech.derive import codegen

@@ -29,15 +29,9 @@ import numpy as np
 import grainmech
 
 BENCHMARKS = ("derive", "closed-forms", "identify", "solvers")
-
-
 SCHEMA = "grainmech-bench/1"
-
-
 #: Paper's grain-pair constants (Section 4): K_n = 2 K_s = 17.5 kN/mm.
 K_N, K_S = 17.5, 8.75
-
-
 #: The folder that holds the ``grainmech`` package (a checkout's root, or site-packages): children run with it on
 #: their path, so they import the same grainmech as the parent.
 REPO_ROOT = Path(grainmech.__file__).resolve().parents[1]
@@ -50,8 +44,9 @@ def blas_info() -> dict:
     except ImportError:
         threadpoolctl = None
     if threadpoolctl is not None:
-        libs = [{k: v for k, v in d.items() if k in ("user_api", "internal_api", "prefix", "filepath", "version",
-                                                     "num_threads", "threading_layer", "architecture")}
+        libs = [{k: (_package_path(v) if k == "filepath" else v) for k, v in d.items()
+                 if k in ("user_api", "internal_api", "prefix", "filepath", "version", "num_threads",
+                          "threading_layer", "architecture")}
                 for d in threadpoolctl.threadpool_info()]
         return {"source": "threadpoolctl " + threadpoolctl.__version__, "libraries": libs}
     try:
@@ -62,6 +57,37 @@ def blas_info() -> dict:
                                "openblas configuration": blas.get("openblas configuration")}]}
     except Exception as exc:  # pragma: no cover - very old numpy
         return {"source": f"unavailable ({exc})", "libraries": []}
+
+
+def _package_path(path: str) -> str:
+    """A library's file below ``site-packages/`` (or its bare name): which copy it is, without this
+    machine's folders."""
+    p = str(path).replace("\\", "/")
+    for marker in ("site-packages/", "dist-packages/"):
+        if marker in p:
+            return marker + p.rsplit(marker, 1)[1]
+    return p.rsplit("/", 1)[-1]
+
+
+def blas_line(machine: dict) -> str:
+    """Every BLAS library loaded, in words: API, version, kernels, threads, threading layer, file."""
+    blas = machine.get("blas", {})
+    parts = []
+    for d in blas.get("libraries", []):
+        if d.get("user_api", "blas") != "blas":
+            continue
+        threads = d.get("num_threads")
+        bits = [d.get("architecture") and f"{d['architecture']} kernels",
+                threads is not None and f"{threads} thread{'s' if threads != 1 else ''}",
+                d.get("threading_layer") and f"{d['threading_layer']} threading",
+                d.get("filepath") or d.get("name")]
+        desc = ", ".join(str(b) for b in bits if b)
+        parts.append(f"{d.get('internal_api', d.get('name'))} {d.get('version')} ({desc})")
+    if not parts:
+        return f"unknown ({blas.get('source', 'no BLAS information')})"
+    where = "" if str(blas.get("source", "")).startswith("threadpoolctl") else f" [{blas.get('source')}]"
+    core = "OPENBLAS_CORETYPE set" if machine.get("openblas_coretype_set") else "OPENBLAS_CORETYPE not set"
+    return "; ".join(parts) + where + f"; {core}"
 
 
 def _cpu_model() -> str:
@@ -269,7 +295,4 @@ def _child_main(argv) -> None:
 
 def _machine_line(res: dict) -> str:
     m = res.get("machine", {})
-    libs = m.get("blas", {}).get("libraries", [])
-    blas = ", ".join(f"{d.get('internal_api', d.get('name'))} {d.get('version')} ({d.get('architecture', '?')})"
-                     for d in libs if d.get("user_api", "blas") == "blas")
-    return f"{m.get('cpu_count')} cores, {m.get('cpu_model', '')}; BLAS: {blas}"
+    return f"{m.get('cpu_count')} cores, {m.get('cpu_model', '')}; BLAS: {blas_line(m)}"

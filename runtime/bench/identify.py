@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import K_N, K_S, _fit_exponent, _machine_line, _vm_hwm_mb, run_child, save_png
 from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TILED_FROM, TILES, TRI_SIZES, _assembly_for, cached_packing
 
@@ -73,7 +74,7 @@ def _rve_errors(rows: list) -> dict | None:
     return out
 
 
-def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: Path | None = None, log=print) -> dict:
+def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: Path | None = None, log=progress.message) -> dict:
     """Time and peak memory of ``identify()`` against N on jammed tridisperse packings (Section 4.2).
 
     Series ``auto`` (the default solver choice: CHOLMOD when scikit-sparse is importable) for
@@ -109,26 +110,29 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
     series = {"auto": sets if not quick else sets[-1:]}
     if have_cholmod:
         series["splu"] = sets[-1:]
-    for solver, tsets in series.items():
-        rows = []
-        for n in sizes:
+    # progress in grains identified (time grows about linearly in N: docs/benchmarks.md)
+    total = sum(n * len(ts) for ts in series.values() for n in sizes)
+    with progress.task("bench identify", total=total) as job:
+        for solver, tsets in series.items():
+            rows = []
+            for n in sizes:
+                for ts in tsets:
+                    r = run_child({"kind": "identify", "source": "tridisperse", "n": n, "tensors": ts,
+                                   "cache_dir": str(cache) if cache else None, "solver": solver}, timeout=3600)
+                    r["tensors"] = ts
+                    rows.append(r)
+                    job.advance(n, note=f"identify N={n} {'+'.join(ts)} solver={solver}: "
+                                + (r["error"] if "error" in r else f"{r['identify_s']:.2f} s ({r['solver']}), "
+                                                                     f"{r['peak_rss_mb']:.0f} MB"))
+            ok = [r for r in rows if "error" not in r]
+            fits = {}
             for ts in tsets:
-                r = run_child({"kind": "identify", "source": "tridisperse", "n": n, "tensors": ts,
-                               "cache_dir": str(cache) if cache else None, "solver": solver}, timeout=3600)
-                r["tensors"] = ts
-                rows.append(r)
-                log(f"identify N={n} {'+'.join(ts)} solver={solver}: "
-                    + (r["error"] if "error" in r else f"{r['identify_s']:.2f} s ({r['solver']}), "
-                                                         f"{r['peak_rss_mb']:.0f} MB"))
-        ok = [r for r in rows if "error" not in r]
-        fits = {}
-        for ts in tsets:
-            pts = [(r["n_grains"], r["identify_s"]) for r in ok if r["tensors"] == ts]
-            if pts:
-                fits["+".join(ts)] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
-        res["series"][solver] = {"rows": rows, "fits": fits, "rve_error_vs_largest": _rve_errors(ok),
-                                 "label": "solver='auto' (CHOLMOD when importable)" if solver == "auto" else
-                                          "solver='splu' (SuperLU: the default install's path)"}
+                pts = [(r["n_grains"], r["identify_s"]) for r in ok if r["tensors"] == ts]
+                if pts:
+                    fits["+".join(ts)] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
+            res["series"][solver] = {"rows": rows, "fits": fits, "rve_error_vs_largest": _rve_errors(ok),
+                                     "label": "solver='auto' (CHOLMOD when importable)" if solver == "auto" else
+                                              "solver='splu' (SuperLU: the default install's path)"}
     # 1e6 grains, C^M only: the default choice (CHOLMOD when importable) and the default install's SuperLU
     if not quick and cap >= 1_000_000:
         for solver in (["cholmod"] if have_cholmod else []) + ["splu"]:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import K_N, K_S, _fit_exponent, _machine_line, blas_info, run_child, save_png
 from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TRI_SIZES, _assembly_for, cached_packing
 
@@ -129,7 +130,7 @@ def _child_solver(n: int, method: str, max_cases: int | None = None, cache_dir: 
 
 
 def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: Path | None = None,
-                  log=print) -> dict:
+                  log=progress.message) -> dict:
     from grainmech.runtime.mechanics.experiments import cholmod_available
 
     cache = Path(out_dir) / "cache" if out_dir else None
@@ -156,18 +157,20 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: P
                             "process per (size, method); pyamg: smoothed aggregation with the three rigid-body "
                             "modes as near-null space, CG to rtol 1e-10",
                  "rows": []}
-    for n in sizes:
-        for m in methods:
-            task = {"kind": "solver", "n": n, "method": m, "cache_dir": str(cache) if cache else None}
-            if m == "spsolve_per_case" and n > 5000:
-                task["max_cases"] = 2 if n < 50000 else 1  # minutes per case at 1e5 grains
-            if m == "factor_per_case" and n > 5000:
-                task["max_cases"] = 3
-            r = run_child(task, timeout=3000)
-            res["rows"].append(r)
-            log(f"solvers N={n} {m}: " + (r["error"] if "error" in r else
-                                         f"{r['total_s']:.2f} s, residual {r['residual']:.1e}, "
-                                         f"{r['peak_rss_mb']:.0f} MB"))
+    # progress in grains solved per method (time grows about linearly in N: docs/benchmarks.md)
+    with progress.task("bench solvers", total=sum(sizes) * len(methods)) as job:
+        for n in sizes:
+            for m in methods:
+                task = {"kind": "solver", "n": n, "method": m, "cache_dir": str(cache) if cache else None}
+                if m == "spsolve_per_case" and n > 5000:
+                    task["max_cases"] = 2 if n < 50000 else 1  # minutes per case at 1e5 grains
+                if m == "factor_per_case" and n > 5000:
+                    task["max_cases"] = 3
+                r = run_child(task, timeout=3000)
+                res["rows"].append(r)
+                job.advance(n, note=f"solvers N={n} {m}: " + (r["error"] if "error" in r else
+                                                             f"{r['total_s']:.2f} s, residual {r['residual']:.1e}, "
+                                                             f"{r['peak_rss_mb']:.0f} MB"))
     ok = [r for r in res["rows"] if "error" not in r]
     res["ratios"] = []
     pairs = {  # name: (slower, faster) -- each a ratio of total seconds measured in this run

@@ -8,14 +8,23 @@ import json
 import time
 from pathlib import Path
 
-from grainmech.runtime.bench.harness import BENCHMARKS, SCHEMA, _machine_line, _pyplot, machine_info, write_json
-from grainmech.runtime.bench.derive import bench_derive, plot_derive
+from grainmech.runtime import progress
 from grainmech.runtime.bench.closed_forms import bench_closed_forms, plot_closed_forms
+from grainmech.runtime.bench.derive import bench_derive, plot_derive
+from grainmech.runtime.bench.harness import BENCHMARKS, SCHEMA, _machine_line, _pyplot, machine_info, write_json
 from grainmech.runtime.bench.identify import bench_identify, plot_identify
 from grainmech.runtime.bench.solvers import bench_solvers, plot_solvers
 
+#: the verdict of a goal in a --quick run: its sizes are not those the goal is stated for
+NOT_JUDGED = "not judged (--quick)"
+#: relative run time of each benchmark in a full run (docs/benchmarks.md), for the time left of `bench all`
+WEIGHTS = {"derive": 3.0, "closed-forms": 25.0, "identify": 20.0, "solvers": 10.0}
+WEIGHTS_QUICK = {"derive": 2.0, "closed-forms": 1.0, "identify": 0.5, "solvers": 0.5}
 
-def _verdict(v) -> str:
+
+def _verdict(v, quick: bool = False) -> str:
+    if quick:
+        return NOT_JUDGED
     return "" if v is None else ("pass" if v else "FAIL")
 
 
@@ -46,8 +55,11 @@ def summary_markdown(docs: dict) -> str:
             seen.add(key)
             lines += [f"Machine: {_machine_line(d)}; {m.get('memory_gb')} GB; Python {m.get('python')}, "
                       f"numpy {m.get('numpy')}, scipy {m.get('scipy')}; OPENBLAS_CORETYPE set: "
-                      f"{m.get('openblas_coretype_set')}; optional: {_fmt(m.get('optional', {}))}.", ""]
+                      f"{m.get('openblas_coretype_set')}; optional packages: "
+                      + ", ".join(f"{k} {v or 'not installed'}" for k, v in m.get("optional", {}).items()) + ".", ""]
     lines += ["| benchmark | finished (load at start), wall | goal | measured | verdict |", "|---|---|---|---|---|"]
+    if any(d.get("quick") for d in docs.values()):
+        lines[-2:-2] = [f"Runs marked QUICK are smoke runs at small sizes: their goals read '{NOT_JUDGED}'.", ""]
     for name, d in docs.items():
         la = d.get("machine", {}).get("load_average_at_start")
         when = f"{d.get('created', '?')} ({la[0] if la else '?'}), {d.get('wall_s', 0):.0f} s" + (
@@ -56,17 +68,18 @@ def summary_markdown(docs: dict) -> str:
             parts = {k: v for k, v in g.items() if isinstance(v, dict) and "pass" in v} if isinstance(g, dict) else {}
             if parts:  # one row per compared baseline
                 for sub, gv in parts.items():
-                    lines.append(f"| {name} | {when} | {goal} vs {sub} | {_fmt({k: v for k, v in gv.items() if k != 'pass'})} "
-                                 f"| {_verdict(gv.get('pass'))} |")
+                    lines.append(f"| {name} | {when} | {goal} vs {sub} | {_fmt({k: v for k, v in gv.items() if k not in ('pass', 'judged')})} "
+                                 f"| {_verdict(gv.get('pass'), d.get('quick'))} |")
             else:
-                lines.append(f"| {name} | {when} | {goal} | {_fmt({k: v for k, v in g.items() if k != 'pass'})} "
-                             f"| {_verdict(g.get('pass'))} |")
+                lines.append(f"| {name} | {when} | {goal} | {_fmt({k: v for k, v in g.items() if k not in ('pass', 'judged')})} "
+                             f"| {_verdict(g.get('pass'), d.get('quick'))} |")
     return "\n".join(lines) + "\n"
 
 
 def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick: bool = False,
-                   max_grains: int | None = None, log=print) -> list[Path]:
-    """Run the chosen benchmark(s); write ``<name>.json`` (+ ``.png``) into ``out``; return the paths."""
+                   max_grains: int | None = None, log=progress.message) -> list[Path]:
+    """Run the chosen benchmark(s); write ``<name>.json`` (+ ``.png``) and ``summary.md`` into ``out``;
+    return the paths.  Progress (with the time left on a terminal) through :mod:`grainmech.runtime.progress`."""
     if which != "all" and which not in BENCHMARKS:
         raise ValueError(f"unknown benchmark {which!r}; choose from {', '.join(BENCHMARKS)} or all")
     if max_grains is not None and max_grains < 100:
@@ -75,36 +88,13 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
     out.mkdir(parents=True, exist_ok=True)
     names = BENCHMARKS if which == "all" else (which,)
     plt = _pyplot()
-    paths = []
-    for name in names:
-        machine = machine_info()
-        tic = time.perf_counter()
-        if name == "derive":
-            res, plot = bench_derive(quick, log), plot_derive
-        elif name == "closed-forms":
-            res, plot = bench_closed_forms(quick, log), plot_closed_forms
-        elif name == "identify":
-            res, plot = bench_identify(quick, max_grains, out, log), plot_identify
-        else:
-            res, plot = bench_solvers(quick, max_grains, out, log), plot_solvers
-        doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": time.perf_counter() - tic,
-               "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-               "command": "grainmech bench " + name + (" --quick" if quick else "")
-                          + (f" --max-grains {max_grains}" if max_grains else ""),
-               "plot": None}
-        doc.update(res)
-        stem = name.replace("-", "_")
-        if plt is not None:
-            try:
-                paths.append(plot(doc, out / f"{stem}.png", plt))
-                doc["plot"] = f"{stem}.png"
-            except Exception as exc:  # a plot must never lose the measurements
-                doc["plot"] = f"failed: {exc}"
-        else:
-            doc["plot"] = "matplotlib not installed: JSON only (pip install matplotlib)"
-        paths.insert(len(paths) - (1 if plt is not None and doc["plot"] == f"{stem}.png" else 0),
-                     write_json(out / f"{stem}.json", doc))
-        log(f"wrote {out / (stem + '.json')}" + (f" and {stem}.png" if doc['plot'] == f'{stem}.png' else ""))
+    paths: list[Path] = []
+    weights = WEIGHTS_QUICK if quick else WEIGHTS
+    with progress.task("grainmech bench " + which + (" --quick" if quick else ""),
+                       total=sum(weights[nm] for nm in names)) as job:
+        for name in names:
+            paths += _run_one(name, out, quick, max_grains, plt, log)
+            job.advance(weights[name], note=f"bench {name} done")
     # the digest covers every benchmark JSON in the folder (this run's and earlier ones')
     from grainmech.atomic import atomic_write_text
 
@@ -118,4 +108,41 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
             docs[f.stem] = d
     paths.append(atomic_write_text(out / "summary.md", summary_markdown(docs)))
     log(f"wrote {out / 'summary.md'}")
+    return paths
+
+
+def _run_one(name: str, out: Path, quick: bool, max_grains, plt, log) -> list[Path]:
+    """One benchmark: measure, then write its JSON (and PNG); returns the paths written, JSON first."""
+    machine = machine_info()
+    tic = time.perf_counter()
+    if name == "derive":
+        res, plot = bench_derive(quick, log), plot_derive
+    elif name == "closed-forms":
+        res, plot = bench_closed_forms(quick, log), plot_closed_forms
+    elif name == "identify":
+        res, plot = bench_identify(quick, max_grains, out, log), plot_identify
+    else:
+        res, plot = bench_solvers(quick, max_grains, out, log), plot_solvers
+    if quick:  # small sizes and few repeats: the numbers are not those the goals are stated for
+        for g in res.get("goals", {}).values():
+            if isinstance(g, dict):
+                g["judged"] = False
+    doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": time.perf_counter() - tic,
+           "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+           "command": "grainmech bench " + name + (" --quick" if quick else "")
+                      + (f" --max-grains {max_grains}" if max_grains else ""),
+           "plot": None}
+    doc.update(res)
+    stem = name.replace("-", "_")
+    png = None
+    if plt is not None:
+        try:
+            png = plot(doc, out / f"{stem}.png", plt)
+            doc["plot"] = f"{stem}.png"
+        except Exception as exc:  # a plot must never lose the measurements
+            doc["plot"] = f"failed: {exc}"
+    else:
+        doc["plot"] = "matplotlib not installed: JSON only (pip install matplotlib)"
+    paths = [write_json(out / f"{stem}.json", doc)] + ([png] if png is not None else [])
+    log(f"wrote {out / (stem + '.json')}" + (f" and {stem}.png" if png is not None else ""))
     return paths

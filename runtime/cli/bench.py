@@ -1,5 +1,8 @@
 """``grainmech bench``: benchmarks of run time against error (see :mod:`grainmech.runtime.bench.benchmarks`).
 
+Progress with the time left goes to stderr on a terminal (``--quiet`` silences it); a ``--quick``
+run's goals read "not judged" in ``summary.md`` (its sizes are not those the goals are stated for).
+
 ``grainmech bench [derive|closed-forms|identify|solvers|all] [--out DIR] [--quick] [--max-grains N]``
 writes ``DIR/<name>.json`` (machine, BLAS, medians, repeats, ratios, goals, which optional
 paths ran) and ``DIR/<name>.png`` when matplotlib is installed, each file atomically.
@@ -21,11 +24,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-grains", metavar="N", type=int, default=None,
                         help="largest assembly of the identify and solvers benchmarks "
                              "(default 1e6 for identify's C^M run and 1e5 otherwise; 2000 with --quick)")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
 def run(args) -> int:
-    from grainmech.runtime.bench.benchmarks import run_benchmarks
+    from grainmech.runtime import progress
+    from grainmech.runtime.bench.summary import run_benchmarks
 
+    if args.quiet:
+        progress.set_quiet(True)
     paths = run_benchmarks(args.which, args.out, quick=args.quick, max_grains=args.max_grains)
-    print(f"grainmech bench: wrote {len(paths)} file(s) to {args.out}")
+    print(f"grainmech bench: wrote {len(paths)} file(s) to {args.out}"
+          + (" (a --quick smoke run: its goals are not judged)" if args.quick else ""))
     return 0
