@@ -82,7 +82,7 @@ def figure_comparison(rep: Reproduction):
     """Paper (x) against ours (y), one panel per tensor, in the paper's units; large differences labelled."""
     plt = _plt()
     flagged = {key(r) for r in large(rep)}
-    fig, grid = plt.subplots(2, 3, figsize=(16, 10.5))
+    fig, grid = plt.subplots(2, 3, figsize=(16, 13))
     axes = grid.ravel()
     axes[-1].axis("off")
     assemblies = list(dict.fromkeys(r.assembly for r in rep.rows))
@@ -105,7 +105,7 @@ def figure_comparison(rep: Reproduction):
             xy = (r.printed(r.paper), r.printed(r.ours))
             spots.setdefault((round(xy[0], 6), round(xy[1], 6)), (xy, []))[1].append(f"{r.component} {r.assembly}")
         for xy, names in spots.values():
-            ax.annotate(", ".join(names), xy, fontsize=6, xytext=(3, 3), textcoords="offset points")
+            ax.annotate(", ".join(dict.fromkeys(names)), xy, fontsize=6, xytext=(3, 3), textcoords="offset points")
         if rows:
             v = np.array([[r.printed(r.paper), r.printed(r.ours)] for r in rows])
             lo, hi = float(v.min()), float(v.max())
@@ -114,8 +114,9 @@ def figure_comparison(rep: Reproduction):
         ax.set_ylabel(f"ours [{unit}]")
         ax.set_title(title)
         if rows:
-            ax.legend(fontsize=7, loc="upper left", title=f"assembly, column (labelled: the {MAX_LABELS} largest "
-                      "differences)", title_fontsize=7)
+            # below the axes, so that no point hides behind it
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False,
+                      title=f"assembly, column (labelled: the {MAX_LABELS} largest differences)", title_fontsize=7)
         else:
             ax.text(0.5, 0.5, "no compared values", ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
