@@ -195,6 +195,13 @@ class LongWave:
     def coefficients(self, n) -> tuple[np.ndarray, np.ndarray]:
         """``(c, d)`` [m, 2] for the unit directions ``n`` [m, 2] (or angles [m] in radians):
         ``rho_bar omega^2 = c k^2 + d k^4``, c in GPa, d in GPa mm^2 = kN, branches by ascending ``c``."""
+        c, parts = self.coefficient_parts(n)
+        return c, parts["stiffness"] + parts["inertia"] + parts["coupling"]
+
+    def coefficient_parts(self, n) -> tuple[np.ndarray, dict]:
+        """``(c, parts)``: ``d`` split into ``stiffness`` (``a.H_4.a / V``, a static fourth-order
+        stiffness), ``inertia`` (``-(c/rho_bar) a.J.a / V``, the fluctuation field's inertia) and
+        ``coupling`` (second order in the ``k^3`` term ``H_3``), each [m, 2] kN."""
         n = _unit(n)
         H2 = evaluate(self.H2, n)
         H3 = evaluate(self.H3, n)
@@ -203,17 +210,20 @@ class LongWave:
         h, a = np.linalg.eigh(0.5 * (H2 + np.conj(np.swapaxes(H2, -1, -2))))
         m = self.mass
         c = h / self.volume
-        d = np.empty_like(c)
+        parts = {p: np.empty_like(c) for p in ("stiffness", "inertia", "coupling")}
         for i in range(2):
             ai = a[:, :, i]
             aj = a[:, :, 1 - i]
-            first = np.einsum("mk,mkl,ml->m", ai.conj(), H4 - (h[:, i] / m)[:, None, None] * J, ai).real
+            stiff = np.einsum("mk,mkl,ml->m", ai.conj(), H4, ai).real
+            inert = -(h[:, i] / m) * np.einsum("mk,mkl,ml->m", ai.conj(), J, ai).real
             gap = h[:, i] - h[:, 1 - i]
             coupling = np.abs(np.einsum("mk,mkl,ml->m", aj.conj(), H3, ai)) ** 2
             with np.errstate(divide="ignore", invalid="ignore"):
                 second = np.where(coupling == 0.0, 0.0, coupling / gap)
-            d[:, i] = (first + second) / self.volume
-        return c, d
+            parts["stiffness"][:, i] = stiff / self.volume
+            parts["inertia"][:, i] = inert / self.volume
+            parts["coupling"][:, i] = second / self.volume
+        return c, parts
 
     def to_dict(self, angles_deg) -> dict:
         t = np.deg2rad(np.asarray(angles_deg, dtype=float))
