@@ -84,6 +84,7 @@ class _Expansion:
         self.m = float(bs.mass[bs.kind == 0].sum())
         self._w = {p: _B_weights(bs, p) for p in range(1, 5)}
         self.n_solves = 0
+        self._applied: dict = {}   # id(X) -> (X, B X, B_b X); X kept alive so its id stays unique
 
     def Bp(self, p: int, X: Poly) -> Poly:
         if p == 0:
@@ -105,11 +106,36 @@ class _Expansion:
         return out
 
     def K(self, p: int, X: Poly) -> Poly:
+        """``K_p X = sum_{a+b=p} B_a^H D B_b X``: the products ``B X``, ``B_b X`` once per X, then one
+        ``B^T`` and one ``B_b^T`` product per output monomial (row weights are diagonal)."""
+        key = id(X)
+        if key not in self._applied:
+            self._applied[key] = (X, {k: self.B @ v for k, v in X.items()}, {k: self.Bb @ v for k, v in X.items()})
+        _, BX, BbX = self._applied[key]
+        to_B: Poly = {}     # contact-space vectors to multiply by B^T (a = 0)
+        to_Bb: Poly = {}    # ... by B_b^T, row weights of B_a^H already applied (a >= 1)
+        for b in range(p + 1):
+            a = p - b
+            if b == 0:
+                Q = BX
+            else:
+                Q = {}
+                for kx, v in BbX.items():
+                    for kw, w in self._w[b].items():
+                        _add(Q, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * v)
+            DQ = {k: self.D @ v for k, v in Q.items()}
+            if a == 0:
+                for k, v in DQ.items():
+                    _add(to_B, k, v)
+            else:
+                for kq, v in DQ.items():
+                    for kw, w in self._w[a].items():
+                        _add(to_Bb, (kq[0] + kw[0], kq[1] + kw[1]), np.conj(w)[:, None] * v)
         out: Poly = {}
-        for a in range(p + 1):
-            Q = self.Bp(p - a, X)
-            for k, v in self.BpH(a, {k: self.D @ v for k, v in Q.items()}).items():
-                _add(out, k, v)
+        for k, v in to_B.items():
+            _add(out, k, self.BT @ v)
+        for k, v in to_Bb.items():
+            _add(out, k, self.BbT @ v)
         return out
 
     def R0(self, X: Poly) -> Poly:
