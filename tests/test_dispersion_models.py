@@ -62,3 +62,14 @@ def test_cli_dispersion_json_and_errors(capsys, tmp_path):
     assert "--path point 2" in capsys.readouterr().err
     assert main(["dispersion", "--assembly", "A", "--rho", "-3"]) == 1
     assert "rho" in capsys.readouterr().err
+
+
+def test_benchmark_measurement_on_a_small_supercell():
+    """The benchmark's measurement routine (runtime.bench.dispersion) on a tiled B: keys, sparse branches."""
+    from grainmech.runtime.assembly import tile
+    from grainmech.runtime.bench.dispersion import _measure
+
+    r = _measure(tile(paper_assembly("B"), 3, 3), n_k=2, repeats=1)
+    assert r["n_grains"] == 63 and r["n_wavevectors"] == 2
+    assert r["per_wavevector_s"] > 0 and r["ratio"] > 0
+    assert r["omega_min_max"][0] > 0          # k != 0 in the benchmark's wave vectors

@@ -36,6 +36,8 @@ GOAL_RATIO = 2.0
 SIZES = (("tridisperse", 1152, (1, 1)), ("tridisperse", 4608, (1, 1)), ("tiled", 4608, (2, 2)),
          ("tiled", 4608, (3, 3)))
 TARGET = 100_000
+#: above this many grains the dispersion is timed on N_K / 4 wave vectors
+LARGE = 20_000
 
 
 def _blas() -> list:
@@ -111,7 +113,8 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
     rows = []
     for label, n, tiles in sizes:
         asm = _assembly(n, tiles, cache, log)
-        r = _measure(asm, n_k, 1 if quick else 3)
+        # beyond LARGE grains fewer wave vectors (the time per wave vector is what is extrapolated)
+        r = _measure(asm, n_k if asm.n_grains <= LARGE else max(4, n_k // 4), 1 if quick else 3)
         r["source"] = label if label == "tridisperse" else f"tridisperse N={n} tiled {tiles[0]}x{tiles[1]}"
         rows.append(r)
         log(f"dispersion: N={r['n_grains']}: {r['per_wavevector_s']:.3g} s per wave vector, long wave "
@@ -121,7 +124,7 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
     p = float(np.polyfit(np.log(N[-3:]), np.log(tk[-3:]), 1)[0]) if len(N) >= 2 else None
     measured_target = [r for r in rows if r["n_grains"] >= TARGET]
     if measured_target:
-        t32 = measured_target[0]["per_wavevector_s"] * N_K
+        t32 = measured_target[0]["per_wavevector_s"] * N_K   # scaled to 32 wave vectors
         extrap = False
     else:
         t32 = float(tk[-1] * (TARGET / N[-1]) ** p * N_K) if p is not None else None
