@@ -84,6 +84,7 @@ class _Expansion:
         self.m = float(bs.mass[bs.kind == 0].sum())
         self._w = {p: _B_weights(bs, p) for p in range(1, 5)}
         self.n_solves = 0
+        self._applied: dict = {}   # id(X) -> (X, B X, B_b X); X kept alive so its id stays unique
 
     def Bp(self, p: int, X: Poly) -> Poly:
         if p == 0:
@@ -105,11 +106,36 @@ class _Expansion:
         return out
 
     def K(self, p: int, X: Poly) -> Poly:
+        """``K_p X = sum_{a+b=p} B_a^H D B_b X``: the products ``B X``, ``B_b X`` once per X, then one
+        ``B^T`` and one ``B_b^T`` product per output monomial (row weights are diagonal)."""
+        key = id(X)
+        if key not in self._applied:
+            self._applied[key] = (X, {k: self.B @ v for k, v in X.items()}, {k: self.Bb @ v for k, v in X.items()})
+        _, BX, BbX = self._applied[key]
+        to_B: Poly = {}     # contact-space vectors to multiply by B^T (a = 0)
+        to_Bb: Poly = {}    # ... by B_b^T, row weights of B_a^H already applied (a >= 1)
+        for b in range(p + 1):
+            a = p - b
+            if b == 0:
+                Q = BX
+            else:
+                Q = {}
+                for kx, v in BbX.items():
+                    for kw, w in self._w[b].items():
+                        _add(Q, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * v)
+            DQ = {k: self.D @ v for k, v in Q.items()}
+            if a == 0:
+                for k, v in DQ.items():
+                    _add(to_B, k, v)
+            else:
+                for kq, v in DQ.items():
+                    for kw, w in self._w[a].items():
+                        _add(to_Bb, (kq[0] + kw[0], kq[1] + kw[1]), np.conj(w)[:, None] * v)
         out: Poly = {}
-        for a in range(p + 1):
-            Q = self.Bp(p - a, X)
-            for k, v in self.BpH(a, {k: self.D @ v for k, v in Q.items()}).items():
-                _add(out, k, v)
+        for k, v in to_B.items():
+            _add(out, k, self.BT @ v)
+        for k, v in to_Bb.items():
+            _add(out, k, self.BbT @ v)
         return out
 
     def R0(self, X: Poly) -> Poly:
@@ -195,6 +221,13 @@ class LongWave:
     def coefficients(self, n) -> tuple[np.ndarray, np.ndarray]:
         """``(c, d)`` [m, 2] for the unit directions ``n`` [m, 2] (or angles [m] in radians):
         ``rho_bar omega^2 = c k^2 + d k^4``, c in GPa, d in GPa mm^2 = kN, branches by ascending ``c``."""
+        c, parts = self.coefficient_parts(n)
+        return c, parts["stiffness"] + parts["inertia"] + parts["coupling"]
+
+    def coefficient_parts(self, n) -> tuple[np.ndarray, dict]:
+        """``(c, parts)``: ``d`` split into ``stiffness`` (``a.H_4.a / V``, a static fourth-order
+        stiffness), ``inertia`` (``-(c/rho_bar) a.J.a / V``, the fluctuation field's inertia) and
+        ``coupling`` (second order in the ``k^3`` term ``H_3``), each [m, 2] kN."""
         n = _unit(n)
         H2 = evaluate(self.H2, n)
         H3 = evaluate(self.H3, n)
@@ -203,17 +236,20 @@ class LongWave:
         h, a = np.linalg.eigh(0.5 * (H2 + np.conj(np.swapaxes(H2, -1, -2))))
         m = self.mass
         c = h / self.volume
-        d = np.empty_like(c)
+        parts = {p: np.empty_like(c) for p in ("stiffness", "inertia", "coupling")}
         for i in range(2):
             ai = a[:, :, i]
             aj = a[:, :, 1 - i]
-            first = np.einsum("mk,mkl,ml->m", ai.conj(), H4 - (h[:, i] / m)[:, None, None] * J, ai).real
+            stiff = np.einsum("mk,mkl,ml->m", ai.conj(), H4, ai).real
+            inert = -(h[:, i] / m) * np.einsum("mk,mkl,ml->m", ai.conj(), J, ai).real
             gap = h[:, i] - h[:, 1 - i]
             coupling = np.abs(np.einsum("mk,mkl,ml->m", aj.conj(), H3, ai)) ** 2
             with np.errstate(divide="ignore", invalid="ignore"):
                 second = np.where(coupling == 0.0, 0.0, coupling / gap)
-            d[:, i] = (first + second) / self.volume
-        return c, d
+            parts["stiffness"][:, i] = stiff / self.volume
+            parts["inertia"][:, i] = inert / self.volume
+            parts["coupling"][:, i] = second / self.volume
+        return c, parts
 
     def to_dict(self, angles_deg) -> dict:
         t = np.deg2rad(np.asarray(angles_deg, dtype=float))
