@@ -1,0 +1,113 @@
+"""Typed checks of scene values, each failing with ``<file>: [section] key: what is wrong``."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from pathlib import Path
+
+from grainmech.errors import InputError
+
+# ----------------------------------------------------------------------------- validation helpers
+
+class _Where:
+    """Formats ``<file>: [section] key: message`` for every validation error."""
+
+    def __init__(self, path: Path):
+        self.file = path.name
+
+    def err(self, section: str | None, key: str | None, msg: str) -> InputError:
+        where = self.file + ":"
+        if section is not None:
+            where += f" [{section}]"
+        if key is not None:
+            where += f" {key}"
+        return InputError(f"{where}: {msg}")
+
+
+def _closest(word: str, valid) -> str:
+    hit = difflib.get_close_matches(word, list(valid), n=1, cutoff=0.5)
+    if not hit:
+        lower = {v.lower(): v for v in valid}
+        hit = [lower[word.lower()]] if word.lower() in lower else []
+    return f"did you mean {hit[0]!r}? " if hit else ""
+
+
+def _type_name(v) -> str:
+    text = repr(v)
+    text = text if len(text) <= 60 else text[:57] + "..."
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "an array",
+            dict: "a table"}.get(type(v), type(v).__name__) + f" ({text})"
+
+
+def _check_keys(w: _Where, section: str, table: dict, valid) -> None:
+    for key in table:
+        if key not in valid:
+            raise w.err(section, key, f"unknown key; {_closest(key, valid)}valid keys: {', '.join(valid)}")
+
+
+def _number(w, section, key, v, unit: str = "") -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise w.err(section, key, f"expected a number{unit}, got {_type_name(v)}")
+    x = float(v)
+    if not math.isfinite(x):
+        raise w.err(section, key, f"expected a finite number{unit}, got {x!r}")
+    return x
+
+
+def _integer(w, section, key, v, minimum: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise w.err(section, key, f"expected an integer, got {_type_name(v)}")
+    if minimum is not None and v < minimum:
+        raise w.err(section, key, f"expected an integer >= {minimum}, got {v}")
+    return int(v)
+
+
+def _boolean(w, section, key, v) -> bool:
+    if not isinstance(v, bool):
+        raise w.err(section, key, f"expected true or false, got {_type_name(v)}")
+    return v
+
+
+def _string(w, section, key, v) -> str:
+    if not isinstance(v, str):
+        raise w.err(section, key, f"expected a string, got {_type_name(v)}")
+    return v
+
+
+def _choice(w, section, key, v, choices) -> str:
+    s = _string(w, section, key, v)
+    if s not in choices:
+        raise w.err(section, key, f"unknown value {s!r}; {_closest(s, choices)}expected one of "
+                                  f"{', '.join(repr(c) for c in choices)}")
+    return s
+
+
+def _choices(w, section, key, v, choices) -> tuple[str, ...]:
+    if not isinstance(v, list):
+        raise w.err(section, key, f"expected an array of strings from {list(choices)}, got {_type_name(v)}")
+    out = []
+    for item in v:
+        if not isinstance(item, str):
+            raise w.err(section, key, f"expected strings from {list(choices)}, got {_type_name(item)}")
+        if item not in choices:
+            raise w.err(section, key, f"unknown name {item!r}; {_closest(item, choices)}expected names from "
+                                      f"{', '.join(repr(c) for c in choices)}")
+        if item in out:
+            raise w.err(section, key, f"{item!r} is listed twice")
+        out.append(item)
+    if not out:
+        raise w.err(section, key, f"expected at least one of {list(choices)}, got an empty array")
+    return tuple(out)
+
+
+def _table(w, section, v) -> dict:
+    if not isinstance(v, dict):
+        raise w.err(section, None, f"expected a table [{section}], got {_type_name(v)}")
+    return v
+
+
+def _num(x: float) -> str:
+    """6 significant digits, always with a decimal point (1.0, 153.125, 2.5e-07)."""
+    s = f"{x:.6g}"
+    return s + ".0" if s.lstrip("-").isdigit() else s
