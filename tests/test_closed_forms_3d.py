@@ -270,6 +270,7 @@ def test_user_text_densities_exact_coefficients_vs_quadrature():
     ("(1 + 2*cos(theta))/(4*pi)", "negative"),
     ("(1 + cos(theta/2))/(4*pi)", "not a trigonometric polynomial"),
     ("__import__('os')", "unsupported"),
+    ("(cos(theta)**2)**13", "too large"),
 ])
 def test_user_text_rejected(text, match):
     with pytest.raises(ValueError, match=match):
