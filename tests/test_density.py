@@ -7,7 +7,6 @@ derivation stated in the comment.
 
 import math
 import re
-import time
 
 import mpmath
 import numpy as np
@@ -342,10 +341,15 @@ def test_parser_names_and_numbers():
         D.parse_density("1 + cos(t)*system(1)")        # by counting: 's' is the 12th character
 
 
-def test_harmonics_are_fast():
-    # the exact reductions must not call sympy.integrate: well under a second each (fresh expressions)
+def test_harmonics_never_call_sympy_integrate(monkeypatch):
+    # the exact reductions work by Fourier moments (derive/density/reduce.py), never by symbolic
+    # integration: a call to sympy.integrate (or Integral.doit) anywhere in them fails this test.
+    # Their speed is measured by `grainmech bench derive`, not asserted here.
+    def refuse(*args, **kwargs):
+        raise AssertionError("sympy.integrate was called")
+
+    monkeypatch.setattr(sp, "integrate", refuse)
+    monkeypatch.setattr(sp.Integral, "doit", refuse)
     for text in ("(1 + f*cos(2*(t - s0)) + g*sin(4*t))/(2*pi)", "exp(q*cos(2*(t - s0)))/(2*pi*besseli(0, q))"):
-        d = D.parse_density(text)
-        start = time.perf_counter()
-        d.harmonics()
-        assert time.perf_counter() - start < 1.0
+        h = D.parse_density(text).harmonics()
+        assert h.method == "exact"
