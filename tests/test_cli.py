@@ -127,7 +127,7 @@ def test_identify_names_the_diameter_and_the_one_table_1_implies():
     assert "disk diameter d = 1 mm (the default" in out
     d = float(out.split("implies d = ")[1].split(" mm")[0])
     assert abs(d - 1 / (2 * 3 ** 0.5)) < 2e-3
-    assert "A [N at d = 1 mm (the default diameter)]" in out
+    assert "A [N], at d = 1 mm (the default diameter)" in out
     # at the implied diameter A_111111 is Table 1's 8.2 N (printed with one decimal)
     at = _cli("identify", "--assembly", "B", "--tensors", "A", "--diameter", f"{1 / (2 * 3 ** 0.5):.6f}")
     row = [ln.split() for ln in at.splitlines() if ln.split()[:1] == ["111"] and len(ln.split()) == 9][0]

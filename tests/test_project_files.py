@@ -1,7 +1,7 @@
 """The project's files speak of the project: no path of one machine, no notes about how the work was done.
 
 The expected value is the rule of CONTRIBUTING.md itself: no committed text names an absolute path
-outside the repository or a working session.
+outside the repository, or speaks of how the work on it was organised.
 """
 
 from __future__ import annotations

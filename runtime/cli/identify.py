@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
-def _table(name: str, M, unit: str, scale: float = 1.0) -> list[str]:
+def _table(name: str, M, unit: str, scale: float = 1.0, note: str = "") -> list[str]:
     from grainmech.derive import notation
 
     n = M.shape[0]
@@ -52,7 +52,7 @@ def _table(name: str, M, unit: str, scale: float = 1.0) -> list[str]:
     title = {"C_M": "C^M", "C_m": "C^m", "A": "A"}[name]
     w = 11
     shown = _clean(M) * scale
-    lines = [f"{title} [{unit}]", " " * 6 + "".join(f"{lab:>{w}}" for lab in labels)]
+    lines = [f"{title} [{unit}]" + (f", {note}" if note else ""), " " * 6 + "".join(f"{lab:>{w}}" for lab in labels)]
     for i in range(n):
         lines.append(f"{labels[i]:>6}" + "".join(f" {shown[i, j]:>{w - 1}.4g}" for j in range(n)))
     return lines
@@ -161,8 +161,8 @@ def run(args) -> int:
             continue
         print()
         if name == "A":
-            at = "" if diameter is None else f" at d = {diameter:g} mm" + (" (the default diameter)" if diameter == 1.0 else "")
-            print("\n".join(_table(name, M, "N" + at, 1e3)))
+            at = "" if diameter is None else f"at d = {diameter:g} mm" + (" (the default diameter)" if diameter == 1.0 else "")
+            print("\n".join(_table(name, M, "N", 1e3, note=at)))
         else:
             print("\n".join(_table(name, M, "GPa")))
         entry = d["tensors"][name]
