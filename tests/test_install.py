@@ -54,8 +54,14 @@ def _run(cmd, cwd, env=None, timeout=900):
 @pytest.mark.slow
 def test_the_wheel_in_a_fresh_venv_runs_the_quickstart_outside_the_checkout(tmp_path):
     # pip as configured on this machine (its index); no network is needed where the index is local
+    # built from a copy of the checkout: setuptools writes build/ and *.egg-info into the tree it builds
+    import shutil
+
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", "build", "*.egg-info", "__pycache__",
+                                                             ".pytest_cache", "bench-results", "reproduction"))
     wheels = tmp_path / "wheels"
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", str(ROOT), "-w", str(wheels)], cwd=tmp_path)
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", str(src), "-w", str(wheels)], cwd=tmp_path)
     (wheel,) = list(wheels.glob("grainmech-*.whl"))
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", str(venv)], cwd=tmp_path)
