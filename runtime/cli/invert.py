@@ -48,6 +48,9 @@ def add_arguments(p) -> None:
     p.add_argument("--density", choices=("isotropic", "measured"), default="isotropic",
                    help="isotropic closed forms (RVE; default) or the measured harmonics of the contact directions")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.add_argument("--fit-anyway", action="store_true",
+                   help="fit a tensor that is not symmetric or not positive semi-definite (its symmetric part; "
+                        "the finding is printed) instead of refusing it")
 
 
 def _load_tensors(path: str) -> dict:
@@ -136,7 +139,7 @@ def run(args) -> int:
                 tensors[k] = np.asarray(data[k], dtype=float)
             except (TypeError, ValueError):
                 raise ValueError(f"{source}: {k} is not a numeric matrix") from None
-    inversions = iv.invert_all(tensors, fabric, args.density)
+    inversions = iv.invert_all(tensors, fabric, args.density, fit_anyway=args.fit_anyway)
     if args.json:
         out = {"source": source, "density": args.density, "inversions": {k: v.to_dict() for k, v in inversions.items()}}
         print(json.dumps(out, indent=2, allow_nan=False))
@@ -154,6 +157,9 @@ def run(args) -> int:
                      f"cond (determined part) {_fmt(inv.cond_determined)}")
         lines.append("  singular values (scaled): " + ", ".join(f"{s:.3e}" for s in inv.singular_values))
         lines.append("  undetermined: " + (", ".join(inv.undetermined) if inv.undetermined else "none"))
+        if inv.inadmissible:
+            lines.append("  INADMISSIBLE (not a stiffness a grain pair can have): " + "; ".join(inv.inadmissible))
+        lines += [f"  note: {n}" for n in inv.notes]
         if inv.asymmetry > 1e-12:
             lines.append(f"  input asymmetry |M - M^T|/|M| = {inv.asymmetry:.2e} (fitted its symmetric part)")
         lines += explain(kind, inv, tensors[kind], args.assembly)
