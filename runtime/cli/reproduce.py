@@ -14,9 +14,6 @@ cleanly.
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 
@@ -29,23 +26,12 @@ def add_arguments(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
-def _swap_in(tmp: Path, out: Path) -> None:
-    """Replace ``out`` by ``tmp`` with two renames (the old folder is removed only after the swap)."""
-    old = None
-    if out.exists():
-        if not out.is_dir():
-            raise ValueError(f"--out {out} exists and is not a folder")
-        old = out.with_name(out.name + ".old-" + tmp.name.rsplit("-", 1)[-1])
-        os.replace(out, old)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
 def run(args) -> int:
     from grainmech.runtime import progress
     from grainmech.runtime.report import render
     from grainmech.runtime.report import reproduce as report
+    from grainmech.atomic import atomic_write_text
+    from grainmech.runtime.jobs.outdir import swap_folder
     from grainmech.runtime.report.figures import write_figures
 
     if args.quiet or args.json:
@@ -68,36 +54,34 @@ def run(args) -> int:
         appendix_text = f"appendix comparison unavailable: {exc}\n"
         appendix_json, appendix_findings = None, []
 
-    tmp = Path(tempfile.mkdtemp(prefix=out.name + ".new-", dir=out.parent))
-    from grainmech.atomic import umask
+    payload = rep.to_json_dict()
+    if appendix_json is not None:
+        payload["appendix"] = appendix_json
 
-    os.chmod(tmp, 0o777 & ~umask())  # mkdtemp makes it 0700; the report is an ordinary folder
-    try:
+    def fill(tmp: Path) -> None:
+        # every file of the report goes into a fresh folder, swapped in whole (runtime/jobs/outdir.py):
+        # an interrupted run leaves the previous report, never a mix
+        write = lambda name, text: atomic_write_text(tmp / name, text)  # noqa: E731
         findings_md = render.findings_markdown(rep, appendix_findings)
         claims_md = render.claims_markdown(rep)
         parts = [render.header(rep, report.K_N), findings_md, claims_md]
         for name in ("1", "2", "3", "4"):
             md = render.table_markdown(rep, name)
-            (tmp / f"table{name}.md").write_text(md, encoding="utf-8")
-            (tmp / f"table{name}.csv").write_text(render.table_csv(rep, name), encoding="utf-8")
+            write(f"table{name}.md", md)
+            write(f"table{name}.csv", render.table_csv(rep, name))
             parts.append(md)
-        (tmp / "findings.md").write_text(findings_md, encoding="utf-8")
-        (tmp / "claims.md").write_text(claims_md, encoding="utf-8")
-        (tmp / "appendix.md").write_text("```\n" + appendix_text + "```\n", encoding="utf-8")
+        write("findings.md", findings_md)
+        write("claims.md", claims_md)
+        write("appendix.md", "```\n" + appendix_text + "```\n")
         parts += ["## The appendix matrices, entry by entry", "", "```", appendix_text, "```"]
-        payload = rep.to_json_dict()
-        if appendix_json is not None:
-            payload["appendix"] = appendix_json
-        (tmp / "report.json").write_text(json.dumps(payload, indent=1, allow_nan=False), encoding="utf-8")
+        write("report.json", json.dumps(payload, indent=1, allow_nan=False))
         if not args.no_figures:
             note = write_figures(rep, tmp / "figures")
             if note:
                 parts += ["", note]
-        (tmp / "report.md").write_text("\n".join(parts) + "\n", encoding="utf-8")
-        _swap_in(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        write("report.md", "\n".join(parts) + "\n")
+
+    swap_folder(out, fill)
     progress.message(f"[grainmech reproduce] wrote {out}/report.md and tables 1-4 ({rep.meta['seconds']:.1f} s)")
     if args.json:
         print(json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},

@@ -107,6 +107,17 @@ def write_folder(final: Path, texts: dict[str, str], write_file) -> Path:
 
     ``write_file(path, text)`` writes one file (atomically).  Returns ``final``.
     """
+    def fill(new: Path) -> None:
+        for name, text in texts.items():
+            write_file(new / name, text)
+            _step(f"wrote {name}")
+
+    return swap_folder(final, fill)
+
+
+def swap_folder(final: Path, fill) -> Path:
+    """Build the folder ``final`` by ``fill(new)``, which writes everything into the empty folder
+    ``new``, then swap it in whole (module docstring).  Returns ``final``."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     recover(final)
@@ -116,9 +127,7 @@ def write_folder(final: Path, texts: dict[str, str], write_file) -> Path:
     new = final.with_name(f"{final.name}.new-{token}")
     new.mkdir()
     try:
-        for name, text in texts.items():
-            write_file(new / name, text)
-            _step(f"wrote {name}")
+        fill(new)
         _fsync_dir(new)
         if not final.exists():
             _step("before rename")
