@@ -3,7 +3,8 @@
 Writes into ``--out`` (default ``reproduction/`` in the current directory): ``report.md``
 (everything), ``table1.md`` ... ``table4.md`` and ``.csv`` (paper, ours, difference per component,
 in the paper's units), ``findings.md``, ``claims.md`` (the statements of the paper's text,
-checked), ``appendix.md`` (the ``check-appendix`` comparison), ``report.json`` (runtime units)
+checked), ``appendix.md`` (the ``check-appendix`` comparison), ``waves.md`` (the long-wave constants of
+the same assemblies beside the A of eq. 27, docs/dispersion.md), ``report.json`` (runtime units)
 and, with the ``plot`` extra, ``figures/*.png``.  Progress goes to stderr (a live line with the
 time left on a terminal); ``--quiet`` or ``--json`` silence it.
 The folder is written next to the target and swapped in at the end, so an
@@ -57,6 +58,14 @@ def run(args) -> int:
     payload = rep.to_json_dict()
     if appendix_json is not None:
         payload["appendix"] = appendix_json
+    # waves (docs/dispersion.md): the long-wave constants of the same assemblies beside the A of eq. (27)
+    from grainmech.runtime.report.waves import waves_section
+
+    seed = rep.meta["seed"]
+    with progress.task("waves: long-wave constants of A, B, C and the packings"):
+        waves_md, payload["waves"] = waves_section(
+            quick=args.quick, sizes=rep.meta["sizes"], seeds=(seed,),
+            assemblies={(n, seed): a for n, a in rep.assemblies.items()})
 
     def fill(tmp: Path) -> None:
         # every file of the report goes into a fresh folder, swapped in whole (runtime/jobs/outdir.py):
@@ -74,6 +83,8 @@ def run(args) -> int:
         write("claims.md", claims_md)
         write("appendix.md", "```\n" + appendix_text + "```\n")
         parts += ["## The appendix matrices, entry by entry", "", "```", appendix_text, "```"]
+        write("waves.md", waves_md)
+        parts.append(waves_md)
         write("report.json", json.dumps(payload, indent=1, allow_nan=False))
         if not args.no_figures:
             note = write_figures(rep, tmp / "figures")

@@ -21,12 +21,11 @@ from __future__ import annotations
 import numpy as np
 
 from grainmech.runtime.report import paper_tables
+# the report's grain-pair constants and packings (one source)
+from grainmech.runtime.report.reproduce import K_N, K_S, OVERLAP, SEED
 
-K_N, K_S = 17.5, 8.75
 SIZES = (288, 1152, 4608)
 QUICK_SIZES = (288,)
-SEED = 2015
-OVERLAP = 1e-2
 #: directions of the plane-wave fit (radians), a half turn
 ANGLES = np.linspace(0.0, np.pi, 73)[:-1]
 
@@ -65,8 +64,9 @@ def _row(asm, label: str, printed, size: int | None) -> dict:
                 "max_relative_difference"]}
 
 
-def waves_data(quick: bool = False, sizes=None, seeds=(SEED,)) -> dict:
-    """Rows for A, B, C (unit cell and 2x2) and the tridisperse packings ``sizes`` x ``seeds``."""
+def waves_data(quick: bool = False, sizes=None, seeds=(SEED,), assemblies=None) -> dict:
+    """Rows for A, B, C (unit cell and 2x2) and the tridisperse packings ``sizes`` x ``seeds``;
+    ``assemblies`` ``{(n, seed): Assembly}`` reuses packings already built (the report's own)."""
     from grainmech.runtime.assembly import paper_assembly, tile
     from grainmech.runtime.packing import tridisperse
 
@@ -79,7 +79,8 @@ def waves_data(quick: bool = False, sizes=None, seeds=(SEED,)) -> dict:
         rows.append(_row(tile(unit, 2, 2), f"{name} 2x2", printed, None))
     for n in sizes:
         for seed in seeds:
-            rows.append(_row(tridisperse(n, seed, overlap=OVERLAP), f"tridisperse N={n} seed={seed}", printed, n))
+            asm = (assemblies or {}).get((n, seed)) or tridisperse(n, seed, overlap=OVERLAP)
+            rows.append(_row(asm, f"tridisperse N={n} seed={seed}", printed, n))
     return {"k_n": K_N, "k_s": K_S, "overlap": OVERLAP, "rows": rows,
             "units": {"c": "GPa", "d": "kN (GPa mm^2)", "A": "kN"}}
 
@@ -158,7 +159,7 @@ def findings(data: dict) -> list[str]:
     return out
 
 
-def waves_section(quick: bool = False, sizes=None, seeds=(SEED,)) -> tuple[str, dict]:
+def waves_section(quick: bool = False, sizes=None, seeds=(SEED,), assemblies=None) -> tuple[str, dict]:
     """``(markdown, data)`` of the section (see the module docstring)."""
-    data = waves_data(quick=quick, sizes=sizes, seeds=seeds)
+    data = waves_data(quick=quick, sizes=sizes, seeds=seeds, assemblies=assemblies)
     return waves_markdown(data), data
