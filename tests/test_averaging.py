@@ -259,3 +259,65 @@ def test_bad_input():
         av.vrh(np.eye(3), "C_X")
     with pytest.raises(ValueError, match="non-finite"):
         av.vrh(np.full((3, 3), np.nan), "C_M")
+
+
+# ---------------------------------------------------------------- what vrh() reports (mutation testing)
+
+def test_vrh_reports_every_field_and_its_note():
+    # an asymmetric C_m with the null vector e_21 (order 11, 12, 21, 22 of the full index basis): its
+    # description, the asymmetry |M - M^T|/|M| computed here, the default and the chosen angle counts
+    M = np.diag([3.0, 2.0, 1.0, 0.0])                      # over (11, 22, 12, 21): gamma_21 costs nothing
+    M[0, 1] = 0.5
+    r = av.vrh(M, "C_m")
+    assert r.kind == "C_m" and r.dim == 4 and r.rank == 3 and r.n_angles == 6     # default r + 2
+    asym = np.linalg.norm(M - M.T) / np.linalg.norm(M)
+    assert r.asymmetry == pytest.approx(asym, rel=1e-14)
+    assert r.note.startswith("C_m: rank 3 of 4 over the full index basis; null space of dimension 1 "
+                             "spanned by (+1*21).")
+    assert f"Input asymmetry |M - M^T|/|M| = {asym:.2e}; Reuss used the symmetric part." in r.note
+    assert r.note.endswith("Exact rotation average with 6 equispaced angles.")
+    np.testing.assert_allclose(r.voigt_full, av.rotation_average(av.to_full(M, "C_m")), atol=1e-14)
+    np.testing.assert_allclose(r.hill_full, (r.voigt_full + r.reuss_full) / 2, atol=1e-14)
+    d = r.to_dict()
+    assert set(d) == {"kind", "voigt", "reuss", "hill", "rank", "dim", "null_space", "null_space_invariant",
+                      "soft_span_dim", "asymmetry", "n_angles", "note"}
+    for key in ("kind", "rank", "dim", "null_space_invariant", "soft_span_dim", "asymmetry", "n_angles", "note"):
+        assert d[key] == getattr(r, key), key
+    for key in ("voigt", "reuss", "hill", "null_space"):
+        np.testing.assert_array_equal(d[key], getattr(r, key))
+    assert av.vrh(M, "C_m", n_angles=9).n_angles == 9
+    assert "9 equispaced angles" in av.vrh(M, "C_m", n_angles=9).note
+
+
+def test_vrh_notes_of_invariant_and_non_invariant_null_spaces():
+    r = av.vrh(random_spd(3), "C_M")                       # the antisymmetric strain: invariant
+    assert ("null space of dimension 1 spanned by (-1*12 +1*21)." in r.note
+            or "null space of dimension 1 spanned by (+1*12 -1*21)." in r.note)
+    assert ("The null space is rotation invariant: Reuss = inverse of the mean pseudo-inverse on the common "
+            "range (stiffness 0 on the null space).") in r.note
+    assert "asymmetry" not in r.note and r.asymmetry == 0.0
+    g = av.vrh(np.diag([3.0, 2.0, 1.0, 0.0]), "C_m")      # e_21 rotates: not invariant
+    assert (f"The null space is NOT rotation invariant: the rotated null spaces span {g.soft_span_dim} "
+            "dimensions, on which the Reuss stiffness is 0 (limit of a vanishing stiffness there).") in g.note
+    p = av.vrh(random_spd(4), "C_m")                        # positive definite: no null space at all
+    assert p.null_space.shape == (4, 0) and p.null_space_invariant and p.soft_span_dim == 0
+    assert "no null space (invertible over the full index basis)" in p.note
+    assert "null space is" not in p.note
+
+
+def test_reuss_of_the_zero_tensor_is_zero_and_eigenvalues_below_rcond_are_null():
+    z = av.vrh(np.zeros((4, 4)), "C_m")
+    assert z.rank == 0 and z.null_space.shape == (4, 4) and z.asymmetry == 0.0
+    np.testing.assert_array_equal(z.reuss, np.zeros((4, 4)))
+    # eigenvalue 1e-9 of 100: below rcond = 1e-10 relative? no (1e-11 relative is below): rank 3
+    M = np.diag([100.0, 50.0, 20.0, 1e-9])
+    assert av.vrh(M, "C_m").rank == 3
+    assert av.vrh(M, "C_m", rcond=1e-12).rank == 4
+
+
+def test_reuss_full_refuses_odd_ranks_and_too_few_angles():
+    for T in (np.ones((2, 2, 2)), np.float64(1.0)):
+        with pytest.raises(ValueError, match=rf"^Reuss average needs an even-rank tensor, got rank {np.ndim(T)}$"):
+            av.reuss_full(T)
+    with pytest.raises(ValueError, match=r"^n_angles=4 is too few for a rank-4 tensor: .* n_angles >= rank \+ 1 = 5$"):
+        av.reuss_full(np.ones((2,) * 4), n_angles=4)

@@ -84,11 +84,35 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.module}: {killed}/{tested} mutants killed "
           f"({100.0 * killed / max(tested, 1):.1f} %), stats {stats}")
     out = subprocess.run(mutmut + ["results"], cwd=workdir, capture_output=True, text=True).stdout
-    for line in out.splitlines():
-        name = line.split(":")[0].strip()
-        if name and "survived" in line:
-            print(subprocess.run(mutmut + ["show", name], cwd=workdir, capture_output=True, text=True).stdout)
+    names = [ln.split(":")[0].strip() for ln in out.splitlines() if "survived" in ln or "no tests" in ln]
+    print("\n".join(survivor_diffs(workdir / "mutants" / target, names)))
     return 0
+
+
+def survivor_diffs(mutated: Path, names: list[str]) -> list[str]:
+    """One line per changed line of each mutant in ``names``: its function copy against the original.
+
+    (``mutmut show`` does the same one mutant per process, which takes seconds each.)"""
+    import ast
+    import difflib
+
+    text = mutated.read_text()
+    src = text.splitlines()
+    funcs = {}
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and "__mutmut_" in node.name:
+            funcs[node.name] = src[node.lineno:node.end_lineno]   # without the def line (names differ)
+    lines = []
+    for full in names:
+        short = full.rsplit(".", 1)[-1]
+        orig = funcs.get(short.rsplit("__mutmut_", 1)[0] + "__mutmut_orig")
+        if orig is None or short not in funcs:
+            lines.append(f"{short}: (source not found)")
+            continue
+        for d in difflib.unified_diff(orig, funcs[short], lineterm="", n=0):
+            if d[:1] in "+-" and not d.startswith(("+++", "---")):
+                lines.append(f"{short}  {d.strip()}")
+    return lines
 
 
 if __name__ == "__main__":
