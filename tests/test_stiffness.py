@@ -4,6 +4,8 @@ Expected values come from the conventions' contact kinematics written out by
 hand below (dense loops), never from grainmech.runtime.mechanics.stiffness itself.
 """
 
+import re
+
 import numpy as np
 import pytest
 
@@ -143,7 +145,10 @@ def test_contact_stiffness_errors_name_the_parameter_contact_and_value(name):
     good = dict(k_n=np.full(4, 2.0), k_s=np.full(4, 1.0), k_ns=np.zeros(4), G=np.zeros(4))
     bad = {"k_n": -1.0, "k_s": -0.5, "k_ns": 3.0, "G": -2.0}[name]
     kw = {**good, name: np.where(np.arange(4) == 2, bad, good[name])}      # only contact 2 is wrong
-    with pytest.raises(ValueError, match=rf"^{name}: .* contact 2 has .*{name.replace('k_', 'K_')}={bad!r}"):
+    rule = {"k_n": "K_n > 0", "k_s": "K_s >= 0", "G": "G >= 0",
+            "k_ns": "K_n K_s >= K_ns^2 (positive semi-definite contact stiffness)"}[name]
+    with pytest.raises(ValueError, match=rf"^{name}: the contact stiffness must satisfy {re.escape(rule)}; contact 2 "
+                                         rf"has .*{name.replace('k_', 'K_')}={bad!r}"):
         contact_stiffness(4, **kw)
     kw = {**good, name: np.where(np.arange(4) == 3, np.inf, good[name])}   # one non-finite value
     with pytest.raises(ValueError, match=rf"^{name} must be finite; contact 3 has inf$"):
