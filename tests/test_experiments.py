@@ -379,3 +379,24 @@ def test_condensation_with_both_prescribed_dofs_and_imposed_deformation():
     lam = rng.standard_normal((3, 4))
     np.testing.assert_allclose(ex.energies(system, exp, fac, lam), 0.5 * np.einsum("ik,ij,jk->k", lam, M, lam),
                                rtol=1e-10)
+
+
+def test_orientation_sign_half_planes_and_tolerance():
+    # docs/experiments.md: 'upper' = angle in [0, pi), 'right' = angle in [-pi/2, pi/2); a component
+    # within 1e-9 |l| of zero counts as zero
+    l = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0],
+                  [-1.0, 1e-10], [-1e-3, 1e-11], [1.0, -1e-10]])
+    np.testing.assert_array_equal(ex.orientation_sign(l, "upper"), [1, -1, 1, -1, -1, 1, 1])
+    np.testing.assert_array_equal(ex.orientation_sign(l, "right"), [1, -1, -1, 1, -1, -1, 1])
+
+
+def test_refusals_name_the_choices():
+    with pytest.raises(ValueError, match=r"^unknown tensor 'B'; expected one of C_M, C_m, A$"):
+        ex.imposed_delta("B", np.ones((1, 2)))
+    with pytest.raises(ValueError, match=r"^unknown orientation 'down'; expected one of upper, right$"):
+        ex.orientation_sign(np.ones((1, 2)), "down")
+    h = hexagonal(4, 4)                                   # a finite cluster: no contact crosses the cell edge
+    cluster = Assembly(centres=h.centres + 1.0, radii=h.radii, cell=10.0 * h.cell)
+    with pytest.raises(ValueError, match=r"^paper boundary mode: the assembly has no boundary grains \(no contact "
+                                         r"crosses the cell edge and no boundary mask given\)$"):
+        ex.make_experiment(system_of(cluster), "C_M", "paper")
