@@ -15,6 +15,7 @@ from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import _machine_line, save_png, timed
 from grainmech.runtime.bench.reference import max_rel_error, quad_all, quadrature_all, reference_all
 from grainmech.runtime.bench.evaluators import _generated_all, _lambdified, _random_params, _write_baseline
+from grainmech.derive import notation
 
 
 def bench_closed_forms(quick: bool = False, log=progress.message) -> dict:
@@ -64,7 +65,7 @@ def bench_closed_forms(quick: bool = False, log=progress.message) -> dict:
 
     def harmonics(kappa, sl):
         a, b = von_mises_harmonics(kappa, t0[sl], m=2, order=6)
-        return {f"a{j}": a[:, j] for j in (2, 4, 6)} | {f"b{j}": b[:, j] for j in (2, 4, 6)}
+        return {f"a{j}": a[:, j] for j in notation.HARMONIC_ORDERS} | {f"b{j}": b[:, j] for j in notation.HARMONIC_ORDERS}
 
     for label, kappa in densities:
         tic = time.perf_counter()
@@ -85,7 +86,7 @@ def bench_closed_forms(quick: bool = False, log=progress.message) -> dict:
 
         def lam(sl=slice(None), kappa=kappa):
             m = len(t0[sl])
-            h = ({k: np.zeros(m) for k in ("a2", "b2", "a4", "b4", "a6", "b6")} if kappa is None
+            h = ({k: np.zeros(m) for k in notation.HARMONIC_KEYS} if kappa is None
                  else harmonics(kappa, sl))
             return lam_four({k: v[sl] for k, v in p.items()}, h, m)
         tl = timed(lambda: lam(), 1)

@@ -16,6 +16,7 @@ from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import _machine_line, run_child, save_png, timed
 from grainmech.runtime.bench.reference import SHAPES, _independent_integrands, max_rel_error, quad_all
 from grainmech.runtime.bench.evaluators import _chunked_generated, _generated_all, _lambdified, _random_params, _write_baseline
+from grainmech.derive import notation
 
 
 def _child_derive(which: str) -> dict:
@@ -132,7 +133,7 @@ def bench_derive(quick: bool = False, log=progress.message) -> dict:
     r_eval = 2 if quick else 5
     p = _random_params(n, seed=0)
     rng = np.random.default_rng(7)
-    harm = {h: rng.uniform(-0.15, 0.15, n) for h in ("a2", "b2", "a4", "b4", "a6", "b6")}
+    harm = {h: rng.uniform(-0.15, 0.15, n) for h in notation.HARMONIC_KEYS}
     ev: dict = {"n_sets": n, "repeats": r_eval, "tensors": list(SHAPES),
                 "output_bytes": int(n * sum(np.prod(s) for s in SHAPES.values()) * 8)}
     ev["write_baseline"] = timed(lambda: _write_baseline(n), r_eval)

@@ -15,6 +15,7 @@ import numpy as np
 from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import K_N, K_S, _fit_exponent, _machine_line, _vm_hwm_mb, run_child, save_png
 from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TILED_FROM, TILES, TRI_SIZES, _assembly_for, cached_packing
+from grainmech.derive import notation
 
 
 def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, solver: str = "auto",
@@ -34,7 +35,7 @@ def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, s
            "n_rattlers": len(r.diagnostics.get("rattlers", []))}
     from grainmech.runtime.continuum.averaging import vrh
 
-    for name in ("C_M", "C_m", "A"):
+    for name in notation.TENSORS:
         m = getattr(r, name)
         if m is not None:
             out[name] = np.asarray(m).tolist()
@@ -66,7 +67,7 @@ def _rve_errors(rows: list) -> dict | None:
            "(grainmech.runtime.continuum.averaging.vrh over rotations)", "rows": []}
     for r in full:
         e = {"n_grains": r["n_grains"]}
-        for name in ("C_M", "C_m", "A"):
+        for name in notation.TENSORS:
             h, hb = r.get(name + "_hill"), big.get(name + "_hill")
             if h is not None and hb is not None:
                 e[name] = float(np.linalg.norm(np.subtract(h, hb)) / np.linalg.norm(hb))

@@ -16,6 +16,7 @@ import numpy as np
 from grainmech.runtime import progress
 from grainmech.runtime.bench.harness import K_N, K_S, _fit_exponent, _machine_line, blas_info, run_child, save_png
 from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TRI_SIZES, _assembly_for, cached_packing
+from grainmech.derive import notation
 
 
 def condensed_system(n: int, cache_dir: str | None = None):
@@ -30,7 +31,7 @@ def condensed_system(n: int, cache_dir: str | None = None):
     k = contact_stiffness(c.n_contacts, K_N, K_S)
     system = ex.build_system(a.centres, a.radii, a.area, c, k, boundary=a.boundary, anchor_branch=a.anchor_branch)
     cols, free = [], None
-    for tensor in ("C_M", "C_m", "A"):
+    for tensor in notation.TENSORS:
         e = ex.make_experiment(system, tensor, "paper")
         f = system.dofs[~e.prescribed]
         if free is None:

@@ -48,13 +48,9 @@ def _message(exc: BaseException) -> str:
     return str(exc)
 
 
-class _LazyHelpFormatter(argparse.RawDescriptionHelpFormatter):
-    pass
-
-
 def _parser_for(name: str) -> argparse.ArgumentParser:
     module, help_ = SUBCOMMANDS[name]
-    p = argparse.ArgumentParser(prog=f"grainmech {name}", description=help_, formatter_class=_LazyHelpFormatter)
+    p = argparse.ArgumentParser(prog=f"grainmech {name}", description=help_, formatter_class=argparse.RawDescriptionHelpFormatter)
     importlib.import_module(module).add_arguments(p)
     return p
 

@@ -120,6 +120,7 @@ def run(args) -> int:
     import json
 
     import numpy as np
+    from grainmech.derive import notation
 
     from grainmech.runtime.mechanics.identify import identify
 
@@ -155,7 +156,7 @@ def run(args) -> int:
         print("  " + d["rotations_note"])
     if diameter is not None:
         print("\n".join(diameter_lines(asm.name, diameter, ident.A)))
-    for name in ("C_M", "C_m", "A"):
+    for name in notation.TENSORS:
         M = ident.tensor(name)
         if M is None:
             continue

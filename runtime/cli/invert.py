@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from grainmech.derive import notation
 
 #: K in kN/mm; G in kN mm (A in kN = G l^2 N_p with l^2 N_p = sum |l|^2 / V, V = area x 1 mm)
 UNITS = {"K": "kN/mm", "G": "kN mm"}
@@ -65,7 +66,7 @@ def _load_tensors(path: str) -> dict:
         raise ValueError(f"--tensors {path}: expected a JSON object with keys C_M, C_m, A, fabric")
     if "fabric" not in data:
         raise ValueError(f"--tensors {path}: no 'fabric' key (expected the output of `grainmech identify --json`)")
-    if all(data.get(k) is None for k in ("C_M", "C_m", "A")):
+    if all(data.get(k) is None for k in notation.TENSORS):
         raise ValueError(f"--tensors {path}: none of C_M, C_m, A is given")
     return data
 
@@ -133,7 +134,7 @@ def run(args) -> int:
         source = args.tensors
     fabric = iv.as_fabric(data["fabric"])
     tensors = {}
-    for k in ("C_M", "C_m", "A"):
+    for k in notation.TENSORS:
         if data.get(k) is not None:
             try:
                 tensors[k] = np.asarray(data[k], dtype=float)

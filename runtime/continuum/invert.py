@@ -77,7 +77,7 @@ NAMES: dict[str, tuple[str, ...]] = {
 }
 SHAPES = notation.MATRIX_SHAPES
 DENSITIES = ("isotropic", "measured")
-HARMONIC_KEYS = ("a2", "b2", "a4", "b4", "a6", "b6")
+HARMONIC_KEYS = notation.HARMONIC_KEYS
 #: Relative asymmetry ``|M - M^T| / |M|`` above which the input is not a stiffness.
 SYMMETRY_RTOL = 1e-8
 #: Lowest eigenvalue of the input allowed, relative to its largest magnitude (round-off of a PSD matrix).

@@ -18,6 +18,7 @@ from grainmech.runtime.jobs.cache import ensure_module, grainmech_version, impor
 from grainmech.runtime.jobs.plan import PRUNED, _fmt_k, _invert_hill, _module_label, plan
 from grainmech.runtime.jobs.render import _jsonable, _matrix_doc, render_outputs, write_atomic
 from grainmech.runtime.jobs.schema import BUILDERS, AssemblyConfig, Scene, Step, harmonic_names
+from grainmech.derive import notation
 
 # ----------------------------------------------------------------------------- run
 
@@ -61,7 +62,7 @@ def _density_harmonics(scene: Scene) -> dict:
 
     a, b, _ = dens.parse_density(d.expr).harmonics_numeric(d.params or None, order=6)
     a0 = a[0] if d.normalize else 1.0
-    return {f"{ab}{m}": float((a if ab == "a" else b)[m] / a0) for m in (2, 4, 6) for ab in ("a", "b")}
+    return {f"{ab}{m}": float((a if ab == "a" else b)[m] / a0) for m in notation.HARMONIC_ORDERS for ab in ("a", "b")}
 
 
 def _closed_forms(scene: Scene, mod, fabric) -> dict[str, np.ndarray]:

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from grainmech.derive import notation
 
 # ----------------------------------------------------------------------------- schema
 
-TENSORS = ("C_M", "C_m", "A")
+TENSORS = notation.TENSORS
 DENSITY_KINDS = ("isotropic", "fourier", "expression", "measured")
 BCS = ("paper", "periodic", "affine")
 METHODS = ("condensation", "energy")

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grainmech.derive import notation
 from grainmech.errors import InputError, RefusedError
 from grainmech.runtime.jobs.checks import (_boolean, _check_keys, _choice, _choices, _closest,
                                            _integer, _num, _number, _string, _table, _type_name, _Where)
@@ -262,7 +263,7 @@ def _density(w, t: dict | None, has_assembly: bool) -> DensityConfig:
 def fourier_xi(coefficients: dict, t: np.ndarray) -> np.ndarray:
     """xi(t) = (1/2pi)[1 + sum_m a_m cos mt + b_m sin mt] (even Fourier form, conventions), [n]."""
     xi = np.ones_like(t)
-    for m in (2, 4, 6):
+    for m in notation.HARMONIC_ORDERS:
         xi = xi + coefficients.get(f"a{m}", 0.0) * np.cos(m * t) + coefficients.get(f"b{m}", 0.0) * np.sin(m * t)
     return xi / (2 * np.pi)
 

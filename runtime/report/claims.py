@@ -189,7 +189,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
             f"Section 4.2, N = {n}", "the \"unit cell\" results and the estimated RVEs have small differences",
             "largest |unit cell - RVE| of C^M (GPa)", f"{du:.1f} GPa (Table 2)", f"{ou:.2f} GPa",
             _verdict(du < 0.1 * pr["C^M_11"], ou < 0.1 * hill["C_M"][0, 0])))
-        rel = {k: float(np.abs(model[k] - hill[k]).max() / np.abs(hill[k]).max()) for k in ("C_M", "C_m", "A")}
+        rel = {k: float(np.abs(model[k] - hill[k]).max() / np.abs(hill[k]).max()) for k in notation.TENSORS}
         pm_dev = max(abs(pm[k] - pr[k]) for k in pm if k.startswith("C^m_") and k != "C^m_12")
         out.append(_claim(
             f"Section 4.2, N = {n}", "The stiffness tensors for the macroscale displacement gradients and the "

@@ -109,7 +109,7 @@ def reproduce(quick: bool = False, sizes=None, seed: int = SEED) -> Reproduction
             out.assemblies[n] = asm
             job.advance(n / 288, note=f"tridisperse N={n}: jammed packing (seed {seed}, mean overlap {OVERLAP:g}) done")
             ident = identify(asm, k_n=K_N, k_s=K_S, bc="paper")
-            hill = {kind: vrh(getattr(ident, kind), kind).hill for kind in ("C_M", "C_m", "A")}
+            hill = {kind: vrh(getattr(ident, kind), kind).hill for kind in notation.TENSORS}
             inv = invert.invert_all(hill, ident.fabric)
             model = invert.model_tensors(inv, ident.fabric)
             rve[n] = (ident, hill, inv, model)
@@ -127,7 +127,7 @@ def reproduce(quick: bool = False, sizes=None, seed: int = SEED) -> Reproduction
         inversions = {}
         for name in "ABC":
             ident = regular[name]
-            for kind in (("C_M",) if name == "A" else ("C_M", "C_m", "A")):
+            for kind in (("C_M",) if name == "A" else notation.TENSORS):
                 mat = ident.A * d2[name] if kind == "A" else getattr(ident, kind)
                 fab = ident.fabric if kind != "A" else _scaled_fabric(ident.fabric, d2[name])
                 res = invert.invert(mat, kind, fab)
