@@ -38,7 +38,10 @@ def _finite_numbers(x, path="$"):
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
-    assert cli.main(["bench", "all", "--quick", "--out", str(out)]) == 0
+    # the four benchmarks of the 2-D core (`bench all` also runs the 3-D, packing, dispersion and
+    # ensemble benchmarks, which have tests of their own)
+    for name in ("derive", "closed-forms", "identify", "solvers"):
+        assert cli.main(["bench", name, "--quick", "--out", str(out)]) == 0
     docs = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
     return out, docs
 

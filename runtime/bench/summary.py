@@ -18,8 +18,30 @@ from grainmech.runtime.bench.solvers import bench_solvers, plot_solvers
 #: the verdict of a goal in a --quick run: its sizes are not those the goal is stated for
 NOT_JUDGED = "not judged (--quick)"
 #: relative run time of each benchmark in a full run (docs/benchmarks.md), for the time left of `bench all`
-WEIGHTS = {"derive": 3.0, "closed-forms": 25.0, "identify": 20.0, "solvers": 10.0}
-WEIGHTS_QUICK = {"derive": 2.0, "closed-forms": 1.0, "identify": 0.5, "solvers": 0.5}
+WEIGHTS = {"derive": 3.0, "closed-forms": 25.0, "identify": 20.0, "solvers": 10.0, "closed-forms-3d": 30.0,
+           "packing": 20.0, "dispersion": 40.0, "ensemble": 10.0}
+WEIGHTS_QUICK = {"derive": 2.0, "closed-forms": 1.0, "identify": 0.5, "solvers": 0.5, "closed-forms-3d": 1.0,
+                 "packing": 1.0, "dispersion": 2.0, "ensemble": 1.0}
+
+
+def _measure_other(name: str, out: Path, quick: bool, log):
+    """``(result, plot)`` of the benchmarks that live in a module of their own, each called through its
+    measuring entry (the harness below adds the machine, the date and the command, and writes the JSON)."""
+    if name == "closed-forms-3d":
+        from grainmech.runtime.bench import closed_forms_3d as m
+
+        return m.run(out=None, quick=quick, log=log), None
+    if name == "packing":
+        from grainmech.runtime.bench import packing as m
+
+        return m.bench_packing(quick=quick, log=log), None
+    if name == "dispersion":
+        from grainmech.runtime.bench import dispersion as m
+
+        return m.run(quick=quick, out_dir=out, log=log), m.plot
+    from grainmech.runtime.bench import ensemble as m   # writes its own store under out/
+
+    return (m.run(out, n_members=4, n_grains=64) if quick else m.run(out)), None
 
 
 def _verdict(v, quick: bool = False) -> str:
@@ -111,6 +133,22 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
     return paths
 
 
+def _goals_by_name(goals) -> dict:
+    """Goals as ``{name: {..., "pass": bool | None}}`` (the summary's form) from a module that lists them
+    as ``[{"goal" | "what": text, "verdict": "pass" | "fail" | ..., ...}]``."""
+    if isinstance(goals, dict):
+        return goals
+    out = {}
+    for i, g in enumerate(goals):
+        name = g.get("goal") or g.get("what") or f"goal {i + 1}"
+        rest = {k: v for k, v in g.items() if k not in ("goal", "what", "verdict")}
+        if "pass" not in rest:
+            rest["pass"] = rest.pop("met") if "met" in rest else {"pass": True, "fail": False}.get(
+                str(g.get("verdict")).lower())
+        out[name] = rest
+    return out
+
+
 def _run_one(name: str, out: Path, quick: bool, max_grains, plt, log) -> list[Path]:
     """One benchmark: measure, then write its JSON (and PNG); returns the paths written, JSON first."""
     machine = machine_info()
@@ -121,8 +159,14 @@ def _run_one(name: str, out: Path, quick: bool, max_grains, plt, log) -> list[Pa
         res, plot = bench_closed_forms(quick, log), plot_closed_forms
     elif name == "identify":
         res, plot = bench_identify(quick, max_grains, out, log), plot_identify
-    else:
+    elif name == "solvers":
         res, plot = bench_solvers(quick, max_grains, out, log), plot_solvers
+    else:
+        res, plot = _measure_other(name, out, quick, log)
+        if "machine" in res:  # the module's own details (BLAS threads of its runs) beside the harness's
+            res["machine_detail"] = res.pop("machine")
+        res.pop("schema", None)
+        res["goals"] = _goals_by_name(res.get("goals", {}))
     if quick:  # small sizes and few repeats: the numbers are not those the goals are stated for
         for g in res.get("goals", {}).values():
             if isinstance(g, dict):
@@ -135,13 +179,13 @@ def _run_one(name: str, out: Path, quick: bool, max_grains, plt, log) -> list[Pa
     doc.update(res)
     stem = name.replace("-", "_")
     png = None
-    if plt is not None:
+    if plt is not None and plot is not None:
         try:
             png = plot(doc, out / f"{stem}.png", plt)
             doc["plot"] = f"{stem}.png"
         except Exception as exc:  # a plot must never lose the measurements
             doc["plot"] = f"failed: {exc}"
-    else:
+    elif plot is not None:
         doc["plot"] = "matplotlib not installed: JSON only (pip install matplotlib)"
     paths = [write_json(out / f"{stem}.json", doc)] + ([png] if png is not None else [])
     log(f"wrote {out / (stem + '.json')}" + (f" and {stem}.png" if png is not None else ""))

@@ -3,7 +3,7 @@
 Progress with the time left goes to stderr on a terminal (``--quiet`` silences it); a ``--quick``
 run's goals read "not judged" in ``summary.md`` (its sizes are not those the goals are stated for).
 
-``grainmech bench [derive|closed-forms|identify|solvers|all] [--out DIR] [--quick] [--max-grains N]``
+``grainmech bench [derive|closed-forms|identify|solvers|closed-forms-3d|packing|dispersion|ensemble|all] [--out DIR] [--quick] [--max-grains N]``
 writes ``DIR/<name>.json`` (machine, BLAS, medians, repeats, ratios, goals, which optional
 paths ran) and ``DIR/<name>.png`` when matplotlib is installed, each file atomically.
 """
@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import argparse
 
+from grainmech.runtime.bench.harness import BENCHMARKS
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("which", nargs="?", default="all",
-                        choices=["derive", "closed-forms", "identify", "solvers", "all"],
+                        choices=[*BENCHMARKS, "all"],
                         help="which benchmark to run (default: all)")
     parser.add_argument("--out", metavar="DIR", default="bench-results",
                         help="folder for the JSON and PNG files (default: bench-results/)")
