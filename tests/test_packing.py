@@ -139,10 +139,12 @@ def test_large_packings_are_jammed(n):
     assert rep.n_rattlers < 0.1 * n
 
 
-def test_previous_protocol_reaches_the_same_tolerance():
-    # solver="lbfgs" (plain L-BFGS + Newton finish, the benchmark's reference) against the same
-    # brute-force force balance as the default solver's packings
-    a = tridisperse(96, 3, solver="lbfgs")
+def test_preconditioned_finish_reaches_the_same_tolerance():
+    # solver="preconditioned" (the finish by preconditioned L-BFGS) against the same brute-force
+    # force balance as the default solver's packings, and its seeded reproducibility
+    a = tridisperse(96, 3, solver="preconditioned")
+    b = tridisperse(96, 3, solver="preconditioned")
+    assert np.array_equal(a.centres, b.centres) and np.array_equal(a.cell, b.cell)
     touch, delta, F = _brute_force_network(a)
     mean_f = np.maximum(delta[touch], 0).mean()
     assert np.hypot(F[:, 0], F[:, 1]).max() / mean_f < 2 * TOL

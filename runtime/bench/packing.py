@@ -2,10 +2,10 @@
 
 For each case (grain count N, target mean relative overlap), side by side in one run:
 
-* ``preconditioned``: :func:`grainmech.runtime.packing.tridisperse` with its default solver (the
-  fixed-box finish by L-BFGS preconditioned with the factorised contact stiffness);
-* ``lbfgs``: the same function with ``solver="lbfgs"``, the previous protocol (plain L-BFGS, Newton
-  finish), the reference of the 10x goal;
+* ``preconditioned``: :func:`grainmech.runtime.packing.tridisperse` with ``solver="preconditioned"``
+  (the fixed-box finish by L-BFGS preconditioned with the factorised contact stiffness);
+* ``lbfgs``: the same function with its default ``solver="lbfgs"`` (plain L-BFGS, Newton finish),
+  the reference of the 10x goal;
 * ``jax-md FIRE``: ``jax_md.minimize.fire_descent`` (float64, CPU, periodic neighbour list) on the
   same problem: the same radii (the same seed's grains), the packing fraction the preconditioned
   packer ended at, the same energy ``sum (R_a + R_b - r)^2 / 2`` (``soft_sphere`` with

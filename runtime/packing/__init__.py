@@ -20,10 +20,11 @@ Section 4'):
   (default 1e-4, "just above jamming"; ``P`` is rescaled and the minimisation
   repeated until the overlap is within a factor 1.25).  The last state is
   relaxed in the fixed cell until the net force on every grain is below
-  ``tol`` times the mean contact force, by L-BFGS preconditioned with the
-  factorised Gauss-Newton contact stiffness (``precondition``; ``solver="lbfgs"``
-  keeps the previous finish: Newton steps on the sparse stiffness, L-BFGS in
-  between).  Method and measured speed: docs/packing.md.
+  ``tol`` times the mean contact force: Newton steps on the sparse stiffness
+  (``splu``) once the contact network has settled, L-BFGS in between
+  (``solver="preconditioned"``: L-BFGS preconditioned with the factorised
+  Gauss-Newton contact stiffness instead).  Method and measured speed:
+  docs/packing.md.
 * With ``phi_target``: the quench at max(0.88, phi_target), an affine
   decompression to ``phi_target`` and the same fixed-cell relaxation.
 * Vectorised: forces by ``np.bincount`` over a ``cKDTree`` (periodic box)

@@ -20,7 +20,7 @@ def _side(radii: np.ndarray, phi: float) -> float:
 
 def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, overlap: float = 1e-4,
                 tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False,
-                solver: str = "preconditioned") -> Assembly:
+                solver: str = "lbfgs") -> Assembly:
     """A jammed tridisperse periodic packing of Section 4.2, reproducible from ``seed``.
 
     Parameters
@@ -37,11 +37,14 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         (harmonic forces ``k delta``; :func:`packing_diagnostics` recomputes it).
     max_steps : iteration limit of each minimisation (RuntimeError beyond it).
     verbose : print each stage's iterations, overlap, residual and elapsed time.
-    solver : ``"preconditioned"`` (default): the quench and the pressure relaxation by plain
-        L-BFGS, the fixed-box finish (from a residual of 1e-3 to ``tol``) by L-BFGS preconditioned
-        with the factorised contact stiffness (:mod:`grainmech.runtime.packing.precondition`).  ``"lbfgs"``: the previous protocol,
-        plain L-BFGS throughout with Newton steps on the sparse stiffness in the finish (kept
-        as the benchmark's reference, ``grainmech bench packing``).  Both reach the same ``tol``.
+    solver : ``"lbfgs"`` (default): plain L-BFGS for the quench and the pressure relaxation,
+        Newton steps on the sparse stiffness with L-BFGS in between for the finish.
+        ``"preconditioned"``: the same stages, the finish (from a residual of 1e-3 to ``tol``) by
+        L-BFGS preconditioned with the factorised contact stiffness
+        (:mod:`grainmech.runtime.packing.precondition`): 12-31 iterations at N <= 1152 but about
+        1000 at N = 4608, overlap 1e-4, and 0.77-1.10x the default's speed in
+        ``grainmech bench packing`` (docs/packing.md), so not the default.
+        Both reach the same ``tol``.
 
     Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
     square cell; ``find_contacts`` with its default tolerance finds every
