@@ -9,8 +9,10 @@ preconditioner is the Gauss-Newton stiffness ``sum_c k n n`` of the current cont
 (positive semi-definite everywhere, unlike the full stiffness) plus ``SHIFT k`` on the
 diagonal, factorised by SuperLU (``splu``: MMD on A^T + A, symmetric mode, diagonal pivots as
 in :class:`grainmech.runtime.mechanics.experiments.Factor`), refactorised every ``REFRESH``
-iterations as the network changes.  It serves the fixed-box finish, where the network has
-settled (12-31 iterations from a residual of 1e-3 to 1e-6 at N = 288-1152).  The same idea on the
+iterations as the network changes.  It serves the fixed-box finish of
+``tridisperse(solver="preconditioned")``: 12-31 iterations from a residual of 1e-3 to 1e-6 at
+N = 288-1152, but about 1000 at N = 4608, overlap 1e-4, where contacts still open and close
+(docs/packing.md).  The same idea on the
 enthalpy (positions and box, the bordered stiffness by block elimination) was measured and
 dropped: it needed 24 iterations on one packing and 1368 on another (N = 1152, overlap 1e-2),
 where the line search cut nearly every step as contacts opened and closed.  Deterministic (SuperLU is serial), so packings stay
