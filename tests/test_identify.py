@@ -197,3 +197,28 @@ def test_cli_identify_json_and_table(capsys):
     assert "C^M [GPa]" in text and "26.52" in text and "A [N]" in text
     assert cli.main(["identify", "--assembly", "A", "--bc", "nope"]) == 1
     assert "paper, periodic, affine" in capsys.readouterr().err
+
+
+def test_stiffness_constants_must_be_real_numbers_not_text_booleans_or_complex():
+    # np.asarray("17.5", dtype=float) and float(True) would silently turn these into stiffnesses
+    for bad in ("17.5", True, 17.5 + 0j):
+        with pytest.raises(ValueError, match="k_n must be a real number"):
+            identify(paper_assembly("B"), k_n=bad, k_s=8.75)
+
+
+def test_identify_refuses_what_is_not_an_assembly():
+    with pytest.raises(ValueError, match="expected an Assembly"):
+        identify(None, k_n=17.5, k_s=8.75)
+
+
+def test_paper_mode_without_moved_grains_says_the_zero_is_by_construction():
+    # assembly A: every grain is a boundary grain (conventions), so eqs. (26)-(27) move nothing and C^m = A = 0
+    # exactly, as Table 1 prints; the diagnostics must say that this zero is not a material property
+    r = identify(paper_assembly("A"), k_n=17.5, k_s=8.75, bc="paper")
+    assert np.all(r.C_m == 0) and np.all(r.A == 0)
+    for t in ("C_m", "A"):
+        assert "move no grain" in r.diagnostics["tensors"][t]["no_grain_moved"]
+    assert "no_grain_moved" not in r.diagnostics["tensors"]["C_M"]
+    # B has free grains: no such note
+    rb = identify(paper_assembly("B"), k_n=17.5, k_s=8.75, bc="paper", tensors=("C_m",))
+    assert "no_grain_moved" not in rb.diagnostics["tensors"]["C_m"]

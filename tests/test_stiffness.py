@@ -153,7 +153,7 @@ def test_contact_stiffness_errors_name_the_parameter_contact_and_value(name):
     kw = {**good, name: np.where(np.arange(4) == 3, np.inf, good[name])}   # one non-finite value
     with pytest.raises(ValueError, match=rf"^{name} must be finite; contact 3 has inf$"):
         contact_stiffness(4, **kw)
-    with pytest.raises(ValueError, match=rf"^{name} must be a number or an array of numbers, got 'soft'$"):
+    with pytest.raises(ValueError, match=rf"^{name} must be a real number or an array of real numbers, got 'soft' \(str\)$"):
         contact_stiffness(4, **{**good, name: "soft"})
 
 

@@ -154,6 +154,9 @@ def run(args) -> int:
           f"solver={', '.join(d['solver'])}, factor {d['factor_seconds']:.3g} s")
     if not d["rotations"]:
         print("  " + d["rotations_note"])
+    for name, entry in d["tensors"].items():
+        if "no_grain_moved" in entry:
+            print(f"  NOTE {name}: {entry['no_grain_moved']}")
     if diameter is not None:
         print("\n".join(diameter_lines(asm.name, diameter, ident.A)))
     for name in notation.TENSORS:

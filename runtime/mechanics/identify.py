@@ -133,6 +133,14 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
     (components of A) and the ``paper`` boundary set sizes.
     """
     t_start = time.perf_counter()
+    from grainmech.runtime.assembly import Assembly
+    from grainmech.runtime.assembly.limits import check_grains
+
+    if not isinstance(assembly, Assembly):
+        raise ValueError(f"identify: expected an Assembly (grainmech.runtime.assembly), got "
+                         f"{type(assembly).__name__}")
+    # the memory estimate against this machine, before contacts or matrices are allocated
+    check_grains(assembly.n_grains, f"identify on assembly {assembly.name!r}")
     if isinstance(tensors, str):
         tensors = (tensors,)
     tensors = tuple(tensors)
@@ -175,6 +183,13 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
         entry = {"n_free_dofs": int((~exp.prescribed).sum()), "n_prescribed_dofs": int(exp.prescribed.sum()),
                  "solver": factor.solver if factor.n else "none (no free DOFs)"}
         entry.update(exp.info)
+        if bc == "paper" and t != "C_M" and not exp.info.get("n_neighbours", 1):
+            # eqs. (26)-(27) move the immediate neighbours of the boundary grains; with none (every grain is a
+            # boundary grain, as in the paper's assembly A) nothing is loaded: the tensor is exactly zero by
+            # the definition of the experiment, as Table 1 prints for A, and says nothing about the material
+            entry["no_grain_moved"] = (f"every load-bearing grain is a boundary grain, so eqs. (26)-(27) move no "
+                                       f"grain: {t} = 0 by construction of the experiment, not a material "
+                                       "property; use a larger cell or bc='periodic'")
         t0 = time.perf_counter()
         if method == "condensation":
             M = ex.condensation(system, exp, factor)

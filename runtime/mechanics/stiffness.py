@@ -70,10 +70,12 @@ def contact_stiffness(n_contacts: int, k_n, k_s, k_ns=0.0, G=0.0) -> ContactStif
     """
     out = {}
     for name, value in (("k_n", k_n), ("k_s", k_s), ("k_ns", k_ns), ("G", G)):
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} must be a number or an array of numbers, got {value!r}") from None
+        # a stiffness is a real number: text ("17.5"), booleans and complex values are refused, not converted
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iuf":
+            raise ValueError(f"{name} must be a real number or an array of real numbers, got {value!r} "
+                             f"({type(value).__name__}{'' if raw.ndim == 0 else ', dtype ' + str(raw.dtype)})")
+        arr = raw.astype(float)
         if arr.ndim == 0:
             arr = np.full(n_contacts, float(arr))
         elif arr.shape != (n_contacts,):
