@@ -7,6 +7,7 @@ import signal
 import threading
 import time
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -61,7 +62,8 @@ def test_product_sweep_with_seeds_expands_every_combination(tmp_path):
     assert len(ens.members) == 2 * 2 * 3 and len(ens.points) == 4
     m = ens.members[4]   # (32, 8.0), second seed
     assert m.overrides == {"assembly.n_grains": 32, "contacts.k_s": 8.0, "assembly.seed": 4}
-    assert m.scene.assembly.n_grains == 32 and m.scene.assembly.seed == 4 and m.scene.contacts.k_s == 8.0
+    a = m.scene.assembly
+    assert a.n_grains == 32 and a.options["seed"] == 4 and m.scene.contacts.k_s == 8.0
     assert m.point == (("assembly.n_grains", 32), ("contacts.k_s", 8.0))
     assert len({x.key for x in ens.members}) == 12
     # the packing does not depend on k_s: two members per packing
@@ -103,11 +105,11 @@ def test_a_bad_ensemble_section_is_an_error_naming_the_key(tmp_path, section, me
 
 def test_a_member_with_bad_values_is_bad_input_and_the_others_are_not(tmp_path):
     ens = en.load_ensemble(_write(tmp_path, TRI + '[ensemble.sweep]\n"contacts.k_s" = [8.0, -1.0]\n'
-                                                  '"assembly.n_grains" = [32, 16]\n'))
+                                                  '"assembly.n_grains" = [32, 0]\n'))
     errors = [m.error for m in ens.members]
     assert errors[0] is None
-    assert "k_s" in errors[2] and "must be >= 0" in errors[2]
-    assert "n_grains" in errors[1] and ">= 32" in errors[1]
+    assert "k_s" in errors[2] and "must satisfy K_s >= 0" in errors[2]
+    assert "n_grains" in errors[1] and "must be > 0" in errors[1]
 
 
 def test_member_toml_round_trips(tmp_path):
@@ -138,15 +140,6 @@ def test_ensemble_help_lists_the_cluster_options(capsys):
 
 # ----------------------------------------------------------------------------- on a LocalCluster
 
-@pytest.fixture(scope="module")
-def client():
-    from grainmech.runtime.jobs.cluster import open_client
-
-    with open_client(n_workers=2) as c:
-        c.wait_for_workers(2, timeout=60)
-        yield c
-
-
 def test_members_on_the_cluster_equal_the_scene_run_directly(tmp_path, client):
     good = am.save(am.paper_assembly("B"), tmp_path / "B.npz")
     (tmp_path / "bad.npz").write_bytes(b"not an npz archive")
@@ -154,10 +147,11 @@ def test_members_on_the_cluster_equal_the_scene_run_directly(tmp_path, client):
     ens = en.load_ensemble(_write(tmp_path, text))
     doc = run_ensemble(ens, client=client, progress=False)
     assert doc["counts"] == {"members": 3, "ran": 2, "skipped": 0, "done": 2, "failed": 1}
-    assert "must be >= 0" in doc["members"][2]["error"]
+    assert "must satisfy K_s >= 0" in doc["members"][2]["error"]
     store = Store(ens.store)
     for m in ens.members[:2]:
-        direct = sc.run_scene(m.scene)
+        # the direct run writes elsewhere: a scene's run swaps in its whole output folder
+        direct = sc.run_scene(replace(m.scene, output=replace(m.scene.output, dir=tmp_path / f"direct{m.index}")))
         got = store.get_result(m.key)["payload"]
         for t in ("C_M", "C_m", "A"):
             np.testing.assert_array_equal(got["identified"][t]["matrix"], direct["identified"][t]["matrix"])
@@ -168,14 +162,15 @@ def test_members_on_the_cluster_equal_the_scene_run_directly(tmp_path, client):
     out = ens.base.output.dir
     assert json.loads((out / "ensemble.json").read_text())["counts"]["done"] == 2
     assert (out / "ensemble.md").is_file() and (out / "ensemble.csv").read_text().startswith("contacts.k_s,quantity")
-    # a member whose input is bad only when it runs (an unreadable assembly file) is recorded too
+    # a member with an unreadable assembly file is refused by the scene validation before any work and
+    # is reported as failed beside the others
     text2 = ('[assembly]\nbuilder = "file"\npath = "B.npz"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
              '[ensemble.sweep]\n"assembly.path" = ["B.npz", "bad.npz"]\n')
     ens2 = en.load_ensemble(_write(tmp_path, text2, "files.toml"))
     doc2 = run_ensemble(ens2, client=client, progress=False)
     assert [m["status"] for m in doc2["members"]] == ["done", "failed"]
     assert "not a readable .npz" in doc2["members"][1]["error"]
-    assert "not a readable .npz" in Store(ens2.store).get_failed(ens2.members[1].key)["error"]
+    assert ens2.members[1].key is None and "not a readable .npz" in ens2.members[1].error
     assert good.is_file()
 
 

@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from grainmech.errors import NonFiniteResultError
 
 from grainmech.runtime.jobs import stats
 
@@ -43,7 +44,7 @@ def test_summary_of_one_member_has_only_a_mean():
 
 
 def test_summary_rejects_non_finite_and_empty():
-    with pytest.raises(ValueError, match="non-finite"):
+    with pytest.raises(NonFiniteResultError, match="non-finite"):
         stats.summary([1.0, float("nan")])
     with pytest.raises(ValueError, match="non-empty"):
         stats.summary([])

@@ -117,15 +117,6 @@ store = "st"
 """
 
 
-@pytest.fixture(scope="module")
-def client():
-    from grainmech.runtime.jobs.cluster import open_client
-
-    with open_client(n_workers=2) as c:
-        c.wait_for_workers(2, timeout=60)
-        yield c
-
-
 def _kill_after_first_result(scene: Path, store: Path) -> None:
     """``grainmech run`` with one worker, killed (SIGKILL, whole process group) once a member finished
     and the next one started."""

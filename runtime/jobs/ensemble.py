@@ -30,6 +30,7 @@ import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from grainmech.errors import InputError
 from grainmech.runtime.jobs import scene as sc
 from grainmech.runtime.jobs import store as st
 
@@ -96,8 +97,8 @@ def _fmt(v) -> str:
         if isinstance(v, bool) else str(v)
 
 
-def _err(path: Path, key: str | None, msg: str) -> ValueError:
-    return ValueError(f"{path.name}: [ensemble]{' ' + key if key else ''}: {msg}")
+def _err(path: Path, key: str | None, msg: str) -> InputError:
+    return InputError(f"{path.name}: [ensemble]{' ' + key if key else ''}: {msg}")
 
 
 def _closest(word: str, valid) -> str:
@@ -155,15 +156,15 @@ def _check_path(path: Path, dotted: str) -> tuple[str, ...]:
         raise _err(path, f"sweep {dotted!r}", "expected a dotted key 'section.key' (e.g. 'assembly.n_grains', "
                                               "'contacts.k_s', 'density.params.kappa')")
     section, key = parts[0], parts[1]
-    valid = [s for s in sc.SECTION_KEYS if s not in NOT_SWEPT]
+    valid = [s for s in sc.SECTIONS if s not in NOT_SWEPT]
     if section not in valid:
         why = "outputs change no number; " if section in NOT_SWEPT else ""
         raise _err(path, f"sweep {dotted!r}", f"unknown section {section!r}; {why}{_closest(section, valid)}"
                                               f"sections that can be swept: {', '.join(valid)}")
-    if key not in sc.SECTION_KEYS[section]:
-        raise _err(path, f"sweep {dotted!r}", f"unknown key {key!r} of [{section}]; "
-                                              f"{_closest(key, sc.SECTION_KEYS[section])}"
-                                              f"valid keys: {', '.join(sc.SECTION_KEYS[section])}")
+    keys = sweepable_keys(section)
+    if key not in keys:
+        raise _err(path, f"sweep {dotted!r}", f"unknown key {key!r} of [{section}]; {_closest(key, keys)}"
+                                              f"valid keys: {', '.join(keys)}")
     if len(parts) == 3 and (section, key) not in TABLE_KEYS:
         raise _err(path, f"sweep {dotted!r}", f"[{section}] {key} is not a table; only "
                                               + ", ".join(f"{s}.{k}.NAME" for s, k in sorted(TABLE_KEYS))
@@ -172,6 +173,20 @@ def _check_path(path: Path, dotted: str) -> tuple[str, ...]:
         raise _err(path, f"sweep {dotted!r}", f"[{section}] {key} is a table: sweep one entry, "
                                               f"'{section}.{key}.NAME'" if len(parts) == 2 else "too many parts")
     return parts
+
+
+def sweepable_keys(section: str, builder: str | None = None) -> tuple[str, ...]:
+    """The keys of ``[section]`` a sweep may set: those the scene validation accepts, from the same
+    source (:func:`scene.section_keys`: the schema dataclass's fields; for ``[assembly]``, ``builder``
+    and the parameters of the builder function, :func:`scene.builder_keys`, of ``builder`` or of any
+    builder when it is None)."""
+    if section != "assembly":
+        return sc.section_keys(section)
+    names = [builder] if builder is not None else list(sc.BUILDERS)
+    keys = ["builder"]
+    for b in names:
+        keys += [k for k in sc.builder_keys(b) if k not in keys]
+    return tuple(keys)
 
 
 def _values(path: Path, dotted: str, v) -> list:
@@ -190,7 +205,7 @@ def _set(doc: dict, parts: tuple[str, ...], value) -> None:
     for p in parts[:-1]:
         t = t.setdefault(p, {})
         if not isinstance(t, dict):
-            raise ValueError(f"{'.'.join(parts)}: {p} is not a table in the scene")
+            raise InputError(f"{'.'.join(parts)}: {p} is not a table in the scene")
     t[parts[-1]] = value
 
 
@@ -236,10 +251,12 @@ def parse_ensemble(text: str, path, store=None) -> Ensemble:
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path.name}: not valid TOML: {exc}") from None
+        raise InputError(f"{path.name}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{path.name}: not valid TOML: nested too deeply") from None
     ens = doc.pop("ensemble", None)
     if not isinstance(ens, dict):
-        raise ValueError(f"{path.name}: no [ensemble] table")
+        raise InputError(f"{path.name}: no [ensemble] table")
     for k in ens:
         if k not in ENSEMBLE_KEYS:
             raise _err(path, k, f"unknown key; {_closest(k, ENSEMBLE_KEYS)}valid keys: {', '.join(ENSEMBLE_KEYS)}")
@@ -269,7 +286,17 @@ def parse_ensemble(text: str, path, store=None) -> Ensemble:
     else:
         store_dir = default_store(path).resolve()
 
+    asm = doc.get("assembly")
+    if seeds is not None and isinstance(asm, dict) and asm.get("builder") == "tridisperse" and "seed" not in asm:
+        # the seeds of [ensemble] stand for [assembly] seed, which the base scene then needs no more
+        asm["seed"] = seeds[1] if seeds[0] == "list" else 0
     base = sc.parse_scene(to_toml(doc), path)   # the base scene must be valid on its own
+    if base.assembly is not None and "assembly.builder" not in sweep:
+        own = sweepable_keys("assembly", base.assembly.builder)
+        for k, p in parts.items():
+            if p[0] == "assembly" and p[1] not in own:
+                raise _err(path, f"sweep {k!r}", f"builder {base.assembly.builder!r} has no key {p[1]!r}; "
+                                                 f"{_closest(p[1], own)}its keys: {', '.join(own)}")
     if seeds is not None and "assembly.builder" not in sweep and (base.assembly is None
                                                                  or base.assembly.builder != "tridisperse"):
         raise _err(path, "seeds", "only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is "
@@ -303,17 +330,21 @@ def parse_ensemble(text: str, path, store=None) -> Ensemble:
 
 def _base_seed(doc: dict, values: dict) -> int:
     a = doc.get("assembly", {})
-    return int(values.get(SEED_KEY, a.get("seed", sc.AssemblyConfig.__dataclass_fields__["seed"].default)))
+    return int(values.get(SEED_KEY, a.get("seed", 0)))
 
 
 def _resolved(doc: dict, base: sc.Scene) -> dict:
     """The document with its relative paths made absolute (members are parsed elsewhere)."""
     doc = json.loads(json.dumps(doc))
+    # absolute paths that the base scene's validation accepted (inside the scene's folder, or for a
+    # shipped scene's output the cwd): a member revalidates them under the same rule; a cache_dir the
+    # file does not give stays the default ($GRAINMECH_CACHE) of wherever the member runs
     if base.assembly is not None and base.assembly.path is not None:
         doc["assembly"]["path"] = str(base.assembly.path)
     out = doc.setdefault("output", {})
     out["dir"] = str(base.output.dir)
-    out["cache_dir"] = str(Path(base.output.cache_dir).expanduser().resolve())
+    if "cache_dir" in out:
+        out["cache_dir"] = str(base.output.cache_dir)
     return doc
 
 
@@ -344,11 +375,15 @@ def packing_inputs(scene: sc.Scene) -> dict | None:
     a = scene.assembly
     if a is None:
         return None
-    keys = sc.BUILDER_KEYS[a.builder]
     d = {"kind": "packing", "builder": a.builder}
-    for k in keys:
-        v = getattr(a, k)
-        d[k] = {"sha256": st.sha256_file(v)} if k == "path" else _plain(v)
+    if a.builder == "file":
+        d["path"] = {"sha256": st.sha256_file(a.path)}
+        return d
+    # every parameter of the builder, defaults included, so that the key names the packing fully
+    for k, default in sc.builder_keys(a.builder).items():
+        v = a.options.get(k, default)
+        if k not in ("verbose",):      # verbosity changes no number
+            d[k] = _plain(v)
     return d
 
 
@@ -365,7 +400,11 @@ def load_ensemble(path, store=None) -> Ensemble:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such scene file")
-    return parse_ensemble(path.read_text(encoding="utf-8"), path, store=store)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path.name}: not UTF-8 text: {exc}") from None
+    return parse_ensemble(text, path, store=store)
 
 
 # ----------------------------------------------------------------------------- plan

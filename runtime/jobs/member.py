@@ -16,7 +16,6 @@ import os
 import shutil
 import socket
 import time
-import tomllib
 import traceback
 from pathlib import Path
 
@@ -31,19 +30,10 @@ def task_of(member, store_root) -> dict:
 
 
 def _build(scene):
-    """The assembly of the member's [assembly] (the builders of docs/scenes.md)."""
-    from grainmech.runtime import assembly as am
+    """The assembly of the member's [assembly]: the scene's own builder with its validated options."""
+    from grainmech.runtime.jobs.execute import _build_assembly
 
-    a = scene.assembly
-    if a.builder == "paper":
-        return am.paper_assembly(a.name, tuple(a.repeat), a.diameter)
-    if a.builder == "hexagonal":
-        return am.hexagonal(a.nx, a.ny, a.diameter)
-    if a.builder == "tridisperse":
-        from grainmech.runtime.packing import tridisperse
-
-        return tridisperse(a.n_grains, a.seed)
-    return am.load(a.path)
+    return _build_assembly(scene.assembly)
 
 
 def _packing(store, task: dict, scene) -> tuple[Path, bool]:
@@ -135,17 +125,18 @@ def run_member(task: dict, packing: dict | None = None) -> dict:
         if packing is not None and packing["status"] != "done":
             raise RuntimeError(packing["error"])
         scene_path = Path(task["scene_path"])
-        doc = tomllib.loads(task["toml"])
-        scene = sc.parse_scene(task["toml"], scene_path)
+        scratch.mkdir(parents=True, exist_ok=True)
+        # The member's own paths are checked by the scene rule (inside the scene's folder); its output goes
+        # to a scratch folder of the store, given the way the command line's --out is.
+        scene = sc.parse_scene(task["toml"], scene_path, out=scratch)
+        run = replace(scene, output=replace(scene.output, formats=("json",)))
         if scene.assembly is not None:
             npz, built = _packing(store, task, scene)
-            doc["assembly"] = {"builder": "file", "path": str(npz)}
-        scratch.mkdir(parents=True, exist_ok=True)
-        doc["output"] = dict(doc.get("output", {}), dir=str(scratch), formats=["json"])
-        from grainmech.runtime.jobs.ensemble import to_toml
-
-        run = sc.parse_scene(to_toml(doc), scene_path)
-        run = replace(run, name=scene.name)
+            # The packing is read from the store, the one folder besides the scene's that a member may
+            # read: store_assembly refuses a path that leaves the store root and checks the file's declared
+            # sizes before loading it, and _packing returned it only after its sha256 matched the store's
+            # record.  No other path of the scene is allowed out of its folder by this.
+            run = replace(run, assembly=sc.store_assembly(npz, store.root, file=scene_path.name))
         result = sc.run_scene(run)
         payload = _payload(result)
         _check_finite(payload)

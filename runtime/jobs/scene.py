@@ -37,5 +37,5 @@ from grainmech.runtime.jobs.plan import format_plan, plan  # noqa: F401
 from grainmech.runtime.jobs.render import render_csv, render_markdown, render_outputs, write_atomic  # noqa: F401
 from grainmech.runtime.jobs.schema import *  # noqa: F401,F403
 from grainmech.runtime.jobs.schema import Scene, Step, harmonic_names  # noqa: F401
-from grainmech.runtime.jobs.validate import (default_cache_dir, fourier_xi, load_scene, parse_scene,  # noqa: F401
-                                             section_keys, solver_names)
+from grainmech.runtime.jobs.validate import (builder_keys, default_cache_dir, fourier_xi, load_scene, parse_scene,  # noqa: F401
+                                             section_keys, solver_names, store_assembly)

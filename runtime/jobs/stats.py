@@ -38,7 +38,10 @@ def summary(values) -> dict:
     if x.ndim != 1 or x.size == 0:
         raise ValueError(f"expected a non-empty 1-D array of values, got shape {x.shape}")
     if not np.all(np.isfinite(x)):
-        raise ValueError(f"non-finite values {x[~np.isfinite(x)][:3].tolist()} cannot be averaged")
+        from grainmech.errors import NonFiniteResultError
+
+        # members with a non-finite tensor fail (member._check_finite), so this is never reached from a store
+        raise NonFiniteResultError(f"non-finite values {x[~np.isfinite(x)][:3].tolist()} cannot be averaged")
     n = int(x.size)
     mean = float(x.mean())
     if n == 1:

@@ -102,6 +102,28 @@ def _fabric(w, t: dict | None, has_assembly: bool) -> FabricConfig | None:
                 "expected either l (mm) and N_p (1/mm^2), or l2N_p (= l^2 N_p) and l4N_p (= l^4 N_p)")
 
 
+def builder_keys(builder: str) -> dict[str, object]:
+    """The keys of ``[assembly]`` with ``builder = NAME`` (besides ``builder``) and their defaults
+    (``inspect.Parameter.empty``: required): the parameters of the builder function of
+    :data:`~grainmech.runtime.jobs.schema.BUILDERS`, the same source the validation reads."""
+    return {n: p.default for n, p in _builder_parameters(builder).items()}
+
+
+def store_assembly(path: Path, root: Path, file: str = "store") -> AssemblyConfig:
+    """``[assembly] builder = "file"`` for an assembly file that a program (an ensemble's results store),
+    not a scene file, names: the same checks as a scene's ``path`` with ``root`` as the folder it may
+    not leave, and the file's declared sizes checked before it is read.  InputError naming ``file``."""
+    w = _Where(Path(file))
+    p = _scene_path(w, "assembly", "path", str(path), Path(root), False)
+    if p.suffix != ".npz" or not p.is_file():
+        raise w.err("assembly", "path", f"expected an .npz assembly file inside {str(root)!r}, got {p.name!r}")
+    try:
+        n = _assembly_file(w, p)
+    except ValueError as exc:
+        raise w.err("assembly", "path", str(exc)) from None
+    return AssemblyConfig(builder="file", path=p, n_grains=n)
+
+
 def _builder_parameters(builder: str) -> dict[str, inspect.Parameter]:
     module, name = BUILDERS[builder]
     fn = getattr(importlib.import_module(module), name)

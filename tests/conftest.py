@@ -1,0 +1,21 @@
+"""Fixtures shared by several test modules."""
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def dask_client():
+    """One real LocalCluster of 2 worker processes (the embedded cluster of ``grainmech run``) for the
+    whole session: starting one costs seconds, so the ensemble and store tests share it."""
+    from grainmech.runtime.jobs.cluster import open_client
+
+    with open_client(n_workers=2) as c:
+        c.wait_for_workers(2, timeout=60)
+        yield c
+
+
+@pytest.fixture
+def client(dask_client):
+    """The session's cluster with both workers up (a test may kill one; the nanny restarts it)."""
+    dask_client.wait_for_workers(2, timeout=60)
+    return dask_client
