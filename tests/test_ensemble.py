@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from grainmech.errors import InputError
 from grainmech.runtime import assembly as am
 from grainmech.runtime.jobs import ensemble as en
 from grainmech.runtime.jobs import scene as sc
@@ -98,7 +99,7 @@ def test_a_table_entry_can_be_swept(tmp_path):
     ('[ensemble.sweep]\n"contacts.k_s" = [1.0, 1.0]\n', "listed twice"),
 ])
 def test_a_bad_ensemble_section_is_an_error_naming_the_key(tmp_path, section, message):
-    with pytest.raises(ValueError, match=message) as exc:
+    with pytest.raises(InputError, match=message) as exc:   # the project's error type (a ValueError)
         en.load_ensemble(_write(tmp_path, TRI + section))
     assert str(exc.value).startswith("ens.toml: [ensemble]")
 
@@ -290,3 +291,43 @@ def test_a_non_finite_tensor_entry_fails_the_member():
     with pytest.raises(ValueError, match=r"non-finite result: identified C_M\[0\]\[1\] = None"):
         _check_finite({"identified": {"C_M": doc}})
     _check_finite({"identified": {"C_M": {"matrix": [[1.0]]}}, "average": {"C_M": {"hill": {"matrix": [[1.0]]}}}})
+
+
+# ----------------------------------------------------------------------------- the hardened scene rules
+
+def test_sweepable_keys_are_the_keys_the_scene_validation_accepts(tmp_path):
+    import inspect
+
+    from grainmech.runtime.packing import tridisperse
+
+    # [assembly] of a builder: "builder" and the parameters of the builder function itself
+    want = ("builder",) + tuple(inspect.signature(tridisperse).parameters)
+    assert en.sweepable_keys("assembly", "tridisperse") == want
+    assert en.sweepable_keys("contacts") == ("k_n", "k_s", "k_ns", "G")
+    # a builder option that no key list names (overlap) can be swept; a key of another builder cannot
+    ens = en.load_ensemble(_write(tmp_path, TRI + '[ensemble.sweep]\n"assembly.overlap" = [1e-3, 1e-2]\n'))
+    assert [m.scene.assembly.options["overlap"] for m in ens.members] == [1e-3, 1e-2]
+    with pytest.raises(InputError, match=r"\[ensemble\] sweep 'assembly.nx': builder 'tridisperse' has no key 'nx'"):
+        en.load_ensemble(_write(tmp_path, TRI + '[ensemble.sweep]\n"assembly.nx" = [2, 4]\n'))
+
+
+def test_the_store_of_a_scene_stays_inside_its_folder_unless_allowed(tmp_path):
+    (tmp_path / "scenes").mkdir()
+    p = _write(tmp_path / "scenes", TRI + '[ensemble]\nseeds = 1\nstore = "../elsewhere"\n')
+    with pytest.raises(InputError, match=r"\[ensemble\] store: '../elsewhere' leaves the scene's folder"):
+        en.load_ensemble(p)
+    assert en.load_ensemble(p, allow_outside=True).store == (tmp_path / "elsewhere").resolve()
+    # the command line's --store is the user's own choice, as --out is
+    assert en.load_ensemble(p, store=tmp_path / "cli").store == (tmp_path / "cli").resolve()
+
+
+def test_a_member_reads_only_packings_inside_the_store(tmp_path):
+    root = tmp_path / "store"
+    (root / "packings").mkdir(parents=True)
+    inside = am.save(am.paper_assembly("A"), root / "packings" / "A.npz")
+    outside = am.save(am.paper_assembly("A"), tmp_path / "A.npz")
+    a = sc.store_assembly(inside, root)
+    assert a.builder == "file" and a.path == inside.resolve() and a.n_grains == am.paper_assembly("A").n_grains
+    for p in (outside, root / ".." / "A.npz"):
+        with pytest.raises(InputError, match="leaves the scene's folder"):
+            sc.store_assembly(p, root)

@@ -27,16 +27,11 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from dataclasses import replace
-    from pathlib import Path
-
     from grainmech.runtime.jobs import ensemble as en
     from grainmech.runtime.jobs.store import Store
 
-    ens = en.load_ensemble(args.scene, store=args.store)
-    if args.out:
-        out = Path(args.out).expanduser().resolve()
-        ens = replace(ens, base=replace(ens.base, output=replace(ens.base.output, dir=out)))
+    ens = en.load_ensemble(args.scene, store=args.store, out=args.out,
+                           allow_outside=getattr(args, "allow_outside", False))
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     rows = en.member_status(ens, Store(ens.store))

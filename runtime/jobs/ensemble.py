@@ -82,6 +82,8 @@ class Ensemble:
     seeds: tuple | None
     store: Path
     members: list[Member]
+    #: the command line's --allow-outside: the scene's paths may leave its folder (every member too)
+    allow_outside: bool = False
 
     @property
     def points(self) -> list[tuple]:
@@ -239,13 +241,15 @@ def _base_dir(path: Path) -> Path:
         return path.resolve().parent
 
 
-def parse_ensemble(text: str, path, store=None) -> Ensemble:
+def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = False) -> Ensemble:
     """Validate an ensemble scene (TOML ``text`` of the file ``path``) and expand its members.
 
     The section itself is validated completely (ValueError naming ``[ensemble]`` and the key);
     the base scene (the file without [ensemble]) must be a valid scene; each member is validated
     as a scene and, if its values are bad input, carries the message in ``Member.error``.
-    ``store`` overrides ``[ensemble] store``.
+    ``store`` (the command line's --store) overrides ``[ensemble] store``, which, like every path of
+    a scene, is relative to the scene's folder and may not leave it unless ``allow_outside``;
+    ``out`` (--out) replaces ``[output] dir`` (see :func:`scene.parse_scene`).
     """
     path = Path(path)
     try:
@@ -281,8 +285,10 @@ def parse_ensemble(text: str, path, store=None) -> Ensemble:
     if store is not None:
         store_dir = Path(store).expanduser().resolve()
     elif "store" in ens:
-        p = Path(ens["store"]).expanduser()
-        store_dir = (p if p.is_absolute() else _base_dir(path) / p).resolve()
+        from grainmech.runtime.jobs.checks import _Where
+        from grainmech.runtime.jobs.validate import _scene_path
+
+        store_dir = _scene_path(_Where(path), "ensemble", "store", ens["store"], _base_dir(path), allow_outside)
     else:
         store_dir = default_store(path).resolve()
 
@@ -290,7 +296,7 @@ def parse_ensemble(text: str, path, store=None) -> Ensemble:
     if seeds is not None and isinstance(asm, dict) and asm.get("builder") == "tridisperse" and "seed" not in asm:
         # the seeds of [ensemble] stand for [assembly] seed, which the base scene then needs no more
         asm["seed"] = seeds[1] if seeds[0] == "list" else 0
-    base = sc.parse_scene(to_toml(doc), path)   # the base scene must be valid on its own
+    base = sc.parse_scene(to_toml(doc), path, out=out, allow_outside=allow_outside)   # valid on its own
     if base.assembly is not None and "assembly.builder" not in sweep:
         own = sweepable_keys("assembly", base.assembly.builder)
         for k, p in parts.items():
@@ -321,11 +327,11 @@ def parse_ensemble(text: str, path, store=None) -> Ensemble:
             if seeds is not None:
                 over[SEED_KEY] = seed
             m = Member(len(members), point, seed, over, json.loads(json.dumps(doc)))
-            _member_scene(m, parts | {SEED_KEY: tuple(SEED_KEY.split("."))}, path)
+            _member_scene(m, parts | {SEED_KEY: tuple(SEED_KEY.split("."))}, path, allow_outside)
             members.append(m)
     name = base.name
     return Ensemble(path=path.resolve(), name=name, base=base, mode=mode, sweep=sweep, seeds=seeds,
-                    store=store_dir, members=members)
+                    store=store_dir, members=members, allow_outside=allow_outside)
 
 
 def _base_seed(doc: dict, values: dict) -> int:
@@ -348,7 +354,7 @@ def _resolved(doc: dict, base: sc.Scene) -> dict:
     return doc
 
 
-def _member_scene(m: Member, parts: dict, path: Path) -> None:
+def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool) -> None:
     for k, v in m.overrides.items():
         _set(m.doc, parts[k], v)
     if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") != "tridisperse":
@@ -356,7 +362,7 @@ def _member_scene(m: Member, parts: dict, path: Path) -> None:
                    f"{m.doc.get('assembly', {}).get('builder')!r} takes no seed (only 'tridisperse' does)")
         return
     try:
-        m.scene = sc.parse_scene(to_toml(m.doc), path)
+        m.scene = sc.parse_scene(to_toml(m.doc), path, allow_outside=allow_outside)
     except (ValueError, FileNotFoundError) as exc:
         m.error = f"bad input: {exc}"
         return
@@ -396,7 +402,7 @@ def member_inputs(scene: sc.Scene, packing_key: str | None) -> dict:
     return d
 
 
-def load_ensemble(path, store=None) -> Ensemble:
+def load_ensemble(path, store=None, out=None, allow_outside: bool = False) -> Ensemble:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such scene file")
@@ -404,7 +410,7 @@ def load_ensemble(path, store=None) -> Ensemble:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(f"{path.name}: not UTF-8 text: {exc}") from None
-    return parse_ensemble(text, path, store=store)
+    return parse_ensemble(text, path, store=store, out=out, allow_outside=allow_outside)
 
 
 # ----------------------------------------------------------------------------- plan

@@ -39,7 +39,7 @@ def run_ensemble(ens: Ensemble, *, client=None, scheduler: str | None = None, n_
     store.put_refs(ens.name, ens.path, keys)
     tasks = []
     for m in todo:
-        t = task_of(m, store.root)
+        t = task_of(m, store.root, ens.allow_outside)
         t["packing_cached"] = m.packing_key is not None and store.packing_status(m.packing_key)[0] == "cached"
         tasks.append(t)
     records: list[dict] = []

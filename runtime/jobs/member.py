@@ -20,13 +20,15 @@ import traceback
 from pathlib import Path
 
 
-def task_of(member, store_root) -> dict:
-    """The (small, plain) description of ``member`` that travels to a worker."""
+def task_of(member, store_root, allow_outside: bool = False) -> dict:
+    """The (small, plain) description of ``member`` that travels to a worker (``allow_outside``: the
+    ensemble's --allow-outside, under which the member's scene paths were validated)."""
     from grainmech.runtime.jobs.ensemble import to_toml
 
     return {"key": member.key, "packing_key": member.packing_key, "label": member.label,
             "inputs": member.inputs, "packing_inputs": member.packing_inputs,
-            "toml": to_toml(member.doc), "scene_path": str(member.scene.path), "store": str(store_root)}
+            "toml": to_toml(member.doc), "scene_path": str(member.scene.path), "store": str(store_root),
+            "allow_outside": bool(allow_outside)}
 
 
 def _build(scene):
@@ -56,7 +58,8 @@ def build_packing(task: dict) -> dict:
 
     t0 = time.perf_counter()
     try:
-        _, built = _packing(Store(task["store"]), task, sc.parse_scene(task["toml"], Path(task["scene_path"])))
+        scene = sc.parse_scene(task["toml"], Path(task["scene_path"]), allow_outside=task.get("allow_outside", False))
+        _, built = _packing(Store(task["store"]), task, scene)
         return {"key": task["packing_key"], "status": "done", "built": built, "seconds": time.perf_counter() - t0,
                 "error": None}
     except Exception as exc:  # reported by each member that needs it
@@ -128,7 +131,7 @@ def run_member(task: dict, packing: dict | None = None) -> dict:
         scratch.mkdir(parents=True, exist_ok=True)
         # The member's own paths are checked by the scene rule (inside the scene's folder); its output goes
         # to a scratch folder of the store, given the way the command line's --out is.
-        scene = sc.parse_scene(task["toml"], scene_path, out=scratch)
+        scene = sc.parse_scene(task["toml"], scene_path, out=scratch, allow_outside=task.get("allow_outside", False))
         run = replace(scene, output=replace(scene.output, formats=("json",)))
         if scene.assembly is not None:
             npz, built = _packing(store, task, scene)
