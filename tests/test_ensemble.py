@@ -161,7 +161,12 @@ def test_members_on_the_cluster_equal_the_scene_run_directly(tmp_path, client):
         pt = next(p for p in doc["points"] if p["values"] == {"contacts.k_s": m.scene.contacts.k_s})
         assert pt["statistics"]["identified:C_M_11"]["mean"] == direct["identified"]["C_M"]["matrix"][0][0]
     out = ens.base.output.dir
-    assert json.loads((out / "ensemble.json").read_text())["counts"]["done"] == 2
+    def no_constant(name):   # NaN, Infinity: never in a JSON of grainmech
+        raise AssertionError(f"{name} in ensemble.json")
+
+    assert json.loads((out / "ensemble.json").read_text(), parse_constant=no_constant)["counts"]["done"] == 2
+    one = next(p for p in doc["points"] if p["values"] == {"contacts.k_s": 4.375})["statistics"]
+    assert one["identified:C_M_11"]["n"] == 1 and one["identified:C_M_11"]["half_width"] is None  # null: one member
     assert (out / "ensemble.md").is_file() and (out / "ensemble.csv").read_text().startswith("contacts.k_s,quantity")
     # a member with an unreadable assembly file is refused by the scene validation before any work and
     # is reported as failed beside the others
