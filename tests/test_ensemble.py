@@ -293,7 +293,9 @@ def test_a_non_finite_tensor_entry_fails_the_member():
     from grainmech.runtime.jobs.member import _check_finite
 
     doc = {"matrix": [[1.0, None], [0.0, 2.0]], "labels": ["a", "b"], "unit": "GPa"}
-    with pytest.raises(ValueError, match=r"non-finite result: identified C_M\[0\]\[1\] = None"):
+    from grainmech.errors import NonFiniteResultError
+
+    with pytest.raises(NonFiniteResultError, match=r"non-finite result: identified C_M\[0\]\[1\] = None"):
         _check_finite({"identified": {"C_M": doc}})
     _check_finite({"identified": {"C_M": {"matrix": [[1.0]]}}, "average": {"C_M": {"hill": {"matrix": [[1.0]]}}}})
 

@@ -102,7 +102,9 @@ def _finite_matrix(what: str, M, math) -> None:
     for i, row in enumerate(M):
         for j, v in enumerate(row):
             if v is None or not math.isfinite(v):
-                raise ValueError(f"non-finite result: {what}[{i}][{j}] = {v!r}")
+                from grainmech.errors import NonFiniteResultError
+
+                raise NonFiniteResultError(f"non-finite result: {what}[{i}][{j}] = {v!r}")
 
 
 def run_member(task: dict, packing: dict | None = None) -> dict:
