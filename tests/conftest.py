@@ -3,10 +3,11 @@
 import pytest
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def dask_client():
-    """One real LocalCluster of 2 worker processes (the embedded cluster of ``grainmech run``) for the
-    whole session: starting one costs seconds, so the ensemble and store tests share it."""
+    """One real LocalCluster of 2 worker processes (the embedded cluster of ``grainmech run``) for all
+    the tests of this folder (a package-scoped fixture of a folder without ``__init__.py`` lives for the
+    whole run): starting one costs seconds, so the ensemble and store tests share it."""
     from grainmech.runtime.jobs.cluster import open_client
 
     with open_client(n_workers=2) as c:
@@ -16,6 +17,6 @@ def dask_client():
 
 @pytest.fixture
 def client(dask_client):
-    """The session's cluster with both workers up (a test may kill one; the nanny restarts it)."""
+    """The shared cluster with both workers up (a test may kill one; the nanny restarts it)."""
     dask_client.wait_for_workers(2, timeout=60)
     return dask_client

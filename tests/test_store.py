@@ -122,7 +122,7 @@ def _kill_after_first_result(scene: Path, store: Path) -> None:
     and the next one started."""
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.Popen([sys.executable, "-m", "grainmech", "run", str(scene), "--workers", "1", "--quiet"],
-                            cwd=ROOT, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                            cwd=ROOT, env=env, process_group=0, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
         t_end = time.time() + 120

@@ -10,7 +10,7 @@ A store is a plain folder (local, or on a file system the Dask workers share)::
     <store>/running/<k>.json             a member under way (host, pid, start); left behind by a
                                          worker that died, so the plan can say "interrupted"
     <store>/refs/<scene>.json            the scene file and the keys an ensemble run referred to
-    <store>/tmp/                         members' scratch folders (removed when a member ends)
+    <store>/scratch/                     members' scratch folders (removed when a member ends)
 
 The key of an entry is the sha256 of everything it depends on (:func:`key_of`): its inputs as
 canonical JSON and :func:`code_version` (the grainmech version; in a checkout, which has no
@@ -33,7 +33,7 @@ from pathlib import Path
 
 from grainmech.atomic import atomic_write_text
 
-KINDS = ("packings", "results", "failed", "running", "refs", "tmp")
+KINDS = ("packings", "results", "failed", "running", "refs", "scratch")
 #: folders of a checkout whose Python sources key the store (:func:`code_version`)
 NUMERIC_SOURCES = ("derive", "generated", "runtime/assembly", "runtime/packing", "runtime/mechanics",
                    "runtime/continuum", "runtime/jobs")
@@ -119,7 +119,7 @@ class Store:
         return self.root / "refs" / f"{name}.json"
 
     def scratch(self, key: str) -> Path:
-        return self.root / "tmp" / f"{key[:16]}.{socket.gethostname()}.{os.getpid()}"
+        return self.root / "scratch" / f"{key[:16]}.{socket.gethostname()}.{os.getpid()}"
 
     # -- writing
     def _write_json(self, path: Path, doc: dict) -> Path:
@@ -252,9 +252,9 @@ class Store:
         """Temporary files of interrupted writes, scratch folders of members that died, and (with
         ``keep``) "running" markers of members no scene refers to."""
         out = [p for p in self.root.rglob(".*.tmp")] if self.root.is_dir() else []
-        tmp = self.root / "tmp"
-        if tmp.is_dir():
-            out += sorted(tmp.iterdir())
+        scratch = self.root / "scratch"
+        if scratch.is_dir():
+            out += sorted(scratch.iterdir())
         running = self.root / "running"
         if keep is not None and running.is_dir():
             out += [p for p in sorted(running.glob("*.json")) if p.stem not in keep]
