@@ -7,10 +7,12 @@ import signal
 import threading
 import time
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from grainmech.errors import InputError
 from grainmech.runtime import assembly as am
 from grainmech.runtime.jobs import ensemble as en
 from grainmech.runtime.jobs import scene as sc
@@ -61,7 +63,8 @@ def test_product_sweep_with_seeds_expands_every_combination(tmp_path):
     assert len(ens.members) == 2 * 2 * 3 and len(ens.points) == 4
     m = ens.members[4]   # (32, 8.0), second seed
     assert m.overrides == {"assembly.n_grains": 32, "contacts.k_s": 8.0, "assembly.seed": 4}
-    assert m.scene.assembly.n_grains == 32 and m.scene.assembly.seed == 4 and m.scene.contacts.k_s == 8.0
+    a = m.scene.assembly
+    assert a.n_grains == 32 and a.options["seed"] == 4 and m.scene.contacts.k_s == 8.0
     assert m.point == (("assembly.n_grains", 32), ("contacts.k_s", 8.0))
     assert len({x.key for x in ens.members}) == 12
     # the packing does not depend on k_s: two members per packing
@@ -96,18 +99,18 @@ def test_a_table_entry_can_be_swept(tmp_path):
     ('[ensemble.sweep]\n"contacts.k_s" = [1.0, 1.0]\n', "listed twice"),
 ])
 def test_a_bad_ensemble_section_is_an_error_naming_the_key(tmp_path, section, message):
-    with pytest.raises(ValueError, match=message) as exc:
+    with pytest.raises(InputError, match=message) as exc:   # the project's error type (a ValueError)
         en.load_ensemble(_write(tmp_path, TRI + section))
     assert str(exc.value).startswith("ens.toml: [ensemble]")
 
 
 def test_a_member_with_bad_values_is_bad_input_and_the_others_are_not(tmp_path):
     ens = en.load_ensemble(_write(tmp_path, TRI + '[ensemble.sweep]\n"contacts.k_s" = [8.0, -1.0]\n'
-                                                  '"assembly.n_grains" = [32, 16]\n'))
+                                                  '"assembly.n_grains" = [32, 0]\n'))
     errors = [m.error for m in ens.members]
     assert errors[0] is None
-    assert "k_s" in errors[2] and "must be >= 0" in errors[2]
-    assert "n_grains" in errors[1] and ">= 32" in errors[1]
+    assert "k_s" in errors[2] and "must satisfy K_s >= 0" in errors[2]
+    assert "n_grains" in errors[1] and "must be > 0" in errors[1]
 
 
 def test_member_toml_round_trips(tmp_path):
@@ -138,15 +141,6 @@ def test_ensemble_help_lists_the_cluster_options(capsys):
 
 # ----------------------------------------------------------------------------- on a LocalCluster
 
-@pytest.fixture(scope="module")
-def client():
-    from grainmech.runtime.jobs.cluster import open_client
-
-    with open_client(n_workers=2) as c:
-        c.wait_for_workers(2, timeout=60)
-        yield c
-
-
 def test_members_on_the_cluster_equal_the_scene_run_directly(tmp_path, client):
     good = am.save(am.paper_assembly("B"), tmp_path / "B.npz")
     (tmp_path / "bad.npz").write_bytes(b"not an npz archive")
@@ -154,10 +148,11 @@ def test_members_on_the_cluster_equal_the_scene_run_directly(tmp_path, client):
     ens = en.load_ensemble(_write(tmp_path, text))
     doc = run_ensemble(ens, client=client, progress=False)
     assert doc["counts"] == {"members": 3, "ran": 2, "skipped": 0, "done": 2, "failed": 1}
-    assert "must be >= 0" in doc["members"][2]["error"]
+    assert "must satisfy K_s >= 0" in doc["members"][2]["error"]
     store = Store(ens.store)
     for m in ens.members[:2]:
-        direct = sc.run_scene(m.scene)
+        # the direct run writes elsewhere: a scene's run swaps in its whole output folder
+        direct = sc.run_scene(replace(m.scene, output=replace(m.scene.output, dir=tmp_path / f"direct{m.index}")))
         got = store.get_result(m.key)["payload"]
         for t in ("C_M", "C_m", "A"):
             np.testing.assert_array_equal(got["identified"][t]["matrix"], direct["identified"][t]["matrix"])
@@ -166,16 +161,22 @@ def test_members_on_the_cluster_equal_the_scene_run_directly(tmp_path, client):
         pt = next(p for p in doc["points"] if p["values"] == {"contacts.k_s": m.scene.contacts.k_s})
         assert pt["statistics"]["identified:C_M_11"]["mean"] == direct["identified"]["C_M"]["matrix"][0][0]
     out = ens.base.output.dir
-    assert json.loads((out / "ensemble.json").read_text())["counts"]["done"] == 2
+    def no_constant(name):   # NaN, Infinity: never in a JSON of grainmech
+        raise AssertionError(f"{name} in ensemble.json")
+
+    assert json.loads((out / "ensemble.json").read_text(), parse_constant=no_constant)["counts"]["done"] == 2
+    one = next(p for p in doc["points"] if p["values"] == {"contacts.k_s": 4.375})["statistics"]
+    assert one["identified:C_M_11"]["n"] == 1 and one["identified:C_M_11"]["half_width"] is None  # null: one member
     assert (out / "ensemble.md").is_file() and (out / "ensemble.csv").read_text().startswith("contacts.k_s,quantity")
-    # a member whose input is bad only when it runs (an unreadable assembly file) is recorded too
+    # a member with an unreadable assembly file is refused by the scene validation before any work and
+    # is reported as failed beside the others
     text2 = ('[assembly]\nbuilder = "file"\npath = "B.npz"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
              '[ensemble.sweep]\n"assembly.path" = ["B.npz", "bad.npz"]\n')
     ens2 = en.load_ensemble(_write(tmp_path, text2, "files.toml"))
     doc2 = run_ensemble(ens2, client=client, progress=False)
     assert [m["status"] for m in doc2["members"]] == ["done", "failed"]
     assert "not a readable .npz" in doc2["members"][1]["error"]
-    assert "not a readable .npz" in Store(ens2.store).get_failed(ens2.members[1].key)["error"]
+    assert ens2.members[1].key is None and "not a readable .npz" in ens2.members[1].error
     assert good.is_file()
 
 
@@ -292,6 +293,48 @@ def test_a_non_finite_tensor_entry_fails_the_member():
     from grainmech.runtime.jobs.member import _check_finite
 
     doc = {"matrix": [[1.0, None], [0.0, 2.0]], "labels": ["a", "b"], "unit": "GPa"}
-    with pytest.raises(ValueError, match=r"non-finite result: identified C_M\[0\]\[1\] = None"):
+    from grainmech.errors import NonFiniteResultError
+
+    with pytest.raises(NonFiniteResultError, match=r"non-finite result: identified C_M\[0\]\[1\] = None"):
         _check_finite({"identified": {"C_M": doc}})
     _check_finite({"identified": {"C_M": {"matrix": [[1.0]]}}, "average": {"C_M": {"hill": {"matrix": [[1.0]]}}}})
+
+
+# ----------------------------------------------------------------------------- the hardened scene rules
+
+def test_sweepable_keys_are_the_keys_the_scene_validation_accepts(tmp_path):
+    import inspect
+
+    from grainmech.runtime.packing import tridisperse
+
+    # [assembly] of a builder: "builder" and the parameters of the builder function itself
+    want = ("builder",) + tuple(inspect.signature(tridisperse).parameters)
+    assert en.sweepable_keys("assembly", "tridisperse") == want
+    assert en.sweepable_keys("contacts") == ("k_n", "k_s", "k_ns", "G")
+    # a builder option that no key list names (overlap) can be swept; a key of another builder cannot
+    ens = en.load_ensemble(_write(tmp_path, TRI + '[ensemble.sweep]\n"assembly.overlap" = [1e-3, 1e-2]\n'))
+    assert [m.scene.assembly.options["overlap"] for m in ens.members] == [1e-3, 1e-2]
+    with pytest.raises(InputError, match=r"\[ensemble\] sweep 'assembly.nx': builder 'tridisperse' has no key 'nx'"):
+        en.load_ensemble(_write(tmp_path, TRI + '[ensemble.sweep]\n"assembly.nx" = [2, 4]\n'))
+
+
+def test_the_store_of_a_scene_stays_inside_its_folder_unless_allowed(tmp_path):
+    (tmp_path / "scenes").mkdir()
+    p = _write(tmp_path / "scenes", TRI + '[ensemble]\nseeds = 1\nstore = "../elsewhere"\n')
+    with pytest.raises(InputError, match=r"\[ensemble\] store: '../elsewhere' leaves the scene's folder"):
+        en.load_ensemble(p)
+    assert en.load_ensemble(p, allow_outside=True).store == (tmp_path / "elsewhere").resolve()
+    # the command line's --store is the user's own choice, as --out is
+    assert en.load_ensemble(p, store=tmp_path / "cli").store == (tmp_path / "cli").resolve()
+
+
+def test_a_member_reads_only_packings_inside_the_store(tmp_path):
+    root = tmp_path / "store"
+    (root / "packings").mkdir(parents=True)
+    inside = am.save(am.paper_assembly("A"), root / "packings" / "A.npz")
+    outside = am.save(am.paper_assembly("A"), tmp_path / "A.npz")
+    a = sc.store_assembly(inside, root)
+    assert a.builder == "file" and a.path == inside.resolve() and a.n_grains == am.paper_assembly("A").n_grains
+    for p in (outside, root / ".." / "A.npz"):
+        with pytest.raises(InputError, match="leaves the scene's folder"):
+            sc.store_assembly(p, root)

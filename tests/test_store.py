@@ -117,21 +117,12 @@ store = "st"
 """
 
 
-@pytest.fixture(scope="module")
-def client():
-    from grainmech.runtime.jobs.cluster import open_client
-
-    with open_client(n_workers=2) as c:
-        c.wait_for_workers(2, timeout=60)
-        yield c
-
-
 def _kill_after_first_result(scene: Path, store: Path) -> None:
     """``grainmech run`` with one worker, killed (SIGKILL, whole process group) once a member finished
     and the next one started."""
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.Popen([sys.executable, "-m", "grainmech", "run", str(scene), "--workers", "1", "--quiet"],
-                            cwd=ROOT, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                            cwd=ROOT, env=env, process_group=0, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
         t_end = time.time() + 120

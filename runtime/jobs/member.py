@@ -16,34 +16,26 @@ import os
 import shutil
 import socket
 import time
-import tomllib
 import traceback
 from pathlib import Path
 
 
-def task_of(member, store_root) -> dict:
-    """The (small, plain) description of ``member`` that travels to a worker."""
+def task_of(member, store_root, allow_outside: bool = False) -> dict:
+    """The (small, plain) description of ``member`` that travels to a worker (``allow_outside``: the
+    ensemble's --allow-outside, under which the member's scene paths were validated)."""
     from grainmech.runtime.jobs.ensemble import to_toml
 
     return {"key": member.key, "packing_key": member.packing_key, "label": member.label,
             "inputs": member.inputs, "packing_inputs": member.packing_inputs,
-            "toml": to_toml(member.doc), "scene_path": str(member.scene.path), "store": str(store_root)}
+            "toml": to_toml(member.doc), "scene_path": str(member.scene.path), "store": str(store_root),
+            "allow_outside": bool(allow_outside)}
 
 
 def _build(scene):
-    """The assembly of the member's [assembly] (the builders of docs/scenes.md)."""
-    from grainmech.runtime import assembly as am
+    """The assembly of the member's [assembly]: the scene's own builder with its validated options."""
+    from grainmech.runtime.jobs.execute import _build_assembly
 
-    a = scene.assembly
-    if a.builder == "paper":
-        return am.paper_assembly(a.name, tuple(a.repeat), a.diameter)
-    if a.builder == "hexagonal":
-        return am.hexagonal(a.nx, a.ny, a.diameter)
-    if a.builder == "tridisperse":
-        from grainmech.runtime.packing import tridisperse
-
-        return tridisperse(a.n_grains, a.seed)
-    return am.load(a.path)
+    return _build_assembly(scene.assembly)
 
 
 def _packing(store, task: dict, scene) -> tuple[Path, bool]:
@@ -66,7 +58,8 @@ def build_packing(task: dict) -> dict:
 
     t0 = time.perf_counter()
     try:
-        _, built = _packing(Store(task["store"]), task, sc.parse_scene(task["toml"], Path(task["scene_path"])))
+        scene = sc.parse_scene(task["toml"], Path(task["scene_path"]), allow_outside=task.get("allow_outside", False))
+        _, built = _packing(Store(task["store"]), task, scene)
         return {"key": task["packing_key"], "status": "done", "built": built, "seconds": time.perf_counter() - t0,
                 "error": None}
     except Exception as exc:  # reported by each member that needs it
@@ -109,7 +102,9 @@ def _finite_matrix(what: str, M, math) -> None:
     for i, row in enumerate(M):
         for j, v in enumerate(row):
             if v is None or not math.isfinite(v):
-                raise ValueError(f"non-finite result: {what}[{i}][{j}] = {v!r}")
+                from grainmech.errors import NonFiniteResultError
+
+                raise NonFiniteResultError(f"non-finite result: {what}[{i}][{j}] = {v!r}")
 
 
 def run_member(task: dict, packing: dict | None = None) -> dict:
@@ -135,17 +130,18 @@ def run_member(task: dict, packing: dict | None = None) -> dict:
         if packing is not None and packing["status"] != "done":
             raise RuntimeError(packing["error"])
         scene_path = Path(task["scene_path"])
-        doc = tomllib.loads(task["toml"])
-        scene = sc.parse_scene(task["toml"], scene_path)
+        scratch.mkdir(parents=True, exist_ok=True)
+        # The member's own paths are checked by the scene rule (inside the scene's folder); its output goes
+        # to a scratch folder of the store, given the way the command line's --out is.
+        scene = sc.parse_scene(task["toml"], scene_path, out=scratch, allow_outside=task.get("allow_outside", False))
+        run = replace(scene, output=replace(scene.output, formats=("json",)))
         if scene.assembly is not None:
             npz, built = _packing(store, task, scene)
-            doc["assembly"] = {"builder": "file", "path": str(npz)}
-        scratch.mkdir(parents=True, exist_ok=True)
-        doc["output"] = dict(doc.get("output", {}), dir=str(scratch), formats=["json"])
-        from grainmech.runtime.jobs.ensemble import to_toml
-
-        run = sc.parse_scene(to_toml(doc), scene_path)
-        run = replace(run, name=scene.name)
+            # The packing is read from the store, the one folder besides the scene's that a member may
+            # read: store_assembly refuses a path that leaves the store root and checks the file's declared
+            # sizes before loading it, and _packing returned it only after its sha256 matched the store's
+            # record.  No other path of the scene is allowed out of its folder by this.
+            run = replace(run, assembly=sc.store_assembly(npz, store.root, file=scene_path.name))
         result = sc.run_scene(run)
         payload = _payload(result)
         _check_finite(payload)
