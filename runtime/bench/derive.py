@@ -19,6 +19,14 @@ from grainmech.runtime.bench.evaluators import _chunked_generated, _generated_al
 from grainmech.derive import notation
 
 
+def many_parameter_density(n_params: int) -> str:
+    """A user density with ``n_params`` free parameters (issue goal: 40 in under 10 s): a trigonometric
+    polynomial of ``n_params / 2`` phase-shifted terms ``c_i cos(m_i t - p_i)``, m_i = 1..6, small enough
+    to stay non-negative."""
+    terms = " + ".join(f"c{i}*cos({i % 6 + 1}*t - p{i})" for i in range(n_params // 2))
+    return f"(1 + ({terms})/1000)/(2*pi)"
+
+
 def _child_derive(which: str) -> dict:
     t0 = time.perf_counter()
     import jinja2  # noqa: F401
@@ -26,7 +34,11 @@ def _child_derive(which: str) -> dict:
     t1 = time.perf_counter()
     from grainmech.derive import codegen
     t2 = time.perf_counter()
-    spec = codegen.isotropic_spec() if which == "isotropic" else codegen.fourier_spec()
+    if which.startswith("params:"):
+        spec = codegen.density_spec(many_parameter_density(int(which.split(":")[1])), "many",
+                                    "grainmech bench derive")
+    else:
+        spec = codegen.isotropic_spec() if which == "isotropic" else codegen.fourier_spec()
     t3 = time.perf_counter()
     text = codegen.render(spec)
     t4 = time.perf_counter()
@@ -109,6 +121,12 @@ def bench_derive(quick: bool = False, log=progress.message) -> dict:
                                                              + r["derive_render_s"] for r in ok])),
         }
         log(f"derive {which}: derive+render {res[f'derive_{which}']['derive_render_s_median']:.3f} s")
+    # (a') a user density with many free parameters (derivation time must not grow with their number)
+    for n_params in (10, 40):
+        runs = [run_child({"kind": "derive", "which": f"params:{n_params}"}, timeout=600) for _ in range(reps)]
+        ok = [r for r in runs if "error" not in r]
+        res[f"derive_user_{n_params}_params"] = ({"error": runs[0].get("error")} if not ok else {
+            "repeats": len(ok), "derive_render_s_median": float(np.median([r["derive_render_s"] for r in ok]))})
     # (b) sympy.integrate of the same entries (fresh process; a sample, extrapolated, where stated)
     iso_entries = 6 if quick else None
     res["sympy_integrate_isotropic"] = run_child({"kind": "integrate", "which": "isotropic",
@@ -184,6 +202,12 @@ def bench_derive(quick: bool = False, log=progress.message) -> dict:
             "baseline": "sympy.integrate of the expanded integrands (the faster way to call it)",
             "ratio_vs_unexpanded_integrands": res.get("sympy_integrate_isotropic_as_written", {}).get(
                 "ratio_sympy_integrate_over_derive_render")}
+    d40 = res.get("derive_user_40_params", {})
+    if "derive_render_s_median" in d40:
+        goals["user_density_40_parameters_under_10s"] = {
+            "value_s": d40["derive_render_s_median"], "pass": d40["derive_render_s_median"] < 10.0,
+            "value_s_10_parameters": res.get("derive_user_10_params", {}).get("derive_render_s_median"),
+            "note": "density_spec + render of many_parameter_density(40) in a fresh process, imports excluded"}
     goals["four_tensors_within_3x_of_writing_outputs"] = {
         "ratio": ev["ratios"]["generated_isotropic_over_write"],
         "pass": ev["ratios"]["generated_isotropic_over_write"] <= 3.0,
