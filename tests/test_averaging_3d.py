@@ -199,3 +199,22 @@ def test_bad_input():
         inv.Fabric3D(N_p=-1.0, l2N_p=1.0, l4N_p=1.0)
     with pytest.raises(ValueError, match="zero length"):
         inv.fabric_from_branches(np.zeros((2, 3)), 1.0)
+
+
+def test_inversion_refuses_what_is_not_a_stiffness_and_flags_inadmissible_constants():
+    # as in 2-D: an asymmetric or indefinite tensor is refused unless fit_anyway; a negative K_n is flagged
+    fab = inv.Fabric3D(N_p=3.0, l2N_p=2.5, l4N_p=2.2)
+    M = inv.model_matrix("C_M", [17.5, 8.75], fab)
+    skew = M.copy()
+    skew[0, 1] += 1.0
+    with pytest.raises(ValueError, match="not symmetric"):
+        inv.invert(skew, "C_M", fab)
+    assert "symmetric part was fitted" in inv.invert(skew, "C_M", fab, fit_anyway=True).notes[0]
+    with pytest.raises(ValueError, match="not positive semi-definite"):
+        inv.invert(-M, "C_M", fab)
+    r = inv.invert(-M, "C_M", fab, fit_anyway=True)
+    # -C^M is the model of (-17.5, -8.75): both constants are inadmissible
+    np.testing.assert_allclose([r.constants["K_n^M"], r.constants["K_s^M"]], [-17.5, -8.75], rtol=1e-12)
+    assert any("K_n^M" in x for x in r.inadmissible) and any("K_s^M" in x for x in r.inadmissible)
+    with pytest.raises(ValueError, match="rtol"):
+        inv.invert(M, "C_M", fab, rtol=float("nan"))

@@ -281,7 +281,7 @@ class Inversion:
                 "stderr": {k: num(v) for k, v in self.stderr.items()}, "notes": list(self.notes)}
 
 
-def _check_input(M: np.ndarray, kind: str, fit_anyway: bool) -> tuple[float, list[str]]:
+def check_input(M: np.ndarray, kind: str, fit_anyway: bool) -> tuple[float, list[str]]:
     """Relative asymmetry of ``M`` and the notes of fitting it anyway; ValueError when it is not a
     stiffness (asymmetric or indefinite) and ``fit_anyway`` is False."""
     norm = float(np.linalg.norm(M))
@@ -329,10 +329,9 @@ def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto
     ``fit_anyway`` fits an asymmetric or indefinite input instead of refusing it.
     """
     _check_density(density)
-    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.floating)) or not (0 < rtol < 1):
-        raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
+    check_rtol(rtol)
     M = notation.check_matrix(matrix, kind)
-    asym, notes = _check_input(M, kind, fit_anyway)
+    asym, notes = check_input(M, kind, fit_anyway)
     S = (M + M.T) / 2
     P, sub = _projector(kind, S, subspace)
     if P is not None:
@@ -341,6 +340,24 @@ def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto
     D = design_matrix(kind, fabric, density, P)
     names = NAMES[kind]
 
+    fit = fit_design(D, y, names, rtol)
+    return Inversion(tensor=kind, density=density, subspace=sub, projector=P, asymmetry=asym,
+                     inadmissible=inadmissible_constants(kind, fit["constants"]), notes=notes, **fit)
+
+
+def check_rtol(rtol) -> None:
+    """``rtol`` of :func:`fit_design`: a number in (0, 1)."""
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.floating)) or not (0 < rtol < 1):
+        raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
+
+
+def fit_design(D: np.ndarray, y: np.ndarray, names, rtol: float) -> dict:
+    """Least squares ``D x = y`` for the constants ``names`` (Section 4.3), in 2-D and 3-D alike.
+
+    Columns scaled to unit norm (zero columns, below ``rtol`` of the largest, left out); truncated
+    SVD at ``rtol`` of the largest singular value = the minimum-norm solution; a constant with a
+    component in the numerical null space is undetermined (NaN in ``constants``). Returns the fields
+    of :class:`Inversion` that the fit decides (residuals, condition numbers, standard errors)."""
     colnorm = np.linalg.norm(D, axis=0)
     zero_col = colnorm <= rtol * max(float(colnorm.max()), np.finfo(float).tiny)
     scale = np.where(zero_col, 1.0, colnorm)
@@ -352,29 +369,27 @@ def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto
     xs = Vt[keep].T @ ((U[:, keep].T @ y) / s[keep])
     x = xs / scale
     null = Vt[~keep]  # rows: null vectors in scaled variables
-    undetermined_mask = np.any(np.abs(null) > 1e-8, axis=0) if null.size else np.zeros(len(names), dtype=bool)
+    undetermined = np.any(np.abs(null) > 1e-8, axis=0) if null.size else np.zeros(len(names), dtype=bool)
     resid = float(np.linalg.norm(D @ x - y))
     ynorm = float(np.linalg.norm(y))
     dof = int(y.size) - int(keep.sum())
     if dof > 0 and keep.any():
-        s2 = resid**2 / dof
-        cov = (Vt[keep].T / s[keep] ** 2) @ Vt[keep] * s2  # scaled variables
+        cov = (Vt[keep].T / s[keep] ** 2) @ Vt[keep] * (resid**2 / dof)  # scaled variables
         se = np.sqrt(np.diag(cov)) / scale
     else:
         se = np.full(len(names), np.nan)
-    se = np.where(undetermined_mask, np.nan, se)
-    constants = {n: (float("nan") if undetermined_mask[k] else float(x[k])) for k, n in enumerate(names)}
+    se = np.where(undetermined, np.nan, se)
     with np.errstate(divide="ignore"):
         cond = float(np.linalg.cond(Ds)) if np.all(s > 0) else float("inf")
         cond_u = float(np.linalg.cond(D))
-    return Inversion(
-        tensor=kind, constants=constants, residual=resid, rel_residual=resid / ynorm if ynorm > 0 else 0.0,
-        cond=cond, singular_values=s, undetermined=[n for k, n in enumerate(names) if undetermined_mask[k]],
-        density=density, cond_unscaled=cond_u, singular_values_unscaled=np.linalg.svd(D, compute_uv=False),
+    return dict(
+        constants={n: (float("nan") if undetermined[k] else float(x[k])) for k, n in enumerate(names)},
+        residual=resid, rel_residual=resid / ynorm if ynorm > 0 else 0.0, cond=cond, singular_values=s,
+        undetermined=[n for k, n in enumerate(names) if undetermined[k]], cond_unscaled=cond_u,
+        singular_values_unscaled=np.linalg.svd(D, compute_uv=False),
         cond_determined=float(s_max / s[keep][-1]) if keep.any() else float("nan"),
-        min_norm={n: float(x[k]) for k, n in enumerate(names)}, subspace=sub, projector=P, asymmetry=asym,
-        n_entries=int(y.size), stderr={n: float(se[k]) for k, n in enumerate(names)},
-        inadmissible=inadmissible_constants(kind, constants), notes=notes)
+        min_norm={n: float(x[k]) for k, n in enumerate(names)}, n_entries=int(y.size),
+        stderr={n: float(se[k]) for k, n in enumerate(names)})
 
 
 def invert_all(tensors: dict, fabric, density: str = "isotropic", subspace="auto",

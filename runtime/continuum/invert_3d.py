@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grainmech.derive import notation_3d as N3
-from grainmech.runtime.continuum.invert import Inversion
+from grainmech.runtime.continuum.invert import Inversion, check_input, check_rtol, fit_design
 
 NAMES: dict[str, tuple[str, ...]] = {
     "C_M": ("K_n^M", "K_s^M"),
@@ -194,54 +194,43 @@ def design_matrix(kind: str, fabric: Fabric3D, density: str = "isotropic", proje
 
 
 def invert(matrix, kind: str, fabric: Fabric3D, density: str = "isotropic", subspace="auto",
-           rtol: float = 1e-10) -> Inversion:
-    """Constants of the 3-D ``kind`` from its matrix (module docstring); an :class:`Inversion`."""
+           rtol: float = 1e-10, fit_anyway: bool = False) -> Inversion:
+    """Constants of the 3-D ``kind`` from its matrix (module docstring); an :class:`Inversion`.
+
+    The input checks (symmetric, positive semi-definite unless ``fit_anyway``) and the least-squares
+    fit are those of the 2-D :func:`grainmech.runtime.continuum.invert.invert`."""
     _check(kind, density)
+    check_rtol(rtol)
     M = N3.check_matrix(matrix, kind)
-    norm = float(np.linalg.norm(M))
-    asym = float(np.linalg.norm(M - M.T) / norm) if norm > 0 else 0.0
+    asym, notes = check_input(M, kind, fit_anyway)
     S = (M + M.T) / 2
     P, sub = _projector(kind, S, subspace)
     if P is not None:
         S = P @ S @ P
     y = _triu(S)
-    D = design_matrix(kind, fabric, density, P)
-    names = NAMES[kind]
-    colnorm = np.linalg.norm(D, axis=0)
-    zero_col = colnorm <= rtol * max(float(colnorm.max()), np.finfo(float).tiny)
-    scale = np.where(zero_col, 1.0, colnorm)
-    Ds = np.where(zero_col[None, :], 0.0, D / scale)
-    U, s, Vt = np.linalg.svd(Ds, full_matrices=False)
-    s_max = float(s[0]) if s.size else 0.0
-    keep = s > rtol * s_max if s_max > 0 else np.zeros_like(s, dtype=bool)
-    x = (Vt[keep].T @ ((U[:, keep].T @ y) / s[keep])) / scale
-    null = Vt[~keep]
-    undetermined = np.any(np.abs(null) > 1e-8, axis=0) if null.size else np.zeros(len(names), dtype=bool)
-    resid = float(np.linalg.norm(D @ x - y))
-    ynorm = float(np.linalg.norm(y))
-    dof = int(y.size) - int(keep.sum())
-    if dof > 0 and keep.any():
-        cov = (Vt[keep].T / s[keep] ** 2) @ Vt[keep] * (resid**2 / dof)
-        se = np.sqrt(np.diag(cov)) / scale
-    else:
-        se = np.full(len(names), np.nan)
-    se = np.where(undetermined, np.nan, se)
-    with np.errstate(divide="ignore"):
-        cond = float(np.linalg.cond(Ds)) if np.all(s > 0) else float("inf")
-        cond_u = float(np.linalg.cond(D))
-    return Inversion(
-        tensor=kind, constants={n: (float("nan") if undetermined[k] else float(x[k])) for k, n in enumerate(names)},
-        residual=resid, rel_residual=resid / ynorm if ynorm > 0 else 0.0, cond=cond, singular_values=s,
-        undetermined=[n for k, n in enumerate(names) if undetermined[k]], density=density, cond_unscaled=cond_u,
-        singular_values_unscaled=np.linalg.svd(D, compute_uv=False),
-        cond_determined=float(s_max / s[keep][-1]) if keep.any() else float("nan"),
-        min_norm={n: float(x[k]) for k, n in enumerate(names)}, subspace=sub, projector=P, asymmetry=asym,
-        n_entries=int(y.size), stderr={n: float(se[k]) for k, n in enumerate(names)})
+    fit = fit_design(design_matrix(kind, fabric, density, P), y, NAMES[kind], rtol)
+    return Inversion(tensor=kind, density=density, subspace=sub, projector=P, asymmetry=asym, notes=notes,
+                     inadmissible=inadmissible_3d(fit["constants"]), **fit)
 
 
-def invert_all(tensors: dict, fabric: Fabric3D, density: str = "isotropic", subspace="auto") -> dict[str, Inversion]:
+def inadmissible_3d(constants: dict) -> list[str]:
+    """Determined 3-D constants that no grain pair can have: negative normal, tangential or
+    rotational stiffness (K_n > 0; K_s, G, G_t >= 0)."""
+    out = []
+    for name, v in constants.items():
+        if np.isnan(v):
+            continue
+        if name.startswith("K_n") and not v > 0:
+            out.append(f"{name} = {v:.6g} breaks K_n > 0")
+        elif not name.startswith("K_n") and v < 0:
+            out.append(f"{name} = {v:.6g} breaks {name.split('^')[0]} >= 0")
+    return out
+
+
+def invert_all(tensors: dict, fabric: Fabric3D, density: str = "isotropic", subspace="auto",
+               fit_anyway: bool = False) -> dict[str, Inversion]:
     """:func:`invert` for each of "C_M", "C_m", "A" present (and not None) in ``tensors``."""
-    return {k: invert(tensors[k], k, fabric, density, subspace if k == "A" else "auto")
+    return {k: invert(tensors[k], k, fabric, density, subspace if k == "A" else "auto", fit_anyway=fit_anyway)
             for k in NAMES if tensors.get(k) is not None}
 
 
