@@ -222,3 +222,33 @@ def test_paper_mode_without_moved_grains_says_the_zero_is_by_construction():
     # B has free grains: no such note
     rb = identify(paper_assembly("B"), k_n=17.5, k_s=8.75, bc="paper", tensors=("C_m",))
     assert "no_grain_moved" not in rb.diagnostics["tensors"]["C_m"]
+
+
+def _strip_cell(n_rows: int = 2):
+    # rows of touching disks along x (period 4 d), separated by a gap in y: the network closes on
+    # itself across the cell in x only (a hand-built case: the rank of its windings is 1)
+    d = 1.0
+    x = np.arange(4) * d + d / 2
+    centres = np.array([[xi, 1.0 + 3.0 * j] for j in range(n_rows) for xi in x])
+    return Assembly(centres=centres, radii=np.full(len(centres), d / 2), cell=np.diag([4 * d, 3.0 * n_rows]),
+                    name="strips")
+
+
+def test_spanning_rank_counts_the_directions_the_network_closes_in():
+    from grainmech.runtime.mechanics.contacts import find_contacts, spanning_rank
+
+    strips = _strip_cell()
+    assert spanning_rank(find_contacts(strips.centres, strips.radii, strips.cell), strips.n_grains) == 1
+    for asm in (paper_assembly("A"), paper_assembly("B"), hexagonal(4, 4)):
+        assert spanning_rank(find_contacts(asm.centres, asm.radii, asm.cell), asm.n_grains) == 2
+
+
+@pytest.mark.parametrize("bc", ["periodic", "paper"])
+def test_a_network_that_does_not_span_the_cell_is_a_floppy_mode_not_a_number(bc):
+    from grainmech.runtime.mechanics.factor import FloppyModeError
+
+    with pytest.raises(FloppyModeError, match="spans the periodic cell in 1 direction"):
+        identify(_strip_cell(), k_n=17.5, k_s=8.75, bc=bc, tensors=("C_M",))
+    # the affine bound stays defined (every grain follows the imposed field)
+    r = identify(_strip_cell(), k_n=17.5, k_s=8.75, bc="affine", tensors=("C_M",))
+    assert np.isfinite(r.C_M).all()

@@ -49,8 +49,10 @@ def _machine() -> dict:
     try:
         import threadpoolctl
 
-        blas = [{k: d.get(k) for k in ("internal_api", "version", "num_threads", "filepath")}
-                for d in threadpoolctl.threadpool_info()]
+        from grainmech.runtime.bench.harness import _package_path  # no folder of this machine in the JSON
+
+        blas = [{**{k: d.get(k) for k in ("internal_api", "version", "num_threads")},
+                 "filepath": _package_path(d.get("filepath", ""))} for d in threadpoolctl.threadpool_info()]
     except ImportError:
         blas = "threadpoolctl not installed"
     return {"cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),

@@ -175,3 +175,61 @@ def crossing_grains(contacts: Contacts, n_grains: int) -> np.ndarray:
     out[contacts.a[cross]] = True
     out[contacts.b[cross]] = True
     return out
+
+
+def spanning_rank(contacts: Contacts, n_grains: int, grains: np.ndarray | None = None) -> int:
+    """In how many independent directions (0, 1 or 2) the contact network of ``grains`` (default: every
+    grain with a contact) closes on itself across the periodic cell.
+
+    The largest connected cluster is unwrapped along a spanning tree (positions ``u`` with
+    ``u_b - u_a = l`` on every tree contact, from one sparse solve of the tree's Laplacian); every
+    other contact of the cluster then closes a loop whose winding ``(x_b + shift) - x_a - (u_b - u_a)``
+    is a lattice vector of the cell. The rank of those windings is the number of directions in which
+    the network percolates: a periodic network can carry a macroscopic strain only where it does, so a
+    rank below 2 means the periodic C^M is singular and the paper mode's boundary holds up grains
+    that the cell's interior does not connect.
+    """
+    import scipy.sparse as sps
+    from scipy.sparse import csgraph
+    from scipy.sparse.linalg import spsolve
+
+    if contacts.n_contacts == 0:
+        return 0
+    a, b = contacts.a, contacts.b
+    g = sps.coo_matrix((np.ones(a.size), (a, b)), shape=(n_grains, n_grains)).tocsr()
+    n_comp, label = csgraph.connected_components(g, directed=False)
+    sizes = np.bincount(label[np.concatenate([a, b])], minlength=n_comp)
+    big = int(np.argmax(sizes))
+    on = label[a] == big
+    ca, cb, cl = a[on], b[on], contacts.l[on]
+    self_image = ca == cb            # a grain touching its own image: a loop of winding l by itself
+    wind = [cl[self_image]]
+    ca, cb, cl = ca[~self_image], cb[~self_image], cl[~self_image]
+    if ca.size:
+        # a spanning tree of the cluster: the breadth-first predecessors, and for each tree pair the first
+        # contact between the two grains (several contacts may join a pair through different images)
+        order, pred = csgraph.breadth_first_order(g, int(ca[0]), directed=False, return_predecessors=True)
+        child = order[1:]
+        key = np.minimum(ca, cb) * n_grains + np.maximum(ca, cb)
+        uniq, first = np.unique(key, return_index=True)
+        want = np.minimum(pred[child], child) * n_grains + np.maximum(pred[child], child)
+        in_tree = np.zeros(ca.size, dtype=bool)
+        in_tree[first[np.searchsorted(uniq, want)]] = True
+        nodes = np.unique(np.concatenate([ca, cb]))
+        idx = -np.ones(n_grains, dtype=int)
+        idx[nodes] = np.arange(nodes.size)
+        ta, tb, tl = idx[ca[in_tree]], idx[cb[in_tree]], cl[in_tree]
+        m = ta.size
+        inc = sps.coo_matrix((np.r_[-np.ones(m), np.ones(m)], (np.r_[np.arange(m), np.arange(m)], np.r_[ta, tb])),
+                             shape=(m, nodes.size)).tocsr()
+        lap = (inc.T @ inc).tolil()
+        lap[0, 0] += 1.0             # pin the first grain: the tree Laplacian is then regular
+        u = np.column_stack([spsolve(lap.tocsc(), inc.T @ tl[:, k]) for k in range(2)])
+        ra, rb = idx[ca[~in_tree]], idx[cb[~in_tree]]
+        wind.append(cl[~in_tree] - (u[rb] - u[ra]))
+    W = np.vstack(wind)
+    if W.size == 0:
+        return 0
+    scale = float(np.max(np.abs(contacts.l)))
+    sv = np.linalg.svd(W, compute_uv=False)
+    return int(np.sum(sv > 1e-6 * scale * np.sqrt(W.shape[0])))

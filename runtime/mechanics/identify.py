@@ -37,7 +37,7 @@ import numpy as np
 from grainmech.derive import notation
 from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.mechanics import factor as fa
-from grainmech.runtime.mechanics.contacts import Contacts, Fabric, fabric as measure_fabric, find_contacts
+from grainmech.runtime.mechanics.contacts import Contacts, Fabric, fabric as measure_fabric, find_contacts, spanning_rank
 from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
 METHODS = ("condensation", "energy")
@@ -162,6 +162,19 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
     system = ex.build_system(assembly.centres, assembly.radii, assembly.area * 1.0, contacts, stiff,
                              boundary=getattr(assembly, "boundary", None) if bc == "paper" else None,
                              anchor_branch=getattr(assembly, "anchor_branch", None) if bc == "paper" else None)
+    if bc != "affine":
+        # a network that does not close on itself across the cell in both directions carries no macroscopic
+        # strain there: the periodic C^M would be singular and the paper mode's would come from its
+        # prescribed boundary alone; both are mechanisms of the whole cell, not material constants
+        rank = spanning_rank(system.contacts, assembly.n_grains)
+        if rank < 2:
+            grains = np.unique(np.concatenate([system.contacts.a, system.contacts.b]))
+            names = ", ".join(str(int(g)) for g in grains[:10]) + (", ..." if grains.size > 10 else "")
+            raise fa.FloppyModeError(
+                f"floppy mode of the whole cell: the load-bearing contact network of assembly "
+                f"{getattr(assembly, 'name', 'assembly')!r} (grain(s) {names}) spans the periodic cell in {rank} "
+                f"direction(s), not 2, so it cannot carry a macroscopic strain (bc={bc!r}); only the affine "
+                "bound (bc='affine') is defined")
     cache = fa.FactorCache(system, solver)
     diag: dict = {
         "assembly": getattr(assembly, "name", "assembly"),
