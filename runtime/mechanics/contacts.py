@@ -181,8 +181,8 @@ def spanning_rank(contacts: Contacts, n_grains: int, grains: np.ndarray | None =
     """In how many independent directions (0, 1 or 2) the contact network of ``grains`` (default: every
     grain with a contact) closes on itself across the periodic cell.
 
-    The largest connected cluster is unwrapped along a spanning tree (positions ``u`` with
-    ``u_b - u_a = l`` on every tree contact, from one sparse solve of the tree's Laplacian); every
+    The largest connected cluster is unwrapped along a breadth-first spanning tree (positions ``u``
+    with ``u_b - u_a = l`` on every tree contact, summed to the root by pointer doubling); every
     other contact of the cluster then closes a loop whose winding ``(x_b + shift) - x_a - (u_b - u_a)``
     is a lattice vector of the cell. The rank of those windings is the number of directions in which
     the network percolates: a periodic network can carry a macroscopic strain only where it does, so a
@@ -191,7 +191,6 @@ def spanning_rank(contacts: Contacts, n_grains: int, grains: np.ndarray | None =
     """
     import scipy.sparse as sps
     from scipy.sparse import csgraph
-    from scipy.sparse.linalg import spsolve
 
     if contacts.n_contacts == 0:
         return 0
@@ -213,19 +212,19 @@ def spanning_rank(contacts: Contacts, n_grains: int, grains: np.ndarray | None =
         key = np.minimum(ca, cb) * n_grains + np.maximum(ca, cb)
         uniq, first = np.unique(key, return_index=True)
         want = np.minimum(pred[child], child) * n_grains + np.maximum(pred[child], child)
+        k_tree = first[np.searchsorted(uniq, want)]
         in_tree = np.zeros(ca.size, dtype=bool)
-        in_tree[first[np.searchsorted(uniq, want)]] = True
-        nodes = np.unique(np.concatenate([ca, cb]))
-        idx = -np.ones(n_grains, dtype=int)
-        idx[nodes] = np.arange(nodes.size)
-        ta, tb, tl = idx[ca[in_tree]], idx[cb[in_tree]], cl[in_tree]
-        m = ta.size
-        inc = sps.coo_matrix((np.r_[-np.ones(m), np.ones(m)], (np.r_[np.arange(m), np.arange(m)], np.r_[ta, tb])),
-                             shape=(m, nodes.size)).tocsr()
-        lap = (inc.T @ inc).tolil()
-        lap[0, 0] += 1.0             # pin the first grain: the tree Laplacian is then regular
-        u = np.column_stack([spsolve(lap.tocsc(), inc.T @ tl[:, k]) for k in range(2)])
-        ra, rb = idx[ca[~in_tree]], idx[cb[~in_tree]]
+        in_tree[k_tree] = True
+        # unwrap: u_child - u_parent = the tree contact's branch vector, oriented parent -> child; the sum
+        # along each path to the root by pointer doubling (log2(depth) vectorised steps, no loop over grains)
+        parent = np.arange(n_grains)
+        parent[child] = pred[child]
+        u = np.zeros((n_grains, 2))
+        u[child] = np.where((ca[k_tree] == pred[child])[:, None], cl[k_tree], -cl[k_tree])
+        while np.any(parent[parent] != parent):
+            u += u[parent] * (parent != np.arange(n_grains))[:, None]
+            parent = parent[parent]
+        ra, rb = ca[~in_tree], cb[~in_tree]
         wind.append(cl[~in_tree] - (u[rb] - u[ra]))
     W = np.vstack(wind)
     if W.size == 0:
