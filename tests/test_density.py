@@ -353,3 +353,13 @@ def test_harmonics_never_call_sympy_integrate(monkeypatch):
     for text in ("(1 + f*cos(2*(t - s0)) + g*sin(4*t))/(2*pi)", "exp(q*cos(2*(t - s0)))/(2*pi*besseli(0, q))"):
         h = D.parse_density(text).harmonics()
         assert h.method == "exact"
+
+
+def test_normalisation_of_a_high_harmonic_is_exact_not_aliased():
+    # int_0^2pi cos(n t) dt = 0 for every integer n >= 1 (by hand), so (1 + cos(1e9 t))/(2 pi) integrates
+    # to exactly 1; equispaced samples alias cos(1e9 t) and would give 2
+    for n in ("10**9", "4097", "2**40"):
+        d = D.parse_density(f"(1 + cos({n}*t))/(2*pi)")
+        assert D.check_normalisation(d) == 1.0
+        h = d.harmonics()
+        assert h.method == "exact" and all(h.coeffs.get(s, 0) == 0 for m in (2, 4, 6) for s in HARMONIC_SYMBOLS[m])

@@ -28,7 +28,11 @@ def _nterms(c: sp.Expr) -> int:
     return len(sp.Add.make_args(c))
 
 
-_MAX_DEGREE = 4096
+#: Highest harmonic the exact reduction keeps. The work is bounded by the number of terms
+#: (:data:`_MAX_WORK`), not by the degree (coefficients are kept by degree in a dict), so the bound is
+#: only where a float angle ``k t`` stops meaning anything: a sampled or trapezoid path aliases such
+#: harmonics (``(1 + cos(10**9 t))/(2 pi)`` integrates to exactly 1, which 4096 samples cannot see).
+_MAX_DEGREE = 2**53
 _MAX_WORK = 30_000     # term products allowed in one reduction (bounds its time)
 
 
