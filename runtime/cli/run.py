@@ -12,7 +12,6 @@ outputs (``results.json``, ``results.md``, ``results.csv``) go to the scene's ``
 
 from __future__ import annotations
 
-import sys
 
 
 def add_arguments(p) -> None:
@@ -41,10 +40,11 @@ def run(args) -> int:
     if args.plan:
         print(sc.format_plan(s, steps))
         return 1 if s.refusals else 0
-    progress = None if args.quiet else (lambda msg: print(f"[grainmech run {s.name}] {msg}", file=sys.stderr))
-    result = sc.run_scene(s, progress=progress)
-    if not args.quiet:
-        print(f"[grainmech run {s.name}] wrote {', '.join(result['outputs'])} ({result['seconds']:.2f} s)",
-              file=sys.stderr)
+    from grainmech.runtime import progress  # the one progress mechanism (stderr; nothing with --quiet)
+
+    progress.set_quiet(args.quiet)
+    with progress.task(f"grainmech run {s.name}"):
+        result = sc.run_scene(s, progress=lambda msg: progress.message(f"[grainmech run {s.name}] {msg}"))
+    progress.message(f"[grainmech run {s.name}] wrote {', '.join(result['outputs'])} ({result['seconds']:.2f} s)")
     print(sc.format_plan(s, [sc.Step(**st) for st in result["plan"]]))
     return 0
