@@ -135,12 +135,7 @@ def model_matrix(kind: str, constants, fabric, density: str = "isotropic") -> np
     if kind not in NAMES:
         raise ValueError(f"unknown tensor kind {kind!r}; expected one of {', '.join(NAMES)}")
     fab = as_fabric(fabric)
-    if isinstance(constants, dict):
-        c = [float(constants[n]) for n in NAMES[kind]]
-    else:
-        c = [float(v) for v in constants]
-    if len(c) != len(NAMES[kind]):
-        raise ValueError(f"{kind} needs {len(NAMES[kind])} constants {NAMES[kind]}, got {len(c)}")
+    c = constants_vector(kind, NAMES[kind], constants)
     if density == "isotropic":
         from grainmech.generated import closed_forms_2d as f
 
@@ -343,6 +338,15 @@ def invert(matrix, kind: str, fabric, density: str = "isotropic", subspace="auto
     fit = fit_design(D, y, names, rtol)
     return Inversion(tensor=kind, density=density, subspace=sub, projector=P, asymmetry=asym,
                      inadmissible=inadmissible_constants(kind, fit["constants"]), notes=notes, **fit)
+
+
+def constants_vector(kind: str, names, constants) -> list[float]:
+    """The grain-pair constants ``names`` of ``kind`` as floats, from a dict keyed by name or a sequence
+    in that order (2-D and 3-D alike)."""
+    c = [float(constants[n]) for n in names] if isinstance(constants, dict) else [float(v) for v in constants]
+    if len(c) != len(names):
+        raise ValueError(f"{kind} needs {len(names)} constants {tuple(names)}, got {len(c)}")
+    return c
 
 
 def check_rtol(rtol) -> None:

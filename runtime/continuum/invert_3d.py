@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grainmech.derive import notation_3d as N3
-from grainmech.runtime.continuum.invert import Inversion, check_input, check_rtol, fit_design
+from grainmech.runtime.continuum.invert import Inversion, check_input, check_rtol, constants_vector, fit_design
 
 NAMES: dict[str, tuple[str, ...]] = {
     "C_M": ("K_n^M", "K_s^M"),
@@ -123,9 +123,7 @@ def model_matrix(kind: str, constants, fabric: Fabric3D, density: str = "isotrop
     _check(kind, density)
     if not isinstance(fabric, Fabric3D):
         raise ValueError(f"fabric must be a Fabric3D, got {type(fabric).__name__}")
-    c = [float(constants[n]) for n in NAMES[kind]] if isinstance(constants, dict) else [float(v) for v in constants]
-    if len(c) != len(NAMES[kind]):
-        raise ValueError(f"{kind} needs {len(NAMES[kind])} constants {NAMES[kind]}, got {len(c)}")
+    c = constants_vector(kind, NAMES[kind], constants)
     if density == "isotropic":
         from grainmech.generated import closed_forms_3d as f
 
