@@ -31,3 +31,5 @@ def test_quick_run_reports_both_goals(tmp_path):
     assert [g["goal"] for g in res["goals"]] == ["C^M, C^m, A on 1e4 spheres under 60 s",
                                                  "C^M on 1e5 spheres under 10 min and 16 GB"]
     assert all("error" not in r for r in res["C_M_ladder"]["runs"])
+    # the iterative C^M against the direct solver's of the same crystal (a different algorithm)
+    assert res["C_M_cg"]["runs"][0]["max_relative_difference_from_direct"] < 1e-10

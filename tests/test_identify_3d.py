@@ -347,3 +347,8 @@ def test_memory_estimate_of_spheres_follows_the_benchmark_and_refuses_1e5_on_16_
     limits.check_grains(10_427, "test", memory=16 * 2**30, dim=3)
     with pytest.raises(RefusedError, match="spheres needs about"):
         limits.check_grains(102_600, "test", memory=16 * 2**30, dim=3)
+    # without a factor (solver='cg') the estimate is linear: 0.29 GB measured at 10 427 spheres (VmHWM)
+    assert 0.29e9 <= limits.identify_bytes(10_427, dim=3, solver="cg") < 1e9
+    limits.check_grains(102_600, "test", memory=16 * 2**30, dim=3, solver="cg")
+    with pytest.raises(RefusedError, match="solver='cg' needs 30 kB per sphere"):
+        limits.check_grains(102_600, "test", memory=16 * 2**30, dim=3, solver="cholmod")

@@ -9,7 +9,9 @@ before it allocates, so that ``grainmech run --plan`` refuses exactly what a run
   of ``docs/benchmarks.md`` (1e5 grains, all three tensors: 1.4 GB with SuperLU; 1e6 grains,
   C^M: 8.2 GiB with CHOLMOD), rounded up to :data:`BYTES_PER_GRAIN` = 16 kB per grain; for
   spheres (``dim=3``) :data:`BYTES_1E4_SPHERES` ``(n/1e4)^1.3`` from ``docs/bench/identify_3d.json``
-  (2.44 GB at 10 427 spheres, peak growing as N^1.30: the fill of a 3-D factor is not linear).
+  (2.44 GB at 10 427 spheres, peak growing as N^1.30: the fill of a 3-D factor is not linear); with
+  ``solver='cg'`` (no factor) :data:`BYTES_PER_SPHERE_CG` per sphere (0.29 GB measured at 10 427
+  spheres, interpreter included, rounded up).
 * :func:`check_grains` refuses a grain count above :data:`MAX_GRAINS` or whose estimate exceeds
   the machine's physical memory (:func:`machine_memory`).
 * :func:`npz_members` reads the declared shape and dtype of every member of an ``.npz``
@@ -32,6 +34,8 @@ MAX_GRAINS = 20_000_000
 BYTES_PER_GRAIN = 16_000
 #: Memory estimate of ``identify`` on 1e4 spheres (bytes) and its exponent in N (the 3-D benchmark, rounded up).
 BYTES_1E4_SPHERES, SPHERE_EXPONENT = 2_500_000_000, 1.3
+#: Memory estimate of ``identify(..., solver='cg')`` per sphere (bytes): K_ff and S, no factor, a few blocks of vectors.
+BYTES_PER_SPHERE_CG = 30_000
 #: Largest element count of one array member of an assembly archive (2 coordinates per grain).
 MAX_MEMBER_ELEMENTS = 2 * MAX_GRAINS
 
@@ -44,9 +48,11 @@ def machine_memory() -> int:
         return 0
 
 
-def identify_bytes(n_grains: int, dim: int = 2) -> int:
-    """Estimated peak memory of ``identify`` on ``n_grains`` grains (bytes; ``dim=3``: spheres), see the module
-    docstring."""
+def identify_bytes(n_grains: int, dim: int = 2, solver: str = "auto") -> int:
+    """Estimated peak memory of ``identify`` on ``n_grains`` grains (bytes; ``dim=3``: spheres) with ``solver``,
+    see the module docstring."""
+    if dim == 3 and solver == "cg":
+        return int(n_grains) * BYTES_PER_SPHERE_CG
     if dim == 3:
         return int(BYTES_1E4_SPHERES * (int(n_grains) / 1e4) ** SPHERE_EXPONENT)
     return int(n_grains) * BYTES_PER_GRAIN
@@ -56,19 +62,22 @@ def _gib(b: float) -> str:
     return f"{b / 2**30:.3g} GiB"
 
 
-def check_grains(n_grains: int, where: str, identify: bool = True, memory: int | None = None, dim: int = 2) -> None:
+def check_grains(n_grains: int, where: str, identify: bool = True, memory: int | None = None, dim: int = 2,
+                 solver: str = "auto") -> None:
     """Refuse (:class:`RefusedError`) ``n_grains`` above :data:`MAX_GRAINS`, or, with ``identify``,
-    whose memory estimate (:func:`identify_bytes` in dimension ``dim``) exceeds ``memory`` (default:
-    the machine's physical memory)."""
+    whose memory estimate (:func:`identify_bytes` in dimension ``dim`` with ``solver``) exceeds ``memory``
+    (default: the machine's physical memory)."""
     n = int(n_grains)
     if n > MAX_GRAINS:
         raise RefusedError(f"{where}: {n:.3g} grains is more than the {MAX_GRAINS:.3g} grainmech builds or reads")
     if identify:
         mem = machine_memory() if memory is None else int(memory)
-        need = identify_bytes(n, dim)
+        need = identify_bytes(n, dim, solver)
         if mem and need > mem:
             rule = (f"{BYTES_PER_GRAIN // 1000} kB per grain" if dim != 3 else
-                    f"{BYTES_1E4_SPHERES / 1e9:g} GB at 1e4 spheres, growing as N^{SPHERE_EXPONENT}")
+                    f"{BYTES_PER_SPHERE_CG // 1000} kB per sphere with solver='cg'" if solver == "cg" else
+                    f"{BYTES_1E4_SPHERES / 1e9:g} GB at 1e4 spheres, growing as N^{SPHERE_EXPONENT}; "
+                    f"solver='cg' needs {BYTES_PER_SPHERE_CG // 1000} kB per sphere")
             raise RefusedError(f"{where}: identifying {n:.3g} {'spheres' if dim == 3 else 'grains'} needs about "
                                f"{_gib(need)} ({rule}), more than this machine's {_gib(mem)}")
 

@@ -18,6 +18,8 @@ Goals of the 3-D issue, measured (never asserted):
   of spheres; the 1e5 run is made only where that fit predicts it within 3x the time goal and
   within the memory goal and 80 % of the machine's memory, else the prediction is recorded as
   the result (``"run": false``);
+* the same C^M by conjugate gradients (``solver='cg'``, no factorisation): on the 1e4 crystal beside the
+  direct solver's C^M (their largest relative difference), and on the 1e5 one, against the same goal;
 * what the default SuperLU reaches: the same C^M ladder with ``solver='splu'`` from small to
   large, stopped after the first step slower than :data:`SPLU_CAP_S`.
 
@@ -77,6 +79,7 @@ out = {"n_spheres": a.n_grains, "cells": n, "build_s": t1 - t0, "identify_s": t2
        "n_contacts": d["n_contacts"], "n_dofs": d["n_dofs"], "n_free_dofs": d["n_free_dofs"],
        "factors": d["factors"], "factor_seconds": d["factor_seconds"],
        "solve_seconds": {k: v["solve_seconds"] for k, v in d["tensors"].items()}, "n_rattlers": len(d["rattlers"]),
+       "cg_iterations": {k: v["cg_iterations"] for k, v in d["tensors"].items() if "cg_iterations" in v},
        "tensors": task["tensors"]}
 if C is not None:
     out["C_M"] = C.tolist()
@@ -220,7 +223,31 @@ def run(out=None, quick: bool = False, log=print) -> dict:
                               "than the goal or 80 % of this machine" if not quick else "quick run"),
                       "solver": solver, "met": False if not quick else None})
 
-    # 3. how far the default SuperLU gets
+    # 3. C^M by conjugate gradients (solver='cg'): at 1e4 spheres beside the direct solver's C^M of part 1, at 1e5
+    cg_rows = []
+    for n in ((cells_all,) if quick else (cells_all, CELLS_1E5)):
+        r = _child(n, ["C_M"], "cg", timeout=1800 if n == cells_all else 3 * GOAL_CM_S)
+        if "error" not in r and ok and n == cells_all:
+            ref = np.asarray(ok[0]["C_M"])
+            r["max_relative_difference_from_direct"] = float(np.abs(np.asarray(r["C_M"]) - ref).max() / np.abs(ref).max())
+        cg_rows.append(r)
+        log(f"3-D identify C^M (cg), {n}^3 cells: " + (r["error"] if "error" in r else
+            f"{r['n_spheres']} spheres {r['identify_s']:.1f} s, {r['cg_iterations']['C_M']} iterations, "
+            f"peak {r['peak_rss_mb']:.0f} MB"))
+    res["C_M_cg"] = {"solver": "cg", "runs": cg_rows}
+    big_cg = next((r for r in cg_rows if r.get("cells") == CELLS_1E5), None)
+    if big_cg is not None:
+        g = {"goal": "C^M on 1e5 spheres under 10 min and 16 GB, by conjugate gradients (solver='cg')",
+             "solver": "cg", "run": True}
+        if "error" in big_cg:
+            g.update(error=big_cg["error"], met=False)
+        else:
+            g.update(n_spheres=big_cg["n_spheres"], seconds=big_cg["identify_s"],
+                     peak_gb=big_cg["peak_rss_mb"] / 1024, iterations=big_cg["cg_iterations"]["C_M"],
+                     met=big_cg["identify_s"] < GOAL_CM_S and big_cg["peak_rss_mb"] < GOAL_CM_GB * 1024)
+        goals.append(g)
+
+    # 4. how far the default SuperLU gets
     srows = []
     for n in splu_ladder:
         r = _child(n, ["C_M"], "splu", timeout=4 * SPLU_CAP_S)

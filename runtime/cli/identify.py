@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--G-t", dest="G_t", type=float, default=None,
                         help="3-D only: twisting stiffness about the normal G_t, kN mm (default: G)")
     parser.add_argument("--method", default="condensation", help="condensation (Schur complement) or energy")
-    parser.add_argument("--solver", default="auto", help="auto, splu or cholmod")
+    parser.add_argument("--solver", default="auto", help="auto, splu, cholmod or cg (conjugate gradients, no factorisation: for cells too large to factor)")
     parser.add_argument("--diameter", type=float, default=None, metavar="D",
                         help="disk diameter of the paper's assemblies A, B, C in mm (default 1; the paper does not "
                              "state it: the output names the one its Table 1 implies)")

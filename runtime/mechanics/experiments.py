@@ -395,7 +395,13 @@ def condensation(system: System, exp: Experiment, factor: Factor) -> np.ndarray:
     X = (system.B.T @ DQ)[free]
     M = Q.T @ DQ
     if free.size:
-        M = M - X.T @ factor.solve(X)
+        Y = factor.solve(X)
+        if factor.iterative:
+            # the energy Q^T D Q - 2 X^T Y + Y^T K Y is stationary at Y = K^-1 X, so a solve error e moves M
+            # by e^T K e only (second order); X^T Y alone would carry it to first order
+            M = M - 2.0 * (X.T @ Y) + Y.T @ factor.apply(Y)
+        else:
+            M = M - X.T @ Y
     M = 0.5 * (M + M.T)
     return M / system.volume
 

@@ -14,7 +14,7 @@ import scipy.sparse as sp
 if TYPE_CHECKING:
     from grainmech.runtime.mechanics.experiments import Experiment, System
 
-SOLVERS = ("auto", "splu", "cholmod")
+SOLVERS = ("auto", "splu", "cholmod", "cg")
 #: relative size of a pivot below which K_ff is declared singular (a floppy mode)
 PIVOT_TOL = 1e-12
 #: relative residual of the solves above which the result is refused
@@ -62,7 +62,11 @@ class Factor:
 
     ``solver``: 'splu' (``scipy.sparse.linalg.splu`` with ``permc_spec='MMD_AT_PLUS_A'`` and
     ``SymmetricMode``),
-    'cholmod' (``sksparse.cholmod.cholesky``) or 'auto' (cholmod when importable).
+    'cholmod' (``sksparse.cholmod.cholesky``), 'auto' (cholmod when importable), or 'cg': no
+    factorisation, conjugate gradients on the Jacobi-scaled matrix for every solve
+    (:mod:`grainmech.runtime.mechanics.cg`; ``iterative`` is then True and ``iterations`` lists the
+    iteration count of each solve).  CG does not see a mechanism that the loads do not excite (its
+    energy is then still the relaxed one); the direct solvers refuse every singular ``K_ff``.
     Raises :class:`FloppyModeError` when ``K_ff`` is singular: SuperLU reports
     an exactly singular factor, or a pivot is below ``PIVOT_TOL`` times the
     largest, or CHOLMOD finds the matrix not positive definite.  ``dof_names``
@@ -99,8 +103,11 @@ class Factor:
         Ks.data *= self.scale[Ks.indices]                           # rows
         Ks.data *= np.repeat(self.scale, np.diff(Ks.indptr))        # columns
         self.Ks = Ks
+        self.iterations: list[int] = []
         if self.n == 0:
             self._solve = lambda rhs: np.zeros_like(rhs)
+        elif solver == "cg":
+            self._solve = self._unscaled(self._cg)
         elif solver == "splu":
             self._factor_splu()
         else:
@@ -172,6 +179,26 @@ class Factor:
             self._floppy(f.P()[small], "CHOLMOD pivots of the Jacobi-scaled matrix below 1e-12")
         self._solve = self._unscaled(f.solve_A if hasattr(f, "solve_A") else f)
 
+    @property
+    def iterative(self) -> bool:
+        """True for 'cg': solves are accurate to the CG tolerance, not to round-off."""
+        return self.solver == "cg"
+
+    def _cg(self, rhs_scaled):
+        from grainmech.runtime.mechanics.cg import CGError, block_cg
+
+        try:
+            x, it = block_cg(self.Ks, rhs_scaled)
+        except CGError as exc:
+            raise FloppyModeError(f"the {self.n} free DOFs: {exc}") from exc
+        self.iterations.append(it)
+        return x
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        """``K_ff x`` for [n] or [n, k], from the scaled copy (``K = S^-1 Ks S^-1``)."""
+        sc = self.scale if x.ndim == 1 else self.scale[:, None]
+        return (self.Ks @ (x / sc)) / sc
+
     def _unscaled(self, solve_scaled):
         """``K^-1 rhs = S Ks^-1 (S rhs)`` from a solver of the scaled matrix."""
         s = self.scale
@@ -189,8 +216,7 @@ class Factor:
             return np.zeros_like(rhs)
         x = np.asarray(self._solve(rhs))
         x = x.reshape(rhs.shape)
-        sc = self.scale if rhs.ndim == 1 else self.scale[:, None]
-        res = (self.Ks @ (x / sc)) / sc - rhs  # K x - rhs, K = S^-1 Ks S^-1, without a copy of K
+        res = self.apply(x) - rhs  # without a copy of K
         scale = np.linalg.norm(rhs)
         if scale > 0 and np.linalg.norm(res) > RESIDUAL_TOL * scale:
             raise FloppyModeError(f"the solve of K_ff has a relative residual {np.linalg.norm(res) / scale:.2e} "

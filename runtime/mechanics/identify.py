@@ -158,7 +158,7 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
     tensors : any of 'C_M', 'C_m', 'A'; only their load cases are run.
     bc : 'paper' (eqs. 25-27), 'periodic' (relaxed homogenisation) or 'affine' (Voigt).
     method : 'condensation' (Schur complement) or 'energy' (the paper's energies + least squares).
-    solver : 'auto', 'splu' or 'cholmod'.
+    solver : 'auto', 'splu', 'cholmod' or 'cg' (iterative, for cells too large to factor: ``Factor``).
     contacts : precomputed contacts (default ``find_contacts`` of the assembly).
 
     Diagnostics: ``n_grains``, ``n_contacts`` (load-bearing), ``rattlers``
@@ -183,7 +183,7 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
     if dim == 2 and G_t is not None:
         raise ValueError(f"identify: G_t (twisting stiffness) is for 3-D assemblies; {assembly.name!r} is 2-D")
     # the memory estimate against this machine, before contacts or matrices are allocated
-    check_grains(assembly.n_grains, f"identify on assembly {assembly.name!r}", dim=assembly.dim)
+    check_grains(assembly.n_grains, f"identify on assembly {assembly.name!r}", dim=assembly.dim, solver=solver)
     if isinstance(tensors, str):
         tensors = (tensors,)
     tensors = tuple(tensors)
@@ -262,6 +262,8 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
             M, info = ex.by_energy(system, exp, factor)
             entry["energy_method"] = info
         entry["solve_seconds"] = time.perf_counter() - t0
+        if factor.iterative:
+            entry["cg_iterations"] = list(factor.iterations)
         if exp.anchor_rule is not None:
             entry["anchor_rule"] = exp.anchor_rule
             if exp.anchor_rule == "shortest":

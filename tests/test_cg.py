@@ -1,0 +1,124 @@
+"""solver='cg': conjugate gradients for K_ff (runtime/mechanics/cg.py) against direct solves.
+
+References: scipy's sparse LU (``spsolve``) for the linear solves; ``identify`` with the direct
+solver SuperLU for the tensors (a different algorithm on the same equations); for the stationary
+energy form of ``condensation``, the size of its error: a solve error ``e`` of relative size
+``eps`` moves ``X^T K^-1 X`` by ``e^T K e`` (order ``eps^2``), the plain ``X^T Y`` by order ``eps``.
+"""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as sla
+
+from grainmech.runtime.assembly import Assembly
+from grainmech.runtime.assembly.lattices import fcc, with_vacancies
+from grainmech.runtime.mechanics import cg
+from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.contacts import find_contacts
+from grainmech.runtime.mechanics.factor import Factor, FloppyModeError
+from grainmech.runtime.mechanics.identify import identify
+from grainmech.runtime.mechanics.stiffness import contact_stiffness
+from grainmech.runtime.packing import tridisperse
+
+KN, KS = 17.5, 8.75
+
+
+def _spd(n, seed):
+    rng = np.random.default_rng(seed)
+    A = sp.random(n, n, density=0.05, random_state=rng)
+    return (A @ A.T + sp.eye(n) * 0.1).tocsr()
+
+
+def test_block_cg_matches_spsolve_column_by_column_with_a_zero_column():
+    A = _spd(200, 0)
+    B = np.random.default_rng(1).normal(size=(200, 4))
+    B[:, 2] = 0.0
+    X, it = cg.block_cg(A, B, rtol=1e-12)
+    for j in range(4):
+        ref = sla.spsolve(A.tocsc(), B[:, j])
+        assert np.allclose(X[:, j], ref, rtol=0, atol=1e-9 * max(1.0, np.abs(ref).max()))
+    assert np.all(X[:, 2] == 0.0)
+    assert 0 < it <= 200 + 50          # CG's finite termination, plus round-off
+    x1, _ = cg.block_cg(A, B[:, 0], rtol=1e-12)
+    assert x1.shape == (200,) and np.allclose(x1, X[:, 0], atol=1e-9)
+
+
+def test_block_cg_on_an_inconsistent_singular_system_names_the_failure():
+    # diag(1, ..., 1, 0) with a load on the zero row: no solution. CG solves the regular part in one
+    # step; the next directions fall into the null vector (p.A.p -> 0, then <= 0 in round-off): a breakdown, named
+    n = 50
+    A = sp.diags(np.r_[np.ones(n - 1), 0.0]).tocsr()
+    b = np.ones(n)
+    with pytest.raises(cg.CGError, match=r"broke down .*right-hand side\(s\) 0: .*floppy mode"):
+        cg.block_cg(A, b)
+    # a slowly converging system cut short: the iteration bound, named
+    A2 = sp.diags(np.linspace(1e-6, 1.0, 400)).tocsr()
+    with pytest.raises(cg.CGError, match=r"reached maxiter = 5 after 5 iterations"):
+        cg.block_cg(A2, np.ones(400), maxiter=5)
+
+
+def test_block_cg_stall_rule_compares_with_the_residual_a_window_earlier(monkeypatch):
+    # CG on a spectrum spread over six decades lowers its residual by far less than 2x in 3 iterations at
+    # first; with a window of 3 that counts as stalled (with the default window of 500 it converges)
+    monkeypatch.setattr(cg, "STALL_WINDOW", 3)
+    A = sp.diags(np.linspace(1e-6, 1.0, 400)).tocsr()
+    with pytest.raises(cg.CGError, match=r"stalled \(less than 2x lower over the last 3 iterations\)"):
+        cg.block_cg(A, np.ones(400), maxiter=100000)
+
+
+def _random_packing_2d():
+    return tridisperse(64, 1)
+
+
+@pytest.mark.parametrize("bc", ["periodic", "paper"])
+def test_cg_equals_the_direct_solver_on_a_random_packing_with_kns_and_G(bc):
+    a = _random_packing_2d()
+    kw = dict(k_n=KN, k_s=KS, k_ns=2.0, G=0.3, bc=bc)
+    direct = identify(a, solver="splu", **kw)
+    it = identify(a, solver="cg", **kw)
+    for t in ("C_M", "C_m", "A"):
+        x, y = getattr(direct, t), getattr(it, t)
+        assert np.abs(x - y).max() <= 1e-12 * np.abs(x).max(), t
+    assert it.diagnostics["solver"] == ["cg"]
+    assert all(n > 0 for n in it.diagnostics["tensors"]["C_M"]["cg_iterations"])
+
+
+def test_cg_equals_the_direct_solver_on_spheres_both_methods():
+    a = with_vacancies(fcc(3, 3, 3), 0.05, 0)
+    kw = dict(k_n=KN, k_s=KS, G=0.3, G_t=0.1, bc="periodic", tensors=("C_M",))
+    direct = identify(a, solver="splu", **kw)
+    for method in ("condensation", "energy"):
+        it = identify(a, solver="cg", method=method, **kw)
+        assert np.abs(it.C_M - direct.C_M).max() <= 1e-12 * np.abs(direct.C_M).max(), method
+
+
+def test_condensation_with_an_iterative_solve_is_accurate_to_second_order(monkeypatch):
+    a = _random_packing_2d()
+    c = find_contacts(a.centres, a.radii, a.cell)
+    k = contact_stiffness(c.n_contacts, KN, KS, 2.0, 0.3)
+    s = ex.build_system(a.centres, a.radii, a.volume, c, k)
+    e = ex.make_experiment(s, "C_M", "periodic")
+    free = s.dofs[~e.prescribed]
+    K = s.S[free][:, free].tocsc()
+    exact = ex.condensation(s, e, Factor(K, "splu"))
+    eps = 1e-5
+    monkeypatch.setattr(cg, "RTOL", eps)
+    f = Factor(K, "cg")
+    monkeypatch.setattr(f, "solve", lambda rhs: f._solve(np.asarray(rhs, dtype=float)))
+    approx = ex.condensation(s, e, f)
+    err = np.abs(approx - exact).max() / np.abs(exact).max()
+    # the first-order form X^T Y would be off by ~eps; the stationary one by ~eps^2 times the conditioning
+    Q = ex._Q(s, e)
+    X = (s.B.T @ (s.D @ Q))[free]
+    Y = f._solve(X)
+    first_order = np.abs((Q.T @ (s.D @ Q) - X.T @ Y) / s.volume - exact).max() / np.abs(exact).max()
+    assert first_order > 10 * err
+    assert err < 1e-7
+
+
+def test_cg_refuses_a_floppy_cell_with_the_floppy_mode_error():
+    chain = Assembly(centres=np.c_[np.arange(6) + 0.5, np.full(6, 2.0)], radii=np.full(6, 0.5),
+                     cell=np.diag([6.0, 5.0]))
+    with pytest.raises(FloppyModeError, match="floppy mode"):
+        identify(chain, k_n=KN, k_s=KS, bc="periodic", solver="cg")
