@@ -1,0 +1,64 @@
+"""The textual specification of an assembly for the command line (never evaluated)."""
+
+from __future__ import annotations
+
+from grainmech.runtime.assembly.builders import PAPER_LAYOUTS, hexagonal, paper_assembly
+from grainmech.runtime.assembly.core import Assembly
+from grainmech.runtime.assembly.io import load
+
+SPEC_HELP = ("an assembly: A | B | C (Section 4.1), hexagonal:NX:NY[:D], tridisperse:N:SEED (Section 4.2), "
+             "sc:NX:NY:NZ[:D] | bcc:NX:NY:NZ[:D] | fcc:NX:NY:NZ[:D] (sphere crystals, conventional cubic cells), "
+             "spheres:N:SEED (jammed tridisperse spheres), "
+             "or a path to a .npz/.json file written by grainmech")
+
+
+def _spec_int(text: str, what: str, spec: str) -> int:
+    try:
+        v = int(text, 10)
+    except ValueError:
+        raise ValueError(f"assembly spec {spec!r}: {what} must be an integer, got {text!r}") from None
+    return v
+
+
+def from_spec(spec: str) -> Assembly:
+    """Build an assembly from text: ``A``/``B``/``C``, ``hexagonal:NX:NY[:D]``,
+    ``tridisperse:N:SEED``, ``sc|bcc|fcc:NX:NY:NZ[:D]`` (:mod:`.lattices`), ``spheres:N:SEED``, or a
+    path ending in ``.npz``/``.json``.  Never evaluates the text."""
+    spec = str(spec).strip()
+    head, *rest = spec.split(":")
+    key = head.lower()
+    if spec.upper() in PAPER_LAYOUTS:
+        return paper_assembly(spec.upper())
+    if key == "hexagonal" and len(rest) in (2, 3):
+        nx, ny = (_spec_int(t, w, spec) for t, w in zip(rest[:2], ("NX", "NY")))
+        d = 1.0
+        if len(rest) == 3:
+            try:
+                d = float(rest[2])
+            except ValueError:
+                raise ValueError(f"assembly spec {spec!r}: D must be a number of mm, got {rest[2]!r}") from None
+        return hexagonal(nx, ny, d)
+    if key in ("sc", "bcc", "fcc") and len(rest) in (3, 4):
+        from grainmech.runtime.assembly.lattices import cubic_crystal
+
+        nx, ny, nz = (_spec_int(t, w, spec) for t, w in zip(rest[:3], ("NX", "NY", "NZ")))
+        d = 1.0
+        if len(rest) == 4:
+            try:
+                d = float(rest[3])
+            except ValueError:
+                raise ValueError(f"assembly spec {spec!r}: D must be a number of mm, got {rest[3]!r}") from None
+        return cubic_crystal(key, nx, ny, nz, d)
+    if key == "tridisperse" and len(rest) == 2:
+        from grainmech.runtime.packing import tridisperse
+
+        n, seed = (_spec_int(t, w, spec) for t, w in zip(rest, ("N", "SEED")))
+        return tridisperse(n, seed)
+    if key == "spheres" and len(rest) == 2:
+        from grainmech.runtime.packing import spheres
+
+        n, seed = (_spec_int(t, w, spec) for t, w in zip(rest, ("N", "SEED")))
+        return spheres(n, seed)
+    if spec.lower().endswith((".npz", ".json")):
+        return load(spec)
+    raise ValueError(f"cannot read assembly spec {spec!r}; expected {SPEC_HELP}")
