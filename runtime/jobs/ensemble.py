@@ -286,7 +286,7 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
         store_dir = Path(store).expanduser().resolve()
     elif "store" in ens:
         from grainmech.runtime.jobs.checks import _Where
-        from grainmech.runtime.jobs.validate import _scene_path
+        from grainmech.runtime.jobs.validate_assembly import _scene_path
 
         store_dir = _scene_path(_Where(path), "ensemble", "store", ens["store"], _base_dir(path), allow_outside)
     else:

@@ -7,7 +7,7 @@ Units (conventions): mm, kN; ``k`` in kN/mm, ``G`` in kN mm, ``C`` in GPa, ``A``
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from grainmech.derive import notation
 
@@ -259,6 +259,15 @@ SECTIONS = {"density": DensityConfig, "assembly": AssemblyConfig, "contacts": Co
             "output": OutputConfig}
 #: Top-level keys of a scene file.
 TOP_KEYS = ("name", "description")
+
+
+def section_keys(section: str) -> tuple[str, ...]:
+    """The keys of ``[section]``: the fields of its dataclass (and [fabric]'s moment keys)."""
+    cls = SECTIONS[section]
+    if section == "assembly":
+        return ("builder",)  # + the builder's own parameters, see _assembly
+    keys = tuple(f.name for f in fields(cls))
+    return keys + (FabricConfig.MOMENT_KEYS if section == "fabric" else ())
 
 
 @dataclass

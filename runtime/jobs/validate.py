@@ -14,42 +14,33 @@ What is valid but cannot run here (an assembly too large for this machine's memo
 solver without scikit-sparse) is not an error of the file: it is recorded in
 ``Scene.refusals``, which ``grainmech run --plan`` prints as REFUSED and ``run_scene`` raises as
 :class:`~grainmech.errors.RefusedError` before any work.
+
+``[assembly]`` (builders, assembly files, the scene's paths) is validated in
+:mod:`grainmech.runtime.jobs.validate_assembly`, ``[density]`` in
+:mod:`grainmech.runtime.jobs.validate_density`; the other sections and the file itself here.
 """
 
 from __future__ import annotations
 
-import importlib
 import importlib.util
-import inspect
 import math
 import os
 import tomllib
-from dataclasses import fields
 from pathlib import Path
 
-import numpy as np
-
-from grainmech.derive import notation
 from grainmech.errors import InputError, RefusedError
-from grainmech.runtime.jobs.checks import (_boolean, _check_keys, _choice, _choices, _closest,
-                                           _integer, _num, _number, _string, _table, _type_name, _Where)
-from grainmech.runtime.jobs.schema import (BCS, BUILDERS, CRYSTALS, DENSITY_KINDS, DENSITY_KINDS_3D, FORMATS,
-                                           INVERT_DENSITIES, INVERT_SOURCES, MAX_N_K, MAX_NESTING, METHODS,
-                                           NONNEG_SAMPLES, SECTIONS, TENSORS, TOP_KEYS,
-                                           AssemblyConfig, AverageConfig, ContactsConfig, DensityConfig,
-                                           DispersionConfig,
-                                           ExperimentConfig, FabricConfig, InvertConfig, OutputConfig, Scene,
-                                           TensorsConfig, harmonic_names)
+from grainmech.runtime.jobs.checks import (_boolean, _check_keys, _choice, _choices, _closest, _integer, _num,
+                                           _number, _string, _table, _type_name, _Where)
+from grainmech.runtime.jobs.schema import (BCS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES, MAX_N_K, MAX_NESTING,
+                                           METHODS, SECTIONS, TENSORS, TOP_KEYS, AssemblyConfig, AverageConfig,
+                                           ContactsConfig, DispersionConfig, ExperimentConfig, FabricConfig,
+                                           InvertConfig, OutputConfig, Scene, TensorsConfig, section_keys)
+from grainmech.runtime.jobs.validate_assembly import _assembly, _scene_path, builder_keys, store_assembly
+from grainmech.runtime.jobs.validate_density import _density, fourier_xi
 
-
-def section_keys(section: str) -> tuple[str, ...]:
-    """The keys of ``[section]``: the fields of its dataclass (and [fabric]'s moment keys)."""
-    cls = SECTIONS[section]
-    if section == "assembly":
-        return ("builder",)  # + the builder's own parameters, see _assembly
-    keys = tuple(f.name for f in fields(cls))
-    return keys + (FabricConfig.MOMENT_KEYS if section == "fabric" else ())
-
+#: names that the scene front (``grainmech.runtime.jobs.scene``) and the tests import from here
+__all__ = ["load_scene", "parse_scene", "section_keys", "solver_names", "default_cache_dir", "builder_keys",
+           "store_assembly", "fourier_xi", "MAX_SCENE_BYTES"]
 
 
 # ----------------------------------------------------------------------------- sections
@@ -152,254 +143,6 @@ def _fabric(w, t: dict | None, has_assembly: bool) -> FabricConfig | None:
     raise w.err("fabric", ", ".join(sorted(given)) or None,
                 "expected either l (mm) and N_p (1/mm^2), or l2N_p (= l^2 N_p) and l4N_p (= l^4 N_p)")
 
-
-def builder_keys(builder: str) -> dict[str, object]:
-    """The keys of ``[assembly]`` with ``builder = NAME`` (besides ``builder``) and their defaults
-    (``inspect.Parameter.empty``: required): the parameters of the builder function of
-    :data:`~grainmech.runtime.jobs.schema.BUILDERS`, the same source the validation reads."""
-    return {n: p.default for n, p in _builder_parameters(builder).items()}
-
-
-def store_assembly(path: Path, root: Path, file: str = "store") -> AssemblyConfig:
-    """``[assembly] builder = "file"`` for an assembly file that a program (an ensemble's results store),
-    not a scene file, names: the same checks as a scene's ``path`` with ``root`` as the folder it may
-    not leave, and the file's declared sizes checked before it is read.  InputError naming ``file``."""
-    w = _Where(Path(file))
-    p = _scene_path(w, "assembly", "path", str(path), Path(root), False)
-    if p.suffix != ".npz" or not p.is_file():
-        raise w.err("assembly", "path", f"expected an .npz assembly file inside {str(root)!r}, got {p.name!r}")
-    try:
-        n, dim = _assembly_file_shape(w, p)
-    except ValueError as exc:
-        raise w.err("assembly", "path", str(exc)) from None
-    return AssemblyConfig(builder="file", path=p, n_grains=n, dim=dim)
-
-
-def _builder_parameters(builder: str) -> dict[str, inspect.Parameter]:
-    module, name = BUILDERS[builder]
-    fn = getattr(importlib.import_module(module), name)
-    return {n: p for n, p in inspect.signature(fn).parameters.items()
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
-
-
-def _option(w, key: str, v, param: inspect.Parameter):
-    """A builder option, checked against the parameter's annotation (int, float, bool, str, tuples)."""
-    ann = str(param.annotation).replace(" ", "")
-    optional = ann.endswith("|None") or ann.startswith("None|")
-    ann = ann.replace("|None", "").replace("None|", "")
-    if ann == "bool":
-        return _boolean(w, "assembly", key, v)
-    if ann == "int":
-        return _integer(w, "assembly", key, v)
-    if ann == "float":
-        return _number(w, "assembly", key, v)
-    if ann == "str":
-        return _string(w, "assembly", key, v)
-    if ann.startswith("tuple[int"):
-        n = ann.count("int")
-        if not (isinstance(v, list) and len(v) == n):
-            raise w.err("assembly", key, f"expected {n} integers, got {_type_name(v)}")
-        return tuple(_integer(w, "assembly", key, x) for x in v)
-    raise w.err("assembly", key, f"cannot be set from a scene (its type is {param.annotation}"
-                                 + (", optional" if optional else "") + ")")
-
-
-def _grains(builder: str, kw: dict) -> int | None:
-    """Grains the builder will make, from its options (None where the options do not say)."""
-    if builder == "hexagonal":
-        return int(kw.get("nx", 0)) * int(kw.get("ny", 0))
-    if builder == "paper":
-        from grainmech.runtime.assembly import PAPER_LAYOUTS
-
-        lay = PAPER_LAYOUTS.get(str(kw.get("name", "A")).upper())
-        rx, ry = kw.get("repeat", (1, 1))
-        return None if lay is None else (lay["cell"][0] * lay["cell"][1] - len(lay["vacancies"])) * rx * ry
-    if builder == "tridisperse":
-        return int(kw.get("n_grains", 0))
-    if builder == "crystal":
-        from grainmech.runtime.assembly.lattices import LATTICES
-
-        basis = LATTICES.get(str(kw.get("kind", "")), ((),))[0]
-        return int(kw.get("nx", 0)) * int(kw.get("ny", 0)) * int(kw.get("nz", 0)) * len(basis)
-    return None
-
-
-def _inside(p: Path, base: Path) -> bool:
-    try:
-        p.resolve().relative_to(base.resolve())
-        return True
-    except ValueError:
-        return False
-
-
-def _scene_path(w, section: str, key: str, text: str, base: Path, allow_outside: bool) -> Path:
-    """A path of the scene file: relative to ``base`` (the scene's folder), which it may not leave."""
-    p = Path(text).expanduser()
-    p = p if p.is_absolute() else base / p
-    if not allow_outside and not _inside(p, base):
-        raise w.err(section, key, f"{text!r} leaves the scene's folder {str(base)!r}; paths of a scene stay "
-                                  "inside its folder (give --out DIR for the output, or --allow-outside)")
-    return p.resolve()
-
-
-def _assembly_file_shape(w, p: Path) -> tuple[int, int]:
-    """``(grains, dimension)`` of an assembly file, its sizes checked (npz headers) before it is read."""
-    from grainmech.runtime.assembly import limits, load
-
-    if p.suffix == ".npz":
-        members = limits.npz_members(p)     # InputError for foreign, truncated or oversized archives
-        shape = members.get("radii", ((0,), None))[0]
-        n = int(shape[0]) if shape else 0
-        limits.check_grains(n, f"{w.file}: [assembly] path {p.name}", identify=False)
-    asm = load(p)                           # sizes are bounded now: read and validate it whole
-    return asm.n_grains, asm.dim
-
-
-def _assembly(w, t: dict | None, base: Path, allow_outside: bool) -> AssemblyConfig | None:
-    if t is None:
-        return None
-    if "builder" not in t:
-        raise w.err("assembly", "builder", f"missing; expected one of {', '.join(map(repr, BUILDERS))}")
-    b = _choice(w, "assembly", "builder", t["builder"], tuple(BUILDERS))
-    params = _builder_parameters(b)
-    valid = ("builder",) + tuple(params)
-    for key in t:
-        if key not in valid:
-            raise w.err("assembly", key, f"does not apply to builder {b!r}; {_closest(key, valid)}"
-                                         f"its keys: {', '.join(valid)}")
-    if b == "file":
-        if "path" not in t:
-            raise w.err("assembly", "path", "missing; expected the path of a .npz or .json assembly file, "
-                                            "relative to the scene file")
-        p = _scene_path(w, "assembly", "path", _string(w, "assembly", "path", t["path"]), base, allow_outside)
-        if p.suffix not in (".npz", ".json"):
-            raise w.err("assembly", "path", f"expected a .npz or .json assembly file, got {p.name!r}")
-        if not p.is_file():
-            raise FileNotFoundError(f"{w.file}: [assembly] path: no such file {str(p)!r} "
-                                    "(paths are relative to the scene file)")
-        try:
-            n, dim = _assembly_file_shape(w, p)
-        except ValueError as exc:
-            raise w.err("assembly", "path", str(exc)) from None
-        return AssemblyConfig(builder=b, path=p, n_grains=n, dim=dim)
-    kw = {}
-    for key, v in t.items():
-        if key != "builder":
-            kw[key] = _option(w, key, v, params[key])
-    missing = [n for n, p in params.items() if p.default is p.empty and n not in kw]
-    if missing:
-        raise w.err("assembly", missing[0], f"missing; builder {b!r} needs {', '.join(missing)}")
-    if b == "paper":
-        if str(kw["name"]).upper() not in ("A", "B", "C"):
-            raise w.err("assembly", "name", f"unknown paper assembly {kw['name']!r}; expected 'A', 'B' or 'C'")
-        kw["name"] = str(kw["name"]).upper()
-    for key in ("repeat",):
-        if key in kw and any(r < 1 for r in kw[key]):
-            raise w.err("assembly", key, f"expected positive integers, got {list(kw[key])}")
-    for key in ("nx", "n_grains", "diameter"):
-        if key in kw and not kw[key] > 0:
-            raise w.err("assembly", key, f"must be > 0, got {kw[key]}")
-    if b == "hexagonal" and (kw["ny"] < 2 or kw["ny"] % 2):
-        raise w.err("assembly", "ny", f"expected an even number of rows >= 2 (rows alternate), got {kw['ny']}")
-    if b == "crystal":
-        _crystal(w, kw)
-    return AssemblyConfig(builder=b, options=kw, n_grains=_grains(b, kw) or 0, dim=3 if b == "crystal" else 2)
-
-
-def _crystal(w, kw: dict) -> None:
-    """Options of builder "crystal" (``lattices.cubic_crystal``): a lattice of :data:`CRYSTALS`, positive cells."""
-    if kw["kind"] not in CRYSTALS:
-        raise w.err("assembly", "kind", f"unknown crystal {kw['kind']!r}; {_closest(kw['kind'], CRYSTALS)}"
-                                        f"expected one of {', '.join(map(repr, CRYSTALS))}")
-    for key in ("ny", "nz"):
-        if not kw[key] > 0:
-            raise w.err("assembly", key, f"must be > 0 (conventional cubic cells), got {kw[key]}")
-
-
-def _density(w, t: dict | None, has_assembly: bool, dim: int = 2) -> DensityConfig:
-    if t is None:
-        return DensityConfig(kind="measured" if has_assembly else "isotropic")
-    _check_keys(w, "density", t, section_keys("density"))
-    kind = _choice(w, "density", "kind", t.get("kind", "isotropic"), DENSITY_KINDS)
-    if dim == 3 and kind not in DENSITY_KINDS_3D:
-        raise w.err("density", "kind", f"{kind!r} is a 2-D density of the angle t; with a sphere (3-D) assembly "
-                                       f"the scene takes {' or '.join(map(repr, DENSITY_KINDS_3D))} (the "
-                                       "spherical-harmonic coefficients of the contact directions)")
-    allowed = {"isotropic": ("kind",), "measured": ("kind",), "fourier": ("kind", "coefficients"),
-               "expression": ("kind", "expr", "params", "normalize")}[kind]
-    for key in t:
-        if key not in allowed:
-            raise w.err("density", key, f"does not apply to kind = {kind!r} (its keys: {', '.join(allowed)})")
-    if kind == "measured":
-        if not has_assembly:
-            raise w.err("density", "kind", "'measured' takes the harmonics of an assembly's contacts; "
-                                           "this scene has no [assembly]")
-        return DensityConfig(kind="measured")
-    if kind == "isotropic":
-        return DensityConfig(kind="isotropic")
-    if kind == "fourier":
-        coeffs = _table(w, "density.coefficients", t.get("coefficients", {}))
-        _check_keys(w, "density", coeffs, harmonic_names())
-        c = {k: _number(w, "density", f"coefficients.{k}", v) for k, v in coeffs.items()}
-        _check_fourier_nonnegative(w, c)
-        return DensityConfig(kind="fourier", coefficients=c)
-    if "expr" not in t:
-        raise w.err("density", "expr", "missing; expected xi(t) as a string, e.g. \"(1 + 0.3*cos(2*t))/(2*pi)\"")
-    expr = _string(w, "density", "expr", t["expr"]).strip()
-    params = _table(w, "density.params", t.get("params", {}))
-    p = {k: _number(w, "density", f"params.{k}", v) for k, v in params.items()}
-    normalize = _boolean(w, "density", "normalize", t.get("normalize", False))
-    _check_expression(w, expr, p, normalize)
-    return DensityConfig(kind="expression", expr=expr, params=p, normalize=normalize)
-
-
-def fourier_xi(coefficients: dict, t: np.ndarray) -> np.ndarray:
-    """xi(t) = (1/2pi)[1 + sum_m a_m cos mt + b_m sin mt] (even Fourier form, conventions), [n]."""
-    xi = np.ones_like(t)
-    for m in notation.HARMONIC_ORDERS:
-        xi = xi + coefficients.get(f"a{m}", 0.0) * np.cos(m * t) + coefficients.get(f"b{m}", 0.0) * np.sin(m * t)
-    return xi / (2 * np.pi)
-
-
-def _check_fourier_nonnegative(w, c: dict) -> None:
-    t = np.linspace(0.0, 2 * np.pi, NONNEG_SAMPLES, endpoint=False)
-    with np.errstate(all="ignore"):
-        xi = fourier_xi(c, t)
-    if not np.all(np.isfinite(xi)):
-        raise w.err("density", "coefficients", "xi(t) overflows: the coefficients are too large to be a density")
-    k = int(np.argmin(xi))
-    if xi[k] < -1e-12:
-        raise w.err("density", "coefficients", f"xi(t) is negative: xi({t[k]:.4f}) = {xi[k]:.4g} < 0; a density of "
-                                               "contact directions must be >= 0 everywhere (eq. 17a)")
-
-
-def _check_expression(w, expr: str, params: dict, normalize: bool) -> None:
-    """Parse safely (grainmech.derive.density), check parameters, non-negativity and normalisation."""
-    from grainmech.derive import density as dens
-
-    try:
-        d = dens.parse_density(expr)
-    except ValueError as exc:
-        raise w.err("density", "expr", f"cannot use {expr!r}: {exc}") from None
-    free = [str(s) for s in d.params]
-    missing = [s for s in free if s not in params]
-    if missing:
-        raise w.err("density", "params", f"missing value(s) for {', '.join(missing)} (free parameters of expr "
-                                          f"{expr!r}); expected params = {{{', '.join(f'{s} = ...' for s in free)}}}")
-    for k in params:
-        if k not in free:
-            raise w.err("density", f"params.{k}", f"not a parameter of expr {expr!r}; "
-                                                  f"{_closest(k, free)}its free parameters: {', '.join(free) or 'none'}")
-    try:
-        dens.check_nonnegative(d, params, n_samples=NONNEG_SAMPLES)
-    except ValueError as exc:
-        raise w.err("density", "expr", str(exc)) from None
-    if not normalize:
-        try:
-            dens.check_normalisation(d, params)
-        except ValueError as exc:
-            raise w.err("density", "expr", f"{exc}; xi must integrate to 1 over [0, 2 pi) (eq. 17a), or set "
-                                           "normalize = true") from None
 
 
 def _is_packaged(path: Path) -> bool:
