@@ -121,35 +121,18 @@ def plan(scene: Scene) -> list[Step]:
             s.append(Step("rotational DOFs", "run", f"kept (K_s = {c.k_s:g}, K_ns = {c.k_ns:g}, G = {c.G:g}): "
                           "3 DOFs per grain (u1, u2, w)"))
         bc = scene.experiment.bc
-        eq = {"C_M": "eq. 25", "C_m": "eq. 26", "A": "eq. 27"}
-        for t in TENSORS:
-            if t in wanted:
-                s.append(Step(f"experiment {t} ({eq[t]})", "run", f"bc = {bc}, method = {scene.experiment.method}"
+        s += experiment_steps(wanted, lambda t: f"bc = {bc}, method = {scene.experiment.method}"
                               + ("; where the assembly carries no anchor branches identify also runs the "
                                  "'longest' anchor rule (same partition) for the sensitivity report"
-                                 if bc == "paper" and t != "C_M" and asm.builder != "paper" else "")))
-            else:
-                s.append(Step(f"experiment {t} ({eq[t]})", "skip", f"{t} is not in [tensors] wanted: its load "
-                              "cases are not run"))
-        share = ", ".join(wanted)
-        if bc == "affine":
-            s.append(Step("factorisation", "skip", "bc = affine: every DOF is prescribed; nothing to factor"))
-        else:
-            part = ("boundary grains and their immediate neighbours prescribed, the rest free" if bc == "paper"
-                    else "one grain's translations pinned, every other DOF free")
-            s.append(Step("factorisation", "run", f"solver = {scene.experiment.solver}; one factorisation of "
-                          f"K_ff per DOF partition ({part}): shared by {share}"
-                          + (" (one partition)" if len(wanted) > 1 else "")))
+                                 if bc == "paper" and t != "C_M" and asm.builder != "paper" else ""))
+        s.append(factorisation_step(scene, "grain", ", ".join(wanted) + (" (one partition)" if len(wanted) > 1
+                                                                         else "")))
 
     # -- closed forms (eqs. 29-31)
     geom = ("l, N_p of [fabric]" if asm is None else
             "the measured fabric (l^2 N_p, l^4 N_p" + (", harmonics" if d.kind == "measured" else "") + ")")
-    names = {"C_M": "closed form C_M (eqs. 29, 35)", "C_m": "closed form C_m (eqs. 30, 36)"}
-    for t in ("C_M", "C_m"):
-        if t in wanted:
-            s.append(Step(names[t], "run", f"{_module_label(scene)} at {_fmt_k(c)}, {geom}"))
-        else:
-            s.append(Step(names[t], "skip", f"{t} is not in [tensors] wanted = {list(wanted)}"))
+    s += closed_form_steps({"C_M": "closed form C_M (eqs. 29, 35)", "C_m": "closed form C_m (eqs. 30, 36)"}, wanted,
+                           f"{_module_label(scene)} at {_fmt_k(c)}, {geom}")
     if "A" in wanted:
         s.append(Step("closed form A^g (eqs. 31a, 37)", "run", f"{_module_label(scene)}, {geom}"))
         if c.G == 0:
@@ -194,6 +177,36 @@ def plan(scene: Scene) -> list[Step]:
     if scene.refusals and asm is None:
         s.insert(0, Step("scene", "refused", "; ".join(scene.refusals)))
     return s
+
+
+#: the identification experiment of each tensor (Section 3.2)
+EXPERIMENT_EQS = {"C_M": "eq. 25", "C_m": "eq. 26", "A": "eq. 27"}
+
+
+def experiment_steps(wanted, detail) -> list[Step]:
+    """The steps of the experiments of eqs. (25)-(27), one per tensor: run (``detail(tensor)`` says how) when
+    the tensor is wanted, else skipped."""
+    return [Step(f"experiment {t} ({EXPERIMENT_EQS[t]})", "run", detail(t)) if t in wanted else
+            Step(f"experiment {t} ({EXPERIMENT_EQS[t]})", "skip", f"{t} is not in [tensors] wanted: its load "
+                 "cases are not run") for t in TENSORS]
+
+
+def factorisation_step(scene: Scene, grain: str, shared: str) -> Step:
+    """The factorisation of K_ff, one per DOF partition of the boundary mode (``grain``: "grain" or "sphere";
+    ``shared``: the tensors whose load cases share it)."""
+    bc = scene.experiment.bc
+    if bc == "affine":
+        return Step("factorisation", "skip", "bc = affine: every DOF is prescribed; nothing to factor")
+    part = (f"boundary {grain}s and their immediate neighbours prescribed, the rest free" if bc == "paper"
+            else f"one {grain}'s translations pinned, every other DOF free")
+    return Step("factorisation", "run", f"solver = {scene.experiment.solver}; one factorisation of K_ff per DOF "
+                f"partition ({part}): shared by {shared}")
+
+
+def closed_form_steps(names: dict[str, str], wanted, detail: str) -> list[Step]:
+    """The closed forms of C_M and C_m (eqs. 29-30), steps named by ``names``: run (``detail``) when wanted."""
+    return [Step(names[t], "run", detail) if t in wanted else
+            Step(names[t], "skip", f"{t} is not in [tensors] wanted = {list(wanted)}") for t in ("C_M", "C_m")]
 
 
 def _dispersion_steps(scene: Scene) -> list[Step]:

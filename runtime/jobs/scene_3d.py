@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from grainmech.runtime.jobs.plan import _invert_hill
-from grainmech.runtime.jobs.schema import TENSORS, ContactsConfig, Scene, Step
+from grainmech.runtime.jobs.plan import _invert_hill, closed_form_steps, experiment_steps, factorisation_step
+from grainmech.runtime.jobs.schema import ContactsConfig, Scene, Step
 
 #: units and matrix orders of a 3-D result (conventions, "Matrix forms in 3-D")
 UNITS_3D = {"lengths": "mm", "k_n, k_s": "kN/mm", "G, G_t": "kN mm", "C_M": "GPa", "C_m": "GPa", "A": "kN"}
@@ -106,31 +106,14 @@ def plan_3d(scene: Scene) -> list[Step]:
     else:
         s.append(Step("rotational DOFs", "run", f"kept (K_s = {c.k_s:g}, G = {c.G:g}, G_t = {G_t_of(c):g}): "
                       "6 DOFs per sphere (u1, u2, u3, w1, w2, w3)"))
-    bc = scene.experiment.bc
-    eq = {"C_M": "eq. 25", "C_m": "eq. 26", "A": "eq. 27"}
     size = {"C_M": "6x6", "C_m": "9x9", "A": "27x27"}
-    for t in TENSORS:
-        if t in wanted:
-            s.append(Step(f"experiment {t} ({eq[t]})", "run", f"{size[t]}, bc = {bc}, method = "
-                          f"{scene.experiment.method}"))
-        else:
-            s.append(Step(f"experiment {t} ({eq[t]})", "skip", f"{t} is not in [tensors] wanted: its load "
-                          "cases are not run"))
-    if bc == "affine":
-        s.append(Step("factorisation", "skip", "bc = affine: every DOF is prescribed; nothing to factor"))
-    else:
-        part = ("boundary spheres and their immediate neighbours prescribed, the rest free" if bc == "paper"
-                else "one sphere's translations pinned, every other DOF free")
-        s.append(Step("factorisation", "run", f"solver = {scene.experiment.solver}; one factorisation of K_ff "
-                      f"per DOF partition ({part}): shared by {', '.join(wanted)}"))
+    s += experiment_steps(wanted, lambda t: f"{size[t]}, bc = {scene.experiment.bc}, method = "
+                                            f"{scene.experiment.method}")
+    s.append(factorisation_step(scene, "sphere", ", ".join(wanted)))
     geom = "the measured fabric (l^2 N_p, l^4 N_p" + (", coefficients" if d.kind == "measured" else "") + ")"
     label = module_label_3d(scene)
-    names = {"C_M": "closed form C_M (eq. 29, 6x6)", "C_m": "closed form C_m (eq. 30, 9x9)"}
-    for t in ("C_M", "C_m"):
-        if t in wanted:
-            s.append(Step(names[t], "run", f"{label} at {fmt_k_3d(c)}, {geom}"))
-        else:
-            s.append(Step(names[t], "skip", f"{t} is not in [tensors] wanted = {list(wanted)}"))
+    s += closed_form_steps({"C_M": "closed form C_M (eq. 29, 6x6)", "C_m": "closed form C_m (eq. 30, 9x9)"}, wanted,
+                           f"{label} at {fmt_k_3d(c)}, {geom}")
     if "A" in wanted:
         s.append(Step("closed form A^g (eq. 31a, 27x27)", "run", f"{label}, {geom}"))
         if c.G == 0 and G_t_of(c) == 0:
