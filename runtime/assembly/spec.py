@@ -20,6 +20,16 @@ def _spec_int(text: str, what: str, spec: str) -> int:
     return v
 
 
+def _spec_diameter(tail: list[str], spec: str) -> float:
+    """The optional last field ``D`` of a lattice spec (``tail``: the fields after the sizes), mm; 1 if absent."""
+    if not tail:
+        return 1.0
+    try:
+        return float(tail[0])
+    except ValueError:
+        raise ValueError(f"assembly spec {spec!r}: D must be a number of mm, got {tail[0]!r}") from None
+
+
 def from_spec(spec: str) -> Assembly:
     """Build an assembly from text: ``A``/``B``/``C``, ``hexagonal:NX:NY[:D]``,
     ``tridisperse:N:SEED``, ``sc|bcc|fcc:NX:NY:NZ[:D]`` (:mod:`.lattices`), ``spheres:N:SEED``, or a
@@ -31,24 +41,12 @@ def from_spec(spec: str) -> Assembly:
         return paper_assembly(spec.upper())
     if key == "hexagonal" and len(rest) in (2, 3):
         nx, ny = (_spec_int(t, w, spec) for t, w in zip(rest[:2], ("NX", "NY")))
-        d = 1.0
-        if len(rest) == 3:
-            try:
-                d = float(rest[2])
-            except ValueError:
-                raise ValueError(f"assembly spec {spec!r}: D must be a number of mm, got {rest[2]!r}") from None
-        return hexagonal(nx, ny, d)
+        return hexagonal(nx, ny, _spec_diameter(rest[2:], spec))
     if key in ("sc", "bcc", "fcc") and len(rest) in (3, 4):
         from grainmech.runtime.assembly.lattices import cubic_crystal
 
         nx, ny, nz = (_spec_int(t, w, spec) for t, w in zip(rest[:3], ("NX", "NY", "NZ")))
-        d = 1.0
-        if len(rest) == 4:
-            try:
-                d = float(rest[3])
-            except ValueError:
-                raise ValueError(f"assembly spec {spec!r}: D must be a number of mm, got {rest[3]!r}") from None
-        return cubic_crystal(key, nx, ny, nz, d)
+        return cubic_crystal(key, nx, ny, nz, _spec_diameter(rest[3:], spec))
     if key == "tridisperse" and len(rest) == 2:
         from grainmech.runtime.packing import tridisperse
 
