@@ -50,8 +50,22 @@ def _float_array(value, what: str, shape_text: str, ndim: int, last: int | None 
     return a
 
 
+class Grains:
+    """``n_grains`` and ``dim`` of a record of grains with ``centres`` [n, dim] and ``radii`` [n] (an
+    :class:`Assembly`, the mechanics' ``System``): the dimension is data, never guessed elsewhere."""
+
+    @property
+    def n_grains(self) -> int:
+        return int(self.radii.shape[0])
+
+    @property
+    def dim(self) -> int:
+        """2 (disks) or 3 (spheres): the number of columns of ``centres``."""
+        return int(self.centres.shape[1])
+
+
 @dataclass(frozen=True)
-class Assembly:
+class Assembly(Grains):
     """Disks (``dim = 2``) or spheres (``dim = 3``) in a periodic cell.
 
     Attributes
@@ -168,15 +182,6 @@ class Assembly:
             raise ValueError(
                 f"grains {min(a, b)} and {max(a, b)} are duplicates: centres {centres[a].tolist()} and "
                 f"{centres[b].tolist()} closer than {eps:g} mm (periodic distance)")
-
-    @property
-    def n_grains(self) -> int:
-        return int(self.radii.shape[0])
-
-    @property
-    def dim(self) -> int:
-        """2 (disks) or 3 (spheres): the number of columns of ``centres``."""
-        return int(self.centres.shape[1])
 
     @property
     def area(self) -> float:

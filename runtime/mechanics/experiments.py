@@ -81,6 +81,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from grainmech.derive import notation, notation_3d
+from grainmech.runtime.assembly.core import Grains
 from grainmech.runtime.mechanics.contacts import Contacts, rattlers
 from grainmech.runtime.mechanics.factor import (  # noqa: F401  (re-exported: the backend lived here)
     PIVOT_TOL, RESIDUAL_TOL, SOLVERS, Factor, FactorCache, FloppyModeError, SuperLULimitError, cholmod_available)
@@ -115,7 +116,7 @@ def subset_contacts(contacts: Contacts, keep: np.ndarray) -> Contacts:
 
 
 @dataclass(frozen=True)
-class System:
+class System(Grains):
     """The load-bearing part of an assembly, ready for the experiments.
 
     Grain numbering is the assembly's own; rattlers keep their index but own no
@@ -146,15 +147,6 @@ class System:
     S: sp.csr_matrix
     boundary_mask: np.ndarray | None = None
     anchor_branch: np.ndarray | None = None
-
-    @property
-    def n_grains(self) -> int:
-        return int(self.radii.shape[0])
-
-    @property
-    def dim(self) -> int:
-        """2 (disks) or 3 (spheres)."""
-        return int(self.centres.shape[1])
 
     @property
     def dof_per_grain(self) -> int:
