@@ -33,6 +33,7 @@ from pathlib import Path
 from grainmech.errors import InputError
 from grainmech.runtime.jobs import scene as sc
 from grainmech.runtime.jobs import store as st
+from grainmech.runtime.jobs.validate import read_toml
 
 ENSEMBLE_KEYS = ("mode", "seeds", "sweep", "store")
 MODES = ("product", "zip")
@@ -252,12 +253,7 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
     ``out`` (--out) replaces ``[output] dir`` (see :func:`scene.parse_scene`).
     """
     path = Path(path)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path.name}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise InputError(f"{path.name}: not valid TOML: nested too deeply") from None
+    doc = read_toml(text, path.name)      # the base scene's rules: an ensemble is a scene and its [ensemble]
     ens = doc.pop("ensemble", None)
     if not isinstance(ens, dict):
         raise InputError(f"{path.name}: no [ensemble] table")

@@ -40,7 +40,7 @@ from grainmech.runtime.jobs.validate_density import _density, fourier_xi
 
 #: names that the scene front (``grainmech.runtime.jobs.scene``) and the tests import from here
 __all__ = ["load_scene", "parse_scene", "section_keys", "solver_names", "default_cache_dir", "builder_keys",
-           "store_assembly", "fourier_xi", "MAX_SCENE_BYTES"]
+           "store_assembly", "fourier_xi", "read_toml", "MAX_SCENE_BYTES"]
 
 
 # ----------------------------------------------------------------------------- sections
@@ -211,6 +211,17 @@ def _refusals(w, assembly: AssemblyConfig | None, experiment: ExperimentConfig, 
     return tuple(out)
 
 
+def read_toml(text: str, file: str) -> dict:
+    """The TOML document ``text`` of the scene (or ensemble) file named ``file``; InputError if it is not TOML."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{file}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{file}: not valid TOML: nested too deeply (a scene nests at most "
+                         f"{MAX_NESTING} levels)") from None
+
+
 def parse_scene(text: str, path: Path, out: Path | None = None, allow_outside: bool = False,
                 memory: int | None = None) -> Scene:
     """Validate the TOML ``text`` of the scene file ``path`` (used for messages and relative paths).
@@ -221,13 +232,7 @@ def parse_scene(text: str, path: Path, out: Path | None = None, allow_outside: b
     """
     path = Path(path)
     w = _Where(path)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{w.file}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise InputError(f"{w.file}: not valid TOML: nested too deeply (a scene nests at most "
-                         f"{MAX_NESTING} levels)") from None
+    doc = read_toml(text, w.file)
     if _depth(doc, MAX_NESTING) > MAX_NESTING:
         raise InputError(f"{w.file}: tables or arrays nested more than {MAX_NESTING} levels deep; a scene "
                          "needs at most [section] key = {{...}}")
