@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import assert_imports_leave_out
 
 from grainmech.runtime.cli import main
 
@@ -23,11 +24,9 @@ def test_dim3_check_passes_on_the_committed_tree(capsys):
 
 
 def test_3d_modules_and_runtime_import_no_sympy_jinja2_or_scipy():
-    code = ("import sys, grainmech.generated.closed_forms_3d, grainmech.generated.harmonics_3d; "
-            "import grainmech.runtime.continuum.averaging_3d, grainmech.runtime.continuum.invert_3d; "
-            "bad = [m for m in ('sympy', 'jinja2', 'scipy') if m in sys.modules]; assert not bad, bad")
-    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert p.returncode == 0, p.stderr
+    assert_imports_leave_out("grainmech.generated.closed_forms_3d, grainmech.generated.harmonics_3d, "
+                             "grainmech.runtime.continuum.averaging_3d, grainmech.runtime.continuum.invert_3d",
+                             ("sympy", "jinja2", "scipy"))
 
 
 def test_user_density_on_the_sphere(tmp_path, capsys):

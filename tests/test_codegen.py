@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import assert_imports_leave_out
 
 from grainmech.runtime.cli import main
 
@@ -114,11 +115,8 @@ def test_check_reports_drift_with_a_diff_summary(tmp_path, capsys):
 
 
 def test_generated_modules_import_no_sympy_jinja2_or_scipy():
-    code = ("import sys, grainmech.generated.fourier_2d, grainmech.generated.closed_forms_2d; "
-            "bad = [m for m in ('sympy', 'jinja2', 'scipy', 'derive') if m in sys.modules]; "
-            "assert not bad, bad")
-    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
-    assert p.returncode == 0, p.stderr
+    assert_imports_leave_out("grainmech.generated.fourier_2d, grainmech.generated.closed_forms_2d",
+                             ("sympy", "jinja2", "scipy", "derive"), timeout=60)
 
 
 def test_user_module_imports_no_sympy(tmp_path, capsys):

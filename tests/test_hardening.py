@@ -17,20 +17,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import CLOSED_FORM_SCENE
 
 from grainmech.errors import InputError, NonFiniteResultError, RefusedError
 from grainmech.runtime.jobs import cache, scene as sc
 
 ROOT = Path(__file__).resolve().parent.parent
 
-CF = """
-[fabric]
-l = 1.0
-N_p = 3.0
-[contacts]
-k_n = 10.0
-k_s = 5.0
-"""
+CF = CLOSED_FORM_SCENE
 EXPR = CF + """
 [density]
 kind = "expression"

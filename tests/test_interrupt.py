@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import CLOSED_FORM_SCENE
 
 from grainmech.runtime.jobs import outdir
 
@@ -103,14 +104,7 @@ def test_keyboard_interrupt_while_writing_leaves_the_old_folder_and_no_leftovers
     assert _contents(final) == OLD and [p.name for p in tmp_path.iterdir()] == ["scene"]
 
 
-SCENE = """
-[fabric]
-l = 1.0
-N_p = 3.0
-[contacts]
-k_n = 10.0
-k_s = 5.0
-k_ns = 1.0
+SCENE = CLOSED_FORM_SCENE + """k_ns = 1.0
 G = 0.5
 """
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import CLOSED_FORM_SCENE
 
 from grainmech.runtime.jobs import scene as sc
 
@@ -220,14 +221,7 @@ G = {G}
 wanted = {wanted}
 """
 
-BASE_CF = """
-[fabric]
-l = 1.0
-N_p = 3.0
-[contacts]
-k_n = 10.0
-k_s = 5.0
-"""
+BASE_CF = CLOSED_FORM_SCENE
 
 
 def _steps(tmp_path, text, name="s"):

@@ -8,6 +8,7 @@ import re
 
 import numpy as np
 import pytest
+from helpers import assert_kinematic_matrix_matches
 
 from grainmech.runtime.assembly import Assembly, hexagonal
 from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
@@ -37,14 +38,7 @@ def _dense_q(c: Contacts, radii, u):
 
 
 def test_kinematic_matrix_matches_hand_written_contact_kinematics():
-    asm = _disordered()
-    c = find_contacts(asm.centres, asm.radii, asm.cell)
-    B = kinematic_matrix(c, asm.radii, asm.n_grains)
-    assert B.shape == (3 * c.n_contacts, 3 * asm.n_grains)
-    rng = np.random.default_rng(1)
-    for _ in range(3):
-        u = rng.standard_normal(3 * asm.n_grains)
-        np.testing.assert_allclose(B @ u, _dense_q(c, asm.radii, u), rtol=0, atol=1e-13)
+    assert_kinematic_matrix_matches(_disordered(), _dense_q, dofs=3)
 
 
 def test_two_disk_contact_rows_by_hand():

@@ -7,6 +7,7 @@ grainmech.runtime.mechanics.stiffness itself.
 
 import numpy as np
 import pytest
+from helpers import assert_kinematic_matrix_matches
 
 from grainmech.runtime.assembly import Assembly
 from grainmech.runtime.assembly.lattices import fcc
@@ -66,15 +67,8 @@ def test_tangent_frame_is_orthonormal_right_handed_and_deterministic():
 
 
 def test_kinematic_matrix_matches_hand_written_sphere_kinematics():
-    asm = _random_spheres()
-    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    c = assert_kinematic_matrix_matches(_random_spheres(), _dense_q, dofs=6)
     assert c.n_contacts > 40
-    B = kinematic_matrix(c, asm.radii, asm.n_grains)
-    assert B.shape == (6 * c.n_contacts, 6 * asm.n_grains)
-    rng = np.random.default_rng(1)
-    for _ in range(3):
-        u = rng.standard_normal(6 * asm.n_grains)
-        np.testing.assert_allclose(B @ u, _dense_q(c, asm.radii, u), rtol=0, atol=1e-13)
 
 
 def test_two_sphere_contact_rows_by_hand():

@@ -1,0 +1,49 @@
+"""Helpers and scene texts shared by several test modules (imported as ``helpers``: pytest puts this
+folder on ``sys.path``)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: a closed-form scene (no [assembly]): l = 1 mm, N_p = 3 /mm^2, K_n = 10, K_s = 5 kN/mm; [contacts]
+#: comes last, so a test may append keys to it (k_ns, G)
+CLOSED_FORM_SCENE = """
+[fabric]
+l = 1.0
+N_p = 3.0
+[contacts]
+k_n = 10.0
+k_s = 5.0
+"""
+
+
+def assert_imports_leave_out(modules: str, banned: tuple[str, ...], timeout: float = 120) -> None:
+    """Import ``modules`` (comma-separated) in a fresh interpreter of the checkout and fail if any of
+    ``banned`` was imported with them."""
+    code = (f"import sys, {modules}; bad = [m for m in {banned!r} if m in sys.modules]; "
+            "assert not bad, bad")
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    assert p.returncode == 0, p.stderr
+
+
+def assert_kinematic_matrix_matches(asm, dense_q, dofs: int):
+    """B of eq. (23) on ``asm``'s contacts against ``dense_q(contacts, radii, u)``, the contact kinematics
+    written out by hand in the calling test, for 3 random DOF vectors (``dofs`` per grain, per contact).
+    Returns the contacts."""
+    from grainmech.runtime.mechanics.contacts import find_contacts
+    from grainmech.runtime.mechanics.stiffness import kinematic_matrix
+
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    B = kinematic_matrix(c, asm.radii, asm.n_grains)
+    assert B.shape == (dofs * c.n_contacts, dofs * asm.n_grains)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        u = rng.standard_normal(dofs * asm.n_grains)
+        np.testing.assert_allclose(B @ u, dense_q(c, asm.radii, u), rtol=0, atol=1e-13)
+    return c
