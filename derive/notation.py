@@ -56,6 +56,26 @@ def _index(pairs) -> tuple[np.ndarray, np.ndarray]:
     return np.array([p[0] for p in pairs], dtype=np.intp), np.array([p[1] for p in pairs], dtype=np.intp)
 
 
+def _pair_matrix(C: np.ndarray, pairs) -> np.ndarray:
+    """``M[..., p, q] = C[..., i_p, j_p, i_q, j_q]`` for the index pairs ``(i_p, j_p)`` of ``pairs``:
+    a four-index tensor ``batch+(d,)*4`` -> its matrix ``batch+(n, n)`` over ``pairs``."""
+    i, j = _index(pairs)
+    return C[..., i[:, None], j[:, None], i[None, :], j[None, :]]
+
+
+def _pair_full(M: np.ndarray, pairs, dim: int, minor: bool) -> np.ndarray:
+    """The inverse of :func:`_pair_matrix`: ``batch+(n, n)`` -> ``batch+(dim,)*4``, zero off ``pairs``;
+    ``minor``: each entry also at the swapped pairs ``(j, i)`` (the minor-symmetric tensor of a Voigt matrix)."""
+    M = np.asarray(M)
+    out = np.zeros(M.shape[:-2] + (dim,) * 4, dtype=M.dtype)
+    i, j = _index(pairs)
+    orders = ((i, j), (j, i)) if minor else ((i, j),)
+    for a, b in orders:
+        for c, d in orders:
+            out[..., a[:, None], b[:, None], c[None, :], d[None, :]] = M
+    return out
+
+
 def _digits(t) -> str:
     return "".join(str(i + 1) for i in t)
 
@@ -103,34 +123,20 @@ class Notation:
     def C_M_matrix(self, C: np.ndarray) -> np.ndarray:
         """Full ``C^M_ijkl`` ``batch+(d,)*4`` -> Voigt matrix of its minor-symmetric projection
         (2-D: 3x3 over (11, 22, 12) acting on (e11, e22, 2 e12); 3-D: 6x6)."""
-        Cs = minor_symmetric(C)
-        i, j = _index(self.PAIRS_M)
-        return Cs[..., i[:, None], j[:, None], i[None, :], j[None, :]]
+        return _pair_matrix(minor_symmetric(C), self.PAIRS_M)
 
     def C_M_full(self, M: np.ndarray) -> np.ndarray:
         """Voigt matrix of C^M -> its minor-symmetric full-index tensor ``batch+(d,)*4``."""
-        M = np.asarray(M)
-        out = np.zeros(M.shape[:-2] + (self.dim,) * 4, dtype=M.dtype)
         # every index pair (ij) maps to a Voigt row: (ij) and (ji) share it
-        i, j = _index(self.PAIRS_M)
-        for a, b in ((i, j), (j, i)):
-            for c, d in ((i, j), (j, i)):
-                out[..., a[:, None], b[:, None], c[None, :], d[None, :]] = M
-        return out
+        return _pair_full(M, self.PAIRS_M, self.dim, minor=True)
 
     def C_m_matrix(self, C: np.ndarray) -> np.ndarray:
         """Full ``C^m_ijkl`` ``batch+(d,)*4`` -> matrix over PAIRS_m (2-D: 4x4 over (11, 22, 12, 21))."""
-        C = np.asarray(C)
-        i, j = _index(self.PAIRS_m)
-        return C[..., i[:, None], j[:, None], i[None, :], j[None, :]]
+        return _pair_matrix(np.asarray(C), self.PAIRS_m)
 
     def C_m_full(self, M: np.ndarray) -> np.ndarray:
         """Matrix of C^m -> full-index tensor ``batch+(d,)*4`` (exact inverse of :meth:`C_m_matrix`)."""
-        M = np.asarray(M)
-        out = np.zeros(M.shape[:-2] + (self.dim,) * 4, dtype=M.dtype)
-        i, j = _index(self.PAIRS_m)
-        out[..., i[:, None], j[:, None], i[None, :], j[None, :]] = M
-        return out
+        return _pair_full(M, self.PAIRS_m, self.dim, minor=False)
 
     def A_matrix(self, A: np.ndarray) -> np.ndarray:
         """Full ``A_ijklmn`` ``batch+(d,)*6`` -> d^3 x d^3, rows (ijk), columns (lmn), row-major order."""
