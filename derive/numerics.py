@@ -20,6 +20,17 @@ def _check_order(order) -> int:
     return int(order)
 
 
+def _check_number(v, what: str) -> float:
+    """``v`` as a finite float; ValueError naming ``what`` (a density's parameter or coefficient) otherwise."""
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number, got {v!r}") from None
+    if not np.isfinite(x):
+        raise ValueError(f"{what} is not finite: {v!r}")
+    return x
+
+
 def _trapezoid_once(f, N: int, order: int):
     tt = 2.0 * np.pi * np.arange(N) / N
     vals = np.asarray(f(tt), dtype=float)

@@ -51,6 +51,8 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
+from grainmech.derive.numerics import _check_number
+
 #: Components of the contact normal n (eq. 17b); averages are linear functionals on their monomials.
 n1, n2, n3 = sp.symbols("n1 n2 n3", real=True)
 N_VEC = (n1, n2, n3)
@@ -238,16 +240,7 @@ def from_harmonics(coeffs: dict, check: bool = True) -> SphereDensity:
     out, notes = {}, []
     for key, v in coeffs.items():
         lm = _parse_key(key)
-        if isinstance(v, sp.Basic):
-            val = v
-        else:
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise ValueError(f"coefficient {key!r} must be a number, got {v!r}") from None
-            if not math.isfinite(fv):
-                raise ValueError(f"coefficient {key!r} is not finite: {v!r}")
-            val = sp.Rational(repr(fv))
+        val = v if isinstance(v, sp.Basic) else sp.Rational(repr(_check_number(v, f"coefficient {key!r}")))
         if val != 0:
             out[lm] = val
     odd = sorted(lm for lm in out if lm[0] % 2)

@@ -15,7 +15,7 @@ import sympy as sp
 
 from grainmech.derive.density.reduce import _MAX_DEGREE, _MAX_WORK, _exact_harmonics, _odd_notes, _too_large
 from grainmech.derive.density.symbols import _IVE, harmonic_symbol, t
-from grainmech.derive.numerics import _check_order, _trapezoid_harmonics, ive
+from grainmech.derive.numerics import _check_number, _check_order, _trapezoid_harmonics, ive
 
 # ----------------------------------------------------------------------------------------------
 # Density and Harmonics
@@ -150,16 +150,7 @@ def _check_values(d: Density, values) -> dict[str, float]:
     missing = sorted(names - set(values))
     if missing:
         raise ValueError(f"missing value(s) for parameter(s) {', '.join(map(repr, missing))} of xi = {d.source!r}")
-    out = {}
-    for k, v in values.items():
-        try:
-            x = float(v)
-        except (TypeError, ValueError):
-            raise ValueError(f"parameter {k!r} must be a real number, got {v!r}") from None
-        if not math.isfinite(x):
-            raise ValueError(f"parameter {k!r} must be finite, got {v!r}")
-        out[k] = x
-    return out
+    return {k: _check_number(v, f"parameter {k!r}") for k, v in values.items()}
 
 
 # ----------------------------------------------------------------------------------------------
