@@ -122,3 +122,74 @@ def test_cg_refuses_a_floppy_cell_with_the_floppy_mode_error():
                      cell=np.diag([6.0, 5.0]))
     with pytest.raises(FloppyModeError, match="floppy mode"):
         identify(chain, k_n=KN, k_s=KS, bc="periodic", solver="cg")
+
+
+def _rigid_motion(centres, dofs, dpg, omega, t):
+    """u = t + omega x x, w = omega at the DOFs (global index dpg g + component), written out per dimension."""
+    g, comp = dofs // dpg, dofs % dpg
+    x = centres[g]
+    v = np.zeros(dofs.size)
+    if centres.shape[1] == 2:
+        u = np.c_[t[0] - omega * x[:, 1], t[1] + omega * x[:, 0]]
+        for i in range(2):
+            v[comp == i] = u[comp == i, i]
+        v[comp == 2] = omega
+    else:
+        u = t + np.cross(omega, x)
+        for i in range(3):
+            v[comp == i] = u[comp == i, i]
+            v[comp == 3 + i] = omega[i]
+    return v
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_rigid_aggregates_are_orthonormal_and_hold_every_rigid_motion_of_the_cell(dim):
+    rng = np.random.default_rng(3)
+    ng, dpg = 300, (3 if dim == 2 else 6)
+    centres = rng.uniform(0, 10, size=(ng, dim))
+    dofs = np.setdiff1d(np.arange(dpg * ng), [0, 1, 2][:dim])          # one grain's translations pinned
+    P = cg.rigid_aggregates(centres, dofs, dpg, grains_per_aggregate=20).toarray()
+    assert np.allclose(P.T @ P, np.eye(P.shape[1]), atol=1e-12)
+    n_boxes = round((ng / 20) ** (1 / dim)) ** dim
+    assert P.shape[1] == n_boxes * (3 if dim == 2 else 6)
+    for _ in range(3):
+        omega = rng.normal() if dim == 2 else rng.normal(size=3)
+        v = _rigid_motion(centres, dofs, dpg, omega, rng.normal(size=dim))
+        assert np.linalg.norm(v - P @ (P.T @ v)) <= 1e-12 * np.linalg.norm(v)
+
+
+def test_rigid_aggregates_keep_only_the_motions_a_box_can_carry():
+    # translation DOFs only (6 per sphere, rotations dropped): a box of one sphere carries its 3 translations,
+    # a box of two carries 3 translations and the 2 rotations about axes across their chord (the rotation
+    # about the chord moves neither centre)
+    corners = np.array([[i, j, k] for i in (0.0, 9.0) for j in (0.0, 9.0) for k in (0.0, 9.0)])
+    dofs = (6 * np.arange(8)[:, None] + np.arange(3)).ravel()
+    P = cg.rigid_aggregates(corners, dofs, 6, grains_per_aggregate=1)
+    assert P.shape == (24, 24)
+    pair = np.array([[0.0, 0.0, 0.0], [5.0, 5.0, 5.0]])
+    P2 = cg.rigid_aggregates(pair, np.r_[0, 1, 2, 6, 7, 8], 6, grains_per_aggregate=2)
+    assert P2.shape == (6, 5)
+    assert np.allclose(P2.toarray().T @ P2.toarray(), np.eye(5))
+
+
+def test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations():
+    # 1303 spheres: 150-odd iterations without the coarse space (their count grows with the cell), ~55 with it
+    a = with_vacancies(fcc(7, 7, 7), 0.05, 0)
+    c = find_contacts(a.centres, a.radii, a.cell)
+    k = contact_stiffness(c.n_contacts, KN, KS, 0.0, 0.3, G_t=0.1, dim=3)
+    s = ex.build_system(a.centres, a.radii, a.volume, c, k)
+    e = ex.make_experiment(s, "C_M", "periodic")
+    free = s.dofs[~e.prescribed]
+    K = s.S[free][:, free].tocsc()
+    b = (s.B.T @ (s.D @ ex._Q(s, e)))[free]
+    ref = Factor(K, "splu").solve(b)
+    # CG runs on the Jacobi-scaled matrix, as in Factor: Ks = S K S, S = diag(K)^-1/2, x = S y
+    sc = 1.0 / np.sqrt(K.diagonal())
+    Ks = (sp.diags(sc) @ K @ sp.diags(sc)).tocsc()
+    plain, it_plain = cg.block_cg(Ks, sc[:, None] * b, rtol=1e-12)
+    pre = cg.TwoLevel(Ks, sp.diags(1.0 / sc) @ cg.rigid_aggregates(s.centres, free, 6))
+    two, it_two = cg.block_cg(Ks, sc[:, None] * b, rtol=1e-12, M=pre)
+    for y in (plain, two):
+        x = sc[:, None] * y
+        assert np.abs(x - ref).max() <= 1e-8 * np.abs(ref).max()
+    assert it_two < it_plain / 2

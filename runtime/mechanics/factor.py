@@ -65,7 +65,8 @@ class Factor:
     'cholmod' (``sksparse.cholmod.cholesky``), 'auto' (cholmod when importable), or 'cg': no
     factorisation, conjugate gradients on the Jacobi-scaled matrix for every solve
     (:mod:`grainmech.runtime.mechanics.cg`; ``iterative`` is then True and ``iterations`` lists the
-    iteration count of each solve).  CG does not see a mechanism that the loads do not excite (its
+    iteration count of each solve), preconditioned by the two-level ``cg.TwoLevel`` when ``coarse``
+    [n, m] (a basis of slow modes of ``K``, e.g. ``cg.rigid_aggregates``) is given.  CG does not see a mechanism that the loads do not excite (its
     energy is then still the relaxed one); the direct solvers refuse every singular ``K_ff``.
     Raises :class:`FloppyModeError` when ``K_ff`` is singular: SuperLU reports
     an exactly singular factor, or a pivot is below ``PIVOT_TOL`` times the
@@ -75,7 +76,7 @@ class Factor:
     """
 
     def __init__(self, K: sp.spmatrix, solver: str = "auto", dof_names: np.ndarray | None = None, *,
-                 overwrite_K: bool = False, dofs_per_grain: int = 3):
+                 overwrite_K: bool = False, dofs_per_grain: int = 3, coarse: sp.spmatrix | None = None):
         if solver not in SOLVERS:
             raise ValueError(f"unknown solver {solver!r}; expected one of {', '.join(SOLVERS)}")
         if solver == "cholmod" and not cholmod_available():
@@ -107,6 +108,10 @@ class Factor:
         if self.n == 0:
             self._solve = lambda rhs: np.zeros_like(rhs)
         elif solver == "cg":
+            from grainmech.runtime.mechanics.cg import TwoLevel
+
+            # the coarse space of K (rigid motions of boxes of grains) is S^-1 P for the scaled Ks = S K S
+            self._precondition = None if coarse is None else TwoLevel(Ks, sp.diags(1.0 / self.scale) @ coarse)
             self._solve = self._unscaled(self._cg)
         elif solver == "splu":
             self._factor_splu()
@@ -188,7 +193,7 @@ class Factor:
         from grainmech.runtime.mechanics.cg import CGError, block_cg
 
         try:
-            x, it = block_cg(self.Ks, rhs_scaled)
+            x, it = block_cg(self.Ks, rhs_scaled, M=self._precondition)
         except CGError as exc:
             raise FloppyModeError(f"the {self.n} free DOFs: {exc}") from exc
         self.iterations.append(it)
@@ -237,8 +242,13 @@ class FactorCache:
         if key not in self._factors:
             free = self.system.dofs[~exp.prescribed]
             # a fresh CSC submatrix that only the Factor will hold: it is scaled in place
+            coarse = None
+            if self.solver == "cg":
+                from grainmech.runtime.mechanics.cg import rigid_aggregates
+
+                coarse = rigid_aggregates(self.system.centres, free, self.system.dof_per_grain)
             self._factors[key] = Factor(self.system.S[free][:, free].tocsc(), self.solver, dof_names=free,
-                                        overwrite_K=True, dofs_per_grain=self.system.dof_per_grain)
+                                        overwrite_K=True, dofs_per_grain=self.system.dof_per_grain, coarse=coarse)
         return self._factors[key]
 
     @property
