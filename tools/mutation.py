@@ -32,9 +32,11 @@ TARGETS = {
                   ["tests/test_stiffness.py", "tests/test_experiments.py"]),
     "experiments": (["src/grainmech/runtime/mechanics/experiments.py"],
                     ["tests/test_experiments.py", "tests/test_identify.py"]),
-    # the VRH driver and the planar rotation group it averages over
+    # the VRH driver (both dimensions) and the planar rotation group it averages over
     "averaging": (["src/grainmech/runtime/continuum/averaging.py", "src/grainmech/runtime/continuum/so2.py"],
-                  ["tests/test_averaging.py"]),
+                  ["tests/test_averaging.py", "tests/test_averaging_3d.py"]),
+    # the rotation group of the 3-D averages
+    "so3": (["src/grainmech/runtime/continuum/so3.py"], ["tests/test_averaging_3d.py"]),
     # the inversion driver (both dimensions) and the 2-D model
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
@@ -54,12 +56,63 @@ def stage(workdir: Path, targets: list[str], tests: list[str]) -> None:
         shutil.copytree(ROOT / sub, pkg / sub, ignore=ignore)
     for sub in ("tests", "docs"):
         shutil.copytree(ROOT / sub, workdir / sub, ignore=ignore)
+    for target in targets:
+        path = workdir / target
+        path.write_text(undecorate_caches(path.read_text()))
+    with open(workdir / "tests" / "conftest.py", "a") as f:
+        f.write(FRESH_CACHES)
     text = (ROOT / "pyproject.toml").read_text()
     settings = {"source_paths": ["src"], "only_mutate": list(targets),
                 "pytest_add_cli_args_test_selection": tests,
                 "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q"]}
     lines = ["", "[tool.mutmut]"] + [f"{k} = {json.dumps(v)}" for k, v in settings.items()]
     (workdir / "pyproject.toml").write_text(text + "\n".join(lines) + "\n")
+
+
+#: Appended to the staged tests/conftest.py.  mutmut forks each mutant's tests from a process that has
+#: already run the suite, so a warm ``lru_cache`` would hand the tests the unmutated results (and the
+#: coverage it records would name only the first test that filled the cache): every cache of the
+#: package is emptied before each test.
+FRESH_CACHES = """
+
+# --- staged by tools/mutation.py: every test starts with empty caches (see FRESH_CACHES there)
+import functools as _mutation_functools
+import sys as _mutation_sys
+
+
+@pytest.fixture(autouse=True)
+def _mutation_fresh_caches():
+    for _name, _module in list(_mutation_sys.modules.items()):
+        if _name.startswith("grainmech.") and _module is not None:
+            for _value in list(vars(_module).values()):
+                if isinstance(_value, _mutation_functools._lru_cache_wrapper):
+                    _value.cache_clear()
+    yield
+"""
+
+
+def undecorate_caches(text: str) -> str:
+    """Move each top-level ``@lru_cache(...)`` decorator below its function as ``f = lru_cache(...)(f)``.
+
+    mutmut skips decorated functions (apart from ``staticmethod``/``classmethod``); the rewritten
+    module caches the same function, and mutmut mutates its body."""
+    import ast
+
+    lines = text.splitlines(keepends=True)
+    edits = []
+    for node in ast.parse(text).body:
+        if not isinstance(node, ast.FunctionDef) or len(node.decorator_list) != 1:
+            continue
+        dec = node.decorator_list[0]
+        call = dec.func if isinstance(dec, ast.Call) else dec
+        name = call.attr if isinstance(call, ast.Attribute) else getattr(call, "id", "")
+        if name not in ("lru_cache", "cache"):
+            continue
+        edits.append((dec.lineno - 1, dec.end_lineno, node.end_lineno, ast.get_source_segment(text, dec), node.name))
+    for first, last, end, dec, fname in sorted(edits, reverse=True):
+        lines.insert(end, f"{fname} = {dec}({fname})\n")
+        del lines[first:last]
+    return "".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
