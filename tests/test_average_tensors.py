@@ -40,3 +40,60 @@ def test_parameter_named_like_a_harmonic_is_not_substituted_twice():
     # C^M_1111 with k_s = 0: <cos^4 t> under xi, by quadrature
     ref = quad(lambda t: np.cos(t) ** 4 * (1 + val * np.cos(2 * t)) / (2 * np.pi), 0, 2 * np.pi, epsrel=1e-13)[0]
     assert got == pytest.approx(ref, rel=1e-12)
+
+
+# ------------------------------------------- the closed forms of eqs. (29)-(31) against quadrature
+
+K_N, K_S, K_NS, G_, L_, NP_ = 1.7, 0.6, 0.25, 0.35, 1.3, 2.1
+HARM = {"a2": 0.3, "b2": -0.2, "a4": 0.1, "b4": 0.05, "a6": -0.07, "b6": 0.02}
+
+
+def _trapezoid_tensors(h):
+    """Eqs. (29)-(31) written out index by index in numpy, averaged by the 64-point equispaced rule
+    (exact: the integrands times xi are trigonometric polynomials of degree <= 12 < 64)."""
+    t = np.arange(64) * (2 * np.pi / 64)
+    xi = (1 + sum(h.get(f"a{m}", 0) * np.cos(m * t) + h.get(f"b{m}", 0) * np.sin(m * t) for m in (2, 4, 6))) / (2 * np.pi)
+    w = xi * (2 * np.pi / 64)                                  # quadrature weight x density
+    n = np.stack([np.cos(t), np.sin(t)], axis=1)              # eq. (28)
+    s = np.stack([-np.sin(t), np.cos(t)], axis=1)
+    K = (K_N * np.einsum("ti,tj->tij", n, n) + K_S * np.einsum("ti,tj->tij", s, s)
+         + K_NS * (np.einsum("ti,tj->tij", n, s) + np.einsum("ti,tj->tij", s, n)))   # eq. (34)
+    e = np.array([[0.0, 1.0], [-1.0, 0.0]])                   # e_ij3
+    C = L_**2 * NP_ * np.einsum("t,tik,tj,tl->ijkl", w, K, n, n)                                   # eq. (29)
+    Ag = L_**4 * NP_ / 4 * np.einsum("t,til,tj,tk,tm,tn->ijklmn", w, K, n, n, n, n)               # eq. (31a)
+    Au = L_**2 * NP_ * G_ * np.einsum("t,lm,ij,tk,tn->ijklmn", w, e, e, n, n)                    # eq. (31b)
+    return C, Ag, Au
+
+
+def _numbers(a, subs):
+    return np.vectorize(lambda x: float(sp.sympify(x).xreplace(subs)), otypes=[float])(np.asarray(a, dtype=object))
+
+
+@pytest.mark.parametrize("case", ["general", "isotropic", "numeric harmonics"])
+def test_closed_forms_match_quadrature_of_eqs_29_31(case):
+    # the three routes of closed_forms: the general Fourier form (harmonics=None, numbers substituted
+    # here), the isotropic fast path ({}), and a density's harmonics substituted by closed_forms itself
+    from grainmech.derive import notation
+
+    sym = {average.HARMONIC_SYMBOLS[m][k]: HARM[f"{'ab'[k]}{m}"] for m in (2, 4, 6) for k in (0, 1)}
+    if case == "general":
+        cf, h, subs = tensors.closed_forms(None), HARM, dict(sym)
+    elif case == "isotropic":
+        cf, h, subs = tensors.closed_forms({}), {}, {}
+        assert cf.C_M.free_symbols <= {tensors.k_n, tensors.k_s, tensors.k_ns, tensors.l, tensors.N_p}
+    else:
+        exact = {k: sp.Rational(v).limit_denominator(1000) for k, v in sym.items()}
+        cf, h, subs = tensors.closed_forms(exact), HARM, {}
+        assert not cf.A_g.free_symbols & set(sym)
+    subs.update({tensors.k_n: K_N, tensors.k_s: K_S, tensors.k_ns: K_NS, tensors.G: G_, tensors.l: L_, tensors.N_p: NP_})
+    C, Ag, Au = _trapezoid_tensors(h)
+    tol = dict(rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(_numbers(cf.C_tensor, subs), C, **tol)
+    np.testing.assert_allclose(_numbers(cf.A_g_tensor, subs), Ag, **tol)
+    np.testing.assert_allclose(_numbers(cf.A_u_tensor, subs), Au, **tol)
+    mats = cf.matrices()
+    assert list(mats) == ["C_M", "C_m", "A_g", "A_u"]
+    np.testing.assert_allclose(_numbers(mats["C_M"], subs), notation.C_M_matrix(C), **tol)
+    np.testing.assert_allclose(_numbers(mats["C_m"], subs), notation.C_m_matrix(C), **tol)
+    np.testing.assert_allclose(_numbers(mats["A_g"], subs), notation.A_matrix(Ag), **tol)
+    np.testing.assert_allclose(_numbers(mats["A_u"], subs), notation.A_matrix(Au), **tol)
