@@ -70,23 +70,30 @@ def stage(workdir: Path, targets: list[str], tests: list[str]) -> None:
 
 
 #: Appended to the staged tests/conftest.py.  mutmut forks each mutant's tests from a process that has
-#: already run the suite, so a warm ``lru_cache`` would hand the tests the unmutated results (and the
-#: coverage it records would name only the first test that filled the cache): every cache of the
-#: package is emptied before each test.
+#: already run the suite, so a warm ``lru_cache`` would hand the tests the unmutated results: every
+#: cache of the package is emptied before the first test of each process (a mutant's tests then share
+#: the mutant's own cached results, as in a real run), and before every test while mutmut records
+#: which tests reach which function (else it would name only the first test that filled a cache).
 FRESH_CACHES = """
 
-# --- staged by tools/mutation.py: every test starts with empty caches (see FRESH_CACHES there)
+# --- staged by tools/mutation.py: empty caches per process / per test (see FRESH_CACHES there)
 import functools as _mutation_functools
+import os as _mutation_os
 import sys as _mutation_sys
+
+_mutation_cleared_in = [None]
 
 
 @pytest.fixture(autouse=True)
 def _mutation_fresh_caches():
-    for _name, _module in list(_mutation_sys.modules.items()):
-        if _name.startswith("grainmech.") and _module is not None:
-            for _value in list(vars(_module).values()):
-                if isinstance(_value, _mutation_functools._lru_cache_wrapper):
-                    _value.cache_clear()
+    stats = _mutation_os.environ.get("MUTANT_UNDER_TEST") == "stats"
+    if stats or _mutation_cleared_in[0] != _mutation_os.getpid():
+        _mutation_cleared_in[0] = _mutation_os.getpid()
+        for _name, _module in list(_mutation_sys.modules.items()):
+            if _name.startswith("grainmech.") and _module is not None:
+                for _value in list(vars(_module).values()):
+                    if isinstance(_value, _mutation_functools._lru_cache_wrapper):
+                        _value.cache_clear()
     yield
 """
 
