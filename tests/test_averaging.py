@@ -338,3 +338,90 @@ def test_one_vrh_for_both_dimensions():
         av.vrh(np.eye(3), "C_M", dim=4)
     out = av.vrh_all({"C_M": random_spd(3), "C_m": None})
     assert set(out) == {"C_M"} and out["C_M"].n_angles == 6
+
+
+def test_3d_isotropic_coefficients_and_exact_3d_note():
+    # T = lam d_ij d_kl + mu d_ik d_jl + mu' d_il d_jk is isotropic: its coefficients are (lam, mu, mu')
+    # in the pairing order of so3.isotropic_basis, and its Voigt average is itself
+    lam, mu, mu2 = 1.5, 0.7, 0.2
+    d = np.eye(3)
+    T = (lam * np.einsum("ij,kl->ijkl", d, d) + mu * np.einsum("ik,jl->ijkl", d, d)
+         + mu2 * np.einsum("il,jk->ijkl", d, d))
+    r = av.vrh(av.from_full(T, "C_m", 3), "C_m", dim=3)
+    np.testing.assert_allclose(r.isotropic, [lam, mu, mu2], atol=1e-14)
+    assert r.to_dict()["isotropic"] == r.isotropic.tolist()
+    np.testing.assert_allclose(r.voigt_full, T, atol=1e-14)
+    assert r.note == ("C_m (3-D): rank 9 of 9 over the full index basis; no null space (invertible over the "
+                      "full index basis). Exact SO(3) average by projection onto the isotropic tensors.")
+    with pytest.raises(ValueError, match=r"^n_angles applies to 2-D averages only \(the SO\(3\) average is an "
+                                         r"exact projection\)$"):
+        av.vrh(av.from_full(T, "C_m", 3), "C_m", n_angles=6, dim=3)
+
+
+def test_asymmetry_of_a_small_tensor_and_the_exact_2d_notes():
+    # |M| < 1: the asymmetry |M - M^T|/|M| is still reported (computed here by hand)
+    M = 1e-3 * np.array([[3.0, 0.5, 0, 0], [0, 2.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 0]])
+    r = av.vrh(M, "C_m")
+    asym = np.sqrt(0.5**2 + 0.5**2) / np.sqrt(9 + 0.25 + 4 + 1)        # |M - M^T| / |M|, the 1e-3 cancels
+    assert r.asymmetry == pytest.approx(asym, rel=1e-14)
+    # the null vector e_21 (a rank-2 tensor e2 (x) e1) rotates in its deviatoric part (2 dimensions,
+    # angle 2 phi) and its antisymmetric part (1, fixed): its rotations span 3 dimensions
+    assert r.soft_span_dim == 3
+    assert r.note == ("C_m: rank 3 of 4 over the full index basis; null space of dimension 1 spanned by (+1*21). "
+                      "The null space is NOT rotation invariant: the rotated null spaces span 3 dimensions, on which "
+                      "the Reuss stiffness is 0 (limit of a vanishing stiffness there). "
+                      f"Input asymmetry |M - M^T|/|M| = {asym:.2e}; Reuss used the symmetric part. "
+                      "Exact rotation average with 6 equispaced angles.")
+    p = av.vrh(np.diag([4.0, 3.0, 2.0, 1.0]), "C_m")
+    assert p.note == ("C_m: rank 4 of 4 over the full index basis; no null space (invertible over the full index "
+                      "basis). Exact rotation average with 6 equispaced angles.")
+    # two null vectors e_12, e_21 of a diagonal matrix: both listed, comma separated
+    two = av.vrh(np.diag([3.0, 2.0, 0.0, 0.0]), "C_m")
+    assert ("null space of dimension 2 spanned by (+1*12), (+1*21)." in two.note
+            or "null space of dimension 2 spanned by (+1*21), (+1*12)." in two.note)
+
+
+def test_span_of_a_rotated_rank_6_null_vector_is_four_dimensional():
+    # (R^2)^(x)3 under R(phi) = Q (x) Q (x) Q splits into frequencies 1 (three pairs) and 3 (one pair): the
+    # orbit of a generic vector spans 2 dimensions in each frequency, 4 in all; Reuss is zero there
+    X = RNG.normal(size=(8, 7))
+    r = av.vrh(X @ X.T, "A")
+    assert r.rank == 7 and r.soft_span_dim == 4 and not r.null_space_invariant
+    n0 = r.null_space[:, 0]
+    for phi in (0.4, 1.3, 2.9):
+        q = Q(phi)
+        assert np.allclose(r.reuss @ (np.kron(np.kron(q, q), q) @ n0), 0, atol=1e-9)
+
+
+def test_reuss_defaults_and_rcond_of_every_entry_point():
+    # full-rank C^m: Reuss = inverse of the quadrature mean of the rotated inverses (as above), through
+    # reuss_full, reuss_average and vrh_all with their default rcond
+    M4 = random_spd(4)
+    T = M4.reshape(2, 2, 2, 2)
+    Sbar = quad_vec(lambda p: np.linalg.inv(av.rotate(T, p).reshape(4, 4)).ravel(), 0, 2 * np.pi,
+                    epsabs=1e-13)[0].reshape(4, 4) / (2 * np.pi)
+    expected = np.linalg.inv(Sbar).reshape(T.shape)
+    np.testing.assert_allclose(av.reuss_full(T)[0], expected, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(av.reuss_average(T, 2)[0], expected, rtol=1e-10, atol=1e-12)
+    Cm = notation.C_m_matrix(T)
+    np.testing.assert_allclose(av.vrh_all({"C_m": Cm})["C_m"].reuss, notation.C_m_matrix(expected),
+                               rtol=1e-10, atol=1e-12)
+    # from_full / to_full default to 2-D
+    np.testing.assert_array_equal(av.from_full(T, "C_m"), Cm)
+    # an eigenvalue 1e-11 relative is null at the default rcond = 1e-10, kept at 1e-12: every entry point
+    # passes rcond on
+    D = np.diag([100.0, 50.0, 20.0, 1e-9])
+    TD = av.to_full(D, "C_m")
+    assert av.reuss_full(TD)[1]["rank"] == 3 and av.reuss_full(TD, rcond=1e-12)[1]["rank"] == 4
+    assert av.vrh_all({"C_m": D})["C_m"].rank == 3 and av.vrh_all({"C_m": D}, rcond=1e-12)["C_m"].rank == 4
+
+
+def test_vrh_all_in_3d_is_the_3d_average():
+    # dim is passed on: an isotropic 3-D C_m (lam, mu, mu') is its own Reuss average
+    lam, mu, mu2 = 1.5, 0.7, 0.2
+    d = np.eye(3)
+    T = (lam * np.einsum("ij,kl->ijkl", d, d) + mu * np.einsum("ik,jl->ijkl", d, d)
+         + mu2 * np.einsum("il,jk->ijkl", d, d))
+    out = av.vrh_all({"C_m": av.from_full(T, "C_m", 3)}, dim=3)
+    assert out["C_m"].dim == 9 and out["C_m"].n_angles is None
+    np.testing.assert_allclose(out["C_m"].reuss_full, T, atol=1e-12)
