@@ -218,3 +218,48 @@ def test_inversion_refuses_what_is_not_a_stiffness_and_flags_inadmissible_consta
     assert any("K_n^M" in x for x in r.inadmissible) and any("K_s^M" in x for x in r.inadmissible)
     with pytest.raises(ValueError, match="rtol"):
         inv.invert(M, "C_M", fab, rtol=float("nan"))
+
+
+# ---------------------------------------------------------------- so3 helpers (mutation testing)
+
+
+def test_orth_keeps_singular_values_above_rtol_times_max_of_s_max_and_one():
+    from grainmech.runtime.continuum import so3
+
+    # one column: itself, normalised
+    u = so3.orth(np.array([[3.0], [4.0], [0.0]]))
+    np.testing.assert_allclose(np.abs(u[:, 0]), [0.6, 0.8, 0.0], atol=1e-15)
+    # no column, or an empty matrix: [d, 0]
+    assert so3.orth(np.zeros((5, 0))).shape == (5, 0)
+    # s = (1e4, 1e-5): the cut rtol * s_max = 1e-4 drops 1e-5
+    assert so3.orth(np.diag([1e4, 1e-5, 0.0])).shape == (3, 1)
+    # s = (1, 1.5e-8): the cut rtol * max(s_max, 1) = 1e-8 keeps 1.5e-8; s = (0.5, 5e-9): cut 1e-8 drops it
+    assert so3.orth(np.diag([1.0, 1.5e-8])).shape == (2, 2)
+    assert so3.orth(np.diag([0.5, 5e-9])).shape == (2, 1)
+
+
+def test_rotate_a_batch_of_rotations_and_its_refusals():
+    from grainmech.runtime.continuum import so3
+
+    rng = np.random.default_rng(5)
+    T = rng.normal(size=(3, 3))
+    Qs = np.array([np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(4)])
+    out = so3.rotate(T, Qs)
+    assert out.shape == (4, 3, 3)
+    for Q, X in zip(Qs, out):
+        np.testing.assert_allclose(X, Q @ T @ Q.T, atol=1e-14)          # rank 2: Q T Q^T by hand
+    with pytest.raises(ValueError, match=r"^rotate: a full-index 3-D tensor has shape \(3, 3, \.\.\.\), got \(2, 2\)$"):
+        so3.rotate(np.zeros((2, 2)), Qs[0])
+    with pytest.raises(ValueError, match=r"^rotate: Q must have shape \[\.\.\., 3, 3\], got \(2, 2\)$"):
+        so3.rotate(T, np.eye(2))
+
+
+def test_rotations_of_one_generic_null_vector_span_all_nine_dimensions():
+    # R^3 (x) R^3 = spins 0 + 1 + 2 (dimensions 1, 3, 5), each once: the orbit of a vector with a part in each
+    # spans the whole space, so one null vector of a generic rank-8 C^m makes the Reuss average zero
+    rng = np.random.default_rng(6)
+    X = rng.normal(size=(9, 8))
+    r = av.vrh(N3.C_m_matrix((X @ X.T).reshape((3,) * 4)), "C_m")
+    assert r.rank == 8 and r.null_space.shape == (9, 1)
+    assert r.soft_span_dim == 9 and not r.null_space_invariant
+    np.testing.assert_allclose(r.reuss, 0.0, atol=1e-12)
