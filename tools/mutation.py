@@ -24,10 +24,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 #: module -> (files in the installed layout, the test files that exercise them)
 TARGETS = {
-    "average": (["src/grainmech/derive/average.py"],
-                ["tests/test_average_tensors.py", "tests/test_closed_forms.py"]),
-    "tensors": (["src/grainmech/derive/tensors.py"],
-                ["tests/test_average_tensors.py", "tests/test_closed_forms.py"]),
+    # test_average_tensors.py checks derive/ itself against quadrature and sympy.  (test_closed_forms.py
+    # checks the committed generated/ modules, which a mutant of derive/ does not change; its user-density
+    # tests reach derive/ through the CLI at seconds a test, too slow for ~40 s of tests per mutant.)
+    "average": (["src/grainmech/derive/average.py"], ["tests/test_average_tensors.py"]),
+    "tensors": (["src/grainmech/derive/tensors.py"], ["tests/test_average_tensors.py"]),
     "stiffness": (["src/grainmech/runtime/mechanics/stiffness.py"],
                   ["tests/test_stiffness.py", "tests/test_experiments.py"]),
     "experiments": (["src/grainmech/runtime/mechanics/experiments.py"],
