@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 TARGETS = {
     # test_average_tensors.py checks derive/ itself against quadrature and sympy.  (test_closed_forms.py
     # checks the committed generated/ modules, which a mutant of derive/ does not change; its user-density
-    # tests reach derive/ through the CLI at seconds a test, too slow for ~40 s of tests per mutant.)
+    # tests reach derive/ through the CLI at seconds a test: minutes per surviving mutant.)
     "average": (["src/grainmech/derive/average.py"], ["tests/test_average_tensors.py"]),
     "tensors": (["src/grainmech/derive/tensors.py"], ["tests/test_average_tensors.py"]),
     "stiffness": (["src/grainmech/runtime/mechanics/stiffness.py"],
