@@ -263,3 +263,16 @@ def test_rotations_of_one_generic_null_vector_span_all_nine_dimensions():
     assert r.rank == 8 and r.null_space.shape == (9, 1)
     assert r.soft_span_dim == 9 and not r.null_space_invariant
     np.testing.assert_allclose(r.reuss, 0.0, atol=1e-12)
+
+
+def test_isotropic_basis_of_rank_2_is_the_identity_and_the_cache_is_read_only():
+    from grainmech.runtime.continuum import so3
+
+    np.testing.assert_array_equal(so3.isotropic_basis(2), [np.eye(3)])
+    T = np.arange(9.0).reshape(3, 3)
+    np.testing.assert_allclose(so3.rotation_average(T), np.trace(T) / 3 * np.eye(3), atol=1e-14)  # <Q T Q^T> = tr T / 3 I
+    assert [so3.isotropic_basis(r).shape[0] for r in (4, 6)] == [3, 15]
+    assert not so3.isotropic_basis(4).flags.writeable          # the cached array cannot be changed by a caller
+    for rank in (0, 3, 5):
+        with pytest.raises(ValueError, match=rf"^isotropic basis: rank must be even and >= 2, got {rank}$"):
+            so3.isotropic_basis(rank)
