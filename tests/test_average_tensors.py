@@ -97,3 +97,14 @@ def test_closed_forms_match_quadrature_of_eqs_29_31(case):
     np.testing.assert_allclose(_numbers(mats["C_m"], subs), notation.C_m_matrix(C), **tol)
     np.testing.assert_allclose(_numbers(mats["A_g"], subs), notation.A_matrix(Ag), **tol)
     np.testing.assert_allclose(_numbers(mats["A_u"], subs), notation.A_matrix(Au), **tol)
+
+
+def test_isotropic_sets_every_harmonic_to_zero():
+    # xi = 1/(2 pi): a_m = b_m = 0 for m = 1..6, odd ones included; other symbols untouched
+    x = sp.Symbol("x")
+    expr = 2 + x + sum((m + 1) * a + (m + 2) * b for m, (a, b) in average.HARMONIC_SYMBOLS.items())
+    assert sp.expand(average.isotropic(expr) - (2 + x)) == 0
+    assert set(average.HARMONIC_SYMBOLS) == {1, 2, 3, 4, 5, 6}
+    # <cos^4 t> = 3/8 under the isotropic density, <cos^2 t sin^2 t> = 1/8 (hand: (p-1)!!(q-1)!!/(p+q)!!)
+    assert average.isotropic(average.average(average.c**4)) == sp.Rational(3, 8)
+    assert average.isotropic(average.average(average.c**2 * average.s**2)) == sp.Rational(1, 8)
