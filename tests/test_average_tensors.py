@@ -108,3 +108,22 @@ def test_isotropic_sets_every_harmonic_to_zero():
     # <cos^4 t> = 3/8 under the isotropic density, <cos^2 t sin^2 t> = 1/8 (hand: (p-1)!!(q-1)!!/(p+q)!!)
     assert average.isotropic(average.average(average.c**4)) == sp.Rational(3, 8)
     assert average.isotropic(average.average(average.c**2 * average.s**2)) == sp.Rational(1, 8)
+
+
+def test_average_of_constants_is_the_constant():
+    # xi is normalised: <1> = 1, <0> = 0, <k> = k for a coefficient free of (c, s)
+    assert average.average(sp.Integer(1)) == 1
+    assert average.average(sp.Integer(0)) == 0
+    assert sp.expand(average.average(3 * tensors.k_n) - 3 * tensors.k_n) == 0
+
+
+def test_isotropic_harmonics_give_the_eq_35_forms():
+    # every even harmonic a2..b6 is 0; eq. (35): C11 = L(3 k_n + k_s)/8, C12 = L(k_n - k_s)/8,
+    # C33 = L(k_n + k_s)/8 with L = l^2 N_p (k_ns does not enter the isotropic C^M)
+    h = tensors.isotropic_harmonics()
+    assert h == {average.HARMONIC_SYMBOLS[m][k]: 0 for m in (2, 4, 6) for k in (0, 1)}
+    C = tensors.closed_forms(h).C_M
+    L, kn, ks = tensors.l**2 * tensors.N_p, tensors.k_n, tensors.k_s
+    hand = sp.Matrix([[L * (3 * kn + ks) / 8, L * (kn - ks) / 8, 0], [L * (kn - ks) / 8, L * (3 * kn + ks) / 8, 0],
+                      [0, 0, L * (kn + ks) / 8]])
+    assert sp.simplify(C - hand) == sp.zeros(3, 3)
