@@ -127,3 +127,17 @@ def test_isotropic_harmonics_give_the_eq_35_forms():
     hand = sp.Matrix([[L * (3 * kn + ks) / 8, L * (kn - ks) / 8, 0], [L * (kn - ks) / 8, L * (3 * kn + ks) / 8, 0],
                       [0, 0, L * (kn + ks) / 8]])
     assert sp.simplify(C - hand) == sp.zeros(3, 3)
+
+
+def test_monomial_average_with_odd_harmonics_matches_quadrature():
+    # a density with every harmonic 1..6: a monomial of degree d sees exactly the harmonics of order <= d with
+    # the parity of d (orders given in any mix of parities)
+    h = {m: (0.1 / m, -0.05 * m / 6) for m in range(1, 7)}
+    t = np.arange(64) * (2 * np.pi / 64)
+    xi = (1 + sum(a * np.cos(m * t) + b * np.sin(m * t) for m, (a, b) in h.items())) / (2 * np.pi)
+    orders = (1, 2, 3, 4, 5, 6)
+    subs = {average.HARMONIC_SYMBOLS[m][k]: h[m][k] for m in orders for k in (0, 1)}
+    for p, q in [(1, 0), (0, 1), (2, 0), (1, 1), (3, 0), (2, 1), (4, 0), (1, 3), (5, 0), (3, 3), (2, 4)]:
+        got = float(average.monomial_average(p, q, orders).subs(subs))
+        ref = float(np.mean(np.cos(t) ** p * np.sin(t) ** q * xi) * 2 * np.pi)
+        assert got == pytest.approx(ref, rel=1e-12, abs=1e-14), (p, q)
