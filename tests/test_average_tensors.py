@@ -69,10 +69,11 @@ def _numbers(a, subs):
     return np.vectorize(lambda x: float(sp.sympify(x).xreplace(subs)), otypes=[float])(np.asarray(a, dtype=object))
 
 
-@pytest.mark.parametrize("case", ["general", "isotropic", "numeric harmonics"])
+@pytest.mark.parametrize("case", ["general", "isotropic", "numeric harmonics", "unit harmonics"])
 def test_closed_forms_match_quadrature_of_eqs_29_31(case):
     # the three routes of closed_forms: the general Fourier form (harmonics=None, numbers substituted
     # here), the isotropic fast path ({}), and a density's harmonics substituted by closed_forms itself
+    # (also with every harmonic 1: only all zeros is the isotropic density)
     from grainmech.derive import notation
 
     sym = {average.HARMONIC_SYMBOLS[m][k]: HARM[f"{'ab'[k]}{m}"] for m in (2, 4, 6) for k in (0, 1)}
@@ -81,6 +82,8 @@ def test_closed_forms_match_quadrature_of_eqs_29_31(case):
     elif case == "isotropic":
         cf, h, subs = tensors.closed_forms({}), {}, {}
         assert cf.C_M.free_symbols <= {tensors.k_n, tensors.k_s, tensors.k_ns, tensors.l, tensors.N_p}
+    elif case == "unit harmonics":
+        cf, h, subs = tensors.closed_forms({k: sp.Integer(1) for k in sym}), dict.fromkeys(HARM, 1.0), {}
     else:
         exact = {k: sp.Rational(v).limit_denominator(1000) for k, v in sym.items()}
         cf, h, subs = tensors.closed_forms(exact), HARM, {}
