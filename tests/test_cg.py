@@ -173,7 +173,8 @@ def test_rigid_aggregates_keep_only_the_motions_a_box_can_carry():
 
 
 def test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations():
-    # 1303 spheres: 150-odd iterations without the coarse space (their count grows with the cell), ~55 with it
+    # 1303 spheres: 150-odd iterations without the coarse space (their count grows with the cell), ~55 with
+    # boxes of 32 (the default boxes of 128 pay off on larger cells, where the coarse matrix would be large)
     a = with_vacancies(fcc(7, 7, 7), 0.05, 0)
     c = find_contacts(a.centres, a.radii, a.cell)
     k = contact_stiffness(c.n_contacts, KN, KS, 0.0, 0.3, G_t=0.1, dim=3)
@@ -187,7 +188,7 @@ def test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations():
     sc = 1.0 / np.sqrt(K.diagonal())
     Ks = (sp.diags(sc) @ K @ sp.diags(sc)).tocsc()
     plain, it_plain = cg.block_cg(Ks, sc[:, None] * b, rtol=1e-12)
-    pre = cg.TwoLevel(Ks, sp.diags(1.0 / sc) @ cg.rigid_aggregates(s.centres, free, 6))
+    pre = cg.TwoLevel(Ks, sp.diags(1.0 / sc) @ cg.rigid_aggregates(s.centres, free, 6, grains_per_aggregate=32))
     two, it_two = cg.block_cg(Ks, sc[:, None] * b, rtol=1e-12, M=pre)
     for y in (plain, two):
         x = sc[:, None] * y

@@ -11,7 +11,7 @@ diagonal) plus a coarse correction ``P (P^T A P)^-1 P^T`` on the rigid motions o
 network are the smooth ones, which move whole neighbourhoods almost rigidly; the coarse space holds
 exactly those, so the iteration count no longer grows with the cell.  Measured on FCC crystals with
 5 % vacancies (tolerance 1e-10): Jacobi alone 170 iterations at 2770 spheres, 264 at 10 427, 560 at
-102 600 (it grows as the cell's edge); with the coarse space 59 and 61.  Per-sphere 6x6 block Jacobi
+102 600 (it grows as the cell's edge); with boxes of 32 spheres 58 and 53 at the first two sizes.  Per-sphere 6x6 block Jacobi
 gave the same count as the scaling alone (150 against 152).
 
 The columns are independent CG runs advanced in lockstep: one sparse product ``A @ P`` per
@@ -27,10 +27,11 @@ import scipy.sparse as sp
 RTOL = 1e-10
 #: a run whose largest relative residual has not fallen 2x over this many iterations has stalled
 STALL_WINDOW = 500
-#: target size of the boxes whose rigid motions span the coarse space (grains per box); 36 spheres per
-#: box measured best of 8, 36 and 84 on 2770 FCC spheres (42, 59, 68 iterations, but 2.1, 1.1, 0.8 s:
-#: a small box makes a large coarse matrix)
-GRAINS_PER_AGGREGATE = 32
+#: target size of the boxes whose rigid motions span the coarse space (grains per box). C^M of 10 427 FCC
+#: spheres (5 % vacancies), one BLAS thread, loaded machine: 16, 32, 64, 128, 256 grains per box gave 47, 53,
+#: 69, 79, 99 iterations and 32.0, 15.8, 11.9, 9.6, 13.4 s in all (small boxes make a large coarse matrix
+#: whose factorisation dominates: 10.5 s at 16)
+GRAINS_PER_AGGREGATE = 128
 
 
 class CGError(ValueError):
