@@ -269,6 +269,19 @@ def test_plan_refuses_spheres_beyond_the_machine_with_the_3d_estimate(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def test_plan_of_a_cg_scene_uses_the_estimate_without_a_factor(tmp_path):
+    from grainmech.runtime.assembly import limits
+
+    # 32 spheres: the factorisation's estimate is above this memory, the CG one (30 kB per sphere) below
+    memory = 1_200_000
+    assert limits.identify_bytes(32, 3, "cg") < memory < limits.identify_bytes(32, 3)
+    direct = _scene(tmp_path, CRYSTAL.format(n=2, extra=""), "direct", memory=memory)
+    assert direct.refusals
+    cg = _scene(tmp_path, CRYSTAL.format(n=2, extra='[experiment]\nbc = "periodic"\nsolver = "cg"'), "cg",
+                memory=memory)
+    assert not cg.refusals
+
+
 def test_docs_sphere_example_is_a_valid_scene(tmp_path):
     text = (ROOT / "docs" / "scenes.md").read_text(encoding="utf-8")
     block = text.split("## Sphere (3-D) assemblies", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]

@@ -202,7 +202,7 @@ def _refusals(w, assembly: AssemblyConfig | None, experiment: ExperimentConfig, 
     if assembly is not None:
         try:
             limits.check_grains(assembly.n_grains, f"{w.file}: [assembly]", identify=True, memory=memory,
-                                dim=assembly.dim)
+                                dim=assembly.dim, solver=experiment.solver)
         except RefusedError as exc:
             out.append(str(exc))
         if experiment.solver == "cholmod" and importlib.util.find_spec("sksparse") is None:
