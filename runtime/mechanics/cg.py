@@ -11,7 +11,8 @@ diagonal) plus a coarse correction ``P (P^T A P)^-1 P^T`` on the rigid motions o
 network are the smooth ones, which move whole neighbourhoods almost rigidly; the coarse space holds
 exactly those, so the iteration count no longer grows with the cell.  Measured on FCC crystals with
 5 % vacancies (tolerance 1e-10): Jacobi alone 170 iterations at 2770 spheres, 264 at 10 427, 560 at
-102 600 (it grows as the cell's edge); with boxes of 32 spheres 58 and 53 at the first two sizes.  Per-sphere 6x6 block Jacobi
+102 600 (it grows as the cell's edge); with boxes of 32 spheres 58, 53, 54; with the default boxes
+of 128 spheres 79 at 10 427 and 80 at 102 600 (C^M of 102 600 spheres in 129 s and 2.2 GB at load 6).  Per-sphere 6x6 block Jacobi
 gave the same count as the scaling alone (150 against 152).
 
 The columns are independent CG runs advanced in lockstep: one sparse product ``A @ P`` per
