@@ -194,3 +194,19 @@ def test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations():
         x = sc[:, None] * y
         assert np.abs(x - ref).max() <= 1e-8 * np.abs(ref).max()
     assert it_two < it_plain / 2
+
+
+def test_cli_identify_with_cg_reports_the_iterations_and_the_hand_fcc_C11(capsys):
+    from grainmech.runtime import cli
+
+    assert cli.main(["identify", "--assembly", "fcc:3:3:3", "--k-n", "17.5", "--k-s", "8.75", "--bc", "periodic",
+                     "--solver", "cg", "--tensors", "C_M", "--json"]) == 0
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    # FCC of touching unit spheres, periodic = affine: C11 = sqrt 2 (k_n + k_s) (docs/conventions.md, 3-D checks)
+    assert abs(out["C_M"][0][0] - np.sqrt(2.0) * (KN + KS)) < 1e-9
+    assert cli.main(["identify", "--assembly", "fcc:3:3:3", "--k-n", "17.5", "--k-s", "8.75", "--bc", "periodic",
+                     "--solver", "cg", "--tensors", "C_M"]) == 0
+    text = capsys.readouterr().out
+    assert "solver=cg, setup" in text and "C_M: conjugate gradients," in text and "1e-10" in text

@@ -166,10 +166,16 @@ def run(args) -> int:
     d = ident.diagnostics
     print(f"assembly {d['assembly']}: {d['n_grains']} grains, {d['n_contacts']} load-bearing contacts, "
           f"{len(d['rattlers'])} rattler(s) removed; bc={ident.bc}, method={ident.method}, "
-          f"solver={', '.join(d['solver'])}, factor {d['factor_seconds']:.3g} s")
+          f"solver={', '.join(d['solver'])}, "
+          + ("setup" if d["solver"] == ["cg"] else "factor") + f" {d['factor_seconds']:.3g} s")
     if not d["rotations"]:
         print("  " + d["rotations_note"])
     for name, entry in d["tensors"].items():
+        if "cg_iterations" in entry:
+            from grainmech.runtime.mechanics.cg import RTOL
+
+            print(f"  {name}: conjugate gradients, {', '.join(map(str, entry['cg_iterations']))} iteration(s) "
+                  f"to a relative residual of {RTOL:.0e}, {entry['solve_seconds']:.3g} s")
         if "no_grain_moved" in entry:
             print(f"  NOTE {name}: {entry['no_grain_moved']}")
     if diameter is not None:
