@@ -14,6 +14,7 @@ import numpy as np
 
 from grainmech.runtime.assembly import Assembly
 from grainmech.runtime.assembly.limits import check_grains
+from grainmech.runtime.packing.kernels import resolve
 from grainmech.runtime.packing.relax import _finish, _relax_box, _relax_pressure
 from grainmech.runtime.packing.sizes import (TRIDISPERSE_FRACTIONS, TRIDISPERSE_RADII, check_distribution,
                                              size_counts, tridisperse_counts)
@@ -46,7 +47,7 @@ def _side(radii: np.ndarray, phi: float, dim: int = 2) -> float:
     return float(np.cbrt(4.0 / 3.0 * np.pi * np.sum(radii**3) / phi))
 
 
-def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int) -> None:
+def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, kernel: str = "auto") -> None:
     if isinstance(n_grains, bool) or int(n_grains) != n_grains or n_grains < n_min:
         raise ValueError(f"n_grains must be an integer >= {n_min}, got {n_grains!r}")
     check_grains(int(n_grains), "packing", identify=False)
@@ -60,11 +61,12 @@ def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int) 
         raise ValueError(f"tol must be in (0, 1), got {tol!r}")
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+    resolve(kernel)  # a named error for an unknown kernel, or numba asked for and absent
 
 
 def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, overlap: float = 1e-4,
                 tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False,
-                solver: str = "lbfgs") -> Assembly:
+                solver: str = "lbfgs", kernel: str = "auto") -> Assembly:
     """A jammed tridisperse periodic packing of Section 4.2, reproducible from ``seed``.
 
     Parameters
@@ -89,23 +91,29 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         1000 at N = 4608, overlap 1e-4, and 0.77-1.10x the default's speed in
         ``grainmech bench packing`` (docs/packing.md), so not the default.
         Both reach the same ``tol``.
+    kernel : ``"auto"`` (default: ``"numba"`` where numba is installed, else ``"numpy"``),
+        ``"numba"`` or ``"numpy"``: the force kernel and L-BFGS algebra compiled
+        (:mod:`grainmech.runtime.packing.kernels`) or in numpy.  The same protocol and tolerances;
+        the two give different packings of the same quality (other round-off, docs/packing.md),
+        each bit for bit reproducible from ``seed``.
 
     Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
     square cell; ``find_contacts`` with its default tolerance finds every
     overlapping pair.  Rattlers (grains with too few contacts to be held) are kept:
     find them with :func:`grainmech.runtime.mechanics.contacts.rattlers`.
     """
-    _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32)
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32, kernel)
     n, seed = int(n_grains), int(seed)
     rng = np.random.Generator(np.random.PCG64(seed))
     radii = rng.permutation(np.repeat(np.array(TRIDISPERSE_RADII), tridisperse_counts(n)))
     return _jam(radii, rng, 2, f"tridisperse N={n} seed={seed}", phi_target=phi_target, overlap=overlap,
-                tol=tol, max_steps=max_steps, verbose=verbose, solver=solver)
+                tol=tol, max_steps=max_steps, verbose=verbose, solver=solver, kernel=kernel)
 
 
 def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRIDISPERSE_FRACTIONS,
             phi_target: float | None = None, overlap: float = 1e-4, tol: float = 1e-6,
-            max_steps: int = 200_000, verbose: bool = False, solver: str = "lbfgs") -> Assembly:
+            max_steps: int = 200_000, verbose: bool = False, solver: str = "lbfgs",
+            kernel: str = "auto") -> Assembly:
     """A jammed polydisperse periodic sphere packing in a cubic cell, reproducible from ``seed``.
 
     The protocol of :func:`tridisperse` in three dimensions: harmonic soft spheres
@@ -122,14 +130,14 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
         (summing to 1); counts by largest remainder (:func:`~grainmech.runtime.packing.sizes.size_counts`),
         randomly assigned to spheres.  Default: Section 4.2's tridisperse sizes as spheres
         (52 % radius 19 um, 26 % 22 um, 22 % 28 um), the distribution of the 2-D packings.
-    phi_target, overlap, tol, max_steps, verbose, solver : as in :func:`tridisperse`.
+    phi_target, overlap, tol, max_steps, verbose, solver, kernel : as in :func:`tridisperse`.
 
     Returns an :class:`Assembly` with [n, 3] centres and a cubic [3, 3] cell, named
     ``"spheres N={n} seed={seed}"`` (the radii and fractions appended when they are not the
     default).  Rattlers are kept; :func:`packing_diagnostics` reports them (spheres with fewer
     than 4 = dim + 1 contacts cannot be held by frictionless contacts).
     """
-    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES)
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel)
     rs, fs = check_distribution(radii, fractions)
     n, seed = int(n_grains), int(seed)
     rng = np.random.Generator(np.random.PCG64(seed))
@@ -138,13 +146,14 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
     if (rs, fs) != (TRIDISPERSE_RADII, TRIDISPERSE_FRACTIONS):
         name += f" radii={list(rs)} fractions={list(fs)}"
     return _jam(R, rng, 3, name, phi_target=phi_target, overlap=overlap, tol=tol, max_steps=max_steps,
-                verbose=verbose, solver=solver)
+                verbose=verbose, solver=solver, kernel=kernel)
 
 
 def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, phi_target, overlap, tol,
-         max_steps, verbose, solver) -> Assembly:
+         max_steps, verbose, solver, kernel="numpy") -> Assembly:
     """The protocol of :func:`tridisperse` for ``dim`` = 2 or 3; ``rng`` draws the first centres."""
     pre = solver == "preconditioned"
+    kernel = resolve(kernel)
     n = radii.shape[0]
     t0 = time.perf_counter()
     phi = PHI_START[dim] if phi_target is None else max(PHI_START[dim], phi_target)
@@ -162,7 +171,7 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
                           "the relaxed grains do not touch")
 
     floor = 1e-12 if phi_target is not None else 1e-3 * overlap
-    sys = _Soft(radii, L, dim)
+    sys = _Soft(radii, L, dim, kernel)
     x, st, it, ok = _relax_box(sys, x, QUENCH_TOL[dim], floor, max_steps)  # the quench
     log(f"quench at phi={phi:.4f}: {it} iterations, overlap {st.overlap:.3e}, residual {st.residual:.2e}")
     if not ok:
@@ -171,7 +180,7 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
         if phi_target < phi:
             Lt = _side(radii, phi_target, dim)
             x, L = x * (Lt / L), Lt
-            sys = _Soft(radii, L, dim)
+            sys = _Soft(radii, L, dim, kernel)
             x, st, it, ok = _relax_box(sys, x, coarse, floor, max_steps)
             log(f"decompressed to phi={phi_target:.4f}: {it} iterations, overlap {st.overlap:.3e}")
         if st.overlap_max < floor:
@@ -184,7 +193,7 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
         i, j = sys.pairs(x)[:2]
         P = (overlap * CONTACTS_AT_JAMMING[dim] * n * float(np.mean((radii[i] + radii[j]) ** 2))
              / (dim * _side(radii, PHI_JAM[dim], dim) ** dim))
-        xt, lam, sysp = x, 0.0, _Soft(radii, L, dim)
+        xt, lam, sysp = x, 0.0, _Soft(radii, L, dim, kernel)
         for _ in range(8):
             xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps)
             log(f"at pressure {P:.3e}: {it} iterations, phi={phi * np.exp(-dim * lam):.6f}, "
@@ -198,7 +207,7 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
             raise RuntimeError(f"{name}: the jamming search did not reach overlap {overlap}")
         L = L * float(np.exp(lam))
         x = xt * float(np.exp(lam))
-        sys = _Soft(radii, L, dim)
+        sys = _Soft(radii, L, dim, kernel)
     if pre:
         x, st, it, ok = _relax_box(sys, x, tol, floor, max_steps, precondition=True)
         log(f"finish, preconditioned: {it} iterations, residual {st.residual:.2e}")

@@ -4,32 +4,31 @@ from __future__ import annotations
 
 import numpy as np
 
+from grainmech.runtime.packing import kernels
 from grainmech.runtime.packing.precondition import REFRESH, box_preconditioner
-from grainmech.runtime.packing.soft import _dot, _Soft, _state
+from grainmech.runtime.packing.soft import _dot, _Soft
 
 
-def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10, precondition=None,
-           refresh: int = REFRESH):
-    """L-BFGS (Nocedal & Wright 2006, Alg. 7.4) with a line search that trusts the gradient.
+class _Pairs:
+    """The L-BFGS memory of the numpy path: lists of the last ``memory`` pairs ``s, z`` and ``z.s``."""
 
-    ``precondition``: None (the initial inverse Hessian is the scalar ``s.z / z.z``) or
-    ``make(y) -> apply`` (:mod:`grainmech.runtime.packing.precondition`): ``apply(q)`` is the initial
-    inverse Hessian times ``q``, rebuilt at the current ``y`` every ``refresh`` iterations.
+    def __init__(self, n: int, memory: int):
+        self.memory = memory
+        self.S, self.Y, self.ZS = [], [], []
 
-    ``fun(y) -> (energy, gradient)``; ``done()`` is asked after every accepted step.  Steps move
-    no coordinate by more than ``cap``.  Near jamming the energy changes by less than its
-    round-off, so a step is accepted on ``energy <= E + 1e-4 t g.p + 1e-10 |E|`` together with
-    the curvature bound ``g(y + t p) . p <= 0.9 |g . p|``; otherwise ``t`` shrinks to the
-    secant root of the directional derivative.  Returns ``(y, iterations, done)``.
-    """
-    E, g = fun(y)
-    S, Y, ZS = [], [], []
-    H0 = None
-    for it in range(max_iter):
-        if done():
-            return y, it, True
-        if precondition is not None and it % refresh == 0:
-            H0 = precondition(y)
+    dot = staticmethod(_dot)
+
+    @staticmethod
+    def absmax(p: np.ndarray) -> float:
+        return float(np.max(np.abs(p)))
+
+    def reset(self) -> None:
+        self.S, self.Y, self.ZS = [], [], []
+
+    def direction(self, g: np.ndarray, H0):
+        """``(p, g . p)`` with ``p = -H g`` by the two-loop recursion (initial inverse Hessian ``H0``,
+        or the scalar ``s.z / z.z`` of the newest pair when None)."""
+        S, Y, ZS = self.S, self.Y, self.ZS
         q = g.copy()
         alphas = []
         for s, z, zs in zip(reversed(S), reversed(Y), reversed(ZS)):
@@ -43,30 +42,98 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
         for s, z, zs, a in zip(S, Y, ZS, reversed(alphas)):
             q += (a - _dot(z, q) / zs) * s
         p = -q
-        gp = _dot(g, p)
+        return p, _dot(g, p)
+
+    def push(self, t: float, p: np.ndarray, gn: np.ndarray, g: np.ndarray) -> None:
+        s, z = t * p, gn - g
+        zs = _dot(s, z)
+        if zs > 0:  # z.s is kept: each pair's curvature enters both loops (half the dot products)
+            self.S.append(s)
+            self.Y.append(z)
+            self.ZS.append(zs)
+            if len(self.S) > self.memory:
+                self.S.pop(0)
+                self.Y.pop(0)
+                self.ZS.pop(0)
+
+
+class _Ring:
+    """The L-BFGS memory of the numba path: the same recursion on a ring of [memory, n] arrays, by
+    the compiled loops of :mod:`.kernels` (one call per direction instead of ~60 numpy calls)."""
+
+    def __init__(self, n: int, memory: int):
+        self.S, self.Y = np.empty((memory, n)), np.empty((memory, n))
+        self.ZS, self.alphas = np.empty(memory), np.empty(memory)
+        self.head = self.count = 0
+
+    dot = staticmethod(kernels.dot)
+    absmax = staticmethod(kernels.absmax)
+
+    def reset(self) -> None:
+        self.count = 0
+
+    def direction(self, g: np.ndarray, H0):
+        ring = (self.S, self.Y, self.ZS, self.head, self.count, self.alphas)
+        if H0 is None:
+            p = np.empty_like(g)
+            return p, kernels.direction(g, *ring, p)
+        q = g.copy()
+        kernels.two_loop_first(q, *ring)
+        q = np.ascontiguousarray(H0(q))
+        kernels.two_loop_second(q, *ring)
+        p = -q
+        return p, kernels.dot(g, p)
+
+    def push(self, t: float, p: np.ndarray, gn: np.ndarray, g: np.ndarray) -> None:
+        k = self.head
+        np.multiply(p, t, out=self.S[k])
+        np.subtract(gn, g, out=self.Y[k])
+        zs = kernels.dot(self.S[k], self.Y[k])
+        if zs > 0:
+            self.ZS[k] = zs
+            self.head = (k + 1) % self.S.shape[0]
+            self.count = min(self.count + 1, self.S.shape[0])
+
+
+def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10, precondition=None,
+           refresh: int = REFRESH, kernel: str = "numpy"):
+    """L-BFGS (Nocedal & Wright 2006, Alg. 7.4) with a line search that trusts the gradient.
+
+    ``precondition``: None (the initial inverse Hessian is the scalar ``s.z / z.z``) or
+    ``make(y) -> apply`` (:mod:`grainmech.runtime.packing.precondition`): ``apply(q)`` is the initial
+    inverse Hessian times ``q``, rebuilt at the current ``y`` every ``refresh`` iterations.
+
+    ``fun(y) -> (energy, gradient)``; ``done()`` is asked after every accepted step.  Steps move
+    no coordinate by more than ``cap``.  Near jamming the energy changes by less than its
+    round-off, so a step is accepted on ``energy <= E + 1e-4 t g.p + 1e-10 |E|`` together with
+    the curvature bound ``g(y + t p) . p <= 0.9 |g . p|``; otherwise ``t`` shrinks to the
+    secant root of the directional derivative.  ``kernel``: the vector algebra by numpy
+    (:class:`_Pairs`) or by the compiled loops (:class:`_Ring`).  Returns ``(y, iterations, done)``.
+    """
+    E, g = fun(y)
+    mem = (_Ring if kernel == "numba" else _Pairs)(y.shape[0], memory)
+    dot = mem.dot
+    H0 = None
+    for it in range(max_iter):
+        if done():
+            return y, it, True
+        if precondition is not None and it % refresh == 0:
+            H0 = precondition(y)
+        p, gp = mem.direction(g, H0)
         if not gp < 0:  # lost descent: restart from steepest descent
-            S, Y, ZS = [], [], []
+            mem.reset()
             p = -H0(g) if H0 is not None else -0.25 * g
-            gp = _dot(g, p)
-        pm = float(np.max(np.abs(p)))
+            gp = dot(g, p)
+        pm = mem.absmax(p)
         t = min(1.0, cap / pm) if pm > 0 else 1.0
         for _ in range(40):
             yn = y + t * p
             En, gn = fun(yn)
-            dn = _dot(gn, p)
+            dn = dot(gn, p)
             if En <= E + 1e-4 * t * gp + 1e-10 * abs(E) and dn <= -0.9 * gp:
                 break
             t *= min(0.9, max(0.1, -gp / (dn - gp))) if dn > 0 else 0.5
-        s, z = t * p, gn - g
-        zs = _dot(s, z)
-        if zs > 0:  # z.s is kept: each pair's curvature enters both loops (half the dot products)
-            S.append(s)
-            Y.append(z)
-            ZS.append(zs)
-            if len(S) > memory:
-                S.pop(0)
-                Y.pop(0)
-                ZS.pop(0)
+        mem.push(t, p, gn, g)
         y, g, E = yn, gn, En
     return y, max_iter, done()
 
@@ -79,8 +146,8 @@ def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: in
     box = {}
 
     def fun(y):
-        F, delta, sig, _ = sys.forces(y.reshape(-1, sys.dim))
-        box["st"] = st = _state(F, delta, sig)
+        F, st, _ = sys.evaluate(y.reshape(-1, sys.dim))
+        box["st"] = st
         return st.energy, -F.ravel()
 
     def done():
@@ -88,7 +155,8 @@ def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: in
         return st.overlap_max < floor or st.residual < tol
 
     pre = box_preconditioner(sys) if precondition else None
-    y, it, ok = _lbfgs(fun, x.ravel().copy(), done, 0.1 * float(sys.R.min()), max_iter, precondition=pre)
+    y, it, ok = _lbfgs(fun, x.ravel().copy(), done, 0.1 * float(sys.R.min()), max_iter, precondition=pre,
+                       kernel=sys.kernel)
     return y.reshape(-1, sys.dim), box["st"], it, ok
 
 
@@ -105,8 +173,8 @@ def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float
     def fun(y):
         lam_ = y[-1] / c
         e = float(np.exp(lam_))
-        F, delta, sig, virial = sys.forces(y[:-1].reshape(-1, sys.dim), lam_)
-        box["st"] = st = _state(F, delta, sig)
+        F, st, virial = sys.evaluate(y[:-1].reshape(-1, sys.dim), lam_)
+        box["st"] = st
         V = (sys.L0 * e) ** dim
         box["mismatch"] = abs(1.0 - virial / (dim * P * V))
         g = np.empty(dim * n + 1)
@@ -118,7 +186,7 @@ def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float
         return box["st"].residual < tol and box["mismatch"] < tol
 
     y0 = np.concatenate([xt.ravel(), [c * lam]])
-    y, it, ok = _lbfgs(fun, y0, done, 0.1 * float(sys.R.min()), max_iter)
+    y, it, ok = _lbfgs(fun, y0, done, 0.1 * float(sys.R.min()), max_iter, kernel=sys.kernel)
     return y[:-1].reshape(-1, sys.dim), float(y[-1] / c), box["st"], it, ok
 
 
@@ -131,8 +199,7 @@ def _newton(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int =
     residual has not dropped tenfold in four steps.  Returns ``(x, state, factorisations, ok)``."""
     from scipy.sparse.linalg import splu
 
-    F, delta, sig, _ = sys.forces(x)
-    st = _state(F, delta, sig)
+    st = sys.evaluate(x)[1]
     best = (x, st)
     cap = 0.1 * float(sys.R.min())
     for it in range(max_iter):
@@ -151,8 +218,7 @@ def _newton(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int =
         t = t0 = min(1.0, cap / pm)
         for _ in range(8):
             xn = x + t * p
-            Fn, dn_, sn_, _ = sys.forces(xn)
-            stn = _state(Fn, dn_, sn_)
+            Fn, stn, _ = sys.evaluate(xn)
             dn = -_dot(Fn.ravel(), p.ravel())
             if stn.energy <= st.energy + 1e-4 * t * gp + 1e-10 * st.energy and dn <= -0.9 * gp:
                 break
@@ -173,8 +239,7 @@ def _finish(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int, 
         x, st, it, ok = _relax_box(sys, x, tol, floor, max_iter)
         log(f"  L-BFGS: {it} iterations, residual {st.residual:.2e}")
         return x, st, ok
-    F, delta, sig, _ = sys.forces(x)
-    st = _state(F, delta, sig)
+    st = sys.evaluate(x)[1]
     for _ in range(40):
         x, st, nf, ok = _newton(sys, x, tol, floor)
         log(f"  newton: {nf} factorisations, residual {st.residual:.2e}, converged={ok}")

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grainmech.runtime.packing import kernels
+
 SKIN = 0.3  # neighbour-list skin, in units of the smallest radius (0.6 measured slower in 3-D: larger lists)
 NEWTON_SHIFT = 1e-8  # k: added to the stiffness diagonal in Newton steps
 
@@ -34,11 +36,13 @@ class _Soft:
     ``e^lam xt``.  With ``lam = 0`` this is the fixed box of side ``L0``; the enthalpy
     relaxation lets ``lam`` vary.  The neighbour list (``cKDTree``, periodic) holds the pairs
     closer than ``R_a + R_b + skin`` and is rebuilt only when a pair could have closed the skin.
+    ``kernel``: ``"numpy"`` or ``"numba"`` (:mod:`.kernels`; the same forces, other round-off).
     """
 
-    def __init__(self, radii: np.ndarray, L0: float, dim: int = 2):
+    def __init__(self, radii: np.ndarray, L0: float, dim: int = 2, kernel: str = "numpy"):
         if dim not in (2, 3):
             raise ValueError(f"dim must be 2 or 3, got {dim!r}")
+        self.kernel = kernels.resolve(kernel)
         self.R = radii
         self.n = radii.shape[0]
         self.dim = dim
@@ -85,10 +89,13 @@ class _Soft:
         # rebuilds decide the list's layout, and so the round-off of sums over it, so a tighter
         # bound changes the disk packings' bits); in 3-D it is the largest norm itself, which
         # rebuilt the list 227 times instead of 361 in a quench of 3000 spheres (60 s instead of 85 s)
-        dx = xt - x0
-        if self.dim == 2:
+        if self.kernel == "numba":  # the displacement norm in 2-D too (these packings' bits are new anyway)
+            moved = 2.0 * kernels.max_move(xt, x0) * float(np.exp(lam))
+        elif self.dim == 2:
+            dx = xt - x0
             moved = 2.0 * np.sqrt(2.0) * float(np.max(np.abs(dx))) * float(np.exp(lam))
         else:
+            dx = xt - x0
             moved = 2.0 * float(np.sqrt(np.max(np.einsum("ij,ij->i", dx, dx)))) * float(np.exp(lam))
         if min(s - 1.0, 0.0) * self.sig_max + s * self.skin - moved <= 0.0:
             self._build(xt, lam)
@@ -133,6 +140,21 @@ class _Soft:
             F[:, k] = np.bincount(ij, weights=np.concatenate([dk * w, -dk * w]), minlength=self.n)
         m = delta > 0
         return F, delta[m], self.sig[m], _dot(delta, r)
+
+    def evaluate(self, xt: np.ndarray, lam: float = 0.0):
+        """``(F, state, virial)``: the net forces [n, dim], the :class:`_State` of the touching pairs and
+        ``sum delta r``; with the numba kernel in one compiled pass over the neighbour list."""
+        if self.kernel == "numpy":
+            F, delta, sig, virial = self.forces(xt, lam)
+            return F, _state(F, delta, sig), virial
+        self.evals += 1
+        self._check(xt, lam)
+        F = np.empty((self.n, self.dim))
+        nc, energy, mean_d, mean_rel, max_rel, fmax, virial = kernels.contact_forces(
+            xt, self.i, self.j, self.shift, self.sig, float(np.exp(lam)), F)
+        if nc == 0:
+            return F, _State(F, 0.0, 0.0, 0.0, 0.0), 0.0
+        return F, _State(F, energy, fmax / mean_d, mean_rel, max_rel), virial
 
     def hessian(self, xt: np.ndarray, lam: float = 0.0, *, gauss_newton: bool = False,
                 shift: float = NEWTON_SHIFT):

@@ -1,0 +1,187 @@
+"""Compiled kernels of the packer's hot path (numba, optional): the contact forces with the state
+of the packing in one pass, the L-BFGS two-loop recursion, dot products and the neighbour-list
+displacement test.
+
+The first-order loops of the packer spend tens of thousands of iterations near jamming (31 000
+in the pressure stage of 4608 disks at overlap 1e-4), each a force evaluation and an L-BFGS
+direction over a few thousand grains: small numpy calls whose overhead, not their arithmetic,
+set the time (docs/packing.md, "Where the time goes").  These kernels do the same arithmetic in
+one compiled loop per step.  They are serial and use no fast-math, so they are deterministic:
+the same seed gives the same packing bit for bit with them as without them, but not the same
+bits as the numpy path (other summation orders), so a packing is reproducible from its seed and
+its kernel (``kernel=`` of :func:`~grainmech.runtime.packing.tridisperse` and
+:func:`~grainmech.runtime.packing.spheres`).
+
+``numba`` is the optional extra ``grainmech[fast-packing]``; without it :func:`resolve` maps
+``"auto"`` to ``"numpy"`` and the packer runs its numpy path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:  # the optional extra; the numpy path is the fallback
+    import numba as _numba
+except ImportError:  # pragma: no cover - exercised where numba is absent
+    _numba = None
+
+HAVE_NUMBA = _numba is not None
+KERNELS = ("auto", "numba", "numpy")  #: values of ``kernel=``
+
+
+def resolve(kernel: str) -> str:
+    """``"numba"`` or ``"numpy"`` for a ``kernel=`` value (``"auto"``: numba where installed)."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+    if kernel == "auto":
+        return "numba" if HAVE_NUMBA else "numpy"
+    if kernel == "numba" and not HAVE_NUMBA:
+        raise ValueError("kernel='numba' needs the optional dependency numba (pip install 'grainmech[fast-packing]')")
+    return kernel
+
+
+def _jit(f):
+    if _numba is None:
+        return None
+    return _numba.njit(cache=True, nogil=True)(f)
+
+
+def _dot_py(a, b):
+    """``a . b`` [n] with four accumulators (a fixed order, so deterministic; not the einsum order)."""
+    n = a.shape[0]
+    s0 = s1 = s2 = s3 = 0.0
+    m = n - n % 4
+    for k in range(0, m, 4):
+        s0 += a[k] * b[k]
+        s1 += a[k + 1] * b[k + 1]
+        s2 += a[k + 2] * b[k + 2]
+        s3 += a[k + 3] * b[k + 3]
+    for k in range(m, n):
+        s0 += a[k] * b[k]
+    return (s0 + s1) + (s2 + s3)
+
+
+def _absmax_py(a):
+    m = 0.0
+    for k in range(a.shape[0]):
+        v = abs(a[k])
+        if v > m:
+            m = v
+    return m
+
+
+def _forces_py(x, i, j, shift, sig, e, F):
+    """Net forces ``F`` [n, dim] (overwritten) of the listed pairs at centres ``e x`` [n, dim], and
+    ``(contacts, energy, mean delta, mean delta / sigma, max delta / sigma, max |F_a|, virial)``:
+    the quantities of ``soft._state`` and ``sum delta r`` in one pass (``f = k delta n``, k = 1)."""
+    n, dim = x.shape
+    for a in range(n):
+        for c in range(dim):
+            F[a, c] = 0.0
+    d = np.empty(dim)
+    nc = 0
+    s_d = s_d2 = s_rel = vir = 0.0
+    rel_max = 0.0
+    for p in range(i.shape[0]):
+        a = i[p]
+        b = j[p]
+        r2 = 0.0
+        for c in range(dim):
+            dc = (x[b, c] - x[a, c] + shift[p, c]) * e
+            d[c] = dc
+            r2 += dc * dc
+        r = np.sqrt(r2)
+        delta = sig[p] - r
+        if delta > 0.0:
+            w = delta / r
+            for c in range(dim):
+                fc = d[c] * w
+                F[b, c] += fc
+                F[a, c] -= fc
+            nc += 1
+            s_d += delta
+            s_d2 += delta * delta
+            rel = delta / sig[p]
+            s_rel += rel
+            if rel > rel_max:
+                rel_max = rel
+            vir += delta * r
+    f2max = 0.0
+    for a in range(n):
+        f2 = 0.0
+        for c in range(dim):
+            f2 += F[a, c] * F[a, c]
+        if f2 > f2max:
+            f2max = f2
+    if nc == 0:
+        return 0, 0.0, 0.0, 0.0, 0.0, np.sqrt(f2max), 0.0
+    return nc, 0.5 * s_d2, s_d / nc, s_rel / nc, rel_max, np.sqrt(f2max), vir
+
+
+def _max_move_py(x, x0):
+    """Largest displacement norm ``max_a |x_a - x0_a|`` of [n, dim] positions."""
+    n, dim = x.shape
+    m = 0.0
+    for a in range(n):
+        s = 0.0
+        for c in range(dim):
+            v = x[a, c] - x0[a, c]
+            s += v * v
+        if s > m:
+            m = s
+    return np.sqrt(m)
+
+
+def _two_loop_first_py(q, S, Y, ZS, head, count, alphas):
+    """First loop of the L-BFGS recursion (Nocedal & Wright 2006, Alg. 7.4) on ``q`` in place, newest
+    pair first; pairs in the ring ``S, Y`` [memory, n] ending before slot ``head``."""
+    m = S.shape[0]
+    for k in range(count):
+        s = (head - 1 - k) % m
+        a = _dot(S[s], q) / ZS[s]
+        alphas[k] = a
+        ys = Y[s]
+        for t in range(q.shape[0]):
+            q[t] -= a * ys[t]
+
+
+def _two_loop_second_py(q, S, Y, ZS, head, count, alphas):
+    """Second loop of the recursion on ``q`` in place, oldest pair first."""
+    m = S.shape[0]
+    for k in range(count - 1, -1, -1):
+        s = (head - 1 - k) % m
+        b = alphas[k] - _dot(Y[s], q) / ZS[s]
+        ss = S[s]
+        for t in range(q.shape[0]):
+            q[t] += b * ss[t]
+
+
+def _direction_py(g, S, Y, ZS, head, count, alphas, p):
+    """``p = -H g`` [n] by the two-loop recursion with the scalar initial inverse Hessian
+    ``s.z / z.z`` of the newest pair (0.25 = 1 / (4 k) without pairs); returns ``g . p``."""
+    for t in range(g.shape[0]):
+        p[t] = g[t]
+    _two_loop_first(p, S, Y, ZS, head, count, alphas)
+    if count > 0:
+        s = (head - 1) % S.shape[0]
+        gamma = ZS[s] / _dot(Y[s], Y[s])
+    else:
+        gamma = 0.25
+    for t in range(p.shape[0]):
+        p[t] *= gamma
+    _two_loop_second(p, S, Y, ZS, head, count, alphas)
+    for t in range(p.shape[0]):
+        p[t] = -p[t]
+    return _dot(g, p)
+
+
+_dot = _jit(_dot_py)
+absmax = _jit(_absmax_py)
+contact_forces = _jit(_forces_py)
+max_move = _jit(_max_move_py)
+_two_loop_first = _jit(_two_loop_first_py)
+_two_loop_second = _jit(_two_loop_second_py)
+direction = _jit(_direction_py)
+dot = _dot
+two_loop_first = _two_loop_first
+two_loop_second = _two_loop_second
