@@ -7,11 +7,14 @@ the square cell), independently of the code's neighbour lists: harmonic normal f
 
 import numpy as np
 import pytest
+import reference_packing as reference
 
 from grainmech.runtime.mechanics.contacts import find_contacts, rattlers
-from grainmech.runtime.packing import packing_diagnostics, tridisperse, tridisperse_counts
+from grainmech.runtime.packing import kernels, packing_diagnostics, tridisperse, tridisperse_counts
 
 TOL = 1e-6
+#: the force kernels to test: numpy always, the compiled one where numba is installed
+KERNELS = ["numpy"] + (["numba"] if kernels.HAVE_NUMBA else [])
 
 
 @pytest.mark.parametrize("n, expected", [
@@ -87,7 +90,8 @@ def test_mechanically_stable(packing):
     assert np.array_equal(~rattlers(c, n), alive)
     rep = packing_diagnostics(packing)
     assert rep.z == pytest.approx(z_mean, rel=1e-12)
-    assert rep.max_residual == pytest.approx(resid, rel=1e-6)
+    # to 1e-6, or to round-off (1e-3 tol) for a packing converged far below tol
+    assert rep.max_residual == pytest.approx(resid, rel=1e-6, abs=1e-3 * TOL)
     assert rep.connected
     assert rep.n_rattlers == n - alive.sum()
     # O'Hern et al. 2003: random jamming of 2-D polydisperse disks at phi ~ 0.84
@@ -104,11 +108,15 @@ def test_no_rattler_left_in_the_load_bearing_set(packing):
     assert rat.sum() < 0.1 * packing.n_grains
 
 
-def test_reproducible_from_the_seed():
-    a, b = tridisperse(96, 3), tridisperse(96, 3)
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_reproducible_from_the_seed(kernel):
+    a, b = tridisperse(96, 3, kernel=kernel), tridisperse(96, 3, kernel=kernel)
     assert np.array_equal(a.centres, b.centres) and np.array_equal(a.radii, b.radii)
     assert np.array_equal(a.cell, b.cell)
-    c = tridisperse(96, 4)
+    # each kernel's packing is at rest by the brute-force force balance
+    touch, delta, F = _brute_force_network(a)
+    assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
+    c = tridisperse(96, 4, kernel=kernel)
     assert not np.array_equal(a.centres, c.centres)
     assert not np.array_equal(a.radii, c.radii)  # sizes are assigned to grains at random
 
@@ -155,34 +163,21 @@ def test_preconditioned_finish_reaches_the_same_tolerance():
 def test_newton_stiffness_is_the_derivative_of_the_forces():
     # the Newton finish's stiffness matrix against central differences of the net forces (the
     # definition H = -dF/dx), at a random overlapping state of 40 disks in a periodic box
-    from grainmech.runtime.packing import _Soft, _side
+    from grainmech.runtime.packing import _Soft
 
-    rng = np.random.default_rng(5)
-    R = rng.choice([0.019, 0.022, 0.028], size=40)
-    L = _side(R, 0.9)
-    x = rng.random((40, 2)) * L
+    R, L, x = reference.random_state(5, 40, 0.9, 2)
     sys = _Soft(R, L)
     H = sys.hessian(x).toarray() - 1e-8 * np.eye(80)  # without the Newton shift
-    h = 1e-7
-    num = np.empty((80, 80))
-    for k in range(80):
-        e = np.zeros(80)
-        e[k] = h
-        Fp = sys.forces(x + e.reshape(-1, 2))[0].ravel()
-        Fm = sys.forces(x - e.reshape(-1, 2))[0].ravel()
-        num[:, k] = -(Fp - Fm) / (2 * h)
+    num = reference.central_difference_stiffness(lambda y: sys.forces(y)[0], x)
     assert np.max(np.abs(H - num)) < 1e-6 * np.max(np.abs(H))
     assert np.allclose(H, H.T, atol=0)
 
 
 def test_gauss_newton_stiffness_drops_only_the_tension_term():
     # K_GN = sum_c k n n per contact block, written here from the definition, against the code's
-    from grainmech.runtime.packing import _Soft, _side
+    from grainmech.runtime.packing import _Soft
 
-    rng = np.random.default_rng(6)
-    R = rng.choice([0.019, 0.022, 0.028], size=30)
-    L = _side(R, 0.9)
-    x = rng.random((30, 2)) * L
+    R, L, x = reference.random_state(6, 30, 0.9, 2)
     sys = _Soft(R, L)
     K = sys.hessian(x, gauss_newton=True, shift=0.0).toarray()
     ref = np.zeros((60, 60))
@@ -201,6 +196,80 @@ def test_gauss_newton_stiffness_drops_only_the_tension_term():
     assert np.abs(ref).max() > 0.5
     assert np.allclose(K, ref, atol=1e-12)
     assert np.linalg.eigvalsh(K).min() > -1e-12  # positive semi-definite: a valid preconditioner
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("dim, phi", [(2, 0.9), (3, 0.7)])
+def test_force_pass_against_brute_force(kernel, dim, phi):
+    # the minimisers' one call per step (forces, state, virial) against a brute-force sum over all
+    # pairs, in the reference box and in a box scaled by e^lam (the enthalpy relaxation's variable)
+    from grainmech.runtime.packing import _Soft
+
+    R, L, x = reference.random_state(8, 60, phi, dim)
+    sys = _Soft(R, L, dim, kernel)
+    for lam in (0.0, 0.004):
+        e = np.exp(lam)
+        F, st, virial = sys.evaluate(x, lam)
+        F_ref, energy, vir, delta, sig = reference.pair_forces(e * x, R, e * L)
+        assert delta.size > 50
+        assert np.max(np.abs(F - F_ref)) < 1e-13 * np.max(np.abs(F_ref))
+        assert st.energy == pytest.approx(energy, rel=1e-12)
+        assert virial == pytest.approx(vir, rel=1e-12)
+        assert st.overlap == pytest.approx(np.mean(delta / sig), rel=1e-12)
+        assert st.overlap_max == pytest.approx(np.max(delta / sig), rel=1e-12)
+        f_max = np.sqrt(np.max(np.sum(F_ref**2, axis=1)))
+        assert st.residual == pytest.approx(f_max / np.mean(delta), rel=1e-12)
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
+    # the two-loop recursion against the BFGS inverse-Hessian update written out densely
+    # (Nocedal & Wright 2006, eq. 6.17: H+ = (I - rho s z^T) H (I - rho z s^T) + rho s s^T) from
+    # H0 = (s.z / z.z) I of the newest pair, over the last `memory` pairs only
+    from grainmech.runtime.packing.relax import _Pairs, _Ring
+
+    rng = np.random.default_rng(9)
+    n, memory = 12, 4
+    A = rng.standard_normal((n, n))
+    A = A @ A.T + n * np.eye(n)  # a positive definite Hessian: every pair has z.s > 0
+    mem = (_Ring if kernel == "numba" else _Pairs)(n, memory)
+    pairs = []
+    for _ in range(6):
+        g, p, t = rng.standard_normal(n), rng.standard_normal(n), 0.3
+        gn = g + t * A @ p
+        mem.push(t, p, gn, g)
+        pairs.append((t * p, gn - g))
+    pairs = pairs[-memory:]
+    s_new, z_new = pairs[-1]
+    H = (s_new @ z_new) / (z_new @ z_new) * np.eye(n)
+    for s, z in pairs:
+        rho = 1.0 / (s @ z)
+        V = np.eye(n) - rho * np.outer(z, s)
+        H = V.T @ H @ V + rho * np.outer(s, s)
+    g = rng.standard_normal(n)
+    p, gp = mem.direction(g, None)
+    assert np.allclose(p, -H @ g, rtol=1e-12, atol=1e-14)
+    assert gp == pytest.approx(-g @ H @ g, rel=1e-12)
+    # with a given initial inverse Hessian instead of the scalar one
+    H0 = np.diag(rng.random(n) + 0.5)
+    H = H0.copy()
+    for s, z in pairs:
+        rho = 1.0 / (s @ z)
+        V = np.eye(n) - rho * np.outer(z, s)
+        H = V.T @ H @ V + rho * np.outer(s, s)
+    p, gp = mem.direction(g, lambda q: H0 @ q)
+    assert np.allclose(p, -H @ g, rtol=1e-12, atol=1e-14)
+
+
+def test_kernel_choice(monkeypatch):
+    with pytest.raises(ValueError, match="kernel"):
+        tridisperse(96, 3, kernel="cuda")
+    assert kernels.resolve("numpy") == "numpy"
+    assert kernels.resolve("auto") == ("numba" if kernels.HAVE_NUMBA else "numpy")
+    monkeypatch.setattr(kernels, "HAVE_NUMBA", False)  # as without the optional dependency
+    assert kernels.resolve("auto") == "numpy"
+    with pytest.raises(ValueError, match="numba"):
+        tridisperse(96, 3, kernel="numba")
 
 
 def test_size_distribution_is_the_conventions_one():

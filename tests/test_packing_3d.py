@@ -8,6 +8,7 @@ images of the cubic cell, independently of the code's neighbour lists: harmonic 
 
 import numpy as np
 import pytest
+import reference_packing as reference
 
 from grainmech.runtime.assembly import from_spec
 from grainmech.runtime.mechanics.contacts import find_contacts
@@ -84,7 +85,8 @@ def test_forces_balanced_by_brute_force(packing):
     rep = packing_diagnostics(packing)
     alive, keep = _load_bearing(pairs, N, 2)
     resid = np.sqrt((F[alive] ** 2).sum(axis=1)).max() / np.maximum(delta[keep], 0).mean()
-    assert rep.max_residual == pytest.approx(resid, rel=1e-6)
+    # to 1e-6, or to round-off (1e-3 tol) for a packing converged far below tol
+    assert rep.max_residual == pytest.approx(resid, rel=1e-6, abs=1e-3 * TOL)
     # the documented target: mean relative overlap <delta / (R_a + R_b)> within 1.5x of 1e-4
     rel = delta / pairs[:, 3]
     assert 1e-4 / 1.5 < rel.mean() < 1.5e-4
@@ -136,6 +138,11 @@ def test_reproducible_from_the_seed():
     a, b = spheres(64, 3), from_spec("spheres:64:3")
     assert np.array_equal(a.centres, b.centres) and np.array_equal(a.radii, b.radii)
     assert np.array_equal(a.cell, b.cell) and a.name == b.name == "spheres N=64 seed=3"
+    # the numpy path (the fallback without numba) too, and its packing is at rest by brute force
+    d, e = spheres(64, 3, kernel="numpy"), spheres(64, 3, kernel="numpy")
+    assert np.array_equal(d.centres, e.centres) and np.array_equal(d.cell, e.cell)
+    pairs, F = _brute_force_network(d)
+    assert np.sqrt((F**2).sum(axis=1)).max() / np.maximum(pairs[:, 2], 0).mean() < 2 * TOL
     c = spheres(64, 4, overlap=1e-3)
     assert not np.array_equal(a.radii, c.radii)  # sizes are assigned to spheres at random
 
@@ -186,21 +193,11 @@ def test_stiffness_in_3d_is_the_derivative_of_the_forces():
     # (H = -dF/dx) at a random overlapping state of 30 spheres in a periodic cube
     from grainmech.runtime.packing import _Soft, _side
 
-    rng = np.random.default_rng(7)
-    R = rng.choice([0.019, 0.022, 0.028], size=30)
-    L = _side(R, 0.75, 3)
-    assert 4 / 3 * np.pi * np.sum(R**3) / L**3 == pytest.approx(0.75)
-    x = rng.random((30, 3)) * L
+    R, L, x = reference.random_state(7, 30, 0.75, 3)
+    assert _side(R, 0.75, 3) == pytest.approx(L, rel=1e-14)
     sys = _Soft(R, L, 3)
     H = sys.hessian(x).toarray() - 1e-8 * np.eye(90)  # without the Newton shift
-    h = 1e-7
-    num = np.empty((90, 90))
-    for k in range(90):
-        e = np.zeros(90)
-        e[k] = h
-        Fp = sys.forces(x + e.reshape(-1, 3))[0].ravel()
-        Fm = sys.forces(x - e.reshape(-1, 3))[0].ravel()
-        num[:, k] = -(Fp - Fm) / (2 * h)
+    num = reference.central_difference_stiffness(lambda y: sys.forces(y)[0], x)
     assert np.abs(H).max() > 0.5
     assert np.max(np.abs(H - num)) < 1e-6 * np.max(np.abs(H))
     assert np.allclose(H, H.T, atol=0)

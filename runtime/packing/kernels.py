@@ -73,46 +73,46 @@ def _absmax_py(a):
 def _forces_py(x, i, j, shift, sig, e, F):
     """Net forces ``F`` [n, dim] (overwritten) of the listed pairs at centres ``e x`` [n, dim], and
     ``(contacts, energy, mean delta, mean delta / sigma, max delta / sigma, max |F_a|, virial)``:
-    the quantities of ``soft._state`` and ``sum delta r`` in one pass (``f = k delta n``, k = 1)."""
+    the quantities of ``soft._state`` and ``sum delta r`` in one pass (``f = k delta n``, k = 1).
+    The components are scalars (``dz = 0`` in 2-D), so the pair loop keeps them in registers."""
     n, dim = x.shape
-    for a in range(n):
-        for c in range(dim):
-            F[a, c] = 0.0
-    d = np.empty(dim)
+    three = dim == 3
+    F[:] = 0.0
     nc = 0
     s_d = s_d2 = s_rel = vir = 0.0
     rel_max = 0.0
+    dz = 0.0
     for p in range(i.shape[0]):
         a = i[p]
         b = j[p]
-        r2 = 0.0
-        for c in range(dim):
-            dc = (x[b, c] - x[a, c] + shift[p, c]) * e
-            d[c] = dc
-            r2 += dc * dc
-        r = np.sqrt(r2)
+        dx = (x[b, 0] - x[a, 0] + shift[p, 0]) * e
+        dy = (x[b, 1] - x[a, 1] + shift[p, 1]) * e
+        if three:
+            dz = (x[b, 2] - x[a, 2] + shift[p, 2]) * e
+        r = np.sqrt(dx * dx + dy * dy + dz * dz)
         delta = sig[p] - r
         if delta > 0.0:
             w = delta / r
-            for c in range(dim):
-                fc = d[c] * w
-                F[b, c] += fc
-                F[a, c] -= fc
+            F[b, 0] += dx * w
+            F[a, 0] -= dx * w
+            F[b, 1] += dy * w
+            F[a, 1] -= dy * w
+            if three:
+                F[b, 2] += dz * w
+                F[a, 2] -= dz * w
             nc += 1
             s_d += delta
             s_d2 += delta * delta
             rel = delta / sig[p]
             s_rel += rel
-            if rel > rel_max:
-                rel_max = rel
+            rel_max = max(rel, rel_max)
             vir += delta * r
     f2max = 0.0
     for a in range(n):
-        f2 = 0.0
-        for c in range(dim):
-            f2 += F[a, c] * F[a, c]
-        if f2 > f2max:
-            f2max = f2
+        f2 = F[a, 0] * F[a, 0] + F[a, 1] * F[a, 1]
+        if three:
+            f2 += F[a, 2] * F[a, 2]
+        f2max = max(f2, f2max)
     if nc == 0:
         return 0, 0.0, 0.0, 0.0, 0.0, np.sqrt(f2max), 0.0
     return nc, 0.5 * s_d2, s_d / nc, s_rel / nc, rel_max, np.sqrt(f2max), vir

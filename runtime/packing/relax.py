@@ -8,6 +8,9 @@ from grainmech.runtime.packing import kernels
 from grainmech.runtime.packing.precondition import REFRESH, box_preconditioner
 from grainmech.runtime.packing.soft import _dot, _Soft
 
+#: L-BFGS memory (pairs kept)
+MEMORY = 10
+
 
 class _Pairs:
     """The L-BFGS memory of the numpy path: lists of the last ``memory`` pairs ``s, z`` and ``z.s``."""
@@ -95,7 +98,7 @@ class _Ring:
             self.count = min(self.count + 1, self.S.shape[0])
 
 
-def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10, precondition=None,
+def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int | None = None, precondition=None,
            refresh: int = REFRESH, kernel: str = "numpy"):
     """L-BFGS (Nocedal & Wright 2006, Alg. 7.4) with a line search that trusts the gradient.
 
@@ -111,7 +114,7 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int = 10
     (:class:`_Pairs`) or by the compiled loops (:class:`_Ring`).  Returns ``(y, iterations, done)``.
     """
     E, g = fun(y)
-    mem = (_Ring if kernel == "numba" else _Pairs)(y.shape[0], memory)
+    mem = (_Ring if kernel == "numba" else _Pairs)(y.shape[0], MEMORY if memory is None else memory)
     dot = mem.dot
     H0 = None
     for it in range(max_iter):
