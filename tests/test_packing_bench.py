@@ -3,24 +3,39 @@
 import json
 
 from grainmech.runtime.bench import packing as bench
+from grainmech.runtime.packing.kernels import HAVE_NUMBA
 
 
 def test_sphere_benchmark_records_quality_and_budget(tmp_path, monkeypatch):
-    monkeypatch.setattr(bench, "SPHERE_CASES_QUICK", ((64, 1e-3),))
+    kernel = "numba" if HAVE_NUMBA else "numpy"  # one kernel: a compiled child costs a minute on a loaded host
+    monkeypatch.setattr(bench, "SPHERE_CASES_QUICK", ((64, 1e-3, (kernel,)),))
     path = bench.run_spheres(quick=True, out_dir=tmp_path, log=lambda *a: None)
     doc = json.loads(path.read_text())
     assert path.name == "packing_3d.json" and doc["benchmark"] == "packing-3d"
     (row,) = doc["cases"]
+    assert row["kernel"] == kernel
     rep = row["diagnostics"]
-    assert rep["dim"] == 3 and rep["n_grains"] == 64
+    assert rep["dim"] == 3 and rep["n_grains"] == 64 and len(row["sha256"]) == 64
     # the verdict follows the stated jamming checks of the record itself
     n_live = 64 - rep["n_rattlers_frictionless"]
     assert row["jammed"] == (rep["connected"] and rep["max_residual"] < 2e-6 and rep["excess_contacts"] >= 1
                              and 6 - 4 / n_live <= rep["z_frictionless"] < 6.6
                              and rep["n_rattlers_frictionless"] < 6.4)
     assert row["rattler_fraction"] == rep["n_rattlers_frictionless"] / 64
-    assert doc["goals"] == [{"goal": "N=10000 spheres at overlap 0.0001 in < 120 s", "verdict": "not run"}]
+    assert doc["goals"] == [{"goal": "N=10000 spheres at overlap 0.01 in < 120 s", "verdict": "not run"},
+                            {"goal": "N=10000 spheres at overlap 0.0001 in < 120 s", "verdict": "not run"}]
     assert "load_average_at_start" in doc["machine"] and "load_average_at_end" in doc["machine"]
-    # a case beyond its wall-clock budget is recorded, not waited for
-    over = bench.bench_spheres(cases=((64, 1e-4),), budget=0.01, log=lambda *a: None)
+    # a case beyond its wall-clock budget is recorded, not waited for, and fails its goal
+    over = bench.bench_spheres(cases=((10_000, 1e-4, ("numpy",)),), budget=0.01, log=lambda *a: None)
     assert over["cases"][0]["over_budget"] and over["cases"][0]["jammed"] is False
+    assert bench._verdict("g", 120.0, 0.01, over["cases"][0]) == {"goal": "g", "measured_seconds": "> 0.01",
+                                                                  "verdict": "fail"}
+
+
+def test_a_kernel_that_is_not_installed_is_recorded_not_run(monkeypatch):
+    from grainmech.runtime.packing import kernels
+
+    monkeypatch.setattr(kernels, "HAVE_NUMBA", False)
+    row = bench._ours("spheres", 64, 1e-3, "numba", 10.0, log=lambda *a: None)
+    assert row == {"error": "numba not installed"}
+    assert bench._verdict("g", 120.0, 600.0, row) == {"goal": "g", "verdict": "not run"}

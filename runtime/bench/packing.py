@@ -1,29 +1,32 @@
-"""Benchmark of the jammed tridisperse packer (``grainmech bench packing``).
+"""Benchmark of the jammed packers (``grainmech bench packing``).
 
 For each case (grain count N, target mean relative overlap), side by side in one run:
 
-* ``preconditioned``: :func:`grainmech.runtime.packing.tridisperse` with ``solver="preconditioned"``
-  (the fixed-box finish by L-BFGS preconditioned with the factorised contact stiffness);
-* ``lbfgs``: the same function with its default ``solver="lbfgs"`` (plain L-BFGS, Newton finish),
-  the reference of the 10x goal;
+* ``numpy``: :func:`grainmech.runtime.packing.tridisperse` with ``kernel="numpy"``, the packer's
+  numpy path (the protocol as it was before the compiled kernels, bit for bit), the reference
+  of the 10x goal;
+* ``numba``: the same function with ``kernel="numba"`` (:mod:`grainmech.runtime.packing.kernels`,
+  the default where numba is installed): the same protocol, solver and tolerances;
 * ``jax-md FIRE``: ``jax_md.minimize.fire_descent`` (float64, CPU, periodic neighbour list) on the
-  same problem: the same radii (the same seed's grains), the packing fraction the preconditioned
-  packer ended at, the same energy ``sum (R_a + R_b - r)^2 / 2`` (``soft_sphere`` with
-  ``alpha = 2``, ``epsilon = sigma^2``) and the same force tolerance ``max_i |F_i| / mean contact
-  force < tol``, checked every ``FIRE_CHUNK`` steps by the packer's own force kernel; started from
-  uniformly random centres; jit compilation excluded (a warm-up chunk before the clock starts).
+  same problem: the same radii (the same seed's grains), the packing fraction the numba packer
+  ended at, the same energy ``sum (R_a + R_b - r)^2 / 2`` (``soft_sphere`` with ``alpha = 2``,
+  ``epsilon = sigma^2``) and the same force tolerance ``max_i |F_i| / mean contact force < tol``,
+  checked every ``FIRE_CHUNK`` steps by the packer's own force kernel; started from uniformly
+  random centres; jit compilation excluded (a warm-up chunk before the clock starts).
 
-Each packing is checked with :func:`grainmech.runtime.packing.packing_diagnostics` (residual,
-contact number z, rattlers, connectivity): a fast packing that is not jammed is a failure, not
-a result.  The JSON records the machine (cpu, BLAS via threadpoolctl, load average), medians of
-``repeats`` runs, ratios measured in the same run, and a verdict per goal.  Speed is measured,
-never asserted.  Only numpy / scipy at import time; jax is imported inside the FIRE runner, and
-its absence is recorded, not fatal.
+Each packing of ours is built in a child process with a wall-clock budget (a case over budget
+is recorded as such, with its lower bound); the child builds a small packing first, so imports
+and numba's compilation stay outside the clock.  Each packing is checked with
+:func:`grainmech.runtime.packing.packing_diagnostics` (residual, contact number z, rattlers,
+connectivity): a fast packing that is not jammed is a failure, not a result.  The JSON records
+the machine (cpu, BLAS via threadpoolctl, load average at start and end), the packings' SHA-256,
+ratios measured in the same run, and a verdict per goal.  Speed is measured, never asserted.
+Only numpy / scipy at import time; jax is imported inside the FIRE runner, and its absence is
+recorded, not fatal.
 
 :func:`bench_spheres` times the 3-D packer (:func:`grainmech.runtime.packing.spheres`, the
-default tridisperse sizes) at a few sizes, each case in a child process with a wall-clock
-budget (a case over budget is recorded as such, with its lower bound), and writes
-``packing_3d.json`` (``python -m grainmech.runtime.bench.packing spheres OUT_DIR``).
+default tridisperse sizes) the same way and writes ``packing_3d.json``
+(``python -m grainmech.runtime.bench.packing spheres OUT_DIR``).
 """
 
 from __future__ import annotations
@@ -42,8 +45,12 @@ import numpy as np
 GOALS = {(100_000, 1e-2): 60.0, (4608, 1e-4): 6.0}
 FULL_CASES = ((1152, 1e-2), (1152, 1e-4), (4608, 1e-2), (4608, 1e-4), (100_000, 1e-2))
 QUICK_CASES = ((288, 1e-2), (288, 1e-4))
-#: the reference solver and FIRE are skipped above this size (the reference takes 11-15 min at 1e5)
+#: the numpy reference and FIRE are skipped above this size (the reference takes 11-15 min at 1e5)
 MAX_REFERENCE = 20_000
+#: wall-clock budget of one packing (s); the child is stopped beyond it
+BUDGET = 600.0
+#: the kernels compared (:mod:`grainmech.runtime.packing.kernels`), the reference first
+KERNELS = ("numpy", "numba")
 FIRE_CHUNK = 500
 FIRE_MAX_STEPS = 400_000
 SEED = 1
@@ -69,14 +76,46 @@ def _machine() -> dict:
             "load_average_at_start": [round(x, 2) for x in os.getloadavg()]}
 
 
-def _ours(n: int, overlap: float, solver: str) -> dict:
-    from grainmech.runtime.packing import packing_diagnostics, tridisperse
+_CHILD = """
+import hashlib, json, sys, time
+from grainmech.runtime.packing import packing_diagnostics, spheres, tridisperse
+kind, n, seed, ov, tol, kernel = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), sys.argv[6]
+build = tridisperse if kind == "disks" else spheres
+build(64, 0, overlap=1e-2, kernel=kernel)  # imports and compilation outside the clock
+t0 = time.perf_counter()
+a = build(n, seed, overlap=ov, tol=tol, kernel=kernel)
+t = time.perf_counter() - t0
+h = hashlib.sha256(a.centres.tobytes() + a.radii.tobytes() + a.cell.tobytes()).hexdigest()
+print(json.dumps({"seconds": t, "phi": a.packing_fraction, "sha256": h,
+                  "diagnostics": packing_diagnostics(a).to_dict()}))
+"""
 
+
+def _ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log) -> dict:
+    """One packing (``kind`` "disks" or "spheres") built in a child process within ``budget`` seconds:
+    ``{"seconds", "phi", "sha256", "diagnostics"}``, or ``{"over_budget": True}`` / ``{"error"}``."""
+    from grainmech.runtime.packing.kernels import HAVE_NUMBA
+
+    if kernel == "numba" and not HAVE_NUMBA:
+        return {"error": "numba not installed"}
+    root = str(Path(__file__).resolve().parents[2])  # the checkout, so the child imports this code
+    env = dict(os.environ)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     t0 = time.perf_counter()
-    a = tridisperse(n, SEED, overlap=overlap, tol=TOL, solver=solver)
-    t = time.perf_counter() - t0
-    rep = packing_diagnostics(a)
-    return {"seconds": t, "phi": a.packing_fraction, "diagnostics": rep.to_dict(), "_assembly": a}
+    try:
+        out = subprocess.run([sys.executable, "-c", _CHILD, kind, str(n), str(SEED), repr(overlap), repr(TOL), kernel],
+                             capture_output=True, text=True, timeout=budget, env=env, cwd=root)
+    except subprocess.TimeoutExpired:
+        log(f"{kind} N={n} overlap={overlap:g} {kernel}: over the budget of {budget:g} s")
+        return {"seconds": None, "over_budget": True, "budget_seconds": budget}
+    if out.returncode != 0:
+        return {"error": (out.stderr.strip().splitlines() or ["failed"])[-1]}
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    res["wall_seconds_with_imports"] = time.perf_counter() - t0
+    rep = res["diagnostics"]
+    log(f"{kind} N={n} overlap={overlap:g} {kernel}: {res['seconds']:.2f} s, phi={rep['phi']:.4f}, "
+        f"z={rep['z']:.3f}, rattlers {rep['n_rattlers']}, residual {rep['max_residual']:.2e}")
+    return res
 
 
 def _fire(radii: np.ndarray, phi: float, log) -> dict:
@@ -150,61 +189,52 @@ def _quality_ok(d: dict) -> bool:
                 and rep["n_rattlers"] < 0.1 * rep["n_grains"])
 
 
-def bench_packing(quick: bool = False, repeats: int | None = None, log=print, cases=None) -> dict:
-    """Run every case with the three solvers; return the JSON document (see the module docstring)."""
-    cases = cases or (QUICK_CASES if quick else FULL_CASES)
-    repeats = repeats or 1
-    from grainmech.runtime.packing import tridisperse
+def bench_packing(quick: bool = False, log=print, cases=None, budget: float = BUDGET) -> dict:
+    """Run every case with both kernels and FIRE; return the JSON document (see the module docstring)."""
+    from grainmech.runtime.packing import TRIDISPERSE_RADII, tridisperse_counts
 
-    for solver in ("preconditioned", "lbfgs"):  # imports (scipy.sparse.linalg, spatial) outside the clock
-        tridisperse(64, 0, overlap=1e-2, solver=solver)
+    cases = cases or (QUICK_CASES if quick else FULL_CASES)
+    machine = _machine()
     rows = []
     for n, ov in cases:
-        row = {"n_grains": n, "overlap": ov, "tol": TOL, "seed": SEED, "repeats": repeats}
-        for solver in ("preconditioned", "lbfgs"):
-            if solver == "lbfgs" and n > MAX_REFERENCE:
-                row[solver] = {"skipped": f"above {MAX_REFERENCE} grains (the reference takes 11-15 min at 1e5)"}
+        row = {"n_grains": n, "overlap": ov, "tol": TOL, "seed": SEED}
+        for kernel in KERNELS:
+            if kernel == "numpy" and n > MAX_REFERENCE:
+                row[kernel] = {"skipped": f"above {MAX_REFERENCE} grains (the reference takes 11-15 min at 1e5)"}
                 continue
-            runs = [_ours(n, ov, solver) for _ in range(repeats)]
-            a = runs[0].pop("_assembly")
-            for r in runs[1:]:
-                b = r.pop("_assembly")
-                if not (np.array_equal(a.centres, b.centres) and np.array_equal(a.cell, b.cell)):
-                    raise RuntimeError(f"{solver} N={n}: repeated runs differ (seeded reproducibility broken)")
-            med = float(np.median([r["seconds"] for r in runs]))
-            row[solver] = {"median_seconds": med, "times": [r["seconds"] for r in runs], "phi": runs[0]["phi"],
-                           "diagnostics": runs[0]["diagnostics"], "jammed": _quality_ok(runs[0])}
-            log(f"N={n} overlap={ov:g} {solver}: {med:.2f} s, z={runs[0]['diagnostics']['z']:.3f}, "
-                f"residual {runs[0]['diagnostics']['max_residual']:.2e}")
-            if solver == "preconditioned":
-                radii, phi = a.radii, a.packing_fraction
-        if n <= MAX_REFERENCE:
-            fire = [_fire(radii, phi, log) for _ in range(repeats)]
-            if "error" in fire[0]:
-                row["jax-md FIRE"] = fire[0]
-            else:
-                row["jax-md FIRE"] = {**fire[0], "median_seconds": float(np.median([f["seconds"] for f in fire])),
-                                      "times": [f["seconds"] for f in fire]}
-                row["jax-md FIRE"].pop("seconds")
+            row[kernel] = r = _ours("disks", n, ov, kernel, budget, log)
+            if "diagnostics" in r:
+                r["jammed"] = _quality_ok(r)
+        done = [row[k] for k in reversed(KERNELS) if "phi" in row[k]]
+        if n <= MAX_REFERENCE and done:
+            # the seed's grains, drawn as tridisperse draws them
+            rng = np.random.Generator(np.random.PCG64(SEED))
+            radii = rng.permutation(np.repeat(np.array(TRIDISPERSE_RADII), tridisperse_counts(n)))
+            row["jax-md FIRE"] = _fire(radii, done[0]["phi"], log)
         else:
-            row["jax-md FIRE"] = {"skipped": f"above {MAX_REFERENCE} grains"}
-        p = row["preconditioned"]["median_seconds"]
-        row["speedup_vs_lbfgs"] = (row["lbfgs"]["median_seconds"] / p) if "median_seconds" in row["lbfgs"] else None
-        f = row["jax-md FIRE"].get("median_seconds")
-        row["speedup_vs_fire"] = f / p if f else None
+            row["jax-md FIRE"] = {"skipped": f"above {MAX_REFERENCE} grains" if done else "no packing of ours"}
+        t = row["numba"].get("seconds")
+        t_ref, t_fire = row["numpy"].get("seconds"), row["jax-md FIRE"].get("seconds")
+        row["speedup_vs_numpy"] = t_ref / t if t and t_ref else None
+        row["speedup_vs_fire"] = t_fire / t if t and t_fire else None
         rows.append(row)
     goals = []
-    for (n, ov), budget in GOALS.items():
-        r = next((r for r in rows if r["n_grains"] == n and r["overlap"] == ov), None)
-        if r is None:
-            goals.append({"goal": f"N={n} at overlap {ov:g} in < {budget:g} s", "verdict": "not run"})
-            continue
-        t = r["preconditioned"]["median_seconds"]
-        ok = t < budget and r["preconditioned"]["jammed"]
-        goals.append({"goal": f"N={n} at overlap {ov:g} in < {budget:g} s", "measured_seconds": t,
-                      "jammed": r["preconditioned"]["jammed"], "verdict": "pass" if ok else "fail"})
-    return {"schema": "grainmech-bench/1", "benchmark": "packing", "quick": quick, "machine": _machine(),
+    for (n, ov), limit in GOALS.items():
+        goals.append(_verdict(f"N={n} at overlap {ov:g} in < {limit:g} s", limit, budget,
+                              next((r["numba"] for r in rows if r["n_grains"] == n and r["overlap"] == ov), None)))
+    machine["load_average_at_end"] = [round(x, 2) for x in os.getloadavg()]
+    return {"schema": "grainmech-bench/1", "benchmark": "packing", "quick": quick, "machine": machine,
             "cases": rows, "goals": goals}
+
+
+def _verdict(goal: str, limit: float, budget: float, r: dict | None) -> dict:
+    """A goal's verdict from the row of the packer that serves it (None: not run)."""
+    if r is None or "error" in r:
+        return {"goal": goal, "verdict": "not run"}
+    if r.get("over_budget"):
+        return {"goal": goal, "measured_seconds": f"> {budget:g}", "verdict": "fail"}
+    ok = r["seconds"] < limit and r["jammed"]
+    return {"goal": goal, "measured_seconds": r["seconds"], "jammed": r["jammed"], "verdict": "pass" if ok else "fail"}
 
 
 def run(quick: bool = False, out_dir: Path | str = "bench-results", log=print) -> Path:
@@ -218,22 +248,15 @@ def run(quick: bool = False, out_dir: Path | str = "bench-results", log=print) -
     return atomic_write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
 
-#: (N, overlap) of the 3-D goal (issue: a jammed packing of 1e4 spheres under 2 min)
-GOALS_3D = {(10_000, 1e-4): 120.0}
-SPHERE_CASES = ((500, 1e-4), (2000, 1e-4), (10_000, 1e-4))
-SPHERE_CASES_QUICK = ((100, 1e-3),)
+#: (N, overlap) of the 3-D goal (issue: a jammed packing of 1e4 spheres under 2 min; the overlap is
+#: not named, so both the default 1e-4 and 1e-2 are measured)
+GOALS_3D = {(10_000, 1e-2): 120.0, (10_000, 1e-4): 120.0}
+#: (N, overlap, kernels): the numpy reference only where it fits its budget
+SPHERE_CASES = ((500, 1e-4, KERNELS), (2000, 1e-4, ("numba",)), (10_000, 1e-2, ("numba",)),
+                (10_000, 1e-4, ("numba",)))
+SPHERE_CASES_QUICK = ((100, 1e-3, KERNELS),)
 #: wall-clock budget of one 3-D case (s); the child is stopped beyond it
-SPHERE_BUDGET = 600.0
-
-_SPHERE_CHILD = """
-import json, sys, time
-from grainmech.runtime.packing import packing_diagnostics, spheres
-n, seed, ov, tol = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
-t0 = time.perf_counter()
-a = spheres(n, seed, overlap=ov, tol=tol)
-t = time.perf_counter() - t0
-print(json.dumps({"seconds": t, "diagnostics": packing_diagnostics(a).to_dict()}))
-"""
+SPHERE_BUDGET = BUDGET
 
 
 def _sphere_quality_ok(rep: dict) -> bool:
@@ -246,50 +269,26 @@ def _sphere_quality_ok(rep: dict) -> bool:
 
 
 def bench_spheres(quick: bool = False, log=print, cases=None, budget: float = SPHERE_BUDGET) -> dict:
-    """Time :func:`~grainmech.runtime.packing.spheres` per case in a child process (imports outside
-    the clock: the child times the call itself); return the JSON document."""
+    """Time :func:`~grainmech.runtime.packing.spheres` per case and kernel in a child process (imports
+    and compilation outside the clock: the child times the call itself); return the JSON document."""
     cases = cases or (SPHERE_CASES_QUICK if quick else SPHERE_CASES)
-    root = str(Path(__file__).resolve().parents[2])  # the checkout, so the child imports this code
-    env = dict(os.environ)
-    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     machine = _machine()
     rows = []
-    for n, ov in cases:
-        row = {"n_grains": n, "overlap": ov, "tol": TOL, "seed": SEED, "budget_seconds": budget}
-        t0 = time.perf_counter()
-        try:
-            out = subprocess.run([sys.executable, "-c", _SPHERE_CHILD, str(n), str(SEED), repr(ov), repr(TOL)],
-                                 capture_output=True, text=True, timeout=budget, env=env, cwd=root)
-        except subprocess.TimeoutExpired:
-            row.update(seconds=None, over_budget=True, jammed=False)
-            log(f"spheres N={n} overlap={ov:g}: over the budget of {budget:g} s")
+    for n, ov, kernels in cases:
+        for kernel in kernels:
+            row = {"n_grains": n, "overlap": ov, "kernel": kernel, "tol": TOL, "seed": SEED, "budget_seconds": budget}
+            res = _ours("spheres", n, ov, kernel, budget, log)
+            row.update(res)
+            if "diagnostics" in res:
+                rep = res["diagnostics"]
+                row.update(jammed=_sphere_quality_ok(rep), rattler_fraction=rep["n_rattlers_frictionless"] / n)
+            else:
+                row["jammed"] = False
             rows.append(row)
-            continue
-        if out.returncode != 0:
-            row.update(error=out.stderr.strip().splitlines()[-1:] or ["failed"], jammed=False)
-            rows.append(row)
-            continue
-        res = json.loads(out.stdout.strip().splitlines()[-1])
-        rep = res["diagnostics"]
-        row.update(seconds=res["seconds"], wall_seconds_with_imports=time.perf_counter() - t0, diagnostics=rep,
-                   jammed=_sphere_quality_ok(rep), rattler_fraction=rep["n_rattlers_frictionless"] / n)
-        log(f"spheres N={n} overlap={ov:g}: {res['seconds']:.1f} s, phi={rep['phi']:.4f}, "
-            f"z={rep['z_frictionless']:.3f}, rattlers {rep['n_rattlers_frictionless']}, "
-            f"residual {rep['max_residual']:.1e}")
-        rows.append(row)
     goals = []
     for (n, ov), limit in GOALS_3D.items():
-        r = next((r for r in rows if r["n_grains"] == n and r["overlap"] == ov), None)
-        goal = f"N={n} spheres at overlap {ov:g} in < {limit:g} s"
-        if r is None:
-            goals.append({"goal": goal, "verdict": "not run"})
-        elif r.get("over_budget"):
-            goals.append({"goal": goal, "measured_seconds": f"> {budget:g}", "verdict": "fail"})
-        else:
-            t = r.get("seconds")
-            ok = t is not None and t < limit and r["jammed"]
-            goals.append({"goal": goal, "measured_seconds": t, "jammed": r["jammed"],
-                          "verdict": "pass" if ok else "fail"})
+        r = next((r for r in rows if r["n_grains"] == n and r["overlap"] == ov and r["kernel"] == "numba"), None)
+        goals.append(_verdict(f"N={n} spheres at overlap {ov:g} in < {limit:g} s", limit, budget, r))
     machine["load_average_at_end"] = [round(x, 2) for x in os.getloadavg()]
     return {"schema": "grainmech-bench/1", "benchmark": "packing-3d", "quick": quick, "machine": machine,
             "cases": rows, "goals": goals}
