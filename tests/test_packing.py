@@ -261,6 +261,26 @@ def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
     assert np.allclose(p, -H @ g, rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the cell list is numba's")
+@pytest.mark.parametrize("dim, phi, n", [(2, 0.9, 300), (3, 0.7, 400)])
+def test_cell_list_finds_the_tree_pairs(dim, phi, n):
+    # the compiled cell list against scipy's periodic cKDTree: the same pairs, images and order,
+    # from centres outside the reference box too, in a box scaled by e^lam
+    from grainmech.runtime.packing import _Soft
+
+    R, L, x = reference.random_state(10, n, phi, dim)
+    x = x + np.random.default_rng(11).integers(-2, 3, size=x.shape) * L  # other periodic images
+    sys = _Soft(R, L, dim, "numba")
+    for lam in (0.0, 0.01, -0.003):
+        cut = (sys.sig_max + sys.skin) / np.exp(lam)
+        sys._build_tree(x, lam, cut)
+        tree = (sys.i, sys.j, sys.sig, sys.shift)
+        assert int(L / cut) >= 3 and tree[0].size > n
+        sys._build_cells(x, lam, cut, int(L / cut))
+        for a, b in zip(tree, (sys.i, sys.j, sys.sig, sys.shift)):
+            assert np.array_equal(a, b)
+
+
 def test_kernel_choice(monkeypatch):
     with pytest.raises(ValueError, match="kernel"):
         tridisperse(96, 3, kernel="cuda")

@@ -175,10 +175,95 @@ def _direction_py(g, S, Y, ZS, head, count, alphas, p):
     return _dot(g, p)
 
 
+def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_shift):
+    """The neighbour list by a cell list, for ``soft._Soft``: pairs ``i < j`` with ``e |d| < R_i + R_j +
+    skin``, ``d = x_j - x_i + shift`` at the nearest image (``shift = -L0 rint((x_j - x_i) / L0)``,
+    as the numpy path computes it), sorted by ``(i, j)``.
+
+    ``m`` >= 3 cells per side of length ``L0 / m >= cut`` (every pair closer than ``cut`` is in
+    adjacent cells); positions ``xt`` [n, dim] of the reference box, not necessarily wrapped.
+    Writes into ``out_*`` (capacity ``out_i.size``) and returns the number of pairs, or -1 when
+    the capacity is too small."""
+    n, dim = xt.shape
+    h = L0 / m
+    ncell = m ** dim
+    cell = np.empty(n, np.int64)
+    for a in range(n):
+        c = 0
+        for k in range(dim - 1, -1, -1):
+            u = xt[a, k] - L0 * np.floor(xt[a, k] / L0)
+            q = int(u / h)
+            q = min(max(q, 0), m - 1)
+            c = c * m + q
+        cell[a] = c
+    start = np.zeros(ncell + 1, np.int64)
+    for a in range(n):
+        start[cell[a] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    members = np.empty(n, np.int64)
+    for a in range(n):
+        members[fill[cell[a]]] = a
+        fill[cell[a]] += 1
+    span = 3 ** dim
+    stencil = np.empty((span, dim), np.int64)  # cell offsets -1, 0, 1 per axis
+    for s in range(span):
+        t = s
+        for k in range(dim):
+            stencil[s, k] = t % 3 - 1
+            t //= 3
+    cand = np.empty(n, np.int64)
+    q = np.empty(dim, np.int64)
+    d = np.empty(dim)
+    count = 0
+    for a in range(n):
+        c = cell[a]
+        for k in range(dim):
+            q[k] = c % m
+            c //= m
+        nb = 0
+        for s in range(span):  # the 3^dim cells around a's (distinct for m >= 3)
+            c = 0
+            for k in range(dim - 1, -1, -1):
+                c = c * m + (q[k] + stencil[s, k] + m) % m
+            for w in range(start[c], start[c + 1]):
+                b = members[w]
+                if b > a:  # insertion into the sorted candidates
+                    u = nb
+                    while u > 0 and cand[u - 1] > b:
+                        cand[u] = cand[u - 1]
+                        u -= 1
+                    cand[u] = b
+                    nb += 1
+        cs = cand
+        for w in range(nb):
+            b = cs[w]
+            r2 = 0.0
+            for k in range(dim):
+                dk = xt[b, k] - xt[a, k]
+                sk = -L0 * np.rint(dk / L0)
+                d[k] = sk
+                dk += sk
+                r2 += dk * dk
+            sg = R[a] + R[b]
+            if e * np.sqrt(r2) < sg + skin:
+                if count >= out_i.shape[0]:
+                    return -1
+                out_i[count] = a
+                out_j[count] = b
+                out_sig[count] = sg
+                for k in range(dim):
+                    out_shift[count, k] = d[k]
+                count += 1
+    return count
+
+
 _dot = _jit(_dot_py)
 absmax = _jit(_absmax_py)
 contact_forces = _jit(_forces_py)
 max_move = _jit(_max_move_py)
+neighbour_list = _jit(_neighbour_list_py)
 _two_loop_first = _jit(_two_loop_first_py)
 _two_loop_second = _jit(_two_loop_second_py)
 direction = _jit(_direction_py)

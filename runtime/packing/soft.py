@@ -53,13 +53,38 @@ class _Soft:
         self.rebuilds = self.evals = 0
 
     def _build(self, xt: np.ndarray, lam: float) -> None:
-        from scipy.spatial import cKDTree
-
         L0, e = self.L0, float(np.exp(lam))
         cut = (self.sig_max + self.skin) / e
         if cut >= L0 / 2:
             raise ValueError(f"the cell (side {L0 * e:.4g} mm) is too small for grains of radius "
                              f"{self.R.max()} mm; use more grains")
+        m = int(L0 / cut)
+        if self.kernel == "numba" and m >= 3:
+            self._build_cells(xt, lam, cut, m)
+        else:
+            self._build_tree(xt, lam, cut)
+        self.ref = (xt.copy(), lam)
+        self.rebuilds += 1
+
+    def _build_cells(self, xt: np.ndarray, lam: float, cut: float, m: int) -> None:
+        """The compiled cell list (:func:`.kernels.neighbour_list`): the pairs of :meth:`_build_tree`,
+        in the same order, without a tree (a tenth of the time at 1e4 grains)."""
+        xt = np.ascontiguousarray(xt)
+        cap = max(64, 4 * getattr(self, "i", np.empty(0)).size, 8 * self.n)
+        while True:
+            i, j = np.empty(cap, np.int64), np.empty(cap, np.int64)
+            sig, shift = np.empty(cap), np.empty((cap, self.dim))
+            k = kernels.neighbour_list(xt, self.L0, cut, self.R, self.skin, float(np.exp(lam)), m, i, j, sig, shift)
+            if k >= 0:
+                break
+            cap *= 2
+        self.i, self.j, self.sig, self.shift = i[:k], j[:k], sig[:k], np.ascontiguousarray(shift[:k])
+        self._ij = np.concatenate([self.j, self.i])
+
+    def _build_tree(self, xt: np.ndarray, lam: float, cut: float) -> None:
+        from scipy.spatial import cKDTree
+
+        L0, e = self.L0, float(np.exp(lam))
         xw = np.mod(xt, L0)
         xw[xw >= L0] = 0.0  # np.mod can round up to L0
         pairs = cKDTree(xw, boxsize=L0).query_pairs(cut, output_type="ndarray")
@@ -72,8 +97,6 @@ class _Soft:
         keep = keep[np.lexsort((j[keep], i[keep]))]  # deterministic order of the list
         self.i, self.j, self.sig, self.shift = i[keep], j[keep], sig[keep], shift[keep]
         self._ij = np.concatenate([self.j, self.i])  # bincount targets: +f on j, -f on i
-        self.ref = (xt.copy(), lam)
-        self.rebuilds += 1
 
     def _check(self, xt: np.ndarray, lam: float) -> None:
         """Rebuild the list if a pair outside it may overlap now: it was >= sigma + skin apart at
