@@ -12,7 +12,7 @@ import reference_packing as reference
 
 from grainmech.runtime.assembly import from_spec
 from grainmech.runtime.mechanics.contacts import find_contacts
-from grainmech.runtime.packing import packing_diagnostics, size_counts, spheres
+from grainmech.runtime.packing import kernels, packing_diagnostics, size_counts, spheres
 
 TOL = 1e-6
 N = 200
@@ -138,8 +138,9 @@ def test_reproducible_from_the_seed():
     a, b = spheres(64, 3), from_spec("spheres:64:3")
     assert np.array_equal(a.centres, b.centres) and np.array_equal(a.radii, b.radii)
     assert np.array_equal(a.cell, b.cell) and a.name == b.name == "spheres N=64 seed=3"
-    # the numpy path (the fallback without numba) too, and its packing is at rest by brute force
-    d, e = spheres(64, 3, kernel="numpy"), spheres(64, 3, kernel="numpy")
+    # the compiled kernel's packing too (where numba is installed), at rest by brute force
+    kernel = "numba" if kernels.HAVE_NUMBA else "numpy"
+    d, e = spheres(64, 3, kernel=kernel), spheres(64, 3, kernel=kernel)
     assert np.array_equal(d.centres, e.centres) and np.array_equal(d.cell, e.cell)
     pairs, F = _brute_force_network(d)
     assert np.sqrt((F**2).sum(axis=1)).max() / np.maximum(pairs[:, 2], 0).mean() < 2 * TOL

@@ -47,7 +47,7 @@ def _side(radii: np.ndarray, phi: float, dim: int = 2) -> float:
     return float(np.cbrt(4.0 / 3.0 * np.pi * np.sum(radii**3) / phi))
 
 
-def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, kernel: str = "auto") -> None:
+def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, kernel: str = "numpy") -> None:
     if isinstance(n_grains, bool) or int(n_grains) != n_grains or n_grains < n_min:
         raise ValueError(f"n_grains must be an integer >= {n_min}, got {n_grains!r}")
     check_grains(int(n_grains), "packing", identify=False)
@@ -66,7 +66,7 @@ def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, 
 
 def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, overlap: float = 1e-4,
                 tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False,
-                solver: str = "lbfgs", kernel: str = "auto") -> Assembly:
+                solver: str = "lbfgs", kernel: str = "numpy") -> Assembly:
     """A jammed tridisperse periodic packing of Section 4.2, reproducible from ``seed``.
 
     Parameters
@@ -91,11 +91,12 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         1000 at N = 4608, overlap 1e-4, and 0.77-1.10x the default's speed in
         ``grainmech bench packing`` (docs/packing.md), so not the default.
         Both reach the same ``tol``.
-    kernel : ``"auto"`` (default: ``"numba"`` where numba is installed, else ``"numpy"``),
-        ``"numba"`` or ``"numpy"``: the force kernel and L-BFGS algebra compiled
-        (:mod:`grainmech.runtime.packing.kernels`) or in numpy.  The same protocol and tolerances;
-        the two give different packings of the same quality (other round-off, docs/packing.md),
-        each bit for bit reproducible from ``seed``.
+    kernel : ``"numpy"`` (default), ``"numba"`` or ``"auto"`` (numba where it is installed): the
+        force pass, neighbour list and L-BFGS algebra in numpy or compiled
+        (:mod:`grainmech.runtime.packing.kernels`, the extra ``grainmech[fast-packing]``).  The
+        same protocol and tolerances, each bit for bit reproducible from ``seed``, but other
+        round-off, so other packings of the same statistics: the default keeps every packing the
+        project has built (those of Tables 2-4 among them) unchanged (docs/packing.md).
 
     Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
     square cell; ``find_contacts`` with its default tolerance finds every
@@ -113,11 +114,11 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
 def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRIDISPERSE_FRACTIONS,
             phi_target: float | None = None, overlap: float = 1e-4, tol: float = 1e-6,
             max_steps: int = 200_000, verbose: bool = False, solver: str = "lbfgs",
-            kernel: str = "auto") -> Assembly:
+            kernel: str = "numpy") -> Assembly:
     """A jammed polydisperse periodic sphere packing in a cubic cell, reproducible from ``seed``.
 
     The protocol of :func:`tridisperse` in three dimensions: harmonic soft spheres
-    (``f = k delta n``), random centres at packing fraction 0.72 quenched by L-BFGS, one L-BFGS
+    (``f = k delta n``), random centres at packing fraction 0.68 quenched by L-BFGS, one L-BFGS
     minimisation of the enthalpy ``U + P V`` over the positions and the cell size at the pressure
     that gives the mean relative overlap ``overlap``, and the fixed-cell finish (Newton steps on
     the sparse stiffness) to ``tol``.

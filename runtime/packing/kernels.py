@@ -12,8 +12,9 @@ bits as the numpy path (other summation orders), so a packing is reproducible fr
 its kernel (``kernel=`` of :func:`~grainmech.runtime.packing.tridisperse` and
 :func:`~grainmech.runtime.packing.spheres`).
 
-``numba`` is the optional extra ``grainmech[fast-packing]``; without it :func:`resolve` maps
-``"auto"`` to ``"numpy"`` and the packer runs its numpy path.
+``numba`` is the optional extra ``grainmech[fast-packing]``.  The packer's default is the numpy
+path (``kernel="numpy"``: the packings of Tables 2-4 stay as they were); ``kernel="auto"`` takes
+numba where it is installed and the numpy path otherwise.
 """
 
 from __future__ import annotations
