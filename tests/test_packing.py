@@ -282,6 +282,16 @@ def test_cell_list_finds_the_tree_pairs(dim, phi, n):
 
 
 def test_kernel_choice(monkeypatch):
+    # the default is the numpy path, so the packings of Tables 2-4 stay as they were (docs/packing.md)
+    import inspect
+    from pathlib import Path
+
+    from grainmech.runtime.packing import spheres
+
+    for build in (tridisperse, spheres):
+        assert inspect.signature(build).parameters["kernel"].default == "numpy"
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "packing.md").read_text()
+    assert 'default stays `kernel="numpy"`' in docs
     with pytest.raises(ValueError, match="kernel"):
         tridisperse(96, 3, kernel="cuda")
     assert kernels.resolve("numpy") == "numpy"
