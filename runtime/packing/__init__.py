@@ -32,10 +32,14 @@ Section 4'):
 * Vectorised: forces by ``np.bincount`` over a ``cKDTree`` (periodic box)
   neighbour list that is rebuilt only when a pair outside it could touch.
   No Python loop over grains or contacts; no BLAS calls on the hot path.
+  ``kernel="numba"`` (optional extra ``grainmech[fast-packing]``): the same steps in
+  compiled loops (``kernels``: force pass, cell list, L-BFGS recursion), other
+  round-off and so other packings of the same statistics; the default ``"numpy"``
+  keeps every packing as it was.
 
 Modules: ``sizes`` (Section 4.2's radii and fractions, the one source of truth:
 ``TRIDISPERSE_RADII``, ``TRIDISPERSE_FRACTIONS``, :func:`tridisperse_counts`, :func:`size_counts`), ``soft``
-(neighbour list, forces, stiffness), ``relax`` (minimisers), ``precondition``, ``jammed``
+(neighbour list, forces, stiffness), ``kernels`` (the optional compiled loops), ``relax`` (minimisers), ``precondition``, ``jammed``
 (the protocol, :func:`tridisperse`, :func:`spheres`), ``diagnostics`` (:func:`packing_diagnostics`).
 
 Reproducible: the same ``(n_grains, seed)`` gives bit-identical arrays
