@@ -22,9 +22,14 @@ def test_sphere_benchmark_records_quality_and_budget(tmp_path, monkeypatch):
                              and 6 - 4 / n_live <= rep["z_frictionless"] < 6.6
                              and rep["n_rattlers_frictionless"] < 6.4)
     assert row["rattler_fraction"] == rep["n_rattlers_frictionless"] / 64
-    assert doc["goals"] == [{"goal": "N=10000 spheres at overlap 0.01 in < 120 s", "verdict": "not run"},
-                            {"goal": "N=10000 spheres at overlap 0.0001 in < 120 s", "verdict": "not run"}]
-    assert "load_average_at_start" in doc["machine"] and "load_average_at_end" in doc["machine"]
+    # by name, in the form the summary of `grainmech bench` reads (pass: None when not run)
+    assert doc["goals"] == {"N=10000 spheres at overlap 0.01 in < 120 s": {"pass": None},
+                            "N=10000 spheres at overlap 0.0001 in < 120 s": {"pass": None}}
+    from grainmech.runtime.bench.summary import summary_markdown
+
+    assert "N=10000 spheres at overlap 0.01 in < 120 s" in summary_markdown({"packing_3d": doc})
+    assert doc["machine"]["load_average_at_start"] == doc["machine_detail"]["load_average_at_start"]
+    assert "load_average_at_end" in doc["machine_detail"] and "libraries" in doc["machine"]["blas"]
     # a case beyond its wall-clock budget is recorded, not waited for, and fails its goal
     over = bench.bench_spheres(cases=((10_000, 1e-4, ("numpy",)),), budget=0.01, log=lambda *a: None)
     assert over["cases"][0]["over_budget"] and over["cases"][0]["jammed"] is False

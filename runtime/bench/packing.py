@@ -294,11 +294,26 @@ def bench_spheres(quick: bool = False, log=print, cases=None, budget: float = SP
             "cases": rows, "goals": goals}
 
 
+def _summary_form(doc: dict) -> dict:
+    """The record in the form `grainmech bench` reads from every JSON of its folder for the summary
+    (as its harness writes the 2-D record): the harness's machine description (the module's own,
+    with the load averages of the run, as ``machine_detail``) and the goals by name."""
+    from grainmech.runtime.bench.harness import machine_info
+    from grainmech.runtime.bench.summary import _goals_by_name
+
+    doc = dict(doc)
+    doc["machine_detail"] = detail = doc.pop("machine")
+    doc["machine"] = {**machine_info(), "load_average_at_start": detail["load_average_at_start"]}
+    doc["goals"] = _goals_by_name(doc["goals"])
+    return doc
+
+
 def run_spheres(quick: bool = False, out_dir: Path | str = "bench-results", log=print) -> Path:
-    """Run :func:`bench_spheres`, write ``out_dir/packing_3d.json`` atomically, return its path."""
+    """Run :func:`bench_spheres`, write ``out_dir/packing_3d.json`` atomically (goals by name, the
+    summary's form), return its path."""
     from grainmech.atomic import atomic_write_text
 
-    doc = bench_spheres(quick=quick, log=log)
+    doc = _summary_form(bench_spheres(quick=quick, log=log))
     path = Path(out_dir) / "packing_3d.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     return atomic_write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
