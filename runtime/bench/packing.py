@@ -79,7 +79,8 @@ def _machine() -> dict:
 _CHILD = """
 import hashlib, json, sys, time
 from grainmech.runtime.packing import packing_diagnostics, spheres, tridisperse
-kind, n, seed, ov, tol, kernel = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), sys.argv[6]
+kind, kernel = sys.argv[1], sys.argv[6]
+n, seed, ov, tol = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])
 build = tridisperse if kind == "disks" else spheres
 build(64, 0, overlap=1e-2, kernel=kernel)  # imports and compilation outside the clock
 t0 = time.perf_counter()

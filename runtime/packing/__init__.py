@@ -39,8 +39,9 @@ Section 4'):
 
 Modules: ``sizes`` (Section 4.2's radii and fractions, the one source of truth:
 ``TRIDISPERSE_RADII``, ``TRIDISPERSE_FRACTIONS``, :func:`tridisperse_counts`, :func:`size_counts`), ``soft``
-(neighbour list, forces, stiffness), ``kernels`` (the optional compiled loops), ``relax`` (minimisers), ``precondition``, ``jammed``
-(the protocol, :func:`tridisperse`, :func:`spheres`), ``diagnostics`` (:func:`packing_diagnostics`).
+(neighbour list, forces, stiffness), ``kernels`` (the optional compiled loops), ``relax`` (minimisers),
+``precondition``, ``jammed`` (the protocol, :func:`tridisperse`, :func:`spheres`), ``diagnostics``
+(:func:`packing_diagnostics`).
 
 Reproducible: the same ``(n_grains, seed)`` gives bit-identical arrays
 (``numpy.random.Generator(PCG64(seed))``, deterministic arithmetic).
