@@ -19,14 +19,13 @@ numba where it is installed and the numpy path otherwise.
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 
-try:  # the optional extra; the numpy path is the fallback
-    import numba as _numba
-except ImportError:  # pragma: no cover - exercised where numba is absent
-    _numba = None
-
-HAVE_NUMBA = _numba is not None
+# numba is found, not imported: importing it costs ~1 s, and only kernel="numba" needs it (the kernels are
+# compiled on first use, :func:`__getattr__`)
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 KERNELS = ("auto", "numba", "numpy")  #: values of ``kernel=``
 
 
@@ -39,12 +38,6 @@ def resolve(kernel: str) -> str:
     if kernel == "numba" and not HAVE_NUMBA:
         raise ValueError("kernel='numba' needs the optional dependency numba (pip install 'grainmech[fast-packing]')")
     return kernel
-
-
-def _jit(f):
-    if _numba is None:
-        return None
-    return _numba.njit(cache=True, nogil=True)(f)
 
 
 def _dot_py(a, b):
@@ -260,14 +253,30 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
     return count
 
 
-_dot = _jit(_dot_py)
-absmax = _jit(_absmax_py)
-contact_forces = _jit(_forces_py)
-max_move = _jit(_max_move_py)
-neighbour_list = _jit(_neighbour_list_py)
-_two_loop_first = _jit(_two_loop_first_py)
-_two_loop_second = _jit(_two_loop_second_py)
-direction = _jit(_direction_py)
-dot = _dot
-two_loop_first = _two_loop_first
-two_loop_second = _two_loop_second
+#: the compiled kernels, by public name, and the plain functions they are compiled from
+_SOURCES = {"absmax": _absmax_py, "contact_forces": _forces_py, "max_move": _max_move_py,
+            "neighbour_list": _neighbour_list_py, "direction": _direction_py}
+_HELPERS = {"_dot": _dot_py, "_two_loop_first": _two_loop_first_py, "_two_loop_second": _two_loop_second_py}
+#: the plain helpers stand in until compilation (the plain functions above call them by these names)
+_dot, _two_loop_first, _two_loop_second = _dot_py, _two_loop_first_py, _two_loop_second_py
+
+
+def _compile() -> None:
+    """Import numba and compile every kernel (the helpers first: numba binds the globals a kernel calls when it
+    compiles it)."""
+    if not HAVE_NUMBA:
+        raise ValueError("kernel='numba' needs the optional dependency numba (pip install 'grainmech[fast-packing]')")
+    import numba
+
+    g = globals()
+    for name, f in {**_HELPERS, **_SOURCES}.items():
+        g[name] = numba.njit(cache=True, nogil=True)(f)
+    g["dot"], g["two_loop_first"], g["two_loop_second"] = g["_dot"], g["_two_loop_first"], g["_two_loop_second"]
+
+
+def __getattr__(name: str):
+    """``kernels.dot``, ``kernels.contact_forces``, ...: compiled on first access (PEP 562)."""
+    if name in _SOURCES or name in ("dot", "two_loop_first", "two_loop_second"):
+        _compile()
+        return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -69,8 +69,14 @@ class _Ring:
         self.ZS, self.alphas = np.empty(memory), np.empty(memory)
         self.head = self.count = 0
 
-    dot = staticmethod(kernels.dot)
-    absmax = staticmethod(kernels.absmax)
+    # looked up at call time: the kernels are compiled on first use, not when this module is imported
+    @staticmethod
+    def dot(a, b):
+        return kernels.dot(a, b)
+
+    @staticmethod
+    def absmax(p):
+        return kernels.absmax(p)
 
     def reset(self) -> None:
         self.count = 0
