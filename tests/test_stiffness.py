@@ -189,3 +189,23 @@ def test_small_integer_index_types_do_not_overflow():
 def test_no_contacts_give_empty_matrices():
     k = contact_stiffness(0, 1.0, 1.0)
     assert stiffness_block_matrix(k).shape == (0, 0)
+
+
+def test_dimension_and_G_t_refusals_have_exact_words():
+    from grainmech.runtime.mechanics.stiffness import dofs_per_grain
+
+    assert (dofs_per_grain(2), dofs_per_grain(3)) == (3, 6)
+    with pytest.raises(ValueError, match=r"^contacts of dimension 4: grainmech models disks \(2\) and spheres \(3\)$"):
+        dofs_per_grain(4)
+    with pytest.raises(ValueError, match=r"^G_t \(twisting stiffness about the normal\) exists for spheres only; a 2-D "
+                                         r"contact has one rotation, whose stiffness is G$"):
+        contact_stiffness(3, 1.0, 1.0, G_t=1.0)
+
+
+@pytest.mark.parametrize("value, tail", [(np.array(["a", "b"]), r"\(ndarray, dtype <U1\)"),
+                                         (np.array([1j, 2.0]), r"\(ndarray, dtype complex128\)"),
+                                         (1j, r"\(complex\)")])
+def test_a_non_real_array_is_refused_with_its_type_and_dtype(value, tail):
+    # the message names the Python type, and the dtype for an array (not for a scalar)
+    with pytest.raises(ValueError, match=rf"^k_s must be a real number or an array of real numbers, got .* {tail}$"):
+        contact_stiffness(2, 1.0, value)

@@ -182,3 +182,45 @@ def test_D_is_diag_kn_ks_ks_Gt_G_G():
 def test_bad_3d_contact_constants_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         contact_stiffness(3, 17.5, 8.75, **kwargs)
+
+
+def test_3d_refusals_name_the_first_offending_contact_and_its_value():
+    with pytest.raises(ValueError, match=r"contact 2 has K_ns=0\.1$"):
+        contact_stiffness(4, 1.0, 1.0, [0.0, 0.0, 0.1, 0.2], dim=3)
+    with pytest.raises(ValueError, match=r"^G_t: the contact stiffness must satisfy G_t >= 0; contact 2 has G_t=-1\.0$"):
+        contact_stiffness(4, 1.0, 1.0, G_t=[0.0, 0.5, -1.0, -2.0], dim=3)
+    # the bound is inclusive: G_t = 0 (a sphere contact without twisting stiffness; the default with G = 0)
+    np.testing.assert_array_equal(contact_stiffness(2, 1.0, 1.0, dim=3).G_t, [0.0, 0.0])
+
+
+def test_subset_keeps_the_twisting_stiffness_of_the_kept_contacts():
+    k = contact_stiffness(3, 1.0, 1.0, G=0.5, G_t=[7.0, 8.0, 9.0], dim=3)
+    np.testing.assert_array_equal(k.subset(np.array([True, False, True])).G_t, [7.0, 9.0])
+    np.testing.assert_array_equal(k.subset(np.array([1])).G_t, [8.0])
+    assert contact_stiffness(3, 1.0, 1.0).subset(np.array([0, 2])).G_t is None      # disks have none
+
+
+def test_tangent_frame_of_integer_normals_is_the_float_frame():
+    # n = e3: e1 (first of the tied smallest |n_k|), t1 = e1, t2 = e3 x e1 = e2;
+    # n = e1: e2, t1 = e2, t2 = e1 x e2 = e3 (by hand)
+    t1, t2 = tangent_frame(np.array([[0, 0, 1], [1, 0, 0]]))
+    np.testing.assert_array_equal(t1, [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(t2, [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def test_sphere_B_has_48_structural_entries_per_contact_and_every_grain_column():
+    # per contact: 3 translation rows x 6 (u_a, u_b), 2 tangential rows x 6 (w_a, w_b), 3 theta rows x 6
+    # (w_a, w_b) = 18 + 12 + 18 = 48, also where a component of n is zero (explicit entries); a last sphere
+    # without contacts still owns its 6 columns
+    l = np.array([[0.0, 0.0, 1.0], [0.6, 0.8, 0.0], [0.36, 0.48, 0.8]])
+    c = Contacts(a=np.array([0, 0, 1]), b=np.array([1, 2, 2]), shift=np.zeros((3, 3)), l=l)
+    B = kinematic_matrix(c, np.array([0.5, 0.5, 0.5, 0.7]), 4)
+    assert B.shape == (18, 24) and B.nnz == 48 * 3
+    np.testing.assert_array_equal(B.toarray()[:, 18:], 0.0)
+
+
+def test_sphere_D_is_csr_with_the_diagonal_of_each_contact():
+    k = contact_stiffness(2, [1.0, 2.0], [3.0, 4.0], 0.0, [5.0, 6.0], G_t=[7.0, 8.0], dim=3)
+    D = stiffness_block_matrix(k)
+    assert D.format == "csr"                         # rows are sliced by the callers
+    np.testing.assert_array_equal(D[6:12].toarray()[:, 6:], np.diag([2, 4, 4, 8, 6, 6]))

@@ -29,7 +29,7 @@ TARGETS = {
     "tensors": (["src/grainmech/derive/tensors.py"],
                 ["tests/test_average_tensors.py", "tests/test_closed_forms.py"]),
     "stiffness": (["src/grainmech/runtime/mechanics/stiffness.py"],
-                  ["tests/test_stiffness.py", "tests/test_experiments.py"]),
+                  ["tests/test_stiffness.py", "tests/test_stiffness_3d.py", "tests/test_experiments.py"]),
     "experiments": (["src/grainmech/runtime/mechanics/experiments.py"],
                     ["tests/test_experiments.py", "tests/test_identify.py"]),
     # the VRH driver and the planar rotation group it averages over
@@ -38,6 +38,14 @@ TARGETS = {
     # the inversion driver (both dimensions) and the 2-D model
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
+    # the Bloch dynamical matrix of the assembly and its long-wave expansion
+    "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py"],
+                   ["tests/test_dispersion.py", "tests/test_dispersion_continuum.py",
+                    "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
+                    "tests/test_dispersion_models.py"]),
+    "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
+                 ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
+                  "tests/test_dispersion_continuum.py"]),
 }
 
 

@@ -217,8 +217,9 @@ def kinematic_matrix_3d(contacts: Contacts, radii: np.ndarray, n_grains: int) ->
         6c+2 : -t2.u_a + t2.u_b + R_a t1.w_a + R_b t1.w_b
         6c+3 .. 6c+5 : -e.w_a + e.w_b for e = n, t1, t2
 
-    Built as [nc, 6, 12] local blocks over ``(u_a, w_a, u_b, w_b)``, of which the 42 structural
-    entries per contact go into one COO triple (duplicates of a self-image contact summed).
+    Built as [nc, 6, 12] local blocks over ``(u_a, w_a, u_b, w_b)``, of which the 48 structural
+    entries per contact (18 of ``delta`` on the translations, 12 of ``delta.t`` and 18 of ``theta`` on the
+    rotations) go into one COO triple (duplicates of a self-image contact summed).
     """
     radii = np.asarray(radii, dtype=float)
     a = np.asarray(contacts.a, dtype=np.int64)
