@@ -12,6 +12,8 @@ References written here from the equations:
   ``identify`` computes (a different code path: static condensation of the load cases).
 """
 
+import re
+
 import numpy as np
 import pytest
 
@@ -232,3 +234,127 @@ def test_bad_input_is_a_clear_error():
         direction(0.0, 0.0, 3)
     with pytest.raises(ValueError, match="solver"):
         dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, method="sparse", n_branches=2, solver="lapack")
+
+
+def test_micro_inertia_counts_only_the_load_bearing_grains():
+    # hexagonal 2x2 (R = 0.5) plus a disk of R = 0.05 in a triangular void (inscribed radius 1/sqrt 3 - 1/2 =
+    # 0.077): a rattler without contacts.  ell2 = sum m R^2/4 / sum m over the load-bearing disks = 0.5^2/4;
+    # with the rattler's mass it would be lower
+    h = hexagonal(2, 2)
+    asm = Assembly(centres=np.vstack([h.centres, [[0.5, SQ3 / 6]]]), radii=np.append(h.radii, 0.05), cell=h.cell)
+    from grainmech.runtime.mechanics.dispersion import micro_inertia
+
+    bs = bloch_system(asm, k_n=KN, k_s=KS)
+    assert bs.system.rattlers.tolist() == [4]
+    assert micro_inertia(bs) == pytest.approx(0.0625, rel=1e-14)
+
+
+def test_dispersion_to_dict_names_units_shares_labels_and_diagnostics():
+    import json
+
+    k = np.array([[0.5, 0.0], [0.0, 1.0]])
+    res = dispersion(paper_assembly("A"), k, k_n=KN, k_s=KS, n_branches=3)
+    d = json.loads(json.dumps(res.to_dict()))
+    assert set(d) == {"units", "wavevectors", "omega", "shares", "labels", "diagnostics"}
+    assert d["units"] == {"wavevectors": "1/mm", "omega": "rad/s"}
+    assert d["wavevectors"] == [[0.5, 0.0], [0.0, 1.0]]
+    np.testing.assert_array_equal(d["omega"], res.omega)
+    assert d["shares"]["order"] == ["longitudinal", "transverse", "rotational"]
+    np.testing.assert_array_equal(d["shares"]["values"], res.shares)
+    assert d["labels"] == ["acoustic", "acoustic", "optical"]
+    assert d["diagnostics"]["n_dofs"] == 6 and d["diagnostics"]["method"] == "dense (numpy.linalg.eigh)"
+
+
+@pytest.mark.parametrize("points", [[[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]], [0.0, 1.0], [[0.0, 0.0]]],
+                         ids=["3 components", "1-D", "one point"])
+def test_path_refuses_anything_but_two_or_more_points_of_two_components(points):
+    with pytest.raises(ValueError, match=r"^a path needs at least two points \[p, 2\], got shape "):
+        path(points, 3)
+
+
+def test_path_points_by_hand_and_its_refusals():
+    # (0,0) -> (2,0) -> (2,1), two wave vectors per segment, the last point included
+    np.testing.assert_array_equal(path([[0, 0], [2, 0], [2, 1]], 2), [[0, 0], [1, 0], [2, 0], [2, 0.5], [2, 1]])
+    np.testing.assert_array_equal(path([[0.0, 0.0], [1.0, 3.0]], 1), [[0, 0], [1, 3]])   # one per segment
+    for bad in (0, 2.5, -1):
+        with pytest.raises(ValueError, match=rf"^n_per_segment must be a positive integer, got {bad!r}$"):
+            path([[0, 0], [1, 0]], bad)
+
+
+def test_direction_counts_and_refusals():
+    np.testing.assert_array_equal(direction(0.0, 2.0, 1, k_min=0.5), [[0.5, 0.0]])    # n = 1: k_min alone
+    for bad in (0, 1.5):
+        with pytest.raises(ValueError, match=rf"^n must be a positive integer, got {bad!r}$"):
+            direction(0.0, 2.0, bad)
+
+
+def test_wavevectors_are_checked_and_returned_as_floats():
+    A = paper_assembly("A")
+    res = dispersion(A, [[1, 0]], k_n=KN, k_s=KS, n_branches=2)
+    assert res.wavevectors.dtype == np.float64 and res.wavevectors.tolist() == [[1.0, 0.0]]
+    with pytest.raises(ValueError, match=r"^wavevectors must be a numeric array \[m, 2\] in 1/mm, got "):
+        dispersion(A, [["a", "b"]], k_n=KN, k_s=KS)
+    for bad, shape in (([0.1, 0.2, 0.3], "[3]"), (np.zeros((0, 2)), "[0, 2]")):
+        with pytest.raises(ValueError, match=rf"^wavevectors must have shape \[m, 2\] \(1/mm\), got {re.escape(shape)}$"):
+            dispersion(A, bad, k_n=KN, k_s=KS)
+    with pytest.raises(ValueError, match=r"^wavevectors must be finite$"):
+        dispersion(A, [[np.inf, 0.0]], k_n=KN, k_s=KS)
+
+
+def test_mode_shares_by_their_definition_off_the_axes_and_at_unit_k():
+    # L = sum_g m_g |n.U_g|^2, T = sum_g m_g |n_perp.U_g|^2, R = sum_g I_g |w_g|^2 over the total, grain by grain
+    # (U from the solver, the shares written out here), along 30 degrees where n has two nonzero components
+    n = np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)])
+    k = np.outer([0.3, 1.0, 2.5], n)                 # |k| = 1 exactly in the middle
+    res = dispersion(paper_assembly("B"), k, k_n=KN, k_s=KS, G=0.05, n_branches=5)
+    bs = bloch_system(paper_assembly("B"), k_n=KN, k_s=KS, G=0.05)
+    g_of = {int(d): i for i, d in enumerate(res.dofs)}
+    assert np.all(np.isfinite(res.shares))
+    for i in range(3):
+        for b in range(5):
+            U = res.modes[i][:, b]
+            L = T = R = 0.0
+            for g in set(int(d) // 3 for d in res.dofs):
+                u = np.array([U[g_of[3 * g]], U[g_of[3 * g + 1]]])
+                m, I = bs.mass[g_of[3 * g]], bs.mass[g_of[3 * g + 2]]
+                L += m * abs(n @ u) ** 2
+                T += m * abs(np.array([-n[1], n[0]]) @ u) ** 2
+                R += I * abs(U[g_of[3 * g + 2]]) ** 2
+            np.testing.assert_allclose(res.shares[i, b], np.array([L, T, R]) / (L + T + R), rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("name, nb", [("B", 3), ("C", 2)])
+def test_sparse_solver_with_few_branches_on_small_cells_matches_dense(name, nb):
+    # fewer branches than ARPACK's default k = 6, and cells of 21 and 30 DOFs (ncv = min(n - 1, 24));
+    # the modes are M-orthonormal and give the dense shares
+    asm = paper_assembly(name)
+    k = np.array([[0.3, -0.2], [1.1, 0.7]])
+    d = dispersion(asm, k, k_n=KN, k_s=KS, G=0.05, n_branches=nb, method="dense")
+    s = dispersion(asm, k, k_n=KN, k_s=KS, G=0.05, n_branches=nb, method="sparse", solver="splu")
+    assert s.omega.shape == (2, nb)
+    np.testing.assert_allclose(s.omega, d.omega, rtol=1e-9)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, G=0.05)
+    for U in s.modes:
+        np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(nb), atol=1e-10)
+    np.testing.assert_allclose(s.shares, d.shares, atol=1e-8)
+
+
+def test_solver_choice_and_its_refusal_without_scikit_sparse(monkeypatch):
+    from grainmech.runtime.mechanics import dispersion as dsp
+    from grainmech.runtime.mechanics import factor
+
+    monkeypatch.setattr(factor, "cholmod_available", lambda: False)
+    assert dsp._ShiftInvertFactor("auto").solver == "splu" and dsp._ShiftInvertFactor("splu").solver == "splu"
+    with pytest.raises(ValueError, match=r"^solver='cholmod' needs scikit-sparse \(sksparse\.cholmod\), which is not "
+                                         r"importable; use solver='splu' or 'auto'$"):
+        dsp._ShiftInvertFactor("cholmod")
+    with pytest.raises(ValueError, match=r"^unknown solver 'lapack'; expected 'auto', 'splu' or 'cholmod'$"):
+        dsp._ShiftInvertFactor("lapack")
+    monkeypatch.setattr(factor, "cholmod_available", lambda: True)
+    assert dsp._ShiftInvertFactor("auto").solver == "cholmod" and dsp._ShiftInvertFactor("cholmod").solver == "cholmod"
+    f = dsp._ShiftInvertFactor("cholmod")
+    assert f.n_analyses == 0 and f._pattern is None and f._symbolic is None
+    # the sparse path with the default solver (auto) runs where scikit-sparse is absent
+    monkeypatch.setattr(factor, "cholmod_available", lambda: False)
+    res = dispersion(paper_assembly("B"), [[0.3, 0.1]], k_n=KN, k_s=KS, n_branches=2, method="sparse")
+    assert res.diagnostics["solver"] == "splu" and res.diagnostics["symbolic_analyses"] is None

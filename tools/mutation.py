@@ -30,8 +30,9 @@ TARGETS = {
                 ["tests/test_average_tensors.py", "tests/test_closed_forms.py"]),
     "stiffness": (["src/grainmech/runtime/mechanics/stiffness.py"],
                   ["tests/test_stiffness.py", "tests/test_stiffness_3d.py", "tests/test_experiments.py"]),
+    # the 3-D experiments through test_identify_3d (test_identify_packing_3d jams a packing: 20 s a run)
     "experiments": (["src/grainmech/runtime/mechanics/experiments.py"],
-                    ["tests/test_experiments.py", "tests/test_identify.py"]),
+                    ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py"]),
     # the VRH driver and the planar rotation group it averages over
     "averaging": (["src/grainmech/runtime/continuum/averaging.py", "src/grainmech/runtime/continuum/so2.py"],
                   ["tests/test_averaging.py"]),
