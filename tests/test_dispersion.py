@@ -358,3 +358,55 @@ def test_solver_choice_and_its_refusal_without_scikit_sparse(monkeypatch):
     monkeypatch.setattr(factor, "cholmod_available", lambda: False)
     res = dispersion(paper_assembly("B"), [[0.3, 0.1]], k_n=KN, k_s=KS, n_branches=2, method="sparse")
     assert res.diagnostics["solver"] == "splu" and res.diagnostics["symbolic_analyses"] is None
+
+
+def test_dispersion_passes_k_ns_and_G_to_the_bloch_matrix():
+    # omega^2 against the eigenvalues of M^-1/2 K(k) M^-1/2 with K built contact by contact (reference above)
+    asm = paper_assembly("B")
+    k = np.array([0.7, -0.4])
+    res = dispersion(asm, k, k_n=KN, k_s=KS, k_ns=3.0, G=0.05, n_branches=6)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=3.0, G=0.05)
+    s = 1.0 / np.sqrt(bs.mass)
+    ref = np.linalg.eigvalsh(s[:, None] * reference_bloch_matrix(bs, k) * s[None, :])[:6]
+    np.testing.assert_allclose(res.omega[0] ** 2, ref, rtol=1e-10)
+
+
+def test_branch_count_method_and_dense_limit():
+    A, B = paper_assembly("A"), paper_assembly("B")
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match=rf"^n_branches must be a positive integer, got {bad!r}$"):
+            dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=bad)
+    assert dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=1).omega.shape == (1, 1)
+    with pytest.raises(ValueError, match=r"^unknown method 'qr'; expected 'auto', 'dense' or 'sparse'$"):
+        dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, method="qr")
+    # 'auto' is dense up to and including dense_limit DOFs (A has 6)
+    for limit, word in ((6, "dense"), (5, "shift-invert")):
+        res = dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=2, dense_limit=limit)
+        assert res.diagnostics["method"].startswith(word)
+    # the sparse path: ARPACK needs n_branches + 1 < ncv <= n_dofs - 1, so B (21 DOFs) takes at most 18
+    assert dispersion(B, [[0.3, 0.1]], k_n=KN, k_s=KS, n_branches=18, method="sparse").omega.shape == (1, 18)
+    with pytest.raises(ValueError, match=r"^n_branches = 19 needs the dense solver for 21 DOFs \(method='dense'\)$"):
+        dispersion(B, [[0.3, 0.1]], k_n=KN, k_s=KS, n_branches=19, method="sparse")
+    assert dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=2, return_modes=False).modes is None
+
+
+def test_sparse_shift_is_just_below_zero_by_the_mean_diagonal():
+    # sigma = -1e-7 mean(diag(M^-1/2 K M^-1/2)) at the first wave vector, K from the contact-by-contact reference
+    asm = paper_assembly("B")
+    k = np.array([[0.3, 0.1], [1.0, 0.0]])
+    res = dispersion(asm, k, k_n=KN, k_s=KS, n_branches=3, method="sparse", solver="splu")
+    bs = bloch_system(asm, k_n=KN, k_s=KS)
+    want = -1e-7 * np.mean(np.diag(reference_bloch_matrix(bs, k[0])).real / bs.mass)
+    assert res.diagnostics["sigma"] == pytest.approx(want, rel=1e-12)
+
+
+def test_a_stiffness_that_is_not_positive_semi_definite_is_refused():
+    # D -> -D makes K negative semi-definite: omega^2 = -(eigenvalues of the real system); with k_n = 1e-22 every
+    # |omega^2| is below 1e-9, so the bound must be relative to the largest |omega^2|, not absolute
+    import dataclasses
+
+    bs = bloch_system(paper_assembly("A"), k_n=1e-22, k_s=0.0)
+    neg = dataclasses.replace(bs, system=dataclasses.replace(bs.system, D=-bs.system.D))
+    with pytest.raises(FloatingPointError, match=r"^negative omega\^2 = -\d\.\d{3}e-1\d \(relative -1\.00e\+00\): "
+                                                 r"the stiffness matrix is not positive semi-definite$"):
+        dispersion(None, [[0.3, 0.1]], k_n=KN, k_s=KS, n_branches=4, bloch=neg)

@@ -357,7 +357,8 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
         raise ValueError(f"n_branches = {nb} exceeds the {nd} degrees of freedom of the load-bearing assembly")
     use_dense = method == "dense" or (method == "auto" and nd <= dense_limit)
     factor = None if use_dense else _ShiftInvertFactor(solver)
-    if not use_dense and nb >= nd - 1:
+    # ARPACK (eigs) needs nb + 1 < ncv <= n - 1 (``_shift_invert``), so at most nd - 3 branches
+    if not use_dense and nb >= nd - 2:
         raise ValueError(f"n_branches = {nb} needs the dense solver for {nd} DOFs (method='dense')")
     if return_modes is None:
         return_modes = k.shape[0] * nd <= 2_000_000
