@@ -410,3 +410,38 @@ def test_a_stiffness_that_is_not_positive_semi_definite_is_refused():
     with pytest.raises(FloatingPointError, match=r"^negative omega\^2 = -\d\.\d{3}e-1\d \(relative -1\.00e\+00\): "
                                                  r"the stiffness matrix is not positive semi-definite$"):
         dispersion(None, [[0.3, 0.1]], k_n=KN, k_s=KS, n_branches=4, bloch=neg)
+
+
+def test_diagnostics_name_every_size_and_choice():
+    from types import SimpleNamespace
+
+    h = hexagonal(2, 2)
+    asm = Assembly(centres=np.vstack([h.centres, [[0.5, SQ3 / 6]]]), radii=np.append(h.radii, 0.05), cell=h.cell,
+                   name="hex+rattler")
+    d = dispersion(asm, [[0.2, 0.1]], k_n=KN, k_s=KS, rho=2000.0, n_branches=2).diagnostics
+    # 4 load-bearing disks with 6 contacts each (12 contacts), 3 DOFs each; rho_bar = 2000 pi 0.25 4 / (2 sqrt 3)
+    want = {"assembly": "hex+rattler", "n_grains": 5, "n_rattlers": 1, "n_contacts": 12, "n_dofs": 12,
+            "rotations": True, "method": "dense (numpy.linalg.eigh)", "solver": None, "symbolic_analyses": None,
+            "sigma": None, "rho": 2000.0, "n_acoustic": 2}
+    assert {key: d[key] for key in want} == want
+    assert d["rho_bar_kg_m3"] == pytest.approx(2000.0 * np.pi * 0.25 * 4 / (2 * SQ3), rel=1e-14)
+    assert d["seconds"] > 0 and set(d) == set(want) | {"rho_bar_kg_m3", "seconds"}
+    s = dispersion(paper_assembly("B"), [[0.2, 0.1]], k_n=KN, k_s=0.0, n_branches=2, method="sparse",
+                   solver="splu").diagnostics
+    assert (s["method"], s["solver"], s["rotations"], s["n_acoustic"]) == (
+        "shift-invert Arnoldi, one complex SuperLU per k", "splu", False, 2)
+    # an assembly object without a name, and a prebuilt Bloch system without an assembly
+    bare = SimpleNamespace(centres=h.centres, radii=h.radii, cell=h.cell, area=float(np.linalg.det(h.cell)))
+    assert dispersion(bare, [[0.2, 0.1]], k_n=KN, k_s=KS, n_branches=2).diagnostics["assembly"] == "assembly"
+    bs = bloch_system(h, k_n=KN, k_s=KS)
+    assert dispersion(None, [[0.2, 0.1]], k_n=KN, k_s=KS, n_branches=2, bloch=bs).diagnostics["assembly"] == "assembly"
+
+
+def test_soft_contacts_keep_their_small_omega():
+    # m omega^2 of the hexagonal closed form also when every omega^2 is far below 1 (k_n = 1e-22 kN/mm)
+    m = RHO * 1e-15 * np.pi * 0.25
+    k = np.array([0.9, 0.4])
+    res = dispersion(hexagonal(1, 2), k, k_n=1e-22, k_s=0.0, n_branches=4)
+    b2 = np.array([0.0, 2 * np.pi / SQ3])
+    ref = np.sort(np.concatenate([hexagonal_closed_form(k, 1e-22, m), hexagonal_closed_form(k + b2, 1e-22, m)]))
+    np.testing.assert_allclose(res.omega[0] ** 2, ref, rtol=1e-10)
