@@ -445,3 +445,18 @@ def test_soft_contacts_keep_their_small_omega():
     b2 = np.array([0.0, 2 * np.pi / SQ3])
     ref = np.sort(np.concatenate([hexagonal_closed_form(k, 1e-22, m), hexagonal_closed_form(k + b2, 1e-22, m)]))
     np.testing.assert_allclose(res.omega[0] ** 2, ref, rtol=1e-10)
+
+
+def test_density_and_empty_assembly_refusals_have_exact_words():
+    A = paper_assembly("A")
+    for bad in ("dense", None):
+        with pytest.raises(ValueError, match=rf"^rho must be a grain density in kg/m\^3, got {re.escape(repr(bad))}$"):
+            bloch_system(A, k_n=KN, k_s=KS, rho=bad)
+    for bad in (0.0, -2650.0, np.inf, np.nan):
+        with pytest.raises(ValueError, match=rf"^rho must be a positive finite grain density in kg/m\^3, got "
+                                             rf"{re.escape(repr(bad))}$"):
+            bloch_system(A, k_n=KN, k_s=KS, rho=bad)
+    assert bloch_system(A, k_n=KN, k_s=KS, rho="2650").rho == 2650.0      # a number written as text is a number
+    lonely = Assembly(centres=[[0.5, 0.5]], radii=[0.1], cell=np.eye(2) * 10, name="lonely")
+    with pytest.raises(ValueError, match=r"^assembly 'lonely' has no contacts: no wave propagates$"):
+        bloch_system(lonely, k_n=KN, k_s=KS)
