@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from grainmech.runtime.assembly import paper_assembly
-from grainmech.runtime.mechanics.dispersion import bloch_system
+from grainmech.runtime.mechanics.dispersion import bloch_system, dispersion
 from grainmech.runtime.mechanics.identify import identify
 from grainmech.runtime.mechanics.longwave import long_wave
 from grainmech.runtime.packing import tridisperse
@@ -138,3 +138,39 @@ def test_zero_direction_is_an_error():
     lw = long_wave(paper_assembly("A"), k_n=KN, k_s=KS)
     with pytest.raises(ValueError, match="direction"):
         lw.coefficients(np.array([[0.0, 0.0]]))
+
+
+def test_d_with_its_k3_coupling_matches_a_double_precision_fit_of_exact_branches():
+    """On a packing H_3 != 0 and the coupling is 0.15-0.6 % of d here: d against the k^2 coefficient of
+    rho_bar omega^2 / k^2 = c + d k^2 + e k^4 fitted through the dense Bloch branches at k d = 0.01, 0.02,
+    0.03 (exact solution of three equations; truncation O(k^6), rounding ~1e-6 relative on d)."""
+    asm = tridisperse(32, 5, overlap=1e-2)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=3.0)
+    lw = long_wave(None, k_n=KN, k_s=KS, bloch=bs)
+    theta = 0.4
+    c, parts = lw.coefficient_parts(np.array([theta]))
+    c, d = lw.coefficients(np.array([theta]))
+    assert np.all(np.abs(parts["coupling"][0]) > 1e-3 * np.abs(d[0]))      # the coupling matters here
+    eps = np.array([0.01, 0.02, 0.03]) / (2 * asm.radii.mean())
+    n = np.array([np.cos(theta), np.sin(theta)])
+    omega = dispersion(None, eps[:, None] * n, k_n=KN, k_s=KS, n_branches=2, bloch=bs, method="dense").omega
+    fit = np.linalg.solve(np.stack([np.ones(3), eps**2, eps**4], axis=1), bs.mean_density * omega**2 / eps[:, None]**2)
+    np.testing.assert_allclose(c[0], fit[0], rtol=1e-8)
+    np.testing.assert_allclose(d[0], fit[1], rtol=1e-4)
+
+
+def test_long_wave_to_dict_gives_c_d_and_the_density_per_angle():
+    import json
+
+    asm = paper_assembly("B")
+    lw = long_wave(asm, k_n=KN, k_s=KS)
+    out = json.loads(json.dumps(lw.to_dict([0.0, 30.0])))
+    assert set(out) == {"units", "angles_deg", "c", "d", "rho_bar", "diagnostics"}
+    assert out["units"] == {"c": "GPa", "d": "kN (GPa mm^2)", "rho_bar": "kg/m^3"}
+    assert out["angles_deg"] == [0.0, 30.0]
+    c, d = lw.coefficients(np.deg2rad([0.0, 30.0]))
+    np.testing.assert_array_equal(out["c"], c)
+    np.testing.assert_array_equal(out["d"], d)
+    # rho_bar = rho pi sum R^2 / area: 7 disks of R = 0.5 in the 2 x 2 sqrt 3 cell of B
+    assert out["rho_bar"] == pytest.approx(2650.0 * np.pi * 0.25 * 7 / (4 * np.sqrt(3)), rel=1e-12)
+    assert out["diagnostics"]["n_dofs"] == 21

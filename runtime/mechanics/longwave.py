@@ -66,7 +66,7 @@ def _B_weights(bs: BlochSystem, p: int) -> Poly:
 
 
 class _Expansion:
-    """The operators ``B_p``, ``B_p^H``, ``K_p`` applied to polynomial vectors, and ``R_0``."""
+    """The operators ``K_p`` applied to polynomial vectors (through the row weights of ``B_p``), and ``R_0``."""
 
     def __init__(self, bs: BlochSystem, factor: ex.Factor, free: np.ndarray):
         self.bs = bs
@@ -85,25 +85,6 @@ class _Expansion:
         self._w = {p: _B_weights(bs, p) for p in range(1, 5)}
         self.n_solves = 0
         self._applied: dict = {}   # id(X) -> (X, B X, B_b X); X kept alive so its id stays unique
-
-    def Bp(self, p: int, X: Poly) -> Poly:
-        if p == 0:
-            return {k: self.B @ v for k, v in X.items()}
-        out: Poly = {}
-        for kx, v in X.items():
-            Bv = self.Bb @ v
-            for kw, w in self._w[p].items():
-                _add(out, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * Bv)
-        return out
-
-    def BpH(self, p: int, Q: Poly) -> Poly:
-        if p == 0:
-            return {k: self.BT @ v for k, v in Q.items()}
-        out: Poly = {}
-        for kq, v in Q.items():
-            for kw, w in self._w[p].items():
-                _add(out, (kq[0] + kw[0], kq[1] + kw[1]), self.BbT @ (np.conj(w)[:, None] * v))
-        return out
 
     def K(self, p: int, X: Poly) -> Poly:
         """``K_p X = sum_{a+b=p} B_a^H D B_b X``: the products ``B X``, ``B_b X`` once per X, then one
