@@ -174,3 +174,14 @@ def test_long_wave_to_dict_gives_c_d_and_the_density_per_angle():
     # rho_bar = rho pi sum R^2 / area: 7 disks of R = 0.5 in the 2 x 2 sqrt 3 cell of B
     assert out["rho_bar"] == pytest.approx(2650.0 * np.pi * 0.25 * 7 / (4 * np.sqrt(3)), rel=1e-12)
     assert out["diagnostics"]["n_dofs"] == 21
+
+
+def test_evaluate_a_polynomial_by_hand_and_the_empty_one_as_zeros():
+    from grainmech.runtime.mechanics.longwave import evaluate
+
+    n = np.array([[1.0, 0.0], [0.0, 1.0], [0.6, 0.8]])
+    P = {(2, 0): np.eye(2), (1, 1): np.array([[0.0, 1.0], [1.0, 0.0]])}       # n1^2 I + n1 n2 (e1 e2 + e2 e1)
+    want = np.array([np.eye(2) * a**2 + np.array([[0.0, 1.0], [1.0, 0.0]]) * a * b for a, b in n])
+    np.testing.assert_allclose(evaluate(P, n), want, rtol=1e-15)
+    z = evaluate({}, n)
+    assert isinstance(z, np.ndarray) and z.shape == (3, 2, 2) and not z.any()
