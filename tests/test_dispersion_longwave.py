@@ -151,6 +151,8 @@ def test_d_with_its_k3_coupling_matches_a_double_precision_fit_of_exact_branches
     c, parts = lw.coefficient_parts(np.array([theta]))
     c, d = lw.coefficients(np.array([theta]))
     assert np.all(np.abs(parts["coupling"][0]) > 1e-3 * np.abs(d[0]))      # the coupling matters here
+    # real solves (module docstring): 2 x 2 monomial columns for X_1, 3 x 2 for X_2, 3 x 2 for R_0 Y
+    assert lw.diagnostics["n_real_solves"] == 4 + 6 + 6
     eps = np.array([0.01, 0.02, 0.03]) / (2 * asm.radii.mean())
     n = np.array([np.cos(theta), np.sin(theta)])
     omega = dispersion(None, eps[:, None] * n, k_n=KN, k_s=KS, n_branches=2, bloch=bs, method="dense").omega
