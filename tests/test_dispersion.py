@@ -352,6 +352,9 @@ def test_solver_choice_and_its_refusal_without_scikit_sparse(monkeypatch):
         dsp._ShiftInvertFactor("lapack")
     monkeypatch.setattr(factor, "cholmod_available", lambda: True)
     assert dsp._ShiftInvertFactor("auto").solver == "cholmod" and dsp._ShiftInvertFactor("cholmod").solver == "cholmod"
+    assert dsp._ShiftInvertFactor("splu").solver == "splu"                   # asked for, not auto-chosen
+    dense = dispersion(paper_assembly("A"), [[0.3, 0.1]], k_n=KN, k_s=KS, n_branches=2).diagnostics
+    assert dense["solver"] is None and dense["symbolic_analyses"] is None     # the dense path makes no factor
     f = dsp._ShiftInvertFactor("cholmod")
     assert f.n_analyses == 0 and f._pattern is None and f._symbolic is None
     # the sparse path with the default solver (auto) runs where scikit-sparse is absent

@@ -170,9 +170,11 @@ def test_long_wave_to_dict_gives_c_d_and_the_density_per_angle():
     assert set(out) == {"units", "angles_deg", "c", "d", "rho_bar", "diagnostics"}
     assert out["units"] == {"c": "GPa", "d": "kN (GPa mm^2)", "rho_bar": "kg/m^3"}
     assert out["angles_deg"] == [0.0, 30.0]
-    c, d = lw.coefficients(np.deg2rad([0.0, 30.0]))
-    np.testing.assert_array_equal(out["c"], c)
-    np.testing.assert_array_equal(out["d"], d)
+    # two angles are two directions (an array [2] of angles is not read as one vector)
+    c, d = lw.coefficients(np.array([[1.0, 0.0], [np.sqrt(3) / 2, 0.5]]))
+    assert np.shape(out["c"]) == (2, 2)
+    np.testing.assert_allclose(out["c"], c, rtol=1e-13)
+    np.testing.assert_allclose(out["d"], d, rtol=1e-12)
     # rho_bar = rho pi sum R^2 / area: 7 disks of R = 0.5 in the 2 x 2 sqrt 3 cell of B
     assert out["rho_bar"] == pytest.approx(2650.0 * np.pi * 0.25 * 7 / (4 * np.sqrt(3)), rel=1e-12)
     assert out["diagnostics"]["n_dofs"] == 21
@@ -187,3 +189,21 @@ def test_evaluate_a_polynomial_by_hand_and_the_empty_one_as_zeros():
     np.testing.assert_allclose(evaluate(P, n), want, rtol=1e-15)
     z = evaluate({}, n)
     assert isinstance(z, np.ndarray) and z.shape == (3, 2, 2) and not z.any()
+
+
+def test_directions_as_angles_vectors_or_a_scalar_and_their_refusals():
+    lw = long_wave(paper_assembly("B"), k_n=KN, k_s=KS)
+    t = np.arctan2(0.8, 0.6)
+    c_angle, d_angle = lw.coefficients(np.array([t]))
+    for n in (np.array([0.6, 0.8]), np.array([3.0, 4.0]), [[3, 4]]):          # one vector, any length
+        c, d = lw.coefficients(n)
+        assert c.shape == (1, 2)
+        np.testing.assert_allclose(c, c_angle, rtol=1e-13)
+        np.testing.assert_allclose(d, d_angle, rtol=1e-12)
+    c3, _ = lw.coefficients(np.array([[1.0, 0.0], [0.0, 2.0], [0.6, 0.8]]))  # three vectors
+    np.testing.assert_allclose(c3[2], c_angle[0], rtol=1e-13)
+    np.testing.assert_allclose(c3[:2], lw.coefficients(np.array([0.0, np.pi / 2, 1.0]))[0][:2], rtol=1e-13)
+    assert lw.coefficients(t)[0].shape == (1, 2)                               # a scalar angle
+    with pytest.raises(ValueError, match=r"^directions must be angles \[m\] \(radians\) or vectors \[m, 2\], "
+                                         r"got shape \[1, 3\]$"):
+        lw.coefficients(np.array([[1.0, 0.0, 0.0]]))

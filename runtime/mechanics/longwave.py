@@ -233,14 +233,16 @@ class LongWave:
         return c, parts
 
     def to_dict(self, angles_deg) -> dict:
-        t = np.deg2rad(np.asarray(angles_deg, dtype=float))
-        c, d = self.coefficients(t)
+        t = np.deg2rad(np.atleast_1d(np.asarray(angles_deg, dtype=float)))
+        # as direction vectors: two angles passed as an array [2] would read as one vector (see _unit)
+        c, d = self.coefficients(np.stack([np.cos(t), np.sin(t)], axis=1))
         return {"units": {"c": "GPa", "d": "kN (GPa mm^2)", "rho_bar": "kg/m^3"},
                 "angles_deg": np.asarray(angles_deg, dtype=float).tolist(), "c": c.tolist(), "d": d.tolist(),
                 "rho_bar": self.rho_bar / KG_PER_M3, "diagnostics": self.diagnostics}
 
 
 def _unit(n) -> np.ndarray:
+    """Unit directions [m, 2] from angles (a scalar or [m], radians) or vectors [m, 2]; an array [2] is one vector."""
     n = np.asarray(n, dtype=float)
     if n.ndim <= 1 and (n.ndim == 0 or n.shape[-1] != 2):
         t = np.atleast_1d(n)
