@@ -207,3 +207,19 @@ def test_directions_as_angles_vectors_or_a_scalar_and_their_refusals():
     with pytest.raises(ValueError, match=r"^directions must be angles \[m\] \(radians\) or vectors \[m, 2\], "
                                          r"got shape \[1, 3\]$"):
         lw.coefficients(np.array([[1.0, 0.0, 0.0]]))
+
+
+def test_k_ns_and_G_reach_the_expansion_against_a_fit_of_exact_branches():
+    # long_wave builds its own Bloch system from k_ns and G: c and d against the k^2 coefficients of the dense
+    # branches of that assembly with those constants (fit as above, k d = 0.01 .. 0.03)
+    asm = paper_assembly("B")
+    lw = long_wave(asm, k_n=KN, k_s=KS, k_ns=2.0, G=0.05)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=2.0, G=0.05)
+    theta = 0.7
+    c, d = lw.coefficients(np.array([theta]))
+    eps = np.array([0.01, 0.02, 0.03])
+    n = np.array([np.cos(theta), np.sin(theta)])
+    omega = dispersion(None, eps[:, None] * n, k_n=KN, k_s=KS, n_branches=2, bloch=bs, method="dense").omega
+    fit = np.linalg.solve(np.stack([np.ones(3), eps**2, eps**4], axis=1), bs.mean_density * omega**2 / eps[:, None]**2)
+    np.testing.assert_allclose(c[0], fit[0], rtol=1e-8)
+    np.testing.assert_allclose(d[0], fit[1], rtol=1e-4)
