@@ -380,6 +380,7 @@ def test_branch_count_method_and_dense_limit():
         with pytest.raises(ValueError, match=rf"^n_branches must be a positive integer, got {bad!r}$"):
             dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=bad)
     assert dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=1).omega.shape == (1, 1)
+    assert dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS).omega.shape == (1, 6)     # six branches by default
     with pytest.raises(ValueError, match=r"^unknown method 'qr'; expected 'auto', 'dense' or 'sparse'$"):
         dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, method="qr")
     # 'auto' is dense up to and including dense_limit DOFs (A has 6)
@@ -421,14 +422,18 @@ def test_diagnostics_name_every_size_and_choice():
     h = hexagonal(2, 2)
     asm = Assembly(centres=np.vstack([h.centres, [[0.5, SQ3 / 6]]]), radii=np.append(h.radii, 0.05), cell=h.cell,
                    name="hex+rattler")
+    import time
+
+    before = time.perf_counter()
     d = dispersion(asm, [[0.2, 0.1]], k_n=KN, k_s=KS, rho=2000.0, n_branches=2).diagnostics
+    elapsed = time.perf_counter() - before
     # 4 load-bearing disks with 6 contacts each (12 contacts), 3 DOFs each; rho_bar = 2000 pi 0.25 4 / (2 sqrt 3)
     want = {"assembly": "hex+rattler", "n_grains": 5, "n_rattlers": 1, "n_contacts": 12, "n_dofs": 12,
             "rotations": True, "method": "dense (numpy.linalg.eigh)", "solver": None, "symbolic_analyses": None,
             "sigma": None, "rho": 2000.0, "n_acoustic": 2}
     assert {key: d[key] for key in want} == want
     assert d["rho_bar_kg_m3"] == pytest.approx(2000.0 * np.pi * 0.25 * 4 / (2 * SQ3), rel=1e-14)
-    assert d["seconds"] > 0 and set(d) == set(want) | {"rho_bar_kg_m3", "seconds"}
+    assert 0 < d["seconds"] <= elapsed and set(d) == set(want) | {"rho_bar_kg_m3", "seconds"}   # its own duration
     s = dispersion(paper_assembly("B"), [[0.2, 0.1]], k_n=KN, k_s=0.0, n_branches=2, method="sparse",
                    solver="splu").diagnostics
     assert (s["method"], s["solver"], s["rotations"], s["n_acoustic"]) == (
@@ -460,6 +465,12 @@ def test_density_and_empty_assembly_refusals_have_exact_words():
                                              rf"{re.escape(repr(bad))}$"):
             bloch_system(A, k_n=KN, k_s=KS, rho=bad)
     assert bloch_system(A, k_n=KN, k_s=KS, rho="2650").rho == 2650.0      # a number written as text is a number
+    assert bloch_system(A, k_n=KN, k_s=KS, rho=0.5).rho == 0.5            # any positive density
+    from types import SimpleNamespace
+
+    bare = SimpleNamespace(centres=np.array([[0.5, 0.5]]), radii=np.array([0.1]), cell=np.eye(2) * 10, area=100.0)
+    with pytest.raises(ValueError, match=r"^assembly '' has no contacts: no wave propagates$"):
+        bloch_system(bare, k_n=KN, k_s=KS)
     lonely = Assembly(centres=[[0.5, 0.5]], radii=[0.1], cell=np.eye(2) * 10, name="lonely")
     with pytest.raises(ValueError, match=r"^assembly 'lonely' has no contacts: no wave propagates$"):
         bloch_system(lonely, k_n=KN, k_s=KS)
