@@ -400,3 +400,28 @@ def test_refusals_name_the_choices():
     with pytest.raises(ValueError, match=r"^paper boundary mode: the assembly has no boundary grains \(no contact "
                                          r"crosses the cell edge and no boundary mask given\)$"):
         ex.make_experiment(system_of(cluster), "C_M", "paper")
+
+
+def _anchor_system(l):
+    """Contacts from boundary grains 0 .. k-1 to the one neighbour k, branch vectors ``l`` [k, dim]."""
+    from types import SimpleNamespace
+
+    l = np.asarray(l, dtype=float)
+    k = l.shape[0]
+    c = Contacts(a=np.arange(k), b=np.full(k, k), shift=np.zeros_like(l), l=l)
+    boundary = np.arange(k + 1) < k
+    return SimpleNamespace(contacts=c, n_grains=k + 1), boundary, ~boundary
+
+
+def test_anchor_of_a_single_candidate_and_of_no_neighbour():
+    s, boundary, neighbours = _anchor_system([[1.0, 0.0]])
+    np.testing.assert_array_equal(ex.anchor_branches(s, boundary, neighbours), [[np.nan, np.nan], [1.0, 0.0]])
+    # no neighbour at all: every anchor is undefined, and nothing fails
+    np.testing.assert_array_equal(ex.anchor_branches(s, boundary, np.zeros(2, dtype=bool)), np.full((2, 2), np.nan))
+
+
+@pytest.mark.parametrize("rule, want", [("shortest", [0.95, 0.1, 0.0]), ("longest", [0.9, 0.0, 0.5])])
+def test_sphere_anchors_compare_full_3d_lengths(rule, want):
+    # |(0.9, 0, 0.5)| = 1.030 > |(0.95, 0.1, 0)| = 0.955, while their in-plane lengths order the other way
+    s, boundary, neighbours = _anchor_system([[0.9, 0.0, 0.5], [0.95, 0.1, 0.0]])
+    np.testing.assert_allclose(ex.anchor_branches(s, boundary, neighbours, rule)[2], want, rtol=0)
