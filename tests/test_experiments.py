@@ -425,3 +425,22 @@ def test_sphere_anchors_compare_full_3d_lengths(rule, want):
     # |(0.9, 0, 0.5)| = 1.030 > |(0.95, 0.1, 0)| = 0.955, while their in-plane lengths order the other way
     s, boundary, neighbours = _anchor_system([[0.9, 0.0, 0.5], [0.95, 0.1, 0.0]])
     np.testing.assert_allclose(ex.anchor_branches(s, boundary, neighbours, rule)[2], want, rtol=0)
+
+
+def test_energy_load_cases_by_hand():
+    # e_I, then e_I + e_J for I < J (Section 3.2's energy route): n = 3 gives 6 cases
+    np.testing.assert_array_equal(ex.energy_load_cases(3), [[1, 0, 0, 1, 1, 0], [0, 1, 0, 1, 0, 1], [0, 0, 1, 0, 1, 1]])
+    assert ex.energy_load_cases(1).tolist() == [[1.0]]
+
+
+def test_energy_method_reports_its_design():
+    asm = paper_assembly("B")
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    s = ex.build_system(asm.centres, asm.radii, asm.area, c, contact_stiffness(c.n_contacts, 17.5, 8.75, 1.0, 0.05))
+    e = ex.make_experiment(s, "C_m", "periodic")
+    M, info = ex.by_energy(s, e, ex.FactorCache(s, "splu").get(e))
+    assert set(info) == {"rank", "n_unknowns", "n_cases", "singular_values", "residual"}
+    assert (info["rank"], info["n_unknowns"], info["n_cases"], len(info["singular_values"])) == (10, 10, 10, 10)
+    # the 10 energies determine the 10 entries exactly: the residual is round-off of the energies
+    W = ex.energies(s, e, ex.FactorCache(s, "splu").get(e), ex.energy_load_cases(4))
+    assert 0 <= info["residual"] < 1e-12 * np.abs(W).max()
