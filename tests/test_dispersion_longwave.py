@@ -188,7 +188,8 @@ def test_evaluate_a_polynomial_by_hand_and_the_empty_one_as_zeros():
     want = np.array([np.eye(2) * a**2 + np.array([[0.0, 1.0], [1.0, 0.0]]) * a * b for a, b in n])
     np.testing.assert_allclose(evaluate(P, n), want, rtol=1e-15)
     z = evaluate({}, n)
-    assert isinstance(z, np.ndarray) and z.shape == (3, 2, 2) and not z.any()
+    assert isinstance(z, np.ndarray) and z.shape == (3, 2, 2)
+    np.testing.assert_array_equal(z, np.zeros((3, 2, 2)))
 
 
 def test_directions_as_angles_vectors_or_a_scalar_and_their_refusals():
@@ -207,6 +208,31 @@ def test_directions_as_angles_vectors_or_a_scalar_and_their_refusals():
     with pytest.raises(ValueError, match=r"^directions must be angles \[m\] \(radians\) or vectors \[m, 2\], "
                                          r"got shape \[1, 3\]$"):
         lw.coefficients(np.array([[1.0, 0.0, 0.0]]))
+    with pytest.raises(ValueError, match=r"^a zero \(or non-finite\) wave vector has no direction: the long-wave "
+                                         r"expansion needs a direction n != 0$"):
+        lw.coefficients(np.array([[0.6, 0.8], [0.0, 0.0]]))
+
+
+def test_long_wave_refusals_density_and_timings():
+    import time
+
+    A = paper_assembly("A")
+    with pytest.raises(ValueError, match=r"^long-wave expansion: K\(0\) has a uniform-rotation null mode \(rotations "
+                                         r"carry stiffness but no contact has K_s > 0\); only the two translational "
+                                         r"acoustic branches are expanded$"):
+        long_wave(A, k_n=KN, k_s=0.0, G=0.05)
+    with pytest.raises(ValueError, match="lapack"):
+        long_wave(A, k_n=KN, k_s=KS, solver="lapack")
+    before = time.perf_counter()
+    lw = long_wave(A, k_n=KN, k_s=KS, rho=1000.0)
+    elapsed = time.perf_counter() - before
+    # rho_bar = rho pi R^2 / (sqrt 3 / 2 d^2) per disk of A, in kN s^2/mm^4 (1 kg/m^3 = 1e-15)
+    assert lw.rho_bar == pytest.approx(1000.0e-15 * np.pi * 0.25 / (np.sqrt(3) / 2), rel=1e-13)
+    diag = lw.diagnostics
+    assert 0 < diag["setup_seconds"] <= diag["seconds"] <= elapsed
+    # hexagonal A is centrosymmetric: no k^3 coupling (round-off only), d finite also with K_s = K_n
+    c, parts = long_wave(A, k_n=KN, k_s=KN).coefficient_parts(np.linspace(0, np.pi, 7))
+    assert np.all(np.isfinite(parts["coupling"])) and np.abs(parts["coupling"]).max() < 1e-20 * np.abs(c).max()
 
 
 def test_k_ns_and_G_reach_the_expansion_against_a_fit_of_exact_branches():
