@@ -444,3 +444,24 @@ def test_energy_method_reports_its_design():
     # the 10 energies determine the 10 entries exactly: the residual is round-off of the energies
     W = ex.energies(s, e, ex.FactorCache(s, "splu").get(e), ex.energy_load_cases(4))
     assert 0 <= info["residual"] < 1e-12 * np.abs(W).max()
+
+
+def test_experiment_records_pin_orientation_and_names():
+    from grainmech.runtime.mechanics.loads import imposed_q
+
+    # hexagonal 2x2 plus a disk without contacts at index 0: the periodic pin is the first load-bearing grain (1)
+    h = hexagonal(2, 2)
+    x = np.vstack([[[0.5, np.sqrt(3) / 6]], h.centres])
+    r = np.append(0.05, h.radii)
+    c = find_contacts(x, r, h.cell)
+    s = ex.build_system(x, r, float(np.linalg.det(h.cell)), c, contact_stiffness(c.n_contacts, 17.5, 0.0))
+    e = ex.make_experiment(s, "C_M", "periodic")
+    assert s.rattlers.tolist() == [0] and s.dofs[e.prescribed].tolist() == [3, 4]       # u1, u2 of grain 1
+    assert e.info == {} and (e.tensor, e.bc) == ("C_M", "periodic")
+    for bc in ("periodic", "affine"):
+        for orientation in ("upper", "right"):
+            a = ex.make_experiment(s, "A", bc, orientation=orientation)
+            assert (a.tensor, a.bc) == ("A", bc)
+            np.testing.assert_array_equal(a.T, imposed_q("A", s.contacts, orientation))
+            assert a.info == ({"orientation": orientation} if bc == "periodic" else {})
+    assert not np.array_equal(imposed_q("A", s.contacts, "upper"), imposed_q("A", s.contacts, "right"))
