@@ -229,7 +229,18 @@ def test_long_wave_refusals_density_and_timings():
     # rho_bar = rho pi R^2 / (sqrt 3 / 2 d^2) per disk of A, in kN s^2/mm^4 (1 kg/m^3 = 1e-15)
     assert lw.rho_bar == pytest.approx(1000.0e-15 * np.pi * 0.25 / (np.sqrt(3) / 2), rel=1e-13)
     diag = lw.diagnostics
-    assert 0 < diag["setup_seconds"] <= diag["seconds"] <= elapsed
+    assert 0 < diag["setup_seconds"] <= diag["seconds"] <= elapsed and 0 <= diag["factor_seconds"] <= elapsed
+    # every size by hand: hexagonal 2x2 (12 contacts, 4 disks x 3 DOFs) plus a rattler in a void
+    from grainmech.runtime.assembly import Assembly, hexagonal
+
+    h = hexagonal(2, 2)
+    asm = Assembly(centres=np.vstack([h.centres, [[0.5, np.sqrt(3) / 6]]]), radii=np.append(h.radii, 0.05),
+                   cell=h.cell)
+    d = long_wave(asm, k_n=KN, k_s=KS, solver="splu").diagnostics
+    assert set(d) == {"n_grains", "n_rattlers", "n_dofs", "n_contacts", "solver", "factor_seconds", "n_real_solves",
+                      "setup_seconds", "seconds", "rho_bar_kg_m3"}
+    assert (d["n_grains"], d["n_rattlers"], d["n_dofs"], d["n_contacts"], d["solver"]) == (5, 1, 12, 12, "splu")
+    assert d["rho_bar_kg_m3"] == pytest.approx(2650.0 * np.pi * 0.25 * 4 / (2 * np.sqrt(3)), rel=1e-13)
     # hexagonal A is centrosymmetric: no k^3 coupling (round-off only), d finite also with K_s = K_n
     c, parts = long_wave(A, k_n=KN, k_s=KN).coefficient_parts(np.linspace(0, np.pi, 7))
     assert np.all(np.isfinite(parts["coupling"])) and np.abs(parts["coupling"]).max() < 1e-20 * np.abs(c).max()
