@@ -465,3 +465,19 @@ def test_experiment_records_pin_orientation_and_names():
             np.testing.assert_array_equal(a.T, imposed_q("A", s.contacts, orientation))
             assert a.info == ({"orientation": orientation} if bc == "periodic" else {})
     assert not np.array_equal(imposed_q("A", s.contacts, "upper"), imposed_q("A", s.contacts, "right"))
+
+
+def test_paper_mode_counts_boundary_neighbour_and_free_grains():
+    # hexagonal 6x6 plus a disk without contacts in a void: 36 load-bearing grains split into boundary
+    # (a contact across the cell edge), neighbours and free grains; the free ones own no prescribed DOF
+    h = hexagonal(6, 6)
+    x = np.vstack([h.centres, [[2.5, np.sqrt(3) + np.sqrt(3) / 6]]])
+    r = np.append(h.radii, 0.05)
+    c = find_contacts(x, r, h.cell)
+    s = ex.build_system(x, r, float(np.linalg.det(h.cell)), c, contact_stiffness(c.n_contacts, 17.5, 8.75))
+    e = ex.make_experiment(s, "C_M", "paper")
+    info = e.info
+    assert s.rattlers.tolist() == [36]
+    assert info["n_boundary"] + info["n_neighbours"] + info["n_free_grains"] == 36
+    free_grains = set((s.dofs[~e.prescribed] // 3).tolist())
+    assert info["n_free_grains"] == len(free_grains) > 0
