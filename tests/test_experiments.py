@@ -481,3 +481,16 @@ def test_paper_mode_counts_boundary_neighbour_and_free_grains():
     assert info["n_boundary"] + info["n_neighbours"] + info["n_free_grains"] == 36
     free_grains = set((s.dofs[~e.prescribed] // 3).tolist())
     assert info["n_free_grains"] == len(free_grains) > 0
+
+
+def test_paper_mode_names_its_anchor_rule_also_without_neighbours():
+    # hexagonal 2x2: every grain has a contact across the cell edge, so all are boundary grains and no
+    # anchor is needed; the experiment still records the rule it would use (the default when None)
+    h = hexagonal(2, 2)
+    c = find_contacts(h.centres, h.radii, h.cell)
+    s = ex.build_system(h.centres, h.radii, h.area, c, contact_stiffness(c.n_contacts, 17.5, 8.75))
+    for rule, want in ((None, "shortest"), ("shortest", "shortest"), ("longest", "longest")):
+        e = ex.make_experiment(s, "C_m", "paper", anchor_rule=rule)
+        assert (e.tensor, e.bc, e.anchor_rule, e.info["n_neighbours"]) == ("C_m", "paper", want, 0)
+    m = ex.make_experiment(s, "C_M", "paper")
+    assert (m.tensor, m.bc, m.anchor_rule) == ("C_M", "paper", None)
