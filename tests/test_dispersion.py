@@ -369,6 +369,7 @@ def test_dispersion_passes_k_ns_and_G_to_the_bloch_matrix():
     k = np.array([0.7, -0.4])
     res = dispersion(asm, k, k_n=KN, k_s=KS, k_ns=3.0, G=0.05, n_branches=6)
     bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=3.0, G=0.05)
+    assert np.all(bs.system.stiffness.k_ns == 3.0) and np.all(bs.system.stiffness.G == 0.05)
     s = 1.0 / np.sqrt(bs.mass)
     ref = np.linalg.eigvalsh(s[:, None] * reference_bloch_matrix(bs, k) * s[None, :])[:6]
     np.testing.assert_allclose(res.omega[0] ** 2, ref, rtol=1e-10)
@@ -474,3 +475,14 @@ def test_density_and_empty_assembly_refusals_have_exact_words():
     lonely = Assembly(centres=[[0.5, 0.5]], radii=[0.1], cell=np.eye(2) * 10, name="lonely")
     with pytest.raises(ValueError, match=r"^assembly 'lonely' has no contacts: no wave propagates$"):
         bloch_system(lonely, k_n=KN, k_s=KS)
+
+
+def test_split_kinematic_matrix_with_small_integer_indices():
+    # 3 g + 2 overflows int8 from grain 42 on: the split is built in int64 whatever the index type
+    h = hexagonal(8, 8)
+    c = find_contacts(h.centres, h.radii, h.cell)
+    from grainmech.runtime.mechanics.contacts import Contacts
+
+    small = Contacts(a=c.a.astype(np.int8), b=c.b.astype(np.int8), shift=c.shift, l=c.l)
+    for big, little in zip(split_kinematic_matrix(c, h.radii, h.n_grains), split_kinematic_matrix(small, h.radii, h.n_grains)):
+        np.testing.assert_array_equal(little.toarray(), big.toarray())
