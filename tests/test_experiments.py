@@ -494,3 +494,27 @@ def test_paper_mode_names_its_anchor_rule_also_without_neighbours():
         assert (e.tensor, e.bc, e.anchor_rule, e.info["n_neighbours"]) == ("C_m", "paper", want, 0)
     m = ex.make_experiment(s, "C_M", "paper")
     assert (m.tensor, m.bc, m.anchor_rule) == ("C_M", "paper", None)
+
+
+def test_anchor_rule_names_a_mix_of_assembly_and_default_anchors():
+    # B gives its own anchors; without one of them the experiment fills it by the default rule and says so
+    asm = paper_assembly("B")
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    k = contact_stiffness(c.n_contacts, 17.5, 8.75)
+    full = ex.build_system(asm.centres, asm.radii, asm.area, c, k, boundary=asm.boundary, anchor_branch=asm.anchor_branch)
+    _, neighbours = ex.boundary_sets(full)
+    assert ex.make_experiment(full, "C_m", "paper").anchor_rule == "assembly"
+    partial = np.array(asm.anchor_branch, dtype=float)
+    partial[np.flatnonzero(neighbours)[0]] = np.nan
+    s = ex.build_system(asm.centres, asm.radii, asm.area, c, k, boundary=asm.boundary, anchor_branch=partial)
+    for rule in ("shortest", "longest"):
+        e = ex.make_experiment(s, "A", "paper", anchor_rule=rule)
+        assert (e.anchor_rule, e.info["n_default_anchors"]) == (f"assembly+{rule}", 1)
+
+
+@pytest.mark.parametrize("rule, want", [("shortest", [0.0, 0.6, 0.8]), ("longest", [0.6, 0.0, -0.8])])
+def test_sphere_anchors_of_equal_length_are_ordered_by_polar_angle(rule, want):
+    # three unit branches: the smallest polar angle (largest n3) for 'shortest', the largest for 'longest';
+    # by azimuth alone (0 for two of them) the order would differ
+    s, boundary, neighbours = _anchor_system([[1.0, 0.0, 0.0], [0.0, 0.6, 0.8], [0.6, 0.0, -0.8]])
+    np.testing.assert_allclose(ex.anchor_branches(s, boundary, neighbours, rule)[3], want, rtol=0)
