@@ -518,3 +518,52 @@ def test_sphere_anchors_of_equal_length_are_ordered_by_polar_angle(rule, want):
     # by azimuth alone (0 for two of them) the order would differ
     s, boundary, neighbours = _anchor_system([[1.0, 0.0, 0.0], [0.0, 0.6, 0.8], [0.6, 0.0, -0.8]])
     np.testing.assert_allclose(ex.anchor_branches(s, boundary, neighbours, rule)[3], want, rtol=0)
+
+
+def test_build_system_refusals_have_exact_words():
+    h = hexagonal(2, 2)
+    c = find_contacts(h.centres, h.radii, h.cell)
+    k2 = contact_stiffness(c.n_contacts, 17.5, 8.75)
+    with pytest.raises(ValueError, match=r"^centres of shape \[4, 3\] do not match 2-D contacts$"):
+        ex.build_system(np.zeros((4, 3)), h.radii, h.area, c, k2)
+    with pytest.raises(ValueError, match=r"^the contact stiffness is for spheres but the contacts are 2-D "
+                                         r"\(contact_stiffness\(\.\.\., dim=2\)\)$"):
+        ex.build_system(h.centres, h.radii, h.area, c, contact_stiffness(c.n_contacts, 17.5, 8.75, dim=3))
+    l3 = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    c3 = Contacts(a=np.array([0, 0]), b=np.array([1, 2]), shift=np.zeros((2, 3)), l=l3)
+    with pytest.raises(ValueError, match=r"^the contact stiffness is for disks but the contacts are 3-D "
+                                         r"\(contact_stiffness\(\.\.\., dim=3\)\)$"):
+        ex.build_system(np.zeros((3, 3)), np.full(3, 0.5), 8.0, c3, contact_stiffness(2, 17.5, 8.75))
+    lonely = find_contacts(np.array([[0.5, 0.5], [3.0, 3.0]]), np.array([0.6, 0.6]), np.eye(2) * 10)
+    pair = find_contacts(np.array([[0.5, 0.5], [1.5, 0.5]]), np.array([0.5, 0.5]), np.eye(2) * 10)
+    assert lonely.n_contacts == 0 and pair.n_contacts == 1
+    for cc, x in ((lonely, [[0.5, 0.5], [3.0, 3.0]]), (pair, [[0.5, 0.5], [1.5, 0.5]])):
+        with pytest.raises(ValueError, match=r"^no load-bearing contacts: every grain is a rattler \(fewer than 2 "
+                                             r"contacts\)$"):
+            ex.build_system(np.array(x), np.array([0.5, 0.5]), 100.0, cc, contact_stiffness(cc.n_contacts, 17.5, 8.75))
+
+
+def test_a_sphere_with_two_contacts_is_a_rattler():
+    # four spheres all in contact (three contacts each) and a fifth touching two of them: removed in 3-D
+    a = np.array([0, 0, 0, 1, 1, 2, 4, 4])
+    b = np.array([1, 2, 3, 2, 3, 3, 0, 1])
+    rng = np.random.default_rng(0)
+    l = rng.standard_normal((8, 3))
+    c = Contacts(a=a, b=b, shift=np.zeros((8, 3)), l=l)
+    assert ex.find_rattlers(c, 5, min_contacts=3).tolist() == [4] and ex.find_rattlers(c, 5).tolist() == []
+    s = ex.build_system(np.zeros((5, 3)), np.full(5, 0.5), 10.0, c, contact_stiffness(8, 17.5, 8.75, dim=3))
+    assert s.rattlers.tolist() == [4] and s.contacts.n_contacts == 6
+
+
+def test_a_boundary_mask_of_zeros_and_ones_is_a_boolean_mask():
+    asm = paper_assembly("B")
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    k = contact_stiffness(c.n_contacts, 17.5, 8.75)
+    want = ex.build_system(asm.centres, asm.radii, asm.area, c, k, boundary=asm.boundary, anchor_branch=asm.anchor_branch)
+    got = ex.build_system(asm.centres, asm.radii, asm.area, c, k, boundary=np.asarray(asm.boundary).astype(int),
+                          anchor_branch=asm.anchor_branch)
+    assert got.boundary_mask.dtype == bool
+    for tensor in ("C_M", "C_m"):
+        e1, e2 = ex.make_experiment(want, tensor, "paper"), ex.make_experiment(got, tensor, "paper")
+        np.testing.assert_array_equal(e2.prescribed, e1.prescribed)
+        np.testing.assert_array_equal(e2.P, e1.P)
