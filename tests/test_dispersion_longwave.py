@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from grainmech.runtime.assembly import paper_assembly
-from grainmech.runtime.mechanics.dispersion import bloch_system
+from grainmech.runtime.mechanics.dispersion import bloch_system, dispersion
 from grainmech.runtime.mechanics.identify import identify
 from grainmech.runtime.mechanics.longwave import long_wave
 from grainmech.runtime.packing import tridisperse
@@ -138,3 +138,125 @@ def test_zero_direction_is_an_error():
     lw = long_wave(paper_assembly("A"), k_n=KN, k_s=KS)
     with pytest.raises(ValueError, match="direction"):
         lw.coefficients(np.array([[0.0, 0.0]]))
+
+
+def test_d_with_its_k3_coupling_matches_a_double_precision_fit_of_exact_branches():
+    """On a packing H_3 != 0 and the coupling is 0.15-0.6 % of d here: d against the k^2 coefficient of
+    rho_bar omega^2 / k^2 = c + d k^2 + e k^4 fitted through the dense Bloch branches at k d = 0.01, 0.02,
+    0.03 (exact solution of three equations; truncation O(k^6), rounding ~1e-6 relative on d)."""
+    asm = tridisperse(32, 5, overlap=1e-2)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=3.0)
+    lw = long_wave(None, k_n=KN, k_s=KS, bloch=bs)
+    theta = 0.4
+    c, parts = lw.coefficient_parts(np.array([theta]))
+    c, d = lw.coefficients(np.array([theta]))
+    assert np.all(np.abs(parts["coupling"][0]) > 1e-3 * np.abs(d[0]))      # the coupling matters here
+    # real solves (module docstring): 2 x 2 monomial columns for X_1, 3 x 2 for X_2, 3 x 2 for R_0 Y
+    assert lw.diagnostics["n_real_solves"] == 4 + 6 + 6
+    eps = np.array([0.01, 0.02, 0.03]) / (2 * asm.radii.mean())
+    n = np.array([np.cos(theta), np.sin(theta)])
+    omega = dispersion(None, eps[:, None] * n, k_n=KN, k_s=KS, n_branches=2, bloch=bs, method="dense").omega
+    fit = np.linalg.solve(np.stack([np.ones(3), eps**2, eps**4], axis=1), bs.mean_density * omega**2 / eps[:, None]**2)
+    np.testing.assert_allclose(c[0], fit[0], rtol=1e-8)
+    np.testing.assert_allclose(d[0], fit[1], rtol=1e-4)
+
+
+def test_long_wave_to_dict_gives_c_d_and_the_density_per_angle():
+    import json
+
+    asm = paper_assembly("B")
+    lw = long_wave(asm, k_n=KN, k_s=KS)
+    out = json.loads(json.dumps(lw.to_dict([0.0, 30.0])))
+    assert set(out) == {"units", "angles_deg", "c", "d", "rho_bar", "diagnostics"}
+    assert out["units"] == {"c": "GPa", "d": "kN (GPa mm^2)", "rho_bar": "kg/m^3"}
+    assert out["angles_deg"] == [0.0, 30.0]
+    # two angles are two directions (an array [2] of angles is not read as one vector)
+    c, d = lw.coefficients(np.array([[1.0, 0.0], [np.sqrt(3) / 2, 0.5]]))
+    assert np.shape(out["c"]) == (2, 2)
+    np.testing.assert_allclose(out["c"], c, rtol=1e-13)
+    np.testing.assert_allclose(out["d"], d, rtol=1e-12)
+    # rho_bar = rho pi sum R^2 / area: 7 disks of R = 0.5 in the 2 x 2 sqrt 3 cell of B
+    assert out["rho_bar"] == pytest.approx(2650.0 * np.pi * 0.25 * 7 / (4 * np.sqrt(3)), rel=1e-12)
+    assert out["diagnostics"]["n_dofs"] == 21
+
+
+def test_evaluate_a_polynomial_by_hand_and_the_empty_one_as_zeros():
+    from grainmech.runtime.mechanics.longwave import evaluate
+
+    n = np.array([[1.0, 0.0], [0.0, 1.0], [0.6, 0.8]])
+    P = {(2, 0): np.eye(2), (1, 1): np.array([[0.0, 1.0], [1.0, 0.0]])}       # n1^2 I + n1 n2 (e1 e2 + e2 e1)
+    want = np.array([np.eye(2) * a**2 + np.array([[0.0, 1.0], [1.0, 0.0]]) * a * b for a, b in n])
+    np.testing.assert_allclose(evaluate(P, n), want, rtol=1e-15)
+    z = evaluate({}, n)
+    assert isinstance(z, np.ndarray) and z.shape == (3, 2, 2)
+    np.testing.assert_array_equal(z, np.zeros((3, 2, 2)))
+
+
+def test_directions_as_angles_vectors_or_a_scalar_and_their_refusals():
+    lw = long_wave(paper_assembly("B"), k_n=KN, k_s=KS)
+    t = np.arctan2(0.8, 0.6)
+    c_angle, d_angle = lw.coefficients(np.array([t]))
+    for n in (np.array([0.6, 0.8]), np.array([3.0, 4.0]), [[3, 4]]):          # one vector, any length
+        c, d = lw.coefficients(n)
+        assert c.shape == (1, 2)
+        np.testing.assert_allclose(c, c_angle, rtol=1e-13)
+        np.testing.assert_allclose(d, d_angle, rtol=1e-12)
+    c3, _ = lw.coefficients(np.array([[1.0, 0.0], [0.0, 2.0], [0.6, 0.8]]))  # three vectors
+    np.testing.assert_allclose(c3[2], c_angle[0], rtol=1e-13)
+    np.testing.assert_allclose(c3[:2], lw.coefficients(np.array([0.0, np.pi / 2, 1.0]))[0][:2], rtol=1e-13)
+    assert lw.coefficients(t)[0].shape == (1, 2)                               # a scalar angle
+    with pytest.raises(ValueError, match=r"^directions must be angles \[m\] \(radians\) or vectors \[m, 2\], "
+                                         r"got shape \[1, 3\]$"):
+        lw.coefficients(np.array([[1.0, 0.0, 0.0]]))
+    with pytest.raises(ValueError, match=r"^a zero \(or non-finite\) wave vector has no direction: the long-wave "
+                                         r"expansion needs a direction n != 0$"):
+        lw.coefficients(np.array([[0.6, 0.8], [0.0, 0.0]]))
+
+
+def test_long_wave_refusals_density_and_timings():
+    import time
+
+    A = paper_assembly("A")
+    with pytest.raises(ValueError, match=r"^long-wave expansion: K\(0\) has a uniform-rotation null mode \(rotations "
+                                         r"carry stiffness but no contact has K_s > 0\); only the two translational "
+                                         r"acoustic branches are expanded$"):
+        long_wave(A, k_n=KN, k_s=0.0, G=0.05)
+    with pytest.raises(ValueError, match="lapack"):
+        long_wave(A, k_n=KN, k_s=KS, solver="lapack")
+    before = time.perf_counter()
+    lw = long_wave(A, k_n=KN, k_s=KS, rho=1000.0)
+    elapsed = time.perf_counter() - before
+    # rho_bar = rho pi R^2 / (sqrt 3 / 2 d^2) per disk of A, in kN s^2/mm^4 (1 kg/m^3 = 1e-15)
+    assert lw.rho_bar == pytest.approx(1000.0e-15 * np.pi * 0.25 / (np.sqrt(3) / 2), rel=1e-13)
+    diag = lw.diagnostics
+    assert 0 < diag["setup_seconds"] <= diag["seconds"] <= elapsed and 0 <= diag["factor_seconds"] <= elapsed
+    # every size by hand: hexagonal 2x2 (12 contacts, 4 disks x 3 DOFs) plus a rattler in a void
+    from grainmech.runtime.assembly import Assembly, hexagonal
+
+    h = hexagonal(2, 2)
+    asm = Assembly(centres=np.vstack([h.centres, [[0.5, np.sqrt(3) / 6]]]), radii=np.append(h.radii, 0.05),
+                   cell=h.cell)
+    d = long_wave(asm, k_n=KN, k_s=KS, solver="splu").diagnostics
+    assert set(d) == {"n_grains", "n_rattlers", "n_dofs", "n_contacts", "solver", "factor_seconds", "n_real_solves",
+                      "setup_seconds", "seconds", "rho_bar_kg_m3"}
+    assert (d["n_grains"], d["n_rattlers"], d["n_dofs"], d["n_contacts"], d["solver"]) == (5, 1, 12, 12, "splu")
+    assert d["rho_bar_kg_m3"] == pytest.approx(2650.0 * np.pi * 0.25 * 4 / (2 * np.sqrt(3)), rel=1e-13)
+    # hexagonal A is centrosymmetric: no k^3 coupling (round-off only), d finite also with K_s = K_n
+    c, parts = long_wave(A, k_n=KN, k_s=KN).coefficient_parts(np.linspace(0, np.pi, 7))
+    assert np.all(np.isfinite(parts["coupling"])) and np.abs(parts["coupling"]).max() < 1e-20 * np.abs(c).max()
+
+
+def test_k_ns_and_G_reach_the_expansion_against_a_fit_of_exact_branches():
+    # long_wave builds its own Bloch system from k_ns and G: c and d against the k^2 coefficients of the dense
+    # branches of that assembly with those constants (fit as above, k d = 0.01 .. 0.03)
+    asm = paper_assembly("B")
+    lw = long_wave(asm, k_n=KN, k_s=KS, k_ns=2.0, G=0.05)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=2.0, G=0.05)
+    theta = 0.7
+    c, d = lw.coefficients(np.array([theta]))
+    eps = np.array([0.01, 0.02, 0.03])
+    n = np.array([np.cos(theta), np.sin(theta)])
+    omega = dispersion(None, eps[:, None] * n, k_n=KN, k_s=KS, n_branches=2, bloch=bs, method="dense").omega
+    fit = np.linalg.solve(np.stack([np.ones(3), eps**2, eps**4], axis=1), bs.mean_density * omega**2 / eps[:, None]**2)
+    np.testing.assert_allclose(c[0], fit[0], rtol=1e-8)
+    np.testing.assert_allclose(d[0], fit[1], rtol=1e-4)

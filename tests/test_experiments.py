@@ -400,3 +400,170 @@ def test_refusals_name_the_choices():
     with pytest.raises(ValueError, match=r"^paper boundary mode: the assembly has no boundary grains \(no contact "
                                          r"crosses the cell edge and no boundary mask given\)$"):
         ex.make_experiment(system_of(cluster), "C_M", "paper")
+
+
+def _anchor_system(l):
+    """Contacts from boundary grains 0 .. k-1 to the one neighbour k, branch vectors ``l`` [k, dim]."""
+    from types import SimpleNamespace
+
+    l = np.asarray(l, dtype=float)
+    k = l.shape[0]
+    c = Contacts(a=np.arange(k), b=np.full(k, k), shift=np.zeros_like(l), l=l)
+    boundary = np.arange(k + 1) < k
+    return SimpleNamespace(contacts=c, n_grains=k + 1), boundary, ~boundary
+
+
+def test_anchor_of_a_single_candidate_and_of_no_neighbour():
+    s, boundary, neighbours = _anchor_system([[1.0, 0.0]])
+    np.testing.assert_array_equal(ex.anchor_branches(s, boundary, neighbours), [[np.nan, np.nan], [1.0, 0.0]])
+    # no neighbour at all: every anchor is undefined, and nothing fails
+    np.testing.assert_array_equal(ex.anchor_branches(s, boundary, np.zeros(2, dtype=bool)), np.full((2, 2), np.nan))
+
+
+@pytest.mark.parametrize("rule, want", [("shortest", [0.95, 0.1, 0.0]), ("longest", [0.9, 0.0, 0.5])])
+def test_sphere_anchors_compare_full_3d_lengths(rule, want):
+    # |(0.9, 0, 0.5)| = 1.030 > |(0.95, 0.1, 0)| = 0.955, while their in-plane lengths order the other way
+    s, boundary, neighbours = _anchor_system([[0.9, 0.0, 0.5], [0.95, 0.1, 0.0]])
+    np.testing.assert_allclose(ex.anchor_branches(s, boundary, neighbours, rule)[2], want, rtol=0)
+
+
+def test_energy_load_cases_by_hand():
+    # e_I, then e_I + e_J for I < J (Section 3.2's energy route): n = 3 gives 6 cases
+    np.testing.assert_array_equal(ex.energy_load_cases(3), [[1, 0, 0, 1, 1, 0], [0, 1, 0, 1, 0, 1], [0, 0, 1, 0, 1, 1]])
+    assert ex.energy_load_cases(1).tolist() == [[1.0]]
+
+
+def test_energy_method_reports_its_design():
+    asm = paper_assembly("B")
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    s = ex.build_system(asm.centres, asm.radii, asm.area, c, contact_stiffness(c.n_contacts, 17.5, 8.75, 1.0, 0.05))
+    e = ex.make_experiment(s, "C_m", "periodic")
+    M, info = ex.by_energy(s, e, ex.FactorCache(s, "splu").get(e))
+    assert set(info) == {"rank", "n_unknowns", "n_cases", "singular_values", "residual"}
+    assert (info["rank"], info["n_unknowns"], info["n_cases"], len(info["singular_values"])) == (10, 10, 10, 10)
+    # the 10 energies determine the 10 entries exactly: the residual is round-off of the energies
+    W = ex.energies(s, e, ex.FactorCache(s, "splu").get(e), ex.energy_load_cases(4))
+    assert 0 <= info["residual"] < 1e-12 * np.abs(W).max()
+
+
+def test_experiment_records_pin_orientation_and_names():
+    from grainmech.runtime.mechanics.loads import imposed_q
+
+    # hexagonal 2x2 plus a disk without contacts at index 0: the periodic pin is the first load-bearing grain (1)
+    h = hexagonal(2, 2)
+    x = np.vstack([[[0.5, np.sqrt(3) / 6]], h.centres])
+    r = np.append(0.05, h.radii)
+    c = find_contacts(x, r, h.cell)
+    s = ex.build_system(x, r, float(np.linalg.det(h.cell)), c, contact_stiffness(c.n_contacts, 17.5, 0.0))
+    e = ex.make_experiment(s, "C_M", "periodic")
+    assert s.rattlers.tolist() == [0] and s.dofs[e.prescribed].tolist() == [3, 4]       # u1, u2 of grain 1
+    assert e.info == {} and (e.tensor, e.bc) == ("C_M", "periodic")
+    for bc in ("periodic", "affine"):
+        for orientation in ("upper", "right"):
+            a = ex.make_experiment(s, "A", bc, orientation=orientation)
+            assert (a.tensor, a.bc) == ("A", bc)
+            np.testing.assert_array_equal(a.T, imposed_q("A", s.contacts, orientation))
+            assert a.info == ({"orientation": orientation} if bc == "periodic" else {})
+    assert not np.array_equal(imposed_q("A", s.contacts, "upper"), imposed_q("A", s.contacts, "right"))
+
+
+def test_paper_mode_counts_boundary_neighbour_and_free_grains():
+    # hexagonal 6x6 plus a disk without contacts in a void: 36 load-bearing grains split into boundary
+    # (a contact across the cell edge), neighbours and free grains; the free ones own no prescribed DOF
+    h = hexagonal(6, 6)
+    x = np.vstack([h.centres, [[2.5, np.sqrt(3) + np.sqrt(3) / 6]]])
+    r = np.append(h.radii, 0.05)
+    c = find_contacts(x, r, h.cell)
+    s = ex.build_system(x, r, float(np.linalg.det(h.cell)), c, contact_stiffness(c.n_contacts, 17.5, 8.75))
+    e = ex.make_experiment(s, "C_M", "paper")
+    info = e.info
+    assert s.rattlers.tolist() == [36]
+    assert info["n_boundary"] + info["n_neighbours"] + info["n_free_grains"] == 36
+    free_grains = set((s.dofs[~e.prescribed] // 3).tolist())
+    assert info["n_free_grains"] == len(free_grains) > 0
+
+
+def test_paper_mode_names_its_anchor_rule_also_without_neighbours():
+    # hexagonal 2x2: every grain has a contact across the cell edge, so all are boundary grains and no
+    # anchor is needed; the experiment still records the rule it would use (the default when None)
+    h = hexagonal(2, 2)
+    c = find_contacts(h.centres, h.radii, h.cell)
+    s = ex.build_system(h.centres, h.radii, h.area, c, contact_stiffness(c.n_contacts, 17.5, 8.75))
+    for rule, want in ((None, "shortest"), ("shortest", "shortest"), ("longest", "longest")):
+        e = ex.make_experiment(s, "C_m", "paper", anchor_rule=rule)
+        assert (e.tensor, e.bc, e.anchor_rule, e.info["n_neighbours"]) == ("C_m", "paper", want, 0)
+    m = ex.make_experiment(s, "C_M", "paper")
+    assert (m.tensor, m.bc, m.anchor_rule) == ("C_M", "paper", None)
+
+
+def test_anchor_rule_names_a_mix_of_assembly_and_default_anchors():
+    # B gives its own anchors; without one of them the experiment fills it by the default rule and says so
+    asm = paper_assembly("B")
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    k = contact_stiffness(c.n_contacts, 17.5, 8.75)
+    full = ex.build_system(asm.centres, asm.radii, asm.area, c, k, boundary=asm.boundary, anchor_branch=asm.anchor_branch)
+    _, neighbours = ex.boundary_sets(full)
+    assert ex.make_experiment(full, "C_m", "paper").anchor_rule == "assembly"
+    partial = np.array(asm.anchor_branch, dtype=float)
+    partial[np.flatnonzero(neighbours)[0]] = np.nan
+    s = ex.build_system(asm.centres, asm.radii, asm.area, c, k, boundary=asm.boundary, anchor_branch=partial)
+    for rule in ("shortest", "longest"):
+        e = ex.make_experiment(s, "A", "paper", anchor_rule=rule)
+        assert (e.anchor_rule, e.info["n_default_anchors"]) == (f"assembly+{rule}", 1)
+
+
+@pytest.mark.parametrize("rule, want", [("shortest", [0.0, 0.6, 0.8]), ("longest", [0.6, 0.0, -0.8])])
+def test_sphere_anchors_of_equal_length_are_ordered_by_polar_angle(rule, want):
+    # three unit branches: the smallest polar angle (largest n3) for 'shortest', the largest for 'longest';
+    # by azimuth alone (0 for two of them) the order would differ
+    s, boundary, neighbours = _anchor_system([[1.0, 0.0, 0.0], [0.0, 0.6, 0.8], [0.6, 0.0, -0.8]])
+    np.testing.assert_allclose(ex.anchor_branches(s, boundary, neighbours, rule)[3], want, rtol=0)
+
+
+def test_build_system_refusals_have_exact_words():
+    h = hexagonal(2, 2)
+    c = find_contacts(h.centres, h.radii, h.cell)
+    k2 = contact_stiffness(c.n_contacts, 17.5, 8.75)
+    with pytest.raises(ValueError, match=r"^centres of shape \[4, 3\] do not match 2-D contacts$"):
+        ex.build_system(np.zeros((4, 3)), h.radii, h.area, c, k2)
+    with pytest.raises(ValueError, match=r"^the contact stiffness is for spheres but the contacts are 2-D "
+                                         r"\(contact_stiffness\(\.\.\., dim=2\)\)$"):
+        ex.build_system(h.centres, h.radii, h.area, c, contact_stiffness(c.n_contacts, 17.5, 8.75, dim=3))
+    l3 = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    c3 = Contacts(a=np.array([0, 0]), b=np.array([1, 2]), shift=np.zeros((2, 3)), l=l3)
+    with pytest.raises(ValueError, match=r"^the contact stiffness is for disks but the contacts are 3-D "
+                                         r"\(contact_stiffness\(\.\.\., dim=3\)\)$"):
+        ex.build_system(np.zeros((3, 3)), np.full(3, 0.5), 8.0, c3, contact_stiffness(2, 17.5, 8.75))
+    lonely = find_contacts(np.array([[0.5, 0.5], [3.0, 3.0]]), np.array([0.6, 0.6]), np.eye(2) * 10)
+    pair = find_contacts(np.array([[0.5, 0.5], [1.5, 0.5]]), np.array([0.5, 0.5]), np.eye(2) * 10)
+    assert lonely.n_contacts == 0 and pair.n_contacts == 1
+    for cc, x in ((lonely, [[0.5, 0.5], [3.0, 3.0]]), (pair, [[0.5, 0.5], [1.5, 0.5]])):
+        with pytest.raises(ValueError, match=r"^no load-bearing contacts: every grain is a rattler \(fewer than 2 "
+                                             r"contacts\)$"):
+            ex.build_system(np.array(x), np.array([0.5, 0.5]), 100.0, cc, contact_stiffness(cc.n_contacts, 17.5, 8.75))
+
+
+def test_a_sphere_with_two_contacts_is_a_rattler():
+    # four spheres all in contact (three contacts each) and a fifth touching two of them: removed in 3-D
+    a = np.array([0, 0, 0, 1, 1, 2, 4, 4])
+    b = np.array([1, 2, 3, 2, 3, 3, 0, 1])
+    rng = np.random.default_rng(0)
+    l = rng.standard_normal((8, 3))
+    c = Contacts(a=a, b=b, shift=np.zeros((8, 3)), l=l)
+    assert ex.find_rattlers(c, 5, min_contacts=3).tolist() == [4] and ex.find_rattlers(c, 5).tolist() == []
+    s = ex.build_system(np.zeros((5, 3)), np.full(5, 0.5), 10.0, c, contact_stiffness(8, 17.5, 8.75, dim=3))
+    assert s.rattlers.tolist() == [4] and s.contacts.n_contacts == 6
+
+
+def test_a_boundary_mask_of_zeros_and_ones_is_a_boolean_mask():
+    asm = paper_assembly("B")
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    k = contact_stiffness(c.n_contacts, 17.5, 8.75)
+    want = ex.build_system(asm.centres, asm.radii, asm.area, c, k, boundary=asm.boundary, anchor_branch=asm.anchor_branch)
+    got = ex.build_system(asm.centres, asm.radii, asm.area, c, k, boundary=np.asarray(asm.boundary).astype(int),
+                          anchor_branch=asm.anchor_branch)
+    assert got.boundary_mask.dtype == bool
+    for tensor in ("C_M", "C_m"):
+        e1, e2 = ex.make_experiment(want, tensor, "paper"), ex.make_experiment(got, tensor, "paper")
+        np.testing.assert_array_equal(e2.prescribed, e1.prescribed)
+        np.testing.assert_array_equal(e2.P, e1.P)

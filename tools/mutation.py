@@ -30,9 +30,10 @@ TARGETS = {
     "average": (["src/grainmech/derive/average.py"], ["tests/test_average_tensors.py"]),
     "tensors": (["src/grainmech/derive/tensors.py"], ["tests/test_average_tensors.py"]),
     "stiffness": (["src/grainmech/runtime/mechanics/stiffness.py"],
-                  ["tests/test_stiffness.py", "tests/test_experiments.py"]),
+                  ["tests/test_stiffness.py", "tests/test_stiffness_3d.py", "tests/test_experiments.py"]),
+    # the 3-D experiments through test_identify_3d (test_identify_packing_3d jams a packing: 20 s a run)
     "experiments": (["src/grainmech/runtime/mechanics/experiments.py"],
-                    ["tests/test_experiments.py", "tests/test_identify.py"]),
+                    ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py"]),
     # the VRH driver (both dimensions) and the planar rotation group it averages over
     "averaging": (["src/grainmech/runtime/continuum/averaging.py", "src/grainmech/runtime/continuum/so2.py"],
                   ["tests/test_averaging.py", "tests/test_averaging_3d.py"]),
@@ -41,6 +42,14 @@ TARGETS = {
     # the inversion driver (both dimensions) and the 2-D model
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
+    # the Bloch dynamical matrix of the assembly and its long-wave expansion
+    "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py"],
+                   ["tests/test_dispersion.py", "tests/test_dispersion_continuum.py",
+                    "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
+                    "tests/test_dispersion_models.py"]),
+    "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
+                 ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
+                  "tests/test_dispersion_continuum.py"]),
 }
 
 
