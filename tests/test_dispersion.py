@@ -486,3 +486,30 @@ def test_split_kinematic_matrix_with_small_integer_indices():
     small = Contacts(a=c.a.astype(np.int8), b=c.b.astype(np.int8), shift=c.shift, l=c.l)
     for big, little in zip(split_kinematic_matrix(c, h.radii, h.n_grains), split_kinematic_matrix(small, h.radii, h.n_grains)):
         np.testing.assert_array_equal(little.toarray(), big.toarray())
+
+
+def test_modes_are_kept_by_default_up_to_the_documented_entry_count(monkeypatch):
+    import grainmech.runtime.mechanics.dispersion as dm
+
+    # the docstring of dispersion() names the limit: m * n_dofs <= 2e6 entries
+    assert dm.MODES_LIMIT == 2_000_000
+    asm = paper_assembly("B")
+    nd = bloch_system(asm, k_n=KN, k_s=KS).n_dofs
+    k = direction(0.0, 1.0, 3)
+    monkeypatch.setattr(dm, "MODES_LIMIT", 3 * nd)          # exactly at the limit: kept
+    assert dispersion(asm, k, k_n=KN, k_s=KS, n_branches=2).modes is not None
+    monkeypatch.setattr(dm, "MODES_LIMIT", 3 * nd - 1)      # one entry over: dropped
+    assert dispersion(asm, k, k_n=KN, k_s=KS, n_branches=2).modes is None
+
+
+def test_a_non_finite_eigenvalue_is_an_error_naming_omega_squared(monkeypatch):
+    import grainmech.runtime.mechanics.dispersion as dm
+
+    real = dm._dense
+
+    def poisoned(Kt, nb):
+        w, V = real(Kt, nb)
+        return np.r_[w[:-1], np.nan], V
+    monkeypatch.setattr(dm, "_dense", poisoned)
+    with pytest.raises(FloatingPointError, match=r"^the dispersion eigenproblem returned non-finite omega\^2$"):
+        dispersion(paper_assembly("B"), direction(0.0, 1.0, 2), k_n=KN, k_s=KS, n_branches=2)

@@ -57,6 +57,8 @@ KG_PER_M3 = 1e-15
 RHO_DEFAULT = 2650.0
 #: Largest number of DOFs solved densely.
 DENSE_LIMIT = 1500
+#: mode vectors are kept by default while ``m * n_dofs`` entries (complex, 16 bytes each) stay at or below this
+MODES_LIMIT = 2_000_000
 #: Shift of the sparse solver: ``sigma = -SHIFT * mean(diag(Kt))``.
 SHIFT = 1e-7
 
@@ -361,7 +363,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     if not use_dense and nb >= nd - 2:
         raise ValueError(f"n_branches = {nb} needs the dense solver for {nd} DOFs (method='dense')")
     if return_modes is None:
-        return_modes = k.shape[0] * nd <= 2_000_000
+        return_modes = k.shape[0] * nd <= MODES_LIMIT
     s = 1.0 / np.sqrt(bs.mass)
     Sm = sp.diags(s)
     lam = np.empty((k.shape[0], nb))
