@@ -210,3 +210,11 @@ def test_cli_identify_with_cg_reports_the_iterations_and_the_hand_fcc_C11(capsys
                      "--solver", "cg", "--tensors", "C_M"]) == 0
     text = capsys.readouterr().out
     assert "solver=cg, setup" in text and "C_M: conjugate gradients," in text and "1e-10" in text
+
+
+def test_block_cg_refuses_a_non_finite_right_hand_side_instead_of_returning_zeros():
+    A = _spd(20, 4)
+    B = np.ones((20, 3))
+    B[5, 1] = np.nan
+    with pytest.raises(ValueError, match=r"non-finite entries in column\(s\) 1"):
+        cg.block_cg(A, B)

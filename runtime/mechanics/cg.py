@@ -53,6 +53,10 @@ def block_cg(A: sp.spmatrix, B: np.ndarray, *, rtol: float | None = None, maxite
     vector = B.ndim == 1
     B = np.asarray(B, dtype=float).reshape(B.shape[0], -1)
     n, k = B.shape
+    if not np.all(np.isfinite(B)):
+        # a NaN would make every column look converged (NaN > target is False) and return zeros
+        raise ValueError(f"CG: the right-hand side has non-finite entries in column(s) "
+                         f"{', '.join(str(int(j)) for j in np.flatnonzero(~np.all(np.isfinite(B), axis=0))[:10])}")
     if maxiter is None:
         maxiter = int(10 * np.sqrt(n)) + 100
     X = np.zeros_like(B)
