@@ -66,8 +66,9 @@ class Factor:
     factorisation, conjugate gradients on the Jacobi-scaled matrix for every solve
     (:mod:`grainmech.runtime.mechanics.cg`; ``iterative`` is then True and ``iterations`` lists the
     iteration count of each solve), preconditioned by the two-level ``cg.TwoLevel`` when ``coarse``
-    [n, m] (a basis of slow modes of ``K``, e.g. ``cg.rigid_aggregates``) is given.  CG does not see a mechanism that the loads do not excite (its
-    energy is then still the relaxed one); the direct solvers refuse every singular ``K_ff``.
+    [n, m] (a basis of slow modes of ``K``, e.g. ``cg.rigid_aggregates``) is given.  CG does not
+    see a mechanism that the loads do not excite (its energy is then still the relaxed one); the
+    direct solvers refuse every singular ``K_ff``.
     Raises :class:`FloppyModeError` when ``K_ff`` is singular: SuperLU reports
     an exactly singular factor, or a pivot is below ``PIVOT_TOL`` times the
     largest, or CHOLMOD finds the matrix not positive definite.  ``dof_names``
