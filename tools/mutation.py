@@ -39,6 +39,10 @@ TARGETS = {
                   ["tests/test_averaging.py", "tests/test_averaging_3d.py"]),
     # the rotation group of the 3-D averages
     "so3": (["src/grainmech/runtime/continuum/so3.py"], ["tests/test_averaging_3d.py"]),
+    # the imposed deformations of eqs. (3)-(5) (the theta sign of eq. 5) and the CG backend
+    "loads": (["src/grainmech/runtime/mechanics/loads.py"],
+              ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py"]),
+    "cg": (["src/grainmech/runtime/mechanics/cg.py"], ["tests/test_cg.py"]),
     # the inversion driver (both dimensions) and the 2-D model
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
