@@ -567,3 +567,23 @@ def test_a_boundary_mask_of_zeros_and_ones_is_a_boolean_mask():
         e1, e2 = ex.make_experiment(want, tensor, "paper"), ex.make_experiment(got, tensor, "paper")
         np.testing.assert_array_equal(e2.prescribed, e1.prescribed)
         np.testing.assert_array_equal(e2.P, e1.P)
+
+
+def test_sphere_orientation_rule_tolerance_is_relative_to_each_branch_length():
+    from grainmech.runtime.mechanics.loads import orientation_sign
+
+    # the rule (docs/experiments.md): the first component, in the order l3, l2, l1 ('upper'), that is not
+    # zero relative to 1e-9 |l| of its own branch decides the sign
+    l = np.array([[-1000.0, 0.0, 1e-7],        # l3 = 1e-10 |l|: zero, so l1 < 0 decides: -1
+                  [-1e-3, 0.0, 1e-10]])        # l3 = 1e-7 |l|: not zero, it decides: +1
+    assert orientation_sign(l, "upper").tolist() == [-1.0, 1.0]
+
+
+def test_sphere_loads_refuse_unknown_names_with_the_choices():
+    from grainmech.runtime.mechanics.loads import imposed_delta, orientation_sign
+
+    l = np.array([[1.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"^unknown tensor 'B'; expected one of C_M, C_m, A$"):
+        imposed_delta("B", l)
+    with pytest.raises(ValueError, match=r"^unknown orientation 'down'; expected one of upper, right$"):
+        orientation_sign(l, "down")
