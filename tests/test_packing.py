@@ -262,10 +262,12 @@ def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
 
 
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the cell list is numba's")
-@pytest.mark.parametrize("dim, phi, n", [(2, 0.9, 300), (3, 0.7, 400)])
+@pytest.mark.parametrize("dim, phi, n", [(2, 0.9, 300), (3, 0.7, 400), (2, 0.9, 24), (3, 0.7, 120)])
 def test_cell_list_finds_the_tree_pairs(dim, phi, n):
     # the compiled cell list against scipy's periodic cKDTree: the same pairs, images and order,
-    # from centres outside the reference box too, in a box scaled by e^lam
+    # from centres outside the reference box too, in a box scaled by e^lam.  The small cases have
+    # 3 cells a side, where the offsets -1 and +1 name the two other cells of a row: a pair of
+    # cells visited twice (or not at all) by the half stencil would show as a pair too many (or missing)
     from grainmech.runtime.packing import _Soft
 
     R, L, x = reference.random_state(10, n, phi, dim)
@@ -276,6 +278,7 @@ def test_cell_list_finds_the_tree_pairs(dim, phi, n):
         sys._build_tree(x, lam, cut)
         tree = (sys.i, sys.j, sys.sig, sys.shift)
         assert int(L / cut) >= 3 and tree[0].size > n
+        assert (int(L / cut) == 3) == (n < 200)
         sys._build_cells(x, lam, cut, int(L / cut))
         for a, b in zip(tree, (sys.i, sys.j, sys.sig, sys.shift)):
             assert np.array_equal(a, b)

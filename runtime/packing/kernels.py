@@ -176,6 +176,12 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
 
     ``m`` >= 3 cells per side of length ``L0 / m >= cut`` (every pair closer than ``cut`` is in
     adjacent cells); positions ``xt`` [n, dim] of the reference box, not necessarily wrapped.
+    Each pair of cells is visited once (a cell with itself and with the 13 (3-D) or 4 (2-D)
+    neighbours of the forward half of the stencil; for ``m >= 3`` no two offsets name the same
+    cell), so each candidate pair is tested once, in the orientation ``i < j``; the pairs are then
+    sorted by ``i`` (counting sort) and by ``j`` within each ``i`` (a few per grain).  Half the
+    distance tests of a sweep over all 3^dim neighbours per grain, and no sorted insertion of
+    every candidate: 2-3x faster at 3 000-1e5 grains (docs/packing.md), the same list.
     Writes into ``out_*`` (capacity ``out_i.size``) and returns the number of pairs, or -1 when
     the capacity is too small."""
     n, dim = xt.shape
@@ -200,56 +206,79 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
     for a in range(n):
         members[fill[cell[a]]] = a
         fill[cell[a]] += 1
-    span = 3 ** dim
-    stencil = np.empty((span, dim), np.int64)  # cell offsets -1, 0, 1 per axis
-    for s in range(span):
+    # the forward half of the offsets -1, 0, 1 per axis: those whose last non-zero component is +1
+    half = (3 ** dim - 1) // 2
+    stencil = np.empty((half, dim), np.int64)
+    o = np.empty(dim, np.int64)
+    ns = 0
+    for s in range(3 ** dim):
         t = s
         for k in range(dim):
-            stencil[s, k] = t % 3 - 1
+            o[k] = t % 3 - 1
             t //= 3
-    cand = np.empty(n, np.int64)
+        last = 0
+        for k in range(dim):
+            if o[k] != 0:
+                last = o[k]
+        if last > 0:
+            for k in range(dim):
+                stencil[ns, k] = o[k]
+            ns += 1
+    cap = out_i.shape[0]
+    ti = np.empty(cap, np.int64)  # the pairs in the order found
+    tj = np.empty(cap, np.int64)
     q = np.empty(dim, np.int64)
-    d = np.empty(dim)
     count = 0
-    for a in range(n):
-        c = cell[a]
+    for c0 in range(ncell):
+        c = c0
         for k in range(dim):
             q[k] = c % m
             c //= m
-        nb = 0
-        for s in range(span):  # the 3^dim cells around a's (distinct for m >= 3)
-            c = 0
-            for k in range(dim - 1, -1, -1):
-                c = c * m + (q[k] + stencil[s, k] + m) % m
-            for w in range(start[c], start[c + 1]):
-                b = members[w]
-                if b > a:  # insertion into the sorted candidates
-                    u = nb
-                    while u > 0 and cand[u - 1] > b:
-                        cand[u] = cand[u - 1]
-                        u -= 1
-                    cand[u] = b
-                    nb += 1
-        cs = cand
-        for w in range(nb):
-            b = cs[w]
-            r2 = 0.0
+        for s in range(-1, half):  # s = -1: the cell with itself
+            c2 = c0
+            if s >= 0:
+                c2 = 0
+                for k in range(dim - 1, -1, -1):
+                    c2 = c2 * m + (q[k] + stencil[s, k] + m) % m
+            for p in range(start[c0], start[c0 + 1]):
+                w0 = p + 1 if s < 0 else start[c2]
+                for w in range(w0, start[c2 + 1]):
+                    a, b = members[p], members[w]
+                    if b < a:
+                        a, b = b, a
+                    r2 = 0.0
+                    for k in range(dim):
+                        dk = xt[b, k] - xt[a, k]
+                        dk += -L0 * np.rint(dk / L0)
+                        r2 += dk * dk
+                    if e * np.sqrt(r2) < R[a] + R[b] + skin:
+                        if count >= cap:
+                            return -1
+                        ti[count] = a
+                        tj[count] = b
+                        count += 1
+    # by i (counting sort), by j within each i (insertion into runs of a few pairs): the tree's order
+    off = np.zeros(n + 1, np.int64)
+    for t in range(count):
+        off[ti[t] + 1] += 1
+    for a in range(n):
+        off[a + 1] += off[a]
+    end = off[:-1].copy()
+    for t in range(count):
+        a, b = ti[t], tj[t]
+        u = end[a]
+        while u > off[a] and out_j[u - 1] > b:
+            out_j[u] = out_j[u - 1]
+            u -= 1
+        out_j[u] = b
+        end[a] += 1
+    for a in range(n):
+        for u in range(off[a], off[a + 1]):
+            b = out_j[u]
+            out_i[u] = a
+            out_sig[u] = R[a] + R[b]
             for k in range(dim):
-                dk = xt[b, k] - xt[a, k]
-                sk = -L0 * np.rint(dk / L0)
-                d[k] = sk
-                dk += sk
-                r2 += dk * dk
-            sg = R[a] + R[b]
-            if e * np.sqrt(r2) < sg + skin:
-                if count >= out_i.shape[0]:
-                    return -1
-                out_i[count] = a
-                out_j[count] = b
-                out_sig[count] = sg
-                for k in range(dim):
-                    out_shift[count, k] = d[k]
-                count += 1
+                out_shift[u, k] = -L0 * np.rint((xt[b, k] - xt[a, k]) / L0)
     return count
 
 
