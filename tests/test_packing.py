@@ -29,9 +29,10 @@ def test_counts_follow_section_4_2(n, expected):
     assert tridisperse_counts(n).tolist() == expected
 
 
-@pytest.fixture(scope="module")
-def packing():
-    return tridisperse(288, 7, tol=TOL)
+@pytest.fixture(scope="module", params=["direct", "ladder"])
+def packing(request):
+    # the default protocol and the pressure ladder: the same jamming checks for both
+    return tridisperse(288, 7, tol=TOL, protocol=request.param)
 
 
 def _brute_force_network(a):
@@ -158,6 +159,19 @@ def test_preconditioned_finish_reaches_the_same_tolerance():
     assert np.hypot(F[:, 0], F[:, 1]).max() / mean_f < 2 * TOL
     with pytest.raises(ValueError, match="solver"):
         tridisperse(96, 3, solver="fire")
+
+
+def test_pressure_ladder_is_reproducible_and_refuses_a_fixed_fraction():
+    # protocol="ladder": seeded bit for bit like the default (its jamming checks: the packing
+    # fixture), and named errors for an unknown protocol and for a ladder at a fixed fraction
+    a, b = tridisperse(96, 3, protocol="ladder"), tridisperse(96, 3, protocol="ladder")
+    assert np.array_equal(a.centres, b.centres) and np.array_equal(a.cell, b.cell)
+    touch, delta, F = _brute_force_network(a)
+    assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
+    with pytest.raises(ValueError, match="protocol"):
+        tridisperse(96, 3, protocol="stages")
+    with pytest.raises(ValueError, match="phi_target"):
+        tridisperse(96, 3, protocol="ladder", phi_target=0.87)
 
 
 def test_newton_stiffness_is_the_derivative_of_the_forces():

@@ -21,6 +21,15 @@ from grainmech.runtime.packing.sizes import (TRIDISPERSE_FRACTIONS, TRIDISPERSE_
 from grainmech.runtime.packing.soft import _Soft
 
 SOLVERS = ("preconditioned", "lbfgs")  #: values of tridisperse(solver=...) and spheres(solver=...)
+#: values of tridisperse(protocol=...) and spheres(protocol=...): the pressure search in one
+#: relaxation from the quench ("direct", the default) or down a ladder of pressures ("ladder")
+PROTOCOLS = ("direct", "ladder")
+#: the ladder: each intermediate pressure is this fraction of the one before, starting from the
+#: quench's virial pressure, until the target overlap is less than a factor 1 / LADDER_FACTOR away
+LADDER_FACTOR = 0.1
+#: residual of the ladder's intermediate relaxations (the last one, at the target pressure, to 1e-3):
+#: handed to the finish at 1e-2 or 3e-3 a packing lost half its overlap in the fixed cell (docs/packing.md)
+LADDER_TOL = 1e-2
 #: random quench here, above jamming (2-D: ~0.84, O'Hern et al. 2003; 3-D: ~0.64-0.66).  In 3-D
 #: the margin is small on purpose: from 0.72 the enthalpy relaxation of 500 spheres at overlap
 #: 1e-4 needed 10 006 iterations, from 0.68 4 282 (docs/packing.md)
@@ -47,7 +56,8 @@ def _side(radii: np.ndarray, phi: float, dim: int = 2) -> float:
     return float(np.cbrt(4.0 / 3.0 * np.pi * np.sum(radii**3) / phi))
 
 
-def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, kernel: str = "numpy") -> None:
+def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, kernel: str = "numpy",
+                  protocol: str = "direct") -> None:
     if isinstance(n_grains, bool) or int(n_grains) != n_grains or n_grains < n_min:
         raise ValueError(f"n_grains must be an integer >= {n_min}, got {n_grains!r}")
     check_grains(int(n_grains), "packing", identify=False)
@@ -62,11 +72,16 @@ def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, 
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     resolve(kernel)  # a named error for an unknown kernel, or numba asked for and absent
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
+    if protocol == "ladder" and phi_target is not None:
+        raise ValueError("protocol='ladder' searches the pressure of the target overlap; with phi_target the "
+                         "packing fraction is fixed and there is no pressure search")
 
 
 def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, overlap: float = 1e-4,
                 tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False,
-                solver: str = "lbfgs", kernel: str = "numpy") -> Assembly:
+                solver: str = "lbfgs", kernel: str = "numpy", protocol: str = "direct") -> Assembly:
     """A jammed tridisperse periodic packing of Section 4.2, reproducible from ``seed``.
 
     Parameters
@@ -97,24 +112,30 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         same protocol and tolerances, each bit for bit reproducible from ``seed``, but other
         round-off, so other packings of the same statistics: the default keeps every packing the
         project has built (those of Tables 2-4 among them) unchanged (docs/packing.md).
+    protocol : ``"direct"`` (default): one enthalpy relaxation from the quench at the pressure of
+        the target overlap.  ``"ladder"``: from the quench's virial pressure down by factors of
+        :data:`LADDER_FACTOR`, each intermediate relaxation to a residual of :data:`LADDER_TOL`,
+        then the same last relaxation and finish; other packings of the same statistics.
+        Measured (numba kernel, overlap 1e-4): 1.2-2.2x faster at N = 4608 (seeds 1-4),
+        0.7-1.5x at N = 1152 (docs/packing.md), so an option, not the default.
 
     Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
     square cell; ``find_contacts`` with its default tolerance finds every
     overlapping pair.  Rattlers (grains with too few contacts to be held) are kept:
     find them with :func:`grainmech.runtime.mechanics.contacts.rattlers`.
     """
-    _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32, kernel)
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32, kernel, protocol)
     n, seed = int(n_grains), int(seed)
     rng = np.random.Generator(np.random.PCG64(seed))
     radii = rng.permutation(np.repeat(np.array(TRIDISPERSE_RADII), tridisperse_counts(n)))
     return _jam(radii, rng, 2, f"tridisperse N={n} seed={seed}", phi_target=phi_target, overlap=overlap,
-                tol=tol, max_steps=max_steps, verbose=verbose, solver=solver, kernel=kernel)
+                tol=tol, max_steps=max_steps, verbose=verbose, solver=solver, kernel=kernel, protocol=protocol)
 
 
 def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRIDISPERSE_FRACTIONS,
             phi_target: float | None = None, overlap: float = 1e-4, tol: float = 1e-6,
             max_steps: int = 200_000, verbose: bool = False, solver: str = "lbfgs",
-            kernel: str = "numpy") -> Assembly:
+            kernel: str = "numpy", protocol: str = "direct") -> Assembly:
     """A jammed polydisperse periodic sphere packing in a cubic cell, reproducible from ``seed``.
 
     The protocol of :func:`tridisperse` in three dimensions: harmonic soft spheres
@@ -131,14 +152,15 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
         (summing to 1); counts by largest remainder (:func:`~grainmech.runtime.packing.sizes.size_counts`),
         randomly assigned to spheres.  Default: Section 4.2's tridisperse sizes as spheres
         (52 % radius 19 um, 26 % 22 um, 22 % 28 um), the distribution of the 2-D packings.
-    phi_target, overlap, tol, max_steps, verbose, solver, kernel : as in :func:`tridisperse`.
+    phi_target, overlap, tol, max_steps, verbose, solver, kernel, protocol : as in :func:`tridisperse`
+        (``protocol="ladder"`` measured in 2-D only).
 
     Returns an :class:`Assembly` with [n, 3] centres and a cubic [3, 3] cell, named
     ``"spheres N={n} seed={seed}"`` (the radii and fractions appended when they are not the
     default).  Rattlers are kept; :func:`packing_diagnostics` reports them (spheres with fewer
     than 4 = dim + 1 contacts cannot be held by frictionless contacts).
     """
-    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel)
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel, protocol)
     rs, fs = check_distribution(radii, fractions)
     n, seed = int(n_grains), int(seed)
     rng = np.random.Generator(np.random.PCG64(seed))
@@ -147,11 +169,11 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
     if (rs, fs) != (TRIDISPERSE_RADII, TRIDISPERSE_FRACTIONS):
         name += f" radii={list(rs)} fractions={list(fs)}"
     return _jam(R, rng, 3, name, phi_target=phi_target, overlap=overlap, tol=tol, max_steps=max_steps,
-                verbose=verbose, solver=solver, kernel=kernel)
+                verbose=verbose, solver=solver, kernel=kernel, protocol=protocol)
 
 
 def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, phi_target, overlap, tol,
-         max_steps, verbose, solver, kernel="numpy") -> Assembly:
+         max_steps, verbose, solver, kernel="numpy", protocol="direct") -> Assembly:
     """The protocol of :func:`tridisperse` for ``dim`` = 2 or 3; ``rng`` draws the first centres."""
     pre = solver == "preconditioned"
     kernel = resolve(kernel)
@@ -191,10 +213,23 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
     else:
         # the pressure that gives the target overlap: sum f.l / (dim V) = N_c <delta sigma> / (dim V)
         # with CONTACTS_AT_JAMMING contacts per grain at PHI_JAM; refined below
-        i, j = sys.pairs(x)[:2]
-        P = (overlap * CONTACTS_AT_JAMMING[dim] * n * float(np.mean((radii[i] + radii[j]) ** 2))
-             / (dim * _side(radii, PHI_JAM[dim], dim) ** dim))
         xt, lam, sysp = x, 0.0, _Soft(radii, L, dim, kernel)
+        if protocol == "ladder":
+            # the quench is a packing at its virial pressure (residual 1e-2): down from there, each
+            # stage started from a state near a stable network at a higher pressure
+            P, ov = sys.evaluate(x)[2] / (dim * L**dim), st.overlap
+            while overlap / ov < LADDER_FACTOR:
+                P *= LADDER_FACTOR
+                xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, max(tol, LADDER_TOL), max_steps)
+                log(f"ladder at pressure {P:.3e}: {it} iterations, overlap {st.overlap:.3e}, residual {st.residual:.2e}")
+                if not ok:
+                    fail("the pressure ladder", st)
+                ov = st.overlap
+            P *= overlap / ov  # overlap ~ pressure near jamming
+        else:
+            i, j = sys.pairs(x)[:2]
+            P = (overlap * CONTACTS_AT_JAMMING[dim] * n * float(np.mean((radii[i] + radii[j]) ** 2))
+                 / (dim * _side(radii, PHI_JAM[dim], dim) ** dim))
         for _ in range(8):
             xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps)
             log(f"at pressure {P:.3e}: {it} iterations, phi={phi * np.exp(-dim * lam):.6f}, "
