@@ -44,3 +44,16 @@ def test_a_kernel_that_is_not_installed_is_recorded_not_run(monkeypatch):
     row = bench._ours("spheres", 64, 1e-3, "numba", 10.0, log=lambda *a: None)
     assert row == {"error": "numba not installed"}
     assert bench._verdict("g", 120.0, 600.0, row) == {"goal": "g", "verdict": "not run"}
+
+
+def test_a_ladder_row_is_the_ladder_packing_of_the_seed():
+    # the child builds the packing the protocol names: its SHA-256 against the packing built here
+    import hashlib
+
+    from grainmech.runtime.packing import tridisperse
+
+    row = bench._ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None, protocol="ladder")
+    a = tridisperse(64, bench.SEED, overlap=1e-4, tol=bench.TOL, protocol="ladder")
+    assert row["sha256"] == hashlib.sha256(a.centres.tobytes() + a.radii.tobytes() + a.cell.tobytes()).hexdigest()
+    assert row["sha256"] != bench._ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None)["sha256"]
+    assert 0 < row["cpu_seconds"] and row["diagnostics"]["max_residual"] < 2 * bench.TOL

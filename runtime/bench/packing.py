@@ -7,6 +7,8 @@ For each case (grain count N, target mean relative overlap), side by side in one
   of the 10x goal;
 * ``numba``: the same function with ``kernel="numba"`` (:mod:`grainmech.runtime.packing.kernels`,
   the default where numba is installed): the same protocol, solver and tolerances;
+* ``numba ladder`` (overlaps below :data:`LADDER_BELOW`): the numba kernel with
+  ``protocol="ladder"`` (the pressure search down a ladder of pressures from the quench);
 * ``jax-md FIRE``: ``jax_md.minimize.fire_descent`` (float64, CPU, periodic neighbour list) on the
   same problem: the same radii (the same seed's grains), the packing fraction the numba packer
   ended at, the same energy ``sum (R_a + R_b - r)^2 / 2`` (``soft_sphere`` with ``alpha = 2``,
@@ -51,6 +53,9 @@ MAX_REFERENCE = 20_000
 BUDGET = 600.0
 #: the kernels compared (:mod:`grainmech.runtime.packing.kernels`), the reference first
 KERNELS = ("numpy", "numba")
+#: the cases below this overlap also run protocol="ladder" with the numba kernel (above it the ladder
+#: has no stage: the quench ends at an overlap of about 1.4e-2)
+LADDER_BELOW = 1e-3
 FIRE_CHUNK = 500
 FIRE_MAX_STEPS = 400_000
 SEED = 1
@@ -79,22 +84,24 @@ def _machine() -> dict:
 _CHILD = """
 import hashlib, json, sys, time
 from grainmech.runtime.packing import packing_diagnostics, spheres, tridisperse
-kind, kernel = sys.argv[1], sys.argv[6]
+kind, kernel, protocol = sys.argv[1], sys.argv[6], sys.argv[7]
 n, seed, ov, tol = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])
 build = tridisperse if kind == "disks" else spheres
 build(64, 0, overlap=1e-2, kernel=kernel)  # imports and compilation outside the clock
-t0 = time.perf_counter()
-a = build(n, seed, overlap=ov, tol=tol, kernel=kernel)
-t = time.perf_counter() - t0
+t0, c0 = time.perf_counter(), time.process_time()
+a = build(n, seed, overlap=ov, tol=tol, kernel=kernel, protocol=protocol)
+t, c = time.perf_counter() - t0, time.process_time() - c0
 h = hashlib.sha256(a.centres.tobytes() + a.radii.tobytes() + a.cell.tobytes()).hexdigest()
-print(json.dumps({"seconds": t, "phi": a.packing_fraction, "sha256": h,
+print(json.dumps({"seconds": t, "cpu_seconds": c, "phi": a.packing_fraction, "sha256": h,
                   "diagnostics": packing_diagnostics(a).to_dict()}))
 """
 
 
-def _ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log) -> dict:
-    """One packing (``kind`` "disks" or "spheres") built in a child process within ``budget`` seconds:
-    ``{"seconds", "phi", "sha256", "diagnostics"}``, or ``{"over_budget": True}`` / ``{"error"}``."""
+def _ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log, protocol: str = "direct") -> dict:
+    """One packing (``kind`` "disks" or "spheres", ``protocol`` of the pressure search) built in a child
+    process within ``budget`` seconds: ``{"seconds", "cpu_seconds", "phi", "sha256", "diagnostics"}``
+    (``cpu_seconds``: the child's CPU time, which a loaded machine inflates less than the wall
+    clock), or ``{"over_budget": True}`` / ``{"error"}``."""
     from grainmech.runtime.packing.kernels import HAVE_NUMBA
 
     if kernel == "numba" and not HAVE_NUMBA:
@@ -104,17 +111,18 @@ def _ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log) ->
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     t0 = time.perf_counter()
     try:
-        out = subprocess.run([sys.executable, "-c", _CHILD, kind, str(n), str(SEED), repr(overlap), repr(TOL), kernel],
+        out = subprocess.run([sys.executable, "-c", _CHILD, kind, str(n), str(SEED), repr(overlap), repr(TOL), kernel,
+                              protocol],
                              capture_output=True, text=True, timeout=budget, env=env, cwd=root)
     except subprocess.TimeoutExpired:
-        log(f"{kind} N={n} overlap={overlap:g} {kernel}: over the budget of {budget:g} s")
+        log(f"{kind} N={n} overlap={overlap:g} {kernel} {protocol}: over the budget of {budget:g} s")
         return {"seconds": None, "over_budget": True, "budget_seconds": budget}
     if out.returncode != 0:
         return {"error": (out.stderr.strip().splitlines() or ["failed"])[-1]}
     res = json.loads(out.stdout.strip().splitlines()[-1])
     res["wall_seconds_with_imports"] = time.perf_counter() - t0
     rep = res["diagnostics"]
-    log(f"{kind} N={n} overlap={overlap:g} {kernel}: {res['seconds']:.2f} s, phi={rep['phi']:.4f}, "
+    log(f"{kind} N={n} overlap={overlap:g} {kernel} {protocol}: {res['seconds']:.2f} s, phi={rep['phi']:.4f}, "
         f"z={rep['z']:.3f}, rattlers {rep['n_rattlers']}, residual {rep['max_residual']:.2e}")
     return res
 
@@ -206,6 +214,12 @@ def bench_packing(quick: bool = False, log=print, cases=None, budget: float = BU
             row[kernel] = r = _ours("disks", n, ov, kernel, budget, log)
             if "diagnostics" in r:
                 r["jammed"] = _quality_ok(r)
+        if ov < LADDER_BELOW and n <= MAX_REFERENCE:
+            row["numba ladder"] = r = _ours("disks", n, ov, "numba", budget, log, protocol="ladder")
+            if "diagnostics" in r:
+                r["jammed"] = _quality_ok(r)
+            t_l, t_d = r.get("seconds"), row["numba"].get("seconds")
+            row["speedup_ladder_vs_direct"] = t_d / t_l if t_l and t_d else None
         done = [row[k] for k in reversed(KERNELS) if "phi" in row[k]]
         if n <= MAX_REFERENCE and done:
             # the seed's grains, drawn as tridisperse draws them
