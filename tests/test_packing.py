@@ -170,6 +170,16 @@ def test_pressure_ladder_is_reproducible_and_refuses_a_fixed_fraction():
     assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
     with pytest.raises(ValueError, match="protocol"):
         tridisperse(96, 3, protocol="stages")
+    # the default stays the direct relaxation: the ladder is not at least as good at every size
+    import inspect
+    from pathlib import Path
+
+    from grainmech.runtime.packing import spheres
+
+    for build in (tridisperse, spheres):
+        assert inspect.signature(build).parameters["protocol"].default == "direct"
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "packing.md").read_text()
+    assert 'the default stays\n`protocol="direct"`' in docs
     with pytest.raises(ValueError, match="phi_target"):
         tridisperse(96, 3, protocol="ladder", phi_target=0.87)
 
