@@ -29,6 +29,10 @@ Section 4'):
   docs/packing.md.
 * With ``phi_target``: the quench at max(0.88, phi_target), an affine
   decompression to ``phi_target`` and the same fixed-cell relaxation.
+* ``protocol="ladder"`` (an option; the default ``"direct"`` keeps every
+  packing as it was): the pressure search down from the quench's virial
+  pressure in stages of x0.1, each relaxed to a residual of 1e-2, then the
+  same last relaxation and finish (docs/packing.md).
 * Vectorised: forces by ``np.bincount`` over a ``cKDTree`` (periodic box)
   neighbour list that is rebuilt only when a pair outside it could touch.
   No Python loop over grains or contacts; no BLAS calls on the hot path.

@@ -153,7 +153,9 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
         randomly assigned to spheres.  Default: Section 4.2's tridisperse sizes as spheres
         (52 % radius 19 um, 26 % 22 um, 22 % 28 um), the distribution of the 2-D packings.
     phi_target, overlap, tol, max_steps, verbose, solver, kernel, protocol : as in :func:`tridisperse`
-        (``protocol="ladder"`` measured in 2-D only).
+        (``protocol="ladder"`` in 3-D, overlap 1e-4: 0.9-1.4x at 500 spheres, seeds 1-4, where it also
+        jammed seed 2, on which the direct protocol raises; 2.1x in CPU time at 2000 spheres, seed 1,
+        one run each, not side by side; docs/packing.md).
 
     Returns an :class:`Assembly` with [n, 3] centres and a cubic [3, 3] cell, named
     ``"spheres N={n} seed={seed}"`` (the radii and fractions appended when they are not the
@@ -221,7 +223,8 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
             while overlap / ov < LADDER_FACTOR:
                 P *= LADDER_FACTOR
                 xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, max(tol, LADDER_TOL), max_steps)
-                log(f"ladder at pressure {P:.3e}: {it} iterations, overlap {st.overlap:.3e}, residual {st.residual:.2e}")
+                log(f"ladder at pressure {P:.3e}: {it} iterations, overlap {st.overlap:.3e}, "
+                    f"residual {st.residual:.2e}")
                 if not ok:
                     fail("the pressure ladder", st)
                 ov = st.overlap
