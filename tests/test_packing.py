@@ -29,9 +29,10 @@ def test_counts_follow_section_4_2(n, expected):
     assert tridisperse_counts(n).tolist() == expected
 
 
-@pytest.fixture(scope="module")
-def packing():
-    return tridisperse(288, 7, tol=TOL)
+@pytest.fixture(scope="module", params=["direct", "ladder"])
+def packing(request):
+    # the default protocol and the pressure ladder: the same jamming checks for both
+    return tridisperse(288, 7, tol=TOL, protocol=request.param)
 
 
 def _brute_force_network(a):
@@ -160,6 +161,29 @@ def test_preconditioned_finish_reaches_the_same_tolerance():
         tridisperse(96, 3, solver="fire")
 
 
+def test_pressure_ladder_is_reproducible_and_refuses_a_fixed_fraction():
+    # protocol="ladder": seeded bit for bit like the default (its jamming checks: the packing
+    # fixture), and named errors for an unknown protocol and for a ladder at a fixed fraction
+    a, b = tridisperse(96, 3, protocol="ladder"), tridisperse(96, 3, protocol="ladder")
+    assert np.array_equal(a.centres, b.centres) and np.array_equal(a.cell, b.cell)
+    touch, delta, F = _brute_force_network(a)
+    assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
+    with pytest.raises(ValueError, match="protocol"):
+        tridisperse(96, 3, protocol="stages")
+    # the default stays the direct relaxation: the ladder is not at least as good at every size
+    import inspect
+    from pathlib import Path
+
+    from grainmech.runtime.packing import spheres
+
+    for build in (tridisperse, spheres):
+        assert inspect.signature(build).parameters["protocol"].default == "direct"
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "packing.md").read_text()
+    assert 'the default stays\n`protocol="direct"`' in docs
+    with pytest.raises(ValueError, match="phi_target"):
+        tridisperse(96, 3, protocol="ladder", phi_target=0.87)
+
+
 def test_newton_stiffness_is_the_derivative_of_the_forces():
     # the Newton finish's stiffness matrix against central differences of the net forces (the
     # definition H = -dF/dx), at a random overlapping state of 40 disks in a periodic box
@@ -262,10 +286,12 @@ def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
 
 
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the cell list is numba's")
-@pytest.mark.parametrize("dim, phi, n", [(2, 0.9, 300), (3, 0.7, 400)])
+@pytest.mark.parametrize("dim, phi, n", [(2, 0.9, 300), (3, 0.7, 400), (2, 0.9, 24), (3, 0.7, 120)])
 def test_cell_list_finds_the_tree_pairs(dim, phi, n):
     # the compiled cell list against scipy's periodic cKDTree: the same pairs, images and order,
-    # from centres outside the reference box too, in a box scaled by e^lam
+    # from centres outside the reference box too, in a box scaled by e^lam.  The small cases have
+    # 3 cells a side, where the offsets -1 and +1 name the two other cells of a row: a pair of
+    # cells visited twice (or not at all) by the half stencil would show as a pair too many (or missing)
     from grainmech.runtime.packing import _Soft
 
     R, L, x = reference.random_state(10, n, phi, dim)
@@ -276,6 +302,7 @@ def test_cell_list_finds_the_tree_pairs(dim, phi, n):
         sys._build_tree(x, lam, cut)
         tree = (sys.i, sys.j, sys.sig, sys.shift)
         assert int(L / cut) >= 3 and tree[0].size > n
+        assert (int(L / cut) == 3) == (n < 200)
         sys._build_cells(x, lam, cut, int(L / cut))
         for a, b in zip(tree, (sys.i, sys.j, sys.sig, sys.shift)):
             assert np.array_equal(a, b)
