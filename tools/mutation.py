@@ -43,6 +43,10 @@ TARGETS = {
     "loads": (["src/grainmech/runtime/mechanics/loads.py"],
               ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py"]),
     "cg": (["src/grainmech/runtime/mechanics/cg.py"], ["tests/test_cg.py"]),
+    # the factorisation backend: the experiments' solves and floppy-mode refusals, CG through Factor, the
+    # floppy grains named (test_stress); test_identify*.py reach it only through identify (slow, same paths)
+    "factor": (["src/grainmech/runtime/mechanics/factor.py"],
+               ["tests/test_factor.py", "tests/test_experiments.py", "tests/test_cg.py", "tests/test_stress.py"]),
     # the inversion driver (both dimensions) and the 2-D model
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
@@ -157,15 +161,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mutmut run stopped after {args.timeout:.0f} s: the results below are partial")
     subprocess.run(mutmut + ["export-cicd-stats"], cwd=workdir, check=False)
     stats = json.loads((workdir / "mutants" / "mutmut-cicd-stats.json").read_text())
-    tested = stats["total"] - stats["skipped"] - stats["no_tests"]
+    # the score is over the mutants that ran: a "suspicious" or "segfault" one ran and was not killed by a test
+    # failure, so it counts as not killed (and is listed below); "not checked" (a run stopped by its bound),
+    # "skipped" and "no tests" did not run
     killed = stats["killed"] + stats["timeout"]
+    tested = killed + stats["survived"] + stats["suspicious"] + stats["segfault"]
     print(f"{args.module}: {killed}/{tested} mutants killed "
           f"({100.0 * killed / max(tested, 1):.1f} %), stats {stats}")
     out = subprocess.run(mutmut + ["results"], cwd=workdir, capture_output=True, text=True).stdout
-    names = [ln.split(":")[0].strip() for ln in out.splitlines() if "survived" in ln or "no tests" in ln]
+    # every mutant that is neither killed nor timed out is listed: the score counts "suspicious", "segfault"
+    # and "not checked" mutants with the survivors, so each of them needs a verdict too
+    status = {ln.split(":")[0].strip(): ln.rsplit(":", 1)[1].strip() for ln in out.splitlines() if ":" in ln}
+    names = [n for n, s in status.items() if s not in ("killed", "timeout")]
+    for s in sorted(set(status.values())):
+        print(f"{s}: {sum(v == s for v in status.values())}")
     for target in targets:
         dotted = target.removeprefix("src/").removesuffix(".py").replace("/", ".")
         mine = [n for n in names if n.startswith(dotted + ".")]
+        for name in mine:
+            if status[name] != "survived":
+                print(f"{name.rsplit('.', 1)[-1]}: {status[name]}")
         print("\n".join(survivor_diffs(workdir / "mutants" / target, mine)))
     return 0
 
