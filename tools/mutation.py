@@ -54,7 +54,7 @@ TARGETS = {
     "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py"],
                    ["tests/test_dispersion.py", "tests/test_dispersion_continuum.py",
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
-                    "tests/test_dispersion_models.py"]),
+                    "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py"]),
     "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
                  ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
                   "tests/test_dispersion_continuum.py"]),
