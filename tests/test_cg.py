@@ -218,3 +218,90 @@ def test_block_cg_refuses_a_non_finite_right_hand_side_instead_of_returning_zero
     B[5, 1] = np.nan
     with pytest.raises(ValueError, match=r"non-finite entries in column\(s\) 1"):
         cg.block_cg(A, B)
+
+
+# ---- block_cg and TwoLevel against a textbook (P)CG and dense linear algebra --------------------------------
+
+def _textbook_pcg(A, b, rtol, maxiter, M=None):
+    """Preconditioned CG (Saad, Iterative Methods, Alg. 9.1), one right-hand side: (x, iterations, ||r||/||b||)."""
+    A = A.toarray()
+    x = np.zeros_like(b)
+    r = b.copy()
+    z = r if M is None else M @ r
+    p = z.copy()
+    it = 0
+    while np.linalg.norm(r) > rtol * np.linalg.norm(b) and it < maxiter:
+        Ap = A @ p
+        alpha = (r @ z) / (p @ Ap)
+        x = x + alpha * p
+        r_new = r - alpha * Ap
+        z_new = r_new if M is None else M @ r_new
+        beta = (r_new @ z_new) / (r @ z)
+        r, z = r_new, z_new
+        p = z + beta * p
+        it += 1
+    return x, it, np.linalg.norm(r) / np.linalg.norm(b)
+
+
+def test_block_cg_iterates_as_textbook_cg_with_and_without_a_preconditioner():
+    # per column the same iteration count as one textbook run; the block's count is the largest
+    A = _spd(80, 7)
+    rng = np.random.default_rng(8)
+    B = rng.normal(size=(80, 3))
+    B[:, 1] *= 1e-3                                          # a scale that must not change the relative test
+    Minv = np.diag(1.0 / A.diagonal())                       # Jacobi as an explicit preconditioner
+    for M in (None, Minv):
+        ref = [_textbook_pcg(A, B[:, j], 1e-9, 1000, M) for j in range(3)]
+        X, it = cg.block_cg(A, B, rtol=1e-9, M=None if M is None else (lambda R: Minv @ R))
+        assert it == max(r[1] for r in ref)
+        for j in range(3):
+            np.testing.assert_allclose(X[:, j], ref[j][0], rtol=1e-7, atol=1e-9 * np.abs(ref[j][0]).max())
+            assert np.linalg.norm(A @ X[:, j] - B[:, j]) <= 1e-9 * np.linalg.norm(B[:, j])
+        x1, it1 = cg.block_cg(A, B[:, 1], rtol=1e-9, M=None if M is None else (lambda R: Minv @ R))
+        assert it1 == ref[1][1]
+    # the default tolerance is RTOL = 1e-10
+    _, it_default = cg.block_cg(A, B[:, 0])
+    assert it_default == _textbook_pcg(A, B[:, 0], 1e-10, 1000)[1]
+
+
+def test_block_cg_default_iteration_bound_is_10_sqrt_n_plus_100():
+    # a spectrum over eight decades: CG needs far more than 10 sqrt(400) + 100 = 300 iterations
+    A = sp.diags(np.geomspace(1e-8, 1.0, 400)).tocsr()
+    with pytest.raises(cg.CGError, match=r"^CG reached maxiter = 300 after 300 iterations with relative residual"):
+        cg.block_cg(A, np.ones(400))
+    # the message gives the relative residual after the last iteration (textbook CG, 5 iterations; after 300
+    # on this spectrum the round-off of the two recurrences differs)
+    A5 = sp.diags(np.linspace(1e-6, 1.0, 400)).tocsr()
+    _, it, relres = _textbook_pcg(A5, np.ones(400), 1e-10, 5)
+    assert it == 5
+    with pytest.raises(cg.CGError) as info:
+        cg.block_cg(A5, np.ones(400), maxiter=5)
+    assert str(info.value) == (
+        f"CG reached maxiter = 5 after 5 iterations with relative residual {relres:.2e} > 1e-10 in right-hand "
+        f"side(s) 0: K_ff is singular for these loads (a floppy mode) or too ill-conditioned for CG; use a direct "
+        f"solver (solver='auto')")
+
+
+def test_block_cg_names_at_most_ten_failing_columns():
+    A = sp.diags(np.linspace(1e-6, 1.0, 400)).tocsr()
+    B = np.ones((400, 12))
+    B[:, 3] = 0.0                                            # converged from the start: not named
+    with pytest.raises(cg.CGError, match=r"in right-hand side\(s\) 0, 1, 2, 4, 5, 6, 7, 8, 9, 10: K_ff"):
+        cg.block_cg(A, B, maxiter=5)
+
+
+def test_two_level_preconditioner_is_r_plus_the_coarse_correction():
+    A = _spd(30, 9)
+    P = sp.csr_matrix(np.random.default_rng(10).normal(size=(30, 4)))
+    pre = cg.TwoLevel(A, P)
+    assert pre.n_coarse == 4
+    R = np.random.default_rng(11).normal(size=(30, 2))
+    Pd, Ad = P.toarray(), A.toarray()
+    ref = R + Pd @ np.linalg.solve(Pd.T @ Ad @ Pd, Pd.T @ R)
+    np.testing.assert_allclose(pre(R), ref, rtol=1e-12, atol=1e-12)
+    # no coarse space: the identity, as a new array
+    empty = cg.TwoLevel(A, sp.csr_matrix((30, 0)))
+    assert empty.n_coarse == 0
+    Z = empty(R)
+    assert Z is not R
+    np.testing.assert_array_equal(Z, R)
