@@ -305,3 +305,18 @@ def test_two_level_preconditioner_is_r_plus_the_coarse_correction():
     Z = empty(R)
     assert Z is not R
     np.testing.assert_array_equal(Z, R)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_one_box_holding_every_grain_is_the_rigid_motions_of_the_body(dim):
+    # the near-null space that the solvers benchmark hands pyamg: grains_per_aggregate = the grain count
+    rng = np.random.default_rng(12)
+    ng, dpg = 50, (3 if dim == 2 else 6)
+    centres = rng.uniform(0, 10, size=(ng, dim))
+    dofs = np.setdiff1d(np.arange(dpg * ng), [4, 7, 20])
+    P = cg.rigid_aggregates(centres, dofs, dpg, grains_per_aggregate=ng).toarray()
+    assert P.shape == (dofs.size, 3 if dim == 2 else 6)
+    for _ in range(3):
+        omega = rng.normal() if dim == 2 else rng.normal(size=3)
+        v = _rigid_motion(centres, dofs, dpg, omega, rng.normal(size=dim))
+        assert np.linalg.norm(v - P @ (P.T @ v)) <= 1e-12 * np.linalg.norm(v)

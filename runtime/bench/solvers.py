@@ -43,10 +43,12 @@ def condensed_system(n: int, cache_dir: str | None = None):
     K = system.S[free][:, free].tocsc()
     # near-null space for smoothed aggregation: translations x, y and the rigid rotation
     # (u = w e_z x x, w), the modes of a free elastic body; with pyamg's default (constants only)
-    # CG needed 77-126 iterations per load case
-    g, kind = free // 3, free % 3
-    x, y = system.centres[g, 0], system.centres[g, 1]
-    R = np.stack([(kind == 0) * 1.0, (kind == 1) * 1.0, np.where(kind == 0, -y, np.where(kind == 1, x, 1.0))], 1)
+    # CG needed 77-126 iterations per load case. They are cg.rigid_aggregates with one box holding every
+    # grain: the same span, orthonormal, the rotation about the centroid (pyamg fits the candidates per
+    # aggregate, so only their span enters its tentative prolongator)
+    from grainmech.runtime.mechanics.cg import rigid_aggregates
+
+    R = rigid_aggregates(system.centres, free, system.dof_per_grain, grains_per_aggregate=system.n_grains).toarray()
     return a, K, np.concatenate(cols, axis=1), R
 
 
