@@ -320,3 +320,63 @@ def test_one_box_holding_every_grain_is_the_rigid_motions_of_the_body(dim):
         omega = rng.normal() if dim == 2 else rng.normal(size=3)
         v = _rigid_motion(centres, dofs, dpg, omega, rng.normal(size=dim))
         assert np.linalg.norm(v - P @ (P.T @ v)) <= 1e-12 * np.linalg.norm(v)
+
+
+def test_rigid_aggregates_bin_the_grains_into_the_boxes_of_the_bounding_box():
+    # a 4 x 4 grid far from the origin (x in 100.5..103.5, y in -7..-1, spacing 1 and 2), 4 grains per box:
+    # 2 x 2 boxes, the quadrants; every column lives on one quadrant, and each quadrant carries its own rigid
+    # motions (translations and the rotation) and nothing else
+    ix, iy = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
+    centres = np.c_[100.5 + ix.ravel(), -7.0 + 2.0 * iy.ravel()]
+    quadrant = 2 * (ix.ravel() // 2) + iy.ravel() // 2
+    dofs = np.arange(48)
+    P = cg.rigid_aggregates(centres, dofs, 3, grains_per_aggregate=4).toarray()
+    assert P.shape == (48, 12)
+    grain = dofs // 3
+    for col in P.T:
+        assert np.unique(quadrant[grain[col != 0]]).size == 1
+    for q in range(4):
+        rows = quadrant[grain] == q
+        cols = np.flatnonzero(np.abs(P[rows]).sum(axis=0) > 0)
+        assert cols.size == 3
+        Pq = P[np.ix_(rows, cols)]
+        for omega, t in [(0.0, (1.0, 0.0)), (0.0, (0.0, 1.0)), (1.0, (0.0, 0.0))]:
+            v = _rigid_motion(centres, dofs[rows], 3, omega, np.array(t))
+            assert np.linalg.norm(v - Pq @ (Pq.T @ v)) <= 1e-12 * np.linalg.norm(v)
+
+
+def test_rigid_aggregates_of_one_grain_per_box_and_of_partial_or_no_dofs():
+    # 4 disks, 1 grain per box: 2 x 2 boxes of one disk each, 3 motions each (u1, u2, w of the disk)
+    centres = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 4.0], [4.0, 4.0]])
+    P = cg.rigid_aggregates(centres, np.arange(12), 3, grains_per_aggregate=1)
+    assert P.shape == (12, 12)
+    np.testing.assert_allclose(np.abs(P.toarray()) @ np.ones(12), np.ones(12), atol=1e-12)   # one unit entry per DOF
+    # grain 1 with only u2 and w free (u1 prescribed), one box: the modes are written per component
+    dofs = np.array([0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 11])
+    P = cg.rigid_aggregates(centres, dofs, 3, grains_per_aggregate=4).toarray()
+    assert P.shape == (11, 3)
+    v = _rigid_motion(centres, dofs, 3, 0.7, np.array([0.2, -0.3]))
+    assert np.linalg.norm(v - P @ (P.T @ v)) <= 1e-12 * np.linalg.norm(v)
+    # no free DOF (every DOF prescribed, as in the affine experiment): an empty [0, 0] space
+    assert cg.rigid_aggregates(centres, np.zeros(0, dtype=int), 3).shape == (0, 0)
+
+
+def test_rigid_aggregates_drop_the_motion_a_pair_cannot_carry_also_on_a_large_scale():
+    # two spheres 5e6 apart, translations only: the rotation about their chord moves nothing (5 columns);
+    # its singular value is round-off of the others (~1e-16 of 1e7), below the cut 1e-10 of the largest
+    pair = np.array([[0.0, 0.0, 0.0], [5e6, 5e6, 5e6]])
+    P = cg.rigid_aggregates(pair, np.r_[0, 1, 2, 6, 7, 8], 6, grains_per_aggregate=2)
+    assert P.shape == (6, 5)
+
+
+def test_block_cg_takes_integer_right_hand_sides_and_names_ten_non_finite_columns():
+    A = _spd(20, 4)
+    b = np.arange(20) - 5
+    x, _ = cg.block_cg(A, b)
+    assert x.dtype == float
+    np.testing.assert_allclose(x, np.linalg.solve(A.toarray(), b.astype(float)), rtol=1e-8, atol=1e-9)
+    B = np.ones((20, 13))
+    B[2, [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12]] = np.inf
+    with pytest.raises(ValueError, match=r"^CG: the right-hand side has non-finite entries in column\(s\) "
+                                         r"0, 1, 2, 3, 4, 5, 6, 7, 8, 9$"):
+        cg.block_cg(A, B)
