@@ -380,3 +380,53 @@ def test_block_cg_takes_integer_right_hand_sides_and_names_ten_non_finite_column
     with pytest.raises(ValueError, match=r"^CG: the right-hand side has non-finite entries in column\(s\) "
                                          r"0, 1, 2, 3, 4, 5, 6, 7, 8, 9$"):
         cg.block_cg(A, B)
+
+
+def test_block_cg_stall_rule_by_a_textbook_history(monkeypatch):
+    # the rule: stop at the first iteration i > W whose relative residual h_i exceeds h_(i-W) / 2. Twenty
+    # eigenvalues in [1, 4] and five in [1e-7, 1e-6] (load 1e-4 on those): the residual falls 3x an iteration
+    # until the small ones dominate; with W = 3 the textbook history first fails the rule at iteration 11
+    # (compared with other entries of the history: at 5, 10, 12 or 15)
+    monkeypatch.setattr(cg, "STALL_WINDOW", 3)
+    A = sp.diags(np.r_[np.linspace(1.0, 4.0, 20), np.linspace(1e-7, 1e-6, 5)]).tocsr()
+    b = np.r_[np.ones(20), 1e-4 * np.ones(5)]
+    h = [_textbook_pcg(A, b, 1e-10, i)[2] for i in range(1, 20)]          # h[i - 1] after i iterations
+    stall = next(i for i in range(4, 20) if h[i - 1] > 0.5 * h[i - 1 - 3])
+    assert stall == 11
+    with pytest.raises(cg.CGError) as info:
+        cg.block_cg(A, b, maxiter=1000)
+    assert str(info.value) == (
+        f"CG stalled (less than 2x lower over the last 3 iterations) after 11 iterations with relative residual "
+        f"{h[10]:.2e} > 1e-10 in right-hand side(s) 0: K_ff is singular for these loads (a floppy mode) or too "
+        f"ill-conditioned for CG; use a direct solver (solver='auto')")
+
+
+def test_block_cg_breakdown_names_the_columns_their_residual_and_the_iteration():
+    # A = diag(1, 0, 1/2). Column (1, 1, 0): one step gives r = (-1, 1, 0), then p = (0, 2, 0) with p.A.p = 0;
+    # column (2, 2, 0) the same doubled; both are named, with |r|^2 / |b|^2 = 2/2 (the largest of each),
+    # after 1 iteration. Column (1, 0, 0) has converged; column (1, 0, 1) is still active with p.A.p = 12/81
+    A = sp.diags([1.0, 0.0, 0.5]).tocsr()
+    B = np.array([[1.0, 1.0, 2.0, 1.0], [1.0, 0.0, 2.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    with pytest.raises(cg.CGError) as info:
+        cg.block_cg(A, B)
+    assert str(info.value) == (
+        "CG broke down (a search direction with p.K.p <= 0) after 1 iterations with relative residual 1.00e+00 "
+        "> 1e-10 in right-hand side(s) 0, 2: K_ff is singular for these loads (a floppy mode) or too "
+        "ill-conditioned for CG; use a direct solver (solver='auto')")
+    # no iteration allowed: nothing has been measured, the residual is reported as infinite
+    with pytest.raises(cg.CGError, match=r"reached maxiter = 0 after 0 iterations with relative residual inf "):
+        cg.block_cg(A, B[:, [1]], maxiter=0)
+
+
+def test_a_column_that_converges_first_is_frozen_at_any_scale():
+    # column 0 (an eigenvector, scaled to 1e12) converges in one iteration, column 1 needs many more: the
+    # frozen column must not move afterwards (its residual stays at its tolerance relative to its own size)
+    A = _spd(60, 13)
+    Ad = A.toarray()
+    w, V = np.linalg.eigh(Ad)
+    B = np.c_[1e12 * V[:, 0], np.random.default_rng(14).normal(size=60)]
+    X, it = cg.block_cg(A, B, rtol=1e-10)
+    assert it > 5
+    for j in range(2):
+        assert np.linalg.norm(Ad @ X[:, j] - B[:, j]) <= 1e-10 * np.linalg.norm(B[:, j])
+    np.testing.assert_allclose(X[:, 0], 1e12 * V[:, 0] / w[0], rtol=1e-9)
