@@ -322,12 +322,13 @@ def test_one_box_holding_every_grain_is_the_rigid_motions_of_the_body(dim):
         assert np.linalg.norm(v - P @ (P.T @ v)) <= 1e-12 * np.linalg.norm(v)
 
 
-def test_rigid_aggregates_bin_the_grains_into_the_boxes_of_the_bounding_box():
-    # a 4 x 4 grid far from the origin (x in 100.5..103.5, y in -7..-1, spacing 1 and 2), 4 grains per box:
-    # 2 x 2 boxes, the quadrants; every column lives on one quadrant, and each quadrant carries its own rigid
-    # motions (translations and the rotation) and nothing else
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_rigid_aggregates_bin_the_grains_into_the_boxes_of_the_bounding_box(scale):
+    # a 4 x 4 grid far from the origin (x in 100.5..103.5, y in -7..-1, spacing 1 and 2; and 100 times
+    # smaller), 4 grains per box: 2 x 2 boxes, the quadrants; every column lives on one quadrant, and each
+    # quadrant carries its own rigid motions (translations and the rotation) and nothing else
     ix, iy = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
-    centres = np.c_[100.5 + ix.ravel(), -7.0 + 2.0 * iy.ravel()]
+    centres = scale * np.c_[100.5 + ix.ravel(), -7.0 + 2.0 * iy.ravel()]
     quadrant = 2 * (ix.ravel() // 2) + iy.ravel() // 2
     dofs = np.arange(48)
     P = cg.rigid_aggregates(centres, dofs, 3, grains_per_aggregate=4).toarray()

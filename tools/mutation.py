@@ -42,7 +42,11 @@ TARGETS = {
     # the imposed deformations of eqs. (3)-(5) (the theta sign of eq. 5) and the CG backend
     "loads": (["src/grainmech/runtime/mechanics/loads.py"],
               ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py"]),
-    "cg": (["src/grainmech/runtime/mechanics/cg.py"], ["tests/test_cg.py"]),
+    # without the 12 s test of the two-level preconditioner on 1303 spheres (each surviving mutant would run it;
+    # TwoLevel is checked against its dense formula, its use through Factor and identify by the other tests)
+    "cg": (["src/grainmech/runtime/mechanics/cg.py"],
+           ["tests/test_cg.py", "--deselect",
+            "tests/test_cg.py::test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations"]),
     # the factorisation backend: the experiments' solves and floppy-mode refusals, CG through Factor, the
     # floppy grains named (test_stress); test_identify*.py reach it only through identify (slow, same paths)
     "factor": (["src/grainmech/runtime/mechanics/factor.py"],
@@ -61,8 +65,14 @@ TARGETS = {
 }
 
 
-def stage(workdir: Path, targets: list[str], tests: list[str]) -> None:
-    """Copy the checkout into ``workdir`` in the installed layout and configure mutmut there."""
+def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool = False) -> None:
+    """Copy the checkout into ``workdir`` in the installed layout and configure mutmut there.
+
+    ``forkserver``: mutmut's ``process_isolation = "forkserver"`` with ``forkserver_warmup = "none"``: the
+    process that forks the mutants' test processes only imports pytest, and every test (the baseline, the
+    mapping of tests to functions, each mutant's) runs in a fresh child.  With the default ``fork``
+    isolation mutmut forks each mutant from a process that has run the suite, and a child forked after
+    CHOLMOD's OpenMP threads started waits forever on their lock (docs/testing.md)."""
     if workdir.exists():
         shutil.rmtree(workdir)
     pkg = workdir / "src" / "grainmech"
@@ -83,6 +93,8 @@ def stage(workdir: Path, targets: list[str], tests: list[str]) -> None:
     settings = {"source_paths": ["src"], "only_mutate": list(targets),
                 "pytest_add_cli_args_test_selection": tests,
                 "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q"]}
+    if forkserver:
+        settings.update(process_isolation="forkserver", forkserver_warmup="none")
     lines = ["", "[tool.mutmut]"] + [f"{k} = {json.dumps(v)}" for k, v in settings.items()]
     (workdir / "pyproject.toml").write_text(text + "\n".join(lines) + "\n")
 
@@ -147,12 +159,14 @@ def main(argv: list[str] | None = None) -> int:
                    help="staging folder (default: build/mutation/MODULE in the checkout)")
     p.add_argument("--max-children", type=int, default=1, help="parallel test processes (default 1)")
     p.add_argument("--timeout", type=float, default=3600.0, help="bound on the whole run, seconds")
+    p.add_argument("--forkserver", action="store_true",
+                   help="fork every test process from a process that ran no test (the CHOLMOD branches can run)")
     p.add_argument("--only", nargs="*", default=[],
                    help="run only these mutants (names or globs as mutmut prints them), e.g. to re-check survivors")
     args = p.parse_args(argv)
     targets, tests = TARGETS[args.module]
     workdir = args.workdir or ROOT / "build" / "mutation" / args.module
-    stage(workdir, targets, tests)
+    stage(workdir, targets, tests, forkserver=args.forkserver)
     mutmut = [sys.executable, "-m", "mutmut"]
     try:
         subprocess.run(mutmut + ["run", "--max-children", str(args.max_children)] + args.only, cwd=workdir,
