@@ -140,6 +140,11 @@ def test_null_mode_positions_by_hand():
     # a null DOF of a large stiffness: eps is relative to the largest diagonal entry
     K2 = sp.diags([1e6, 1e6, 0.0, 1e6]).tocsc()
     assert list(factor._null_mode(K2)) == [2]
+    # and at a tiny stiffness scale (1e-9): a shift of 1e-8 absolute, or 1e-8 / 1e-9, would swamp K itself
+    assert list(factor._null_mode(1e-9 * K.tocsc())) == [1, 3]
+    # a stiffness at exactly the shift 1e-8 (of the largest diagonal entry, 1): K + eps I stays regular
+    pos = factor._null_mode(sp.diags([1.0, 1e-8, 0.0]).tocsc())
+    assert 2 in pos and 0 not in pos
 
 
 @pytest.mark.parametrize("delta, floppy", [(1e-13, True), (1e-11, False)])

@@ -47,10 +47,12 @@ TARGETS = {
     "cg": (["src/grainmech/runtime/mechanics/cg.py"],
            ["tests/test_cg.py", "--deselect",
             "tests/test_cg.py::test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations"]),
-    # the factorisation backend: the experiments' solves and floppy-mode refusals, CG through Factor, the
-    # floppy grains named (test_stress); test_identify*.py reach it only through identify (slow, same paths)
+    # the factorisation backend: its own tests, the experiments' solves and floppy-mode refusals, CG through
+    # Factor (without the 12 s preconditioner test, as for cg); test_stress.py and test_identify*.py reach it
+    # through identify on the same paths at many seconds a test
     "factor": (["src/grainmech/runtime/mechanics/factor.py"],
-               ["tests/test_factor.py", "tests/test_experiments.py", "tests/test_cg.py", "tests/test_stress.py"]),
+               ["tests/test_factor.py", "tests/test_experiments.py", "tests/test_cg.py", "--deselect",
+                "tests/test_cg.py::test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations"]),
     # the inversion driver (both dimensions) and the 2-D model
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
