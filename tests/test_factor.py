@@ -145,6 +145,12 @@ def test_null_mode_positions_by_hand():
     # a stiffness at exactly the shift 1e-8 (of the largest diagonal entry, 1): K + eps I stays regular
     pos = factor._null_mode(sp.diags([1.0, 1e-8, 0.0]).tocsc())
     assert 2 in pos and 0 not in pos
+    # at 1e-15 the inverse iteration amplifies by 1e23 a step: the iterate is normalised every step
+    assert list(factor._null_mode(1e-15 * K.tocsc())) == [1, 3]
+    # K = I - v v^T / |v|^2 with v = (1, 1, 1, 1, 0.15): DOF 4 moves by 0.15 of the others, above the cut at
+    # 0.1 of the largest component of the unit null vector (0.075 against 0.050)
+    v = np.array([1.0, 1.0, 1.0, 1.0, 0.15])
+    assert list(factor._null_mode(sp.csc_matrix(np.eye(5) - np.outer(v, v) / (v @ v)))) == [0, 1, 2, 3, 4]
 
 
 @pytest.mark.parametrize("delta, floppy", [(1e-13, True), (1e-11, False)])
