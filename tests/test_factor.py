@@ -275,3 +275,44 @@ def test_factor_cache_one_factor_per_partition_and_cg_gets_the_rigid_aggregates(
     P = rigid_aggregates(s.centres, free, 3).toarray()
     np.testing.assert_allclose(g._precondition.P.toarray(), P * np.sqrt(f1.K.diagonal())[:, None], rtol=1e-12,
                                atol=1e-14)
+
+
+needs_cholmod = pytest.mark.skipif(not factor.cholmod_available(), reason="scikit-sparse (CHOLMOD) not installed")
+
+
+@needs_cholmod
+def test_cholmod_names_the_null_mode_of_a_matrix_that_is_not_positive_definite():
+    # CHOLMOD stops at the zero pivot of [[3, 3], [3, 3]] (not positive definite): the null vector (1, -1) at
+    # DOFs 4, 5 (named 14, 15: grains 4 and 5) is found by the shifted inverse iteration
+    K = _with_block(8, 4, [[3.0, 3.0], [3.0, 3.0]])
+    with pytest.raises(FloppyModeError) as info:
+        Factor(K, "cholmod", dof_names=np.arange(10, 18))
+    msg = str(info.value)
+    assert msg.startswith("the stiffness matrix of the 8 free DOFs is singular (CHOLMOD: ")
+    assert msg.endswith("): a null mode (shifted inverse iteration) moving grain(s) 4, 5" + TAIL)
+
+
+@needs_cholmod
+@pytest.mark.parametrize("delta, floppy", [(1e-13, True), (1e-9, False)])
+def test_cholmod_pivot_test_is_on_the_jacobi_scaled_matrix_at_1e_12(delta, floppy):
+    # as for SuperLU: the scaled pivot of the block is 2 delta, the square of L's diagonal entry (at 2e-11,
+    # conditioning 1e11, CHOLMOD's residual 2e-7 is refused by the residual bound; 2e-9 solves to it)
+    K = _with_block(8, 4, 1e6 * np.array([[1.0, 1.0 - delta], [1.0 - delta, 1.0]]))
+    if floppy:
+        with pytest.raises(FloppyModeError) as info:
+            Factor(K, "cholmod", dofs_per_grain=1)
+        msg = str(info.value)
+        assert msg.startswith("the stiffness matrix of the 8 free DOFs is singular (CHOLMOD pivots of the "
+                              "Jacobi-scaled matrix below 1e-12): 1 near-zero pivot(s) at DOFs of grain(s) ")
+        assert msg.endswith(TAIL) and msg[:-len(TAIL)].rsplit(" ", 1)[1] in ("4", "5")
+    else:
+        f = Factor(K, "cholmod", dofs_per_grain=1)
+        assert f.solver == "cholmod"
+        b = np.arange(8.0)
+        np.testing.assert_allclose(f.solve(b), np.linalg.solve(K.toarray(), b), rtol=1e-5)
+
+
+def test_twenty_one_grains_are_cut_with_dots():
+    with pytest.raises(FloppyModeError) as info:
+        Factor(sp.diags(np.zeros(21)).tocsc(), "splu", dof_names=3 * np.arange(21))
+    assert ", ".join(str(g) for g in range(20)) + " ..." + TAIL in str(info.value)
