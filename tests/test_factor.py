@@ -59,9 +59,16 @@ def test_cholmod_available_is_false_when_the_import_fails(monkeypatch):
 def test_an_empty_system_solves_to_zeros_of_the_right_hand_sides_shape():
     f = Factor(sp.csc_matrix((0, 0)), "splu")
     assert f.n == 0 and f.solver == "none" and f.dof_names.shape == (0,)
-    for rhs in (np.zeros(0), np.zeros((0, 4))):
+    for rhs in (np.zeros(0), np.zeros((0, 4)), np.zeros((0, 2), dtype=int)):
         x = f.solve(rhs)
         assert x.shape == rhs.shape and x.dtype == float
+
+
+@pytest.mark.parametrize("solver", ["splu", "cg"])
+def test_a_single_dof_is_solved(solver):
+    f = Factor(sp.csc_matrix(np.array([[4.0]])), solver)
+    np.testing.assert_allclose(f.solve(np.array([2.0])), [0.5], rtol=1e-12)
+    np.testing.assert_allclose(f.solve(np.array([[2.0, -8.0]])), [[0.5, -2.0]], rtol=1e-12)
 
 
 @pytest.mark.parametrize("solver", ["splu", "cg"])
@@ -214,6 +221,10 @@ def test_a_residual_above_1e_8_is_refused_with_its_value():
         f.solve(b)
     assert str(info.value) == (f"the solve of K_ff has a relative residual {0.5 / np.sqrt(98.0):.2e} > 1e-08: "
                                "K_ff is (nearly) singular, a floppy mode")
+    # the bound is relative: the same error on a right-hand side 1e3 times smaller is refused too
+    f._solve = lambda rhs: np.array([1.5e-3, 1e-3, 1e-3])
+    with pytest.raises(FloppyModeError, match=rf"relative residual {0.5 / np.sqrt(98.0):.2e} > 1e-08"):
+        f.solve(1e-3 * b)
     # just inside the bound: 0.5e-8 relative
     f._solve = lambda rhs: np.array([1.0 + 0.5e-8 * np.sqrt(98.0), 1.0, 1.0])
     f.solve(b)
