@@ -327,3 +327,17 @@ def test_twenty_one_grains_are_cut_with_dots():
     with pytest.raises(FloppyModeError) as info:
         Factor(sp.diags(np.zeros(21)).tocsc(), "splu", dof_names=3 * np.arange(21))
     assert ", ".join(str(g) for g in range(20)) + " ..." + TAIL in str(info.value)
+
+
+def test_factor_cache_of_spheres_names_grains_by_six_dofs():
+    from grainmech.runtime.assembly.lattices import fcc
+    from grainmech.runtime.mechanics import experiments as ex
+    from grainmech.runtime.mechanics.contacts import find_contacts
+    from grainmech.runtime.mechanics.stiffness import contact_stiffness
+
+    a = fcc(2, 2, 2)
+    c = find_contacts(a.centres, a.radii, a.cell)
+    s = ex.build_system(a.centres, a.radii, a.volume, c,
+                        contact_stiffness(c.n_contacts, 17.5, 8.75, 0.0, 0.3, G_t=0.1, dim=3))
+    f = FactorCache(s, "splu").get(ex.make_experiment(s, "C_M", "periodic"))
+    assert s.dof_per_grain == 6 and f.dofs_per_grain == 6
