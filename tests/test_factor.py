@@ -341,3 +341,17 @@ def test_factor_cache_of_spheres_names_grains_by_six_dofs():
                         contact_stiffness(c.n_contacts, 17.5, 8.75, 0.0, 0.3, G_t=0.1, dim=3))
     f = FactorCache(s, "splu").get(ex.make_experiment(s, "C_M", "periodic"))
     assert s.dof_per_grain == 6 and f.dofs_per_grain == 6
+
+
+def test_superlu_orders_an_arrow_matrix_by_minimum_degree_without_fill():
+    # an arrow (one hub coupled to 49 leaves), renumbered at random: minimum degree eliminates the leaves
+    # first and the hub last, so L and U keep the pattern: 50 diagonal + 49 hub entries each, 4 n - 2 in all
+    # (the natural or a column ordering of A^T A, which is dense here, fills L and U)
+    n = 50
+    A = sp.lil_matrix((n, n))
+    A.setdiag(float(n))
+    A[0, 1:] = 1.0
+    A[1:, 0] = 1.0
+    p = np.random.default_rng(0).permutation(n)
+    K = sp.csc_matrix(A.tocsc()[p][:, p])
+    assert Factor(K, "splu").fill_nnz == 4 * n - 2
