@@ -280,6 +280,8 @@ def test_factor_cache_one_factor_per_partition_and_cg_gets_the_rigid_aggregates(
     assert f1.dofs_per_grain == 3
     np.testing.assert_allclose(f1.K.toarray(), s.S.toarray()[np.ix_(free, free)], rtol=1e-14, atol=1e-14)
     assert f2.n == 0 and f2.solver == "none"                          # affine: every DOF prescribed
+    # the default solver is 'auto': CHOLMOD when importable, else SuperLU
+    assert FactorCache(s).get(periodic).solver == ("cholmod" if factor.cholmod_available() else "splu")
     assert FactorCache(s, "cg").get(affine).n == 0                     # an empty coarse space, no solve
     g = FactorCache(s, "cg").get(periodic)
     assert g.solver == "cg" and isinstance(g._precondition, TwoLevel)
