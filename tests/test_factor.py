@@ -357,3 +357,17 @@ def test_superlu_orders_an_arrow_matrix_by_minimum_degree_without_fill():
     p = np.random.default_rng(0).permutation(n)
     K = sp.csc_matrix(A.tocsc()[p][:, p])
     assert Factor(K, "splu").fill_nnz == 4 * n - 2
+
+
+@needs_cholmod
+def test_auto_chooses_cholmod_when_it_is_importable():
+    f = Factor(_spd(20, 3), "auto")
+    assert f.solver == "cholmod"
+    b = np.arange(20.0)
+    np.testing.assert_allclose(f.solve(b), np.linalg.solve(_spd(20, 3).toarray(), b), rtol=1e-8)
+
+
+def test_an_integer_matrix_is_factored_as_floats():
+    # K = [[2, 1], [1, 2]] as integers: K^-1 (3, 3) = (1, 1)
+    f = Factor(sp.csc_matrix(np.array([[2, 1], [1, 2]])), "splu")
+    np.testing.assert_allclose(f.solve(np.array([3.0, 3.0])), [1.0, 1.0], rtol=1e-14)
