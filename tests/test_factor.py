@@ -371,3 +371,14 @@ def test_an_integer_matrix_is_factored_as_floats():
     # K = [[2, 1], [1, 2]] as integers: K^-1 (3, 3) = (1, 1)
     f = Factor(sp.csc_matrix(np.array([[2, 1], [1, 2]])), "splu")
     np.testing.assert_allclose(f.solve(np.array([3.0, 3.0])), [1.0, 1.0], rtol=1e-14)
+
+
+def test_the_default_solver_is_auto_and_the_factorisation_time_is_measured():
+    import time
+
+    K = _spd(20, 3)
+    t0 = time.perf_counter()
+    f = Factor(K)
+    elapsed = time.perf_counter() - t0
+    assert f.solver == ("cholmod" if factor.cholmod_available() else "splu")
+    assert 0.0 <= f.seconds <= elapsed                     # a part of the constructor's own time
