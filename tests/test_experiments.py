@@ -388,6 +388,8 @@ def test_orientation_sign_half_planes_and_tolerance():
                   [-1.0, 1e-10], [-1e-3, 1e-11], [1.0, -1e-10]])
     np.testing.assert_array_equal(ex.orientation_sign(l, "upper"), [1, -1, 1, -1, -1, 1, 1])
     np.testing.assert_array_equal(ex.orientation_sign(l, "right"), [1, -1, -1, 1, -1, -1, 1])
+    # the default is 'upper' (docs/experiments.md)
+    np.testing.assert_array_equal(ex.orientation_sign(l), [1, -1, 1, -1, -1, 1, 1])
 
 
 def test_refusals_name_the_choices():
@@ -465,6 +467,8 @@ def test_experiment_records_pin_orientation_and_names():
             np.testing.assert_array_equal(a.T, imposed_q("A", s.contacts, orientation))
             assert a.info == ({"orientation": orientation} if bc == "periodic" else {})
     assert not np.array_equal(imposed_q("A", s.contacts, "upper"), imposed_q("A", s.contacts, "right"))
+    # without an orientation: the default 'upper', as make_experiment's
+    np.testing.assert_array_equal(imposed_q("A", s.contacts), ex.make_experiment(s, "A", "periodic").T)
 
 
 def test_paper_mode_counts_boundary_neighbour_and_free_grains():
