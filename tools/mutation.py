@@ -213,7 +213,9 @@ def survivor_diffs(mutated: Path, names: list[str]) -> list[str]:
     funcs = {}
     for node in ast.walk(ast.parse(text)):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and "__mutmut_" in node.name:
-            funcs[node.name] = src[node.lineno:node.end_lineno]   # without the def line (names differ)
+            # with the def line, its name blanked: a mutated default argument changes only that line
+            lines = src[node.lineno - 1:node.end_lineno]
+            funcs[node.name] = [lines[0].replace(node.name, "f", 1)] + lines[1:]
     lines = []
     for full in names:
         short = full.rsplit(".", 1)[-1]
