@@ -185,10 +185,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.module}: {killed}/{tested} mutants killed "
           f"({100.0 * killed / max(tested, 1):.1f} %), stats {stats}")
     out = subprocess.run(mutmut + ["results"], cwd=workdir, capture_output=True, text=True).stdout
-    # every mutant that is neither killed nor timed out is listed: the score counts "suspicious", "segfault"
-    # and "not checked" mutants with the survivors, so each of them needs a verdict too
+    # every mutant that ran and was neither killed nor timed out is listed ("suspicious" and "segfault" ones
+    # too: each needs a verdict); "not checked" ones (outside --only, or after the bound) are only counted
     status = {ln.split(":")[0].strip(): ln.rsplit(":", 1)[1].strip() for ln in out.splitlines() if ":" in ln}
-    names = [n for n, s in status.items() if s not in ("killed", "timeout")]
+    names = [n for n, s in status.items() if s not in ("killed", "timeout", "not checked")]
     for s in sorted(set(status.values())):
         print(f"{s}: {sum(v == s for v in status.values())}")
     for target in targets:
