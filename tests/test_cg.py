@@ -218,3 +218,216 @@ def test_block_cg_refuses_a_non_finite_right_hand_side_instead_of_returning_zero
     B[5, 1] = np.nan
     with pytest.raises(ValueError, match=r"non-finite entries in column\(s\) 1"):
         cg.block_cg(A, B)
+
+
+# ---- block_cg and TwoLevel against a textbook (P)CG and dense linear algebra --------------------------------
+
+def _textbook_pcg(A, b, rtol, maxiter, M=None):
+    """Preconditioned CG (Saad, Iterative Methods, Alg. 9.1), one right-hand side: (x, iterations, ||r||/||b||)."""
+    A = A.toarray()
+    x = np.zeros_like(b)
+    r = b.copy()
+    z = r if M is None else M @ r
+    p = z.copy()
+    it = 0
+    while np.linalg.norm(r) > rtol * np.linalg.norm(b) and it < maxiter:
+        Ap = A @ p
+        alpha = (r @ z) / (p @ Ap)
+        x = x + alpha * p
+        r_new = r - alpha * Ap
+        z_new = r_new if M is None else M @ r_new
+        beta = (r_new @ z_new) / (r @ z)
+        r, z = r_new, z_new
+        p = z + beta * p
+        it += 1
+    return x, it, np.linalg.norm(r) / np.linalg.norm(b)
+
+
+def test_block_cg_iterates_as_textbook_cg_with_and_without_a_preconditioner():
+    # per column the same iteration count as one textbook run; the block's count is the largest
+    A = _spd(80, 7)
+    rng = np.random.default_rng(8)
+    B = rng.normal(size=(80, 3))
+    B[:, 1] *= 1e-3                                          # a scale that must not change the relative test
+    Minv = np.diag(1.0 / A.diagonal())                       # Jacobi as an explicit preconditioner
+    for M in (None, Minv):
+        ref = [_textbook_pcg(A, B[:, j], 1e-9, 1000, M) for j in range(3)]
+        X, it = cg.block_cg(A, B, rtol=1e-9, M=None if M is None else (lambda R: Minv @ R))
+        assert it == max(r[1] for r in ref)
+        for j in range(3):
+            np.testing.assert_allclose(X[:, j], ref[j][0], rtol=1e-7, atol=1e-9 * np.abs(ref[j][0]).max())
+            assert np.linalg.norm(A @ X[:, j] - B[:, j]) <= 1e-9 * np.linalg.norm(B[:, j])
+        x1, it1 = cg.block_cg(A, B[:, 1], rtol=1e-9, M=None if M is None else (lambda R: Minv @ R))
+        assert it1 == ref[1][1]
+    # the default tolerance is RTOL = 1e-10
+    _, it_default = cg.block_cg(A, B[:, 0])
+    assert it_default == _textbook_pcg(A, B[:, 0], 1e-10, 1000)[1]
+
+
+def test_block_cg_default_iteration_bound_is_10_sqrt_n_plus_100():
+    # a spectrum over eight decades: CG needs far more than 10 sqrt(400) + 100 = 300 iterations
+    A = sp.diags(np.geomspace(1e-8, 1.0, 400)).tocsr()
+    with pytest.raises(cg.CGError, match=r"^CG reached maxiter = 300 after 300 iterations with relative residual"):
+        cg.block_cg(A, np.ones(400))
+    # the message gives the relative residual after the last iteration (textbook CG, 5 iterations; after 300
+    # on this spectrum the round-off of the two recurrences differs)
+    A5 = sp.diags(np.linspace(1e-6, 1.0, 400)).tocsr()
+    _, it, relres = _textbook_pcg(A5, np.ones(400), 1e-10, 5)
+    assert it == 5
+    with pytest.raises(cg.CGError) as info:
+        cg.block_cg(A5, np.ones(400), maxiter=5)
+    assert str(info.value) == (
+        f"CG reached maxiter = 5 after 5 iterations with relative residual {relres:.2e} > 1e-10 in right-hand "
+        f"side(s) 0: K_ff is singular for these loads (a floppy mode) or too ill-conditioned for CG; use a direct "
+        f"solver (solver='auto')")
+
+
+def test_block_cg_names_at_most_ten_failing_columns():
+    A = sp.diags(np.linspace(1e-6, 1.0, 400)).tocsr()
+    B = np.ones((400, 12))
+    B[:, 3] = 0.0                                            # converged from the start: not named
+    with pytest.raises(cg.CGError, match=r"in right-hand side\(s\) 0, 1, 2, 4, 5, 6, 7, 8, 9, 10: K_ff"):
+        cg.block_cg(A, B, maxiter=5)
+
+
+def test_two_level_preconditioner_is_r_plus_the_coarse_correction():
+    A = _spd(30, 9)
+    P = sp.csr_matrix(np.random.default_rng(10).normal(size=(30, 4)))
+    pre = cg.TwoLevel(A, P)
+    assert pre.n_coarse == 4
+    R = np.random.default_rng(11).normal(size=(30, 2))
+    Pd, Ad = P.toarray(), A.toarray()
+    ref = R + Pd @ np.linalg.solve(Pd.T @ Ad @ Pd, Pd.T @ R)
+    np.testing.assert_allclose(pre(R), ref, rtol=1e-12, atol=1e-12)
+    # no coarse space: the identity, as a new array
+    empty = cg.TwoLevel(A, sp.csr_matrix((30, 0)))
+    assert empty.n_coarse == 0
+    Z = empty(R)
+    assert Z is not R
+    np.testing.assert_array_equal(Z, R)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_one_box_holding_every_grain_is_the_rigid_motions_of_the_body(dim):
+    # the near-null space that the solvers benchmark hands pyamg: grains_per_aggregate = the grain count
+    rng = np.random.default_rng(12)
+    ng, dpg = 50, (3 if dim == 2 else 6)
+    centres = rng.uniform(0, 10, size=(ng, dim))
+    dofs = np.setdiff1d(np.arange(dpg * ng), [4, 7, 20])
+    P = cg.rigid_aggregates(centres, dofs, dpg, grains_per_aggregate=ng).toarray()
+    assert P.shape == (dofs.size, 3 if dim == 2 else 6)
+    for _ in range(3):
+        omega = rng.normal() if dim == 2 else rng.normal(size=3)
+        v = _rigid_motion(centres, dofs, dpg, omega, rng.normal(size=dim))
+        assert np.linalg.norm(v - P @ (P.T @ v)) <= 1e-12 * np.linalg.norm(v)
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_rigid_aggregates_bin_the_grains_into_the_boxes_of_the_bounding_box(scale):
+    # a 4 x 4 grid far from the origin (x in 100.5..103.5, y in -7..-1, spacing 1 and 2; and 100 times
+    # smaller), 4 grains per box: 2 x 2 boxes, the quadrants; every column lives on one quadrant, and each
+    # quadrant carries its own rigid motions (translations and the rotation) and nothing else
+    ix, iy = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
+    centres = scale * np.c_[100.5 + ix.ravel(), -7.0 + 2.0 * iy.ravel()]
+    quadrant = 2 * (ix.ravel() // 2) + iy.ravel() // 2
+    dofs = np.arange(48)
+    P = cg.rigid_aggregates(centres, dofs, 3, grains_per_aggregate=4).toarray()
+    assert P.shape == (48, 12)
+    grain = dofs // 3
+    for col in P.T:
+        assert np.unique(quadrant[grain[col != 0]]).size == 1
+    for q in range(4):
+        rows = quadrant[grain] == q
+        cols = np.flatnonzero(np.abs(P[rows]).sum(axis=0) > 0)
+        assert cols.size == 3
+        Pq = P[np.ix_(rows, cols)]
+        for omega, t in [(0.0, (1.0, 0.0)), (0.0, (0.0, 1.0)), (1.0, (0.0, 0.0))]:
+            v = _rigid_motion(centres, dofs[rows], 3, omega, np.array(t))
+            assert np.linalg.norm(v - Pq @ (Pq.T @ v)) <= 1e-12 * np.linalg.norm(v)
+
+
+def test_rigid_aggregates_of_one_grain_per_box_and_of_partial_or_no_dofs():
+    # 4 disks, 1 grain per box: 2 x 2 boxes of one disk each, 3 motions each (u1, u2, w of the disk)
+    centres = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 4.0], [4.0, 4.0]])
+    P = cg.rigid_aggregates(centres, np.arange(12), 3, grains_per_aggregate=1)
+    assert P.shape == (12, 12)
+    np.testing.assert_allclose(np.abs(P.toarray()) @ np.ones(12), np.ones(12), atol=1e-12)   # one unit entry per DOF
+    # grain 1 with only u2 and w free (u1 prescribed), one box: the modes are written per component
+    dofs = np.array([0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 11])
+    P = cg.rigid_aggregates(centres, dofs, 3, grains_per_aggregate=4).toarray()
+    assert P.shape == (11, 3)
+    v = _rigid_motion(centres, dofs, 3, 0.7, np.array([0.2, -0.3]))
+    assert np.linalg.norm(v - P @ (P.T @ v)) <= 1e-12 * np.linalg.norm(v)
+    # no free DOF (every DOF prescribed, as in the affine experiment): an empty [0, 0] space
+    assert cg.rigid_aggregates(centres, np.zeros(0, dtype=int), 3).shape == (0, 0)
+
+
+def test_rigid_aggregates_drop_the_motion_a_pair_cannot_carry_also_on_a_large_scale():
+    # two spheres 5e6 apart, translations only: the rotation about their chord moves nothing (5 columns);
+    # its singular value is round-off of the others (~1e-16 of 1e7), below the cut 1e-10 of the largest
+    pair = np.array([[0.0, 0.0, 0.0], [5e6, 5e6, 5e6]])
+    P = cg.rigid_aggregates(pair, np.r_[0, 1, 2, 6, 7, 8], 6, grains_per_aggregate=2)
+    assert P.shape == (6, 5)
+
+
+def test_block_cg_takes_integer_right_hand_sides_and_names_ten_non_finite_columns():
+    A = _spd(20, 4)
+    b = np.arange(20) - 5
+    x, _ = cg.block_cg(A, b)
+    assert x.dtype == float
+    np.testing.assert_allclose(x, np.linalg.solve(A.toarray(), b.astype(float)), rtol=1e-8, atol=1e-9)
+    B = np.ones((20, 13))
+    B[2, [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12]] = np.inf
+    with pytest.raises(ValueError, match=r"^CG: the right-hand side has non-finite entries in column\(s\) "
+                                         r"0, 1, 2, 3, 4, 5, 6, 7, 8, 9$"):
+        cg.block_cg(A, B)
+
+
+def test_block_cg_stall_rule_by_a_textbook_history(monkeypatch):
+    # the rule: stop at the first iteration i > W whose relative residual h_i exceeds h_(i-W) / 2. Twenty
+    # eigenvalues in [1, 4] and five in [1e-7, 1e-6] (load 1e-4 on those): the residual falls 3x an iteration
+    # until the small ones dominate; with W = 3 the textbook history first fails the rule at iteration 11
+    # (compared with other entries of the history: at 5, 10, 12 or 15)
+    monkeypatch.setattr(cg, "STALL_WINDOW", 3)
+    A = sp.diags(np.r_[np.linspace(1.0, 4.0, 20), np.linspace(1e-7, 1e-6, 5)]).tocsr()
+    b = np.r_[np.ones(20), 1e-4 * np.ones(5)]
+    h = [_textbook_pcg(A, b, 1e-10, i)[2] for i in range(1, 20)]          # h[i - 1] after i iterations
+    stall = next(i for i in range(4, 20) if h[i - 1] > 0.5 * h[i - 1 - 3])
+    assert stall == 11
+    with pytest.raises(cg.CGError) as info:
+        cg.block_cg(A, b, maxiter=1000)
+    assert str(info.value) == (
+        f"CG stalled (less than 2x lower over the last 3 iterations) after 11 iterations with relative residual "
+        f"{h[10]:.2e} > 1e-10 in right-hand side(s) 0: K_ff is singular for these loads (a floppy mode) or too "
+        f"ill-conditioned for CG; use a direct solver (solver='auto')")
+
+
+def test_block_cg_breakdown_names_the_columns_their_residual_and_the_iteration():
+    # A = diag(1, 0, 1/2). Column (1, 1, 0): one step gives r = (-1, 1, 0), then p = (0, 2, 0) with p.A.p = 0;
+    # column (2, 2, 0) the same doubled; both are named, with |r|^2 / |b|^2 = 2/2 (the largest of each),
+    # after 1 iteration. Column (1, 0, 0) has converged; column (1, 0, 1) is still active with p.A.p = 12/81
+    A = sp.diags([1.0, 0.0, 0.5]).tocsr()
+    B = np.array([[1.0, 1.0, 2.0, 1.0], [1.0, 0.0, 2.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    with pytest.raises(cg.CGError) as info:
+        cg.block_cg(A, B)
+    assert str(info.value) == (
+        "CG broke down (a search direction with p.K.p <= 0) after 1 iterations with relative residual 1.00e+00 "
+        "> 1e-10 in right-hand side(s) 0, 2: K_ff is singular for these loads (a floppy mode) or too "
+        "ill-conditioned for CG; use a direct solver (solver='auto')")
+    # no iteration allowed: nothing has been measured, the residual is reported as infinite
+    with pytest.raises(cg.CGError, match=r"reached maxiter = 0 after 0 iterations with relative residual inf "):
+        cg.block_cg(A, B[:, [1]], maxiter=0)
+
+
+def test_a_column_that_converges_first_is_frozen_at_any_scale():
+    # column 0 (an eigenvector, scaled to 1e12) converges in one iteration, column 1 needs many more: the
+    # frozen column must not move afterwards (its residual stays at its tolerance relative to its own size)
+    A = _spd(60, 13)
+    Ad = A.toarray()
+    w, V = np.linalg.eigh(Ad)
+    B = np.c_[1e12 * V[:, 0], np.random.default_rng(14).normal(size=60)]
+    X, it = cg.block_cg(A, B, rtol=1e-10)
+    assert it > 5
+    for j in range(2):
+        assert np.linalg.norm(Ad @ X[:, j] - B[:, j]) <= 1e-10 * np.linalg.norm(B[:, j])
+    np.testing.assert_allclose(X[:, 0], 1e12 * V[:, 0] / w[0], rtol=1e-9)

@@ -42,7 +42,17 @@ TARGETS = {
     # the imposed deformations of eqs. (3)-(5) (the theta sign of eq. 5) and the CG backend
     "loads": (["src/grainmech/runtime/mechanics/loads.py"],
               ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py"]),
-    "cg": (["src/grainmech/runtime/mechanics/cg.py"], ["tests/test_cg.py"]),
+    # without the 12 s test of the two-level preconditioner on 1303 spheres (each surviving mutant would run it;
+    # TwoLevel is checked against its dense formula, its use through Factor and identify by the other tests)
+    "cg": (["src/grainmech/runtime/mechanics/cg.py"],
+           ["tests/test_cg.py", "--deselect",
+            "tests/test_cg.py::test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations"]),
+    # the factorisation backend: its own tests, the experiments' solves and floppy-mode refusals, CG through
+    # Factor (without the 12 s preconditioner test, as for cg); test_stress.py and test_identify*.py reach it
+    # through identify on the same paths at many seconds a test
+    "factor": (["src/grainmech/runtime/mechanics/factor.py"],
+               ["tests/test_factor.py", "tests/test_experiments.py", "tests/test_cg.py", "--deselect",
+                "tests/test_cg.py::test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations"]),
     # the inversion driver (both dimensions) and the 2-D model
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
@@ -50,15 +60,21 @@ TARGETS = {
     "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py"],
                    ["tests/test_dispersion.py", "tests/test_dispersion_continuum.py",
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
-                    "tests/test_dispersion_models.py"]),
+                    "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py"]),
     "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
                  ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
                   "tests/test_dispersion_continuum.py"]),
 }
 
 
-def stage(workdir: Path, targets: list[str], tests: list[str]) -> None:
-    """Copy the checkout into ``workdir`` in the installed layout and configure mutmut there."""
+def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool = False) -> None:
+    """Copy the checkout into ``workdir`` in the installed layout and configure mutmut there.
+
+    ``forkserver``: mutmut's ``process_isolation = "forkserver"`` with ``forkserver_warmup = "none"``: the
+    process that forks the mutants' test processes only imports pytest, and every test (the baseline, the
+    mapping of tests to functions, each mutant's) runs in a fresh child.  With the default ``fork``
+    isolation mutmut forks each mutant from a process that has run the suite, and a child forked after
+    CHOLMOD's OpenMP threads started waits forever on their lock (docs/testing.md)."""
     if workdir.exists():
         shutil.rmtree(workdir)
     pkg = workdir / "src" / "grainmech"
@@ -79,6 +95,8 @@ def stage(workdir: Path, targets: list[str], tests: list[str]) -> None:
     settings = {"source_paths": ["src"], "only_mutate": list(targets),
                 "pytest_add_cli_args_test_selection": tests,
                 "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q"]}
+    if forkserver:
+        settings.update(process_isolation="forkserver", forkserver_warmup="none")
     lines = ["", "[tool.mutmut]"] + [f"{k} = {json.dumps(v)}" for k, v in settings.items()]
     (workdir / "pyproject.toml").write_text(text + "\n".join(lines) + "\n")
 
@@ -143,12 +161,14 @@ def main(argv: list[str] | None = None) -> int:
                    help="staging folder (default: build/mutation/MODULE in the checkout)")
     p.add_argument("--max-children", type=int, default=1, help="parallel test processes (default 1)")
     p.add_argument("--timeout", type=float, default=3600.0, help="bound on the whole run, seconds")
+    p.add_argument("--forkserver", action="store_true",
+                   help="fork every test process from a process that ran no test (the CHOLMOD branches can run)")
     p.add_argument("--only", nargs="*", default=[],
                    help="run only these mutants (names or globs as mutmut prints them), e.g. to re-check survivors")
     args = p.parse_args(argv)
     targets, tests = TARGETS[args.module]
     workdir = args.workdir or ROOT / "build" / "mutation" / args.module
-    stage(workdir, targets, tests)
+    stage(workdir, targets, tests, forkserver=args.forkserver)
     mutmut = [sys.executable, "-m", "mutmut"]
     try:
         subprocess.run(mutmut + ["run", "--max-children", str(args.max_children)] + args.only, cwd=workdir,
@@ -157,15 +177,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mutmut run stopped after {args.timeout:.0f} s: the results below are partial")
     subprocess.run(mutmut + ["export-cicd-stats"], cwd=workdir, check=False)
     stats = json.loads((workdir / "mutants" / "mutmut-cicd-stats.json").read_text())
-    tested = stats["total"] - stats["skipped"] - stats["no_tests"]
+    # the score is over the mutants that ran: a "suspicious" or "segfault" one ran and was not killed by a test
+    # failure, so it counts as not killed (and is listed below); "not checked" (a run stopped by its bound),
+    # "skipped" and "no tests" did not run
     killed = stats["killed"] + stats["timeout"]
+    tested = killed + stats["survived"] + stats["suspicious"] + stats["segfault"]
     print(f"{args.module}: {killed}/{tested} mutants killed "
           f"({100.0 * killed / max(tested, 1):.1f} %), stats {stats}")
     out = subprocess.run(mutmut + ["results"], cwd=workdir, capture_output=True, text=True).stdout
-    names = [ln.split(":")[0].strip() for ln in out.splitlines() if "survived" in ln or "no tests" in ln]
+    # every mutant that ran and was neither killed nor timed out is listed ("suspicious" and "segfault" ones
+    # too: each needs a verdict); "not checked" ones (outside --only, or after the bound) are only counted
+    status = {ln.split(":")[0].strip(): ln.rsplit(":", 1)[1].strip() for ln in out.splitlines() if ":" in ln}
+    names = [n for n, s in status.items() if s not in ("killed", "timeout", "not checked")]
+    for s in sorted(set(status.values())):
+        print(f"{s}: {sum(v == s for v in status.values())}")
     for target in targets:
         dotted = target.removeprefix("src/").removesuffix(".py").replace("/", ".")
         mine = [n for n in names if n.startswith(dotted + ".")]
+        for name in mine:
+            if status[name] != "survived":
+                print(f"{name.rsplit('.', 1)[-1]}: {status[name]}")
         print("\n".join(survivor_diffs(workdir / "mutants" / target, mine)))
     return 0
 
@@ -182,7 +213,9 @@ def survivor_diffs(mutated: Path, names: list[str]) -> list[str]:
     funcs = {}
     for node in ast.walk(ast.parse(text)):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and "__mutmut_" in node.name:
-            funcs[node.name] = src[node.lineno:node.end_lineno]   # without the def line (names differ)
+            # with the def line, its name blanked: a mutated default argument changes only that line
+            lines = src[node.lineno - 1:node.end_lineno]
+            funcs[node.name] = [lines[0].replace(node.name, "f", 1)] + lines[1:]
     lines = []
     for full in names:
         short = full.rsplit(".", 1)[-1]
