@@ -339,3 +339,59 @@ def test_size_distribution_is_the_conventions_one():
     assert "52 % radius 19 um, 26 % 22 um, 22 % 28 um" in text
     assert TRIDISPERSE_RADII == (0.019, 0.022, 0.028)  # mm
     assert TRIDISPERSE_FRACTIONS == (0.52, 0.26, 0.22)
+
+
+def test_a_finish_that_leaves_the_overlap_window_goes_back_to_the_pressure_stage(monkeypatch):
+    """The fixed-cell finish can settle into a network of another overlap (contacts open while it
+    searches without the pressure; ``spheres(500, 2, kernel="numba")`` ended at 4.6e-5 for a target
+    of 1e-4): the protocol then runs the pressure stage again from there and finishes anew, at most
+    ``FINISH_ROUNDS`` times.  The drift is simulated by reporting the first finish's overlap as a
+    third of the true one; the packing that comes out is then checked by the brute-force balance."""
+    import dataclasses
+
+    from grainmech.runtime.packing import jammed
+
+    real_finish, real_pressure = jammed._finish, jammed._relax_pressure
+    calls = []
+
+    def finish(*args, **kwargs):
+        x, st, ok = real_finish(*args, **kwargs)
+        calls.append("finish")
+        if calls.count("finish") == 1:
+            st = dataclasses.replace(st, overlap=st.overlap / 3)
+        return x, st, ok
+
+    def pressure(*args, **kwargs):
+        calls.append("pressure")
+        return real_pressure(*args, **kwargs)
+
+    monkeypatch.setattr(jammed, "_finish", finish)
+    monkeypatch.setattr(jammed, "_relax_pressure", pressure)
+    a = tridisperse(96, 3)
+    first = calls.index("finish")
+    assert "pressure" in calls[first + 1:] and calls.count("finish") == 2 and calls[-1] == "finish"
+    touch, delta, F = _brute_force_network(a)
+    assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
+    mean_overlap = np.mean(delta[touch] / np.add.outer(a.radii, a.radii)[touch])
+    assert abs(np.log(mean_overlap / 1e-4)) < np.log(1.5)
+
+    # a finish that always drifts: refused after FINISH_ROUNDS rounds, by name
+    def drifting(*args, **kwargs):
+        x, st, ok = real_finish(*args, **kwargs)
+        return x, dataclasses.replace(st, overlap=st.overlap / 3), ok
+
+    monkeypatch.setattr(jammed, "_finish", drifting)
+    with pytest.raises(RuntimeError, match=f"not within 1.5x of 0.0001 after {jammed.FINISH_ROUNDS} rounds"):
+        tridisperse(96, 3)
+
+
+@pytest.mark.slow
+def test_spheres_whose_finish_drifted_are_packed():
+    """``spheres(500, 2, kernel="numba")``: the finish ended at overlap 4.6e-5 (target 1e-4) before the
+    protocol went back to the pressure stage; now a jammed packing in the window."""
+    pytest.importorskip("numba")
+    from grainmech.runtime.packing import spheres
+
+    rep = packing_diagnostics(spheres(500, 2, kernel="numba"))
+    assert abs(np.log(rep.mean_overlap / 1e-4)) < np.log(1.5)
+    assert rep.max_residual < 2e-6 and rep.excess_contacts >= 1

@@ -25,7 +25,8 @@ Section 4'):
   ``tol`` times the mean contact force: Newton steps on the sparse stiffness
   (``splu``) once the contact network has settled, L-BFGS in between
   (``solver="preconditioned"``: L-BFGS preconditioned with the factorised
-  Gauss-Newton contact stiffness instead).  Method and measured speed:
+  Gauss-Newton contact stiffness instead); a finish that leaves the overlap window
+  goes back to the pressure stage (at most ``jammed.FINISH_ROUNDS`` rounds).  Method and measured speed:
   docs/packing.md.
 * With ``phi_target``: the quench at max(0.88, phi_target), an affine
   decompression to ``phi_target`` and the same fixed-cell relaxation.

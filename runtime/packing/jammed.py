@@ -45,6 +45,8 @@ QUENCH_TOL = {2: 1e-2, 3: 1e-2}
 #: 3-D stiffness fills in far more than in 2-D (SuperLU, MMD: 0.1 s at 500 spheres, 8 s at 4000,
 #: 120 s at 13 500); above it the finish is L-BFGS alone.  2-D packings always use Newton.
 NEWTON_MAX_DOF_3D = 6000
+#: rounds of (pressure stage, fixed-cell finish) while the finish leaves the overlap window of 1.5x
+FINISH_ROUNDS = 3
 #: the fewest spheres of spheres(): a cubic cell must hold twice the largest contact distance
 MIN_SPHERES = 64
 
@@ -196,6 +198,22 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
                           "the relaxed grains do not touch")
 
     floor = 1e-12 if phi_target is not None else 1e-3 * overlap
+
+    def finish(sys, x):
+        """The fixed-cell relaxation to ``tol`` and its checks; returns ``(x, state)``."""
+        if pre:
+            x, st, it, ok = _relax_box(sys, x, tol, floor, max_steps, precondition=True)
+            log(f"finish, preconditioned: {it} iterations, residual {st.residual:.2e}")
+        else:
+            x, st, ok = _finish(sys, x, tol, floor, max_steps, log, newton=dim == 2 or dim * n <= NEWTON_MAX_DOF_3D)
+        log(f"final: phi={phi * (_side(radii, phi, dim) / L) ** dim:.6f} overlap {st.overlap:.3e} "
+            f"residual {st.residual:.2e} ({sys.evals} force evaluations, {sys.rebuilds} neighbour lists)")
+        if st.overlap_max < floor:
+            raise unjammed()
+        if not ok:
+            fail("the final relaxation", st)
+        return x, st
+
     sys = _Soft(radii, L, dim, kernel)
     x, st, it, ok = _relax_box(sys, x, QUENCH_TOL[dim], floor, max_steps)  # the quench
     log(f"quench at phi={phi:.4f}: {it} iterations, overlap {st.overlap:.3e}, residual {st.residual:.2e}")
@@ -233,33 +251,35 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
             i, j = sys.pairs(x)[:2]
             P = (overlap * CONTACTS_AT_JAMMING[dim] * n * float(np.mean((radii[i] + radii[j]) ** 2))
                  / (dim * _side(radii, PHI_JAM[dim], dim) ** dim))
-        for _ in range(8):
-            xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps)
-            log(f"at pressure {P:.3e}: {it} iterations, phi={phi * np.exp(-dim * lam):.6f}, "
-                f"overlap {st.overlap:.3e}, residual {st.residual:.2e}")
-            if not ok:
-                fail("the pressure relaxation", st)
-            if abs(np.log(st.overlap / overlap)) < np.log(1.25):
+        L0 = L
+        for rounds in range(FINISH_ROUNDS):
+            for _ in range(8):
+                xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps)
+                log(f"at pressure {P:.3e}: {it} iterations, phi={phi * np.exp(-dim * lam):.6f}, "
+                    f"overlap {st.overlap:.3e}, residual {st.residual:.2e}")
+                if not ok:
+                    fail("the pressure relaxation", st)
+                if abs(np.log(st.overlap / overlap)) < np.log(1.25):
+                    break
+                P *= overlap / st.overlap  # overlap ~ pressure near jamming
+            else:
+                raise RuntimeError(f"{name}: the jamming search did not reach overlap {overlap}")
+            L = L0 * float(np.exp(lam))
+            x = xt * float(np.exp(lam))
+            sys = _Soft(radii, L, dim, kernel)
+            x, st = finish(sys, x)
+            if abs(np.log(st.overlap / overlap)) <= np.log(1.5) or rounds == FINISH_ROUNDS - 1:
                 break
-            P *= overlap / st.overlap  # overlap ~ pressure near jamming
-        else:
-            raise RuntimeError(f"{name}: the jamming search did not reach overlap {overlap}")
-        L = L * float(np.exp(lam))
-        x = xt * float(np.exp(lam))
-        sys = _Soft(radii, L, dim, kernel)
-    if pre:
-        x, st, it, ok = _relax_box(sys, x, tol, floor, max_steps, precondition=True)
-        log(f"finish, preconditioned: {it} iterations, residual {st.residual:.2e}")
-    else:
-        x, st, ok = _finish(sys, x, tol, floor, max_steps, log, newton=dim == 2 or dim * n <= NEWTON_MAX_DOF_3D)
-    log(f"final: phi={phi * (_side(radii, phi, dim) / L) ** dim:.6f} overlap {st.overlap:.3e} "
-        f"residual {st.residual:.2e} ({sys.evals} force evaluations, {sys.rebuilds} neighbour lists)")
-    if st.overlap_max < floor:
-        raise unjammed()
-    if not ok:
-        fail("the final relaxation", st)
+            # the fixed-cell finish settled into a network of another overlap (contacts opened while it
+            # searched without the pressure): back to the pressure stage from there, P rescaled
+            log(f"finish drifted to overlap {st.overlap:.3e}: back to the pressure stage")
+            xt = x / float(np.exp(lam))
+            P *= overlap / st.overlap
+    if phi_target is not None:
+        x, st = finish(sys, x)
     if phi_target is None and abs(np.log(st.overlap / overlap)) > np.log(1.5):
-        raise RuntimeError(f"{name}: overlap {st.overlap:.3e} is not within 1.5x of {overlap}")
+        raise RuntimeError(f"{name}: overlap {st.overlap:.3e} is not within 1.5x of {overlap} "
+                           f"after {FINISH_ROUNDS} rounds of the pressure stage and the finish")
     centres = np.mod(x, L)
     centres[centres >= L] = 0.0
     return Assembly(centres=centres, radii=radii, cell=np.diag([L] * dim), name=name)
