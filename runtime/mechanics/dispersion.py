@@ -61,6 +61,8 @@ DENSE_LIMIT = 1500
 MODES_LIMIT = 2_000_000
 #: Shift of the sparse solver: ``sigma = -SHIFT * mean(diag(Kt))``.
 SHIFT = 1e-7
+#: DOFs from which method='auto' takes the subspace path (docs/dispersion.md, "Performance")
+SUBSPACE_MIN_DOFS = 100_000
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,7 @@ class BlochSystem:
     mass : [nd] kN s^2/mm (translations) and kN s^2 mm (rotations), the diagonal of ``M``.
     kind : [nd] int, 0 = u1, 1 = u2, 2 = w, for each active DOF.
     rho : grain density, kg/m^3.  volume : cell area x 1 mm, mm^3.
+    cell : [2, 2] mm, the period (columns the cell vectors), or None (needed by method='subspace').
     """
 
     system: ex.System
@@ -86,6 +89,7 @@ class BlochSystem:
     kind: np.ndarray
     rho: float
     volume: float
+    cell: np.ndarray | None = None
 
     @property
     def n_dofs(self) -> int:
@@ -169,7 +173,8 @@ def bloch_system(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT,
     m = rho * KG_PER_M3 * np.pi * R**2 * THICKNESS
     mass = np.where(kind == 2, m * R**2 / 2.0, m)
     return BlochSystem(system=system, B_a=Ba[:, dofs].tocsr(), B_b=Bb[:, dofs].tocsr(), l=system.contacts.l,
-                       mass=mass, kind=kind, rho=rho, volume=system.volume)
+                       mass=mass, kind=kind, rho=rho, volume=system.volume,
+                       cell=np.array(assembly.cell, dtype=float))
 
 
 def micro_inertia(bs: BlochSystem) -> float:
@@ -326,7 +331,8 @@ def _shift_invert(Kt: sp.csr_matrix, nb: int, sigma: float, factor: _ShiftInvert
 
 def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, n_branches=6,
                return_modes: bool | None = None, method: str = "auto", dense_limit: int = DENSE_LIMIT,
-               bloch: BlochSystem | None = None, solver: str = "auto") -> Dispersion:
+               bloch: BlochSystem | None = None, solver: str = "auto", tol: float | None = None,
+               subspace_min_dofs: int | None = None) -> Dispersion:
     """The ``n_branches`` lowest branches ``omega(k)`` of a periodic assembly (Bloch waves, Section 3.1 model).
 
     Parameters
@@ -337,7 +343,14 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     rho : grain density in kg/m^3 (default 2650).
     n_branches : number of branches (at most the number of active DOFs).
     return_modes : keep the mode vectors (default: only when ``m * n_dofs <= 2e6``).
-    method : 'auto' (dense up to ``dense_limit`` DOFs), 'dense' or 'sparse'.
+    method : 'auto' (dense up to ``dense_limit`` DOFs, 'subspace' from ``subspace_min_dofs`` DOFs when the
+        cell has exactly two acoustic branches, 'sparse' between), 'dense', 'sparse' (shift-invert, one
+        complex factorisation per wave vector) or 'subspace' (Rayleigh-Ritz on folded long waves with one
+        real factorisation for all wave vectors, :mod:`grainmech.runtime.mechanics.bloch_subspace`; a wave
+        vector whose error estimate exceeds ``tol`` is solved by shift-invert; ``diagnostics['paths']``
+        says which path each wave vector took).
+    tol : accepted estimate of the relative error of omega of method 'subspace' (default ``SUBSPACE_TOL``).
+    subspace_min_dofs : DOFs from which 'auto' chooses 'subspace' (default ``SUBSPACE_MIN_DOFS``).
     bloch : a prebuilt :func:`bloch_system` (then ``assembly`` and the constants are not used).
     solver : factorisation of the sparse path: 'splu' (SuperLU, one full complex factorisation per wave
         vector), 'cholmod' (CHOLMOD complex Cholesky, ordering and symbolic analysis made once for every
@@ -350,14 +363,22 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     k = _check_wavevectors(wavevectors)
     if isinstance(n_branches, bool) or int(n_branches) != n_branches or n_branches < 1:
         raise ValueError(f"n_branches must be a positive integer, got {n_branches!r}")
-    if method not in ("auto", "dense", "sparse"):
-        raise ValueError(f"unknown method {method!r}; expected 'auto', 'dense' or 'sparse'")
+    if method not in ("auto", "dense", "sparse", "subspace"):
+        raise ValueError(f"unknown method {method!r}; expected 'auto', 'dense', 'sparse' or 'subspace'")
+    from grainmech.runtime.mechanics import bloch_subspace as bsub
+
+    tol = bsub.SUBSPACE_TOL if tol is None else tol
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be a positive finite relative error of omega, got {tol!r}")
+    min_dofs = SUBSPACE_MIN_DOFS if subspace_min_dofs is None else subspace_min_dofs
     bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho)
     nd = bs.n_dofs
     nb = int(n_branches)
     if nb > nd:
         raise ValueError(f"n_branches = {nb} exceeds the {nd} degrees of freedom of the load-bearing assembly")
     use_dense = method == "dense" or (method == "auto" and nd <= dense_limit)
+    use_subspace = method == "subspace" or (method == "auto" and not use_dense and nd >= min_dofs
+                                            and bs.n_acoustic == 2 and bs.cell is not None)
     factor = None if use_dense else _ShiftInvertFactor(solver)
     # ARPACK (eigs) needs nb + 1 < ncv <= n - 1 (``_shift_invert``), so at most nd - 3 branches
     if not use_dense and nb >= nd - 2:
@@ -370,7 +391,26 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     shares = np.empty((k.shape[0], nb, 3))
     modes = np.empty((k.shape[0], nd, nb), dtype=complex) if return_modes else None
     sigma = None
+    fw = bsub.FoldedWaves(bs, solver=solver) if use_subspace else None
+    paths, estimates, n_G = [], [], []
     for i, kv in enumerate(k):
+        if fw is not None:
+            G0, k_r = bsub.reduce_to_zone(kv, fw.b)
+            w, Ur, est, info = fw.solve(k_r, nb)
+            err = float(np.max(est)) / 2.0
+            if np.all(np.isfinite(w)) and err <= tol:
+                U = np.exp(-1j * (fw.pos @ G0))[:, None] * Ur      # U(k) = D_G0^H U(k_r), U^H M U = 1
+                lam[i] = w
+                shares[i] = _shares(bs, U, kv)
+                if modes is not None:
+                    modes[i] = U
+                paths.append("subspace")
+                estimates.append(err)
+                n_G.append(info["n_G"])
+                continue
+            paths.append("shift-invert (estimate %.1e > tol)" % err)
+            estimates.append(None)
+            n_G.append(info["n_G"])
         Kt = (Sm @ bs.K(kv) @ Sm).tocsr()
         if use_dense:
             w, V = _dense(Kt, nb)
@@ -397,12 +437,18 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
             "n_grains": int(bs.system.n_grains), "n_rattlers": int(bs.system.rattlers.size),
             "n_contacts": int(bs.system.contacts.n_contacts), "n_dofs": nd, "rotations": bool(bs.system.rotations),
             "method": "dense (numpy.linalg.eigh)" if use_dense else (
+                "subspace: Rayleigh-Ritz on folded long waves, one real factorisation, shift-invert fallback"
+                if use_subspace else
                 "shift-invert Arnoldi, one complex SuperLU per k" if factor.solver == "splu" else
                 "shift-invert Arnoldi, CHOLMOD complex Cholesky per k (one symbolic analysis)"),
             "solver": None if use_dense else factor.solver,
             "symbolic_analyses": None if factor is None or factor.solver == "splu" else factor.n_analyses,
             "sigma": sigma, "rho": bs.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,
             "n_acoustic": int(bs.n_acoustic), "seconds": time.perf_counter() - t0}
+    if fw is not None:
+        diag.update({"paths": paths, "omega_error_estimate": estimates, "n_G": n_G, "tol": float(tol),
+                     "n_subspace": paths.count("subspace"), "setup_seconds": fw.setup_seconds,
+                     "setup_real_solves": fw.n_setup_solves, "margin": fw.margin})
     return Dispersion(wavevectors=k, omega=omega, shares=shares, labels=labels, modes=modes,
                       dofs=bs.system.dofs.copy(), diagnostics=diag)
 
