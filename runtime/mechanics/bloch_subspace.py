@@ -48,6 +48,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.mechanics.longwave import _Expansion, _inner, _sum
@@ -76,8 +77,9 @@ class FoldedWaves:
     """Correctors and factor shared by every wave vector (built once for one :class:`BlochSystem`).
 
     ``bs`` : the Bloch system, with its ``cell``; ``solver`` : the real factorisation as ``identify``.
-    Attributes: ``Y1`` [2, nd, 2] (monomials q1, q2), ``Y2`` [3, nd, 2] (q1^2, q1 q2, q2^2) of
-    ``y_1``, ``y_2``; ``H2`` [3, 2, 2] of the Christoffel matrix ``H_2(q)`` (kN/mm); ``m`` kN s^2/mm.
+    Attributes: ``Y1i`` [nd, 2, 2] (``y_1 = i Y1i q``), ``Y2`` [nd, 2, 3] (on q1^2, q1 q2, q2^2): the
+    correctors; ``H2`` [3, 2, 2] the Christoffel matrix ``H_2(q)`` on the same monomials (kN/mm);
+    ``m`` the cell's translational mass, kN s^2/mm; ``b`` [2, 2] the reciprocal basis (columns).
     """
 
     def __init__(self, bs, solver: str = "auto", margin: float = MARGIN):
@@ -103,17 +105,28 @@ class FoldedWaves:
         Z = x.R0(x.K(1, X1))
         H2 = _sum((1, _inner(E, x.K(2, E))), (-1, _inner(X1, W1)))
         zero = np.zeros((bs.n_dofs, 2), dtype=complex)
-        self.Y1 = np.stack([-X1.get(m, zero) for m in ((1, 0), (0, 1))])
-        self.Y2 = np.stack([Z.get(m, zero) - X2.get(m, zero) for m in ((2, 0), (1, 1), (0, 2))])
+        Y1 = np.stack([-X1.get(m, zero) for m in ((1, 0), (0, 1))], axis=-1)                # [nd, 2, 2]
+        Y2 = np.stack([Z.get(m, zero) - X2.get(m, zero) for m in ((2, 0), (1, 1), (0, 2))], axis=-1)
+        # K_1 is imaginary and K_2 real (B_p carries i^p), R_0 real: y_1 is imaginary, y_2 real
+        for what, part, rest in (("y_1", Y1.imag, Y1.real), ("y_2", Y2.real, Y2.imag)):
+            if np.abs(rest).max() > 1e-10 * max(np.abs(part).max(), 1e-300):  # pragma: no cover - algebra
+                raise RuntimeError(f"the corrector {what} is not of the expected phase")
+        self.Y1i = np.ascontiguousarray(Y1.imag)     # [nd, 2, 2]: y_1(q) = i Y1i q (monomials q1, q2)
+        self.Y2 = np.ascontiguousarray(Y2.real)      # [nd, 2, 3]: y_2(q) on the monomials q1^2, q1 q2, q2^2
         self.H2 = np.stack([H2.get(m, np.zeros((2, 2))).real for m in ((2, 0), (1, 1), (0, 2))])
         self.E = x.E
         self.m = x.m
         self.b = reciprocal(bs.cell)
         grain = system.dofs // 3
         self.pos = system.centres[grain]
-        self.B = x.B
-        self.BaT = bs.B_a.T.tocsr()
-        self.BbT = x.BbT
+        nc3 = bs.B_a.shape[0]
+        self._nc3 = nc3
+        # complex copies: the products with the complex bases then need no casts or real/imaginary splits
+        self.Bab = sp.vstack([bs.B_a, bs.B_b]).tocsr().astype(complex)   # [6 nc, nd]: both ends in one product
+        self.BabT = self.Bab.T.tocsr()
+        self.D = system.D.astype(complex)
+        self._free = np.flatnonzero(~exp.prescribed)
+        self._t = [np.flatnonzero(bs.kind == j) for j in (0, 1)]     # the u1, u2 rows (E's columns)
         # the gauge identity needs l_c - (x_b - x_a) to be a cell vector for every contact
         c = system.contacts
         jump = (c.l - (system.centres[c.b] - system.centres[c.a])) @ self.b / (2 * np.pi)
@@ -148,28 +161,61 @@ class FoldedWaves:
     def basis(self, k_r: np.ndarray, G: np.ndarray) -> np.ndarray:
         """[nd, 2 g] complex: ``D_G (E + y_1(q) + y_2(q))`` for each ``G`` [g, 2], ``q = k_r + G``."""
         q = k_r[None, :] + G
-        mono1 = q.T                                                     # [2, g]
-        mono2 = np.stack([q[:, 0] ** 2, q[:, 0] * q[:, 1], q[:, 1] ** 2])  # [3, g]
-        V = (self.E[:, None, :] + np.einsum("mg,mdj->dgj", mono1, self.Y1)
-             + np.einsum("mg,mdj->dgj", mono2, self.Y2))                 # [nd, g, 2]
-        V *= np.exp(1j * (self.pos @ G.T))[:, :, None]
-        return V.reshape(V.shape[0], -1)
+        nd, g = self.E.shape[0], G.shape[0]
+        Y1, Y2 = self.Y1i, self.Y2
+        re = (self.E[:, :, None] + Y2[:, :, 0, None] * (q[:, 0] ** 2) + Y2[:, :, 1, None] * (q[:, 0] * q[:, 1])
+              + Y2[:, :, 2, None] * (q[:, 1] ** 2))                                  # [nd, 2, g]
+        im = Y1[:, :, 0, None] * q[:, 0] + Y1[:, :, 1, None] * q[:, 1]
+        arg = self.pos[:, 0, None] * G[:, 0] + self.pos[:, 1, None] * G[:, 1]        # [nd, g]
+        c, s = np.cos(arg)[:, None, :], np.sin(arg)[:, None, :]
+        V = np.empty((nd, g, 2), dtype=complex)
+        Vt = V.transpose(0, 2, 1)
+        Vt.real = re * c - im * s
+        Vt.imag = re * s + im * c
+        return V.reshape(nd, 2 * g)
 
-    # ---- Rayleigh-Ritz ------------------------------------------------------------------------------
+    # ---- Rayleigh-Ritz in contact space ---------------------------------------------------------------
 
-    def _apply(self, phase: np.ndarray, V: np.ndarray) -> np.ndarray:
-        """``K(k_r) V`` [nd, c] with ``phase`` [3 nc] = exp(i k_r.l) on each contact row; no K(k) assembled."""
-        bs = self.bs
-        BbV = bs.B_b @ V
-        W = self.B @ V + (phase - 1.0)[:, None] * BbV          # (B_a + Phi B_b) V, B = B_a + B_b
-        DW = bs.system.D @ W
-        return self.BaT @ DW + self.BbT @ (np.conj(phase)[:, None] * DW)
+    def _W(self, phase: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """``B(k_r) X = B_a X + Phi B_b X`` [3 nc, c]."""
+        Y = self.Bab @ X
+        W = Y[self._nc3:]
+        W *= phase[:, None]
+        W += Y[: self._nc3]
+        return W
 
-    def _ritz(self, V: np.ndarray, KV: np.ndarray):
-        """Rayleigh-Ritz of ``(V^H K V, V^H M V)``: all Ritz values ascending, the coefficients [c, r]."""
-        mass = self.bs.mass
-        A = V.conj().T @ KV
-        Mg = V.conj().T @ (mass[:, None] * V)
+    def _BH(self, phase: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """``B(k_r)^H F = B_a^T F + B_b^T conj(Phi) F`` [nd, c] for contact-space ``F`` [3 nc, c]."""
+        return self.BabT @ np.concatenate([F, np.conj(phase)[:, None] * F], axis=0)
+
+    @staticmethod
+    def _gram(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """``X^H Y`` [a, b] for C-ordered ``X`` [n, a], ``Y`` [n, b] without a conjugated copy of ``X``:
+        BLAS computes ``(X^H Y)^T = Y^T conj(X)`` on the Fortran views ``Y.T``, ``X.T``."""
+        from scipy.linalg.blas import zgemm
+
+        X = np.ascontiguousarray(X, dtype=complex)
+        Y = np.ascontiguousarray(Y, dtype=complex)
+        return zgemm(1.0, Y.T, X.T, trans_b=2).T
+
+    def _R0(self, R: np.ndarray) -> np.ndarray:
+        """``R_0 R`` [nd, c] (as :meth:`.longwave._Expansion.R0`): remove ``M E`` from ``R``, solve the pinned
+        ``K_0`` (real factor: real and imaginary parts), remove the mass-weighted mean translation."""
+        mass, m, c = self.bs.mass, self.m, R.shape[1]
+        R = R.copy()
+        for t in self._t:                                  # r - M E (E^T r) / m, E^T r = column sums over t
+            R[t] -= mass[t, None] * (R[t].sum(axis=0) / m)
+        rr = R[self._free]
+        sol = self.factor.solve(np.concatenate([rr.real, rr.imag], axis=1))
+        X = np.zeros_like(R)
+        X[self._free] = sol[:, :c] + 1j * sol[:, c:]
+        for t in self._t:                                  # x - E (E^T M x) / m
+            X[t] -= (mass[t, None] * X[t]).sum(axis=0) / m
+        return X
+
+    @staticmethod
+    def _ritz(A: np.ndarray, Mg: np.ndarray):
+        """Rayleigh-Ritz of the pencil ``(A, Mg)``: all Ritz values ascending, the coefficients [c, r]."""
         s = 1.0 / np.sqrt(np.real(np.diag(Mg)))                 # column scaling: E and correctors differ in size
         A = s[:, None] * (0.5 * (A + A.conj().T)) * s[None, :]
         Mg = s[:, None] * (0.5 * (Mg + Mg.conj().T)) * s[None, :]
@@ -184,30 +230,39 @@ class FoldedWaves:
 
         Returns ``(theta [nb], U [nd, nb] with U^H M U = 1, est [nb], info)``: ``theta`` the refined
         Ritz values, ``est`` the estimate of the relative error of the unrefined ones (which bounds
-        the refined ones' error, module docstring point 4), ``info`` sizes and seconds.
+        the refined ones' error, module docstring point 4), ``info`` sizes.  ``K(k_r) V`` is never
+        formed: ``V^H K V = W^H D W`` with ``W = B(k_r) V`` (contact space), and ``K`` is applied
+        to the ``nb`` Ritz vectors only.
         """
         bs = self.bs
         mass = bs.mass
         G = self.select(k_r, nb)
         V = self.basis(k_r, G)
         phase = np.repeat(np.exp(1j * (bs.l @ k_r)), 3)
-        KV = self._apply(phase, V)
-        theta, C = self._ritz(V, KV)
+        W = self._W(phase, V)
+        DW = self.D @ W
+        MV = mass[:, None] * V
+        A, Mg = self._gram(W, DW), self._gram(V, MV)
+        theta, C = self._ritz(A, Mg)
         if theta.size < nb:
             raise FloatingPointError(f"the folded-wave basis has rank {theta.size} < {nb} branches")
-        U, KU = V @ C[:, :nb], KV @ C[:, :nb]
-        th = theta[:nb]
-        R = KU - th[None, :] * (mass[:, None] * U)
-        P = self.x.R0({(0, 0): R})[(0, 0)]
+        th, C = theta[:nb], C[:, :nb]
+        R = self._BH(phase, DW @ C) - th[None, :] * (MV @ C)
+        P = self._R0(R)
         rPr = np.real(np.sum(R.conj() * P, axis=0))
         scale = max(float(np.max(np.abs(th))), 1e-300)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            est = np.where(th > 1e-12 * scale, np.abs(rPr) / np.where(th > 0, th, 1.0), 0.0)
+        est = np.where(th > 1e-12 * scale, np.abs(rPr) / np.where(th > 0, th, 1.0), 0.0)
         # refinement: Rayleigh-Ritz on [V, P]
-        V2 = np.concatenate([V, P], axis=1)
-        KV2 = np.concatenate([KV, self._apply(phase, P)], axis=1)
-        theta2, C2 = self._ritz(V2, KV2)
-        U2 = V2 @ C2[:, :nb]
+        WP = self._W(phase, P)
+        DWP = self.D @ WP
+        MP = mass[:, None] * P
+        WhDP = self._gram(W, DWP)
+        VhMP = self._gram(V, MP)
+        A2 = np.block([[A, WhDP], [WhDP.conj().T, self._gram(WP, DWP)]])
+        M2 = np.block([[Mg, VhMP], [VhMP.conj().T, self._gram(P, MP)]])
+        theta2, C2 = self._ritz(A2, M2)
+        m = V.shape[1]
+        U2 = V @ C2[:m, :nb] + P @ C2[m:, :nb]
         U2 /= np.sqrt(np.real(np.sum(U2.conj() * (mass[:, None] * U2), axis=0)))[None, :]
-        info = {"n_G": int(G.shape[0]), "basis_columns": int(V.shape[1])}
+        info = {"n_G": int(G.shape[0]), "basis_columns": int(m)}
         return theta2[:nb], U2, est, info
