@@ -382,7 +382,7 @@ def test_branch_count_method_and_dense_limit():
             dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=bad)
     assert dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, n_branches=1).omega.shape == (1, 1)
     assert dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS).omega.shape == (1, 6)     # six branches by default
-    with pytest.raises(ValueError, match=r"^unknown method 'qr'; expected 'auto', 'dense' or 'sparse'$"):
+    with pytest.raises(ValueError, match=r"^unknown method 'qr'; expected 'auto', 'dense', 'sparse' or 'subspace'$"):
         dispersion(A, [[0.1, 0]], k_n=KN, k_s=KS, method="qr")
     # 'auto' is dense up to and including dense_limit DOFs (A has 6)
     for limit, word in ((6, "dense"), (5, "shift-invert")):

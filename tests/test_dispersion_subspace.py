@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grainmech.runtime.assembly import hexagonal, tile
+from grainmech.runtime.assembly import Assembly, hexagonal, tile
 from grainmech.runtime.mechanics.bloch_subspace import FoldedWaves, reciprocal, reduce_to_zone
 from grainmech.runtime.mechanics.dispersion import bloch_system, dispersion
 from grainmech.runtime.packing import tridisperse
@@ -21,9 +21,22 @@ RHO = 2650.0
 SQ3 = np.sqrt(3.0)
 
 
+def disordered(nx: int, ny: int, seed: int) -> Assembly:
+    """A disordered periodic assembly of ``nx * ny`` disks in a second: the hexagonal lattice (d = 1 mm) with
+    radii 0.5 (1 + 0.02 u) + 0.02 and centres moved by 0.01 u (u uniform in [-1, 1]): every lattice neighbour
+    overlaps, by a different amount and along a perturbed direction (the Bloch matrix needs contacts, not
+    equilibrium)."""
+    a = hexagonal(nx, ny)
+    rng = np.random.default_rng(seed)
+    r = 0.5 * (1 + 0.02 * rng.uniform(-1, 1, a.n_grains)) + 0.02
+    x = a.centres + 0.01 * rng.uniform(-1, 1, a.centres.shape)
+    x = np.mod(x, np.diag(a.cell))
+    return Assembly(centres=x, radii=r, cell=a.cell, name=f"disordered {nx}x{ny} seed {seed}")
+
+
 @pytest.fixture(scope="module")
 def packing():
-    return tridisperse(288, 3, overlap=1e-2)
+    return disordered(12, 12, 3)
 
 
 def _quarter_turn(asm, n):
@@ -65,24 +78,25 @@ def test_gauge_identity_K_of_k_plus_G_is_D_G_conjugated(packing):
         np.testing.assert_allclose(lhs, rhs, atol=1e-12 * np.abs(lhs).max())
 
 
-def test_subspace_matches_dense_eigh_on_a_packing_within_its_estimate(packing):
-    k = _quarter_turn(packing, 6)
-    ref = dispersion(packing, k, k_n=KN, k_s=KS, n_branches=6, method="dense")
-    res = dispersion(packing, k, k_n=KN, k_s=KS, n_branches=6, method="subspace", tol=0.05)
+def test_subspace_matches_dense_eigh_on_a_disordered_cell_within_its_estimate():
+    a = disordered(18, 16, 3)
+    k = _quarter_turn(a, 6)[[1, 3, 5]]
+    ref = dispersion(a, k, k_n=KN, k_s=KS, n_branches=6, method="dense")
+    res = dispersion(a, k, k_n=KN, k_s=KS, n_branches=6, method="subspace", tol=1e-4)
     d = res.diagnostics
-    assert d["paths"] == ["subspace"] * 6 and d["n_subspace"] == 6
+    assert d["paths"] == ["subspace"] * 3 and d["n_subspace"] == 3
     err = np.max(np.abs(res.omega - ref.omega) / ref.omega, axis=1)
     est = np.array(d["omega_error_estimate"])
-    assert np.all(err <= est) and np.all(est <= 0.05)
-    assert np.all(err < 2e-3)             # 288 grains, L/d = 16: the long-wave basis is coarse here
+    assert np.all(err <= est) and np.all(est <= 1e-4)
+    assert np.all(err < 2e-6)             # 288 grains, L/d = 17 (measured 1e-7 .. 7e-7)
     # the modes are those of K(k) (not of the reduced k_r): K(k) U = omega^2 M U to the estimate
-    bs = bloch_system(packing, k_n=KN, k_s=KS)
-    for i in (1, 4):
+    bs = bloch_system(a, k_n=KN, k_s=KS)
+    for i in (0, 2):
         U = res.modes[i]
         KU = bs.K(k[i]) @ U
         lam = res.omega[i] ** 2
         rq = np.real(np.sum(U.conj() * KU, axis=0))
-        np.testing.assert_allclose(rq, lam, rtol=5e-3)
+        np.testing.assert_allclose(rq, lam, rtol=1e-5)
         np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(6), atol=1e-10)
 
 
@@ -124,11 +138,12 @@ def test_hexagonal_supercell_against_the_folded_closed_form():
 
 
 def test_tiled_supercell_against_the_unit_cell_at_the_folded_wave_vectors(packing):
-    unit = tridisperse(128, 5, overlap=1e-2)
+    unit = disordered(8, 8, 5)
     nx, ny = 3, 3
     sup = tile(unit, nx, ny)
     k = _quarter_turn(sup, 4)
-    res = dispersion(sup, k, k_n=KN, k_s=KS, n_branches=6, method="subspace", tol=0.05)
+    res = dispersion(sup, k, k_n=KN, k_s=KS, n_branches=6, method="subspace", tol=1e-3)
+    assert res.diagnostics["paths"] == ["subspace"] * 4
     recip = reciprocal(unit.cell)
     est = np.array(res.diagnostics["omega_error_estimate"])
     for i, kv in enumerate(k):
@@ -175,6 +190,17 @@ def test_subspace_bad_input_is_a_clear_error(packing):
         FoldedWaves(bs, margin=0.5)
     with pytest.raises(ValueError, match="unknown method"):
         dispersion(packing, k, k_n=KN, k_s=KS, method="folded")
+
+
+@pytest.mark.slow
+def test_subspace_matches_dense_eigh_on_a_1152_packing():
+    a = tridisperse(1152, 2, overlap=1e-2)
+    k = _quarter_turn(a, 32)[[2, 29]]
+    ref = dispersion(a, k, k_n=KN, k_s=KS, n_branches=6, method="dense", return_modes=False)
+    res = dispersion(a, k, k_n=KN, k_s=KS, n_branches=6, method="subspace", tol=0.05, return_modes=False)
+    est = np.array(res.diagnostics["omega_error_estimate"])
+    err = np.max(np.abs(res.omega - ref.omega) / ref.omega, axis=1)
+    assert np.all(err <= est) and np.all(err < 1e-3)
 
 
 @pytest.mark.slow

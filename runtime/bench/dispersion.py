@@ -3,9 +3,11 @@
 Goals:
 
 * ``dispersion_1e5_6_branches_32_k_under_2min``: the 6 lowest branches of a 1e5-grain packing at
-  32 wave vectors (shift-invert, one complex factorisation per wave vector: SuperLU, or CHOLMOD
-  with one symbolic analysis for all wave vectors; both timed side by side on the same wave
-  vectors, the omegas of the two compared).
+  32 wave vectors with ``method='subspace'`` (Rayleigh-Ritz on folded long waves, one real
+  factorisation; default tolerance, fallbacks counted), its setup included, its omegas compared
+  with the shift-invert path (one complex factorisation per wave vector: SuperLU, or CHOLMOD with
+  one symbolic analysis for all wave vectors), timed side by side on wave vectors of the same 32.
+  Below 1e5 the subspace path runs without fallback (``tol = 1``): time against error.
 * ``long_wave_within_2x_of_identify_C_M``: :func:`grainmech.runtime.mechanics.longwave.long_wave`
   against ``identify(..., bc='periodic', tensors=('C_M',))`` on the same assembly with the same
   factorisation backend, alternating.
@@ -42,7 +44,7 @@ TARGET = 100_000
 #: above this many grains the dispersion is timed on a few wave vectors (per solver) and the
 #: long-wave comparison with the fallback solver is made once
 LARGE = 20_000
-LARGE_N_K = {"cholmod": 2, "splu": 1}
+LARGE_SEL = {"cholmod": [0, N_K - 1], "splu": [0]}
 
 
 def _blas() -> list:
@@ -84,34 +86,60 @@ def _wavevectors(asm, n_k: int) -> np.ndarray:
 
 def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> dict:
     """One assembly: the dispersion with each solver on the same wave vectors (the first ``n_k`` of the
-    benchmark's 32, or ``LARGE_N_K`` above ``LARGE`` grains), then long wave against identify C^M."""
+    benchmark's 32 (every ``32 / n_k``-th), ``LARGE_SEL`` above ``LARGE`` grains), the subspace path on all 32,
+    then long wave against identify C^M."""
     from grainmech.runtime.mechanics.dispersion import bloch_system, dispersion
     from grainmech.runtime.mechanics.identify import identify
     from grainmech.runtime.mechanics.longwave import long_wave
+
+    from grainmech.runtime.mechanics.bloch_subspace import SUBSPACE_TOL
 
     solvers = _solvers() if solvers is None else tuple(solvers)
     t0 = time.perf_counter()
     bs = bloch_system(asm, k_n=K_N, k_s=K_S)
     t_build = time.perf_counter() - t0
-    k_all = _wavevectors(asm, max(n_k, 2))
-    disp, omegas = {}, {}
+    k32 = _wavevectors(asm, N_K)
+    disp, omegas, chosen = {}, {}, {}
     for solver in solvers:
-        nk = LARGE_N_K.get(solver, 1) if large else n_k
-        k = k_all[:nk]
+        # shift-invert on wave vectors of the 32: every (32 / n_k)-th, or the first and the last at 1e5
+        sel = LARGE_SEL[solver] if large else list(range(0, N_K, N_K // n_k))[:n_k]
+        chosen[solver] = sel
         t0 = time.perf_counter()
-        res = dispersion(None, k, k_n=K_N, k_s=K_S, n_branches=N_BRANCHES, bloch=bs, method="sparse",
+        res = dispersion(None, k32[sel], k_n=K_N, k_s=K_S, n_branches=N_BRANCHES, bloch=bs, method="sparse",
                          return_modes=False, solver=solver)
         t = time.perf_counter() - t0
         omegas[solver] = res.omega
-        disp[solver] = {"seconds": t, "n_wavevectors": nk, "per_wavevector_s": t / nk,
+        disp[solver] = {"seconds": t, "n_wavevectors": len(sel), "wavevector_indices": sel,
+                        "per_wavevector_s": t / len(sel),
                         "omega_min_max": [float(res.omega.min()), float(res.omega.max())],
                         "method": res.diagnostics["method"]}
     if len(solvers) > 1:
-        a, b = omegas[solvers[0]], omegas[solvers[1]]
-        m = min(a.shape[0], b.shape[0])
-        agree = float(np.max(np.abs(a[:m] - b[:m]) / b[:m]))
+        common = sorted(set(chosen[solvers[0]]) & set(chosen[solvers[1]]))
+        a = omegas[solvers[0]][[chosen[solvers[0]].index(i) for i in common]]
+        b = omegas[solvers[1]][[chosen[solvers[1]].index(i) for i in common]]
+        agree = float(np.max(np.abs(a - b) / b))
     else:
         agree = None
+    # the new path on all 32 wave vectors: with the default tolerance (fallback counted in the time) at 1e5,
+    # without fallback (tol = 1) below, to measure its time against its error at every size
+    tol = SUBSPACE_TOL if large else 1.0
+    t0 = time.perf_counter()
+    sub = dispersion(None, k32, k_n=K_N, k_s=K_S, n_branches=N_BRANCHES, bloch=bs, method="subspace", tol=tol,
+                     return_modes=False)
+    t_sub = time.perf_counter() - t0
+    d = sub.diagnostics
+    ref_s = solvers[0]
+    err = np.max(np.abs(sub.omega[chosen[ref_s]] - omegas[ref_s]) / omegas[ref_s], axis=1)
+    est = [e for e in d["omega_error_estimate"] if e is not None]
+    subspace = {"seconds": t_sub, "n_wavevectors": N_K, "per_wavevector_s": t_sub / N_K,
+                "setup_s": d["setup_seconds"], "tol": tol, "n_subspace": d["n_subspace"],
+                "n_fallback": N_K - d["n_subspace"], "n_G": d["n_G"],
+                "omega_error_estimate_max": max(est) if est else None,
+                "n_within_default_tol": int(sum(e is not None and e <= SUBSPACE_TOL for e in d["omega_error_estimate"])),
+                "omega_error_vs_shift_invert": {"reference": ref_s, "wavevector_indices": chosen[ref_s],
+                                                "max_relative": err.tolist(),
+                                                "estimate": [d["omega_error_estimate"][i] for i in chosen[ref_s]]},
+                "speedup_per_wavevector": disp[ref_s]["per_wavevector_s"] / (t_sub / N_K)}
     lw_t = {s: [] for s in solvers}
     id_t = {s: [] for s in solvers}
     for solver in solvers:
@@ -126,7 +154,7 @@ def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> 
     main_s = solvers[0]
     med = statistics.median
     return {"n_grains": int(asm.n_grains), "n_dofs": bs.n_dofs, "assembly": asm.name, "build_s": t_build,
-            "solver": main_s, "dispersion": disp, "omega_max_relative_difference_between_solvers": agree,
+            "solver": main_s, "dispersion": disp, "subspace": subspace, "omega_max_relative_difference_between_solvers": agree,
             "dispersion_s": disp[main_s]["seconds"], "per_wavevector_s": disp[main_s]["per_wavevector_s"],
             "n_wavevectors": disp[main_s]["n_wavevectors"], "omega_min_max": disp[main_s]["omega_min_max"],
             "long_wave_s": lw_t, "identify_C_M_s": id_t,
@@ -158,27 +186,41 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
         r["source"] = label if label == "tridisperse" else f"tridisperse N={n} tiled {tiles[0]}x{tiles[1]}"
         r["load_average"] = list(os.getloadavg())
         rows.append(r)
+        sb = r["subspace"]
         log(f"dispersion: N={r['n_grains']}: " + ", ".join(
             f"{s} {v['per_wavevector_s']:.3g} s per wave vector" for s, v in r["dispersion"].items())
+            + f"; subspace {sb['per_wavevector_s']:.3g} s per wave vector (32, setup {sb['setup_s']:.3g} s, "
+            f"{sb['n_fallback']} fallbacks), omega error vs shift-invert "
+            f"{max(sb['omega_error_vs_shift_invert']['max_relative']):.2e}"
             + f"; long wave / identify C^M: " + ", ".join(f"{s} {x:.2f}" for s, x in r["ratio_by_solver"].items()))
     N = np.array([r["n_grains"] for r in rows], dtype=float)
     tk = np.array([r["per_wavevector_s"] for r in rows])
     p = float(np.polyfit(np.log(N[-3:]), np.log(tk[-3:]), 1)[0]) if len(N) >= 2 else None
     measured_target = [r for r in rows if r["n_grains"] >= TARGET]
     if measured_target:
-        t32 = measured_target[0]["per_wavevector_s"] * N_K   # scaled to 32 wave vectors
+        t32 = measured_target[0]["per_wavevector_s"] * N_K   # shift-invert, scaled to 32 wave vectors
         extrap = False
     else:
         t32 = float(tk[-1] * (TARGET / N[-1]) ** p * N_K) if p is not None else None
         extrap = True
+    from grainmech.runtime.mechanics.bloch_subspace import SUBSPACE_TOL
+
+    big = measured_target[0] if measured_target else rows[-1]
+    sub = big["subspace"]
+    sub_err = max(sub["omega_error_vs_shift_invert"]["max_relative"])
     ratios = [r["ratio"] for r in rows]
     goals = {
         "dispersion_1e5_6_branches_32_k_under_2min": {
-            "seconds": t32, "exponent": p, "extrapolated": extrap, "from_n_grains": int(N[-1]),
+            "seconds": sub["seconds"], "method": "subspace (32 wave vectors measured, setup included)",
+            "n_grains": big["n_grains"], "extrapolated": not measured_target, "tol": sub["tol"],
+            "n_subspace": sub["n_subspace"], "n_fallback": sub["n_fallback"],
+            "omega_error_vs_shift_invert_max": sub_err,
+            "pass": bool(measured_target) and bool(sub["seconds"] < GOAL_SECONDS) and bool(sub_err <= SUBSPACE_TOL),
+            "shift_invert": {"seconds": t32, "exponent": p, "extrapolated": extrap, "from_n_grains": int(N[-1]),
             "solver": rows[-1]["dispersion"][rows[-1]["solver"]]["method"],
             "from_n_wavevectors": rows[-1]["n_wavevectors"],
             "per_wavevector_s_by_solver": {s: v["per_wavevector_s"] for s, v in rows[-1]["dispersion"].items()},
-            "pass": None if t32 is None else bool(t32 < GOAL_SECONDS)},
+            "pass": None if t32 is None else bool(t32 < GOAL_SECONDS)}},
         "long_wave_within_2x_of_identify_C_M": {
             "ratio_largest": ratios[-1], "ratios": ratios, "n_grains": [int(x) for x in N],
             "ratios_by_solver": [r["ratio_by_solver"] for r in rows],
@@ -199,7 +241,9 @@ def plot(doc: dict, path, plt):
     rows = doc["series"]
     N = [r["n_grains"] for r in rows]
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    ax.loglog(N, [r["per_wavevector_s"] for r in rows], "o-", label="dispersion, per wave vector (6 branches)")
+    ax.loglog(N, [r["per_wavevector_s"] for r in rows], "o-", label="dispersion, shift-invert, per wave vector")
+    ax.loglog(N, [r["subspace"]["per_wavevector_s"] for r in rows], "D-",
+              label="dispersion, subspace, per wave vector (setup included)")
     ax.loglog(N, [r["long_wave_median_s"] for r in rows], "s-", label="long-wave expansion")
     ax.loglog(N, [r["identify_C_M_median_s"] for r in rows], "^-", label="identify C^M (periodic)")
     ax.set_xlabel("grains N")

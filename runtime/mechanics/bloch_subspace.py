@@ -25,8 +25,9 @@ facts and one approximation make its lowest branches cheap when the cell is much
    ``K(k_r)`` the mode is ``D_G (E + y_1(q) + y_2(q)) a``: two basis columns per ``G``.  The ``G`` are
    those whose lowest Christoffel estimate ``eig(H_2(q))/m`` is at most ``margin`` times the
    ``n_b``-th smallest estimate over all ``G``.
-3. Rayleigh-Ritz.  ``K(k_r)`` is applied to the basis ``V`` through ``B_a V + Phi(k_r) B_b V`` (the
-   pattern and the matrices are fixed; no ``K(k)`` is assembled); the Ritz values ``theta_i`` of
+3. Rayleigh-Ritz.  No ``K(k)`` is assembled: ``W = B(k_r) V = B_a V + Phi(k_r) B_b V`` (fixed sparse
+   matrices, the phase per contact row) gives ``V^H K V = W^H D W``, and ``K`` is applied only to
+   the ``n_b`` Ritz vectors (``B(k_r)^H D W c``).  The Ritz values ``theta_i`` of
    ``V^H K V c = theta V^H M V c`` are upper bounds of the eigenvalues ``lambda_i`` (Courant-Fischer).
 4. A-posteriori estimate and one refinement.  With ``r_i = K u_i - theta_i M u_i`` and the same real
    factorisation as preconditioner, ``p_i = R_0 r_i``; for an error in the stiff modes

@@ -62,7 +62,7 @@ MODES_LIMIT = 2_000_000
 #: Shift of the sparse solver: ``sigma = -SHIFT * mean(diag(Kt))``.
 SHIFT = 1e-7
 #: DOFs from which method='auto' takes the subspace path (docs/dispersion.md, "Performance")
-SUBSPACE_MIN_DOFS = 100_000
+SUBSPACE_MIN_DOFS = 300_000
 
 
 @dataclass(frozen=True)
