@@ -213,3 +213,19 @@ def test_subspace_against_shift_invert_on_a_4608_packing():
     est = np.array(res.diagnostics["omega_error_estimate"])
     err = np.max(np.abs(res.omega - ref.omega) / ref.omega, axis=1)
     assert np.all(err <= est) and np.all(err < 1e-4)
+
+
+def test_documented_tolerance_and_auto_threshold_are_the_code_defaults():
+    from pathlib import Path
+
+    from grainmech.runtime.mechanics.bloch_subspace import MARGIN, SUBSPACE_TOL
+    from grainmech.runtime.mechanics.dispersion import SUBSPACE_MIN_DOFS
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "dispersion.md").read_text()
+    assert (SUBSPACE_TOL, SUBSPACE_MIN_DOFS, MARGIN) == (1e-5, None, 2.0)
+    for text in ("`tol = 1e-5`", "does not take it (`SUBSPACE_MIN_DOFS = None`", "`margin = 2`"):
+        assert text in doc
+    # the default 'auto' stays shift-invert above the dense limit
+    a = disordered(8, 8, 1)
+    res = dispersion(a, [[0.3, 0.1]], k_n=KN, k_s=KS, dense_limit=10)
+    assert res.diagnostics["method"].startswith("shift-invert")

@@ -34,7 +34,10 @@ Arnoldi (``scipy.sparse.linalg.eigs``) with one complex factorisation of ``Kt - 
 wave vector, ``sigma < 0`` just below the spectrum (``Kt`` is positive semi-definite, so
 ``Kt - sigma I`` is positive definite and needs no pivoting): SuperLU, or CHOLMOD's complex
 supernodal Cholesky whose ordering and symbolic analysis are made once for all wave vectors
-(the pattern of ``K(k)`` does not depend on ``k``).
+(the pattern of ``K(k)`` does not depend on ``k``).  ``method='subspace'``
+(:mod:`grainmech.runtime.mechanics.bloch_subspace`) solves large cells by Rayleigh-Ritz on folded long
+waves with one real factorisation for all wave vectors, an error estimate per wave vector and this
+shift-invert path as fallback.
 """
 
 from __future__ import annotations
@@ -61,8 +64,9 @@ DENSE_LIMIT = 1500
 MODES_LIMIT = 2_000_000
 #: Shift of the sparse solver: ``sigma = -SHIFT * mean(diag(Kt))``.
 SHIFT = 1e-7
-#: DOFs from which method='auto' takes the subspace path (docs/dispersion.md, "Performance")
-SUBSPACE_MIN_DOFS = 300_000
+#: DOFs from which method='auto' takes the subspace path; None: never (docs/dispersion.md, "Performance":
+#: it is accepted within its tolerance only on the tiled 1e5 cell, not measured on a packing of that size)
+SUBSPACE_MIN_DOFS = None
 
 
 @dataclass(frozen=True)
@@ -343,14 +347,14 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     rho : grain density in kg/m^3 (default 2650).
     n_branches : number of branches (at most the number of active DOFs).
     return_modes : keep the mode vectors (default: only when ``m * n_dofs <= 2e6``).
-    method : 'auto' (dense up to ``dense_limit`` DOFs, 'subspace' from ``subspace_min_dofs`` DOFs when the
-        cell has exactly two acoustic branches, 'sparse' between), 'dense', 'sparse' (shift-invert, one
+    method : 'auto' (dense up to ``dense_limit`` DOFs, else 'sparse'; 'subspace' from ``subspace_min_dofs``
+        DOFs when that is given and the cell has exactly two acoustic branches), 'dense', 'sparse' (shift-invert, one
         complex factorisation per wave vector) or 'subspace' (Rayleigh-Ritz on folded long waves with one
         real factorisation for all wave vectors, :mod:`grainmech.runtime.mechanics.bloch_subspace`; a wave
         vector whose error estimate exceeds ``tol`` is solved by shift-invert; ``diagnostics['paths']``
         says which path each wave vector took).
     tol : accepted estimate of the relative error of omega of method 'subspace' (default ``SUBSPACE_TOL``).
-    subspace_min_dofs : DOFs from which 'auto' chooses 'subspace' (default ``SUBSPACE_MIN_DOFS``).
+    subspace_min_dofs : DOFs from which 'auto' chooses 'subspace' (default ``SUBSPACE_MIN_DOFS``, None: never).
     bloch : a prebuilt :func:`bloch_system` (then ``assembly`` and the constants are not used).
     solver : factorisation of the sparse path: 'splu' (SuperLU, one full complex factorisation per wave
         vector), 'cholmod' (CHOLMOD complex Cholesky, ordering and symbolic analysis made once for every
@@ -377,8 +381,8 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     if nb > nd:
         raise ValueError(f"n_branches = {nb} exceeds the {nd} degrees of freedom of the load-bearing assembly")
     use_dense = method == "dense" or (method == "auto" and nd <= dense_limit)
-    use_subspace = method == "subspace" or (method == "auto" and not use_dense and nd >= min_dofs
-                                            and bs.n_acoustic == 2 and bs.cell is not None)
+    use_subspace = method == "subspace" or (method == "auto" and not use_dense and min_dofs is not None
+                                            and nd >= min_dofs and bs.n_acoustic == 2 and bs.cell is not None)
     factor = None if use_dense else _ShiftInvertFactor(solver)
     # ARPACK (eigs) needs nb + 1 < ncv <= n - 1 (``_shift_invert``), so at most nd - 3 branches
     if not use_dense and nb >= nd - 2:
