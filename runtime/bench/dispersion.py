@@ -220,7 +220,7 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
             "solver": rows[-1]["dispersion"][rows[-1]["solver"]]["method"],
             "from_n_wavevectors": rows[-1]["n_wavevectors"],
             "per_wavevector_s_by_solver": {s: v["per_wavevector_s"] for s, v in rows[-1]["dispersion"].items()},
-            "pass": None if t32 is None else bool(t32 < GOAL_SECONDS)}},
+            "under_goal": None if t32 is None else bool(t32 < GOAL_SECONDS)}},
         "long_wave_within_2x_of_identify_C_M": {
             "ratio_largest": ratios[-1], "ratios": ratios, "n_grains": [int(x) for x in N],
             "ratios_by_solver": [r["ratio_by_solver"] for r in rows],
