@@ -1,0 +1,269 @@
+"""Dispersion of large cells by Rayleigh-Ritz on folded long waves: one real factorisation for all wave vectors.
+
+The problem is ``K(k) U = omega^2 M U`` of :mod:`grainmech.runtime.mechanics.dispersion`.  Three exact
+facts and one approximation make its lowest branches cheap when the cell is much larger than a grain.
+
+1. Reduction to the first Brillouin zone.  With ``G`` a reciprocal vector of the cell (``G.a = 2 pi n``
+   for every cell vector ``a``) and ``D_G = diag(exp(i G.x_g))`` (each grain's phase on its DOFs),
+   ``l_c - (x_b - x_a)`` is a cell vector, so ``B(k + G) = P^H B(k) D_G`` with ``P`` the diagonal phase
+   ``exp(i G.x_a)`` of each contact row, and
+
+       K(k_r + G) = D_G^H K(k_r) D_G,     U(k) = D_G^H U(k_r)                    (exact).
+
+   ``k`` is reduced to ``k_r = k - G_0`` with ``G_0`` the nearest reciprocal vector; the spectrum is
+   that of ``K(k_r)``, whose contact phases are ``|k_r.l_c| <= pi |l| / L`` (small).
+2. Folded long waves.  For a cell much larger than a grain the lowest modes at ``k_r`` are the
+   acoustic waves of wave vector ``q = k_r + G`` for the few ``G`` with the smallest ``|q|``.  In the
+   gauge of ``K(q)`` such a mode is ``E a + y_1(q) a + y_2(q) a + O(q^3)`` (``E`` the uniform
+   translations, ``a`` the polarisation): the Schur complement of :mod:`.longwave` gives, with its
+   reduced resolvent ``R_0`` and ``X_1 = R_0 K_1 E``, ``X_2 = R_0 K_2 E``, ``Z = R_0 K_1 X_1``,
+
+       y_1 = -X_1(q),    y_2 = Z(q) - X_2(q)                    (polynomials in q, degree 1 and 2),
+
+   k-independent correctors computed once with the real factorisation of the periodic
+   identification (16 real solves, the same as :func:`.longwave.long_wave`).  In the gauge of
+   ``K(k_r)`` the mode is ``D_G (E + y_1(q) + y_2(q)) a``: two basis columns per ``G``.  The ``G`` are
+   those whose lowest Christoffel estimate ``eig(H_2(q))/m`` is at most ``margin`` times the
+   ``n_b``-th smallest estimate over all ``G``.
+3. Rayleigh-Ritz.  No ``K(k)`` is assembled: ``W = B(k_r) V = B_a V + Phi(k_r) B_b V`` (fixed sparse
+   matrices, the phase per contact row) gives ``V^H K V = W^H D W``, and ``K`` is applied only to
+   the ``n_b`` Ritz vectors (``B(k_r)^H D W c``).  The Ritz values ``theta_i`` of
+   ``V^H K V c = theta V^H M V c`` are upper bounds of the eigenvalues ``lambda_i`` (Courant-Fischer).
+4. A-posteriori estimate and one refinement.  With ``r_i = K u_i - theta_i M u_i`` and the same real
+   factorisation as preconditioner, ``p_i = R_0 r_i``; for an error in the stiff modes
+   ``r_i^H R_0 r_i ~ theta_i - lambda_i``, so ``est_i = r_i^H p_i / theta_i`` estimates the relative
+   error of ``theta_i`` (measured: 0.9-1.05 times the true one).  Rayleigh-Ritz on ``[V, p]``
+   gives ``theta'_i`` with ``lambda_i <= theta'_i <= theta_i`` (interlacing), so ``est_i`` also
+   bounds the error of the refined values, which are typically 1e2 times better.  A wave vector is
+   accepted when ``max_i est_i / 2`` (the relative error of ``omega``) is at most ``tol``; otherwise
+   the caller solves it exactly (shift-invert), so the result is always within the tolerance.
+
+What it cannot see: a mode that is not a long wave (an optical branch of a small cell, a
+quasi-localised soft mode of a packing) and lies below the ``n_b``-th Ritz value is missed, not
+estimated.  The method is for cells whose ``n_b`` lowest modes are folded acoustic waves; the
+tests compare the full lowest set with dense ``eigh`` (docs/dispersion.md, "Performance").
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.longwave import _Expansion, _inner, _sum
+
+#: accepted estimate of the relative error of omega (``max_i est_i / 2``)
+SUBSPACE_TOL = 1e-5
+#: G kept when its lowest Christoffel estimate is at most MARGIN times the n_b-th smallest
+MARGIN = 2.0
+
+
+def reciprocal(cell: np.ndarray) -> np.ndarray:
+    """[2, 2] reciprocal basis, columns ``b_j`` with ``a_i . b_j = 2 pi delta_ij`` (``a_i`` the cell's columns)."""
+    return 2.0 * np.pi * np.linalg.inv(np.asarray(cell, dtype=float)).T
+
+
+def reduce_to_zone(k: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(G_0, k_r)`` [2] each: ``k = k_r + G_0`` with ``G_0`` the reciprocal vector nearest to ``k`` (1/mm)."""
+    f = np.round(np.linalg.solve(b, k))
+    cand = (f[None, :] + np.array([[i, j] for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=float)) @ b.T
+    d = np.sum((k[None, :] - cand) ** 2, axis=1)
+    G0 = cand[int(np.argmin(d))]
+    return G0, k - G0
+
+
+class FoldedWaves:
+    """Correctors and factor shared by every wave vector (built once for one :class:`BlochSystem`).
+
+    ``bs`` : the Bloch system, with its ``cell``; ``solver`` : the real factorisation as ``identify``.
+    Attributes: ``Y1i`` [nd, 2, 2] (``y_1 = i Y1i q``), ``Y2`` [nd, 2, 3] (on q1^2, q1 q2, q2^2): the
+    correctors; ``H2`` [3, 2, 2] the Christoffel matrix ``H_2(q)`` on the same monomials (kN/mm);
+    ``m`` the cell's translational mass, kN s^2/mm; ``b`` [2, 2] the reciprocal basis (columns).
+    """
+
+    def __init__(self, bs, solver: str = "auto", margin: float = MARGIN):
+        t0 = time.perf_counter()
+        if bs.cell is None:
+            raise ValueError("method='subspace' needs the Bloch system's cell (build it with bloch_system)")
+        if bs.n_acoustic != 2:
+            raise ValueError("method='subspace': K(0) has a uniform-rotation null mode (rotations kept, no contact "
+                             "has K_s); the folded long waves need exactly the two translational acoustic branches")
+        if not (np.isfinite(margin) and margin >= 1.0):
+            raise ValueError(f"margin must be a finite number >= 1, got {margin!r}")
+        self.bs = bs
+        self.margin = float(margin)
+        system = bs.system
+        exp = ex.make_experiment(system, "C_M", "periodic")
+        self.factor = ex.FactorCache(system, solver).get(exp)
+        self.x = _Expansion(bs, self.factor, ~exp.prescribed)
+        x = self.x
+        E = {(0, 0): x.E.astype(complex)}
+        W1, W2 = x.K(1, E), x.K(2, E)
+        X1 = x.R0(W1)
+        X2 = x.R0(W2)
+        Z = x.R0(x.K(1, X1))
+        H2 = _sum((1, _inner(E, x.K(2, E))), (-1, _inner(X1, W1)))
+        zero = np.zeros((bs.n_dofs, 2), dtype=complex)
+        Y1 = np.stack([-X1.get(m, zero) for m in ((1, 0), (0, 1))], axis=-1)                # [nd, 2, 2]
+        Y2 = np.stack([Z.get(m, zero) - X2.get(m, zero) for m in ((2, 0), (1, 1), (0, 2))], axis=-1)
+        # K_1 is imaginary and K_2 real (B_p carries i^p), R_0 real: y_1 is imaginary, y_2 real
+        for what, part, rest in (("y_1", Y1.imag, Y1.real), ("y_2", Y2.real, Y2.imag)):
+            if np.abs(rest).max() > 1e-10 * max(np.abs(part).max(), 1e-300):  # pragma: no cover - algebra
+                raise RuntimeError(f"the corrector {what} is not of the expected phase")
+        self.Y1i = np.ascontiguousarray(Y1.imag)     # [nd, 2, 2]: y_1(q) = i Y1i q (monomials q1, q2)
+        self.Y2 = np.ascontiguousarray(Y2.real)      # [nd, 2, 3]: y_2(q) on the monomials q1^2, q1 q2, q2^2
+        self.H2 = np.stack([H2.get(m, np.zeros((2, 2))).real for m in ((2, 0), (1, 1), (0, 2))])
+        self.E = x.E
+        self.m = x.m
+        self.b = reciprocal(bs.cell)
+        grain = system.dofs // 3
+        self.pos = system.centres[grain]
+        nc3 = bs.B_a.shape[0]
+        self._nc3 = nc3
+        # complex copies: the products with the complex bases then need no casts or real/imaginary splits
+        self.Bab = sp.vstack([bs.B_a, bs.B_b]).tocsr().astype(complex)   # [6 nc, nd]: both ends in one product
+        self.BabT = self.Bab.T.tocsr()
+        self.D = system.D.astype(complex)
+        self._free = np.flatnonzero(~exp.prescribed)
+        self._t = [np.flatnonzero(bs.kind == j) for j in (0, 1)]     # the u1, u2 rows (E's columns)
+        # the gauge identity needs l_c - (x_b - x_a) to be a cell vector for every contact
+        c = system.contacts
+        jump = (c.l - (system.centres[c.b] - system.centres[c.a])) @ self.b / (2 * np.pi)
+        if not np.allclose(jump, np.round(jump), atol=1e-8):
+            raise ValueError("method='subspace': a branch vector is not x_b - x_a plus a cell vector")
+        self.setup_seconds = time.perf_counter() - t0
+        self.n_setup_solves = int(x.n_solves)
+
+    # ---- basis -------------------------------------------------------------------------------------
+
+    def _estimates(self, q: np.ndarray) -> np.ndarray:
+        """[g, 2] Christoffel estimates ``eig(H_2(q))/m`` (omega^2 of the two acoustic waves at ``q`` [g, 2])."""
+        H = (q[:, 0, None, None] ** 2 * self.H2[0] + (q[:, 0] * q[:, 1])[:, None, None] * self.H2[1]
+             + q[:, 1, None, None] ** 2 * self.H2[2])
+        return np.linalg.eigvalsh(H) / self.m
+
+    def select(self, k_r: np.ndarray, nb: int) -> np.ndarray:
+        """[g, 2] the reciprocal vectors ``G`` of the basis at ``k_r`` (module docstring, point 2)."""
+        R = max(2, int(np.ceil(np.sqrt(nb))))
+        while True:
+            i = np.arange(-R, R + 1, dtype=float)
+            idx = np.stack(np.meshgrid(i, i, indexing="ij"), axis=-1).reshape(-1, 2)
+            G = idx @ self.b.T
+            est = self._estimates(k_r[None, :] + G)
+            cut = self.margin * np.sort(est.ravel())[nb - 1]
+            keep = est[:, 0] <= cut
+            # every kept G strictly inside the window, and the window's edge above the cut: complete
+            if np.all(np.abs(idx[keep]).max(axis=1) < R) and np.all(est[np.abs(idx).max(axis=1) == R, 0] > cut):
+                return G[keep]
+            R *= 2
+
+    def basis(self, k_r: np.ndarray, G: np.ndarray) -> np.ndarray:
+        """[nd, 2 g] complex: ``D_G (E + y_1(q) + y_2(q))`` for each ``G`` [g, 2], ``q = k_r + G``."""
+        q = k_r[None, :] + G
+        nd, g = self.E.shape[0], G.shape[0]
+        Y1, Y2 = self.Y1i, self.Y2
+        re = (self.E[:, :, None] + Y2[:, :, 0, None] * (q[:, 0] ** 2) + Y2[:, :, 1, None] * (q[:, 0] * q[:, 1])
+              + Y2[:, :, 2, None] * (q[:, 1] ** 2))                                  # [nd, 2, g]
+        im = Y1[:, :, 0, None] * q[:, 0] + Y1[:, :, 1, None] * q[:, 1]
+        arg = self.pos[:, 0, None] * G[:, 0] + self.pos[:, 1, None] * G[:, 1]        # [nd, g]
+        c, s = np.cos(arg)[:, None, :], np.sin(arg)[:, None, :]
+        V = np.empty((nd, g, 2), dtype=complex)
+        Vt = V.transpose(0, 2, 1)
+        Vt.real = re * c - im * s
+        Vt.imag = re * s + im * c
+        return V.reshape(nd, 2 * g)
+
+    # ---- Rayleigh-Ritz in contact space ---------------------------------------------------------------
+
+    def _W(self, phase: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """``B(k_r) X = B_a X + Phi B_b X`` [3 nc, c]."""
+        Y = self.Bab @ X
+        W = Y[self._nc3:]
+        W *= phase[:, None]
+        W += Y[: self._nc3]
+        return W
+
+    def _BH(self, phase: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """``B(k_r)^H F = B_a^T F + B_b^T conj(Phi) F`` [nd, c] for contact-space ``F`` [3 nc, c]."""
+        return self.BabT @ np.concatenate([F, np.conj(phase)[:, None] * F], axis=0)
+
+    @staticmethod
+    def _gram(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """``X^H Y`` [a, b] for C-ordered ``X`` [n, a], ``Y`` [n, b] without a conjugated copy of ``X``:
+        BLAS computes ``(X^H Y)^T = Y^T conj(X)`` on the Fortran views ``Y.T``, ``X.T``."""
+        from scipy.linalg.blas import zgemm
+
+        X = np.ascontiguousarray(X, dtype=complex)
+        Y = np.ascontiguousarray(Y, dtype=complex)
+        return zgemm(1.0, Y.T, X.T, trans_b=2).T
+
+    def _R0(self, R: np.ndarray) -> np.ndarray:
+        """``R_0 R`` [nd, c] (as :meth:`.longwave._Expansion.R0`): remove ``M E`` from ``R``, solve the pinned
+        ``K_0`` (real factor: real and imaginary parts), remove the mass-weighted mean translation."""
+        mass, m, c = self.bs.mass, self.m, R.shape[1]
+        R = R.copy()
+        for t in self._t:                                  # r - M E (E^T r) / m, E^T r = column sums over t
+            R[t] -= mass[t, None] * (R[t].sum(axis=0) / m)
+        rr = R[self._free]
+        sol = self.factor.solve(np.concatenate([rr.real, rr.imag], axis=1))
+        X = np.zeros_like(R)
+        X[self._free] = sol[:, :c] + 1j * sol[:, c:]
+        for t in self._t:                                  # x - E (E^T M x) / m
+            X[t] -= (mass[t, None] * X[t]).sum(axis=0) / m
+        return X
+
+    @staticmethod
+    def _ritz(A: np.ndarray, Mg: np.ndarray):
+        """Rayleigh-Ritz of the pencil ``(A, Mg)``: all Ritz values ascending, the coefficients [c, r]."""
+        s = 1.0 / np.sqrt(np.real(np.diag(Mg)))                 # column scaling: E and correctors differ in size
+        A = s[:, None] * (0.5 * (A + A.conj().T)) * s[None, :]
+        Mg = s[:, None] * (0.5 * (Mg + Mg.conj().T)) * s[None, :]
+        w, Q = np.linalg.eigh(Mg)
+        keep = w > 1e-12 * w.max()                              # drop (near-)dependent directions
+        T = Q[:, keep] / np.sqrt(w[keep])
+        theta, C = np.linalg.eigh(T.conj().T @ A @ T)
+        return theta, s[:, None] * (T @ C)
+
+    def solve(self, k_r: np.ndarray, nb: int):
+        """The ``nb`` lowest eigenpairs of ``K(k_r) u = lambda M u`` (``k_r`` in the first zone).
+
+        Returns ``(theta [nb], U [nd, nb] with U^H M U = 1, est [nb], info)``: ``theta`` the refined
+        Ritz values, ``est`` the estimate of the relative error of the unrefined ones (which bounds
+        the refined ones' error, module docstring point 4), ``info`` sizes.  ``K(k_r) V`` is never
+        formed: ``V^H K V = W^H D W`` with ``W = B(k_r) V`` (contact space), and ``K`` is applied
+        to the ``nb`` Ritz vectors only.
+        """
+        bs = self.bs
+        mass = bs.mass
+        G = self.select(k_r, nb)
+        V = self.basis(k_r, G)
+        phase = np.repeat(np.exp(1j * (bs.l @ k_r)), 3)
+        W = self._W(phase, V)
+        DW = self.D @ W
+        MV = mass[:, None] * V
+        A, Mg = self._gram(W, DW), self._gram(V, MV)
+        theta, C = self._ritz(A, Mg)
+        if theta.size < nb:
+            raise FloatingPointError(f"the folded-wave basis has rank {theta.size} < {nb} branches")
+        th, C = theta[:nb], C[:, :nb]
+        R = self._BH(phase, DW @ C) - th[None, :] * (MV @ C)
+        P = self._R0(R)
+        rPr = np.real(np.sum(R.conj() * P, axis=0))
+        scale = max(float(np.max(np.abs(th))), 1e-300)
+        est = np.where(th > 1e-12 * scale, np.abs(rPr) / np.where(th > 0, th, 1.0), 0.0)
+        # refinement: Rayleigh-Ritz on [V, P]
+        WP = self._W(phase, P)
+        DWP = self.D @ WP
+        MP = mass[:, None] * P
+        WhDP = self._gram(W, DWP)
+        VhMP = self._gram(V, MP)
+        A2 = np.block([[A, WhDP], [WhDP.conj().T, self._gram(WP, DWP)]])
+        M2 = np.block([[Mg, VhMP], [VhMP.conj().T, self._gram(P, MP)]])
+        theta2, C2 = self._ritz(A2, M2)
+        m = V.shape[1]
+        U2 = V @ C2[:m, :nb] + P @ C2[m:, :nb]
+        U2 /= np.sqrt(np.real(np.sum(U2.conj() * (mass[:, None] * U2), axis=0)))[None, :]
+        info = {"n_G": int(G.shape[0]), "basis_columns": int(m)}
+        return theta2[:nb], U2, est, info
