@@ -22,3 +22,61 @@ def test_sparse_path_converges_twelve_branches_of_a_packing_to_round_off():
     s = dispersion(a, k, method="sparse", solver="splu", **kw)
     assert "shift-invert" in s.diagnostics["method"]
     np.testing.assert_allclose(s.omega, d.omega, rtol=1e-10, atol=1e-10 * d.omega.max())
+
+
+def _hermitian_pd(n, seed, extra=()):
+    """A complex Hermitian positive definite sparse matrix [n, n] (a shifted tridiagonal Bloch-like
+    pattern, plus the off-diagonal pairs ``extra``), built by hand."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(seed)
+    off = rng.normal(size=n - 1) + 1j * rng.normal(size=n - 1)
+    T = sp.diags([off.conj(), off], [-1, 1], shape=(n, n), format="lil")
+    for i, j in extra:
+        T[i, j], T[j, i] = 0.5j, -0.5j
+    return sp.csc_matrix(T + sp.eye(n) * (2.0 + 2.0 * np.abs(T).sum(axis=1).A.ravel().max()))
+
+
+def test_cholmod_factor_is_analysed_again_for_each_new_pattern():
+    """The symbolic analysis is made once per sparsity pattern (the diagnostics' ``symbolic_analyses``):
+    the same pattern twice, then two other patterns, gives 3 analyses, each factor solving its own matrix
+    (checked against the dense ``numpy.linalg.solve``)."""
+    import pytest
+
+    pytest.importorskip("sksparse.cholmod")
+    from grainmech.runtime.mechanics.dispersion import _ShiftInvertFactor
+
+    f = _ShiftInvertFactor("cholmod")
+    b = np.arange(1.0, 41.0) + 1j
+    for A in (_hermitian_pd(40, 1), _hermitian_pd(40, 2), _hermitian_pd(40, 3, [(0, 5)]),
+              _hermitian_pd(40, 4, [(0, 5), (3, 30)])):
+        solve = f(A.copy())
+        np.testing.assert_allclose(solve(b), np.linalg.solve(A.toarray(), b), rtol=1e-12)
+    assert f.n_analyses == 3
+
+
+def test_a_cholmod_factor_that_does_not_solve_its_matrix_is_refused(monkeypatch):
+    """The check after each CHOLMOD factorisation: a factor whose solves are off by 1e-6 (relative, far
+    above round-off, below any visible change of the omegas) raises, naming the residual and the
+    way out, before any eigenvalue is computed from it."""
+    import pytest
+
+    cholmod = pytest.importorskip("sksparse.cholmod")
+    from grainmech.runtime.mechanics.dispersion import _ShiftInvertFactor
+
+    real_analyze = cholmod.analyze
+
+    class Off:
+        def __init__(self, symbolic):
+            self.symbolic = symbolic
+
+        def cholesky_inplace(self, A):
+            self.symbolic.cholesky_inplace(A)
+
+        def __call__(self, b):
+            return self.symbolic(b) * (1.0 + 1e-6)
+
+    monkeypatch.setattr(cholmod, "analyze", lambda A, **kw: Off(real_analyze(A, **kw)))
+    with pytest.raises(FloatingPointError, match=r"CHOLMOD factorisation of K\(k\) - sigma I solves with "
+                                                 r"relative residual 1\.0e-06; use solver='splu'"):
+        _ShiftInvertFactor("cholmod")(_hermitian_pd(40, 1))
