@@ -169,6 +169,16 @@ def _direction_py(g, S, Y, ZS, head, count, alphas, p):
     return _dot(g, p)
 
 
+def _offsets_py(keys, count, nbins):
+    """[nbins + 1] the first index of each bin in a counting sort of ``keys[:count]`` (values in [0, nbins))."""
+    start = np.zeros(nbins + 1, np.int64)
+    for t in range(count):
+        start[keys[t] + 1] += 1
+    for c in range(nbins):
+        start[c + 1] += start[c]
+    return start
+
+
 def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_shift):
     """The neighbour list by a cell list, for ``soft._Soft``: pairs ``i < j`` with ``e |d| < R_i + R_j +
     skin``, ``d = x_j - x_i + shift`` at the nearest image (``shift = -L0 rint((x_j - x_i) / L0)``,
@@ -196,11 +206,7 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
             q = min(max(q, 0), m - 1)
             c = c * m + q
         cell[a] = c
-    start = np.zeros(ncell + 1, np.int64)
-    for a in range(n):
-        start[cell[a] + 1] += 1
-    for c in range(ncell):
-        start[c + 1] += start[c]
+    start = _offsets(cell, n, ncell)
     fill = start[:-1].copy()
     members = np.empty(n, np.int64)
     for a in range(n):
@@ -258,11 +264,7 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
                         tj[count] = b
                         count += 1
     # by i (counting sort), by j within each i (insertion into runs of a few pairs): the tree's order
-    off = np.zeros(n + 1, np.int64)
-    for t in range(count):
-        off[ti[t] + 1] += 1
-    for a in range(n):
-        off[a + 1] += off[a]
+    off = _offsets(ti, count, n)
     end = off[:-1].copy()
     for t in range(count):
         a, b = ti[t], tj[t]
@@ -285,9 +287,10 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
 #: the compiled kernels, by public name, and the plain functions they are compiled from
 _SOURCES = {"absmax": _absmax_py, "contact_forces": _forces_py, "max_move": _max_move_py,
             "neighbour_list": _neighbour_list_py, "direction": _direction_py}
-_HELPERS = {"_dot": _dot_py, "_two_loop_first": _two_loop_first_py, "_two_loop_second": _two_loop_second_py}
+_HELPERS = {"_dot": _dot_py, "_offsets": _offsets_py, "_two_loop_first": _two_loop_first_py,
+            "_two_loop_second": _two_loop_second_py}
 #: the plain helpers stand in until compilation (the plain functions above call them by these names)
-_dot, _two_loop_first, _two_loop_second = _dot_py, _two_loop_first_py, _two_loop_second_py
+_dot, _offsets, _two_loop_first, _two_loop_second = _dot_py, _offsets_py, _two_loop_first_py, _two_loop_second_py
 
 
 def _compile() -> None:
