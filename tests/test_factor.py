@@ -12,6 +12,8 @@ import scipy.sparse as sp
 from grainmech.runtime.mechanics import factor
 from grainmech.runtime.mechanics.factor import Factor, FactorCache, FloppyModeError
 
+needs_cholmod = pytest.mark.skipif(not factor.cholmod_available(), reason="scikit-sparse (CHOLMOD) not installed")
+
 TAIL = (". The load-bearing assembly has a floppy mode (a mechanism); add contacts or shear/rotational "
         "stiffness, or remove those grains.")
 
@@ -160,21 +162,28 @@ def test_null_mode_positions_by_hand():
     assert list(factor._null_mode(sp.csc_matrix(np.eye(5) - np.outer(v, v) / (v @ v)))) == [0, 1, 2, 3, 4]
 
 
-@pytest.mark.parametrize("delta, floppy", [(1e-13, True), (1e-11, False)])
-def test_the_pivot_test_is_on_the_jacobi_scaled_matrix_at_1e_12(delta, floppy):
+@pytest.mark.parametrize("solver, delta, floppy", [
+    ("splu", 1e-13, True), ("splu", 1e-11, False),
+    pytest.param("cholmod", 1e-13, True, marks=needs_cholmod),
+    pytest.param("cholmod", 1e-9, False, marks=needs_cholmod)])
+def test_the_pivot_test_is_on_the_jacobi_scaled_matrix_at_1e_12(solver, delta, floppy):
     # the block 1e6 [[1, 1 - delta], [1 - delta, 1]] (scaled: [[1, 1 - delta], ...]) has the scaled pivot
-    # 1 - (1 - delta)^2 = 2 delta: 2e-13 is below PIVOT_TOL = 1e-12, 2e-11 is not (unscaled it would be 2e-5)
+    # 1 - (1 - delta)^2 = 2 delta: 2e-13 is below PIVOT_TOL = 1e-12, 2e-11 is not (unscaled it would be 2e-5);
+    # for CHOLMOD the pivot is the square of L's diagonal entry (at 2e-11, conditioning 1e11, CHOLMOD's
+    # residual 2e-7 is refused by the residual bound; 2e-9 solves to it)
     K = _with_block(8, 4, 1e6 * np.array([[1.0, 1.0 - delta], [1.0 - delta, 1.0]]))
+    name = {"splu": "SuperLU", "cholmod": "CHOLMOD"}[solver]
     if floppy:
         with pytest.raises(FloppyModeError) as info:
-            Factor(K, "splu", dofs_per_grain=1)
+            Factor(K, solver, dofs_per_grain=1)
         msg = str(info.value)
-        assert msg.startswith("the stiffness matrix of the 8 free DOFs is singular (SuperLU pivots of the "
+        assert msg.startswith(f"the stiffness matrix of the 8 free DOFs is singular ({name} pivots of the "
                               "Jacobi-scaled matrix below 1e-12): 1 near-zero pivot(s) at DOFs of grain(s) ")
         assert msg.endswith(TAIL)
         assert msg[:-len(TAIL)].rsplit(" ", 1)[1] in ("4", "5")   # one DOF of the block, by its original index
     else:
-        f = Factor(K, "splu", dofs_per_grain=1)
+        f = Factor(K, solver, dofs_per_grain=1)
+        assert f.solver == solver
         b = np.ones(8)
         np.testing.assert_allclose(f.apply(f.solve(b)), b, rtol=0, atol=1e-8)
 
@@ -290,7 +299,6 @@ def test_factor_cache_one_factor_per_partition_and_cg_gets_the_rigid_aggregates(
                                atol=1e-14)
 
 
-needs_cholmod = pytest.mark.skipif(not factor.cholmod_available(), reason="scikit-sparse (CHOLMOD) not installed")
 
 
 @needs_cholmod
@@ -303,26 +311,6 @@ def test_cholmod_names_the_null_mode_of_a_matrix_that_is_not_positive_definite()
     msg = str(info.value)
     assert msg.startswith("the stiffness matrix of the 8 free DOFs is singular (CHOLMOD: ")
     assert msg.endswith("): a null mode (shifted inverse iteration) moving grain(s) 4, 5" + TAIL)
-
-
-@needs_cholmod
-@pytest.mark.parametrize("delta, floppy", [(1e-13, True), (1e-9, False)])
-def test_cholmod_pivot_test_is_on_the_jacobi_scaled_matrix_at_1e_12(delta, floppy):
-    # as for SuperLU: the scaled pivot of the block is 2 delta, the square of L's diagonal entry (at 2e-11,
-    # conditioning 1e11, CHOLMOD's residual 2e-7 is refused by the residual bound; 2e-9 solves to it)
-    K = _with_block(8, 4, 1e6 * np.array([[1.0, 1.0 - delta], [1.0 - delta, 1.0]]))
-    if floppy:
-        with pytest.raises(FloppyModeError) as info:
-            Factor(K, "cholmod", dofs_per_grain=1)
-        msg = str(info.value)
-        assert msg.startswith("the stiffness matrix of the 8 free DOFs is singular (CHOLMOD pivots of the "
-                              "Jacobi-scaled matrix below 1e-12): 1 near-zero pivot(s) at DOFs of grain(s) ")
-        assert msg.endswith(TAIL) and msg[:-len(TAIL)].rsplit(" ", 1)[1] in ("4", "5")
-    else:
-        f = Factor(K, "cholmod", dofs_per_grain=1)
-        assert f.solver == "cholmod"
-        b = np.arange(8.0)
-        np.testing.assert_allclose(f.solve(b), np.linalg.solve(K.toarray(), b), rtol=1e-5)
 
 
 def test_twenty_one_grains_are_cut_with_dots():
