@@ -126,8 +126,6 @@ class FoldedWaves:
         self.Bab = sp.vstack([bs.B_a, bs.B_b]).tocsr().astype(complex)   # [6 nc, nd]: both ends in one product
         self.BabT = self.Bab.T.tocsr()
         self.D = system.D.astype(complex)
-        self._free = np.flatnonzero(~exp.prescribed)
-        self._t = [np.flatnonzero(bs.kind == j) for j in (0, 1)]     # the u1, u2 rows (E's columns)
         # the gauge identity needs l_c - (x_b - x_a) to be a cell vector for every contact
         c = system.contacts
         jump = (c.l - (system.centres[c.b] - system.centres[c.a])) @ self.b / (2 * np.pi)
@@ -199,21 +197,6 @@ class FoldedWaves:
         Y = np.ascontiguousarray(Y, dtype=complex)
         return zgemm(1.0, Y.T, X.T, trans_b=2).T
 
-    def _R0(self, R: np.ndarray) -> np.ndarray:
-        """``R_0 R`` [nd, c] (as :meth:`.longwave._Expansion.R0`): remove ``M E`` from ``R``, solve the pinned
-        ``K_0`` (real factor: real and imaginary parts), remove the mass-weighted mean translation."""
-        mass, m, c = self.bs.mass, self.m, R.shape[1]
-        R = R.copy()
-        for t in self._t:                                  # r - M E (E^T r) / m, E^T r = column sums over t
-            R[t] -= mass[t, None] * (R[t].sum(axis=0) / m)
-        rr = R[self._free]
-        sol = self.factor.solve(np.concatenate([rr.real, rr.imag], axis=1))
-        X = np.zeros_like(R)
-        X[self._free] = sol[:, :c] + 1j * sol[:, c:]
-        for t in self._t:                                  # x - E (E^T M x) / m
-            X[t] -= (mass[t, None] * X[t]).sum(axis=0) / m
-        return X
-
     @staticmethod
     def _ritz(A: np.ndarray, Mg: np.ndarray):
         """Rayleigh-Ritz of the pencil ``(A, Mg)``: all Ritz values ascending, the coefficients [c, r]."""
@@ -249,7 +232,7 @@ class FoldedWaves:
             raise FloatingPointError(f"the folded-wave basis has rank {theta.size} < {nb} branches")
         th, C = theta[:nb], C[:, :nb]
         R = self._BH(phase, DW @ C) - th[None, :] * (MV @ C)
-        P = self._R0(R)
+        P = self.x.R0({(0, 0): R})[(0, 0)]     # the long-wave expansion's reduced resolvent
         rPr = np.real(np.sum(R.conj() * P, axis=0))
         scale = max(float(np.max(np.abs(th))), 1e-300)
         est = np.where(th > 1e-12 * scale, np.abs(rPr) / np.where(th > 0, th, 1.0), 0.0)
