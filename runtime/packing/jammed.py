@@ -45,7 +45,9 @@ QUENCH_TOL = {2: 1e-2, 3: 1e-2}
 #: 3-D stiffness fills in far more than in 2-D (SuperLU, MMD: 0.1 s at 500 spheres, 8 s at 4000,
 #: 120 s at 13 500); above it the finish is L-BFGS alone.  2-D packings always use Newton.
 NEWTON_MAX_DOF_3D = 6000
-#: rounds of (pressure stage, fixed-cell finish) while the finish leaves the overlap window of 1.5x
+#: the finished packing's mean overlap must lie within this factor of the target (``overlap``)
+OVERLAP_WINDOW = 1.5
+#: rounds of (pressure stage, fixed-cell finish) while the finish leaves the overlap window
 FINISH_ROUNDS = 3
 #: the fewest spheres of spheres(): a cubic cell must hold twice the largest contact distance
 MIN_SPHERES = 64
@@ -268,7 +270,7 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
             x = xt * float(np.exp(lam))
             sys = _Soft(radii, L, dim, kernel)
             x, st = finish(sys, x)
-            if abs(np.log(st.overlap / overlap)) <= np.log(1.5) or rounds == FINISH_ROUNDS - 1:
+            if abs(np.log(st.overlap / overlap)) <= np.log(OVERLAP_WINDOW) or rounds == FINISH_ROUNDS - 1:
                 break
             # the fixed-cell finish settled into a network of another overlap (contacts opened while it
             # searched without the pressure): back to the pressure stage from there, P rescaled
@@ -277,8 +279,8 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
             P *= overlap / st.overlap
     if phi_target is not None:
         x, st = finish(sys, x)
-    if phi_target is None and abs(np.log(st.overlap / overlap)) > np.log(1.5):
-        raise RuntimeError(f"{name}: overlap {st.overlap:.3e} is not within 1.5x of {overlap} "
+    if phi_target is None and abs(np.log(st.overlap / overlap)) > np.log(OVERLAP_WINDOW):
+        raise RuntimeError(f"{name}: overlap {st.overlap:.3e} is not within {OVERLAP_WINDOW:g}x of {overlap} "
                            f"after {FINISH_ROUNDS} rounds of the pressure stage and the finish")
     centres = np.mod(x, L)
     centres[centres >= L] = 0.0
