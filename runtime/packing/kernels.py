@@ -235,6 +235,12 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
     tj = np.empty(cap, np.int64)
     q = np.empty(dim, np.int64)
     count = 0
+    # the candidate test without a division or a square root per pair: the image by a product with
+    # 1 / L0 (it differs from the quotient's only where a component is L0 / 2 away, beyond the
+    # cut-off either way), and the squared distance against a bound loose by 1e-9, so that the exact
+    # test below runs on the few pairs near the cut-off only and decides as before: the same list
+    inv = 1.0 / L0
+    e2 = e * e
     for c0 in range(ncell):
         c = c0
         for k in range(dim):
@@ -255,9 +261,10 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
                     r2 = 0.0
                     for k in range(dim):
                         dk = xt[b, k] - xt[a, k]
-                        dk += -L0 * np.rint(dk / L0)
+                        dk -= L0 * np.rint(dk * inv)
                         r2 += dk * dk
-                    if e * np.sqrt(r2) < R[a] + R[b] + skin:
+                    s2 = R[a] + R[b] + skin
+                    if e2 * r2 < s2 * s2 * (1.0 + 1e-9) and e * np.sqrt(r2) < s2:
                         if count >= cap:
                             return -1
                         ti[count] = a
