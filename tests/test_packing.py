@@ -285,6 +285,21 @@ def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
     assert np.allclose(p, -H @ g, rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the fused store is numba's")
+@pytest.mark.parametrize("n", [1, 3, 8, 1001])
+def test_fused_pair_store_is_the_separate_passes(n):
+    # the L-BFGS pair of a step in one pass: the rows written are numpy's t * p and gn - g, and s . z
+    # is the kernel's own dot of the stored rows, bit for bit (so the packings do not change), and
+    # the exact dot to round-off
+    rng = np.random.default_rng(n)
+    p, gn, g = rng.standard_normal(n), rng.standard_normal(n), rng.standard_normal(n)
+    s, z = np.empty(n), np.empty(n)
+    zs = kernels.store_pair(0.37, p, gn, g, s, z)
+    assert np.array_equal(s, 0.37 * p) and np.array_equal(z, gn - g)
+    assert zs == kernels.dot(s, z)
+    assert zs == pytest.approx(float(np.sum((0.37 * p) * (gn - g))), rel=1e-12, abs=1e-14)
+
+
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the cell list is numba's")
 @pytest.mark.parametrize("dim, phi, n", [(2, 0.9, 300), (3, 0.7, 400), (2, 0.9, 24), (3, 0.7, 120)])
 def test_cell_list_finds_the_tree_pairs(dim, phi, n):

@@ -169,6 +169,29 @@ def _direction_py(g, S, Y, ZS, head, count, alphas, p):
     return _dot(g, p)
 
 
+def _store_pair_py(t, p, gn, g, s, z):
+    """The L-BFGS pair of a step in one pass: ``s = t p``, ``z = gn - g`` (rows of the ring, [n]) and
+    ``s . z``, summed as :func:`_dot_py` sums (the same four accumulators in the same order, so the
+    same value as ``_dot(s, z)`` after the stores)."""
+    n = p.shape[0]
+    s0 = s1 = s2 = s3 = 0.0
+    m = n - n % 4
+    for k in range(0, m, 4):
+        a0, a1, a2, a3 = t * p[k], t * p[k + 1], t * p[k + 2], t * p[k + 3]
+        b0, b1, b2, b3 = gn[k] - g[k], gn[k + 1] - g[k + 1], gn[k + 2] - g[k + 2], gn[k + 3] - g[k + 3]
+        s[k], s[k + 1], s[k + 2], s[k + 3] = a0, a1, a2, a3
+        z[k], z[k + 1], z[k + 2], z[k + 3] = b0, b1, b2, b3
+        s0 += a0 * b0
+        s1 += a1 * b1
+        s2 += a2 * b2
+        s3 += a3 * b3
+    for k in range(m, n):
+        a0, b0 = t * p[k], gn[k] - g[k]
+        s[k], z[k] = a0, b0
+        s0 += a0 * b0
+    return (s0 + s1) + (s2 + s3)
+
+
 def _offsets_py(keys, count, nbins):
     """[nbins + 1] the first index of each bin in a counting sort of ``keys[:count]`` (values in [0, nbins))."""
     start = np.zeros(nbins + 1, np.int64)
@@ -293,7 +316,7 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
 
 #: the compiled kernels, by public name, and the plain functions they are compiled from
 _SOURCES = {"absmax": _absmax_py, "contact_forces": _forces_py, "max_move": _max_move_py,
-            "neighbour_list": _neighbour_list_py, "direction": _direction_py}
+            "neighbour_list": _neighbour_list_py, "direction": _direction_py, "store_pair": _store_pair_py}
 _HELPERS = {"_dot": _dot_py, "_offsets": _offsets_py, "_two_loop_first": _two_loop_first_py,
             "_two_loop_second": _two_loop_second_py}
 #: the plain helpers stand in until compilation (the plain functions above call them by these names)

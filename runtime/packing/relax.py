@@ -95,9 +95,7 @@ class _Ring:
 
     def push(self, t: float, p: np.ndarray, gn: np.ndarray, g: np.ndarray) -> None:
         k = self.head
-        np.multiply(p, t, out=self.S[k])
-        np.subtract(gn, g, out=self.Y[k])
-        zs = kernels.dot(self.S[k], self.Y[k])
+        zs = kernels.store_pair(float(t), p, gn, g, self.S[k], self.Y[k])  # one pass instead of three
         if zs > 0:
             self.ZS[k] = zs
             self.head = (k + 1) % self.S.shape[0]
