@@ -29,10 +29,11 @@ def test_counts_follow_section_4_2(n, expected):
     assert tridisperse_counts(n).tolist() == expected
 
 
-@pytest.fixture(scope="module", params=["direct", "ladder"])
+@pytest.fixture(scope="module", params=[{}, {"protocol": "ladder"}, {"quench_tol": 0.1}],
+                ids=["direct", "ladder", "quench_tol=0.1"])
 def packing(request):
-    # the default protocol and the pressure ladder: the same jamming checks for both
-    return tridisperse(288, 7, tol=TOL, protocol=request.param)
+    # the default protocol, the pressure ladder and a looser quench: the same jamming checks for all
+    return tridisperse(288, 7, tol=TOL, **request.param)
 
 
 def _brute_force_network(a):
@@ -182,6 +183,24 @@ def test_pressure_ladder_is_reproducible_and_refuses_a_fixed_fraction():
     assert 'the default stays\n`protocol="direct"`' in docs
     with pytest.raises(ValueError, match="phi_target"):
         tridisperse(96, 3, protocol="ladder", phi_target=0.87)
+
+
+def test_quench_tolerance_option():
+    # quench_tol: seeded bit for bit; None is the dimension's QUENCH_TOL (the default packings unchanged);
+    # its jamming checks: the packing fixture; bad values refused with a named error
+    from grainmech.runtime.packing import jammed, spheres
+
+    a, b = tridisperse(96, 3, quench_tol=0.1), tridisperse(96, 3, quench_tol=0.1)
+    assert np.array_equal(a.centres, b.centres) and np.array_equal(a.cell, b.cell)
+    touch, delta, F = _brute_force_network(a)
+    assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
+    c = tridisperse(96, 3, quench_tol=jammed.QUENCH_TOL[2])
+    d = tridisperse(96, 3)
+    assert np.array_equal(c.centres, d.centres) and not np.array_equal(a.centres, d.centres)
+    for build in (tridisperse, spheres):
+        for bad in (0.0, 1.0, -0.1, True, "0.1", float("nan")):
+            with pytest.raises(ValueError, match="quench_tol"):
+                build(96, 3, quench_tol=bad)
 
 
 def test_newton_stiffness_is_the_derivative_of_the_forces():

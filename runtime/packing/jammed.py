@@ -61,7 +61,7 @@ def _side(radii: np.ndarray, phi: float, dim: int = 2) -> float:
 
 
 def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, kernel: str = "numpy",
-                  protocol: str = "direct") -> None:
+                  protocol: str = "direct", quench_tol=None) -> None:
     if isinstance(n_grains, bool) or int(n_grains) != n_grains or n_grains < n_min:
         raise ValueError(f"n_grains must be an integer >= {n_min}, got {n_grains!r}")
     check_grains(int(n_grains), "packing", identify=False)
@@ -73,6 +73,9 @@ def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, 
         raise ValueError(f"overlap must be in (0, 0.1), got {overlap!r}")
     if not (0 < tol < 1):
         raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+    if quench_tol is not None and (isinstance(quench_tol, bool) or not isinstance(quench_tol, (int, float))
+                                   or not (0 < quench_tol < 1)):
+        raise ValueError(f"quench_tol must be None or a residual in (0, 1), got {quench_tol!r}")
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     resolve(kernel)  # a named error for an unknown kernel, or numba asked for and absent
@@ -85,7 +88,8 @@ def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, 
 
 def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, overlap: float = 1e-4,
                 tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False,
-                solver: str = "lbfgs", kernel: str = "numpy", protocol: str = "direct") -> Assembly:
+                solver: str = "lbfgs", kernel: str = "numpy", protocol: str = "direct",
+                quench_tol: float | None = None) -> Assembly:
     """A jammed tridisperse periodic packing of Section 4.2, reproducible from ``seed``.
 
     Parameters
@@ -122,24 +126,29 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         then the same last relaxation and finish; other packings of the same statistics.
         Measured (numba kernel, overlap 1e-4): 1.2-2.2x faster at N = 4608 (seeds 1-4),
         0.7-1.5x at N = 1152 (docs/packing.md), so an option, not the default.
+    quench_tol : residual at which the quench from random centres stops (stage 1); None (default):
+        :data:`QUENCH_TOL` of the dimension (1e-2 for disks).  A looser one (0.1) hands the search for
+        a stable network to the pressure stage sooner; the same final ``tol`` and checks, other
+        packings of the same statistics (measured in docs/packing.md, "The quench tolerance").
 
     Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
     square cell; ``find_contacts`` with its default tolerance finds every
     overlapping pair.  Rattlers (grains with too few contacts to be held) are kept:
     find them with :func:`grainmech.runtime.mechanics.contacts.rattlers`.
     """
-    _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32, kernel, protocol)
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32, kernel, protocol, quench_tol)
     n, seed = int(n_grains), int(seed)
     rng = np.random.Generator(np.random.PCG64(seed))
     radii = rng.permutation(np.repeat(np.array(TRIDISPERSE_RADII), tridisperse_counts(n)))
     return _jam(radii, rng, 2, f"tridisperse N={n} seed={seed}", phi_target=phi_target, overlap=overlap,
-                tol=tol, max_steps=max_steps, verbose=verbose, solver=solver, kernel=kernel, protocol=protocol)
+                tol=tol, max_steps=max_steps, verbose=verbose, solver=solver, kernel=kernel, protocol=protocol,
+                quench_tol=quench_tol)
 
 
 def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRIDISPERSE_FRACTIONS,
             phi_target: float | None = None, overlap: float = 1e-4, tol: float = 1e-6,
             max_steps: int = 200_000, verbose: bool = False, solver: str = "lbfgs",
-            kernel: str = "numpy", protocol: str = "direct") -> Assembly:
+            kernel: str = "numpy", protocol: str = "direct", quench_tol: float | None = None) -> Assembly:
     """A jammed polydisperse periodic sphere packing in a cubic cell, reproducible from ``seed``.
 
     The protocol of :func:`tridisperse` in three dimensions: harmonic soft spheres
@@ -156,7 +165,7 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
         (summing to 1); counts by largest remainder (:func:`~grainmech.runtime.packing.sizes.size_counts`),
         randomly assigned to spheres.  Default: Section 4.2's tridisperse sizes as spheres
         (52 % radius 19 um, 26 % 22 um, 22 % 28 um), the distribution of the 2-D packings.
-    phi_target, overlap, tol, max_steps, verbose, solver, kernel, protocol : as in :func:`tridisperse`
+    phi_target, overlap, tol, max_steps, verbose, solver, kernel, protocol, quench_tol : as in :func:`tridisperse`
         (``protocol="ladder"`` in 3-D, overlap 1e-4: 0.9-1.4x at 500 spheres, seeds 1-4, where it also
         jammed seed 2, on which the direct protocol raises; 2.1x in CPU time at 2000 spheres, seed 1,
         one run each, not side by side; docs/packing.md).
@@ -166,7 +175,7 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
     default).  Rattlers are kept; :func:`packing_diagnostics` reports them (spheres with fewer
     than 4 = dim + 1 contacts cannot be held by frictionless contacts).
     """
-    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel, protocol)
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel, protocol, quench_tol)
     rs, fs = check_distribution(radii, fractions)
     n, seed = int(n_grains), int(seed)
     rng = np.random.Generator(np.random.PCG64(seed))
@@ -175,11 +184,11 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
     if (rs, fs) != (TRIDISPERSE_RADII, TRIDISPERSE_FRACTIONS):
         name += f" radii={list(rs)} fractions={list(fs)}"
     return _jam(R, rng, 3, name, phi_target=phi_target, overlap=overlap, tol=tol, max_steps=max_steps,
-                verbose=verbose, solver=solver, kernel=kernel, protocol=protocol)
+                verbose=verbose, solver=solver, kernel=kernel, protocol=protocol, quench_tol=quench_tol)
 
 
 def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, phi_target, overlap, tol,
-         max_steps, verbose, solver, kernel="numpy", protocol="direct") -> Assembly:
+         max_steps, verbose, solver, kernel="numpy", protocol="direct", quench_tol=None) -> Assembly:
     """The protocol of :func:`tridisperse` for ``dim`` = 2 or 3; ``rng`` draws the first centres."""
     pre = solver == "preconditioned"
     kernel = resolve(kernel)
@@ -217,7 +226,8 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
         return x, st
 
     sys = _Soft(radii, L, dim, kernel)
-    x, st, it, ok = _relax_box(sys, x, QUENCH_TOL[dim], floor, max_steps)  # the quench
+    qtol = QUENCH_TOL[dim] if quench_tol is None else float(quench_tol)
+    x, st, it, ok = _relax_box(sys, x, qtol, floor, max_steps)  # the quench
     log(f"quench at phi={phi:.4f}: {it} iterations, overlap {st.overlap:.3e}, residual {st.residual:.2e}")
     if not ok:
         fail("the quench", st)
