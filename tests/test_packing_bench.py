@@ -57,3 +57,18 @@ def test_a_ladder_row_is_the_ladder_packing_of_the_seed():
     assert row["sha256"] == hashlib.sha256(a.centres.tobytes() + a.radii.tobytes() + a.cell.tobytes()).hexdigest()
     assert row["sha256"] != bench._ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None)["sha256"]
     assert 0 < row["cpu_seconds"] and row["diagnostics"]["max_residual"] < 2 * bench.TOL
+
+
+def test_a_quench_option_row_is_the_packing_of_that_quench_tol():
+    # the child passes quench_tol= through: its SHA-256 against the packing built here with that option,
+    # and not the default's
+    import hashlib
+
+    from grainmech.runtime.packing import tridisperse
+
+    row = bench._ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None, quench_tol=bench.QUENCH_OPTION)
+    a = tridisperse(64, bench.SEED, overlap=1e-4, tol=bench.TOL, quench_tol=bench.QUENCH_OPTION)
+    b = tridisperse(64, bench.SEED, overlap=1e-4, tol=bench.TOL)
+    digest = [hashlib.sha256(p.centres.tobytes() + p.radii.tobytes() + p.cell.tobytes()).hexdigest() for p in (a, b)]
+    assert row["sha256"] == digest[0] != digest[1]
+    assert row["diagnostics"]["max_residual"] < 2 * bench.TOL

@@ -56,6 +56,10 @@ KERNELS = ("numpy", "numba")
 #: the cases below this overlap also run protocol="ladder" with the numba kernel (above it the ladder
 #: has no stage: the quench ends at an overlap of about 1.4e-2)
 LADDER_BELOW = 1e-3
+#: the quench_tol= option measured beside the default with the numba kernel (docs/packing.md, "The quench
+#: tolerance"), in 2-D up to MAX_REFERENCE grains and in 3-D where a sphere case lists it
+QUENCH_OPTION = 0.1
+QUENCH_ROW = f"numba quench_tol={QUENCH_OPTION:g}"
 FIRE_CHUNK = 500
 FIRE_MAX_STEPS = 400_000
 SEED = 1
@@ -86,10 +90,11 @@ import hashlib, json, sys, time
 from grainmech.runtime.packing import packing_diagnostics, spheres, tridisperse
 kind, kernel, protocol = sys.argv[1], sys.argv[6], sys.argv[7]
 n, seed, ov, tol = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])
+quench_tol = None if sys.argv[8] == "None" else float(sys.argv[8])
 build = tridisperse if kind == "disks" else spheres
 build(64, 0, overlap=1e-2, kernel=kernel)  # imports and compilation outside the clock
 t0, c0 = time.perf_counter(), time.process_time()
-a = build(n, seed, overlap=ov, tol=tol, kernel=kernel, protocol=protocol)
+a = build(n, seed, overlap=ov, tol=tol, kernel=kernel, protocol=protocol, quench_tol=quench_tol)
 t, c = time.perf_counter() - t0, time.process_time() - c0
 h = hashlib.sha256(a.centres.tobytes() + a.radii.tobytes() + a.cell.tobytes()).hexdigest()
 print(json.dumps({"seconds": t, "cpu_seconds": c, "phi": a.packing_fraction, "sha256": h,
@@ -97,9 +102,10 @@ print(json.dumps({"seconds": t, "cpu_seconds": c, "phi": a.packing_fraction, "sh
 """
 
 
-def _ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log, protocol: str = "direct") -> dict:
-    """One packing (``kind`` "disks" or "spheres", ``protocol`` of the pressure search) built in a child
-    process within ``budget`` seconds: ``{"seconds", "cpu_seconds", "phi", "sha256", "diagnostics"}``
+def _ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log, protocol: str = "direct",
+          quench_tol: float | None = None) -> dict:
+    """One packing (``kind`` "disks" or "spheres", ``protocol`` of the pressure search, ``quench_tol`` of
+    the quench, None: the default) built in a child process within ``budget`` seconds: ``{"seconds", "cpu_seconds", "phi", "sha256", "diagnostics"}``
     (``cpu_seconds``: the child's CPU time, which a loaded machine inflates less than the wall
     clock), or ``{"over_budget": True}`` / ``{"error"}``."""
     from grainmech.runtime.packing.kernels import HAVE_NUMBA
@@ -112,17 +118,18 @@ def _ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log, pr
     t0 = time.perf_counter()
     try:
         out = subprocess.run([sys.executable, "-c", _CHILD, kind, str(n), str(SEED), repr(overlap), repr(TOL), kernel,
-                              protocol],
+                              protocol, repr(quench_tol)],
                              capture_output=True, text=True, timeout=budget, env=env, cwd=root)
     except subprocess.TimeoutExpired:
-        log(f"{kind} N={n} overlap={overlap:g} {kernel} {protocol}: over the budget of {budget:g} s")
+        log(f"{kind} N={n} overlap={overlap:g} {kernel} {protocol} quench_tol={quench_tol}: over the budget of {budget:g} s")
         return {"seconds": None, "over_budget": True, "budget_seconds": budget}
     if out.returncode != 0:
         return {"error": (out.stderr.strip().splitlines() or ["failed"])[-1]}
     res = json.loads(out.stdout.strip().splitlines()[-1])
     res["wall_seconds_with_imports"] = time.perf_counter() - t0
     rep = res["diagnostics"]
-    log(f"{kind} N={n} overlap={overlap:g} {kernel} {protocol}: {res['seconds']:.2f} s, phi={rep['phi']:.4f}, "
+    log(f"{kind} N={n} overlap={overlap:g} {kernel} {protocol} quench_tol={quench_tol}: {res['seconds']:.2f} s, "
+        f"phi={rep['phi']:.4f}, "
         f"z={rep['z']:.3f}, rattlers {rep['n_rattlers']}, residual {rep['max_residual']:.2e}")
     return res
 
@@ -220,6 +227,12 @@ def bench_packing(quick: bool = False, log=print, cases=None, budget: float = BU
                 r["jammed"] = _quality_ok(r)
             t_l, t_d = r.get("seconds"), row["numba"].get("seconds")
             row["speedup_ladder_vs_direct"] = t_d / t_l if t_l and t_d else None
+        if n <= MAX_REFERENCE:
+            row[QUENCH_ROW] = r = _ours("disks", n, ov, "numba", budget, log, quench_tol=QUENCH_OPTION)
+            if "diagnostics" in r:
+                r["jammed"] = _quality_ok(r)
+            t_q, t_d = r.get("seconds"), row["numba"].get("seconds")
+            row["speedup_quench_option_vs_default"] = t_d / t_q if t_q and t_d else None
         done = [row[k] for k in reversed(KERNELS) if "phi" in row[k]]
         if n <= MAX_REFERENCE and done:
             # the seed's grains, drawn as tridisperse draws them
@@ -292,7 +305,10 @@ def bench_spheres(quick: bool = False, log=print, cases=None, budget: float = SP
     for n, ov, kernels in cases:
         for kernel in kernels:
             row = {"n_grains": n, "overlap": ov, "kernel": kernel, "tol": TOL, "seed": SEED, "budget_seconds": budget}
-            res = _ours("spheres", n, ov, kernel, budget, log)
+            if kernel == QUENCH_ROW:  # the numba kernel with the quench_tol= option
+                res = _ours("spheres", n, ov, "numba", budget, log, quench_tol=QUENCH_OPTION)
+            else:
+                res = _ours("spheres", n, ov, kernel, budget, log)
             row.update(res)
             if "diagnostics" in res:
                 rep = res["diagnostics"]
@@ -334,8 +350,52 @@ def run_spheres(quick: bool = False, out_dir: Path | str = "bench-results", log=
     return atomic_write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
 
+#: the cases of the goals only (a full run takes an hour on a loaded 2-core machine): 2-D the two goal
+#: cases, 3-D the goal size at both overlaps, the quench_tol= option beside the default at 1e-2
+GOAL_CASES = tuple(GOALS)
+GOAL_SPHERE_CASES = ((10_000, 1e-2, ("numba", QUENCH_ROW)), (10_000, 1e-4, ("numba",)))
+
+
+def run_goals(out_dir: Path | str = "bench-results", log=print, dims=(2, 3)) -> list[Path]:
+    """The goal cases of the disk (``2`` in ``dims``: :data:`GOAL_CASES`) and sphere (``3``:
+    :data:`GOAL_SPHERE_CASES`) benchmarks, written as ``packing.json`` (the harness's form, as
+    ``grainmech bench packing`` writes it) and ``packing_3d.json``; returns the paths."""
+    paths = []
+    if 2 in dims:
+        paths.append(_run_goals_2d(out_dir, log))
+    if 3 in dims:
+        from grainmech.atomic import atomic_write_text
+
+        doc3 = _summary_form(bench_spheres(log=log, cases=GOAL_SPHERE_CASES))
+        paths.append(atomic_write_text(Path(out_dir) / "packing_3d.json",
+                                       json.dumps(doc3, indent=1, allow_nan=False) + "\n"))
+    return paths
+
+
+def _run_goals_2d(out_dir, log) -> Path:
+    from grainmech.runtime.bench.harness import SCHEMA, machine_info, write_into
+
+    tic = time.perf_counter()
+    machine = machine_info()
+    from grainmech.runtime.bench.summary import _goals_by_name
+
+    res = bench_packing(log=log, cases=GOAL_CASES)
+    res["machine_detail"] = res.pop("machine")
+    res.pop("schema", None)
+    res["goals"] = _goals_by_name(res["goals"])
+    doc = {"schema": SCHEMA, "benchmark": "packing", "machine": machine, "wall_s": time.perf_counter() - tic,
+           "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+           "command": "python -m grainmech.runtime.bench.packing goals OUT_DIR 2d", "plot": None}
+    doc.update(res)
+    return write_into(out_dir, "packing", doc)
+
+
 if __name__ == "__main__":  # python -m grainmech.runtime.bench.packing spheres OUT_DIR [--quick]
     args = sys.argv[1:]
+    if args and args[0] == "goals":  # python -m grainmech.runtime.bench.packing goals OUT_DIR [2d | 3d]
+        dims = (2,) if "2d" in args[2:] else (3,) if "3d" in args[2:] else (2, 3)
+        print(run_goals(out_dir=args[1] if len(args) > 1 else "bench-results", dims=dims))
+        raise SystemExit(0)
     if not args or args[0] != "spheres":
-        raise SystemExit("usage: python -m grainmech.runtime.bench.packing spheres OUT_DIR [--quick]")
+        raise SystemExit("usage: python -m grainmech.runtime.bench.packing spheres|goals OUT_DIR [--quick]")
     print(run_spheres(quick="--quick" in args, out_dir=next((a for a in args[1:] if a != "--quick"), "bench-results")))
