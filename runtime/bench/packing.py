@@ -9,6 +9,8 @@ For each case (grain count N, target mean relative overlap), side by side in one
   the default where numba is installed): the same protocol, solver and tolerances;
 * ``numba ladder`` (overlaps below :data:`LADDER_BELOW`): the numba kernel with
   ``protocol="ladder"`` (the pressure search down a ladder of pressures from the quench);
+* ``numba quench_tol=0.1`` (up to :data:`MAX_REFERENCE` grains): the numba kernel with the
+  ``quench_tol=`` option :data:`QUENCH_OPTION` (the quench stopped at a looser residual);
 * ``jax-md FIRE``: ``jax_md.minimize.fire_descent`` (float64, CPU, periodic neighbour list) on the
   same problem: the same radii (the same seed's grains), the packing fraction the numba packer
   ended at, the same energy ``sum (R_a + R_b - r)^2 / 2`` (``soft_sphere`` with ``alpha = 2``,
@@ -25,6 +27,10 @@ the machine (cpu, BLAS via threadpoolctl, load average at start and end), the pa
 ratios measured in the same run, and a verdict per goal.  Speed is measured, never asserted.
 Only numpy / scipy at import time; jax is imported inside the FIRE runner, and its absence is
 recorded, not fatal.
+
+:func:`run_goals` runs the cases of the goals only (:data:`GOAL_CASES`, :data:`GOAL_SPHERE_CASES`; ``python -m
+grainmech.runtime.bench.packing goals OUT_DIR [2d | 3d]``), a full run taking about an hour on a loaded
+2-core machine.
 
 :func:`bench_spheres` times the 3-D packer (:func:`grainmech.runtime.packing.spheres`, the
 default tridisperse sizes) the same way and writes ``packing_3d.json``
