@@ -36,7 +36,7 @@ Section 4'):
   same last relaxation and finish (docs/packing.md).
 * ``quench_tol=`` (an option; None keeps ``jammed.QUENCH_TOL``, 1e-2): the residual at
   which the quench stops; 0.1 measured 1.3-1.5x fewer iterations in 3-D at overlap
-  1e-2, none at 1e-4 or in 2-D (docs/packing.md, "The quench tolerance").
+  1e-2, 1.1-1.2x at 1e-4, none in 2-D (docs/packing.md, "The quench tolerance").
 * Vectorised: forces by ``np.bincount`` over a ``cKDTree`` (periodic box)
   neighbour list that is rebuilt only when a pair outside it could touch.
   No Python loop over grains or contacts; no BLAS calls on the hot path.

@@ -40,8 +40,8 @@ PHI_JAM = {2: 0.845, 3: 0.645}
 #: contacts per grain at jamming: z/2 with z ~ 2 dim (isostatic) less the rattlers
 CONTACTS_AT_JAMMING = {2: 1.95, 3: 2.9}
 #: residual (max net force / mean contact force) of the quench (``quench_tol=None``); 0.1 was measured: 1.3-1.5x
-#: fewer iterations in 3-D at overlap 1e-2, the pressure stage spending most of what the quench saves, none at
-#: overlap 1e-4 or in 2-D (docs/packing.md, "The quench tolerance"), so it is an option
+#: fewer iterations in 3-D at overlap 1e-2, 1.1-1.2x at 1e-4, the pressure stage spending most of what the quench
+#: saves, none in 2-D (docs/packing.md, "The quench tolerance"), so it is an option
 QUENCH_TOL = {2: 1e-2, 3: 1e-2}
 #: largest number of unknowns (dim * n) of a 3-D packing finished by Newton steps: a sparse LU of the
 #: 3-D stiffness fills in far more than in 2-D (SuperLU, MMD: 0.1 s at 500 spheres, 8 s at 4000,
