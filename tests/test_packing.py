@@ -29,10 +29,11 @@ def test_counts_follow_section_4_2(n, expected):
     assert tridisperse_counts(n).tolist() == expected
 
 
-@pytest.fixture(scope="module", params=["direct", "ladder"])
+@pytest.fixture(scope="module", params=[{}, {"protocol": "ladder"}, {"quench_tol": 0.1}],
+                ids=["direct", "ladder", "quench_tol=0.1"])
 def packing(request):
-    # the default protocol and the pressure ladder: the same jamming checks for both
-    return tridisperse(288, 7, tol=TOL, protocol=request.param)
+    # the default protocol, the pressure ladder and a looser quench: the same jamming checks for all
+    return tridisperse(288, 7, tol=TOL, **request.param)
 
 
 def _brute_force_network(a):
@@ -184,6 +185,24 @@ def test_pressure_ladder_is_reproducible_and_refuses_a_fixed_fraction():
         tridisperse(96, 3, protocol="ladder", phi_target=0.87)
 
 
+def test_quench_tolerance_option():
+    # quench_tol: seeded bit for bit; None is the dimension's QUENCH_TOL (the default packings unchanged);
+    # its jamming checks: the packing fixture; bad values refused with a named error
+    from grainmech.runtime.packing import jammed, spheres
+
+    a, b = tridisperse(96, 3, quench_tol=0.1), tridisperse(96, 3, quench_tol=0.1)
+    assert np.array_equal(a.centres, b.centres) and np.array_equal(a.cell, b.cell)
+    touch, delta, F = _brute_force_network(a)
+    assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
+    c = tridisperse(96, 3, quench_tol=jammed.QUENCH_TOL[2])
+    d = tridisperse(96, 3)
+    assert np.array_equal(c.centres, d.centres) and not np.array_equal(a.centres, d.centres)
+    for build in (tridisperse, spheres):
+        for bad in (0.0, 1.0, -0.1, True, "0.1", float("nan")):
+            with pytest.raises(ValueError, match="quench_tol"):
+                build(96, 3, quench_tol=bad)
+
+
 def test_newton_stiffness_is_the_derivative_of_the_forces():
     # the Newton finish's stiffness matrix against central differences of the net forces (the
     # definition H = -dF/dx), at a random overlapping state of 40 disks in a periodic box
@@ -283,6 +302,21 @@ def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
         H = V.T @ H @ V + rho * np.outer(s, s)
     p, gp = mem.direction(g, lambda q: H0 @ q)
     assert np.allclose(p, -H @ g, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the fused store is numba's")
+@pytest.mark.parametrize("n", [1, 3, 8, 1001])
+def test_fused_pair_store_is_the_separate_passes(n):
+    # the L-BFGS pair of a step in one pass: the rows written are numpy's t * p and gn - g, and s . z
+    # is the kernel's own dot of the stored rows, bit for bit (so the packings do not change), and
+    # the exact dot to round-off
+    rng = np.random.default_rng(n)
+    p, gn, g = rng.standard_normal(n), rng.standard_normal(n), rng.standard_normal(n)
+    s, z = np.empty(n), np.empty(n)
+    zs = kernels.store_pair(0.37, p, gn, g, s, z)
+    assert np.array_equal(s, 0.37 * p) and np.array_equal(z, gn - g)
+    assert zs == kernels.dot(s, z)
+    assert zs == pytest.approx(float(np.sum((0.37 * p) * (gn - g))), rel=1e-12, abs=1e-14)
 
 
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the cell list is numba's")
