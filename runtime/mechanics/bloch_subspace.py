@@ -52,6 +52,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.contact_space import ContactSpace
 from grainmech.runtime.mechanics.longwave import _Expansion, _inner, _sum
 
 #: accepted estimate of the relative error of omega (``max_i est_i / 2``)
@@ -101,10 +102,12 @@ class FoldedWaves:
         x = self.x
         E = {(0, 0): x.E.astype(complex)}
         W1, W2 = x.K(1, E), x.K(2, E)
-        X1 = x.R0(W1)
-        X2 = x.R0(W2)
+        # X_1 and X_2 in one block solve (their monomials differ in degree, so the keys do not collide)
+        X12 = x.R0({**W1, **W2})
+        X1 = {m: X12[m] for m in W1}
+        X2 = {m: X12[m] for m in W2}
         Z = x.R0(x.K(1, X1))
-        H2 = _sum((1, _inner(E, x.K(2, E))), (-1, _inner(X1, W1)))
+        H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
         zero = np.zeros((bs.n_dofs, 2), dtype=complex)
         Y1 = np.stack([-X1.get(m, zero) for m in ((1, 0), (0, 1))], axis=-1)                # [nd, 2, 2]
         Y2 = np.stack([Z.get(m, zero) - X2.get(m, zero) for m in ((2, 0), (1, 1), (0, 2))], axis=-1)
@@ -120,12 +123,12 @@ class FoldedWaves:
         self.b = reciprocal(bs.cell)
         grain = system.dofs // 3
         self.pos = system.centres[grain]
-        nc3 = bs.B_a.shape[0]
-        self._nc3 = nc3
-        # complex copies: the products with the complex bases then need no casts or real/imaginary splits
-        self.Bab = sp.vstack([bs.B_a, bs.B_b]).tocsr().astype(complex)   # [6 nc, nd]: both ends in one product
-        self.BabT = self.Bab.T.tocsr()
-        self.D = system.D.astype(complex)
+        # [nd * 2, 4] real: E and y_2 on the monomials 1, q1^2, q1 q2, q2^2 (the real part of the basis),
+        # [nd * 2, 2]: y_1 / i on q1, q2 (its imaginary part); the basis is then two small matrix products
+        nd = bs.n_dofs
+        self._Yre = np.ascontiguousarray(np.concatenate([self.E[:, :, None], self.Y2], axis=2).reshape(nd * 2, 4))
+        self._Yim = self.Y1i.reshape(nd * 2, 2)
+        self.cs = ContactSpace(bs)
         # the gauge identity needs l_c - (x_b - x_a) to be a cell vector for every contact
         c = system.contacts
         jump = (c.l - (system.centres[c.b] - system.centres[c.a])) @ self.b / (2 * np.pi)
@@ -161,31 +164,15 @@ class FoldedWaves:
         """[nd, 2 g] complex: ``D_G (E + y_1(q) + y_2(q))`` for each ``G`` [g, 2], ``q = k_r + G``."""
         q = k_r[None, :] + G
         nd, g = self.E.shape[0], G.shape[0]
-        Y1, Y2 = self.Y1i, self.Y2
-        re = (self.E[:, :, None] + Y2[:, :, 0, None] * (q[:, 0] ** 2) + Y2[:, :, 1, None] * (q[:, 0] * q[:, 1])
-              + Y2[:, :, 2, None] * (q[:, 1] ** 2))                                  # [nd, 2, g]
-        im = Y1[:, :, 0, None] * q[:, 0] + Y1[:, :, 1, None] * q[:, 1]
-        arg = self.pos[:, 0, None] * G[:, 0] + self.pos[:, 1, None] * G[:, 1]        # [nd, g]
-        c, s = np.cos(arg)[:, None, :], np.sin(arg)[:, None, :]
+        mono = np.stack([np.ones(g), q[:, 0] ** 2, q[:, 0] * q[:, 1], q[:, 1] ** 2])      # [4, g]
         V = np.empty((nd, g, 2), dtype=complex)
-        Vt = V.transpose(0, 2, 1)
-        Vt.real = re * c - im * s
-        Vt.imag = re * s + im * c
+        Vt = V.transpose(0, 2, 1)                                                      # [nd, 2, g] view
+        Vt.real = (self._Yre @ mono).reshape(nd, 2, g)                                 # E + y_2(q)
+        Vt.imag = (self._Yim @ q.T).reshape(nd, 2, g)                                  # y_1(q) / i
+        V *= np.exp(1j * (self.pos @ G.T))[:, :, None]                                 # D_G
         return V.reshape(nd, 2 * g)
 
     # ---- Rayleigh-Ritz in contact space ---------------------------------------------------------------
-
-    def _W(self, phase: np.ndarray, X: np.ndarray) -> np.ndarray:
-        """``B(k_r) X = B_a X + Phi B_b X`` [3 nc, c]."""
-        Y = self.Bab @ X
-        W = Y[self._nc3:]
-        W *= phase[:, None]
-        W += Y[: self._nc3]
-        return W
-
-    def _BH(self, phase: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """``B(k_r)^H F = B_a^T F + B_b^T conj(Phi) F`` [nd, c] for contact-space ``F`` [3 nc, c]."""
-        return self.BabT @ np.concatenate([F, np.conj(phase)[:, None] * F], axis=0)
 
     @staticmethod
     def _gram(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -196,6 +183,17 @@ class FoldedWaves:
         X = np.ascontiguousarray(X, dtype=complex)
         Y = np.ascontiguousarray(Y, dtype=complex)
         return zgemm(1.0, Y.T, X.T, trans_b=2).T
+
+    @staticmethod
+    def _gram_h(X: np.ndarray) -> np.ndarray:
+        """``X^H X`` [a, a] Hermitian for C-ordered ``X`` [n, a]: one rank-n update (BLAS zherk, half a
+        general product) on the Fortran view ``X.T``, which gives ``X^T conj(X) = conj(X^H X)``."""
+        from scipy.linalg.blas import zherk
+
+        X = np.ascontiguousarray(X, dtype=complex)
+        U = zherk(1.0, X.T)                        # upper triangle of conj(X^H X)
+        A = np.triu(U) + np.triu(U, 1).conj().T
+        return A.conj()
 
     @staticmethod
     def _ritz(A: np.ndarray, Mg: np.ndarray):
@@ -220,33 +218,40 @@ class FoldedWaves:
         """
         bs = self.bs
         mass = bs.mass
+        cs = self.cs
         G = self.select(k_r, nb)
         V = self.basis(k_r, G)
-        phase = np.repeat(np.exp(1j * (bs.l @ k_r)), 3)
-        W = self._W(phase, V)
-        DW = self.D @ W
+        Bk, BkH = cs.matrices(k_r)           # S B(k_r) and its conjugate transpose (contact_space)
+        W = Bk @ V
+        DW = cs.apply_D(W)
         MV = mass[:, None] * V
-        A, Mg = self._gram(W, DW), self._gram(V, MV)
+        A = self._gram_h(W) if cs.D is None else self._gram(W, DW)
+        Mg = self._gram(V, MV)
         theta, C = self._ritz(A, Mg)
         if theta.size < nb:
             raise FloatingPointError(f"the folded-wave basis has rank {theta.size} < {nb} branches")
         th, C = theta[:nb], C[:, :nb]
-        R = self._BH(phase, DW @ C) - th[None, :] * (MV @ C)
+        R = BkH @ (DW @ C)
+        R -= th[None, :] * (MV @ C)
         P = self.x.R0({(0, 0): R})[(0, 0)]     # the long-wave expansion's reduced resolvent
-        rPr = np.real(np.sum(R.conj() * P, axis=0))
+        rPr = np.real(np.einsum("ij,ij->j", R.conj(), P))
         scale = max(float(np.max(np.abs(th))), 1e-300)
         est = np.where(th > 1e-12 * scale, np.abs(rPr) / np.where(th > 0, th, 1.0), 0.0)
         # refinement: Rayleigh-Ritz on [V, P]
-        WP = self._W(phase, P)
-        DWP = self.D @ WP
+        WP = Bk @ P
+        DWP = cs.apply_D(WP)
         MP = mass[:, None] * P
         WhDP = self._gram(W, DWP)
         VhMP = self._gram(V, MP)
-        A2 = np.block([[A, WhDP], [WhDP.conj().T, self._gram(WP, DWP)]])
+        PhDP = self._gram_h(WP) if cs.D is None else self._gram(WP, DWP)
+        A2 = np.block([[A, WhDP], [WhDP.conj().T, PhDP]])
         M2 = np.block([[Mg, VhMP], [VhMP.conj().T, self._gram(P, MP)]])
         theta2, C2 = self._ritz(A2, M2)
         m = V.shape[1]
-        U2 = V @ C2[:m, :nb] + P @ C2[m:, :nb]
-        U2 /= np.sqrt(np.real(np.sum(U2.conj() * (mass[:, None] * U2), axis=0)))[None, :]
+        C2 = C2[:, :nb]
+        # U^H M U = C2^H M2 C2 (= 1 up to round-off): normalised on the small matrix, not on [nd, nb]
+        C2 = C2 / np.sqrt(np.real(np.einsum("ij,ik,kj->j", C2.conj(), 0.5 * (M2 + M2.conj().T), C2)))[None, :]
+        U2 = V @ C2[:m]
+        U2 += P @ C2[m:]
         info = {"n_G": int(G.shape[0]), "basis_columns": int(m)}
         return theta2[:nb], U2, est, info

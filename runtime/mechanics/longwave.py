@@ -46,8 +46,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.contact_space import ContactSpace
 from grainmech.runtime.mechanics.dispersion import BlochSystem, KG_PER_M3, RHO_DEFAULT, bloch_system
 
 #: A polynomial in the direction n = (n1, n2): {(p, q): coefficient array} for n1^p n2^q.
@@ -58,31 +60,43 @@ def _add(out: Poly, key, value) -> None:
     out[key] = out[key] + value if key in out else value
 
 
-def _B_weights(bs: BlochSystem, p: int) -> Poly:
-    """Row weights of ``B_p = (i^p/p!) diag((n.l)^p) B_b`` as a polynomial: {(q, p-q): [3 nc] complex}."""
-    l1, l2 = bs.l[:, 0], bs.l[:, 1]
+def _B_weights(l: np.ndarray, p: int) -> Poly:
+    """Row weights of ``B_p = (i^p/p!) diag((n.l)^p) B_b`` as a polynomial: {(q, p-q): [r] complex},
+    ``l`` [r, 2] the branch vector of each contact-space row."""
+    l1, l2 = l[:, 0], l[:, 1]
     c = (1j ** p) / math.factorial(p)
-    return {(q, p - q): np.repeat(c * math.comb(p, q) * l1**q * l2 ** (p - q), 3) for q in range(p + 1)}
+    return {(q, p - q): c * math.comb(p, q) * l1**q * l2 ** (p - q) for q in range(p + 1)}
 
 
 class _Expansion:
-    """The operators ``K_p`` applied to polynomial vectors (through the row weights of ``B_p``), and ``R_0``."""
+    """The operators ``K_p`` applied to polynomial vectors (through the row weights of ``B_p``), and ``R_0``.
+
+    The contact space is that of :class:`.contact_space.ContactSpace`: the rows of ``D`` that carry
+    energy, scaled by ``sqrt(D)`` when ``D`` is diagonal (then ``K_p = sum B_a^H B_b`` with no ``D``).
+    """
 
     def __init__(self, bs: BlochSystem, factor: ex.Factor, free: np.ndarray):
         self.bs = bs
-        self.B = (bs.B_a + bs.B_b).tocsr()
-        self.Bb = bs.B_b
-        self.BbT = bs.B_b.T.tocsr()
+        cs = ContactSpace(bs)
+        self.B = (cs.Ba + cs.Bb).tocsr()
+        self.Bb = cs.Bb
+        self.BbT = cs.Bb.T.tocsr()
         self.BT = self.B.T.tocsr()
-        self.D = bs.system.D
+        self.D = cs.D                    # None: absorbed into the rows of B
         self.factor = factor
         self.free = free
+        self._free_idx = np.flatnonzero(free)
         nd = bs.n_dofs
         self.E = np.zeros((nd, 2))
         self.E[bs.kind == 0, 0] = 1.0
         self.E[bs.kind == 1, 1] = 1.0
         self.m = float(bs.mass[bs.kind == 0].sum())
-        self._w = {p: _B_weights(bs, p) for p in range(1, 5)}
+        # E and M E as sparse [nd, 2]: the projections of R_0 are then single passes over the columns
+        self._Es = sp.csr_matrix(self.E)
+        self._MEt = sp.csr_matrix(bs.mass[:, None] * self.E).T.tocsr()
+        self._Et = self._Es.T.tocsr()
+        self._MEs = self._MEt.T.tocsr()
+        self._w = {p: _B_weights(cs.l, p) for p in range(1, 5)}
         self.n_solves = 0
         self._applied: dict = {}   # id(X) -> (X, B X, B_b X); X kept alive so its id stays unique
 
@@ -104,7 +118,7 @@ class _Expansion:
                 for kx, v in BbX.items():
                     for kw, w in self._w[b].items():
                         _add(Q, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * v)
-            DQ = {k: self.D @ v for k, v in Q.items()}
+            DQ = Q if self.D is None else {k: self.D @ v for k, v in Q.items()}
             if a == 0:
                 for k, v in DQ.items():
                     _add(to_B, k, v)
@@ -121,22 +135,25 @@ class _Expansion:
 
     def R0(self, X: Poly) -> Poly:
         """``R_0 r``: project out ``M E``, solve the pinned ``K_0``, remove the mass-weighted mean translation."""
-        M, E, m = self.bs.mass, self.E, self.m
+        m = self.m
         keys = list(X)
         cols = [X[k] for k in keys]
         widths = [c.shape[1] for c in cols]
         r = np.concatenate(cols, axis=1)
-        r = r - (M[:, None] * E) @ (E.T @ r) / m
+        r = r - self._MEs @ (self._Et @ r) / m
         # the factor is real: solve the real and imaginary parts, skipping the parts that vanish (K_p is
         # real for even p and imaginary for odd p, so every right-hand side here is real or imaginary)
         rr = np.concatenate([r.real, r.imag], axis=1)
         used = np.flatnonzero(np.any(rr != 0.0, axis=0))
         self.n_solves += used.size
         sol = np.zeros((self.bs.n_dofs, rr.shape[1]))
-        if used.size:
-            sol[np.ix_(self.free, used)] = self.factor.solve(rr[self.free][:, used])
+        f = self._free_idx
+        if used.size == rr.shape[1]:
+            sol[f] = self.factor.solve(rr[f])                    # one block solve of all columns
+        elif used.size:
+            sol[np.ix_(f, used)] = self.factor.solve(rr[np.ix_(f, used)])
         x = sol[:, : r.shape[1]] + 1j * sol[:, r.shape[1]:]
-        x = x - E @ (E.T @ (M[:, None] * x)) / m
+        x = x - self._Es @ (self._MEt @ x) / m
         out, s = {}, 0
         for k, w in zip(keys, widths):
             out[k] = x[:, s:s + w]
@@ -279,18 +296,19 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
     x = _Expansion(bs, factor, free)
     E = {(0, 0): x.E.astype(complex)}
     W1, W2, W3 = x.K(1, E), x.K(2, E), x.K(3, E)
-    X1 = x.R0(W1)
-    X2 = x.R0(W2)
+    # X_1 and X_2 in one block solve (monomials of degrees 1 and 2: the keys do not collide)
+    X12 = x.R0({**W1, **W2})
+    X1 = {k: X12[k] for k in W1}
+    X2 = {k: X12[k] for k in W2}
     Y = x.K(1, X1)
     Z = x.R0(Y)
     K1X1 = Y
     K1X2 = x.K(1, X2)
     K2X1 = x.K(2, X1)
-    EK = lambda p: _inner(E, x.K(p, E))  # noqa: E731
-    H2 = _sum((1, EK(2)), (-1, _inner(X1, W1)))
-    H3 = _sum((1, EK(3)), (-1, _inner(X1, W2)), (-1, _inner(W2, X1)), (1, _inner(X1, K1X1)))
+    H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
+    H3 = _sum((1, _inner(E, W3)), (-1, _inner(X1, W2)), (-1, _inner(W2, X1)), (1, _inner(X1, K1X1)))
     X1hK1X2 = _inner(X1, K1X2)
-    H4 = _sum((1, EK(4)), (-1, _inner(X1, W3)), (-1, _inner(W3, X1)), (-1, _inner(W2, X2)),
+    H4 = _sum((1, _inner(E, x.K(4, E))), (-1, _inner(X1, W3)), (-1, _inner(W3, X1)), (-1, _inner(W2, X2)),
               (1, X1hK1X2), (1, _herm(X1hK1X2)), (1, _inner(X1, K2X1)), (-1, _inner(Y, Z)))
     MX1 = {k: bs.mass[:, None] * v for k, v in X1.items()}
     J = _inner(X1, MX1)
