@@ -123,12 +123,15 @@ class FoldedWaves:
         self.b = reciprocal(bs.cell)
         grain = system.dofs // 3
         self.pos = system.centres[grain]
-        # [nd * 2, 4] real: E and y_2 on the monomials 1, q1^2, q1 q2, q2^2 (the real part of the basis),
-        # [nd * 2, 2]: y_1 / i on q1, q2 (its imaginary part); the basis is then two small matrix products
+        # [nd, 8] real: E and y_2 of each polarisation a on the monomials 1, q1^2, q1 q2, q2^2 (column 4 a + t),
+        # [nd, 4]: y_1 / i on q1, q2 (column 2 a + s); the basis is then two real matrix products
         nd = bs.n_dofs
-        self._Yre = np.ascontiguousarray(np.concatenate([self.E[:, :, None], self.Y2], axis=2).reshape(nd * 2, 4))
-        self._Yim = self.Y1i.reshape(nd * 2, 2)
-        self.cs = ContactSpace(bs)
+        self._Yre = np.ascontiguousarray(np.concatenate([self.E[:, :, None], self.Y2], axis=2).reshape(nd, 8))
+        self._Yim = np.ascontiguousarray(self.Y1i.reshape(nd, 4))
+        # the phase D_G per grain (a third of the DOFs), gathered onto the DOFs
+        grains, self._dof_grain = np.unique(grain, return_inverse=True)
+        self._grain_pos = system.centres[grains]
+        self.cs = self.x.cs
         # the gauge identity needs l_c - (x_b - x_a) to be a cell vector for every contact
         c = system.contacts
         jump = (c.l - (system.centres[c.b] - system.centres[c.a])) @ self.b / (2 * np.pi)
@@ -165,11 +168,17 @@ class FoldedWaves:
         q = k_r[None, :] + G
         nd, g = self.E.shape[0], G.shape[0]
         mono = np.stack([np.ones(g), q[:, 0] ** 2, q[:, 0] * q[:, 1], q[:, 1] ** 2])      # [4, g]
-        V = np.empty((nd, g, 2), dtype=complex)
-        Vt = V.transpose(0, 2, 1)                                                      # [nd, 2, g] view
-        Vt.real = (self._Yre @ mono).reshape(nd, 2, g)                                 # E + y_2(q)
-        Vt.imag = (self._Yim @ q.T).reshape(nd, 2, g)                                  # y_1(q) / i
-        V *= np.exp(1j * (self.pos @ G.T))[:, :, None]                                 # D_G
+        # coefficients placing polarisation a of G_j in column 2 j + a
+        Cre = np.zeros((2, 4, g, 2))
+        Cim = np.zeros((2, 2, g, 2))
+        for a in range(2):
+            Cre[a, :, :, a] = mono
+            Cim[a, :, :, a] = q.T
+        V = np.empty((nd, 2 * g), dtype=complex)
+        V.real = self._Yre @ Cre.reshape(8, 2 * g)                                   # E + y_2(q)
+        V.imag = self._Yim @ Cim.reshape(4, 2 * g)                                   # y_1(q) / i
+        ph = np.exp(1j * (self._grain_pos @ G.T))[self._dof_grain]                  # D_G [nd, g]
+        V.reshape(nd, g, 2)[...] *= ph[:, :, None]
         return V.reshape(nd, 2 * g)
 
     # ---- Rayleigh-Ritz in contact space ---------------------------------------------------------------

@@ -16,8 +16,8 @@ with ``K`` cheaper when many columns are applied (the subspace method and the lo
 
 ``S`` commutes with ``Phi(k)`` (both act per contact), so the scaled ``B_a``, ``B_b`` give
 ``S B(k) = S B_a + Phi(k) S B_b``, assembled per wave vector in a fixed CSR pattern (the union of
-both ends; the phase changes only the values), and its conjugate transpose in a fixed CSR
-pattern too: the products with ``B(k)`` and ``B(k)^H`` are one sparse product each.
+both ends; the phase changes only the values), and its conjugate transpose in the same
+pattern read as CSC: the products with ``B(k)`` and ``B(k)^H`` are one sparse product each.
 """
 
 from __future__ import annotations
@@ -59,36 +59,30 @@ class ContactSpace:
         self.l = bs.l[self.contact]
         r, nd = Ba.shape
         self.shape = (r, nd)
+        # the union pattern of both ends, and each end's coefficients in its order (0 where the end has no entry;
+        # both ends in one entry for a contact of a grain with its own image): S B(k) = A + Phi(k) B in place
         ca, cb = Ba.tocoo(), Bb.tocoo()
-        self._va = ca.data.astype(complex)
-        self._vb = cb.data.astype(float)
-        self._rb = cb.row
         key = np.concatenate([ca.row.astype(np.int64) * nd + ca.col, cb.row.astype(np.int64) * nd + cb.col])
-        uk, self._inv = np.unique(key, return_inverse=True)
-        self._dup = uk.size < key.size        # a contact of a grain with its own image: both ends in one entry
-        self._nu = uk.size
+        uk, inv = np.unique(key, return_inverse=True)
+        inv = inv.ravel()
+        self._A = np.bincount(inv[: ca.nnz], ca.data, uk.size).astype(complex)
+        self._B = np.bincount(inv[ca.nnz:], cb.data, uk.size)
         row, col = np.divmod(uk, nd)
-        self._indices = col.astype(np.int32 if nd < 2**31 else np.int64)
-        self._indptr = np.searchsorted(row, np.arange(r + 1)).astype(self._indices.dtype)
-        # the conjugate transpose in CSR: the same entries ordered by (column, row)
-        self._perm = np.lexsort((row, col))
-        self._indices_T = row[self._perm].astype(self._indices.dtype)
-        self._indptr_T = np.searchsorted(col[self._perm], np.arange(nd + 1)).astype(self._indices.dtype)
+        itype = np.int32 if max(nd, r, uk.size) < 2**31 else np.int64
+        self._indices = col.astype(itype)
+        self._indptr = np.searchsorted(row, np.arange(r + 1)).astype(itype)
+        self._row_nnz = np.diff(self._indptr)
 
     def phase(self, k: np.ndarray) -> np.ndarray:
         """[r] ``exp(i k.l_c)`` of each kept row's contact."""
         return np.exp(1j * (self.l @ np.asarray(k, dtype=float)))
 
-    def matrices(self, k: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """``(S B(k), (S B(k))^H)`` [r, nd] and [nd, r], both csr complex, for one wave vector ``k`` [2] (1/mm)."""
-        vals = np.concatenate([self._va, self._vb * self.phase(k)[self._rb]])
-        if self._dup:
-            data = np.bincount(self._inv, vals.real, self._nu) + 1j * np.bincount(self._inv, vals.imag, self._nu)
-        else:
-            data = np.empty(self._nu, dtype=complex)
-            data[self._inv] = vals
+    def matrices(self, k: np.ndarray) -> tuple[sp.csr_matrix, sp.csc_matrix]:
+        """``(S B(k), (S B(k))^H)`` [r, nd] csr and [nd, r] csc (a view of the conjugate), complex, for one
+        wave vector ``k`` [2] (1/mm)."""
+        data = self._A + np.repeat(self.phase(k), self._row_nnz) * self._B
         Bk = sp.csr_matrix((data, self._indices, self._indptr), shape=self.shape)
-        BkH = sp.csr_matrix((np.conj(data[self._perm]), self._indices_T, self._indptr_T), shape=self.shape[::-1])
+        BkH = sp.csc_matrix((np.conj(data), self._indices, self._indptr), shape=self.shape[::-1])
         return Bk, BkH
 
     def apply_D(self, W: np.ndarray) -> np.ndarray:
