@@ -57,8 +57,12 @@ class ContactSpace:
             self.D = Dr
         self.Ba, self.Bb = Ba, Bb
         self.l = bs.l[self.contact]
-        r, nd = Ba.shape
-        self.shape = (r, nd)
+        self.shape = Ba.shape
+        self._A = None              # the pattern of S B(k), built by the first call of matrices()
+
+    def _pattern(self) -> None:
+        r, nd = self.shape
+        Ba, Bb = self.Ba, self.Bb
         # the union pattern of both ends, and each end's coefficients in its order (0 where the end has no entry;
         # both ends in one entry for a contact of a grain with its own image): S B(k) = A + Phi(k) B in place
         ca, cb = Ba.tocoo(), Bb.tocoo()
@@ -80,6 +84,8 @@ class ContactSpace:
     def matrices(self, k: np.ndarray) -> tuple[sp.csr_matrix, sp.csc_matrix]:
         """``(S B(k), (S B(k))^H)`` [r, nd] csr and [nd, r] csc (a view of the conjugate), complex, for one
         wave vector ``k`` [2] (1/mm)."""
+        if self._A is None:
+            self._pattern()
         data = self._A + np.repeat(self.phase(k), self._row_nnz) * self._B
         Bk = sp.csr_matrix((data, self._indices, self._indptr), shape=self.shape)
         BkH = sp.csc_matrix((np.conj(data), self._indices, self._indptr), shape=self.shape[::-1])

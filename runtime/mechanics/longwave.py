@@ -112,7 +112,7 @@ class _Expansion:
         ``B^T`` and one ``B_b^T`` product per output monomial (row weights are diagonal)."""
         key = id(X)
         if key not in self._applied:
-            self._applied[key] = (X, {k: self.B @ v for k, v in X.items()}, {k: self.Bb @ v for k, v in X.items()})
+            self._applied[key] = (X, _apply(self.B, X), _apply(self.Bb, X))
         _, BX, BbX = self._applied[key]
         to_B: Poly = {}     # contact-space vectors to multiply by B^T (a = 0)
         to_Bb: Poly = {}    # ... by B_b^T, row weights of B_a^H already applied (a >= 1)
@@ -134,10 +134,9 @@ class _Expansion:
                     for kw, w in self._w[a].items():
                         _add(to_Bb, (kq[0] + kw[0], kq[1] + kw[1]), np.conj(w)[:, None] * v)
         out: Poly = {}
-        for k, v in to_B.items():
-            _add(out, k, self.BT @ v)
-        for k, v in to_Bb.items():
-            _add(out, k, self.BbT @ v)
+        for part in (_apply(self.BT, to_B), _apply(self.BbT, to_Bb)):
+            for k, v in part.items():
+                _add(out, k, v)
         return out
 
     def R0(self, X: Poly) -> Poly:
@@ -176,12 +175,41 @@ class _Expansion:
         return out
 
 
+def _stack(X: Poly) -> tuple[list, np.ndarray, list]:
+    """``(keys, [n, sum of widths], widths)``: the columns of every monomial side by side."""
+    keys = list(X)
+    return keys, np.concatenate([X[k] for k in keys], axis=1), [X[k].shape[1] for k in keys]
+
+
+def _split(keys: list, A: np.ndarray, widths: list, axis: int = 1) -> Poly:
+    out, s = {}, 0
+    for k, w in zip(keys, widths):
+        out[k] = A[:, s:s + w] if axis == 1 else A[s:s + w]
+        s += w
+    return out
+
+
+def _apply(M, X: Poly) -> Poly:
+    """``M X`` for every monomial of ``X`` in one sparse product (all columns at once)."""
+    if not X:
+        return {}
+    keys, A, widths = _stack(X)
+    return _split(keys, M @ A, widths)
+
+
 def _inner(X: Poly, Y: Poly) -> Poly:
-    """``X^H Y`` as a polynomial of [c_x, c_y] matrices."""
+    """``X^H Y`` as a polynomial of [c_x, c_y] matrices: one product of the stacked columns."""
+    kx, A, wx = _stack(X)
+    ky, B, wy = _stack(Y)
+    G = A.conj().T @ B
     out: Poly = {}
-    for kx, u in X.items():
-        for ky, v in Y.items():
-            _add(out, (kx[0] + ky[0], kx[1] + ky[1]), u.conj().T @ v)
+    sx = 0
+    for k1, w1 in zip(kx, wx):
+        sy = 0
+        for k2, w2 in zip(ky, wy):
+            _add(out, (k1[0] + k2[0], k1[1] + k2[1]), G[sx:sx + w1, sy:sy + w2])
+            sy += w2
+        sx += w1
     return out
 
 
