@@ -38,6 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--kns", type=float, default=DEFAULTS["kns"], help="K_ns, kN/mm (default 0)")
     parser.add_argument("--G", type=float, default=DEFAULTS["G"], help="moment stiffness G, kN mm (default 0)")
     parser.add_argument("--rho", type=float, default=DEFAULTS["rho"], help="grain density, kg/m^3 (default 2650)")
+    parser.add_argument("--method", default="auto",
+                        help="eigensolver of the discrete branches: auto (default), dense, sparse (shift-invert, one "
+                             "complex factorisation per wave vector) or subspace (folded long waves, one real "
+                             "factorisation; large cells, docs/dispersion.md)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.add_argument("--out", default=None, help="folder for dispersion.json and dispersion.png")
 
@@ -78,7 +82,7 @@ def _path_result(asm, args, models) -> dict:
 
     kv = path(parse_path(args.path), args.nk)
     res = dispersion(asm, kv, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho,
-                     n_branches=args.branches, return_modes=False)
+                     n_branches=args.branches, return_modes=False, method=args.method)
     out = res.to_dict()
     out["assembly"] = asm.name
     if models:
@@ -165,7 +169,11 @@ def run(args) -> int:
     from grainmech.runtime.assembly import from_spec
     from grainmech.runtime.mechanics.wave_models import study
 
+    from grainmech.runtime.mechanics.dispersion import METHODS
+
     models = _models(args.models)
+    if args.method not in METHODS:
+        raise ValueError(f"--method: unknown method {args.method!r}; expected one of {', '.join(METHODS)}")
     if args.path is not None and args.direction:
         raise ValueError("give either --direction or --path, not both")
     if args.nk < 2:
@@ -178,7 +186,8 @@ def run(args) -> int:
     else:
         r = study(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho,
                   directions_deg=tuple(args.direction or (0.0, 90.0)), k_max=args.kmax, n_k=args.nk,
-                  n_branches=args.branches, models=models, A_from=args.A_from, micro_from=args.micro_from)
+                  n_branches=args.branches, models=models, A_from=args.A_from, micro_from=args.micro_from,
+                  method=args.method)
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

@@ -314,7 +314,8 @@ def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
     branches = []
     for angle in dp.directions:
         k = direction(angle, k_max, dp.n_k)
-        res = dispersion(None, k, k_n=c.k_n, k_s=c.k_s, n_branches=dp.branches, bloch=bs, return_modes=False)
+        res = dispersion(None, k, k_n=c.k_n, k_s=c.k_s, n_branches=dp.branches, bloch=bs, return_modes=False,
+                         method=dp.method)
         branches.append({"direction_deg": angle, "k_mm": np.hypot(k[:, 0], k[:, 1]).tolist(),
                          "omega_rad_s": res.omega.tolist(), "labels": list(res.labels),
                          "shares_LTR": _nan_to_none(res.shares.tolist()), "method": res.diagnostics["method"]})

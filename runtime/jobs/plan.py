@@ -218,9 +218,13 @@ def _dispersion_steps(scene: Scene) -> list[Step]:
                 Step("long-wave expansion", "skip", f"{why}")]
     kmax = f"{dp.k_max:g}/mm" if dp.k_max > 0 else "pi/d (d the mean grain diameter)"
     dirs = ", ".join(f"{a:g}" for a in dp.directions)
+    how = {"auto": "dense eigh up to 1500 DOFs, else shift-invert with one complex factorisation per wave vector",
+           "dense": "dense eigh", "sparse": "shift-invert with one complex factorisation per wave vector",
+           "subspace": "Rayleigh-Ritz on folded long waves with one real factorisation, shift-invert where its "
+                       "error estimate exceeds the tolerance"}[dp.method]
     out = [Step("dispersion (Bloch waves)", "run", f"{dp.branches} lowest branches at {dp.n_k} wave vectors from "
-                f"k = 0 to {kmax} along {dirs} deg, rho = {dp.rho:g} kg/m^3 (rattlers removed; dense eigh up to "
-                "1500 DOFs, else shift-invert with one complex factorisation per wave vector)")]
+                f"k = 0 to {kmax} along {dirs} deg, rho = {dp.rho:g} kg/m^3 (rattlers removed; method "
+                f"{dp.method}: {how})")]
     if dp.long_wave:
         out.append(Step("long-wave expansion", "run", "exact c k^2 + d k^4 of the acoustic branches along "
                         f"{dirs} deg (one real factorisation of the periodic mode, 16 solves)"))

@@ -188,6 +188,8 @@ class DispersionConfig:
     branches: lowest branches computed.  rho: grain density in kg/m^3.
     long_wave: also the exact ``c k^2 + d k^4`` of the acoustic branches along each direction
         (``grainmech.runtime.mechanics.longwave``).
+    method: eigensolver of the branches, one of ``DISPERSION_METHODS`` (``dispersion(..., method=)``):
+        auto, dense, sparse (shift-invert) or subspace (folded long waves, for large cells).
     """
 
     enabled: bool = False
@@ -197,8 +199,11 @@ class DispersionConfig:
     branches: int = 6
     rho: float = 2650.0
     long_wave: bool = True
+    method: str = "auto"
 
 
+#: the methods of ``grainmech.runtime.mechanics.dispersion.dispersion`` (its METHODS; a test keeps them equal)
+DISPERSION_METHODS = ("auto", "dense", "sparse", "subspace")
 #: Most wave vectors of one [dispersion] direction (each costs one eigenproblem).
 MAX_N_K = 10_000
 

@@ -31,7 +31,7 @@ from pathlib import Path
 from grainmech.errors import InputError, RefusedError
 from grainmech.runtime.jobs.checks import (_boolean, _check_keys, _choice, _choices, _closest, _integer, _num,
                                            _number, _string, _table, _type_name, _Where)
-from grainmech.runtime.jobs.schema import (BCS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES, MAX_N_K, MAX_NESTING,
+from grainmech.runtime.jobs.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES, MAX_N_K, MAX_NESTING,
                                            METHODS, SECTIONS, TENSORS, TOP_KEYS, AssemblyConfig, AverageConfig,
                                            ContactsConfig, DispersionConfig, ExperimentConfig, FabricConfig,
                                            InvertConfig, OutputConfig, Scene, TensorsConfig, section_keys)
@@ -70,7 +70,8 @@ def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
     if rho <= 0:
         raise w.err("dispersion", "rho", f"expected a positive grain density in kg/m^3, got {rho!r}")
     return DispersionConfig(enabled=enabled, directions=directions, k_max=k_max, n_k=n_k, branches=branches,
-                            rho=rho, long_wave=_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)))
+                            rho=rho, long_wave=_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)),
+                            method=_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS))
 
 
 def _contacts(w, t: dict | None, dim: int = 2) -> ContactsConfig:

@@ -67,6 +67,8 @@ SHIFT = 1e-7
 #: DOFs from which method='auto' takes the subspace path; None: never (docs/dispersion.md, "Performance":
 #: it is accepted within its tolerance only on the tiled 1e5 cell, not measured on a packing of that size)
 SUBSPACE_MIN_DOFS = None
+#: the eigensolvers of :func:`dispersion` (its ``method``; the CLI's ``--method``, the scene's [dispersion] method)
+METHODS = ("auto", "dense", "sparse", "subspace")
 
 
 @dataclass(frozen=True)
@@ -367,8 +369,8 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     k = _check_wavevectors(wavevectors)
     if isinstance(n_branches, bool) or int(n_branches) != n_branches or n_branches < 1:
         raise ValueError(f"n_branches must be a positive integer, got {n_branches!r}")
-    if method not in ("auto", "dense", "sparse", "subspace"):
-        raise ValueError(f"unknown method {method!r}; expected 'auto', 'dense', 'sparse' or 'subspace'")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(repr(m) for m in METHODS)}")
     from grainmech.runtime.mechanics import bloch_subspace as bsub
 
     tol = bsub.SUBSPACE_TOL if tol is None else tol

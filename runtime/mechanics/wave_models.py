@@ -128,7 +128,8 @@ MICRO_SOURCES = ("paper", "periodic")
 
 
 def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.0, 90.0), k_max=None, n_k=32,
-          n_branches=6, models=MODELS, A_from="longwave", micro_from="paper", tolerances=(0.01, 0.05)) -> dict:
+          n_branches=6, models=MODELS, A_from="longwave", micro_from="paper", tolerances=(0.01, 0.05),
+          method="auto") -> dict:
     """Discrete branches, continuum branches and validity ranges of ``assembly`` along ``directions_deg``.
 
     ``k_max`` 1/mm (default ``pi / d``, d the mean grain diameter: half the first zone of the
@@ -136,12 +137,18 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
     k -> 0 limit on touching contacts); the gradient model's A is ``A_from`` ('longwave': the
     effective A of the plane-wave fit of the expansion's d(n); 'paper' / 'periodic': identify's);
     the micromorphic model's C^m and A are identify's in the ``micro_from`` mode.
+    ``method`` is the eigensolver of the discrete branches, passed to ``dispersion`` (one of its
+    ``METHODS``; each direction's entry names the one used).
     Returns a JSON-ready dict (numbers in the units of each field's name).
     """
     from grainmech.runtime.mechanics.dispersion import KG_PER_M3, bloch_system, direction, dispersion, micro_inertia
     from grainmech.runtime.mechanics.identify import identify
     from grainmech.runtime.mechanics.longwave import long_wave
 
+    from grainmech.runtime.mechanics.dispersion import METHODS
+
+    if method not in METHODS:
+        raise ValueError(f"unknown dispersion method {method!r}; expected one of {', '.join(METHODS)}")
     for m in models:
         if m not in MODELS:
             raise ValueError(f"unknown model {m!r}; expected some of {', '.join(MODELS)}")
@@ -183,8 +190,10 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
     for ang in directions_deg:
         kv = direction(float(ang), float(k_max), int(n_k))
         kmag = np.hypot(kv[:, 0], kv[:, 1])
-        disc = dispersion(None, kv, bloch=bs, n_branches=n_branches, k_n=k_n, k_s=k_s, return_modes=False)
-        entry = {"angle_deg": float(ang), "k": kmag.tolist(), "omega": disc.omega.tolist(),
+        disc = dispersion(None, kv, bloch=bs, n_branches=n_branches, k_n=k_n, k_s=k_s, return_modes=False,
+                          method=method)
+        entry = {"angle_deg": float(ang), "method": disc.diagnostics["method"], "k": kmag.tolist(),
+                 "omega": disc.omega.tolist(),
                  "labels": list(disc.labels), "shares": disc.shares.tolist(), "models": {}}
         for m in models:
             wm = model_omega(m, per_model[m], kv, rho_bar)
