@@ -405,11 +405,12 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
             w, Ur, est, info = fw.solve(k_r, nb)
             err = float(np.max(est)) / 2.0
             if np.all(np.isfinite(w)) and err <= tol:
-                U = np.exp(-1j * (fw.pos @ G0))[:, None] * Ur      # U(k) = D_G0^H U(k_r), U^H M U = 1
                 lam[i] = w
-                shares[i] = _shares(bs, U, kv)
+                # U(k) = D_G0^H U(k_r), U^H M U = 1: a phase per grain, which leaves the shares unchanged
+                # (|u|^2 per DOF and |n.u| per grain), so it is applied only to the modes that are kept
+                shares[i] = _shares(bs, Ur, kv)
                 if modes is not None:
-                    modes[i] = U
+                    modes[i] = np.exp(-1j * (fw.pos @ G0))[:, None] * Ur
                 paths.append("subspace")
                 estimates.append(err)
                 n_G.append(info["n_G"])
