@@ -25,12 +25,16 @@ facts and one approximation make its lowest branches cheap when the cell is much
    ``K(k_r)`` the mode is ``D_G (E + y_1(q) + y_2(q)) a``: two basis columns per ``G``.  The ``G`` are
    those whose lowest Christoffel estimate ``eig(H_2(q))/m`` is at most ``margin`` times the
    ``n_b``-th smallest estimate over all ``G``.
-3. Rayleigh-Ritz.  No ``K(k)`` is assembled: ``W = B(k_r) V = B_a V + Phi(k_r) B_b V`` (fixed sparse
-   matrices, the phase per contact row) gives ``V^H K V = W^H D W``, and ``K`` is applied only to
-   the ``n_b`` Ritz vectors (``B(k_r)^H D W c``).  The Ritz values ``theta_i`` of
-   ``V^H K V c = theta V^H M V c`` are upper bounds of the eigenvalues ``lambda_i`` (Courant-Fischer).
+3. Rayleigh-Ritz.  No ``K(k)`` is assembled: ``W = B(k_r) V`` gives ``V^H K V = W^H D W``, and ``K`` is
+   applied only to the ``n_b`` Ritz vectors (``B(k_r)^H D W c``).  The contact space is that of
+   :class:`.contact_space.ContactSpace` (exact rewritings: the rows of ``D`` that carry no energy
+   dropped, ``sqrt(D)`` folded into the rows when ``D`` is diagonal, so ``V^H K V = W^H W``), and
+   ``B(k_r) = B_a + Phi(k_r) B_b`` is one sparse matrix per wave vector in a fixed pattern.  The Ritz
+   values ``theta_i`` of ``V^H K V c = theta V^H M V c`` are upper bounds of the eigenvalues
+   ``lambda_i`` (Courant-Fischer).
 4. A-posteriori estimate and one refinement.  With ``r_i = K u_i - theta_i M u_i`` and the same real
-   factorisation as preconditioner, ``p_i = R_0 r_i``; for an error in the stiff modes
+   factorisation as preconditioner, ``p_i = R_0 r_i`` (one block solve: the real and imaginary
+   parts of the ``n_b`` residuals as ``2 n_b`` columns); for an error in the stiff modes
    ``r_i^H R_0 r_i ~ theta_i - lambda_i``, so ``est_i = r_i^H p_i / theta_i`` estimates the relative
    error of ``theta_i`` (measured: 0.9-1.05 times the true one).  Rayleigh-Ritz on ``[V, p]``
    gives ``theta'_i`` with ``lambda_i <= theta'_i <= theta_i`` (interlacing), so ``est_i`` also
