@@ -130,11 +130,15 @@ class FoldedWaves:
         # [nd, 8] real: E and y_2 of each polarisation a on the monomials 1, q1^2, q1 q2, q2^2 (column 4 a + t),
         # [nd, 4]: y_1 / i on q1, q2 (column 2 a + s); the basis is then two real matrix products
         nd = bs.n_dofs
-        self._Yre = np.ascontiguousarray(np.concatenate([self.E[:, :, None], self.Y2], axis=2).reshape(nd, 8))
-        self._Yim = np.ascontiguousarray(self.Y1i.reshape(nd, 4))
-        # the phase D_G per grain (a third of the DOFs), gathered onto the DOFs
+        # as one complex [nd, 12] array (the y_1 columns times i): the basis is one complex matrix product
+        self._Y = np.concatenate([np.concatenate([self.E[:, :, None], self.Y2], axis=2).reshape(nd, 8),
+                                  1j * self.Y1i.reshape(nd, 4)], axis=1)
+        # the phase D_G per grain (a third of the DOFs), gathered onto the DOFs; kept for the last G used
+        # (consecutive wave vectors share most of their G)
         grains, self._dof_grain = np.unique(grain, return_inverse=True)
         self._grain_pos = system.centres[grains]
+        self._phases: dict = {}
+        self._sqrt_mass = np.sqrt(bs.mass)
         self.cs = self.x.cs
         # the gauge identity needs l_c - (x_b - x_a) to be a cell vector for every contact
         c = system.contacts
@@ -172,18 +176,26 @@ class FoldedWaves:
         q = k_r[None, :] + G
         nd, g = self.E.shape[0], G.shape[0]
         mono = np.stack([np.ones(g), q[:, 0] ** 2, q[:, 0] * q[:, 1], q[:, 1] ** 2])      # [4, g]
-        # coefficients placing polarisation a of G_j in column 2 j + a
-        Cre = np.zeros((2, 4, g, 2))
-        Cim = np.zeros((2, 2, g, 2))
+        # coefficients of the columns of _Y placing polarisation a of G_j in column 2 j + a
+        C = np.zeros((12, g, 2))
         for a in range(2):
-            Cre[a, :, :, a] = mono
-            Cim[a, :, :, a] = q.T
-        V = np.empty((nd, 2 * g), dtype=complex)
-        V.real = self._Yre @ Cre.reshape(8, 2 * g)                                   # E + y_2(q)
-        V.imag = self._Yim @ Cim.reshape(4, 2 * g)                                   # y_1(q) / i
-        ph = np.exp(1j * (self._grain_pos @ G.T))[self._dof_grain]                  # D_G [nd, g]
-        V.reshape(nd, g, 2)[...] *= ph[:, :, None]
+            C[4 * a:4 * a + 4, :, a] = mono                                           # E + y_2(q)
+            C[8 + 2 * a:10 + 2 * a, :, a] = q.T                                       # y_1(q)
+        V = self._Y @ C.reshape(12, 2 * g).astype(complex)
+        V.reshape(nd, g, 2)[...] *= self._phase(G)[self._dof_grain][:, :, None]      # D_G
         return V.reshape(nd, 2 * g)
+
+    def _phase(self, G: np.ndarray) -> np.ndarray:
+        """[ng, g] ``exp(i G_j.x_g)`` per grain, each ``G_j`` [g, 2] computed once while it stays in use."""
+        keys = [tuple(np.round(v, 12)) for v in G]
+        phases = {k: self._phases[k] for k in keys if k in self._phases}
+        new = [j for j, k in enumerate(keys) if k not in phases]
+        if new:
+            fresh = np.exp(1j * (self._grain_pos @ G[new].T))
+            for i, j in enumerate(new):
+                phases[keys[j]] = fresh[:, i]
+        self._phases = phases            # only the G of the last wave vector are kept
+        return np.stack([phases[k] for k in keys], axis=1)
 
     # ---- Rayleigh-Ritz in contact space ---------------------------------------------------------------
 
@@ -237,15 +249,14 @@ class FoldedWaves:
         Bk, BkH = cs.matrices(k_r)           # S B(k_r) and its conjugate transpose (contact_space)
         W = Bk @ V
         DW = cs.apply_D(W)
-        MV = mass[:, None] * V
         A = self._gram_h(W) if cs.D is None else self._gram(W, DW)
-        Mg = self._gram(V, MV)
+        Mg = self._gram_h(self._sqrt_mass[:, None] * V)          # V^H M V
         theta, C = self._ritz(A, Mg)
         if theta.size < nb:
             raise FloatingPointError(f"the folded-wave basis has rank {theta.size} < {nb} branches")
         th, C = theta[:nb], C[:, :nb]
         R = BkH @ (DW @ C)
-        R -= th[None, :] * (MV @ C)
+        R -= (mass[:, None] * (V @ C)) * th[None, :]
         P = self.x.R0({(0, 0): R})[(0, 0)]     # the long-wave expansion's reduced resolvent
         rPr = np.real(np.einsum("ij,ij->j", R.conj(), P))
         scale = max(float(np.max(np.abs(th))), 1e-300)
