@@ -123,15 +123,15 @@ def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> 
     # the new path on all 32 wave vectors: with the default tolerance (fallback counted in the time) at 1e5,
     # without fallback (tol = 1) below, to measure its time against its error at every size
     tol = SUBSPACE_TOL if large else 1.0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sub = dispersion(None, k32, k_n=K_N, k_s=K_S, n_branches=N_BRANCHES, bloch=bs, method="subspace", tol=tol,
                      return_modes=False)
-    t_sub = time.perf_counter() - t0
+    t_sub, c_sub = time.perf_counter() - t0, time.process_time() - c0
     d = sub.diagnostics
     ref_s = solvers[0]
     err = np.max(np.abs(sub.omega[chosen[ref_s]] - omegas[ref_s]) / omegas[ref_s], axis=1)
     est = [e for e in d["omega_error_estimate"] if e is not None]
-    subspace = {"seconds": t_sub, "n_wavevectors": N_K, "per_wavevector_s": t_sub / N_K,
+    subspace = {"seconds": t_sub, "cpu_seconds": c_sub, "n_wavevectors": N_K, "per_wavevector_s": t_sub / N_K,
                 "setup_s": d["setup_seconds"], "tol": tol, "n_subspace": d["n_subspace"],
                 "n_fallback": N_K - d["n_subspace"], "n_G": d["n_G"],
                 "omega_error_estimate_max": max(est) if est else None,
@@ -142,22 +142,27 @@ def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> 
                 "speedup_per_wavevector": disp[ref_s]["per_wavevector_s"] / (t_sub / N_K)}
     lw_t = {s: [] for s in solvers}
     id_t = {s: [] for s in solvers}
+    lw_c = {s: [] for s in solvers}
+    id_c = {s: [] for s in solvers}
     for solver in solvers:
         reps = 1 if (large and solver != solvers[0]) else repeats
-        for _ in range(reps):       # side by side, alternating
-            t0 = time.perf_counter()
+        for _ in range(reps):       # side by side, alternating; CPU time beside wall time (a shared machine)
+            t0, c0 = time.perf_counter(), time.process_time()
             long_wave(asm, k_n=K_N, k_s=K_S, solver=solver)
             lw_t[solver].append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
+            lw_c[solver].append(time.process_time() - c0)
+            t0, c0 = time.perf_counter(), time.process_time()
             identify(asm, k_n=K_N, k_s=K_S, bc="periodic", tensors=("C_M",), solver=solver)
             id_t[solver].append(time.perf_counter() - t0)
+            id_c[solver].append(time.process_time() - c0)
     main_s = solvers[0]
     med = statistics.median
     return {"n_grains": int(asm.n_grains), "n_dofs": bs.n_dofs, "assembly": asm.name, "build_s": t_build,
             "solver": main_s, "dispersion": disp, "subspace": subspace, "omega_max_relative_difference_between_solvers": agree,
             "dispersion_s": disp[main_s]["seconds"], "per_wavevector_s": disp[main_s]["per_wavevector_s"],
             "n_wavevectors": disp[main_s]["n_wavevectors"], "omega_min_max": disp[main_s]["omega_min_max"],
-            "long_wave_s": lw_t, "identify_C_M_s": id_t,
+            "long_wave_s": lw_t, "identify_C_M_s": id_t, "long_wave_cpu_s": lw_c, "identify_C_M_cpu_s": id_c,
+            "ratio_cpu": med(lw_c[main_s]) / med(id_c[main_s]),
             "long_wave_median_s": med(lw_t[main_s]), "identify_C_M_median_s": med(id_t[main_s]),
             "ratio": med(lw_t[main_s]) / med(id_t[main_s]),
             "ratio_by_solver": {s: med(lw_t[s]) / med(id_t[s]) for s in solvers}}
@@ -211,7 +216,8 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
     ratios = [r["ratio"] for r in rows]
     goals = {
         "dispersion_1e5_6_branches_32_k_under_2min": {
-            "seconds": sub["seconds"], "method": "subspace (32 wave vectors measured, setup included)",
+            "seconds": sub["seconds"], "cpu_seconds": sub["cpu_seconds"],
+            "method": "subspace (32 wave vectors measured, setup included)",
             "n_grains": big["n_grains"], "extrapolated": not measured_target, "tol": sub["tol"],
             "n_subspace": sub["n_subspace"], "n_fallback": sub["n_fallback"],
             "omega_error_vs_shift_invert_max": sub_err,
@@ -222,7 +228,8 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
             "per_wavevector_s_by_solver": {s: v["per_wavevector_s"] for s, v in rows[-1]["dispersion"].items()},
             "under_goal": None if t32 is None else bool(t32 < GOAL_SECONDS)}},
         "long_wave_within_2x_of_identify_C_M": {
-            "ratio_largest": ratios[-1], "ratios": ratios, "n_grains": [int(x) for x in N],
+            "ratio_largest": ratios[-1], "ratio_largest_cpu": rows[-1]["ratio_cpu"], "ratios": ratios,
+            "n_grains": [int(x) for x in N],
             "ratios_by_solver": [r["ratio_by_solver"] for r in rows],
             "extrapolated": True if N[-1] < TARGET else False,
             "pass": bool(ratios[-1] <= GOAL_RATIO), "judged_at_n_grains": int(N[-1])},
