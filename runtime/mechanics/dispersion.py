@@ -370,7 +370,8 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     if isinstance(n_branches, bool) or int(n_branches) != n_branches or n_branches < 1:
         raise ValueError(f"n_branches must be a positive integer, got {n_branches!r}")
     if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(repr(m) for m in METHODS)}")
+        raise ValueError(f"unknown method {method!r}; expected {', '.join(repr(m) for m in METHODS[:-1])} or "
+                         f"{METHODS[-1]!r}")
     from grainmech.runtime.mechanics import bloch_subspace as bsub
 
     tol = bsub.SUBSPACE_TOL if tol is None else tol
