@@ -32,8 +32,12 @@ stiffness (the periodic ``C^M`` where the contacts touch; overlapping contacts c
 antisymmetric gradient through ``delta = omega (|l| - R_a - R_b) s``, which the report
 quantifies).  Every ``K_p`` is a polynomial in ``n``: all right-hand sides are solved once
 per monomial (4 for ``X_1``, 6 for ``X_2``, 6 for ``R_0 Y``: 16 solves with one real
-factorisation), and ``c(n)``, ``d(n)`` for any number of directions are small dense contractions.
-No finite differences in ``k`` and no fit.
+factorisation, as two block solves, ``X_1`` with ``X_2`` and then ``R_0 Y``), and ``c(n)``, ``d(n)``
+for any number of directions are small dense contractions.  No finite differences in ``k`` and no
+fit.  Speed (the values are those of the plain formulas up to round-off): the products with ``K_p``
+run in the contact space of :class:`.contact_space.ContactSpace` (rows of ``D`` without energy
+dropped, ``sqrt(D)`` in the rows when ``D`` is diagonal), all monomials of a polynomial vector in
+one sparse product, and each ``X^H Y`` as one product of the stacked columns.
 
 Units: ``c`` in GPa (kN/mm^2), ``d`` in GPa mm^2 = kN, ``rho_bar`` in kN s^2/mm^4 (x 1e15 for
 kg/m^3); with ``k`` in 1/mm, ``omega^2 = (c k^2 + d k^4) / rho_bar`` is in (rad/s)^2.
