@@ -31,8 +31,8 @@ from pathlib import Path
 from grainmech.errors import InputError, RefusedError
 from grainmech.runtime.jobs.checks import (_boolean, _check_keys, _choice, _choices, _closest, _integer, _num,
                                            _number, _string, _table, _type_name, _Where)
-from grainmech.runtime.jobs.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES, MAX_N_K, MAX_NESTING,
-                                           METHODS, SECTIONS, TENSORS, TOP_KEYS, AssemblyConfig, AverageConfig,
+from grainmech.runtime.jobs.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES,
+                                           MAX_N_K, MAX_NESTING, METHODS, SECTIONS, TENSORS, TOP_KEYS, AssemblyConfig, AverageConfig,
                                            ContactsConfig, DispersionConfig, ExperimentConfig, FabricConfig,
                                            InvertConfig, OutputConfig, Scene, TensorsConfig, section_keys)
 from grainmech.runtime.jobs.validate_assembly import _assembly, _scene_path, builder_keys, store_assembly

@@ -53,10 +53,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
 
 from grainmech.runtime.mechanics import experiments as ex
-from grainmech.runtime.mechanics.contact_space import ContactSpace
 from grainmech.runtime.mechanics.longwave import _Expansion, _inner, _sum
 
 #: accepted estimate of the relative error of omega (``max_i est_i / 2``)
