@@ -25,12 +25,16 @@ facts and one approximation make its lowest branches cheap when the cell is much
    ``K(k_r)`` the mode is ``D_G (E + y_1(q) + y_2(q)) a``: two basis columns per ``G``.  The ``G`` are
    those whose lowest Christoffel estimate ``eig(H_2(q))/m`` is at most ``margin`` times the
    ``n_b``-th smallest estimate over all ``G``.
-3. Rayleigh-Ritz.  No ``K(k)`` is assembled: ``W = B(k_r) V = B_a V + Phi(k_r) B_b V`` (fixed sparse
-   matrices, the phase per contact row) gives ``V^H K V = W^H D W``, and ``K`` is applied only to
-   the ``n_b`` Ritz vectors (``B(k_r)^H D W c``).  The Ritz values ``theta_i`` of
-   ``V^H K V c = theta V^H M V c`` are upper bounds of the eigenvalues ``lambda_i`` (Courant-Fischer).
+3. Rayleigh-Ritz.  No ``K(k)`` is assembled: ``W = B(k_r) V`` gives ``V^H K V = W^H D W``, and ``K`` is
+   applied only to the ``n_b`` Ritz vectors (``B(k_r)^H D W c``).  The contact space is that of
+   :class:`.contact_space.ContactSpace` (exact rewritings: the rows of ``D`` that carry no energy
+   dropped, ``sqrt(D)`` folded into the rows when ``D`` is diagonal, so ``V^H K V = W^H W``), and
+   ``B(k_r) = B_a + Phi(k_r) B_b`` is one sparse matrix per wave vector in a fixed pattern.  The Ritz
+   values ``theta_i`` of ``V^H K V c = theta V^H M V c`` are upper bounds of the eigenvalues
+   ``lambda_i`` (Courant-Fischer).
 4. A-posteriori estimate and one refinement.  With ``r_i = K u_i - theta_i M u_i`` and the same real
-   factorisation as preconditioner, ``p_i = R_0 r_i``; for an error in the stiff modes
+   factorisation as preconditioner, ``p_i = R_0 r_i`` (one block solve: the real and imaginary
+   parts of the ``n_b`` residuals as ``2 n_b`` columns); for an error in the stiff modes
    ``r_i^H R_0 r_i ~ theta_i - lambda_i``, so ``est_i = r_i^H p_i / theta_i`` estimates the relative
    error of ``theta_i`` (measured: 0.9-1.05 times the true one).  Rayleigh-Ritz on ``[V, p]``
    gives ``theta'_i`` with ``lambda_i <= theta'_i <= theta_i`` (interlacing), so ``est_i`` also
@@ -49,7 +53,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
 
 from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.mechanics.longwave import _Expansion, _inner, _sum
@@ -101,10 +104,12 @@ class FoldedWaves:
         x = self.x
         E = {(0, 0): x.E.astype(complex)}
         W1, W2 = x.K(1, E), x.K(2, E)
-        X1 = x.R0(W1)
-        X2 = x.R0(W2)
+        # X_1 and X_2 in one block solve (their monomials differ in degree, so the keys do not collide)
+        X12 = x.R0({**W1, **W2})
+        X1 = {m: X12[m] for m in W1}
+        X2 = {m: X12[m] for m in W2}
         Z = x.R0(x.K(1, X1))
-        H2 = _sum((1, _inner(E, x.K(2, E))), (-1, _inner(X1, W1)))
+        H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
         zero = np.zeros((bs.n_dofs, 2), dtype=complex)
         Y1 = np.stack([-X1.get(m, zero) for m in ((1, 0), (0, 1))], axis=-1)                # [nd, 2, 2]
         Y2 = np.stack([Z.get(m, zero) - X2.get(m, zero) for m in ((2, 0), (1, 1), (0, 2))], axis=-1)
@@ -120,12 +125,19 @@ class FoldedWaves:
         self.b = reciprocal(bs.cell)
         grain = system.dofs // 3
         self.pos = system.centres[grain]
-        nc3 = bs.B_a.shape[0]
-        self._nc3 = nc3
-        # complex copies: the products with the complex bases then need no casts or real/imaginary splits
-        self.Bab = sp.vstack([bs.B_a, bs.B_b]).tocsr().astype(complex)   # [6 nc, nd]: both ends in one product
-        self.BabT = self.Bab.T.tocsr()
-        self.D = system.D.astype(complex)
+        # [nd, 8] real: E and y_2 of each polarisation a on the monomials 1, q1^2, q1 q2, q2^2 (column 4 a + t),
+        # [nd, 4]: y_1 / i on q1, q2 (column 2 a + s); the basis is then two real matrix products
+        nd = bs.n_dofs
+        # as one complex [nd, 12] array (the y_1 columns times i): the basis is one complex matrix product
+        self._Y = np.concatenate([np.concatenate([self.E[:, :, None], self.Y2], axis=2).reshape(nd, 8),
+                                  1j * self.Y1i.reshape(nd, 4)], axis=1)
+        # the phase D_G per grain (a third of the DOFs), gathered onto the DOFs; kept for the last G used
+        # (consecutive wave vectors share most of their G)
+        grains, self._dof_grain = np.unique(grain, return_inverse=True)
+        self._grain_pos = system.centres[grains]
+        self._phases: dict = {}
+        self._sqrt_mass = np.sqrt(bs.mass)
+        self.cs = self.x.cs
         # the gauge identity needs l_c - (x_b - x_a) to be a cell vector for every contact
         c = system.contacts
         jump = (c.l - (system.centres[c.b] - system.centres[c.a])) @ self.b / (2 * np.pi)
@@ -161,31 +173,29 @@ class FoldedWaves:
         """[nd, 2 g] complex: ``D_G (E + y_1(q) + y_2(q))`` for each ``G`` [g, 2], ``q = k_r + G``."""
         q = k_r[None, :] + G
         nd, g = self.E.shape[0], G.shape[0]
-        Y1, Y2 = self.Y1i, self.Y2
-        re = (self.E[:, :, None] + Y2[:, :, 0, None] * (q[:, 0] ** 2) + Y2[:, :, 1, None] * (q[:, 0] * q[:, 1])
-              + Y2[:, :, 2, None] * (q[:, 1] ** 2))                                  # [nd, 2, g]
-        im = Y1[:, :, 0, None] * q[:, 0] + Y1[:, :, 1, None] * q[:, 1]
-        arg = self.pos[:, 0, None] * G[:, 0] + self.pos[:, 1, None] * G[:, 1]        # [nd, g]
-        c, s = np.cos(arg)[:, None, :], np.sin(arg)[:, None, :]
-        V = np.empty((nd, g, 2), dtype=complex)
-        Vt = V.transpose(0, 2, 1)
-        Vt.real = re * c - im * s
-        Vt.imag = re * s + im * c
+        mono = np.stack([np.ones(g), q[:, 0] ** 2, q[:, 0] * q[:, 1], q[:, 1] ** 2])      # [4, g]
+        # coefficients of the columns of _Y placing polarisation a of G_j in column 2 j + a
+        C = np.zeros((12, g, 2))
+        for a in range(2):
+            C[4 * a:4 * a + 4, :, a] = mono                                           # E + y_2(q)
+            C[8 + 2 * a:10 + 2 * a, :, a] = q.T                                       # y_1(q)
+        V = self._Y @ C.reshape(12, 2 * g).astype(complex)
+        V.reshape(nd, g, 2)[...] *= self._phase(G)[self._dof_grain][:, :, None]      # D_G
         return V.reshape(nd, 2 * g)
 
+    def _phase(self, G: np.ndarray) -> np.ndarray:
+        """[ng, g] ``exp(i G_j.x_g)`` per grain, each ``G_j`` [g, 2] computed once while it stays in use."""
+        keys = [tuple(np.round(v, 12)) for v in G]
+        phases = {k: self._phases[k] for k in keys if k in self._phases}
+        new = [j for j, k in enumerate(keys) if k not in phases]
+        if new:
+            fresh = np.exp(1j * (self._grain_pos @ G[new].T))
+            for i, j in enumerate(new):
+                phases[keys[j]] = fresh[:, i]
+        self._phases = phases            # only the G of the last wave vector are kept
+        return np.stack([phases[k] for k in keys], axis=1)
+
     # ---- Rayleigh-Ritz in contact space ---------------------------------------------------------------
-
-    def _W(self, phase: np.ndarray, X: np.ndarray) -> np.ndarray:
-        """``B(k_r) X = B_a X + Phi B_b X`` [3 nc, c]."""
-        Y = self.Bab @ X
-        W = Y[self._nc3:]
-        W *= phase[:, None]
-        W += Y[: self._nc3]
-        return W
-
-    def _BH(self, phase: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """``B(k_r)^H F = B_a^T F + B_b^T conj(Phi) F`` [nd, c] for contact-space ``F`` [3 nc, c]."""
-        return self.BabT @ np.concatenate([F, np.conj(phase)[:, None] * F], axis=0)
 
     @staticmethod
     def _gram(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -196,6 +206,17 @@ class FoldedWaves:
         X = np.ascontiguousarray(X, dtype=complex)
         Y = np.ascontiguousarray(Y, dtype=complex)
         return zgemm(1.0, Y.T, X.T, trans_b=2).T
+
+    @staticmethod
+    def _gram_h(X: np.ndarray) -> np.ndarray:
+        """``X^H X`` [a, a] Hermitian for C-ordered ``X`` [n, a]: one rank-n update (BLAS zherk, half a
+        general product) on the Fortran view ``X.T``, which gives ``X^T conj(X) = conj(X^H X)``."""
+        from scipy.linalg.blas import zherk
+
+        X = np.ascontiguousarray(X, dtype=complex)
+        U = zherk(1.0, X.T)                        # upper triangle of conj(X^H X)
+        A = np.triu(U) + np.triu(U, 1).conj().T
+        return A.conj()
 
     @staticmethod
     def _ritz(A: np.ndarray, Mg: np.ndarray):
@@ -220,33 +241,39 @@ class FoldedWaves:
         """
         bs = self.bs
         mass = bs.mass
+        cs = self.cs
         G = self.select(k_r, nb)
         V = self.basis(k_r, G)
-        phase = np.repeat(np.exp(1j * (bs.l @ k_r)), 3)
-        W = self._W(phase, V)
-        DW = self.D @ W
-        MV = mass[:, None] * V
-        A, Mg = self._gram(W, DW), self._gram(V, MV)
+        Bk, BkH = cs.matrices(k_r)           # S B(k_r) and its conjugate transpose (contact_space)
+        W = Bk @ V
+        DW = cs.apply_D(W)
+        A = self._gram_h(W) if cs.D is None else self._gram(W, DW)
+        Mg = self._gram_h(self._sqrt_mass[:, None] * V)          # V^H M V
         theta, C = self._ritz(A, Mg)
         if theta.size < nb:
             raise FloatingPointError(f"the folded-wave basis has rank {theta.size} < {nb} branches")
         th, C = theta[:nb], C[:, :nb]
-        R = self._BH(phase, DW @ C) - th[None, :] * (MV @ C)
+        R = BkH @ (DW @ C)
+        R -= (mass[:, None] * (V @ C)) * th[None, :]
         P = self.x.R0({(0, 0): R})[(0, 0)]     # the long-wave expansion's reduced resolvent
-        rPr = np.real(np.sum(R.conj() * P, axis=0))
+        rPr = np.real(np.einsum("ij,ij->j", R.conj(), P))
         scale = max(float(np.max(np.abs(th))), 1e-300)
         est = np.where(th > 1e-12 * scale, np.abs(rPr) / np.where(th > 0, th, 1.0), 0.0)
         # refinement: Rayleigh-Ritz on [V, P]
-        WP = self._W(phase, P)
-        DWP = self.D @ WP
+        WP = Bk @ P
+        DWP = cs.apply_D(WP)
         MP = mass[:, None] * P
         WhDP = self._gram(W, DWP)
         VhMP = self._gram(V, MP)
-        A2 = np.block([[A, WhDP], [WhDP.conj().T, self._gram(WP, DWP)]])
+        PhDP = self._gram_h(WP) if cs.D is None else self._gram(WP, DWP)
+        A2 = np.block([[A, WhDP], [WhDP.conj().T, PhDP]])
         M2 = np.block([[Mg, VhMP], [VhMP.conj().T, self._gram(P, MP)]])
         theta2, C2 = self._ritz(A2, M2)
         m = V.shape[1]
-        U2 = V @ C2[:m, :nb] + P @ C2[m:, :nb]
-        U2 /= np.sqrt(np.real(np.sum(U2.conj() * (mass[:, None] * U2), axis=0)))[None, :]
+        C2 = C2[:, :nb]
+        # U^H M U = C2^H M2 C2 (= 1 up to round-off): normalised on the small matrix, not on [nd, nb]
+        C2 = C2 / np.sqrt(np.real(np.einsum("ij,ik,kj->j", C2.conj(), 0.5 * (M2 + M2.conj().T), C2)))[None, :]
+        U2 = V @ C2[:m]
+        U2 += P @ C2[m:]
         info = {"n_G": int(G.shape[0]), "basis_columns": int(m)}
         return theta2[:nb], U2, est, info

@@ -67,6 +67,8 @@ SHIFT = 1e-7
 #: DOFs from which method='auto' takes the subspace path; None: never (docs/dispersion.md, "Performance":
 #: it is accepted within its tolerance only on the tiled 1e5 cell, not measured on a packing of that size)
 SUBSPACE_MIN_DOFS = None
+#: the eigensolvers of :func:`dispersion` (its ``method``; the CLI's ``--method``, the scene's [dispersion] method)
+METHODS = ("auto", "dense", "sparse", "subspace")
 
 
 @dataclass(frozen=True)
@@ -367,8 +369,9 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     k = _check_wavevectors(wavevectors)
     if isinstance(n_branches, bool) or int(n_branches) != n_branches or n_branches < 1:
         raise ValueError(f"n_branches must be a positive integer, got {n_branches!r}")
-    if method not in ("auto", "dense", "sparse", "subspace"):
-        raise ValueError(f"unknown method {method!r}; expected 'auto', 'dense', 'sparse' or 'subspace'")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected {', '.join(repr(m) for m in METHODS[:-1])} or "
+                         f"{METHODS[-1]!r}")
     from grainmech.runtime.mechanics import bloch_subspace as bsub
 
     tol = bsub.SUBSPACE_TOL if tol is None else tol
@@ -403,11 +406,12 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
             w, Ur, est, info = fw.solve(k_r, nb)
             err = float(np.max(est)) / 2.0
             if np.all(np.isfinite(w)) and err <= tol:
-                U = np.exp(-1j * (fw.pos @ G0))[:, None] * Ur      # U(k) = D_G0^H U(k_r), U^H M U = 1
                 lam[i] = w
-                shares[i] = _shares(bs, U, kv)
+                # U(k) = D_G0^H U(k_r), U^H M U = 1: a phase per grain, which leaves the shares unchanged
+                # (|u|^2 per DOF and |n.u| per grain), so it is applied only to the modes that are kept
+                shares[i] = _shares(bs, Ur, kv)
                 if modes is not None:
-                    modes[i] = U
+                    modes[i] = np.exp(-1j * (fw.pos @ G0))[:, None] * Ur
                 paths.append("subspace")
                 estimates.append(err)
                 n_G.append(info["n_G"])

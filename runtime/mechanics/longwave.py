@@ -32,8 +32,12 @@ stiffness (the periodic ``C^M`` where the contacts touch; overlapping contacts c
 antisymmetric gradient through ``delta = omega (|l| - R_a - R_b) s``, which the report
 quantifies).  Every ``K_p`` is a polynomial in ``n``: all right-hand sides are solved once
 per monomial (4 for ``X_1``, 6 for ``X_2``, 6 for ``R_0 Y``: 16 solves with one real
-factorisation), and ``c(n)``, ``d(n)`` for any number of directions are small dense contractions.
-No finite differences in ``k`` and no fit.
+factorisation, as two block solves, ``X_1`` with ``X_2`` and then ``R_0 Y``), and ``c(n)``, ``d(n)``
+for any number of directions are small dense contractions.  No finite differences in ``k`` and no
+fit.  Speed (the values are those of the plain formulas up to round-off): the products with ``K_p``
+run in the contact space of :class:`.contact_space.ContactSpace` (rows of ``D`` without energy
+dropped, ``sqrt(D)`` in the rows when ``D`` is diagonal), all monomials of a polynomial vector in
+one sparse product, and each ``X^H Y`` as one product of the stacked columns.
 
 Units: ``c`` in GPa (kN/mm^2), ``d`` in GPa mm^2 = kN, ``rho_bar`` in kN s^2/mm^4 (x 1e15 for
 kg/m^3); with ``k`` in 1/mm, ``omega^2 = (c k^2 + d k^4) / rho_bar`` is in (rad/s)^2.
@@ -46,8 +50,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.contact_space import ContactSpace
 from grainmech.runtime.mechanics.dispersion import BlochSystem, KG_PER_M3, RHO_DEFAULT, bloch_system
 
 #: A polynomial in the direction n = (n1, n2): {(p, q): coefficient array} for n1^p n2^q.
@@ -58,31 +64,50 @@ def _add(out: Poly, key, value) -> None:
     out[key] = out[key] + value if key in out else value
 
 
-def _B_weights(bs: BlochSystem, p: int) -> Poly:
-    """Row weights of ``B_p = (i^p/p!) diag((n.l)^p) B_b`` as a polynomial: {(q, p-q): [3 nc] complex}."""
-    l1, l2 = bs.l[:, 0], bs.l[:, 1]
+def _B_weights(l: np.ndarray, p: int) -> Poly:
+    """Row weights of ``B_p = (i^p/p!) diag((n.l)^p) B_b`` as a polynomial: {(q, p-q): [r] complex},
+    ``l`` [r, 2] the branch vector of each contact-space row."""
+    l1, l2 = l[:, 0], l[:, 1]
     c = (1j ** p) / math.factorial(p)
-    return {(q, p - q): np.repeat(c * math.comb(p, q) * l1**q * l2 ** (p - q), 3) for q in range(p + 1)}
+    return {(q, p - q): c * math.comb(p, q) * l1**q * l2 ** (p - q) for q in range(p + 1)}
 
 
 class _Expansion:
-    """The operators ``K_p`` applied to polynomial vectors (through the row weights of ``B_p``), and ``R_0``."""
+    """The operators ``K_p`` applied to polynomial vectors (through the row weights of ``B_p``), and ``R_0``.
+
+    The contact space is that of :class:`.contact_space.ContactSpace`: the rows of ``D`` that carry
+    energy, scaled by ``sqrt(D)`` when ``D`` is diagonal (then ``K_p = sum B_a^H B_b`` with no ``D``).
+    """
 
     def __init__(self, bs: BlochSystem, factor: ex.Factor, free: np.ndarray):
         self.bs = bs
-        self.B = (bs.B_a + bs.B_b).tocsr()
-        self.Bb = bs.B_b
-        self.BbT = bs.B_b.T.tocsr()
+        self.cs = cs = ContactSpace(bs)
+        self.B = (cs.Ba + cs.Bb).tocsr()
+        self.Bb = cs.Bb
+        self.BbT = cs.Bb.T.tocsr()
         self.BT = self.B.T.tocsr()
-        self.D = bs.system.D
+        self.D = cs.D                    # None: absorbed into the rows of B
         self.factor = factor
         self.free = free
+        self._free_idx = np.flatnonzero(free)
         nd = bs.n_dofs
         self.E = np.zeros((nd, 2))
         self.E[bs.kind == 0, 0] = 1.0
         self.E[bs.kind == 1, 1] = 1.0
         self.m = float(bs.mass[bs.kind == 0].sum())
-        self._w = {p: _B_weights(bs, p) for p in range(1, 5)}
+        # the projections of R_0 with E and M E: on a [grain, DOF, column] view when every grain has the same
+        # DOFs in the same order (u1, u2[, w]), else as sparse products with E [nd, 2]
+        per = 3 if nd % 3 == 0 and np.array_equal(bs.kind, np.tile([0, 1, 2], nd // 3)) else (
+            2 if nd % 2 == 0 and np.array_equal(bs.kind, np.tile([0, 1], nd // 2)) else 0)
+        self._per = per
+        if per:
+            self._Mt = bs.mass.reshape(-1, per)[:, :2]          # [ng, 2] translational masses
+        else:
+            self._Es = sp.csr_matrix(self.E)
+            self._MEt = sp.csr_matrix(bs.mass[:, None] * self.E).T.tocsr()
+            self._Et = self._Es.T.tocsr()
+            self._MEs = self._MEt.T.tocsr()
+        self._w = {p: _B_weights(cs.l, p) for p in range(1, 5)}
         self.n_solves = 0
         self._applied: dict = {}   # id(X) -> (X, B X, B_b X); X kept alive so its id stays unique
 
@@ -91,7 +116,7 @@ class _Expansion:
         ``B^T`` and one ``B_b^T`` product per output monomial (row weights are diagonal)."""
         key = id(X)
         if key not in self._applied:
-            self._applied[key] = (X, {k: self.B @ v for k, v in X.items()}, {k: self.Bb @ v for k, v in X.items()})
+            self._applied[key] = (X, _apply(self.B, X), _apply(self.Bb, X))
         _, BX, BbX = self._applied[key]
         to_B: Poly = {}     # contact-space vectors to multiply by B^T (a = 0)
         to_Bb: Poly = {}    # ... by B_b^T, row weights of B_a^H already applied (a >= 1)
@@ -104,7 +129,7 @@ class _Expansion:
                 for kx, v in BbX.items():
                     for kw, w in self._w[b].items():
                         _add(Q, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * v)
-            DQ = {k: self.D @ v for k, v in Q.items()}
+            DQ = Q if self.D is None else {k: self.D @ v for k, v in Q.items()}
             if a == 0:
                 for k, v in DQ.items():
                     _add(to_B, k, v)
@@ -113,30 +138,40 @@ class _Expansion:
                     for kw, w in self._w[a].items():
                         _add(to_Bb, (kq[0] + kw[0], kq[1] + kw[1]), np.conj(w)[:, None] * v)
         out: Poly = {}
-        for k, v in to_B.items():
-            _add(out, k, self.BT @ v)
-        for k, v in to_Bb.items():
-            _add(out, k, self.BbT @ v)
+        for part in (_apply(self.BT, to_B), _apply(self.BbT, to_Bb)):
+            for k, v in part.items():
+                _add(out, k, v)
         return out
 
     def R0(self, X: Poly) -> Poly:
         """``R_0 r``: project out ``M E``, solve the pinned ``K_0``, remove the mass-weighted mean translation."""
-        M, E, m = self.bs.mass, self.E, self.m
+        m = self.m
         keys = list(X)
         cols = [X[k] for k in keys]
         widths = [c.shape[1] for c in cols]
         r = np.concatenate(cols, axis=1)
-        r = r - (M[:, None] * E) @ (E.T @ r) / m
+        if self._per:       # r -= M E (E^T r) / m in place on the translation rows
+            rv = r.reshape(-1, self._per, r.shape[1])[:, :2]
+            rv -= self._Mt[:, :, None] * (rv.sum(axis=0) / m)[None]
+        else:
+            r = r - self._MEs @ (self._Et @ r) / m
         # the factor is real: solve the real and imaginary parts, skipping the parts that vanish (K_p is
         # real for even p and imaginary for odd p, so every right-hand side here is real or imaginary)
         rr = np.concatenate([r.real, r.imag], axis=1)
         used = np.flatnonzero(np.any(rr != 0.0, axis=0))
         self.n_solves += used.size
         sol = np.zeros((self.bs.n_dofs, rr.shape[1]))
-        if used.size:
-            sol[np.ix_(self.free, used)] = self.factor.solve(rr[self.free][:, used])
+        f = self._free_idx
+        if used.size == rr.shape[1]:
+            sol[f] = self.factor.solve(rr[f])                    # one block solve of all columns
+        elif used.size:
+            sol[np.ix_(f, used)] = self.factor.solve(rr[np.ix_(f, used)])
         x = sol[:, : r.shape[1]] + 1j * sol[:, r.shape[1]:]
-        x = x - E @ (E.T @ (M[:, None] * x)) / m
+        if self._per:       # x -= E (E^T M x) / m in place: the mass-weighted mean translation
+            xv = x.reshape(-1, self._per, x.shape[1])[:, :2]
+            xv -= (np.einsum("ga,gac->ac", self._Mt, xv) / m)[None]
+        else:
+            x = x - self._Es @ (self._MEt @ x) / m
         out, s = {}, 0
         for k, w in zip(keys, widths):
             out[k] = x[:, s:s + w]
@@ -144,12 +179,41 @@ class _Expansion:
         return out
 
 
+def _stack(X: Poly) -> tuple[list, np.ndarray, list]:
+    """``(keys, [n, sum of widths], widths)``: the columns of every monomial side by side."""
+    keys = list(X)
+    return keys, np.concatenate([X[k] for k in keys], axis=1), [X[k].shape[1] for k in keys]
+
+
+def _split(keys: list, A: np.ndarray, widths: list, axis: int = 1) -> Poly:
+    out, s = {}, 0
+    for k, w in zip(keys, widths):
+        out[k] = A[:, s:s + w] if axis == 1 else A[s:s + w]
+        s += w
+    return out
+
+
+def _apply(M, X: Poly) -> Poly:
+    """``M X`` for every monomial of ``X`` in one sparse product (all columns at once)."""
+    if not X:
+        return {}
+    keys, A, widths = _stack(X)
+    return _split(keys, M @ A, widths)
+
+
 def _inner(X: Poly, Y: Poly) -> Poly:
-    """``X^H Y`` as a polynomial of [c_x, c_y] matrices."""
+    """``X^H Y`` as a polynomial of [c_x, c_y] matrices: one product of the stacked columns."""
+    kx, A, wx = _stack(X)
+    ky, B, wy = _stack(Y)
+    G = A.conj().T @ B
     out: Poly = {}
-    for kx, u in X.items():
-        for ky, v in Y.items():
-            _add(out, (kx[0] + ky[0], kx[1] + ky[1]), u.conj().T @ v)
+    sx = 0
+    for k1, w1 in zip(kx, wx):
+        sy = 0
+        for k2, w2 in zip(ky, wy):
+            _add(out, (k1[0] + k2[0], k1[1] + k2[1]), G[sx:sx + w1, sy:sy + w2])
+            sy += w2
+        sx += w1
     return out
 
 
@@ -279,18 +343,19 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
     x = _Expansion(bs, factor, free)
     E = {(0, 0): x.E.astype(complex)}
     W1, W2, W3 = x.K(1, E), x.K(2, E), x.K(3, E)
-    X1 = x.R0(W1)
-    X2 = x.R0(W2)
+    # X_1 and X_2 in one block solve (monomials of degrees 1 and 2: the keys do not collide)
+    X12 = x.R0({**W1, **W2})
+    X1 = {k: X12[k] for k in W1}
+    X2 = {k: X12[k] for k in W2}
     Y = x.K(1, X1)
     Z = x.R0(Y)
     K1X1 = Y
     K1X2 = x.K(1, X2)
     K2X1 = x.K(2, X1)
-    EK = lambda p: _inner(E, x.K(p, E))  # noqa: E731
-    H2 = _sum((1, EK(2)), (-1, _inner(X1, W1)))
-    H3 = _sum((1, EK(3)), (-1, _inner(X1, W2)), (-1, _inner(W2, X1)), (1, _inner(X1, K1X1)))
+    H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
+    H3 = _sum((1, _inner(E, W3)), (-1, _inner(X1, W2)), (-1, _inner(W2, X1)), (1, _inner(X1, K1X1)))
     X1hK1X2 = _inner(X1, K1X2)
-    H4 = _sum((1, EK(4)), (-1, _inner(X1, W3)), (-1, _inner(W3, X1)), (-1, _inner(W2, X2)),
+    H4 = _sum((1, _inner(E, x.K(4, E))), (-1, _inner(X1, W3)), (-1, _inner(W3, X1)), (-1, _inner(W2, X2)),
               (1, X1hK1X2), (1, _herm(X1hK1X2)), (1, _inner(X1, K2X1)), (-1, _inner(Y, Z)))
     MX1 = {k: bs.mass[:, None] * v for k, v in X1.items()}
     J = _inner(X1, MX1)
