@@ -215,3 +215,17 @@ def test_solver_benchmark_solves_the_15_load_cases_of_the_paper_mode(quick_run):
     # hand count of Section 3.2's load parameters: eps (3), gamma (4), psi (8)
     rows = quick_run[1]["solvers"]["rows"]
     assert rows and all(r["n_rhs"] == 3 + 4 + 8 for r in rows if "n_rhs" in r)
+
+
+def test_summary_reads_goals_listed_the_way_some_benchmark_modules_write_them():
+    """A stored JSON whose goals are a list (``[{"what": ..., "met": ...}]``, as the ensemble and 3-D
+    identify benchmarks write them) is summarised goal by goal, its verdict read from ``met``."""
+    from grainmech.runtime.bench.summary import summary_markdown
+
+    doc = {"created": "2026-12-16", "wall_s": 1.0, "machine": {},
+           "goals": [{"what": "64 members within 1.3x", "target": 1.3, "measured": 1.02, "met": True},
+                     {"goal": "C^M on 1e4 spheres under 60 s", "median_s": 72.0, "met": False}]}
+    rows = [r for r in summary_markdown({"ens": doc}).splitlines() if r.startswith("| ens |")]
+    assert len(rows) == 2
+    assert "64 members within 1.3x" in rows[0] and rows[0].rstrip(" |").endswith("pass")
+    assert "C^M on 1e4 spheres under 60 s" in rows[1] and "FAIL" in rows[1]

@@ -90,7 +90,8 @@ def summary_markdown(docs: dict) -> str:
         la = d.get("machine", {}).get("load_average_at_start")
         when = f"{d.get('created', '?')} ({la[0] if la else '?'}), {d.get('wall_s', 0):.0f} s" + (
             ", QUICK" if d.get("quick") else "")
-        for goal, g in d.get("goals", {}).items():
+        # goals as written by the harness ({name: {...}}) or as some modules list them ([{"goal": ...}])
+        for goal, g in _goals_by_name(d.get("goals", {})).items():
             parts = {k: v for k, v in g.items() if isinstance(v, dict) and "pass" in v} if isinstance(g, dict) else {}
             if parts:  # one row per compared baseline
                 for sub, gv in parts.items():
