@@ -60,7 +60,11 @@ TARGETS = {
     "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py"],
                    ["tests/test_dispersion.py", "tests/test_dispersion_continuum.py",
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
-                    "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py"]),
+                    "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py",
+                    "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
+    # the folded-wave subspace path (method='subspace'): only these two files reach FoldedWaves
+    "bloch_subspace": (["src/grainmech/runtime/mechanics/bloch_subspace.py"],
+                       ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
     "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
                  ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
                   "tests/test_dispersion_continuum.py"]),

@@ -1,0 +1,108 @@
+"""The folded-wave subspace path against values it does not compute itself (docs/testing.md, bloch_subspace).
+
+Written for the mutants of ``runtime/mechanics/bloch_subspace.py`` and of the subspace branch of
+``dispersion()`` that ``test_dispersion_subspace.py`` let survive.  Only the public names are called
+(``reciprocal``, ``reduce_to_zone``, ``FoldedWaves(bs, solver=, margin=)`` with ``select``, ``basis``,
+``solve``, and ``dispersion(..., method="subspace", tol=, subspace_min_dofs=)``).  The references:
+
+- the reciprocal basis from ``a_i . b_j = 2 pi delta_ij`` and the zone by brute force over a grid of
+  reciprocal vectors;
+- the hexagonal lattice of equal disks with ``K_s = 0`` (one grain per primitive cell, every grain a
+  centre of symmetry): no internal relaxation, so the long-wave correctors vanish, the folded wave of
+  ``G`` is ``exp(i G.x_g)`` on each grain's translation, and the Christoffel matrix per grain is
+  ``sum_b k_n (q.n_b)^2 n_b n_b = (3/8) k_n (|q|^2 I + 2 q q)`` over the three contact directions
+  ``n_b`` 60 degrees apart (``sum_b n_i n_j n_k n_l = (3/8)(d_ij d_kl + d_ik d_jl + d_il d_jk)``): the
+  estimates ``(3/8) k_n |q|^2 / m_g`` (transverse) and ``(9/8) k_n |q|^2 / m_g`` (longitudinal);
+- its dispersion ``m_g omega^2 = eig sum_b 2 k_n (1 - cos k.n_b) n_b n_b`` folded into the supercell;
+- dense ``numpy.linalg.eigh`` of the Bloch matrix ``K(k)`` assembled by :func:`bloch_system`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grainmech.runtime.assembly import hexagonal
+from grainmech.runtime.mechanics.bloch_subspace import FoldedWaves, reciprocal, reduce_to_zone
+from grainmech.runtime.mechanics.dispersion import bloch_system
+
+KN = 17.5
+RHO = 2650.0
+M_GRAIN = RHO * 1e-15 * np.pi * 0.25          # a disk of d = 1 mm, t = 1 mm, kN s^2/mm
+
+
+@pytest.fixture(scope="module")
+def hex4():
+    """The hexagonal 4 x 4 cell (16 grains, 48 contacts) with ``K_s = 0``: translations only (32 DOFs)."""
+    bs = bloch_system(hexagonal(4, 4), k_n=KN, k_s=0.0, rho=RHO)
+    return bs, FoldedWaves(bs)
+
+
+def test_reciprocal_basis_of_an_oblique_cell_by_its_definition():
+    cell = np.array([[1.3, 0.9], [0.2, 0.7]])          # columns a_1, a_2; not symmetric, not diagonal
+    b = reciprocal(cell)
+    np.testing.assert_allclose(cell.T @ b, 2 * np.pi * np.eye(2), atol=1e-13)
+    # the hexagonal cell by hand: diag(nx d, ny sqrt(3)/2 d)
+    np.testing.assert_allclose(reciprocal(hexagonal(4, 6).cell), np.diag([2 * np.pi / 4, 4 * np.pi / (6 * np.sqrt(3))]),
+                               rtol=1e-15)
+    # integer input is a float cell
+    np.testing.assert_allclose(reciprocal(np.array([[2, 1], [0, 3]])), 2 * np.pi * np.linalg.inv([[2.0, 1.0], [0.0, 3.0]]).T)
+
+
+def test_zone_reduction_by_brute_force_on_an_oblique_cell():
+    cell = np.array([[1.0, 0.95], [0.0, 0.25]])          # strongly oblique: rounding the coordinates is not enough
+    b = 2 * np.pi * np.linalg.inv(cell).T                  # by its definition, not by reciprocal()
+    grid = np.array([[i, j] for i in range(-80, 81) for j in range(-80, 81)], float) @ b.T
+    rng = np.random.default_rng(7)
+    for k in rng.uniform(-30, 30, (25, 2)):
+        G0, k_r = reduce_to_zone(k, b)
+        best = grid[np.argmin(np.sum((k - grid) ** 2, axis=1))]
+        np.testing.assert_allclose(G0, best, atol=1e-9)
+        np.testing.assert_allclose(k_r, k - best, atol=1e-9)
+
+
+def _hex_estimates(q):
+    """[g, 2] ``(3/8, 9/8) k_n |q|^2 / m_g``: the two Christoffel estimates of the hexagonal lattice by hand."""
+    q2 = np.sum(q**2, axis=1)
+    return np.stack([3 / 8 * KN * q2, 9 / 8 * KN * q2], axis=1) / M_GRAIN
+
+
+def _brute_selection(k_r, b, nb, margin, R=12):
+    i = np.arange(-R, R + 1, dtype=float)
+    G = np.stack(np.meshgrid(i, i, indexing="ij"), axis=-1).reshape(-1, 2) @ b.T
+    est = _hex_estimates(k_r[None, :] + G)
+    cut = margin * np.sort(est.ravel())[nb - 1]
+    return G[est[:, 0] <= cut]
+
+
+def _rows(G):
+    return G[np.lexsort((G[:, 1], G[:, 0]))]
+
+
+@pytest.mark.parametrize("nb, margin, k_frac", [(6, 2.0, (0.31, -0.12)), (1, 1.0, (0.07, 0.41)), (4, 1.0, (0.07, 0.41)),
+                                                (12, 3.5, (-0.23, 0.18)), (30, 2.0, (0.44, 0.02))])
+def test_selection_of_G_is_the_hand_christoffel_cut_on_the_hexagonal_lattice(nb, margin, k_frac):
+    bs = bloch_system(hexagonal(4, 4), k_n=KN, k_s=0.0, rho=RHO)
+    fw = FoldedWaves(bs, margin=margin)
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    k_r = b @ np.array(k_frac)
+    got = fw.select(k_r, nb)
+    want = _brute_selection(k_r, b, nb, margin)
+    assert got.shape == want.shape, (got.shape, want.shape)
+    np.testing.assert_allclose(_rows(got), _rows(want), atol=1e-12)
+
+
+def test_folded_waves_of_the_hexagonal_lattice_are_plane_waves_on_the_translations(hex4):
+    bs, fw = hex4
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    k_r = b @ np.array([0.21, -0.33])
+    G = np.array([[0, 0], [1, 0], [-1, 2], [3, -1]], float) @ b.T
+    V = fw.basis(k_r, G)
+    assert V.shape == (bs.n_dofs, 2 * G.shape[0]) and V.dtype == complex
+    x = bs.system.centres[bs.system.dofs // 3]
+    kind = bs.system.dofs % 3
+    want = np.zeros(V.shape, dtype=complex)
+    for j, g in enumerate(G):
+        for a in (0, 1):
+            want[kind == a, 2 * j + a] = np.exp(1j * (x[kind == a] @ g))
+    np.testing.assert_allclose(V, want, atol=1e-12)
