@@ -96,7 +96,9 @@ def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool 
     with open(workdir / "tests" / "conftest.py", "a") as f:
         f.write(FRESH_CACHES)
     text = (ROOT / "pyproject.toml").read_text()
-    settings = {"source_paths": ["src"], "only_mutate": list(targets),
+    # also_copy: mutmut runs the tests in its own copy (mutants/), which holds only src and tests by default;
+    # some tests read the documentation they pin (docs/dispersion.md)
+    settings = {"source_paths": ["src"], "only_mutate": list(targets), "also_copy": ["docs"],
                 "pytest_add_cli_args_test_selection": tests,
                 "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q"]}
     if forkserver:
