@@ -106,3 +106,100 @@ def test_folded_waves_of_the_hexagonal_lattice_are_plane_waves_on_the_translatio
         for a in (0, 1):
             want[kind == a, 2 * j + a] = np.exp(1j * (x[kind == a] @ g))
     np.testing.assert_allclose(V, want, atol=1e-12)
+
+
+def _hex_closed_form(k_r, cell, nx, ny, n):
+    """The ``n`` lowest ``omega^2`` of the hexagonal ``nx x ny`` supercell at ``k_r``: the lattice's two branches
+    ``m_g omega^2 = eig sum_b 2 k_n (1 - cos q.n_b) n_b n_b`` at ``q = k_r + p b_1 + r b_2``, ``p < nx, r < ny``."""
+    b = 2 * np.pi * np.linalg.inv(cell).T
+    out = []
+    for p in range(nx):
+        for r in range(ny):
+            q = k_r + p * b[:, 0] + r * b[:, 1]
+            D = np.zeros((2, 2))
+            for t in (0.0, np.pi / 3, 2 * np.pi / 3):
+                nb_ = np.array([np.cos(t), np.sin(t)])
+                D += 2.0 * KN * (1.0 - np.cos(q @ nb_)) * np.outer(nb_, nb_)
+            out.append(np.linalg.eigvalsh(D / M_GRAIN))
+    return np.sort(np.concatenate(out))[:n]
+
+
+def test_ritz_values_on_the_hexagonal_lattice_are_the_folded_closed_form(hex4):
+    # the plane waves are exact eigenvectors of a lattice of one grain per primitive cell: the Ritz values are
+    # the eigenvalues themselves, the residuals vanish and so do the estimates
+    bs, fw = hex4
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    for frac, nb in (((0.21, -0.33), 6), ((0.5, 0.0), 4), ((-0.37, 0.08), 9)):
+        k_r = b @ np.array(frac)
+        theta, U, est, info = fw.solve(k_r, nb)
+        np.testing.assert_allclose(theta, _hex_closed_form(k_r, bs.cell, 4, 4, nb), rtol=1e-10)
+        assert theta.shape == (nb,) and U.shape == (bs.n_dofs, nb) and est.shape == (nb,)
+        assert np.all(np.abs(est) < 1e-12)
+        K = bs.K(k_r).toarray()
+        np.testing.assert_allclose(K @ U, bs.mass[:, None] * U * theta[None, :], atol=1e-9 * theta.max() * bs.mass.max())
+        np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(nb), atol=1e-10)
+        assert info == {"n_G": len(_brute_selection(k_r, b, nb, 2.0)), "basis_columns": 2 * len(_brute_selection(k_r, b, nb, 2.0))}
+
+
+def _disordered(nx, ny, seed):
+    """The hexagonal lattice with radii ``0.5 (1 + 0.02 u) + 0.02`` and centres moved by ``0.01 u`` (u uniform in
+    [-1, 1]): every neighbour overlaps by a different amount along a perturbed direction."""
+    from grainmech.runtime.assembly import Assembly
+
+    a = hexagonal(nx, ny)
+    rng = np.random.default_rng(seed)
+    r = 0.5 * (1 + 0.02 * rng.uniform(-1, 1, a.n_grains)) + 0.02
+    x = np.mod(a.centres + 0.01 * rng.uniform(-1, 1, a.centres.shape), np.diag(a.cell))
+    return Assembly(centres=x, radii=r, cell=a.cell, name=f"disordered {nx}x{ny} seed {seed}")
+
+
+@pytest.fixture(scope="module")
+def disordered12():
+    """144 disordered grains with rotations (``K_ns``, ``G`` > 0): 432 DOFs, 16 setup solves."""
+    bs = bloch_system(_disordered(12, 12, 3), k_n=KN, k_s=8.75, k_ns=0.3, G=0.05, rho=RHO)
+    return bs, FoldedWaves(bs)
+
+
+def _dense_pencil(bs, k_r):
+    import scipy.linalg as sl
+
+    K = bs.K(k_r).toarray()
+    return K, sl.eigh(K, np.diag(bs.mass), eigvals_only=True)
+
+
+def test_solve_against_dense_eigh_and_the_estimate_against_an_independent_rayleigh_ritz(disordered12):
+    import scipy.linalg as sl
+
+    bs, fw = disordered12
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    for frac, nb in (((0.21, -0.33), 6), ((0.45, 0.1), 4)):
+        k_r = b @ np.array(frac)
+        theta, U, est, info = fw.solve(k_r, nb)
+        K, lam_all = _dense_pencil(bs, k_r)
+        lam = lam_all[:nb]
+        # the unrefined Ritz values: Rayleigh-Ritz of the dense pencil on the folded-wave basis
+        V = fw.basis(k_r, fw.select(k_r, nb))
+        t_u = sl.eigh(V.conj().T @ K @ V, V.conj().T @ (bs.mass[:, None] * V), eigvals_only=True)[:nb]
+        err_u = (t_u - lam) / lam
+        assert np.all(err_u > 1e-7)                      # a basis of long waves only: not exact
+        # est estimates the relative error of the unrefined values (measured 0.7 .. 1.2 of it)
+        assert np.all((est > 0.5 * err_u) & (est < 1.5 * err_u)), (est, err_u)
+        # the refined values: lambda <= theta <= unrefined (interlacing), and better (measured 5 to 35 times)
+        err = (theta - lam) / lam
+        assert np.all(err > -1e-12) and np.all(theta <= t_u * (1 + 1e-12)) and np.all(err < 0.5 * err_u)
+        assert np.all(err <= est)
+        # the Ritz vectors of K(k_r), M-orthonormal
+        np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(nb), atol=1e-10)
+        rq = np.real(np.sum(U.conj() * (K @ U), axis=0))
+        np.testing.assert_allclose(rq, theta, rtol=1e-10)
+        assert info["basis_columns"] == V.shape[1] == 2 * info["n_G"]
+
+
+def test_at_the_zone_centre_the_acoustic_pair_is_zero_with_a_zero_estimate(disordered12):
+    bs, fw = disordered12
+    theta, U, est, info = fw.solve(np.zeros(2), 6)
+    _, lam = _dense_pencil(bs, np.zeros(2))
+    scale = lam[5]
+    np.testing.assert_allclose(theta[:2], 0.0, atol=1e-12 * scale)
+    assert np.all(est[:2] == 0.0) and np.all(est[2:] > 1e-6)
+    np.testing.assert_allclose(theta[2:], lam[2:6], rtol=1e-5)
