@@ -203,3 +203,76 @@ def test_at_the_zone_centre_the_acoustic_pair_is_zero_with_a_zero_estimate(disor
     np.testing.assert_allclose(theta[:2], 0.0, atol=1e-12 * scale)
     assert np.all(est[:2] == 0.0) and np.all(est[2:] > 1e-6)
     np.testing.assert_allclose(theta[2:], lam[2:6], rtol=1e-5)
+
+
+def test_folded_waves_refusals_have_exact_words():
+    import dataclasses
+    import re
+
+    from grainmech.runtime.mechanics.contacts import find_contacts
+
+    asm = hexagonal(4, 4)
+    bs = bloch_system(asm, k_n=KN, k_s=2.0, rho=RHO)
+    with pytest.raises(ValueError, match=r"^method='subspace' needs the Bloch system's cell \(build it with "
+                                         r"bloch_system\)$"):
+        FoldedWaves(dataclasses.replace(bs, cell=None))
+    with pytest.raises(ValueError, match="^" + re.escape(
+            "method='subspace': K(0) has a uniform-rotation null mode (rotations kept, no contact has K_s); the "
+            "folded long waves need exactly the two translational acoustic branches") + "$"):
+        FoldedWaves(bloch_system(asm, k_n=KN, k_s=0.0, G=0.05, rho=RHO))
+    for margin, shown in ((0.5, "0.5"), (float("nan"), "nan"), (float("inf"), "inf"), (-3.0, "-3.0"),
+                          (0.999999, "0.999999")):
+        with pytest.raises(ValueError, match=f"^margin must be a finite number >= 1, got {shown}$"):
+            FoldedWaves(bs, margin=margin)
+    with pytest.raises(ValueError, match=r"^unknown solver 'bogus'"):
+        FoldedWaves(bs, solver="bogus")
+    # a branch vector moved by a tenth of a grain: x_b - x_a + l is no longer a cell vector
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    l = c.l.copy()
+    l[5] += [0.0, 0.1]
+    moved = bloch_system(asm, k_n=KN, k_s=2.0, rho=RHO, contacts=dataclasses.replace(c, l=l))
+    with pytest.raises(ValueError, match=r"^method='subspace': a branch vector is not x_b - x_a plus a cell vector$"):
+        FoldedWaves(moved)
+    # ... and by a whole cell vector it still is
+    l = c.l.copy()
+    l[5] += asm.cell[:, 1]
+    FoldedWaves(bloch_system(asm, k_n=KN, k_s=2.0, rho=RHO, contacts=dataclasses.replace(c, l=l)))
+
+
+def _zone_by_brute_force(k, b, R=40):
+    i = np.arange(-R, R + 1, dtype=float)
+    grid = np.stack(np.meshgrid(i, i, indexing="ij"), axis=-1).reshape(-1, 2) @ b.T
+    return k - grid[np.argmin(np.sum((k - grid) ** 2, axis=1))]
+
+
+def test_dispersion_subspace_on_the_hexagonal_lattice_by_hand():
+    from grainmech.runtime.mechanics.dispersion import dispersion
+
+    asm = hexagonal(4, 4)
+    b = 2 * np.pi * np.linalg.inv(asm.cell).T
+    # inside the zone, on the zone's edge, and several zones out (k = k_r + G_0)
+    k = np.array([[0.3, -0.2], [0.5 * b[0, 0], 0.1], [2.9, 4.4], [-7.3, 1.6]])
+    res = dispersion(asm, k, k_n=KN, k_s=0.0, rho=RHO, n_branches=6, method="subspace")
+    d = res.diagnostics
+    assert d["paths"] == ["subspace"] * 4 and d["n_subspace"] == 4
+    assert d["tol"] == 1e-5 and type(d["tol"]) is float and d["margin"] == 2.0
+    # at most 16 real solves: X_1 (2 monomials), X_2 and Z (3 each), two columns each (fewer where a
+    # right-hand side vanishes, as on this lattice)
+    assert type(d["setup_real_solves"]) is int and 0 < d["setup_real_solves"] <= 16
+    assert 0.0 < d["setup_seconds"] <= d["seconds"]
+    assert all(0.0 <= e < 1e-12 for e in d["omega_error_estimate"])
+    assert d["n_G"] == [len(_brute_selection(_zone_by_brute_force(kv, b), b, 6, 2.0)) for kv in k]
+    assert d["method"] == "subspace: Rayleigh-Ritz on folded long waves, one real factorisation, shift-invert fallback"
+    assert res.labels == ("acoustic", "acoustic", "optical", "optical", "optical", "optical")
+    bs = bloch_system(asm, k_n=KN, k_s=0.0, rho=RHO)
+    for i, kv in enumerate(k):
+        # the supercell's spectrum at k itself (not reduced): the folded closed form
+        np.testing.assert_allclose(res.omega[i], np.sqrt(_hex_closed_form(kv, asm.cell, 4, 4, 6)), rtol=1e-10)
+        # the modes are those of K(k), M-orthonormal
+        U = res.modes[i]
+        np.testing.assert_allclose(bs.K(kv) @ U, bs.mass[:, None] * U * res.omega[i] ** 2,
+                                   atol=1e-9 * res.omega[i].max() ** 2 * bs.mass.max())
+        np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(6), atol=1e-10)
+    off = dispersion(asm, k, k_n=KN, k_s=0.0, rho=RHO, n_branches=6, method="subspace", return_modes=False)
+    assert off.modes is None
+    np.testing.assert_allclose(off.omega, res.omega, rtol=1e-12)
