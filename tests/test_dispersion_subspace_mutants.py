@@ -19,6 +19,8 @@ Written for the mutants of ``runtime/mechanics/bloch_subspace.py`` and of the su
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -207,7 +209,6 @@ def test_at_the_zone_centre_the_acoustic_pair_is_zero_with_a_zero_estimate(disor
 
 def test_folded_waves_refusals_have_exact_words():
     import dataclasses
-    import re
 
     from grainmech.runtime.mechanics.contacts import find_contacts
 
@@ -276,3 +277,80 @@ def test_dispersion_subspace_on_the_hexagonal_lattice_by_hand():
     off = dispersion(asm, k, k_n=KN, k_s=0.0, rho=RHO, n_branches=6, method="subspace", return_modes=False)
     assert off.modes is None
     np.testing.assert_allclose(off.omega, res.omega, rtol=1e-12)
+
+
+def test_each_wave_vector_takes_the_path_its_estimate_allows_and_the_estimate_is_the_omega_error(disordered12):
+    import scipy.linalg as sl
+
+    from grainmech.runtime.mechanics.dispersion import dispersion
+
+    bs, fw = disordered12
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    fracs = [(0.05, 0.3), (0.1, 0.05), (0.5, 0.5)]
+    G_out = b @ np.array([2.0, -1.0])                       # the same reduced k, two zones out
+    k = np.array([b @ np.array(f) + G_out for f in fracs])
+    # the independent estimate: the relative error of omega of the unrefined Ritz values (dense pencil),
+    # measured 8.1e-5, 1.15e-4, 2.2e-5 of omega: tol = 1e-4 accepts the first and the last
+    est_u = []
+    for kv in k:
+        k_r = kv - G_out
+        K, lam = _dense_pencil(bs, k_r)
+        V = fw.basis(k_r, fw.select(k_r, 6))
+        t_u = sl.eigh(V.conj().T @ K @ V, V.conj().T @ (bs.mass[:, None] * V), eigvals_only=True)[:6]
+        est_u.append(np.max(np.sqrt(t_u / lam[:6]) - 1.0))
+    res = dispersion(None, k, k_n=KN, k_s=8.75, bloch=bs, n_branches=6, method="subspace", tol=1e-4)
+    d = res.diagnostics
+    assert d["paths"][0] == d["paths"][2] == "subspace" and d["n_subspace"] == 2
+    assert d["paths"][1] == "shift-invert (estimate 1.1e-04 > tol)"
+    assert d["omega_error_estimate"][1] is None
+    for i in (0, 2):
+        ratio = d["omega_error_estimate"][i] / est_u[i]
+        assert 0.9 < ratio < 1.35, (i, ratio)               # measured 1.00 and 1.22
+    assert len(d["n_G"]) == 3 and all(type(n) is int and n >= 1 for n in d["n_G"])
+    for i, kv in enumerate(k):
+        _, lam = _dense_pencil(bs, kv)
+        err = np.abs(res.omega[i] / np.sqrt(lam[:6]) - 1.0)
+        assert np.all(err <= (1e-10 if i == 1 else d["omega_error_estimate"][i])), (i, err)
+
+
+def test_auto_needs_the_dof_threshold_a_sparse_size_and_a_cell(hex4):
+    import dataclasses
+
+    from grainmech.runtime.mechanics.dispersion import dispersion
+
+    bs, _ = hex4
+    k = [[0.3, -0.2]]
+    kw = dict(k_n=KN, k_s=0.0, n_branches=4)
+    # above the dense limit, from the threshold on: subspace
+    on = dispersion(None, k, bloch=bs, dense_limit=10, subspace_min_dofs=bs.n_dofs - 1, **kw)
+    assert on.diagnostics["method"].startswith("subspace") and on.diagnostics["paths"] == ["subspace"]
+    # within the dense limit the dense solver wins whatever the threshold
+    dense = dispersion(None, k, bloch=bs, subspace_min_dofs=1, **kw)
+    assert dense.diagnostics["method"] == "dense (numpy.linalg.eigh)" and "paths" not in dense.diagnostics
+    # without a cell: shift-invert, not an error
+    nocell = dispersion(None, k, bloch=dataclasses.replace(bs, cell=None), dense_limit=10, subspace_min_dofs=1, **kw)
+    assert nocell.diagnostics["method"].startswith("shift-invert") and "paths" not in nocell.diagnostics
+    want = np.sqrt(_hex_closed_form(np.array(k[0]), bs.cell, 4, 4, 4))
+    for r in (on, dense, nocell):
+        np.testing.assert_allclose(r.omega[0], want, rtol=1e-9)
+
+
+def test_subspace_tol_and_branch_count_refusals_have_exact_words(hex4):
+    from grainmech.runtime.mechanics.dispersion import dispersion
+
+    bs, _ = hex4
+    k = [[0.3, -0.2]]
+    for tol in (0, -1e-3, float("inf"), float("nan"), False, "1e-5"):
+        with pytest.raises(ValueError, match=r"^tol must be a positive finite relative error of omega, got "
+                                             + re.escape(repr(tol)) + "$"):
+            dispersion(None, k, bloch=bs, k_n=KN, k_s=0.0, method="subspace", tol=tol)
+    # an integer and a numpy float are tolerances; the reported one is a float
+    for tol in (1, np.float64(0.5)):
+        d = dispersion(None, k, bloch=bs, k_n=KN, k_s=0.0, n_branches=4, method="subspace", tol=tol).diagnostics
+        assert d["tol"] == float(tol) and type(d["tol"]) is float and d["paths"] == ["subspace"]
+    # the subspace path has the sparse path's bound (its fallback is shift-invert): at most n_dofs - 3 branches
+    with pytest.raises(ValueError, match=r"^n_branches = 30 needs the dense solver for 32 DOFs \(method='dense'\)$"):
+        dispersion(None, k, bloch=bs, k_n=KN, k_s=0.0, n_branches=30, method="subspace")
+    r = dispersion(None, k, bloch=bs, k_n=KN, k_s=0.0, n_branches=29, method="subspace")
+    np.testing.assert_allclose(r.omega[0], np.sqrt(np.clip(_hex_closed_form(np.array(k[0]), bs.cell, 4, 4, 29), 0, None)),
+                               rtol=1e-8)
