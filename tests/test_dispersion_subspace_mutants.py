@@ -354,3 +354,27 @@ def test_subspace_tol_and_branch_count_refusals_have_exact_words(hex4):
     r = dispersion(None, k, bloch=bs, k_n=KN, k_s=0.0, n_branches=29, method="subspace")
     np.testing.assert_allclose(r.omega[0], np.sqrt(np.clip(_hex_closed_form(np.array(k[0]), bs.cell, 4, 4, 29), 0, None)),
                                rtol=1e-8)
+
+
+def test_estimates_are_unit_free_and_the_zero_modes_are_told_apart_from_the_spectrum_scale():
+    # with grains 1e25 times denser every omega^2 is 1e25 times smaller (M scales, K does not) and every relative
+    # error estimate is the same: the zero modes at k = 0 are recognised relative to the largest Ritz value
+    asm = _disordered(12, 12, 3)
+    out = []
+    for rho in (RHO, RHO * 1e25):
+        bs = bloch_system(asm, k_n=KN, k_s=8.75, k_ns=0.3, G=0.05, rho=rho)
+        fw = FoldedWaves(bs)
+        out.append([fw.solve(k_r, 6) for k_r in (np.zeros(2), np.array([0.1, 0.05]))])
+    for (t1, _, e1, _), (t2, _, e2, _) in zip(*out):
+        np.testing.assert_allclose(t2[2:] * 1e25, t1[2:], rtol=1e-9)
+        np.testing.assert_allclose(e2, e1, rtol=1e-6, atol=0.0)
+    assert np.all(out[1][0][2][:2] == 0.0) and np.all(out[1][0][2][2:] > 1e-6)
+
+
+def test_more_branches_than_the_folded_basis_spans_is_an_error(hex4):
+    # 16 grains: the plane waves of the 16 reciprocal vectors modulo the primitive ones span all 32 DOFs
+    bs, fw = hex4
+    theta = fw.solve(np.array([0.1, 0.05]), 32)[0]
+    np.testing.assert_allclose(theta, _hex_closed_form(np.array([0.1, 0.05]), bs.cell, 4, 4, 32), rtol=1e-9)
+    with pytest.raises(FloatingPointError, match=r"^the folded-wave basis has rank 32 < 33 branches$"):
+        fw.solve(np.array([0.1, 0.05]), 33)
