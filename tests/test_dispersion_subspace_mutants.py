@@ -378,3 +378,29 @@ def test_more_branches_than_the_folded_basis_spans_is_an_error(hex4):
     np.testing.assert_allclose(theta, _hex_closed_form(np.array([0.1, 0.05]), bs.cell, 4, 4, 32), rtol=1e-9)
     with pytest.raises(FloatingPointError, match=r"^the folded-wave basis has rank 32 < 33 branches$"):
         fw.solve(np.array([0.1, 0.05]), 33)
+
+
+def test_two_branches_at_the_zone_centre_are_the_two_zero_modes(disordered12):
+    # at k_r = 0 with nb <= 2 the basis is the uniform translations alone, exact zero modes whose residual vanishes
+    # identically: the refinement must drop that zero column (it used to make the Rayleigh-Ritz NaN:
+    # LinAlgError "Eigenvalues did not converge")
+    from grainmech.runtime.mechanics.dispersion import dispersion
+
+    bs, fw = disordered12
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    k = np.array([[0.0, 0.0], b @ [3.0, -2.0], [0.1, 0.05]])          # the centre of the first and of a far zone
+    for nb in (1, 2):
+        res = dispersion(None, k, bloch=bs, k_n=KN, k_s=8.75, n_branches=nb, method="subspace")
+        assert res.diagnostics["paths"] == ["subspace"] * 3
+        assert np.all(res.omega[:2] == 0.0) and res.diagnostics["omega_error_estimate"][:2] == [0.0, 0.0]
+        _, lam = _dense_pencil(bs, k[2])
+        err = np.abs(res.omega[2] / np.sqrt(lam[:nb]) - 1.0)
+        assert np.all(err <= res.diagnostics["omega_error_estimate"][2]) and np.all(err < 1e-6)
+    theta, U, est, info = fw.solve(np.zeros(2), 2)
+    assert np.all(theta == 0.0) and np.all(est == 0.0) and info == {"n_G": 1, "basis_columns": 2}
+    np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(2), atol=1e-12)
+    # the uniform translations themselves (mass-normalised), up to a rotation of the degenerate pair
+    E = np.zeros((bs.n_dofs, 2))
+    E[bs.kind == 0, 0] = E[bs.kind == 1, 1] = 1.0
+    m = bs.mass[bs.kind == 0].sum()
+    np.testing.assert_allclose(np.abs(np.linalg.det(E.T @ (bs.mass[:, None] * U))), m, rtol=1e-12)

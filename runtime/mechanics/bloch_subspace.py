@@ -200,7 +200,10 @@ class FoldedWaves:
     @staticmethod
     def _ritz(A: np.ndarray, Mg: np.ndarray):
         """Rayleigh-Ritz of the pencil ``(A, Mg)``: all Ritz values ascending, the coefficients [c, r]."""
-        s = 1.0 / np.sqrt(np.real(np.diag(Mg)))                 # column scaling: E and correctors differ in size
+        # column scaling: E and correctors differ in size; a zero column (the residual of an exact Ritz pair,
+        # e.g. the two zero modes at k_r = 0 with nb = 2) gets s = 0 and is dropped with the dependent ones
+        d = np.real(np.diag(Mg))
+        s = np.where(d > 0, 1.0 / np.sqrt(np.where(d > 0, d, 1.0)), 0.0)
         A = s[:, None] * (0.5 * (A + A.conj().T)) * s[None, :]
         Mg = s[:, None] * (0.5 * (Mg + Mg.conj().T)) * s[None, :]
         w, Q = np.linalg.eigh(Mg)
