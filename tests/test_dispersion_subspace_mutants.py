@@ -404,3 +404,25 @@ def test_two_branches_at_the_zone_centre_are_the_two_zero_modes(disordered12):
     E[bs.kind == 0, 0] = E[bs.kind == 1, 1] = 1.0
     m = bs.mass[bs.kind == 0].sum()
     np.testing.assert_allclose(np.abs(np.linalg.det(E.T @ (bs.mass[:, None] * U))), m, rtol=1e-12)
+
+
+def test_the_long_wave_pair_is_third_order_accurate_against_dense_eigh():
+    # the folded wave of G = 0 is the acoustic mode up to O(q^3) (module docstring, point 2): the Rayleigh-Ritz
+    # values of the pair (dense K, dense pencil) then err by O(q^6) on omega^2 ~ q^2, a relative O(q^4): 16
+    # times smaller for half the wave vector (a corrector wrong at second order would give O(q^2): 4 times)
+    import scipy.linalg as sl
+
+    bs = bloch_system(_disordered(8, 8, 2), k_n=KN, k_s=8.75, k_ns=0.3, G=0.05, rho=RHO)
+    fw = FoldedWaves(bs)
+    d = np.array([np.cos(0.4), np.sin(0.4)])              # both components, unequal
+    errs = []
+    for q in (0.1, 0.05, 0.025):
+        K = bs.K(q * d).toarray()
+        lam = sl.eigh(K, np.diag(bs.mass), eigvals_only=True)[:2]
+        V = fw.basis(q * d, np.zeros((1, 2)))
+        t = sl.eigh(V.conj().T @ K @ V, V.conj().T @ (bs.mass[:, None] * V), eigvals_only=True)
+        errs.append((t - lam) / lam)
+    errs = np.array(errs)                                  # measured 1.4e-7 .. 2e-10, ratios 15.6 .. 16.7
+    assert np.all(errs > 0) and np.all(errs[0] < 1e-6)
+    ratio = errs[:-1] / errs[1:]
+    assert np.all((ratio > 12) & (ratio < 20)), ratio
