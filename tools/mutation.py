@@ -169,6 +169,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=3600.0, help="bound on the whole run, seconds")
     p.add_argument("--forkserver", action="store_true",
                    help="fork every test process from a process that ran no test (the CHOLMOD branches can run)")
+    p.add_argument("--memory-limit", type=float, default=None, metavar="GB",
+                   help="address-space limit of mutmut and its test processes (a mutant that grows an array without "
+                        "bound then fails with MemoryError at once instead of filling the machine until its timeout)")
     p.add_argument("--only", nargs="*", default=[],
                    help="run only these mutants (names or globs as mutmut prints them), e.g. to re-check survivors")
     args = p.parse_args(argv)
@@ -176,9 +179,16 @@ def main(argv: list[str] | None = None) -> int:
     workdir = args.workdir or ROOT / "build" / "mutation" / args.module
     stage(workdir, targets, tests, forkserver=args.forkserver)
     mutmut = [sys.executable, "-m", "mutmut"]
+
+    def limit():  # in the mutmut process before it starts; its forked test processes inherit the limit
+        import resource
+
+        size = int(args.memory_limit * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (size, size))
+
     try:
         subprocess.run(mutmut + ["run", "--max-children", str(args.max_children)] + args.only, cwd=workdir,
-                       timeout=args.timeout, check=False)
+                       timeout=args.timeout, check=False, preexec_fn=limit if args.memory_limit else None)
     except subprocess.TimeoutExpired:
         print(f"mutmut run stopped after {args.timeout:.0f} s: the results below are partial")
     subprocess.run(mutmut + ["export-cicd-stats"], cwd=workdir, check=False)
