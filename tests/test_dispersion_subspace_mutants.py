@@ -69,10 +69,10 @@ def _hex_estimates(q):
     return np.stack([3 / 8 * KN * q2, 9 / 8 * KN * q2], axis=1) / M_GRAIN
 
 
-def _brute_selection(k_r, b, nb, margin, R=12):
+def _brute_selection(k_r, b, nb, margin, R=12, estimates=_hex_estimates):
     i = np.arange(-R, R + 1, dtype=float)
     G = np.stack(np.meshgrid(i, i, indexing="ij"), axis=-1).reshape(-1, 2) @ b.T
-    est = _hex_estimates(k_r[None, :] + G)
+    est = estimates(k_r[None, :] + G)
     cut = margin * np.sort(est.ravel())[nb - 1]
     return G[est[:, 0] <= cut]
 
@@ -426,3 +426,52 @@ def test_the_long_wave_pair_is_third_order_accurate_against_dense_eigh():
     assert np.all(errs > 0) and np.all(errs[0] < 1e-6)
     ratio = errs[:-1] / errs[1:]
     assert np.all((ratio > 12) & (ratio < 20)), ratio
+
+
+#: a lattice without a mirror line: one grain per primitive cell (a_1, a_2), contacts along a_1, a_2, a_2 - a_1
+#: (0, 75.5 and 127.7 degrees), in the rectangular cell [4 a_1, 8 a_2 - 2 a_1]
+TILT_A = (np.array([1.0, 0.0]), np.array([0.25, 0.97]), np.array([-0.75, 0.97]))
+TILT_R = 0.62                                         # in contact at 1, 1.002 and 1.226 mm; the next is 1.58 mm
+
+
+@pytest.fixture(scope="module")
+def tilted():
+    from grainmech.runtime.assembly import Assembly
+
+    cell = np.array([[4.0, 0.0], [0.0, 8 * 0.97]])
+    x = np.mod([i * TILT_A[0] + j * TILT_A[1] for j in range(8) for i in range(4)], np.diag(cell))
+    asm = Assembly(centres=x, radii=np.full(len(x), TILT_R), cell=cell, name="tilted lattice")
+    bs = bloch_system(asm, k_n=KN, k_s=0.0, rho=RHO)
+    assert bs.system.contacts.n_contacts == 3 * 32 and bs.n_dofs == 64
+    return bs, FoldedWaves(bs)
+
+
+def _tilted_estimates(q):
+    """[g, 2] ``eig sum_b k_n (q.a_b)^2 n_b n_b / m_g`` over the three bond directions of the tilted lattice."""
+    m = RHO * 1e-15 * np.pi * TILT_R**2
+    H = sum(KN * (q @ a)[:, None, None] ** 2 * np.outer(a, a)[None] / (a @ a) for a in TILT_A)
+    return np.linalg.eigvalsh(H) / m
+
+
+@pytest.mark.parametrize("nb, margin, k_frac", [(6, 2.0, (0.31, -0.12)), (6, 2.0, (0.31, 0.12)), (3, 1.0, (0.17, 0.41)),
+                                                (10, 1.5, (-0.42, 0.27)), (20, 2.0, (0.05, -0.45))])
+def test_selection_of_G_on_a_lattice_without_a_mirror_line(tilted, nb, margin, k_frac):
+    bs, _ = tilted
+    fw = FoldedWaves(bs, margin=margin)
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    k_r = b @ np.array(k_frac)
+    want = _brute_selection(k_r, b, nb, margin, estimates=_tilted_estimates)
+    got = fw.select(k_r, nb)
+    assert got.shape == want.shape, (got.shape, want.shape)
+    np.testing.assert_allclose(_rows(got), _rows(want), atol=1e-12)
+
+
+def test_ritz_values_on_the_tilted_lattice_are_the_dense_spectrum(tilted):
+    bs, fw = tilted
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    for frac, nb in (((0.31, -0.12), 6), ((0.31, 0.12), 6), ((-0.4, 0.45), 8)):
+        k_r = b @ np.array(frac)
+        theta, U, est, info = fw.solve(k_r, nb)
+        _, lam = _dense_pencil(bs, k_r)
+        np.testing.assert_allclose(theta, lam[:nb], rtol=1e-10)
+        assert np.all(np.abs(est) < 1e-12)
