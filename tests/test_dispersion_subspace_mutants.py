@@ -475,3 +475,62 @@ def test_ritz_values_on_the_tilted_lattice_are_the_dense_spectrum(tilted):
         _, lam = _dense_pencil(bs, k_r)
         np.testing.assert_allclose(theta, lam[:nb], rtol=1e-10)
         assert np.all(np.abs(est) < 1e-12)
+
+
+@pytest.fixture(scope="module")
+def packing64():
+    """A jammed tridisperse packing of 64 grains with rotations: the relaxation moves the Christoffel matrix by
+    38 % from the affine one (the ``X_1`` term of ``H_2``)."""
+    from grainmech.runtime.packing import tridisperse
+
+    bs = bloch_system(tridisperse(64, 1, overlap=1e-2), k_n=KN, k_s=8.75, k_ns=0.3, G=0.05, rho=RHO)
+    return bs, FoldedWaves(bs)
+
+
+def _christoffel_by_schur_complement(bs):
+    """``H_2`` [3, 2, 2] on q1^2, q1 q2, q2^2 without the expansion: the dense Schur complement ``S(q)`` of
+    ``K(q)`` onto the uniform translations ``E`` (the complement M-orthogonal to them) is ``H_2(q) + O(q^4)``;
+    Richardson on ``S(t d)/t^2`` at t = 0.02 and 0.01 leaves O(t^4)."""
+    import scipy.linalg as sl
+
+    E = np.zeros((bs.n_dofs, 2))
+    E[bs.kind == 0, 0] = E[bs.kind == 1, 1] = 1.0
+    Q = sl.null_space(E.T * bs.mass[None, :])
+
+    def S(q):
+        K = bs.K(q).toarray()
+        KEQ = E.T @ K @ Q
+        return E.T @ K @ E - KEQ @ np.linalg.solve(Q.T @ K @ Q, KEQ.conj().T)
+
+    def H(d, t=0.02):
+        return np.real(4 * S(t / 2 * d) / (t / 2) ** 2 - S(t * d) / t**2) / 3
+
+    c11, c22 = H(np.array([1.0, 0.0])), H(np.array([0.0, 1.0]))
+    c12 = 2 * H(np.array([1.0, 1.0]) / np.sqrt(2)) - c11 - c22
+    return np.stack([c11, c12, c22])
+
+
+@pytest.mark.parametrize("nb, margin, k_frac", [(6, 2.0, (0.31, -0.12)), (4, 1.0, (0.21, 0.4)), (8, 1.3, (-0.45, 0.1)),
+                                                (12, 2.0, (0.02, 0.03)), (3, 1.0, (0.5, -0.5))])
+def test_selection_of_G_on_a_packing_against_the_dense_christoffel_matrix(packing64, nb, margin, k_frac):
+    bs, _ = packing64
+    H2 = _christoffel_by_schur_complement(bs)
+    m = bs.mass[bs.kind == 0].sum()
+
+    def estimates(q):
+        H = q[:, 0, None, None] ** 2 * H2[0] + (q[:, 0] * q[:, 1])[:, None, None] * H2[1] + q[:, 1, None, None] ** 2 * H2[2]
+        return np.linalg.eigvalsh(H) / m
+
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    k_r = b @ np.array(k_frac)
+    want = _brute_selection(k_r, b, nb, margin, estimates=estimates)
+    # no G within 1e-4 of the cut (the reference is accurate to ~1e-8): the comparison is not a tie-break
+    i = np.arange(-12, 13, dtype=float)
+    G = np.stack(np.meshgrid(i, i, indexing="ij"), axis=-1).reshape(-1, 2) @ b.T
+    est = estimates(k_r[None, :] + G)
+    cut = margin * np.sort(est.ravel())[nb - 1]
+    near = np.abs(est[:, 0] / cut - 1.0) < 1e-4
+    assert not np.any(near & ~np.isclose(est[:, 0], cut, rtol=1e-12))
+    got = FoldedWaves(bs, margin=margin).select(k_r, nb) if margin != 2.0 else packing64[1].select(k_r, nb)
+    assert got.shape == want.shape, (got.shape, want.shape)
+    np.testing.assert_allclose(_rows(got), _rows(want), atol=1e-12)
