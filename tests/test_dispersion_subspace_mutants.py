@@ -63,6 +63,44 @@ def test_zone_reduction_by_brute_force_on_an_oblique_cell():
         np.testing.assert_allclose(k_r, k - best, atol=1e-9)
 
 
+def _nearest_by_enumeration(k, b):
+    """``(d^2, (i, j))``: the lattice point ``i b_1 + j b_2`` nearest to ``k`` for ``b = [[b11, b12], [0, b22]]`` (b_1
+    along x), by enumerating every point within the distance ``R`` of the rounded one: rows ``j`` with
+    ``|j b22 - k_y| <= R``, in each row the ``i`` with ``|i b11 + j b12 - k_x| <= R``."""
+    f = np.round(np.linalg.solve(b, k))
+    R = np.linalg.norm(k - b @ f) + 1e-12
+    best = (np.inf, None)
+    for j in range(int(np.floor((k[1] - R) / b[1, 1])), int(np.ceil((k[1] + R) / b[1, 1])) + 1):
+        x0 = k[0] - j * b[0, 1]
+        for i in range(int(np.floor((x0 - R) / b[0, 0])), int(np.ceil((x0 + R) / b[0, 0])) + 1):
+            d2 = float(np.sum((k - b @ [i, j]) ** 2))
+            best = min(best, (d2, (i, j)), key=lambda x: x[0])
+    return best[0], np.array(best[1], float), f
+
+
+@pytest.mark.parametrize("b2, span", [((0.5, 0.8), 15), ((-0.45, 0.85), 15), ((0.9, 0.3), 15), ((0.99, 0.05), 3),
+                                      ((-3.7, 0.02), 3)])
+def test_zone_reduction_finds_the_nearest_reciprocal_vector_of_oblique_bases(b2, span):
+    # the first three: the nearest vector is, for some k, one step off the rounded coordinates along b_1 or b_2
+    # (either sign), so each of these neighbours must be a candidate; the last two are so oblique (b_2 - b_1 far
+    # shorter than b_1 and b_2) that it is up to 2 and 18 steps off them (measured; the 3 x 3 neighbours of the
+    # rounded coordinates missed it for 9 and 54 of these 60 wave vectors)
+    b = np.array([[1.0, b2[0]], [0.0, b2[1]]])
+    steps = set()
+    for k in np.random.default_rng(11).uniform(-span, span, (60, 2)):
+        G0, k_r = reduce_to_zone(k, b)
+        d2, ij, f = _nearest_by_enumeration(k, b)
+        np.testing.assert_allclose(k_r @ k_r, d2, rtol=1e-9, atol=1e-12)     # as near as the nearest
+        c = np.linalg.solve(b, G0)
+        np.testing.assert_allclose(c, np.round(c), atol=1e-6)                # a reciprocal vector
+        np.testing.assert_allclose(k_r, k - G0, atol=1e-12)
+        steps.add(tuple(int(s) for s in ij - f))
+    if b2[1] >= 0.3:
+        assert steps >= {(0, 0), (0, 1), (0, -1)} or steps >= {(0, 0), (1, 0), (-1, 0)}, steps
+    else:
+        assert max(max(abs(s) for s in st) for st in steps) > 1, steps
+
+
 def _hex_estimates(q):
     """[g, 2] ``(3/8, 9/8) k_n |q|^2 / m_g``: the two Christoffel estimates of the hexagonal lattice by hand."""
     q2 = np.sum(q**2, axis=1)

@@ -65,8 +65,24 @@ def reciprocal(cell: np.ndarray) -> np.ndarray:
     return 2.0 * np.pi * np.linalg.inv(np.asarray(cell, dtype=float)).T
 
 
+def _lagrange_reduced(b: np.ndarray) -> np.ndarray:
+    """[2, 2] a Lagrange-Gauss reduced basis (columns) of the lattice of the columns of ``b``: ``|u| <= |v|`` and
+    ``|u.v| <= |u|^2 / 2``.  For such a basis the lattice point nearest to any ``k`` is a vertex of the basis cell
+    that holds ``k``, so it is among the 3 x 3 neighbours of the rounded coordinates (for an oblique basis such
+    as ``(1, 0), (0.9, 0.3)`` it can be several steps away from them)."""
+    u, v = b[:, 0].astype(float), b[:, 1].astype(float)
+    if u @ u > v @ v:
+        u, v = v, u
+    while True:
+        v = v - np.round((u @ v) / (u @ u)) * u
+        if v @ v >= u @ u:
+            return np.stack([u, v], axis=1)
+        u, v = v, u
+
+
 def reduce_to_zone(k: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(G_0, k_r)`` [2] each: ``k = k_r + G_0`` with ``G_0`` the reciprocal vector nearest to ``k`` (1/mm)."""
+    b = _lagrange_reduced(b)
     f = np.round(np.linalg.solve(b, k))
     cand = (f[None, :] + np.array([[i, j] for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=float)) @ b.T
     d = np.sum((k[None, :] - cand) ** 2, axis=1)
