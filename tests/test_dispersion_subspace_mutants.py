@@ -572,3 +572,21 @@ def test_selection_of_G_on_a_packing_against_the_dense_christoffel_matrix(packin
     got = FoldedWaves(bs, margin=margin).select(k_r, nb) if margin != 2.0 else packing64[1].select(k_r, nb)
     assert got.shape == want.shape, (got.shape, want.shape)
     np.testing.assert_allclose(_rows(got), _rows(want), atol=1e-12)
+
+
+def test_the_mutation_targets_of_the_subspace_path_run_every_test_file_that_reaches_it():
+    # tools/mutation.py runs a target against its own test files only: a test file that reaches the subspace path
+    # and is not listed would be blind to its mutants (docs/testing.md, bloch_subspace)
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("_mutation_tool_subspace", root / "tools" / "mutation.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    reach = sorted(f"tests/{p.name}" for p in (root / "tests").glob("test_*.py")
+                   if any(w in p.read_text() for w in ("FoldedWaves", 'method="subspace"', "subspace_min_dofs")))
+    assert reach == ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]
+    files, tests = tool.TARGETS["bloch_subspace"]
+    assert files == ["src/grainmech/runtime/mechanics/bloch_subspace.py"] and tests == reach
+    assert set(reach) <= set(tool.TARGETS["dispersion"][1])

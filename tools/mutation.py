@@ -88,7 +88,7 @@ def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool 
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     for sub in ("derive", "generated", "runtime"):
         shutil.copytree(ROOT / sub, pkg / sub, ignore=ignore)
-    for sub in ("tests", "docs"):
+    for sub in ("tests", "docs", "tools"):
         shutil.copytree(ROOT / sub, workdir / sub, ignore=ignore)
     for target in targets:
         path = workdir / target
@@ -97,8 +97,8 @@ def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool 
         f.write(FRESH_CACHES)
     text = (ROOT / "pyproject.toml").read_text()
     # also_copy: mutmut runs the tests in its own copy (mutants/), which holds only src and tests by default;
-    # some tests read the documentation they pin (docs/dispersion.md)
-    settings = {"source_paths": ["src"], "only_mutate": list(targets), "also_copy": ["docs"],
+    # some tests read the documentation they pin (docs/dispersion.md) or this script's targets
+    settings = {"source_paths": ["src"], "only_mutate": list(targets), "also_copy": ["docs", "tools"],
                 "pytest_add_cli_args_test_selection": tests,
                 "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q"]}
     if forkserver:
