@@ -71,7 +71,8 @@ TARGETS = {
 }
 
 
-def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool = False) -> None:
+def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool = False,
+          timeout_multiplier: float | None = None) -> None:
     """Copy the checkout into ``workdir`` in the installed layout and configure mutmut there.
 
     ``forkserver``: mutmut's ``process_isolation = "forkserver"`` with ``forkserver_warmup = "none"``: the
@@ -103,6 +104,9 @@ def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool 
                 "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q"]}
     if forkserver:
         settings.update(process_isolation="forkserver", forkserver_warmup="none")
+    if timeout_multiplier is not None:
+        # mutmut's wall-clock bound per mutant is (its tests' baseline seconds + 1) times this (default 15)
+        settings["timeout_multiplier"] = float(timeout_multiplier)
     lines = ["", "[tool.mutmut]"] + [f"{k} = {json.dumps(v)}" for k, v in settings.items()]
     (workdir / "pyproject.toml").write_text(text + "\n".join(lines) + "\n")
 
@@ -172,12 +176,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--memory-limit", type=float, default=None, metavar="GB",
                    help="address-space limit of mutmut and its test processes (a mutant that grows an array without "
                         "bound then fails with MemoryError at once instead of filling the machine until its timeout)")
+    p.add_argument("--timeout-multiplier", type=float, default=None,
+                   help="mutmut's per-mutant bound as a multiple of its tests' baseline time (mutmut's default 15); "
+                        "a mutant that loops forever costs that bound")
     p.add_argument("--only", nargs="*", default=[],
                    help="run only these mutants (names or globs as mutmut prints them), e.g. to re-check survivors")
     args = p.parse_args(argv)
     targets, tests = TARGETS[args.module]
     workdir = args.workdir or ROOT / "build" / "mutation" / args.module
-    stage(workdir, targets, tests, forkserver=args.forkserver)
+    stage(workdir, targets, tests, forkserver=args.forkserver, timeout_multiplier=args.timeout_multiplier)
     mutmut = [sys.executable, "-m", "mutmut"]
 
     def limit():  # in the mutmut process before it starts; its forked test processes inherit the limit
