@@ -60,14 +60,19 @@ TARGETS = {
     "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py"],
                    ["tests/test_dispersion.py", "tests/test_dispersion_continuum.py",
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
-                    "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py"]),
+                    "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py",
+                    "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
+    # the folded-wave subspace path (method='subspace'): only these two files reach FoldedWaves
+    "bloch_subspace": (["src/grainmech/runtime/mechanics/bloch_subspace.py"],
+                       ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
     "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
                  ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
                   "tests/test_dispersion_continuum.py"]),
 }
 
 
-def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool = False) -> None:
+def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool = False,
+          timeout_multiplier: float | None = None) -> None:
     """Copy the checkout into ``workdir`` in the installed layout and configure mutmut there.
 
     ``forkserver``: mutmut's ``process_isolation = "forkserver"`` with ``forkserver_warmup = "none"``: the
@@ -84,7 +89,7 @@ def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool 
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     for sub in ("derive", "generated", "runtime"):
         shutil.copytree(ROOT / sub, pkg / sub, ignore=ignore)
-    for sub in ("tests", "docs"):
+    for sub in ("tests", "docs", "tools"):
         shutil.copytree(ROOT / sub, workdir / sub, ignore=ignore)
     for target in targets:
         path = workdir / target
@@ -92,11 +97,16 @@ def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool 
     with open(workdir / "tests" / "conftest.py", "a") as f:
         f.write(FRESH_CACHES)
     text = (ROOT / "pyproject.toml").read_text()
-    settings = {"source_paths": ["src"], "only_mutate": list(targets),
+    # also_copy: mutmut runs the tests in its own copy (mutants/), which holds only src and tests by default;
+    # some tests read the documentation they pin (docs/dispersion.md) or this script's targets
+    settings = {"source_paths": ["src"], "only_mutate": list(targets), "also_copy": ["docs", "tools"],
                 "pytest_add_cli_args_test_selection": tests,
                 "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q"]}
     if forkserver:
         settings.update(process_isolation="forkserver", forkserver_warmup="none")
+    if timeout_multiplier is not None:
+        # mutmut's wall-clock bound per mutant is (its tests' baseline seconds + 1) times this (default 15)
+        settings["timeout_multiplier"] = float(timeout_multiplier)
     lines = ["", "[tool.mutmut]"] + [f"{k} = {json.dumps(v)}" for k, v in settings.items()]
     (workdir / "pyproject.toml").write_text(text + "\n".join(lines) + "\n")
 
@@ -163,16 +173,29 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=3600.0, help="bound on the whole run, seconds")
     p.add_argument("--forkserver", action="store_true",
                    help="fork every test process from a process that ran no test (the CHOLMOD branches can run)")
+    p.add_argument("--memory-limit", type=float, default=None, metavar="GB",
+                   help="address-space limit of mutmut and its test processes (a mutant that grows an array without "
+                        "bound then fails with MemoryError at once instead of filling the machine until its timeout)")
+    p.add_argument("--timeout-multiplier", type=float, default=None,
+                   help="mutmut's per-mutant bound as a multiple of its tests' baseline time (mutmut's default 15); "
+                        "a mutant that loops forever costs that bound")
     p.add_argument("--only", nargs="*", default=[],
                    help="run only these mutants (names or globs as mutmut prints them), e.g. to re-check survivors")
     args = p.parse_args(argv)
     targets, tests = TARGETS[args.module]
     workdir = args.workdir or ROOT / "build" / "mutation" / args.module
-    stage(workdir, targets, tests, forkserver=args.forkserver)
+    stage(workdir, targets, tests, forkserver=args.forkserver, timeout_multiplier=args.timeout_multiplier)
     mutmut = [sys.executable, "-m", "mutmut"]
+
+    def limit():  # in the mutmut process before it starts; its forked test processes inherit the limit
+        import resource
+
+        size = int(args.memory_limit * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (size, size))
+
     try:
         subprocess.run(mutmut + ["run", "--max-children", str(args.max_children)] + args.only, cwd=workdir,
-                       timeout=args.timeout, check=False)
+                       timeout=args.timeout, check=False, preexec_fn=limit if args.memory_limit else None)
     except subprocess.TimeoutExpired:
         print(f"mutmut run stopped after {args.timeout:.0f} s: the results below are partial")
     subprocess.run(mutmut + ["export-cicd-stats"], cwd=workdir, check=False)
