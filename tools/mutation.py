@@ -67,7 +67,9 @@ TARGETS = {
                        ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
     "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
                  ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
-                  "tests/test_dispersion_continuum.py"]),
+                  "tests/test_dispersion_continuum.py",
+                  # the subspace path applies R_0 to complex residuals (every column of a block used)
+                  "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
 }
 
 

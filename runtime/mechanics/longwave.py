@@ -88,25 +88,18 @@ class _Expansion:
         self.BT = self.B.T.tocsr()
         self.D = cs.D                    # None: absorbed into the rows of B
         self.factor = factor
-        self.free = free
         self._free_idx = np.flatnonzero(free)
         nd = bs.n_dofs
         self.E = np.zeros((nd, 2))
         self.E[bs.kind == 0, 0] = 1.0
         self.E[bs.kind == 1, 1] = 1.0
         self.m = float(bs.mass[bs.kind == 0].sum())
-        # the projections of R_0 with E and M E: on a [grain, DOF, column] view when every grain has the same
-        # DOFs in the same order (u1, u2[, w]), else as sparse products with E [nd, 2]
-        per = 3 if nd % 3 == 0 and np.array_equal(bs.kind, np.tile([0, 1, 2], nd // 3)) else (
-            2 if nd % 2 == 0 and np.array_equal(bs.kind, np.tile([0, 1], nd // 2)) else 0)
-        self._per = per
-        if per:
-            self._Mt = bs.mass.reshape(-1, per)[:, :2]          # [ng, 2] translational masses
-        else:
-            self._Es = sp.csr_matrix(self.E)
-            self._MEt = sp.csr_matrix(bs.mass[:, None] * self.E).T.tocsr()
-            self._Et = self._Es.T.tocsr()
-            self._MEs = self._MEt.T.tocsr()
+        # the projections of R_0 with E and M E on a [grain, DOF, column] view: every active grain has the
+        # same DOFs in the same order, (u1, u2, w) or (u1, u2) (experiments.build_system)
+        self._per = per = 3 if bs.system.rotations else 2
+        if not np.array_equal(bs.kind, np.tile(np.arange(per), nd // per)):  # pragma: no cover - invariant
+            raise RuntimeError("long-wave expansion: the DOFs are not (u1, u2[, w]) per grain")
+        self._Mt = bs.mass.reshape(-1, per)[:, :2]          # [ng, 2] translational masses
         self._w = {p: _B_weights(cs.l, p) for p in range(1, 5)}
         self.n_solves = 0
         self._applied: dict = {}   # id(X) -> (X, B X, B_b X); X kept alive so its id stays unique
@@ -150,11 +143,8 @@ class _Expansion:
         cols = [X[k] for k in keys]
         widths = [c.shape[1] for c in cols]
         r = np.concatenate(cols, axis=1)
-        if self._per:       # r -= M E (E^T r) / m in place on the translation rows
-            rv = r.reshape(-1, self._per, r.shape[1])[:, :2]
-            rv -= self._Mt[:, :, None] * (rv.sum(axis=0) / m)[None]
-        else:
-            r = r - self._MEs @ (self._Et @ r) / m
+        rv = r.reshape(-1, self._per, r.shape[1])[:, :2]    # r -= M E (E^T r) / m in place on the translations
+        rv -= self._Mt[:, :, None] * (rv.sum(axis=0) / m)[None]
         # the factor is real: solve the real and imaginary parts, skipping the parts that vanish (K_p is
         # real for even p and imaginary for odd p, so every right-hand side here is real or imaginary)
         rr = np.concatenate([r.real, r.imag], axis=1)
@@ -167,11 +157,8 @@ class _Expansion:
         elif used.size:
             sol[np.ix_(f, used)] = self.factor.solve(rr[np.ix_(f, used)])
         x = sol[:, : r.shape[1]] + 1j * sol[:, r.shape[1]:]
-        if self._per:       # x -= E (E^T M x) / m in place: the mass-weighted mean translation
-            xv = x.reshape(-1, self._per, x.shape[1])[:, :2]
-            xv -= (np.einsum("ga,gac->ac", self._Mt, xv) / m)[None]
-        else:
-            x = x - self._Es @ (self._MEt @ x) / m
+        xv = x.reshape(-1, self._per, x.shape[1])[:, :2]    # x -= E (E^T M x) / m: the mass-weighted mean translation
+        xv -= (np.einsum("ga,gac->ac", self._Mt, xv) / m)[None]
         out, s = {}, 0
         for k, w in zip(keys, widths):
             out[k] = x[:, s:s + w]
