@@ -172,10 +172,11 @@ def _stack(X: Poly) -> tuple[list, np.ndarray, list]:
     return keys, np.concatenate([X[k] for k in keys], axis=1), [X[k].shape[1] for k in keys]
 
 
-def _split(keys: list, A: np.ndarray, widths: list, axis: int = 1) -> Poly:
+def _split(keys: list, A: np.ndarray, widths: list) -> Poly:
+    """The inverse of :func:`_stack`: the columns of ``A`` [n, sum of widths] back into monomials."""
     out, s = {}, 0
     for k, w in zip(keys, widths):
-        out[k] = A[:, s:s + w] if axis == 1 else A[s:s + w]
+        out[k] = A[:, s:s + w]
         s += w
     return out
 
