@@ -65,6 +65,9 @@ TARGETS = {
     # the folded-wave subspace path (method='subspace'): only these two files reach FoldedWaves
     "bloch_subspace": (["src/grainmech/runtime/mechanics/bloch_subspace.py"],
                        ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
+    "contact_space": (["src/grainmech/runtime/mechanics/contact_space.py"],
+                      ["tests/test_contact_space.py", "tests/test_dispersion_subspace.py",
+                       "tests/test_dispersion_subspace_mutants.py", "tests/test_dispersion_longwave.py"]),
     "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
                  ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
                   "tests/test_dispersion_continuum.py",
