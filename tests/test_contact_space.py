@@ -48,3 +48,25 @@ def test_a_grain_touching_its_own_image_shares_one_entry():
     g = c.a[self_contacts[0]]
     cols = [np.flatnonzero(bs.system.dofs == 3 * g + j)[0] for j in (0, 1)]    # DOF 3 g + {0, 1, 2}
     np.testing.assert_allclose(vals[cols], expect, rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.parametrize("k_ns, G", [(0.0, 0.0), (3.0, 0.4)])
+def test_contacts_listed_with_a_after_b_give_the_same_bloch_matrix(k_ns, G):
+    # each contact of assembly B written the other way round (a <-> b, shift and l negated): the same
+    # contacts, but the last key of the merged B_a / B_b pattern now belongs to B_a alone (the last row's
+    # largest DOF is grain a's), which the pattern's scatter of B_b must still cover (its minlength)
+    from dataclasses import replace
+
+    asm = paper_assembly("B")
+    c = bloch_system(asm, k_n=KN, k_s=KS).system.contacts
+    swapped = replace(c, a=c.b.copy(), b=c.a.copy(), shift=-c.shift, l=-c.l)
+    assert swapped.a[-1] > swapped.b[-1]
+    bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=k_ns, G=G, contacts=swapped)
+    cs = ContactSpace(bs)
+    ref = bloch_system(asm, k_n=KN, k_s=KS, k_ns=k_ns, G=G)   # the contacts as find_contacts lists them
+    for k in np.random.default_rng(3).uniform(-4.0, 4.0, (3, 2)):
+        Bk, BkH = cs.matrices(k)
+        Kc = BkH @ cs.apply_D(Bk.toarray())
+        K = ref.K(k).toarray()
+        np.testing.assert_allclose(Kc, K, rtol=0, atol=1e-13 * np.abs(K).max())
+        np.testing.assert_allclose(bs.K(k).toarray(), K, rtol=0, atol=1e-13 * np.abs(K).max())
