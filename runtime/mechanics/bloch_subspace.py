@@ -118,7 +118,7 @@ class FoldedWaves:
         self.factor = ex.FactorCache(system, solver).get(exp)
         self.x = _Expansion(bs, self.factor, ~exp.prescribed)
         x = self.x
-        E = {(0, 0): x.E.astype(complex)}
+        E = {(0, 0): x.E}
         W1, W2 = x.K(1, E), x.K(2, E)
         # X_1 and X_2 in one block solve (their monomials differ in degree, so the keys do not collide)
         X12 = x.R0({**W1, **W2})
@@ -126,15 +126,12 @@ class FoldedWaves:
         X2 = {m: X12[m] for m in W2}
         Z = x.R0(x.K(1, X1))
         H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
-        zero = np.zeros((bs.n_dofs, 2), dtype=complex)
-        Y1 = np.stack([-X1.get(m, zero) for m in ((1, 0), (0, 1))], axis=-1)                # [nd, 2, 2]
-        Y2 = np.stack([Z.get(m, zero) - X2.get(m, zero) for m in ((2, 0), (1, 1), (0, 2))], axis=-1)
-        # K_1 is imaginary and K_2 real (B_p carries i^p), R_0 real: y_1 is imaginary, y_2 real
-        for what, part, rest in (("y_1", Y1.imag, Y1.real), ("y_2", Y2.real, Y2.imag)):
-            if np.abs(rest).max() > 1e-10 * max(np.abs(part).max(), 1e-300):  # pragma: no cover - algebra
-                raise RuntimeError(f"the corrector {what} is not of the expected phase")
-        self.Y1i = np.ascontiguousarray(Y1.imag)     # [nd, 2, 2]: y_1(q) = i Y1i q (monomials q1, q2)
-        self.Y2 = np.ascontiguousarray(Y2.real)      # [nd, 2, 3]: y_2(q) on the monomials q1^2, q1 q2, q2^2
+        # the expansion's vectors are phased (longwave.Phased: the coefficient of a monomial of degree p is i^p
+        # times the stored real one), so y_1 = -X_1 = i (-X1') and y_2 = Z - X_2 = X2' - Z' are real up to i
+        zero = np.zeros((bs.n_dofs, 2))
+        self.Y1i = np.ascontiguousarray(np.stack([-X1.get(m, zero) for m in ((1, 0), (0, 1))], axis=-1))
+        self.Y2 = np.ascontiguousarray(np.stack([X2.get(m, zero) - Z.get(m, zero)
+                                                 for m in ((2, 0), (1, 1), (0, 2))], axis=-1))
         self.H2 = np.stack([H2.get(m, np.zeros((2, 2))).real for m in ((2, 0), (1, 1), (0, 2))])
         self.E = x.E
         self.m = x.m

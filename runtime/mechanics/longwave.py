@@ -37,7 +37,13 @@ for any number of directions are small dense contractions.  No finite difference
 fit.  Speed (the values are those of the plain formulas up to round-off): the products with ``K_p``
 run in the contact space of :class:`.contact_space.ContactSpace` (rows of ``D`` without energy
 dropped, ``sqrt(D)`` in the rows when ``D`` is diagonal), all monomials of a polynomial vector in
-one sparse product, and each ``X^H Y`` as one product of the stacked columns.
+one sparse product, and each ``X^H Y`` as one product of the stacked columns.  Every vector of the
+expansion is held in real arithmetic: ``B_p`` carries the phase ``i^p`` and ``R_0`` is real, so the
+coefficient of every monomial of degree ``p`` in ``W_p``, ``X_1``, ``X_2``, ``Y``, ... is ``i^p`` times a
+real vector (``K_p = i^p K'_p`` with ``K'_p = sum_{a+b=p} (-1)^a B'_a^T D B'_b`` real, ``B'_p = B_p / i^p``).
+The real vectors are stored and the phases are put back only in the small matrices ``X^H Y``
+(:func:`_inner`): half the memory traffic of complex vectors, and no complex copy of the sparse
+matrices in their products.
 
 Units: ``c`` in GPa (kN/mm^2), ``d`` in GPa mm^2 = kN, ``rho_bar`` in kN s^2/mm^4 (x 1e15 for
 kg/m^3); with ``k`` in 1/mm, ``omega^2 = (c k^2 + d k^4) / rho_bar`` is in (rad/s)^2.
@@ -58,6 +64,9 @@ from grainmech.runtime.mechanics.dispersion import BlochSystem, KG_PER_M3, RHO_D
 
 #: A polynomial in the direction n = (n1, n2): {(p, q): coefficient array} for n1^p n2^q.
 Poly = dict
+#: A polynomial vector of the expansion, {(p, q): real array v}: it stands for sum i^(p+q) n1^p n2^q v (the
+#: phase of a coefficient is that of its degree, module docstring).
+Phased = dict
 
 
 def _add(out: Poly, key, value) -> None:
@@ -65,10 +74,10 @@ def _add(out: Poly, key, value) -> None:
 
 
 def _B_weights(l: np.ndarray, p: int) -> Poly:
-    """Row weights of ``B_p = (i^p/p!) diag((n.l)^p) B_b`` as a polynomial: {(q, p-q): [r] complex},
+    """Real row weights of ``B'_p = B_p / i^p = (1/p!) diag((n.l)^p) B_b`` as a polynomial: {(q, p-q): [r]},
     ``l`` [r, 2] the branch vector of each contact-space row."""
     l1, l2 = l[:, 0], l[:, 1]
-    c = (1j ** p) / math.factorial(p)
+    c = 1.0 / math.factorial(p)
     return {(q, p - q): c * math.comb(p, q) * l1**q * l2 ** (p - q) for q in range(p + 1)}
 
 
@@ -77,6 +86,7 @@ class _Expansion:
 
     The contact space is that of :class:`.contact_space.ContactSpace`: the rows of ``D`` that carry
     energy, scaled by ``sqrt(D)`` when ``D`` is diagonal (then ``K_p = sum B_a^H B_b`` with no ``D``).
+    Vectors are :data:`Phased` (real arrays, the phase ``i^degree`` implied).
     """
 
     def __init__(self, bs: BlochSystem, factor: ex.Factor, free: np.ndarray):
@@ -104,15 +114,15 @@ class _Expansion:
         self.n_solves = 0
         self._applied: dict = {}   # id(X) -> (X, B X, B_b X); X kept alive so its id stays unique
 
-    def K(self, p: int, X: Poly) -> Poly:
-        """``K_p X = sum_{a+b=p} B_a^H D B_b X``: the products ``B X``, ``B_b X`` once per X, then one
-        ``B^T`` and one ``B_b^T`` product per output monomial (row weights are diagonal)."""
+    def K(self, p: int, X: Phased) -> Phased:
+        """``K_p X`` (phased: ``K'_p X = sum_{a+b=p} (-1)^a B'_a^T D B'_b X``): the products ``B X``, ``B_b X``
+        once per X, then one ``B^T`` and one ``B_b^T`` product per output monomial (row weights are diagonal)."""
         key = id(X)
         if key not in self._applied:
             self._applied[key] = (X, _apply(self.B, X), _apply(self.Bb, X))
         _, BX, BbX = self._applied[key]
-        to_B: Poly = {}     # contact-space vectors to multiply by B^T (a = 0)
-        to_Bb: Poly = {}    # ... by B_b^T, row weights of B_a^H already applied (a >= 1)
+        to_B: Phased = {}     # contact-space vectors to multiply by B^T (a = 0)
+        to_Bb: Phased = {}    # ... by B_b^T, row weights of B'_a^T and the sign (-1)^a already applied (a >= 1)
         for b in range(p + 1):
             a = p - b
             if b == 0:
@@ -127,17 +137,20 @@ class _Expansion:
                 for k, v in DQ.items():
                     _add(to_B, k, v)
             else:
+                sign = -1.0 if a % 2 else 1.0       # conj(i^a) = (-1)^a i^a
                 for kq, v in DQ.items():
                     for kw, w in self._w[a].items():
-                        _add(to_Bb, (kq[0] + kw[0], kq[1] + kw[1]), np.conj(w)[:, None] * v)
-        out: Poly = {}
+                        _add(to_Bb, (kq[0] + kw[0], kq[1] + kw[1]), (sign * w)[:, None] * v)
+        out: Phased = {}
         for part in (_apply(self.BT, to_B), _apply(self.BbT, to_Bb)):
             for k, v in part.items():
                 _add(out, k, v)
         return out
 
     def R0(self, X: Poly) -> Poly:
-        """``R_0 r``: project out ``M E``, solve the pinned ``K_0``, remove the mass-weighted mean translation."""
+        """``R_0 r``: project out ``M E``, solve the pinned ``K_0``, remove the mass-weighted mean translation.
+        ``R_0`` is real, so it maps a phased polynomial to one (real in, real out); complex columns (the
+        residuals of :mod:`.bloch_subspace`) are solved as their real and imaginary parts."""
         m = self.m
         keys = list(X)
         cols = [X[k] for k in keys]
@@ -145,9 +158,9 @@ class _Expansion:
         r = np.concatenate(cols, axis=1)
         rv = r.reshape(-1, self._per, r.shape[1])[:, :2]    # r -= M E (E^T r) / m in place on the translations
         rv -= self._Mt[:, :, None] * (rv.sum(axis=0) / m)[None]
-        # the factor is real: solve the real and imaginary parts, skipping the parts that vanish (K_p is
-        # real for even p and imaginary for odd p, so every right-hand side here is real or imaginary)
-        rr = np.concatenate([r.real, r.imag], axis=1)
+        cplx = np.iscomplexobj(r)
+        rr = np.concatenate([r.real, r.imag], axis=1) if cplx else r
+        # skip the columns that vanish (a monomial whose coefficient is zero by the cell's symmetry)
         used = np.flatnonzero(np.any(rr != 0.0, axis=0))
         self.n_solves += used.size
         sol = np.zeros((self.bs.n_dofs, rr.shape[1]))
@@ -156,7 +169,7 @@ class _Expansion:
             sol[f] = self.factor.solve(rr[f])                    # one block solve of all columns
         elif used.size:
             sol[np.ix_(f, used)] = self.factor.solve(rr[np.ix_(f, used)])
-        x = sol[:, : r.shape[1]] + 1j * sol[:, r.shape[1]:]
+        x = sol[:, : r.shape[1]] + 1j * sol[:, r.shape[1]:] if cplx else sol
         xv = x.reshape(-1, self._per, x.shape[1])[:, :2]    # x -= E (E^T M x) / m: the mass-weighted mean translation
         xv -= (np.einsum("ga,gac->ac", self._Mt, xv) / m)[None]
         out, s = {}, 0
@@ -189,20 +202,27 @@ def _apply(M, X: Poly) -> Poly:
     return _split(keys, M @ A, widths)
 
 
-def _inner(X: Poly, Y: Poly) -> Poly:
-    """``X^H Y`` as a polynomial of [c_x, c_y] matrices: one product of the stacked columns."""
+def _inner(X: Phased, Y: Phased) -> Poly:
+    """``X^H Y`` of two phased polynomial vectors as a polynomial of complex [c_x, c_y] matrices: one
+    product of the stacked real columns, then the phase ``conj(i^|k_x|) i^|k_y| = i^(|k_y| - |k_x|)``
+    of each pair of monomials."""
     kx, A, wx = _stack(X)
     ky, B, wy = _stack(Y)
-    G = A.conj().T @ B
+    G = A.T @ B
     out: Poly = {}
     sx = 0
     for k1, w1 in zip(kx, wx):
         sy = 0
         for k2, w2 in zip(ky, wy):
-            _add(out, (k1[0] + k2[0], k1[1] + k2[1]), G[sx:sx + w1, sy:sy + w2])
+            phase = _I_POW[(k2[0] + k2[1] - k1[0] - k1[1]) % 4]
+            _add(out, (k1[0] + k2[0], k1[1] + k2[1]), phase * G[sx:sx + w1, sy:sy + w2])
             sy += w2
         sx += w1
     return out
+
+
+#: i^0, i^1, i^2, i^3
+_I_POW = (1.0 + 0j, 1j, -1.0 + 0j, -1j)
 
 
 def _sum(*terms: tuple[float, Poly]) -> Poly:
@@ -329,7 +349,7 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
     free = ~exp.prescribed
     t_factor = time.perf_counter() - t0
     x = _Expansion(bs, factor, free)
-    E = {(0, 0): x.E.astype(complex)}
+    E = {(0, 0): x.E}
     W1, W2, W3 = x.K(1, E), x.K(2, E), x.K(3, E)
     # X_1 and X_2 in one block solve (monomials of degrees 1 and 2: the keys do not collide)
     X12 = x.R0({**W1, **W2})
