@@ -178,7 +178,8 @@ def test_ritz_values_on_the_hexagonal_lattice_are_the_folded_closed_form(hex4):
         K = bs.K(k_r).toarray()
         np.testing.assert_allclose(K @ U, bs.mass[:, None] * U * theta[None, :], atol=1e-9 * theta.max() * bs.mass.max())
         np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(nb), atol=1e-10)
-        assert info == {"n_G": len(_brute_selection(k_r, b, nb, 2.0)), "basis_columns": 2 * len(_brute_selection(k_r, b, nb, 2.0))}
+        assert info == {"n_G": len(_brute_selection(k_r, b, nb, 2.0)),
+                        "basis_columns": 2 * len(_brute_selection(k_r, b, nb, 2.0)), "stages": 1}
 
 
 def _disordered(nx, ny, seed):
@@ -317,9 +318,77 @@ def test_dispersion_subspace_on_the_hexagonal_lattice_by_hand():
     np.testing.assert_allclose(off.omega, res.omega, rtol=1e-12)
 
 
-def test_each_wave_vector_takes_the_path_its_estimate_allows_and_the_estimate_is_the_omega_error(disordered12):
+def _dense_stages(bs, fw, k_r, nb, tol=0.0):
+    """The two stages of ``FoldedWaves.solve`` recomputed with dense matrices and a dense ``R_0`` (the
+    pseudo-inverse of ``K(0)`` between the projections that remove ``M E`` and the mass-weighted mean
+    translation), the second on the branches whose first estimate is above ``2 tol``:
+    ``(lam, [(theta, est) of stage 1 and of stage 2 (est of every branch: the first where not redone)],
+    theta of the second refinement)``."""
     import scipy.linalg as sl
 
+    M = bs.mass
+    E = fw.E
+    Pr = np.eye(bs.n_dofs) - (M[:, None] * E) @ E.T / fw.m
+    R0 = Pr.T @ np.linalg.pinv(bs.K(np.zeros(2)).toarray()) @ Pr
+    K, lam = _dense_pencil(bs, k_r)
+
+    def ritz(S):
+        t, C = sl.eigh(S.conj().T @ K @ S, S.conj().T @ (M[:, None] * S))
+        return t[:nb], S @ C[:, :nb]
+
+    S = fw.basis(k_r, fw.select(k_r, nb))
+    stages, redo = [], np.arange(nb)
+    for _ in range(2):
+        t, U = ritz(S)
+        R = K @ U[:, redo] - M[:, None] * U[:, redo] * t[redo]
+        P = R0 @ R
+        est = stages[-1][1].copy() if stages else np.zeros(nb)
+        est[redo] = np.real(np.sum(R.conj() * P, axis=0)) / t[redo]
+        stages.append((t, est))
+        S = np.concatenate([S, P], axis=1)
+        redo = np.flatnonzero(est / 2 > tol)
+    return lam[:nb], stages, ritz(S)[0]
+
+
+def test_the_second_stage_estimates_the_refined_pairs_and_refines_them_again(disordered12):
+    bs, fw = disordered12
+    b = 2 * np.pi * np.linalg.inv(bs.cell).T
+    partial = False
+    for frac, nb in (((0.21, -0.33), 6), ((0.45, 0.1), 4), ((0.1, 0.05), 6)):
+        k_r = b @ np.array(frac)
+        lam, ((t1, est1), (t2, est2)), t3 = _dense_stages(bs, fw, k_r, nb)
+        theta, U, est, info = fw.solve(k_r, nb, tol=1e-30)        # no estimate is that small: two stages
+        assert info["stages"] == 2
+        np.testing.assert_allclose(est, est2, rtol=1e-6)
+        np.testing.assert_allclose(theta, t3, rtol=1e-10)
+        np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(nb), atol=1e-10)
+        # est' estimates the error of the once-refined values (measured 0.53 .. 1.66 of it), and bounds the
+        # returned ones, which interlace below them (measured 10 to 1000 times better than est')
+        err2, err3 = (t2 - lam) / lam, (theta - lam) / lam
+        assert np.all((est2 > 0.4 * err2) & (est2 < 2.0 * err2)), (est2, err2)
+        assert np.all(err3 > -1e-12) and np.all(theta <= t2 * (1 + 1e-12)) and np.all(err3 <= est)
+        # a tolerance between the branches' first estimates: the second stage on those above it only
+        tol = 1e-6
+        redo = est1 / 2 > tol
+        if redo.any() and not redo.all():
+            lam_p, ((_, est1_p), (_, est2_p)), t3_p = _dense_stages(bs, fw, k_r, nb, tol=tol)
+            th_p, _, est_p, info_p = fw.solve(k_r, nb, tol=tol)
+            assert info_p["stages"] == 2
+            np.testing.assert_allclose(est_p, est2_p, rtol=1e-6)
+            np.testing.assert_allclose(est_p[~redo], est1[~redo], rtol=1e-6)
+            np.testing.assert_allclose(th_p, t3_p, rtol=1e-10)
+            assert np.all((th_p - lam) / lam <= est_p)
+            partial = True
+        # the first stage alone: a tolerance it meets, or none, is one stage with the first estimate
+        for tol in (None, 1.0):
+            th1, U1, e1, info1 = fw.solve(k_r, nb, tol=tol)
+            assert info1["stages"] == 1
+            np.testing.assert_allclose(e1, est1, rtol=1e-6)
+            assert np.all(th1 <= t1 * (1 + 1e-12)) and np.all(th1 >= t2 * (1 - 1e-10))
+    assert partial                     # (0.1, 0.05): first estimates 1.9e-8 .. 2.2e-4
+
+
+def test_each_wave_vector_takes_the_path_its_estimates_allow_and_the_estimate_is_the_omega_error(disordered12):
     from grainmech.runtime.mechanics.dispersion import dispersion
 
     bs, fw = disordered12
@@ -327,28 +396,31 @@ def test_each_wave_vector_takes_the_path_its_estimate_allows_and_the_estimate_is
     fracs = [(0.05, 0.3), (0.1, 0.05), (0.5, 0.5)]
     G_out = b @ np.array([2.0, -1.0])                       # the same reduced k, two zones out
     k = np.array([b @ np.array(f) + G_out for f in fracs])
-    # the independent estimate: the relative error of omega of the unrefined Ritz values (dense pencil),
-    # measured 8.1e-5, 1.15e-4, 2.2e-5 of omega: tol = 1e-4 accepts the first and the last
-    est_u = []
-    for kv in k:
-        k_r = kv - G_out
-        K, lam = _dense_pencil(bs, k_r)
-        V = fw.basis(k_r, fw.select(k_r, 6))
-        t_u = sl.eigh(V.conj().T @ K @ V, V.conj().T @ (bs.mass[:, None] * V), eigvals_only=True)[:6]
-        est_u.append(np.max(np.sqrt(t_u / lam[:6]) - 1.0))
+    # the independent estimates of the omega error, est / 2 of the two stages (dense pencil):
+    # stage 1 measured 8.1e-5, 1.15e-4, 2.2e-5: tol = 1e-4 accepts the first and the last at once,
+    # the second after its second stage (2.5e-7 at most); tol = 1e-9 none
+    dense = [_dense_stages(bs, fw, kv - G_out, 6, tol=1e-4) for kv in k]
+    first = [float(np.max(st[1][0][1])) / 2 for st in dense]
+    second = [float(np.max(st[1][1][1])) / 2 for st in dense]
+    assert first[0] < 1e-4 < first[1] and first[2] < 1e-4 and second[1] < 1e-4
     res = dispersion(None, k, k_n=KN, k_s=8.75, bloch=bs, n_branches=6, method="subspace", tol=1e-4)
     d = res.diagnostics
-    assert d["paths"][0] == d["paths"][2] == "subspace" and d["n_subspace"] == 2
-    assert d["paths"][1] == "shift-invert (estimate 1.1e-04 > tol)"
-    assert d["omega_error_estimate"][1] is None
-    for i in (0, 2):
-        ratio = d["omega_error_estimate"][i] / est_u[i]
-        assert 0.9 < ratio < 1.35, (i, ratio)               # measured 1.00 and 1.22
+    assert d["paths"] == ["subspace"] * 3 and d["n_subspace"] == 3 and d["stages"] == [1, 2, 1]
+    np.testing.assert_allclose(d["omega_error_estimate"], [first[0], second[1], first[2]], rtol=1e-6)
     assert len(d["n_G"]) == 3 and all(type(n) is int and n >= 1 for n in d["n_G"])
     for i, kv in enumerate(k):
         _, lam = _dense_pencil(bs, kv)
         err = np.abs(res.omega[i] / np.sqrt(lam[:6]) - 1.0)
-        assert np.all(err <= (1e-10 if i == 1 else d["omega_error_estimate"][i])), (i, err)
+        assert np.all(err <= d["omega_error_estimate"][i]), (i, err)
+    # a tolerance below both estimates: every wave vector goes to shift-invert, named by its second estimate
+    second = [float(np.max(_dense_stages(bs, fw, kv - G_out, 6, tol=1e-9)[1][1][1])) / 2 for kv in k]
+    res = dispersion(None, k, k_n=KN, k_s=8.75, bloch=bs, n_branches=6, method="subspace", tol=1e-9)
+    d = res.diagnostics
+    assert d["n_subspace"] == 0 and d["stages"] == [2, 2, 2] and d["omega_error_estimate"] == [None] * 3
+    assert d["paths"] == ["shift-invert (estimate %.1e > tol)" % e for e in second]
+    for i, kv in enumerate(k):
+        _, lam = _dense_pencil(bs, kv)
+        assert np.all(np.abs(res.omega[i] / np.sqrt(lam[:6]) - 1.0) <= 1e-10)
 
 
 def test_auto_needs_the_dof_threshold_a_sparse_size_and_a_cell(hex4):
@@ -435,7 +507,7 @@ def test_two_branches_at_the_zone_centre_are_the_two_zero_modes(disordered12):
         err = np.abs(res.omega[2] / np.sqrt(lam[:nb]) - 1.0)
         assert np.all(err <= res.diagnostics["omega_error_estimate"][2]) and np.all(err < 1e-6)
     theta, U, est, info = fw.solve(np.zeros(2), 2)
-    assert np.all(theta == 0.0) and np.all(est == 0.0) and info == {"n_G": 1, "basis_columns": 2}
+    assert np.all(theta == 0.0) and np.all(est == 0.0) and info == {"n_G": 1, "basis_columns": 2, "stages": 1}
     np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(2), atol=1e-12)
     # the uniform translations themselves (mass-normalised), up to a rotation of the degenerate pair
     E = np.zeros((bs.n_dofs, 2))

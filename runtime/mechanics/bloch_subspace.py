@@ -38,9 +38,17 @@ facts and one approximation make its lowest branches cheap when the cell is much
    ``r_i^H R_0 r_i ~ theta_i - lambda_i``, so ``est_i = r_i^H p_i / theta_i`` estimates the relative
    error of ``theta_i`` (measured: 0.9-1.05 times the true one).  Rayleigh-Ritz on ``[V, p]``
    gives ``theta'_i`` with ``lambda_i <= theta'_i <= theta_i`` (interlacing), so ``est_i`` also
-   bounds the error of the refined values, which are typically 1e2 times better.  A wave vector is
-   accepted when ``max_i est_i / 2`` (the relative error of ``omega``) is at most ``tol``; otherwise
-   the caller solves it exactly (shift-invert), so the result is always within the tolerance.
+   bounds the error of the refined values, which are typically 1e1-1e2 times better.  A wave vector
+   is accepted when ``max_i est_i / 2`` (the relative error of ``omega``) is at most ``tol``.
+5. A second stage for the branches whose first estimate is above ``tol``.  Their refined pairs get
+   their own residuals ``r'_i`` and estimates ``est'_i = r'_i^H R_0 r'_i / theta'_i`` (one more block
+   solve, of those branches only), and Rayleigh-Ritz on ``[V, p, p']`` refines once more
+   (``lambda_i <= theta''_i <= theta'_i``), so ``est'_i`` bounds the returned values; the other
+   branches keep ``est_i``, which bounds theirs too.  It costs up to half a wave vector more and is
+   taken only where the first estimate fails: on random packings the first estimate falls slowly with the
+   cell size (docs/dispersion.md, "Performance") while the refined values are already within the
+   tolerance.  A wave vector whose second estimate is above ``tol`` too is solved exactly by the
+   caller (shift-invert), so the result is always within the tolerance.
 
 What it cannot see: a mode that is not a long wave (an optical branch of a small cell, a
 quasi-localised soft mode of a packing) and lies below the ``n_b``-th Ritz value is missed, not
@@ -246,50 +254,82 @@ class FoldedWaves:
         theta, C = np.linalg.eigh(T.conj().T @ A @ T)
         return theta, s[:, None] * (T @ C)
 
-    def solve(self, k_r: np.ndarray, nb: int):
+    def solve(self, k_r: np.ndarray, nb: int, tol: float | None = None):
         """The ``nb`` lowest eigenpairs of ``K(k_r) u = lambda M u`` (``k_r`` in the first zone).
 
         Returns ``(theta [nb], U [nd, nb] with U^H M U = 1, est [nb], info)``: ``theta`` the refined
-        Ritz values, ``est`` the estimate of the relative error of the unrefined ones (which bounds
-        the refined ones' error, module docstring point 4), ``info`` sizes.  ``K(k_r) V`` is never
-        formed: ``V^H K V = W^H D W`` with ``W = B(k_r) V`` (contact space), and ``K`` is applied
-        to the ``nb`` Ritz vectors only.
+        Ritz values, ``est`` the estimate of the relative error of the values before the last
+        refinement (which bounds the refined ones' error, module docstring point 4), ``info`` sizes
+        and ``stages``.  With ``tol`` given and ``est_i / 2 > tol`` for some branches after the first
+        refinement, a second stage (point 5 of the module docstring) estimates those branches' refined
+        pairs themselves and refines once more.  ``K(k_r) V`` is never formed: ``V^H K V = W^H D W`` with ``W = B(k_r) V``
+        (contact space), and ``K`` is applied to the ``nb`` Ritz vectors only.
         """
-        bs = self.bs
-        mass = bs.mass
+        mass = self.bs.mass
         cs = self.cs
         G = self.select(k_r, nb)
         V = self.basis(k_r, G)
         Bk, BkH = cs.matrices(k_r)           # S B(k_r) and its conjugate transpose (contact_space)
         W = Bk @ V
         DW = cs.apply_D(W)
-        A = self._gram_h(W) if cs.D is None else self._gram(W, DW)
-        Mg = self._gram_h(self._sqrt_mass[:, None] * V)          # V^H M V
-        theta, C = self._ritz(A, Mg)
+        # the search space as blocks [V, P_1, P_2]: S, its contact-space images W = B S and D W, and the pencil
+        space = {"S": [V], "W": [W], "DW": [DW],
+                 "A": self._gram_h(W) if cs.D is None else self._gram(W, DW),
+                 "M": self._gram_h(self._sqrt_mass[:, None] * V)}          # V^H M V
+        theta, C = self._ritz(space["A"], space["M"])
         if theta.size < nb:
             raise FloatingPointError(f"the folded-wave basis has rank {theta.size} < {nb} branches")
-        th, C = theta[:nb], C[:, :nb]
-        R = BkH @ (DW @ C)
-        R -= (mass[:, None] * (V @ C)) * th[None, :]
+        est = self._estimate_and_extend(space, Bk, BkH, theta[:nb], C[:, :nb])
+        stages = 1
+        redo = np.flatnonzero(est / 2.0 > tol) if tol is not None else np.arange(0)
+        if redo.size:
+            # the second stage, on the branches whose first estimate is above tol only: the others keep theirs,
+            # which bounds their refined values as well (Ritz values only fall as the space grows)
+            theta, C = self._ritz(space["A"], space["M"])
+            est = est.copy()
+            est[redo] = self._estimate_and_extend(space, Bk, BkH, theta[redo], C[:, redo])
+            stages = 2
+        theta2, C2 = self._ritz(space["A"], space["M"])
+        C2 = C2[:, :nb]
+        # U^H M U = C2^H M2 C2 (= 1 up to round-off): normalised on the small matrix, not on [nd, nb]
+        Mg = space["M"]
+        C2 = C2 / np.sqrt(np.real(np.einsum("ij,ik,kj->j", C2.conj(), 0.5 * (Mg + Mg.conj().T), C2)))[None, :]
+        U2 = _blocks_times(space["S"], C2)
+        info = {"n_G": int(G.shape[0]), "basis_columns": int(V.shape[1]), "stages": stages}
+        return theta2[:nb], U2, est, info
+
+    def _estimate_and_extend(self, space: dict, Bk, BkH, th: np.ndarray, C: np.ndarray) -> np.ndarray:
+        """The estimates ``r^H R_0 r / theta`` of the Ritz pairs ``(th, S C)`` (module docstring point 4), and
+        the search space of ``space`` extended in place by their ``p = R_0 r`` (its pencil bordered)."""
+        mass = self.bs.mass
+        cs = self.cs
+        R = BkH @ _blocks_times(space["DW"], C)
+        R -= (mass[:, None] * _blocks_times(space["S"], C)) * th[None, :]
         P = self.x.R0({(0, 0): R})[(0, 0)]     # the long-wave expansion's reduced resolvent
         rPr = np.real(np.einsum("ij,ij->j", R.conj(), P))
         scale = max(float(np.max(np.abs(th))), 1e-300)
         est = np.where(th > 1e-12 * scale, np.abs(rPr) / np.where(th > 0, th, 1.0), 0.0)
-        # refinement: Rayleigh-Ritz on [V, P]
+        # refinement: Rayleigh-Ritz on [S, P]
         WP = Bk @ P
         DWP = cs.apply_D(WP)
         MP = mass[:, None] * P
-        WhDP = self._gram(W, DWP)
-        VhMP = self._gram(V, MP)
+        WhDP = np.concatenate([self._gram(w, DWP) for w in space["W"]], axis=0)
+        ShMP = np.concatenate([self._gram(v, MP) for v in space["S"]], axis=0)
         PhDP = self._gram_h(WP) if cs.D is None else self._gram(WP, DWP)
-        A2 = np.block([[A, WhDP], [WhDP.conj().T, PhDP]])
-        M2 = np.block([[Mg, VhMP], [VhMP.conj().T, self._gram(P, MP)]])
-        theta2, C2 = self._ritz(A2, M2)
-        m = V.shape[1]
-        C2 = C2[:, :nb]
-        # U^H M U = C2^H M2 C2 (= 1 up to round-off): normalised on the small matrix, not on [nd, nb]
-        C2 = C2 / np.sqrt(np.real(np.einsum("ij,ik,kj->j", C2.conj(), 0.5 * (M2 + M2.conj().T), C2)))[None, :]
-        U2 = V @ C2[:m]
-        U2 += P @ C2[m:]
-        info = {"n_G": int(G.shape[0]), "basis_columns": int(m)}
-        return theta2[:nb], U2, est, info
+        space["A"] = np.block([[space["A"], WhDP], [WhDP.conj().T, PhDP]])
+        space["M"] = np.block([[space["M"], ShMP], [ShMP.conj().T, self._gram(P, MP)]])
+        space["S"].append(P)
+        space["W"].append(WP)
+        space["DW"].append(DWP)
+        return est
+
+
+def _blocks_times(blocks: list, C: np.ndarray) -> np.ndarray:
+    """``[X_1, X_2, ...] C`` for column blocks ``X_j`` [n, c_j] and ``C`` [sum c_j, r], without joining the blocks."""
+    out, s = None, 0
+    for X in blocks:
+        w = X.shape[1]
+        term = X @ C[s:s + w]
+        out = term if out is None else out + term
+        s += w
+    return out

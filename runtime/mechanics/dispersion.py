@@ -399,12 +399,13 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     modes = np.empty((k.shape[0], nd, nb), dtype=complex) if return_modes else None
     sigma = None
     fw = bsub.FoldedWaves(bs, solver=solver) if use_subspace else None
-    paths, estimates, n_G = [], [], []
+    paths, estimates, n_G, stages = [], [], [], []
     for i, kv in enumerate(k):
         if fw is not None:
             G0, k_r = bsub.reduce_to_zone(kv, fw.b)
-            w, Ur, est, info = fw.solve(k_r, nb)
+            w, Ur, est, info = fw.solve(k_r, nb, tol=tol)
             err = float(np.max(est)) / 2.0
+            stages.append(info["stages"])
             if np.all(np.isfinite(w)) and err <= tol:
                 lam[i] = w
                 # U(k) = D_G0^H U(k_r), U^H M U = 1: a phase per grain, which leaves the shares unchanged
@@ -454,7 +455,8 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
             "sigma": sigma, "rho": bs.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,
             "n_acoustic": int(bs.n_acoustic), "seconds": time.perf_counter() - t0}
     if fw is not None:
-        diag.update({"paths": paths, "omega_error_estimate": estimates, "n_G": n_G, "tol": float(tol),
+        diag.update({"paths": paths, "omega_error_estimate": estimates, "n_G": n_G, "stages": stages,
+                     "tol": float(tol),
                      "n_subspace": paths.count("subspace"), "setup_seconds": fw.setup_seconds,
                      "setup_real_solves": fw.n_setup_solves, "margin": fw.margin})
     return Dispersion(wavevectors=k, omega=omega, shares=shares, labels=labels, modes=modes,
