@@ -229,3 +229,41 @@ def test_summary_reads_goals_listed_the_way_some_benchmark_modules_write_them():
     assert len(rows) == 2
     assert "64 members within 1.3x" in rows[0] and rows[0].rstrip(" |").endswith("pass")
     assert "C^M on 1e4 spheres under 60 s" in rows[1] and "FAIL" in rows[1]
+
+
+def test_a_cached_bench_packing_is_used_only_if_its_sha256_matches(tmp_path, monkeypatch):
+    import hashlib
+
+    from grainmech.runtime.assembly import save
+    from grainmech.runtime.bench import assemblies
+    from grainmech.runtime.packing import tridisperse
+
+    built = []
+    real = tridisperse
+
+    def counting(n, seed, **kw):
+        built.append(n)
+        return real(n, seed, **kw)
+
+    monkeypatch.setattr("grainmech.runtime.packing.tridisperse", counting)
+    logs = []
+    a, info = assemblies.cached_packing(96, tmp_path, log=logs.append)
+    assert built == [96] and info["built_in_this_run"]
+    # the recorded hash, computed here from the arrays' bytes
+    assert info["sha256"] == hashlib.sha256(a.centres.tobytes() + a.radii.tobytes() + a.cell.tobytes()).hexdigest()
+    b, info2 = assemblies.cached_packing(96, tmp_path, log=logs.append)
+    assert built == [96] and not info2["built_in_this_run"] and np.array_equal(a.centres, b.centres)
+    f = tmp_path / "tridisperse_N96_seed1_overlap0.01.npz"
+    # another valid packing in its place: refused by the hash, rebuilt, the original bits back
+    save(real(96, 2, overlap=1e-2), f)
+    c, info3 = assemblies.cached_packing(96, tmp_path, log=logs.append)
+    assert built == [96, 96] and info3["built_in_this_run"] and np.array_equal(a.centres, c.centres)
+    assert "does not match its recorded SHA-256" in logs[-2]
+    # a truncated file, and a record without a hash: rebuilt too
+    f.write_bytes(f.read_bytes()[:200])
+    assemblies.cached_packing(96, tmp_path, log=logs.append)
+    rec = json.loads(f.with_suffix(".json").read_text())
+    del rec["sha256"]
+    f.with_suffix(".json").write_text(json.dumps(rec))
+    assemblies.cached_packing(96, tmp_path, log=logs.append)
+    assert built == [96] * 4

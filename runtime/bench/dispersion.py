@@ -12,9 +12,11 @@ Goals:
   against ``identify(..., bc='periodic', tensors=('C_M',))`` on the same assembly with the same
   factorisation backend, alternating.
 
-Assemblies: tridisperse packings (``runtime.packing.tridisperse``, seed 1, overlap 1e-2), the
-1e5 one built as the 4608-grain packing tiled 5 x 5 with ``runtime.assembly.tile`` (labelled so: a
-tiled supercell has the same sparsity and cost per DOF, but folded, degenerate branches).  Above
+Assemblies: tridisperse packings (``runtime.packing.tridisperse``, seed 1, overlap 1e-2: the identify
+benchmark's, cached and verified by SHA-256 in ``DIR/cache``) of 1152, 4608, 10 000 and 100 000 grains, and
+beside the last the 4608-grain packing tiled 5 x 5 with ``runtime.assembly.tile`` (labelled so: a tiled
+supercell has the same sparsity and cost per DOF, but folded, degenerate branches).  The goals are judged
+on the random 1e5 packing; a fresh cache folder spends about 12 minutes building it first.  Above
 ``LARGE`` grains fewer wave vectors are timed and the 32-wave-vector time is the per-wave-vector
 median times 32 (the JSON says from how many).
 
@@ -37,9 +39,10 @@ N_K = 32
 N_BRANCHES = 6
 GOAL_SECONDS = 120.0
 GOAL_RATIO = 2.0
-#: (label, packing size, tiles) of the full run; quick runs the first two
+#: (label, packing size, tiles) of the full run; quick runs the first two.  The goals are judged on the
+#: random 1e5 packing (the last row); the tiled cell beside it has the same size and a known long-wave spectrum
 SIZES = (("tridisperse", 1152, (1, 1)), ("tridisperse", 4608, (1, 1)), ("tridisperse", 10000, (1, 1)),
-         ("tiled", 4608, (5, 5)))
+         ("tiled", 4608, (5, 5)), ("tridisperse", 100_000, (1, 1)))
 TARGET = 100_000
 #: above this many grains the dispersion is timed on a few wave vectors (per solver) and the
 #: long-wave comparison with the fallback solver is made once
@@ -56,18 +59,13 @@ def _blas() -> list:
 
 
 def _assembly(n: int, tiles, cache: Path | None, log):
-    from grainmech.runtime.assembly import load, save, tile
-    from grainmech.runtime.packing import tridisperse
+    """The packing of ``n`` grains, cached and verified by :func:`grainmech.runtime.bench.assemblies.cached_packing`
+    (the identify benchmark's packings: the same seed and overlap), tiled ``tiles``."""
+    from grainmech.runtime.assembly import tile
+    from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, cached_packing
 
-    f = None if cache is None else cache / f"tridisperse_N{n}_seed{SEED}_overlap{OVERLAP:g}.npz"
-    if f is not None and f.is_file():
-        a = load(f)
-    else:
-        t0 = time.perf_counter()
-        a = tridisperse(n, SEED, overlap=OVERLAP)
-        log(f"dispersion: built tridisperse N={n} in {time.perf_counter() - t0:.1f} s")
-        if f is not None:
-            save(a, f)
+    assert (BENCH_SEED, BENCH_OVERLAP) == (SEED, OVERLAP)
+    a = cached_packing(n, cache, log)[0]
     return a if tuple(tiles) == (1, 1) else tile(a, *tiles)
 
 
@@ -133,7 +131,7 @@ def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> 
     est = [e for e in d["omega_error_estimate"] if e is not None]
     subspace = {"seconds": t_sub, "cpu_seconds": c_sub, "n_wavevectors": N_K, "per_wavevector_s": t_sub / N_K,
                 "setup_s": d["setup_seconds"], "tol": tol, "n_subspace": d["n_subspace"],
-                "n_fallback": N_K - d["n_subspace"], "n_G": d["n_G"],
+                "n_fallback": N_K - d["n_subspace"], "n_G": d["n_G"], "stages": d["stages"],
                 "omega_error_estimate_max": max(est) if est else None,
                 "n_within_default_tol": int(sum(e is not None and e <= SUBSPACE_TOL for e in d["omega_error_estimate"])),
                 "omega_error_vs_shift_invert": {"reference": ref_s, "wavevector_indices": chosen[ref_s],
@@ -199,18 +197,21 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
             f"{max(sb['omega_error_vs_shift_invert']['max_relative']):.2e}"
             + f"; long wave / identify C^M: " + ", ".join(f"{s} {x:.2f}" for s, x in r["ratio_by_solver"].items()))
     N = np.array([r["n_grains"] for r in rows], dtype=float)
-    tk = np.array([r["per_wavevector_s"] for r in rows])
-    p = float(np.polyfit(np.log(N[-3:]), np.log(tk[-3:]), 1)[0]) if len(N) >= 2 else None
+    # the shift-invert time per wave vector against N over the random packings (the growth of its factorisation)
+    rand = [r for r in rows if r["source"] == "tridisperse"]
+    Nr = np.array([r["n_grains"] for r in rand], dtype=float)
+    tk = np.array([r["per_wavevector_s"] for r in rand])
+    p = float(np.polyfit(np.log(Nr[-3:]), np.log(tk[-3:]), 1)[0]) if len(Nr) >= 2 else None
     measured_target = [r for r in rows if r["n_grains"] >= TARGET]
-    if measured_target:
-        t32 = measured_target[0]["per_wavevector_s"] * N_K   # shift-invert, scaled to 32 wave vectors
-        extrap = False
-    else:
-        t32 = float(tk[-1] * (TARGET / N[-1]) ** p * N_K) if p is not None else None
-        extrap = True
     from grainmech.runtime.mechanics.bloch_subspace import SUBSPACE_TOL
 
-    big = measured_target[0] if measured_target else rows[-1]
+    # the random packing of the target size if there is one (the tiled cell's folded branches are easier)
+    big = next((r for r in measured_target if r["source"] == "tridisperse"),
+               measured_target[0] if measured_target else rows[-1])
+    if measured_target:
+        t32 = big["per_wavevector_s"] * N_K   # shift-invert, scaled to 32 wave vectors
+    else:
+        t32 = float(tk[-1] * (TARGET / Nr[-1]) ** p * N_K) if p is not None else None
     sub = big["subspace"]
     sub_err = max(sub["omega_error_vs_shift_invert"]["max_relative"])
     ratios = [r["ratio"] for r in rows]
@@ -218,15 +219,19 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
         "dispersion_1e5_6_branches_32_k_under_2min": {
             "seconds": sub["seconds"], "cpu_seconds": sub["cpu_seconds"],
             "method": "subspace (32 wave vectors measured, setup included)",
-            "n_grains": big["n_grains"], "extrapolated": not measured_target, "tol": sub["tol"],
+            "n_grains": big["n_grains"], "source": big["source"], "extrapolated": not measured_target,
+            "tol": sub["tol"],
             "n_subspace": sub["n_subspace"], "n_fallback": sub["n_fallback"],
             "omega_error_vs_shift_invert_max": sub_err,
             "pass": bool(measured_target) and bool(sub["seconds"] < GOAL_SECONDS) and bool(sub_err <= SUBSPACE_TOL),
-            "shift_invert": {"seconds": t32, "exponent": p, "extrapolated": extrap, "from_n_grains": int(N[-1]),
-            "solver": rows[-1]["dispersion"][rows[-1]["solver"]]["method"],
-            "from_n_wavevectors": rows[-1]["n_wavevectors"],
-            "per_wavevector_s_by_solver": {s: v["per_wavevector_s"] for s, v in rows[-1]["dispersion"].items()},
-            "under_goal": None if t32 is None else bool(t32 < GOAL_SECONDS)}},
+            "also": [{"source": r["source"], "n_grains": r["n_grains"], "seconds": r["subspace"]["seconds"],
+                      "n_fallback": r["subspace"]["n_fallback"]} for r in measured_target if r is not big],
+            "shift_invert": {"seconds": t32, "exponent": p, "extrapolated": not measured_target,
+                             "from_n_grains": int(big["n_grains"]),
+                             "solver": big["dispersion"][big["solver"]]["method"],
+                             "from_n_wavevectors": big["n_wavevectors"],
+                             "per_wavevector_s_by_solver": {s: v["per_wavevector_s"] for s, v in big["dispersion"].items()},
+                             "under_goal": None if t32 is None else bool(t32 < GOAL_SECONDS)}},
         "long_wave_within_2x_of_identify_C_M": {
             "ratio_largest": ratios[-1], "ratio_largest_cpu": rows[-1]["ratio_cpu"], "ratios": ratios,
             "n_grains": [int(x) for x in N],
