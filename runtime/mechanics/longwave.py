@@ -110,37 +110,43 @@ class _Expansion:
         if not np.array_equal(bs.kind, np.tile(np.arange(per), nd // per)):  # pragma: no cover - invariant
             raise RuntimeError("long-wave expansion: the DOFs are not (u1, u2[, w]) per grain")
         self._Mt = bs.mass.reshape(-1, per)[:, :2]          # [ng, 2] translational masses
-        self._w = {p: _B_weights(cs.l, p) for p in range(1, 5)}
+        self._w = w = {p: _B_weights(cs.l, p) for p in range(1, 5)}
+        # the row weights of K'_p = sum_{a+b=p} (-1)^a B'_a^T D B'_b, gathered by the product each multiplies
+        # (the weights of a row are those of its contact, so they commute with D, block diagonal per contact):
+        #   b = p (a = 0):        B^T   D diag(w_p)     B_b X      -> to_B
+        #   a = p (b = 0):        B_b^T diag((-1)^p w_p) D B X    -> to_Bb
+        #   a, b >= 1:            B_b^T diag(c_p) D B_b X,  c_p = sum_{a=1}^{p-1} (-1)^a w_a w_{p-a}
+        self._signed = {p: {k: (-1.0) ** p * v for k, v in w[p].items()} for p in w}
+        self._cross: dict = {}
+        for p in range(2, 5):
+            c: Poly = {}
+            for a in range(1, p):
+                for ka, va in w[a].items():
+                    for kb, vb in w[p - a].items():
+                        _add(c, (ka[0] + kb[0], ka[1] + kb[1]), (-1.0) ** a * va * vb)
+            self._cross[p] = c
         self.n_solves = 0
-        self._applied: dict = {}   # id(X) -> (X, B X, B_b X); X kept alive so its id stays unique
+        self._applied: dict = {}   # id(X) -> (X, D B X, D B_b X); X kept alive so its id stays unique
 
     def K(self, p: int, X: Phased) -> Phased:
-        """``K_p X`` (phased: ``K'_p X = sum_{a+b=p} (-1)^a B'_a^T D B'_b X``): the products ``B X``, ``B_b X``
-        once per X, then one ``B^T`` and one ``B_b^T`` product per output monomial (row weights are diagonal)."""
+        """``K_p X`` (phased: ``K'_p X = sum_{a+b=p} (-1)^a B'_a^T D B'_b X``): the products ``D B X``, ``D B_b X``
+        once per X, the row weights of each term gathered (``__init__``), then one ``B^T`` and one ``B_b^T``
+        product of all output monomials."""
         key = id(X)
         if key not in self._applied:
-            self._applied[key] = (X, _apply(self.B, X), _apply(self.Bb, X))
-        _, BX, BbX = self._applied[key]
-        to_B: Phased = {}     # contact-space vectors to multiply by B^T (a = 0)
-        to_Bb: Phased = {}    # ... by B_b^T, row weights of B'_a^T and the sign (-1)^a already applied (a >= 1)
-        for b in range(p + 1):
-            a = p - b
-            if b == 0:
-                Q = BX
-            else:
-                Q = {}
-                for kx, v in BbX.items():
-                    for kw, w in self._w[b].items():
-                        _add(Q, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * v)
-            DQ = Q if self.D is None else {k: self.D @ v for k, v in Q.items()}
-            if a == 0:
-                for k, v in DQ.items():
-                    _add(to_B, k, v)
-            else:
-                sign = -1.0 if a % 2 else 1.0       # conj(i^a) = (-1)^a i^a
-                for kq, v in DQ.items():
-                    for kw, w in self._w[a].items():
-                        _add(to_Bb, (kq[0] + kw[0], kq[1] + kw[1]), (sign * w)[:, None] * v)
+            BX, BbX = _apply(self.B, X), _apply(self.Bb, X)
+            if self.D is not None:
+                BX = {k: self.D @ v for k, v in BX.items()}
+                BbX = {k: self.D @ v for k, v in BbX.items()}
+            self._applied[key] = (X, BX, BbX)
+        _, DBX, DBbX = self._applied[key]
+        to_B: Phased = {}     # contact-space vectors to multiply by B^T
+        to_Bb: Phased = {}    # ... by B_b^T
+        for target, vectors, weights in ((to_B, DBbX, self._w[p]), (to_Bb, DBX, self._signed[p]),
+                                         (to_Bb, DBbX, self._cross.get(p, {}))):
+            for kx, v in vectors.items():
+                for kw, w in weights.items():
+                    _add(target, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * v)
         out: Phased = {}
         for part in (_apply(self.BT, to_B), _apply(self.BbT, to_Bb)):
             for k, v in part.items():
