@@ -7,7 +7,7 @@ Goals:
   factorisation; default tolerance, fallbacks counted), its setup included, its omegas compared
   with the shift-invert path (one complex factorisation per wave vector: SuperLU, or CHOLMOD with
   one symbolic analysis for all wave vectors), timed side by side on wave vectors of the same 32.
-  Below 1e5 the subspace path runs without fallback (``tol = 1``): time against error.
+  At every size the subspace path runs with the default tolerance: its time includes its fallbacks.
 * ``long_wave_within_2x_of_identify_C_M``: :func:`grainmech.runtime.mechanics.longwave.long_wave`
   against ``identify(..., bc='periodic', tensors=('C_M',))`` on the same assembly with the same
   factorisation backend, alternating.
@@ -118,9 +118,9 @@ def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> 
         agree = float(np.max(np.abs(a - b) / b))
     else:
         agree = None
-    # the new path on all 32 wave vectors: with the default tolerance (fallback counted in the time) at 1e5,
-    # without fallback (tol = 1) below, to measure its time against its error at every size
-    tol = SUBSPACE_TOL if large else 1.0
+    # the subspace path on all 32 wave vectors with the default tolerance, its fallbacks to shift-invert counted
+    # in the time: where it pays and where it does not
+    tol = SUBSPACE_TOL
     t0, c0 = time.perf_counter(), time.process_time()
     sub = dispersion(None, k32, k_n=K_N, k_s=K_S, n_branches=N_BRANCHES, bloch=bs, method="subspace", tol=tol,
                      return_modes=False)
@@ -132,6 +132,8 @@ def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> 
     subspace = {"seconds": t_sub, "cpu_seconds": c_sub, "n_wavevectors": N_K, "per_wavevector_s": t_sub / N_K,
                 "setup_s": d["setup_seconds"], "tol": tol, "n_subspace": d["n_subspace"],
                 "n_fallback": N_K - d["n_subspace"], "n_G": d["n_G"], "stages": d["stages"],
+                "n_accepted_first_stage": int(sum(p == "subspace" and st == 1 for p, st in zip(d["paths"], d["stages"]))),
+                "n_accepted_second_stage": int(sum(p == "subspace" and st == 2 for p, st in zip(d["paths"], d["stages"]))),
                 "omega_error_estimate_max": max(est) if est else None,
                 "n_within_default_tol": int(sum(e is not None and e <= SUBSPACE_TOL for e in d["omega_error_estimate"])),
                 "omega_error_vs_shift_invert": {"reference": ref_s, "wavevector_indices": chosen[ref_s],
