@@ -203,6 +203,31 @@ def test_quench_tolerance_option():
                 build(96, 3, quench_tol=bad)
 
 
+def test_newton_finish_only_up_to_the_dimension_s_size_limit(monkeypatch):
+    # NEWTON_MAX_DOF: packings with more unknowns (dim * n) are finished by L-BFGS alone; the packing is then
+    # balanced to the same tol by the brute-force check, and below the limit the default packing is unchanged
+    from grainmech.runtime.packing import jammed
+
+    seen = []
+    real = jammed._finish
+
+    def finish(*args, **kwargs):
+        seen.append(kwargs["newton"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(jammed, "_finish", finish)
+    d = tridisperse(96, 3)
+    assert seen == [True] and 2 * 96 <= jammed.NEWTON_MAX_DOF[2]
+    monkeypatch.setitem(jammed.NEWTON_MAX_DOF, 2, 2 * 96 - 1)
+    a = tridisperse(96, 3)
+    assert seen == [True, False]
+    touch, delta, F = _brute_force_network(a)
+    assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
+    monkeypatch.setitem(jammed.NEWTON_MAX_DOF, 2, 2 * 96)
+    b = tridisperse(96, 3)
+    assert seen[-1] is True and np.array_equal(b.centres, d.centres)
+
+
 def test_newton_stiffness_is_the_derivative_of_the_forces():
     # the Newton finish's stiffness matrix against central differences of the net forces (the
     # definition H = -dF/dx), at a random overlapping state of 40 disks in a periodic box

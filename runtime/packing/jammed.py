@@ -43,10 +43,12 @@ CONTACTS_AT_JAMMING = {2: 1.95, 3: 2.9}
 #: fewer iterations in 3-D at overlap 1e-2, 1.1-1.2x at 1e-4, the pressure stage spending most of what the quench
 #: saves, none in 2-D (docs/packing.md, "The quench tolerance"), so it is an option
 QUENCH_TOL = {2: 1e-2, 3: 1e-2}
-#: largest number of unknowns (dim * n) of a 3-D packing finished by Newton steps: a sparse LU of the
-#: 3-D stiffness fills in far more than in 2-D (SuperLU, MMD: 0.1 s at 500 spheres, 8 s at 4000,
-#: 120 s at 13 500); above it the finish is L-BFGS alone.  2-D packings always use Newton.
-NEWTON_MAX_DOF_3D = 6000
+#: largest number of unknowns (dim * n) of a packing finished by Newton steps; above it the finish is L-BFGS
+#: alone.  3-D: a sparse LU of the 3-D stiffness fills in far more than in 2-D (SuperLU, MMD: 0.1 s at 500
+#: spheres, 8 s at 4000, 120 s at 13 500).  2-D: 70 s per factorisation at 1e5 disks (7.0e7 entries), three
+#: in the finish of tridisperse(100_000, 1, overlap=1e-2, kernel="numba"), none of them converging: 203 s of
+#: its 659 s (docs/packing.md); every packing up to 25 000 disks is finished as before
+NEWTON_MAX_DOF = {2: 50_000, 3: 6000}
 #: the finished packing's mean overlap must lie within this factor of the target (``overlap``)
 OVERLAP_WINDOW = 1.5
 #: rounds of (pressure stage, fixed-cell finish) while the finish leaves the overlap window
@@ -218,7 +220,7 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
             x, st, it, ok = _relax_box(sys, x, tol, floor, max_steps, precondition=True)
             log(f"finish, preconditioned: {it} iterations, residual {st.residual:.2e}")
         else:
-            x, st, ok = _finish(sys, x, tol, floor, max_steps, log, newton=dim == 2 or dim * n <= NEWTON_MAX_DOF_3D)
+            x, st, ok = _finish(sys, x, tol, floor, max_steps, log, newton=dim * n <= NEWTON_MAX_DOF[dim])
         log(f"final: phi={phi * (_side(radii, phi, dim) / L) ** dim:.6f} overlap {st.overlap:.3e} "
             f"residual {st.residual:.2e} ({sys.evals} force evaluations, {sys.rebuilds} neighbour lists)")
         if st.overlap_max < floor:
