@@ -16,11 +16,18 @@ def test_sphere_benchmark_records_quality_and_budget(tmp_path, monkeypatch):
     assert row["kernel"] == kernel
     rep = row["diagnostics"]
     assert rep["dim"] == 3 and rep["n_grains"] == 64 and len(row["sha256"]) == 64
-    # the verdict follows the stated jamming checks of the record itself
+    # the verdict follows the stated jamming checks of the record itself: mechanically stable (jammed), and
+    # separately near the onset (z within 0.6 of isostatic)
     n_live = 64 - rep["n_rattlers_frictionless"]
     assert row["jammed"] == (rep["connected"] and rep["max_residual"] < 2e-6 and rep["excess_contacts"] >= 1
-                             and 6 - 4 / n_live <= rep["z_frictionless"] < 6.6
+                             and 6 - 4 / n_live <= rep["z_frictionless"]
                              and rep["n_rattlers_frictionless"] < 6.4)
+    assert row["at_onset"] == (rep["z_frictionless"] < 6.6)
+    # a compressed packing (z 7.5 at overlap 1e-2) is jammed but not at the onset; one short of isostatic is not
+    dense = dict(rep, z_frictionless=7.5)
+    assert bench._sphere_quality_ok(dense) == row["jammed"] and not bench._sphere_at_onset(dense)
+    assert not bench._sphere_quality_ok(dict(rep, z_frictionless=6.0 - 4.0 / n_live - 1e-9))
+    assert not bench._sphere_quality_ok(dict(rep, excess_contacts=0))
     assert row["rattler_fraction"] == rep["n_rattlers_frictionless"] / 64
     # by name, in the form the summary of `grainmech bench` reads (pass: None when not run)
     assert doc["goals"] == {"N=10000 spheres at overlap 0.01 in < 120 s": {"pass": None},

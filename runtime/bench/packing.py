@@ -294,12 +294,20 @@ SPHERE_BUDGET = BUDGET
 
 
 def _sphere_quality_ok(rep: dict) -> bool:
-    """Jammed: connected, forces balanced to the tolerance, frictionless z of at least the
-    isostatic bound and within 0.6 of 6, fewer than 10 % rattlers."""
+    """Jammed (mechanically stable): connected, forces balanced to the tolerance, at least one contact more
+    than the isostatic count of the load-bearing spheres (Goodrich, Liu & Nagel 2012), frictionless z of at
+    least the isostatic bound, fewer than 10 % rattlers.  Whether it is also at the jamming onset is
+    :func:`_sphere_at_onset`: a packing compressed to overlap 1e-2 is jammed with z ~ 7.5."""
     n_live = rep["n_grains"] - rep["n_rattlers_frictionless"]
     return bool(rep["connected"] and rep["max_residual"] < 2 * TOL and rep["excess_contacts"] >= 1
-                and 6.0 - 4.0 / max(n_live, 1) <= rep["z_frictionless"] < 6.6
+                and 6.0 - 4.0 / max(n_live, 1) <= rep["z_frictionless"]
                 and rep["n_rattlers_frictionless"] < 0.1 * rep["n_grains"])
+
+
+def _sphere_at_onset(rep: dict) -> bool:
+    """Near the jamming onset: frictionless z within 0.6 of the isostatic 6 (``z - 6`` grows as
+    ``(phi - phi_J)^(1/2)``, O'Hern et al. 2003: overlap 1e-4 gives z ~ 6.1, overlap 1e-2 z ~ 7.5)."""
+    return bool(rep["z_frictionless"] < 6.6)
 
 
 def bench_spheres(quick: bool = False, log=print, cases=None, budget: float = SPHERE_BUDGET) -> dict:
@@ -318,14 +326,23 @@ def bench_spheres(quick: bool = False, log=print, cases=None, budget: float = SP
             row.update(res)
             if "diagnostics" in res:
                 rep = res["diagnostics"]
-                row.update(jammed=_sphere_quality_ok(rep), rattler_fraction=rep["n_rattlers_frictionless"] / n)
+                row.update(jammed=_sphere_quality_ok(rep), at_onset=_sphere_at_onset(rep),
+                           rattler_fraction=rep["n_rattlers_frictionless"] / n)
             else:
-                row["jammed"] = False
+                row.update(jammed=False, at_onset=False)
             rows.append(row)
     goals = []
     for (n, ov), limit in GOALS_3D.items():
         r = next((r for r in rows if r["n_grains"] == n and r["overlap"] == ov and r["kernel"] == "numba"), None)
-        goals.append(_verdict(f"N={n} spheres at overlap {ov:g} in < {limit:g} s", limit, budget, r))
+        goal = _verdict(f"N={n} spheres at overlap {ov:g} in < {limit:g} s", limit, budget, r)
+        if r is not None and "at_onset" in r:
+            goal["at_onset"] = r["at_onset"]
+        # the quench_tol= option beside it, for the record (the verdict is the default protocol's)
+        q = next((r for r in rows if r["n_grains"] == n and r["overlap"] == ov and r["kernel"] == QUENCH_ROW), None)
+        if q is not None:
+            goal["with_quench_tol_option"] = {"quench_tol": QUENCH_OPTION, "measured_seconds": q.get("seconds"),
+                                              "jammed": q["jammed"]}
+        goals.append(goal)
     machine["load_average_at_end"] = [round(x, 2) for x in os.getloadavg()]
     return {"schema": "grainmech-bench/1", "benchmark": "packing-3d", "quick": quick, "machine": machine,
             "cases": rows, "goals": goals}
