@@ -335,7 +335,7 @@ def bench_spheres(quick: bool = False, log=print, cases=None, budget: float = SP
     for (n, ov), limit in GOALS_3D.items():
         r = next((r for r in rows if r["n_grains"] == n and r["overlap"] == ov and r["kernel"] == "numba"), None)
         goal = _verdict(f"N={n} spheres at overlap {ov:g} in < {limit:g} s", limit, budget, r)
-        if r is not None and "at_onset" in r:
+        if r is not None and "diagnostics" in r:     # a packing that was not finished is at no onset
             goal["at_onset"] = r["at_onset"]
         # the quench_tol= option beside it, for the record (the verdict is the default protocol's)
         q = next((r for r in rows if r["n_grains"] == n and r["overlap"] == ov and r["kernel"] == QUENCH_ROW), None)
