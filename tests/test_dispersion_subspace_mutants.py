@@ -277,6 +277,11 @@ def test_folded_waves_refusals_have_exact_words():
     l = c.l.copy()
     l[5] += asm.cell[:, 1]
     FoldedWaves(bloch_system(asm, k_n=KN, k_s=2.0, rho=RHO, contacts=dataclasses.replace(c, l=l)))
+    # the bound is 1e-8 of a cell vector, not relative to the cells crossed: two cells and 1e-6 more is refused
+    l = c.l.copy()
+    l[5] += 2.000001 * asm.cell[:, 1]
+    with pytest.raises(ValueError, match="a branch vector is not x_b - x_a plus a cell vector"):
+        FoldedWaves(bloch_system(asm, k_n=KN, k_s=2.0, rho=RHO, contacts=dataclasses.replace(c, l=l)))
 
 
 def _zone_by_brute_force(k, b, R=40):

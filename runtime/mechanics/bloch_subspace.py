@@ -136,11 +136,10 @@ class FoldedWaves:
         H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
         # the expansion's vectors are phased (longwave.Phased: the coefficient of a monomial of degree p is i^p
         # times the stored real one), so y_1 = -X_1 = i (-X1') and y_2 = Z - X_2 = X2' - Z' are real up to i
-        zero = np.zeros((bs.n_dofs, 2))
-        self.Y1i = np.ascontiguousarray(np.stack([-X1.get(m, zero) for m in ((1, 0), (0, 1))], axis=-1))
-        self.Y2 = np.ascontiguousarray(np.stack([X2.get(m, zero) - Z.get(m, zero)
-                                                 for m in ((2, 0), (1, 1), (0, 2))], axis=-1))
-        self.H2 = np.stack([H2.get(m, np.zeros((2, 2))).real for m in ((2, 0), (1, 1), (0, 2))])
+        # (every monomial of its degree is a key, zero where the cell's symmetry makes a coefficient vanish)
+        self.Y1i = np.ascontiguousarray(np.stack([-X1[m] for m in ((1, 0), (0, 1))], axis=-1))
+        self.Y2 = np.ascontiguousarray(np.stack([X2[m] - Z[m] for m in ((2, 0), (1, 1), (0, 2))], axis=-1))
+        self.H2 = np.stack([H2[m].real for m in ((2, 0), (1, 1), (0, 2))])
         self.E = x.E
         self.m = x.m
         self.b = reciprocal(bs.cell)
@@ -162,7 +161,8 @@ class FoldedWaves:
         # the gauge identity needs l_c - (x_b - x_a) to be a cell vector for every contact
         c = system.contacts
         jump = (c.l - (system.centres[c.b] - system.centres[c.a])) @ self.b / (2 * np.pi)
-        if not np.allclose(jump, np.round(jump), atol=1e-8):
+        # to 1e-8 of a cell vector whatever the number of cells crossed (not relative to it, as np.allclose's rtol)
+        if np.max(np.abs(jump - np.round(jump)), initial=0.0) > 1e-8:
             raise ValueError("method='subspace': a branch vector is not x_b - x_a plus a cell vector")
         self.setup_seconds = time.perf_counter() - t0
         self.n_setup_solves = int(x.n_solves)
@@ -265,7 +265,6 @@ class FoldedWaves:
         pairs themselves and refines once more.  ``K(k_r) V`` is never formed: ``V^H K V = W^H D W`` with ``W = B(k_r) V``
         (contact space), and ``K`` is applied to the ``nb`` Ritz vectors only.
         """
-        mass = self.bs.mass
         cs = self.cs
         G = self.select(k_r, nb)
         V = self.basis(k_r, G)
