@@ -269,18 +269,33 @@ def plot(doc: dict, path, plt):
     return path
 
 
-def main(out_dir: str = "docs/bench", quick: bool = False, cache_dir=None) -> Path:
-    """Run, write ``dispersion.json`` (and ``dispersion.png`` with matplotlib) into ``out_dir``."""
-    import json
+def harness_form(res: dict, machine: dict, wall_s: float, command: str) -> dict:
+    """The record of :func:`run` in the form ``grainmech bench`` writes (and its summary reads): the harness's
+    machine description, the module's own (BLAS threads, load) as ``machine_detail``, the goals by name."""
+    from grainmech.runtime.bench.harness import SCHEMA
+    from grainmech.runtime.bench.summary import _goals_by_name
 
-    from grainmech.atomic import atomic_write_text
+    res = dict(res)
+    res["machine_detail"] = res.pop("machine")
+    res["goals"] = _goals_by_name(res.get("goals", {}))
+    doc = {"schema": SCHEMA, "benchmark": "dispersion", "machine": machine, "wall_s": wall_s,
+           "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command, "plot": None}
+    doc.update(res)
+    return doc
+
+
+def main(out_dir: str = "docs/bench", quick: bool = False, cache_dir=None) -> Path:
+    """Run, write ``dispersion.json`` (the form ``grainmech bench dispersion`` writes) and ``dispersion.png``
+    (with matplotlib) into ``out_dir``."""
+    from grainmech.runtime.bench.harness import machine_info, write_json
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    machine = machine_info()
     tic = time.perf_counter()
-    doc = run(quick, out, print, cache_dir=cache_dir)
-    doc["wall_s"] = time.perf_counter() - tic
-    doc["command"] = "python -m grainmech.runtime.bench.dispersion" + (" --quick" if quick else "")
+    res = run(quick, out, print, cache_dir=cache_dir)
+    doc = harness_form(res, machine, time.perf_counter() - tic,
+                       "python -m grainmech.runtime.bench.dispersion" + (" --quick" if quick else ""))
     try:
         import matplotlib
 
@@ -291,7 +306,7 @@ def main(out_dir: str = "docs/bench", quick: bool = False, cache_dir=None) -> Pa
         doc["plot"] = "dispersion.png"
     except ImportError:
         doc["plot"] = "matplotlib not installed"
-    return atomic_write_text(out / "dispersion.json", json.dumps(doc, indent=1, default=float))
+    return write_json(out / "dispersion.json", doc)
 
 
 if __name__ == "__main__":  # pragma: no cover
