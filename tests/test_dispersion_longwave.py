@@ -260,3 +260,28 @@ def test_k_ns_and_G_reach_the_expansion_against_a_fit_of_exact_branches():
     fit = np.linalg.solve(np.stack([np.ones(3), eps**2, eps**4], axis=1), bs.mean_density * omega**2 / eps[:, None]**2)
     np.testing.assert_allclose(c[0], fit[0], rtol=1e-8)
     np.testing.assert_allclose(d[0], fit[1], rtol=1e-4)
+
+
+def test_R0_is_real_in_real_out_and_solves_only_the_columns_that_do_not_vanish():
+    """``_Expansion.R0`` against a dense ``R_0`` (the pseudo-inverse of ``K(0)`` between the projections that
+    remove ``M E`` and the mass-weighted mean translation): a real block gives a real block, a complex one
+    is solved as its real and imaginary parts, and a column (or part) that is zero costs no solve."""
+    from grainmech.runtime.mechanics import experiments as ex
+    from grainmech.runtime.mechanics.longwave import _Expansion
+
+    asm = tridisperse(32, 5, overlap=1e-2)
+    bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=3.0, G=0.2)
+    exp = ex.make_experiment(bs.system, "C_M", "periodic")
+    x = _Expansion(bs, ex.FactorCache(bs.system, "splu").get(exp), ~exp.prescribed)
+    M = bs.mass
+    Pr = np.eye(bs.n_dofs) - (M[:, None] * x.E) @ x.E.T / x.m
+    R0 = Pr.T @ np.linalg.pinv(bs.K(np.zeros(2)).toarray().real) @ Pr
+    r = np.random.default_rng(3).standard_normal((bs.n_dofs, 3))
+    r[:, 1] = 0.0
+    out = x.R0({(1, 0): r.copy()})[(1, 0)]
+    assert out.dtype == np.float64 and x.n_solves == 2 and np.all(out[:, 1] == 0.0)
+    np.testing.assert_allclose(out, R0 @ r, atol=1e-10 * np.abs(R0 @ r).max())
+    c = np.stack([r[:, 0], 1j * r[:, 2], np.zeros(bs.n_dofs)], axis=1)
+    outc = x.R0({(0, 0): c.copy()})[(0, 0)]
+    assert np.iscomplexobj(outc) and x.n_solves == 2 + 2
+    np.testing.assert_allclose(outc, R0 @ c, atol=1e-10 * np.abs(R0 @ c).max())
