@@ -137,7 +137,10 @@ def test_scene_run_killed_at_a_random_time_leaves_old_or_new(tmp_path, delay):
 def test_ctrl_c_of_a_scene_run_exits_130_with_one_line(tmp_path):
     (tmp_path / "s.toml").write_text(SCENE)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+    # SIGINT's Python handler installed explicitly: a suite started in the background by a shell without job
+    # control inherits SIGINT ignored, and Python then leaves it ignored (a terminal's Ctrl-C is not)
     code = ("import sys, signal, threading, os\n"
+            "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
             "from grainmech.runtime.jobs import render\n"
             "orig = render._write_text\n"
             "def slow(fh, text):\n"
