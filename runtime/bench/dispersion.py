@@ -82,6 +82,11 @@ def _wavevectors(asm, n_k: int) -> np.ndarray:
     return mag[:, None] * np.stack([np.cos(t), np.sin(t)], axis=1)
 
 
+def _accepted(diag: dict, stage: int) -> int:
+    """Wave vectors the subspace path accepted after ``stage`` stages (dispersion diagnostics)."""
+    return int(sum(p == "subspace" and st == stage for p, st in zip(diag["paths"], diag["stages"])))
+
+
 def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> dict:
     """One assembly: the dispersion with each solver on the same wave vectors (the first ``n_k`` of the
     benchmark's 32 (every ``32 / n_k``-th), ``LARGE_SEL`` above ``LARGE`` grains), the subspace path on all 32,
@@ -132,8 +137,7 @@ def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> 
     subspace = {"seconds": t_sub, "cpu_seconds": c_sub, "n_wavevectors": N_K, "per_wavevector_s": t_sub / N_K,
                 "setup_s": d["setup_seconds"], "tol": tol, "n_subspace": d["n_subspace"],
                 "n_fallback": N_K - d["n_subspace"], "n_G": d["n_G"], "stages": d["stages"],
-                "n_accepted_first_stage": int(sum(p == "subspace" and st == 1 for p, st in zip(d["paths"], d["stages"]))),
-                "n_accepted_second_stage": int(sum(p == "subspace" and st == 2 for p, st in zip(d["paths"], d["stages"]))),
+                "n_accepted_first_stage": _accepted(d, 1), "n_accepted_second_stage": _accepted(d, 2),
                 "omega_error_estimate_max": max(est) if est else None,
                 "n_within_default_tol": int(sum(e is not None and e <= SUBSPACE_TOL for e in d["omega_error_estimate"])),
                 "omega_error_vs_shift_invert": {"reference": ref_s, "wavevector_indices": chosen[ref_s],

@@ -262,8 +262,8 @@ class FoldedWaves:
         refinement (which bounds the refined ones' error, module docstring point 4), ``info`` sizes
         and ``stages``.  With ``tol`` given and ``est_i / 2 > tol`` for some branches after the first
         refinement, a second stage (point 5 of the module docstring) estimates those branches' refined
-        pairs themselves and refines once more.  ``K(k_r) V`` is never formed: ``V^H K V = W^H D W`` with ``W = B(k_r) V``
-        (contact space), and ``K`` is applied to the ``nb`` Ritz vectors only.
+        pairs themselves and refines once more.  ``K(k_r) V`` is never formed: ``V^H K V = W^H D W``
+        with ``W = B(k_r) V`` (contact space), and ``K`` is applied to the ``nb`` Ritz vectors only.
         """
         cs = self.cs
         G = self.select(k_r, nb)
