@@ -23,6 +23,26 @@ k_s = 5.0
 """
 
 
+def hexagonal_closed_form(k, kn, m, d=1.0):
+    """``omega^2`` of the monatomic hexagonal lattice with central springs (bond length ``d``, grain mass ``m``):
+    the eigenvalues of ``sum_b 2 k_n (1 - cos k.l_b) n_b n_b / m`` over its three bond directions (a textbook
+    result)."""
+    D = np.zeros((2, 2))
+    for t in (0.0, np.pi / 3, 2 * np.pi / 3):
+        n = np.array([np.cos(t), np.sin(t)])
+        D += 2.0 * kn * (1.0 - np.cos(d * k @ n)) * np.outer(n, n)
+    return np.linalg.eigvalsh(D / m)
+
+
+def folded_hexagonal_closed_form(k, cell, nx, ny, kn, m):
+    """The sorted ``omega^2`` of the ``nx x ny`` hexagonal supercell of ``cell`` at ``k``: those of the lattice at
+    ``k + p b_1 + r b_2`` for ``p < nx``, ``r < ny`` (``b`` the supercell's reciprocal basis, from ``cell``),
+    one pair of branches per grain."""
+    b = 2 * np.pi * np.linalg.inv(cell).T
+    return np.sort(np.concatenate([hexagonal_closed_form(k + p * b[:, 0] + r * b[:, 1], kn, m)
+                                   for p in range(nx) for r in range(ny)]))
+
+
 def assert_imports_leave_out(modules: str, banned: tuple[str, ...], timeout: float = 120) -> None:
     """Import ``modules`` (comma-separated) in a fresh interpreter of the checkout and fail if any of
     ``banned`` was imported with them."""

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from grainmech.derive import notation
+from helpers import hexagonal_closed_form
 from grainmech.runtime.assembly import Assembly, hexagonal, paper_assembly, tile
 from grainmech.runtime.mechanics.contacts import find_contacts
 from grainmech.runtime.mechanics.dispersion import (KG_PER_M3, bloch_system, direction, dispersion, path,
@@ -35,15 +36,6 @@ SQ3 = np.sqrt(3.0)
 @pytest.fixture(scope="module")
 def packing():
     return tridisperse(32, 3, overlap=1e-2)
-
-
-def hexagonal_closed_form(k, kn, m, d=1.0):
-    """m omega^2: eigenvalues of sum over the three bond directions of 2 k_n (1 - cos k.l) n n."""
-    D = np.zeros((2, 2))
-    for t in (0.0, np.pi / 3, 2 * np.pi / 3):
-        n = np.array([np.cos(t), np.sin(t)])
-        D += 2.0 * kn * (1.0 - np.cos(d * k @ n)) * np.outer(n, n)
-    return np.linalg.eigvalsh(D / m)
 
 
 def test_monatomic_hexagonal_central_springs_matches_closed_form_to_1e_12():

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from grainmech.errors import InputError
+from helpers import hexagonal_closed_form
 from grainmech.runtime.jobs import scene as sc
 
 KN = 17.5
@@ -36,15 +37,6 @@ def _parse(tmp_path, extra: str):
     p = tmp_path / "hex.toml"
     p.write_text(BASE + extra)
     return sc.load_scene(p)
-
-
-def hexagonal_closed_form(k, m):
-    """m omega^2: eigenvalues of sum over the three bond directions (d = 1 mm) of 2 k_n (1 - cos k.l) n n."""
-    D = np.zeros((2, 2))
-    for t in (0.0, np.pi / 3, 2 * np.pi / 3):
-        n = np.array([np.cos(t), np.sin(t)])
-        D += 2.0 * KN * (1.0 - np.cos(k @ n)) * np.outer(n, n)
-    return np.linalg.eigvalsh(D / m)
 
 
 def test_dispersion_is_skipped_in_the_plan_unless_asked_for(tmp_path):
@@ -91,7 +83,7 @@ def test_scene_dispersion_matches_the_hexagonal_closed_form(tmp_path):
         t = np.deg2rad(d["direction_deg"])
         for kk, om in zip(d["k_mm"], d["omega_rad_s"]):
             kv = kk * np.array([np.cos(t), np.sin(t)])
-            ref = np.sort(np.concatenate([hexagonal_closed_form(kv, m), hexagonal_closed_form(kv + b2, m)]))
+            ref = np.sort(np.concatenate([hexagonal_closed_form(kv, KN, m), hexagonal_closed_form(kv + b2, KN, m)]))
             np.testing.assert_allclose(np.square(om), ref, rtol=1e-12, atol=1e-12 * ref.max())
         np.testing.assert_allclose(d["k_mm"], np.linspace(0.0, 2.0, 5), rtol=0, atol=1e-15)
     # long waves: c = rho_bar omega^2/k^2 as k -> 0 of the closed form, 1 - cos x ~ x^2/2:

@@ -15,6 +15,7 @@ from grainmech.runtime.assembly import Assembly, hexagonal, tile
 from grainmech.runtime.mechanics.bloch_subspace import FoldedWaves, reciprocal, reduce_to_zone
 from grainmech.runtime.mechanics.dispersion import bloch_system, dispersion
 from grainmech.runtime.packing import tridisperse
+from helpers import folded_hexagonal_closed_form
 
 KN, KS = 17.5, 8.75
 RHO = 2650.0
@@ -111,29 +112,13 @@ def test_hexagonal_supercell_against_the_folded_closed_form():
     nx, ny = 16, 18
     a = hexagonal(nx, ny)
     m = RHO * 1e-15 * np.pi * 0.25
-    b = reciprocal(a.cell)
     rng = np.random.default_rng(3)
     k = rng.uniform(-3.0, 3.0, (5, 2))
     res = dispersion(a, k, k_n=KN, k_s=0.0, n_branches=6, method="subspace", tol=1e-3)
     assert res.diagnostics["paths"] == ["subspace"] * 5
-
-    def closed(kv):
-        # m omega^2 = eig sum_b 2 k_n (1 - cos k.l_b) n_b n_b for the monatomic lattice (one grain per
-        # primitive cell): the supercell's spectrum at k is that of k + G over the supercell's reciprocal
-        # vectors G modulo the primitive ones: p b_1 + q b_2, p < nx, q < ny (one per grain)
-        out = []
-        for p in range(nx):
-            for q in range(ny):
-                kk = kv + p * b[:, 0] + q * b[:, 1]
-                D = np.zeros((2, 2))
-                for t in (0.0, np.pi / 3, 2 * np.pi / 3):
-                    n = np.array([np.cos(t), np.sin(t)])
-                    D += 2.0 * KN * (1.0 - np.cos(kk @ n)) * np.outer(n, n)
-                out.append(np.linalg.eigvalsh(D / m))
-        return np.sort(np.concatenate(out))
-
     for kv, w in zip(k, res.omega):
-        ref = np.sqrt(closed(kv)[:6])
+        # the supercell's spectrum at k is that of k + G over its reciprocal vectors modulo the primitive ones
+        ref = np.sqrt(folded_hexagonal_closed_form(kv, a.cell, nx, ny, KN, m)[:6])
         np.testing.assert_allclose(w, ref, rtol=1e-4)
 
 

@@ -27,6 +27,7 @@ import pytest
 from grainmech.runtime.assembly import hexagonal
 from grainmech.runtime.mechanics.bloch_subspace import FoldedWaves, reciprocal, reduce_to_zone
 from grainmech.runtime.mechanics.dispersion import bloch_system
+from helpers import folded_hexagonal_closed_form
 
 KN = 17.5
 RHO = 2650.0
@@ -149,19 +150,8 @@ def test_folded_waves_of_the_hexagonal_lattice_are_plane_waves_on_the_translatio
 
 
 def _hex_closed_form(k_r, cell, nx, ny, n):
-    """The ``n`` lowest ``omega^2`` of the hexagonal ``nx x ny`` supercell at ``k_r``: the lattice's two branches
-    ``m_g omega^2 = eig sum_b 2 k_n (1 - cos q.n_b) n_b n_b`` at ``q = k_r + p b_1 + r b_2``, ``p < nx, r < ny``."""
-    b = 2 * np.pi * np.linalg.inv(cell).T
-    out = []
-    for p in range(nx):
-        for r in range(ny):
-            q = k_r + p * b[:, 0] + r * b[:, 1]
-            D = np.zeros((2, 2))
-            for t in (0.0, np.pi / 3, 2 * np.pi / 3):
-                nb_ = np.array([np.cos(t), np.sin(t)])
-                D += 2.0 * KN * (1.0 - np.cos(q @ nb_)) * np.outer(nb_, nb_)
-            out.append(np.linalg.eigvalsh(D / M_GRAIN))
-    return np.sort(np.concatenate(out))[:n]
+    """The ``n`` lowest ``omega^2`` of the hexagonal ``nx x ny`` supercell at ``k_r`` (``helpers``)."""
+    return folded_hexagonal_closed_form(k_r, cell, nx, ny, KN, M_GRAIN)[:n]
 
 
 def test_ritz_values_on_the_hexagonal_lattice_are_the_folded_closed_form(hex4):

@@ -32,8 +32,6 @@ from pathlib import Path
 
 import numpy as np
 
-SEED = 1
-OVERLAP = 1e-2
 K_N, K_S = 17.5, 8.75
 N_K = 32
 N_BRANCHES = 6
@@ -62,9 +60,8 @@ def _assembly(n: int, tiles, cache: Path | None, log):
     """The packing of ``n`` grains, cached and verified by :func:`grainmech.runtime.bench.assemblies.cached_packing`
     (the identify benchmark's packings: the same seed and overlap), tiled ``tiles``."""
     from grainmech.runtime.assembly import tile
-    from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, cached_packing
+    from grainmech.runtime.bench.assemblies import cached_packing
 
-    assert (BENCH_SEED, BENCH_OVERLAP) == (SEED, OVERLAP)
     a = cached_packing(n, cache, log)[0]
     return a if tuple(tiles) == (1, 1) else tile(a, *tiles)
 
@@ -273,33 +270,19 @@ def plot(doc: dict, path, plt):
     return path
 
 
-def harness_form(res: dict, machine: dict, wall_s: float, command: str) -> dict:
-    """The record of :func:`run` in the form ``grainmech bench`` writes (and its summary reads): the harness's
-    machine description, the module's own (BLAS threads, load) as ``machine_detail``, the goals by name."""
-    from grainmech.runtime.bench.harness import SCHEMA
-    from grainmech.runtime.bench.summary import _goals_by_name
-
-    res = dict(res)
-    res["machine_detail"] = res.pop("machine")
-    res["goals"] = _goals_by_name(res.get("goals", {}))
-    doc = {"schema": SCHEMA, "benchmark": "dispersion", "machine": machine, "wall_s": wall_s,
-           "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command, "plot": None}
-    doc.update(res)
-    return doc
-
-
 def main(out_dir: str = "docs/bench", quick: bool = False, cache_dir=None) -> Path:
     """Run, write ``dispersion.json`` (the form ``grainmech bench dispersion`` writes) and ``dispersion.png``
     (with matplotlib) into ``out_dir``."""
     from grainmech.runtime.bench.harness import machine_info, write_json
+    from grainmech.runtime.bench.summary import harness_record
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     machine = machine_info()
     tic = time.perf_counter()
     res = run(quick, out, print, cache_dir=cache_dir)
-    doc = harness_form(res, machine, time.perf_counter() - tic,
-                       "python -m grainmech.runtime.bench.dispersion" + (" --quick" if quick else ""))
+    doc = harness_record("dispersion", res, machine, time.perf_counter() - tic,
+                         "python -m grainmech.runtime.bench.dispersion" + (" --quick" if quick else ""))
     try:
         import matplotlib
 

@@ -396,20 +396,14 @@ def run_goals(out_dir: Path | str = "bench-results", log=print, dims=(2, 3)) -> 
 
 
 def _run_goals_2d(out_dir, log) -> Path:
-    from grainmech.runtime.bench.harness import SCHEMA, machine_info, write_into
+    from grainmech.runtime.bench.harness import machine_info, write_into
+    from grainmech.runtime.bench.summary import harness_record
 
     tic = time.perf_counter()
     machine = machine_info()
-    from grainmech.runtime.bench.summary import _goals_by_name
-
     res = bench_packing(log=log, cases=GOAL_CASES)
-    res["machine_detail"] = res.pop("machine")
-    res.pop("schema", None)
-    res["goals"] = _goals_by_name(res["goals"])
-    doc = {"schema": SCHEMA, "benchmark": "packing", "machine": machine, "wall_s": time.perf_counter() - tic,
-           "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-           "command": "python -m grainmech.runtime.bench.packing goals OUT_DIR 2d", "plot": None}
-    doc.update(res)
+    doc = harness_record("packing", res, machine, time.perf_counter() - tic,
+                         "python -m grainmech.runtime.bench.packing goals OUT_DIR 2d")
     return write_into(out_dir, "packing", doc)
 
 

@@ -154,6 +154,21 @@ def _goals_by_name(goals) -> dict:
     return out
 
 
+def harness_record(name: str, res: dict, machine: dict, wall_s: float, command: str) -> dict:
+    """A benchmark's result ``res`` as the record ``grainmech bench`` writes and :func:`summary_markdown` reads:
+    the harness's ``machine``, the module's own machine description (BLAS threads, load) as
+    ``machine_detail``, the goals by name (:func:`_goals_by_name`); ``created`` is now unless ``res`` has it."""
+    res = dict(res)
+    if "machine" in res:
+        res["machine_detail"] = res.pop("machine")
+    res.pop("schema", None)
+    res["goals"] = _goals_by_name(res.get("goals", {}))
+    doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": wall_s,
+           "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command, "plot": None}
+    doc.update(res)
+    return doc
+
+
 def _run_one(name: str, out: Path, quick: bool, max_grains, plt, log) -> list[Path]:
     """One benchmark: measure, then write its JSON (and PNG); returns the paths written, JSON first."""
     machine = machine_info()
@@ -168,20 +183,13 @@ def _run_one(name: str, out: Path, quick: bool, max_grains, plt, log) -> list[Pa
         res, plot = bench_solvers(quick, max_grains, out, log), plot_solvers
     else:
         res, plot = _measure_other(name, out, quick, log)
-        if "machine" in res:  # the module's own details (BLAS threads of its runs) beside the harness's
-            res["machine_detail"] = res.pop("machine")
-        res.pop("schema", None)
-        res["goals"] = _goals_by_name(res.get("goals", {}))
+    doc = harness_record(name, res, machine, time.perf_counter() - tic,
+                         "grainmech bench " + name + (" --quick" if quick else "")
+                         + (f" --max-grains {max_grains}" if max_grains else ""))
     if quick:  # small sizes and few repeats: the numbers are not those the goals are stated for
-        for g in res.get("goals", {}).values():
+        for g in doc.get("goals", {}).values():
             if isinstance(g, dict):
                 g["judged"] = False
-    doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": time.perf_counter() - tic,
-           "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-           "command": "grainmech bench " + name + (" --quick" if quick else "")
-                      + (f" --max-grains {max_grains}" if max_grains else ""),
-           "plot": None}
-    doc.update(res)
     stem = name.replace("-", "_")
     png = None
     if plt is not None and plot is not None:
