@@ -313,6 +313,31 @@ def test_cholmod_names_the_null_mode_of_a_matrix_that_is_not_positive_definite()
     assert msg.endswith("): a null mode (shifted inverse iteration) moving grain(s) 4, 5" + TAIL)
 
 
+@needs_cholmod
+def test_cholmod_names_the_negative_pivot_of_an_indefinite_matrix_without_converting_the_factor(monkeypatch):
+    # [[1, 2], [2, 1]] at DOFs 4, 5 has the pivots 1 and 1 - 2^2 = -3 (by hand): CHOLMOD's simplicial LDL' of this
+    # small matrix does not stop there, D holds -3, and the pivot test names grain 5 from it alone
+    import sksparse.cholmod
+
+    real = sksparse.cholmod.cholesky
+
+    class Unconverted:                   # the factor, with its conversion to a simplicial L refused
+        def __init__(self, f):
+            self.f = f
+
+        def __getattr__(self, name):
+            if name in ("L", "L_D", "LD"):
+                raise AssertionError("the pivot test must not convert the factor")
+            return getattr(self.f, name)
+
+    monkeypatch.setattr(sksparse.cholmod, "cholesky", lambda A: Unconverted(real(A)))
+    K = _with_block(8, 4, [[1.0, 2.0], [2.0, 1.0]])
+    with pytest.raises(FloppyModeError) as info:
+        Factor(K, "cholmod", dof_names=np.arange(10, 18))
+    assert str(info.value).startswith("the stiffness matrix of the 8 free DOFs is singular (CHOLMOD pivots of the "
+                                      "Jacobi-scaled matrix below 1e-12): 1 near-zero pivot(s) at DOFs of grain(s) 5.")
+
+
 def test_twenty_one_grains_are_cut_with_dots():
     with pytest.raises(FloppyModeError) as info:
         Factor(sp.diags(np.zeros(21)).tocsc(), "splu", dof_names=3 * np.arange(21))

@@ -174,13 +174,15 @@ class Factor:
 
         try:
             f = cholesky(self.Ks)
-            # a supernodal factorisation that stopped at a non-positive pivot may surface only here, when L is
-            # converted (seen with an OpenBLAS-linked CHOLMOD on the gear modes of a bipartite sphere crystal)
-            L = f.L()
         except CholmodNotPositiveDefiniteError as exc:
             self._floppy(np.arange(0), f"CHOLMOD: {exc}")
-        dL = L.diagonal() ** 2
-        small = np.flatnonzero(dL < PIVOT_TOL)  # the scaled matrix has unit diagonal
+        # The pivots L_ii^2, read from the factor as it is (supernodal for these matrices): f.L() would convert it
+        # to a simplicial copy and return a scipy copy of that, 1.95x the peak memory of the factorisation itself
+        # (18 669 spheres: 5.26 GB instead of 2.69 GB) and slower solves. A supernodal factorisation raises at a
+        # non-positive pivot (above); a simplicial one is LDL' and does not stop, so D holds the negative pivot
+        # (tests/test_factor.py), which f.L() used to refuse and this test now names.
+        dL = f.D()
+        small = np.flatnonzero(~(dL >= PIVOT_TOL))  # the scaled matrix has unit diagonal; NaN is small too
         if small.size:
             self._floppy(f.P()[small], "CHOLMOD pivots of the Jacobi-scaled matrix below 1e-12")
         self._solve = self._unscaled(f.solve_A if hasattr(f, "solve_A") else f)
