@@ -14,10 +14,12 @@ Goals of the 3-D issue, measured (never asserted):
 * all three tensors (C^M 6x6, C^m 9x9, A 27x27) on 1e4 spheres under 60 s: FCC 14^3 cells
   (10 976 sites, 10 427 spheres), the median of ``repeats`` runs;
 * C^M on 1e5 spheres under 10 min and 16 GB with CHOLMOD: FCC 30^3 cells (102 600 spheres).
-  A ladder of C^M runs (7^3 .. 17^3 cells) gives the exponents of time and memory in the number
-  of spheres; the 1e5 run is made only where that fit predicts it within 3x the time goal and
-  within the memory goal and 80 % of the machine's memory, else the prediction is recorded as
-  the result (``"run": false``);
+  A ladder of C^M runs (7^3 .. 22^3 cells) gives the exponents of time and memory in the number
+  of spheres over its three largest points (22^3 cells, 40 462 spheres, at the top: up to 17^3 the
+  memory exponent came out 1.20, with 22^3 1.32, near the 4/3 of nested dissection in 3-D); the
+  1e5 run is made only where that fit predicts it within 3x the time goal and within the memory
+  goal and 80 % of the machine's memory, else the prediction is recorded as the result
+  (``"run": false``);
 * the same C^M by conjugate gradients (``solver='cg'``, no factorisation): on the 1e4 crystal beside the
   direct solver's C^M (their largest relative difference), and on the 1e5 one, against the same goal;
 * what the default SuperLU reaches: the same C^M ladder with ``solver='splu'`` from small to
@@ -45,7 +47,7 @@ NAME = "identify_3d"
 K_N, K_S, G, G_T = 17.5, 8.75, 0.3, 0.1
 VACANCY, SEED = 0.05, 0
 CELLS_1E4, CELLS_1E5 = 14, 30
-LADDER = (7, 9, 12, 14, 17)
+LADDER = (7, 9, 12, 14, 17, 22)
 SPLU_LADDER = (4, 5, 7, 9, 12)
 SPLU_CAP_S = 120.0
 GOAL_ALL_S, GOAL_CM_S, GOAL_CM_GB = 60.0, 600.0, 16.0
