@@ -340,9 +340,10 @@ def test_memory_estimate_of_spheres_follows_the_benchmark_and_refuses_1e5_on_16_
     from grainmech.errors import RefusedError
     from grainmech.runtime.assembly import limits
 
-    # docs/bench/identify_3d.json: 2.44 GB at 10 427 spheres, 5.21 GB at 18 669; the estimate is at or above both
-    assert limits.identify_bytes(10_427, dim=3) >= 2.44e9
-    assert limits.identify_bytes(18_669, dim=3) >= 5.21e9
+    # docs/bench/identify_3d.json (CHOLMOD): 1.53 GB at 10 427 spheres (all three tensors), C^M 2.72 GB at 18 669 and
+    # 7.46 GB at 40 462; the estimate is at or above each, and within 1.5x of it
+    for n, peak in ((10_427, 1.53e9), (18_669, 2.72e9), (40_462, 7.46e9)):
+        assert peak <= limits.identify_bytes(n, dim=3) <= 1.5 * peak
     assert limits.identify_bytes(10_000, dim=2) == 10_000 * limits.BYTES_PER_GRAIN      # 2-D unchanged
     limits.check_grains(10_427, "test", memory=16 * 2**30, dim=3)
     with pytest.raises(RefusedError, match="spheres needs about"):

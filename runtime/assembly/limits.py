@@ -8,8 +8,9 @@ before it allocates, so that ``grainmech run --plan`` refuses exactly what a run
 * :func:`identify_bytes`: the memory ``identify`` needs for ``n`` grains, from the measured peaks
   of ``docs/benchmarks.md`` (1e5 grains, all three tensors: 1.4 GB with SuperLU; 1e6 grains,
   C^M: 8.2 GiB with CHOLMOD), rounded up to :data:`BYTES_PER_GRAIN` = 16 kB per grain; for
-  spheres (``dim=3``) :data:`BYTES_1E4_SPHERES` ``(n/1e4)^1.3`` from ``docs/bench/identify_3d.json``
-  (2.44 GB at 10 427 spheres, peak growing as N^1.30: the fill of a 3-D factor is not linear); with
+  spheres (``dim=3``) :data:`BYTES_1E4_SPHERES` ``(n/1e4)^1.33`` from ``docs/bench/identify_3d.json``
+  (CHOLMOD: 1.53 GB at 10 427 spheres with all three tensors; C^M 2.72 GB at 18 669 and 7.46 GB at
+  40 462, the peak growing as N^1.32, near the N^(4/3) of a nested-dissection factor in 3-D); with
   ``solver='cg'`` (no factor) :data:`BYTES_PER_SPHERE_CG` per sphere (0.29 GB measured at 10 427
   spheres, interpreter included, rounded up).
 * :func:`check_grains` refuses a grain count above :data:`MAX_GRAINS` or whose estimate exceeds
@@ -33,7 +34,7 @@ MAX_GRAINS = 20_000_000
 #: Memory estimate of ``identify`` per grain (bytes): the measured 14 kB (1e5 grains, SuperLU) rounded up.
 BYTES_PER_GRAIN = 16_000
 #: Memory estimate of ``identify`` on 1e4 spheres (bytes) and its exponent in N (the 3-D benchmark, rounded up).
-BYTES_1E4_SPHERES, SPHERE_EXPONENT = 2_500_000_000, 1.3
+BYTES_1E4_SPHERES, SPHERE_EXPONENT = 1_500_000_000, 1.33
 #: Memory estimate of ``identify(..., solver='cg')`` per sphere (bytes): K_ff and S, no factor, a few blocks of vectors.
 BYTES_PER_SPHERE_CG = 30_000
 #: Largest element count of one array member of an assembly archive (2 coordinates per grain).

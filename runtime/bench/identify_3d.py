@@ -16,7 +16,7 @@ Goals of the 3-D issue, measured (never asserted):
 * C^M on 1e5 spheres under 10 min and 16 GB with CHOLMOD: FCC 30^3 cells (102 600 spheres).
   A ladder of C^M runs (7^3 .. 22^3 cells) gives the exponents of time and memory in the number
   of spheres over its three largest points (22^3 cells, 40 462 spheres, at the top: up to 17^3 the
-  memory exponent came out 1.20, with 22^3 1.32, near the 4/3 of nested dissection in 3-D); the
+  memory exponent came out 1.20, with 22^3 1.28, nearer the 4/3 of nested dissection in 3-D); the
   1e5 run is made only where that fit predicts it within 3x the time goal and within the memory
   goal and 80 % of the machine's memory, else the prediction is recorded as the result
   (``"run": false``);

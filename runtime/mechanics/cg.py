@@ -2,7 +2,7 @@
 
 Why an iterative solver: a sparse Cholesky of a 3-D periodic network fills as ``n^(4/3)`` and costs
 ``n^2`` flops even with a nested-dissection ordering (CHOLMOD picks METIS for these matrices), so
-``K_ff`` of 1e5 spheres (6e5 DOFs) needs tens of GB (``docs/benchmarks.md``, identify-3d).  CG
+``K_ff`` of 1e5 spheres (6e5 DOFs) needs about 24 GB (``docs/benchmarks.md``, identify-3d).  CG
 stores ``K_ff``, a small coarse matrix and a few blocks of vectors.
 
 Preconditioner (two-level, additive): the Jacobi scaling that ``Factor`` already makes (unit
