@@ -314,6 +314,24 @@ def test_rolling_gear_modes_of_a_bipartite_crystal_without_rotational_stiffness_
     assert np.all(np.isfinite(identify(diamond(1, 1, 1), k_n=KN, k_s=KS, G=G, bc="periodic", tensors="C_M").C_M))
 
 
+def test_memory_estimate_of_spheres_with_superlu_follows_its_benchmark_rows(monkeypatch):
+    import importlib.util
+
+    from grainmech.errors import RefusedError
+    from grainmech.runtime.assembly import limits
+
+    # docs/bench/identify_3d.json, solver='splu': C^M 0.488 GB at 1303 spheres, 1.589 GB at 2770 (5x CHOLMOD's 0.297)
+    for n, peak in ((1303, 0.488e9), (2770, 1.589e9)):
+        assert peak <= limits.identify_bytes(n, dim=3, solver="splu") <= 1.5 * peak
+    # 'auto' is SuperLU where scikit-sparse is not installed, and is estimated as such
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "sksparse" else real(name, *a))
+    assert limits.identify_bytes(10_427, dim=3) == limits.identify_bytes(10_427, dim=3, solver="splu")
+    limits.check_grains(10_427, "test", memory=16 * 2**30, dim=3, solver="cholmod")
+    with pytest.raises(RefusedError, match=r"with SuperLU, growing as N\^1.55; CHOLMOD \(pip install '.\[fast\]'\)"):
+        limits.check_grains(10_427, "test", memory=8 * 2**30, dim=3)
+
+
 def test_cli_identify_prints_3d_matrices_as_json(capsys):
     assert cli.main(["identify", "--assembly", "fcc:1:1:1", "--k-n", "17.5", "--k-s", "8.75", "--G", "0.3",
                      "--G-t", "0.1", "--bc", "affine", "--json"]) == 0
@@ -343,9 +361,9 @@ def test_memory_estimate_of_spheres_follows_the_benchmark_and_refuses_1e5_on_16_
     # docs/bench/identify_3d.json (CHOLMOD): 1.53 GB at 10 427 spheres (all three tensors), C^M 2.72 GB at 18 669 and
     # 7.46 GB at 40 462; the estimate is at or above each, and within 1.5x of it
     for n, peak in ((10_427, 1.53e9), (18_669, 2.72e9), (40_462, 7.46e9)):
-        assert peak <= limits.identify_bytes(n, dim=3) <= 1.5 * peak
+        assert peak <= limits.identify_bytes(n, dim=3, solver="cholmod") <= 1.5 * peak
     assert limits.identify_bytes(10_000, dim=2) == 10_000 * limits.BYTES_PER_GRAIN      # 2-D unchanged
-    limits.check_grains(10_427, "test", memory=16 * 2**30, dim=3)
+    limits.check_grains(10_427, "test", memory=16 * 2**30, dim=3, solver="cholmod")
     with pytest.raises(RefusedError, match="spheres needs about"):
         limits.check_grains(102_600, "test", memory=16 * 2**30, dim=3)
     # without a factor (solver='cg') the estimate is linear: 0.29 GB measured at 10 427 spheres (VmHWM)

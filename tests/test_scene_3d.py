@@ -256,7 +256,8 @@ def test_plan_refuses_spheres_beyond_the_machine_with_the_3d_estimate(tmp_path):
     from grainmech.runtime.assembly import limits
 
     memory = 600_000
-    # the 2-D rule would let 32 grains through (512 kB); the sphere estimate (a benchmark fit: 721 kB) does not
+    # the 2-D rule would let 32 grains through (512 kB); the sphere estimate (a benchmark fit: 721 kB with CHOLMOD,
+    # 1.6 MB with SuperLU) does not
     assert limits.identify_bytes(32, 2) < memory < limits.identify_bytes(32, 3)
     s = _scene(tmp_path, CRYSTAL.format(n=2, extra=""), "big", memory=memory)
     assert s.refusals and "spheres" in s.refusals[0]
@@ -272,8 +273,8 @@ def test_plan_refuses_spheres_beyond_the_machine_with_the_3d_estimate(tmp_path):
 def test_plan_of_a_cg_scene_uses_the_estimate_without_a_factor(tmp_path):
     from grainmech.runtime.assembly import limits
 
-    # 256 spheres: the factorisation's estimate (11.5 MB) is above this memory, the CG one (30 kB per sphere,
-    # 7.7 MB) below
+    # 256 spheres: the factorisation's estimate (11.5 MB with CHOLMOD, 40 MB with SuperLU) is above this memory, the
+    # CG one (30 kB per sphere, 7.7 MB) below
     memory = 9_000_000
     assert limits.identify_bytes(256, 3, "cg") < memory < limits.identify_bytes(256, 3)
     direct = _scene(tmp_path, CRYSTAL.format(n=4, extra=""), "direct", memory=memory)

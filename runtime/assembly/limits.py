@@ -10,7 +10,9 @@ before it allocates, so that ``grainmech run --plan`` refuses exactly what a run
   C^M: 8.2 GiB with CHOLMOD), rounded up to :data:`BYTES_PER_GRAIN` = 16 kB per grain; for
   spheres (``dim=3``) :data:`BYTES_1E4_SPHERES` ``(n/1e4)^1.33`` from ``docs/bench/identify_3d.json``
   (CHOLMOD: 1.53 GB at 10 427 spheres with all three tensors; C^M 2.72 GB at 18 669 and 7.46 GB at
-  40 462, the peak growing as N^1.32, near the N^(4/3) of a nested-dissection factor in 3-D); with
+  40 462, the peak growing as N^1.32, near the N^(4/3) of a nested-dissection factor in 3-D), or
+  with SuperLU (``solver='splu'``, or ``'auto'`` where scikit-sparse is not installed)
+  :data:`BYTES_1E4_SPHERES_SPLU` ``(n/1e4)^1.55`` (1.59 GB at 2770 spheres); with
   ``solver='cg'`` (no factor) :data:`BYTES_PER_SPHERE_CG` per sphere (0.29 GB measured at 10 427
   spheres, interpreter included, rounded up).
 * :func:`check_grains` refuses a grain count above :data:`MAX_GRAINS` or whose estimate exceeds
@@ -22,6 +24,7 @@ before it allocates, so that ``grainmech run --plan`` refuses exactly what a run
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import zipfile
 
@@ -35,6 +38,9 @@ MAX_GRAINS = 20_000_000
 BYTES_PER_GRAIN = 16_000
 #: Memory estimate of ``identify`` on 1e4 spheres (bytes) and its exponent in N (the 3-D benchmark, rounded up).
 BYTES_1E4_SPHERES, SPHERE_EXPONENT = 1_500_000_000, 1.33
+#: The same with SuperLU (``solver='splu'``, or ``'auto'`` without CHOLMOD): its LU of a 3-D stiffness fills far more
+#: (docs/bench/identify_3d.json: C^M 0.49 GB at 1303 spheres and 1.59 GB at 2770, 5x CHOLMOD's 0.30 GB there).
+BYTES_1E4_SPHERES_SPLU, SPLU_SPHERE_EXPONENT = 11_700_000_000, 1.55
 #: Memory estimate of ``identify(..., solver='cg')`` per sphere (bytes): K_ff and S, no factor, a few blocks of vectors.
 BYTES_PER_SPHERE_CG = 30_000
 #: Largest element count of one array member of an assembly archive (2 coordinates per grain).
@@ -54,9 +60,19 @@ def identify_bytes(n_grains: int, dim: int = 2, solver: str = "auto") -> int:
     see the module docstring."""
     if dim == 3 and solver == "cg":
         return int(n_grains) * BYTES_PER_SPHERE_CG
+    if dim == 3 and _superlu(solver):
+        return int(BYTES_1E4_SPHERES_SPLU * (int(n_grains) / 1e4) ** SPLU_SPHERE_EXPONENT)
     if dim == 3:
         return int(BYTES_1E4_SPHERES * (int(n_grains) / 1e4) ** SPHERE_EXPONENT)
     return int(n_grains) * BYTES_PER_GRAIN
+
+
+def _superlu(solver: str) -> bool:
+    """Whether ``solver`` factors by SuperLU: ``'splu'``, or ``'auto'`` where scikit-sparse is not installed (the
+    choice ``Factor`` makes; found, not imported, as the scene checks do)."""
+    if solver != "auto":
+        return solver == "splu"
+    return importlib.util.find_spec("sksparse") is None
 
 
 def _gib(b: float) -> str:
@@ -77,6 +93,9 @@ def check_grains(n_grains: int, where: str, identify: bool = True, memory: int |
         if mem and need > mem:
             rule = (f"{BYTES_PER_GRAIN // 1000} kB per grain" if dim != 3 else
                     f"{BYTES_PER_SPHERE_CG // 1000} kB per sphere with solver='cg'" if solver == "cg" else
+                    f"{BYTES_1E4_SPHERES_SPLU / 1e9:g} GB at 1e4 spheres with SuperLU, growing as "
+                    f"N^{SPLU_SPHERE_EXPONENT}; CHOLMOD (pip install '.[fast]') needs {BYTES_1E4_SPHERES / 1e9:g} GB, "
+                    f"solver='cg' {BYTES_PER_SPHERE_CG // 1000} kB per sphere" if _superlu(solver) else
                     f"{BYTES_1E4_SPHERES / 1e9:g} GB at 1e4 spheres, growing as N^{SPHERE_EXPONENT}; "
                     f"solver='cg' needs {BYTES_PER_SPHERE_CG // 1000} kB per sphere")
             raise RefusedError(f"{where}: identifying {n:.3g} {'spheres' if dim == 3 else 'grains'} needs about "
