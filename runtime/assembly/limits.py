@@ -10,7 +10,8 @@ before it allocates, so that ``grainmech run --plan`` refuses exactly what a run
   C^M: 8.2 GiB with CHOLMOD), rounded up to :data:`BYTES_PER_GRAIN` = 16 kB per grain; for
   spheres (``dim=3``) :data:`BYTES_1E4_SPHERES` ``(n/1e4)^1.33`` from ``docs/bench/identify_3d.json``
   (CHOLMOD: 1.53 GB at 10 427 spheres with all three tensors; C^M 2.72 GB at 18 669 and 7.46 GB at
-  40 462, the peak growing as N^1.32, near the N^(4/3) of a nested-dissection factor in 3-D), or
+  40 462, the peak growing as N^1.28 over those three, the exponent rising with N towards the
+  N^(4/3) of a nested-dissection factor in 3-D, which the rule uses), or
   with SuperLU (``solver='splu'``, or ``'auto'`` where scikit-sparse is not installed)
   :data:`BYTES_1E4_SPHERES_SPLU` ``(n/1e4)^1.55`` (1.59 GB at 2770 spheres); with
   ``solver='cg'`` (no factor) :data:`BYTES_PER_SPHERE_CG` per sphere (0.29 GB measured at 10 427
