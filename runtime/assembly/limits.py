@@ -76,6 +76,19 @@ def _superlu(solver: str) -> bool:
     return importlib.util.find_spec("sksparse") is None
 
 
+def _rule(dim: int, solver: str) -> str:
+    """The estimate :func:`identify_bytes` applied, in words, for a refusal: its rule and the ways out."""
+    if dim != 3:
+        return f"{BYTES_PER_GRAIN // 1000} kB per grain"
+    if solver == "cg":
+        return f"{BYTES_PER_SPHERE_CG // 1000} kB per sphere with solver='cg'"
+    cg = f"{BYTES_PER_SPHERE_CG // 1000} kB per sphere"
+    if _superlu(solver):
+        return (f"{BYTES_1E4_SPHERES_SPLU / 1e9:g} GB at 1e4 spheres with SuperLU, growing as N^{SPLU_SPHERE_EXPONENT}; "
+                f"CHOLMOD (pip install '.[fast]') needs {BYTES_1E4_SPHERES / 1e9:g} GB, solver='cg' {cg}")
+    return f"{BYTES_1E4_SPHERES / 1e9:g} GB at 1e4 spheres, growing as N^{SPHERE_EXPONENT}; solver='cg' needs {cg}"
+
+
 def _gib(b: float) -> str:
     return f"{b / 2**30:.3g} GiB"
 
@@ -92,13 +105,7 @@ def check_grains(n_grains: int, where: str, identify: bool = True, memory: int |
         mem = machine_memory() if memory is None else int(memory)
         need = identify_bytes(n, dim, solver)
         if mem and need > mem:
-            rule = (f"{BYTES_PER_GRAIN // 1000} kB per grain" if dim != 3 else
-                    f"{BYTES_PER_SPHERE_CG // 1000} kB per sphere with solver='cg'" if solver == "cg" else
-                    f"{BYTES_1E4_SPHERES_SPLU / 1e9:g} GB at 1e4 spheres with SuperLU, growing as "
-                    f"N^{SPLU_SPHERE_EXPONENT}; CHOLMOD (pip install '.[fast]') needs {BYTES_1E4_SPHERES / 1e9:g} GB, "
-                    f"solver='cg' {BYTES_PER_SPHERE_CG // 1000} kB per sphere" if _superlu(solver) else
-                    f"{BYTES_1E4_SPHERES / 1e9:g} GB at 1e4 spheres, growing as N^{SPHERE_EXPONENT}; "
-                    f"solver='cg' needs {BYTES_PER_SPHERE_CG // 1000} kB per sphere")
+            rule = _rule(dim, solver)
             raise RefusedError(f"{where}: identifying {n:.3g} {'spheres' if dim == 3 else 'grains'} needs about "
                                f"{_gib(need)} ({rule}), more than this machine's {_gib(mem)}")
 
