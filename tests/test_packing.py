@@ -308,6 +308,10 @@ def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
         mem.push(t, p, gn, g)
         pairs.append((t * p, gn - g))
     pairs = pairs[-memory:]
+    # a step of negative curvature (z.s < 0) with the memory full: its pair is dropped, and the direction
+    # is still that of the kept pairs (the compiled ring used to write it over its oldest pair)
+    g, p, t = rng.standard_normal(n), rng.standard_normal(n), 0.3
+    mem.push(t, p, g - t * A @ p, g)
     s_new, z_new = pairs[-1]
     H = (s_new @ z_new) / (z_new @ z_new) * np.eye(n)
     for s, z in pairs:

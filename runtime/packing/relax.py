@@ -61,12 +61,18 @@ class _Pairs:
 
 
 class _Ring:
-    """The L-BFGS memory of the numba path: the same recursion on a ring of [memory, n] arrays, by
-    the compiled loops of :mod:`.kernels` (one call per direction instead of ~60 numpy calls)."""
+    """The L-BFGS memory of the numba path: the same recursion on a ring of [memory + 1, n] arrays, by
+    the compiled loops of :mod:`.kernels` (one call per direction instead of ~60 numpy calls).
+
+    A step's pair is written into the ring's free slot before its curvature ``s . z`` is known, and a
+    pair with ``s . z <= 0`` is dropped by leaving that slot free.  (With ``memory`` slots it overwrote
+    the oldest pair of a full ring, which the recursion then used with the old pair's ``s . z`` until
+    the next pair was kept.)"""
 
     def __init__(self, n: int, memory: int):
-        self.S, self.Y = np.empty((memory, n)), np.empty((memory, n))
-        self.ZS, self.alphas = np.empty(memory), np.empty(memory)
+        self.memory = memory
+        self.S, self.Y = np.empty((memory + 1, n)), np.empty((memory + 1, n))
+        self.ZS, self.alphas = np.empty(memory + 1), np.empty(memory + 1)
         self.head = self.count = 0
 
     # looked up at call time: the kernels are compiled on first use, not when this module is imported
@@ -95,11 +101,11 @@ class _Ring:
 
     def push(self, t: float, p: np.ndarray, gn: np.ndarray, g: np.ndarray) -> None:
         k = self.head
-        zs = kernels.store_pair(float(t), p, gn, g, self.S[k], self.Y[k])  # one pass instead of three
+        zs = kernels.store_pair(float(t), p, gn, g, self.S[k], self.Y[k])  # into the free slot
         if zs > 0:
             self.ZS[k] = zs
             self.head = (k + 1) % self.S.shape[0]
-            self.count = min(self.count + 1, self.S.shape[0])
+            self.count = min(self.count + 1, self.memory)
 
 
 def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int | None = None, precondition=None,
