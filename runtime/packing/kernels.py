@@ -6,7 +6,8 @@ The first-order loops of the packer spend tens of thousands of iterations near j
 in the pressure stage of 4608 disks at overlap 1e-4), each a force evaluation and an L-BFGS
 direction over a few thousand grains: small numpy calls whose overhead, not their arithmetic,
 set the time (docs/packing.md, "Where the time goes").  These kernels do the same arithmetic in
-one compiled loop per step.  They are serial and use no fast-math, so they are deterministic:
+one compiled loop per step.  They are serial, and only the dot product has a fast-math flag
+(reassociation, whose order is fixed when it is compiled for the CPU), so they are deterministic:
 the same seed gives the same packing bit for bit with them as without them, but not the same
 bits as the numpy path (other summation orders), so a packing is reproducible from its seed and
 its kernel (``kernel=`` of :func:`~grainmech.runtime.packing.tridisperse` and
@@ -41,18 +42,15 @@ def resolve(kernel: str) -> str:
 
 
 def _dot_py(a, b):
-    """``a . b`` [n] with four accumulators (a fixed order, so deterministic; not the einsum order)."""
-    n = a.shape[0]
-    s0 = s1 = s2 = s3 = 0.0
-    m = n - n % 4
-    for k in range(0, m, 4):
-        s0 += a[k] * b[k]
-        s1 += a[k + 1] * b[k + 1]
-        s2 += a[k + 2] * b[k + 2]
-        s3 += a[k + 3] * b[k + 3]
-    for k in range(m, n):
-        s0 += a[k] * b[k]
-    return (s0 + s1) + (s2 + s3)
+    """``a . b`` [n], compiled with reassociation allowed (and only that: ``fastmath={"reassoc"}``, no
+    assumption about NaN or infinity), so that LLVM vectorises the sum: 2-3x faster than the four scalar
+    accumulators it replaced at 9 216 unknowns (docs/packing.md, "Kernels").  The vector width is fixed
+    when the kernel is compiled for this machine's CPU, so the order of the sum, and with it every packing
+    of the kernel, is the same bit for bit from run to run on one machine."""
+    s = 0.0
+    for k in range(a.shape[0]):
+        s += a[k] * b[k]
+    return s
 
 
 def _absmax_py(a):
@@ -170,26 +168,12 @@ def _direction_py(g, S, Y, ZS, head, count, alphas, p):
 
 
 def _store_pair_py(t, p, gn, g, s, z):
-    """The L-BFGS pair of a step in one pass: ``s = t p``, ``z = gn - g`` (rows of the ring, [n]) and
-    ``s . z``, summed as :func:`_dot_py` sums (the same four accumulators in the same order, so the
-    same value as ``_dot(s, z)`` after the stores)."""
-    n = p.shape[0]
-    s0 = s1 = s2 = s3 = 0.0
-    m = n - n % 4
-    for k in range(0, m, 4):
-        a0, a1, a2, a3 = t * p[k], t * p[k + 1], t * p[k + 2], t * p[k + 3]
-        b0, b1, b2, b3 = gn[k] - g[k], gn[k + 1] - g[k + 1], gn[k + 2] - g[k + 2], gn[k + 3] - g[k + 3]
-        s[k], s[k + 1], s[k + 2], s[k + 3] = a0, a1, a2, a3
-        z[k], z[k + 1], z[k + 2], z[k + 3] = b0, b1, b2, b3
-        s0 += a0 * b0
-        s1 += a1 * b1
-        s2 += a2 * b2
-        s3 += a3 * b3
-    for k in range(m, n):
-        a0, b0 = t * p[k], gn[k] - g[k]
-        s[k], z[k] = a0, b0
-        s0 += a0 * b0
-    return (s0 + s1) + (s2 + s3)
+    """The L-BFGS pair of a step: ``s = t p``, ``z = gn - g`` (rows of the ring, [n]) in one pass, and
+    ``s . z`` by :func:`_dot` of the stored rows (the value the recursion computes from them)."""
+    for k in range(p.shape[0]):
+        s[k] = t * p[k]
+        z[k] = gn[k] - g[k]
+    return _dot(s, z)
 
 
 def _offsets_py(keys, count, nbins):
@@ -319,6 +303,8 @@ _SOURCES = {"absmax": _absmax_py, "contact_forces": _forces_py, "max_move": _max
             "neighbour_list": _neighbour_list_py, "direction": _direction_py, "store_pair": _store_pair_py}
 _HELPERS = {"_dot": _dot_py, "_offsets": _offsets_py, "_two_loop_first": _two_loop_first_py,
             "_two_loop_second": _two_loop_second_py}
+#: the one kernel compiled with a fast-math flag: reassociation, which lets its sum vectorise (:func:`_dot_py`)
+_FASTMATH = {"_dot": {"reassoc"}}
 #: the plain helpers stand in until compilation (the plain functions above call them by these names)
 _dot, _offsets, _two_loop_first, _two_loop_second = _dot_py, _offsets_py, _two_loop_first_py, _two_loop_second_py
 
@@ -332,7 +318,7 @@ def _compile() -> None:
 
     g = globals()
     for name, f in {**_HELPERS, **_SOURCES}.items():
-        g[name] = numba.njit(cache=True, nogil=True)(f)
+        g[name] = numba.njit(cache=True, nogil=True, fastmath=_FASTMATH.get(name, False))(f)
     g["dot"], g["two_loop_first"], g["two_loop_second"] = g["_dot"], g["_two_loop_first"], g["_two_loop_second"]
 
 
