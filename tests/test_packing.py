@@ -110,6 +110,35 @@ def test_no_rattler_left_in_the_load_bearing_set(packing):
     assert rat.sum() < 0.1 * packing.n_grains
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_order_sorts_the_grains_by_cell(dim):
+    # a permutation under which the cells of side >= cut, counted row-major with the first axis fastest,
+    # never decrease, computed here from each grain's cell by brute force (centres outside the box too)
+    from grainmech.runtime.packing.jammed import cell_order
+
+    rng = np.random.default_rng(dim)
+    L, cut, n = 10.0, 1.3, 400
+    x = rng.random((n, dim)) * L + rng.integers(-1, 2, size=(n, dim)) * L
+    o = cell_order(x, L, cut)
+    assert np.array_equal(np.sort(o), np.arange(n))
+    m = 7  # int(10 / 1.3): cells of side 10/7 >= 1.3
+    cells = [tuple(int(np.floor((v % L) / (L / m))) for v in row) for row in x[o]]
+    keys = [sum(c[k] * m**k for k in range(dim)) for c in cells]
+    assert keys == sorted(keys) and len(set(keys)) > 0.5 * m**dim
+    same = [k for k in range(n - 1) if keys[k] == keys[k + 1]]
+    assert all(o[k] < o[k + 1] for k in same)  # stable within a cell
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the cell order is the compiled kernel's")
+def test_compiled_kernel_returns_the_grains_with_their_drawn_labels():
+    # the numba path packs the grains in cell order and gives them back as drawn: grain k has the
+    # radius the seed gave grain k (the numpy path draws the same radii and keeps its labels)
+    a, b = tridisperse(96, 3, kernel="numba"), tridisperse(96, 3)
+    assert np.array_equal(a.radii, b.radii)
+    touch, delta, F = _brute_force_network(a)
+    assert np.hypot(F[:, 0], F[:, 1]).max() / np.maximum(delta[touch], 0).mean() < 2 * TOL
+
+
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_reproducible_from_the_seed(kernel):
     a, b = tridisperse(96, 3, kernel=kernel), tridisperse(96, 3, kernel=kernel)

@@ -18,7 +18,7 @@ from grainmech.runtime.packing.kernels import resolve
 from grainmech.runtime.packing.relax import _finish, _relax_box, _relax_pressure
 from grainmech.runtime.packing.sizes import (TRIDISPERSE_FRACTIONS, TRIDISPERSE_RADII, check_distribution,
                                              size_counts, tridisperse_counts)
-from grainmech.runtime.packing.soft import _Soft
+from grainmech.runtime.packing.soft import SKIN, _Soft
 
 SOLVERS = ("preconditioned", "lbfgs")  #: values of tridisperse(solver=...) and spheres(solver=...)
 #: values of tridisperse(protocol=...) and spheres(protocol=...): the pressure search in one
@@ -201,6 +201,11 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
     phi = PHI_START[dim] if phi_target is None else max(PHI_START[dim], phi_target)
     L = _side(radii, phi, dim)
     x = rng.random((n, dim)) * L
+    # the compiled kernel works on the grains in cell order (labels restored at the end): its force pass
+    # gathers and scatters by grain, and random labels make those accesses random in memory
+    order = cell_order(x, L, 2.0 * float(radii.max()) + SKIN * float(radii.min())) if kernel == "numba" else None
+    if order is not None:
+        x, radii = x[order], radii[order]
     coarse = max(tol, 1e-3)  # intermediate states need not be relaxed tightly
     log = (lambda *a: print(f"[{name} {time.perf_counter() - t0:7.2f} s]", *a)) if verbose else (lambda *a: None)
 
@@ -298,5 +303,24 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
                            f"after {FINISH_ROUNDS} rounds of the pressure stage and the finish")
     centres = np.mod(x, L)
     centres[centres >= L] = 0.0
+    if order is not None:  # back to the labels the grains were drawn with
+        centres[order], radii = centres.copy(), radii[np.argsort(order)]
     return Assembly(centres=centres, radii=radii, cell=np.diag([L] * dim), name=name)
+
+
+def cell_order(x: np.ndarray, L: float, cut: float) -> np.ndarray:
+    """[n] the grains of centres ``x`` [n, dim] in a square or cubic box of side ``L`` sorted by the cell of side
+    at least ``cut`` they lie in, cells in row-major order (the first axis fastest), a stable sort within a cell.
+
+    Neighbours then have nearby labels (within about one row of cells), so the compiled force pass reads and
+    writes the positions and forces of a pair from nearby memory: 2.5x faster per pass at 1e5 disks
+    (docs/packing.md, "Kernels").  Grains move less than a cell between the random centres and the
+    jammed state, so one ordering at the start serves the whole protocol."""
+    n, dim = x.shape
+    m = max(1, int(L / cut))
+    c = np.clip(np.floor(np.mod(x, L) * (m / L)).astype(np.int64), 0, m - 1)
+    key = np.zeros(n, np.int64)
+    for k in range(dim - 1, -1, -1):
+        key = key * m + c[:, k]
+    return np.argsort(key, kind="stable")
 
