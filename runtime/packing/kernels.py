@@ -248,35 +248,58 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
     # test below runs on the few pairs near the cut-off only and decides as before: the same list
     inv = 1.0 / L0
     e2 = e * e
+    # the distance is the same bits in either orientation (x_b - x_a = -(x_a - x_b) exactly, and rint is odd),
+    # so each candidate is measured from the grain of the outer loop, whose coordinates and radius are
+    # loaded once, and oriented i < j when it is kept.  The cells are counted off digit by digit and the
+    # neighbour's index wrapped by a comparison: no integer division per cell
+    three = dim == 3
+    for k in range(dim):
+        q[k] = 0
     for c0 in range(ncell):
-        c = c0
-        for k in range(dim):
-            q[k] = c % m
-            c //= m
         for s in range(-1, half):  # s = -1: the cell with itself
             c2 = c0
             if s >= 0:
                 c2 = 0
                 for k in range(dim - 1, -1, -1):
-                    c2 = c2 * m + (q[k] + stencil[s, k] + m) % m
+                    v = q[k] + stencil[s, k]
+                    if v >= m:
+                        v -= m
+                    elif v < 0:
+                        v += m
+                    c2 = c2 * m + v
             for p in range(start[c0], start[c0 + 1]):
+                ap = members[p]
+                xa0, xa1 = xt[ap, 0], xt[ap, 1]
+                xa2 = xt[ap, 2] if three else 0.0
+                ra = R[ap] + skin
                 w0 = p + 1 if s < 0 else start[c2]
                 for w in range(w0, start[c2 + 1]):
-                    a, b = members[p], members[w]
-                    if b < a:
-                        a, b = b, a
-                    r2 = 0.0
-                    for k in range(dim):
-                        dk = xt[b, k] - xt[a, k]
-                        dk -= L0 * np.rint(dk * inv)
-                        r2 += dk * dk
-                    s2 = R[a] + R[b] + skin
-                    if e2 * r2 < s2 * s2 * (1.0 + 1e-9) and e * np.sqrt(r2) < s2:
-                        if count >= cap:
-                            return -1
-                        ti[count] = a
-                        tj[count] = b
-                        count += 1
+                    bw = members[w]
+                    d0 = xt[bw, 0] - xa0
+                    d0 -= L0 * np.rint(d0 * inv)
+                    d1 = xt[bw, 1] - xa1
+                    d1 -= L0 * np.rint(d1 * inv)
+                    r2 = d0 * d0 + d1 * d1
+                    if three:
+                        d2 = xt[bw, 2] - xa2
+                        d2 -= L0 * np.rint(d2 * inv)
+                        r2 += d2 * d2
+                    s2 = ra + R[bw]
+                    if e2 * r2 < s2 * s2 * (1.0 + 1e-9):
+                        a, b = min(ap, bw), max(ap, bw)
+                        s2 = R[a] + R[b] + skin
+                        if e * np.sqrt(r2) < s2:
+                            if count >= cap:
+                                return -1
+                            ti[count] = a
+                            tj[count] = b
+                            count += 1
+        k = 0  # the next cell: q counts c0 in base m, the first axis fastest
+        q[0] += 1
+        while k < dim - 1 and q[k] == m:
+            q[k] = 0
+            k += 1
+            q[k] += 1
     # by i (counting sort), by j within each i (insertion into runs of a few pairs): the tree's order
     off = _offsets(ti, count, n)
     end = off[:-1].copy()
