@@ -365,9 +365,9 @@ def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="the fused store is numba's")
 @pytest.mark.parametrize("n", [1, 3, 8, 1001])
 def test_fused_pair_store_is_the_separate_passes(n):
-    # the L-BFGS pair of a step in one pass: the rows written are numpy's t * p and gn - g, and s . z
-    # is the kernel's own dot of the stored rows, bit for bit (so the packings do not change), and
-    # the exact dot to round-off
+    # the L-BFGS pair of a step: the rows written are numpy's t * p and gn - g, and s . z is the
+    # kernel's own dot of the stored rows, bit for bit (the value the recursion computes from them),
+    # and the exact dot to round-off
     rng = np.random.default_rng(n)
     p, gn, g = rng.standard_normal(n), rng.standard_normal(n), rng.standard_normal(n)
     s, z = np.empty(n), np.empty(n)

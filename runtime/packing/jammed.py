@@ -313,8 +313,8 @@ def cell_order(x: np.ndarray, L: float, cut: float) -> np.ndarray:
     at least ``cut`` they lie in, cells in row-major order (the first axis fastest), a stable sort within a cell.
 
     Neighbours then have nearby labels (within about one row of cells), so the compiled force pass reads and
-    writes the positions and forces of a pair from nearby memory: 2.5x faster per pass at 1e5 disks
-    (docs/packing.md, "Kernels").  Grains move less than a cell between the random centres and the
+    writes the positions and forces of a pair from nearby memory: 1.6x faster per pass at the jammed state of
+    1e5 disks (docs/packing.md, "Kernels").  Grains move less than a cell between the random centres and the
     jammed state, so one ordering at the start serves the whole protocol."""
     n, dim = x.shape
     m = max(1, int(L / cut))

@@ -8,10 +8,9 @@ direction over a few thousand grains: small numpy calls whose overhead, not thei
 set the time (docs/packing.md, "Where the time goes").  These kernels do the same arithmetic in
 one compiled loop per step.  They are serial, and only the dot product has a fast-math flag
 (reassociation, whose order is fixed when it is compiled for the CPU), so they are deterministic:
-the same seed gives the same packing bit for bit with them as without them, but not the same
-bits as the numpy path (other summation orders), so a packing is reproducible from its seed and
-its kernel (``kernel=`` of :func:`~grainmech.runtime.packing.tridisperse` and
-:func:`~grainmech.runtime.packing.spheres`).
+the same seed gives the same packing bit for bit on one machine, but not the same bits as the
+numpy path (other summation orders), so a packing is reproducible from its seed and its kernel
+(``kernel=`` of :func:`~grainmech.runtime.packing.tridisperse` and :func:`~grainmech.runtime.packing.spheres`).
 
 ``numba`` is the optional extra ``grainmech[fast-packing]``.  The packer's default is the numpy
 path (``kernel="numpy"``: the packings of Tables 2-4 stay as they were); ``kernel="auto"`` takes
