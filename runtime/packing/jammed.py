@@ -314,8 +314,9 @@ def cell_order(x: np.ndarray, L: float, cut: float) -> np.ndarray:
 
     Neighbours then have nearby labels (within about one row of cells), so the compiled force pass reads and
     writes the positions and forces of a pair from nearby memory: 1.6x faster per pass at the jammed state of
-    1e5 disks (docs/packing.md, "Kernels").  Grains move less than a cell between the random centres and the
-    jammed state, so one ordering at the start serves the whole protocol."""
+    1e5 disks (docs/packing.md, "Kernels").  From the random centres to the jammed state a grain moves half a
+    cell side (the median; 99 % of them within 1.5 sides, at 1 152 and 4 608 disks), so neighbours keep nearby
+    labels and one ordering at the start serves the whole protocol."""
     n, dim = x.shape
     m = max(1, int(L / cut))
     c = np.clip(np.floor(np.mod(x, L) * (m / L)).astype(np.int64), 0, m - 1)
