@@ -18,7 +18,7 @@ from grainmech.runtime.packing.kernels import resolve
 from grainmech.runtime.packing.relax import _finish, _relax_box, _relax_pressure
 from grainmech.runtime.packing.sizes import (TRIDISPERSE_FRACTIONS, TRIDISPERSE_RADII, check_distribution,
                                              size_counts, tridisperse_counts)
-from grainmech.runtime.packing.soft import SKIN, _Soft
+from grainmech.runtime.packing.soft import _Soft, list_cutoff
 
 SOLVERS = ("preconditioned", "lbfgs")  #: values of tridisperse(solver=...) and spheres(solver=...)
 #: values of tridisperse(protocol=...) and spheres(protocol=...): the pressure search in one
@@ -203,7 +203,8 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
     x = rng.random((n, dim)) * L
     # the compiled kernel works on the grains in cell order (labels restored at the end): its force pass
     # gathers and scatters by grain, and random labels make those accesses random in memory
-    order = cell_order(x, L, 2.0 * float(radii.max()) + SKIN * float(radii.min())) if kernel == "numba" else None
+    drawn = radii
+    order = cell_order(x, L, list_cutoff(radii)) if kernel == "numba" else None
     if order is not None:
         x, radii = x[order], radii[order]
     coarse = max(tol, 1e-3)  # intermediate states need not be relaxed tightly
@@ -303,8 +304,9 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
                            f"after {FINISH_ROUNDS} rounds of the pressure stage and the finish")
     centres = np.mod(x, L)
     centres[centres >= L] = 0.0
-    if order is not None:  # back to the labels the grains were drawn with
-        centres[order], radii = centres.copy(), radii[np.argsort(order)]
+    if order is not None:  # back to the labels the grains were drawn with: grain order[k] was packed as k
+        centres[order] = centres.copy()
+        radii = drawn
     return Assembly(centres=centres, radii=radii, cell=np.diag([L] * dim), name=name)
 
 

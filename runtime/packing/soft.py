@@ -21,6 +21,13 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.einsum("i,i->", a, b))
 
 
+def list_cutoff(radii: np.ndarray) -> float:
+    """The neighbour list's cut-off at ``lam = 0``: the largest contact distance ``2 R_max`` plus the skin
+    (``SKIN R_min``); :class:`_Soft` lists the pairs within it, and the compiled kernel orders the grains by
+    cells of this side (:func:`~grainmech.runtime.packing.jammed.cell_order`)."""
+    return 2.0 * float(radii.max()) + SKIN * float(radii.min())
+
+
 def _norm(comps) -> np.ndarray:
     """``|d|`` from its components (a sequence of ``dim`` arrays): ``np.hypot`` in 2-D (the disk
     packer's arithmetic, kept for bit-identical disk packings), ``sqrt(sum d_k^2)`` in 3-D."""
@@ -54,7 +61,7 @@ class _Soft:
 
     def _build(self, xt: np.ndarray, lam: float) -> None:
         L0, e = self.L0, float(np.exp(lam))
-        cut = (self.sig_max + self.skin) / e
+        cut = list_cutoff(self.R) / e  # = (sig_max + skin) / e
         if cut >= L0 / 2:
             raise ValueError(f"the cell (side {L0 * e:.4g} mm) is too small for grains of radius "
                              f"{self.R.max()} mm; use more grains")
