@@ -286,7 +286,7 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
                     s2 = ra + R[bw]
                     if e2 * r2 < s2 * s2 * (1.0 + 1e-9):
                         a, b = min(ap, bw), max(ap, bw)
-                        s2 = R[a] + R[b] + skin
+                        s2 = R[a] + R[b] + skin  # summed again in the list's order: the exact test's bits
                         if e * np.sqrt(r2) < s2:
                             if count >= cap:
                                 return -1
