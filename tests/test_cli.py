@@ -31,7 +31,7 @@ def _probe(args):
 
 
 @pytest.mark.parametrize("args", [["--help"], ["identify", "--assembly", "B", "--json"],
-                                  ["invert", "--assembly", "A"], ["run", "--plan", "runtime/jobs/scenes/paper_A.toml"]])
+                                  ["invert", "--assembly", "A"], ["run", "--plan", "runtime/scenes/examples/paper_A.toml"]])
 def test_numeric_subcommands_do_not_import_sympy(args):
     proc, heavy = _probe(args)
     assert proc.returncode == 0, proc.stderr

@@ -13,8 +13,8 @@ import pytest
 
 from grainmech.errors import InputError
 from grainmech.runtime.cli import main
-from grainmech.runtime.jobs import scene as sc
-from grainmech.runtime.jobs.schema import DISPERSION_METHODS
+from grainmech.runtime.scenes import scene as sc
+from grainmech.runtime.scenes.schema import DISPERSION_METHODS
 from grainmech.runtime.mechanics.dispersion import METHODS
 
 KN = 17.5

@@ -8,7 +8,7 @@ import pytest
 
 from grainmech.errors import InputError
 from helpers import hexagonal_closed_form
-from grainmech.runtime.jobs import scene as sc
+from grainmech.runtime.scenes import scene as sc
 
 KN = 17.5
 RHO = 2650.0

@@ -1,4 +1,4 @@
-"""Ensemble scenes (runtime/jobs/ensemble*.py, member.py, cluster.py): the [ensemble] section, the
+"""Ensemble scenes (runtime/ensembles/: ensemble.py, member.py, cluster.py, run.py): the [ensemble] section, the
 plan, and runs end to end on a real LocalCluster of 2 worker processes, one of which is killed."""
 
 import json
@@ -14,10 +14,10 @@ import pytest
 
 from grainmech.errors import InputError
 from grainmech.runtime import assembly as am
-from grainmech.runtime.jobs import ensemble as en
-from grainmech.runtime.jobs import scene as sc
-from grainmech.runtime.jobs.ensemble_run import run_ensemble
-from grainmech.runtime.jobs.store import Store
+from grainmech.runtime.ensembles import ensemble as en
+from grainmech.runtime.scenes import scene as sc
+from grainmech.runtime.ensembles.run import run_ensemble
+from grainmech.runtime.ensembles.store import Store
 
 PAPER = """
 name = "ens"
@@ -247,7 +247,7 @@ def test_progress_goes_through_the_one_mechanism_with_members_running_failed_and
     import io
 
     from grainmech.runtime import progress
-    from grainmech.runtime.jobs import cluster
+    from grainmech.runtime.ensembles import cluster
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -337,7 +337,7 @@ def test_seeds_need_a_seeded_builder(tmp_path):
 
 
 def test_a_non_finite_tensor_entry_fails_the_member():
-    from grainmech.runtime.jobs.member import _check_finite
+    from grainmech.runtime.ensembles.member import _check_finite
 
     doc = {"matrix": [[1.0, None], [0.0, 2.0]], "labels": ["a", "b"], "unit": "GPa"}
     from grainmech.errors import NonFiniteResultError
@@ -393,7 +393,7 @@ def test_the_embedded_cluster_says_nothing_when_another_cluster_holds_the_dashbo
     import socket
     import warnings
 
-    from grainmech.runtime.jobs.cluster import open_client
+    from grainmech.runtime.ensembles.cluster import open_client
 
     holder = socket.socket()
     try:

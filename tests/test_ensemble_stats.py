@@ -1,11 +1,11 @@
-"""Ensemble statistics (runtime/jobs/stats.py) against hand-computed values on fixed numbers."""
+"""Ensemble statistics (runtime/ensembles/stats.py) against hand-computed values on fixed numbers."""
 
 import math
 
 import pytest
 from grainmech.errors import NonFiniteResultError
 
-from grainmech.runtime.jobs import stats
+from grainmech.runtime.ensembles import stats
 
 # Student's t quantiles t_{0.975, nu} from the standard table (Abramowitz & Stegun 26.7)
 T975 = {1: 12.7062047, 2: 4.3026527, 3: 3.1824463}

@@ -161,7 +161,7 @@ def _check_tensor(M):
 
 
 def _check_scene(text, folder: Path, run: bool):
-    from grainmech.runtime.jobs import scene as sc
+    from grainmech.runtime.scenes import scene as sc
 
     base, folder = folder, folder / "scene"          # base: private to this example; folder: the scene's
     folder.mkdir()

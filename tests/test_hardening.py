@@ -20,7 +20,7 @@ import pytest
 from helpers import CLOSED_FORM_SCENE
 
 from grainmech.errors import InputError, NonFiniteResultError, RefusedError
-from grainmech.runtime.jobs import cache, scene as sc
+from grainmech.runtime.scenes import cache, scene as sc
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -171,7 +171,7 @@ def test_assembly_path_may_not_leave_the_scene_folder(tmp_path):
 
 def test_a_shipped_scene_writes_under_the_current_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    s = sc.load_scene(ROOT / "runtime" / "jobs" / "scenes" / "paper_A.toml")
+    s = sc.load_scene(ROOT / "runtime" / "scenes" / "examples" / "paper_A.toml")
     assert s.output.dir == (tmp_path / "out" / "paper_A").resolve()
 
 
@@ -187,7 +187,7 @@ def test_assemblies_too_large_are_refused_by_the_plan_and_the_run(tmp_path, asm,
     st = {x.name: x for x in sc.plan(s)}["build assembly"]
     assert st.status == "refused"
     assert "REFUSED" in sc.format_plan(s, sc.plan(s))
-    import grainmech.runtime.jobs.execute as ex
+    import grainmech.runtime.scenes.execute as ex
 
     monkeypatch.setattr(ex, "_build_assembly", lambda a: pytest.fail("built although refused"))
     with pytest.raises(RefusedError):
@@ -240,7 +240,7 @@ def test_tridisperse_options_pass_through_to_the_builder(tmp_path):
 def test_the_shipped_tridisperse_scene_builds_the_reports_packing():
     from grainmech.runtime.report import reproduce
 
-    s = sc.load_scene(ROOT / "runtime" / "jobs" / "scenes" / "tridisperse_288.toml")
+    s = sc.load_scene(ROOT / "runtime" / "scenes" / "examples" / "tridisperse_288.toml")
     assert s.assembly.options == {"n_grains": 288, "seed": reproduce.SEED, "overlap": reproduce.OVERLAP}
     assert (s.contacts.k_n, s.contacts.k_s) == (reproduce.K_N, reproduce.K_S)
 

@@ -40,7 +40,7 @@ def test_every_package_folder_installs_under_the_grainmech_namespace():
     for pkg, folder, pattern in (("grainmech.derive.data", "derive/data", "*.csv"),
                                  ("grainmech.derive.data", "derive/data", "*.txt"),
                                  ("grainmech.derive.templates", "derive/templates", "*.tmpl.py"),
-                                 ("grainmech.runtime.jobs.scenes", "runtime/jobs/scenes", "*.toml")):
+                                 ("grainmech.runtime.scenes.examples", "runtime/scenes/examples", "*.toml")):
         assert pkg in packages and pattern in data[pkg], (pkg, pattern)
         assert list((ROOT / folder).glob(pattern)), folder
 

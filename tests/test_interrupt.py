@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from helpers import CLOSED_FORM_SCENE
 
-from grainmech.runtime.jobs import outdir
+from grainmech.runtime.scenes import outdir
 
 ROOT = Path(__file__).resolve().parent.parent
 OLD = {"results.json": "old json", "results.md": "old md"}
@@ -29,7 +29,7 @@ JOURNAL_STEPS = ["wrote results.md", "journal written", "between renames", "afte
 DRIVER = """
 import os, sys
 from pathlib import Path
-from grainmech.runtime.jobs import outdir
+from grainmech.runtime.scenes import outdir
 kill_at, final, journal = sys.argv[1], Path(sys.argv[2]), sys.argv[3] == "1"
 if journal:
     outdir._exchange = lambda a, b: False          # a file system without RENAME_EXCHANGE
@@ -141,7 +141,7 @@ def test_ctrl_c_of_a_scene_run_exits_130_with_one_line(tmp_path):
     # control inherits SIGINT ignored, and Python then leaves it ignored (a terminal's Ctrl-C is not)
     code = ("import sys, signal, threading, os\n"
             "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
-            "from grainmech.runtime.jobs import render\n"
+            "from grainmech.runtime.scenes import render\n"
             "orig = render._write_text\n"
             "def slow(fh, text):\n"
             "    os.kill(os.getpid(), signal.SIGINT)\n"

@@ -16,7 +16,7 @@ def _config():
 
 
 def _folder(package: str, package_dir: dict) -> Path:
-    # the longest mapped prefix decides the folder (grainmech.runtime.jobs -> runtime/jobs)
+    # the longest mapped prefix decides the folder (grainmech.runtime.scenes -> runtime/scenes)
     parts = package.split(".")
     for n in range(len(parts), 0, -1):
         prefix = ".".join(parts[:n])

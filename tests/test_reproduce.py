@@ -272,7 +272,7 @@ def test_tables_print_mean_and_interval_beside_the_paper_and_findings_judge_the_
 def test_a_rerun_computes_only_what_the_store_lacks(quick_report, tmp_path, client):
     import shutil
 
-    from grainmech.runtime.jobs.store import Store
+    from grainmech.runtime.ensembles.store import Store
     from grainmech.runtime.report import reproduce, seeds
 
     out, payload = quick_report

@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from helpers import CLOSED_FORM_SCENE
 
-from grainmech.runtime.jobs import scene as sc
+from grainmech.runtime.scenes import scene as sc
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = ROOT / "runtime" / "jobs" / "scenes"
+SCENES = ROOT / "runtime" / "scenes" / "examples"
 SQRT3 = math.sqrt(3.0)
 KN, KS = 17.5, 8.75  # the paper's runs (Section 4.1)
 
@@ -191,7 +191,7 @@ def test_closed_form_scene_never_imports_sparse_solvers(tmp_path, name, heavy):
         "import sys\n"
         "from dataclasses import replace\n"
         "from pathlib import Path\n"
-        "from grainmech.runtime.jobs import scene as sc\n"
+        "from grainmech.runtime.scenes import scene as sc\n"
         f"s = sc.load_scene({str(SCENES / (name + '.toml'))!r})\n"
         f"s = replace(s, output=replace(s.output, dir=Path({str(tmp_path / 'out')!r}), "
         f"cache_dir=Path({str(tmp_path / 'cache')!r})))\n"
@@ -353,13 +353,13 @@ INVALID = [
 
 @pytest.mark.parametrize("text, where, what", INVALID)
 def test_invalid_scene_fails_before_any_work_naming_file_and_key(tmp_path, monkeypatch, text, where, what):
-    import grainmech.runtime.jobs.execute as mod
+    import grainmech.runtime.scenes.execute as mod
 
     def boom(*a, **k):
         raise AssertionError("work started before validation finished")
 
     monkeypatch.setattr(mod, "_build_assembly", boom)
-    import grainmech.runtime.jobs.cache as cache
+    import grainmech.runtime.scenes.cache as cache
 
     monkeypatch.setattr(cache, "derive_module", boom)
     p = _scene(tmp_path, "bad", text + f'\n[output]\ndir = "{tmp_path / "out"}"\n'
@@ -440,7 +440,7 @@ def test_cache_dir_defaults_to_env(tmp_path, monkeypatch):
 # ---------------------------------------------------------------- outputs: atomic, and never in the package
 
 def test_failure_mid_write_leaves_previous_outputs_intact(tmp_path, monkeypatch):
-    import grainmech.runtime.jobs.render as mod
+    import grainmech.runtime.scenes.render as mod
 
     p = _scene(tmp_path, "w", BASE_CF + f'[output]\ndir = "{tmp_path / "out"}"\n')
     sc.run_scene(sc.load_scene(p))

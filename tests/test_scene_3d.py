@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from grainmech.errors import InputError
-from grainmech.runtime.jobs import scene as sc
+from grainmech.runtime.scenes import scene as sc
 
 ROOT = Path(__file__).resolve().parents[1]
 K_N, K_S = 17.5, 8.75
@@ -111,7 +111,7 @@ def test_fcc_scene_C_M_equals_the_direct_sum_affine_and_periodic(tmp_path):
 
 
 def test_shipped_fcc_scene_runs_and_renders_3d(tmp_path):
-    s = sc.load_scene(ROOT / "runtime/jobs/scenes/fcc_periodic.toml", out=tmp_path / "out")
+    s = sc.load_scene(ROOT / "runtime/scenes/examples/fcc_periodic.toml", out=tmp_path / "out")
     assert s.dim == 3 and s.contacts.G_t == 0.25 and s.experiment.bc == "periodic"
     text = sc.format_plan(s, sc.plan(s))
     assert "32 spheres (3-D)" in text and "6 DOFs per sphere" in text and "27x27" in text
@@ -296,7 +296,7 @@ def test_store_assembly_of_spheres_is_3d(tmp_path):
     """An ensemble's stored assembly file (``validate.store_assembly``) keeps its dimension."""
     from grainmech.runtime.assembly import save
     from grainmech.runtime.assembly.lattices import bcc
-    from grainmech.runtime.jobs.validate import store_assembly
+    from grainmech.runtime.scenes.validate import store_assembly
 
     save(bcc(1, 1, 2), tmp_path / "b.npz")
     a = store_assembly(tmp_path / "b.npz", tmp_path)
@@ -307,7 +307,7 @@ def test_sphere_scene_with_dispersion_is_refused_before_any_work(tmp_path):
     # Bloch dispersion (runtime/mechanics/dispersion.py) is written for disks: a sphere scene asking for it is
     # refused by the validator, naming the section, instead of failing after the identification
     from grainmech.errors import InputError
-    from grainmech.runtime.jobs.validate import load_scene
+    from grainmech.runtime.scenes.validate import load_scene
 
     p = tmp_path / "s.toml"
     p.write_text('name = "s"\n[assembly]\nbuilder = "crystal"\nkind = "fcc"\nnx = 1\nny = 1\nnz = 1\n'

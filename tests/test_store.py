@@ -1,4 +1,4 @@
-"""The results store (runtime/jobs/store.py, runtime/cli/store.py): hashes, verify, gc, and an
+"""The results store (runtime/ensembles/store.py, runtime/cli/store.py): hashes, verify, gc, and an
 ensemble run that is killed, rerun (only the unfinished members run), tampered and healed."""
 
 import json
@@ -14,9 +14,9 @@ import pytest
 
 from grainmech.runtime import assembly as am
 from grainmech.runtime.cli import main
-from grainmech.runtime.jobs import ensemble as en
-from grainmech.runtime.jobs.ensemble_run import run_ensemble
-from grainmech.runtime.jobs.store import Store, StoreError, canonical, key_of, sha256_text
+from grainmech.runtime.ensembles import ensemble as en
+from grainmech.runtime.ensembles.run import run_ensemble
+from grainmech.runtime.ensembles.store import Store, StoreError, canonical, key_of, sha256_text
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -4,7 +4,7 @@ Goal (issue: ensembles on Dask): 64 members of N = 1152 grains (tridisperse pack
 the full chain of ``tridisperse_288.toml``: identification of C^M, C^m, A, VRH, inversion) on the
 embedded LocalCluster (one single-threaded worker process per core) in at most 1.3x the ideal
 time ``sum(member seconds) / workers``; each member's seconds are measured inside its worker (from
-the start of :func:`grainmech.runtime.jobs.member.run_member` to its result written), so the ratio
+the start of :func:`grainmech.runtime.ensembles.member.run_member` to its result written), so the ratio
 measures what the cluster adds: scheduling, the store, imports on a fresh worker, idle workers at
 the end.  The cluster start is timed apart and not in the ratio (it is paid once per command).
 
@@ -73,9 +73,9 @@ def machine() -> dict:
 def run(out="bench-results", n_members: int = 64, n_grains: int = 1152, workers: int | None = None) -> dict:
     """Run the ensemble benchmark once in a fresh store; write ``<out>/ensemble.json``; return it."""
     from grainmech.atomic import atomic_write_text
-    from grainmech.runtime.jobs import cluster
-    from grainmech.runtime.jobs.ensemble import load_ensemble
-    from grainmech.runtime.jobs.ensemble_run import run_ensemble
+    from grainmech.runtime.ensembles import cluster
+    from grainmech.runtime.ensembles.ensemble import load_ensemble
+    from grainmech.runtime.ensembles.run import run_ensemble
 
     doc = {"schema": 1, "benchmark": "ensemble", "machine": machine(), "n_members": n_members,
            "n_grains": n_grains, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),

@@ -47,7 +47,7 @@ def run(args) -> int:
     from grainmech.runtime.report import render
     from grainmech.runtime.report import reproduce as report
     from grainmech.atomic import atomic_write_text
-    from grainmech.runtime.jobs.outdir import swap_folder
+    from grainmech.runtime.scenes.outdir import swap_folder
     from grainmech.runtime.report.figures import write_figures
 
     if args.quiet or args.json:
@@ -60,7 +60,7 @@ def run(args) -> int:
         raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
-    from grainmech.runtime.jobs.cluster import scheduler_address
+    from grainmech.runtime.ensembles.cluster import scheduler_address
 
     # the store lives in the report folder unless --store says otherwise; it moves into each new folder
     store = out / "store" if args.store is None else Path(args.store).expanduser().resolve()
@@ -95,7 +95,7 @@ def run(args) -> int:
             assemblies={(n, seed): a for n, a in rep.assemblies.items()})
 
     def fill(tmp: Path) -> None:
-        # every file of the report goes into a fresh folder, swapped in whole (runtime/jobs/outdir.py):
+        # every file of the report goes into a fresh folder, swapped in whole (runtime/scenes/outdir.py):
         # an interrupted run leaves the previous report, never a mix
         write = lambda name, text: atomic_write_text(tmp / name, text)  # noqa: E731
         findings_md = render.findings_markdown(rep, appendix_findings)

@@ -1,6 +1,6 @@
 """``grainmech run SCENE.toml``: run a scene file; ``--plan`` prints what would run and what is skipped.
 
-The scene is validated completely before anything runs (``grainmech.runtime.jobs.scene.load_scene``); with
+The scene is validated completely before anything runs (``grainmech.runtime.scenes.scene.load_scene``); with
 ``--plan`` nothing heavy happens (no assembly, no derivation, no solver import), and a scene that
 cannot run on this machine (too large for its memory, a missing solver) is printed as REFUSED with
 the reason and exit status 1, exactly as the run would refuse it.  Progress goes to stderr; the
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 
 def add_arguments(p) -> None:
-    p.add_argument("scene", help="scene file (TOML); see docs/scenes.md. Shipped examples: runtime/jobs/scenes/*.toml")
+    p.add_argument("scene", help="scene file (TOML); see docs/scenes.md. Shipped examples: runtime/scenes/examples/*.toml")
     p.add_argument("--plan", action="store_true", help="print the steps it will run and the ones it skips, "
                                                        "and why, without running anything heavy")
     p.add_argument("--out", metavar="DIR", help="output folder (overrides [output] dir; may be anywhere)")
@@ -28,8 +28,8 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from grainmech.runtime.jobs import scene as sc
-    from grainmech.runtime.jobs.ensemble import is_ensemble
+    from grainmech.runtime.scenes import scene as sc
+    from grainmech.runtime.ensembles.ensemble import is_ensemble
 
     if is_ensemble(args.scene):  # many members on Dask: docs/ensembles.md
         from grainmech.runtime.cli import run_ensemble

@@ -27,8 +27,8 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from grainmech.runtime import progress
-    from grainmech.runtime.jobs import ensemble as en
-    from grainmech.runtime.jobs.store import Store
+    from grainmech.runtime.ensembles import ensemble as en
+    from grainmech.runtime.ensembles.store import Store
 
     ens = en.load_ensemble(args.scene, store=args.store, out=args.out,
                            allow_outside=getattr(args, "allow_outside", False))
@@ -38,7 +38,7 @@ def run(args) -> int:
     if args.plan:
         print(json.dumps(rows, indent=1) if args.json else en.format_plan(ens, rows))
         return 0
-    from grainmech.runtime.jobs.ensemble_run import run_ensemble
+    from grainmech.runtime.ensembles.run import run_ensemble
 
     progress.set_quiet(bool(args.quiet or args.json))   # the one progress mechanism (runtime/progress.py)
     doc = run_ensemble(ens, scheduler=args.scheduler, n_workers=args.workers, progress=True)

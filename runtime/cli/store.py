@@ -10,7 +10,7 @@
   needs; a scene file that is gone refers to nothing) and of the scene files given, plus stray
   temporary files.  ``--dry-run`` lists what would go.
 
-Layout and keys: :mod:`grainmech.runtime.jobs.store`, ``docs/ensembles.md``.
+Layout and keys: :mod:`grainmech.runtime.ensembles.store`, ``docs/ensembles.md``.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def _describe(store, kind: str, key: str) -> str:
 
 def referenced_keys(store, scenes=()) -> tuple[set[str], list[str]]:
     """Keys referred to by the scenes recorded in the store's refs and by ``scenes``; and notes."""
-    from grainmech.runtime.jobs.ensemble import load_ensemble
+    from grainmech.runtime.ensembles.ensemble import load_ensemble
 
     files, notes = [Path(s) for s in scenes], []
     refs = store.root / "refs"
@@ -67,7 +67,7 @@ def referenced_keys(store, scenes=()) -> tuple[set[str], list[str]]:
 
 
 def run(args) -> int:
-    from grainmech.runtime.jobs.store import Store
+    from grainmech.runtime.ensembles.store import Store
 
     store = Store(args.store)
     if not store.root.is_dir():

@@ -101,7 +101,7 @@ def reproduce(quick: bool = False, sizes=None, seed: int = SEED, n_seeds: int | 
     "ours" column (the single-seed numbers), all of them the mean and its interval.  ``store``: the
     results store folder (a rerun skips the members it holds; default: a temporary folder);
     ``scheduler`` / ``n_workers`` / ``client``: where the members run (default an embedded
-    LocalCluster, :mod:`grainmech.runtime.jobs.cluster`).  Progress goes through
+    LocalCluster, :mod:`grainmech.runtime.ensembles.cluster`).  Progress goes through
     :mod:`grainmech.runtime.progress` (``progress.set_quiet(True)`` silences it)."""
     import contextlib
     import tempfile

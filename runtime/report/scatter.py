@@ -1,13 +1,13 @@
 """The scatter between packings beside the paper: mean +- interval of a tridisperse entry, and its verdict.
 
 For an entry of Tables 2-4 (a component of one size and column) with the values ``q_1 .. q_n`` of
-the n seeds (:func:`grainmech.runtime.jobs.stats.summary`):
+the n seeds (:func:`grainmech.runtime.ensembles.stats.summary`):
 
 * the report prints ``mean +- half-width``, the 95 % confidence interval of the mean
   (``t_{0.975, n-1} s / sqrt(n)``);
 * the paper's value comes from one packing of its own, so it is judged against where one packing's
   value falls: the 95 % prediction interval ``mean +- t_{0.975, n-1} s sqrt(1 + 1/n)``
-  (:func:`grainmech.runtime.jobs.stats.prediction_half_width`), widened by half a unit of the
+  (:func:`grainmech.runtime.ensembles.stats.prediction_half_width`), widened by half a unit of the
   paper's last printed digit (its rounding, :func:`grainmech.runtime.report.findings.half_unit`).
   Inside: **within** the scatter (the difference can be the randomness of the packings alone);
   outside: **outside** the scatter (at 95 %, a difference of the packings' kind or protocol, or of
@@ -35,7 +35,7 @@ def scatter(values, paper: float | None, rounding: float = 0.0, seeds=None, scal
     """
     import numpy as np
 
-    from grainmech.runtime.jobs import stats
+    from grainmech.runtime.ensembles import stats
 
     s = stats.summary(values)
     pred = stats.prediction_half_width(s)

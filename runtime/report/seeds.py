@@ -3,7 +3,7 @@
 The report's tridisperse assemblies are random packings, so one packing per size cannot tell a
 difference from the paper apart from the scatter between packings.  :func:`run_seeds` computes
 every size (N = 288, 576, 1152) for several seeds through the ensemble machinery of
-``grainmech.runtime.jobs`` (an embedded ``LocalCluster``, or ``--scheduler``; a results store, so
+``grainmech.runtime.ensembles`` (an embedded ``LocalCluster``, or ``--scheduler``; a results store, so
 a rerun computes only the members the store lacks).  Each member is the scene the report used
 before, one packing at a mean overlap of ``OVERLAP`` with the unit-cell experiments
 (``bc = "paper"``), the Hill average and the isotropic inversion (the packaged scene
@@ -84,7 +84,7 @@ def scene_text(name: str, overlap: float, k_n: float, k_s: float, sizes, seeds, 
 
 def _ensembles(store: Path, sizes, seeds, overlap, onset_overlap, k_n, k_s):
     from grainmech.atomic import atomic_write_text
-    from grainmech.runtime.jobs.ensemble import load_ensemble
+    from grainmech.runtime.ensembles.ensemble import load_ensemble
     from grainmech.derive import notation
 
     store.mkdir(parents=True, exist_ok=True)
@@ -109,8 +109,8 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
     import time
 
     from grainmech.runtime.assembly import load
-    from grainmech.runtime.jobs.ensemble_run import run_ensembles
-    from grainmech.runtime.jobs.store import Store, StoreError
+    from grainmech.runtime.ensembles.run import run_ensembles
+    from grainmech.runtime.ensembles.store import Store, StoreError
 
     t0 = time.perf_counter()
     store = Path(store).resolve()

@@ -1,7 +1,7 @@
 """The schema of a scene file: one frozen dataclass per section, each field documented.
 
 The sections and their keys are described with a full example in ``docs/scenes.md``; the
-validation that builds these objects from TOML is :mod:`grainmech.runtime.jobs.validate`.
+validation that builds these objects from TOML is :mod:`grainmech.runtime.scenes.validate`.
 Units (conventions): mm, kN; ``k`` in kN/mm, ``G`` in kN mm, ``C`` in GPa, ``A`` in kN.
 """
 
@@ -214,7 +214,7 @@ class OutputConfig:
 
     dir: output folder (resolved, absolute).  A relative ``dir`` is relative to the scene
         file's folder and may not leave it (unless ``--out`` or ``--allow-outside``), except for
-        scenes shipped inside the grainmech package (``runtime/jobs/scenes``), whose outputs go
+        scenes shipped inside the grainmech package (``runtime/scenes/examples``), whose outputs go
         under the current working directory, never into the installed package.  Default ``out/<scene>``.
     formats: subset of ["json", "md", "csv"].
     cache_dir: cache of derived density modules (default $GRAINMECH_CACHE or ~/.cache/grainmech);

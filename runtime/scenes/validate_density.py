@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 
 from grainmech.derive import notation
-from grainmech.runtime.jobs.checks import _boolean, _check_keys, _choice, _closest, _number, _string, _table
-from grainmech.runtime.jobs.schema import (DENSITY_KINDS, DENSITY_KINDS_3D, NONNEG_SAMPLES, DensityConfig,
+from grainmech.runtime.scenes.checks import _boolean, _check_keys, _choice, _closest, _number, _string, _table
+from grainmech.runtime.scenes.schema import (DENSITY_KINDS, DENSITY_KINDS_3D, NONNEG_SAMPLES, DensityConfig,
                                            harmonic_names, section_keys)
 
 

@@ -1,7 +1,7 @@
 """Validation of a scene file: everything is checked before any work, nothing is allocated.
 
 :func:`load_scene` parses the file (stdlib ``tomllib``) and validates, from the dataclasses of
-:mod:`grainmech.runtime.jobs.schema` (their fields are the keys): unknown sections and keys (with
+:mod:`grainmech.runtime.scenes.schema` (their fields are the keys): unknown sections and keys (with
 the closest valid key), types, nesting depth, the contact stiffness (the one rule of
 ``grainmech.runtime.mechanics.admissibility``), the density (user text goes through
 :func:`grainmech.derive.density.parse_density`, never ``eval``), the builder's options (from its
@@ -16,8 +16,8 @@ solver without scikit-sparse) is not an error of the file: it is recorded in
 :class:`~grainmech.errors.RefusedError` before any work.
 
 ``[assembly]`` (builders, assembly files, the scene's paths) is validated in
-:mod:`grainmech.runtime.jobs.validate_assembly`, ``[density]`` in
-:mod:`grainmech.runtime.jobs.validate_density`; the other sections and the file itself here.
+:mod:`grainmech.runtime.scenes.validate_assembly`, ``[density]`` in
+:mod:`grainmech.runtime.scenes.validate_density`; the other sections and the file itself here.
 """
 
 from __future__ import annotations
@@ -29,16 +29,16 @@ import tomllib
 from pathlib import Path
 
 from grainmech.errors import InputError, RefusedError
-from grainmech.runtime.jobs.checks import (_boolean, _check_keys, _choice, _choices, _closest, _integer, _num,
+from grainmech.runtime.scenes.checks import (_boolean, _check_keys, _choice, _choices, _closest, _integer, _num,
                                            _number, _string, _table, _type_name, _Where)
-from grainmech.runtime.jobs.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES,
+from grainmech.runtime.scenes.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES,
                                            MAX_N_K, MAX_NESTING, METHODS, SECTIONS, TENSORS, TOP_KEYS, AssemblyConfig, AverageConfig,
                                            ContactsConfig, DispersionConfig, ExperimentConfig, FabricConfig,
                                            InvertConfig, OutputConfig, Scene, TensorsConfig, section_keys)
-from grainmech.runtime.jobs.validate_assembly import _assembly, _scene_path, builder_keys, store_assembly
-from grainmech.runtime.jobs.validate_density import _density, fourier_xi
+from grainmech.runtime.scenes.validate_assembly import _assembly, _scene_path, builder_keys, store_assembly
+from grainmech.runtime.scenes.validate_density import _density, fourier_xi
 
-#: names that the scene front (``grainmech.runtime.jobs.scene``) and the tests import from here
+#: names that the scene front (``grainmech.runtime.scenes.scene``) and the tests import from here
 __all__ = ["load_scene", "parse_scene", "section_keys", "solver_names", "default_cache_dir", "builder_keys",
            "store_assembly", "fourier_xi", "read_toml", "MAX_SCENE_BYTES"]
 

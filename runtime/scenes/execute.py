@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.errors import NonFiniteResultError, RefusedError
-from grainmech.runtime.jobs import outdir, scene_3d
-from grainmech.runtime.jobs.cache import ensure_module, grainmech_version, import_verified
-from grainmech.runtime.jobs.plan import PRUNED, _fmt_k, _invert_hill, _module_label, plan
-from grainmech.runtime.jobs.render import _jsonable, _matrix_doc, render_outputs, write_atomic
-from grainmech.runtime.jobs.schema import BUILDERS, AssemblyConfig, Scene, Step, harmonic_names
+from grainmech.runtime.scenes import outdir, scene_3d
+from grainmech.runtime.scenes.cache import ensure_module, grainmech_version, import_verified
+from grainmech.runtime.scenes.plan import PRUNED, _fmt_k, _invert_hill, _module_label, plan
+from grainmech.runtime.scenes.render import _jsonable, _matrix_doc, render_outputs, write_atomic
+from grainmech.runtime.scenes.schema import BUILDERS, AssemblyConfig, Scene, Step, harmonic_names
 from grainmech.derive import notation
 
 # ----------------------------------------------------------------------------- run

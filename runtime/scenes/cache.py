@@ -23,7 +23,7 @@ import re
 import types
 from pathlib import Path
 
-from grainmech.runtime.jobs.schema import DensityConfig, Scene
+from grainmech.runtime.scenes.schema import DensityConfig, Scene
 
 #: First line of every cache file.
 HEADER = re.compile(rb"# grainmech density cache: key ([0-9a-f]{64}) body-sha256 ([0-9a-f]{64})\n")

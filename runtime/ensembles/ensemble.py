@@ -13,9 +13,9 @@ element by element, and runs each combination (a *sweep point*) for several pack
     "contacts.k_s" = [4.375, 8.75]
 
 Every member is an ordinary scene (the file with the member's values put in), validated by
-:func:`grainmech.runtime.jobs.scene.parse_scene`; a member whose values are bad input is recorded
+:func:`grainmech.runtime.scenes.scene.parse_scene`; a member whose values are bad input is recorded
 as failed and does not stop the others.  Members that differ only in ``assembly.seed`` form one
-sweep point, over which :mod:`grainmech.runtime.jobs.stats` computes means and intervals.
+sweep point, over which :mod:`grainmech.runtime.ensembles.stats` computes means and intervals.
 Schema and examples: ``docs/ensembles.md``.
 """
 
@@ -31,9 +31,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from grainmech.errors import InputError
-from grainmech.runtime.jobs import scene as sc
-from grainmech.runtime.jobs import store as st
-from grainmech.runtime.jobs.validate import read_toml
+from grainmech.runtime.scenes import scene as sc
+from grainmech.runtime.ensembles import store as st
+from grainmech.runtime.scenes.validate import read_toml
 
 ENSEMBLE_KEYS = ("mode", "seeds", "sweep", "store")
 MODES = ("product", "zip")
@@ -281,8 +281,8 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
     if store is not None:
         store_dir = Path(store).expanduser().resolve()
     elif "store" in ens:
-        from grainmech.runtime.jobs.checks import _Where
-        from grainmech.runtime.jobs.validate_assembly import _scene_path
+        from grainmech.runtime.scenes.checks import _Where
+        from grainmech.runtime.scenes.validate_assembly import _scene_path
 
         store_dir = _scene_path(_Where(path), "ensemble", "store", ens["store"], _base_dir(path), allow_outside)
     else:

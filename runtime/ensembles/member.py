@@ -2,7 +2,7 @@
 
 :func:`run_member` runs in a worker process.  Its argument and its return value are small
 (a task description of a few hundred bytes; a record of status, seconds and worker): the packing
-(npz) and the result (JSON) go to the store (:mod:`grainmech.runtime.jobs.store`), never through
+(npz) and the result (JSON) go to the store (:mod:`grainmech.runtime.ensembles.store`), never through
 the scheduler.  A member that fails for its own reason (bad input found late, a floppy assembly, a
 solver error, a non-finite result) is recorded in the store with its error and returns a
 ``failed`` record; a worker that dies leaves the member's "running" marker behind and Dask runs the
@@ -23,7 +23,7 @@ from pathlib import Path
 def task_of(member, store_root, allow_outside: bool = False) -> dict:
     """The (small, plain) description of ``member`` that travels to a worker (``allow_outside``: the
     ensemble's --allow-outside, under which the member's scene paths were validated)."""
-    from grainmech.runtime.jobs.ensemble import to_toml
+    from grainmech.runtime.ensembles.ensemble import to_toml
 
     return {"key": member.key, "packing_key": member.packing_key, "label": member.label,
             "inputs": member.inputs, "packing_inputs": member.packing_inputs,
@@ -33,14 +33,14 @@ def task_of(member, store_root, allow_outside: bool = False) -> dict:
 
 def _build(scene):
     """The assembly of the member's [assembly]: the scene's own builder with its validated options."""
-    from grainmech.runtime.jobs.execute import _build_assembly
+    from grainmech.runtime.scenes.execute import _build_assembly
 
     return _build_assembly(scene.assembly)
 
 
 def _packing(store, task: dict, scene) -> tuple[Path, bool]:
     """The npz of the member's packing: from the store if it is there and intact, else built and stored."""
-    from grainmech.runtime.jobs.store import StoreError
+    from grainmech.runtime.ensembles.store import StoreError
 
     key = task["packing_key"]
     try:
@@ -53,8 +53,8 @@ def _packing(store, task: dict, scene) -> tuple[Path, bool]:
 def build_packing(task: dict) -> dict:
     """A Dask task that builds one packing shared by several members before they start (so no two
     workers build the same packing); returns ``{key, status, seconds, error}``."""
-    from grainmech.runtime.jobs import scene as sc
-    from grainmech.runtime.jobs.store import Store
+    from grainmech.runtime.scenes import scene as sc
+    from grainmech.runtime.ensembles.store import Store
 
     t0 = time.perf_counter()
     try:
@@ -116,8 +116,8 @@ def run_member(task: dict, packing: dict | None = None) -> dict:
     """
     from dataclasses import replace
 
-    from grainmech.runtime.jobs import scene as sc
-    from grainmech.runtime.jobs.store import Store
+    from grainmech.runtime.scenes import scene as sc
+    from grainmech.runtime.ensembles.store import Store
 
     t0 = time.perf_counter()
     store = Store(task["store"])

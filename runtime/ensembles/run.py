@@ -1,13 +1,13 @@
 """Run an ensemble: what the store lacks on Dask, then statistics and outputs.
 
-:func:`run_ensemble` reads the store first (:func:`grainmech.runtime.jobs.ensemble.member_status`):
+:func:`run_ensemble` reads the store first (:func:`grainmech.runtime.ensembles.ensemble.member_status`):
 finished members are skipped, interrupted, failed and corrupt ones (a hash that does not match)
 are computed again, bad-input members are recorded with their error.  The rest run as Dask tasks
-(:mod:`grainmech.runtime.jobs.cluster`).  Then every result is read back from the store (its hash
-checked), the statistics of :mod:`grainmech.runtime.jobs.stats` are computed per sweep point, and
+(:mod:`grainmech.runtime.ensembles.cluster`).  Then every result is read back from the store (its hash
+checked), the statistics of :mod:`grainmech.runtime.ensembles.stats` are computed per sweep point, and
 ``ensemble.json``, ``ensemble.md``, ``ensemble.csv`` (and ``convergence.png`` when N is swept and
 matplotlib is installed) are written into the scene's ``[output] dir``
-(:mod:`grainmech.runtime.jobs.ensemble_report`).
+(:mod:`grainmech.runtime.ensembles.report`).
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ import contextlib
 import time
 
 from grainmech.runtime import progress as progress_mod
-from grainmech.runtime.jobs import cluster, stats
-from grainmech.runtime.jobs.ensemble import SEED_KEY, Ensemble, member_status
-from grainmech.runtime.jobs.member import task_of
-from grainmech.runtime.jobs.store import Store, StoreError, code_version
+from grainmech.runtime.ensembles import cluster, stats
+from grainmech.runtime.ensembles.ensemble import SEED_KEY, Ensemble, member_status
+from grainmech.runtime.ensembles.member import task_of
+from grainmech.runtime.ensembles.store import Store, StoreError, code_version
 
 N_KEY = "assembly.n_grains"
 RERUN = ("todo", "failed", "interrupted", "corrupt")
@@ -87,7 +87,7 @@ def run_ensembles(ensembles: list[Ensemble], *, client=None, scheduler: str | No
         doc = collect(ens, store, before, ran)
         doc["seconds"] = time.perf_counter() - t0
         if write:
-            from grainmech.runtime.jobs.ensemble_report import write_outputs
+            from grainmech.runtime.ensembles.report import write_outputs
 
             doc["outputs"] = write_outputs(doc, ens.base.output.dir, ens.base.output.formats)
         docs.append(doc)

@@ -10,15 +10,15 @@ import importlib
 import inspect
 from pathlib import Path
 
-from grainmech.runtime.jobs.checks import (_boolean, _choice, _closest, _integer, _number, _string, _type_name,
+from grainmech.runtime.scenes.checks import (_boolean, _choice, _closest, _integer, _number, _string, _type_name,
                                            _Where)
-from grainmech.runtime.jobs.schema import BUILDERS, CRYSTALS, AssemblyConfig
+from grainmech.runtime.scenes.schema import BUILDERS, CRYSTALS, AssemblyConfig
 
 
 def builder_keys(builder: str) -> dict[str, object]:
     """The keys of ``[assembly]`` with ``builder = NAME`` (besides ``builder``) and their defaults
     (``inspect.Parameter.empty``: required): the parameters of the builder function of
-    :data:`~grainmech.runtime.jobs.schema.BUILDERS`, the same source the validation reads."""
+    :data:`~grainmech.runtime.scenes.schema.BUILDERS`, the same source the validation reads."""
     return {n: p.default for n, p in _builder_parameters(builder).items()}
 
 

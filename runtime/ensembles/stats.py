@@ -68,7 +68,7 @@ def prediction_half_width(s: dict) -> float | None:
 
 
 def _component(kind: str, labels, i: int, j: int) -> str:
-    # the names of results.csv (grainmech.runtime.jobs.scene): C_M_11 ..., A_111112 ...
+    # the names of results.csv (grainmech.runtime.scenes.scene): C_M_11 ..., A_111112 ...
     return f"{kind}_{labels[i]}{labels[j]}" if kind == "A" else f"{kind}_{i + 1}{j + 1}"
 
 

@@ -1,6 +1,6 @@
 """The outputs of an ensemble: ``ensemble.json``, ``ensemble.md``, ``ensemble.csv``, ``convergence.png``.
 
-* ``ensemble.json``: the document of :func:`grainmech.runtime.jobs.ensemble_run.collect` (members
+* ``ensemble.json``: the document of :func:`grainmech.runtime.ensembles.run.collect` (members
   with status, error, whether this run computed them; per sweep point the statistics of every
   quantity; the convergence fits).
 * ``ensemble.csv``: one row per (sweep point, quantity): the point's values, n, mean, std, sem,

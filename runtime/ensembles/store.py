@@ -36,7 +36,7 @@ from grainmech.atomic import atomic_write_text
 KINDS = ("packings", "results", "failed", "running", "refs", "scratch")
 #: folders of a checkout whose Python sources key the store (:func:`code_version`)
 NUMERIC_SOURCES = ("derive", "generated", "runtime/assembly", "runtime/packing", "runtime/mechanics",
-                   "runtime/continuum", "runtime/jobs")
+                   "runtime/continuum", "runtime/scenes", "runtime/ensembles")
 
 
 def canonical(doc) -> str:

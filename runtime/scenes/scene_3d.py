@@ -14,16 +14,16 @@ runs the same chain as a 2-D one (conventions, "Three dimensions" and "3-D discr
 * the exact SO(3) Voigt / Reuss / Hill averages (``averaging_3d.vrh``) and the least-squares
   inversion to ``K_n, K_s`` (C^M, C^m) and ``K_n^g, K_s^g, G, G_t`` (A) (``invert_3d``).
 
-The step names are those of :func:`grainmech.runtime.jobs.plan.plan`, so
-:func:`grainmech.runtime.jobs.execute.run_scene` runs either plan.
+The step names are those of :func:`grainmech.runtime.scenes.plan.plan`, so
+:func:`grainmech.runtime.scenes.execute.run_scene` runs either plan.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from grainmech.runtime.jobs.plan import _invert_hill, closed_form_steps, experiment_steps, factorisation_step
-from grainmech.runtime.jobs.schema import ContactsConfig, Scene, Step
+from grainmech.runtime.scenes.plan import _invert_hill, closed_form_steps, experiment_steps, factorisation_step
+from grainmech.runtime.scenes.schema import ContactsConfig, Scene, Step
 
 #: units and matrix orders of a 3-D result (conventions, "Matrix forms in 3-D")
 UNITS_3D = {"lengths": "mm", "k_n, k_s": "kN/mm", "G, G_t": "kN mm", "C_M": "GPa", "C_m": "GPa", "A": "kN"}

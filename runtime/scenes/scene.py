@@ -29,13 +29,13 @@ solvers only when an assembly is identified.
 
 from __future__ import annotations
 
-from grainmech.runtime.jobs.cache import (cache_key, cached_module_path, derive_module,  # noqa: F401
+from grainmech.runtime.scenes.cache import (cache_key, cached_module_path, derive_module,  # noqa: F401
                                           derive_sources, ensure_module, grainmech_version, import_verified,
                                           module_name, package_dir, verify)
-from grainmech.runtime.jobs.execute import _build_assembly, check_finite, run_scene  # noqa: F401
-from grainmech.runtime.jobs.plan import format_plan, plan  # noqa: F401
-from grainmech.runtime.jobs.render import render_csv, render_markdown, render_outputs, write_atomic  # noqa: F401
-from grainmech.runtime.jobs.schema import *  # noqa: F401,F403
-from grainmech.runtime.jobs.schema import Scene, Step, harmonic_names  # noqa: F401
-from grainmech.runtime.jobs.validate import (builder_keys, default_cache_dir, fourier_xi, load_scene, parse_scene,  # noqa: F401
+from grainmech.runtime.scenes.execute import _build_assembly, check_finite, run_scene  # noqa: F401
+from grainmech.runtime.scenes.plan import format_plan, plan  # noqa: F401
+from grainmech.runtime.scenes.render import render_csv, render_markdown, render_outputs, write_atomic  # noqa: F401
+from grainmech.runtime.scenes.schema import *  # noqa: F401,F403
+from grainmech.runtime.scenes.schema import Scene, Step, harmonic_names  # noqa: F401
+from grainmech.runtime.scenes.validate import (builder_keys, default_cache_dir, fourier_xi, load_scene, parse_scene,  # noqa: F401
                                              section_keys, solver_names, store_assembly)

@@ -8,7 +8,7 @@ existing cluster instead (``dask scheduler`` + ``dask worker`` on several machin
 dask-jobqueue on a batch system); its workers need grainmech installed and the store folder on a
 file system they share.
 
-:func:`execute` submits one task per member (:func:`grainmech.runtime.jobs.member.run_member`)
+:func:`execute` submits one task per member (:func:`grainmech.runtime.ensembles.member.run_member`)
 and gathers their small records.  A worker that dies has its member rerun elsewhere by the
 scheduler (up to ``distributed.scheduler.allowed-failures`` times, default 3; beyond that the
 member is recorded as failed with the KilledWorker error).
@@ -76,7 +76,7 @@ def execute(client, tasks: list[dict], job=None, weights=None, poll: float = 0.2
     member ``i`` ends, its info set to the members running and failed; a failed member's error is
     one of its notes.
     """
-    from grainmech.runtime.jobs.member import build_packing, run_member
+    from grainmech.runtime.ensembles.member import build_packing, run_member
 
     if not tasks:
         return []

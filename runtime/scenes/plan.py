@@ -1,11 +1,11 @@
-"""The plan of a scene: the steps :func:`grainmech.runtime.jobs.execute.run_scene` runs, what it
+"""The plan of a scene: the steps :func:`grainmech.runtime.scenes.execute.run_scene` runs, what it
 skips, and why; ``grainmech run --plan`` prints it without any heavy work.
 """
 
 from __future__ import annotations
 
-from grainmech.runtime.jobs.cache import cache_key, cached_module_path, verify
-from grainmech.runtime.jobs.schema import TENSORS, ContactsConfig, Scene, Step
+from grainmech.runtime.scenes.cache import cache_key, cached_module_path, verify
+from grainmech.runtime.scenes.schema import TENSORS, ContactsConfig, Scene, Step
 
 # ----------------------------------------------------------------------------- plan
 
@@ -42,7 +42,7 @@ def _pruned_names(scene: Scene, wanted_fns) -> tuple[dict[str, str] | None, str]
     ``(None, why)`` when the module lacks one.
 
     The committed modules are imported (numpy only); a cached expression module is read as text
-    after :func:`~grainmech.runtime.jobs.cache.verify` (never imported by the plan); a module still
+    after :func:`~grainmech.runtime.scenes.cache.verify` (never imported by the plan); a module still
     to be derived is written by ``grainmech.derive.codegen``, which prints the pruned kernels into
     every module.  ``_closed_forms`` calls them whenever k_ns = 0 and the module has them.
     """
@@ -68,7 +68,7 @@ def _pruned_names(scene: Scene, wanted_fns) -> tuple[dict[str, str] | None, str]
 def plan(scene: Scene) -> list[Step]:
     """What :func:`run_scene` will do, step by step, and what it skips and why (no heavy work)."""
     if scene.dim == 3:
-        from grainmech.runtime.jobs.scene_3d import plan_3d
+        from grainmech.runtime.scenes.scene_3d import plan_3d
 
         return plan_3d(scene)        # spheres: the same step names, the 3-D modules and sizes
     s: list[Step] = []

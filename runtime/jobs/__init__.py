@@ -1,1 +1,0 @@
-"""Jobs: scene files (schema, validation, module cache, plan, execution, rendering), ensembles on Dask and their results store."""
