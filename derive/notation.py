@@ -227,6 +227,19 @@ def table(dim: int) -> Notation:
     return TABLES[dim]
 
 
+def dim_of_matrix(matrix, kind: str) -> int:
+    """The dimension whose matrix form of ``kind`` has the shape of ``matrix``: the shapes differ
+    between the dimensions (C_M 3x3 / 6x6, C_m 4x4 / 9x9, A 8x8 / 27x27), so a tensor says its own."""
+    shape = tuple(np.shape(matrix))
+    for dim, n in TABLES.items():
+        if n.MATRIX_SHAPES.get(kind) == shape:
+            return dim
+    if kind not in TABLES[2].MATRIX_SHAPES:
+        raise ValueError(f"unknown tensor kind {kind!r}; expected one of {', '.join(TABLES[2].MATRIX_SHAPES)}")
+    (a, b), (c, d) = TABLES[2].MATRIX_SHAPES[kind], TABLES[3].MATRIX_SHAPES[kind]
+    raise ValueError(f"{kind} must be a {a}x{b} (2-D) or {c}x{d} (3-D) matrix, got shape {shape}")
+
+
 # the paper's (2-D) names at module level
 _2D = TABLES[2]
 #: Index pairs (0-based) of the 3x3 matrix of C^M: (11, 22, 12).

@@ -324,14 +324,18 @@ def test_reuss_full_refuses_odd_ranks_and_too_few_angles():
 
 
 def test_one_vrh_for_both_dimensions():
-    # dim selects the group: the 3-D call is averaging_3d's; n_angles belongs to the 2-D rule only
-    from grainmech.runtime.continuum import averaging_3d
-
+    # the dimension is read from the matrix (C_M 6x6 is 3-D) and selects the group; n_angles belongs to
+    # the 2-D rule only; a dimension given against the shape is refused
     M = np.diag([5.0, 4.0, 3.0, 1.0, 1.0, 1.0])
     r = av.vrh(M, "C_M", dim=3)
     assert r.n_angles is None and r.isotropic.shape == (3,) and r.note.startswith("C_M (3-D): rank 6 of 9")
-    np.testing.assert_array_equal(r.voigt, averaging_3d.vrh(M, "C_M").voigt)
-    assert averaging_3d.VRH3D is av.VRH and "n_angles" not in r.to_dict() and "isotropic" in r.to_dict()
+    np.testing.assert_array_equal(r.voigt, av.vrh(M, "C_M").voigt)
+    assert "n_angles" not in r.to_dict() and "isotropic" in r.to_dict()
+    assert av.vrh(np.eye(3), "C_M").n_angles is not None                      # 3x3: the 2-D rule
+    with pytest.raises(ValueError, match=r"^C_M must be a 3x3 \(2-D\) or 6x6 \(3-D\) matrix, got shape \(5, 5\)$"):
+        av.vrh(np.eye(5), "C_M")
+    with pytest.raises(ValueError):
+        av.vrh(M, "C_M", dim=2)
     with pytest.raises(ValueError, match="n_angles applies to 2-D"):
         av.vrh(M, "C_M", n_angles=6, dim=3)
     with pytest.raises(ValueError, match="dim must be 2 or 3"):

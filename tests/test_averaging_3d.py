@@ -15,8 +15,10 @@ import pytest
 from grainmech.derive import notation_3d as N3
 from grainmech.generated import closed_forms_3d as iso
 from grainmech.generated import harmonics_3d as harm
-from grainmech.runtime.continuum import averaging_3d as av
-from grainmech.runtime.continuum import invert_3d as inv
+from grainmech.runtime.continuum import averaging as av
+from grainmech.runtime.continuum import so3
+from grainmech.runtime.continuum import invert as inv
+from grainmech.runtime.mechanics.contacts import Fabric3D, fabric_from_branches
 
 
 def euler_rule(n_ag=8, n_b=6):
@@ -67,16 +69,16 @@ def test_rule_is_a_rotation_design():
 def test_rotation_average_equals_so3_quadrature(rank):
     rng = np.random.default_rng(rank)
     T = rng.normal(size=(3,) * rank)      # no symmetry at all
-    np.testing.assert_allclose(av.rotation_average(T), quad_average(T), atol=1e-13)
+    np.testing.assert_allclose(so3.rotation_average(T), quad_average(T), atol=1e-13)
 
 
 def test_isotropic_tensor_unchanged_and_rotation_invariance():
     rng = np.random.default_rng(1)
     C = iso.C_M_tensor(2.0, 0.7, 1.0, 1.5)
-    np.testing.assert_allclose(av.rotation_average(C), C, atol=1e-14)
+    np.testing.assert_allclose(so3.rotation_average(C), C, atol=1e-14)
     T = rng.normal(size=(3,) * 6)
     Q = np.linalg.qr(rng.normal(size=(3, 3)))[0]
-    np.testing.assert_allclose(av.rotation_average(av.rotate(T, Q)), av.rotation_average(T), atol=1e-13)
+    np.testing.assert_allclose(so3.rotation_average(so3.rotate(T, Q)), so3.rotation_average(T), atol=1e-13)
 
 
 def test_voigt_of_any_density_is_the_isotropic_closed_form():
@@ -133,8 +135,8 @@ def test_reuss_with_a_non_invariant_null_space_is_stated():
 def test_reuss_of_a_sym_jk_A_has_an_invariant_null_space():
     # an A seen only through psi symmetric in (j, k): psi antisymmetric in (j, k) (9 dimensions) is its null
     # space, and Q maps it onto itself, so Reuss is the plain pseudo-inverse average
-    P = inv.projector_sym_jk()
-    fab = inv.Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
+    P = inv.projector_sym_jk(3)
+    fab = Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
     A = P @ inv.model_matrix("A", [9.0, 3.0, 0.4, 0.7], fab) @ P
     r = av.vrh(A, "A")
     assert r.rank == 18 and r.null_space_invariant and r.soft_span_dim == 9
@@ -144,12 +146,12 @@ def test_reuss_of_a_sym_jk_A_has_an_invariant_null_space():
 
 
 def test_inversion_round_trip_isotropic():
-    fab = inv.Fabric3D(N_p=3.0, l2N_p=2.5, l4N_p=2.2)
+    fab = Fabric3D(N_p=3.0, l2N_p=2.5, l4N_p=2.2)
     truth = {"C_M": [17.5, 8.75], "C_m": [12.0, 4.0], "A": [9.0, 3.0, 0.4, 0.7]}
     for kind, c in truth.items():
         M = inv.model_matrix(kind, c, fab)
         r = inv.invert(M, kind, fab)
-        np.testing.assert_allclose([r.constants[n] for n in inv.NAMES[kind]], c, rtol=1e-12)
+        np.testing.assert_allclose([r.constants[n] for n in inv.NAMES[3][kind]], c, rtol=1e-12)
         assert r.rel_residual < 1e-13 and not r.undetermined and np.isfinite(r.cond)
 
 
@@ -158,7 +160,7 @@ def test_measured_fabric_reproduces_direct_sums_and_inverts():
     L = rng.normal(size=(40, 3)) * rng.uniform(0.8, 1.2, (40, 1))
     L[:, 2] *= 1.6                       # anisotropic
     V = 7.0
-    fab = inv.fabric_from_branches(L, V)
+    fab = fabric_from_branches(L, V)
     kn, ks = 3.0, 1.2
     # direct sum: C_ijkl = (1/V) sum K_ik l_j l_l, K = kn nn + ks (I - nn)
     n = L / np.linalg.norm(L, axis=1)[:, None]
@@ -172,13 +174,13 @@ def test_measured_fabric_reproduces_direct_sums_and_inverts():
 
 
 def test_sym_jk_subspace_and_undetermined_constants():
-    fab = inv.Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
+    fab = Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
     c = [9.0, 3.0, 0.4, 0.7]
-    P = inv.projector_sym_jk()
+    P = inv.projector_sym_jk(3)
     A = P @ inv.model_matrix("A", c, fab) @ P
     r = inv.invert(A, "A", fab)
     assert r.subspace == "sym_jk"
-    np.testing.assert_allclose([r.constants[k] for k in inv.NAMES["A"]], c, rtol=1e-11)
+    np.testing.assert_allclose([r.constants[k] for k in inv.NAMES[3]["A"]], c, rtol=1e-11)
     # a projector onto psi symmetric in (i, j) removes A^u entirely: G and G_t are undetermined
     Pij = np.zeros((27, 27))
     for a, (i, j, k) in enumerate(N3.TRIPLES):
@@ -190,20 +192,20 @@ def test_sym_jk_subspace_and_undetermined_constants():
 
 
 def test_bad_input():
-    fab = inv.Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
+    fab = Fabric3D(N_p=1.0, l2N_p=1.0, l4N_p=1.0)
     with pytest.raises(ValueError, match="6x6"):
         inv.invert(np.eye(3), "C_M", fab)
     with pytest.raises(ValueError, match="non-finite"):
         av.vrh(np.full((6, 6), np.nan), "C_M")
     with pytest.raises(ValueError, match="positive"):
-        inv.Fabric3D(N_p=-1.0, l2N_p=1.0, l4N_p=1.0)
+        Fabric3D(N_p=-1.0, l2N_p=1.0, l4N_p=1.0)
     with pytest.raises(ValueError, match="zero length"):
-        inv.fabric_from_branches(np.zeros((2, 3)), 1.0)
+        fabric_from_branches(np.zeros((2, 3)), 1.0)
 
 
 def test_inversion_refuses_what_is_not_a_stiffness_and_flags_inadmissible_constants():
     # as in 2-D: an asymmetric or indefinite tensor is refused unless fit_anyway; a negative K_n is flagged
-    fab = inv.Fabric3D(N_p=3.0, l2N_p=2.5, l4N_p=2.2)
+    fab = Fabric3D(N_p=3.0, l2N_p=2.5, l4N_p=2.2)
     M = inv.model_matrix("C_M", [17.5, 8.75], fab)
     skew = M.copy()
     skew[0, 1] += 1.0

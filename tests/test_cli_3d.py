@@ -25,7 +25,7 @@ def test_dim3_check_passes_on_the_committed_tree(capsys):
 
 def test_3d_modules_and_runtime_import_no_sympy_jinja2_or_scipy():
     assert_imports_leave_out("grainmech.generated.closed_forms_3d, grainmech.generated.harmonics_3d, "
-                             "grainmech.runtime.continuum.averaging_3d, grainmech.runtime.continuum.invert_3d",
+                             "grainmech.runtime.continuum.averaging, grainmech.runtime.continuum.invert",
                              ("sympy", "jinja2", "scipy"))
 
 

@@ -5,7 +5,7 @@ Independent expected values:
   below from eqs. (29)-(31) (``K_ik l_j l_l``, ``K_il J_jk J_mn``, ``G_pq e_ijp e_lmq l_k l_n``) with
   the Voigt / C^m / A index orders of the conventions spelled out by hand;
 * the affine tensors of a random polydisperse assembly against the generated closed forms
-  (``grainmech.generated.harmonics_3d``) at the measured fabric (``invert_3d.fabric_from_branches``);
+  (``grainmech.generated.harmonics_3d``) at the measured fabric (``contacts.fabric_from_branches``);
 * the relaxed periodic C^M of the Bravais crystals equal to the affine one (every site a centre
   of symmetry and S = sum n n isotropic: no net force or moment on a sphere under a uniform strain);
 * the periodic C^M, C^m, A of diamond cubic (sites not centres of symmetry) against a dense
@@ -93,7 +93,7 @@ def _random_assembly(seed=0, n=120, box=5.0):
 
 def test_affine_random_assembly_equals_the_generated_closed_forms_at_the_measured_fabric():
     from grainmech.generated import harmonics_3d as H
-    from grainmech.runtime.continuum.invert_3d import fabric_from_branches
+    from grainmech.runtime.mechanics.contacts import fabric_from_branches
 
     asm = _random_assembly()
     ident = identify(asm, k_n=KN, k_s=KS, G=G, G_t=GT, bc="affine")

@@ -4,7 +4,7 @@ average isotropic within the sampling error, energy method equal to condensation
 import numpy as np
 import pytest
 
-from grainmech.runtime.continuum import averaging_3d
+from grainmech.runtime.continuum import averaging
 from grainmech.runtime.mechanics.identify import identify
 from grainmech.runtime.packing import spheres
 
@@ -45,7 +45,7 @@ def test_packing_C_M_is_isotropic_within_the_sampling_error(periodic):
     # fluctuation of the contact fabric, of relative size ~ 1/sqrt(number of contacts); allow 3 of those.
     r = periodic["condensation"]
     C = r.C_M
-    iso = averaging_3d.vrh(C, "C_M").voigt    # the exact rotation average (the isotropic projection)
+    iso = averaging.vrh(C, "C_M").voigt    # the exact rotation average (the isotropic projection)
     dev = np.linalg.norm(C - iso) / np.linalg.norm(iso)
     nc = r.diagnostics["n_contacts"]
     assert 0 < dev < 3.0 / np.sqrt(nc)

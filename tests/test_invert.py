@@ -110,7 +110,7 @@ def test_round_trip_constants_from_quadrature_tensors(density):
         data = quad_matrices(c, fab, density == "measured")
         for kind, inv in iv.invert_all(data, fab, density).items():
             assert inv.rel_residual < 1e-11, kind
-            for name in iv.NAMES[kind]:
+            for name in iv.NAMES[2][kind]:
                 if density == "isotropic" and name == "K_ns^M":
                     # an isotropic C^M does not depend on K_ns (eq. 35): named, NaN
                     assert name in inv.undetermined and np.isnan(inv.constants[name])
@@ -207,7 +207,7 @@ def test_noise_amplification_bounded_by_condition_number(kind):
     fab, c = random_fabric(), random_constants()
     clean = quad_matrices(c, fab, True)[kind]
     base = iv.invert(clean, kind, fab, "measured")
-    names = iv.NAMES[kind]
+    names = iv.NAMES[2][kind]
     x = np.array([c[n] for n in names])
     D = iv.design_matrix(kind, fab, "measured")
     scale = np.linalg.norm(D, axis=0)
@@ -240,8 +240,8 @@ def test_stderr_matches_monte_carlo_scatter():
         E[i, j] = sigma * RNG.normal(size=i.size)
         E = np.triu(E) + np.triu(E, 1).T  # symmetric: each fitted entry gets one draw
         inv = iv.invert(clean + E, "C_m", fab, "measured")
-        xs.append([inv.constants[n] for n in iv.NAMES["C_m"]])
-        ses.append([inv.stderr[n] for n in iv.NAMES["C_m"]])
+        xs.append([inv.constants[n] for n in iv.NAMES[2]["C_m"]])
+        ses.append([inv.stderr[n] for n in iv.NAMES[2]["C_m"]])
     emp = np.std(xs, axis=0)
     rep = np.sqrt(np.mean(np.square(ses), axis=0))
     assert np.allclose(emp, rep, rtol=0.15)
@@ -408,7 +408,7 @@ def random_spd_8():
 
 def test_inadmissible_constants_are_named_with_their_rule():
     fab = Fabric(1.0, 2.0, 1.5, ZERO, ZERO, ZERO)
-    names = iv.NAMES["A"]
+    names = iv.NAMES[2]["A"]
     words = iv.inadmissible_constants("A", dict(zip(names, [10.0, 4.0, 1.0, -0.5])))
     assert words == ["G = -0.5 breaks G >= 0"]
     assert iv.inadmissible_constants("C_M", {"K_n^M": -2.0, "K_s^M": 1.0, "K_ns^M": 0.0}) == ["K_n^M = -2 breaks K_n > 0"]
@@ -583,7 +583,7 @@ def test_fabric_dicts_are_read_key_by_key_and_refused_in_these_words():
     np.testing.assert_array_equal(iv.model_matrix("A", c, part, "measured"), iv.model_matrix("A", c, full, "measured"))
     d = fab.to_dict()
     cases = [(dict(d, N_p=0.0), "fabric['N_p'] must be positive and finite, got 0.0"),
-             (dict(d, harmonics=[1.0]), f"fabric['harmonics'] must be a dict with keys {iv.HARMONIC_KEYS}"),
+             (dict(d, harmonics=[1.0]), f"fabric['harmonics'] must be a dict with keys {notation.HARMONIC_KEYS}"),
              (dict(d, harmonics_l2={"a2": "x"}), "fabric['harmonics_l2']['a2'] must be a number, got 'x'"),
              (dict(d, harmonics_l4={"b6": float("inf")}), "fabric['harmonics_l4']['b6'] is not finite")]
     for f, words in cases:

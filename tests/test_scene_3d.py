@@ -199,7 +199,7 @@ def test_invert_cli_on_an_fcc_crystal(capsys):
     assert set(out["inversions"]["A"]["constants"]) == {"K_n^g", "K_s^g", "G", "G_t"}
     assert main(["invert", "--assembly", "fcc:1:1:1", "--density", "measured"]) == 0
     text = capsys.readouterr().out
-    assert "3-D: invert_3d" in text and "relative residual" in text
+    assert "3-D spheres: C_M 6x6" in text and "relative residual" in text
     line = next(x for x in text.splitlines() if x.strip().startswith("G_t"))
     assert line.rstrip().endswith("kN mm")
     kn = next(x for x in text.splitlines() if x.strip().startswith("K_n^M"))

@@ -656,7 +656,7 @@ def test_noisy_inversion_error_bounded_by_condition_number(tri64, kind, density)
     when everything is determined, for the raw design (``cond_unscaled``) with the raw constants."""
     fab = fabric_of(tri64)
     true = np.array({"C_M": (17.5, 8.75, 1.5), "C_m": (17.5, 8.75, 1.5), "A": (17.5, 8.75, 1.5, 0.02)}[kind])
-    names = NAMES[kind]
+    names = NAMES[2][kind]
     exact = model_matrix(kind, true, fab, density)
     probe = invert(exact, kind, fab, density)
     det = np.array([n not in probe.undetermined for n in names])

@@ -9,7 +9,7 @@ constants with residuals, condition numbers and the undetermined constants
 
 Spheres (a 3-D assembly, e.g. ``--assembly fcc:2:2:2``, or the JSON of ``grainmech identify`` on
 one, recognised by its 3-D fabric): the same constants are identified (``k_ns`` does not exist
-in 3-D; ``G = G_t = 0``) and inverted by ``grainmech.runtime.continuum.invert_3d``:
+in 3-D; ``G = G_t = 0``) and inverted by ``grainmech.runtime.continuum.invert`` (the 3-D tables of ``continuum.models``):
 ``C_M`` [6, 6] -> ``K_n^M, K_s^M``, ``C_m`` [9, 9] -> ``K_n^m, K_s^m``, ``A`` [27, 27] ->
 ``K_n^g, K_s^g, G, G_t``, with the same diagnostics and explanations as in 2-D.
 
@@ -30,7 +30,7 @@ from grainmech.derive import notation
 
 #: K in kN/mm; G (and G_t in 3-D) in kN mm (A in kN = G l^2 N_p with l^2 N_p = sum |l|^2 / V, V = area x 1 mm)
 UNITS = {"K": "kN/mm", "G": "kN mm"}
-#: keys of a 3-D fabric (``invert_3d.Fabric3D.to_dict()``), by which a --tensors file is recognised as 3-D
+#: keys of a 3-D fabric (``contacts.Fabric3D.to_dict()``), by which a --tensors file is recognised as 3-D
 FABRIC_3D_KEYS = ("N_p", "l2N_p", "l4N_p", "coeffs_l2", "coeffs_l4")
 #: the assumed grain-pair constants of --assembly (the paper's runs)
 SIMULATED = {"K_n": 17.5, "K_s": 8.75, "K_ns": 0.0, "G": 0.0, "G_t": 0.0}
@@ -147,12 +147,7 @@ def run(args) -> int:
         data = _load_tensors(args.tensors)
         source = args.tensors
     three = _is_3d(data, source)
-    if three:
-        from grainmech.runtime.continuum import invert_3d as iv3
-
-        fabric = _fabric_3d(data["fabric"], source)
-    else:
-        fabric = iv.as_fabric(data["fabric"])
+    fabric = _fabric_3d(data["fabric"], source) if three else iv.as_fabric(data["fabric"])
     tensors = {}
     for k in notation.TENSORS:
         if data.get(k) is not None:
@@ -160,17 +155,14 @@ def run(args) -> int:
                 tensors[k] = np.asarray(data[k], dtype=float)
             except (TypeError, ValueError):
                 raise ValueError(f"{source}: {k} is not a numeric matrix") from None
-    if three:
-        inversions = {k: iv3.invert(M, k, fabric, args.density, fit_anyway=args.fit_anyway) for k, M in tensors.items()}
-    else:
-        inversions = iv.invert_all(tensors, fabric, args.density, fit_anyway=args.fit_anyway)
+    inversions = iv.invert_all(tensors, fabric, args.density, fit_anyway=args.fit_anyway)   # the fabric's dimension
     if args.json:
         out = {"source": source, "density": args.density, "dim": 3 if three else 2,
                "inversions": {k: v.to_dict() for k, v in inversions.items()}}
         print(json.dumps(out, indent=2, allow_nan=False))
         return 0
     lines = [f"grain-pair constants from {source}; density: {args.density}"
-             + (" (3-D: invert_3d, C_M 6x6, C_m 9x9, A 27x27)" if three else ""), ""]
+             + (" (3-D spheres: C_M 6x6, C_m 9x9, A 27x27)" if three else ""), ""]
     lines += [f"note: {x}" for x in LEGEND] + [""]
     for kind, inv in inversions.items():
         lines.append(f"{kind}  (fit on {inv.n_entries} entries, subspace {inv.subspace})")
@@ -206,8 +198,8 @@ def _is_3d(data: dict, source: str) -> bool:
 
 
 def _fabric_3d(f: dict, source: str):
-    """``invert_3d.Fabric3D`` from its ``to_dict()`` (every key checked; a ValueError names the file)."""
-    from grainmech.runtime.continuum.invert_3d import Fabric3D
+    """``contacts.Fabric3D`` from its ``to_dict()`` (every key checked; a ValueError names the file)."""
+    from grainmech.runtime.mechanics.contacts import Fabric3D
 
     missing = [k for k in FABRIC_3D_KEYS if k not in f]
     if missing:

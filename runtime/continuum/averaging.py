@@ -176,15 +176,17 @@ def _null_description(null: np.ndarray, dim: int) -> str:
     return f"null space of dimension {null.shape[1]} spanned by " + ", ".join(vecs)
 
 
-def vrh(matrix, kind: str, n_angles: int | None = None, rcond: float = 1e-10, *, dim: int = 2) -> VRH:
+def vrh(matrix, kind: str, n_angles: int | None = None, rcond: float = 1e-10, *, dim: int | None = None) -> VRH:
     """Voigt, Reuss and Hill rotation averages of ``matrix`` (Section 4.2).
 
     ``kind`` is "C_M" (Voigt matrix, strain with engineering shears; averaged as its
     minor-symmetric full tensor), "C_m" or "A" in the matrix forms of ``grainmech.derive.notation``
-    for dimension ``dim``.  2-D: exact for ``n_angles >= r + 1`` (default ``r + 2``; ``r`` = 4 or
+    for dimension ``dim`` (default: the one the matrix's shape names, ``notation.dim_of_matrix``;
+    a ``dim`` given must agree with it).  2-D: exact for ``n_angles >= r + 1`` (default ``r + 2``; ``r`` = 4 or
     6); 3-D: exact by projection (``n_angles`` must be None).  See the module docstring for the
     treatment of singular tensors.
     """
+    dim = _check_dim(notation.dim_of_matrix(matrix, kind) if dim is None else dim)
     T = to_full(matrix, kind, dim)
     if dim == 2:
         n = so2.check_angles(T.ndim, n_angles)
@@ -217,6 +219,6 @@ def vrh(matrix, kind: str, n_angles: int | None = None, rcond: float = 1e-10, *,
                asymmetry=info["asymmetry"], n_angles=n, isotropic=iso, note=" ".join(parts))
 
 
-def vrh_all(tensors: dict, rcond: float = 1e-10, *, dim: int = 2) -> dict[str, VRH]:
+def vrh_all(tensors: dict, rcond: float = 1e-10, *, dim: int | None = None) -> dict[str, VRH]:
     """:func:`vrh` for each of "C_M", "C_m", "A" present (and not None) in ``tensors``."""
     return {k: vrh(tensors[k], k, rcond=rcond, dim=dim) for k in notation.TENSORS if tensors.get(k) is not None}

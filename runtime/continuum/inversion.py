@@ -4,7 +4,7 @@ The closed forms of eqs. (29)-(31) (``generated/``) are linear in the grain-pair
 a measured tensor ``M`` (a unit cell's, or an RVE's from ``grainmech.runtime.continuum.averaging``)
 gives them by linear least squares on a design matrix whose columns are the closed forms at unit
 constants.  What is per dimension is the :class:`Model`: the constants' names, the closed forms
-at given constants (``grainmech.runtime.continuum.invert`` in 2-D, ``invert_3d`` in 3-D), the
+at given constants (the tables of ``grainmech.runtime.continuum.models``), the
 fabric type and the admissibility rule; this module is the driver they share.
 
 Fit and weighting.  The data matrix is symmetrised, ``(M + M^T)/2`` (the model is

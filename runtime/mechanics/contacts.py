@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -134,10 +134,13 @@ def _harmonics(theta: np.ndarray, w: np.ndarray) -> dict:
     return out
 
 
-def fabric(contacts: Contacts, area: float) -> Fabric:
-    """Fabric measures of a 2-D contact list in a cell of the given area (mm^2)."""
-    if contacts.dim != 2:
-        raise ValueError("fabric() measures 2-D contacts; the 3-D fabric is grainmech.runtime.continuum.averaging_3d")
+def fabric(contacts: Contacts, measure: float):
+    """Fabric of a contact list in a cell of the given ``measure``: the area (mm^2) in 2-D, a
+    :class:`Fabric`; the volume (mm^3) in 3-D, a :class:`Fabric3D` (:func:`fabric_from_branches`).
+    The dimension is the contacts' own."""
+    if contacts.dim == 3:
+        return fabric_from_branches(contacts.l, measure)
+    area = measure
     L2 = np.sum(contacts.l**2, axis=1)
     theta = np.arctan2(contacts.l[:, 1], contacts.l[:, 0])
     return Fabric(
@@ -148,6 +151,72 @@ def fabric(contacts: Contacts, area: float) -> Fabric:
         harmonics_l2=_harmonics(theta, L2),
         harmonics_l4=_harmonics(theta, L2**2),
     )
+
+
+def coefficient_names() -> tuple[str, ...]:
+    """The names of the spherical-harmonic coefficients of a 3-D fabric (``harmonics_3d.COEFFICIENTS``)."""
+    from grainmech.generated import harmonics_3d
+
+    return harmonics_3d.COEFFICIENTS
+
+
+@dataclass(frozen=True)
+class Fabric3D:
+    """Fabric of a 3-D assembly: ``N_p`` contacts per volume, ``l2N_p = sum |l|^2 / V``,
+    ``l4N_p = sum |l|^4 / V``, and the harmonic coefficients ``a_lm`` (names of
+    ``harmonics_3d.COEFFICIENTS``) of the contact directions weighted by |l|^2 and |l|^4."""
+
+    N_p: float
+    l2N_p: float
+    l4N_p: float
+    coeffs_l2: dict = field(default_factory=dict)
+    coeffs_l4: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for k in ("N_p", "l2N_p", "l4N_p"):
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"Fabric3D.{k} must be positive and finite, got {v!r}")
+        names = set(coefficient_names())
+        for k in ("coeffs_l2", "coeffs_l4"):
+            c = getattr(self, k)
+            bad = sorted(set(c) - names)
+            if bad:
+                raise ValueError(f"Fabric3D.{k}: unknown coefficients {bad} (expected names like a2_m1)")
+            if not all(np.isfinite(float(v)) for v in c.values()):
+                raise ValueError(f"Fabric3D.{k} has non-finite coefficients")
+
+    def to_dict(self) -> dict:
+        return {"N_p": self.N_p, "l2N_p": self.l2N_p, "l4N_p": self.l4N_p,
+                "coeffs_l2": dict(self.coeffs_l2), "coeffs_l4": dict(self.coeffs_l4)}
+
+
+def fabric_from_branches(branches, volume: float) -> Fabric3D:
+    """:class:`Fabric3D` of contacts with branch vectors ``branches`` [n, 3] in a volume ``volume``.
+
+    Each contact is counted once; its direction and the opposite one give the same even harmonics,
+    so the sign of a branch vector does not matter.  ``a_lm = sum w Y_lm(n) / sum w`` with
+    ``w = |l|^2`` (resp. ``|l|^4``): then ``l2N_p <f>_xi = sum |l|^2 f(n) / V`` for every
+    polynomial ``f`` of degree <= 6 that eqs. (29)-(31) average."""
+    from grainmech.generated import harmonics_3d
+
+    L = np.asarray(branches, dtype=float)
+    if L.ndim != 2 or L.shape[1] != 3 or L.shape[0] == 0:
+        raise ValueError(f"branches must be a non-empty [n, 3] array, got shape {L.shape}")
+    if not np.all(np.isfinite(L)):
+        raise ValueError("branches has non-finite entries")
+    if not (np.isfinite(volume) and volume > 0):
+        raise ValueError(f"volume must be positive and finite, got {volume!r}")
+    r2 = np.einsum("ij,ij->i", L, L)
+    if np.any(r2 == 0):
+        raise ValueError(f"branch vector {int(np.argmin(r2))} has zero length")
+    n = L / np.sqrt(r2)[:, None]
+    Y = harmonics_3d.Y(n[:, 0], n[:, 1], n[:, 2])
+    names = harmonics_3d.COEFFICIENTS
+    c2 = r2 @ Y / r2.sum()
+    c4 = (r2**2) @ Y / (r2**2).sum()
+    return Fabric3D(N_p=len(L) / volume, l2N_p=float(r2.sum() / volume), l4N_p=float((r2**2).sum() / volume),
+                    coeffs_l2=dict(zip(names, map(float, c2))), coeffs_l4=dict(zip(names, map(float, c4))))
 
 
 def coordination(contacts: Contacts, n_grains: int, active: np.ndarray | None = None) -> np.ndarray:

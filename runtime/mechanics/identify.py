@@ -31,7 +31,7 @@ Spheres (a 3-D assembly; conventions "3-D discrete model"): the same call with
 an error) returns ``C_M`` [6, 6] over ``(11, 22, 33, 23, 13, 12)`` acting on
 ``(e11, e22, e33, 2 e23, 2 e13, 2 e12)``, ``C_m`` [9, 9] over ``(11, 22, 33, 23,
 13, 12, 32, 31, 21)``, ``A`` [27, 27] over ``111..333``; ``V`` is the cell volume,
-the fabric a :class:`grainmech.runtime.continuum.invert_3d.Fabric3D`.  With ``G =
+the fabric a :class:`grainmech.runtime.mechanics.contacts.Fabric3D`.  With ``G =
 G_t = 0``, ``A`` sees only the 18 combinations of ``psi_ij,k`` symmetric in
 ``(j, k)``: 171 independent entries.
 """
@@ -295,11 +295,6 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
     diag["solver"] = sorted({f.solver for f in cache.factors if f.n}) or ["none (no free DOFs)"]
     diag["factor_seconds"] = float(sum(f.seconds for f in cache.factors))
     diag["seconds"] = time.perf_counter() - t_start
-    if dim == 3:
-        from grainmech.runtime.continuum.invert_3d import fabric_from_branches
-
-        fab = fabric_from_branches(system.contacts.l, assembly.volume)
-    else:
-        fab = measure_fabric(system.contacts, assembly.area)
+    fab = measure_fabric(system.contacts, assembly.volume)     # the area in 2-D (thickness 1 mm), the volume in 3-D
     return Identification(C_M=results["C_M"], C_m=results["C_m"], A=results["A"], fabric=fab,
                           diagnostics=diag, bc=bc, method=method)

@@ -248,10 +248,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
     st = clock.by_name["VRH rotation average (Section 4.2)"]
     hill = None
     if st.status == "run":
-        if scene.dim == 3:
-            from grainmech.runtime.continuum.averaging_3d import vrh
-        else:
-            from grainmech.runtime.continuum.averaging import vrh
+        from grainmech.runtime.continuum.averaging import vrh      # the dimension is the tensors' own
 
         st = clock.start(st.name)
         avg = {t: vrh(M, t) for t, M in primary.items()}
@@ -270,12 +267,8 @@ def run_scene(scene: Scene, progress=None) -> dict:
         st = clock.start(st.name)
         fab = fabric if fabric is not None else _closed_fabric(scene)
         source = hill if (ident is not None and _invert_hill(scene)) else primary
-        if scene.dim == 3:
-            res = scene_3d.invert_scene_3d(source, fab, scene.invert.density)
-            models = scene_3d.model_tensors_3d(res, fab, scene.invert.density)
-        else:
-            res = inv.invert_all(source, fab, scene.invert.density)
-            models = inv.model_tensors(res, fab)
+        res = inv.invert_all(source, fab, scene.invert.density)      # the dimension is the fabric's
+        models = inv.model_tensors(res, fab)
         model = {t: check_finite(t, M, scene, "model (inverted constants)") for t, M in models.items()}
         clock.stop(st)
         result["inversion"] = {t: dict(r.to_dict(), model=_matrix_doc(t, model[t])) for t, r in res.items()}

@@ -7,12 +7,12 @@ runs the same chain as a 2-D one (conventions, "Three dimensions" and "3-D discr
   ``grainmech.runtime.mechanics.identify`` (6 DOF per sphere; ``G_t`` the twisting stiffness,
   no ``k_ns``);
 * the closed forms of eqs. (29)-(31) on the sphere with the measured fabric
-  (:class:`~grainmech.runtime.continuum.invert_3d.Fabric3D`): ``generated/closed_forms_3d.py``
+  (:class:`~grainmech.runtime.mechanics.contacts.Fabric3D`): ``generated/closed_forms_3d.py``
   for the isotropic density ``xi = 1/(4 pi)``, ``generated/harmonics_3d.py`` with the measured
   spherical-harmonic coefficients (weighted by ``|l|^2``: C^M, C^m, A^u; by ``|l|^4``: A^g, the
   weights with which the closed forms reproduce the affine tensors exactly);
-* the exact SO(3) Voigt / Reuss / Hill averages (``averaging_3d.vrh``) and the least-squares
-  inversion to ``K_n, K_s`` (C^M, C^m) and ``K_n^g, K_s^g, G, G_t`` (A) (``invert_3d``).
+* the exact SO(3) Voigt / Reuss / Hill averages (``averaging.vrh``) and the least-squares
+  inversion to ``K_n, K_s`` (C^M, C^m) and ``K_n^g, K_s^g, G, G_t`` (A) (``invert``).
 
 The step names are those of :func:`grainmech.runtime.scenes.plan.plan`, so
 :func:`grainmech.runtime.scenes.execute.run_scene` runs either plan.
@@ -128,51 +128,16 @@ def plan_3d(scene: Scene) -> list[Step]:
         s.append(Step("VRH rotation average (Section 4.2)", "skip", "[average] vrh = false"))
     else:
         s.append(Step("VRH rotation average (Section 4.2)", "run", "exact SO(3) Voigt, Reuss, Hill "
-                      "(averaging_3d) of the identified unit-cell tensors: " + ", ".join(wanted)))
+                      "(averaging) of the identified unit-cell tensors: " + ", ".join(wanted)))
     if not scene.invert.enabled:
         s.append(Step("invert to grain-pair constants (Section 4.3)", "skip", "[invert] enabled = false"))
     else:
+        from grainmech.runtime.continuum.invert import names
+
         src = "Hill averages" if _invert_hill(scene) else "identified unit-cell tensors"
         s.append(Step("invert to grain-pair constants (Section 4.3)", "run",
-                      f"least squares (invert_3d) on the {src}, density = {scene.invert.density}: "
-                      + ", ".join(f"{t} -> {', '.join(_names(t))}" for t in wanted)))
+                      f"least squares (invert) on the {src}, density = {scene.invert.density}: "
+                      + ", ".join(f"{t} -> {', '.join(names(t, 3))}" for t in wanted)))
     s.append(Step("write outputs", "run", f"{', '.join(scene.output.formats)} into {scene.output.dir} "
                   "(written into a new folder beside it, then swapped in whole: old or new, never mixed)"))
     return s
-
-
-#: the constants ``invert_3d.invert`` fits to each 3-D tensor (conventions, "Averaging and inversion in 3-D")
-NAMES_3D = {"C_M": ("K_n^M", "K_s^M"), "C_m": ("K_n^m", "K_s^m"), "A": ("K_n^g", "K_s^g", "G", "G_t")}
-
-
-def _names(kind: str) -> tuple[str, ...]:
-    return NAMES_3D[kind]
-
-
-def invert_scene_3d(tensors: dict, fabric, density: str) -> dict:
-    """``invert_3d.invert`` of each tensor (``{kind: matrix}``): ``{kind: Inversion}``."""
-    from grainmech.runtime.continuum.invert_3d import invert
-
-    return {k: invert(M, k, fabric, density) for k, M in tensors.items()}
-
-
-def model_tensors_3d(inversions: dict, fabric, density: str) -> dict[str, np.ndarray]:
-    """The closed forms at the inverted constants (minimum-norm; projected where the fit was): the
-    model tensor the fit's residual is measured against."""
-    if density == "isotropic":
-        from grainmech.generated import closed_forms_3d as mod
-    else:
-        from grainmech.generated import harmonics_3d as mod
-    h2, h4 = ((dict(fabric.coeffs_l2), dict(fabric.coeffs_l4)) if density == "measured" else ({}, {}))
-    out = {}
-    for kind, inv in inversions.items():
-        x = [float(inv.min_norm[n]) for n in NAMES_3D[kind]]
-        if kind == "A":
-            M = (np.asarray(mod.A_g(x[0], x[1], 1.0, fabric.l4N_p, **h4))
-                 + np.asarray(mod.A_u(x[2], x[3], 1.0, fabric.l2N_p, **h2)))
-        else:
-            M = np.asarray(getattr(mod, kind)(x[0], x[1], 1.0, fabric.l2N_p, **h2))
-        if inv.projector is not None:
-            M = inv.projector @ M @ inv.projector
-        out[kind] = M
-    return out
