@@ -98,7 +98,7 @@ shape ``np.broadcast(*arguments).shape + shape``: ``C_M`` [..., 6, 6] (Voigt ord
 K_ij = k_n n_i n_j + k_s (delta_ij - n_i n_j) (no k_ns in 3-D: ``grainmech.derive.tensors_3d``), the
 rotational stiffness G_pq = G (delta_pq - n_p n_q) + G_t n_p n_q.""",
 }
-#: The comment on ``_CHUNK`` in a module, per kernel layout.
+#: The comment on ``CHUNK`` in a module, per kernel layout.
 CHUNK_DOC = {
     "entries": "#: Sets per chunk: each function evaluates its batch in chunks of this many parameter sets, so\n"
                "#: the common subexpressions stay in cache (a whole 1e6-set batch makes every one a 8 MB array).",
@@ -164,7 +164,7 @@ class ModuleSpec:
     param_default: str | None = None
 
 
-def _entries(a) -> tuple[tuple[tuple[int, ...], sp.Expr], ...]:
+def matrix_entries(a) -> tuple[tuple[tuple[int, ...], sp.Expr], ...]:
     arr = np.asarray(a, dtype=object) if not isinstance(a, sp.MatrixBase) else np.array(a.tolist(), dtype=object)
     out = []
     for idx in np.ndindex(arr.shape):
@@ -204,7 +204,7 @@ def _kwargs(f: FunctionSpec, spec: ModuleSpec) -> list[dict]:
     return []
 
 
-def _print_function(f: FunctionSpec, spec: ModuleSpec, printer: GrainmechPrinter, kernel: str = "entries") -> _Printed:
+def print_function(f: FunctionSpec, spec: ModuleSpec, printer: GrainmechPrinter, kernel: str = "entries") -> _Printed:
     exprs = [bessel_to_ive(e) for _, e in f.entries]
     free = set().union(*(e.free_symbols for e in exprs)) if exprs else set()
     uses_harmonics = any(s in free for s in FOURIER_SYMBOLS)
@@ -232,7 +232,7 @@ def _print_function(f: FunctionSpec, spec: ModuleSpec, printer: GrainmechPrinter
     return out
 
 
-def _environment() -> Environment:
+def environment() -> Environment:
     return Environment(loader=PackageLoader("grainmech.derive", "templates"), undefined=StrictUndefined,
                        keep_trailing_newline=True)
 
@@ -271,7 +271,7 @@ def template_source(name: str = TEMPLATE) -> str:
     """The source of ``templates/NAME`` and of the templates it imports (part of every module's inputs hash)."""
     from jinja2 import meta
 
-    env = _environment()
+    env = environment()
     source = env.loader.get_source(env, name)[0]
     parts = [source] + [template_source(ref) for ref in sorted(meta.find_referenced_templates(env.parse(source)))]
     return "\n".join(parts)
@@ -318,12 +318,12 @@ def check_module_name(name: str) -> str:
 def render(spec: ModuleSpec) -> str:
     """The text of one generated module, 2-D or 3-D (compiled once here, so a broken module is never written)."""
     _check_project_text(spec)
-    env = _environment()
+    env = environment()
     template = env.get_template(TEMPLATE)
     kernel = KERNELS[spec.dim]
     printer = GrainmechPrinter()
     printer.require(*_TEMPLATE_NUMPY[kernel])
-    functions = [_print_function(f, spec, printer, kernel) for f in spec.functions]
+    functions = [print_function(f, spec, printer, kernel) for f in spec.functions]
     by_name = {f.name: f for f in functions}
     reshapes = [{"name": name, "target": target, "args": by_name[target].args, "kwargs": by_name[target].kwargs,
                  "shape": (spec.dim,) * 6, "rows": spec.dim ** 3, "dim": spec.dim, "doc": spec.extra["docs"][name]}

@@ -12,7 +12,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 from grainmech.derive import tensors
-from grainmech.derive.codegen import PACKAGE_COMMAND, FunctionSpec, ModuleSpec, _entries, render
+from grainmech.derive.codegen import PACKAGE_COMMAND, FunctionSpec, ModuleSpec, matrix_entries, render
 
 ARGS_K = ("k_n", "k_s", "k_ns", "l", "N_p")
 ARGS_U = ("G", "l", "N_p")
@@ -40,13 +40,13 @@ def function_specs(cf: tensors.ClosedForms) -> tuple[FunctionSpec, ...]:
              ("A_g", ARGS_K, mats["A_g"], (8, 8)), ("A_u", ARGS_U, mats["A_u"], (8, 8)),
              ("C_M_tensor", ARGS_K, cf.C_tensor, (2,) * 4),
              ("A_g_tensor", ARGS_K, cf.A_g_tensor, (2,) * 6), ("A_u_tensor", ARGS_U, cf.A_u_tensor, (2,) * 6)]
-    specs = [FunctionSpec(name, FUNCTION_DOCS[name], args, shape, _entries(a)) for name, args, a, shape in parts]
+    specs = [FunctionSpec(name, FUNCTION_DOCS[name], args, shape, matrix_entries(a)) for name, args, a, shape in parts]
     # pruned kernels: k_ns = 0 substituted before printing, so their terms are never computed
     kns = tensors.k_ns
     for name, a, shape in (("C_M", mats["C_M"], (3, 3)), ("C_m", mats["C_m"], (4, 4)), ("A_g", mats["A_g"], (8, 8))):
         pruned = a.subs(kns, 0)
         doc = FUNCTION_DOCS[name] + "\n\nPruned kernel: the same closed form with k_ns = 0 substituted (no k_ns terms)."
-        specs.append(FunctionSpec(f"{name}_no_kns", doc, ARGS_K0, shape, _entries(pruned)))
+        specs.append(FunctionSpec(f"{name}_no_kns", doc, ARGS_K0, shape, matrix_entries(pruned)))
     return tuple(specs)
 
 

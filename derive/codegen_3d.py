@@ -25,7 +25,7 @@ from functools import lru_cache
 import sympy as sp
 
 from grainmech.derive import codegen, sphere, tensors_3d
-from grainmech.derive.codegen import FunctionSpec, ModuleSpec, _entries, inputs_hash, render  # noqa: F401
+from grainmech.derive.codegen import FunctionSpec, ModuleSpec, matrix_entries, inputs_hash, render  # noqa: F401
 
 #: The template of every generated module (the 2-D one too).
 TEMPLATE = codegen.TEMPLATE
@@ -57,7 +57,7 @@ def function_specs(cf: tensors_3d.ClosedForms3D) -> tuple[FunctionSpec, ...]:
     parts = [("C_M", tensors_3d.ARGS_K, mats["C_M"], (6, 6)), ("C_m", tensors_3d.ARGS_K, mats["C_m"], (9, 9)),
              ("A_g", tensors_3d.ARGS_K, mats["A_g"], (27, 27)), ("A_u", tensors_3d.ARGS_U, mats["A_u"], (27, 27)),
              ("C_M_tensor", tensors_3d.ARGS_K, cf.C_tensor, (3,) * 4)]
-    return tuple(FunctionSpec(name, DOCS[name], args, shape, _entries(a)) for name, args, a, shape in parts)
+    return tuple(FunctionSpec(name, DOCS[name], args, shape, matrix_entries(a)) for name, args, a, shape in parts)
 
 
 def Y_spec() -> FunctionSpec:

@@ -161,7 +161,7 @@ def _sources(name: str) -> tuple[list[str], list[dict], list[tuple[sp.Symbol, st
 
 def module_spec(command: str = "grainmech derive"):
     """The :class:`grainmech.derive.codegen.ModuleSpec` of ``generated/dispersion_2d.py``."""
-    from grainmech.derive.codegen import FunctionSpec, ModuleSpec, _entries
+    from grainmech.derive.codegen import FunctionSpec, ModuleSpec, matrix_entries
 
     D = dynamical_matrices()
     functions, wrappers = [], {}
@@ -170,7 +170,7 @@ def module_spec(command: str = "grainmech derive"):
         used = D[name].free_symbols
         pairs = [(s, src) for s, src in pairs if s in used or s in (k1, k2, rho)]
         functions.append(FunctionSpec(name=name, doc=DOCS[name], args=tuple(str(s) for s, _ in pairs),
-                                      shape=D[name].shape, entries=_entries(D[name])))
+                                      shape=D[name].shape, entries=matrix_entries(D[name])))
         wrappers[name] = {"params": params, "checks": [dict(c, shape=list(c["shape"])) for c in checks],
                           "sources": [src for _, src in pairs]}
     title = "Plane-wave dispersion of the Cauchy, strain-gradient and micromorphic continua (Misra & Poorsolhjouy 2015)."
@@ -182,16 +182,16 @@ def module_spec(command: str = "grainmech derive"):
 
 def render() -> str:
     """The text of ``generated/dispersion_2d.py``: codegen's printer and hash, this module's template."""
-    from grainmech.derive.codegen import (CHUNK, GrainmechPrinter, _environment, _print_function, inputs_hash,
+    from grainmech.derive.codegen import (CHUNK, GrainmechPrinter, environment, print_function, inputs_hash,
                                           template_source)
 
     spec = module_spec()
-    env = _environment()
+    env = environment()
     template = env.get_template(TEMPLATE)
     source = template_source(TEMPLATE)  # with the templates it imports
     printer = GrainmechPrinter()
     printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod")
-    functions = [_print_function(f, spec, printer) for f in spec.functions]
+    functions = [print_function(f, spec, printer) for f in spec.functions]
     wrappers = {name: dict(w, checks=[dict(c, shape=tuple(c["shape"])) for c in w["checks"]])
                 for name, w in spec.extra["wrappers"].items()}
     return template.render(spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),

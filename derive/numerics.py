@@ -14,13 +14,13 @@ N_MAX = 2**20
 NUMERIC_RTOL = 1e-13
 
 
-def _check_order(order) -> int:
+def check_order(order) -> int:
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
         raise ValueError(f"harmonic order must be an integer >= 1, got {order!r}")
     return int(order)
 
 
-def _check_number(v, what: str) -> float:
+def check_number(v, what: str) -> float:
     """``v`` as a finite float; ValueError naming ``what`` (a density's parameter or coefficient) otherwise."""
     try:
         x = float(v)
@@ -53,7 +53,7 @@ def _trapezoid_once(f, N: int, order: int):
     return a, b, err
 
 
-def _trapezoid_harmonics(f, order: int, n: int | None):
+def trapezoid_harmonics(f, order: int, n: int | None):
     """Trapezoid rule for ``A0, a_m, b_m``: fixed ``n`` or doubled from :data:`N_START`."""
     if n is not None:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 4 * order + 4 or n % 2:
@@ -105,7 +105,7 @@ def von_mises_harmonics(kappa, t0, m: int = 2, order: int = 6) -> tuple[np.ndarr
     """
     if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
         raise ValueError(f"m must be an integer >= 1, got {m!r}")
-    order = _check_order(order)
+    order = check_order(order)
     kappa, t0 = np.broadcast_arrays(np.asarray(kappa, dtype=float), np.asarray(t0, dtype=float))
     if np.any(kappa < 0) or not np.all(np.isfinite(kappa)):
         raise ValueError("von Mises concentration kappa must be finite and >= 0")

@@ -51,7 +51,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-from grainmech.derive.numerics import _check_number
+from grainmech.derive.numerics import check_number
 
 #: Components of the contact normal n (eq. 17b); averages are linear functionals on their monomials.
 n1, n2, n3 = sp.symbols("n1 n2 n3", real=True)
@@ -76,8 +76,8 @@ COEFF_SYMBOLS: tuple[sp.Symbol, ...] = tuple(sp.Symbol(coefficient_name(l, m), r
 COEFF_NAMES: tuple[str, ...] = tuple(str(s) for s in COEFF_SYMBOLS)
 
 
-def _dfact(n: int) -> int:
-    return 1 if n <= 0 else n * _dfact(n - 2)
+def double_factorial(n: int) -> int:
+    return 1 if n <= 0 else n * double_factorial(n - 2)
 
 
 @lru_cache(maxsize=None)
@@ -85,7 +85,7 @@ def moment(a: int, b: int, c: int) -> sp.Rational:
     """Uniform average ``(1/4pi) int n1^a n2^b n3^c dOmega`` = (a-1)!!(b-1)!!(c-1)!!/(a+b+c+1)!! (even a, b, c)."""
     if a % 2 or b % 2 or c % 2:
         return sp.Integer(0)
-    return sp.Rational(_dfact(a - 1) * _dfact(b - 1) * _dfact(c - 1), _dfact(a + b + c + 1))
+    return sp.Rational(double_factorial(a - 1) * double_factorial(b - 1) * double_factorial(c - 1), double_factorial(a + b + c + 1))
 
 
 @lru_cache(maxsize=None)
@@ -202,7 +202,7 @@ def _eval_poly(p: sp.Poly, n: np.ndarray) -> np.ndarray:
     return out
 
 
-def _check_grid(n_theta: int = 96, n_phi: int = 192) -> np.ndarray:
+def check_grid(n_theta: int = 96, n_phi: int = 192) -> np.ndarray:
     th = (np.arange(n_theta) + 0.5) * np.pi / n_theta
     ph = np.arange(n_phi) * 2 * np.pi / n_phi
     T, P = np.meshgrid(th, ph, indexing="ij")
@@ -216,7 +216,7 @@ def check_nonnegative(d: SphereDensity, **params) -> None:
 
     A sampled check, not a proof (a dip narrower than the grid spacing, about 2 degrees, could
     pass); raises ValueError naming the lowest value found and where."""
-    grid = _check_grid()
+    grid = check_grid()
     xi = d.evaluate(grid, **params)
     k = int(np.argmin(xi))
     if xi[k] < -1e-12:
@@ -240,7 +240,7 @@ def from_harmonics(coeffs: dict, check: bool = True) -> SphereDensity:
     out, notes = {}, []
     for key, v in coeffs.items():
         lm = _parse_key(key)
-        val = v if isinstance(v, sp.Basic) else sp.Rational(repr(_check_number(v, f"coefficient {key!r}")))
+        val = v if isinstance(v, sp.Basic) else sp.Rational(repr(check_number(v, f"coefficient {key!r}")))
         if val != 0:
             out[lm] = val
     odd = sorted(lm for lm in out if lm[0] % 2)

@@ -20,7 +20,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-from grainmech.derive.sphere import (MAX_DEGREE, SphereDensity, Y_norm, Y_rational, _check_grid, _dfact,
+from grainmech.derive.sphere import (MAX_DEGREE, SphereDensity, Y_norm, Y_rational, check_grid, double_factorial,
                                      coefficient_name, phi, theta)
 
 #: Largest trigonometric degree of a user's xi that is reduced exactly (bounds the expansion's cost).
@@ -72,7 +72,7 @@ def _phi_integral(a: int, b: int) -> sp.Expr:
     """``int_0^2pi cos^a sin^b dphi`` = 2 pi (a-1)!!(b-1)!!/(a+b)!! for even a, b, else 0."""
     if a % 2 or b % 2:
         return sp.Integer(0)
-    return 2 * sp.pi * sp.Rational(_dfact(a - 1) * _dfact(b - 1), _dfact(a + b))
+    return 2 * sp.pi * sp.Rational(double_factorial(a - 1) * double_factorial(b - 1), double_factorial(a + b))
 
 
 def parse_density(text: str, normalize: bool = False) -> SphereDensity:
@@ -152,7 +152,7 @@ def parse_density(text: str, normalize: bool = False) -> SphereDensity:
 def _check_nonnegative_poly(poly: sp.Poly, A0: float, text: str) -> None:
     """xi >= 0 from the reduced polynomial itself (all degrees; no code is made from the text),
     at the grid of :func:`check_nonnegative`."""
-    grid = _check_grid()
+    grid = check_grid()
     th = np.arccos(np.clip(grid[:, 2], -1, 1))
     ph = np.arctan2(grid[:, 1], grid[:, 0])
     C, S, c, s = np.cos(th), np.sin(th), np.cos(ph), np.sin(ph)

@@ -89,7 +89,7 @@ def analyse_density(text: str, normalize: bool = False, report=None) -> UserDens
             raise ValueError(f"xi = {text!r} is negative at some angle for every value of ({', '.join(params)}) "
                              "(eq. 17a)")
         elif cond != sp.true:
-            notes.append(f"xi >= 0 (eq. 17a) only where {D._pretty(cond)}; the module does not check this")
+            notes.append(f"xi >= 0 (eq. 17a) only where {D.pretty(cond)}; the module does not check this")
     else:
         D.check_nonnegative(d)
     if report is not None:

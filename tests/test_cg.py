@@ -109,7 +109,7 @@ def test_condensation_with_an_iterative_solve_is_accurate_to_second_order(monkey
     approx = ex.condensation(s, e, f)
     err = np.abs(approx - exact).max() / np.abs(exact).max()
     # the first-order form X^T Y would be off by ~eps; the stationary one by ~eps^2 times the conditioning
-    Q = ex._Q(s, e)
+    Q = ex.imposed_loads(s, e)
     X = (s.B.T @ (s.D @ Q))[free]
     Y = f._solve(X)
     first_order = np.abs((Q.T @ (s.D @ Q) - X.T @ Y) / s.volume - exact).max() / np.abs(exact).max()
@@ -182,7 +182,7 @@ def test_two_level_preconditioned_cg_matches_spsolve_in_fewer_iterations():
     e = ex.make_experiment(s, "C_M", "periodic")
     free = s.dofs[~e.prescribed]
     K = s.S[free][:, free].tocsc()
-    b = (s.B.T @ (s.D @ ex._Q(s, e)))[free]
+    b = (s.B.T @ (s.D @ ex.imposed_loads(s, e)))[free]
     ref = Factor(K, "splu").solve(b)
     # CG runs on the Jacobi-scaled matrix, as in Factor: Ks = S K S, S = diag(K)^-1/2, x = S y
     sc = 1.0 / np.sqrt(K.diagonal())

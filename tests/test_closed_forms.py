@@ -454,9 +454,9 @@ def test_pruned_no_kns_kernels_match_quadrature_with_k_ns_zero(module):
 
 
 def test_batches_larger_than_a_chunk_match_quadrature_at_sampled_sets():
-    # the generated functions evaluate in chunks of _CHUNK sets: check sets on both sides of chunk edges
+    # the generated functions evaluate in chunks of CHUNK sets: check sets on both sides of chunk edges
     rng = np.random.default_rng(5)
-    n = 2 * four._CHUNK + 7
+    n = 2 * four.CHUNK + 7
     P = {k: rng.uniform(0.5, 2.0, n) for k in ("k_n", "k_s", "l", "N_p", "G")}
     P["k_ns"] = rng.uniform(-0.3, 0.3, n)
     h = {"a2": 0.2, "b2": -0.1, "a4": 0.05, "b4": 0.1, "a6": -0.05, "b6": 0.02}
@@ -464,7 +464,7 @@ def test_batches_larger_than_a_chunk_match_quadrature_at_sampled_sets():
     got = {"C_M": four.C_M(*K, **h), "C_m": four.C_m(*K, **h), "A_g": four.A_g(*K, **h),
            "A_u": four.A_u(P["G"], P["l"], P["N_p"], **h)}
     xi = fourier_density({2: (0.2, -0.1), 4: (0.05, 0.1), 6: (-0.05, 0.02)})
-    for i in (0, four._CHUNK - 1, four._CHUNK, 2 * four._CHUNK + 6):
+    for i in (0, four.CHUNK - 1, four.CHUNK, 2 * four.CHUNK + 6):
         ref = matrices(*quad_reference(xi, {k: float(v[i]) for k, v in P.items()}))
         for name in got:
             assert_close(got[name][i], ref[name], what=f"{name} set {i}")

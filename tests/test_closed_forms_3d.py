@@ -194,12 +194,12 @@ def test_isotropic_module_matches_quadrature():
 
 def test_generated_functions_broadcast_and_chunk():
     rng = np.random.default_rng(5)
-    n = 2 * harm._CHUNK + 52                   # three chunks, the last one partial
+    n = 2 * harm.CHUNK + 52                   # three chunks, the last one partial
     kn, ks, l, Np = rng.uniform(0.5, 2, (4, n))
     a = rng.uniform(-0.05, 0.05, n)
     out = harm.A_g(kn, ks, l, Np, a4_m2=a)
     assert out.shape == (n, 27, 27)
-    for k in (0, harm._CHUNK, n - 1):
+    for k in (0, harm.CHUNK, n - 1):
         close(out[k], harm.A_g(kn[k], ks[k], l[k], Np[k], a4_m2=a[k]), 1e-15)
     assert iso.C_M(np.ones((2, 3)), 0.5, 1.0, 1.0).shape == (2, 3, 6, 6)
 

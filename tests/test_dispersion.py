@@ -336,18 +336,18 @@ def test_solver_choice_and_its_refusal_without_scikit_sparse(monkeypatch):
     from grainmech.runtime.mechanics import factor
 
     monkeypatch.setattr(factor, "cholmod_available", lambda: False)
-    assert dsp._ShiftInvertFactor("auto").solver == "splu" and dsp._ShiftInvertFactor("splu").solver == "splu"
+    assert dsp.ShiftInvertFactor("auto").solver == "splu" and dsp.ShiftInvertFactor("splu").solver == "splu"
     with pytest.raises(ValueError, match=r"^solver='cholmod' needs scikit-sparse \(sksparse\.cholmod\), which is not "
                                          r"importable; use solver='splu' or 'auto'$"):
-        dsp._ShiftInvertFactor("cholmod")
+        dsp.ShiftInvertFactor("cholmod")
     with pytest.raises(ValueError, match=r"^unknown solver 'lapack'; expected 'auto', 'splu' or 'cholmod'$"):
-        dsp._ShiftInvertFactor("lapack")
+        dsp.ShiftInvertFactor("lapack")
     monkeypatch.setattr(factor, "cholmod_available", lambda: True)
-    assert dsp._ShiftInvertFactor("auto").solver == "cholmod" and dsp._ShiftInvertFactor("cholmod").solver == "cholmod"
-    assert dsp._ShiftInvertFactor("splu").solver == "splu"                   # asked for, not auto-chosen
+    assert dsp.ShiftInvertFactor("auto").solver == "cholmod" and dsp.ShiftInvertFactor("cholmod").solver == "cholmod"
+    assert dsp.ShiftInvertFactor("splu").solver == "splu"                   # asked for, not auto-chosen
     dense = dispersion(paper_assembly("A"), [[0.3, 0.1]], k_n=KN, k_s=KS, n_branches=2).diagnostics
     assert dense["solver"] is None and dense["symbolic_analyses"] is None     # the dense path makes no factor
-    f = dsp._ShiftInvertFactor("cholmod")
+    f = dsp.ShiftInvertFactor("cholmod")
     assert f.n_analyses == 0 and f._pattern is None and f._symbolic is None
     # the sparse path with the default solver (auto) runs where scikit-sparse is absent
     monkeypatch.setattr(factor, "cholmod_available", lambda: False)
@@ -497,11 +497,11 @@ def test_modes_are_kept_by_default_up_to_the_documented_entry_count(monkeypatch)
 def test_a_non_finite_eigenvalue_is_an_error_naming_omega_squared(monkeypatch):
     import grainmech.runtime.mechanics.dispersion as dm
 
-    real = dm._dense
+    real = dm.dense_eigen
 
     def poisoned(Kt, nb):
         w, V = real(Kt, nb)
         return np.r_[w[:-1], np.nan], V
-    monkeypatch.setattr(dm, "_dense", poisoned)
+    monkeypatch.setattr(dm, "dense_eigen", poisoned)
     with pytest.raises(FloatingPointError, match=r"^the dispersion eigenproblem returned non-finite omega\^2$"):
         dispersion(paper_assembly("B"), direction(0.0, 1.0, 2), k_n=KN, k_s=KS, n_branches=2)

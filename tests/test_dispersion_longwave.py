@@ -263,16 +263,16 @@ def test_k_ns_and_G_reach_the_expansion_against_a_fit_of_exact_branches():
 
 
 def test_R0_is_real_in_real_out_and_solves_only_the_columns_that_do_not_vanish():
-    """``_Expansion.R0`` against a dense ``R_0`` (the pseudo-inverse of ``K(0)`` between the projections that
+    """``Expansion.R0`` against a dense ``R_0`` (the pseudo-inverse of ``K(0)`` between the projections that
     remove ``M E`` and the mass-weighted mean translation): a real block gives a real block, a complex one
     is solved as its real and imaginary parts, and a column (or part) that is zero costs no solve."""
     from grainmech.runtime.mechanics import experiments as ex
-    from grainmech.runtime.mechanics.longwave import _Expansion
+    from grainmech.runtime.mechanics.longwave import Expansion
 
     asm = tridisperse(32, 5, overlap=1e-2)
     bs = bloch_system(asm, k_n=KN, k_s=KS, k_ns=3.0, G=0.2)
     exp = ex.make_experiment(bs.system, "C_M", "periodic")
-    x = _Expansion(bs, ex.FactorCache(bs.system, "splu").get(exp), ~exp.prescribed)
+    x = Expansion(bs, ex.FactorCache(bs.system, "splu").get(exp), ~exp.prescribed)
     M = bs.mass
     Pr = np.eye(bs.n_dofs) - (M[:, None] * x.E) @ x.E.T / x.m
     R0 = Pr.T @ np.linalg.pinv(bs.K(np.zeros(2)).toarray().real) @ Pr

@@ -67,9 +67,9 @@ def test_cli_dispersion_json_and_errors(capsys, tmp_path):
 def test_benchmark_measurement_on_a_small_supercell():
     """The benchmark's measurement routine (runtime.bench.dispersion) on a tiled B: keys, sparse branches."""
     from grainmech.runtime.assembly import tile
-    from grainmech.runtime.bench.dispersion import _measure
+    from grainmech.runtime.bench.dispersion import measure
 
-    r = _measure(tile(paper_assembly("B"), 3, 3), n_k=2, repeats=1)
+    r = measure(tile(paper_assembly("B"), 3, 3), n_k=2, repeats=1)
     assert r["n_grains"] == 63 and r["n_wavevectors"] == 2
     assert r["per_wavevector_s"] > 0 and r["ratio"] > 0
     assert r["omega_min_max"][0] > 0          # k != 0 in the benchmark's wave vectors

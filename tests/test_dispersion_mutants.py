@@ -44,9 +44,9 @@ def test_cholmod_factor_is_analysed_again_for_each_new_pattern():
     import pytest
 
     pytest.importorskip("sksparse.cholmod")
-    from grainmech.runtime.mechanics.dispersion import _ShiftInvertFactor
+    from grainmech.runtime.mechanics.dispersion import ShiftInvertFactor
 
-    f = _ShiftInvertFactor("cholmod")
+    f = ShiftInvertFactor("cholmod")
     b = np.arange(1.0, 41.0) + 1j
     for A in (_hermitian_pd(40, 1), _hermitian_pd(40, 2), _hermitian_pd(40, 3, [(0, 5)]),
               _hermitian_pd(40, 4, [(0, 5), (3, 30)])):
@@ -62,7 +62,7 @@ def test_a_cholmod_factor_that_does_not_solve_its_matrix_is_refused(monkeypatch)
     import pytest
 
     cholmod = pytest.importorskip("sksparse.cholmod")
-    from grainmech.runtime.mechanics.dispersion import _ShiftInvertFactor
+    from grainmech.runtime.mechanics.dispersion import ShiftInvertFactor
 
     real_analyze = cholmod.analyze
 
@@ -79,4 +79,4 @@ def test_a_cholmod_factor_that_does_not_solve_its_matrix_is_refused(monkeypatch)
     monkeypatch.setattr(cholmod, "analyze", lambda A, **kw: Off(real_analyze(A, **kw)))
     with pytest.raises(FloatingPointError, match=r"CHOLMOD factorisation of K\(k\) - sigma I solves with "
                                                  r"relative residual 1\.0e-06; use solver='splu'"):
-        _ShiftInvertFactor("cholmod")(_hermitian_pd(40, 1))
+        ShiftInvertFactor("cholmod")(_hermitian_pd(40, 1))

@@ -145,21 +145,21 @@ def test_null_mode_positions_by_hand():
     K = sp.lil_matrix((5, 5))
     K.setdiag(1.0)
     K[1, 3] = K[3, 1] = 1.0
-    assert list(factor._null_mode(K.tocsc())) == [1, 3]
+    assert list(factor.null_mode(K.tocsc())) == [1, 3]
     # a null DOF of a large stiffness: eps is relative to the largest diagonal entry
     K2 = sp.diags([1e6, 1e6, 0.0, 1e6]).tocsc()
-    assert list(factor._null_mode(K2)) == [2]
+    assert list(factor.null_mode(K2)) == [2]
     # and at a tiny stiffness scale (1e-9): a shift of 1e-8 absolute, or 1e-8 / 1e-9, would swamp K itself
-    assert list(factor._null_mode(1e-9 * K.tocsc())) == [1, 3]
+    assert list(factor.null_mode(1e-9 * K.tocsc())) == [1, 3]
     # a stiffness at exactly the shift 1e-8 (of the largest diagonal entry, 1): K + eps I stays regular
-    pos = factor._null_mode(sp.diags([1.0, 1e-8, 0.0]).tocsc())
+    pos = factor.null_mode(sp.diags([1.0, 1e-8, 0.0]).tocsc())
     assert 2 in pos and 0 not in pos
     # at 1e-15 the inverse iteration amplifies by 1e23 a step: the iterate is normalised every step
-    assert list(factor._null_mode(1e-15 * K.tocsc())) == [1, 3]
+    assert list(factor.null_mode(1e-15 * K.tocsc())) == [1, 3]
     # K = I - v v^T / |v|^2 with v = (1, 1, 1, 1, 0.15): DOF 4 moves by 0.15 of the others, above the cut at
     # 0.1 of the largest component of the unit null vector (0.075 against 0.050)
     v = np.array([1.0, 1.0, 1.0, 1.0, 0.15])
-    assert list(factor._null_mode(sp.csc_matrix(np.eye(5) - np.outer(v, v) / (v @ v)))) == [0, 1, 2, 3, 4]
+    assert list(factor.null_mode(sp.csc_matrix(np.eye(5) - np.outer(v, v) / (v @ v)))) == [0, 1, 2, 3, 4]
 
 
 @pytest.mark.parametrize("solver, delta, floppy", [

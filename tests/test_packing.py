@@ -238,13 +238,13 @@ def test_newton_finish_only_up_to_the_dimension_s_size_limit(monkeypatch):
     from grainmech.runtime.packing import jammed
 
     seen = []
-    real = jammed._finish
+    real = jammed.finish_in_box
 
     def finish(*args, **kwargs):
         seen.append(kwargs["newton"])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(jammed, "_finish", finish)
+    monkeypatch.setattr(jammed, "finish_in_box", finish)
     d = tridisperse(96, 3)
     assert seen == [True] and 2 * 96 <= jammed.NEWTON_MAX_DOF[2]
     monkeypatch.setitem(jammed.NEWTON_MAX_DOF, 2, 2 * 96 - 1)
@@ -260,10 +260,10 @@ def test_newton_finish_only_up_to_the_dimension_s_size_limit(monkeypatch):
 def test_newton_stiffness_is_the_derivative_of_the_forces():
     # the Newton finish's stiffness matrix against central differences of the net forces (the
     # definition H = -dF/dx), at a random overlapping state of 40 disks in a periodic box
-    from grainmech.runtime.packing import _Soft
+    from grainmech.runtime.packing import Soft
 
     R, L, x = reference.random_state(5, 40, 0.9, 2)
-    sys = _Soft(R, L)
+    sys = Soft(R, L)
     H = sys.hessian(x).toarray() - 1e-8 * np.eye(80)  # without the Newton shift
     num = reference.central_difference_stiffness(lambda y: sys.forces(y)[0], x)
     assert np.max(np.abs(H - num)) < 1e-6 * np.max(np.abs(H))
@@ -272,10 +272,10 @@ def test_newton_stiffness_is_the_derivative_of_the_forces():
 
 def test_gauss_newton_stiffness_drops_only_the_tension_term():
     # K_GN = sum_c k n n per contact block, written here from the definition, against the code's
-    from grainmech.runtime.packing import _Soft
+    from grainmech.runtime.packing import Soft
 
     R, L, x = reference.random_state(6, 30, 0.9, 2)
-    sys = _Soft(R, L)
+    sys = Soft(R, L)
     K = sys.hessian(x, gauss_newton=True, shift=0.0).toarray()
     ref = np.zeros((60, 60))
     for a in range(30):
@@ -300,10 +300,10 @@ def test_gauss_newton_stiffness_drops_only_the_tension_term():
 def test_force_pass_against_brute_force(kernel, dim, phi):
     # the minimisers' one call per step (forces, state, virial) against a brute-force sum over all
     # pairs, in the reference box and in a box scaled by e^lam (the enthalpy relaxation's variable)
-    from grainmech.runtime.packing import _Soft
+    from grainmech.runtime.packing import Soft
 
     R, L, x = reference.random_state(8, 60, phi, dim)
-    sys = _Soft(R, L, dim, kernel)
+    sys = Soft(R, L, dim, kernel)
     for lam in (0.0, 0.004):
         e = np.exp(lam)
         F, st, virial = sys.evaluate(x, lam)
@@ -323,13 +323,13 @@ def test_lbfgs_direction_is_the_bfgs_inverse_hessian(kernel):
     # the two-loop recursion against the BFGS inverse-Hessian update written out densely
     # (Nocedal & Wright 2006, eq. 6.17: H+ = (I - rho s z^T) H (I - rho z s^T) + rho s s^T) from
     # H0 = (s.z / z.z) I of the newest pair, over the last `memory` pairs only
-    from grainmech.runtime.packing.relax import _Pairs, _Ring
+    from grainmech.runtime.packing.relax import Pairs, Ring
 
     rng = np.random.default_rng(9)
     n, memory = 12, 4
     A = rng.standard_normal((n, n))
     A = A @ A.T + n * np.eye(n)  # a positive definite Hessian: every pair has z.s > 0
-    mem = (_Ring if kernel == "numba" else _Pairs)(n, memory)
+    mem = (Ring if kernel == "numba" else Pairs)(n, memory)
     pairs = []
     for _ in range(6):
         g, p, t = rng.standard_normal(n), rng.standard_normal(n), 0.3
@@ -384,11 +384,11 @@ def test_cell_list_finds_the_tree_pairs(dim, phi, n):
     # from centres outside the reference box too, in a box scaled by e^lam.  The small cases have
     # 3 cells a side, where the offsets -1 and +1 name the two other cells of a row: a pair of
     # cells visited twice (or not at all) by the half stencil would show as a pair too many (or missing)
-    from grainmech.runtime.packing import _Soft
+    from grainmech.runtime.packing import Soft
 
     R, L, x = reference.random_state(10, n, phi, dim)
     x = x + np.random.default_rng(11).integers(-2, 3, size=x.shape) * L  # other periodic images
-    sys = _Soft(R, L, dim, "numba")
+    sys = Soft(R, L, dim, "numba")
     for lam in (0.0, 0.01, -0.003):
         cut = (sys.sig_max + sys.skin) / np.exp(lam)
         sys._build_tree(x, lam, cut)
@@ -443,7 +443,7 @@ def test_a_finish_that_leaves_the_overlap_window_goes_back_to_the_pressure_stage
 
     from grainmech.runtime.packing import jammed
 
-    real_finish, real_pressure = jammed._finish, jammed._relax_pressure
+    real_finish, real_pressure = jammed.finish_in_box, jammed.relax_pressure
     calls = []
 
     def finish(*args, **kwargs):
@@ -457,8 +457,8 @@ def test_a_finish_that_leaves_the_overlap_window_goes_back_to_the_pressure_stage
         calls.append("pressure")
         return real_pressure(*args, **kwargs)
 
-    monkeypatch.setattr(jammed, "_finish", finish)
-    monkeypatch.setattr(jammed, "_relax_pressure", pressure)
+    monkeypatch.setattr(jammed, "finish_in_box", finish)
+    monkeypatch.setattr(jammed, "relax_pressure", pressure)
     a = tridisperse(96, 3)
     first = calls.index("finish")
     assert "pressure" in calls[first + 1:] and calls.count("finish") == 2 and calls[-1] == "finish"
@@ -472,7 +472,7 @@ def test_a_finish_that_leaves_the_overlap_window_goes_back_to_the_pressure_stage
         x, st, ok = real_finish(*args, **kwargs)
         return x, dataclasses.replace(st, overlap=st.overlap / 3), ok
 
-    monkeypatch.setattr(jammed, "_finish", drifting)
+    monkeypatch.setattr(jammed, "finish_in_box", drifting)
     with pytest.raises(RuntimeError, match=f"not within 1.5x of 0.0001 after {jammed.FINISH_ROUNDS} rounds"):
         tridisperse(96, 3)
 

@@ -192,11 +192,11 @@ def test_bad_arguments(bad, match):
 def test_stiffness_in_3d_is_the_derivative_of_the_forces():
     # the Newton finish's 3-D stiffness against central differences of the net forces
     # (H = -dF/dx) at a random overlapping state of 30 spheres in a periodic cube
-    from grainmech.runtime.packing import _Soft, _side
+    from grainmech.runtime.packing import Soft, box_side
 
     R, L, x = reference.random_state(7, 30, 0.75, 3)
-    assert _side(R, 0.75, 3) == pytest.approx(L, rel=1e-14)
-    sys = _Soft(R, L, 3)
+    assert box_side(R, 0.75, 3) == pytest.approx(L, rel=1e-14)
+    sys = Soft(R, L, 3)
     H = sys.hessian(x).toarray() - 1e-8 * np.eye(90)  # without the Newton shift
     num = reference.central_difference_stiffness(lambda y: sys.forces(y)[0], x)
     assert np.abs(H).max() > 0.5

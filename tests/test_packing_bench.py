@@ -25,9 +25,9 @@ def test_sphere_benchmark_records_quality_and_budget(tmp_path, monkeypatch):
     assert row["at_onset"] == (rep["z_frictionless"] < 6.6)
     # a compressed packing (z 7.5 at overlap 1e-2) is jammed but not at the onset; one short of isostatic is not
     dense = dict(rep, z_frictionless=7.5)
-    assert bench._sphere_quality_ok(dense) == row["jammed"] and not bench._sphere_at_onset(dense)
-    assert not bench._sphere_quality_ok(dict(rep, z_frictionless=6.0 - 4.0 / n_live - 1e-9))
-    assert not bench._sphere_quality_ok(dict(rep, excess_contacts=0))
+    assert bench.sphere_quality_ok(dense) == row["jammed"] and not bench.sphere_at_onset(dense)
+    assert not bench.sphere_quality_ok(dict(rep, z_frictionless=6.0 - 4.0 / n_live - 1e-9))
+    assert not bench.sphere_quality_ok(dict(rep, excess_contacts=0))
     assert row["rattler_fraction"] == rep["n_rattlers_frictionless"] / 64
     # by name, in the form the summary of `grainmech bench` reads (pass: None when not run)
     assert doc["goals"] == {"N=10000 spheres at overlap 0.01 in < 120 s": {"pass": None},
@@ -40,7 +40,7 @@ def test_sphere_benchmark_records_quality_and_budget(tmp_path, monkeypatch):
     # a case beyond its wall-clock budget is recorded, not waited for, and fails its goal
     over = bench.bench_spheres(cases=((10_000, 1e-4, ("numpy",)),), budget=0.01, log=lambda *a: None)
     assert over["cases"][0]["over_budget"] and over["cases"][0]["jammed"] is False
-    assert bench._verdict("g", 120.0, 0.01, over["cases"][0]) == {"goal": "g", "measured_seconds": "> 0.01",
+    assert bench.verdict("g", 120.0, 0.01, over["cases"][0]) == {"goal": "g", "measured_seconds": "> 0.01",
                                                                   "verdict": "fail"}
 
 
@@ -48,9 +48,9 @@ def test_a_kernel_that_is_not_installed_is_recorded_not_run(monkeypatch):
     from grainmech.runtime.packing import kernels
 
     monkeypatch.setattr(kernels, "HAVE_NUMBA", False)
-    row = bench._ours("spheres", 64, 1e-3, "numba", 10.0, log=lambda *a: None)
+    row = bench.run_ours("spheres", 64, 1e-3, "numba", 10.0, log=lambda *a: None)
     assert row == {"error": "numba not installed"}
-    assert bench._verdict("g", 120.0, 600.0, row) == {"goal": "g", "verdict": "not run"}
+    assert bench.verdict("g", 120.0, 600.0, row) == {"goal": "g", "verdict": "not run"}
 
 
 def test_a_ladder_row_is_the_ladder_packing_of_the_seed():
@@ -59,10 +59,10 @@ def test_a_ladder_row_is_the_ladder_packing_of_the_seed():
 
     from grainmech.runtime.packing import tridisperse
 
-    row = bench._ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None, protocol="ladder")
+    row = bench.run_ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None, protocol="ladder")
     a = tridisperse(64, bench.SEED, overlap=1e-4, tol=bench.TOL, protocol="ladder")
     assert row["sha256"] == hashlib.sha256(a.centres.tobytes() + a.radii.tobytes() + a.cell.tobytes()).hexdigest()
-    assert row["sha256"] != bench._ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None)["sha256"]
+    assert row["sha256"] != bench.run_ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None)["sha256"]
     assert 0 < row["cpu_seconds"] and row["diagnostics"]["max_residual"] < 2 * bench.TOL
 
 
@@ -73,7 +73,7 @@ def test_a_quench_option_row_is_the_packing_of_that_quench_tol():
 
     from grainmech.runtime.packing import tridisperse
 
-    row = bench._ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None, quench_tol=bench.QUENCH_OPTION)
+    row = bench.run_ours("disks", 64, 1e-4, "numpy", 300.0, log=lambda *a: None, quench_tol=bench.QUENCH_OPTION)
     a = tridisperse(64, bench.SEED, overlap=1e-4, tol=bench.TOL, quench_tol=bench.QUENCH_OPTION)
     b = tridisperse(64, bench.SEED, overlap=1e-4, tol=bench.TOL)
     digest = [hashlib.sha256(p.centres.tobytes() + p.radii.tobytes() + p.cell.tobytes()).hexdigest() for p in (a, b)]

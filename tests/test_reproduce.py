@@ -283,7 +283,7 @@ def test_a_rerun_computes_only_what_the_store_lacks(quick_report, tmp_path, clie
     again = seeds.run_seeds(store, (288,), (2015, 2016), **kw)      # nothing to run: no cluster is started
     assert again.counts == {"members": 3, "ran": 0, "skipped": 3, "failed": 0}
     # the 2016 member's result removed (an interrupted run): only it runs again, to the same numbers
-    main, _ = seeds._ensembles(store, (288,), (2015, 2016), kw["overlap"], kw["onset_overlap"], kw["k_n"],
+    main, _ = seeds.run_seed_ensembles(store, (288,), (2015, 2016), kw["overlap"], kw["onset_overlap"], kw["k_n"],
                                kw["k_s"])
     m2016 = [m for m in main.members if m.seed == 2016][0]
     before = Store(store).get_result(m2016.key)["payload"]

@@ -9,8 +9,8 @@ import math
 import numpy as np
 import sympy as sp
 
-from grainmech.derive.density.model import Density, _check_values, _evaluate, _make
-from grainmech.derive.density.reduce import _exact_harmonics, _series, _z_coefficient, _real
+from grainmech.derive.density.model import Density, check_values, evaluate, make
+from grainmech.derive.density.reduce import exact_harmonics, trig_series, z_coefficient, real_part
 from grainmech.derive.density.symbols import t
 
 # ----------------------------------------------------------------------------------------------
@@ -21,11 +21,11 @@ from grainmech.derive.density.symbols import t
 def _A0(d: Density, values: dict | None) -> tuple[sp.Expr, float, bool]:
     """``(int xi dt, error bound, exact)``: exact sympy value (may contain parameters when
     ``values`` is None) where xi reduces, else the trapezoid value at ``values``."""
-    exact = _exact_harmonics(d.expr, 1)
+    exact = exact_harmonics(d.expr, 1)
     if exact is not None:
         A0 = exact[0]
         if A0.free_symbols and values is not None:
-            return sp.Float(_evaluate(A0, _check_values(d, values))), 0.0, True
+            return sp.Float(evaluate(A0, check_values(d, values))), 0.0, True
         return A0, 0.0, True
     if d.params and values is None:
         names = ", ".join(p.name for p in d.params)
@@ -62,20 +62,20 @@ def normalized(d: Density, values: dict | None = None) -> Density:
     then not needed).  Otherwise A0 is computed by the trapezoid rule with
     ``values`` substituted, and the parameters are fixed to those values.
     """
-    A0, _, exact = _A0(d, None) if _exact_harmonics(d.expr, 1) is not None else _A0(d, values)
+    A0, _, exact = _A0(d, None) if exact_harmonics(d.expr, 1) is not None else _A0(d, values)
     if exact:
         if A0 == 0 or (A0.is_number and not A0 > 0):
             raise ValueError(f"cannot normalise xi = {d.source!r}: int xi dt = {A0}")
-        return _make(d.expr / A0, f"normalized({d.source})", d.kind)
+        return make(d.expr / A0, f"normalized({d.source})", d.kind)
     val = float(A0)
     if not math.isfinite(val) or val <= 0:
         raise ValueError(f"cannot normalise xi = {d.source!r}: int xi dt = {val}")
-    vals = _check_values(d, values)
+    vals = check_values(d, values)
     expr = d.expr.subs({p: sp.Float(vals[p.name]) for p in d.params})
-    return _make(expr / sp.Float(val), f"normalized({d.source}; {vals})", d.kind)
+    return make(expr / sp.Float(val), f"normalized({d.source}; {vals})", d.kind)
 
 
-def _pretty(cond) -> str:
+def pretty(cond) -> str:
     """``(-a <= x) & (x <= a)`` as ``|x| <= a``; anything else as sympy prints it."""
     if isinstance(cond, sp.And) and len(cond.args) == 2:
         lo = [r for r in cond.args if isinstance(r, sp.LessThan) and r.rhs.is_Symbol]
@@ -123,7 +123,7 @@ def nonnegativity_condition(d: Density):
     e = d.expr
     if not e.has(t):
         return _decide(sp.Ge(e, 0))
-    series = _series(e)
+    series = trig_series(e)
     if series is None:
         return None
     if len(series) == 1 and series[0][1] is not None and set(series[0][0]) == {0}:
@@ -134,13 +134,13 @@ def nonnegativity_condition(d: Density):
         return None
     keys = {abs(k) for P, _ in series for k, c in P.items() if sp.expand(c) != 0}
     if not keys - {0}:
-        return _decide(sp.Ge(_real(2 * sp.pi * _z_coefficient(series, 0)), 0))
+        return _decide(sp.Ge(real_part(2 * sp.pi * z_coefficient(series, 0)), 0))
     if len(keys - {0}) != 1:
         return None
     m, = keys - {0}
-    cp, cm = _z_coefficient(series, m), _z_coefficient(series, -m)
-    a, b = _real(2 * sp.pi * (cp + cm)), _real(2 * sp.pi * sp.I * (cp - cm))
-    A0 = _real(2 * sp.pi * _z_coefficient(series, 0))
+    cp, cm = z_coefficient(series, m), z_coefficient(series, -m)
+    a, b = real_part(2 * sp.pi * (cp + cm)), real_part(2 * sp.pi * sp.I * (cp - cm))
+    A0 = real_part(2 * sp.pi * z_coefficient(series, 0))
     R2 = sp.trigsimp(sp.expand(a**2 + b**2))
     q = sp.factor(sp.simplify(A0**2 - R2))
     return _decide(sp.And(sp.Ge(A0, 0), sp.Ge(q, 0)))
@@ -187,11 +187,11 @@ def check_nonnegative(d: Density, values: dict | None = None, n_samples: int = 4
             return None
         if cond == sp.false:
             raise ValueError(f"xi = {d.source!r} is negative at some angle for every value of ({names}) (eq. 17a)")
-        raise ValueError(f"xi = {d.source!r} is >= 0 only where {_pretty(cond)}; give parameter values "
+        raise ValueError(f"xi = {d.source!r} is >= 0 only where {pretty(cond)}; give parameter values "
                          "(values={...}) to check a particular choice")
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 16:
         raise ValueError(f"n_samples must be an integer >= 16, got {n_samples!r}")
-    vals = _check_values(d, values)
+    vals = check_values(d, values)
     f = d.numpy_function()
     tt = 2.0 * np.pi * np.arange(n_samples) / n_samples
     x = f(tt, **vals)

@@ -13,9 +13,9 @@ import numpy as np
 import scipy.special
 import sympy as sp
 
-from grainmech.derive.density.reduce import _MAX_DEGREE, _MAX_WORK, _exact_harmonics, _odd_notes, _too_large
-from grainmech.derive.density.symbols import _IVE, harmonic_symbol, t
-from grainmech.derive.numerics import _check_number, _check_order, _trapezoid_harmonics, ive
+from grainmech.derive.density.reduce import MAX_DEGREE, MAX_WORK, exact_harmonics, odd_notes, too_large
+from grainmech.derive.density.symbols import IVE, harmonic_symbol, t
+from grainmech.derive.numerics import check_number, check_order, trapezoid_harmonics, ive
 
 # ----------------------------------------------------------------------------------------------
 # Density and Harmonics
@@ -74,8 +74,8 @@ class Density:
         Raises ValueError for a density with free parameters that is neither
         a trigonometric polynomial nor of von Mises type.
         """
-        order = _check_order(order)
-        exact = _exact_harmonics(self.expr, order)
+        order = check_order(order)
+        exact = exact_harmonics(self.expr, order)
         if exact is not None:
             A0, coeffs, notes = exact
             clash = sorted(p.name for p in self.params if p in coeffs)
@@ -85,10 +85,10 @@ class Density:
             return Harmonics(coeffs=coeffs, A0=A0, method="exact", error_bound=0.0, notes=list(notes))
         if self.params:
             names = ", ".join(p.name for p in self.params)
-            if _too_large(self.expr):
+            if too_large(self.expr):
                 raise ValueError(
                     f"xi = {self.source!r} has free parameters ({names}) and is too large to reduce exactly "
-                    f"(more than {_MAX_WORK} term products or harmonics above {_MAX_DEGREE}); give the "
+                    f"(more than {MAX_WORK} term products or harmonics above {MAX_DEGREE}); give the "
                     "parameters values and use harmonics_numeric(values)")
             raise ValueError(
                 f"xi = {self.source!r} has free parameters ({names}) and is neither a trigonometric "
@@ -101,7 +101,7 @@ class Density:
             coeffs[harmonic_symbol("b", m)] = sp.Float(b[m])
         notes = [f"no closed form: trapezoid rule, |error| <= {err:.2e} (difference of the N and N/2 "
                  "point estimates)"]
-        notes += _odd_notes(coeffs, order, tol=10 * err + 1e-14)
+        notes += odd_notes(coeffs, order, tol=10 * err + 1e-14)
         return Harmonics(coeffs=coeffs, A0=sp.Float(a[0]), method="numeric", error_bound=err, notes=notes)
 
     def harmonics_numeric(self, values: dict[str, float] | None = None, order: int = 6,
@@ -114,21 +114,21 @@ class Density:
         the trapezoid rule on ``n`` points is used and the bound is its
         difference from the ``n/2`` point estimate.  Shapes ``[order + 1]``.
         """
-        order = _check_order(order)
-        vals = _check_values(self, values)
+        order = check_order(order)
+        vals = check_values(self, values)
         if n is None:
-            exact = _exact_harmonics(self.expr, order)
+            exact = exact_harmonics(self.expr, order)
             if exact is not None:
                 A0, coeffs, _ = exact
                 a = np.zeros(order + 1)
                 b = np.zeros(order + 1)
-                a[0] = _evaluate(A0, vals)
+                a[0] = evaluate(A0, vals)
                 for m in range(1, order + 1):
-                    a[m] = _evaluate(coeffs[harmonic_symbol("a", m)], vals)
-                    b[m] = _evaluate(coeffs[harmonic_symbol("b", m)], vals)
+                    a[m] = evaluate(coeffs[harmonic_symbol("a", m)], vals)
+                    b[m] = evaluate(coeffs[harmonic_symbol("b", m)], vals)
                 return a, b, 0.0
         f = self.numpy_function()
-        return _trapezoid_harmonics(lambda tt: f(tt, **vals), order, n)
+        return trapezoid_harmonics(lambda tt: f(tt, **vals), order, n)
 
     def numpy_function(self):
         """A callable ``f(t_array, **params) -> xi`` (numpy, float array of t's shape).
@@ -140,7 +140,7 @@ class Density:
         return _numpy_function(self.expr, self.params)
 
 
-def _check_values(d: Density, values) -> dict[str, float]:
+def check_values(d: Density, values) -> dict[str, float]:
     values = dict(values or {})
     names = {p.name for p in d.params}
     unknown = sorted(set(values) - names)
@@ -150,7 +150,7 @@ def _check_values(d: Density, values) -> dict[str, float]:
     missing = sorted(names - set(values))
     if missing:
         raise ValueError(f"missing value(s) for parameter(s) {', '.join(map(repr, missing))} of xi = {d.source!r}")
-    return {k: _check_number(v, f"parameter {k!r}") for k, v in values.items()}
+    return {k: check_number(v, f"parameter {k!r}") for k, v in values.items()}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -163,7 +163,7 @@ def _scale_bessel(expr: sp.Expr) -> sp.Expr:
     if not expr.has(sp.besseli):
         return expr
     scaled = expr.replace(lambda e: isinstance(e, sp.besseli),
-                          lambda e: sp.exp(sp.Abs(e.args[1])) * _IVE(e.args[0], e.args[1]))
+                          lambda e: sp.exp(sp.Abs(e.args[1])) * IVE(e.args[0], e.args[1]))
     return sp.powsimp(scaled, combine="exp")
 
 
@@ -201,7 +201,7 @@ def _lambdified_constant(expr: sp.Expr):
     return fn, tuple(s.name for s in syms)
 
 
-def _evaluate(expr: sp.Expr, values: dict[str, float]) -> float:
+def evaluate(expr: sp.Expr, values: dict[str, float]) -> float:
     """A t-free expression at the parameter values (Bessel functions scaled)."""
     fn, names = _lambdified_constant(sp.sympify(expr))
     with np.errstate(all="ignore"):
@@ -216,14 +216,14 @@ def _evaluate(expr: sp.Expr, values: dict[str, float]) -> float:
 # ----------------------------------------------------------------------------------------------
 
 
-def _make(expr: sp.Expr, source: str, kind: str) -> Density:
+def make(expr: sp.Expr, source: str, kind: str) -> Density:
     params = tuple(sorted(expr.free_symbols - {t}, key=lambda s: s.name))
     return Density(expr=expr, params=params, source=source, kind=kind)
 
 
 def isotropic() -> Density:
     """The isotropic density ``xi = 1/(2 pi)`` (eq. 17a)."""
-    return _make(1 / (2 * sp.pi), "isotropic", "isotropic")
+    return make(1 / (2 * sp.pi), "isotropic", "isotropic")
 
 
 _FOURIER_KEY = re.compile(r"([ab])([1-9][0-9]*)\Z")
@@ -250,4 +250,4 @@ def fourier(coeffs: dict[str, float]) -> Density:
         m = int(mt.group(2))
         body += sp.Rational(repr(v)) * (sp.cos(m * t) if mt.group(1) == "a" else sp.sin(m * t))
     src = "fourier(" + ", ".join(f"{k}={float(coeffs[k])!r}" for k in sorted(coeffs)) + ")"
-    return _make(body / (2 * sp.pi), src, "fourier")
+    return make(body / (2 * sp.pi), src, "fourier")

@@ -10,7 +10,7 @@ import re
 
 import sympy as sp
 
-from grainmech.derive.density.model import Density, _make
+from grainmech.derive.density.model import Density, make
 from grainmech.derive.density.symbols import t
 
 #: Functions the parser accepts, with their arity and sympy counterpart.
@@ -209,4 +209,4 @@ def parse_density(text: str) -> Density:
         raise ValueError(f"xi = {text!r} is not real: it evaluates to {expr}, which contains the imaginary unit")
     if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
         raise ValueError(f"xi = {text!r} is not finite: it evaluates to {expr}")
-    return _make(expr, text, "expression")
+    return make(expr, text, "expression")

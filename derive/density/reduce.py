@@ -29,11 +29,11 @@ def _nterms(c: sp.Expr) -> int:
 
 
 #: Highest harmonic the exact reduction keeps. The work is bounded by the number of terms
-#: (:data:`_MAX_WORK`), not by the degree (coefficients are kept by degree in a dict), so the bound is
+#: (:data:`MAX_WORK`), not by the degree (coefficients are kept by degree in a dict), so the bound is
 #: only where a float angle ``k t`` stops meaning anything: a sampled or trapezoid path aliases such
 #: harmonics (``(1 + cos(10**9 t))/(2 pi)`` integrates to exactly 1, which 4096 samples cannot see).
-_MAX_DEGREE = 2**53
-_MAX_WORK = 30_000     # term products allowed in one reduction (bounds its time)
+MAX_DEGREE = 2**53
+MAX_WORK = 30_000     # term products allowed in one reduction (bounds its time)
 
 
 class _Reducer:
@@ -107,13 +107,13 @@ class _Reducer:
         # cost = number of term-by-term products; the coefficients are kept expanded so that
         # repeated squaring cannot build exponentially nested trees
         self.work += sum(_nterms(c) for c in P.values()) * sum(_nterms(c) for c in Q.values())
-        if self.work > _MAX_WORK:
+        if self.work > MAX_WORK:
             raise _TooLarge
         out: dict[int, sp.Expr] = {}
         for k1, c1 in P.items():
             for k2, c2 in Q.items():
                 k = k1 + k2
-                if abs(k) > _MAX_DEGREE:
+                if abs(k) > MAX_DEGREE:
                     raise _TooLarge
                 out[k] = out.get(k, 0) + c1 * c2
         out = {k: sp.expand(c, trig=False) for k, c in out.items()}
@@ -155,7 +155,7 @@ def _linear_in_t(arg: sp.Expr) -> tuple[int, sp.Expr]:
     return int(k), c
 
 
-def _series(expr: sp.Expr):
+def trig_series(expr: sp.Expr):
     try:
         return _Reducer().series(expr)
     except _NotReducible:
@@ -163,7 +163,7 @@ def _series(expr: sp.Expr):
 
 
 @lru_cache(maxsize=256)
-def _too_large(expr: sp.Expr) -> bool:
+def too_large(expr: sp.Expr) -> bool:
     try:
         _Reducer().series(expr)
     except _TooLarge:
@@ -173,7 +173,7 @@ def _too_large(expr: sp.Expr) -> bool:
     return False
 
 
-def _z_coefficient(series, j: int) -> sp.Expr:
+def z_coefficient(series, j: int) -> sp.Expr:
     """Coefficient of ``z^j`` in the Fourier expansion of xi (Jacobi-Anger for the von Mises factors)."""
     out = sp.Integer(0)
     for P, V in series:
@@ -188,7 +188,7 @@ def _z_coefficient(series, j: int) -> sp.Expr:
     return out
 
 
-def _real(x: sp.Expr) -> sp.Expr:
+def real_part(x: sp.Expr) -> sp.Expr:
     x = sp.expand(x, trig=False)
     re_part, im_part = x.coeff(sp.I, 0), x.coeff(sp.I, 1)
     if sp.expand(im_part) != 0 and sp.simplify(im_part) != 0:
@@ -211,17 +211,17 @@ def _tidy(x: sp.Expr) -> sp.Expr:
 
 @lru_cache(maxsize=256)
 def _exact_harmonics_cached(expr: sp.Expr, order: int):
-    series = _series(expr)
+    series = trig_series(expr)
     if series is None:
         return None
     coeffs = {}
     two_pi = 2 * sp.pi
     for m in range(1, order + 1):
-        cp, cm = _z_coefficient(series, m), _z_coefficient(series, -m)
-        coeffs[harmonic_symbol("a", m)] = _real(two_pi * (cp + cm))
-        coeffs[harmonic_symbol("b", m)] = _real(two_pi * sp.I * (cp - cm))
-    A0 = _real(two_pi * _z_coefficient(series, 0))
-    notes = _odd_notes(coeffs, order)
+        cp, cm = z_coefficient(series, m), z_coefficient(series, -m)
+        coeffs[harmonic_symbol("a", m)] = real_part(two_pi * (cp + cm))
+        coeffs[harmonic_symbol("b", m)] = real_part(two_pi * sp.I * (cp - cm))
+    A0 = real_part(two_pi * z_coefficient(series, 0))
+    notes = odd_notes(coeffs, order)
     if any(V is not None for _, V in series):
         # exp(B cos(k t - c)) times z^p has harmonics p + n k only: their common divisor is the step
         step = math.gcd(*(V[1] for _, V in series if V is not None), *(p for P, _ in series for p in P))
@@ -236,7 +236,7 @@ def _exact_harmonics_cached(expr: sp.Expr, order: int):
     return A0, coeffs, tuple(notes)
 
 
-def _exact_harmonics(expr: sp.Expr, order: int):
+def exact_harmonics(expr: sp.Expr, order: int):
     """``(A0, coeffs, notes)`` exactly, or None when xi is not reducible by (a) or (b)."""
     out = _exact_harmonics_cached(expr, order)
     if out is None:
@@ -245,7 +245,7 @@ def _exact_harmonics(expr: sp.Expr, order: int):
     return A0, dict(coeffs), list(notes)
 
 
-def _odd_notes(coeffs, order, tol: float | None = None) -> list[str]:
+def odd_notes(coeffs, order, tol: float | None = None) -> list[str]:
     def nonzero(v):
         return abs(float(v)) > tol if tol is not None else v != 0
     odd = [str(harmonic_symbol(kd, m)) for m in range(1, order + 1, 2) for kd in "ab"

@@ -9,7 +9,7 @@ from grainmech.derive.average import HARMONIC_SYMBOLS
 #: The angle of the contact normal ``n = (cos t, sin t)``, eq. (28).
 t = sp.Symbol("t", real=True)
 
-_IVE = sp.Function("ive")   # exponentially scaled I_nu, evaluated by scipy.special.ive
+IVE = sp.Function("ive")   # exponentially scaled I_nu, evaluated by scipy.special.ive
 
 
 def harmonic_symbol(kind: str, m: int) -> sp.Symbol:

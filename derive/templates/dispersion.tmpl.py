@@ -15,7 +15,7 @@ import {{ m.module }}{% if m.alias %} as {{ m.alias }}{% endif %}
 __all__ = [{% for n in all_names %}"{{ n }}"{{ ", " if not loop.last }}{% endfor %}]
 
 #: Sets per chunk: each function evaluates its batch in chunks of this many parameter sets.
-_CHUNK = {{ chunk }}
+CHUNK = {{ chunk }}
 
 
 {{ chunked("zeros") }}

@@ -108,7 +108,7 @@ def harmonics(*, {% for p in spec.params %}{{ p }}{{ ", " if not loop.last }}{% 
 
 
 {{ chunk_doc }}
-_CHUNK = {{ chunk }}
+CHUNK = {{ chunk }}
 
 
 {{ chunked(allocate) }}

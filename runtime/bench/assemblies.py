@@ -71,7 +71,7 @@ def cached_packing(n: int, cache: Path | None, log=progress.message) -> tuple:
     return a, dict(info, built_in_this_run=True)
 
 
-def _assembly_for(source: str, n: int, cache_dir: str | None):
+def assembly_for(source: str, n: int, cache_dir: str | None):
     """``'tridisperse'``: the cached packing of ``n`` grains; ``'tiled'``: the 1e5 packing tiled."""
     cache = Path(cache_dir) if cache_dir else None
     if source == "tiled":

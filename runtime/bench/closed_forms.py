@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.runtime import progress
-from grainmech.runtime.bench.harness import _machine_line, save_png, timed
+from grainmech.runtime.bench.harness import machine_line, save_png, timed
 from grainmech.runtime.bench.reference import max_rel_error, quad_all, quadrature_all, reference_all
-from grainmech.runtime.bench.evaluators import _generated_all, _lambdified, _random_params, _write_baseline
+from grainmech.runtime.bench.evaluators import generated_all, lambdified, random_params, write_baseline
 from grainmech.derive import notation
 
 
@@ -41,11 +41,11 @@ def bench_closed_forms(quick: bool = False, log=progress.message) -> dict:
     # 1.2 GB of outputs on this VM), so the median of 3 could land on a slow call
     reps = 1 if quick else 5
     ns = (8, 32, 64) if quick else (8, 16, 24, 32, 40, 48, 56, 64, 96, 128, 192, 256, 384, 512)
-    p = _random_params(n, seed=1)
+    p = random_params(n, seed=1)
     t0 = np.random.default_rng(3).uniform(0.0, np.pi, n)
     p_ref = {k: v[:n_ref] for k, v in p.items()}
-    lam_four = _lambdified(codegen.fourier_forms(), fourier=True)
-    write = timed(lambda: _write_baseline(n), reps)
+    lam_four = lambdified(codegen.fourier_forms(), fourier=True)
+    write = timed(lambda: write_baseline(n), reps)
     res: dict = {"benchmark": "closed-forms", "quick": quick, "n_sets": n, "repeats": reps,
                  "n_reference_sets": n_ref, "quadrature_points": list(ns),
                  "error_metric": "max over reference sets and the four tensors of max|X - X_ref| / max|X_ref|",
@@ -73,11 +73,11 @@ def bench_closed_forms(quick: bool = False, log=progress.message) -> dict:
         entry: dict = {"kappa": kappa, "reference_s": time.perf_counter() - tic, "methods": []}
 
         if kappa is None:
-            gen = lambda sl=slice(None): _generated_all(iso_mod, p, sl)  # noqa: E731
+            gen = lambda sl=slice(None): generated_all(iso_mod, p, sl)  # noqa: E731
             gen_label = "generated closed_forms_2d"
         else:
             def gen(sl=slice(None), kappa=kappa):
-                return _generated_all(four_mod, {k: v[sl] for k, v in p.items()}, **harmonics(kappa, sl))
+                return generated_all(four_mod, {k: v[sl] for k, v in p.items()}, **harmonics(kappa, sl))
             gen_label = "generated fourier_2d + von_mises_harmonics"
             entry["harmonics_only"] = timed(lambda: harmonics(kappa, slice(None)), reps)
         tm = timed(lambda: gen(), reps)
@@ -167,7 +167,7 @@ def plot_closed_forms(res: dict, path: Path, plt) -> Path:
         ax.set_xscale("log"); ax.set_yscale("log"); ax.set_title(label); ax.set_xlabel("max relative error")
     np.atleast_1d(axes)[0].set_ylabel(f"seconds for {res['n_sets']:.0e} sets (4 tensors)")
     np.atleast_1d(axes)[0].legend(fontsize=7)
-    fig.suptitle(_machine_line(res) + "   (scipy_quad extrapolated from a subsample)", fontsize=8)
+    fig.suptitle(machine_line(res) + "   (scipy_quad extrapolated from a subsample)", fontsize=8)
     out = save_png(fig, path)
     plt.close(fig)
     return out

@@ -162,7 +162,7 @@ def bench_evaluate(n_sets: int, block: int, repeats: int, log=print) -> dict:
     ratios = {k: [t / w for t, w in zip(times[k], times["write"])] for k in ("isotropic", "harmonics")}
     res = {"n_sets": n_sets, "block": block, "n_blocks": n_blocks, "repeats": repeats,
            "bytes_per_set": int(8 * sum(np.prod(s) for s in SHAPES.values())), "tensors": list(SHAPES),
-           "chunk": {"isotropic": iso._CHUNK, "harmonics": harm._CHUNK},
+           "chunk": {"isotropic": iso.CHUNK, "harmonics": harm.CHUNK},
            "times_s": times, "median_s": {k: float(np.median(v)) for k, v in times.items()},
            "ratio_over_write": {k: float(np.median(v)) for k, v in ratios.items()},
            "ratio_over_write_per_repeat": ratios, "agreement_harmonics0_vs_isotropic": agree}

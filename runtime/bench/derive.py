@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.runtime import progress
-from grainmech.runtime.bench.harness import _machine_line, run_child, save_png, timed
-from grainmech.runtime.bench.reference import SHAPES, _independent_integrands, max_rel_error, quad_all
-from grainmech.runtime.bench.evaluators import _chunked_generated, _generated_all, _lambdified, _random_params, _write_baseline
+from grainmech.runtime.bench.harness import machine_line, run_child, save_png, timed
+from grainmech.runtime.bench.reference import SHAPES, independent_integrands, max_rel_error, quad_all
+from grainmech.runtime.bench.evaluators import chunked_generated, generated_all, lambdified, random_params, write_baseline
 from grainmech.derive import notation
 
 
@@ -55,7 +55,7 @@ def _child_integrate(which: str, max_entries: int | None, seed: int = 0, expand:
     from grainmech.derive import codegen
     from grainmech.derive.average import HARMONIC_SYMBOLS
 
-    t, entries = _independent_integrands()
+    t, entries = independent_integrands()
     xi = 1 / (2 * sp.pi)
     if which == "fourier":
         xi = xi * (1 + sum(HARMONIC_SYMBOLS[m][0] * sp.cos(m * t) + HARMONIC_SYMBOLS[m][1] * sp.sin(m * t)
@@ -149,18 +149,18 @@ def bench_derive(quick: bool = False, log=progress.message) -> dict:
 
     n = 20_000 if quick else 1_000_000
     r_eval = 2 if quick else 5
-    p = _random_params(n, seed=0)
+    p = random_params(n, seed=0)
     rng = np.random.default_rng(7)
     harm = {h: rng.uniform(-0.15, 0.15, n) for h in notation.HARMONIC_KEYS}
     ev: dict = {"n_sets": n, "repeats": r_eval, "tensors": list(SHAPES),
                 "output_bytes": int(n * sum(np.prod(s) for s in SHAPES.values()) * 8)}
-    ev["write_baseline"] = timed(lambda: _write_baseline(n), r_eval)
-    ev["generated_isotropic"] = timed(lambda: _generated_all(iso_mod, p), r_eval)
-    ev["generated_fourier"] = timed(lambda: _generated_all(four_mod, p, **harm), r_eval)
-    ev["generated_isotropic_chunked_8192"] = timed(lambda: _chunked_generated(iso_mod, p, n), r_eval)
-    ev["generated_fourier_chunked_8192"] = timed(lambda: _chunked_generated(four_mod, p, n, **harm), r_eval)
-    lam_iso = _lambdified(codegen.isotropic_forms(), fourier=False)
-    lam_four = _lambdified(codegen.fourier_forms(), fourier=True)
+    ev["write_baseline"] = timed(lambda: write_baseline(n), r_eval)
+    ev["generated_isotropic"] = timed(lambda: generated_all(iso_mod, p), r_eval)
+    ev["generated_fourier"] = timed(lambda: generated_all(four_mod, p, **harm), r_eval)
+    ev["generated_isotropic_chunked_8192"] = timed(lambda: chunked_generated(iso_mod, p, n), r_eval)
+    ev["generated_fourier_chunked_8192"] = timed(lambda: chunked_generated(four_mod, p, n, **harm), r_eval)
+    lam_iso = lambdified(codegen.isotropic_forms(), fourier=False)
+    lam_four = lambdified(codegen.fourier_forms(), fourier=True)
     ev["lambdify_isotropic"] = timed(lambda: lam_iso(p, {}, n), max(1, r_eval // 2))
     ev["lambdify_fourier"] = timed(lambda: lam_four(p, harm, n), max(1, r_eval // 2))
     n_quad = 1 if quick else 8
@@ -170,7 +170,7 @@ def bench_derive(quick: bool = False, log=progress.message) -> dict:
                             "timed_s": qs, "extrapolated_s": qs * n / n_quad, "extrapolated": True,
                             "note": "scipy.integrate.quad per matrix entry (epsrel 1e-13), timed on a subsample of "
                                     "parameter sets and scaled linearly to n_sets"}
-    gv = _generated_all(iso_mod, p, slice(0, n_quad))
+    gv = generated_all(iso_mod, p, slice(0, n_quad))
     lv = lam_iso({k: v[:n_quad] for k, v in p.items()}, {}, n_quad)
     ev["agreement_generated_vs_quad"] = max_rel_error(gv, qv)
     ev["agreement_lambdify_vs_generated"] = max_rel_error(lv, gv)
@@ -243,7 +243,7 @@ def plot_derive(res: dict, path: Path, plt) -> Path:
     ax[1].set_xticks(range(len(items)), [k for k, _ in items], fontsize=7, rotation=30)
     ax[1].set_yscale("log"); ax[1].set_ylabel("seconds")
     ax[1].set_title(f"C_M, C_m, A_g, A_u for {ev['n_sets']:.0e} parameter sets")
-    fig.suptitle(_machine_line(res))
+    fig.suptitle(machine_line(res))
     out = save_png(fig, path)
     plt.close(fig)
     return out

@@ -84,7 +84,7 @@ def _accepted(diag: dict, stage: int) -> int:
     return int(sum(p == "subspace" and st == stage for p, st in zip(diag["paths"], diag["stages"])))
 
 
-def _measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> dict:
+def measure(asm, n_k: int, repeats: int, solvers=None, large: bool = False) -> dict:
     """One assembly: the dispersion with each solver on the same wave vectors (the first ``n_k`` of the
     benchmark's 32 (every ``32 / n_k``-th), ``LARGE_SEL`` above ``LARGE`` grains), the subspace path on all 32,
     then long wave against identify C^M."""
@@ -188,7 +188,7 @@ def run(quick: bool = False, out_dir=None, log=print, cache_dir=None) -> dict:
     load_start = os.getloadavg()
     for label, n, tiles in sizes:
         asm = _assembly(n, tiles, cache, log)
-        r = _measure(asm, n_k, 1 if quick else 3, large=asm.n_grains > LARGE)
+        r = measure(asm, n_k, 1 if quick else 3, large=asm.n_grains > LARGE)
         r["source"] = label if label == "tridisperse" else f"tridisperse N={n} tiled {tiles[0]}x{tiles[1]}"
         r["load_average"] = list(os.getloadavg())
         rows.append(r)

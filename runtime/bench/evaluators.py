@@ -11,7 +11,7 @@ import numpy as np
 from grainmech.runtime.bench.reference import SHAPES
 
 
-def _random_params(n: int, seed: int = 0) -> dict:
+def random_params(n: int, seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
     k_n = rng.uniform(1.0, 30.0, n)
     k_s = k_n * rng.uniform(0.05, 1.0, n)
@@ -20,7 +20,7 @@ def _random_params(n: int, seed: int = 0) -> dict:
             "l": rng.uniform(0.02, 0.06, n), "N_p": rng.uniform(200.0, 2000.0, n)}
 
 
-def _generated_all(mod, p, sl=slice(None), **harm):
+def generated_all(mod, p, sl=slice(None), **harm):
     h = {k: v[sl] if np.ndim(v) else v for k, v in harm.items()}
     return {"C_M": mod.C_M(p["k_n"][sl], p["k_s"][sl], p["k_ns"][sl], p["l"][sl], p["N_p"][sl], **h),
             "C_m": mod.C_m(p["k_n"][sl], p["k_s"][sl], p["k_ns"][sl], p["l"][sl], p["N_p"][sl], **h),
@@ -28,24 +28,24 @@ def _generated_all(mod, p, sl=slice(None), **harm):
             "A_u": mod.A_u(p["G"][sl], p["l"][sl], p["N_p"][sl], **h)}
 
 
-def _write_baseline(n: int) -> None:
+def write_baseline(n: int) -> None:
     """Allocate and fill arrays of the four output shapes: the floor of any evaluation."""
     for shp in SHAPES.values():
         a = np.empty((n,) + shp)
         a.fill(1.0)
 
 
-def _chunked_generated(mod, p, n, chunk=8192, **harm):
+def chunked_generated(mod, p, n, chunk=8192, **harm):
     out = {k: np.empty((n,) + s) for k, s in SHAPES.items()}
     for i in range(0, n, chunk):
         sl = slice(i, min(n, i + chunk))
-        r = _generated_all(mod, p, sl, **harm)
+        r = generated_all(mod, p, sl, **harm)
         for k in out:
             out[k][sl] = r[k]
     return out
 
 
-def _lambdified(forms, fourier: bool):
+def lambdified(forms, fourier: bool):
     """``sympy.lambdify`` of each raw (not CSE'd) matrix entry; returns an evaluator filling [n, r, c] arrays."""
     import sympy as sp
 

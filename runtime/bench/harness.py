@@ -45,7 +45,7 @@ def blas_info() -> dict:
     except ImportError:
         threadpoolctl = None
     if threadpoolctl is not None:
-        libs = [{k: (_package_path(v) if k == "filepath" else v) for k, v in d.items()
+        libs = [{k: (package_path(v) if k == "filepath" else v) for k, v in d.items()
                  if k in ("user_api", "internal_api", "prefix", "filepath", "version", "num_threads",
                           "threading_layer", "architecture")}
                 for d in threadpoolctl.threadpool_info()]
@@ -60,7 +60,7 @@ def blas_info() -> dict:
         return {"source": f"unavailable ({exc})", "libraries": []}
 
 
-def _package_path(path: str) -> str:
+def package_path(path: str) -> str:
     """A library's file below ``site-packages/`` (or its bare name): which copy it is, without this
     machine's folders."""
     p = str(path).replace("\\", "/")
@@ -196,7 +196,7 @@ def module_main(run) -> None:
     print(json.dumps(r["goals"], indent=1))
 
 
-def _pyplot():
+def pyplot():
     try:
         import matplotlib
 
@@ -214,7 +214,7 @@ def save_png(fig, path: Path) -> Path:
     return atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight"))
 
 
-def _fit_exponent(n, t, lo=1e3, hi=1e5) -> dict | None:
+def fit_exponent(n, t, lo=1e3, hi=1e5) -> dict | None:
     """Least squares ``log t = a + p log N`` over ``lo <= N <= hi``."""
     n, t = np.asarray(n, dtype=float), np.asarray(t, dtype=float)
     sel = (n >= lo * 0.999) & (n <= hi * 1.001) & np.isfinite(t) & (t > 0)
@@ -280,7 +280,7 @@ def run_child(task: dict, timeout: float = 3600.0) -> dict:
     return res
 
 
-def _vm_hwm_mb() -> float | None:
+def vm_hwm_mb() -> float | None:
     """Peak resident set of this process since its exec, from ``/proc/self/status`` (Linux), in MB."""
     try:
         for line in Path("/proc/self/status").read_text().splitlines():
@@ -304,10 +304,10 @@ def _child_main(argv) -> None:
     import resource
 
     res["self_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    res["vm_hwm_mb"] = _vm_hwm_mb()
+    res["vm_hwm_mb"] = vm_hwm_mb()
     Path(argv[1]).write_text(json.dumps(_jsonable(res)))
 
 
-def _machine_line(res: dict) -> str:
+def machine_line(res: dict) -> str:
     m = res.get("machine", {})
     return f"{m.get('cpu_count')} cores, {m.get('cpu_model', '')}; BLAS: {blas_line(m)}"

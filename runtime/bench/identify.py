@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.runtime import progress
-from grainmech.runtime.bench.harness import K_N, K_S, _fit_exponent, _machine_line, _vm_hwm_mb, run_child, save_png
-from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TILED_FROM, TILES, TRI_SIZES, _assembly_for, cached_packing
+from grainmech.runtime.bench.harness import K_N, K_S, fit_exponent, machine_line, vm_hwm_mb, run_child, save_png
+from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TILED_FROM, TILES, TRI_SIZES, assembly_for, cached_packing
 from grainmech.derive import notation
 
 
@@ -23,9 +23,9 @@ def _child_identify(source: str, n: int, tensors: list, cache_dir: str | None, s
     from grainmech.runtime.mechanics.identify import identify
 
     t0 = time.perf_counter()
-    a = _assembly_for(source, n, cache_dir)
+    a = assembly_for(source, n, cache_dir)
     t1 = time.perf_counter()
-    rss_before = _vm_hwm_mb()  # this process's own peak so far (ru_maxrss would include the parent's)
+    rss_before = vm_hwm_mb()  # this process's own peak so far (ru_maxrss would include the parent's)
     r = identify(a, k_n=K_N, k_s=K_S, tensors=tuple(tensors), bc=bc, solver=solver)
     t2 = time.perf_counter()
     out = {"n_grains": int(a.n_grains), "assembly": a.name, "load_s": t1 - t0, "identify_s": t2 - t1,
@@ -103,7 +103,7 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
     for n in sizes:  # built (or loaded) here, before any timed child, so no child pays for a packing
         _, info = cached_packing(n, cache, log)
         packing[n] = info
-    fit = _fit_exponent(list(packing), [v["seconds"] for v in packing.values()], lo=1e2, hi=1e6)
+    fit = fit_exponent(list(packing), [v["seconds"] for v in packing.values()], lo=1e2, hi=1e6)
     res["tridisperse_packing"] = {"packings": {str(k): v for k, v in packing.items()}, "fit": fit,
                                   "note": "build time of grainmech.runtime.packing.tridisperse, measured once when the packing "
                                           "was built (built_in_this_run says whether in this run) and cached in "
@@ -130,7 +130,7 @@ def bench_identify(quick: bool = False, max_grains: int | None = None, out_dir: 
             for ts in tsets:
                 pts = [(r["n_grains"], r["identify_s"]) for r in ok if r["tensors"] == ts]
                 if pts:
-                    fits["+".join(ts)] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
+                    fits["+".join(ts)] = fit_exponent([a for a, _ in pts], [b for _, b in pts])
             res["series"][solver] = {"rows": rows, "fits": fits, "rve_error_vs_largest": _rve_errors(ok),
                                      "label": "solver='auto' (CHOLMOD when importable)" if solver == "auto" else
                                               "solver='splu' (SuperLU: the default install's path)"}
@@ -189,7 +189,7 @@ def plot_identify(res: dict, path: Path, plt) -> Path:
         a.set_xscale("log"); a.set_yscale("log"); a.set_xlabel("grains")
     ax[0].set_ylabel("identify() seconds"); ax[1].set_ylabel("peak RSS of the child process, MB")
     ax[0].legend(fontsize=6)
-    fig.suptitle(_machine_line(res), fontsize=8)
+    fig.suptitle(machine_line(res), fontsize=8)
     out = save_png(fig, path)
     plt.close(fig)
     return out

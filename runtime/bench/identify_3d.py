@@ -131,7 +131,7 @@ def _child(cells: int, tensors, solver: str, timeout: float) -> dict:
     return res
 
 
-def _fit(rows, key, last: int = 3) -> dict | None:
+def fit_power_law(rows, key, last: int = 3) -> dict | None:
     """Least squares ``log y = a + p log N`` over the ``last`` largest successful rows (the small ones sit on the
     ~0.1 GB and ~1 s floor of the interpreter and the imports, which would lower the exponents)."""
     pts = sorted((r["n_spheres"], r[key]) for r in rows if "error" not in r and r.get(key))[-last:]
@@ -142,11 +142,11 @@ def _fit(rows, key, last: int = 3) -> dict | None:
     return {"exponent": float(p), "log_prefactor": float(a), "points": len(pts)}
 
 
-def _predict(fit: dict | None, n: float) -> float | None:
+def predict(fit: dict | None, n: float) -> float | None:
     return None if fit is None else float(math.exp(fit["log_prefactor"] + fit["exponent"] * math.log(n)))
 
 
-def _spheres(cells: int) -> int:
+def spheres_of_cells(cells: int) -> int:
     return 4 * cells**3 - int(round(VACANCY * 4 * cells**3))
 
 
@@ -178,7 +178,7 @@ def run(out=None, quick: bool = False, log=print) -> dict:
     for rep in range(repeats):
         r = _child(cells_all, ["C_M", "C_m", "A"], solver, timeout=1800)
         runs.append(r)
-        log(f"3-D identify, all tensors, {r.get('n_spheres', _spheres(cells_all))} spheres, repeat {rep + 1}: "
+        log(f"3-D identify, all tensors, {r.get('n_spheres', spheres_of_cells(cells_all))} spheres, repeat {rep + 1}: "
             + (r["error"] if "error" in r else f"{r['identify_s']:.1f} s (factor {r['factor_seconds']:.1f} s), "
                f"peak {r['peak_rss_mb']:.0f} MB"))
     ok = [r for r in runs if "error" not in r]
@@ -187,7 +187,7 @@ def run(out=None, quick: bool = False, log=print) -> dict:
                           "median_cpu_s": float(np.median([r["identify_cpu_s"] for r in ok])) if ok else None,
                           "median_peak_rss_mb": float(np.median([r["peak_rss_mb"] for r in ok])) if ok else None}
     goals = [{"goal": f"C^M, C^m, A on 1e4 spheres under {GOAL_ALL_S:g} s",
-              "n_spheres": ok[0]["n_spheres"] if ok else _spheres(cells_all), "median_s": med,
+              "n_spheres": ok[0]["n_spheres"] if ok else spheres_of_cells(cells_all), "median_s": med,
               "repeats": len(ok), "solver": solver,
               "met": None if med is None else med < GOAL_ALL_S}]
 
@@ -198,9 +198,9 @@ def run(out=None, quick: bool = False, log=print) -> dict:
         rows.append(r)
         log(f"3-D identify C^M ({solver}), {n}^3 cells: " + (r["error"] if "error" in r else
             f"{r['n_spheres']} spheres {r['identify_s']:.1f} s, peak {r['peak_rss_mb']:.0f} MB"))
-    ft, fm = _fit(rows, "identify_s"), _fit(rows, "peak_rss_mb")
-    n5 = _spheres(4 if quick else CELLS_1E5)
-    pred = {"n_spheres": n5, "identify_s": _predict(ft, n5), "peak_rss_mb": _predict(fm, n5)}
+    ft, fm = fit_power_law(rows, "identify_s"), fit_power_law(rows, "peak_rss_mb")
+    n5 = spheres_of_cells(4 if quick else CELLS_1E5)
+    pred = {"n_spheres": n5, "identify_s": predict(ft, n5), "peak_rss_mb": predict(fm, n5)}
     limit_mb = min(GOAL_CM_GB * 1024.0, 0.8 * _machine_memory_mb())
     feasible = (pred["identify_s"] is not None and pred["peak_rss_mb"] is not None
                 and pred["identify_s"] <= 3 * GOAL_CM_S and pred["peak_rss_mb"] <= limit_mb)
@@ -260,7 +260,7 @@ def run(out=None, quick: bool = False, log=print) -> dict:
             break
     done = [r for r in srows if "error" not in r]
     largest = max(done, key=lambda r: r["n_spheres"]) if done else None
-    res["splu_ladder"] = {"runs": srows, "cap_s": SPLU_CAP_S, "fit_time": _fit(srows, "identify_s"),
+    res["splu_ladder"] = {"runs": srows, "cap_s": SPLU_CAP_S, "fit_time": fit_power_law(srows, "identify_s"),
                           "largest": None if largest is None else
                           {k: largest[k] for k in ("n_spheres", "identify_s", "peak_rss_mb", "factor_seconds")}}
     res["load_average_at_end"] = list(os.getloadavg())

@@ -79,10 +79,10 @@ def _machine() -> dict:
     try:
         import threadpoolctl
 
-        from grainmech.runtime.bench.harness import _package_path  # no folder of this machine in the JSON
+        from grainmech.runtime.bench.harness import package_path  # no folder of this machine in the JSON
 
         blas = [{**{k: d.get(k) for k in ("internal_api", "version", "num_threads")},
-                 "filepath": _package_path(d.get("filepath", ""))} for d in threadpoolctl.threadpool_info()]
+                 "filepath": package_path(d.get("filepath", ""))} for d in threadpoolctl.threadpool_info()]
     except ImportError:
         blas = "threadpoolctl not installed"
     return {"cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
@@ -108,7 +108,7 @@ print(json.dumps({"seconds": t, "cpu_seconds": c, "phi": a.packing_fraction, "sh
 """
 
 
-def _ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log, protocol: str = "direct",
+def run_ours(kind: str, n: int, overlap: float, kernel: str, budget: float, log, protocol: str = "direct",
           quench_tol: float | None = None) -> dict:
     """One packing (``kind`` "disks" or "spheres", ``protocol`` of the pressure search, ``quench_tol`` of
     the quench, None: the default) built in a child process within ``budget`` seconds: ``{"seconds", "cpu_seconds", "phi", "sha256", "diagnostics"}``
@@ -152,11 +152,11 @@ def _fire(radii: np.ndarray, phi: float, log) -> dict:
         return {"error": f"jax-md unavailable: {type(exc).__name__}: {exc}"}
     from grainmech.runtime.assembly import Assembly
     from grainmech.runtime.packing import TRIDISPERSE_RADII, packing_diagnostics
-    from grainmech.runtime.packing.jammed import _side
-    from grainmech.runtime.packing.soft import _Soft, _state
+    from grainmech.runtime.packing.jammed import box_side
+    from grainmech.runtime.packing.soft import Soft, soft_state
 
     n = radii.size
-    L = _side(radii, phi)
+    L = box_side(radii, phi)
     species = np.searchsorted(np.array(TRIDISPERSE_RADII), radii)
     Rs = np.array(TRIDISPERSE_RADII)
     sigma = Rs[:, None] + Rs[None, :]
@@ -176,11 +176,11 @@ def _fire(radii: np.ndarray, phi: float, log) -> dict:
             return s, nb.update(s.position)
         return jax.lax.fori_loop(0, FIRE_CHUNK, body, (state, nbrs))
 
-    soft = _Soft(radii, L)
+    soft = Soft(radii, L)
 
     def residual(x):
         F, delta, sig, _ = soft.forces(np.asarray(x))
-        return _state(F, delta, sig).residual
+        return soft_state(F, delta, sig).residual
 
     nbrs = neighbor_fn.allocate(x0)
     state = init(x0, neighbor=nbrs)
@@ -224,17 +224,17 @@ def bench_packing(quick: bool = False, log=print, cases=None, budget: float = BU
             if kernel == "numpy" and n > MAX_REFERENCE:
                 row[kernel] = {"skipped": f"above {MAX_REFERENCE} grains (the reference takes 11-15 min at 1e5)"}
                 continue
-            row[kernel] = r = _ours("disks", n, ov, kernel, budget, log)
+            row[kernel] = r = run_ours("disks", n, ov, kernel, budget, log)
             if "diagnostics" in r:
                 r["jammed"] = _quality_ok(r)
         if ov < LADDER_BELOW and n <= MAX_REFERENCE:
-            row["numba ladder"] = r = _ours("disks", n, ov, "numba", budget, log, protocol="ladder")
+            row["numba ladder"] = r = run_ours("disks", n, ov, "numba", budget, log, protocol="ladder")
             if "diagnostics" in r:
                 r["jammed"] = _quality_ok(r)
             t_l, t_d = r.get("seconds"), row["numba"].get("seconds")
             row["speedup_ladder_vs_direct"] = t_d / t_l if t_l and t_d else None
         if n <= MAX_REFERENCE:
-            row[QUENCH_ROW] = r = _ours("disks", n, ov, "numba", budget, log, quench_tol=QUENCH_OPTION)
+            row[QUENCH_ROW] = r = run_ours("disks", n, ov, "numba", budget, log, quench_tol=QUENCH_OPTION)
             if "diagnostics" in r:
                 r["jammed"] = _quality_ok(r)
             t_q, t_d = r.get("seconds"), row["numba"].get("seconds")
@@ -254,14 +254,14 @@ def bench_packing(quick: bool = False, log=print, cases=None, budget: float = BU
         rows.append(row)
     goals = []
     for (n, ov), limit in GOALS.items():
-        goals.append(_verdict(f"N={n} at overlap {ov:g} in < {limit:g} s", limit, budget,
+        goals.append(verdict(f"N={n} at overlap {ov:g} in < {limit:g} s", limit, budget,
                               next((r["numba"] for r in rows if r["n_grains"] == n and r["overlap"] == ov), None)))
     machine["load_average_at_end"] = [round(x, 2) for x in os.getloadavg()]
     return {"schema": "grainmech-bench/1", "benchmark": "packing", "quick": quick, "machine": machine,
             "cases": rows, "goals": goals}
 
 
-def _verdict(goal: str, limit: float, budget: float, r: dict | None) -> dict:
+def verdict(goal: str, limit: float, budget: float, r: dict | None) -> dict:
     """A goal's verdict from the row of the packer that serves it (None: not run)."""
     if r is None or "error" in r:
         return {"goal": goal, "verdict": "not run"}
@@ -293,18 +293,18 @@ SPHERE_CASES_QUICK = ((100, 1e-3, KERNELS),)
 SPHERE_BUDGET = BUDGET
 
 
-def _sphere_quality_ok(rep: dict) -> bool:
+def sphere_quality_ok(rep: dict) -> bool:
     """Jammed (mechanically stable): connected, forces balanced to the tolerance, at least one contact more
     than the isostatic count of the load-bearing spheres (Goodrich, Liu & Nagel 2012), frictionless z of at
     least the isostatic bound, fewer than 10 % rattlers.  Whether it is also at the jamming onset is
-    :func:`_sphere_at_onset`: a packing compressed to overlap 1e-2 is jammed with z ~ 7.5."""
+    :func:`sphere_at_onset`: a packing compressed to overlap 1e-2 is jammed with z ~ 7.5."""
     n_live = rep["n_grains"] - rep["n_rattlers_frictionless"]
     return bool(rep["connected"] and rep["max_residual"] < 2 * TOL and rep["excess_contacts"] >= 1
                 and 6.0 - 4.0 / max(n_live, 1) <= rep["z_frictionless"]
                 and rep["n_rattlers_frictionless"] < 0.1 * rep["n_grains"])
 
 
-def _sphere_at_onset(rep: dict) -> bool:
+def sphere_at_onset(rep: dict) -> bool:
     """Near the jamming onset: frictionless z within 0.6 of the isostatic 6 (``z - 6`` grows as
     ``(phi - phi_J)^(1/2)``, O'Hern et al. 2003: overlap 1e-4 gives z ~ 6.1, overlap 1e-2 z ~ 7.5)."""
     return bool(rep["z_frictionless"] < 6.6)
@@ -320,13 +320,13 @@ def bench_spheres(quick: bool = False, log=print, cases=None, budget: float = SP
         for kernel in kernels:
             row = {"n_grains": n, "overlap": ov, "kernel": kernel, "tol": TOL, "seed": SEED, "budget_seconds": budget}
             if kernel == QUENCH_ROW:  # the numba kernel with the quench_tol= option
-                res = _ours("spheres", n, ov, "numba", budget, log, quench_tol=QUENCH_OPTION)
+                res = run_ours("spheres", n, ov, "numba", budget, log, quench_tol=QUENCH_OPTION)
             else:
-                res = _ours("spheres", n, ov, kernel, budget, log)
+                res = run_ours("spheres", n, ov, kernel, budget, log)
             row.update(res)
             if "diagnostics" in res:
                 rep = res["diagnostics"]
-                row.update(jammed=_sphere_quality_ok(rep), at_onset=_sphere_at_onset(rep),
+                row.update(jammed=sphere_quality_ok(rep), at_onset=sphere_at_onset(rep),
                            rattler_fraction=rep["n_rattlers_frictionless"] / n)
             else:
                 row.update(jammed=False, at_onset=False)
@@ -334,7 +334,7 @@ def bench_spheres(quick: bool = False, log=print, cases=None, budget: float = SP
     goals = []
     for (n, ov), limit in GOALS_3D.items():
         r = next((r for r in rows if r["n_grains"] == n and r["overlap"] == ov and r["kernel"] == "numba"), None)
-        goal = _verdict(f"N={n} spheres at overlap {ov:g} in < {limit:g} s", limit, budget, r)
+        goal = verdict(f"N={n} spheres at overlap {ov:g} in < {limit:g} s", limit, budget, r)
         if r is not None and "diagnostics" in r:     # a packing that was not finished is at no onset
             goal["at_onset"] = r["at_onset"]
         # the quench_tol= option beside it, for the record (the verdict is the default protocol's)
@@ -353,12 +353,12 @@ def _summary_form(doc: dict) -> dict:
     (as its harness writes the 2-D record): the harness's machine description (the module's own,
     with the load averages of the run, as ``machine_detail``) and the goals by name."""
     from grainmech.runtime.bench.harness import machine_info
-    from grainmech.runtime.bench.summary import _goals_by_name
+    from grainmech.runtime.bench.summary import goals_by_name
 
     doc = dict(doc)
     doc["machine_detail"] = detail = doc.pop("machine")
     doc["machine"] = {**machine_info(), "load_average_at_start": detail["load_average_at_start"]}
-    doc["goals"] = _goals_by_name(doc["goals"])
+    doc["goals"] = goals_by_name(doc["goals"])
     return doc
 
 

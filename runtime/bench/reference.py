@@ -7,7 +7,7 @@ reference the benchmarks measure errors against.
 * :func:`reference_all`: the four tensors from those coefficients and 30-digit ``mpmath.quad``
   moments of the density; :func:`quad_all`: per-entry ``scipy.integrate.quad``;
   :func:`quadrature_all`: fixed trapezoid / Gauss-Legendre rules (one BLAS product per chunk);
-* :func:`_independent_integrands`: the same integrands in sympy, for ``sympy.integrate``.
+* :func:`independent_integrands`: the same integrands in sympy, for ``sympy.integrate``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 
 
-def _independent_integrands():
+def independent_integrands():
     """The integrands of eqs. (29)-(31) written directly in sympy cos(t), sin(t) (not via grainmech.derive.average).
 
     Returns ``(t, entries)``: ``entries`` maps ``("C", idx)``, ``("A_g", idx)``, ``("A_u", idx)`` of the

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.runtime import progress
-from grainmech.runtime.bench.harness import K_N, K_S, _fit_exponent, _machine_line, blas_info, run_child, save_png
-from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TRI_SIZES, _assembly_for, cached_packing
+from grainmech.runtime.bench.harness import K_N, K_S, fit_exponent, machine_line, blas_info, run_child, save_png
+from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TRI_SIZES, assembly_for, cached_packing
 from grainmech.derive import notation
 
 
@@ -26,7 +26,7 @@ def condensed_system(n: int, cache_dir: str | None = None):
     from grainmech.runtime.mechanics.contacts import find_contacts
     from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
-    a = _assembly_for("tridisperse", n, cache_dir)
+    a = assembly_for("tridisperse", n, cache_dir)
     c = find_contacts(a.centres, a.radii, a.cell)
     k = contact_stiffness(c.n_contacts, K_N, K_S)
     system = ex.build_system(a.centres, a.radii, a.area, c, k, boundary=a.boundary, anchor_branch=a.anchor_branch)
@@ -194,7 +194,7 @@ def bench_solvers(quick: bool = False, max_grains: int | None = None, out_dir: P
     for m in methods:
         pts = [(r["n_grains"], r["total_s"]) for r in ok if r["method"] == m]
         if pts:
-            res.setdefault("fits", {})[m] = _fit_exponent([a for a, _ in pts], [b for _, b in pts])
+            res.setdefault("fits", {})[m] = fit_exponent([a for a, _ in pts], [b for _, b in pts])
     big = [r for r in res["ratios"] if "per_case_over_factor_once" in r]
     res["goals"] = {}
     if big:
@@ -224,7 +224,7 @@ def plot_solvers(res: dict, path: Path, plt) -> Path:
     ax[0].set_xscale("log"); ax[0].set_xlabel("grains"); ax[0].set_ylabel("seconds, 15 right-hand sides")
     ax[1].set_xscale("log"); ax[1].set_xlabel("max relative residual")
     ax[0].legend(fontsize=7)
-    fig.suptitle(_machine_line(res) + "  (per-case methods above 5e3 grains extrapolated from 1-3 timed cases)",
+    fig.suptitle(machine_line(res) + "  (per-case methods above 5e3 grains extrapolated from 1-3 timed cases)",
                  fontsize=8)
     out = save_png(fig, path)
     plt.close(fig)

@@ -11,7 +11,7 @@ from pathlib import Path
 from grainmech.runtime import progress
 from grainmech.runtime.bench.closed_forms import bench_closed_forms, plot_closed_forms
 from grainmech.runtime.bench.derive import bench_derive, plot_derive
-from grainmech.runtime.bench.harness import BENCHMARKS, SCHEMA, _machine_line, _pyplot, machine_info, write_json
+from grainmech.runtime.bench.harness import BENCHMARKS, SCHEMA, machine_line, pyplot, machine_info, write_json
 from grainmech.runtime.bench.identify import bench_identify, plot_identify
 from grainmech.runtime.bench.solvers import bench_solvers, plot_solvers
 
@@ -79,7 +79,7 @@ def summary_markdown(docs: dict) -> str:
         key = (m.get("cpu_model"), m.get("cpu_count"))
         if key not in seen:
             seen.add(key)
-            lines += [f"Machine: {_machine_line(d)}; {m.get('memory_gb')} GB; Python {m.get('python')}, "
+            lines += [f"Machine: {machine_line(d)}; {m.get('memory_gb')} GB; Python {m.get('python')}, "
                       f"numpy {m.get('numpy')}, scipy {m.get('scipy')}; OPENBLAS_CORETYPE set: "
                       f"{m.get('openblas_coretype_set')}; optional packages: "
                       + ", ".join(f"{k} {v or 'not installed'}" for k, v in m.get("optional", {}).items()) + ".", ""]
@@ -91,7 +91,7 @@ def summary_markdown(docs: dict) -> str:
         when = f"{d.get('created', '?')} ({la[0] if la else '?'}), {d.get('wall_s', 0):.0f} s" + (
             ", QUICK" if d.get("quick") else "")
         # goals as written by the harness ({name: {...}}) or as some modules list them ([{"goal": ...}])
-        for goal, g in _goals_by_name(d.get("goals", {})).items():
+        for goal, g in goals_by_name(d.get("goals", {})).items():
             parts = {k: v for k, v in g.items() if isinstance(v, dict) and "pass" in v} if isinstance(g, dict) else {}
             if parts:  # one row per compared baseline
                 for sub, gv in parts.items():
@@ -114,7 +114,7 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = BENCHMARKS if which == "all" else (which,)
-    plt = _pyplot()
+    plt = pyplot()
     paths: list[Path] = []
     weights = WEIGHTS_QUICK if quick else WEIGHTS
     with progress.task("grainmech bench " + which + (" --quick" if quick else ""),
@@ -138,7 +138,7 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
     return paths
 
 
-def _goals_by_name(goals) -> dict:
+def goals_by_name(goals) -> dict:
     """Goals as ``{name: {..., "pass": bool | None}}`` (the summary's form) from a module that lists them
     as ``[{"goal" | "what": text, "verdict": "pass" | "fail" | ..., ...}]``."""
     if isinstance(goals, dict):
@@ -157,12 +157,12 @@ def _goals_by_name(goals) -> dict:
 def harness_record(name: str, res: dict, machine: dict, wall_s: float, command: str) -> dict:
     """A benchmark's result ``res`` as the record ``grainmech bench`` writes and :func:`summary_markdown` reads:
     the harness's ``machine``, the module's own machine description (BLAS threads, load) as
-    ``machine_detail``, the goals by name (:func:`_goals_by_name`); ``created`` is now unless ``res`` has it."""
+    ``machine_detail``, the goals by name (:func:`goals_by_name`); ``created`` is now unless ``res`` has it."""
     res = dict(res)
     if "machine" in res:
         res["machine_detail"] = res.pop("machine")
     res.pop("schema", None)
-    res["goals"] = _goals_by_name(res.get("goals", {}))
+    res["goals"] = goals_by_name(res.get("goals", {}))
     doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": wall_s,
            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command, "plot": None}
     doc.update(res)

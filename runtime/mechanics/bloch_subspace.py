@@ -63,7 +63,7 @@ import time
 import numpy as np
 
 from grainmech.runtime.mechanics import experiments as ex
-from grainmech.runtime.mechanics.longwave import _Expansion, _inner, _sum
+from grainmech.runtime.mechanics.longwave import Expansion, inner, total
 
 #: accepted estimate of the relative error of omega (``max_i est_i / 2``)
 SUBSPACE_TOL = 1e-5
@@ -124,7 +124,7 @@ class FoldedWaves:
         system = bs.system
         exp = ex.make_experiment(system, "C_M", "periodic")
         self.factor = ex.FactorCache(system, solver).get(exp)
-        self.x = _Expansion(bs, self.factor, ~exp.prescribed)
+        self.x = Expansion(bs, self.factor, ~exp.prescribed)
         x = self.x
         E = {(0, 0): x.E}
         W1, W2 = x.K(1, E), x.K(2, E)
@@ -133,7 +133,7 @@ class FoldedWaves:
         X1 = {m: X12[m] for m in W1}
         X2 = {m: X12[m] for m in W2}
         Z = x.R0(x.K(1, X1))
-        H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
+        H2 = total((1, inner(E, W2)), (-1, inner(X1, W1)))
         # the expansion's vectors are phased (longwave.Phased: the coefficient of a monomial of degree p is i^p
         # times the stored real one), so y_1 = -X_1 = i (-X1') and y_2 = Z - X_2 = X2' - Z' are real up to i
         # (every monomial of its degree is a key, zero where the cell's symmetry makes a coefficient vanish)

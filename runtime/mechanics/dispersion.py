@@ -259,12 +259,12 @@ def _shares(bs: BlochSystem, U: np.ndarray, k: np.ndarray) -> np.ndarray:
     return np.stack([long_ / total, trans / total, rot / total], axis=1)
 
 
-def _dense(Kt: sp.spmatrix, nb: int) -> tuple[np.ndarray, np.ndarray]:
+def dense_eigen(Kt: sp.spmatrix, nb: int) -> tuple[np.ndarray, np.ndarray]:
     w, V = np.linalg.eigh(Kt.toarray())
     return w[:nb], V[:, :nb]
 
 
-class _ShiftInvertFactor:
+class ShiftInvertFactor:
     """The complex factorisation of ``Kt(k) - sigma I`` for each wave vector.
 
     ``splu``: SuperLU, symmetric mode, MMD ordering on ``A^T + A``, diagonal pivots (the matrix is
@@ -318,7 +318,7 @@ class _ShiftInvertFactor:
         return self._symbolic
 
 
-def _shift_invert(Kt: sp.csr_matrix, nb: int, sigma: float, factor: _ShiftInvertFactor) -> tuple[np.ndarray, np.ndarray]:
+def _shift_invert(Kt: sp.csr_matrix, nb: int, sigma: float, factor: ShiftInvertFactor) -> tuple[np.ndarray, np.ndarray]:
     """The ``nb`` lowest eigenpairs of the Hermitian PSD ``Kt``: Arnoldi on ``(Kt - sigma I)^-1``, one complex
     factorisation (``factor``)."""
     from scipy.sparse.linalg import LinearOperator, eigs
@@ -386,7 +386,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     use_dense = method == "dense" or (method == "auto" and nd <= dense_limit)
     use_subspace = method == "subspace" or (method == "auto" and not use_dense and min_dofs is not None
                                             and nd >= min_dofs and bs.n_acoustic == 2 and bs.cell is not None)
-    factor = None if use_dense else _ShiftInvertFactor(solver)
+    factor = None if use_dense else ShiftInvertFactor(solver)
     # ARPACK (eigs) needs nb + 1 < ncv <= n - 1 (``_shift_invert``), so at most nd - 3 branches
     if not use_dense and nb >= nd - 2:
         raise ValueError(f"n_branches = {nb} needs the dense solver for {nd} DOFs (method='dense')")
@@ -422,7 +422,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
             n_G.append(info["n_G"])
         Kt = (Sm @ bs.K(kv) @ Sm).tocsr()
         if use_dense:
-            w, V = _dense(Kt, nb)
+            w, V = dense_eigen(Kt, nb)
         else:
             if sigma is None:
                 sigma = -SHIFT * float(np.mean(Kt.diagonal().real))

@@ -374,14 +374,14 @@ def make_experiment(system: System, tensor: str, bc: str, anchor_rule: str = "sh
 
 # ---- the two identification methods ----------------------------------------------------------------
 
-def _Q(system: System, exp: Experiment) -> np.ndarray:
+def imposed_loads(system: System, exp: Experiment) -> np.ndarray:
     """``Q = B_p P + T`` [3 nc, nL] (P is zero on free DOFs, so ``B P`` = ``B_p P``)."""
     return system.B @ exp.P + exp.T
 
 
 def condensation(system: System, exp: Experiment, factor: Factor) -> np.ndarray:
     """``M = (1/V) [Q^T D Q - X^T K_ff^{-1} X]``, ``X = B_f^T D Q`` [nf, nL]: all components at once."""
-    Q = _Q(system, exp)
+    Q = imposed_loads(system, exp)
     DQ = system.D @ Q
     free = system.dofs[~exp.prescribed]
     X = (system.B.T @ DQ)[free]

@@ -35,7 +35,7 @@ def cholmod_available() -> bool:
     return True
 
 
-def _null_mode(K: sp.spmatrix) -> np.ndarray:
+def null_mode(K: sp.spmatrix) -> np.ndarray:
     """Positions (in K) of the DOFs a near-null vector of the PSD ``K`` moves: shifted inverse iteration.
 
     Used only to name the grains of a floppy mode in an error message.
@@ -130,7 +130,7 @@ class Factor:
         if positions.size:
             what = f"{positions.size} near-zero pivot(s) at DOFs of grain(s)"
         else:
-            positions = _null_mode(self.K)
+            positions = null_mode(self.K)
             what = "a null mode (shifted inverse iteration) moving grain(s)"
         grains = np.unique(self.dof_names[positions] // self.dofs_per_grain)
         shown = ", ".join(str(int(g)) for g in grains[:20]) + (" ..." if grains.size > 20 else "")

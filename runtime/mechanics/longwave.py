@@ -42,7 +42,7 @@ expansion is held in real arithmetic: ``B_p`` carries the phase ``i^p`` and ``R_
 coefficient of every monomial of degree ``p`` in ``W_p``, ``X_1``, ``X_2``, ``Y``, ... is ``i^p`` times a
 real vector (``K_p = i^p K'_p`` with ``K'_p = sum_{a+b=p} (-1)^a B'_a^T D B'_b`` real, ``B'_p = B_p / i^p``).
 The real vectors are stored and the phases are put back only in the small matrices ``X^H Y``
-(:func:`_inner`): half the memory traffic of complex vectors, and no complex copy of the sparse
+(:func:`inner`): half the memory traffic of complex vectors, and no complex copy of the sparse
 matrices in their products.
 
 Units: ``c`` in GPa (kN/mm^2), ``d`` in GPa mm^2 = kN, ``rho_bar`` in kN s^2/mm^4 (x 1e15 for
@@ -81,7 +81,7 @@ def _B_weights(l: np.ndarray, p: int) -> Poly:
     return {(q, p - q): c * math.comb(p, q) * l1**q * l2 ** (p - q) for q in range(p + 1)}
 
 
-class _Expansion:
+class Expansion:
     """The operators ``K_p`` applied to polynomial vectors (through the row weights of ``B_p``), and ``R_0``.
 
     The contact space is that of :class:`.contact_space.ContactSpace`: the rows of ``D`` that carry
@@ -208,7 +208,7 @@ def _apply(M, X: Poly) -> Poly:
     return _split(keys, M @ A, widths)
 
 
-def _inner(X: Phased, Y: Phased) -> Poly:
+def inner(X: Phased, Y: Phased) -> Poly:
     """``X^H Y`` of two phased polynomial vectors as a polynomial of complex [c_x, c_y] matrices: one
     product of the stacked real columns, then the phase ``conj(i^|k_x|) i^|k_y| = i^(|k_y| - |k_x|)``
     of each pair of monomials."""
@@ -231,7 +231,7 @@ def _inner(X: Phased, Y: Phased) -> Poly:
 _I_POW = (1.0 + 0j, 1j, -1.0 + 0j, -1j)
 
 
-def _sum(*terms: tuple[float, Poly]) -> Poly:
+def total(*terms: tuple[float, Poly]) -> Poly:
     out: Poly = {}
     for c, P in terms:
         for k, v in P.items():
@@ -354,7 +354,7 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
     factor = ex.FactorCache(system, solver).get(exp)
     free = ~exp.prescribed
     t_factor = time.perf_counter() - t0
-    x = _Expansion(bs, factor, free)
+    x = Expansion(bs, factor, free)
     E = {(0, 0): x.E}
     W1, W2, W3 = x.K(1, E), x.K(2, E), x.K(3, E)
     # X_1 and X_2 in one block solve (monomials of degrees 1 and 2: the keys do not collide)
@@ -366,13 +366,13 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
     K1X1 = Y
     K1X2 = x.K(1, X2)
     K2X1 = x.K(2, X1)
-    H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
-    H3 = _sum((1, _inner(E, W3)), (-1, _inner(X1, W2)), (-1, _inner(W2, X1)), (1, _inner(X1, K1X1)))
-    X1hK1X2 = _inner(X1, K1X2)
-    H4 = _sum((1, _inner(E, x.K(4, E))), (-1, _inner(X1, W3)), (-1, _inner(W3, X1)), (-1, _inner(W2, X2)),
-              (1, X1hK1X2), (1, _herm(X1hK1X2)), (1, _inner(X1, K2X1)), (-1, _inner(Y, Z)))
+    H2 = total((1, inner(E, W2)), (-1, inner(X1, W1)))
+    H3 = total((1, inner(E, W3)), (-1, inner(X1, W2)), (-1, inner(W2, X1)), (1, inner(X1, K1X1)))
+    X1hK1X2 = inner(X1, K1X2)
+    H4 = total((1, inner(E, x.K(4, E))), (-1, inner(X1, W3)), (-1, inner(W3, X1)), (-1, inner(W2, X2)),
+              (1, X1hK1X2), (1, _herm(X1hK1X2)), (1, inner(X1, K2X1)), (-1, inner(Y, Z)))
     MX1 = {k: bs.mass[:, None] * v for k, v in X1.items()}
-    J = _inner(X1, MX1)
+    J = inner(X1, MX1)
     if factor.n != free_dofs.size:  # pragma: no cover - consistency of the experiment's partition
         raise RuntimeError("factor and free DOFs disagree")
     diag = {"n_grains": int(system.n_grains), "n_rattlers": int(system.rattlers.size), "n_dofs": bs.n_dofs,

@@ -58,9 +58,9 @@ Reproducible: the same ``(n_grains, seed)`` gives bit-identical arrays
 from __future__ import annotations
 
 from grainmech.runtime.packing.diagnostics import JamReport, packing_diagnostics
-from grainmech.runtime.packing.jammed import _side, spheres, tridisperse
+from grainmech.runtime.packing.jammed import box_side, spheres, tridisperse
 from grainmech.runtime.packing.sizes import TRIDISPERSE_FRACTIONS, TRIDISPERSE_RADII, size_counts, tridisperse_counts
-from grainmech.runtime.packing.soft import _Soft
+from grainmech.runtime.packing.soft import Soft
 
 __all__ = ["JamReport", "TRIDISPERSE_FRACTIONS", "TRIDISPERSE_RADII", "packing_diagnostics", "size_counts",
            "spheres", "tridisperse", "tridisperse_counts"]

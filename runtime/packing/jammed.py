@@ -15,10 +15,10 @@ import numpy as np
 from grainmech.runtime.assembly import Assembly
 from grainmech.runtime.assembly.limits import check_grains
 from grainmech.runtime.packing.kernels import resolve
-from grainmech.runtime.packing.relax import _finish, _relax_box, _relax_pressure
+from grainmech.runtime.packing.relax import finish_in_box, relax_box, relax_pressure
 from grainmech.runtime.packing.sizes import (TRIDISPERSE_FRACTIONS, TRIDISPERSE_RADII, check_distribution,
                                              size_counts, tridisperse_counts)
-from grainmech.runtime.packing.soft import _Soft, list_cutoff
+from grainmech.runtime.packing.soft import Soft, list_cutoff
 
 SOLVERS = ("preconditioned", "lbfgs")  #: values of tridisperse(solver=...) and spheres(solver=...)
 #: values of tridisperse(protocol=...) and spheres(protocol=...): the pressure search in one
@@ -57,7 +57,7 @@ FINISH_ROUNDS = 3
 MIN_SPHERES = 64
 
 
-def _side(radii: np.ndarray, phi: float, dim: int = 2) -> float:
+def box_side(radii: np.ndarray, phi: float, dim: int = 2) -> float:
     """Side of the square (2-D) or cubic (3-D) cell where ``radii`` fill the fraction ``phi``."""
     if dim == 2:
         return float(np.sqrt(np.pi * np.sum(radii**2) / phi))
@@ -199,7 +199,7 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
     n = radii.shape[0]
     t0 = time.perf_counter()
     phi = PHI_START[dim] if phi_target is None else max(PHI_START[dim], phi_target)
-    L = _side(radii, phi, dim)
+    L = box_side(radii, phi, dim)
     x = rng.random((n, dim)) * L
     # the compiled kernel works on the grains in cell order (labels restored at the end): its force pass
     # gathers and scatters by grain, and random labels make those accesses random in memory
@@ -223,11 +223,11 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
     def finish(sys, x):
         """The fixed-cell relaxation to ``tol`` and its checks; returns ``(x, state)``."""
         if pre:
-            x, st, it, ok = _relax_box(sys, x, tol, floor, max_steps, precondition=True)
+            x, st, it, ok = relax_box(sys, x, tol, floor, max_steps, precondition=True)
             log(f"finish, preconditioned: {it} iterations, residual {st.residual:.2e}")
         else:
-            x, st, ok = _finish(sys, x, tol, floor, max_steps, log, newton=dim * n <= NEWTON_MAX_DOF[dim])
-        log(f"final: phi={phi * (_side(radii, phi, dim) / L) ** dim:.6f} overlap {st.overlap:.3e} "
+            x, st, ok = finish_in_box(sys, x, tol, floor, max_steps, log, newton=dim * n <= NEWTON_MAX_DOF[dim])
+        log(f"final: phi={phi * (box_side(radii, phi, dim) / L) ** dim:.6f} overlap {st.overlap:.3e} "
             f"residual {st.residual:.2e} ({sys.evals} force evaluations, {sys.rebuilds} neighbour lists)")
         if st.overlap_max < floor:
             raise unjammed()
@@ -235,18 +235,18 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
             fail("the final relaxation", st)
         return x, st
 
-    sys = _Soft(radii, L, dim, kernel)
+    sys = Soft(radii, L, dim, kernel)
     qtol = QUENCH_TOL[dim] if quench_tol is None else float(quench_tol)
-    x, st, it, ok = _relax_box(sys, x, qtol, floor, max_steps)  # the quench
+    x, st, it, ok = relax_box(sys, x, qtol, floor, max_steps)  # the quench
     log(f"quench at phi={phi:.4f}: {it} iterations, overlap {st.overlap:.3e}, residual {st.residual:.2e}")
     if not ok:
         fail("the quench", st)
     if phi_target is not None:
         if phi_target < phi:
-            Lt = _side(radii, phi_target, dim)
+            Lt = box_side(radii, phi_target, dim)
             x, L = x * (Lt / L), Lt
-            sys = _Soft(radii, L, dim, kernel)
-            x, st, it, ok = _relax_box(sys, x, coarse, floor, max_steps)
+            sys = Soft(radii, L, dim, kernel)
+            x, st, it, ok = relax_box(sys, x, coarse, floor, max_steps)
             log(f"decompressed to phi={phi_target:.4f}: {it} iterations, overlap {st.overlap:.3e}")
         if st.overlap_max < floor:
             raise unjammed()
@@ -255,14 +255,14 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
     else:
         # the pressure that gives the target overlap: sum f.l / (dim V) = N_c <delta sigma> / (dim V)
         # with CONTACTS_AT_JAMMING contacts per grain at PHI_JAM; refined below
-        xt, lam, sysp = x, 0.0, _Soft(radii, L, dim, kernel)
+        xt, lam, sysp = x, 0.0, Soft(radii, L, dim, kernel)
         if protocol == "ladder":
             # the quench is a packing at its virial pressure (residual 1e-2): down from there, each
             # stage started from a state near a stable network at a higher pressure
             P, ov = sys.evaluate(x)[2] / (dim * L**dim), st.overlap
             while overlap / ov < LADDER_FACTOR:
                 P *= LADDER_FACTOR
-                xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, max(tol, LADDER_TOL), max_steps)
+                xt, lam, st, it, ok = relax_pressure(sysp, xt, lam, P, max(tol, LADDER_TOL), max_steps)
                 log(f"ladder at pressure {P:.3e}: {it} iterations, overlap {st.overlap:.3e}, "
                     f"residual {st.residual:.2e}")
                 if not ok:
@@ -272,11 +272,11 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
         else:
             i, j = sys.pairs(x)[:2]
             P = (overlap * CONTACTS_AT_JAMMING[dim] * n * float(np.mean((radii[i] + radii[j]) ** 2))
-                 / (dim * _side(radii, PHI_JAM[dim], dim) ** dim))
+                 / (dim * box_side(radii, PHI_JAM[dim], dim) ** dim))
         L0 = L
         for rounds in range(FINISH_ROUNDS):
             for _ in range(8):
-                xt, lam, st, it, ok = _relax_pressure(sysp, xt, lam, P, coarse, max_steps)
+                xt, lam, st, it, ok = relax_pressure(sysp, xt, lam, P, coarse, max_steps)
                 log(f"at pressure {P:.3e}: {it} iterations, phi={phi * np.exp(-dim * lam):.6f}, "
                     f"overlap {st.overlap:.3e}, residual {st.residual:.2e}")
                 if not ok:
@@ -288,7 +288,7 @@ def _jam(radii: np.ndarray, rng: np.random.Generator, dim: int, name: str, *, ph
                 raise RuntimeError(f"{name}: the jamming search did not reach overlap {overlap}")
             L = L0 * float(np.exp(lam))
             x = xt * float(np.exp(lam))
-            sys = _Soft(radii, L, dim, kernel)
+            sys = Soft(radii, L, dim, kernel)
             x, st = finish(sys, x)
             if abs(np.log(st.overlap / overlap)) <= np.log(OVERLAP_WINDOW) or rounds == FINISH_ROUNDS - 1:
                 break

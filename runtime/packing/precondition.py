@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from grainmech.runtime.packing.soft import _Soft
+from grainmech.runtime.packing.soft import Soft
 
 #: shift of the preconditioner's diagonal, in units of the contact stiffness k.  It bounds the
 #: step along the network's floppy directions (rattlers, grains whose contacts opened since the
@@ -40,7 +40,7 @@ def _factor(A):
     return splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
-def box_preconditioner(sys: _Soft, shift: float = SHIFT):
+def box_preconditioner(sys: Soft, shift: float = SHIFT):
     """``make(y) -> apply`` for the fixed box: ``apply(v) = (K_GN(y) + shift I)^-1 v``, ``v`` [dim n]."""
 
     def make(y: np.ndarray):

@@ -6,20 +6,20 @@ import numpy as np
 
 from grainmech.runtime.packing import kernels
 from grainmech.runtime.packing.precondition import REFRESH, box_preconditioner
-from grainmech.runtime.packing.soft import _dot, _Soft
+from grainmech.runtime.packing.soft import dot_product, Soft
 
 #: L-BFGS memory (pairs kept)
 MEMORY = 10
 
 
-class _Pairs:
+class Pairs:
     """The L-BFGS memory of the numpy path: lists of the last ``memory`` pairs ``s, z`` and ``z.s``."""
 
     def __init__(self, n: int, memory: int):
         self.memory = memory
         self.S, self.Y, self.ZS = [], [], []
 
-    dot = staticmethod(_dot)
+    dot = staticmethod(dot_product)
 
     @staticmethod
     def absmax(p: np.ndarray) -> float:
@@ -35,21 +35,21 @@ class _Pairs:
         q = g.copy()
         alphas = []
         for s, z, zs in zip(reversed(S), reversed(Y), reversed(ZS)):
-            a = _dot(s, q) / zs
+            a = dot_product(s, q) / zs
             alphas.append(a)
             q -= a * z
         if H0 is not None:
             q = H0(q)
         else:
-            q *= ZS[-1] / _dot(Y[-1], Y[-1]) if S else 0.25  # 1 / (z k) with k = 1
+            q *= ZS[-1] / dot_product(Y[-1], Y[-1]) if S else 0.25  # 1 / (z k) with k = 1
         for s, z, zs, a in zip(S, Y, ZS, reversed(alphas)):
-            q += (a - _dot(z, q) / zs) * s
+            q += (a - dot_product(z, q) / zs) * s
         p = -q
-        return p, _dot(g, p)
+        return p, dot_product(g, p)
 
     def push(self, t: float, p: np.ndarray, gn: np.ndarray, g: np.ndarray) -> None:
         s, z = t * p, gn - g
-        zs = _dot(s, z)
+        zs = dot_product(s, z)
         if zs > 0:  # z.s is kept: each pair's curvature enters both loops (half the dot products)
             self.S.append(s)
             self.Y.append(z)
@@ -60,7 +60,7 @@ class _Pairs:
                 self.ZS.pop(0)
 
 
-class _Ring:
+class Ring:
     """The L-BFGS memory of the numba path: the same recursion on a ring of [memory + 1, n] arrays, by
     the compiled loops of :mod:`.kernels` (one call per direction instead of ~60 numpy calls).
 
@@ -121,10 +121,10 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int | No
     round-off, so a step is accepted on ``energy <= E + 1e-4 t g.p + 1e-10 |E|`` together with
     the curvature bound ``g(y + t p) . p <= 0.9 |g . p|``; otherwise ``t`` shrinks to the
     secant root of the directional derivative.  ``kernel``: the vector algebra by numpy
-    (:class:`_Pairs`) or by the compiled loops (:class:`_Ring`).  Returns ``(y, iterations, done)``.
+    (:class:`Pairs`) or by the compiled loops (:class:`Ring`).  Returns ``(y, iterations, done)``.
     """
     E, g = fun(y)
-    mem = (_Ring if kernel == "numba" else _Pairs)(y.shape[0], MEMORY if memory is None else memory)
+    mem = (Ring if kernel == "numba" else Pairs)(y.shape[0], MEMORY if memory is None else memory)
     dot = mem.dot
     H0 = None
     for it in range(max_iter):
@@ -151,7 +151,7 @@ def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int | No
     return y, max_iter, done()
 
 
-def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int, precondition: bool = False):
+def relax_box(sys: Soft, x: np.ndarray, tol: float, floor: float, max_iter: int, precondition: bool = False):
     """L-BFGS in the fixed box until ``residual < tol`` or the largest relative overlap is below
     ``floor`` (unjammed); ``precondition``: with the factorised contact stiffness
     (:func:`~grainmech.runtime.packing.precondition.box_preconditioner`).  Returns ``(x, state,
@@ -173,7 +173,7 @@ def _relax_box(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: in
     return y.reshape(-1, sys.dim), box["st"], it, ok
 
 
-def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float, max_iter: int):
+def relax_pressure(sys: Soft, xt: np.ndarray, lam: float, P: float, tol: float, max_iter: int):
     """L-BFGS on the enthalpy ``U + P V`` over the positions and the box (``V = (L0 e^lam)^dim``, the
     area in 2-D): the box follows the packing down to the pressure ``P = sum f . l / (dim V)``
     (the virial pressure; ``dU/dlam = -sum f . l``, so ``dH/dlam = dim P V - sum f . l``) without
@@ -203,7 +203,7 @@ def _relax_pressure(sys: _Soft, xt: np.ndarray, lam: float, P: float, tol: float
     return y[:-1].reshape(-1, sys.dim), float(y[-1] / c), box["st"], it, ok
 
 
-def _newton(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int = 12):
+def _newton(sys: Soft, x: np.ndarray, tol: float, floor: float, max_iter: int = 12):
     """Newton's method in the fixed box with the sparse stiffness (``splu``, MMD on A^T + A, symmetric
     mode), an energy-decreasing line search on the gradient and a step cap.  It converges
     quadratically once the contact network is final and stable; it gives up (returns ``ok = False``
@@ -224,7 +224,7 @@ def _newton(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int =
             return *best, it, False
         lu = splu(sys.hessian(x), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
         p = lu.solve(st.F.ravel()).reshape(-1, sys.dim)
-        gp = -_dot(st.F.ravel(), p.ravel())
+        gp = -dot_product(st.F.ravel(), p.ravel())
         if not gp < 0:
             return *best, it + 1, False
         pm = float(np.max(np.abs(p)))
@@ -232,7 +232,7 @@ def _newton(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int =
         for _ in range(8):
             xn = x + t * p
             Fn, stn, _ = sys.evaluate(xn)
-            dn = -_dot(Fn.ravel(), p.ravel())
+            dn = -dot_product(Fn.ravel(), p.ravel())
             if stn.energy <= st.energy + 1e-4 * t * gp + 1e-10 * st.energy and dn <= -0.9 * gp:
                 break
             t *= min(0.9, max(0.1, -gp / (dn - gp))) if dn > 0 else 0.5
@@ -244,12 +244,12 @@ def _newton(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int =
     return x, st, max_iter, st.residual < tol
 
 
-def _finish(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int, log, newton: bool = True):
+def finish_in_box(sys: Soft, x: np.ndarray, tol: float, floor: float, max_iter: int, log, newton: bool = True):
     """Relax in the fixed box to ``residual < tol``: Newton when it converges, otherwise L-BFGS to
     a tenfold smaller residual and Newton again; without ``newton``, L-BFGS alone.  Returns
     ``(x, state, converged)``."""
     if not newton:
-        x, st, it, ok = _relax_box(sys, x, tol, floor, max_iter)
+        x, st, it, ok = relax_box(sys, x, tol, floor, max_iter)
         log(f"  L-BFGS: {it} iterations, residual {st.residual:.2e}")
         return x, st, ok
     st = sys.evaluate(x)[1]
@@ -258,7 +258,7 @@ def _finish(sys: _Soft, x: np.ndarray, tol: float, floor: float, max_iter: int, 
         log(f"  newton: {nf} factorisations, residual {st.residual:.2e}, converged={ok}")
         if ok or st.overlap_max < floor:
             return x, st, ok
-        x, st, it, ok = _relax_box(sys, x, max(tol, 0.1 * st.residual), floor, max_iter)
+        x, st, it, ok = relax_box(sys, x, max(tol, 0.1 * st.residual), floor, max_iter)
         log(f"  L-BFGS: {it} iterations, residual {st.residual:.2e}")
         if not ok or st.overlap_max < floor:
             return x, st, False

@@ -15,7 +15,7 @@ SKIN = 0.3  # neighbour-list skin, in units of the smallest radius (0.6 measured
 NEWTON_SHIFT = 1e-8  # k: added to the stiffness diagonal in Newton steps
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> float:
+def dot_product(a: np.ndarray, b: np.ndarray) -> float:
     """``a . b`` of two flat arrays without BLAS: np.dot / np.vdot start BLAS threads that stall
     for milliseconds on a loaded 2-core machine (measured: L-BFGS 4x slower); einsum is serial."""
     return float(np.einsum("i,i->", a, b))
@@ -23,7 +23,7 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
 
 def list_cutoff(radii: np.ndarray) -> float:
     """The neighbour list's cut-off at ``lam = 0``: the largest contact distance ``2 R_max`` plus the skin
-    (``SKIN R_min``); :class:`_Soft` lists the pairs within it, and the compiled kernel orders the grains by
+    (``SKIN R_min``); :class:`Soft` lists the pairs within it, and the compiled kernel orders the grains by
     cells of this side (:func:`~grainmech.runtime.packing.jammed.cell_order`)."""
     return 2.0 * float(radii.max()) + SKIN * float(radii.min())
 
@@ -36,7 +36,7 @@ def _norm(comps) -> np.ndarray:
     return np.sqrt(sum(c * c for c in comps))
 
 
-class _Soft:
+class Soft:
     """Harmonic soft disks or spheres (k = 1) in a square or cubic periodic box of side ``L0 e^lam``.
 
     Positions ``xt`` [n, dim] (``dim`` = 2: disks, 3: spheres) live in the reference box of side ``L0``; the centres are
@@ -169,14 +169,14 @@ class _Soft:
         for k, dk in enumerate(comps):
             F[:, k] = np.bincount(ij, weights=np.concatenate([dk * w, -dk * w]), minlength=self.n)
         m = delta > 0
-        return F, delta[m], self.sig[m], _dot(delta, r)
+        return F, delta[m], self.sig[m], dot_product(delta, r)
 
     def evaluate(self, xt: np.ndarray, lam: float = 0.0):
         """``(F, state, virial)``: the net forces [n, dim], the :class:`_State` of the touching pairs and
         ``sum delta r``; with the numba kernel in one compiled pass over the neighbour list."""
         if self.kernel == "numpy":
             F, delta, sig, virial = self.forces(xt, lam)
-            return F, _state(F, delta, sig), virial
+            return F, soft_state(F, delta, sig), virial
         self.evals += 1
         self._check(xt, lam)
         F = np.empty((self.n, self.dim))
@@ -227,10 +227,10 @@ class _State:
     overlap_max: float
 
 
-def _state(F: np.ndarray, delta: np.ndarray, sig: np.ndarray) -> _State:
+def soft_state(F: np.ndarray, delta: np.ndarray, sig: np.ndarray) -> _State:
     if delta.size == 0:
         return _State(F, 0.0, 0.0, 0.0, 0.0)
     rel = delta / sig
     fmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", F, F))))
-    return _State(F, 0.5 * _dot(delta, delta), fmax / float(delta.mean()), float(rel.mean()), float(rel.max()))
+    return _State(F, 0.5 * dot_product(delta, delta), fmax / float(delta.mean()), float(rel.mean()), float(rel.max()))
 

@@ -22,7 +22,7 @@ def key(r: Row) -> str:
     return f"{r.table}|{r.component}|{r.assembly}|{r.column}"
 
 
-def _scale(rows: list[Row]) -> dict:
+def scale_of(rows: list[Row]) -> dict:
     s: dict = {}
     for r in rows:
         if r.paper is not None:
@@ -33,7 +33,7 @@ def _scale(rows: list[Row]) -> dict:
 
 def large(rep: Reproduction) -> list[Row]:
     """The rows whose difference needs a finding."""
-    s = _scale(rep.rows)
+    s = scale_of(rep.rows)
     out = []
     for r in rep.rows:
         if r.abs_diff is None:

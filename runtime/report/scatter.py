@@ -54,9 +54,9 @@ def scatter(values, paper: float | None, rounding: float = 0.0, seeds=None, scal
 def attach(rows, samples: dict) -> None:
     """Give each row whose key (:func:`grainmech.runtime.report.findings.key`) is in ``samples``
     (``key -> {seed: value}``, runtime units) its :func:`scatter` record (in place)."""
-    from grainmech.runtime.report.findings import _scale, half_unit, key
+    from grainmech.runtime.report.findings import scale_of, half_unit, key
 
-    scales = _scale(rows)
+    scales = scale_of(rows)
     for r in rows:
         by_seed = samples.get(key(r))
         if not by_seed:

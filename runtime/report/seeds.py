@@ -82,7 +82,7 @@ def scene_text(name: str, overlap: float, k_n: float, k_s: float, sizes, seeds, 
     return "\n".join(lines)
 
 
-def _ensembles(store: Path, sizes, seeds, overlap, onset_overlap, k_n, k_s):
+def run_seed_ensembles(store: Path, sizes, seeds, overlap, onset_overlap, k_n, k_s):
     from grainmech.atomic import atomic_write_text
     from grainmech.runtime.ensembles.ensemble import load_ensemble
     from grainmech.derive import notation
@@ -114,7 +114,7 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
 
     t0 = time.perf_counter()
     store = Path(store).resolve()
-    main, onset = _ensembles(store, tuple(sizes), tuple(seeds), overlap, onset_overlap, k_n, k_s)
+    main, onset = run_seed_ensembles(store, tuple(sizes), tuple(seeds), overlap, onset_overlap, k_n, k_s)
     slow = {m.key for m in onset.members}
     docs = run_ensembles([main, onset], client=client, scheduler=scheduler, n_workers=n_workers, write=False,
                          label=f"tridisperse packings ({len(seeds)} seeds x N = {', '.join(map(str, sizes))}, "
