@@ -45,7 +45,7 @@ def test_assembly_drawing_has_a_legend_for_every_colour_and_line():
 
     matplotlib.use("Agg")
     from grainmech.runtime.assembly import paper_assembly
-    from grainmech.runtime.cli.plot import COLOURS, plot_assembly
+    from grainmech.runtime.report.drawing import COLOURS, plot_assembly
 
     ax = plot_assembly(paper_assembly("B"))
     labels = [t.get_text() for t in ax.get_legend().get_texts()]

@@ -16,7 +16,7 @@ def test_plot_assembly_3d_draws_every_sphere_contact_and_cell_edge():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from grainmech.runtime.cli.plot import plot_assembly
+    from grainmech.runtime.report.drawing import plot_assembly
 
     fig = plt.figure()
     ax = fig.add_subplot(projection="3d")

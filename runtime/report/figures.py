@@ -42,7 +42,7 @@ def _plt():
 def figure_regular():
     """Figure 3: assemblies A, B, C (2 x 2 unit cells each)."""
     from grainmech.runtime.assembly import paper_assembly
-    from grainmech.runtime.cli.plot import plot_assembly
+    from grainmech.runtime.report.drawing import plot_assembly
 
     plt = _plt()
     fig, axes = plt.subplots(1, 3, figsize=(13, 5.5))
@@ -68,7 +68,7 @@ def _one_legend(fig, axes) -> None:
 
 def figure_tridisperse(rep: Reproduction):
     """Figure 4: the tridisperse packings of the report."""
-    from grainmech.runtime.cli.plot import plot_assembly
+    from grainmech.runtime.report.drawing import plot_assembly
     from grainmech.runtime.packing import tridisperse
 
     plt = _plt()
