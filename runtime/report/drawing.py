@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+
 def boundary_grains(assembly, contacts) -> np.ndarray:
     """[n] bool: the assembly's own boundary set, else grains with a contact crossing the cell edge."""
     from grainmech.runtime.mechanics.contacts import crossing_grains
