@@ -22,5 +22,10 @@ class RefusedError(InputError):
     optional solver): refused before anything is allocated; ``grainmech run --plan`` says REFUSED."""
 
 
+class Terminated(KeyboardInterrupt):
+    """The process received SIGTERM: it unwinds like an interrupt (outputs swapped in whole or not at
+    all, the ensemble's cluster closed, its store left as a rerun expects) and the command exits 143."""
+
+
 class NonFiniteResultError(GrainmechError, ArithmeticError):
     """A computed tensor has NaN or inf entries: it is never written as data."""

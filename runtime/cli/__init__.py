@@ -29,6 +29,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 #: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
 INTERRUPTED = 130
+#: the shell's status for SIGTERM (128 + 15)
+TERMINATED = 143
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:
@@ -78,16 +80,39 @@ def main(argv: list[str] | None = None) -> int:
         progress.set_quiet(was_quiet)
 
 
+def _on_sigterm(signum, frame):
+    from grainmech.errors import Terminated
+
+    raise Terminated()
+
+
 def _run(name: str, rest: list[str]) -> int:
+    import signal
+    import threading
+
+    # SIGTERM unwinds like Ctrl-C (a batch system's kill, `timeout`): the handler is the command's only
+    old = (signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread()
+           else None)
+    try:
+        return _run_command(name, rest)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+
+
+def _run_command(name: str, rest: list[str]) -> int:
+    from grainmech.errors import Terminated
+
     try:
         parser = _parser_for(name)
         args = parser.parse_args(rest)
         module = importlib.import_module(SUBCOMMANDS[name][0])
         return int(module.run(args) or 0)
-    except KeyboardInterrupt:
-        # Ctrl-C: one line and the shell's status for SIGINT; outputs are swapped in whole or not at all
-        print(f"grainmech {name}: interrupted", file=sys.stderr)
-        return INTERRUPTED
+    except KeyboardInterrupt as exc:
+        # Ctrl-C or SIGTERM: one line and the shell's status; outputs are swapped in whole or not at all
+        term = isinstance(exc, Terminated)
+        print(f"grainmech {name}: {'terminated' if term else 'interrupted'}", file=sys.stderr)
+        return TERMINATED if term else INTERRUPTED
     except USER_ERRORS as exc:
         # errors meant for the user: say what is wrong without a traceback.  A KeyError or any other
         # exception is a bug and keeps its traceback.

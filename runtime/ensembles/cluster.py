@@ -25,6 +25,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
+import threading
 import time
 import uuid
 
@@ -34,6 +36,65 @@ SCHEDULER_ENV = "GRAINMECH_SCHEDULER"
 def scheduler_address(cli_value: str | None) -> str | None:
     """``--scheduler`` if given, else ``$GRAINMECH_SCHEDULER``, else None (embedded cluster)."""
     return cli_value or os.environ.get(SCHEDULER_ENV) or None
+
+
+#: the module each worker of the embedded cluster preloads (its :func:`dask_setup` runs in the worker)
+WORKER_PRELOAD = __name__
+
+
+def dask_setup(worker) -> None:
+    """Preload hook of the embedded cluster's worker processes: they ignore SIGINT.
+
+    Ctrl-C at a terminal reaches the whole process group; the main process ends the run (it closes
+    the cluster, which ends the workers), so a worker that also received it would only print the
+    tracebacks of its cancelled tasks."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def _deferred_signals():
+    """SIGINT and SIGTERM held back while a cluster starts or stops, then raised as usual.
+
+    A LocalCluster interrupted while its nannies start is left half-built, and distributed prints the
+    tracebacks of its failed start and of its exit hook; holding the signal for the second or two that
+    starting takes lets the caller's ``finally`` close a whole cluster.  SIGINT is blocked (the mask is
+    inherited by the worker processes started meanwhile, so a Ctrl-C at the terminal, which reaches
+    the whole process group, never interrupts a worker, whose cancelled tasks would print tracebacks;
+    the main process ends the run and closes them); SIGTERM is caught and replayed, since the nannies
+    stop their workers with it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    old_term = signal.signal(signal.SIGTERM, lambda signum, frame: got.append(signum))
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})   # a pending Ctrl-C is raised here
+        if got:
+            if callable(old_term):
+                old_term(signal.SIGTERM, None)     # the command's Terminated
+            elif old_term == signal.SIG_DFL:
+                signal.raise_signal(signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def _quiet_dask():
+    """distributed's and asyncio's loggers at CRITICAL while a cluster closes: the workers' heartbeats
+    to a scheduler that has just stopped are logged as errors with tracebacks, which are noise; the
+    command's own errors are exceptions of the members and reach their records."""
+    loggers = [logging.getLogger(n) for n in ("distributed", "asyncio", "tornado")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, lv in zip(loggers, levels):
+            lg.setLevel(lv)
 
 
 @contextlib.contextmanager
@@ -47,21 +108,29 @@ def open_client(scheduler: str | None = None, n_workers: int | None = None):
         try:
             yield client
         finally:
-            client.close()
+            with _quiet_dask():
+                client.close()
         return
     n = n_workers or os.cpu_count() or 1
     # no dashboard; the scheduler's HTTP server (health routes) on a free port: its default, 8787, is taken
-    # by any other cluster on the machine and distributed then warns on stderr, which --json keeps clean
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.ERROR)
+    # by any other cluster on the machine and distributed then warns on stderr, which --json keeps clean.
+    # Worker logs at CRITICAL: a member's error is an exception that reaches its record, and what
+    # distributed logs at ERROR is the noise of a closing cluster (heartbeats to a stopped scheduler)
+    with _deferred_signals():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.CRITICAL,
+                               preload=[WORKER_PRELOAD])
     try:
-        client = Client(cluster)
+        with _deferred_signals():
+            client = Client(cluster)
         try:
             yield client
         finally:
-            client.close()
+            with _deferred_signals(), _quiet_dask():
+                client.close()
     finally:
-        cluster.close()
+        with _deferred_signals(), _quiet_dask():
+            cluster.close()
 
 
 def member_info(running: int, failed: int) -> str:
