@@ -51,3 +51,12 @@ def test_every_listed_package_exists_and_data_folders_are_declared():
 def test_nothing_generic_is_installed_at_the_top_level():
     cfg = _config()
     assert {p.split(".")[0] for p in cfg["packages"]} == {"grainmech"}
+
+
+def test_the_distribution_names_its_license_file_urls_and_classifiers():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    text = (ROOT / "LICENSE").read_text()
+    assert text.startswith("MIT License") and "WITHOUT WARRANTY OF ANY KIND" in text
+    assert project["urls"]["Paper"] == "https://doi.org/10.2140/memocs.2015.3.285"   # the paper's DOI as printed
+    assert "Topic :: Scientific/Engineering :: Physics" in project["classifiers"]

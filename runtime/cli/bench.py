@@ -27,12 +27,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="largest assembly of the identify and solvers benchmarks "
                              "(default 1e6 for identify's C^M run and 1e5 otherwise; 2000 with --quick)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.add_argument("--readme", metavar="FILE", default=None,
+                        help="run nothing: regenerate FILE's speed table (README.md) from the recorded runs in docs/bench/")
 
 
 def run(args) -> int:
     from grainmech.runtime import progress
     from grainmech.runtime.bench.summary import run_benchmarks
 
+    if args.readme is not None:
+        from grainmech.runtime.bench.summary import RECORDED, update_readme
+
+        changed = update_readme(args.readme)
+        print(f"grainmech bench: {'rewrote' if changed else 'up to date:'} the speed table of {args.readme} "
+              f"from {RECORDED}")
+        return 0
     if args.quiet:
         progress.set_quiet(True)
     paths = run_benchmarks(args.which, args.out, quick=args.quick, max_grains=args.max_grains)
