@@ -57,7 +57,25 @@ def _parser_for(name: str) -> argparse.ArgumentParser:
     return p
 
 
+#: the shell's status for SIGPIPE (128 + 13): the reader of the output went away (``grainmech --help | head``)
+BROKEN_PIPE = 141
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The ``grainmech`` command: its exit status (a closed pipe on stdout ends it quietly, like SIGPIPE)."""
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # the reader closed the pipe: point stdout at /dev/null so that the interpreter's final flush
+        # does not raise again, and end with the status a program killed by SIGPIPE would have
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return BROKEN_PIPE
+
+
+def _main(argv: list[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         lines = ["usage: grainmech <command> [options]", "", "commands:"]
@@ -113,6 +131,8 @@ def _run_command(name: str, rest: list[str]) -> int:
         term = isinstance(exc, Terminated)
         print(f"grainmech {name}: {'terminated' if term else 'interrupted'}", file=sys.stderr)
         return TERMINATED if term else INTERRUPTED
+    except BrokenPipeError:
+        raise                                    # the reader went away: main() ends quietly
     except USER_ERRORS as exc:
         # errors meant for the user: say what is wrong without a traceback.  A KeyError or any other
         # exception is a bug and keeps its traceback.
