@@ -138,7 +138,7 @@ def density_forms(text: str, normalize: bool = False, report=None):
 
 
 USER_DESCRIPTION = """\
-Density of contact directions (eq. 17a): xi(t) is the text DENSITY below, as given to
+Density of contact directions (eq. 17a): xi(t) is the text of the constant ``DENSITY`` below, as given to
 ``grainmech derive --xi`` (kept verbatim as data, never as code or comment){normalised}.
 
 {how}
@@ -170,7 +170,7 @@ def density_spec(text: str, name: str, command: str, normalize: bool = False, re
         if any(e.has(Ive) for e in _harmonic_subs(u).values()):
             how += ("\nBessel functions I_nu are evaluated as exponentially scaled ``scipy.special.ive`` "
                     "(ratios I_m/I_0 as ive(m)/ive(0): no overflow for large arguments), so this module "
-                    "imports scipy.special; the two committed modules of generated/ are numpy-only.")
+                    "imports scipy.special; the committed modules of generated/ are numpy-only.")
     elif u.method == "numeric":
         how = ("It has no closed-form harmonics and no free parameters: a2..b6 were computed by the "
                f"trapezoid rule and are baked in as HARMONICS; |error| <= {u.harmonics.error_bound:.2e} "
@@ -202,7 +202,7 @@ def density_spec(text: str, name: str, command: str, normalize: bool = False, re
         harmonics, values, xi_expr = "trapezoid", (), u.density.expr
     return ModuleSpec(
         name=name, command="grainmech derive --xi (the exact command: COMMAND)",
-        title="Closed forms of eqs. (29)-(31), Misra & Poorsolhjouy (2015) Appendix I, for a user's density DENSITY.",
+        title="Closed forms of eqs. (29)-(31), Misra & Poorsolhjouy (2015) Appendix I, for the density in ``DENSITY``.",
         description=description, density_kind=f"expression/{u.method}", density_text=text,
         functions=function_specs(cf), params=u.params, harmonics=harmonics, harmonic_values=values,
         xi_expr=xi_expr, normalize=normalize, harmonic_exprs=exprs,

@@ -31,9 +31,9 @@ IDENTIFY_S_1E5, IDENTIFY_EXPONENT = 10.2, 1.06
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--assembly", required=True,
-                        help="A | B | C | hexagonal:NX:NY[:D] | tridisperse:N:SEED | sc|bcc|fcc:NX:NY:NZ[:D] | "
-                             "FILE.npz | FILE.json")
+    from grainmech.runtime.assembly import SPEC_HELP
+
+    parser.add_argument("--assembly", required=True, help=SPEC_HELP)
     parser.add_argument("--bc", default="paper", help="boundary mode: paper (eqs. 25-27), periodic, affine")
     parser.add_argument("--tensors", default="C_M,C_m,A", help="comma-separated subset of C_M,C_m,A")
     parser.add_argument("--kn", "--k-n", dest="kn", type=float, default=DEFAULTS["kn"], help="K_n, kN/mm (default 17.5)")

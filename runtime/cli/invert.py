@@ -52,9 +52,10 @@ LEGEND = [
 def add_arguments(p) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--tensors", metavar="FILE.json", help="output of `grainmech identify --json`")
-    src.add_argument("--assembly", metavar="SPEC", help="identify on this assembly first (A | B | C | hexagonal:NX:NY[:D] "
-                                                         "| tridisperse:N:SEED | sc|bcc|fcc:NX:NY:NZ[:D] | file), "
-                                                         "K_n = 2 K_s = 17.5 kN/mm")
+    from grainmech.runtime.assembly import SPEC_HELP
+
+    src.add_argument("--assembly", metavar="SPEC", help=f"identify on this assembly first, with K_n = 2 K_s = 17.5 "
+                                                         f"kN/mm: {SPEC_HELP}")
     p.add_argument("--density", choices=("isotropic", "measured"), default="isotropic",
                    help="isotropic closed forms (RVE; default) or the measured harmonics of the contact directions")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
