@@ -108,9 +108,11 @@ def explain(kind: str, inv, tensor, assembly: str | None = None) -> list[str]:
                    "pairs.")
         return out
     if inv.rel_residual > BAD_FIT:
-        out.append(f"  relative residual {inv.rel_residual:.2f}: the isotropic model explains only "
+        fit = ("closest isotropic fit to an anisotropic tensor" if inv.density == "isotropic" else
+               "closest fit of the closed forms at the measured fabric, which do not describe this tensor")
+        out.append(f"  relative residual {inv.rel_residual:.2f}: the {inv.density} model explains only "
                    f"{1 - inv.rel_residual ** 2:.0%} of the squared norm of this {kind}; the constants are the "
-                   "closest isotropic fit to an anisotropic tensor, not grain-pair properties.")
+                   f"{fit}, not grain-pair properties.")
     weak = [n for n, v in inv.constants.items()
             if n not in inv.undetermined and math.isfinite(inv.stderr.get(n, float("nan")))
             and inv.stderr[n] > 0 and abs(v) < 2 * inv.stderr[n]]
@@ -140,10 +142,12 @@ def run(args) -> int:
         asm = from_spec(args.assembly)
         ident = idf.identify(asm, k_n=17.5, k_s=8.75)
         data = ident.to_dict()
+        # C^M, C^m do not depend on the grain size, A scales with d^2 and so does the G fitted to it
+        # (A^u = G l^2 N_p <...>, l^2 N_p size-free in 2-D), while K^g = A^g / (l^4 N_p / 4) does not
         source = (f"assembly {args.assembly} (identified with K_n = 2 K_s = 17.5 kN/mm, K_ns = G = 0; the disk "
-                  "diameter does not change the constants)" if asm.dim == 2 else
-                  f"assembly {args.assembly} (spheres, 3-D; identified with K_n = 2 K_s = 17.5 kN/mm, G = G_t = 0; "
-                  "the sphere diameter does not change the constants)")
+                  "diameter changes none of the K constants; A and a G fitted to it scale with d^2)" if asm.dim == 2
+                  else f"assembly {args.assembly} (spheres, 3-D; identified with K_n = 2 K_s = 17.5 kN/mm, "
+                  "G = G_t = 0; the K constants do not depend on the sphere diameter)")
     else:
         data = _load_tensors(args.tensors)
         source = args.tensors

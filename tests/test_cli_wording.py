@@ -1,0 +1,35 @@
+"""What `grainmech invert` says matches what it computed: the model named in a poor fit is the one
+fitted, and the statement about the grain size is the scaling law of the tensors (checked here on
+assembly B at two diameters: C^M and C^m do not change, A scales with d^2, so the K of every tensor
+is size-free and a G fitted to A scales with d^2)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from grainmech.runtime.assembly import paper_assembly
+from grainmech.runtime.cli import main
+from grainmech.runtime.mechanics.identify import identify
+
+
+def _cli(capsys, *args) -> str:
+    assert main(list(args)) == 0
+    return capsys.readouterr().out
+
+
+def test_a_poor_fit_names_the_model_that_was_fitted(capsys):
+    iso = _cli(capsys, "invert", "--assembly", "C")
+    meas = _cli(capsys, "invert", "--assembly", "C", "--density", "measured")
+    assert "the isotropic model explains only" in iso
+    assert "the isotropic model" not in meas
+    if "explains only" in meas:
+        assert "the measured model explains only" in meas
+
+
+def test_the_diameter_sentence_is_the_scaling_law_of_the_tensors(capsys):
+    a, b = (identify(paper_assembly("B", diameter=d), k_n=17.5, k_s=8.75, bc="paper") for d in (1.0, 0.5))
+    np.testing.assert_allclose(b.C_M, a.C_M, rtol=1e-12, atol=1e-12 * np.abs(a.C_M).max())
+    np.testing.assert_allclose(b.C_m, a.C_m, rtol=1e-12, atol=1e-12 * np.abs(a.C_m).max())
+    np.testing.assert_allclose(b.A, 0.25 * a.A, rtol=1e-10, atol=1e-12 * np.abs(a.A).max())
+    out = _cli(capsys, "invert", "--assembly", "B")
+    assert "the disk diameter changes none of the K constants; A and a G fitted to it scale with d^2" in out
