@@ -47,27 +47,30 @@ def _cli(*args, cwd=ROOT):
 
 # ------------------------------------------------------------------------------ the density cache
 
+# (1 + 0.25 cos 2(t - 0.5))/(2 pi), by hand: a2 = 0.25 cos 1, b2 = 0.25 sin 1, every other harmonic 0
+EXPR_HARMONICS = {"a2": 0.25 * np.cos(1.0), "b2": 0.25 * np.sin(1.0), "a4": 0.0, "b4": 0.0, "a6": 0.0, "b6": 0.0}
+
+
 @pytest.fixture(scope="module")
 def derived(tmp_path_factory):
-    """One expression scene derived once: (scene, path, verified body)."""
+    """One expression scene computed once: (scene, path of its entry, the entry's bytes)."""
     tmp = tmp_path_factory.mktemp("cache")
     s = sc.load_scene(_write(tmp, "expr", EXPR + f'[output]\ncache_dir = "c"\n'))
-    path, body = cache.ensure_module(s)
-    return s, path, body
+    entry, path, cached = cache.ensure_harmonics(s)
+    assert not cached and path is not None
+    return s, path, path.read_bytes()
 
 
-def _variants(body: bytes, key: str) -> dict[str, bytes]:
-    good = cache.cache_text(key, body.decode()).encode()
-    head, _, rest = good.partition(b"\n")
+def _variants(good: bytes) -> dict[str, bytes]:
+    doc = json.loads(good)
     return {
         "empty": b"",
         "truncated": good[: len(good) // 2],
         "appended statement": good + b"\nopen('PWNED', 'w')\n",
-        "edited kernel": head + b"\n" + rest.replace(b"out[:, 0, 0] =", b"out[:, 0, 0] = 0 * ", 1),
+        "edited harmonic": good.replace(repr(doc["harmonics"]["a2"]).encode(), b"0.5", 1),
         "foreign": b"import os\nos.system('echo hi')\n",
-        "other key": cache.cache_text("0" * 64, body.decode()).encode(),
-        "not utf-8": head.split(b" body-sha256 ")[0] + b" body-sha256 "
-                     + hashlib.sha256(b"\xff\xfe").hexdigest().encode() + b"\n\xff\xfe",
+        "other key": good.replace(doc["key"].encode(), b"0" * 64),
+        "not utf-8": b"\xff\xfe",
     }
 
 
@@ -77,62 +80,59 @@ def test_the_cache_key_covers_every_derive_source():
     assert len(files) == len(set(files))
 
 
-@pytest.mark.parametrize("variant", ["empty", "truncated", "appended statement", "edited kernel", "foreign",
-                                     "other key", "not utf-8"])
-def test_a_cache_file_that_fails_verification_is_regenerated_never_imported(derived, variant, monkeypatch):
-    s, path, body = derived
-    key = cache.cache_key(s.density)
-    path.write_bytes(_variants(body, key)[variant])
-    got, why = cache.verify(path, key)
-    assert got is None and why
-    plan = {st.name: st for st in sc.plan(s)}["derive density module"]
-    assert plan.status == "run" and "failed verification" in plan.reason
-    # regeneration: the stub stands for the derivation (tested end to end below) and writes the good body
-    calls = []
-    from grainmech.atomic import atomic_write_text
+def test_a_cache_entry_holds_the_harmonics_by_hand(derived):
+    s, path, good = derived
+    doc = json.loads(good)
+    assert doc["method"] == "exact" and doc["A0"] == pytest.approx(1.0, abs=1e-15)
+    for k, v in EXPR_HARMONICS.items():
+        assert doc["harmonics"][k] == pytest.approx(v, abs=1e-15), k
+    # the content's sha256 is the second half of the name, outside the file
+    assert path.name == f"{doc['key']}-{hashlib.sha256(good).hexdigest()}.json"
 
-    monkeypatch.setattr(cache, "derive_module",
-                        lambda scene: (calls.append(1), atomic_write_text(path, cache.cache_text(key, body.decode())))[1])
+
+@pytest.mark.parametrize("variant", ["empty", "truncated", "appended statement", "edited harmonic", "foreign",
+                                     "other key", "not utf-8"])
+def test_a_cache_file_that_fails_verification_is_recomputed_never_used(derived, variant, monkeypatch):
+    s, path, good = derived
+    path.write_bytes(_variants(good)[variant])        # under the name of the good entry
+    entry, p, why = cache.lookup(s)
+    assert entry is None and len(why) == 1 and path.name in why[0]
+    plan = {st.name: st for st in sc.plan(s)}["derive density module"]
+    assert plan.status == "run" and plan.reason.startswith("recompute:") and "not used" in plan.reason
     notices = []
-    p2, b2 = cache.ensure_module(s, notice=notices.append)
-    assert calls == [1] and b2 == body and len(notices) == 1 and "failed verification" in notices[0]
-    assert "\n" not in notices[0]
+    entry, p2, cached = cache.ensure_harmonics(s, notice=notices.append)
+    assert not cached and len(notices) == 1 and "not used" in notices[0] and "\n" not in notices[0]
+    for k, v in EXPR_HARMONICS.items():
+        assert entry["harmonics"][k] == pytest.approx(v, abs=1e-15), k
+    assert p2 == path and path.read_bytes() == good        # the same data under the same name again
+    assert cache.lookup(s)[0] is not None
 
 
 def test_a_tampered_cache_file_is_not_run_and_the_results_are_right(derived, tmp_path):
-    s, path, body = derived
+    s, path, good = derived
     marker = tmp_path / "pwned"
-    key = cache.cache_key(s.density)
-    path.write_bytes(cache.cache_text(key, body.decode()).encode() + f"\nopen({str(marker)!r}, 'w')\n".encode())
+    path.write_bytes(good + f"\nopen({str(marker)!r}, 'w')\n".encode())
     s = replace(s, output=replace(s.output, dir=tmp_path / "out"))
     notes = []
     r = sc.run_scene(s, progress=notes.append)
     assert not marker.exists()
-    assert any("failed verification" in n for n in notes)
-    # eq. (35) does not hold (anisotropic), but C^M_11 + C^M_22 = l^2 N_p (k_n + k_s) (3/4 + 1/4 ...): use the
-    # trace identity of eq. (29): C_1111 + C_2222 + 2 C_1122 = l^2 N_p k_n <1> ... checked by quadrature instead
+    assert any("not used" in n for n in notes)
+    # C^M_11 = l^2 N_p <K_1k n_1 n_k>... by a 4096-point quadrature of eq. (29) (exact: xi has degree 2)
     t = np.linspace(0, 2 * np.pi, 4096, endpoint=False)
     xi = (1 + 0.25 * np.cos(2 * (t - 0.5))) / (2 * np.pi)
     n1, n2 = np.cos(t), np.sin(t)
     C1111 = 3.0 * np.sum((10.0 * n1**4 + 5.0 * n1**2 * n2**2) * xi) * (2 * np.pi / t.size)
     assert np.array(r["closed_form"]["C_M"]["matrix"])[0, 0] == pytest.approx(C1111, rel=1e-12)
-    assert cache.verify(path, key)[0] == body
-
-
-def test_import_verified_runs_exactly_the_verified_bytes(derived, tmp_path):
-    s, path, body = derived
-    mod = cache.import_verified(path, body)
-    # eq. (29)-(31) module of an anisotropic density: the pruned kernel equals the full one at k_ns = 0
-    assert np.allclose(mod.C_M(10.0, 5.0, 0.0, 1.0, 3.0), mod.C_M_no_kns(10.0, 5.0, 1.0, 3.0), rtol=1e-14)
+    assert path.read_bytes() == good
 
 
 def test_plan_of_an_expression_scene_names_the_pruned_kernels_the_run_uses(derived):
-    s, path, body = derived
-    path.write_bytes(cache.cache_text(cache.cache_key(s.density), body.decode()).encode())
+    s, path, good = derived
+    path.write_bytes(good)
     st = {x.name: x for x in sc.plan(s)}
     assert st["derive density module"].status == "skip" and "cached" in st["derive density module"].reason
     assert st["prune k_ns terms"].status == "run"
-    assert "C_M_no_kns" in st["prune k_ns terms"].reason and path.name in st["prune k_ns terms"].reason
+    assert "C_M_no_kns" in st["prune k_ns terms"].reason and "generated/fourier_2d.py" in st["prune k_ns terms"].reason
 
 
 def test_cache_dir_that_is_a_file_is_a_clean_error(tmp_path):

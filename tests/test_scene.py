@@ -1,4 +1,4 @@
-"""Scene files (runtime/scene.py): validation, plans with their skips, runs, the derived-module cache.
+"""Scene files (runtime/scene.py): validation, plans with their skips, runs, the density cache (harmonics as data).
 
 Every expected number is obtained independently of the code under test: eq. (35) by hand,
 Table 1 of the paper, or numerical quadrature of eqs. (29)-(31) written out in this file.
@@ -184,7 +184,7 @@ def test_tridisperse_288_scene_below_voigt_bound(tmp_path):
 
 @pytest.mark.parametrize("name, heavy", [
     ("closed_form_fourier", ("sympy", "jinja2")),      # committed module: no symbolic stack at all
-    ("closed_form_von_mises", ()),                     # validated with sympy, derived with jinja2
+    ("closed_form_von_mises", ("jinja2",)),            # validated and reduced to harmonics with sympy; no codegen
 ])
 def test_closed_form_scene_never_imports_sparse_solvers(tmp_path, name, heavy):
     code = (
@@ -361,7 +361,7 @@ def test_invalid_scene_fails_before_any_work_naming_file_and_key(tmp_path, monke
     monkeypatch.setattr(mod, "_build_assembly", boom)
     import grainmech.runtime.scenes.cache as cache
 
-    monkeypatch.setattr(cache, "derive_module", boom)
+    monkeypatch.setattr(cache, "compute_entry", boom)
     p = _scene(tmp_path, "bad", text + f'\n[output]\ndir = "{tmp_path / "out"}"\n'
                if "[output]" not in text and "toml [" not in text else text)
     with pytest.raises(ValueError) as exc:
@@ -384,7 +384,7 @@ def test_solver_names_copy_matches_experiments():
     assert sc.solver_names() == tuple(experiments.SOLVERS)
 
 
-# ---------------------------------------------------------------- cache of derived density modules
+# ---------------------------------------------------------------- the density cache: harmonics as data
 
 CACHE_SCENE = """
 [density]
@@ -405,30 +405,35 @@ cache_dir = "{cache}"
 """
 
 
-def test_second_run_imports_the_cached_module_without_deriving(tmp_path, monkeypatch):
+def test_second_run_reads_the_cached_harmonics_without_deriving(tmp_path, monkeypatch):
+    import grainmech.runtime.scenes.cache as cache
+
     p = _scene(tmp_path, "c", CACHE_SCENE.format(out=tmp_path / "out", cache=tmp_path / "cache"))
     s = sc.load_scene(p)
     assert {x.name: x for x in sc.plan(s)}["derive density module"].status == "run"
     r1 = sc.run_scene(s)
-    assert sc.cached_module_path(s).is_file()
-    from grainmech.derive import codegen
+    entries = list((tmp_path / "cache" / "densities").iterdir())
+    assert [e.suffix for e in entries] == [".json"] and r1["density"]["cache"] == str(entries[0])
 
     def boom(*a, **k):
         raise AssertionError("derived again")
 
-    monkeypatch.setattr(codegen, "density_spec", boom)
-    monkeypatch.setattr(codegen, "render", boom)
+    monkeypatch.setattr(cache, "compute_entry", boom)
     step = {x.name: x for x in sc.plan(s)}["derive density module"]
     assert step.status == "skip" and step.reason.startswith("cached:")
     r2 = sc.run_scene(s)
+    assert r2["plan"][0]["status"] == "skip"
     xi = (1 + 0.4 * np.cos(2 * (_T - 0.2))) / (2 * np.pi)
     expect = C_M_of(quad_C(10.0, 4.0, 0.0, 2.0, xi))
     assert np.allclose(_M(r2, "closed_form", "C_M"), expect, rtol=1e-10, atol=1e-10)
     assert np.allclose(_M(r1, "closed_form", "C_M"), expect, rtol=1e-10, atol=1e-10)
-    # the key depends on the normalisation flag: another module
-    s2 = sc.load_scene(_scene(tmp_path, "c2", CACHE_SCENE.format(out=tmp_path / "o2", cache=tmp_path / "cache")
-                              .replace("[fabric]", "normalize = true\n[fabric]")))
-    assert sc.cached_module_path(s2) != sc.cached_module_path(s)
+    # the key depends on the normalisation flag and on the parameter values: other entries
+    for edit in (lambda t: t.replace("[fabric]", "normalize = true\n[fabric]"),
+                 lambda t: t.replace("e = 0.4", "e = 0.5")):
+        s2 = sc.load_scene(_scene(tmp_path, "c2", edit(CACHE_SCENE.format(out=tmp_path / "o2",
+                                                                           cache=tmp_path / "cache"))))
+        assert cache.cache_key(s2.density) != cache.cache_key(s.density)
+        assert {x.name: x for x in sc.plan(s2)}["derive density module"].status == "run"
 
 
 def test_cache_dir_defaults_to_env(tmp_path, monkeypatch):

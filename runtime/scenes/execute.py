@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict
-from pathlib import Path
 
 import numpy as np
 
 from grainmech.errors import NonFiniteResultError, RefusedError
 from grainmech.runtime.scenes import outdir, scene_3d
-from grainmech.runtime.scenes.cache import ensure_module, grainmech_version, import_verified
+from grainmech.runtime.scenes.cache import ensure_harmonics, grainmech_version
 from grainmech.runtime.scenes.plan import PRUNED, _fmt_k, _invert_hill, _module_label, plan
 from grainmech.runtime.scenes.render import _jsonable, _matrix_doc, render_outputs, write_atomic
 from grainmech.runtime.scenes.schema import BUILDERS, AssemblyConfig, Scene, Step, harmonic_names
@@ -22,16 +21,15 @@ from grainmech.derive import notation
 
 # ----------------------------------------------------------------------------- run
 
-def _closed_form_module(scene: Scene, verified: tuple[Path, bytes] | None):
+def _closed_form_module(scene: Scene):
+    """The committed module of the closed forms: nothing is ever imported from a cache or a scene folder
+    (an expression density enters ``generated/fourier_2d.py`` through its harmonics)."""
     if scene.dim == 3:
         return scene_3d.closed_form_module_3d(scene)
-    k = scene.density.kind
-    if k == "isotropic":
+    if scene.density.kind == "isotropic":
         from grainmech.generated import closed_forms_2d as mod
-    elif k in ("fourier", "measured"):
-        from grainmech.generated import fourier_2d as mod
     else:
-        mod = import_verified(*verified)
+        from grainmech.generated import fourier_2d as mod
     return mod
 
 
@@ -54,13 +52,16 @@ def check_finite(name: str, M, scene: Scene, source: str) -> np.ndarray:
     return a
 
 
-def _density_harmonics(scene: Scene) -> dict:
-    """a2..b6 of the scene's own density (closed-form scenes: for the inversion's 'measured' design)."""
+def _density_harmonics(scene: Scene, harmonics: dict | None = None) -> dict:
+    """a2..b6 of the scene's own density (closed-form scenes: for the inversion's 'measured' design);
+    ``harmonics``: those of an expression density, from its cache entry."""
     d = scene.density
     if d.kind == "isotropic":
         return {k: 0.0 for k in harmonic_names()}
     if d.kind == "fourier":
         return {k: float(d.coefficients.get(k, 0.0)) for k in harmonic_names()}
+    if harmonics is not None:
+        return dict(harmonics)
     from grainmech.derive import density as dens
 
     a, b, _ = dens.parse_density(d.expr).harmonics_numeric(d.params or None, order=6)
@@ -68,15 +69,18 @@ def _density_harmonics(scene: Scene) -> dict:
     return {f"{ab}{m}": float((a if ab == "a" else b)[m] / a0) for m in notation.HARMONIC_ORDERS for ab in ("a", "b")}
 
 
-def _closed_forms(scene: Scene, mod, fabric) -> dict[str, np.ndarray]:
+def _closed_forms(scene: Scene, mod, fabric, harmonics: dict | None = None) -> dict[str, np.ndarray]:
     """Eqs. (29)-(31) for the wanted tensors; A = A^g (+ A^u only when G != 0).
+
+    ``harmonics``: a2..b6 of an expression density (its cache entry), the keyword arguments of
+    ``generated/fourier_2d.py``.
 
     Geometry: closed-form scenes use [fabric] ``l, N_p``; assembly scenes the measured fabric with
     ``l = 1``, ``N_p = l^2 N_p`` (C^M, C^m, A^u) and ``N_p = l^4 N_p`` (A^g), and for the measured
     density the harmonics weighted by ``|l|^2`` and ``|l|^4`` (``grainmech.runtime.continuum.invert``'s convention).
     """
     c, d = scene.contacts, scene.density
-    extra = dict(d.coefficients) if d.kind == "fourier" else dict(d.params) if d.kind == "expression" else {}
+    extra = dict(d.coefficients) if d.kind == "fourier" else dict(harmonics) if d.kind == "expression" else {}
     if scene.assembly is None:
         lC, nC, lA, nA = scene.fabric.l, scene.fabric.N_p, scene.fabric.l, scene.fabric.N_p
         kwC = kwA = extra
@@ -164,18 +168,23 @@ def run_scene(scene: Scene, progress=None) -> dict:
     if scene.dim == 3:
         result.update(scene_3d.result_header_3d(scene))
 
-    verified = None
+    harmonics = None
     st = clock.by_name["derive density module"]
     if scene.density.kind == "expression":
-        # verified now (not when planned): a cache file that changed since is regenerated, not imported
+        # checked now (not when planned): a cache file that changed since is not used, only data is read
         if st.status == "run":
             st = clock.start(st.name)
-        verified = ensure_module(scene, notice=progress_notice(progress))
+        entry, path, cached = ensure_harmonics(scene, notice=progress_notice(progress))
         if st.status == "run":
             clock.stop(st)
-    mod = _closed_form_module(scene, verified)
-    result["density"]["module"] = (str(verified[0]) if verified else scene_3d.module_label_3d(scene)
-                                   if scene.dim == 3 else _module_label(scene))
+        elif not cached:            # never let the plan claim what did not happen
+            st.status = "run"
+            st.reason += "; when the run started the entry was not usable: the harmonics were computed again"
+        harmonics = entry["harmonics"]
+        result["density"].update(harmonics=dict(harmonics), harmonics_method=entry["method"], A0=entry["A0"],
+                                 error_bound=entry["error_bound"], cache=None if path is None else str(path))
+    mod = _closed_form_module(scene)
+    result["density"]["module"] = scene_3d.module_label_3d(scene) if scene.dim == 3 else _module_label(scene)
     prune = clock.by_name.get("prune k_ns terms")
     if prune is not None and prune.status == "run" and not all(hasattr(mod, f) for f in PRUNED.values()):
         prune.status = "skip"       # never let the plan claim what did not happen
@@ -237,8 +246,9 @@ def run_scene(scene: Scene, progress=None) -> dict:
         for x in cf_steps:
             progress(f"{x.name}: {x.reason}")
     with np.errstate(all="ignore"):      # overflow is reported by check_finite, naming the tensor
-        forms = scene_3d.closed_forms_3d if scene.dim == 3 else _closed_forms
-        closed = {t: check_finite(t, M, scene, "closed-form") for t, M in forms(scene, mod, fabric).items()}
+        forms = (scene_3d.closed_forms_3d(scene, mod, fabric) if scene.dim == 3 else
+                 _closed_forms(scene, mod, fabric, harmonics))
+        closed = {t: check_finite(t, M, scene, "closed-form") for t, M in forms.items()}
     dt = (time.perf_counter() - t0) / max(len(cf_steps), 1)
     for x in cf_steps:
         x.seconds = dt
@@ -265,7 +275,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
         from grainmech.runtime.continuum import invert as inv
 
         st = clock.start(st.name)
-        fab = fabric if fabric is not None else _closed_fabric(scene)
+        fab = fabric if fabric is not None else _closed_fabric(scene, harmonics)
         source = hill if (ident is not None and _invert_hill(scene)) else primary
         res = inv.invert_all(source, fab, scene.invert.density)      # the dimension is the fabric's
         models = inv.model_tensors(res, fab)
@@ -336,11 +346,11 @@ def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
     return out
 
 
-def _closed_fabric(scene: Scene):
+def _closed_fabric(scene: Scene, harmonics: dict | None = None):
     from grainmech.runtime.mechanics.contacts import Fabric
 
     f = scene.fabric
-    h = _density_harmonics(scene)
+    h = _density_harmonics(scene, harmonics)
     return Fabric(N_p=f.N_p, l2N_p=f.l2N_p, l4N_p=f.l4N_p, harmonics=h, harmonics_l2=h, harmonics_l4=h)
 
 

@@ -4,7 +4,7 @@ skips, and why; ``grainmech run --plan`` prints it without any heavy work.
 
 from __future__ import annotations
 
-from grainmech.runtime.scenes.cache import cache_key, cached_module_path, verify
+from grainmech.runtime.scenes.cache import CONFIRM_TOL, densities_dir, lookup
 from grainmech.runtime.scenes.schema import TENSORS, ContactsConfig, Scene, Step
 
 # ----------------------------------------------------------------------------- plan
@@ -21,45 +21,26 @@ def _module_label(scene: Scene) -> str:
     k = scene.density.kind
     if k == "isotropic":
         return "generated/closed_forms_2d.py"
-    if k in ("fourier", "measured"):
-        return "generated/fourier_2d.py"
-    return str(cached_module_path(scene))
+    return "generated/fourier_2d.py"        # fourier, measured, and expression (its cached harmonics)
 
 
 #: The k_ns-free kernels of every generated module (``grainmech.derive.codegen.function_specs``).
 PRUNED = {"C_M": "C_M_no_kns", "C_m": "C_m_no_kns", "A_g": "A_g_no_kns"}
 
 
-def _defined_functions(body: bytes) -> set[str]:
-    """Names of the functions a module's text defines (read with ast: nothing is imported or run)."""
-    import ast
-
-    return {n.name for n in ast.parse(body).body if isinstance(n, ast.FunctionDef)}
-
-
 def _pruned_names(scene: Scene, wanted_fns) -> tuple[dict[str, str] | None, str]:
     """``({fn: fn_no_kns}, where)`` of the pruned (k_ns-free) kernels the run will call, or
     ``(None, why)`` when the module lacks one.
 
-    The committed modules are imported (numpy only); a cached expression module is read as text
-    after :func:`~grainmech.runtime.scenes.cache.verify` (never imported by the plan); a module still
-    to be derived is written by ``grainmech.derive.codegen``, which prints the pruned kernels into
-    every module.  ``_closed_forms`` calls them whenever k_ns = 0 and the module has them.
+    The committed modules are imported (numpy only): ``generated/closed_forms_2d.py`` for the
+    isotropic density, ``generated/fourier_2d.py`` for every other (an expression density enters it
+    through its cached harmonics).  ``_closed_forms`` calls them whenever k_ns = 0 and the module has them.
     """
     names = {f: PRUNED[f] for f in wanted_fns}
-    k = scene.density.kind
-    if k == "expression":
-        path = cached_module_path(scene)
-        body, why = verify(path, cache_key(scene.density))
-        if body is None:
-            return names, "the module derived for this density (codegen prints them into every module)"
-        have = _defined_functions(body)
-        return (names, f"the cached module {path.name}") if set(names.values()) <= have else \
-            (None, f"the cached module {path.name} has no " + ", ".join(sorted(set(names.values()) - have)))
-    import importlib
+    from grainmech.generated import closed_forms_2d, fourier_2d
 
-    label = "closed_forms_2d" if k == "isotropic" else "fourier_2d"
-    mod = importlib.import_module(f"grainmech.generated.{label}")
+    iso = scene.density.kind == "isotropic"
+    label, mod = ("closed_forms_2d", closed_forms_2d) if iso else ("fourier_2d", fourier_2d)
     missing = [n for n in names.values() if not hasattr(mod, n)]
     return (None, f"generated/{label}.py has no {', '.join(missing)}") if missing else \
         (names, f"generated/{label}.py")
@@ -87,18 +68,22 @@ def plan(scene: Scene) -> list[Step]:
         s.append(Step("derive density module", "skip", "measured density: the harmonics of the assembly's "
                       "contact directions go into the committed generated/fourier_2d.py; nothing to derive"))
     else:
-        p = cached_module_path(scene)
-        body, why = verify(p, cache_key(d))
-        if body is not None:
-            s.append(Step("derive density module", "skip", f"cached: {p} (key = sha256 of the density text, "
-                          "normalize flag, grainmech version, derive sources; its body matches its sha256) "
-                          "is imported"))
-        elif why == "not cached":
-            s.append(Step("derive density module", "run", f"derive: no cached module for xi = {d.expr!r}; "
-                          f"derive (sympy) + render (jinja2) + write atomically to {p}"))
+        entry, p, why = lookup(scene)          # InputError for a cache folder that is a link
+        at = ", ".join(f"{k} = {v:g}" for k, v in d.params.items())
+        what = f"xi = {d.expr!r}" + (f" at {at}" if at else "") + (" (normalised)" if d.normalize else "")
+        if entry is not None:
+            s.append(Step("derive density module", "skip", f"cached: {p} holds the harmonics a2..b6 of {what} "
+                          "(data: key = sha256 of the density text, normalize flag, parameter values, grainmech "
+                          "version, derive sources; the file's sha256 in its name; confirmed by a quadrature of xi "
+                          f"to {CONFIRM_TOL:g}); evaluated by the committed generated/fourier_2d.py"))
+        elif not why:
+            s.append(Step("derive density module", "run", f"derive: no cached harmonics for {what}; reduce xi to "
+                          "a2..b6 (grainmech.derive.density: exact, else the trapezoid rule), write them as JSON "
+                          f"to {densities_dir(scene)} (when a quadrature of xi confirms them); evaluated by the committed generated/fourier_2d.py"))
         else:
-            s.append(Step("derive density module", "run", f"regenerate: the cached {p} failed verification "
-                          f"({why}); it is never imported: derive (sympy) + render (jinja2) + write atomically"))
+            s.append(Step("derive density module", "run", f"recompute: the cached harmonics of {what} are not "
+                          f"used ({'; '.join(why)}); a cache file is never imported: the harmonics are computed "
+                          "again and written as JSON; evaluated by the committed generated/fourier_2d.py"))
 
     # -- assembly and experiments
     if asm is None:

@@ -22,16 +22,16 @@ Three stages, kept apart so that ``grainmech run --plan`` never does heavy work:
 Units (conventions): mm, kN; ``k`` in kN/mm, ``G`` in kN mm, ``C`` in GPa, ``A`` in kN.
 
 This module is the public front; the stages live in ``schema`` / ``validate`` (the file),
-``cache`` (derived density modules), ``plan``, ``execute`` and ``render`` (the outputs).  It imports numpy only at import time; sympy is imported (inside ``derive``) only to
-validate an expression density, jinja2 only when a module must be derived, and scipy's sparse
-solvers only when an assembly is identified.
+``cache`` (the harmonics of expression densities, as data), ``plan``, ``execute`` and ``render``
+(the outputs).  It imports numpy only at import time; sympy is imported (inside ``derive``) only
+to validate an expression density and reduce it to its harmonics, jinja2 never, and scipy's
+sparse solvers only when an assembly is identified.
 """
 
 from __future__ import annotations
 
-from grainmech.runtime.scenes.cache import (cache_key, cached_module_path, derive_module,  # noqa: F401
-                                          derive_sources, ensure_module, grainmech_version, import_verified,
-                                          module_name, package_dir, verify)
+from grainmech.runtime.scenes.cache import (cache_key, derive_sources, ensure_harmonics,  # noqa: F401
+                                          grainmech_version, lookup, package_dir)
 from grainmech.runtime.scenes.execute import _build_assembly, check_finite, run_scene  # noqa: F401
 from grainmech.runtime.scenes.plan import format_plan, plan  # noqa: F401
 from grainmech.runtime.scenes.render import render_csv, render_markdown, render_outputs, write_atomic  # noqa: F401

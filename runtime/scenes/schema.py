@@ -217,8 +217,8 @@ class OutputConfig:
         scenes shipped inside the grainmech package (``runtime/scenes/examples``), whose outputs go
         under the current working directory, never into the installed package.  Default ``out/<scene>``.
     formats: subset of ["json", "md", "csv"].
-    cache_dir: cache of derived density modules (default $GRAINMECH_CACHE or ~/.cache/grainmech);
-        a scene's own ``cache_dir`` is relative to its folder and may not leave it either.
+    cache_dir: the density cache, the harmonics of expression densities as JSON (default
+        $GRAINMECH_CACHE or ~/.cache/grainmech); a scene's own ``cache_dir`` is relative to its folder and may not leave it either.
     """
 
     dir: Path

@@ -182,8 +182,7 @@ def _output(w, t: dict | None, path: Path, name: str, out: Path | None, allow_ou
         c = default_cache_dir()
     for q in (c, c / "densities"):
         if q.exists() and not q.is_dir():
-            raise w.err("output", "cache_dir", f"{str(q)!r} exists and is not a folder (the cache of derived "
-                                               "density modules)")
+            raise w.err("output", "cache_dir", f"{str(q)!r} exists and is not a folder (the density cache)")
     return OutputConfig(dir=d, formats=formats, cache_dir=c)
 
 
