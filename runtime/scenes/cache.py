@@ -264,10 +264,12 @@ def confirm(entry: dict, density: DensityConfig) -> tuple[bool, str]:
 
 
 def candidates(scene: Scene, key: str) -> list[Path]:
-    """Every name in ``densities/`` that claims ``key`` (nothing is opened here)."""
+    """Every entry name (``<key>-<sha256>.json``) in ``densities/`` of ``key`` (nothing is opened here;
+    any other name is never opened)."""
     d = densities_dir(scene)
     try:
-        names = sorted(e.name for e in os.scandir(d) if e.name.startswith(key + "-"))
+        names = sorted(e.name for e in os.scandir(d)
+                       if e.name.startswith(key + "-") and NAME.fullmatch(e.name))
     except (FileNotFoundError, NotADirectoryError):
         return []
     return [d / n for n in names]
@@ -281,9 +283,6 @@ def lookup(scene: Scene) -> tuple[dict | None, Path | None, list[str]]:
     why = []
     for p in candidates(scene, key):
         m = NAME.fullmatch(p.name)
-        if m is None:
-            why.append(f"{p.name}: not an entry name")
-            continue
         data, reason = read_regular(p)
         if data is None:
             why.append(f"{p.name}: {reason}")
