@@ -14,7 +14,6 @@ import hashlib
 import json
 import os
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -328,7 +327,8 @@ def test_densities_without_closed_form_keep_quadrature_accuracy(tmp_path, text, 
     s = sc.load_scene(_write(tmp_path, CLOSED_FORM_SCENE, f'[density]\nkind = "expression"\nexpr = "{text}"\n'
                              f'params = {{ {ps} }}\nnormalize = {str(normalize).lower()}\n[output]\ncache_dir = "c"\n'))
     entry, path, cached = cache.ensure_harmonics(s)
-    f = {"exp(a*cos(t)**3)": lambda t: np.exp(0.5 * np.cos(t) ** 3), "abs(cos(t))/4": lambda t: abs(np.cos(t)) / 4}[text]
+    f = {"exp(a*cos(t)**3)": lambda t: np.exp(0.5 * np.cos(t) ** 3),
+         "abs(cos(t))/4": lambda t: abs(np.cos(t)) / 4}[text]
     pts = [np.pi / 2, 3 * np.pi / 2]
     A0 = integrate.quad(f, 0, 2 * np.pi, points=pts, epsabs=1e-14)[0]
     for m in (2, 4, 6):

@@ -208,11 +208,10 @@ def parse_entry(data: bytes, name_sha: str, key: str, density: DensityConfig) ->
         return None, "written for another key"
     if {k: e[k] for k in ("expr", "normalize", "params", "grainmech_version")} != key_inputs(density):
         return None, "written for another density, parameters or grainmech version"
-    h = e["harmonics"]
-    if set(h) != set(harmonic_names()) or not all(_finite(float(v)) if isinstance(v, int) and
-                                                   not isinstance(v, bool) else _finite(v) for v in h.values()):
+    h = {k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v for k, v in e["harmonics"].items()}
+    if set(h) != set(harmonic_names()) or not all(_finite(v) for v in h.values()):
         return None, "its harmonics are not the finite numbers a2..b6"
-    e["harmonics"] = {k: float(h[k]) for k in harmonic_names()}
+    e["harmonics"] = {k: h[k] for k in harmonic_names()}
     if e["method"] not in METHODS or e["A0"] <= 0 or e["error_bound"] < 0:
         return None, "its method, A0 or error bound is out of range"
     return e, ""

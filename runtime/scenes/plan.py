@@ -79,7 +79,8 @@ def plan(scene: Scene) -> list[Step]:
         elif not why:
             s.append(Step("derive density module", "run", f"derive: no cached harmonics for {what}; reduce xi to "
                           "a2..b6 (grainmech.derive.density: exact, else the trapezoid rule), write them as JSON "
-                          f"to {densities_dir(scene)} (when a quadrature of xi confirms them); evaluated by the committed generated/fourier_2d.py"))
+                          f"to {densities_dir(scene)} (when a quadrature of xi confirms them); evaluated by the "
+                          "committed generated/fourier_2d.py"))
         else:
             s.append(Step("derive density module", "run", f"recompute: the cached harmonics of {what} are not "
                           f"used ({'; '.join(why)}); a cache file is never imported: the harmonics are computed "

@@ -218,7 +218,8 @@ class OutputConfig:
         under the current working directory, never into the installed package.  Default ``out/<scene>``.
     formats: subset of ["json", "md", "csv"].
     cache_dir: the density cache, the harmonics of expression densities as JSON (default
-        $GRAINMECH_CACHE or ~/.cache/grainmech); a scene's own ``cache_dir`` is relative to its folder and may not leave it either.
+        $GRAINMECH_CACHE or ~/.cache/grainmech); a scene's own ``cache_dir`` is relative to its
+        folder and may not leave it either.
     """
 
     dir: Path
