@@ -149,11 +149,13 @@ def check_folder(scene: Scene) -> None:
         raise InputError(f"{where}: {str(d)!r} exists and is not a folder (the density cache)")
 
 
-def read_regular(path: Path, limit: int = MAX_ENTRY_BYTES) -> tuple[bytes | None, str]:
+def read_regular(path, limit: int = MAX_ENTRY_BYTES, dir_fd: int | None = None) -> tuple[bytes | None, str]:
     """``(bytes, "")`` of a regular file of at most ``limit`` bytes, else ``(None, reason)``: a symbolic
-    link is not followed, a FIFO or device is not read (opened non-blocking, checked with fstat)."""
+    link is not followed, a FIFO or device is not read (opened non-blocking, checked with fstat).
+    ``dir_fd``: ``path`` is a name in that open folder."""
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0),
+                     dir_fd=dir_fd)
     except FileNotFoundError:
         return None, "not cached"
     except OSError as exc:
@@ -262,16 +264,31 @@ def confirm(entry: dict, density: DensityConfig) -> tuple[bool, str]:
     return True, ""
 
 
-def candidates(scene: Scene, key: str) -> list[Path]:
+def candidates(scene: Scene, key: str, dir_fd: int | None = None) -> list[Path]:
     """Every entry name (``<key>-<sha256>.json``) in ``densities/`` of ``key`` (nothing is opened here;
-    any other name is never opened)."""
+    any other name is never opened); ``dir_fd``: that folder, open."""
     d = densities_dir(scene)
     try:
-        names = sorted(e.name for e in os.scandir(d)
+        names = sorted(e.name for e in os.scandir(d if dir_fd is None else dir_fd)
                        if e.name.startswith(key + "-") and NAME.fullmatch(e.name))
     except (FileNotFoundError, NotADirectoryError):
         return []
     return [d / n for n in names]
+
+
+def _open_folder(scene: Scene) -> int | None:
+    """The ``densities`` folder opened without following a link (entries are read relative to it, so a
+    folder swapped for a link after :func:`check_folder` is not followed either); None when absent."""
+    d = densities_dir(scene)
+    try:
+        return os.open(d, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        if exc.errno in (errno.ELOOP, errno.ENOTDIR):
+            check_folder(scene)              # names the link or the file
+        raise InputError(f"{scene.path.name}: [output] cache_dir: cannot open {str(d)!r} "
+                         f"({exc.strerror or exc})") from None
 
 
 def lookup(scene: Scene) -> tuple[dict | None, Path | None, list[str]]:
@@ -280,9 +297,20 @@ def lookup(scene: Scene) -> tuple[dict | None, Path | None, list[str]]:
     check_folder(scene)
     key = cache_key(scene.density)
     why = []
-    for p in candidates(scene, key):
+    dfd = _open_folder(scene)
+    if dfd is None:
+        return None, None, why
+    try:
+        found = _lookup_in(scene, key, dfd, why)
+    finally:
+        os.close(dfd)
+    return (*found, []) if found else (None, None, why)
+
+
+def _lookup_in(scene: Scene, key: str, dfd: int, why: list[str]) -> tuple[dict, Path] | None:
+    for p in candidates(scene, key, dfd):
         m = NAME.fullmatch(p.name)
-        data, reason = read_regular(p)
+        data, reason = read_regular(p.name, dir_fd=dfd)
         if data is None:
             why.append(f"{p.name}: {reason}")
             continue
@@ -294,8 +322,8 @@ def lookup(scene: Scene) -> tuple[dict | None, Path | None, list[str]]:
         if not ok:
             why.append(f"{p.name}: {reason}")
             continue
-        return e, p, []
-    return None, None, why
+        return e, p
+    return None
 
 
 def compute_entry(scene: Scene) -> dict:
