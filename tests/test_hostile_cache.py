@@ -167,6 +167,27 @@ def test_a_densities_folder_that_is_a_link_is_refused_naming_it(tmp_path):
     assert not (tmp_path / "scene" / "out").exists()
 
 
+def test_a_densities_folder_swapped_for_a_link_after_the_check_is_not_followed(tmp_path, monkeypatch):
+    s = sc.load_scene(_write(tmp_path / "scene", SCENE, '[output]\ndir = "out"\ncache_dir = "c"\n'))
+    entry, path, _ = cache.ensure_harmonics(s)
+    elsewhere = tmp_path / "elsewhere"
+    d = cache.densities_dir(s)
+    d.rename(elsewhere)                          # a good entry, now behind the link
+    d.mkdir()
+    real, calls = cache.check_folder, []
+
+    def check_then_swap(scene):                  # the check passes, then the folder becomes a link
+        real(scene)
+        if not calls:
+            d.rmdir()
+            d.symlink_to(elsewhere)
+        calls.append(1)
+
+    monkeypatch.setattr(cache, "check_folder", check_then_swap)
+    with pytest.raises(InputError, match="densities' is a symbolic link"):
+        cache.lookup(s)
+
+
 def test_a_cache_dir_link_out_of_the_scene_folder_is_refused(tmp_path):
     outside = tmp_path / "outside"
     outside.mkdir()
