@@ -375,7 +375,7 @@ ALLOWED_DYNAMIC = {
     ("runtime/scenes/execute.py", "_build_assembly"): "BUILDERS",
     ("runtime/scenes/validate_assembly.py", "_builder_parameters"): "BUILDERS",
     ("runtime/cli/__init__.py", "_parser_for"): "SUBCOMMANDS",
-    ("runtime/cli/__init__.py", "_run"): "SUBCOMMANDS",
+    ("runtime/cli/__init__.py", "_run_command"): "SUBCOMMANDS",
     ("runtime/continuum/inversion.py", "evaluate"): "MODELS",
     ("runtime/bench/harness.py", "optional_packages"): "OPTIONAL",
 }
