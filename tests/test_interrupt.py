@@ -40,7 +40,9 @@ outdir.write_folder(final, texts, lambda p, t: p.write_text(t))
 
 
 def _contents(folder: Path) -> dict:
-    return {p.name: p.read_text() for p in folder.iterdir()} if folder.is_dir() else {}
+    """The files of an output folder, without grainmech's marker (.grainmech-output)."""
+    return ({p.name: p.read_text() for p in folder.iterdir() if p.name != outdir.MARKER}
+            if folder.is_dir() else {})
 
 
 def _kill_during_swap(tmp_path, step, old, journal=False) -> Path:
@@ -49,6 +51,7 @@ def _kill_during_swap(tmp_path, step, old, journal=False) -> Path:
         final.mkdir(parents=True)
         for k, v in OLD.items():
             (final / k).write_text(v)
+        outdir.write_marker(final, "scene", files=OLD)   # an earlier output: only such a folder is replaced
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     p = subprocess.run([sys.executable, "-c", DRIVER, step, str(final), "1" if journal else "0"],
                        capture_output=True, text=True, env=env, timeout=60)

@@ -445,7 +445,8 @@ def test_failure_mid_write_leaves_previous_outputs_intact(tmp_path, monkeypatch)
     p = _scene(tmp_path, "w", BASE_CF + f'[output]\ndir = "{tmp_path / "out"}"\n')
     sc.run_scene(sc.load_scene(p))
     before = {f.name: f.read_bytes() for f in (tmp_path / "out").iterdir()}
-    assert set(before) == {"results.json", "results.md", "results.csv"}
+    # the three outputs and grainmech's marker of an output folder (docs/scenes.md)
+    assert set(before) == {"results.json", "results.md", "results.csv", ".grainmech-output"}
 
     def half(fh, text):
         fh.write(text[: len(text) // 2])

@@ -18,6 +18,7 @@ from grainmech.runtime.scenes.cache import ensure_module, grainmech_version, imp
 from grainmech.runtime.scenes.plan import PRUNED, _fmt_k, _invert_hill, _module_label, plan
 from grainmech.runtime.scenes.render import _jsonable, _matrix_doc, render_outputs, write_atomic
 from grainmech.runtime.scenes.schema import BUILDERS, AssemblyConfig, Scene, Step, harmonic_names
+from grainmech.runtime.scenes.validate import scene_inputs
 from grainmech.derive import notation
 
 # ----------------------------------------------------------------------------- run
@@ -289,7 +290,8 @@ def run_scene(scene: Scene, progress=None) -> dict:
     result["seconds"] = time.perf_counter() - t_start
     result["plan"] = [asdict(x) for x in steps]
     texts = render_outputs(result, scene.output.formats)   # everything rendered before anything is written
-    outdir.write_folder(scene.output.dir, texts, write_atomic)   # swapped in whole: old or new, never mixed
+    # swapped in whole (old or new, never mixed), and only over a folder it may replace (outdir.check_replaceable)
+    outdir.write_folder(scene.output.dir, texts, write_atomic, kind="scene", inputs=scene_inputs(scene))
     clock.stop(st)
     result["plan"] = [asdict(x) for x in steps]
     result["outputs"] = [str(scene.output.dir / f) for f in texts]

@@ -187,6 +187,17 @@ def _output(w, t: dict | None, path: Path, name: str, out: Path | None, allow_ou
     return OutputConfig(dir=d, formats=formats, cache_dir=c)
 
 
+def run_inputs(path: Path, assembly: AssemblyConfig | None, cache_dir: Path | None) -> dict:
+    """The inputs of a scene run that its output folder may never be or hold: ``{what: path}``."""
+    return {"the scene file": Path(path), "the assembly file": assembly.path if assembly is not None else None,
+            "the cache folder": cache_dir}
+
+
+def scene_inputs(scene) -> dict:
+    """:func:`run_inputs` of a validated scene."""
+    return run_inputs(scene.path, scene.assembly, scene.output.cache_dir)
+
+
 def _depth(x, limit: int, level: int = 0) -> int:
     """Nesting depth of tables and arrays, stopping beyond ``limit`` (never recurses deeper)."""
     if level > limit or not isinstance(x, (dict, list)):
@@ -293,6 +304,11 @@ def parse_scene(text: str, path: Path, out: Path | None = None, allow_outside: b
                     "Bloch dispersion is computed for disk (2-D) assemblies only; this scene's assembly is of "
                     "spheres: remove [dispersion] or set enabled = false")
     output = _output(w, doc.get("output"), path, name, out, allow_outside)
+    # the output folder is replaced whole: never the scene's folder, one above it, or one holding an input
+    from grainmech.runtime.scenes.outdir import check_replaceable
+
+    check_replaceable(output.dir, run_inputs(path, assembly, output.cache_dir),
+                      option="--out" if out is not None else f"{w.file}: [output] dir")
     return Scene(path=path.resolve(), name=name, description=description, density=density, contacts=contacts,
                  tensors=tensors, experiment=experiment, average=average, invert=invert, output=output,
                  assembly=assembly, fabric=fabric, dispersion=dispersion,
