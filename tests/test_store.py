@@ -22,11 +22,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _entries(tmp_path):
+    # each entry records the inputs its key was made from (verify recomputes the key from them)
     s = Store(tmp_path / "st")
-    pk = key_of({"kind": "packing", "builder": "paper", "name": "A"})
-    s.put_packing(pk, {"builder": "paper"}, am.paper_assembly("A"))
-    rk = key_of({"kind": "member", "packing": pk})
-    s.put_result(rk, {"packing": pk}, {"identified": {"C_M": {"matrix": [[1.5, 0.25], [0.25, 2.0]]}}}, seconds=0.1)
+    p_inputs = {"kind": "packing", "builder": "paper", "name": "A"}
+    pk = key_of(p_inputs)
+    s.put_packing(pk, p_inputs, am.paper_assembly("A"))
+    r_inputs = {"kind": "member", "packing": pk}
+    rk = key_of(r_inputs)
+    s.put_result(rk, r_inputs, {"identified": {"C_M": {"matrix": [[1.5, 0.25], [0.25, 2.0]]}}}, seconds=0.1)
     return s, pk, rk
 
 

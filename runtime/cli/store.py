@@ -2,13 +2,15 @@
 
 * ``ls``: every packing, result and failed entry (key, size, what it is), the scenes that
   referred to the store, stray temporary files.
-* ``verify``: recompute every entry's sha256 against the one recorded when it was written; lists
-  the tampered or truncated ones and exits 1 if there are any (a rerun of the ensemble recomputes
+* ``verify``: recompute every entry's key from its recorded inputs and version, and the sha256 of
+  its payload (or npz) against the one recorded when it was written; lists the edited, tampered,
+  truncated or malformed ones and exits 1 if there are any (a rerun of the ensemble recomputes
   them).
 * ``gc``: remove every entry that no scene refers to: the keys of the scenes recorded in
   ``<store>/refs/`` (re-expanded from their files, so an edited scene keeps only what it now
   needs; a scene file that is gone refers to nothing) and of the scene files given, plus stray
-  temporary files.  ``--dry-run`` lists what would go.
+  temporary files.  ``--dry-run`` lists what would go.  Only a folder with the store's marker is
+  touched, and only regular files at the store's own paths (no symbolic link is followed).
 
 Layout and keys: :mod:`grainmech.runtime.ensembles.store`, ``docs/ensembles.md``.
 """
@@ -70,8 +72,7 @@ def run(args) -> int:
     from grainmech.runtime.ensembles.store import Store
 
     store = Store(args.store)
-    if not store.root.is_dir():
-        raise FileNotFoundError(f"{store.root}: no such store folder")
+    store.require_marked()          # a folder without the store's marker is not read, and nothing is removed there
     if args.action == "ls":
         rows = [{"kind": kind, "key": key, "bytes": sum(p.stat().st_size for p in paths),
                  "what": _describe(store, kind, key)} for kind, key, paths in store.entries()]

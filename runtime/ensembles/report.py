@@ -152,9 +152,14 @@ def render_figure(doc: dict) -> bytes | None:
     return buf.getvalue()
 
 
-def write_outputs(doc: dict, out_dir, formats=("json", "md", "csv")) -> list[str]:
-    """Render everything in memory, then write each file atomically into ``out_dir``; the paths."""
-    out_dir = Path(out_dir)
+def write_outputs(doc: dict, out_dir, formats=("json", "md", "csv"), inputs=None) -> list[str]:
+    """Render everything in memory, then write each file atomically into ``out_dir``; the paths.
+
+    ``out_dir`` must pass the rule of every output folder
+    (:func:`grainmech.runtime.scenes.outdir.check_replaceable`, with ``inputs``); it is marked as an
+    ensemble output listing the files written."""
+    from grainmech.runtime.scenes import outdir
+
     texts = {}
     if "json" in formats:
         texts["ensemble.json"] = json.dumps(doc, indent=1, allow_nan=False, default=str) + "\n"
@@ -163,8 +168,9 @@ def write_outputs(doc: dict, out_dir, formats=("json", "md", "csv")) -> list[str
     if "csv" in formats:
         texts["ensemble.csv"] = render_csv(doc)
     png = render_figure(doc)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = outdir.prepare_folder(out_dir, "ensemble", inputs, option="[output] dir")
     paths = [str(atomic_write_text(out_dir / name, text)) for name, text in texts.items()]
     if png is not None:
         paths.append(str(atomic_write(out_dir / "convergence.png", lambda fh: fh.write(png))))
+    outdir.write_marker(out_dir, "ensemble", files=[Path(q).name for q in paths])
     return paths

@@ -20,6 +20,8 @@ from grainmech.runtime.ensembles import cluster, stats
 from grainmech.runtime.ensembles.ensemble import SEED_KEY, Ensemble, member_status
 from grainmech.runtime.ensembles.member import task_of
 from grainmech.runtime.ensembles.store import Store, StoreError, code_version
+from grainmech.runtime.scenes import outdir
+from grainmech.runtime.scenes.validate import scene_inputs
 
 N_KEY = "assembly.n_grains"
 RERUN = ("todo", "failed", "interrupted", "corrupt")
@@ -51,8 +53,11 @@ def run_ensembles(ensembles: list[Ensemble], *, client=None, scheduler: str | No
     t0 = time.perf_counter()
     prepared, tasks, weights = [], [], []
     for ens in ensembles:
-        store = Store(ens.store)
-        store.root.mkdir(parents=True, exist_ok=True)
+        store = Store(ens.store).create()
+        if write:
+            # the ensemble's outputs go into [output] dir: the rule of every output folder, before any work
+            outdir.check_replaceable(ens.base.output.dir, dict(scene_inputs(ens.base), **{"the store": store.root}),
+                                     option="[output] dir")
         before = member_status(ens, store)
         todo = [m for m, r in zip(ens.members, before) if r["status"] in RERUN]
         keys = [m.key for m in ens.members if m.key] + [m.packing_key for m in ens.members if m.packing_key]
@@ -89,7 +94,8 @@ def run_ensembles(ensembles: list[Ensemble], *, client=None, scheduler: str | No
         if write:
             from grainmech.runtime.ensembles.report import write_outputs
 
-            doc["outputs"] = write_outputs(doc, ens.base.output.dir, ens.base.output.formats)
+            doc["outputs"] = write_outputs(doc, ens.base.output.dir, ens.base.output.formats,
+                                           inputs=dict(scene_inputs(ens.base), **{"the store": store.root}))
         docs.append(doc)
     return docs
 

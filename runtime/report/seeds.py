@@ -87,7 +87,9 @@ def _ensembles(store: Path, sizes, seeds, overlap, onset_overlap, k_n, k_s):
     from grainmech.runtime.ensembles.ensemble import load_ensemble
     from grainmech.derive import notation
 
-    store.mkdir(parents=True, exist_ok=True)
+    from grainmech.runtime.ensembles.store import Store
+
+    Store(store).create()            # a store folder (refused if it is a folder of something else)
     out = []
     for name, ov, ss, tensors, inv in ((MAIN, overlap, seeds, notation.TENSORS, True),
                                        (ONSET, onset_overlap, seeds[:1], ("C_M",), False)):
