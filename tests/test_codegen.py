@@ -48,8 +48,8 @@ def test_regenerating_into_a_tmp_dir_reproduces_the_committed_text_byte_for_byte
     for name in MODULES:
         assert f"wrote {tmp_path / name}" in out
         assert (tmp_path / name).read_bytes() == (GENERATED / name).read_bytes()
-    # atomic writes leave no temporary files behind
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(MODULES)
+    # atomic writes leave no temporary files behind; the folder carries grainmech's output marker
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*MODULES, ".grainmech-output"])
 
 
 def test_rendering_does_not_depend_on_the_hash_seed(tmp_path):
@@ -263,7 +263,9 @@ def test_unsafe_xi_exits_nonzero_from_the_command_line(tmp_path):
     (["--xi", "(1 + 2*cos(2*t))/(2*pi)", "--name", "x", "--out", "."], "negative"),
     (["--xi", "(1 + k_n*cos(2*t))/(2*pi)", "--name", "x", "--out", "."], "reserved"),
 ])
-def test_bad_derive_arguments_exit_nonzero_naming_the_problem(args, message, capsys):
+def test_bad_derive_arguments_exit_nonzero_naming_the_problem(args, message, capsys, tmp_path):
+    # --out names an empty folder: "." (the repository) is refused as an output folder before the derivation
+    args = [str(tmp_path) if a == "." else a for a in args]
     assert main(["derive", *args]) == 1
     assert message in capsys.readouterr().err
 

@@ -111,9 +111,12 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
         raise ValueError(f"unknown benchmark {which!r}; choose from {', '.join(BENCHMARKS)} or all")
     if max_grains is not None and max_grains < 100:
         raise ValueError(f"--max-grains must be at least 100, got {max_grains}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    from grainmech.runtime.scenes import outdir
+
     names = BENCHMARKS if which == "all" else (which,)
+    # the rule of every output folder (runtime/scenes/outdir.py): absent, empty or one grainmech wrote
+    writes = {"summary.md", "cache"} | {f"{n.replace('-', '_')}.{x}" for n in names for x in ("json", "png")}
+    out = outdir.prepare_folder(out, "bench", writes=writes)
     plt = _pyplot()
     paths: list[Path] = []
     weights = WEIGHTS_QUICK if quick else WEIGHTS
@@ -121,6 +124,8 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
                        total=sum(weights[nm] for nm in names)) as job:
         for name in names:
             paths += _run_one(name, out, quick, max_grains, plt, log)
+            outdir.write_marker(out, "bench", files=[p.name for p in paths] + [c.name for c in [out / "cache"]
+                                                                           if c.is_dir()])
             job.advance(weights[name], note=f"bench {name} done")
     # the digest covers every benchmark JSON in the folder (this run's and earlier ones')
     from grainmech.atomic import atomic_write_text
@@ -134,6 +139,7 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
         if isinstance(d, dict) and d.get("schema") == SCHEMA:
             docs[f.stem] = d
     paths.append(atomic_write_text(out / "summary.md", summary_markdown(docs)))
+    outdir.write_marker(out, "bench", files=["summary.md"])
     log(f"wrote {out / 'summary.md'}")
     return paths
 

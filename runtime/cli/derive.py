@@ -103,6 +103,7 @@ def _validate(args) -> None:
         for flag, value in (("--name", args.name), ("--normalize", args.normalize)):
             if value:
                 raise ValueError(f"{flag} needs --xi EXPR")
+        _check_out(args)
         return
     if not (args.latex or args.json):
         if not args.name:
@@ -112,6 +113,16 @@ def _validate(args) -> None:
     if args.name is not None and (not args.name.isidentifier() or keyword.iskeyword(args.name)):
         raise ValueError(f"--name {args.name!r} is not a Python identifier (letters, digits, underscores; "
                          "not starting with a digit; not a keyword)")
+    _check_out(args)
+
+
+def _check_out(args) -> None:
+    """Before the derivation: --out absent, empty or written by grainmech (runtime/scenes/outdir.py; the
+    file names are checked again when written)."""
+    if args.out and not (args.check or args.latex or args.json):
+        from grainmech.runtime.scenes import outdir
+
+        outdir.check_replaceable(args.out, writes={f"{args.name}.py"} if args.xi and args.name else set())
 
 
 def user_command(args) -> str:
@@ -247,9 +258,16 @@ def run(args) -> int:
 
     from grainmech.derive import codegen
 
+    if args.out:
+        # --out: the rule of every output folder (runtime/scenes/outdir.py); without it the checkout's generated/
+        from grainmech.runtime.scenes import outdir
+
+        out = outdir.prepare_folder(args.out, "derive", writes={p.name for p in plan})
     for path, text in plan.items():
         path.parent.mkdir(parents=True, exist_ok=True)
         codegen.write_atomic(path, text)
         print(f"wrote {path} ({len(text.splitlines())} lines, inputs sha256 {codegen.header_hash(text)[:12]})")
+    if args.out:
+        outdir.write_marker(out, "derive", files=[p.name for p in plan])
     print(f"derived and rendered in {elapsed:.2f} s")
     return 0

@@ -16,6 +16,9 @@ import argparse
 DEFAULTS = {"kn": 17.5, "ks": 8.75, "kns": 0.0, "G": 0.0, "rho": 2650.0}
 
 
+#: The files ``--out`` receives (an output folder of grainmech: runtime/scenes/outdir.py).
+DISPERSION_FILES = ("dispersion.json", "dispersion.png")
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from grainmech.runtime.assembly import SPEC_HELP
 
@@ -180,6 +183,10 @@ def run(args) -> int:
         raise ValueError(f"--nk must be at least 2, got {args.nk}")
     if args.path is not None:
         parse_path(args.path)   # bad input before heavy work
+    if args.out:                # the rule of every output folder (runtime/scenes/outdir.py), before the work
+        from grainmech.runtime.scenes import outdir
+
+        outdir.check_replaceable(args.out, writes=DISPERSION_FILES)
     asm = from_spec(args.assembly)
     if args.path is not None:
         r = _path_result(asm, args, models)
@@ -189,14 +196,16 @@ def run(args) -> int:
                   n_branches=args.branches, models=models, A_from=args.A_from, micro_from=args.micro_from,
                   method=args.method)
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
+        out = outdir.prepare_folder(args.out, "dispersion", writes=DISPERSION_FILES)
         atomic_write_text(out / "dispersion.json", json.dumps(r, indent=1))
+        written = ["dispersion.json"]
         if args.path is None:
             fig = write_figure(r, out / "dispersion.png")
+            written += [Path(fig).name] if fig else []
             r_note = f"wrote {out / 'dispersion.json'}" + (f" and {fig}" if fig else " (no figure: matplotlib missing)")
         else:
             r_note = f"wrote {out / 'dispersion.json'}"
+        outdir.write_marker(out, "dispersion", files=written)
     if args.json:
         print(json.dumps(r, indent=1))
     elif args.path is None:

@@ -52,10 +52,9 @@ def run(args) -> int:
 
     if args.quiet or args.json:
         progress.set_quiet(True)
+    from grainmech.runtime.scenes import outdir
+
     out = Path(args.out).resolve()
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {args.out} exists and is not a folder")
-    out.parent.mkdir(parents=True, exist_ok=True)
     if args.seeds is not None and args.seeds < 1:
         raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:
@@ -67,6 +66,11 @@ def run(args) -> int:
     if store != out / "store" and store.is_relative_to(out):
         raise ValueError(f"--store {args.store} is inside --out {args.out}, which each run replaces whole; "
                          f"give {out / 'store'} (the default) or a folder outside it")
+    # the report folder is replaced whole at the end: the rule of every output folder, checked before any
+    # work; its own store (OUT/store) is listed in its marker, so that a rerun may carry it over
+    inputs = {"the store": store if store != out / "store" else None}
+    outdir.prepare_folder(out, "reproduction", inputs)
+    outdir.write_marker(out, "reproduction", files=["store"])
     kw = {} if args.seed is None else {"seed": args.seed}
     rep = report.reproduce(quick=args.quick, n_seeds=args.seeds, store=store,
                            scheduler=scheduler_address(args.scheduler), n_workers=args.workers, **kw)
@@ -124,7 +128,7 @@ def run(args) -> int:
             # store left there by an earlier run is kept too when this one used --store)
             kept.rename(tmp / "store")
 
-    swap_folder(out, fill)
+    swap_folder(out, fill, kind="reproduction", inputs=inputs)
     progress.message(f"[grainmech reproduce] wrote {out}/report.md and tables 1-4 ({rep.meta['seconds']:.1f} s)")
     if args.json:
         print(json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},

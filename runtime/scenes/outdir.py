@@ -143,7 +143,7 @@ def _inside(p: Path, folder: Path) -> bool:
     return p == folder or folder in p.parents
 
 
-def check_replaceable(path, inputs=None, option: str = "--out") -> Path:
+def check_replaceable(path, inputs=None, option: str = "--out", writes=None) -> Path:
     """The resolved ``path`` if a command may replace it (or write into it), else OutputFolderError.
 
     Allowed: a folder that does not exist, an empty one, or one carrying :data:`MARKER` whose
@@ -151,7 +151,8 @@ def check_replaceable(path, inputs=None, option: str = "--out") -> Path:
     is or holds one of ``inputs`` (``{what: path}``, e.g. ``{"the scene file": ...}``; symbolic
     links resolved on both sides), a non-empty folder without the marker, and a marked folder
     holding entries the marker does not list.  ``option`` names where the folder came from, for the
-    message (``--out``, ``[output] dir``).
+    message (``--out``, ``[output] dir``).  ``writes``: for a command that writes these file names
+    into the folder and deletes nothing, only those of them already there must be listed.
     """
     raw = Path(path).expanduser()
     final = raw.resolve()
@@ -181,7 +182,7 @@ def check_replaceable(path, inputs=None, option: str = "--out") -> Path:
         raise OutputFolderError(f"{option} {final}: not empty ({shown}) and not an output of grainmech (no "
                                 f"{MARKER} marker); it would be replaced or written into: {how}")
     listed = set(marker.get("files", [])) if isinstance(marker.get("files"), list) else set()
-    extra = [e for e in entries if e != MARKER and e not in listed]
+    extra = [e for e in entries if e != MARKER and e not in listed and (writes is None or e in writes)]
     if extra:
         shown = ", ".join(extra[:3]) + (", ..." if len(extra) > 3 else "")
         raise OutputFolderError(f"{option} {final}: holds {shown}, which grainmech did not write there (not in "
@@ -189,11 +190,12 @@ def check_replaceable(path, inputs=None, option: str = "--out") -> Path:
     return final
 
 
-def prepare_folder(path, kind: str, inputs=None, option: str = "--out") -> Path:
+def prepare_folder(path, kind: str, inputs=None, option: str = "--out", writes=None) -> Path:
     """:func:`check_replaceable`, then create the folder and mark it: for a command that writes files
-    into an output folder (rather than swapping it in whole).  List the files written with
-    :func:`write_marker` ``(folder, kind, files=...)``."""
-    final = check_replaceable(path, inputs, option)
+    into an output folder (rather than swapping it in whole; ``writes``: the names it writes, None:
+    the folder is treated as replaced).  List the files written with :func:`write_marker`
+    ``(folder, kind, files=...)``."""
+    final = check_replaceable(path, inputs, option, writes)
     final.mkdir(parents=True, exist_ok=True)
     if read_marker(final) is None:
         write_marker(final, kind)
