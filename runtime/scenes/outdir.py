@@ -167,6 +167,7 @@ def check_replaceable(path, inputs=None, option: str = "--out", writes=None) -> 
             raise OutputFolderError(f"{option} {final}: {rel} {what} {q}; an output folder is replaced whole, so "
                                     f"it may not be or hold an input of the run (nor be the scene's folder or "
                                     f"one above it); {other}")
+    _journal(final)                     # a journal beside it that grainmech did not write: refused now
     if not final.exists():
         if os.path.lexists(raw):
             raise OutputFolderError(f"{option} {raw}: a symbolic link to nothing; {other}")
