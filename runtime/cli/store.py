@@ -38,9 +38,11 @@ def _describe(store, kind: str, key: str) -> str:
             return ", ".join(f"{k} = {v}" for k, v in i.items() if k != "kind")
         path = store.result_path(key) if kind == "results" else store.failed_path(key)
         doc = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(doc, dict):
+            return f"(corrupt: a JSON {type(doc).__name__}, not an entry; `store verify` reports it)"
         extra = f" ({doc['seconds']:.2f} s)" if isinstance(doc.get("seconds"), (int, float)) else ""
         return doc.get("label", "") + extra + (f": {doc['error']}" if kind == "failed" else "")
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return "(unreadable)"
 
 
