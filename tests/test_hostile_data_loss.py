@@ -359,3 +359,13 @@ def test_an_ensemble_store_in_a_users_folder_is_refused(tmp_path, capsys):
     err = _refused(capsys, ["run", "--plan", str(work / "ens.toml")], work)
     assert "not a grainmech store" in err
     assert _snapshot(work) == before
+
+
+def test_a_leftover_name_with_a_pid_past_any_pid_max_is_handled(tmp_path):
+    # a name of the exact pattern whose pid does not fit the system's pid type: no process, no crash
+    final = tmp_path / "out" / "x"
+    left = final.with_name("x.old-" + "9" * 30 + "-0123abcd")
+    left.mkdir(parents=True)
+    (left / "notes.txt").write_text("mine")                # not marked: it stays
+    outdir.recover(final)
+    assert (left / "notes.txt").read_text() == "mine"

@@ -88,7 +88,7 @@ def _exchange(a: Path, b: Path) -> bool:
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (ProcessLookupError, OverflowError):     # no such process (a pid past any pid_max among them)
         return False
     except PermissionError:
         return True
