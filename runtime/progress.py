@@ -13,14 +13,15 @@ Usage::
   second: its label, ``done/total``, the elapsed time and an estimate of the time left
   (``elapsed x (total - done) / done``; with ``expected_seconds`` instead of a total, the time
   left of that expectation, marked "estimate").
-* Elsewhere (a log file, a pipe, a test) there is no redrawing: the task's start, its notes and
-  its end are plain lines, so logs stay readable.
+* Elsewhere (a log file, a pipe, a test) progress is not written at all: a log holds what a
+  command reports as its result (:func:`message`) and the notes a task marks ``important`` (a
+  member that failed), not dozens of status lines.  (Decision: progress is for a person watching a
+  terminal; what a run did is in its outputs.)
 * Quiet (``set_quiet(True)``, what ``--json`` and ``--quiet`` do): nothing at all.
 * Tasks nest (a benchmark inside ``grainmech bench all``): only the innermost one draws its live
   line; the outer one draws again when the inner one ends.
 * A task's ``info`` (:meth:`Task.set_info`, e.g. "2 running, 1 failed" of an ensemble) is part of
-  its live line; ``advance(log=...)`` gives the plain line that stands for the live one where
-  there is no terminal (one per ensemble member ended), so a log shows the same counts.
+  its live line.
 
 :func:`message` prints one line under the same rules.  The switch is process-wide because the
 work that reports progress (a benchmark, a reproduction) runs deep below the command that knows
@@ -93,9 +94,10 @@ class Task:
     """A unit of long work with an optional ``total`` (in any unit: steps, grains, load cases)."""
 
     def __init__(self, label: str, total: float | None = None, expected_seconds: float | None = None,
-                 stream=None):
+                 stream=None, unit: str | None = None):
         self.label = label
         self.total = total
+        self.unit = unit
         self.expected = expected_seconds
         self.done = 0.0
         self.info = ""
@@ -112,7 +114,8 @@ class Task:
         el = time.perf_counter() - self.t0
         parts = [self.label]
         if self.total:
-            parts.append(f"{self.done:g}/{self.total:g}")
+            # "3 of 7 members": what the numbers count is part of the line
+            parts.append(f"{self.done:g} of {self.total:g}" + (f" {self.unit}" if self.unit else ""))
         if self.info:
             parts.append(self.info)
         parts.append(f"{format_seconds(el)} elapsed")
@@ -138,27 +141,25 @@ class Task:
         """Counts shown in the live line after ``done/total`` (e.g. "2 running, 1 failed")."""
         self.info = text
 
-    def advance(self, amount: float = 1.0, note: str | None = None, log: bool = False) -> None:
-        """``amount`` more of the total is done; ``note``: a line to keep (printed above the live line).
-        ``log``: where there is no live line, print the status line (:meth:`line`) instead, so that a
-        log records each step's counts and time left."""
+    def advance(self, amount: float = 1.0, note: str | None = None, important: bool = False) -> None:
+        """``amount`` more of the total is done; ``note``: a line to keep above the live line
+        (:meth:`note`; ``important``: written where there is no terminal too)."""
         self.done += amount
         if note:
-            self.note(note)
+            self.note(note, important)
         elif self.live:
             self._draw()
-        elif log and not _state["quiet"]:
-            print(self.line(), file=self.stream, flush=True)
 
-    def note(self, text: str) -> None:
-        """A line of text that stays (a result, a step finished)."""
+    def note(self, text: str, important: bool = False) -> None:
+        """A line of text that stays above the live line (a step finished); where there is no
+        terminal only an ``important`` one (a failure) is written."""
         if _state["quiet"]:
             return
         if self.live:
             with self._lock:
                 self.stream.write("\r\033[K" + text + "\n")
             self._draw()
-        else:
+        elif important:
             print(text, file=self.stream, flush=True)
 
     def _start(self) -> None:
@@ -169,8 +170,6 @@ class Task:
             self._draw()
             self._thread = threading.Thread(target=self._redraw_loop, daemon=True)
             self._thread.start()
-        else:
-            print(f"{self.label} ...", file=self.stream, flush=True)
 
     def _finish(self, ok: bool) -> None:
         self._stop.set()
@@ -188,14 +187,14 @@ class Task:
                 self.stream.flush()
             if _state["stack"] and _state["stack"][-1].live:
                 _state["stack"][-1]._draw()
-        else:
-            print(end, file=self.stream, flush=True)
 
 
 @contextmanager
-def task(label: str, total: float | None = None, *, expected_seconds: float | None = None, stream=None):
-    """A :class:`Task` shown while the block runs; its end line says whether it finished."""
-    t = Task(label, total, expected_seconds, stream)
+def task(label: str, total: float | None = None, *, expected_seconds: float | None = None, stream=None,
+         unit: str | None = None):
+    """A :class:`Task` shown while the block runs; its end line says whether it finished.  ``unit``
+    names what ``total`` counts ("members", "units of work (...)")."""
+    t = Task(label, total, expected_seconds, stream, unit)
     t._start()
     ok = False
     try:

@@ -157,6 +157,5 @@ def test_json_silences_progress_for_that_command_only():
     assert main(["identify", "--assembly", "A", "--tensors", "C_M", "--json"]) == 0
     assert not progress.is_quiet()
     log = io.StringIO()
-    with progress.task("x", total=1, stream=log) as job:
-        job.advance()
-    assert log.getvalue() != ""
+    progress.message("wrote x", stream=log)           # a result line: written unless quiet
+    assert log.getvalue() == "wrote x\n"

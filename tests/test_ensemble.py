@@ -282,28 +282,24 @@ def test_progress_goes_through_the_one_mechanism_with_members_running_failed_and
     done = {"status": "done", "seconds": 1.0, "worker": "w", "packing_built": False, "error": None}
     records = [dict(done, key="k0"), dict(done, key="k1", status="failed", error="ValueError: floppy"),
                RuntimeError("worker lost")]
-    # elsewhere than on a terminal: one status line per member that ends, failures as notes
+    # elsewhere than on a terminal (a log, a pipe): no progress, only the failures
     log = io.StringIO()
-    with progress.task("ensemble e: 3 members", total=3, stream=log) as job:
+    with progress.task("ensemble e", total=3, stream=log, unit="members") as job:
         out = cluster.execute(Client(records), tasks, job)
     text = log.getvalue().splitlines()
     assert [r["status"] for r in out] == ["done", "failed", "failed"]
     assert out[2]["error"] == "RuntimeError: worker lost"
-    assert text[0] == "ensemble e: 3 members ..."
-    assert text[1].startswith("ensemble e: 3 members, 1/3, 0 running, 0 failed, ")
-    assert text[2] == "member #1 failed: ValueError: floppy"
-    assert text[3] == "member #2 failed: RuntimeError: worker lost"
-    assert text[-1].startswith("ensemble e: 3 members: done in ")
+    assert text == ["member #1 failed: ValueError: floppy", "member #2 failed: RuntimeError: worker lost"]
     # the time left is the mechanism's: elapsed x (total - done) / done
     t = progress.Task("x", total=10)
     t.done, t.t0 = 4, t.t0 - 30.0
     t.set_info(cluster.member_info(2, 1))
-    assert t.line().startswith("x, 4/10, 2 running, 1 failed, 30 s elapsed, about 45 s left")
+    assert t.line().startswith("x, 4 of 10, 2 running, 1 failed, 30 s elapsed, about 45 s left")
     # a terminal gets the live line, redrawn
     tty = Tty()
-    with progress.task("ensemble e", total=1, stream=tty) as job:
+    with progress.task("ensemble e", total=1, stream=tty, unit="members") as job:
         cluster.execute(Client([dict(done, key="k0")]), tasks[:1], job)
-    assert "\r\033[Kensemble e, 1/1, 0 running, 0 failed" in tty.getvalue()
+    assert "\r\033[Kensemble e, 1 of 1 members, 0 running, 0 failed" in tty.getvalue()
     # quiet (--json, --quiet): nothing
     quiet = io.StringIO()
     monkeypatch.setattr(progress, "_state", {"quiet": True, "stack": []})

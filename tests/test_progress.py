@@ -1,4 +1,5 @@
-"""grainmech.runtime.progress: the one progress mechanism (live line on a terminal, plain lines elsewhere, quiet)."""
+"""grainmech.runtime.progress: the one progress mechanism (a live line on a terminal, only the important notes
+elsewhere, nothing when quiet)."""
 
 from __future__ import annotations
 
@@ -35,16 +36,18 @@ def test_terminal_gets_a_live_line_with_the_time_left():
         t.advance()
         t.advance(note="N = 288 done")
     text = out.getvalue()
-    assert "\r" in text and "packing, 1/4" in text and "left" in text
+    assert "\r" in text and "packing, 1 of 4" in text and "left" in text
     assert "N = 288 done\n" in text and text.rstrip().endswith("packing: done in 0 s")
 
 
-def test_a_pipe_gets_plain_lines_and_quiet_gets_nothing():
+def test_a_pipe_gets_only_the_important_notes_and_quiet_gets_nothing():
+    # the decision of docs (progress.py): progress is for a terminal; a log keeps failures and results
     out = io.StringIO()
     with progress.task("identify", total=2, stream=out) as t:
         t.advance(note="C_M done")
-    assert "\r" not in out.getvalue()
-    assert out.getvalue().splitlines() == ["identify ...", "C_M done", "identify: done in 0 s"]
+        t.advance(note="A failed: floppy", important=True)
+    progress.message("wrote x", stream=out)
+    assert out.getvalue().splitlines() == ["A failed: floppy", "wrote x"]
     progress.set_quiet(True)
     quiet = Tty()
     with progress.task("identify", total=2, stream=quiet) as t:
@@ -53,12 +56,18 @@ def test_a_pipe_gets_plain_lines_and_quiet_gets_nothing():
     assert quiet.getvalue() == ""
 
 
+def test_what_the_total_counts_is_named_in_the_line():
+    t = progress.Task("Tables 1-4", total=77, unit="units of work")
+    t.done = 61
+    assert t.line().startswith("Tables 1-4, 61 of 77 units of work, ")
+
+
 def test_a_failed_task_says_it_stopped():
-    out = io.StringIO()
+    out = Tty()
     with pytest.raises(RuntimeError):
         with progress.task("bench", stream=out):
             raise RuntimeError("boom")
-    assert out.getvalue().splitlines()[-1] == "bench: stopped in 0 s"
+    assert out.getvalue().split("\r\033[K")[-1] == "bench: stopped in 0 s\n"
 
 
 def test_nested_tasks_draw_only_the_innermost_line():
@@ -69,5 +78,5 @@ def test_nested_tasks_draw_only_the_innermost_line():
             inner.advance()
         outer.advance()
     text = out.getvalue()
-    assert "bench all, 1/2" not in text.split("identify: done")[0]
-    assert "identify, 1/3" in text and "bench all, 2/2" in text
+    assert "bench all, 1 of 2" not in text.split("identify: done")[0]
+    assert "identify, 1 of 3" in text and "bench all, 2 of 2" in text

@@ -43,6 +43,9 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
+    import time
+
+    t_start = time.perf_counter()
     from grainmech.runtime import progress
     from grainmech.runtime.report import render
     from grainmech.runtime.report import reproduce as report
@@ -129,7 +132,10 @@ def run(args) -> int:
             kept.rename(tmp / "store")
 
     swap_folder(out, fill, kind="reproduction", inputs=inputs)
-    progress.message(f"[grainmech reproduce] wrote {out}/report.md and tables 1-4 ({rep.meta['seconds']:.1f} s)")
+    # the last line of the run, after every step (the tables, the waves, the figures, the swap)
+    progress.message(f"grainmech reproduce: done in {progress.format_seconds(time.perf_counter() - t_start)}: "
+                     f"wrote {out}/report.md, tables 1-4, findings, claims, waves"
+                     + ("" if args.no_figures else " and figures"))
     if args.json:
         print(json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},
                          indent=1, allow_nan=False))

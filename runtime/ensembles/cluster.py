@@ -184,7 +184,7 @@ def execute(client, tasks: list[dict], job=None, weights=None, poll: float = 0.2
                         job.set_info(member_info(min(running, left), failed))
                         note = (f"member {tasks[i]['label']} failed: {records[i]['error']}"
                                 if records[i]["status"] != "done" else None)
-                        job.advance(weights[i], note=note, log=True)
+                        job.advance(weights[i], note=note, important=note is not None)
             now = time.perf_counter()
             if job is not None and now - last_poll > 1.0:
                 # members under way: their "running" markers in the store (a queued task has none)

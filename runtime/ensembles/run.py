@@ -42,13 +42,14 @@ def run_ensemble(ens: Ensemble, *, client=None, scheduler: str | None = None, n_
 
 def run_ensembles(ensembles: list[Ensemble], *, client=None, scheduler: str | None = None,
                   n_workers: int | None = None, progress: bool = True, stream=None, write: bool = True,
-                  label: str | None = None, weight=None) -> list[dict]:
+                  label: str | None = None, weight=None, weight_unit: str | None = None) -> list[dict]:
     """:func:`run_ensemble` for several ensembles as one Dask job (their members interleave on the
     workers, one cluster, one progress line); the documents in the order of ``ensembles``.
 
     ``label``: the progress line's (default: the ensembles' names); ``weight(member)``: the
     member's share of the work in the progress line's units (default 1 each), so that the time
-    left weighs large members more; with weights, the heaviest members are submitted first.
+    left weighs large members more; with weights, the heaviest members are submitted first;
+    ``weight_unit`` names that unit in the line ("units of work (1 = ...)").
     """
     t0 = time.perf_counter()
     prepared, tasks, weights = [], [], []
@@ -79,9 +80,11 @@ def run_ensembles(ensembles: list[Ensemble], *, client=None, scheduler: str | No
             job = None
             if progress:
                 name = label or "ensemble " + ", ".join(e.name for e in ensembles)
+                # a weighted total counts work (a member of N grains weighs what the caller says), else members
                 job = stack.enter_context(progress_mod.task(
                     f"{name}: {len(tasks)} members to run ({n_all - len(tasks)} in the store)",
-                    total=sum(weights) if weight is not None else len(tasks), stream=stream))
+                    total=sum(weights) if weight is not None else len(tasks), stream=stream,
+                    unit=(weight_unit or "units of work") if weight is not None else "members"))
                 job.set_info(cluster.member_info(0, 0))
             if client is None:
                 client = stack.enter_context(cluster.open_client(cluster.scheduler_address(scheduler), n_workers))

@@ -124,7 +124,9 @@ def reproduce(quick: bool = False, sizes=None, seed: int = SEED, n_seeds: int | 
                 "sizes": list(sizes), "quick": bool(quick), "overlap": OVERLAP, "onset_overlap": ONSET_OVERLAP,
                 "units": {"json": "runtime units of the conventions (GPa, kN, kN/mm, kN mm)",
                           "tables": "the paper's printed units (GPa; Table 1's A in N; Table 3 in 1e-5 kN; kN/mm)"}}
-    with progress.task("grainmech reproduce", total=_work(sizes, n_seeds)) as job:
+    # the work counted in units of one packing of 288 grains and its identification (what the line shows)
+    with progress.task("Tables 1-4", total=_work(sizes, n_seeds),
+                       unit="units of work (1 = a packing of 288 grains and its identification)") as job:
         # ---- Tables 1 and 4, regular assemblies --------------------------------------------------
         regular = {}
         for name in "ABC":

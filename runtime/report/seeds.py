@@ -121,7 +121,8 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
     docs = run_ensembles([main, onset], client=client, scheduler=scheduler, n_workers=n_workers, write=False,
                          label=f"tridisperse packings ({len(seeds)} seeds x N = {', '.join(map(str, sizes))}, "
                                "and the jamming onset)",
-                         weight=lambda m: (3 if m.key in slow else 1) * m.scene.assembly.options["n_grains"] / 288)
+                         weight=lambda m: (3 if m.key in slow else 1) * m.scene.assembly.options["n_grains"] / 288,
+                         weight_unit="units of work (1 = a packing of 288 grains and its identification)")
     st = Store(store)
     out = SeedRuns(tuple(sizes), tuple(seeds), store=str(store))
     for ens, doc in zip((main, onset), docs):
