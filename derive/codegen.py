@@ -339,7 +339,7 @@ def render(spec: ModuleSpec) -> str:
     text = template.render(
         spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, template_source()),
         all_names=[f.name for f in spec.functions] + [r["name"] for r in reshapes] + list(aliases),
-        aliases=aliases, reshapes=reshapes, kernel=kernel, shapes_doc=SHAPES_DOC[spec.dim],
+        aliases=aliases, reshapes=reshapes, kernel=kernel, shapes_doc=spec.extra.get("shapes_doc", SHAPES_DOC[spec.dim]),
         chunk_doc=CHUNK_DOC[kernel], allocate="zeros" if kernel == "entries" else "empty",
         coefficient_names=spec.extra.get("coefficients", ()),
         xi_code=xi_code, harmonic_code=harmonic_code, n_trapezoid=N_TRAPEZOID,
@@ -371,10 +371,12 @@ def package_modules() -> dict[str, str]:
     """``{file name: text}`` of the committed modules of ``generated/``."""
     from grainmech.derive import codegen_2d, codegen_3d  # the specs of each dimension (they import this module)
     from grainmech.derive import continuum  # plane-wave dispersion: its own template, this printer and hash
+    from grainmech.derive import longwave  # the consistent long-wave closed form (k^4 terms of delta)
 
     out = codegen_2d.package_modules()
     out.update(codegen_3d.package_modules())
     out[f"{continuum.MODULE}.py"] = continuum.render()
+    out[f"{longwave.MODULE}.py"] = longwave.render()
     return out
 
 
