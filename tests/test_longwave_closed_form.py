@@ -251,3 +251,27 @@ def test_A_consistent_at_the_measured_fabric_is_minus_a_third_of_eq_31a_and_refu
         closed_form_wave(fab, ANGLES, k_n=KN, k_s=KS, rotations="yes")
     with pytest.raises(ValueError, match="directions"):
         closed_form_wave(fab, np.zeros((1, 2)), k_n=KN, k_s=KS)
+
+
+def test_the_docs_table_script_records_the_exact_d_where_the_closed_form_is_exact(tmp_path):
+    # tools/longwave_closed_form.py writes docs/bench/longwave_closed_form.json; checked against the hand
+    # derivation (eq. 31a = -3 x the translational consistent d: 1/4 against -1/12) and, on the hexagonal
+    # lattice and A, against its own exact column, where the closed form must agree
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "tools" / "longwave_closed_form.py"
+    spec = importlib.util.spec_from_file_location("longwave_closed_form_tool", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    out = tmp_path / "lw.json"
+    assert tool.main(["--out", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert {r["assembly"] for r in rows} == {"hexagonal, K_s = 0", "A", "B", "C", "tridisperse 288"}
+    for r in rows:
+        assert r["d_eq31a"] == pytest.approx(-3 * r["d_consistent_translating"], rel=RTOL_CF)
+        if r["assembly"] in ("hexagonal, K_s = 0", "A"):
+            best = r["d_consistent_rotating"] if r["k_s"] > 0 else r["d_consistent_translating"]
+            assert best == pytest.approx(r["d_exact"], rel=RTOL_TOOL)
+            assert r["c_closed_form"] == pytest.approx(r["c_exact"], rel=RTOL_TOOL)

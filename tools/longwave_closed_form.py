@@ -6,7 +6,7 @@ For the hexagonal lattice with central springs (``K_s = 0``), assemblies A, B, C
 ``K_n = 2 K_s = 17.5 kN/mm``) and a tridisperse packing (288 grains, seed 2015, overlap 1e-2), along x1
 and x2, per acoustic branch (T lower, L upper): the exact ``c`` and ``d`` of
 ``runtime.mechanics.longwave.long_wave``, and at the measured fabric
-(``runtime.mechanics.longwave_closed_form``) the closed-form ``c``, eq. (31a)'s ``d`` (``a.A^g n n n n.a``),
+(``runtime.mechanics.longwave_closed_form``) the closed-form ``c``, eq. (31a)'s ``d`` (``a.A^g n n n n.a`` at the polarisations of translating grains),
 the consistent ``d`` of translating grains (``A^c = -(1/3) A^g``) and, where ``K_s > 0``, of rotating
 grains (rotations eliminated).  Writes the JSON (through ``grainmech.atomic``) and prints the table.
 """
@@ -54,7 +54,7 @@ def rows() -> list[dict]:
                     "assembly": label, "n_grains": int(asm.n_grains), "k_s": ks, "direction": direction,
                     "branch": branch, "c_exact": float(c[i, b]), "c_closed_form": float(best.c[i, b]),
                     "c_closed_form_translating": float(tr.c[i, b]),
-                    "d_eq31a": float(best.d_eq31a[i, b]), "d_consistent_translating": float(tr.d[i, b]),
+                    "d_eq31a": float(tr.d_eq31a[i, b]), "d_consistent_translating": float(tr.d[i, b]),
                     "d_consistent_rotating": None if rot is None else float(rot.d[i, b]),
                     "d_exact": float(d[i, b]),
                     "d_exact_parts": {k: float(v[i, b]) for k, v in parts.items()}})
