@@ -12,27 +12,15 @@ from dataclasses import asdict
 import numpy as np
 
 from grainmech.errors import NonFiniteResultError, RefusedError
-from grainmech.runtime.scenes import outdir, scene_3d
+from grainmech.runtime.scenes import dims, outdir
 from grainmech.runtime.scenes.cache import ensure_harmonics, grainmech_version
-from grainmech.runtime.scenes.plan import PRUNED, _fmt_k, _invert_hill, _module_label, plan
+from grainmech.runtime.scenes.plan import PRUNED, invert_from_hill, plan
 from grainmech.runtime.scenes.render import _jsonable, _matrix_doc, render_outputs, write_atomic
 from grainmech.runtime.scenes.schema import BUILDERS, AssemblyConfig, Scene, Step, harmonic_names
 from grainmech.runtime.scenes.validate import scene_inputs
 from grainmech.derive import notation
 
 # ----------------------------------------------------------------------------- run
-
-def _closed_form_module(scene: Scene):
-    """The committed module of the closed forms: nothing is ever imported from a cache or a scene folder
-    (an expression density enters ``generated/fourier_2d.py`` through its harmonics)."""
-    if scene.dim == 3:
-        return scene_3d.closed_form_module_3d(scene)
-    if scene.density.kind == "isotropic":
-        from grainmech.generated import closed_forms_2d as mod
-    else:
-        from grainmech.generated import fourier_2d as mod
-    return mod
-
 
 def check_finite(name: str, M, scene: Scene, source: str) -> np.ndarray:
     """``M`` as a float array, or :class:`NonFiniteResultError` naming the tensor and the inputs."""
@@ -47,7 +35,7 @@ def check_finite(name: str, M, scene: Scene, source: str) -> np.ndarray:
                 else "the measured fabric")
         raise NonFiniteResultError(
             f"{scene.path.name}: {source} {name} has {int(bad.sum())} non-finite entries (first at {list(idx)}: "
-            f"{a[idx]}); inputs: {scene_3d.fmt_k_3d(scene.contacts) if scene.dim == 3 else _fmt_k(scene.contacts)}, "
+            f"{a[idx]}); inputs: {dims.fmt_k(scene.contacts, scene.dim)}, "
             f"density {dens}, {geom}: the numbers overflow "
             "double precision; nothing was written")
     return a
@@ -68,44 +56,6 @@ def _density_harmonics(scene: Scene, harmonics: dict | None = None) -> dict:
     a, b, _ = dens.parse_density(d.expr).harmonics_numeric(d.params or None, order=6)
     a0 = a[0] if d.normalize else 1.0
     return {f"{ab}{m}": float((a if ab == "a" else b)[m] / a0) for m in notation.HARMONIC_ORDERS for ab in ("a", "b")}
-
-
-def _closed_forms(scene: Scene, mod, fabric, harmonics: dict | None = None) -> dict[str, np.ndarray]:
-    """Eqs. (29)-(31) for the wanted tensors; A = A^g (+ A^u only when G != 0).
-
-    ``harmonics``: a2..b6 of an expression density (its cache entry), the keyword arguments of
-    ``generated/fourier_2d.py``.
-
-    Geometry: closed-form scenes use [fabric] ``l, N_p``; assembly scenes the measured fabric with
-    ``l = 1``, ``N_p = l^2 N_p`` (C^M, C^m, A^u) and ``N_p = l^4 N_p`` (A^g), and for the measured
-    density the harmonics weighted by ``|l|^2`` and ``|l|^4`` (``grainmech.runtime.continuum.invert``'s convention).
-    """
-    c, d = scene.contacts, scene.density
-    extra = dict(d.coefficients) if d.kind == "fourier" else dict(harmonics) if d.kind == "expression" else {}
-    if scene.assembly is None:
-        lC, nC, lA, nA = scene.fabric.l, scene.fabric.N_p, scene.fabric.l, scene.fabric.N_p
-        kwC = kwA = extra
-    else:
-        lC, nC, lA, nA = 1.0, fabric.l2N_p, 1.0, fabric.l4N_p
-        kwC, kwA = (dict(fabric.harmonics_l2), dict(fabric.harmonics_l4)) if d.kind == "measured" else (extra, extra)
-    def kernel(name):
-        # k_ns = 0: call the pruned kernel <name>_no_kns (no k_ns terms computed) where the module has it
-        pruned = getattr(mod, f"{name}_no_kns", None) if c.k_ns == 0 else None
-        if pruned is not None:
-            return lambda kn, ks, kns, l, N_p, **kw: pruned(kn, ks, l, N_p, **kw)
-        return getattr(mod, name)
-
-    out = {}
-    if "C_M" in scene.tensors.wanted:
-        out["C_M"] = np.asarray(kernel("C_M")(c.k_n, c.k_s, c.k_ns, lC, nC, **kwC))
-    if "C_m" in scene.tensors.wanted:
-        out["C_m"] = np.asarray(kernel("C_m")(c.k_n, c.k_s, c.k_ns, lC, nC, **kwC))
-    if "A" in scene.tensors.wanted:
-        A = np.asarray(kernel("A_g")(c.k_n, c.k_s, c.k_ns, lA, nA, **kwA))
-        if c.G != 0:
-            A = A + np.asarray(mod.A_u(c.G, lC, nC, **kwC))
-        out["A"] = A
-    return out
 
 
 def _build_assembly(a: AssemblyConfig):
@@ -161,13 +111,9 @@ def run_scene(scene: Scene, progress=None) -> dict:
     wanted = scene.tensors.wanted
     result: dict = {"scene": scene.name, "description": scene.description, "file": str(scene.path),
                     "grainmech_version": grainmech_version(),
-                    "units": {"lengths": "mm", "k_n, k_s, k_ns": "kN/mm", "G": "kN mm", "C_M": "GPa",
-                              "C_m": "GPa", "A": "kN"},
-                    "orders": {"C_M": "(11, 22, 12) acting on (e11, e22, 2 e12)", "C_m": "(11, 22, 12, 21)",
-                               "A": "rows (ijk), columns (lmn): 111, 112, 121, 122, 211, 212, 221, 222"},
-                    "contacts": asdict(scene.contacts), "density": _density_doc(scene)}
+                    **dims.result_header(scene), "density": _density_doc(scene)}
     if scene.dim == 3:
-        result.update(scene_3d.result_header_3d(scene))
+        result["dim"] = 3
 
     harmonics = None
     st = clock.by_name["derive density module"]
@@ -184,8 +130,8 @@ def run_scene(scene: Scene, progress=None) -> dict:
         harmonics = entry["harmonics"]
         result["density"].update(harmonics=dict(harmonics), harmonics_method=entry["method"], A0=entry["A0"],
                                  error_bound=entry["error_bound"], cache=None if path is None else str(path))
-    mod = _closed_form_module(scene)
-    result["density"]["module"] = scene_3d.module_label_3d(scene) if scene.dim == 3 else _module_label(scene)
+    mod = dims.closed_form_module(scene)
+    result["density"]["module"] = dims.module_label(scene)
     prune = clock.by_name.get("prune k_ns terms")
     if prune is not None and prune.status == "run" and not all(hasattr(mod, f) for f in PRUNED.values()):
         prune.status = "skip"       # never let the plan claim what did not happen
@@ -247,8 +193,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
         for x in cf_steps:
             progress(f"{x.name}: {x.reason}")
     with np.errstate(all="ignore"):      # overflow is reported by check_finite, naming the tensor
-        forms = (scene_3d.closed_forms_3d(scene, mod, fabric) if scene.dim == 3 else
-                 _closed_forms(scene, mod, fabric, harmonics))
+        forms = dims.closed_forms(scene, mod, fabric, harmonics)
         closed = {t: check_finite(t, M, scene, "closed-form") for t, M in forms.items()}
     dt = (time.perf_counter() - t0) / max(len(cf_steps), 1)
     for x in cf_steps:
@@ -277,7 +222,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
 
         st = clock.start(st.name)
         fab = fabric if fabric is not None else _closed_fabric(scene, harmonics)
-        source = hill if (ident is not None and _invert_hill(scene)) else primary
+        source = hill if (ident is not None and invert_from_hill(scene)) else primary
         res = inv.invert_all(source, fab, scene.invert.density)      # the dimension is the fabric's
         models = inv.model_tensors(res, fab)
         model = {t: check_finite(t, M, scene, "model (inverted constants)") for t, M in models.items()}

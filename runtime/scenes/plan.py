@@ -5,24 +5,11 @@ skips, and why; ``grainmech run --plan`` prints it without any heavy work.
 from __future__ import annotations
 
 from grainmech.runtime.scenes.cache import CONFIRM_TOL, densities_dir, lookup
-from grainmech.runtime.scenes.schema import TENSORS, ContactsConfig, Scene, Step
+from grainmech.derive import notation
+from grainmech.runtime.scenes import dims
+from grainmech.runtime.scenes.schema import TENSORS, Scene, Step
 
 # ----------------------------------------------------------------------------- plan
-
-def _fmt_k(c: ContactsConfig) -> str:
-    return f"K_n = {c.k_n:g}, K_s = {c.k_s:g}, K_ns = {c.k_ns:g} kN/mm, G = {c.G:g} kN mm"
-
-
-def _rotations_dropped(c: ContactsConfig) -> bool:
-    return c.k_s == 0 and c.k_ns == 0 and c.G == 0
-
-
-def _module_label(scene: Scene) -> str:
-    k = scene.density.kind
-    if k == "isotropic":
-        return "generated/closed_forms_2d.py"
-    return "generated/fourier_2d.py"        # fourier, measured, and expression (its cached harmonics)
-
 
 #: The k_ns-free kernels of every generated module (``grainmech.derive.codegen.function_specs``).
 PRUNED = {"C_M": "C_M_no_kns", "C_m": "C_m_no_kns", "A_g": "A_g_no_kns"}
@@ -34,7 +21,7 @@ def _pruned_names(scene: Scene, wanted_fns) -> tuple[dict[str, str] | None, str]
 
     The committed modules are imported (numpy only): ``generated/closed_forms_2d.py`` for the
     isotropic density, ``generated/fourier_2d.py`` for every other (an expression density enters it
-    through its cached harmonics).  ``_closed_forms`` calls them whenever k_ns = 0 and the module has them.
+    through its cached harmonics).  ``dims.closed_forms`` calls them whenever k_ns = 0 and the module has them.
     """
     names = {f: PRUNED[f] for f in wanted_fns}
     from grainmech.generated import closed_forms_2d, fourier_2d
@@ -47,44 +34,18 @@ def _pruned_names(scene: Scene, wanted_fns) -> tuple[dict[str, str] | None, str]
 
 
 def plan(scene: Scene) -> list[Step]:
-    """What :func:`run_scene` will do, step by step, and what it skips and why (no heavy work)."""
-    if scene.dim == 3:
-        from grainmech.runtime.scenes.scene_3d import plan_3d
+    """What :func:`run_scene` will do, step by step, and what it skips and why (no heavy work).
 
-        return plan_3d(scene)        # spheres: the same step names, the 3-D modules and sizes
+    One plan for disks and spheres: the dimension is the scene's (its assembly's), and what it
+    changes (words, sizes, the constants that exist, the modules) comes from :data:`dims.DIMS`."""
     s: list[Step] = []
     c, d, wanted = scene.contacts, scene.density, scene.tensors.wanted
-    asm = scene.assembly
+    asm, dim = scene.assembly, scene.dim
+    t = dims.DIMS[dim]
+    label = dims.module_label(scene)
 
     # -- density -> closed-form module
-    if d.kind == "isotropic":
-        s.append(Step("derive density module", "skip", "isotropic density: the committed "
-                      "generated/closed_forms_2d.py (eqs. 35-37) is used; nothing to derive"))
-    elif d.kind == "fourier":
-        coeffs = ", ".join(f"{k} = {v:g}" for k, v in d.coefficients.items()) or "all zero"
-        s.append(Step("derive density module", "skip", f"Fourier density ({coeffs}): the committed "
-                      "generated/fourier_2d.py (exact in a2..b6) is used; nothing to derive"))
-    elif d.kind == "measured":
-        s.append(Step("derive density module", "skip", "measured density: the harmonics of the assembly's "
-                      "contact directions go into the committed generated/fourier_2d.py; nothing to derive"))
-    else:
-        entry, p, why = lookup(scene)          # InputError for a cache folder that is a link
-        at = ", ".join(f"{k} = {v:g}" for k, v in d.params.items())
-        what = f"xi = {d.expr!r}" + (f" at {at}" if at else "") + (" (normalised)" if d.normalize else "")
-        if entry is not None:
-            s.append(Step("derive density module", "skip", f"cached: {p} holds the harmonics a2..b6 of {what} "
-                          "(data: key = sha256 of the density text, normalize flag, parameter values, grainmech "
-                          "version, derive sources; the file's sha256 in its name; confirmed by a quadrature of xi "
-                          f"to {CONFIRM_TOL:g}); evaluated by the committed generated/fourier_2d.py"))
-        elif not why:
-            s.append(Step("derive density module", "run", f"derive: no cached harmonics for {what}; reduce xi to "
-                          "a2..b6 (grainmech.derive.density: exact, else the trapezoid rule), write them as JSON "
-                          f"to {densities_dir(scene)} (when a quadrature of xi confirms them); evaluated by the "
-                          "committed generated/fourier_2d.py"))
-        else:
-            s.append(Step("derive density module", "run", f"recompute: the cached harmonics of {what} are not "
-                          f"used ({'; '.join(why)}); a cache file is never imported: the harmonics are computed "
-                          "again and written as JSON; evaluated by the committed generated/fourier_2d.py"))
+    s.append(_density_step(scene))
 
     # -- assembly and experiments
     if asm is None:
@@ -94,51 +55,41 @@ def plan(scene: Scene) -> list[Step]:
     else:
         opts = ", ".join(f"{k} = {list(v) if isinstance(v, tuple) else v}" for k, v in asm.options.items())
         what = f"assembly file {asm.path}" if asm.builder == "file" else f"builder {asm.builder} ({opts})"
-        what += f": {asm.n_grains} grains" if asm.n_grains else ""
+        what += (f": {asm.n_grains} {t.grain}s" if asm.n_grains else "") + t.solid
         if scene.refusals:
             s.append(Step("build assembly", "refused", "; ".join(scene.refusals)))
         else:
             s.append(Step("build assembly", "run", what))
-        s.append(Step("contacts and fabric", "run", "periodic neighbour search; N_p, l^2 N_p, l^4 N_p, harmonics"))
-        if _rotations_dropped(c):
-            s.append(Step("rotational DOFs", "skip", "K_s = 0 and G = 0 (so K_ns = 0): no energy depends on a "
-                          "rotation; identify drops the w DOFs (2 DOFs per grain instead of 3)"))
+        s.append(Step("contacts and fabric", "run", t.contacts))
+        if dims.rotations_dropped(c, dim):
+            s.append(Step("rotational DOFs", "skip", f"{dims.rotation_free_constants(dim)}: no energy depends on a "
+                          f"rotation; identify drops the w DOFs ({t.dofs_dropped})"))
         else:
-            s.append(Step("rotational DOFs", "run", f"kept (K_s = {c.k_s:g}, K_ns = {c.k_ns:g}, G = {c.G:g}): "
-                          "3 DOFs per grain (u1, u2, w)"))
+            s.append(Step("rotational DOFs", "run", f"kept ({dims.rotations_kept(c, dim)}): {t.dofs}"))
         bc = scene.experiment.bc
-        s += experiment_steps(wanted, lambda t: f"bc = {bc}, method = {scene.experiment.method}"
+        size = {k: f"{a}x{b}, " for k, (a, b) in notation.table(dim).MATRIX_SHAPES.items()} if dim == 3 else {}
+        s += experiment_steps(wanted, lambda k: f"{size.get(k, '')}bc = {bc}, method = {scene.experiment.method}"
                               + ("; where the assembly carries no anchor branches identify also runs the "
                                  "'longest' anchor rule (same partition) for the sensitivity report"
-                                 if bc == "paper" and t != "C_M" and asm.builder != "paper" else ""))
-        s.append(factorisation_step(scene, "grain", ", ".join(wanted) + (" (one partition)" if len(wanted) > 1
-                                                                         else "")))
+                                 if dim == 2 and bc == "paper" and k != "C_M" and asm.builder != "paper" else ""))
+        s.append(factorisation_step(scene, t.grain, ", ".join(wanted) + (" (one partition)" if dim == 2 and
+                                                                         len(wanted) > 1 else "")))
 
     # -- closed forms (eqs. 29-31)
     geom = ("l, N_p of [fabric]" if asm is None else
-            "the measured fabric (l^2 N_p, l^4 N_p" + (", harmonics" if d.kind == "measured" else "") + ")")
-    s += closed_form_steps({"C_M": "closed form C_M (eqs. 29, 35)", "C_m": "closed form C_m (eqs. 30, 36)"}, wanted,
-                           f"{_module_label(scene)} at {_fmt_k(c)}, {geom}")
+            "the measured fabric (l^2 N_p, l^4 N_p" + (f", {t.fabric_extra}" if d.kind == "measured" else "") + ")")
+    s += closed_form_steps(t.steps, wanted, f"{label} at {dims.fmt_k(c, dim)}, {geom}")
     if "A" in wanted:
-        s.append(Step("closed form A^g (eqs. 31a, 37)", "run", f"{_module_label(scene)}, {geom}"))
-        if c.G == 0:
-            s.append(Step("closed form A^u (eqs. 31b, 37)", "skip",
-                          "G = 0: A^u is linear in G and vanishes identically; not evaluated (A = A^g)"))
+        s.append(Step(t.steps["A_g"], "run", f"{label}, {geom}"))
+        if dims.a_u_vanishes(c, dim):
+            zero = "G = G_t = 0: A^u is linear in G, G_t" if dim == 3 else "G = 0: A^u is linear in G"
+            s.append(Step(t.steps["A_u"], "skip", f"{zero} and vanishes identically; not evaluated (A = A^g)"))
         else:
-            s.append(Step("closed form A^u (eqs. 31b, 37)", "run", f"G = {c.G:g} kN mm: A = A^g + A^u"))
+            s.append(Step(t.steps["A_u"], "run", f"{dims.a_u_constants(c, dim)}: A = A^g + A^u"))
     else:
         s.append(Step("closed form A (eq. 31)", "skip", f"A is not in [tensors] wanted = {list(wanted)}"))
-    fns = [f for t in wanted for f in {"C_M": ["C_M"], "C_m": ["C_m"], "A": ["A_g"]}[t]]
-    if c.k_ns == 0:
-        pruned, where = _pruned_names(scene, fns)
-        if pruned:
-            s.append(Step("prune k_ns terms", "run", "k_ns = 0: the pruned kernels "
-                          + ", ".join(pruned.values()) + f" of {where} are evaluated (no k_ns terms computed)"))
-        else:
-            s.append(Step("prune k_ns terms", "skip", f"k_ns = 0, but {where}: the full generated functions are "
-                          "evaluated with k_ns = 0; nothing is pruned"))
-    else:
-        s.append(Step("prune k_ns terms", "skip", f"k_ns = {c.k_ns:g} != 0: the k_ns terms are needed"))
+    if dim == 2:                          # 3-D contacts have no k_ns (derive/tensors_3d.py)
+        s.append(_prune_step(scene, wanted))
 
     # -- averaging, inversion, outputs
     subject = "identified unit-cell tensors" if asm is not None else "closed-form tensors"
@@ -148,21 +99,78 @@ def plan(scene: Scene) -> list[Step]:
         s.append(Step("VRH rotation average (Section 4.2)", "skip", "isotropic density: the closed forms are "
                       "rotation invariant, so Voigt = Reuss = Hill = the tensor itself; not computed"))
     else:
-        s.append(Step("VRH rotation average (Section 4.2)", "run", f"Voigt, Reuss, Hill of the {subject}: "
+        s.append(Step("VRH rotation average (Section 4.2)", "run", f"{t.average} of the {subject}: "
                       + ", ".join(wanted)))
     if not scene.invert.enabled:
         s.append(Step("invert to grain-pair constants (Section 4.3)", "skip", "[invert] enabled = false"))
     else:
-        src = ("closed-form tensors" if asm is None else "Hill averages" if _invert_hill(scene)
+        src = ("closed-form tensors" if asm is None else "Hill averages" if invert_from_hill(scene)
                else "identified unit-cell tensors")
-        s.append(Step("invert to grain-pair constants (Section 4.3)", "run",
-                      f"least squares on the {src}, density = {scene.invert.density}: " + ", ".join(wanted)))
-    s += _dispersion_steps(scene)
+        if dim == 3:
+            from grainmech.runtime.continuum.invert import names
+
+            fitted = ", ".join(f"{k} -> {', '.join(names(k, 3))}" for k in wanted)
+            s.append(Step("invert to grain-pair constants (Section 4.3)", "run",
+                          f"least squares (invert) on the {src}, density = {scene.invert.density}: {fitted}"))
+        else:
+            s.append(Step("invert to grain-pair constants (Section 4.3)", "run",
+                          f"least squares on the {src}, density = {scene.invert.density}: " + ", ".join(wanted)))
+    if dim == 2:                          # the Bloch dispersion of sphere assemblies is not a scene step
+        s += _dispersion_steps(scene)
     s.append(Step("write outputs", "run", f"{', '.join(scene.output.formats)} into {scene.output.dir} "
                   "(written into a new folder beside it, then swapped in whole: old or new, never mixed)"))
     if scene.refusals and asm is None:
         s.insert(0, Step("scene", "refused", "; ".join(scene.refusals)))
     return s
+
+
+def _density_step(scene: Scene) -> Step:
+    """The density's step: which committed module serves it, and for an expression whether its
+    harmonics are cached (read only as data, :mod:`grainmech.runtime.scenes.cache`)."""
+    d, name = scene.density, "derive density module"
+    if scene.dim == 3:
+        return Step(name, "skip", f"{d.kind} density on the sphere: the committed {dims.module_label(scene)} is used"
+                    + (" with the measured spherical-harmonic coefficients (degrees 2, 4, 6) of the contact "
+                       "directions" if d.kind == "measured" else "") + "; nothing to derive")
+    if d.kind == "isotropic":
+        return Step(name, "skip", "isotropic density: the committed generated/closed_forms_2d.py (eqs. 35-37) is "
+                    "used; nothing to derive")
+    if d.kind == "fourier":
+        coeffs = ", ".join(f"{k} = {v:g}" for k, v in d.coefficients.items()) or "all zero"
+        return Step(name, "skip", f"Fourier density ({coeffs}): the committed generated/fourier_2d.py (exact in "
+                    "a2..b6) is used; nothing to derive")
+    if d.kind == "measured":
+        return Step(name, "skip", "measured density: the harmonics of the assembly's contact directions go into "
+                    "the committed generated/fourier_2d.py; nothing to derive")
+    entry, p, why = lookup(scene)          # InputError for a cache folder that is a link
+    at = ", ".join(f"{k} = {v:g}" for k, v in d.params.items())
+    what = f"xi = {d.expr!r}" + (f" at {at}" if at else "") + (" (normalised)" if d.normalize else "")
+    if entry is not None:
+        return Step(name, "skip", f"cached: {p} holds the harmonics a2..b6 of {what} (data: key = sha256 of the "
+                    "density text, normalize flag, parameter values, grainmech version, derive sources; the file's "
+                    f"sha256 in its name; confirmed by a quadrature of xi to {CONFIRM_TOL:g}); evaluated by the "
+                    "committed generated/fourier_2d.py")
+    if not why:
+        return Step(name, "run", f"derive: no cached harmonics for {what}; reduce xi to a2..b6 "
+                    "(grainmech.derive.density: exact, else the trapezoid rule), write them as JSON to "
+                    f"{densities_dir(scene)} (when a quadrature of xi confirms them); evaluated by the committed "
+                    "generated/fourier_2d.py")
+    return Step(name, "run", f"recompute: the cached harmonics of {what} are not used ({'; '.join(why)}); a cache "
+                "file is never imported: the harmonics are computed again and written as JSON; evaluated by the "
+                "committed generated/fourier_2d.py")
+
+
+def _prune_step(scene: Scene, wanted) -> Step:
+    """k_ns = 0 (2-D): the pruned kernels of the module are evaluated, or why not."""
+    c = scene.contacts
+    if c.k_ns != 0:
+        return Step("prune k_ns terms", "skip", f"k_ns = {c.k_ns:g} != 0: the k_ns terms are needed")
+    pruned, where = _pruned_names(scene, [{"C_M": "C_M", "C_m": "C_m", "A": "A_g"}[k] for k in wanted])
+    if pruned:
+        return Step("prune k_ns terms", "run", "k_ns = 0: the pruned kernels " + ", ".join(pruned.values())
+                    + f" of {where} are evaluated (no k_ns terms computed)")
+    return Step("prune k_ns terms", "skip", f"k_ns = 0, but {where}: the full generated functions are evaluated "
+                "with k_ns = 0; nothing is pruned")
 
 
 #: the identification experiment of each tensor (Section 3.2)
@@ -234,5 +242,6 @@ def format_plan(scene: Scene, steps: list[Step]) -> str:
     return "\n".join(lines)
 
 
-def _invert_hill(scene: Scene) -> bool:
+def invert_from_hill(scene: Scene) -> bool:
+    """The inversion fits the Hill averages ([invert] source = hill, or auto with [average] vrh)."""
     return scene.invert.source == "hill" or (scene.invert.source == "auto" and scene.average.vrh)
