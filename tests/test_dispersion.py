@@ -503,5 +503,9 @@ def test_a_non_finite_eigenvalue_is_an_error_naming_omega_squared(monkeypatch):
         w, V = real(Kt, nb)
         return np.r_[w[:-1], np.nan], V
     monkeypatch.setattr(dm, "_dense", poisoned)
-    with pytest.raises(FloatingPointError, match=r"^the dispersion eigenproblem returned non-finite omega\^2$"):
+    from grainmech.errors import NonFiniteResultError
+
+    # the one finiteness check of runtime/bounds.py: the quantity, the entry and the inputs behind it
+    with pytest.raises(NonFiniteResultError, match=r"^dispersion omega\^2 has 2 non-finite entries \(nan at \[0, 1\]\) "
+                                                   r"for assembly='B', k_n=.*wavevectors in \[0, 1\]"):
         dispersion(paper_assembly("B"), direction(0.0, 1.0, 2), k_n=KN, k_s=KS, n_branches=2)

@@ -246,8 +246,10 @@ def test_the_shipped_tridisperse_scene_builds_the_reports_packing():
 
 
 @pytest.mark.parametrize("text, what", [
-    ("[contacts]\nk_n = 1.7e308\nk_s = 1.7e308\nk_ns = 1e300\n[fabric]\nl = 1.0\nN_p = 10.0\n", None),
-    ("[contacts]\nk_n = 1.0\nk_s = 1.0\nk_ns = 1e200\n[fabric]\nl = 1.0\nN_p = 1.0\n", "positive semi-definite"),
+    # beyond the range of runtime/bounds.py (1e+-30): refused before any work, naming the key
+    ("[contacts]\nk_n = 1.7e308\nk_s = 1.7e308\nk_ns = 1e300\n[fabric]\nl = 1.0\nN_p = 10.0\n",
+     r"\[contacts\] k_n: 1.7e\+308 .*out of range"),
+    ("[contacts]\nk_n = 1.0\nk_s = 1.0\nk_ns = 1e20\n[fabric]\nl = 1.0\nN_p = 1.0\n", "positive semi-definite"),
     ("a = " + "[" * 5000 + "]" * 5000 + "\n", "nested"),
     ("[contacts]\nk_n = 1.0\nk_s = 1.0\n[fabric]\nl = 1.0\nN_p = {a = {b = {c = {d = 1}}}}\n", "nested"),
     ('name = "' + "x" * 300 + '"\n' + CF, "name"),

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grainmech.runtime.bounds import magnitudes
+
 #: fractional coordinates may exceed [0, 1) by this much (round-off of builders)
 FRACTION_TOL = 1e-9
 #: two centres closer than this times the smallest radius are the same disk
@@ -23,6 +25,32 @@ def image_offsets(dim: int) -> np.ndarray:
     offset is the middle row (index ``3^dim // 2``)."""
     grids = np.meshgrid(*([np.array([-1.0, 0.0, 1.0])] * dim), indexing="ij")
     return np.stack([g.ravel() for g in grids], axis=1)
+
+
+def cell_widths(cell) -> np.ndarray:
+    """[dim] distances between the opposite faces of the periodic cell (mm): ``1 / |row i of cell^-1|``, since a
+    change of 1 in fractional coordinate ``i`` needs at least that distance."""
+    return 1.0 / np.linalg.norm(np.linalg.inv(np.asarray(cell, dtype=float)), axis=1)
+
+
+def check_images(radii, cell, where: str) -> None:
+    """ValueError if a grain's diameter exceeds the cell's smallest width.
+
+    The contact search (``find_contacts``) and the duplicate check look at the ``3^dim`` nearest copies of
+    the cell (offsets -1, 0, 1).  Grains ``i, j`` (fractional coordinates in [0, 1)) at an offset of 2 or
+    more along axis ``k`` are more than the width ``w_k`` apart, so no contact is missed exactly when
+    ``R_i + R_j <= w_min`` for every pair, which ``2 max R <= w_min`` guarantees.  A larger grain overlaps
+    images the search does not see (a grain of radius 3 in a 1 x 1 cell overlaps about 110 of its own)."""
+    r = np.asarray(radii, dtype=float)
+    if r.size == 0:
+        return
+    w = float(np.min(cell_widths(cell)))
+    d = 2.0 * float(np.max(r))
+    if d > w * (1.0 + 1e-9):
+        g = int(np.argmax(r))
+        raise ValueError(f"{where}: grain {g} has diameter {d:g} mm, more than the periodic cell's smallest width "
+                         f"{w:g} mm: it would overlap periodic images beyond the nearest cells, which the contact "
+                         "search does not see; enlarge the cell (tile it) or shrink the grains")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -107,6 +135,7 @@ class Assembly(Grains):
         dim = cell.shape[0]
         if not np.all(np.isfinite(cell)):
             raise ValueError(f"cell must be finite, got {cell.tolist()}")
+        magnitudes("cell (mm)", cell)
         scale = float(np.prod(np.linalg.norm(cell, axis=0)))
         det = float(np.linalg.det(cell))
         if not scale > 0 or abs(det) <= 1e-12 * scale:
@@ -127,6 +156,9 @@ class Assembly(Grains):
         bad = np.flatnonzero(~np.all(np.isfinite(centres), axis=1))
         if bad.size:
             raise ValueError(f"centre of grain {bad[0]} is not finite ({centres[bad[0]].tolist()})")
+        magnitudes("radius (mm)", radii, "grain")
+        magnitudes("centres (mm)", centres, "grain, coordinate")
+        check_images(radii, cell, "assembly")
         frac = np.linalg.solve(cell, centres.T).T
         out = (frac < -FRACTION_TOL) | (frac >= 1.0 + FRACTION_TOL)
         bad = np.flatnonzero(out.any(axis=1))
@@ -166,6 +198,14 @@ class Assembly(Grains):
 
         eps = DUPLICATE_TOL * float(radii.min())
         n, dim = centres.shape
+        # identical centres first, by sorting (O(n log n)): a k-d tree of many coincident points cannot split its
+        # leaves and would compare every pair
+        order = np.lexsort(centres.T[::-1])
+        same = np.flatnonzero(np.all(centres[order[1:]] == centres[order[:-1]], axis=1))
+        if same.size:
+            a, b = sorted((int(order[same[0]]), int(order[same[0] + 1])))
+            raise ValueError(f"grains {a} and {b} are duplicates: both centred at {centres[a].tolist()} "
+                             f"({same.size} coincident centre(s) in all)")
         offs = image_offsets(dim)
         images = (centres[None, :, :] + (offs @ cell.T)[:, None, :]).reshape(-1, dim)
         # nearest two images of every centre: one is the grain itself (distance 0)

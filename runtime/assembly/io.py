@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from grainmech import strict_json
 from grainmech.atomic import atomic_write
 from grainmech.runtime.assembly.core import Assembly
 from grainmech.runtime.assembly.limits import MAX_GRAINS, check_grains, npz_members
@@ -59,7 +59,7 @@ def save(assembly: Assembly, path) -> Path:
         if assembly.anchor_branch is not None:
             doc["anchor_branch"] = [[None if np.isnan(v) else float(v) for v in row]
                                     for row in assembly.anchor_branch]
-        text = json.dumps(doc, allow_nan=False)
+        text = strict_json.dumps(doc)
         _atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
     return path
 
@@ -70,10 +70,11 @@ def load(path) -> Assembly:
     Raises FileNotFoundError for a missing file and ValueError naming the file
     and the missing or bad key.
     """
+    from grainmech.reading import checked_file, read_text
+
     path = Path(path)
     kind = _suffix(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such assembly file")
+    checked_file(path, "assembly")  # a regular file (not a FIFO, a device, a folder) of bounded size
     if kind == ".npz":
         members = npz_members(path)   # declared shapes and dtypes, before anything is decompressed
         for k, (shape, dtype) in members.items():
@@ -98,12 +99,8 @@ def load(path) -> Assembly:
         if size > JSON_BYTES_PER_GRAIN * MAX_GRAINS:
             raise ValueError(f"{path}: {size / 2**30:.3g} GiB is more than a JSON assembly of {MAX_GRAINS:.3g} "
                              "grains can hold; use .npz")
-        try:
-            doc = json.loads(path.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{path}: not a valid JSON assembly file ({exc})") from None
-        except RecursionError:
-            raise ValueError(f"{path}: JSON nested too deeply (an assembly file has at most 3 levels)") from None
+        doc = strict_json.loads(read_text(path, "assembly", limit=JSON_BYTES_PER_GRAIN * MAX_GRAINS),
+                                f"{path} (JSON assembly file)")
         if not isinstance(doc, dict):
             raise ValueError(f"{path}: the JSON document must be an object with keys {', '.join(_REQUIRED)}")
         if doc.get("anchor_branch") is not None:

@@ -100,7 +100,8 @@ def check_grains(n_grains: int, where: str, identify: bool = True, memory: int |
     (default: the machine's physical memory)."""
     n = int(n_grains)
     if n > MAX_GRAINS:
-        raise RefusedError(f"{where}: {n:.3g} grains is more than the {MAX_GRAINS:.3g} grainmech builds or reads")
+        shown = f"{n:.3g}" if n < 10**300 else f"an integer of {len(str(n))} digits of"  # 10**400 has no float
+        raise RefusedError(f"{where}: {shown} grains is more than the {MAX_GRAINS:.3g} grainmech builds or reads")
     if identify:
         mem = machine_memory() if memory is None else int(memory)
         need = identify_bytes(n, dim, solver)

@@ -13,6 +13,9 @@ SPEC_HELP = ("an assembly: A | B | C (Section 4.1), hexagonal:NX:NY[:D], tridisp
 
 
 def _spec_int(text: str, what: str, spec: str) -> int:
+    if len(text.strip()) > 30:   # int() of a 4300-digit text is refused by Python; a count has a few digits
+        raise ValueError(f"assembly spec {spec[:40]!r}...: {what} has {len(text.strip())} digits; grainmech builds at "
+                         "most 2e7 grains")
     try:
         v = int(text, 10)
     except ValueError:

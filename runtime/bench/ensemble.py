@@ -15,13 +15,14 @@ seconds, wall, ideal, ratio, goal) and returns the document;
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import statistics
 import tempfile
 import time
 from pathlib import Path
+
+from grainmech import strict_json
 
 GOAL_RATIO = 1.3
 
@@ -106,7 +107,7 @@ def run(out="bench-results", n_members: int = 64, n_grains: int = 1152, workers:
                        "met": bool(ideal and wall / ideal <= GOAL_RATIO and res["counts"]["failed"] == 0)}])
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "ensemble.json", json.dumps(doc, indent=1) + "\n")
+    atomic_write_text(out / "ensemble.json", strict_json.dumps(doc, indent=1) + "\n")
     return doc
 
 

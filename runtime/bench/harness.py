@@ -28,6 +28,8 @@ import numpy as np
 
 import grainmech
 
+from grainmech import strict_json
+
 BENCHMARKS = ("derive", "closed-forms", "identify", "solvers", "closed-forms-3d", "packing", "dispersion", "ensemble",
               "identify-3d")
 SCHEMA = "grainmech-bench/1"
@@ -179,7 +181,7 @@ def write_json(path: Path, doc: dict) -> Path:
     """Write ``doc`` as JSON through a temporary file in the same folder and ``os.replace`` (atomic)."""
     from grainmech.atomic import atomic_write_text
 
-    return atomic_write_text(path, json.dumps(_jsonable(doc), indent=1, allow_nan=False) + "\n")
+    return atomic_write_text(path, strict_json.dumps(_jsonable(doc), indent=1) + "\n")
 
 
 def write_into(out, name: str, doc: dict) -> Path:

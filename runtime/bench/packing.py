@@ -93,6 +93,7 @@ def _machine() -> dict:
 
 _CHILD = """
 import hashlib, json, sys, time
+from grainmech import strict_json
 from grainmech.runtime.packing import packing_diagnostics, spheres, tridisperse
 kind, kernel, protocol = sys.argv[1], sys.argv[6], sys.argv[7]
 n, seed, ov, tol = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])
@@ -279,7 +280,7 @@ def run(quick: bool = False, out_dir: Path | str = "bench-results", log=print) -
     doc = bench_packing(quick=quick, log=log)
     path = Path(out_dir) / "packing.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    return atomic_write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    return atomic_write_text(path, strict_json.dumps(doc, indent=1) + "\n")
 
 
 #: (N, overlap) of the 3-D goal (issue: a jammed packing of 1e4 spheres under 2 min; the overlap is
@@ -370,7 +371,7 @@ def run_spheres(quick: bool = False, out_dir: Path | str = "bench-results", log=
     doc = _summary_form(bench_spheres(quick=quick, log=log))
     path = Path(out_dir) / "packing_3d.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    return atomic_write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    return atomic_write_text(path, strict_json.dumps(doc, indent=1) + "\n")
 
 
 #: the cases of the goals only (a full run takes an hour on a loaded 2-core machine): 2-D the two goal
@@ -391,7 +392,7 @@ def run_goals(out_dir: Path | str = "bench-results", log=print, dims=(2, 3)) -> 
 
         doc3 = _summary_form(bench_spheres(log=log, cases=GOAL_SPHERE_CASES))
         paths.append(atomic_write_text(Path(out_dir) / "packing_3d.json",
-                                       json.dumps(doc3, indent=1, allow_nan=False) + "\n"))
+                                       strict_json.dumps(doc3, indent=1) + "\n"))
     return paths
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from grainmech import strict_json
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true",
@@ -23,13 +25,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-
     from grainmech.derive.appendix import compare  # sympy is imported only when the command runs
 
     report = compare()
     if args.json:
-        print(json.dumps(report.to_json_dict(), indent=1))
+        print(strict_json.dumps(report.to_json_dict(), indent=1))
     else:
         print(report.to_table())
     bad = report.mismatches()

@@ -28,6 +28,8 @@ import sys
 import time
 from pathlib import Path
 
+from grainmech import strict_json
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--check", action="store_true",
@@ -193,8 +195,6 @@ def run(args) -> int:
         for n in notes:
             print(f"note: {n}", file=sys.stderr)
         if args.json:
-            import json
-
             doc = dict(meta, matrices={k: [[str(e) for e in row] for row in M.tolist()] for k, M in cf.matrices().items()},
                        symbols={"stiffness": ["k_n", "k_s", "k_ns", "G"], "geometry": ["l", "N_p"]},
                        orders={"C_M": "(11, 22, 12), strain (e11, e22, 2 e12)", "C_m": "(11, 22, 12, 21)",
@@ -204,7 +204,7 @@ def run(args) -> int:
                            orders={"C_M": "Voigt (11, 22, 33, 23, 13, 12), strain (e11, e22, e33, 2 e23, 2 e13, 2 e12)",
                                    "C_m": "(11, 22, 33, 23, 13, 12, 32, 31, 21)",
                                    "A": "rows (ijk), columns (lmn): 111, 112, ..., 333 (row-major)"})
-            print(json.dumps(doc, indent=2))
+            print(strict_json.dumps(doc, indent=2))
         else:
             import sympy as sp
 

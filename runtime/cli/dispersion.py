@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import argparse
 
+from grainmech import strict_json
+
 DEFAULTS = {"kn": 17.5, "ks": 8.75, "kns": 0.0, "G": 0.0, "rho": 2650.0}
 
 
@@ -113,7 +115,7 @@ def _text(r: dict) -> list[str]:
         for m, me in e["models"].items():
             parts = []
             for v in me["validity"]:
-                if v["k_per_mm"] != v["k_per_mm"]:
+                if v["k_per_mm"] is None:
                     parts.append(f"{100 * v['tol']:g} %: not even at the first |k|")
                 else:
                     tail = " (whole range)" if v["whole_range"] else ""
@@ -162,7 +164,6 @@ def write_figure(r: dict, path) -> str | None:
 
 
 def run(args) -> int:
-    import json
     from pathlib import Path
 
     from grainmech.atomic import atomic_write_text
@@ -176,8 +177,20 @@ def run(args) -> int:
         raise ValueError(f"--method: unknown method {args.method!r}; expected one of {', '.join(METHODS)}")
     if args.path is not None and args.direction:
         raise ValueError("give either --direction or --path, not both")
-    if args.nk < 2:
-        raise ValueError(f"--nk must be at least 2, got {args.nk}")
+    from grainmech.runtime.bounds import count, number
+    from grainmech.runtime.mechanics.dispersion import MAX_N_K, MAX_N_K_WHY
+
+    # every number of the command line checked before anything is built (runtime/bounds.py)
+    count("--nk", args.nk, 2, MAX_N_K, MAX_N_K_WHY)
+    count("--branches", args.branches, 1, 10_000)
+    for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
+                       ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
+                       ("--rho", args.rho, {"positive": True}), ("--kmax", args.kmax, {"positive": True})):
+        if v is not None:
+            number(opt, v, **kw)
+    for v in args.direction or ():
+        if not abs(v) <= 360.0:
+            raise ValueError(f"--direction must be an angle in degrees within [-360, 360], got {v!r}")
     if args.path is not None:
         parse_path(args.path)   # bad input before heavy work
     asm = from_spec(args.assembly)
@@ -191,14 +204,14 @@ def run(args) -> int:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / "dispersion.json", json.dumps(r, indent=1))
+        atomic_write_text(out / "dispersion.json", strict_json.dumps(r, indent=1))
         if args.path is None:
             fig = write_figure(r, out / "dispersion.png")
             r_note = f"wrote {out / 'dispersion.json'}" + (f" and {fig}" if fig else " (no figure: matplotlib missing)")
         else:
             r_note = f"wrote {out / 'dispersion.json'}"
     if args.json:
-        print(json.dumps(r, indent=1))
+        print(strict_json.dumps(r, indent=1))
     elif args.path is None:
         print("\n".join(_text(r)))
     else:

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import argparse
 
+from grainmech import strict_json
+
 DEFAULTS = {"kn": 17.5, "ks": 8.75, "kns": 0.0, "G": 0.0}
 #: above this many grains the work shows progress
 LONG = 10_000
@@ -104,7 +106,7 @@ def _build(spec: str, diameter: float | None):
     if diameter is not None:
         raise ValueError(f"--diameter applies to the paper's assemblies A, B, C only, not to {spec!r}")
     head, *rest = str(spec).split(":")
-    if head.lower() == "tridisperse" and len(rest) == 2 and rest[0].isdigit() and int(rest[0]) > LONG:
+    if head.lower() == "tridisperse" and len(rest) == 2 and rest[0].isdigit() and len(rest[0]) <= 9 and int(rest[0]) > LONG:
         n = int(rest[0])
         with progress.task(f"packing {n} grains", expected_seconds=PACKING_S_1E5 * (n / 1e5) ** PACKING_EXPONENT):
             return from_spec(spec), None
@@ -130,8 +132,6 @@ def diameter_lines(name: str, d: float, A) -> list[str]:
 
 
 def run(args) -> int:
-    import json
-
     import numpy as np
     from grainmech.derive import notation
 
@@ -142,6 +142,15 @@ def run(args) -> int:
     if args.json or args.quiet:
         progress.set_quiet(True)
     tensors = tuple(t.strip() for t in str(args.tensors).split(",") if t.strip())
+    from grainmech.runtime.bounds import number
+
+    # every number of the command line checked before anything is built (runtime/bounds.py)
+    for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
+                       ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
+                       ("--G-t", getattr(args, "G_t", None), {"nonnegative": True}),
+                       ("--diameter", args.diameter, {"positive": True})):
+        if v is not None:
+            number(opt, v, **kw)
     asm, diameter = _build(args.assembly, args.diameter)
     kw = dict(k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, tensors=tensors, bc=args.bc, method=args.method,
               solver=args.solver)
@@ -161,7 +170,7 @@ def run(args) -> int:
             fit = None if ident.A is None else implied_diameter(asm.name, ident.A / diameter ** 2)
             out["diameter_mm"] = diameter
             out["diameter_implied_by_table_1_mm"] = None if fit is None else fit["d"]
-        print(json.dumps(out, indent=2))
+        print(strict_json.dumps(out, indent=2))
         return 0
     d = ident.diagnostics
     print(f"assembly {d['assembly']}: {d['n_grains']} grains, {d['n_contacts']} load-bearing contacts, "

@@ -23,9 +23,9 @@ G = 0.11 kN mm of assembly C whose grains have G = 0).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
+from grainmech import strict_json
 from grainmech.derive import notation
 
 #: K in kN/mm; G (and G_t in 3-D) in kN mm (A in kN = G l^2 N_p with l^2 N_p = sum |l|^2 / V, V = area x 1 mm)
@@ -64,13 +64,10 @@ def add_arguments(p) -> None:
 
 
 def _load_tensors(path: str) -> dict:
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"--tensors {path}: no such file")
-    try:
-        data = json.loads(p.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"--tensors {path}: not valid JSON ({exc})") from None
+    from grainmech.reading import read_text
+
+    # a regular file of at most 10 MB, nesting bounded before parsing, NaN/Infinity refused
+    data = strict_json.loads(read_text(Path(path), "tensors"), f"--tensors {path}")
     if not isinstance(data, dict):
         raise ValueError(f"--tensors {path}: expected a JSON object with keys C_M, C_m, A, fabric")
     if "fabric" not in data:
@@ -167,7 +164,7 @@ def run(args) -> int:
     if args.json:
         out = {"source": source, "density": args.density, "dim": 3 if three else 2,
                "inversions": {k: v.to_dict() for k, v in inversions.items()}}
-        print(json.dumps(out, indent=2, allow_nan=False))
+        print(strict_json.dumps(out, indent=2))
         return 0
     lines = [f"grain-pair constants from {source}; density: {args.density}"
              + (" (3-D: invert_3d, C_M 6x6, C_m 9x9, A 27x27)" if three else ""), ""]

@@ -20,8 +20,9 @@ carried into each new report folder.  docs/ensembles.md, "The reproduction".
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from grainmech import strict_json
 
 
 def add_arguments(p) -> None:
@@ -112,7 +113,7 @@ def run(args) -> int:
         parts += ["## The appendix matrices, entry by entry", "", "```", appendix_text, "```"]
         write("waves.md", waves_md)
         parts.append(waves_md)
-        write("report.json", json.dumps(payload, indent=1, allow_nan=False))
+        write("report.json", strict_json.dumps(payload, indent=1))
         if not args.no_figures:
             note = write_figures(rep, tmp / "figures")
             if note:
@@ -127,7 +128,7 @@ def run(args) -> int:
     swap_folder(out, fill)
     progress.message(f"[grainmech reproduce] wrote {out}/report.md and tables 1-4 ({rep.meta['seconds']:.1f} s)")
     if args.json:
-        print(json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},
+        print(strict_json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},
                          indent=1, allow_nan=False))
     return 0
 

@@ -10,7 +10,8 @@ Schema: ``docs/ensembles.md``.
 
 from __future__ import annotations
 
-import json
+
+from grainmech import strict_json
 
 
 def add_arguments(p) -> None:
@@ -30,13 +31,12 @@ def run(args) -> int:
     from grainmech.runtime.ensembles import ensemble as en
     from grainmech.runtime.ensembles.store import Store
 
+    en.check_workers(args.workers)  # before the members are planned or a cluster is started
     ens = en.load_ensemble(args.scene, store=args.store, out=args.out,
                            allow_outside=getattr(args, "allow_outside", False))
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     rows = en.member_status(ens, Store(ens.store))
     if args.plan:
-        print(json.dumps(rows, indent=1) if args.json else en.format_plan(ens, rows))
+        print(strict_json.dumps(rows, indent=1) if args.json else en.format_plan(ens, rows))
         return 0
     from grainmech.runtime.ensembles.run import run_ensemble
 
@@ -44,7 +44,7 @@ def run(args) -> int:
     doc = run_ensemble(ens, scheduler=args.scheduler, n_workers=args.workers, progress=True)
     c = doc["counts"]
     if args.json:
-        print(json.dumps({k: doc[k] for k in ("ensemble", "store", "counts", "members", "outputs", "seconds")},
+        print(strict_json.dumps({k: doc[k] for k in ("ensemble", "store", "counts", "members", "outputs", "seconds")},
                          indent=1, default=str))
     else:
         progress.message(f"[grainmech run {ens.name}] wrote {', '.join(doc['outputs'])} ({doc['seconds']:.1f} s)")

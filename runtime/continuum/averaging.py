@@ -186,6 +186,9 @@ def vrh(matrix, kind: str, n_angles: int | None = None, rcond: float = 1e-10, *,
     treatment of singular tensors.
     """
     T = to_full(matrix, kind, dim)
+    from grainmech.runtime.bounds import magnitudes
+
+    magnitudes(f"vrh: {kind}", T)
     if dim == 2:
         n = so2.check_angles(T.ndim, n_angles)
         V_full, iso = so2.rotation_average(T, n), None
@@ -210,6 +213,9 @@ def vrh(matrix, kind: str, n_angles: int | None = None, rcond: float = 1e-10, *,
     if info["asymmetry"] > 1e-12:
         parts.append(f"Input asymmetry |M - M^T|/|M| = {info['asymmetry']:.2e}; Reuss used the symmetric part.")
     parts.append(how)
+    from grainmech.runtime.bounds import describe, finite_result
+
+    finite_result(f"vrh of {kind}", {"voigt": V_full, "reuss": R_full}, describe(n_angles=n, dim=dim))
     return VRH(kind=kind, voigt=from_full(V_full, kind, dim), reuss=from_full(R_full, kind, dim),
                hill=from_full(H_full, kind, dim), voigt_full=V_full, reuss_full=R_full, hill_full=H_full,
                rank=info["rank"], dim=info["dim"], null_space=info["null_space"],

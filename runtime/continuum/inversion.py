@@ -318,12 +318,18 @@ class Model:
         self._check(kind, density)
         check_rtol(rtol)
         M = self.notation.check_matrix(matrix, kind)
+        from grainmech.runtime.bounds import describe, finite_result, magnitudes
+
+        magnitudes(f"invert: {kind}", M)  # before any eigen or SVD solver sees it
         asym, notes = check_input(M, kind, fit_anyway)
         S = (M + M.T) / 2
         P, sub = self._projector(kind, S, subspace)
         if P is not None:
             S = P @ S @ P
         fit = fit_design(self.design_matrix(kind, fabric, density, P), _triu(S), self.names[kind], rtol)
+        # an undetermined constant is NaN in ``constants`` by design (written as null with its reason): the
+        # minimum-norm solution has every constant and must be finite
+        finite_result(f"invert: constants of {kind}", fit["min_norm"], describe(density=density))
         return Inversion(tensor=kind, density=density, subspace=sub, projector=P, asymmetry=asym,
                          inadmissible=self.inadmissible(kind, fit["constants"]), notes=notes, **fit)
 

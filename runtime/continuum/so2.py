@@ -63,9 +63,18 @@ def quadrature_angles(n: int) -> np.ndarray:
     return 2.0 * np.pi * np.arange(n) / n
 
 
+#: Most quadrature angles of a rotation average: the rule is exact from ``rank + 1`` (at most 7 in 2-D), more
+#: angles change only round-off, and 1e4 rotated copies of a rank-6 tensor are ~5 MB (1e9 would be 500 GB).
+MAX_ANGLES = 10_000
+
+
 def check_angles(rank: int, n_angles: int | None) -> int:
-    """The number of angles for a rank-``rank`` tensor: ``n_angles``, or ``rank + 2`` when None."""
-    n = rank + 2 if n_angles is None else int(n_angles)
+    """The number of angles for a rank-``rank`` tensor: ``n_angles``, or ``rank + 2`` when None (an integer of at
+    most :data:`MAX_ANGLES`, checked before anything is allocated)."""
+    from grainmech.runtime.bounds import count
+
+    n = rank + 2 if n_angles is None else count("n_angles", n_angles, 1, MAX_ANGLES,
+                                                 "the rule is exact from rank + 1 angles; more change only round-off")
     if n < rank + 1:
         raise ValueError(f"n_angles={n} is too few for a rank-{rank} tensor: the trapezoid rule is exact only "
                          f"for n_angles >= rank + 1 = {rank + 1}")

@@ -33,7 +33,7 @@ from pathlib import Path
 from grainmech.errors import InputError
 from grainmech.runtime.scenes import scene as sc
 from grainmech.runtime.ensembles import store as st
-from grainmech.runtime.scenes.validate import read_toml
+from grainmech.runtime.scenes.validate import MAX_SCENE_BYTES, read_toml
 
 ENSEMBLE_KEYS = ("mode", "seeds", "sweep", "store")
 MODES = ("product", "zip")
@@ -147,9 +147,12 @@ def to_toml(doc: dict) -> str:
 def is_ensemble(path) -> bool:
     """True when ``path`` is a TOML file with an ``[ensemble]`` section (False for anything unreadable:
     :func:`scene.load_scene` then reports it)."""
+    from grainmech.reading import read_text
+
     try:
-        return isinstance(tomllib.loads(Path(path).read_text(encoding="utf-8")).get("ensemble"), dict)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        text = read_text(path, "scene", MAX_SCENE_BYTES)
+        return isinstance(read_toml(text, Path(path).name).get("ensemble"), dict)
+    except (OSError, ValueError):  # unreadable, not a regular file, too large, too deep, not TOML
         return False
 
 
@@ -198,9 +201,48 @@ def _values(path: Path, dotted: str, v) -> list:
     for x in v:
         if isinstance(x, (list, dict)):
             raise _err(path, f"sweep {dotted!r}", f"expected scalar values (number, string, boolean), got {x!r}")
-    if len(set(map(repr, v))) != len(v):
-        raise _err(path, f"sweep {dotted!r}", f"a value is listed twice in {v!r}")
+    # equal after normalisation: 8 and 8.0, 0.0 and -0.0 are one value (Python's == and hash say so), a boolean is
+    # not a number; the same member twice would be run and counted twice in the statistics
+    seen: dict = {}
+    for x in v:
+        key = (type(x) is bool, type(x) is str, x)
+        if key in seen:
+            raise _err(path, f"sweep {dotted!r}", f"{_fmt_value(seen[key])} and {_fmt_value(x)} are the same value "
+                                                  f"(listed twice in {_fmt_list(v)}): each sweep value must differ")
+        seen[key] = x
     return list(v)
+
+
+def _fmt_value(x) -> str:
+    if isinstance(x, int) and not isinstance(x, bool) and abs(x) > 10**20:
+        return f"an integer of {len(str(abs(x)))} digits"
+    return repr(x)
+
+
+def _fmt_list(v) -> str:
+    text = "[" + ", ".join(_fmt_value(x) for x in v[:10]) + (", ..." if len(v) > 10 else "") + "]"
+    return text
+
+
+#: Most members of one ensemble (sweep points x seeds), checked before any member is formed.  A study of the
+#: paper is a few assemblies x ~10 seeds x a few sweep points (~100 members); each member is validated as a scene
+#: when the ensemble is planned (~1-10 ms), runs as one Dask task and leaves one store entry, so 1e4 members
+#: plan in well under a minute and 1e6 (or seeds = 10**400) would never finish planning.
+MAX_MEMBERS = 10_000
+#: Most worker processes of the embedded cluster per core: single-threaded workers beyond the cores only share them.
+MAX_WORKERS_PER_CORE = 4
+
+
+def check_workers(n_workers, what: str = "--workers") -> int | None:
+    """``n_workers`` (None: one per core) checked against :data:`MAX_WORKERS_PER_CORE` x the cores, before any
+    cluster is started; InputError naming ``what`` otherwise."""
+    if n_workers is None:
+        return None
+    from grainmech.runtime.bounds import count
+
+    cores = os.cpu_count() or 1
+    return count(what, n_workers, 1, MAX_WORKERS_PER_CORE * cores,
+                 f"{MAX_WORKERS_PER_CORE} single-threaded worker processes per core of this machine's {cores}")
 
 
 def _set(doc: dict, parts: tuple[str, ...], value) -> None:
@@ -220,8 +262,12 @@ def _seeds(path: Path, v) -> tuple | None:
     if isinstance(v, int):
         if v < 1:
             raise _err(path, "seeds", f"expected an integer >= 1, got {v}")
+        if v > MAX_MEMBERS:
+            raise _err(path, "seeds", f"{_fmt_value(v)} seeds per point is more than the {MAX_MEMBERS} members an "
+                                      "ensemble may have")
         return (v,)
-    if not v or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in v) or len(set(v)) != len(v):
+    if not v or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 or s >= 2**63 for s in v) \
+            or len(set(v)) != len(v):
         raise _err(path, "seeds", f"expected an array of distinct non-negative integers, got {v!r}")
     return ("list", *v)
 
@@ -276,6 +322,13 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
                    + ", ".join(f"{k}: {len(v)}" for k, v in sweep.items()))
     if not sweep and seeds is None:
         raise _err(path, None, "nothing to sweep: give [ensemble.sweep] keys and/or seeds")
+    n_points = (math.prod(len(v) for v in sweep.values()) if mode == "product" else len(next(iter(sweep.values())))) \
+        if sweep else 1
+    n_members = n_points * (1 if seeds is None else seeds[0] if seeds[0] != "list" else len(seeds) - 1)
+    if n_members > MAX_MEMBERS:
+        raise _err(path, None, f"{n_points} sweep point(s) x {n_members // n_points} seed(s) = {n_members} members, "
+                               f"more than the {MAX_MEMBERS} an ensemble may have (checked before any member is "
+                               "formed); split the study into several ensembles")
     if "store" in ens and not isinstance(ens["store"], str):
         raise _err(path, "store", f"expected a folder name, got {ens['store']!r}")
     if store is not None:
@@ -399,13 +452,10 @@ def member_inputs(scene: sc.Scene, packing_key: str | None) -> dict:
 
 
 def load_ensemble(path, store=None, out=None, allow_outside: bool = False) -> Ensemble:
+    from grainmech.reading import read_text
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such scene file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path.name}: not UTF-8 text: {exc}") from None
+    text = read_text(path, "scene", MAX_SCENE_BYTES)  # a regular file of bounded size, as every scene
     return parse_ensemble(text, path, store=store, out=out, allow_outside=allow_outside)
 
 

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from pathlib import Path
 
+from grainmech import strict_json
 from grainmech.atomic import atomic_write, atomic_write_text
 
 #: the quantities drawn in convergence.png (those present)
@@ -157,7 +157,7 @@ def write_outputs(doc: dict, out_dir, formats=("json", "md", "csv")) -> list[str
     out_dir = Path(out_dir)
     texts = {}
     if "json" in formats:
-        texts["ensemble.json"] = json.dumps(doc, indent=1, allow_nan=False, default=str) + "\n"
+        texts["ensemble.json"] = strict_json.dumps(doc, indent=1, default=str) + "\n"
     if "md" in formats:
         texts["ensemble.md"] = render_markdown(doc)
     if "csv" in formats:

@@ -48,6 +48,9 @@ def run_ensembles(ensembles: list[Ensemble], *, client=None, scheduler: str | No
     member's share of the work in the progress line's units (default 1 each), so that the time
     left weighs large members more; with weights, the heaviest members are submitted first.
     """
+    from grainmech.runtime.ensembles.ensemble import check_workers
+
+    check_workers(n_workers, "n_workers")
     t0 = time.perf_counter()
     prepared, tasks, weights = [], [], []
     for ens in ensembles:

@@ -68,11 +68,14 @@ def find_contacts(centres: np.ndarray, radii: np.ndarray, cell: np.ndarray, rel_
     from scipy.spatial import cKDTree
 
     from grainmech.runtime.assembly import image_offsets
+    from grainmech.runtime.assembly.core import check_images
 
     centres = np.asarray(centres, dtype=float)
     radii = np.asarray(radii, dtype=float)
     cell = np.asarray(cell, dtype=float)
     n, dim = centres.shape
+    # the search sees the 3^dim nearest images only: a grain wider than the cell would overlap more
+    check_images(radii, cell, "find_contacts")
     # the 3^dim block of images; index = image * n + grain
     offs = image_offsets(dim)
     shifts = offs @ cell.T  # [3^dim, dim]

@@ -147,14 +147,26 @@ def split_kinematic_matrix(contacts: Contacts, radii: np.ndarray, n_grains: int)
     return end(a, -1.0), end(b, 1.0)
 
 
+#: Most wave vectors per direction or path segment (the scenes' ``[dispersion] n_k`` limit): one eigenproblem each,
+#: and 1e4 samples resolve a branch far below plotting resolution; 1e5 on a 1e3-grain cell is hours.
+MAX_N_K = 10_000
+MAX_N_K_WHY = "one eigenproblem per wave vector; 1e4 resolve a branch far below plotting resolution"
+#: Most wave vectors of one :func:`dispersion` call (ten directions or path segments at MAX_N_K).
+MAX_WAVEVECTORS = 10 * MAX_N_K
+
+
 def _check_rho(rho) -> float:
+    from grainmech.runtime.bounds import number
+
+    if isinstance(rho, (bool, np.bool_)):  # True is not a density (float(True) would be 1.0)
+        raise ValueError(f"rho must be a grain density in kg/m^3, got {rho!r}")
     try:
-        r = float(rho)
-    except (TypeError, ValueError):
+        r = float(rho)   # a number written as text ("2650") is a number
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"rho must be a grain density in kg/m^3, got {rho!r}") from None
     if not (np.isfinite(r) and r > 0):
         raise ValueError(f"rho must be a positive finite grain density in kg/m^3, got {rho!r}")
-    return r
+    return number("rho", r, positive=True, unit=" kg/m^3")   # within the range of runtime/bounds.py
 
 
 def bloch_system(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT,
@@ -225,8 +237,34 @@ class Dispersion:
     def to_dict(self) -> dict:
         return {"units": {"wavevectors": "1/mm", "omega": "rad/s"},
                 "wavevectors": self.wavevectors.tolist(), "omega": self.omega.tolist(),
-                "shares": {"order": ["longitudinal", "transverse", "rotational"], "values": self.shares.tolist()},
+                "shares": _shares_doc(self.shares),
                 "labels": list(self.labels), "diagnostics": self.diagnostics}
+
+
+#: Why a share is null in the JSON document (docs/conventions.md, "JSON"): the only legitimately absent share.
+SHARES_NULL_REASON = ("at k = 0 a mode has no propagation direction, so its longitudinal and transverse shares are "
+                      "undefined (null); the rotational share is defined")
+
+
+def _shares_doc(shares: np.ndarray) -> dict:
+    """The shares as JSON: NaN (longitudinal and transverse at k = 0) written as null with its reason; any other
+    non-finite share is an error."""
+    vals = np.asarray(shares, dtype=float)
+    absent = np.isnan(vals)
+    if absent.any():
+        from grainmech.errors import NonFiniteResultError
+
+        allowed = np.zeros_like(absent)
+        allowed[..., :2] = True
+        if np.any(absent & ~allowed) or np.any(np.isinf(vals)):
+            raise NonFiniteResultError("dispersion shares hold non-finite values other than the undefined "
+                                       "directions at k = 0")
+    rows = [[None if np.isnan(x) else float(x) for x in row] for row in vals.reshape(-1, 3)]
+    rows = [rows[i:i + vals.shape[1]] for i in range(0, len(rows), vals.shape[1])] if vals.ndim == 3 else rows
+    doc = {"order": ["longitudinal", "transverse", "rotational"], "values": rows}
+    if absent.any():
+        doc["null"] = SHARES_NULL_REASON
+    return doc
 
 
 def _check_wavevectors(wavevectors) -> np.ndarray:
@@ -238,8 +276,14 @@ def _check_wavevectors(wavevectors) -> np.ndarray:
         k = k[None, :]
     if k.ndim != 2 or k.shape[1] != 2 or k.shape[0] < 1:
         raise ValueError(f"wavevectors must have shape [m, 2] (1/mm), got {list(k.shape)}")
+    if k.shape[0] > MAX_WAVEVECTORS:
+        raise ValueError(f"{k.shape[0]} wave vectors are more than the {MAX_WAVEVECTORS} of one dispersion call "
+                         f"(one eigenproblem each)")
     if not np.all(np.isfinite(k)):
         raise ValueError("wavevectors must be finite")
+    from grainmech.runtime.bounds import magnitudes
+
+    magnitudes("wavevectors (1/mm)", k, "wave vector")
     return k
 
 
@@ -433,8 +477,11 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
         if modes is not None:
             modes[i] = U
     scale = max(float(np.max(np.abs(lam))), 1e-300)
-    if not np.all(np.isfinite(lam)):
-        raise FloatingPointError("the dispersion eigenproblem returned non-finite omega^2")
+    from grainmech.runtime.bounds import describe, finite_result
+
+    finite_result("dispersion omega^2", lam, describe(
+        assembly=getattr(assembly, "name", None), k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=bs.rho,
+        wavevectors=k))
     # omega^2 >= 0 (K PSD): round-off negatives of the zero modes at k = 0 are clipped, larger ones are errors
     if np.any(lam < -1e-9 * scale):
         raise FloatingPointError(f"negative omega^2 = {lam.min():.3e} (relative {lam.min() / scale:.2e}): "
@@ -469,8 +516,9 @@ def path(points, n_per_segment: int) -> np.ndarray:
     p = np.asarray(points, dtype=float)
     if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 2:
         raise ValueError(f"a path needs at least two points [p, 2], got shape {list(p.shape)}")
-    if int(n_per_segment) != n_per_segment or n_per_segment < 1:
-        raise ValueError(f"n_per_segment must be a positive integer, got {n_per_segment!r}")
+    from grainmech.runtime.bounds import count
+
+    count("n_per_segment", n_per_segment, 1, MAX_N_K, MAX_N_K_WHY)
     t = np.arange(n_per_segment) / n_per_segment
     segs = [p[i] + t[:, None] * (p[i + 1] - p[i]) for i in range(p.shape[0] - 1)]
     return np.concatenate(segs + [p[-1:]], axis=0)
@@ -481,8 +529,9 @@ def direction(angle_deg: float, k_max: float, n: int, k_min: float = 0.0) -> np.
     if not (np.isfinite(angle_deg) and np.isfinite(k_max) and k_max > k_min >= 0):
         raise ValueError(f"direction needs finite angle and 0 <= k_min < k_max, got angle={angle_deg!r}, "
                          f"k_min={k_min!r}, k_max={k_max!r}")
-    if int(n) != n or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+    from grainmech.runtime.bounds import count
+
+    count("n", n, 1, MAX_N_K, MAX_N_K_WHY)
     t = np.deg2rad(angle_deg)
     mag = np.linspace(k_min, k_max, int(n))
     return mag[:, None] * np.array([np.cos(t), np.sin(t)])[None, :]

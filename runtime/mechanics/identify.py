@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grainmech.derive import notation
+from grainmech.runtime.bounds import describe, finite_result
 from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.mechanics import factor as fa
 from grainmech.runtime.mechanics.contacts import Contacts, Fabric, fabric as measure_fabric, find_contacts, spanning_rank
@@ -301,5 +302,7 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
         fab = fabric_from_branches(system.contacts.l, assembly.volume)
     else:
         fab = measure_fabric(system.contacts, assembly.area)
+    finite_result("identify", {t: results[t] for t in ex.TENSORS}, describe(
+        assembly=getattr(assembly, "name", "assembly"), k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, G_t=G_t, bc=bc, method=method))
     return Identification(C_M=results["C_M"], C_m=results["C_m"], A=results["A"], fabric=fab,
                           diagnostics=diag, bc=bc, method=method)

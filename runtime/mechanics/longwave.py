@@ -379,4 +379,8 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
             "n_contacts": int(system.contacts.n_contacts), "solver": factor.solver, "factor_seconds": float(factor.seconds),
             "n_real_solves": int(x.n_solves), "setup_seconds": t_factor, "seconds": time.perf_counter() - t0,
             "rho_bar_kg_m3": bs.mean_density / KG_PER_M3}
+    from grainmech.runtime.bounds import describe, finite_result
+
+    finite_result("long_wave", {"H2": H2, "H3": H3, "H4": H4, "J": J}, describe(
+        assembly=getattr(assembly, "name", None), k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=bs.rho))
     return LongWave(H2=H2, H3=H3, H4=H4, J=J, mass=x.m, volume=bs.volume, diagnostics=diag)

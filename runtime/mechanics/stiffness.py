@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from grainmech.runtime.bounds import magnitudes
 from grainmech.runtime.mechanics.admissibility import rules
 from grainmech.runtime.mechanics.contacts import Contacts
 
@@ -131,6 +132,7 @@ def contact_stiffness(n_contacts: int, k_n, k_s, k_ns=0.0, G=0.0, *, G_t=None, d
         bad = ~np.isfinite(arr)
         if bad.any():
             raise ValueError(f"{name} must be finite; contact {int(np.argmax(bad))} has {float(arr[bad][0])!r}")
+        magnitudes(name, arr, "contact")  # the range of runtime/bounds.py: no product overflows
         out[name] = arr.copy()
     if dim == 3:
         bad = out["k_ns"] != 0

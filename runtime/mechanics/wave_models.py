@@ -93,8 +93,25 @@ class Validity:
     whole_range: bool
 
     def to_dict(self) -> dict:
+        """JSON-ready: where the model misses even the first |k| (NaN), ``k_per_mm``, ``omega_rad_s`` and
+        ``wavelength_in_diameters`` are null and ``null`` says why (docs/conventions.md, "JSON")."""
+        if self.k != self.k:
+            return {"tol": self.tol, "k_per_mm": None, "omega_rad_s": None, "wavelength_in_diameters": None,
+                    "whole_range": self.whole_range, "null": MISSED_REASON}
         return {"tol": self.tol, "k_per_mm": self.k, "omega_rad_s": self.omega, "wavelength_in_diameters": self.wavelength_d,
                 "whole_range": self.whole_range}
+
+
+#: Why a validity range is null in the JSON document.
+MISSED_REASON = "the model misses the tolerance even at the first sampled |k| > 0: no range of validity"
+
+
+def shares_entry(shares: np.ndarray) -> dict:
+    """``{"shares": [...]}`` with the undefined L and T shares at k = 0 as null, and ``shares_null`` saying why."""
+    from grainmech.runtime.mechanics.dispersion import SHARES_NULL_REASON, _shares_doc
+
+    doc = _shares_doc(shares)
+    return {"shares": doc["values"], **({"shares_null": SHARES_NULL_REASON} if "null" in doc else {})}
 
 
 def validity(k_mag: np.ndarray, omega_discrete: np.ndarray, omega_model: np.ndarray, tol: float,
@@ -194,7 +211,7 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
                           method=method)
         entry = {"angle_deg": float(ang), "method": disc.diagnostics["method"], "k": kmag.tolist(),
                  "omega": disc.omega.tolist(),
-                 "labels": list(disc.labels), "shares": disc.shares.tolist(), "models": {}}
+                 "labels": list(disc.labels), **shares_entry(disc.shares), "models": {}}
         for m in models:
             wm = model_omega(m, per_model[m], kv, rho_bar)
             wa = model_omega(m, per_model[m], kv, rho_bar, acoustic_only=True)

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from grainmech.errors import InputError
+from grainmech.runtime.bounds import MAX_MAGNITUDE, MIN_MAGNITUDE, RANGE_TEXT
 
 # ----------------------------------------------------------------------------- validation helpers
 
@@ -49,9 +50,13 @@ def _check_keys(w: _Where, section: str, table: dict, valid) -> None:
 def _number(w, section, key, v, unit: str = "") -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise w.err(section, key, f"expected a number{unit}, got {_type_name(v)}")
+    if isinstance(v, int) and abs(v) > MAX_MAGNITUDE:   # 10**400 has no float: refused, not an OverflowError
+        raise w.err(section, key, f"an integer of {len(str(abs(v)))} digits is out of range: expected {RANGE_TEXT}")
     x = float(v)
     if not math.isfinite(x):
         raise w.err(section, key, f"expected a finite number{unit}, got {x!r}")
+    if x != 0 and not MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE:
+        raise w.err(section, key, f"{x!r}{unit} is out of range: expected {RANGE_TEXT}")
     return x
 
 
@@ -59,7 +64,7 @@ def _integer(w, section, key, v, minimum: int | None = None) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise w.err(section, key, f"expected an integer, got {_type_name(v)}")
     if minimum is not None and v < minimum:
-        raise w.err(section, key, f"expected an integer >= {minimum}, got {v}")
+        raise w.err(section, key, f"expected an integer >= {minimum}, got {v if abs(v) < 10**20 else 'a large negative integer'}")
     return int(v)
 
 

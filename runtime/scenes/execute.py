@@ -305,7 +305,8 @@ def _nan_to_none(x):
 
 def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
     """[dispersion]: the branches along each direction and (``long_wave``) the exact ``c``, ``d`` there."""
-    from grainmech.runtime.mechanics.dispersion import KG_PER_M3, bloch_system, direction, dispersion
+    from grainmech.runtime.mechanics.dispersion import (KG_PER_M3, SHARES_NULL_REASON, bloch_system, direction,
+                                                        dispersion)
 
     dp, c = scene.dispersion, scene.contacts
     st = clock.start("dispersion (Bloch waves)")
@@ -318,7 +319,8 @@ def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
                          method=dp.method)
         branches.append({"direction_deg": angle, "k_mm": np.hypot(k[:, 0], k[:, 1]).tolist(),
                          "omega_rad_s": res.omega.tolist(), "labels": list(res.labels),
-                         "shares_LTR": _nan_to_none(res.shares.tolist()), "method": res.diagnostics["method"]})
+                         "shares_LTR": _nan_to_none(res.shares.tolist()), "method": res.diagnostics["method"],
+                         **({"shares_null": SHARES_NULL_REASON} if np.isnan(res.shares).any() else {})})
     out = {"rho_kg_m3": dp.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3, "k_max_mm": k_max,
            "units": {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN (GPa mm^2)"},
            "n_dofs": bs.n_dofs, "directions": branches}

@@ -11,11 +11,12 @@ number reaching :func:`_jsonable` is an error naming its key, never written.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
+
+from grainmech import strict_json
 
 def _labels(kind: str, dim: int = 2) -> tuple[tuple[str, ...], str]:
     """Component labels of the matrix form of ``kind`` (conventions; ``dim = 3``: ``derive/notation_3d``)."""
@@ -189,7 +190,7 @@ def render_outputs(result: dict, formats) -> dict[str, str]:
     """``{file name: text}`` of the requested formats (results.json, results.md, results.csv)."""
     texts = {}
     if "json" in formats:
-        texts["results.json"] = json.dumps(_jsonable(result), indent=1, allow_nan=False) + "\n"
+        texts["results.json"] = strict_json.dumps(_jsonable(result), indent=1) + "\n"
     if "md" in formats:
         texts["results.md"] = render_markdown(result)
     if "csv" in formats:

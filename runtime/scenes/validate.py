@@ -214,6 +214,9 @@ def _refusals(w, assembly: AssemblyConfig | None, experiment: ExperimentConfig, 
 
 def read_toml(text: str, file: str) -> dict:
     """The TOML document ``text`` of the scene (or ensemble) file named ``file``; InputError if it is not TOML."""
+    from grainmech.reading import check_nesting
+
+    check_nesting(text, file, "toml", MAX_NESTING)  # tomllib recurses once per level: bound it before parsing
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -306,16 +309,11 @@ MAX_SCENE_BYTES = 1_000_000
 def load_scene(path, out=None, allow_outside: bool = False, memory: int | None = None) -> Scene:
     """Read and validate a scene file; raises InputError / FileNotFoundError before any work
     (see :func:`parse_scene` for the keywords)."""
+    from grainmech.reading import read_text
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such scene file")
-    if path.stat().st_size > MAX_SCENE_BYTES:
-        raise InputError(f"{path.name}: {path.stat().st_size} bytes is not a scene file (at most "
-                         f"{MAX_SCENE_BYTES} bytes)")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path.name}: not UTF-8 text: {exc}") from None
+    # a regular file (a FIFO or /dev/zero would block or never end) of at most MAX_SCENE_BYTES
+    text = read_text(path, "scene", MAX_SCENE_BYTES)
     return parse_scene(text, path, out=out, allow_outside=allow_outside, memory=memory)
 
 
