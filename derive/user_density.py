@@ -57,10 +57,14 @@ def analyse_density(text: str, normalize: bool = False, report=None) -> UserDens
     d = D.parse_density(text)
     params = tuple(p.name for p in d.params)
     _check_param_names(params, text)
+    D.check_integrable(d)   # a pole between sampled angles would pass every sampled check
     try:
         h = d.harmonics()
     except ValueError:
         h = None  # free parameters and no exact harmonics
+    except RecursionError:
+        raise ValueError(f"xi = {text!r} is nested too deeply for the symbolic reduction (sympy recursed past "
+                         "Python's limit); write it with fewer nested function calls") from None
     if h is None:
         method = "trapezoid"
         notes.append(f"xi has free parameters ({', '.join(params)}) and no closed-form harmonics: the module "

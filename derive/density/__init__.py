@@ -69,7 +69,7 @@ exponentials combined symbolically before numpy sees them, and
 
 from __future__ import annotations
 
-from grainmech.derive.density.checks import (_pretty, check_nonnegative, check_normalisation,  # noqa: F401
+from grainmech.derive.density.checks import (_pretty, check_integrable, check_nonnegative, check_normalisation,  # noqa: F401
                                              nonnegativity_condition, normalized)
 from grainmech.derive.density.model import Density, Harmonics, fourier, isotropic  # noqa: F401
 from grainmech.derive.density.parser import FUNCTIONS, MAX_EXPONENT, MAX_TEXT, parse_density  # noqa: F401

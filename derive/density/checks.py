@@ -167,6 +167,32 @@ def _lowest_value(f, tt: np.ndarray, x: np.ndarray, vals: dict, n_minima: int = 
     return best_t, best_x
 
 
+def check_integrable(d: Density) -> None:
+    """ValueError if xi is not finite everywhere on the circle (a pole, e.g. ``tan(t)**2`` at pi/2 and 3 pi/2).
+
+    Sampling cannot see a pole between its angles (the trapezoid rule then gives a finite, wrong
+    ``int xi dt``), so the domain where xi is continuous is found exactly
+    (``sympy.calculus.util.continuous_domain``): the points of [0, 2 pi] it leaves out are where xi is
+    infinite or undefined, and xi is no density of eq. (17a) there.  Where sympy cannot decide (free
+    parameters in a denominator, relations with periodic solutions) the check passes and the
+    sampled checks remain.
+    """
+    from sympy.calculus.util import continuous_domain
+
+    circle = sp.Interval(0, 2 * sp.pi)
+    try:
+        dom = continuous_domain(d.expr, t, circle)
+        missing = sp.Complement(circle, dom)
+        decided = not missing.free_symbols and isinstance(missing, (sp.FiniteSet, sp.Interval, sp.Union,
+                                                                  type(sp.S.EmptySet)))
+    except (NotImplementedError, TypeError, ValueError, AttributeError, RecursionError):
+        return None
+    if not decided or missing == sp.S.EmptySet:
+        return None
+    raise ValueError(f"xi = {d.source!r} is not integrable on the circle: it is infinite or undefined at t in "
+                     f"{missing} (a density of eq. 17a is finite at every angle)")
+
+
 def check_nonnegative(d: Density, values: dict | None = None, n_samples: int = 4096) -> None:
     """Eq. (17a): ValueError naming an angle where ``xi < 0`` (and the value there).
 

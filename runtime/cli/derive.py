@@ -114,6 +114,33 @@ def _validate(args) -> None:
     if args.name is not None and (not args.name.isidentifier() or keyword.iskeyword(args.name)):
         raise ValueError(f"--name {args.name!r} is not a Python identifier (letters, digits, underscores; "
                          "not starting with a digit; not a keyword)")
+    if args.name is not None:
+        _check_not_shadowing(args.name, Path(args.out) / f"{args.name}.py" if args.out else None)
+
+
+def _check_not_shadowing(name: str, target: Path | None) -> None:
+    """ValueError if ``import NAME`` would find another module than the one written: a standard-library or
+    built-in module (``test``, ``math``), or any module importable here (``numpy``, ``grainmech``).  The
+    written module is imported by its name, so either it would shadow that module for every script
+    beside it or the import would not find it.  A module found at ``target`` itself (an earlier run)
+    is this command's own output and passes."""
+    import importlib.util
+    import sys
+
+    if name in sys.stdlib_module_names or name in sys.builtin_module_names:
+        raise ValueError(f"--name {name!r} is the name of a standard-library module; a module of that name would "
+                         "shadow it (or be shadowed by it) on import: choose another name")
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        spec = None
+    if spec is None:
+        return
+    origin = getattr(spec, "origin", None)
+    if target is not None and origin and Path(origin).resolve() == target.resolve():
+        return
+    raise ValueError(f"--name {name!r} is the name of an importable module ({origin or 'a namespace package'}); "
+                     "a module of that name would shadow it (or be shadowed by it) on import: choose another name")
 
 
 def user_command(args) -> str:

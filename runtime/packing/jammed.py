@@ -65,12 +65,17 @@ def _side(radii: np.ndarray, phi: float, dim: int = 2) -> float:
 
 
 def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, kernel: str = "numpy",
-                  protocol: str = "direct", quench_tol=None) -> None:
+                  protocol: str = "direct", quench_tol=None, max_steps: int = 1) -> None:
+    from grainmech.runtime.bounds import count
+
+    # each minimisation needs at least one step (0 ran none and ended in a RuntimeError of the relaxation)
+    count("max_steps", max_steps, 1, 10**9, "iterations of each minimisation")
     if isinstance(n_grains, bool) or int(n_grains) != n_grains or n_grains < n_min:
         raise ValueError(f"n_grains must be an integer >= {n_min}, got {n_grains!r}")
     check_grains(int(n_grains), "packing", identify=False)
-    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0 or seed >= 2**63:
+        raise ValueError(f"seed must be a non-negative integer below 2**63, got "
+                         f"{seed if abs(int(seed)) < 10**20 else 'an integer of %d digits' % len(str(int(seed)))}")
     if phi_target is not None and not (0.5 < phi_target < 0.99):
         raise ValueError(f"phi_target must be a packing fraction in (0.5, 0.99), got {phi_target!r}")
     if not (0 < overlap < 0.1):
@@ -140,7 +145,7 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
     overlapping pair.  Rattlers (grains with too few contacts to be held) are kept:
     find them with :func:`grainmech.runtime.mechanics.contacts.rattlers`.
     """
-    _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32, kernel, protocol, quench_tol)
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32, kernel, protocol, quench_tol, max_steps)
     n, seed = int(n_grains), int(seed)
     rng = np.random.Generator(np.random.PCG64(seed))
     radii = rng.permutation(np.repeat(np.array(TRIDISPERSE_RADII), tridisperse_counts(n)))
@@ -179,7 +184,8 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
     default).  Rattlers are kept; :func:`packing_diagnostics` reports them (spheres with fewer
     than 4 = dim + 1 contacts cannot be held by frictionless contacts).
     """
-    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel, protocol, quench_tol)
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel, protocol, quench_tol,
+                  max_steps)
     rs, fs = check_distribution(radii, fractions)
     n, seed = int(n_grains), int(seed)
     rng = np.random.Generator(np.random.PCG64(seed))

@@ -158,9 +158,11 @@ def _assembly(w, t: dict | None, base: Path, allow_outside: bool) -> AssemblyCon
     for key in ("repeat",):
         if key in kw and any(r < 1 for r in kw[key]):
             raise w.err("assembly", key, f"expected positive integers, got {list(kw[key])}")
-    for key in ("nx", "n_grains", "diameter"):
+    for key in ("nx", "n_grains", "diameter", "max_steps"):
         if key in kw and not kw[key] > 0:
             raise w.err("assembly", key, f"must be > 0, got {kw[key]}")
+    if b == "tridisperse" and "seed" in kw and not 0 <= kw["seed"] < 2**63:
+        raise w.err("assembly", "seed", "expected a non-negative integer below 2**63")
     if b == "hexagonal" and (kw["ny"] < 2 or kw["ny"] % 2):
         raise w.err("assembly", "ny", f"expected an even number of rows >= 2 (rows alternate), got {kw['ny']}")
     if b == "crystal":

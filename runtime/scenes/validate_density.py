@@ -88,6 +88,7 @@ def _check_expression(w, expr: str, params: dict, normalize: bool) -> None:
             raise w.err("density", f"params.{k}", f"not a parameter of expr {expr!r}; "
                                                   f"{_closest(k, free)}its free parameters: {', '.join(free) or 'none'}")
     try:
+        dens.check_integrable(d)
         dens.check_nonnegative(d, params, n_samples=NONNEG_SAMPLES)
     except ValueError as exc:
         raise w.err("density", "expr", str(exc)) from None
