@@ -58,7 +58,7 @@ def plain(doc, reasons: dict | None = None, _parts: tuple = ()):
         return doc
     if isinstance(doc, float):
         if not math.isfinite(doc):
-            raise NonFiniteResultError(f"{_path(_parts)} is {doc!r}: a non-finite result is never written as data")
+            raise NonFiniteResultError(f"{_path(_parts)} is {float(doc)!r}: a non-finite result is never written as data")
         return doc
     np = sys.modules.get("numpy")
     if np is not None:
@@ -101,16 +101,36 @@ def _with_default(doc, default):
     return doc if isinstance(doc, known) else default(doc)
 
 
+#: Most digits of an integer read from JSON: a count, an index or a seed (< 2**63) has at most 19; 10**400 has no float.
+MAX_INT_DIGITS = 30
+
+
 def _refuse_constant(name: str):
     raise ValueError(f"{name} is not JSON")
 
 
+def _float(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):   # 1e400 parses to inf
+        raise InputError(f"the number {text[:40]} is out of float64's range")
+    return x
+
+
+def _int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise InputError(f"an integer of {len(text.lstrip('-'))} digits is out of range (at most {MAX_INT_DIGITS})")
+    return int(text)
+
+
 def loads(text: str, where: str = "JSON text"):
-    """Parse strict JSON ``text`` (nesting bounded first; NaN/Infinity refused): InputError naming ``where``."""
+    """Parse strict JSON ``text`` (nesting bounded first; NaN/Infinity, numbers beyond float64 and integers of more
+    than :data:`MAX_INT_DIGITS` digits refused): InputError naming ``where``."""
     check_nesting(text, where, "json")
     try:
-        return json.loads(text, parse_constant=_refuse_constant)
+        return json.loads(text, parse_constant=_refuse_constant, parse_float=_float, parse_int=_int)
     except RecursionError:  # pragma: no cover - check_nesting bounds the depth first
         raise InputError(f"{where}: nested too deeply") from None
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
     except ValueError as exc:
         raise InputError(f"{where}: not valid JSON: {exc}") from None

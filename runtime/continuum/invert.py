@@ -68,6 +68,8 @@ HARMONIC_KEYS = notation.HARMONIC_KEYS
 
 def as_fabric(f) -> Fabric:
     """A :class:`Fabric`, or the dict of ``Fabric.to_dict()`` (validated) -> Fabric."""
+    from grainmech.runtime.bounds import number
+
     if isinstance(f, Fabric):
         return f
     if not isinstance(f, dict):
@@ -79,11 +81,11 @@ def as_fabric(f) -> Fabric:
     for k in ("N_p", "l2N_p", "l4N_p"):
         try:
             v = float(f[k])
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ValueError(f"fabric[{k!r}] must be a number, got {f[k]!r}") from None
         if not (np.isfinite(v) and v > 0):
             raise ValueError(f"fabric[{k!r}] must be positive and finite, got {v}")
-        out[k] = v
+        out[k] = number(f"fabric[{k!r}]", v, positive=True)
     for k in ("harmonics", "harmonics_l2", "harmonics_l4"):
         h = f[k]
         if not isinstance(h, dict):
@@ -92,10 +94,11 @@ def as_fabric(f) -> Fabric:
         for key in HARMONIC_KEYS:
             try:
                 hh[key] = float(h.get(key, 0.0))
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise ValueError(f"fabric[{k!r}][{key!r}] must be a number, got {h.get(key)!r}") from None
             if not np.isfinite(hh[key]):
                 raise ValueError(f"fabric[{k!r}][{key!r}] is not finite")
+            number(f"fabric[{k!r}][{key!r}]", hh[key])   # the range of runtime/bounds.py, before any SVD
         out[k] = hh
     return Fabric(**out)
 
