@@ -63,7 +63,8 @@ def analyse_density(text: str, normalize: bool = False, report=None) -> UserDens
     except ValueError:
         h = None  # free parameters and no exact harmonics
     except RecursionError:
-        raise ValueError(f"xi = {text!r} is nested too deeply for the symbolic reduction (sympy recursed past "
+        shown = text if len(text) <= 60 else text[:57] + "..."
+        raise ValueError(f"xi = {shown!r} is nested too deeply for the symbolic reduction (sympy recursed past "
                          "Python's limit); write it with fewer nested function calls") from None
     if h is None:
         method = "trapezoid"

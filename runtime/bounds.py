@@ -2,8 +2,9 @@
 
 Inputs (:func:`number`, :func:`magnitudes`, :func:`count`)
     A dimensional input (a stiffness in kN/mm or kN mm, a length or radius in mm, a density in
-    kg/m^3, a wave number in 1/mm) and a model parameter is either 0 or of magnitude in
-    [:data:`MIN_MAGNITUDE`, :data:`MAX_MAGNITUDE`] = [1e-30, 1e30].  Why: the quantities the model
+    kg/m^3, a wave number in 1/mm) and a model parameter has a magnitude of at most
+    :data:`MAX_MAGNITUDE` = 1e30, and a positive quantity that divides (a radius, a density, a
+    positive scalar option) at least :data:`MIN_MAGNITUDE` = 1e-30.  Why: the quantities the model
     forms are products of at most about ten inputs (C^M ~ K l^2 / V, A ~ K l^4 / V, the squared
     entries of an SVD or an eigensolver's norms (K l^2)^2, a mass ``rho R^2`` and a rotational
     inertia ``rho R^4`` with the unit factor 1e-12, omega^2 = K / m), so that with every factor
@@ -35,8 +36,8 @@ MAX_MAGNITUDE = 1e30
 #: Smallest non-zero magnitude of any dimensional input or model parameter.
 MIN_MAGNITUDE = 1e-30
 
-RANGE_TEXT = (f"0 or of magnitude in [{MIN_MAGNITUDE:g}, {MAX_MAGNITUDE:g}], so that the products of up to ten "
-              "inputs the model forms stay within float64's range (1e+-300)")
+RANGE_TEXT = (f"of magnitude at most {MAX_MAGNITUDE:g} (and, if positive, at least {MIN_MAGNITUDE:g}), so that the "
+              "products of up to ten inputs the model forms stay within float64's range (1e+-300)")
 
 
 def _show(value) -> str:
@@ -60,16 +61,18 @@ def number(name: str, value, *, positive: bool = False, nonnegative: bool = Fals
         raise InputError(f"{name} must be positive{unit}, got {x!r}")
     if nonnegative and not x >= 0:
         raise InputError(f"{name} must be >= 0{unit}, got {x!r}")
-    if x != 0 and not (MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE):
+    if abs(x) > MAX_MAGNITUDE or (positive and x < MIN_MAGNITUDE):
         raise InputError(f"{name} = {x!r}{unit} is out of range: it must be {RANGE_TEXT}")
     return x
 
 
-def magnitudes(name: str, values, what: str = "entry") -> None:
-    """InputError naming ``name`` and the first offending ``what`` (index) of a finite float array outside the
-    range of the module docstring."""
+def magnitudes(name: str, values, what: str = "entry", floor: bool = False) -> None:
+    """InputError naming ``name`` and the first offending ``what`` (index) of a finite float array of magnitude above
+    :data:`MAX_MAGNITUDE` or, with ``floor`` (positive quantities that divide: radii), non-zero below
+    :data:`MIN_MAGNITUDE`.  Without ``floor`` tiny entries pass: a computed tensor holds round-off (1e-33) where
+    it is zero, and a tiny factor underflows towards 0, never to inf or NaN."""
     a = np.abs(np.asarray(values, dtype=float))
-    bad = (a > MAX_MAGNITUDE) | ((a != 0) & (a < MIN_MAGNITUDE))
+    bad = (a > MAX_MAGNITUDE) | ((a != 0) & (a < MIN_MAGNITUDE) if floor else np.zeros(a.shape, dtype=bool))
     if bad.any():
         i = np.unravel_index(int(np.argmax(bad)), a.shape)
         where = f" ({what} {i[0] if len(i) == 1 else list(map(int, i))})" if a.ndim else ""

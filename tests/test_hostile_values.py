@@ -44,20 +44,25 @@ def _error(capsys, argv: list[str], *needles: str) -> str:
 
 # ------------------------------------------------------------------------------ CLI numbers
 
-#: values beyond the range (magnitude > 1e30, non-zero below 1e-30) or not finite
+#: values beyond the range (magnitude > 1e30) or not finite; for a positive quantity also below 1e-30
 HOSTILE = st.one_of(st.floats(min_value=1.001e30, max_value=1.7e308), st.floats(min_value=-1.7e308, max_value=-1.001e30),
-                    st.sampled_from([math.inf, -math.inf, math.nan, 1e-31, -1e-300, 5e-324]))
+                    st.sampled_from([math.inf, -math.inf, math.nan]))
+TINY = st.sampled_from([1e-31, 1e-300, 5e-324, -1e-300])
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(opt=st.sampled_from(["--kn", "--ks", "--kns", "--G"]), value=HOSTILE)
-def test_identify_refuses_every_out_of_range_number_naming_the_option(capsys, opt, value):
+@given(case=st.one_of(st.tuples(st.sampled_from(["--kn", "--ks", "--kns", "--G"]), HOSTILE),
+                     st.tuples(st.sampled_from(["--kn", "--diameter"]), TINY)))
+def test_identify_refuses_every_out_of_range_number_naming_the_option(capsys, case):
+    opt, value = case
     _error(capsys, ["identify", "--assembly", "A", f"{opt}={value!r}"], opt)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(opt=st.sampled_from(["--kn", "--ks", "--G", "--rho", "--kmax"]), value=HOSTILE)
-def test_dispersion_refuses_every_out_of_range_number_naming_the_option(capsys, opt, value):
+@given(case=st.one_of(st.tuples(st.sampled_from(["--kn", "--ks", "--G", "--rho", "--kmax"]), HOSTILE),
+                     st.tuples(st.sampled_from(["--kn", "--rho", "--kmax"]), TINY)))
+def test_dispersion_refuses_every_out_of_range_number_naming_the_option(capsys, case):
+    opt, value = case
     _error(capsys, ["dispersion", "--assembly", "A", f"{opt}={value!r}"], opt)
 
 
@@ -106,13 +111,17 @@ def test_a_bool_or_a_huge_integer_is_not_a_number():
     with pytest.raises(InputError, match=r"^seeds = an integer of 401 digits is more than the 10 "):
         count("seeds", BIG, 1, 10)
     assert number("k_n", 17) == 17.0 and number("k_s", 0) == 0.0 and number("x", -1e30) == -1e30
+    assert number("k_ns", 1e-40) == 1e-40        # a tiny unsigned value underflows towards 0: allowed
+    with pytest.raises(InputError, match=r"^rho = 1e-40 is out of range"):
+        number("rho", 1e-40, positive=True)      # a positive quantity that divides: refused
 
 
 @pytest.mark.parametrize("section, key, value", [
     ("contacts", "k_n", str(BIG)),          # before: OverflowError
     ("contacts", "k_n", "1e308"),
     ("contacts", "G", "1e308"),             # before, with [invert]: "Eigenvalues did not converge"
-    ("fabric", "N_p", "1e-300"),
+    ("fabric", "N_p", "1e31"),
+    ("contacts", "k_s", "-1e300"),
 ])
 def test_scene_numbers_out_of_range_are_refused_naming_section_and_key(tmp_path, section, key, value):
     from grainmech.runtime.scenes import scene as sc
@@ -281,3 +290,14 @@ def test_equal_sweep_values_after_normalisation_are_an_error(tmp_path, key, valu
                  f'[output]\ndir = "out"\n[ensemble]\nseeds = 2\n[ensemble.sweep]\n"{key}" = {values}\n')
     with pytest.raises(InputError, match=rf"^e\.toml: \[ensemble\] sweep '{key}': {shown} are the same value"):
         en.load_ensemble(p, store=tmp_path / "store")
+
+
+def test_scene_rho_of_1e_300_is_refused_when_the_scene_is_read(tmp_path):
+    # before: FloatingPointError when the masses 1e-300 * R^2 were inverted
+    from grainmech.runtime.scenes import scene as sc
+
+    p = tmp_path / "d.toml"
+    p.write_text('[assembly]\nbuilder = "paper"\nname = "A"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
+                 "[dispersion]\nrho = 1e-300\n")
+    with pytest.raises(InputError, match=r"^d\.toml: \[dispersion\] rho: 1e-300 \(kg/m\^3\) is out of range"):
+        sc.load_scene(p)

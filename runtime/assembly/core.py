@@ -156,9 +156,8 @@ class Assembly(Grains):
         bad = np.flatnonzero(~np.all(np.isfinite(centres), axis=1))
         if bad.size:
             raise ValueError(f"centre of grain {bad[0]} is not finite ({centres[bad[0]].tolist()})")
-        magnitudes("radius (mm)", radii, "grain")
+        magnitudes("radius (mm)", radii, "grain", floor=True)
         magnitudes("centres (mm)", centres, "grain, coordinate")
-        check_images(radii, cell, "assembly")
         frac = np.linalg.solve(cell, centres.T).T
         out = (frac < -FRACTION_TOL) | (frac >= 1.0 + FRACTION_TOL)
         bad = np.flatnonzero(out.any(axis=1))
@@ -168,6 +167,7 @@ class Assembly(Grains):
                 f"centre of grain {k} {centres[k].tolist()} is outside the cell (fractional coordinates "
                 f"{frac[k].tolist()}, expected in [0, 1)); {bad.size} grain(s) outside")
         self._check_duplicates(centres, radii, cell)
+        check_images(radii, cell, "assembly")
         boundary = self.boundary
         if boundary is not None:
             boundary = np.asarray(boundary)

@@ -49,6 +49,8 @@ from pathlib import Path
 
 import numpy as np
 
+from grainmech import strict_json
+
 #: (N, overlap) of the goals of the 10x item: under these seconds on the benchmark machine
 GOALS = {(100_000, 1e-2): 60.0, (4608, 1e-4): 6.0}
 FULL_CASES = ((1152, 1e-2), (1152, 1e-4), (4608, 1e-2), (4608, 1e-4), (100_000, 1e-2))
@@ -93,7 +95,6 @@ def _machine() -> dict:
 
 _CHILD = """
 import hashlib, json, sys, time
-from grainmech import strict_json
 from grainmech.runtime.packing import packing_diagnostics, spheres, tridisperse
 kind, kernel, protocol = sys.argv[1], sys.argv[6], sys.argv[7]
 n, seed, ov, tol = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])

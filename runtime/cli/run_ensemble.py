@@ -10,7 +10,6 @@ Schema: ``docs/ensembles.md``.
 
 from __future__ import annotations
 
-
 from grainmech import strict_json
 
 

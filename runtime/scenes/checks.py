@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from grainmech.errors import InputError
-from grainmech.runtime.bounds import MAX_MAGNITUDE, MIN_MAGNITUDE, RANGE_TEXT
+from grainmech.runtime.bounds import MAX_MAGNITUDE, RANGE_TEXT
 
 # ----------------------------------------------------------------------------- validation helpers
 
@@ -55,7 +55,7 @@ def _number(w, section, key, v, unit: str = "") -> float:
     x = float(v)
     if not math.isfinite(x):
         raise w.err(section, key, f"expected a finite number{unit}, got {x!r}")
-    if x != 0 and not MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE:
+    if abs(x) > MAX_MAGNITUDE:
         raise w.err(section, key, f"{x!r}{unit} is out of range: expected {RANGE_TEXT}")
     return x
 

@@ -29,6 +29,7 @@ import tomllib
 from pathlib import Path
 
 from grainmech.errors import InputError, RefusedError
+from grainmech.runtime.bounds import MIN_MAGNITUDE, RANGE_TEXT
 from grainmech.runtime.scenes.checks import (_boolean, _check_keys, _choice, _choices, _closest, _integer, _num,
                                            _number, _string, _table, _type_name, _Where)
 from grainmech.runtime.scenes.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES,
@@ -69,6 +70,8 @@ def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
     rho = _number(w, "dispersion", "rho", t.get("rho", 2650.0), " (kg/m^3)")
     if rho <= 0:
         raise w.err("dispersion", "rho", f"expected a positive grain density in kg/m^3, got {rho!r}")
+    if rho < MIN_MAGNITUDE:   # it divides (a mass of 1e-300 makes 1/sqrt(m) overflow): the rule of runtime/bounds.py
+        raise w.err("dispersion", "rho", f"{rho!r} (kg/m^3) is out of range: expected {RANGE_TEXT}")
     return DispersionConfig(enabled=enabled, directions=directions, k_max=k_max, n_k=n_k, branches=branches,
                             rho=rho, long_wave=_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)),
                             method=_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS))
