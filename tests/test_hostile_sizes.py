@@ -233,3 +233,14 @@ def test_200000_identical_grains_are_refused_quickly(tmp_path):
     p.write_text(json.dumps(doc))
     proc = _cli("identify", "--assembly", p, timeout=60)
     _refused(proc, "grains 0 and 1 are duplicates", f"{n - 1} coincident centre(s)")
+
+
+def test_reproduce_seeds_and_workers_are_bounded_before_anything_is_planned(tmp_path, capsys):
+    from grainmech.runtime.cli import main
+
+    for argv, what in ((["--seeds", str(BIG)], "--seeds = a huge integer is more than the 10000 members"),
+                       (["--workers", "100000"], "--workers = 100000 is more than the")):
+        assert main(["reproduce", "--out", str(tmp_path / "rep"), *argv]) == 1
+        err = capsys.readouterr().err
+        assert what in err and "Traceback" not in err, err
+    assert not (tmp_path / "rep").exists()

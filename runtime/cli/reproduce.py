@@ -61,6 +61,13 @@ def run(args) -> int:
         raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    from grainmech.runtime.ensembles.ensemble import MAX_MEMBERS, check_workers
+
+    # bounded before anything is planned: the members of one ensemble, the embedded cluster's workers
+    if args.seeds is not None and args.seeds > MAX_MEMBERS:
+        raise ValueError(f"--seeds = {args.seeds if args.seeds < 10**20 else 'a huge integer'} is more than the "
+                         f"{MAX_MEMBERS} members an ensemble may have")
+    check_workers(args.workers)
     from grainmech.runtime.ensembles.cluster import scheduler_address
 
     # the store lives in the report folder unless --store says otherwise; it moves into each new folder
