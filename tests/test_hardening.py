@@ -257,15 +257,9 @@ def test_the_shipped_tridisperse_scene_builds_the_reports_packing():
 ])
 def test_overflowing_or_deep_input_is_a_clean_error_or_a_finite_result(tmp_path, text, what):
     p = _write(tmp_path, "o", text + f'[output]\ndir = "out"\n')
-    if what is None:
-        s = sc.load_scene(p)
-        with pytest.raises(NonFiniteResultError, match="C_M") as exc:
-            sc.run_scene(s)
-        assert "K_n = 1.7e+308" in str(exc.value)
-        assert not (tmp_path / "out").exists()
-    else:
-        with pytest.raises(InputError, match=what):
-            sc.load_scene(p)
+    with pytest.raises(InputError, match=what):
+        sc.load_scene(p)
+    assert not (tmp_path / "out").exists()
 
 
 # ------------------------------------------------------------------------------ assembly files
@@ -384,3 +378,17 @@ def test_unwritable_out_is_a_one_line_error(tmp_path):
     p = _write(tmp_path, "s", CF)
     r = _cli("run", "--out", str(tmp_path / "file" / "sub"), str(p))
     assert r.returncode == 1 and "Traceback" not in r.stderr and "error" in r.stderr
+
+
+def test_a_non_finite_closed_form_is_an_error_naming_the_tensor_and_the_inputs(tmp_path, monkeypatch):
+    # inputs within the range of runtime/bounds.py keep eqs. (29)-(31) finite; the check stays for what the range
+    # cannot bound (a density parameter whose exp overflows): a poisoned evaluation stands for it here
+    from grainmech.runtime.scenes import execute
+
+    p = _write(tmp_path, "o", CF + '[output]\ndir = "out"\n')
+    s = sc.load_scene(p)
+    real = execute._closed_forms
+    monkeypatch.setattr(execute, "_closed_forms", lambda *a: {k: np.full_like(v, np.inf) for k, v in real(*a).items()})
+    with pytest.raises(NonFiniteResultError, match=r"^o\.toml: closed-form C_M has 9 non-finite entries"):
+        sc.run_scene(s)
+    assert not (tmp_path / "out").exists()
