@@ -26,7 +26,6 @@ import itertools
 import json
 import math
 import os
-import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
