@@ -45,8 +45,8 @@ parameters, ``method="exact"``, ``error_bound=0``) for
     ``P = 1`` this is ``int exp(B cos(k(t - t0))) cos(j t) dt = 2 pi I_{j/k}(B)
     cos(j t0)`` when ``k | j``, 0 otherwise (sin: ``sin(j t0)``).
 
-The exact reduction has a size budget (:data:`_MAX_WORK` term products,
-harmonics up to :data:`_MAX_DEGREE`) so that hostile input such as
+The exact reduction has a size budget (:data:`MAX_WORK` term products,
+harmonics up to :data:`MAX_DEGREE`) so that hostile input such as
 ``((1 + cos(t))**64)**64`` costs at most a couple of seconds before it falls
 back to the numeric path.
 
@@ -69,7 +69,7 @@ exponentials combined symbolically before numpy sees them, and
 
 from __future__ import annotations
 
-from grainmech.derive.density.checks import (pretty, check_nonnegative, check_normalisation,  # noqa: F401
+from grainmech.derive.density.checks import (pretty, check_integrable, check_nonnegative, check_normalisation,  # noqa: F401
                                              nonnegativity_condition, normalized)
 from grainmech.derive.density.model import Density, Harmonics, fourier, isotropic  # noqa: F401
 from grainmech.derive.density.parser import FUNCTIONS, MAX_EXPONENT, MAX_TEXT, parse_density  # noqa: F401

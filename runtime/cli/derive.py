@@ -28,6 +28,8 @@ import sys
 import time
 from pathlib import Path
 
+from grainmech import strict_json
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--check", action="store_true",
@@ -114,6 +116,8 @@ def _validate(args) -> None:
         raise ValueError(f"--name {args.name!r} is not a Python identifier (letters, digits, underscores; "
                          "not starting with a digit; not a keyword)")
     _check_out(args)
+    if args.name is not None:
+        _check_not_shadowing(args.name, Path(args.out) / f"{args.name}.py" if args.out else None)
 
 
 def _check_out(args) -> None:
@@ -123,6 +127,31 @@ def _check_out(args) -> None:
         from grainmech.runtime.scenes import outdir
 
         outdir.check_replaceable(args.out, writes={f"{args.name}.py"} if args.xi and args.name else set())
+
+
+def _check_not_shadowing(name: str, target: Path | None) -> None:
+    """ValueError if ``import NAME`` would find another module than the one written: a standard-library or
+    built-in module (``test``, ``math``), or any module importable here (``numpy``, ``grainmech``).  The
+    written module is imported by its name, so either it would shadow that module for every script
+    beside it or the import would not find it.  A module found at ``target`` itself (an earlier run)
+    is this command's own output and passes."""
+    import importlib.util
+    import sys
+
+    if name in sys.stdlib_module_names or name in sys.builtin_module_names:
+        raise ValueError(f"--name {name!r} is the name of a standard-library module; a module of that name would "
+                         "shadow it (or be shadowed by it) on import: choose another name")
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        spec = None
+    if spec is None:
+        return
+    origin = getattr(spec, "origin", None)
+    if target is not None and origin and Path(origin).resolve() == target.resolve():
+        return
+    raise ValueError(f"--name {name!r} is the name of an importable module ({origin or 'a namespace package'}); "
+                     "a module of that name would shadow it (or be shadowed by it) on import: choose another name")
 
 
 def user_command(args) -> str:
@@ -204,8 +233,6 @@ def run(args) -> int:
         for n in notes:
             print(f"note: {n}", file=sys.stderr)
         if args.json:
-            import json
-
             doc = dict(meta, matrices={k: [[str(e) for e in row] for row in M.tolist()] for k, M in cf.matrices().items()},
                        symbols={"stiffness": ["k_n", "k_s", "k_ns", "G"], "geometry": ["l", "N_p"]},
                        orders={"C_M": "(11, 22, 12), strain (e11, e22, 2 e12)", "C_m": "(11, 22, 12, 21)",
@@ -215,7 +242,7 @@ def run(args) -> int:
                            orders={"C_M": "Voigt (11, 22, 33, 23, 13, 12), strain (e11, e22, e33, 2 e23, 2 e13, 2 e12)",
                                    "C_m": "(11, 22, 33, 23, 13, 12, 32, 31, 21)",
                                    "A": "rows (ijk), columns (lmn): 111, 112, ..., 333 (row-major)"})
-            print(json.dumps(doc, indent=2))
+            print(strict_json.dumps(doc, indent=2))
         else:
             import sympy as sp
 

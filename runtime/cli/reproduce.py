@@ -20,8 +20,9 @@ carried into each new report folder.  docs/ensembles.md, "The reproduction".
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from grainmech import strict_json
 
 
 def add_arguments(p) -> None:
@@ -62,6 +63,13 @@ def run(args) -> int:
         raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    from grainmech.runtime.ensembles.ensemble import MAX_MEMBERS, check_workers
+
+    # bounded before anything is planned: the members of one ensemble, the embedded cluster's workers
+    if args.seeds is not None and args.seeds > MAX_MEMBERS:
+        raise ValueError(f"--seeds = {args.seeds if args.seeds < 10**20 else 'a huge integer'} is more than the "
+                         f"{MAX_MEMBERS} members an ensemble may have")
+    check_workers(args.workers)
     from grainmech.runtime.ensembles.cluster import scheduler_address
 
     # the store lives in the report folder unless --store says otherwise; it moves into each new folder
@@ -119,7 +127,7 @@ def run(args) -> int:
         parts += ["## The appendix matrices, entry by entry", "", "```", appendix_text, "```"]
         write("waves.md", waves_md)
         parts.append(waves_md)
-        write("report.json", json.dumps(payload, indent=1, allow_nan=False))
+        write("report.json", strict_json.dumps(payload, indent=1))
         if not args.no_figures:
             note = write_figures(rep, tmp / "figures")
             if note:
@@ -137,7 +145,7 @@ def run(args) -> int:
                      f"wrote {out}/report.md, tables 1-4, findings, claims, waves"
                      + ("" if args.no_figures else " and figures"))
     if args.json:
-        print(json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},
+        print(strict_json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},
                          indent=1, allow_nan=False))
     return 0
 

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from pathlib import Path
 
+from grainmech import strict_json
 from grainmech.atomic import atomic_write, atomic_write_text
 
 #: the quantities drawn in convergence.png (those present)
@@ -162,7 +162,7 @@ def write_outputs(doc: dict, out_dir, formats=("json", "md", "csv"), inputs=None
 
     texts = {}
     if "json" in formats:
-        texts["ensemble.json"] = json.dumps(doc, indent=1, allow_nan=False, default=str) + "\n"
+        texts["ensemble.json"] = strict_json.dumps(doc, indent=1, default=str) + "\n"
     if "md" in formats:
         texts["ensemble.md"] = render_markdown(doc)
     if "csv" in formats:

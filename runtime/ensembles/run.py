@@ -51,6 +51,9 @@ def run_ensembles(ensembles: list[Ensemble], *, client=None, scheduler: str | No
     left weighs large members more; with weights, the heaviest members are submitted first;
     ``weight_unit`` names that unit in the line ("units of work (1 = ...)").
     """
+    from grainmech.runtime.ensembles.ensemble import check_workers
+
+    check_workers(n_workers, "n_workers")
     t0 = time.perf_counter()
     prepared, tasks, weights = [], [], []
     for ens in ensembles:

@@ -29,6 +29,7 @@ import tomllib
 from pathlib import Path
 
 from grainmech.errors import InputError, RefusedError
+from grainmech.runtime.bounds import MIN_MAGNITUDE, RANGE_TEXT
 from grainmech.runtime.scenes.checks import (_boolean, _check_keys, _choice, _choices, _closest, _integer, _num,
                                            _number, _string, _table, _type_name, _Where)
 from grainmech.runtime.scenes.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES,
@@ -69,6 +70,8 @@ def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
     rho = _number(w, "dispersion", "rho", t.get("rho", 2650.0), " (kg/m^3)")
     if rho <= 0:
         raise w.err("dispersion", "rho", f"expected a positive grain density in kg/m^3, got {rho!r}")
+    if rho < MIN_MAGNITUDE:   # it divides (a mass of 1e-300 makes 1/sqrt(m) overflow): the rule of runtime/bounds.py
+        raise w.err("dispersion", "rho", f"{rho!r} (kg/m^3) is out of range: expected {RANGE_TEXT}")
     return DispersionConfig(enabled=enabled, directions=directions, k_max=k_max, n_k=n_k, branches=branches,
                             rho=rho, long_wave=_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)),
                             method=_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS))
@@ -224,6 +227,9 @@ def _refusals(w, assembly: AssemblyConfig | None, experiment: ExperimentConfig, 
 
 def read_toml(text: str, file: str) -> dict:
     """The TOML document ``text`` of the scene (or ensemble) file named ``file``; InputError if it is not TOML."""
+    from grainmech.reading import check_nesting
+
+    check_nesting(text, file, "toml", MAX_NESTING)  # tomllib recurses once per level: bound it before parsing
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -321,16 +327,11 @@ MAX_SCENE_BYTES = 1_000_000
 def load_scene(path, out=None, allow_outside: bool = False, memory: int | None = None) -> Scene:
     """Read and validate a scene file; raises InputError / FileNotFoundError before any work
     (see :func:`parse_scene` for the keywords)."""
+    from grainmech.reading import read_text
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such scene file")
-    if path.stat().st_size > MAX_SCENE_BYTES:
-        raise InputError(f"{path.name}: {path.stat().st_size} bytes is not a scene file (at most "
-                         f"{MAX_SCENE_BYTES} bytes)")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path.name}: not UTF-8 text: {exc}") from None
+    # a regular file (a FIFO or /dev/zero would block or never end) of at most MAX_SCENE_BYTES
+    text = read_text(path, "scene", MAX_SCENE_BYTES)
     return parse_scene(text, path, out=out, allow_outside=allow_outside, memory=memory)
 
 
