@@ -19,8 +19,11 @@ FOLDERS = {"derive": "derive", "generated": "generated", "runtime": "runtime"}
 
 #: numpy-only (or standard-library-only) modules of derive/ that the runtime may import at import time
 NOTATION = {"derive.notation", "derive.notation_3d", "derive.paper_tables"}
-BELOW_SCENES = {"grainmech", "runtime.progress", "runtime.assembly", "runtime.mechanics", "runtime.packing",
-                "runtime.continuum", "generated"} | NOTATION
+#: the base of every runtime layer: the root (errors, atomic writes, strict JSON, the size-limited reader) and
+#: the one rule of input ranges and finite results
+BASE = {"grainmech", "runtime.bounds"}
+BELOW_SCENES = BASE | {"runtime.progress", "runtime.assembly", "runtime.mechanics", "runtime.packing",
+                       "runtime.continuum", "generated"} | NOTATION
 
 #: layer -> the layers it may import at import time (its own layer always)
 TOP = {
@@ -29,11 +32,11 @@ TOP = {
     "derive.notation": set(), "derive.notation_3d": {"derive.notation"}, "derive.paper_tables": set(),
     "derive.numerics": set(),
     "generated": set(),
-    "runtime": set(), "runtime.progress": set(),
-    "runtime.assembly": {"grainmech"} | NOTATION,
-    "runtime.mechanics": {"grainmech", "runtime.assembly", "generated"} | NOTATION,
-    "runtime.packing": {"grainmech", "runtime.assembly", "runtime.mechanics"} | NOTATION,
-    "runtime.continuum": {"grainmech", "runtime.mechanics", "generated"} | NOTATION,
+    "runtime": set(), "runtime.progress": set(), "runtime.bounds": {"grainmech"},
+    "runtime.assembly": BASE | NOTATION,
+    "runtime.mechanics": BASE | {"runtime.assembly", "generated"} | NOTATION,
+    "runtime.packing": BASE | {"runtime.assembly", "runtime.mechanics"} | NOTATION,
+    "runtime.continuum": BASE | {"runtime.mechanics", "generated"} | NOTATION,
     "runtime.scenes": BELOW_SCENES,
     "runtime.ensembles": BELOW_SCENES | {"runtime.scenes"},
     "runtime.report": BELOW_SCENES | {"runtime.scenes", "runtime.ensembles"},

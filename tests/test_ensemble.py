@@ -333,14 +333,14 @@ def test_seeds_need_a_seeded_builder(tmp_path):
 
 
 def test_a_non_finite_tensor_entry_fails_the_member():
-    from grainmech.runtime.ensembles.member import _check_finite
+    from grainmech.runtime.ensembles.member import check_result_finite
 
     doc = {"matrix": [[1.0, None], [0.0, 2.0]], "labels": ["a", "b"], "unit": "GPa"}
     from grainmech.errors import NonFiniteResultError
 
     with pytest.raises(NonFiniteResultError, match=r"non-finite result: identified C_M\[0\]\[1\] = None"):
-        _check_finite({"identified": {"C_M": doc}})
-    _check_finite({"identified": {"C_M": {"matrix": [[1.0]]}}, "average": {"C_M": {"hill": {"matrix": [[1.0]]}}}})
+        check_result_finite({"identified": {"C_M": doc}})
+    check_result_finite({"identified": {"C_M": {"matrix": [[1.0]]}}, "average": {"C_M": {"hill": {"matrix": [[1.0]]}}}})
 
 
 # ----------------------------------------------------------------------------- the hardened scene rules

@@ -372,7 +372,7 @@ FORBIDDEN_MODULES = {"runpy", "pickle", "cPickle", "marshal", "shelve", "dill", 
 #: Dynamic imports whose name is not a literal "grainmech...." string: (file, function) -> the table the
 #: name comes from, checked below to hold the package's own dotted names only.
 ALLOWED_DYNAMIC = {
-    ("runtime/scenes/execute.py", "_build_assembly"): "BUILDERS",
+    ("runtime/scenes/execute.py", "build_assembly"): "BUILDERS",
     ("runtime/scenes/validate_assembly.py", "_builder_parameters"): "BUILDERS",
     ("runtime/cli/__init__.py", "_parser_for"): "SUBCOMMANDS",
     ("runtime/cli/__init__.py", "_run_command"): "SUBCOMMANDS",

@@ -333,10 +333,10 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
     if store is not None:
         store_dir = Path(store).expanduser().resolve()
     elif "store" in ens:
-        from grainmech.runtime.scenes.checks import _Where
-        from grainmech.runtime.scenes.validate_assembly import _scene_path
+        from grainmech.runtime.scenes.checks import Where
+        from grainmech.runtime.scenes.validate_assembly import scene_path
 
-        store_dir = _scene_path(_Where(path), "ensemble", "store", ens["store"], _base_dir(path), allow_outside)
+        store_dir = scene_path(Where(path), "ensemble", "store", ens["store"], _base_dir(path), allow_outside)
     else:
         store_dir = default_store(path).resolve()
 

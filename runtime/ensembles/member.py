@@ -33,9 +33,9 @@ def task_of(member, store_root, allow_outside: bool = False) -> dict:
 
 def _build(scene):
     """The assembly of the member's [assembly]: the scene's own builder with its validated options."""
-    from grainmech.runtime.scenes.execute import _build_assembly
+    from grainmech.runtime.scenes.execute import build_assembly
 
-    return _build_assembly(scene.assembly)
+    return build_assembly(scene.assembly)
 
 
 def _packing(store, task: dict, scene) -> tuple[Path, bool]:
@@ -87,7 +87,7 @@ def _payload(result: dict) -> dict:
     return out
 
 
-def _check_finite(payload: dict) -> None:
+def check_result_finite(payload: dict) -> None:
     """A non-finite tensor entry (written as null by the scene's JSON) is the member's error."""
     import math
 
@@ -144,7 +144,7 @@ def run_member(task: dict, packing: dict | None = None) -> dict:
             run = replace(run, assembly=sc.store_assembly(npz, store.root, file=scene_path.name))
         result = sc.run_scene(run)
         payload = _payload(result)
-        _check_finite(payload)
+        check_result_finite(payload)
         seconds = time.perf_counter() - t0
         store.put_result(key, task["inputs"], payload, label=task["label"], seconds=seconds, worker=worker,
                          packing_built=built)

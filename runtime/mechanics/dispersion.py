@@ -237,7 +237,7 @@ class Dispersion:
     def to_dict(self) -> dict:
         return {"units": {"wavevectors": "1/mm", "omega": "rad/s"},
                 "wavevectors": self.wavevectors.tolist(), "omega": self.omega.tolist(),
-                "shares": _shares_doc(self.shares),
+                "shares": shares_doc(self.shares),
                 "labels": list(self.labels), "diagnostics": self.diagnostics}
 
 
@@ -246,7 +246,7 @@ SHARES_NULL_REASON = ("at k = 0 a mode has no propagation direction, so its long
                       "undefined (null); the rotational share is defined")
 
 
-def _shares_doc(shares: np.ndarray) -> dict:
+def shares_doc(shares: np.ndarray) -> dict:
     """The shares as JSON: NaN (longitudinal and transverse at k = 0) written as null with its reason; any other
     non-finite share is an error."""
     vals = np.asarray(shares, dtype=float)

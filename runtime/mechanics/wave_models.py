@@ -108,9 +108,9 @@ MISSED_REASON = "the model misses the tolerance even at the first sampled |k| > 
 
 def shares_entry(shares: np.ndarray) -> dict:
     """``{"shares": [...]}`` with the undefined L and T shares at k = 0 as null, and ``shares_null`` saying why."""
-    from grainmech.runtime.mechanics.dispersion import SHARES_NULL_REASON, _shares_doc
+    from grainmech.runtime.mechanics.dispersion import SHARES_NULL_REASON, shares_doc
 
-    doc = _shares_doc(shares)
+    doc = shares_doc(shares)
     return {"shares": doc["values"], **({"shares_null": SHARES_NULL_REASON} if "null" in doc else {})}
 
 

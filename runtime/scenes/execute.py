@@ -15,7 +15,7 @@ from grainmech.errors import NonFiniteResultError, RefusedError
 from grainmech.runtime.scenes import dims, outdir
 from grainmech.runtime.scenes.cache import ensure_harmonics, grainmech_version
 from grainmech.runtime.scenes.plan import PRUNED, invert_from_hill, plan
-from grainmech.runtime.scenes.render import _jsonable, _matrix_doc, render_outputs, write_atomic
+from grainmech.runtime.scenes.render import jsonable, matrix_doc, render_outputs, write_atomic
 from grainmech.runtime.scenes.schema import BUILDERS, AssemblyConfig, Scene, Step, harmonic_names
 from grainmech.runtime.scenes.validate import scene_inputs
 from grainmech.derive import notation
@@ -58,7 +58,7 @@ def _density_harmonics(scene: Scene, harmonics: dict | None = None) -> dict:
     return {f"{ab}{m}": float((a if ab == "a" else b)[m] / a0) for m in notation.HARMONIC_ORDERS for ab in ("a", "b")}
 
 
-def _build_assembly(a: AssemblyConfig):
+def build_assembly(a: AssemblyConfig):
     """The builder of ``a.builder`` called with the scene's options (or the file loaded)."""
     import importlib
 
@@ -144,7 +144,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
         from grainmech.runtime.mechanics.identify import identify
 
         st = clock.start("build assembly")
-        asm = _build_assembly(scene.assembly)
+        asm = build_assembly(scene.assembly)
         clock.stop(st)
         st = clock.start("contacts and fabric")
         contacts = find_contacts(asm.centres, asm.radii, asm.cell)
@@ -174,11 +174,11 @@ def run_scene(scene: Scene, progress=None) -> dict:
             rot.status = "run" if diag.get("rotations") else "skip"
             rot.reason += f"; identify reported rotations = {diag.get('rotations')}"
         fabric = ident.fabric
-        result["assembly"] = {"config": _jsonable(asdict(scene.assembly)), "name": asm.name,
+        result["assembly"] = {"config": jsonable(asdict(scene.assembly)), "name": asm.name,
                               "n_grains": asm.n_grains,
                               **({"volume_mm3": asm.volume} if asm.dim == 3 else {"area_mm2": asm.area}),
                               "packing_fraction": asm.packing_fraction, "identify_seconds": wall}
-        result["identified"] = {t: _matrix_doc(t, check_finite(t, getattr(ident, t), scene, "identified"))
+        result["identified"] = {t: matrix_doc(t, check_finite(t, getattr(ident, t), scene, "identified"))
                                 for t in wanted}
         result["identify_diagnostics"] = diag
         result["fabric"] = fabric.to_dict()
@@ -198,7 +198,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
     dt = (time.perf_counter() - t0) / max(len(cf_steps), 1)
     for x in cf_steps:
         x.seconds = dt
-    result["closed_form"] = {t: _matrix_doc(t, M) for t, M in closed.items()}
+    result["closed_form"] = {t: matrix_doc(t, M) for t, M in closed.items()}
 
     primary = {t: getattr(ident, t) for t in wanted} if ident is not None else closed
     st = clock.by_name["VRH rotation average (Section 4.2)"]
@@ -213,8 +213,8 @@ def run_scene(scene: Scene, progress=None) -> dict:
                 check_finite(t, getattr(a, which), scene, f"{which.capitalize()} average of the")
         clock.stop(st)
         hill = {t: a.hill for t, a in avg.items()}
-        result["average"] = {t: {"voigt": _matrix_doc(t, a.voigt), "reuss": _matrix_doc(t, a.reuss),
-                                 "hill": _matrix_doc(t, a.hill), "rank": a.rank, "note": a.note}
+        result["average"] = {t: {"voigt": matrix_doc(t, a.voigt), "reuss": matrix_doc(t, a.reuss),
+                                 "hill": matrix_doc(t, a.hill), "rank": a.rank, "note": a.note}
                              for t, a in avg.items()}
     st = clock.by_name["invert to grain-pair constants (Section 4.3)"]
     if st.status == "run":
@@ -227,7 +227,7 @@ def run_scene(scene: Scene, progress=None) -> dict:
         models = inv.model_tensors(res, fab)
         model = {t: check_finite(t, M, scene, "model (inverted constants)") for t, M in models.items()}
         clock.stop(st)
-        result["inversion"] = {t: dict(r.to_dict(), model=_matrix_doc(t, model[t])) for t, r in res.items()}
+        result["inversion"] = {t: dict(r.to_dict(), model=matrix_doc(t, model[t])) for t, r in res.items()}
         result["inversion_source"] = ("hill" if source is hill else "identified" if ident is not None
                                       else "closed_form")
 

@@ -6,7 +6,7 @@ One policy for non-finite numbers in every JSON a scene writes: a computed tenso
 or inf (``execute.check_finite`` raises before rendering); ``null`` appears only where the
 schema gives it a meaning (an undetermined inverted constant, listed in ``undetermined``; the
 condition number of a rank-deficient design, flagged ``rank_deficient``); any other non-finite
-number reaching :func:`_jsonable` is an error naming its key, never written.
+number reaching :func:`jsonable` is an error naming its key, never written.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def _labels(kind: str, dim: int = 2) -> tuple[tuple[str, ...], str]:
     return {"C_M": (notation.LABELS_M, "GPa"), "C_m": (notation.LABELS_m, "GPa"), "A": (notation.LABELS_A, "kN")}[kind]
 
 
-def _matrix_doc(kind: str, M) -> dict:
+def matrix_doc(kind: str, M) -> dict:
     """The matrix with its labels and unit; a 6x6 C_M, 9x9 C_m or 27x27 A is labelled in 3-D."""
     M = np.asarray(M, dtype=float)
     from grainmech.derive import notation_3d
@@ -37,12 +37,12 @@ def _matrix_doc(kind: str, M) -> dict:
     return {"matrix": np.asarray(M, dtype=float).tolist(), "labels": list(labels), "unit": unit}
 
 
-def _jsonable(x, where: str = "results"):
+def jsonable(x, where: str = "results"):
     """``x`` with numpy types made plain; a non-finite float is a NonFiniteResultError naming ``where``."""
     if isinstance(x, dict):
-        return {k: _jsonable(v, f"{where}.{k}") for k, v in x.items()}
+        return {k: jsonable(v, f"{where}.{k}") for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v, f"{where}[{i}]") for i, v in enumerate(x)]
+        return [jsonable(v, f"{where}[{i}]") for i, v in enumerate(x)]
     if isinstance(x, Path):
         return str(x)
     if isinstance(x, (np.floating, float)):
@@ -57,7 +57,7 @@ def _jsonable(x, where: str = "results"):
     if isinstance(x, np.bool_):
         return bool(x)
     if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
+        return jsonable(x.tolist())
     return x
 
 
@@ -190,7 +190,7 @@ def render_outputs(result: dict, formats) -> dict[str, str]:
     """``{file name: text}`` of the requested formats (results.json, results.md, results.csv)."""
     texts = {}
     if "json" in formats:
-        texts["results.json"] = strict_json.dumps(_jsonable(result), indent=1) + "\n"
+        texts["results.json"] = strict_json.dumps(jsonable(result), indent=1) + "\n"
     if "md" in formats:
         texts["results.md"] = render_markdown(result)
     if "csv" in formats:

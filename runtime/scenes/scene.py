@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from grainmech.runtime.scenes.cache import (cache_key, derive_sources, ensure_harmonics,  # noqa: F401
                                           grainmech_version, lookup, package_dir)
-from grainmech.runtime.scenes.execute import _build_assembly, check_finite, run_scene  # noqa: F401
+from grainmech.runtime.scenes.execute import build_assembly, check_finite, run_scene  # noqa: F401
 from grainmech.runtime.scenes.plan import format_plan, plan  # noqa: F401
 from grainmech.runtime.scenes.render import render_csv, render_markdown, render_outputs, write_atomic  # noqa: F401
 from grainmech.runtime.scenes.schema import *  # noqa: F401,F403

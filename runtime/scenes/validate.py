@@ -30,14 +30,14 @@ from pathlib import Path
 
 from grainmech.errors import InputError, RefusedError
 from grainmech.runtime.bounds import MIN_MAGNITUDE, RANGE_TEXT
-from grainmech.runtime.scenes.checks import (_boolean, _check_keys, _choice, _choices, _closest, _integer, _num,
-                                           _number, _string, _table, _type_name, _Where)
+from grainmech.runtime.scenes.checks import (check_boolean, check_keys, check_choice, check_choices, closest, check_integer, fmt_num,
+                                           check_number, check_string, check_table, type_name, Where)
 from grainmech.runtime.scenes.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES,
                                            MAX_N_K, MAX_NESTING, METHODS, SECTIONS, TENSORS, TOP_KEYS, AssemblyConfig, AverageConfig,
                                            ContactsConfig, DispersionConfig, ExperimentConfig, FabricConfig,
                                            InvertConfig, OutputConfig, Scene, TensorsConfig, section_keys)
-from grainmech.runtime.scenes.validate_assembly import _assembly, _scene_path, builder_keys, store_assembly
-from grainmech.runtime.scenes.validate_density import _density, fourier_xi
+from grainmech.runtime.scenes.validate_assembly import assembly_config, scene_path, builder_keys, store_assembly
+from grainmech.runtime.scenes.validate_density import density_config, fourier_xi
 
 #: names that the scene front (``grainmech.runtime.scenes.scene``) and the tests import from here
 __all__ = ["load_scene", "parse_scene", "section_keys", "solver_names", "default_cache_dir", "builder_keys",
@@ -50,31 +50,31 @@ def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
     """[dispersion]: present means enabled unless ``enabled = false``; needs an [assembly]."""
     if t is None:
         return DispersionConfig()
-    _check_keys(w, "dispersion", t, section_keys("dispersion"))
-    enabled = _boolean(w, "dispersion", "enabled", t.get("enabled", True))
+    check_keys(w, "dispersion", t, section_keys("dispersion"))
+    enabled = check_boolean(w, "dispersion", "enabled", t.get("enabled", True))
     if enabled and not has_assembly:
         raise w.err("dispersion", next(iter(t), None), "this scene has no [assembly], so there are no Bloch waves; "
                                                        "remove [dispersion] or add [assembly]")
     dirs = t.get("directions", [0.0, 90.0])
     if not isinstance(dirs, list) or not dirs:
         raise w.err("dispersion", "directions", f"expected a non-empty array of angles in degrees, got "
-                                                f"{_type_name(dirs)}")
-    directions = tuple(_number(w, "dispersion", "directions", v, " (degrees)") for v in dirs)
-    k_max = _number(w, "dispersion", "k_max", t.get("k_max", 0.0), " (1/mm)")
+                                                f"{type_name(dirs)}")
+    directions = tuple(check_number(w, "dispersion", "directions", v, " (degrees)") for v in dirs)
+    k_max = check_number(w, "dispersion", "k_max", t.get("k_max", 0.0), " (1/mm)")
     if k_max < 0:
         raise w.err("dispersion", "k_max", f"expected k_max >= 0 in 1/mm (0: pi/d), got {k_max!r}")
-    n_k = _integer(w, "dispersion", "n_k", t.get("n_k", 32), minimum=2)
+    n_k = check_integer(w, "dispersion", "n_k", t.get("n_k", 32), minimum=2)
     if n_k > MAX_N_K:
         raise w.err("dispersion", "n_k", f"at most {MAX_N_K} wave vectors per direction, got {n_k}")
-    branches = _integer(w, "dispersion", "branches", t.get("branches", 6), minimum=1)
-    rho = _number(w, "dispersion", "rho", t.get("rho", 2650.0), " (kg/m^3)")
+    branches = check_integer(w, "dispersion", "branches", t.get("branches", 6), minimum=1)
+    rho = check_number(w, "dispersion", "rho", t.get("rho", 2650.0), " (kg/m^3)")
     if rho <= 0:
         raise w.err("dispersion", "rho", f"expected a positive grain density in kg/m^3, got {rho!r}")
     if rho < MIN_MAGNITUDE:   # it divides (a mass of 1e-300 makes 1/sqrt(m) overflow): the rule of runtime/bounds.py
         raise w.err("dispersion", "rho", f"{rho!r} (kg/m^3) is out of range: expected {RANGE_TEXT}")
     return DispersionConfig(enabled=enabled, directions=directions, k_max=k_max, n_k=n_k, branches=branches,
-                            rho=rho, long_wave=_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)),
-                            method=_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS))
+                            rho=rho, long_wave=check_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)),
+                            method=check_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS))
 
 
 def _contacts(w, t: dict | None, dim: int = 2) -> ContactsConfig:
@@ -82,19 +82,19 @@ def _contacts(w, t: dict | None, dim: int = 2) -> ContactsConfig:
 
     if t is None:
         raise w.err("contacts", None, "missing section; a scene needs [contacts] with k_n and k_s (kN/mm)")
-    _check_keys(w, "contacts", t, section_keys("contacts"))
+    check_keys(w, "contacts", t, section_keys("contacts"))
     for key in ("k_n", "k_s"):
         if key not in t:
             raise w.err("contacts", key, "missing; expected a number in kN/mm")
-    k_n = _number(w, "contacts", "k_n", t["k_n"], " in kN/mm")
-    k_s = _number(w, "contacts", "k_s", t["k_s"], " in kN/mm")
-    k_ns = _number(w, "contacts", "k_ns", t.get("k_ns", 0.0), " in kN/mm")
-    G = _number(w, "contacts", "G", t.get("G", 0.0), " in kN mm")
+    k_n = check_number(w, "contacts", "k_n", t["k_n"], " in kN/mm")
+    k_s = check_number(w, "contacts", "k_s", t["k_s"], " in kN/mm")
+    k_ns = check_number(w, "contacts", "k_ns", t.get("k_ns", 0.0), " in kN/mm")
+    G = check_number(w, "contacts", "G", t.get("G", 0.0), " in kN mm")
     G_t = _contacts_3d(w, t, dim, k_ns)
     for key, bad, rule in rules(k_n, k_s, k_ns, G):   # the rule of the mechanics, overflow-safe
         if bool(bad):
             if key == "k_ns":
-                raise w.err("contacts", "k_ns", f"K_n K_s = {_num(k_n * k_s)} < K_ns^2 = {_num(k_ns * k_ns)}; the "
+                raise w.err("contacts", "k_ns", f"K_n K_s = {fmt_num(k_n * k_s)} < K_ns^2 = {fmt_num(k_ns * k_ns)}; the "
                             "contact stiffness must be positive semi-definite (eq. 33)")
             value = {"k_n": k_n, "k_s": k_s, "G": G}[key]
             unit = "kN mm" if key == "G" else "kN/mm"
@@ -115,7 +115,7 @@ def _contacts_3d(w, t: dict, dim: int, k_ns: float) -> float | None:
                                         "'Three dimensions'); remove k_ns")
     if "G_t" not in t:
         return None
-    G_t = _number(w, "contacts", "G_t", t["G_t"], " in kN mm")
+    G_t = check_number(w, "contacts", "G_t", t["G_t"], " in kN mm")
     if not G_t >= 0:
         raise w.err("contacts", "G_t", f"G_t = {G_t:g} must satisfy G_t >= 0 (kN mm)")
     return G_t
@@ -130,8 +130,8 @@ def _fabric(w, t: dict | None, has_assembly: bool) -> FabricConfig | None:
     if t is None:
         raise w.err("fabric", None, "missing section; a scene without [assembly] needs [fabric] with l (mm) "
                                     "and N_p (contacts per mm^2), or l2N_p and l4N_p")
-    _check_keys(w, "fabric", t, section_keys("fabric"))
-    given = {k: _number(w, "fabric", k, v) for k, v in t.items()}
+    check_keys(w, "fabric", t, section_keys("fabric"))
+    given = {k: check_number(w, "fabric", k, v) for k, v in t.items()}
     for k, v in given.items():
         if not v > 0:
             raise w.err("fabric", k, f"must be > 0, got {v:g}")
@@ -166,20 +166,20 @@ def default_cache_dir() -> Path:
 
 def _output(w, t: dict | None, path: Path, name: str, out: Path | None, allow_outside: bool) -> OutputConfig:
     t = {} if t is None else t
-    _check_keys(w, "output", t, section_keys("output"))
+    check_keys(w, "output", t, section_keys("output"))
     # shipped scenes write under the current directory, never into the installed package
     base = Path.cwd().resolve() if _is_packaged(path) else path.resolve().parent
     if out is not None:
         d = Path(out).expanduser().resolve()          # the command line's --out: any folder
-        _string(w, "output", "dir", t.get("dir", ""))
+        check_string(w, "output", "dir", t.get("dir", ""))
     else:
-        d = _scene_path(w, "output", "dir", _string(w, "output", "dir", t.get("dir", f"out/{name}")), base,
+        d = scene_path(w, "output", "dir", check_string(w, "output", "dir", t.get("dir", f"out/{name}")), base,
                         allow_outside)
     if d.exists() and not d.is_dir():
         raise w.err("output", "dir", f"{str(d)!r} exists and is not a folder")
-    formats = _choices(w, "output", "formats", t.get("formats", list(FORMATS)), FORMATS)
+    formats = check_choices(w, "output", "formats", t.get("formats", list(FORMATS)), FORMATS)
     if "cache_dir" in t:
-        c = _scene_path(w, "output", "cache_dir", _string(w, "output", "cache_dir", t["cache_dir"]),
+        c = scene_path(w, "output", "cache_dir", check_string(w, "output", "cache_dir", t["cache_dir"]),
                         path.resolve().parent, allow_outside)
     else:
         c = default_cache_dir()
@@ -248,7 +248,7 @@ def parse_scene(text: str, path: Path, out: Path | None = None, allow_outside: b
     (default: this machine's physical memory).
     """
     path = Path(path)
-    w = _Where(path)
+    w = Where(path)
     doc = read_toml(text, w.file)
     if _depth(doc, MAX_NESTING) > MAX_NESTING:
         raise InputError(f"{w.file}: tables or arrays nested more than {MAX_NESTING} levels deep; a scene "
@@ -259,47 +259,47 @@ def parse_scene(text: str, path: Path, out: Path | None = None, allow_outside: b
             what = "section" if isinstance(v, dict) else "key"
             raise w.err(None, None if what == "section" else key,
                         f"unknown {what} {('[' + key + ']') if what == 'section' else ''}".rstrip()
-                        + f"; {_closest(key, valid)}valid sections: "
+                        + f"; {closest(key, valid)}valid sections: "
                         + ", ".join(f"[{s}]" for s in SECTIONS) + f"; top-level keys: {', '.join(TOP_KEYS)}")
         if key in SECTIONS:
-            _table(w, key, v)
-    name = _string(w, None, "name", doc.get("name", path.stem))
+            check_table(w, key, v)
+    name = check_string(w, None, "name", doc.get("name", path.stem))
     if not name or any(c in name for c in "/\\\0") or name in (".", "..") or len(name) > 100 \
             or not name.isprintable():
         raise w.err(None, "name", f"expected a plain name of at most 100 printable characters (used for the "
                                   f"output folder), got {name!r}")
-    description = _string(w, None, "description", doc.get("description", ""))
+    description = check_string(w, None, "description", doc.get("description", ""))
     base = path.resolve().parent
-    assembly = _assembly(w, doc.get("assembly"), base, allow_outside)
+    assembly = assembly_config(w, doc.get("assembly"), base, allow_outside)
     has_asm = assembly is not None
     dim = assembly.dim if has_asm else 2
     contacts = _contacts(w, doc.get("contacts"), dim)
     fabric = _fabric(w, doc.get("fabric"), has_asm)
-    density = _density(w, doc.get("density"), has_asm, dim)
+    density = density_config(w, doc.get("density"), has_asm, dim)
 
     t = doc.get("tensors", {})
-    _check_keys(w, "tensors", t, section_keys("tensors"))
-    tensors = TensorsConfig(_choices(w, "tensors", "wanted", t.get("wanted", list(TENSORS)), TENSORS))
+    check_keys(w, "tensors", t, section_keys("tensors"))
+    tensors = TensorsConfig(check_choices(w, "tensors", "wanted", t.get("wanted", list(TENSORS)), TENSORS))
 
     t = doc.get("experiment", {})
-    _check_keys(w, "experiment", t, section_keys("experiment"))
+    check_keys(w, "experiment", t, section_keys("experiment"))
     if t and not has_asm:
         raise w.err("experiment", next(iter(t)), "this scene has no [assembly], so there is no experiment; "
                                                  "remove [experiment] or add [assembly]")
     experiment = ExperimentConfig(
-        bc=_choice(w, "experiment", "bc", t.get("bc", "paper"), BCS),
-        method=_choice(w, "experiment", "method", t.get("method", "condensation"), METHODS),
-        solver=_choice(w, "experiment", "solver", t["solver"], solver_names()) if "solver" in t else "auto")
+        bc=check_choice(w, "experiment", "bc", t.get("bc", "paper"), BCS),
+        method=check_choice(w, "experiment", "method", t.get("method", "condensation"), METHODS),
+        solver=check_choice(w, "experiment", "solver", t["solver"], solver_names()) if "solver" in t else "auto")
 
     t = doc.get("average", {})
-    _check_keys(w, "average", t, section_keys("average"))
-    average = AverageConfig(_boolean(w, "average", "vrh", t.get("vrh", True)))
+    check_keys(w, "average", t, section_keys("average"))
+    average = AverageConfig(check_boolean(w, "average", "vrh", t.get("vrh", True)))
 
     t = doc.get("invert", {})
-    _check_keys(w, "invert", t, section_keys("invert"))
-    invert = InvertConfig(_boolean(w, "invert", "enabled", t.get("enabled", False)),
-                          _choice(w, "invert", "density", t.get("density", "isotropic"), INVERT_DENSITIES),
-                          _choice(w, "invert", "source", t.get("source", "auto"), INVERT_SOURCES))
+    check_keys(w, "invert", t, section_keys("invert"))
+    invert = InvertConfig(check_boolean(w, "invert", "enabled", t.get("enabled", False)),
+                          check_choice(w, "invert", "density", t.get("density", "isotropic"), INVERT_DENSITIES),
+                          check_choice(w, "invert", "source", t.get("source", "auto"), INVERT_SOURCES))
     if invert.source == "hill" and not average.vrh:
         raise w.err("invert", "source", "'hill' needs the rotation averages; set [average] vrh = true")
 

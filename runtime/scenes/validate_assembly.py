@@ -10,8 +10,8 @@ import importlib
 import inspect
 from pathlib import Path
 
-from grainmech.runtime.scenes.checks import (_boolean, _choice, _closest, _integer, _number, _string, _type_name,
-                                           _Where)
+from grainmech.runtime.scenes.checks import (check_boolean, check_choice, closest, check_integer, check_number, check_string, type_name,
+                                           Where)
 from grainmech.runtime.scenes.schema import BUILDERS, CRYSTALS, AssemblyConfig
 
 
@@ -26,8 +26,8 @@ def store_assembly(path: Path, root: Path, file: str = "store") -> AssemblyConfi
     """``[assembly] builder = "file"`` for an assembly file that a program (an ensemble's results store),
     not a scene file, names: the same checks as a scene's ``path`` with ``root`` as the folder it may
     not leave, and the file's declared sizes checked before it is read.  InputError naming ``file``."""
-    w = _Where(Path(file))
-    p = _scene_path(w, "assembly", "path", str(path), Path(root), False)
+    w = Where(Path(file))
+    p = scene_path(w, "assembly", "path", str(path), Path(root), False)
     if p.suffix != ".npz" or not p.is_file():
         raise w.err("assembly", "path", f"expected an .npz assembly file inside {str(root)!r}, got {p.name!r}")
     try:
@@ -50,18 +50,18 @@ def _option(w, key: str, v, param: inspect.Parameter):
     optional = ann.endswith("|None") or ann.startswith("None|")
     ann = ann.replace("|None", "").replace("None|", "")
     if ann == "bool":
-        return _boolean(w, "assembly", key, v)
+        return check_boolean(w, "assembly", key, v)
     if ann == "int":
-        return _integer(w, "assembly", key, v)
+        return check_integer(w, "assembly", key, v)
     if ann == "float":
-        return _number(w, "assembly", key, v)
+        return check_number(w, "assembly", key, v)
     if ann == "str":
-        return _string(w, "assembly", key, v)
+        return check_string(w, "assembly", key, v)
     if ann.startswith("tuple[int"):
         n = ann.count("int")
         if not (isinstance(v, list) and len(v) == n):
-            raise w.err("assembly", key, f"expected {n} integers, got {_type_name(v)}")
-        return tuple(_integer(w, "assembly", key, x) for x in v)
+            raise w.err("assembly", key, f"expected {n} integers, got {type_name(v)}")
+        return tuple(check_integer(w, "assembly", key, x) for x in v)
     raise w.err("assembly", key, f"cannot be set from a scene (its type is {param.annotation}"
                                  + (", optional" if optional else "") + ")")
 
@@ -94,7 +94,7 @@ def _inside(p: Path, base: Path) -> bool:
         return False
 
 
-def _scene_path(w, section: str, key: str, text: str, base: Path, allow_outside: bool) -> Path:
+def scene_path(w, section: str, key: str, text: str, base: Path, allow_outside: bool) -> Path:
     """A path of the scene file: relative to ``base`` (the scene's folder), which it may not leave."""
     p = Path(text).expanduser()
     p = p if p.is_absolute() else base / p
@@ -117,23 +117,23 @@ def _assembly_file_shape(w, p: Path) -> tuple[int, int]:
     return asm.n_grains, asm.dim
 
 
-def _assembly(w, t: dict | None, base: Path, allow_outside: bool) -> AssemblyConfig | None:
+def assembly_config(w, t: dict | None, base: Path, allow_outside: bool) -> AssemblyConfig | None:
     if t is None:
         return None
     if "builder" not in t:
         raise w.err("assembly", "builder", f"missing; expected one of {', '.join(map(repr, BUILDERS))}")
-    b = _choice(w, "assembly", "builder", t["builder"], tuple(BUILDERS))
+    b = check_choice(w, "assembly", "builder", t["builder"], tuple(BUILDERS))
     params = _builder_parameters(b)
     valid = ("builder",) + tuple(params)
     for key in t:
         if key not in valid:
-            raise w.err("assembly", key, f"does not apply to builder {b!r}; {_closest(key, valid)}"
+            raise w.err("assembly", key, f"does not apply to builder {b!r}; {closest(key, valid)}"
                                          f"its keys: {', '.join(valid)}")
     if b == "file":
         if "path" not in t:
             raise w.err("assembly", "path", "missing; expected the path of a .npz or .json assembly file, "
                                             "relative to the scene file")
-        p = _scene_path(w, "assembly", "path", _string(w, "assembly", "path", t["path"]), base, allow_outside)
+        p = scene_path(w, "assembly", "path", check_string(w, "assembly", "path", t["path"]), base, allow_outside)
         if p.suffix not in (".npz", ".json"):
             raise w.err("assembly", "path", f"expected a .npz or .json assembly file, got {p.name!r}")
         if not p.is_file():
@@ -173,7 +173,7 @@ def _assembly(w, t: dict | None, base: Path, allow_outside: bool) -> AssemblyCon
 def _crystal(w, kw: dict) -> None:
     """Options of builder "crystal" (``lattices.cubic_crystal``): a lattice of :data:`CRYSTALS`, positive cells."""
     if kw["kind"] not in CRYSTALS:
-        raise w.err("assembly", "kind", f"unknown crystal {kw['kind']!r}; {_closest(kw['kind'], CRYSTALS)}"
+        raise w.err("assembly", "kind", f"unknown crystal {kw['kind']!r}; {closest(kw['kind'], CRYSTALS)}"
                                         f"expected one of {', '.join(map(repr, CRYSTALS))}")
     for key in ("ny", "nz"):
         if not kw[key] > 0:

@@ -8,16 +8,16 @@ from __future__ import annotations
 import numpy as np
 
 from grainmech.derive import notation
-from grainmech.runtime.scenes.checks import _boolean, _check_keys, _choice, _closest, _number, _string, _table
+from grainmech.runtime.scenes.checks import check_boolean, check_keys, check_choice, closest, check_number, check_string, check_table
 from grainmech.runtime.scenes.schema import (DENSITY_KINDS, DENSITY_KINDS_3D, NONNEG_SAMPLES, DensityConfig,
                                            harmonic_names, section_keys)
 
 
-def _density(w, t: dict | None, has_assembly: bool, dim: int = 2) -> DensityConfig:
+def density_config(w, t: dict | None, has_assembly: bool, dim: int = 2) -> DensityConfig:
     if t is None:
         return DensityConfig(kind="measured" if has_assembly else "isotropic")
-    _check_keys(w, "density", t, section_keys("density"))
-    kind = _choice(w, "density", "kind", t.get("kind", "isotropic"), DENSITY_KINDS)
+    check_keys(w, "density", t, section_keys("density"))
+    kind = check_choice(w, "density", "kind", t.get("kind", "isotropic"), DENSITY_KINDS)
     if dim == 3 and kind not in DENSITY_KINDS_3D:
         raise w.err("density", "kind", f"{kind!r} is a 2-D density of the angle t; with a sphere (3-D) assembly "
                                        f"the scene takes {' or '.join(map(repr, DENSITY_KINDS_3D))} (the "
@@ -35,17 +35,17 @@ def _density(w, t: dict | None, has_assembly: bool, dim: int = 2) -> DensityConf
     if kind == "isotropic":
         return DensityConfig(kind="isotropic")
     if kind == "fourier":
-        coeffs = _table(w, "density.coefficients", t.get("coefficients", {}))
-        _check_keys(w, "density", coeffs, harmonic_names())
-        c = {k: _number(w, "density", f"coefficients.{k}", v) for k, v in coeffs.items()}
+        coeffs = check_table(w, "density.coefficients", t.get("coefficients", {}))
+        check_keys(w, "density", coeffs, harmonic_names())
+        c = {k: check_number(w, "density", f"coefficients.{k}", v) for k, v in coeffs.items()}
         _check_fourier_nonnegative(w, c)
         return DensityConfig(kind="fourier", coefficients=c)
     if "expr" not in t:
         raise w.err("density", "expr", "missing; expected xi(t) as a string, e.g. \"(1 + 0.3*cos(2*t))/(2*pi)\"")
-    expr = _string(w, "density", "expr", t["expr"]).strip()
-    params = _table(w, "density.params", t.get("params", {}))
-    p = {k: _number(w, "density", f"params.{k}", v) for k, v in params.items()}
-    normalize = _boolean(w, "density", "normalize", t.get("normalize", False))
+    expr = check_string(w, "density", "expr", t["expr"]).strip()
+    params = check_table(w, "density.params", t.get("params", {}))
+    p = {k: check_number(w, "density", f"params.{k}", v) for k, v in params.items()}
+    normalize = check_boolean(w, "density", "normalize", t.get("normalize", False))
     _check_expression(w, expr, p, normalize)
     return DensityConfig(kind="expression", expr=expr, params=p, normalize=normalize)
 
@@ -86,7 +86,7 @@ def _check_expression(w, expr: str, params: dict, normalize: bool) -> None:
     for k in params:
         if k not in free:
             raise w.err("density", f"params.{k}", f"not a parameter of expr {expr!r}; "
-                                                  f"{_closest(k, free)}its free parameters: {', '.join(free) or 'none'}")
+                                                  f"{closest(k, free)}its free parameters: {', '.join(free) or 'none'}")
     try:
         dens.check_integrable(d)
         dens.check_nonnegative(d, params, n_samples=NONNEG_SAMPLES)
