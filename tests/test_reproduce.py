@@ -189,6 +189,10 @@ def test_claims_of_the_text_are_checked(quick_report):
     assert any("26 remaining" in c["claim"] and "28" in c["ours"] for c in claims)
     bc = [c for c in claims if "periodic boundary conditions" in c["claim"]][0]
     assert "only bc=paper" in bc["ours"]
+    # the verdict agrees with its own row: periodic cells do not reproduce C^m, so the claim that Table 1 comes
+    # from periodic boundary conditions holds only in part (Section 3.2's protocol does reproduce it)
+    miss = float(bc["ours"].split("fully periodic cells miss C^m by up to ")[1].split(" GPa")[0])
+    assert miss > 1.0 and bc["verdict"] == "partly"
     ratio = [c for c in claims if "K_s^M/K_n^M remains 2" in c["claim"]][0]
     assert ratio["verdict"] == "partly" and "A 0.500" in ratio["ours"]
     assert len(by) == len(claims) >= 15

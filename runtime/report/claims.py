@@ -117,8 +117,11 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         "Table 1 of B and C recomputed in each boundary mode of the runtime: " + "; ".join(rows),
         "Table 1 (C^M, C^m, A of B and C)",
         f"only bc={best} reproduces C^m (the boundary set of Figure 3, kept fixed, with the neighbours moved as in "
-        "Section 3.2); fully periodic cells give another C^m, affine ones none",
-        HOLDS if best == "paper" else PARTLY)
+        f"Section 3.2); fully periodic cells miss C^m by up to {verdicts['periodic']['C^m']:.1f} GPa, affine ones "
+        f"by {verdicts['affine']['C^m']:.1f} GPa",
+        # the claim has two parts: Section 3.2's protocol (which reproduces Table 1) and "periodic boundary
+        # conditions" (which do not, for C^m): it holds as a whole only if the periodic mode is the one
+        HOLDS if best == "periodic" else PARTLY if best == "paper" else FAILS)
         | {"note": "Tables 2-3 (tridisperse) use the same mode with the default boundary rule; Table 4 inverts "
                    "the tensors of the same runs."})
 
