@@ -17,7 +17,13 @@ def test_waves_section_on_A_B_C_sets_long_wave_and_paper_A_side_by_side():
         assert np.isclose(u["A111111"]["longwave"], u["d_x1_total"][1], rtol=1e-8)
     assert rows["A unit cell"]["d_range"][1] < 0                  # the hexagonal lattice softens
     assert rows["A unit cell"]["A111111"]["periodic"] > 0          # the experiments' A stiffens
-    assert "| assembly | N | c (x1) |" in md and "Size objectivity" in md
+    assert "| assembly | N | c (x1): T, L |" in md and "Size objectivity" in md
+    assert "lower (transverse) then upper (longitudinal)" in md and "d = 1 mm" in md
+    # round-off is printed as 0: A's unit cell has d inertia of its longitudinal branch ~1e-34 kN against a
+    # d total of ~1.8 kN (the hexagonal lattice has no internal relaxation along x1)
+    a_row = [ln for ln in md.splitlines() if ln.startswith("| A unit cell |")][0]
+    cells = [c.strip() for c in a_row.split("|")]
+    assert cells[6].endswith(", 0") and "e-3" not in a_row
     assert waves_markdown(data) == md
 
 

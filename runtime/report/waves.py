@@ -85,8 +85,16 @@ def waves_data(quick: bool = False, sizes=None, seeds=(SEED,), assemblies=None) 
             "units": {"c": "GPa", "d": "kN (GPa mm^2)", "A": "kN"}}
 
 
-def _fmt(x, digits=4):
-    return "-" if x is None else f"{x:.{digits}g}"
+#: a value below this fraction of the largest magnitude of its row's quantity is round-off: printed as 0
+ROUND_OFF = 1e-12
+
+
+def _fmt(x, digits=4, scale: float = 0.0):
+    if x is None:
+        return "-"
+    if scale > 0 and abs(x) <= ROUND_OFF * scale:
+        return "0"
+    return f"{x:.{digits}g}"
 
 
 def waves_markdown(data: dict) -> str:
@@ -97,16 +105,24 @@ def waves_markdown(data: dict) -> str:
              "of the fluctuation field, and the k^3 coupling. A_111111 is the plane-wave combination "
              "Lambda_11[n1^4] of the strain-gradient continuum fitted to d(n) over a half turn (12 of 15 "
              "combinations determined), beside the experiments of eq. (27) (paper), the periodic mode and eq. (31a) "
-             "with the measured fabric. Units: c GPa, d and A in kN.", "",
-             "| assembly | N | c (x1) | d total (x1) | d static | d inertia | d coupling | A_111111 long waves "
-             "(static part) | paper (eq. 27) | periodic | eq. (31a), fabric | Table 3 unit cell |",
+             "with the measured fabric.", "",
+             "Units: c in GPa, d and A in kN. Each pair is the two acoustic branches, lower (transverse) then "
+             "upper (longitudinal). A, B and C are built with the disk diameter d = 1 mm: d and A scale with "
+             "d^2 (Table 1's A of B and C are those of the smaller diameters the findings infer), c does not. "
+             f"A value below {ROUND_OFF:g} of the largest magnitude of its row (c, d) is round-off and printed as 0.",
+             "",
+             "| assembly | N | c (x1): T, L | d total (x1): T, L | d static | d inertia | d coupling | A_111111 long "
+             "waves (static part) | paper (eq. 27) | periodic | eq. (31a), fabric | Table 3 unit cell |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         a = r["A111111"]
         dd = r["d_x1"]
-        pair = lambda v: ", ".join(_fmt(x) for x in v)  # noqa: E731
-        lines.append(f"| {r['assembly']} | {r['n_grains']} | {pair(r['c_x1'])} | {pair(r['d_x1_total'])} | "
-                     f"{pair(dd['stiffness'])} | {pair(dd['inertia'])} | {pair(dd['coupling'])} | "
+        d_scale = max(abs(x) for v in (r["d_x1_total"], dd["stiffness"], dd["inertia"]) for x in v)
+        c_scale = max(abs(x) for x in r["c_x1"])
+        pair = lambda v, s: ", ".join(_fmt(x, scale=s) for x in v)  # noqa: E731
+        lines.append(f"| {r['assembly']} | {r['n_grains']} | {pair(r['c_x1'], c_scale)} | "
+                     f"{pair(r['d_x1_total'], d_scale)} | {pair(dd['stiffness'], d_scale)} | "
+                     f"{pair(dd['inertia'], d_scale)} | {pair(dd['coupling'], d_scale)} | "
                      f"{_fmt(a['longwave'])} ({_fmt(a['longwave_static'])}) | {_fmt(a['paper'])} | "
                      f"{_fmt(a['periodic'])} | {_fmt(a['eq31a_fabric'])} | {_fmt(a['table3'])} |")
     lines += ["", *findings(data)]
