@@ -33,3 +33,20 @@ def test_the_diameter_sentence_is_the_scaling_law_of_the_tensors(capsys):
     np.testing.assert_allclose(b.A, 0.25 * a.A, rtol=1e-10, atol=1e-12 * np.abs(a.A).max())
     out = _cli(capsys, "invert", "--assembly", "B")
     assert "the disk diameter changes none of the K constants; A and a G fitted to it scale with d^2" in out
+
+
+def test_a_packing_spec_packs_at_the_report_s_overlap_and_says_so():
+    # the default of a spec is the report's overlap (Tables 2-4), written here by hand: 1e-2
+    from grainmech.runtime.assembly import from_spec
+    from grainmech.runtime.packing import tridisperse
+    from grainmech.runtime.report.reproduce import OVERLAP
+
+    assert OVERLAP == 1e-2
+    a, b = from_spec("tridisperse:32:5"), tridisperse(32, 5, overlap=1e-2)
+    assert np.array_equal(a.centres, b.centres) and a.name == "tridisperse N=32 seed=5 overlap=0.01"
+    c = from_spec("tridisperse:32:5:1e-4")
+    assert np.array_equal(c.centres, tridisperse(32, 5, overlap=1e-4).centres) and c.name.endswith("overlap=0.0001")
+    import pytest
+
+    with pytest.raises(ValueError, match="OVERLAP must be in"):
+        from_spec("tridisperse:32:5:0.5")

@@ -135,9 +135,10 @@ def test_packing_fraction_in_the_random_close_packing_range(packing):
 
 def test_reproducible_from_the_seed():
     # two independent builds of one seed, one through the textual spec of the CLI
-    a, b = spheres(64, 3), from_spec("spheres:64:3")
+    a, b = spheres(64, 3, overlap=1e-4), from_spec("spheres:64:3:1e-4")
     assert np.array_equal(a.centres, b.centres) and np.array_equal(a.radii, b.radii)
-    assert np.array_equal(a.cell, b.cell) and a.name == b.name == "spheres N=64 seed=3"
+    assert np.array_equal(a.cell, b.cell) and a.name == "spheres N=64 seed=3"
+    assert b.name == "spheres N=64 seed=3 overlap=0.0001"          # a spec's packing says its overlap
     # the compiled kernel's packing too (where numba is installed), at rest by brute force
     kernel = "numba" if kernels.HAVE_NUMBA else "numpy"
     d, e = spheres(64, 3, kernel=kernel), spheres(64, 3, kernel=kernel)

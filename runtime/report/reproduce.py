@@ -30,6 +30,7 @@ from dataclasses import replace
 
 from grainmech.derive import notation
 from grainmech.runtime import progress
+from grainmech.runtime.assembly.spec import SPEC_OVERLAP
 from grainmech.derive import paper_tables
 from grainmech.runtime.report.diameter import implied_diameter
 from grainmech.runtime.report.rows import Reproduction, classify, make_row
@@ -40,7 +41,8 @@ SEED = 2015
 #: The paper does not describe its packing protocol. Packings at the jamming onset (overlap 1e-4,
 #: z ~ 4.0) have a Voigt bound below the paper's C^M, so the paper's assemblies are compressed;
 #: 1e-2 (z ~ 4.5) is the round value we use, and the report compares it with the onset packings.
-OVERLAP = 1e-2
+#: The command line's packing specs (``tridisperse:N:SEED``) default to the same value, so one name holds it.
+OVERLAP = SPEC_OVERLAP
 ONSET_OVERLAP = 1e-4
 SIZES = (288, 576, 1152)
 QUICK_SIZES = (288,)
