@@ -67,3 +67,47 @@ def assert_kinematic_matrix_matches(asm, dense_q, dofs: int):
         u = rng.standard_normal(dofs * asm.n_grains)
         np.testing.assert_allclose(B @ u, dense_q(c, asm.radii, u), rtol=0, atol=1e-13)
     return c
+
+
+EPS = np.finfo(float).eps
+
+
+def ritz_residual_bound(K, mass, U, theta, p: int, n: int) -> np.ndarray:
+    """[nb] a first-order bound on ``||K u_j - theta_j M u_j||_2`` for Ritz pairs ``(theta_j, u_j)`` of a
+    ``p``-column search space computed in floating point (``K`` dense, ``mass`` the diagonal of ``M``):
+    ``p (n + p) eps (||K||_2 + |theta_j| ||M||_2) ||u_j||_2``.
+
+    The pencil ``(S^H K S, S^H M S)`` is formed from inner products of length ``<= n`` (each entry within
+    ``n eps |s_a|^T |K| |s_b|``, Higham, *Accuracy and Stability*, eq. 3.5; ``p`` columns: ``p n`` in the
+    2-norm on M-normalised columns), its ``p x p`` Hermitian eigenproblem is backward stable within ``p^2 eps``
+    of its norm (Wilkinson's worst case for Householder tridiagonalisation), and the caller's own ``K @ U``
+    adds ``n eps |K| |U|``; the errors of the pencil carry over to the residual through ``M S`` on a basis
+    that is M-orthonormal up to column scaling.  A wrong vector (a wrong block, coefficient or normalisation)
+    leaves a residual of the order of ``||K|| ||u||`` itself, ``1 / (p (n + p) eps)`` times the bound."""
+    K = np.asarray(K)
+    scale = np.linalg.norm(K, 2) + np.abs(theta) * float(np.max(mass))
+    return p * (n + p) * EPS * scale * np.linalg.norm(U, axis=0)
+
+
+def largest_eigenvalue(K, mass) -> float:
+    """``lambda_max`` of the pencil ``(K, diag(mass))``, the 2-norm of ``M^-1/2 K M^-1/2`` (dense)."""
+    import scipy.linalg as sl
+
+    K = np.asarray(K)
+    return float(sl.eigh(K, np.diag(mass), eigvals_only=True, subset_by_index=[K.shape[0] - 1] * 2)[0])
+
+
+def eigenvalue_roundoff(lam_max: float, *lengths: int) -> float:
+    """A bound on the absolute round-off of an eigenvalue of a symmetric-definite pencil whose largest
+    eigenvalue is ``lam_max``, summed over computations whose inner products have the given ``lengths``
+    (a dense ``eigh`` of order n: n; a Rayleigh-Ritz whose pencil is summed over a contact space of n_c
+    rows: n_c): ``sum 2 sqrt(n) eps lam_max``.
+
+    A backward-stable solver returns the exact eigenvalues of ``M^-1/2 K M^-1/2 + E``, and Weyl's theorem
+    moves each by at most ``||E||_2``, a multiple of ``eps lam_max`` (so the relative error of ``lambda_i``
+    is that multiple times its condition number ``lam_max / lambda_i``).  The multiple: the probabilistic
+    bound of Higham & Mary (SIAM J. Sci. Comput. 41, 2019) for sums of length n with independent zero-mean
+    rounding errors, ``c sqrt(n) u`` (``u = eps / 2``) except with a probability that falls like
+    ``exp(-c^2 / 2)``, here with ``c = 4``; not the worst case ``n u``, which for a pencil summed over 1296
+    contact rows reaches the errors the checks are there to catch."""
+    return sum(2.0 * np.sqrt(n) for n in lengths) * EPS * lam_max

@@ -27,7 +27,7 @@ import pytest
 from grainmech.runtime.assembly import hexagonal
 from grainmech.runtime.mechanics.bloch_subspace import FoldedWaves, reciprocal, reduce_to_zone
 from grainmech.runtime.mechanics.dispersion import bloch_system
-from helpers import folded_hexagonal_closed_form
+from helpers import eigenvalue_roundoff, folded_hexagonal_closed_form, largest_eigenvalue, ritz_residual_bound
 
 KN = 17.5
 RHO = 2650.0
@@ -166,7 +166,15 @@ def test_ritz_values_on_the_hexagonal_lattice_are_the_folded_closed_form(hex4):
         assert theta.shape == (nb,) and U.shape == (bs.n_dofs, nb) and est.shape == (nb,)
         assert np.all(np.abs(est) < 1e-12)
         K = bs.K(k_r).toarray()
-        np.testing.assert_allclose(K @ U, bs.mass[:, None] * U * theta[None, :], atol=1e-9 * theta.max() * bs.mass.max())
+        # eigenvectors up to round-off: the residual of each column within the first-order bound of a Ritz pair of
+        # the p = basis + nb columns (one refinement) with Gram sums over the 48 contact rows (helpers); measured
+        # 0.4 .. 170 eps ||K|| ||u_j|| on five OpenBLAS kernel families, the bound p (48 + p) = 448 .. 2449 times
+        # that, i.e. <= 6e-13 ||K|| ||u_j||, far below the O(||K|| ||u_j||) of a wrong vector (an entrywise rtol
+        # would ask ~1e-14 of the entries that vanish by polarisation, and these are sums of 12 terms of ~1e6)
+        p = info["basis_columns"] + nb
+        res = np.linalg.norm(K @ U - bs.mass[:, None] * U * theta[None, :], axis=0)
+        bound = ritz_residual_bound(K, bs.mass, U, theta, p, fw.cs.shape[0])
+        assert np.all(res <= bound), (res, bound)
         np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(nb), atol=1e-10)
         assert info == {"n_G": len(_brute_selection(k_r, b, nb, 2.0)),
                         "basis_columns": 2 * len(_brute_selection(k_r, b, nb, 2.0)), "stages": 1}
@@ -361,7 +369,18 @@ def test_the_second_stage_estimates_the_refined_pairs_and_refines_them_again(dis
         # returned ones, which interlace below them (measured 10 to 1000 times better than est')
         err2, err3 = (t2 - lam) / lam, (theta - lam) / lam
         assert np.all((est2 > 0.4 * err2) & (est2 < 2.0 * err2)), (est2, err2)
-        assert np.all(err3 > -1e-12) and np.all(theta <= t2 * (1 + 1e-12)) and np.all(err3 <= est)
+        # lambda <= theta <= t2 in exact arithmetic; each side computed within eigenvalue_roundoff (helpers: the dense
+        # eigh of order 432, the Ritz pencil summed over the 1296 contact rows), 2.5e-14 lambda_max in all, relative
+        # 2.5e-14 lambda_max / lambda_i: 1.3e-12 .. 1.5e-10 here (lambda_max / lambda_i 52 .. 5845); measured
+        # |theta - lambda| <= 2.4 eps lambda_max on the converged branches on five kernel families (a fixed 1e-12
+        # of lambda_i failed on AVX2 kernels).  The largest bounds are those of the two acoustic branches at
+        # (0.1, 0.05), converged to round-off (est 3e-12, last gain 3e-12); every other branch gains >= 3.6e-8 in
+        # its last refinement and ends >= 45 bounds above lambda, so a pencil that puts a Ritz value below lambda
+        # by a fraction of that gain is caught
+        K = bs.K(k_r).toarray()
+        slack = eigenvalue_roundoff(largest_eigenvalue(K, bs.mass), bs.n_dofs, fw.cs.shape[0])
+        assert np.all(theta - lam >= -slack) and np.all(theta <= t2 + slack) and np.all(err3 <= est), \
+            ((theta - lam) / slack, (theta - t2) / slack)
         # a tolerance between the branches' first estimates: the second stage on those above it only
         tol = 1e-6
         redo = est1 / 2 > tol
