@@ -1,6 +1,42 @@
-"""Fixtures shared by several test modules."""
+"""Fixtures shared by several test modules, the thread pin of the test run and the ``numerical`` marker."""
 
-import pytest
+import os
+
+# One BLAS / OpenMP thread for the whole run (docs/testing.md, "Tolerances"): a loaded machine then slows the
+# suite linearly instead of making threaded BLAS spin against the other processes (one module took 170 s with
+# OpenBLAS's default threads against 15 s with one on two loaded cores), and the round-off does not depend on
+# how a threaded BLAS splits its sums.  Set before anything imports numpy, so that OpenBLAS starts with one
+# thread, and inherited by every process the tests start (`python -m grainmech`, Dask's worker processes).
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import numpy  # noqa: E402,F401  the BLAS libraries of numpy and scipy load here, after the variables
+import pytest  # noqa: E402
+import scipy.linalg  # noqa: E402,F401
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+# and for this process in case a plugin loaded a BLAS before this file (the variables are read when a library
+# loads): kept for the whole session (tests/test_threads.py checks both)
+_PIN = threadpool_limits(limits=1)
+
+#: the modules whose tests compare floating-point results with error bounds: `.ci/run` runs them a second time
+#: under another OpenBLAS kernel family (`pytest -m numerical`); tests/test_threads.py checks that every name is
+#: a module of this folder
+NUMERICAL = frozenset("""
+    test_appendix test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_cg
+    test_closed_forms test_closed_forms_3d test_contact_space test_contacts test_density test_dispersion
+    test_dispersion_continuum test_dispersion_gradient test_dispersion_longwave test_dispersion_method_option
+    test_dispersion_models test_dispersion_mutants test_dispersion_report test_dispersion_scene
+    test_dispersion_subspace test_dispersion_subspace_mutants test_ensemble_stats test_experiments test_factor
+    test_identify test_identify_3d test_identify_packing_3d test_invert test_packing test_packing_3d test_readme
+    test_reproduce test_scene test_scene_3d test_stiffness test_stiffness_3d test_stress
+""".split())
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.stem in NUMERICAL:
+            item.add_marker(pytest.mark.numerical)
 
 
 @pytest.fixture(scope="package")
