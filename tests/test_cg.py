@@ -244,12 +244,20 @@ def _textbook_pcg(A, b, rtol, maxiter, M=None):
 
 
 def test_block_cg_iterates_as_textbook_cg_with_and_without_a_preconditioner():
-    # per column the same iteration count as one textbook run; the block's count is the largest
-    A = _spd(80, 7)
+    # per column the same iteration count as one textbook run; the block's count is the largest.  An iteration
+    # count is compared exactly, so the residual histories of the two implementations must agree far better than
+    # the distance of the last two residuals from rtol: on _spd(80, 7) itself (cond 74, 58 .. 64 iterations of 80,
+    # where finite-precision CG has lost orthogonality) they differed by up to 70 % between OpenBLAS kernel
+    # families and the counts by one (the textbook's 63 against 64 under Nehalem).  Shifted by 1 (cond 7.6) CG
+    # converges in 24 .. 26 iterations, the histories agree to 4 digits on SkylakeX, Haswell, Sandybridge and
+    # Nehalem kernels, and the residuals before and at the stop are >= 6 % above and >= 50 % below rtol
+    A = (_spd(80, 7) + sp.eye(80)).tocsr()
     rng = np.random.default_rng(8)
     B = rng.normal(size=(80, 3))
     B[:, 1] *= 1e-3                                          # a scale that must not change the relative test
-    Minv = np.diag(1.0 / A.diagonal())                       # Jacobi as an explicit preconditioner
+    # an explicit SPD preconditioner that changes the count (9 .. 10 iterations, cond 1.4; Jacobi would not here)
+    Minv = np.linalg.inv(A.toarray() + 0.5 * np.eye(80))
+    Minv = 0.5 * (Minv + Minv.T)
     for M in (None, Minv):
         ref = [_textbook_pcg(A, B[:, j], 1e-9, 1000, M) for j in range(3)]
         X, it = cg.block_cg(A, B, rtol=1e-9, M=None if M is None else (lambda R: Minv @ R))
@@ -258,7 +266,7 @@ def test_block_cg_iterates_as_textbook_cg_with_and_without_a_preconditioner():
             np.testing.assert_allclose(X[:, j], ref[j][0], rtol=1e-7, atol=1e-9 * np.abs(ref[j][0]).max())
             assert np.linalg.norm(A @ X[:, j] - B[:, j]) <= 1e-9 * np.linalg.norm(B[:, j])
         x1, it1 = cg.block_cg(A, B[:, 1], rtol=1e-9, M=None if M is None else (lambda R: Minv @ R))
-        assert it1 == ref[1][1]
+        assert it1 == ref[1][1] == (24 if M is None else 9)      # the preconditioner is applied
     # the default tolerance is RTOL = 1e-10
     _, it_default = cg.block_cg(A, B[:, 0])
     assert it_default == _textbook_pcg(A, B[:, 0], 1e-10, 1000)[1]
