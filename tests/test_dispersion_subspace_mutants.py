@@ -225,8 +225,11 @@ def test_solve_against_dense_eigh_and_the_estimate_against_an_independent_raylei
         assert np.all((est > 0.5 * err_u) & (est < 1.5 * err_u)), (est, err_u)
         # the refined values: lambda <= theta <= unrefined (interlacing), and better (measured 5 to 35 times)
         err = (theta - lam) / lam
-        assert np.all(err > -1e-12) and np.all(theta <= t_u * (1 + 1e-12)) and np.all(err < 0.5 * err_u)
-        assert np.all(err <= est)
+        # up to the round-off of the two eigenvalue computations (helpers.eigenvalue_roundoff: <= 1.1e-11 lambda_i
+        # here, while the refined values stay >= 6e-8 lambda_i above lambda_i and > 5e-8 lambda_i below t_u)
+        slack = eigenvalue_roundoff(lam_all[-1], bs.n_dofs, fw.cs.shape[0])
+        assert np.all(theta - lam >= -slack) and np.all(theta <= t_u + slack) and np.all(err < 0.5 * err_u)
+        assert np.all(theta - lam <= est * lam + slack)
         # the Ritz vectors of K(k_r), M-orthonormal
         np.testing.assert_allclose(U.conj().T @ (bs.mass[:, None] * U), np.eye(nb), atol=1e-10)
         rq = np.real(np.sum(U.conj() * (K @ U), axis=0))
@@ -379,8 +382,10 @@ def test_the_second_stage_estimates_the_refined_pairs_and_refines_them_again(dis
         # by a fraction of that gain is caught
         K = bs.K(k_r).toarray()
         slack = eigenvalue_roundoff(largest_eigenvalue(K, bs.mass), bs.n_dofs, fw.cs.shape[0])
-        assert np.all(theta - lam >= -slack) and np.all(theta <= t2 + slack) and np.all(err3 <= est), \
-            ((theta - lam) / slack, (theta - t2) / slack)
+        # and est bounds the error of exact arithmetic: the computed theta - lambda carries the same round-off
+        # (3.6e-12 lambda against est = 2.9e-12 on the converged acoustic branch under Nehalem kernels)
+        assert np.all(theta - lam >= -slack) and np.all(theta <= t2 + slack), (theta - lam, theta - t2, slack)
+        assert np.all(theta - lam <= est * lam + slack), (err3, est)
         # a tolerance between the branches' first estimates: the second stage on those above it only
         tol = 1e-6
         redo = est1 / 2 > tol
@@ -391,14 +396,14 @@ def test_the_second_stage_estimates_the_refined_pairs_and_refines_them_again(dis
             np.testing.assert_allclose(est_p, est2_p, rtol=1e-6)
             np.testing.assert_allclose(est_p[~redo], est1[~redo], rtol=1e-6)
             np.testing.assert_allclose(th_p, t3_p, rtol=1e-10)
-            assert np.all((th_p - lam) / lam <= est_p)
+            assert np.all(th_p - lam <= est_p * lam + slack)
             partial = True
         # the first stage alone: a tolerance it meets, or none, is one stage with the first estimate
         for tol in (None, 1.0):
             th1, U1, e1, info1 = fw.solve(k_r, nb, tol=tol)
             assert info1["stages"] == 1
             np.testing.assert_allclose(e1, est1, rtol=1e-6)
-            assert np.all(th1 <= t1 * (1 + 1e-12)) and np.all(th1 >= t2 * (1 - 1e-10))
+            assert np.all(th1 <= t1 + slack) and np.all(th1 >= t2 - slack)      # th1 = t2 up to round-off (above)
     assert partial                     # (0.1, 0.05): first estimates 1.9e-8 .. 2.2e-4
 
 
