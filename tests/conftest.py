@@ -16,7 +16,7 @@ import scipy.linalg  # noqa: E402,F401
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 # and for this process in case a plugin loaded a BLAS before this file (the variables are read when a library
-# loads): kept for the whole session (tests/test_threads.py checks both)
+# loads): kept for the whole run (tests/test_threads.py checks both)
 _PIN = threadpool_limits(limits=1)
 
 #: the modules whose tests compare floating-point results with error bounds: `.ci/run` runs them a second time
