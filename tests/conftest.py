@@ -3,10 +3,11 @@
 import os
 
 # One BLAS / OpenMP thread for the whole run (docs/testing.md, "Tolerances"): a loaded machine then slows the
-# suite linearly instead of making threaded BLAS spin against the other processes (one module took 170 s with
-# OpenBLAS's default threads against 15 s with one on two loaded cores), and the round-off does not depend on
-# how a threaded BLAS splits its sums.  Set before anything imports numpy, so that OpenBLAS starts with one
-# thread, and inherited by every process the tests start (`python -m grainmech`, Dask's worker processes).
+# suite linearly instead of making threaded BLAS spin against the other processes (one module,
+# test_dispersion_subspace_mutants, took 414 s with OpenBLAS's two threads against 31 s with one on two cores at
+# a load of 12), and the round-off does not depend on how a threaded BLAS splits its sums.  Set before anything
+# imports numpy, so that OpenBLAS starts with one thread, and inherited by every process the tests start
+# (`python -m grainmech`, Dask's worker processes).
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = "1"
 
