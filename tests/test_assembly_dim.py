@@ -49,6 +49,8 @@ def test_sphere_contacts_match_a_brute_force_search():
     c = find_contacts(asm.centres, asm.radii, asm.cell)
     got = {(int(a), int(b), tuple(np.round(s, 12))) for a, b, s in zip(c.a, c.b, c.shift)}
     assert got == _brute_contacts(asm.centres, asm.radii, asm.cell)
+    # two hypot steps (each within 1 u, u = eps / 2) against sqrt of three squares summed (2.5 u): <= 4.5 u = 5e-16
+    # relative (measured 2.2e-16), not a BLAS result
     np.testing.assert_allclose(c.length, np.linalg.norm(c.l, axis=1), rtol=1e-15)
     with pytest.raises(ValueError, match="2-D contacts only"):
         c.tangent

@@ -72,6 +72,7 @@ def random_spd(n, rank=None):
 
 def test_rotate_vector_counter_clockwise():
     # e1 rotated by +90 degrees is e2 (active, counter-clockwise rotation)
+    # cos(fl(pi/2)) = 6.1e-17 <= u pi/2 (u = eps / 2), and the other entry within a few u of 1
     assert np.allclose(av.rotate(np.array([1.0, 0.0]), np.pi / 2), [0.0, 1.0], atol=1e-15)
 
 

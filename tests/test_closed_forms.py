@@ -475,6 +475,7 @@ def test_notation_tables_pack_both_dimensions_by_hand():
     n2 = notation.table(2)
     M = np.arange(1.0, 10.0).reshape(3, 3)
     r2 = np.sqrt(2.0)
+    # entries times 1, sqrt 2 or 2 (sqrt 2 rounded alike on both sides; each side <= 2 roundings): <= 2 eps = 4.4e-16
     np.testing.assert_allclose(n2.voigt_to_mandel(M), np.diag([1, 1, r2]) @ M @ np.diag([1, 1, r2]), rtol=1e-15)
     np.testing.assert_allclose(n2.mandel_to_voigt(n2.voigt_to_mandel(M)), M, rtol=1e-15)
     e = np.array([[1.0, 2.0], [3.0, 4.0]])

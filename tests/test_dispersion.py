@@ -206,6 +206,7 @@ def test_path_and_direction_helpers():
     p = path([[0, 0], [1, 0], [1, 1]], 4)
     assert p.shape == (9, 2) and np.allclose(p[4], [1, 0]) and np.allclose(p[-1], [1, 1])
     d = direction(90.0, 2.0, 3)
+    # cos(deg2rad(90)) = cos(pi/2 (1 + 2 u)) <= 2 u pi/2 = 3.5e-16 per unit |k| (u = eps / 2), times |k| <= 2: 7e-16
     np.testing.assert_allclose(d, [[0, 0], [0, 1], [0, 2]], atol=1e-15)
 
 
