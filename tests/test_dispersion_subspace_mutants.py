@@ -169,8 +169,9 @@ def test_ritz_values_on_the_hexagonal_lattice_are_the_folded_closed_form(hex4):
         # eigenvectors up to round-off: the residual of each column within the first-order bound of a Ritz pair of
         # the p = basis + nb columns (one refinement) with Gram sums over the 48 contact rows (helpers); measured
         # 0.4 .. 170 eps ||K|| ||u_j|| on five OpenBLAS kernel families, the bound p (48 + p) = 448 .. 2449 times
-        # that, i.e. <= 6e-13 ||K|| ||u_j||, far below the O(||K|| ||u_j||) of a wrong vector (an entrywise rtol
-        # would ask ~1e-14 of the entries that vanish by polarisation, and these are sums of 12 terms of ~1e6)
+        # that, i.e. <= 6e-13 ||K|| ||u_j||, far below the O(||K|| ||u_j||) of a wrong vector (the entrywise atol
+        # this replaces, 1e-9 theta_max m_max, was 0.75 eps ||K|| ||U||: below the round-off of the entries that
+        # vanish by polarisation, each a sum of 12 terms of ~1e6)
         p = info["basis_columns"] + nb
         res = np.linalg.norm(K @ U - bs.mass[:, None] * U * theta[None, :], axis=0)
         bound = ritz_residual_bound(K, bs.mass, U, theta, p, fw.cs.shape[0])
