@@ -372,7 +372,11 @@ def test_the_second_stage_estimates_the_refined_pairs_and_refines_them_again(dis
         # est' estimates the error of the once-refined values (measured 0.53 .. 1.66 of it), and bounds the
         # returned ones, which interlace below them (measured 10 to 1000 times better than est')
         err2, err3 = (t2 - lam) / lam, (theta - lam) / lam
-        assert np.all((est2 > 0.4 * err2) & (est2 < 2.0 * err2)), (est2, err2)
+        K = bs.K(k_r).toarray()
+        slack = eigenvalue_roundoff(largest_eigenvalue(K, bs.mass), bs.n_dofs, fw.cs.shape[0])     # (below)
+        # ... up to the round-off of the computed err2, which is all of err2 on the two converged acoustic branches
+        # at (0.1, 0.05) (1.6e-13 against est' = 2.9e-12 under Nehalem kernels with two threads)
+        assert np.all((est2 > 0.4 * (err2 - slack / lam)) & (est2 < 2.0 * (err2 + slack / lam))), (est2, err2)
         # lambda <= theta <= t2 in exact arithmetic; each side computed within eigenvalue_roundoff (helpers: the dense
         # eigh of order 432, the Ritz pencil summed over the 1296 contact rows), 2.5e-14 lambda_max in all, relative
         # 2.5e-14 lambda_max / lambda_i: 1.3e-12 .. 1.5e-10 here (lambda_max / lambda_i 52 .. 5845); measured
@@ -381,8 +385,6 @@ def test_the_second_stage_estimates_the_refined_pairs_and_refines_them_again(dis
         # (0.1, 0.05), converged to round-off (est 3e-12, last gain 3e-12); every other branch gains >= 3.6e-8 in
         # its last refinement and ends >= 45 bounds above lambda, so a pencil that puts a Ritz value below lambda
         # by a fraction of that gain is caught
-        K = bs.K(k_r).toarray()
-        slack = eigenvalue_roundoff(largest_eigenvalue(K, bs.mass), bs.n_dofs, fw.cs.shape[0])
         # and est bounds the error of exact arithmetic: the computed theta - lambda carries the same round-off
         # (3.6e-12 lambda against est = 2.9e-12 on the converged acoustic branch under Nehalem kernels)
         assert np.all(theta - lam >= -slack) and np.all(theta <= t2 + slack), (theta - lam, theta - t2, slack)
