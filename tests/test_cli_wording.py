@@ -50,3 +50,20 @@ def test_a_packing_spec_packs_at_the_report_s_overlap_and_says_so():
 
     with pytest.raises(ValueError, match="OVERLAP must be in"):
         from_spec("tridisperse:32:5:0.5")
+
+
+def test_values_outside_the_plausible_range_of_their_unit_are_named_and_can_be_silenced(capsys):
+    # the slips of the issue, each against the range written by hand in runtime/cli/plausible.py
+    assert main(["identify", "--assembly", "A", "--tensors", "C_M", "--kn", "17500000", "--json"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: --kn 1.75e+07 is outside the plausible range 1e-06 ... 10000 kN/mm" in err and "N/mm" in err
+    assert main(["identify", "--assembly", "A", "--tensors", "C_M", "--kn", "17500000", "--json",
+                 "--no-unit-warnings"]) == 0
+    assert capsys.readouterr().err == ""
+    from grainmech.runtime.cli.plausible import warnings_for
+
+    (rho,) = warnings_for({"--rho": 2.65})
+    assert "--rho 2.65" in rho and "g/cm^3" in rho
+    (angle,) = warnings_for({}, directions=[1.5708])
+    assert "looks like radians (90 degrees)" in angle
+    assert warnings_for({"--kn": 17.5, "--rho": 2650.0, "--G": 0.0}, directions=[0.0, 90.0, 30.0, 2.0]) == []

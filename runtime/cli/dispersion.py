@@ -49,6 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "factorisation; large cells, docs/dispersion.md)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.add_argument("--out", default=None, help="folder for dispersion.json and dispersion.png")
+    from grainmech.runtime.cli import plausible
+
+    plausible.add_argument(parser)
 
 
 def parse_path(text: str):
@@ -194,6 +197,10 @@ def run(args) -> int:
     for v in args.direction or ():
         if not abs(v) <= 360.0:
             raise ValueError(f"--direction must be an angle in degrees within [-360, 360], got {v!r}")
+    from grainmech.runtime.cli import plausible
+
+    plausible.warn(args, {"--kn": args.kn, "--ks": args.ks, "--kns": args.kns, "--G": args.G, "--rho": args.rho},
+                   args.direction)
     if args.path is not None:
         parse_path(args.path)   # bad input before heavy work
     if args.out:                # the rule of every output folder (runtime/scenes/outdir.py), before the work

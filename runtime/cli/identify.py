@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="disk diameter of the paper's assemblies A, B, C in mm (default 1; the paper does not "
                              "state it: the output names the one its Table 1 implies)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    from grainmech.runtime.cli import plausible
+
+    plausible.add_argument(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
@@ -151,6 +154,10 @@ def run(args) -> int:
                        ("--diameter", args.diameter, {"positive": True})):
         if v is not None:
             number(opt, v, **kw)
+    from grainmech.runtime.cli import plausible
+
+    plausible.warn(args, {"--kn": args.kn, "--ks": args.ks, "--kns": args.kns, "--G": args.G,
+                          "--G-t": getattr(args, "G_t", None)})
     asm, diameter = _build(args.assembly, args.diameter)
     kw = dict(k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, tensors=tensors, bc=args.bc, method=args.method,
               solver=args.solver)
