@@ -12,6 +12,7 @@ Units: wave vectors in 1/mm, omega in rad/s, c in GPa, d in kN (GPa mm^2), rho i
 from __future__ import annotations
 
 import argparse
+import sys
 
 from grainmech import strict_json
 
@@ -29,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="direction of the wave vectors, degrees from x1 (repeatable; default 0 and 90)")
     parser.add_argument("--path", default=None,
                         help="polyline of wave vectors in 1/mm, 'k1,k2;k1,k2;...' (instead of --direction)")
-    parser.add_argument("--kmax", type=float, default=None, help="largest |k| along a direction, 1/mm (default pi/d)")
+    parser.add_argument("--kmax", type=float, default=None, help="largest |k| along a direction, 1/mm (default: the boundary of the cell's first Brillouin zone along "
+                             "it; beyond it the branches are folded, and a warning says so)")
     parser.add_argument("--nk", type=int, default=32, help="wave vectors per direction or path segment (default 32)")
     parser.add_argument("--branches", type=int, default=6, help="number of branches (default 6)")
     parser.add_argument("--models", default="cauchy,gradient,micromorphic",
@@ -215,6 +217,8 @@ def run(args) -> int:
                   directions_deg=tuple(args.direction or (0.0, 90.0)), k_max=args.kmax, n_k=args.nk,
                   n_branches=args.branches, models=models, A_from=args.A_from, micro_from=args.micro_from,
                   method=args.method)
+    for line in r.get("warnings", ()):
+        print(f"warning: {line}", file=sys.stderr)
     if args.out:
         out = outdir.prepare_folder(args.out, "dispersion", writes=DISPERSION_FILES)
         atomic_write_text(out / "dispersion.json", strict_json.dumps(r, indent=1))

@@ -101,6 +101,23 @@ def reduce_to_zone(k: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return G0, k - G0
 
 
+def zone_boundary(b: np.ndarray, n) -> float:
+    """Distance (1/mm) from ``k = 0`` to the boundary of the first Brillouin zone along the unit vector ``n``.
+
+    The zone is the set of ``k`` nearer to 0 than to any reciprocal vector ``G`` (columns of ``b``
+    and their integer combinations); along ``t n`` the bisector plane of ``G`` is reached at
+    ``t = |G|^2 / (2 n.G)`` where ``n.G > 0``, and the boundary is the smallest such ``t``.  The
+    candidates are the combinations ``i u + j v`` (``|i|, |j| <= 2``) of the Lagrange-reduced basis,
+    which hold every face of the zone of a 2-D lattice."""
+    n = np.asarray(n, dtype=float)
+    n = n / np.linalg.norm(n)
+    r = _lagrange_reduced(np.asarray(b, dtype=float))
+    G = np.array([i * r[:, 0] + j * r[:, 1] for i in range(-2, 3) for j in range(-2, 3) if (i, j) != (0, 0)])
+    ng = G @ n
+    pos = ng > 1e-12 * np.linalg.norm(G, axis=1)
+    return float(np.min(np.sum(G[pos] ** 2, axis=1) / (2.0 * ng[pos])))
+
+
 class FoldedWaves:
     """Correctors and factor shared by every wave vector (built once for one :class:`BlochSystem`).
 

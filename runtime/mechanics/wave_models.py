@@ -149,8 +149,10 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
           method="auto") -> dict:
     """Discrete branches, continuum branches and validity ranges of ``assembly`` along ``directions_deg``.
 
-    ``k_max`` 1/mm (default ``pi / d``, d the mean grain diameter: half the first zone of the
-    grain scale); ``n_k`` wave vectors per direction from 0.  C^M is the periodic one (the exact
+    ``k_max`` 1/mm (default: along each direction the boundary of the cell's first Brillouin zone,
+    ``bloch_subspace.zone_boundary``; beyond it a cell's branches are folded, so a continuum, whose
+    branches are not, would be compared with folded ones); ``n_k`` wave vectors per direction from 0.
+    A ``k_max`` past the zone boundary in every direction adds a warning to the result's ``warnings``.  C^M is the periodic one (the exact
     k -> 0 limit on touching contacts); the gradient model's A is ``A_from`` ('longwave': the
     effective A of the plane-wave fit of the expansion's d(n); 'paper' / 'periodic': identify's);
     the micromorphic model's C^m and A are identify's in the ``micro_from`` mode.
@@ -176,8 +178,10 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
                          f"be one of {', '.join(MICRO_SOURCES)}, got {micro_from!r}")
     bs = bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho)
     d_mean = float(2 * np.mean(bs.system.radii[bs.system.load_bearing]))
-    if k_max is None:
-        k_max = np.pi / d_mean
+    from grainmech.runtime.mechanics.bloch_subspace import reciprocal, zone_boundary
+
+    b_rec = reciprocal(bs.cell)
+    zones = {float(a): zone_boundary(b_rec, (np.cos(np.deg2rad(a)), np.sin(np.deg2rad(a)))) for a in directions_deg}
     rho_bar = bs.mean_density / KG_PER_M3
     consts = dict(k_n=k_n, k_s=k_s, k_ns=k_ns, G=G)
     C_M = identify(assembly, bc="periodic", tensors=("C_M",), **consts).C_M
@@ -199,17 +203,26 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
                  "micromorphic": {"C_M": C_M, "C_m": micro.get(micro_from), "A": A_of.get(micro_from), "ell2": ell2}}
     out = {"assembly": getattr(assembly, "name", "assembly"), "units": {"k": "1/mm", "omega": "rad/s", "c": "GPa",
                                                                         "d": "kN", "rho_bar": "kg/m^3", "ell2": "mm^2"},
-           "rho": rho, "rho_bar": rho_bar, "mean_diameter_mm": d_mean, "ell2": ell2, "k_max": float(k_max),
+           "rho": rho, "rho_bar": rho_bar, "mean_diameter_mm": d_mean, "ell2": ell2,
+           "k_max": None if k_max is None else float(k_max),
+           "k_max_rule": "the first Brillouin zone of the cell along each direction" if k_max is None else "given",
            "constants": {"C_M": "periodic", "A (gradient)": A_from, "C_m, A (micromorphic)": micro_from},
            "long_wave": {"angles_deg": np.rad2deg(th).tolist(), "c": c.tolist(), "d": d.tolist(),
                          "plane_wave_fit": fit.to_dict(), "diagnostics": lw.diagnostics},
            "directions": []}
+    folded = [a for a, z in zones.items() if k_max is not None and k_max > z * (1 + 1e-9)]
+    out["warnings"] = ([f"k_max = {k_max:g}/mm passes the first Brillouin zone of the cell along every direction "
+                        "(boundary " + ", ".join(f"{z:.4g}/mm at {a:g} deg" for a, z in zones.items()) + "): "
+                        "beyond it the discrete branches are folded, and every validity range compares the "
+                        "continua with folded branches"] if folded and len(folded) == len(zones) else [])
     for ang in directions_deg:
-        kv = direction(float(ang), float(k_max), int(n_k))
+        km = zones[float(ang)] if k_max is None else float(k_max)
+        kv = direction(float(ang), km, int(n_k))
         kmag = np.hypot(kv[:, 0], kv[:, 1])
         disc = dispersion(None, kv, bloch=bs, n_branches=n_branches, k_n=k_n, k_s=k_s, return_modes=False,
                           method=method)
-        entry = {"angle_deg": float(ang), "method": disc.diagnostics["method"], "k": kmag.tolist(),
+        entry = {"angle_deg": float(ang), "k_max": km, "zone_boundary": zones[float(ang)],
+                 "method": disc.diagnostics["method"], "k": kmag.tolist(),
                  "omega": disc.omega.tolist(),
                  "labels": list(disc.labels), **shares_entry(disc.shares), "models": {}}
         for m in models:
