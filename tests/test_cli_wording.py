@@ -67,3 +67,18 @@ def test_values_outside_the_plausible_range_of_their_unit_are_named_and_can_be_s
     (angle,) = warnings_for({}, directions=[1.5708])
     assert "looks like radians (90 degrees)" in angle
     assert warnings_for({"--kn": 17.5, "--rho": 2650.0, "--G": 0.0}, directions=[0.0, 90.0, 30.0, 2.0]) == []
+
+
+def test_table_4_orders_the_constants_alike_for_lattices_and_packings():
+    # the order of Table 4 as printed (K_n, K_s, K_ns), written here by hand, whatever order the rows come in:
+    # a packing's constants come back from the store's canonical (alphabetical) JSON as K_n, K_ns, K_s
+    from grainmech.runtime.report.render import table_markdown
+    from grainmech.runtime.report.rows import Reproduction, make_row
+
+    rep = Reproduction()
+    for asm, names in (("A", ("K_n^M", "K_s^M", "K_ns^M")), ("288", ("K_n^M", "K_ns^M", "K_s^M"))):
+        rep.rows += [make_row("4", n, asm, "inverted", 1.0, 1.0, "kN/mm") for n in names]
+    md = table_markdown(rep, "4")
+    for asm in ("A", "288"):
+        got = [ln.split("|")[1].strip() for ln in md.splitlines() if ln.startswith("| K_") and f"| {asm} |" in ln]
+        assert got == ["K_n^M", "K_s^M", "K_ns^M"], (asm, got)

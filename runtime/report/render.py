@@ -43,11 +43,23 @@ def _groups(rows: list[Row]) -> list[tuple[str, list[Row]]]:
     return [(t, by[t]) for t in TENSOR_ORDER if t in by]
 
 
+#: one order of the grain-pair constants in every table (Table 4's, the closed forms' arguments)
+CONSTANT_ORDER = ("K_n", "K_s", "K_ns", "G", "G_t")
+
+
+def _constant_rank(component: str) -> int:
+    base = component.split("^")[0]
+    return CONSTANT_ORDER.index(base) if base in CONSTANT_ORDER else len(CONSTANT_ORDER)
+
+
 def _order(rows: list[Row]) -> list[Row]:
-    """Within a tensor: by assembly, then column, in the order they were computed."""
+    """Within a tensor: by assembly, then column, then (Table 4) the constants in :data:`CONSTANT_ORDER`;
+    otherwise in the order they were computed (a packing's constants come back from the store in the
+    order of its canonical JSON, alphabetical, which would differ from the lattices')."""
     asm = list(dict.fromkeys(r.assembly for r in rows))
     col = list(dict.fromkeys(r.column for r in rows))
-    return sorted(rows, key=lambda r: (asm.index(r.assembly), col.index(r.column)))
+    return sorted(rows, key=lambda r: (asm.index(r.assembly), col.index(r.column),
+                                       _constant_rank(r.component) if r.table == "4" else 0))
 
 
 def _scatter_cells(r: Row) -> tuple[str, str]:
