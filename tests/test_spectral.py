@@ -224,3 +224,27 @@ def test_a_tiled_cell_of_1e5_grains_has_its_unit_cells_spectral_function():
     t = spf.spectral_function(big, k, k_n=KN, k_s=KS, rho=RHO, n_steps=400)
     np.testing.assert_allclose(t.omega, s.omega, rtol=1e-8)
     np.testing.assert_allclose(t.gamma, s.gamma, rtol=1e-5)
+
+
+def test_the_command_line_prints_strict_json_with_the_lattice_bloch_frequencies_and_names_a_bad_wave_vector():
+    import json
+    import subprocess
+    import sys
+
+    from helpers import ROOT
+
+    k = 2 * np.pi / 8.0
+    cmd = [sys.executable, "-m", "grainmech", "dispersion", "--assembly", "hexagonal:8:8", "--ks", "0", "--spectral",
+           "--steps", "20", "--wavevector", f"{k!r},0", "--json"]
+    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout, parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
+    D = _hex_matrix(np.array([k, 0.0]))
+    got = {r["polarisation"]: r for r in doc["spectra"]}
+    # the closed-form Bloch frequencies along the mirror line x1 (D diagonal there), width 0 to round-off
+    np.testing.assert_allclose(got["longitudinal"]["omega"], np.sqrt(D[0, 0]), rtol=1e-12)
+    np.testing.assert_allclose(got["transverse"]["omega"], np.sqrt(D[1, 1]), rtol=1e-12)
+    assert all(abs(r["gamma"]) <= 1e-9 * r["eta"] for r in doc["spectra"])
+    bad = subprocess.run(cmd[:-3] + ["--wavevector", "1.2,0"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert bad.returncode != 0
+    assert "wave vector (1.2, 0) 1/mm is not on the reciprocal lattice of the cell" in bad.stderr

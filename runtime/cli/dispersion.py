@@ -42,6 +42,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="eigensolver of the discrete branches: auto (default), dense, sparse (shift-invert, one "
                              "complex factorisation per wave vector) or subspace (folded long waves, one real "
                              "factorisation; large cells, docs/dispersion.md)")
+    parser.add_argument("--spectral", action="store_true",
+                        help="plane-wave spectral functions instead of branches: per wave vector on the cell's "
+                             "reciprocal lattice and polarisation, S(omega), its peak omega and width gamma (rad/s) "
+                             "with uncertainties (Lanczos; docs/dispersion.md)")
+    parser.add_argument("--wavevector", action="append", default=None,
+                        help="with --spectral: a wave vector 'k1,k2' in 1/mm on the cell's reciprocal lattice "
+                             "(repeatable; default: --nk lattice vectors up to --kmax along each --direction)")
+    parser.add_argument("--steps", type=int, default=1000, help="with --spectral: Lanczos steps (default 1000)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.add_argument("--out", default=None, help="folder for dispersion.json and dispersion.png")
 
@@ -171,6 +179,14 @@ def run(args) -> int:
 
     from grainmech.runtime.mechanics.dispersion import METHODS
 
+    if args.spectral:
+        from grainmech.runtime.cli.dispersion_spectral import run_spectral
+
+        if args.path is not None or args.out:
+            raise ValueError("--spectral takes --wavevector or --direction/--kmax/--nk, not --path or --out")
+        return run_spectral(args)
+    if args.wavevector:
+        raise ValueError("--wavevector needs --spectral")
     models = _models(args.models)
     if args.method not in METHODS:
         raise ValueError(f"--method: unknown method {args.method!r}; expected one of {', '.join(METHODS)}")
