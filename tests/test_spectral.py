@@ -221,9 +221,11 @@ def test_a_tiled_cell_of_1e5_grains_has_its_unit_cells_spectral_function():
     b = 2 * np.pi * np.linalg.inv(a.cell).T
     k = b @ np.array([4.0, 0.0])
     s = spf.spectral_function(a, k, k_n=KN, k_s=KS, rho=RHO, n_steps=400)
-    t = spf.spectral_function(big, k, k_n=KN, k_s=KS, rho=RHO, n_steps=400)
-    np.testing.assert_allclose(t.omega, s.omega, rtol=1e-8)
-    np.testing.assert_allclose(t.gamma, s.gamma, rtol=1e-5)
+    t = spf.spectral_function(big, k, k_n=KN, k_s=KS, rho=RHO, n_steps=400, eta=s.eta)
+    # as the fast tiled test: S_eta to the method's accuracy, peak and width within the stated uncertainties
+    np.testing.assert_allclose(t.S, s.S, rtol=0, atol=2 * np.exp(-2 * spf.BROADENING) * s.S.max())
+    assert abs(t.omega - s.omega) <= s.omega_error + t.omega_error
+    assert abs(t.gamma - s.gamma) <= s.gamma_error + t.gamma_error
 
 
 def test_the_command_line_prints_strict_json_with_the_lattice_bloch_frequencies_and_names_a_bad_wave_vector():

@@ -7,7 +7,8 @@ same packing tiled 2 x 2 with :func:`grainmech.runtime.assembly.tile` (``4 n`` g
 1. Time: the longitudinal and the transverse spectral function (one Lanczos sweep of 4 columns, the default
    ``N_STEPS`` steps) at one wave vector of each cell, wall and CPU seconds, the Bloch system's setup apart.  On
    the tiled cell the wave vector is a reciprocal vector of the tiled cell that is not one of the unit cell's
-   (odd coordinates), so the plane wave is not periodic on the unit cell and the sweep sees the whole cell.
+   (odd coordinates), so the plane wave is not periodic on the unit cell and the sweep sees the whole cell; on the
+   tiled cell also the longitudinal one alone (2 columns).
 2. Spectra: ``omega``, ``gamma`` and their uncertainties of both polarisations on the ``n``-grain packing along x1 at
    ``k = p b_1`` for ``p`` in ``P_LIST``, and at two of them with twice the steps (a check of the uncertainty).
 Writes ``OUT/spectral.json`` (default ``docs/bench``).
@@ -27,11 +28,11 @@ P_LIST = (1, 2, 4, 8, 16, 32)
 P_CHECK = (4, 8)
 
 
-def _one(asm, k, bs, n_steps):
+def _one(asm, k, bs, n_steps, polarisations=("longitudinal", "transverse")):
     from grainmech.runtime.mechanics import spectral as spf
 
     w0, c0 = time.perf_counter(), time.process_time()
-    res = spf.spectral_functions(asm, k, k_n=K_N, k_s=K_S, n_steps=n_steps, bloch=bs)
+    res = spf.spectral_functions(asm, k, k_n=K_N, k_s=K_S, n_steps=n_steps, bloch=bs, polarisations=polarisations)
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     rows = [{"polarisation": r.polarisation, "omega": r.omega, "omega_error": r.omega_error, "gamma": r.gamma,
              "gamma_error": r.gamma_error, "eta": r.eta, "speed_mm_per_s": r.omega / float(np.hypot(*k)),
@@ -72,6 +73,8 @@ def run(out_dir=None, cache_dir=None, n: int = 25_000, log=print) -> dict:
     log(f"spectral: tiled 2 x 2, {big.n_grains} grains, {metab['dofs']} DOFs")
     timing["tiled"] = dict(metab, **_one(big, bb[:, 0] * 15 + bb[:, 1] * 1, bsb, spf.N_STEPS))
     timing["tiled"]["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
+    timing["tiled_longitudinal_only"] = _one(big, bb[:, 0] * 15 + bb[:, 1] * 1, bsb, spf.N_STEPS, ("longitudinal",))
+    timing["tiled_longitudinal_only"]["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
     del bsb, big
     doc["timing"] = timing
     spectra = []

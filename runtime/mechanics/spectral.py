@@ -46,7 +46,9 @@ position of the largest maximum of ``S_eta``, ``gamma = FWHM(S_eta) - eta``: a d
 ``gamma = 0`` for a delta.  Uncertainty: the change of ``omega`` and ``gamma`` when the resolution is halved, i.e. from
 the measure of the first ``m/2`` steps of the same recursion broadened by ``2 eta`` (the same quadrature accuracy
 ``exp(-2 BROADENING)``): a first-order (Richardson) estimate of the error of the values at ``eta`` against their
-limit ``eta -> 0`` for a line that is not exactly Lorentzian, quadrature error included.
+limit ``eta -> 0`` for a line that is not exactly Lorentzian, quadrature error included.  An estimate, not a
+bound: against twice the steps it was 0.1-2.2 times the change where ``gamma`` exceeds the spacing of the cell's
+modes near ``omega``, and up to 7 times below it where the line is a few discrete modes (docs/dispersion.md).
 
 Disks only: :func:`grainmech.runtime.mechanics.dispersion.bloch_system` builds the 2-D Bloch system
 (3 DOFs per grain).
