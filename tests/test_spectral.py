@@ -250,3 +250,20 @@ def test_the_command_line_prints_strict_json_with_the_lattice_bloch_frequencies_
     bad = subprocess.run(cmd[:-3] + ["--wavevector", "1.2,0"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert bad.returncode != 0
     assert "wave vector (1.2, 0) 1/mm is not on the reciprocal lattice of the cell" in bad.stderr
+
+
+def test_documented_defaults_are_the_code_defaults():
+    import argparse
+
+    from helpers import ROOT
+
+    from grainmech.runtime.cli.dispersion import add_arguments
+
+    doc = (ROOT / "docs" / "dispersion.md").read_text()
+    assert (spf.N_STEPS, spf.BROADENING, spf.LATTICE_TOL, spf.INVARIANT_TOL) == (1000, 4.0, 1e-9, 1e-12)
+    for text in ("`BROADENING = 4`", "`m = N_STEPS = 1000`", "`LATTICE_TOL = 1e-9`", "`beta_j <= 1e-12 |Kt|_1`",
+                 "[--steps 1000]"):
+        assert text in doc, text
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    assert parser.parse_args(["--assembly", "A"]).steps == spf.N_STEPS       # the CLI's default is the module's
