@@ -1,7 +1,7 @@
 """SIGINT and SIGTERM end an ensemble with the shell's status (130, 143), one line and no traceback,
 and leave its store as a rerun expects (the rerun computes what is missing and finishes).
 
-The signals are real: the ensemble runs as ``python -m grainmech run`` in its own session, and the
+The signals are real: the ensemble runs as ``python -m grainmech run`` in a process group of its own, and the
 signal is sent once its members are under way (their "running" markers are in the store), to the
 main process alone and, as a terminal's Ctrl-C does, to the whole process group with its workers.
 """
@@ -43,7 +43,7 @@ def _start(tmp_path: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen([sys.executable, "-m", "grainmech", "run", "ens.toml", "--workers", "2"], cwd=tmp_path,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            process_group=0)   # its own process group, as a shell job
 
 
 def _wait_for_members(tmp_path: Path, p: subprocess.Popen, timeout: float = 120.0) -> None:

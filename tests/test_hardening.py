@@ -189,7 +189,7 @@ def test_assemblies_too_large_are_refused_by_the_plan_and_the_run(tmp_path, asm,
     assert "REFUSED" in sc.format_plan(s, sc.plan(s))
     import grainmech.runtime.scenes.execute as ex
 
-    monkeypatch.setattr(ex, "_build_assembly", lambda a: pytest.fail("built although refused"))
+    monkeypatch.setattr(ex, "build_assembly", lambda a: pytest.fail("built although refused"))
     with pytest.raises(RefusedError):
         sc.run_scene(s)
 

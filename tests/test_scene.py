@@ -358,7 +358,7 @@ def test_invalid_scene_fails_before_any_work_naming_file_and_key(tmp_path, monke
     def boom(*a, **k):
         raise AssertionError("work started before validation finished")
 
-    monkeypatch.setattr(mod, "_build_assembly", boom)
+    monkeypatch.setattr(mod, "build_assembly", boom)
     import grainmech.runtime.scenes.cache as cache
 
     monkeypatch.setattr(cache, "compute_entry", boom)
