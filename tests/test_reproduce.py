@@ -267,7 +267,7 @@ def test_tables_print_mean_and_interval_beside_the_paper_and_findings_judge_the_
     assert len(f) == 1
     # the printed C^m_12 'model results' is a copy of C^M_12 (2.8 GPa against ours ~0.2): outside any scatter
     c = _row(payload, "2", "C^m_12", "288", "model results")
-    assert c["scatter"]["verdict"] == "outside" and "C^m_12 (model results) paper 2.8" in f[0]["text"]
+    assert c["scatter"]["verdict"] == "outside" and any(r[0] == "Table 2 C^m model results" and "C^m_12 2.8 vs" in r[3] for r in f[0]["table"][1])
     # the RVE's C^M_13 is zero by the symmetry of the rotation average in every packing: not judged
     z = _row(payload, "2", "C^M_13", "288", "RVE")["scatter"]
     assert z["zero"] is True and z["verdict"] is None
@@ -335,10 +335,20 @@ def test_scatter_verdicts_on_constructed_values_follow_the_prediction_interval_a
     f = findings.scatter_findings(rep)
     assert len(f) == 1 and f[0]["topic"] == ("Tables 2-4, tridisperse N = 288: differences against the scatter "
                                              "between packings")
-    assert "3 of 4 entries lie within the scatter" in f[0]["text"] and "and 1 outside" in f[0]["text"]
-    assert f"C^M_33 (RVE) paper 7.2, seeds 2.5 +- {pred:.2g} GPa" in f[0]["text"]
-    assert "C^M_11 (RVE) paper" not in f[0]["text"]
-    assert "(1 entry zero in every packing, by symmetry, not judged)" in f[0]["text"]
+    # the headline says the counts; the table the entries outside, per group
+    assert f[0]["text"].startswith("3 of 4 entries lie within the scatter between packings") and \
+        ", 1 outside." in f[0]["text"]
+    header, rows = f[0]["table"]
+    assert header[:3] == ["table, tensor, column", "within", "outside"]
+    outside = " ".join(str(r[3]) for r in rows)
+    assert f"C^M_33 7.2 vs 2.5 +- {pred:.2g} GPa" in outside and "C^M_11" not in outside
+    assert "1 entry is zero in every packing, by symmetry, and not judged." in f[0]["text"]
+    # rendered as a headline, a list and a table, not one paragraph
+    from grainmech.runtime.report.render import finding_lines
+
+    lines = finding_lines(1, f[0])
+    assert lines[0].startswith("1. **Tables 2-4") and lines[1].startswith("   - ")
+    assert any(ln.startswith("   | Table 2 C^M RVE | ") for ln in lines)
 
 
 def test_one_seed_gives_no_verdict_and_the_finding_says_so():

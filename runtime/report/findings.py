@@ -286,25 +286,25 @@ def scatter_findings(rep: Reproduction) -> list[dict]:
         for r in judged:
             g = groups.setdefault((r.table, r.tensor, r.column), [0, 0])
             g[r.scatter["verdict"] == OUTSIDE] += 1
-        counts = "; ".join(f"Table {t} {tensor} {col}: {w} within, {o} outside"
-                           for (t, tensor, col), (w, o) in groups.items())
-        listed = "; ".join(f"{r.component} ({r.column}) paper {r.printed(r.paper):g}, seeds {_pm(r)} {r.paper_unit}"
-                           for r in out)
         zero = sum(bool(r.scatter.get("zero")) for r in rows)
+        # the counts per group and the entries outside as one table (group rows first, then the entries)
+        table = (["table, tensor, column", "within", "outside", "entries outside: paper, seeds' mean +- one packing's "
+                  "95 % range"],
+                 [[f"Table {t} {tensor} {col}", w, o,
+                   "; ".join(f"{r.component} {r.printed(r.paper):g} vs {_pm(r)} {r.paper_unit}" for r in out
+                             if (r.table, r.tensor, r.column) == (t, tensor, col)) or "-"]
+                  for (t, tensor, col), (w, o) in groups.items()])
         f.append({"topic": topic,
-                  "text": (f"Over {n} seeds ({', '.join(map(str, rep.meta.get('seeds', [])))}) the paper's value is "
-                           f"judged against where one packing's value falls (the 95 % prediction interval "
-                           f"mean +- t s sqrt(1 + 1/n), widened by half a unit of the printed digit): "
-                           f"{len(within)} of {len(judged)} entries lie within the scatter between packings, where "
-                           f"the difference can be the randomness of the packings alone, and {len(out)} outside, "
-                           f"where it cannot (at 95 %) and comes from the packings' kind or protocol or from the "
-                           f"method"
-                           + (f" ({zero} {'entry' if zero == 1 else 'entries'} zero in every packing, by symmetry, not judged)"
-                              if zero else "")
-                           + f". {counts}."
-                           + (f" Outside (paper, then the seeds' mean +- one packing's 95 % range): {listed}."
-                              + _why_outside(out) if out else "")),
-                  "rows": [key(r) for r in judged]})
+                  "text": (f"{len(within)} of {len(judged)} entries lie within the scatter between packings "
+                           f"(over {n} seeds, {', '.join(map(str, rep.meta.get('seeds', [])))}), {len(out)} outside. "
+                           "Within, the difference can be the randomness of the packings alone; outside it cannot "
+                           "(at 95 %) and comes from the packings' kind or protocol or from the method. "
+                           "The paper's value is judged against where one packing's value falls: the 95 % prediction "
+                           "interval mean +- t s sqrt(1 + 1/n), widened by half a unit of the printed digit."
+                           + (f" {zero} {'entry is' if zero == 1 else 'entries are'} zero in every packing, by "
+                              "symmetry, and not judged." if zero else "")
+                           + (_why_outside(out) if out else "")),
+                  "table": table, "rows": [key(r) for r in judged]})
     return f
 
 

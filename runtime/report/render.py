@@ -132,10 +132,45 @@ def table_csv(rep: Reproduction, name: str) -> str:
     return buf.getvalue()
 
 
+#: abbreviations after which a full stop does not end a sentence
+_ABBREVIATIONS = ("eq.", "eqs.", "e.g.", "i.e.", "Fig.", "Sec.", "cf.", "vs.", "al.")
+
+
+def sentences(text: str) -> list[str]:
+    """``text`` split into its sentences (a full stop, then a space and a capital letter or a symbol that
+    starts a sentence here: ``K_n``, ``A_``, ``C^M``), never after an abbreviation of :data:`_ABBREVIATIONS`."""
+    import re
+
+    out, start = [], 0
+    for m in re.finditer(r"\.\s+(?=[A-Z(])", text):
+        head = text[start:m.start() + 1]
+        if head.split()[-1] in _ABBREVIATIONS:
+            continue
+        out.append(head.strip())
+        start = m.end()
+    tail = text[start:].strip()
+    return out + ([tail] if tail else [])
+
+
+def finding_lines(k: int, f: dict) -> list[str]:
+    """One finding as a reader takes it in: its headline (topic and first sentence), the rest of its
+    sentences as a list, and its table (``f["table"]``: header and rows) if it has one."""
+    first, *rest = sentences(f["text"]) or [""]
+    lines = [f"{k}. **{f['topic']}.** {first}"]
+    lines += [f"   - {s}" for s in rest]
+    table = f.get("table")
+    if table:
+        header, rows = table
+        lines += ["", "   | " + " | ".join(header) + " |", "   |" + "---|" * len(header)]
+        lines += ["   | " + " | ".join(str(c) for c in row) + " |" for row in rows]
+        lines.append("")
+    return lines
+
+
 def findings_markdown(rep: Reproduction, appendix_findings: list[str] | None = None) -> str:
     lines = ["## Findings: where our results and the paper differ, and why", ""]
     for k, f in enumerate(rep.findings, 1):
-        lines.append(f"{k}. **{f['topic']}.** {f['text']}")
+        lines += finding_lines(k, f)
     if appendix_findings:
         lines += ["", "### The appendix matrices (`grainmech check-appendix`)", ""]
         lines += [f"- {t}" for t in appendix_findings]
