@@ -82,3 +82,13 @@ def test_table_4_orders_the_constants_alike_for_lattices_and_packings():
     for asm in ("A", "288"):
         got = [ln.split("|")[1].strip() for ln in md.splitlines() if ln.startswith("| K_") and f"| {asm} |" in ln]
         assert got == ["K_n^M", "K_s^M", "K_ns^M"], (asm, got)
+
+
+def test_round_off_is_printed_as_zero_with_its_threshold():
+    # assembly A's C^M is isotropic to round-off (a perfect hexagonal lattice): its claim row prints 0 with
+    # the threshold, not 7e-15 GPa; the threshold is 1e-12 of the tensor (written here by hand)
+    from grainmech.runtime.report import claims
+
+    assert claims.ROUND_OFF == 1e-12
+    text = claims.rounded(7.1e-15, 26.5, "GPa"), claims.rounded(0.01, 26.5, "GPa")
+    assert text == ("0 GPa (below 1e-12 of the tensor)", "0.01 GPa")

@@ -25,6 +25,15 @@ def _verdict(paper_ok: bool | None, ours_ok: bool) -> str:
         (bool(paper_ok), bool(ours_ok))]
 
 
+#: a deviation below this fraction of its tensor's largest entry is round-off: printed as 0, with the threshold
+ROUND_OFF = 1e-12
+
+
+def rounded(v: float, scale: float, unit: str) -> str:
+    """``v`` in ``unit``, or "0" (and the threshold) when it is round-off of a tensor of size ``scale``."""
+    return f"0 {unit} (below {ROUND_OFF:g} of the tensor)" if abs(v) <= ROUND_OFF * scale else f"{v:.2g} {unit}"
+
+
 def _claim(where, claim, check, paper, ours, verdict) -> dict:
     return {"where": where, "claim": claim, "check": check, "paper": paper, "ours": ours, "verdict": verdict}
 
@@ -148,7 +157,8 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         "C^M_11 = C^M_22, C^M_33 = (C^M_11 - C^M_12)/2, C^M_13 = C^M_23 = 0",
         "largest deviation in Table 1: " + ", ".join(f"{k} {v:.2f} GPa" for k, v in pdev.items())
         + " (one printed decimal)",
-        "largest deviation: " + ", ".join(f"{k} {v:.1e} GPa" for k, v in dev.items()),
+        "largest deviation: " + ", ".join(f"{k} {rounded(v, np.abs(regular[k].C_M).max(), 'GPa')}"
+                                          for k, v in dev.items()),
         _verdict(max(pdev.values()) <= 0.1, max(dev.values()) < 1e-9))
         | {"note": "C^M only: C^m of B and C is not isotropic (Table 1: C^m_11 = 1.6, C^m_22 = 6.6 GPa for B)."})
 
