@@ -111,3 +111,27 @@ def eigenvalue_roundoff(lam_max: float, *lengths: int) -> float:
     ``exp(-c^2 / 2)``, here with ``c = 4``; not the worst case ``n u``, which for a pencil summed over 1296
     contact rows reaches the errors the checks are there to catch."""
     return sum(2.0 * np.sqrt(n) for n in lengths) * EPS * lam_max
+
+
+def overlapping_texts(fig) -> list[tuple[str, str]]:
+    """Pairs of visible, non-empty text artists of ``fig`` whose extents (from the figure's renderer) overlap:
+    titles, axis labels, annotations, texts and legend texts.  Tick labels are left out: matplotlib's locators
+    and ``tight_layout`` place them, and those outside the view limits keep stale positions without being drawn."""
+    from matplotlib.text import Text
+
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    texts, seen = [], set()
+    ticks = {id(lab) for ax in fig.axes for lab in ax.get_xticklabels() + ax.get_yticklabels()
+             + ax.get_xticklabels(minor=True) + ax.get_yticklabels(minor=True)}
+    for t in fig.findobj(Text):
+        if id(t) in seen or id(t) in ticks or not t.get_visible() or not str(t.get_text()).strip():
+            continue
+        seen.add(id(t))
+        texts.append((str(t.get_text()), t.get_window_extent(renderer)))
+    out = []
+    for i in range(len(texts)):
+        for j in range(i + 1, len(texts)):
+            if texts[i][1].overlaps(texts[j][1]) and texts[i][1].width > 0 and texts[j][1].width > 0:
+                out.append((texts[i][0], texts[j][0]))
+    return out

@@ -142,7 +142,7 @@ def _text(r: dict) -> list[str]:
 
 
 def write_figure(r: dict, path) -> str | None:
-    """Discrete branches as points, the models as lines, one panel per direction; None without matplotlib."""
+    """:func:`dispersion_figure` of ``r`` saved to ``path`` (PNG, atomically); None without matplotlib."""
     try:
         import matplotlib
 
@@ -150,12 +150,24 @@ def write_figure(r: dict, path) -> str | None:
         import matplotlib.pyplot as plt
     except ImportError:
         return None
-    import numpy as np
-
     from grainmech.atomic import atomic_write
 
+    fig = dispersion_figure(r)
+    try:
+        atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
+    finally:
+        plt.close(fig)
+    return str(path)
+
+
+def dispersion_figure(r: dict):
+    """Discrete branches as points, the models as lines (where real), one panel per direction, the legend
+    below the data; a model branch that becomes imaginary or absent is marked and named in the legend."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
     dirs = r["directions"]
-    fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 4.5), squeeze=False)
+    fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 5.2), squeeze=False)
     styles = {"cauchy": "-", "gradient": "--", "micromorphic": ":"}
     for ax, e in zip(axes[0], dirs):
         k = np.array(e["k"])
@@ -163,20 +175,29 @@ def write_figure(r: dict, path) -> str | None:
         for b in range(w.shape[1]):
             ax.plot(k, w[:, b], "o", ms=3, color="k", label="assembly (Bloch)" if b == 0 else None)
         for m, me in e["models"].items():
-            wm = np.array(me["omega"], dtype=float)
+            colour = f"C{list(styles).index(m)}"
+            # a model's branch is drawn only where it is real and positive; where omega^2 < 0 (imaginary
+            # omega: the model is unstable there) or the branch does not exist, nothing is drawn along
+            # omega = 0, and the legend says from which |k| on
+            wm = np.array([[np.nan if x is None else x for x in row] for row in me["omega"]], dtype=float)
+            bad = ~(np.isfinite(wm) & (wm > 0))
             for b in range(wm.shape[1]):
-                ax.plot(k, wm[:, b], styles.get(m, "-"), lw=1.2, color=f"C{list(styles).index(m)}",
+                ax.plot(k, np.where(bad[:, b], np.nan, wm[:, b]), styles.get(m, "-"), lw=1.2, color=colour,
                         label=m if b == 0 else None)
+            gone = bad[1:].any(axis=1)                     # k = 0 itself has omega = 0 on every acoustic branch
+            if gone.any():
+                k0 = k[1:][gone][0]
+                ax.plot([k0], [0.0], "v", color=colour, ms=7, clip_on=False,
+                        label=f"{m}: a branch imaginary or absent from |k| = {k0:.3g}/mm on")
         top = np.nanmax(w) * 1.1
         ax.set_ylim(0, top)
         ax.set_xlabel("|k| [1/mm]")
         ax.set_ylabel("omega [rad/s]")
-        ax.set_title(f"{r['assembly']}, direction {e['angle_deg']:g} deg")
-        ax.legend(fontsize=8)
+        ax.set_title(f"{r['assembly']}\ndirection {e['angle_deg']:g} deg", fontsize=9)
+        # below the axes: a legend inside would cover branches
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     fig.tight_layout()
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
-    plt.close(fig)
-    return str(path)
+    return fig
 
 
 def run(args) -> int:

@@ -81,6 +81,32 @@ def figure_tridisperse(rep: Reproduction):
     return fig
 
 
+#: offsets (points) tried in turn for a label beside its point: right-up, right-down, left-up, left-down, above, below
+_OFFSETS = ((3, 3, "left", "bottom"), (3, -3, "left", "top"), (-3, 3, "right", "bottom"), (-3, -3, "right", "top"),
+            (0, 6, "center", "bottom"), (0, -6, "center", "top"))
+
+
+def place_labels(ax, labels) -> int:
+    """Annotate ``labels`` (``[(xy, text)]``, the most important first) where each fits: inside the axes and
+    clear of every label placed before it, trying the offsets of :data:`_OFFSETS`; a label that fits nowhere
+    is left out (its point stays; the report's findings list every difference).  Returns how many were placed.
+    The extents come from the figure's renderer, so the layout must be final (axes limits set) first."""
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    box = ax.get_window_extent(renderer)
+    placed: list = []
+    for xy, text in labels:
+        for dx, dy, ha, va in _OFFSETS:
+            a = ax.annotate(text, xy, fontsize=6, xytext=(dx, dy), textcoords="offset points", ha=ha, va=va)
+            ext = a.get_window_extent(renderer)
+            inside = (ext.x0 >= box.x0 and ext.x1 <= box.x1 and ext.y0 >= box.y0 and ext.y1 <= box.y1)
+            if inside and not any(ext.overlaps(e) for e in placed):
+                placed.append(ext)
+                break
+            a.remove()
+    return len(placed)
+
+
 def figure_comparison(rep: Reproduction):
     """Paper (x) against ours (y), one panel per tensor, in the paper's units; large differences labelled."""
     plt = _plt()
@@ -90,6 +116,7 @@ def figure_comparison(rep: Reproduction):
     axes[-1].axis("off")
     assemblies = list(dict.fromkeys(r.assembly for r in rep.rows))
     colours = {a: plt.cm.tab10(k % 10) for k, a in enumerate(assemblies)}
+    pending = []
     for ax, (title, (tensors, tables)) in zip(axes, PANELS.items()):
         rows = [r for r in rep.rows if r.tensor in tensors and r.table in tables
                 and r.paper is not None and r.ours is not None]
@@ -102,27 +129,31 @@ def figure_comparison(rep: Reproduction):
             seen.add(lab)
         # label the largest differences; entries at the same point (duplicates such as A_112122 =
         # A_121122) share one label
-        worst = sorted((r for r in rows if key(r) in flagged), key=lambda r: -abs(r.abs_diff))[:MAX_LABELS]
+        # entries Table 1 covers by "otherwise 0.0" are not differences the paper printed: shown, not labelled
+        worst = sorted((r for r in rows if key(r) in flagged and "otherwise 0.0" not in r.note),
+                       key=lambda r: -abs(r.abs_diff))[:MAX_LABELS]
         spots: dict = {}
         for r in worst:
             xy = (r.printed(r.paper), r.printed(r.ours))
             spots.setdefault((round(xy[0], 6), round(xy[1], 6)), (xy, []))[1].append(f"{r.component} {r.assembly}")
-        for xy, names in spots.values():
-            ax.annotate(", ".join(dict.fromkeys(names)), xy, fontsize=6, xytext=(3, 3), textcoords="offset points")
         if rows:
             v = np.array([[r.printed(r.paper), r.printed(r.ours)] for r in rows])
             lo, hi = float(v.min()), float(v.max())
             ax.plot([lo, hi], [lo, hi], "k--", lw=0.8, label="ours = paper", zorder=1)
+        pending.append((ax, [(xy, ", ".join(dict.fromkeys(names))) for xy, names in spots.values()]))
         ax.set_xlabel(f"paper [{unit}]")
         ax.set_ylabel(f"ours [{unit}]")
         ax.set_title(title)
         if rows:
             # below the axes, so that no point hides behind it
             ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False,
-                      title=f"assembly, column (labelled: the {MAX_LABELS} largest differences)", title_fontsize=7)
+                      title=f"assembly, column (labelled: the largest differences, up to {MAX_LABELS}, where "
+                            "a label fits)", title_fontsize=7)
         else:
             ax.text(0.5, 0.5, "no compared values", ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
+    for ax, labels in pending:          # after the layout: the labels are placed where they fit in the final axes
+        place_labels(ax, labels)
     return fig
 
 

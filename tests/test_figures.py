@@ -1,0 +1,78 @@
+"""Figures a reviewer would accept: no two texts overlap (their extents from matplotlib's renderer), labels stay
+inside their axes, and a model branch that turns imaginary is named in the legend instead of drawn along
+omega = 0.  The figures are built from hand-made data, so the expected layout does not come from the code."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+matplotlib = pytest.importorskip("matplotlib")
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from helpers import overlapping_texts  # noqa: E402
+
+
+def _crowded_report():
+    # Table 1 and 3 entries whose paper and ours values sit close together and differ by > 10 %: every one is a
+    # candidate label, and their labels would overlap if all were drawn
+    from grainmech.runtime.report.rows import Reproduction, classify, make_row
+
+    rep = Reproduction()
+    rng = np.random.default_rng(3)
+    comps = [f"C^M_{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3) if i <= j]
+    for a in ("A", "B", "C"):
+        for c in comps:
+            p = float(rng.uniform(10, 12))
+            rep.rows.append(make_row("1", c, a, "unit cell", round(p, 1), p * 1.3, "GPa"))
+    rep.rows.append(make_row("1", "C^m_14", "B", "unit cell", 0.0, 5.0, "GPa",
+                             note="printed as 'otherwise 0.0'"))
+    for n in ("288", "576"):
+        for c in ("A_111111", "A_112112", "A_122122", "A_211211", "A_212212", "A_222222"):
+            p = float(rng.uniform(200, 210))
+            rep.rows.append(make_row("3", c, n, "RVE", round(p, 1), 1e-5 * p * 0.5, "1e-5 kN"))
+    classify(rep.rows)
+    return rep
+
+
+def test_the_comparison_figure_labels_only_what_fits_and_nothing_overlaps():
+    from grainmech.runtime.report.figures import figure_comparison
+
+    fig = figure_comparison(_crowded_report())
+    try:
+        assert overlapping_texts(fig) == []
+        labels = [t for ax in fig.axes for t in ax.texts if "C^" in t.get_text() or "A_" in t.get_text()]
+        assert labels, "the largest differences are labelled"
+        assert not any("C^m_14" in t.get_text() for t in fig.axes[1].texts)   # 'otherwise 0.0': shown, not labelled
+        r = fig.canvas.get_renderer()
+        for t in labels:
+            box, ext = t.axes.get_window_extent(r), t.get_window_extent(r)
+            assert box.x0 <= ext.x0 and ext.x1 <= box.x1 and box.y0 <= ext.y0 and ext.y1 <= box.y1
+    finally:
+        plt.close(fig)
+
+
+def test_an_imaginary_model_branch_is_named_in_the_legend_not_drawn_at_zero():
+    from grainmech.runtime.cli.dispersion import dispersion_figure
+
+    k = np.linspace(0.0, 2.0, 5)
+    omega = np.stack([1000 * k, 2000 * k], axis=1)
+    grad = [[0.0, 0.0], [900.0, 1900.0], [1500.0, 3500.0], [None, 5000.0], [None, 7000.0]]   # imaginary from k = 1.5
+    r = {"assembly": "hand-made", "directions": [{"angle_deg": 0.0, "k": k.tolist(), "omega": omega.tolist(),
+                                                  "models": {"cauchy": {"omega": omega.tolist()},
+                                                             "gradient": {"omega": grad}}}]}
+    fig = dispersion_figure(r)
+    try:
+        ax = fig.axes[0]
+        legend = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert "gradient: a branch imaginary or absent from |k| = 1.5/mm on" in legend
+        assert not any("cauchy:" in t for t in legend)                    # a real model gets no such entry
+        # the imaginary part of the branch is not drawn (no point along omega = 0): the first gradient line
+        first = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"][0]
+        x, y = np.asarray(first.get_xdata(), float), np.asarray(first.get_ydata(), float)
+        assert np.all(np.isnan(y[x >= 1.5])) and np.all(y[(x > 0) & (x < 1.5)] > 0)
+        leg = ax.get_legend().get_window_extent(fig.canvas.get_renderer())
+        assert leg.y1 <= ax.get_window_extent(fig.canvas.get_renderer()).y0    # the legend is below the data
+        assert overlapping_texts(fig) == []
+    finally:
+        plt.close(fig)
