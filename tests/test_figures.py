@@ -76,3 +76,28 @@ def test_an_imaginary_model_branch_is_named_in_the_legend_not_drawn_at_zero():
         assert overlapping_texts(fig) == []
     finally:
         plt.close(fig)
+
+
+def test_a_periodic_contact_is_drawn_as_two_half_segments_meeting_at_the_boundary():
+    # a 3-D crystal of 2x2x2 FCC cells: every contact through a face of the cell crosses it; by hand, the two
+    # halves of a crossing contact have length |l|/2 each and their far ends are one periodic image apart
+    from grainmech.runtime.assembly.lattices import fcc
+    from grainmech.runtime.mechanics.contacts import find_contacts
+    from grainmech.runtime.report.drawing import contact_segments
+
+    asm = fcc(2, 2, 2)
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    cross = np.any(c.shift != 0, axis=1)
+    seg = contact_segments(asm.centres, c)
+    k = int(cross.sum())
+    assert k > 0 and seg.shape == (c.n_contacts + k, 2, 3)
+    halves_a, halves_b = seg[c.n_contacts - k:c.n_contacts], seg[c.n_contacts:]
+    L = np.linalg.norm(c.l[cross], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(halves_a[:, 1] - halves_a[:, 0], axis=1), L / 2, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(halves_b[:, 1] - halves_b[:, 0], axis=1), L / 2, rtol=1e-12)
+    # the two far ends differ by a lattice vector of the cell (the same boundary point seen from both sides)
+    frac = np.linalg.solve(asm.cell, (halves_a[:, 1] - halves_b[:, 1]).T).T
+    np.testing.assert_allclose(frac, np.round(frac), atol=1e-9)
+    # no segment leaves the cell by more than half a contact
+    lo, hi = asm.centres.min(0) - L.max() / 2 - 1e-9, asm.centres.max(0) + L.max() / 2 + 1e-9
+    assert np.all(seg >= lo) and np.all(seg <= hi)

@@ -1,7 +1,7 @@
 """Drawings of assemblies as in Figures 3 and 4 of the paper (``grainmech plot-assembly``, the report's figures).
 
 Disks, the contact network (lines between centres; a contact that crosses the
-cell edge is drawn from each of its grains to the other's periodic image), the
+cell edge is drawn as two half segments, one from each of its grains to the boundary), the
 unit cell outline, and the boundary grains of the ``paper`` boundary mode
 highlighted: the assembly's own boundary set where it has one, else the grains
 with a contact crossing the cell edge (conventions, Section 3.2); their neighbours,
@@ -78,7 +78,7 @@ def plot_assembly(assembly, ax=None, *, contacts=True, boundary=True, rattlers=T
                                         facecolors=_faces(*roles), edgecolors="0.3", linewidths=0.5, zorder=1))
     drawn_contacts = contacts is not False and c.n_contacts > 0
     if drawn_contacts:
-        ax.add_collection(LineCollection(_contact_segments(x, c), colors=COLOURS["contact"], linewidths=0.8,
+        ax.add_collection(LineCollection(contact_segments(x, c), colors=COLOURS["contact"], linewidths=0.8,
                                          zorder=2))
     corners = np.array([[0.0, 0.0], cell[:, 0], cell[:, 0] + cell[:, 1], cell[:, 1]])
     ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor=COLOURS["cell"], linewidth=1.2, linestyle="--",
@@ -127,12 +127,16 @@ def _faces(bnd: np.ndarray, nbr: np.ndarray, rat: np.ndarray) -> np.ndarray:
     return face
 
 
-def _contact_segments(x: np.ndarray, c) -> np.ndarray:
-    """[nc + k, 2, dim] line segments of the contacts: centre of ``a`` to ``a + l``, and for each of the ``k``
-    contacts crossing the cell edge the other half, from ``b`` back to ``a``'s image."""
+def contact_segments(x: np.ndarray, c) -> np.ndarray:
+    """[nc + k, 2, dim] line segments of the contacts: centre of ``a`` to centre of ``b`` (``a + l``) for a
+    contact inside the cell; for each of the ``k`` contacts crossing the cell's boundary two half segments,
+    from ``a`` to ``a + l/2`` and from ``b`` to ``b - l/2``, which meet at the boundary from either side (a
+    whole line would run through the cell, or out of it to an image nobody sees)."""
     cross = np.any(c.shift != 0.0, axis=1)
-    return np.concatenate([np.stack([x[c.a], x[c.a] + c.l], 1),
-                           np.stack([x[c.b[cross]], x[c.b[cross]] - c.l[cross]], 1)])
+    inside = ~cross
+    return np.concatenate([np.stack([x[c.a[inside]], x[c.a[inside]] + c.l[inside]], 1),
+                           np.stack([x[c.a[cross]], x[c.a[cross]] + 0.5 * c.l[cross]], 1),
+                           np.stack([x[c.b[cross]], x[c.b[cross]] - 0.5 * c.l[cross]], 1)])
 
 
 def _annotate(ax, assembly, c, roles, drawn_contacts: bool, title, legend: bool) -> None:
@@ -170,8 +174,8 @@ def plot_assembly_3d(assembly, ax=None, *, contacts=True, boundary=True, rattler
 
     Sphere centres as a scatter, marker area proportional to ``R^2`` (not to the axes' scale), coloured
     as in 2-D (boundary, neighbours, free, rattlers: fewer than 3 contacts, the 3-D rule of the
-    experiments); contacts as lines (a crossing contact drawn from each end towards the other's
-    image); the 12 edges of the periodic cell dashed.
+    experiments); contacts as lines (a contact crossing the cell's boundary as two half segments,
+    one from each end); the 12 edges of the periodic cell dashed.
     """
     import matplotlib
 
@@ -190,7 +194,7 @@ def plot_assembly_3d(assembly, ax=None, *, contacts=True, boundary=True, rattler
     ax.scatter(x[:, 0], x[:, 1], x[:, 2], s=size, c=_faces(*roles), edgecolors="0.3", linewidths=0.3, depthshade=True)
     drawn_contacts = contacts is not False and c.n_contacts > 0
     if drawn_contacts:
-        ax.add_collection3d(Line3DCollection(_contact_segments(x, c), colors=COLOURS["contact"], linewidths=0.5))
+        ax.add_collection3d(Line3DCollection(contact_segments(x, c), colors=COLOURS["contact"], linewidths=0.5))
     corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float) @ cell.T
     edges = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
     ax.add_collection3d(Line3DCollection([corners[[a, b]] for a, b in edges], colors=COLOURS["cell"],
