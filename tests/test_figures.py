@@ -101,3 +101,17 @@ def test_a_periodic_contact_is_drawn_as_two_half_segments_meeting_at_the_boundar
     # no segment leaves the cell by more than half a contact
     lo, hi = asm.centres.min(0) - L.max() / 2 - 1e-9, asm.centres.max(0) + L.max() / 2 + 1e-9
     assert np.all(seg >= lo) and np.all(seg <= hi)
+
+
+def test_a_benchmark_title_fits_its_figure():
+    # the machine line of a benchmark (every BLAS library with its path) is longer than any figure is wide
+    from grainmech.runtime.bench.harness import suptitle
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    try:
+        t = suptitle(fig, "Machine: 2 cores, Intel(R) Xeon(R) Processor; BLAS: " + "openblas 0.3.31 (SkylakeX) " * 12)
+        fig.canvas.draw()
+        ext, box = t.get_window_extent(fig.canvas.get_renderer()), fig.bbox
+        assert box.x0 <= ext.x0 and ext.x1 <= box.x1 and "\n" in t.get_text()
+    finally:
+        plt.close(fig)

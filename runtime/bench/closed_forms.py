@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.runtime import progress
-from grainmech.runtime.bench.harness import machine_line, save_png, timed
+from grainmech.runtime.bench.harness import machine_line, suptitle, save_png, timed
 from grainmech.runtime.bench.reference import max_rel_error, quad_all, quadrature_all, reference_all
 from grainmech.runtime.bench.evaluators import generated_all, lambdified, random_params, write_baseline
 from grainmech.derive import notation
@@ -167,7 +167,7 @@ def plot_closed_forms(res: dict, path: Path, plt) -> Path:
         ax.set_xscale("log"); ax.set_yscale("log"); ax.set_title(label); ax.set_xlabel("max relative error")
     np.atleast_1d(axes)[0].set_ylabel(f"seconds for {res['n_sets']:.0e} sets (4 tensors)")
     np.atleast_1d(axes)[0].legend(fontsize=7)
-    fig.suptitle(machine_line(res) + "   (scipy_quad extrapolated from a subsample)", fontsize=8)
+    suptitle(fig, machine_line(res) + "   (scipy_quad extrapolated from a subsample)")
     out = save_png(fig, path)
     plt.close(fig)
     return out

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.runtime import progress
-from grainmech.runtime.bench.harness import machine_line, run_child, save_png, timed
+from grainmech.runtime.bench.harness import machine_line, suptitle, run_child, save_png, timed
 from grainmech.runtime.bench.reference import SHAPES, independent_integrands, max_rel_error, quad_all
 from grainmech.runtime.bench.evaluators import chunked_generated, generated_all, lambdified, random_params, write_baseline
 from grainmech.derive import notation
@@ -243,7 +243,7 @@ def plot_derive(res: dict, path: Path, plt) -> Path:
     ax[1].set_xticks(range(len(items)), [k for k, _ in items], fontsize=7, rotation=30)
     ax[1].set_yscale("log"); ax[1].set_ylabel("seconds")
     ax[1].set_title(f"C_M, C_m, A_g, A_u for {ev['n_sets']:.0e} parameter sets")
-    fig.suptitle(machine_line(res))
+    suptitle(fig, machine_line(res))
     out = save_png(fig, path)
     plt.close(fig)
     return out

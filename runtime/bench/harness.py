@@ -310,6 +310,15 @@ def _child_main(argv) -> None:
     Path(argv[1]).write_text(json.dumps(_jsonable(res)))
 
 
+def suptitle(fig, text: str, fontsize: float = 8, **kw):
+    """``fig.suptitle(text)`` wrapped to the figure's width (the machine line names every BLAS library and
+    runs past the edge of a figure on one line): about 0.55 em per character at ``fontsize`` points."""
+    import textwrap
+
+    width = max(20, int(fig.get_figwidth() * 72 / (0.55 * fontsize)))
+    return fig.suptitle(textwrap.fill(text, width), fontsize=fontsize, **kw)
+
+
 def machine_line(res: dict) -> str:
     m = res.get("machine", {})
     return f"{m.get('cpu_count')} cores, {m.get('cpu_model', '')}; BLAS: {blas_line(m)}"

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.runtime import progress
-from grainmech.runtime.bench.harness import K_N, K_S, fit_exponent, machine_line, vm_hwm_mb, run_child, save_png
+from grainmech.runtime.bench.harness import K_N, K_S, fit_exponent, machine_line, vm_hwm_mb, run_child, save_png, suptitle
 from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TILED_FROM, TILES, TRI_SIZES, assembly_for, cached_packing
 from grainmech.derive import notation
 
@@ -189,7 +189,7 @@ def plot_identify(res: dict, path: Path, plt) -> Path:
         a.set_xscale("log"); a.set_yscale("log"); a.set_xlabel("grains")
     ax[0].set_ylabel("identify() seconds"); ax[1].set_ylabel("peak RSS of the child process, MB")
     ax[0].legend(fontsize=6)
-    fig.suptitle(machine_line(res), fontsize=8)
+    suptitle(fig, machine_line(res))
     out = save_png(fig, path)
     plt.close(fig)
     return out

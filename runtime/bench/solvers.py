@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from grainmech.runtime import progress
-from grainmech.runtime.bench.harness import K_N, K_S, fit_exponent, machine_line, blas_info, run_child, save_png
+from grainmech.runtime.bench.harness import K_N, K_S, fit_exponent, machine_line, blas_info, run_child, save_png, suptitle
 from grainmech.runtime.bench.assemblies import BENCH_OVERLAP, BENCH_SEED, TRI_SIZES, assembly_for, cached_packing
 from grainmech.derive import notation
 
@@ -224,8 +224,7 @@ def plot_solvers(res: dict, path: Path, plt) -> Path:
     ax[0].set_xscale("log"); ax[0].set_xlabel("grains"); ax[0].set_ylabel("seconds, 15 right-hand sides")
     ax[1].set_xscale("log"); ax[1].set_xlabel("max relative residual")
     ax[0].legend(fontsize=7)
-    fig.suptitle(machine_line(res) + "  (per-case methods above 5e3 grains extrapolated from 1-3 timed cases)",
-                 fontsize=8)
+    suptitle(fig, machine_line(res) + "  (per-case methods above 5e3 grains extrapolated from 1-3 timed cases)")
     out = save_png(fig, path)
     plt.close(fig)
     return out
