@@ -21,7 +21,8 @@ class JamReport:
     n_rattlers_frictionless: int  #: grains with < dim + 1 contacts, removed iteratively
     z: float  #: mean coordination of the load-bearing grains (2 N_c' / N', the < 2 rule)
     z_all: float  #: 2 N_c / N over all grains
-    excess_contacts: int  #: N_c' - dim (N' - 1) for the frictionless (< dim + 1) load-bearing set
+    excess_contacts: int  #: N_c' - dim (N' - 1) for the frictionless (< dim + 1) load-bearing set; 0 when that set
+    #: is empty (no jammed network: the formula would give +dim, which reads as jammed)
     mean_overlap: float  #: <delta / (R_a + R_b)> over contacts
     max_overlap: float
     max_residual: float  #: max |net harmonic force| on a load-bearing grain / mean contact force
@@ -89,7 +90,7 @@ def packing_diagnostics(assembly: Assembly, contacts: Contacts | None = None) ->
         n_rattlers=int(rat.sum()), n_rattlers_frictionless=int(rat3.sum()),
         z=2.0 * int(live.sum()) / n_live if n_live else 0.0,
         z_all=2.0 * c.n_contacts / n,
-        excess_contacts=int(live3.sum()) - dim * (n_live3 - 1),
+        excess_contacts=int(live3.sum()) - dim * (n_live3 - 1) if n_live3 else 0,
         mean_overlap=float(rel.mean()) if rel.size else 0.0,
         max_overlap=float(rel.max()) if rel.size else 0.0,
         max_residual=resid, connected=connected, dim=dim,
