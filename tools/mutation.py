@@ -73,6 +73,52 @@ TARGETS = {
                   "tests/test_dispersion_continuum.py",
                   # the subspace path applies R_0 to complex residuals (every column of a block used)
                   "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
+    # the continua beside the assembly's branches and their validity range (1 % / 5 % cut-offs)
+    "wave_models": (["src/grainmech/runtime/mechanics/wave_models.py"],
+                    ["tests/test_validity_cutoffs.py", "tests/test_dispersion_models.py",
+                     "tests/test_dispersion_method_option.py"]),
+    # the plane-wave part of A (the 15 sums, the design matrix, the fit)
+    "wave_constants": (["src/grainmech/runtime/mechanics/wave_constants.py"],
+                       ["tests/test_dispersion_gradient.py", "tests/test_dispersion_models.py",
+                        "tests/test_validity_cutoffs.py"]),
+    # contacts, fabric, rattlers, spanning rank; the identification driver (2-D and 3-D references)
+    "contacts": (["src/grainmech/runtime/mechanics/contacts.py"],
+                 ["tests/test_contacts.py", "tests/test_experiments.py", "tests/test_identify.py",
+                  "tests/test_reference_3d.py"]),
+    "identify": (["src/grainmech/runtime/mechanics/identify.py"],
+                 ["tests/test_identify.py", "tests/test_identify_3d.py", "tests/test_reference_3d.py"]),
+    # the admissibility bounds of the constants (used by stiffness, inversion and scene validation)
+    "admissibility": (["src/grainmech/runtime/mechanics/admissibility.py"],
+                      ["tests/test_admissibility_bounds.py", "tests/test_stiffness.py", "tests/test_invert.py"]),
+    # 3-D: the harmonics and exact moments on the sphere, the 3-D tensors of eqs. (29)-(31), their inversion
+    "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py"]),
+    "sphere_text": (["src/grainmech/derive/sphere_text.py"], ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py"]),
+    "tensors_3d": (["src/grainmech/derive/tensors_3d.py"], ["tests/test_closed_forms_3d.py"]),
+    "notation": (["src/grainmech/derive/notation.py", "src/grainmech/derive/notation_3d.py"],
+                 ["tests/test_closed_forms.py", "tests/test_closed_forms_3d.py", "tests/test_averaging_3d.py"]),
+    "density": (["src/grainmech/derive/density/parser.py", "src/grainmech/derive/density/reduce.py",
+                 "src/grainmech/derive/density/checks.py", "src/grainmech/derive/density/model.py"],
+                ["tests/test_density.py", "tests/test_fuzz.py"]),
+    "invert_3d": (["src/grainmech/runtime/continuum/invert_3d.py"],
+                  ["tests/test_averaging_3d.py", "tests/test_identify_3d.py"]),
+    # packings: the diagnostics by hand on unbalanced lattices, the protocol and its kernels
+    "packing_diagnostics": (["src/grainmech/runtime/packing/diagnostics.py"],
+                            ["tests/test_packing_diagnostics.py", "tests/test_packing.py", "tests/test_packing_3d.py"]),
+    "packing": (["src/grainmech/runtime/packing/jammed.py", "src/grainmech/runtime/packing/soft.py",
+                 "src/grainmech/runtime/packing/relax.py", "src/grainmech/runtime/packing/sizes.py",
+                 "src/grainmech/runtime/packing/precondition.py"],
+                ["tests/test_packing.py", "tests/test_packing_3d.py", "tests/test_packing_diagnostics.py"]),
+    "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"],
+                        ["tests/test_packing.py", "tests/test_packing_3d.py"]),
+    # ensembles: statistics, the store's keys, the runs (runtime/ensembles/)
+    "stats": (["src/grainmech/runtime/ensembles/stats.py"], ["tests/test_ensemble_stats.py"]),
+    "store": (["src/grainmech/runtime/ensembles/store.py"], ["tests/test_store.py", "tests/test_ensemble.py"]),
+    "ensemble": (["src/grainmech/runtime/ensembles/ensemble.py", "src/grainmech/runtime/ensembles/member.py",
+                  "src/grainmech/runtime/ensembles/cluster.py"],
+                 ["tests/test_ensemble.py", "tests/test_store.py"]),
+    # the report's seed statistics (prediction intervals)
+    "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
+                ["tests/test_reproduce.py"]),
 }
 
 
