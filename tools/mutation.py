@@ -75,12 +75,12 @@ TARGETS = {
                   "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
     # the continua beside the assembly's branches and their validity range (1 % / 5 % cut-offs)
     "wave_models": (["src/grainmech/runtime/mechanics/wave_models.py"],
-                    ["tests/test_validity_cutoffs.py", "tests/test_dispersion_models.py",
-                     "tests/test_dispersion_method_option.py"]),
+                    ["tests/test_validity_cutoffs.py", "tests/test_wave_models_by_hand.py",
+                     "tests/test_dispersion_models.py", "tests/test_dispersion_method_option.py"]),
     # the plane-wave part of A (the 15 sums, the design matrix, the fit)
     "wave_constants": (["src/grainmech/runtime/mechanics/wave_constants.py"],
                        ["tests/test_dispersion_gradient.py", "tests/test_dispersion_models.py",
-                        "tests/test_validity_cutoffs.py"]),
+                        "tests/test_wave_models_by_hand.py"]),
     # contacts, fabric, rattlers, spanning rank; the identification driver (2-D and 3-D references)
     "contacts": (["src/grainmech/runtime/mechanics/contacts.py"],
                  ["tests/test_contacts.py", "tests/test_experiments.py", "tests/test_identify.py",
