@@ -144,24 +144,28 @@ STUDY_KEYS = {"assembly", "units", "rho", "rho_bar", "mean_diameter_mm", "ell2",
 UNITS = {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN", "rho_bar": "kg/m^3", "ell2": "mm^2"}
 
 
-@pytest.fixture(scope="module")
-def study_B():
+CONSTS = dict(k_n=17.5, k_s=8.75, k_ns=2.0, G=0.3)
+D = 0.5                                    # mm: assembly B scaled to d = 0.5, so pi/d and d^2/16 are not 1
+
+
+def study_B(**kw):
+    # not a fixture: mutation testing runs, for a mutant of study(), the tests that call study() themselves
     from grainmech.runtime.assembly import paper_assembly
     from grainmech.runtime.mechanics.wave_models import study
 
-    asm = paper_assembly("B")
-    consts = dict(k_n=17.5, k_s=8.75, k_ns=2.0, G=0.3)
-    out = study(asm, **consts, n_k=24, n_branches=5, directions_deg=(0.0, 60.0), A_from="periodic",
-                micro_from="periodic", tolerances=(0.01, 0.05, 0.2))
-    return asm, consts, out, study(asm, k_n=17.5, k_s=8.75)
+    asm = paper_assembly("B", diameter=D)
+    return asm, study(asm, **kw)
 
 
-def test_study_reports_its_fields_units_and_sampling(study_B):
-    asm, _, out, default = study_B
+def test_study_reports_its_fields_units_and_sampling():
+    asm, out = study_B(**CONSTS, n_k=24, n_branches=5, directions_deg=(0.0, 60.0), A_from="periodic",
+                       micro_from="periodic", tolerances=(0.01, 0.05, 0.2))
+    _, default = study_B(k_n=17.5, k_s=8.75)
     for r in (out, default):
         assert set(r) == STUDY_KEYS and r["units"] == UNITS and r["assembly"] == asm.name
-        assert r["mean_diameter_mm"] == 1.0                          # 7 disks of radius 0.5, none a rattler
-        assert r["k_max"] == math.pi                                 # pi / d
+        assert r["mean_diameter_mm"] == D                            # 7 disks of radius D/2, none a rattler
+        assert r["k_max"] == math.pi / D
+        assert r["ell2"] == pytest.approx(D**2 / 16, rel=1e-12)      # d^2 / 16 for monodisperse disks
         # the continuum's density: the grains' mass over the cell volume, rho times the packing fraction
         assert r["rho_bar"] == pytest.approx(2650.0 * asm.packing_fraction, rel=1e-12) and r["rho"] == 2650.0
         assert r["long_wave"]["angles_deg"] == pytest.approx([2.5 * i for i in range(72)], abs=1e-12)
@@ -173,7 +177,7 @@ def test_study_reports_its_fields_units_and_sampling(study_B):
     assert [e["angle_deg"] for e in default["directions"]] == [0.0, 90.0]
     for e in default["directions"]:
         assert set(e) == {"angle_deg", "method", "k", "omega", "labels", "shares", "models"}
-        assert e["k"] == pytest.approx(np.linspace(0.0, math.pi, 32), abs=1e-12)
+        assert e["k"] == pytest.approx(np.linspace(0.0, math.pi / D, 32), abs=1e-12)
         assert np.shape(e["omega"]) == (32, 6) and len(e["labels"]) == 6 and np.shape(e["shares"])[0] == 32
         assert set(e["models"]) == {"cauchy", "gradient", "micromorphic"}
         for m in e["models"].values():
@@ -182,42 +186,91 @@ def test_study_reports_its_fields_units_and_sampling(study_B):
         assert np.shape(e["omega"]) == (24, 5) and [v["tol"] for v in e["models"]["cauchy"]["validity"]] == [0.01, 0.05, 0.2]
 
 
-def test_study_uses_every_constant_and_the_identified_tensors(study_B):
+def christoffel_omega(C_M, kv, rho_bar):
+    """The two Cauchy branches of C^M [3, 3] at wave vectors kv [m, 2], the 2x2 eigenvalues written out."""
+    c11, c12, c13, c22, c23, c33 = C_M[0, 0], C_M[0, 1], C_M[0, 2], C_M[1, 1], C_M[1, 2], C_M[2, 2]
+    k1, k2 = kv[:, 0], kv[:, 1]
+    g11 = c11 * k1**2 + 2 * c13 * k1 * k2 + c33 * k2**2
+    g22 = c33 * k1**2 + 2 * c23 * k1 * k2 + c22 * k2**2
+    g12 = c13 * k1**2 + (c12 + c33) * k1 * k2 + c23 * k2**2
+    tr, det = g11 + g22, g11 * g22 - g12**2
+    root = np.sqrt(np.maximum(tr**2 / 4 - det, 0.0))
+    return np.sqrt(np.stack([tr / 2 - root, tr / 2 + root], axis=1) * 1e15 / rho_bar)
+
+
+def wavevectors(e):
+    t = math.radians(e["angle_deg"])
+    return np.asarray(e["k"])[:, None] * [math.cos(t), math.sin(t)]
+
+
+@pytest.mark.parametrize("consts", [CONSTS, dict(k_n=17.5, k_s=8.75)], ids=["K_ns and G", "defaults"])
+def test_study_cauchy_is_the_periodic_C_M_and_the_discrete_limit(consts):
     from grainmech.runtime.mechanics.identify import identify
 
-    asm, consts, out, _ = study_B
-    rho_bar = out["rho_bar"]
-    C_M = identify(asm, bc="periodic", tensors=("C_M",), **consts).C_M
-    per = identify(asm, bc="periodic", tensors=("C_m", "A"), **consts)
-    ell2 = out["ell2"]
-    assert ell2 == pytest.approx(1.0 / 16, rel=1e-12)               # d^2 / 16 for monodisperse disks
+    asm, out = study_B(**consts, n_k=96, directions_deg=(0.0, 60.0), models=("cauchy",))
+    C_M = identify(asm, bc="periodic", tensors=("C_M",), **consts).C_M      # K_ns = G = 0 unless given
     for e in out["directions"]:
-        kv = np.asarray(e["k"])[:, None] * [math.cos(math.radians(e["angle_deg"])), math.sin(math.radians(e["angle_deg"]))]
         wd = np.asarray(e["omega"])
-        # the Cauchy branches are the Christoffel solution of the periodic C^M with K_ns and G (solved by hand)
-        c11, c12, c13, c22, c23, c33 = C_M[0, 0], C_M[0, 1], C_M[0, 2], C_M[1, 1], C_M[1, 2], C_M[2, 2]
-        k1, k2 = kv[:, 0], kv[:, 1]
-        g11 = c11 * k1**2 + 2 * c13 * k1 * k2 + c33 * k2**2
-        g22 = c33 * k1**2 + 2 * c23 * k1 * k2 + c22 * k2**2
-        g12 = c13 * k1**2 + (c12 + c33) * k1 * k2 + c23 * k2**2
-        tr, det = g11 + g22, g11 * g22 - g12**2
-        root = np.sqrt(np.maximum(tr**2 / 4 - det, 0.0))
-        w_hand = np.sqrt(np.stack([tr / 2 - root, tr / 2 + root], axis=1) * 1e15 / rho_bar)
         wc = np.asarray(e["models"]["cauchy"]["omega"], dtype=float)
+        w_hand = christoffel_omega(C_M, wavevectors(e), out["rho_bar"])
         np.testing.assert_allclose(wc, w_hand, rtol=1e-9, atol=1e-9 * w_hand.max())   # cancellation in tr^2/4 - det
-        # ... and the discrete branches tend to them (the exact k -> 0 limit: error O(k^2), a quarter per halving),
+        # the discrete branches tend to them (the exact k -> 0 limit: error O(k^2), a quarter per halving),
         # which holds only if the discrete model carries the same K_ns and G
         rel = np.abs(wc[1:3] - wd[1:3, :2]) / wd[1:3, :2]
         assert rel.max() < 1e-2
         np.testing.assert_allclose(rel[1] / rel[0], 4.0, rtol=0.1)
-        # the gradient and micromorphic models get identify's periodic A and C^m (A_from = micro_from = 'periodic')
-        wg = model_omega("gradient", {"C_M": C_M, "A": per.A}, kv, rho_bar)
-        np.testing.assert_array_equal(np.asarray(e["models"]["gradient"]["omega"], dtype=float), wg)
-        micro = {"C_M": C_M, "C_m": per.C_m, "A": per.A, "ell2": ell2}
-        wm = model_omega("micromorphic", micro, kv, rho_bar)
-        np.testing.assert_array_equal(np.asarray(e["models"]["micromorphic"]["omega"], dtype=float), wm)
-        # validity is judged on the micromorphic model's acoustic pair, not on its two lowest branches
-        kmag = np.asarray(e["k"])
-        pair = model_omega("micromorphic", micro, kv, rho_bar, acoustic_only=True)
-        want = [validity(kmag, wd, pair, t, 1.0).to_dict() for t in (0.01, 0.05, 0.2)]
-        assert e["models"]["micromorphic"]["validity"] == want
+
+
+@pytest.mark.parametrize("A_from,micro_from,models", [
+    ("periodic", "periodic", ("cauchy", "gradient", "micromorphic")),
+    ("periodic", "paper", ("gradient",)),
+    ("paper", "paper", ("gradient",)),
+    ("longwave", "periodic", ("micromorphic",)),
+])
+def test_study_passes_the_identified_tensors_it_names(A_from, micro_from, models):
+    # the gradient model gets identify's A of the A_from mode, the micromorphic one C^m and A of micro_from
+    # (identify's tensors are checked against the independent references; model_omega by hand above)
+    from grainmech.runtime.mechanics.identify import identify
+
+    asm, out = study_B(**CONSTS, n_k=12, directions_deg=(60.0,), A_from=A_from, micro_from=micro_from,
+                       models=models, tolerances=(0.01, 0.05, 0.2))
+    C_M = identify(asm, bc="periodic", tensors=("C_M",), **CONSTS).C_M
+    e = out["directions"][0]
+    kv, wd, kmag = wavevectors(e), np.asarray(e["omega"]), np.asarray(e["k"])
+    assert set(e["models"]) == set(models)
+    if "gradient" in models:
+        A = identify(asm, bc=A_from, tensors=("A",), **CONSTS).A
+        np.testing.assert_array_equal(np.asarray(e["models"]["gradient"]["omega"], dtype=float),
+                                      model_omega("gradient", {"C_M": C_M, "A": A}, kv, out["rho_bar"]))
+    if "micromorphic" in models:
+        per = identify(asm, bc=micro_from, tensors=("C_m", "A"), **CONSTS)
+        micro = {"C_M": C_M, "C_m": per.C_m, "A": per.A, "ell2": out["ell2"]}
+        np.testing.assert_array_equal(np.asarray(e["models"]["micromorphic"]["omega"], dtype=float),
+                                      model_omega("micromorphic", micro, kv, out["rho_bar"]))
+        # validity is judged on the acoustic pair, not on the two lowest branches (which differ here)
+        pair = model_omega("micromorphic", micro, kv, out["rho_bar"], acoustic_only=True)
+        np.testing.assert_equal(e["models"]["micromorphic"]["validity"],       # NaN (no valid range) equal to NaN
+                                [validity(kmag, wd, pair, t, D).to_dict() for t in (0.01, 0.05, 0.2)])
+
+
+def test_study_refusals_name_the_choices():
+    from grainmech.runtime.assembly import paper_assembly
+    from grainmech.runtime.mechanics.wave_models import study
+
+    asm = paper_assembly("B")
+    for kw, text in ((dict(models=("cauchy", "cosserat")),
+                      "unknown model 'cosserat'; expected some of cauchy, gradient, micromorphic"),
+                     (dict(A_from="affine"), "unknown A source 'affine'; expected one of longwave, paper, periodic"),
+                     (dict(micro_from="affine"), "the micromorphic model needs C^m, which the long waves do not "
+                                                 "identify; micro_from must be one of paper, periodic, got 'affine'")):
+        with pytest.raises(ValueError) as err:
+            study(asm, k_n=17.5, k_s=8.75, **kw)
+        assert err.value.args[0] == text
+
+
+def test_acoustic_pair_of_a_single_wavevector():
+    # one wave vector [2] (no batch axis): the same pair as in a batch of one
+    consts, _ = _micro()
+    one = model_omega("micromorphic", consts, np.array([1.5, 0.0]), RHO, acoustic_only=True)
+    assert one.shape == (2,)
+    np.testing.assert_allclose(one, [hand(C33, 1.5), hand(C11, 1.5)], rtol=REL)
