@@ -148,12 +148,12 @@ CONSTS = dict(k_n=17.5, k_s=8.75, k_ns=2.0, G=0.3)
 D = 0.5                                    # mm: assembly B scaled to d = 0.5, so pi/d and d^2/16 are not 1
 
 
-def study_B(**kw):
+def study_B(diameter=D, **kw):
     # not a fixture: mutation testing runs, for a mutant of study(), the tests that call study() themselves
     from grainmech.runtime.assembly import paper_assembly
     from grainmech.runtime.mechanics.wave_models import study
 
-    asm = paper_assembly("B", diameter=D)
+    asm = paper_assembly("B", diameter=diameter)
     return asm, study(asm, **kw)
 
 
@@ -232,7 +232,9 @@ def test_study_passes_the_identified_tensors_it_names(A_from, micro_from, models
     # (identify's tensors are checked against the independent references; model_omega by hand above)
     from grainmech.runtime.mechanics.identify import identify
 
-    asm, out = study_B(**CONSTS, n_k=12, directions_deg=(60.0,), A_from=A_from, micro_from=micro_from,
+    # d = 1 mm, 24 wave vectors: there the micromorphic model's two lowest branches at 60 deg are valid to
+    # 0.14 / 0.41 / 0.68 per mm at 1 / 5 / 20 %, its acoustic pair to none / 0.55 / 0.82 (measured)
+    asm, out = study_B(1.0, **CONSTS, n_k=24, directions_deg=(60.0,), A_from=A_from, micro_from=micro_from,
                        models=models, tolerances=(0.01, 0.05, 0.2))
     C_M = identify(asm, bc="periodic", tensors=("C_M",), **CONSTS).C_M
     e = out["directions"][0]
@@ -250,7 +252,10 @@ def test_study_passes_the_identified_tensors_it_names(A_from, micro_from, models
         # validity is judged on the acoustic pair, not on the two lowest branches (which differ here)
         pair = model_omega("micromorphic", micro, kv, out["rho_bar"], acoustic_only=True)
         np.testing.assert_equal(e["models"]["micromorphic"]["validity"],       # NaN (no valid range) equal to NaN
-                                [validity(kmag, wd, pair, t, D).to_dict() for t in (0.01, 0.05, 0.2)])
+                                [validity(kmag, wd, pair, t, 1.0).to_dict() for t in (0.01, 0.05, 0.2)])
+        lowest = np.asarray(e["models"]["micromorphic"]["omega"], dtype=float)[:, :2]
+        if micro_from == "periodic":
+            assert validity(kmag, wd, lowest, 0.05, 1.0).k != validity(kmag, wd, pair, 0.05, 1.0).k
 
 
 def test_study_refusals_name_the_choices():
