@@ -102,8 +102,8 @@ TARGETS = {
     "invert_3d": (["src/grainmech/runtime/continuum/invert_3d.py"],
                   ["tests/test_averaging_3d.py", "tests/test_identify_3d.py"]),
     # packings: the diagnostics by hand on unbalanced lattices, the protocol and its kernels
-    "packing_diagnostics": (["src/grainmech/runtime/packing/diagnostics.py"],
-                            ["tests/test_packing_diagnostics.py", "tests/test_packing.py", "tests/test_packing_3d.py"]),
+    # (test_packing.py and test_packing_3d.py reach the diagnostics through packings of 10-90 s a test)
+    "packing_diagnostics": (["src/grainmech/runtime/packing/diagnostics.py"], ["tests/test_packing_diagnostics.py"]),
     "packing": (["src/grainmech/runtime/packing/jammed.py", "src/grainmech/runtime/packing/soft.py",
                  "src/grainmech/runtime/packing/relax.py", "src/grainmech/runtime/packing/sizes.py",
                  "src/grainmech/runtime/packing/precondition.py"],
