@@ -79,8 +79,8 @@ TARGETS = {
                      "tests/test_dispersion_models.py", "tests/test_dispersion_method_option.py"]),
     # the plane-wave part of A (the 15 sums, the design matrix, the fit)
     "wave_constants": (["src/grainmech/runtime/mechanics/wave_constants.py"],
-                       ["tests/test_dispersion_gradient.py", "tests/test_dispersion_models.py",
-                        "tests/test_wave_models_by_hand.py"]),
+                       ["tests/test_plane_wave_fit_by_hand.py", "tests/test_dispersion_gradient.py",
+                        "tests/test_dispersion_models.py", "tests/test_wave_models_by_hand.py"]),
     # contacts, fabric, rattlers, spanning rank; the identification driver (2-D and 3-D references)
     "contacts": (["src/grainmech/runtime/mechanics/contacts.py"],
                  ["tests/test_contacts.py", "tests/test_experiments.py", "tests/test_identify.py",

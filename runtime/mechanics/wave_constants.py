@@ -138,7 +138,10 @@ def fit_plane_wave_part(christoffel: np.ndarray, d: np.ndarray, angles: np.ndarr
     X = design_matrix(christoffel, n)
     y = np.concatenate([d[:, 0], d[:, 1]])
     scale = np.linalg.norm(X, axis=0)
-    scale[scale == 0] = 1.0
+    # a column at rounding level (a monomial that vanishes at every sampled direction but for round-off, as
+    # n1^3 n2 at 0 and pi/2, where cos(pi/2) = 6e-17) is a zero column: scaled to unit norm it would be
+    # 'determined' by the round-off (values of 1e45 kN measured)
+    scale[scale <= RANK_TOL * scale.max()] = 1.0
     U, s, Vt = np.linalg.svd(X / scale, full_matrices=True)
     rank = int(np.sum(s > RANK_TOL * s[0]))
     coef = Vt[:rank].T @ ((U[:, :rank].T @ y) / s[:rank])
