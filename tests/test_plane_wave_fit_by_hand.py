@@ -96,3 +96,10 @@ def test_generic_christoffel_field_determines_all_fifteen():
     # the module's design matrix is the one written here
     np.testing.assert_allclose(wc.design_matrix(chris, np.stack([np.cos(angles), np.sin(angles)], axis=1)), X,
                                rtol=0, atol=1e-14)
+
+
+def test_integer_inputs_are_kept_as_floats():
+    # angles (radians) and d (kN) are stored as given, in float: integer input is read as the same numbers
+    fit = wc.fit_plane_wave_part(np.array([np.diag([C11, C33])] * 2), np.array([[1, 2], [3, 4]]), np.array([0, 3]))
+    assert fit.angles.dtype == float and fit.d.dtype == float
+    assert fit.angles.tolist() == [0.0, 3.0] and fit.d.tolist() == [[1.0, 2.0], [3.0, 4.0]]
