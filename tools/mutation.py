@@ -30,10 +30,12 @@ TARGETS = {
     "average": (["src/grainmech/derive/average.py"], ["tests/test_average_tensors.py"]),
     "tensors": (["src/grainmech/derive/tensors.py"], ["tests/test_average_tensors.py"]),
     "stiffness": (["src/grainmech/runtime/mechanics/stiffness.py"],
-                  ["tests/test_stiffness.py", "tests/test_stiffness_3d.py", "tests/test_experiments.py"]),
+                  ["tests/test_stiffness.py", "tests/test_stiffness_3d.py", "tests/test_experiments.py",
+                   "tests/test_reference_3d.py"]),
     # the 3-D experiments through test_identify_3d (test_identify_packing_3d jams a packing: 20 s a run)
     "experiments": (["src/grainmech/runtime/mechanics/experiments.py"],
-                    ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py"]),
+                    ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py",
+                     "tests/test_reference_3d.py"]),
     # the VRH driver (both dimensions) and the planar rotation group it averages over
     "averaging": (["src/grainmech/runtime/continuum/averaging.py", "src/grainmech/runtime/continuum/so2.py"],
                   ["tests/test_averaging.py", "tests/test_averaging_3d.py"]),
@@ -41,7 +43,8 @@ TARGETS = {
     "so3": (["src/grainmech/runtime/continuum/so3.py"], ["tests/test_averaging_3d.py"]),
     # the imposed deformations of eqs. (3)-(5) (the theta sign of eq. 5) and the CG backend
     "loads": (["src/grainmech/runtime/mechanics/loads.py"],
-              ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py"]),
+              ["tests/test_experiments.py", "tests/test_identify.py", "tests/test_identify_3d.py",
+               "tests/test_reference_3d.py"]),
     # without the 12 s test of the two-level preconditioner on 1303 spheres (each surviving mutant would run it;
     # TwoLevel is checked against its dense formula, its use through Factor and identify by the other tests)
     "cg": (["src/grainmech/runtime/mechanics/cg.py"],
