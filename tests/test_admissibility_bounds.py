@@ -146,3 +146,16 @@ def test_3d_inversion_flags_the_strict_normal_bound(name):
     for v, flagged in ((0.0, True), (-0.0, True), (TINY, False), (-TINY, True), (math.nan, False)):
         got = invert_3d.inadmissible_3d({name: v})
         assert got == ([f"{name} = {v:.6g} breaks K_n > 0"] if flagged else []), (name, v)
+
+
+def test_an_infinite_stiffness_against_a_zero_one_is_judged_without_a_warning():
+    # sqrt(inf) sqrt(0) = inf 0 is NaN: |K_ns| > NaN is False, so K_ns = 0 passes (as it must: 0 <= anything),
+    # and the NaN is no floating-point warning (contact_stiffness refuses the infinity itself, as not finite)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert adm.violations(math.inf, 0.0, 0.0, 0.0) == []
+        assert adm.violations(0.0, math.inf, 0.0, 0.0) == [RULE["k_n"]]
+    with pytest.raises(ValueError, match="must be finite"):
+        contact_stiffness(1, math.inf, 0.0)
