@@ -60,9 +60,10 @@ def test_balanced_lattice(dim):
     assert rep.connected and rep.dim == dim
 
 
-@pytest.mark.parametrize("dim", [2, 3])
-def test_one_grain_displaced(dim):
-    # Grain g at the centre moved by s along x.  Its contact ahead: overlap o + s; behind: o - s; each of the
+@pytest.mark.parametrize("dim,axis", [(2, 0), (2, 1), (3, 0), (3, 2)])
+def test_one_grain_displaced(dim, axis):
+    # Grain g at the centre moved by s along the axis (x below; every force of the displaced grain and its
+    # neighbours along the axis, so the largest force has a z component in 3-D when the axis is z).  Its contact ahead: overlap o + s; behind: o - s; each of the
     # 2 (dim - 1) transverse neighbours at distance sqrt(1 + s^2): overlap t = 1 + o - sqrt(1 + s^2), its force
     # on g of x-component t s / sqrt(1 + s^2).  Net force on g: (o - s) - (o + s) + 2 (dim - 1) t s / sqrt(1 + s^2);
     # the neighbours ahead and behind get s each, the transverse ones t s / sqrt(1 + s^2) in x and t / sqrt(1 + s^2)
@@ -70,7 +71,7 @@ def test_one_grain_displaced(dim):
     n, s = 3, 1e-3
     g = site(n, *([1] * dim))
     move = np.zeros(dim)
-    move[0] = s
+    move[axis] = s
     rep = packing_diagnostics(lattice(n, dim, move=(g, move)))
     N, nc = n**dim, dim * n**dim
     h = math.sqrt(1 + s * s)
@@ -171,8 +172,48 @@ def test_two_separate_chains_are_not_connected_and_a_chain_has_no_frictionless_b
 
 
 def test_no_load_bearing_grain():
-    # two disks far apart: no contact, both rattle; residual infinite (no force to compare with), not connected
+    # two disks far apart: no contact, both rattle; residual infinite (no force to compare with), not connected,
+    # and no warning on the way (no mean of an empty set is taken)
+    import warnings
+
     asm = Assembly(centres=np.array([[0.5, 0.5], [2.0, 2.0]]), radii=np.full(2, 0.3), cell=4.0 * np.eye(2))
-    rep = packing_diagnostics(asm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rep = packing_diagnostics(asm)
     assert (rep.n_contacts, rep.n_rattlers, rep.z, rep.z_all, rep.mean_overlap, rep.max_overlap) == (0, 2, 0.0, 0.0, 0.0, 0.0)
-    assert rep.max_residual == math.inf and not rep.connected and rep.excess_contacts == 0
+    assert rep.max_residual == math.inf and rep.connected is False and rep.excess_contacts == 0
+    # one pair touching (1 contact each): both rattle under either rule, the same report
+    pair = Assembly(centres=np.array([[0.5, 0.5], [1.1, 0.5]]), radii=np.full(2, 0.3), cell=4.0 * np.eye(2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rep = packing_diagnostics(pair)
+    assert (rep.n_contacts, rep.n_rattlers, rep.max_residual, rep.connected) == (1, 2, math.inf, False)
+
+
+def test_touching_lattice_has_no_force_to_compare_with():
+    # spacing 1 and radius 0.5 exactly: every contact touches (overlap 0, exactly: 2 R - 1 = 0), no force at all;
+    # the residual relative to a mean force of 0 is infinite, not 0/0
+    n = 3
+    x = np.array(np.meshgrid(np.arange(n) + 0.5, np.arange(n) + 0.5, indexing="ij")).reshape(2, -1).T
+    rep = packing_diagnostics(Assembly(centres=x, radii=np.full(n * n, 0.5), cell=float(n) * np.eye(2)))
+    assert (rep.n_contacts, rep.mean_overlap, rep.max_overlap, rep.max_residual) == (18, 0.0, 0.0, math.inf)
+
+
+def test_given_contacts_are_the_ones_judged_and_to_dict():
+    # the balanced 3x3 lattice judged with one of its contacts left out of the list passed: its two grains
+    # each miss the force o of that contact, so the residual is o / o = 1 and there are 17 contacts
+    from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
+
+    asm = lattice(3, 2)
+    c = find_contacts(asm.centres, asm.radii, asm.cell)
+    keep = np.arange(c.n_contacts) != 0
+    sub = Contacts(a=c.a[keep], b=c.b[keep], shift=c.shift[keep], l=c.l[keep])
+    rep = packing_diagnostics(asm, contacts=sub)
+    assert rep.n_contacts == 17 and rep.max_residual == pytest.approx(1.0, rel=REL)
+    d = rep.to_dict()
+    assert d == {"n_grains": 9, "phi": rep.phi, "n_contacts": 17, "n_rattlers": 0, "n_rattlers_frictionless": 0,
+                 "z": 2 * 17 / 9, "z_all": 2 * 17 / 9, "excess_contacts": 17 - 2 * 8, "mean_overlap": rep.mean_overlap,
+                 "max_overlap": rep.max_overlap, "max_residual": rep.max_residual, "connected": True, "dim": 2,
+                 "z_frictionless": 2 * 17 / 9}
+    assert rep.phi == pytest.approx(9 * math.pi * R**2 / 9, rel=REL)
+    assert rep.mean_overlap == pytest.approx(O / (2 * R), rel=REL)
