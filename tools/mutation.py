@@ -103,7 +103,8 @@ TARGETS = {
                  "src/grainmech/derive/density/checks.py", "src/grainmech/derive/density/model.py"],
                 ["tests/test_density.py", "tests/test_fuzz.py"]),
     "invert_3d": (["src/grainmech/runtime/continuum/invert_3d.py"],
-                  ["tests/test_averaging_3d.py", "tests/test_identify_3d.py", "tests/test_admissibility_bounds.py"]),
+                  ["tests/test_fabric_3d_by_hand.py", "tests/test_averaging_3d.py", "tests/test_identify_3d.py",
+                   "tests/test_admissibility_bounds.py"]),
     # packings: the diagnostics by hand on unbalanced lattices, the protocol and its kernels
     # (test_packing.py and test_packing_3d.py reach the diagnostics through packings of 10-90 s a test)
     "packing_diagnostics": (["src/grainmech/runtime/packing/diagnostics.py"], ["tests/test_packing_diagnostics.py"]),
