@@ -85,11 +85,12 @@ def test_isotropic_closed_forms_against_quadrature(coeffs):
         np.testing.assert_allclose(numeric(got, extra), want, rtol=0, atol=1e-12 * np.abs(want).max())
 
 
-def test_anisotropic_closed_forms_against_quadrature():
-    # a2_0 = 1/10 given, every other coefficient missing (= 0)
-    a = sp.Rational(1, 10)
+@pytest.mark.parametrize("a", [sp.Rational(1, 10), sp.Integer(1)])
+def test_anisotropic_closed_forms_against_quadrature(a):
+    # a2_0 given, every other coefficient missing (= 0); the tensors are linear in it, so a = 1 (not a
+    # density: xi < 0 near the equator) is as good a check as 1/10
     cf = T3.closed_forms({T3.sphere.COEFF_SYMBOLS[T3.sphere.COEFF_NAMES.index("a2_0")]: a})
-    C, Ag, Au = reference(0.1)
+    C, Ag, Au = reference(float(a))
     C0, _, _ = reference(0.0)
     assert np.abs(C - C0).max() > 1e-3 * np.abs(C).max()           # the coefficient matters
     for got, want in ((cf.C_tensor, C), (cf.A_g_tensor, Ag), (cf.A_u_tensor, Au)):
