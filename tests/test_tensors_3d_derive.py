@@ -95,3 +95,20 @@ def test_anisotropic_closed_forms_against_quadrature(a):
     assert np.abs(C - C0).max() > 1e-3 * np.abs(C).max()           # the coefficient matters
     for got, want in ((cf.C_tensor, C), (cf.A_g_tensor, Ag), (cf.A_u_tensor, Au)):
         np.testing.assert_allclose(numeric(got), want, rtol=0, atol=1e-12 * np.abs(want).max())
+
+
+def test_sphere_average_and_isotropic_density_by_hand():
+    # <n1^a n2^b n3^c> = (a-1)!!(b-1)!!(c-1)!!/(a+b+c+1)!! (conventions): <n1^2> = 1/3, <n1^2 n2^2> = 1/15,
+    # <n3^4> = 3/15; with xi = (1 + a2_0 Y_20)/(4 pi), <n3^2> = 1/3 + a2_0 sqrt 5 <x^2 (3x^2 - 1)/2> =
+    # 1/3 + a2_0 sqrt 5 (3/5 - 1/3)/2 = 1/3 + 2 sqrt 5 a2_0 / 15
+    S = T3.sphere
+    n1, n2, n3 = S.N_VEC
+    c = sp.Symbol("c")
+    assert S.average(n1**2 + 3 * n1**2 * n2**2, ()) == sp.Rational(8, 15)
+    assert S.average(c * n3**4, ()) == c / 5
+    assert S.average(sp.Integer(0), ()) == 0 and S.average(sp.Integer(0)) == 0
+    assert S.average(sp.Integer(1)) == 1                       # normalised whatever the coefficients
+    a20 = S.COEFF_SYMBOLS[S.COEFF_NAMES.index("a2_0")]
+    assert sp.simplify(S.average(n3**2) - (sp.Rational(1, 3) + 2 * sp.sqrt(5) * a20 / 15)) == 0
+    iso = S.isotropic()
+    assert (iso.coeffs, iso.source, iso.kind) == ({}, "1/(4*pi)", "isotropic")

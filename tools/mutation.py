@@ -94,7 +94,7 @@ TARGETS = {
     "admissibility": (["src/grainmech/runtime/mechanics/admissibility.py"],
                       ["tests/test_admissibility_bounds.py", "tests/test_stiffness.py", "tests/test_invert.py"]),
     # 3-D: the harmonics and exact moments on the sphere, the 3-D tensors of eqs. (29)-(31), their inversion
-    "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py"]),
+    "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py", "tests/test_tensors_3d_derive.py"]),
     "sphere_text": (["src/grainmech/derive/sphere_text.py"], ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py"]),
     "tensors_3d": (["src/grainmech/derive/tensors_3d.py"], ["tests/test_tensors_3d_derive.py", "tests/test_closed_forms_3d.py"]),
     "notation": (["src/grainmech/derive/notation.py", "src/grainmech/derive/notation_3d.py"],
