@@ -6,7 +6,7 @@ The rules (eqs. 19, 33; runtime/mechanics/admissibility.py): ``K_n > 0``, ``K_s 
 and -0.0 and accepts the smallest subnormal; the inclusive ``>= 0`` accepts 0 and -0.0 and refuses
 the smallest negative subnormal; the semi-definite bound is inclusive up to 1e-12 relative.  The
 same verdicts are checked where the rule is applied: ``contact_stiffness`` (refuses, naming the
-rule), the 2-D inversion's ``inadmissible_constants`` and the 3-D ``inadmissible_3d`` (flag).
+rule), the inversion's ``inadmissible_constants`` (2-D) and ``inadmissible_3d`` (flag; continuum/models.py).
 """
 
 import math
@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from grainmech.runtime.continuum import invert, invert_3d
+from grainmech.runtime.continuum import models
 from grainmech.runtime.mechanics import admissibility as adm
 from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
@@ -87,7 +87,10 @@ def test_rules_broadcast_over_contacts():
         assert [n for n in ("k_n", "k_s", "G", "k_ns") if out[n][i]] == broken, CASES[i]
 
 
-@pytest.mark.parametrize("consts,broken", [c for c in CASES if not any(map(math.isnan, c[0]))])
+# contact_stiffness refuses magnitudes above 1e30 before the rule (the range of its inputs), so the cases
+# near the float limit are the rule's alone
+@pytest.mark.parametrize("consts,broken", [c for c in CASES if not any(map(math.isnan, c[0]))
+                                           and max(map(abs, c[0])) <= 1e30])
 def test_contact_stiffness_refuses_exactly_what_the_rule_breaks(consts, broken):
     k_n, k_s, k_ns, G = consts
     if not broken:
@@ -110,7 +113,7 @@ def test_twisting_stiffness_bound_of_spheres(G_t, ok):
 
 
 def _flags_2d(kind, values):
-    return invert.inadmissible_constants(kind, dict(zip(invert.NAMES[kind], values)))
+    return models.inadmissible_constants(kind, dict(zip(models.NAMES[2][kind], values)))
 
 
 def test_2d_inversion_flags_at_each_boundary():
@@ -137,14 +140,14 @@ def test_2d_inversion_flags_at_each_boundary():
 def test_3d_inversion_flags_the_inclusive_bounds(name):
     # K_s, G, G_t >= 0: 0 and -0.0 pass, the smallest negative subnormal is flagged
     for v, flagged in ((0.0, False), (-0.0, False), (TINY, False), (-TINY, True), (math.nan, False)):
-        got = invert_3d.inadmissible_3d({name: v})
+        got = models.inadmissible_3d({name: v})
         assert got == ([f"{name} = {v:.6g} breaks {name.split('^')[0]} >= 0"] if flagged else []), (name, v)
 
 
 @pytest.mark.parametrize("name", ["K_n^M", "K_n^m", "K_n^g"])
 def test_3d_inversion_flags_the_strict_normal_bound(name):
     for v, flagged in ((0.0, True), (-0.0, True), (TINY, False), (-TINY, True), (math.nan, False)):
-        got = invert_3d.inadmissible_3d({name: v})
+        got = models.inadmissible_3d({name: v})
         assert got == ([f"{name} = {v:.6g} breaks K_n > 0"] if flagged else []), (name, v)
 
 

@@ -31,7 +31,7 @@ def _probe(args):
 
 
 @pytest.mark.parametrize("args", [["--help"], ["identify", "--assembly", "B", "--json"],
-                                  ["invert", "--assembly", "A"], ["run", "--plan", "runtime/jobs/scenes/paper_A.toml"]])
+                                  ["invert", "--assembly", "A"], ["run", "--plan", "runtime/scenes/examples/paper_A.toml"]])
 def test_numeric_subcommands_do_not_import_sympy(args):
     proc, heavy = _probe(args)
     assert proc.returncode == 0, proc.stderr
@@ -157,6 +157,5 @@ def test_json_silences_progress_for_that_command_only():
     assert main(["identify", "--assembly", "A", "--tensors", "C_M", "--json"]) == 0
     assert not progress.is_quiet()
     log = io.StringIO()
-    with progress.task("x", total=1, stream=log) as job:
-        job.advance()
-    assert log.getvalue() != ""
+    progress.message("wrote x", stream=log)           # a result line: written unless quiet
+    assert log.getvalue() == "wrote x\n"

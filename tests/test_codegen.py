@@ -21,9 +21,9 @@ from grainmech.runtime.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
 #: the closed forms of eqs. (29)-(31) in 2-D and 3-D, then the plane-wave dispersion of the continua
-#: (derive/continuum.py)
+#: (derive/continuum.py) and the consistent long-wave closed form (derive/longwave.py)
 CLOSED_FORM_MODULES = ("closed_forms_2d.py", "fourier_2d.py", "closed_forms_3d.py", "harmonics_3d.py")
-MODULES = CLOSED_FORM_MODULES + ("dispersion_2d.py",)
+MODULES = CLOSED_FORM_MODULES + ("dispersion_2d.py", "longwave_2d.py")
 
 
 def run_cli(*args, env=None):
@@ -48,8 +48,8 @@ def test_regenerating_into_a_tmp_dir_reproduces_the_committed_text_byte_for_byte
     for name in MODULES:
         assert f"wrote {tmp_path / name}" in out
         assert (tmp_path / name).read_bytes() == (GENERATED / name).read_bytes()
-    # atomic writes leave no temporary files behind
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(MODULES)
+    # atomic writes leave no temporary files behind; the folder carries grainmech's output marker
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*MODULES, ".grainmech-output"])
 
 
 def test_rendering_does_not_depend_on_the_hash_seed(tmp_path):
@@ -115,7 +115,8 @@ def test_check_reports_drift_with_a_diff_summary(tmp_path, capsys):
 
 
 def test_generated_modules_import_no_sympy_jinja2_or_scipy():
-    assert_imports_leave_out("grainmech.generated.fourier_2d, grainmech.generated.closed_forms_2d",
+    assert_imports_leave_out("grainmech.generated.fourier_2d, grainmech.generated.closed_forms_2d, "
+                             "grainmech.generated.longwave_2d",
                              ("sympy", "jinja2", "scipy", "derive"), timeout=60)
 
 
@@ -263,7 +264,9 @@ def test_unsafe_xi_exits_nonzero_from_the_command_line(tmp_path):
     (["--xi", "(1 + 2*cos(2*t))/(2*pi)", "--name", "x", "--out", "."], "negative"),
     (["--xi", "(1 + k_n*cos(2*t))/(2*pi)", "--name", "x", "--out", "."], "reserved"),
 ])
-def test_bad_derive_arguments_exit_nonzero_naming_the_problem(args, message, capsys):
+def test_bad_derive_arguments_exit_nonzero_naming_the_problem(args, message, capsys, tmp_path):
+    # --out names an empty folder: "." (the repository) is refused as an output folder before the derivation
+    args = [str(tmp_path) if a == "." else a for a in args]
     assert main(["derive", *args]) == 1
     assert message in capsys.readouterr().err
 

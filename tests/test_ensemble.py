@@ -1,4 +1,4 @@
-"""Ensemble scenes (runtime/jobs/ensemble*.py, member.py, cluster.py): the [ensemble] section, the
+"""Ensemble scenes (runtime/ensembles/: ensemble.py, member.py, cluster.py, run.py): the [ensemble] section, the
 plan, and runs end to end on a real LocalCluster of 2 worker processes, one of which is killed."""
 
 import json
@@ -14,10 +14,10 @@ import pytest
 
 from grainmech.errors import InputError
 from grainmech.runtime import assembly as am
-from grainmech.runtime.jobs import ensemble as en
-from grainmech.runtime.jobs import scene as sc
-from grainmech.runtime.jobs.ensemble_run import run_ensemble
-from grainmech.runtime.jobs.store import Store
+from grainmech.runtime.ensembles import ensemble as en
+from grainmech.runtime.scenes import scene as sc
+from grainmech.runtime.ensembles.run import run_ensemble
+from grainmech.runtime.ensembles.store import Store
 
 PAPER = """
 name = "ens"
@@ -247,7 +247,7 @@ def test_progress_goes_through_the_one_mechanism_with_members_running_failed_and
     import io
 
     from grainmech.runtime import progress
-    from grainmech.runtime.jobs import cluster
+    from grainmech.runtime.ensembles import cluster
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -282,28 +282,24 @@ def test_progress_goes_through_the_one_mechanism_with_members_running_failed_and
     done = {"status": "done", "seconds": 1.0, "worker": "w", "packing_built": False, "error": None}
     records = [dict(done, key="k0"), dict(done, key="k1", status="failed", error="ValueError: floppy"),
                RuntimeError("worker lost")]
-    # elsewhere than on a terminal: one status line per member that ends, failures as notes
+    # elsewhere than on a terminal (a log, a pipe): no progress, only the failures
     log = io.StringIO()
-    with progress.task("ensemble e: 3 members", total=3, stream=log) as job:
+    with progress.task("ensemble e", total=3, stream=log, unit="members") as job:
         out = cluster.execute(Client(records), tasks, job)
     text = log.getvalue().splitlines()
     assert [r["status"] for r in out] == ["done", "failed", "failed"]
     assert out[2]["error"] == "RuntimeError: worker lost"
-    assert text[0] == "ensemble e: 3 members ..."
-    assert text[1].startswith("ensemble e: 3 members, 1/3, 0 running, 0 failed, ")
-    assert text[2] == "member #1 failed: ValueError: floppy"
-    assert text[3] == "member #2 failed: RuntimeError: worker lost"
-    assert text[-1].startswith("ensemble e: 3 members: done in ")
+    assert text == ["member #1 failed: ValueError: floppy", "member #2 failed: RuntimeError: worker lost"]
     # the time left is the mechanism's: elapsed x (total - done) / done
     t = progress.Task("x", total=10)
     t.done, t.t0 = 4, t.t0 - 30.0
     t.set_info(cluster.member_info(2, 1))
-    assert t.line().startswith("x, 4/10, 2 running, 1 failed, 30 s elapsed, about 45 s left")
+    assert t.line().startswith("x, 4 of 10, 2 running, 1 failed, 30 s elapsed, about 45 s left")
     # a terminal gets the live line, redrawn
     tty = Tty()
-    with progress.task("ensemble e", total=1, stream=tty) as job:
+    with progress.task("ensemble e", total=1, stream=tty, unit="members") as job:
         cluster.execute(Client([dict(done, key="k0")]), tasks[:1], job)
-    assert "\r\033[Kensemble e, 1/1, 0 running, 0 failed" in tty.getvalue()
+    assert "\r\033[Kensemble e, 1 of 1 members, 0 running, 0 failed" in tty.getvalue()
     # quiet (--json, --quiet): nothing
     quiet = io.StringIO()
     monkeypatch.setattr(progress, "_state", {"quiet": True, "stack": []})
@@ -337,14 +333,14 @@ def test_seeds_need_a_seeded_builder(tmp_path):
 
 
 def test_a_non_finite_tensor_entry_fails_the_member():
-    from grainmech.runtime.jobs.member import _check_finite
+    from grainmech.runtime.ensembles.member import check_result_finite
 
     doc = {"matrix": [[1.0, None], [0.0, 2.0]], "labels": ["a", "b"], "unit": "GPa"}
     from grainmech.errors import NonFiniteResultError
 
     with pytest.raises(NonFiniteResultError, match=r"non-finite result: identified C_M\[0\]\[1\] = None"):
-        _check_finite({"identified": {"C_M": doc}})
-    _check_finite({"identified": {"C_M": {"matrix": [[1.0]]}}, "average": {"C_M": {"hill": {"matrix": [[1.0]]}}}})
+        check_result_finite({"identified": {"C_M": doc}})
+    check_result_finite({"identified": {"C_M": {"matrix": [[1.0]]}}, "average": {"C_M": {"hill": {"matrix": [[1.0]]}}}})
 
 
 # ----------------------------------------------------------------------------- the hardened scene rules
@@ -393,7 +389,7 @@ def test_the_embedded_cluster_says_nothing_when_another_cluster_holds_the_dashbo
     import socket
     import warnings
 
-    from grainmech.runtime.jobs.cluster import open_client
+    from grainmech.runtime.ensembles.cluster import open_client
 
     holder = socket.socket()
     try:

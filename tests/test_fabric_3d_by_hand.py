@@ -1,4 +1,4 @@
-"""The fabric of a 3-D assembly (invert_3d.Fabric3D, fabric_from_branches) by hand, and its refusals.
+"""The fabric of a 3-D assembly (contacts.Fabric3D, fabric_from_branches) by hand, and its refusals.
 
 Three branches along the axes, ``l = (2, 0, 0), (0, 1, 0), (0, 0, 1)`` in a volume 4: ``N_p = 3/4``,
 ``l2N_p = (4 + 1 + 1)/4``, ``l4N_p = (16 + 1 + 1)/4``.  The harmonics of the conventions (real,
@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from grainmech.runtime.continuum import invert_3d
-from grainmech.runtime.continuum.invert_3d import Fabric3D, fabric_from_branches
+from grainmech.runtime.continuum import models
+from grainmech.runtime.mechanics.contacts import Fabric3D, fabric_from_branches
 
 L = np.array([[2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
@@ -72,11 +72,11 @@ def test_fabric3d_refusals(kw, text):
         Fabric3D(**args)
     assert err.value.args[0] == text
     with pytest.raises(ValueError) as err:
-        invert_3d.MODEL.fabric({"N_p": 1.0})
-    assert err.value.args[0] == "fabric must be a Fabric3D, got dict"
+        models.as_fabric_3d(1.0)
+    assert err.value.args[0] == "fabric must be a Fabric3D, got float"
 
 
 def test_an_undetermined_constant_does_not_stop_the_others_being_judged():
     # NaN (undetermined) is skipped, the next constant still judged
-    assert invert_3d.inadmissible_3d({"K_n^g": math.nan, "K_s^g": -1.0, "G": -2.0}) == [
+    assert models.inadmissible_3d({"K_n^g": math.nan, "K_s^g": -1.0, "G": -2.0}) == [
         "K_s^g = -1 breaks K_s >= 0", "G = -2 breaks G >= 0"]

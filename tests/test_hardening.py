@@ -20,7 +20,7 @@ import pytest
 from helpers import CLOSED_FORM_SCENE
 
 from grainmech.errors import InputError, NonFiniteResultError, RefusedError
-from grainmech.runtime.jobs import cache, scene as sc
+from grainmech.runtime.scenes import cache, scene as sc
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -47,27 +47,30 @@ def _cli(*args, cwd=ROOT):
 
 # ------------------------------------------------------------------------------ the density cache
 
+# (1 + 0.25 cos 2(t - 0.5))/(2 pi), by hand: a2 = 0.25 cos 1, b2 = 0.25 sin 1, every other harmonic 0
+EXPR_HARMONICS = {"a2": 0.25 * np.cos(1.0), "b2": 0.25 * np.sin(1.0), "a4": 0.0, "b4": 0.0, "a6": 0.0, "b6": 0.0}
+
+
 @pytest.fixture(scope="module")
 def derived(tmp_path_factory):
-    """One expression scene derived once: (scene, path, verified body)."""
+    """One expression scene computed once: (scene, path of its entry, the entry's bytes)."""
     tmp = tmp_path_factory.mktemp("cache")
     s = sc.load_scene(_write(tmp, "expr", EXPR + f'[output]\ncache_dir = "c"\n'))
-    path, body = cache.ensure_module(s)
-    return s, path, body
+    entry, path, cached = cache.ensure_harmonics(s)
+    assert not cached and path is not None
+    return s, path, path.read_bytes()
 
 
-def _variants(body: bytes, key: str) -> dict[str, bytes]:
-    good = cache.cache_text(key, body.decode()).encode()
-    head, _, rest = good.partition(b"\n")
+def _variants(good: bytes) -> dict[str, bytes]:
+    doc = json.loads(good)
     return {
         "empty": b"",
         "truncated": good[: len(good) // 2],
         "appended statement": good + b"\nopen('PWNED', 'w')\n",
-        "edited kernel": head + b"\n" + rest.replace(b"out[:, 0, 0] =", b"out[:, 0, 0] = 0 * ", 1),
+        "edited harmonic": good.replace(repr(doc["harmonics"]["a2"]).encode(), b"0.5", 1),
         "foreign": b"import os\nos.system('echo hi')\n",
-        "other key": cache.cache_text("0" * 64, body.decode()).encode(),
-        "not utf-8": head.split(b" body-sha256 ")[0] + b" body-sha256 "
-                     + hashlib.sha256(b"\xff\xfe").hexdigest().encode() + b"\n\xff\xfe",
+        "other key": good.replace(doc["key"].encode(), b"0" * 64),
+        "not utf-8": b"\xff\xfe",
     }
 
 
@@ -77,62 +80,59 @@ def test_the_cache_key_covers_every_derive_source():
     assert len(files) == len(set(files))
 
 
-@pytest.mark.parametrize("variant", ["empty", "truncated", "appended statement", "edited kernel", "foreign",
-                                     "other key", "not utf-8"])
-def test_a_cache_file_that_fails_verification_is_regenerated_never_imported(derived, variant, monkeypatch):
-    s, path, body = derived
-    key = cache.cache_key(s.density)
-    path.write_bytes(_variants(body, key)[variant])
-    got, why = cache.verify(path, key)
-    assert got is None and why
-    plan = {st.name: st for st in sc.plan(s)}["derive density module"]
-    assert plan.status == "run" and "failed verification" in plan.reason
-    # regeneration: the stub stands for the derivation (tested end to end below) and writes the good body
-    calls = []
-    from grainmech.atomic import atomic_write_text
+def test_a_cache_entry_holds_the_harmonics_by_hand(derived):
+    s, path, good = derived
+    doc = json.loads(good)
+    assert doc["method"] == "exact" and doc["A0"] == pytest.approx(1.0, abs=1e-15)
+    for k, v in EXPR_HARMONICS.items():
+        assert doc["harmonics"][k] == pytest.approx(v, abs=1e-15), k
+    # the content's sha256 is the second half of the name, outside the file
+    assert path.name == f"{doc['key']}-{hashlib.sha256(good).hexdigest()}.json"
 
-    monkeypatch.setattr(cache, "derive_module",
-                        lambda scene: (calls.append(1), atomic_write_text(path, cache.cache_text(key, body.decode())))[1])
+
+@pytest.mark.parametrize("variant", ["empty", "truncated", "appended statement", "edited harmonic", "foreign",
+                                     "other key", "not utf-8"])
+def test_a_cache_file_that_fails_verification_is_recomputed_never_used(derived, variant, monkeypatch):
+    s, path, good = derived
+    path.write_bytes(_variants(good)[variant])        # under the name of the good entry
+    entry, p, why = cache.lookup(s)
+    assert entry is None and len(why) == 1 and path.name in why[0]
+    plan = {st.name: st for st in sc.plan(s)}["derive density module"]
+    assert plan.status == "run" and plan.reason.startswith("recompute:") and "not used" in plan.reason
     notices = []
-    p2, b2 = cache.ensure_module(s, notice=notices.append)
-    assert calls == [1] and b2 == body and len(notices) == 1 and "failed verification" in notices[0]
-    assert "\n" not in notices[0]
+    entry, p2, cached = cache.ensure_harmonics(s, notice=notices.append)
+    assert not cached and len(notices) == 1 and "not used" in notices[0] and "\n" not in notices[0]
+    for k, v in EXPR_HARMONICS.items():
+        assert entry["harmonics"][k] == pytest.approx(v, abs=1e-15), k
+    assert p2 == path and path.read_bytes() == good        # the same data under the same name again
+    assert cache.lookup(s)[0] is not None
 
 
 def test_a_tampered_cache_file_is_not_run_and_the_results_are_right(derived, tmp_path):
-    s, path, body = derived
+    s, path, good = derived
     marker = tmp_path / "pwned"
-    key = cache.cache_key(s.density)
-    path.write_bytes(cache.cache_text(key, body.decode()).encode() + f"\nopen({str(marker)!r}, 'w')\n".encode())
+    path.write_bytes(good + f"\nopen({str(marker)!r}, 'w')\n".encode())
     s = replace(s, output=replace(s.output, dir=tmp_path / "out"))
     notes = []
     r = sc.run_scene(s, progress=notes.append)
     assert not marker.exists()
-    assert any("failed verification" in n for n in notes)
-    # eq. (35) does not hold (anisotropic), but C^M_11 + C^M_22 = l^2 N_p (k_n + k_s) (3/4 + 1/4 ...): use the
-    # trace identity of eq. (29): C_1111 + C_2222 + 2 C_1122 = l^2 N_p k_n <1> ... checked by quadrature instead
+    assert any("not used" in n for n in notes)
+    # C^M_11 = l^2 N_p <K_1k n_1 n_k>... by a 4096-point quadrature of eq. (29) (exact: xi has degree 2)
     t = np.linspace(0, 2 * np.pi, 4096, endpoint=False)
     xi = (1 + 0.25 * np.cos(2 * (t - 0.5))) / (2 * np.pi)
     n1, n2 = np.cos(t), np.sin(t)
     C1111 = 3.0 * np.sum((10.0 * n1**4 + 5.0 * n1**2 * n2**2) * xi) * (2 * np.pi / t.size)
     assert np.array(r["closed_form"]["C_M"]["matrix"])[0, 0] == pytest.approx(C1111, rel=1e-12)
-    assert cache.verify(path, key)[0] == body
-
-
-def test_import_verified_runs_exactly_the_verified_bytes(derived, tmp_path):
-    s, path, body = derived
-    mod = cache.import_verified(path, body)
-    # eq. (29)-(31) module of an anisotropic density: the pruned kernel equals the full one at k_ns = 0
-    assert np.allclose(mod.C_M(10.0, 5.0, 0.0, 1.0, 3.0), mod.C_M_no_kns(10.0, 5.0, 1.0, 3.0), rtol=1e-14)
+    assert path.read_bytes() == good
 
 
 def test_plan_of_an_expression_scene_names_the_pruned_kernels_the_run_uses(derived):
-    s, path, body = derived
-    path.write_bytes(cache.cache_text(cache.cache_key(s.density), body.decode()).encode())
+    s, path, good = derived
+    path.write_bytes(good)
     st = {x.name: x for x in sc.plan(s)}
     assert st["derive density module"].status == "skip" and "cached" in st["derive density module"].reason
     assert st["prune k_ns terms"].status == "run"
-    assert "C_M_no_kns" in st["prune k_ns terms"].reason and path.name in st["prune k_ns terms"].reason
+    assert "C_M_no_kns" in st["prune k_ns terms"].reason and "generated/fourier_2d.py" in st["prune k_ns terms"].reason
 
 
 def test_cache_dir_that_is_a_file_is_a_clean_error(tmp_path):
@@ -171,7 +171,7 @@ def test_assembly_path_may_not_leave_the_scene_folder(tmp_path):
 
 def test_a_shipped_scene_writes_under_the_current_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    s = sc.load_scene(ROOT / "runtime" / "jobs" / "scenes" / "paper_A.toml")
+    s = sc.load_scene(ROOT / "runtime" / "scenes" / "examples" / "paper_A.toml")
     assert s.output.dir == (tmp_path / "out" / "paper_A").resolve()
 
 
@@ -187,9 +187,9 @@ def test_assemblies_too_large_are_refused_by_the_plan_and_the_run(tmp_path, asm,
     st = {x.name: x for x in sc.plan(s)}["build assembly"]
     assert st.status == "refused"
     assert "REFUSED" in sc.format_plan(s, sc.plan(s))
-    import grainmech.runtime.jobs.execute as ex
+    import grainmech.runtime.scenes.execute as ex
 
-    monkeypatch.setattr(ex, "_build_assembly", lambda a: pytest.fail("built although refused"))
+    monkeypatch.setattr(ex, "build_assembly", lambda a: pytest.fail("built although refused"))
     with pytest.raises(RefusedError):
         sc.run_scene(s)
 
@@ -240,14 +240,16 @@ def test_tridisperse_options_pass_through_to_the_builder(tmp_path):
 def test_the_shipped_tridisperse_scene_builds_the_reports_packing():
     from grainmech.runtime.report import reproduce
 
-    s = sc.load_scene(ROOT / "runtime" / "jobs" / "scenes" / "tridisperse_288.toml")
+    s = sc.load_scene(ROOT / "runtime" / "scenes" / "examples" / "tridisperse_288.toml")
     assert s.assembly.options == {"n_grains": 288, "seed": reproduce.SEED, "overlap": reproduce.OVERLAP}
     assert (s.contacts.k_n, s.contacts.k_s) == (reproduce.K_N, reproduce.K_S)
 
 
 @pytest.mark.parametrize("text, what", [
-    ("[contacts]\nk_n = 1.7e308\nk_s = 1.7e308\nk_ns = 1e300\n[fabric]\nl = 1.0\nN_p = 10.0\n", None),
-    ("[contacts]\nk_n = 1.0\nk_s = 1.0\nk_ns = 1e200\n[fabric]\nl = 1.0\nN_p = 1.0\n", "positive semi-definite"),
+    # beyond the range of runtime/bounds.py (1e+-30): refused before any work, naming the key
+    ("[contacts]\nk_n = 1.7e308\nk_s = 1.7e308\nk_ns = 1e300\n[fabric]\nl = 1.0\nN_p = 10.0\n",
+     r"\[contacts\] k_n: 1.7e\+308 .*out of range"),
+    ("[contacts]\nk_n = 1.0\nk_s = 1.0\nk_ns = 1e20\n[fabric]\nl = 1.0\nN_p = 1.0\n", "positive semi-definite"),
     ("a = " + "[" * 5000 + "]" * 5000 + "\n", "nested"),
     ("[contacts]\nk_n = 1.0\nk_s = 1.0\n[fabric]\nl = 1.0\nN_p = {a = {b = {c = {d = 1}}}}\n", "nested"),
     ('name = "' + "x" * 300 + '"\n' + CF, "name"),
@@ -255,15 +257,9 @@ def test_the_shipped_tridisperse_scene_builds_the_reports_packing():
 ])
 def test_overflowing_or_deep_input_is_a_clean_error_or_a_finite_result(tmp_path, text, what):
     p = _write(tmp_path, "o", text + f'[output]\ndir = "out"\n')
-    if what is None:
-        s = sc.load_scene(p)
-        with pytest.raises(NonFiniteResultError, match="C_M") as exc:
-            sc.run_scene(s)
-        assert "K_n = 1.7e+308" in str(exc.value)
-        assert not (tmp_path / "out").exists()
-    else:
-        with pytest.raises(InputError, match=what):
-            sc.load_scene(p)
+    with pytest.raises(InputError, match=what):
+        sc.load_scene(p)
+    assert not (tmp_path / "out").exists()
 
 
 # ------------------------------------------------------------------------------ assembly files
@@ -382,3 +378,17 @@ def test_unwritable_out_is_a_one_line_error(tmp_path):
     p = _write(tmp_path, "s", CF)
     r = _cli("run", "--out", str(tmp_path / "file" / "sub"), str(p))
     assert r.returncode == 1 and "Traceback" not in r.stderr and "error" in r.stderr
+
+
+def test_a_non_finite_closed_form_is_an_error_naming_the_tensor_and_the_inputs(tmp_path, monkeypatch):
+    # inputs within the range of runtime/bounds.py keep eqs. (29)-(31) finite; the check stays for what the range
+    # cannot bound (a density parameter whose exp overflows): a poisoned evaluation stands for it here
+    from grainmech.runtime.scenes import dims
+
+    p = _write(tmp_path, "o", CF + '[output]\ndir = "out"\n')
+    s = sc.load_scene(p)
+    real = dims.closed_forms
+    monkeypatch.setattr(dims, "closed_forms", lambda *a: {k: np.full_like(v, np.inf) for k, v in real(*a).items()})
+    with pytest.raises(NonFiniteResultError, match=r"^o\.toml: closed-form C_M has 9 non-finite entries"):
+        sc.run_scene(s)
+    assert not (tmp_path / "out").exists()

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from helpers import CLOSED_FORM_SCENE
 
-from grainmech.runtime.jobs import outdir
+from grainmech.runtime.scenes import outdir
 
 ROOT = Path(__file__).resolve().parent.parent
 OLD = {"results.json": "old json", "results.md": "old md"}
@@ -29,7 +29,7 @@ JOURNAL_STEPS = ["wrote results.md", "journal written", "between renames", "afte
 DRIVER = """
 import os, sys
 from pathlib import Path
-from grainmech.runtime.jobs import outdir
+from grainmech.runtime.scenes import outdir
 kill_at, final, journal = sys.argv[1], Path(sys.argv[2]), sys.argv[3] == "1"
 if journal:
     outdir._exchange = lambda a, b: False          # a file system without RENAME_EXCHANGE
@@ -40,7 +40,9 @@ outdir.write_folder(final, texts, lambda p, t: p.write_text(t))
 
 
 def _contents(folder: Path) -> dict:
-    return {p.name: p.read_text() for p in folder.iterdir()} if folder.is_dir() else {}
+    """The files of an output folder, without grainmech's marker (.grainmech-output)."""
+    return ({p.name: p.read_text() for p in folder.iterdir() if p.name != outdir.MARKER}
+            if folder.is_dir() else {})
 
 
 def _kill_during_swap(tmp_path, step, old, journal=False) -> Path:
@@ -49,6 +51,7 @@ def _kill_during_swap(tmp_path, step, old, journal=False) -> Path:
         final.mkdir(parents=True)
         for k, v in OLD.items():
             (final / k).write_text(v)
+        outdir.write_marker(final, "scene", files=OLD)   # an earlier output: only such a folder is replaced
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     p = subprocess.run([sys.executable, "-c", DRIVER, step, str(final), "1" if journal else "0"],
                        capture_output=True, text=True, env=env, timeout=60)
@@ -141,7 +144,7 @@ def test_ctrl_c_of_a_scene_run_exits_130_with_one_line(tmp_path):
     # control inherits SIGINT ignored, and Python then leaves it ignored (a terminal's Ctrl-C is not)
     code = ("import sys, signal, threading, os\n"
             "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
-            "from grainmech.runtime.jobs import render\n"
+            "from grainmech.runtime.scenes import render\n"
             "orig = render._write_text\n"
             "def slow(fh, text):\n"
             "    os.kill(os.getpid(), signal.SIGINT)\n"

@@ -135,9 +135,10 @@ def test_packing_fraction_in_the_random_close_packing_range(packing):
 
 def test_reproducible_from_the_seed():
     # two independent builds of one seed, one through the textual spec of the CLI
-    a, b = spheres(64, 3), from_spec("spheres:64:3")
+    a, b = spheres(64, 3, overlap=1e-4), from_spec("spheres:64:3:1e-4")
     assert np.array_equal(a.centres, b.centres) and np.array_equal(a.radii, b.radii)
-    assert np.array_equal(a.cell, b.cell) and a.name == b.name == "spheres N=64 seed=3"
+    assert np.array_equal(a.cell, b.cell) and a.name == "spheres N=64 seed=3"
+    assert b.name == "spheres N=64 seed=3 overlap=0.0001"          # a spec's packing says its overlap
     # the compiled kernel's packing too (where numba is installed), at rest by brute force
     kernel = "numba" if kernels.HAVE_NUMBA else "numpy"
     d, e = spheres(64, 3, kernel=kernel), spheres(64, 3, kernel=kernel)
@@ -192,11 +193,11 @@ def test_bad_arguments(bad, match):
 def test_stiffness_in_3d_is_the_derivative_of_the_forces():
     # the Newton finish's 3-D stiffness against central differences of the net forces
     # (H = -dF/dx) at a random overlapping state of 30 spheres in a periodic cube
-    from grainmech.runtime.packing import _Soft, _side
+    from grainmech.runtime.packing import Soft, box_side
 
     R, L, x = reference.random_state(7, 30, 0.75, 3)
-    assert _side(R, 0.75, 3) == pytest.approx(L, rel=1e-14)
-    sys = _Soft(R, L, 3)
+    assert box_side(R, 0.75, 3) == pytest.approx(L, rel=1e-14)
+    sys = Soft(R, L, 3)
     H = sys.hessian(x).toarray() - 1e-8 * np.eye(90)  # without the Newton shift
     num = reference.central_difference_stiffness(lambda y: sys.forces(y)[0], x)
     assert np.abs(H).max() > 0.5

@@ -189,6 +189,10 @@ def test_claims_of_the_text_are_checked(quick_report):
     assert any("26 remaining" in c["claim"] and "28" in c["ours"] for c in claims)
     bc = [c for c in claims if "periodic boundary conditions" in c["claim"]][0]
     assert "only bc=paper" in bc["ours"]
+    # the verdict agrees with its own row: periodic cells do not reproduce C^m, so the claim that Table 1 comes
+    # from periodic boundary conditions holds only in part (Section 3.2's protocol does reproduce it)
+    miss = float(bc["ours"].split("fully periodic cells miss C^m by up to ")[1].split(" GPa")[0])
+    assert miss > 1.0 and bc["verdict"] == "partly"
     ratio = [c for c in claims if "K_s^M/K_n^M remains 2" in c["claim"]][0]
     assert ratio["verdict"] == "partly" and "A 0.500" in ratio["ours"]
     assert len(by) == len(claims) >= 15
@@ -272,7 +276,7 @@ def test_tables_print_mean_and_interval_beside_the_paper_and_findings_judge_the_
 def test_a_rerun_computes_only_what_the_store_lacks(quick_report, tmp_path, client):
     import shutil
 
-    from grainmech.runtime.jobs.store import Store
+    from grainmech.runtime.ensembles.store import Store
     from grainmech.runtime.report import reproduce, seeds
 
     out, payload = quick_report
@@ -283,7 +287,7 @@ def test_a_rerun_computes_only_what_the_store_lacks(quick_report, tmp_path, clie
     again = seeds.run_seeds(store, (288,), (2015, 2016), **kw)      # nothing to run: no cluster is started
     assert again.counts == {"members": 3, "ran": 0, "skipped": 3, "failed": 0}
     # the 2016 member's result removed (an interrupted run): only it runs again, to the same numbers
-    main, _ = seeds._ensembles(store, (288,), (2015, 2016), kw["overlap"], kw["onset_overlap"], kw["k_n"],
+    main, _ = seeds.run_seed_ensembles(store, (288,), (2015, 2016), kw["overlap"], kw["onset_overlap"], kw["k_n"],
                                kw["k_s"])
     m2016 = [m for m in main.members if m.seed == 2016][0]
     before = Store(store).get_result(m2016.key)["payload"]

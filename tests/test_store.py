@@ -1,4 +1,4 @@
-"""The results store (runtime/jobs/store.py, runtime/cli/store.py): hashes, verify, gc, and an
+"""The results store (runtime/ensembles/store.py, runtime/cli/store.py): hashes, verify, gc, and an
 ensemble run that is killed, rerun (only the unfinished members run), tampered and healed."""
 
 import json
@@ -14,19 +14,22 @@ import pytest
 
 from grainmech.runtime import assembly as am
 from grainmech.runtime.cli import main
-from grainmech.runtime.jobs import ensemble as en
-from grainmech.runtime.jobs.ensemble_run import run_ensemble
-from grainmech.runtime.jobs.store import Store, StoreError, canonical, key_of, sha256_text
+from grainmech.runtime.ensembles import ensemble as en
+from grainmech.runtime.ensembles.run import run_ensemble
+from grainmech.runtime.ensembles.store import Store, StoreError, canonical, key_of, sha256_text
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _entries(tmp_path):
+    # each entry records the inputs its key was made from (verify recomputes the key from them)
     s = Store(tmp_path / "st")
-    pk = key_of({"kind": "packing", "builder": "paper", "name": "A"})
-    s.put_packing(pk, {"builder": "paper"}, am.paper_assembly("A"))
-    rk = key_of({"kind": "member", "packing": pk})
-    s.put_result(rk, {"packing": pk}, {"identified": {"C_M": {"matrix": [[1.5, 0.25], [0.25, 2.0]]}}}, seconds=0.1)
+    p_inputs = {"kind": "packing", "builder": "paper", "name": "A"}
+    pk = key_of(p_inputs)
+    s.put_packing(pk, p_inputs, am.paper_assembly("A"))
+    r_inputs = {"kind": "member", "packing": pk}
+    rk = key_of(r_inputs)
+    s.put_result(rk, r_inputs, {"identified": {"C_M": {"matrix": [[1.5, 0.25], [0.25, 2.0]]}}}, seconds=0.1)
     return s, pk, rk
 
 

@@ -139,8 +139,8 @@ def test_validity_reads_branches_as_a_study_writes_them_and_warns_of_nothing():
 
 # ---- study(): what it reports and where its constants come from (assembly B: 7 disks of d = 1 mm) --------------
 
-STUDY_KEYS = {"assembly", "units", "rho", "rho_bar", "mean_diameter_mm", "ell2", "k_max", "constants", "long_wave",
-              "directions"}
+STUDY_KEYS = {"assembly", "units", "rho", "rho_bar", "mean_diameter_mm", "ell2", "k_max", "k_max_rule", "constants",
+              "long_wave", "directions", "warnings"}
 UNITS = {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN", "rho_bar": "kg/m^3", "ell2": "mm^2"}
 
 
@@ -164,7 +164,9 @@ def test_study_reports_its_fields_units_and_sampling():
     for r in (out, default):
         assert set(r) == STUDY_KEYS and r["units"] == UNITS and r["assembly"] == asm.name
         assert r["mean_diameter_mm"] == D                            # 7 disks of radius D/2, none a rattler
-        assert r["k_max"] == math.pi / D
+        # no k_max given: each direction samples the first Brillouin zone of the cell, a rectangle 2d x 2 sqrt(3) d
+        # (B's cell), so up to pi / (2 d) along x and pi / (2 sqrt(3) d) along y
+        assert r["k_max"] is None and r["k_max_rule"] == "the first Brillouin zone of the cell along each direction"
         assert r["ell2"] == pytest.approx(D**2 / 16, rel=1e-12)      # d^2 / 16 for monodisperse disks
         # the continuum's density: the grains' mass over the cell volume, rho times the packing fraction
         assert r["rho_bar"] == pytest.approx(2650.0 * asm.packing_fraction, rel=1e-12) and r["rho"] == 2650.0
@@ -175,9 +177,9 @@ def test_study_reports_its_fields_units_and_sampling():
     assert default["constants"] == {"C_M": "periodic", "A (gradient)": "longwave", "C_m, A (micromorphic)": "paper"}
     # defaults: directions 0 and 90 deg, 32 wave vectors from 0 to pi/d, 6 branches, the 1 % and 5 % cut-offs
     assert [e["angle_deg"] for e in default["directions"]] == [0.0, 90.0]
-    for e in default["directions"]:
-        assert set(e) == {"angle_deg", "method", "k", "omega", "labels", "shares", "models"}
-        assert e["k"] == pytest.approx(np.linspace(0.0, math.pi / D, 32), abs=1e-12)
+    for e, zone in zip(default["directions"], (math.pi / (2 * D), math.pi / (2 * math.sqrt(3) * D))):
+        assert set(e) >= {"angle_deg", "method", "k", "omega", "labels", "shares", "models"}
+        assert e["k"] == pytest.approx(np.linspace(0.0, zone, 32), rel=1e-12, abs=1e-12)
         assert np.shape(e["omega"]) == (32, 6) and len(e["labels"]) == 6 and np.shape(e["shares"])[0] == 32
         assert set(e["models"]) == {"cauchy", "gradient", "micromorphic"}
         for m in e["models"].values():

@@ -86,8 +86,8 @@ TARGETS = {
                         "tests/test_dispersion_models.py", "tests/test_wave_models_by_hand.py"]),
     # contacts, fabric, rattlers, spanning rank; the identification driver (2-D and 3-D references)
     "contacts": (["src/grainmech/runtime/mechanics/contacts.py"],
-                 ["tests/test_contacts.py", "tests/test_experiments.py", "tests/test_identify.py",
-                  "tests/test_reference_3d.py"]),
+                 ["tests/test_contacts.py", "tests/test_fabric_3d_by_hand.py", "tests/test_experiments.py",
+                  "tests/test_identify.py", "tests/test_reference_3d.py"]),
     "identify": (["src/grainmech/runtime/mechanics/identify.py"],
                  ["tests/test_identify.py", "tests/test_identify_3d.py", "tests/test_reference_3d.py"]),
     # the admissibility bounds of the constants (used by stiffness, inversion and scene validation)
@@ -102,9 +102,9 @@ TARGETS = {
     "density": (["src/grainmech/derive/density/parser.py", "src/grainmech/derive/density/reduce.py",
                  "src/grainmech/derive/density/checks.py", "src/grainmech/derive/density/model.py"],
                 ["tests/test_density.py", "tests/test_fuzz.py"]),
-    "invert_3d": (["src/grainmech/runtime/continuum/invert_3d.py"],
-                  ["tests/test_fabric_3d_by_hand.py", "tests/test_averaging_3d.py", "tests/test_identify_3d.py",
-                   "tests/test_admissibility_bounds.py"]),
+    # the tables of the inversion per dimension (names, fabrics, admissibility in 2-D and 3-D)
+    "models": (["src/grainmech/runtime/continuum/models.py"],
+               ["tests/test_fabric_3d_by_hand.py", "tests/test_admissibility_bounds.py", "tests/test_invert.py"]),
     # packings: the diagnostics by hand on unbalanced lattices, the protocol and its kernels
     # (test_packing.py and test_packing_3d.py reach the diagnostics through packings of 10-90 s a test)
     "packing_diagnostics": (["src/grainmech/runtime/packing/diagnostics.py"], ["tests/test_packing_diagnostics.py"]),

@@ -11,7 +11,7 @@ from pathlib import Path
 from grainmech.runtime import progress
 from grainmech.runtime.bench.closed_forms import bench_closed_forms, plot_closed_forms
 from grainmech.runtime.bench.derive import bench_derive, plot_derive
-from grainmech.runtime.bench.harness import BENCHMARKS, SCHEMA, _machine_line, _pyplot, machine_info, write_json
+from grainmech.runtime.bench.harness import BENCHMARKS, SCHEMA, machine_line, pyplot, machine_info, write_json
 from grainmech.runtime.bench.identify import bench_identify, plot_identify
 from grainmech.runtime.bench.solvers import bench_solvers, plot_solvers
 
@@ -79,7 +79,7 @@ def summary_markdown(docs: dict) -> str:
         key = (m.get("cpu_model"), m.get("cpu_count"))
         if key not in seen:
             seen.add(key)
-            lines += [f"Machine: {_machine_line(d)}; {m.get('memory_gb')} GB; Python {m.get('python')}, "
+            lines += [f"Machine: {machine_line(d)}; {m.get('memory_gb')} GB; Python {m.get('python')}, "
                       f"numpy {m.get('numpy')}, scipy {m.get('scipy')}; OPENBLAS_CORETYPE set: "
                       f"{m.get('openblas_coretype_set')}; optional packages: "
                       + ", ".join(f"{k} {v or 'not installed'}" for k, v in m.get("optional", {}).items()) + ".", ""]
@@ -91,7 +91,7 @@ def summary_markdown(docs: dict) -> str:
         when = f"{d.get('created', '?')} ({la[0] if la else '?'}), {d.get('wall_s', 0):.0f} s" + (
             ", QUICK" if d.get("quick") else "")
         # goals as written by the harness ({name: {...}}) or as some modules list them ([{"goal": ...}])
-        for goal, g in _goals_by_name(d.get("goals", {})).items():
+        for goal, g in goals_by_name(d.get("goals", {})).items():
             parts = {k: v for k, v in g.items() if isinstance(v, dict) and "pass" in v} if isinstance(g, dict) else {}
             if parts:  # one row per compared baseline
                 for sub, gv in parts.items():
@@ -111,16 +111,21 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
         raise ValueError(f"unknown benchmark {which!r}; choose from {', '.join(BENCHMARKS)} or all")
     if max_grains is not None and max_grains < 100:
         raise ValueError(f"--max-grains must be at least 100, got {max_grains}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    from grainmech.runtime.scenes import outdir
+
     names = BENCHMARKS if which == "all" else (which,)
-    plt = _pyplot()
+    # the rule of every output folder (runtime/scenes/outdir.py): absent, empty or one grainmech wrote
+    writes = {"summary.md", "cache"} | {f"{n.replace('-', '_')}.{x}" for n in names for x in ("json", "png")}
+    out = outdir.prepare_folder(out, "bench", writes=writes)
+    plt = pyplot()
     paths: list[Path] = []
     weights = WEIGHTS_QUICK if quick else WEIGHTS
     with progress.task("grainmech bench " + which + (" --quick" if quick else ""),
                        total=sum(weights[nm] for nm in names)) as job:
         for name in names:
             paths += _run_one(name, out, quick, max_grains, plt, log)
+            outdir.write_marker(out, "bench", files=[p.name for p in paths] + [c.name for c in [out / "cache"]
+                                                                           if c.is_dir()])
             job.advance(weights[name], note=f"bench {name} done")
     # the digest covers every benchmark JSON in the folder (this run's and earlier ones')
     from grainmech.atomic import atomic_write_text
@@ -134,11 +139,12 @@ def run_benchmarks(which: str = "all", out: Path | str = "bench-results", quick:
         if isinstance(d, dict) and d.get("schema") == SCHEMA:
             docs[f.stem] = d
     paths.append(atomic_write_text(out / "summary.md", summary_markdown(docs)))
+    outdir.write_marker(out, "bench", files=["summary.md"])
     log(f"wrote {out / 'summary.md'}")
     return paths
 
 
-def _goals_by_name(goals) -> dict:
+def goals_by_name(goals) -> dict:
     """Goals as ``{name: {..., "pass": bool | None}}`` (the summary's form) from a module that lists them
     as ``[{"goal" | "what": text, "verdict": "pass" | "fail" | ..., ...}]``."""
     if isinstance(goals, dict):
@@ -157,12 +163,12 @@ def _goals_by_name(goals) -> dict:
 def harness_record(name: str, res: dict, machine: dict, wall_s: float, command: str) -> dict:
     """A benchmark's result ``res`` as the record ``grainmech bench`` writes and :func:`summary_markdown` reads:
     the harness's ``machine``, the module's own machine description (BLAS threads, load) as
-    ``machine_detail``, the goals by name (:func:`_goals_by_name`); ``created`` is now unless ``res`` has it."""
+    ``machine_detail``, the goals by name (:func:`goals_by_name`); ``created`` is now unless ``res`` has it."""
     res = dict(res)
     if "machine" in res:
         res["machine_detail"] = res.pop("machine")
     res.pop("schema", None)
-    res["goals"] = _goals_by_name(res.get("goals", {}))
+    res["goals"] = goals_by_name(res.get("goals", {}))
     doc = {"schema": SCHEMA, "benchmark": name, "machine": machine, "wall_s": wall_s,
            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command, "plot": None}
     doc.update(res)
@@ -203,3 +209,58 @@ def _run_one(name: str, out: Path, quick: bool, max_grains, plt, log) -> list[Pa
     paths = [write_json(out / f"{stem}.json", doc)] + ([png] if png is not None else [])
     log(f"wrote {out / (stem + '.json')}" + (f" and {stem}.png" if png is not None else ""))
     return paths
+
+
+#: the recorded benchmark runs that the README's speed table is generated from
+RECORDED = Path(__file__).resolve().parents[2] / "docs" / "bench"
+#: the README's generated block: everything between these two lines is :func:`readme_table`'s output
+README_BEGIN = "<!-- speed table: generated by `grainmech bench --readme README.md` from docs/bench/*.json -->"
+README_END = "<!-- end of speed table -->"
+#: keys of a goal that are prose or bookkeeping, not a measurement
+_PROSE = ("what", "note", "why", "comparison", "baseline", "pass", "judged", "method", "source", "range")
+
+
+def recorded_docs(folder: Path | str = RECORDED) -> dict:
+    """The benchmark documents ``{name: doc}`` of the JSON files in ``folder`` (the recorded runs)."""
+    docs = {}
+    for f in sorted(Path(folder).glob("*.json")):
+        try:
+            d = json.loads(f.read_text(encoding="utf-8"))
+        except ValueError:
+            continue
+        if isinstance(d, dict) and "goals" in d and not d.get("quick"):   # every benchmark's record has its goals
+            docs[f.stem] = d
+    return docs
+
+
+def readme_table(docs: dict) -> str:
+    """One row per goal of the recorded runs: what was measured, the numbers, the verdict, the date."""
+    lines = ["| benchmark (run) | goal | measured | verdict |", "|---|---|---|---|"]
+    for name, d in docs.items():
+        when = str(d.get("created") or "")[:10]
+        for goal, g in goals_by_name(d.get("goals", {})).items():
+            if not isinstance(g, dict):
+                continue
+            parts = {k: v for k, v in g.items() if isinstance(v, dict) and "pass" in v}
+            for sub, gv in (parts.items() if parts else [(None, g)]):
+                shown = {k: v for k, v in gv.items() if k not in _PROSE and not isinstance(v, (dict, list, str))}
+                label = f"{goal} vs {sub}" if sub else goal
+                lines.append(f"| {name}{f' ({when})' if when else ''} | {label} | {_fmt(shown)} "
+                             f"| {_verdict(gv.get('pass'))} |")
+    return "\n".join(lines)
+
+
+def update_readme(readme: Path | str, folder: Path | str = RECORDED) -> bool:
+    """Rewrite the generated speed table of ``readme`` from the recorded runs; True when it changed."""
+    from grainmech.atomic import atomic_write_text
+
+    path = Path(readme)
+    text = path.read_text(encoding="utf-8")
+    if README_BEGIN not in text or README_END not in text:
+        raise ValueError(f"{path}: no generated speed table (the lines {README_BEGIN!r} ... {README_END!r})")
+    head, rest = text.split(README_BEGIN, 1)
+    _, tail = rest.split(README_END, 1)
+    new = head + README_BEGIN + "\n" + readme_table(recorded_docs(folder)) + "\n" + README_END + tail
+    if new != text:
+        atomic_write_text(path, new)
+    return new != text

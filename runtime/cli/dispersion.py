@@ -12,9 +12,15 @@ Units: wave vectors in 1/mm, omega in rad/s, c in GPa, d in kN (GPa mm^2), rho i
 from __future__ import annotations
 
 import argparse
+import sys
+
+from grainmech import strict_json
 
 DEFAULTS = {"kn": 17.5, "ks": 8.75, "kns": 0.0, "G": 0.0, "rho": 2650.0}
 
+
+#: The files ``--out`` receives (an output folder of grainmech: runtime/scenes/outdir.py).
+DISPERSION_FILES = ("dispersion.json", "dispersion.png")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from grainmech.runtime.assembly import SPEC_HELP
@@ -24,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="direction of the wave vectors, degrees from x1 (repeatable; default 0 and 90)")
     parser.add_argument("--path", default=None,
                         help="polyline of wave vectors in 1/mm, 'k1,k2;k1,k2;...' (instead of --direction)")
-    parser.add_argument("--kmax", type=float, default=None, help="largest |k| along a direction, 1/mm (default pi/d)")
+    parser.add_argument("--kmax", type=float, default=None, help="largest |k| along a direction, 1/mm (default: the boundary of the cell's first Brillouin zone along "
+                             "it; beyond it the branches are folded, and a warning says so)")
     parser.add_argument("--nk", type=int, default=32, help="wave vectors per direction or path segment (default 32)")
     parser.add_argument("--branches", type=int, default=6, help="number of branches (default 6)")
     parser.add_argument("--models", default="cauchy,gradient,micromorphic",
@@ -42,8 +49,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="eigensolver of the discrete branches: auto (default), dense, sparse (shift-invert, one "
                              "complex factorisation per wave vector) or subspace (folded long waves, one real "
                              "factorisation; large cells, docs/dispersion.md)")
+    parser.add_argument("--spectral", action="store_true",
+                        help="plane-wave spectral functions instead of branches: per wave vector on the cell's "
+                             "reciprocal lattice and polarisation, S(omega), its peak omega and width gamma (rad/s) "
+                             "with uncertainties (Lanczos; docs/dispersion.md)")
+    parser.add_argument("--wavevector", action="append", default=None,
+                        help="with --spectral: a wave vector 'k1,k2' in 1/mm on the cell's reciprocal lattice "
+                             "(repeatable; default: --nk lattice vectors up to --kmax along each --direction)")
+    parser.add_argument("--steps", type=int, default=1000, help="with --spectral: Lanczos steps (default 1000)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.add_argument("--out", default=None, help="folder for dispersion.json and dispersion.png")
+    from grainmech.runtime.cli import plausible
+
+    plausible.add_argument(parser)
 
 
 def parse_path(text: str):
@@ -113,7 +131,7 @@ def _text(r: dict) -> list[str]:
         for m, me in e["models"].items():
             parts = []
             for v in me["validity"]:
-                if v["k_per_mm"] != v["k_per_mm"]:
+                if v["k_per_mm"] is None:
                     parts.append(f"{100 * v['tol']:g} %: not even at the first |k|")
                 else:
                     tail = " (whole range)" if v["whole_range"] else ""
@@ -162,7 +180,6 @@ def write_figure(r: dict, path) -> str | None:
 
 
 def run(args) -> int:
-    import json
     from pathlib import Path
 
     from grainmech.atomic import atomic_write_text
@@ -171,15 +188,43 @@ def run(args) -> int:
 
     from grainmech.runtime.mechanics.dispersion import METHODS
 
+    if args.spectral:
+        from grainmech.runtime.cli.dispersion_spectral import run_spectral
+
+        if args.path is not None or args.out:
+            raise ValueError("--spectral takes --wavevector or --direction/--kmax/--nk, not --path or --out")
+        return run_spectral(args)
+    if args.wavevector:
+        raise ValueError("--wavevector needs --spectral")
     models = _models(args.models)
     if args.method not in METHODS:
         raise ValueError(f"--method: unknown method {args.method!r}; expected one of {', '.join(METHODS)}")
     if args.path is not None and args.direction:
         raise ValueError("give either --direction or --path, not both")
-    if args.nk < 2:
-        raise ValueError(f"--nk must be at least 2, got {args.nk}")
+    from grainmech.runtime.bounds import count, number
+    from grainmech.runtime.mechanics.dispersion import MAX_N_K, MAX_N_K_WHY
+
+    # every number of the command line checked before anything is built (runtime/bounds.py)
+    count("--nk", args.nk, 2, MAX_N_K, MAX_N_K_WHY)
+    count("--branches", args.branches, 1, 10_000)
+    for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
+                       ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
+                       ("--rho", args.rho, {"positive": True}), ("--kmax", args.kmax, {"positive": True})):
+        if v is not None:
+            number(opt, v, **kw)
+    for v in args.direction or ():
+        if not abs(v) <= 360.0:
+            raise ValueError(f"--direction must be an angle in degrees within [-360, 360], got {v!r}")
+    from grainmech.runtime.cli import plausible
+
+    plausible.warn(args, {"--kn": args.kn, "--ks": args.ks, "--kns": args.kns, "--G": args.G, "--rho": args.rho},
+                   args.direction)
     if args.path is not None:
         parse_path(args.path)   # bad input before heavy work
+    if args.out:                # the rule of every output folder (runtime/scenes/outdir.py), before the work
+        from grainmech.runtime.scenes import outdir
+
+        outdir.check_replaceable(args.out, writes=DISPERSION_FILES)
     asm = from_spec(args.assembly)
     if args.path is not None:
         r = _path_result(asm, args, models)
@@ -188,17 +233,21 @@ def run(args) -> int:
                   directions_deg=tuple(args.direction or (0.0, 90.0)), k_max=args.kmax, n_k=args.nk,
                   n_branches=args.branches, models=models, A_from=args.A_from, micro_from=args.micro_from,
                   method=args.method)
+    for line in r.get("warnings", ()):
+        print(f"warning: {line}", file=sys.stderr)
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / "dispersion.json", json.dumps(r, indent=1))
+        out = outdir.prepare_folder(args.out, "dispersion", writes=DISPERSION_FILES)
+        atomic_write_text(out / "dispersion.json", strict_json.dumps(r, indent=1))
+        written = ["dispersion.json"]
         if args.path is None:
             fig = write_figure(r, out / "dispersion.png")
+            written += [Path(fig).name] if fig else []
             r_note = f"wrote {out / 'dispersion.json'}" + (f" and {fig}" if fig else " (no figure: matplotlib missing)")
         else:
             r_note = f"wrote {out / 'dispersion.json'}"
+        outdir.write_marker(out, "dispersion", files=written)
     if args.json:
-        print(json.dumps(r, indent=1))
+        print(strict_json.dumps(r, indent=1))
     elif args.path is None:
         print("\n".join(_text(r)))
     else:

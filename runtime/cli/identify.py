@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import argparse
 
+from grainmech import strict_json
+
 DEFAULTS = {"kn": 17.5, "ks": 8.75, "kns": 0.0, "G": 0.0}
 #: above this many grains the work shows progress
 LONG = 10_000
@@ -31,9 +33,9 @@ IDENTIFY_S_1E5, IDENTIFY_EXPONENT = 10.2, 1.06
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--assembly", required=True,
-                        help="A | B | C | hexagonal:NX:NY[:D] | tridisperse:N:SEED | sc|bcc|fcc:NX:NY:NZ[:D] | "
-                             "FILE.npz | FILE.json")
+    from grainmech.runtime.assembly import SPEC_HELP
+
+    parser.add_argument("--assembly", required=True, help=SPEC_HELP)
     parser.add_argument("--bc", default="paper", help="boundary mode: paper (eqs. 25-27), periodic, affine")
     parser.add_argument("--tensors", default="C_M,C_m,A", help="comma-separated subset of C_M,C_m,A")
     parser.add_argument("--kn", "--k-n", dest="kn", type=float, default=DEFAULTS["kn"], help="K_n, kN/mm (default 17.5)")
@@ -49,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="disk diameter of the paper's assemblies A, B, C in mm (default 1; the paper does not "
                              "state it: the output names the one its Table 1 implies)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    from grainmech.runtime.cli import plausible
+
+    plausible.add_argument(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
@@ -104,7 +109,7 @@ def _build(spec: str, diameter: float | None):
     if diameter is not None:
         raise ValueError(f"--diameter applies to the paper's assemblies A, B, C only, not to {spec!r}")
     head, *rest = str(spec).split(":")
-    if head.lower() == "tridisperse" and len(rest) == 2 and rest[0].isdigit() and int(rest[0]) > LONG:
+    if head.lower() == "tridisperse" and len(rest) == 2 and rest[0].isdigit() and len(rest[0]) <= 9 and int(rest[0]) > LONG:
         n = int(rest[0])
         with progress.task(f"packing {n} grains", expected_seconds=PACKING_S_1E5 * (n / 1e5) ** PACKING_EXPONENT):
             return from_spec(spec), None
@@ -130,8 +135,6 @@ def diameter_lines(name: str, d: float, A) -> list[str]:
 
 
 def run(args) -> int:
-    import json
-
     import numpy as np
     from grainmech.derive import notation
 
@@ -142,6 +145,19 @@ def run(args) -> int:
     if args.json or args.quiet:
         progress.set_quiet(True)
     tensors = tuple(t.strip() for t in str(args.tensors).split(",") if t.strip())
+    from grainmech.runtime.bounds import number
+
+    # every number of the command line checked before anything is built (runtime/bounds.py)
+    for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
+                       ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
+                       ("--G-t", getattr(args, "G_t", None), {"nonnegative": True}),
+                       ("--diameter", args.diameter, {"positive": True})):
+        if v is not None:
+            number(opt, v, **kw)
+    from grainmech.runtime.cli import plausible
+
+    plausible.warn(args, {"--kn": args.kn, "--ks": args.ks, "--kns": args.kns, "--G": args.G,
+                          "--G-t": getattr(args, "G_t", None)})
     asm, diameter = _build(args.assembly, args.diameter)
     kw = dict(k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, tensors=tensors, bc=args.bc, method=args.method,
               solver=args.solver)
@@ -161,7 +177,7 @@ def run(args) -> int:
             fit = None if ident.A is None else implied_diameter(asm.name, ident.A / diameter ** 2)
             out["diameter_mm"] = diameter
             out["diameter_implied_by_table_1_mm"] = None if fit is None else fit["d"]
-        print(json.dumps(out, indent=2))
+        print(strict_json.dumps(out, indent=2))
         return 0
     d = ident.diagnostics
     print(f"assembly {d['assembly']}: {d['n_grains']} grains, {d['n_contacts']} load-bearing contacts, "

@@ -9,7 +9,7 @@ constants with residuals, condition numbers and the undetermined constants
 
 Spheres (a 3-D assembly, e.g. ``--assembly fcc:2:2:2``, or the JSON of ``grainmech identify`` on
 one, recognised by its 3-D fabric): the same constants are identified (``k_ns`` does not exist
-in 3-D; ``G = G_t = 0``) and inverted by ``grainmech.runtime.continuum.invert_3d``:
+in 3-D; ``G = G_t = 0``) and inverted by ``grainmech.runtime.continuum.invert`` (the 3-D tables of ``continuum.models``):
 ``C_M`` [6, 6] -> ``K_n^M, K_s^M``, ``C_m`` [9, 9] -> ``K_n^m, K_s^m``, ``A`` [27, 27] ->
 ``K_n^g, K_s^g, G, G_t``, with the same diagnostics and explanations as in 2-D.
 
@@ -23,14 +23,14 @@ G = 0.11 kN mm of assembly C whose grains have G = 0).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
+from grainmech import strict_json
 from grainmech.derive import notation
 
 #: K in kN/mm; G (and G_t in 3-D) in kN mm (A in kN = G l^2 N_p with l^2 N_p = sum |l|^2 / V, V = area x 1 mm)
 UNITS = {"K": "kN/mm", "G": "kN mm"}
-#: keys of a 3-D fabric (``invert_3d.Fabric3D.to_dict()``), by which a --tensors file is recognised as 3-D
+#: keys of a 3-D fabric (``contacts.Fabric3D.to_dict()``), by which a --tensors file is recognised as 3-D
 FABRIC_3D_KEYS = ("N_p", "l2N_p", "l4N_p", "coeffs_l2", "coeffs_l4")
 #: the assumed grain-pair constants of --assembly (the paper's runs)
 SIMULATED = {"K_n": 17.5, "K_s": 8.75, "K_ns": 0.0, "G": 0.0, "G_t": 0.0}
@@ -52,9 +52,10 @@ LEGEND = [
 def add_arguments(p) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--tensors", metavar="FILE.json", help="output of `grainmech identify --json`")
-    src.add_argument("--assembly", metavar="SPEC", help="identify on this assembly first (A | B | C | hexagonal:NX:NY[:D] "
-                                                         "| tridisperse:N:SEED | sc|bcc|fcc:NX:NY:NZ[:D] | file), "
-                                                         "K_n = 2 K_s = 17.5 kN/mm")
+    from grainmech.runtime.assembly import SPEC_HELP
+
+    src.add_argument("--assembly", metavar="SPEC", help=f"identify on this assembly first, with K_n = 2 K_s = 17.5 "
+                                                         f"kN/mm: {SPEC_HELP}")
     p.add_argument("--density", choices=("isotropic", "measured"), default="isotropic",
                    help="isotropic closed forms (RVE; default) or the measured harmonics of the contact directions")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
@@ -64,13 +65,10 @@ def add_arguments(p) -> None:
 
 
 def _load_tensors(path: str) -> dict:
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"--tensors {path}: no such file")
-    try:
-        data = json.loads(p.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"--tensors {path}: not valid JSON ({exc})") from None
+    from grainmech.reading import read_text
+
+    # a regular file of at most 10 MB, nesting bounded before parsing, NaN/Infinity refused
+    data = strict_json.loads(read_text(Path(path), "tensors"), f"--tensors {path}")
     if not isinstance(data, dict):
         raise ValueError(f"--tensors {path}: expected a JSON object with keys C_M, C_m, A, fabric")
     if "fabric" not in data:
@@ -107,9 +105,11 @@ def explain(kind: str, inv, tensor, assembly: str | None = None) -> list[str]:
                    "pairs.")
         return out
     if inv.rel_residual > BAD_FIT:
-        out.append(f"  relative residual {inv.rel_residual:.2f}: the isotropic model explains only "
+        fit = ("closest isotropic fit to an anisotropic tensor" if inv.density == "isotropic" else
+               "closest fit of the closed forms at the measured fabric, which do not describe this tensor")
+        out.append(f"  relative residual {inv.rel_residual:.2f}: the {inv.density} model explains only "
                    f"{1 - inv.rel_residual ** 2:.0%} of the squared norm of this {kind}; the constants are the "
-                   "closest isotropic fit to an anisotropic tensor, not grain-pair properties.")
+                   f"{fit}, not grain-pair properties.")
     weak = [n for n, v in inv.constants.items()
             if n not in inv.undetermined and math.isfinite(inv.stderr.get(n, float("nan")))
             and inv.stderr[n] > 0 and abs(v) < 2 * inv.stderr[n]]
@@ -139,20 +139,17 @@ def run(args) -> int:
         asm = from_spec(args.assembly)
         ident = idf.identify(asm, k_n=17.5, k_s=8.75)
         data = ident.to_dict()
+        # C^M, C^m do not depend on the grain size, A scales with d^2 and so does the G fitted to it
+        # (A^u = G l^2 N_p <...>, l^2 N_p size-free in 2-D), while K^g = A^g / (l^4 N_p / 4) does not
         source = (f"assembly {args.assembly} (identified with K_n = 2 K_s = 17.5 kN/mm, K_ns = G = 0; the disk "
-                  "diameter does not change the constants)" if asm.dim == 2 else
-                  f"assembly {args.assembly} (spheres, 3-D; identified with K_n = 2 K_s = 17.5 kN/mm, G = G_t = 0; "
-                  "the sphere diameter does not change the constants)")
+                  "diameter changes none of the K constants; A and a G fitted to it scale with d^2)" if asm.dim == 2
+                  else f"assembly {args.assembly} (spheres, 3-D; identified with K_n = 2 K_s = 17.5 kN/mm, "
+                  "G = G_t = 0; the K constants do not depend on the sphere diameter)")
     else:
         data = _load_tensors(args.tensors)
         source = args.tensors
     three = _is_3d(data, source)
-    if three:
-        from grainmech.runtime.continuum import invert_3d as iv3
-
-        fabric = _fabric_3d(data["fabric"], source)
-    else:
-        fabric = iv.as_fabric(data["fabric"])
+    fabric = _fabric_3d(data["fabric"], source) if three else iv.as_fabric(data["fabric"])
     tensors = {}
     for k in notation.TENSORS:
         if data.get(k) is not None:
@@ -160,17 +157,14 @@ def run(args) -> int:
                 tensors[k] = np.asarray(data[k], dtype=float)
             except (TypeError, ValueError):
                 raise ValueError(f"{source}: {k} is not a numeric matrix") from None
-    if three:
-        inversions = {k: iv3.invert(M, k, fabric, args.density, fit_anyway=args.fit_anyway) for k, M in tensors.items()}
-    else:
-        inversions = iv.invert_all(tensors, fabric, args.density, fit_anyway=args.fit_anyway)
+    inversions = iv.invert_all(tensors, fabric, args.density, fit_anyway=args.fit_anyway)   # the fabric's dimension
     if args.json:
         out = {"source": source, "density": args.density, "dim": 3 if three else 2,
                "inversions": {k: v.to_dict() for k, v in inversions.items()}}
-        print(json.dumps(out, indent=2, allow_nan=False))
+        print(strict_json.dumps(out, indent=2))
         return 0
     lines = [f"grain-pair constants from {source}; density: {args.density}"
-             + (" (3-D: invert_3d, C_M 6x6, C_m 9x9, A 27x27)" if three else ""), ""]
+             + (" (3-D spheres: C_M 6x6, C_m 9x9, A 27x27)" if three else ""), ""]
     lines += [f"note: {x}" for x in LEGEND] + [""]
     for kind, inv in inversions.items():
         lines.append(f"{kind}  (fit on {inv.n_entries} entries, subspace {inv.subspace})")
@@ -206,8 +200,8 @@ def _is_3d(data: dict, source: str) -> bool:
 
 
 def _fabric_3d(f: dict, source: str):
-    """``invert_3d.Fabric3D`` from its ``to_dict()`` (every key checked; a ValueError names the file)."""
-    from grainmech.runtime.continuum.invert_3d import Fabric3D
+    """``contacts.Fabric3D`` from its ``to_dict()`` (every key checked; a ValueError names the file)."""
+    from grainmech.runtime.mechanics.contacts import Fabric3D
 
     missing = [k for k in FABRIC_3D_KEYS if k not in f]
     if missing:

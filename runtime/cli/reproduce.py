@@ -20,8 +20,9 @@ carried into each new report folder.  docs/ensembles.md, "The reproduction".
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from grainmech import strict_json
 
 
 def add_arguments(p) -> None:
@@ -43,30 +44,44 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
+    import time
+
+    t_start = time.perf_counter()
     from grainmech.runtime import progress
     from grainmech.runtime.report import render
     from grainmech.runtime.report import reproduce as report
     from grainmech.atomic import atomic_write_text
-    from grainmech.runtime.jobs.outdir import swap_folder
+    from grainmech.runtime.scenes.outdir import swap_folder
     from grainmech.runtime.report.figures import write_figures
 
     if args.quiet or args.json:
         progress.set_quiet(True)
+    from grainmech.runtime.scenes import outdir
+
     out = Path(args.out).resolve()
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {args.out} exists and is not a folder")
-    out.parent.mkdir(parents=True, exist_ok=True)
     if args.seeds is not None and args.seeds < 1:
         raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
-    from grainmech.runtime.jobs.cluster import scheduler_address
+    from grainmech.runtime.ensembles.ensemble import MAX_MEMBERS, check_workers
+
+    # bounded before anything is planned: the members of one ensemble, the embedded cluster's workers
+    if args.seeds is not None and args.seeds > MAX_MEMBERS:
+        raise ValueError(f"--seeds = {args.seeds if args.seeds < 10**20 else 'a huge integer'} is more than the "
+                         f"{MAX_MEMBERS} members an ensemble may have")
+    check_workers(args.workers)
+    from grainmech.runtime.ensembles.cluster import scheduler_address
 
     # the store lives in the report folder unless --store says otherwise; it moves into each new folder
     store = out / "store" if args.store is None else Path(args.store).expanduser().resolve()
     if store != out / "store" and store.is_relative_to(out):
         raise ValueError(f"--store {args.store} is inside --out {args.out}, which each run replaces whole; "
                          f"give {out / 'store'} (the default) or a folder outside it")
+    # the report folder is replaced whole at the end: the rule of every output folder, checked before any
+    # work; its own store (OUT/store) is listed in its marker, so that a rerun may carry it over
+    inputs = {"the store": store if store != out / "store" else None}
+    outdir.prepare_folder(out, "reproduction", inputs)
+    outdir.write_marker(out, "reproduction", files=["store"])
     kw = {} if args.seed is None else {"seed": args.seed}
     rep = report.reproduce(quick=args.quick, n_seeds=args.seeds, store=store,
                            scheduler=scheduler_address(args.scheduler), n_workers=args.workers, **kw)
@@ -95,7 +110,7 @@ def run(args) -> int:
             assemblies={(n, seed): a for n, a in rep.assemblies.items()})
 
     def fill(tmp: Path) -> None:
-        # every file of the report goes into a fresh folder, swapped in whole (runtime/jobs/outdir.py):
+        # every file of the report goes into a fresh folder, swapped in whole (runtime/scenes/outdir.py):
         # an interrupted run leaves the previous report, never a mix
         write = lambda name, text: atomic_write_text(tmp / name, text)  # noqa: E731
         findings_md = render.findings_markdown(rep, appendix_findings)
@@ -112,7 +127,7 @@ def run(args) -> int:
         parts += ["## The appendix matrices, entry by entry", "", "```", appendix_text, "```"]
         write("waves.md", waves_md)
         parts.append(waves_md)
-        write("report.json", json.dumps(payload, indent=1, allow_nan=False))
+        write("report.json", strict_json.dumps(payload, indent=1))
         if not args.no_figures:
             note = write_figures(rep, tmp / "figures")
             if note:
@@ -124,10 +139,13 @@ def run(args) -> int:
             # store left there by an earlier run is kept too when this one used --store)
             kept.rename(tmp / "store")
 
-    swap_folder(out, fill)
-    progress.message(f"[grainmech reproduce] wrote {out}/report.md and tables 1-4 ({rep.meta['seconds']:.1f} s)")
+    swap_folder(out, fill, kind="reproduction", inputs=inputs)
+    # the last line of the run, after every step (the tables, the waves, the figures, the swap)
+    progress.message(f"grainmech reproduce: done in {progress.format_seconds(time.perf_counter() - t_start)}: "
+                     f"wrote {out}/report.md, tables 1-4, findings, claims, waves"
+                     + ("" if args.no_figures else " and figures"))
     if args.json:
-        print(json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},
+        print(strict_json.dumps({"tables": payload["tables"], "findings": payload["findings"], "claims": payload["claims"]},
                          indent=1, allow_nan=False))
     return 0
 

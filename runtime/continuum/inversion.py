@@ -4,7 +4,7 @@ The closed forms of eqs. (29)-(31) (``generated/``) are linear in the grain-pair
 a measured tensor ``M`` (a unit cell's, or an RVE's from ``grainmech.runtime.continuum.averaging``)
 gives them by linear least squares on a design matrix whose columns are the closed forms at unit
 constants.  What is per dimension is the :class:`Model`: the constants' names, the closed forms
-at given constants (``grainmech.runtime.continuum.invert`` in 2-D, ``invert_3d`` in 3-D), the
+at given constants (the tables of ``grainmech.runtime.continuum.models``), the
 fabric type and the admissibility rule; this module is the driver they share.
 
 Fit and weighting.  The data matrix is symmetrised, ``(M + M^T)/2`` (the model is
@@ -318,12 +318,18 @@ class Model:
         self._check(kind, density)
         check_rtol(rtol)
         M = self.notation.check_matrix(matrix, kind)
+        from grainmech.runtime.bounds import describe, finite_result, magnitudes
+
+        magnitudes(f"invert: {kind}", M)  # before any eigen or SVD solver sees it
         asym, notes = check_input(M, kind, fit_anyway)
         S = (M + M.T) / 2
         P, sub = self._projector(kind, S, subspace)
         if P is not None:
             S = P @ S @ P
         fit = fit_design(self.design_matrix(kind, fabric, density, P), _triu(S), self.names[kind], rtol)
+        # an undetermined constant is NaN in ``constants`` by design (written as null with its reason): the
+        # minimum-norm solution has every constant and must be finite
+        finite_result(f"invert: constants of {kind}", fit["min_norm"], describe(density=density))
         return Inversion(tensor=kind, density=density, subspace=sub, projector=P, asymmetry=asym,
                          inadmissible=self.inadmissible(kind, fit["constants"]), notes=notes, **fit)
 

@@ -63,7 +63,7 @@ import time
 import numpy as np
 
 from grainmech.runtime.mechanics import experiments as ex
-from grainmech.runtime.mechanics.longwave import _Expansion, _inner, _sum
+from grainmech.runtime.mechanics.longwave import Expansion, inner, total
 
 #: accepted estimate of the relative error of omega (``max_i est_i / 2``)
 SUBSPACE_TOL = 1e-5
@@ -101,6 +101,23 @@ def reduce_to_zone(k: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return G0, k - G0
 
 
+def zone_boundary(b: np.ndarray, n) -> float:
+    """Distance (1/mm) from ``k = 0`` to the boundary of the first Brillouin zone along the unit vector ``n``.
+
+    The zone is the set of ``k`` nearer to 0 than to any reciprocal vector ``G`` (columns of ``b``
+    and their integer combinations); along ``t n`` the bisector plane of ``G`` is reached at
+    ``t = |G|^2 / (2 n.G)`` where ``n.G > 0``, and the boundary is the smallest such ``t``.  The
+    candidates are the combinations ``i u + j v`` (``|i|, |j| <= 2``) of the Lagrange-reduced basis,
+    which hold every face of the zone of a 2-D lattice."""
+    n = np.asarray(n, dtype=float)
+    n = n / np.linalg.norm(n)
+    r = _lagrange_reduced(np.asarray(b, dtype=float))
+    G = np.array([i * r[:, 0] + j * r[:, 1] for i in range(-2, 3) for j in range(-2, 3) if (i, j) != (0, 0)])
+    ng = G @ n
+    pos = ng > 1e-12 * np.linalg.norm(G, axis=1)
+    return float(np.min(np.sum(G[pos] ** 2, axis=1) / (2.0 * ng[pos])))
+
+
 class FoldedWaves:
     """Correctors and factor shared by every wave vector (built once for one :class:`BlochSystem`).
 
@@ -124,7 +141,7 @@ class FoldedWaves:
         system = bs.system
         exp = ex.make_experiment(system, "C_M", "periodic")
         self.factor = ex.FactorCache(system, solver).get(exp)
-        self.x = _Expansion(bs, self.factor, ~exp.prescribed)
+        self.x = Expansion(bs, self.factor, ~exp.prescribed)
         x = self.x
         E = {(0, 0): x.E}
         W1, W2 = x.K(1, E), x.K(2, E)
@@ -133,7 +150,7 @@ class FoldedWaves:
         X1 = {m: X12[m] for m in W1}
         X2 = {m: X12[m] for m in W2}
         Z = x.R0(x.K(1, X1))
-        H2 = _sum((1, _inner(E, W2)), (-1, _inner(X1, W1)))
+        H2 = total((1, inner(E, W2)), (-1, inner(X1, W1)))
         # the expansion's vectors are phased (longwave.Phased: the coefficient of a monomial of degree p is i^p
         # times the stored real one), so y_1 = -X_1 = i (-X1') and y_2 = Z - X_2 = X2' - Z' are real up to i
         # (every monomial of its degree is a key, zero where the cell's symmetry makes a coefficient vanish)

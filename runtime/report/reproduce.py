@@ -30,6 +30,7 @@ from dataclasses import replace
 
 from grainmech.derive import notation
 from grainmech.runtime import progress
+from grainmech.runtime.assembly.spec import SPEC_OVERLAP
 from grainmech.derive import paper_tables
 from grainmech.runtime.report.diameter import implied_diameter
 from grainmech.runtime.report.rows import Reproduction, classify, make_row
@@ -40,7 +41,8 @@ SEED = 2015
 #: The paper does not describe its packing protocol. Packings at the jamming onset (overlap 1e-4,
 #: z ~ 4.0) have a Voigt bound below the paper's C^M, so the paper's assemblies are compressed;
 #: 1e-2 (z ~ 4.5) is the round value we use, and the report compares it with the onset packings.
-OVERLAP = 1e-2
+#: The command line's packing specs (``tridisperse:N:SEED``) default to the same value, so one name holds it.
+OVERLAP = SPEC_OVERLAP
 ONSET_OVERLAP = 1e-4
 SIZES = (288, 576, 1152)
 QUICK_SIZES = (288,)
@@ -101,7 +103,7 @@ def reproduce(quick: bool = False, sizes=None, seed: int = SEED, n_seeds: int | 
     "ours" column (the single-seed numbers), all of them the mean and its interval.  ``store``: the
     results store folder (a rerun skips the members it holds; default: a temporary folder);
     ``scheduler`` / ``n_workers`` / ``client``: where the members run (default an embedded
-    LocalCluster, :mod:`grainmech.runtime.jobs.cluster`).  Progress goes through
+    LocalCluster, :mod:`grainmech.runtime.ensembles.cluster`).  Progress goes through
     :mod:`grainmech.runtime.progress` (``progress.set_quiet(True)`` silences it)."""
     import contextlib
     import tempfile
@@ -124,7 +126,9 @@ def reproduce(quick: bool = False, sizes=None, seed: int = SEED, n_seeds: int | 
                 "sizes": list(sizes), "quick": bool(quick), "overlap": OVERLAP, "onset_overlap": ONSET_OVERLAP,
                 "units": {"json": "runtime units of the conventions (GPa, kN, kN/mm, kN mm)",
                           "tables": "the paper's printed units (GPa; Table 1's A in N; Table 3 in 1e-5 kN; kN/mm)"}}
-    with progress.task("grainmech reproduce", total=_work(sizes, n_seeds)) as job:
+    # the work counted in units of one packing of 288 grains and its identification (what the line shows)
+    with progress.task("Tables 1-4", total=_work(sizes, n_seeds),
+                       unit="units of work (1 = a packing of 288 grains and its identification)") as job:
         # ---- Tables 1 and 4, regular assemblies --------------------------------------------------
         regular = {}
         for name in "ABC":

@@ -3,7 +3,7 @@
 The report's tridisperse assemblies are random packings, so one packing per size cannot tell a
 difference from the paper apart from the scatter between packings.  :func:`run_seeds` computes
 every size (N = 288, 576, 1152) for several seeds through the ensemble machinery of
-``grainmech.runtime.jobs`` (an embedded ``LocalCluster``, or ``--scheduler``; a results store, so
+``grainmech.runtime.ensembles`` (an embedded ``LocalCluster``, or ``--scheduler``; a results store, so
 a rerun computes only the members the store lacks).  Each member is the scene the report used
 before, one packing at a mean overlap of ``OVERLAP`` with the unit-cell experiments
 (``bc = "paper"``), the Hill average and the isotropic inversion (the packaged scene
@@ -82,12 +82,14 @@ def scene_text(name: str, overlap: float, k_n: float, k_s: float, sizes, seeds, 
     return "\n".join(lines)
 
 
-def _ensembles(store: Path, sizes, seeds, overlap, onset_overlap, k_n, k_s):
+def run_seed_ensembles(store: Path, sizes, seeds, overlap, onset_overlap, k_n, k_s):
     from grainmech.atomic import atomic_write_text
-    from grainmech.runtime.jobs.ensemble import load_ensemble
+    from grainmech.runtime.ensembles.ensemble import load_ensemble
     from grainmech.derive import notation
 
-    store.mkdir(parents=True, exist_ok=True)
+    from grainmech.runtime.ensembles.store import Store
+
+    Store(store).create()            # a store folder (refused if it is a folder of something else)
     out = []
     for name, ov, ss, tensors, inv in ((MAIN, overlap, seeds, notation.TENSORS, True),
                                        (ONSET, onset_overlap, seeds[:1], ("C_M",), False)):
@@ -109,17 +111,18 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
     import time
 
     from grainmech.runtime.assembly import load
-    from grainmech.runtime.jobs.ensemble_run import run_ensembles
-    from grainmech.runtime.jobs.store import Store, StoreError
+    from grainmech.runtime.ensembles.run import run_ensembles
+    from grainmech.runtime.ensembles.store import Store, StoreError
 
     t0 = time.perf_counter()
     store = Path(store).resolve()
-    main, onset = _ensembles(store, tuple(sizes), tuple(seeds), overlap, onset_overlap, k_n, k_s)
+    main, onset = run_seed_ensembles(store, tuple(sizes), tuple(seeds), overlap, onset_overlap, k_n, k_s)
     slow = {m.key for m in onset.members}
     docs = run_ensembles([main, onset], client=client, scheduler=scheduler, n_workers=n_workers, write=False,
                          label=f"tridisperse packings ({len(seeds)} seeds x N = {', '.join(map(str, sizes))}, "
                                "and the jamming onset)",
-                         weight=lambda m: (3 if m.key in slow else 1) * m.scene.assembly.options["n_grains"] / 288)
+                         weight=lambda m: (3 if m.key in slow else 1) * m.scene.assembly.options["n_grains"] / 288,
+                         weight_unit="units of work (1 = a packing of 288 grains and its identification)")
     st = Store(store)
     out = SeedRuns(tuple(sizes), tuple(seeds), store=str(store))
     for ens, doc in zip((main, onset), docs):
