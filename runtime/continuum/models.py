@@ -157,6 +157,8 @@ def inadmissible_constants(kind: str, constants: dict) -> list[str]:
     k_n, k_s, k_ns, G = val["K_n"], val["K_s"], val["K_ns"], val.get("G", 0.0)
     out = []
     label = {"k_n": names[0], "k_s": names[1], "G": "G"}  # K_ns is named in the words of its own rule
+    # the words use products, not ``**``: a Python float's ``**`` raises OverflowError past 1.3e154, where the
+    # rule itself (square roots first) still decides
     for key, bad, rule in rules(k_n, k_s, 0.0 if np.isnan(k_ns) else k_ns, 0.0 if np.isnan(G) else G):
         v = {"k_n": k_n, "k_s": k_s, "k_ns": k_ns, "G": G}[key]
         if key == "k_ns" and (np.isnan(k_n) or np.isnan(k_s) or np.isnan(k_ns)):
