@@ -176,3 +176,29 @@ def test_a_new_store_carries_its_marker_and_is_reopened(tmp_path, client):
     assert marker["grainmech"] == "store"
     ens, store, doc = _run(tmp_path, client)                           # reopened: nothing to recompute
     assert _ran(doc) == set() and doc["counts"]["done"] == 2
+
+
+def test_a_file_assembly_changed_at_the_same_path_is_a_new_member(tmp_path):
+    # the store keys a file assembly by its content (sha256), not by its path: the same path with another
+    # content must be computed again, never served the first file's result; the expected keys are compared
+    # with each other, and the content hash with hashlib's own
+    import hashlib
+
+    from grainmech.runtime.assembly import hexagonal, save
+    from grainmech.runtime.ensembles import ensemble as en
+
+    asm_path = tmp_path / "cell.npz"
+    save(hexagonal(2, 2), asm_path)
+    scene = tmp_path / "ens.toml"
+    scene.write_text('name = "f"\n[assembly]\nbuilder = "file"\npath = "cell.npz"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
+                     '[tensors]\nwanted = ["C_M"]\n[ensemble]\nstore = "store"\n[ensemble.sweep]\n"contacts.k_s" = [8.75]\n'
+                     '[output]\ndir = "out"\n',
+                     encoding="utf-8")
+    first = en.load_ensemble(scene).members[0]
+    assert first.packing_inputs["path"]["sha256"] == hashlib.sha256(asm_path.read_bytes()).hexdigest()
+    save(hexagonal(3, 2), asm_path)                      # another assembly under the same name
+    second = en.load_ensemble(scene).members[0]
+    assert second.packing_key != first.packing_key and second.key != first.key
+    save(hexagonal(2, 2), asm_path)                      # the first content again: the first keys again
+    again = en.load_ensemble(scene).members[0]
+    assert (again.packing_key, again.key) == (first.packing_key, first.key)
