@@ -249,7 +249,7 @@ def test_A_consistent_at_the_measured_fabric_is_minus_a_third_of_eq_31a_and_refu
         closed_form_wave(fab, ANGLES, k_n=KN, k_s=0.0, rotations=True)
     with pytest.raises(ValueError, match="rotations"):
         closed_form_wave(fab, ANGLES, k_n=KN, k_s=KS, rotations="yes")
-    with pytest.raises(ValueError, match="directions"):
+    with pytest.raises(ValueError, match="has no direction"):
         closed_form_wave(fab, np.zeros((1, 2)), k_n=KN, k_s=KS)
 
 

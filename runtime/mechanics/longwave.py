@@ -275,7 +275,7 @@ class LongWave:
 
     def christoffel(self, n) -> np.ndarray:
         """``H_2(n)/V`` [m, 2, 2] GPa: the Christoffel matrix of the relaxed periodic stiffness."""
-        return evaluate(self.H2, _unit(n)).real / self.volume
+        return evaluate(self.H2, unit_directions(n)).real / self.volume
 
     def coefficients(self, n) -> tuple[np.ndarray, np.ndarray]:
         """``(c, d)`` [m, 2] for the unit directions ``n`` [m, 2] (or angles [m] in radians):
@@ -287,7 +287,7 @@ class LongWave:
         """``(c, parts)``: ``d`` split into ``stiffness`` (``a.H_4.a / V``, a static fourth-order
         stiffness), ``inertia`` (``-(c/rho_bar) a.J.a / V``, the fluctuation field's inertia) and
         ``coupling`` (second order in the ``k^3`` term ``H_3``), each [m, 2] kN."""
-        n = _unit(n)
+        n = unit_directions(n)
         H2 = evaluate(self.H2, n)
         H3 = evaluate(self.H3, n)
         H4 = evaluate(self.H4, n)
@@ -319,7 +319,7 @@ class LongWave:
                 "rho_bar": self.rho_bar / KG_PER_M3, "diagnostics": self.diagnostics}
 
 
-def _unit(n) -> np.ndarray:
+def unit_directions(n) -> np.ndarray:
     """Unit directions [m, 2] from angles (a scalar or [m], radians) or vectors [m, 2]; an array [2] is one vector."""
     n = np.asarray(n, dtype=float)
     if n.ndim <= 1 and (n.ndim == 0 or n.shape[-1] != 2):

@@ -37,6 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grainmech.runtime.mechanics.longwave import unit_directions
+
 
 @dataclass(frozen=True)
 class ClosedFormWave:
@@ -68,18 +70,6 @@ def measured_fabric(assembly):
     return fabric(c, assembly.volume)
 
 
-def _directions(n) -> np.ndarray:
-    n = np.asarray(n, dtype=float)
-    if n.ndim <= 1 and (n.ndim == 0 or n.shape[-1] != 2):
-        t = np.atleast_1d(n)
-        return np.stack([np.cos(t), np.sin(t)], axis=1)
-    n = np.atleast_2d(n)
-    norm = np.hypot(n[:, 0], n[:, 1])
-    if n.shape[-1] != 2 or np.any(~(norm > 0)) or not np.all(np.isfinite(norm)):
-        raise ValueError("directions must be angles [m] (radians) or non-zero vectors [m, 2]")
-    return n / norm[:, None]
-
-
 def _branch(P: np.ndarray, M: np.ndarray) -> np.ndarray:
     return np.einsum("mkb,mkl,mlb->mb", P, M, P)
 
@@ -101,7 +91,7 @@ def closed_form_wave(fabric, n, *, k_n, k_s, k_ns=0.0, G=0.0, rotations="auto") 
     """
     from grainmech.generated import longwave_2d as L
 
-    n = _directions(n)
+    n = unit_directions(n)
     k1, k2 = n[:, 0], n[:, 1]
     h2, h4 = fabric.harmonics_l2, fabric.harmonics_l4
     if rotations == "auto":

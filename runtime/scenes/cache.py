@@ -43,6 +43,7 @@ import numpy as np
 
 from grainmech.errors import InputError
 from grainmech.runtime.scenes.schema import DensityConfig, Scene, harmonic_names
+from grainmech.runtime.scenes.validate_assembly import is_inside
 
 #: ``format`` of every entry; a change of the layout changes it (and the key).
 FORMAT = "grainmech density harmonics 1"
@@ -121,14 +122,6 @@ def entry_path(scene: Scene, text: str) -> Path:
 
 # ----------------------------------------------------------------------------- the folder
 
-def _inside(p: Path, base: Path) -> bool:
-    try:
-        p.resolve().relative_to(base.resolve())
-        return True
-    except ValueError:
-        return False
-
-
 def check_folder(scene: Scene) -> None:
     """InputError when the cache would be read or written through a symbolic link: a ``densities``
     folder that is a link (anywhere), or a ``cache_dir`` that is a link out of the scene's folder
@@ -141,7 +134,7 @@ def check_folder(scene: Scene) -> None:
     if os.path.islink(d):
         raise InputError(f"{where}: {str(d)!r} is a symbolic link (to {os.readlink(d)!r}); the density cache is "
                          "never read or written through a link: remove the link (the folder is made again)")
-    if os.path.islink(c) and c != default_cache_dir() and not _inside(c, scene.path.parent):
+    if os.path.islink(c) and c != default_cache_dir() and not is_inside(c, scene.path.parent):
         raise InputError(f"{where}: {str(c)!r} is a symbolic link out of the scene's folder "
                          f"{str(scene.path.parent)!r} (to {os.readlink(c)!r}); the density cache is never written "
                          "through a link: remove it, or give a folder inside the scene's folder")

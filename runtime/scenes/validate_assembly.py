@@ -86,7 +86,8 @@ def _grains(builder: str, kw: dict) -> int | None:
     return None
 
 
-def _inside(p: Path, base: Path) -> bool:
+def is_inside(p: Path, base: Path) -> bool:
+    """``p`` (resolved, links followed) is ``base`` or below it."""
     try:
         p.resolve().relative_to(base.resolve())
         return True
@@ -98,7 +99,7 @@ def scene_path(w, section: str, key: str, text: str, base: Path, allow_outside: 
     """A path of the scene file: relative to ``base`` (the scene's folder), which it may not leave."""
     p = Path(text).expanduser()
     p = p if p.is_absolute() else base / p
-    if not allow_outside and not _inside(p, base):
+    if not allow_outside and not is_inside(p, base):
         raise w.err(section, key, f"{text!r} leaves the scene's folder {str(base)!r}; paths of a scene stay "
                                   "inside its folder (give --out DIR for the output, or --allow-outside)")
     return p.resolve()
