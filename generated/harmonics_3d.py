@@ -9,8 +9,8 @@ and the keyword-only arguments a2_m2, ..., a6_6 (COEFFICIENTS; default 0: isotro
 coefficients of degrees 2, 4, 6.  These closed forms are exact for *every* normalised density:
 the integrands of eqs. (29)-(31) are polynomials in n of even degree <= 6, so by orthogonality
 only the constant and the harmonics of degrees 2, 4, 6 of xi survive the integral; odd degrees
-and degrees above 6 never contribute.  Y_lm = N_lm P_l^|m|(cos theta) (cos m phi | 1 | sin |m| phi),
-N_lm = sqrt((2 - delta_m0)(2l + 1)(l - |m|)!/(l + |m|)!), no Condon-Shortley phase.
+and degrees above 6 never contribute.  ``Y_lm = N_lm P_l^|m|(cos theta) (cos m phi | 1 | sin |m| phi)``,
+``N_lm = sqrt((2 - delta_m0)(2l + 1)(l - |m|)!/(l + |m|)!)``, no Condon-Shortley phase.
 
 Every function takes numbers or arrays that broadcast together and returns a float array of
 shape ``np.broadcast(*arguments).shape + shape``: ``C_M`` [..., 6, 6] (Voigt order 11, 22, 33,

@@ -19,7 +19,7 @@ FUNCTIONS: dict[str, tuple[int, object]] = {
     "log": (1, sp.log), "sqrt": (1, sp.sqrt), "abs": (1, sp.Abs), "cosh": (1, sp.cosh),
     "sinh": (1, sp.sinh), "tanh": (1, sp.tanh), "besseli": (2, sp.besseli),
 }
-#: Longest accepted density text, largest |numeric exponent| of ``**``.
+#: Longest accepted density text, largest absolute numeric exponent of ``**``.
 MAX_TEXT = 2000
 MAX_EXPONENT = 64
 _MAX_BITS = 20_000          # largest exact number the parser lets ``**`` build

@@ -4,14 +4,14 @@ Each builder takes ``nx, ny, nz`` conventional cubic cells and the sphere diamet
 the cubic cell edge ``a`` is chosen so that nearest neighbours touch (``|l| = d``) and no other
 pair does:
 
-===========  ===============================================  ==========  ============  ============
+===========  ===============================================  ==========  ===============  ============
 lattice      sites of the conventional cell (units of ``a``)  ``a``       contacts/sphere  next pair
-===========  ===============================================  ==========  ============  ============
-SC           (0, 0, 0)                                        d           6             sqrt 2 d
-BCC          + (1/2, 1/2, 1/2)                                2 d/sqrt 3  8             1.155 d
-FCC          (0,0,0), (0,1/2,1/2), (1/2,0,1/2), (1/2,1/2,0)   sqrt 2 d    12            1.414 d
-diamond      FCC + the same shifted by (1/4, 1/4, 1/4)        4 d/sqrt 3  4             1.633 d
-===========  ===============================================  ==========  ============  ============
+===========  ===============================================  ==========  ===============  ============
+SC           (0, 0, 0)                                        d           6                sqrt 2 d
+BCC          + (1/2, 1/2, 1/2)                                2 d/sqrt 3  8                1.155 d
+FCC          (0,0,0), (0,1/2,1/2), (1/2,0,1/2), (1/2,1/2,0)   sqrt 2 d    12               1.414 d
+diamond      FCC + the same shifted by (1/4, 1/4, 1/4)        4 d/sqrt 3  4                1.633 d
+===========  ===============================================  ==========  ===============  ============
 
 SC, BCC and FCC are Bravais lattices: every site is a centre of symmetry, so under a uniform
 strain (or gradient of eq. 4) the forces on each sphere cancel and the periodic (relaxed) C^M

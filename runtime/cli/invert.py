@@ -28,7 +28,7 @@ from pathlib import Path
 from grainmech import strict_json
 from grainmech.derive import notation
 
-#: K in kN/mm; G (and G_t in 3-D) in kN mm (A in kN = G l^2 N_p with l^2 N_p = sum |l|^2 / V, V = area x 1 mm)
+#: K in kN/mm; G (and G_t in 3-D) in kN mm (A in kN = G l^2 N_p with ``l^2 N_p = sum |l|^2 / V``, V = area x 1 mm)
 UNITS = {"K": "kN/mm", "G": "kN mm"}
 #: keys of a 3-D fabric (``contacts.Fabric3D.to_dict()``), by which a --tensors file is recognised as 3-D
 FABRIC_3D_KEYS = ("N_p", "l2N_p", "l4N_p", "coeffs_l2", "coeffs_l4")

@@ -52,7 +52,7 @@ fitted constants are checked against the one rule of
 constants of any assembly.
 
 3-D (spheres, ``grainmech.runtime.mechanics.contacts.Fabric3D``)
----------------------------------------------------------------
+-----------------------------------------------------------------
 
 The 3-D closed forms (``generated/closed_forms_3d.py``, ``generated/harmonics_3d.py``) are
 linear in the grain-pair constants, so a measured 3-D tensor gives them by linear least squares

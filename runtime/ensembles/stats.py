@@ -12,13 +12,13 @@ averages, and each inverted grain-pair constant) over the n members of a sweep p
   (:func:`prediction_half_width`): where a single further packing's value falls, which is what a
   value measured on one other packing (the paper's) is compared with.
 
-Convergence with N (:func:`convergence`): the relative half-width h(N) = half-width / |mean| is
+Convergence with N (:func:`convergence`): the relative half-width h(N) = half-width / ``|mean|`` is
 fitted as ``h = c N^b`` by least squares in log-log over the sizes of a sweep (the measured slope
 b), and the N at which h falls to 1 % is ``N_1% = (0.01 / c)^(1/b)``.  The scatter of an average
 over an RVE of N independent grains shrinks like N^-1/2; the "N^-1/2" estimate anchors that law at
 the largest N measured, ``N_1% = N_max (h(N_max) / 0.01)^2``.  Components that vanish by symmetry
-(|mean| below 1e-6 of the largest |mean| of the same tensor) have no relative half-width: they
-are measured against that largest |mean| instead.
+(``|mean|`` below 1e-6 of the largest ``|mean|`` of the same tensor) have no relative half-width: they
+are measured against that largest ``|mean|`` instead.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 
 CONFIDENCE = 0.95
 TARGET = 0.01
-#: a component is "zero by symmetry" below this fraction of its tensor's largest |mean|
+#: a component is "zero by symmetry" below this fraction of its tensor's largest ``|mean|``
 ZERO_FRACTION = 1e-6
 
 
@@ -112,7 +112,7 @@ def _tensor_of(name: str) -> str:
 
 
 def relative_half_widths(stats: dict[str, dict]) -> dict[str, float | None]:
-    """half-width / |mean| per quantity; components zero by symmetry use the tensor's largest |mean|."""
+    """half-width / ``|mean|`` per quantity; components zero by symmetry use the tensor's largest ``|mean|``."""
     scale: dict[str, float] = {}
     for k, s in stats.items():
         t = _tensor_of(k)

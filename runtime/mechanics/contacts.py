@@ -167,7 +167,7 @@ def coefficient_names() -> tuple[str, ...]:
 class Fabric3D:
     """Fabric of a 3-D assembly: ``N_p`` contacts per volume, ``l2N_p = sum |l|^2 / V``,
     ``l4N_p = sum |l|^4 / V``, and the harmonic coefficients ``a_lm`` (names of
-    ``harmonics_3d.COEFFICIENTS``) of the contact directions weighted by |l|^2 and |l|^4."""
+    ``harmonics_3d.COEFFICIENTS``) of the contact directions weighted by ``|l|^2`` and ``|l|^4``."""
 
     N_p: float
     l2N_p: float

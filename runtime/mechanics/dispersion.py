@@ -406,8 +406,10 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
         vector), 'cholmod' (CHOLMOD complex Cholesky, ordering and symbolic analysis made once for every
         wave vector; needs scikit-sparse) or 'auto' (cholmod when importable).
 
-    Returns a :class:`Dispersion`: ``omega`` [m, n_branches] rad/s ascending, mode shares and
-    labels, and the modes.
+    Returns
+    -------
+    Dispersion
+        ``omega`` [m, n_branches] rad/s ascending, mode shares and labels, and the modes.
     """
     t0 = time.perf_counter()
     k = _check_wavevectors(wavevectors)

@@ -162,6 +162,8 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
     solver : 'auto', 'splu', 'cholmod' or 'cg' (iterative, for cells too large to factor: ``Factor``).
     contacts : precomputed contacts (default ``find_contacts`` of the assembly).
 
+    Notes
+    -----
     Diagnostics: ``n_grains``, ``n_contacts`` (load-bearing), ``rattlers``
     (grain indices removed), ``rotations`` (whether ``w`` DOFs were kept),
     ``n_dofs``, ``n_free_dofs`` per tensor, ``solver`` and ``factor_seconds``

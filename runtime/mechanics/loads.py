@@ -96,12 +96,12 @@ def orientation_sign(l: np.ndarray, orientation: str = "upper") -> np.ndarray:
     """[m] +1 where the branch ``l`` points into the chosen half plane, else -1.
 
     ``'upper'``: angle of ``l`` in [0, pi) (``l2 > 0``, or ``l2 = 0`` and
-    ``l1 > 0``, within 1e-9 |l|); ``'right'``: angle in [-pi/2, pi/2).
+    ``l1 > 0``, within ``1e-9 |l|``); ``'right'``: angle in [-pi/2, pi/2).
 
     Spheres (``l`` [m, 3]), the half-space rule: ``'upper'``: ``l3 > 0``, or ``l3 = 0`` and
     ``l2 > 0``, or ``l3 = l2 = 0`` and ``l1 > 0`` (the 2-D rule on the plane ``l3 = 0``);
     ``'right'``: ``l1 > 0``, or ``l1 = 0`` and ``l2 < 0``, or ``l1 = l2 = 0`` and ``l3 > 0``
-    (the 2-D rule, then the vertical); zero within 1e-9 |l|.
+    (the 2-D rule, then the vertical); zero within ``1e-9 |l|``.
     """
     l = np.asarray(l, dtype=float)
     if l.ndim == 2 and l.shape[1] == 3:

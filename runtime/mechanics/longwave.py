@@ -22,7 +22,7 @@ With ``W_p = K_p E``, ``X_1 = R_0 W_1``, ``X_2 = R_0 W_2``, ``Y = K_1 X_1``::
     J   = X_1^H M X_1                                      (inertia of the fluctuation field)
     H_eff = eps^2 H_2 + eps^3 H_3 + eps^4 H_4 - lambda eps^2 J + O(eps^5).
 
-So ``lambda = eps^2 h_i/m + eps^4 nu4_i``, ``h_i, a_i`` the eigenpairs of ``H_2``, and
+So ``lambda = eps^2 h_i/m + eps^4 nu4_i``, ``h_i, a_i`` the eigenpairs of ``H_2``, and::
 
     nu4_i = [a_i^H (H_4 - (h_i/m) J) a_i + sum_{j != i} |a_j^H H_3 a_i|^2 / (h_i - h_j)] / m,
     c_i = h_i / V,   d_i = m nu4_i / V,   rho_bar = m / V.

@@ -81,7 +81,7 @@ def model_omega(model: str, constants: dict, wavevectors: np.ndarray, rho_bar_kg
 class Validity:
     """Where a model follows the discrete acoustic branches within ``tol`` (relative frequency error).
 
-    ``k`` 1/mm (NaN when even the first sampled |k| misses), ``omega`` rad/s (the discrete
+    ``k`` 1/mm (NaN when even the first sampled ``|k|`` misses), ``omega`` rad/s (the discrete
     frequency of the upper acoustic branch there), ``wavelength_d`` = 2 pi / (k d) with ``d``
     the mean grain diameter; ``whole_range`` True when the model never left the tolerance.
     """

@@ -24,7 +24,7 @@ class JamReport:
     excess_contacts: int  #: N_c' - dim (N' - 1) for the frictionless (< dim + 1) load-bearing set
     mean_overlap: float  #: <delta / (R_a + R_b)> over contacts
     max_overlap: float
-    max_residual: float  #: max |net harmonic force| on a load-bearing grain / mean contact force
+    max_residual: float  #: max ``|net harmonic force|`` on a load-bearing grain / mean contact force
     connected: bool  #: the load-bearing grains form one contact cluster
     dim: int = 2  #: 2 (disks) or 3 (spheres)
     z_frictionless: float = 0.0  #: mean coordination of the frictionless (< dim + 1) load-bearing set

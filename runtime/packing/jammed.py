@@ -140,10 +140,13 @@ def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, ov
         a stable network to the pressure stage sooner; the same final ``tol`` and checks, other
         packings of the same statistics (measured in docs/packing.md, "The quench tolerance").
 
-    Returns an :class:`Assembly` named ``"tridisperse N={n} seed={seed}"`` in a
-    square cell; ``find_contacts`` with its default tolerance finds every
-    overlapping pair.  Rattlers (grains with too few contacts to be held) are kept:
-    find them with :func:`grainmech.runtime.mechanics.contacts.rattlers`.
+    Returns
+    -------
+    Assembly
+        named ``"tridisperse N={n} seed={seed}"`` in a
+        square cell; ``find_contacts`` with its default tolerance finds every
+        overlapping pair.  Rattlers (grains with too few contacts to be held) are kept:
+        find them with :func:`grainmech.runtime.mechanics.contacts.rattlers`.
     """
     _check_common(n_grains, seed, phi_target, overlap, tol, solver, 32, kernel, protocol, quench_tol, max_steps)
     n, seed = int(n_grains), int(seed)
@@ -179,10 +182,13 @@ def spheres(n_grains: int, seed: int, *, radii=TRIDISPERSE_RADII, fractions=TRID
         jammed seed 2, on which the direct protocol raises; 2.1x in CPU time at 2000 spheres, seed 1,
         one run each, not side by side; docs/packing.md).
 
-    Returns an :class:`Assembly` with [n, 3] centres and a cubic [3, 3] cell, named
-    ``"spheres N={n} seed={seed}"`` (the radii and fractions appended when they are not the
-    default).  Rattlers are kept; :func:`packing_diagnostics` reports them (spheres with fewer
-    than 4 = dim + 1 contacts cannot be held by frictionless contacts).
+    Returns
+    -------
+    Assembly
+        with [n, 3] centres and a cubic [3, 3] cell, named
+        ``"spheres N={n} seed={seed}"`` (the radii and fractions appended when they are not the
+        default).  Rattlers are kept; :func:`packing_diagnostics` reports them (spheres with fewer
+        than 4 = dim + 1 contacts cannot be held by frictionless contacts).
     """
     _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel, protocol, quench_tol,
                   max_steps)

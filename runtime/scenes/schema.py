@@ -60,9 +60,13 @@ class DensityConfig:
         Fourier form with ``coefficients``, ``generated/fourier_2d.py``), "expression" (``expr``
         in t with ``params``; a module generated for it and cached), or "measured" (the
         harmonics of the assembly's contact directions; assembly scenes only, the default there).
+
     coefficients: {a2, b2, a4, b4, a6, b6} of xi = (1/2pi)[1 + sum a_m cos mt + b_m sin mt].
+
     expr: xi(t) as text, e.g. "exp(kappa*cos(2*(t - t0)))/(2*pi*besseli(0, kappa))".
+
     params: numeric values of the free parameters of ``expr``.
+
     normalize: divide xi by its integral instead of requiring it to integrate to 1.
     """
 
@@ -81,10 +85,14 @@ class AssemblyConfig:
         "tridisperse" (Section 4.2; every option of ``grainmech.runtime.packing.tridisperse``,
         e.g. ``overlap``), "file", "crystal" (spheres: ``kind`` one of :data:`CRYSTALS`, ``nx, ny, nz``
         conventional cubic cells, ``diameter``; ``grainmech.runtime.assembly.lattices.cubic_crystal``).
+
     options: the keyword arguments of the builder (validated against its signature).
+
     path: .npz/.json assembly file of builder "file" (resolved, absolute).
+
     n_grains: grains the builder will make (from the options or the file's declared shapes),
         checked against the size limits before anything is built.
+
     dim: 2 (disks) or 3 (spheres: builder "crystal", or a file whose centres are [n, 3]).
     """
 
@@ -183,11 +191,15 @@ class DispersionConfig:
     """[dispersion]: Bloch waves of the assembly (``grainmech.runtime.mechanics.dispersion``, docs/dispersion.md).
 
     enabled: run it (the section present means true unless it says ``enabled = false``).
+
     directions: wave directions in degrees from x1.  k_max: largest ``|k|`` in 1/mm (0: ``pi/d``,
         ``d`` the mean grain diameter).  n_k: wave vectors per direction, from ``k = 0``.
+
     branches: lowest branches computed.  rho: grain density in kg/m^3.
+
     long_wave: also the exact ``c k^2 + d k^4`` of the acoustic branches along each direction
         (``grainmech.runtime.mechanics.longwave``).
+
     method: eigensolver of the branches, one of ``DISPERSION_METHODS`` (``dispersion(..., method=)``):
         auto, dense, sparse (shift-invert) or subspace (folded long waves, for large cells).
     """
@@ -216,7 +228,9 @@ class OutputConfig:
         file's folder and may not leave it (unless ``--out`` or ``--allow-outside``), except for
         scenes shipped inside the grainmech package (``runtime/scenes/examples``), whose outputs go
         under the current working directory, never into the installed package.  Default ``out/<scene>``.
+
     formats: subset of ["json", "md", "csv"].
+
     cache_dir: the density cache, the harmonics of expression densities as JSON (default
         $GRAINMECH_CACHE or ~/.cache/grainmech); a scene's own ``cache_dir`` is relative to its
         folder and may not leave it either.
