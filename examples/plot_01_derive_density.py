@@ -96,7 +96,7 @@ assert error < 1e-10
 
 fig = plt.figure(figsize=(10, 4.2))
 ax = fig.add_subplot(1, 2, 1)
-labels = ["C^M_11", "C^M_22", "C^M_12", "C^M_33"]
+labels = ["C^M_{11}", "C^M_{22}", "C^M_{12}", "C^M_{33}"]
 for i, (lab, curve) in enumerate(zip(labels, [C[:, 0, 0], C[:, 1, 1], C[:, 0, 1], C[:, 2, 2]])):
     ax.plot(kappa, curve, color=f"C{i}", label=f"${lab}$ closed form")
     ax.plot(picks, quad[:, i], "o", color=f"C{i}", mfc="none", label="quadrature" if i == 0 else None)

@@ -52,9 +52,10 @@ for b in range(bloch.omega.shape[1]):
     ax.plot(kk, bloch.omega[:, b], "k" + style, lw=1,
             label=f"Bloch, {bloch.labels[b]}" if b in (0, bloch.omega.shape[1] - 1) else None)
 for b in range(2):
-    ax.plot(kk, cauchy[:, b], color="C0", label="Cauchy continuum (periodic C^M)" if b == 0 else None)
-    ax.plot(kk, np.sqrt(np.clip((c[0, b] * kk**2 + d[0, b] * kk**4) / lw.rho_bar, 0, None)), ":",
-            color="C3", lw=2, label="long wave $c k^2 + d k^4$" if b == 0 else None)
+    ax.plot(kk, cauchy[:, b], color="C0", label="Cauchy continuum (periodic $C^M$)" if b == 0 else None)
+    w2 = (c[0, b] * kk**2 + d[0, b] * kk**4) / lw.rho_bar      # negative: no propagating wave
+    ax.plot(kk, np.sqrt(np.where(w2 >= 0, w2, np.nan)), ":",
+            color="C3", lw=2, label=r"long wave $\bar\rho \omega^2 = c k^2 + d k^4$" if b == 0 else None)
 ax.set_xlabel("|k| (1/mm), along $x_1$")
 ax.set_ylabel(r"$\omega$ (rad/s)")
 ax.set_title(f"assembly B, $k_n$ = {k_n:g}, $k_s$ = {k_s:g} kN/mm")

@@ -40,7 +40,7 @@ np.testing.assert_allclose(res.C_M, hand, rtol=0, atol=1e-10)
 # The figure
 # ----------
 
-fig = plt.figure(figsize=(12, 4.2))
+fig = plt.figure(figsize=(13.5, 4.4))
 ax = fig.add_subplot(1, 3, 1, projection="3d")
 plot_assembly(crystal, ax=ax, title="FCC 3 x 3 x 3", legend=False)
 for i, (name, M, unit) in enumerate((("C^M", res.C_M, "GPa"), ("A", res.A, "kN"))):
@@ -48,6 +48,10 @@ for i, (name, M, unit) in enumerate((("C^M", res.C_M, "GPa"), ("A", res.A, "kN")
     lim = np.abs(M).max()
     im = a.imshow(M, cmap="RdBu_r", vmin=-lim, vmax=lim)
     a.set_title(f"${name}$ {M.shape[0]}x{M.shape[1]} ({unit})")
+    if name == "C^M":
+        voigt = ["11", "22", "33", "23", "13", "12"]
+        a.set_xticks(range(6), voigt)
+        a.set_yticks(range(6), voigt)
     fig.colorbar(im, ax=a, shrink=0.8)
-fig.tight_layout()
+fig.subplots_adjust(left=0.02, right=0.97, wspace=0.35)
 plt.show()
