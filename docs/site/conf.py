@@ -1,0 +1,80 @@
+"""Sphinx configuration of the grainmech documentation site (build: docs/site/README.md)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+# the checkout first: ``import grainmech`` finds derive/, generated/ and runtime/ beside grainmech/
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import grainmech  # noqa: E402
+
+project = "grainmech"
+author = "the grainmech authors"
+copyright = "the grainmech authors"
+release = version = grainmech.__version__
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+    "myst_parser",
+    "sphinx_gallery.gen_gallery",
+]
+
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+templates_path = ["_templates"]
+exclude_patterns = ["_build", "README.md", "auto_examples/*.ipynb", "auto_examples/*.py",
+                    "auto_examples/*.zip", "auto_examples/*.json", "auto_examples/*.md5"]
+html_theme = "alabaster"
+html_theme_options = {"description": "granular micromechanics after Misra & Poorsolhjouy (2015)",
+                      "page_width": "1100px", "sidebar_width": "230px"}
+html_static_path: list[str] = []
+
+# --- API reference: autodoc + autosummary over the three subpackages (api.rst) ---
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_default_options = {"members": True, "show-inheritance": False}
+autodoc_member_order = "bysource"
+autodoc_typehints = "signature"
+autodoc_preserve_defaults = True
+# the docstrings are reST prose with the occasional numpydoc "Parameters / Returns" section
+napoleon_numpy_docstring = True
+napoleon_google_docstring = False
+napoleon_use_rtype = False
+# cross-references to numpy/scipy types named in signatures are not resolved (no intersphinx:
+# the build needs no network); a missing target is plain text, not a warning
+nitpicky = False
+
+# --- the existing Markdown pages of docs/ (included by guide/*.md through myst-parser) ---
+myst_enable_extensions = ["dollarmath"]
+myst_heading_anchors = 3
+suppress_warnings = [
+    # docs/*.md link source files and each other by repository path (read on GitHub as well)
+    "myst.xref_missing",
+    # the included pages start at their own heading levels
+    "myst.header",
+    # a short name in a docstring (``identify``, ``derive``, ``dim``) that several modules or classes
+    # define resolves to none of them: plain text, as with nitpicky = False
+    "ref.python",
+]
+
+# --- gallery: examples/plot_*.py, executed at every build (sphinx-gallery) ---
+sphinx_gallery_conf = {
+    "examples_dirs": str(ROOT / "examples"),
+    "gallery_dirs": "auto_examples",
+    "filename_pattern": r"/plot_",
+    "within_subsection_order": "FileNameSortKey",
+    "download_all_examples": False,
+    "remove_config_comments": True,
+    "abort_on_example_error": True,
+    "matplotlib_animations": False,
+    "show_memory": False,
+}
