@@ -49,6 +49,31 @@ autodoc_preserve_defaults = True
 napoleon_numpy_docstring = True
 napoleon_google_docstring = False
 napoleon_use_rtype = False
+#: numpydoc sections whose entries the project writes as ``name : description`` (no type)
+DESCRIBED_SECTIONS = {"Parameters", "Other Parameters", "Attributes"}
+
+
+def descriptions_not_types(app, what, name, obj, options, lines):
+    """The docstrings' ``Parameters`` entries are ``name : description`` where numpydoc has
+    ``name : type``: move the text after the colon to the description, before napoleon reads it."""
+    out, section = [], None
+    for i, line in enumerate(lines):
+        underline = lines[i + 1].strip() if i + 1 < len(lines) else ""
+        if line.strip() and underline and set(underline) == {"-"} and len(underline) >= len(line.strip()):
+            section = line.strip()
+        elif section in DESCRIBED_SECTIONS and line[:1].strip() and " : " in line:
+            head, text = line.split(" : ", 1)
+            out += [head, "    " + text]
+            continue
+        out.append(line)
+    lines[:] = out
+
+
+def setup(app):
+    # before napoleon (priority 500), which turns the sections into field lists
+    app.connect("autodoc-process-docstring", descriptions_not_types, priority=400)
+
+
 # cross-references to numpy/scipy types named in signatures are not resolved (no intersphinx:
 # the build needs no network); a missing target is plain text, not a warning
 nitpicky = False
