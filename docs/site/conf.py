@@ -87,7 +87,7 @@ suppress_warnings = [
     # the included pages start at their own heading levels
     "myst.header",
     # a short name in a docstring (``identify``, ``derive``, ``dim``) that several modules or classes
-    # define resolves to none of them: plain text, as with nitpicky = False
+    # define: Sphinx links the first of them and says so; the docstrings name the module in prose
     "ref.python",
 ]
 
