@@ -11,7 +11,7 @@ model with ``n = l/|l|``, eq. 28, and ``K`` of eq. 34).  For a contact of branch
     delta_i = u_i,j l_j + 1/2 u_i,jk l_j l_k + 1/6 u_i,jkl l_j l_k l_l + ...
 
 and for the plane wave ``u = U exp(i k.x)`` the series sums to ``delta = U (exp(i k.l) - 1)``, so
-per contact ``delta^H K delta = 2 (1 - cos k.l) U^H K U``.  With ``theta = k.l``:
+per contact ``delta^H K delta = 2 (1 - cos k.l) U^H K U``.  With ``theta = k.l``::
 
     order k^2:  |delta_1|^2 = theta^2,
     order k^4:  |delta_2|^2 + 2 Re(delta_1^* delta_3) = theta^4/4 - theta^4/3 = -theta^4/12

@@ -2,7 +2,7 @@
 
 ``generated/longwave_2d.py`` (derived in ``derive/longwave.py``) gives the plane-wave coefficients of
 granular micromechanics with the relative displacement ``delta = U (exp(i k.l) - 1)`` kept to every
-term of order ``k^4``:
+term of order ``k^4``::
 
     rho omega^2 U = (Gamma(k) + Lambda(k)) U + O(k^6),
     Gamma_il  = l^2 N_p <K_il (k.n)^2>                 (eq. 29, full-index C, translating grains),

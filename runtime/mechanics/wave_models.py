@@ -93,7 +93,7 @@ class Validity:
     whole_range: bool
 
     def to_dict(self) -> dict:
-        """JSON-ready: where the model misses even the first |k| (NaN), ``k_per_mm``, ``omega_rad_s`` and
+        """JSON-ready: where the model misses even the first ``|k|`` (NaN), ``k_per_mm``, ``omega_rad_s`` and
         ``wavelength_in_diameters`` are null and ``null`` says why (docs/conventions.md, "JSON")."""
         if self.k != self.k:
             return {"tol": self.tol, "k_per_mm": None, "omega_rad_s": None, "wavelength_in_diameters": None,

@@ -48,7 +48,7 @@ from grainmech.runtime.scenes.schema import DensityConfig, Scene, harmonic_names
 FORMAT = "grainmech density harmonics 1"
 #: Largest entry read (an entry is ~1 kB).
 MAX_ENTRY_BYTES = 65_536
-#: An entry is used only when each harmonic is within this of the quadrature (|a_m| <= 2 for a density).
+#: An entry is used only when each harmonic is within this of the quadrature (``|a_m| <= 2`` for a density).
 CONFIRM_TOL = 1e-10
 #: The quadrature confirms only when its N and N/2 point estimates agree to this.
 CONFIRM_CONVERGED = 1e-12
