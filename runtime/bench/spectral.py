@@ -11,6 +11,7 @@ same packing tiled 2 x 2 with :func:`grainmech.runtime.assembly.tile` (``4 n`` g
    tiled cell also the longitudinal one alone (2 columns).
 2. Spectra: ``omega``, ``gamma`` and their uncertainties of both polarisations on the ``n``-grain packing along x1 at
    ``k = p b_1`` for ``p`` in ``P_LIST``, and at two of them with twice the steps (a check of the uncertainty).
+
 Writes ``OUT/spectral.json`` (default ``docs/bench``).
 """
 

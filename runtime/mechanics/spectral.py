@@ -8,7 +8,7 @@ Bloch matrix at zero wave vector applies: ``K(0) = B^T D B`` (eq. 23, real symme
 
     v_g = sqrt(m_g) e exp(i k.x_g) / sqrt(sum_g m_g)       on the translations (zero on the rotations),
 
-``|v| = 1``, and its spectral function (dynamic structure factor, local density of states of ``Kt`` in ``v``) is
+``|v| = 1``, and its spectral function (dynamic structure factor, local density of states of ``Kt`` in ``v``) is ::
 
     S_e(k, omega) = sum_n |<v, psi_n>|^2 delta(omega - omega_n),     Kt psi_n = omega_n^2 psi_n,
 
@@ -247,10 +247,14 @@ class SpectralFunction:
     """The spectral function of one plane wave (:func:`spectral_functions`).
 
     wavevector : [2] 1/mm; polarisation : 'longitudinal' or 'transverse'.
+
     nodes : [J] rad/s, ascending, and weights : [J] (sum 1): the Gauss quadrature of ``S`` (both real Lanczos
         recursions, cosine and sine, together).
+
     grid : [g] rad/s and S : [g] s/rad, the measure broadened by a Lorentzian of full width ``eta`` (rad/s).
+
     omega, gamma : peak frequency and width (rad/s), ``omega_error``, ``gamma_error`` their uncertainties.
+
     diagnostics : steps, ``omega_max``, the weight at ``omega = 0`` (the plane wave's share of the uniform
         translations), sizes, seconds.
     """
