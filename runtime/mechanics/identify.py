@@ -47,7 +47,7 @@ from grainmech.derive import notation
 from grainmech.runtime.bounds import describe, finite_result
 from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.mechanics import factor as fa
-from grainmech.runtime.mechanics.contacts import Contacts, Fabric, fabric as measure_fabric, find_contacts, spanning_rank
+from grainmech.runtime.mechanics.contacts import Contacts, Fabric, Fabric3D, fabric as measure_fabric, find_contacts, spanning_rank  # noqa: F401
 from grainmech.runtime.mechanics.stiffness import contact_stiffness
 
 METHODS = ("condensation", "energy")
