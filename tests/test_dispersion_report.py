@@ -25,6 +25,15 @@ def test_waves_section_on_A_B_C_sets_long_wave_and_paper_A_side_by_side():
     cells = [c.strip() for c in a_row.split("|")]
     assert cells[6].endswith(", 0") and "e-3" not in a_row
     assert waves_markdown(data) == md
+    # the consistent long-wave form beside eq. (31a): by hand, the k^4 term of 1 - cos(k.l) is -(k.l)^4/24 against
+    # the (k.l)^4/8 of eq. (31a)'s squared second-order term, so A^c = -(1/3) A^g at the same fabric; on A (one
+    # grain per primitive cell, no internal relaxation) it is the exact long-wave A_111111 (= d_L along x1)
+    for name in "ABC":
+        a = rows[f"{name} unit cell"]["A111111"]
+        assert np.isclose(a["consistent_fabric"], -a["eq31a_fabric"] / 3, rtol=1e-12)
+    assert np.isclose(rows["A unit cell"]["A111111"]["consistent_fabric"], rows["A unit cell"]["d_x1_total"][1],
+                      rtol=1e-9)
+    assert "consistent closed form, fabric" in md and "d = Lambda - c l^2" in md
 
 
 def test_seed_statistics_mean_std_and_slope_by_hand():

@@ -47,6 +47,9 @@ def _row(asm, label: str, printed, size: int | None) -> dict:
     fab = paper.fabric
     h = fab.harmonics_l4
     A_cf = fourier_2d.A_g(K_N, K_S, 0.0, 1.0, fab.l4N_p, **h)
+    from grainmech.runtime.mechanics.longwave_closed_form import A_consistent
+
+    A_c = A_consistent(fab, k_n=K_N, k_s=K_S)          # the consistent long-wave form, -(1/3) A^g (derive/longwave.py)
     table3 = None
     if size is not None:
         v = paper_tables.lookup(printed, 3, str(size), "unit cell").get("A_111111")
@@ -58,7 +61,8 @@ def _row(asm, label: str, printed, size: int | None) -> dict:
             "A111111": {"longwave": float(fit.values[0]), "longwave_static": float(fit_static.values[0]),
                         "longwave_determined": bool(fit.determined[0]),
                         "paper": float(paper.A[0, 0]), "periodic": float(periodic.A[0, 0]),
-                        "eq31a_fabric": float(A_cf[0, 0]), "table3": table3},
+                        "eq31a_fabric": float(A_cf[0, 0]), "consistent_fabric": float(A_c[0, 0]),
+                        "table3": table3},
             "fit": {"rank": fit.rank, "condition": fit.condition, "residual": fit.residual},
             "orientation_sensitivity": periodic.diagnostics["tensors"]["A"]["orientation_sensitivity"][
                 "max_relative_difference"]}
@@ -112,8 +116,9 @@ def waves_markdown(data: dict) -> str:
              f"A value below {ROUND_OFF:g} of the largest magnitude of its row (c, d) is round-off and printed as 0.",
              "",
              "| assembly | N | c (x1): T, L | d total (x1): T, L | d static | d inertia | d coupling | A_111111 long "
-             "waves (static part) | paper (eq. 27) | periodic | eq. (31a), fabric | Table 3 unit cell |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "waves (static part) | paper (eq. 27) | periodic | eq. (31a), fabric | consistent closed form, fabric | "
+             "Table 3 unit cell |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         a = r["A111111"]
         dd = r["d_x1"]
@@ -124,7 +129,8 @@ def waves_markdown(data: dict) -> str:
                      f"{pair(r['d_x1_total'], d_scale)} | {pair(dd['stiffness'], d_scale)} | "
                      f"{pair(dd['inertia'], d_scale)} | {pair(dd['coupling'], d_scale)} | "
                      f"{_fmt(a['longwave'])} ({_fmt(a['longwave_static'])}) | {_fmt(a['paper'])} | "
-                     f"{_fmt(a['periodic'])} | {_fmt(a['eq31a_fabric'])} | {_fmt(a['table3'])} |")
+                     f"{_fmt(a['periodic'])} | {_fmt(a['eq31a_fabric'])} | {_fmt(a.get('consistent_fabric'))} | "
+                     f"{_fmt(a['table3'])} |")
     lines += ["", *findings(data)]
     pk = [r for r in rows if r["assembly"].startswith("tridisperse")]
     stats = seed_statistics(pk) if pk else None
@@ -169,10 +175,12 @@ def findings(data: dict) -> list[str]:
     mixed = [r["assembly"] for r in rows if r["d_range"][0] < 0 < r["d_range"][1]]
     out.append("- Sign: d < 0 in every direction (softening) on " + (", ".join(neg) or "none") + "; of both signs on "
                + (", ".join(mixed) or "none") + ". A positive semi-definite A (the experiments' A, eq. 31) gives "
-               "d >= 0: a strain-gradient continuum with it stiffens where the assemblies soften. The static "
-               "part of d is what a strain-gradient stiffness can represent; the inertia part (always <= 0) is a "
-               "micro-inertia the strain-gradient continuum does not have, and the micromorphic continuum with "
-               "micro-inertia is the one that can soften.")
+               "d >= 0: a strain-gradient continuum with it and classical inertia stiffens where the assemblies "
+               "soften. The split of d into a static and an inertia part does not decide which continuum applies: "
+               "with an inertia gradient, rho (1 + l^2 k^2) omega^2 = c k^2 + Lambda k^4 gives d = Lambda - c l^2, so "
+               "a stable Lambda >= 0 carries d < 0 for any split. The consistent closed form (the k^4 term of the "
+               "grain-pair energy with the third-order relative displacement, A^c = -(1/3) A^g) softens too: on a "
+               "lattice with one grain per cell it is d exactly.")
     out.append("- Which is a material constant: the long-wave constants (c, d and the 12 plane-wave combinations of A) "
                "are properties of the periodic material (the same for every supercell, by construction of the "
                "Bloch expansion); the paper-protocol A measures the boundary layer of one cell and falls with its "
