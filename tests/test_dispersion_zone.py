@@ -41,3 +41,20 @@ def test_the_study_samples_the_zone_by_default_and_warns_when_asked_past_it():
     assert len(past["warnings"]) == 1 and "folded" in past["warnings"][0]
     inside = study(asm, k_n=17.5, k_s=8.75, n_k=4, directions_deg=(0.0,), models=("cauchy",), k_max=0.5)
     assert inside["warnings"] == [] and max(inside["directions"][0]["k"]) == pytest.approx(0.5)
+
+
+def test_a_scene_samples_the_zone_by_default_too(tmp_path):
+    # [dispersion] k_max = 0 is the same rule as the command line's: B's rectangular cell, by hand pi/Lx, pi/Ly
+    from grainmech.runtime.assembly import paper_assembly
+    from grainmech.runtime.scenes import scene as sc
+
+    p = tmp_path / "w.toml"
+    p.write_text('name = "w"\n[assembly]\nbuilder = "paper"\nname = "B"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
+                 '[tensors]\nwanted = ["C_M"]\n[dispersion]\ndirections = [0.0, 90.0]\nn_k = 3\nbranches = 2\n'
+                 'long_wave = false\n[output]\ndir = "out"\n', encoding="utf-8")
+    res = sc.run_scene(sc.load_scene(p))
+    Lx, Ly = np.diag(paper_assembly("B").cell)
+    d0, d90 = res["dispersion"]["directions"]
+    assert d0["k_max_mm"] == pytest.approx(np.pi / Lx, rel=1e-12) and max(d0["k_mm"]) == pytest.approx(np.pi / Lx)
+    assert d90["k_max_mm"] == pytest.approx(np.pi / Ly, rel=1e-12)
+    assert res["dispersion"]["k_max_mm"] is None and "Brillouin" in res["dispersion"]["k_max_rule"]

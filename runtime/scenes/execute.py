@@ -261,17 +261,26 @@ def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
     dp, c = scene.dispersion, scene.contacts
     st = clock.start("dispersion (Bloch waves)")
     bs = bloch_system(asm, k_n=c.k_n, k_s=c.k_s, k_ns=c.k_ns, G=c.G, rho=dp.rho)
-    k_max = dp.k_max if dp.k_max > 0 else float(np.pi / (2.0 * np.mean(asm.radii)))
+    from grainmech.runtime.mechanics.bloch_subspace import reciprocal, zone_boundary
+
+    # k_max = 0: along each direction the boundary of the cell's first Brillouin zone, beyond which the
+    # branches are folded (the rule of `grainmech dispersion`, wave_models.study)
+    b_rec = reciprocal(bs.cell)
     branches = []
     for angle in dp.directions:
+        zone = zone_boundary(b_rec, (np.cos(np.deg2rad(angle)), np.sin(np.deg2rad(angle))))
+        k_max = dp.k_max if dp.k_max > 0 else zone
         k = direction(angle, k_max, dp.n_k)
         res = dispersion(None, k, k_n=c.k_n, k_s=c.k_s, n_branches=dp.branches, bloch=bs, return_modes=False,
                          method=dp.method)
-        branches.append({"direction_deg": angle, "k_mm": np.hypot(k[:, 0], k[:, 1]).tolist(),
+        branches.append({"direction_deg": angle, "k_max_mm": k_max, "zone_boundary_mm": zone,
+                         "k_mm": np.hypot(k[:, 0], k[:, 1]).tolist(),
                          "omega_rad_s": res.omega.tolist(), "labels": list(res.labels),
                          "shares_LTR": _nan_to_none(res.shares.tolist()), "method": res.diagnostics["method"],
                          **({"shares_null": SHARES_NULL_REASON} if np.isnan(res.shares).any() else {})})
-    out = {"rho_kg_m3": dp.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3, "k_max_mm": k_max,
+    out = {"rho_kg_m3": dp.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,
+           "k_max_mm": dp.k_max if dp.k_max > 0 else None,
+           "k_max_rule": "given" if dp.k_max > 0 else "the first Brillouin zone of the cell along each direction",
            "units": {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN (GPa mm^2)"},
            "n_dofs": bs.n_dofs, "directions": branches}
     clock.stop(st)

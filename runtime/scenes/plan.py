@@ -210,7 +210,7 @@ def _dispersion_steps(scene: Scene) -> list[Step]:
         why = "no [dispersion] section" if scene.assembly is not None else "closed-form-only scene (no [assembly])"
         return [Step("dispersion (Bloch waves)", "skip", f"{why}: no wave is computed"),
                 Step("long-wave expansion", "skip", f"{why}")]
-    kmax = f"{dp.k_max:g}/mm" if dp.k_max > 0 else "pi/d (d the mean grain diameter)"
+    kmax = f"{dp.k_max:g}/mm" if dp.k_max > 0 else "the boundary of the cell's first Brillouin zone"
     dirs = ", ".join(f"{a:g}" for a in dp.directions)
     how = {"auto": "dense eigh up to 1500 DOFs, else shift-invert with one complex factorisation per wave vector",
            "dense": "dense eigh", "sparse": "shift-invert with one complex factorisation per wave vector",

@@ -192,8 +192,8 @@ class DispersionConfig:
 
     enabled: run it (the section present means true unless it says ``enabled = false``).
 
-    directions: wave directions in degrees from x1.  k_max: largest ``|k|`` in 1/mm (0: ``pi/d``,
-        ``d`` the mean grain diameter).  n_k: wave vectors per direction, from ``k = 0``.
+    directions: wave directions in degrees from x1.  k_max: largest ``|k|`` in 1/mm (0: along each direction the
+        boundary of the cell's first Brillouin zone).  n_k: wave vectors per direction, from ``k = 0``.
 
     branches: lowest branches computed.  rho: grain density in kg/m^3.
 

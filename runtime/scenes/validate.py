@@ -62,7 +62,7 @@ def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
     directions = tuple(check_number(w, "dispersion", "directions", v, " (degrees)") for v in dirs)
     k_max = check_number(w, "dispersion", "k_max", t.get("k_max", 0.0), " (1/mm)")
     if k_max < 0:
-        raise w.err("dispersion", "k_max", f"expected k_max >= 0 in 1/mm (0: pi/d), got {k_max!r}")
+        raise w.err("dispersion", "k_max", f"expected k_max >= 0 in 1/mm (0: the first Brillouin zone of the cell), got {k_max!r}")
     n_k = check_integer(w, "dispersion", "n_k", t.get("n_k", 32), minimum=2)
     if n_k > MAX_N_K:
         raise w.err("dispersion", "n_k", f"at most {MAX_N_K} wave vectors per direction, got {n_k}")
