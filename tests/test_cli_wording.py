@@ -92,3 +92,15 @@ def test_round_off_is_printed_as_zero_with_its_threshold():
     assert claims.ROUND_OFF == 1e-12
     text = claims.rounded(7.1e-15, 26.5, "GPa"), claims.rounded(0.01, 26.5, "GPa")
     assert text == ("0 GPa (below 1e-12 of the tensor)", "0.01 GPa")
+
+
+def test_a_long_finding_is_a_headline_and_a_list():
+    # sentences split by hand: a full stop and a capital letter, never after "eq." or "e.g."
+    from grainmech.runtime.report.render import finding_lines, sentences
+
+    text = "Eq. (37) prints 1/16, e.g. in row 1. The 1/4 of eq. (31a) is dropped. K_ns entries flip."
+    assert sentences(text) == ["Eq. (37) prints 1/16, e.g. in row 1.", "The 1/4 of eq. (31a) is dropped.",
+                               "K_ns entries flip."]
+    lines = finding_lines(3, {"topic": "Eq. (37)", "text": text})
+    assert lines == ["3. **Eq. (37).** Eq. (37) prints 1/16, e.g. in row 1.", "   - The 1/4 of eq. (31a) is dropped.",
+                     "   - K_ns entries flip."]

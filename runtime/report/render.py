@@ -133,7 +133,7 @@ def table_csv(rep: Reproduction, name: str) -> str:
 
 
 #: abbreviations after which a full stop does not end a sentence
-_ABBREVIATIONS = ("eq.", "eqs.", "e.g.", "i.e.", "Fig.", "Sec.", "cf.", "vs.", "al.")
+_ABBREVIATIONS = ("eq.", "eqs.", "e.g.", "i.e.", "fig.", "sec.", "cf.", "vs.", "al.")   # in any case
 
 
 def sentences(text: str) -> list[str]:
@@ -144,7 +144,7 @@ def sentences(text: str) -> list[str]:
     out, start = [], 0
     for m in re.finditer(r"\.\s+(?=[A-Z(])", text):
         head = text[start:m.start() + 1]
-        if head.split()[-1] in _ABBREVIATIONS:
+        if head.split()[-1].lower() in _ABBREVIATIONS:
             continue
         out.append(head.strip())
         start = m.end()
@@ -173,7 +173,9 @@ def findings_markdown(rep: Reproduction, appendix_findings: list[str] | None = N
         lines += finding_lines(k, f)
     if appendix_findings:
         lines += ["", "### The appendix matrices (`grainmech check-appendix`)", ""]
-        lines += [f"- {t}" for t in appendix_findings]
+        for text in appendix_findings:      # each a headline sentence, the rest of it as a list under it
+            first, *rest = sentences(text) or [""]
+            lines += [f"- {first}"] + [f"  - {s}" for s in rest]
     return "\n".join(lines) + "\n"
 
 
