@@ -104,3 +104,20 @@ def test_a_long_finding_is_a_headline_and_a_list():
     lines = finding_lines(3, {"topic": "Eq. (37)", "text": text})
     assert lines == ["3. **Eq. (37).** Eq. (37) prints 1/16, e.g. in row 1.", "   - The 1/4 of eq. (31a) is dropped.",
                      "   - K_ns entries flip."]
+
+
+def test_tables_print_round_off_as_zero_and_say_so_once():
+    # C^M_13 of a lattice is 0 by symmetry; a computed 1e-17 GPa beside C^M_11 = 26.5 GPa is round-off (below
+    # 1e-12 of the tensor, the threshold written here by hand); the CSV keeps the computed value
+    from grainmech.runtime.report.render import table_csv, table_markdown
+    from grainmech.runtime.report.rows import Reproduction, classify, make_row
+
+    rep = Reproduction()
+    rep.rows += [make_row("1", "C^M_11", "A", "unit cell", 26.5, 26.52, "GPa"),
+                 make_row("1", "C^M_13", "A", "unit cell", 0.0, 9.968e-18, "GPa")]
+    classify(rep.rows)
+    md = table_markdown(rep, "1")
+    row = [ln for ln in md.splitlines() if ln.startswith("| C^M_13 |")][0]
+    assert "e-18" not in row and "| 0 | 0 |" in row
+    assert md.count("are round-off and printed as 0") == 1 and "1e-12" in md
+    assert "9.968e-18" in table_csv(rep, "1")

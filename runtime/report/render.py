@@ -28,11 +28,17 @@ NEAR_ZERO_NOTE = (f"Entries that the paper prints as 0, or where either side is 
                   "difference there measures the printed rounding, not the agreement.")
 
 
-def _fmt(x, digits: int = 4) -> str:
+#: a value below this fraction of the largest entry of its tensor is round-off: printed as 0 in the tables
+ROUND_OFF = 1e-12
+
+
+def _fmt(x, digits: int = 4, scale: float = 0.0) -> str:
     if x is None:
         return ""
     if isinstance(x, float) and not math.isfinite(x):
         return "nan"
+    if scale > 0 and abs(x) <= ROUND_OFF * scale:
+        return "0"
     return f"{x:.{digits}g}"
 
 
@@ -89,9 +95,15 @@ def table_markdown(rep: Reproduction, name: str) -> str:
     seeded = any(r.scatter is not None for r in rows)
     if seeded:
         lines += [scatter_note(rep), ""]
+    lines += [f"Values below {ROUND_OFF:g} of the largest entry of their tensor (the same assembly and column) are "
+              "round-off and printed as 0; the CSV keeps them as computed.", ""]
     notes: dict[str, str] = {}
     for tensor, group in _groups(rows):
         unit = group[0].paper_unit
+        scale: dict = {}
+        for r in group:
+            if r.ours is not None:
+                scale[(r.assembly, r.column)] = max(scale.get((r.assembly, r.column), 0.0), abs(r.printed(r.ours)))
         extra = f" mean +- 95 % CI (n) [{unit}] | scatter [{unit}] |" if seeded else ""
         lines += [f"### {tensor} [{unit}]", "",
                   f"| component | assembly | column | paper [{unit}] | ours [{unit}] | difference [{unit}] | "
@@ -103,8 +115,9 @@ def table_markdown(rep: Reproduction, name: str) -> str:
                 mark = notes.setdefault(r.note, "abcdefghijklmnopqrstuvwxyz"[len(notes)])
             rel = "" if r.rel_diff is None else f"{r.rel_diff:+.1%}"
             cells = " {} | {} |".format(*_scatter_cells(r)) if seeded else ""
+            s = scale.get((r.assembly, r.column), 0.0)
             lines.append(f"| {r.component} | {r.assembly} | {r.column} | {_fmt(r.printed(r.paper))} | "
-                         f"{_fmt(r.printed(r.ours))} | {_fmt(r.printed(r.abs_diff), 3)} | {rel} |{cells} "
+                         f"{_fmt(r.printed(r.ours), scale=s)} | {_fmt(r.printed(r.abs_diff), 3, scale=s)} | {rel} |{cells} "
                          f"{f'({mark})' if mark else ''} |")
         lines.append("")
     for text, mark in notes.items():
