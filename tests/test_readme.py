@@ -91,7 +91,7 @@ def test_every_command_and_link_of_the_readme_exists():
 
 
 def test_the_readme_is_a_guide_not_a_notebook():
-    assert len(README.splitlines()) <= 180
+    assert len(README.splitlines()) < 180                   # the goal: under 180 lines
     # no figure of merit typed into the prose: numbers with a time or memory unit appear only in the
     # generated table
     prose = README.split("<!-- speed table", 1)[0] + README.split("<!-- end of speed table -->", 1)[1]
