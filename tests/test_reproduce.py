@@ -384,3 +384,14 @@ def test_bad_reproduce_options_are_refused_before_any_work(tmp_path, capsys):
     assert main(["reproduce", "--store", str(out / "elsewhere"), "--out", str(out)]) != 0
     assert "which each run replaces whole" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_table_1_says_at_which_diameter_its_A_is(quick_report):
+    # the printed A of B and C are those of unit cells 1 mm high (findings): d = 1/(2 sqrt 3) and 1/(3 sqrt 3) mm
+    # by hand, to the rounding of the printed A (1e-3 mm); the table's header line names the diameters it used
+    out, _ = quick_report
+    md = (out / "table1.md").read_text()
+    meta = json.loads((out / "report.json").read_text())["meta"]
+    for name, d in (("B", 1 / (2 * math.sqrt(3))), ("C", 1 / (3 * math.sqrt(3)))):
+        fit = meta[f"diameter_fit_mm_{name}"]
+        assert abs(fit - d) < 1e-3 and f"{name} at d = {fit:.4g} mm" in md

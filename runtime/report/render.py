@@ -105,8 +105,14 @@ def table_markdown(rep: Reproduction, name: str) -> str:
             if r.ours is not None:
                 scale[(r.assembly, r.column)] = max(scale.get((r.assembly, r.column), 0.0), abs(r.printed(r.ours)))
         extra = f" mean +- 95 % CI (n) [{unit}] | scatter [{unit}] |" if seeded else ""
-        lines += [f"### {tensor} [{unit}]", "",
-                  f"| component | assembly | column | paper [{unit}] | ours [{unit}] | difference [{unit}] | "
+        lines += [f"### {tensor} [{unit}]", ""]
+        if name == "1" and tensor == "A" and any(f"diameter_fit_mm_{a}" in rep.meta for a in "BC"):
+            # A scales with d^2 and the paper states no diameter: say at which one 'ours' is
+            fits = ", ".join(f"{a} at d = {rep.meta[f'diameter_fit_mm_{a}']:.4g} mm" for a in "BC"
+                             if f"diameter_fit_mm_{a}" in rep.meta)
+            lines += [f"'ours' of {fits}: the disk diameters the printed A implies (A scales with d^2 and the "
+                      "paper states no diameter; the findings on the diameter).", ""]
+        lines += [f"| component | assembly | column | paper [{unit}] | ours [{unit}] | difference [{unit}] | "
                   "rel. difference |" + extra + " note |",
                   "|---|---|---|---|---|---|---|" + ("---|---|" if seeded else "") + "---|"]
         for r in _order(group):
