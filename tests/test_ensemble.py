@@ -190,7 +190,7 @@ def _killer(store_root, done: threading.Event, killed: list):
                 info = json.loads(f.read_text())
             except ValueError:
                 continue
-            time.sleep(0.3)   # let it get into its packing
+            time.sleep(0.05)  # let it get into its packing
             os.kill(info["pid"], signal.SIGKILL)
             killed.append(info)
             return
@@ -198,7 +198,9 @@ def _killer(store_root, done: threading.Event, killed: list):
 
 
 def test_a_worker_killed_mid_member_gives_the_numbers_of_an_uninterrupted_run(tmp_path, client):
-    text = TRI + '[ensemble]\nseeds = 2\nstore = "STORE"\n'
+    # members of 256 grains (packing and identification take about a second): the kill, 0.05 s after a member's
+    # "running" marker appears, lands inside it on a fast machine too (32 grains could finish first)
+    text = TRI.replace("n_grains = 32", "n_grains = 256") + '[ensemble]\nseeds = 2\nstore = "STORE"\n'
     ref = en.load_ensemble(_write(tmp_path, text.replace("STORE", "ref")))
     ref_doc = run_ensemble(ref, client=client, progress=False, write=False)
     ens = en.load_ensemble(_write(tmp_path, text.replace("STORE", "killed"), "killed.toml"))
