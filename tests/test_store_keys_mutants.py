@@ -241,3 +241,24 @@ def test_a_packing_meta_is_checked_by_the_same_rule(tmp_path, fixed_version):
         s.check_packing(key)
     assert str(exc.value) == (f"packing {key[:12]}: the key of its recorded inputs and version is {edited[:12]}, "
                               f"not {key[:12]} (inputs edited) in {meta}")
+
+
+# ----------------------------------------------------------------------------- a file builder's packing key
+
+def test_a_file_packing_is_keyed_on_the_sha256_of_the_file_bytes(tmp_path, fixed_version):
+    from grainmech.runtime import assembly as am
+    from grainmech.runtime.ensembles import ensemble as en
+    from grainmech.runtime.scenes import scene as sc
+
+    keys = {}
+    for name in ("A", "B"):
+        am.save(am.paper_assembly(name), tmp_path / f"{name}.npz")
+        text = f'[assembly]\nbuilder = "file"\npath = "{name}.npz"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
+        scene = sc.parse_scene(text, tmp_path / f"{name}.toml")
+        digest = hashlib.sha256((tmp_path / f"{name}.npz").read_bytes()).hexdigest()
+        inputs = en.packing_inputs(scene)
+        assert inputs == {"kind": "packing", "builder": "file", "path": {"sha256": digest}}
+        keys[name] = st.key_of(inputs)
+        assert keys[name] == _sha('{"inputs":{"builder":"file","kind":"packing","path":{"sha256":"' + digest + '"}},'
+                                  '"version":"grainmech 0.0-test"}')
+    assert keys["A"] != keys["B"]
