@@ -130,3 +130,17 @@ def test_convergence_with_a_slope_of_exactly_zero_gives_no_fitted_N():
     assert c["slope"] == 0.0 and c["c"] == 1.0
     assert c["N_target_fit"] is None
     assert c["N_target_sqrt"] == pytest.approx(400 * (1.0 / 0.01) ** 2, rel=1e-15)
+
+
+def test_a_component_exactly_at_the_zero_fraction_counts_as_zero_by_symmetry():
+    # the rule of stats.ZERO_FRACTION, "at or below 1e-6 of the tensor's largest |mean|", at its boundary by hand:
+    # a mean of exactly 1e-6 beside 1.0 is referred to the largest mean (h / 1.0), one just above to its own
+    from grainmech.runtime.ensembles import stats
+
+    assert stats.ZERO_FRACTION == 1e-6
+    at = stats.relative_half_widths({"identified:C_M_11": {"mean": 1.0, "half_width": 0.5},
+                                     "identified:C_M_13": {"mean": 1e-6, "half_width": 2e-7}})
+    assert at["identified:C_M_13"] == pytest.approx(2e-7 / 1.0, rel=1e-12)
+    above = stats.relative_half_widths({"identified:C_M_11": {"mean": 1.0, "half_width": 0.5},
+                                        "identified:C_M_13": {"mean": 1.5e-6, "half_width": 3e-7}})
+    assert above["identified:C_M_13"] == pytest.approx(0.2, rel=1e-12)

@@ -115,11 +115,13 @@ TARGETS = {
     "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"],
                         ["tests/test_packing.py", "tests/test_packing_3d.py"]),
     # ensembles: statistics, the store's keys, the runs (runtime/ensembles/)
-    "stats": (["src/grainmech/runtime/ensembles/stats.py"], ["tests/test_ensemble_stats.py"]),
-    "store": (["src/grainmech/runtime/ensembles/store.py"], ["tests/test_store.py", "tests/test_ensemble.py"]),
+    "stats": (["src/grainmech/runtime/ensembles/stats.py"],
+              ["tests/test_ensemble_stats.py", "tests/test_ensemble_stats_mutants.py"]),
+    "store": (["src/grainmech/runtime/ensembles/store.py"],
+              ["tests/test_store.py", "tests/test_ensemble.py", "tests/test_store_keys_mutants.py"]),
     "ensemble": (["src/grainmech/runtime/ensembles/ensemble.py", "src/grainmech/runtime/ensembles/member.py",
                   "src/grainmech/runtime/ensembles/cluster.py"],
-                 ["tests/test_ensemble.py", "tests/test_store.py"]),
+                 ["tests/test_ensemble.py", "tests/test_store.py", "tests/test_store_keys_mutants.py"]),
     # the report's seed statistics (prediction intervals)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
                 ["tests/test_reproduce.py"]),

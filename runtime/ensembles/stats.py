@@ -17,7 +17,7 @@ fitted as ``h = c N^b`` by least squares in log-log over the sizes of a sweep (t
 b), and the N at which h falls to 1 % is ``N_1% = (0.01 / c)^(1/b)``.  The scatter of an average
 over an RVE of N independent grains shrinks like N^-1/2; the "N^-1/2" estimate anchors that law at
 the largest N measured, ``N_1% = N_max (h(N_max) / 0.01)^2``.  Components that vanish by symmetry
-(``|mean|`` below 1e-6 of the largest ``|mean|`` of the same tensor) have no relative half-width: they
+(``|mean|`` at or below 1e-6 of the largest ``|mean|`` of the same tensor) have no relative half-width: they
 are measured against that largest ``|mean|`` instead.
 """
 
@@ -29,7 +29,7 @@ import numpy as np
 
 CONFIDENCE = 0.95
 TARGET = 0.01
-#: a component is "zero by symmetry" below this fraction of its tensor's largest ``|mean|``
+#: a component is "zero by symmetry" at or below this fraction of its tensor's largest ``|mean|``
 ZERO_FRACTION = 1e-6
 
 
