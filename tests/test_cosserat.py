@@ -235,3 +235,16 @@ def test_omega_ascending_modes_orthonormal_and_json_strict():
     np.testing.assert_allclose(np.einsum("mab,mac->mbc", V, V), np.broadcast_to(np.eye(3), (3, 3, 3)), atol=1e-14)
     doc = strict_json.loads(strict_json.dumps(c.to_dict()))
     assert doc["stable"] is True and doc["units"]["B"] == "kN" and len(doc["C_M"]) == 3
+
+
+def test_the_documented_validity_table_is_the_recorded_one():
+    """docs/dispersion.md quotes docs/bench/cosserat.json (written by tools/cosserat_validity.py): every row of the
+    recorded table stands in the page as it is."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    doc = strict_json.loads((root / "docs" / "bench" / "cosserat.json").read_text())
+    page = (root / "docs" / "dispersion.md").read_text()
+    rows = [r for r in doc["markdown"].splitlines()[2:]]
+    assert len(rows) == 8 and all(r in page for r in rows)
+    assert f"G = {doc['G']:g} kN mm" in page
