@@ -34,7 +34,13 @@ from grainmech.runtime.scenes import scene as sc
 from grainmech.runtime.ensembles import store as st
 from grainmech.runtime.scenes.validate import MAX_SCENE_BYTES, read_toml
 
-ENSEMBLE_KEYS = ("mode", "seeds", "sweep", "store")
+ENSEMBLE_KEYS = ("mode", "seeds", "sweep", "store", "spectral")
+#: keys of ``[ensemble.spectral]`` (each member's plane-wave spectral functions, docs/ensembles.md)
+SPECTRAL_KEYS = ("k", "direction", "steps", "polarisations")
+#: most wave vectors of ``[ensemble.spectral] k`` (each costs one Lanczos sweep per member)
+MAX_SPECTRAL_K = 64
+#: most Lanczos steps of ``[ensemble.spectral] steps`` (three blocks of vectors, ``steps`` sparse products)
+MAX_SPECTRAL_STEPS = 100_000
 MODES = ("product", "zip")
 SEED_KEY = "assembly.seed"
 #: keys whose value is a table of numbers (a third path component picks one entry)
@@ -323,6 +329,7 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
         raise _err(path, None, "nothing to sweep: give [ensemble.sweep] keys and/or seeds")
     n_points = (math.prod(len(v) for v in sweep.values()) if mode == "product" else len(next(iter(sweep.values())))) \
         if sweep else 1
+    spectral = spectral_config(path, ens.get("spectral"))
     n_members = n_points * (1 if seeds is None else seeds[0] if seeds[0] != "list" else len(seeds) - 1)
     if n_members > MAX_MEMBERS:
         raise _err(path, None, f"{n_points} sweep point(s) x {n_members // n_points} seed(s) = {n_members} members, "
@@ -351,6 +358,9 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
             if p[0] == "assembly" and p[1] not in own:
                 raise _err(path, f"sweep {k!r}", f"builder {base.assembly.builder!r} has no key {p[1]!r}; "
                                                  f"{_closest(p[1], own)}its keys: {', '.join(own)}")
+    if spectral is not None and (base.assembly is None or base.assembly.dim != 2):
+        raise _err(path, "spectral", "the spectral function is computed for disk (2-D) assemblies only; this scene "
+                                     "has " + ("no [assembly]" if base.assembly is None else "spheres"))
     if seeds is not None and "assembly.builder" not in sweep and (base.assembly is None
                                                                  or base.assembly.builder != "tridisperse"):
         raise _err(path, "seeds", "only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is "
@@ -375,7 +385,7 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
             if seeds is not None:
                 over[SEED_KEY] = seed
             m = Member(len(members), point, seed, over, json.loads(json.dumps(doc)))
-            _member_scene(m, parts | {SEED_KEY: tuple(SEED_KEY.split("."))}, path, allow_outside)
+            _member_scene(m, parts | {SEED_KEY: tuple(SEED_KEY.split("."))}, path, allow_outside, spectral)
             members.append(m)
     name = base.name
     return Ensemble(path=path.resolve(), name=name, base=base, mode=mode, sweep=sweep, seeds=seeds,
@@ -402,7 +412,7 @@ def _resolved(doc: dict, base: sc.Scene) -> dict:
     return doc
 
 
-def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool) -> None:
+def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool, spectral: dict | None = None) -> None:
     for k, v in m.overrides.items():
         _set(m.doc, parts[k], v)
     if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") != "tridisperse":
@@ -416,7 +426,7 @@ def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool) -> No
         return
     m.packing_inputs = packing_inputs(m.scene)
     m.packing_key = None if m.packing_inputs is None else st.key_of(m.packing_inputs)
-    m.inputs = member_inputs(m.scene, m.packing_key)
+    m.inputs = member_inputs(m.scene, m.packing_key, spectral)
     m.key = st.key_of(m.inputs)
 
 
@@ -441,13 +451,57 @@ def packing_inputs(scene: sc.Scene) -> dict | None:
     return d
 
 
-def member_inputs(scene: sc.Scene, packing_key: str | None) -> dict:
-    """What a member's result depends on: every computing section of its scene and its packing."""
+def member_inputs(scene: sc.Scene, packing_key: str | None, spectral: dict | None = None) -> dict:
+    """What a member's result depends on: every computing section of its scene and its packing, and the
+    ensemble's ``[ensemble.spectral]`` (:func:`spectral_config`).
+
+    ``dispersion`` and ``spectral`` enter only when they compute something, so the keys of members
+    without waves are those they always had (a store keeps them)."""
     d = {"kind": "member", "packing": packing_key}
     for name in ("density", "contacts", "fabric", "tensors", "experiment", "average", "invert"):
         v = getattr(scene, name)
         d[name] = None if v is None else _plain(asdict(v))
+    if scene.dispersion.enabled:
+        d["dispersion"] = _plain(asdict(scene.dispersion))
+    if spectral is not None:
+        d["spectral"] = _plain(spectral)
     return d
+
+
+def spectral_config(path: Path, t) -> dict | None:
+    """``[ensemble.spectral]`` validated: each member's plane-wave spectral functions
+    (:func:`grainmech.runtime.mechanics.spectral.spectral_functions`) at the reciprocal-lattice vectors of its
+    cell nearest to ``|k|`` in ``k`` (1/mm, > 0) along ``direction`` (degrees, default 0), with ``steps``
+    Lanczos steps (default :data:`~grainmech.runtime.mechanics.spectral.N_STEPS`) for ``polarisations``
+    (default both).  None when the section is absent; InputError naming the key otherwise."""
+    from grainmech.runtime.mechanics.spectral import N_STEPS, POLARISATIONS
+
+    if t is None:
+        return None
+    if not isinstance(t, dict):
+        raise _err(path, "spectral", f"expected a table (k, direction, steps, polarisations), got {t!r}")
+    for k in t:
+        if k not in SPECTRAL_KEYS:
+            raise _err(path, f"spectral {k!r}", f"unknown key; {_closest(k, SPECTRAL_KEYS)}valid keys: "
+                                                f"{', '.join(SPECTRAL_KEYS)}")
+    ks = t.get("k")
+    if (not isinstance(ks, list) or not ks or len(ks) > MAX_SPECTRAL_K
+            or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0 for x in ks)
+            or len(set(ks)) != len(ks)):
+        raise _err(path, "spectral 'k'", f"expected 1 to {MAX_SPECTRAL_K} distinct positive finite wave numbers "
+                                         f"in 1/mm, got {ks!r}")
+    angle = t.get("direction", 0.0)
+    if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not math.isfinite(angle):
+        raise _err(path, "spectral 'direction'", f"expected a finite angle in degrees, got {angle!r}")
+    steps = t.get("steps", N_STEPS)
+    if isinstance(steps, bool) or not isinstance(steps, int) or not 2 <= steps <= MAX_SPECTRAL_STEPS:
+        raise _err(path, "spectral 'steps'", f"expected an integer from 2 to {MAX_SPECTRAL_STEPS}, got {steps!r}")
+    pols = t.get("polarisations", list(POLARISATIONS))
+    if (not isinstance(pols, list) or not pols or len(set(map(str, pols))) != len(pols)
+            or any(p not in POLARISATIONS for p in pols)):
+        raise _err(path, "spectral 'polarisations'", f"expected distinct names among {', '.join(POLARISATIONS)}, "
+                                                     f"got {pols!r}")
+    return {"k": [float(x) for x in ks], "direction": float(angle), "steps": steps, "polarisations": list(pols)}
 
 
 def load_ensemble(path, store=None, out=None, allow_outside: bool = False) -> Ensemble:

@@ -19,6 +19,8 @@ import time
 import traceback
 from pathlib import Path
 
+import numpy as np
+
 
 def task_of(member, store_root, allow_outside: bool = False) -> dict:
     """The (small, plain) description of ``member`` that travels to a worker (``allow_outside``: the
@@ -87,6 +89,41 @@ def _payload(result: dict) -> dict:
     return out
 
 
+def spectral_payload(asm, spec: dict, contacts, rho: float) -> dict:
+    """The member's plane-wave spectral functions for ``[ensemble.spectral]`` ``spec``
+    (:func:`grainmech.runtime.ensembles.ensemble.spectral_config`): per requested ``|k|`` the cell's nearest
+    reciprocal-lattice vector along ``spec["direction"]``, and per polarisation the peak ``omega``, the width
+    ``gamma`` and their uncertainties (rad/s, :mod:`grainmech.runtime.mechanics.spectral`).  A ``|k|`` nearer to
+    0 than to any lattice vector of this cell (shorter than half its smallest one) is listed under
+    ``skipped`` with the reason; one Bloch system serves every wave vector."""
+    from grainmech.runtime.mechanics.dispersion import bloch_system
+    from grainmech.runtime.mechanics.spectral import lattice_wavevectors, spectral_functions
+
+    bs = bloch_system(asm, k_n=contacts.k_n, k_s=contacts.k_s, k_ns=contacts.k_ns, G=contacts.G, rho=rho)
+    rows, skipped = [], []
+    for k_req in spec["k"]:
+        try:
+            kv = lattice_wavevectors(bs.cell, spec["direction"], [k_req])[0]
+        except ValueError as exc:
+            skipped.append({"k_requested": k_req, "reason": str(exc)})
+            continue
+        fns = spectral_functions(None, kv, k_n=contacts.k_n, k_s=contacts.k_s, polarisations=spec["polarisations"],
+                                 n_steps=spec["steps"], bloch=bs)
+        k = float(np.hypot(*kv))
+        pols = {f.polarisation: {"omega": f.omega, "omega_error": f.omega_error, "gamma": f.gamma,
+                                 "gamma_error": f.gamma_error, "eta": f.eta} for f in fns}
+        if len(pols) == 2:
+            # the cell's mode spacing near each peak, 2 pi / (A omega (1/c_L^2 + 1/c_T^2)) with c = omega / k
+            # (docs/dispersion.md): a width below it is a plane wave split over a few modes, not a damping
+            inv_c2 = sum((k / v["omega"]) ** 2 for v in pols.values())
+            area = abs(float(np.linalg.det(bs.cell)))
+            for v in pols.values():
+                v["mode_spacing"] = 2.0 * np.pi / (area * v["omega"] * inv_c2)
+        rows.append({"k_requested": k_req, "wavevector": kv.tolist(), "k": k, "polarisations": pols})
+    return {"direction_deg": spec["direction"], "steps": spec["steps"], "units": {"k": "1/mm", "omega": "rad/s"},
+            "wavevectors": rows, "skipped": skipped}
+
+
 def check_result_finite(payload: dict) -> None:
     """A non-finite tensor entry (written as null by the scene's JSON) is the member's error."""
     import math
@@ -144,6 +181,9 @@ def run_member(task: dict, packing: dict | None = None) -> dict:
             run = replace(run, assembly=sc.store_assembly(npz, store.root, file=scene_path.name))
         result = sc.run_scene(run)
         payload = _payload(result)
+        spec = task["inputs"].get("spectral")
+        if spec is not None:
+            payload["spectral"] = spectral_payload(_build(run), spec, scene.contacts, scene.dispersion.rho)
         check_result_finite(payload)
         seconds = time.perf_counter() - t0
         store.put_result(key, task["inputs"], payload, label=task["label"], seconds=seconds, worker=worker,

@@ -81,8 +81,10 @@ def _matrix_quantities(prefix: str, kind: str, doc: dict) -> dict[str, float]:
 def quantities(payload: dict) -> dict[str, float]:
     """The scalar quantities of one member's result: ``"source:component" -> value``.
 
-    Sources: ``identified`` (``closed_form`` in a closed-form-only scene), ``hill``, and
-    ``inversion`` (``inversion:C_M:K_n^M``; undetermined constants are left out).
+    Sources: ``identified`` (``closed_form`` in a closed-form-only scene), ``hill``,
+    ``inversion`` (``inversion:C_M:K_n^M``; undetermined constants are left out), the long-wave ``c``
+    and ``d`` of a ``[dispersion]`` section (:func:`long_wave_name`) and the spectral functions of
+    ``[ensemble.spectral]`` (:func:`spectral_name`).
     """
     q: dict[str, float] = {}
     primary = "identified" if "identified" in payload else "closed_form"
@@ -94,7 +96,30 @@ def quantities(payload: dict) -> dict[str, float]:
         for name, v in inv["constants"].items():
             if v is not None:
                 q[f"inversion:{kind}:{name}"] = float(v)
+    lw = (payload.get("dispersion") or {}).get("long_wave")
+    if lw:
+        for kind in ("c", "d"):
+            for angle, row in zip(lw["directions_deg"], lw[kind]):
+                q.update({long_wave_name(kind, angle, b + 1): float(v) for b, v in enumerate(row)})
+    for row in (payload.get("spectral") or {}).get("wavevectors", []):
+        for pol, v in row["polarisations"].items():
+            q[spectral_name("k", pol, row["k_requested"])] = float(row["k"])
+            q.update({spectral_name(f, pol, row["k_requested"]): float(v[f])
+                      for f in ("omega", "omega_error", "gamma", "gamma_error", "mode_spacing") if f in v})
     return q
+
+
+def long_wave_name(kind: str, angle_deg: float, branch: int) -> str:
+    """The quantity of the long-wave ``kind`` ("c" in GPa, "d" in kN) of acoustic ``branch`` (1 the lower,
+    2 the upper) along ``angle_deg``: ``long_wave:d_0deg_2``."""
+    return f"long_wave:{kind}_{angle_deg:g}deg_{branch}"
+
+
+def spectral_name(field: str, polarisation: str, k_requested: float) -> str:
+    """The quantity ``field`` ("k" in 1/mm, "omega", "omega_error", "gamma", "gamma_error", "mode_spacing" in
+    rad/s) of the
+    spectral function of ``polarisation`` at the requested ``|k|``: ``spectral:gamma_longitudinal_k8``."""
+    return f"spectral:{field}_{polarisation}_k{k_requested:g}"
 
 
 def point_statistics(payloads: list[dict]) -> dict[str, dict]:
