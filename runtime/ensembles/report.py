@@ -9,6 +9,9 @@
   mean +- half-width, then the N at which each half-width falls below 1 %.
 * ``convergence.png`` (only when ``assembly.n_grains`` is swept and matplotlib is installed): mean
   and 95 % band against N on a log axis for the leading components.
+* ``laws.png`` (when the document has laws, :func:`grainmech.runtime.ensembles.run.laws_table`):
+  the long-wave ``d`` against the cell size ``L`` with its 95 % band and the fitted laws, and the
+  damping ``Gamma(k)`` on log axes with its fitted laws.
 
 Each file is rendered in memory and written atomically (:func:`grainmech.atomic.atomic_write`).
 """
@@ -81,7 +84,140 @@ def render_markdown(doc: dict) -> str:
                 hs = " | ".join(_g(h) for h in f["rel_half_width"])
                 out.append(f"| {q} | {hs} | {_g(f['slope'])} | {_g(f['N_target_fit'])} | {_g(f['N_target_sqrt'])} |")
         out.append("")
+    out += laws_markdown(doc.get("laws") or [])
     return "\n".join(out) + "\n"
+
+
+def _ci(f: dict, p: str) -> str:
+    q = f["params"][p]
+    return f"{q['value']:.4g} [{_g(q['ci_low']) or 'open'}, {_g(q['ci_high']) or 'open'}]"
+
+
+def laws_markdown(table: list[dict]) -> list[str]:
+    """The section of the fitted laws (:mod:`grainmech.runtime.ensembles.laws`): per group the verdict on
+    each long-wave constant over the sizes and the laws of the damping at each size."""
+    out = []
+    for grp in table:
+        rest = ", ".join(f"{k} = {v}" for k, v in grp["values"].items()) or "all"
+        out += [f"## Laws over the cell size ({rest})", "",
+                f"L = N^(1/D) at N = {', '.join(map(str, grp['sizes']))}; parameters with 95 % intervals "
+                "(`grainmech.runtime.ensembles.laws`).", ""]
+        if grp["d"]:
+            out += ["| quantity | verdict | constant a (chi2, p) | a + b ln L: b | a + b L^p: b, p | BIC const / log "
+                    "/ power | leave-one-out const / log / power |", "|---|---|---|---|---|---|---|"]
+            for q, r in grp["d"].items():
+                if "skipped" in r:
+                    out.append(f"| {q} | - | {r['skipped']} | | | | |")
+                    continue
+                f = r["fits"]
+                c = f["constant"]
+                out.append(f"| {q} | **{r['verdict']}** | {_ci(c, 'a')} ({c['chi2']:.3g}, {_g(c['p_value'])}) | "
+                           f"{_ci(f['log'], 'b')} | {_ci(f['power'], 'b')}; {_ci(f['power'], 'p')} | "
+                           + " / ".join(f"{f[n]['bic']:.3g}" for n in ("constant", "log", "power")) + " | "
+                           + " / ".join(_g(f[n]["loo"]) or "-" for n in ("constant", "log", "power")) + " |")
+            out.append("")
+        if grp["damping"]:
+            out += ["| N | polarisation | wave numbers (1/mm) | preferred | a k^(D+1): a | k^(D+1) (a - b ln k): b "
+                    "| a k^p: p | excluded |", "|---|---|---|---|---|---|---|---|"]
+            for row in grp["damping"]:
+                n = row["values"].get("assembly.n_grains")
+                exc = "; ".join(f"k = {e['k']:.3g}: {e['why']}" for e in row["excluded"]) or "-"
+                if "skipped" in row:
+                    out.append(f"| {n} | {row['polarisation']} | - | {row['skipped']} | | | | {exc} |")
+                    continue
+                lw = row["laws"]
+                f = lw["fits"]
+                out.append(f"| {n} | {row['polarisation']} | {', '.join(f'{k:.3g}' for k in lw['k'])} | "
+                           f"{lw['preferred']} | {_ci(f['rayleigh'], 'a')} | {_ci(f['log_enhanced'], 'b')} | "
+                           f"{_ci(f['free'], 'p')} | {exc} |")
+            out.append("")
+    return out
+
+
+def _size_curve(name: str, f: dict, L):
+    import numpy as np
+
+    v = {p: q["value"] for p, q in f["params"].items()}
+    if name == "constant":
+        return np.full_like(L, v["a"])
+    if name == "log":
+        return v["a"] + v["b"] * np.log(L)
+    return v["a"] + v["b"] * L ** v["p"]
+
+
+def _damping_curve(name: str, f: dict, k, dim: int):
+    import numpy as np
+
+    v = {p: q["value"] for p, q in f["params"].items()}
+    if name == "rayleigh":
+        return v["a"] * k ** (dim + 1)
+    if name == "log_enhanced":
+        return k ** (dim + 1) * (v["a"] - v["b"] * np.log(k))
+    return v["a"] * k ** v["p"]
+
+
+def render_laws_figure(doc: dict) -> bytes | None:
+    """laws.png: each long-wave ``d`` against ``L`` (mean, 95 % band, the three laws) and each fitted
+    ``Gamma(k)`` on log axes (points with their uncertainty, the three laws); None without laws or
+    matplotlib."""
+    table = [g for g in doc.get("laws") or [] if any("fits" in r for r in g["d"].values())
+             or any("laws" in r for r in g["damping"])]
+    if not table:
+        return None
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    import numpy as np
+
+    panels = [("d", g, q, r) for g in table for q, r in g["d"].items() if "fits" in r and ":d_" in q]
+    panels += [("gamma", g, None, r) for g in table for r in g["damping"] if "laws" in r]
+    ncol = min(4, len(panels))
+    nrow = -(-len(panels) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 3.0 * nrow), squeeze=False)
+    flat = list(axes.ravel())
+    styles = {"constant": ":", "log": "-", "power": "--", "rayleigh": ":", "log_enhanced": "-", "free": "--"}
+    for ax, (kind, g, q, r) in zip(flat, panels):
+        rest = ", ".join(f"{k.split('.')[-1]}={v:g}" for k, v in g["values"].items())
+        if kind == "d":
+            L, m, s, n = (np.asarray(r[x], dtype=float) for x in ("L", "mean", "sem", "n"))
+            from scipy.stats import t as student_t
+
+            hw = student_t.ppf(0.5 + r["confidence"] / 2, n - 1) * s
+            ax.fill_between(L, m - hw, m + hw, color="0.8", label=f"{r['confidence']:.0%} band")
+            ax.plot(L, m, "ko", ms=4)
+            x = np.geomspace(L.min(), L.max(), 100)
+            for name, f in r["fits"].items():
+                ax.plot(x, _size_curve(name, f, x), styles[name], lw=1, label=name)
+            ax.set_xscale("log")
+            ax.set_xlabel("L = N^(1/D)")
+            ax.set_ylabel(f"{q.split(':')[1]} (kN)")
+            ax.set_title(f"{q} ({rest}): {r['verdict']}", fontsize=8)
+        else:
+            lw = r["laws"]
+            k, gm, sg = (np.asarray(lw[x], dtype=float) for x in ("k", "gamma", "sigma"))
+            ax.errorbar(k, gm, yerr=sg, fmt="ko", ms=4, lw=1)
+            x = np.geomspace(k.min(), k.max(), 100)
+            for name, f in lw["fits"].items():
+                ax.plot(x, _damping_curve(name, f, x, lw["dim"]), styles[name], lw=1, label=name)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("k (1/mm)")
+            ax.set_ylabel("Gamma (rad/s)")
+            ax.set_title(f"{r['polarisation']}, N={r['values'].get('assembly.n_grains')} ({rest}): "
+                         f"{lw['preferred']}", fontsize=8)
+        ax.legend(fontsize=6)
+    for ax in flat[len(panels):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{doc['ensemble']}: fitted laws", fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
 
 
 def render_figure(doc: dict) -> bytes | None:
@@ -167,10 +303,11 @@ def write_outputs(doc: dict, out_dir, formats=("json", "md", "csv"), inputs=None
         texts["ensemble.md"] = render_markdown(doc)
     if "csv" in formats:
         texts["ensemble.csv"] = render_csv(doc)
-    png = render_figure(doc)
+    pngs = {"convergence.png": render_figure(doc), "laws.png": render_laws_figure(doc)}
     out_dir = outdir.prepare_folder(out_dir, "ensemble", inputs, option="[output] dir")
     paths = [str(atomic_write_text(out_dir / name, text)) for name, text in texts.items()]
-    if png is not None:
-        paths.append(str(atomic_write(out_dir / "convergence.png", lambda fh: fh.write(png))))
+    for name, png in pngs.items():
+        if png is not None:
+            paths.append(str(atomic_write(out_dir / name, lambda fh, png=png: fh.write(png))))
     outdir.write_marker(out_dir, "ensemble", files=[Path(q).name for q in paths])
     return paths

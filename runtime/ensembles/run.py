@@ -137,7 +137,7 @@ def collect(ens: Ensemble, store: Store, before: list[dict], ran: dict) -> dict:
     return {"ensemble": ens.name, "file": str(ens.path), "store": str(ens.store), "version": code_version(),
             "mode": ens.mode, "sweep": ens.sweep, "seeds": None if ens.seeds is None else list(ens.seeds),
             "confidence": stats.CONFIDENCE, "members": members, "points": points,
-            "convergence": convergence_table(points),
+            "convergence": convergence_table(points), "laws": laws_table(points, ens.base.dim),
             "counts": {"members": len(members), "ran": sum(r["ran"] for r in members),
                        "skipped": sum(r["status_before"] == "done" for r in members),
                        "done": sum(r["status"] == "done" for r in members),
@@ -164,4 +164,103 @@ def convergence_table(points: list[dict]) -> list[dict]:
         sizes = [p["values"][N_KEY] for p in pts]
         out.append({"values": dict(rest), "sizes": sizes,
                     "quantities": {k: stats.convergence(sizes, [r.get(k) for r in rel]) for k in names}})
+    return out
+
+
+def _size_groups(points: list[dict]) -> list[tuple[dict, list[dict]]]:
+    """The points grouped by the swept keys other than N (and the seed), each group sorted by N."""
+    groups: dict[tuple, list[dict]] = {}
+    for pt in points:
+        if N_KEY not in pt["values"] or not pt["statistics"]:
+            continue
+        rest = tuple((k, v) for k, v in pt["values"].items() if k not in (N_KEY, SEED_KEY))
+        groups.setdefault(rest, []).append(pt)
+    return [(dict(rest), sorted(pts, key=lambda p: p["values"][N_KEY])) for rest, pts in groups.items()]
+
+
+def size_laws(pts: list[dict], dim: int) -> dict:
+    """:func:`laws.fit_size_laws` of every long-wave ``c`` and ``d`` over the sizes of ``pts`` (one group of
+    :func:`_size_groups`), the cell size taken as ``L = N^(1/dim)`` (the cell's width in grains up to a
+    constant factor, which shifts ``a`` of the log law and rescales ``b`` of the power law only); a quantity
+    that lacks a standard error at some size is listed with the reason instead."""
+    from grainmech.runtime.ensembles import laws
+
+    names = [q for q in dict.fromkeys(k for p in pts for k in p["statistics"]) if q.startswith("long_wave:")]
+    out = {}
+    for q in names:
+        have = [p for p in pts if q in p["statistics"] and p["statistics"][q]["sem"]]
+        if len(have) < laws.MIN_POINTS:
+            out[q] = {"skipped": f"{len(have)} sizes with a standard error (2 seeds or more), "
+                                 f"{laws.MIN_POINTS} needed"}
+            continue
+        st = [p["statistics"][q] for p in have]
+        L = [p["values"][N_KEY] ** (1.0 / dim) for p in have]
+        out[q] = laws.fit_size_laws(L, [s["mean"] for s in st], [s["sem"] for s in st],
+                                    [s["n"] for s in st]).to_dict()
+    return out
+
+
+def damping_data(stat: dict, polarisation: str) -> dict:
+    """The ``Gamma(k)`` of one point's statistics for ``polarisation``: per distinct lattice ``|k|`` the mean
+    ``gamma`` and its uncertainty ``sqrt(sem^2 + mean(gamma_error)^2)`` (the seeds' scatter and the spectral
+    resolution's estimate, :mod:`grainmech.runtime.mechanics.spectral`), keeping the points whose mean width
+    exceeds the cell's mean mode spacing (below it the width is a plane wave split over a few modes, not a
+    damping; docs/dispersion.md).  ``{"k", "gamma", "sigma", "excluded": [{"k", "gamma", "why"}]}``."""
+    import math
+
+    prefix = f"spectral:gamma_{polarisation}_k"
+    used, excluded, seen = [], [], set()
+    for q in stat:
+        if not q.startswith(prefix):
+            continue
+        tag = q[len(prefix):]
+        k = stat[f"spectral:k_{polarisation}_k{tag}"]["mean"]
+        if round(k, 9) in seen:
+            continue                              # two requested |k| on one lattice vector of these cells
+        seen.add(round(k, 9))
+        g = stat[q]["mean"]
+        err = stat.get(f"spectral:gamma_error_{polarisation}_k{tag}", {}).get("mean", 0.0)
+        spacing = stat.get(f"spectral:mode_spacing_{polarisation}_k{tag}", {}).get("mean")
+        if not g > 0:
+            excluded.append({"k": k, "gamma": g, "why": "width not positive"})
+        elif spacing is not None and g <= spacing:
+            excluded.append({"k": k, "gamma": g, "why": f"below the mode spacing {spacing:.3g} rad/s"})
+        else:
+            used.append((k, g, math.hypot(stat[q]["sem"] or 0.0, err)))
+    used.sort()
+    return {"k": [u[0] for u in used], "gamma": [u[1] for u in used], "sigma": [u[2] for u in used],
+            "excluded": excluded}
+
+
+def damping_laws(pt: dict, dim: int) -> list[dict]:
+    """:func:`laws.fit_damping_laws` of each polarisation of one point (:func:`damping_data`), or why not."""
+    from grainmech.runtime.ensembles import laws
+
+    out = []
+    for pol in ("longitudinal", "transverse"):
+        data = damping_data(pt["statistics"], pol)
+        if not data["k"] and not data["excluded"]:
+            continue
+        row = {"values": pt["values"], "polarisation": pol, "excluded": data["excluded"]}
+        if len(data["k"]) < laws.MIN_POINTS or not all(s > 0 for s in data["sigma"]):
+            row["skipped"] = (f"{len(data['k'])} wave numbers with a damping above the mode spacing and an "
+                              f"uncertainty, {laws.MIN_POINTS} needed")
+        else:
+            row["laws"] = laws.fit_damping_laws(data["k"], data["gamma"], data["sigma"], dim).to_dict()
+        out.append(row)
+    return out
+
+
+def laws_table(points: list[dict], dim: int) -> list[dict]:
+    """Per setting of the swept keys other than N: the laws of the long-wave constants over the sizes
+    (:func:`size_laws`, with 3 sizes or more) and of the damping ``Gamma(k)`` at each size
+    (:func:`damping_laws`); empty when no member computed long waves or spectral functions."""
+    out = []
+    for rest, pts in _size_groups(points):
+        d = size_laws(pts, dim) if len(pts) >= 3 else {}
+        g = [row for p in pts for row in damping_laws(p, dim)]
+        if d or g:
+            out.append({"values": rest, "sizes": [p["values"][N_KEY] for p in pts],
+                        "L": [p["values"][N_KEY] ** (1.0 / dim) for p in pts], "L_rule": "N^(1/D)",
+                        "d": d, "damping": g})
     return out
