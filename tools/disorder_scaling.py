@@ -1,0 +1,57 @@
+"""The fitted laws of a disorder-scaling ensemble, recorded from its ``ensemble.json`` (docs/dispersion.md,
+"Gradient constant against the cell size").
+
+    grainmech run docs/bench/disorder_scaling_reduced.toml --store STORE      # writes ensemble.json
+    python tools/disorder_scaling.py ENSEMBLE.json [--out docs/bench/disorder_scaling.json]
+
+Reads the ensemble document (strict JSON), fits the laws of every long-wave ``c``, ``d`` over the sizes and
+of the damping ``Gamma(k)`` at each size (``grainmech.runtime.ensembles.run.laws_table``, the same function
+the ensemble report calls) and writes them with the members' counts and summed seconds (through
+``grainmech.atomic``); prints the verdicts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))   # the checkout's grainmech
+
+
+def record(doc: dict, dim: int = 2) -> dict:
+    """The recorded document: the ensemble's name, version, counts, member seconds, points' statistics of the
+    long waves and spectra, and the laws."""
+    from grainmech.runtime.ensembles.run import laws_table
+
+    keep = ("long_wave:", "spectral:")
+    return {"ensemble": doc["ensemble"], "version": doc["version"], "counts": doc["counts"],
+            "member_seconds_sum": sum(m["seconds"] or 0.0 for m in doc["members"]),
+            "points": [{"values": p["values"], "n": p["n"],
+                        "statistics": {q: s for q, s in p["statistics"].items() if q.startswith(keep)}}
+                       for p in doc["points"]],
+            "laws": laws_table(doc["points"], dim)}
+
+
+def main(argv=None) -> int:
+    from grainmech import strict_json
+    from grainmech.atomic import atomic_write_text
+    from grainmech.reading import read_text
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("ensemble_json")
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    doc = strict_json.loads(read_text(args.ensemble_json, "ensemble.json", 1 << 30), args.ensemble_json)
+    rec = record(doc)
+    for grp in rec["laws"]:
+        for q, r in grp["d"].items():
+            print(grp["values"], q, r.get("verdict", r.get("skipped")), r.get("reason", ""))
+    if args.out:
+        atomic_write_text(Path(args.out), strict_json.dumps(rec, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
