@@ -21,6 +21,14 @@ generated functions return ``M^-1/2 K(k) M^-1/2`` (real symmetric), whose eigenv
     (``runtime.mechanics.dispersion.micro_inertia``), the only choice that makes the kinetic
     energy of a micro-rotation ``psi = w (e2 e1 - e1 e2)`` equal the grains' rotational
     kinetic energy ``sum I w_t^2 / 2`` with ``I = m R^2/2`` (docs/dispersion.md).
+(d) inertia gradients (dynamically consistent gradient elasticity, Metrikine & Askes 2002; Askes,
+    Metrikine, Pichugin & Bennett 2008): the strain-gradient energy of (b) with the kinetic energy
+    ``1/2 rho (|u_t|^2 + u_t i,j L_ijlm u_t l,m + u_t i,jk J_ijklmn u_t l,mn)``.  Its kinetic matrix
+    per unit mass is ``M(k)/rho = I + L_ijlm k_j k_m + J_ijklmn k_j k_k k_m k_n`` (:func:`gradient_inertia`),
+    and ``omega^2`` are the eigenvalues of ``M^-1 K`` with ``K/rho`` from :func:`strain_gradient`:
+    ``rho (1 + l^2 k^2) omega^2 = c k^2 + Lambda k^4`` in one dimension, so ``d = Lambda - c l^2`` and a
+    stable model (``A``, ``L``, ``J`` positive semi-definite) can soften.  L [..., 4, 4] mm^2 over the
+    velocity gradient ``(11, 22, 12, 21)`` (the order of C^m), J [..., 8, 8] mm^4 over ``ijk`` (the order of A).
 
 Units: C in GPa (kN/mm^2), A in kN, k in 1/mm, ``rho`` in kg/m^3, ``ell2`` in mm^2; the unit
 ``kN s^2/mm^4 = 1e15 kg/m^3`` makes ``omega^2 = 1e15 K / rho`` in (rad/s)^2.
@@ -65,6 +73,8 @@ def sym_matrix(prefix: str, labels: tuple[str, ...]) -> tuple[sp.Matrix, list[tu
 C_M, C_M_entries = sym_matrix("C_M", notation.LABELS_M)
 C_m, C_m_entries = sym_matrix("C_m", notation.LABELS_m)
 A, A_entries = sym_matrix("A", notation.LABELS_A)
+L, L_entries = sym_matrix("L", notation.LABELS_m)
+J, J_entries = sym_matrix("J", notation.LABELS_A)
 
 
 def _quadratic(v: sp.Matrix, C: sp.Matrix) -> sp.Expr:
@@ -113,6 +123,19 @@ def stiffness_matrices() -> dict[str, sp.Matrix]:
             "micromorphic": _hessian(W_M + W_m + W_A, za + list(b))}
 
 
+def velocity_gradient() -> sp.Matrix:
+    """``u_i,j`` of the amplitude per unit ``omega`` in the order (11, 22, 12, 21): ``a_i k_j`` (factor i out)."""
+    return sp.Matrix([a[i] * kvec[j] for (i, j) in notation.PAIRS_m])
+
+
+@lru_cache(maxsize=None)
+def kinetic_matrices() -> dict[str, sp.Matrix]:
+    """``M(k)/rho`` of the inertia-gradient model (Hessian of its plane-wave kinetic energy per unit mass)."""
+    T = (sp.Rational(1, 2) * sum(x ** 2 for x in a) + _quadratic(velocity_gradient(), L)
+         + _quadratic(second_gradient_vector(), J))
+    return {"gradient_inertia": _hessian(T, list(a))}
+
+
 @lru_cache(maxsize=None)
 def dynamical_matrices() -> dict[str, sp.Matrix]:
     """``M^-1/2 K(k) M^-1/2`` of each model, (rad/s)^2 for rho in kg/m^3 (eigenvalues omega^2)."""
@@ -121,8 +144,12 @@ def dynamical_matrices() -> dict[str, sp.Matrix]:
     scale = [1] * 2 + [1 / sp.sqrt(ell2)] * 4
     Km = K["micromorphic"]
     out["micromorphic"] = sp.Matrix(6, 6, lambda i, j: sp.expand(UNIT / rho * scale[i] * scale[j] * Km[i, j]))
+    out["gradient_inertia"] = kinetic_matrices()["gradient_inertia"].applyfunc(sp.expand)
     return out
 
+
+#: the generated functions, in the module's order
+MODELS = ("cauchy", "strain_gradient", "micromorphic", "gradient_inertia")
 
 DOCS = {
     "cauchy": "Cauchy continuum with C^M (eq. 14): ``omega^2`` are the eigenvalues of ``C^M_ijkl k_j k_l / rho``,\n"
@@ -134,11 +161,21 @@ DOCS = {
                     "``M^-1/2 K(k) M^-1/2`` [..., 6, 6] over (u1, u2, psi'11, psi'22, psi'12, psi'21),\n"
                     "``psi = i psi'``, ``M = rho diag(1, 1, ell2, ell2, ell2, ell2)``.  C_m [..., 4, 4] GPa over\n"
                     "(11, 22, 12, 21); ell2 mm^2, the micro-inertia per unit mass; the rest as in :func:`strain_gradient`.",
+    "gradient_inertia": "Kinetic matrix per unit mass of the inertia-gradient continuum, ``M(k)/rho = I + L_ijlm k_j k_m +\n"
+                        "J_ijklmn k_j k_k k_m k_n`` [..., 2, 2] over (u1, u2); with :func:`strain_gradient`'s ``K/rho``,\n"
+                        "``omega^2`` are the eigenvalues of ``(M/rho)^-1 (K/rho)``.  L [..., 4, 4] mm^2 over the velocity\n"
+                        "gradient (11, 22, 12, 21), J [..., 8, 8] mm^4 over ijk (111..222), k [..., 2] 1/mm.",
 }
 
 
 def _sources(name: str) -> tuple[list[str], list[dict], list[tuple[sp.Symbol, str]]]:
     """Wrapper parameters, argument checks and ``(kernel symbol, source expression)`` in kernel order."""
+    if name == "gradient_inertia":
+        checks = [{"name": "L", "shape": (4, 4), "symmetric": True}, {"name": "J", "shape": (8, 8), "symmetric": True},
+                  {"name": "k", "shape": (2,), "symmetric": False}]
+        pairs = ([(s, f"L[..., {i}, {j}]") for s, i, j in L_entries] + [(s, f"J[..., {i}, {j}]") for s, i, j in J_entries]
+                 + [(k1, "k[..., 0]"), (k2, "k[..., 1]")])
+        return ["L", "J", "k"], checks, pairs
     params = ["C_M"]
     checks = [{"name": "C_M", "shape": (3, 3), "symmetric": True}]
     pairs = [(s, f"C_M[..., {i}, {j}]") for s, i, j in C_M_entries]
@@ -165,7 +202,7 @@ def module_spec(command: str = "grainmech derive"):
 
     D = dynamical_matrices()
     functions, wrappers = [], {}
-    for name in ("cauchy", "strain_gradient", "micromorphic"):
+    for name in MODELS:
         params, checks, pairs = _sources(name)
         used = D[name].free_symbols
         pairs = [(s, src) for s, src in pairs if s in used or s in (k1, k2, rho)]
@@ -173,7 +210,8 @@ def module_spec(command: str = "grainmech derive"):
                                       shape=D[name].shape, entries=matrix_entries(D[name])))
         wrappers[name] = {"params": params, "checks": [dict(c, shape=list(c["shape"])) for c in checks],
                           "sources": [src for _, src in pairs]}
-    title = "Plane-wave dispersion of the Cauchy, strain-gradient and micromorphic continua (Misra & Poorsolhjouy 2015)."
+    title = ("Plane-wave dispersion of the Cauchy, strain-gradient, micromorphic and inertia-gradient continua "
+             "(Misra & Poorsolhjouy 2015; Askes et al. 2008).")
     description = (__doc__.split("\n\n", 1)[1].split("The module is printed")[0].rstrip())
     return ModuleSpec(name=MODULE, command=command, title=title, description=description,
                       density_kind="dispersion", density_text="", functions=tuple(functions),

@@ -140,7 +140,7 @@ def test_validity_reads_branches_as_a_study_writes_them_and_warns_of_nothing():
 # ---- study(): what it reports and where its constants come from (assembly B: 7 disks of d = 1 mm) --------------
 
 STUDY_KEYS = {"assembly", "units", "rho", "rho_bar", "mean_diameter_mm", "ell2", "k_max", "k_max_rule", "constants",
-              "long_wave", "directions", "warnings"}
+              "long_wave", "directions", "warnings", "training_directions_deg"}
 UNITS = {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN", "rho_bar": "kg/m^3", "ell2": "mm^2"}
 
 
@@ -183,7 +183,7 @@ def test_study_reports_its_fields_units_and_sampling():
         assert np.shape(e["omega"]) == (32, 6) and len(e["labels"]) == 6 and np.shape(e["shares"])[0] == 32
         assert set(e["models"]) == {"cauchy", "gradient", "micromorphic"}
         for m in e["models"].values():
-            assert set(m) == {"omega", "validity"} and [v["tol"] for v in m["validity"]] == [0.01, 0.05]
+            assert set(m) == {"omega", "validity", "stable"} and [v["tol"] for v in m["validity"]] == [0.01, 0.05]
     for e in out["directions"]:
         assert np.shape(e["omega"]) == (24, 5) and [v["tol"] for v in e["models"]["cauchy"]["validity"]] == [0.01, 0.05, 0.2]
 
@@ -265,8 +265,9 @@ def test_study_refusals_name_the_choices():
     from grainmech.runtime.mechanics.wave_models import study
 
     asm = paper_assembly("B")
-    for kw, text in ((dict(models=("cauchy", "cosserat")),
-                      "unknown model 'cosserat'; expected some of cauchy, gradient, micromorphic"),
+    for kw, text in ((dict(models=("cauchy", "relaxed")),
+                      "unknown model 'relaxed'; expected some of cauchy, gradient, micromorphic, inertia_gradient, "
+                      "cosserat"),
                      (dict(A_from="affine"), "unknown A source 'affine'; expected one of longwave, paper, periodic"),
                      (dict(micro_from="affine"), "the micromorphic model needs C^m, which the long waves do not "
                                                  "identify; micro_from must be one of paper, periodic, got 'affine'")):

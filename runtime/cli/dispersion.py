@@ -35,7 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nk", type=int, default=32, help="wave vectors per direction or path segment (default 32)")
     parser.add_argument("--branches", type=int, default=6, help="number of branches (default 6)")
     parser.add_argument("--models", default="cauchy,gradient,micromorphic",
-                        help="comma-separated subset of cauchy,gradient,micromorphic ('' for none)")
+                        help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient,cosserat ('' for "
+                             "none; default cauchy,gradient,micromorphic). inertia_gradient is fitted on the training "
+                             "directions 7.5 + 15 j deg and judged on the others; cosserat is refused where its "
+                             "energy is indefinite (touching disks need G > K_s R^2)")
     parser.add_argument("--A-from", dest="A_from", default="longwave",
                         help="A of the gradient model: longwave (fit of the expansion), paper or periodic (identify)")
     parser.add_argument("--micro-from", dest="micro_from", default="paper",
@@ -130,6 +133,12 @@ def _text(r: dict) -> list[str]:
         lines += ["", f"direction {e['angle_deg']:g} deg, |k| up to {max(e['k']):.4g} 1/mm:"]
         for m, me in e["models"].items():
             parts = []
+            if me.get("refused"):
+                lines.append(f"  {m:<16} refused: {me['refused']}")
+                continue
+            if me["validity"] is None:
+                lines.append(f"  {m:<16} not judged: {me.get('null', '')}")
+                continue
             for v in me["validity"]:
                 if v["k_per_mm"] is None:
                     parts.append(f"{100 * v['tol']:g} %: not even at the first |k|")
@@ -137,7 +146,8 @@ def _text(r: dict) -> list[str]:
                     tail = " (whole range)" if v["whole_range"] else ""
                     parts.append(f"{100 * v['tol']:g} %: omega <= {v['omega_rad_s']:.4g} rad/s, wavelength >= "
                                  f"{v['wavelength_in_diameters']:.3g} d{tail}")
-            lines.append(f"  {m:<13} " + "; ".join(parts))
+            flag = "" if me.get("stable", True) else " [unstable: indefinite energy]"
+            lines.append(f"  {m:<16} " + "; ".join(parts) + flag)
     return lines
 
 
@@ -168,13 +178,15 @@ def dispersion_figure(r: dict):
 
     dirs = r["directions"]
     fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 5.2), squeeze=False)
-    styles = {"cauchy": "-", "gradient": "--", "micromorphic": ":"}
+    styles = {"cauchy": "-", "gradient": "--", "micromorphic": ":", "inertia_gradient": "-.", "cosserat": (0, (5, 1))}
     for ax, e in zip(axes[0], dirs):
         k = np.array(e["k"])
         w = np.array(e["omega"])
         for b in range(w.shape[1]):
             ax.plot(k, w[:, b], "o", ms=3, color="k", label="assembly (Bloch)" if b == 0 else None)
         for m, me in e["models"].items():
+            if me.get("omega") is None:
+                continue
             colour = f"C{list(styles).index(m)}"
             # a model's branch is drawn only where it is real and positive; where omega^2 < 0 (imaginary
             # omega: the model is unstable there) or the branch does not exist, nothing is drawn along

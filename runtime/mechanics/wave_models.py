@@ -5,12 +5,18 @@ Models (generated/dispersion_2d.py, derived in derive/continuum.py):
 * ``cauchy``: C^M only;
 * ``gradient``: C^M and A (strain gradient);
 * ``micromorphic``: C^M, C^m, A and the grains' micro-inertia ``ell2``
-  (:func:`grainmech.runtime.mechanics.dispersion.micro_inertia`).
+  (:func:`grainmech.runtime.mechanics.dispersion.micro_inertia`);
+* ``inertia_gradient``: C^M, a PSD A and PSD inertia gradients L, J
+  (:mod:`grainmech.runtime.mechanics.inertia_gradient`: C^M and the long-wave d determined, the rest
+  fitted on the training directions ``TRAINING_DEG``, judged on the others);
+* ``cosserat``: the grains' rotation as a micro-rotation (:mod:`grainmech.runtime.mechanics.cosserat`,
+  every constant determined by condensation; refused where its energy is indefinite).
 
-:func:`validity` compares the acoustic branches (the two lowest) of a model with the discrete
-ones along a line of wave vectors from ``k = 0``: a model is valid up to the last ``|k|`` before
-the first relative frequency error above the tolerance (1 % and 5 % in the reports), given as
-the frequency ``omega`` (rad/s) and the wavelength ``2 pi / |k|`` in mean grain diameters.
+:func:`validity` compares the acoustic branches of a model with the discrete ones along a line of
+wave vectors from ``k = 0``: a model is valid up to the last ``|k|`` before the first relative
+frequency error above the tolerance (1 % and 5 % in the reports), given as the frequency ``omega``
+(rad/s) and the wavelength ``2 pi / |k|`` in mean grain diameters.  The discrete acoustic branches are
+followed by their modes (:mod:`grainmech.runtime.mechanics.branches`), not taken as the two lowest.
 """
 
 from __future__ import annotations
@@ -23,9 +29,19 @@ import numpy as np
 from grainmech.generated import dispersion_2d as gen
 from grainmech.runtime.mechanics import wave_constants as wc
 
-MODELS = ("cauchy", "gradient", "micromorphic")
+MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "cosserat")
+#: the models of generated/dispersion_2d.py that model_omega evaluates from their constants
+CONSTANT_MODELS = ("cauchy", "gradient", "micromorphic")
 #: constants each model needs
 NEEDS = {"cauchy": ("C_M",), "gradient": ("C_M", "A"), "micromorphic": ("C_M", "C_m", "A", "ell2")}
+#: directions (deg) of the inertia-gradient model's training lines: every 15 deg offset by 7.5 deg, so the
+#: default judged directions (multiples of 15 deg, ``DIRECTIONS_DEG``) are never training data
+TRAINING_DEG = tuple(7.5 + 15.0 * j for j in range(12))
+DIRECTIONS_DEG = tuple(15.0 * j for j in range(12))
+#: shortest wavelength (in mean diameters) of the inertia-gradient model's training points
+FIT_MIN_WAVELENGTH = 2.5
+#: discrete branches computed on each line, so that the followed acoustic branches stay among them
+FOLLOW_BRANCHES = 12
 
 
 def effective_A(values: np.ndarray) -> np.ndarray:
@@ -53,8 +69,8 @@ def model_omega(model: str, constants: dict, wavevectors: np.ndarray, rho_bar_kg
     ``acoustic_only``: of the micromorphic model's six branches keep the two whose modes carry the
     largest macro-displacement share (its acoustic pair).
     """
-    if model not in MODELS:
-        raise ValueError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
+    if model not in CONSTANT_MODELS:
+        raise ValueError(f"unknown model {model!r}; expected one of {', '.join(CONSTANT_MODELS)}")
     missing = [c for c in NEEDS[model] if constants.get(c) is None]
     if missing:
         raise ValueError(f"model {model!r} needs {', '.join(missing)}, which {'was' if len(missing) == 1 else 'were'} "
@@ -145,7 +161,7 @@ MICRO_SOURCES = ("paper", "periodic")
 
 
 def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.0, 90.0), k_max=None, n_k=32,
-          n_branches=6, models=MODELS, A_from="longwave", micro_from="paper", tolerances=(0.01, 0.05),
+          n_branches=6, models=CONSTANT_MODELS, A_from="longwave", micro_from="paper", tolerances=(0.01, 0.05),
           method="auto") -> dict:
     """Discrete branches, continuum branches and validity ranges of ``assembly`` along ``directions_deg``.
 
@@ -215,20 +231,142 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
                         "(boundary " + ", ".join(f"{z:.4g}/mm at {a:g} deg" for a, z in zones.items()) + "): "
                         "beyond it the discrete branches are folded, and every validity range compares the "
                         "continua with folded branches"] if folded and len(folded) == len(zones) else [])
+    fitted = {}
+    if "inertia_gradient" in models:
+        fitted["inertia_gradient"] = fit_model(bs, C_M, lw, zones_of=lambda a: zone_boundary(b_rec, _unit(a)),
+                                               k_max=k_max, n_k=n_k, method=method, k_n=k_n, k_s=k_s,
+                                               diameter=d_mean)
+    refused = {}
+    if "cosserat" in models:
+        from grainmech.runtime.mechanics.cosserat import identify_cosserat
+
+        try:
+            fitted["cosserat"] = identify_cosserat(bloch=bs, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G)
+        except ValueError as e:
+            refused["cosserat"] = str(e)
+    out["training_directions_deg"] = list(TRAINING_DEG) if "inertia_gradient" in models else []
     for ang in directions_deg:
         km = zones[float(ang)] if k_max is None else float(k_max)
         kv = direction(float(ang), km, int(n_k))
         kmag = np.hypot(kv[:, 0], kv[:, 1])
-        disc = dispersion(None, kv, bloch=bs, n_branches=n_branches, k_n=k_n, k_s=k_s, return_modes=False,
-                          method=method)
+        disc, acoustic, overlap = followed_line(bs, kv, kmag, n_branches=n_branches, method=method, k_n=k_n, k_s=k_s)
         entry = {"angle_deg": float(ang), "k_max": km, "zone_boundary": zones[float(ang)],
                  "method": disc.diagnostics["method"], "k": kmag.tolist(),
-                 "omega": disc.omega.tolist(),
-                 "labels": list(disc.labels), **shares_entry(disc.shares), "models": {}}
+                 "omega": disc.omega[:, :n_branches].tolist(),
+                 "labels": list(disc.labels[:n_branches]), **shares_entry(disc.shares[:, :n_branches]),
+                 "acoustic_followed": overlap is not None,
+                 "acoustic_min_overlap": None if overlap is None else float(np.min(overlap)),
+                 "acoustic_omega": acoustic.tolist(), "models": {}}
+        if overlap is None:
+            entry["acoustic_note"] = FOLLOW_NOTE
         for m in models:
-            wm = model_omega(m, per_model[m], kv, rho_bar)
-            wa = model_omega(m, per_model[m], kv, rho_bar, acoustic_only=True)
-            entry["models"][m] = {"omega": np.where(np.isfinite(wm), wm, None).tolist(),
-                                  "validity": [validity(kmag, disc.omega, wa, t, d_mean).to_dict() for t in tolerances]}
+            entry["models"][m] = model_entry(m, per_model.get(m), fitted.get(m), refused.get(m), kv, kmag, acoustic,
+                                             rho_bar, tolerances, d_mean, float(ang))
         out["directions"].append(entry)
     return out
+
+
+#: why the acoustic branches of a line are the two lowest, not followed
+FOLLOW_NOTE = ("the modes were not kept (too many DOFs times wave vectors), so the acoustic branches are the two "
+               "lowest sorted ones; a crossing with an optical branch is then measured as a model error")
+#: why a fitted model is not judged along one of its training directions
+TRAINING_REASON = "a training direction of the fit: a fitted model is judged only on directions it never saw"
+
+
+def _unit(angle_deg: float) -> tuple[float, float]:
+    t = np.deg2rad(float(angle_deg))
+    return (float(np.cos(t)), float(np.sin(t)))
+
+
+def followed_line(bs, kv, kmag, *, n_branches, method, k_n, k_s):
+    """``(Dispersion, acoustic omega [m, 2], min overlap [2] or None)`` along one line of wave vectors: the
+    discrete branches (at least ``FOLLOW_BRANCHES``) and the acoustic pair followed by its modes."""
+    from grainmech.runtime.mechanics import branches
+    from grainmech.runtime.mechanics.dispersion import MODES_LIMIT, dispersion
+
+    nb = min(max(int(n_branches), FOLLOW_BRANCHES), bs.n_dofs)
+    keep = kv.shape[0] * bs.n_dofs * nb <= MODES_LIMIT * 8
+    disc = dispersion(None, kv, bloch=bs, n_branches=nb, k_n=k_n, k_s=k_s, return_modes=keep, method=method)
+    if disc.modes is None or bs.n_acoustic != 2:
+        return disc, disc.omega[:, :2], None
+    acoustic, overlap = branches.acoustic_branches(disc.omega, disc.modes, bs.mass, bs.kind, kmag)
+    return disc, acoustic, overlap
+
+
+def fit_model(bs, C_M, lw, *, zones_of, k_max, n_k, method, k_n, k_s, diameter):
+    """The inertia-gradient model fitted on the lines ``TRAINING_DEG`` (points with wavelength at least
+    ``FIT_MIN_WAVELENGTH`` diameters), with the exact long-wave ``d`` imposed."""
+    from grainmech.runtime.mechanics import inertia_gradient as ig
+    from grainmech.runtime.mechanics.dispersion import KG_PER_M3, direction
+
+    ks, ws = [], []
+    for ang in TRAINING_DEG:
+        km = zones_of(ang) if k_max is None else float(k_max)
+        kv = direction(ang, km, int(n_k))
+        kmag = np.hypot(kv[:, 0], kv[:, 1])
+        _, acoustic, _ = followed_line(bs, kv, kmag, n_branches=2, method=method, k_n=k_n, k_s=k_s)
+        with np.errstate(divide="ignore"):
+            keep = (kmag > 0) & (2 * np.pi / (kmag * diameter) >= FIT_MIN_WAVELENGTH)
+        ks.append(kv[keep])
+        ws.append(acoustic[keep])
+    _, d = lw.coefficients(ig.d_directions())
+    model = ig.fit_inertia_gradient(C_M, bs.mean_density / KG_PER_M3, d, np.vstack(ks), np.vstack(ws), diameter=diameter)
+    fit = dict(model.fit, training_directions_deg=list(TRAINING_DEG), fit_min_wavelength_d=FIT_MIN_WAVELENGTH)
+    return ig.InertiaGradient(model.C_M, model.A, model.L, model.J, model.rho_bar, fit=fit)
+
+
+def constants_stable(model: str, constants: dict) -> bool:
+    """Energy positive (C^M positive definite; A, C^m positive semi-definite where the model has them)."""
+    from grainmech.runtime.mechanics.inertia_gradient import PSD_TOL
+
+    def psd(T):
+        w = np.linalg.eigvalsh(0.5 * (np.asarray(T) + np.asarray(T).T))
+        return bool(w.min() >= -PSD_TOL * max(1.0, float(np.abs(w).max())))
+
+    ok = bool(np.linalg.eigvalsh(constants["C_M"]).min() > 0)
+    for name in {"gradient": ("A",), "micromorphic": ("C_m", "A")}.get(model, ()):
+        ok = ok and psd(constants[name])
+    return ok
+
+
+def model_acoustic(model: str, constants, fitted, kv, kmag, rho_bar):
+    """``(omega [m, nb] all branches (NaN where omega^2 < 0), acoustic pair [m, 2])`` of a model on a line."""
+    if model in CONSTANT_MODELS:
+        return model_omega(model, constants, kv, rho_bar), model_omega(model, constants, kv, rho_bar, acoustic_only=True)
+    if model == "inertia_gradient":
+        w = fitted.omega(kv)
+        return w, w
+    from grainmech.runtime.mechanics import branches
+    from grainmech.runtime.mechanics.cosserat import cosserat_omega
+
+    w, V = cosserat_omega(fitted, kv)
+    start = int(np.flatnonzero(kmag > 0)[0])
+    # the acoustic pair: the two branches with the largest translation share at the first k > 0, followed
+    translation = np.sum(np.abs(V[start, :2, :]) ** 2, axis=0)
+    picked = np.sort(np.argsort(-translation, kind="stable")[:2])
+    tracked = branches.follow(V, np.ones(V.shape[1]), start)
+    pair = tracked.take(w)[:, picked]
+    pair[kmag == 0] = w[kmag == 0][:, :2]
+    return w, pair
+
+
+def model_entry(model, constants, fitted, refused, kv, kmag, acoustic, rho_bar, tolerances, d_mean, angle):
+    """One model's JSON entry along one line: branches, ``stable``, validity (or why there is none)."""
+    if refused is not None:
+        return {"stable": False, "refused": refused, "omega": None, "validity": None}
+    w, pair = model_acoustic(model, constants, fitted, kv, kmag, rho_bar)
+    if model in CONSTANT_MODELS:
+        stable = constants_stable(model, constants)
+    else:
+        stable = bool(fitted.stable)
+    entry = {"stable": stable, "omega": np.where(np.isfinite(w), w, None).tolist()}
+    if model == "inertia_gradient":
+        entry["determined"] = list(fitted.determined)
+        entry["fitted"] = list(fitted.fitted)
+        if any(abs(((angle - t) + 90.0) % 180.0 - 90.0) < 1e-9 for t in TRAINING_DEG):
+            return dict(entry, validity=None, null=TRAINING_REASON)
+    if model == "cosserat":
+        entry["determined"] = list(fitted.determined)
+        entry["fitted"] = list(fitted.fitted)
+    entry["validity"] = [validity(kmag, acoustic, pair, t, d_mean).to_dict() for t in tolerances]
+    return entry
