@@ -245,6 +245,9 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
         except ValueError as e:
             refused["cosserat"] = str(e)
     out["training_directions_deg"] = list(TRAINING_DEG) if "inertia_gradient" in models else []
+    if fitted or refused:
+        # the identified constants of the models that are not plain tensors, with what was determined and fitted
+        out["identified"] = {**{m: c.to_dict() for m, c in fitted.items()}, **{m: {"refused": why} for m, why in refused.items()}}
     for ang in directions_deg:
         km = zones[float(ang)] if k_max is None else float(k_max)
         kv = direction(float(ang), km, int(n_k))

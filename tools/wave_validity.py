@@ -1,0 +1,108 @@
+"""Validity ranges of every continuum in every direction, branches followed by their modes (docs/dispersion.md).
+
+    python tools/wave_validity.py [--out docs/bench/wave_validity.json]
+
+For the hexagonal lattice with central springs (``K_s = 0``, the 2-grain cell of assembly A) and assemblies
+A, B, C of Section 4 (``d = 1 mm``, ``K_n = 2 K_s = 17.5 kN/mm``, ``G = 0``): ``wave_models.study`` along the
+judged directions ``wave_models.DIRECTIONS_DEG`` (every 15 deg; the inertia-gradient model is fitted on the
+training directions ``TRAINING_DEG``, 7.5 deg away from each), up to the cell's first Brillouin zone, with the
+models cauchy, gradient (long-wave A), micromorphic (paper protocol), inertia_gradient and cosserat.  Per
+assembly and model: the 1 % and 5 % wavelengths (mean diameters) per direction, whether the range reached the
+zone boundary, ``stable``, and for the fitted model its fit record.  The lattices (``LATTICES``), whose 2-grain
+cell folds the branches of the 1-grain lattice, are judged once more up to ``k = pi/d`` (wavelength 2 d), the
+acoustic branches followed by their modes through the cell's zone boundary.  Writes the JSON (through
+``grainmech.atomic``) and prints the summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))   # the checkout's grainmech
+
+KN, KS = 17.5, 8.75
+MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "cosserat")
+
+
+def cases():
+    from grainmech.runtime.assembly import hexagonal, paper_assembly
+
+    return [("hexagonal, K_s = 0", hexagonal(1, 2), 0.0), ("A", paper_assembly("A"), KS),
+            ("B", paper_assembly("B"), KS), ("C", paper_assembly("C"), KS)]
+
+
+#: the lattices whose 2-grain cell folds the branches of a 1-grain lattice: judged a second time up to k = pi/d
+#: (wavelength 2 d), the acoustic branches followed by their modes through the cell's zone boundary
+LATTICES = ("hexagonal, K_s = 0", "A")
+
+
+def record() -> dict:
+    import math
+
+    from grainmech.runtime.mechanics import wave_models as wm
+
+    out = []
+    for name, asm, ks in cases() + [(f"{n}, through the fold", a, k) for n, a, k in cases() if n in LATTICES]:
+        k_max = math.pi if "fold" in name else None
+        models = ("cauchy", "inertia_gradient") if "fold" in name else MODELS
+        r = wm.study(asm, k_n=KN, k_s=ks, directions_deg=wm.DIRECTIONS_DEG, models=models, k_max=k_max)
+        per_model = {}
+        for m in models:
+            rows = []
+            for e in r["directions"]:
+                me = e["models"][m]
+                if me.get("refused"):
+                    per_model[m] = {"refused": me["refused"]}
+                    break
+                rows.append({"angle_deg": e["angle_deg"], "zone_boundary_d": 2 * 3.141592653589793 / (e["zone_boundary"] * r["mean_diameter_mm"]),
+                             "min_overlap": e["acoustic_min_overlap"], "stable": me["stable"],
+                             "validity": me["validity"]})
+            else:
+                per_model[m] = {"directions": rows}
+        fit = r.get("identified", {}).get("inertia_gradient", {}).get("fit")
+        out.append({"assembly": name, "k_s": ks, "models": per_model, "inertia_gradient_fit": fit,
+                    "training_directions_deg": r["training_directions_deg"], "k_max_per_mm": k_max})
+    return {"what": "validity ranges (1 %, 5 %) of the continua along every 15 deg, acoustic branches followed by "
+                    "their modes; the inertia-gradient model judged only on directions it was not fitted on",
+            "k_n": KN, "G": 0.0, "diameter_mm": 1.0, "date": datetime.date.today().isoformat(),
+            "cases": out}
+
+
+def summary(doc: dict) -> list[str]:
+    lines = []
+    for c in doc["cases"]:
+        lines.append(f"{c['assembly']}:")
+        for m, me in c["models"].items():
+            if "refused" in me:
+                lines.append(f"  {m:<16} refused: {me['refused']}")
+                continue
+            for i, tol in enumerate((0.01, 0.05)):
+                vals = [row["validity"][i]["wavelength_in_diameters"] for row in me["directions"]]
+                vals = [v for v in vals if v is not None]
+                whole = sum(row["validity"][i]["whole_range"] for row in me["directions"])
+                stable = all(row["stable"] for row in me["directions"])
+                lines.append(f"  {m:<16} {100 * tol:g} %: {min(vals):.3g} .. {max(vals):.3g} d over "
+                             f"{len(vals)} directions ({whole} to the zone boundary){'' if stable else ', unstable'}")
+    return lines
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", default=None, help="JSON file to write")
+    args = p.parse_args(argv)
+    doc = record()
+    if args.out:
+        from grainmech.atomic import atomic_write_text
+
+        atomic_write_text(Path(args.out), json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    print("\n".join(summary(doc)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
