@@ -373,6 +373,35 @@ def test_the_store_of_a_scene_stays_inside_its_folder_unless_allowed(tmp_path):
     assert en.load_ensemble(p, store=tmp_path / "cli").store == (tmp_path / "cli").resolve()
 
 
+def test_the_command_lines_out_may_be_anywhere_and_a_scene_files_dir_stays_inside(tmp_path, client, capsys):
+    from grainmech.runtime.cli import main
+    from grainmech.runtime.scenes.outdir import OutputFolderError
+
+    (tmp_path / "scenes").mkdir()
+    two = TRI.replace("[invert]\nenabled = true\n", "")
+    sweep = '[ensemble.sweep]\n"contacts.k_s" = [4.0, 8.0]\n'    # one packing shared: built by its own task
+    p = _write(tmp_path / "scenes", two + sweep)
+    other, store = tmp_path / "elsewhere" / "out", tmp_path / "store"
+    # a scene outside the package, --out outside its folder: the members are not bad input
+    ens = en.load_ensemble(p, store=store, out=other)
+    assert [m.error for m in ens.members] == [None, None] and ens.base.output.dir == other.resolve()
+    # where the outputs go changes no key
+    assert [m.key for m in ens.members] == [m.key for m in en.load_ensemble(p, store=store).members]
+    assert main(["run", str(p), "--out", str(other), "--store", str(store), "--scheduler",
+                 client.scheduler.address, "--quiet"]) == 0
+    assert "2 done (2 computed now, 0 from the store), 0 failed" in capsys.readouterr().out
+    assert json.loads((other / "ensemble.json").read_text())["counts"]["done"] == 2
+    # a folder named inside the scene file stays inside the scene's folder; --out replaces it
+    own = _write(tmp_path / "scenes", two + '[output]\ndir = "../x"\n' + sweep, "own.toml")
+    with pytest.raises(InputError, match=r"\[output\] dir: '../x' leaves the scene's folder"):
+        en.load_ensemble(own, store=store)
+    assert [m.error for m in en.load_ensemble(own, store=store, out=other).members] == [None, None]
+    # from the command line too, never the scene's folder nor a folder above it
+    for bad in (tmp_path / "scenes", tmp_path):
+        with pytest.raises(OutputFolderError, match="the scene file"):
+            run_ensemble(en.load_ensemble(p, store=store, out=bad), client=client, progress=False)
+
+
 def test_a_member_reads_only_packings_inside_the_store(tmp_path):
     root = tmp_path / "store"
     (root / "packings").mkdir(parents=True)

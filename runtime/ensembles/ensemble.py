@@ -385,7 +385,8 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
             if seeds is not None:
                 over[SEED_KEY] = seed
             m = Member(len(members), point, seed, over, json.loads(json.dumps(doc)))
-            _member_scene(m, parts | {SEED_KEY: tuple(SEED_KEY.split("."))}, path, allow_outside, spectral)
+            _member_scene(m, parts | {SEED_KEY: tuple(SEED_KEY.split("."))}, path, allow_outside, spectral,
+                          None if out is None else base.output.dir)
             members.append(m)
     name = base.name
     return Ensemble(path=path.resolve(), name=name, base=base, mode=mode, sweep=sweep, seeds=seeds,
@@ -412,7 +413,11 @@ def _resolved(doc: dict, base: sc.Scene) -> dict:
     return doc
 
 
-def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool, spectral: dict | None = None) -> None:
+def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool, spectral: dict | None = None,
+                  out: Path | None = None) -> None:
+    """Validate member ``m``'s document as a scene (``m.error`` if it is bad input), then its keys.  ``out``:
+    the command line's --out, which reaches the members as it reached the base scene: a folder the user
+    named may be anywhere, while an ``[output] dir`` of the scene file stays inside the scene's folder."""
     for k, v in m.overrides.items():
         _set(m.doc, parts[k], v)
     if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") != "tridisperse":
@@ -420,7 +425,7 @@ def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool, spect
                    f"{m.doc.get('assembly', {}).get('builder')!r} takes no seed (only 'tridisperse' does)")
         return
     try:
-        m.scene = sc.parse_scene(to_toml(m.doc), path, allow_outside=allow_outside)
+        m.scene = sc.parse_scene(to_toml(m.doc), path, out=out, allow_outside=allow_outside)
     except (ValueError, FileNotFoundError) as exc:
         m.error = f"bad input: {exc}"
         return

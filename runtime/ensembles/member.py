@@ -30,7 +30,7 @@ def task_of(member, store_root, allow_outside: bool = False) -> dict:
     return {"key": member.key, "packing_key": member.packing_key, "label": member.label,
             "inputs": member.inputs, "packing_inputs": member.packing_inputs,
             "toml": to_toml(member.doc), "scene_path": str(member.scene.path), "store": str(store_root),
-            "allow_outside": bool(allow_outside)}
+            "allow_outside": bool(allow_outside), "out": str(member.scene.output.dir)}
 
 
 def _build(scene):
@@ -60,7 +60,11 @@ def build_packing(task: dict) -> dict:
 
     t0 = time.perf_counter()
     try:
-        scene = sc.parse_scene(task["toml"], Path(task["scene_path"]), allow_outside=task.get("allow_outside", False))
+        # the output folder the main process validated (the command line's --out may be anywhere); a member
+        # never writes it
+        out = task.get("out")
+        scene = sc.parse_scene(task["toml"], Path(task["scene_path"]), out=None if out is None else Path(out),
+                               allow_outside=task.get("allow_outside", False))
         _, built = _packing(Store(task["store"]), task, scene)
         return {"key": task["packing_key"], "status": "done", "built": built, "seconds": time.perf_counter() - t0,
                 "error": None}
