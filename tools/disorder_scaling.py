@@ -6,7 +6,8 @@
 
 Reads the ensemble document (strict JSON), fits the laws of every long-wave ``c``, ``d`` over the sizes and
 of the damping ``Gamma(k)`` at each size (``grainmech.runtime.ensembles.run.laws_table``, the same function
-the ensemble report calls) and writes them with the members' counts and summed seconds (through
+the ensemble report calls) and writes them with the members' counts, whether every member is done, the
+seeds done per point and the summed member seconds (through
 ``grainmech.atomic``); prints the verdicts.
 """
 
@@ -26,7 +27,16 @@ def record(doc: dict, dim: int = 2) -> dict:
     from grainmech.runtime.ensembles.run import laws_table
 
     keep = ("long_wave:", "spectral:")
-    return {"ensemble": doc["ensemble"], "version": doc["version"], "counts": doc["counts"],
+    c = doc["counts"]
+    seeds: dict[str, list] = {}
+    for m in doc["members"]:
+        if m["status"] == "done":
+            seeds.setdefault("@".join(str(v) for v in m["point"].values()), []).append(m["seed"])
+    status = (f"complete: all {c['members']} members done" if c["done"] == c["members"] else
+              f"partial: {c['done']} of the {c['members']} members done (the seeds per point below); "
+              "rerunning the scene with the same store runs the rest")
+    return {"ensemble": doc["ensemble"], "version": doc["version"], "counts": c, "status": status,
+            "seeds": {k: sorted(v) for k, v in seeds.items()},
             "member_seconds_sum": sum(m["seconds"] or 0.0 for m in doc["members"]),
             "points": [{"values": p["values"], "n": p["n"],
                         "statistics": {q: s for q, s in p["statistics"].items() if q.startswith(keep)}}
