@@ -232,3 +232,38 @@ def test_small_disorder_scaling_scene_reports_laws(tmp_path):
     assert r["verdict"] in ("converges", "log", "power", "undecided") and len(r["mean"]) == 3
     text = (tmp_path / "out" / "disorder_scaling_small" / "ensemble.md").read_text()
     assert "## Laws over the cell size" in text and "long_wave:d_0deg_2" in text
+
+
+def test_the_reduced_studys_tables_in_docs_are_those_of_its_record():
+    """docs/dispersion.md "Reduced study": every number of its two tables is the record's
+    (docs/bench/disorder_scaling.json), formatted as the page prints it."""
+    import json
+
+    rec = json.loads((ROOT / "docs/bench/disorder_scaling.json").read_text(encoding="utf-8"))
+    text = (ROOT / "docs/dispersion.md").read_text(encoding="utf-8")
+    section = text[text.index("**Reduced study**"):text.index("## Cosserat continuum")]
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines() if line.startswith("| d_")]
+    g = lambda x: f"{x:.4g}"                                        # noqa: E731
+    assert rec["status"] == "complete: all 48 members done"
+    qs = {"d_L": "long_wave:d_0deg_2", "d_T": "long_wave:d_0deg_1"}
+    pts = {(p["values"]["assembly.overlap"], p["values"]["assembly.n_grains"]): p["statistics"] for p in rec["points"]}
+    means = [r for r in rows if len(r) == 5]
+    fits = [r for r in rows if len(r) == 8]
+    assert len(means) == len(fits) == 4
+    for name, ov, *cells in means:
+        st = [pts[(float(ov), n)][qs[name]] for n in (288, 1152, 4608)]
+        assert cells == [f"{g(s['mean'])} +- {s['std']:.2g}" for s in st]
+
+    def ci(f, k):
+        v = f["params"][k]
+        lo, hi = v["ci_low"], v["ci_high"]
+        return f"{g(v['value'])} [{'open' if lo is None else g(lo)}, {'open' if hi is None else g(hi)}]"
+
+    groups = {g_["values"]["assembly.overlap"]: g_ for g_ in rec["laws"]}
+    for name, ov, *cells in fits:
+        r = groups[float(ov)]["d"][qs[name]]
+        c, lg, pw = (r["fits"][k] for k in ("constant", "log", "power"))
+        assert cells == [f"{ci(c, 'a')}; {c['chi2']:.3g}, {c['p_value']:.2g}",
+                         f"{ci(lg, 'b')}; {lg['chi2']:.3g}, {lg['p_value']:.2g}", ci(pw, "p"),
+                         f"{c['bic']:.3g} / {lg['bic']:.3g} / {pw['bic']:.3g}", f"{c['loo']:.3g} / {lg['loo']:.3g}",
+                         f"**{r['verdict']}**"]
