@@ -177,3 +177,31 @@ def test_study_never_judges_the_fitted_model_on_its_training_directions():
     assert judged["models"]["inertia_gradient"]["stable"] is True
     assert set(judged["models"]["inertia_gradient"]["fitted"]) == {"A", "L", "J"}
     json.dumps(r, allow_nan=False)
+
+
+def test_the_pages_validity_table_is_the_record():
+    """docs/dispersion.md's table of the inertia-gradient section quotes docs/bench/wave_validity.json."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    doc = json.loads((root / "docs" / "bench" / "wave_validity.json").read_text())
+    page = (root / "docs" / "dispersion.md").read_text()
+    table = page.split("## Inertia gradients")[1].split("\n\n* ")[0]
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in table.splitlines() if line.startswith("| ")}
+
+    def span(values):
+        lo, hi = f"{min(values):.3g}", f"{max(values):.3g}"
+        return f"{lo} d" if lo == hi else f"{lo}-{hi} d"
+
+    for case in doc["cases"]:
+        name = case["assembly"].replace(", K_s = 0, through", ", through")
+        line = rows[name]
+        models = case["models"]
+        for m in ("cauchy", "inertia_gradient"):
+            for i in (0, 1):
+                values = [r["validity"][i]["wavelength_in_diameters"] for r in models[m]["directions"]]
+                assert span(values) in line, (name, m, i)
+        ratio = [c["validity"][0]["wavelength_in_diameters"] / g["validity"][0]["wavelength_in_diameters"]
+                 for c, g in zip(models["cauchy"]["directions"], models["inertia_gradient"]["directions"])]
+        assert f"{min(ratio):.2f}-{max(ratio):.2f}" in line
+        assert all(r["stable"] for r in models["inertia_gradient"]["directions"])
