@@ -205,3 +205,12 @@ def test_the_pages_validity_table_is_the_record():
                  for c, g in zip(models["cauchy"]["directions"], models["inertia_gradient"]["directions"])]
         assert f"{min(ratio):.2f}-{max(ratio):.2f}" in line
         assert all(r["stable"] for r in models["inertia_gradient"]["directions"])
+
+
+def test_a_sphere_assembly_is_refused_by_name_before_any_work():
+    from grainmech.runtime.assembly.spec import from_spec
+    from grainmech.runtime.mechanics.wave_models import study
+
+    asm = from_spec("fcc:1:1:1")
+    with pytest.raises(ValueError, match="disk assemblies .*3-D"):
+        study(asm, k_n=17.5, k_s=8.75, models=("inertia_gradient",))

@@ -175,8 +175,12 @@ def bloch_system(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT,
 
     ``k_n, k_s, k_ns, G`` as in ``identify`` (eq. 19; scalars or one value per contact found);
     ``rho`` grain density in kg/m^3.  Raises ValueError for a non-positive density or an
-    assembly without contacts (an assembly is always periodic: its cell is the period).
+    assembly without contacts (an assembly is always periodic: its cell is the period), and a 3-D
+    assembly (the Bloch matrix here has the disks' three DOFs per grain).
     """
+    if getattr(assembly, "dim", 2) != 2:
+        raise ValueError(f"Bloch dispersion is implemented for disk assemblies (2-D, u1, u2 and the rotation per "
+                         f"grain); {getattr(assembly, 'name', 'the assembly')!r} is {assembly.dim}-D")
     rho = _check_rho(rho)
     if contacts is None:
         contacts = find_contacts(assembly.centres, assembly.radii, assembly.cell)
