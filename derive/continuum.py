@@ -220,13 +220,17 @@ def module_spec(command: str = "grainmech derive"):
 
 def render() -> str:
     """The text of ``generated/dispersion_2d.py``: codegen's printer and hash, this module's template."""
+    return render_spec(module_spec())
+
+
+def render_spec(spec) -> str:
+    """The text of a plane-wave module ``spec`` (its ``extra['template']`` and wrappers; codegen's printer and hash)."""
     from grainmech.derive.codegen import (CHUNK, GrainmechPrinter, environment, print_function, inputs_hash,
                                           template_source)
 
-    spec = module_spec()
-    env = environment()
-    template = env.get_template(TEMPLATE)
-    source = template_source(TEMPLATE)  # with the templates it imports
+    name = spec.extra["template"]
+    template = environment().get_template(name)
+    source = template_source(name)  # with the templates it imports
     printer = GrainmechPrinter()
     printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod")
     functions = [print_function(f, spec, printer) for f in spec.functions]

@@ -145,19 +145,10 @@ def module_spec(command: str = "grainmech derive"):
 
 
 def render() -> str:
-    """The text of ``generated/cosserat_2d.py``: codegen's printer and hash, the dispersion template."""
-    from grainmech.derive.codegen import CHUNK, GrainmechPrinter, environment, inputs_hash, print_function, template_source
+    """The text of ``generated/cosserat_2d.py``: the plane-wave modules' rendering (derive/continuum.py)."""
+    from grainmech.derive.continuum import render_spec
 
-    spec = module_spec()
-    template = environment().get_template(TEMPLATE)
-    source = template_source(TEMPLATE)  # with the templates it imports
-    printer = GrainmechPrinter()
-    printer.require("numpy.asarray", "numpy.zeros", "numpy.broadcast_shapes", "numpy.broadcast_to", "numpy.prod")
-    functions = [print_function(f, spec, printer) for f in spec.functions]
-    wrappers = {name: dict(w, checks=[dict(c, shape=tuple(c["shape"])) for c in w["checks"]])
-                for name, w in spec.extra["wrappers"].items()}
-    return template.render(spec=spec, functions=functions, imports=printer.imports(), hash=inputs_hash(spec, source),
-                           all_names=[f.name for f in spec.functions], wrappers=wrappers, chunk=CHUNK)
+    return render_spec(module_spec())
 
 
 def check_matrix(C_num, F_num, kappa_num, B_num, k_num, rho_num, j_num) -> np.ndarray:

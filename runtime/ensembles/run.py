@@ -148,21 +148,14 @@ def convergence_table(points: list[dict]) -> list[dict]:
     """For each setting of the swept keys other than N: every quantity's relative half-width
     against N and its fits (:func:`stats.convergence`); empty unless ``assembly.n_grains`` is swept
     over at least two sizes."""
-    groups: dict[tuple, list[dict]] = {}
-    for pt in points:
-        if N_KEY not in pt["values"] or not pt["statistics"]:
-            continue
-        rest = tuple((k, v) for k, v in pt["values"].items() if k not in (N_KEY, SEED_KEY))
-        groups.setdefault(rest, []).append(pt)
     out = []
-    for rest, pts in groups.items():
+    for rest, pts in _size_groups(points):
         if len(pts) < 2:
             continue
-        pts = sorted(pts, key=lambda p: p["values"][N_KEY])
         rel = [stats.relative_half_widths(p["statistics"]) for p in pts]
         names = list(dict.fromkeys(k for p in pts for k in p["statistics"]))
         sizes = [p["values"][N_KEY] for p in pts]
-        out.append({"values": dict(rest), "sizes": sizes,
+        out.append({"values": rest, "sizes": sizes,
                     "quantities": {k: stats.convergence(sizes, [r.get(k) for r in rel]) for k in names}})
     return out
 
