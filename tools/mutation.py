@@ -104,7 +104,8 @@ TARGETS = {
                 ["tests/test_density.py", "tests/test_fuzz.py"]),
     # the tables of the inversion per dimension (names, fabrics, admissibility in 2-D and 3-D)
     "models": (["src/grainmech/runtime/continuum/models.py"],
-               ["tests/test_fabric_3d_by_hand.py", "tests/test_admissibility_bounds.py", "tests/test_invert.py"]),
+               ["tests/test_fabric_3d_by_hand.py", "tests/test_admissibility_bounds.py", "tests/test_invert.py",
+                "tests/test_inversion_models_by_hand.py"]),
     # packings: the diagnostics by hand on unbalanced lattices, the protocol and its kernels
     # (test_packing.py and test_packing_3d.py reach the diagnostics through packings of 10-90 s a test)
     "packing_diagnostics": (["src/grainmech/runtime/packing/diagnostics.py"], ["tests/test_packing_diagnostics.py"]),
