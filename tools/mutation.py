@@ -89,7 +89,8 @@ TARGETS = {
                  ["tests/test_contacts.py", "tests/test_fabric_3d_by_hand.py", "tests/test_experiments.py",
                   "tests/test_identify.py", "tests/test_reference_3d.py"]),
     "identify": (["src/grainmech/runtime/mechanics/identify.py"],
-                 ["tests/test_identify.py", "tests/test_identify_3d.py", "tests/test_reference_3d.py"]),
+                 ["tests/test_identify.py", "tests/test_identify_3d.py", "tests/test_reference_3d.py",
+                  "tests/test_identify_diagnostics_by_hand.py"]),
     # the admissibility bounds of the constants (used by stiffness, inversion and scene validation)
     "admissibility": (["src/grainmech/runtime/mechanics/admissibility.py"],
                       ["tests/test_admissibility_bounds.py", "tests/test_stiffness.py", "tests/test_invert.py"]),
