@@ -87,7 +87,7 @@ TARGETS = {
     # contacts, fabric, rattlers, spanning rank; the identification driver (2-D and 3-D references)
     "contacts": (["src/grainmech/runtime/mechanics/contacts.py"],
                  ["tests/test_contacts.py", "tests/test_fabric_3d_by_hand.py", "tests/test_experiments.py",
-                  "tests/test_identify.py", "tests/test_reference_3d.py"]),
+                  "tests/test_identify.py", "tests/test_reference_3d.py", "tests/test_contact_network_by_hand.py"]),
     "identify": (["src/grainmech/runtime/mechanics/identify.py"],
                  ["tests/test_identify.py", "tests/test_identify_3d.py", "tests/test_reference_3d.py",
                   "tests/test_identify_diagnostics_by_hand.py"]),
