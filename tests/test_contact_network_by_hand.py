@@ -139,3 +139,37 @@ def test_the_rattler_threshold_is_a_non_negative_integer():
         with pytest.raises(ValueError) as err:
             rattlers(c, 3, min_contacts=bad)
         assert err.value.args[0] == f"min_contacts must be a non-negative integer, got {bad!r}"
+
+
+# ---- the contact search ------------------------------------------------------------------------------
+
+
+def test_the_contacts_of_one_pair_through_four_images_are_sorted_by_shift():
+    # grains at (1/4, 1/4) and (3/4, 3/4) of a unit cell, radius 0.36: |l| = sqrt(2)/2 = 0.707 <= 0.72 to grain 1
+    # and to its images at the shifts (-1, -1), (-1, 0), (0, -1); a grain's own images are 1 away (> 0.72)
+    c = find_contacts(np.array([[0.25, 0.25], [0.75, 0.75]]), np.full(2, 0.36), np.eye(2))
+    assert c.a.tolist() == [0, 0, 0, 0] and c.b.tolist() == [1, 1, 1, 1]
+    assert c.shift.tolist() == [[-1.0, -1.0], [-1.0, 0.0], [0.0, -1.0], [0.0, 0.0]]
+    assert c.l.tolist() == [[-0.5, -0.5], [-0.5, 0.5], [0.5, -0.5], [0.5, 0.5]]
+
+
+def test_integer_input_gives_float_branches_and_large_grains_are_found():
+    # centres, radii and cell as integers: the branch vectors and shifts are floats (mm) all the same
+    c = find_contacts(np.array([[2, 2], [6, 2]]), np.array([2, 2]), np.array([[8, 0], [0, 8]]))
+    assert (c.l.dtype, c.shift.dtype) == (np.dtype(float), np.dtype(float))
+    # radius 2: the candidate radius is 2 r_max = 4, the contacts 0-1 (l = 4 along x) and 0-image of 1
+    assert c.shift.tolist() == [[-8.0, 0.0], [0.0, 0.0]] and c.l.tolist() == [[-4.0, 0.0], [4.0, 0.0]]
+
+
+def test_two_grains_at_the_same_centre_have_no_contact_between_them():
+    # a zero branch vector has no normal: the pair is not a contact (the grains' other contacts are)
+    c = find_contacts(np.array([[1.0, 1.0], [1.0, 1.0], [2.0, 1.0]]), np.full(3, 0.5), np.diag([8.0, 8.0]))
+    assert sorted(zip(c.a.tolist(), c.b.tolist())) == [(0, 2), (1, 2)]
+
+
+def test_a_grain_wider_than_the_cell_is_refused_by_the_contact_search():
+    with pytest.raises(ValueError) as err:
+        find_contacts(np.array([[0.5, 0.5]]), np.array([0.75]), np.eye(2))
+    assert err.value.args[0] == ("find_contacts: grain 0 has diameter 1.5 mm, more than the periodic cell's smallest "
+                                 "width 1 mm: it would overlap periodic images beyond the nearest cells, which the "
+                                 "contact search does not see; enlarge the cell (tile it) or shrink the grains")
