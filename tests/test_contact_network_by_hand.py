@@ -43,6 +43,11 @@ def test_a_cluster_inside_the_cell_does_not_span_it():
     assert _rank([[6.0, 5.0], [5.5, 5.0 + SQ3 / 2], [5.0, 5.0]], np.diag([20.0, 20.0]))[0] == 0
     rank, c = _rank([[6.5, 5.0], [5.0, 5.0], [6.0, 5.0]], np.diag([20.0, 20.0]))     # 1 - 2 - 0 in a line
     assert (c.n_contacts, rank) == (2, 0)
+    # a ring of 4 around a square of side 1, numbered A = 0, C = 1, B = 2, D = 3: the tree from 0 reaches 1
+    # through 2, along the contact (1, 2) whose first grain is the child
+    rank, c = _rank([[5.0, 5.0], [6.0, 6.0], [6.0, 5.0], [5.0, 6.0]], np.diag([20.0, 20.0]))
+    assert sorted(zip(c.a.tolist(), c.b.tolist())) == [(0, 2), (0, 3), (1, 2), (1, 3)]
+    assert rank == 0
 
 
 def test_no_contacts_have_rank_zero_and_a_disk_touching_its_own_image_spans_one_direction():
@@ -151,6 +156,10 @@ def test_the_contacts_of_one_pair_through_four_images_are_sorted_by_shift():
     assert c.a.tolist() == [0, 0, 0, 0] and c.b.tolist() == [1, 1, 1, 1]
     assert c.shift.tolist() == [[-1.0, -1.0], [-1.0, 0.0], [0.0, -1.0], [0.0, 0.0]]
     assert c.l.tolist() == [[-0.5, -0.5], [-0.5, 0.5], [0.5, -0.5], [0.5, 0.5]]
+    # the same lattice spanned by the columns (0, -1) and (1, 0): the images come in another order, the list
+    # is sorted all the same
+    r = find_contacts(np.array([[0.25, 0.25], [0.75, 0.75]]), np.full(2, 0.36), np.array([[0.0, 1.0], [-1.0, 0.0]]))
+    assert r.shift.tolist() == c.shift.tolist() and r.l.tolist() == c.l.tolist()
 
 
 def test_integer_input_gives_float_branches_and_large_grains_are_found():
