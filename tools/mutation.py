@@ -102,7 +102,8 @@ TARGETS = {
                  ["tests/test_closed_forms.py", "tests/test_closed_forms_3d.py", "tests/test_averaging_3d.py"]),
     "density": (["src/grainmech/derive/density/parser.py", "src/grainmech/derive/density/reduce.py",
                  "src/grainmech/derive/density/checks.py", "src/grainmech/derive/density/model.py"],
-                ["tests/test_density.py", "tests/test_fuzz.py", "tests/test_density_checks_by_hand.py"]),
+                ["tests/test_density.py", "tests/test_fuzz.py", "tests/test_density_checks_by_hand.py",
+                 "tests/test_density_model_by_hand.py"]),
     # the tables of the inversion per dimension (names, fabrics, admissibility in 2-D and 3-D)
     "models": (["src/grainmech/runtime/continuum/models.py"],
                ["tests/test_fabric_3d_by_hand.py", "tests/test_admissibility_bounds.py", "tests/test_invert.py",

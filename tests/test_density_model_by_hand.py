@@ -1,0 +1,53 @@
+"""A density's constructors and parameter checks (derive/density/model.py) on cases worked by hand: the
+Fourier constructor's words and source, the isotropic density's source, the refusals of parameter values,
+the words of a density without exact harmonics, and the numbers of an exact density at parameter values.
+
+By hand: ``b_2 = 2 int_0^{2 pi} (1 + e sin 2t)/(2 pi) sin 2t dt = e`` and every other harmonic of it up to
+order 2 vanishes, ``A0 = 1``; exact harmonics carry the error bound 0.
+"""
+
+import pytest
+
+from grainmech.derive import density as D
+from grainmech.derive.density.model import check_values
+
+P = D.parse_density
+
+
+def _raises(fn, *args, **kw):
+    with pytest.raises(ValueError) as err:
+        fn(*args, **kw)
+    return err.value.args[0]
+
+
+def test_the_fourier_constructor_names_its_source_and_refuses_in_words():
+    assert D.fourier({"b3": -0.25, "a2": 0.5}).source == "fourier(a2=0.5, b3=-0.25)"
+    assert _raises(D.fourier, {"c2": 0.5}) == ("unknown Fourier coefficient 'c2': expected a1, b1, a2, b2, ... "
+                                               "(a_m cos mt, b_m sin mt)")
+    assert _raises(D.fourier, {"a2": "x"}) == "Fourier coefficient 'a2' must be a real number, got 'x'"
+    assert _raises(D.fourier, {"a2": float("inf")}) == "Fourier coefficient 'a2' must be finite, got inf"
+    assert D.isotropic().source == "isotropic"
+
+
+def test_parameter_values_are_checked_by_name():
+    e = P("(1+e*cos(t))/(2*pi)")
+    assert check_values(e, {"e": 0.5}) == {"e": 0.5}
+    assert _raises(check_values, e, {"e": 0.5, "f": 1, "g": 2}) == (
+        "unknown parameter(s) 'f', 'g' for xi = '(1+e*cos(t))/(2*pi)'; its parameters are ['e']")
+    assert _raises(check_values, P("1/(2*pi)"), {"f": 1}) == (
+        "unknown parameter(s) 'f' for xi = '1/(2*pi)'; its parameters are none")
+    assert _raises(check_values, P("(1+a*e*cos(t))/(2*pi)"), {}) == (
+        "missing value(s) for parameter(s) 'a', 'e' of xi = '(1+a*e*cos(t))/(2*pi)'")
+    assert _raises(check_values, e, {"e": "x"}) == "parameter 'e' must be a number, got 'x'"
+
+
+def test_a_density_with_parameters_and_no_exact_harmonics_says_what_to_do():
+    assert _raises(P("exp(e*cos(t)**3)").harmonics) == (
+        "xi = 'exp(e*cos(t)**3)' has free parameters (e) and is neither a trigonometric polynomial nor of von Mises "
+        "type C*exp(B*cos(k*t + c)), so it has no exact harmonics; give the parameters values and use "
+        "harmonics_numeric(values)")
+
+
+def test_exact_harmonics_at_parameter_values():
+    a, b, err = P("(1+e*sin(2*t))/(2*pi)").harmonics_numeric({"e": 0.5}, order=2)
+    assert a.tolist() == [1.0, 0.0, 0.0] and b.tolist() == [0.0, 0.0, 0.5] and err == 0.0
