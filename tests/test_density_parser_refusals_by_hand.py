@@ -1,0 +1,56 @@
+"""The words and columns of the density parser's refusals (derive/density/parser.py), counted by hand.
+
+Columns are 1-based in the user's text; a segment longer than 40 characters is cut to its first 37 and
+``...``; the expression tree may be 200 levels deep (``-`` applied 200 times to ``t`` puts ``t`` at level 200);
+``**`` refuses an exponent above 64 in magnitude, a result above 20000 bits (a 401-digit integer to the 64th
+is about 85000 bits) and a negative power of zero.
+"""
+
+import pytest
+
+from grainmech.derive import density as D
+
+
+def _refusal(text):
+    with pytest.raises(ValueError) as err:
+        D.parse_density(text)
+    return err.value.args[0]
+
+
+@pytest.mark.parametrize("op", ["==", "!=", "<", "<=", ">", ">=", "is", "is not", "in", "not in"])
+def test_every_comparison_is_refused_by_its_operator(op):
+    assert _refusal(f"t {op} 1") == f"unsupported comparison {op!r} at column 3 in xi expression"
+
+
+def test_columns_count_from_the_start_of_the_text_across_lines():
+    assert _refusal("1\n+ t == 2") == "unsupported comparison '==' at column 7 in xi expression"
+    assert _refusal("  t == 1") == "unsupported comparison '==' at column 5 in xi expression"
+
+
+def test_constants_that_are_not_numbers_and_numbers_out_of_range():
+    assert _refusal("'x'") == "unsupported string literal \"'x'\" at column 1 in xi expression"
+    assert _refusal("True") == "unsupported constant 'True' at column 1 in xi expression"
+    assert _refusal("1e999") == "number out of range '1e999' at column 1 in xi expression"
+
+
+def test_the_depth_limit_is_200_levels():
+    assert D.parse_density("-" * 200 + "t").expr == D.t                 # an even count of minus signs
+    assert _refusal("-" * 201 + "t") == (
+        "expression too deep: more than 200 operations nested or chained (a sum of more than 200 terms is a chain "
+        "that deep) near 't' at column 202 in xi expression")
+
+
+def test_powers_refused_and_a_long_segment_cut_to_40_characters():
+    assert _refusal("7**1000000") == "exponent too large (|exponent| > 64): '1000000' at column 4 in xi expression"
+    big = "1" + "0" * 400
+    assert _refusal(big + "**64") == f"number too large: {big[:37] + '...'!r} at column 1 in xi expression"
+    assert _refusal("0**-1") == "division by zero: '0**-1' at column 1 in xi expression"
+    assert D.parse_density("2**-1").expr == D.parse_density("1/2").expr
+
+
+def test_a_keyword_argument_is_named_where_it_stands():
+    # the outer call is checked before its arguments: its keyword, not the inner one, at column 18
+    assert _refusal("sin(cos(t, k=1), k=2)") == "unsupported keyword argument 'k=' at column 18 in xi expression"
+    assert _refusal("sin(t, k=1) + cos(t, k=2)") == "unsupported keyword argument 'k=' at column 8 in xi expression"
+    # spaces around '=': the keyword's text is not found, the column is the one after the last argument
+    assert _refusal("cos(t, x = 2)") == "unsupported keyword argument 'x=' at column 8 in xi expression"
