@@ -51,3 +51,14 @@ def test_a_density_with_parameters_and_no_exact_harmonics_says_what_to_do():
 def test_exact_harmonics_at_parameter_values():
     a, b, err = P("(1+e*sin(2*t))/(2*pi)").harmonics_numeric({"e": 0.5}, order=2)
     assert a.tolist() == [1.0, 0.0, 0.0] and b.tolist() == [0.0, 0.0, 0.5] and err == 0.0
+
+
+def test_odd_harmonics_are_named_exact_or_numeric_and_round_off_is_not_one():
+    h = P("(1 + 0.5*cos(t) + 0.25*sin(3*t) + 0.1*cos(5*t))/(2*pi)").harmonics()
+    assert h.method == "exact"
+    assert h.notes == ["odd harmonics a1, b3, a5 are present in xi; they do not contribute to (29)-(31)"]
+    # 1/(2 + cos 2t) is even under t -> t + pi: its odd harmonics vanish, numerically up to round-off, which
+    # is not reported; 1/(2 + cos t) has a_1, a_3, a_5 of 2 (2 - sqrt 3)^m / sqrt 3 in the unit of A0 = 1
+    assert not any("odd" in n for n in P("sqrt(3)/(2*pi*(2+cos(2*t)))").harmonics().notes)
+    notes = P("sqrt(3)/(2*pi*(2+cos(t)))").harmonics().notes
+    assert notes[1] == "odd harmonics a1, a3, a5 are present in xi; they do not contribute to (29)-(31)"
