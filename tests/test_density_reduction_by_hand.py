@@ -1,0 +1,74 @@
+"""The exact reduction of a density to its harmonics (derive/density/reduce.py) on products worked by hand
+and von Mises products checked against quadrature.
+
+By hand: ``(1 + cos t)^2 = 3/2 + 2 cos t + cos(2t)/2``; ``(1 + cos t)(2 + sin 3t) = 2 + 2 cos t + sin 3t +
+(sin 4t + sin 2t)/2``; ``(1 + cos t)(1 - cos t) - sin^2 t = 0``; with ``xi = f/(2 pi)`` the harmonics are
+``A0`` = the constant term, ``a_m, b_m`` = the coefficients of ``cos mt, sin mt``.  ``exp(B cos 2t)
+exp(B cos 2t) = exp(2B cos 2t)``, whose harmonics are ``a_2j = 2 I_j(2B) / I_0(2B)`` times ``A0``; the
+references are scipy's adaptive quadrature (error estimate below 1e-12) and ``scipy.special.iv``: tolerance
+1e-10 relative.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.special
+import sympy as sp
+
+from grainmech.derive import density as D
+from grainmech.derive.density.reduce import too_large
+
+P = D.parse_density
+
+
+def _exact(text):
+    h = P(text).harmonics()
+    assert h.method == "exact"
+    return h.A0, {str(k): v for k, v in h.coeffs.items() if v != 0}
+
+
+def test_products_of_trigonometric_polynomials_by_hand():
+    R = sp.Rational
+    assert _exact("(1+cos(t))**2/(2*pi)") == (R(3, 2), {"a1": 2, "a2": R(1, 2)})
+    assert _exact("(1 + cos(t))*(2 + sin(3*t))/(2*pi)") == (2, {"a1": 2, "b2": R(1, 2), "b3": 1, "b4": R(1, 2)})
+    assert _exact("((1 + cos(t))*(1 - cos(t)) - sin(t)**2)/(2*pi)") == (0, {})
+
+
+def _by_name(h):
+    return {str(k): v for k, v in h.coeffs.items()}
+
+
+def _quad(f, m, trig):
+    return 2 * scipy.integrate.quad(lambda s: f(s) * trig(m * s), 0, 2 * math.pi, epsabs=1e-13, epsrel=1e-13,
+                                    limit=200)[0]
+
+
+def test_a_product_of_von_mises_factors_with_the_same_axis_is_one_factor():
+    h = P("exp(cos(2*t))*exp(cos(2*t))/(2*pi*besseli(0, 2))").harmonics()
+    assert h.method == "exact"
+    assert float(h.A0) == pytest.approx(1.0, rel=1e-12)
+    for j in (1, 2, 3):
+        want = 2 * scipy.special.iv(j, 2.0) / scipy.special.iv(0, 2.0)
+        assert float(_by_name(h)[f"a{2 * j}"]) == pytest.approx(want, rel=1e-10)
+    for m in (1, 3, 5):
+        assert float(_by_name(h)[f"a{m}"]) == 0.0
+
+
+def test_a_polynomial_times_a_von_mises_factor_against_quadrature():
+    def f(s):
+        return (1 + np.cos(2 * s)) * np.exp(0.5 * np.cos(2 * s - 0.3)) / (2 * np.pi)
+
+    h = P("(1 + cos(2*t))*exp(0.5*cos(2*t - 0.3))/(2*pi)").harmonics()
+    assert h.method == "exact"
+    assert float(h.A0) == pytest.approx(scipy.integrate.quad(f, 0, 2 * math.pi, epsabs=1e-13)[0], rel=1e-10)
+    for m in (2, 4, 6):
+        assert float(_by_name(h)[f"a{m}"]) == pytest.approx(_quad(f, m, np.cos), rel=1e-10)
+        assert float(_by_name(h)[f"b{m}"]) == pytest.approx(_quad(f, m, np.sin), rel=1e-10)
+
+
+def test_too_large_tells_a_budget_overrun_from_a_small_or_irreducible_density():
+    assert too_large(P("(1+cos(t))**2").expr) is False
+    assert too_large(P("abs(cos(t))").expr) is False
+    assert too_large(P("(1+cos(t))**64*(1+cos(3*t))**64*(1+sin(5*t))**64").expr) is True
