@@ -54,3 +54,40 @@ def test_a_keyword_argument_is_named_where_it_stands():
     assert _refusal("sin(t, k=1) + cos(t, k=2)") == "unsupported keyword argument 'k=' at column 8 in xi expression"
     # spaces around '=': the keyword's text is not found, the column is the one after the last argument
     assert _refusal("cos(t, x = 2)") == "unsupported keyword argument 'x=' at column 8 in xi expression"
+
+
+@pytest.mark.parametrize("text,words", [
+    ("cos", "function name used as a variable: 'cos' at column 1"),
+    ("_a", "unsupported name '_a' at column 1"),
+    ("not t", "unsupported operator 'not' at column 1"),
+    ("~t", "unsupported operator '~' at column 1"),
+    ("t % 2", "unsupported operator '%' at column 3"),
+    ("t // 2", "unsupported operator '//' at column 3"),
+    ("t @ 2", "unsupported operator '@' at column 3"),
+    ("t ^ 2", "unsupported operator '^' at column 3"),
+    ("t | 2", "unsupported operator '|' at column 3"),
+    ("t & 2", "unsupported operator '&' at column 3"),
+    ("t << 2", "unsupported operator '<<' at column 3"),
+    ("t >> 2", "unsupported operator '>>' at column 3"),
+    ("1/0", "division by zero: '1/0' at column 1"),
+    ("f(t)", "unsupported function 'f' at column 1"),
+    ("(t+1)(2)", "unsupported call of 't+1' at column 1"),
+    ("cos(*t)", "unsupported starred argument '*t' at column 5"),
+    ("cos(t, t)", "function takes 1 argument(s), got 2: 'cos' at column 1"),
+    ("cos(**x)", "unsupported keyword argument '**' at column 5"),
+    ("t.real", "unsupported attribute access '.real' at column 2"),
+    ("t[0]", "unsupported subscript 't[0]' at column 2"),
+    ("(lambda: 1)", "unsupported lambda 'lambda' at column 2"),
+    ("1 if t else 2", "unsupported conditional expression 'if' at column 3"),
+    ("t and 1", "unsupported boolean operator 'and' at column 3"),
+    ("t or 1", "unsupported boolean operator 'or' at column 3"),
+    ("+" * 201 + "t", "expression too deep: more than 200 operations nested or chained (a sum of more than 200 terms "
+                      "is a chain that deep) near 't' at column 202"),
+])
+def test_every_unsupported_piece_is_named_with_its_column(text, words):
+    assert _refusal(text) == words + " in xi expression"
+
+
+def test_only_the_lower_case_t_is_the_angle():
+    assert D.parse_density("t").params == ()
+    assert [p.name for p in D.parse_density("T").params] == ["T"]
