@@ -105,3 +105,8 @@ def test_a_condition_is_written_with_an_absolute_value_only_for_a_symmetric_inte
                  sp.And(sp.Le(-1, x), sp.Le(x, 1), sp.Ge(y, 2)),      # three conditions
                  sp.Ge(x, 0)):                                        # no interval
         assert D.pretty(cond) == str(cond)
+
+
+def test_a_normalisation_in_a_parameter_that_is_one_for_every_value():
+    # cosh^2 e - sinh^2 e = 1: the exact integral keeps the parameter, and sympy decides it is 1
+    assert D.check_normalisation(P("(cosh(e)**2 - sinh(e)**2)/(2*pi)")) == 1.0

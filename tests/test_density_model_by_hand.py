@@ -6,6 +6,9 @@ By hand: ``b_2 = 2 int_0^{2 pi} (1 + e sin 2t)/(2 pi) sin 2t dt = e`` and every 
 order 2 vanishes, ``A0 = 1``; exact harmonics carry the error bound 0.
 """
 
+import math
+import re
+
 import pytest
 
 from grainmech.derive import density as D
@@ -62,3 +65,22 @@ def test_odd_harmonics_are_named_exact_or_numeric_and_round_off_is_not_one():
     assert not any("odd" in n for n in P("sqrt(3)/(2*pi*(2+cos(2*t)))").harmonics().notes)
     notes = P("sqrt(3)/(2*pi*(2+cos(t)))").harmonics().notes
     assert notes[1] == "odd harmonics a1, a3, a5 are present in xi; they do not contribute to (29)-(31)"
+
+
+def test_harmonics_notes_and_numeric_harmonics_by_hand():
+    assert P("(1 + a2*cos(2*t))/(2*pi)").harmonics().notes == [
+        "parameter(s) a2 have the names of harmonic symbols: substitute these harmonics simultaneously "
+        "(subs(..., simultaneous=True) or xreplace)"]
+    text = _raises(P("(1+a*e*cos(t))**64*(1+cos(3*t))**64*(1+sin(5*t))**64").harmonics)
+    assert text.startswith("xi = '(1+a*e*cos(t))**64*(1+cos(3*t))**64*(1+sin(5*t))**64' has free parameters (a, e) "
+                           "and is too large to reduce exactly (more than ")
+    assert text.endswith("; give the parameters values and use harmonics_numeric(values)")
+    # 1/(2 + sin t): A0 = 2 pi / sqrt 3, b_1 = 2 int sin t/(2 + sin t) dt = 4 pi (1 - 2/sqrt 3)
+    h = P("1/(2+sin(t))").harmonics()
+    assert h.method == "numeric"
+    assert sorted(map(str, h.coeffs)) == ["a1", "a2", "a3", "a4", "a5", "a6", "b1", "b2", "b3", "b4", "b5", "b6"]
+    assert float(h.A0) == pytest.approx(2 * math.pi / math.sqrt(3), rel=1e-13)
+    assert float({str(k): v for k, v in h.coeffs.items()}["b1"]) == pytest.approx(4 * math.pi * (1 - 2 / math.sqrt(3)),
+                                                                                   rel=1e-12)
+    assert re.fullmatch(r"no closed form: trapezoid rule, \|error\| <= \S+ \(difference of the N and N/2 point "
+                        r"estimates\)", h.notes[0])

@@ -91,3 +91,14 @@ def test_every_unsupported_piece_is_named_with_its_column(text, words):
 def test_only_the_lower_case_t_is_the_angle():
     assert D.parse_density("t").params == ()
     assert [p.name for p in D.parse_density("T").params] == ["T"]
+
+
+def test_keyword_columns_search_from_the_left_operand_and_segments_are_cut_after_40_characters():
+    # 'if' also occurs inside the names kif and tif: the column is that of the keyword after the body
+    assert _refusal("kif if t else tif") == "unsupported conditional expression 'if' at column 5 in xi expression"
+    # 'is not' written with two spaces is not found: the column right after the left operand
+    assert _refusal("t is  not 1") == "unsupported comparison 'is not' at column 2 in xi expression"
+    assert _refusal("1 +\n_a") == "unsupported name '_a' at column 5 in xi expression"
+    s40, s41 = "'" + "a" * 38 + "'", "'" + "a" * 39 + "'"
+    assert _refusal(s40) == f"unsupported string literal {s40!r} at column 1 in xi expression"
+    assert _refusal(s41) == f"unsupported string literal {s41[:37] + '...'!r} at column 1 in xi expression"
