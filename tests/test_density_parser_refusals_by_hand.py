@@ -102,3 +102,25 @@ def test_keyword_columns_search_from_the_left_operand_and_segments_are_cut_after
     s40, s41 = "'" + "a" * 38 + "'", "'" + "a" * 39 + "'"
     assert _refusal(s40) == f"unsupported string literal {s40!r} at column 1 in xi expression"
     assert _refusal(s41) == f"unsupported string literal {s41[:37] + '...'!r} at column 1 in xi expression"
+
+
+TOO_DEEP = ("expression too deep: more than 200 operations nested or chained (a sum of more than 200 terms is a chain "
+            "that deep) near 't' at column {} in xi expression")
+
+
+def test_every_kind_of_node_counts_towards_the_depth_limit():
+    # a product of 201 factors is a left chain of 200 multiplications: the last t at level 200; one more is refused
+    D.parse_density("*".join(["t"] * 201))
+    assert _refusal("*".join(["t"] * 202)) == TOO_DEEP.format(1)
+    assert _refusal("t*(" + "-" * 200 + "t)") == TOO_DEEP.format(204)              # the right operand
+    # a call's argument, an attribute's or a subscript's value and a called expression are one level down
+    D.parse_density("cos(" + "-" * 199 + "t)")
+    assert _refusal("cos(" + "-" * 200 + "t)") == TOO_DEEP.format(205)
+    for tail in (").real", ")[0]", ")(1)"):
+        assert _refusal("(" + "-" * 200 + "t" + tail) == TOO_DEEP.format(202)
+
+
+def test_every_clashing_parameter_is_named():
+    assert D.parse_density("(1 + a2*b2*cos(2*t))/(2*pi)").harmonics().notes == [
+        "parameter(s) a2, b2 have the names of harmonic symbols: substitute these harmonics simultaneously "
+        "(subs(..., simultaneous=True) or xreplace)"]
