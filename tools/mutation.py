@@ -87,9 +87,10 @@ TARGETS = {
     # contacts, fabric, rattlers, spanning rank; the identification driver (2-D and 3-D references)
     "contacts": (["src/grainmech/runtime/mechanics/contacts.py"],
                  ["tests/test_contacts.py", "tests/test_fabric_3d_by_hand.py", "tests/test_experiments.py",
-                  "tests/test_identify.py", "tests/test_reference_3d.py"]),
+                  "tests/test_identify.py", "tests/test_reference_3d.py", "tests/test_contact_network_by_hand.py"]),
     "identify": (["src/grainmech/runtime/mechanics/identify.py"],
-                 ["tests/test_identify.py", "tests/test_identify_3d.py", "tests/test_reference_3d.py"]),
+                 ["tests/test_identify.py", "tests/test_identify_3d.py", "tests/test_reference_3d.py",
+                  "tests/test_identify_diagnostics_by_hand.py"]),
     # the admissibility bounds of the constants (used by stiffness, inversion and scene validation)
     "admissibility": (["src/grainmech/runtime/mechanics/admissibility.py"],
                       ["tests/test_admissibility_bounds.py", "tests/test_stiffness.py", "tests/test_invert.py"]),
@@ -98,13 +99,17 @@ TARGETS = {
     "sphere_text": (["src/grainmech/derive/sphere_text.py"], ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py"]),
     "tensors_3d": (["src/grainmech/derive/tensors_3d.py"], ["tests/test_tensors_3d_derive.py", "tests/test_closed_forms_3d.py"]),
     "notation": (["src/grainmech/derive/notation.py", "src/grainmech/derive/notation_3d.py"],
-                 ["tests/test_closed_forms.py", "tests/test_closed_forms_3d.py", "tests/test_averaging_3d.py"]),
+                 ["tests/test_closed_forms.py", "tests/test_closed_forms_3d.py", "tests/test_averaging_3d.py",
+                  "tests/test_notation_by_hand.py"]),
     "density": (["src/grainmech/derive/density/parser.py", "src/grainmech/derive/density/reduce.py",
                  "src/grainmech/derive/density/checks.py", "src/grainmech/derive/density/model.py"],
-                ["tests/test_density.py", "tests/test_fuzz.py"]),
+                ["tests/test_density.py", "tests/test_fuzz.py", "tests/test_density_checks_by_hand.py",
+                 "tests/test_density_model_by_hand.py", "tests/test_density_parser_refusals_by_hand.py",
+                 "tests/test_density_reduction_by_hand.py"]),
     # the tables of the inversion per dimension (names, fabrics, admissibility in 2-D and 3-D)
     "models": (["src/grainmech/runtime/continuum/models.py"],
-               ["tests/test_fabric_3d_by_hand.py", "tests/test_admissibility_bounds.py", "tests/test_invert.py"]),
+               ["tests/test_fabric_3d_by_hand.py", "tests/test_admissibility_bounds.py", "tests/test_invert.py",
+                "tests/test_inversion_models_by_hand.py"]),
     # packings: the diagnostics by hand on unbalanced lattices, the protocol and its kernels
     # (test_packing.py and test_packing_3d.py reach the diagnostics through packings of 10-90 s a test)
     "packing_diagnostics": (["src/grainmech/runtime/packing/diagnostics.py"], ["tests/test_packing_diagnostics.py"]),
