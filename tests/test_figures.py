@@ -115,3 +115,39 @@ def test_a_benchmark_title_fits_its_figure():
         assert box.x0 <= ext.x0 and ext.x1 <= box.x1 and "\n" in t.get_text()
     finally:
         plt.close(fig)
+
+
+def _validity_data():
+    # two cases, two directions each: the discrete acoustic pair as omega = 1000 k, 2000 k (1/mm, rad/s), a model
+    # drawn on it with its 1 % limit, one without a limit, and a third branch of a model that is not acoustic
+    k = np.linspace(0.0, 2.0, 9)
+    disc = np.stack([1000 * k, 2000 * k], axis=1).tolist()
+    pair = np.stack([1000 * k, 2000 * k * (1 + 0.02 * k)], axis=1).tolist()
+    curves = [{"angle_deg": a, "k_per_mm": k.tolist(), "acoustic_omega": disc,
+               "models": {"cauchy": {"omega": pair, "limit_1pc": {"k_per_mm": 0.5, "omega_rad_s": 1000.0,
+                                                                   "wavelength_in_diameters": 4 * np.pi}},
+                          "inertia_gradient": {"omega": disc, "limit_1pc": None}}} for a in (0.0, 45.0)]
+    return {"cases": [{"assembly": name, "curves": curves} for name in ("lattice", "cell")]}
+
+
+def test_the_continua_figure_has_a_panel_per_case_and_direction_and_its_legends_cover_no_data():
+    from grainmech.runtime.report.wave_validity import figure_validity
+
+    fig = figure_validity(_validity_data())
+    try:
+        axes = [ax for ax in fig.axes if ax.get_visible()]
+        assert [ax.get_title() for ax in axes] == ["lattice, direction 0 deg", "lattice, direction 45 deg",
+                                                   "cell, direction 0 deg", "cell, direction 45 deg"]
+        r = fig.canvas.get_renderer()
+        for ax in axes:
+            assert (ax.get_xlabel(), ax.get_ylabel()) == ("|k| [1/mm]", "omega [rad/s]")
+            legend = [t.get_text() for t in ax.get_legend().get_texts()]
+            assert "cauchy (1 % to 12.6 d)" in legend and "inertia_gradient" in legend
+            assert any("within 1 %" in t for t in legend)
+            # the 1 % limit is marked on the model's line, at the |k| and omega of the data
+            marks = [ln for ln in ax.get_lines() if ln.get_marker() == "D" and len(ln.get_xdata()) == 1]
+            assert [(float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in marks] == [(0.5, 1000.0)]
+            assert ax.get_legend().get_window_extent(r).y1 <= ax.get_window_extent(r).y0   # below the data
+        assert overlapping_texts(fig) == []
+    finally:
+        plt.close(fig)

@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -395,3 +396,59 @@ def test_table_1_says_at_which_diameter_its_A_is(quick_report):
     for name, d in (("B", 1 / (2 * math.sqrt(3))), ("C", 1 / (3 * math.sqrt(3)))):
         fit = meta[f"diameter_fit_mm_{name}"]
         assert abs(fit - d) < 1e-3 and f"{name} at d = {fit:.4g} mm" in md
+
+
+def _cauchy_limit_by_hand(k_n: float, k_s: float, branch: int) -> float:
+    """|k| [1/mm] where Cauchy's frequency leaves the discrete one of the monatomic hexagonal lattice (bond
+    d = 1 mm along x1) by 1 %, along x1, on one branch (0: longitudinal, u1; 1: transverse, u2): the dynamical matrix
+    sum_b 2 (1 - cos k.l_b) (k_n n n + k_s t t) / m over the three bond directions, diagonal along x1, and
+    Cauchy's omega^2 = c k^2 with c its k -> 0 limit (the mass cancels in the ratio)."""
+    from scipy.optimize import brentq
+
+    def omega2(k):
+        D = np.zeros((2, 2))
+        for t in (0.0, np.pi / 3, 2 * np.pi / 3):
+            n, tt = np.array([np.cos(t), np.sin(t)]), np.array([-np.sin(t), np.cos(t)])
+            D += 2.0 * (1.0 - np.cos(k * n[0])) * (k_n * np.outer(n, n) + k_s * np.outer(tt, tt))
+        return D[branch, branch]
+
+    c = omega2(1e-4) / 1e-8
+    return brentq(lambda k: np.sqrt(c * k * k / omega2(k)) - 1.01, 0.05, 2.0)
+
+
+def test_the_waves_section_sets_every_continuum_beside_the_assembly(quick_report):
+    out, _ = quick_report
+    doc = json.loads((out / "report.json").read_text())
+    val = doc["waves"]["validity"]
+    assert val["quick"] is True and val["directions_deg"] == [0.0, 45.0, 90.0]
+    cases = {c["assembly"]: c for c in val["cases"]}
+    assert list(cases) == ["hexagonal, K_s = 0", "A", "B", "C"]
+    for name, c in cases.items():
+        assert set(c["summary"]) == {"cauchy", "gradient", "micromorphic", "inertia_gradient", "cosserat"}
+        # G = 0: the Cosserat energy is indefinite on A, B, C, and the lattice has no rotations at all (K_s = 0)
+        why = c["summary"]["cosserat"]["refused"]
+        assert ("curvature stiffness B is not positive definite" in why) if name != "hexagonal, K_s = 0" \
+            else "no rotations" in why
+        for m in ("cauchy", "micromorphic", "inertia_gradient"):
+            s = c["summary"][m]
+            assert s["stable"] is True and [t["tol"] for t in s["tolerances"]] == [0.01, 0.05]
+            lo, hi = s["tolerances"][0]["wavelength_range_d"]
+            assert 2.0 <= lo <= hi and s["tolerances"][0]["directions"] == 3
+        # the strain-gradient model with the long-wave A (which softens: an indefinite A) is unstable
+        assert c["summary"]["gradient"]["stable"] is False
+    # Cauchy's 1 % limit along x1, by hand from the closed-form lattice dispersion: on the lattice (K_s = 0) the
+    # longitudinal branch leaves first; the sampled |k| (24 from 0 to the zone boundary) is the last one before
+    # the hand limit, so the reported wavelength is at least 2 pi / k* and less than 2 pi / (k* - step)
+    for name, k_s in (("hexagonal, K_s = 0", 0.0), ("A", 8.75)):
+        row = [r for r in cases[name]["models"]["cauchy"]["directions"] if r["angle_deg"] == 0.0][0]
+        k_star = min(_cauchy_limit_by_hand(17.5, k_s, b) for b in ((0, 1) if k_s == 0.0 else (0,)))
+        step = 2 * np.pi / row["zone_boundary_d"] / (val["n_k"] - 1)
+        lam = row["validity"][0]["wavelength_in_diameters"]
+        assert lam >= 2 * np.pi / k_star * (1 - 1e-9)
+        if k_s == 0.0:              # on A the transverse branch turns the grains (not this closed form): only the bound of the longitudinal one
+            assert lam < 2 * np.pi / (k_star - step)
+    md = (out / "waves.md").read_text()
+    assert "### Where each continuum follows the assembly" in md and "--quick: 3 judged directions" in md
+    assert "fewer than the full reproduction's 12 with 32" in md
+    assert "**Continua beside the assembly.**" in md and "times shorter than Cauchy's 1 % wavelength" in md
+    assert "refused: identify_cosserat" in md

@@ -11,7 +11,8 @@ assembly and model: the 1 % and 5 % wavelengths (mean diameters) per direction, 
 zone boundary, ``stable``, and for the fitted model its fit record.  The lattices (``LATTICES``), whose 2-grain
 cell folds the branches of the 1-grain lattice, are judged once more up to ``k = pi/d`` (wavelength 2 d), the
 acoustic branches followed by their modes through the cell's zone boundary.  Writes the JSON (through
-``grainmech.atomic``) and prints the summary.
+``grainmech.atomic``) and prints the summary.  The cases, the rows per model and the summary are the
+report's (``grainmech.runtime.report.wave_validity``: ``grainmech reproduce`` shows the same table).
 """
 
 from __future__ import annotations
@@ -25,15 +26,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))   # the checkout's grainmech
 
-KN, KS = 17.5, 8.75
 MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "cosserat")
 
 
 def cases():
-    from grainmech.runtime.assembly import hexagonal, paper_assembly
+    from grainmech.runtime.report.wave_validity import cases as report_cases
 
-    return [("hexagonal, K_s = 0", hexagonal(1, 2), 0.0), ("A", paper_assembly("A"), KS),
-            ("B", paper_assembly("B"), KS), ("C", paper_assembly("C"), KS)]
+    return report_cases()
 
 
 #: the lattices whose 2-grain cell folds the branches of a 1-grain lattice: judged a second time up to k = pi/d
@@ -45,57 +44,37 @@ def record() -> dict:
     import math
 
     from grainmech.runtime.mechanics import wave_models as wm
+    from grainmech.runtime.report.reproduce import K_N
+    from grainmech.runtime.report.wave_validity import per_model
 
     out = []
     for name, asm, ks in cases() + [(f"{n}, through the fold", a, k) for n, a, k in cases() if n in LATTICES]:
         k_max = math.pi if "fold" in name else None
         models = ("cauchy", "inertia_gradient") if "fold" in name else MODELS
-        r = wm.study(asm, k_n=KN, k_s=ks, directions_deg=wm.DIRECTIONS_DEG, models=models, k_max=k_max)
-        per_model = {}
-        for m in models:
-            rows = []
-            for e in r["directions"]:
-                me = e["models"][m]
-                if me.get("refused"):
-                    per_model[m] = {"refused": me["refused"]}
-                    break
-                rows.append({"angle_deg": e["angle_deg"], "zone_boundary_d": 2 * 3.141592653589793 / (e["zone_boundary"] * r["mean_diameter_mm"]),
-                             "min_overlap": e["acoustic_min_overlap"], "stable": me["stable"],
-                             "validity": me["validity"]})
-            else:
-                per_model[m] = {"directions": rows}
+        r = wm.study(asm, k_n=K_N, k_s=ks, directions_deg=wm.DIRECTIONS_DEG, models=models, k_max=k_max)
         fit = r.get("identified", {}).get("inertia_gradient", {}).get("fit")
-        out.append({"assembly": name, "k_s": ks, "models": per_model, "inertia_gradient_fit": fit,
+        out.append({"assembly": name, "k_s": ks, "models": per_model(r, models), "inertia_gradient_fit": fit,
                     "training_directions_deg": r["training_directions_deg"], "k_max_per_mm": k_max})
     return {"what": "validity ranges (1 %, 5 %) of the continua along every 15 deg, acoustic branches followed by "
                     "their modes; the inertia-gradient model judged only on directions it was not fitted on",
-            "k_n": KN, "G": 0.0, "diameter_mm": 1.0, "date": datetime.date.today().isoformat(),
+            "k_n": K_N, "G": 0.0, "diameter_mm": 1.0, "date": datetime.date.today().isoformat(),
             "cases": out}
 
 
 def summary(doc: dict) -> list[str]:
-    lines = []
-    for c in doc["cases"]:
-        lines.append(f"{c['assembly']}:")
-        for m, me in c["models"].items():
-            if "refused" in me:
-                lines.append(f"  {m:<16} refused: {me['refused']}")
-                continue
-            for i, tol in enumerate((0.01, 0.05)):
-                vals = [row["validity"][i]["wavelength_in_diameters"] for row in me["directions"]]
-                vals = [v for v in vals if v is not None]
-                whole = sum(row["validity"][i]["whole_range"] for row in me["directions"])
-                stable = all(row["stable"] for row in me["directions"])
-                lines.append(f"  {m:<16} {100 * tol:g} %: {min(vals):.3g} .. {max(vals):.3g} d over "
-                             f"{len(vals)} directions ({whole} to the zone boundary){'' if stable else ', unstable'}")
-    return lines
+    from grainmech.runtime.report.wave_validity import summary_lines
+
+    return summary_lines(doc)
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", default=None, help="JSON file to write")
     args = p.parse_args(argv)
-    doc = record()
+    from grainmech.runtime.report.wave_validity import one_blas_thread
+
+    with one_blas_thread():
+        doc = record()
     if args.out:
         from grainmech.atomic import atomic_write_text
 

@@ -4,7 +4,8 @@ Writes into ``--out`` (default ``reproduction/`` in the current directory): ``re
 (everything), ``table1.md`` ... ``table4.md`` and ``.csv`` (paper, ours, difference per component,
 in the paper's units), ``findings.md``, ``claims.md`` (the statements of the paper's text,
 checked), ``appendix.md`` (the ``check-appendix`` comparison), ``waves.md`` (the long-wave constants of
-the same assemblies beside the A of eq. 27, docs/dispersion.md), ``report.json`` (runtime units)
+the same assemblies beside the A of eq. 27, and where each continuum follows the acoustic branches of the
+hexagonal lattice and A, B, C, docs/dispersion.md), ``report.json`` (runtime units)
 and, with the ``plot`` extra, ``figures/*.png``.  Progress goes to stderr (a live line with the
 time left on a terminal); ``--quiet`` or ``--json`` silence it.
 The folder is written next to the target and swapped in at the end, so an
@@ -104,10 +105,10 @@ def run(args) -> int:
     from grainmech.runtime.report.waves import waves_section
 
     seed = rep.meta["seed"]
-    with progress.task("waves: long-wave constants of A, B, C and the packings"):
+    with progress.task("waves: long-wave constants of A, B, C and the packings, where each continuum follows them"):
         waves_md, payload["waves"] = waves_section(
             quick=args.quick, sizes=rep.meta["sizes"], seeds=(seed,),
-            assemblies={(n, seed): a for n, a in rep.assemblies.items()})
+            assemblies={(n, seed): a for n, a in rep.assemblies.items()}, validity=True)
 
     def fill(tmp: Path) -> None:
         # every file of the report goes into a fresh folder, swapped in whole (runtime/scenes/outdir.py):
@@ -129,7 +130,10 @@ def run(args) -> int:
         parts.append(waves_md)
         write("report.json", strict_json.dumps(payload, indent=1))
         if not args.no_figures:
-            note = write_figures(rep, tmp / "figures")
+            from grainmech.runtime.report.wave_validity import figure_validity
+
+            note = write_figures(rep, tmp / "figures", extra=(
+                ("continua_beside_the_assembly.png", lambda: figure_validity(payload["waves"]["validity"])),))
             if note:
                 parts += ["", note]
         write("report.md", "\n".join(parts) + "\n")

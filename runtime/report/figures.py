@@ -211,8 +211,9 @@ def figure_convergence(rep: Reproduction):
     return fig
 
 
-def write_figures(rep: Reproduction, folder) -> str:
-    """Save the figures (PNG, atomically) into ``folder``; returns a note for the report."""
+def write_figures(rep: Reproduction, folder, extra=()) -> str:
+    """Save the figures (PNG, atomically) into ``folder``, then those of ``extra`` (``(name, make)`` pairs,
+    ``make()`` a Figure or None); returns a note for the report."""
     try:
         plt = _plt()
     except ImportError:
@@ -225,7 +226,7 @@ def write_figures(rep: Reproduction, folder) -> str:
     for name, make in (("figure3_regular_assemblies.png", figure_regular),
                        ("figure4_tridisperse_assemblies.png", lambda: figure_tridisperse(rep)),
                        ("paper_vs_ours_by_tensor.png", lambda: figure_comparison(rep)),
-                       ("convergence_with_N.png", lambda: figure_convergence(rep))):
+                       ("convergence_with_N.png", lambda: figure_convergence(rep)), *extra):
         fig = make()
         if fig is None:
             continue

@@ -10,7 +10,10 @@ For A, B, C (unit cell and a supercell) and tridisperse packings of growing N it
   (:mod:`grainmech.runtime.mechanics.wave_constants`), the paper protocol (eq. 27, ``bc='paper'``),
   the periodic mode, and eq. (31a) evaluated with the measured fabric (``l^4 N_p`` and the
   ``|l|^4``-weighted harmonics);
-* Table 3's printed unit-cell A_111111 where the paper has the size.
+* Table 3's printed unit-cell A_111111 where the paper has the size;
+* with ``validity``, where each continuum (cauchy, gradient, micromorphic, inertia_gradient, cosserat)
+  follows the acoustic branches of the hexagonal lattice and of A, B, C
+  (:mod:`grainmech.runtime.report.wave_validity`).
 
 :func:`waves_section` returns ``(markdown, data)``; ``grainmech reproduce`` can append the
 markdown to its report.
@@ -236,7 +239,16 @@ def seed_markdown(stats: dict) -> list[str]:
     return lines
 
 
-def waves_section(quick: bool = False, sizes=None, seeds=(SEED,), assemblies=None) -> tuple[str, dict]:
-    """``(markdown, data)`` of the section (see the module docstring)."""
+def waves_section(quick: bool = False, sizes=None, seeds=(SEED,), assemblies=None,
+                  validity: bool = False) -> tuple[str, dict]:
+    """``(markdown, data)`` of the section (see the module docstring); ``validity`` appends where each
+    continuum follows the assembly (:mod:`grainmech.runtime.report.wave_validity`, fewer directions and
+    wave vectors with ``quick``), its data under ``data["validity"]``."""
     data = waves_data(quick=quick, sizes=sizes, seeds=seeds, assemblies=assemblies)
-    return waves_markdown(data), data
+    md = waves_markdown(data)
+    if validity:
+        from grainmech.runtime.report.wave_validity import validity_section
+
+        part, data["validity"] = validity_section(quick=quick)
+        md += "\n" + part
+    return md, data
