@@ -127,7 +127,8 @@ def _validity_data():
                "models": {"cauchy": {"omega": pair, "limit_1pc": {"k_per_mm": 0.5, "omega_rad_s": 1000.0,
                                                                    "wavelength_in_diameters": 4 * np.pi}},
                           "inertia_gradient": {"omega": disc, "limit_1pc": None}}} for a in (0.0, 45.0)]
-    return {"cases": [{"assembly": name, "curves": curves} for name in ("lattice", "cell")]}
+    refused = {"cosserat": {"refused": "the curvature stiffness is indefinite"}}
+    return {"cases": [{"assembly": name, "curves": curves, "summary": refused} for name in ("lattice", "cell")]}
 
 
 def test_the_continua_figure_has_a_panel_per_case_and_direction_and_its_legends_cover_no_data():
@@ -143,11 +144,14 @@ def test_the_continua_figure_has_a_panel_per_case_and_direction_and_its_legends_
             assert (ax.get_xlabel(), ax.get_ylabel()) == ("|k| [1/mm]", "omega [rad/s]")
             legend = [t.get_text() for t in ax.get_legend().get_texts()]
             assert "cauchy (1 % to 12.6 d)" in legend and "inertia_gradient" in legend
-            assert any("within 1 %" in t for t in legend)
+            assert any("within 1 %" in t for t in legend) and "cosserat: refused (see the table)" in legend
             # the 1 % limit is marked on the model's line, at the |k| and omega of the data
             marks = [ln for ln in ax.get_lines() if ln.get_marker() == "D" and len(ln.get_xdata()) == 1]
             assert [(float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in marks] == [(0.5, 1000.0)]
-            assert ax.get_legend().get_window_extent(r).y1 <= ax.get_window_extent(r).y0   # below the data
+            leg = ax.get_legend().get_window_extent(r)
+            assert leg.y1 <= ax.get_window_extent(r).y0                                    # below the data
+            page = fig.bbox
+            assert page.x0 <= leg.x0 and leg.x1 <= page.x1 and page.y0 <= leg.y0          # inside the figure
         assert overlapping_texts(fig) == []
     finally:
         plt.close(fig)

@@ -312,7 +312,7 @@ def figure_validity(data: dict):
     panels = [(c, e) for c in data["cases"] for e in c["curves"]]
     ncol = max(1, len({e["angle_deg"] for _, e in panels}))
     nrow = -(-len(panels) // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(6.2 * ncol, 5.4 * nrow), squeeze=False)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.6 * ncol, 5.4 * nrow), squeeze=False)
     flat = list(axes.ravel())
     for ax, (c, e) in zip(flat, panels):
         k = np.asarray(e["k_per_mm"], dtype=float)
@@ -329,10 +329,10 @@ def figure_validity(data: dict):
                         color=colour, label=lab if b == 0 else None)
             if lim is not None:
                 ax.plot([lim["k_per_mm"]], [lim["omega_rad_s"]], "D", ms=7, mfc="none", mew=1.5, color=colour)
-        ax.plot([], [], "D", ms=7, mfc="none", color="0.4", label="the last |k| within 1 % (marker in the model's colour)")
+        ax.plot([], [], "D", ms=7, mfc="none", color="0.4", label="last |k| within 1 % (model's colour)")
         for m, s in c.get("summary", {}).items():
             if "refused" in s:
-                ax.plot([], [], " ", label=f"{m}: refused (the table says why)")
+                ax.plot([], [], " ", label=f"{m}: refused (see the table)")
         ax.set_ylim(0, float(np.nanmax(w)) * 1.1)
         ax.set_xlim(0, float(k.max()))
         ax.set_xlabel("|k| [1/mm]")
