@@ -29,6 +29,17 @@ generated functions return ``M^-1/2 K(k) M^-1/2`` (real symmetric), whose eigenv
     ``rho (1 + l^2 k^2) omega^2 = c k^2 + Lambda k^4`` in one dimension, so ``d = Lambda - c l^2`` and a
     stable model (``A``, ``L``, ``J`` positive semi-definite) can soften.  L [..., 4, 4] mm^2 over the
     velocity gradient ``(11, 22, 12, 21)`` (the order of C^m), J [..., 8, 8] mm^4 over ``ijk`` (the order of A).
+(e) relaxed micromorphic (Neff, Ghiba, Madeo, Placidi & Rosi 2014): displacement ``u`` and micro-distortion
+    ``P_ij``, ``W = 1/2 sym(grad u - P).C_e.sym(grad u - P) + mu_c |skew(grad u - P)|^2 + 1/2 sym P.C_micro.sym P
+    + 1/2 mu_e L_c^2 |Curl P|^2`` with the 2-D Curl of each row ``(Curl P)_i = P_i2,1 - P_i1,2``; ``C_e``,
+    ``C_micro`` [..., 3, 3] GPa on ``(11, 22, 2 12)`` as C^M, ``mu_c`` GPa, ``mu_e L_c^2`` GPa mm^2.  With ``P = i P'``
+    every term is real: ``grad u - P = i (a k - P')``, ``(Curl P)_i = -(P'_i2 k1 - P'_i1 k2)``; unknowns
+    ``(a1, a2, P'11, P'22, P'12, P'21)``.  Kinetic energy ``1/2 rho (|u_t|^2 + P_t.J.P_t)`` with the micro-inertia
+    per unit mass ``J`` [..., 4, 4] mm^2 over ``(11, 22, 12, 21)``: ``M/rho = diag(I, J)`` (:func:`relaxed_inertia`),
+    and ``omega^2`` are the eigenvalues of ``(M/rho)^-1 K/rho`` with ``K/rho`` from :func:`relaxed_micromorphic`.
+    As ``k -> 0`` the micro-distortion relaxes and the acoustic branches are Cauchy's with
+    ``C_M = C_micro (C_e + C_micro)^-1 C_e``; at ``k = 0`` the four optical cut-offs are the eigenvalues of
+    ``J^-1 K_PP(0) / rho``.
 
 Units: C in GPa (kN/mm^2), A in kN, k in 1/mm, ``rho`` in kg/m^3, ``ell2`` in mm^2; the unit
 ``kN s^2/mm^4 = 1e15 kg/m^3`` makes ``omega^2 = 1e15 K / rho`` in (rad/s)^2.
@@ -75,6 +86,11 @@ C_m, C_m_entries = sym_matrix("C_m", notation.LABELS_m)
 A, A_entries = sym_matrix("A", notation.LABELS_A)
 L, L_entries = sym_matrix("L", notation.LABELS_m)
 J, J_entries = sym_matrix("J", notation.LABELS_A)
+C_e, C_e_entries = sym_matrix("C_e", notation.LABELS_M)
+C_micro, C_micro_entries = sym_matrix("C_micro", notation.LABELS_M)
+Jm, Jm_entries = sym_matrix("Jm", notation.LABELS_m)
+mu_c = sp.Symbol("mu_c", real=True)
+mu_e_Lc2 = sp.Symbol("mu_e_Lc2", real=True)
 
 
 def _quadratic(v: sp.Matrix, C: sp.Matrix) -> sp.Expr:
@@ -111,6 +127,21 @@ def micro_gradient() -> sp.Matrix:
     return sp.Matrix([-b[index[(i, j)]] * kvec[k] for (i, j, k) in notation.TRIPLES])
 
 
+def _voigt_of(g: sp.Matrix) -> sp.Matrix:
+    """``(g11, g22, g12 + g21)`` of a 2x2 tensor given in the order (11, 22, 12, 21): ``sym g`` as a strain vector."""
+    return sp.Matrix([g[0], g[1], g[2] + g[3]])
+
+
+def relaxed_energy() -> sp.Expr:
+    """The relaxed micromorphic plane-wave energy (e) in ``a`` and ``P'`` (the factors i taken out)."""
+    g = sp.Matrix([a[i] * kvec[j] - b[n] for n, (i, j) in enumerate(notation.PAIRS_m)])   # grad u - P
+    index = {p: n for n, p in enumerate(notation.PAIRS_m)}
+    curl = sp.Matrix([b[index[(i, 1)]] * k1 - b[index[(i, 0)]] * k2 for i in range(2)])    # -(Curl P) / i^2
+    skew = (g[2] - g[3]) / 2                                                                  # skew(g)_12
+    return (_quadratic(_voigt_of(g), C_e) + mu_c * 2 * skew ** 2
+            + _quadratic(_voigt_of(sp.Matrix(b)), C_micro) + sp.Rational(1, 2) * mu_e_Lc2 * (curl.T * curl)[0, 0])
+
+
 @lru_cache(maxsize=None)
 def stiffness_matrices() -> dict[str, sp.Matrix]:
     """``K(k)`` of each model (Hessians of the plane-wave energies), units GPa (and GPa mm^2 k^2 terms)."""
@@ -120,7 +151,8 @@ def stiffness_matrices() -> dict[str, sp.Matrix]:
     W_A = _quadratic(micro_gradient(), A)
     za = list(a)
     return {"cauchy": _hessian(W_M, za), "strain_gradient": _hessian(W_M + W_g, za),
-            "micromorphic": _hessian(W_M + W_m + W_A, za + list(b))}
+            "micromorphic": _hessian(W_M + W_m + W_A, za + list(b)),
+            "relaxed_micromorphic": _hessian(relaxed_energy(), za + list(b))}
 
 
 def velocity_gradient() -> sp.Matrix:
@@ -133,7 +165,8 @@ def kinetic_matrices() -> dict[str, sp.Matrix]:
     """``M(k)/rho`` of the inertia-gradient model (Hessian of its plane-wave kinetic energy per unit mass)."""
     T = (sp.Rational(1, 2) * sum(x ** 2 for x in a) + _quadratic(velocity_gradient(), L)
          + _quadratic(second_gradient_vector(), J))
-    return {"gradient_inertia": _hessian(T, list(a))}
+    T_r = sp.Rational(1, 2) * sum(x ** 2 for x in a) + _quadratic(sp.Matrix(b), Jm)
+    return {"gradient_inertia": _hessian(T, list(a)), "relaxed_inertia": _hessian(T_r, list(a) + list(b))}
 
 
 @lru_cache(maxsize=None)
@@ -145,11 +178,13 @@ def dynamical_matrices() -> dict[str, sp.Matrix]:
     Km = K["micromorphic"]
     out["micromorphic"] = sp.Matrix(6, 6, lambda i, j: sp.expand(UNIT / rho * scale[i] * scale[j] * Km[i, j]))
     out["gradient_inertia"] = kinetic_matrices()["gradient_inertia"].applyfunc(sp.expand)
+    out["relaxed_micromorphic"] = (UNIT / rho * K["relaxed_micromorphic"]).applyfunc(sp.expand)
+    out["relaxed_inertia"] = kinetic_matrices()["relaxed_inertia"].applyfunc(sp.expand)
     return out
 
 
 #: the generated functions, in the module's order
-MODELS = ("cauchy", "strain_gradient", "micromorphic", "gradient_inertia")
+MODELS = ("cauchy", "strain_gradient", "micromorphic", "gradient_inertia", "relaxed_micromorphic", "relaxed_inertia")
 
 DOCS = {
     "cauchy": "Cauchy continuum with C^M (eq. 14): ``omega^2`` are the eigenvalues of ``C^M_ijkl k_j k_l / rho``,\n"
@@ -165,6 +200,13 @@ DOCS = {
                         "J_ijklmn k_j k_k k_m k_n`` [..., 2, 2] over (u1, u2); with :func:`strain_gradient`'s ``K/rho``,\n"
                         "``omega^2`` are the eigenvalues of ``(M/rho)^-1 (K/rho)``.  L [..., 4, 4] mm^2 over the velocity\n"
                         "gradient (11, 22, 12, 21), J [..., 8, 8] mm^4 over ijk (111..222), k [..., 2] 1/mm.",
+    "relaxed_micromorphic": "Stiffness per unit mass ``K(k)/rho`` of the relaxed micromorphic continuum (Neff et al. 2014;\n"
+                            "C_e on sym(grad u - P), mu_c on skew(grad u - P), C_micro on sym P, mu_e L_c^2 on Curl P)\n"
+                            "[..., 6, 6] over (u1, u2, P'11, P'22, P'12, P'21), ``P = i P'``; with :func:`relaxed_inertia`'s\n"
+                            "``M/rho``, ``omega^2`` are the eigenvalues of ``(M/rho)^-1 (K/rho)``.  C_e, C_micro [..., 3, 3] GPa on\n"
+                            "(e11, e22, 2 e12), mu_c GPa, mu_e_Lc2 GPa mm^2, k [..., 2] 1/mm, rho kg/m^3.",
+    "relaxed_inertia": "Kinetic matrix per unit mass of the relaxed micromorphic continuum, ``M/rho = diag(I, J)``\n"
+                       "[..., 6, 6] over (u1, u2, P'11, P'22, P'12, P'21); J [..., 4, 4] mm^2 over (11, 22, 12, 21).",
 }
 
 
@@ -176,6 +218,17 @@ def _sources(name: str) -> tuple[list[str], list[dict], list[tuple[sp.Symbol, st
         pairs = ([(s, f"L[..., {i}, {j}]") for s, i, j in L_entries] + [(s, f"J[..., {i}, {j}]") for s, i, j in J_entries]
                  + [(k1, "k[..., 0]"), (k2, "k[..., 1]")])
         return ["L", "J", "k"], checks, pairs
+    if name == "relaxed_inertia":
+        checks = [{"name": "J", "shape": (4, 4), "symmetric": True}]
+        return ["J"], checks, [(s, f"J[..., {i}, {j}]") for s, i, j in Jm_entries]
+    if name == "relaxed_micromorphic":
+        checks = [{"name": "C_e", "shape": (3, 3), "symmetric": True},
+                  {"name": "C_micro", "shape": (3, 3), "symmetric": True},
+                  {"name": "k", "shape": (2,), "symmetric": False}]
+        pairs = ([(s, f"C_e[..., {i}, {j}]") for s, i, j in C_e_entries]
+                 + [(s, f"C_micro[..., {i}, {j}]") for s, i, j in C_micro_entries]
+                 + [(mu_c, "mu_c"), (mu_e_Lc2, "mu_e_Lc2"), (k1, "k[..., 0]"), (k2, "k[..., 1]"), (rho, "rho")])
+        return ["C_e", "C_micro", "mu_c", "mu_e_Lc2", "k", "rho"], checks, pairs
     params = ["C_M"]
     checks = [{"name": "C_M", "shape": (3, 3), "symmetric": True}]
     pairs = [(s, f"C_M[..., {i}, {j}]") for s, i, j in C_M_entries]
@@ -210,8 +263,8 @@ def module_spec(command: str = "grainmech derive"):
                                       shape=D[name].shape, entries=matrix_entries(D[name])))
         wrappers[name] = {"params": params, "checks": [dict(c, shape=list(c["shape"])) for c in checks],
                           "sources": [src for _, src in pairs]}
-    title = ("Plane-wave dispersion of the Cauchy, strain-gradient, micromorphic and inertia-gradient continua "
-             "(Misra & Poorsolhjouy 2015; Askes et al. 2008).")
+    title = ("Plane-wave dispersion of the Cauchy, strain-gradient, micromorphic, inertia-gradient and relaxed "
+             "micromorphic continua (Misra & Poorsolhjouy 2015; Askes et al. 2008; Neff et al. 2014).")
     description = (__doc__.split("\n\n", 1)[1].split("The module is printed")[0].rstrip())
     return ModuleSpec(name=MODULE, command=command, title=title, description=description,
                       density_kind="dispersion", density_text="", functions=tuple(functions),
