@@ -26,6 +26,7 @@ _PIN = threadpool_limits(limits=1)
 NUMERICAL = frozenset("""
     test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_cg
     test_closed_forms test_closed_forms_3d test_contact_space test_contacts test_cosserat test_density test_dispersion test_inertia_gradient
+    test_relaxed_micromorphic
     test_dispersion_continuum test_dispersion_gradient test_dispersion_longwave test_dispersion_method_option
     test_dispersion_models test_dispersion_mutants test_dispersion_report test_dispersion_scene
     test_dispersion_subspace test_dispersion_subspace_mutants test_ensemble_stats test_experiments test_factor

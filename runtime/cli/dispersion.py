@@ -35,9 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nk", type=int, default=32, help="wave vectors per direction or path segment (default 32)")
     parser.add_argument("--branches", type=int, default=6, help="number of branches (default 6)")
     parser.add_argument("--models", default="cauchy,gradient,micromorphic",
-                        help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient,cosserat ('' for "
-                             "none; default cauchy,gradient,micromorphic). inertia_gradient is fitted on the training "
-                             "directions 7.5 + 15 j deg and judged on the others; cosserat is refused where its "
+                        help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient,"
+                             "relaxed_micromorphic,cosserat ('' for none; default cauchy,gradient,micromorphic). "
+                             "inertia_gradient and relaxed_micromorphic are fitted on the training directions "
+                             "7.5 + 15 j deg and judged on the others; cosserat is refused where its "
                              "energy is indefinite (touching disks need G > K_s R^2)")
     parser.add_argument("--A-from", dest="A_from", default="longwave",
                         help="A of the gradient model: longwave (fit of the expansion), paper or periodic (identify)")
@@ -178,7 +179,8 @@ def dispersion_figure(r: dict):
 
     dirs = r["directions"]
     fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 5.2), squeeze=False)
-    styles = {"cauchy": "-", "gradient": "--", "micromorphic": ":", "inertia_gradient": "-.", "cosserat": (0, (5, 1))}
+    styles = {"cauchy": "-", "gradient": "--", "micromorphic": ":", "inertia_gradient": "-.", "cosserat": (0, (5, 1)),
+              "relaxed_micromorphic": (0, (3, 1, 1, 1))}
     for ax, e in zip(axes[0], dirs):
         k = np.array(e["k"])
         w = np.array(e["omega"])

@@ -9,6 +9,9 @@ Models (generated/dispersion_2d.py, derived in derive/continuum.py):
 * ``inertia_gradient``: C^M, a PSD A and PSD inertia gradients L, J
   (:mod:`grainmech.runtime.mechanics.inertia_gradient`: C^M and the long-wave d determined, the rest
   fitted on the training directions ``TRAINING_DEG``, judged on the others);
+* ``relaxed_micromorphic``: displacement and a micro-distortion with four optical branches
+  (:mod:`grainmech.runtime.mechanics.relaxed_micromorphic`: C^M, the long-wave d and the k = 0 optical cut-offs
+  determined, the rest fitted on ``TRAINING_DEG``, judged on the others);
 * ``cosserat``: the grains' rotation as a micro-rotation (:mod:`grainmech.runtime.mechanics.cosserat`,
   every constant determined by condensation; refused where its energy is indefinite).
 
@@ -29,7 +32,9 @@ import numpy as np
 from grainmech.generated import dispersion_2d as gen
 from grainmech.runtime.mechanics import wave_constants as wc
 
-MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "cosserat")
+MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "relaxed_micromorphic", "cosserat")
+#: the models fitted on the training directions and judged only on the others
+FITTED_MODELS = ("inertia_gradient", "relaxed_micromorphic")
 #: the models of generated/dispersion_2d.py that model_omega evaluates from their constants
 CONSTANT_MODELS = ("cauchy", "gradient", "micromorphic")
 #: constants each model needs
@@ -236,6 +241,10 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
         fitted["inertia_gradient"] = fit_model(bs, C_M, lw, zones_of=lambda a: zone_boundary(b_rec, _unit(a)),
                                                k_max=k_max, n_k=n_k, method=method, k_n=k_n, k_s=k_s,
                                                diameter=d_mean)
+    if "relaxed_micromorphic" in models:
+        fitted["relaxed_micromorphic"] = fit_model(bs, C_M, lw, zones_of=lambda a: zone_boundary(b_rec, _unit(a)),
+                                                   k_max=k_max, n_k=n_k, method=method, k_n=k_n, k_s=k_s,
+                                                   diameter=d_mean, model="relaxed_micromorphic", k_ns=k_ns, G=G)
     refused = {}
     if "cosserat" in models:
         from grainmech.runtime.mechanics.cosserat import identify_cosserat
@@ -244,7 +253,7 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
             fitted["cosserat"] = identify_cosserat(bloch=bs, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G)
         except ValueError as e:
             refused["cosserat"] = str(e)
-    out["training_directions_deg"] = list(TRAINING_DEG) if "inertia_gradient" in models else []
+    out["training_directions_deg"] = list(TRAINING_DEG) if set(FITTED_MODELS) & set(models) else []
     if fitted or refused:
         # the identified constants of the models that are not plain tensors, with what was determined and fitted
         out["identified"] = {**{m: c.to_dict() for m, c in fitted.items()}, **{m: {"refused": why} for m, why in refused.items()}}
@@ -296,9 +305,11 @@ def followed_line(bs, kv, kmag, *, n_branches, method, k_n, k_s):
     return disc, acoustic, overlap
 
 
-def fit_model(bs, C_M, lw, *, zones_of, k_max, n_k, method, k_n, k_s, diameter):
-    """The inertia-gradient model fitted on the lines ``TRAINING_DEG`` (points with wavelength at least
-    ``FIT_MIN_WAVELENGTH`` diameters), with the exact long-wave ``d`` imposed."""
+def fit_model(bs, C_M, lw, *, zones_of, k_max, n_k, method, k_n, k_s, diameter, model="inertia_gradient",
+              k_ns=0.0, G=0.0):
+    """The inertia-gradient (or relaxed micromorphic) model fitted on the lines ``TRAINING_DEG`` (points with
+    wavelength at least ``FIT_MIN_WAVELENGTH`` diameters), with the exact long-wave ``d`` imposed (and for the
+    relaxed micromorphic model the discrete k = 0 optical cut-offs)."""
     from grainmech.runtime.mechanics import inertia_gradient as ig
     from grainmech.runtime.mechanics.dispersion import KG_PER_M3, direction
 
@@ -313,6 +324,19 @@ def fit_model(bs, C_M, lw, *, zones_of, k_max, n_k, method, k_n, k_s, diameter):
         ks.append(kv[keep])
         ws.append(acoustic[keep])
     _, d = lw.coefficients(ig.d_directions())
+    if model == "relaxed_micromorphic":
+        from dataclasses import replace
+
+        from grainmech.runtime.mechanics import relaxed_micromorphic as rm
+
+        cut = rm.discrete_cutoffs(bs, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, method=method,
+                                  above=float(np.max(np.vstack(ws))))
+        fitted = rm.fit_relaxed_micromorphic(C_M, bs.mean_density / KG_PER_M3, d, cut["omega"], np.vstack(ks),
+                                             np.vstack(ws), diameter=diameter)
+        fit = dict(fitted.fit, training_directions_deg=list(TRAINING_DEG), fit_min_wavelength_d=FIT_MIN_WAVELENGTH,
+                   cutoff_overlaps=cut["weights"].tolist(), cutoffs_above_rad_s=cut["above"], k0_spectrum_rad_s=cut["spectrum"].tolist(),
+                   k0_spectrum_overlaps=cut["spectrum_weights"].tolist())
+        return replace(fitted, fit=fit)
     model = ig.fit_inertia_gradient(C_M, bs.mean_density / KG_PER_M3, d, np.vstack(ks), np.vstack(ws), diameter=diameter)
     fit = dict(model.fit, training_directions_deg=list(TRAINING_DEG), fit_min_wavelength_d=FIT_MIN_WAVELENGTH)
     return ig.InertiaGradient(model.C_M, model.A, model.L, model.J, model.rho_bar, fit=fit)
@@ -339,6 +363,8 @@ def model_acoustic(model: str, constants, fitted, kv, kmag, rho_bar):
     if model == "inertia_gradient":
         w = fitted.omega(kv)
         return w, w
+    if model == "relaxed_micromorphic":
+        return fitted.branches(kv)[0], fitted.omega(kv)
     from grainmech.runtime.mechanics import branches
     from grainmech.runtime.mechanics.cosserat import cosserat_omega
 
@@ -363,7 +389,7 @@ def model_entry(model, constants, fitted, refused, kv, kmag, acoustic, rho_bar, 
     else:
         stable = bool(fitted.stable)
     entry = {"stable": stable, "omega": np.where(np.isfinite(w), w, None).tolist()}
-    if model == "inertia_gradient":
+    if model in FITTED_MODELS:
         entry["determined"] = list(fitted.determined)
         entry["fitted"] = list(fitted.fitted)
         if any(abs(((angle - t) + 90.0) % 180.0 - 90.0) < 1e-9 for t in TRAINING_DEG):
