@@ -183,3 +183,31 @@ def test_study_refuses_a_sphere_assembly_for_the_relaxed_model():
 
     with pytest.raises(ValueError, match="3-D"):
         study(from_spec("fcc:1:1:1"), k_n=17.5, k_s=8.75, models=("relaxed_micromorphic",))
+
+
+def test_the_pages_relaxed_table_is_the_record():
+    """docs/dispersion.md's relaxed micromorphic table quotes docs/bench/wave_validity.json."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    doc = json.loads((root / "docs" / "bench" / "wave_validity.json").read_text())
+    page = (root / "docs" / "dispersion.md").read_text()
+    table = page.split("### Relaxed micromorphic")[1].split("| assembly |")[1].split("\n\n")[0]
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in table.splitlines() if line.startswith("| ")}
+
+    def span(values):
+        lo, hi = f"{min(values):.3g}", f"{max(values):.3g}"
+        return f"{lo} d" if lo == hi else f"{lo}-{hi} d"
+
+    cases = [c for c in doc["cases"] if "relaxed_micromorphic" in c["models"]]
+    assert cases and len(rows) == len(cases)
+    for case in cases:
+        line = rows[case["assembly"]]
+        models = case["models"]
+        for m in ("cauchy", "inertia_gradient", "relaxed_micromorphic"):
+            values = [[r["validity"][i]["wavelength_in_diameters"] for r in models[m]["directions"]] for i in (0, 1)]
+            assert f"{span(values[0])} / {span(values[1])}" in line, (case["assembly"], m)
+        ratio = [c["validity"][0]["wavelength_in_diameters"] / g["validity"][0]["wavelength_in_diameters"]
+                 for c, g in zip(models["cauchy"]["directions"], models["relaxed_micromorphic"]["directions"])]
+        assert f"{min(ratio):.2f}-{max(ratio):.2f}" in line
+        assert all(r["stable"] for r in models["relaxed_micromorphic"]["directions"])

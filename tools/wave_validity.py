@@ -6,7 +6,8 @@ For the hexagonal lattice with central springs (``K_s = 0``, the 2-grain cell of
 A, B, C of Section 4 (``d = 1 mm``, ``K_n = 2 K_s = 17.5 kN/mm``, ``G = 0``): ``wave_models.study`` along the
 judged directions ``wave_models.DIRECTIONS_DEG`` (every 15 deg; the inertia-gradient model is fitted on the
 training directions ``TRAINING_DEG``, 7.5 deg away from each), up to the cell's first Brillouin zone, with the
-models cauchy, gradient (long-wave A), micromorphic (paper protocol), inertia_gradient and cosserat.  Per
+models cauchy, gradient (long-wave A), micromorphic (paper protocol), inertia_gradient, relaxed_micromorphic
+(fitted on the same training directions) and cosserat.  Per
 assembly and model: the 1 % and 5 % wavelengths (mean diameters) per direction, whether the range reached the
 zone boundary, ``stable``, and for the fitted model its fit record.  The lattices (``LATTICES``), whose 2-grain
 cell folds the branches of the 1-grain lattice, are judged once more up to ``k = pi/d`` (wavelength 2 d), the
@@ -26,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))   # the checkout's grainmech
 
 KN, KS = 17.5, 8.75
-MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "cosserat")
+MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "relaxed_micromorphic", "cosserat")
 
 
 def cases():
@@ -65,10 +66,14 @@ def record() -> dict:
             else:
                 per_model[m] = {"directions": rows}
         fit = r.get("identified", {}).get("inertia_gradient", {}).get("fit")
-        out.append({"assembly": name, "k_s": ks, "models": per_model, "inertia_gradient_fit": fit,
+        relaxed = r.get("identified", {}).get("relaxed_micromorphic")
+        extra = {} if relaxed is None else {"relaxed_micromorphic_fit": relaxed["fit"],
+                                            "relaxed_micromorphic_cutoffs_rad_s": relaxed["cutoffs"]}
+        out.append({"assembly": name, "k_s": ks, "models": per_model, "inertia_gradient_fit": fit, **extra,
                     "training_directions_deg": r["training_directions_deg"], "k_max_per_mm": k_max})
     return {"what": "validity ranges (1 %, 5 %) of the continua along every 15 deg, acoustic branches followed by "
-                    "their modes; the inertia-gradient model judged only on directions it was not fitted on",
+                    "their modes; the inertia-gradient and relaxed micromorphic models judged only on directions they were "
+                    "not fitted on",
             "k_n": KN, "G": 0.0, "diameter_mm": 1.0, "date": datetime.date.today().isoformat(),
             "cases": out}
 
