@@ -104,3 +104,41 @@ def test_scene_dispersion_matches_the_hexagonal_closed_form(tmp_path):
     csv = (out / "results.csv").read_text().splitlines()
     assert sum(line.startswith("dispersion,") for line in csv) == 2 * 5 * 4
     assert sum(line.startswith("long_wave,") for line in csv) == 2 * 2 * 2
+
+
+def test_scene_continua_beside_the_branches(tmp_path):
+    """[dispersion] models: each model's stable flag and validity per direction, in the plan, JSON, md and csv;
+    the Cauchy model's 1 % wavelength on the central-spring lattice is where its branch leaves the closed form by
+    1 % (bracketed by the sampled |k| by hand)."""
+    s = _parse(tmp_path, "[dispersion]\ndirections = [0.0]\nn_k = 16\nbranches = 4\nmodels = [\"cauchy\", \"cosserat\"]\n")
+    steps = {x.name: x for x in sc.plan(s)}
+    assert steps["continua beside the branches"].status == "run"
+    r = sc.run_scene(s)
+    cont = r["dispersion"]["continua"]["models"]
+    assert cont["cosserat"][0]["validity"] is None and "no rotations" in cont["cosserat"][0]["refused"]
+    (row,) = cont["cauchy"]
+    assert row["stable"] is True
+    # by hand: along x1 the Cauchy branches are omega = k sqrt(eig(sum_b k_n (n_b.e1)^2 n_b n_b) / m) (the k -> 0
+    # limit of the closed form, grain area sqrt(3)/2 mm^2 cancelling), the discrete ones the closed form; the 1 %
+    # wavelength is the last sampled |k| before the first relative error above 1 %
+    m = RHO * 1e-15 * np.pi * 0.25
+    k = np.array(r["dispersion"]["directions"][0]["k_mm"])[1:]
+    bonds = [np.array([np.cos(a), np.sin(a)]) for a in (0.0, np.pi / 3, 2 * np.pi / 3)]
+    speeds = np.sqrt(np.linalg.eigvalsh(sum(KN * n[0] ** 2 * np.outer(n, n) for n in bonds)) / m)
+    disc = np.sqrt(np.sort(np.stack([hexagonal_closed_form(np.array([kk, 0.0]), KN, m) for kk in k]), axis=1))
+    err = np.max(np.abs(speeds * k[:, None] - disc) / disc, axis=1)
+    first_bad = np.flatnonzero(err > 0.01)[0]
+    assert np.all(np.abs(err - 0.01) > 1e-3)      # no sampled |k| sits at the cut-off: the comparison is exact
+    assert row["validity"][0]["k_per_mm"] == pytest.approx(k[first_bad - 1], rel=1e-12)
+    out = s.output.dir
+    assert "Continua beside the branches" in (out / "results.md").read_text()
+    assert sum(line.startswith("continua,") for line in (out / "results.csv").read_text().splitlines()) == 2
+
+
+def test_scene_models_are_validated(tmp_path):
+    with pytest.raises(InputError, match=r"\[dispersion\] models: unknown model 'relaxed'"):
+        _parse(tmp_path, '[dispersion]\nmodels = ["relaxed"]\n')
+    with pytest.raises(InputError, match=r"\[dispersion\] models: a model is named twice"):
+        _parse(tmp_path, '[dispersion]\nmodels = ["cauchy", "cauchy"]\n')
+    with pytest.raises(InputError, match=r"\[dispersion\] models: expected an array"):
+        _parse(tmp_path, '[dispersion]\nmodels = "cauchy"\n')

@@ -460,14 +460,18 @@ def member_inputs(scene: sc.Scene, packing_key: str | None, spectral: dict | Non
     """What a member's result depends on: every computing section of its scene and its packing, and the
     ensemble's ``[ensemble.spectral]`` (:func:`spectral_config`).
 
-    ``dispersion`` and ``spectral`` enter only when they compute something, so the keys of members
-    without waves are those they always had (a store keeps them)."""
+    ``dispersion`` and ``spectral`` enter only when they compute something (and ``dispersion.models`` only
+    when it names a continuum), so the keys of members without them are those they always had (a store
+    keeps them)."""
     d = {"kind": "member", "packing": packing_key}
     for name in ("density", "contacts", "fabric", "tensors", "experiment", "average", "invert"):
         v = getattr(scene, name)
         d[name] = None if v is None else _plain(asdict(v))
     if scene.dispersion.enabled:
-        d["dispersion"] = _plain(asdict(scene.dispersion))
+        disp = asdict(scene.dispersion)
+        if not disp["models"]:   # the key of a [dispersion] without continua is the one it had before they existed
+            del disp["models"]
+        d["dispersion"] = _plain(disp)
     if spectral is not None:
         d["spectral"] = _plain(spectral)
     return d

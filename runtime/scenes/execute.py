@@ -253,6 +253,24 @@ def _nan_to_none(x):
     return None if x != x else x
 
 
+def continua(asm, dp, c) -> dict:
+    """[dispersion] models: per model and direction ``stable`` and the validity ranges (``wave_models.study``)."""
+    from grainmech.runtime.mechanics.wave_models import study
+
+    r = study(asm, k_n=c.k_n, k_s=c.k_s, k_ns=c.k_ns, G=c.G, rho=dp.rho, directions_deg=dp.directions,
+              k_max=dp.k_max if dp.k_max > 0 else None, n_k=dp.n_k, models=dp.models, method=dp.method)
+    per = {}
+    for m in dp.models:
+        rows = []
+        for e in r["directions"]:
+            me = e["models"][m]
+            rows.append({"direction_deg": e["angle_deg"], "stable": me["stable"], "validity": me["validity"],
+                         **{k: me[k] for k in ("refused", "null") if k in me}})
+        per[m] = rows
+    return {"models": per, "training_directions_deg": r["training_directions_deg"],
+            "identified": r.get("identified", {}), "warnings": r["warnings"]}
+
+
 def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
     """[dispersion]: the branches along each direction and (``long_wave``) the exact ``c``, ``d`` there."""
     from grainmech.runtime.mechanics.dispersion import (KG_PER_M3, SHARES_NULL_REASON, bloch_system, direction,
@@ -298,6 +316,10 @@ def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
         t = np.deg2rad(np.asarray(dp.directions, dtype=float))
         cc, dd = lw.coefficients(np.stack([np.cos(t), np.sin(t)], axis=1))   # unit vectors [m, 2]
         out["long_wave"] = {"directions_deg": list(dp.directions), "c": cc.tolist(), "d": dd.tolist()}
+        clock.stop(st)
+    if dp.models:
+        st = clock.start("continua beside the branches")
+        out["continua"] = continua(asm, dp, c)
         clock.stop(st)
     for b in branches:
         check_finite("omega", b["omega_rad_s"], scene, "dispersion")

@@ -224,6 +224,10 @@ def _dispersion_steps(scene: Scene) -> list[Step]:
                         f"{dirs} deg (one real factorisation of the periodic mode, 16 solves)"))
     else:
         out.append(Step("long-wave expansion", "skip", "[dispersion] long_wave = false"))
+    if dp.models:
+        out.append(Step("continua beside the branches", "run", f"{', '.join(dp.models)} along {dirs} deg: stable, "
+                        "1 % and 5 % validity ranges against the acoustic branches followed by their modes "
+                        "(fitted models on their own training directions)"))
     return out
 
 

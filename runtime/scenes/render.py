@@ -113,6 +113,12 @@ def render_csv(result: dict) -> str:
             for i in range(len(cs)):
                 wr.writerow(["long_wave", f"{a:g} deg", f"c branch {i + 1}", repr(float(cs[i])), "GPa"])
                 wr.writerow(["long_wave", f"{a:g} deg", f"d branch {i + 1}", repr(float(ds[i])), "kN"])
+        for m, rows in (disp.get("continua") or {}).get("models", {}).items():
+            for row in rows:
+                for v in row["validity"] or ():
+                    wl = v["wavelength_in_diameters"]
+                    wr.writerow(["continua", f"{row['direction_deg']:g} deg", f"{m} {100 * v['tol']:g} % wavelength",
+                                 "" if wl is None else repr(float(wl)), "mean diameters"])
     return buf.getvalue()
 
 
@@ -126,6 +132,21 @@ def _md_dispersion(disp: dict) -> list[str]:
                 "| direction (deg) | c (GPa) | d (kN) |", "|---|---|---|"]
         for a, cs, ds in zip(lw["directions_deg"], lw["c"], lw["d"]):
             out.append(f"| {a:g} | {', '.join(f'{x:.6g}' for x in cs)} | {', '.join(f'{x:.6g}' for x in ds)} |")
+        out.append("")
+    cont = disp.get("continua")
+    if cont:
+        out += ["Continua beside the branches (wavelength in mean diameters down to which each follows the acoustic "
+                "branches within 1 % / 5 %; docs/dispersion.md):", "",
+                "| model | direction (deg) | stable | 1 % / 5 % |", "|---|---|---|---|"]
+        for m, rows in cont["models"].items():
+            for row in rows:
+                if row["validity"] is None:
+                    why = row.get("refused") or row.get("null", "")
+                    out.append(f"| {m} | {row['direction_deg']:g} | {row['stable']} | - ({why}) |")
+                    continue
+                vals = " / ".join("-" if v["wavelength_in_diameters"] is None else f"{v['wavelength_in_diameters']:.3g}"
+                                  for v in row["validity"])
+                out.append(f"| {m} | {row['direction_deg']:g} | {row['stable']} | {vals} |")
         out.append("")
     for d in disp["directions"]:
         nb = len(d["labels"])

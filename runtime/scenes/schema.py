@@ -202,6 +202,10 @@ class DispersionConfig:
 
     method: eigensolver of the branches, one of ``DISPERSION_METHODS`` (``dispersion(..., method=)``):
         auto, dense, sparse (shift-invert) or subspace (folded long waves, for large cells).
+
+    models: continua set beside the branches along ``directions`` (``wave_models.study``: each model's
+        ``stable`` and its 1 % and 5 % validity ranges, the acoustic branches followed by their modes); empty:
+        none, and the plan has no step for them.
     """
 
     enabled: bool = False
@@ -212,6 +216,7 @@ class DispersionConfig:
     rho: float = 2650.0
     long_wave: bool = True
     method: str = "auto"
+    models: tuple[str, ...] = ()
 
 
 #: the methods of ``grainmech.runtime.mechanics.dispersion.dispersion`` (its METHODS; a test keeps them equal)

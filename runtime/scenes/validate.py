@@ -74,7 +74,23 @@ def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
         raise w.err("dispersion", "rho", f"{rho!r} (kg/m^3) is out of range: expected {RANGE_TEXT}")
     return DispersionConfig(enabled=enabled, directions=directions, k_max=k_max, n_k=n_k, branches=branches,
                             rho=rho, long_wave=check_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)),
-                            method=check_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS))
+                            method=check_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS),
+                            models=_wave_models(w, t.get("models", [])))
+
+
+def _wave_models(w, models) -> tuple[str, ...]:
+    """[dispersion] models: an array of distinct names of ``wave_models.MODELS``."""
+    from grainmech.runtime.mechanics.wave_models import MODELS
+
+    if not isinstance(models, list) or not all(isinstance(m, str) for m in models):
+        raise w.err("dispersion", "models", f"expected an array of model names (some of {', '.join(MODELS)}), got "
+                                            f"{type_name(models)}")
+    for m in models:
+        if m not in MODELS:
+            raise w.err("dispersion", "models", f"unknown model {m!r}; expected some of {', '.join(MODELS)}")
+    if len(set(models)) != len(models):
+        raise w.err("dispersion", "models", f"a model is named twice in {models!r}")
+    return tuple(models)
 
 
 def _contacts(w, t: dict | None, dim: int = 2) -> ContactsConfig:
