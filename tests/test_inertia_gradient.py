@@ -118,7 +118,9 @@ def test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw():
     held = np.deg2rad(np.arange(0.0, 180.0, 15.0))
     kt = np.concatenate([np.linspace(0.05, 2.5, 9)[:, None] * np.array([np.cos(t), np.sin(t)]) for t in held])
     err = np.max(np.abs(model.omega(kt) / truth.omega(kt) - 1.0))
-    # the ridge (1e-3 on parameters of order one) biases the fit by about its size: 1e-3 in omega is the bound
+    # the ridge (1e-3 on parameters of order one) biases the fit by about its size: 1e-3 in omega is the bound.
+    # The fit stops at its evaluation bound, so its end point follows the kernels' round-off: measured 1.7e-4,
+    # 2.0e-4 and 2.0e-4 with OpenBLAS's Sandybridge, Haswell and SkylakeX kernels, inside the bound on each.
     assert err <= 1e-3
     assert model.fit["max_relative_d_residual"] <= 1e-3
     json.dumps(model.to_dict(), allow_nan=False)
