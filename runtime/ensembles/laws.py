@@ -65,7 +65,7 @@ from grainmech.runtime.ensembles.stats import CONFIDENCE
 
 #: the fewest sizes (wave numbers) a comparison takes: the power law has three parameters
 MIN_POINTS = 3
-#: the range of the power law's exponent |p| (p -> 0 is the log law; beyond 4 no cell-size law is plausible)
+#: the range of the power law's exponent ``|p|`` (``p -> 0`` is the log law; beyond 4 no cell-size law is plausible)
 P_MIN, P_MAX = 0.02, 4.0
 #: points of the exponent grid of the profile (each one weighted linear solve)
 N_GRID = 797

@@ -3,7 +3,7 @@
 Sorted frequencies swap branches wherever two of them cross: on assembly A along x1 the longitudinal
 acoustic branch crosses the rotational one near ``k d = 1.8``, and a comparison of sorted branches
 there measures the crossing, not a continuum.  A branch is instead continued from one wave vector to
-the next by the overlap of its mode with the next modes,
+the next by the overlap of its mode with the next modes::
 
     O_pq = |U_p(k_i)^H M U_q(k_{i+1})|^2        (``U^H M U = 1``, ``0 <= O_pq <= 1``),
 

@@ -2,7 +2,7 @@
 
 Model (derive/continuum.py (e), generated/dispersion_2d.py ``relaxed_micromorphic`` and ``relaxed_inertia``;
 Neff, Ghiba, Madeo, Placidi & Rosi 2014, fitted to Bloch spectra of metamaterials by d'Agostino et al. 2020):
-the displacement ``u`` and a micro-distortion ``P`` (2x2), the energy
+the displacement ``u`` and a micro-distortion ``P`` (2x2), the energy::
 
     W = 1/2 sym(grad u - P).C_e.sym(grad u - P) + mu_c |skew(grad u - P)|^2 + 1/2 sym P.C_micro.sym P
         + 1/2 mu_e L_c^2 |Curl P|^2,
