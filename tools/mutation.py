@@ -127,6 +127,15 @@ TARGETS = {
     "ensemble": (["src/grainmech/runtime/ensembles/ensemble.py", "src/grainmech/runtime/ensembles/member.py",
                   "src/grainmech/runtime/ensembles/cluster.py"],
                  ["tests/test_ensemble.py", "tests/test_store.py", "tests/test_store_keys_mutants.py"]),
+    # the branches followed by mode overlap (the acoustic pair of the continua's fits)
+    "branches": (["src/grainmech/runtime/mechanics/branches.py"],
+                 ["tests/test_inertia_gradient.py", "tests/test_branches_by_hand.py"]),
+    # the inertia-gradient continuum, its stability and its fit on held-out directions
+    "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"], ["tests/test_inertia_gradient.py"]),
+    # the Cosserat continuum of a lattice: constants, condensation, refusals
+    "cosserat": (["src/grainmech/runtime/mechanics/cosserat.py"], ["tests/test_cosserat.py"]),
+    # the candidate laws of d(L) and Gamma(k): fits, intervals, comparison, verdicts
+    "laws": (["src/grainmech/runtime/ensembles/laws.py"], ["tests/test_laws.py"]),
     # the report's seed statistics (prediction intervals)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
                 ["tests/test_reproduce.py"]),
