@@ -24,8 +24,8 @@ _PIN = threadpool_limits(limits=1)
 #: under another OpenBLAS kernel family (`pytest -m numerical`); tests/test_threads.py checks that every name is
 #: a module of this folder
 NUMERICAL = frozenset("""
-    test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_cg test_closed_forms
-    test_closed_forms_3d test_contact_network_by_hand test_contact_space test_contacts test_cosserat
+    test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_branches_by_hand test_cg
+    test_closed_forms test_closed_forms_3d test_contact_network_by_hand test_contact_space test_contacts test_cosserat
     test_density test_density_checks_by_hand test_density_model_by_hand test_density_reduction_by_hand
     test_dispersion test_dispersion_continuum test_dispersion_gradient test_dispersion_longwave
     test_dispersion_method_option test_dispersion_models test_dispersion_mutants test_dispersion_report
