@@ -134,8 +134,13 @@ TARGETS = {
     "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"], ["tests/test_inertia_gradient.py"]),
     # the Cosserat continuum of a lattice: constants, condensation, refusals
     "cosserat": (["src/grainmech/runtime/mechanics/cosserat.py"], ["tests/test_cosserat.py"]),
-    # the candidate laws of d(L) and Gamma(k): fits, intervals, comparison, verdicts
-    "laws": (["src/grainmech/runtime/ensembles/laws.py"], ["tests/test_laws.py"]),
+    # the candidate laws of d(L) and Gamma(k): fits, intervals, comparison, verdicts; without the scene test
+    # (it reads the example scene by its checkout path, which the installed layout moves, and runs a whole scene
+    # at 10 s a mutant; the laws' numbers it reports are those the other tests check)
+    "laws": (["src/grainmech/runtime/ensembles/laws.py"],
+             ["tests/test_laws.py", "tests/test_damping_laws_by_hand.py", "tests/test_laws_records_by_hand.py",
+              "tests/test_size_laws_by_hand.py",
+              "--deselect", "tests/test_laws.py::test_small_disorder_scaling_scene_reports_laws"]),
     # the report's seed statistics (prediction intervals)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
                 ["tests/test_reproduce.py"]),
