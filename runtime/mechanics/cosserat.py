@@ -224,9 +224,10 @@ class CosseratConstants:
 
 
 def positive_definite(A: np.ndarray) -> bool:
-    """All eigenvalues of the symmetric ``A`` above ``POSITIVE_TOL`` times the largest magnitude (and > 0)."""
-    w = np.linalg.eigvalsh(0.5 * (A + A.T))
-    return bool(w[0] > POSITIVE_TOL * max(np.abs(w).max(), np.finfo(float).tiny))
+    """All eigenvalues of the symmetric ``A`` above ``POSITIVE_TOL`` times the largest magnitude (:mod:`.definite`)."""
+    from grainmech.runtime.mechanics.definite import positive_definite as definite
+
+    return definite(A, POSITIVE_TOL)
 
 
 def is_stable(c: CosseratConstants) -> bool:

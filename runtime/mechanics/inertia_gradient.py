@@ -50,9 +50,6 @@ N_D_DIRECTIONS = 36
 D_WEIGHT = 10.0
 #: ridge on the parameters (fixes what plane waves do not determine)
 RIDGE = 1e-3
-#: relative eigenvalue below which a fitted tensor counts as singular (not negative) in :attr:`stable`
-PSD_TOL = 1e-12
-KG_PER_M3 = 1e-15
 #: robust loss of the frequency residuals (soft l1): beyond ``F_SCALE`` (a 1 % frequency error) they weigh
 #: linearly, so short waves that no such continuum follows do not pull the fit away from the waves it can
 #: follow; the d residual keeps the plain square (d is determined, not fitted)
@@ -83,10 +80,6 @@ def unpack(theta: np.ndarray, scales: dict) -> dict:
         out[p] = scales[p] * (R @ R.T)
         i += t
     return out
-
-
-def n_parameters() -> int:
-    return sum(n * (n + 1) // 2 for n in SIZES.values())
 
 
 def branch_omega2(K_over_rho: np.ndarray, M_over_rho: np.ndarray) -> np.ndarray:
@@ -146,14 +139,10 @@ class InertiaGradient:
 
 
 def tensors_stable(C_M, A, L, J) -> bool:
-    """``C^M`` positive definite and ``A``, ``L``, ``J`` positive semi-definite (relative ``PSD_TOL``)."""
-    if np.linalg.eigvalsh(C_M).min() <= 0:
-        return False
-    for T in (A, L, J):
-        w = np.linalg.eigvalsh(0.5 * (T + T.T))
-        if w.min() < -PSD_TOL * max(1.0, float(np.abs(w).max())):
-            return False
-    return True
+    """``C^M`` positive definite and ``A``, ``L``, ``J`` positive semi-definite (:mod:`.definite`)."""
+    from grainmech.runtime.mechanics.definite import positive_definite, positive_semidefinite
+
+    return positive_definite(C_M) and all(positive_semidefinite(T) for T in (A, L, J))
 
 
 def model_d(C_M, A, L, n) -> np.ndarray:
@@ -167,6 +156,19 @@ def model_d(C_M, A, L, n) -> np.ndarray:
     lam = np.einsum("mkb,mkl,mlb->mb", a, Lam, a)
     ell = np.einsum("mkb,mkl,mlb->mb", a, Ln, a)
     return lam - c * ell
+
+
+def training_points(wavevectors, omega, model: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(k [m, 2], omega [m, 2])`` of a fit's training set, or a ValueError naming what is wrong with it."""
+    k = np.asarray(wavevectors, dtype=float)
+    w = np.asarray(omega, dtype=float)
+    if k.ndim != 2 or k.shape[1] != 2 or w.shape != (k.shape[0], 2):
+        raise ValueError(f"training wavevectors [m, 2] and omega [m, 2] expected, got {list(k.shape)}, {list(w.shape)}")
+    if k.shape[0] == 0:
+        raise ValueError(f"the {model} fit needs at least one training wave vector")
+    if not (np.all(np.isfinite(w)) and np.all(w > 0)):
+        raise ValueError("training frequencies must be finite and positive (wave vectors with |k| > 0)")
+    return k, w
 
 
 def d_directions() -> np.ndarray:
@@ -184,14 +186,7 @@ def fit_inertia_gradient(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarray, w
     """
     from scipy.optimize import least_squares
 
-    k = np.asarray(wavevectors, dtype=float)
-    w = np.asarray(omega, dtype=float)
-    if k.ndim != 2 or k.shape[1] != 2 or w.shape != (k.shape[0], 2):
-        raise ValueError(f"training wavevectors [m, 2] and omega [m, 2] expected, got {list(k.shape)}, {list(w.shape)}")
-    if k.shape[0] == 0:
-        raise ValueError("the inertia-gradient fit needs at least one training wave vector")
-    if not (np.all(np.isfinite(w)) and np.all(w > 0)):
-        raise ValueError("training frequencies must be finite and positive (wave vectors with |k| > 0)")
+    k, w = training_points(wavevectors, omega, "inertia-gradient")
     nd = d_directions()
     d_exact = np.asarray(d_exact, dtype=float)
     d_scale = float(np.max(np.abs(d_exact)))

@@ -55,7 +55,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grainmech.generated import dispersion_2d as gen
-from grainmech.runtime.mechanics.inertia_gradient import PSD_TOL, d_directions, soft_l1
+from grainmech.runtime.mechanics.definite import positive_definite
+from grainmech.runtime.mechanics.inertia_gradient import d_directions, soft_l1, training_points
 
 #: weight of the relative d residual against one relative frequency residual (as the inertia-gradient fit)
 D_WEIGHT = 10.0
@@ -105,13 +106,7 @@ class RelaxedMicromorphic:
         kmag = np.hypot(k[:, 0], k[:, 1])
         if not follow or not np.any(kmag > 0):
             return acoustic_by_share(w, Y)
-        start = int(np.flatnonzero(kmag > 0)[0])
-        share = np.sum(Y[start, :2, :] ** 2, axis=0)
-        picked = np.sort(np.argsort(-share, kind="stable")[:2])
-        tracked = branches.follow(Y, np.ones(6), start)
-        pair = tracked.take(w)[:, picked]
-        pair[kmag == 0] = 0.0
-        return pair
+        return branches.model_pair(w, Y, kmag)
 
     def cutoffs(self) -> np.ndarray:
         """The four optical cut-offs at ``k = 0``, rad/s ascending."""
@@ -140,11 +135,7 @@ class RelaxedMicromorphic:
 
 def constants_stable(C_e, C_micro, mu_c, mu_e_Lc2, J) -> bool:
     """``C_e``, ``C_micro``, ``J`` positive definite, ``mu_c > 0`` and ``mu_e L_c^2 >= 0``."""
-    for T in (C_e, C_micro, J):
-        w = np.linalg.eigvalsh(0.5 * (np.asarray(T) + np.asarray(T).T))
-        if not w.min() > PSD_TOL * max(1.0, float(np.abs(w).max())):
-            return False
-    return bool(mu_c > 0 and mu_e_Lc2 >= 0)
+    return all(positive_definite(T) for T in (C_e, C_micro, J)) and bool(mu_c > 0 and mu_e_Lc2 >= 0)
 
 
 def macro_stiffness(C_e: np.ndarray, C_micro: np.ndarray) -> np.ndarray:
@@ -187,10 +178,7 @@ def follow_lines(w: np.ndarray, Y: np.ndarray, k: np.ndarray) -> np.ndarray:
     for a in np.unique(ang):
         idx = np.flatnonzero(ang == a)
         idx = idx[np.argsort(kmag[idx], kind="stable")]
-        share = np.sum(Y[idx[0], :2, :] ** 2, axis=0)
-        picked = np.sort(np.argsort(-share, kind="stable")[:2])
-        tracked = branches.follow(Y[idx], np.ones(6), 0)
-        out[idx] = tracked.take(w[idx])[:, picked]
+        out[idx] = branches.model_pair(w[idx], Y[idx], kmag[idx])
     return out
 
 
@@ -283,14 +271,7 @@ def fit_relaxed_micromorphic(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarra
         raise ValueError("C_M must be positive definite: the relaxed model's C_e and C_micro are built from it")
     if not (np.isfinite(rho_bar) and rho_bar > 0):
         raise ValueError(f"rho_bar must be positive, got {rho_bar!r}")
-    k = np.asarray(wavevectors, dtype=float)
-    w = np.asarray(omega, dtype=float)
-    if k.ndim != 2 or k.shape[1] != 2 or w.shape != (k.shape[0], 2):
-        raise ValueError(f"training wavevectors [m, 2] and omega [m, 2] expected, got {list(k.shape)}, {list(w.shape)}")
-    if k.shape[0] == 0:
-        raise ValueError("the relaxed micromorphic fit needs at least one training wave vector")
-    if not (np.all(np.isfinite(w)) and np.all(w > 0)):
-        raise ValueError("training frequencies must be finite and positive (wave vectors with |k| > 0)")
+    k, w = training_points(wavevectors, omega, "relaxed micromorphic")
     cut = np.atleast_1d(np.asarray(cutoffs, dtype=float))
     if cut.size > 4 or not np.all(np.isfinite(cut) & (cut > 0)):
         raise ValueError(f"at most four positive finite k = 0 cut-offs expected, got {cut.tolist()}")

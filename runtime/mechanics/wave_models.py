@@ -344,16 +344,10 @@ def fit_model(bs, C_M, lw, *, zones_of, k_max, n_k, method, k_n, k_s, diameter, 
 
 def constants_stable(model: str, constants: dict) -> bool:
     """Energy positive (C^M positive definite; A, C^m positive semi-definite where the model has them)."""
-    from grainmech.runtime.mechanics.inertia_gradient import PSD_TOL
+    from grainmech.runtime.mechanics.definite import positive_definite, positive_semidefinite
 
-    def psd(T):
-        w = np.linalg.eigvalsh(0.5 * (np.asarray(T) + np.asarray(T).T))
-        return bool(w.min() >= -PSD_TOL * max(1.0, float(np.abs(w).max())))
-
-    ok = bool(np.linalg.eigvalsh(constants["C_M"]).min() > 0)
-    for name in {"gradient": ("A",), "micromorphic": ("C_m", "A")}.get(model, ()):
-        ok = ok and psd(constants[name])
-    return ok
+    return positive_definite(constants["C_M"]) and all(
+        positive_semidefinite(constants[name]) for name in {"gradient": ("A",), "micromorphic": ("C_m", "A")}.get(model, ()))
 
 
 def model_acoustic(model: str, constants, fitted, kv, kmag, rho_bar):
@@ -369,14 +363,7 @@ def model_acoustic(model: str, constants, fitted, kv, kmag, rho_bar):
     from grainmech.runtime.mechanics.cosserat import cosserat_omega
 
     w, V = cosserat_omega(fitted, kv)
-    start = int(np.flatnonzero(kmag > 0)[0])
-    # the acoustic pair: the two branches with the largest translation share at the first k > 0, followed
-    translation = np.sum(np.abs(V[start, :2, :]) ** 2, axis=0)
-    picked = np.sort(np.argsort(-translation, kind="stable")[:2])
-    tracked = branches.follow(V, np.ones(V.shape[1]), start)
-    pair = tracked.take(w)[:, picked]
-    pair[kmag == 0] = w[kmag == 0][:, :2]
-    return w, pair
+    return w, branches.model_pair(w, V, kmag)
 
 
 def model_entry(model, constants, fitted, refused, kv, kmag, acoustic, rho_bar, tolerances, d_mean, angle):
