@@ -337,11 +337,17 @@ def test_to_dict_has_every_field_under_its_name():
     d = r.to_dict()
     assert set(d) == {"tensor", "constants", "rank_deficient", "inadmissible", "residual", "rel_residual", "cond",
                       "cond_unscaled", "cond_determined", "singular_values", "singular_values_unscaled",
-                      "undetermined", "density", "subspace", "asymmetry", "n_entries", "min_norm", "stderr", "notes"}
+                      "undetermined", "density", "subspace", "asymmetry", "n_entries", "min_norm", "stderr", "notes",
+                      "null_reasons"}
     assert d["tensor"] == "C_M" and d["density"] == "isotropic" and d["subspace"] == "full" and d["n_entries"] == 6
     assert d["constants"]["K_ns^M"] is None and d["stderr"]["K_ns^M"] is None and d["undetermined"] == ["K_ns^M"]
     assert d["constants"]["K_n^M"] == pytest.approx(kn, rel=1e-6) and d["rank_deficient"] is True
     assert d["cond"] is None and d["cond_unscaled"] is None and d["inadmissible"] == []
+    # every null says why (strict_json's convention): the undetermined constant and its stderr, the two
+    # condition numbers of the rank-deficient design, and nothing else
+    assert set(d["null_reasons"]) == {"constants.K_ns^M", "stderr.K_ns^M", "cond", "cond_unscaled"}
+    assert d["null_reasons"]["constants.K_ns^M"].startswith("undetermined")
+    assert "rank deficient" in d["null_reasons"]["cond"]
     assert d["notes"][0].startswith("C_M is not symmetric") and d["notes"][0].endswith("symmetric part was fitted")
     assert r.asymmetry == pytest.approx(np.linalg.norm(M - M.T) / np.linalg.norm(M), rel=1e-12)
     for key in ("residual", "rel_residual", "cond_determined", "asymmetry"):

@@ -51,6 +51,13 @@ PSD_RTOL = 1e-8
 DENSITIES = ("isotropic", "measured")
 
 
+#: the reasons of the nulls of :meth:`Inversion.to_dict`
+UNDETERMINED_REASON = "undetermined: the data do not determine this constant (it is named in 'undetermined')"
+RANK_DEFICIENT_REASON = "the design matrix is rank deficient, so its condition number is infinite ('rank_deficient')"
+NO_SPARE_REASON = "no spare equations (n_entries equals the rank), so the residual gives no standard error"
+NOT_FINITE_REASON = "not a finite number"
+
+
 @dataclass(frozen=True)
 class Inversion:
     """Least-squares grain-pair constants of one tensor, with diagnostics (Section 4.3).
@@ -104,22 +111,46 @@ class Inversion:
 
     def to_dict(self) -> dict:
         """JSON-ready dict with one policy for non-finite numbers: ``None`` (JSON null) for an undetermined
-        constant (named in ``undetermined``) and for the condition number of a rank-deficient design
-        (``rank_deficient`` true); no NaN or inf is ever in it."""
-        def num(v):
-            v = float(v)
-            return v if np.isfinite(v) else None
+        constant (named in ``undetermined``) and its standard error, for a standard error without spare
+        equations, and for the condition numbers of a rank-deficient design (``rank_deficient`` true); each
+        null's reason is stated under ``"null_reasons"`` (``{"constants.K_ns^M": "..."}``, the convention of
+        :mod:`grainmech.strict_json`), present only when there is a null.  No NaN or inf is ever in it."""
+        reasons: dict[str, str] = {}
+        undetermined = set(self.undetermined)
 
-        return {"tensor": self.tensor, "constants": {k: num(v) for k, v in self.constants.items()},
-                "rank_deficient": bool(not np.isfinite(self.cond)), "inadmissible": list(self.inadmissible),
-                "residual": num(self.residual), "rel_residual": num(self.rel_residual), "cond": num(self.cond),
-                "cond_unscaled": num(self.cond_unscaled), "cond_determined": num(self.cond_determined),
-                "singular_values": [num(s) for s in self.singular_values],
-                "singular_values_unscaled": [float(s) for s in self.singular_values_unscaled],
-                "undetermined": list(self.undetermined), "density": self.density, "subspace": self.subspace,
-                "asymmetry": self.asymmetry, "n_entries": self.n_entries,
-                "min_norm": {k: float(v) for k, v in self.min_norm.items()},
-                "stderr": {k: num(v) for k, v in self.stderr.items()}, "notes": list(self.notes)}
+        def num(v, path: str, reason: str):
+            v = float(v)
+            if np.isfinite(v):
+                return v
+            reasons[path] = reason
+            return None
+
+        def constant_reason(name: str) -> str:
+            return (UNDETERMINED_REASON if name in undetermined else
+                    "not a finite number (the fit returned no value for it)")
+
+        def stderr_reason(name: str) -> str:
+            return UNDETERMINED_REASON if name in undetermined else NO_SPARE_REASON
+
+        doc = {"tensor": self.tensor,
+               "constants": {k: num(v, f"constants.{k}", constant_reason(k)) for k, v in self.constants.items()},
+               "rank_deficient": bool(not np.isfinite(self.cond)), "inadmissible": list(self.inadmissible),
+               "residual": num(self.residual, "residual", NOT_FINITE_REASON),
+               "rel_residual": num(self.rel_residual, "rel_residual", NOT_FINITE_REASON),
+               "cond": num(self.cond, "cond", RANK_DEFICIENT_REASON),
+               "cond_unscaled": num(self.cond_unscaled, "cond_unscaled", RANK_DEFICIENT_REASON),
+               "cond_determined": num(self.cond_determined, "cond_determined", NOT_FINITE_REASON),
+               "singular_values": [num(s, f"singular_values.{i}", NOT_FINITE_REASON)
+                                   for i, s in enumerate(self.singular_values)],
+               "singular_values_unscaled": [float(s) for s in self.singular_values_unscaled],
+               "undetermined": list(self.undetermined), "density": self.density, "subspace": self.subspace,
+               "asymmetry": self.asymmetry, "n_entries": self.n_entries,
+               "min_norm": {k: float(v) for k, v in self.min_norm.items()},
+               "stderr": {k: num(v, f"stderr.{k}", stderr_reason(k)) for k, v in self.stderr.items()},
+               "notes": list(self.notes)}
+        if reasons:
+            doc["null_reasons"] = reasons
+        return doc
 
 
 def check_input(M: np.ndarray, kind: str, fit_anyway: bool) -> tuple[float, list[str]]:
