@@ -123,10 +123,10 @@ def test_log_enhanced_fit_of_noisy_data_is_the_least_squares_optimum():
 @pytest.mark.parametrize("gamma, sigma, match", [
     ([1.0, 2.0], [1.0, 1.0, 1.0], r"^gamma must be a 1-D array of 3 values, got shape \(2,\)$"),
     ([1.0, 2.0, 3.0], [1.0, 1.0], r"^sigma must be a 1-D array of 3 values, got shape \(2,\)$"),
-    ([1.0, -2.0, 3.0], [1.0, 1.0, 1.0], r"^gamma must be > 0, got (np\.float64\()?-2.0\)? at index 1$"),
-    ([1.0, 2.0, 3.0], [1.0, 0.0, 1.0], r"^sigma must be > 0, got (np\.float64\()?0.0\)? at index 1$"),
-    ([1.0, 2.0, 3.0], [1.0, np.inf, 1.0], r"^sigma has a non-finite value (np\.float64\()?inf\)? at index 1$"),
-    ([1.0, np.nan, 3.0], [1.0, 1.0, 1.0], r"^gamma has a non-finite value (np\.float64\()?nan\)? at index 1$"),
+    ([1.0, -2.0, 3.0], [1.0, 1.0, 1.0], r"^gamma must be > 0, got -2.0 at index 1$"),
+    ([1.0, 2.0, 3.0], [1.0, 0.0, 1.0], r"^sigma must be > 0, got 0.0 at index 1$"),
+    ([1.0, 2.0, 3.0], [1.0, np.inf, 1.0], r"^sigma has a non-finite value inf at index 1$"),
+    ([1.0, np.nan, 3.0], [1.0, 1.0, 1.0], r"^gamma has a non-finite value nan at index 1$"),
 ])
 def test_damping_refusals_name_the_input(gamma, sigma, match):
     with pytest.raises(ValueError, match=match):

@@ -182,14 +182,14 @@ def _vector(name: str, x, m: int | None = None) -> np.ndarray:
                          + f", got shape {a.shape}")
     bad = np.flatnonzero(~np.isfinite(a))
     if bad.size:
-        raise ValueError(f"{name} has a non-finite value {a[bad[0]]!r} at index {bad[0]}")
+        raise ValueError(f"{name} has a non-finite value {float(a[bad[0]])!r} at index {bad[0]}")
     return a
 
 
 def _positive(name: str, a: np.ndarray) -> None:
     bad = np.flatnonzero(a <= 0)
     if bad.size:
-        raise ValueError(f"{name} must be > 0, got {a[bad[0]]!r} at index {bad[0]}")
+        raise ValueError(f"{name} must be > 0, got {float(a[bad[0]])!r} at index {bad[0]}")
 
 
 def _abscissa(name: str, x, what: str) -> np.ndarray:
