@@ -117,14 +117,69 @@ def test_size_verdict_words_and_branches_on_hand_built_fits():
     assert (preferred, verdict) == ("constant", "converges")
     assert reason == ("constant: chi2 = 2.5 (3 dof, p = 0.25); log: b = 0.125 [-0.25, 0.5]; "
                       "power: b = 0.25 [-1, 2], p = 0.5 [open, 1.25]; BIC constant 4, log 5, power 6")
-    # a slope excluding 0 with the constant law preferred: undecided; p_value None (no dof) is not a rejection
+    # a slope excluding 0 with the constant law preferred: undecided
     log2 = _fit("log", ("a", "b"), (1.0, 0.125), (0.5, 0.0625), (1.5, None), bic=5.0)
-    const2 = _fit("constant", ("a",), (1.0,), (0.5,), (1.5,), chi2=2.5, dof=0, p_value=None, bic=4.0)
+    const2 = _fit("constant", ("a",), (1.0,), (0.5,), (1.5,), chi2=2.5, dof=1, p_value=0.5, bic=4.0)
     preferred, verdict, reason = laws.size_verdict([const2, log2, power])
     assert (preferred, verdict) == ("constant", "undecided")
-    assert reason.startswith("constant: chi2 = 2.5 (0 dof, p = open); log: b = 0.125 [0.0625, open]; ")
+    assert reason.startswith("constant: chi2 = 2.5 (1 dof, p = 0.5); log: b = 0.125 [0.0625, open]; ")
+    # p_value None (no dof) is not a rejection of the constant law, but a law without a spare dof is never
+    # preferred: here the log law (BIC 5) is, although the constant law's BIC is lower
+    const0 = _fit("constant", ("a",), (1.0,), (0.5,), (1.5,), chi2=0.0, dof=0, p_value=None, bic=4.0)
+    preferred, verdict, reason = laws.size_verdict([const0, log2, power])
+    assert (preferred, verdict) == ("log", "log")
+    assert reason.endswith("constant: no degree of freedom to spare, so not compared; "
+                           "log: grows without bound as b ln L (b = 0.125)")
     # the constant law rejected at p = ALPHA exactly is not rejected (p < ALPHA rejects); below it is
     at = _fit("constant", ("a",), (1.0,), (0.5,), (1.5,), p_value=laws.ALPHA, bic=7.0)
     assert laws.size_verdict([at, log, power])[:2] == ("log", "converges")
     below = _fit("constant", ("a",), (1.0,), (0.5,), (1.5,), p_value=0.5 * laws.ALPHA, bic=7.0)
-    assert laws.size_verdict([below, log, power])[:2] == ("log", "log")
+    assert laws.size_verdict([below, log, power])[:2] == ("log", "undecided")      # log's b interval holds 0
+    assert laws.size_verdict([below, log2, power])[:2] == ("log", "log")
+
+
+def test_a_saturated_law_is_never_preferred_and_none_left_is_undecided():
+    # three sizes: the power law (three parameters) passes through every mean, so its BIC (3) would win;
+    # the constant and log laws are both rejected: nothing can be preferred, more sizes are needed
+    const = _fit("constant", ("a",), (1.0,), (0.9,), (1.1,), chi2=60.0, dof=2, p_value=1e-13, bic=61.0)
+    log = _fit("log", ("a", "b"), (1.0, 0.5), (0.5, 0.25), (1.5, 0.75), chi2=16.0, dof=1, p_value=6e-5, bic=18.0)
+    power = _fit("power", ("a", "b", "p"), (1.0, 0.5, -1.0), (0.5, 0.25, None), (1.5, 0.75, None), chi2=0.0,
+                 dof=0, p_value=None, bic=3.0)
+    preferred, verdict, reason = laws.size_verdict([const, log, power])
+    assert (preferred, verdict) == ("none", "undecided")
+    assert reason.endswith("BIC constant 61, log 18, power 3; power: no degree of freedom to spare, so not "
+                           "compared; every law with a degree of freedom to spare is rejected (p < 0.05): more "
+                           "sizes are needed")
+    # a rejected law is not preferred either: with the log law rejected, the power law with a spare dof is
+    power1 = _fit("power", ("a", "b", "p"), (2.0, 0.5, -1.0), (1.5, 0.25, -1.5), (2.5, 0.75, -0.5), chi2=0.5,
+                  dof=1, p_value=0.48, bic=4.0)
+    preferred, verdict, reason = laws.size_verdict([const, log, power1])
+    assert (preferred, verdict) == ("power", "power")
+    assert reason.endswith("power: tends to a = 2 [1.5, 2.5] as L^p (p = -1, its interval below 0)")
+
+
+@pytest.mark.parametrize("p_lo, p_hi, words", [
+    (0.25, 0.75, "power: grows without bound as L^p (p = 0.5, its interval above 0)"),
+    (None, 0.75, "power: p = 0.5, whose interval does not fix the sign: a limit is not decided"),
+    (-0.25, None, "power: p = 0.5, whose interval does not fix the sign: a limit is not decided"),
+])
+def test_the_power_laws_direction_follows_the_interval_of_p(p_lo, p_hi, words):
+    const = _fit("constant", ("a",), (1.0,), (0.9,), (1.1,), chi2=60.0, dof=3, p_value=1e-12, bic=61.0)
+    log = _fit("log", ("a", "b"), (1.0, -0.5), (0.5, -0.75), (1.5, -0.25), bic=9.0)
+    power = _fit("power", ("a", "b", "p"), (1.0, 0.5, 0.5), (0.5, 0.25, p_lo), (1.5, 0.75, p_hi), bic=4.0)
+    assert laws.size_verdict([const, log, power])[2].endswith(words)
+    # and the log law, preferred, falls without bound for b < 0
+    worse = _fit("power", ("a", "b", "p"), (1.0, 0.5, 0.5), (0.5, 0.25, p_lo), (1.5, 0.75, p_hi), bic=10.0)
+    assert laws.size_verdict([const, log, worse])[2].endswith("log: falls without bound as b ln L (b = -0.5)")
+
+
+def test_a_preferred_law_whose_slope_holds_zero_is_undecided():
+    # the constant law rejected, the log law preferred, but its b interval [-0.25, 0.5] holds 0
+    const = _fit("constant", ("a",), (1.0,), (0.9,), (1.1,), chi2=11.0, dof=2, p_value=0.004, bic=12.0)
+    log = _fit("log", ("a", "b"), (1.0, 0.125), (0.5, -0.25), (1.5, 0.5), chi2=3.7, dof=1, p_value=0.056, bic=5.9)
+    power = _fit("power", ("a", "b", "p"), (1.0, 0.5, -1.0), (0.5, 0.25, None), (1.5, 0.75, None), chi2=0.0,
+                 dof=0, p_value=None, bic=3.0)
+    preferred, verdict, reason = laws.size_verdict([const, log, power])
+    assert (preferred, verdict) == ("log", "undecided")
+    assert reason.endswith("log: the interval of b holds 0, so the constant law's rejection is not resolved "
+                           "into a trend")

@@ -3,12 +3,15 @@
 
     grainmech run docs/bench/disorder_scaling_reduced.toml --store STORE      # writes ensemble.json
     python tools/disorder_scaling.py ENSEMBLE.json [--out docs/bench/disorder_scaling.json]
+    python tools/disorder_scaling.py --refit docs/bench/disorder_scaling.json --out docs/bench/disorder_scaling.json
 
 Reads the ensemble document (strict JSON), fits the laws of every long-wave ``c``, ``d`` over the sizes and
 of the damping ``Gamma(k)`` at each size (``grainmech.runtime.ensembles.run.laws_table``, the same function
 the ensemble report calls) and writes them with the members' counts, whether every member is done, the
 seeds done per point and the summed member seconds (through
-``grainmech.atomic``); prints the verdicts.
+``grainmech.atomic``); prints the verdicts.  ``--refit RECORD`` fits the laws again from a record's own
+points (the per-size statistics are the laws' whole input), keeping the rest of the record: after a change of
+the laws, without rerunning the members.
 """
 
 from __future__ import annotations
@@ -50,11 +53,20 @@ def main(argv=None) -> int:
     from grainmech.reading import read_text
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("ensemble_json")
+    ap.add_argument("ensemble_json", nargs="?")
+    ap.add_argument("--refit", metavar="RECORD", default=None)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    doc = strict_json.loads(read_text(args.ensemble_json, "ensemble.json", 1 << 30), args.ensemble_json)
-    rec = record(doc)
+    if (args.ensemble_json is None) == (args.refit is None):
+        ap.error("give either an ensemble.json or --refit RECORD")
+    if args.refit:
+        from grainmech.runtime.ensembles.run import laws_table
+
+        rec = strict_json.loads(read_text(args.refit, "record", 1 << 30), args.refit)
+        rec["laws"] = laws_table(rec["points"], 2)
+    else:
+        doc = strict_json.loads(read_text(args.ensemble_json, "ensemble.json", 1 << 30), args.ensemble_json)
+        rec = record(doc)
     for grp in rec["laws"]:
         for q, r in grp["d"].items():
             print(grp["values"], q, r.get("verdict", r.get("skipped")), r.get("reason", ""))

@@ -39,7 +39,14 @@ law is rejected below ``1 - CONFIDENCE``), ``AICc = chi2 + 2k + 2k(k+1)/(m-k-1)`
 sizes cannot determine it).  Verdict: ``"converges"`` only when the constant law is not rejected and
 the slope ``b`` of every slope-bearing law is consistent with 0 within its interval; otherwise the
 law of least BIC is named (``"log"``, ``"power"``; ``"undecided"`` when that is the constant law while
-a slope excludes 0), with the numbers in ``reason``.
+a slope excludes 0), with the numbers in ``reason``, which also says where the named law goes: a log law
+grows or falls without bound, a power law tends to its ``a`` when the interval of ``p`` lies below 0 and
+grows when it lies above.  Decision: only a law with a degree of freedom to spare that is not rejected
+can be preferred.  A law with as many parameters as sizes (the power law on three sizes) passes
+through every mean; its chi2 is zero up to round-off and its BIC always wins, which would name
+"power" for any data. When every law that can be compared is rejected the verdict is "undecided"
+(more sizes are needed), and ``preferred`` is ``"none"``; so it is when the preferred law's slope ``b``
+has an interval that holds 0 (the constant law is rejected, but no trend is resolved).
 
 **Gamma(k)** (:func:`fit_damping_laws`) on log axes, ``y = ln Gamma`` with ``sigma_y = sigma / Gamma``:
 
@@ -119,8 +126,9 @@ class SizeLaws:
     """The laws of a quantity over cell sizes (:func:`fit_size_laws`).
 
     L, mean, sem [m] and n [m]: the sizes, per-size means, standard errors and seeds; fits: the laws;
-    preferred: the law of least BIC; verdict: "converges", "log", "power" or "undecided"; reason: why, with
-    the numbers.
+    preferred: the law of least BIC among those with a degree of freedom to spare and not rejected ("none"
+    when there is no such law); verdict: "converges", "log", "power" or "undecided"; reason: why, with the
+    numbers.
     """
 
     L: tuple[float, ...]
@@ -380,13 +388,44 @@ def _fmt(x) -> str:
     return "open" if x is None else f"{x:.4g}"
 
 
+def _candidates(fits) -> list:
+    """The laws that can be preferred: at least one degree of freedom to spare (a law with as many
+    parameters as sizes passes through every mean, so its chi2 and BIC say nothing of the data) and not
+    rejected (chi2 p-value at or above ``ALPHA``)."""
+    return [f for f in fits if f.dof >= 1 and f.p_value is not None and f.p_value >= ALPHA]
+
+
+def _trend(f) -> str:
+    """Words for the preferred slope-bearing law ``f``: which way it goes and whether it has a limit."""
+    b = f.value("b")
+    if f.name == "log":
+        return f"grows without bound as b ln L (b = {b:.4g})" if b > 0 else f"falls without bound as b ln L (b = {b:.4g})"
+    i = f.params.index("p")
+    p, hi, lo = f.values[i], f.ci_high[i], f.ci_low[i]
+    if hi is not None and hi < 0:
+        j = f.params.index("a")
+        return (f"tends to a = {f.values[j]:.4g} [{_fmt(f.ci_low[j])}, {_fmt(f.ci_high[j])}] as L^p "
+                f"(p = {p:.3g}, its interval below 0)")
+    if lo is not None and lo > 0:
+        return f"grows without bound as L^p (p = {p:.3g}, its interval above 0)"
+    return f"p = {p:.3g}, whose interval does not fix the sign: a limit is not decided"
+
+
 def size_verdict(fits) -> tuple[str, str, str]:
-    """(preferred, verdict, reason) of the laws ``fits`` (module docstring)."""
+    """(preferred, verdict, reason) of the laws ``fits`` (module docstring).
+
+    preferred: the law of least BIC among :func:`_candidates` (those with a degree of freedom to spare and
+    not rejected), or ``"none"`` when every such law is rejected; verdict: ``"converges"`` when the constant
+    law is not rejected and every slope's interval holds 0, else the preferred law's name (``"undecided"``
+    when that is the constant law, when there is none, or when its slope's interval holds 0), with the
+    direction and limit in ``reason``.
+    """
     by = {f.name: f for f in fits}
     const = by["constant"]
     rejected = const.p_value is not None and const.p_value < ALPHA
     slopes = {name: by[name].contains("b", 0.0) for name in ("log", "power") if name in by}
-    preferred = min(fits, key=lambda f: f.bic).name
+    candidates = _candidates(fits)
+    preferred = min(candidates, key=lambda f: f.bic).name if candidates else "none"
     parts = [f"constant: chi2 = {const.chi2:.3g} ({const.dof} dof, p = {_fmt(const.p_value)})"]
     for name in slopes:
         f = by[name]
@@ -394,12 +433,24 @@ def size_verdict(fits) -> tuple[str, str, str]:
         extra = (f", p = {f.value('p'):.3g} [{_fmt(f.ci_low[2])}, {_fmt(f.ci_high[2])}]" if name == "power" else "")
         parts.append(f"{name}: b = {f.values[i]:.4g} [{_fmt(f.ci_low[i])}, {_fmt(f.ci_high[i])}]{extra}")
     parts.append("BIC " + ", ".join(f"{f.name} {f.bic:.3g}" for f in fits))
+    saturated = [f.name for f in fits if f.dof < 1]
+    if saturated:
+        parts.append(f"{', '.join(saturated)}: no degree of freedom to spare, so not compared")
     if not rejected and all(slopes.values()):
         verdict = "converges"
+    elif preferred == "none":
+        verdict = "undecided"
+        parts.append(f"every law with a degree of freedom to spare is rejected (p < {ALPHA:.2g}): "
+                     "more sizes are needed")
     elif preferred == "constant":
         verdict = "undecided"
+    elif by[preferred].contains("b", 0.0):
+        verdict = "undecided"
+        parts.append(f"{preferred}: the interval of b holds 0, so the constant law's rejection is not "
+                     "resolved into a trend")
     else:
         verdict = preferred
+        parts.append(f"{preferred}: {_trend(by[preferred])}")
     return preferred, verdict, "; ".join(parts)
 
 
