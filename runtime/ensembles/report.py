@@ -9,6 +9,10 @@
   mean +- half-width, then the N at which each half-width falls below 1 %.
 * ``convergence.png`` (only when ``assembly.n_grains`` is swept and matplotlib is installed): mean
   and 95 % band against N on a log axis for the leading components.
+* ``ensemble.md``'s laws section opens, per group, with the study's verdict
+  (:mod:`grainmech.runtime.ensembles.verdict`): whether the gradient constant converges, the speeds,
+  which continua stay meaningful and, when ``d`` does not converge, the spectral peaks and widths of the
+  largest cell.
 * ``laws.png`` (when the document has laws, :func:`grainmech.runtime.ensembles.run.laws_table`):
   the long-wave ``d`` against the cell size ``L`` with its 95 % band and the fitted laws, and the
   damping ``Gamma(k)`` on log axes with its fitted laws.
@@ -24,6 +28,7 @@ from pathlib import Path
 
 from grainmech import strict_json
 from grainmech.atomic import atomic_write, atomic_write_text
+from grainmech.runtime.ensembles.verdict import verdict_markdown
 
 #: the quantities drawn in convergence.png (those present)
 FIGURE_QUANTITIES = ("hill:C_M_11", "hill:C_M_12", "hill:C_M_33", "hill:C_m_33", "hill:A_111111",
@@ -102,6 +107,8 @@ def laws_markdown(table: list[dict]) -> list[str]:
         out += [f"## Laws over the cell size ({rest})", "",
                 f"L = N^(1/D) at N = {', '.join(map(str, grp['sizes']))}; parameters with 95 % intervals "
                 "(`grainmech.runtime.ensembles.laws`).", ""]
+        if grp.get("verdict"):
+            out += verdict_markdown(grp["verdict"])
         if grp["d"]:
             out += ["| quantity | verdict | constant a (chi2, p) | a + b ln L: b | a + b L^p: b, p | BIC const / log "
                     "/ power | leave-one-out const / log / power |", "|---|---|---|---|---|---|---|"]

@@ -246,14 +246,20 @@ def damping_laws(pt: dict, dim: int) -> list[dict]:
 
 def laws_table(points: list[dict], dim: int) -> list[dict]:
     """Per setting of the swept keys other than N: the laws of the long-wave constants over the sizes
-    (:func:`size_laws`, with 3 sizes or more) and of the damping ``Gamma(k)`` at each size
-    (:func:`damping_laws`); empty when no member computed long waves or spectral functions."""
+    (:func:`size_laws`, with 3 sizes or more), of the damping ``Gamma(k)`` at each size
+    (:func:`damping_laws`) and, with the size laws, the study's verdict
+    (:func:`grainmech.runtime.ensembles.verdict.study_verdict`); empty when no member computed long waves
+    or spectral functions."""
+    from grainmech.runtime.ensembles.verdict import study_verdict
+
     out = []
     for rest, pts in _size_groups(points):
         d = size_laws(pts, dim) if len(pts) >= 3 else {}
         g = [row for p in pts for row in damping_laws(p, dim)]
         if d or g:
-            out.append({"values": rest, "sizes": [p["values"][N_KEY] for p in pts],
-                        "L": [p["values"][N_KEY] ** (1.0 / dim) for p in pts], "L_rule": "N^(1/D)",
-                        "d": d, "damping": g})
+            grp = {"values": rest, "sizes": [p["values"][N_KEY] for p in pts],
+                   "L": [p["values"][N_KEY] ** (1.0 / dim) for p in pts], "L_rule": "N^(1/D)", "d": d, "damping": g}
+            if d:
+                grp["verdict"] = study_verdict(grp, pts, dim)
+            out.append(grp)
     return out
