@@ -78,6 +78,13 @@ P_MIN, P_MAX = 0.02, 4.0
 N_GRID = 797
 #: the level below which a law's chi2 p-value rejects it
 ALPHA = 1.0 - CONFIDENCE
+#: the power law's exponent column ``b L^p ln L`` of its linearisation is dropped (p undetermined) when
+#: ``|b|`` is at or below this fraction of its standard error at fixed ``p``: constant data give a ``b`` of
+#: round-off size (about ``eps |y| / sem``, 1e-14 of it), whose column a rank test at machine precision keeps
+#: or drops by the last bits of the CPU's arithmetic, while any slope the data can tell from 0 is many
+#: orders above the fraction; the test is on ``b`` against its own resolution, not on the column's scale,
+#: which follows ``L^p``
+SLOPE_RTOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -297,8 +304,9 @@ def _power_fit(L, y, var, n):
             p, chi2 = float(r.x), float(r.fun)
     (a, b), _, _ = wls(_power_design(L, p), y, n)
     J = np.stack([np.ones_like(L), L ** p, b * L ** p * np.log(L)], axis=1)
-    if np.linalg.matrix_rank(J) < 3:
-        J = J[:, :2]                        # b = 0 exactly: p undetermined, (a, b) at the best p
+    G2 = np.linalg.pinv(J[:, :2] * np.sqrt(n)[:, None]) * np.sqrt(n)[None, :]
+    if not abs(b) > SLOPE_RTOL * math.sqrt(np.sum(G2[1] ** 2 * var)):
+        J = J[:, :2]                        # b = 0 to round-off: p undetermined, (a, b) at the best p
     G = np.linalg.pinv(J * np.sqrt(n)[:, None]) * np.sqrt(n)[None, :]     # the linearised beta = G y
     ab = [_t(satterthwaite(G[j], var, n)) * math.sqrt(np.sum(G[j] ** 2 * var)) for j in range(2)]
     inside = prof <= chi2 + float(chi2_dist.ppf(CONFIDENCE, 1))
