@@ -114,3 +114,81 @@ def test_laws_table_carries_the_verdict_of_log_growing_data():
     assert v["speed_quantities"] == {"long_wave:c_0deg_2": "converges"} and v["continua"]["cauchy"] == "meaningful"
     assert laws.fit_size_laws([16.0, 32.0, 64.0, 128.0], [s["statistics"]["long_wave:d_0deg_2"]["mean"] for s in pts],
                               [s["statistics"]["long_wave:d_0deg_2"]["sem"] for s in pts], [8] * 4).verdict == "log"
+
+
+def test_an_exponent_interval_starting_at_zero_fixes_no_sign():
+    # ci_low = 0 exactly is not above 0 (a power law that may be flat): undecided, not growing
+    v = study_verdict(_group({"long_wave:d_0deg_1": _law("power", 0.0, 1.0)}), [], 2)
+    assert v["gradient_constant"] == "undecided"
+
+
+def test_spectral_rows_skip_incomplete_and_zero_wave_numbers_in_any_order():
+    st = {
+        # k = 0: skipped (no phase speed); then a complete entry, which must still be read
+        "spectral:k_longitudinal_k0": {"mean": 0.0, "sem": 0.0},
+        "spectral:omega_longitudinal_k0": {"mean": 1.0, "sem": 0.0},
+        "spectral:gamma_longitudinal_k0": {"mean": 1.0, "sem": 0.0},
+        "spectral:k_longitudinal_k0.5": {"mean": 0.5, "sem": 0.0},
+        "spectral:omega_longitudinal_k0.5": {"mean": 2.0, "sem": 0.25},
+        "spectral:gamma_longitudinal_k0.5": {"mean": 3.0, "sem": 0.0},
+        # no width recorded: skipped; no wave number recorded: skipped; no mode spacing: kept, not resolved
+        "spectral:k_transverse_k1": {"mean": 1.0, "sem": 0.0},
+        "spectral:omega_transverse_k1": {"mean": 5.0, "sem": 0.0},
+        "spectral:omega_transverse_k2": {"mean": 6.0, "sem": 0.0},
+        "spectral:gamma_transverse_k2": {"mean": 7.0, "sem": 0.0},
+        "spectral:k_transverse_k3": {"mean": 3.0, "sem": 0.0},
+        "spectral:omega_transverse_k3": {"mean": 9.0, "sem": 0.5},
+        "spectral:gamma_transverse_k3": {"mean": 1.0, "sem": 0.0},
+    }
+    pts = [{"values": {"assembly.n_grains": 4608, "assembly.overlap": 0.01}, "n": 8, "statistics": st}]
+    rows = study_verdict(_group({"long_wave:d_0deg_2": _law("log")}), pts, 2)["description"]["spectral"]
+    assert rows == [
+        {"polarisation": "longitudinal", "k": 0.5, "omega": 2.0, "omega_sem": 0.25, "gamma": 3.0,
+         "speed_mm_per_s": 4.0, "mode_spacing": None, "resolved": False},
+        {"polarisation": "transverse", "k": 3.0, "omega": 9.0, "omega_sem": 0.5, "gamma": 1.0,
+         "speed_mm_per_s": 3.0, "mode_spacing": None, "resolved": False}]
+
+
+def test_a_group_without_sizes_has_no_largest_cell():
+    v = study_verdict({"values": {}, "sizes": [], "d": {"long_wave:d_0deg_1": _law("log")}}, [], 2)
+    assert v["description"] == {"n_grains": None, "spectral": []}
+
+
+def test_the_verdict_block_word_for_word():
+    pts = [_point(4608, 0.01, [("longitudinal", "8", 8.0, 2.0e7, 5.0e5, 1.0e5)])]
+    st = pts[0]["statistics"]
+    del st["spectral:mode_spacing_longitudinal_k8"]                       # printed as "-"
+    v = study_verdict(_group({"long_wave:d_0deg_1": _law("converges"), "long_wave:d_0deg_2": _law("log"),
+                              "long_wave:c_0deg_1": _law("converges"), "long_wave:c_0deg_2": _law("undecided")}),
+                      pts, 2)
+    assert verdict_markdown(v) == [
+        "### Verdict (2-D, assembly.overlap = 0.01)", "",
+        "- **The gradient constant does not converge** over N = 288, 1152, 4608: long_wave:d_0deg_1 converges; "
+        "long_wave:d_0deg_2 does not converge.",
+        "- The long-wave speeds: undecided (long_wave:c_0deg_1 converges; long_wave:c_0deg_2 undecided).",
+        "- Continua: Cauchy (C^M, c) not established: the speeds' size laws are undecided; those whose constants "
+        "include d (strain gradient with the long-wave A, inertia gradient, relaxed micromorphic): the cell at the "
+        "size measured, not the material: d does not converge.",
+        "- What remains as the material's description: the spectral peaks and widths of the largest cell "
+        "(N = 4608), mean over its seeds, up to |k| = 8 1/mm:", "",
+        "| polarisation | k (1/mm) | omega (rad/s) | omega / k (mm/s) | gamma (rad/s) | mode spacing (rad/s) "
+        "| gamma a damping (above the spacing) |", "|---|---|---|---|---|---|---|",
+        "| longitudinal | 8 | 2e+07 | 2.5e+06 | 5e+05 | - | no |", ""]
+    empty = study_verdict({"values": {}, "sizes": [288], "d": {"long_wave:d_0deg_1": _law("log")}}, [], 3)
+    assert verdict_markdown(empty) == [
+        "### Verdict (3-D, all)", "",
+        "- **The gradient constant does not converge** over N = 288: long_wave:d_0deg_1 does not converge.",
+        "- The long-wave speeds: not in this study.",
+        "- Continua: Cauchy (C^M, c) not established: the speeds' size laws are undecided; those whose constants "
+        "include d (strain gradient with the long-wave A, inertia gradient, relaxed micromorphic): the cell at the "
+        "size measured, not the material: d does not converge.",
+        "- No spectral functions were computed in this study, so no frequency-dependent description is offered "
+        "([ensemble.spectral]).", ""]
+
+
+def test_a_converging_constant_needs_no_description_and_two_keys_are_listed():
+    g = {"values": {"assembly.overlap": 0.01, "contacts.k_s": 8.75}, "sizes": [288, 1152],
+         "d": {"long_wave:d_0deg_1": _law("converges")}}
+    out = verdict_markdown(study_verdict(g, [], 2))
+    assert out[0] == "### Verdict (2-D, assembly.overlap = 0.01, contacts.k_s = 8.75)"
+    assert out[-2].startswith("- Continua:") and out[-1] == ""          # nothing after the continua

@@ -139,8 +139,10 @@ TARGETS = {
     # at 10 s a mutant; the laws' numbers it reports are those the other tests check)
     "laws": (["src/grainmech/runtime/ensembles/laws.py"],
              ["tests/test_laws.py", "tests/test_damping_laws_by_hand.py", "tests/test_laws_records_by_hand.py",
-              "tests/test_size_laws_by_hand.py",
+              "tests/test_size_laws_by_hand.py", "tests/test_laws_intervals_by_hand.py",
               "--deselect", "tests/test_laws.py::test_small_disorder_scaling_scene_reports_laws"]),
+    # the study's verdict over the laws (gradient constant, speeds, continua, the largest cell's spectrum)
+    "verdict": (["src/grainmech/runtime/ensembles/verdict.py"], ["tests/test_study_verdict_by_hand.py"]),
     # the report's seed statistics (prediction intervals)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
                 ["tests/test_reproduce.py"]),

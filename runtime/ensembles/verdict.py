@@ -105,8 +105,9 @@ def verdict_markdown(v: dict) -> list[str]:
     out = [f"### Verdict ({v['dim']}-D, {rest})", "",
            f"- **The gradient constant {v['gradient_constant']}** over N = "
            f"{', '.join(map(str, v['sizes']))}: " + "; ".join(f"{q} {s}" for q, s in v["quantities"].items()) + ".",
-           f"- The long-wave speeds: {v['speeds']} ("  + "; ".join(f"{q} {s}" for q, s in v["speed_quantities"].items())
-           + ").",
+           (f"- The long-wave speeds: {v['speeds']} ("
+            + "; ".join(f"{q} {s}" for q, s in v["speed_quantities"].items()) + ")."
+            if v["speed_quantities"] else "- The long-wave speeds: not in this study."),
            f"- Continua: Cauchy (C^M, c) {v['continua']['cauchy']}; those whose constants include d (strain "
            f"gradient with the long-wave A, inertia gradient, relaxed micromorphic): {v['continua']['with_d']}."]
     rows = v["description"]["spectral"]
