@@ -140,6 +140,7 @@ TARGETS = {
     "laws": (["src/grainmech/runtime/ensembles/laws.py"],
              ["tests/test_laws.py", "tests/test_damping_laws_by_hand.py", "tests/test_laws_records_by_hand.py",
               "tests/test_size_laws_by_hand.py", "tests/test_laws_intervals_by_hand.py",
+              "tests/test_laws_boundaries_by_hand.py",
               "--deselect", "tests/test_laws.py::test_small_disorder_scaling_scene_reports_laws"]),
     # the study's verdict over the laws (gradient constant, speeds, continua, the largest cell's spectrum)
     "verdict": (["src/grainmech/runtime/ensembles/verdict.py"], ["tests/test_study_verdict_by_hand.py"]),
