@@ -126,10 +126,12 @@ def _linearised_half_widths(L, p, b, var, n, columns):
     return np.array(out)
 
 
-@pytest.mark.parametrize("ratio, columns", [(5e-9, 2), (5e-7, 3)])
+@pytest.mark.parametrize("ratio, columns", [(5e-9, 2), (2e-8, 3), (5e-7, 3)])
 def test_the_exponent_column_is_dropped_only_below_slope_rtol(ratio, columns):
     # exact data y = a + b L^p with |b| a given fraction of its standard error at fixed p (100 seeds a size):
-    # below laws.SLOPE_RTOL (1e-8) the linearisation keeps two columns, above it three
+    # below laws.SLOPE_RTOL (1e-8) the linearisation keeps two columns, above it three.  The standard error is
+    # the two-column one: with three columns it is 3.3 times larger on these sizes, so 2e-8 is kept by the
+    # rule and would be dropped by a threshold on the three-column error
     L = np.array([10.0, 20.0, 40.0, 80.0, 160.0])
     n = np.full(5, 100.0)
     sem = np.array([1e-3, 2e-3, 1.5e-3, 3e-3, 2.5e-3])
