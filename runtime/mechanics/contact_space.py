@@ -42,7 +42,7 @@ class ContactSpace:
         live = np.zeros(n3, dtype=bool)
         live[np.repeat(np.arange(n3), np.diff(D.indptr))[D.data != 0]] = True
         self.rows = np.flatnonzero(live)
-        self.contact = self.rows // 3
+        self.contact = self.rows // (3 if bs.dim == 2 else 6)   # rows of q per contact (stiffness.Q_PER_CONTACT)
         Dr = D[self.rows][:, self.rows].tocsr()
         d = Dr.diagonal()
         off = (Dr - sp.diags(d)).tocsr()

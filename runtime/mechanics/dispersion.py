@@ -37,7 +37,17 @@ supernodal Cholesky whose ordering and symbolic analysis are made once for all w
 (the pattern of ``K(k)`` does not depend on ``k``).  ``method='subspace'``
 (:mod:`grainmech.runtime.mechanics.bloch_subspace`) solves large cells by Rayleigh-Ritz on folded long
 waves with one real factorisation for all wave vectors, an error estimate per wave vector and this
-shift-invert path as fallback.
+shift-invert path as fallback.  The eigensolvers are in :mod:`grainmech.runtime.mechanics.bloch_eigen`.
+
+Spheres (3-D; docs/dispersion.md, "3-D: sphere assemblies").  Six DOFs per sphere and six rows
+``q_c = (delta.n, delta.t1, delta.t2, theta.n, theta.t1, theta.t2)`` per contact
+(:func:`grainmech.runtime.mechanics.stiffness.kinematic_matrix_3d`); the phase ``exp(i k.l_c)`` sits on
+the six rows of the ``b`` end.  A sphere has ``m = rho 4/3 pi R^3`` and ``I = 2/5 m R^2`` on each
+rotation; rattlers have fewer than 3 contacts; the acoustic branches are the three translations (six
+when rotations are kept but no contact has ``K_s``: a uniform rotation is then free too).  Wave
+vectors are [m, 3].  ``method='subspace'`` is refused: its folded long waves are the disks' two
+translations per grain.  Everything that differs between disks and spheres is in the per-dimension
+tables below.
 """
 
 from __future__ import annotations
@@ -49,8 +59,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from grainmech.runtime.mechanics import experiments as ex
+from grainmech.runtime.mechanics.bloch_eigen import ShiftInvertFactor, _shift_invert, dense_eigen  # noqa: F401
 from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
-from grainmech.runtime.mechanics.stiffness import contact_stiffness
+from grainmech.runtime.mechanics.stiffness import Q_PER_CONTACT, contact_stiffness, kinematic_ends_3d
 
 #: Out-of-plane thickness of every disk, mm (conventions, "Units").
 THICKNESS = 1.0
@@ -69,6 +80,20 @@ SHIFT = 1e-7
 SUBSPACE_MIN_DOFS = None
 #: the eigensolvers of :func:`dispersion` (its ``method``; the CLI's ``--method``, the scene's [dispersion] method)
 METHODS = ("auto", "dense", "sparse", "subspace")
+#: the grains of each dimension: what the wave vectors are and what a grain is
+GRAINS = {2: "disks (2-D: u1, u2 and the rotation per grain)", 3: "spheres (3-D: u1, u2, u3, w1, w2, w3 per grain)"}
+
+
+def grain_mass(rho_kg_m3: float, R: np.ndarray, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(m, I)`` [kN s^2/mm, kN s^2 mm] of grains of radii ``R`` (mm): a disk of thickness ``THICKNESS``
+    (``m = rho pi R^2 t``, ``I = m R^2/2``) or a sphere (``m = rho 4/3 pi R^3``, ``I = 2/5 m R^2`` about any
+    axis through its centre)."""
+    R = np.asarray(R, dtype=float)
+    if dim == 2:
+        m = rho_kg_m3 * KG_PER_M3 * np.pi * R**2 * THICKNESS
+        return m, m * R**2 / 2.0
+    m = rho_kg_m3 * KG_PER_M3 * 4.0 / 3.0 * np.pi * R**3
+    return m, 2.0 / 5.0 * m * R**2
 
 
 @dataclass(frozen=True)
@@ -78,13 +103,14 @@ class BlochSystem:
     Attributes
     ----------
     system : the load-bearing :class:`~grainmech.runtime.mechanics.experiments.System` (rattlers removed).
-    B_a, B_b : [3 nc, nd] csr, the kinematic matrix split by contact end (``B_a + B_b = B``
-        restricted to the active DOFs ``system.dofs``).
-    l : [nc, 2] mm, branch vectors.
+    B_a, B_b : [3 nc, nd] csr (spheres [6 nc, nd]), the kinematic matrix split by contact end
+        (``B_a + B_b = B`` restricted to the active DOFs ``system.dofs``).
+    l : [nc, dim] mm, branch vectors.
     mass : [nd] kN s^2/mm (translations) and kN s^2 mm (rotations), the diagonal of ``M``.
-    kind : [nd] int, 0 = u1, 1 = u2, 2 = w, for each active DOF.
-    rho : grain density, kg/m^3.  volume : cell area x 1 mm, mm^3.
-    cell : [2, 2] mm, the period (columns the cell vectors), or None (needed by method='subspace').
+    kind : [nd] int, the DOF within its grain: 0 = u1, 1 = u2, 2 = w (disks); 0, 1, 2 = u1, u2, u3 and
+        3, 4, 5 = w1, w2, w3 (spheres).  ``kind < dim`` are the translations.
+    rho : grain density, kg/m^3.  volume : cell area x 1 mm (disks) or cell volume (spheres), mm^3.
+    cell : [dim, dim] mm, the period (columns the cell vectors), or None (needed by method='subspace').
     """
 
     system: ex.System
@@ -102,22 +128,33 @@ class BlochSystem:
         return int(self.mass.shape[0])
 
     @property
+    def dim(self) -> int:
+        """2 (disks) or 3 (spheres)."""
+        return int(self.l.shape[1])
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """[nd] bool: the rotation DOFs."""
+        return self.kind >= self.dim
+
+    @property
     def mean_density(self) -> float:
         """``rho_bar``: mass of the load-bearing grains per cell volume, kN s^2/mm^4 (x 1e15 for kg/m^3)."""
         return float(self.mass[self.kind == 0].sum() / self.volume)
 
     @property
     def n_acoustic(self) -> int:
-        """Branches with ``omega -> 0`` as ``k -> 0``: the rigid modes of ``K(0)`` (two translations;
-        a uniform rotation too when rotations are kept but no contact has ``K_s``)."""
+        """Branches with ``omega -> 0`` as ``k -> 0``: the rigid modes of ``K(0)`` (the ``dim`` translations;
+        the uniform rotations too, one for disks and three for spheres, when rotations are kept but no
+        contact has ``K_s``)."""
         s = self.system
         extra = bool(s.rotations and not np.any(s.stiffness.k_s != 0))
-        return 2 + int(extra)
+        return self.dim + int(extra) * (1 if self.dim == 2 else 3)
 
     def K(self, k: np.ndarray) -> sp.csr_matrix:
-        """``K(k) = B(k)^H D B(k)`` [nd, nd] complex Hermitian for one wave vector ``k`` [2] (1/mm)."""
+        """``K(k) = B(k)^H D B(k)`` [nd, nd] complex Hermitian for one wave vector ``k`` [dim] (1/mm)."""
         phase = np.exp(1j * (self.l @ np.asarray(k, dtype=float)))
-        Bk = self.B_a + sp.diags(np.repeat(phase, 3)) @ self.B_b
+        Bk = self.B_a + sp.diags(np.repeat(phase, Q_PER_CONTACT[self.dim])) @ self.B_b
         return (Bk.conj().T @ (self.system.D @ Bk)).tocsr()
 
 
@@ -170,30 +207,39 @@ def _check_rho(rho) -> float:
 
 
 def bloch_system(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT,
-                 contacts: Contacts | None = None) -> BlochSystem:
+                 contacts: Contacts | None = None, G_t=None) -> BlochSystem:
     """Build the :class:`BlochSystem` of a periodic assembly (contacts, rattlers removed, B_a, B_b, M).
 
-    ``k_n, k_s, k_ns, G`` as in ``identify`` (eq. 19; scalars or one value per contact found);
-    ``rho`` grain density in kg/m^3.  Raises ValueError for a non-positive density or an
-    assembly without contacts (an assembly is always periodic: its cell is the period), and a 3-D
-    assembly (the Bloch matrix here has the disks' three DOFs per grain).
+    ``k_n, k_s, k_ns, G`` as in ``identify`` (eq. 19; scalars or one value per contact found); ``G_t``
+    the twisting stiffness of spheres (kN mm, default ``G``; refused for disks); ``rho`` grain density
+    in kg/m^3.  Disks and spheres alike (the dimension is the assembly's).  Raises ValueError for a
+    non-positive density or an assembly without contacts (an assembly is always periodic: its cell is
+    the period).
     """
-    if getattr(assembly, "dim", 2) != 2:
-        raise ValueError(f"Bloch dispersion is implemented for disk assemblies (2-D, u1, u2 and the rotation per "
-                         f"grain); {getattr(assembly, 'name', 'the assembly')!r} is {assembly.dim}-D")
+    dim = int(getattr(assembly, "dim", 2))
+    if dim not in GRAINS:
+        raise ValueError(f"Bloch dispersion models disks (2-D) and spheres (3-D); "
+                         f"{getattr(assembly, 'name', 'the assembly')!r} is {dim}-D")
+    if dim == 2 and G_t is not None:
+        raise ValueError(f"G_t (twisting stiffness about the normal) exists for spheres only; "
+                         f"{getattr(assembly, 'name', 'the assembly')!r} is 2-D")
     rho = _check_rho(rho)
     if contacts is None:
         contacts = find_contacts(assembly.centres, assembly.radii, assembly.cell)
     if contacts.n_contacts == 0:
         raise ValueError(f"assembly {getattr(assembly, 'name', '')!r} has no contacts: no wave propagates")
-    stiff = contact_stiffness(contacts.n_contacts, k_n, k_s, k_ns, G)
-    system = ex.build_system(assembly.centres, assembly.radii, assembly.area * THICKNESS, contacts, stiff)
-    Ba, Bb = split_kinematic_matrix(system.contacts, system.radii, system.n_grains)
+    if dim == 2:
+        stiff = contact_stiffness(contacts.n_contacts, k_n, k_s, k_ns, G)
+        system = ex.build_system(assembly.centres, assembly.radii, assembly.area * THICKNESS, contacts, stiff)
+        Ba, Bb = split_kinematic_matrix(system.contacts, system.radii, system.n_grains)
+    else:
+        stiff = contact_stiffness(contacts.n_contacts, k_n, k_s, k_ns, G, G_t=G_t, dim=3)
+        system = ex.build_system(assembly.centres, assembly.radii, assembly.volume, contacts, stiff)
+        Ba, Bb = kinematic_ends_3d(system.contacts, system.radii, system.n_grains)
     dofs = system.dofs
-    grain, kind = np.divmod(dofs, 3)
-    R = system.radii[grain]
-    m = rho * KG_PER_M3 * np.pi * R**2 * THICKNESS
-    mass = np.where(kind == 2, m * R**2 / 2.0, m)
+    grain, kind = np.divmod(dofs, 3 if dim == 2 else 6)
+    m, inertia = grain_mass(rho, system.radii[grain], dim)
+    mass = np.where(kind >= dim, inertia, m)
     return BlochSystem(system=system, B_a=Ba[:, dofs].tocsr(), B_b=Bb[:, dofs].tocsr(), l=system.contacts.l,
                        mass=mass, kind=kind, rho=rho, volume=system.volume,
                        cell=np.array(assembly.cell, dtype=float))
@@ -208,6 +254,9 @@ def micro_inertia(bs: BlochSystem) -> float:
     ``sum I w_t^2 / 2`` per volume with ``I = m R^2 / 2`` (derive/continuum.py, docs/dispersion.md).
     """
     s = bs.system
+    if bs.dim != 2:
+        raise ValueError(f"micro_inertia: the micromorphic continuum is 2-D only (a disk's micro-rotation); the "
+                         f"assembly is {bs.dim}-D")
     alive = s.load_bearing
     m = bs.rho * KG_PER_M3 * np.pi * s.radii[alive] ** 2 * THICKNESS
     return float(np.sum(m * s.radii[alive] ** 2 / 4.0) / np.sum(m))
@@ -219,14 +268,14 @@ class Dispersion:
 
     Attributes
     ----------
-    wavevectors : [m, 2] 1/mm.
+    wavevectors : [m, dim] 1/mm.
     omega : [m, nb] rad/s, ascending at each wave vector (branches sorted, crossings not tracked).
     shares : [m, nb, 3] kinetic-energy shares of each mode: longitudinal (translation along k),
         transverse (translation across k), rotational (``I |w|^2``); NaN for L, T at ``k = 0``.
     labels : [nb] 'acoustic' for the ``n_acoustic`` lowest sorted branches (those with
         ``omega -> 0`` as ``k -> 0``), 'optical' for the others.
     modes : [m, nd, nb] complex or None: ``U`` with ``U^H M U = 1`` over the active DOFs ``dofs``.
-    dofs : [nd] int, the DOF index ``3 g + {0, 1, 2}`` of each mode row.
+    dofs : [nd] int, the DOF index ``3 g + {0, 1, 2}`` (spheres ``6 g + {0 .. 5}``) of each mode row.
     diagnostics : method (dense / shift-invert), seconds, sizes, rho_bar.
     """
 
@@ -271,15 +320,18 @@ def shares_doc(shares: np.ndarray) -> dict:
     return doc
 
 
-def _check_wavevectors(wavevectors) -> np.ndarray:
+def _check_wavevectors(wavevectors, dim: int = 2) -> np.ndarray:
     try:
         k = np.asarray(wavevectors, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"wavevectors must be a numeric array [m, 2] in 1/mm, got {wavevectors!r}") from None
-    if k.ndim == 1 and k.shape == (2,):
+        raise ValueError(f"wavevectors must be a numeric array [m, {dim}] in 1/mm, got {wavevectors!r}") from None
+    if k.ndim == 1 and k.shape == (dim,):
         k = k[None, :]
-    if k.ndim != 2 or k.shape[1] != 2 or k.shape[0] < 1:
-        raise ValueError(f"wavevectors must have shape [m, 2] (1/mm), got {list(k.shape)}")
+    if k.ndim == 2 and k.shape[0] >= 1 and k.shape[1] in GRAINS and k.shape[1] != dim:
+        raise ValueError(f"wavevectors are {k.shape[1]}-D ([m, {k.shape[1]}]) but the assembly has {GRAINS[dim]}: "
+                         f"give wave vectors [m, {dim}] in 1/mm")
+    if k.ndim != 2 or k.shape[1] != dim or k.shape[0] < 1:
+        raise ValueError(f"wavevectors must have shape [m, {dim}] (1/mm), got {list(k.shape)}")
     if k.shape[0] > MAX_WAVEVECTORS:
         raise ValueError(f"{k.shape[0]} wave vectors are more than the {MAX_WAVEVECTORS} of one dispersion call "
                          f"(one eigenproblem each)")
@@ -292,115 +344,44 @@ def _check_wavevectors(wavevectors) -> np.ndarray:
 
 
 def _shares(bs: BlochSystem, U: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """[nb, 3] kinetic-energy shares (L, T, R) of the modes ``U`` [nd, nb] at wave vector ``k`` [2]."""
+    """[nb, 3] kinetic-energy shares (L, T, R) of the modes ``U`` [nd, nb] at wave vector ``k`` [dim]; the
+    transverse share of spheres is that of both directions across ``k`` (``|u|^2 - |n.u|^2``)."""
     e = bs.mass[:, None] * np.abs(U) ** 2
     total = e.sum(axis=0)
-    rot = e[bs.kind == 2].sum(axis=0)
-    kk = float(np.hypot(*k))
+    rot = e[bs.rotation].sum(axis=0)
+    kk = float(np.linalg.norm(k))
     if kk == 0.0:
         return np.stack([np.full_like(total, np.nan), np.full_like(total, np.nan), rot / total], axis=1)
     n = k / kk
-    u1, u2 = U[bs.kind == 0], U[bs.kind == 1]
+    u = [U[bs.kind == i] for i in range(bs.dim)]
     m = bs.mass[bs.kind == 0][:, None]
-    long_ = (m * np.abs(n[0] * u1 + n[1] * u2) ** 2).sum(axis=0)
-    trans = (m * np.abs(-n[1] * u1 + n[0] * u2) ** 2).sum(axis=0)
+    long_ = (m * np.abs(sum(n[i] * u[i] for i in range(bs.dim))) ** 2).sum(axis=0)
+    if bs.dim == 2:
+        trans = (m * np.abs(-n[1] * u[0] + n[0] * u[1]) ** 2).sum(axis=0)
+    else:
+        trans = e[bs.kind < 3].sum(axis=0) - long_
     return np.stack([long_ / total, trans / total, rot / total], axis=1)
-
-
-def dense_eigen(Kt: sp.spmatrix, nb: int) -> tuple[np.ndarray, np.ndarray]:
-    w, V = np.linalg.eigh(Kt.toarray())
-    return w[:nb], V[:, :nb]
-
-
-class ShiftInvertFactor:
-    """The complex factorisation of ``Kt(k) - sigma I`` for each wave vector.
-
-    ``splu``: SuperLU, symmetric mode, MMD ordering on ``A^T + A``, diagonal pivots (the matrix is
-    Hermitian positive definite), a full factorisation per wave vector.  ``cholmod``: CHOLMOD's
-    complex supernodal Cholesky (scikit-sparse); the pattern of ``K(k)`` does not depend on ``k``,
-    so the fill-reducing ordering and symbolic analysis (``analyze``) are made once and every wave
-    vector pays only the numeric factorisation (``cholesky_inplace``); a pattern that differs
-    (an entry cancelled exactly) is analysed anew.
-    """
-
-    def __init__(self, solver: str):
-        from grainmech.runtime.mechanics.factor import cholmod_available
-
-        if solver not in ("auto", "splu", "cholmod"):
-            raise ValueError(f"unknown solver {solver!r}; expected 'auto', 'splu' or 'cholmod'")
-        if solver == "cholmod" and not cholmod_available():
-            raise ValueError("solver='cholmod' needs scikit-sparse (sksparse.cholmod), which is not importable; "
-                             "use solver='splu' or 'auto'")
-        self.solver = ("cholmod" if cholmod_available() else "splu") if solver == "auto" else solver
-        self._symbolic = None
-        self._pattern = None
-        self.n_analyses = 0
-
-    def __call__(self, A: sp.csc_matrix):
-        if self.solver == "splu":
-            from scipy.sparse.linalg import splu
-
-            # Hermitian positive definite: diagonal pivots suffice (as ex.Factor), symmetric MMD ordering
-            lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-            return lu.solve
-        from sksparse.cholmod import analyze
-
-        A.sort_indices()
-        same = (self._pattern is not None and self._pattern[0].shape == A.indptr.shape
-                and self._pattern[1].shape == A.indices.shape and np.array_equal(self._pattern[0], A.indptr)
-                and np.array_equal(self._pattern[1], A.indices))
-        if not same:
-            # supernodal: scikit-sparse's simplicial complex factorisation refuses Hermitian positive
-            # definite matrices here (it reads the triangles inconsistently); the supernodal one is checked
-            self._symbolic = analyze(A, mode="supernodal")
-            self._pattern = (A.indptr.copy(), A.indices.copy())
-            self.n_analyses += 1
-        self._symbolic.cholesky_inplace(A)
-        # one solve checked against A: a wrong factor must not pass as eigenvalues
-        n = A.shape[0]
-        b = np.exp(1j * np.arange(n)) * (1.0 + np.arange(n) % 7)
-        r = np.linalg.norm(A @ self._symbolic(b) - b) / np.linalg.norm(b)
-        if not r < 1e-8:
-            raise FloatingPointError(f"the CHOLMOD factorisation of K(k) - sigma I solves with relative residual "
-                                     f"{r:.1e}; use solver='splu'")
-        return self._symbolic
-
-
-def _shift_invert(Kt: sp.csr_matrix, nb: int, sigma: float, factor: ShiftInvertFactor) -> tuple[np.ndarray, np.ndarray]:
-    """The ``nb`` lowest eigenpairs of the Hermitian PSD ``Kt``: Arnoldi on ``(Kt - sigma I)^-1``, one complex
-    factorisation (``factor``)."""
-    from scipy.sparse.linalg import LinearOperator, eigs
-
-    n = Kt.shape[0]
-    A = sp.csc_matrix(Kt - sigma * sp.eye(n, format="csr"))
-    solve = factor(A)
-    op = LinearOperator((n, n), matvec=solve, dtype=complex)
-    mu, V = eigs(op, k=nb, which="LM", tol=0.0, ncv=min(n - 1, max(2 * nb + 1, 24)))
-    lam = sigma + 1.0 / mu.real
-    order = np.argsort(lam)
-    V = V[:, order]
-    V /= np.linalg.norm(V, axis=0)
-    return lam[order], V
 
 
 def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, n_branches=6,
                return_modes: bool | None = None, method: str = "auto", dense_limit: int = DENSE_LIMIT,
                bloch: BlochSystem | None = None, solver: str = "auto", tol: float | None = None,
-               subspace_min_dofs: int | None = None) -> Dispersion:
+               subspace_min_dofs: int | None = None, G_t=None) -> Dispersion:
     """The ``n_branches`` lowest branches ``omega(k)`` of a periodic assembly (Bloch waves, Section 3.1 model).
 
     Parameters
     ----------
-    assembly : :class:`grainmech.runtime.assembly.Assembly` (its cell is the period).
-    wavevectors : [m, 2] wave vectors in 1/mm.
+    assembly : :class:`grainmech.runtime.assembly.Assembly` (its cell is the period), disks or spheres.
+    wavevectors : [m, 2] wave vectors in 1/mm ([m, 3] for spheres).
     k_n, k_s, k_ns, G : grain-pair constants of eq. (19) (kN/mm; G in kN mm), as in ``identify``.
+    G_t : spheres only, the twisting stiffness about the normal (kN mm, default ``G``).
     rho : grain density in kg/m^3 (default 2650).
     n_branches : number of branches (at most the number of active DOFs).
     return_modes : keep the mode vectors (default: only when ``m * n_dofs <= 2e6``).
     method : 'auto' (dense up to ``dense_limit`` DOFs, else 'sparse'; 'subspace' from ``subspace_min_dofs``
         DOFs when that is given and the cell has exactly two acoustic branches), 'dense', 'sparse' (shift-invert, one
         complex factorisation per wave vector) or 'subspace' (Rayleigh-Ritz on folded long waves with one
-        real factorisation for all wave vectors, :mod:`grainmech.runtime.mechanics.bloch_subspace`; a wave
+        real factorisation for all wave vectors, :mod:`grainmech.runtime.mechanics.bloch_subspace`, disks only; a wave
         vector whose error estimate exceeds ``tol`` is solved by shift-invert; ``diagnostics['paths']``
         says which path each wave vector took).
     tol : accepted estimate of the relative error of omega of method 'subspace' (default ``SUBSPACE_TOL``).
@@ -416,7 +397,8 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
         ``omega`` [m, n_branches] rad/s ascending, mode shares and labels, and the modes.
     """
     t0 = time.perf_counter()
-    k = _check_wavevectors(wavevectors)
+    dim = bloch.dim if bloch is not None else int(getattr(assembly, "dim", 2))
+    k = _check_wavevectors(wavevectors, dim if dim in GRAINS else 2)
     if isinstance(n_branches, bool) or int(n_branches) != n_branches or n_branches < 1:
         raise ValueError(f"n_branches must be a positive integer, got {n_branches!r}")
     if method not in METHODS:
@@ -428,14 +410,19 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (np.isfinite(tol) and tol > 0):
         raise ValueError(f"tol must be a positive finite relative error of omega, got {tol!r}")
     min_dofs = SUBSPACE_MIN_DOFS if subspace_min_dofs is None else subspace_min_dofs
-    bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho)
+    if method == "subspace" and dim == 3:
+        raise ValueError("method='subspace' is for disks (2-D): its folded long waves and their zone reduction are "
+                         "built on the disks' two translations and one rotation per grain; for spheres use "
+                         "method='dense', 'sparse' or 'auto'")
+    bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho, G_t=G_t)
     nd = bs.n_dofs
     nb = int(n_branches)
     if nb > nd:
         raise ValueError(f"n_branches = {nb} exceeds the {nd} degrees of freedom of the load-bearing assembly")
     use_dense = method == "dense" or (method == "auto" and nd <= dense_limit)
     use_subspace = method == "subspace" or (method == "auto" and not use_dense and min_dofs is not None
-                                            and nd >= min_dofs and bs.n_acoustic == 2 and bs.cell is not None)
+                                            and nd >= min_dofs and bs.dim == 2 and bs.n_acoustic == 2
+                                            and bs.cell is not None)
     factor = None if use_dense else ShiftInvertFactor(solver)
     # ARPACK (eigs) needs nb + 1 < ncv <= n - 1 (``_shift_invert``), so at most nd - 3 branches
     if not use_dense and nb >= nd - 2:
@@ -487,7 +474,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
 
     finite_result("dispersion omega^2", lam, describe(
         assembly=getattr(assembly, "name", None), k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=bs.rho,
-        wavevectors=k))
+        wavevectors=k, **({} if G_t is None else {"G_t": G_t})))
     # omega^2 >= 0 (K PSD): round-off negatives of the zero modes at k = 0 are clipped, larger ones are errors
     if np.any(lam < -1e-9 * scale):
         raise FloatingPointError(f"negative omega^2 = {lam.min():.3e} (relative {lam.min() / scale:.2e}): "
@@ -498,6 +485,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     diag = {"assembly": getattr(assembly, "name", "assembly") if assembly is not None else "assembly",
             "n_grains": int(bs.system.n_grains), "n_rattlers": int(bs.system.rattlers.size),
             "n_contacts": int(bs.system.contacts.n_contacts), "n_dofs": nd, "rotations": bool(bs.system.rotations),
+            **({} if bs.dim == 2 else {"dim": 3}),
             "method": "dense (numpy.linalg.eigh)" if use_dense else (
                 "subspace: Rayleigh-Ritz on folded long waves, one real factorisation, shift-invert fallback"
                 if use_subspace else
@@ -516,12 +504,12 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
                       dofs=bs.system.dofs.copy(), diagnostics=diag)
 
 
-def path(points, n_per_segment: int) -> np.ndarray:
-    """Wave vectors [m, 2] along the polyline through ``points`` [p, 2] (1/mm), ``n_per_segment`` per segment,
-    the last point included."""
+def path(points, n_per_segment: int, dim: int = 2) -> np.ndarray:
+    """Wave vectors [m, dim] along the polyline through ``points`` [p, dim] (1/mm; ``dim = 3`` for spheres),
+    ``n_per_segment`` per segment, the last point included."""
     p = np.asarray(points, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 2:
-        raise ValueError(f"a path needs at least two points [p, 2], got shape {list(p.shape)}")
+    if p.ndim != 2 or p.shape[1] != dim or p.shape[0] < 2:
+        raise ValueError(f"a path needs at least two points [p, {dim}], got shape {list(p.shape)}")
     from grainmech.runtime.bounds import count
 
     count("n_per_segment", n_per_segment, 1, MAX_N_K, MAX_N_K_WHY)
@@ -541,3 +529,18 @@ def direction(angle_deg: float, k_max: float, n: int, k_min: float = 0.0) -> np.
     t = np.deg2rad(angle_deg)
     mag = np.linspace(k_min, k_max, int(n))
     return mag[:, None] * np.array([np.cos(t), np.sin(t)])[None, :]
+
+
+def direction_3d(vector, k_max: float, n: int, k_min: float = 0.0) -> np.ndarray:
+    """``n`` wave vectors [n, 3] along the direction of ``vector`` [3] (any nonzero length, e.g. ``(1, 1, 0)``),
+    ``|k|`` from k_min to k_max (1/mm)."""
+    v = np.asarray(vector, dtype=float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or not np.any(v != 0):
+        raise ValueError(f"a 3-D direction is a finite nonzero vector of three components, got {vector!r}")
+    if not (np.isfinite(k_max) and np.isfinite(k_min) and k_max > k_min >= 0):
+        raise ValueError(f"direction needs 0 <= k_min < k_max, got k_min={k_min!r}, k_max={k_max!r}")
+    from grainmech.runtime.bounds import count
+
+    count("n", n, 1, MAX_N_K, MAX_N_K_WHY)
+    mag = np.linspace(k_min, k_max, int(n))
+    return mag[:, None] * (v / np.linalg.norm(v))[None, :]

@@ -45,6 +45,13 @@ The real vectors are stored and the phases are put back only in the small matric
 (:func:`inner`): half the memory traffic of complex vectors, and no complex copy of the sparse
 matrices in their products.
 
+Spheres (3-D): the same expansion with ``E`` [nd, 3] (the three uniform translations), polynomials in
+``n = (n1, n2, n3)`` (monomials keyed by their three exponents) and the 3x3 problem; ``R_0`` is the solve of
+the 3-D periodic identification.  Where ``H_2`` has a repeated eigenvalue (the two transverse branches
+along a cube axis or diagonal of a cubic crystal) the ``k^4`` term is the eigenvalue problem of the
+effective matrix restricted to that eigenspace (degenerate perturbation theory, :func:`_branch_d`), so
+``d`` does not depend on the arbitrary basis ``eigh`` returns there.
+
 Units: ``c`` in GPa (kN/mm^2), ``d`` in GPa mm^2 = kN, ``rho_bar`` in kN s^2/mm^4 (x 1e15 for
 kg/m^3); with ``k`` in 1/mm, ``omega^2 = (c k^2 + d k^4) / rho_bar`` is in (rad/s)^2.
 """
@@ -62,7 +69,8 @@ from grainmech.runtime.mechanics import experiments as ex
 from grainmech.runtime.mechanics.contact_space import ContactSpace
 from grainmech.runtime.mechanics.dispersion import BlochSystem, KG_PER_M3, RHO_DEFAULT, bloch_system
 
-#: A polynomial in the direction n = (n1, n2): {(p, q): coefficient array} for n1^p n2^q.
+#: A polynomial in the direction n = (n1, n2): {(p, q): coefficient array} for n1^p n2^q (spheres: n = (n1, n2, n3),
+#: keys (p, q, r) for n1^p n2^q n3^r).
 Poly = dict
 #: A polynomial vector of the expansion, {(p, q): real array v}: it stands for sum i^(p+q) n1^p n2^q v (the
 #: phase of a coefficient is that of its degree, module docstring).
@@ -73,12 +81,22 @@ def _add(out: Poly, key, value) -> None:
     out[key] = out[key] + value if key in out else value
 
 
+def _kplus(a: tuple, b: tuple) -> tuple:
+    """The key of the product of two monomials: their exponents added."""
+    return tuple(x + y for x, y in zip(a, b))
+
+
 def _B_weights(l: np.ndarray, p: int) -> Poly:
     """Real row weights of ``B'_p = B_p / i^p = (1/p!) diag((n.l)^p) B_b`` as a polynomial: {(q, p-q): [r]},
-    ``l`` [r, 2] the branch vector of each contact-space row."""
-    l1, l2 = l[:, 0], l[:, 1]
+    ``l`` [r, 2] the branch vector of each contact-space row; spheres (``l`` [r, 3]) by the multinomial
+    expansion of ``(n.l)^p``: {(q, s, p-q-s): (1/p!) p!/(q! s! (p-q-s)!) l1^q l2^s l3^(p-q-s)}."""
     c = 1.0 / math.factorial(p)
-    return {(q, p - q): c * math.comb(p, q) * l1**q * l2 ** (p - q) for q in range(p + 1)}
+    if l.shape[1] == 2:
+        l1, l2 = l[:, 0], l[:, 1]
+        return {(q, p - q): c * math.comb(p, q) * l1**q * l2 ** (p - q) for q in range(p + 1)}
+    l1, l2, l3 = l[:, 0], l[:, 1], l[:, 2]
+    return {(q, s, p - q - s): c * math.comb(p, q) * math.comb(p - q, s) * l1**q * l2**s * l3 ** (p - q - s)
+            for q in range(p + 1) for s in range(p - q + 1)}
 
 
 class Expansion:
@@ -100,16 +118,18 @@ class Expansion:
         self.factor = factor
         self._free_idx = np.flatnonzero(free)
         nd = bs.n_dofs
-        self.E = np.zeros((nd, 2))
-        self.E[bs.kind == 0, 0] = 1.0
-        self.E[bs.kind == 1, 1] = 1.0
+        self.dim = dim = bs.dim
+        self.E = np.zeros((nd, dim))
+        for i in range(dim):
+            self.E[bs.kind == i, i] = 1.0
         self.m = float(bs.mass[bs.kind == 0].sum())
         # the projections of R_0 with E and M E on a [grain, DOF, column] view: every active grain has the
-        # same DOFs in the same order, (u1, u2, w) or (u1, u2) (experiments.build_system)
-        self._per = per = 3 if bs.system.rotations else 2
+        # same DOFs in the same order, (u1, u2, w) or (u1, u2); spheres (u1, u2, u3, w1, w2, w3) or
+        # (u1, u2, u3) (experiments.build_system)
+        self._per = per = (3 if dim == 2 else 6) if bs.system.rotations else dim
         if not np.array_equal(bs.kind, np.tile(np.arange(per), nd // per)):  # pragma: no cover - invariant
-            raise RuntimeError("long-wave expansion: the DOFs are not (u1, u2[, w]) per grain")
-        self._Mt = bs.mass.reshape(-1, per)[:, :2]          # [ng, 2] translational masses
+            raise RuntimeError("long-wave expansion: the DOFs are not the same per grain")
+        self._Mt = bs.mass.reshape(-1, per)[:, :dim]        # [ng, dim] translational masses
         self._w = w = {p: _B_weights(cs.l, p) for p in range(1, 5)}
         # the row weights of K'_p = sum_{a+b=p} (-1)^a B'_a^T D B'_b, gathered by the product each multiplies
         # (the weights of a row are those of its contact, so they commute with D, block diagonal per contact):
@@ -123,7 +143,7 @@ class Expansion:
             for a in range(1, p):
                 for ka, va in w[a].items():
                     for kb, vb in w[p - a].items():
-                        _add(c, (ka[0] + kb[0], ka[1] + kb[1]), (-1.0) ** a * va * vb)
+                        _add(c, _kplus(ka, kb), (-1.0) ** a * va * vb)
             self._cross[p] = c
         self.n_solves = 0
         self._applied: dict = {}   # id(X) -> (X, D B X, D B_b X); X kept alive so its id stays unique
@@ -146,7 +166,7 @@ class Expansion:
                                          (to_Bb, DBbX, self._cross.get(p, {}))):
             for kx, v in vectors.items():
                 for kw, w in weights.items():
-                    _add(target, (kx[0] + kw[0], kx[1] + kw[1]), w[:, None] * v)
+                    _add(target, _kplus(kx, kw), w[:, None] * v)
         out: Phased = {}
         for part in (_apply(self.BT, to_B), _apply(self.BbT, to_Bb)):
             for k, v in part.items():
@@ -162,7 +182,7 @@ class Expansion:
         cols = [X[k] for k in keys]
         widths = [c.shape[1] for c in cols]
         r = np.concatenate(cols, axis=1)
-        rv = r.reshape(-1, self._per, r.shape[1])[:, :2]    # r -= M E (E^T r) / m in place on the translations
+        rv = r.reshape(-1, self._per, r.shape[1])[:, :self.dim]   # r -= M E (E^T r) / m in place on the translations
         rv -= self._Mt[:, :, None] * (rv.sum(axis=0) / m)[None]
         cplx = np.iscomplexobj(r)
         rr = np.concatenate([r.real, r.imag], axis=1) if cplx else r
@@ -176,7 +196,7 @@ class Expansion:
         elif used.size:
             sol[np.ix_(f, used)] = self.factor.solve(rr[np.ix_(f, used)])
         x = sol[:, : r.shape[1]] + 1j * sol[:, r.shape[1]:] if cplx else sol
-        xv = x.reshape(-1, self._per, x.shape[1])[:, :2]    # x -= E (E^T M x) / m: the mass-weighted mean translation
+        xv = x.reshape(-1, self._per, x.shape[1])[:, :self.dim]   # x -= E (E^T M x) / m: the mass-weighted mean translation
         xv -= (np.einsum("ga,gac->ac", self._Mt, xv) / m)[None]
         out, s = {}, 0
         for k, w in zip(keys, widths):
@@ -220,8 +240,8 @@ def inner(X: Phased, Y: Phased) -> Poly:
     for k1, w1 in zip(kx, wx):
         sy = 0
         for k2, w2 in zip(ky, wy):
-            phase = _I_POW[(k2[0] + k2[1] - k1[0] - k1[1]) % 4]
-            _add(out, (k1[0] + k2[0], k1[1] + k2[1]), phase * G[sx:sx + w1, sy:sy + w2])
+            phase = _I_POW[(sum(k2) - sum(k1)) % 4]
+            _add(out, _kplus(k1, k2), phase * G[sx:sx + w1, sy:sy + w2])
             sy += w2
         sx += w1
     return out
@@ -244,19 +264,24 @@ def _herm(P: Poly) -> Poly:
 
 
 def evaluate(P: Poly, n: np.ndarray) -> np.ndarray:
-    """Evaluate a polynomial of [2, 2] matrices at the directions ``n`` [m, 2]: [m, 2, 2]."""
+    """Evaluate a polynomial of [dim, dim] matrices at the directions ``n`` [m, dim]: [m, dim, dim]."""
     n = np.atleast_2d(np.asarray(n, dtype=float))
+    dim = n.shape[1]
     out = 0
-    for (p, q), v in P.items():
-        out = out + (n[:, 0] ** p * n[:, 1] ** q)[:, None, None] * v[None]
-    return np.broadcast_to(out, (n.shape[0], 2, 2)).copy() if np.isscalar(out) else out
+    for key, v in P.items():
+        mono = n[:, 0] ** key[0] * n[:, 1] ** key[1]
+        for j in range(2, dim):
+            mono = mono * n[:, j] ** key[j]
+        out = out + mono[:, None, None] * v[None]
+    return np.broadcast_to(out, (n.shape[0], dim, dim)).copy() if np.isscalar(out) else out
 
 
 @dataclass(frozen=True)
 class LongWave:
     """Polynomial coefficients of the expansion (see the module docstring), for any direction.
 
-    ``H2, H3, H4, J`` : {(p, q): [2, 2] complex} polynomials in ``n`` (degrees 2, 3, 4, 2);
+    ``H2, H3, H4, J`` : {(p, q): [2, 2] complex} polynomials in ``n`` (degrees 2, 3, 4, 2); spheres
+    {(p, q, r): [3, 3] complex};
     ``mass`` kN s^2/mm, ``volume`` mm^3; ``diagnostics`` sizes, solves, seconds.
     """
 
@@ -269,16 +294,21 @@ class LongWave:
     diagnostics: dict = field(default_factory=dict)
 
     @property
+    def dim(self) -> int:
+        """2 (disks: two acoustic branches) or 3 (spheres: three)."""
+        return len(next(iter(self.H2)))
+
+    @property
     def rho_bar(self) -> float:
         """Mean density of the load-bearing grains, kN s^2/mm^4 (x 1e15 for kg/m^3)."""
         return self.mass / self.volume
 
     def christoffel(self, n) -> np.ndarray:
-        """``H_2(n)/V`` [m, 2, 2] GPa: the Christoffel matrix of the relaxed periodic stiffness."""
-        return evaluate(self.H2, unit_directions(n)).real / self.volume
+        """``H_2(n)/V`` [m, dim, dim] GPa: the Christoffel matrix of the relaxed periodic stiffness."""
+        return evaluate(self.H2, unit_directions(n, self.dim)).real / self.volume
 
     def coefficients(self, n) -> tuple[np.ndarray, np.ndarray]:
-        """``(c, d)`` [m, 2] for the unit directions ``n`` [m, 2] (or angles [m] in radians):
+        """``(c, d)`` [m, dim] for the unit directions ``n`` [m, dim] (disks also angles [m] in radians):
         ``rho_bar omega^2 = c k^2 + d k^4``, c in GPa, d in GPa mm^2 = kN, branches by ascending ``c``."""
         c, parts = self.coefficient_parts(n)
         return c, parts["stiffness"] + parts["inertia"] + parts["coupling"]
@@ -287,7 +317,7 @@ class LongWave:
         """``(c, parts)``: ``d`` split into ``stiffness`` (``a.H_4.a / V``, a static fourth-order
         stiffness), ``inertia`` (``-(c/rho_bar) a.J.a / V``, the fluctuation field's inertia) and
         ``coupling`` (second order in the ``k^3`` term ``H_3``), each [m, 2] kN."""
-        n = unit_directions(n)
+        n = unit_directions(n, self.dim)
         H2 = evaluate(self.H2, n)
         H3 = evaluate(self.H3, n)
         H4 = evaluate(self.H4, n)
@@ -295,6 +325,8 @@ class LongWave:
         h, a = np.linalg.eigh(0.5 * (H2 + np.conj(np.swapaxes(H2, -1, -2))))
         m = self.mass
         c = h / self.volume
+        if self.dim == 3:
+            return c, _branch_parts(h, a, H3, H4, J, m, self.volume)
         parts = {p: np.empty_like(c) for p in ("stiffness", "inertia", "coupling")}
         for i in range(2):
             ai = a[:, :, i]
@@ -311,6 +343,9 @@ class LongWave:
         return c, parts
 
     def to_dict(self, angles_deg) -> dict:
+        if self.dim != 2:
+            raise ValueError("LongWave.to_dict takes angles, which are 2-D directions; for spheres use "
+                             "to_dict_directions with vectors [m, 3]")
         t = np.deg2rad(np.atleast_1d(np.asarray(angles_deg, dtype=float)))
         # as direction vectors: two angles passed as an array [2] would read as one vector (see _unit)
         c, d = self.coefficients(np.stack([np.cos(t), np.sin(t)], axis=1))
@@ -319,9 +354,67 @@ class LongWave:
                 "rho_bar": self.rho_bar / KG_PER_M3, "diagnostics": self.diagnostics}
 
 
-def unit_directions(n) -> np.ndarray:
-    """Unit directions [m, 2] from angles (a scalar or [m], radians) or vectors [m, 2]; an array [2] is one vector."""
+    def to_dict_directions(self, directions) -> dict:
+        """The JSON of ``c``, ``d`` at the directions ``directions`` [m, dim] (unit or not; spheres' form)."""
+        n = unit_directions(directions, self.dim)
+        c, d = self.coefficients(n)
+        return {"units": {"c": "GPa", "d": "kN (GPa mm^2)", "rho_bar": "kg/m^3"},
+                "directions": n.tolist(), "c": c.tolist(), "d": d.tolist(),
+                "rho_bar": self.rho_bar / KG_PER_M3, "diagnostics": self.diagnostics}
+
+
+#: eigenvalues of ``H_2`` closer than this (relative to the largest) are one degenerate level (:func:`_branch_parts`):
+#: round-off of a cubic crystal's equal transverse pair is ~1e-15, and a pair split by more than 1e-9 is
+#: resolved by the non-degenerate formula (whose coupling terms are then divided by that gap)
+DEGENERATE_RTOL = 1e-9
+
+
+def _branch_parts(h, a, H3, H4, J, m, V) -> dict:
+    """The parts of ``d`` [m, dim] (as :meth:`LongWave.coefficient_parts`) for any number of branches, with
+    degenerate levels of ``H_2`` treated exactly: on the eigenspace ``P`` of a level ``h`` the ``k^4`` term
+    is the Hermitian matrix ``W = P^H (H_4 - (h/m) J) P + sum_{j outside} P^H H_3 a_j a_j^H H_3 P / (h - h_j)``
+    whose eigenvalues are the level's ``m nu4`` (``H_3`` inside a level would split it at order ``k^3``;
+    it vanishes on centrosymmetric cells, and is not carried); each part is read on ``W``'s eigenvectors."""
+    nm, dim = h.shape
+    parts = {p: np.empty((nm, dim)) for p in ("stiffness", "inertia", "coupling")}
+    for r in range(nm):
+        hr, ar = h[r], a[r]
+        scale = max(float(np.max(np.abs(hr))), 1e-300)
+        i = 0
+        while i < dim:
+            j = i + 1
+            while j < dim and hr[j] - hr[i] <= DEGENERATE_RTOL * scale:
+                j += 1
+            P = ar[:, i:j]
+            hl = float(np.mean(hr[i:j]))
+            out = [q for q in range(dim) if not i <= q < j]
+            S = P.conj().T @ H4[r] @ P
+            I_ = -(hl / m) * (P.conj().T @ J[r] @ P)
+            C = np.zeros((j - i, j - i), dtype=complex)
+            for q in out:
+                v = P.conj().T @ H3[r] @ ar[:, q]
+                C = C + np.outer(v, v.conj()) / (hl - hr[q])
+            W = S + I_ + C
+            _, b = np.linalg.eigh(0.5 * (W + W.conj().T))
+            for name, X in (("stiffness", S), ("inertia", I_), ("coupling", C)):
+                parts[name][r, i:j] = np.einsum("kb,kl,lb->b", b.conj(), X, b).real / V
+            i = j
+    return parts
+
+
+def unit_directions(n, dim: int = 2) -> np.ndarray:
+    """Unit directions [m, 2] from angles (a scalar or [m], radians) or vectors [m, 2]; an array [2] is one vector.
+    ``dim = 3``: vectors [m, 3] (or one [3]) only, a 3-D direction has no single angle."""
     n = np.asarray(n, dtype=float)
+    if dim == 3:
+        n = np.atleast_2d(n)
+        if n.ndim != 2 or n.shape[-1] != 3:
+            raise ValueError(f"3-D directions must be vectors [m, 3], got shape {list(n.shape)}")
+        norm = np.linalg.norm(n, axis=1)
+        if np.any(~(norm > 0)) or not np.all(np.isfinite(norm)):
+            raise ValueError("a zero (or non-finite) wave vector has no direction: the long-wave expansion needs a "
+                             "direction n != 0")
+        return n / norm[:, None]
     if n.ndim <= 1 and (n.ndim == 0 or n.shape[-1] != 2):
         t = np.atleast_1d(n)
         return np.stack([np.cos(t), np.sin(t)], axis=1)
@@ -336,18 +429,21 @@ def unit_directions(n) -> np.ndarray:
 
 
 def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="auto",
-              bloch: BlochSystem | None = None) -> LongWave:
+              bloch: BlochSystem | None = None, G_t=None) -> LongWave:
     """The exact ``k^2`` and ``k^4`` coefficients of the acoustic branches of ``assembly`` (module docstring).
 
     Parameters as :func:`grainmech.runtime.mechanics.dispersion.dispersion`; ``solver`` as
-    ``identify``.  Raises ValueError where the expansion does not apply (a uniform rotation in
-    the null space of ``K(0)``: rotations kept but no contact has ``K_s``).
+    ``identify``.  Disks (two acoustic branches) and spheres (three).  Raises ValueError where the
+    expansion does not apply (a uniform rotation in the null space of ``K(0)``: rotations kept but
+    no contact has ``K_s``), and FloppyModeError where ``K(0)`` has another zero mode (the gear
+    modes of a bipartite sphere crystal with ``G = G_t = 0``).
     """
     t0 = time.perf_counter()
-    bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho)
-    if bs.n_acoustic != 2:
+    bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho, G_t=G_t)
+    if bs.n_acoustic != bs.dim:
         raise ValueError("long-wave expansion: K(0) has a uniform-rotation null mode (rotations carry stiffness "
-                         "but no contact has K_s > 0); only the two translational acoustic branches are expanded")
+                         f"but no contact has K_s > 0); only the {('two', 'three')[bs.dim - 2]} translational acoustic "
+                         "branches are expanded")
     system = bs.system
     exp = ex.make_experiment(system, "C_M", "periodic")
     free_dofs = system.dofs[~exp.prescribed]
@@ -355,7 +451,7 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
     free = ~exp.prescribed
     t_factor = time.perf_counter() - t0
     x = Expansion(bs, factor, free)
-    E = {(0, 0): x.E}
+    E = {(0,) * bs.dim: x.E}
     W1, W2, W3 = x.K(1, E), x.K(2, E), x.K(3, E)
     # X_1 and X_2 in one block solve (monomials of degrees 1 and 2: the keys do not collide)
     X12 = x.R0({**W1, **W2})
@@ -382,5 +478,6 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
     from grainmech.runtime.bounds import describe, finite_result
 
     finite_result("long_wave", {"H2": H2, "H3": H3, "H4": H4, "J": J}, describe(
-        assembly=getattr(assembly, "name", None), k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=bs.rho))
+        assembly=getattr(assembly, "name", None), k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=bs.rho,
+        **({} if G_t is None else {"G_t": G_t})))
     return LongWave(H2=H2, H3=H3, H4=H4, J=J, mass=x.m, volume=bs.volume, diagnostics=diag)

@@ -223,6 +223,13 @@ def kinematic_matrix_3d(contacts: Contacts, radii: np.ndarray, n_grains: int) ->
     entries per contact (18 of ``delta`` on the translations, 12 of ``delta.t`` and 18 of ``theta`` on the
     rotations) go into one COO triple (duplicates of a self-image contact summed).
     """
+    rows, cols, vals, _ = _local_blocks_3d(contacts, radii)
+    return sp.coo_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(6 * rows.shape[0], 6 * n_grains)).tocsr()
+
+
+def _local_blocks_3d(contacts: Contacts, radii: np.ndarray):
+    """``(rows, cols, vals, end)`` [nc, 48] each: the structural entries of :func:`kinematic_matrix_3d`, and
+    ``end`` [48] (0: the entry is on grain ``a``, 1: on grain ``b``)."""
     radii = np.asarray(radii, dtype=float)
     a = np.asarray(contacts.a, dtype=np.int64)
     b = np.asarray(contacts.b, dtype=np.int64)
@@ -245,8 +252,16 @@ def kinematic_matrix_3d(contacts: Contacts, radii: np.ndarray, n_grains: int) ->
     ends = np.stack([a, b], axis=1)                          # [nc, 2]
     rows = 6 * np.arange(nc, dtype=np.int64)[:, None] + r_loc[None, :]
     cols = 6 * ends[:, col_grain] + (c_loc % 6)[None, :]
-    vals = L[:, r_loc, c_loc]
-    return sp.coo_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(6 * nc, 6 * n_grains)).tocsr()
+    return rows, cols, L[:, r_loc, c_loc], col_grain
+
+
+def kinematic_ends_3d(contacts: Contacts, radii: np.ndarray, n_grains: int) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """``(B_a, B_b)`` [6 nc, 6 ng]: the entries of :func:`kinematic_matrix_3d` on the ``a`` end and on the ``b``
+    end of each contact (``B_a + B_b = B``), for the Bloch phase of the ``b`` end (dispersion)."""
+    rows, cols, vals, end = _local_blocks_3d(contacts, radii)
+    shape = (6 * rows.shape[0], 6 * n_grains)
+    return tuple(sp.coo_matrix((vals[:, end == e].ravel(), (rows[:, end == e].ravel(), cols[:, end == e].ravel())),
+                               shape=shape).tocsr() for e in (0, 1))
 
 
 def stiffness_block_matrix(k: ContactStiffness) -> sp.csr_matrix:
