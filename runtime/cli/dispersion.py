@@ -6,6 +6,12 @@ follow the assembly's within 1 % and 5 %, and the long-wave constants ``c(n)``, 
 a ``--path`` of wave vectors it prints the branches.  ``--json`` prints everything as JSON;
 ``--out DIR`` writes ``dispersion.json`` and, with matplotlib, ``dispersion.png``.
 
+Sphere assemblies (``sc``, ``bcc``, ``fcc``, ``spheres:N:SEED``): a direction is a vector
+``--direction 1,1,0`` (any nonzero length; default 1,0,0, 1,1,0 and 1,1,1) and a path point
+``k1,k2,k3``; the models are ``cauchy`` and ``inertia_gradient_longwave``
+(:mod:`grainmech.runtime.mechanics.wave_models_3d`), the models of the plane are refused by name.  An
+angle on spheres, or a vector on disks, is an error.
+
 Units: wave vectors in 1/mm, omega in rad/s, c in GPa, d in kN (GPa mm^2), rho in kg/m^3.
 """
 
@@ -26,17 +32,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from grainmech.runtime.assembly import SPEC_HELP
 
     parser.add_argument("--assembly", required=True, help=SPEC_HELP)
-    parser.add_argument("--direction", type=float, action="append", default=None,
-                        help="direction of the wave vectors, degrees from x1 (repeatable; default 0 and 90)")
+    parser.add_argument("--direction", action="append", default=None,
+                        help="direction of the wave vectors: disks (2-D) an angle in degrees from x1 (default 0 and "
+                             "90); spheres (3-D) a vector 'n1,n2,n3' of any nonzero length, e.g. 1,1,0 (default "
+                             "1,0,0, 1,1,0 and 1,1,1); repeatable")
     parser.add_argument("--path", default=None,
-                        help="polyline of wave vectors in 1/mm, 'k1,k2;k1,k2;...' (instead of --direction)")
+                        help="polyline of wave vectors in 1/mm, 'k1,k2;k1,k2;...' (spheres 'k1,k2,k3;...'; instead "
+                             "of --direction)")
     parser.add_argument("--kmax", type=float, default=None, help="largest |k| along a direction, 1/mm (default: the boundary of the cell's first Brillouin zone along "
                              "it; beyond it the branches are folded, and a warning says so)")
     parser.add_argument("--nk", type=int, default=32, help="wave vectors per direction or path segment (default 32)")
     parser.add_argument("--branches", type=int, default=6, help="number of branches (default 6)")
-    parser.add_argument("--models", default="cauchy,gradient,micromorphic",
+    parser.add_argument("--models", default=None,
                         help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient,"
-                             "relaxed_micromorphic,cosserat ('' for none; default cauchy,gradient,micromorphic). "
+                             "relaxed_micromorphic,cosserat ('' for none; default cauchy,gradient,micromorphic); "
+                             "spheres: of cauchy,inertia_gradient_longwave (default both). "
                              "inertia_gradient and relaxed_micromorphic are fitted on the training directions "
                              "7.5 + 15 j deg and judged on the others; cosserat is refused where its "
                              "energy is indefinite (touching disks need G > K_s R^2)")
@@ -48,6 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ks", type=float, default=DEFAULTS["ks"], help="K_s, kN/mm (default 8.75)")
     parser.add_argument("--kns", type=float, default=DEFAULTS["kns"], help="K_ns, kN/mm (default 0)")
     parser.add_argument("--G", type=float, default=DEFAULTS["G"], help="moment stiffness G, kN mm (default 0)")
+    parser.add_argument("--Gt", dest="G_t", type=float, default=None,
+                        help="spheres only: twisting stiffness G_t about the contact normal, kN mm (default G)")
     parser.add_argument("--rho", type=float, default=DEFAULTS["rho"], help="grain density, kg/m^3 (default 2650)")
     parser.add_argument("--method", default="auto",
                         help="eigensolver of the discrete branches: auto (default), dense, sparse (shift-invert, one "
@@ -68,32 +80,86 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     plausible.add_argument(parser)
 
 
-def parse_path(text: str):
-    """'k1,k2;k1,k2;...' -> [p, 2] floats (a whitelist parser: numbers, commas, semicolons)."""
+def parse_path(text: str, dim: int = 2):
+    """'k1,k2;k1,k2;...' -> [p, 2] floats (spheres 'k1,k2,k3;...' -> [p, 3]; a whitelist parser: numbers, commas,
+    semicolons)."""
     import numpy as np
 
+    form = "'k1,k2'" if dim == 2 else "'k1,k2,k3'"
     pts = []
     for i, part in enumerate(str(text).split(";")):
         bits = [b.strip() for b in part.split(",")]
-        if len(bits) != 2:
-            raise ValueError(f"--path point {i + 1} {part!r}: expected 'k1,k2' (1/mm)")
+        if len(bits) != dim:
+            other = {2: " (a 3-D point on a 2-D assembly of disks)", 3: " (a 2-D point on a 3-D assembly of spheres)"}
+            raise ValueError(f"--path point {i + 1} {part!r}: expected {form} (1/mm)"
+                             + (other[dim] if len(bits) in (2, 3) else ""))
         try:
-            pts.append([float(bits[0]), float(bits[1])])
+            pts.append([float(b) for b in bits])
         except ValueError:
-            raise ValueError(f"--path point {i + 1} {part!r}: not two numbers") from None
+            raise ValueError(f"--path point {i + 1} {part!r}: not {('two', 'three')[dim - 2]} numbers") from None
     p = np.array(pts)
     if p.shape[0] < 2 or not np.all(np.isfinite(p)):
-        raise ValueError("--path needs at least two finite points 'k1,k2;k1,k2'")
+        raise ValueError(f"--path needs at least two finite points {form[:-1]};{form[1:]}")
     return p
 
 
-def _models(text: str) -> tuple[str, ...]:
-    from grainmech.runtime.mechanics.wave_models import MODELS
+#: the heads of the assembly specs of each dimension (runtime/assembly/spec.py); a file is read to know
+SPEC_DIM = {"a": 2, "b": 2, "c": 2, "hexagonal": 2, "tridisperse": 2, "sc": 3, "bcc": 3, "fcc": 3, "spheres": 3}
 
+
+def spec_dim(spec: str) -> int | None:
+    """The dimension of an assembly spec from its text (no assembly built), None for a file."""
+    return SPEC_DIM.get(str(spec).strip().split(":")[0].lower())
+
+
+def parse_directions(texts, dim: int) -> tuple:
+    """``--direction`` values: angles in degrees (disks) or vectors 'n1,n2,n3' (spheres), with an error naming the
+    mismatch (an angle on spheres, a vector on disks)."""
+    out = []
+    for t in texts:
+        bits = [b.strip() for b in str(t).split(",")]
+        try:
+            vals = [float(b) for b in bits]
+        except ValueError:
+            raise ValueError(f"--direction {t!r}: expected {'an angle in degrees' if dim == 2 else 'a vector n1,n2,n3'}"
+                             ", not a number") from None
+        if dim == 2:
+            if len(vals) != 1:
+                raise ValueError(f"--direction {t!r} is a vector, but the assembly is 2-D (disks): a 2-D direction is "
+                                 "an angle in degrees from x1, e.g. --direction 30")
+            if not abs(vals[0]) <= 360.0:
+                raise ValueError(f"--direction must be an angle in degrees within [-360, 360], got {vals[0]!r}")
+            out.append(vals[0])
+        else:
+            if len(vals) != 3:
+                raise ValueError(f"--direction {t!r}: the assembly is 3-D (spheres), whose direction is a vector of "
+                                 "three components n1,n2,n3 (e.g. --direction 1,1,0), not an angle")
+            import math
+
+            if not all(math.isfinite(v) for v in vals) or not any(v != 0 for v in vals):
+                raise ValueError(f"--direction {t!r}: a 3-D direction must be a finite nonzero vector")
+            out.append(tuple(vals))
+    return tuple(out)
+
+
+def _models(text: str | None, dim: int = 2, name: str = "") -> tuple[str, ...]:
+    from grainmech.runtime.mechanics.wave_models import MODELS
+    from grainmech.runtime.mechanics.wave_models_3d import MODELS_3D, refuse_plane_models
+
+    if text is None:
+        return MODELS_3D if dim == 3 else ("cauchy", "gradient", "micromorphic")
     models = tuple(m.strip() for m in str(text).split(",") if m.strip())
+    if dim == 3:
+        try:
+            refuse_plane_models(models, name)
+        except ValueError as e:
+            raise ValueError(f"--models: {e}") from None
+        return models
     for m in models:
         if m not in MODELS:
-            raise ValueError(f"--models: unknown model {m!r}; expected some of {', '.join(MODELS)}")
+            raise ValueError(f"--models: unknown model {m!r}; expected some of {', '.join(MODELS)}"
+                             + (" (inertia_gradient_longwave is built for spheres, 3-D)"
+                                if m in MODELS_3D else ""))
     return models
 
 
@@ -102,12 +168,20 @@ def _path_result(asm, args, models) -> dict:
 
     from grainmech.runtime.mechanics.dispersion import dispersion, path
 
-    kv = path(parse_path(args.path), args.nk)
+    kv = path(parse_path(args.path, asm.dim), args.nk, dim=asm.dim)
     res = dispersion(asm, kv, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho,
-                     n_branches=args.branches, return_modes=False, method=args.method)
+                     n_branches=args.branches, return_modes=False, method=args.method, G_t=args.G_t)
     out = res.to_dict()
     out["assembly"] = asm.name
-    if models:
+    if models and asm.dim == 3:
+        from grainmech.runtime.mechanics.longwave import long_wave
+
+        lw = long_wave(asm, k_n=args.kn, k_s=args.ks, G=args.G, G_t=args.G_t, rho=args.rho)
+        from grainmech.runtime.mechanics.wave_models_3d import DIRECTIONS_3D
+
+        out["long_wave"] = lw.to_dict_directions(np.array(DIRECTIONS_3D, dtype=float))
+        out["note"] = "models along a path are not compared (validity ranges are computed along --direction)"
+    elif models:
         from grainmech.runtime.mechanics.wave_models import study
 
         s = study(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho, directions_deg=(),
@@ -118,7 +192,33 @@ def _path_result(asm, args, models) -> dict:
     return out
 
 
+def _text_3d(r: dict) -> list[str]:
+    """The text report of a sphere assembly (:func:`wave_models_3d.study_3d`)."""
+    lines = [f"assembly {r['assembly']} (3-D): rho = {r['rho']:g} kg/m^3, rho_bar = {r['rho_bar']:.6g} kg/m^3, mean "
+             f"diameter {r['mean_diameter_mm']:.4g} mm", "",
+             "long waves: rho_bar omega^2 = c k^2 + d k^4 (c GPa, d kN), three branches by ascending c"]
+    for n, c, d in zip(r["long_wave"]["directions"], r["long_wave"]["c"], r["long_wave"]["d"]):
+        lines.append(f"  n = ({n[0]:.4g}, {n[1]:.4g}, {n[2]:.4g}): c = " + ", ".join(f"{x:.6g}" for x in c)
+                     + "   d = " + ", ".join(f"{x:.6g}" for x in d))
+    for e in r["directions"]:
+        v = e["direction"]
+        lines += ["", f"direction ({v[0]:g}, {v[1]:g}, {v[2]:g}), |k| up to {max(e['k']):.4g} 1/mm:"]
+        for m, me in e["models"].items():
+            parts = []
+            for val in me["validity"]:
+                if val["k_per_mm"] is None:
+                    parts.append(f"{100 * val['tol']:g} %: not even at the first |k|")
+                else:
+                    tail = " (whole range)" if val["whole_range"] else ""
+                    parts.append(f"{100 * val['tol']:g} %: omega <= {val['omega_rad_s']:.4g} rad/s, wavelength >= "
+                                 f"{val['wavelength_in_diameters']:.3g} d{tail}")
+            lines.append(f"  {m:<26} " + "; ".join(parts) + ("" if me["stable"] else " [unstable]"))
+    return lines
+
+
 def _text(r: dict) -> list[str]:
+    if r.get("dim") == 3:
+        return _text_3d(r)
     lines = [f"assembly {r['assembly']}: rho = {r['rho']:g} kg/m^3, rho_bar = {r['rho_bar']:.6g} kg/m^3, mean diameter "
              f"{r['mean_diameter_mm']:.4g} mm, micro-inertia ell2 = {r['ell2']:.4g} mm^2",
              f"constants: {', '.join(f'{k} from {v}' for k, v in r['constants'].items())}", ""]
@@ -207,11 +307,23 @@ def dispersion_figure(r: dict):
         ax.set_ylim(0, top)
         ax.set_xlabel("|k| [1/mm]")
         ax.set_ylabel("omega [rad/s]")
-        ax.set_title(f"{r['assembly']}\ndirection {e['angle_deg']:g} deg", fontsize=9)
+        where = (f"direction {e['angle_deg']:g} deg" if "angle_deg" in e else
+                 "direction (" + ", ".join(f"{x:g}" for x in e["direction"]) + ")")
+        ax.set_title(f"{r['assembly']}\n{where}", fontsize=9)
         # below the axes: a legend inside would cover branches
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     fig.tight_layout()
     return fig
+
+
+def _check_sphere_options(args) -> None:
+    """The options of the plane that a sphere assembly refuses (before anything is built)."""
+    if args.kns != 0:
+        raise ValueError("--kns must be 0 for spheres (3-D): a contact isotropic in its tangent plane has no K_ns")
+    if args.method == "subspace":
+        raise ValueError("--method subspace is for disks (2-D); for spheres use auto, dense or sparse")
+    if args.spectral:
+        raise ValueError("--spectral is for disks (2-D): the plane-wave spectral function of spheres is not built")
 
 
 def run(args) -> int:
@@ -228,10 +340,15 @@ def run(args) -> int:
 
         if args.path is not None or args.out:
             raise ValueError("--spectral takes --wavevector or --direction/--kmax/--nk, not --path or --out")
+        if spec_dim(args.assembly) == 3:
+            _check_sphere_options(args)
+        if args.direction:
+            args.direction = list(parse_directions(args.direction, 2))   # angles, degrees
         return run_spectral(args)
     if args.wavevector:
         raise ValueError("--wavevector needs --spectral")
-    models = _models(args.models)
+    dim = spec_dim(args.assembly)
+    models = _models(args.models, dim or 2, args.assembly) if dim is not None else None
     if args.method not in METHODS:
         raise ValueError(f"--method: unknown method {args.method!r}; expected one of {', '.join(METHODS)}")
     if args.path is not None and args.direction:
@@ -247,25 +364,43 @@ def run(args) -> int:
                        ("--rho", args.rho, {"positive": True}), ("--kmax", args.kmax, {"positive": True})):
         if v is not None:
             number(opt, v, **kw)
-    for v in args.direction or ():
-        if not abs(v) <= 360.0:
-            raise ValueError(f"--direction must be an angle in degrees within [-360, 360], got {v!r}")
+    if args.G_t is not None:
+        number("--Gt", args.G_t, nonnegative=True)
+    directions = parse_directions(args.direction or (), dim) if dim is not None else None
     from grainmech.runtime.cli import plausible
 
     plausible.warn(args, {"--kn": args.kn, "--ks": args.ks, "--kns": args.kns, "--G": args.G, "--rho": args.rho},
-                   args.direction)
-    if args.path is not None:
-        parse_path(args.path)   # bad input before heavy work
+                   directions if dim == 2 else ())
+    if args.path is not None and dim is not None:
+        parse_path(args.path, dim)   # bad input before heavy work
+    if dim == 3:
+        _check_sphere_options(args)
     if args.out:                # the rule of every output folder (runtime/scenes/outdir.py), before the work
         from grainmech.runtime.scenes import outdir
 
         outdir.check_replaceable(args.out, writes=DISPERSION_FILES)
     asm = from_spec(args.assembly)
+    if dim is None:             # a file: its dimension is known once read (a cheap load, no mechanics)
+        dim = asm.dim
+        models = _models(args.models, dim, asm.name)
+        directions = parse_directions(args.direction or (), dim)
+        if args.path is not None:
+            parse_path(args.path, dim)
+        if dim == 3:
+            _check_sphere_options(args)
+    if dim == 2 and args.G_t is not None:
+        raise ValueError(f"--Gt (twisting stiffness) is for spheres; {asm.name!r} is a 2-D assembly of disks")
     if args.path is not None:
         r = _path_result(asm, args, models)
+    elif dim == 3:
+        from grainmech.runtime.mechanics.wave_models_3d import DEFAULT_DIRECTIONS, study_3d
+
+        r = study_3d(asm, k_n=args.kn, k_s=args.ks, G=args.G, G_t=args.G_t, rho=args.rho,
+                     directions=directions or DEFAULT_DIRECTIONS, k_max=args.kmax, n_k=args.nk,
+                     n_branches=args.branches, models=models, method=args.method)
     else:
         r = study(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho,
-                  directions_deg=tuple(args.direction or (0.0, 90.0)), k_max=args.kmax, n_k=args.nk,
+                  directions_deg=tuple(directions or (0.0, 90.0)), k_max=args.kmax, n_k=args.nk,
                   n_branches=args.branches, models=models, A_from=args.A_from, micro_from=args.micro_from,
                   method=args.method)
     for line in r.get("warnings", ()):

@@ -131,6 +131,9 @@ class FoldedWaves:
         t0 = time.perf_counter()
         if bs.cell is None:
             raise ValueError("method='subspace' needs the Bloch system's cell (build it with bloch_system)")
+        if bs.dim != 2:
+            raise ValueError("method='subspace' is for disks (2-D): its folded long waves are built on two "
+                             f"translations and one rotation per grain; the Bloch system is {bs.dim}-D")
         if bs.n_acoustic != 2:
             raise ValueError("method='subspace': K(0) has a uniform-rotation null mode (rotations kept, no contact "
                              "has K_s); the folded long waves need exactly the two translational acoustic branches")

@@ -77,23 +77,24 @@ def follow(modes: np.ndarray, mass: np.ndarray, start: int = 0) -> Tracked:
     return Tracked(order=order, min_overlap=worst)
 
 
-def plane_wave_weight(modes: np.ndarray, mass: np.ndarray, kind: np.ndarray) -> np.ndarray:
+def plane_wave_weight(modes: np.ndarray, mass: np.ndarray, kind: np.ndarray, dim: int = 2) -> np.ndarray:
     """``|sum_g m_g U_g|^2 / sum_g m_g`` [..., nb]: the weight of each mode (``U^H M U = 1``) in the uniform
     translation, the plane wave of the continuum (1 for a rigid translation, 0 for an out-of-phase mode).
 
-    ``modes`` [..., nd, nb]; ``mass``, ``kind`` [nd] as in :class:`~grainmech.runtime.mechanics.dispersion.BlochSystem`.
+    ``modes`` [..., nd, nb]; ``mass``, ``kind`` [nd] as in :class:`~grainmech.runtime.mechanics.dispersion.BlochSystem`;
+    ``dim`` the translations per grain (kinds ``0 .. dim-1``: 2 for disks, 3 for spheres).
     """
     modes = np.asarray(modes)
     mass = np.asarray(mass, dtype=float)
     total = 0.0
-    for axis in (0, 1):
+    for axis in range(dim):
         rows = np.flatnonzero(np.asarray(kind) == axis)
         total = total + np.abs(np.einsum("d,...dn->...n", mass[rows], modes[..., rows, :])) ** 2
     return total / mass[np.asarray(kind) == 0].sum()
 
 
 def acoustic(modes: np.ndarray, mass: np.ndarray, kind: np.ndarray, k_mag: np.ndarray,
-             n_acoustic: int = 2) -> tuple[int, np.ndarray]:
+             n_acoustic: int = 2, dim: int = 2) -> tuple[int, np.ndarray]:
     """``(start, branches)``: the first sampled ``k > 0`` and the sorted indices there of the ``n_acoustic``
     branches with the largest :func:`plane_wave_weight`, ascending (``modes`` [m, nd, nb], ``k_mag`` [m])."""
     k_mag = np.asarray(k_mag, dtype=float)
@@ -101,7 +102,7 @@ def acoustic(modes: np.ndarray, mass: np.ndarray, kind: np.ndarray, k_mag: np.nd
     if positive.size == 0:
         raise ValueError("the line holds no wave vector with |k| > 0: no branch can be followed")
     start = int(positive[0])
-    weight = plane_wave_weight(np.asarray(modes)[start], mass, kind)
+    weight = plane_wave_weight(np.asarray(modes)[start], mass, kind, dim)
     picked = np.sort(np.argsort(-weight, kind="stable")[:n_acoustic])
     return start, picked
 
@@ -126,11 +127,12 @@ def model_pair(omega: np.ndarray, modes: np.ndarray, k_mag: np.ndarray) -> np.nd
 
 
 def acoustic_branches(omega: np.ndarray, modes: np.ndarray, mass: np.ndarray, kind: np.ndarray,
-                      k_mag: np.ndarray, n_acoustic: int = 2) -> tuple[np.ndarray, np.ndarray]:
+                      k_mag: np.ndarray, n_acoustic: int = 2, dim: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """``(omega_acoustic [m, n_acoustic], min_overlap [n_acoustic])``: the acoustic branches along a line,
     followed by their modes from the first ``k > 0``; at ``k = 0`` (if sampled) their frequencies are the
-    lowest ones there (zero)."""
-    start, picked = acoustic(modes, mass, kind, k_mag, n_acoustic)
+    lowest ones there (zero).  ``dim``: the translations per grain (3 for spheres, whose three acoustic
+    branches are asked with ``n_acoustic = 3``)."""
+    start, picked = acoustic(modes, mass, kind, k_mag, n_acoustic, dim)
     tracked = follow(modes, mass, start)
     followed = tracked.take(omega)[:, picked]
     zero = np.asarray(k_mag) == 0

@@ -136,11 +136,13 @@ def shares_entry(shares: np.ndarray) -> dict:
 
 
 def validity(k_mag: np.ndarray, omega_discrete: np.ndarray, omega_model: np.ndarray, tol: float,
-             diameter: float) -> Validity:
-    """Validity of a model along one line: ``k_mag`` [m] ascending 1/mm, ``omega_*`` [m, >= 2] rad/s."""
+             diameter: float, n_acoustic: int = 2) -> Validity:
+    """Validity of a model along one line: ``k_mag`` [m] ascending 1/mm, ``omega_*`` [m, >= n_acoustic] rad/s
+    (the first ``n_acoustic`` columns compared one to one: 2 for disks, 3 for spheres); the frequency reported
+    is that of the last of them."""
     k_mag = np.asarray(k_mag, dtype=float)
-    wd = np.asarray(omega_discrete, dtype=float)[:, :2]
-    wm = np.asarray(omega_model, dtype=float)[:, :2]
+    wd = np.asarray(omega_discrete, dtype=float)[:, :n_acoustic]
+    wm = np.asarray(omega_model, dtype=float)[:, :n_acoustic]
     ok_k = k_mag > 0
     with np.errstate(invalid="ignore", divide="ignore"):
         err = np.max(np.abs(wm - wd) / wd, axis=1)
@@ -157,7 +159,7 @@ def validity(k_mag: np.ndarray, omega_discrete: np.ndarray, omega_model: np.ndar
         last = good[-1]
         whole = False
     kk = float(k_mag[last])
-    return Validity(tol, kk, float(wd[last, 1]), float(2 * np.pi / (kk * diameter)), whole)
+    return Validity(tol, kk, float(wd[last, n_acoustic - 1]), float(2 * np.pi / (kk * diameter)), whole)
 
 
 #: where the gradient model's A and the micromorphic model's C^m, A come from
@@ -187,6 +189,9 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
 
     from grainmech.runtime.mechanics.dispersion import METHODS
 
+    if getattr(assembly, "dim", 2) == 3:
+        raise ValueError(f"wave_models.study compares the continua of disks (2-D); {getattr(assembly, 'name', '')!r} "
+                         "is a 3-D assembly (spheres): use wave_models_3d.study_3d")
     if method not in METHODS:
         raise ValueError(f"unknown dispersion method {method!r}; expected one of {', '.join(METHODS)}")
     for m in models:
