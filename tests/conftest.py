@@ -28,13 +28,14 @@ NUMERICAL = frozenset("""
     test_closed_forms test_closed_forms_3d test_contact_network_by_hand test_contact_space test_contacts test_cosserat
     test_damping_laws_by_hand test_density test_density_checks_by_hand test_density_model_by_hand
     test_density_reduction_by_hand
-    test_dispersion test_dispersion_continuum test_dispersion_gradient test_dispersion_longwave
+    test_dispersion test_dispersion_3d test_dispersion_continuum test_dispersion_gradient test_dispersion_longwave
     test_dispersion_method_option test_dispersion_models test_dispersion_mutants test_dispersion_report
     test_dispersion_scene test_dispersion_subspace test_dispersion_subspace_mutants test_ensemble_stats
     test_experiments test_factor test_identify test_identify_3d test_identify_diagnostics_by_hand
     test_identify_packing_3d test_inertia_gradient test_invert test_packing test_packing_3d test_readme
     test_relaxed_micromorphic
     test_reproduce test_scene test_scene_3d test_size_laws_by_hand test_stiffness test_stiffness_3d test_stress
+    test_wave_models_3d
 """.split())
 
 

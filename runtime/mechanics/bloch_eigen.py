@@ -1,7 +1,7 @@
 """The eigensolvers of :func:`grainmech.runtime.mechanics.dispersion.dispersion`: the lowest eigenpairs of the
 mass-scaled Bloch matrix ``Kt = M^-1/2 K(k) M^-1/2`` (Hermitian positive semi-definite).
 
-``dense_eigen``: ``numpy.linalg.eigh`` of the whole matrix (small cells).  ``_shift_invert``: Arnoldi on
+``dense_eigen``: ``numpy.linalg.eigh`` of the whole matrix (small cells).  ``shift_invert``: Arnoldi on
 ``(Kt - sigma I)^-1`` with ``sigma < 0`` just below the spectrum, so ``Kt - sigma I`` is positive definite and
 its complex factorisation (:class:`ShiftInvertFactor`: SuperLU, or CHOLMOD with one symbolic analysis for
 every wave vector) needs no pivoting.  They see only a Hermitian matrix, so they serve disks (three DOFs
@@ -73,7 +73,7 @@ class ShiftInvertFactor:
         return self._symbolic
 
 
-def _shift_invert(Kt: sp.csr_matrix, nb: int, sigma: float, factor: ShiftInvertFactor) -> tuple[np.ndarray, np.ndarray]:
+def shift_invert(Kt: sp.csr_matrix, nb: int, sigma: float, factor: ShiftInvertFactor) -> tuple[np.ndarray, np.ndarray]:
     """The ``nb`` lowest eigenpairs of the Hermitian PSD ``Kt``: Arnoldi on ``(Kt - sigma I)^-1``, one complex
     factorisation (``factor``)."""
     from scipy.sparse.linalg import LinearOperator, eigs

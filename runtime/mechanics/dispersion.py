@@ -59,7 +59,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from grainmech.runtime.mechanics import experiments as ex
-from grainmech.runtime.mechanics.bloch_eigen import ShiftInvertFactor, _shift_invert, dense_eigen  # noqa: F401
+from grainmech.runtime.mechanics.bloch_eigen import ShiftInvertFactor, dense_eigen, shift_invert
 from grainmech.runtime.mechanics.contacts import Contacts, find_contacts
 from grainmech.runtime.mechanics.stiffness import Q_PER_CONTACT, contact_stiffness, kinematic_ends_3d
 
@@ -424,7 +424,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
                                             and nd >= min_dofs and bs.dim == 2 and bs.n_acoustic == 2
                                             and bs.cell is not None)
     factor = None if use_dense else ShiftInvertFactor(solver)
-    # ARPACK (eigs) needs nb + 1 < ncv <= n - 1 (``_shift_invert``), so at most nd - 3 branches
+    # ARPACK (eigs) needs nb + 1 < ncv <= n - 1 (``shift_invert``), so at most nd - 3 branches
     if not use_dense and nb >= nd - 2:
         raise ValueError(f"n_branches = {nb} needs the dense solver for {nd} DOFs (method='dense')")
     if return_modes is None:
@@ -463,7 +463,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
         else:
             if sigma is None:
                 sigma = -SHIFT * float(np.mean(Kt.diagonal().real))
-            w, V = _shift_invert(Kt, nb, sigma, factor)
+            w, V = shift_invert(Kt, nb, sigma, factor)
         U = s[:, None] * V      # U^H M U = V^H V = 1
         lam[i] = w
         shares[i] = _shares(bs, U, kv)

@@ -190,7 +190,7 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
     from grainmech.runtime.mechanics.dispersion import METHODS
 
     if getattr(assembly, "dim", 2) == 3:
-        raise ValueError(f"wave_models.study compares the continua of disks (2-D); {getattr(assembly, 'name', '')!r} "
+        raise ValueError(f"wave_models.study compares the continua of disk assemblies (2-D); {getattr(assembly, 'name', '')!r} "
                          "is a 3-D assembly (spheres): use wave_models_3d.study_3d")
     if method not in METHODS:
         raise ValueError(f"unknown dispersion method {method!r}; expected one of {', '.join(METHODS)}")
