@@ -163,3 +163,45 @@ def test_cli_on_a_sphere_crystal_with_vector_directions(capsys):
 def test_cli_refusals_name_the_mismatch(capsys, argv, message):
     code, _, err = run_cli(capsys, *argv, "--nk", "3")
     assert code != 0 and message in err
+
+
+def test_align_degenerate_rotates_only_a_degenerate_level_onto_the_previous_modes():
+    # three orthonormal modes (unit mass) at two wave vectors: at the second, the degenerate pair comes back in a
+    # basis rotated by 40 degrees and the singlet unchanged; the alignment must undo the rotation exactly (the
+    # polar factor of a rotation is the rotation itself) and leave the singlet alone
+    e = np.eye(3, dtype=complex)
+    t = np.deg2rad(40.0)
+    R = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    modes = np.stack([e, np.concatenate([e[:, :2] @ R, e[:, 2:]], axis=1)])
+    omega = np.array([[1.0, 1.0, 2.0], [1.5, 1.5, 2.5]])
+    out = w3.align_degenerate(omega, modes, np.ones(3), 0)
+    np.testing.assert_allclose(out[1], e, atol=1e-15)          # the pair back on e1, e2 (2x2 SVD round-off)
+    np.testing.assert_array_equal(out[0], modes[0])
+    # a split pair (frequencies 1e-6 apart, far above DEGENERATE_RTOL) has well-defined modes: untouched
+    split = np.array([[1.0, 1.0, 2.0], [1.5, 1.5 * (1 + 1e-6), 2.5]])
+    np.testing.assert_array_equal(w3.align_degenerate(split, modes, np.ones(3), 0)[1], modes[1])
+
+
+def test_fcc_acoustic_branches_are_followed_through_the_folded_triples_along_a_body_diagonal():
+    from grainmech.runtime.mechanics.dispersion import bloch_system, direction_3d, dispersion
+
+    asm = from_spec("fcc:1:1:1")
+    bs = bloch_system(asm, k_n=KN, k_s=KS)
+    v = (1.0, 1.0, 1.0)
+    kv = direction_3d(v, w3.zone_boundary_3d(asm.cell, v), 32)
+    kmag = np.linalg.norm(kv, axis=1)
+    _, acoustic, overlap = w3.followed_line(bs, kv, kmag, n_branches=6, method="auto")
+    # reference, not by overlap: in the conventional cell of a Bravais crystal a folded branch (a plane wave at
+    # k + G) has zero uniform translation (sum of exp(i G.x) over the 4 sites), an acoustic one does not; so the
+    # acoustic branches are the three with the largest |sum_g m_g U_g|^2 (computed here from all 24 modes)
+    full = dispersion(None, kv, bloch=bs, k_n=KN, k_s=KS, n_branches=24)
+    ref = []
+    for w, U in zip(full.omega, full.modes):
+        t = np.stack([U[bs.kind == i] for i in range(3)])               # [3, n_spheres, 24]
+        weight = np.sum(np.abs(np.einsum("g,igb->ib", bs.mass[bs.kind == 0], t)) ** 2, axis=0)
+        ref.append(np.sort(w[np.argsort(-weight, kind="stable")[:3]]))
+    ref = np.array(ref)
+    # the longitudinal branch crosses two folded triples near k = 2.9/mm and is the 15th sorted branch there;
+    # both sides are the same eigenvalues (eigh), so they agree to round-off (zeros at k = 0 to ~1e-6 of the top)
+    np.testing.assert_allclose(np.sort(acoustic, axis=1)[1:], ref[1:], rtol=1e-12)
+    assert np.all(overlap > 0.7)

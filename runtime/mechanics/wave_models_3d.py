@@ -19,7 +19,8 @@ modules beside it) and refuse spheres by name.
 
 Validity (:func:`wave_models.validity` with three branches): along a line from ``k = 0`` the last
 ``|k|`` before the first relative frequency error above the tolerance on any of the three acoustic
-branches, these followed by their modes (:mod:`grainmech.runtime.mechanics.branches`).
+branches, these followed by their modes (:mod:`grainmech.runtime.mechanics.branches`), the basis of each
+exactly degenerate level first aligned with the previous wave vector's modes (:func:`align_degenerate`).
 """
 
 from __future__ import annotations
@@ -49,8 +50,10 @@ GENERAL_DIRECTIONS = ((1, 2, 3), (3, -1, 2), (-2, 1, 4))
 DIRECTIONS_3D = CUBE_AXES + GENERAL_DIRECTIONS
 #: default directions of ``grainmech dispersion`` on spheres: one axis of each kind
 DEFAULT_DIRECTIONS = ((1, 0, 0), (1, 1, 0), (1, 1, 1))
-#: discrete branches computed on each line, so that the followed acoustic branches stay among them
-FOLLOW_BRANCHES = 12
+#: discrete branches computed on each line, so that the followed acoustic branches stay among them: twice the
+#: disks' 12, since a conventional cubic cell folds the acoustic branches into triples (fcc's longitudinal branch
+#: along [111] is the 15th sorted one near its zone boundary)
+FOLLOW_BRANCHES = 24
 
 
 def refuse_plane_models(models, name: str) -> None:
@@ -134,6 +137,48 @@ def zone_boundary_3d(cell: np.ndarray, n) -> float:
     return float(np.min(np.sum(G[pos] ** 2, axis=1) / (2.0 * ng[pos])))
 
 
+#: eigenvalues ``omega^2`` closer than this (relative to the largest at the wave vector) are one degenerate level
+#: for :func:`align_degenerate`: a cubic crystal's equal pairs and triples differ by round-off (~1e-15)
+DEGENERATE_RTOL = 1e-9
+
+
+def align_degenerate(omega: np.ndarray, modes: np.ndarray, mass: np.ndarray, start: int) -> np.ndarray:
+    """The modes [m, nd, nb] with the basis of every degenerate level rotated, from ``start`` outwards, to follow
+    the modes of the previous wave vector as closely as possible.
+
+    On a level of multiplicity ``g`` (a cubic crystal's transverse pair along a cube axis, its folded triples
+    along a body diagonal) ``eigh`` returns an arbitrary orthonormal basis, and following branches by overlap from
+    it can jump.  Any unitary rotation ``P Q`` of the level's modes ``P`` [nd, g] is again a set of eigenvectors of
+    the same frequency; with ``C = P^H M U_prev`` restricted to the ``g`` previous modes it overlaps most, the polar
+    factor ``Q = W V^H`` of ``C = W S V^H`` makes ``(P Q)^H M U_sel = V S V^H`` Hermitian positive: the rotated basis
+    is the one nearest to the previous modes.  Frequencies do not change; only the basis of exactly degenerate
+    levels does, so non-degenerate branches are followed exactly as before."""
+    modes = np.array(modes, copy=True)
+    omega = np.asarray(omega)
+    m = modes.shape[0]
+    mass = np.asarray(mass, dtype=float)
+    for step in (1, -1):
+        i = start
+        while 0 <= i + step < m:
+            j = i + step
+            lam = omega[j] ** 2
+            tol = DEGENERATE_RTOL * max(float(np.max(lam)), 1e-300)
+            a = 0
+            while a < lam.size:
+                b = a + 1
+                while b < lam.size and lam[b] - lam[a] <= tol:
+                    b += 1
+                if b - a > 1:
+                    P = modes[j][:, a:b]
+                    C = P.conj().T @ (mass[:, None] * modes[i])          # [g, nb]
+                    sel = np.sort(np.argsort(-np.sum(np.abs(C) ** 2, axis=0), kind="stable")[: b - a])
+                    W, _, Vh = np.linalg.svd(C[:, sel])
+                    modes[j][:, a:b] = P @ (W @ Vh)
+                a = b
+            i = j
+    return modes
+
+
 def followed_line(bs, kv, kmag, *, n_branches, method, k_n=None, k_s=None):
     """``(Dispersion, acoustic omega [m, 3], min overlap [3] or None)`` along one line: the discrete branches (at
     least ``FOLLOW_BRANCHES``) and the three acoustic ones followed by their modes."""
@@ -147,7 +192,9 @@ def followed_line(bs, kv, kmag, *, n_branches, method, k_n=None, k_s=None):
     disc = dispersion(None, kv, bloch=bs, n_branches=nb, k_n=k_n, k_s=k_s, return_modes=keep, method=method)
     if disc.modes is None or bs.n_acoustic != 3:
         return disc, disc.omega[:, :3], None
-    acoustic, overlap = branches.acoustic_branches(disc.omega, disc.modes, bs.mass, bs.kind, kmag, n_acoustic=3, dim=3)
+    start, _ = branches.acoustic(disc.modes, bs.mass, bs.kind, kmag, 3, 3)
+    modes = align_degenerate(disc.omega, disc.modes, bs.mass, start)
+    acoustic, overlap = branches.acoustic_branches(disc.omega, modes, bs.mass, bs.kind, kmag, n_acoustic=3, dim=3)
     return disc, acoustic, overlap
 
 
