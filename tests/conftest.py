@@ -35,7 +35,7 @@ NUMERICAL = frozenset("""
     test_identify_packing_3d test_inertia_gradient test_invert test_packing test_packing_3d test_readme
     test_relaxed_micromorphic
     test_reproduce test_scene test_scene_3d test_size_laws_by_hand test_stiffness test_stiffness_3d test_stress
-    test_wave_models_3d
+    test_spectral_3d test_wave_models_3d
 """.split())
 
 

@@ -192,8 +192,10 @@ def test_bad_wave_vectors_and_options_are_refused_before_any_work():
     with pytest.raises(ValueError, match=r"wave vector must be two finite numbers in 1/mm"):
         spf.spectral_function(asm, [np.nan, 0.0], k_n=KN, k_s=0.0)
     spheres = Assembly(centres=np.array([[0.5, 0.5, 0.5]]), radii=np.array([0.5]), cell=np.eye(3), name="one sphere")
-    with pytest.raises(ValueError, match=r"needs a 2-D periodic cell .* got a cell of shape \[3, 3\]"):
-        spf.spectral_function(spheres, [2 * np.pi, 0.0, 0.0], k_n=KN, k_s=0.0)
+    # spheres have three polarisations (tests/test_spectral_3d.py); a disk's 'transverse' is not one of them
+    with pytest.raises(ValueError, match=r"unknown polarisation 'transverse'; expected 'longitudinal' or "
+                                         r"'transverse1' or 'transverse2' \(spheres\)"):
+        spf.spectral_function(spheres, [2 * np.pi, 0.0, 0.0], k_n=KN, k_s=0.0, polarisation="transverse")
 
 
 def test_lattice_wavevectors_are_the_nearest_reciprocal_vectors_in_the_requested_direction():

@@ -156,7 +156,7 @@ def test_cli_on_a_sphere_crystal_with_vector_directions(capsys):
     (["--assembly", "sc:1:1:1", "--path", "0,0;1,1"], "a 2-D point on a 3-D assembly of spheres"),
     (["--assembly", "A", "--path", "0,0,0;1,1,1"], "a 3-D point on a 2-D assembly of disks"),
     (["--assembly", "sc:1:1:1", "--method", "subspace"], "--method subspace is for disks"),
-    (["--assembly", "sc:1:1:1", "--spectral"], "--spectral is for disks"),
+    (["--assembly", "sc:1:1:1", "--spectral"], "--spectral is for disks (2-D) on the command line"),
     (["--assembly", "A", "--Gt", "0.1"], "--Gt (twisting stiffness) is for spheres"),
     (["--assembly", "sc:1:1:1", "--direction", "0,0,0"], "a 3-D direction must be a finite nonzero vector"),
 ])

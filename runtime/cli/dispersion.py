@@ -323,7 +323,8 @@ def _check_sphere_options(args) -> None:
     if args.method == "subspace":
         raise ValueError("--method subspace is for disks (2-D); for spheres use auto, dense or sparse")
     if args.spectral:
-        raise ValueError("--spectral is for disks (2-D): the plane-wave spectral function of spheres is not built")
+        raise ValueError("--spectral is for disks (2-D) on the command line; the spectral functions of sphere cells "
+                         "are computed in Python (grainmech.runtime.mechanics.spectral.spectral_functions)")
 
 
 def run(args) -> int:

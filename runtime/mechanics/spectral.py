@@ -50,8 +50,10 @@ limit ``eta -> 0`` for a line that is not exactly Lorentzian, quadrature error i
 bound: against twice the steps it was 0.1-2.2 times the change where ``gamma`` exceeds the spacing of the cell's
 modes near ``omega``, and up to 7 times below it where the line is a few discrete modes (docs/dispersion.md).
 
-Disks only: :func:`grainmech.runtime.mechanics.dispersion.bloch_system` builds the 2-D Bloch system
-(3 DOFs per grain).
+Spheres (3-D): the same with six DOFs per sphere and three polarisations, longitudinal ``e = k/|k|`` and the
+two transverse ``e = t1, t2`` of the deterministic frame of ``k/|k|``
+(:func:`grainmech.runtime.mechanics.stiffness.tangent_frame`, ``(n, t1, t2)`` right-handed), named
+``transverse1`` and ``transverse2``; the wave vector is [3] on the cell's reciprocal lattice.
 """
 
 from __future__ import annotations
@@ -72,33 +74,54 @@ N_STEPS = 1000
 BROADENING = 4.0
 #: the polarisations of a 2-D plane wave
 POLARISATIONS = ("longitudinal", "transverse")
+#: the polarisations of a 3-D plane wave (the transverse pair in the frame of stiffness.tangent_frame)
+POLARISATIONS_3D = ("longitudinal", "transverse1", "transverse2")
+#: the polarisations of each dimension
+POLARISATIONS_BY_DIM = {2: POLARISATIONS, 3: POLARISATIONS_3D}
+
+
+def polarisation_vectors(k: np.ndarray) -> dict:
+    """The unit polarisation vectors of a plane wave of wave vector ``k`` [2] or [3] (nonzero)."""
+    k = np.asarray(k, dtype=float)
+    n = k / np.linalg.norm(k)
+    if k.shape == (2,):
+        return {"longitudinal": n, "transverse": np.array([-n[1], n[0]])}
+    from grainmech.runtime.mechanics.stiffness import tangent_frame
+
+    t1, t2 = tangent_frame(n[None, :])
+    return {"longitudinal": n, "transverse1": t1[0], "transverse2": t2[0]}
 
 
 def lattice_coordinates(cell, wavevector) -> np.ndarray:
-    """``n_i = a_i . k / 2 pi`` [2] (``a_i`` the columns of ``cell`` [2, 2] mm, ``k`` [2] 1/mm): integers on the
-    reciprocal lattice."""
+    """``n_i = a_i . k / 2 pi`` [dim] (``a_i`` the columns of ``cell`` [dim, dim] mm, ``k`` [dim] 1/mm): integers on
+    the reciprocal lattice."""
     return np.asarray(cell, dtype=float).T @ np.asarray(wavevector, dtype=float) / (2.0 * np.pi)
 
 
 def check_wavevector(cell, wavevector, tol: float = LATTICE_TOL) -> np.ndarray:
-    """The wave vector [2] (1/mm) when it is a nonzero vector of the cell's reciprocal lattice; ValueError naming
-    it otherwise (its lattice coordinates ``a_i.k / 2 pi`` must be integers within ``tol``)."""
+    """The wave vector [dim] (1/mm; dim that of ``cell``) when it is a nonzero vector of the cell's reciprocal
+    lattice; ValueError naming it otherwise (its lattice coordinates ``a_i.k / 2 pi`` must be integers within ``tol``)."""
+    dim = int(np.shape(cell)[0])
+    count = {2: "two", 3: "three"}[dim]
     try:
         k = np.asarray(wavevector, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"wave vector must be two numbers in 1/mm, got {wavevector!r}") from None
-    if k.shape != (2,) or not np.all(np.isfinite(k)):
-        raise ValueError(f"wave vector must be two finite numbers in 1/mm, got {wavevector!r}")
+        raise ValueError(f"wave vector must be {count} numbers in 1/mm, got {wavevector!r}") from None
+    if k.shape != (dim,) or not np.all(np.isfinite(k)):
+        raise ValueError(f"wave vector must be {count} finite numbers in 1/mm, got {wavevector!r}")
     n = lattice_coordinates(cell, k)
     near = np.round(n)
+
+    def text(v):
+        return "(" + ", ".join(f"{x:.10g}" for x in v) + ")"
     if np.max(np.abs(n - near)) > tol:
         G = np.asarray(cell, dtype=float)
         Gn = 2.0 * np.pi * np.linalg.solve(G.T, near)
-        raise ValueError(f"wave vector ({k[0]:.10g}, {k[1]:.10g}) 1/mm is not on the reciprocal lattice of the cell: "
-                         f"its coordinates a_i.k / 2 pi = ({n[0]:.10g}, {n[1]:.10g}) are not integers within {tol:g}; "
-                         f"the nearest lattice vector is ({Gn[0]:.10g}, {Gn[1]:.10g}) 1/mm")
+        raise ValueError(f"wave vector {text(k)} 1/mm is not on the reciprocal lattice of the cell: "
+                         f"its coordinates a_i.k / 2 pi = {text(n)} are not integers within {tol:g}; "
+                         f"the nearest lattice vector is {text(Gn)} 1/mm")
     if not np.any(near):
-        raise ValueError(f"wave vector ({k[0]:.10g}, {k[1]:.10g}) 1/mm is the zero of the reciprocal lattice: a plane "
+        raise ValueError(f"wave vector {text(k)} 1/mm is the zero of the reciprocal lattice: a plane "
                          "wave at k = 0 is a rigid translation (a delta at omega = 0) and has no polarisation")
     return k
 
@@ -134,18 +157,18 @@ def plane_waves(bs, wavevector, polarisations=POLARISATIONS) -> np.ndarray:
     """[nd, 2 p] real: for each polarisation the cosine and sine parts ``c``, ``s`` of the test vector ``v = c + i s``
     (module docstring), ``|c|^2 + |s|^2 = 1``.  ``wavevector`` must be on the reciprocal lattice (not checked here)."""
     k = np.asarray(wavevector, dtype=float)
-    n = k / np.hypot(*k)
-    e = {"longitudinal": n, "transverse": np.array([-n[1], n[0]])}
-    grain = bs.system.dofs // 3
+    e = polarisation_vectors(k)
+    dim = k.shape[0]
+    grain = bs.system.dofs // (3 if dim == 2 else 6)
     x = bs.system.centres[grain]
     phase = x @ k
-    trans = bs.kind < 2
+    trans = bs.kind < dim
     total = float(bs.mass[bs.kind == 0].sum())
     cols = []
     for p in polarisations:
         if p not in e:
-            raise ValueError(f"unknown polarisation {p!r}; expected 'longitudinal' or 'transverse'")
-        amp = np.where(trans, np.sqrt(bs.mass / total) * e[p][np.minimum(bs.kind, 1)], 0.0)
+            raise ValueError(f"unknown polarisation {p!r}; expected " + " or ".join(repr(q) for q in e))
+        amp = np.where(trans, np.sqrt(bs.mass / total) * e[p][np.minimum(bs.kind, dim - 1)], 0.0)
         cols += [amp * np.cos(phase), amp * np.sin(phase)]
     return np.stack(cols, axis=1)
 
@@ -246,7 +269,8 @@ def peak_and_width(nodes: np.ndarray, weights: np.ndarray, eta: float, omega_hi:
 class SpectralFunction:
     """The spectral function of one plane wave (:func:`spectral_functions`).
 
-    wavevector : [2] 1/mm; polarisation : 'longitudinal' or 'transverse'.
+    wavevector : [2] 1/mm; polarisation : 'longitudinal' or 'transverse' (spheres: [3], 'longitudinal',
+        'transverse1' or 'transverse2').
 
     nodes : [J] rad/s, ascending, and weights : [J] (sum 1): the Gauss quadrature of ``S`` (both real Lanczos
         recursions, cosine and sine, together).
@@ -292,13 +316,14 @@ def _combine(parts, cols, col_weight):
 
 
 def spectral_functions(assembly, wavevector, *, k_n, k_s, k_ns=0.0, G=0.0, rho=None,
-                       polarisations=POLARISATIONS, n_steps: int = N_STEPS, eta: float | None = None,
-                       n_grid: int = 1024, bloch=None) -> list[SpectralFunction]:
+                       polarisations=None, n_steps: int = N_STEPS, eta: float | None = None,
+                       n_grid: int = 1024, bloch=None, G_t=None) -> list[SpectralFunction]:
     """The spectral functions of the plane waves of ``polarisations`` at a wave vector on the cell's reciprocal
     lattice (module docstring), from one Lanczos sweep of ``2 len(polarisations)`` columns.
 
-    ``k_n, k_s, k_ns, G, rho`` as in :func:`grainmech.runtime.mechanics.dispersion.bloch_system` (``rho`` in kg/m^3,
-    default 2650); ``bloch`` a prebuilt Bloch system (then the assembly and constants are not used);
+    ``k_n, k_s, k_ns, G, rho`` (and ``G_t`` of spheres) as in :func:`grainmech.runtime.mechanics.dispersion.bloch_system`
+    (``rho`` in kg/m^3, default 2650); ``polarisations`` default every one of the dimension (``POLARISATIONS`` for
+    disks, ``POLARISATIONS_3D`` for spheres); ``bloch`` a prebuilt Bloch system (then the assembly and constants are not used);
     ``n_steps`` Lanczos steps; ``eta`` the broadening (rad/s; default ``BROADENING omega_max / n_steps``);
     ``n_grid`` points of ``S_eta`` returned on ``[0, omega_max]``.  Peak ``omega`` and width ``gamma`` with
     their uncertainties: module docstring.
@@ -313,18 +338,23 @@ def spectral_functions(assembly, wavevector, *, k_n, k_s, k_ns=0.0, G=0.0, rho=N
         raise ValueError(f"eta must be a positive finite broadening in rad/s, got {eta!r}")
     if isinstance(n_grid, bool) or not isinstance(n_grid, (int, np.integer)) or n_grid < 2:
         raise ValueError(f"n_grid must be an integer >= 2, got {n_grid!r}")
+    cell = bloch.cell if bloch is not None else getattr(assembly, "cell", None)
+    if cell is None or np.shape(cell) not in ((2, 2), (3, 3)):
+        raise ValueError("the spectral function needs a 2-D or 3-D periodic cell (disks or spheres), got a cell of "
+                         f"shape {list(np.shape(cell)) if cell is not None else None}")
+    dim = int(np.shape(cell)[0])
+    allowed = POLARISATIONS_BY_DIM[dim]
+    if polarisations is None:
+        polarisations = allowed
     pols = (polarisations,) if isinstance(polarisations, str) else tuple(polarisations)
     for p in pols:
-        if p not in POLARISATIONS:
-            raise ValueError(f"unknown polarisation {p!r}; expected 'longitudinal' or 'transverse'")
+        if p not in allowed:
+            raise ValueError(f"unknown polarisation {p!r}; expected " + " or ".join(repr(q) for q in allowed)
+                             + (" (spheres)" if dim == 3 else ""))
     if not pols or len(set(pols)) != len(pols):
         raise ValueError(f"polarisations must be distinct and not empty, got {polarisations!r}")
-    cell = bloch.cell if bloch is not None else getattr(assembly, "cell", None)
-    if cell is None or np.shape(cell) != (2, 2):
-        raise ValueError("the spectral function needs a 2-D periodic cell (disks: the Bloch system is built for 2-D "
-                         f"assemblies only), got a cell of shape {list(np.shape(cell)) if cell is not None else None}")
     k = check_wavevector(cell, wavevector)
-    bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G,
+    bs = bloch if bloch is not None else bloch_system(assembly, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, G_t=G_t,
                                                      rho=RHO_DEFAULT if rho is None else rho)
     Kt = normalised_stiffness(bs)
     norm_bound = float(abs(Kt).sum(axis=1).max())            # |Kt|_1 = |Kt|_inf >= lambda_max
@@ -386,8 +416,8 @@ def spectral_functions(assembly, wavevector, *, k_n, k_s, k_ns=0.0, G=0.0, rho=N
 
 def spectral_function(assembly, wavevector, *, k_n, k_s, k_ns=0.0, G=0.0, rho=None, polarisation="longitudinal",
                       n_steps: int = N_STEPS, eta: float | None = None, n_grid: int = 1024,
-                      bloch=None) -> SpectralFunction:
+                      bloch=None, G_t=None) -> SpectralFunction:
     """The spectral function of one plane wave: :func:`spectral_functions` for one ``polarisation``."""
     return spectral_functions(assembly, wavevector, k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, rho=rho,
                               polarisations=(polarisation,), n_steps=n_steps, eta=eta, n_grid=n_grid,
-                              bloch=bloch)[0]
+                              bloch=bloch, G_t=G_t)[0]
