@@ -205,3 +205,12 @@ def test_fcc_acoustic_branches_are_followed_through_the_folded_triples_along_a_b
     # both sides are the same eigenvalues (eigh), so they agree to round-off (zeros at k = 0 to ~1e-6 of the top)
     np.testing.assert_allclose(np.sort(acoustic, axis=1)[1:], ref[1:], rtol=1e-12)
     assert np.all(overlap > 0.7)
+
+
+def test_cli_out_folder_on_spheres_writes_the_record_and_the_figure(capsys, tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "fcc"
+    code, _, _ = run_cli(capsys, "--assembly", "fcc:1:1:1", "--nk", "4", "--direction", "1,2,3", "--out", str(out))
+    assert code == 0 and (out / "dispersion.png").stat().st_size > 0
+    r = json.loads((out / "dispersion.json").read_text())
+    assert r["directions"][0]["direction"] == [1.0, 2.0, 3.0]

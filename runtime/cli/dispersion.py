@@ -280,7 +280,7 @@ def dispersion_figure(r: dict):
     dirs = r["directions"]
     fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 5.2), squeeze=False)
     styles = {"cauchy": "-", "gradient": "--", "micromorphic": ":", "inertia_gradient": "-.", "cosserat": (0, (5, 1)),
-              "relaxed_micromorphic": (0, (3, 1, 1, 1))}
+              "relaxed_micromorphic": (0, (3, 1, 1, 1)), "inertia_gradient_longwave": (0, (1, 1))}
     for ax, e in zip(axes[0], dirs):
         k = np.array(e["k"])
         w = np.array(e["omega"])
@@ -296,7 +296,8 @@ def dispersion_figure(r: dict):
             wm = np.array([[np.nan if x is None else x for x in row] for row in me["omega"]], dtype=float)
             bad = ~(np.isfinite(wm) & (wm > 0))
             for b in range(wm.shape[1]):
-                ax.plot(k, np.where(bad[:, b], np.nan, wm[:, b]), styles.get(m, "-"), lw=1.2, color=colour,
+                # the style as linestyle=: a dash tuple such as (0, (5, 1)) is not a format string
+                ax.plot(k, np.where(bad[:, b], np.nan, wm[:, b]), linestyle=styles.get(m, "-"), lw=1.2, color=colour,
                         label=m if b == 0 else None)
             gone = bad[1:].any(axis=1)                     # k = 0 itself has omega = 0 on every acoustic branch
             if gone.any():
