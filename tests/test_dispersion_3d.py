@@ -269,17 +269,22 @@ def packing():
     return from_spec("spheres:64:0")
 
 
-def test_packing_shift_invert_agrees_with_dense_eigh(packing):
+@pytest.mark.parametrize("solver", ["splu", "cholmod"])
+def test_packing_shift_invert_agrees_with_dense_eigh(packing, solver):
+    from grainmech.runtime.mechanics.factor import cholmod_available
+
+    if solver == "cholmod" and not cholmod_available():
+        pytest.skip("scikit-sparse (CHOLMOD) not installed")
     bs = bloch_system(packing, k_n=KN, k_s=KS)
     zone = np.pi / packing.cell[0, 0]
     k = np.array([[0.0, 0.0, 0.0], [0.3, 0.1, -0.2], [-0.5, 0.8, 0.4]]) * zone
     d = dispersion(None, k, bloch=bs, k_n=KN, k_s=KS, n_branches=8, method="dense")
-    s = dispersion(None, k, bloch=bs, k_n=KN, k_s=KS, n_branches=8, method="sparse", solver="splu")
+    s = dispersion(None, k, bloch=bs, k_n=KN, k_s=KS, n_branches=8, method="sparse", solver=solver)
     # shift-invert with tol = 0 converges to ARPACK's machine precision on (Kt - sigma I)^-1: the eigenvalues of
     # Kt to ~1e-12 of its norm; the bound of the 2-D test (1e-9 relative, 1e-6 of the largest omega for the
     # zero modes at k = 0, whose omega = sqrt(round-off) is all noise)
     np.testing.assert_allclose(s.omega, d.omega, rtol=1e-9, atol=1e-6 * d.omega.max())
-    assert d.diagnostics["n_dofs"] == 6 * (64 - d.diagnostics["n_rattlers"])
+    assert d.diagnostics["n_dofs"] == 6 * (64 - d.diagnostics["n_rattlers"]) and s.diagnostics["solver"] == solver
 
 
 def test_packing_long_waves_against_a_richardson_extrapolation_of_the_lowest_branches(packing):
