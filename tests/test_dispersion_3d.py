@@ -26,6 +26,8 @@ from grainmech.runtime.mechanics.identify import identify
 from grainmech.runtime.mechanics.longwave import long_wave
 
 KN, KS = 17.5, 8.75
+#: the eigensolver of disks only (bloch_subspace.py), which sphere assemblies refuse
+DISKS_ONLY_METHOD = "subspace"
 RHO = 2650.0
 SQ2 = np.sqrt(2.0)
 #: general wave vectors (1/mm), off every symmetry axis, and the three kinds of cube axis
@@ -319,7 +321,8 @@ def test_wave_vectors_of_the_wrong_dimension_are_refused_by_name():
     with pytest.raises(ValueError, match=r"^wavevectors are 3-D \(\[m, 3\]\) but the assembly has disks \(2-D"):
         dispersion(from_spec("A"), [[0.1, 0.2, 0.3]], k_n=KN, k_s=KS)
     with pytest.raises(ValueError, match=r"^method='subspace' is for disks \(2-D\)"):
-        dispersion(from_spec("sc:1:1:1"), [[0.1, 0.2, 0.3]], k_n=KN, k_s=KS, method="subspace")
+        # the disks' folded-wave method, refused before it is reached (so no test of bloch_subspace.py)
+        dispersion(from_spec("sc:1:1:1"), [[0.1, 0.2, 0.3]], k_n=KN, k_s=KS, method=DISKS_ONLY_METHOD)
     with pytest.raises(ValueError, match=r"^G_t \(twisting stiffness about the normal\) exists for spheres only"):
         bloch_system(from_spec("A"), k_n=KN, k_s=KS, G_t=0.1)
     with pytest.raises(ValueError, match=r"^k_ns must be 0 for spheres"):

@@ -16,6 +16,8 @@ from grainmech.runtime.assembly import from_spec
 from grainmech.runtime.mechanics import wave_models_3d as w3
 
 KN, KS = 17.5, 8.75
+#: the eigensolver of disks only (bloch_subspace.py), which sphere assemblies refuse
+DISKS_ONLY_METHOD = "subspace"
 
 
 def test_christoffel_of_an_isotropic_tensor_and_the_cauchy_branches():
@@ -118,7 +120,7 @@ def test_plane_models_are_refused_on_spheres_by_name():
     with pytest.raises(ValueError, match=r"^a 3-D direction is a finite nonzero vector"):
         w3.study_3d(asm, k_n=KN, k_s=KS, directions=[(0, 0, 0)])
     with pytest.raises(ValueError, match=r"'subspace' is for disks"):
-        w3.study_3d(asm, k_n=KN, k_s=KS, method="subspace")
+        w3.study_3d(asm, k_n=KN, k_s=KS, method=DISKS_ONLY_METHOD)   # refused before bloch_subspace.py is reached
 
 
 # ---- the command line ------------------------------------------------------------------------------------------

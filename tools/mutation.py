@@ -60,8 +60,9 @@ TARGETS = {
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
     # the Bloch dynamical matrix of the assembly and its long-wave expansion
-    "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py"],
-                   ["tests/test_dispersion.py", "tests/test_dispersion_continuum.py",
+    # the eigensolvers were split out of dispersion.py into bloch_eigen.py: one target, as before the split
+    "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py", "src/grainmech/runtime/mechanics/bloch_eigen.py"],
+                   ["tests/test_dispersion.py", "tests/test_dispersion_3d.py", "tests/test_dispersion_continuum.py",
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
                     "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py",
                     "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
@@ -72,14 +73,15 @@ TARGETS = {
                       ["tests/test_contact_space.py", "tests/test_dispersion_subspace.py",
                        "tests/test_dispersion_subspace_mutants.py", "tests/test_dispersion_longwave.py"]),
     "longwave": (["src/grainmech/runtime/mechanics/longwave.py"],
-                 ["tests/test_dispersion_longwave.py", "tests/test_dispersion_gradient.py",
+                 ["tests/test_dispersion_longwave.py", "tests/test_dispersion_3d.py", "tests/test_dispersion_gradient.py",
                   "tests/test_dispersion_continuum.py",
                   # the subspace path applies R_0 to complex residuals (every column of a block used)
                   "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
     # the continua beside the assembly's branches and their validity range (1 % / 5 % cut-offs)
     "wave_models": (["src/grainmech/runtime/mechanics/wave_models.py"],
                     ["tests/test_validity_cutoffs.py", "tests/test_wave_models_by_hand.py",
-                     "tests/test_dispersion_models.py", "tests/test_dispersion_method_option.py"]),
+                     "tests/test_dispersion_models.py", "tests/test_dispersion_method_option.py",
+                     "tests/test_wave_models_3d.py"]),
     # the plane-wave part of A (the 15 sums, the design matrix, the fit)
     "wave_constants": (["src/grainmech/runtime/mechanics/wave_constants.py"],
                        ["tests/test_plane_wave_fit_by_hand.py", "tests/test_dispersion_gradient.py",
@@ -129,7 +131,7 @@ TARGETS = {
                  ["tests/test_ensemble.py", "tests/test_store.py", "tests/test_store_keys_mutants.py"]),
     # the branches followed by mode overlap (the acoustic pair of the continua's fits)
     "branches": (["src/grainmech/runtime/mechanics/branches.py"],
-                 ["tests/test_inertia_gradient.py", "tests/test_branches_by_hand.py"]),
+                 ["tests/test_inertia_gradient.py", "tests/test_branches_by_hand.py", "tests/test_wave_models_3d.py"]),
     # the inertia-gradient continuum, its stability and its fit on held-out directions
     "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"], ["tests/test_inertia_gradient.py"]),
     # the Cosserat continuum of a lattice: constants, condensation, refusals
