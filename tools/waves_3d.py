@@ -6,8 +6,9 @@ assemblies").
 Cases (``d = 1 mm`` crystals, conventional cubic cells; ``K_n = 17.5``, ``K_s = 8.75 kN/mm``): ``sc:1:1:1`` and
 ``fcc:1:1:1`` with ``G = G_t = 0``; ``bcc:1:1:1`` with ``G = 0.3``, ``G_t = 0.1 kN mm`` (with ``G = G_t = 0`` its two
 sublattices roll as gears at no cost, a zero mode of ``K(0)`` besides the translations that the long waves
-refuse); ``fcc:1:1:1`` with central springs (``K_s = 0``); and the packing ``spheres:64:0`` (64 jammed
-tridisperse spheres, mean relative overlap 1e-2).  For each: ``wave_models_3d.study_3d`` along the 13
+refuse); ``fcc:1:1:1`` with central springs (``K_s = 0``); and the packings ``spheres:64:0`` and
+``spheres:256:0`` (64 and 256 jammed tridisperse spheres, mean relative overlap 1e-2; the larger one, 1536
+DOFs, on the shift-invert path).  For each: ``wave_models_3d.study_3d`` along the 13
 symmetry axes of the cube and three general directions (``wave_models_3d.DIRECTIONS_3D``), ``n_k`` wave
 vectors up to the cell's first Brillouin zone, models ``cauchy`` and ``inertia_gradient_longwave``; per model
 the 1 % and 5 % wavelengths (mean diameters) per direction and their smallest, median and largest, whether
@@ -32,7 +33,8 @@ CASES = (("sc", "sc:1:1:1", K_S, 0.0, 0.0),
          ("bcc (G = 0.3, G_t = 0.1 kN mm)", "bcc:1:1:1", K_S, 0.3, 0.1),
          ("fcc", "fcc:1:1:1", K_S, 0.0, 0.0),
          ("fcc, K_s = 0", "fcc:1:1:1", 0.0, 0.0, 0.0),
-         ("spheres:64:0", "spheres:64:0", K_S, 0.0, 0.0))
+         ("spheres:64:0", "spheres:64:0", K_S, 0.0, 0.0),
+         ("spheres:256:0", "spheres:256:0", K_S, 0.0, 0.0))
 MODELS = ("cauchy", "inertia_gradient_longwave")
 
 
