@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from grainmech.runtime.mechanics.wave_models import MISSED_REASON, shares_entry, validity  # noqa: F401
+from grainmech.runtime.mechanics.wave_models import shares_entry, validity
 
 MODELS_3D = ("cauchy", "inertia_gradient_longwave")
 #: the models of the plane and why they are not built for spheres
