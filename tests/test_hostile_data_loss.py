@@ -369,3 +369,44 @@ def test_a_leftover_name_with_a_pid_past_any_pid_max_is_handled(tmp_path):
     (left / "notes.txt").write_text("mine")                # not marked: it stays
     outdir.recover(final)
     assert (left / "notes.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize("content", [[], [f".{outdir.MARKER}.k3j9x2.tmp"]])
+def test_a_dead_runs_folder_killed_before_its_marker_is_removed(tmp_path, content):
+    # a run killed between mkdir and its marker's rename leaves an empty folder, or one holding only the
+    # marker's temporary file: the next run removes it (test_interrupt's random kill reaches this state)
+    final = tmp_path / "out" / "x"
+    left = final.with_name(f"x.new-{DEAD_PID}-0123abcd")
+    left.mkdir(parents=True)
+    for name in content:
+        (left / name).write_text('{"grainmech": "out')
+    outdir.recover(final)
+    assert not left.exists()
+
+
+@pytest.mark.parametrize("content", [["notes.txt"], [f".{outdir.MARKER}.k3j9x2.tmp", "notes.txt"], ["sub/"],
+                                     [f".{outdir.MARKER}"]])
+def test_an_unmarked_folder_with_anything_else_in_it_stays(tmp_path, content):
+    # the same name with a user's file, a folder, or a marker that does not name x (a broken one): kept whole
+    final = tmp_path / "out" / "x"
+    left = final.with_name(f"x.new-{DEAD_PID}-0123abcd")
+    left.mkdir(parents=True)
+    for name in content:
+        if name.endswith("/"):
+            (left / name).mkdir()
+        else:
+            (left / name).write_text("mine")
+    before = sorted(q.name for q in left.iterdir())
+    outdir.recover(final)
+    assert sorted(q.name for q in left.iterdir()) == before
+
+
+def test_a_link_named_like_the_markers_temporary_file_keeps_the_folder(tmp_path):
+    final = tmp_path / "out" / "x"
+    left = final.with_name(f"x.new-{DEAD_PID}-0123abcd")
+    left.mkdir(parents=True)
+    target = tmp_path / "thesis.tex"
+    target.write_text("mine")
+    (left / f".{outdir.MARKER}.k3j9x2.tmp").symlink_to(target)
+    outdir.recover(final)
+    assert left.exists() and target.read_text() == "mine"

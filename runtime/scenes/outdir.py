@@ -31,7 +31,9 @@ No command deletes what it did not write (docs/scenes.md, "What an output may re
   refused, naming the file;
 * a leftover is removed only when its name has that exact pattern for ``D``, it is a real folder
   (not a link) and its marker says it was made for ``D``: scene ``x`` never touches the outputs of
-  a scene named ``x.old-999999-k`` (whose marker names ``x.old-999999-k``).
+  a scene named ``x.old-999999-k`` (whose marker names ``x.old-999999-k``); or, with that name, when
+  it holds nothing but (at most) the marker's own temporary file: a run killed between creating its
+  folder and marking it leaves exactly that, and removing it loses nothing.
 """
 
 from __future__ import annotations
@@ -254,6 +256,27 @@ def recover(final: Path) -> None:
             continue
         if _is_real_dir(p) and (read_marker(p) or {}).get("name") == final.name:
             shutil.rmtree(p, ignore_errors=True)
+        elif _is_real_dir(p):
+            _remove_if_unmarked_start(p)
+
+
+def _remove_if_unmarked_start(folder: Path) -> None:
+    """Remove a dead run's temporary folder killed between its creation and its marker: it holds nothing
+    or only the marker's own temporary file (``atomic_write``'s ``.MARKER.*.tmp``, a regular file), which
+    nothing but :func:`write_marker` writes there.  Any other content and the folder stays."""
+    pattern = re.compile(re.escape(f".{MARKER}.") + r"[^/]*\.tmp")
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return
+    if not all(pattern.fullmatch(e.name) and e.is_file(follow_symlinks=False) for e in entries):
+        return
+    try:
+        for e in entries:
+            os.unlink(e.path)
+        os.rmdir(folder)                       # refuses (OSError) if anything appeared meanwhile
+    except OSError:
+        pass
 
 
 def write_folder(final: Path, texts: dict[str, str], write_file, kind: str = "scene", inputs=None,
