@@ -24,7 +24,7 @@ _PIN = threadpool_limits(limits=1)
 #: under another OpenBLAS kernel family (`pytest -m numerical`); tests/test_threads.py checks that every name is
 #: a module of this folder
 NUMERICAL = frozenset("""
-    test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_branches_by_hand test_cg
+    test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_band_gaps_by_hand test_branches_by_hand test_cg
     test_closed_forms test_closed_forms_3d test_contact_network_by_hand test_contact_space test_contacts test_cosserat
     test_damping_laws_by_hand test_density test_density_checks_by_hand test_density_model_by_hand
     test_density_reduction_by_hand
@@ -32,7 +32,7 @@ NUMERICAL = frozenset("""
     test_dispersion_method_option test_dispersion_models test_dispersion_mutants test_dispersion_report
     test_dispersion_scene test_dispersion_subspace test_dispersion_subspace_mutants test_ensemble_stats
     test_experiments test_factor test_identify test_identify_3d test_identify_diagnostics_by_hand
-    test_identify_packing_3d test_inertia_gradient test_invert test_packing test_packing_3d test_readme
+    test_identify_packing_3d test_inertia_gradient test_invert test_optical_by_hand test_packing test_packing_3d test_readme
     test_relaxed_micromorphic
     test_reproduce test_scene test_scene_3d test_size_laws_by_hand test_stiffness test_stiffness_3d test_stress
 """.split())

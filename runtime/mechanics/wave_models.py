@@ -30,6 +30,7 @@ from itertools import product
 import numpy as np
 
 from grainmech.generated import dispersion_2d as gen
+from grainmech.runtime.mechanics import optical
 from grainmech.runtime.mechanics import wave_constants as wc
 
 MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "relaxed_micromorphic", "cosserat")
@@ -137,7 +138,8 @@ def shares_entry(shares: np.ndarray) -> dict:
 
 def validity(k_mag: np.ndarray, omega_discrete: np.ndarray, omega_model: np.ndarray, tol: float,
              diameter: float) -> Validity:
-    """Validity of a model along one line: ``k_mag`` [m] ascending 1/mm, ``omega_*`` [m, >= 2] rad/s."""
+    """Validity of a model along one line: ``k_mag`` [m] ascending 1/mm, ``omega_*`` [m, >= 1] rad/s (the acoustic
+    pair, or one branch: the lowest optical one of :mod:`.optical`); ``omega`` is the upper compared branch's."""
     k_mag = np.asarray(k_mag, dtype=float)
     wd = np.asarray(omega_discrete, dtype=float)[:, :2]
     wm = np.asarray(omega_model, dtype=float)[:, :2]
@@ -157,7 +159,7 @@ def validity(k_mag: np.ndarray, omega_discrete: np.ndarray, omega_model: np.ndar
         last = good[-1]
         whole = False
     kk = float(k_mag[last])
-    return Validity(tol, kk, float(wd[last, 1]), float(2 * np.pi / (kk * diameter)), whole)
+    return Validity(tol, kk, float(wd[last, -1]), float(2 * np.pi / (kk * diameter)), whole)
 
 
 #: where the gradient model's A and the micromorphic model's C^m, A come from
@@ -274,6 +276,11 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
         for m in models:
             entry["models"][m] = model_entry(m, per_model.get(m), fitted.get(m), refused.get(m), kv, kmag, acoustic,
                                              rho_bar, tolerances, d_mean, float(ang))
+        # beside the acoustic validity: the lowest optical branch, followed from its k = 0 mode (optical.py)
+        lowest = optical.discrete_optical(disc, bs.mass, kmag)
+        entry["optical"] = {"discrete": optical.discrete_entry(lowest), "models": {m: optical.line_entry(
+            m, per_model.get(m), fitted.get(m), refused.get(m), kv, kmag, rho_bar, lowest, tolerances, d_mean,
+            training=m in FITTED_MODELS and training_direction(float(ang))) for m in models}}
         out["directions"].append(entry)
     return out
 
@@ -366,6 +373,11 @@ def model_acoustic(model: str, constants, fitted, kv, kmag, rho_bar):
     return w, branches.model_pair(w, V, kmag)
 
 
+def training_direction(angle: float) -> bool:
+    """Whether ``angle`` (deg) is one of ``TRAINING_DEG`` (modulo 180 deg: ``k`` and ``-k`` are one line)."""
+    return any(abs(((angle - t) + 90.0) % 180.0 - 90.0) < 1e-9 for t in TRAINING_DEG)
+
+
 def model_entry(model, constants, fitted, refused, kv, kmag, acoustic, rho_bar, tolerances, d_mean, angle):
     """One model's JSON entry along one line: branches, ``stable``, validity (or why there is none)."""
     if refused is not None:
@@ -379,7 +391,7 @@ def model_entry(model, constants, fitted, refused, kv, kmag, acoustic, rho_bar, 
     if model in FITTED_MODELS:
         entry["determined"] = list(fitted.determined)
         entry["fitted"] = list(fitted.fitted)
-        if any(abs(((angle - t) + 90.0) % 180.0 - 90.0) < 1e-9 for t in TRAINING_DEG):
+        if training_direction(angle):
             return dict(entry, validity=None, null=TRAINING_REASON)
     if model == "cosserat":
         entry["determined"] = list(fitted.determined)
