@@ -149,3 +149,19 @@ def test_study_carries_the_optical_entries_beside_the_acoustic_validity():
     # the paper protocol's C^m vanishes on the hexagonal cell (Table 1, assembly A): its optical cut-off is 0
     assert mic["cutoff_rad_s"] == pytest.approx(0.0, abs=1e-6 * mic["discrete_cutoff_rad_s"])
     assert all(v["null"] == optical.CUTOFF_REASON for v in mic["validity"])
+
+
+def test_cli_dispersion_json_and_text_show_the_optical_branch(capsys):
+    import json
+
+    from grainmech.runtime.cli import main
+
+    args = ["dispersion", "--assembly", "A", "--nk", "8", "--direction", "0", "--ks", "0", "--models", "cauchy,micromorphic"]
+    assert main(args + ["--json"]) == 0
+    opt = json.loads(capsys.readouterr().out)["directions"][0]["optical"]
+    # A with central springs only is the hexagonal(1, 2) cell: the folded M-point cut-off sqrt(2 K_n / m), by hand
+    assert opt["discrete"]["cutoff_rad_s"] == pytest.approx(np.sqrt(2 * 17.5 / M_DISK), rel=1e-12)
+    assert opt["models"]["cauchy"]["null"] == optical.NO_OPTICAL_REASON
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "lowest optical branch: cut-off 4.1008e+06 rad/s" in text     # sqrt(2 * 17.5 / M_DISK) to 5 digits

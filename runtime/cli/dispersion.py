@@ -149,7 +149,29 @@ def _text(r: dict) -> list[str]:
                                  f"{v['wavelength_in_diameters']:.3g} d{tail}")
             flag = "" if me.get("stable", True) else " [unstable: indefinite energy]"
             lines.append(f"  {m:<16} " + "; ".join(parts) + flag)
+        lines += _optical_text(e.get("optical"))
     return lines
+
+
+def _optical_text(opt: dict | None) -> list[str]:
+    """The lowest optical branch of one direction (runtime/mechanics/optical.py) and the models that have one."""
+    if not opt or opt["discrete"].get("cutoff_rad_s") is None:
+        return []
+    out = [f"  lowest optical branch: cut-off {opt['discrete']['cutoff_rad_s']:.5g} rad/s at k = 0, followed by its mode"]
+    for m, o in opt["models"].items():
+        if "discrete_cutoff_rad_s" not in o:
+            continue
+        if o.get("cutoff_relative_error") is None:
+            out.append(f"    {m:<16} {o.get('null', '')}")
+            continue
+        parts = []
+        for v in o["validity"]:
+            parts.append(f"{100 * v['tol']:g} %: " + (f"wavelength >= {v['wavelength_in_diameters']:.3g} d"
+                                                       + (" (whole range)" if v["whole_range"] else "")
+                                                       if v["wavelength_in_diameters"] is not None else "none"))
+        out.append(f"    {m:<16} cut-off {o['cutoff_rad_s']:.5g} rad/s ({100 * o['cutoff_relative_error']:.3g} % off); "
+                   + "; ".join(parts))
+    return out
 
 
 def write_figure(r: dict, path) -> str | None:
