@@ -33,10 +33,10 @@ import numpy as np
 #: ``omega^2`` at ``k = 0`` below this fraction of the largest counts as a zero (rigid) mode: the zero modes of
 #: ``K(0)`` come out of the dense eigensolver at a few ulps of the largest eigenvalue
 ZERO_TOL = 1e-9
-#: frequencies within this relative distance of the lowest optical cut-off are one degenerate cut-off (the
-#: eigensolver's round-off is ~1e-13 relative here; distinct cut-offs of the assemblies differ by 1e-3 or more)
+#: frequencies within this relative distance of the lowest optical cut-off are one degenerate cut-off: far above the
+#: dense eigensolver's round-off (a few ulps of the largest eigenvalue), far below a split a 1 % validity can see
 DEGENERATE_TOL = 1e-7
-#: the models with optical branches (their own modes) and the rows of the displacement in their mode vectors
+#: the models with optical branches, followed by their own modes (the displacement in rows 0, 1 of each mode)
 OPTICAL_MODELS = ("micromorphic", "relaxed_micromorphic", "cosserat")
 #: why a model has no optical-branch entry
 NO_OPTICAL_REASON = ("the model has the displacement as its only field, so its branches are the acoustic ones: "
