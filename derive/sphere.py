@@ -95,7 +95,7 @@ def Y_norm(l: int, m: int) -> sp.Expr:
     return sp.sqrt(sp.Rational((2 - (m == 0)) * (2 * l + 1) * math.factorial(l - am), math.factorial(l + am)))
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=None, typed=True)   # typed: a cached Y_rational(2, 0) must not answer Y_rational(2.0, 0)
 def Y_rational(l: int, m: int) -> tuple[tuple[tuple[int, int, int], sp.Rational], ...]:
     """``Y_lm / N_lm`` as the terms ``((a, b, c), rational)`` of a polynomial in (n1, n2, n3)."""
     if not (isinstance(l, int) and isinstance(m, int) and l >= 0 and abs(m) <= l):

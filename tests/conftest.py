@@ -26,6 +26,7 @@ _PIN = threadpool_limits(limits=1)
 NUMERICAL = frozenset("""
     test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_branches_by_hand test_cg
     test_closed_forms test_closed_forms_3d test_contact_network_by_hand test_contact_space test_contacts test_cosserat
+    test_cosserat_by_hand
     test_damping_laws_by_hand test_density test_density_checks_by_hand test_density_model_by_hand
     test_density_reduction_by_hand
     test_dispersion test_dispersion_continuum test_dispersion_gradient test_dispersion_longwave
@@ -34,7 +35,7 @@ NUMERICAL = frozenset("""
     test_experiments test_factor test_identify test_identify_3d test_identify_diagnostics_by_hand
     test_identify_packing_3d test_inertia_gradient test_invert test_packing test_packing_3d test_readme
     test_relaxed_micromorphic
-    test_reproduce test_scene test_scene_3d test_size_laws_by_hand test_stiffness test_stiffness_3d test_stress
+    test_reproduce test_scene test_scene_3d test_size_laws_by_hand test_sphere_by_hand test_stiffness test_stiffness_3d test_stress
 """.split())
 
 

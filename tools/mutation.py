@@ -95,7 +95,8 @@ TARGETS = {
     "admissibility": (["src/grainmech/runtime/mechanics/admissibility.py"],
                       ["tests/test_admissibility_bounds.py", "tests/test_stiffness.py", "tests/test_invert.py"]),
     # 3-D: the harmonics and exact moments on the sphere, the 3-D tensors of eqs. (29)-(31), their inversion
-    "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py", "tests/test_tensors_3d_derive.py"]),
+    "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py", "tests/test_tensors_3d_derive.py",
+                                                    "tests/test_sphere_by_hand.py"]),
     "sphere_text": (["src/grainmech/derive/sphere_text.py"], ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py"]),
     "tensors_3d": (["src/grainmech/derive/tensors_3d.py"], ["tests/test_tensors_3d_derive.py", "tests/test_closed_forms_3d.py"]),
     "notation": (["src/grainmech/derive/notation.py", "src/grainmech/derive/notation_3d.py"],
@@ -133,7 +134,7 @@ TARGETS = {
     # the inertia-gradient continuum, its stability and its fit on held-out directions
     "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"], ["tests/test_inertia_gradient.py"]),
     # the Cosserat continuum of a lattice: constants, condensation, refusals
-    "cosserat": (["src/grainmech/runtime/mechanics/cosserat.py"], ["tests/test_cosserat.py"]),
+    "cosserat": (["src/grainmech/runtime/mechanics/cosserat.py"], ["tests/test_cosserat.py", "tests/test_cosserat_by_hand.py"]),
     # the candidate laws of d(L) and Gamma(k): fits, intervals, comparison, verdicts; without the scene test
     # (it reads the example scene by its checkout path, which the installed layout moves, and runs a whole scene
     # at 10 s a mutant; the laws' numbers it reports are those the other tests check)
