@@ -164,7 +164,7 @@ def test_negative_density_is_refused_at_its_lowest_grid_point():
         sphere.check_nonnegative(d)
     msg = str(e.value)
     assert f"xi = {low:.3g} at theta = {th0:.4f}, phi = {ph0:.4f}" in msg, msg
-    assert "is negative" in msg and "eq. 17b requires xi >= 0" in msg and d.source in msg
+    assert msg.startswith(f"xi = {d.source!r} is negative: ") and msg.endswith(" (eq. 17b requires xi >= 0)"), msg
     # at the south pole (the last grid point): theta = pi, phi = atan2(0, 0) = 0
     d = sphere.from_harmonics({(1, 0): 1.0}, check=False)
     with pytest.raises(ValueError, match=rf"xi = {low:.3g} at theta = 3.1416, phi = 0.0000"):
@@ -247,9 +247,10 @@ def test_values_and_coefficients_need_exactly_the_parameters():
     big = sphere.SphereDensity(coeffs={(2, 0): e**400}, source="big", kind="user", params=("e",))
     with pytest.raises(ValueError, match="density 'big': non-finite harmonic coefficients"):
         big.values(e=1e10)
-    # the parameter is substituted at 30 digits: 1 + e - 1 at e = 1e-20 is 1e-20, not 0 as in doubles
-    fine = sphere.SphereDensity(coeffs={(2, 0): (1 + e) - 1 + 0 * e}, source="f", kind="user", params=("e",))
-    assert fine.values(e=1e-20)[sphere.LM.index((2, 0))] == pytest.approx(1e-20, rel=1e-12)
+    # the parameter is substituted at 30 digits: (e + 1)^2 - e^2 - 2 e is 1 for every e; at e = 1e8 the square
+    # needs 17 digits, so in doubles (or sympy's default 15 digits) the 1 is lost
+    fine = sphere.SphereDensity(coeffs={(2, 0): (e + 1) ** 2 - e**2 - 2 * e}, source="f", kind="user", params=("e",))
+    assert fine.values(e=1e8)[sphere.LM.index((2, 0))] == 1.0
 
 
 # ---------------------------------------------------------------- constructors
@@ -347,10 +348,10 @@ def test_fabric_tensor_with_symbols_is_not_checked_and_names_its_parameters():
     (np.eye(2), r"fabric tensor must be 3x3, got shape \(2, 2\)"),
     (np.zeros(3), r"must be 3x3, got shape \(3,\)"),
     (np.zeros((3, 3, 1)), r"must be 3x3"),
-    ([[0, 0.1, 0], [0, 0, 0], [0, 0, 0]], r"fabric tensor a_ij must be symmetric"),
+    ([[0, 0.1, 0], [0, 0, 0], [0, 0, 0]], r"^fabric tensor a_ij must be symmetric$"),
     ([[0, 0, 0], [0, 0, 0.1], [0, 0, 0]], r"must be symmetric"),
     ([[0, 0, 0], [0, 0, 0], [0.1, 0, 0]], r"must be symmetric"),
-    ([[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.2]], r"must be traceless \(else int xi dOmega != 1, eq. 17b\)"),
+    ([[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.2]], r"^fabric tensor a_ij must be traceless \(else int xi dOmega != 1, eq. 17b\)$"),
     ([[0.1, 0, 0], [0, -0.3, 0], [0, 0, 0.1]], r"must be traceless"),
     ([[0.3, 0, 0], [0, 0.1, 0], [0, 0, 0.1]], r"must be traceless"),
     ([[-2, 0, 0], [0, -2, 0], [0, 0, 4]], r"is negative"),
