@@ -135,6 +135,13 @@ TARGETS = {
     "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"], ["tests/test_inertia_gradient.py"]),
     # the Cosserat continuum of a lattice: constants, condensation, refusals
     "cosserat": (["src/grainmech/runtime/mechanics/cosserat.py"], ["tests/test_cosserat.py", "tests/test_cosserat_by_hand.py"]),
+    # the relaxed micromorphic continuum: branches, long-wave d, cut-offs, the fit; without the fit on a known model
+    # (37 s: each surviving mutant of the fit would run it; the fit's start, records and exactness are checked on
+    # short fits by test_relaxed_micromorphic_by_hand)
+    "relaxed_micromorphic": (["src/grainmech/runtime/mechanics/relaxed_micromorphic.py"],
+                             ["tests/test_relaxed_micromorphic.py", "tests/test_relaxed_micromorphic_by_hand.py",
+                              "--deselect", "tests/test_relaxed_micromorphic.py::"
+                              "test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw"]),
     # the candidate laws of d(L) and Gamma(k): fits, intervals, comparison, verdicts; without the scene test
     # (it reads the example scene by its checkout path, which the installed layout moves, and runs a whole scene
     # at 10 s a mutant; the laws' numbers it reports are those the other tests check)

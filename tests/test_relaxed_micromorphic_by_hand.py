@@ -1,0 +1,227 @@
+"""``runtime/mechanics/relaxed_micromorphic.py`` by hand: the fit's deterministic start and its records, the
+cut-offs it imposes or chooses, the k = 0 cut-offs of an assembly, the branch picking, the refusals' words.
+
+A fit stopped after its first evaluation (``max_nfev=1``) returns the best of its ``STARTS``, which the module
+docstring defines: ``D = f_D C^M`` (so ``C_micro = (1 + f_D) C^M``, ``C_e = (1 + f_D) C^M / f_D``), ``mu_c = f_c
+c_scale``, ``mu_e L_c^2 = f_L c_scale d^2``, ``Q = I``, free cut-offs ``w_scale (1/2 + i)``.  The training data are
+made from the first start's model (frequencies 1 % high, ``d`` 2 % high), so that start is the best by far and its
+records are known in closed form.  The k = 0 cut-offs are checked against a dense generalized eigenproblem and
+projections onto the uniform micro-distortion fields written here.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from grainmech.generated import dispersion_2d as gen
+from grainmech.runtime.assembly import paper_assembly
+from grainmech.runtime.mechanics import relaxed_micromorphic as rm
+from grainmech.runtime.mechanics.dispersion import bloch_system
+from grainmech.runtime.mechanics.inertia_gradient import d_directions
+
+#: isotropic C^M: its Christoffel eigenvalues are C11 = 26 and C33 = 8.6 GPa in every direction (c_scale = 26)
+C_ISO = np.array([[26.0, 8.8, 0.0], [8.8, 26.0, 0.0], [0.0, 0.0, 8.6]])
+RHO, DIAMETER = 2650.0, 0.8
+#: cut-offs (rad/s) whose last two are 6e6 (1/2 + 1) and 6e6 (1/2 + 2): the free ones of a fit given the first two
+CUT = np.array([4e6, 6e6, 9e6, 1.5e7])
+
+
+def start_model(cut, f_D=1.0, f_c=0.3, f_L=0.1):
+    """The model of a start, with the micro-inertia ``J = (1e15 / rho) K0^1/2 diag(cut^-2) K0^1/2`` (``Q = I``)."""
+    C_micro = (1 + f_D) * C_ISO
+    C_e = (1 + f_D) / f_D * C_ISO
+    mu_c, mu_L = f_c * 26.0, f_L * 26.0 * DIAMETER**2
+    K0 = gen.relaxed_micromorphic(C_e, C_micro, mu_c, mu_L, np.zeros(2), 1.0)[2:, 2:] / 1e15
+    R = scipy.linalg.sqrtm(K0).real
+    J = 1e15 / RHO * R @ np.diag(1.0 / np.asarray(cut) ** 2) @ R
+    return rm.RelaxedMicromorphic(C_ISO, C_e, C_micro, mu_c, mu_L, 0.5 * (J + J.T), RHO)
+
+
+def lines(angles=(0.3, 1.5), kk=(0.2, 0.6, 1.0)):
+    return [np.asarray(kk)[:, None] * np.array([np.cos(t), np.sin(t)]) for t in angles]
+
+
+def training(truth, perm):
+    k = np.concatenate(lines())
+    w = np.concatenate([truth.omega(line) for line in lines()]) * 1.01
+    return k[perm], w[perm]
+
+
+PERM = np.array([4, 0, 5, 2, 1, 3])     # the fit must group the points into lines and order them by |k| itself
+
+
+def test_a_fit_stopped_at_its_first_evaluation_returns_the_first_start_with_its_records():
+    truth = start_model(CUT)
+    k, w = training(truth, PERM)
+    d = 1.02 * truth.d(d_directions())
+    m = rm.fit_relaxed_micromorphic(C_ISO, RHO, d, CUT, k, w, diameter=DIAMETER, max_nfev=1)
+    # the start is built by Cholesky factors and inverses of C^M: round-off of a few ulps of 26 GPa
+    np.testing.assert_allclose(m.C_micro, 2 * C_ISO, rtol=0, atol=1e-13 * 52)
+    np.testing.assert_allclose(m.C_e, 2 * C_ISO, rtol=0, atol=1e-12 * 52)
+    assert m.mu_c == pytest.approx(0.3 * 26.0, rel=1e-14)
+    assert m.mu_e_Lc2 == pytest.approx(0.1 * 26.0 * DIAMETER**2, rel=1e-14)
+    np.testing.assert_allclose(m.J, truth.J, rtol=0, atol=1e-10 * np.abs(truth.J).max())
+    # the cut-offs are imposed exactly (eigenvalues of J^-1 K0, relative round-off of the 1e13 range of omega^2)
+    np.testing.assert_allclose(m.cutoffs(), CUT, rtol=1e-9)
+    assert m.rho_bar == RHO and m.stable
+    f = m.fit
+    assert set(f) == {"training_points", "d_directions", "d_weight", "ridge", "starts", "cutoffs_determined_rad_s",
+                      "cutoffs_fitted", "max_relative_omega_error_training", "max_relative_d_residual",
+                      "max_relative_C_M_residual", "c_scale_GPa", "evaluations", "status"}
+    assert (f["training_points"], f["d_directions"], f["starts"], f["cutoffs_fitted"]) == (6, 36, 2, 0)
+    assert f["d_weight"] == 10.0 and f["ridge"] == 1e-3 and f["cutoffs_determined_rad_s"] == CUT.tolist()
+    # model = truth: the training frequencies are 1.01 times the model's, d 1.02 times
+    assert f["max_relative_omega_error_training"] == pytest.approx(1 - 1 / 1.01, rel=1e-8)
+    assert f["max_relative_d_residual"] == pytest.approx(0.02 / 1.02, rel=1e-8)
+    assert f["max_relative_C_M_residual"] < 1e-14
+    assert f["c_scale_GPa"] == pytest.approx(26.0, rel=1e-14)
+    assert f["evaluations"] == 1 and f["status"] == 0
+    assert m.determined == ("C_M", "rho_bar", "d(n)", "cut-offs")
+
+
+def test_cutoffs_the_fit_is_not_given_start_at_half_integers_of_the_scale():
+    # two given: the other two start at w_scale (1/2 + 1), w_scale (1/2 + 2) with w_scale the largest given (6e6)
+    truth = start_model(CUT)
+    k, w = training(truth, PERM)
+    d = 1.02 * truth.d(d_directions())
+    m = rm.fit_relaxed_micromorphic(C_ISO, RHO, d, CUT[:2], k, w, diameter=DIAMETER, max_nfev=1)
+    np.testing.assert_allclose(m.cutoffs(), CUT, rtol=1e-9)
+    assert m.fit["cutoffs_fitted"] == 2 and m.fit["cutoffs_determined_rad_s"] == [4e6, 6e6]
+    np.testing.assert_allclose(m.J, truth.J, rtol=0, atol=1e-10 * np.abs(truth.J).max())
+    # none given: w_scale = sqrt(1e15 c_scale / rho) / d, the shear-free wave's omega at k = 1/d
+    scale = np.sqrt(1e15 * 26.0 / RHO) / DIAMETER
+    cut = scale * np.array([1.5, 2.5, 3.5, 4.5])
+    truth = start_model(cut)
+    k, w = training(truth, PERM)
+    m = rm.fit_relaxed_micromorphic(C_ISO, RHO, 1.02 * truth.d(d_directions()), [], k, w, diameter=DIAMETER,
+                                    max_nfev=1)
+    np.testing.assert_allclose(m.cutoffs(), cut, rtol=1e-9)
+    assert m.fit["cutoffs_fitted"] == 4 and m.fit["cutoffs_determined_rad_s"] == []
+    assert m.fit["max_relative_omega_error_training"] == pytest.approx(1 - 1 / 1.01, rel=1e-8)
+
+
+def test_a_few_steps_of_the_fit_move_towards_the_data():
+    # data of a model away from both starts (mu_c, mu_e L_c^2 and the micro-inertia's scale changed): after a few
+    # evaluations the training error is below the best start's
+    truth = start_model(CUT * 0.8, f_c=0.6, f_L=0.3)
+    k, w = training(truth, PERM)
+    w = w / 1.01
+    d = truth.d(d_directions())
+    first = rm.fit_relaxed_micromorphic(C_ISO, RHO, d, CUT * 0.8, k, w, diameter=DIAMETER, max_nfev=1)
+    later = rm.fit_relaxed_micromorphic(C_ISO, RHO, d, CUT * 0.8, k, w, diameter=DIAMETER, max_nfev=6)
+    e0, e1 = (m.fit["max_relative_omega_error_training"] for m in (first, later))
+    r0, r1 = (m.fit["max_relative_d_residual"] for m in (first, later))
+    # measured: 0.014 -> 1e-4 (frequencies), 0.011 -> 5e-5 (d); a twentieth leaves room for another path
+    assert max(e1, r1) < 0.05 * max(e0, r0), (e0, e1, r0, r1)
+    np.testing.assert_allclose(later.cutoffs(), CUT * 0.8, rtol=1e-9)
+    np.testing.assert_allclose(rm.macro_stiffness(later.C_e, later.C_micro), C_ISO, rtol=0, atol=1e-12 * 26)
+    assert later.stable
+
+
+@pytest.mark.parametrize("args, words", [
+    ({"C_M": np.eye(6)}, "the relaxed micromorphic model is 2-D: C_M must be 3x3 (Voigt 11, 22, 12), got [6, 6]"),
+    ({"C_M": np.eye(2)}, "C_M must be 3x3 (Voigt 11, 22, 12), got [2, 2]"),
+    ({"C_M": np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])},
+     "C_M must be positive definite: the relaxed model's C_e and C_micro are built from it"),
+    ({"rho_bar": float("nan")}, "rho_bar must be positive, got nan"),
+    ({"rho_bar": 0.0}, "rho_bar must be positive, got 0.0"),
+    ({"rho_bar": float("inf")}, "rho_bar must be positive, got inf"),
+    ({"cutoffs": [1e6] * 5}, "at most four positive finite k = 0 cut-offs expected, got [1000000.0, 1000000.0, "
+                             "1000000.0, 1000000.0, 1000000.0]"),
+    ({"cutoffs": [1e6, 0.0]}, "at most four positive finite k = 0 cut-offs expected, got [1000000.0, 0.0]"),
+    ({"cutoffs": [float("inf")]}, "cut-offs expected, got [inf]"),
+    ({"d_exact": -np.ones((3, 2))}, "d_exact must be [36, 2] at inertia_gradient.d_directions(), got [3, 2]"),
+    ({"d_exact": np.zeros((36, 2))},
+     "the exact long-wave d vanishes in every direction: nothing to identify the micro-inertia from"),
+])
+def test_fit_refusals_have_exact_words(args, words):
+    kw = {"C_M": C_ISO, "rho_bar": RHO, "d_exact": -np.ones((36, 2)), "cutoffs": [],
+          "wavevectors": np.array([[1.0, 0.0]]), "omega": np.array([[1e6, 2e6]])}
+    kw.update(args)
+    with pytest.raises(ValueError, match=re.escape(words)):
+        rm.fit_relaxed_micromorphic(kw["C_M"], kw["rho_bar"], kw["d_exact"], kw["cutoffs"], kw["wavevectors"],
+                                    kw["omega"], diameter=1.0)
+
+
+def test_acoustic_pair_by_displacement_share_and_lines_followed_in_any_order():
+    w = np.array([[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]])
+    Y = np.zeros((2, 6, 6))
+    # displacement rows 0, 1: shares 0.9 (col 4), 0.8 (col 1), 0.5 (col 0) and 0.6 (col 5), 0.7 (col 2) in row 2
+    Y[0, :2, 4], Y[0, :2, 1], Y[0, :2, 0] = [0.9**0.5, 0.0], [0.0, 0.8**0.5], [0.5**0.5, 0.0]
+    Y[1, :2, 5], Y[1, :2, 2], Y[1, 0, 3] = [0.6**0.5, 0.0], [0.0, 0.7**0.5], 0.1
+    np.testing.assert_array_equal(rm.acoustic_by_share(w, Y), [[2.0, 5.0], [3.0, 6.0]])
+    m = start_model(CUT)
+    k = np.concatenate(lines())
+    want = np.concatenate([m.omega(line) for line in lines()])
+    got = rm.follow_lines(*m.branches(k[PERM]), k[PERM])
+    # the same eigenproblems solved for the same wave vectors: identical up to the eigensolver's round-off
+    np.testing.assert_allclose(got, want[PERM], rtol=1e-12)
+    # omega(follow=False) and a line through k = 0 (the two lowest there)
+    np.testing.assert_allclose(m.omega(k, follow=False), rm.acoustic_by_share(*m.branches(k)), rtol=0, atol=0)
+    line0 = np.concatenate([[[0.0, 0.0]], lines()[0]])
+    w0 = m.omega(line0)
+    np.testing.assert_allclose(w0[0], m.branches(np.zeros((1, 2)))[0][0, :2], rtol=0, atol=0)
+    np.testing.assert_allclose(w0[1:], m.omega(lines()[0]), rtol=1e-12)
+
+
+def test_stability_and_records_of_a_model():
+    m = start_model(CUT)
+    assert m.stable
+    assert not rm.RelaxedMicromorphic(-C_ISO, m.C_e, m.C_micro, m.mu_c, m.mu_e_Lc2, m.J, RHO).stable
+    assert rm.constants_stable(m.C_e, m.C_micro, 1e-9, 0.0, m.J)
+    assert not rm.constants_stable(m.C_e, m.C_micro, 1.0, -1e-9, m.J)
+    assert not rm.constants_stable(-m.C_e, m.C_micro, 1.0, 0.0, m.J)
+    assert not rm.constants_stable(m.C_e, -m.C_micro, 1.0, 0.0, m.J)
+    d = m.to_dict()
+    assert d["model"] == "relaxed_micromorphic" and d["units"] == {
+        "C_M": "GPa", "C_e": "GPa", "C_micro": "GPa", "mu_c": "GPa", "mu_e_Lc2": "GPa mm^2", "J": "mm^2",
+        "rho_bar": "kg/m^3", "cutoffs": "rad/s"}
+    np.testing.assert_allclose(d["cutoffs"], CUT, rtol=1e-9)
+    assert d["stable"] is True and d["rho_bar"] == RHO and d["mu_c"] == m.mu_c and d["mu_e_Lc2"] == m.mu_e_Lc2
+    assert d["determined"] == ["C_M", "rho_bar", "d(n)", "cut-offs"]
+    assert d["fitted"] == ["C_micro (C_e from C_M)", "mu_c", "mu_e_Lc2", "J eigenbasis"]
+    for name in ("C_M", "C_e", "C_micro", "J"):
+        np.testing.assert_array_equal(d[name], getattr(m, name))
+    # C_M = C_micro (C_e + C_micro)^-1 C_e: 2C (4C)^-1 2C = C, and a non-symmetric product is symmetrised
+    np.testing.assert_allclose(rm.macro_stiffness(2 * C_ISO, 2 * C_ISO), C_ISO, rtol=0, atol=1e-14 * 26)
+
+
+def _fields(bs):
+    """Uniform micro-distortions ``u_g = P (x_g - x_bar)``, ``P = e_i e_j`` for (11, 22, 12, 21), on the translations."""
+    grain = bs.system.dofs // 3
+    x = bs.system.centres[grain]
+    t = bs.kind < 2
+    xbar = (bs.mass[t][:, None] * x[t]).sum(axis=0) / bs.mass[t].sum()
+    F = np.zeros((bs.n_dofs, 4))
+    for col, (i, j) in enumerate(((0, 0), (1, 1), (0, 1), (1, 0))):
+        F[bs.kind == i, col] = x[bs.kind == i, j] - xbar[j]
+    return F
+
+
+@pytest.mark.parametrize("name, span", [("A", 2), ("B", 4)])
+def test_k0_cutoffs_are_the_optical_modes_closest_to_uniform_micro_distortions(name, span):
+    kw = dict(k_n=17.5, k_s=8.75, G=5.0)
+    bs = bloch_system(paper_assembly(name), **kw)
+    K0 = bs.K(np.zeros(2)).toarray().real
+    w2, U = scipy.linalg.eigh(K0, np.diag(bs.mass))         # M-orthonormal modes
+    omega = np.sqrt(np.clip(w2, 0.0, None))
+    Mh = np.sqrt(bs.mass)
+    # the squared norm of each mass-weighted mode's projection onto the fields' span (least squares, rank-revealing)
+    A = Mh[:, None] * _fields(bs)
+    Y = Mh[:, None] * U
+    P = A @ np.linalg.lstsq(A, Y, rcond=1e-8)[0]
+    weight = np.sum(P**2, axis=0)
+    for above in (0.0, 5.5e6):
+        r = rm.discrete_cutoffs(bs, above=above, **kw)
+        optical = [b for b in range(2, bs.n_dofs) if omega[b] > above]
+        top = sorted(sorted(optical, key=lambda b: -weight[b])[:min(span, len(optical))])
+        assert r["span"] == min(span, len(optical)) and r["above"] == above
+        # dense eigh against the module's path (the same K(0)): round-off of 1e-12 of the spectrum's range
+        np.testing.assert_allclose(r["omega"], omega[top], rtol=1e-9)
+        np.testing.assert_allclose(r["weights"], weight[top], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(r["spectrum"][2:], omega[2:], rtol=1e-9)
+        np.testing.assert_allclose(r["spectrum_weights"][2:], weight[2:], rtol=0, atol=1e-9)
