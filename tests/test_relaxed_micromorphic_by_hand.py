@@ -191,7 +191,8 @@ def test_stability_and_records_of_a_model():
 
 
 def _fields(bs):
-    """Uniform micro-distortions ``u_g = P (x_g - x_bar)``, ``P = e_i e_j`` for (11, 22, 12, 21), on the translations."""
+    """Uniform micro-distortions ``u_g = P (x_g - x_bar)``, ``P = e_i e_j`` for (11, 22, 12, 21), on the
+    translations."""
     grain = bs.system.dofs // 3
     x = bs.system.centres[grain]
     t = bs.kind < 2
@@ -225,3 +226,39 @@ def test_k0_cutoffs_are_the_optical_modes_closest_to_uniform_micro_distortions(n
         np.testing.assert_allclose(r["weights"], weight[top], rtol=0, atol=1e-9)
         np.testing.assert_allclose(r["spectrum"][2:], omega[2:], rtol=1e-9)
         np.testing.assert_allclose(r["spectrum_weights"][2:], weight[2:], rtol=0, atol=1e-9)
+
+
+def _followed_by_overlap(w, Y, kmag):
+    """The acoustic pair along a line written here: the two largest displacement shares at the first |k| > 0, then at
+    each next point the branch of largest |overlap| with the previous mode (unit metric), ascending at the start."""
+    start = int(np.flatnonzero(kmag > 0)[0])
+    share = np.sum(Y[start, :2, :] ** 2, axis=0)
+    cur = sorted(np.argsort(-share)[:2])
+    out = np.empty((len(kmag), 2))
+    prev = Y[start][:, cur]
+    for i in range(start, len(kmag)):
+        if i > start:
+            cur = [int(np.argmax(np.abs(prev[:, b] @ Y[i]))) for b in range(2)]
+            prev = Y[i][:, cur]
+        out[i] = w[i, cur]
+    return out
+
+
+def test_omega_follows_modes_along_a_line_where_the_displacement_share_would_jump():
+    # on these lines the acoustic pair meets optical branches: picking by displacement share at each point jumps
+    # between branches, following by overlap does not
+    m = start_model(CUT)
+    for t, kmax in ((0.0, 1.0), (0.3, 2.0)):
+        line = np.linspace(0.05, kmax, 30)[:, None] * np.array([np.cos(t), np.sin(t)])
+        w, Y = m.branches(line)
+        followed = m.omega(line)
+        np.testing.assert_allclose(followed, _followed_by_overlap(w, Y, np.hypot(line[:, 0], line[:, 1])), rtol=0,
+                                   atol=0)
+        by_share = m.omega(line, follow=False)
+        np.testing.assert_array_equal(by_share, rm.acoustic_by_share(w, Y))
+        assert np.max(np.abs(followed - by_share) / followed) > 0.1     # the two differ here (measured: > 1.3)
+    # only k = 0 (nothing to follow): the two lowest, zero: K(0) is block-diagonal with an exact zero displacement
+    # block, whose eigenvalues eigh returns as zeros
+    w0 = m.omega(np.zeros((2, 2)))
+    assert np.all(w0 < 1e-6)
+    np.testing.assert_array_equal(m.branches(np.zeros((1, 2)))[0][0, :2], [0.0, 0.0])

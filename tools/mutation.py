@@ -97,7 +97,8 @@ TARGETS = {
     # 3-D: the harmonics and exact moments on the sphere, the 3-D tensors of eqs. (29)-(31), their inversion
     "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py", "tests/test_tensors_3d_derive.py",
                                                     "tests/test_sphere_by_hand.py"]),
-    "sphere_text": (["src/grainmech/derive/sphere_text.py"], ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py"]),
+    "sphere_text": (["src/grainmech/derive/sphere_text.py"], ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py",
+                                                              "tests/test_sphere_text_by_hand.py"]),
     "tensors_3d": (["src/grainmech/derive/tensors_3d.py"], ["tests/test_tensors_3d_derive.py", "tests/test_closed_forms_3d.py"]),
     "notation": (["src/grainmech/derive/notation.py", "src/grainmech/derive/notation_3d.py"],
                  ["tests/test_closed_forms.py", "tests/test_closed_forms_3d.py", "tests/test_averaging_3d.py",

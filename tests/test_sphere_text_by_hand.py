@@ -1,0 +1,147 @@
+"""``derive/sphere_text.py`` by hand: the exact angle integrals, the trigonometric degree bound, the coefficients
+of user texts, the notes, the sign check's location and round-off allowance, the refusals' words.
+
+Expected values: integrals and harmonic coefficients derived by hand (the harmonics written out as polynomials of
+``n``), the check grid's points by their definition, refusal texts word for word.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from grainmech.derive import sphere_text as st
+from grainmech.derive.sphere import phi, theta
+
+
+def test_theta_and_phi_integrals_by_hand():
+    pi = sp.pi
+    # int_0^pi cos^p sin^q: pi, 2, pi/2, 2/3 (int cos^2 sin), 0 for odd p, 2 (1/5 - 1/7) = 4/35 for cos^4 sin^3
+    assert st._theta_integral(0, 0) == pi
+    assert st._theta_integral(0, 1) == 2
+    assert st._theta_integral(2, 0) == pi / 2
+    assert st._theta_integral(0, 2) == pi / 2
+    assert st._theta_integral(2, 1) == sp.Rational(2, 3)
+    assert st._theta_integral(4, 3) == sp.Rational(4, 35)
+    assert st._theta_integral(1, 2) == 0 and st._theta_integral(3, 0) == 0
+    # int_0^2pi cos^a sin^b: 2 pi, pi, pi, pi/4, 3 pi/4, 0 for an odd power
+    assert st._phi_integral(0, 0) == 2 * pi
+    assert st._phi_integral(2, 0) == pi and st._phi_integral(0, 2) == pi
+    assert st._phi_integral(2, 2) == pi / 4
+    assert st._phi_integral(4, 0) == 3 * pi / 4
+    assert st._phi_integral(1, 0) == 0 and st._phi_integral(0, 3) == 0 and st._phi_integral(1, 1) == 0
+    # products: the area of the sphere, int cos^2 theta dOmega = 4 pi / 3, zero when either factor is
+    assert st._angle_integral(0, 1, 0, 0) == 4 * pi
+    assert st._angle_integral(2, 1, 0, 0) == 4 * pi / 3
+    assert st._angle_integral(0, 3, 2, 0) == sp.Rational(4, 3) * pi
+    assert st._angle_integral(1, 1, 0, 0) == 0 and st._angle_integral(0, 1, 1, 0) == 0
+
+
+def test_degree_bound_by_hand():
+    e = sp.Symbol("e", real=True)
+    cases = [
+        (sp.cos(2 * theta) * sp.sin(phi) ** 3, 5),
+        (sp.cos(2 * theta + 3 * phi), 5),
+        (sp.cos(2 * theta - 3 * phi), 5),
+        (sp.sin(-4 * theta), 4),
+        (sp.sin(theta) ** 2 + sp.cos(4 * phi), 4),
+        (e * sp.cos(theta) + 3, 1),
+        (sp.Integer(7), 0),
+        (e**2, 0),
+        (sp.cos(theta + sp.Rational(1, 2)) * sp.cos(theta), 2),
+        ((sp.cos(theta) + sp.sin(phi)) ** 3 * sp.cos(3 * theta), 6),
+    ]
+    for expr, deg in cases:
+        assert st._degree_bound(expr) == deg, expr
+    for bad in (theta, sp.cos(theta / 2), sp.cos(theta) ** -1, sp.cos(theta) ** e, sp.cos(theta * phi),
+                sp.exp(sp.cos(theta)), sp.cos(e * theta), sp.cos(theta) ** sp.Rational(1, 2)):
+        with pytest.raises(st._NotTrig):
+            st._degree_bound(bad)
+
+
+def test_coefficients_of_texts_by_hand():
+    e = sp.Symbol("e", real=True)
+    # a_10 = int xi Y_10 = e sqrt3 <n3^2> = e / sqrt3 (Y_10 = sqrt3 n3)
+    d = st.parse_density("(1 + e*cos(theta))/(4*pi)")
+    assert set(d.coeffs) == {(1, 0)} and sp.simplify(d.coeffs[(1, 0)] - e / sp.sqrt(3)) == 0
+    assert d.params == ("e",) and d.kind == "expression" and d.source == "(1 + e*cos(theta))/(4*pi)"
+    assert d.notes == ("odd-degree harmonics a1_0 do not enter eqs. (29)-(31) and are dropped",
+                       "xi >= 0 (eq. 17b) is not checked for free parameters")
+    # sin^2 cos 2phi = n1^2 - n2^2 = (2/sqrt15) Y_22 and sin cos sin(phi) = n2 n3 = Y_2-1 / sqrt15
+    d = st.parse_density("(1 + 0.5*sin(theta)**2*cos(2*phi) + 0.25*sin(theta)*cos(theta)*sin(phi))/(4*pi)")
+    assert set(d.coeffs) == {(2, 2), (2, -1)} and d.notes == () and d.params == ()
+    assert sp.simplify(d.coeffs[(2, 2)] - 1 / sp.sqrt(15)) == 0
+    assert sp.simplify(d.coeffs[(2, -1)] - sp.Rational(1, 4) / sp.sqrt(15)) == 0
+    # 1 + cos 2 theta = 2 n3^2 integrates to 8 pi / 3; normalised xi = 3 n3^2 / (4 pi):
+    # a_20 = 3 <n3^2 Y_20> = 3 sqrt5 / 2 (3/5 - 1/3) = 2 / sqrt5, a_00 part 1
+    d = st.parse_density("1 + cos(2*theta)", normalize=True)
+    assert set(d.coeffs) == {(2, 0)} and sp.simplify(d.coeffs[(2, 0)] - 2 / sp.sqrt(5)) == 0
+    assert d.notes == ("normalised: divided by int xi dOmega = 8*pi/3",)
+    assert sp.simplify(d.expr - (1 + sp.cos(2 * theta)) * 3 / (8 * sp.pi)) == 0
+    # degree 8 in theta: noted as never entering eqs. (29)-(31); cos^8 integrates to 4 pi / 9
+    d = st.parse_density("cos(theta)**8", normalize=True)
+    assert d.notes == ("normalised: divided by int xi dOmega = 4*pi/9",
+                       "harmonics above degree 6 (xi has degree up to 8) never enter eqs. (29)-(31)")
+    # <Y_20> under 9 n3^8 / (4 pi): 9 sqrt5 / 2 (3/11 - 1/9) = 9 sqrt5 / 2 * 16/99 = 8 sqrt5 / 11
+    assert sp.simplify(d.coeffs[(2, 0)] - 8 * sp.sqrt(5) / 11) == 0
+    # the largest degree reduced is accepted (24)
+    d = st.parse_density("cos(theta)**24", normalize=True)
+    assert d.notes[0] == "normalised: divided by int xi dOmega = 4*pi/25"
+    # a symbolic integral is normalised without a sign test
+    d = st.parse_density("e*(1 + cos(theta)**2)", normalize=True)
+    assert d.notes[0] == "normalised: divided by int xi dOmega = 16*pi*e/3"
+
+
+@pytest.mark.parametrize("text, normalize, words", [
+    ("(1 + cos(2*t))/(4*pi)", False, "xi = '(1 + cos(2*t))/(4*pi)': 't' is the 2-D angle; on the sphere write xi in "
+                                     "theta (polar, from the vertical) and phi (azimuth), eq. (17b)"),
+    ("cos(theta/2)", True, "xi = 'cos(theta/2)' is not a trigonometric polynomial in theta, phi (at cos(theta/2)): "
+                           "exact averages over the sphere need sin/cos of integer multiples of theta, phi, sums, "
+                           "products and non-negative integer powers"),
+    ("cos(theta)**25", True, "xi = 'cos(theta)**25' has trigonometric degree up to 25 > 24: too large to reduce "
+                             "exactly"),
+    ("1 + cos(theta)", False, "xi = '1 + cos(theta)' integrates to 4*pi over the sphere, not 1 (eq. 17b); normalise "
+                              "it (--normalize)"),
+    ("-1 - cos(theta)**2", True, "xi = '-1 - cos(theta)**2' integrates to -16*pi/3 <= 0: cannot normalise it"),
+    ("0*cos(theta)", True, "xi = '0*cos(theta)' integrates to 0 <= 0: cannot normalise it"),
+    ("1e308 + 1e308*cos(theta)**2", True, "xi = '1e308 + 1e308*cos(theta)**2' is not finite everywhere on the sphere"),
+    ("2 + 4*cos(theta)", True, "xi = '2 + 4*cos(theta)' is negative: xi = -0.0796 at theta = 3.1416, phi = 0.0000 "
+                               "(eq. 17b requires xi >= 0)"),
+])
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning",
+                            "ignore:invalid value encountered:RuntimeWarning")
+def test_texts_refused_with_exact_words(text, normalize, words):
+    with pytest.raises(ValueError, match=f"^{re.escape(words)}$"):
+        st.parse_density(text, normalize)
+
+
+def _dipole_text(c, i, j):
+    """(1 - c n.n0)/(4 pi), n0 the check grid's point (i, j) (theta = (i + 1/2) pi/96, phi = 2 pi j/192): it
+    integrates to 1 exactly, and its lowest value on the grid, (1 - c)/(4 pi), is at n0."""
+    th, ph = (i + 0.5) * math.pi / 96, j * 2 * math.pi / 192
+    n0 = (math.sin(th) * math.cos(ph), math.sin(th) * math.sin(ph), math.cos(th))
+    text = (f"(1 - {c!r}*({n0[0]!r}*sin(theta)*cos(phi) + {n0[1]!r}*sin(theta)*sin(phi) + {n0[2]!r}*cos(theta)))"
+            "/(4*pi)")
+    return text, th, ph
+
+
+def test_sign_check_names_the_lowest_grid_point_and_allows_round_off():
+    for i, j in ((10, 50), (80, 160)):     # phi = 93.75 and 300 degrees: phi is reported in [0, 2 pi)
+        text, th, ph = _dipole_text(1.5, i, j)
+        words = f"xi = {text!r} is negative: xi = {-0.5 / (4 * math.pi):.3g} at theta = {th:.4f}, phi = {ph:.4f} " \
+                "(eq. 17b requires xi >= 0)"
+        with pytest.raises(ValueError, match=f"^{re.escape(words)}$"):
+            st.parse_density(text)
+    # lowest values -5e-13 (within the 1e-12 allowance) and -5e-12 (refused); the text's c and n0 are exact
+    # decimals of doubles, the grid's cos/sin of arccos/arctan2 move xi by 1e-17
+    for low, refused in ((-5e-13, False), (-5e-12, True)):
+        text, _, _ = _dipole_text(1 - 4 * math.pi * low, 10, 50)
+        if refused:
+            with pytest.raises(ValueError, match="is negative"):
+                st.parse_density(text)
+        else:
+            st.parse_density(text)
