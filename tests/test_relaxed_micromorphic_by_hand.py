@@ -12,13 +12,14 @@ projections onto the uniform micro-distortion fields written here.
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import scipy.linalg
 
 from grainmech.generated import dispersion_2d as gen
-from grainmech.runtime.assembly import paper_assembly
+from grainmech.runtime.assembly import Assembly, paper_assembly
 from grainmech.runtime.mechanics import relaxed_micromorphic as rm
 from grainmech.runtime.mechanics.dispersion import bloch_system
 from grainmech.runtime.mechanics.inertia_gradient import d_directions
@@ -142,9 +143,28 @@ def test_fit_refusals_have_exact_words(args, words):
     kw = {"C_M": C_ISO, "rho_bar": RHO, "d_exact": -np.ones((36, 2)), "cutoffs": [],
           "wavevectors": np.array([[1.0, 0.0]]), "omega": np.array([[1e6, 2e6]])}
     kw.update(args)
-    with pytest.raises(ValueError, match=re.escape(words)):
+    with pytest.raises(ValueError, match=re.escape(words) + "$"):
         rm.fit_relaxed_micromorphic(kw["C_M"], kw["rho_bar"], kw["d_exact"], kw["cutoffs"], kw["wavevectors"],
                                     kw["omega"], diameter=1.0)
+
+
+def test_fit_checks_accept_small_positive_values():
+    # C^M of eigenvalues below 1 GPa, rho_bar 0.5, a cut-off of 0.5 rad/s pass their checks: each call stops at the
+    # next check instead (the cut-offs' count, d_exact's shape)
+    d, k, w = -np.ones((36, 2)), np.array([[1.0, 0.0]]), np.array([[1e6, 2e6]])
+    with pytest.raises(ValueError, match="^at most four positive finite k = 0 cut-offs"):
+        rm.fit_relaxed_micromorphic(0.01 * C_ISO, 0.5, d, [1e6] * 5, k, w, diameter=1.0)
+    with pytest.raises(ValueError, match=r"^d_exact must be \[36, 2\]"):
+        rm.fit_relaxed_micromorphic(C_ISO, RHO, d[:2], [0.5], k, w, diameter=1.0)
+    with pytest.raises(ValueError, match="^the relaxed micromorphic fit needs at least one training wave vector$"):
+        rm.fit_relaxed_micromorphic(C_ISO, RHO, d, [], np.zeros((0, 2)), np.zeros((0, 2)), diameter=1.0)
+    # d_exact of largest magnitude 0.5 kN is not "vanishing": the fit runs
+    truth = start_model(CUT)
+    kk, ww = training(truth, PERM)
+    dd = truth.d(d_directions())
+    m = rm.fit_relaxed_micromorphic(C_ISO, RHO, 0.5 * dd / np.abs(dd).max(), CUT, kk, ww, diameter=DIAMETER,
+                                    max_nfev=1)
+    assert np.isfinite(m.fit["max_relative_d_residual"])
 
 
 def test_acoustic_pair_by_displacement_share_and_lines_followed_in_any_order():
@@ -153,13 +173,17 @@ def test_acoustic_pair_by_displacement_share_and_lines_followed_in_any_order():
     # displacement rows 0, 1: shares 0.9 (col 4), 0.8 (col 1), 0.5 (col 0) and 0.6 (col 5), 0.7 (col 2) in row 2
     Y[0, :2, 4], Y[0, :2, 1], Y[0, :2, 0] = [0.9**0.5, 0.0], [0.0, 0.8**0.5], [0.5**0.5, 0.0]
     Y[1, :2, 5], Y[1, :2, 2], Y[1, 0, 3] = [0.6**0.5, 0.0], [0.0, 0.7**0.5], 0.1
+    Y[0, 2, 3] = Y[1, 2, 0] = 0.99**0.5      # large micro-distortion parts (row 2), which are no displacement share
     np.testing.assert_array_equal(rm.acoustic_by_share(w, Y), [[2.0, 5.0], [3.0, 6.0]])
     m = start_model(CUT)
-    k = np.concatenate(lines())
-    want = np.concatenate([m.omega(line) for line in lines()])
-    got = rm.follow_lines(*m.branches(k[PERM]), k[PERM])
+    three = lines((0.0, 0.3, 0.4), (0.2, 0.6, 1.0, 1.4))       # along x, and two lines 0.1 rad apart
+    k = np.concatenate(three)
+    perm = np.random.default_rng(3).permutation(len(k))
+    want = np.concatenate([m.omega(line) for line in three])
+    got = rm.follow_lines(*m.branches(k[perm]), k[perm])
     # the same eigenproblems solved for the same wave vectors: identical up to the eigensolver's round-off
-    np.testing.assert_allclose(got, want[PERM], rtol=1e-12)
+    np.testing.assert_allclose(got, want[perm], rtol=1e-12)
+    k = np.concatenate(lines())
     # omega(follow=False) and a line through k = 0 (the two lowest there)
     np.testing.assert_allclose(m.omega(k, follow=False), rm.acoustic_by_share(*m.branches(k)), rtol=0, atol=0)
     line0 = np.concatenate([[[0.0, 0.0]], lines()[0]])
@@ -186,6 +210,9 @@ def test_stability_and_records_of_a_model():
     assert d["fitted"] == ["C_micro (C_e from C_M)", "mu_c", "mu_e_Lc2", "J eigenbasis"]
     for name in ("C_M", "C_e", "C_micro", "J"):
         np.testing.assert_array_equal(d[name], getattr(m, name))
+    assert set(d) == {"model", "units", "C_M", "C_e", "C_micro", "mu_c", "mu_e_Lc2", "J", "rho_bar", "cutoffs",
+                      "stable", "determined", "fitted", "fit"}
+    assert d["fit"] == {} and replace(m, fit={"evaluations": 3}).to_dict()["fit"] == {"evaluations": 3}
     # C_M = C_micro (C_e + C_micro)^-1 C_e: 2C (4C)^-1 2C = C, and a non-symmetric product is symmetrised
     np.testing.assert_allclose(rm.macro_stiffness(2 * C_ISO, 2 * C_ISO), C_ISO, rtol=0, atol=1e-14 * 26)
 
@@ -203,10 +230,19 @@ def _fields(bs):
     return F
 
 
-@pytest.mark.parametrize("name, span", [("A", 2), ("B", 4)])
+def _assembly(name):
+    if name == "one disk":      # a square cell of one disk touching its images: no micro-distortion field
+        return Assembly(centres=np.array([[0.5, 0.5]]), radii=np.array([0.5]), cell=np.eye(2), name=name)
+    if name == "two disks":     # a large and a small disk (centred square cell): unequal masses and inertias
+        return Assembly(centres=np.array([[0.0, 0.0], [0.5, 0.5]]), radii=np.array([0.45, 1 / np.sqrt(2) - 0.45]),
+                        cell=np.eye(2), name=name)
+    return paper_assembly(name)
+
+
+@pytest.mark.parametrize("name, span", [("A", 2), ("B", 4), ("one disk", 0), ("two disks", 2)])
 def test_k0_cutoffs_are_the_optical_modes_closest_to_uniform_micro_distortions(name, span):
     kw = dict(k_n=17.5, k_s=8.75, G=5.0)
-    bs = bloch_system(paper_assembly(name), **kw)
+    bs = bloch_system(_assembly(name), **kw)
     K0 = bs.K(np.zeros(2)).toarray().real
     w2, U = scipy.linalg.eigh(K0, np.diag(bs.mass))         # M-orthonormal modes
     omega = np.sqrt(np.clip(w2, 0.0, None))
@@ -216,8 +252,9 @@ def test_k0_cutoffs_are_the_optical_modes_closest_to_uniform_micro_distortions(n
     Y = Mh[:, None] * U
     P = A @ np.linalg.lstsq(A, Y, rcond=1e-8)[0]
     weight = np.sum(P**2, axis=0)
-    for above in (0.0, 5.5e6):
-        r = rm.discrete_cutoffs(bs, above=above, **kw)
+    for above in (None, 5.5e6, 1.29e7):
+        r = rm.discrete_cutoffs(bs, **kw) if above is None else rm.discrete_cutoffs(bs, above=above, **kw)
+        above = 0.0 if above is None else above
         optical = [b for b in range(2, bs.n_dofs) if omega[b] > above]
         top = sorted(sorted(optical, key=lambda b: -weight[b])[:min(span, len(optical))])
         assert r["span"] == min(span, len(optical)) and r["above"] == above
