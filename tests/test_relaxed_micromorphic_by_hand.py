@@ -299,3 +299,9 @@ def test_omega_follows_modes_along_a_line_where_the_displacement_share_would_jum
     w0 = m.omega(np.zeros((2, 2)))
     assert np.all(w0 < 1e-6)
     np.testing.assert_array_equal(m.branches(np.zeros((1, 2)))[0][0, :2], [0.0, 0.0])
+
+
+def test_k0_cutoffs_pass_the_method_on():
+    bs = bloch_system(paper_assembly("A"), k_n=17.5, k_s=8.75, G=5.0)
+    with pytest.raises(ValueError, match="^unknown method 'bogus'"):
+        rm.discrete_cutoffs(bs, k_n=17.5, k_s=8.75, G=5.0, method="bogus")
