@@ -97,12 +97,14 @@ TARGETS = {
     # 3-D: the harmonics and exact moments on the sphere, the 3-D tensors of eqs. (29)-(31), their inversion
     "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py", "tests/test_tensors_3d_derive.py",
                                                     "tests/test_sphere_by_hand.py"]),
-    # user text on the sphere; without test_cli_3d's check of the committed tree (5 s: it compares the committed
-    # generated/ modules, which a mutant of derive/ does not change, and prints the checkout's paths, which the
-    # installed layout moves)
+    # user text on the sphere; without test_cli_3d's two tests of the committed generated/ modules (a mutant of
+    # derive/ does not change them, and they read them by the checkout's path, which the installed layout moves;
+    # the check of the tree takes 5 s)
     "sphere_text": (["src/grainmech/derive/sphere_text.py"],
                     ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py", "tests/test_sphere_text_by_hand.py",
-                     "--deselect", "tests/test_cli_3d.py::test_dim3_check_passes_on_the_committed_tree"]),
+                     "--deselect", "tests/test_cli_3d.py::test_dim3_check_passes_on_the_committed_tree",
+                     "--deselect", "tests/test_cli_3d.py::test_3d_inputs_hash_changes_with_template_density_and_"
+                     "expressions"]),
     "tensors_3d": (["src/grainmech/derive/tensors_3d.py"], ["tests/test_tensors_3d_derive.py", "tests/test_closed_forms_3d.py"]),
     "notation": (["src/grainmech/derive/notation.py", "src/grainmech/derive/notation_3d.py"],
                  ["tests/test_closed_forms.py", "tests/test_closed_forms_3d.py", "tests/test_averaging_3d.py",
