@@ -88,6 +88,19 @@ def test_coefficients_of_texts_by_hand():
                        "harmonics above degree 6 (xi has degree up to 8) never enter eqs. (29)-(31)")
     # <Y_20> under 9 n3^8 / (4 pi): 9 sqrt5 / 2 (3/11 - 1/9) = 9 sqrt5 / 2 * 16/99 = 8 sqrt5 / 11
     assert sp.simplify(d.coeffs[(2, 0)] - 8 * sp.sqrt(5) / 11) == 0
+    # degree 6 exactly: no note on higher harmonics, and its a_60 is kept (n3^6 = sum of P_0, P_2, P_4, P_6)
+    d = st.parse_density("cos(theta)**6", normalize=True)
+    assert sorted(d.coeffs) == [(2, 0), (4, 0), (6, 0)]
+    assert d.notes == ("normalised: divided by int xi dOmega = 4*pi/7",)
+    # degree 7: the odd part n3^7 holds P_1, P_3, P_5, P_7, of which P_7 is above the 27 coefficients' degrees
+    d = st.parse_density("1 + cos(theta)**7", normalize=True)
+    assert sorted(d.coeffs) == [(1, 0), (3, 0), (5, 0)]
+    assert d.notes == ("normalised: divided by int xi dOmega = 4*pi",
+                       "odd-degree harmonics a1_0, a3_0, a5_0 do not enter eqs. (29)-(31) and are dropped",
+                       "harmonics above degree 6 (xi has degree up to 7) never enter eqs. (29)-(31)")
+    # normalize defaults to False
+    with pytest.raises(ValueError, match="integrates to 8[*]pi over the sphere, not 1"):
+        st.parse_density("2 + cos(theta) + 0.5*cos(theta)**3")
     # the largest degree reduced is accepted (24)
     d = st.parse_density("cos(theta)**24", normalize=True)
     assert d.notes[0] == "normalised: divided by int xi dOmega = 4*pi/25"
@@ -102,6 +115,15 @@ def test_coefficients_of_texts_by_hand():
     ("cos(theta/2)", True, "xi = 'cos(theta/2)' is not a trigonometric polynomial in theta, phi (at cos(theta/2)): "
                            "exact averages over the sphere need sin/cos of integer multiples of theta, phi, sums, "
                            "products and non-negative integer powers"),
+    ("cos(theta)**e", True, "xi = 'cos(theta)**e' is not a trigonometric polynomial in theta, phi (at cos(theta)**e): "
+                            "exact averages over the sphere need sin/cos of integer multiples of theta, phi, sums, "
+                            "products and non-negative integer powers"),
+    ("exp(cos(theta))", True, "xi = 'exp(cos(theta))' is not a trigonometric polynomial in theta, phi (at "
+                              "exp(cos(theta))): exact averages"),
+    ("cos(theta**2)", True, "xi = 'cos(theta**2)' is not a trigonometric polynomial in theta, phi (at cos(theta**2)): "
+                            "exact averages"),
+    ("cos(phi**2)", True, "xi = 'cos(phi**2)' is not a trigonometric polynomial in theta, phi (at cos(phi**2)): exact "
+                          "averages"),
     ("cos(theta)**25", True, "xi = 'cos(theta)**25' has trigonometric degree up to 25 > 24: too large to reduce "
                              "exactly"),
     ("1 + cos(theta)", False, "xi = '1 + cos(theta)' integrates to 4*pi over the sphere, not 1 (eq. 17b); normalise "
@@ -115,7 +137,8 @@ def test_coefficients_of_texts_by_hand():
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning",
                             "ignore:invalid value encountered:RuntimeWarning")
 def test_texts_refused_with_exact_words(text, normalize, words):
-    with pytest.raises(ValueError, match=f"^{re.escape(words)}$"):
+    tail = "" if words.endswith("exact averages") else "$"
+    with pytest.raises(ValueError, match=f"^{re.escape(words)}{tail}"):
         st.parse_density(text, normalize)
 
 
