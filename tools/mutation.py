@@ -125,8 +125,9 @@ TARGETS = {
                  "src/grainmech/runtime/packing/relax.py", "src/grainmech/runtime/packing/sizes.py",
                  "src/grainmech/runtime/packing/precondition.py"],
                 ["tests/test_packing.py", "tests/test_packing_3d.py", "tests/test_packing_diagnostics.py"]),
-    "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"],
-                        ["tests/test_packing.py", "tests/test_packing_3d.py"]),
+    # the plain functions numba compiles, run as Python by hand (test_packing*.py reach them only compiled, with numba
+    # installed, which mutmut cannot mutate, and jam packings at tens of seconds a test)
+    "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"], ["tests/test_packing_kernels_by_hand.py"]),
     # ensembles: statistics, the store's keys, the runs (runtime/ensembles/)
     "stats": (["src/grainmech/runtime/ensembles/stats.py"],
               ["tests/test_ensemble_stats.py", "tests/test_ensemble_stats_mutants.py"]),
