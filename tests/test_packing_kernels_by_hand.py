@@ -29,6 +29,10 @@ def test_kernel_names_resolve_and_refuse():
             K.resolve("numba")
         with pytest.raises(ValueError, match=words):
             K.contact_forces     # noqa: B018  (compiled on first access)
+    if not K.HAVE_NUMBA:
+        for name in ("dot", "two_loop_first", "two_loop_second", "direction", "neighbour_list"):
+            with pytest.raises(ValueError, match="needs the optional dependency numba"):
+                getattr(K, name)
     with pytest.raises(AttributeError, match="has no attribute 'nothing'"):
         K.nothing            # noqa: B018
 
@@ -80,7 +84,7 @@ def test_contact_forces_and_state_pair_by_pair(dim):
     i = np.array([0, 0, 1, 2, 3, 1])
     j = np.array([1, 2, 3, 4, 4, 4])
     shift = np.zeros((6, dim))
-    shift[2, 0], shift[4, dim - 1] = -1.0, 1.0                     # two pairs across the cell
+    shift[2, 0], shift[0, dim - 1] = -1.0, 1.0                     # two touching pairs across the cell
     e = 0.9
     r = np.array([np.linalg.norm((x[b] - x[a] + s) * e) for a, b, s in zip(i, j, shift)])
     sig = r * np.array([1.05, 0.9, 1.2, 1.01, 0.5, 1.3])         # four touching pairs, two apart
@@ -115,7 +119,7 @@ def test_lbfgs_direction_is_minus_the_dense_inverse_hessian_times_the_gradient()
     S, Y, ZS = np.zeros((memory, n)), np.zeros((memory, n)), np.zeros(memory)
     pairs = []
     head = 0
-    for _ in range(6):                                            # six pairs through a ring of four: it wraps
+    for _ in range(8):                                            # eight pairs through a ring of four: it wraps
         s = rng.standard_normal(n)
         y = A @ s
         ZS[head] = K._store_pair_py(1.0, s, y, np.zeros(n), S[head], Y[head])
@@ -143,10 +147,11 @@ def _pairs_reference(xt, L0, R, skin, e):
     return out
 
 
-@pytest.mark.parametrize("dim, n, m", [(2, 70, 4), (3, 90, 3), (2, 40, 5)])
-def test_neighbour_list_is_every_pair_within_reach_at_its_nearest_image(dim, n, m):
+@pytest.mark.parametrize("dim, n, m, e", [(2, 70, 4, 1.1), (3, 90, 3, 1.1), (2, 40, 5, 1.1), (2, 60, 4, 0.9),
+                                          (3, 70, 3, 0.9)])
+def test_neighbour_list_is_every_pair_within_reach_at_its_nearest_image(dim, n, m, e):
     rng = np.random.default_rng(10 * dim + m)
-    L0, skin, e = 2.0, 0.05, 1.1
+    L0, skin = 2.0, 0.05
     R = rng.uniform(0.08, 0.17, n)
     # positions of the reference box, not wrapped: some below 0 and above L0
     xt = rng.uniform(-0.5, L0 + 0.5, (n, dim))
