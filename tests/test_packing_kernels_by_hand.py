@@ -147,19 +147,32 @@ def _pairs_reference(xt, L0, R, skin, e):
     return out
 
 
-@pytest.mark.parametrize("dim, n, m, e", [(2, 70, 4, 1.1), (3, 90, 3, 1.1), (2, 40, 5, 1.1), (2, 60, 4, 0.9),
-                                          (3, 70, 3, 0.9)])
-def test_neighbour_list_is_every_pair_within_reach_at_its_nearest_image(dim, n, m, e):
+def _poison_small_arrays(dim):
+    """Leave freed int64 blocks of the stencil's size holding 2^40 in numpy's cache of small allocations, so that a
+    stencil row the kernel leaves unwritten (``np.empty``) is an absurd offset, not an earlier call's valid one."""
+    blocks = [np.full(((3**dim - 1) // 2, dim), 2**40, np.int64) for _ in range(16)]
+    del blocks
+
+
+@pytest.mark.parametrize("dim, n, m, e, L0, radii", [
+    (2, 70, 4, 1.1, 2.0, (0.08, 0.17)), (3, 90, 3, 1.1, 2.0, (0.08, 0.17)), (2, 40, 5, 1.1, 2.0, (0.08, 0.17)),
+    (2, 60, 4, 0.9, 2.0, (0.08, 0.17)), (3, 70, 3, 0.9, 2.0, (0.08, 0.17)),
+    (2, 50, 4, 1.1, 8.0, (0.5, 0.9)), (3, 60, 3, 1.1, 8.0, (0.5, 1.2)),       # cells longer than 1 mm, sums > 1
+])
+def test_neighbour_list_is_every_pair_within_reach_at_its_nearest_image(dim, n, m, e, L0, radii):
     rng = np.random.default_rng(10 * dim + m)
-    L0, skin = 2.0, 0.05
-    R = rng.uniform(0.08, 0.17, n)
-    # positions of the reference box, not wrapped: some below 0 and above L0
-    xt = rng.uniform(-0.5, L0 + 0.5, (n, dim))
+    skin = 0.05
+    R = rng.uniform(*radii, n)
+    # positions of the reference box, not wrapped: some below 0 and above L0, and one a hair below 0, whose wrapped
+    # coordinate rounds to L0 itself (the last cell, not one past it)
+    xt = rng.uniform(-0.25 * L0, 1.25 * L0, (n, dim))
+    xt[0, 0], xt[0, 1] = -1e-17, 0.95 * L0
     assert L0 / m >= (2 * R.max() + skin) / e                     # the kernel's requirement on the cells
     ref = _pairs_reference(xt, L0, R, skin, e)
     cap = len(ref) + 5
     out_i, out_j = np.full(cap, -1, np.int64), np.full(cap, -1, np.int64)
     out_sig, out_shift = np.zeros(cap), np.zeros((cap, dim))
+    _poison_small_arrays(dim)
     count = K._neighbour_list_py(xt, L0, L0 / m, R, skin, e, m, out_i, out_j, out_sig, out_shift)
     assert count == len(ref) > 20
     assert list(zip(out_i[:count].tolist(), out_j[:count].tolist())) == [(a, b) for a, b, _, _ in ref]
@@ -169,3 +182,14 @@ def test_neighbour_list_is_every_pair_within_reach_at_its_nearest_image(dim, n, 
     small = len(ref) - 1
     args = (np.zeros(small, np.int64), np.zeros(small, np.int64), np.zeros(small), np.zeros((small, dim)))
     assert K._neighbour_list_py(xt, L0, L0 / m, R, skin, e, m, *args) == -1
+
+
+def test_neighbour_list_keeps_a_pair_just_inside_the_cut_off():
+    # two grains 1e-10 (relative) inside the reach R_1 + R_2 + skin: the loose squared test must not drop them
+    L0, skin, e, R = 2.0, 0.05, 1.0, np.array([0.1, 0.12, 0.1])
+    reach = R[0] + R[1] + skin
+    xt = np.array([[0.3, 0.5], [0.3 + reach * (1 - 1e-10), 0.5], [1.3, 1.5]])
+    out = (np.zeros(4, np.int64), np.zeros(4, np.int64), np.zeros(4), np.zeros((4, 2)))
+    _poison_small_arrays(2)
+    assert K._neighbour_list_py(xt, L0, 0.5, R, skin, e, 4, *out) == 1
+    assert (out[0][0], out[1][0]) == (0, 1)
