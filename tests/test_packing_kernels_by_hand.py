@@ -158,6 +158,7 @@ def _poison_small_arrays(dim):
     (2, 70, 4, 1.1, 2.0, (0.08, 0.17)), (3, 90, 3, 1.1, 2.0, (0.08, 0.17)), (2, 40, 5, 1.1, 2.0, (0.08, 0.17)),
     (2, 60, 4, 0.9, 2.0, (0.08, 0.17)), (3, 70, 3, 0.9, 2.0, (0.08, 0.17)),
     (2, 50, 4, 1.1, 8.0, (0.5, 0.9)), (3, 60, 3, 1.1, 8.0, (0.5, 1.2)),       # cells longer than 1 mm, sums > 1
+    (2, 60, 4, 1.1, 0.5, (0.02, 0.04)),                                       # a box shorter than 1 mm
 ])
 def test_neighbour_list_is_every_pair_within_reach_at_its_nearest_image(dim, n, m, e, L0, radii):
     rng = np.random.default_rng(10 * dim + m)
