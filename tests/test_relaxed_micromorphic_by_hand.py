@@ -305,3 +305,31 @@ def test_k0_cutoffs_pass_the_method_on():
     bs = bloch_system(paper_assembly("A"), k_n=17.5, k_s=8.75, G=5.0)
     with pytest.raises(ValueError, match="^unknown method 'bogus'"):
         rm.discrete_cutoffs(bs, k_n=17.5, k_s=8.75, G=5.0, method="bogus")
+
+
+def test_the_best_start_is_chosen_by_the_documented_cost():
+    """Frequencies of the second start's model, d halfway between the two starts' (a hair nearer the first's): the
+    cost ``1/2 |r|^2`` of the module docstring (soft-l1 relative frequency errors, ``D_WEIGHT (d - d_exact) / max
+    |d_exact|``, the ridge on the start's parameters) is lower for the second start by 4e-5 of itself, and a fit
+    stopped at its first evaluation returns that start."""
+    from grainmech.runtime.mechanics.inertia_gradient import soft_l1
+
+    s1, s2 = start_model(CUT), start_model(CUT, f_D=0.3, f_c=1.0, f_L=0.01)
+    nd = d_directions()
+    w = np.concatenate([s2.omega(line) for line in lines()])
+    d = s2.d(nd) + (0.5 + 5e-7) * (s1.d(nd) - s2.d(nd))
+
+    def cost(s, f_D, f_c, f_L):
+        theta0 = np.concatenate([np.sqrt(f_D) * np.eye(3)[np.tril_indices(3)], [np.sqrt(f_c), np.sqrt(f_L)],
+                                 np.zeros(6)])
+        wm = np.concatenate([s.omega(line) for line in lines()])
+        r = np.concatenate([soft_l1((wm / w - 1.0).ravel()), 10.0 * (s.d(nd) - d).ravel() / np.abs(d).max(),
+                            1e-3 * theta0])
+        return 0.5 * np.sum(r**2)
+
+    c1, c2 = cost(s1, 1.0, 0.3, 0.1), cost(s2, 0.3, 1.0, 0.01)
+    # the two costs (234) differ by 0.009: far above their round-off (1e-13 relative)
+    assert c1 - c2 > 1e-5 * c1, (c1, c2)
+    m = rm.fit_relaxed_micromorphic(C_ISO, RHO, d, CUT, np.concatenate(lines()), w, diameter=DIAMETER, max_nfev=1)
+    np.testing.assert_allclose(m.C_micro, 1.3 * C_ISO, rtol=0, atol=1e-12 * 26)
+    assert m.mu_c == pytest.approx(26.0, rel=1e-14) and m.mu_e_Lc2 == pytest.approx(0.01 * 26.0 * DIAMETER**2, rel=1e-14)
