@@ -15,6 +15,12 @@ import pytest
 
 from grainmech.runtime.packing import kernels as K
 
+#: the plain functions numba compiles, by the names the module gives them
+PLAIN = {**K.HELPERS, **K.SOURCES}
+dot, absmax, max_move, store_pair = PLAIN["_dot"], PLAIN["absmax"], PLAIN["max_move"], PLAIN["store_pair"]
+offsets, contact_forces, direction, neighbour_list = (PLAIN["_offsets"], PLAIN["contact_forces"], PLAIN["direction"],
+                                                      PLAIN["neighbour_list"])
+
 
 def test_kernel_names_resolve_and_refuse():
     assert K.resolve("numpy") == "numpy"
@@ -38,21 +44,21 @@ def test_kernel_names_resolve_and_refuse():
 
 
 def test_dot_absmax_max_move_store_pair_and_offsets_by_hand():
-    assert K._dot_py(np.array([1.0, 2.0, 3.0]), np.array([4.0, -5.0, 6.0])) == 12.0
-    assert K._absmax_py(np.array([-3.0, 2.0, 1.0])) == 3.0
-    assert K._absmax_py(np.array([0.5, -0.7])) == 0.7
-    assert K._absmax_py(np.zeros(0)) == 0.0
+    assert dot(np.array([1.0, 2.0, 3.0]), np.array([4.0, -5.0, 6.0])) == 12.0
+    assert absmax(np.array([-3.0, 2.0, 1.0])) == 3.0
+    assert absmax(np.array([0.5, -0.7])) == 0.7
+    assert absmax(np.zeros(0)) == 0.0
     x0 = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]])
     x = x0 + np.array([[0.3, 0.4], [0.0, -0.1], [-0.6, 0.8]])      # moves 0.5, 0.1, 1.0
-    assert K._max_move_py(x, x0) == pytest.approx(1.0, rel=1e-15)
-    assert K._max_move_py(x0, x0) == 0.0
+    assert max_move(x, x0) == pytest.approx(1.0, rel=1e-15)
+    assert max_move(x0, x0) == 0.0
     s, z = np.empty(3), np.empty(3)
-    sz = K._store_pair_py(0.5, np.array([2.0, -4.0, 1.0]), np.array([1.0, 1.0, 1.0]), np.array([0.0, 3.0, -1.0]), s, z)
+    sz = store_pair(0.5, np.array([2.0, -4.0, 1.0]), np.array([1.0, 1.0, 1.0]), np.array([0.0, 3.0, -1.0]), s, z)
     np.testing.assert_array_equal(s, [1.0, -2.0, 0.5])
     np.testing.assert_array_equal(z, [1.0, -2.0, 2.0])
     assert sz == 1.0 + 4.0 + 1.0
     # a counting sort of the first three keys (2, 0, 2) into 3 bins: sizes 1, 0, 2
-    start = K._offsets_py(np.array([2, 0, 2, 1]), 3, 3)
+    start = offsets(np.array([2, 0, 2, 1]), 3, 3)
     assert start.dtype == np.int64 and start.tolist() == [0, 1, 1, 3]
 
 
@@ -89,7 +95,7 @@ def test_contact_forces_and_state_pair_by_pair(dim):
     r = np.array([np.linalg.norm((x[b] - x[a] + s) * e) for a, b, s in zip(i, j, shift)])
     sig = r * np.array([1.05, 0.9, 1.2, 1.01, 0.5, 1.3])         # four touching pairs, two apart
     F = np.full_like(x, 7.0)                                      # overwritten
-    got = K._forces_py(x, i, j, shift, sig, e, F)
+    got = contact_forces(x, i, j, shift, sig, e, F)
     F_ref, state = _forces_reference(x, i, j, shift, sig, e)
     # sums of at most six products of numbers below 2: round-off below 1e-15
     np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-15)
@@ -97,7 +103,7 @@ def test_contact_forces_and_state_pair_by_pair(dim):
     np.testing.assert_allclose(got[1:], state[1:], rtol=1e-13, atol=0)
     # no touching pair: no contacts, zero state, zero forces
     F = np.full_like(x, 7.0)
-    assert K._forces_py(x, i, j, shift, 0.5 * r, e, F) == (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert contact_forces(x, i, j, shift, 0.5 * r, e, F) == (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     assert not F.any()
 
 
@@ -122,7 +128,7 @@ def test_lbfgs_direction_is_minus_the_dense_inverse_hessian_times_the_gradient()
     for _ in range(8):                                            # eight pairs through a ring of four: it wraps
         s = rng.standard_normal(n)
         y = A @ s
-        ZS[head] = K._store_pair_py(1.0, s, y, np.zeros(n), S[head], Y[head])
+        ZS[head] = store_pair(1.0, s, y, np.zeros(n), S[head], Y[head])
         pairs.append((s, y))
         head = (head + 1) % memory
     g = rng.standard_normal(n)
@@ -131,7 +137,7 @@ def test_lbfgs_direction_is_minus_the_dense_inverse_hessian_times_the_gradient()
         gamma = (kept[-1][1] @ kept[-1][0]) / (kept[-1][1] @ kept[-1][1]) if count else 0.25
         want = -_inverse_hessian(kept, gamma, n) @ g
         p, alphas = np.empty(n), np.empty(memory)
-        gp = K._direction_py(g, S, Y, ZS, head, count, alphas, p)
+        gp = direction(g, S, Y, ZS, head, count, alphas, p)
         # a handful of rank-two updates of a matrix of condition ~10: round-off of 1e-14 of |p|
         np.testing.assert_allclose(p, want, rtol=0, atol=1e-13 * np.linalg.norm(want))
         assert gp == pytest.approx(g @ want, rel=1e-12)
@@ -174,7 +180,7 @@ def test_neighbour_list_is_every_pair_within_reach_at_its_nearest_image(dim, n, 
     out_i, out_j = np.full(cap, -1, np.int64), np.full(cap, -1, np.int64)
     out_sig, out_shift = np.zeros(cap), np.zeros((cap, dim))
     _poison_small_arrays(dim)
-    count = K._neighbour_list_py(xt, L0, L0 / m, R, skin, e, m, out_i, out_j, out_sig, out_shift)
+    count = neighbour_list(xt, L0, L0 / m, R, skin, e, m, out_i, out_j, out_sig, out_shift)
     assert count == len(ref) > 20
     assert list(zip(out_i[:count].tolist(), out_j[:count].tolist())) == [(a, b) for a, b, _, _ in ref]
     np.testing.assert_array_equal(out_sig[:count], [s for _, _, s, _ in ref])
@@ -182,7 +188,7 @@ def test_neighbour_list_is_every_pair_within_reach_at_its_nearest_image(dim, n, 
     # too small a capacity: -1
     small = len(ref) - 1
     args = (np.zeros(small, np.int64), np.zeros(small, np.int64), np.zeros(small), np.zeros((small, dim)))
-    assert K._neighbour_list_py(xt, L0, L0 / m, R, skin, e, m, *args) == -1
+    assert neighbour_list(xt, L0, L0 / m, R, skin, e, m, *args) == -1
 
 
 def test_neighbour_list_keeps_a_pair_just_inside_the_cut_off():
@@ -192,5 +198,5 @@ def test_neighbour_list_keeps_a_pair_just_inside_the_cut_off():
     xt = np.array([[0.3, 0.5], [0.3 + reach * (1 - 1e-10), 0.5], [1.3, 1.5]])
     out = (np.zeros(4, np.int64), np.zeros(4, np.int64), np.zeros(4), np.zeros((4, 2)))
     _poison_small_arrays(2)
-    assert K._neighbour_list_py(xt, L0, 0.5, R, skin, e, 4, *out) == 1
+    assert neighbour_list(xt, L0, 0.5, R, skin, e, 4, *out) == 1
     assert (out[0][0], out[1][0]) == (0, 1)

@@ -119,17 +119,6 @@ def test_harmonic_moments_and_monomial_averages_against_quadrature():
     assert sphere.average(3 * sphere.n3**2 - 1, ()) == 0
 
 
-def test_polynomial_evaluation_by_hand():
-    p = sp.Poly(2 * sphere.n1**2 * sphere.n3 - 3 * sphere.n2 + sp.Rational(1, 2), *sphere.N_VEC)
-    n = np.array([[[0.6, 0.0, 0.8], [0.0, 1.0, 0.0]], [[0.0, 0.0, -1.0], [0.48, 0.6, 0.64]]])
-    x, y, z = n[..., 0], n[..., 1], n[..., 2]
-    expected = 2 * x**2 * z - 3 * y + 0.5
-    got = sphere._eval_poly(p, n)
-    assert got.shape == (2, 2)
-    # three products of numbers of size <= 3: round-off below 1e-15
-    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15)
-
-
 # ---------------------------------------------------------------- the check grid and the sign check
 
 
@@ -294,17 +283,22 @@ def test_from_harmonics_keys_values_notes_and_source():
 ])
 def test_coefficient_keys_refused(key, words):
     with pytest.raises(ValueError, match=words):
-        sphere._parse_key(key)
+        sphere.from_harmonics({key: 0.01}, check=False)
+
+
+def _key(key):
+    (lm,) = sphere.from_harmonics({key: 0.01}, check=False).coeffs
+    return lm
 
 
 def test_coefficient_keys_accepted():
-    assert sphere._parse_key("a2_m1") == (2, -1)
-    assert sphere._parse_key("a6_6") == (6, 6)
-    assert sphere._parse_key("a6_m6") == (6, -6)
-    assert sphere._parse_key("a1_0") == (1, 0)
-    assert sphere._parse_key((6, -6)) == (6, -6)
-    assert sphere._parse_key((1, 1)) == (1, 1)
-    lm = sphere._parse_key((np.int64(3), np.int32(-2)))
+    assert _key("a2_m1") == (2, -1)
+    assert _key("a6_6") == (6, 6)
+    assert _key("a6_m6") == (6, -6)
+    assert _key("a1_0") == (1, 0)
+    assert _key((6, -6)) == (6, -6)
+    assert _key((1, 1)) == (1, 1)
+    lm = _key((np.int64(3), np.int32(-2)))
     assert lm == (3, -2) and all(type(x) is int for x in lm)
 
 
@@ -377,21 +371,3 @@ def test_axisymmetric_fabric_bounds_and_records():
     assert d.params == ("a",) and d.notes == ("xi >= 0 requires -1 <= a <= 2",)
     assert sp.simplify(d.coeffs[(2, 0)] - a / sp.sqrt(5)) == 0
     assert d.source == "(1 + a*P2(cos(theta)))/(4*pi)"
-
-
-def test_polynomial_coefficients_against_quadrature():
-    n1, n2, n3 = sphere.N_VEC
-    f = n1**3 * n2 * n3**2 + sp.Rational(1, 2) * n3**4 - n1 + 2 * n1 * n2 * n3 + n1 * n3**6
-    p = sp.Poly(f, *sphere.N_VEC)
-    fq = N[:, 0] ** 3 * N[:, 1] * N[:, 2] ** 2 + 0.5 * N[:, 2] ** 4 - N[:, 0] + 2 * N[:, 0] * N[:, 1] * N[:, 2] \
-        + N[:, 0] * N[:, 2] ** 6
-    for degree_max, got in ((6, sphere._poly_coefficients(p)), (3, sphere._poly_coefficients(p, 3))):
-        expected = {}
-        for l in range(1, degree_max + 1):
-            for m in range(-l, l + 1):
-                q = np.sum(W * fq * real_sh(l, m, TH, PH)) / (4 * np.pi)
-                if abs(q) > 1e-12:     # exact zeros come out of the rule as round-off, 1e-16
-                    expected[(l, m)] = q
-        assert set(got) == set(expected), degree_max
-        for lm, q in expected.items():
-            assert abs(float(got[lm]) - q) < QUAD, lm

@@ -1,5 +1,6 @@
-"""``derive/sphere_text.py`` by hand: the exact angle integrals, the trigonometric degree bound, the coefficients
-of user texts, the notes, the sign check's location and round-off allowance, the refusals' words.
+"""``derive/sphere_text.py`` by hand, through ``parse_density``: the exact integrals over the sphere (the
+normalisation's note), the trigonometric degree bound (the refusal above degree 24), the coefficients of user texts,
+the notes, the sign check's location and round-off allowance, the refusals' words.
 
 Expected values: integrals and harmonic coefficients derived by hand (the harmonics written out as polynomials of
 ``n``), the check grid's points by their definition, refusal texts word for word.
@@ -15,52 +16,42 @@ import pytest
 import sympy as sp
 
 from grainmech.derive import sphere_text as st
-from grainmech.derive.sphere import phi, theta
+from grainmech.derive.sphere import theta
 
 
-def test_theta_and_phi_integrals_by_hand():
-    pi = sp.pi
-    # int_0^pi cos^p sin^q: pi, 2, pi/2, 2/3 (int cos^2 sin), 0 for odd p, 2 (1/5 - 1/7) = 4/35 for cos^4 sin^3
-    assert st._theta_integral(0, 0) == pi
-    assert st._theta_integral(0, 1) == 2
-    assert st._theta_integral(2, 0) == pi / 2
-    assert st._theta_integral(0, 2) == pi / 2
-    assert st._theta_integral(2, 1) == sp.Rational(2, 3)
-    assert st._theta_integral(4, 3) == sp.Rational(4, 35)
-    assert st._theta_integral(1, 2) == 0 and st._theta_integral(3, 0) == 0
-    # int_0^2pi cos^a sin^b: 2 pi, pi, pi, pi/4, 3 pi/4, 0 for an odd power
-    assert st._phi_integral(0, 0) == 2 * pi
-    assert st._phi_integral(2, 0) == pi and st._phi_integral(0, 2) == pi
-    assert st._phi_integral(2, 2) == pi / 4
-    assert st._phi_integral(4, 0) == 3 * pi / 4
-    assert st._phi_integral(1, 0) == 0 and st._phi_integral(0, 3) == 0 and st._phi_integral(1, 1) == 0
-    # products: the area of the sphere, int cos^2 theta dOmega = 4 pi / 3, zero when either factor is
-    assert st._angle_integral(0, 1, 0, 0) == 4 * pi
-    assert st._angle_integral(2, 1, 0, 0) == 4 * pi / 3
-    assert st._angle_integral(0, 3, 2, 0) == sp.Rational(4, 3) * pi
-    assert st._angle_integral(1, 1, 0, 0) == 0 and st._angle_integral(0, 1, 1, 0) == 0
+@pytest.mark.parametrize("text, integral", [
+    # int xi dOmega = int_0^pi cos^p sin^(q+1) dtheta * int_0^2pi cos^a sin^b dphi, by hand; a normalised text's note
+    # names it
+    ("1", "4*pi"),                                          # 2 * 2 pi
+    ("sin(theta)", "pi**2"),                                # pi/2 * 2 pi
+    ("cos(theta)**2", "4*pi/3"),                            # 2/3 * 2 pi
+    ("cos(theta)**4*sin(theta)**2", "8*pi/35"),             # 2 (1/5 - 1/7) * 2 pi
+    ("cos(phi)**2", "2*pi"),                                # 2 * pi
+    ("cos(phi)**2*sin(phi)**2", "pi/2"),                    # 2 * pi/4
+    ("cos(phi)**4", "3*pi/2"),                              # 2 * 3 pi/4
+    ("sin(theta)*cos(phi)**2", "pi**2/2"),                  # pi/2 * pi
+    ("cos(theta)", "0"), ("cos(phi)", "0"), ("sin(phi)*cos(phi)", "0"), ("cos(theta)**3*sin(theta)", "0"),
+])
+def test_exact_integrals_over_the_sphere_by_hand(text, integral):
+    if integral == "0":
+        with pytest.raises(ValueError, match=re.escape("integrates to 0 <= 0: cannot normalise it")):
+            st.parse_density(text, normalize=True)
+    else:
+        assert st.parse_density(text, normalize=True).notes[0] == f"normalised: divided by int xi dOmega = {integral}"
 
 
-def test_degree_bound_by_hand():
-    e = sp.Symbol("e", real=True)
-    cases = [
-        (sp.cos(2 * theta) * sp.sin(phi) ** 3, 5),
-        (sp.cos(2 * theta + 3 * phi), 5),
-        (sp.cos(2 * theta - 3 * phi), 5),
-        (sp.sin(-4 * theta), 4),
-        (sp.sin(theta) ** 2 + sp.cos(4 * phi), 4),
-        (e * sp.cos(theta) + 3, 1),
-        (sp.Integer(7), 0),
-        (e**2, 0),
-        (sp.cos(theta + sp.Rational(1, 2)) * sp.cos(theta), 2),
-        ((sp.cos(theta) + sp.sin(phi)) ** 3 * sp.cos(3 * theta), 6),
-    ]
-    for expr, deg in cases:
-        assert st._degree_bound(expr) == deg, expr
-    for bad in (theta, sp.cos(theta / 2), sp.cos(theta) ** -1, sp.cos(theta) ** e, sp.cos(theta * phi),
-                sp.exp(sp.cos(theta)), sp.cos(e * theta), sp.cos(theta) ** sp.Rational(1, 2)):
-        with pytest.raises(st._NotTrig):
-            st._degree_bound(bad)
+@pytest.mark.parametrize("text, degree", [
+    ("cos(2*theta)*sin(phi)**3", 5), ("cos(2*theta + 3*phi)", 5), ("cos(2*theta - 3*phi)", 5), ("sin(-4*theta)", 4),
+    ("sin(theta)**2 + cos(4*phi)", 4), ("e*cos(theta) + 3", 1), ("7", 0), ("e**2", 0),
+    ("cos(theta + 1/2)*cos(theta)", 2), ("(cos(theta) + sin(phi))**3*cos(3*theta)", 6),
+])
+def test_degree_bound_by_hand(text, degree):
+    # the bound of a product is the sum of its factors', of a sum the largest, of sin/cos(a theta + b phi) |a| + |b|:
+    # times cos^(25 - degree) it is 25, one above the largest reduced, and the refusal names it
+    padded = f"({text})*cos(theta)**{25 - degree}"
+    with pytest.raises(ValueError, match=re.escape(f"xi = {padded!r} has trigonometric degree up to 25 > 24: too "
+                                                   "large to reduce exactly") + "$"):
+        st.parse_density(padded, normalize=True)
 
 
 def test_coefficients_of_texts_by_hand():
@@ -124,6 +115,15 @@ def test_coefficients_of_texts_by_hand():
                             "exact averages"),
     ("cos(phi**2)", True, "xi = 'cos(phi**2)' is not a trigonometric polynomial in theta, phi (at cos(phi**2)): exact "
                           "averages"),
+    ("theta", True, "xi = 'theta' is not a trigonometric polynomial in theta, phi (at theta): exact averages"),
+    ("cos(theta)**(-1)", True, "xi = 'cos(theta)**(-1)' is not a trigonometric polynomial in theta, phi (at "
+                               "1/cos(theta)): exact averages"),
+    ("cos(e*theta)", True, "xi = 'cos(e*theta)' is not a trigonometric polynomial in theta, phi (at cos(e*theta)): "
+                           "exact averages"),
+    ("cos(theta*phi)", True, "xi = 'cos(theta*phi)' is not a trigonometric polynomial in theta, phi (at "
+                             "cos(phi*theta)): exact averages"),
+    ("cos(theta)**(1/2)", True, "xi = 'cos(theta)**(1/2)' is not a trigonometric polynomial in theta, phi (at "
+                                "sqrt(cos(theta))): exact averages"),
     ("cos(theta)**25", True, "xi = 'cos(theta)**25' has trigonometric degree up to 25 > 24: too large to reduce "
                              "exactly"),
     ("1 + cos(theta)", False, "xi = '1 + cos(theta)' integrates to 4*pi over the sphere, not 1 (eq. 17b); normalise "

@@ -320,10 +320,12 @@ def _neighbour_list_py(xt, L0, cut, R, skin, e, m, out_i, out_j, out_sig, out_sh
     return count
 
 
-#: the compiled kernels, by public name, and the plain functions they are compiled from
-_SOURCES = {"absmax": _absmax_py, "contact_forces": _forces_py, "max_move": _max_move_py,
+#: the compiled kernels, by public name, and the plain functions they are compiled from (public: the tests run the
+#: plain functions themselves, which is what numba compiles)
+SOURCES = {"absmax": _absmax_py, "contact_forces": _forces_py, "max_move": _max_move_py,
             "neighbour_list": _neighbour_list_py, "direction": _direction_py, "store_pair": _store_pair_py}
-_HELPERS = {"_dot": _dot_py, "_offsets": _offsets_py, "_two_loop_first": _two_loop_first_py,
+#: the helpers the kernels call by these global names, and their plain functions
+HELPERS = {"_dot": _dot_py, "_offsets": _offsets_py, "_two_loop_first": _two_loop_first_py,
             "_two_loop_second": _two_loop_second_py}
 #: the one kernel compiled with a fast-math flag: reassociation, which lets its sum vectorise (:func:`_dot_py`)
 _FASTMATH = {"_dot": {"reassoc"}}
@@ -339,14 +341,14 @@ def _compile() -> None:
     import numba
 
     g = globals()
-    for name, f in {**_HELPERS, **_SOURCES}.items():
+    for name, f in {**HELPERS, **SOURCES}.items():
         g[name] = numba.njit(cache=True, nogil=True, fastmath=_FASTMATH.get(name, False))(f)
     g["dot"], g["two_loop_first"], g["two_loop_second"] = g["_dot"], g["_two_loop_first"], g["_two_loop_second"]
 
 
 def __getattr__(name: str):
     """``kernels.dot``, ``kernels.contact_forces``, ...: compiled on first access (PEP 562)."""
-    if name in _SOURCES or name in ("dot", "two_loop_first", "two_loop_second"):
+    if name in SOURCES or name in ("dot", "two_loop_first", "two_loop_second"):
         _compile()
         return globals()[name]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
