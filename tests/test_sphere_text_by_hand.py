@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import re
 
-import numpy as np
 import pytest
 import sympy as sp
 
