@@ -97,8 +97,16 @@ TARGETS = {
     "admissibility": (["src/grainmech/runtime/mechanics/admissibility.py"],
                       ["tests/test_admissibility_bounds.py", "tests/test_stiffness.py", "tests/test_invert.py"]),
     # 3-D: the harmonics and exact moments on the sphere, the 3-D tensors of eqs. (29)-(31), their inversion
-    "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py", "tests/test_tensors_3d_derive.py"]),
-    "sphere_text": (["src/grainmech/derive/sphere_text.py"], ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py"]),
+    "sphere": (["src/grainmech/derive/sphere.py"], ["tests/test_closed_forms_3d.py", "tests/test_tensors_3d_derive.py",
+                                                    "tests/test_sphere_by_hand.py"]),
+    # user text on the sphere; without test_cli_3d's two tests of the committed generated/ modules (a mutant of
+    # derive/ does not change them, and they read them by the checkout's path, which the installed layout moves;
+    # the check of the tree takes 5 s)
+    "sphere_text": (["src/grainmech/derive/sphere_text.py"],
+                    ["tests/test_closed_forms_3d.py", "tests/test_cli_3d.py", "tests/test_sphere_text_by_hand.py",
+                     "--deselect", "tests/test_cli_3d.py::test_dim3_check_passes_on_the_committed_tree",
+                     "--deselect", "tests/test_cli_3d.py::test_3d_inputs_hash_changes_with_template_density_and_"
+                     "expressions"]),
     "tensors_3d": (["src/grainmech/derive/tensors_3d.py"], ["tests/test_tensors_3d_derive.py", "tests/test_closed_forms_3d.py"]),
     "notation": (["src/grainmech/derive/notation.py", "src/grainmech/derive/notation_3d.py"],
                  ["tests/test_closed_forms.py", "tests/test_closed_forms_3d.py", "tests/test_averaging_3d.py",
@@ -119,8 +127,9 @@ TARGETS = {
                  "src/grainmech/runtime/packing/relax.py", "src/grainmech/runtime/packing/sizes.py",
                  "src/grainmech/runtime/packing/precondition.py"],
                 ["tests/test_packing.py", "tests/test_packing_3d.py", "tests/test_packing_diagnostics.py"]),
-    "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"],
-                        ["tests/test_packing.py", "tests/test_packing_3d.py"]),
+    # the plain functions numba compiles, run as Python by hand (test_packing*.py reach them only compiled, with numba
+    # installed, which mutmut cannot mutate, and jam packings at tens of seconds a test)
+    "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"], ["tests/test_packing_kernels_by_hand.py"]),
     # ensembles: statistics, the store's keys, the runs (runtime/ensembles/)
     "stats": (["src/grainmech/runtime/ensembles/stats.py"],
               ["tests/test_ensemble_stats.py", "tests/test_ensemble_stats_mutants.py"]),
@@ -135,7 +144,14 @@ TARGETS = {
     # the inertia-gradient continuum, its stability and its fit on held-out directions
     "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"], ["tests/test_inertia_gradient.py"]),
     # the Cosserat continuum of a lattice: constants, condensation, refusals
-    "cosserat": (["src/grainmech/runtime/mechanics/cosserat.py"], ["tests/test_cosserat.py"]),
+    "cosserat": (["src/grainmech/runtime/mechanics/cosserat.py"], ["tests/test_cosserat.py", "tests/test_cosserat_by_hand.py"]),
+    # the relaxed micromorphic continuum: branches, long-wave d, cut-offs, the fit; without the fit on a known model
+    # (37 s: each surviving mutant of the fit would run it; the fit's start, records and exactness are checked on
+    # short fits by test_relaxed_micromorphic_by_hand)
+    "relaxed_micromorphic": (["src/grainmech/runtime/mechanics/relaxed_micromorphic.py"],
+                             ["tests/test_relaxed_micromorphic.py", "tests/test_relaxed_micromorphic_by_hand.py",
+                              "--deselect", "tests/test_relaxed_micromorphic.py::"
+                              "test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw"]),
     # the candidate laws of d(L) and Gamma(k): fits, intervals, comparison, verdicts; without the scene test
     # (it reads the example scene by its checkout path, which the installed layout moves, and runs a whole scene
     # at 10 s a mutant; the laws' numbers it reports are those the other tests check)
