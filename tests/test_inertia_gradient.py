@@ -102,28 +102,86 @@ def test_stability_refuses_an_indefinite_tensor():
     assert ig.tensors_stable(C, np.zeros((8, 8)), np.eye(4), np.zeros((8, 8)))
 
 
-def test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw():
-    """Data made by a known stable model (A, L, J positive semi-definite): the fitted model's branches on held-out
-    directions equal the known model's, and every fitted tensor is positive semi-definite."""
+def _known_model_data():
     rng = np.random.default_rng(8)
     C = np.array([[26.0, 8.8, 0.0], [8.8, 26.0, 0.0], [0.0, 0.0, 8.6]])
-    rho, diam = 2650.0, 1.0
-    truth = ig.InertiaGradient(C, _psd(rng, 8, 0.3), _psd(rng, 4, 0.1), _psd(rng, 8, 0.004), rho)
+    truth = ig.InertiaGradient(C, _psd(rng, 8, 0.3), _psd(rng, 4, 0.1), _psd(rng, 8, 0.004), 2650.0)
     train = np.deg2rad(np.arange(7.5, 180.0, 15.0))
     kk = np.linspace(0.1, 2.5, 12)
     k = np.concatenate([kk[:, None] * np.array([np.cos(t), np.sin(t)]) for t in train])
-    model = ig.fit_inertia_gradient(C, rho, truth.d(ig.d_directions()), k, truth.omega(k), diameter=diam,
-                                    max_nfev=300)
+    return truth, k
+
+
+def test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw():
+    """Data made by a known stable model (A, L, J positive semi-definite): the fit ends on a convergence test, the
+    fitted model's branches on held-out directions equal the known model's, and every fitted tensor is positive
+    semi-definite."""
+    truth, k = _known_model_data()
+    model = ig.fit_inertia_gradient(truth.C_M, truth.rho_bar, truth.d(ig.d_directions()), k, truth.omega(k),
+                                    diameter=1.0)
     assert model.stable
+    assert 1 <= model.fit["status"] <= 4 and model.fit["evaluations"] < model.fit["max_nfev"]
     held = np.deg2rad(np.arange(0.0, 180.0, 15.0))
     kt = np.concatenate([np.linspace(0.05, 2.5, 9)[:, None] * np.array([np.cos(t), np.sin(t)]) for t in held])
     err = np.max(np.abs(model.omega(kt) / truth.omega(kt) - 1.0))
-    # the ridge (1e-3 on parameters of order one) biases the fit by about its size: 1e-3 in omega is the bound.
-    # The fit stops at its evaluation bound, so its end point follows the kernels' round-off: measured 1.7e-4,
-    # 2.0e-4 and 2.0e-4 with OpenBLAS's Sandybridge, Haswell and SkylakeX kernels, inside the bound on each.
-    assert err <= 1e-3
-    assert model.fit["max_relative_d_residual"] <= 1e-3
+    # The fit converges (status 2), so what is left is the bias of the ridge: at the optimum the ridge's cost
+    # RIDGE^2 |theta|^2 / 2 (theta of order one, 52 parameters: about 1e-6 / 2 per unit |theta|^2) is traded
+    # against the frequency residuals, and the cost at the optimum, 5.0e-7, bounds the largest training
+    # residual by sqrt(2 cost) = 1e-3; the held-out error measured 4.88e-5 with OpenBLAS's Haswell, SkylakeX and
+    # Sandybridge kernels alike (to 3e-16 absolute: a converged end point does not follow the round-off). 1e-4, twice the
+    # bias, is the bound; the unconverged fit this replaces needed 1e-3.
+    assert err <= 1e-4
+    # the d residual of the optimum measured 1.35e-7 on all three kernels; 1e-6 leaves the same factor
+    assert model.fit["max_relative_d_residual"] <= 1e-6
     json.dumps(model.to_dict(), allow_nan=False)
+
+
+def test_the_analytic_jacobian_is_the_finite_difference_one():
+    """The Hellmann-Feynman Jacobian of the fit's residuals against central differences at a generic point.
+
+    Central differences with step h err by ``c h^2 + O(h^4)`` (truncation) plus ``eps |r| / h`` (round-off), so
+    ``D(h) - D(h/2) = (3/4) c h^2``: the error of ``D(h/2)`` is a third of that difference; the bound allows the
+    whole difference (three times the truncation estimate, for the ``h^4`` terms) plus 8 eps max|r| / h."""
+    truth, k = _known_model_data()
+    d = truth.d(ig.d_directions())
+    d_scale = float(np.max(np.abs(d)))
+    scales = {"A": d_scale, "L": 1.0, "J": 1.0}
+    problem = ig._Problem(truth.C_M, truth.rho_bar, d, d_scale, k, truth.omega(k), scales)
+    rng = np.random.default_rng(9)
+    theta = ig.start(scales) + 0.2 * rng.normal(size=ig.start(scales).size)
+    jac = problem.jacobian(theta)
+
+    def central(h):
+        return np.stack([(problem.residuals(theta + h * e) - problem.residuals(theta - h * e)) / (2 * h)
+                         for e in np.eye(theta.size)], axis=1)
+
+    h = 1e-4
+    D1, D2 = central(h), central(h / 2)
+    r_max = np.max(np.abs(problem.residuals(theta)))
+    bound = np.abs(D1 - D2) + 8 * EPS * max(r_max, 1.0) / (h / 2)
+    assert jac.shape == D2.shape
+    assert np.all(np.abs(jac - D2) <= bound)
+    # and the check has teeth: the columns are not all negligible next to the bound
+    assert np.max(np.abs(jac)) >= 1e3 * np.max(bound)
+
+
+def test_soft_l1_residuals_square_to_the_soft_l1_cost():
+    from grainmech.runtime.mechanics import plane_wave_fit as pwf
+
+    r = np.array([-0.3, -0.02, -1e-9, 0.0, 1e-9, 0.004, 0.5])
+    f = pwf.F_SCALE
+    cost = 2 * f * f * (np.sqrt(1 + (r / f) ** 2) - 1)      # the textbook form (cancels at small r: compared
+    got = pwf.soft_l1(r)                                    # only where it keeps its digits, |r| >= 1e-3)
+    big = np.abs(r) >= 1e-3
+    assert np.allclose(got[big] ** 2, cost[big], rtol=1e-12, atol=0)
+    assert np.array_equal(np.sign(got), np.sign(r))
+    # small r: soft_l1(r) = r (1 - r^2 / (8 f^2) + ...), the series of r sqrt(2 / (s + 1))
+    small = ~big
+    assert np.allclose(got[small], r[small] * (1 - r[small] ** 2 / (8 * f * f)), rtol=1e-15, atol=0)
+    # slope against central differences (step 1e-7 f: truncation (1e-7)^2 relative, round-off 1e-9)
+    h = 1e-7 * f
+    fd = (pwf.soft_l1(r + h) - pwf.soft_l1(r - h)) / (2 * h)
+    assert np.allclose(pwf.soft_l1_slope(r), fd, rtol=1e-7, atol=0)
 
 
 def test_fit_refuses_bad_training_data():

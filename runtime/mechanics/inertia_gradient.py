@@ -26,14 +26,20 @@ What the assembly determines and what is fitted (decision):
   waves; fitted to the discrete acoustic branches (followed by their modes,
   :mod:`grainmech.runtime.mechanics.branches`) at the training wave vectors only.
 
-Positive definiteness is built into the parametrisation: ``A = s_A R_A R_A^T``, ``L = s_L R_L R_L^T``,
-``J = s_J R_J R_J^T`` with lower-triangular ``R`` (the scales ``s`` from the mean diameter and ``d``
-make the parameters of order one), so every fitted model has a positive semi-definite energy and a
-positive definite inertia (``M >= rho_bar I``): it is stable by construction, and :attr:`stable` checks it
-on the result.  The least-squares problem (``scipy.optimize.least_squares``, from a deterministic
-start) minimises the relative frequency errors at the training points, the weighted ``d`` residual
-and a small ridge ``RIDGE |theta|^2`` that fixes the parts of the tensors plane waves do not see; the
-frequency residuals pass through a soft-l1 loss (:func:`soft_l1`).
+Positive definiteness is built into the parametrisation: ``A = s_A W R_A R_A^T W^T``, ``L = s_L R_L R_L^T``,
+``J = s_J W R_J R_J^T W^T`` with lower-triangular ``R`` (6x6, 4x4, 6x6) and ``W`` the embedding of the tensors
+symmetric in the second and third index (:mod:`.plane_wave_fit`: the part odd in them no plane wave sees: the
+plain 8x8 factors have 82 parameters for the 39 combinations plane waves see, the reduced ones 52).  The scales ``s`` from the mean diameter and ``d`` make the parameters of order one, so every
+fitted model has a positive semi-definite energy and a positive definite inertia (``M >= rho_bar I``): it is stable
+by construction, and :attr:`stable` checks it on the result.  The least-squares problem
+(``scipy.optimize.least_squares``, trust region, from a deterministic start, with the analytic Jacobian: the
+branches' Hellmann-Feynman derivatives) minimises the relative frequency errors at the training points, the
+weighted ``d`` residual and a small ridge ``RIDGE |theta|^2`` that fixes the 13 combinations plane waves do not
+see; the frequency residuals pass through a soft-l1 loss (:func:`soft_l1`).  It runs to a convergence test
+(``TOLERANCES``; the record's ``status`` says which), so its end point does not depend on the BLAS kernels'
+round-off.  Convergence takes thousands of steps: the fitted ``A`` lies on the boundary of the positive
+semi-definite cone (rank 2 of 6 on the hexagonal lattice), where columns of its factor vanish and the Gauss-Newton
+model of the problem sees only the ridge in those directions.
 """
 
 from __future__ import annotations
@@ -43,6 +49,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grainmech.generated import dispersion_2d as gen
+from grainmech.runtime.mechanics import plane_wave_fit as pwf
+from grainmech.runtime.mechanics.plane_wave_fit import F_SCALE, soft_l1  # noqa: F401  (re-exported)
 
 #: directions (over half a turn) at which the exact long-wave d is imposed
 N_D_DIRECTIONS = 36
@@ -50,34 +58,29 @@ N_D_DIRECTIONS = 36
 D_WEIGHT = 10.0
 #: ridge on the parameters (fixes what plane waves do not determine)
 RIDGE = 1e-3
-#: robust loss of the frequency residuals (soft l1): beyond ``F_SCALE`` (a 1 % frequency error) they weigh
-#: linearly, so short waves that no such continuum follows do not pull the fit away from the waves it can
-#: follow; the d residual keeps the plain square (d is determined, not fitted)
-F_SCALE = 0.01
-
-
-def soft_l1(r: np.ndarray, f: float = F_SCALE) -> np.ndarray:
-    """Residuals whose squares are the soft-l1 costs ``2 f^2 (sqrt(1 + (r/f)^2) - 1)`` (sign kept)."""
-    return np.sign(r) * np.sqrt(2.0 * f * f * (np.sqrt(1.0 + (r / f) ** 2) - 1.0))
-
-
-def _tril(n: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.tril_indices(n)
-
-
-SIZES = {"A": 8, "L": 4, "J": 8}
+#: the parameters: lower-triangular factors of the 6x6 (j, k)-symmetric A and J (plane_wave_fit: the part odd in
+#: (j, k) no plane wave sees) and of the 4x4 L
+SIZES = {"A": 6, "L": 4, "J": 6}
 PARTS = ("A", "L", "J")
+#: stopping tolerances of the least-squares problem (scipy's ftol, xtol, gtol), and the evaluation bound, which a
+#: converged fit never reaches (its ``status`` is recorded; 0 would mean it stopped at the bound)
+TOLERANCES = {"ftol": 1e-10, "xtol": 1e-10, "gtol": 1e-10}
+MAX_NFEV = 20000
 
 
 def unpack(theta: np.ndarray, scales: dict) -> dict:
-    """``{"A", "L", "J"}``: the PSD tensors ``s R R^T`` of the parameters ``theta`` (lower triangles in PARTS' order)."""
+    """``{"A", "L", "J"}``: the PSD tensors of the parameters ``theta`` (lower triangles in PARTS' order):
+    ``A = s_A W R_A R_A^T W^T`` [8, 8], ``L = s_L R_L R_L^T`` [4, 4], ``J = s_J W R_J R_J^T W^T`` [8, 8]."""
+    return {p: T for p, (_, T) in _factors(theta, scales).items()}
+
+
+def _factors(theta: np.ndarray, scales: dict) -> dict:
     out, i = {}, 0
     for p in PARTS:
         n = SIZES[p]
         t = n * (n + 1) // 2
-        R = np.zeros((n, n))
-        R[_tril(n)] = theta[i:i + t]
-        out[p] = scales[p] * (R @ R.T)
+        R, T = pwf.from_factor(theta[i:i + t], n, scales[p])
+        out[p] = (R, T if n == 4 else pwf.W @ T @ pwf.W.T)
         i += t
     return out
 
@@ -177,12 +180,14 @@ def d_directions() -> np.ndarray:
 
 
 def fit_inertia_gradient(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarray, wavevectors: np.ndarray,
-                         omega: np.ndarray, *, diameter: float, max_nfev: int = 100) -> InertiaGradient:
+                         omega: np.ndarray, *, diameter: float, max_nfev: int = MAX_NFEV) -> InertiaGradient:
     """Fit ``A``, ``L``, ``J`` (module docstring) with ``C^M`` and ``rho_bar`` fixed.
 
     ``d_exact`` [N_D_DIRECTIONS, 2] kN: the exact long-wave ``d`` at :func:`d_directions` (ascending c);
     ``wavevectors`` [m, 2] 1/mm and ``omega`` [m, 2] rad/s: the training points (the discrete acoustic
     branches followed by their modes, ascending pair); ``diameter`` mm sets the parameter scales.
+    The Jacobian is analytic (:func:`residuals_and_jacobian`); the fit record says how it stopped
+    (``status`` 1-4: a convergence test of :data:`TOLERANCES`; 0: the evaluation bound).
     """
     from scipy.optimize import least_squares
 
@@ -194,34 +199,110 @@ def fit_inertia_gradient(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarray, w
         raise ValueError("the exact long-wave d vanishes in every direction: nothing to identify L from")
     c_scale = float(np.max(np.linalg.eigvalsh(gen.cauchy(C_M, nd, 1.0) / 1e15)))
     scales = {"A": d_scale, "L": diameter ** 2, "J": diameter ** 4}
-    theta0 = start(scales)
-    K_static = gen.cauchy(C_M, k, rho_bar)  # the k^2 part, reused: only A changes the stiffness
-
-    def residuals(theta):
-        T = unpack(theta, scales)
-        K = K_static + (gen.strain_gradient(np.zeros((3, 3)), T["A"], k, rho_bar))
-        M = gen.gradient_inertia(T["L"], T["J"], k)
-        wm = np.sqrt(np.maximum(branch_omega2(K, M), 0.0))
-        r_w = soft_l1((wm / w - 1.0).ravel())
-        r_d = D_WEIGHT * (model_d(C_M, T["A"], T["L"], nd) - d_exact).ravel() / d_scale
-        return np.concatenate([r_w, r_d, RIDGE * theta])
-
-    sol = least_squares(residuals, theta0, method="trf", x_scale="jac", max_nfev=max_nfev)
+    problem = _Problem(np.asarray(C_M, dtype=float), float(rho_bar), d_exact, d_scale, k, w, scales)
+    # the scales s make every parameter of order one (A ~ d, L ~ diameter^2, J ~ diameter^4), so the
+    # variables are scaled alike (x_scale = 1) rather than by the Jacobian's columns, which vanish in the
+    # directions the ridge alone fixes and would make the trust region huge there
+    sol = least_squares(problem.residuals, start(scales), jac=problem.jacobian, method="trf", x_scale=1.0,
+                        max_nfev=max_nfev, **TOLERANCES)
     T = unpack(sol.x, scales)
     d_model = model_d(C_M, T["A"], T["L"], nd)
     wm = InertiaGradient(C_M, T["A"], T["L"], T["J"], rho_bar).omega(k)
     fit = {"training_points": int(k.shape[0]), "d_directions": N_D_DIRECTIONS, "d_weight": D_WEIGHT, "ridge": RIDGE,
-           "max_relative_omega_error_training": float(np.max(np.abs(wm / w - 1.0))),
+           "parameters": int(sol.x.size), "max_relative_omega_error_training": float(np.max(np.abs(wm / w - 1.0))),
            "max_relative_d_residual": float(np.max(np.abs(d_model - d_exact)) / d_scale),
-           "c_scale_GPa": c_scale, "evaluations": int(sol.nfev), "status": int(sol.status)}
+           "c_scale_GPa": c_scale, "evaluations": int(sol.nfev), "jacobian_evaluations": int(sol.njev),
+           "status": int(sol.status), "stopped": STATUS.get(int(sol.status), sol.message), "cost": float(sol.cost),
+           "optimality": float(sol.optimality), "tolerances": dict(TOLERANCES), "max_nfev": int(max_nfev)}
     return InertiaGradient(np.asarray(C_M, dtype=float), T["A"], T["L"], T["J"], float(rho_bar), fit=fit)
 
 
+#: scipy's least_squares status, in the fit record
+STATUS = {0: "the evaluation bound max_nfev (not converged)", 1: "gtol (gradient)", 2: "ftol (cost)",
+          3: "xtol (step)", 4: "ftol and xtol"}
+
+
+class _Problem:
+    """The residuals of the fit (soft-l1 relative frequency errors, weighted relative ``d`` residuals, the ridge)
+    and their analytic Jacobian: the branches' Hellmann-Feynman derivatives (plane_wave_fit) through the linear
+    maps ``A -> K``, ``(L, J) -> M`` and the Cholesky factors."""
+
+    def __init__(self, C_M, rho_bar, d_exact, d_scale, k, w, scales):
+        self.C_M, self.rho_bar, self.d_exact, self.d_scale = C_M, rho_bar, d_exact, d_scale
+        self.k, self.w, self.scales = k, w, scales
+        self.unit = 1e15 / rho_bar
+        self.K_static = gen.cauchy(C_M, k, rho_bar)  # the k^2 part, reused: only A changes the stiffness
+        # the plane-wave maps of the tensors (plane_wave_fit), fixed by the training wave vectors
+        self.Z, self.U = pwf.second_gradient_maps(k), pwf.velocity_gradient_maps(k)
+        nd = d_directions()
+        self.nd = nd
+        # the d residual is linear in A and L: the Christoffel pairs of C^M along nd are fixed
+        c, a = np.linalg.eigh(gen.cauchy(C_M, nd, 1.0) / 1e15)
+        self.c_nd = c
+        self.z_nd = np.swapaxes(pwf.second_gradient_maps(nd) @ a, 1, 2)        # [n, b, 6]
+        self.u_nd = np.swapaxes(pwf.velocity_gradient_maps(nd) @ a, 1, 2)      # [n, b, 4]
+        self._at = None
+
+    def _branches(self, theta):
+        if self._at is not None and np.array_equal(self._at[0], theta):
+            return self._at[1]
+        R = _cholesky_factors(theta)
+        s = self.scales
+        A6, L, J6 = (s[p] * (R[p] @ R[p].T) for p in PARTS)
+        K = self.K_static + self.unit * pwf.quadratic_maps(self.Z, A6)
+        M = np.eye(2) + pwf.quadratic_maps(self.U, L) + pwf.quadratic_maps(self.Z, J6)
+        lam = branch_omega2(K, M)
+        a = pwf.eigenpairs_2x2(K, M, lam)
+        out = (R, (A6, L, J6), np.sqrt(np.maximum(lam, 0.0)), lam, a)
+        self._at = (theta.copy(), out)
+        return out
+
+    def residuals(self, theta):
+        _, (A6, L, _), wm, _, _ = self._branches(theta)
+        r_w = soft_l1((wm / self.w - 1.0).ravel())
+        lam = np.einsum("nbp,pq,nbq->nb", self.z_nd, A6, self.z_nd)
+        ell = np.einsum("nbp,pq,nbq->nb", self.u_nd, L, self.u_nd)
+        r_d = D_WEIGHT * (lam - self.c_nd * ell - self.d_exact).ravel() / self.d_scale
+        return np.concatenate([r_w, r_d, RIDGE * theta])
+
+    def jacobian(self, theta):
+        R, _, wm, lam, a = self._branches(theta)
+        s = self.scales
+        z = np.swapaxes(self.Z @ a, 1, 2)        # [m, b, 6]
+        u = np.swapaxes(self.U @ a, 1, 2)        # [m, b, 4]
+        # d lambda = a.(dK - lambda dM).a with K = K_static + unit z.A6.z, M = 1 + u.L.u + z.J6.z
+        dlam = np.concatenate([self.unit * pwf.cholesky_gradient(z, R["A"], s["A"]),
+                               -lam[..., None] * pwf.cholesky_gradient(u, R["L"], s["L"]),
+                               -lam[..., None] * pwf.cholesky_gradient(z, R["J"], s["J"])], axis=-1)
+        e = wm / self.w - 1.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dw = np.where(wm > 0, 1.0 / (2.0 * wm * self.w), 0.0)   # d(omega/w)/d lambda
+        J_w = (pwf.soft_l1_slope(e) * dw)[..., None] * dlam
+        f = D_WEIGHT / self.d_scale
+        J_d = np.concatenate([f * pwf.cholesky_gradient(self.z_nd, R["A"], s["A"]),
+                              -f * self.c_nd[..., None] * pwf.cholesky_gradient(self.u_nd, R["L"], s["L"]),
+                              np.zeros(self.z_nd.shape[:2] + (21,))], axis=-1)
+        return np.concatenate([J_w.reshape(-1, theta.size), J_d.reshape(-1, theta.size),
+                               RIDGE * np.eye(theta.size)])
+
+
+def _cholesky_factors(theta: np.ndarray) -> dict:
+    """``{"A", "L", "J"}``: the lower-triangular factors of the parameters (PARTS' order)."""
+    out, i = {}, 0
+    for p in PARTS:
+        n = SIZES[p]
+        t = n * (n + 1) // 2
+        out[p] = pwf.from_factor(theta[i:i + t], n, 1.0)[0]
+        i += t
+    return out
+
+
 def start(scales: dict) -> np.ndarray:
-    """The deterministic start: ``L = d^2/12 I`` (the chain's inertia gradient), ``A``, ``J`` small multiples of I."""
+    """The deterministic start: ``L = d^2/12 I`` (the chain's inertia gradient), ``A``, ``J`` small multiples of
+    the 6x6 identity (``W W^T`` in the 8x8 order)."""
     parts = []
     for p, f in (("A", 0.1), ("L", 1.0 / 12.0), ("J", 0.01)):
         n = SIZES[p]
         R = np.sqrt(f) * np.eye(n)
-        parts.append(R[_tril(n)])
+        parts.append(R[np.tril_indices(n)])
     return np.concatenate(parts)
