@@ -47,7 +47,7 @@ def soft_l1(r: np.ndarray, f: float = F_SCALE) -> np.ndarray:
 
 
 def soft_l1_slope(r: np.ndarray, f: float = F_SCALE) -> np.ndarray:
-    """``d soft_l1 / dr = sqrt(2 / (s + 1)) (s + 1) / (2 s)``: 1 at ``r = 0``, ``sqrt(2) f / (2 abs(r))``
+    """``d soft_l1 / dr = sqrt(2 / (s + 1)) (s + 1) / (2 s)``: 1 at ``r = 0``, ``sqrt(f / (2 abs(r)))``
     far out."""
     r = np.asarray(r, dtype=float)
     s = np.sqrt(1.0 + (r / f) ** 2)

@@ -56,7 +56,8 @@ import numpy as np
 
 from grainmech.generated import dispersion_2d as gen
 from grainmech.runtime.mechanics.definite import positive_definite
-from grainmech.runtime.mechanics.inertia_gradient import d_directions, soft_l1, training_points
+from grainmech.runtime.mechanics.inertia_gradient import STATUS, d_directions, soft_l1, training_points
+from grainmech.runtime.mechanics.plane_wave_fit import soft_l1_slope
 
 #: weight of the relative d residual against one relative frequency residual (as the inertia-gradient fit)
 D_WEIGHT = 10.0
@@ -69,6 +70,13 @@ SPAN_TOL = 1e-8
 STARTS = ((1.0, 0.3, 0.1), (0.3, 1.0, 0.01))
 #: rotation parameters of the micro-inertia's eigenbasis (``Q = expm(S)``, S skew 4x4)
 N_Q = 6
+#: stopping tolerances (scipy's ftol, xtol, gtol) and the evaluation bound, which a converged fit does not reach
+TOLERANCES = {"ftol": 1e-10, "xtol": 1e-10, "gtol": 1e-10}
+MAX_NFEV = 5000
+#: relative step of the central differences of the parameter-to-constants map and of the closed-form d
+#: (:class:`_Problem`): their error h^2 (truncation, smooth maps of order-one parameters) against eps / h
+#: (round-off) is smallest near eps^(1/3) ~ 6e-6
+FD_STEP = 6e-6
 
 
 @dataclass(frozen=True)
@@ -170,31 +178,46 @@ def follow_lines(w: np.ndarray, Y: np.ndarray, k: np.ndarray) -> np.ndarray:
     """The acoustic pair [m, 2] of the model's branches ``w`` [m, 6], modes ``Y`` [m, 6, 6] at wave vectors ``k``
     [m, 2] (all ``|k| > 0``) grouped into lines by direction: on each line the two branches with the largest
     displacement share at the smallest ``|k|``, followed by mode overlap (:mod:`branches`), ascending there."""
+    return np.take_along_axis(w, followed_indices(Y, k), axis=1)
+
+
+def followed_indices(Y: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """The indices [m, 2] (into the ascending branches) of :func:`follow_lines`' pair (``branches.model_pair``'s
+    rule on each line)."""
     from grainmech.runtime.mechanics import branches
 
     ang = np.round(np.arctan2(k[:, 1], k[:, 0]), 9)
     kmag = np.hypot(k[:, 0], k[:, 1])
-    out = np.empty((k.shape[0], 2))
+    out = np.empty((k.shape[0], 2), dtype=int)
+    nb = Y.shape[-1]
     for a in np.unique(ang):
         idx = np.flatnonzero(ang == a)
         idx = idx[np.argsort(kmag[idx], kind="stable")]
-        out[idx] = branches.model_pair(w[idx], Y[idx], kmag[idx])
+        share = np.sum(np.abs(Y[idx[0], :2, :]) ** 2, axis=0)
+        picked = np.sort(np.argsort(-share, kind="stable")[:2])
+        order = branches.follow(Y[idx], np.ones(nb), 0).take(np.tile(np.arange(nb), (idx.size, 1)))
+        out[idx] = order[:, picked]
     return out
 
 
 def model_d(C_e, C_micro, mu_c, mu_e_Lc2, J, n) -> np.ndarray:
-    """``d_b(n) = a_b.(G K0^-1 K2 K0^-1 G^T - c_b G K0^-1 J K0^-1 G^T).a_b`` [m, 2] kN (module docstring)."""
+    """``d_b(n) = a_b.(G K0^-1 K2 K0^-1 G^T - c_b G K0^-1 J K0^-1 G^T).a_b`` [..., m, 2] kN (module docstring), for
+    constants with a common leading batch shape ``...`` (none for one model) and directions ``n`` [m, 2]."""
     n = np.asarray(n, dtype=float)
-    K = gen.relaxed_micromorphic(C_e, C_micro, mu_c, mu_e_Lc2, n, 1.0) / UNIT
-    K0 = gen.relaxed_micromorphic(C_e, C_micro, mu_c, mu_e_Lc2, np.zeros(2), 1.0)[2:, 2:] / UNIT
-    Kuu, G, K2 = K[:, :2, :2], K[:, :2, 2:], K[:, 2:, 2:] - K0
-    X = np.linalg.solve(K0, np.swapaxes(G, 1, 2))          # K0^-1 G^T [m, 4, 2]
+    C_e, C_micro, J = (np.asarray(x, dtype=float) for x in (C_e, C_micro, J))
+    mu_c, mu_e_Lc2 = np.asarray(mu_c, dtype=float), np.asarray(mu_e_Lc2, dtype=float)
+    K = gen.relaxed_micromorphic(C_e[..., None, :, :], C_micro[..., None, :, :], mu_c[..., None], mu_e_Lc2[..., None],
+                                 n, 1.0) / UNIT
+    K0 = gen.relaxed_micromorphic(C_e, C_micro, mu_c, mu_e_Lc2, np.zeros(2), 1.0)[..., None, 2:, 2:] / UNIT
+    Kuu, G, K2 = K[..., :2, :2], K[..., :2, 2:], K[..., 2:, 2:] - K0
+    X = np.linalg.solve(K0, np.swapaxes(G, -1, -2))          # K0^-1 G^T [..., m, 4, 2]
     Ch = Kuu - G @ X
-    c, a = np.linalg.eigh(0.5 * (Ch + np.swapaxes(Ch, 1, 2)))
-    Lam = np.swapaxes(X, 1, 2) @ K2 @ X
-    Lm = np.swapaxes(X, 1, 2) @ np.asarray(J) @ X
-    lam = np.einsum("mkb,mkl,mlb->mb", a, Lam, a)
-    ell = np.einsum("mkb,mkl,mlb->mb", a, Lm, a)
+    c, a = np.linalg.eigh(0.5 * (Ch + np.swapaxes(Ch, -1, -2)))
+    Xt = np.swapaxes(X, -1, -2)
+    Lam = Xt @ K2 @ X
+    Lm = Xt @ J[..., None, :, :] @ X
+    lam = np.einsum("...kb,...kl,...lb->...b", a, Lam, a)
+    ell = np.einsum("...kb,...kl,...lb->...b", a, Lm, a)
     return lam - c * ell
 
 
@@ -254,7 +277,7 @@ def discrete_cutoffs(bs, *, k_n, k_s, k_ns=0.0, G=0.0, method="auto", above: flo
 
 def fit_relaxed_micromorphic(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarray, cutoffs: np.ndarray,
                              wavevectors: np.ndarray, omega: np.ndarray, *, diameter: float,
-                             max_nfev: int = 150) -> RelaxedMicromorphic:
+                             max_nfev: int = MAX_NFEV) -> RelaxedMicromorphic:
     """Fit the relaxed micromorphic continuum (module docstring) with ``C^M``, ``rho_bar`` and ``cutoffs`` exact.
 
     ``d_exact`` [N_D_DIRECTIONS, 2] kN at ``inertia_gradient.d_directions()``; ``cutoffs`` [r] rad/s, ``r <= 4``, the
@@ -303,19 +326,16 @@ def fit_relaxed_micromorphic(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarra
         J = micro_inertia_from_cutoffs(K0, np.concatenate([cut, free]), Q, rho_bar)
         return C_e, C_micro, mu_c, mu_e_Lc2, J
 
-    def residuals(theta):
-        C_e, C_micro, mu_c, mu_e_Lc2, J = unpack(theta)
-        wm = follow_lines(*branches_of(C_e, C_micro, mu_c, mu_e_Lc2, J, rho_bar, k), k)
-        r_w = soft_l1((wm / w - 1.0).ravel())
-        r_d = D_WEIGHT * (model_d(C_e, C_micro, mu_c, mu_e_Lc2, J, nd) - d_exact).ravel() / d_scale
-        return np.concatenate([r_w, r_d, RIDGE * theta])
-
+    problem = _Problem(unpack, rho_bar, d_exact, d_scale, nd, k, w)
     best = None
     for f_D, f_c, f_L in STARTS:
         R0 = np.sqrt(f_D) * np.eye(3)
         theta0 = np.concatenate([R0[np.tril_indices(3)], [np.sqrt(f_c), np.sqrt(f_L)], np.zeros(N_Q),
                                  np.sqrt(np.arange(1, n_free + 1, dtype=float))])
-        sol = least_squares(residuals, theta0, method="trf", x_scale="jac", max_nfev=max_nfev)
+        # the parameters are of order one by construction (D, mu_c, mu_e L_c^2 scaled by C^M, c_scale and the
+        # diameter; Q a rotation; the free cut-offs by w_scale): x_scale = 1
+        sol = least_squares(problem.residuals, theta0, jac=problem.jacobian, method="trf", x_scale=1.0,
+                            max_nfev=max_nfev, **TOLERANCES)
         if best is None or sol.cost < best.cost:
             best = sol
     C_e, C_micro, mu_c, mu_e_Lc2, J = unpack(best.x)
@@ -326,5 +346,66 @@ def fit_relaxed_micromorphic(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarra
            "max_relative_omega_error_training": float(np.max(np.abs(wm / w - 1.0))),
            "max_relative_d_residual": float(np.max(np.abs(d_model - d_exact)) / d_scale),
            "max_relative_C_M_residual": float(np.max(np.abs(macro_stiffness(C_e, C_micro) - C_M)) / np.max(np.abs(C_M))),
-           "c_scale_GPa": c_scale, "evaluations": int(best.nfev), "status": int(best.status)}
+           "c_scale_GPa": c_scale, "parameters": int(best.x.size), "evaluations": int(best.nfev),
+           "jacobian_evaluations": int(best.njev), "status": int(best.status),
+           "stopped": STATUS.get(int(best.status), best.message), "cost": float(best.cost),
+           "optimality": float(best.optimality), "tolerances": dict(TOLERANCES), "max_nfev": int(max_nfev)}
     return RelaxedMicromorphic(C_M, C_e, C_micro, float(mu_c), float(mu_e_Lc2), J, float(rho_bar), fit=fit)
+
+
+class _Problem:
+    """The residuals of :func:`fit_relaxed_micromorphic` and their Jacobian: the branches' Hellmann-Feynman
+    derivatives ``d lambda = x.(dK - lambda dM).x`` (``x.M.x = 1``, ``K`` linear in ``C_e, C_micro, mu_c,
+    mu_e L_c^2``, ``M = diag(I, J)``) through the derivatives of the constants with respect to the parameters;
+    those (a map of 14-18 parameters to 26 numbers, through a matrix square root and exponential) and the
+    closed-form ``d`` rows by central differences with the step ``FD_STEP``."""
+
+    def __init__(self, unpack, rho_bar, d_exact, d_scale, nd, k, w):
+        self.unpack, self.rho_bar, self.d_exact, self.d_scale, self.nd = unpack, rho_bar, d_exact, d_scale, nd
+        self.k, self.w = k, w
+
+    def _d(self, consts):
+        """The d rows [..., 2 n_d] of constants (with a leading batch shape for several parameter sets)."""
+        d = model_d(*consts, self.nd) - self.d_exact
+        return D_WEIGHT * d.reshape(d.shape[:-2] + (-1,)) / self.d_scale
+
+    def _branches(self, consts):
+        C_e, C_micro, mu_c, mu_e_Lc2, J = consts
+        K = gen.relaxed_micromorphic(C_e, C_micro, mu_c, mu_e_Lc2, self.k, self.rho_bar)
+        S = np.eye(6)
+        S[2:, 2:] = _inv_sqrt(np.asarray(J, dtype=float))
+        lam, Y = np.linalg.eigh(S @ K @ S)
+        idx = followed_indices(Y, self.k)
+        return lam, Y, S, idx
+
+    def residuals(self, theta):
+        consts = self.unpack(theta)
+        lam, _, _, idx = self._branches(consts)
+        wm = np.sqrt(np.maximum(np.take_along_axis(lam, idx, axis=1), 0.0))
+        return np.concatenate([soft_l1((wm / self.w - 1.0).ravel()), self._d(consts), RIDGE * theta])
+
+    def jacobian(self, theta):
+        n = theta.size
+        consts = self.unpack(theta)
+        lam, Y, S, idx = self._branches(consts)
+        h = FD_STEP
+        plus = [self.unpack(theta + h * e) for e in np.eye(n)]
+        minus = [self.unpack(theta - h * e) for e in np.eye(n)]
+        dc = [np.array([(np.asarray(p[i], dtype=float) - np.asarray(m[i], dtype=float)) / (2 * h)
+                        for p, m in zip(plus, minus)]) for i in range(5)]          # per constant [n, ...]
+        dK = gen.relaxed_micromorphic(dc[0][:, None], dc[1][:, None], dc[2][:, None], dc[3][:, None],
+                                      self.k[None], self.rho_bar)                   # [n, m, 6, 6]
+        X = np.take_along_axis(S @ Y, idx[:, None, :], axis=2)                        # [m, 6, 2], x.M.x = 1
+        lp = np.take_along_axis(lam, idx, axis=1)                                     # [m, 2]
+        xKx = np.einsum("mib,pmij,mjb->mbp", X, dK, X)
+        xJx = np.einsum("mib,pij,mjb->mbp", X[:, 2:, :], dc[4], X[:, 2:, :])
+        dlam = xKx - lp[..., None] * xJx
+        wm = np.sqrt(np.maximum(lp, 0.0))
+        e = wm / self.w - 1.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dw = np.where(wm > 0, 1.0 / (2.0 * wm * self.w), 0.0)
+        J_w = ((soft_l1_slope(e) * dw)[..., None] * dlam).reshape(-1, n)
+        stacked = [np.stack([np.asarray(c[i], dtype=float) for c in plus + minus]) for i in range(5)]
+        d = self._d(stacked)
+        J_d = ((d[:n] - d[n:]) / (2 * h)).T
+        return np.concatenate([J_w, J_d, RIDGE * np.eye(n)])
