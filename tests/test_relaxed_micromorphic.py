@@ -141,20 +141,61 @@ def test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw():
     k = np.concatenate(lines)
     w = np.concatenate([truth.omega(l) for l in lines])
     model = rm.fit_relaxed_micromorphic(truth.C_M, truth.rho_bar, truth.d(d_directions()), truth.cutoffs(), k, w,
-                                        diameter=1.0, max_nfev=200)
+                                        diameter=1.0)
     assert model.stable
+    assert 1 <= model.fit["status"] <= 4 and model.fit["evaluations"] < model.fit["max_nfev"]
     assert np.max(np.abs(rm.macro_stiffness(model.C_e, model.C_micro) - truth.C_M)) <= 1e-10 * np.max(truth.C_M)
     assert np.allclose(model.cutoffs(), truth.cutoffs(), rtol=1e-8)
     held = np.deg2rad(np.arange(0.0, 180.0, 30.0))
     err = max(np.max(np.abs(model.omega(l) / truth.omega(l) - 1.0))
               for l in (np.linspace(0.05, 1.2, 7)[:, None] * np.array([np.cos(t), np.sin(t)]) for t in held))
-    # The fit stops at its evaluation bound (status 0), not at a converged optimum, so the recovered model
-    # carries the path of the least-squares steps, which follows the round-off of the BLAS kernels: measured
-    # 0.0087, 0.0105 and 0.0142 with OpenBLAS's Haswell, SkylakeX and Sandybridge kernels. 3e-2 is twice the
-    # largest of those and well below the 0.078 of the Cauchy branches of the same model on these lines, so it
-    # still says that the fit recovered the dispersion the Cauchy limit does not have.
-    assert err <= 3e-2
+    # The fit converges (status 2 after 578-582 evaluations), to an optimum that is not the known model (its cost
+    # 1.28e-4 bounds the training residuals by sqrt(2 cost) = 1.6e-2, not by the ridge's 1e-3): the held-out error
+    # measured 0.00781 with OpenBLAS's Haswell, SkylakeX and Sandybridge kernels, the same to 6e-8 (the
+    # unconverged fit this replaces moved between 0.0087 and 0.0142). 1e-2 leaves 28 % above that optimum and is
+    # an eighth of the 0.078 of the Cauchy branches of the same model on these lines.
+    assert err <= 1e-2
     json.dumps(model.to_dict(), allow_nan=False)
+
+
+def test_the_jacobian_is_the_finite_difference_one(monkeypatch):
+    """The fit's Jacobian (Hellmann-Feynman for the followed pair) against central differences of its residuals at
+    a generic point; the bound as in tests/test_inertia_gradient.py: ``|D(h) - D(h/2)|`` (three times the
+    truncation estimate of ``D(h/2)``) plus the round-off ``8 eps max|r| / (h/2)`` plus the Jacobian's own
+    central differences of the constants (step ``FD_STEP`` = 6e-6: truncation ``FD_STEP^2`` times third
+    derivatives of order one, round-off ``eps / FD_STEP``; 1e-8 relative to the largest entry covers both)."""
+    from scipy import optimize
+
+    rng = np.random.default_rng(15)
+    truth = _random_model(rng)
+    lines = [np.linspace(0.1, 1.2, 5)[:, None] * np.array([np.cos(t), np.sin(t)]) for t in np.deg2rad((7.5, 67.5))]
+    k = np.concatenate(lines)
+    w = np.concatenate([truth.omega(line) for line in lines])
+    seen = {}
+
+    def capture(fun, x0, jac=None, **kw):
+        seen.update(fun=fun, jac=jac, x0=x0)
+        raise StopIteration
+
+    # the fit's own residual and Jacobian functions, taken from its call of least_squares
+    monkeypatch.setattr(optimize, "least_squares", capture)
+    with pytest.raises(StopIteration):
+        rm.fit_relaxed_micromorphic(truth.C_M, truth.rho_bar, truth.d(d_directions()), truth.cutoffs(), k, w,
+                                    diameter=1.0)
+    monkeypatch.undo()
+    f = seen["fun"]
+    theta = seen["x0"] + 0.1 * rng.normal(size=seen["x0"].size)
+    jac = seen["jac"](theta)
+
+    def central(h):
+        return np.stack([(f(theta + h * e) - f(theta - h * e)) / (2 * h) for e in np.eye(theta.size)], axis=1)
+
+    h = 1e-4
+    D1, D2 = central(h), central(h / 2)
+    bound = (np.abs(D1 - D2) + 8 * EPS * max(np.max(np.abs(f(theta))), 1.0) / (h / 2)
+             + 1e-8 * np.max(np.abs(jac)))
+    assert np.all(np.abs(jac - D2) <= bound)
+    assert np.max(np.abs(jac)) >= 1e3 * np.max(bound)
 
 
 def test_fit_refuses_missing_constants_and_three_dimensions():

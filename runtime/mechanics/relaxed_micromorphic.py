@@ -43,7 +43,8 @@ What the assembly determines and what is fitted (decision):
 Stable by construction: ``C_e``, ``C_micro`` and ``J`` positive definite, ``mu_c = s t^2 > 0``,
 ``mu_e L_c^2 = s t^2 >= 0``; :attr:`RelaxedMicromorphic.stable` checks it on the result.  The least-squares problem
 is :mod:`inertia_gradient`'s: soft-l1 relative frequency errors, the weighted ``d`` residual, a ridge, from the
-deterministic ``STARTS`` (the best kept).  In the fit (:func:`follow_lines`, the training points grouped into lines
+deterministic ``STARTS`` (the best kept), with the Jacobian of :class:`_Problem` (Hellmann-Feynman for the
+branches), run to a convergence test (``TOLERANCES``; the record's ``status`` says which).  In the fit (:func:`follow_lines`, the training points grouped into lines
 by direction) and in :meth:`omega` the model's acoustic pair is the two branches with the largest displacement
 share at the first ``|k| > 0``, followed along the line by mode overlap (:mod:`branches`), as the discrete pair is.
 """
