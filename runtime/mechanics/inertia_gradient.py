@@ -36,9 +36,11 @@ by construction, and :attr:`stable` checks it on the result.  The least-squares 
 branches' Hellmann-Feynman derivatives) minimises the relative frequency errors at the training points, the
 weighted ``d`` residual and a small ridge ``RIDGE |theta|^2`` that fixes the 13 combinations plane waves do not
 see; the frequency residuals pass through a soft-l1 loss (:func:`soft_l1`).  It runs to a convergence test
-(``TOLERANCES``; the record's ``status`` says which), so its end point does not depend on the BLAS kernels'
-round-off.  Convergence takes thousands of steps: the fitted ``A`` lies on the boundary of the positive
-semi-definite cone (rank 2 of 6 on the hexagonal lattice), where columns of its factor vanish and the Gauss-Newton
+(``TOLERANCES``; the record's ``status`` says which), not to an evaluation bound: where the optimum is a point
+(assembly B) its end point does not depend on the BLAS kernels' round-off; where the cost is flat along a family of
+tensors that fit the training points alike (assembly A) the end point still moves along that family
+(docs/dispersion.md, "Reproducibility").  Convergence takes thousands of steps: the fitted ``A`` lies on the boundary of the positive
+semi-definite cone (singular), where columns of its factor vanish and the Gauss-Newton
 model of the problem sees only the ridge in those directions.
 """
 
