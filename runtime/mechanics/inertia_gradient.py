@@ -26,21 +26,21 @@ What the assembly determines and what is fitted (decision):
   waves; fitted to the discrete acoustic branches (followed by their modes,
   :mod:`grainmech.runtime.mechanics.branches`) at the training wave vectors only.
 
-Positive definiteness is built into the parametrisation: ``A = s_A W R_A R_A^T W^T``, ``L = s_L R_L R_L^T``,
-``J = s_J W R_J R_J^T W^T`` with lower-triangular ``R`` (6x6, 4x4, 6x6) and ``W`` the embedding of the tensors
-symmetric in the second and third index (:mod:`.plane_wave_fit`: the part odd in them no plane wave sees: the
-plain 8x8 factors have 82 parameters for the 39 combinations plane waves see, the reduced ones 52).  The scales ``s`` from the mean diameter and ``d`` make the parameters of order one, so every
-fitted model has a positive semi-definite energy and a positive definite inertia (``M >= rho_bar I``): it is stable
-by construction, and :attr:`stable` checks it on the result.  The least-squares problem
-(``scipy.optimize.least_squares``, trust region, from a deterministic start, with the analytic Jacobian: the
-branches' Hellmann-Feynman derivatives) minimises the relative frequency errors at the training points, the
-weighted ``d`` residual and a small ridge ``RIDGE |theta|^2`` that fixes the 13 combinations plane waves do not
-see; the frequency residuals pass through a soft-l1 loss (:func:`soft_l1`).  It runs to a convergence test
-(``TOLERANCES``; the record's ``status`` says which), not to an evaluation bound: where the optimum is a point
-(assembly B) its end point does not depend on the BLAS kernels' round-off; where the cost is flat along a family of
-tensors that fit the training points alike (assembly A) the end point still moves along that family
-(docs/dispersion.md, "Reproducibility").  Convergence takes thousands of steps: the fitted ``A`` lies on the boundary of the positive
-semi-definite cone (singular), where columns of its factor vanish and the Gauss-Newton
+Positive definiteness is built into the parametrisation: ``A = s_A W R_A R_A^T W^T``, ``L = s_L R_L R_L^T``, ``J =
+s_J W R_J R_J^T W^T`` with lower-triangular ``R`` (6x6, 4x4, 6x6) and ``W`` the embedding of the tensors symmetric
+in the second and third index (:mod:`.plane_wave_fit`: the part odd in them no plane wave sees: the plain 8x8
+factors have 82 parameters for the 39 combinations plane waves see, the reduced ones 52). The scales ``s`` from the
+mean diameter and ``d`` make the parameters of order one, so every fitted model has a positive semi-definite energy
+and a positive definite inertia (``M >= rho_bar I``): it is stable by construction, and :attr:`stable` checks it on
+the result. The least-squares problem (``scipy.optimize.least_squares``, trust region, from a deterministic start,
+with the analytic Jacobian: the branches' Hellmann-Feynman derivatives) minimises the relative frequency errors at
+the training points, the weighted ``d`` residual and a small ridge ``RIDGE |theta|^2`` that fixes the 13
+combinations plane waves do not see; the frequency residuals pass through a soft-l1 loss (:func:`soft_l1`). It runs
+to a convergence test (``TOLERANCES``; the record's ``status`` says which), not to an evaluation bound: where the
+optimum is a point (assembly B) its end point does not depend on the BLAS kernels' round-off; where the cost is
+flat along a family of tensors that fit the training points alike (assembly A) the end point still moves along that
+family (docs/dispersion.md, "Reproducibility"). Convergence takes thousands of steps: the fitted ``A`` lies on the
+boundary of the positive semi-definite cone (singular), where columns of its factor vanish and the Gauss-Newton
 model of the problem sees only the ridge in those directions.
 """
 
@@ -188,7 +188,7 @@ def fit_inertia_gradient(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarray, w
     ``d_exact`` [N_D_DIRECTIONS, 2] kN: the exact long-wave ``d`` at :func:`d_directions` (ascending c);
     ``wavevectors`` [m, 2] 1/mm and ``omega`` [m, 2] rad/s: the training points (the discrete acoustic
     branches followed by their modes, ascending pair); ``diameter`` mm sets the parameter scales.
-    The Jacobian is analytic (:func:`residuals_and_jacobian`); the fit record says how it stopped
+    The Jacobian is analytic (:class:`_Problem`); the fit record says how it stopped
     (``status`` 1-4: a convergence test of :data:`TOLERANCES`; 0: the evaluation bound).
     """
     from scipy.optimize import least_squares

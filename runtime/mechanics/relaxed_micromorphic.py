@@ -44,8 +44,8 @@ Stable by construction: ``C_e``, ``C_micro`` and ``J`` positive definite, ``mu_c
 ``mu_e L_c^2 = s t^2 >= 0``; :attr:`RelaxedMicromorphic.stable` checks it on the result.  The least-squares problem
 is :mod:`inertia_gradient`'s: soft-l1 relative frequency errors, the weighted ``d`` residual, a ridge, from the
 deterministic ``STARTS`` (the best kept), with the Jacobian of :class:`_Problem` (Hellmann-Feynman for the
-branches), run to a convergence test (``TOLERANCES``; the record's ``status`` says which).  In the fit (:func:`follow_lines`, the training points grouped into lines
-by direction) and in :meth:`omega` the model's acoustic pair is the two branches with the largest displacement
+branches), run to a convergence test (``TOLERANCES``; the record's ``status`` says which).  In the fit
+(:func:`follow_lines`, the training points grouped into lines by direction) and in :meth:`omega` the model's acoustic pair is the two branches with the largest displacement
 share at the first ``|k| > 0``, followed along the line by mode overlap (:mod:`branches`), as the discrete pair is.
 """
 
