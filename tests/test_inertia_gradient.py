@@ -146,7 +146,7 @@ def test_the_analytic_jacobian_is_the_finite_difference_one():
     d = truth.d(ig.d_directions())
     d_scale = float(np.max(np.abs(d)))
     scales = {"A": d_scale, "L": 1.0, "J": 1.0}
-    problem = ig._Problem(truth.C_M, truth.rho_bar, d, d_scale, k, truth.omega(k), scales)
+    problem = ig.FitProblem(truth.C_M, truth.rho_bar, d, d_scale, k, truth.omega(k), scales)
     rng = np.random.default_rng(9)
     theta = ig.start(scales) + 0.2 * rng.normal(size=ig.start(scales).size)
     jac = problem.jacobian(theta)

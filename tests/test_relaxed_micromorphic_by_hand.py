@@ -72,7 +72,10 @@ def test_a_fit_stopped_at_its_first_evaluation_returns_the_first_start_with_its_
     f = m.fit
     assert set(f) == {"training_points", "d_directions", "d_weight", "ridge", "starts", "cutoffs_determined_rad_s",
                       "cutoffs_fitted", "max_relative_omega_error_training", "max_relative_d_residual",
-                      "max_relative_C_M_residual", "c_scale_GPa", "evaluations", "status"}
+                      "max_relative_C_M_residual", "c_scale_GPa", "evaluations", "status", "stopped", "max_nfev",
+                      "cost", "optimality", "parameters", "jacobian_evaluations", "tolerances"}
+    # stopped at its one evaluation: least_squares' status 0, said in words
+    assert (f["evaluations"], f["max_nfev"], f["status"]) == (1, 1, 0) and "max_nfev" in f["stopped"]
     assert (f["training_points"], f["d_directions"], f["starts"], f["cutoffs_fitted"]) == (6, 36, 2, 0)
     assert f["d_weight"] == 10.0 and f["ridge"] == 1e-3 and f["cutoffs_determined_rad_s"] == CUT.tolist()
     # model = truth: the training frequencies are 1.01 times the model's, d 1.02 times

@@ -188,7 +188,7 @@ def fit_inertia_gradient(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarray, w
     ``d_exact`` [N_D_DIRECTIONS, 2] kN: the exact long-wave ``d`` at :func:`d_directions` (ascending c);
     ``wavevectors`` [m, 2] 1/mm and ``omega`` [m, 2] rad/s: the training points (the discrete acoustic
     branches followed by their modes, ascending pair); ``diameter`` mm sets the parameter scales.
-    The Jacobian is analytic (:class:`_Problem`); the fit record says how it stopped
+    The Jacobian is analytic (:class:`FitProblem`); the fit record says how it stopped
     (``status`` 1-4: a convergence test of :data:`TOLERANCES`; 0: the evaluation bound).
     """
     from scipy.optimize import least_squares
@@ -201,7 +201,7 @@ def fit_inertia_gradient(C_M: np.ndarray, rho_bar: float, d_exact: np.ndarray, w
         raise ValueError("the exact long-wave d vanishes in every direction: nothing to identify L from")
     c_scale = float(np.max(np.linalg.eigvalsh(gen.cauchy(C_M, nd, 1.0) / 1e15)))
     scales = {"A": d_scale, "L": diameter ** 2, "J": diameter ** 4}
-    problem = _Problem(np.asarray(C_M, dtype=float), float(rho_bar), d_exact, d_scale, k, w, scales)
+    problem = FitProblem(np.asarray(C_M, dtype=float), float(rho_bar), d_exact, d_scale, k, w, scales)
     # the scales s make every parameter of order one (A ~ d, L ~ diameter^2, J ~ diameter^4), so the
     # variables are scaled alike (x_scale = 1) rather than by the Jacobian's columns, which vanish in the
     # directions the ridge alone fixes and would make the trust region huge there
@@ -224,7 +224,7 @@ STATUS = {0: "the evaluation bound max_nfev (not converged)", 1: "gtol (gradient
           3: "xtol (step)", 4: "ftol and xtol"}
 
 
-class _Problem:
+class FitProblem:
     """The residuals of the fit (soft-l1 relative frequency errors, weighted relative ``d`` residuals, the ridge)
     and their analytic Jacobian: the branches' Hellmann-Feynman derivatives (plane_wave_fit) through the linear
     maps ``A -> K``, ``(L, J) -> M`` and the Cholesky factors."""
