@@ -241,7 +241,7 @@ def test_the_reduced_studys_tables_in_docs_are_those_of_its_record():
 
     rec = json.loads((ROOT / "docs/bench/disorder_scaling.json").read_text(encoding="utf-8"))
     text = (ROOT / "docs/dispersion.md").read_text(encoding="utf-8")
-    section = text[text.index("**Reduced study**"):text.index("## Cosserat continuum")]
+    section = text[text.index("**Reduced study**"):text.index("**In 3-D**")]
     rows = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines() if line.startswith("| d_")]
     g = lambda x: f"{x:.4g}"                                        # noqa: E731
     assert rec["status"] == "complete: all 48 members done"
@@ -267,3 +267,23 @@ def test_the_reduced_studys_tables_in_docs_are_those_of_its_record():
                          f"{ci(lg, 'b')}; {lg['chi2']:.3g}, {lg['p_value']:.2g}", ci(pw, "p"),
                          f"{c['bic']:.3g} / {lg['bic']:.3g} / {pw['bic']:.3g}", f"{c['loo']:.3g} / {lg['loo']:.3g}",
                          f"**{r['verdict']}**"]
+
+
+def test_the_sphere_studys_table_in_docs_is_that_of_its_record():
+    """docs/dispersion.md "In 3-D": every number of its table is the record's
+    (docs/bench/disorder_scaling_3d.json), formatted as the page prints it."""
+    import json
+
+    rec = json.loads((ROOT / "docs/bench/disorder_scaling_3d.json").read_text(encoding="utf-8"))
+    text = (ROOT / "docs/dispersion.md").read_text(encoding="utf-8")
+    section = text[text.index("**In 3-D**"):text.index("**The verdict**")]
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines() if line.startswith("| d_")]
+    assert rec["status"] == "complete" and len(rows) == 3 * len(rec["overlaps"])
+    stats = {(st["overlap"], st["n_grains"]): st for st in rec["statistics"]}
+    groups = {g["values"]["assembly.overlap"]: g for g in rec["laws"]}
+    for name, ov, *cells in rows:
+        ov = float(ov)
+        means, (p_const, verdict) = cells[:-2], cells[-2:]
+        assert means == [f"{stats[(ov, n)][name]['mean']:.4g} +- {stats[(ov, n)][name]['std']:.2g}" for n in rec["sizes"]]
+        r = groups[ov]["d"][f"long_wave:d_x1_{name[2:]}"]
+        assert p_const == f"{r['fits']['constant']['p_value']:.2g}" and verdict == f"**{r['verdict']}**"
