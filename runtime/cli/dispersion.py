@@ -204,16 +204,21 @@ def _text_3d(r: dict) -> list[str]:
         v = e["direction"]
         lines += ["", f"direction ({v[0]:g}, {v[1]:g}, {v[2]:g}), |k| up to {max(e['k']):.4g} 1/mm:"]
         for m, me in e["models"].items():
-            parts = []
-            for val in me["validity"]:
-                if val["k_per_mm"] is None:
-                    parts.append(f"{100 * val['tol']:g} %: not even at the first |k|")
-                else:
-                    tail = " (whole range)" if val["whole_range"] else ""
-                    parts.append(f"{100 * val['tol']:g} %: omega <= {val['omega_rad_s']:.4g} rad/s, wavelength >= "
-                                 f"{val['wavelength_in_diameters']:.3g} d{tail}")
-            lines.append(f"  {m:<26} " + "; ".join(parts) + ("" if me["stable"] else " [unstable]"))
+            lines.append(f"  {m:<26} " + _validity_text(me["validity"]) + ("" if me["stable"] else " [unstable]"))
     return lines
+
+
+def _validity_text(validity: list[dict]) -> str:
+    """One model's validity entries (``wave_models.Validity.to_dict``) as the text output's words."""
+    parts = []
+    for v in validity:
+        if v["k_per_mm"] is None:
+            parts.append(f"{100 * v['tol']:g} %: not even at the first |k|")
+        else:
+            tail = " (whole range)" if v["whole_range"] else ""
+            parts.append(f"{100 * v['tol']:g} %: omega <= {v['omega_rad_s']:.4g} rad/s, wavelength >= "
+                         f"{v['wavelength_in_diameters']:.3g} d{tail}")
+    return "; ".join(parts)
 
 
 def _text(r: dict) -> list[str]:
@@ -233,22 +238,14 @@ def _text(r: dict) -> list[str]:
     for e in r["directions"]:
         lines += ["", f"direction {e['angle_deg']:g} deg, |k| up to {max(e['k']):.4g} 1/mm:"]
         for m, me in e["models"].items():
-            parts = []
             if me.get("refused"):
                 lines.append(f"  {m:<16} refused: {me['refused']}")
                 continue
             if me["validity"] is None:
                 lines.append(f"  {m:<16} not judged: {me.get('null', '')}")
                 continue
-            for v in me["validity"]:
-                if v["k_per_mm"] is None:
-                    parts.append(f"{100 * v['tol']:g} %: not even at the first |k|")
-                else:
-                    tail = " (whole range)" if v["whole_range"] else ""
-                    parts.append(f"{100 * v['tol']:g} %: omega <= {v['omega_rad_s']:.4g} rad/s, wavelength >= "
-                                 f"{v['wavelength_in_diameters']:.3g} d{tail}")
             flag = "" if me.get("stable", True) else " [unstable: indefinite energy]"
-            lines.append(f"  {m:<16} " + "; ".join(parts) + flag)
+            lines.append(f"  {m:<16} " + _validity_text(me["validity"]) + flag)
         lines += _optical_text(e.get("optical"))
     return lines
 
