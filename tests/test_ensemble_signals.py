@@ -41,7 +41,13 @@ dir = "out"
 def _start(tmp_path: Path) -> subprocess.Popen:
     (tmp_path / "ens.toml").write_text(SCENE, encoding="utf-8")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-m", "grainmech", "run", "ens.toml", "--workers", "2"], cwd=tmp_path,
+    # SIGINT's Python handler installed explicitly, as a terminal's job has it: a suite started in the background
+    # by a shell without job control inherits SIGINT ignored, and Python then leaves it ignored (test_interrupt)
+    code = ("import runpy, signal, sys\n"
+            "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+            "sys.argv = ['grainmech', 'run', 'ens.toml', '--workers', '2']\n"
+            "runpy.run_module('grainmech', run_name='__main__')\n")
+    return subprocess.Popen([sys.executable, "-c", code], cwd=tmp_path,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             process_group=0)   # its own process group, as a shell job
 
