@@ -156,3 +156,98 @@ def test_hexagonal_lattice_with_rotations_gap_against_an_independent_dense_compu
     # the lower edge lies inside the zone: the two samplings agree within their stated resolutions
     assert abs(g.lower - top) <= g.lower_uncertainty + top_unc
     assert g.resolved
+
+
+# ---------------------------------------------------------------- the records and refusals word for word
+
+def test_a_gaps_record_word_for_word():
+    g = bg.Gap(2, 4.0, 6.0, 0.25, 0.5)
+    assert g.to_dict() == {"between_bands": [2, 3], "lower_rad_s": 4.0, "upper_rad_s": 6.0, "width_rad_s": 2.0,
+                           "relative_width": 0.4, "lower_uncertainty_rad_s": 0.25, "upper_uncertainty_rad_s": 0.5,
+                           "resolved": True}
+
+
+@pytest.mark.parametrize("omega, words", [
+    ([["a", "b"]], "omega must be a numeric array [n_directions, m, n_branches] in rad/s"),
+    (np.zeros((1, 1, 1, 1)), "omega must have shape [n_directions, m, n_branches] (or [m, n_branches] for one line), "
+                             "got [1, 1, 1, 1]"),
+    ([[1.0, np.inf]], "omega must hold finite non-negative frequencies (NaN where no wave propagates)"),
+    ([[1.0, -1.0]], "omega must hold finite non-negative frequencies (NaN where no wave propagates)"),
+    ([[2.0, 1.0]], "omega must be ascending over the branches at each wave vector (sorted bands)"),
+])
+def test_refusals_word_for_word(omega, words):
+    with pytest.raises(ValueError) as e:
+        bg.gaps(omega)
+    assert str(e.value) == words
+
+
+def test_ascending_is_checked_over_the_branches_only_and_nan_is_no_branch():
+    # descending along k (axis 1) or over directions (axis 0) is allowed; only the branch axis must ascend
+    w = np.array([[[1.0, 5.0], [0.5, 4.0]], [[0.9, 4.5], [0.4, 3.0]]])
+    assert [(g.lower, g.upper) for g in bg.gaps(w)] == [(1.0, 3.0)]
+    with np.errstate(all="raise"):                   # NaN beside a number: no warning escapes the check
+        assert bg.gaps([[1.0, np.nan], [1.0, 2.0]])[0].upper == 2.0
+
+
+def test_the_top_is_the_highest_sampled_frequency_nan_ignored():
+    assert bg.top([[[1.0, np.nan], [2.0, 7.5]]]) == 7.5
+    with pytest.raises(ValueError, match="ascending"):
+        bg.top([[2.0, 1.0]])
+
+
+def test_edge_uncertainty_reads_the_four_neighbours_in_both_axes():
+    # the top of band 0 at (direction 1, wave vector 0): its neighbours are (1, 1) and (0, 0), (2, 0)
+    band0 = np.array([[1.0, 0.2, 0.1], [3.0, 2.0, 0.5], [2.5, 0.1, 0.0]])
+    band1 = np.full((3, 3), 10.0)
+    band1[2, 2] = 6.0                                # the bottom of band 1 at the last corner
+    w = np.stack([band0, band1], axis=2)
+    (g,) = bg.gaps(w)
+    assert (g.lower, g.upper) == (3.0, 6.0)
+    assert g.lower_uncertainty == 2.0                 # |1.0 - 3.0| from (0, 0), larger than 1.0 and 0.5
+    assert g.upper_uncertainty == 4.0                 # the corner's neighbours (2, 1) and (1, 2): 10 - 6
+    # a single sample has no neighbour: uncertainty 0
+    (one,) = bg.gaps([[[1.0, 2.0]]])
+    assert one.lower_uncertainty == 0.0 and one.upper_uncertainty == 0.0
+
+
+def test_edge_at_the_first_wave_vector_of_the_last_direction():
+    band0 = np.array([[0.1, 0.2], [0.3, 0.4], [5.0, 0.5]])   # top at (2, 0): neighbours (2, 1) and (1, 0)
+    w = np.stack([band0, np.full((3, 2), 9.0)], axis=2)
+    (g,) = bg.gaps(w)
+    assert g.lower == 5.0 and g.lower_uncertainty == 4.7
+
+
+def test_compare_by_hand():
+    d1, d2 = bg.Gap(0, 4.0, 6.0, 0.0, 0.0), bg.Gap(3, 8.0, 9.0, 0.0, 0.0)
+    above = bg.Gap(5, 10.0, 11.0, 0.0, 0.0)                   # starts at the ceiling: not compared
+    m_small, m_big = bg.Gap(0, 3.0, 4.5, 0.0, 0.0), bg.Gap(1, 5.0, 7.0, 0.0, 0.0)   # overlaps 0.5 and 1.0
+    touching = bg.Gap(2, 6.0, 6.5, 0.0, 0.0)                  # meets d1 at one point: overlap 0, spurious
+    r = bg.compare([d1, d2, above], [m_small, m_big, touching, bg.Gap(9, 10.0, 12.0, 0.0, 0.0)], ceiling=10.0)
+    assert r["ceiling_rad_s"] == 10.0
+    assert r["matched"] == [{"discrete": d1.to_dict(), "model": m_big.to_dict(), "lower_relative_error": 0.25,
+                             "upper_relative_error": 1.0 / 6.0, "width_ratio": 1.0}]
+    assert r["missed"] == [d2.to_dict()]
+    # m_small overlaps d1 (which took m_big): not matched and not spurious; the touching one is spurious
+    assert r["spurious"] == [touching.to_dict()]
+    # a model gap that only touches a discrete gap does not match it
+    assert bg.compare([d1], [touching], 10.0)["missed"] == [d1.to_dict()]
+    # a narrower model gap: width ratio h / g, lower error relative to the discrete lower edge
+    (m,) = bg.compare([d1], [bg.Gap(0, 4.5, 5.5, 0.0, 0.0)], 10.0)["matched"]
+    assert (m["width_ratio"], m["lower_relative_error"], m["upper_relative_error"]) == (0.5, 0.125, -0.5 / 6.0)
+
+
+def test_compare_takes_the_largest_overlap_in_any_order_and_goes_on_after_a_miss():
+    d1, d2 = bg.Gap(0, 4.0, 6.0, 0.0, 0.0), bg.Gap(3, 8.0, 9.0, 0.0, 0.0)
+    m_small, m_big = bg.Gap(0, 3.0, 4.5, 0.0, 0.0), bg.Gap(1, 5.0, 7.0, 0.0, 0.0)
+    for models in ([m_small, m_big], [m_big, m_small]):
+        r = bg.compare([d2, d1], models, ceiling=10.0)       # the missed gap first: the matched one still found
+        assert [m["model"] for m in r["matched"]] == [m_big.to_dict()] and r["missed"] == [d2.to_dict()]
+        assert r["spurious"] == []
+
+
+def test_edge_uncertainty_from_the_next_direction():
+    # the top of band 0 at (0, 1): its largest change is to the next direction's sample (1, 1)
+    band0 = np.array([[0.9, 1.0, 0.95], [0.1, 0.2, 0.3]])
+    w = np.stack([band0, np.full((2, 3), 5.0)], axis=2)
+    (g,) = bg.gaps(w)
+    assert g.lower == 1.0 and g.lower_uncertainty == pytest.approx(0.8, abs=1e-15)
