@@ -304,10 +304,11 @@ def _power_fit(L, y, var, n):
             p, chi2 = float(r.x), float(r.fun)
     (a, b), _, _ = wls(_power_design(L, p), y, n)
     J = np.stack([np.ones_like(L), L ** p, b * L ** p * np.log(L)], axis=1)
-    G2 = np.linalg.pinv(J[:, :2] * np.sqrt(n)[:, None]) * np.sqrt(n)[None, :]
-    if not abs(b) > SLOPE_RTOL * math.sqrt(np.sum(G2[1] ** 2 * var)):
-        J = J[:, :2]                        # b = 0 to round-off: p undetermined, (a, b) at the best p
-    G = np.linalg.pinv(J * np.sqrt(n)[:, None]) * np.sqrt(n)[None, :]     # the linearised beta = G y
+    sw = np.sqrt(n)
+    G = np.linalg.pinv(J[:, :2] * sw[:, None]) * sw[None, :]          # (a, b) at fixed p: beta = G y
+    if abs(b) > SLOPE_RTOL * math.sqrt(np.sum(G[1] ** 2 * var)):
+        G = np.linalg.pinv(J * sw[:, None]) * sw[None, :]             # with p: the linearised beta = G y
+    # else b = 0 to round-off: p undetermined, (a, b) at the best p
     ab = [_t(satterthwaite(G[j], var, n)) * math.sqrt(np.sum(G[j] ** 2 * var)) for j in range(2)]
     inside = prof <= chi2 + float(chi2_dist.ppf(CONFIDENCE, 1))
     idx = np.flatnonzero(inside)
