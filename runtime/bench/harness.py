@@ -31,7 +31,7 @@ import grainmech
 from grainmech import strict_json
 
 BENCHMARKS = ("derive", "closed-forms", "identify", "solvers", "closed-forms-3d", "packing", "dispersion", "ensemble",
-              "identify-3d")
+              "identify-3d", "spectral", "models")
 SCHEMA = "grainmech-bench/1"
 #: Paper's grain-pair constants (Section 4): K_n = 2 K_s = 17.5 kN/mm.
 K_N, K_S = 17.5, 8.75

@@ -19,9 +19,11 @@ from grainmech.runtime.bench.solvers import bench_solvers, plot_solvers
 NOT_JUDGED = "not judged (--quick)"
 #: relative run time of each benchmark in a full run (docs/benchmarks.md), for the time left of `bench all`
 WEIGHTS = {"derive": 3.0, "closed-forms": 25.0, "identify": 20.0, "solvers": 10.0, "closed-forms-3d": 30.0,
-           "packing": 20.0, "dispersion": 40.0, "ensemble": 10.0, "identify-3d": 30.0}
+           "packing": 20.0, "dispersion": 40.0, "ensemble": 10.0, "identify-3d": 30.0,
+           "spectral": 15.0, "models": 15.0}
 WEIGHTS_QUICK = {"derive": 2.0, "closed-forms": 1.0, "identify": 0.5, "solvers": 0.5, "closed-forms-3d": 1.0,
-                 "packing": 1.0, "dispersion": 2.0, "ensemble": 1.0, "identify-3d": 1.0}
+                 "packing": 1.0, "dispersion": 2.0, "ensemble": 1.0, "identify-3d": 1.0,
+                 "spectral": 1.0, "models": 1.0}
 
 
 def _measure_other(name: str, out: Path, quick: bool, log):
@@ -43,6 +45,14 @@ def _measure_other(name: str, out: Path, quick: bool, log):
         from grainmech.runtime.bench import dispersion as m
 
         return m.run(quick=quick, out_dir=out, log=log), m.plot
+    if name == "spectral":
+        from grainmech.runtime.bench import spectral as m
+
+        return m.run(out_dir=None, cache_dir=out / "cache", quick=quick, log=log), None
+    if name == "models":
+        from grainmech.runtime.bench import models as m
+
+        return m.run(out_dir=None, cache_dir=out / "cache", quick=quick, log=log), None
     from grainmech.runtime.bench import ensemble as m   # writes its own store under out/
 
     return (m.run(out, n_members=4, n_grains=64) if quick else m.run(out)), None
