@@ -266,8 +266,8 @@ def test_study_refusals_name_the_choices():
 
     asm = paper_assembly("B")
     for kw, text in ((dict(models=("cauchy", "relaxed")),
-                      "unknown model 'relaxed'; expected some of cauchy, gradient, micromorphic, inertia_gradient, "
-                      "relaxed_micromorphic, cosserat"),
+                      "unknown model 'relaxed'; expected some of cauchy, gradient, micromorphic, "
+                      "inertia_gradient_longwave, inertia_gradient, relaxed_micromorphic, cosserat"),
                      (dict(A_from="affine"), "unknown A source 'affine'; expected one of longwave, paper, periodic"),
                      (dict(micro_from="affine"), "the micromorphic model needs C^m, which the long waves do not "
                                                  "identify; micro_from must be one of paper, periodic, got 'affine'")):
@@ -282,3 +282,50 @@ def test_acoustic_pair_of_a_single_wavevector():
     one = model_omega("micromorphic", consts, np.array([1.5, 0.0]), RHO, acoustic_only=True)
     assert one.shape == (2,)
     np.testing.assert_allclose(one, [hand(C33, 1.5), hand(C11, 1.5)], rtol=REL)
+
+
+def test_longwave_inertia_gradient_on_the_central_spring_lattice_has_the_hand_expanded_lengths():
+    # hexagonal(1, 2) with K_s = 0: bonds of length a = 1 mm at 0, 60, 120 deg, each adding (1 - cos k.a_b) n_b n_b
+    # to the dynamical matrix, so rho omega^2 ~ sum_b [(k.a_b)^2 - (k.a_b)^4 / 12] n_b n_b (times a common K / m).
+    # Along x1: sum (n.a_b)^2 n_b n_b = diag(9/8, 3/8), sum (n.a_b)^4 n_b n_b / 12 = diag(33/32, 3/32) / 12, so
+    # l^2 = -d/c = 11/144 mm^2 (longitudinal) and 1/48 mm^2 (transverse); along x2 diag(3/8, 9/8) and
+    # diag(9/32, 27/32) / 12: 1/16 for both (the two bonds that see the wave have (n.a_b)^2 = 3/4, so l^2 = 3/4 / 12);
+    # c_L / c_T = 3 both ways.
+    from grainmech.runtime.assembly.spec import from_spec
+    from grainmech.runtime.mechanics.wave_models import study
+
+    r = study(from_spec("hexagonal:1:2"), k_n=17.5, k_s=0.0, directions_deg=(0.0, 90.0),
+              models=("inertia_gradient_longwave",), n_k=8)
+    hand = {0.0: (1 / 48, 11 / 144), 90.0: (1 / 16, 1 / 16)}
+    for e in r["directions"]:
+        m = e["models"]["inertia_gradient_longwave"]
+        assert m["stable"] is True and m["fitted"] == [] and "d(n)" in m["determined"]
+        k = np.array(e["k"])[1:3]
+        w = np.array(m["omega"], dtype=float)[1:3]
+        # rho (1 + l^2 k^2) omega^2 = c k^2: z = k^2 / omega^2 is linear in k^2 with slope / intercept = l^2
+        z, x = k[:, None] ** 2 / w ** 2, k[:, None] ** 2
+        l2 = (z[1] - z[0]) / (z[0] * x[1] - z[1] * x[0])
+        # c, d are the exact expansion's (solves with the periodic factor, relative round-off ~1e-13 of c and d);
+        # l^2 from two points divides differences of order l^2 k^2 ~ 0.02-0.06: 1e-9 bounds it with room
+        np.testing.assert_allclose(l2, hand[e["angle_deg"]], rtol=1e-9)
+        np.testing.assert_allclose(z[0, 0] / z[0, 1] * (1 + l2[1] * x[0, 0]) / (1 + l2[0] * x[0, 0]), 3.0, rtol=1e-9)
+        assert e["optical"]["models"]["inertia_gradient_longwave"]["validity"] is None
+    assert r["identified"]["inertia_gradient_longwave"]["fitted"] == []
+
+
+def test_longwave_inertia_gradient_is_the_same_for_a_cell_and_its_supercell():
+    # size objectivity: c(n), d(n) are those of the infinite periodic medium, so the branches at any wave vector
+    # agree for B and B tiled 2 x 3 to the round-off of two exact expansions (relative 1e-12 with room)
+    from grainmech.runtime.assembly import paper_assembly, tile
+    from grainmech.runtime.mechanics.dispersion import KG_PER_M3, bloch_system
+    from grainmech.runtime.mechanics.longwave import long_wave
+    from grainmech.runtime.mechanics.wave_models import LongWaveInertiaGradient
+
+    kv = np.array([[0.0, 0.0], [0.3, 0.0], [0.2, -0.7], [-1.1, 0.4]])
+    out = []
+    for asm in (paper_assembly("B"), tile(paper_assembly("B"), 2, 3)):
+        bs = bloch_system(asm, k_n=17.5, k_s=8.75)
+        out.append(LongWaveInertiaGradient(long_wave(None, bloch=bs, k_n=17.5, k_s=8.75),
+                                           bs.mean_density / KG_PER_M3).omega(kv))
+    assert np.all(out[0][0] == 0) and np.all(out[0][1:] > 0)
+    np.testing.assert_allclose(out[1], out[0], rtol=1e-12)

@@ -6,7 +6,8 @@ For the hexagonal lattice with central springs (``K_s = 0``, the 2-grain cell of
 A, B, C of Section 4 (``d = 1 mm``, ``K_n = 2 K_s = 17.5 kN/mm``, ``G = 0``): ``wave_models.study`` along the
 judged directions ``wave_models.DIRECTIONS_DEG`` (every 15 deg; the inertia-gradient model is fitted on the
 training directions ``TRAINING_DEG``, 7.5 deg away from each), up to the cell's first Brillouin zone, with the
-models cauchy, gradient (long-wave A), micromorphic (paper protocol), inertia_gradient, relaxed_micromorphic
+models cauchy, gradient (long-wave A), micromorphic (paper protocol), inertia_gradient_longwave
+(``l^2 = -d/c``), inertia_gradient, relaxed_micromorphic
 (fitted on the same training directions) and cosserat.  Per
 assembly and model: the 1 % and 5 % wavelengths (mean diameters) per direction, whether the range reached the
 zone boundary, ``stable``, and for the fitted model its fit record.  The lattices (``LATTICES``), whose 2-grain
@@ -27,7 +28,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))   # the checkout's grainmech
 
-MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "relaxed_micromorphic", "cosserat")
+MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient_longwave", "inertia_gradient", "relaxed_micromorphic",
+          "cosserat")
 
 
 def cases():
@@ -51,7 +53,7 @@ def record() -> dict:
     out = []
     for name, asm, ks in cases() + [(f"{n}, through the fold", a, k) for n, a, k in cases() if n in LATTICES]:
         k_max = math.pi if "fold" in name else None
-        models = ("cauchy", "inertia_gradient") if "fold" in name else MODELS
+        models = ("cauchy", "inertia_gradient_longwave", "inertia_gradient") if "fold" in name else MODELS
         r = wm.study(asm, k_n=K_N, k_s=ks, directions_deg=wm.DIRECTIONS_DEG, models=models, k_max=k_max)
         fit = r.get("identified", {}).get("inertia_gradient", {}).get("fit")
         relaxed = r.get("identified", {}).get("relaxed_micromorphic")

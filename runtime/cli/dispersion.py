@@ -44,9 +44,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nk", type=int, default=32, help="wave vectors per direction or path segment (default 32)")
     parser.add_argument("--branches", type=int, default=6, help="number of branches (default 6)")
     parser.add_argument("--models", default=None,
-                        help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient,"
-                             "relaxed_micromorphic,cosserat ('' for none; default cauchy,gradient,micromorphic); "
+                        help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient_longwave,"
+                             "inertia_gradient,relaxed_micromorphic,cosserat ('' for none; default "
+                             "cauchy,gradient,micromorphic); "
                              "spheres: of cauchy,inertia_gradient_longwave (default both). "
+                             "inertia_gradient_longwave has l^2 = -d/c from the long waves (every constant determined); "
                              "inertia_gradient and relaxed_micromorphic are fitted on the training directions "
                              "7.5 + 15 j deg and judged on the others; cosserat is refused where its "
                              "energy is indefinite (touching disks need G > K_s R^2)")

@@ -6,6 +6,11 @@ Models (generated/dispersion_2d.py, derived in derive/continuum.py):
 * ``gradient``: C^M and A (strain gradient);
 * ``micromorphic``: C^M, C^m, A and the grains' micro-inertia ``ell2``
   (:func:`grainmech.runtime.mechanics.dispersion.micro_inertia`);
+* ``inertia_gradient_longwave``: per acoustic branch ``b`` and direction ``n``,
+  ``rho_bar (1 + l_b^2 k^2) omega^2 = c_b k^2`` with the exact long-wave ``c_b(n)``, ``d_b(n)``
+  (:mod:`grainmech.runtime.mechanics.longwave`) and ``l_b^2 = -d_b / c_b`` where ``d_b < 0`` (else 0), static
+  ``Lambda = 0`` (:class:`LongWaveInertiaGradient`): every constant determined, none fitted, stable by
+  construction; the disks' form of ``wave_models_3d``'s model of the same name;
 * ``inertia_gradient``: C^M, a PSD A and PSD inertia gradients L, J
   (:mod:`grainmech.runtime.mechanics.inertia_gradient`: C^M and the long-wave d determined, the rest
   fitted on the training directions ``TRAINING_DEG``, judged on the others);
@@ -33,7 +38,8 @@ from grainmech.generated import dispersion_2d as gen
 from grainmech.runtime.mechanics import optical
 from grainmech.runtime.mechanics import wave_constants as wc
 
-MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "relaxed_micromorphic", "cosserat")
+MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient_longwave", "inertia_gradient", "relaxed_micromorphic",
+          "cosserat")
 #: the models fitted on the training directions and judged only on the others
 FITTED_MODELS = ("inertia_gradient", "relaxed_micromorphic")
 #: the models of generated/dispersion_2d.py that model_omega evaluates from their constants
@@ -97,6 +103,38 @@ def model_omega(model: str, constants: dict, wavevectors: np.ndarray, rho_bar_kg
         w2 = np.take_along_axis(w2, pick, axis=-1)
     with np.errstate(invalid="ignore"):
         return np.where(w2 >= 0, np.sqrt(np.abs(w2)), np.nan)
+
+
+@dataclass(frozen=True)
+class LongWaveInertiaGradient:
+    """The inertia gradient determined by the long waves (module docstring): ``long_wave`` a
+    :class:`grainmech.runtime.mechanics.longwave.LongWave` (its ``coefficients``), ``rho_bar`` kg/m^3."""
+
+    long_wave: object
+    rho_bar: float
+    determined: tuple = ("c(n)", "d(n)", "l^2(n) = -d/c where d < 0, else 0")
+    fitted: tuple = ()
+    stable: bool = True     # c > 0 (checked in omega) and l^2 >= 0: energy and inertia positive
+
+    def omega(self, wavevectors) -> np.ndarray:
+        """``omega`` [m, 2] rad/s at ``wavevectors`` [m, 2] 1/mm, each branch keeping its long-wave identity
+        (ascending ``c`` along each wave vector's direction; at ``k = 0`` both are 0)."""
+        from grainmech.runtime.mechanics.wave_models_3d import inertia_lengths
+
+        k = np.asarray(wavevectors, dtype=float)
+        kmag = np.hypot(k[:, 0], k[:, 1])
+        n = np.where(kmag[:, None] > 0, k / np.where(kmag > 0, kmag, 1.0)[:, None], np.array([1.0, 0.0]))
+        c, d = self.long_wave.coefficients(n)
+        l2 = inertia_lengths(c, d)
+        from grainmech.runtime.mechanics.dispersion import KG_PER_M3
+
+        k2 = kmag[:, None] ** 2
+        return np.sqrt(c * k2 / (self.rho_bar * KG_PER_M3 * (1.0 + l2 * k2)))
+
+    def to_dict(self) -> dict:
+        return {"model": "inertia_gradient_longwave", "determined": list(self.determined), "fitted": [],
+                "rule": "rho_bar (1 + l^2 k^2) omega^2 = c k^2 per acoustic branch, l^2 = -d/c where d < 0",
+                "rho_bar": self.rho_bar}
 
 
 @dataclass(frozen=True)
@@ -251,6 +289,8 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
         fitted["relaxed_micromorphic"] = fit_model(bs, C_M, lw, zones_of=lambda a: zone_boundary(b_rec, _unit(a)),
                                                    k_max=k_max, n_k=n_k, method=method, k_n=k_n, k_s=k_s,
                                                    diameter=d_mean, model="relaxed_micromorphic", k_ns=k_ns, G=G)
+    if "inertia_gradient_longwave" in models:
+        fitted["inertia_gradient_longwave"] = LongWaveInertiaGradient(lw, rho_bar)
     refused = {}
     if "cosserat" in models:
         from grainmech.runtime.mechanics.cosserat import identify_cosserat
@@ -365,7 +405,7 @@ def model_acoustic(model: str, constants, fitted, kv, kmag, rho_bar):
     """``(omega [m, nb] all branches (NaN where omega^2 < 0), acoustic pair [m, 2])`` of a model on a line."""
     if model in CONSTANT_MODELS:
         return model_omega(model, constants, kv, rho_bar), model_omega(model, constants, kv, rho_bar, acoustic_only=True)
-    if model == "inertia_gradient":
+    if model in ("inertia_gradient", "inertia_gradient_longwave"):
         w = fitted.omega(kv)
         return w, w
     if model == "relaxed_micromorphic":
@@ -397,7 +437,7 @@ def model_entry(model, constants, fitted, refused, kv, kmag, acoustic, rho_bar, 
         entry["fitted"] = list(fitted.fitted)
         if training_direction(angle):
             return dict(entry, validity=None, null=TRAINING_REASON)
-    if model == "cosserat":
+    if model in ("cosserat", "inertia_gradient_longwave"):
         entry["determined"] = list(fitted.determined)
         entry["fitted"] = list(fitted.fitted)
     entry["validity"] = [validity(kmag, acoustic, pair, t, d_mean).to_dict() for t in tolerances]

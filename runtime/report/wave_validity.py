@@ -4,8 +4,8 @@
 For the hexagonal lattice with central springs (``hexagonal(1, 2)``, ``K_s = 0``) and assemblies A, B, C
 (``K_n = 2 K_s = 17.5 kN/mm``, ``G = 0``, ``d = 1 mm``) :func:`grainmech.runtime.mechanics.wave_models.study`
 runs along the judged directions up to the cell's first Brillouin zone with the models cauchy, gradient
-(long-wave A), micromorphic (paper protocol), inertia_gradient (fitted on ``TRAINING_DEG``, judged on the
-others) and cosserat (refused where its energy is indefinite).  Per case and model: the range over the
+(long-wave A), micromorphic (paper protocol), inertia_gradient_longwave (``l^2 = -d/c``, every constant
+determined), inertia_gradient (fitted on ``TRAINING_DEG``, judged on the others) and cosserat (refused where its energy is indefinite).  Per case and model: the range over the
 judged directions of the 1 % and 5 % wavelengths (mean diameters), how many directions stay within the
 tolerance up to the zone boundary, and ``stable``.
 
@@ -24,7 +24,7 @@ import numpy as np
 
 from grainmech.runtime.report.reproduce import K_N, K_S
 
-MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient", "cosserat")
+MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient_longwave", "inertia_gradient", "cosserat")
 TOLERANCES = (0.01, 0.05)
 #: wave vectors per judged direction: as the record (full) and fewer (--quick)
 N_K, QUICK_N_K = 32, 24
@@ -297,7 +297,8 @@ def validity_section(quick: bool = False) -> tuple[str, dict]:
 
 
 #: line style per model (as ``grainmech dispersion --plot``)
-STYLES = {"cauchy": "-", "gradient": "--", "micromorphic": ":", "inertia_gradient": "-.", "cosserat": (0, (5, 1))}
+STYLES = {"cauchy": "-", "gradient": "--", "micromorphic": ":", "inertia_gradient_longwave": (0, (1, 1)),
+          "inertia_gradient": "-.", "cosserat": (0, (5, 1))}
 
 
 def figure_validity(data: dict):
