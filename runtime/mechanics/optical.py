@@ -200,7 +200,7 @@ def branch_validity(k_mag: np.ndarray, omega_discrete: np.ndarray, omega_model: 
         raise ValueError(f"branch_validity needs k_mag [m] from k = 0 and two branches [m], got {list(k_mag.shape)}, "
                          f"{list(wd.shape)}, {list(wm.shape)}")
     if not wd[0] > 0:
-        raise ValueError(f"the discrete optical cut-off must be positive, got {wd[0]!r}")
+        raise ValueError(f"the discrete optical cut-off must be positive, got {float(wd[0])!r}")
     error = abs(wm[0] - wd[0]) / wd[0] if np.isfinite(wm[0]) else np.inf
     out = []
     for t in tolerances:
