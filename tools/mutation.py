@@ -144,7 +144,8 @@ TARGETS = {
     # the band gaps of a sampled spectrum and a continuum's against the assembly's
     "band_gaps": (["src/grainmech/runtime/mechanics/band_gaps.py"], ["tests/test_band_gaps_by_hand.py"]),
     # the lowest optical branch followed from its k = 0 mode, each continuum's beside it
-    "optical": (["src/grainmech/runtime/mechanics/optical.py"], ["tests/test_optical_by_hand.py"]),
+    "optical": (["src/grainmech/runtime/mechanics/optical.py"],
+                ["tests/test_optical_by_hand.py", "tests/test_optical_entries_by_hand.py"]),
     # the inertia-gradient continuum, its stability and its fit on held-out directions
     "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"], ["tests/test_inertia_gradient.py"]),
     # the Cosserat continuum of a lattice: constants, condensation, refusals
