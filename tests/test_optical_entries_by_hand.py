@@ -286,7 +286,7 @@ def test_optical_entry_keys_and_values_against_a_dense_reference():
     e = optical.optical_entry("micromorphic", MICRO, None, kv, k, RHO, disc, (0.01, 0.05), 2.0)
     assert set(e) == {"cutoff_rad_s", "discrete_cutoff_rad_s", "cutoff_relative_error", "cutoff_origin",
                       "multiplicity", "min_overlap", "omega", "validity"}
-    # eigh against eigh of the same 6x6 matrices: a few ulps of the largest eigenvalue, 1e-12 relative on a root
+    # the cut-off by hand, sqrt(1e13) (6x6 dense eigh at k = 0, as above)
     assert e["cutoff_rad_s"] == pytest.approx(np.sqrt(UNIT / (RHO * L2)), rel=1e-14)
     assert e["discrete_cutoff_rad_s"] == wd[0]
     # 0.002 / 1.002 from two roots each within 1e-14: 1e-14 / 0.002 relative, 1e-10 covers it
@@ -295,7 +295,9 @@ def test_optical_entry_keys_and_values_against_a_dense_reference():
     # overlaps of unit eigenvectors: round-off of a few 1e-16 on a sum of six products
     assert e["min_overlap"] == pytest.approx(ref_overlap, abs=1e-12)
     assert all(isinstance(x, float) for x in e["omega"])
-    np.testing.assert_allclose(e["omega"], ref, rtol=1e-12)        # eigh against eigh, as above
+    # eigh in the module against eigh here of the same 6x6 matrices: a few ulps of the largest eigenvalue (4e13)
+    # on omega^2 >= 1e13, so 1e-12 relative on a root covers it
+    np.testing.assert_allclose(e["omega"], ref, rtol=1e-12)
     v1, v5 = e["validity"]
     # by hand: within 1 % up to the last |k| <= 0.15 (0.15 /mm, wavelength 2 pi / (0.15 * 2) diameters), within
     # 5 % over the whole line (up to 0.3 /mm); k are linspace points, taken not computed
