@@ -154,7 +154,7 @@ def test_cli_on_a_sphere_crystal_with_vector_directions(capsys):
     (["--assembly", "sc:1:1:1", "--direction", "30"], "the assembly is 3-D (spheres), whose direction is a vector"),
     (["--assembly", "A", "--direction", "1,1,0"], "is a vector, but the assembly is 2-D (disks)"),
     (["--assembly", "sc:1:1:1", "--models", "cosserat"], "model 'cosserat' is 2-D only"),
-    (["--assembly", "A", "--models", "inertia_gradient_longwave"], "built for spheres"),
+    (["--assembly", "A", "--models", "relaxed"], "unknown model 'relaxed'"),
     (["--assembly", "sc:1:1:1", "--path", "0,0;1,1"], "a 2-D point on a 3-D assembly of spheres"),
     (["--assembly", "A", "--path", "0,0,0;1,1,1"], "a 3-D point on a 2-D assembly of disks"),
     (["--assembly", "sc:1:1:1", "--method", "subspace"], "--method subspace is for disks"),

@@ -159,9 +159,7 @@ def _models(text: str | None, dim: int = 2, name: str = "") -> tuple[str, ...]:
         return models
     for m in models:
         if m not in MODELS:
-            raise ValueError(f"--models: unknown model {m!r}; expected some of {', '.join(MODELS)}"
-                             + (" (inertia_gradient_longwave is built for spheres, 3-D)"
-                                if m in MODELS_3D else ""))
+            raise ValueError(f"--models: unknown model {m!r}; expected some of {', '.join(MODELS)}")
     return models
 
 
@@ -241,13 +239,13 @@ def _text(r: dict) -> list[str]:
         lines += ["", f"direction {e['angle_deg']:g} deg, |k| up to {max(e['k']):.4g} 1/mm:"]
         for m, me in e["models"].items():
             if me.get("refused"):
-                lines.append(f"  {m:<16} refused: {me['refused']}")
+                lines.append(f"  {m:<25} refused: {me['refused']}")
                 continue
             if me["validity"] is None:
-                lines.append(f"  {m:<16} not judged: {me.get('null', '')}")
+                lines.append(f"  {m:<25} not judged: {me.get('null', '')}")
                 continue
             flag = "" if me.get("stable", True) else " [unstable: indefinite energy]"
-            lines.append(f"  {m:<16} " + _validity_text(me["validity"]) + flag)
+            lines.append(f"  {m:<25} " + _validity_text(me["validity"]) + flag)
         lines += _optical_text(e.get("optical"))
     return lines
 
@@ -261,14 +259,14 @@ def _optical_text(opt: dict | None) -> list[str]:
         if "discrete_cutoff_rad_s" not in o:
             continue
         if o.get("cutoff_relative_error") is None:
-            out.append(f"    {m:<16} {o.get('null', '')}")
+            out.append(f"    {m:<25} {o.get('null', '')}")
             continue
         parts = []
         for v in o["validity"]:
             parts.append(f"{100 * v['tol']:g} %: " + (f"wavelength >= {v['wavelength_in_diameters']:.3g} d"
                                                        + (" (whole range)" if v["whole_range"] else "")
                                                        if v["wavelength_in_diameters"] is not None else "none"))
-        out.append(f"    {m:<16} cut-off {o['cutoff_rad_s']:.5g} rad/s ({100 * o['cutoff_relative_error']:.3g} % off); "
+        out.append(f"    {m:<25} cut-off {o['cutoff_rad_s']:.5g} rad/s ({100 * o['cutoff_relative_error']:.3g} % off); "
                    + "; ".join(parts))
     return out
 
