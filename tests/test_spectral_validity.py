@@ -1,0 +1,82 @@
+"""The continua judged against spectral peaks (runtime/mechanics/spectral_validity.py): on a perfect lattice the
+peaks are the Bloch frequencies of its closed form; the wave vectors, the labels and the refusals by hand."""
+
+import numpy as np
+import pytest
+
+from grainmech.runtime.assembly.spec import from_spec
+from grainmech.runtime.mechanics import spectral_validity as sv
+
+K_N = 17.5
+
+
+def _hexagonal_x1(k):
+    """omega [m, 2] (T, L) rad/s of the central-spring hexagonal lattice (bonds of a = 1 mm at 0, 60, 120 deg,
+    disks of radius 0.5 mm, 1 mm thick, rho = 2650 kg/m^3) along x1: D(k) = (K/m) sum_b 2 (1 - cos k.a_b) n_b n_b,
+    so omega_L^2 = (2K/m) [(1 - cos k) + 2 (1 - cos k/2) / 4] and omega_T^2 = (2K/m) 2 (1 - cos k/2) 3/4."""
+    m = 2650.0 * np.pi * 0.5e-3 ** 2 * 1e-3          # kg
+    K = K_N * 1e6                                     # N/m
+    wl = 2 * K / m * ((1 - np.cos(k)) + 0.5 * (1 - np.cos(k / 2)))
+    wt = 2 * K / m * 1.5 * (1 - np.cos(k / 2))
+    return np.sqrt(np.column_stack([wt, wl]))
+
+
+def test_the_peaks_of_a_lattice_are_its_closed_form_bloch_frequencies_and_validity_follows_them():
+    r = sv.study_spectral(from_spec("hexagonal:8:4"), k_n=K_N, k_s=0.0, directions_deg=(0.0,), min_wavelength_d=2.0)
+    e = r["directions"][0]
+    k = np.array(e["k"])
+    # 8 cells along x1: g = 2 pi / 8 mm, down to a wavelength of 2 d = 2 mm: p = 1 .. 4
+    np.testing.assert_allclose(k, 2 * np.pi / 8 * np.arange(1, 5), rtol=1e-14)
+    hand = _hexagonal_x1(k)
+    got = np.column_stack([e["peaks"]["transverse"]["omega"], e["peaks"]["longitudinal"]["omega"]])
+    # along a mirror line each plane wave is one Bloch mode: one Gauss node of weight 1 (exact to round-off of
+    # the recursion, relative 1e-12 in docs/dispersion.md); the peak is found by a root of S_eta' (1e-9 with room)
+    np.testing.assert_allclose(got, hand, rtol=1e-9)
+    assert max(e["peaks"]["longitudinal"]["gamma"] + e["peaks"]["transverse"]["gamma"]) < 1e-6 * hand.min()
+    assert e["ioffe_regel_k"] == {"transverse": None, "longitudinal": None}
+    from grainmech.runtime.mechanics.wave_models import validity
+
+    for m in sv.MODELS:
+        me = e["models"][m]
+        assert me["longitudinal_share"] == pytest.approx(1.0, abs=1e-12)   # x1 is a mirror line: pure modes
+        for i, t in enumerate((0.01, 0.05)):
+            want = validity(k, hand, np.array(me["omega"]), t, 1.0).to_dict()
+            got_v = {key: me["validity"][i][key] for key in want}
+            assert got_v == pytest.approx(want) if want["k_per_mm"] is not None else got_v == want
+    # the inertia gradient's transverse branch by hand: rho (1 + l^2 k^2) omega^2 = c k^2 with l^2 = 1/48 mm^2
+    # (tests/test_wave_models_by_hand.py), c k^2 / rho the k^2 term of omega_T^2 above: (2K/m) (3/2) (k/2)^2 / 2
+    m = 2650.0 * np.pi * 0.5e-3 ** 2 * 1e-3
+    wt = np.sqrt(2 * K_N * 1e6 / m * 0.1875 * k ** 2 / (1 + k ** 2 / 48))
+    np.testing.assert_allclose(np.array(e["models"]["inertia_gradient_longwave"]["omega"])[:, 0], wt, rtol=1e-9)
+
+
+def test_wave_vectors_along_a_direction_are_the_shortest_reciprocal_vector_and_its_multiples():
+    cell = from_spec("hexagonal:8:4").cell                 # 8 mm x 2 sqrt(3) mm (4 rows of height sqrt(3) / 2)
+    np.testing.assert_allclose(sv.direction_wavevectors(cell, 90.0, 2), [[0, 2 * np.pi / (2 * np.sqrt(3))],
+                                                                         [0, 4 * np.pi / (2 * np.sqrt(3))]], atol=1e-14)
+    # at 30 deg: i b_1 + j b_2 with b = (2 pi / 8, 0), (0, 2 pi / (2 sqrt 3)) is along (cos 30, sin 30) first for
+    # (i, j) = (4, 1): (pi, pi / sqrt 3)
+    np.testing.assert_allclose(sv.direction_wavevectors(cell, 30.0, 1), [[np.pi, np.pi / np.sqrt(3)]], atol=1e-14)
+    with pytest.raises(ValueError, match="no reciprocal vector of the cell lies along 10 deg"):
+        sv.direction_wavevectors(cell, 10.0, 1)
+    for bad in (0, 10_001, 2.0):
+        with pytest.raises(ValueError, match="p_max must be an integer"):
+            sv.direction_wavevectors(cell, 0.0, bad)
+
+
+def test_refusals_name_the_input_before_any_work():
+    hexa = from_spec("hexagonal:8:4")
+    with pytest.raises(ValueError, match="unknown model 'relaxed'"):
+        sv.study_spectral(hexa, k_n=K_N, k_s=0.0, models=("relaxed",))
+    with pytest.raises(ValueError, match="min_wavelength_d must be a number >= 2"):
+        sv.study_spectral(hexa, k_n=K_N, k_s=0.0, min_wavelength_d=1.5)
+    with pytest.raises(ValueError, match="shorter than 40 mean diameters along 0 deg"):
+        sv.study_spectral(hexa, k_n=K_N, k_s=0.0, min_wavelength_d=40.0)
+    with pytest.raises(ValueError, match="disk assemblies .*3-D"):
+        sv.study_spectral(from_spec("fcc:1:1:1"), k_n=K_N, k_s=8.75)
+
+
+def test_ioffe_regel_is_the_first_wave_that_decays_within_a_wavelength():
+    k = np.array([1.0, 2.0, 3.0])
+    assert sv.ioffe_regel(k, [10.0, 10.0, 10.0], [1.0, 10 / np.pi, 5.0]) == 2.0     # gamma = omega / pi: at
+    assert sv.ioffe_regel(k, [10.0, 10.0, 10.0], [1.0, 3.0, 3.1]) is None           # 3.1 < 10 / pi = 3.18
