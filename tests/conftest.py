@@ -37,7 +37,7 @@ NUMERICAL = frozenset("""
     test_optical_by_hand test_optical_entries_by_hand test_packing test_packing_3d test_packing_kernels_by_hand test_readme
     test_relaxed_micromorphic test_relaxed_micromorphic_by_hand
     test_reproduce test_scene test_scene_3d test_size_laws_by_hand test_sphere_by_hand
-    test_sphere_text_by_hand test_spectral_3d test_spectral_validity test_stiffness test_stiffness_3d test_stress test_wave_models_3d
+    test_sphere_text_by_hand test_spectral_3d test_spectral_validity test_shared_factor test_stiffness test_stiffness_3d test_stress test_wave_models_3d
 """.split())
 
 

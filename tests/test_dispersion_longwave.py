@@ -237,8 +237,9 @@ def test_long_wave_refusals_density_and_timings():
     asm = Assembly(centres=np.vstack([h.centres, [[0.5, np.sqrt(3) / 6]]]), radii=np.append(h.radii, 0.05),
                    cell=h.cell)
     d = long_wave(asm, k_n=KN, k_s=KS, solver="splu").diagnostics
-    assert set(d) == {"n_grains", "n_rattlers", "n_dofs", "n_contacts", "solver", "factor_seconds", "n_real_solves",
-                      "setup_seconds", "seconds", "rho_bar_kg_m3"}
+    assert set(d) == {"n_grains", "n_rattlers", "n_dofs", "n_contacts", "solver", "factor_seconds", "factor_reused",
+                      "n_real_solves", "setup_seconds", "seconds", "rho_bar_kg_m3"}
+    assert d["factor_reused"] is False                   # a system of its own: it factored K_ff itself
     assert (d["n_grains"], d["n_rattlers"], d["n_dofs"], d["n_contacts"], d["solver"]) == (5, 1, 12, 12, "splu")
     assert d["rho_bar_kg_m3"] == pytest.approx(2650.0 * np.pi * 0.25 * 4 / (2 * np.sqrt(3)), rel=1e-13)
     # hexagonal A is centrosymmetric: no k^3 coupling (round-off only), d finite also with K_s = K_n

@@ -143,7 +143,7 @@ class FoldedWaves:
         self.margin = float(margin)
         system = bs.system
         exp = ex.make_experiment(system, "C_M", "periodic")
-        self.factor = ex.FactorCache(system, solver).get(exp)
+        self.factor = bs.factor_cache(solver).get(exp)     # the long waves' factor of the same system, if built
         self.x = Expansion(bs, self.factor, ~exp.prescribed)
         x = self.x
         E = {(0, 0): x.E}

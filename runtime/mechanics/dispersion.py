@@ -111,6 +111,9 @@ class BlochSystem:
         3, 4, 5 = w1, w2, w3 (spheres).  ``kind < dim`` are the translations.
     rho : grain density, kg/m^3.  volume : cell area x 1 mm (disks) or cell volume (spheres), mm^3.
     cell : [dim, dim] mm, the period (columns the cell vectors), or None (needed by method='subspace').
+
+    :meth:`factor_cache` keeps one factorisation of the periodic ``K_ff`` per solver, so that the long waves,
+    the Cosserat condensation and the periodic C^M of one system (:func:`.identify.periodic_C_M`) factor it once.
     """
 
     system: ex.System
@@ -122,6 +125,14 @@ class BlochSystem:
     rho: float
     volume: float
     cell: np.ndarray | None = None
+    _factor_caches: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def factor_cache(self, solver: str = "auto") -> ex.FactorCache:
+        """The :class:`~grainmech.runtime.mechanics.experiments.FactorCache` of ``system`` for ``solver``, made
+        on first use and kept (a factor is read only by its solves, so the users of one system can share it)."""
+        if solver not in self._factor_caches:
+            self._factor_caches[solver] = ex.FactorCache(self.system, solver)
+        return self._factor_caches[solver]
 
     @property
     def n_dofs(self) -> int:

@@ -254,6 +254,10 @@ class FactorCache:
                                         overwrite_K=True, dofs_per_grain=self.system.dof_per_grain, coarse=coarse)
         return self._factors[key]
 
+    def cached(self, exp: Experiment) -> bool:
+        """Whether ``exp``'s partition has been factored already (its next :meth:`get` costs nothing)."""
+        return exp.partition_key in self._factors
+
     @property
     def factors(self) -> list[Factor]:
         return list(self._factors.values())

@@ -303,3 +303,21 @@ def identify(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, tensors=notation.TENSORS, b
         assembly=getattr(assembly, "name", "assembly"), k_n=k_n, k_s=k_s, k_ns=k_ns, G=G, G_t=G_t, bc=bc, method=method))
     return Identification(C_M=results["C_M"], C_m=results["C_m"], A=results["A"], fabric=fab,
                           diagnostics=diag, bc=bc, method=method)
+
+
+def periodic_C_M(bloch, solver: str = "auto") -> np.ndarray:
+    """The periodic C^M [3, 3] (spheres [6, 6]) of a Bloch system's load-bearing system: what
+    ``identify(assembly, bc='periodic', tensors=('C_M',)).C_M`` returns for the assembly and constants the
+    system was built from, by the same condensation, with the factor of ``bloch.factor_cache(solver)`` that the
+    long waves and the Cosserat condensation of the same system use (one factorisation for all three).
+    FloppyModeError where the contact network does not span the cell, as ``identify``."""
+    system = bloch.system
+    rank = spanning_rank(system.contacts, system.n_grains)
+    if rank < system.dim:
+        raise fa.FloppyModeError(f"floppy mode of the whole cell: the load-bearing contact network spans the "
+                                 f"periodic cell in {rank} direction(s), not {system.dim}, so it cannot carry a "
+                                 "macroscopic strain (bc='periodic')")
+    exp = ex.make_experiment(system, "C_M", "periodic")
+    C_M = ex.condensation(system, exp, bloch.factor_cache(solver).get(exp))
+    finite_result("periodic_C_M", {"C_M": C_M}, describe(n_grains=int(system.n_grains)))
+    return C_M

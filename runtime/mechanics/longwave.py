@@ -447,7 +447,8 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
     system = bs.system
     exp = ex.make_experiment(system, "C_M", "periodic")
     free_dofs = system.dofs[~exp.prescribed]
-    factor = ex.FactorCache(system, solver).get(exp)
+    reused = bs.factor_cache(solver).cached(exp)
+    factor = bs.factor_cache(solver).get(exp)      # shared with the other users of the Bloch system
     free = ~exp.prescribed
     t_factor = time.perf_counter() - t0
     x = Expansion(bs, factor, free)
@@ -473,6 +474,7 @@ def long_wave(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFAULT, solver="a
         raise RuntimeError("factor and free DOFs disagree")
     diag = {"n_grains": int(system.n_grains), "n_rattlers": int(system.rattlers.size), "n_dofs": bs.n_dofs,
             "n_contacts": int(system.contacts.n_contacts), "solver": factor.solver, "factor_seconds": float(factor.seconds),
+            "factor_reused": bool(reused),
             "n_real_solves": int(x.n_solves), "setup_seconds": t_factor, "seconds": time.perf_counter() - t0,
             "rho_bar_kg_m3": bs.mean_density / KG_PER_M3}
     from grainmech.runtime.bounds import describe, finite_result

@@ -91,7 +91,7 @@ def study_spectral(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
     docstring).  JSON-ready; numbers in the units their names give."""
     from grainmech.runtime.mechanics import spectral as spf
     from grainmech.runtime.mechanics.dispersion import KG_PER_M3, bloch_system
-    from grainmech.runtime.mechanics.identify import identify
+    from grainmech.runtime.mechanics.identify import periodic_C_M
     from grainmech.runtime.mechanics.longwave import long_wave
     from grainmech.runtime.mechanics.wave_models import validity
 
@@ -117,7 +117,7 @@ def study_spectral(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
             raise ValueError(f"the cell is shorter than {min_wavelength_d:g} mean diameters along {a:g} deg: no "
                              "plane wave on its reciprocal lattice is that long")
         kv_of[a] = direction_wavevectors(assembly.cell, a, p_max)
-    constants = {"C_M": identify(assembly, bc="periodic", tensors=("C_M",), **consts).C_M,
+    constants = {"C_M": periodic_C_M(bs),        # one factor of the periodic K_ff for C^M and the long waves
                  "long_wave": long_wave(None, bloch=bs, **consts)}
     out = {"assembly": getattr(assembly, "name", "assembly"), "n_grains": int(assembly.n_grains),
            "mean_diameter_mm": d_mean, "rho_bar": rho_bar, "n_steps": steps,

@@ -223,7 +223,7 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
     Returns a JSON-ready dict (numbers in the units of each field's name).
     """
     from grainmech.runtime.mechanics.dispersion import KG_PER_M3, bloch_system, direction, dispersion, micro_inertia
-    from grainmech.runtime.mechanics.identify import identify
+    from grainmech.runtime.mechanics.identify import identify, periodic_C_M
     from grainmech.runtime.mechanics.longwave import long_wave
 
     from grainmech.runtime.mechanics.dispersion import METHODS
@@ -249,7 +249,7 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
     zones = {float(a): zone_boundary(b_rec, (np.cos(np.deg2rad(a)), np.sin(np.deg2rad(a)))) for a in directions_deg}
     rho_bar = bs.mean_density / KG_PER_M3
     consts = dict(k_n=k_n, k_s=k_s, k_ns=k_ns, G=G)
-    C_M = identify(assembly, bc="periodic", tensors=("C_M",), **consts).C_M
+    C_M = periodic_C_M(bs)       # the periodic factor, shared with the long waves and the Cosserat condensation
     lw = long_wave(None, bloch=bs, **consts)
     th = np.linspace(0.0, np.pi, 73)[:-1]
     c, d = lw.coefficients(th)
