@@ -40,6 +40,7 @@ def test_the_peaks_of_a_lattice_are_its_closed_form_bloch_frequencies_and_validi
         me = e["models"][m]
         assert me["longitudinal_share"] == pytest.approx(1.0, abs=1e-12)   # x1 is a mirror line: pure modes
         for i, t in enumerate((0.01, 0.05)):
+            assert me["validity"][i]["resolved_to_k"] is None and me["validity"][i]["decided"] is True
             want = validity(k, hand, np.array(me["omega"]), t, 1.0).to_dict()
             got_v = {key: me["validity"][i][key] for key in want}
             assert got_v == pytest.approx(want) if want["k_per_mm"] is not None else got_v == want
@@ -80,3 +81,14 @@ def test_ioffe_regel_is_the_first_wave_that_decays_within_a_wavelength():
     k = np.array([1.0, 2.0, 3.0])
     assert sv.ioffe_regel(k, [10.0, 10.0, 10.0], [1.0, 10 / np.pi, 5.0]) == 2.0     # gamma = omega / pi: at
     assert sv.ioffe_regel(k, [10.0, 10.0, 10.0], [1.0, 3.0, 3.1]) is None           # 3.1 < 10 / pi = 3.18
+
+
+def test_a_range_is_decided_where_the_peaks_resolve_the_first_miss():
+    err = np.array([0.001, 0.004, 0.02, 0.03])
+    assert sv.range_decided(err, 0.01, np.array([3])) is True        # first miss at 2, resolved there
+    assert sv.range_decided(err, 0.01, np.array([2, 3])) is False    # the miss is where the peaks blur
+    assert sv.range_decided(err, 0.01, np.array([], dtype=int)) is True
+    assert sv.range_decided(err, 0.05, np.array([3])) is False       # never misses, but not resolved throughout
+    assert sv.range_decided(err, 0.05, np.array([], dtype=int)) is True
+    assert sv.range_decided(np.array([0.001, np.nan]), 0.01, np.array([], dtype=int)) is True   # NaN is a miss
+    assert sv.range_decided(np.array([0.001, np.nan]), 0.01, np.array([1])) is False

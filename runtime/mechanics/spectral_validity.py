@@ -20,7 +20,8 @@ its branches against those peaks:
 * validity (:func:`grainmech.runtime.mechanics.wave_models.validity`): the last ``|k|`` before the first relative
   error ``|omega_model - omega| / omega`` above the tolerance on either polarisation, as a wavelength in mean
   diameters; where the peak's own uncertainty exceeds a third of the tolerance the entry names that ``|k|``
-  (``resolved_to``), since a range past it is not resolved by the spectra;
+  (``resolved_to_k``), and ``decided`` says whether the peaks resolve the tolerance at the wave vector where the
+  model first misses (the range is then the model's, not a limit of one cell's spectra);
 * the Ioffe-Regel wave number: the first ``|k|`` where ``gamma >= omega / pi`` (the coherent wave decays within
   one wavelength) per polarisation, beyond which no continuum's plane wave describes the cell.
 """
@@ -76,6 +77,16 @@ def model_columns(model: str, constants: dict, kv: np.ndarray, rho_bar: float) -
     else:
         raise ValueError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
     return (w if share >= 0.5 else w[:, ::-1]), float(share)
+
+
+def range_decided(err: np.ndarray, tol: float, unresolved: np.ndarray) -> bool:
+    """Whether a validity range is the model's: the peaks resolve ``tol`` at the first wave vector where the
+    relative error ``err`` [m] passes it (NaN counts as a miss), or at every wave vector when it never does;
+    ``unresolved`` the ascending indices where the peaks' uncertainty exceeds ``RESOLVED_FRACTION tol``."""
+    miss = np.flatnonzero(~(np.asarray(err) <= tol))
+    if miss.size == 0:
+        return bool(np.size(unresolved) == 0)
+    return bool(np.size(unresolved) == 0 or miss[0] < unresolved[0])
 
 
 def ioffe_regel(k_mag: np.ndarray, omega: np.ndarray, gamma: np.ndarray):
@@ -141,10 +152,13 @@ def study_spectral(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
         for m in models:
             w, share = model_columns(m, constants, kv, rho_bar)
             vals = []
+            with np.errstate(invalid="ignore", divide="ignore"):
+                err = np.max(np.abs(w - wd) / wd, axis=1)
             for t in tolerances:
                 v = validity(kmag, wd, w, t, d_mean).to_dict()
                 u = unresolved[t]
                 v["resolved_to_k"] = None if u.size == 0 else float(kmag[u[0]])
+                v["decided"] = range_decided(err, t, u)
                 vals.append(v)
             entry["models"][m] = {"omega": w.tolist(), "longitudinal_share": share, "validity": vals}
         out["directions"].append(entry)
