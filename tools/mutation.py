@@ -145,8 +145,30 @@ TARGETS = {
     "band_gaps": (["src/grainmech/runtime/mechanics/band_gaps.py"], ["tests/test_band_gaps_by_hand.py"]),
     # the lowest optical branch followed from its k = 0 mode, each continuum's beside it
     "optical": (["src/grainmech/runtime/mechanics/optical.py"], ["tests/test_optical_by_hand.py"]),
-    # the inertia-gradient continuum, its stability and its fit on held-out directions
-    "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"], ["tests/test_inertia_gradient.py"]),
+    # the inertia-gradient continuum, its stability and its fit; without the fit on a known model (8 s) and the study
+    # through wave_models (10 s): each surviving mutant of the fit would run them (the fit's residuals, Jacobian,
+    # start, parametrisation and records are checked on small designs by test_inertia_gradient_by_hand);
+    # test_wave_models_by_hand, test_wave_models_3d and the report tests reach it only through whole studies
+    "inertia_gradient": (["src/grainmech/runtime/mechanics/inertia_gradient.py"],
+                         ["tests/test_inertia_gradient.py", "tests/test_inertia_gradient_by_hand.py",
+                          "tests/test_relaxed_micromorphic_by_hand.py",
+                          "--deselect", "tests/test_inertia_gradient.py::"
+                          "test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw",
+                          "--deselect", "tests/test_inertia_gradient.py::"
+                          "test_study_never_judges_the_fitted_model_on_its_training_directions"]),
+    # the fits' pieces (soft-l1 loss, plane-wave maps, Cholesky parametrisation, 2x2 eigenpairs): the two fits that
+    # use them, without their fits on a known model (8 s and 18 s) and the study (10 s), as for inertia_gradient and
+    # relaxed_micromorphic (test_plane_wave_fit_by_hand is about wave_constants and does not reach this module)
+    "plane_wave_fit": (["src/grainmech/runtime/mechanics/plane_wave_fit.py"],
+                       ["tests/test_plane_wave_fit_pieces_by_hand.py", "tests/test_inertia_gradient.py",
+                        "tests/test_inertia_gradient_by_hand.py", "tests/test_relaxed_micromorphic.py",
+                        "tests/test_relaxed_micromorphic_by_hand.py",
+                        "--deselect", "tests/test_inertia_gradient.py::"
+                        "test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw",
+                        "--deselect", "tests/test_inertia_gradient.py::"
+                        "test_study_never_judges_the_fitted_model_on_its_training_directions",
+                        "--deselect", "tests/test_relaxed_micromorphic.py::"
+                        "test_the_fit_recovers_a_known_stable_model_on_directions_it_never_saw"]),
     # the Cosserat continuum of a lattice: constants, condensation, refusals
     "cosserat": (["src/grainmech/runtime/mechanics/cosserat.py"], ["tests/test_cosserat.py", "tests/test_cosserat_by_hand.py"]),
     # the relaxed micromorphic continuum: branches, long-wave d, cut-offs, the fit; without the fit on a known model
