@@ -237,7 +237,6 @@ class FitProblem:
         # the plane-wave maps of the tensors (plane_wave_fit), fixed by the training wave vectors
         self.Z, self.U = pwf.second_gradient_maps(k), pwf.velocity_gradient_maps(k)
         nd = d_directions()
-        self.nd = nd
         # the d residual is linear in A and L: the Christoffel pairs of C^M along nd are fixed
         c, a = np.linalg.eigh(gen.cauchy(C_M, nd, 1.0) / 1e15)
         self.c_nd = c
