@@ -11,6 +11,7 @@ is written here from the order 111..222 (``W^T E = I``, the ``12`` column split 
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -80,6 +81,14 @@ def test_two_by_two_branches_by_hand():
     r = np.sqrt(100.0 - 72.0)
     want = np.array([[0.0, 2.0], [0.0, 0.0], [0.5, 3.0], [(10 - r) / 6, (10 + r) / 6]])
     assert np.allclose(got, want, rtol=8 * EPS, atol=8 * EPS)
+    # K = 0 makes the smaller root 0 / 0, which is answered 0 without a warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert np.array_equal(ig.branch_omega2(np.zeros((1, 2, 2)), np.eye(2)[None]), [[0.0, 0.0]])
+    # any leading batch shape [..., 2, 2] -> [..., 2]
+    batch = ig.branch_omega2(np.broadcast_to(K, (3, 4, 2, 2)), np.broadcast_to(M, (3, 4, 2, 2)))
+    assert batch.shape == (3, 4, 2)
+    assert np.allclose(batch, np.broadcast_to(want, (3, 4, 2)), rtol=8 * EPS, atol=8 * EPS)
 
 
 def test_long_wave_d_picks_single_entries_along_the_axes():
@@ -101,8 +110,10 @@ def test_branches_of_a_strain_gradient_model_along_an_axis():
     1 kN/mm^4 are 1e15 N/m^4."""
     A = np.diag([0.3, 0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0])
     m = ig.InertiaGradient(C_ISO, A, np.zeros((4, 4)), np.zeros((8, 8)), RHO)
-    kk = np.array([0.5, 1.0, 2.0])
+    kk = np.array([0.0, 0.5, 1.0, 2.0])
     w = m.omega(kk[:, None] * np.array([1, 0]))
+    assert np.array_equal(w[0], [0.0, 0.0])                 # k = 0: both branches at rest
+    w, kk = w[1:], kk[1:]
     want = np.sqrt(1e15 * np.stack([MU * kk**2 + 0.2 * kk**4, 17.0 * kk**2 + 0.3 * kk**4], axis=1) / RHO)
     assert np.max(np.abs(w / want - 1.0)) <= 100 * EPS
 
@@ -143,13 +154,18 @@ def test_d_directions_are_five_degree_steps_over_half_a_turn():
 def test_training_points_refusals_have_exact_words(k, w, words):
     with pytest.raises(ValueError) as e:
         ig.training_points(k, w, "model-x")
-    assert words in str(e.value)
+    assert str(e.value).startswith(words)
+    if "finite" in words:
+        assert str(e.value) == "training frequencies must be finite and positive (wave vectors with |k| > 0)"
 
 
 def test_training_points_are_floats_of_the_input():
     k, w = ig.training_points([[1, 2]], [[3, 4]], "x")
     assert k.dtype == float and w.dtype == float
     assert np.array_equal(k, [[1.0, 2.0]]) and np.array_equal(w, [[3.0, 4.0]])
+    # any positive frequency, below 1 rad/s too
+    k, w = ig.training_points([[1e-9, 0.0]], [[0.5, 0.25]], "x")
+    assert np.array_equal(w, [[0.5, 0.25]])
 
 
 def truth_and_data():
@@ -173,13 +189,16 @@ def residuals_by_hand(theta, scales, k, w, d_exact):
 
 def test_fit_residuals_are_the_models_branches_and_d():
     truth, k, w, d_exact = truth_and_data()
+    # and a wave vector so short (|k| = 1e-9 / mm) that omega^2 is below 1 (rad/s)^2: clipped at 0 only
+    tiny = np.array([[1e-9, 0.0]])
+    k, w = np.concatenate([k, tiny]), np.concatenate([w, 1.01 * truth.omega(tiny)])
     scales = {"A": float(np.max(np.abs(d_exact))), "L": 0.64, "J": 0.4096}
     problem = ig.FitProblem(C_ISO, RHO, d_exact, scales["A"], k, w, scales)
     rng = np.random.default_rng(11)
     theta = ig.start(scales) + 0.3 * rng.normal(size=52)
     got = problem.residuals(theta)
     want = residuals_by_hand(theta, scales, k, w, d_exact)
-    assert got.shape == (6 + 72 + 52,)
+    assert got.shape == (8 + 72 + 52,)
     # two routes to the same 2x2 branches (plane-wave maps against the generated matrices): relative errors of
     # order one built from frequencies of 1e6 rad/s, a few hundred eps of the residuals' size
     assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
@@ -238,9 +257,106 @@ def test_a_few_steps_of_the_fit_lower_the_cost():
 
 def test_fit_refuses_bad_data_before_any_work():
     truth, k, w, d_exact = truth_and_data()
-    with pytest.raises(ValueError, match="the exact long-wave d vanishes in every direction: nothing to identify L"):
+    with pytest.raises(ValueError) as e:
         ig.fit_inertia_gradient(C_ISO, RHO, 0 * d_exact, k, w, diameter=0.8)
+    assert str(e.value) == "the exact long-wave d vanishes in every direction: nothing to identify L from"
     with pytest.raises(ValueError, match="the inertia-gradient fit needs at least one training wave vector"):
         ig.fit_inertia_gradient(C_ISO, RHO, d_exact, np.zeros((0, 2)), np.zeros((0, 2)), diameter=0.8)
     with pytest.raises(ValueError, match="vanishes"):
         ig.fit_inertia_gradient(C_ISO, RHO, np.full_like(d_exact, np.nan), k, w, diameter=0.8)
+
+
+def check_jacobian(problem, theta):
+    """The analytic Jacobian against central differences of the residuals (the bound of
+    test_inertia_gradient.py's Jacobian test: ``|D(h) - D(h/2)|`` plus the round-off ``8 eps max|r| / (h/2)``)."""
+    jac = problem.jacobian(theta)
+    assert np.all(np.isfinite(jac))
+
+    def central(h):
+        return np.stack([(problem.residuals(theta + h * e) - problem.residuals(theta - h * e)) / (2 * h)
+                         for e in np.eye(theta.size)], axis=1)
+
+    h = 1e-4
+    D1, D2 = central(h), central(h / 2)
+    bound = np.abs(D1 - D2) + 8 * EPS * max(np.max(np.abs(problem.residuals(theta))), 1.0) / (h / 2)
+    assert jac.shape == D2.shape
+    assert np.all(np.abs(jac - D2) <= bound)
+    return jac
+
+
+def test_jacobian_at_a_very_short_wave_and_at_a_branch_clipped_at_zero():
+    """``|k| = 1e-9 / mm`` (``omega < 1`` rad/s: the derivative ``1 / (2 omega w)`` still applies) and a
+    ``C^M`` of negative shear, whose slow branch along ``e1`` has ``omega^2 < 0``, clipped to 0: its residual does
+    not move, so its rows are zero, with no warning from the guarded ``1 / 0``."""
+    truth, k, w, d_exact = truth_and_data()
+    tiny = np.array([[1e-9, 0.0]])
+    k, w = np.concatenate([k, tiny]), np.concatenate([w, 1.01 * truth.omega(tiny)])
+    scales = {"A": float(np.max(np.abs(d_exact))), "L": 0.64, "J": 0.4096}
+    theta = ig.start(scales) + 0.2 * np.random.default_rng(12).normal(size=52)
+    jac = check_jacobian(ig.FitProblem(C_ISO, RHO, d_exact, scales["A"], k, w, scales), theta)
+    # The rows of the tiny wave vector are 1e-19, below what central differences of the residuals resolve, so they
+    # are checked against the long-wave limit: omega_b^2 = (c_b k^2 + d_b k^4) / rho (1 + O(k^2)), so
+    # d(omega_b / w_b) / d theta = (omega_b / w_b) k^2 (d d_b / d theta) / (2 c_b), times the soft-l1 slope; d_b by
+    # central differences of model_d (an order-one function of theta: step 1e-5, truncation 1e-10 relative).
+    h = 1e-5
+
+    def d_along_e1(t):
+        T = ig.unpack(t, scales)
+        return ig.model_d(C_ISO, T["A"], T["L"], np.array([[1.0, 0.0]]))[0]
+
+    dd = np.stack([(d_along_e1(theta + h * e) - d_along_e1(theta - h * e)) / (2 * h) for e in np.eye(52)], axis=1)
+    T = ig.unpack(theta, scales)
+    ratio = ig.InertiaGradient(C_ISO, T["A"], T["L"], T["J"], RHO).omega(tiny)[0] / w[-1]
+    e = ratio - 1.0
+    s = np.sqrt(1 + (e / 0.01) ** 2)
+    slope = np.sqrt(2 / (s + 1)) * (s + 1) / (2 * s)
+    want = (slope * ratio * 1e-18 / (2 * np.array([MU, LAM + 2 * MU])))[:, None] * dd
+    assert np.max(np.abs(jac[6:8] - want)) <= 1e-6 * np.max(np.abs(want))
+    C_neg = np.diag([10.0, 10.0, -1.0])
+    k1 = np.array([[0.1, 0.0], [0.3, 0.4]])
+    problem = ig.FitProblem(C_neg, RHO, d_exact, scales["A"], k1, np.full((2, 2), 1e6), scales)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        jac = check_jacobian(problem, ig.start(scales))
+    assert np.array_equal(jac[0], np.zeros(52))          # the slow branch along e1: omega clipped at 0
+    assert np.max(np.abs(jac[1])) > 0
+
+
+def test_the_fit_calls_least_squares_with_the_analytic_jacobian_and_its_settings(monkeypatch):
+    """The documented settings of the solver: trust region reflective, variables scaled alike (``x_scale = 1``:
+    None is scipy's default for it), the stopping tolerances ``TOLERANCES``, the deterministic start, and the
+    analytic Jacobian (against central differences of the residuals it is given)."""
+    from scipy import optimize
+
+    truth, k, w, d_exact = truth_and_data()
+    seen = {}
+
+    def capture(fun, x0, **kw):
+        seen.update(fun=fun, x0=x0, **kw)
+        raise StopIteration
+
+    monkeypatch.setattr(optimize, "least_squares", capture)
+    with pytest.raises(StopIteration):
+        ig.fit_inertia_gradient(C_ISO, RHO, d_exact, k, w, diameter=0.8)
+    monkeypatch.undo()
+    assert seen.get("method", "trf") == "trf"
+    assert seen.get("x_scale") is None or np.all(np.asarray(seen["x_scale"]) == 1.0)
+    assert {t: seen.get(t, 1e-8) for t in ("ftol", "xtol", "gtol")} == {"ftol": 1e-10, "xtol": 1e-10, "gtol": 1e-10}
+    assert seen["max_nfev"] == 20000
+    scales = {"A": float(np.max(np.abs(d_exact))), "L": 0.64, "J": 0.4096}
+    assert np.array_equal(seen["x0"], ig.start(scales))
+    assert callable(seen.get("jac"))
+
+    class Captured:
+        residuals, jacobian = seen["fun"], seen["jac"]
+
+    check_jacobian(Captured(), seen["x0"] + 0.1)
+
+
+def test_a_fit_of_an_integer_c_m_records_floats():
+    truth, k, w, d_exact = truth_and_data()
+    C_int = np.array([[17, 7, 0], [7, 17, 0], [0, 0, 5]])
+    model = ig.fit_inertia_gradient(C_int, 2650, d_exact, k, w, diameter=0.8, max_nfev=1)
+    assert model.C_M.dtype == float and np.array_equal(model.C_M, C_ISO)
+    assert isinstance(model.rho_bar, float)
+    assert all(isinstance(x, float) for row in model.to_dict()["C_M"] for x in row)
