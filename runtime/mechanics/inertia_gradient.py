@@ -173,6 +173,10 @@ def training_points(wavevectors, omega, model: str) -> tuple[np.ndarray, np.ndar
         raise ValueError(f"the {model} fit needs at least one training wave vector")
     if not (np.all(np.isfinite(w)) and np.all(w > 0)):
         raise ValueError("training frequencies must be finite and positive (wave vectors with |k| > 0)")
+    # k = 0 has no branch to fit (omega = 0 there), and on a line through it the relaxed fit would follow the pair
+    # from its degenerate k = 0 modes, not in the ascending order of the data
+    if not (np.all(np.isfinite(k)) and np.all(np.hypot(k[:, 0], k[:, 1]) > 0)):
+        raise ValueError("training wave vectors must be finite with |k| > 0")
     return k, w
 
 
