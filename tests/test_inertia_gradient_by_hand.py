@@ -150,13 +150,18 @@ def test_d_directions_are_five_degree_steps_over_half_a_turn():
     (np.ones((1, 2)), np.array([[1.0, np.nan]]), "training frequencies must be finite and positive"),
     (np.ones((1, 2)), np.array([[1.0, np.inf]]), "training frequencies must be finite and positive"),
     (np.ones((1, 2)), np.array([[1.0, 0.0]]), "training frequencies must be finite and positive (wave vectors with"),
+    (np.array([[1.0, 0.0], [0.0, 0.0]]), np.ones((2, 2)), "training wave vectors must be finite with |k| > 0"),
+    (np.array([[np.nan, 1.0]]), np.ones((1, 2)), "training wave vectors must be finite with |k| > 0"),
+    (np.array([[np.inf, 0.0]]), np.ones((1, 2)), "training wave vectors must be finite with |k| > 0"),
 ])
 def test_training_points_refusals_have_exact_words(k, w, words):
     with pytest.raises(ValueError) as e:
         ig.training_points(k, w, "model-x")
     assert str(e.value).startswith(words)
-    if "finite" in words:
+    if "frequencies" in words:
         assert str(e.value) == "training frequencies must be finite and positive (wave vectors with |k| > 0)"
+    if "wave vectors must" in words:
+        assert str(e.value) == words
 
 
 def test_training_points_are_floats_of_the_input():

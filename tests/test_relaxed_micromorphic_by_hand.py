@@ -12,6 +12,7 @@ projections onto the uniform micro-distortion fields written here.
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -336,3 +337,89 @@ def test_the_best_start_is_chosen_by_the_documented_cost():
     m = rm.fit_relaxed_micromorphic(C_ISO, RHO, d, CUT, np.concatenate(lines()), w, diameter=DIAMETER, max_nfev=1)
     np.testing.assert_allclose(m.C_micro, 1.3 * C_ISO, rtol=0, atol=1e-12 * 26)
     assert m.mu_c == pytest.approx(26.0, rel=1e-14) and m.mu_e_Lc2 == pytest.approx(0.01 * 26.0 * DIAMETER**2, rel=1e-14)
+
+
+def unit_columns(disp, slots):
+    """Six modes [6, 6] with the displacement parts ``disp`` (rows 0, 1) and the rest of each unit norm in its micro
+    row ``slots[j]`` (2..5)."""
+    Y = np.zeros((6, 6))
+    for j, ((y1, y2), s) in enumerate(zip(disp, slots)):
+        Y[:2, j] = y1, y2
+        Y[s, j] = np.sqrt(1.0 - y1 * y1 - y2 * y2)
+    return Y
+
+
+def test_followed_indices_pick_by_the_displacement_share_at_the_shortest_wave_and_follow_from_there():
+    """Three lines.  Angle 0.3, one point: shares ``|y1|^2 + |y2|^2`` 0.81 (column 4), 0.72 (column 2), 0.5 (column 1):
+    the pair is columns 2, 4 (the sums ``|y1| + |y2|`` would pick 1 and 2).  Angle 1.2, one point: 0.98 (column 5), 0.9025
+    (column 3), 0.82 (column 0): columns 3, 5 (the cubes would pick 0 and 3).  Angle 2.0, two points given longest
+    first: at ``|k| = 0.2`` the displacements are columns 1 and 4; at ``|k| = 0.5`` the same six modes in the order
+    ``perm``, so the followed pair there is where columns 1 and 4 went: 3 and 5."""
+    line1 = unit_columns([(0.1, 0.0), (0.5, 0.5), (0.6, 0.6), (0.0, 0.2), (0.9, 0.0), (0.0, 0.0)], [2, 3, 4, 5, 2, 3])
+    line2 = unit_columns([(0.9, 0.1), (0.0, 0.1), (0.2, 0.0), (0.95, 0.0), (0.0, 0.0), (0.7, 0.7)], [2, 3, 4, 5, 2, 3])
+    Q0 = np.zeros((6, 6))
+    Q0[0, 1] = Q0[1, 4] = 1.0
+    Q0[2, 0] = Q0[3, 2] = Q0[4, 3] = Q0[5, 5] = 1.0
+    perm = np.array([3, 0, 5, 1, 2, 4])
+    Y = np.stack([line1, line2, Q0[:, perm], Q0])
+    k = np.array([[np.cos(0.3), np.sin(0.3)], [np.cos(1.2), np.sin(1.2)],
+                  [0.5 * np.cos(2.0), 0.5 * np.sin(2.0)], [0.2 * np.cos(2.0), 0.2 * np.sin(2.0)]])
+    got = rm.followed_indices(Y, k)
+    np.testing.assert_array_equal(got, [[2, 4], [3, 5], [3, 5], [1, 4]])
+    w = np.tile(np.arange(10.0, 16.0), (4, 1))
+    np.testing.assert_array_equal(rm.follow_lines(w, Y, k), [[12.0, 14.0], [13.0, 15.0], [13.0, 15.0], [11.0, 14.0]])
+
+
+def test_residuals_and_jacobian_below_one_rad_per_second():
+    """Cut-offs 1e-4 of ``CUT`` (the long-wave range ends near ``k_c = 1e-4 / mm``) and a training point at ``|k| =
+    2.5e-7 / mm`` (omega 0.45 and 0.78 rad/s: below 1, still the branch).  The residuals of the first start are those
+    of its model's followed branches; the rows of the short wave are checked against the long-wave limit
+    ``d(omega_b / w_b) / d theta = (omega_b / w_b) k^2 (d d_b / d theta) / (2 c_b)`` times the soft-l1 slope,
+    ``c_b`` the Christoffel eigenvalues of C^M (8.6 and 26 GPa in every direction), ``d_b`` by central differences
+    of ``model_d`` of the unpacked constants."""
+    from scipy import optimize
+
+    from grainmech.runtime.mechanics.plane_wave_fit import soft_l1, soft_l1_slope
+
+    cut = CUT * 1e-4
+    truth = start_model(cut)
+    n1 = np.array([np.cos(1.5), np.sin(1.5)])
+    line0 = np.array([[2e-5, 0.0], [6e-5, 0.0]])
+    line1 = np.array([2.5e-7, 3e-5, 8e-5])[:, None] * n1
+    k = np.concatenate([line0, line1])
+    wm = np.concatenate([truth.omega(line0), truth.omega(line1)])
+    w = 1.01 * wm
+    d = 1.02 * truth.d(d_directions())
+    seen = {}
+
+    def capture(fun, x0, jac=None, **kw):
+        seen.update(fun=fun, jac=jac, x0=x0)
+        raise StopIteration
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(optimize, "least_squares", capture)
+    try:
+        with pytest.raises(StopIteration):
+            rm.fit_relaxed_micromorphic(C_ISO, RHO, d, cut, k, w, diameter=DIAMETER)
+    finally:
+        mp.undo()
+    theta = seen["x0"]
+    r = seen["fun"](theta)
+    assert np.all(wm[2] < 1.0) and np.all(wm[2] > 0.4)
+    # the same 6x6 eigenproblems: omega^2 to eps times the largest (cut-off 1.5e3 rad/s)^2, 1e-9 of 0.2 (rad/s)^2
+    np.testing.assert_allclose(r[:10], soft_l1((wm / w - 1.0).ravel()), rtol=0, atol=1e-7)
+    jac = seen["jac"](theta)
+    assert np.all(np.isfinite(jac))
+    unpack = seen["fun"].__self__.unpack
+    h = 1e-5
+
+    def d_n1(t):
+        return rm.model_d(*unpack(t), n1[None])[0]
+
+    dd = np.stack([(d_n1(theta + h * e) - d_n1(theta - h * e)) / (2 * h) for e in np.eye(theta.size)], axis=1)
+    ratio = wm[2] / w[2]
+    want = (soft_l1_slope(ratio - 1.0) * ratio * (2.5e-7) ** 2 / (2 * np.array([8.6, 26.0])))[:, None] * dd
+    # next terms of the long-wave series: (k / k_c)^2 = 4e-6 relative; the Jacobian's own central differences of
+    # the constants (FD_STEP^2 = 4e-11 relative, not exactly C^M-preserving) against Hellmann-Feynman terms that
+    # cancel to (k / k_c)^2: 1e-5 relative (1.2e-5 measured); 1e-3 of the largest entry bounds both
+    assert np.max(np.abs(jac[4:6] - want)) <= 1e-3 * np.max(np.abs(want))
