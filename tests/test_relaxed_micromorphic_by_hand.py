@@ -423,3 +423,35 @@ def test_residuals_and_jacobian_below_one_rad_per_second():
     # the constants (FD_STEP^2 = 4e-11 relative, not exactly C^M-preserving) against Hellmann-Feynman terms that
     # cancel to (k / k_c)^2: 1e-5 relative (1.2e-5 measured); 1e-3 of the largest entry bounds both
     assert np.max(np.abs(jac[4:6] - want)) <= 1e-3 * np.max(np.abs(want))
+
+
+def test_the_fit_calls_least_squares_with_its_settings_and_records_floats(monkeypatch):
+    """Each start is solved by trust region reflective with the variables scaled alike (``x_scale = 1``; None is scipy's
+    default for it) and the stopping tolerances ``TOLERANCES``; integer constants and cut-offs are recorded as
+    floats."""
+    from scipy import optimize
+
+    truth = start_model(CUT)
+    k, w = training(truth, PERM)
+    d = 1.02 * truth.d(d_directions())
+    seen = []
+    solve = optimize.least_squares
+
+    def spy(fun, x0, **kw):
+        seen.append(kw)
+        return solve(fun, x0, **kw)
+
+    monkeypatch.setattr(optimize, "least_squares", spy)
+    C_int = np.array([[130, 44, 0], [44, 130, 0], [0, 0, 43]])           # 5 C_ISO, in integers
+    m = rm.fit_relaxed_micromorphic(C_int, RHO, d, [4000000, 6000000], k, w, diameter=DIAMETER, max_nfev=1)
+    monkeypatch.undo()
+    assert len(seen) == len(rm.STARTS) == 2
+    for kw in seen:
+        assert kw.get("method", "trf") == "trf"
+        assert kw.get("x_scale") is None or np.all(np.asarray(kw["x_scale"]) == 1.0)
+        assert {t: kw.get(t, 1e-8) for t in ("ftol", "xtol", "gtol")} == rm.TOLERANCES
+        assert kw["max_nfev"] == 1 and callable(kw["jac"])
+    assert rm.TOLERANCES == {"ftol": 1e-10, "xtol": 1e-10, "gtol": 1e-10}
+    assert m.C_M.dtype == float and np.array_equal(m.C_M, 5 * C_ISO)
+    assert m.fit["cutoffs_determined_rad_s"] == [4e6, 6e6]
+    assert all(isinstance(x, float) for x in m.fit["cutoffs_determined_rad_s"])
