@@ -133,8 +133,13 @@ TARGETS = {
     # ensembles: statistics, the store's keys, the runs (runtime/ensembles/)
     "stats": (["src/grainmech/runtime/ensembles/stats.py"],
               ["tests/test_ensemble_stats.py", "tests/test_ensemble_stats_mutants.py"]),
+    # the store's keys and methods on temporary folders, called directly (no Dask: a Dask cluster's tests hang in
+    # mutmut's forked processes, so test_ensemble.py and test_store.py's interrupted run are left out; the runs
+    # reach the store through the same methods these tests call)
     "store": (["src/grainmech/runtime/ensembles/store.py"],
-              ["tests/test_store.py", "tests/test_ensemble.py", "tests/test_store_keys_mutants.py"]),
+              ["tests/test_store_keys_mutants.py", "tests/test_store_by_hand.py", "tests/test_store.py",
+               "--deselect", "tests/test_store.py::test_interrupted_run_reruns_only_unfinished_members_and_tampered_"
+               "entries_are_recomputed"]),
     "ensemble": (["src/grainmech/runtime/ensembles/ensemble.py", "src/grainmech/runtime/ensembles/member.py",
                   "src/grainmech/runtime/ensembles/cluster.py"],
                  ["tests/test_ensemble.py", "tests/test_store.py", "tests/test_store_keys_mutants.py"]),
