@@ -125,12 +125,16 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
                          weight_unit="units of work (1 = a packing of 288 grains and its identification)")
     st = Store(store)
     out = SeedRuns(tuple(sizes), tuple(seeds), store=str(store))
+    onset_failed = {}   # by N: an onset packing's error is not the error of the main member (N, first seed)
     for ens, doc in zip((main, onset), docs):
         for m, rec in zip(ens.members, doc["members"]):
             n = int(m.scene.assembly.options["n_grains"]) if m.scene is not None else int(rec["point"].get(
                 "assembly.n_grains"))
             if rec["status"] != "done":
-                out.failed[(n, m.seed)] = rec["error"]
+                if ens is main:
+                    out.failed[(n, m.seed)] = rec["error"]
+                else:
+                    onset_failed[n] = rec["error"]
                 continue
             payload = st.get_result(m.key)["payload"]
             if ens is main:
@@ -149,7 +153,7 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
     lost_onset = [n for n in sizes if n not in out.onset]
     if first or lost_onset:
         what = "; ".join([f"N = {n}, seed {s}: {out.failed[(n, s)]}" for n, s in first]
-                         + [f"onset packing N = {n}: {out.failed.get((n, seeds[0]), 'failed')}" for n in lost_onset])
+                         + [f"onset packing N = {n}: {onset_failed.get(n, 'failed')}" for n in lost_onset])
         raise RuntimeError(f"the report's own members failed (the store {store} keeps their errors): {what}")
     out.seconds = time.perf_counter() - t0
     return out
