@@ -140,9 +140,17 @@ TARGETS = {
               ["tests/test_store_keys_mutants.py", "tests/test_store_by_hand.py", "tests/test_store.py",
                "--deselect", "tests/test_store.py::test_interrupted_run_reruns_only_unfinished_members_and_tampered_"
                "entries_are_recomputed"]),
+    # the keys, sweeps, seeds, member plan and size bound without Dask (test_ensemble.py's four tests on a cluster are
+    # left out: a Dask cluster's tests hang in mutmut's forked processes; measured with --only on those functions)
     "ensemble": (["src/grainmech/runtime/ensembles/ensemble.py", "src/grainmech/runtime/ensembles/member.py",
                   "src/grainmech/runtime/ensembles/cluster.py"],
-                 ["tests/test_ensemble.py", "tests/test_store.py", "tests/test_store_keys_mutants.py"]),
+                 ["tests/test_ensemble.py", "tests/test_store_keys_mutants.py", "tests/test_ensemble_sweeps_by_hand.py",
+                  "--deselect", "tests/test_ensemble.py::test_members_on_the_cluster_equal_the_scene_run_directly",
+                  "--deselect", "tests/test_ensemble.py::test_a_worker_killed_mid_member_gives_the_numbers_of_an_"
+                  "uninterrupted_run",
+                  "--deselect", "tests/test_ensemble.py::test_cli_json_on_an_existing_scheduler_from_the_environment",
+                  "--deselect", "tests/test_ensemble.py::test_the_command_lines_out_may_be_anywhere_and_a_scene_files_"
+                  "dir_stays_inside"]),
     # the branches followed by mode overlap (the acoustic pair of the continua's fits)
     "branches": (["src/grainmech/runtime/mechanics/branches.py"],
                  ["tests/test_inertia_gradient.py", "tests/test_branches_by_hand.py", "tests/test_wave_models_3d.py"]),
@@ -171,9 +179,10 @@ TARGETS = {
               "--deselect", "tests/test_laws.py::test_small_disorder_scaling_scene_reports_laws"]),
     # the study's verdict over the laws (gradient constant, speeds, continua, the largest cell's spectrum)
     "verdict": (["src/grainmech/runtime/ensembles/verdict.py"], ["tests/test_study_verdict_by_hand.py"]),
-    # the report's seed statistics (prediction intervals)
+    # the report's seed statistics (prediction intervals) and its seed ensembles, by hand on small arrays and a
+    # prepared store (test_reproduce.py reaches them through whole reproductions on Dask: minutes a run)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
-                ["tests/test_reproduce.py"]),
+                ["tests/test_report_scatter_by_hand.py"]),
 }
 
 

@@ -1,0 +1,247 @@
+"""The ensemble's sweeps, seeds, member plan, size bound and TOML text (runtime/ensembles/ensemble.py) by hand.
+
+Each expected member list, refusal text and TOML line is written out here from the rules of docs/ensembles.md
+(a product or zip of the swept values, the seeds per point counted from the base seed, one value per
+normalised key: 8 and 8.0 are one value, True and 1 are not); no Dask, no packing is built.  Written for the
+mutants of ``tools/mutation.py ensemble``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import tomllib
+
+import pytest
+
+from grainmech.errors import InputError
+from grainmech.runtime.ensembles import ensemble as en
+from grainmech.runtime.ensembles.store import Store
+
+TRI = """name = "tri"
+[assembly]
+builder = "tridisperse"
+n_grains = 32
+seed = 3
+[contacts]
+k_n = 17.5
+k_s = 8.75
+[tensors]
+wanted = ["C_M"]
+"""
+
+
+def _ens(tmp_path, section, base=TRI, **kw):
+    p = tmp_path / "e.toml"
+    p.write_text(base + section, encoding="utf-8")
+    return en.parse_ensemble(p.read_text(), p, store=tmp_path / "st", **kw)
+
+
+def _refusal(tmp_path, section, base=TRI):
+    with pytest.raises(InputError) as exc:
+        _ens(tmp_path, section, base)
+    return str(exc.value)
+
+
+# ----------------------------------------------------------------------------- sweep values
+
+@pytest.mark.parametrize("values, shown", [("[8, 8.0]", "8 and 8.0"), ("[0.0, -0.0]", "0.0 and -0.0"),
+                                           ("[4.0, 8, 8.0]", "8 and 8.0")])
+def test_equal_values_after_normalisation_are_refused_with_both_spellings(tmp_path, values, shown):
+    got = _refusal(tmp_path, f'[ensemble.sweep]\n"contacts.k_s" = {values}\n')
+    assert got == (f"e.toml: [ensemble] sweep 'contacts.k_s': {shown} are the same value (listed twice in {values}): "
+                   "each sweep value must differ")
+
+
+def test_a_boolean_a_string_and_a_number_are_three_values():
+    assert en._values(None, "k", [1, True, "1", 1.5]) == [1, True, "1", 1.5]
+    assert en._values(None, "k", [0, False]) == [0, False]
+
+
+def test_long_lists_and_huge_integers_are_shortened_in_the_refusal(tmp_path):
+    vals = list(range(11)) + [3]
+    got = _refusal(tmp_path, f'[ensemble.sweep]\n"assembly.n_grains" = {vals}\n')
+    assert got.endswith("3 and 3 are the same value (listed twice in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, ...]): "
+                        "each sweep value must differ")
+    assert en._fmt_list(list(range(10))) == "[0, 1, 2, 3, 4, 5, 6, 7, 8, 9]"
+    big = 10 ** 20
+    assert en._fmt_value(big) == repr(big) and en._fmt_value(-big) == repr(-big)
+    assert en._fmt_value(big + 1) == "an integer of 21 digits" and en._fmt_value(-big - 1) == "an integer of 21 digits"
+    assert en._fmt_value(True) == "True" and en._fmt_value(1e30) == "1e+30"
+
+
+@pytest.mark.parametrize("v, what", [("[]", "expected a non-empty array of values, got []"),
+                                     ("4.0", "expected a non-empty array of values, got 4.0"),
+                                     ("[1.0, [2.0]]", "expected scalar values (number, string, boolean), got [2.0]"),
+                                     ("[1.0, {a = 1}]", "expected scalar values (number, string, boolean), got {'a': 1}")])
+def test_sweep_arrays_that_are_not_lists_of_scalars_are_refused(tmp_path, v, what):
+    assert _refusal(tmp_path, f'[ensemble.sweep]\n"contacts.k_s" = {v}\n') == f"e.toml: [ensemble] sweep 'contacts.k_s': {what}"
+
+
+# ----------------------------------------------------------------------------- seeds
+
+@pytest.mark.parametrize("v, what", [
+    ("true", "expected a number of seeds per point (integer >= 1) or an array of seeds, got True"),
+    ("1.5", "expected a number of seeds per point (integer >= 1) or an array of seeds, got 1.5"),
+    ('"2"', "expected a number of seeds per point (integer >= 1) or an array of seeds, got '2'"),
+    ("0", "expected an integer >= 1, got 0"),
+    ("-3", "expected an integer >= 1, got -3"),
+    ("10001", "10001 seeds per point is more than the 10000 members an ensemble may have"),
+    ("[]", "expected an array of distinct non-negative integers, got []"),
+    ("[1, 1]", "expected an array of distinct non-negative integers, got [1, 1]"),
+    ("[-1]", "expected an array of distinct non-negative integers, got [-1]"),
+    ("[true]", "expected an array of distinct non-negative integers, got [True]"),
+    ("[1.0]", "expected an array of distinct non-negative integers, got [1.0]"),
+    ("[9223372036854775808]", "expected an array of distinct non-negative integers, got [9223372036854775808]")])
+def test_bad_seeds_are_refused_naming_them(tmp_path, v, what):
+    assert _refusal(tmp_path, f"[ensemble]\nseeds = {v}\n") == f"e.toml: [ensemble] seeds: {what}"
+
+
+def test_seeds_at_their_bounds_are_accepted():
+    assert en._seeds(None, None) is None
+    assert en._seeds(None, 1) == (1,) and en._seeds(None, 10_000) == (10_000,)
+    assert en._seeds(None, [0, 9223372036854775807]) == ("list", 0, 9223372036854775807)
+
+
+def test_seeds_per_point_count_up_from_the_base_seed_and_a_list_is_used_as_given(tmp_path):
+    ens = _ens(tmp_path, '[ensemble]\nseeds = 3\n[ensemble.sweep]\n"contacts.k_s" = [4.0, 8]\n')
+    got = [(m.index, m.point, m.seed, m.overrides) for m in ens.members]
+    assert got == [(0, (("contacts.k_s", 4.0),), 3, {"contacts.k_s": 4.0, "assembly.seed": 3}),
+                   (1, (("contacts.k_s", 4.0),), 4, {"contacts.k_s": 4.0, "assembly.seed": 4}),
+                   (2, (("contacts.k_s", 4.0),), 5, {"contacts.k_s": 4.0, "assembly.seed": 5}),
+                   (3, (("contacts.k_s", 8),), 3, {"contacts.k_s": 8, "assembly.seed": 3}),
+                   (4, (("contacts.k_s", 8),), 4, {"contacts.k_s": 8, "assembly.seed": 4}),
+                   (5, (("contacts.k_s", 8),), 5, {"contacts.k_s": 8, "assembly.seed": 5})]
+    assert ens.points == [(("contacts.k_s", 4.0),), (("contacts.k_s", 8),)]
+    assert ens.seeds == (3,) and ens.mode == "product" and ens.sweep == {"contacts.k_s": [4.0, 8]}
+    assert [m.scene.assembly.options["seed"] for m in ens.members] == [3, 4, 5, 3, 4, 5]
+    assert ens.members[1].label == "#1 contacts.k_s = 4, assembly.seed = 4"
+    ens = _ens(tmp_path, "[ensemble]\nseeds = [9, 2]\n")
+    assert [(m.point, m.seed) for m in ens.members] == [((), 9), ((), 2)] and ens.seeds == ("list", 9, 2)
+    assert ens.points == [()] and ens.members[0].label == "#0 assembly.seed = 9"
+
+
+def test_without_a_base_seed_the_seeds_count_from_zero_and_the_first_listed_seed_validates_the_base(tmp_path):
+    base = TRI.replace("seed = 3\n", "")
+    ens = _ens(tmp_path, "[ensemble]\nseeds = 2\n", base=base)
+    assert [m.seed for m in ens.members] == [0, 1] and ens.base.assembly.options["seed"] == 0
+    ens = _ens(tmp_path, "[ensemble]\nseeds = [7, 8]\n", base=base)
+    assert [m.seed for m in ens.members] == [7, 8] and ens.base.assembly.options["seed"] == 7
+
+
+def test_a_swept_seed_without_seeds_is_the_members_seed(tmp_path):
+    ens = _ens(tmp_path, '[ensemble]\nmode = "zip"\n[ensemble.sweep]\n"assembly.seed" = [5, 6]\n'
+                         '"contacts.k_s" = [4.0, 8.0]\n')
+    assert [(m.point, m.seed) for m in ens.members] == [((("contacts.k_s", 4.0),), 5), ((("contacts.k_s", 8.0),), 6)]
+    assert [m.scene.assembly.options["seed"] for m in ens.members] == [5, 6]
+    assert _refusal(tmp_path, '[ensemble]\nseeds = 2\n[ensemble.sweep]\n"assembly.seed" = [5, 6]\n') == (
+        "e.toml: [ensemble] seeds: both seeds and a sweep of 'assembly.seed': give the seeds one way")
+
+
+# ----------------------------------------------------------------------------- modes and the size bound
+
+def test_zip_needs_arrays_of_one_length_and_product_multiplies(tmp_path):
+    assert _refusal(tmp_path, '[ensemble]\nmode = "zip"\n[ensemble.sweep]\n"contacts.k_s" = [4.0, 8.0]\n'
+                              '"contacts.k_n" = [17.5]\n') == (
+        "e.toml: [ensemble] sweep: mode = 'zip' needs arrays of one length, got contacts.k_s: 2, contacts.k_n: 1")
+    ens = _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [4.0, 8.0]\n"contacts.k_n" = [17.5, 20.0, 30.0]\n')
+    assert [m.point for m in ens.members] == [(("contacts.k_s", a), ("contacts.k_n", b))
+                                              for a in (4.0, 8.0) for b in (17.5, 20.0, 30.0)]
+    assert [m.seed for m in ens.members] == [None] * 6
+    assert _refusal(tmp_path, '[ensemble]\nmode = "Zip"\n') == (
+        "e.toml: [ensemble] mode: unknown value 'Zip'; expected 'product' or 'zip'")
+    assert _refusal(tmp_path, "[ensemble]\nseeds = 1\nstore = 3\n") == "e.toml: [ensemble] store: expected a folder name, got 3"
+    assert _refusal(tmp_path, "[ensemble]\nmode = \"zip\"\n") == (
+        "e.toml: [ensemble]: nothing to sweep: give [ensemble.sweep] keys and/or seeds")
+
+
+def test_the_member_count_is_bounded_before_any_member_is_formed(tmp_path):
+    vals = ", ".join(str(1.0 + i) for i in range(101))
+    got = _refusal(tmp_path, f'[ensemble]\nseeds = 100\n[ensemble.sweep]\n"contacts.k_s" = [{vals}]\n')
+    assert got == ("e.toml: [ensemble]: 101 sweep point(s) x 100 seed(s) = 10100 members, more than the 10000 an "
+                   "ensemble may have (checked before any member is formed); split the study into several ensembles")
+    seeds = ", ".join(str(i) for i in range(100))
+    got = _refusal(tmp_path, f'[ensemble]\nseeds = [{seeds}]\n[ensemble.sweep]\n"contacts.k_s" = [{vals}]\n')
+    assert got.startswith("e.toml: [ensemble]: 101 sweep point(s) x 100 seed(s) = 10100 members")
+    n = ", ".join(str(1.0 + i) for i in range(10_001))
+    got = _refusal(tmp_path, f'[ensemble]\nmode = "zip"\n[ensemble.sweep]\n"contacts.k_s" = [{n}]\n')
+    assert got.startswith("e.toml: [ensemble]: 10001 sweep point(s) x 1 seed(s) = 10001 members")
+
+
+# ----------------------------------------------------------------------------- TOML text of a member
+
+def test_toml_values_and_documents_written_out():
+    assert [en._toml_value(v) for v in (True, False, 3, -0.0, 2.5, float("inf"), -float("inf"), "a\"b")] == [
+        "true", "false", "3", "-0.0", "2.5", "inf", "-inf", '"a\\"b"']
+    assert en._toml_value(float("nan")) == "nan"
+    assert en._toml_value([1, (2.0, "x")]) == '[1, [2.0, "x"]]'
+    assert en._toml_value({"k": 1, 2: False}) == '{"k" = 1, "2" = false}'
+    with pytest.raises(TypeError, match="cannot write NoneType as TOML"):
+        en._toml_value(None)
+    doc = {"name": "n", "contacts": {"k_n": 17.5}, "seed": 3, "tensors": {"wanted": ["C_M"]}}
+    text = en.to_toml(doc)
+    assert text == '"name" = "n"\n"seed" = 3\n\n["contacts"]\n"k_n" = 17.5\n\n["tensors"]\n"wanted" = ["C_M"]\n'
+    assert tomllib.loads(text) == doc
+
+
+def test_set_refuses_a_value_where_a_table_is_needed():
+    d = {"a": {"b": 1}}
+    en._set(d, ("a", "c", "d"), 2)
+    assert d == {"a": {"b": 1, "c": {"d": 2}}}
+    with pytest.raises(InputError) as exc:
+        en._set(d, ("a", "b", "x"), 3)
+    assert str(exc.value) == "a.b.x: b is not a table in the scene"
+
+
+def test_fmt_of_plan_values():
+    assert [en._fmt(v) for v in (8.0, 0.125, 1e-7, "s", True, False, 3)] == ["8", "0.125", "1e-07", "'s'", "true",
+                                                                             "false", "3"]
+
+
+# ----------------------------------------------------------------------------- status and plan
+
+def test_member_status_reads_the_store_and_a_corrupt_packing_makes_a_done_member_corrupt(tmp_path):
+    ens = _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [4.0, -1.0, 8.0]\n')
+    s = Store(ens.store)
+    ok, bad, other = ens.members
+    assert bad.error is not None and bad.error.startswith("bad input: ")
+    s.put_result(ok.key, ok.inputs, {"x": 1})
+    s.put_failed(other.key, other.inputs, "it broke")
+    rows = en.member_status(ens, s)
+    assert [(r["index"], r["status"], r["detail"], r["packing"], r["key"]) for r in rows] == [
+        (0, "done", "", "todo", ok.key), (1, "bad input", bad.error, "-", None), (2, "failed", "it broke", "todo", other.key)]
+    assert rows[1]["computes"] == [] and rows[0]["computes"] == rows[2]["computes"] != []
+    assert rows[0]["label"] == "#0 contacts.k_s = 4"
+    # the packing of the done member present but tampered: the member is recomputed with it
+    s.packing_npz(ok.packing_key).parent.mkdir(parents=True)
+    s.packing_npz(ok.packing_key).write_bytes(b"not an npz")
+    rows = en.member_status(ens, s)
+    assert rows[0]["status"] == "corrupt" and rows[0]["packing"] == "corrupt"
+    assert rows[0]["detail"] == f"packing {ok.packing_key[:12]}: no entry (npz without meta: an interrupted write)"
+
+
+def test_plan_counts_and_actions(tmp_path):
+    ens = _ens(tmp_path, '[ensemble]\nseeds = [1, 2]\n[ensemble.sweep]\n"contacts.k_s" = [4.0, -1.0]\n')
+    s = Store(ens.store)
+    m = ens.members
+    s.put_result(m[0].key, m[0].inputs, {"x": 1})
+    s.put_failed(m[1].key, m[1].inputs, "e")
+    text = en.format_plan(ens, en.member_status(ens, s))
+    lines = text.splitlines()
+    assert lines[0] == f"ensemble tri ({ens.path})"
+    assert lines[1] == "  sweep (product): contacts.k_s = [4, -1]; seeds: [1, 2] per point"
+    assert lines[2] == f"  4 members at 2 sweep point(s); store {ens.store}"
+    assert lines[-1] == "1 done (skipped), 1 to run (0 interrupted, 1 failed before, 0 corrupt), 2 bad input"
+    body = [ln for ln in lines if ln.startswith("  #")]
+    bad = "(bad input: e.toml: [contacts] k_s: K_s = -1 must satisfy K_s >= 0 (kN/mm))"
+    assert [re.split(r"\s{2,}", ln.strip()) for ln in body] == [
+        ["#0 contacts.k_s = 4, assembly.seed = 1", "done", "todo", "skip", "as #0"],
+        ["#1 contacts.k_s = 4, assembly.seed = 2", "failed", "todo", "rerun", "as #0", "(e)"],
+        ["#2 contacts.k_s = -1, assembly.seed = 1", "bad input", "-", "fail", bad],
+        ["#3 contacts.k_s = -1, assembly.seed = 2", "bad input", "-", "fail", bad]]
+    # the columns start where the longest label ("#2 contacts.k_s = -1, assembly.seed = 1", 39 characters) ends, two spaces after it
+    assert body[0].index("done") == 2 + 39 + 2 and body[0].index("skip") == 2 + 39 + 2 + 11 + 2 + 7 + 2
+    ens = _ens(tmp_path, "[ensemble]\nseeds = 2\n")
+    assert en.format_plan(ens, en.member_status(ens, Store(ens.store))).splitlines()[1] == (
+        "  sweep (product): (none); seeds: 2 per point")
+    assert json.loads(json.dumps([m.key for m in ens.members])) == [m.key for m in ens.members]
