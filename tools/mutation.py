@@ -140,8 +140,8 @@ TARGETS = {
               ["tests/test_store_keys_mutants.py", "tests/test_store_by_hand.py", "tests/test_store.py",
                "--deselect", "tests/test_store.py::test_interrupted_run_reruns_only_unfinished_members_and_tampered_"
                "entries_are_recomputed"]),
-    # the keys, sweeps, seeds, member plan and size bound without Dask (test_ensemble.py's four tests on a cluster are
-    # left out: a Dask cluster's tests hang in mutmut's forked processes; measured with --only on those functions)
+    # the keys, sweeps, seeds, member plan and size bound without Dask (test_ensemble.py's five tests that start a cluster
+    # are left out: a Dask cluster's tests hang in mutmut's forked processes; measured with --only on those functions)
     "ensemble": (["src/grainmech/runtime/ensembles/ensemble.py", "src/grainmech/runtime/ensembles/member.py",
                   "src/grainmech/runtime/ensembles/cluster.py"],
                  ["tests/test_ensemble.py", "tests/test_store_keys_mutants.py", "tests/test_ensemble_sweeps_by_hand.py",
@@ -150,7 +150,9 @@ TARGETS = {
                   "uninterrupted_run",
                   "--deselect", "tests/test_ensemble.py::test_cli_json_on_an_existing_scheduler_from_the_environment",
                   "--deselect", "tests/test_ensemble.py::test_the_command_lines_out_may_be_anywhere_and_a_scene_files_"
-                  "dir_stays_inside"]),
+                  "dir_stays_inside",
+                  "--deselect", "tests/test_ensemble.py::test_the_embedded_cluster_says_nothing_when_another_cluster_holds_"
+                  "the_dashboard_port"]),
     # the branches followed by mode overlap (the acoustic pair of the continua's fits)
     "branches": (["src/grainmech/runtime/mechanics/branches.py"],
                  ["tests/test_inertia_gradient.py", "tests/test_branches_by_hand.py", "tests/test_wave_models_3d.py"]),
