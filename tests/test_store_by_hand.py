@@ -260,6 +260,11 @@ def test_a_packing_is_saved_with_its_meta(tmp_path):
         "key": key, "kind": "packing", "inputs": {"builder": "paper", "name": "A"}, "version": VERSION,
         "sha256": hashlib.sha256(npz.read_bytes()).hexdigest(), "n_grains": a.n_grains}
     assert s.check_packing(key) == npz and s.packing_status(key) == ("cached", "")
+    # a packing rebuilt in place (a corrupt entry recomputed) and another in the same folder
+    npz.write_bytes(b"truncated")
+    assert s.put_packing(key, {"builder": "paper", "name": "A"}, a) == npz and s.check_packing(key) == npz
+    other = key[:2] + "0" * 62
+    assert s.put_packing(other, {}, a).parent == npz.parent
 
 
 def test_running_markers_and_refs(tmp_path):
@@ -457,11 +462,12 @@ def test_entries_skips_kind_folders_that_are_links_or_files(tmp_path):
     assert (real / "1a" / f"{K1}.json").exists() and (real / f"{K1}.json").exists()
 
 
-def test_entries_skips_a_two_digit_folder_that_is_a_link(tmp_path):
+def test_entries_skips_a_two_digit_folder_that_is_a_link_or_a_file(tmp_path):
     s = _store(tmp_path)
     _touch(tmp_path / "real" / f"{K1}.json")
     (s.root / "results").mkdir()
     (s.root / "results" / "1a").symlink_to(tmp_path / "real", target_is_directory=True)
+    _touch(s.root / "packings" / "2b")
     assert list(s.entries()) == []
 
 
@@ -571,6 +577,14 @@ def test_gc_removes_the_folder_of_a_dead_member_without_following_links_in_it(tm
 
 def test_pid_alive_by_hand(monkeypatch):
     assert st._pid_alive(os.getpid()) is True
+    assert st._pid_alive(1) is True             # init: alive (signalled as root, PermissionError otherwise)
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        assert st._pid_alive(child.pid) is True
+        assert child.poll() is None             # asked with signal 0: nothing was sent to it
+    finally:
+        child.kill()
+        child.wait()
     assert st._pid_alive(_dead_pid()) is False
     assert st._pid_alive(0) is False           # os.kill(0, 0) signals the own process group: not a member's pid
     assert st._pid_alive(2 ** 64) is False     # OverflowError: no such pid
