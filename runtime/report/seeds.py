@@ -125,7 +125,9 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
                          weight_unit="units of work (1 = a packing of 288 grains and its identification)")
     st = Store(store)
     out = SeedRuns(tuple(sizes), tuple(seeds), store=str(store))
-    onset_failed = {}   # by N: an onset packing's error is not the error of the main member (N, first seed)
+    # by N: an onset packing's error is not the error of the main member (N, first seed); every member of the
+    # onset ensemble is done or failed, so each size missing from out.onset is a key here
+    onset_failed = {}
     for ens, doc in zip((main, onset), docs):
         for m, rec in zip(ens.members, doc["members"]):
             n = int(m.scene.assembly.options["n_grains"]) if m.scene is not None else int(rec["point"].get(
@@ -153,7 +155,7 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
     lost_onset = [n for n in sizes if n not in out.onset]
     if first or lost_onset:
         what = "; ".join([f"N = {n}, seed {s}: {out.failed[(n, s)]}" for n, s in first]
-                         + [f"onset packing N = {n}: {onset_failed.get(n, 'failed')}" for n in lost_onset])
+                         + [f"onset packing N = {n}: {onset_failed[n]}" for n in lost_onset])
         raise RuntimeError(f"the report's own members failed (the store {store} keeps their errors): {what}")
     out.seconds = time.perf_counter() - t0
     return out
