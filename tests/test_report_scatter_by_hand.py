@@ -16,6 +16,7 @@ import tomllib
 import numpy as np
 import pytest
 
+from grainmech.errors import InputError
 from grainmech.runtime.report import scatter as sc
 from grainmech.runtime.report import seeds
 from grainmech.runtime.report.findings import key
@@ -68,6 +69,12 @@ def test_the_verdict_follows_the_prediction_interval_widened_by_the_rounding(sig
         assert r["rounding"] == rounding
 
 
+def test_without_a_rounding_the_interval_is_not_widened():
+    pred = T2 * math.sqrt(4 / 3)
+    r = sc.scatter([1.0, 2.0, 3.0], paper=2.0 + pred + 0.5)
+    assert r["rounding"] == 0.0 and r["verdict"] == "outside"
+
+
 def test_one_seed_or_no_paper_value_gives_no_verdict():
     r = sc.scatter([4.0], paper=4.0)
     assert (r["n"], r["mean"], r["std"], r["half_width"], r["prediction_half_width"]) == (1, 4.0, None, None, None)
@@ -89,7 +96,7 @@ def test_an_entry_zero_in_every_packing_has_no_verdict():
     assert sc.scatter([2e-9, 1e-9], paper=0.0, scale=2.0)["zero"] is True              # 2e-9 <= 1e-9 * 2
     # no scale (a group without printed values): never zero, even for zeros
     r = sc.scatter([0.0, 0.0, 0.0], paper=0.0, scale=0.0)
-    assert r["zero"] is False and r["verdict"] == "within"
+    assert r["zero"] is False and r["verdict"] == "within" and r["paper_in_ci"] is True   # |d| = 0 at both widths 0
     assert sc.scatter([0.0, 0.0], paper=0.0)["zero"] is False
 
 
@@ -129,6 +136,10 @@ def test_attach_gives_each_sampled_row_its_record_with_the_rounding_and_scale_of
 
 
 def test_attach_zero_rule_uses_the_scale_of_the_group():
+    # a group without any printed value has no scale: never zero
+    rows = [make_row("2", "C^M_13", "576", "RVE", None, 0.0, "GPa")]
+    sc.attach(rows, {key(rows[0]): {1: 0.0, 2: 1e-12}})
+    assert rows[0].scatter["zero"] is False and rows[0].scatter["verdict"] is None
     rows = [make_row("2", "C^M_13", "288", "RVE", 0.0, 0.0, "GPa"), make_row("2", "C^M_11", "288", "RVE", 6.9, 2.5, "GPa")]
     sc.attach(rows, {key(rows[0]): {1: 5e-9, 2: -6e-9}})
     assert rows[0].scatter["zero"] is True             # 6e-9 <= 1e-9 * 6.9
@@ -241,7 +252,7 @@ def _payload():
            "undetermined": ["K_s^M"], "density": "isotropic", "cond_unscaled": 3.0, "cond_determined": None,
            "min_norm": {"K_n^M": 17.5, "K_s^M": 0.0}, "subspace": "full", "asymmetry": 0.25, "n_entries": 6,
            "stderr": {"K_n^M": 0.5, "K_s^M": None}, "inadmissible": ["K_s^M < 0"], "notes": ["a note"]}
-    return {"identified": {"C_M": {"matrix": [[1, 2], [2, 5]]}, "A": {"matrix": [[3.5]]}},
+    return {"identified": {"C_M": {"matrix": [[1, 2], [2, 5]]}, "A": {"matrix": [[3.5]]}, "C_m": {"matrix": [[6]]}},
             "fabric": fabric,
             "average": {"C_M": {"hill": {"matrix": [[1.5, 0], [0, 2]]}}},
             "inversion": {"C_M": dict(inv, model={"matrix": [[4, 0], [0, 4]]})}}
@@ -250,7 +261,8 @@ def _payload():
 def test_member_tensors_reads_the_identified_matrices_and_the_fabric():
     t = seeds.member_tensors(_payload())
     assert t.C_M.dtype == float and t.C_M.tolist() == [[1.0, 2.0], [2.0, 5.0]]
-    assert t.C_m is None and t.A.tolist() == [[3.5]]
+    assert t.C_m.tolist() == [[6.0]] and t.A.tolist() == [[3.5]]
+    assert seeds.member_tensors(dict(_payload(), identified={"C_M": {"matrix": [[1]]}})).C_m is None
     f = t.fabric
     assert (f.N_p, f.l2N_p, f.l4N_p) == (2.5, 0.75, 0.125)
     assert (f.harmonics, f.harmonics_l2, f.harmonics_l4) == ({"a2": 0.1}, {"a2": 0.2}, {"a2": 0.3})
@@ -280,6 +292,8 @@ def test_inversion_reads_nulls_back_as_nan_and_a_rank_deficient_null_cond_as_inf
     assert math.isnan(seeds.inversion(dict(doc, rank_deficient=False)).cond)
     assert seeds.inversion(dict(doc, cond=12.0)).cond == 12.0
     assert seeds.inversion(dict(doc, cond=12.0, rank_deficient=False)).cond == 12.0
+    full = seeds.inversion(dict(doc, rel_residual=0.125, cond_determined=4.0, subspace="sym_jk"))
+    assert (full.rel_residual, full.cond_determined, full.subspace) == (0.125, 4.0, "sym_jk")
 
 
 def test_rve_of_gives_the_tensors_the_averages_the_inversions_and_the_models():
@@ -299,15 +313,18 @@ def _member_payload(value):
 @pytest.fixture
 def prepared(tmp_path, monkeypatch):
     """A store holding the results of every member but those ``todo`` names, and the first seed's packings (one
-    hexagonal cell per size, of 2 x n ... grains, so that the one read back is known); the members left to run go
-    to a stand-in for the Dask execution that records a result, or a failure for the keys in ``fail``."""
+    hexagonal cell of n x 2 grains per size and ensemble, so that the one read back is known); the members left to
+    run go to a stand-in for the Dask execution that records a result, or a failure for the keys in ``fail``.  The
+    progress line and the cluster are stand-ins too, which record what they were given."""
+    import contextlib
+
     from grainmech.runtime import assembly as am
     from grainmech.runtime.ensembles import run as run_mod
     from grainmech.runtime.ensembles.store import Store
 
     store = tmp_path / "st"
     sizes, seed_list = (288, 576), (5, 6)
-    state = {"calls": []}
+    state = {"calls": [], "clients": [], "opened": [], "progress": []}
 
     def prepare(todo=(), fail=(), packings=True):
         main, onset = seeds.run_seed_ensembles(store, sizes, seed_list, 0.0125, 0.001, 17.5, 8.75)
@@ -327,6 +344,7 @@ def prepared(tmp_path, monkeypatch):
 
     def execute(client, tasks, job=None, weights=None, poll=0.25):
         s = Store(store)
+        state["clients"].append(client)
         state["calls"].append([(t["label"], w) for t, w in zip(tasks, weights)])
         out = []
         for t in tasks:
@@ -338,39 +356,81 @@ def prepared(tmp_path, monkeypatch):
                 out.append({"key": t["key"], "error": None})
         return out
 
+    class Job:
+        def set_info(self, info):
+            pass
+
+    @contextlib.contextmanager
+    def task(label, total=None, *, expected_seconds=None, stream=None, unit=None):
+        state["progress"].append((label, total, unit))
+        yield Job()
+
+    @contextlib.contextmanager
+    def open_client(scheduler=None, n_workers=None):
+        state["opened"].append((scheduler, n_workers))
+        yield "the cluster"
+
     monkeypatch.setattr(run_mod.cluster, "execute", execute)
+    monkeypatch.setattr(run_mod.cluster, "open_client", open_client)
+    monkeypatch.setattr(run_mod.progress_mod, "task", task)
+    monkeypatch.delenv("GRAINMECH_SCHEDULER", raising=False)
     state["prepare"], state["store"], state["sizes"], state["seeds"] = prepare, store, sizes, seed_list
     return state
 
 
-def _run(state):
-    return seeds.run_seeds(state["store"], state["sizes"], state["seeds"], overlap=0.0125, onset_overlap=0.001,
-                           k_n=17.5, k_s=8.75, client=object())
+CLIENT = object()
+
+
+def _run(state, sizes=None, **kw):
+    kw.setdefault("client", CLIENT)
+    return seeds.run_seeds(state["store"], sizes or state["sizes"], state["seeds"], overlap=0.0125,
+                           onset_overlap=0.001, k_n=17.5, k_s=8.75, **kw)
 
 
 def test_run_seeds_reads_every_member_and_the_first_seed_packings(prepared):
-    prepared["prepare"](todo=[("main", 576, 6), ("onset", 288, 5)], fail=[("main", 576, 6)])
+    import time
+
+    prepared["prepare"](todo=[("main", 576, 6), ("main", 288, 6), ("onset", 288, 5)], fail=[("main", 288, 6)])
+    t0 = time.perf_counter()
     out = _run(prepared)
-    # the heaviest first: the onset packing of 288 grains weighs 3 x 288 / 288, the member of 576 grains 576 / 288
+    elapsed = time.perf_counter() - t0
+    # the heaviest first: the onset packing of 288 grains weighs 3 x 288 / 288, a member of N grains N / 288
     m = prepared["members"]
-    assert prepared["calls"] == [[(m[("onset", 288, 5)].label, 3.0), (m[("main", 576, 6)].label, 2.0)]]
+    assert prepared["calls"] == [[(m[("onset", 288, 5)].label, 3.0), (m[("main", 576, 6)].label, 2.0),
+                                  (m[("main", 288, 6)].label, 1.0)]]
+    assert prepared["clients"] == [CLIENT] and prepared["opened"] == []
+    assert prepared["progress"] == [("tridisperse packings (2 seeds x N = 288, 576, and the jamming onset): 3 members "
+                                     "to run (3 in the store)", 6.0,
+                                     "units of work (1 = a packing of 288 grains and its identification)")]
     assert (out.sizes, out.seeds, out.store) == ((288, 576), (5, 6), str(prepared["store"].resolve()))
-    assert sorted(out.payloads) == [(288, 5), (288, 6), (576, 5)]
-    assert out.payloads[(288, 6)] == _member_payload(288 + 6)
-    assert out.failed == {(576, 6): "boom"}
+    assert sorted(out.payloads) == [(288, 5), (576, 5), (576, 6)]
+    assert out.payloads[(576, 5)] == _member_payload(576 + 5) and out.payloads[(576, 6)] == _member_payload(-1.0)
+    assert out.failed == {(288, 6): "boom"}
     assert sorted(out.onset) == [288, 576]
     assert out.onset[288] == _member_payload(-1.0) and out.onset[576] == _member_payload(576 + 5.5)
-    assert {n: a.n_grains for n, a in out.assemblies.items()} == {288: 2 * 2, 576: 2 * 3}
-    assert {n: a.n_grains for n, a in out.onset_assemblies.items()} == {288: 2 * 4, 576: 2 * 5}
-    assert out.counts == {"members": 6, "ran": 2, "skipped": 4, "failed": 1}
-    assert out.seconds > 0
+    assert {n: a.n_grains for n, a in out.assemblies.items()} == {288: 2 * 2, 576: 3 * 2}
+    assert {n: a.n_grains for n, a in out.onset_assemblies.items()} == {288: 4 * 2, 576: 5 * 2}
+    assert out.counts == {"members": 6, "ran": 3, "skipped": 3, "failed": 1}
+    assert 0 < out.seconds <= elapsed
+    # the ensembles' own outputs are not written (the report writes its own)
+    assert sorted(p.name for p in prepared["store"].iterdir()) == [
+        ".grainmech-store", "failed", "packings", "refs", "reproduce_onset.toml", "reproduce_tridisperse.toml", "results"]
 
 
 def test_run_seeds_with_everything_stored_runs_nothing(prepared):
     prepared["prepare"]()
-    out = _run(prepared)
-    assert prepared["calls"] == [[]] or prepared["calls"] == []
+    out = _run(prepared, client=None)
+    assert prepared["calls"] == [] and prepared["opened"] == [] and prepared["progress"] == []
     assert out.counts == {"members": 6, "ran": 0, "skipped": 6, "failed": 0} and out.failed == {}
+
+
+def test_run_seeds_without_a_client_opens_one_on_the_scheduler_and_workers_given(prepared):
+    prepared["prepare"](todo=[("main", 288, 6)])
+    out = _run(prepared, client=None, scheduler="tcp://example:8786", n_workers=2)
+    assert prepared["opened"] == [("tcp://example:8786", 2)] and prepared["clients"] == ["the cluster"]
+    assert out.counts["ran"] == 1
+    with pytest.raises(InputError, match="n_workers"):
+        _run(prepared, client=None, n_workers=10 ** 6)
 
 
 def test_run_seeds_refuses_when_the_first_seed_or_an_onset_packing_failed(prepared):
@@ -378,17 +438,33 @@ def test_run_seeds_refuses_when_the_first_seed_or_an_onset_packing_failed(prepar
     with pytest.raises(RuntimeError) as exc:
         _run(prepared)
     store = prepared["store"].resolve()
+    # the onset failure of N = 576 is not a failure of the main member of N = 576 (done here)
     assert str(exc.value) == (f"the report's own members failed (the store {store} keeps their errors): "
                               "N = 288, seed 5: boom; onset packing N = 576: boom")
-    # the onset failure of N = 576 is not a failure of the main member of N = 576 (done here)
 
 
-def test_run_seeds_names_the_onset_failure_after_the_first_seed_of_its_size(prepared):
-    prepared["prepare"](todo=[("main", 576, 5), ("onset", 576, 5)], fail=[("main", 576, 5), ("onset", 576, 5)])
+@pytest.mark.parametrize("which", ["main", "onset"])
+def test_run_seeds_refuses_a_failed_first_seed_or_onset_packing_alone(prepared, which):
+    prepared["prepare"](todo=[(which, 576, 5)], fail=[(which, 576, 5)])
     with pytest.raises(RuntimeError) as exc:
         _run(prepared)
-    assert str(exc.value).endswith("keeps their errors): N = 576, seed 5: boom; onset packing N = 576: boom")
-    assert str(exc.value).count("boom") == 2
+    what = "N = 576, seed 5: boom" if which == "main" else "onset packing N = 576: boom"
+    assert str(exc.value).endswith(f"keeps their errors): {what}")
+
+
+def test_a_failed_later_seed_does_not_stop_the_report(prepared):
+    prepared["prepare"](todo=[("main", 576, 6)], fail=[("main", 576, 6)])
+    out = _run(prepared)
+    assert out.failed == {(576, 6): "boom"} and sorted(out.payloads) == [(288, 5), (288, 6), (576, 5)]
+
+
+def test_a_size_that_is_bad_input_is_named_by_its_sweep_value(prepared):
+    prepared["prepare"]()
+    with pytest.raises(RuntimeError) as exc:
+        _run(prepared, sizes=(288, 0))
+    msg = str(exc.value)
+    assert "N = 0, seed 5: bad input: " in msg and "; onset packing N = 0: bad input: " in msg
+    assert "n_grains: must be > 0, got 0" in msg
 
 
 def test_run_seeds_refuses_a_lost_packing_of_the_first_seed(prepared):
