@@ -245,3 +245,172 @@ def test_plan_counts_and_actions(tmp_path):
     assert en.format_plan(ens, en.member_status(ens, Store(ens.store))).splitlines()[1] == (
         "  sweep (product): (none); seeds: 2 per point")
     assert json.loads(json.dumps([m.key for m in ens.members])) == [m.key for m in ens.members]
+
+
+# ----------------------------------------------------------------------------- [ensemble.spectral]
+
+def _spectral_refusal(t):
+    from pathlib import Path
+
+    with pytest.raises(InputError) as exc:
+        en.spectral_config(Path("d/e.toml"), t)
+    return str(exc.value)
+
+
+def test_spectral_defaults_and_values_written_out():
+    from pathlib import Path
+
+    p = Path("e.toml")
+    assert en.spectral_config(p, None) is None
+    assert en.spectral_config(p, {"k": [4, 8.5]}) == {"k": [4.0, 8.5], "direction": 0.0, "steps": 1000,
+                                                        "polarisations": ["longitudinal", "transverse"]}
+    got = en.spectral_config(p, {"k": [1e-3], "direction": 30, "steps": 2, "polarisations": ["transverse"]})
+    assert got == {"k": [0.001], "direction": 30.0, "steps": 2, "polarisations": ["transverse"]}
+    assert isinstance(got["direction"], float) and isinstance(got["k"][0], float)
+    assert en.spectral_config(p, {"k": [float(i + 1) for i in range(64)], "steps": 100_000})["steps"] == 100_000
+    assert en.spectral_config(p, {"k": [1], "direction": -720.5})["direction"] == -720.5
+
+
+@pytest.mark.parametrize("t, want", [
+    ([1.0], "spectral: expected a table (k, direction, steps, polarisations), got [1.0]"),
+    ({"k": [1], "kk": 2}, "spectral 'kk': unknown key; did you mean 'k'? valid keys: k, direction, steps, polarisations"),
+    ({"k": [1], "zzzz": 2}, "spectral 'zzzz': unknown key; valid keys: k, direction, steps, polarisations"),
+    ({}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got None"),
+    ({"k": 4.0}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got 4.0"),
+    ({"k": []}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got []"),
+    ({"k": [1.0, 0.0]}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got [1.0, 0.0]"),
+    ({"k": [-1.0]}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got [-1.0]"),
+    ({"k": [True]}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got [True]"),
+    ({"k": ["1"]}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got ['1']"),
+    ({"k": [float("inf")]}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got [inf]"),
+    ({"k": [float("nan")]}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got [nan]"),
+    ({"k": [2, 2.0]}, "spectral 'k': expected 1 to 64 distinct positive finite wave numbers in 1/mm, got [2, 2.0]"),
+    ({"k": [1], "direction": True}, "spectral 'direction': expected a finite angle in degrees, got True"),
+    ({"k": [1], "direction": "0"}, "spectral 'direction': expected a finite angle in degrees, got '0'"),
+    ({"k": [1], "direction": float("inf")}, "spectral 'direction': expected a finite angle in degrees, got inf"),
+    ({"k": [1], "steps": 1}, "spectral 'steps': expected an integer from 2 to 100000, got 1"),
+    ({"k": [1], "steps": 100_001}, "spectral 'steps': expected an integer from 2 to 100000, got 100001"),
+    ({"k": [1], "steps": 10.0}, "spectral 'steps': expected an integer from 2 to 100000, got 10.0"),
+    ({"k": [1], "steps": True}, "spectral 'steps': expected an integer from 2 to 100000, got True"),
+    ({"k": [1], "polarisations": "transverse"},
+     "spectral 'polarisations': expected distinct names among longitudinal, transverse, got 'transverse'"),
+    ({"k": [1], "polarisations": []}, "spectral 'polarisations': expected distinct names among longitudinal, "
+                                      "transverse, got []"),
+    ({"k": [1], "polarisations": ["transverse", "transverse"]},
+     "spectral 'polarisations': expected distinct names among longitudinal, transverse, got ['transverse', 'transverse']"),
+    ({"k": [1], "polarisations": ["shear"]},
+     "spectral 'polarisations': expected distinct names among longitudinal, transverse, got ['shear']")])
+def test_spectral_refusals_word_for_word(t, want):
+    assert _spectral_refusal(t) == f"e.toml: [ensemble] {want}"
+
+
+def test_spectral_k_count_bound():
+    ks = [float(i + 1) for i in range(65)]
+    assert _spectral_refusal({"k": ks}).startswith("e.toml: [ensemble] spectral 'k': expected 1 to 64 distinct")
+
+
+# ----------------------------------------------------------------------------- swept keys
+
+@pytest.mark.parametrize("dotted, want", [
+    ("contacts", "expected a dotted key 'section.key' (e.g. 'assembly.n_grains', 'contacts.k_s', "
+                 "'density.params.kappa')"),
+    ("contacts.", "expected a dotted key 'section.key' (e.g. 'assembly.n_grains', 'contacts.k_s', "
+                  "'density.params.kappa')"),
+    (".k_s", "expected a dotted key 'section.key' (e.g. 'assembly.n_grains', 'contacts.k_s', "
+             "'density.params.kappa')"),
+    ("contact.k_s", "unknown section 'contact'; did you mean 'contacts'? sections that can be swept: "),
+    ("output.dir", "unknown section 'output'; outputs change no number; "),
+    ("contacts.k_q", "unknown key 'k_q' of [contacts]; did you mean 'k_s'? valid keys: "),
+    ("contacts.k_s.x", "[contacts] k_s is not a table; only density.coefficients.NAME, density.params.NAME take a "
+                       "third part"),
+    ("density.params", "[density] params is a table: sweep one entry, 'density.params.NAME'"),
+    ("density.params.a.b", "too many parts")])
+def test_swept_keys_are_checked_word_for_word(tmp_path, dotted, want):
+    got = _refusal(tmp_path, f'[ensemble.sweep]\n"{dotted}" = [1.0]\n')
+    assert got.startswith(f"e.toml: [ensemble] sweep '{dotted}': {want}")
+
+
+def test_the_sections_that_can_be_swept_are_all_but_output(tmp_path):
+    from grainmech.runtime.scenes import scene as sc
+
+    got = _refusal(tmp_path, '[ensemble.sweep]\n"qqq.k_s" = [1.0]\n')
+    valid = [s for s in sc.SECTIONS if s != "output"]
+    assert got == (f"e.toml: [ensemble] sweep 'qqq.k_s': unknown section 'qqq'; sections that can be swept: "
+                   f"{', '.join(valid)}")
+    got = _refusal(tmp_path, '[ensemble.sweep]\n"contacts.zzzz" = [1.0]\n')
+    assert got == (f"e.toml: [ensemble] sweep 'contacts.zzzz': unknown key 'zzzz' of [contacts]; valid keys: "
+                   f"{', '.join(sc.section_keys('contacts'))}")
+
+
+def test_a_key_of_another_builder_is_refused_naming_the_builders_keys(tmp_path):
+    from grainmech.runtime.scenes import scene as sc
+
+    got = _refusal(tmp_path, '[ensemble.sweep]\n"assembly.nx" = [2, 4]\n')
+    own = ("builder",) + tuple(k for k in sc.builder_keys("tridisperse") if k != "builder")
+    assert got == f"e.toml: [ensemble] sweep 'assembly.nx': builder 'tridisperse' has no key 'nx'; its keys: {', '.join(own)}"
+    assert en.sweepable_keys("assembly", "tridisperse") == own
+    every = en.sweepable_keys("assembly")
+    assert every[0] == "builder" and len(set(every)) == len(every)
+    assert set(every) == {"builder"} | {k for b in sc.BUILDERS for k in sc.builder_keys(b)}
+    assert en.sweepable_keys("contacts") == tuple(sc.section_keys("contacts"))
+
+
+# ----------------------------------------------------------------------------- the section and the base scene
+
+@pytest.mark.parametrize("section, want", [
+    ('[ensemble]\nsed = 2\n', "e.toml: [ensemble] sed: unknown key; did you mean 'seeds'? valid keys: mode, seeds, "
+                               "sweep, store, spectral"),
+    ('[ensemble]\nsweep = 2\n', "e.toml: [ensemble] sweep: expected a table of dotted keys -> arrays, got 2"),
+    ('ensemble = 2\n', "e.toml: no [ensemble] table")])
+def test_the_section_itself_is_checked(tmp_path, section, want):
+    assert _refusal(tmp_path, section, base=section.startswith("ensemble") and "" or TRI) == want
+
+
+def test_seeds_need_the_seeded_builder_and_spectra_need_disks(tmp_path):
+    paper = 'name = "p"\n[assembly]\nbuilder = "paper"\nname = "A"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
+    assert _refusal(tmp_path, "[ensemble]\nseeds = 2\n", base=paper) == (
+        "e.toml: [ensemble] seeds: only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is 'paper'")
+    ens = _ens(tmp_path, '[ensemble]\n[ensemble.spectral]\nk = [1.0]\n[ensemble.sweep]\n"contacts.k_s" = [4.0]\n',
+               base=paper)
+    assert ens.members[0].inputs["spectral"] == {"k": [1.0], "direction": 0.0, "steps": 1000,
+                                                 "polarisations": ["longitudinal", "transverse"]}
+
+
+def test_the_store_folder_is_the_command_lines_else_the_sections_else_the_default(tmp_path, monkeypatch):
+    p = tmp_path / "e.toml"
+    p.write_text(TRI + '[ensemble]\nseeds = 1\nstore = "here/st"\n', encoding="utf-8")
+    assert en.parse_ensemble(p.read_text(), p).store == (tmp_path / "here" / "st").resolve()
+    monkeypatch.setenv("HOME", str(tmp_path / "h"))
+    assert en.parse_ensemble(p.read_text(), p, store="~/x").store == (tmp_path / "h" / "x").resolve()
+    p.write_text(TRI + "[ensemble]\nseeds = 1\n", encoding="utf-8")
+    monkeypatch.delenv("GRAINMECH_STORE", raising=False)
+    assert en.parse_ensemble(p.read_text(), p).store == (tmp_path / "out" / "store").resolve()
+    assert en.default_store(p) == tmp_path.resolve() / "out" / "store"
+    monkeypatch.setenv("GRAINMECH_STORE", "~/shared")
+    assert en.default_store(p) == tmp_path / "h" / "shared"
+    assert en.parse_ensemble(p.read_text(), p).store == (tmp_path / "h" / "shared").resolve()
+    assert en.load_ensemble(p, store=tmp_path / "s2").store == (tmp_path / "s2").resolve()
+
+
+def test_a_packaged_scene_resolves_against_the_working_folder(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from grainmech.runtime.scenes import scene as sc
+
+    monkeypatch.chdir(tmp_path)
+    pkg = Path(sc.__file__).resolve().parent
+    assert en._base_dir(pkg / "x.toml") == tmp_path
+    assert en._base_dir(tmp_path / "d" / "x.toml") == (tmp_path / "d").resolve()
+
+
+def test_member_inputs_and_the_resolved_document(tmp_path):
+    ens = _ens(tmp_path, '[output]\ndir = "res"\ncache_dir = "cache"\n[ensemble]\nseeds = 1\n')
+    m = ens.members[0]
+    assert m.doc["output"]["dir"] == str((tmp_path / "res").resolve())
+    assert m.doc["output"]["cache_dir"] == str((tmp_path / "cache").resolve())
+    assert set(m.inputs) == {"kind", "packing", "density", "contacts", "fabric", "tensors", "experiment", "average",
+                             "invert"}
+    assert m.inputs["kind"] == "member" and m.inputs["packing"] == m.packing_key
+    assert m.inputs["contacts"]["k_s"] == 8.75 and m.inputs["tensors"]["wanted"] == ["C_M"]
+    assert m.packing_inputs["kind"] == "packing" and m.packing_inputs["builder"] == "tridisperse"
+    assert m.packing_inputs["n_grains"] == 32 and m.packing_inputs["seed"] == 3 and "verbose" not in m.packing_inputs
