@@ -414,3 +414,50 @@ def test_member_inputs_and_the_resolved_document(tmp_path):
     assert m.inputs["contacts"]["k_s"] == 8.75 and m.inputs["tensors"]["wanted"] == ["C_M"]
     assert m.packing_inputs["kind"] == "packing" and m.packing_inputs["builder"] == "tridisperse"
     assert m.packing_inputs["n_grains"] == 32 and m.packing_inputs["seed"] == 3 and "verbose" not in m.packing_inputs
+
+
+# ----------------------------------------------------------------------------- the plan, line by line
+
+def test_the_plan_text_line_by_line(tmp_path):
+    from grainmech.runtime.scenes import scene as sc
+
+    ens = _ens(tmp_path, '[ensemble]\nmode = "zip"\nseeds = 2\n[ensemble.sweep]\n"invert.enabled" = [false, true]\n'
+                         '"average.vrh" = [true, false]\n')
+    s = Store(ens.store)
+    m0, m1, m2, m3 = ens.members
+    s.mark_running(m0.key, "m0")                                         # interrupted
+    s.result_path(m2.key).parent.mkdir(parents=True, exist_ok=True)
+    s.result_path(m2.key).write_text("{}")                               # corrupt
+    s.put_result(m3.key, m3.inputs, {"x": 1})                            # done
+    lines = en.format_plan(ens, en.member_status(ens, s)).splitlines()
+    labels = ["#0 invert.enabled = false, average.vrh = true, assembly.seed = 3",
+              "#1 invert.enabled = false, average.vrh = true, assembly.seed = 4",
+              "#2 invert.enabled = true, average.vrh = false, assembly.seed = 3",
+              "#3 invert.enabled = true, average.vrh = false, assembly.seed = 4"]
+    w = max(len(x) for x in labels)
+    steps = [x for x in sc.plan(m0.scene) if x.name != "write outputs"]
+    plan = ["  " + x for x in sc.format_plan(m0.scene, steps).splitlines()[1:]]
+    assert plan and not any("write outputs" in x for x in plan)
+    detail = f"result {m2.key[:12]}: {s.result_path(m2.key)} lacks its payload or payload_sha256; truncated?"
+    other = "-VRH rotation average (Section 4.2); +invert to grain-pair constants (Section 4.3)"
+    want = [f"ensemble tri ({ens.path})",
+            "  sweep (zip): invert.enabled = [false, true], average.vrh = [true, false]; seeds: 2 per point",
+            f"  4 members at 2 sweep point(s); store {ens.store}", "",
+            "each member runs the scene plan (member #0):"] + plan + [
+            "  (each member writes its packing (npz) and result (JSON) into the store; the ensemble writes "
+            f"ensemble.json, ensemble.md, ensemble.csv into {ens.base.output.dir})", "",
+            f"  {'member'.ljust(w)}  store        packing  action     computes",
+            f"  {labels[0].ljust(w)}  interrupted  todo     rerun      as #0  (started, never finished (a worker or "
+            "the run stopped))",
+            f"  {labels[1].ljust(w)}  todo         todo     run        as #0",
+            f"  {labels[2].ljust(w)}  corrupt      todo     recompute  {other}  ({detail})",
+            f"  {labels[3].ljust(w)}  done         todo     skip       {other}", "",
+            "1 done (skipped), 3 to run (1 interrupted, 0 failed before, 1 corrupt), 0 bad input"]
+    assert lines == want
+
+
+def test_a_plan_whose_members_are_all_bad_input_has_no_scene_plan(tmp_path):
+    ens = _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [-1.0, -2.0]\n')
+    lines = en.format_plan(ens, en.member_status(ens, Store(ens.store))).splitlines()
+    assert lines[3] == "" and lines[4].startswith("  member ") and "each member runs" not in "\n".join(lines)
+    assert lines[-1] == "0 done (skipped), 0 to run (0 interrupted, 0 failed before, 0 corrupt), 2 bad input"
