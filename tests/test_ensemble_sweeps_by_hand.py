@@ -59,7 +59,7 @@ def test_a_boolean_a_string_and_a_number_are_three_values():
 
 
 def test_long_lists_and_huge_integers_are_shortened_in_the_refusal(tmp_path):
-    vals = list(range(11)) + [3]
+    vals = list(range(10)) + [3]                                      # 11 values: the first 10 are shown
     got = _refusal(tmp_path, f'[ensemble.sweep]\n"assembly.n_grains" = {vals}\n')
     assert got.endswith("3 and 3 are the same value (listed twice in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, ...]): "
                         "each sweep value must differ")
@@ -178,6 +178,8 @@ def test_toml_values_and_documents_written_out():
     assert en._toml_value({"k": 1, 2: False}) == '{"k" = 1, "2" = false}'
     with pytest.raises(TypeError, match="cannot write NoneType as TOML"):
         en._toml_value(None)
+    with pytest.raises(TypeError, match="cannot write object as TOML"):
+        en._toml_value(object())
     doc = {"name": "n", "contacts": {"k_n": 17.5}, "seed": 3, "tensors": {"wanted": ["C_M"]}}
     text = en.to_toml(doc)
     assert text == '"name" = "n"\n"seed" = 3\n\n["contacts"]\n"k_n" = 17.5\n\n["tensors"]\n"wanted" = ["C_M"]\n'
@@ -461,3 +463,109 @@ def test_a_plan_whose_members_are_all_bad_input_has_no_scene_plan(tmp_path):
     lines = en.format_plan(ens, en.member_status(ens, Store(ens.store))).splitlines()
     assert lines[3] == "" and lines[4].startswith("  member ") and "each member runs" not in "\n".join(lines)
     assert lines[-1] == "0 done (skipped), 0 to run (0 interrupted, 0 failed before, 0 corrupt), 2 bad input"
+
+
+# ----------------------------------------------------------------------------- more of the section, members and inputs
+
+CLOSED = ('name = "cf"\n[density]\nkind = "fourier"\ncoefficients = { a2 = 0.1 }\n[fabric]\nl = 1.0\nN_p = 3.0\n'
+          '[contacts]\nk_n = 1.0\nk_s = 0.5\n')
+
+
+def test_a_close_key_is_suggested_down_to_half_similarity(tmp_path):
+    # difflib's ratio of "mxxe" and "mode" is 2 x 2 / 8 = 0.5, the cut-off
+    assert _refusal(tmp_path, "[ensemble]\nmxxe = 1\n") == (
+        "e.toml: [ensemble] mxxe: unknown key; did you mean 'mode'? valid keys: mode, seeds, sweep, store, spectral")
+
+
+def test_a_file_without_the_section_or_with_bad_toml_is_refused_naming_the_file(tmp_path):
+    assert _refusal(tmp_path, "") == "e.toml: no [ensemble] table"
+    with pytest.raises(InputError) as exc:
+        _ens(tmp_path, "[ensemble\n")
+    assert str(exc.value).startswith("e.toml")
+
+
+def test_a_store_outside_the_scene_folder_needs_allow_outside(tmp_path):
+    d = tmp_path / "sc"
+    d.mkdir()
+    p = d / "e.toml"
+    p.write_text(TRI + '[ensemble]\nseeds = 1\nstore = "../st"\n', encoding="utf-8")
+    with pytest.raises(InputError, match="store"):
+        en.parse_ensemble(p.read_text(), p)
+    assert en.parse_ensemble(p.read_text(), p, allow_outside=True).store == (tmp_path / "st").resolve()
+
+
+def test_the_command_lines_out_reaches_every_member_and_allow_outside_too(tmp_path):
+    d = tmp_path / "sc"
+    d.mkdir()
+    p = d / "e.toml"
+    p.write_text(TRI + '[ensemble]\nseeds = 2\n', encoding="utf-8")
+    ens = en.load_ensemble(p, store=tmp_path / "st", out=tmp_path / "o")
+    assert ens.base.output.dir == (tmp_path / "o").resolve()
+    assert [m.error for m in ens.members] == [None, None]
+    assert [m.scene.output.dir for m in ens.members] == [(tmp_path / "o").resolve()] * 2
+    p.write_text(TRI + '[output]\ndir = "../o2"\n[ensemble]\nseeds = 2\n', encoding="utf-8")
+    ens = en.load_ensemble(p, store=tmp_path / "st", allow_outside=True)
+    assert [m.error for m in ens.members] == [None, None] and ens.allow_outside is True
+    assert [m.scene.output.dir for m in ens.members] == [(tmp_path / "o2").resolve()] * 2
+
+
+def test_a_scene_file_larger_than_the_bound_is_refused(tmp_path):
+    p = tmp_path / "e.toml"
+    p.write_text(TRI + "[ensemble]\nseeds = 1\n" + "#" * 1_000_000 + "\n", encoding="utf-8")
+    with pytest.raises(ValueError) as exc:
+        en.load_ensemble(p, store=tmp_path / "st")
+    assert "scene" in str(exc.value) and "1000000" in str(exc.value).replace(",", "").replace("_", "")
+
+
+def test_a_seed_for_a_builder_that_takes_none_is_the_members_bad_input(tmp_path):
+    ens = _ens(tmp_path, '[ensemble]\nseeds = [3]\n[ensemble.sweep]\n"assembly.builder" = ["tridisperse", "paper"]\n')
+    assert ens.members[0].error is None
+    assert ens.members[1].error == ("bad input: assembly.seed = 3 but builder 'paper' takes no seed (only "
+                                    "'tridisperse' does)")
+    assert (ens.members[1].scene, ens.members[1].key) == (None, None)
+
+
+def test_a_closed_form_member_has_no_packing(tmp_path):
+    ens = _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [0.5, 0.25]\n', base=CLOSED)
+    m = ens.members[0]
+    assert m.packing_inputs is None and m.packing_key is None and m.inputs["packing"] is None
+    rows = en.member_status(ens, Store(ens.store))
+    assert [(r["status"], r["packing"], r["detail"]) for r in rows] == [("todo", "-", ""), ("todo", "-", "")]
+
+
+def test_a_file_assembly_is_read_from_its_absolute_path(tmp_path):
+    from grainmech.runtime import assembly as am
+
+    am.save(am.hexagonal(2, 2), tmp_path / "cell.npz")
+    base = 'name = "f"\n[assembly]\nbuilder = "file"\npath = "cell.npz"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
+    ens = _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [8.75]\n', base=base)
+    assert ens.members[0].doc["assembly"]["path"] == str((tmp_path / "cell.npz").resolve())
+    assert ens.members[0].error is None
+
+
+def test_the_steps_a_member_computes_are_the_plans_run_steps_without_the_outputs(tmp_path):
+    from grainmech.runtime.scenes import scene as sc
+
+    ens = _ens(tmp_path, "[ensemble]\nseeds = 1\n")
+    rows = en.member_status(ens, Store(ens.store))
+    plan = sc.plan(ens.members[0].scene)
+    assert any(s.name == "write outputs" and s.status == "run" for s in plan)
+    assert rows[0]["computes"] == [s.name for s in plan if s.status == "run" and s.name != "write outputs"]
+    assert any(s.status != "run" for s in plan)
+
+
+def test_a_dispersion_section_enters_the_members_inputs(tmp_path):
+    base = TRI + "[dispersion]\nenabled = true\n"
+    try:
+        ens = _ens(tmp_path, "[ensemble]\nseeds = 1\n", base=base)
+    except InputError as exc:
+        pytest.fail(f"a [dispersion] scene: {exc}")
+    d = ens.members[0].inputs["dispersion"]
+    assert d["enabled"] is True and "models" not in d
+    assert "dispersion" not in _ens(tmp_path, "[ensemble]\nseeds = 1\n").members[0].inputs
+
+
+def test_the_continua_of_a_dispersion_section_enter_its_key_only_when_named(tmp_path):
+    base = TRI + '[dispersion]\nenabled = true\nmodels = ["cauchy"]\n'
+    d = _ens(tmp_path, "[ensemble]\nseeds = 1\n", base=base).members[0].inputs["dispersion"]
+    assert d["models"] == ["cauchy"] and d["enabled"] is True
