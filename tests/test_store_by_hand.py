@@ -57,6 +57,19 @@ def _dead_pid() -> int:
     return p.pid
 
 
+@pytest.fixture
+def live_pid():
+    """The pid of a running child (a member under way on this machine); it is asked with signal 0 only, so it
+    must still be running when the test ends."""
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+    try:
+        yield child.pid
+        assert child.poll() is None, "the member's process was signalled"
+    finally:
+        child.kill()
+        child.wait()
+
+
 def _touch(path, text="x"):
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
@@ -501,7 +514,7 @@ def test_remove_deletes_the_regular_files_of_one_entry(tmp_path):
         assert str(exc.value) == f"{bad!r} is not a store key"
 
 
-def test_stray_files_are_temporaries_dead_scratch_folders_and_unreferred_markers(tmp_path):
+def test_stray_files_are_temporaries_dead_scratch_folders_and_unreferred_markers(tmp_path, live_pid):
     s = _store(tmp_path)
     r = s.root
     host, dead = socket.gethostname(), _dead_pid()
@@ -517,11 +530,11 @@ def test_stray_files_are_temporaries_dead_scratch_folders_and_unreferred_markers
     _touch(r / "scratch" / f".{K1}.json.x9.tmp")
     (r / "failed" / f".{K2}.json.y.tmp").symlink_to(_touch(tmp_path / "keep.tmp"))
     stem = K1[:16]
-    mine = r / "scratch" / f"{stem}.{host}.{os.getpid()}"
+    mine = r / "scratch" / f"{stem}.{host}.{live_pid}"
     gone = r / "scratch" / f"{stem}.{host}.{dead}"
-    away = r / "scratch" / f"{stem}.another-host.{os.getpid()}"
+    away = r / "scratch" / f"{stem}.another-host.{live_pid}"
     swap = r / "scratch" / f"{stem}.{host}.{dead}.new-12-0123abcd"
-    swap_mine = r / "scratch" / f"{stem}.{host}.{os.getpid()}.old-7-89abcdef"
+    swap_mine = r / "scratch" / f"{stem}.{host}.{live_pid}.old-7-89abcdef"
     for d in (mine, gone, away, swap, swap_mine):
         d.mkdir(parents=True)
     (r / "scratch" / f"{K1[:15]}.{host}.{dead}").mkdir()             # 15 hex digits: not a scratch name
@@ -575,16 +588,10 @@ def test_gc_removes_the_folder_of_a_dead_member_without_following_links_in_it(tm
 
 # ----------------------------------------------------------------------------- is a member's process alive
 
-def test_pid_alive_by_hand(monkeypatch):
+def test_pid_alive_by_hand(live_pid, monkeypatch):
+    assert st._pid_alive(live_pid) is True      # (the fixture checks that nothing was sent to it)
     assert st._pid_alive(os.getpid()) is True
     assert st._pid_alive(1) is True             # init: alive (signalled as root, PermissionError otherwise)
-    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
-    try:
-        assert st._pid_alive(child.pid) is True
-        assert child.poll() is None             # asked with signal 0: nothing was sent to it
-    finally:
-        child.kill()
-        child.wait()
     assert st._pid_alive(_dead_pid()) is False
     assert st._pid_alive(0) is False           # os.kill(0, 0) signals the own process group: not a member's pid
     assert st._pid_alive(2 ** 64) is False     # OverflowError: no such pid
@@ -592,11 +599,12 @@ def test_pid_alive_by_hand(monkeypatch):
     def refused(pid, sig):
         raise PermissionError(1, "Operation not permitted")
 
-    monkeypatch.setattr(st.os, "kill", refused)
-    assert st._pid_alive(4321) is True          # a process of another user exists
-
     def bad(pid, sig):
         raise ValueError("bad pid")
 
-    monkeypatch.setattr(st.os, "kill", bad)
-    assert st._pid_alive(4321) is False
+    # os.kill restored before the fixture ends its child
+    with monkeypatch.context() as m:
+        m.setattr(st.os, "kill", refused)
+        assert st._pid_alive(4321) is True      # a process of another user exists
+        m.setattr(st.os, "kill", bad)
+        assert st._pid_alive(4321) is False
