@@ -569,3 +569,35 @@ def test_the_continua_of_a_dispersion_section_enter_its_key_only_when_named(tmp_
     base = TRI + '[dispersion]\nenabled = true\nmodels = ["cauchy"]\n'
     d = _ens(tmp_path, "[ensemble]\nseeds = 1\n", base=base).members[0].inputs["dispersion"]
     assert d["models"] == ["cauchy"] and d["enabled"] is True
+
+
+# ----------------------------------------------------------------------------- workers and ensemble files
+
+def test_workers_are_bounded_by_four_per_core(monkeypatch):
+    monkeypatch.setattr(en.os, "cpu_count", lambda: 3)
+    assert en.check_workers(None) is None
+    assert en.check_workers(1) == 1 and en.check_workers(12) == 12
+    with pytest.raises(InputError) as exc:
+        en.check_workers(13)
+    assert str(exc.value) == ("--workers = 13 is more than the 12 grainmech accepts (4 single-threaded worker processes "
+                              "per core of this machine's 3)")
+    with pytest.raises(InputError) as exc:
+        en.check_workers(0, "n_workers")
+    assert str(exc.value) == "n_workers must be a positive integer, got 0"
+    monkeypatch.setattr(en.os, "cpu_count", lambda: None)              # unknown: one core
+    assert en.check_workers(4) == 4
+    with pytest.raises(InputError, match=r"the 4 grainmech accepts \(4 single-threaded worker processes per core of "
+                                         r"this machine's 1\)"):
+        en.check_workers(5)
+
+
+def test_is_ensemble_only_for_a_readable_toml_file_with_an_ensemble_table(tmp_path):
+    cases = {"yes.toml": TRI + "[ensemble]\nseeds = 1\n", "scene.toml": TRI, "value.toml": TRI + "ensemble = 1\n",
+             "bad.toml": "[ensemble\n"}
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    assert [en.is_ensemble(tmp_path / n) for n in cases] == [True, False, False, False]
+    assert en.is_ensemble(str(tmp_path / "yes.toml")) is True
+    assert en.is_ensemble(tmp_path / "absent.toml") is False and en.is_ensemble(tmp_path) is False
+    (tmp_path / "big.toml").write_text("[ensemble]\n" + "#" * 1_000_001, encoding="utf-8")
+    assert en.is_ensemble(tmp_path / "big.toml") is False
