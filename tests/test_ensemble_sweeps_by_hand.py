@@ -601,3 +601,69 @@ def test_is_ensemble_only_for_a_readable_toml_file_with_an_ensemble_table(tmp_pa
     assert en.is_ensemble(tmp_path / "absent.toml") is False and en.is_ensemble(tmp_path) is False
     (tmp_path / "big.toml").write_text("[ensemble]\n" + "#" * 1_000_001, encoding="utf-8")
     assert en.is_ensemble(tmp_path / "big.toml") is False
+
+
+# ----------------------------------------------------------------------------- counts, builders, spectra by dimension
+
+FCC = ('name = "fcc"\n[assembly]\nbuilder = "crystal"\nkind = "fcc"\nnx = 2\nny = 2\nnz = 2\ndiameter = 1.0\n'
+       '[contacts]\nk_n = 17.5\nk_s = 8.75\n[density]\nkind = "measured"\n[experiment]\nbc = "periodic"\n')
+
+
+def test_the_member_count_of_a_zip_and_of_a_seed_list_without_a_sweep(tmp_path):
+    a = ", ".join(str(1.0 + i) for i in range(101))
+    b = ", ".join(str(20.0 + i) for i in range(101))
+    got = _refusal(tmp_path, f'[ensemble]\nmode = "zip"\nseeds = 100\n[ensemble.sweep]\n"contacts.k_s" = [{a}]\n'
+                             f'"contacts.k_n" = [{b}]\n')
+    assert got.startswith("e.toml: [ensemble]: 101 sweep point(s) x 100 seed(s) = 10100 members, more than the 10000")
+    seeds = ", ".join(str(i) for i in range(10_001))
+    got = _refusal(tmp_path, f"[ensemble]\nseeds = [{seeds}]\n")
+    assert got.startswith("e.toml: [ensemble]: 1 sweep point(s) x 10001 seed(s) = 10001 members, more than the 10000")
+
+
+def test_the_member_bound_is_met_with_equality(tmp_path, monkeypatch):
+    monkeypatch.setattr(en, "MAX_MEMBERS", 4)
+    assert len(_ens(tmp_path, "[ensemble]\nseeds = [1, 2, 3, 4]\n").members) == 4
+    assert _refusal(tmp_path, "[ensemble]\nseeds = [1, 2, 3, 4, 5]\n").startswith(
+        "e.toml: [ensemble]: 1 sweep point(s) x 5 seed(s) = 5 members, more than the 4 an ensemble may have")
+
+
+def test_a_swept_builder_lifts_the_builder_checks_to_each_member(tmp_path):
+    ens = _ens(tmp_path, '[ensemble.sweep]\n"assembly.builder" = ["tridisperse", "paper"]\n"assembly.name" = ["A"]\n')
+    assert [m.error is None for m in ens.members] == [False, False]     # each builder refuses the other's keys
+    paper = 'name = "p"\n[assembly]\nbuilder = "paper"\nname = "A"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
+    ens = _ens(tmp_path, '[ensemble]\nseeds = [1]\n[ensemble.sweep]\n"assembly.builder" = ["paper", "tridisperse"]\n',
+               base=paper)
+    assert ens.members[0].error == ("bad input: assembly.seed = 1 but builder 'paper' takes no seed (only "
+                                    "'tridisperse' does)")
+    assert ens.members[1].error is not None and ens.members[1].error.startswith("bad input: ")
+
+
+def test_seeds_and_spectra_of_a_scene_without_disks_are_refused_naming_what_it_has(tmp_path):
+    assert _refusal(tmp_path, "[ensemble]\nseeds = 2\n", base=CLOSED) == (
+        "e.toml: [ensemble] seeds: only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is none "
+        "(no [assembly])")
+    spectral = '[ensemble]\n[ensemble.spectral]\nk = [1.0]\n[ensemble.sweep]\n"contacts.k_s" = [0.5]\n'
+    assert _refusal(tmp_path, spectral, base=CLOSED) == (
+        "e.toml: [ensemble] spectral: the spectral function is computed for disk (2-D) assemblies only; this scene has "
+        "no [assembly]")
+    assert _refusal(tmp_path, spectral, base=FCC) == (
+        "e.toml: [ensemble] spectral: the spectral function is computed for disk (2-D) assemblies only; this scene has "
+        "spheres")
+    assert _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [0.5]\n', base=FCC).members[0].error is None
+
+
+def test_a_packing_key_holds_every_parameter_of_its_builder_with_the_defaults():
+    import inspect
+
+    from grainmech.runtime.packing import tridisperse
+
+    defaults = {k: p.default for k, p in inspect.signature(tridisperse).parameters.items()
+                if k not in ("n_grains", "seed", "verbose")}
+    assert "tol" in defaults and "verbose" in inspect.signature(tridisperse).parameters
+    from pathlib import Path
+
+    from grainmech.runtime.scenes import scene as sc
+
+    scene = sc.parse_scene(TRI, Path("x.toml"))
+    assert en.packing_inputs(scene) == {"kind": "packing", "builder": "tridisperse", "n_grains": 32, "seed": 3,
+                                        **defaults}
