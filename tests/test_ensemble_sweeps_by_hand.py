@@ -230,7 +230,7 @@ def test_plan_counts_and_actions(tmp_path):
     s.put_failed(m[1].key, m[1].inputs, "e")
     text = en.format_plan(ens, en.member_status(ens, s))
     lines = text.splitlines()
-    assert lines[0] == f"ensemble tri ({ens.path})"
+    assert lines[0] == f"ensemble tri ({(tmp_path / 'e.toml').resolve()})"
     assert lines[1] == "  sweep (product): contacts.k_s = [4, -1]; seeds: [1, 2] per point"
     assert lines[2] == f"  4 members at 2 sweep point(s); store {ens.store}"
     assert lines[-1] == "1 done (skipped), 1 to run (0 interrupted, 1 failed before, 0 corrupt), 2 bad input"
@@ -304,6 +304,11 @@ def test_spectral_defaults_and_values_written_out():
      "spectral 'polarisations': expected distinct names among longitudinal, transverse, got ['shear']")])
 def test_spectral_refusals_word_for_word(t, want):
     assert _spectral_refusal(t) == f"e.toml: [ensemble] {want}"
+
+
+def test_a_bad_spectral_section_is_refused_naming_the_scene_file(tmp_path):
+    assert _refusal(tmp_path, "[ensemble]\nseeds = 1\n[ensemble.spectral]\nk = []\n").startswith(
+        "e.toml: [ensemble] spectral 'k': expected 1 to 64 distinct")
 
 
 def test_spectral_k_count_bound():
@@ -442,7 +447,7 @@ def test_the_plan_text_line_by_line(tmp_path):
     assert plan and not any("write outputs" in x for x in plan)
     detail = f"result {m2.key[:12]}: {s.result_path(m2.key)} lacks its payload or payload_sha256; truncated?"
     other = "-VRH rotation average (Section 4.2); +invert to grain-pair constants (Section 4.3)"
-    want = [f"ensemble tri ({ens.path})",
+    want = [f"ensemble tri ({(tmp_path / 'e.toml').resolve()})",
             "  sweep (zip): invert.enabled = [false, true], average.vrh = [true, false]; seeds: 2 per point",
             f"  4 members at 2 sweep point(s); store {ens.store}", "",
             "each member runs the scene plan (member #0):"] + plan + [
@@ -514,7 +519,7 @@ def test_a_scene_file_larger_than_the_bound_is_refused(tmp_path):
     p.write_text(TRI + "[ensemble]\nseeds = 1\n" + "#" * 1_000_000 + "\n", encoding="utf-8")
     with pytest.raises(ValueError) as exc:
         en.load_ensemble(p, store=tmp_path / "st")
-    assert "scene" in str(exc.value) and "1000000" in str(exc.value).replace(",", "").replace("_", "")
+    assert str(exc.value) == f"{p}: {p.stat().st_size} bytes is more than the 1000000 bytes a scene file may have"
 
 
 def test_a_seed_for_a_builder_that_takes_none_is_the_members_bad_input(tmp_path):
@@ -622,6 +627,9 @@ def test_the_member_count_of_a_zip_and_of_a_seed_list_without_a_sweep(tmp_path):
 
 def test_the_member_bound_is_met_with_equality(tmp_path, monkeypatch):
     monkeypatch.setattr(en, "MAX_MEMBERS", 4)
+    # a product of 2 x 3 values is 6 points
+    assert _refusal(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [1.0, 2.0]\n"contacts.k_n" = [20.0, 30.0, 40.0]\n') \
+        .startswith("e.toml: [ensemble]: 6 sweep point(s) x 1 seed(s) = 6 members, more than the 4")
     assert len(_ens(tmp_path, "[ensemble]\nseeds = [1, 2, 3, 4]\n").members) == 4
     assert _refusal(tmp_path, "[ensemble]\nseeds = [1, 2, 3, 4, 5]\n").startswith(
         "e.toml: [ensemble]: 1 sweep point(s) x 5 seed(s) = 5 members, more than the 4 an ensemble may have")
