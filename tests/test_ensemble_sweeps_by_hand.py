@@ -675,3 +675,9 @@ def test_a_packing_key_holds_every_parameter_of_its_builder_with_the_defaults():
     scene = sc.parse_scene(TRI, Path("x.toml"))
     assert en.packing_inputs(scene) == {"kind": "packing", "builder": "tridisperse", "n_grains": 32, "seed": 3,
                                         **defaults}
+
+
+def test_a_plan_without_seeds_says_so(tmp_path):
+    ens = _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [4.0, 0.5]\n')
+    assert en.format_plan(ens, en.member_status(ens, Store(ens.store))).splitlines()[1] == (
+        "  sweep (product): contacts.k_s = [4, 0.5]; seeds: -")
