@@ -85,8 +85,8 @@ def _payload(result: dict) -> dict:
                            for t, d in diag["tensors"].items()}
     if "factors" in diag:
         diag["factors"] = [{k: v for k, v in f.items() if not k.endswith("seconds")} for f in diag["factors"]]
-    if diag:
-        out["identify_diagnostics"] = diag
+    if out.get("identify_diagnostics"):
+        out["identify_diagnostics"] = diag      # without its timings, even when nothing else is left
     if "assembly" in out:
         out["assembly"] = {k: v for k, v in out["assembly"].items() if k not in ("identify_seconds", "config")}
     out["steps"] = [{"name": s["name"], "status": s["status"]} for s in result.get("plan", [])]
