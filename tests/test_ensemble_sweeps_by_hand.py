@@ -681,3 +681,56 @@ def test_a_plan_without_seeds_says_so(tmp_path):
     ens = _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [4.0, 0.5]\n')
     assert en.format_plan(ens, en.member_status(ens, Store(ens.store))).splitlines()[1] == (
         "  sweep (product): contacts.k_s = [4, 0.5]; seeds: -")
+
+
+# ----------------------------------------------------------------------------- a member's task and payload (member.py)
+
+def test_a_members_task_is_its_keys_inputs_and_scene_text(tmp_path):
+    from grainmech.runtime.ensembles.member import task_of
+
+    ens = _ens(tmp_path, "[ensemble]\nseeds = [4]\n")
+    m = ens.members[0]
+    t = task_of(m, tmp_path / "st")
+    assert set(t) == {"key", "packing_key", "label", "inputs", "packing_inputs", "toml", "scene_path", "store",
+                      "allow_outside", "out"}
+    assert (t["key"], t["packing_key"], t["label"]) == (m.key, m.packing_key, "#0 assembly.seed = 4")
+    assert t["inputs"] == m.inputs and t["packing_inputs"] == m.packing_inputs
+    assert tomllib.loads(t["toml"]) == m.doc and tomllib.loads(t["toml"])["assembly"]["seed"] == 4
+    assert t["scene_path"] == str(m.scene.path) and t["store"] == str(tmp_path / "st")
+    assert t["allow_outside"] is False and task_of(m, "s", allow_outside=1)["allow_outside"] is True
+    assert t["out"] == str(m.scene.output.dir)
+
+
+def test_the_payload_drops_what_differs_from_run_to_run():
+    from grainmech.runtime.ensembles.member import _payload
+
+    result = {"seconds": 1.5, "outputs": ["a"], "file": "x.toml", "identified": {"C_M": 1},
+              "plan": [{"name": "build", "status": "run", "detail": "d"}, {"name": "invert", "status": "skip"}],
+              "identify_diagnostics": {"seconds": 2.0, "factor_seconds": 3.0, "n": 4,
+                                       "tensors": {"C_M": {"solve_seconds": 1.0, "cases": 3}},
+                                       "factors": [{"seconds": 0.5, "nnz": 10}, {"nnz": 11}]},
+              "assembly": {"n_grains": 8, "identify_seconds": 1.0, "config": {"a": 1}}}
+    assert _payload(result) == {
+        "identified": {"C_M": 1},
+        "identify_diagnostics": {"n": 4, "tensors": {"C_M": {"cases": 3}}, "factors": [{"nnz": 10}, {"nnz": 11}]},
+        "assembly": {"n_grains": 8},
+        "steps": [{"name": "build", "status": "run"}, {"name": "invert", "status": "skip"}]}
+    # diagnostics of timings only leave an empty table; a result without a plan has no steps
+    assert _payload({"identify_diagnostics": {"seconds": 1.0}, "x": 1}) == {"identify_diagnostics": {}, "x": 1,
+                                                                            "steps": []}
+    assert _payload({"identify_diagnostics": None}) == {"identify_diagnostics": None, "steps": []}
+    assert result["identify_diagnostics"]["seconds"] == 2.0             # the result itself is left as it was
+
+
+@pytest.mark.parametrize("payload, want", [
+    ({"identified": {"C_M": {"matrix": [[1.0, None]]}}}, "non-finite result: identified C_M[0][1] = None"),
+    ({"closed_form": {"A": {"matrix": [[1.0], [float("nan")]]}}}, "non-finite result: closed_form A[1][0] = nan"),
+    ({"average": {"C_m": {"hill": {"matrix": [[float("-inf")]]}}}}, "non-finite result: hill C_m[0][0] = -inf")])
+def test_a_non_finite_entry_is_the_members_error_naming_it(payload, want):
+    from grainmech.errors import NonFiniteResultError
+    from grainmech.runtime.ensembles.member import check_result_finite
+
+    with pytest.raises(NonFiniteResultError) as exc:
+        check_result_finite(payload)
+    assert str(exc.value) == want
+    assert check_result_finite({"identified": {"C_M": {"matrix": [[1.0, 2]]}}, "average": {}}) is None
