@@ -734,3 +734,4 @@ def test_a_non_finite_entry_is_the_members_error_naming_it(payload, want):
         check_result_finite(payload)
     assert str(exc.value) == want
     assert check_result_finite({"identified": {"C_M": {"matrix": [[1.0, 2]]}}, "average": {}}) is None
+    assert check_result_finite({"closed_form": {"C_M": {"matrix": [[1.0]]}}}) is None        # no average computed
