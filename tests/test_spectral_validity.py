@@ -92,3 +92,31 @@ def test_a_range_is_decided_where_the_peaks_resolve_the_first_miss():
     assert sv.range_decided(err, 0.05, np.array([], dtype=int)) is True
     assert sv.range_decided(np.array([0.001, np.nan]), 0.01, np.array([], dtype=int)) is True   # NaN is a miss
     assert sv.range_decided(np.array([0.001, np.nan]), 0.01, np.array([1])) is False
+
+
+def test_the_pages_packing_table_is_the_record():
+    """docs/dispersion.md's table of "Packings: the continua against the spectral peaks" quotes
+    docs/bench/spectral_validity.json."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    doc = json.loads((root / "docs" / "bench" / "spectral_validity.json").read_text())
+    page = (root / "docs" / "dispersion.md").read_text()
+    table = page.split("### Packings: the continua against the spectral peaks")[1].split("\n\n* ")[0]
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "seed" in line]
+
+    def cell(v):
+        w = v["wavelength_in_diameters"]
+        return ("-" if w is None else f"{w:.3g} d") + ("" if v["decided"] else " (blur)")
+
+    want = []
+    for c in doc["cases"]:
+        for e in c["directions"]:
+            cm, ig = (e["models"][m]["validity"] for m in ("cauchy", "inertia_gradient_longwave"))
+            want.append((f"{c['n_grains']}, seed", f"| {e['angle_deg']:g} |", f"{cell(cm[0])} / {cell(cm[1])}",
+                         f"{cell(ig[0])} / {cell(ig[1])}"))
+    assert len(rows) == len(want)
+    for line, parts in zip(rows, want):
+        for part in parts:
+            assert part in line, (line, part)
