@@ -330,7 +330,7 @@ def test_cli_json_on_an_existing_scheduler_from_the_environment(tmp_path, client
 
 
 def test_seeds_need_a_seeded_builder(tmp_path):
-    with pytest.raises(ValueError, match="only \\[assembly\\] builder = 'tridisperse' takes a seed; this scene's builder is 'paper'"):
+    with pytest.raises(ValueError, match="only \\[assembly\\] builder = 'tridisperse' or 'spheres' takes a seed; this scene's builder is 'paper'"):
         en.load_ensemble(_write(tmp_path, PAPER + "[ensemble]\nseeds = 2\n"))
 
 

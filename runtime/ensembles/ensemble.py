@@ -32,6 +32,7 @@ from pathlib import Path
 from grainmech.errors import InputError
 from grainmech.runtime.scenes import scene as sc
 from grainmech.runtime.ensembles import store as st
+from grainmech.runtime.scenes.schema import SEEDED_BUILDERS
 from grainmech.runtime.scenes.validate import MAX_SCENE_BYTES, read_toml
 
 ENSEMBLE_KEYS = ("mode", "seeds", "sweep", "store", "spectral")
@@ -107,6 +108,12 @@ def _fmt(v) -> str:
 
 def _err(path: Path, key: str | None, msg: str) -> InputError:
     return InputError(f"{path.name}: [ensemble]{' ' + key if key else ''}: {msg}")
+
+
+def _or(names) -> str:
+    """``'a'``, ``'a' or 'b'``, ``'a', 'b' or 'c'``."""
+    q = [repr(n) for n in names]
+    return q[0] if len(q) == 1 else ", ".join(q[:-1]) + " or " + q[-1]
 
 
 def _closest(word: str, valid) -> str:
@@ -329,7 +336,6 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
         raise _err(path, None, "nothing to sweep: give [ensemble.sweep] keys and/or seeds")
     n_points = (math.prod(len(v) for v in sweep.values()) if mode == "product" else len(next(iter(sweep.values())))) \
         if sweep else 1
-    spectral = spectral_config(path, ens.get("spectral"))
     n_members = n_points * (1 if seeds is None else seeds[0] if seeds[0] != "list" else len(seeds) - 1)
     if n_members > MAX_MEMBERS:
         raise _err(path, None, f"{n_points} sweep point(s) x {n_members // n_points} seed(s) = {n_members} members, "
@@ -348,7 +354,7 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
         store_dir = default_store(path).resolve()
 
     asm = doc.get("assembly")
-    if seeds is not None and isinstance(asm, dict) and asm.get("builder") == "tridisperse" and "seed" not in asm:
+    if seeds is not None and isinstance(asm, dict) and asm.get("builder") in SEEDED_BUILDERS and "seed" not in asm:
         # the seeds of [ensemble] stand for [assembly] seed, which the base scene then needs no more
         asm["seed"] = seeds[1] if seeds[0] == "list" else 0
     base = sc.parse_scene(to_toml(doc), path, out=out, allow_outside=allow_outside)   # valid on its own
@@ -358,13 +364,15 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
             if p[0] == "assembly" and p[1] not in own:
                 raise _err(path, f"sweep {k!r}", f"builder {base.assembly.builder!r} has no key {p[1]!r}; "
                                                  f"{_closest(p[1], own)}its keys: {', '.join(own)}")
-    if spectral is not None and (base.assembly is None or base.assembly.dim != 2):
-        raise _err(path, "spectral", "the spectral function is computed for disk (2-D) assemblies only; this scene "
-                                     "has " + ("no [assembly]" if base.assembly is None else "spheres"))
+    if ens.get("spectral") is not None and base.assembly is None:
+        raise _err(path, "spectral", "the spectral function is that of an assembly's plane waves; this scene has "
+                                     "no [assembly]")
+    spectral = spectral_config(path, ens.get("spectral"), 2 if base.assembly is None else base.assembly.dim)
     if seeds is not None and "assembly.builder" not in sweep and (base.assembly is None
-                                                                 or base.assembly.builder != "tridisperse"):
-        raise _err(path, "seeds", "only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is "
-                                  + (repr(base.assembly.builder) if base.assembly else "none (no [assembly])"))
+                                                                 or base.assembly.builder not in SEEDED_BUILDERS):
+        raise _err(path, "seeds", f"only [assembly] builder = {_or(SEEDED_BUILDERS)} takes a seed; this scene's "
+                                  "builder is " + (repr(base.assembly.builder) if base.assembly
+                                                   else "none (no [assembly])"))
     doc = _resolved(doc, base)
     names = list(sweep)
     combos = (list(itertools.product(*sweep.values())) if mode == "product" else list(zip(*sweep.values()))) \
@@ -420,9 +428,9 @@ def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool, spect
     named may be anywhere, while an ``[output] dir`` of the scene file stays inside the scene's folder."""
     for k, v in m.overrides.items():
         _set(m.doc, parts[k], v)
-    if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") != "tridisperse":
+    if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") not in SEEDED_BUILDERS:
         m.error = (f"bad input: {SEED_KEY} = {m.overrides[SEED_KEY]} but builder "
-                   f"{m.doc.get('assembly', {}).get('builder')!r} takes no seed (only 'tridisperse' does)")
+                   f"{m.doc.get('assembly', {}).get('builder')!r} takes no seed (only {_or(SEEDED_BUILDERS)} do)")
         return
     try:
         m.scene = sc.parse_scene(to_toml(m.doc), path, out=out, allow_outside=allow_outside)
@@ -477,13 +485,15 @@ def member_inputs(scene: sc.Scene, packing_key: str | None, spectral: dict | Non
     return d
 
 
-def spectral_config(path: Path, t) -> dict | None:
-    """``[ensemble.spectral]`` validated: each member's plane-wave spectral functions
-    (:func:`grainmech.runtime.mechanics.spectral.spectral_functions`) at the reciprocal-lattice vectors of its
-    cell nearest to ``|k|`` in ``k`` (1/mm, > 0) along ``direction`` (degrees, default 0), with ``steps``
-    Lanczos steps (default :data:`~grainmech.runtime.mechanics.spectral.N_STEPS`) for ``polarisations``
-    (default both).  None when the section is absent; InputError naming the key otherwise."""
-    from grainmech.runtime.mechanics.spectral import N_STEPS, POLARISATIONS
+def spectral_config(path: Path, t, dim: int = 2) -> dict | None:
+    """``[ensemble.spectral]`` validated for assemblies of dimension ``dim``: each member's plane-wave spectral
+    functions (:func:`grainmech.runtime.mechanics.spectral.spectral_functions`) at the reciprocal-lattice vectors
+    of its cell nearest to ``|k|`` in ``k`` (1/mm, > 0) along ``direction`` (disks: degrees from x1, default 0;
+    spheres: a nonzero vector of three numbers, default ``[1, 0, 0]``), with ``steps`` Lanczos steps (default
+    :data:`~grainmech.runtime.mechanics.spectral.N_STEPS`) for ``polarisations`` (default every one of the
+    dimension: longitudinal and transverse; spheres longitudinal, transverse1, transverse2).  None when the
+    section is absent; InputError naming the key otherwise (an angle on spheres, a vector on disks)."""
+    from grainmech.runtime.mechanics.spectral import N_STEPS, POLARISATIONS_BY_DIM
 
     if t is None:
         return None
@@ -499,18 +509,38 @@ def spectral_config(path: Path, t) -> dict | None:
             or len(set(ks)) != len(ks)):
         raise _err(path, "spectral 'k'", f"expected 1 to {MAX_SPECTRAL_K} distinct positive finite wave numbers "
                                          f"in 1/mm, got {ks!r}")
-    angle = t.get("direction", 0.0)
-    if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not math.isfinite(angle):
-        raise _err(path, "spectral 'direction'", f"expected a finite angle in degrees, got {angle!r}")
+    angle = _spectral_direction(path, t.get("direction", 0.0 if dim == 2 else [1.0, 0.0, 0.0]), dim)
     steps = t.get("steps", N_STEPS)
     if isinstance(steps, bool) or not isinstance(steps, int) or not 2 <= steps <= MAX_SPECTRAL_STEPS:
         raise _err(path, "spectral 'steps'", f"expected an integer from 2 to {MAX_SPECTRAL_STEPS}, got {steps!r}")
-    pols = t.get("polarisations", list(POLARISATIONS))
+    allowed = POLARISATIONS_BY_DIM[dim]
+    pols = t.get("polarisations", list(allowed))
     if (not isinstance(pols, list) or not pols or len(set(map(str, pols))) != len(pols)
-            or any(p not in POLARISATIONS for p in pols)):
-        raise _err(path, "spectral 'polarisations'", f"expected distinct names among {', '.join(POLARISATIONS)}, "
-                                                     f"got {pols!r}")
-    return {"k": [float(x) for x in ks], "direction": float(angle), "steps": steps, "polarisations": list(pols)}
+            or any(p not in allowed for p in pols)):
+        raise _err(path, "spectral 'polarisations'", f"expected distinct names among {', '.join(allowed)}"
+                                                     + (" (spheres)" if dim == 3 else "") + f", got {pols!r}")
+    return {"k": [float(x) for x in ks], "direction": angle, "steps": steps, "polarisations": list(pols)}
+
+
+def _spectral_direction(path: Path, v, dim: int):
+    """``[ensemble.spectral] direction``: an angle in degrees (disks, a float) or a nonzero vector of three finite
+    numbers (spheres, a list as given: its length does not matter)."""
+    def number(x) -> bool:
+        return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+
+    if dim == 2:
+        if isinstance(v, list):
+            raise _err(path, "spectral 'direction'", f"{v!r} is a vector, the direction of spheres (3-D); this scene's "
+                                                     "assembly is of disks: give an angle in degrees from x1")
+        if not number(v):
+            raise _err(path, "spectral 'direction'", f"expected a finite angle in degrees, got {v!r}")
+        return float(v)
+    if number(v):
+        raise _err(path, "spectral 'direction'", f"{v!r} is an angle, the direction of disks (2-D); this scene's "
+                                                 "assembly is of spheres: give a vector of three numbers, e.g. [1, 0, 0]")
+    if not (isinstance(v, list) and len(v) == 3 and all(number(x) for x in v) and any(x != 0 for x in v)):
+        raise _err(path, "spectral 'direction'", f"expected a nonzero vector of three finite numbers, got {v!r}")
+    return [float(x) for x in v]
 
 
 def load_ensemble(path, store=None, out=None, allow_outside: bool = False) -> Ensemble:

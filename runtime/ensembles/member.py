@@ -99,33 +99,52 @@ def spectral_payload(asm, spec: dict, contacts, rho: float) -> dict:
     reciprocal-lattice vector along ``spec["direction"]``, and per polarisation the peak ``omega``, the width
     ``gamma`` and their uncertainties (rad/s, :mod:`grainmech.runtime.mechanics.spectral`).  A ``|k|`` nearer to
     0 than to any lattice vector of this cell (shorter than half its smallest one) is listed under
-    ``skipped`` with the reason; one Bloch system serves every wave vector."""
+    ``skipped`` with the reason; one Bloch system serves every wave vector.  Spheres (a ``direction`` vector [3]):
+    the nearest vector of the 3-D reciprocal lattice, the polarisations ``longitudinal``, ``transverse1``,
+    ``transverse2`` of :mod:`grainmech.runtime.mechanics.spectral` (a fixed frame of ``k``, not sorted by anything
+    measured, so each transverse one is unbiased) and the twisting stiffness of the scene."""
     from grainmech.runtime.mechanics.dispersion import bloch_system
-    from grainmech.runtime.mechanics.spectral import lattice_wavevectors, spectral_functions
+    from grainmech.runtime.mechanics.spectral import lattice_wavevectors, lattice_wavevectors_3d, spectral_functions
 
-    bs = bloch_system(asm, k_n=contacts.k_n, k_s=contacts.k_s, k_ns=contacts.k_ns, G=contacts.G, rho=rho)
+    three = isinstance(spec["direction"], list)
+    extra = {}
+    if three:
+        from grainmech.runtime.scenes.dims import G_t_of
+
+        extra["G_t"] = G_t_of(contacts)
+    bs = bloch_system(asm, k_n=contacts.k_n, k_s=contacts.k_s, k_ns=contacts.k_ns, G=contacts.G, rho=rho, **extra)
     rows, skipped = [], []
     for k_req in spec["k"]:
         try:
-            kv = lattice_wavevectors(bs.cell, spec["direction"], [k_req])[0]
+            kv = (lattice_wavevectors_3d if three else lattice_wavevectors)(bs.cell, spec["direction"], [k_req])[0]
         except ValueError as exc:
             skipped.append({"k_requested": k_req, "reason": str(exc)})
             continue
         fns = spectral_functions(None, kv, k_n=contacts.k_n, k_s=contacts.k_s, polarisations=spec["polarisations"],
                                  n_steps=spec["steps"], bloch=bs)
-        k = float(np.hypot(*kv))
+        k = float(np.linalg.norm(kv))
         pols = {f.polarisation: {"omega": f.omega, "omega_error": f.omega_error, "gamma": f.gamma,
                                  "gamma_error": f.gamma_error, "eta": f.eta} for f in fns}
-        if len(pols) == 2:
-            # the cell's mode spacing near each peak, 2 pi / (A omega (1/c_L^2 + 1/c_T^2)) with c = omega / k
-            # (docs/dispersion.md): a width below it is a plane wave split over a few modes, not a damping
-            inv_c2 = sum((k / v["omega"]) ** 2 for v in pols.values())
-            area = abs(float(np.linalg.det(bs.cell)))
-            for v in pols.values():
-                v["mode_spacing"] = 2.0 * np.pi / (area * v["omega"] * inv_c2)
+        if len(pols) == bs.dim:
+            for v, spacing in zip(pols.values(), mode_spacings(bs.cell, k, [v["omega"] for v in pols.values()])):
+                v["mode_spacing"] = spacing
         rows.append({"k_requested": k_req, "wavevector": kv.tolist(), "k": k, "polarisations": pols})
-    return {"direction_deg": spec["direction"], "steps": spec["steps"], "units": {"k": "1/mm", "omega": "rad/s"},
-            "wavevectors": rows, "skipped": skipped}
+    return {("direction" if three else "direction_deg"): spec["direction"], "steps": spec["steps"],
+            "units": {"k": "1/mm", "omega": "rad/s"}, "wavevectors": rows, "skipped": skipped}
+
+
+def mode_spacings(cell, k: float, omegas) -> list[float]:
+    """The cell's mode spacing ``1 / g(omega)`` near each peak ``omega`` of ``omegas`` (one per polarisation, rad/s)
+    at ``|k| = k``: the acoustic density of states of a cell of area ``A`` (disks) or volume ``V`` (spheres) with
+    the speeds ``c_p = omega_p / k``, ``g = A omega sum_p c_p^-2 / (2 pi)`` in 2-D and
+    ``g = V omega^2 sum_p c_p^-3 / (2 pi^2)`` in 3-D (docs/dispersion.md): a width below it is a plane wave split
+    over a few modes, not a damping."""
+    size = abs(float(np.linalg.det(np.asarray(cell, dtype=float))))
+    dim = int(np.shape(cell)[0])
+    inv = sum((k / w) ** dim for w in omegas)
+    if dim == 2:
+        return [2.0 * np.pi / (size * w * inv) for w in omegas]
+    return [2.0 * np.pi ** 2 / (size * w ** 2 * inv) for w in omegas]
 
 
 def check_result_finite(payload: dict) -> None:

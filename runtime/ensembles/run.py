@@ -229,8 +229,10 @@ def damping_laws(pt: dict, dim: int) -> list[dict]:
     """:func:`laws.fit_damping_laws` of each polarisation of one point (:func:`damping_data`), or why not."""
     from grainmech.runtime.ensembles import laws
 
+    from grainmech.runtime.mechanics.spectral import POLARISATIONS_BY_DIM
+
     out = []
-    for pol in ("longitudinal", "transverse"):
+    for pol in POLARISATIONS_BY_DIM[dim]:
         data = damping_data(pt["statistics"], pol)
         if not data["k"] and not data["excluded"]:
             continue

@@ -24,6 +24,7 @@ are measured against that largest ``|mean|`` instead.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -99,8 +100,8 @@ def quantities(payload: dict) -> dict[str, float]:
     lw = (payload.get("dispersion") or {}).get("long_wave")
     if lw:
         for kind in ("c", "d"):
-            for angle, row in zip(lw["directions_deg"], lw[kind]):
-                q.update({long_wave_name(kind, angle, b + 1): float(v) for b, v in enumerate(row)})
+            for where, row in zip(lw["directions_deg"] if "directions_deg" in lw else lw["directions"], lw[kind]):
+                q.update({long_wave_name(kind, where, b + 1): float(v) for b, v in enumerate(row)})
     for row in (payload.get("spectral") or {}).get("wavevectors", []):
         for pol, v in row["polarisations"].items():
             q[spectral_name("k", pol, row["k_requested"])] = float(row["k"])
@@ -109,10 +110,14 @@ def quantities(payload: dict) -> dict[str, float]:
     return q
 
 
-def long_wave_name(kind: str, angle_deg: float, branch: int) -> str:
-    """The quantity of the long-wave ``kind`` ("c" in GPa, "d" in kN) of acoustic ``branch`` (1 the lower,
-    2 the upper) along ``angle_deg``: ``long_wave:d_0deg_2``."""
-    return f"long_wave:{kind}_{angle_deg:g}deg_{branch}"
+def long_wave_name(kind: str, direction, branch: int) -> str:
+    """The quantity of the long-wave ``kind`` ("c" in GPa, "d" in kN) of acoustic ``branch`` along ``direction``:
+    disks an angle in degrees, branch 1 the lower (transverse), 2 the upper (longitudinal): ``long_wave:d_0deg_2``;
+    spheres a vector as the scene gives it, branch 1 the mean of the transverse pair and 2 the longitudinal
+    branch (:mod:`grainmech.runtime.mechanics.longwave_labels`): ``long_wave:d_[1,0,0]_2``."""
+    if isinstance(direction, (list, tuple)):
+        return f"long_wave:{kind}_[{','.join(f'{float(x):g}' for x in direction)}]_{branch}"
+    return f"long_wave:{kind}_{direction:g}deg_{branch}"
 
 
 def spectral_name(field: str, polarisation: str, k_requested: float) -> str:
@@ -159,7 +164,8 @@ def convergence(sizes, rel_hw) -> dict:
     """Fit ``h = c N^b`` to relative half-widths ``rel_hw`` [m] at grain counts ``sizes`` [m].
 
     Returns the measured slope ``b``, ``c``, ``N_1%`` of the fit (None when fewer than two
-    sizes, or b >= 0: no convergence measured), and ``N_1%`` of the N^-1/2 law anchored at the
+    sizes, or b >= 0: no convergence measured, or a slope so shallow that ``N_1%`` exceeds the largest
+    float), and ``N_1%`` of the N^-1/2 law anchored at the
     largest N.  Sizes whose half-width is already 0 are left out of the fit.
     """
     N = np.asarray(sizes, dtype=float)
@@ -175,5 +181,7 @@ def convergence(sizes, rel_hw) -> dict:
         b, logc = np.polyfit(np.log(N[ok]), np.log(h[ok]), 1)
         out["slope"], out["c"] = float(b), float(math.exp(logc))
         if b < 0:
-            out["N_target_fit"] = float((TARGET / out["c"]) ** (1.0 / b))
+            # in logarithms: a slope near 0 puts N_1% beyond any float (and any cell): then none, as for b >= 0
+            log_n = (math.log(TARGET) - logc) / b
+            out["N_target_fit"] = float(math.exp(log_n)) if log_n < math.log(sys.float_info.max) else None
     return out

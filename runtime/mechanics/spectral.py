@@ -145,6 +145,36 @@ def lattice_wavevectors(cell, angle_deg: float, magnitudes) -> np.ndarray:
     return out
 
 
+def lattice_wavevectors_3d(cell, direction, magnitudes) -> np.ndarray:
+    """[m, 3] 1/mm: for each ``|k|`` in ``magnitudes`` the reciprocal lattice vector of the sphere cell ``cell``
+    [3, 3] nearest to ``|k| n`` (``n`` the unit vector of ``direction`` [3], any nonzero length): among the 27
+    lattice points about the rounded coordinates, which hold the nearest one for a cell whose basis is near
+    orthogonal (the cubic cells of the crystals and packings).  ValueError when that is the zero vector (``|k|``
+    below half the shortest lattice vector along ``n``), as :func:`lattice_wavevectors`."""
+    v = np.asarray(direction, dtype=float)
+    mags = np.atleast_1d(np.asarray(magnitudes, dtype=float))
+    if not (v.shape == (3,) and np.all(np.isfinite(v)) and np.any(v != 0) and mags.ndim == 1 and mags.size
+            and np.all(np.isfinite(mags)) and np.all(mags > 0)):
+        raise ValueError(f"lattice_wavevectors_3d needs a finite nonzero direction [3] and positive finite |k|, got "
+                         f"direction={direction!r}, magnitudes={magnitudes!r}")
+    A = np.asarray(cell, dtype=float)
+    b = 2.0 * np.pi * np.linalg.inv(A).T                       # columns b_j, a_i . b_j = 2 pi delta_ij
+    r = np.arange(-1, 2)
+    shifts = np.array(np.meshgrid(r, r, r, indexing="ij")).reshape(3, -1).T
+    n = v / np.linalg.norm(v)
+    out = []
+    for m in mags:
+        k = m * n
+        cand = (np.round(lattice_coordinates(A, k))[None, :] + shifts) @ b.T
+        out.append(cand[int(np.argmin(np.sum((cand - k[None, :]) ** 2, axis=1)))])
+    out = np.array(out)
+    zero = np.flatnonzero(np.all(np.abs(lattice_coordinates(A, out.T).T) < 0.5, axis=1))
+    if zero.size:
+        raise ValueError(f"|k| = {mags[zero[0]]:.6g} 1/mm is nearer to k = 0 than to any other vector of the cell's "
+                         f"reciprocal lattice (shortest {np.min(np.linalg.norm(b, axis=0)):.6g} 1/mm)")
+    return out
+
+
 def normalised_stiffness(bs) -> sp.csr_matrix:
     """``Kt = M^-1/2 K(0) M^-1/2`` [nd, nd] real csr, ``K(0) = B^T D B`` with ``B = B_a + B_b`` (the Bloch matrix at
     zero wave vector; omega^2 in (rad/s)^2)."""

@@ -231,7 +231,11 @@ def run_scene(scene: Scene, progress=None) -> dict:
         result["inversion_source"] = ("hill" if source is hill else "identified" if ident is not None
                                       else "closed_form")
 
-    if scene.dispersion.enabled:
+    if scene.dispersion.enabled and scene.dim == 3:
+        from grainmech.runtime.scenes.dispersion_3d import dispersion_3d
+
+        result["dispersion"] = dispersion_3d(scene, asm, clock)
+    elif scene.dispersion.enabled:
         result["dispersion"] = _dispersion(scene, asm, clock)
 
     st = clock.start("write outputs")

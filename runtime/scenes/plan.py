@@ -115,8 +115,7 @@ def plan(scene: Scene) -> list[Step]:
         else:
             s.append(Step("invert to grain-pair constants (Section 4.3)", "run",
                           f"least squares on the {src}, density = {scene.invert.density}: " + ", ".join(wanted)))
-    if dim == 2:                          # the Bloch dispersion of sphere assemblies is not a scene step
-        s += _dispersion_steps(scene)
+    s += _dispersion_steps(scene)
     s.append(Step("write outputs", "run", f"{', '.join(scene.output.formats)} into {scene.output.dir} "
                   "(written into a new folder beside it, then swapped in whole: old or new, never mixed)"))
     if scene.refusals and asm is None:
@@ -211,17 +210,21 @@ def _dispersion_steps(scene: Scene) -> list[Step]:
         return [Step("dispersion (Bloch waves)", "skip", f"{why}: no wave is computed"),
                 Step("long-wave expansion", "skip", f"{why}")]
     kmax = f"{dp.k_max:g}/mm" if dp.k_max > 0 else "the boundary of the cell's first Brillouin zone"
-    dirs = ", ".join(f"{a:g}" for a in dp.directions)
+    three = scene.dim == 3
+    dirs = (", ".join("[" + ", ".join(f"{x:g}" for x in v) + "]" for v in dp.directions) if three
+            else ", ".join(f"{a:g}" for a in dp.directions) + " deg")
     how = {"auto": "dense eigh up to 1500 DOFs, else shift-invert with one complex factorisation per wave vector",
            "dense": "dense eigh", "sparse": "shift-invert with one complex factorisation per wave vector",
            "subspace": "Rayleigh-Ritz on folded long waves with one real factorisation, shift-invert where its "
                        "error estimate exceeds the tolerance"}[dp.method]
     out = [Step("dispersion (Bloch waves)", "run", f"{dp.branches} lowest branches at {dp.n_k} wave vectors from "
-                f"k = 0 to {kmax} along {dirs} deg, rho = {dp.rho:g} kg/m^3 (rattlers removed; method "
+                f"k = 0 to {kmax} along {dirs}, rho = {dp.rho:g} kg/m^3 (rattlers removed; method "
                 f"{dp.method}: {how})")]
     if dp.long_wave:
         out.append(Step("long-wave expansion", "run", "exact c k^2 + d k^4 of the acoustic branches along "
-                        f"{dirs} deg (one real factorisation of the periodic mode, 16 solves)"))
+                        f"{dirs} (one real factorisation of the periodic mode, 16 solves)"
+                        + ("; spheres: L by its polarisation, T the mean of the transverse pair "
+                           "(runtime/mechanics/longwave_labels.py)" if three else "")))
     else:
         out.append(Step("long-wave expansion", "skip", "[dispersion] long_wave = false"))
     if dp.models:

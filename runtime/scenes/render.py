@@ -106,13 +106,14 @@ def render_csv(result: dict) -> str:
         for d in disp["directions"]:
             for kk, om in zip(d["k_mm"], d["omega_rad_s"]):
                 for i, w in enumerate(om):
-                    wr.writerow(["dispersion", f"{d['direction_deg']:g} deg", f"k={kk!r}/mm branch {i + 1}",
+                    wr.writerow(["dispersion", direction_label(d), f"k={kk!r}/mm branch {i + 1}",
                                  repr(float(w)), "rad/s"])
         lw = disp.get("long_wave")
-        for a, cs, ds in zip(*(lw[k] for k in ("directions_deg", "c", "d"))) if lw else ():
+        for a, cs, ds in zip(_lw_directions(lw), lw["c"], lw["d"]) if lw else ():
             for i in range(len(cs)):
-                wr.writerow(["long_wave", f"{a:g} deg", f"c branch {i + 1}", repr(float(cs[i])), "GPa"])
-                wr.writerow(["long_wave", f"{a:g} deg", f"d branch {i + 1}", repr(float(ds[i])), "kN"])
+                name = f"branch {i + 1}" if "branches" not in lw else f"branch {lw['branches'][i]}"
+                wr.writerow(["long_wave", a, f"c {name}", repr(float(cs[i])), "GPa"])
+                wr.writerow(["long_wave", a, f"d {name}", repr(float(ds[i])), "kN"])
         for m, rows in (disp.get("continua") or {}).get("models", {}).items():
             for row in rows:
                 for v in row["validity"] or ():
@@ -122,16 +123,33 @@ def render_csv(result: dict) -> str:
     return buf.getvalue()
 
 
+def direction_label(entry: dict) -> str:
+    """A dispersion direction in words: ``0 deg`` (disks, ``direction_deg``) or ``[1, 0, 0]`` (spheres, a vector)."""
+    if "direction_deg" in entry:
+        return f"{entry['direction_deg']:g} deg"
+    return "[" + ", ".join(f"{x:g}" for x in entry["direction"]) + "]"
+
+
+def _lw_directions(lw: dict) -> list[str]:
+    """The long-wave directions of a dispersion document in words (:func:`direction_label`)."""
+    if "directions_deg" in lw:
+        return [f"{a:g} deg" for a in lw["directions_deg"]]
+    return [direction_label({"direction": v}) for v in lw["directions"]]
+
+
 def _md_dispersion(disp: dict) -> list[str]:
     out = [f"## Dispersion (Bloch waves, docs/dispersion.md)", "",
            f"Grain density {disp['rho_kg_m3']:g} kg/m^3 (mean density of the load-bearing grains "
            f"{disp['rho_bar_kg_m3']:.6g} kg/m^3); k in 1/mm, omega in rad/s; {disp['n_dofs']} DOFs.", ""]
     lw = disp.get("long_wave")
     if lw:
-        out += ["Long waves, rho_bar omega^2 = c k^2 + d k^4 (acoustic branches):", "",
-                "| direction (deg) | c (GPa) | d (kN) |", "|---|---|---|"]
-        for a, cs, ds in zip(lw["directions_deg"], lw["c"], lw["d"]):
-            out.append(f"| {a:g} | {', '.join(f'{x:.6g}' for x in cs)} | {', '.join(f'{x:.6g}' for x in ds)} |")
+        which = (f"acoustic branches {', '.join(lw['branches'])}: {lw['labelling']}" if "branches" in lw
+                 else "acoustic branches")
+        out += [f"Long waves, rho_bar omega^2 = c k^2 + d k^4 ({which}):", "",
+                f"| direction{'' if 'branches' in lw else ' (deg)'} | c (GPa) | d (kN) |", "|---|---|---|"]
+        dirs = _lw_directions(lw) if "branches" in lw else [f"{a:g}" for a in lw["directions_deg"]]
+        for a, cs, ds in zip(dirs, lw["c"], lw["d"]):
+            out.append(f"| {a} | {', '.join(f'{x:.6g}' for x in cs)} | {', '.join(f'{x:.6g}' for x in ds)} |")
         out.append("")
     cont = disp.get("continua")
     if cont:
@@ -150,7 +168,7 @@ def _md_dispersion(disp: dict) -> list[str]:
         out.append("")
     for d in disp["directions"]:
         nb = len(d["labels"])
-        out += [f"Direction {d['direction_deg']:g} deg ({d['method']}; branches: {', '.join(d['labels'])}):", "",
+        out += [f"Direction {direction_label(d)} ({d['method']}; branches: {', '.join(d['labels'])}):", "",
                 "| k (1/mm) | " + " | ".join(f"omega {i + 1}" for i in range(nb)) + " |",
                 "|---" * (nb + 1) + "|"]
         for kk, om in zip(d["k_mm"], d["omega_rad_s"]):

@@ -32,7 +32,12 @@ BUILDERS: dict[str, tuple[str, str]] = {
     "tridisperse": ("grainmech.runtime.packing", "tridisperse"),
     "file": ("grainmech.runtime.assembly", "load"),
     "crystal": ("grainmech.runtime.assembly.lattices", "cubic_crystal"),
+    "spheres": ("grainmech.runtime.packing", "spheres"),
 }
+#: Builders that draw their assembly from ``seed`` (the seeds an ``[ensemble]`` sweeps): the jammed packings.
+SEEDED_BUILDERS = ("tridisperse", "spheres")
+#: Builders whose assemblies are of spheres (3-D); a ``file`` is 3-D when its centres are [n, 3].
+SPHERE_BUILDERS = ("crystal", "spheres")
 #: Lattices of builder "crystal" (``kind``): sphere crystals, 3-D (``runtime/assembly/lattices.py``).
 CRYSTALS = ("sc", "bcc", "fcc")
 #: Density kinds of a 3-D (sphere) assembly scene: the 2-D Fourier and expression forms are in t.
@@ -84,7 +89,9 @@ class AssemblyConfig:
     builder: a key of :data:`BUILDERS`: "paper" (A, B, C of Section 4.1), "hexagonal",
         "tridisperse" (Section 4.2; every option of ``grainmech.runtime.packing.tridisperse``,
         e.g. ``overlap``), "file", "crystal" (spheres: ``kind`` one of :data:`CRYSTALS`, ``nx, ny, nz``
-        conventional cubic cells, ``diameter``; ``grainmech.runtime.assembly.lattices.cubic_crystal``).
+        conventional cubic cells, ``diameter``; ``grainmech.runtime.assembly.lattices.cubic_crystal``),
+        "spheres" (jammed tridisperse spheres in a cubic cell, ``grainmech.runtime.packing.spheres``: ``n_grains``
+        >= 64, ``seed``, ``overlap`` and every other option of that function; the 3-D ``tridisperse``).
 
     options: the keyword arguments of the builder (validated against its signature).
 
@@ -93,7 +100,7 @@ class AssemblyConfig:
     n_grains: grains the builder will make (from the options or the file's declared shapes),
         checked against the size limits before anything is built.
 
-    dim: 2 (disks) or 3 (spheres: builder "crystal", or a file whose centres are [n, 3]).
+    dim: 2 (disks) or 3 (spheres: builder "crystal" or "spheres", or a file whose centres are [n, 3]).
     """
 
     builder: str
@@ -192,13 +199,15 @@ class DispersionConfig:
 
     enabled: run it (the section present means true unless it says ``enabled = false``).
 
-    directions: wave directions in degrees from x1.  k_max: largest ``|k|`` in 1/mm (0: along each direction the
+    directions: wave directions, disks in degrees from x1 (floats), spheres as vectors of three numbers (tuples of
+        any nonzero length; default the three axes).  k_max: largest ``|k|`` in 1/mm (0: along each direction the
         boundary of the cell's first Brillouin zone).  n_k: wave vectors per direction, from ``k = 0``.
 
     branches: lowest branches computed.  rho: grain density in kg/m^3.
 
     long_wave: also the exact ``c k^2 + d k^4`` of the acoustic branches along each direction
-        (``grainmech.runtime.mechanics.longwave``).
+        (``grainmech.runtime.mechanics.longwave``; spheres: the longitudinal branch by its polarisation and the mean
+        of the transverse pair, ``grainmech.runtime.mechanics.longwave_labels``).
 
     method: eigensolver of the branches, one of ``DISPERSION_METHODS`` (``dispersion(..., method=)``):
         auto, dense, sparse (shift-invert) or subspace (folded long waves, for large cells).
@@ -209,7 +218,7 @@ class DispersionConfig:
     """
 
     enabled: bool = False
-    directions: tuple[float, ...] = (0.0, 90.0)
+    directions: tuple = (0.0, 90.0)
     k_max: float = 0.0
     n_k: int = 32
     branches: int = 6
@@ -219,6 +228,8 @@ class DispersionConfig:
     models: tuple[str, ...] = ()
 
 
+#: default [dispersion] directions of a sphere scene: the three axes (disks: 0 and 90 degrees, the two axes)
+SPHERE_DIRECTIONS = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 #: the methods of ``grainmech.runtime.mechanics.dispersion.dispersion`` (its METHODS; a test keeps them equal)
 DISPERSION_METHODS = ("auto", "dense", "sparse", "subspace")
 #: Most wave vectors of one [dispersion] direction (each costs one eigenproblem).

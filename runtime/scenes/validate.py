@@ -35,7 +35,8 @@ from grainmech.runtime.scenes.checks import (check_boolean, check_keys, check_ch
 from grainmech.runtime.scenes.schema import (BCS, DISPERSION_METHODS, FORMATS, INVERT_DENSITIES, INVERT_SOURCES,
                                            MAX_N_K, MAX_NESTING, METHODS, SECTIONS, TENSORS, TOP_KEYS, AssemblyConfig, AverageConfig,
                                            ContactsConfig, DispersionConfig, ExperimentConfig, FabricConfig,
-                                           InvertConfig, OutputConfig, Scene, TensorsConfig, section_keys)
+                                           InvertConfig, OutputConfig, SPHERE_DIRECTIONS, Scene, TensorsConfig,
+                                           section_keys)
 from grainmech.runtime.scenes.validate_assembly import assembly_config, scene_path, builder_keys, store_assembly
 from grainmech.runtime.scenes.validate_density import density_config, fourier_xi
 
@@ -46,8 +47,9 @@ __all__ = ["load_scene", "parse_scene", "section_keys", "solver_names", "default
 
 # ----------------------------------------------------------------------------- sections
 
-def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
-    """[dispersion]: present means enabled unless ``enabled = false``; needs an [assembly]."""
+def _dispersion(w, t: dict | None, has_assembly: bool, dim: int = 2) -> DispersionConfig:
+    """[dispersion]: present means enabled unless ``enabled = false``; needs an [assembly].  ``dim = 3`` (spheres):
+    the directions are vectors, the eigensolvers those of spheres, no continua (:func:`_sphere_dispersion`)."""
     if t is None:
         return DispersionConfig()
     check_keys(w, "dispersion", t, section_keys("dispersion"))
@@ -55,11 +57,11 @@ def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
     if enabled and not has_assembly:
         raise w.err("dispersion", next(iter(t), None), "this scene has no [assembly], so there are no Bloch waves; "
                                                        "remove [dispersion] or add [assembly]")
-    dirs = t.get("directions", [0.0, 90.0])
+    dirs = t.get("directions", [0.0, 90.0] if dim == 2 else [list(v) for v in SPHERE_DIRECTIONS])
     if not isinstance(dirs, list) or not dirs:
-        raise w.err("dispersion", "directions", f"expected a non-empty array of angles in degrees, got "
+        raise w.err("dispersion", "directions", f"expected a non-empty array of {_DIRECTION_WORDS[dim]}, got "
                                                 f"{type_name(dirs)}")
-    directions = tuple(check_number(w, "dispersion", "directions", v, " (degrees)") for v in dirs)
+    directions = tuple(_direction(w, v, dim) for v in dirs)
     k_max = check_number(w, "dispersion", "k_max", t.get("k_max", 0.0), " (1/mm)")
     if k_max < 0:
         raise w.err("dispersion", "k_max", f"expected k_max >= 0 in 1/mm (0: the first Brillouin zone of the cell), got {k_max!r}")
@@ -72,10 +74,51 @@ def _dispersion(w, t: dict | None, has_assembly: bool) -> DispersionConfig:
         raise w.err("dispersion", "rho", f"expected a positive grain density in kg/m^3, got {rho!r}")
     if rho < MIN_MAGNITUDE:   # it divides (a mass of 1e-300 makes 1/sqrt(m) overflow): the rule of runtime/bounds.py
         raise w.err("dispersion", "rho", f"{rho!r} (kg/m^3) is out of range: expected {RANGE_TEXT}")
-    return DispersionConfig(enabled=enabled, directions=directions, k_max=k_max, n_k=n_k, branches=branches,
-                            rho=rho, long_wave=check_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)),
-                            method=check_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS),
-                            models=_wave_models(w, t.get("models", [])))
+    out = DispersionConfig(enabled=enabled, directions=directions, k_max=k_max, n_k=n_k, branches=branches,
+                           rho=rho, long_wave=check_boolean(w, "dispersion", "long_wave", t.get("long_wave", True)),
+                           method=check_choice(w, "dispersion", "method", t.get("method", "auto"), DISPERSION_METHODS),
+                           models=_wave_models(w, t.get("models", [])))
+    if dim == 3:
+        _sphere_dispersion(w, out)
+    return out
+
+
+_DIRECTION_WORDS = {2: "angles in degrees", 3: "direction vectors of three numbers (spheres)"}
+
+
+def _direction(w, v, dim: int):
+    """One ``[dispersion] directions`` entry: an angle in degrees (disks) or a nonzero vector [3] (spheres); the
+    form of the other dimension is an error naming the key, never reinterpreted (as on the command line)."""
+    if dim == 2:
+        if isinstance(v, list):
+            raise w.err("dispersion", "directions", f"{v!r} is a vector, the direction of spheres (3-D); this scene's "
+                                                    "assembly is of disks: give angles in degrees from x1")
+        return check_number(w, "dispersion", "directions", v, " (degrees)")
+    if not isinstance(v, list):
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            raise w.err("dispersion", "directions", f"{v!r} is an angle, the direction of disks (2-D); this scene's "
+                                                    "assembly is of spheres: give vectors of three numbers, e.g. "
+                                                    "[[1.0, 0.0, 0.0]]")
+        raise w.err("dispersion", "directions", f"expected a vector of three numbers, got {type_name(v)}")
+    if len(v) != 3:
+        raise w.err("dispersion", "directions", f"expected a vector of three numbers, got {len(v)}: {v!r}")
+    x = tuple(check_number(w, "dispersion", "directions", c) for c in v)
+    if not any(x):
+        raise w.err("dispersion", "directions", f"{list(x)} is the zero vector, which has no direction")
+    return x
+
+
+def _sphere_dispersion(w, dp: DispersionConfig) -> None:
+    """What a sphere scene's [dispersion] cannot ask for: the folded-wave eigensolver (written for disks) and the
+    continua beside the branches (the scene step runs ``wave_models.study``, of disks; the sphere continua are
+    ``grainmech dispersion --models``)."""
+    if dp.method == "subspace":
+        raise w.err("dispersion", "method", "'subspace' (Rayleigh-Ritz on folded long waves) is written for disks "
+                                            "(2-D); for spheres use 'auto', 'dense' or 'sparse'")
+    if dp.models:
+        raise w.err("dispersion", "models", f"{list(dp.models)}: the continua of a scene are those of disks (2-D); "
+                                            "for spheres remove the key, or run grainmech dispersion --models on "
+                                            "the assembly")
 
 
 def _wave_models(w, models) -> tuple[str, ...]:
@@ -319,11 +362,7 @@ def parse_scene(text: str, path: Path, out: Path | None = None, allow_outside: b
     if invert.source == "hill" and not average.vrh:
         raise w.err("invert", "source", "'hill' needs the rotation averages; set [average] vrh = true")
 
-    dispersion = _dispersion(w, doc.get("dispersion"), has_asm)
-    if dispersion.enabled and dim == 3:
-        raise w.err("dispersion", next(iter(doc["dispersion"]), None),
-                    "Bloch dispersion is computed for disk (2-D) assemblies only; this scene's assembly is of "
-                    "spheres: remove [dispersion] or set enabled = false")
+    dispersion = _dispersion(w, doc.get("dispersion"), has_asm, dim)
     output = _output(w, doc.get("output"), path, name, out, allow_outside)
     # the output folder is replaced whole: never the scene's folder, one above it, or one holding an input
     from grainmech.runtime.scenes.outdir import check_replaceable

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from grainmech.runtime.scenes.checks import (check_boolean, check_choice, closest, check_integer, check_number, check_string, type_name,
                                            Where)
-from grainmech.runtime.scenes.schema import BUILDERS, CRYSTALS, AssemblyConfig
+from grainmech.runtime.scenes.schema import BUILDERS, CRYSTALS, SEEDED_BUILDERS, SPHERE_BUILDERS, AssemblyConfig
 
 
 def builder_keys(builder: str) -> dict[str, object]:
@@ -76,7 +76,7 @@ def _grains(builder: str, kw: dict) -> int | None:
         lay = PAPER_LAYOUTS.get(str(kw.get("name", "A")).upper())
         rx, ry = kw.get("repeat", (1, 1))
         return None if lay is None else (lay["cell"][0] * lay["cell"][1] - len(lay["vacancies"])) * rx * ry
-    if builder == "tridisperse":
+    if builder in SEEDED_BUILDERS:
         return int(kw.get("n_grains", 0))
     if builder == "crystal":
         from grainmech.runtime.assembly.lattices import LATTICES
@@ -162,13 +162,36 @@ def assembly_config(w, t: dict | None, base: Path, allow_outside: bool) -> Assem
     for key in ("nx", "n_grains", "diameter", "max_steps"):
         if key in kw and not kw[key] > 0:
             raise w.err("assembly", key, f"must be > 0, got {kw[key]}")
-    if b == "tridisperse" and "seed" in kw and not 0 <= kw["seed"] < 2**63:
+    if b in SEEDED_BUILDERS and "seed" in kw and not 0 <= kw["seed"] < 2**63:
         raise w.err("assembly", "seed", "expected a non-negative integer below 2**63")
+    if b == "spheres":
+        _spheres(w, kw, params)
     if b == "hexagonal" and (kw["ny"] < 2 or kw["ny"] % 2):
         raise w.err("assembly", "ny", f"expected an even number of rows >= 2 (rows alternate), got {kw['ny']}")
     if b == "crystal":
         _crystal(w, kw)
-    return AssemblyConfig(builder=b, options=kw, n_grains=_grains(b, kw) or 0, dim=3 if b == "crystal" else 2)
+    return AssemblyConfig(builder=b, options=kw, n_grains=_grains(b, kw) or 0, dim=3 if b in SPHERE_BUILDERS else 2)
+
+
+def _spheres(w, kw: dict, params: dict) -> None:
+    """Options of builder "spheres" (``packing.spheres``) checked by the packing's own rule
+    (``jammed._check_common``: at least ``MIN_SPHERES`` spheres, an overlap in (0, 0.1), ...) when the scene is
+    loaded, so that a bad value is an error naming its key before any member of an ensemble runs, not a failure
+    of the packing after the cluster started.  The rule's message starts with the parameter's name."""
+    from grainmech.errors import RefusedError
+    from grainmech.runtime.packing.jammed import MIN_SPHERES, _check_common
+
+    opts = {n: kw.get(n, p.default) for n, p in params.items()}
+    try:
+        _check_common(opts["n_grains"], opts["seed"], opts["phi_target"], opts["overlap"], opts["tol"],
+                      opts["solver"], MIN_SPHERES, opts["kernel"], opts["protocol"], opts["quench_tol"],
+                      opts["max_steps"])
+    except RefusedError:
+        pass                    # too many spheres for this machine: valid, refused by the plan (validate._refusals)
+    except ValueError as exc:
+        text = str(exc)
+        key = text.split()[0] if text.split() and text.split()[0] in params else None
+        raise w.err("assembly", key, text) from None
 
 
 def _crystal(w, kw: dict) -> None:
