@@ -303,14 +303,14 @@ def test_store_assembly_of_spheres_is_3d(tmp_path):
     assert (a.dim, a.n_grains) == (3, 4)
 
 
-def test_sphere_scene_with_dispersion_is_refused_before_any_work(tmp_path):
-    # Bloch dispersion (runtime/mechanics/dispersion.py) is written for disks: a sphere scene asking for it is
-    # refused by the validator, naming the section, instead of failing after the identification
+def test_sphere_scene_with_an_angle_direction_is_refused_before_any_work(tmp_path):
+    # [dispersion] on spheres takes direction vectors (tests/test_disorder_3d.py): an angle, the disks' form, is
+    # refused by the validator, naming the key, instead of being reinterpreted or failing after the identification
     from grainmech.errors import InputError
     from grainmech.runtime.scenes.validate import load_scene
 
     p = tmp_path / "s.toml"
     p.write_text('name = "s"\n[assembly]\nbuilder = "crystal"\nkind = "fcc"\nnx = 1\nny = 1\nnz = 1\n'
                  '[contacts]\nk_n = 17.5\nk_s = 8.75\n[dispersion]\ndirections = [0.0]\n')
-    with pytest.raises(InputError, match=r"\[dispersion\].*disk \(2-D\) assemblies only"):
+    with pytest.raises(InputError, match=r"\[dispersion\] directions: 0.0 is an angle, the direction of disks"):
         load_scene(p)
