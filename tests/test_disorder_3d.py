@@ -295,6 +295,7 @@ def test_the_3d_scene_paragraphs_quote_their_records():
     assert chk["status"] == "complete: all 8 members done" and cmp_["n"] == cmp_["identical"] == 8
     assert cmp_["max_rel_diff_c"] == cmp_["max_rel_diff_d"] == 0.0 and cmp_["longitudinal_is_fastest"]
     assert "all 8 members' three sorted `c` and `d` are identical" in section
+    assert f"took {chk['member_seconds_sum']:.0f} s of member" in " ".join(section.split())
     shares = [m["longitudinal_share"] for m in chk["members"]]
     assert f"{min(shares):.3f} to {max(shares):.3f}" in section
     pt = {(p["values"]["assembly.overlap"], p["values"]["assembly.n_grains"]): p["statistics"] for p in chk["points"]}
@@ -305,3 +306,32 @@ def test_the_3d_scene_paragraphs_quote_their_records():
               for g in chk["laws"] for row in g["damping"] if "laws" in row}
     assert fitted == {(ov, 500, pol) for ov in (0.01, 0.001) for pol in ("longitudinal", "transverse1", "transverse2")} \
         | {(0.001, 1000, "longitudinal")}
+
+
+def test_plan_and_outputs_of_a_sphere_dispersion(tmp_path):
+    import csv
+
+    p = write(tmp_path, SPHERES + "[dispersion]\ndirections = [[1.0, 1.0, 0.0]]\nn_k = 2\nbranches = 3\n")
+    scene = sc.load_scene(p)
+    steps = {st.name: st for st in sc.plan(scene)}
+    assert steps["dispersion (Bloch waves)"].status == "run" and "along [1, 1, 0]," in steps["dispersion (Bloch waves)"].reason
+    assert "T the mean of the transverse pair" in steps["long-wave expansion"].reason
+    res = sc.run_scene(scene)
+    rows = list(csv.reader((tmp_path / "out" / "s" / "results.csv").read_text().splitlines()))
+    lw = [r for r in rows if r[0] == "long_wave"]
+    assert [r[1:3] for r in lw] == [["[1, 1, 0]", "c branch T"], ["[1, 1, 0]", "d branch T"],
+                                    ["[1, 1, 0]", "c branch L"], ["[1, 1, 0]", "d branch L"]]
+    assert float(lw[0][3]) == res["dispersion"]["long_wave"]["c"][0][0]       # repr round trip: exact
+    assert any(r[0] == "dispersion" and r[1] == "[1, 1, 0]" for r in rows)
+
+
+def test_convergence_fit_whose_target_overflows_a_float_is_none():
+    """A relative half-width that falls by a factor 1 - 1e-12 over a doubling of N: h = c N^b with b ~ -1.4e-12,
+    N_1% = (0.01 / c)^(1/b) ~ 10^(1e12) is no float; the fit says none (as for b >= 0), never inf."""
+    from grainmech.runtime.ensembles.stats import convergence
+
+    out = convergence([100, 200], [0.5, 0.5 * (1 - 1e-12)])
+    assert out["slope"] < 0 and out["N_target_fit"] is None
+    # a slope the float range holds: (0.01 / c)^(1/b) by hand, h = 0.5 (N / 100)^-0.5 -> N = 100 * 50^2
+    good = convergence([100, 400], [0.5, 0.25])
+    assert good["N_target_fit"] == pytest.approx(100 * 50**2, rel=1e-12)   # a 2-point polyfit in logs: round-off
