@@ -335,3 +335,31 @@ def test_convergence_fit_whose_target_overflows_a_float_is_none():
     # a slope the float range holds: (0.01 / c)^(1/b) by hand, h = 0.5 (N / 100)^-0.5 -> N = 100 * 50^2
     good = convergence([100, 400], [0.5, 0.25])
     assert good["N_target_fit"] == pytest.approx(100 * 50**2, rel=1e-12)   # a 2-point polyfit in logs: round-off
+
+
+def test_member_spectral_payload_of_an_fcc_crystal_is_its_closed_form_delta():
+    """[ensemble.spectral] on spheres, the member's payload: along [100] of fcc with central springs each
+    polarisation is an eigenvector of the closed-form dynamical matrix ``K_n sum_nn (1 - cos k.l) n n^T / m``, so
+    each line is one delta at that frequency (no width), at the lattice vector nearest to the requested |k|."""
+    from grainmech.runtime.assembly import from_spec
+    from grainmech.runtime.ensembles.member import spectral_payload
+    from grainmech.runtime.scenes.schema import ContactsConfig
+
+    asm = from_spec("fcc:2:2:2")
+    a = math.sqrt(2.0)
+    spec = {"k": [2.3, 0.5], "direction": [1.0, 0.0, 0.0], "steps": 20,
+            "polarisations": ["longitudinal", "transverse1", "transverse2"]}
+    out = spectral_payload(asm, spec, ContactsConfig(k_n=KN, k_s=0.0), 2650.0)
+    (row,) = out["wavevectors"]
+    assert out["direction"] == [1.0, 0.0, 0.0] and [s["k_requested"] for s in out["skipped"]] == [0.5]
+    k = np.array([2 * np.pi / (2 * a), 0.0, 0.0])         # |b_1| of the 2a cube: the vector nearest 2.3 /mm
+    assert np.allclose(row["wavevector"], k, rtol=0, atol=1e-12) and row["k"] == pytest.approx(k[0], rel=1e-15)
+    m = 2650.0 * 1e-15 * 4.0 / 3.0 * np.pi * 0.5**3       # kN s^2/mm of a unit sphere
+    D = sum(KN * (1 - np.cos(k @ l)) * np.outer(l, l) / (l @ l) for l in fcc_neighbours()) / m
+    want = {"longitudinal": math.sqrt(D[0, 0]), "transverse1": math.sqrt(D[1, 1]), "transverse2": math.sqrt(D[2, 2])}
+    assert np.count_nonzero(D - np.diag(np.diag(D))) == 0  # the axes are its eigenvectors along [100]
+    for pol, v in row["polarisations"].items():
+        # a single Gauss node (the recursion stops at an invariant subspace): its frequency to the Ritz value's
+        # round-off, and a width that is the root finder's residual only (the bound of tests/test_spectral_3d.py)
+        assert v["omega"] == pytest.approx(want[pol], rel=1e-8) and abs(v["gamma"]) <= 1e-6 * v["eta"]
+        assert v["mode_spacing"] > 0
