@@ -325,18 +325,6 @@ def test_plan_and_outputs_of_a_sphere_dispersion(tmp_path):
     assert any(r[0] == "dispersion" and r[1] == "[1, 1, 0]" for r in rows)
 
 
-def test_convergence_fit_whose_target_overflows_a_float_is_none():
-    """A relative half-width that falls by a factor 1 - 1e-12 over a doubling of N: h = c N^b with b ~ -1.4e-12,
-    N_1% = (0.01 / c)^(1/b) ~ 10^(1e12) is no float; the fit says none (as for b >= 0), never inf."""
-    from grainmech.runtime.ensembles.stats import convergence
-
-    out = convergence([100, 200], [0.5, 0.5 * (1 - 1e-12)])
-    assert out["slope"] < 0 and out["N_target_fit"] is None
-    # a slope the float range holds: (0.01 / c)^(1/b) by hand, h = 0.5 (N / 100)^-0.5 -> N = 100 * 50^2
-    good = convergence([100, 400], [0.5, 0.25])
-    assert good["N_target_fit"] == pytest.approx(100 * 50**2, rel=1e-12)   # a 2-point polyfit in logs: round-off
-
-
 def test_member_spectral_payload_of_an_fcc_crystal_is_its_closed_form_delta():
     """[ensemble.spectral] on spheres, the member's payload: along [100] of fcc with central springs each
     polarisation is an eigenvector of the closed-form dynamical matrix ``K_n sum_nn (1 - cos k.l) n n^T / m``, so

@@ -106,3 +106,31 @@ def test_prediction_half_width_of_one_more_member_is_t_s_sqrt_1_plus_1_over_n():
     # [10, 12]: s = sqrt 2, t_{0.975, 1} = 12.7062047: 12.706 sqrt(2) sqrt(3/2) = 12.706 sqrt(3)
     assert stats.prediction_half_width(stats.summary([10.0, 12.0])) == pytest.approx(T975[1] * math.sqrt(3), rel=1e-7)
     assert stats.prediction_half_width(stats.summary([5.0])) is None
+
+
+def test_convergence_fit_whose_target_overflows_a_float_is_none():
+    """A relative half-width that falls by a factor 1 - 1e-12 over a doubling of N: h = c N^b with b ~ -1.4e-12,
+    N_1% = (0.01 / c)^(1/b) ~ 10^(1e12) is no float; the fit says none (as for b >= 0), never inf."""
+    out = stats.convergence([100, 200], [0.5, 0.5 * (1 - 1e-12)])
+    assert out["slope"] < 0 and out["N_target_fit"] is None
+    # a slope the float range holds: (0.01 / c)^(1/b) by hand, h = 0.5 (N / 100)^-0.5 -> N = 100 * 50^2
+    good = stats.convergence([100, 400], [0.5, 0.25])
+    assert good["N_target_fit"] == pytest.approx(100 * 50**2, rel=1e-12)   # a 2-point polyfit in logs: round-off
+
+
+
+def test_long_wave_names_and_quantities_of_sphere_members():
+    """Spheres: the direction is a vector as the scene gives it, branch 1 the transverse pair's mean and 2 the
+    longitudinal branch (docs/dispersion.md, "3-D labels of the acoustic branches"); disks keep their angle."""
+    from grainmech.runtime.ensembles.stats import long_wave_name, quantities
+
+    assert long_wave_name("d", [1.0, 0.0, 0.0], 2) == "long_wave:d_[1,0,0]_2"
+    assert long_wave_name("c", (1, 1.5, -2), 1) == "long_wave:c_[1,1.5,-2]_1"
+    assert long_wave_name("d", 90.0, 1) == "long_wave:d_90deg_1"
+    q = quantities({"dispersion": {"long_wave": {"directions": [[1.0, 0.0, 0.0], [0.0, 1.0, 1.0]],
+                                                 "c": [[180.0, 430.0], [181.0, 431.0]],
+                                                 "d": [[-0.03, -0.12], [-0.031, -0.121]]}}})
+    assert q == {"long_wave:c_[1,0,0]_1": 180.0, "long_wave:c_[1,0,0]_2": 430.0, "long_wave:c_[0,1,1]_1": 181.0,
+                 "long_wave:c_[0,1,1]_2": 431.0, "long_wave:d_[1,0,0]_1": -0.03, "long_wave:d_[1,0,0]_2": -0.12,
+                 "long_wave:d_[0,1,1]_1": -0.031, "long_wave:d_[0,1,1]_2": -0.121}
+
