@@ -122,7 +122,7 @@ def spectral_payload(asm, spec: dict, contacts, rho: float) -> dict:
             continue
         fns = spectral_functions(None, kv, k_n=contacts.k_n, k_s=contacts.k_s, polarisations=spec["polarisations"],
                                  n_steps=spec["steps"], bloch=bs)
-        k = float(np.linalg.norm(kv))
+        k = float(np.linalg.norm(kv)) if three else float(np.hypot(*kv))   # disks: the numbers they always had
         pols = {f.polarisation: {"omega": f.omega, "omega_error": f.omega_error, "gamma": f.gamma,
                                  "gamma_error": f.gamma_error, "eta": f.eta} for f in fns}
         if len(pols) == bs.dim:

@@ -4,7 +4,7 @@ by its mean.
 :meth:`grainmech.runtime.mechanics.longwave.LongWave.coefficients` returns ``c``, ``d`` of the three acoustic
 branches along ``n`` in ascending ``c``.  In an isotropic packing the two transverse branches are degenerate on
 average: a finite cell splits them by its own disorder, and the lower of the two is the lower of two scattered
-values, so a label "T1 = the slower" is biased low (and "T2" high) by about the split, and the bias falls with N
+values, so a label "T1 = the slower" is biased low (and "T2" high) by half the split, and the bias falls with N
 as the split does; its size law then describes the scatter, not the material.  Decision (docs/dispersion.md, "3-D
 labels of the acoustic branches"):
 
