@@ -95,7 +95,7 @@ def _payload(result: dict) -> dict:
 
 def spectral_payload(asm, spec: dict, contacts, rho: float) -> dict:
     """The member's plane-wave spectral functions for ``[ensemble.spectral]`` ``spec``
-    (:func:`grainmech.runtime.ensembles.ensemble.spectral_config`): per requested ``|k|`` the cell's nearest
+    (:func:`grainmech.runtime.ensembles.spectral_section.spectral_config`): per requested ``|k|`` the cell's nearest
     reciprocal-lattice vector along ``spec["direction"]``, and per polarisation the peak ``omega``, the width
     ``gamma`` and their uncertainties (rad/s, :mod:`grainmech.runtime.mechanics.spectral`).  A ``|k|`` nearer to
     0 than to any lattice vector of this cell (shorter than half its smallest one) is listed under

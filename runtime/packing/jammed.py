@@ -95,6 +95,15 @@ def _check_common(n_grains, seed, phi_target, overlap, tol, solver, n_min: int, 
                          "packing fraction is fixed and there is no pressure search")
 
 
+def check_sphere_options(n_grains, seed, *, phi_target=None, overlap=1e-4, tol=1e-6, max_steps=200_000,
+                         solver="lbfgs", kernel="numpy", protocol="direct", quench_tol=None) -> None:
+    """The checks :func:`spheres` makes of its options before any work (at least :data:`MIN_SPHERES` spheres, an
+    overlap in (0, 0.1), ...), for a caller that validates them before it builds (a scene, an ensemble's members);
+    ValueError whose message starts with the option's name."""
+    _check_common(n_grains, seed, phi_target, overlap, tol, solver, MIN_SPHERES, kernel, protocol, quench_tol,
+                  max_steps)
+
+
 def tridisperse(n_grains: int, seed: int, *, phi_target: float | None = None, overlap: float = 1e-4,
                 tol: float = 1e-6, max_steps: int = 200_000, verbose: bool = False,
                 solver: str = "lbfgs", kernel: str = "numpy", protocol: str = "direct",

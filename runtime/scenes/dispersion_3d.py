@@ -20,7 +20,7 @@ def dispersion_3d(scene, asm, clock) -> dict:
                                                         direction_3d)
     from grainmech.runtime.mechanics.wave_models_3d import zone_boundary_3d
     from grainmech.runtime.scenes.dims import G_t_of
-    from grainmech.runtime.scenes.execute import _nan_to_none, check_finite
+    from grainmech.runtime.scenes.execute import nan_to_none, check_finite
 
     dp, c = scene.dispersion, scene.contacts
     st = clock.start("dispersion (Bloch waves)")
@@ -34,7 +34,7 @@ def dispersion_3d(scene, asm, clock) -> dict:
                          method=dp.method)
         branches.append({"direction": list(v), "k_max_mm": k_max, "zone_boundary_mm": zone,
                          "k_mm": np.linalg.norm(k, axis=1).tolist(), "omega_rad_s": res.omega.tolist(),
-                         "labels": list(res.labels), "shares_LTR": _nan_to_none(res.shares.tolist()),
+                         "labels": list(res.labels), "shares_LTR": nan_to_none(res.shares.tolist()),
                          "method": res.diagnostics["method"],
                          **({"shares_null": SHARES_NULL_REASON} if np.isnan(res.shares).any() else {})})
     out = {"rho_kg_m3": dp.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,

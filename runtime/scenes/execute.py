@@ -250,10 +250,10 @@ def run_scene(scene: Scene, progress=None) -> dict:
     return result
 
 
-def _nan_to_none(x):
+def nan_to_none(x):
     """The kinetic-energy shares are NaN for L and T at k = 0 (no direction): null in the outputs."""
     if isinstance(x, list):
-        return [_nan_to_none(v) for v in x]
+        return [nan_to_none(v) for v in x]
     return None if x != x else x
 
 
@@ -298,7 +298,7 @@ def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
         branches.append({"direction_deg": angle, "k_max_mm": k_max, "zone_boundary_mm": zone,
                          "k_mm": np.hypot(k[:, 0], k[:, 1]).tolist(),
                          "omega_rad_s": res.omega.tolist(), "labels": list(res.labels),
-                         "shares_LTR": _nan_to_none(res.shares.tolist()), "method": res.diagnostics["method"],
+                         "shares_LTR": nan_to_none(res.shares.tolist()), "method": res.diagnostics["method"],
                          **({"shares_null": SHARES_NULL_REASON} if np.isnan(res.shares).any() else {})})
     out = {"rho_kg_m3": dp.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,
            "k_max_mm": dp.k_max if dp.k_max > 0 else None,

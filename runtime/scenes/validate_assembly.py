@@ -175,17 +175,17 @@ def assembly_config(w, t: dict | None, base: Path, allow_outside: bool) -> Assem
 
 def _spheres(w, kw: dict, params: dict) -> None:
     """Options of builder "spheres" (``packing.spheres``) checked by the packing's own rule
-    (``jammed._check_common``: at least ``MIN_SPHERES`` spheres, an overlap in (0, 0.1), ...) when the scene is
+    (``jammed.check_sphere_options``: at least ``MIN_SPHERES`` spheres, an overlap in (0, 0.1), ...) when the scene is
     loaded, so that a bad value is an error naming its key before any member of an ensemble runs, not a failure
     of the packing after the cluster started.  The rule's message starts with the parameter's name."""
     from grainmech.errors import RefusedError
-    from grainmech.runtime.packing.jammed import MIN_SPHERES, _check_common
+    from grainmech.runtime.packing.jammed import check_sphere_options
 
     opts = {n: kw.get(n, p.default) for n, p in params.items()}
     try:
-        _check_common(opts["n_grains"], opts["seed"], opts["phi_target"], opts["overlap"], opts["tol"],
-                      opts["solver"], MIN_SPHERES, opts["kernel"], opts["protocol"], opts["quench_tol"],
-                      opts["max_steps"])
+        check_sphere_options(opts["n_grains"], opts["seed"], phi_target=opts["phi_target"], overlap=opts["overlap"],
+                             tol=opts["tol"], max_steps=opts["max_steps"], solver=opts["solver"],
+                             kernel=opts["kernel"], protocol=opts["protocol"], quench_tol=opts["quench_tol"])
     except RefusedError:
         pass                    # too many spheres for this machine: valid, refused by the plan (validate._refusals)
     except ValueError as exc:
