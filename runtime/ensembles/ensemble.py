@@ -32,15 +32,11 @@ from pathlib import Path
 from grainmech.errors import InputError
 from grainmech.runtime.scenes import scene as sc
 from grainmech.runtime.ensembles import store as st
+from grainmech.runtime.ensembles.spectral_section import spectral_config
+from grainmech.runtime.scenes.schema import SEEDED_BUILDERS
 from grainmech.runtime.scenes.validate import MAX_SCENE_BYTES, read_toml
 
 ENSEMBLE_KEYS = ("mode", "seeds", "sweep", "store", "spectral")
-#: keys of ``[ensemble.spectral]`` (each member's plane-wave spectral functions, docs/ensembles.md)
-SPECTRAL_KEYS = ("k", "direction", "steps", "polarisations")
-#: most wave vectors of ``[ensemble.spectral] k`` (each costs one Lanczos sweep per member)
-MAX_SPECTRAL_K = 64
-#: most Lanczos steps of ``[ensemble.spectral] steps`` (three blocks of vectors, ``steps`` sparse products)
-MAX_SPECTRAL_STEPS = 100_000
 MODES = ("product", "zip")
 SEED_KEY = "assembly.seed"
 #: keys whose value is a table of numbers (a third path component picks one entry)
@@ -107,6 +103,12 @@ def _fmt(v) -> str:
 
 def _err(path: Path, key: str | None, msg: str) -> InputError:
     return InputError(f"{path.name}: [ensemble]{' ' + key if key else ''}: {msg}")
+
+
+def _or(names) -> str:
+    """``'a'``, ``'a' or 'b'``, ``'a', 'b' or 'c'``."""
+    q = [repr(n) for n in names]
+    return q[0] if len(q) == 1 else ", ".join(q[:-1]) + " or " + q[-1]
 
 
 def _closest(word: str, valid) -> str:
@@ -329,7 +331,6 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
         raise _err(path, None, "nothing to sweep: give [ensemble.sweep] keys and/or seeds")
     n_points = (math.prod(len(v) for v in sweep.values()) if mode == "product" else len(next(iter(sweep.values())))) \
         if sweep else 1
-    spectral = spectral_config(path, ens.get("spectral"))
     n_members = n_points * (1 if seeds is None else seeds[0] if seeds[0] != "list" else len(seeds) - 1)
     if n_members > MAX_MEMBERS:
         raise _err(path, None, f"{n_points} sweep point(s) x {n_members // n_points} seed(s) = {n_members} members, "
@@ -348,7 +349,7 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
         store_dir = default_store(path).resolve()
 
     asm = doc.get("assembly")
-    if seeds is not None and isinstance(asm, dict) and asm.get("builder") == "tridisperse" and "seed" not in asm:
+    if seeds is not None and isinstance(asm, dict) and asm.get("builder") in SEEDED_BUILDERS and "seed" not in asm:
         # the seeds of [ensemble] stand for [assembly] seed, which the base scene then needs no more
         asm["seed"] = seeds[1] if seeds[0] == "list" else 0
     base = sc.parse_scene(to_toml(doc), path, out=out, allow_outside=allow_outside)   # valid on its own
@@ -358,13 +359,15 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
             if p[0] == "assembly" and p[1] not in own:
                 raise _err(path, f"sweep {k!r}", f"builder {base.assembly.builder!r} has no key {p[1]!r}; "
                                                  f"{_closest(p[1], own)}its keys: {', '.join(own)}")
-    if spectral is not None and (base.assembly is None or base.assembly.dim != 2):
-        raise _err(path, "spectral", "the spectral function is computed for disk (2-D) assemblies only; this scene "
-                                     "has " + ("no [assembly]" if base.assembly is None else "spheres"))
+    if ens.get("spectral") is not None and base.assembly is None:
+        raise _err(path, "spectral", "the spectral function is that of an assembly's plane waves; this scene has "
+                                     "no [assembly]")
+    spectral = spectral_config(path, ens.get("spectral"), 2 if base.assembly is None else base.assembly.dim)
     if seeds is not None and "assembly.builder" not in sweep and (base.assembly is None
-                                                                 or base.assembly.builder != "tridisperse"):
-        raise _err(path, "seeds", "only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is "
-                                  + (repr(base.assembly.builder) if base.assembly else "none (no [assembly])"))
+                                                                 or base.assembly.builder not in SEEDED_BUILDERS):
+        raise _err(path, "seeds", f"only [assembly] builder = {_or(SEEDED_BUILDERS)} takes a seed; this scene's "
+                                  "builder is " + (repr(base.assembly.builder) if base.assembly
+                                                   else "none (no [assembly])"))
     doc = _resolved(doc, base)
     names = list(sweep)
     combos = (list(itertools.product(*sweep.values())) if mode == "product" else list(zip(*sweep.values()))) \
@@ -420,9 +423,9 @@ def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool, spect
     named may be anywhere, while an ``[output] dir`` of the scene file stays inside the scene's folder."""
     for k, v in m.overrides.items():
         _set(m.doc, parts[k], v)
-    if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") != "tridisperse":
+    if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") not in SEEDED_BUILDERS:
         m.error = (f"bad input: {SEED_KEY} = {m.overrides[SEED_KEY]} but builder "
-                   f"{m.doc.get('assembly', {}).get('builder')!r} takes no seed (only 'tridisperse' does)")
+                   f"{m.doc.get('assembly', {}).get('builder')!r} takes no seed (only {_or(SEEDED_BUILDERS)} do)")
         return
     try:
         m.scene = sc.parse_scene(to_toml(m.doc), path, out=out, allow_outside=allow_outside)
@@ -475,42 +478,6 @@ def member_inputs(scene: sc.Scene, packing_key: str | None, spectral: dict | Non
     if spectral is not None:
         d["spectral"] = _plain(spectral)
     return d
-
-
-def spectral_config(path: Path, t) -> dict | None:
-    """``[ensemble.spectral]`` validated: each member's plane-wave spectral functions
-    (:func:`grainmech.runtime.mechanics.spectral.spectral_functions`) at the reciprocal-lattice vectors of its
-    cell nearest to ``|k|`` in ``k`` (1/mm, > 0) along ``direction`` (degrees, default 0), with ``steps``
-    Lanczos steps (default :data:`~grainmech.runtime.mechanics.spectral.N_STEPS`) for ``polarisations``
-    (default both).  None when the section is absent; InputError naming the key otherwise."""
-    from grainmech.runtime.mechanics.spectral import N_STEPS, POLARISATIONS
-
-    if t is None:
-        return None
-    if not isinstance(t, dict):
-        raise _err(path, "spectral", f"expected a table (k, direction, steps, polarisations), got {t!r}")
-    for k in t:
-        if k not in SPECTRAL_KEYS:
-            raise _err(path, f"spectral {k!r}", f"unknown key; {_closest(k, SPECTRAL_KEYS)}valid keys: "
-                                                f"{', '.join(SPECTRAL_KEYS)}")
-    ks = t.get("k")
-    if (not isinstance(ks, list) or not ks or len(ks) > MAX_SPECTRAL_K
-            or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0 for x in ks)
-            or len(set(ks)) != len(ks)):
-        raise _err(path, "spectral 'k'", f"expected 1 to {MAX_SPECTRAL_K} distinct positive finite wave numbers "
-                                         f"in 1/mm, got {ks!r}")
-    angle = t.get("direction", 0.0)
-    if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not math.isfinite(angle):
-        raise _err(path, "spectral 'direction'", f"expected a finite angle in degrees, got {angle!r}")
-    steps = t.get("steps", N_STEPS)
-    if isinstance(steps, bool) or not isinstance(steps, int) or not 2 <= steps <= MAX_SPECTRAL_STEPS:
-        raise _err(path, "spectral 'steps'", f"expected an integer from 2 to {MAX_SPECTRAL_STEPS}, got {steps!r}")
-    pols = t.get("polarisations", list(POLARISATIONS))
-    if (not isinstance(pols, list) or not pols or len(set(map(str, pols))) != len(pols)
-            or any(p not in POLARISATIONS for p in pols)):
-        raise _err(path, "spectral 'polarisations'", f"expected distinct names among {', '.join(POLARISATIONS)}, "
-                                                     f"got {pols!r}")
-    return {"k": [float(x) for x in ks], "direction": float(angle), "steps": steps, "polarisations": list(pols)}
 
 
 def load_ensemble(path, store=None, out=None, allow_outside: bool = False) -> Ensemble:
