@@ -66,6 +66,18 @@ TARGETS = {
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
                     "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py",
                     "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
+    # the eigensolvers alone (dense eigh, shift-invert Arnoldi, its SuperLU/CHOLMOD factor), measured apart from
+    # dispersion.py: every test that reaches them through dispersion() in 2-D and 3-D, the subspace path's
+    # fallback to shift-invert, the 3-D study's dense solves; test_bloch_eigen_by_hand reaches the CHOLMOD branch
+    # through a stand-in sksparse.cholmod (dense solves), so the default fork isolation runs it without scikit-sparse
+    "bloch_eigen": (["src/grainmech/runtime/mechanics/bloch_eigen.py"],
+                    ["tests/test_dispersion.py", "tests/test_dispersion_3d.py", "tests/test_dispersion_mutants.py",
+                     "tests/test_dispersion_subspace.py", "tests/test_wave_models_3d.py",
+                     "tests/test_bloch_eigen_by_hand.py"]),
+    # the 3-D continua (Christoffel matrix, Cauchy branches, l^2 = -d/c), zone boundaries, degenerate levels and the
+    # study of a sphere assembly: test_wave_models_3d is the only test file that imports the module
+    "wave_models_3d": (["src/grainmech/runtime/mechanics/wave_models_3d.py"],
+                       ["tests/test_wave_models_3d.py", "tests/test_wave_models_3d_by_hand.py"]),
     # the folded-wave subspace path (method='subspace'): only these two files reach FoldedWaves
     "bloch_subspace": (["src/grainmech/runtime/mechanics/bloch_subspace.py"],
                        ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
