@@ -101,10 +101,10 @@ def test_cauchy_branches_are_zero_at_k_zero_and_nan_where_c_is_not_positive_defi
 # ---- the long-wave inertia gradient -------------------------------------------------------------------------------
 
 def test_inertia_lengths_by_hand_and_the_refusal_names_the_smallest_c():
-    c = np.array([[4.0, 8.0, 16.0], [2.0, 5.0, 10.0]])
+    c = np.array([[4.0, 8.0, 16.0], [2.0, 5.0, 0.5]])
     d = np.array([[-1.0, 0.0, 2.0], [-0.5, -1e-3, 0.0]])
     l2 = w3.inertia_lengths(c, d)
-    np.testing.assert_array_equal(l2, [[0.25, 0.0, 0.0], [0.25, 2e-4, 0.0]])
+    np.testing.assert_array_equal(l2, [[0.25, 0.0, 0.0], [0.25, 2e-4, 0.0]])      # c = 0.5 < 1 is accepted
     assert not np.any(np.signbit(l2))                   # d = 0 gives +0, not -0/c
     l2i = w3.inertia_lengths([1, 2, 4], [-1, -1, -2])   # integers are read as floats
     np.testing.assert_array_equal(l2i, [1.0, 0.5, 0.5])
@@ -204,9 +204,10 @@ def test_align_degenerate_takes_the_previous_modes_of_largest_overlap_in_their_o
 
 def test_a_level_is_the_run_within_the_tolerance_of_its_first_member_relative_to_the_largest():
     U = m_orthonormal(2)
-    # omega^2 = 1, 1 + 2.4e-9, 1 + 4.8e-9, 4: tol = 1e-9 * 4, so columns 0, 1 are one level and column 2 is
-    # alone (4.8e-9 above the level's first member), though it is within tol of column 1
-    lam = np.array([1.0, 1.0 + 2.4e-9, 1.0 + 4.8e-9, 4.0])
+    # omega^2 = 1, 1 + 5e-8, 1 + 1.2e-7, 100: tol = 1e-9 * 100, so columns 0, 1 are one level and column 2 is
+    # alone (1.2e-7 above the level's first member), though it is within tol of column 1; in omega (largest 10)
+    # the same gaps are 2.5e-8 and 6e-8 against 1e-8: the level is one of omega^2, not of omega
+    lam = np.array([1.0, 1.0 + 5e-8, 1.0 + 1.2e-7, 100.0])
     nxt = U.copy()
     nxt[:, :2] = U[:, :2] @ unitary2(0.8, 0.2)
     nxt[:, 2] = U[:, 2] * np.exp(1.3j)                   # a phase only: a single level keeps it
@@ -216,11 +217,44 @@ def test_a_level_is_the_run_within_the_tolerance_of_its_first_member_relative_to
     np.testing.assert_allclose(out[1][:, :2], U[:, :2], atol=1e-14)
     np.testing.assert_array_equal(out[1][:, 2:], nxt[:, 2:])
     # round-off apart (1e-15 relative) at small omega is still one level: the tolerance is relative
+    # (omega^2 ~ 1e-12: an absolute floor of the tolerance at 1e-9 would make all four one level)
     small = 1e-6 * np.sqrt(np.stack([[1.0, 1.0 + 1e-15, 3.0, 4.0]] * 2))
-    nxt2 = U.copy()
+    nxt2 = U * np.exp(1j * np.array([0.0, 0.0, 0.7, -0.5]))[None, :]
     nxt2[:, :2] = U[:, :2] @ unitary2(-0.6, 0.9)
     out2 = w3.align_degenerate(small, np.stack([U, nxt2]), MASS, 0)
-    np.testing.assert_allclose(out2[1], U, atol=1e-14)
+    np.testing.assert_allclose(out2[1][:, :2], U[:, :2], atol=1e-14)
+    np.testing.assert_array_equal(out2[1][:, 2:], nxt2[:, 2:])
+
+
+def level_of_two(rows):
+    """``X`` [4, 2] with orthonormal columns, rows 0, 1 as given and rows 2, 3 completing them (``X[3, 0] = 0``):
+    the level's modes are ``U X``, so ``|X[j]|^2`` is the overlap of previous mode ``j`` with the level."""
+    (p, q), (r, _) = rows
+    a2 = -np.sqrt(1 - p**2 - r**2)
+    b2 = -p * q / a2
+    b3 = np.sqrt(1 - q**2 - b2**2)
+    X = np.array([[p, q], [r, 0.0], [a2, b2], [0.0, b3]])
+    np.testing.assert_allclose(X.T @ X, np.eye(2), atol=1e-15)
+    return X
+
+
+@pytest.mark.parametrize("rows, chosen", [
+    # |X_j|^2 = 0.5, 0.5625, 0.521, 0.417: previous modes 1, 2 (their sums |X_j1| + |X_j2| would choose 0, 2)
+    (((0.5, 0.5), (0.75, 0.0)), [1, 2]),
+    # |X_j|^2 = 0.4525, 0.4356, 0.475, 0.637: previous modes 2, 3 (the cubes |X_j1|^3 + |X_j2|^3 would choose 1, 3)
+    (((0.5, 0.45), (0.66, 0.0)), [2, 3]),
+])
+def test_the_overlap_of_a_previous_mode_with_a_level_is_its_squared_norm(rows, chosen):
+    U = m_orthonormal(3)
+    X = level_of_two(rows)
+    sq = np.sum(X**2, axis=1)
+    assert set(np.argsort(-sq)[:2]) == set(chosen)
+    P = U @ X
+    nxt = np.concatenate([P, U[:, [0]], U[:, [1]]], axis=1)
+    omega = np.array([[1.0, 2.0, 3.0, 4.0], [1.5, 1.5, 2.5, 3.5]])
+    out = w3.align_degenerate(omega, np.stack([U, nxt]), MASS, 0)
+    Q, _ = scipy.linalg.polar(P.conj().T @ (MASS[:, None] * U[:, chosen]))
+    np.testing.assert_allclose(out[1][:, :2], P @ Q, atol=1e-14)
 
 
 # ---- a sphere crystal: fcc with central springs along [100] ------------------------------------------------------
@@ -233,8 +267,12 @@ def fcc_100(k):
 
 
 def test_study_of_fcc_along_a_cube_axis_by_hand():
+    import time
+
     asm = from_spec("fcc:1:1:1")
+    t0 = time.perf_counter()
     r = w3.study_3d(asm, k_n=KN, k_s=0.0, directions=[(2, 0, 0)], n_k=5, n_branches=4)
+    elapsed = time.perf_counter() - t0
     assert r["assembly"] == "fcc 1x1x1" and r["dim"] == 3 and r["rho"] == RHO
     assert r["units"] == {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN", "rho_bar": "kg/m^3", "l2": "mm^2"}
     assert r["constants"] == {"k_n": KN, "k_s": 0.0, "G": 0.0, "G_t": 0.0, "C_M": "periodic",
@@ -289,7 +327,19 @@ def test_study_of_fcc_along_a_cube_axis_by_hand():
             assert got["k_per_mm"] == pytest.approx(k[last], rel=1e-12)
             assert got["omega_rad_s"] == pytest.approx(ref[last, 2], rel=1e-10)
             assert got["wavelength_in_diameters"] == pytest.approx(2 * np.pi / k[last], rel=1e-12)
-    assert r["seconds"] > 0
+    assert 0 < r["seconds"] <= elapsed
+
+
+def test_at_the_zone_boundary_the_acoustic_branches_are_not_the_three_lowest():
+    # n_k = 2: the first k > 0 is the conventional cell's zone boundary pi / a along [100], where a folded pair
+    # meets the transverse acoustic pair (four branches at K_n (2 - 2 cos(pi/2)) / m) and the longitudinal acoustic
+    # one lies above them: the three are picked by their uniform translation, not by order
+    asm = from_spec("fcc:1:1:1")
+    r = w3.study_3d(asm, k_n=KN, k_s=0.0, directions=[(1, 0, 0)], n_k=2, models=[])
+    (e,) = r["directions"]
+    want = np.sqrt(KN * np.array([2.0, 2.0, 4.0]) / M_SPHERE)
+    np.testing.assert_allclose(e["acoustic_omega"][1], want, rtol=1e-12)      # eigh of a 12x12: round-off
+    np.testing.assert_allclose(e["omega"][1][:4], [want[0]] * 4, rtol=1e-12)   # the four lowest sorted
 
 
 def test_study_with_one_model_a_given_k_max_and_its_warning():
@@ -324,7 +374,7 @@ def test_study_refusals_name_what_is_wrong():
         w3.study_3d(sc, k_n=KN, k_s=1.0, method="qr")
     with pytest.raises(ValueError, match=r"^study_3d needs at least one direction$"):
         w3.study_3d(sc, k_n=KN, k_s=1.0, directions=[])
-    for bad in ((1.0, 0.0), (np.nan, 1.0, 0.0), (0.0, 0.0, 0.0)):
+    for bad in ((1, 0), (np.nan, 1.0, 0.0), (0, 0, 0)):       # integers are shown as the floats they are read as
         with pytest.raises(ValueError, match=r"^a 3-D direction is a finite nonzero vector of three components, "
                                              rf"got \[{', '.join(str(float(x)) for x in bad)}\]$"):
             w3.study_3d(sc, k_n=KN, k_s=1.0, directions=[bad])
@@ -345,7 +395,8 @@ def test_followed_line_branch_count_solver_and_the_modes_limit(monkeypatch):
     from grainmech.runtime.mechanics.dispersion import bloch_system
 
     bs = bloch_system(from_spec("fcc:1:1:1"), k_n=KN, k_s=4.0)          # 24 DOFs
-    kv = np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]])
+    # general wave vectors: no degenerate level, on which ARPACK with nb = n_dofs - 3 can find no shift to apply
+    kv = np.array([[0.3, 0.7, -1.1], [1.9, 0.2, 0.45]])
     kmag = np.linalg.norm(kv, axis=1)
     disc, ac, ov = w3.followed_line(bs, kv, kmag, n_branches=2, method="dense")
     assert disc.omega.shape == (2, 24) and ov is not None                # at least FOLLOW_BRANCHES = 24
@@ -375,3 +426,53 @@ def test_study_without_modes_names_why_the_acoustic_branches_are_the_lowest(monk
     assert e["acoustic_note"] == ("the modes were not kept (too many DOFs times wave vectors), so the acoustic "
                                   "branches are the three lowest sorted ones")
     np.testing.assert_array_equal(e["acoustic_omega"], np.array(e["omega"])[:, :3])
+
+
+def test_study_defaults_on_a_simple_cubic_crystal():
+    r = w3.study_3d(from_spec("sc:1:1:1"), k_n=KN, k_s=4.0)
+    assert [e["direction"] for e in r["directions"]] == [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0]]
+    for e in r["directions"]:
+        assert len(e["k"]) == 32 and np.shape(e["omega"]) == (32, 6) and len(e["labels"]) == 6
+        assert e["method"].startswith("dense")
+        assert list(e["models"]) == ["cauchy", "inertia_gradient_longwave"]
+        for m in e["models"].values():
+            assert [v["tol"] for v in m["validity"]] == [0.01, 0.05]
+    assert r["constants"]["G"] == 0.0 and r["constants"]["G_t"] == 0.0 and r["rho"] == 2650.0
+
+
+def test_study_refuses_an_object_without_name_or_dimension_as_a_2d_assembly():
+    from types import SimpleNamespace
+
+    with pytest.raises(ValueError, match=r"^study_3d is for sphere assemblies \(3-D\); 'assembly' is 2-D: use "
+                                         r"wave_models\.study$"):
+        w3.study_3d(SimpleNamespace(), k_n=KN, k_s=1.0)
+    with pytest.raises(ValueError, match=r"^study_3d is for sphere assemblies \(3-D\); 'assembly' is 4-D"):
+        w3.study_3d(SimpleNamespace(dim=4), k_n=KN, k_s=1.0)
+    asm = from_spec("sc:1:1:1")
+    with pytest.raises(ValueError, match=r"^model 'gradient' is 2-D only .*; 'assembly' is a 3-D assembly"):
+        w3.study_3d(SimpleNamespace(dim=3, **{k: getattr(asm, k) for k in ("centres", "radii", "cell")}),
+                    k_n=KN, k_s=1.0, models=["gradient"])
+
+
+def test_study_passes_density_rolling_and_twisting_stiffness_to_every_part():
+    # the record against the modules it calls, each called here directly with the same constants (each is checked
+    # against its own references in test_dispersion_3d, test_identify_3d and test_bloch_eigen_by_hand): a
+    # constant dropped on its way changes C^M, c, d or the branches by far more than round-off
+    from grainmech.runtime.mechanics.dispersion import dispersion, direction_3d
+    from grainmech.runtime.mechanics.identify import identify
+    from grainmech.runtime.mechanics.longwave import long_wave
+
+    asm = from_spec("fcc:1:1:1")
+    kw = dict(k_n=KN, k_s=4.0, G=0.3, G_t=0.05)
+    r = w3.study_3d(asm, **kw, rho=1000.0, directions=[(1, 2, 3)], n_k=3, n_branches=24)
+    assert r["rho_bar"] == pytest.approx(4 * M_SPHERE / RHO * 1000.0 / A_FCC**3 / 1e-15, rel=1e-14)
+    C = identify(asm, bc="periodic", tensors=("C_M",), **kw).C_M
+    np.testing.assert_allclose(r["C_M"], C, rtol=1e-13, atol=1e-13 * np.abs(C).max())   # the same solve
+    u = np.array([[1.0, 2.0, 3.0]]) / np.sqrt(14.0)
+    c, d = long_wave(asm, **kw).coefficients(u)
+    np.testing.assert_allclose(r["long_wave"]["c"], c, rtol=1e-12)
+    np.testing.assert_allclose(r["long_wave"]["d"], d, rtol=1e-10)
+    (e,) = r["directions"]
+    kv = direction_3d(u[0], e["zone_boundary"], 3)
+    want = dispersion(asm, kv, **kw, rho=1000.0, n_branches=24, method="dense").omega
+    np.testing.assert_allclose(e["omega"], want, rtol=1e-12, atol=1e-6 * want.max())   # zeros at k = 0: noise
