@@ -428,8 +428,8 @@ def test_study_without_modes_names_why_the_acoustic_branches_are_the_lowest(monk
     np.testing.assert_array_equal(e["acoustic_omega"], np.array(e["omega"])[:, :3])
 
 
-def test_study_defaults_on_a_simple_cubic_crystal():
-    r = w3.study_3d(from_spec("sc:1:1:1"), k_n=KN, k_s=4.0)
+def test_study_defaults_on_an_fcc_crystal():
+    r = w3.study_3d(from_spec("fcc:1:1:1"), k_n=KN, k_s=4.0)          # 24 DOFs: 6 branches of them reported
     assert [e["direction"] for e in r["directions"]] == [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0]]
     for e in r["directions"]:
         assert len(e["k"]) == 32 and np.shape(e["omega"]) == (32, 6) and len(e["labels"]) == 6
@@ -476,3 +476,46 @@ def test_study_passes_density_rolling_and_twisting_stiffness_to_every_part():
     kv = direction_3d(u[0], e["zone_boundary"], 3)
     want = dispersion(asm, kv, **kw, rho=1000.0, n_branches=24, method="dense").omega
     np.testing.assert_allclose(e["omega"], want, rtol=1e-12, atol=1e-6 * want.max())   # zeros at k = 0: noise
+
+
+def test_study_takes_both_eigensolvers_by_name():
+    r = w3.study_3d(from_spec("fcc:1:1:1"), k_n=KN, k_s=4.0, directions=[(1, 2, 3)], n_k=2, models=[], method="dense")
+    assert r["directions"][0]["method"] == "dense (numpy.linalg.eigh)"
+    # two cells of fcc (48 DOFs): ARPACK takes 24 of them on every wave vector, k = 0 included
+    r = w3.study_3d(from_spec("fcc:2:1:1"), k_n=KN, k_s=4.0, directions=[(1, 2, 3)], n_k=2, models=[],
+                    method="sparse")
+    assert r["directions"][0]["method"].startswith("shift-invert")
+
+
+def test_study_asks_identify_for_the_periodic_c_m_with_every_constant(monkeypatch):
+    # on the cubic crystals C^M does not depend on G, G_t or the boundary conditions (uniform strain turns no
+    # sphere of a centrosymmetric site); on a packing it does (64 spheres: G moves C^M by 4e-3, G_t by 8e-5, the
+    # paper's boundary conditions by 0.16, relative), which a study takes seconds to show: the call is checked
+    from grainmech.runtime.mechanics import identify as ident
+
+    calls = []
+    real = ident.identify
+
+    def spy(assembly, **kw):
+        calls.append(kw)
+        return real(assembly, **kw)
+
+    monkeypatch.setattr(ident, "identify", spy)
+    w3.study_3d(from_spec("fcc:1:1:1"), k_n=KN, k_s=4.0, G=0.3, G_t=0.05, directions=[(1, 0, 0)], n_k=2, models=[])
+    assert calls == [dict(bc="periodic", tensors=("C_M",), k_n=KN, k_s=4.0, G=0.3, G_t=0.05)]
+
+
+def test_large_spheres_keep_their_acoustic_branches_among_slow_rotations():
+    # fcc with spheres of radius 10 mm: a uniform rotation has mass-weighted "weight" I / m = 0.4 R^2 = 40 mm^2
+    # in its rotation rows, so counting rotation rows as translations would pick rotations; below the first
+    # optical branch the acoustic ones are the three lowest
+    from grainmech.runtime.assembly import Assembly
+
+    f = from_spec("fcc:1:1:1")
+    big = Assembly(centres=20 * f.centres, radii=20 * f.radii, cell=20 * f.cell, name="fcc R = 10 mm")
+    r = w3.study_3d(big, k_n=KN, k_s=4.0, G=0.01, directions=[(1, 2, 3)], n_k=4, models=[],
+                    k_max=0.2 * w3.zone_boundary_3d(big.cell, (1, 2, 3)))
+    (e,) = r["directions"]
+    w = np.array(e["omega"])
+    assert np.all(w[:, 2] < 0.5 * w[:, 3])                 # the three lowest are far below the optical ones
+    np.testing.assert_array_equal(np.sort(e["acoustic_omega"], axis=1)[1:], w[1:, :3])
