@@ -67,6 +67,15 @@ def test_shift_invert_returns_the_lowest_pairs_ascending_with_unit_columns(nb):
     assert_modes(V, Q, nb)
 
 
+def test_shift_invert_with_more_branches_than_the_default_krylov_size():
+    # nb = 25 of 60: ARPACK needs ncv > nb + 1, so the Krylov size must grow with nb (2 nb + 1 = 51), not stay 24
+    lam = np.concatenate([[0.0], np.linspace(0.1, 30.0, 59)])
+    Kt, Q = known_matrix(lam, 5)
+    w, V = be.shift_invert(Kt, 25, -1e-3, be.ShiftInvertFactor("splu"))
+    np.testing.assert_allclose(w, lam[:25], rtol=1e-10, atol=1e-12)
+    assert_modes(V, Q, 25)
+
+
 def test_shift_invert_on_the_smallest_matrix_arpack_takes():
     # n = 6, nb = 3: ARPACK needs nb + 1 < ncv <= n, so ncv = n - 1 = 5 is the one Krylov size below n
     lam = np.array([0.0, 0.2, 0.9, 2.0, 3.5, 5.0])
