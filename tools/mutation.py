@@ -65,7 +65,8 @@ TARGETS = {
                    ["tests/test_dispersion.py", "tests/test_dispersion_3d.py", "tests/test_dispersion_continuum.py",
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
                     "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py",
-                    "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
+                    "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py",
+                    "tests/test_dispersion_3d_by_hand.py"]),
     # the eigensolvers alone (dense eigh, shift-invert Arnoldi, its SuperLU/CHOLMOD factor), measured apart from
     # dispersion.py: every test that reaches them through dispersion() in 2-D and 3-D, the subspace path's
     # fallback to shift-invert, the 3-D study's dense solves; test_bloch_eigen_by_hand reaches the CHOLMOD branch
