@@ -16,11 +16,13 @@ from grainmech.runtime.assembly import from_spec
 from grainmech.runtime.mechanics.dispersion import dispersion
 
 KN, KS = 17.5, 8.75
+#: the eigensolver of disks only (bloch_subspace.py), refused for spheres before it is reached
+DISKS_ONLY_METHOD = "subspace"
 
 
 def test_the_subspace_refusal_for_spheres_names_the_methods_that_serve_them():
     with pytest.raises(ValueError) as e:
-        dispersion(from_spec("sc:1:1:1"), [[0.1, 0.2, 0.3]], k_n=KN, k_s=KS, method="subspace")
+        dispersion(from_spec("sc:1:1:1"), [[0.1, 0.2, 0.3]], k_n=KN, k_s=KS, method=DISKS_ONLY_METHOD)
     assert str(e.value) == ("method='subspace' is for disks (2-D): its folded long waves and their zone reduction are "
                             "built on the disks' two translations and one rotation per grain; for spheres use "
                             "method='dense', 'sparse' or 'auto'")
