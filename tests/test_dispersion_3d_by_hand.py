@@ -68,3 +68,32 @@ def test_the_non_finite_error_of_spheres_names_rho_and_the_twisting_stiffness_wh
     assert str(e.value).endswith("for assembly='sc 1x1x1', k_n=17.5, k_s=8.75, k_ns=0, G=0.3, rho=2650, "
                                  "wavevectors in [0, 0.5]" + tail)
     assert not re.search("G_t", str(e.value))
+
+
+def test_direction_3d_by_hand_and_its_refusals():
+    from grainmech.runtime.mechanics.dispersion import direction_3d
+
+    # |k| = 0, 1.5, 3 along (2, -1, 2) / 3: exact in binary but for the thirds (1e-16)
+    k = direction_3d([2, -1, 2], 3.0, 3)
+    want = np.array([[0.0, 0.0, 0.0], [1.0, -0.5, 1.0], [2.0, -1.0, 2.0]])
+    np.testing.assert_allclose(k, want, rtol=1e-15, atol=0)
+    assert k.dtype == float
+    np.testing.assert_allclose(direction_3d((0, 0, 5), 2.0, 2, k_min=1.0), [[0, 0, 1.0], [0, 0, 2.0]], rtol=1e-15)
+    np.testing.assert_array_equal(direction_3d((1, 0, 0), 1.0, 1), [[0.0, 0.0, 0.0]])     # one point: k_min
+    for bad in ([1, 0], [np.inf, 0, 1], [0, 0, 0], [[1, 0, 0]]):
+        with pytest.raises(ValueError, match=r"^a 3-D direction is a finite nonzero vector of three components, "
+                                             rf"got {re.escape(repr(bad))}$"):
+            direction_3d(bad, 1.0, 3)
+    direction_3d([0.0, 0.0, -1.0], 1.0, 3)                      # a nonzero vector with zeros and no 1
+    for k_min, k_max in ((0.5, 0.5), (-0.1, 1.0), (0.0, np.inf), (np.nan, 1.0)):
+        with pytest.raises(ValueError, match=rf"^direction needs 0 <= k_min < k_max, got k_min={re.escape(repr(k_min))}"
+                                             rf", k_max={re.escape(repr(k_max))}$"):
+            direction_3d([1, 0, 0], k_max, 3, k_min=k_min)
+    assert direction_3d([1, 0, 0], 1.0, 2, k_min=0.5)[0, 0] == 0.5            # 0 < k_min < 1 accepted
+    from grainmech.errors import InputError
+
+    with pytest.raises(InputError, match=r"^n must be a positive integer, got 0$"):
+        direction_3d([1, 0, 0], 1.0, 0)
+    with pytest.raises(InputError, match=r"^n = 10001 is more than the 10,000 grainmech accepts \(one eigenproblem per "
+                                         r"wave vector; 1e4 resolve a branch far below plotting resolution\)$"):
+        direction_3d([1, 0, 0], 1.0, 10_001)
