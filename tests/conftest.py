@@ -30,7 +30,8 @@ NUMERICAL = frozenset("""
     test_cosserat_by_hand
     test_damping_laws_by_hand test_density test_density_checks_by_hand test_density_model_by_hand
     test_density_reduction_by_hand
-    test_dispersion test_dispersion_3d test_dispersion_3d_by_hand test_dispersion_continuum test_dispersion_gradient test_dispersion_longwave
+    test_dispersion test_dispersion_3d test_dispersion_3d_by_hand test_dispersion_continuum test_dispersion_gradient
+    test_dispersion_longwave
     test_dispersion_method_option test_dispersion_models test_dispersion_mutants test_dispersion_report
     test_dispersion_scene test_dispersion_subspace test_dispersion_subspace_mutants test_ensemble_stats
     test_experiments test_factor test_identify test_identify_3d test_identify_diagnostics_by_hand
