@@ -24,22 +24,23 @@ _PIN = threadpool_limits(limits=1)
 #: under another OpenBLAS kernel family (`pytest -m numerical`); tests/test_threads.py checks that every name is
 #: a module of this folder
 NUMERICAL = frozenset("""
-    test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_band_gaps_by_hand test_branches_by_hand test_cg
+    test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_band_gaps_by_hand
+    test_bloch_eigen_by_hand test_branches_by_hand test_cg
     test_closed_forms test_closed_forms_3d test_contact_network_by_hand test_contact_space test_contacts test_cosserat
     test_cosserat_by_hand
     test_damping_laws_by_hand test_density test_density_checks_by_hand test_density_model_by_hand
     test_density_reduction_by_hand
-    test_disorder_3d test_dispersion test_dispersion_3d test_dispersion_continuum test_dispersion_gradient test_dispersion_longwave
-    test_dispersion_method_option test_dispersion_models test_dispersion_mutants test_dispersion_report
-    test_dispersion_scene test_dispersion_subspace test_dispersion_subspace_mutants test_ensemble_stats
-    test_experiments test_factor test_identify test_identify_3d test_identify_diagnostics_by_hand
-    test_identify_packing_3d test_inertia_gradient test_inertia_gradient_by_hand test_invert
-    test_laws_boundaries_by_hand test_laws_intervals_by_hand test_optical_by_hand test_optical_entries_by_hand
-    test_packing test_packing_3d test_packing_kernels_by_hand test_plane_wave_fit_pieces_by_hand test_readme
-    test_relaxed_micromorphic test_relaxed_micromorphic_by_hand test_report_scatter_by_hand test_reproduce
-    test_scene test_scene_3d test_shared_factor test_size_laws_by_hand test_spectral_3d test_spectral_validity
-    test_sphere_by_hand test_sphere_text_by_hand test_stiffness test_stiffness_3d test_stress
-    test_wave_models_3d
+    test_disorder_3d test_dispersion test_dispersion_3d test_dispersion_3d_by_hand test_dispersion_continuum
+    test_dispersion_gradient test_dispersion_longwave test_dispersion_method_option test_dispersion_models
+    test_dispersion_mutants test_dispersion_report test_dispersion_scene test_dispersion_subspace
+    test_dispersion_subspace_mutants test_ensemble_stats test_experiments test_factor test_identify
+    test_identify_3d test_identify_diagnostics_by_hand test_identify_packing_3d test_inertia_gradient
+    test_inertia_gradient_by_hand test_invert test_laws_boundaries_by_hand test_laws_intervals_by_hand
+    test_optical_by_hand test_optical_entries_by_hand test_packing test_packing_3d test_packing_kernels_by_hand
+    test_plane_wave_fit_pieces_by_hand test_readme test_relaxed_micromorphic test_relaxed_micromorphic_by_hand
+    test_report_scatter_by_hand test_reproduce test_scene test_scene_3d test_shared_factor
+    test_size_laws_by_hand test_spectral_3d test_spectral_validity test_sphere_by_hand test_sphere_text_by_hand
+    test_stiffness test_stiffness_3d test_stress test_wave_models_3d test_wave_models_3d_by_hand
 """.split())
 
 
