@@ -167,6 +167,14 @@ TARGETS = {
               "--deselect", "tests/test_laws.py::test_small_disorder_scaling_scene_reports_laws"]),
     # the study's verdict over the laws (gradient constant, speeds, continua, the largest cell's spectrum)
     "verdict": (["src/grainmech/runtime/ensembles/verdict.py"], ["tests/test_study_verdict_by_hand.py"]),
+    # the plane-wave spectral functions of large cells (Lanczos, Gauss quadrature, peak and width); without the
+    # command-line test (it runs `python -m grainmech spectral` in a subprocess at 5 s a mutant; the values it prints
+    # are those the other tests check on the functions) and test_spectral_by_hand for the recursion, the quadrature
+    # and the line shape against closed forms
+    "spectral": (["src/grainmech/runtime/mechanics/spectral.py"],
+                 ["tests/test_spectral.py", "tests/test_spectral_3d.py", "tests/test_spectral_by_hand.py",
+                  "--deselect", "tests/test_spectral.py::test_the_command_line_prints_strict_json_with_the_lattice_"
+                  "bloch_frequencies_and_names_a_bad_wave_vector"]),
     # the report's seed statistics (prediction intervals)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
                 ["tests/test_reproduce.py"]),
