@@ -104,8 +104,11 @@ def finite_result(quantity: str, values, inputs: str = "") -> None:
         for k, v in values.items():
             finite_result(f"{quantity}[{k!r}]" if quantity else str(k), v, inputs)
         return
-    a = np.asarray(values)
-    if a.dtype.kind == "O":
+    try:
+        a = np.asarray(values)
+    except ValueError:      # a ragged sequence (arrays of different shapes, None beside an array): numpy refuses it
+        a = None
+    if a is None or a.dtype.kind == "O":
         for i, v in enumerate(values):
             finite_result(f"{quantity}[{i}]", v, inputs)
         return
