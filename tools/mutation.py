@@ -175,6 +175,16 @@ TARGETS = {
                  ["tests/test_spectral.py", "tests/test_spectral_3d.py", "tests/test_spectral_by_hand.py",
                   "--deselect", "tests/test_spectral.py::test_the_command_line_prints_strict_json_with_the_lattice_"
                   "bloch_frequencies_and_names_a_bad_wave_vector"]),
+    # the definiteness checks every stable continuum uses (their callers' tests, of wave_models, inertia_gradient,
+    # cosserat and relaxed_micromorphic, reach them through whole models at seconds a test): the by-hand matrices
+    "definite": (["src/grainmech/runtime/mechanics/definite.py"], ["tests/test_definite_by_hand.py"]),
+    # the input ranges and the finiteness of results at the boundary of every command: each rule at its edge, and
+    # the commands' refusals of hostile values (in-process)
+    "bounds": (["src/grainmech/runtime/bounds.py"], ["tests/test_bounds_by_hand.py", "tests/test_hostile_values.py"]),
+    # the consistent long-wave closed form at an assembly's measured fabric (its sympy series tests check generated/
+    # only and are not mapped to this module's functions)
+    "longwave_closed_form": (["src/grainmech/runtime/mechanics/longwave_closed_form.py"],
+                             ["tests/test_longwave_closed_form.py", "tests/test_longwave_closed_form_by_hand.py"]),
     # the report's seed statistics (prediction intervals)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
                 ["tests/test_reproduce.py"]),
