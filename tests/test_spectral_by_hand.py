@@ -347,3 +347,78 @@ def test_plane_waves_refuse_an_unknown_polarisation():
         spf.plane_waves(bs, [np.pi, 0.0], ("shear",))
     V = spf.plane_waves(bs, [np.pi, 0.0])                     # the default: both polarisations, cos and sin each
     assert V.shape == (8, 4)
+
+
+# --- the one-polarisation wrapper passes every option on ------------------------------------------------------------
+
+def _dense_moments(K, mass, v, p_max):
+    """``v^H Kt^p v`` for ``p = 0..p_max`` from dense ``eigh`` of ``Kt = M^-1/2 K M^-1/2`` written here."""
+    s = 1.0 / np.sqrt(mass)
+    lam, psi = np.linalg.eigh((s[:, None] * K * s[None, :]).real)
+    w = np.abs(psi.T @ v) ** 2
+    return np.array([np.sum(w * lam**p) for p in range(p_max + 1)]), lam.max()
+
+
+def _code_moments(r, p_max):
+    return np.array([np.sum(r.weights * r.nodes ** (2 * p)) for p in range(p_max + 1)])
+
+
+def test_spectral_function_of_disks_passes_k_ns_G_rho_bloch_and_n_grid():
+    asm = _hex4()
+    k = np.array([np.pi, 2 * np.pi / np.sqrt(3.0)])           # b_1 + b_2: off the mirror lines
+    rho = 3000.0
+    for kw in (dict(k_ns=2.0, G=1.5, rho=rho), dict()):       # the second: the defaults k_ns = G = 0, rho = 2650
+        bs = bloch_system(asm, k_n=KN, k_s=8.75, **{"k_ns": 0.0, "G": 0.0, "rho": 2650.0, **kw})
+        B = (bs.B_a + bs.B_b).toarray()
+        K = B.T @ bs.system.D.toarray() @ B                   # K(0) = B^T D B (eq. 23 at zero wave vector)
+        # the transverse test vector by hand: sqrt(m_g / sum m) e exp(i k.x_g) on u1, u2; e = (-k2, k1)/|k|
+        e = np.array([-k[1], k[0]]) / np.linalg.norm(k)
+        grain = bs.system.dofs // 3
+        trans = bs.kind < 2
+        total = bs.mass[bs.kind == 0].sum()
+        v = np.where(trans, np.sqrt(bs.mass / total) * e[np.minimum(bs.kind, 1)], 0.0) \
+            * np.exp(1j * (bs.system.centres[grain] @ k))
+        want, lam_max = _dense_moments(K, bs.mass, v, 4)
+        scale = lam_max ** np.arange(5)
+        r = spf.spectral_function(asm, k, k_n=KN, k_s=8.75, polarisation="transverse", n_steps=30, n_grid=5, **kw)
+        # 12 DOFs: 30 steps hold the whole measure; its moments to round-off of |Kt|^p (1e-12 of each scale)
+        np.testing.assert_allclose(_code_moments(r, 4) / scale, want / scale, rtol=0, atol=1e-12)
+        assert r.grid.size == 5 and r.polarisation == "transverse"
+        # a prebuilt Bloch system: the assembly and the constants are not read
+        rb = spf.spectral_function(None, k, k_n=None, k_s=None, polarisation="transverse", n_steps=30, bloch=bs)
+        np.testing.assert_allclose(_code_moments(rb, 4) / scale, want / scale, rtol=0, atol=1e-12)
+        assert rb.grid.size == 1024                           # the default n_grid
+    assert spf.spectral_functions(asm, k, k_n=KN, k_s=0.0, n_steps=4)[0].grid.size == 1024
+    # the default polarisation is the longitudinal one
+    assert spf.spectral_function(asm, k, k_n=KN, k_s=0.0, n_steps=4).polarisation == "longitudinal"
+
+
+def test_spectral_function_of_spheres_passes_G_and_G_t():
+    from test_dispersion_3d import dense_bloch, sphere_mass
+
+    from grainmech.runtime.assembly import from_spec
+
+    # three cells a side: k.a = 2 pi / 3 (at 2 cells every lattice vector sits where the translation-rotation
+    # coupling, ~ sin k.a, vanishes, and G_t would not reach the wave)
+    asm = from_spec("sc:3:3:3")
+    L = asm.cell[0, 0]
+    k = 2 * np.pi / L * np.array([1.0, 1.0, 0.0])
+    # transverse1 is z here (tangent_frame's rule: the axis of the smallest |n_k|): u_z couples to the rotations
+    # about x and y through the shear of the y and x bonds, and those rotations twist the x and y bonds (G_t)
+    e = np.array([0.0, 0.0, 1.0])
+    np.testing.assert_allclose(spf.polarisation_vectors(k)["transverse1"], e, atol=1e-16)
+    m = sphere_mass(asm.radii)
+    v = np.zeros(6 * asm.n_grains, dtype=complex)
+    for g in range(asm.n_grains):
+        v[6 * g:6 * g + 3] = np.sqrt(m[g] / m.sum()) * e * np.exp(1j * (k @ asm.centres[g]))
+    prev = None
+    for G, G_t in ((0.3, 0.2), (0.3, 0.9)):
+        K, M = dense_bloch(asm, np.zeros(3), k_n=KN, k_s=8.75, G=G, G_t=G_t)
+        want, lam_max = _dense_moments(K, M, v, 4)
+        scale = lam_max ** np.arange(5)
+        r = spf.spectral_function(asm, k, k_n=KN, k_s=8.75, G=G, G_t=G_t, polarisation="transverse1", n_steps=200)
+        # 162 DOFs: 200 steps hold the whole measure; moments to 1e-12 of each scale (round-off of |Kt|^p)
+        np.testing.assert_allclose(_code_moments(r, 4) / scale, want / scale, rtol=0, atol=1e-12)
+        if prev is not None:                                  # G_t is seen by this wave: the reference moves
+            assert np.abs(want - prev).max() > 1e-6 * np.abs(want).max()
+        prev = want
