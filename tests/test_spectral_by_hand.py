@@ -88,16 +88,16 @@ def test_check_wavevector_words_and_tolerance():
         spf.check_wavevector(cell, bad)
     with pytest.raises(ValueError, match=re.escape("are not integers within 0.1;")):
         spf.check_wavevector(cell, bad, tol=0.1)
-    with pytest.raises(ValueError, match=re.escape("wave vector must be two numbers in 1/mm, got 'ab'")):
+    with pytest.raises(ValueError, match="^" + re.escape("wave vector must be two numbers in 1/mm, got 'ab'")):
         spf.check_wavevector(cell, "ab")
-    with pytest.raises(ValueError, match=re.escape("wave vector must be two finite numbers in 1/mm, got [1.0, 2.0, "
+    with pytest.raises(ValueError, match="^" + re.escape("wave vector must be two finite numbers in 1/mm, got [1.0, 2.0, "
                                                    "3.0]")):
         spf.check_wavevector(cell, [1.0, 2.0, 3.0])
-    with pytest.raises(ValueError, match=re.escape("wave vector must be two finite numbers in 1/mm, got [inf, 0.0]")):
+    with pytest.raises(ValueError, match="^" + re.escape("wave vector must be two finite numbers in 1/mm, got [inf, 0.0]")):
         spf.check_wavevector(cell, [np.inf, 0.0])
-    with pytest.raises(ValueError, match=re.escape("wave vector must be three finite numbers in 1/mm")):
+    with pytest.raises(ValueError, match="^" + re.escape("wave vector must be three finite numbers in 1/mm")):
         spf.check_wavevector(np.eye(3), [1.0, 2.0])
-    with pytest.raises(ValueError, match=re.escape("wave vector (0, 0) 1/mm is the zero of the reciprocal lattice: a "
+    with pytest.raises(ValueError, match="^" + re.escape("wave vector (0, 0) 1/mm is the zero of the reciprocal lattice: a "
                                                    "plane wave at k = 0 is a rigid translation")):
         spf.check_wavevector(cell, [0.0, 0.0])
     # a vector within the tolerance of zero is the zero vector too
@@ -109,12 +109,12 @@ def test_lattice_wavevectors_refusals_name_the_shortest_reciprocal_vector():
     cell = np.array([[2.0, 0.5], [0.0, 1.5]])
     b = 2 * np.pi * np.linalg.inv(cell).T
     shortest = min(np.hypot(*b[:, 0]), np.hypot(*b[:, 1]))
-    with pytest.raises(ValueError, match=re.escape(f"|k| = 0.1 1/mm is nearer to k = 0 than to any other vector of "
+    with pytest.raises(ValueError, match="^" + re.escape(f"|k| = 0.1 1/mm is nearer to k = 0 than to any other vector of "
                                                    f"the cell's reciprocal lattice (shortest {shortest:.6g} 1/mm)")):
         spf.lattice_wavevectors(cell, 0.0, [7.0, 0.1])
     for angle, mags in ((np.nan, [1.0]), (0.0, []), (0.0, [[1.0]]), (0.0, [-1.0]), (0.0, [0.0]), (0.0, [np.inf]),
                         (np.inf, 1.0)):
-        with pytest.raises(ValueError, match=r"lattice_wavevectors needs a finite angle and positive finite \|k\|"):
+        with pytest.raises(ValueError, match=r"^lattice_wavevectors needs a finite angle and positive finite \|k\|"):
             spf.lattice_wavevectors(cell, angle, mags)
     got = spf.lattice_wavevectors(cell, 90.0, 7.0)            # a scalar |k| is one magnitude
     assert got.shape == (1, 2)
@@ -160,11 +160,25 @@ def test_lanczos_stops_where_beta_falls_below_the_tolerance_times_the_norm_bound
 
 def test_lanczos_refusals():
     A = np.eye(3)
-    with pytest.raises(ValueError, match="a Lanczos start vector is zero"):
+    with pytest.raises(ValueError, match="^a Lanczos start vector is zero$"):
         spf.lanczos(A, np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]]), 3, 1.0)
     B = np.array([[1.0, np.nan, 0.0], [np.nan, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    with pytest.raises(FloatingPointError, match="the Lanczos recursion produced non-finite coefficients"):
+    with pytest.raises(FloatingPointError, match="^the Lanczos recursion produced non-finite coefficients$"):
         spf.lanczos(B, np.ones((3, 1)), 3, 1.0)
+
+
+def test_lanczos_of_the_zero_matrix_stops_after_one_step():
+    # beta_1 = 0 = INVARIANT_TOL * 0: an invariant subspace at once (the test is <=), alpha_1 = 0
+    alpha, beta, steps = spf.lanczos(np.zeros((3, 3)), np.ones((3, 1)), 4, 0.0)
+    assert steps.tolist() == [1] and np.all(alpha == 0) and np.all(beta == 0)
+
+
+def test_lanczos_refuses_an_overflowing_beta_with_finite_alphas():
+    # A = [[0, 1e200], [1e200, 0]] from e_1, one step: alpha_1 = 0 (finite), beta_1 = sqrt(1e400) = inf
+    A = np.array([[0.0, 1e200], [1e200, 0.0]])
+    with np.errstate(over="ignore", invalid="ignore"), \
+            pytest.raises(FloatingPointError, match="^the Lanczos recursion produced non-finite coefficients$"):
+        spf.lanczos(A, np.array([[1.0], [0.0]]), 1, 1e200)
 
 
 def test_gauss_measure_of_a_two_by_two_tridiagonal():
@@ -312,37 +326,40 @@ def test_spectral_functions_refusals_have_exact_words():
     k = [np.pi, 0.0]
     kw = dict(k_n=KN, k_s=0.0)
     for steps in (1, True, 3.0, "4"):
-        with pytest.raises(ValueError, match=re.escape(f"n_steps must be an integer >= 2, got {steps!r}")):
+        with pytest.raises(ValueError, match="^" + re.escape(f"n_steps must be an integer >= 2, got {steps!r}")):
             spf.spectral_functions(asm, k, n_steps=steps, **kw)
     for eta in (0.0, -1.0, np.inf, np.nan, True, "1"):
-        with pytest.raises(ValueError, match=re.escape(f"eta must be a positive finite broadening in rad/s, got "
+        with pytest.raises(ValueError, match="^" + re.escape(f"eta must be a positive finite broadening in rad/s, got "
                                                        f"{eta!r}")):
             spf.spectral_functions(asm, k, eta=eta, **kw)
     for n_grid in (1, True, 3.0):
-        with pytest.raises(ValueError, match=re.escape(f"n_grid must be an integer >= 2, got {n_grid!r}")):
+        with pytest.raises(ValueError, match="^" + re.escape(f"n_grid must be an integer >= 2, got {n_grid!r}")):
             spf.spectral_functions(asm, k, n_grid=n_grid, **kw)
-    with pytest.raises(ValueError, match=re.escape("the spectral function needs a 2-D or 3-D periodic cell (disks or "
+    with pytest.raises(ValueError, match="^" + re.escape("the spectral function needs a 2-D or 3-D periodic cell (disks or "
                                                    "spheres), got a cell of shape None")):
         spf.spectral_functions(SimpleNamespace(cell=None), k, **kw)
     with pytest.raises(ValueError, match=re.escape("got a cell of shape [4, 4]")):
         spf.spectral_functions(SimpleNamespace(cell=np.eye(4)), k, **kw)
     with pytest.raises(ValueError, match=re.escape("got a cell of shape None")):
         spf.spectral_functions(object(), k, **kw)
-    with pytest.raises(ValueError, match=re.escape("unknown polarisation 'transverse1'; expected 'longitudinal' or "
+    with pytest.raises(ValueError, match="^" + re.escape("unknown polarisation 'transverse1'; expected 'longitudinal' or "
                                                    "'transverse'")):
         spf.spectral_functions(asm, k, polarisations=["transverse1"], **kw)
     for pols in ((), ("transverse", "transverse")):
-        with pytest.raises(ValueError, match=re.escape(f"polarisations must be distinct and not empty, got {pols!r}")):
+        with pytest.raises(ValueError, match="^" + re.escape(f"polarisations must be distinct and not empty, got {pols!r}")):
             spf.spectral_functions(asm, k, polarisations=pols, **kw)
     # an integer eta and n_steps / n_grid of numpy's integer type are accepted; a string is one polarisation
     r = spf.spectral_functions(asm, k, eta=2, n_steps=np.int64(3), n_grid=np.int32(2), polarisations="transverse",
                                **kw)
     assert len(r) == 1 and r[0].eta == 2.0 and r[0].grid.size == 2 and r[0].diagnostics["n_steps_requested"] == 3
+    # the smallest accepted values: 2 steps, an eta below 1 rad/s, 2 grid points
+    r = spf.spectral_functions(asm, k, eta=0.5, n_steps=2, n_grid=2, **kw)
+    assert r[0].eta == 0.5 and r[0].diagnostics["n_steps_requested"] == 2 and r[0].grid.size == 2
 
 
 def test_plane_waves_refuse_an_unknown_polarisation():
     bs = bloch_system(_hex4(), k_n=KN, k_s=0.0, rho=RHO)
-    with pytest.raises(ValueError, match=re.escape("unknown polarisation 'shear'; expected 'longitudinal' or "
+    with pytest.raises(ValueError, match="^" + re.escape("unknown polarisation 'shear'; expected 'longitudinal' or "
                                                    "'transverse'")):
         spf.plane_waves(bs, [np.pi, 0.0], ("shear",))
     V = spf.plane_waves(bs, [np.pi, 0.0])                     # the default: both polarisations, cos and sin each
