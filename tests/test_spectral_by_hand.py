@@ -343,7 +343,7 @@ def test_spectral_functions_refusals_have_exact_words():
     with pytest.raises(ValueError, match=re.escape("got a cell of shape None")):
         spf.spectral_functions(object(), k, **kw)
     with pytest.raises(ValueError, match="^" + re.escape("unknown polarisation 'transverse1'; expected 'longitudinal' or "
-                                                   "'transverse'")):
+                                                   "'transverse'") + "$"):
         spf.spectral_functions(asm, k, polarisations=["transverse1"], **kw)
     for pols in ((), ("transverse", "transverse")):
         with pytest.raises(ValueError, match="^" + re.escape(f"polarisations must be distinct and not empty, got {pols!r}")):
@@ -360,7 +360,7 @@ def test_spectral_functions_refusals_have_exact_words():
 def test_plane_waves_refuse_an_unknown_polarisation():
     bs = bloch_system(_hex4(), k_n=KN, k_s=0.0, rho=RHO)
     with pytest.raises(ValueError, match="^" + re.escape("unknown polarisation 'shear'; expected 'longitudinal' or "
-                                                   "'transverse'")):
+                                                   "'transverse'") + "$"):
         spf.plane_waves(bs, [np.pi, 0.0], ("shear",))
     V = spf.plane_waves(bs, [np.pi, 0.0])                     # the default: both polarisations, cos and sin each
     assert V.shape == (8, 4)
@@ -439,3 +439,101 @@ def test_spectral_function_of_spheres_passes_G_and_G_t():
         if prev is not None:                                  # G_t is seen by this wave: the reference moves
             assert np.abs(want - prev).max() > 1e-6 * np.abs(want).max()
         prev = want
+
+
+# --- two deltas: the coarse measure of the first m/2 steps, the sine column that vanishes, sorting ----------------
+
+def _peak_and_fwhm(nodes, weights, eta, near):
+    """The maximum of the Lorentzian sum written here near ``near`` (bounded Brent search, to 1e-4 rad/s) and its
+    full width at half maximum by bisection on each side (to round-off)."""
+    from scipy.optimize import minimize_scalar
+
+    def S(x):
+        return float(_lorentzian(np.array([x]), nodes, weights, eta)[0])
+    wp = minimize_scalar(lambda x: -S(x), bounds=(near - eta, near + eta), method="bounded",
+                         options={"xatol": 1e-4}).x
+    half = 0.5 * S(wp)
+
+    def cross(inside, outside):
+        for _ in range(200):
+            mid = 0.5 * (inside + outside)
+            inside, outside = (mid, outside) if S(mid) > half else (inside, mid)
+        return 0.5 * (inside + outside)
+    return wp, cross(wp, wp + 2 * eta) - cross(wp, wp - 2 * eta)
+
+
+def test_two_deltas_and_their_coarse_measure_against_the_lorentzian_sum_by_hand():
+    asm = _hex4()
+    k = np.array([np.pi, 2 * np.pi / np.sqrt(3.0)])           # b_1 + b_2: off the mirror lines
+    w2, a = np.linalg.eigh(_hex_matrix(k))
+    e = k / np.linalg.norm(k)
+    nodes, weights = np.sqrt(w2), (e @ a) ** 2                # 5.02e6, 6.48e6 rad/s; weights 4/7, 3/7
+    eta = 2e5
+    r = spf.spectral_function(asm, k, k_n=KN, k_s=0.0, rho=RHO, n_steps=4, eta=eta)
+    # a two-dimensional invariant subspace: each column stops after 2 steps, and the coarse measure (the first
+    # m/2 = 2 steps) is the same two deltas, broadened by 2 eta
+    assert r.diagnostics["n_steps"] == [2, 2]
+    assert r.nodes.shape == (4,) and np.all(np.diff(r.nodes) >= 0)           # ascending
+    np.testing.assert_allclose(r.nodes, np.repeat(nodes, 2), rtol=1e-12)
+    for i in range(2):
+        np.testing.assert_allclose(r.weights[2 * i:2 * i + 2].sum(), weights[i], rtol=0, atol=1e-12)
+    wp, fwhm = _peak_and_fwhm(nodes, weights, eta, nodes[0])
+    wc, fwhm_c = _peak_and_fwhm(nodes, weights, 2 * eta, nodes[0])
+    # the maxima to the search's 1e-4 rad/s and the root finders' 1e-14 relative: 1e-9 of omega (5e-3 rad/s);
+    # the other line's tail moves them by 24 and 390 rad/s (h^4 / Delta^3), far beyond that
+    tol = 1e-9 * nodes[0]
+    assert abs(r.omega - wp) <= tol and abs(r.diagnostics["omega_coarse"] - wc) <= tol
+    assert abs(wp - wc) > 100.0
+    assert abs(r.gamma - (fwhm - eta)) <= tol and abs(r.diagnostics["gamma_coarse"] - (fwhm_c - 2 * eta)) <= tol
+    assert abs(r.omega_error - abs(wp - wc)) <= 2 * tol
+    assert abs(r.gamma_error - abs((fwhm - eta) - (fwhm_c - 2 * eta))) <= 2 * tol
+    # three steps: the coarse measure is one step, one node per column at the plane wave's Rayleigh quotient
+    # e.D.e (a one-grain primitive cell maps each cosine or sine wave to the same wave of polarisation D e)
+    r3 = spf.spectral_function(asm, k, k_n=KN, k_s=0.0, rho=RHO, n_steps=3, eta=eta)
+    np.testing.assert_allclose(r3.diagnostics["omega_coarse"], np.sqrt(e @ _hex_matrix(k) @ e), rtol=1e-12)
+    assert abs(r3.diagnostics["gamma_coarse"]) <= 1e-9 * eta
+
+
+def test_a_vanishing_sine_column_beside_a_cosine_column_of_two_nodes():
+    asm = _hex4()
+    # k = (2 pi, 4 pi / sqrt 3): k.x_g = 0, 2 pi, 3 pi, 5 pi at the four sites (sine zero), and off the mirror lines
+    k = np.array([2 * np.pi, 4 * np.pi / np.sqrt(3.0)])
+    w2, a = np.linalg.eigh(_hex_matrix(k))
+    e = k / np.linalg.norm(k)
+    r = spf.spectral_function(asm, k, k_n=KN, k_s=0.0, rho=RHO, n_steps=6)
+    assert r.diagnostics["n_steps"] == [2, 0]
+    np.testing.assert_allclose(r.nodes, np.sqrt(w2), rtol=1e-12)
+    np.testing.assert_allclose(r.weights, (e @ a) ** 2, rtol=0, atol=1e-12)
+    assert np.all((e @ a) ** 2 > 0.1)                         # two nodes of weight
+
+
+def test_a_soft_lattice_below_one_rad_per_second():
+    # k_n = 1e-20 kN/mm: omega^2 = k_n / m ~ 1e-8 (rad/s)^2, every node below 1 rad/s; still a positive measure
+    asm = _hex4()
+    k = np.array([np.pi, 0.0])
+    D = _hex_matrix(k) * (1e-20 / KN)
+    r = spf.spectral_function(asm, k, k_n=1e-20, k_s=0.0, rho=RHO, n_steps=4)
+    np.testing.assert_allclose(r.nodes, [np.sqrt(D[0, 0])] * 2, rtol=1e-12)
+    assert r.nodes.max() < 1.0
+
+
+def _with_D(bs, D):
+    import dataclasses
+
+    return dataclasses.replace(bs, system=dataclasses.replace(bs.system, D=D))
+
+
+def test_a_stiffness_without_positive_frequency_or_with_a_negative_one_is_refused():
+    import scipy.sparse as sps
+
+    bs = bloch_system(_hex4(), k_n=KN, k_s=0.0, rho=RHO)
+    k = [np.pi, 2 * np.pi / np.sqrt(3.0)]
+    with pytest.raises(FloatingPointError, match=r"^the spectral measure has no positive frequency: K\(0\) carries no "
+                                                 r"stiffness$"):
+        spf.spectral_function(None, k, k_n=None, k_s=None, n_steps=4, bloch=_with_D(bs, bs.system.D * 0.0))
+    # one contact's normal stiffness made -10 k_n: K(0) indefinite, with weight of the plane wave on a negative mode
+    d = bs.system.D.diagonal().copy()
+    d[0] = -10 * KN
+    with pytest.raises(FloatingPointError, match=r"^negative omega\^2 = -\d\.\d{3}e\+\d\d in the spectral measure: "
+                                                 r"K\(0\) is not positive semi-definite$"):
+        spf.spectral_function(None, k, k_n=None, k_s=None, n_steps=8, bloch=_with_D(bs, sps.diags(d).tocsr()))
