@@ -71,3 +71,10 @@ def test_a_batch_is_definite_when_every_member_is():
     assert definite.positive_semidefinite(mixed) is False
     # integer input is read as floats
     assert definite.positive_definite([[2, 1], [1, 2]]) is True
+
+
+def test_an_eigenvalue_exactly_at_the_tolerance():
+    # eigvalsh returns a diagonal matrix's entries exactly, and 1e-12 * 1.0 is 1e-12: "above" and "not below" the
+    # threshold are decided at equality, as the docstrings say
+    assert definite.positive_definite(np.diag([1e-12, 1.0])) is False             # not above: singular
+    assert definite.positive_semidefinite(np.diag([-1e-12, 1.0])) is True         # not below: round-off
