@@ -34,6 +34,8 @@ def test_number_accepts_reals_in_range_as_floats():
     assert bounds.number("r", 1e30, positive=True) == 1e30
     assert bounds.number("g", 0.0, nonnegative=True) == 0.0
     assert bounds.number("g", 1e-40, nonnegative=True) == 1e-40       # no floor without positive
+    # the integer equal to the float 1e30 (1000000000000000019884624838656) is the bound itself: in range
+    assert bounds.number("k", int(1e30)) == 1e30
 
 
 def test_number_refusals_have_exact_words():
@@ -67,6 +69,7 @@ def test_show_names_huge_integers_by_their_digits_and_cuts_long_texts():
     assert bounds._show(True) == "True"
     assert bounds._show("a" * 60) == repr("a" * 60)[:57] + "..."        # 62 characters with the quotes
     assert bounds._show("a" * 58) == repr("a" * 58)                     # exactly 60: kept whole
+    assert bounds._show("a" * 59) == repr("a" * 59)[:57] + "..."        # 61: cut
 
 
 def test_magnitudes_names_the_first_offending_entry():
@@ -126,6 +129,8 @@ def test_finite_result_names_the_quantity_the_entry_and_the_inputs():
     _raises(NonFiniteResultError, "parts[1] has 1 non-finite entry (inf)" + tail, bounds.finite_result,
             "parts", (None, np.inf))
     bounds.finite_result("parts", [np.zeros(2), None, 1.0])             # a ragged sequence with an absent value
+    _raises(NonFiniteResultError, "parts[2] has 1 non-finite entry (nan) for x=1" + tail, bounds.finite_result,
+            "parts", [np.zeros(1), None, np.nan], "x=1")
 
 
 def test_describe_writes_arrays_as_their_range():
