@@ -71,9 +71,53 @@ def test_the_record_and_the_refusals():
     assert closed_form_wave(fab, [0.0], k_n=KN, k_s=0.0).rotations is False
     assert closed_form_wave(fab, [0.0], k_n=KN, k_s=KS, rotations=False).rotations is False
     assert closed_form_wave(fab, [0.0], k_n=KN, k_s=KS, rotations=True).rotations is True
-    with pytest.raises(ValueError, match=re.escape("the rotating form eliminates the grain rotations through k_s: it "
-                                                   "needs k_s > 0")):
+    with pytest.raises(ValueError, match="^" + re.escape("the rotating form eliminates the grain rotations through k_s: "
+                                                         "it needs k_s > 0") + "$"):
         closed_form_wave(fab, [0.0], k_n=KN, k_s=0.0, rotations=True)
     for bad in ("yes", None, 1.5):
-        with pytest.raises(ValueError, match=re.escape(f"rotations must be 'auto', True or False, got {bad!r}")):
+        with pytest.raises(ValueError, match="^" + re.escape(f"rotations must be 'auto', True or False, got {bad!r}") + "$"):
             closed_form_wave(fab, [0.0], k_n=KN, k_s=KS, rotations=bad)
+
+
+def _square():
+    """The square lattice of 1 mm disks, 2 x 2 sites (a Bravais lattice with one grain per primitive cell, bonds along
+    x and y): its fabric has fourth harmonics, which the hexagonal lattice's does not."""
+    x = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    return Assembly(centres=x, radii=np.full(4, 0.5), cell=2.0 * np.eye(2), name="square 2x2")
+
+
+def test_the_square_lattices_translational_form_by_hand():
+    # per unit area (V = 4 mm^2, four bonds along x and four along y, l = 1 mm) the affine sums are
+    #   Gamma  = n_x^2 (k_n e_x e_x + k_s e_y e_y) + n_y^2 (k_n e_y e_y + k_s e_x e_x),
+    #   Lambda = -(1/12) [n_x^4 (k_n e_x e_x + k_s e_y e_y) + n_y^4 (k_n e_y e_y + k_s e_x e_x)],
+    # both diagonal: the branches are polarised along x and y
+    cf = closed_form_wave(measured_fabric(_square()), ANGLES, k_n=KN, k_s=KS, rotations=False)
+    cx, sx = np.cos(ANGLES), np.sin(ANGLES)
+    gam = np.stack([KN * cx**2 + KS * sx**2, KS * cx**2 + KN * sx**2], axis=1)        # along x, along y
+    lam = -np.stack([KN * cx**4 + KS * sx**4, KS * cx**4 + KN * sx**4], axis=1) / 12.0
+    order = np.argsort(gam, axis=1)
+    # generated closed forms of O(1) numbers: 1e-12 relative (tests/test_longwave_closed_form.py's RTOL_CF)
+    np.testing.assert_allclose(cf.c, np.take_along_axis(gam, order, 1), rtol=1e-12)
+    np.testing.assert_allclose(cf.d, np.take_along_axis(lam, order, 1), rtol=1e-12)
+    assert np.abs(lam[:, 0] - lam[:, 1]).min() > 0.1           # anisotropic: the x and y branches differ
+
+
+def test_the_square_lattices_rotating_form_is_exact():
+    asm = _square()
+    c, d = long_wave(asm, k_n=KN, k_s=KS, k_ns=1.0, G=0.5).coefficients(ANGLES)
+    cf = closed_form_wave(measured_fabric(asm), ANGLES, k_n=KN, k_s=KS, k_ns=1.0, G=0.5)
+    assert cf.rotations
+    np.testing.assert_allclose(cf.c, c, rtol=RTOL_TOOL)
+    np.testing.assert_allclose(cf.d, d, rtol=RTOL_TOOL, atol=RTOL_TOOL * np.abs(d).max())
+
+
+def test_a_shear_stiffness_below_one_rotates_the_grains():
+    # k_s = 0.5 kN/mm > 0: "auto" and True both take the rotating form (the threshold is k_s > 0, not 1)
+    asm = hexagonal(2, 2)
+    fab = measured_fabric(asm)
+    c, d = long_wave(asm, k_n=KN, k_s=0.5).coefficients(ANGLES)
+    for rotations in ("auto", True):
+        cf = closed_form_wave(fab, ANGLES, k_n=KN, k_s=0.5, rotations=rotations)
+        assert cf.rotations is True
+        np.testing.assert_allclose(cf.c, c, rtol=RTOL_TOOL)
+        np.testing.assert_allclose(cf.d, d, rtol=RTOL_TOOL, atol=RTOL_TOOL * np.abs(d).max())
