@@ -267,7 +267,11 @@ def test_spectral_functions_of_the_four_grain_lattice_by_hand():
     k = np.array([np.pi, 0.0])                                # 2 pi / 2: the cell's first reciprocal vector along x1
     D = _hex_matrix(k)
     assert abs(D[0, 1]) <= 1e-12 * D[0, 0]                    # the mirror line: e1 and e2 are the polarisations
+    import time
+
+    before = time.perf_counter()
     res = spf.spectral_functions(asm, list(k), k_n=KN, k_s=0.0, rho=RHO, n_steps=10, n_grid=7)
+    elapsed = time.perf_counter() - before
     assert [r.polarisation for r in res] == ["longitudinal", "transverse"]
     omega_max = np.sqrt(max(D[0, 0], D[1, 1]))
     eta = spf.BROADENING * omega_max / 10
@@ -293,7 +297,7 @@ def test_spectral_functions_of_the_four_grain_lattice_by_hand():
         assert abs(d["gamma_coarse"]) <= 1e-9 * r.eta
         assert r.omega_error <= 1e-12 * w0 and r.gamma_error <= 1e-9 * r.eta
         assert d["method"] == "Lanczos (no reorthogonalisation) on M^-1/2 K(0) M^-1/2, cosine and sine waves"
-        assert 0 <= d["lanczos_seconds"] <= d["seconds"]
+        assert 0 <= d["lanczos_seconds"] <= d["seconds"] <= elapsed
         out = r.to_dict()
         assert list(out) == ["wavevector", "polarisation", "units", "omega", "omega_error", "gamma", "gamma_error",
                              "eta", "diagnostics", "nodes", "weights", "grid", "S"]
@@ -537,3 +541,19 @@ def test_a_stiffness_without_positive_frequency_or_with_a_negative_one_is_refuse
     with pytest.raises(FloatingPointError, match=r"^negative omega\^2 = -\d\.\d{3}e\+\d\d in the spectral measure: "
                                                  r"K\(0\) is not positive semi-definite$"):
         spf.spectral_function(None, k, k_n=None, k_s=None, n_steps=8, bloch=_with_D(bs, sps.diags(d).tocsr()))
+
+
+def test_the_weight_at_zero_is_the_plane_waves_share_of_the_uniform_translations():
+    from grainmech.runtime.assembly import paper_assembly
+
+    # assembly C (10 equal disks, a cell with vacancies): the zero modes are the two uniform translations
+    # t_i = sqrt(m) e_i / sqrt(M), so the weight at omega = 0 is sum_i |<v, t_i>|^2 = |sum_g m_g exp(i k.x_g)|^2 / M^2
+    asm = paper_assembly("C")
+    b = 2 * np.pi * np.linalg.inv(asm.cell).T
+    k = b @ np.array([1.0, 0.0])
+    m = asm.radii**2
+    want = abs(np.sum(m * np.exp(1j * (asm.centres @ k)))) ** 2 / m.sum() ** 2
+    assert want > 0.01
+    r = spf.spectral_function(asm, k, k_n=KN, k_s=8.75, rho=RHO, n_steps=40)
+    # the Gauss nodes of the zero modes lie within 1e-6 omega_max of 0 (not at 0 exactly); their weight to round-off
+    np.testing.assert_allclose(r.diagnostics["weight_at_zero"], want, rtol=0, atol=1e-13)
