@@ -557,3 +557,27 @@ def test_the_weight_at_zero_is_the_plane_waves_share_of_the_uniform_translations
     r = spf.spectral_function(asm, k, k_n=KN, k_s=8.75, rho=RHO, n_steps=40)
     # the Gauss nodes of the zero modes lie within 1e-6 omega_max of 0 (not at 0 exactly); their weight to round-off
     np.testing.assert_allclose(r.diagnostics["weight_at_zero"], want, rtol=0, atol=1e-13)
+
+
+def test_the_invariance_test_is_relative_to_the_largest_row_sum_of_kt():
+    import dataclasses
+
+    # grain 0 of the four-grain lattice made heavier by 5e-12: the cosine wave along x1 is no longer exactly an
+    # eigenvector, its first beta is about 2e-12 |Kt|_1, above INVARIANT_TOL |Kt|_1 (the recursion goes on) and
+    # below 1e-12 times the sum of all |Kt_ij| (8 |Kt|_1 here), so the norm is the largest row sum
+    bs = bloch_system(_hex4(), k_n=KN, k_s=0.0, rho=RHO)
+    mass = bs.mass.copy()
+    mass[bs.system.dofs // 3 == 0] *= 1 + 5e-12
+    heavy = dataclasses.replace(bs, mass=mass)
+    B = (heavy.B_a + heavy.B_b).toarray()
+    Kt = (B.T @ heavy.system.D.toarray() @ B) / np.sqrt(np.outer(mass, mass))
+    k = np.array([np.pi, 0.0])
+    grain = heavy.system.dofs // 3
+    q = np.where(heavy.kind == 0, np.sqrt(mass), 0.0) * np.cos(heavy.system.centres[grain] @ k)
+    q /= np.linalg.norm(q)
+    w = Kt @ q
+    beta = np.linalg.norm(w - (q @ w) * q)
+    row, total = np.abs(Kt).sum(axis=1).max(), np.abs(Kt).sum()
+    assert 1.5e-12 * row < beta < 0.5e-12 * total             # inside the window, by a factor 1.5 or more
+    r = spf.spectral_function(None, k, k_n=None, k_s=None, n_steps=6, bloch=heavy)
+    assert r.diagnostics["n_steps"][0] >= 2 and r.diagnostics["n_steps"][1] == 1
