@@ -102,8 +102,19 @@ def test_the_square_lattices_translational_form_by_hand():
     assert np.abs(lam[:, 0] - lam[:, 1]).min() > 0.1           # anisotropic: the x and y branches differ
 
 
-def test_the_square_lattices_rotating_form_is_exact():
-    asm = _square()
+def _rhombic():
+    """The rhombic lattice of 1 mm disks at 70 degrees, 2 x 2 sites (four contacts per disk, along a_1 and a_2;
+    ``|a_2 - a_1| = 2 sin 35 = 1.15`` mm is no contact): second harmonics too, which the square lattice's lacks."""
+    t = np.deg2rad(70.0)
+    a1, a2 = np.array([1.0, 0.0]), np.array([np.cos(t), np.sin(t)])
+    x = np.array([0.0 * a1, a1, a2, a1 + a2])
+    return Assembly(centres=x, radii=np.full(4, 0.5), cell=np.stack([2 * a1, 2 * a2], axis=1), name="rhombic 2x2")
+
+
+@pytest.mark.parametrize("lattice", [_square, _rhombic])
+def test_anisotropic_lattices_rotating_form_is_exact(lattice):
+    # Bravais lattices of equal touching disks, one grain per primitive cell: the rotating form is their exact c and d
+    asm = lattice()
     c, d = long_wave(asm, k_n=KN, k_s=KS, k_ns=1.0, G=0.5).coefficients(ANGLES)
     cf = closed_form_wave(measured_fabric(asm), ANGLES, k_n=KN, k_s=KS, k_ns=1.0, G=0.5)
     assert cf.rotations
