@@ -242,16 +242,25 @@ def peak_and_width(nodes: np.ndarray, weights: np.ndarray, eta: float, omega_hi:
     n = int(min(200_000, max(2048, 8 * omega_hi / eta)))
     grid = np.linspace(0.0, omega_hi, n)
     S = broadened(nodes, weights, grid, eta)
-    i = int(np.argmax(S))
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, n - 1)]
     h = 0.5 * eta
 
     def slope(w):           # dS_eta / d omega: the maximum is its root (to round-off, unlike a search on S itself)
         d = w - nodes
         return float(np.sum(weights * (-2.0 * d * h / np.pi) / (d * d + h * h) ** 2))
 
-    wp = brentq(slope, lo, hi, xtol=1e-15 * max(hi, eta), rtol=1e-15) if slope(lo) > 0 > slope(hi) else float(grid[i])
-    Sp = float(broadened(nodes, weights, np.array([wp]), eta)[0])
+    def refined(i):
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, n - 1)]
+        if slope(lo) > 0 > slope(hi):
+            return brentq(slope, lo, hi, xtol=1e-15 * max(hi, eta), rtol=1e-15)
+        return float(grid[i])
+
+    # with 8 points per eta a sample can sit eta/16 from a maximum, where S_eta is up to 1.5 % lower: the grid's
+    # largest sample may belong to a lower maximum, so every local maximum within 5 % of it is refined and the
+    # largest refined value taken
+    padded = np.concatenate([[-np.inf], S, [-np.inf]])
+    local = np.flatnonzero((S >= padded[:-2]) & (S >= padded[2:]) & (S >= 0.95 * S.max()))
+    found = [(float(broadened(nodes, weights, np.array([w]), eta)[0]), w) for w in map(refined, local)]
+    Sp, wp = max(found)
     f = lambda w: float(broadened(nodes, weights, np.array([w]), eta)[0]) - 0.5 * Sp  # noqa: E731
     below = np.flatnonzero((grid < wp) & (S < 0.5 * Sp))
     above = np.flatnonzero((grid > wp) & (S < 0.5 * Sp))
