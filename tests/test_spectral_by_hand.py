@@ -229,6 +229,18 @@ def test_peak_and_width_of_one_delta_anywhere_on_the_axis():
     assert wp == 0.0 and abs(g) <= 1e-10 * eta
 
 
+def test_the_larger_of_two_nearly_equal_lines_is_found_between_grid_points():
+    # weights 0.5001 and 0.4999, eta = 1e-4 on [0, 3]: the search grid (200 000 points, 0.15 eta apart) holds a sample
+    # at the lighter line's centre and none within 0.5 eta / 8 of the heavier one's, where S_eta is 2 % lower than at
+    # its centre: the heavier line is the larger maximum (by 2e-4 of it; the other line's tail, (h / Delta)^2 ~ 1e-9,
+    # does not change that), found to the root finder's 1e-15 relative; the tail widens it by about (h / Delta)^2 eta
+    eta, hi = 1e-4, 3.0
+    step = (hi + 4 * eta) / 199_999
+    nodes = np.array([68_250.5 * step, 136_500 * step])
+    wp, g = spf.peak_and_width(nodes, np.array([0.5001, 0.4999]), eta, hi)
+    assert abs(wp - nodes[0]) <= 1e-12 and abs(g) <= 1e-8 * eta
+
+
 def test_peak_and_width_of_two_lines_is_the_larger_one():
     nodes, weights, eta = np.array([1.0, 2.0]), np.array([0.7, 0.3]), 0.1
     wp, g = spf.peak_and_width(nodes, weights, eta, 2.0)
