@@ -241,6 +241,14 @@ def test_the_larger_of_two_nearly_equal_lines_is_found_between_grid_points():
     assert abs(wp - nodes[0]) <= 1e-12 and abs(g) <= 1e-8 * eta
 
 
+def test_the_lower_half_maximum_of_the_upper_line_is_next_to_it():
+    # weights 0.4 at 1 and 0.6 at 2, eta = 0.1: the lower line rises above half the upper one's maximum, so S_eta
+    # crosses that level three times below the peak; the width is the upper line's (the crossing next to it), which
+    # is eta to (h / Delta)^2 ~ 3e-3 of eta
+    wp, g = spf.peak_and_width(np.array([1.0, 2.0]), np.array([0.4, 0.6]), 0.1, 2.0)
+    assert abs(wp - 2.0) <= 1e-3 and abs(g) <= 1e-2 * 0.1
+
+
 def test_peak_and_width_of_two_lines_is_the_larger_one():
     nodes, weights, eta = np.array([1.0, 2.0]), np.array([0.7, 0.3]), 0.1
     wp, g = spf.peak_and_width(nodes, weights, eta, 2.0)
@@ -531,6 +539,9 @@ def test_a_soft_lattice_below_one_rad_per_second():
     r = spf.spectral_function(asm, k, k_n=1e-20, k_s=0.0, rho=RHO, n_steps=4)
     np.testing.assert_allclose(r.nodes, [np.sqrt(D[0, 0])] * 2, rtol=1e-12)
     assert r.nodes.max() < 1.0
+    # the peak and the half maxima are found relative to the scale (1e-4 rad/s here), not to 1e-12 rad/s absolute
+    np.testing.assert_allclose(r.omega, np.sqrt(D[0, 0]), rtol=1e-12)
+    assert abs(r.gamma) <= 1e-9 * r.eta
 
 
 def _with_D(bs, D):
