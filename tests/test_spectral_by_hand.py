@@ -219,7 +219,8 @@ def test_peak_and_width_of_one_delta_anywhere_on_the_axis():
     eta = 0.2
     h = eta / 2
     # a delta: peak at the node, FWHM = eta, so gamma = 0; root finding to 1e-14 relative
-    for w0, hi in ((3.0, 5.0), (3.0, 3.0), (0.3 * h, 1.0)):
+    # (the last: inside the search grid's first step, 1.8 / 2047 rad/s, so the maximum's bracket starts at 0)
+    for w0, hi in ((3.0, 5.0), (3.0, 3.0), (0.3 * h, 1.0), (0.4 * 1.8 / 2047, 1.0)):
         wp, g = spf.peak_and_width(np.array([w0]), np.array([1.0]), eta, hi)
         assert abs(wp - w0) <= 1e-12 * max(w0, eta), (w0, wp)
         assert abs(g) <= 1e-10 * eta, (w0, g)
