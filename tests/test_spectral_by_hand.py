@@ -224,6 +224,9 @@ def test_peak_and_width_of_one_delta_anywhere_on_the_axis():
         wp, g = spf.peak_and_width(np.array([w0]), np.array([1.0]), eta, hi)
         assert abs(wp - w0) <= 1e-12 * max(w0, eta), (w0, wp)
         assert abs(g) <= 1e-10 * eta, (w0, g)
+    # on a scale of 1e-6 rad/s (eta = 1e-7) the half maxima are found relative to it, not to 1e-12 rad/s absolute
+    wp, g = spf.peak_and_width(np.array([1e-6]), np.array([1.0]), 1e-7, 2e-6)
+    assert abs(wp - 1e-6) <= 1e-12 * 1e-6 and abs(g) <= 1e-9 * 1e-7
     # at 0.3 h the half maximum is not reached below the peak (S(0) = S_max / 1.09): the width is twice the upper
     # half width, h, and gamma is 0 again (checked above); at 0 itself the peak is the grid's first point
     wp, g = spf.peak_and_width(np.array([0.0]), np.array([1.0]), eta, 1.0)
