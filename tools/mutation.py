@@ -217,6 +217,24 @@ TARGETS = {
               "--deselect", "tests/test_laws.py::test_small_disorder_scaling_scene_reports_laws"]),
     # the study's verdict over the laws (gradient constant, speeds, continua, the largest cell's spectrum)
     "verdict": (["src/grainmech/runtime/ensembles/verdict.py"], ["tests/test_study_verdict_by_hand.py"]),
+    # the plane-wave spectral functions of large cells (Lanczos, Gauss quadrature, peak and width); without the
+    # command-line test (it runs `python -m grainmech spectral` in a subprocess at 5 s a mutant; the values it prints
+    # are those the other tests check on the functions) and test_spectral_by_hand for the recursion, the quadrature
+    # and the line shape against closed forms
+    "spectral": (["src/grainmech/runtime/mechanics/spectral.py"],
+                 ["tests/test_spectral.py", "tests/test_spectral_3d.py", "tests/test_spectral_by_hand.py",
+                  "--deselect", "tests/test_spectral.py::test_the_command_line_prints_strict_json_with_the_lattice_"
+                  "bloch_frequencies_and_names_a_bad_wave_vector"]),
+    # the definiteness checks every stable continuum uses (their callers' tests, of wave_models, inertia_gradient,
+    # cosserat and relaxed_micromorphic, reach them through whole models at seconds a test): the by-hand matrices
+    "definite": (["src/grainmech/runtime/mechanics/definite.py"], ["tests/test_definite_by_hand.py"]),
+    # the input ranges and the finiteness of results at the boundary of every command: each rule at its edge, and
+    # the commands' refusals of hostile values (in-process)
+    "bounds": (["src/grainmech/runtime/bounds.py"], ["tests/test_bounds_by_hand.py", "tests/test_hostile_values.py"]),
+    # the consistent long-wave closed form at an assembly's measured fabric (its sympy series tests check generated/
+    # only and are not mapped to this module's functions)
+    "longwave_closed_form": (["src/grainmech/runtime/mechanics/longwave_closed_form.py"],
+                             ["tests/test_longwave_closed_form.py", "tests/test_longwave_closed_form_by_hand.py"]),
     # the report's seed statistics (prediction intervals) and its seed ensembles, by hand on small arrays and a
     # prepared store (test_reproduce.py reaches them through whole reproductions on Dask: minutes a run)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
