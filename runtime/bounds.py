@@ -40,7 +40,7 @@ RANGE_TEXT = (f"of magnitude at most {MAX_MAGNITUDE:g} (and, if positive, at lea
               "products of up to ten inputs the model forms stay within float64's range (1e+-300)")
 
 
-def _show(value) -> str:
+def show_value(value) -> str:
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**20:
         return f"an integer of {len(str(abs(value)))} digits"
     text = repr(value)
@@ -51,9 +51,9 @@ def number(name: str, value, *, positive: bool = False, nonnegative: bool = Fals
     """``value`` as a float if it is a real number (not a bool) within the range of the module docstring;
     InputError naming ``name`` otherwise.  ``positive``: > 0; ``nonnegative``: >= 0."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.integer, np.floating)):
-        raise InputError(f"{name} must be a real number{unit}, got {_show(value)} ({type(value).__name__})")
+        raise InputError(f"{name} must be a real number{unit}, got {show_value(value)} ({type(value).__name__})")
     if isinstance(value, numbers.Integral) and abs(int(value)) > MAX_MAGNITUDE:
-        raise InputError(f"{name} = {_show(value)} is out of range: it must be {RANGE_TEXT}")
+        raise InputError(f"{name} = {show_value(value)} is out of range: it must be {RANGE_TEXT}")
     x = float(value)
     if not math.isfinite(x):
         raise InputError(f"{name} must be a finite number{unit}, got {x!r}")
@@ -85,12 +85,12 @@ def count(name: str, value, minimum: int = 1, maximum: int | None = None, why: s
     ``name``, the bound and ``why`` otherwise.  Safe for any int (``10**400``)."""
     want = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, np.integer)):
-        raise InputError(f"{name} must be {want}, got {_show(value)}")
+        raise InputError(f"{name} must be {want}, got {show_value(value)}")
     v = int(value)
     if v < minimum:
-        raise InputError(f"{name} must be {want}, got {_show(v)}")
+        raise InputError(f"{name} must be {want}, got {show_value(v)}")
     if maximum is not None and v > maximum:
-        raise InputError(f"{name} = {_show(v)} is more than the {maximum:,} grainmech accepts"
+        raise InputError(f"{name} = {show_value(v)} is more than the {maximum:,} grainmech accepts"
                          + (f" ({why})" if why else ""))
     return v
 

@@ -63,13 +63,13 @@ def test_number_refusals_have_exact_words():
 
 
 def test_show_names_huge_integers_by_their_digits_and_cuts_long_texts():
-    assert bounds._show(10**20) == str(10**20)                          # 21 digits but not above 10**20
-    assert bounds._show(10**20 + 1) == "an integer of 21 digits"
-    assert bounds._show(-(10**25)) == "an integer of 26 digits"
-    assert bounds._show(True) == "True"
-    assert bounds._show("a" * 60) == repr("a" * 60)[:57] + "..."        # 62 characters with the quotes
-    assert bounds._show("a" * 58) == repr("a" * 58)                     # exactly 60: kept whole
-    assert bounds._show("a" * 59) == repr("a" * 59)[:57] + "..."        # 61: cut
+    assert bounds.show_value(10**20) == str(10**20)                          # 21 digits but not above 10**20
+    assert bounds.show_value(10**20 + 1) == "an integer of 21 digits"
+    assert bounds.show_value(-(10**25)) == "an integer of 26 digits"
+    assert bounds.show_value(True) == "True"
+    assert bounds.show_value("a" * 60) == repr("a" * 60)[:57] + "..."        # 62 characters with the quotes
+    assert bounds.show_value("a" * 58) == repr("a" * 58)                     # exactly 60: kept whole
+    assert bounds.show_value("a" * 59) == repr("a" * 59)[:57] + "..."        # 61: cut
 
 
 def test_magnitudes_names_the_first_offending_entry():

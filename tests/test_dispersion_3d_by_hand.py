@@ -101,17 +101,17 @@ def test_direction_3d_by_hand_and_its_refusals():
 
 def test_wave_vector_checks_name_the_shape_the_count_and_the_entry_out_of_range():
     from grainmech.errors import InputError
-    from grainmech.runtime.mechanics.dispersion import MAX_WAVEVECTORS, _check_wavevectors
+    from grainmech.runtime.mechanics.dispersion import MAX_WAVEVECTORS, check_wavevectors
 
     # no wave vector at all, of three components, on disks: the shape is named, not a dimension mismatch
     with pytest.raises(ValueError, match=r"^wavevectors must have shape \[m, 2\] \(1/mm\), got \[0, 3\]$"):
-        _check_wavevectors(np.zeros((0, 3)), 2)
+        check_wavevectors(np.zeros((0, 3)), 2)
     assert MAX_WAVEVECTORS == 100_000
-    assert _check_wavevectors(np.zeros((MAX_WAVEVECTORS, 3)), 3).shape == (100_000, 3)     # at the bound: accepted
+    assert check_wavevectors(np.zeros((MAX_WAVEVECTORS, 3)), 3).shape == (100_000, 3)     # at the bound: accepted
     with pytest.raises(ValueError, match=r"^100001 wave vectors are more than the 100000 of one dispersion call "
                                          r"\(one eigenproblem each\)$"):
-        _check_wavevectors(np.zeros((MAX_WAVEVECTORS + 1, 3)), 3)
+        check_wavevectors(np.zeros((MAX_WAVEVECTORS + 1, 3)), 3)
     k = np.zeros((3, 3))
     k[2, 1] = 1e300
     with pytest.raises(InputError, match=r"^wavevectors \(1/mm\) \(wave vector \[2, 1\]\) = 1e\+300 is out of range"):
-        _check_wavevectors(k, 3)
+        check_wavevectors(k, 3)

@@ -54,8 +54,8 @@ def test_equal_values_after_normalisation_are_refused_with_both_spellings(tmp_pa
 
 
 def test_a_boolean_a_string_and_a_number_are_three_values():
-    assert en._values(None, "k", [1, True, "1", 1.5]) == [1, True, "1", 1.5]
-    assert en._values(None, "k", [0, False]) == [0, False]
+    assert en.sweep_values(None, "k", [1, True, "1", 1.5]) == [1, True, "1", 1.5]
+    assert en.sweep_values(None, "k", [0, False]) == [0, False]
 
 
 def test_long_lists_and_huge_integers_are_shortened_in_the_refusal(tmp_path):
@@ -63,11 +63,11 @@ def test_long_lists_and_huge_integers_are_shortened_in_the_refusal(tmp_path):
     got = _refusal(tmp_path, f'[ensemble.sweep]\n"assembly.n_grains" = {vals}\n')
     assert got.endswith("3 and 3 are the same value (listed twice in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, ...]): "
                         "each sweep value must differ")
-    assert en._fmt_list(list(range(10))) == "[0, 1, 2, 3, 4, 5, 6, 7, 8, 9]"
+    assert en.fmt_list(list(range(10))) == "[0, 1, 2, 3, 4, 5, 6, 7, 8, 9]"
     big = 10 ** 20
-    assert en._fmt_value(big) == repr(big) and en._fmt_value(-big) == repr(-big)
-    assert en._fmt_value(big + 1) == "an integer of 21 digits" and en._fmt_value(-big - 1) == "an integer of 21 digits"
-    assert en._fmt_value(True) == "True" and en._fmt_value(1e30) == "1e+30"
+    assert en.fmt_value(big) == repr(big) and en.fmt_value(-big) == repr(-big)
+    assert en.fmt_value(big + 1) == "an integer of 21 digits" and en.fmt_value(-big - 1) == "an integer of 21 digits"
+    assert en.fmt_value(True) == "True" and en.fmt_value(1e30) == "1e+30"
 
 
 @pytest.mark.parametrize("v, what", [("[]", "expected a non-empty array of values, got []"),
@@ -98,9 +98,9 @@ def test_bad_seeds_are_refused_naming_them(tmp_path, v, what):
 
 
 def test_seeds_at_their_bounds_are_accepted():
-    assert en._seeds(None, None) is None
-    assert en._seeds(None, 1) == (1,) and en._seeds(None, 10_000) == (10_000,)
-    assert en._seeds(None, [0, 9223372036854775807]) == ("list", 0, 9223372036854775807)
+    assert en.parse_seeds(None, None) is None
+    assert en.parse_seeds(None, 1) == (1,) and en.parse_seeds(None, 10_000) == (10_000,)
+    assert en.parse_seeds(None, [0, 9223372036854775807]) == ("list", 0, 9223372036854775807)
 
 
 def test_seeds_per_point_count_up_from_the_base_seed_and_a_list_is_used_as_given(tmp_path):
@@ -171,15 +171,15 @@ def test_the_member_count_is_bounded_before_any_member_is_formed(tmp_path):
 # ----------------------------------------------------------------------------- TOML text of a member
 
 def test_toml_values_and_documents_written_out():
-    assert [en._toml_value(v) for v in (True, False, 3, -0.0, 2.5, float("inf"), -float("inf"), "a\"b")] == [
+    assert [en.toml_value(v) for v in (True, False, 3, -0.0, 2.5, float("inf"), -float("inf"), "a\"b")] == [
         "true", "false", "3", "-0.0", "2.5", "inf", "-inf", '"a\\"b"']
-    assert en._toml_value(float("nan")) == "nan"
-    assert en._toml_value([1, (2.0, "x")]) == '[1, [2.0, "x"]]'
-    assert en._toml_value({"k": 1, 2: False}) == '{"k" = 1, "2" = false}'
+    assert en.toml_value(float("nan")) == "nan"
+    assert en.toml_value([1, (2.0, "x")]) == '[1, [2.0, "x"]]'
+    assert en.toml_value({"k": 1, 2: False}) == '{"k" = 1, "2" = false}'
     with pytest.raises(TypeError, match="cannot write NoneType as TOML"):
-        en._toml_value(None)
+        en.toml_value(None)
     with pytest.raises(TypeError, match="cannot write object as TOML"):
-        en._toml_value(object())
+        en.toml_value(object())
     doc = {"name": "n", "contacts": {"k_n": 17.5}, "seed": 3, "tensors": {"wanted": ["C_M"]}}
     text = en.to_toml(doc)
     assert text == '"name" = "n"\n"seed" = 3\n\n["contacts"]\n"k_n" = 17.5\n\n["tensors"]\n"wanted" = ["C_M"]\n'
@@ -188,15 +188,15 @@ def test_toml_values_and_documents_written_out():
 
 def test_set_refuses_a_value_where_a_table_is_needed():
     d = {"a": {"b": 1}}
-    en._set(d, ("a", "c", "d"), 2)
+    en.set_dotted(d, ("a", "c", "d"), 2)
     assert d == {"a": {"b": 1, "c": {"d": 2}}}
     with pytest.raises(InputError) as exc:
-        en._set(d, ("a", "b", "x"), 3)
+        en.set_dotted(d, ("a", "b", "x"), 3)
     assert str(exc.value) == "a.b.x: b is not a table in the scene"
 
 
 def test_fmt_of_plan_values():
-    assert [en._fmt(v) for v in (8.0, 0.125, 1e-7, "s", True, False, 3)] == ["8", "0.125", "1e-07", "'s'", "true",
+    assert [en.fmt_number(v) for v in (8.0, 0.125, 1e-7, "s", True, False, 3)] == ["8", "0.125", "1e-07", "'s'", "true",
                                                                              "false", "3"]
 
 
@@ -376,7 +376,8 @@ def test_the_section_itself_is_checked(tmp_path, section, want):
 def test_seeds_need_the_seeded_builder_and_spectra_need_disks(tmp_path):
     paper = 'name = "p"\n[assembly]\nbuilder = "paper"\nname = "A"\n[contacts]\nk_n = 17.5\nk_s = 8.75\n'
     assert _refusal(tmp_path, "[ensemble]\nseeds = 2\n", base=paper) == (
-        "e.toml: [ensemble] seeds: only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is 'paper'")
+        "e.toml: [ensemble] seeds: only [assembly] builder = 'tridisperse' or 'spheres' takes a seed; this scene's "
+        "builder is 'paper'")
     ens = _ens(tmp_path, '[ensemble]\n[ensemble.spectral]\nk = [1.0]\n[ensemble.sweep]\n"contacts.k_s" = [4.0]\n',
                base=paper)
     assert ens.members[0].inputs["spectral"] == {"k": [1.0], "direction": 0.0, "steps": 1000,
@@ -406,8 +407,8 @@ def test_a_packaged_scene_resolves_against_the_working_folder(tmp_path, monkeypa
 
     monkeypatch.chdir(tmp_path)
     pkg = Path(sc.__file__).resolve().parent
-    assert en._base_dir(pkg / "x.toml") == tmp_path
-    assert en._base_dir(tmp_path / "d" / "x.toml") == (tmp_path / "d").resolve()
+    assert en.base_dir(pkg / "x.toml") == tmp_path
+    assert en.base_dir(tmp_path / "d" / "x.toml") == (tmp_path / "d").resolve()
 
 
 def test_member_inputs_and_the_resolved_document(tmp_path):
@@ -526,7 +527,7 @@ def test_a_seed_for_a_builder_that_takes_none_is_the_members_bad_input(tmp_path)
     ens = _ens(tmp_path, '[ensemble]\nseeds = [3]\n[ensemble.sweep]\n"assembly.builder" = ["tridisperse", "paper"]\n')
     assert ens.members[0].error is None
     assert ens.members[1].error == ("bad input: assembly.seed = 3 but builder 'paper' takes no seed (only "
-                                    "'tridisperse' does)")
+                                    "'tridisperse' or 'spheres' do)")
     assert (ens.members[1].scene, ens.members[1].key) == (None, None)
 
 
@@ -642,21 +643,21 @@ def test_a_swept_builder_lifts_the_builder_checks_to_each_member(tmp_path):
     ens = _ens(tmp_path, '[ensemble]\nseeds = [1]\n[ensemble.sweep]\n"assembly.builder" = ["paper", "tridisperse"]\n',
                base=paper)
     assert ens.members[0].error == ("bad input: assembly.seed = 1 but builder 'paper' takes no seed (only "
-                                    "'tridisperse' does)")
+                                    "'tridisperse' or 'spheres' do)")
     assert ens.members[1].error is not None and ens.members[1].error.startswith("bad input: ")
 
 
 def test_seeds_and_spectra_of_a_scene_without_disks_are_refused_naming_what_it_has(tmp_path):
     assert _refusal(tmp_path, "[ensemble]\nseeds = 2\n", base=CLOSED) == (
-        "e.toml: [ensemble] seeds: only [assembly] builder = 'tridisperse' takes a seed; this scene's builder is none "
-        "(no [assembly])")
+        "e.toml: [ensemble] seeds: only [assembly] builder = 'tridisperse' or 'spheres' takes a seed; this scene's "
+        "builder is none (no [assembly])")
     spectral = '[ensemble]\n[ensemble.spectral]\nk = [1.0]\n[ensemble.sweep]\n"contacts.k_s" = [0.5]\n'
     assert _refusal(tmp_path, spectral, base=CLOSED) == (
-        "e.toml: [ensemble] spectral: the spectral function is computed for disk (2-D) assemblies only; this scene has "
+        "e.toml: [ensemble] spectral: the spectral function is that of an assembly's plane waves; this scene has "
         "no [assembly]")
-    assert _refusal(tmp_path, spectral, base=FCC) == (
-        "e.toml: [ensemble] spectral: the spectral function is computed for disk (2-D) assemblies only; this scene has "
-        "spheres")
+    # spheres take it (docs/ensembles.md): the direction is a vector, the polarisations the three of 3-D
+    assert _ens(tmp_path, spectral, base=FCC).members[0].inputs["spectral"]["polarisations"] == [
+        "longitudinal", "transverse1", "transverse2"]
     assert _ens(tmp_path, '[ensemble.sweep]\n"contacts.k_s" = [0.5]\n', base=FCC).members[0].error is None
 
 
@@ -702,7 +703,7 @@ def test_a_members_task_is_its_keys_inputs_and_scene_text(tmp_path):
 
 
 def test_the_payload_drops_what_differs_from_run_to_run():
-    from grainmech.runtime.ensembles.member import _payload
+    from grainmech.runtime.ensembles.member import member_payload
 
     result = {"seconds": 1.5, "outputs": ["a"], "file": "x.toml", "identified": {"C_M": 1},
               "plan": [{"name": "build", "status": "run", "detail": "d"}, {"name": "invert", "status": "skip"}],
@@ -710,15 +711,15 @@ def test_the_payload_drops_what_differs_from_run_to_run():
                                        "tensors": {"C_M": {"solve_seconds": 1.0, "cases": 3}},
                                        "factors": [{"seconds": 0.5, "nnz": 10}, {"nnz": 11}]},
               "assembly": {"n_grains": 8, "identify_seconds": 1.0, "config": {"a": 1}}}
-    assert _payload(result) == {
+    assert member_payload(result) == {
         "identified": {"C_M": 1},
         "identify_diagnostics": {"n": 4, "tensors": {"C_M": {"cases": 3}}, "factors": [{"nnz": 10}, {"nnz": 11}]},
         "assembly": {"n_grains": 8},
         "steps": [{"name": "build", "status": "run"}, {"name": "invert", "status": "skip"}]}
     # diagnostics of timings only leave an empty table; a result without a plan has no steps
-    assert _payload({"identify_diagnostics": {"seconds": 1.0}, "x": 1}) == {"identify_diagnostics": {}, "x": 1,
+    assert member_payload({"identify_diagnostics": {"seconds": 1.0}, "x": 1}) == {"identify_diagnostics": {}, "x": 1,
                                                                             "steps": []}
-    assert _payload({"identify_diagnostics": None}) == {"identify_diagnostics": None, "steps": []}
+    assert member_payload({"identify_diagnostics": None}) == {"identify_diagnostics": None, "steps": []}
     assert result["identify_diagnostics"]["seconds"] == 2.0             # the result itself is left as it was
 
 

@@ -269,9 +269,9 @@ def test_member_tensors_reads_the_identified_matrices_and_the_fabric():
 
 
 def test_nan_and_matrix():
-    assert math.isnan(seeds._nan(None)) and seeds._nan(3) == 3.0 and isinstance(seeds._nan(3), float)
-    assert seeds._nan("2.5") == 2.5
-    m = seeds._matrix({"matrix": [[1, 2]]})
+    assert math.isnan(seeds.nan_of(None)) and seeds.nan_of(3) == 3.0 and isinstance(seeds.nan_of(3), float)
+    assert seeds.nan_of("2.5") == 2.5
+    m = seeds.as_matrix({"matrix": [[1, 2]]})
     assert m.dtype == float and m.shape == (1, 2)
 
 

@@ -589,12 +589,12 @@ def test_gc_removes_the_folder_of_a_dead_member_without_following_links_in_it(tm
 # ----------------------------------------------------------------------------- is a member's process alive
 
 def test_pid_alive_by_hand(live_pid, monkeypatch):
-    assert st._pid_alive(live_pid) is True      # (the fixture checks that nothing was sent to it)
-    assert st._pid_alive(os.getpid()) is True
-    assert st._pid_alive(1) is True             # init: alive (signalled as root, PermissionError otherwise)
-    assert st._pid_alive(_dead_pid()) is False
-    assert st._pid_alive(0) is False           # os.kill(0, 0) signals the own process group: not a member's pid
-    assert st._pid_alive(2 ** 64) is False     # OverflowError: no such pid
+    assert st.pid_alive(live_pid) is True      # (the fixture checks that nothing was sent to it)
+    assert st.pid_alive(os.getpid()) is True
+    assert st.pid_alive(1) is True             # init: alive (signalled as root, PermissionError otherwise)
+    assert st.pid_alive(_dead_pid()) is False
+    assert st.pid_alive(0) is False           # os.kill(0, 0) signals the own process group: not a member's pid
+    assert st.pid_alive(2 ** 64) is False     # OverflowError: no such pid
 
     def refused(pid, sig):
         raise PermissionError(1, "Operation not permitted")
@@ -605,6 +605,6 @@ def test_pid_alive_by_hand(live_pid, monkeypatch):
     # os.kill restored before the fixture ends its child
     with monkeypatch.context() as m:
         m.setattr(st.os, "kill", refused)
-        assert st._pid_alive(4321) is True      # a process of another user exists
+        assert st.pid_alive(4321) is True      # a process of another user exists
         m.setattr(st.os, "kill", bad)
-        assert st._pid_alive(4321) is False
+        assert st.pid_alive(4321) is False

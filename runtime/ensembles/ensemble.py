@@ -68,7 +68,7 @@ class Member:
 
     @property
     def label(self) -> str:
-        parts = [f"{k} = {_fmt(v)}" for k, v in self.overrides.items()]
+        parts = [f"{k} = {fmt_number(v)}" for k, v in self.overrides.items()]
         return f"#{self.index} " + (", ".join(parts) if parts else "(base scene)")
 
 
@@ -96,7 +96,7 @@ class Ensemble:
         return seen
 
 
-def _fmt(v) -> str:
+def fmt_number(v) -> str:
     return f"{v:g}" if isinstance(v, float) else repr(v) if isinstance(v, str) else str(v).lower() \
         if isinstance(v, bool) else str(v)
 
@@ -118,7 +118,7 @@ def _closest(word: str, valid) -> str:
 
 # ----------------------------------------------------------------------------- TOML text of a document
 
-def _toml_value(v) -> str:
+def toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -130,9 +130,9 @@ def _toml_value(v) -> str:
     if isinstance(v, str):
         return json.dumps(v)   # a JSON string is a TOML basic string (same escapes)
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{json.dumps(str(k))} = {_toml_value(x)}" for k, x in v.items()) + "}"
+        return "{" + ", ".join(f"{json.dumps(str(k))} = {toml_value(x)}" for k, x in v.items()) + "}"
     raise TypeError(f"cannot write {type(v).__name__} as TOML")
 
 
@@ -142,10 +142,10 @@ def to_toml(doc: dict) -> str:
     Values are only written as TOML literals (never code); :func:`tomllib.loads` of the text gives
     ``doc`` back, which is how a member's document reaches :func:`scene.parse_scene`.
     """
-    lines = [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict)]
+    lines = [f"{json.dumps(k)} = {toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict)]
     for k, v in doc.items():
         if isinstance(v, dict):
-            lines += ["", f"[{json.dumps(k)}]"] + [f"{json.dumps(kk)} = {_toml_value(x)}" for kk, x in v.items()]
+            lines += ["", f"[{json.dumps(k)}]"] + [f"{json.dumps(kk)} = {toml_value(x)}" for kk, x in v.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -202,7 +202,7 @@ def sweepable_keys(section: str, builder: str | None = None) -> tuple[str, ...]:
     return tuple(keys)
 
 
-def _values(path: Path, dotted: str, v) -> list:
+def sweep_values(path: Path, dotted: str, v) -> list:
     if not isinstance(v, list) or not v:
         raise _err(path, f"sweep {dotted!r}", f"expected a non-empty array of values, got {v!r}")
     for x in v:
@@ -214,20 +214,20 @@ def _values(path: Path, dotted: str, v) -> list:
     for x in v:
         key = (type(x) is bool, type(x) is str, x)
         if key in seen:
-            raise _err(path, f"sweep {dotted!r}", f"{_fmt_value(seen[key])} and {_fmt_value(x)} are the same value "
-                                                  f"(listed twice in {_fmt_list(v)}): each sweep value must differ")
+            raise _err(path, f"sweep {dotted!r}", f"{fmt_value(seen[key])} and {fmt_value(x)} are the same value "
+                                                  f"(listed twice in {fmt_list(v)}): each sweep value must differ")
         seen[key] = x
     return list(v)
 
 
-def _fmt_value(x) -> str:
+def fmt_value(x) -> str:
     if isinstance(x, int) and not isinstance(x, bool) and abs(x) > 10**20:
         return f"an integer of {len(str(abs(x)))} digits"
     return repr(x)
 
 
-def _fmt_list(v) -> str:
-    text = "[" + ", ".join(_fmt_value(x) for x in v[:10]) + (", ..." if len(v) > 10 else "") + "]"
+def fmt_list(v) -> str:
+    text = "[" + ", ".join(fmt_value(x) for x in v[:10]) + (", ..." if len(v) > 10 else "") + "]"
     return text
 
 
@@ -252,7 +252,7 @@ def check_workers(n_workers, what: str = "--workers") -> int | None:
                  f"{MAX_WORKERS_PER_CORE} single-threaded worker processes per core of this machine's {cores}")
 
 
-def _set(doc: dict, parts: tuple[str, ...], value) -> None:
+def set_dotted(doc: dict, parts: tuple[str, ...], value) -> None:
     t = doc
     for p in parts[:-1]:
         t = t.setdefault(p, {})
@@ -261,7 +261,7 @@ def _set(doc: dict, parts: tuple[str, ...], value) -> None:
     t[parts[-1]] = value
 
 
-def _seeds(path: Path, v) -> tuple | None:
+def parse_seeds(path: Path, v) -> tuple | None:
     if v is None:
         return None
     if isinstance(v, bool) or not isinstance(v, (int, list)):
@@ -270,7 +270,7 @@ def _seeds(path: Path, v) -> tuple | None:
         if v < 1:
             raise _err(path, "seeds", f"expected an integer >= 1, got {v}")
         if v > MAX_MEMBERS:
-            raise _err(path, "seeds", f"{_fmt_value(v)} seeds per point is more than the {MAX_MEMBERS} members an "
+            raise _err(path, "seeds", f"{fmt_value(v)} seeds per point is more than the {MAX_MEMBERS} members an "
                                       "ensemble may have")
         return (v,)
     if not v or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 or s >= 2**63 for s in v) \
@@ -281,10 +281,10 @@ def _seeds(path: Path, v) -> tuple | None:
 
 def default_store(path: Path) -> Path:
     env = os.environ.get("GRAINMECH_STORE")
-    return Path(env).expanduser() if env else _base_dir(path) / "out" / "store"
+    return Path(env).expanduser() if env else base_dir(path) / "out" / "store"
 
 
-def _base_dir(path: Path) -> Path:
+def base_dir(path: Path) -> Path:
     """Relative paths of a scene resolve against its folder, of a packaged scene against the cwd
     (the rule of [output] dir, docs/scenes.md)."""
     pkg = Path(sc.__file__).resolve().parent
@@ -319,9 +319,9 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
     sweep_t = ens.get("sweep", {})
     if not isinstance(sweep_t, dict):
         raise _err(path, "sweep", f"expected a table of dotted keys -> arrays, got {sweep_t!r}")
-    sweep = {k: _values(path, k, v) for k, v in sweep_t.items()}
+    sweep = {k: sweep_values(path, k, v) for k, v in sweep_t.items()}
     parts = {k: _check_path(path, k) for k in sweep}
-    seeds = _seeds(path, ens.get("seeds"))
+    seeds = parse_seeds(path, ens.get("seeds"))
     if seeds is not None and SEED_KEY in sweep:
         raise _err(path, "seeds", f"both seeds and a sweep of {SEED_KEY!r}: give the seeds one way")
     if mode == "zip" and len({len(v) for v in sweep.values()}) > 1:
@@ -344,7 +344,7 @@ def parse_ensemble(text: str, path, store=None, out=None, allow_outside: bool = 
         from grainmech.runtime.scenes.checks import Where
         from grainmech.runtime.scenes.validate_assembly import scene_path
 
-        store_dir = scene_path(Where(path), "ensemble", "store", ens["store"], _base_dir(path), allow_outside)
+        store_dir = scene_path(Where(path), "ensemble", "store", ens["store"], base_dir(path), allow_outside)
     else:
         store_dir = default_store(path).resolve()
 
@@ -422,7 +422,7 @@ def _member_scene(m: Member, parts: dict, path: Path, allow_outside: bool, spect
     the command line's --out, which reaches the members as it reached the base scene: a folder the user
     named may be anywhere, while an ``[output] dir`` of the scene file stays inside the scene's folder."""
     for k, v in m.overrides.items():
-        _set(m.doc, parts[k], v)
+        set_dotted(m.doc, parts[k], v)
     if SEED_KEY in m.overrides and m.doc.get("assembly", {}).get("builder") not in SEEDED_BUILDERS:
         m.error = (f"bad input: {SEED_KEY} = {m.overrides[SEED_KEY]} but builder "
                    f"{m.doc.get('assembly', {}).get('builder')!r} takes no seed (only {_or(SEEDED_BUILDERS)} do)")
@@ -515,7 +515,7 @@ def member_status(ens: Ensemble, store: st.Store) -> list[dict]:
 def format_plan(ens: Ensemble, rows: list[dict]) -> str:
     """The ``--plan`` text: the sweep, the first member's full plan, then one line per member."""
     n = len(ens.members)
-    sweep = ", ".join(f"{k} = [{', '.join(_fmt(x) for x in v)}]" for k, v in ens.sweep.items()) or "(none)"
+    sweep = ", ".join(f"{k} = [{', '.join(fmt_number(x) for x in v)}]" for k, v in ens.sweep.items()) or "(none)"
     seeds = ("-" if ens.seeds is None else f"{ens.seeds[0]} per point" if ens.seeds[0] != "list"
              else f"{list(ens.seeds[1:])} per point")
     lines = [f"ensemble {ens.name} ({ens.path})", f"  sweep ({ens.mode}): {sweep}; seeds: {seeds}",

@@ -73,7 +73,7 @@ def build_packing(task: dict) -> dict:
                 "error": f"packing: {type(exc).__name__}: {exc}"}
 
 
-def _payload(result: dict) -> dict:
+def member_payload(result: dict) -> dict:
     """The numbers of a scene result, without what differs from run to run (timings, paths)."""
     drop = ("seconds", "outputs", "file", "plan")
     out = {k: v for k, v in result.items() if k not in drop}
@@ -203,7 +203,7 @@ def run_member(task: dict, packing: dict | None = None) -> dict:
             # record.  No other path of the scene is allowed out of its folder by this.
             run = replace(run, assembly=sc.store_assembly(npz, store.root, file=scene_path.name))
         result = sc.run_scene(run)
-        payload = _payload(result)
+        payload = member_payload(result)
         spec = task["inputs"].get("spectral")
         if spec is not None:
             payload["spectral"] = spectral_payload(_build(run), spec, scene.contacts, scene.dispersion.rho)

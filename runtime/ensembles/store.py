@@ -402,7 +402,7 @@ class Store:
                 m = _SCRATCH.fullmatch(d.name)
                 if not (m and self._own(d, "dir")):
                     continue
-                if m.group(2) == host and _pid_alive(int(m.group(3))):
+                if m.group(2) == host and pid_alive(int(m.group(3))):
                     continue                                  # a member under way on this machine
                 out.append(d)
         running = self.root / "running"
@@ -454,7 +454,7 @@ class Store:
         return gone
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
     except ProcessLookupError:

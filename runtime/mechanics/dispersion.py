@@ -331,7 +331,7 @@ def shares_doc(shares: np.ndarray) -> dict:
     return doc
 
 
-def _check_wavevectors(wavevectors, dim: int = 2) -> np.ndarray:
+def check_wavevectors(wavevectors, dim: int = 2) -> np.ndarray:
     try:
         k = np.asarray(wavevectors, dtype=float)
     except (TypeError, ValueError):
@@ -409,7 +409,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
     """
     t0 = time.perf_counter()
     dim = bloch.dim if bloch is not None else int(getattr(assembly, "dim", 2))
-    k = _check_wavevectors(wavevectors, dim if dim in GRAINS else 2)
+    k = check_wavevectors(wavevectors, dim if dim in GRAINS else 2)
     if isinstance(n_branches, bool) or int(n_branches) != n_branches or n_branches < 1:
         raise ValueError(f"n_branches must be a positive integer, got {n_branches!r}")
     if method not in METHODS:

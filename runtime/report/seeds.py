@@ -161,11 +161,11 @@ def run_seeds(store, sizes, seeds, *, overlap: float, onset_overlap: float, k_n:
     return out
 
 
-def _matrix(doc) -> np.ndarray:
+def as_matrix(doc) -> np.ndarray:
     return np.asarray(doc["matrix"], dtype=float)
 
 
-def _nan(v) -> float:
+def nan_of(v) -> float:
     return math.nan if v is None else float(v)
 
 
@@ -177,7 +177,7 @@ def member_tensors(payload: dict) -> MemberTensors:
     f = payload["fabric"]
     fabric = Fabric(N_p=f["N_p"], l2N_p=f["l2N_p"], l4N_p=f["l4N_p"], harmonics=f["harmonics"],
                     harmonics_l2=f["harmonics_l2"], harmonics_l4=f["harmonics_l4"])
-    get = lambda k: _matrix(ident[k]) if k in ident else None  # noqa: E731
+    get = lambda k: as_matrix(ident[k]) if k in ident else None  # noqa: E731
     return MemberTensors(C_M=get("C_M"), C_m=get("C_m"), A=get("A"), fabric=fabric)
 
 
@@ -185,21 +185,21 @@ def inversion(doc: dict):
     """An :class:`grainmech.runtime.continuum.invert.Inversion` from its ``to_dict`` (null -> NaN)."""
     from grainmech.runtime.continuum.invert import Inversion
 
-    return Inversion(tensor=doc["tensor"], constants={k: _nan(v) for k, v in doc["constants"].items()},
-                     residual=_nan(doc["residual"]), rel_residual=_nan(doc["rel_residual"]),
-                     cond=_nan(doc["cond"]) if doc["cond"] is not None or not doc["rank_deficient"] else math.inf,
-                     singular_values=np.asarray([_nan(s) for s in doc["singular_values"]]),
+    return Inversion(tensor=doc["tensor"], constants={k: nan_of(v) for k, v in doc["constants"].items()},
+                     residual=nan_of(doc["residual"]), rel_residual=nan_of(doc["rel_residual"]),
+                     cond=nan_of(doc["cond"]) if doc["cond"] is not None or not doc["rank_deficient"] else math.inf,
+                     singular_values=np.asarray([nan_of(s) for s in doc["singular_values"]]),
                      undetermined=list(doc["undetermined"]), density=doc["density"],
-                     cond_unscaled=_nan(doc["cond_unscaled"]), cond_determined=_nan(doc["cond_determined"]),
+                     cond_unscaled=nan_of(doc["cond_unscaled"]), cond_determined=nan_of(doc["cond_determined"]),
                      min_norm=dict(doc["min_norm"]), subspace=doc["subspace"], asymmetry=doc["asymmetry"],
-                     n_entries=doc["n_entries"], stderr={k: _nan(v) for k, v in doc["stderr"].items()},
+                     n_entries=doc["n_entries"], stderr={k: nan_of(v) for k, v in doc["stderr"].items()},
                      inadmissible=list(doc["inadmissible"]), notes=list(doc["notes"]))
 
 
 def rve_of(payload: dict) -> tuple:
     """``(ident, hill, inversions, model)`` of a member, the shapes the report's findings and claims read."""
     ident = member_tensors(payload)
-    hill = {k: _matrix(a["hill"]) for k, a in payload["average"].items()}
+    hill = {k: as_matrix(a["hill"]) for k, a in payload["average"].items()}
     inv = {k: inversion(d) for k, d in payload["inversion"].items()}
-    model = {k: _matrix(d["model"]) for k, d in payload["inversion"].items()}
+    model = {k: as_matrix(d["model"]) for k, d in payload["inversion"].items()}
     return ident, hill, inv, model
