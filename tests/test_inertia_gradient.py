@@ -257,7 +257,7 @@ def test_the_pages_validity_table_is_the_record():
         name = case["assembly"].replace(", K_s = 0, through", ", through")
         line = rows[name]
         models = case["models"]
-        for m in ("cauchy", "inertia_gradient"):
+        for m in ("cauchy", "inertia_gradient_longwave", "inertia_gradient"):
             for i in (0, 1):
                 values = [r["validity"][i]["wavelength_in_diameters"] for r in models[m]["directions"]]
                 assert span(values) in line, (name, m, i)
