@@ -424,12 +424,13 @@ def test_the_waves_section_sets_every_continuum_beside_the_assembly(quick_report
     cases = {c["assembly"]: c for c in val["cases"]}
     assert list(cases) == ["hexagonal, K_s = 0", "A", "B", "C"]
     for name, c in cases.items():
-        assert set(c["summary"]) == {"cauchy", "gradient", "micromorphic", "inertia_gradient", "cosserat"}
+        assert set(c["summary"]) == {"cauchy", "gradient", "micromorphic", "inertia_gradient_longwave", "inertia_gradient",
+                                     "cosserat"}
         # G = 0: the Cosserat energy is indefinite on A, B, C, and the lattice has no rotations at all (K_s = 0)
         why = c["summary"]["cosserat"]["refused"]
         assert ("curvature stiffness B is not positive definite" in why) if name != "hexagonal, K_s = 0" \
             else "no rotations" in why
-        for m in ("cauchy", "micromorphic", "inertia_gradient"):
+        for m in ("cauchy", "micromorphic", "inertia_gradient_longwave", "inertia_gradient"):
             s = c["summary"][m]
             assert s["stable"] is True and [t["tol"] for t in s["tolerances"]] == [0.01, 0.05]
             lo, hi = s["tolerances"][0]["wavelength_range_d"]
