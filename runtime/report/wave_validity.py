@@ -268,8 +268,10 @@ def validity_markdown(data: dict) -> str:
              f"each cell; {mode}. The discrete acoustic branches are followed by their modes. Each cell: the "
              "range over the judged directions of the wavelength (mean diameters) of the last |k| within 1 % / "
              "5 % relative frequency error, and in brackets how many directions stay within it up to the zone "
-             "boundary. The inertia-gradient model is fitted on the directions 7.5 + 15 j deg and judged only on "
-             f"the others; `stable`: energy (and inertia) positive in every judged direction. This part took "
+             "boundary. The fitted inertia-gradient model (inertia_gradient) is fitted on the directions 7.5 + 15 j "
+             "deg and judged only on the others; inertia_gradient_longwave has l^2 = -d/c from the long waves "
+             "(every constant determined, none fitted); `stable`: energy (and inertia) positive in every judged "
+             f"direction. This part took "
              f"{data['seconds']:.0f} s.", "",
              "| case | " + " | ".join(MODELS) + " |", "|---|" + "---|" * len(MODELS)]
     for c in data["cases"]:
