@@ -239,6 +239,20 @@ TARGETS = {
     # prepared store (test_reproduce.py reaches them through whole reproductions on Dask: minutes a run)
     "scatter": (["src/grainmech/runtime/report/scatter.py", "src/grainmech/runtime/report/seeds.py"],
                 ["tests/test_report_scatter_by_hand.py"]),
+    # the 3-D labels of the long-wave acoustic branches (L by polarisation, T the mean of the pair): the three tests
+    # of test_disorder_3d that reach the module (the rule on small arrays, the FCC crystal's split, a packing
+    # member's labels; the file's others read the shipped scenes, absent from the staged copy, or run a 14 s scene)
+    # and test_longwave_labels_by_hand
+    "longwave_labels": (["src/grainmech/runtime/mechanics/longwave_labels.py"],
+                        ["tests/test_disorder_3d.py::test_longitudinal_branch_is_chosen_by_polarisation_and_the_pair_"
+                         "is_averaged",
+                         "tests/test_disorder_3d.py::test_fcc_crystal_transverse_pair_split_by_hand_known_amounts",
+                         "tests/test_disorder_3d.py::test_packing_member_quantities_equal_long_wave_called_directly",
+                         "tests/test_longwave_labels_by_hand.py"]),
+    # the continua judged against spectral peaks: the lattice study (~3 s) and its pieces on small arrays
+    # (direction_wavevectors, model_columns, range_decided, ioffe_regel) in test_spectral_validity_by_hand
+    "spectral_validity": (["src/grainmech/runtime/mechanics/spectral_validity.py"],
+                          ["tests/test_spectral_validity.py", "tests/test_spectral_validity_by_hand.py"]),
 }
 
 

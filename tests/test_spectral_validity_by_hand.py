@@ -1,0 +1,126 @@
+"""The pieces of the spectral validity study (runtime/mechanics/spectral_validity.py) on small arrays written out by
+hand: the wave vectors along a direction of a rectangular cell to the edge of the search window, the model columns
+of a Cauchy medium whose Christoffel matrix is diagonal and of an inertia gradient with hand-set long waves, the
+decided rule at its boundaries, the Ioffe-Regel wave number."""
+
+import re
+
+import numpy as np
+import pytest
+
+from grainmech.runtime.mechanics import spectral_validity as sv
+from grainmech.runtime.mechanics.dispersion import KG_PER_M3
+
+# a rectangular cell of columns a_1 = (4, 0), a_2 = (0, 2) mm: reciprocal basis b_1 = (pi / 2, 0), b_2 = (0, pi)
+CELL = np.array([[4.0, 0.0], [0.0, 2.0]])
+
+
+def test_the_wave_vectors_are_multiples_of_the_shortest_reciprocal_vector_in_either_sense():
+    # 1e-13: cos and sin of the angle in radians, a few ulps of numbers up to 3 pi / 2
+    tol = dict(rtol=0, atol=1e-13)
+    np.testing.assert_allclose(sv.direction_wavevectors(CELL, 0.0, 3),
+                               [[np.pi / 2, 0], [np.pi, 0], [3 * np.pi / 2, 0]], **tol)
+    np.testing.assert_allclose(sv.direction_wavevectors(CELL, 180.0, 1), [[-np.pi / 2, 0]], **tol)
+    np.testing.assert_allclose(sv.direction_wavevectors(CELL, -90.0, 2), [[0, -np.pi], [0, -2 * np.pi]], **tol)
+    # at 45 deg: i pi / 2 = j pi, first at (i, j) = (2, 1), not (4, 2)
+    np.testing.assert_allclose(sv.direction_wavevectors(CELL, 45.0, 1), [[np.pi, np.pi]], **tol)
+    np.testing.assert_allclose(sv.direction_wavevectors(CELL, 225.0, 1), [[-np.pi, -np.pi]], **tol)
+    out = sv.direction_wavevectors(CELL, 90.0, np.int64(2))
+    assert out.shape == (2, 2) and out.dtype == float
+
+
+def test_the_search_window_reaches_64_basis_steps_and_no_further():
+    # (i, j) = (+-64, 1): g = (+-32 pi, pi), angle atan2(1, +-32); (65, 1) and (-65, 1) lie outside
+    for i in (64, -64):
+        a = np.degrees(np.arctan2(1.0, i / 2))
+        # 1e-12 relative: the angle's round trip through degrees, a few ulps of 32 pi
+        np.testing.assert_allclose(sv.direction_wavevectors(CELL, a, 1), [[i * np.pi / 2, np.pi]], rtol=1e-12, atol=0)
+    for i in (65, -65):
+        a = np.degrees(np.arctan2(1.0, i / 2))
+        with pytest.raises(ValueError, match="^" + re.escape(f"no reciprocal vector of the cell lies along {a:g} deg "
+                                                             "within 64 basis steps: a plane wave along it is not "
+                                                             "periodic on the cell") + "$"):
+            sv.direction_wavevectors(CELL, a, 1)
+
+
+def test_p_max_is_accepted_from_1_to_10000_and_the_refusal_names_it():
+    assert sv.direction_wavevectors(CELL, 0.0, 1).shape == (1, 2)
+    far = sv.direction_wavevectors(CELL, 0.0, 10_000)
+    # 1e-9: 10000 pi / 2 to a few ulps
+    assert far.shape == (10_000, 2) and abs(far[-1, 0] - 5000 * np.pi) < 1e-9
+    for bad, shown in ((0, "0"), (10_001, "10001"), (2.0, "2.0"), (-1, "-1"), ("3", "'3'")):
+        with pytest.raises(ValueError, match="^" + re.escape(f"p_max must be an integer in 1..10000, got {shown}") + "$"):
+            sv.direction_wavevectors(CELL, 0.0, bad)
+
+
+# Cauchy medium with a diagonal C^M: along x_1 the Christoffel matrix is diag(C_11, C_33) k^2, along x_2
+# diag(C_33, C_22) k^2, so omega = |k| sqrt(1e15 C / rho) (GPa, 1/mm, kg/m^3: 1e9 * 1e6)
+RHO = 1000.0
+
+
+def test_cauchy_columns_put_the_longitudinal_branch_second_when_it_is_the_upper():
+    C = np.diag([4.0, 4.0, 1.0])                 # C_11 = C_22 = 4 GPa, shear 1 GPa: L the faster
+    kv = np.array([[0.5, 0.0], [1.0, 0.0]])
+    w, share = sv.model_columns("cauchy", {"C_M": C}, kv, RHO)
+    # sqrt(1e15 * 1 / 1000) = 1e6, sqrt(1e15 * 4 / 1000) = 2e6 rad/s per 1/mm; 1e-9 relative: eigh's round-off
+    np.testing.assert_allclose(w, [[0.5e6, 1e6], [1e6, 2e6]], rtol=1e-9, atol=0)
+    assert isinstance(share, float) and abs(share - 1.0) < 1e-12    # the upper eigenvector is n itself
+
+
+def test_cauchy_columns_are_swapped_when_the_transverse_branch_is_the_upper():
+    C = np.diag([1.0, 1.0, 4.0])                 # shear stiffer than the normal: T the faster
+    kv = np.array([[0.0, 0.25], [0.0, 0.5]])     # along x_2
+    w, share = sv.model_columns("cauchy", {"C_M": C}, kv, RHO)
+    # columns (transverse, longitudinal) = (2e6 |k|, 1e6 |k|); 1e-9 relative as above
+    np.testing.assert_allclose(w, [[0.5e6, 0.25e6], [1e6, 0.5e6]], rtol=1e-9, atol=0)
+    assert abs(share) < 1e-12                    # the upper eigenvector is x_1, normal to n
+
+
+class _LongWaves:
+    """Hand-set long waves: c = (1, 4) GPa, d = (-2, 1) kN along every direction (l^2 = 2 mm^2 and 0)."""
+
+    def coefficients(self, n):
+        m = len(n)
+        return np.tile([1.0, 4.0], (m, 1)), np.tile([-2.0, 1.0], (m, 1))
+
+
+def test_inertia_gradient_columns_are_its_long_wave_branches_in_the_cauchy_order():
+    C = np.diag([4.0, 4.0, 1.0])
+    kv = np.array([[1.0, 0.0], [2.0, 0.0]])
+    rho_bar = 2.0
+    w, share = sv.model_columns("inertia_gradient_longwave", {"C_M": C, "long_wave": _LongWaves()}, kv, rho_bar)
+    # omega^2 = c k^2 / (rho_bar KG_PER_M3 (1 + l^2 k^2)): branch 1 (l^2 = 2), branch 2 (l^2 = 0)
+    k = np.array([1.0, 2.0])
+    expected = np.column_stack([np.sqrt(1.0 * k ** 2 / (rho_bar * KG_PER_M3 * (1 + 2 * k ** 2))),
+                                np.sqrt(4.0 * k ** 2 / (rho_bar * KG_PER_M3))])
+    np.testing.assert_allclose(w, expected, rtol=1e-12, atol=0)      # 1e-12: a few ulps of the same arithmetic
+    assert abs(share - 1.0) < 1e-12
+
+
+def test_an_unknown_model_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"^unknown model 'gradient'; expected one of cauchy, "
+                                         r"inertia_gradient_longwave$"):
+        sv.model_columns("gradient", {"C_M": np.eye(3)}, np.array([[1.0, 0.0]]), RHO)
+    assert sv.MODELS == ("cauchy", "inertia_gradient_longwave")
+    assert sv.COLUMNS == ("transverse", "longitudinal") and sv.RESOLVED_FRACTION == 1.0 / 3.0
+
+
+def test_an_error_equal_to_the_tolerance_is_not_a_miss_and_a_blur_at_the_miss_undecides():
+    # err == tol exactly is within it: the first miss is at index 2
+    err = [0.01, 0.01, 0.02]
+    assert sv.range_decided(err, 0.01, [2]) is False          # blurred exactly where it first misses
+    assert sv.range_decided(err, 0.01, [3]) is True           # blurred only beyond it
+    assert sv.range_decided(err, 0.01, [1]) is False          # blurred before it
+    assert sv.range_decided([0.01, 0.01], 0.01, []) is True   # never passes it, resolved everywhere
+    assert sv.range_decided([0.01, 0.01], 0.01, [0]) is False
+    assert sv.range_decided([np.nan], 0.01, [1]) is True      # NaN at 0 is the miss, resolved there
+    assert sv.range_decided([0.5, 0.0], 0.01, [1]) is True    # the first miss (0), not the last
+
+
+def test_ioffe_regel_takes_the_first_hit_as_a_float_from_lists():
+    k = [0.5, 1.5, 2.5, 3.5]
+    w = [np.pi, np.pi, np.pi, np.pi]
+    r = sv.ioffe_regel(k, w, [0.5, 1.0, 2.0, 1.0])          # gamma >= omega / pi = 1 first at index 1
+    assert r == 1.5 and type(r) is float
+    assert sv.ioffe_regel(k, w, [0.5, 0.9, 0.99, 0.999]) is None
+    assert sv.ioffe_regel([2, 3], [3, 3], [3 / np.pi, 0]) == 2.0 and type(sv.ioffe_regel([2], [1], [1])) is float
