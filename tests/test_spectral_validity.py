@@ -1,6 +1,8 @@
 """The continua judged against spectral peaks (runtime/mechanics/spectral_validity.py): on a perfect lattice the
 peaks are the Bloch frequencies of its closed form; the wave vectors, the labels and the refusals by hand."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -24,6 +26,17 @@ def _hexagonal_x1(k):
 def test_the_peaks_of_a_lattice_are_its_closed_form_bloch_frequencies_and_validity_follows_them():
     r = sv.study_spectral(from_spec("hexagonal:8:4"), k_n=K_N, k_s=0.0, directions_deg=(0.0,), min_wavelength_d=2.0)
     e = r["directions"][0]
+    # the record by hand: 8 x 4 disks of diameter 1 mm, density 2650 kg/m^3 times the hexagonal packing fraction
+    # pi / (2 sqrt 3) (1e-12 relative: the sum of the disks' masses over the cell's area), spf.N_STEPS Lanczos steps
+    from grainmech.runtime.mechanics.spectral import N_STEPS
+
+    assert {key: v for key, v in r.items() if key not in ("directions", "rho_bar")} == {
+        "assembly": "hexagonal 8x4", "n_grains": 32, "mean_diameter_mm": 1.0, "n_steps": N_STEPS,
+        "min_wavelength_d": 2.0, "tolerances": [0.01, 0.05],
+        "units": {"k": "1/mm", "omega": "rad/s", "gamma": "rad/s", "wavelength": "mean grain diameters"}}
+    assert r["rho_bar"] == pytest.approx(2650 * np.pi / (2 * np.sqrt(3)), rel=1e-12)
+    assert set(e) == {"angle_deg", "k", "peaks", "ioffe_regel_k", "models"} and e["angle_deg"] == 0.0
+    assert set(e["models"]) == set(sv.MODELS) and len(r["directions"]) == 1
     k = np.array(e["k"])
     # 8 cells along x1: g = 2 pi / 8 mm, down to a wavelength of 2 d = 2 mm: p = 1 .. 4
     np.testing.assert_allclose(k, 2 * np.pi / 8 * np.arange(1, 5), rtol=1e-14)
@@ -73,8 +86,16 @@ def test_refusals_name_the_input_before_any_work():
         sv.study_spectral(hexa, k_n=K_N, k_s=0.0, min_wavelength_d=1.5)
     with pytest.raises(ValueError, match="shorter than 40 mean diameters along 0 deg"):
         sv.study_spectral(hexa, k_n=K_N, k_s=0.0, min_wavelength_d=40.0)
-    with pytest.raises(ValueError, match="disk assemblies .*3-D"):
-        sv.study_spectral(from_spec("fcc:1:1:1"), k_n=K_N, k_s=8.75)
+    fcc = from_spec("fcc:1:1:1")
+    with pytest.raises(ValueError, match="^" + re.escape("study_spectral judges the continua of disk assemblies "
+                                                         f"(2-D); {fcc.name!r} is 3-D") + "$"):
+        sv.study_spectral(fcc, k_n=K_N, k_s=8.75)
+    with pytest.raises(ValueError, match="^" + re.escape("unknown model 'relaxed'; expected some of cauchy, "
+                                                         "inertia_gradient_longwave") + "$"):
+        sv.study_spectral(hexa, k_n=K_N, k_s=0.0, models=("relaxed",))
+    with pytest.raises(ValueError, match="^" + re.escape("the cell is shorter than 40 mean diameters along 0 deg: no "
+                                                         "plane wave on its reciprocal lattice is that long") + "$"):
+        sv.study_spectral(hexa, k_n=K_N, k_s=0.0, min_wavelength_d=40.0)
 
 
 def test_ioffe_regel_is_the_first_wave_that_decays_within_a_wavelength():

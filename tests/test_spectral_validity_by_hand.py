@@ -35,12 +35,29 @@ def test_the_search_window_reaches_64_basis_steps_and_no_further():
         a = np.degrees(np.arctan2(1.0, i / 2))
         # 1e-12 relative: the angle's round trip through degrees, a few ulps of 32 pi
         np.testing.assert_allclose(sv.direction_wavevectors(CELL, a, 1), [[i * np.pi / 2, np.pi]], rtol=1e-12, atol=0)
+    # (i, j) = (1, +-64): g = (pi / 2, +-64 pi) found, (1, +-65) not
+    for j in (64, -64):
+        a = np.degrees(np.arctan2(j, 0.5))
+        np.testing.assert_allclose(sv.direction_wavevectors(CELL, a, 1), [[np.pi / 2, j * np.pi]], rtol=1e-12, atol=0)
+    for j in (65, -65):
+        with pytest.raises(ValueError, match="no reciprocal vector of the cell lies along"):
+            sv.direction_wavevectors(CELL, np.degrees(np.arctan2(j, 0.5)), 1)
     for i in (65, -65):
         a = np.degrees(np.arctan2(1.0, i / 2))
         with pytest.raises(ValueError, match="^" + re.escape(f"no reciprocal vector of the cell lies along {a:g} deg "
                                                              "within 64 basis steps: a plane wave along it is not "
                                                              "periodic on the cell") + "$"):
             sv.direction_wavevectors(CELL, a, 1)
+
+
+def test_the_alignment_test_is_relative_to_the_vector_length():
+    # a cell of 4 um x 2 um: |g| ~ 1e3 / mm, where the round-off of g . n - |g| (~1e-13) exceeds an absolute 1e-12 / |g|
+    small = CELL * 1e-3
+    for i, j in ((2, 1), (1, 1), (64, 1), (3, 5)):
+        g = np.array([i * np.pi / 2, j * np.pi]) * 1e3
+        a = np.degrees(np.arctan2(g[1], g[0]))
+        # 1e-12 relative: the angle's round trip through degrees
+        np.testing.assert_allclose(sv.direction_wavevectors(small, a, 1), [g], rtol=1e-12, atol=0)
 
 
 def test_p_max_is_accepted_from_1_to_10000_and_the_refusal_names_it():
@@ -65,6 +82,10 @@ def test_cauchy_columns_put_the_longitudinal_branch_second_when_it_is_the_upper(
     # sqrt(1e15 * 1 / 1000) = 1e6, sqrt(1e15 * 4 / 1000) = 2e6 rad/s per 1/mm; 1e-9 relative: eigh's round-off
     np.testing.assert_allclose(w, [[0.5e6, 1e6], [1e6, 2e6]], rtol=1e-9, atol=0)
     assert isinstance(share, float) and abs(share - 1.0) < 1e-12    # the upper eigenvector is n itself
+    # the opposite direction: the same branches and share (the eigenvector's sign, +-n, does not enter its square)
+    w, share = sv.model_columns("cauchy", {"C_M": C}, -kv, RHO)
+    np.testing.assert_allclose(w, [[0.5e6, 1e6], [1e6, 2e6]], rtol=1e-9, atol=0)
+    assert abs(share - 1.0) < 1e-12
 
 
 def test_cauchy_columns_are_swapped_when_the_transverse_branch_is_the_upper():
