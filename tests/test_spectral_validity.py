@@ -141,3 +141,19 @@ def test_the_pages_packing_table_is_the_record():
     for line, parts in zip(rows, want):
         for part in parts:
             assert part in line, (line, part)
+
+
+def test_density_steps_and_the_default_shortest_wavelength_reach_the_study():
+    # rho = 5300 kg/m^3 doubles every grain's mass: the lattice's peaks are the closed form over sqrt 2; the default
+    # shortest wavelength of 4 d keeps p = 1, 2 of the 8 mm cell (8 / 4); 8 d keeps p = 1 only
+    r = sv.study_spectral(from_spec("hexagonal:8:4"), k_n=K_N, k_s=0.0, rho=5300.0, directions_deg=(0.0,),
+                          n_steps=200)
+    e = r["directions"][0]
+    k = np.array(e["k"])
+    np.testing.assert_allclose(k, 2 * np.pi / 8 * np.arange(1, 3), rtol=1e-14)
+    got = np.column_stack([e["peaks"]["transverse"]["omega"], e["peaks"]["longitudinal"]["omega"]])
+    np.testing.assert_allclose(got, _hexagonal_x1(k) / np.sqrt(2), rtol=1e-9)      # as in the lattice test above
+    assert r["n_steps"] == 200 and r["min_wavelength_d"] == 4.0
+    assert r["rho_bar"] == pytest.approx(5300 * np.pi / (2 * np.sqrt(3)), rel=1e-12)   # as above
+    one = sv.study_spectral(from_spec("hexagonal:8:4"), k_n=K_N, k_s=0.0, directions_deg=(0.0,), min_wavelength_d=8.0)
+    np.testing.assert_allclose(one["directions"][0]["k"], [2 * np.pi / 8], rtol=1e-14)
