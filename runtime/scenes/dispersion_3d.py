@@ -16,11 +16,10 @@ import numpy as np
 
 def dispersion_3d(scene, asm, clock) -> dict:
     """The ``dispersion`` document of a sphere scene (``clock``: the run's step clock, ``execute._Clock``)."""
-    from grainmech.runtime.mechanics.dispersion import (KG_PER_M3, SHARES_NULL_REASON, bloch_system, dispersion,
-                                                        direction_3d)
+    from grainmech.runtime.mechanics.dispersion import bloch_system, dispersion, direction_3d
     from grainmech.runtime.mechanics.wave_models_3d import zone_boundary_3d
     from grainmech.runtime.scenes.dims import G_t_of
-    from grainmech.runtime.scenes.execute import nan_to_none, check_finite
+    from grainmech.runtime.scenes.execute import branch_entry, check_finite, dispersion_document, long_wave_skipped
 
     dp, c = scene.dispersion, scene.contacts
     st = clock.start("dispersion (Bloch waves)")
@@ -32,23 +31,10 @@ def dispersion_3d(scene, asm, clock) -> dict:
         k = direction_3d(v, k_max, dp.n_k)
         res = dispersion(None, k, k_n=c.k_n, k_s=c.k_s, n_branches=dp.branches, bloch=bs, return_modes=False,
                          method=dp.method)
-        branches.append({"direction": list(v), "k_max_mm": k_max, "zone_boundary_mm": zone,
-                         "k_mm": np.linalg.norm(k, axis=1).tolist(), "omega_rad_s": res.omega.tolist(),
-                         "labels": list(res.labels), "shares_LTR": nan_to_none(res.shares.tolist()),
-                         "method": res.diagnostics["method"],
-                         **({"shares_null": SHARES_NULL_REASON} if np.isnan(res.shares).any() else {})})
-    out = {"rho_kg_m3": dp.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,
-           "k_max_mm": dp.k_max if dp.k_max > 0 else None,
-           "k_max_rule": "given" if dp.k_max > 0 else "the first Brillouin zone of the cell along each direction",
-           "units": {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN (GPa mm^2)"},
-           "n_dofs": bs.n_dofs, "directions": branches}
+        branches.append(branch_entry({"direction": list(v)}, res, np.linalg.norm(k, axis=1), k_max, zone))
+    out = dispersion_document(dp, bs, branches)
     clock.stop(st)
-    lw_step = clock.by_name["long-wave expansion"]
-    if dp.long_wave and bs.n_acoustic != 3:   # never let the plan claim what did not happen
-        lw_step.status = "skip"
-        lw_step.reason = ("K(0) has a uniform-rotation null mode (rotations carry stiffness, no contact has K_s): "
-                          "the expansion covers the three translational acoustic branches only")
-    elif dp.long_wave:
+    if not long_wave_skipped(clock, dp, bs) and dp.long_wave:
         from grainmech.runtime.mechanics.longwave import long_wave
         from grainmech.runtime.mechanics.longwave_labels import BRANCHES, LABELLING, labelled_coefficients
 

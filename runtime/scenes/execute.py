@@ -275,10 +275,43 @@ def continua(asm, dp, c) -> dict:
             "identified": r.get("identified", {}), "warnings": r["warnings"]}
 
 
+def branch_entry(where: dict, res, k_mag, k_max: float, zone: float) -> dict:
+    """One direction's Bloch branches in a scene's ``dispersion`` document (disks and spheres): ``where`` names
+    the direction, ``res`` the :class:`~grainmech.runtime.mechanics.dispersion.Dispersion` at ``|k|`` = ``k_mag``."""
+    from grainmech.runtime.mechanics.dispersion import SHARES_NULL_REASON
+
+    return {**where, "k_max_mm": k_max, "zone_boundary_mm": zone, "k_mm": np.asarray(k_mag).tolist(),
+            "omega_rad_s": res.omega.tolist(), "labels": list(res.labels),
+            "shares_LTR": nan_to_none(res.shares.tolist()), "method": res.diagnostics["method"],
+            **({"shares_null": SHARES_NULL_REASON} if np.isnan(res.shares).any() else {})}
+
+
+def dispersion_document(dp, bs, branches: list) -> dict:
+    """The head of a scene's ``dispersion`` document: densities, the ``k_max`` rule, units, the branches."""
+    from grainmech.runtime.mechanics.dispersion import KG_PER_M3
+
+    return {"rho_kg_m3": dp.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,
+            "k_max_mm": dp.k_max if dp.k_max > 0 else None,
+            "k_max_rule": "given" if dp.k_max > 0 else "the first Brillouin zone of the cell along each direction",
+            "units": {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN (GPa mm^2)"},
+            "n_dofs": bs.n_dofs, "directions": branches}
+
+
+def long_wave_skipped(clock, dp, bs) -> bool:
+    """Whether the plan's long-wave step is skipped, marking it so: asked for, but ``K(0)`` has a
+    uniform-rotation null mode, so the expansion does not apply (never let the plan claim what did not happen)."""
+    if not (dp.long_wave and bs.n_acoustic != bs.dim):
+        return False
+    step = clock.by_name["long-wave expansion"]
+    step.status = "skip"
+    step.reason = ("K(0) has a uniform-rotation null mode (rotations carry stiffness, no contact has K_s): the "
+                   f"expansion covers the {('two', 'three')[bs.dim - 2]} translational acoustic branches only")
+    return True
+
+
 def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
     """[dispersion]: the branches along each direction and (``long_wave``) the exact ``c``, ``d`` there."""
-    from grainmech.runtime.mechanics.dispersion import (KG_PER_M3, SHARES_NULL_REASON, bloch_system, direction,
-                                                        dispersion)
+    from grainmech.runtime.mechanics.dispersion import bloch_system, direction, dispersion
 
     dp, c = scene.dispersion, scene.contacts
     st = clock.start("dispersion (Bloch waves)")
@@ -295,23 +328,10 @@ def _dispersion(scene: Scene, asm, clock: _Clock) -> dict:
         k = direction(angle, k_max, dp.n_k)
         res = dispersion(None, k, k_n=c.k_n, k_s=c.k_s, n_branches=dp.branches, bloch=bs, return_modes=False,
                          method=dp.method)
-        branches.append({"direction_deg": angle, "k_max_mm": k_max, "zone_boundary_mm": zone,
-                         "k_mm": np.hypot(k[:, 0], k[:, 1]).tolist(),
-                         "omega_rad_s": res.omega.tolist(), "labels": list(res.labels),
-                         "shares_LTR": nan_to_none(res.shares.tolist()), "method": res.diagnostics["method"],
-                         **({"shares_null": SHARES_NULL_REASON} if np.isnan(res.shares).any() else {})})
-    out = {"rho_kg_m3": dp.rho, "rho_bar_kg_m3": bs.mean_density / KG_PER_M3,
-           "k_max_mm": dp.k_max if dp.k_max > 0 else None,
-           "k_max_rule": "given" if dp.k_max > 0 else "the first Brillouin zone of the cell along each direction",
-           "units": {"k": "1/mm", "omega": "rad/s", "c": "GPa", "d": "kN (GPa mm^2)"},
-           "n_dofs": bs.n_dofs, "directions": branches}
+        branches.append(branch_entry({"direction_deg": angle}, res, np.hypot(k[:, 0], k[:, 1]), k_max, zone))
+    out = dispersion_document(dp, bs, branches)
     clock.stop(st)
-    lw_step = clock.by_name["long-wave expansion"]
-    if dp.long_wave and bs.n_acoustic != 2:   # never let the plan claim what did not happen
-        lw_step.status = "skip"
-        lw_step.reason = ("K(0) has a uniform-rotation null mode (rotations carry stiffness, no contact has K_s): "
-                          "the expansion covers the two translational acoustic branches only")
-    elif dp.long_wave:
+    if not long_wave_skipped(clock, dp, bs) and dp.long_wave:
         from grainmech.runtime.mechanics.longwave import long_wave
 
         st = clock.start("long-wave expansion")
