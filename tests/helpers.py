@@ -23,15 +23,20 @@ k_s = 5.0
 """
 
 
-def hexagonal_closed_form(k, kn, m, d=1.0):
-    """``omega^2`` of the monatomic hexagonal lattice with central springs (bond length ``d``, grain mass ``m``):
-    the eigenvalues of ``sum_b 2 k_n (1 - cos k.l_b) n_b n_b / m`` over its three bond directions (a textbook
-    result)."""
+def hexagonal_dynamical_matrix(k, kn, m, d=1.0):
+    """``sum_b 2 k_n (1 - cos k.l_b) n_b n_b / m`` [2, 2] of the monatomic hexagonal lattice with central springs
+    (bond length ``d``, grain mass ``m``) over its three bond directions 60 degrees apart (a textbook result)."""
     D = np.zeros((2, 2))
     for t in (0.0, np.pi / 3, 2 * np.pi / 3):
         n = np.array([np.cos(t), np.sin(t)])
         D += 2.0 * kn * (1.0 - np.cos(d * k @ n)) * np.outer(n, n)
-    return np.linalg.eigvalsh(D / m)
+    return D / m
+
+
+def hexagonal_closed_form(k, kn, m, d=1.0):
+    """``omega^2`` of the monatomic hexagonal lattice with central springs: the eigenvalues of
+    :func:`hexagonal_dynamical_matrix`."""
+    return np.linalg.eigvalsh(hexagonal_dynamical_matrix(k, kn, m, d))
 
 
 def folded_hexagonal_closed_form(k, cell, nx, ny, kn, m):

@@ -18,6 +18,7 @@ import re
 
 import numpy as np
 import pytest
+from helpers import hexagonal_dynamical_matrix
 
 from grainmech.runtime.assembly import Assembly, hexagonal, tile
 from grainmech.runtime.mechanics import spectral as spf
@@ -29,12 +30,8 @@ M_GRAIN = RHO * 1e-15 * np.pi * 0.25          # a disk of d = 1 mm, t = 1 mm, kN
 
 
 def _hex_matrix(k):
-    """``sum_b 2 k_n (1 - cos k.n_b) n_b n_b / m`` over the three bond directions 60 degrees apart (d = 1 mm)."""
-    D = np.zeros((2, 2))
-    for t in (0.0, np.pi / 3, 2 * np.pi / 3):
-        n = np.array([np.cos(t), np.sin(t)])
-        D += 2.0 * KN * (1.0 - np.cos(k @ n)) * np.outer(n, n) / M_GRAIN
-    return D
+    """The central-spring hexagonal lattice's dynamical matrix at ``k`` (d = 1 mm; tests/helpers.py)."""
+    return hexagonal_dynamical_matrix(k, KN, M_GRAIN)
 
 
 @pytest.fixture(scope="module")
