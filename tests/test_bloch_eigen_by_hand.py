@@ -85,6 +85,19 @@ def test_shift_invert_on_the_smallest_matrix_arpack_takes():
     assert_modes(V, Q, 3)
 
 
+def test_shift_invert_repeats_bit_for_bit_with_nb_near_n():
+    # nb = n - 3 leaves ARPACK two shifts: with its random start vector such a case failed now and then and its
+    # last bits moved from run to run; the seeded start vector (ARNOLDI_SEED) makes every run the same, and the
+    # pairs are still the known ones
+    lam = np.concatenate([[0.0], np.linspace(0.2, 9.0, 23)])
+    Kt, Q = known_matrix(lam, 6)
+    runs = [be.shift_invert(Kt, 21, -1e-3, be.ShiftInvertFactor("splu")) for _ in range(3)]
+    for w, V in runs[1:]:
+        assert np.array_equal(w, runs[0][0]) and np.array_equal(V, runs[0][1])
+    np.testing.assert_allclose(runs[0][0], lam[:21], rtol=1e-10, atol=1e-12)
+    assert_modes(runs[0][1], Q, 21)
+
+
 def test_shift_invert_ignores_a_shift_far_from_the_spectrum():
     # the shift sets only which eigenvalues ARPACK finds first (the lowest, nearest sigma); any sigma < 0 gives
     # the same eigenpairs of Kt, the shift added back exactly

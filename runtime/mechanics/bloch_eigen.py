@@ -13,6 +13,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+#: seed of the Arnoldi start vector of :func:`shift_invert` (a fixed vector makes a run repeat bit for bit)
+ARNOLDI_SEED = 20150301
+
 
 def dense_eigen(Kt: sp.spmatrix, nb: int) -> tuple[np.ndarray, np.ndarray]:
     w, V = np.linalg.eigh(Kt.toarray())
@@ -82,7 +85,11 @@ def shift_invert(Kt: sp.csr_matrix, nb: int, sigma: float, factor: ShiftInvertFa
     A = sp.csc_matrix(Kt - sigma * sp.eye(n, format="csr"))
     solve = factor(A)
     op = LinearOperator((n, n), matvec=solve, dtype=complex)
-    mu, V = eigs(op, k=nb, which="LM", tol=0.0, ncv=min(n - 1, max(2 * nb + 1, 24)))
+    # a fixed start vector: ARPACK's own is random, so a cell with little room for shifts (nb near n) failed
+    # in about one run in 30 and every run's last bits differed; a seeded Gaussian meets every eigenspace
+    rng = np.random.default_rng(ARNOLDI_SEED)
+    v0 = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    mu, V = eigs(op, k=nb, which="LM", tol=0.0, ncv=min(n - 1, max(2 * nb + 1, 24)), v0=v0)
     lam = sigma + 1.0 / mu.real
     order = np.argsort(lam)
     V = V[:, order]
