@@ -4,7 +4,8 @@ Each example checks its own key number with an assert against a value obtained i
 the code it shows: Table 1 of the paper (``plot_04``), ``scipy.integrate.quad`` of eqs. (29) and
 (31a) (``plot_01``, ``plot_03``), the hand values of eq. (35) and the trapezoid rule (``plot_02``),
 the static Christoffel speeds against the Bloch eigenvalues (``plot_05``), the FCC hand derivation
-(``plot_06``), a recomputation of every member and ``scipy.stats.t`` (``plot_07``). So running an
+(``plot_06``), a recomputation of every member and ``scipy.stats.t`` (``plot_07``), the central-spring
+lattice's inertia lengths expanded by hand (``plot_08``), its closed-form frequencies (``plot_09``). So running an
 example here is a test of what it shows. The documentation build runs the same scripts
 (sphinx-gallery); ``test_docs_build_without_warnings`` builds the site with ``-W``.
 """
