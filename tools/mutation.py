@@ -301,6 +301,97 @@ def stage(workdir: Path, targets: list[str], tests: list[str], forkserver: bool 
 #: cache of the package is emptied before the first test of each process (a mutant's tests then share
 #: the mutant's own cached results, as in a real run), and before every test while mutmut records
 #: which tests reach which function (else it would name only the first test that filled a cache).
+#: modules of derive/ and runtime/ that compute no number and no key of their own, each with the reason: what they
+#: do is tested where they are used (tests/test_mutation_scope.py checks that every module is a target, here, or in
+#: NOT_YET_TARGETED, so a new module that computes a number cannot land unmeasured without a name in one of them)
+NOT_TARGETED = {
+    "derive/__init__.py": "package marker",
+    "derive/density/__init__.py": "re-exports of the density pipeline (its modules are the density target)",
+    "derive/density/symbols.py": "the sympy symbols of the angle and the parameters",
+    "derive/appendix_printed.py": "data: the appendix's entries as printed",
+    "derive/paper_tables.py": "data: reads the paper's tables from the package's CSV",
+    "derive/templates/chunked.tmpl.py": "jinja2 template text",
+    "derive/templates/dispersion.tmpl.py": "jinja2 template text",
+    "derive/templates/module.tmpl.py": "jinja2 template text",
+    "runtime/__init__.py": "package marker",
+    "runtime/assembly/__init__.py": "re-exports",
+    "runtime/continuum/__init__.py": "package marker",
+    "runtime/ensembles/__init__.py": "re-exports",
+    "runtime/mechanics/__init__.py": "package marker",
+    "runtime/packing/__init__.py": "re-exports and the builder's dispatch to jammed / soft",
+    "runtime/report/__init__.py": "package marker",
+    "runtime/report/paper_tables.py": "re-export of derive/paper_tables.py",
+    "runtime/scenes/__init__.py": "re-exports",
+    "runtime/bench/__init__.py": "package marker",
+    "runtime/progress.py": "progress lines on stderr",
+    "runtime/report/drawing.py": "matplotlib drawings of assemblies",
+    "runtime/report/figures.py": "matplotlib figures of numbers computed elsewhere",
+    "runtime/report/render.py": "Markdown and CSV text of the report's rows",
+    "runtime/report/reproduce.py": "runs the report's pipeline; its numbers come from the modules it calls",
+    "runtime/scenes/checks.py": "typed checks of scene values (refusals, tested by test_scenes and the hostile tests)",
+    "runtime/scenes/schema.py": "dataclasses of the scene sections",
+    "runtime/scenes/scene.py": "the scene's top-level dataclass",
+    "runtime/scenes/validate.py": "TOML to schema, refusals (test_scenes, test_hardening, test_fuzz)",
+    "runtime/scenes/validate_assembly.py": "the [assembly] section's refusals",
+    "runtime/scenes/validate_density.py": "the [density] section's refusals",
+    "runtime/scenes/plan.py": "the text of --plan",
+    "runtime/scenes/render.py": "results.json / .md / .csv text",
+    "runtime/scenes/outdir.py": "output folders and swaps: a safety rule, not a number (test_outdir_safety, test_hostile_*)",
+    "runtime/scenes/dims.py": "per-dimension tables of names and steps",
+    "runtime/scenes/execute.py": "runs the steps; every number comes from the library modules it calls",
+    "runtime/scenes/dispersion_3d.py": "runs the sphere [dispersion] step; numbers from dispersion and longwave",
+    "runtime/ensembles/run.py": "Dask orchestration of the members; statistics from stats.py, keys from store.py",
+    "runtime/ensembles/report.py": "ensemble.json / .md / .csv / .png of numbers computed in stats, laws, verdict",
+    "runtime/cli/__init__.py": "argument parsing and dispatch",
+    "runtime/cli/appendix.py": "prints derive/appendix.py's verdicts",
+    "runtime/cli/bench.py": "dispatch to the benchmarks",
+    "runtime/cli/derive.py": "argument checks and files of grainmech derive (the numbers: derive/)",
+    "runtime/cli/dispersion.py": "argument checks and printing of grainmech dispersion",
+    "runtime/cli/dispersion_spectral.py": "argument checks and printing of grainmech dispersion --spectral",
+    "runtime/cli/identify.py": "argument checks and printing of grainmech identify",
+    "runtime/cli/invert.py": "argument checks and printing of grainmech invert",
+    "runtime/cli/plausible.py": "the unit-range warnings' text",
+    "runtime/cli/plot.py": "grainmech plot-assembly",
+    "runtime/cli/reproduce.py": "grainmech reproduce's files",
+    "runtime/cli/run.py": "grainmech run",
+    "runtime/cli/run_ensemble.py": "grainmech run on an ensemble scene",
+    "runtime/cli/store.py": "grainmech store's printing (the store's logic: the store target)",
+    **{f"runtime/bench/{name}.py": "benchmark: times and records; its errors are measured against bench/reference.py"
+       for name in ("assemblies", "benchmarks", "closed_forms", "closed_forms_3d", "derive", "dispersion", "ensemble",
+                    "evaluators", "harness", "identify", "identify_3d", "models", "packing", "solvers", "spectral",
+                    "summary")},
+}
+
+#: modules that compute a number or a key and have no target yet (docs/testing.md, "Not yet measured")
+NOT_YET_TARGETED = {
+    "derive/appendix.py": "the appendix's entry-by-entry verdicts",
+    "derive/codegen.py": "the printed closed forms (a mutant changes generated/; derive --check in CI sees it)",
+    "derive/codegen_2d.py": "the 2-D modules' functions",
+    "derive/codegen_3d.py": "the 3-D modules' functions",
+    "derive/printer.py": "the numpy printer",
+    "runtime/report/claims.py": "the paper's computable claims",
+    "runtime/report/diameter.py": "the diameter the printed A implies",
+    "runtime/report/findings.py": "which differences need a finding",
+    "runtime/report/rows.py": "units and the near-zero rule of compared numbers",
+    "runtime/report/waves.py": "the report's long-wave section",
+    "runtime/bench/reference.py": "the benchmarks' second implementation of eqs. (29)-(31)",
+    "derive/longwave.py": "the consistent long-wave closed form",
+    "derive/continuum.py": "the continua's plane-wave dispersion",
+    "derive/cosserat.py": "the Cosserat continuum's dispersion",
+    "derive/user_density.py": "a user density's harmonics",
+    "derive/numerics.py": "numerical checks of a density",
+    "runtime/assembly/builders.py": "the paper's assemblies and the hexagonal lattice",
+    "runtime/assembly/core.py": "the assembly: cell, images, duplicates",
+    "runtime/assembly/io.py": "assembly files",
+    "runtime/assembly/lattices.py": "sc, bcc, fcc, diamond",
+    "runtime/assembly/limits.py": "size limits before anything is built",
+    "runtime/assembly/spec.py": "the assembly spec's fields",
+    "runtime/scenes/cache.py": "the density cache's keys and verification",
+    "runtime/ensembles/spectral_section.py": "the [ensemble.spectral] quantities",
+    "runtime/report/wave_validity.py": "the report's validity table",
+}
+
+
 FRESH_CACHES = """
 
 # --- staged by tools/mutation.py: empty caches per process / per test (see FRESH_CACHES there)
