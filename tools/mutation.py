@@ -253,6 +253,28 @@ TARGETS = {
     # (direction_wavevectors, model_columns, range_decided, ioffe_regel) in test_spectral_validity_by_hand
     "spectral_validity": (["src/grainmech/runtime/mechanics/spectral_validity.py"],
                           ["tests/test_spectral_validity.py", "tests/test_spectral_validity_by_hand.py"]),
+    # the density cache: its key, the entry's name (the content hash kept outside the file), parsing, the
+    # confirming quadrature, lookup and writing (the key, names and refusals by hand in test_scene_cache_by_hand);
+    # without test_hostile_cache's three scans of the source text
+    # (they read runtime/ at the checkout's path, which the installed layout moves; no mutant changes what they
+    # check) and its `grainmech derive --out` test (the derive command, not the cache, at a second a mutant)
+    "scene_cache": (["src/grainmech/runtime/scenes/cache.py"],
+                    ["tests/test_scene_cache_by_hand.py", "tests/test_hostile_cache.py", "--deselect",
+                     "tests/test_hostile_cache.py::test_no_runtime_source_loads_code_from_a_file_or_text",
+                     "--deselect",
+                     "tests/test_hostile_cache.py::test_the_tables_of_the_dynamic_imports_hold_the_packages_own_names",
+                     "--deselect", "tests/test_hostile_cache.py::test_the_density_cache_module_has_no_code_loading_left",
+                     "--deselect",
+                     "tests/test_hostile_cache.py::test_derive_out_still_writes_a_module_that_the_runtime_never_imports"]),
+    # assemblies: the record and its validation, the 2-D builders (hexagonal lattice, A, B, C, tiling), the sphere
+    # crystals, the files, the command line's spec and the size limits; the tests that build and read assemblies
+    # and test_hostile_sizes' grain counts of 10**400 (its other tests read scenes, FIFOs and 200 000 grains at
+    # seconds a test, through the scene and file readers rather than these modules' rules)
+    "assembly": (["src/grainmech/runtime/assembly/core.py", "src/grainmech/runtime/assembly/builders.py",
+                  "src/grainmech/runtime/assembly/lattices.py", "src/grainmech/runtime/assembly/io.py",
+                  "src/grainmech/runtime/assembly/spec.py", "src/grainmech/runtime/assembly/limits.py"],
+                 ["tests/test_assembly.py", "tests/test_assembly_dim.py",
+                  "tests/test_hostile_sizes.py::test_grain_counts_like_10_to_the_400_are_refused"]),
 }
 
 
