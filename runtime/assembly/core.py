@@ -149,10 +149,10 @@ class Assembly(Grains):
             raise ValueError(f"centres has {centres.shape[0]} rows but radii has {n} entries")
         bad = np.flatnonzero(~np.isfinite(radii))
         if bad.size:
-            raise ValueError(f"radius of grain {bad[0]} is not finite ({radii[bad[0]]!r})")
+            raise ValueError(f"radius of grain {bad[0]} is not finite ({float(radii[bad[0]])!r})")
         bad = np.flatnonzero(radii <= 0)
         if bad.size:
-            raise ValueError(f"radius of grain {bad[0]} must be positive, got {radii[bad[0]]!r}")
+            raise ValueError(f"radius of grain {bad[0]} must be positive, got {float(radii[bad[0]])!r}")
         bad = np.flatnonzero(~np.all(np.isfinite(centres), axis=1))
         if bad.size:
             raise ValueError(f"centre of grain {bad[0]} is not finite ({centres[bad[0]].tolist()})")
