@@ -267,13 +267,15 @@ TARGETS = {
                      "--deselect",
                      "tests/test_hostile_cache.py::test_derive_out_still_writes_a_module_that_the_runtime_never_imports"]),
     # assemblies: the record and its validation, the 2-D builders (hexagonal lattice, A, B, C, tiling), the sphere
-    # crystals, the files, the command line's spec and the size limits; the tests that build and read assemblies
+    # crystals, the files, the command line's spec and the size limits (written out by hand in test_assembly_by_hand
+    # and test_assembly_io_by_hand); the tests that build and read assemblies
     # and test_hostile_sizes' grain counts of 10**400 (its other tests read scenes, FIFOs and 200 000 grains at
     # seconds a test, through the scene and file readers rather than these modules' rules)
     "assembly": (["src/grainmech/runtime/assembly/core.py", "src/grainmech/runtime/assembly/builders.py",
                   "src/grainmech/runtime/assembly/lattices.py", "src/grainmech/runtime/assembly/io.py",
                   "src/grainmech/runtime/assembly/spec.py", "src/grainmech/runtime/assembly/limits.py"],
-                 ["tests/test_assembly.py", "tests/test_assembly_dim.py",
+                 ["tests/test_assembly_by_hand.py", "tests/test_assembly_io_by_hand.py", "tests/test_assembly.py",
+                  "tests/test_assembly_dim.py",
                   "tests/test_hostile_sizes.py::test_grain_counts_like_10_to_the_400_are_refused"]),
 }
 
