@@ -49,6 +49,10 @@ def test_hexagonal_sites_by_hand():
     assert close(hexagonal_sites(i, j, 1.0), want)
     assert close(hexagonal_sites(i, j, 2.0), 2 * np.array(want))
     assert hexagonal_sites(np.array([1]), np.array([1]), 1.0).dtype == float
+    # sites of any shape: the coordinates are the last axis
+    jj, ii = np.meshgrid(np.arange(2), np.arange(3), indexing="ij")
+    x = hexagonal_sites(ii, jj, 1.0)
+    assert x.shape == (2, 3, 2) and close(x[1, 2], [2.5, H]) and close(x[0, 1], [1, 0])
 
 
 def test_hexagonal_cell_by_hand():
@@ -114,6 +118,22 @@ def test_the_grain_limit_of_the_builders_at_its_boundary(max_grains):
     max_grains(3)
     with pytest.raises(RefusedError, match="fcc crystal 1 x 1 x 1: 4 grains is more than the 3"):
         lattices.fcc(1, 1, 1)
+
+
+def test_the_grain_count_of_a_repeated_paper_assembly_at_the_limit(max_grains):
+    max_grains(3)                                          # A repeated twice either way holds 4 grains
+    for repeat in ((1, 2), (2, 1)):
+        with pytest.raises(RefusedError) as e:
+            paper_assembly("A", repeat)
+        assert str(e.value) == (f"paper assembly A repeat [{repeat[0]}, {repeat[1]}]: 4 grains is more than the 3 "
+                                "grainmech builds or reads")
+
+
+def test_building_is_not_bounded_by_the_memory_identify_needs(monkeypatch):
+    # the builders bound the grain count only; identify's memory estimate is checked where identify runs
+    monkeypatch.setattr(limits, "machine_memory", lambda: 1)
+    assert hexagonal(1, 2).n_grains == 2 and paper_assembly("C").n_grains == 10
+    assert tile(hexagonal(1, 2), 2, 1).n_grains == 4 and lattices.bcc(1, 1, 1).n_grains == 2
 
 
 def test_assembly_A_by_hand():

@@ -17,6 +17,7 @@ import io as _io
 import json
 import math
 import os
+import struct
 import zipfile
 
 import numpy as np
@@ -387,3 +388,29 @@ def test_a_file_spec_is_loaded_by_its_suffix(tmp_path):
     assert close(b.centres, B_CENTRES) and b.name == "B"
     q = save(paper_assembly("A"), tmp_path / "a.npz")
     assert close(from_spec(str(q)).centres, [[0, 0], [0.5, H]])
+
+
+def npy_with_header(header: str, length: int, data: bytes = b"") -> bytes:
+    """A version 1.0 ``.npy`` member whose header text is ``header`` padded with spaces to ``length`` bytes."""
+    text = header + " " * (length - len(header) - 1) + "\n"
+    return b"\x93NUMPY\x01\x00" + struct.pack("<H", length) + text.encode("latin1") + data
+
+
+def test_a_header_longer_than_10000_bytes_is_refused(tmp_path):
+    p = tmp_path / "m.npz"
+    header = "{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }"
+    archive(p, {"a.npy": npy_with_header(header, 10_000, np.zeros(2).tobytes())})
+    assert limits.npz_members(p) == {"a": ((2,), np.dtype(float))}
+    archive(p, {"a.npy": npy_with_header(header, 10_001, np.zeros(2).tobytes())})
+    assert refusal(limits.npz_members, p, kind=InputError).startswith(
+        f"{p}: member 'a' has no readable .npy header (Header info length (10001) is large")
+
+
+def test_a_declared_count_beyond_int64_is_counted_exactly_and_refused(tmp_path):
+    # 2^32 x 2^32 = 2^64 values: an int64 product would wrap to 0
+    p = tmp_path / "m.npz"
+    archive(p, {"a.npy": npy_with_header("{'descr': '<f8', 'fortran_order': False, 'shape': (4294967296, 4294967296), }",
+                                         128)})
+    assert refusal(limits.npz_members, p, kind=RefusedError) == (
+        f"{p}: member 'a' declares shape [4294967296, 4294967296] (1.84e+19 values), more than the 4e+07 an assembly "
+        "may hold")
