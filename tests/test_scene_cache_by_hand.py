@@ -10,10 +10,12 @@ is checked by its whole words.  Written for the surviving mutants of ``tools/mut
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import importlib.metadata
 import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -312,6 +314,12 @@ def test_read_regular_bounds_a_file_whose_size_is_not_known_in_advance():
     assert cache.read_regular("/proc/self/status", limit=100) == (None, "more than 100 bytes: too large for an entry")
     data, why = cache.read_regular("/proc/self/status")
     assert why == "" and data.startswith(b"Name:")
+    # /proc/self/maps comes in reads of whole lines, each shorter than a page: the chunks are joined as they came,
+    # and their lengths add up against the bound
+    data, why = cache.read_regular("/proc/self/maps", limit=10**6)
+    assert why == "" and len(data) > 4096
+    assert all(re.fullmatch(rb"[0-9a-f]+-[0-9a-f]+ [-rwxps]{4} .*", line) for line in data.splitlines())
+    assert cache.read_regular("/proc/self/maps", limit=5000) == (None, "more than 5000 bytes: too large for an entry")
 
 
 def test_read_regular_refuses_what_is_not_a_regular_file(tmp_path):
@@ -472,10 +480,108 @@ def test_rejected_files_and_links_are_removed_but_folders_kept(scene, tmp_path):
     entry, path, cached = cache.ensure_harmonics(scene, notes.append)
     assert not cached and path is not None
     assert not os.path.lexists(link) and target.read_text() == "kept" and not planted.exists() and folder.is_dir()
-    assert notes[0].startswith(f"cached density harmonics in {d} not used (")
-    assert f"{link.name}: a symbolic link (never followed)" in notes[0]
-    assert f"{folder.name}: not a regular file" in notes[0]
-    assert f"{planted.name}: its content does not match the sha256 in its name" in notes[0]
+    assert notes == [f"cached density harmonics in {d} not used ({link.name}: a symbolic link (never followed); "
+                     f"{folder.name}: not a regular file; {planted.name}: its content does not match the sha256 in "
+                     "its name (edited or truncated)); computing them"]
+
+
+def test_a_rejected_file_that_cannot_be_removed_is_named(scene, monkeypatch):
+    key = cache.cache_key(scene.density)
+    d = cache.densities_dir(scene)
+    d.mkdir(parents=True)
+    planted = d / f"{key}-{'3' * 64}.json"
+    planted.write_text("{}")
+    real = os.unlink
+
+    def refuse(path, *a, **k):
+        if str(path) == str(planted):
+            raise PermissionError(errno.EPERM, "Operation not permitted")
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(os, "unlink", refuse)
+    notes = []
+    entry, path, cached = cache.ensure_harmonics(scene, notes.append)
+    assert not cached and path is not None and planted.exists()
+    assert notes[1] == f"could not remove the rejected cache file {planted} (Operation not permitted)"
+    cache.ensure_harmonics(scene)                 # without a notice: nothing to tell, no error
+
+
+def _valid_and_rejected(scene, reject_by):
+    """The scene's entry written, and a planted file whose name sorts before it, rejected by ``reject_by``."""
+    entry, path, _ = cache.ensure_harmonics(scene)
+    sha = path.name.split("-")[1][:64]
+    key = cache.cache_key(scene.density)
+    if reject_by == "hash":
+        bad = path.parent / f"{key}-{'0' * 64}.json"
+        bad.write_text("{}")
+        return path, bad
+    for i in range(1, 200):                      # a wrong entry whose content hash sorts before the valid one's
+        doc = dict(entry, harmonics=dict(entry["harmonics"], a2=0.5 + 1e-6 * i))
+        text = cache.entry_text(doc)
+        s = hashlib.sha256(text.encode()).hexdigest()
+        if s < sha:
+            bad = path.parent / f"{key}-{s}.json"
+            bad.write_text(text)
+            return path, bad
+    raise AssertionError("no hash below the valid one's in 200 tries")
+
+
+@pytest.mark.parametrize("reject_by", ["hash", "quadrature"])
+def test_a_rejected_file_before_a_valid_one_does_not_stop_the_lookup(scene, reject_by):
+    path, bad = _valid_and_rejected(scene, reject_by)
+    assert cache.candidates(scene, cache.cache_key(scene.density)) == [bad, path]
+    entry, p, why = cache.lookup(scene)
+    assert p == path and why == [] and entry["harmonics"]["a2"] == pytest.approx(0.5, abs=1e-15)
+
+
+def test_the_folder_opened_is_the_one_listed_and_read(scene, tmp_path, monkeypatch):
+    # densities/ swapped for a link to planted names after it was opened, just before its names are listed: they
+    # are listed from the open folder, so the valid entry there is found and nothing behind the link is looked at
+    entry, path, _ = cache.ensure_harmonics(scene)
+    d = cache.densities_dir(scene)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / f"{cache.cache_key(scene.density)}-{'0' * 64}.json").write_text("{}")
+    real, listed = os.scandir, []
+
+    def swap_then_scan(where):
+        if (isinstance(where, int) or str(where) == str(d)) and not d.is_symlink():   # the listing of densities/
+            d.rename(d.with_name("densities.old"))
+            d.symlink_to(elsewhere)
+        listed.append(where)
+        return real(where)
+
+    monkeypatch.setattr(os, "scandir", swap_then_scan)
+    e, p, why = cache.lookup(scene)
+    assert listed and why == [] and e is not None and p == path
+
+
+def test_a_densities_folder_swapped_for_a_file_after_the_check_is_refused(scene, monkeypatch):
+    cache.ensure_harmonics(scene)
+    d = cache.densities_dir(scene)
+    real = cache.check_folder
+
+    def check_then_swap(s):
+        real(s)
+        if d.is_dir() and not d.is_symlink():
+            for f in d.iterdir():
+                f.unlink()
+            d.rmdir()
+            d.write_text("")
+
+    monkeypatch.setattr(cache, "check_folder", check_then_swap)
+    with pytest.raises(InputError) as e:
+        cache.lookup(scene)
+    assert "exists and is not a folder" in str(e.value)
+
+
+def test_a_cache_dir_that_is_a_file_cannot_be_opened_in_these_words(scene):
+    c = Path(scene.output.cache_dir)
+    c.write_text("")
+    d = c / "densities"
+    with pytest.raises(InputError) as e:
+        cache.lookup(scene)
+    assert str(e.value) == f"s.toml: [output] cache_dir: cannot open {str(d)!r} (Not a directory)"
 
 
 def test_harmonics_no_quadrature_can_confirm_are_not_written(tmp_path):
