@@ -281,6 +281,30 @@ def test_the_quadrature_converges_in_a0_too():
     assert n == 1024 and A0 == pytest.approx(1.0, abs=QUAD_TOL)
 
 
+def test_the_quadrature_may_converge_on_its_last_point_count():
+    # 100 (1 + 1e-6 sum_{j=8..14} cos(2^j t) + 1e-13 cos(2^15 t))/(2 pi), normalised: on N points every term whose
+    # frequency N divides aliases onto A0, so each doubling from 256 to 32768 drops one 1e-6 term (A0 moves by
+    # 1e-4, far beyond 1e-12 A0) and 65536 drops the last (A0 moves by 1e-11, within 1e-12 A0 = 1e-10 but not
+    # within 1e-12 / A0): the quadrature converges on 65536 points and no sooner. a2..b6 never alias (2^j +- m is
+    # no multiple of N for m <= 6); the sum of 65536 samples rounds A0 by ~1e-13, far inside either bound.
+    text = "100*(1 + 1e-6*(" + " + ".join(f"cos({2**j}*t)" for j in range(8, 15)) + ") + 1e-13*cos(32768*t))/(2*pi)"
+    A0, h, n = cache.quadrature(density(text, params={}, normalize=True))
+    assert n == 65536 and A0 == pytest.approx(100.0, abs=1e-9)
+    assert max(abs(v) for v in h.values()) < 1e-12
+
+
+def test_a_density_that_integrates_to_zero_is_not_confirmed():
+    assert cache.quadrature(density("0*cos(t)", params={})) is None
+
+
+def test_confirm_bounds_a0_relative_to_its_size():
+    # A0 = 3: the bound on A0 is CONFIRM_TOL * 3 = 3e-10; an A0 off by 1.5e-10 is accepted, one off by 6e-10 not
+    text = "3*(1 + e*cos(2*t) + 0.25*sin(4*t))/(2*pi)"
+    d = density(text, normalize=True)
+    assert cache.confirm(entry_by_hand(expr=text, normalize=True, A0=3.0 + 1.5e-10), d) == (True, "")
+    assert not cache.confirm(entry_by_hand(expr=text, normalize=True, A0=3.0 + 6e-10), d)[0]
+
+
 def test_confirm_accepts_within_the_tolerance_and_names_the_deviation_beyond():
     assert cache.confirm(entry_by_hand(), density()) == (True, "")
     near = entry_by_hand(harmonics={**BY_HAND, "a2": 0.5 + 0.5e-10})
@@ -433,6 +457,14 @@ def test_compute_entry_normalises_and_falls_back_to_the_trapezoid_rule(tmp_path)
     e = cache.compute_entry(s)
     assert e["A0"] == pytest.approx(3.0, abs=1e-14) and e["normalize"] is True
     for k in NAMES:
+        assert e["harmonics"][k] == pytest.approx(BY_HAND[k], abs=1e-15), k
+    # normalize = false: the harmonics as written, not divided by A0; a scene accepts A0 within 1e-10 of 1
+    near = "(1 + 9e-11 + e*cos(2*t) + 0.25*sin(4*t))/(2*pi)"
+    s = sc.load_scene(write(tmp_path / "u", CLOSED_FORM_SCENE + f'[density]\nkind = "expression"\nexpr = "{near}"\n'
+                            'params = { e = 0.5 }\nnormalize = false\n[output]\ncache_dir = "c"\n'))
+    e = cache.compute_entry(s)
+    assert e["A0"] == pytest.approx(1 + 9e-11, abs=1e-15) and e["normalize"] is False
+    for k in NAMES:                               # divided by A0 they would move by 4.5e-11 and 2.3e-11
         assert e["harmonics"][k] == pytest.approx(BY_HAND[k], abs=1e-15), k
     s = sc.load_scene(write(tmp_path / "t", CLOSED_FORM_SCENE + '[density]\nkind = "expression"\n'
                             'expr = "exp(a*cos(t)**3)"\nparams = { a = 0.5 }\nnormalize = true\n'
