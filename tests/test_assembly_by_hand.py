@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 
-from grainmech.errors import RefusedError
+from grainmech.errors import InputError, RefusedError
 from grainmech.runtime.assembly import Assembly, core, hexagonal, hexagonal_sites, limits, paper_assembly, tile
 from grainmech.runtime.assembly import lattices
 
@@ -458,3 +458,51 @@ def test_area_volume_and_packing_fraction_by_hand():
     assert str(e.value) == "a 3-D assembly has a volume, not an area: use Assembly.volume"
     flipped = _ok(cell=[[0.0, 2.0], [1.0, 0.0]], centres=[[0.5, 0.5], [1.5, 0.5]], radii=[0.2, 0.2])
     assert flipped.area == pytest.approx(2.0, rel=1e-15)                      # |det|, not det = -2
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(radii=np.array([b"a", b"b"])), "radii must be a real numeric array [n], got bytes values (dtype |S1)"),
+    (dict(radii=np.array(["2020-01-01"] * 2, dtype="datetime64[D]")),
+     "radii must be a real numeric array [n], got datetime64[D] values (dtype datetime64[D])"),
+])
+def test_other_kinds_of_values_are_named(kw, words):
+    with pytest.raises(ValueError) as e:
+        _ok(**kw)
+    assert str(e.value) == words
+
+
+def test_a_ragged_cell_is_refused_naming_it():
+    with pytest.raises(ValueError) as e:
+        _ok(cell=[[1.0, 0.0], [0.0]])
+    assert str(e.value).startswith("cell must be a numeric array [d, d] (d = 2 or 3): ")
+
+
+@pytest.mark.parametrize("kw, start", [
+    (dict(radii=[0.2, 1e-200]), "radius (mm) (grain 1) = 1e-200 is out of range: it must be of magnitude at most 1e+30"),
+    (dict(centres=[[0.25, 0.5], [0.75, 1e-200]]), None),                     # a tiny coordinate is no error
+    (dict(cell=np.diag([1.0, 2e200]), centres=[[0.25, 0.5], [0.75, 1.5]]),
+     "cell (mm) (entry [1, 1]) = 2e+200 is out of range"),
+    (dict(cell=np.diag([1e200, 2e200]), centres=[[1e199, 0.5], [2e199, 1.5]], radii=[0.2, 0.2]),
+     "cell (mm) (entry [0, 0]) = 1e+200 is out of range"),
+])
+def test_magnitudes_out_of_range_are_named(kw, start):
+    if start is None:
+        assert _ok(**kw).centres[1, 1] == 1e-200
+        return
+    with pytest.raises(InputError) as e:
+        _ok(**kw)
+    assert str(e.value).startswith(start)
+
+
+def test_the_duplicate_distance_is_that_of_the_smallest_grain():
+    # DUPLICATE_TOL * min R = 1e-10 mm (R = 0.1 beside 0.5): centres 2e-10 apart are two grains
+    cell = np.diag([1.0, 2.0])
+    Assembly(centres=[[0.6, 1.0], [1.0 - 2e-10, 0.3], [0.0, 0.3]], radii=[0.5, 0.1, 0.1], cell=cell)
+    with pytest.raises(ValueError, match="closer than 1e-10 mm"):
+        Assembly(centres=[[0.6, 1.0], [1.0 - 0.5e-10, 0.3], [0.0, 0.3]], radii=[0.5, 0.1, 0.1], cell=cell)
+
+
+def test_a_cell_smaller_than_the_duplicate_distance_is_named():
+    with pytest.raises(ValueError) as e:
+        Assembly(centres=[[0.0, 0.0]], radii=[1.0], cell=np.diag([1e-12, 1e-12]))
+    assert str(e.value) == "grain 0 coincides with its own periodic image: the cell is too small"
