@@ -44,7 +44,9 @@ def test_every_module_is_a_target_or_named_with_a_reason():
 def test_the_lists_name_existing_modules_once():
     tool = _tool()
     targeted, exempt, pending = _targeted(tool), set(tool.NOT_TARGETED), set(tool.NOT_YET_TARGETED)
-    assert not (targeted & exempt) and not (targeted & pending) and not (exempt & pending)
+    for a, b, what in ((targeted, exempt, "a target and not targeted"), (targeted, pending, "a target and not yet "
+                       "targeted"), (exempt, pending, "not targeted and not yet targeted")):
+        assert not (a & b), f"{what}: " + ", ".join(sorted(a & b))
     assert (targeted | exempt | pending) <= _modules(), sorted((targeted | exempt | pending) - _modules())
 
 

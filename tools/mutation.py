@@ -404,13 +404,6 @@ NOT_YET_TARGETED = {
     "derive/cosserat.py": "the Cosserat continuum's dispersion",
     "derive/user_density.py": "a user density's harmonics",
     "derive/numerics.py": "numerical checks of a density",
-    "runtime/assembly/builders.py": "the paper's assemblies and the hexagonal lattice",
-    "runtime/assembly/core.py": "the assembly: cell, images, duplicates",
-    "runtime/assembly/io.py": "assembly files",
-    "runtime/assembly/lattices.py": "sc, bcc, fcc, diamond",
-    "runtime/assembly/limits.py": "size limits before anything is built",
-    "runtime/assembly/spec.py": "the assembly spec's fields",
-    "runtime/scenes/cache.py": "the density cache's keys and verification",
     "runtime/ensembles/spectral_section.py": "the [ensemble.spectral] quantities",
     "runtime/report/wave_validity.py": "the report's validity table",
 }
