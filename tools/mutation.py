@@ -253,6 +253,11 @@ TARGETS = {
     # (direction_wavevectors, model_columns, range_decided, ioffe_regel) in test_spectral_validity_by_hand
     "spectral_validity": (["src/grainmech/runtime/mechanics/spectral_validity.py"],
                           ["tests/test_spectral_validity.py", "tests/test_spectral_validity_by_hand.py"]),
+    # the symbolic continua of derive/: a mutant of derive/ leaves the committed generated/ modules as they are, so only
+    # tests that call the derivation itself can kill it (test_longwave_closed_form, test_dispersion_continuum and
+    # test_cosserat check generated/ only); the consistent long-wave closed form against the 1-D chain by hand and
+    # the Bloch matrices of the hexagonal and a rhombic lattice expanded apart from the module
+    "derive_longwave": (["src/grainmech/derive/longwave.py"], ["tests/test_derive_longwave_by_hand.py"]),
 }
 
 
