@@ -239,49 +239,57 @@ NAMES = ("A_consistent", "A_coupling", "A_consistent_tensor", "christoffel_affin
          "lambda_eq31a", "christoffel_rotating", "lambda_rotating", "inertia_rotating")
 
 
-def test_function_specs_name_shape_arguments_and_entries():
-    specs = longwave.function_specs()
+def test_function_specs_name_shape_arguments_and_entries(monkeypatch):
+    # each form replaced by symbols of its own name (the derivation is checked above): the specs must carry
+    # them as they are, the tensors as the 8x8 matrices of eq. (37)'s order, rows (ijk), columns (lmn), 111..222
+    def tensor(name):
+        out = np.empty((2,) * 6, dtype=object)
+        for idx in itertools.product(range(2), repeat=6):
+            out[idx] = sp.Symbol(name + "".join(str(i + 1) for i in idx))
+        return out
+
+    def matrix(name):
+        return sp.Matrix(2, 2, lambda i, j: sp.Symbol(f"{name}{i + 1}{j + 1}"))
+
+    monkeypatch.setattr(longwave, "A_consistent_tensor", lambda: tensor("c"))
+    monkeypatch.setattr(longwave, "A_coupling_tensor", lambda: tensor("x"))
+    for name in ("christoffel_affine", "lambda_consistent", "lambda_eq31a"):
+        monkeypatch.setattr(longwave, name, lambda name=name: matrix(name))
+    monkeypatch.setattr(longwave, "rotating_forms", lambda: {n: matrix(n) for n in ("Gamma", "Lambda", "J")})
+    longwave.function_specs.cache_clear()
+    try:
+        specs = longwave.function_specs()
+    finally:
+        longwave.function_specs.cache_clear()
     assert tuple(f.name for f in specs) == NAMES
     K = ("k_n", "k_s", "k_ns", "l", "N_p")
     args = [K] * 3 + [K + ("k1", "k2")] * 3 + [("k_n", "k_s", "k_ns", "G", "l", "N_p", "k1", "k2")] * 3
     shapes = [(8, 8), (8, 8), (2,) * 6] + [(2, 2)] * 6
-    vv = V_S * V_S.T
-    # the chain by hand: the 8x8 matrices over (ijk) x (lmn), 111..222, so (i11, l11) is row 4 i, column 4 l
-    A8 = {f: sp.zeros(8, 8) for f in ("A_consistent", "A_coupling")}
-    for i, m in itertools.product(range(2), repeat=2):
-        A8["A_consistent"][4 * i, 4 * m] = -l**4 * N_p * K_E1[i, m] / 12
-        A8["A_coupling"][4 * i, 4 * m] = -l**4 * N_p * K_E1[i, m] / 3
-    want = {**A8,
-            "christoffel_affine": l**2 * N_p * k1**2 * K_E1, "lambda_consistent": -l**4 * N_p * k1**4 * K_E1 / 12,
-            "lambda_eq31a": l**4 * N_p * k1**4 * K_E1 / 4,
-            "christoffel_rotating": l**2 * N_p * k1**2 * sp.Matrix([[k_n - k_ns**2 / k_s, 0], [0, 0]]),
-            "lambda_rotating": k1**4 * (-l**4 * N_p * K_E1 / 12 + l**4 * N_p * vv / (12 * k_s)
-                                        + G * l**2 * N_p * vv / k_s**2),
-            "inertia_rotating": l**2 * k1**2 * vv / (8 * k_s**2)}
+    want = {}
+    for name, letter in (("A_consistent", "c"), ("A_coupling", "x")):
+        want[name] = {(4 * i + 2 * j + k, 4 * m + 2 * p + q): sp.Symbol(f"{letter}{i + 1}{j + 1}{k + 1}{m + 1}{p + 1}{q + 1}")
+                      for i, j, k, m, p, q in itertools.product(range(2), repeat=6)}
+    want["A_consistent_tensor"] = {idx: sp.Symbol("c" + "".join(str(i + 1) for i in idx))
+                                   for idx in itertools.product(range(2), repeat=6)}
+    for name, form in (("christoffel_affine", "christoffel_affine"), ("lambda_consistent", "lambda_consistent"),
+                       ("lambda_eq31a", "lambda_eq31a"), ("christoffel_rotating", "Gamma"),
+                       ("lambda_rotating", "Lambda"), ("inertia_rotating", "J")):
+        want[name] = {(i, j): sp.Symbol(f"{form}{i + 1}{j + 1}") for i in range(2) for j in range(2)}
     for f, a, shape in zip(specs, args, shapes):
         assert f.args == a and f.shape == shape, f.name
         assert f.doc == longwave.DOCS[f.name]
-        entries = dict(f.entries)
-        if f.name == "A_consistent_tensor":
-            got, expect = np.zeros((2,) * 6, dtype=object), np.zeros((2,) * 6, dtype=object)
-            for idx in itertools.product(range(2), repeat=6):
-                i, j, k, m, p, q = idx
-                got[idx] = entries.get(idx, 0)
-                expect[idx] = -l**4 * N_p * K_E1[i, m] / 12 if (j, k, p, q) == (0, 0, 0, 0) else 0
-            assert_same(sp.Matrix(got.reshape(8, 8)), sp.Matrix(expect.reshape(8, 8)))
-            continue
-        M = sp.Matrix(*shape, lambda r, c: entries.get((r, c), 0))
-        assert_same(M, want[f.name])
+        assert dict(f.entries) == want[f.name], f.name
 
 
-def test_module_spec_names_the_module_its_density_and_its_shapes():
+def test_module_spec_names_the_module_its_density_and_its_shapes(monkeypatch):
+    monkeypatch.setattr(longwave, "function_specs", lambda: ("the", "functions"))
     spec = longwave.module_spec()
     assert spec.name == "longwave_2d" and spec.command == "grainmech derive"
     assert spec.title == ("Consistent long-wave closed form of granular micromechanics (k^4 terms of the relative "
                           "displacement), any density.")
     assert spec.description == longwave.DESCRIPTION and spec.extra == {"shapes_doc": longwave.SHAPES_DOC}
     assert spec.density_kind == "fourier" and spec.harmonics == "arguments"
-    assert tuple(f.name for f in spec.functions) == NAMES
+    assert spec.functions == ("the", "functions")
     # the printed density is the Fourier form of eq. (17a) with a2..b6
     t = sp.Symbol("t")
     xi = (1 + sum(sp.Symbol(f"a{m}") * sp.cos(m * t) + sp.Symbol(f"b{m}") * sp.sin(m * t) for m in (2, 4, 6))) / (2 * sp.pi)
