@@ -198,7 +198,23 @@ def names(prefix, n):
 A_NAMES = tuple(f"A_{r}{c}" for i, r in enumerate(notation.LABELS_A) for c in notation.LABELS_A[i:])
 
 
-def test_module_spec_functions_arguments_and_wrappers():
+def test_module_spec_functions_arguments_and_wrappers(monkeypatch):
+    # the dynamical matrices replaced by symbols of their own (the derivation is checked above) plus every argument
+    # of the model: the spec must list each argument once, in the kernel's order, and carry the entries as they are
+    def stand_in(name, shape, symbols):
+        extra = sum(sp.Symbol(n, positive=True) if n in ("rho", "ell2") else sp.Symbol(n, real=True) for n in symbols)
+        return sp.Matrix(*shape, lambda i, j: sp.Symbol(f"{name}{i}{j}") + extra)
+
+    k = ("k1", "k2")
+    args = {"cauchy": names("C_M", 3) + k + ("rho",),
+            "strain_gradient": names("C_M", 3) + A_NAMES + k + ("rho",),
+            "micromorphic": names("C_M", 3) + names("C_m", 4) + A_NAMES + k + ("rho", "ell2"),
+            "gradient_inertia": names("L", 4) + names("J", 8) + k,
+            "relaxed_micromorphic": names("C_e", 3) + names("C_micro", 3) + ("mu_c", "mu_e_Lc2") + k + ("rho",),
+            "relaxed_inertia": names("Jm", 4)}
+    shapes = {"cauchy": (2, 2), "strain_gradient": (2, 2), "gradient_inertia": (2, 2)}
+    D = {name: stand_in(name, shapes.get(name, (6, 6)), args[name]) for name in continuum.MODELS}
+    monkeypatch.setattr(continuum, "dynamical_matrices", lambda: D)
     spec = continuum.module_spec()
     assert spec.name == "dispersion_2d" and spec.command == "grainmech derive"
     assert spec.density_kind == "dispersion" and spec.density_text == ""
@@ -208,26 +224,13 @@ def test_module_spec_functions_arguments_and_wrappers():
     assert "(e) relaxed micromorphic" in spec.description and "The module is printed" not in spec.description
     assert spec.extra["template"] == "dispersion.tmpl.py"
     assert tuple(f.name for f in spec.functions) == continuum.MODELS
-    k = ("k1", "k2")
-    args = {"cauchy": names("C_M", 3) + k + ("rho",),
-            "strain_gradient": names("C_M", 3) + A_NAMES + k + ("rho",),
-            "micromorphic": names("C_M", 3) + names("C_m", 4) + A_NAMES + k + ("rho", "ell2"),
-            "gradient_inertia": names("L", 4) + names("J", 8) + k,
-            "relaxed_micromorphic": names("C_e", 3) + names("C_micro", 3) + ("mu_c", "mu_e_Lc2") + k + ("rho",),
-            "relaxed_inertia": names("Jm", 4)}
     params = {"cauchy": ["C_M", "k", "rho"], "strain_gradient": ["C_M", "A", "k", "rho"],
               "micromorphic": ["C_M", "C_m", "A", "k", "rho", "ell2"], "gradient_inertia": ["L", "J", "k"],
               "relaxed_micromorphic": ["C_e", "C_micro", "mu_c", "mu_e_Lc2", "k", "rho"], "relaxed_inertia": ["J"]}
-    shapes = {"cauchy": (2, 2), "strain_gradient": (2, 2), "gradient_inertia": (2, 2)}
     for f in spec.functions:
         assert f.args == args[f.name], f.name
         assert f.shape == shapes.get(f.name, (6, 6)) and f.doc == continuum.DOCS[f.name]
-        # the entries are the dynamical matrix, every nonzero one listed
-        M = sp.zeros(*f.shape)
-        for idx, e in f.entries:
-            M[idx] = e
-        want = reference(f.name)
-        np.testing.assert_allclose(evaluate(M), want, rtol=0, atol=RTOL * np.abs(want).max())
+        assert dict(f.entries) == {(i, j): D[f.name][i, j] for i in range(f.shape[0]) for j in range(f.shape[1])}
         w = spec.extra["wrappers"][f.name]
         assert w["params"] == params[f.name]
         # one source per kernel argument, read from the wrapper's parameters

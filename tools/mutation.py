@@ -258,6 +258,11 @@ TARGETS = {
     # test_cosserat check generated/ only); the consistent long-wave closed form against the 1-D chain by hand and
     # the Bloch matrices of the hexagonal and a rhombic lattice expanded apart from the module
     "derive_longwave": (["src/grainmech/derive/longwave.py"], ["tests/test_derive_longwave_by_hand.py"]),
+    # the continua's plane-wave matrices against the plane wave substituted in the test with sympy (its rendering
+    # through the Cosserat spec, the smallest plane-wave module: the full module takes 6 s to print)
+    "derive_continuum": (["src/grainmech/derive/continuum.py"], ["tests/test_derive_continuum_by_hand.py"]),
+    # the Cosserat continuum's plane-wave matrix, a hand 2x2 determinant along e1, its spec and rendered module
+    "derive_cosserat": (["src/grainmech/derive/cosserat.py"], ["tests/test_derive_cosserat_by_hand.py"]),
 }
 
 
