@@ -107,6 +107,11 @@ CONSTANTS = {"k_n": 3.0, "k_s": 1.0, "k_ns": 0.5, "G": 0.2, "l": 1.5}
 #: contact), cell area l^2 sin(60 deg) and l^2 sin(beta)
 LATTICES = {"hexagonal": ([0.0, np.pi / 3, 2 * np.pi / 3], np.sqrt(3) / 2),
             "rhombic": ([0.0, np.arccos(1 / 3)], np.sqrt(8) / 3)}
+#: the harmonics each lattice's forms are derived with: the hexagonal lattice's a2, b2, a4, b4 and b6 vanish, so its
+#: forms need a6 alone (``orders=(6,)``, every other harmonic left out of the derivation, not substituted); the
+#: rhombic lattice's are those of the default call (the 1-D chain's too), whose derivation is cached once
+ORDERS = {"hexagonal": (6,), "rhombic": (2, 4, 6)}
+ARGS = {"hexagonal": ((6,),), "rhombic": ()}
 #: two directions of k, neither on a mirror line of either lattice
 K_HATS = [np.array([np.cos(0.4), np.sin(0.4)]), np.array([np.cos(2.2), np.sin(2.2)])]
 
@@ -121,7 +126,7 @@ def lattice(name):
     # xi = (1/(2 nc)) sum over the 2 nc neighbours: a_m = 2 <cos m t> = (2/nc) sum_c cos(m t_c) for even m
     nc = len(angles)
     harmonics = {}
-    for m in (2, 4, 6):
+    for m in ORDERS[name]:
         a, b = HARMONIC_SYMBOLS[m]
         harmonics[a] = 2.0 / nc * np.cos(m * np.asarray(angles)).sum()
         harmonics[b] = 2.0 / nc * np.sin(m * np.asarray(angles)).sum()
@@ -165,7 +170,8 @@ RTOL = 1e-11
 
 
 def code_value(expr, name, k_hat):
-    """A form of the module at the lattice's harmonics, N_p = contacts per cell / cell area and k = k_hat."""
+    """A form of the module at the lattice's harmonics, N_p = contacts per cell / cell area and k = k_hat (a
+    symbol left over, such as a harmonic outside the lattice's ORDERS, fails the conversion to float)."""
     n, _, _, area, harmonics = lattice(name)
     subs = {sym: sp.Float(v, 30) for sym, v in harmonics.items()}
     subs.update({sp.Symbol(key, real=True) if key != "l" else l: sp.Float(v, 30) for key, v in CONSTANTS.items()})
@@ -182,17 +188,17 @@ def assert_close(got, want):
 def test_lattice_translations_are_the_taylor_coefficients_of_its_bloch_matrix(name):
     for k_hat in K_HATS:
         c = taylor(lambda x: bloch(name, x, k_hat)[:2, :2], (2, 4))
-        assert_close(code_value(longwave.christoffel_affine(), name, k_hat), c[2].real)
-        assert_close(code_value(longwave.lambda_consistent(), name, k_hat), c[4].real)
+        assert_close(code_value(longwave.christoffel_affine(*ARGS[name]), name, k_hat), c[2].real)
+        assert_close(code_value(longwave.lambda_consistent(*ARGS[name]), name, k_hat), c[4].real)
         # eq. (31a): |delta_2|^2 = (k.l)^4 / 4 per contact, summed directly
         n, _, K, area, _ = lattice(name)
         want = np.einsum("c,cij->ij", (CONSTANTS["l"] * (n @ k_hat)) ** 4 / 4, K) / area
-        assert_close(code_value(longwave.lambda_eq31a(), name, k_hat), want)
+        assert_close(code_value(longwave.lambda_eq31a(*ARGS[name]), name, k_hat), want)
 
 
 @pytest.mark.parametrize("name", sorted(LATTICES))
 def test_lattice_rotation_terms_are_the_taylor_coefficients_of_its_bloch_matrix(name):
-    t = longwave.rotation_terms()
+    t = longwave.rotation_terms(*ARGS[name])
     for k_hat in K_HATS:
         h = taylor(lambda x: bloch(name, x, k_hat)[:2, 2], (1, 3))
         w = taylor(lambda x: bloch(name, x, k_hat)[2, 2], (0, 2))
@@ -205,7 +211,7 @@ def test_lattice_rotation_terms_are_the_taylor_coefficients_of_its_bloch_matrix(
 
 @pytest.mark.parametrize("name", sorted(LATTICES))
 def test_lattice_with_rotations_eliminated_is_the_taylor_expansion_of_its_schur_complement(name):
-    f = longwave.rotating_forms()
+    f = longwave.rotating_forms(*ARGS[name])
     L = CONSTANTS["l"]
 
     def schur(x):   # rho omega^2 = 0: H_UU - H_Uw H_wU / H_ww
@@ -228,7 +234,7 @@ def test_lattice_tensors_are_direct_sums_over_its_contacts(name):
     n, _, K, area, harmonics = lattice(name)
     # N_p <K_il n_j n_k n_m n_n> l^4 = (1/area) sum_c l^4 K_il n_j n_k n_m n_n (the -n neighbours give the same)
     moment = np.einsum("cil,cj,ck,cm,cn->ijklmn", K, n, n, n, n) * CONSTANTS["l"] ** 4 / area
-    for tensor, factor in ((longwave.A_consistent_tensor(), -1 / 12), (longwave.A_coupling_tensor(), -1 / 3)):
+    for tensor, factor in ((longwave.A_consistent_tensor(*ARGS[name]), -1 / 12), (longwave.A_coupling_tensor(*ARGS[name]), -1 / 3)):
         got = code_value(sp.Matrix(tensor.reshape(8, 8)), name, K_HATS[0]).reshape((2,) * 6)
         assert_close(got, factor * moment)
 
