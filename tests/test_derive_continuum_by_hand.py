@@ -12,6 +12,8 @@ must have.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -100,7 +102,16 @@ def sym(t):
     return 0.5 * (t + np.swapaxes(t, -1, -2))
 
 
+@functools.lru_cache(maxsize=None)
 def reference(name):
+    """The plane-wave matrix of model ``name`` by substitution, read-only (cached: it reads only NUM and notation's
+    full-index forms, and the sympy substitution is the slow part of these tests)."""
+    out = substituted(name)
+    out.setflags(write=False)
+    return out
+
+
+def substituted(name):
     k = NUM["k"]
     CM = notation.C_M_full(NUM["C_M"])
     Af = notation.A_full(NUM["A"])
