@@ -277,6 +277,16 @@ TARGETS = {
                  ["tests/test_assembly_by_hand.py", "tests/test_assembly_io_by_hand.py", "tests/test_assembly.py",
                   "tests/test_assembly_dim.py",
                   "tests/test_hostile_sizes.py::test_grain_counts_like_10_to_the_400_are_refused"]),
+    # the symbolic continua of derive/: a mutant of derive/ leaves the committed generated/ modules as they are, so only
+    # tests that call the derivation itself can kill it (test_longwave_closed_form, test_dispersion_continuum and
+    # test_cosserat check generated/ only); the consistent long-wave closed form against the 1-D chain by hand and
+    # the Bloch matrices of the hexagonal and a rhombic lattice expanded apart from the module
+    "derive_longwave": (["src/grainmech/derive/longwave.py"], ["tests/test_derive_longwave_by_hand.py"]),
+    # the continua's plane-wave matrices against the plane wave substituted in the test with sympy (its rendering
+    # through the Cosserat spec, the smallest plane-wave module: the full module takes 6 s to print)
+    "derive_continuum": (["src/grainmech/derive/continuum.py"], ["tests/test_derive_continuum_by_hand.py"]),
+    # the Cosserat continuum's plane-wave matrix, a hand 2x2 determinant along e1, its spec and rendered module
+    "derive_cosserat": (["src/grainmech/derive/cosserat.py"], ["tests/test_derive_cosserat_by_hand.py"]),
 }
 
 
@@ -399,9 +409,6 @@ NOT_YET_TARGETED = {
     "runtime/report/rows.py": "units and the near-zero rule of compared numbers",
     "runtime/report/waves.py": "the report's long-wave section",
     "runtime/bench/reference.py": "the benchmarks' second implementation of eqs. (29)-(31)",
-    "derive/longwave.py": "the consistent long-wave closed form",
-    "derive/continuum.py": "the continua's plane-wave dispersion",
-    "derive/cosserat.py": "the Cosserat continuum's dispersion",
     "derive/user_density.py": "a user density's harmonics",
     "derive/numerics.py": "numerical checks of a density",
     "runtime/ensembles/spectral_section.py": "the [ensemble.spectral] quantities",
