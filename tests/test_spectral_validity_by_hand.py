@@ -145,3 +145,120 @@ def test_ioffe_regel_takes_the_first_hit_as_a_float_from_lists():
     assert r == 1.5 and type(r) is float
     assert sv.ioffe_regel(k, w, [0.5, 0.9, 0.99, 0.999]) is None
     assert sv.ioffe_regel([2, 3], [3, 3], [3 / np.pi, 0]) == 2.0 and type(sv.ioffe_regel([2], [1], [1])) is float
+
+
+def _mass_disordered_cell():
+    """8 x 8 hexagonal sites 1 mm apart with radii drawn from 0.52, 0.56, 0.6 mm: every nearest pair overlaps (radii
+    sum >= 1.04 mm), no second neighbour touches (sqrt 3 mm > 1.2 mm), so the contact network is the lattice's
+    while masses and contact points vary from grain to grain and the plane waves' peaks blur."""
+    from grainmech.runtime.assembly.builders import hexagonal
+    from grainmech.runtime.assembly.core import Assembly
+
+    h = hexagonal(8, 8)
+    radii = np.random.default_rng(7).choice([0.52, 0.56, 0.6], size=64)
+    return Assembly(centres=h.centres, radii=radii, cell=h.cell, name="mass-disordered 8x8"), radii
+
+
+def _christoffel_omega(C, kv, rho):
+    """Ascending Cauchy branches [m, 2] rad/s by hand: Voigt (11, 22, 12) with engineering shear,
+    Gamma_11 = C11 n1^2 + 2 C13 n1 n2 + C33 n2^2, Gamma_22 = C33 n1^2 + 2 C23 n1 n2 + C22 n2^2,
+    Gamma_12 = C13 n1^2 + (C12 + C33) n1 n2 + C23 n2^2; omega^2 = 1e15 lambda |k|^2 / rho (GPa, 1/mm, kg/m^3)."""
+    out = []
+    for k in kv:
+        km = np.hypot(*k)
+        n1, n2 = k / km
+        g11 = C[0, 0] * n1 ** 2 + 2 * C[0, 2] * n1 * n2 + C[2, 2] * n2 ** 2
+        g22 = C[2, 2] * n1 ** 2 + 2 * C[1, 2] * n1 * n2 + C[1, 1] * n2 ** 2
+        g12 = C[0, 2] * n1 ** 2 + (C[0, 1] + C[2, 2]) * n1 * n2 + C[1, 2] * n2 ** 2
+        mean, half = 0.5 * (g11 + g22), np.hypot(0.5 * (g11 - g22), g12)
+        out.append(km * np.sqrt(1e15 * np.array([mean - half, mean + half]) / rho))
+    return np.array(out)
+
+
+def test_the_study_of_a_blurred_cell_with_rotational_constants_and_few_steps_is_its_peaks_judged_by_hand():
+    """Every entry of the study against the spectral functions, the Cauchy and inertia-gradient branches and the
+    validity rules evaluated here: a cell whose peaks carry uncertainties near the tolerances' thirds, with
+    k_ns and G, 20 Lanczos steps and a mean diameter of 1.126 mm."""
+    from grainmech.runtime.mechanics.dispersion import bloch_system
+    from grainmech.runtime.mechanics.identify import periodic_C_M
+    from grainmech.runtime.mechanics.longwave import long_wave
+    from grainmech.runtime.mechanics.spectral import spectral_functions
+    from grainmech.runtime.mechanics.wave_models import validity
+
+    asm, radii = _mass_disordered_cell()
+    consts = dict(k_n=17.5, k_s=8.75, k_ns=0.5, G=0.2)
+    tols = (0.01, 0.05, 0.2)
+    r = sv.study_spectral(asm, **consts, rho=2650.0, min_wavelength_d=2.0, n_steps=20, tolerances=tols)
+    d = 2 * radii.mean()
+    # 1e-14 relative: a mean of 64 radii and a sum of 64 disk masses over the cell's area, in another order
+    assert r["mean_diameter_mm"] == pytest.approx(d, rel=1e-14) and abs(d - 1.12625) < 1e-12
+    assert r["rho_bar"] == pytest.approx(2650.0 * np.pi * np.sum(radii ** 2) / (8 * 8 * np.sqrt(3) / 2), rel=1e-14)
+    assert r["n_steps"] == 20 and r["tolerances"] == list(tols) and r["n_grains"] == 64
+    assert r["assembly"] == "mass-disordered 8x8"
+    bs = bloch_system(asm, rho=2650.0, **consts)
+    C = periodic_C_M(bs)
+    lw = long_wave(None, bloch=bs, **consts)
+    rho = r["rho_bar"]
+    # p_max = floor(L / (2 d)) with L = 8 mm along x1 and 8 sqrt(3) / 2 mm along x2: 3 each (4 along x1 if d were 1)
+    lengths = {0.0: 8.0, 90.0: 8 * np.sqrt(3) / 2}
+    assert [e["angle_deg"] for e in r["directions"]] == [0.0, 90.0]
+    any_unresolved_pair = any_ioffe_regel = any_undecided = any_decided_miss = False
+    for e in r["directions"]:
+        a = e["angle_deg"]
+        g = 2 * np.pi / lengths[a]
+        p = np.arange(1, 4)
+        n = np.array([np.cos(np.radians(a)), np.sin(np.radians(a))])
+        kv = (p * g)[:, None] * n[None, :]
+        np.testing.assert_allclose(e["k"], p * g, rtol=1e-13)       # 1e-13: cos, sin and a lattice sum, a few ulps
+        # the peaks are those of the spectral functions at each wave vector, with the study's steps and constants
+        ref = {q: {f: [] for f in ("omega", "omega_error", "gamma", "gamma_error")} for q in sv.COLUMNS}
+        for k in kv:
+            for s in spectral_functions(None, k, k_n=17.5, k_s=8.75, bloch=bs, n_steps=20, polarisations=sv.COLUMNS):
+                for f in ref[s.polarisation]:
+                    ref[s.polarisation][f].append(getattr(s, f))
+        for q in sv.COLUMNS:
+            for f in ref[q]:
+                # 1e-9 relative (1e-6 rad/s absolute for zero widths): the same Lanczos sweep at a wave vector built
+                # here, which differs from the study's in its last bits; the peak is a root of S_eta' on its grid
+                np.testing.assert_allclose(e["peaks"][q][f], ref[q][f], rtol=1e-9, atol=1e-6)
+        wd = np.column_stack([ref[q]["omega"] for q in sv.COLUMNS])
+        werr = np.column_stack([ref[q]["omega_error"] for q in sv.COLUMNS])
+        gam = np.column_stack([ref[q]["gamma"] for q in sv.COLUMNS])
+        # the Ioffe-Regel wave number: the first k with gamma >= omega / pi, per polarisation
+        for j, q in enumerate(sv.COLUMNS):
+            hits = [i for i in range(3) if gam[i, j] >= wd[i, j] / np.pi]
+            want = None if not hits else float(p[hits[0]] * g)
+            got = e["ioffe_regel_k"][q]
+            assert (got is None) if want is None else got == pytest.approx(want, rel=1e-13)
+            any_ioffe_regel |= want is not None
+        c, dd = lw.coefficients(n[None, :])
+        l2 = -dd[0] / c[0]
+        k2 = (p * g)[:, None] ** 2
+        # rho_bar (1 + l^2 k^2) omega^2 = c k^2 per branch (ascending c); Cauchy by its Christoffel matrix
+        models = {"cauchy": _christoffel_omega(C, kv, rho),
+                  "inertia_gradient_longwave": np.sqrt(1e15 * c[0] * k2 / (rho * (1 + l2 * k2)))}
+        for m, w in models.items():
+            me = e["models"][m]
+            # both directions are mirror lines of the lattice's contact network: the upper branch longitudinal
+            assert me["longitudinal_share"] > 0.9
+            # 1e-9 relative: eigenvalues of a 2 x 2 matrix by two formulas, and the long-wave fit's constants
+            np.testing.assert_allclose(me["omega"], w, rtol=1e-9)
+            err = [max(abs(w[i, j] - wd[i, j]) / wd[i, j] for j in range(2)) for i in range(3)]
+            for t, v in zip(tols, me["validity"]):
+                unres = [i for i in range(3) if max(werr[i, j] / wd[i, j] for j in range(2)) > t / 3]
+                miss = [i for i in range(3) if not err[i] <= t]
+                assert v["resolved_to_k"] == (None if not unres else pytest.approx(p[unres[0]] * g, rel=1e-13))
+                want = (not unres) if not miss else (not unres or miss[0] < unres[0])
+                assert v["decided"] is want
+                ref_v = validity(p * g, wd, w, t, d).to_dict()
+                for key, want_v in ref_v.items():   # None where no range (to_dict writes NaN as null), words, flags
+                    if isinstance(want_v, float):
+                        assert v[key] == pytest.approx(want_v, rel=1e-9)
+                    else:
+                        assert v[key] == want_v
+                any_unresolved_pair |= len(unres) >= 2
+                any_undecided |= not want
+                any_decided_miss |= bool(want and miss and unres)
+    # the cell reaches every branch of the rules: unresolved at two wave vectors, an incoherent wave, a range left
+    # undecided, and one decided although later peaks blur
+    assert any_unresolved_pair and any_ioffe_regel and any_undecided and any_decided_miss
