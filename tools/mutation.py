@@ -253,6 +253,25 @@ TARGETS = {
     # (direction_wavevectors, model_columns, range_decided, ioffe_regel) in test_spectral_validity_by_hand
     "spectral_validity": (["src/grainmech/runtime/mechanics/spectral_validity.py"],
                           ["tests/test_spectral_validity.py", "tests/test_spectral_validity_by_hand.py"]),
+    # [ensemble.spectral] validated per dimension: the by-hand refusals and defaults of disks, the tests of
+    # test_laws and test_disorder_3d that reach it (the spheres' direction and polarisations; the files' others jam
+    # packings or run scenes at seconds a test) and test_spectral_section_by_hand
+    "spectral_section": (["src/grainmech/runtime/ensembles/spectral_section.py"],
+                         ["tests/test_ensemble_sweeps_by_hand.py",
+                          "tests/test_laws.py::test_spectral_section_refusals_name_the_key",
+                          "tests/test_disorder_3d.py::test_sphere_ensemble_spectral_refusals_name_the_key",
+                          "tests/test_disorder_3d.py::test_sphere_ensemble_seeds_packings_and_a_bad_member",
+                          "tests/test_spectral_section_by_hand.py"]),
+    # the report's validity table per model on hand-made branch records (rows, summaries, the acoustic pair, curves,
+    # the best stable model, the finding, the table, the section's data with wave_models.study replaced by a stand-in),
+    # the two tests of test_dispersion_report on hand-made rows and the record, and test_figures' continua figure;
+    # the study itself (validity_data on the four cases) runs minutes and is reached by the report's tests only
+    "wave_validity": (["src/grainmech/runtime/report/wave_validity.py"],
+                      ["tests/test_wave_validity_by_hand.py",
+                       "tests/test_dispersion_report.py::test_validity_summary_and_finding_from_hand_made_rows",
+                       "tests/test_dispersion_report.py::test_the_wave_validity_record_and_the_report_share_one_summary",
+                       "tests/test_figures.py::test_the_continua_figure_has_a_panel_per_case_and_direction_and_its_"
+                       "legends_cover_no_data"]),
 }
 
 
