@@ -145,7 +145,8 @@ TARGETS = {
     "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"], ["tests/test_packing_kernels_by_hand.py"]),
     # ensembles: statistics, the store's keys, the runs (runtime/ensembles/)
     "stats": (["src/grainmech/runtime/ensembles/stats.py"],
-              ["tests/test_ensemble_stats.py", "tests/test_ensemble_stats_mutants.py"]),
+              ["tests/test_ensemble_stats.py", "tests/test_ensemble_stats_mutants.py",
+               "tests/test_ensemble_stats_by_hand.py"]),
     # the store's keys and methods on temporary folders, called directly (no Dask: a Dask cluster's tests hang in
     # mutmut's forked processes, so test_ensemble.py and test_store.py's interrupted run are left out; the runs
     # reach the store through the same methods these tests call)
