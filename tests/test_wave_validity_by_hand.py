@@ -131,18 +131,18 @@ def test_one_blas_thread_limits_every_blas_library_to_one_thread_within_it():
 def test_the_acoustic_pair_of_a_model_is_its_two_branches_nearest_the_discrete_pair_at_the_first_nonzero_k():
     e = {"k": [0.0, 1.0, 2.0], "acoustic_omega": [[0.0, 0.0], [100.0, 300.0], [200.0, 600.0]]}
     # two branches: as given, None as NaN
-    w = wv._acoustic_pair(e, {"omega": [[0.0, 0.0], [99.0, None], [201.0, 590.0]]})
+    w = wv.acoustic_pair(e, {"omega": [[0.0, 0.0], [99.0, None], [201.0, 590.0]]})
     assert w.shape == (3, 2) and w.dtype == float and np.isnan(w[1, 1])
     assert np.array_equal(np.nan_to_num(w, nan=-1.0), [[0.0, 0.0], [99.0, -1.0], [201.0, 590.0]])
     # four: at k = 1 (the first nonzero) column 1 (105) is nearest 100 and column 0 (290) nearest 300; column 3 is
     # imaginary there (None, NaN: never chosen); at k = 0 every ratio is 0/0 or x/0 and must not be read
     me = {"omega": [[0.0, 0.0, 50.0, 80.0], [290.0, 105.0, 900.0, None], [580.0, 210.0, 1800.0, 1.0]]}
-    w = wv._acoustic_pair(e, me)
+    w = wv.acoustic_pair(e, me)
     assert np.array_equal(w, [[0.0, 0.0], [290.0, 105.0], [580.0, 210.0]])     # in column order, not pick order
     # both discrete branches nearest one column: that column once; the last discrete branch read is index 1
-    w = wv._acoustic_pair(e, {"omega": [[0.0, 1.0, 2.0], [5000.0, 310.0, 120.0], [1.0, 2.0, 3.0]]})
+    w = wv.acoustic_pair(e, {"omega": [[0.0, 1.0, 2.0], [5000.0, 310.0, 120.0], [1.0, 2.0, 3.0]]})
     assert np.array_equal(w, [[1.0, 2.0], [310.0, 120.0], [2.0, 3.0]])
-    w = wv._acoustic_pair(e, {"omega": [[0.0, 1.0, 2.0], [5000.0, 150.0, 2000.0], [1.0, 2.0, 3.0]]})
+    w = wv.acoustic_pair(e, {"omega": [[0.0, 1.0, 2.0], [5000.0, 150.0, 2000.0], [1.0, 2.0, 3.0]]})
     assert np.array_equal(w, [[1.0], [150.0], [2.0]])
 
 
@@ -172,9 +172,9 @@ def test_curves_keep_the_figures_directions_and_each_drawn_models_pair_and_one_p
 
 
 def test_the_span_prints_one_value_when_both_ends_agree_to_three_digits():
-    assert wv._span(None) == "-"
-    assert wv._span([2.0, 3.0]) == "2-3 d" and wv._span([2.0, 2.0004]) == "2 d"
-    assert wv._span([1.2345, 1.2349]) == "1.23 d" and wv._span([0.5, 12.5]) == "0.5-12.5 d"
+    assert wv.wavelength_span(None) == "-"
+    assert wv.wavelength_span([2.0, 3.0]) == "2-3 d" and wv.wavelength_span([2.0, 2.0004]) == "2 d"
+    assert wv.wavelength_span([1.2345, 1.2349]) == "1.23 d" and wv.wavelength_span([0.5, 12.5]) == "0.5-12.5 d"
 
 
 def _case(name, models):

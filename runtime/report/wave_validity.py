@@ -126,7 +126,7 @@ def one_blas_thread():
     return threadpool_limits(limits=1)
 
 
-def _acoustic_pair(e: dict, me: dict) -> np.ndarray:
+def acoustic_pair(e: dict, me: dict) -> np.ndarray:
     """A model's two branches nearest the discrete acoustic pair at the first ``|k| > 0`` (its acoustic pair;
     the micromorphic model has optical ones too), NaN where imaginary."""
     w = np.array([[np.nan if x is None else x for x in row] for row in me["omega"]], dtype=float)
@@ -151,7 +151,7 @@ def curves(r: dict, models, directions_deg=FIGURE_DIRECTIONS_DEG) -> list[dict]:
             me = e["models"][m]
             if me.get("refused") or me.get("omega") is None:
                 continue
-            w = _acoustic_pair(e, me)
+            w = acoustic_pair(e, me)
             v = (me.get("validity") or [None])[0]
             entry["models"][m] = {"omega": np.where(np.isfinite(w), w, None).tolist(),
                                   "limit_1pc": None if not v or v["k_per_mm"] is None
@@ -186,7 +186,9 @@ def validity_data(quick: bool = False, models=MODELS) -> dict:
             "seconds": time.perf_counter() - t0, "cases": out}
 
 
-def _span(rng) -> str:
+def wavelength_span(rng) -> str:
+    """``[lo, hi]`` mean diameters as the table prints it: ``lo-hi d``, one value when both agree to 3 digits,
+    ``-`` for None."""
     if rng is None:
         return "-"
     lo, hi = rng
@@ -229,7 +231,7 @@ def finding(data: dict) -> dict:
         verdict = ("it reaches 3 d wherever the cell's zone extends that far" if not missed else
                    f"it does not reach 3 d along {', '.join(f'{a:g}' for a in missed)} deg")
         parts.append(f"On {name} the best stable model, {m}, follows the assembly within 1 % down to "
-                     f"{_span([min(vals.values()), max(vals.values())])}: {GOAL_D:g} d or shorter in {len(short)} "
+                     f"{wavelength_span([min(vals.values()), max(vals.values())])}: {GOAL_D:g} d or shorter in {len(short)} "
                      f"of {len(vals)} judged directions, within 1 % up to the zone boundary (longer than "
                      f"{GOAL_D:g} d) in {len(zone)}; {verdict}.")
     for name in RATIO_CASES:
@@ -249,7 +251,7 @@ def finding(data: dict) -> dict:
             goal = f", short of {GOAL_D:g} times in every direction"
         else:
             goal = f", {GOAL_D:g} times or more in {sum(x >= GOAL_D for x in ratios)} of {len(ratios)} directions"
-        parts.append(f"On {name} the best stable model, {m}, reaches {_span([min(vals.values()), max(vals.values())])} "
+        parts.append(f"On {name} the best stable model, {m}, reaches {wavelength_span([min(vals.values()), max(vals.values())])} "
                      f"within 1 %, {lo:.2f}-{hi:.2f} times shorter than Cauchy's 1 % wavelength per direction{goal}.")
     return {"topic": "Continua beside the assembly", "text": " ".join(parts)}
 
@@ -284,8 +286,8 @@ def validity_markdown(data: dict) -> str:
                 cells.append("refused: " + s["refused"].replace("|", "/"))
             else:
                 t1, t5 = s["tolerances"][:2]
-                cells.append(f"{_span(t1['wavelength_range_d'])} ({t1['to_zone_boundary']}) / "
-                             f"{_span(t5['wavelength_range_d'])} ({t5['to_zone_boundary']}); "
+                cells.append(f"{wavelength_span(t1['wavelength_range_d'])} ({t1['to_zone_boundary']}) / "
+                             f"{wavelength_span(t5['wavelength_range_d'])} ({t5['to_zone_boundary']}); "
                              f"{'stable' if s['stable'] else 'unstable'}")
         lines.append(f"| {c['assembly']} | " + " | ".join(cells) + " |")
     lines += ["", *finding_lines(1, finding(data))]
