@@ -106,13 +106,16 @@ def test_summary_lines_word_for_word():
     doc = {"cases": [
         {"assembly": "X", "models": {"cauchy": {"directions": [_row(0.0, 12.34, None), _row(15.0, 140.0, None,
                                                                                             whole1=True)]},
-                                     "cosserat": {"refused": "B is indefinite"}}},
+                                     "cosserat": {"refused": "B is indefinite"},
+                                     "gradient": {"directions": [_row(0.0, 3.0, 1.0)]}}},
         {"assembly": "Y", "models": {"inertia_gradient": {"directions": [_row(0.0, 2.0, 1.5, stable=False)]}}}]}
     assert wv.summary_lines(doc) == [
         "X:",
         "  cauchy           1 %: 12.3 .. 140 d over 2 directions (1 to the zone boundary)",
         "  cauchy           5 %: none over 0 directions (0 to the zone boundary)",
         "  cosserat         refused: B is indefinite",
+        "  gradient         1 %: 3 .. 3 d over 1 directions (0 to the zone boundary)",
+        "  gradient         5 %: 1 .. 1 d over 1 directions (0 to the zone boundary)",
         "Y:",
         "  inertia_gradient 1 %: 2 .. 2 d over 1 directions (0 to the zone boundary), unstable",
         "  inertia_gradient 5 %: 1.5 .. 1.5 d over 1 directions (0 to the zone boundary), unstable"]
@@ -144,6 +147,9 @@ def test_the_acoustic_pair_of_a_model_is_its_two_branches_nearest_the_discrete_p
     assert np.array_equal(w, [[1.0, 2.0], [310.0, 120.0], [2.0, 3.0]])
     w = wv.acoustic_pair(e, {"omega": [[0.0, 1.0, 2.0], [5000.0, 150.0, 2000.0], [1.0, 2.0, 3.0]]})
     assert np.array_equal(w, [[1.0], [150.0], [2.0]])
+    # integer frequencies (a hand-made record) are read as floats
+    w = wv.acoustic_pair(e, {"omega": [[0, 0], [99, 301], [201, 590]]})
+    assert w.dtype == float and np.array_equal(w, [[0.0, 0.0], [99.0, 301.0], [201.0, 590.0]])
 
 
 def test_curves_keep_the_figures_directions_and_each_drawn_models_pair_and_one_percent_limit():
@@ -156,17 +162,21 @@ def test_curves_keep_the_figures_directions_and_each_drawn_models_pair_and_one_p
             "gradient": {"omega": [[0.0, 0.0], [100.0, 190.0]], "validity": None},
             "micromorphic": {"omega": [[0.0, 0.0], [100.0, 200.0]], "validity": [_v(None, 0.01)]},
             "cosserat": {"refused": "indefinite", "omega": disc},
-            "inertia_gradient": {"omega": None, "validity": None}}}
+            "inertia_gradient": {"omega": None, "validity": None},
+            # after a refused and an undrawn model: an optical branch beside the acoustic pair, which is kept
+            "relaxed": {"omega": [[0.0, 0.0, 900.0], [99.0, 205.0, 950.0]], "validity": None}}}
 
-    r = {"directions": [direction(a) for a in (0.0, 45.0 + 1e-10, 2e-9, 90.0)]}
-    models = ("cauchy", "gradient", "micromorphic", "cosserat", "inertia_gradient")
+    r = {"directions": [direction(a) for a in (0.0, 45.0 + 1e-10, 2e-9, 1e-9, 90.0)]}
+    models = ("cauchy", "gradient", "micromorphic", "cosserat", "inertia_gradient", "relaxed")
     out = wv.curves(r, models)
-    assert [c["angle_deg"] for c in out] == [0.0, 45.0 + 1e-10]     # within 1e-9 deg of 0 or 45; 2e-9 is not
+    # within 1e-9 deg (strictly) of 0 or 45: 1e-9 and 2e-9 are not
+    assert [c["angle_deg"] for c in out] == [0.0, 45.0 + 1e-10]
     lim = {"k_per_mm": 2 * math.pi / 6.0, "omega_rad_s": 1000.0, "wavelength_in_diameters": 6.0}
     assert out[0] == {"angle_deg": 0.0, "k_per_mm": k, "acoustic_omega": disc, "models": {
         "cauchy": {"omega": [[0.0, 0.0], [101.0, None]], "limit_1pc": lim},
         "gradient": {"omega": [[0.0, 0.0], [100.0, 190.0]], "limit_1pc": None},
-        "micromorphic": {"omega": [[0.0, 0.0], [100.0, 200.0]], "limit_1pc": None}}}
+        "micromorphic": {"omega": [[0.0, 0.0], [100.0, 200.0]], "limit_1pc": None},
+        "relaxed": {"omega": [[0.0, 0.0], [99.0, 205.0]], "limit_1pc": None}}}
     assert [c["angle_deg"] for c in wv.curves(r, models, directions_deg=(90.0,))] == [90.0]
     assert list(wv.curves(r, ("cauchy",))[0]["models"]) == ["cauchy"]
 
@@ -204,7 +214,7 @@ def _lattices(lattice_models, a_models):
 def test_the_finding_sentences_word_for_word():
     # the lattice: no stable model; A: 3.0 d exactly counts as reaching 3 d, 4 d up to the zone boundary is within
     lattice = {"gradient": {"directions": [_row(0.0, 1.0, 1.0, stable=False)]}}
-    a = {"inertia_gradient": {"directions": [_row(0.0, 3.0, 2.0), _row(15.0, 4.0, 3.0, whole1=True),
+    a = {"inertia_gradient": {"directions": [_row(0.0, 3.0, 2.0, whole1=True), _row(15.0, 4.0, 3.0, whole1=True),
                                              _row(30.0, 2.0, 1.0)]}}
     # B: no Cauchy range; C: Cauchy / best = 6/2 (3.0 exactly), 9/2; a direction without Cauchy's range is skipped
     b = {"inertia_gradient": {"directions": [_row(0.0, 2.0, 1.0)]}}
@@ -254,6 +264,16 @@ def test_the_table_word_for_word():
     md = wv.validity_markdown(_table_data(True))
     lines = md.split("\n")
     assert lines[0] == "### Where each continuum follows the assembly" and lines[1] == "" and md.endswith(".\n")
+    assert lines[2] == (
+        "`wave_models.study` on the hexagonal lattice with central springs (`hexagonal(1, 2)`, K_s = 0) and "
+        "assemblies A, B, C (K_n = 2 K_s = 17.5 kN/mm, G = 0, d = 1 mm), up to the first Brillouin zone of each "
+        "cell; --quick: 3 judged directions (0, 45, 90 deg) with 24 wave vectors each, fewer than the full "
+        "reproduction's 12 with 32. The discrete acoustic branches are followed by their modes. Each cell: the range "
+        "over the judged directions of the wavelength (mean diameters) of the last |k| within 1 % / 5 % relative "
+        "frequency error, and in brackets how many directions stay within it up to the zone boundary. The fitted "
+        "inertia-gradient model (inertia_gradient) is fitted on the directions 7.5 + 15 j deg and judged only on the "
+        "others; inertia_gradient_longwave has l^2 = -d/c from the long waves (every constant determined, none "
+        "fitted); `stable`: energy (and inertia) positive in every judged direction. This part took 12 s.")
     assert lines[2].startswith(
         "`wave_models.study` on the hexagonal lattice with central springs (`hexagonal(1, 2)`, K_s = 0) and "
         "assemblies A, B, C (K_n = 2 K_s = 17.5 kN/mm, G = 0, d = 1 mm), up to the first Brillouin zone of each "
@@ -268,6 +288,12 @@ def test_the_table_word_for_word():
     assert lines[10] == "" and lines[11].startswith("1. **Continua beside the assembly.** On hexagonal, K_s = 0 the "
                                                      "best stable model, cauchy, follows the assembly within 1 % down "
                                                      "to 12-14 d")
+    # a summary with a third tolerance: the table shows the first two
+    data = _table_data(True)
+    data["cases"][0]["summary"]["cauchy"] = wv.model_summary(
+        {"directions": [{"angle_deg": 0.0, "stable": True, "validity": [_v(9.0, 0.01), _v(4.0, 0.05), _v(2.0, 0.2)]}]},
+        tolerances=(0.01, 0.05, 0.2))
+    assert wv.validity_markdown(data).split("\n")[6].startswith("| hexagonal, K_s = 0 | 9 d (0) / 4 d (0); stable |")
     full = wv.validity_markdown(_table_data(False)).split("\n")[2]
     assert ("up to the first Brillouin zone of each cell; 12 judged directions every 15 deg with 32 wave vectors "
             "each. The discrete") in full
@@ -342,11 +368,12 @@ def test_the_section_is_the_table_of_its_data(monkeypatch):
 
 def test_the_figure_draws_each_branch_in_its_models_style_and_hides_unused_panels():
     import matplotlib.pyplot as plt
+    from matplotlib.colors import to_rgba
 
     k = [0.0, 1.0, 2.0]
     disc = [[0.0, 0.0], [100.0, 200.0], [150.0, 400.0]]
     curve = {"angle_deg": 0.0, "k_per_mm": k, "acoustic_omega": disc, "models": {
-        "gradient": {"omega": [[0.0, 0.0], [100.0, -5.0], [None, 380.0]],
+        "gradient": {"omega": [[0.0, 0.0], [0.5, -5.0], [None, 380.0]],
                      "limit_1pc": {"k_per_mm": 1.0, "omega_rad_s": 100.0, "wavelength_in_diameters": 2 * math.pi}},
         "relaxed": {"omega": disc, "limit_1pc": None}}}
     other = dict(curve, angle_deg=45.0)
@@ -367,11 +394,14 @@ def test_the_figure_draws_each_branch_in_its_models_style_and_hides_unused_panel
         assert [ln.get_label() for ln in pts][0] == "assembly, acoustic branches (Bloch)"
         assert not pts[1].get_label().startswith("assembly")
         np.testing.assert_array_equal(pts[1].get_ydata(), [0.0, 200.0, 400.0])
+        np.testing.assert_array_equal(pts[0].get_xdata(), k)
         g = [ln for ln in lines if ln.get_linestyle() == "--"]                  # gradient's style, colour C1
         assert len(g) == 2 and all(ln.get_color() == "C1" and ln.get_linewidth() == 1.2 for ln in g)
         assert g[0].get_label() == "gradient (1 % to 6.28 d)" and not g[1].get_label().startswith("gradient")
         # omega <= 0 and None are not drawn (NaN)
         assert np.isnan(g[1].get_ydata()[1]) and np.isnan(g[0].get_ydata()[2]) and g[1].get_ydata()[2] == 380.0
+        assert np.isnan(g[0].get_ydata()[0]) and g[0].get_ydata()[1] == 0.5          # 0 hidden, 0.5 rad/s drawn
+        np.testing.assert_array_equal(g[0].get_xdata(), k)
         rel = [ln for ln in lines if ln.get_linestyle() == "-" and ln.get_marker() in ("None", "", None)]
         assert len(rel) == 2 and all(ln.get_color() == "C1" for ln in rel)      # not in STYLES: C{its index}, "-"
         assert rel[0].get_label() == "relaxed"
@@ -382,6 +412,8 @@ def test_the_figure_draws_each_branch_in_its_models_style_and_hides_unused_panel
         assert limit[0].get_markeredgewidth() == 1.5 and limit[0].get_color() == "C1"
         proxy = [ln for ln in marks if len(ln.get_xdata()) == 0]
         assert len(proxy) == 1 and proxy[0].get_color() == "0.4" and proxy[0].get_markersize() == 7
+        assert to_rgba(proxy[0].get_markerfacecolor()) == (0.0, 0.0, 0.0, 0.0)          # open, as the limits'
+        assert to_rgba(limit[0].get_markerfacecolor()) == (0.0, 0.0, 0.0, 0.0)
         assert proxy[0].get_label() == "last |k| within 1 % (model's colour)"
         assert ax.get_ylim() == pytest.approx((0.0, 400.0 * 1.1), rel=1e-12) and ax.get_xlim() == (0.0, 2.0)
         leg = ax.get_legend()
@@ -389,6 +421,23 @@ def test_the_figure_draws_each_branch_in_its_models_style_and_hides_unused_panel
         assert texts == ["assembly, acoustic branches (Bloch)", "gradient (1 % to 6.28 d)", "relaxed",
                          "last |k| within 1 % (model's colour)", "cosserat: refused (see the table)"]
         assert leg.get_texts()[0].get_fontsize() == 7 and leg._ncols == 2 and not leg.get_frame_on()
+        # centred below its own panel (1 pixel: the renderer's rounding)
+        rend = fig.canvas.get_renderer()
+        for a in axes[:3]:
+            lb, ab = a.get_legend().get_window_extent(rend), a.get_window_extent(rend)
+            assert abs((lb.x0 + lb.x1) / 2 - (ab.x0 + ab.x1) / 2) < 1.0 and lb.y1 <= ab.y0
         assert "cosserat: refused (see the table)" not in [t.get_text() for t in axes[2].get_legend().get_texts()]
+    finally:
+        plt.close(fig)
+
+
+def test_a_figure_of_one_panel_has_one_column():
+    import matplotlib.pyplot as plt
+
+    curve = {"angle_deg": 0.0, "k_per_mm": [0.0, 1.0], "acoustic_omega": [[0.0, 0.0], [1.0, 2.0]], "models": {}}
+    fig = wv.figure_validity({"cases": [{"assembly": "P", "curves": [curve]}]})
+    try:
+        assert tuple(fig.get_size_inches()) == pytest.approx((6.6, 5.4), rel=1e-12) and len(fig.axes) == 1
+        assert fig.axes[0].get_title() == "P, direction 0 deg"
     finally:
         plt.close(fig)
