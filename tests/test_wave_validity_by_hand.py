@@ -370,7 +370,7 @@ def test_the_figure_draws_each_branch_in_its_models_style_and_hides_unused_panel
     import matplotlib.pyplot as plt
     from matplotlib.colors import to_rgba
 
-    k = [0.0, 1.0, 2.0]
+    k = [0.0, 0.5, 1.5]                           # not the sample indices, which a line without x would take
     disc = [[0.0, 0.0], [100.0, 200.0], [150.0, 400.0]]
     curve = {"angle_deg": 0.0, "k_per_mm": k, "acoustic_omega": disc, "models": {
         "gradient": {"omega": [[0.0, 0.0], [0.5, -5.0], [None, 380.0]],
@@ -415,7 +415,7 @@ def test_the_figure_draws_each_branch_in_its_models_style_and_hides_unused_panel
         assert to_rgba(proxy[0].get_markerfacecolor()) == (0.0, 0.0, 0.0, 0.0)          # open, as the limits'
         assert to_rgba(limit[0].get_markerfacecolor()) == (0.0, 0.0, 0.0, 0.0)
         assert proxy[0].get_label() == "last |k| within 1 % (model's colour)"
-        assert ax.get_ylim() == pytest.approx((0.0, 400.0 * 1.1), rel=1e-12) and ax.get_xlim() == (0.0, 2.0)
+        assert ax.get_ylim() == pytest.approx((0.0, 400.0 * 1.1), rel=1e-12) and ax.get_xlim() == (0.0, 1.5)
         leg = ax.get_legend()
         texts = [t.get_text() for t in leg.get_texts()]
         assert texts == ["assembly, acoustic branches (Bloch)", "gradient (1 % to 6.28 d)", "relaxed",
@@ -439,5 +439,22 @@ def test_a_figure_of_one_panel_has_one_column():
     try:
         assert tuple(fig.get_size_inches()) == pytest.approx((6.6, 5.4), rel=1e-12) and len(fig.axes) == 1
         assert fig.axes[0].get_title() == "P, direction 0 deg"
+    finally:
+        plt.close(fig)
+
+
+def test_the_figures_title_size_and_default_line_style_do_not_follow_the_users_matplotlib_settings():
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    curve = {"angle_deg": 0.0, "k_per_mm": [0.0, 1.0], "acoustic_omega": [[0.0, 0.0], [1.0, 2.0]],
+             "models": {"relaxed": {"omega": [[0.0, 0.0], [1.0, 2.0]], "limit_1pc": None}}}
+    with matplotlib.rc_context({"font.size": 14.0, "lines.linestyle": ":"}):
+        fig = wv.figure_validity({"cases": [{"assembly": "P", "curves": [curve]}]})
+    try:
+        ax = fig.axes[0]
+        assert ax.title.get_fontsize() == 10
+        # a model without a style of its own is drawn solid
+        assert [ln.get_linestyle() for ln in ax.get_lines() if ln.get_label() == "relaxed"] == ["-"]
     finally:
         plt.close(fig)
