@@ -145,7 +145,8 @@ TARGETS = {
     "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"], ["tests/test_packing_kernels_by_hand.py"]),
     # ensembles: statistics, the store's keys, the runs (runtime/ensembles/)
     "stats": (["src/grainmech/runtime/ensembles/stats.py"],
-              ["tests/test_ensemble_stats.py", "tests/test_ensemble_stats_mutants.py"]),
+              ["tests/test_ensemble_stats.py", "tests/test_ensemble_stats_mutants.py",
+               "tests/test_ensemble_stats_by_hand.py"]),
     # the store's keys and methods on temporary folders, called directly (no Dask: a Dask cluster's tests hang in
     # mutmut's forked processes, so test_ensemble.py and test_store.py's interrupted run are left out; the runs
     # reach the store through the same methods these tests call)
@@ -287,6 +288,25 @@ TARGETS = {
     "derive_continuum": (["src/grainmech/derive/continuum.py"], ["tests/test_derive_continuum_by_hand.py"]),
     # the Cosserat continuum's plane-wave matrix, a hand 2x2 determinant along e1, its spec and rendered module
     "derive_cosserat": (["src/grainmech/derive/cosserat.py"], ["tests/test_derive_cosserat_by_hand.py"]),
+    # [ensemble.spectral] validated per dimension: the by-hand refusals and defaults of disks, the tests of
+    # test_laws and test_disorder_3d that reach it (the spheres' direction and polarisations; the files' others jam
+    # packings or run scenes at seconds a test) and test_spectral_section_by_hand
+    "spectral_section": (["src/grainmech/runtime/ensembles/spectral_section.py"],
+                         ["tests/test_ensemble_sweeps_by_hand.py",
+                          "tests/test_laws.py::test_spectral_section_refusals_name_the_key",
+                          "tests/test_disorder_3d.py::test_sphere_ensemble_spectral_refusals_name_the_key",
+                          "tests/test_disorder_3d.py::test_sphere_ensemble_seeds_packings_and_a_bad_member",
+                          "tests/test_spectral_section_by_hand.py"]),
+    # the report's validity table per model on hand-made branch records (rows, summaries, the acoustic pair, curves,
+    # the best stable model, the finding, the table, the section's data with wave_models.study replaced by a stand-in),
+    # the two tests of test_dispersion_report on hand-made rows and the record, and test_figures' continua figure;
+    # the study itself (validity_data on the four cases) runs minutes and is reached by the report's tests only
+    "wave_validity": (["src/grainmech/runtime/report/wave_validity.py"],
+                      ["tests/test_wave_validity_by_hand.py",
+                       "tests/test_dispersion_report.py::test_validity_summary_and_finding_from_hand_made_rows",
+                       "tests/test_dispersion_report.py::test_the_wave_validity_record_and_the_report_share_one_summary",
+                       "tests/test_figures.py::test_the_continua_figure_has_a_panel_per_case_and_direction_and_its_"
+                       "legends_cover_no_data"]),
 }
 
 
@@ -411,8 +431,6 @@ NOT_YET_TARGETED = {
     "runtime/bench/reference.py": "the benchmarks' second implementation of eqs. (29)-(31)",
     "derive/user_density.py": "a user density's harmonics",
     "derive/numerics.py": "numerical checks of a density",
-    "runtime/ensembles/spectral_section.py": "the [ensemble.spectral] quantities",
-    "runtime/report/wave_validity.py": "the report's validity table",
 }
 
 
