@@ -316,3 +316,17 @@ def test_orientation_sensitivity_is_the_reference_relative_difference_of_the_two
     want = np.max(np.abs(Ar - A)) / np.max(np.abs(A))
     assert want > 0.01
     assert o["orientation_sensitivity"]["max_relative_difference"] == pytest.approx(want, rel=1e-9)
+
+
+def test_orientation_sensitivity_of_a_zero_periodic_A_is_zero_not_nan(monkeypatch):
+    # No accepted assembly has a periodic A that is exactly zero (K_n > 0 loads every contact of a spanning
+    # network), so the guard of the relative difference is reached through a condensation that returns the zero
+    # tensor of the right shape: 0 / 0 must read as "no difference" (0.0), not NaN and not 1.
+    from grainmech.runtime.mechanics import experiments
+
+    real = experiments.condensation
+    monkeypatch.setattr(experiments, "condensation", lambda *a, **kw: 0.0 * real(*a, **kw))
+    r = identify(hexagonal(2, 2), k_n=KN, k_s=KS, bc="periodic", tensors=("A",))
+    assert not np.any(r.A)
+    o = r.diagnostics["tensors"]["A"]["orientation_sensitivity"]
+    assert o["max_relative_difference"] == 0.0
