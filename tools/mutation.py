@@ -220,11 +220,14 @@ TARGETS = {
     # the plane-wave spectral functions of large cells (Lanczos, Gauss quadrature, peak and width); without the
     # command-line test (it runs `python -m grainmech spectral` in a subprocess at 5 s a mutant; the values it prints
     # are those the other tests check on the functions) and test_spectral_by_hand for the recursion, the quadrature
-    # and the line shape against closed forms
+    # and the line shape against closed forms; lattice_wavevectors_3d by test_spectral_lattice_3d_by_hand and the one
+    # test of test_disorder_3d that calls it (the file's others run scenes and ensembles)
     "spectral": (["src/grainmech/runtime/mechanics/spectral.py"],
                  ["tests/test_spectral.py", "tests/test_spectral_3d.py", "tests/test_spectral_by_hand.py",
                   "--deselect", "tests/test_spectral.py::test_the_command_line_prints_strict_json_with_the_lattice_"
-                  "bloch_frequencies_and_names_a_bad_wave_vector"]),
+                  "bloch_frequencies_and_names_a_bad_wave_vector",
+                  "tests/test_spectral_lattice_3d_by_hand.py",
+                  "tests/test_disorder_3d.py::test_mode_spacing_and_lattice_vectors_in_3d"]),
     # the definiteness checks every stable continuum uses (their callers' tests, of wave_models, inertia_gradient,
     # cosserat and relaxed_micromorphic, reach them through whole models at seconds a test): the by-hand matrices
     "definite": (["src/grainmech/runtime/mechanics/definite.py"], ["tests/test_definite_by_hand.py"]),
