@@ -315,14 +315,14 @@ def shares_doc(shares: np.ndarray) -> dict:
     non-finite share is an error."""
     vals = np.asarray(shares, dtype=float)
     absent = np.isnan(vals)
-    if absent.any():
+    allowed = np.zeros_like(absent)
+    allowed[..., :2] = True
+    # an infinite share is refused whether or not a NaN is present (an inf alone would reach the JSON writer)
+    if np.any(absent & ~allowed) or np.any(np.isinf(vals)):
         from grainmech.errors import NonFiniteResultError
 
-        allowed = np.zeros_like(absent)
-        allowed[..., :2] = True
-        if np.any(absent & ~allowed) or np.any(np.isinf(vals)):
-            raise NonFiniteResultError("dispersion shares hold non-finite values other than the undefined "
-                                       "directions at k = 0")
+        raise NonFiniteResultError("dispersion shares hold non-finite values other than the undefined "
+                                   "directions at k = 0")
     rows = [[None if np.isnan(x) else float(x) for x in row] for row in vals.reshape(-1, 3)]
     rows = [rows[i:i + vals.shape[1]] for i in range(0, len(rows), vals.shape[1])] if vals.ndim == 3 else rows
     doc = {"order": ["longitudinal", "transverse", "rotational"], "values": rows}
