@@ -60,13 +60,14 @@ TARGETS = {
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
     # the Bloch dynamical matrix of the assembly and its long-wave expansion
-    # the eigensolvers were split out of dispersion.py into bloch_eigen.py: one target, as before the split
+    # the eigensolvers were split out of dispersion.py into bloch_eigen.py: one target, as before the split;
+    # test_dispersion_by_hand: the Bloch matrices of a two-disk chain and a simple cubic sphere, shares of hand-made modes
     "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py", "src/grainmech/runtime/mechanics/bloch_eigen.py"],
                    ["tests/test_dispersion.py", "tests/test_dispersion_3d.py", "tests/test_dispersion_continuum.py",
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
                     "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py",
                     "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py",
-                    "tests/test_dispersion_3d_by_hand.py"]),
+                    "tests/test_dispersion_3d_by_hand.py", "tests/test_dispersion_by_hand.py"]),
     # the eigensolvers alone (dense eigh, shift-invert Arnoldi, its SuperLU/CHOLMOD factor), measured apart from
     # dispersion.py: every test that reaches them through dispersion() in 2-D and 3-D, the subspace path's
     # fallback to shift-invert, the 3-D study's dense solves; test_bloch_eigen_by_hand reaches the CHOLMOD branch

@@ -354,7 +354,7 @@ def check_wavevectors(wavevectors, dim: int = 2) -> np.ndarray:
     return k
 
 
-def _shares(bs: BlochSystem, U: np.ndarray, k: np.ndarray) -> np.ndarray:
+def mode_shares(bs: BlochSystem, U: np.ndarray, k: np.ndarray) -> np.ndarray:
     """[nb, 3] kinetic-energy shares (L, T, R) of the modes ``U`` [nd, nb] at wave vector ``k`` [dim]; the
     transverse share of spheres is that of both directions across ``k`` (``|u|^2 - |n.u|^2``)."""
     e = bs.mass[:, None] * np.abs(U) ** 2
@@ -458,7 +458,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
                 lam[i] = w
                 # U(k) = D_G0^H U(k_r), U^H M U = 1: a phase per grain, which leaves the shares unchanged
                 # (|u|^2 per DOF and |n.u| per grain), so it is applied only to the modes that are kept
-                shares[i] = _shares(bs, Ur, kv)
+                shares[i] = mode_shares(bs, Ur, kv)
                 if modes is not None:
                     modes[i] = np.exp(-1j * (fw.pos @ G0))[:, None] * Ur
                 paths.append("subspace")
@@ -477,7 +477,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
             w, V = shift_invert(Kt, nb, sigma, factor)
         U = s[:, None] * V      # U^H M U = V^H V = 1
         lam[i] = w
-        shares[i] = _shares(bs, U, kv)
+        shares[i] = mode_shares(bs, U, kv)
         if modes is not None:
             modes[i] = U
     scale = max(float(np.max(np.abs(lam))), 1e-300)
