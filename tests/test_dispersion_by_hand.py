@@ -227,3 +227,26 @@ def test_to_dict_by_hand():
                    "wavevectors": [[0.0, 0.0], [0.5, 0.0]], "omega": [[0.0, 1.5], [2.0, 3.0]],
                    "shares": shares_doc(d.shares), "labels": ["acoustic", "optical"], "diagnostics": {"n_dofs": 3}}
     assert doc["shares"]["values"][1] == [[1.0, 0.0, 0.0], [0.0, 0.25, 0.75]] and "null" in doc["shares"]
+
+
+def test_a_density_outside_the_range_of_the_bounds_is_refused_naming_rho_and_its_unit():
+    tail = ("is out of range: it must be of magnitude at most 1e+30 (and, if positive, at least 1e-30), so that the "
+            "products of up to ten inputs the model forms stay within float64's range (1e+-300)")
+    for rho in (1e31, 1e-31):          # 1e-31 is refused only as a positive quantity below the range's floor
+        with pytest.raises(ValueError) as e:
+            bloch_system(chain(), k_n=KN, k_s=KS, rho=rho)
+        assert str(e.value) == f"rho = {rho!r} kg/m^3 " + tail
+
+
+def test_the_wave_vector_counts_of_a_direction_and_a_path_are_bounded_in_words():
+    from grainmech.runtime.mechanics.dispersion import direction, path
+
+    why = "(one eigenproblem per wave vector; 1e4 resolve a branch far below plotting resolution)"
+    with pytest.raises(ValueError) as e:
+        direction(30.0, 1.0, 10_001)
+    assert str(e.value) == "n = 10001 is more than the 10,000 grainmech accepts " + why
+    with pytest.raises(ValueError) as e:
+        path([[0.0, 0.0], [1.0, 1.0]], 10_001)
+    assert str(e.value) == "n_per_segment = 10001 is more than the 10,000 grainmech accepts " + why
+    assert direction(30.0, 1.0, 10_000).shape == (10_000, 2)
+    assert path([[0.0, 0.0], [1.0, 1.0]], 10_000).shape == (10_001, 2)
