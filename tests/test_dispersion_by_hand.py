@@ -250,3 +250,19 @@ def test_the_wave_vector_counts_of_a_direction_and_a_path_are_bounded_in_words()
     assert str(e.value) == "n_per_segment = 10001 is more than the 10,000 grainmech accepts " + why
     assert direction(30.0, 1.0, 10_000).shape == (10_000, 2)
     assert path([[0.0, 0.0], [1.0, 1.0]], 10_000).shape == (10_001, 2)
+
+
+def test_an_object_without_a_name_is_refused_as_the_assembly():
+    from types import SimpleNamespace
+
+    with pytest.raises(ValueError) as e:
+        bloch_system(SimpleNamespace(dim=4), k_n=KN, k_s=KS)
+    assert str(e.value) == "Bloch dispersion models disks (2-D) and spheres (3-D); 'the assembly' is 4-D"
+    with pytest.raises(ValueError) as e:
+        bloch_system(SimpleNamespace(), k_n=KN, k_s=KS, G_t=0.1)       # no dim: disks
+    assert str(e.value) == "G_t (twisting stiffness about the normal) exists for spheres only; 'the assembly' is 2-D"
+    apart = SimpleNamespace(centres=np.array([[0.5, 5.0], [1.5, 5.0]]), radii=np.array([0.3, 0.3]),
+                            cell=np.diag([2.0, 10.0]))
+    with pytest.raises(ValueError) as e:
+        bloch_system(apart, k_n=KN, k_s=KS)
+    assert str(e.value) == "assembly '' has no contacts: no wave propagates"
