@@ -184,9 +184,10 @@ def test_shares_of_hand_made_sphere_modes():
     tot = 5 * m + inertia
     want = [[1.44 * m / tot, (5 - 1.44) * m / tot, inertia / tot]]
     np.testing.assert_allclose(mode_shares(bs, U, np.array([0.0, 1.2, 1.6])), want, rtol=1e-14)
-    # the transverse share is that of both directions across k: a mode along e1 is transverse to (0, 0.6, 0.8)
-    np.testing.assert_allclose(mode_shares(bs, np.eye(6)[:, :1], np.array([0.0, 0.6, 0.8])), [[0.0, 1.0, 0.0]],
-                               rtol=0, atol=1e-16)
+    # the transverse share is that of both directions across k: a mode along e1 is transverse to (0, 0.6, 0.8);
+    # a rotation about e1 (the first rotation row) is rotational only
+    np.testing.assert_allclose(mode_shares(bs, np.eye(6)[:, [0, 3]], np.array([0.0, 0.6, 0.8])),
+                               [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], rtol=0, atol=1e-16)
 
 
 def test_shares_doc_writes_the_undefined_directions_as_null_with_the_reason():
@@ -266,3 +267,10 @@ def test_an_object_without_a_name_is_refused_as_the_assembly():
     with pytest.raises(ValueError) as e:
         bloch_system(apart, k_n=KN, k_s=KS)
     assert str(e.value) == "assembly '' has no contacts: no wave propagates"
+
+
+def test_the_factor_cache_is_made_once_per_solver_and_auto_by_default():
+    bs = chain_system()
+    cache = bs.factor_cache()
+    assert cache is bs.factor_cache("auto") and cache is bs.factor_cache()
+    assert bs.factor_cache("splu") is not cache and bs.factor_cache("splu") is bs.factor_cache("splu")
