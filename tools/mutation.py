@@ -60,13 +60,14 @@ TARGETS = {
     "invert": (["src/grainmech/runtime/continuum/inversion.py", "src/grainmech/runtime/continuum/invert.py"],
                ["tests/test_invert.py", "tests/test_averaging_3d.py"]),
     # the Bloch dynamical matrix of the assembly and its long-wave expansion
-    # the eigensolvers were split out of dispersion.py into bloch_eigen.py: one target, as before the split
+    # the eigensolvers were split out of dispersion.py into bloch_eigen.py: one target, as before the split;
+    # test_dispersion_by_hand: the Bloch matrices of a two-disk chain and a simple cubic sphere, shares of hand-made modes
     "dispersion": (["src/grainmech/runtime/mechanics/dispersion.py", "src/grainmech/runtime/mechanics/bloch_eigen.py"],
                    ["tests/test_dispersion.py", "tests/test_dispersion_3d.py", "tests/test_dispersion_continuum.py",
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
                     "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py",
                     "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py",
-                    "tests/test_dispersion_3d_by_hand.py"]),
+                    "tests/test_dispersion_3d_by_hand.py", "tests/test_dispersion_by_hand.py"]),
     # the eigensolvers alone (dense eigh, shift-invert Arnoldi, its SuperLU/CHOLMOD factor), measured apart from
     # dispersion.py: every test that reaches them through dispersion() in 2-D and 3-D, the subspace path's
     # fallback to shift-invert, the 3-D study's dense solves; test_bloch_eigen_by_hand reaches the CHOLMOD branch
@@ -221,11 +222,14 @@ TARGETS = {
     # the plane-wave spectral functions of large cells (Lanczos, Gauss quadrature, peak and width); without the
     # command-line test (it runs `python -m grainmech spectral` in a subprocess at 5 s a mutant; the values it prints
     # are those the other tests check on the functions) and test_spectral_by_hand for the recursion, the quadrature
-    # and the line shape against closed forms
+    # and the line shape against closed forms; lattice_wavevectors_3d by test_spectral_lattice_3d_by_hand and the one
+    # test of test_disorder_3d that calls it (the file's others run scenes and ensembles)
     "spectral": (["src/grainmech/runtime/mechanics/spectral.py"],
                  ["tests/test_spectral.py", "tests/test_spectral_3d.py", "tests/test_spectral_by_hand.py",
                   "--deselect", "tests/test_spectral.py::test_the_command_line_prints_strict_json_with_the_lattice_"
-                  "bloch_frequencies_and_names_a_bad_wave_vector"]),
+                  "bloch_frequencies_and_names_a_bad_wave_vector",
+                  "tests/test_spectral_lattice_3d_by_hand.py",
+                  "tests/test_disorder_3d.py::test_mode_spacing_and_lattice_vectors_in_3d"]),
     # the definiteness checks every stable continuum uses (their callers' tests, of wave_models, inertia_gradient,
     # cosserat and relaxed_micromorphic, reach them through whole models at seconds a test): the by-hand matrices
     "definite": (["src/grainmech/runtime/mechanics/definite.py"], ["tests/test_definite_by_hand.py"]),

@@ -315,14 +315,14 @@ def shares_doc(shares: np.ndarray) -> dict:
     non-finite share is an error."""
     vals = np.asarray(shares, dtype=float)
     absent = np.isnan(vals)
-    if absent.any():
+    allowed = np.zeros_like(absent)
+    allowed[..., :2] = True
+    # an infinite share is refused whether or not a NaN is present (an inf alone would reach the JSON writer)
+    if np.any(absent & ~allowed) or np.any(np.isinf(vals)):
         from grainmech.errors import NonFiniteResultError
 
-        allowed = np.zeros_like(absent)
-        allowed[..., :2] = True
-        if np.any(absent & ~allowed) or np.any(np.isinf(vals)):
-            raise NonFiniteResultError("dispersion shares hold non-finite values other than the undefined "
-                                       "directions at k = 0")
+        raise NonFiniteResultError("dispersion shares hold non-finite values other than the undefined "
+                                   "directions at k = 0")
     rows = [[None if np.isnan(x) else float(x) for x in row] for row in vals.reshape(-1, 3)]
     rows = [rows[i:i + vals.shape[1]] for i in range(0, len(rows), vals.shape[1])] if vals.ndim == 3 else rows
     doc = {"order": ["longitudinal", "transverse", "rotational"], "values": rows}
@@ -354,7 +354,7 @@ def check_wavevectors(wavevectors, dim: int = 2) -> np.ndarray:
     return k
 
 
-def _shares(bs: BlochSystem, U: np.ndarray, k: np.ndarray) -> np.ndarray:
+def mode_shares(bs: BlochSystem, U: np.ndarray, k: np.ndarray) -> np.ndarray:
     """[nb, 3] kinetic-energy shares (L, T, R) of the modes ``U`` [nd, nb] at wave vector ``k`` [dim]; the
     transverse share of spheres is that of both directions across ``k`` (``|u|^2 - |n.u|^2``)."""
     e = bs.mass[:, None] * np.abs(U) ** 2
@@ -458,7 +458,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
                 lam[i] = w
                 # U(k) = D_G0^H U(k_r), U^H M U = 1: a phase per grain, which leaves the shares unchanged
                 # (|u|^2 per DOF and |n.u| per grain), so it is applied only to the modes that are kept
-                shares[i] = _shares(bs, Ur, kv)
+                shares[i] = mode_shares(bs, Ur, kv)
                 if modes is not None:
                     modes[i] = np.exp(-1j * (fw.pos @ G0))[:, None] * Ur
                 paths.append("subspace")
@@ -477,7 +477,7 @@ def dispersion(assembly, wavevectors, *, k_n, k_s, k_ns=0.0, G=0.0, rho=RHO_DEFA
             w, V = shift_invert(Kt, nb, sigma, factor)
         U = s[:, None] * V      # U^H M U = V^H V = 1
         lam[i] = w
-        shares[i] = _shares(bs, U, kv)
+        shares[i] = mode_shares(bs, U, kv)
         if modes is not None:
             modes[i] = U
     scale = max(float(np.max(np.abs(lam))), 1e-300)
