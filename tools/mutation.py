@@ -139,7 +139,8 @@ TARGETS = {
     "packing": (["src/grainmech/runtime/packing/jammed.py", "src/grainmech/runtime/packing/soft.py",
                  "src/grainmech/runtime/packing/relax.py", "src/grainmech/runtime/packing/sizes.py",
                  "src/grainmech/runtime/packing/precondition.py"],
-                ["tests/test_packing.py", "tests/test_packing_3d.py", "tests/test_packing_diagnostics.py"]),
+                ["tests/test_packing.py", "tests/test_packing_3d.py", "tests/test_packing_diagnostics.py",
+                 "tests/test_packing_by_hand.py"]),
     # the plain functions numba compiles, run as Python by hand (test_packing*.py reach them only compiled, with numba
     # installed, which mutmut cannot mutate, and jam packings at tens of seconds a test)
     "packing_kernels": (["src/grainmech/runtime/packing/kernels.py"], ["tests/test_packing_kernels_by_hand.py"]),

@@ -1,0 +1,320 @@
+"""``runtime/packing/`` by hand: sizes, the soft-grain forces and stiffness, the preconditioner, the minimisers.
+
+Each check is on a handful of grains placed by hand, against values written out here: the counts of a size
+distribution by largest remainder, the overlaps, forces, energy and virial of three or four contacts (one across
+the periodic boundary), the contact stiffness ``k (n n - (delta / r)(I - n n))`` of one pair, the neighbour list's
+rebuild rule at its thresholds, the stopping rules of the minimisers on states that already satisfy them.  The
+packings themselves are checked in test_packing.py and test_packing_3d.py (brute-force force balance).
+
+Tolerances: positions are of order 10 mm with round-off 2e-15; the forces and energies below are sums of at most
+four products of such numbers, so 1e-12 (relative or absolute, on values of order 0.01-1) bounds their round-off by
+two orders of magnitude.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from grainmech.runtime.packing import Soft
+from grainmech.runtime.packing.precondition import SHIFT, box_preconditioner
+from grainmech.runtime.packing.sizes import (TRIDISPERSE_FRACTIONS, TRIDISPERSE_RADII, check_distribution,
+                                             size_counts, tridisperse_counts)
+from grainmech.runtime.packing.soft import NEWTON_SHIFT, SKIN, dot_product, list_cutoff, soft_state
+
+#: round-off bound of the sums of a few products of numbers of order 1-10 (module docstring)
+TOL = 1e-12
+
+
+# ---------------------------------------------------------------------------------------------- sizes
+@pytest.mark.parametrize("n, fractions, expected", [
+    # 4 * (0.3, 0.6, 0.1) = 1.2, 2.4, 0.4: floors 1, 2, 0, one left for the largest remainder; 0.4 and 0.4 tie
+    # (0.1 * 4 is 0.39999999999999997 in doubles against 2.4 - 2 = 0.3999999999999999: rounded to 9 digits they
+    # are equal) and the earlier class takes it
+    (4, (0.3, 0.6, 0.1), [1, 3, 0]),
+    (4, (0.6, 0.1, 0.3), [3, 0, 1]),  # 2.4, 0.4, 1.2: the tie 0.4 / 0.4 to the first class
+    (8, (0.1, 0.7, 0.2), [1, 6, 1]),  # 0.8, 5.6, 1.6: remainders 0.8, 0.6, 0.6; two left: class 0, then 1 by the tie
+    (3, (0.5, 0.5), [2, 1]),          # 1.5, 1.5: the tie to the earlier class
+    (100, (0.29, 0.71), [29, 71]),    # 0.29 * 100 = 28.999999999999996 counts as 29
+    (5, (0.2, 0.2, 0.2, 0.2, 0.2), [1, 1, 1, 1, 1]),  # exact: nothing left over
+    (7, (1.0,), [7]),
+])
+def test_size_counts_by_largest_remainder(n, fractions, expected):
+    c = size_counts(n, fractions)
+    assert c.tolist() == expected and int(c.sum()) == n
+
+
+def test_tridisperse_counts_are_section_4_2_s():
+    # 50 * (0.52, 0.26, 0.22) = 26, 13, 11 exactly; 10 -> 5.2, 2.6, 2.2: floors 5, 2, 2, the one left to 2.6
+    assert tridisperse_counts(50).tolist() == [26, 13, 11]
+    assert tridisperse_counts(10).tolist() == [5, 3, 2]
+    assert TRIDISPERSE_RADII == (0.019, 0.022, 0.028) and TRIDISPERSE_FRACTIONS == (0.52, 0.26, 0.22)
+
+
+def test_check_distribution_returns_floats_and_names_each_fault():
+    r, f = check_distribution([1, 2], np.array([0.25, 0.75]))
+    assert r == (1.0, 2.0) and f == (0.25, 0.75)
+    assert all(type(v) is float for v in (*r, *f))
+    # a sum within 1e-9 of 1 is accepted (the fractions are as given, not renormalised)
+    assert check_distribution((0.1, 0.2), (0.5, 0.5 + 0.9e-9))[1] == (0.5, 0.5 + 0.9e-9)
+    cases = [
+        ((1.0, "x"), (0.5, 0.5), "radii and fractions must be sequences of numbers, got (1.0, 'x') and (0.5, 0.5)"),
+        (None, (1.0,), "radii and fractions must be sequences of numbers, got None and (1.0,)"),
+        ((1.0, 2.0), (0.5, None), "radii and fractions must be sequences of numbers, got (1.0, 2.0) and (0.5, None)"),
+        ((True, 2.0), (0.5, 0.5), "radii and fractions must be numbers, not booleans"),
+        ((1.0, 2.0), (0.5, True), "radii and fractions must be numbers, not booleans"),
+        ((), (), "radii and fractions must be non-empty and of one length, got 0 and 0"),
+        ((1.0, 2.0), (1.0,), "radii and fractions must be non-empty and of one length, got 2 and 1"),
+        ((1.0, 0.0), (0.5, 0.5), "radii must be positive finite lengths (mm), got (1.0, 0.0)"),
+        ((1.0, -2.0), (0.5, 0.5), "radii must be positive finite lengths (mm), got (1.0, -2.0)"),
+        ((1.0, math.inf), (0.5, 0.5), "radii must be positive finite lengths (mm), got (1.0, inf)"),
+        ((math.nan, 1.0), (0.5, 0.5), "radii must be positive finite lengths (mm), got (nan, 1.0)"),
+        ((1.0, 1.0), (0.5, 0.5), "radii must be distinct, got (1.0, 1.0)"),
+        ((1.0, 2.0), (1.0, 0.0), "fractions must be positive finite numbers, got (1.0, 0.0)"),
+        ((1.0, 2.0), (1.5, -0.5), "fractions must be positive finite numbers, got (1.5, -0.5)"),
+        ((1.0, 2.0), (math.nan, 0.5), "fractions must be positive finite numbers, got (nan, 0.5)"),
+        ((1.0, 2.0), (0.5, math.inf), "fractions must be positive finite numbers, got (0.5, inf)"),
+        ((1.0, 2.0), (0.5, 0.6), "fractions must sum to 1, got (0.5, 0.6) (sum 1.1)"),
+        ((1.0, 2.0), (0.25, 0.5), "fractions must sum to 1, got (0.25, 0.5) (sum 0.75)"),
+    ]
+    for radii, fractions, words in cases:
+        with pytest.raises(ValueError) as err:
+            check_distribution(radii, fractions)
+        assert str(err.value) == words
+    with pytest.raises(ValueError, match=r"^fractions must sum to 1, got \(0\.5, 0\.499999998"):
+        check_distribution((1.0, 2.0), (0.5, 0.5 - 2e-9))  # 2e-9 off: beyond the 1e-9 allowed
+
+
+# ----------------------------------------------------------------------------------- soft grains
+#: five disks in a periodic box of side 10 mm placed by hand (module docstring of the test below)
+L5 = 10.0
+R5 = np.array([1.0, 0.5, 0.8, 0.5, 0.5])
+X5 = np.array([[0.5, 2.0], [1.7, 2.0], [0.5, 3.6], [2.8, 2.0], [9.3, 2.0]])
+
+
+def test_dot_product_and_the_list_cut_off():
+    assert dot_product(np.array([1.0, 2.0, -3.0]), np.array([4.0, 0.5, 2.0])) == 4.0 + 1.0 - 6.0
+    assert isinstance(dot_product(np.array([1.0]), np.array([2.0])), float)
+    # 2 R_max + SKIN R_min
+    assert list_cutoff(R5) == pytest.approx(2.0 * 1.0 + SKIN * 0.5, rel=1e-15)
+    assert SKIN == 0.3 and NEWTON_SHIFT == 1e-8
+
+
+def test_forces_energy_and_virial_of_five_disks_by_hand():
+    """Pairs by hand (d = x_j - x_i at the nearest image, sigma = R_i + R_j, delta = sigma - r):
+
+    (0, 1): d = (1.2, 0),    r = 1.2, sigma = 1.5, delta = 0.3
+    (0, 2): d = (0, 1.6),    r = 1.6, sigma = 1.8, delta = 0.2
+    (0, 4): d = (-1.2, 0),   r = 1.2, sigma = 1.5, delta = 0.3  (8.8 - 10: across the boundary)
+    (1, 3): d = (1.1, 0),    r = 1.1, sigma = 1.0: apart, but within the skin (1.1 < 1.0 + 0.3 * 0.5)
+    the others are farther than sigma + skin.
+
+    F_j = sum delta n (n from i to j), F_i the opposite: F_0 = (-0.3 + 0.3, -0.2), F_1 = (0.3, 0),
+    F_2 = (0, 0.2), F_3 = 0, F_4 = (-0.3, 0); energy sum delta^2 / 2 = 0.11; virial sum delta r = 1.04;
+    residual max |F| / mean delta = 0.3 / (0.8 / 3); overlaps delta / sigma = 0.2, 1/9, 0.2."""
+    sys = Soft(R5, L5)
+    F_hand = np.array([[0.0, -0.2], [0.3, 0.0], [0.0, 0.2], [0.0, 0.0], [-0.3, 0.0]])
+    F, delta, sig, virial = sys.forces(X5)
+    assert np.max(np.abs(F - F_hand)) < TOL
+    assert np.allclose(delta, [0.3, 0.2, 0.3], rtol=0, atol=TOL) and sig.tolist() == [1.5, 1.8, 1.5]
+    assert virial == pytest.approx(0.36 + 0.32 + 0.36, rel=TOL)
+    F2, st, virial2 = sys.evaluate(X5)
+    assert np.array_equal(F2, F) and virial2 == virial
+    assert st.energy == pytest.approx(0.5 * (0.09 + 0.04 + 0.09), rel=TOL)
+    assert st.residual == pytest.approx(0.3 / (0.8 / 3), rel=TOL)
+    assert st.overlap == pytest.approx((0.2 + 0.2 / 1.8 + 0.2) / 3, rel=TOL)
+    assert st.overlap_max == pytest.approx(0.2, rel=TOL)
+    # the neighbour list: the four pairs within sigma + skin, ordered by (i, j), and the image of j nearest to i
+    assert sys.i.tolist() == [0, 0, 0, 1] and sys.j.tolist() == [1, 2, 4, 3]
+    assert sys.sig.tolist() == [1.5, 1.8, 1.5, 1.0]
+    assert sys.shift.tolist() == [[0.0, 0.0], [0.0, 0.0], [-10.0, 0.0], [0.0, 0.0]]
+    assert sys.rebuilds == 1 and sys.evals == 2
+    # the touching pairs with their geometry
+    i, j, d, r, dl, sg = sys.pairs(X5)
+    assert i.tolist() == [0, 0, 0] and j.tolist() == [1, 2, 4]
+    assert np.max(np.abs(d - [[1.2, 0.0], [0.0, 1.6], [-1.2, 0.0]])) < TOL
+    assert np.max(np.abs(r - [1.2, 1.6, 1.2])) < TOL and np.max(np.abs(dl - [0.3, 0.2, 0.3])) < TOL
+    assert sg.tolist() == [1.5, 1.8, 1.5]
+    # the distance is numpy's hypot in 2-D, bit for bit (the disk packings' arithmetic, docs/packing.md)
+    assert np.array_equal(r, np.hypot(d[:, 0], d[:, 1]))
+
+
+def test_forces_in_a_box_scaled_by_e_to_the_lambda():
+    # centres e^lam xt: every distance times e = exp(0.05) = 1.0512711; the pair (1, 3) is then 1.156 apart,
+    # beyond sigma + skin = 1.15, so a list built at this lam drops it
+    lam = 0.05
+    e = math.exp(lam)
+    sys = Soft(R5, L5)
+    F, st, virial = sys.evaluate(X5, lam)
+    dl = np.array([1.5 - 1.2 * e, 1.8 - 1.6 * e, 1.5 - 1.2 * e])
+    F_hand = np.array([[0.0, -dl[1]], [dl[0], 0.0], [0.0, dl[1]], [0.0, 0.0], [-dl[2], 0.0]])
+    assert np.max(np.abs(F - F_hand)) < TOL
+    assert st.energy == pytest.approx(0.5 * np.sum(dl**2), rel=TOL)
+    assert virial == pytest.approx(dl[0] * 1.2 * e + dl[1] * 1.6 * e + dl[2] * 1.2 * e, rel=TOL)
+    assert sys.i.tolist() == [0, 0, 0] and sys.j.tolist() == [1, 2, 4]
+    i, j, d, r, delta, sig = sys.pairs(X5, lam)
+    assert np.max(np.abs(d - e * np.array([[1.2, 0.0], [0.0, 1.6], [-1.2, 0.0]]))) < TOL
+
+
+def test_centres_outside_the_box_and_a_coordinate_that_wraps_to_the_side():
+    # the same five disks moved by whole periods, and one coordinate at -1e-17, which np.mod maps to 10.0
+    # itself (the tree accepts only [0, L)): the same forces
+    X = X5 + np.array([[10.0, -20.0], [0.0, 0.0], [-10.0, 10.0], [30.0, 0.0], [0.0, 0.0]])
+    X[4, 1] = -1e-17  # 2.0 -> about 0: grain 4 moves away from the others, touching nothing
+    sys = Soft(R5, L5)
+    F, delta, sig, _ = sys.forces(X)
+    F_hand = np.array([[0.3, -0.2], [0.3, 0.0], [0.0, 0.2], [0.0, 0.0], [0.0, 0.0]])
+    F_hand[0, 0] = -0.3
+    assert np.max(np.abs(F - F_hand)) < TOL and np.allclose(delta, [0.3, 0.2], rtol=0, atol=TOL)
+
+
+def test_spheres_forces_stiffness_and_distance():
+    """Two spheres R = 1 in a cube of side 10: d = (1.2, 0.9, 0.8), r = 1.7, delta = 0.3, n = d / 1.7;
+    a third sphere apart.  F_1 = 0.3 n = -F_0; energy 0.045; virial 0.51; the contact block
+    k (n n - t (I - n n)) with t = delta / r."""
+    R = np.array([1.0, 1.0, 1.0])
+    x = np.array([[2.0, 2.0, 2.0], [3.2, 2.9, 2.8], [7.0, 7.0, 7.0]])
+    sys = Soft(R, 10.0, dim=3)
+    n = np.array([1.2, 0.9, 0.8]) / 1.7
+    F, st, virial = sys.evaluate(x)
+    assert np.max(np.abs(F - np.array([-0.3 * n, 0.3 * n, np.zeros(3)]))) < TOL
+    assert st.energy == pytest.approx(0.045, rel=TOL) and virial == pytest.approx(0.51, rel=TOL)
+    assert st.overlap == pytest.approx(0.15, rel=TOL) and st.residual == pytest.approx(1.0, rel=TOL)
+    i, j, d, r, delta, sig = sys.pairs(x)
+    assert np.array_equal(r, np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]))
+    t = 0.3 / 1.7
+    K = np.outer(n, n) - t * (np.eye(3) - np.outer(n, n))
+    H = sys.hessian(x, shift=0.0).toarray()
+    ref = np.zeros((9, 9))
+    ref[0:3, 0:3] = ref[3:6, 3:6] = K
+    ref[0:3, 3:6] = ref[3:6, 0:3] = -K
+    assert np.max(np.abs(H - ref)) < TOL
+    HG = sys.hessian(x, gauss_newton=True, shift=0.25).toarray()
+    ref = np.zeros((9, 9))
+    ref[0:3, 0:3] = ref[3:6, 3:6] = np.outer(n, n)
+    ref[0:3, 3:6] = ref[3:6, 0:3] = -np.outer(n, n)
+    assert np.max(np.abs(HG - ref - 0.25 * np.eye(9))) < TOL
+
+
+def _two_disks():
+    # R = 1 at (2, 2) and (2.96, 3.28): d = (0.96, 1.28) = 1.6 (0.6, 0.8), delta = 0.4, t = delta / r = 0.25
+    return Soft(np.array([1.0, 1.0]), 10.0), np.array([[2.0, 2.0], [2.96, 3.28]])
+
+
+def test_stiffness_of_one_contact_by_hand():
+    # n n = [[.36, .48], [.48, .64]], I - n n = [[.64, -.48], [-.48, .36]]:
+    # K = n n - 0.25 (I - n n) = [[0.2, 0.6], [0.6, 0.55]]; H = [[K, -K], [-K, K]] + shift I
+    sys, x = _two_disks()
+    K = np.array([[0.2, 0.6], [0.6, 0.55]])
+    H = sys.hessian(x).toarray()
+    assert np.max(np.abs(H - (np.block([[K, -K], [-K, K]]) + NEWTON_SHIFT * np.eye(4)))) < TOL
+    G = np.array([[0.36, 0.48], [0.48, 0.64]])
+    HG = sys.hessian(x, gauss_newton=True, shift=0.5).toarray()
+    assert np.max(np.abs(HG - (np.block([[G, -G], [-G, G]]) + 0.5 * np.eye(4)))) < TOL
+
+
+def test_stiffness_in_a_scaled_box_is_the_derivative_of_the_forces():
+    # d^2 U / dxt dxt with x = e^lam xt: e^(2 lam) times the block at the scaled geometry (r = 1.6 e, the same n,
+    # t = (2 - 1.6 e) / (1.6 e)), every entry, the off-diagonal ones too; checked against central differences of
+    # the gradient dU/dxt = -e F (F the force in real units)
+    sys, x = _two_disks()
+    lam = 0.1
+    e = math.exp(lam)
+    t = (2.0 - 1.6 * e) / (1.6 * e)
+    nn = np.array([[0.36, 0.48], [0.48, 0.64]])
+    K = e * e * (nn - t * (np.eye(2) - nn))
+    H = sys.hessian(x, lam, shift=0.0).toarray()
+    assert np.max(np.abs(H - np.block([[K, -K], [-K, K]]))) < TOL
+    h = 1e-6  # central differences: error ~ h^2 |U'''| ~ 1e-12 plus round-off 1e-16 / h ~ 1e-10
+    num = np.empty((4, 4))
+    for k in range(4):
+        dx = np.zeros(4)
+        dx[k] = h
+        Fp = sys.forces(x + dx.reshape(2, 2), lam)[0].ravel()
+        Fm = sys.forces(x - dx.reshape(2, 2), lam)[0].ravel()
+        num[:, k] = -e * (Fp - Fm) / (2 * h)
+    assert np.max(np.abs(H - num)) < 1e-8
+
+
+def test_preconditioner_solves_the_shifted_gauss_newton_stiffness():
+    # apply(v) = (K_GN + shift I)^-1 v with K_GN of the one contact above, solved densely here
+    sys, x = _two_disks()
+    G = np.array([[0.36, 0.48], [0.48, 0.64]])
+    v = np.array([1.0, -2.0, 0.5, 3.0])
+    for shift in (SHIFT, 0.5):
+        apply = box_preconditioner(sys, shift) if shift != SHIFT else box_preconditioner(sys)
+        A = np.block([[G, -G], [-G, G]]) + shift * np.eye(4)
+        # condition number <= (2 + shift) / shift = 2001: a relative error below 2001 * 1e-15
+        ref = np.linalg.solve(A, v)
+        assert np.max(np.abs(apply(x.ravel())(v) - ref)) < 1e-11 * np.max(np.abs(ref))
+    assert SHIFT == 1e-3
+
+
+def test_dimension_and_box_size_refused_by_name():
+    with pytest.raises(ValueError, match=r"^dim must be 2 or 3, got 4$"):
+        Soft(np.array([1.0]), 10.0, dim=4)
+    # the list's cut-off 2 R_max + 0.3 R_min = 2.3 must be below half the side: 4.6 / 2 = 2.3 is refused
+    sys = Soft(np.array([1.0, 1.0]), 4.6)
+    with pytest.raises(ValueError) as err:
+        sys.forces(np.array([[1.0, 1.0], [3.0, 1.0]]))
+    assert str(err.value) == "the cell (side 4.6 mm) is too small for grains of radius 1.0 mm; use more grains"
+    Soft(np.array([1.0, 1.0]), 4.61).forces(np.array([[1.0, 1.0], [3.0, 1.0]]))
+    # at lam the side is L0 e^lam and the cut-off in the reference box 2.3 / e^lam: a box of 5 shrunk to 4.5
+    with pytest.raises(ValueError, match=r"^the cell \(side 4\.5 mm\) is too small"):
+        Soft(np.array([1.0, 1.0]), 5.0).forces(np.array([[1.0, 1.0], [3.0, 1.0]]), math.log(4.5 / 5.0))
+    Soft(np.array([1.0, 1.0]), 5.0).forces(np.array([[1.0, 1.0], [3.0, 1.0]]), math.log(4.7 / 5.0))
+
+
+def test_no_contact_state_is_zero():
+    sys = Soft(np.array([1.0, 1.0]), 10.0)
+    F, st, virial = sys.evaluate(np.array([[2.0, 2.0], [5.0, 2.0]]))
+    assert not F.any() and virial == 0.0
+    assert (st.energy, st.residual, st.overlap, st.overlap_max) == (0.0, 0.0, 0.0, 0.0)
+    st = soft_state(F, np.empty(0), np.empty(0))
+    assert (st.energy, st.residual, st.overlap, st.overlap_max) == (0.0, 0.0, 0.0, 0.0) and st.F is F
+    # one contact: energy delta^2 / 2, residual max |F| / mean delta, overlaps delta / sigma
+    F = np.array([[0.3, 0.4], [0.0, -0.1]])
+    st = soft_state(F, np.array([0.2, 0.4]), np.array([2.0, 1.0]))
+    assert st.energy == pytest.approx(0.1, rel=TOL) and st.residual == pytest.approx(0.5 / 0.3, rel=TOL)
+    assert st.overlap == pytest.approx(0.25, rel=TOL) and st.overlap_max == pytest.approx(0.4, rel=TOL)
+
+
+def _rebuilt(dim, move, lam=0.0):
+    """Rebuilds of the list of two far grains (R = 1, box 10) after one grain moves by ``move`` at ``lam``."""
+    x = np.full((2, dim), 2.0)
+    x[1, 0] = 7.0
+    sys = Soft(np.ones(2), 10.0, dim=dim)
+    sys.forces(x)
+    assert sys.rebuilds == 1
+    y = x.copy()
+    y[0] += move
+    sys.forces(y, lam)
+    return sys.rebuilds - 1
+
+
+def test_neighbour_list_rebuilt_when_a_pair_may_have_closed_the_skin():
+    # skin 0.3 (R_min = 1).  2-D: two grains approach by at most 2 sqrt(2) max |dx_k|: rebuilt from
+    # max |dx_k| = 0.3 / (2 sqrt 2) = 0.10607 on
+    assert _rebuilt(2, [0.106, 0.0]) == 0 and _rebuilt(2, [0.0, -0.1061]) == 1
+    assert _rebuilt(2, [0.1, 0.1]) == 0  # the largest component counts (the norm would be 0.1414)
+    # 3-D: twice the largest displacement's norm: 2 |(0.086,) * 3| = 0.2979 < 0.3 <= 2 |(0.087,) * 3| = 0.3014
+    assert _rebuilt(3, [0.086, 0.086, 0.086]) == 0 and _rebuilt(3, [0.087, -0.087, 0.087]) == 1
+    # the box shrinks by s = e^lam: rebuilt once (s - 1) sigma_max + s skin <= 0, s <= 2 / 2.3, lam <= -0.13976
+    assert _rebuilt(2, [0.0, 0.0], -0.139) == 0 and _rebuilt(2, [0.0, 0.0], -0.1400) == 1
+    assert _rebuilt(3, [0.0, 0.0, 0.0], -0.139) == 0 and _rebuilt(3, [0.0, 0.0, 0.0], -0.1400) == 1
+    # a growing box: the skin and the moves both scale by s, so the bound on the move stays 0.10607
+    assert _rebuilt(2, [0.0, 0.0], 0.5) == 0
+    assert _rebuilt(2, [0.106, 0.0], 0.5) == 0 and _rebuilt(2, [0.107, 0.0], 0.5) == 1
+    assert _rebuilt(3, [0.086, 0.086, 0.086], 0.5) == 0 and _rebuilt(3, [0.087, 0.087, 0.087], 0.5) == 1
+
+
+def test_a_contact_made_after_a_rebuild_is_seen():
+    # two disks 3.0 apart, outside the list (cut-off 2.3), moved to 1.5 apart: the list is rebuilt and the
+    # overlap 0.5 gives the force 0.5 along x on each
+    sys = Soft(np.ones(2), 10.0)
+    x = np.array([[2.0, 2.0], [5.0, 2.0]])
+    assert not sys.forces(x)[0].any() and sys.i.size == 0
+    F = sys.forces(x + np.array([[1.5, 0.0], [0.0, 0.0]]))[0]
+    assert np.max(np.abs(F - [[-0.5, 0.0], [0.5, 0.0]])) < TOL and sys.rebuilds == 2
