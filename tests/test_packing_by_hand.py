@@ -318,3 +318,236 @@ def test_a_contact_made_after_a_rebuild_is_seen():
     assert not sys.forces(x)[0].any() and sys.i.size == 0
     F = sys.forces(x + np.array([[1.5, 0.0], [0.0, 0.0]]))[0]
     assert np.max(np.abs(F - [[-0.5, 0.0], [0.5, 0.0]])) < TOL and sys.rebuilds == 2
+
+
+# ------------------------------------------------------------------------------------------ minimisers
+def _chain(dx=0.0):
+    """Three disks R = 1 on a line of a box of side 5.7, spacing 1.9 = 5.7 / 3 (overlap 0.1 each), the middle one
+    moved by ``dx`` along the line: the forces stay along x, so the disks stay on the line (the chain buckles
+    only if displaced across it), and the balanced state is the equal spacing."""
+    sys = Soft(np.ones(3), 5.7)
+    return sys, np.array([[0.5, 2.0], [2.4 + dx, 2.0], [4.3, 2.0]])
+
+
+def _gaps(x, L):
+    g = np.diff(np.concatenate([x[:, 0], [x[0, 0] + L]]))
+    return g
+
+
+def test_memory_keeps_the_newest_pairs_of_positive_curvature():
+    from grainmech.runtime.packing.relax import Pairs
+
+    mem = Pairs(2, 2)
+    g = np.array([1.0, 0.0])
+    # no pair yet: p = -g / 4 (1 / (z k) with k = 1), g . p = -|g|^2 / 4
+    p, gp = mem.direction(np.array([2.0, -4.0]), None)
+    assert p.tolist() == [-0.5, 1.0] and gp == -5.0
+    p, gp = mem.direction(np.array([2.0, -4.0]), lambda q: 3.0 * q)
+    assert p.tolist() == [-6.0, 12.0] and gp == -60.0
+    mem.push(0.5, np.array([2.0, 0.0]), np.array([3.0, 0.0]), g)  # s = (1, 0), z = (2, 0), z.s = 2
+    mem.push(1.0, np.array([0.0, 1.0]), np.array([1.0, 1.0]), g)  # s = (0, 1), z = (0, 1), z.s = 1
+    mem.push(1.0, np.array([1.0, 0.0]), np.array([1.0, 5.0]), g)  # z = (0, 5) orthogonal to s: z.s = 0, dropped
+    mem.push(1.0, np.array([1.0, 0.0]), np.array([0.5, 0.0]), g)  # z.s = -0.5: dropped
+    assert [s.tolist() for s in mem.S] == [[1.0, 0.0], [0.0, 1.0]] and mem.ZS == [2.0, 1.0]
+    mem.push(1.0, np.array([1.0, 1.0]), np.array([2.0, 2.0]), g)  # z = (1, 2), z.s = 3: the oldest pair goes
+    assert [s.tolist() for s in mem.S] == [[0.0, 1.0], [1.0, 1.0]] and [z.tolist() for z in mem.Y] == [[0.0, 1.0],
+                                                                                                       [1.0, 2.0]]
+    assert mem.ZS == [1.0, 3.0] and mem.absmax(np.array([0.5, -3.0])) == 3.0
+    mem.reset()
+    assert mem.S == [] and mem.Y == [] and mem.ZS == []
+
+
+def _quadratic(a):
+    """``E = a y.y / 2``, gradient ``a y``."""
+    return lambda y: (0.5 * a * float(y @ y), a * y)
+
+
+def test_lbfgs_steps_are_capped_and_the_line_search_takes_the_secant_root():
+    from grainmech.runtime.packing.relax import lbfgs
+
+    never = lambda: False  # noqa: E731
+    # E = y.y / 2 from (10, 0) with the cap 0.1: the first direction -g / 4, then the exact inverse Hessian
+    # (s.z / z.z = 1), each step cut to the cap: 10 - 0.1 k after k iterations
+    y, it, ok = lbfgs(_quadratic(1.0), np.array([10.0, 0.0]), never, 0.1, 5)
+    assert np.max(np.abs(y - [9.5, 0.0])) < 1e-13 and (it, ok) == (5, False)
+    # E = 100 y^2 / 2 from 1 without a cap: p = -25; t = 1 overshoots to -24 (energy up, slope dn = 60000 > 0),
+    # the secant factor 2500 / 62500 = 0.04 is raised to 0.1: t = 0.1, y = -1.5 still up (dn = 3750), factor
+    # 2500 / 6250 = 0.4: t = 0.04, y = 1 - 25 * 0.04 = 0, the minimum, accepted
+    y, it, ok = lbfgs(_quadratic(100.0), np.array([1.0]), never, 1e9, 1)
+    assert abs(y[0]) < 1e-14 and (it, ok) == (1, False)
+    # done() is asked before each step: already done, nothing moves
+    y0 = np.array([3.0, 4.0])
+    y, it, ok = lbfgs(_quadratic(1.0), y0, lambda: True, 0.1, 5)
+    assert np.array_equal(y, y0) and (it, ok) == (0, True)
+    state = {"n": 0}
+
+    def done_after_two():
+        state["n"] += 1
+        return state["n"] > 2
+
+    y, it, ok = lbfgs(_quadratic(1.0), np.array([10.0, 0.0]), done_after_two, 0.1, 5)
+    assert np.max(np.abs(y - [9.8, 0.0])) < 1e-13 and (it, ok) == (2, True)
+    y, it, ok = lbfgs(_quadratic(1.0), np.array([10.0, 0.0]), never, 0.1, 0)
+    assert y.tolist() == [10.0, 0.0] and (it, ok) == (0, False)
+
+
+def _table(points, default):
+    """``fun(y)`` of a one-coordinate energy given at a few points by hand: ``{y: (E, dE/dy)}`` (the trial
+    points are products of a few short decimals: looked up to 12 digits)."""
+    def fun(y):
+        E, g = points.get(round(float(y[0]), 12), default)
+        return E, np.array([g])
+    return fun
+
+
+def test_lbfgs_acceptance_rule_by_hand():
+    # from y = 0 with E = 0 and g = 1 the first trial is y = -0.25 (p = -g / 4, g.p = -0.25); accepted when
+    # E(-0.25) <= E + 1e-4 t g.p + 1e-10 |E| and its slope dn = g(-0.25) p <= 0.9 |g.p| = 0.225
+    from grainmech.runtime.packing.relax import lbfgs
+
+    def step(points, E0=0.0):
+        return float(lbfgs(_table(points, (E0, 1.0)), np.array([0.0]), lambda: False, 1e9, 1)[0][0])
+
+    assert step({-0.25: (-1.0, 0.0)}) == -0.25
+    # energy up with a falling slope (dn = -0.25 <= 0): halved to -0.125, accepted there
+    assert step({-0.25: (1.0, 1.0), -0.125: (-1.0, 0.0)}) == -0.125
+    # energy up by 1e-5 with nothing to gain by the Armijo term: refused (dn = 0: halved)
+    assert step({-0.25: (1e-5, 0.0), -0.125: (-1.0, 0.0)}) == -0.125
+    # the slope rising too steeply at the trial (g = -3: dn = 0.75 > 0.225) though the energy fell: cut to the
+    # secant root of the slope, factor 0.25 / (0.75 + 0.25) = 0.25: y = -0.0625; with dn = 0.2 accepted
+    assert step({-0.25: (-1.0, -3.0), -0.0625: (-0.5, 0.0)}) == pytest.approx(-0.0625, rel=1e-15)
+    assert step({-0.25: (-1.0, -0.8), -0.0625: (-0.5, 0.0)}) == -0.25
+    # a relative allowance of 1e-10 |E| (the energy's round-off near jamming): at E = 1e6 a rise of 5e-5 is within
+    # 1e-4 - 0.25e-4 = 7.5e-5 and accepted, a rise of 9e-5 is not
+    assert step({-0.25: (1e6 + 5e-5, 0.0), -0.125: (0.0, 0.0)}, 1e6) == -0.25
+    assert step({-0.25: (1e6 + 9e-5, 0.0), -0.125: (0.0, 0.0)}, 1e6) == -0.125
+    assert step({-0.25: (-1e6 + 5e-5, 0.0), -0.125: (-2e6, 0.0)}, -1e6) == -0.25  # |E|, not E
+
+
+def test_lbfgs_preconditioner_is_rebuilt_every_refresh_iterations():
+    from grainmech.runtime.packing.relax import lbfgs
+
+    built = []
+
+    def make(y):
+        built.append(y.copy())
+        return lambda q: 0.5 * q  # the exact inverse Hessian of E = y.y (gradient 2 y)
+
+    y, it, ok = lbfgs(lambda y: (float(y @ y), 2.0 * y), np.array([0.04, -0.02]), lambda: False, 1.0, 5,
+                      precondition=make, refresh=2)
+    assert len(built) == 3 and built[0].tolist() == [0.04, -0.02]  # iterations 0, 2 and 4
+    # its first step is the exact Newton step: at the minimum
+    assert np.max(np.abs(built[1])) < 1e-15 and (it, ok) == (5, False)
+    built.clear()
+    lbfgs(lambda y: (float(y @ y), 2.0 * y), np.array([0.04, -0.02]), lambda: False, 1.0, 5, precondition=make)
+    assert len(built) == 1  # REFRESH = 10
+
+
+def test_lbfgs_memory_bounds_the_pairs_used():
+    # on E = sum a_k y_k^2 / 2 with a = 1, 2, ..., 6 the direction after m steps uses m pairs: with memory 1 only the
+    # newest, so the iterates differ from those with memory 10 from the third step on (the pair from the first step is
+    # dropped), and memory 10 is the default
+    from grainmech.runtime.packing.relax import MEMORY, lbfgs
+
+    a = np.arange(1.0, 7.0)
+
+    def fun(y):
+        return 0.5 * float(np.sum(a * y * y)), a * y
+
+    y0 = np.ones(6)
+    full = lbfgs(fun, y0, lambda: False, 1e9, 4)[0]
+    assert np.array_equal(lbfgs(fun, y0, lambda: False, 1e9, 4, memory=MEMORY)[0], full) and MEMORY == 10
+    one = lbfgs(fun, y0, lambda: False, 1e9, 4, memory=1)[0]
+    assert np.max(np.abs(one - full)) > 1e-3
+
+
+def test_relax_box_stops_on_balance_or_on_the_overlap_floor():
+    from grainmech.runtime.packing.relax import relax_box
+
+    # balanced already (equal gaps 1.9: the net forces cancel to round-off): no iteration
+    sys, x = _chain()
+    y, st, it, ok = relax_box(sys, x, 1e-8, 1e-12, 100)
+    assert (it, ok) == (0, True) and np.array_equal(y, x) and st.residual < 1e-14
+    assert st.energy == pytest.approx(3 * 0.1**2 / 2, rel=1e-12) and st.overlap == pytest.approx(0.05, rel=1e-12)
+    # the middle disk moved by 0.05: relaxed back to equal gaps (the chain may translate along itself);
+    # residual < 1e-9 with stiffness k = 1 per contact bounds the gaps' error by about 1e-10
+    sys, x = _chain(0.05)
+    assert sys.evaluate(x)[1].residual == pytest.approx(0.1 / ((0.05 + 0.15 + 0.1) / 3), rel=1e-12)
+    y, st, it, ok = relax_box(sys, x, 1e-9, 1e-12, 100)
+    assert ok and 0 < it < 100 and st.residual < 1e-9
+    assert np.max(np.abs(_gaps(y, 5.7) - 1.9)) < 1e-8 and np.array_equal(y[:, 1], x[:, 1])
+    # steps capped at 0.1 R_min: one iteration moves no disk by more than 0.1 (the first direction is F / 4)
+    sys, x = _chain(0.05)
+    y, st, it, ok = relax_box(sys, x, 1e-9, 1e-12, 1)
+    assert (it, ok) == (1, False)
+    assert np.max(np.abs(y - x - 0.25 * np.array([[0.05, 0.0], [-0.1, 0.0], [0.05, 0.0]]))) < 1e-15
+    # the overlap floor: two disks overlapping by 0.2 are pushed apart until their overlap is below it, whatever tol
+    sys = Soft(np.ones(2), 10.0)
+    x = np.array([[2.0, 2.0], [3.8, 2.0]])
+    y, st, it, ok = relax_box(sys, x, 1e-300, 1e-6, 200)
+    assert ok and it > 0 and st.overlap_max < 1e-6
+    assert y[1, 0] - y[0, 0] > 2.0 * (1 - 1e-6) and abs(y[0, 0] + y[1, 0] - 5.8) < 1e-12  # pushed apart evenly
+    # not there within the iterations allowed: done is False (the first step, F / 4 = 0.05 on each, halves the
+    # overlap)
+    y, st, it, ok = relax_box(sys, x, 1e-300, 1e-6, 1)
+    assert (it, ok) == (1, False) and st.overlap_max == pytest.approx(0.1 / 2.0, rel=1e-12)
+
+
+def test_relax_pressure_finds_the_box_of_the_virial_pressure():
+    """The chain of three disks under pressure P: in a box of side 3 s (gaps s, overlaps 2 - s) the virial is
+    3 (2 - s) s and the area 9 s^2, so P = 3 (2 - s) s / (2 9 s^2) gives s = 2 / (1 + 6 P): 1.886792... at
+    P = 0.01, lam = log(3 s / 5.7); the mismatch |1 - virial / (2 P V)| has slope about 9 in s, so tol = 1e-10
+    bounds s to about 1e-11."""
+    from grainmech.runtime.packing.relax import relax_pressure
+
+    sys, x = _chain(0.05)
+    P = 0.01
+    s = 2.0 / (1.0 + 6.0 * P)
+    xt, lam, st, it, ok = relax_pressure(sys, x, 0.0, P, 1e-10, 500)
+    assert ok and 0 < it < 500 and st.residual < 1e-10
+    assert lam == pytest.approx(math.log(3.0 * s / 5.7), abs=1e-9)
+    assert np.max(np.abs(_gaps(xt, 5.7) * math.exp(lam) - s)) < 1e-8 and np.array_equal(xt[:, 1], x[:, 1])
+    assert st.overlap == pytest.approx((2.0 - s) / 2.0, rel=1e-8)
+    # started from a lam of its own (the box 5.7 e^-0.01): the same box
+    xt2, lam2, st2, it2, ok2 = relax_pressure(sys, x * math.exp(0.01), -0.01, P, 1e-10, 500)
+    assert ok2 and lam2 == pytest.approx(math.log(3.0 * s / 5.7), abs=1e-9)
+    # in 3-D: four spheres on a line of a cube of side 7.6 (gaps 1.9): V = (4 s)^3, virial 4 (2 - s) s = 3 P 64 s^3,
+    # solved here by bisection
+    sys3 = Soft(np.ones(4), 7.6, dim=3)
+    x3 = np.array([[0.5, 2.0, 2.0], [2.45, 2.0, 2.0], [4.3, 2.0, 2.0], [6.2, 2.0, 2.0]])
+    lo, hi = 1.0, 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if 4 * (2 - mid) * mid > 3 * P * 64 * mid**3 else (lo, mid)
+    xt3, lam3, st3, it3, ok3 = relax_pressure(sys3, x3, 0.0, P, 1e-10, 500)
+    assert ok3 and lam3 == pytest.approx(math.log(4.0 * lo / 7.6), abs=1e-9)
+    # the iteration bound: not converged in 2 iterations
+    assert relax_pressure(sys, x, 0.0, P, 1e-10, 2)[4] is False
+
+
+def test_finish_in_box_by_newton_and_by_lbfgs():
+    from grainmech.runtime.packing.relax import finish_in_box
+
+    for newton, word in ((True, "newton"), (False, "L-BFGS")):
+        sys, x = _chain(0.05)
+        lines = []
+        y, st, ok = finish_in_box(sys, x, 1e-9, 1e-12, 200, lines.append, newton=newton)
+        assert ok and st.residual < 1e-9 and np.max(np.abs(_gaps(y, 5.7) - 1.9)) < 1e-8
+        assert lines and all(line.startswith(f"  {word}: ") for line in lines)
+    # Newton on the chain: the energy is quadratic along the line, so one factorisation reaches the tolerance
+    # (but for the shift 1e-8 k on the diagonal, which leaves a residual of about 1e-8)
+    sys, x = _chain(0.05)
+    lines = []
+    finish_in_box(sys, x, 1e-6, 1e-12, 200, lines.append)
+    assert len(lines) == 1
+    import re
+    assert re.fullmatch(r"  newton: 1 factorisations, residual \d\.\d\de-\d\d, converged=True", lines[0]), lines
+    # already balanced, or unjammed (overlap below the floor): no factorisation
+    sys, x = _chain()
+    lines = []
+    y, st, ok = finish_in_box(sys, x, 1e-9, 1e-12, 200, lines.append)
+    assert ok and np.array_equal(y, x) and re.fullmatch(r"  newton: 0 factorisations, residual .*, converged=True",
+                                                        lines[0])
+    sys = Soft(np.ones(2), 10.0)
+    y, st, ok = finish_in_box(sys, np.array([[2.0, 2.0], [5.0, 2.0]]), 1e-9, 1e-12, 200, lines.append)
+    assert ok and st.overlap_max == 0.0

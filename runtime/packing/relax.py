@@ -108,7 +108,7 @@ class Ring:
             self.count = min(self.count + 1, self.memory)
 
 
-def _lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int | None = None, precondition=None,
+def lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int | None = None, precondition=None,
            refresh: int = REFRESH, kernel: str = "numpy"):
     """L-BFGS (Nocedal & Wright 2006, Alg. 7.4) with a line search that trusts the gradient.
 
@@ -168,7 +168,7 @@ def relax_box(sys: Soft, x: np.ndarray, tol: float, floor: float, max_iter: int,
         return st.overlap_max < floor or st.residual < tol
 
     pre = box_preconditioner(sys) if precondition else None
-    y, it, ok = _lbfgs(fun, x.ravel().copy(), done, 0.1 * float(sys.R.min()), max_iter, precondition=pre,
+    y, it, ok = lbfgs(fun, x.ravel().copy(), done, 0.1 * float(sys.R.min()), max_iter, precondition=pre,
                        kernel=sys.kernel)
     return y.reshape(-1, sys.dim), box["st"], it, ok
 
@@ -199,11 +199,11 @@ def relax_pressure(sys: Soft, xt: np.ndarray, lam: float, P: float, tol: float, 
         return box["st"].residual < tol and box["mismatch"] < tol
 
     y0 = np.concatenate([xt.ravel(), [c * lam]])
-    y, it, ok = _lbfgs(fun, y0, done, 0.1 * float(sys.R.min()), max_iter, kernel=sys.kernel)
+    y, it, ok = lbfgs(fun, y0, done, 0.1 * float(sys.R.min()), max_iter, kernel=sys.kernel)
     return y[:-1].reshape(-1, sys.dim), float(y[-1] / c), box["st"], it, ok
 
 
-def _newton(sys: Soft, x: np.ndarray, tol: float, floor: float, max_iter: int = 12):
+def newton_steps(sys: Soft, x: np.ndarray, tol: float, floor: float, max_iter: int = 12):
     """Newton's method in the fixed box with the sparse stiffness (``splu``, MMD on A^T + A, symmetric
     mode), an energy-decreasing line search on the gradient and a step cap.  It converges
     quadratically once the contact network is final and stable; it gives up (returns ``ok = False``
@@ -254,7 +254,7 @@ def finish_in_box(sys: Soft, x: np.ndarray, tol: float, floor: float, max_iter: 
         return x, st, ok
     st = sys.evaluate(x)[1]
     for _ in range(40):
-        x, st, nf, ok = _newton(sys, x, tol, floor)
+        x, st, nf, ok = newton_steps(sys, x, tol, floor)
         log(f"  newton: {nf} factorisations, residual {st.residual:.2e}, converged={ok}")
         if ok or st.overlap_max < floor:
             return x, st, ok
