@@ -551,3 +551,88 @@ def test_finish_in_box_by_newton_and_by_lbfgs():
     sys = Soft(np.ones(2), 10.0)
     y, st, ok = finish_in_box(sys, np.array([[2.0, 2.0], [5.0, 2.0]]), 1e-9, 1e-12, 200, lines.append)
     assert ok and st.overlap_max == 0.0
+
+
+# ---------------------------------------------------------------------------------------------- jammed
+def test_protocol_options_refused_by_name_before_any_work():
+    from grainmech.runtime.packing.jammed import check_sphere_options, tridisperse
+
+    cases = [
+        (dict(n_grains=63), "n_grains must be an integer >= 64, got 63"),
+        (dict(n_grains=64.5), "n_grains must be an integer >= 64, got 64.5"),
+        (dict(n_grains=True), "n_grains must be an integer >= 64, got True"),
+        (dict(seed=-1), "seed must be a non-negative integer below 2**63, got -1"),
+        (dict(seed=2**63), "seed must be a non-negative integer below 2**63, got 9223372036854775808"),
+        (dict(seed=1.5), "seed must be a non-negative integer below 2**63, got 1.5"),
+        (dict(seed=True), "seed must be a non-negative integer below 2**63, got True"),
+        (dict(seed=10**30), "seed must be a non-negative integer below 2**63, got an integer of 31 digits"),
+        (dict(seed=-10**20), "seed must be a non-negative integer below 2**63, got an integer of 22 digits"),
+        (dict(phi_target=0.5), "phi_target must be a packing fraction in (0.5, 0.99), got 0.5"),
+        (dict(phi_target=0.99), "phi_target must be a packing fraction in (0.5, 0.99), got 0.99"),
+        (dict(overlap=0.0), "overlap must be in (0, 0.1), got 0.0"),
+        (dict(overlap=0.1), "overlap must be in (0, 0.1), got 0.1"),
+        (dict(tol=0.0), "tol must be in (0, 1), got 0.0"),
+        (dict(tol=1.0), "tol must be in (0, 1), got 1.0"),
+        (dict(quench_tol=True), "quench_tol must be None or a residual in (0, 1), got True"),
+        (dict(quench_tol="0.1"), "quench_tol must be None or a residual in (0, 1), got '0.1'"),
+        (dict(quench_tol=1), "quench_tol must be None or a residual in (0, 1), got 1"),
+        (dict(quench_tol=0.0), "quench_tol must be None or a residual in (0, 1), got 0.0"),
+        (dict(solver="fire"), "solver must be one of ('preconditioned', 'lbfgs'), got 'fire'"),
+        (dict(kernel="gpu"), "kernel must be one of ('auto', 'numba', 'numpy'), got 'gpu'"),
+        (dict(protocol="stages"), "protocol must be one of ('direct', 'ladder'), got 'stages'"),
+        (dict(protocol="ladder", phi_target=0.7), "protocol='ladder' searches the pressure of the target overlap; "
+         "with phi_target the packing fraction is fixed and there is no pressure search"),
+        (dict(max_steps=0), "max_steps must be a positive integer, got 0"),
+    ]
+    for bad, words in cases:
+        kw = dict(n_grains=64, seed=0)
+        kw.update(bad)
+        with pytest.raises(ValueError) as err:
+            check_sphere_options(kw.pop("n_grains"), kw.pop("seed"), **kw)
+        assert str(err.value) == words
+    # just inside every bound: accepted
+    for ok in (dict(phi_target=0.5001), dict(phi_target=0.9899), dict(overlap=0.0999), dict(tol=0.999),
+               dict(quench_tol=0.999), dict(quench_tol=1e-9), dict(seed=2**63 - 1), dict(n_grains=64.0),
+               dict(max_steps=1), dict(protocol="ladder"), dict(solver="preconditioned"), dict(kernel="numpy")):
+        kw = dict(n_grains=64, seed=0)
+        kw.update(ok)
+        assert check_sphere_options(kw.pop("n_grains"), kw.pop("seed"), **kw) is None
+    with pytest.raises(ValueError, match=r"^n_grains must be an integer >= 32, got 31$"):
+        tridisperse(31, 0)
+
+
+def test_box_side_is_the_packing_fraction_s_definition():
+    from grainmech.runtime.packing.jammed import box_side
+
+    R = np.array([1.0, 2.0])
+    # 2-D: phi L^2 = pi (1 + 4); 3-D: phi L^3 = 4/3 pi (1 + 8)
+    assert box_side(R, 0.5) == pytest.approx(math.sqrt(math.pi * 5 / 0.5), rel=1e-15)
+    assert box_side(R, 0.5, 2) == box_side(R, 0.5)
+    assert box_side(R, 0.6, 3) == pytest.approx((4.0 / 3.0 * math.pi * 9 / 0.6) ** (1 / 3), rel=1e-15)
+    assert isinstance(box_side(R, 0.6, 3), float)
+
+
+def test_cell_order_on_a_hand_made_grid():
+    from grainmech.runtime.packing.jammed import cell_order
+
+    # box 3, cut 1: 3 x 3 cells of side 1, numbered x + 3 y; centres given out of order, one outside the box
+    # (x = -0.5 is cell 2 of its row), one at the side itself (3.0 wraps to cell 0), one at 2.9999 (cell 2)
+    x = np.array([[2.5, 2.5], [0.5, 0.5], [-0.5, 0.5], [1.5, 0.2], [3.0, 1.5], [0.2, 0.7], [2.9999, 0.1]])
+    # cells: 8, 0, 2, 1, 3, 0, 2 -> order 1, 5 (cell 0, stable), 3, 2, 6, 4, 0
+    assert cell_order(x, 3.0, 1.0).tolist() == [1, 5, 3, 2, 6, 4, 0]
+    # a cut longer than the box: one cell, the labels as given
+    assert cell_order(x, 3.0, 5.0).tolist() == list(range(7))
+    # 3-D, cells x + 2 y + 4 z of side 1.5 (cut 1.4 in a box of 3)
+    y = np.array([[0.1, 0.1, 2.0], [2.0, 0.1, 0.1], [0.1, 2.0, 0.1], [2.0, 2.0, 2.0], [0.1, 0.1, 0.1]])
+    assert cell_order(y, 3.0, 1.4).tolist() == [4, 1, 2, 0, 3]
+
+
+def test_a_small_packing_s_name_sizes_and_cell():
+    from grainmech.runtime.packing.jammed import tridisperse
+
+    a = tridisperse(32, 5)
+    assert a.name == "tridisperse N=32 seed=5" and a.centres.shape == (32, 2)
+    # 32 * (0.52, 0.26, 0.22) = 16.64, 8.32, 7.04: floors 16, 8, 7, the one left to 0.64
+    assert np.unique(a.radii, return_counts=True)[1].tolist() == [17, 8, 7]
+    L = a.cell[0, 0]
+    assert np.array_equal(a.cell, np.diag([L, L])) and np.all((a.centres >= 0) & (a.centres < L))
