@@ -254,6 +254,27 @@ TARGETS = {
     # (direction_wavevectors, model_columns, range_decided, ioffe_regel) in test_spectral_validity_by_hand
     "spectral_validity": (["src/grainmech/runtime/mechanics/spectral_validity.py"],
                           ["tests/test_spectral_validity.py", "tests/test_spectral_validity_by_hand.py"]),
+    # the packer's files against its tests that build no jammed packing: test_packing_by_hand (sizes, forces,
+    # stiffness, the list's rebuild rule, the minimisers on hand-made states, refusals, one 32-disk packing) and the
+    # unit tests of test_packing and test_packing_3d.  Their packings (0.5-2 s a test, 12 s in all, four times that
+    # on a loaded machine) made each surviving mutant cost about a minute: 664 mutants of sizes, precondition and
+    # soft would have taken 2.4 hours; the full "packing" target keeps them
+    "packing_units": (["src/grainmech/runtime/packing/jammed.py", "src/grainmech/runtime/packing/soft.py",
+                       "src/grainmech/runtime/packing/relax.py", "src/grainmech/runtime/packing/sizes.py",
+                       "src/grainmech/runtime/packing/precondition.py"],
+                      ["tests/test_packing_by_hand.py",
+                       "tests/test_packing.py::test_counts_follow_section_4_2",
+                       "tests/test_packing.py::test_cell_order_sorts_the_grains_by_cell",
+                       "tests/test_packing.py::test_bad_arguments",
+                       "tests/test_packing.py::test_newton_stiffness_is_the_derivative_of_the_forces",
+                       "tests/test_packing.py::test_gauss_newton_stiffness_drops_only_the_tension_term",
+                       "tests/test_packing.py::test_force_pass_against_brute_force",
+                       "tests/test_packing.py::test_lbfgs_direction_is_the_bfgs_inverse_hessian",
+                       "tests/test_packing.py::test_kernel_choice",
+                       "tests/test_packing.py::test_size_distribution_is_the_conventions_one",
+                       "tests/test_packing_3d.py::test_size_counts_by_largest_remainder",
+                       "tests/test_packing_3d.py::test_bad_arguments",
+                       "tests/test_packing_3d.py::test_stiffness_in_3d_is_the_derivative_of_the_forces"]),
 }
 
 
