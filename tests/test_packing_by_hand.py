@@ -636,3 +636,68 @@ def test_a_small_packing_s_name_sizes_and_cell():
     assert np.unique(a.radii, return_counts=True)[1].tolist() == [17, 8, 7]
     L = a.cell[0, 0]
     assert np.array_equal(a.cell, np.diag([L, L])) and np.all((a.centres >= 0) & (a.centres < L))
+
+
+# ------------------------------------------------------------------------------- edges of the rules
+def test_size_counts_ties_to_nine_digits_and_in_class_order_among_many():
+    from fractions import Fraction
+
+    # remainders 0.4999999996 and 0.5000000004 differ by less than 1e-9: a tie, to the earlier class
+    assert size_counts(1, (0.4999999996, 0.5000000004)).tolist() == [1, 0]
+    assert size_counts(1, (0.499999998, 0.500000002)).tolist() == [0, 1]  # 4e-9 apart: the larger one
+    # 34 classes with n f in quarters (n = 36): the units left go by remainder, equal remainders in class order,
+    # written here with exact fractions and Python's stable sort (numpy's default sort is not stable beyond 16)
+    v = [2.0, 0.5, 0.25, 0.25, 1.5, 0.25, 0.25, 0.25, 2.0, 2.0, 1.0, 1.0, 2.0, 1.0, 1.5, 0.5, 0.25, 1.5, 0.25, 0.5,
+         2.0, 2.0, 0.5, 2.0, 0.25, 0.5, 2.0, 2.0, 0.5, 0.25, 2.0, 1.0, 0.25, 2.0]
+    n = 36
+    exact = [Fraction(x) for x in v]
+    counts = [int(x) for x in exact]
+    left = n - sum(counts)
+    for k in sorted(range(len(v)), key=lambda k: -(exact[k] - int(exact[k])))[:left]:
+        counts[k] += 1
+    assert size_counts(n, [x / n for x in v]).tolist() == counts
+
+
+def test_rebuild_rule_edges():
+    # the box's shrink term scales with sigma_max = 2 R_max: with R = 0.5 (skin 0.15) the threshold is again
+    # s <= 1 / 1.15 (lam <= -0.1398); at lam = -0.1 no rebuild
+    x = np.array([[2.0, 2.0], [7.0, 2.0]])
+    for lam, rebuilt in ((-0.1, 0), (-0.1400, 1)):
+        sys = Soft(np.full(2, 0.5), 10.0)
+        sys.forces(x)
+        sys.forces(x, lam)
+        assert sys.rebuilds - 1 == rebuilt
+    # s = e^(lam - lam0) from the lam of the last build: built at -0.1, asked again at -0.1, nothing to rebuild
+    sys = Soft(np.ones(2), 10.0)
+    sys.forces(x, -0.1)
+    sys.forces(x, -0.1)
+    sys.forces(x + np.array([[0.05, 0.0], [0.0, 0.0]]), -0.1)
+    assert sys.rebuilds == 1
+    # the slack exactly 0 rebuilds: R = 2.5, skin 0.75 = 2 |(0.375, 0, 0)| (all exact in binary), 3-D
+    sys = Soft(np.full(2, 2.5), 20.0, dim=3)
+    y = np.array([[2.0, 2.0, 2.0], [12.0, 2.0, 2.0]])
+    sys.forces(y)
+    sys.forces(y + np.array([[0.375, 0.0, 0.0], [0.0, 0.0, 0.0]]))
+    assert sys.rebuilds == 2
+    # a grain at -1e-17 (np.mod maps it to the side, 10.0, which the tree refuses) is put at 0 for the search: its
+    # contact with a grain at y = 8.5 (1.5 apart through the boundary, overlap 0.5) is found
+    sys = Soft(np.ones(2), 10.0)
+    F = sys.forces(np.array([[5.0, -1e-17], [5.0, 8.5]]))[0]
+    assert np.max(np.abs(F - [[0.0, 0.5], [0.0, -0.5]])) < TOL
+
+
+def test_scaled_box_at_lam_one_and_a_pair_exactly_touching():
+    # lam = 1: distances times e; two disks 0.6 apart in the reference box are 0.6 e = 1.631 apart, overlap
+    # 2 - 0.6 e, pushing along x
+    sys = Soft(np.ones(2), 10.0)
+    x = np.array([[2.0, 2.0], [2.6, 2.0]])
+    e = math.e
+    i, j, d, r, delta, sig = sys.pairs(x, 1.0)
+    assert np.max(np.abs(r - 0.6 * e)) < TOL and np.max(np.abs(delta - (2.0 - 0.6 * e))) < TOL
+    F = sys.forces(x, 1.0)[0]
+    assert np.max(np.abs(F - [[-(2.0 - 0.6 * e), 0.0], [2.0 - 0.6 * e, 0.0]])) < TOL
+    # exactly touching (r = sigma = 2, delta = 0): not a contact, so no block in the stiffness, no force
+    sys = Soft(np.ones(2), 10.0)
+    x = np.array([[2.0, 2.0], [4.0, 2.0]])
+    assert sys.pairs(x)[0].size == 0
+    assert np.array_equal(sys.hessian(x, shift=0.0).toarray(), np.zeros((4, 4)))
