@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from grainmech.runtime.packing import Soft
+from grainmech.runtime.packing import Soft, kernels
 from grainmech.runtime.packing.precondition import SHIFT, box_preconditioner
 from grainmech.runtime.packing.sizes import (TRIDISPERSE_FRACTIONS, TRIDISPERSE_RADII, check_distribution,
                                              size_counts, tridisperse_counts)
@@ -701,3 +701,60 @@ def test_scaled_box_at_lam_one_and_a_pair_exactly_touching():
     x = np.array([[2.0, 2.0], [4.0, 2.0]])
     assert sys.pairs(x)[0].size == 0
     assert np.array_equal(sys.hessian(x, shift=0.0).toarray(), np.zeros((4, 4)))
+
+
+# ------------------------------------------------------------------------- the compiled path (numba)
+needs_numba = pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="kernel='numba' needs the optional numba")
+
+
+@needs_numba
+def test_compiled_path_gives_the_five_disks_by_hand():
+    # the same forces, state and virial as the numpy path's hand values, and the same neighbour list from the cell
+    # list (box 10, cut-off 2.15: 4 cells a side)
+    sys = Soft(R5, L5, kernel="numba")
+    F, st, virial = sys.evaluate(X5)
+    F_hand = np.array([[0.0, -0.2], [0.3, 0.0], [0.0, 0.2], [0.0, 0.0], [-0.3, 0.0]])
+    assert np.max(np.abs(F - F_hand)) < TOL and virial == pytest.approx(1.04, rel=TOL)
+    assert st.F is F and st.energy == pytest.approx(0.11, rel=TOL)
+    assert st.residual == pytest.approx(0.3 / (0.8 / 3), rel=TOL)
+    assert st.overlap == pytest.approx((0.2 + 0.2 / 1.8 + 0.2) / 3, rel=TOL)
+    assert st.overlap_max == pytest.approx(0.2, rel=TOL)
+    assert sys.i.tolist() == [0, 0, 0, 1] and sys.j.tolist() == [1, 2, 4, 3]
+    assert sys.sig.tolist() == [1.5, 1.8, 1.5, 1.0]
+    assert sys.shift.tolist() == [[0.0, 0.0], [0.0, 0.0], [-10.0, 0.0], [0.0, 0.0]]
+    assert sys.rebuilds == 1 and sys.evals == 1
+    sys.evaluate(X5)
+    assert sys.evals == 2
+    # in the box scaled by e^0.05: the pair (1, 3) drops out of the list, the overlaps shrink
+    e = math.exp(0.05)
+    sys = Soft(R5, L5, kernel="numba")
+    F, st, virial = sys.evaluate(X5, 0.05)
+    dl = np.array([1.5 - 1.2 * e, 1.8 - 1.6 * e, 1.5 - 1.2 * e])
+    assert np.max(np.abs(F - [[0.0, -dl[1]], [dl[0], 0.0], [0.0, dl[1]], [0.0, 0.0], [-dl[2], 0.0]])) < TOL
+    assert virial == pytest.approx(float(np.sum(dl * e * np.array([1.2, 1.6, 1.2]))), rel=TOL)
+    assert sys.i.tolist() == [0, 0, 0]
+
+
+@needs_numba
+def test_compiled_path_without_contacts_and_its_rebuild_rule():
+    sys = Soft(np.ones(2), 10.0, kernel="numba")
+    F, st, virial = sys.evaluate(np.array([[2.0, 2.0], [5.0, 2.0]]))
+    assert not F.any() and virial == 0.0 and st.F is F
+    assert (st.energy, st.residual, st.overlap, st.overlap_max) == (0.0, 0.0, 0.0, 0.0)
+
+    def rebuilt(move, lam=0.0, dim=2):
+        x = np.full((2, dim), 2.0)
+        x[1, 0] = 7.0
+        s = Soft(np.ones(2), 10.0, dim=dim, kernel="numba")
+        s.evaluate(x)
+        y = x.copy()
+        y[0] += move
+        s.evaluate(y, lam)
+        return s.rebuilds - 1
+
+    # twice the largest displacement's norm in 2-D too: 2 |(0.1, 0.1)| = 0.283 < 0.3, 2 |(0.149, 0)| = 0.298,
+    # 2 |(0.151, 0)| = 0.302 (the numpy path's 2 sqrt 2 max |dx_k| would rebuild at 0.107)
+    assert rebuilt([0.1, 0.1]) == 0 and rebuilt([0.149, 0.0]) == 0 and rebuilt([0.151, 0.0]) == 1
+    assert rebuilt([0.149, 0.0], 0.5) == 0 and rebuilt([0.0, -0.151], 0.5) == 1  # moves and skin both scale by s
+    assert rebuilt([0.0, 0.0], -0.139) == 0 and rebuilt([0.0, 0.0], -0.1400) == 1
+    assert rebuilt([0.086, 0.086, 0.086], dim=3) == 0 and rebuilt([0.087, 0.087, 0.087], dim=3) == 1
