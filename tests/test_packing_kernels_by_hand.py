@@ -200,3 +200,57 @@ def test_neighbour_list_keeps_a_pair_just_inside_the_cut_off():
     _poison_small_arrays(2)
     assert neighbour_list(xt, L0, 0.5, R, skin, e, 4, *out) == 1
     assert (out[0][0], out[1][0]) == (0, 1)
+
+
+def test_compile_binds_every_kernel_with_its_flags(monkeypatch):
+    # what numba is asked for, with a stand-in numba whose njit records its flags and returns the plain function
+    # (so the check runs with or without numba, and under mutation testing, whose rewritten functions numba could
+    # not compile): every helper before the kernels that call it, cached, without the GIL, fast-math only for
+    # the dot product (reassociation), each bound under its public name, dot and the two-loop halves too
+    import sys
+    import types
+
+    calls = []
+
+    def njit(**flags):
+        def bind(f):
+            calls.append((f, flags))
+            return f
+        return bind
+
+    monkeypatch.setitem(sys.modules, "numba", types.SimpleNamespace(njit=njit))
+    monkeypatch.setattr(K, "HAVE_NUMBA", True)
+    names = [*K.HELPERS, *K.SOURCES, "dot", "two_loop_first", "two_loop_second"]
+    g = vars(K)
+    before = {n: g[n] for n in names if n in g}
+    try:
+        for n in names:
+            g.pop(n, None)
+        assert K.contact_forces is K.SOURCES["contact_forces"]  # compiled on first access
+        plain = {**K.HELPERS, **K.SOURCES}
+        assert [f for f, _ in calls] == list(plain.values())
+        assert list(plain)[:4] == ["_dot", "_offsets", "_two_loop_first", "_two_loop_second"]
+        for (f, flags), name in zip(calls, plain):
+            want = {"reassoc"} if name == "_dot" else False
+            assert flags == {"cache": True, "nogil": True, "fastmath": want}, name
+            assert g[name] is f
+        assert K.dot is K.HELPERS["_dot"] and K.two_loop_first is K.HELPERS["_two_loop_first"]
+        assert K.two_loop_second is K.HELPERS["_two_loop_second"]
+        for name in K.SOURCES:
+            assert getattr(K, name) is K.SOURCES[name]
+    finally:
+        for n in names:
+            if n in before:
+                g[n] = before[n]
+            else:
+                g.pop(n, None)
+    # without numba the first access names the extra
+    monkeypatch.setattr(K, "HAVE_NUMBA", False)
+    g.pop("direction", None)
+    try:
+        with pytest.raises(ValueError, match=r"^kernel='numba' needs the optional dependency numba \(pip install "
+                                             r"'grainmech\[fast-packing\]'\)$"):
+            K.direction  # noqa: B018
+    finally:
+        if "direction" in before:
+            g["direction"] = before["direction"]
