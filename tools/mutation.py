@@ -253,6 +253,23 @@ TARGETS = {
     # (direction_wavevectors, model_columns, range_decided, ioffe_regel) in test_spectral_validity_by_hand
     "spectral_validity": (["src/grainmech/runtime/mechanics/spectral_validity.py"],
                           ["tests/test_spectral_validity.py", "tests/test_spectral_validity_by_hand.py"]),
+    # the densities' numerics (ive, the von Mises harmonics, the trapezoid rule): the density tests that reach them
+    # through Density.harmonics and von_mises_harmonics, test_stress's four von Mises tests (its others are
+    # assemblies at seconds a test that never call the module) and test_numerics_by_hand
+    "numerics": (["src/grainmech/derive/numerics.py"],
+                 ["tests/test_density.py", "tests/test_density_model_by_hand.py", "tests/test_numerics_by_hand.py",
+                  "tests/test_stress.py::test_von_mises_harmonics_do_not_overflow_and_tend_to_two",
+                  "tests/test_stress.py::test_von_mises_harmonics_for_huge_kappa",
+                  "tests/test_stress.py::test_peaked_density_text_stays_normalised",
+                  "tests/test_stress.py::test_sharp_von_mises_approaches_the_single_direction_closed_form"]),
+    # a user's density for `derive --xi`: test_user_density_by_hand and test_codegen's three fast tests of a user
+    # density (its others render or check whole trees at 5-50 s a test; test_closed_forms' twelve user-module tests
+    # write, import and integrate modules through the command line at 1-12 s a test, 40 s together)
+    "user_density": (["src/grainmech/derive/user_density.py"],
+                     ["tests/test_user_density_by_hand.py",
+                      "tests/test_codegen.py::test_json_and_latex_for_a_user_density",
+                      "tests/test_codegen.py::test_user_module_reports_odd_harmonics",
+                      "tests/test_codegen.py::test_hostile_density_text_is_data_in_the_module_and_runs_nothing"]),
 }
 
 
