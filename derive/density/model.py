@@ -204,8 +204,9 @@ def _lambdified_constant(expr: sp.Expr):
 def evaluate(expr: sp.Expr, values: dict[str, float]) -> float:
     """A t-free expression at the parameter values (Bessel functions scaled)."""
     fn, names = _lambdified_constant(sp.sympify(expr))
+    # numpy scalars, not Python floats: 1/e at e = 0 is then inf (refused below), not a ZeroDivisionError
     with np.errstate(all="ignore"):
-        out = complex(fn(*(values[nm] for nm in names)))
+        out = complex(fn(*(np.float64(values[nm]) for nm in names)))
     if abs(out.imag) > 1e-12 * max(1.0, abs(out.real)) or not math.isfinite(out.real):
         raise ValueError(f"{expr} is not a finite real number for {values}")
     return out.real
