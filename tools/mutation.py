@@ -128,7 +128,7 @@ TARGETS = {
                  "src/grainmech/derive/density/checks.py", "src/grainmech/derive/density/model.py"],
                 ["tests/test_density.py", "tests/test_fuzz.py", "tests/test_density_checks_by_hand.py",
                  "tests/test_density_model_by_hand.py", "tests/test_density_parser_refusals_by_hand.py",
-                 "tests/test_density_reduction_by_hand.py"]),
+                 "tests/test_density_reduction_by_hand.py", "tests/test_density_pieces_by_hand.py"]),
     # the tables of the inversion per dimension (names, fabrics, admissibility in 2-D and 3-D)
     "models": (["src/grainmech/runtime/continuum/models.py"],
                ["tests/test_fabric_3d_by_hand.py", "tests/test_admissibility_bounds.py", "tests/test_invert.py",

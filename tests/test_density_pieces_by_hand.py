@@ -1,0 +1,132 @@
+"""Pieces of the density pipeline on cases worked by hand: the exact non-negativity condition of a density with free
+parameters (derive/density/checks.py, eq. 17a), read at parameter values on both sides of each boundary, and the
+numpy evaluation of xi and of t-free expressions (derive/density/model.py).
+
+By hand: a t-free ``xi = c/(2 pi)`` is ``>= 0`` exactly for ``c >= 0`` and ``(c^2 - 1)/(2 pi)`` for ``|c| >= 1``;
+``C exp(B cos k t)`` has the sign of ``C`` (the exponential is positive), so ``c exp(..)`` needs ``c >= 0``,
+``c^2 exp(..)``, ``|c| exp(..)``, ``exp(c) exp(..)`` and ``I_0(k)^-1 exp(..)`` none (each factor is ``>= 0``:
+``I_0(x) = sum (x/2)^(2j) / j!^2 > 0`` for real x), ``c^3 exp(..)`` and ``sqrt(c)^3 exp(..)`` need ``c >= 0``,
+``I_1(c) exp(..)`` has the sign of ``I_1(c)`` (odd in c), ``log(c)^2`` is real only for ``c > 0``; a single
+harmonic ``(A + a cos 2t)/(2 pi)`` has the minimum ``(A - |a|)/(2 pi)``, so ``(c + cos 2t)/(2 pi) >= 0`` exactly
+for ``c >= 1``, ``(c + 2 cos 2t)/(2 pi)`` for ``c >= 2`` and ``c cos t`` only for ``c = 0``.  Two harmonics, a sum of a constant and a von Mises factor, or a polynomial times a von Mises
+factor are not decided (None).
+"""
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from grainmech.derive import density as D
+from grainmech.derive.density.model import evaluate
+
+P = D.parse_density
+a, c, k = (sp.Symbol(n, real=True) for n in "ack")
+
+
+def _raises(fn, *args, **kw):
+    with pytest.raises(ValueError) as err:
+        fn(*args, **kw)
+    return err.value.args[0]
+
+
+def _at(cond, **values):
+    """The condition at parameter values, as a Python bool (sympy decides a relational of numbers)."""
+    return bool(cond.subs({sp.Symbol(n, real=True): v for n, v in values.items()}))
+
+
+POINTS = (-3, -2, -1, -0.5, 0, 0.5, 1, 1.7, 2, 3, 6.5)
+
+
+def _is(cond, rule):
+    """``cond`` is a condition on c alone (solved for it) that holds exactly where ``rule(c)`` does."""
+    assert cond.free_symbols == {c}, cond
+    assert [_at(cond, c=v) for v in POINTS] == [bool(rule(v)) for v in POINTS], cond
+
+
+def test_a_density_free_of_t_is_solved_for_its_one_parameter():
+    assert D.nonnegativity_condition(P("1/(2*pi)")) is sp.true
+    assert D.nonnegativity_condition(P("-1/(2*pi)")) is sp.false
+    cond = D.nonnegativity_condition(P("c/(2*pi)"))
+    _is(cond, lambda v: v >= 0)
+    assert isinstance(cond, sp.Rel) and set(cond.args) == {sp.Integer(0), c}   # solved for c: not c/(2 pi) >= 0
+    _is(D.nonnegativity_condition(P("(c**2 - 1)/(2*pi)")), lambda v: abs(v) >= 1)
+    # two parameters: left as the inequality, not solved
+    assert D.nonnegativity_condition(P("a*c/(2*pi)")) == sp.Ge(a * c / (2 * sp.pi), 0)
+
+
+def test_a_von_mises_factor_has_the_sign_of_its_coefficient():
+    _is(D.nonnegativity_condition(P("c*exp(k*cos(2*t))")), lambda v: v >= 0)
+    for text in ("c**2*exp(k*cos(2*t))", "abs(c)*exp(k*cos(2*t))", "exp(c)*exp(k*cos(2*t))",
+                 "exp(k*cos(2*t))/besseli(0,k)", "besseli(0,c)*exp(k*cos(2*t))", "sin(c)**2*exp(k*cos(t))"):
+        assert D.nonnegativity_condition(P(text)) is sp.true, text
+    for text in ("c**3*exp(k*cos(2*t))", "sqrt(c)**3*exp(k*cos(2*t))", "besseli(0,c)*c*exp(k*cos(2*t))",
+                 "abs(a)*c*exp(k*cos(2*t))"):
+        # the factors known >= 0 (|a|, I_0(c)) are dropped, so the rest is solved for its one parameter
+        _is(D.nonnegativity_condition(P(text)), lambda v: v >= 0)
+    _is(D.nonnegativity_condition(P("(c-1)*(c-3)*exp(k*cos(2*t))")), lambda v: v <= 1 or v >= 3)
+    # I_1(c) is not known >= 0: its sign is the condition
+    assert D.nonnegativity_condition(P("besseli(1,c)*exp(k*cos(2*t))")) == sp.Ge(sp.besseli(1, c), 0)
+    # log(c)^2 >= 0 only where log(c) is real
+    _is(D.nonnegativity_condition(P("log(c)**2*exp(k*cos(2*t))")), lambda v: v > 0)
+
+
+def test_one_harmonic_needs_its_constant_at_least_its_amplitude():
+    _is(D.nonnegativity_condition(P("(c + cos(2*t))/(2*pi)")), lambda v: v >= 1)
+    # amplitude 2, a harmonic coefficient of exactly 1 in z = e^{it}: c >= 2 (c^2 >= 4, not c^3 >= 4 nor c >= 0)
+    _is(D.nonnegativity_condition(P("(c + 2*cos(2*t))/(2*pi)")), lambda v: v >= 2)
+    # no constant term: c cos t >= 0 for every t only at c = 0
+    _is(D.nonnegativity_condition(P("c*cos(t)")), lambda v: v == 0)
+    _is(D.nonnegativity_condition(P("c*(sin(t)**2 + cos(t)**2)/(2*pi)")), lambda v: v >= 0)   # harmonics cancel
+
+
+def test_undecided_shapes_give_none():
+    for text in ("(1 + c*cos(t) + c*cos(2*t))/(2*pi)", "c + exp(k*cos(t))", "(1 + cos(t))*exp(k*cos(t))",
+                 "exp(c*sin(t)**3)"):
+        assert D.nonnegativity_condition(P(text)) is None, text
+
+
+# -- the numpy evaluation of xi and of t-free expressions (derive/density/model.py) --------------------------------
+# By hand: 1/(2 pi) = 0.15915494309189535; (1 + e cos t)/(2 pi) at e = 1/2, t = 0 is 1.5/(2 pi); I_0(k) e^-k at
+# k = 1e4 is 1/sqrt(2 pi 1e4) (1 + 1/(8e4) + ...) = 0.0039894726746...; a - b at a = 3, b = 1 is 2.
+
+
+def test_xi_in_numpy_names_its_parameters_and_keeps_the_shape_of_t():
+    f = P("(1 + e*cos(t))/(2*pi)").numpy_function()
+    out = f(np.array([[0.0, math.pi]]), e=0.5)
+    assert out.shape == (1, 2) and out.dtype == float
+    np.testing.assert_allclose(out, [[1.5 / (2 * math.pi), 0.5 / (2 * math.pi)]], rtol=1e-15)
+    assert f([0.0], e=1)[0] == pytest.approx(2 / (2 * math.pi), rel=1e-15)    # a list of angles, an integer value
+    assert _raises(f, np.zeros(2)) == "xi takes the parameters ['e']: missing ['e'], unknown []"
+    assert _raises(f, np.zeros(2), e=0.5, f=1) == "xi takes the parameters ['e']: missing [], unknown ['f']"
+    # a constant xi is broadcast to the angles' shape (lambdify returns one number), as a copy that may be written
+    g = P("1/(2*pi)").numpy_function()
+    out = g(np.zeros((2, 3)))
+    assert out.shape == (2, 3) and np.all(out == 1 / (2 * math.pi))
+    out[0, 0] = 5.0
+    assert g(np.zeros(1))[0] == 1 / (2 * math.pi)
+    # a large concentration does not overflow: exp(k cos 2t)/(2 pi I_0(k)) at t = 0 is e^k / (2 pi I_0(k)) =
+    # 1 / (2 pi ive(0, k)) = sqrt(2 pi k) / (2 pi) (1 - 1/(8k) + ...) at k = 1e4: 15.91549 ... * 2.5066 = 39.8937
+    vm = P("exp(k*cos(2*t))/(2*pi*besseli(0,k))").numpy_function()
+    val = vm(np.array([0.0, math.pi / 2]), k=1e4)
+    assert val[0] == pytest.approx(math.sqrt(2 * math.pi * 1e4) / (2 * math.pi) / (1 + 1 / 8e4 + 9 / (2 * 6.4e9)),
+                                   rel=1e-12)    # I_0 e^-k ~ (1 + 1/(8k) + 9/(2 (8k)^2)) / sqrt(2 pi k), next 1e-14
+    assert val[1] == 0.0                          # e^-2k underflows to 0, no NaN
+
+
+def test_a_t_free_expression_at_parameter_values():
+    a, b, k = (sp.Symbol(n, real=True) for n in "abk")
+    assert evaluate(a - b, {"a": 3.0, "b": 1.0}) == 2.0     # arguments by name (sorted), not by position
+    assert evaluate(b - a, {"b": 1.0, "a": 3.0}) == -2.0
+    assert evaluate(sp.Integer(7) / 2, {}) == 3.5
+    # I_0(k) e^-k at k = 1e4 (DLMF 10.40.1: (1 + 1/(8k) + 9/(2 (8k)^2)) / sqrt(2 pi k), next term 1e-14 relative)
+    assert evaluate(sp.besseli(0, k) * sp.exp(-k), {"k": 1e4}) == pytest.approx(
+        (1 + 1 / 8e4 + 9 / (2 * 6.4e9)) / math.sqrt(2 * math.pi * 1e4), rel=1e-12)
+    assert _raises(evaluate, sp.sqrt(a), {"a": -1.0}) == "sqrt(a) is not a finite real number for {'a': -1.0}"
+    assert _raises(evaluate, sp.log(a), {"a": 0.0}) == "log(a) is not a finite real number for {'a': 0.0}"
+    # a pole at the value given: refused in words (Python floats would raise ZeroDivisionError)
+    assert _raises(evaluate, 1 / a, {"a": 0.0}) == "1/a is not a finite real number for {'a': 0.0}"
+    d = P("(1 + cos(2*t)/e)/(2*pi)")
+    assert _raises(d.harmonics_numeric, {"e": 0}) == "1/e is not a finite real number for {'e': 0.0}"
+    np.testing.assert_allclose(d.harmonics_numeric({"e": 0.5})[0], [1, 0, 2, 0, 0, 0, 0], rtol=0, atol=1e-15)
