@@ -130,3 +130,23 @@ def test_a_t_free_expression_at_parameter_values():
     d = P("(1 + cos(2*t)/e)/(2*pi)")
     assert _raises(d.harmonics_numeric, {"e": 0}) == "1/e is not a finite real number for {'e': 0.0}"
     np.testing.assert_allclose(d.harmonics_numeric({"e": 0.5})[0], [1, 0, 2, 0, 0, 0, 0], rtol=0, atol=1e-15)
+
+
+# -- the sampled non-negativity check's refinement (derive/density/checks.py) ---------------------------------------
+# By hand: 1 + cos(t - 1)/2 has its valley 0.5 at t = 1 + pi = 4.14 and rises through 0.92 at t = 5.55; a Gaussian
+# of depth 0.2 and width 0.2 at 5.6 makes a shallow local minimum (0.74 at the sample t_56 = 5.498 of 64), far above
+# the valley; a Gaussian of depth 2 and width 0.003 at t = 5.55 lies between the samples t_56 and t_57 = 5.596
+# (each more than 15 widths away, where it is below 1e-90), so no sample sees it.  At 5.55 xi = 1 + cos(4.55)/2 -
+# 0.2 exp(-(0.05/0.2)^2) - 2 = 0.91916 - 0.18788 - 2 = -1.26872.
+
+HIDDEN = "1 + 0.5*cos(t - 1) - 0.2*exp(-((t - 5.6)/0.2)**2) - 2*exp(-((t - 5.55)/0.003)**2)"
+
+
+def test_a_dip_between_samples_next_to_a_shallow_local_minimum_is_found():
+    # every sampled local minimum is refined, not only the lowest samples (the valley's 21 samples below 0.74 would
+    # crowd out the shallow one) nor the first minimum in t: the refinement within one spacing of t_56 finds the dip
+    text = _raises(D.check_nonnegative, P(HIDDEN), n_samples=64)
+    assert text == (f"xi = {HIDDEN!r} is negative at t = 5.550000 rad (317.992 deg): xi = -1.26872; a density of "
+                    "contact directions must be >= 0 (eq. 17a)")
+    # the sampled minimum alone is 0.5: the same density sampled without the dip is nonnegative
+    assert D.check_nonnegative(P(HIDDEN.rsplit(" - 2*exp", 1)[0]), n_samples=64) is None
