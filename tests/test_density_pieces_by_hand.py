@@ -150,3 +150,14 @@ def test_a_dip_between_samples_next_to_a_shallow_local_minimum_is_found():
                     "contact directions must be >= 0 (eq. 17a)")
     # the sampled minimum alone is 0.5: the same density sampled without the dip is nonnegative
     assert D.check_nonnegative(P(HIDDEN.rsplit(" - 2*exp", 1)[0]), n_samples=64) is None
+
+
+def test_a_dip_just_before_a_full_turn_is_reported_in_0_to_2_pi():
+    # 1 - cos(t)/2 has its one sampled minimum at t_0 = 0; a dip of depth 2 at t = -0.02 (written periodic, with
+    # sin((t + 0.02)/2), width 0.003) lies between t_63 = -0.098 and t_0: the refinement about t_0 finds it at a
+    # negative angle, reported as 2 pi - 0.02 = 6.263185 rad (358.854 deg); xi there is 1 - cos(0.02)/2 - 2 =
+    # -1.4999 (1 - 0.49990 - 2)
+    text = "1 - 0.5*cos(t) - 2*exp(-(sin((t + 0.02)/2)/0.0015)**2)"
+    assert _raises(D.check_nonnegative, P(text), n_samples=64) == (
+        f"xi = {text!r} is negative at t = 6.263185 rad (358.854 deg): xi = -1.4999; a density of contact directions "
+        "must be >= 0 (eq. 17a)")
