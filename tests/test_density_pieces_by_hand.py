@@ -161,3 +161,23 @@ def test_a_dip_just_before_a_full_turn_is_reported_in_0_to_2_pi():
     assert _raises(D.check_nonnegative, P(text), n_samples=64) == (
         f"xi = {text!r} is negative at t = 6.263185 rad (358.854 deg): xi = -1.4999; a density of contact directions "
         "must be >= 0 (eq. 17a)")
+
+
+# -- a pole on the circle (derive/density/checks.py) ------------------------------------------------------------------
+# By hand: tan^2 t is infinite at pi/2 and 3 pi/2, 1/sin t at 0, pi and 2 pi, 1/(1 + cos t) at pi, |1/(t - 1)| at 1;
+# sqrt(cos t) is not real where cos t < 0, on (pi/2, 3 pi/2); (1 + cos t)/(2 pi) and 1/(2 + cos t) are finite.
+
+
+def test_a_density_infinite_or_undefined_somewhere_on_the_circle_is_refused_with_the_angles():
+    for text, where in (("tan(t)**2", "{pi/2, 3*pi/2}"), ("1/sin(t)", "{0, pi, 2*pi}"), ("1/(1+cos(t))", "{pi}"),
+                        ("abs(1/(t-1))", "{1}")):
+        assert _raises(D.check_integrable, P(text)) == (
+            f"xi = {text!r} is not integrable on the circle: it is infinite or undefined at t in {where} (a density "
+            "of eq. 17a is finite at every angle)")
+    assert "Interval.open(pi/2, 3*pi/2)" in _raises(D.check_integrable, P("sqrt(cos(t))"))
+
+
+def test_a_finite_or_undecided_density_passes_the_pole_check():
+    # finite everywhere; a parameter in the denominator (1/(2 + a cos t) has poles only for |a| >= 2): not decided
+    for text in ("(1+cos(t))/(2*pi)", "1/(2+cos(t))", "1/(2+a*cos(t))", "exp(k*cos(2*t))/(2*pi*besseli(0,k))"):
+        assert D.check_integrable(P(text)) is None, text
