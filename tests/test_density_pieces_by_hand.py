@@ -42,6 +42,9 @@ POINTS = (-3, -2, -1, -0.5, 0, 0.5, 1, 1.7, 2, 3, 6.5)
 def _is(cond, rule):
     """``cond`` is a condition on c alone (solved for it) that holds exactly where ``rule(c)`` does."""
     assert cond.free_symbols == {c}, cond
+    # solved: every relation compares c itself with a number (not c^2 - 1 >= 0, say)
+    for rel in cond.atoms(sp.core.relational.Relational):
+        assert c in rel.args and all(x == c or x.is_number for x in rel.args), cond
     assert [_at(cond, c=v) for v in POINTS] == [bool(rule(v)) for v in POINTS], cond
 
 
@@ -68,14 +71,16 @@ def test_a_von_mises_factor_has_the_sign_of_its_coefficient():
     _is(D.nonnegativity_condition(P("(c-1)*(c-3)*exp(k*cos(2*t))")), lambda v: v <= 1 or v >= 3)
     # I_1(c) is not known >= 0: its sign is the condition
     assert D.nonnegativity_condition(P("besseli(1,c)*exp(k*cos(2*t))")) == sp.Ge(sp.besseli(1, c), 0)
-    # log(c)^2 >= 0 only where log(c) is real
+    # exp(sqrt(c)) and log(c)^2 are >= 0 only where sqrt(c) and log(c) are real
+    _is(D.nonnegativity_condition(P("exp(sqrt(c))*exp(k*cos(2*t))")), lambda v: v >= 0)
     _is(D.nonnegativity_condition(P("log(c)**2*exp(k*cos(2*t))")), lambda v: v > 0)
 
 
 def test_one_harmonic_needs_its_constant_at_least_its_amplitude():
     _is(D.nonnegativity_condition(P("(c + cos(2*t))/(2*pi)")), lambda v: v >= 1)
-    # amplitude 2, a harmonic coefficient of exactly 1 in z = e^{it}: c >= 2 (c^2 >= 4, not c^3 >= 4 nor c >= 0)
+    # amplitude 2: c >= 2 (c^2 >= 4, not c^3 >= 4); without the 1/(2 pi) the coefficient of z^2 is exactly 1
     _is(D.nonnegativity_condition(P("(c + 2*cos(2*t))/(2*pi)")), lambda v: v >= 2)
+    _is(D.nonnegativity_condition(P("c + 2*cos(2*t)")), lambda v: v >= 2)
     # no constant term: c cos t >= 0 for every t only at c = 0
     _is(D.nonnegativity_condition(P("c*cos(t)")), lambda v: v == 0)
     _is(D.nonnegativity_condition(P("c*(sin(t)**2 + cos(t)**2)/(2*pi)")), lambda v: v >= 0)   # harmonics cancel
