@@ -186,3 +186,40 @@ def test_a_finite_or_undecided_density_passes_the_pole_check():
     # finite everywhere; a parameter in the denominator (1/(2 + a cos t) has poles only for |a| >= 2): not decided
     for text in ("(1+cos(t))/(2*pi)", "1/(2+cos(t))", "1/(2+a*cos(t))", "exp(k*cos(2*t))/(2*pi*besseli(0,k))"):
         assert D.check_integrable(P(text)) is None, text
+
+
+# -- the exact reduction's arguments and products (derive/density/reduce.py) -----------------------------------------
+# By hand: cos(2t + 1) = cos 1 cos 2t - sin 1 sin 2t, so (1 + cos(2t + 1))/(2 pi) has a_2 = cos 1, b_2 = -sin 1;
+# sin(-3t) = -sin 3t: b_3 = -1; cos(2(t - a)) has a_2 = cos 2a, b_2 = sin 2a.  Jacobi-Anger, exp(cos x) = I_0(1) +
+# 2 sum I_n(1) cos(n x): exp(cos(-2t + 1)) = exp(cos(2t - 1)) has a_2 = 2 pi 2 I_1(1) cos 1 and b_2 = 4 pi I_1(1) sin 1;
+# exp(cos t) exp(2 cos t) = exp(3 cos t) has A0 = 2 pi I_0(3), a_m = 4 pi I_m(3).  cos(t/2), cos(t^2) are no harmonics.
+
+
+def test_the_arguments_of_the_trigonometric_functions_are_integer_multiples_of_t_plus_a_phase():
+    e1 = sp.Symbol("a", real=True)
+    for text, want in (("(1 + cos(2*t + 1))/(2*pi)", {"a2": sp.cos(1), "b2": -sp.sin(1)}),
+                       ("(1 + sin(-3*t))/(2*pi)", {"b3": -1}),
+                       ("(1 + cos(2*(t - a)))/(2*pi)", {"a2": sp.cos(2 * e1), "b2": sp.sin(2 * e1)}),
+                       ("exp(cos(-2*t+1))", {"a2": 4 * sp.pi * sp.cos(1) * sp.besseli(1, 1),
+                                             "b2": 4 * sp.pi * sp.sin(1) * sp.besseli(1, 1)})):
+        h = P(text).harmonics(order=3)
+        assert h.method == "exact", text
+        got = {str(s): v for s, v in h.coeffs.items() if v != 0}
+        assert set(got) == set(want) and all(sp.simplify(got[n] - want[n]) == 0 for n in want), (text, got)
+    for text in ("(1 + cos(t/2))/(2*pi)", "(2 + cos(t**2))/(2*pi)", "exp(cos(t/3))"):
+        assert P(text).harmonics(order=2).method == "numeric", text
+
+
+def test_a_product_of_von_mises_factors_with_one_argument_adds_their_concentrations():
+    from grainmech.derive.density.reduce import exact_harmonics
+    from grainmech.derive.density.symbols import t as T
+
+    # sympy merges exp(a) exp(b) in a text, so the product is built unevaluated
+    A0, coeffs, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.exp(2 * sp.cos(T)), evaluate=False), 2)
+    assert sp.simplify(A0 - 2 * sp.pi * sp.besseli(0, 3)) == 0
+    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {
+        "a1": 4 * sp.pi * sp.besseli(1, 3), "b1": 0, "a2": 4 * sp.pi * sp.besseli(2, 3), "b2": 0}
+    # factors of different arguments (cos t and cos 2t) are not reduced: the numeric path takes them
+    assert exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.exp(2 * sp.cos(2 * T)), evaluate=False), 2) is None
+    h = P("((1+cos(t))*exp(cos(2*t)))**2*((1+sin(t))*exp(cos(t)))**2").harmonics(order=2)
+    assert h.method == "numeric"
