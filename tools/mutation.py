@@ -253,6 +253,24 @@ TARGETS = {
     # (direction_wavevectors, model_columns, range_decided, ioffe_regel) in test_spectral_validity_by_hand
     "spectral_validity": (["src/grainmech/runtime/mechanics/spectral_validity.py"],
                           ["tests/test_spectral_validity.py", "tests/test_spectral_validity_by_hand.py"]),
+    # the report's numbers: the diameter the printed A implies, the rows' units and near-zero rule, which differences
+    # need a finding, the paper's computable claims.  test_reproduce.py's tests on its module fixture run a whole
+    # `grainmech reproduce --quick` (minutes: per surviving mutant) and are left out by naming the file's constructed
+    # tests one by one; test_report_numbers_by_hand reaches the same functions on the printed tables and small rows
+    "report_diameter": (["src/grainmech/runtime/report/diameter.py"], ["tests/test_report_numbers_by_hand.py"]),
+    "report_rows": (["src/grainmech/runtime/report/rows.py"],
+                    ["tests/test_report_numbers_by_hand.py", "tests/test_report_scatter_by_hand.py",
+                     "tests/test_cli_wording.py", "tests/test_figures.py", "tests/test_plot.py",
+                     "tests/test_reproduce.py::test_scatter_verdicts_on_constructed_values_follow_the_prediction_"
+                     "interval_and_the_rounding",
+                     "tests/test_reproduce.py::test_one_seed_gives_no_verdict_and_the_finding_says_so"]),
+    "report_findings": (["src/grainmech/runtime/report/findings.py"],
+                        ["tests/test_report_numbers_by_hand.py", "tests/test_report_scatter_by_hand.py",
+                         "tests/test_reproduce.py::test_scatter_verdicts_on_constructed_values_follow_the_prediction_"
+                         "interval_and_the_rounding",
+                         "tests/test_reproduce.py::test_one_seed_gives_no_verdict_and_the_finding_says_so"]),
+    "report_claims": (["src/grainmech/runtime/report/claims.py"],
+                      ["tests/test_report_numbers_by_hand.py", "tests/test_cli_wording.py"]),
 }
 
 
@@ -369,10 +387,6 @@ NOT_YET_TARGETED = {
     "derive/codegen_2d.py": "the 2-D modules' functions",
     "derive/codegen_3d.py": "the 3-D modules' functions",
     "derive/printer.py": "the numpy printer",
-    "runtime/report/claims.py": "the paper's computable claims",
-    "runtime/report/diameter.py": "the diameter the printed A implies",
-    "runtime/report/findings.py": "which differences need a finding",
-    "runtime/report/rows.py": "units and the near-zero rule of compared numbers",
     "runtime/report/waves.py": "the report's long-wave section",
     "runtime/bench/reference.py": "the benchmarks' second implementation of eqs. (29)-(31)",
     "derive/longwave.py": "the consistent long-wave closed form",
