@@ -42,6 +42,7 @@ NUMERICAL = frozenset("""
     test_scene test_scene_3d test_shared_factor test_size_laws_by_hand test_spectral_3d test_spectral_by_hand
     test_spectral_validity test_spectral_validity_by_hand test_sphere_by_hand test_sphere_text_by_hand test_stiffness test_stiffness_3d
     test_stress test_wave_models_3d test_wave_models_3d_by_hand
+    test_report_numbers_by_hand
 """.split())
 
 

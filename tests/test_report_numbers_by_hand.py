@@ -332,6 +332,8 @@ def _regular_case():
                 ("1", "A_111111", "B", "unit cell", 8.2, 0.0083, "N"),
                 ("1", "A_212222", "B", "unit cell", 59.8, 0.035, "N"),
                 ("1", "A_212222", "C", "unit cell", 59.8, 0.0601, "N"),
+                ("1", "A_221222", "B", "unit cell", 59.8, 0.0598, "N"),
+                ("1", "A_221222", "C", "unit cell", 59.8, 0.030, "N"),
                 ("1", "A_112112", "B", "unit cell", 24.7, 0.0247, "N"),
                 ("1", "A_112112", "C", "unit cell", 14.6, 0.020, "N"),
                 ("1", "A_111211", "B", "unit cell", 0.0, 0.0021, "N", "printed as 'otherwise 0.0'"),
@@ -339,6 +341,7 @@ def _regular_case():
                 ("1", "A_111212", "C", "unit cell", 30.0, 0.01, "N", "another note"),
                 ("4", "K_n^M", "A", "inverted", 20.0, 17.5, "kN/mm"),
                 ("4", "K_s^M", "A", "inverted", 10.0, 8.75, "kN/mm"),
+                ("4", "K_n^m", "A", "inverted", 1.0, 0.0, "kN/mm"),
                 ("4", "K_n^M", "B", "inverted", 10.0, 12.5, "kN/mm"),
                 ("4", "K_s^M", "B", "inverted", 5.0, 6.25, "kN/mm"),
                 ("4", "K_n^M", "C", "inverted", 0.0, 9.0, "kN/mm"),
@@ -347,7 +350,7 @@ def _regular_case():
                 ("4", "K_ns^m", "B", "inverted", 0.0, 0.1, "kN/mm"),
                 ("4", "K_n^g", "B", "inverted", 2.0, 12.5, "kN/mm"),       # / (4 x 1.25^2) = 2.0: agrees
                 ("4", "K_s^g", "B", "inverted", 1.0, -6.25, "kN/mm"),      # -1.0: the opposite sign
-                ("4", "K_ns^g", "B", "inverted", 0.3, 6.25, "kN/mm"),      # 1.0 against 0.3: does not agree
+                ("4", "K_ns^g", "B", "inverted", 0.3, 1.25, "kN/mm"),      # 0.2 against 0.3: does not agree
                 ("4", "K_n^g", "C", "inverted", 2.0, 12.5, "kN/mm"),
                 ("2", "C^m_12", "288", "model results", 2.8, 0.2, "GPa"),
                 ("2", "C^M_12", "288", "model results", 2.8, 2.7, "GPa"),
@@ -373,6 +376,7 @@ def test_the_regular_assemblies_findings_by_hand():
     assert topics == ["Diameter of assembly B", "Diameter of assembly C", "Table 1, C^M and C^m",
                       "Table 4, K^M of A", "Table 4, K^M of B", "Table 4, K^m and K^g of B",
                       "Table 2, model results of C^m_12", "Table 1, A_112112 of C", "Table 1, A_212222 of B",
+                      "Table 1, A_221222 of C",
                       "Table 1, 'otherwise 0.0'"]
     by = {x["topic"]: x for x in f}
     tail = ("The unit cell is then {h} mm high: the printed A values of B and C are those of unit cells 1 mm high "
@@ -402,11 +406,11 @@ def test_the_regular_assemblies_findings_by_hand():
     # rM = 1.25, 4 rM^2 = 6.25
     assert kg["text"] == (
         "Ours / paper: K_n^m 1.20, K_s^m 1.25, the same 1.25 as K^M within the printed digits, so K^m follows the "
-        "same unstated fabric (l^2 N_p 1.25 x ours). K^g: K_n^g 6.2, K_s^g -6.2, K_ns^g 20.8. Two factors are known: "
+        "same unstated fabric (l^2 N_p 1.25 x ours). K^g: K_n^g 6.2, K_s^g -6.2, K_ns^g 4.2. Two factors are known: "
         "4 from eq. (37)'s printed prefactor (1/16) l^4 N_p against eq. (31a)'s 1/64 (an inversion with the printed "
         "prefactor returns constants 4 times smaller), and 1.25^2 = 1.56 if the paper's l^4 N_p scales as the square "
         "of the l^2 N_p its K^M implies. Ours divided by both (6.2): K_n^g 2 against 2 (agrees within the printed "
-        "digit); K_s^g -1 against 1 (has the printed magnitude but the opposite sign); K_ns^g 1 against 0.3 (does "
+        "digit); K_s^g -1 against 1 (has the printed magnitude but the opposite sign); K_ns^g 0.2 against 0.3 (does "
         "not agree). A sign opposite to ours in K_ns^g is what eq. (37)'s printed -2k_ns in the i = l = 2 block "
         "gives (see the appendix findings). The rest the printed tables cannot resolve: the paper gives no fabric "
         "and one or two digits of K^g.")
@@ -424,9 +428,14 @@ def test_the_regular_assemblies_findings_by_hand():
     assert by["Table 1, A_212222 of B"]["text"] == (
         "Paper 59.8 N, ours 35.00 N (-41.5%). The printed value equals the one printed for C (59.8 N), and ours for "
         "B agrees with every other entry of B at the same diameter: a copy error in Table 1.")
+    assert by["Table 1, A_221222 of C"]["text"] == (
+        "Paper 59.8 N, ours 30.00 N (-49.8%). The printed value equals the one printed for B (59.8 N), and ours for "
+        "C agrees with every other entry of C at the same diameter: a copy error in Table 1.")
     un = by["Table 1, 'otherwise 0.0'"]
-    assert un["text"].startswith("2 A components of B/C that Table 1 covers by 'otherwise 0.0' are not zero in ours "
-                                 "(largest A_121121 of C: -4.30 N). They are the duplicates 121 = 112")
+    assert un["text"] == ("2 A components of B/C that Table 1 covers by 'otherwise 0.0' are not zero in ours "
+                          "(largest A_121121 of C: -4.30 N). They are the duplicates 121 = 112 and 221 = 212 that the "
+                          "experiments of eq. (27) must produce, since J = l l / 2 is symmetric, and their mirror "
+                          "entries below the printed ones; Table 1 lists one of each pair.")
     assert un["rows"] == ["1|A_111211|B|unit cell", "1|A_121121|C|unit cell"]
 
 
@@ -459,6 +468,18 @@ def _isotropic_C(c11: float, c12: float) -> np.ndarray:
     return np.array([[c11, c12, 0.0], [c12, c11, 0.0], [0.0, 0.0, (c11 - c12) / 2]])
 
 
+def _A11(a11: float) -> np.ndarray:
+    A = np.full((8, 8), 1e-5)
+    A[0, 0] = a11
+    return A
+
+
+def _printed_with_other_columns(*more):
+    # other columns of Tables 2 and 3 printed after the RVE's, with values no finding of the RVE may show
+    return paper_tables.load() + [PaperValue(2, "C^M_11", "288", "unit cell", 99.0, "GPa"),
+                                  PaperValue(3, "A_111111", "288", "unit cell", 1.0, "1e-5 kN"), *more]
+
+
 def _tridisperse_case():
     from types import SimpleNamespace
 
@@ -475,11 +496,13 @@ def _tridisperse_case():
             ours = p * (rg if comp.endswith("^g") else rM)
             entries.append(("4", comp, n, "inverted", p, None if (comp, n) == ("K_s^g", "576") else ours, "kN/mm"))
         entries += [("2", "C^M_11", n, "RVE", 17.7, 17.0, "GPa"), ("3", "A_111111", n, "RVE", 257.9, 4e-4, "1e-5 kN")]
+    entries.append(("4", "K_n^g", "B", "inverted", 1.0, 2.0, "kN/mm"))          # a regular assembly's: not listed
     rep = _rep(entries, meta={"seed": 2015, "seeds": [2015, 2016, 2017]})
     rep.assemblies = {288: paper_assembly("A"), 576: paper_assembly("A")}      # hexagonal: z = 6
     # the RVE results (Hill C^M_11, A_111111) and the onset packings (assembly C of the paper: z = 4.8)
-    rve = {576: (res(3.5), {"C_M": _isotropic_C(18.0, 5.0), "A": np.full((8, 8), 2e-4)}, None, None),
-           288: (res(3.0), {"C_M": _isotropic_C(17.0, 5.0), "A": np.full((8, 8), 4e-4)}, None, None)}
+    # (A_111111 of 288 is 40.0499 x 1e-5 kN: printed 40.0, where one part in 1e5 more would print 40.1)
+    rve = {576: (res(3.5), {"C_M": _isotropic_C(18.0, 5.0), "A": _A11(2e-4)}, None, None),
+           288: (res(3.0), {"C_M": _isotropic_C(17.0, 5.0), "A": _A11(4.00499e-4)}, None, None)}
     onset = {n: (paper_assembly("C"), res(2.5, C_M=_isotropic_C(20.0, 6.0))) for n in (288, 576)}
     return rep, rve, onset
 
@@ -488,7 +511,7 @@ def test_the_tridisperse_findings_by_hand():
     from grainmech.runtime.report import findings
 
     rep, rve, onset = _tridisperse_case()
-    f = findings.tridisperse_findings(rep, rve, onset, paper_tables.load(), 5e-3, 1e-3)
+    f = findings.tridisperse_findings(rep, rve, onset, _printed_with_other_columns(), 5e-3, 1e-3)
     assert [x["topic"] for x in f] == ["Tables 2-4, tridisperse N = 576: packing protocol and randomness",
                                        "Tables 2-4, tridisperse N = 288: packing protocol and randomness",
                                        "Table 4, tridisperse: second-gradient constants",
@@ -513,11 +536,24 @@ def test_the_tridisperse_findings_by_hand():
     assert f[2]["rows"] == [f"4|{c}|{n}|inverted" for n in ("288", "576") for c in ("K_n^g", "K_s^g", "K_ns^g")]
     # two sizes: the fitted slope is the line through both points, log(y2 / y1) / log(576 / 288)
     sp = math.log(100.2 / 257.9) / math.log(2.0)
+    assert f"{math.log(2e-4 / 4.00499e-4) / math.log(2.0):.2f}" == "-1.00"
     assert f[3]["text"].startswith(f"The RVE A_111111 falls with the assembly size in both: as N^{sp:.2f} in the "
                                    "paper (257.9, 100.2 x 1e-5 kN for N = 288, 576) and as N^-1.00 in ours (40.0, "
                                    "20.0). In the experiment of eq. (27)")
     assert sp == pytest.approx(-1.364, abs=1e-3)
     assert f[3]["rows"] == ["3|A_111111|288|RVE", "3|A_111111|576|RVE"]
+
+
+def test_a_size_without_a_printed_table_2_has_no_protocol_finding_and_the_next_one_has():
+    from grainmech.runtime.report import findings
+
+    rep, rve, onset = _tridisperse_case()
+    printed = _printed_with_other_columns(PaperValue(3, "A_111111", "100", "RVE", 500.0, "1e-5 kN"))
+    f = findings.tridisperse_findings(rep, {100: rve[288], 288: rve[288]}, {288: onset[288]}, printed, 5e-3, 1e-3)
+    assert [x["topic"] for x in f] == ["Tables 2-4, tridisperse N = 288: packing protocol and randomness",
+                                       "Table 4, tridisperse: second-gradient constants",
+                                       "Table 3, A against the number of grains"]
+    assert "(500, 257.9 x 1e-5 kN for N = 100, 288)" in f[2]["text"]
 
 
 def test_one_tridisperse_size_without_a_printed_table_2_gives_no_finding():
@@ -529,56 +565,86 @@ def test_one_tridisperse_size_without_a_printed_table_2_gives_no_finding():
     assert f == []
 
 
+def _scattered(meta, verdicts):
+    """Rows of N = 288 (one seed: no verdict) and N = 1152 with made-up scatter records: component -> (verdict,
+    mean, prediction half-width), all in the runtime unit; C^M_13 is zero in every packing."""
+    rep = _rep([("2", "C^M_11", "1152", "RVE", 19.0, 17.0, "GPa"), ("2", "C^M_22", "1152", "RVE", 19.0, 18.9, "GPa"),
+                ("2", "C^M_12", "1152", "RVE", 3.0, 3.1, "GPa"), ("2", "C^M_33", "1152", "RVE", 8.0, 6.0, "GPa"),
+                ("3", "A_111111", "1152", "RVE", 100.2, 5e-4, "1e-5 kN"),
+                ("4", "G", "1152", "inverted", 3.0, 0.001, "N mm"), ("4", "K_n^M", "1152", "inverted", 17.0, 16.9,
+                                                                      "kN/mm"),
+                ("2", "C^M_13", "1152", "RVE", 0.0, 0.0, "GPa"), ("2", "C^M_11", "288", "RVE", None, 17.0, "GPa"),
+                ("2", "C^M_12", "288", "RVE", 4.0, 4.1, "GPa")], meta=meta)
+    for r in rep.rows:
+        if r.assembly == "288" and r.paper is not None:
+            r.scatter = {"verdict": None, "n": 1, "mean": 4.1, "prediction_half_width": None, "zero": False}
+        elif r.component in verdicts and r.paper is not None:
+            v, mean, half = verdicts[r.component]
+            r.scatter = {"verdict": v, "n": 3, "mean": mean, "prediction_half_width": half, "zero": False}
+        elif r.component == "C^M_13":
+            r.scatter = {"verdict": None, "n": 3, "mean": 0.0, "prediction_half_width": 0.0, "zero": True}
+        elif r.paper is None:                      # not printed: not judged, whatever its record says
+            r.scatter = {"verdict": "outside", "n": 9, "mean": 1.0, "prediction_half_width": 1.0, "zero": False}
+    return rep
+
+
+WITHIN_TEXT = ("Within, the difference can be the randomness of the packings alone; outside it cannot (at 95 %) and "
+               "comes from the packings' kind or protocol or from the method. The paper's value is judged against "
+               "where one packing's value falls: the 95 % prediction interval mean +- t s sqrt(1 + 1/n), widened by "
+               "half a unit of the printed digit.")
+
+
 def test_the_scatter_finding_names_what_explains_the_entries_outside():
     from grainmech.runtime.report import findings
     from grainmech.runtime.report.scatter import OUTSIDE, WITHIN
 
-    rep = _rep([("2", "C^M_11", "576", "RVE", 19.0, 17.0, "GPa"), ("3", "A_111111", "576", "RVE", 100.2, 5e-4,
-                                                                    "1e-5 kN"),
-                ("4", "G", "576", "inverted", 3.0, 0.001, "N mm"), ("2", "C^M_22", "576", "RVE", 19.0, 18.9, "GPa"),
-                ("2", "C^M_13", "576", "RVE", 0.0, 0.0, "GPa"), ("2", "C^M_11", "288", "RVE", None, 17.0, "GPa"),
-                ("2", "C^M_12", "288", "RVE", 4.0, 4.1, "GPa")],
-               meta={"seed": 1, "seeds": [1, 2, 3]})
-    sc = {"C^M_11": (OUTSIDE, 17.0, 0.5), "A_111111": (OUTSIDE, 4e-4, 1e-5), "G": (OUTSIDE, 0.001, 1e-4),
-          "C^M_22": (WITHIN, 18.9, 0.5), "C^M_12": (None, 4.1, 0.1)}
-    for r in rep.rows:
-        if r.component in sc and r.paper is not None:
-            v, mean, half = sc[r.component]
-            r.scatter = {"verdict": v, "n": 3 if r.assembly == "576" else 1, "mean": mean,
-                         "prediction_half_width": half, "zero": False}
-        elif r.component == "C^M_13":
-            r.scatter = {"verdict": None, "n": 3, "mean": 0.0, "prediction_half_width": 0.0, "zero": True}
-        elif r.paper is None:
-            r.scatter = {"verdict": OUTSIDE, "n": 9, "mean": 1.0, "prediction_half_width": 1.0, "zero": False}
-    f = findings.scatter_findings(rep)
-    # sorted by size as numbers: 288 (its only judged-capable row has no verdict: one seed) before 576
-    assert [x["topic"].split(":")[0] for x in f] == ["Tables 2-4, tridisperse N = 288", "Tables 2-4, tridisperse N = 576"]
+    verdicts = {"C^M_11": (OUTSIDE, 17.123456, 0.5), "C^M_33": (OUTSIDE, 6.0, 0.25), "A_111111": (OUTSIDE, 4e-4, 1e-5),
+                "G": (OUTSIDE, 0.001, 1e-4), "C^M_22": (WITHIN, 18.9, 0.5), "C^M_12": (WITHIN, 3.1, 0.5),
+                "K_n^M": (WITHIN, 16.9, 0.5)}
+    f = findings.scatter_findings(_scattered({"seed": 1, "seeds": [1, 2, 3]}, verdicts))
+    # sorted by size as numbers: 288 (its one printed row has no verdict: one seed) before 1152
+    assert [x["topic"] for x in f] == [f"Tables 2-4, tridisperse N = {n}: differences against the scatter between "
+                                       "packings" for n in (288, 1152)]
     assert f[0]["text"] == ("One seed only (1): no scatter between packings is measured, so no difference can be "
                             "told apart from it.") and f[0]["rows"] == []
-    t = f[1]["text"]
-    assert t.startswith("1 of 4 entries lie within the scatter between packings (over 3 seeds, 1, 2, 3), 3 outside.")
-    assert " 1 entry is zero in every packing, by symmetry, and not judged." in t
-    assert t.endswith(" What the randomness does not explain the other findings do: C^M: the packing protocol, "
-                      "which the paper does not describe, so its packings are not of our kind (finding 'packing "
-                      "protocol and randomness'); A: A measures a boundary layer that falls with N differently in the "
-                      "paper (finding 'Table 3, A against the number of grains').")
+    assert f[1]["text"] == (
+        "3 of 7 entries lie within the scatter between packings (over 3 seeds, 1, 2, 3), 4 outside. " + WITHIN_TEXT
+        + " 1 entry is zero in every packing, by symmetry, and not judged. What the randomness does not explain the "
+        "other findings do: C^M: the packing protocol, which the paper does not describe, so its packings are not of "
+        "our kind (finding 'packing protocol and randomness'); A: A measures a boundary layer that falls with N "
+        "differently in the paper (finding 'Table 3, A against the number of grains').")
     header, rows = f[1]["table"]
     assert header == ["table, tensor, column", "within", "outside", "entries outside: paper, seeds' mean +- one "
                       "packing's 95 % range"]
-    # C^M_11: paper 19, mean 17 +- 0.5 GPa; A: 100.2 x 1e-5 kN against 40 +- 1 (x 1e-5 kN); G: 3 N mm against 1 +- 0.1
-    assert rows == [["Table 2 C^M RVE", 1, 1, "C^M_11 19 vs 17 +- 0.5 GPa"],
+    # C^M_11: paper 19 against 17.12 (four digits) +- 0.5 GPa; A: 100.2 x 1e-5 kN against 40 +- 1; G: 3 N mm
+    # against 1 +- 0.1; K^M: none outside
+    assert rows == [["Table 2 C^M RVE", 2, 2, "C^M_11 19 vs 17.12 +- 0.5 GPa; C^M_33 8 vs 6 +- 0.25 GPa"],
                     ["Table 3 A RVE", 0, 1, "A_111111 100.2 vs 40 +- 1 1e-5 kN"],
-                    ["Table 4 G inverted", 0, 1, "G 3 vs 1 +- 0.1 N mm"]]
-    assert f[1]["rows"] == ["2|C^M_11|576|RVE", "3|A_111111|576|RVE", "4|G|576|inverted", "2|C^M_22|576|RVE"]
-    # no entry outside: no explanation sentence; two zero entries are counted in the plural
+                    ["Table 4 G inverted", 0, 1, "G 3 vs 1 +- 0.1 N mm"],
+                    ["Table 4 K^M inverted", 1, 0, "-"]]
+    assert f[1]["rows"] == ["2|C^M_11|1152|RVE", "2|C^M_22|1152|RVE", "2|C^M_12|1152|RVE", "2|C^M_33|1152|RVE",
+                            "3|A_111111|1152|RVE", "4|G|1152|inverted", "4|K_n^M|1152|inverted"]
+
+
+def test_the_scatter_finding_without_entries_outside_or_zero_or_a_list_of_seeds():
+    from grainmech.runtime.report import findings
+    from grainmech.runtime.report.scatter import OUTSIDE, WITHIN
+
+    # only G outside, which no other finding explains: no explanation sentence; C^M_13 not zero this time
+    verdicts = {"C^M_11": (WITHIN, 17.0, 0.5), "G": (OUTSIDE, 0.001, 1e-4)}
+    rep = _scattered({"seed": 1}, verdicts)
+    rep.rows[[r.component for r in rep.rows].index("C^M_13")].scatter["zero"] = False
+    f = findings.scatter_findings(rep)
+    assert f[1]["text"] == ("1 of 2 entries lie within the scatter between packings (over 3 seeds, ), 1 outside. "
+                            + WITHIN_TEXT)
+    verdicts["G"] = (WITHIN, 0.001, 1e-4)
+    rep = _scattered({"seed": 1, "seeds": [4, 5, 6]}, verdicts)
     for r in rep.rows:
-        if r.assembly == "576" and r.scatter["verdict"] == OUTSIDE:
-            r.scatter["verdict"] = WITHIN
-        if r.component == "C^M_22":
-            r.scatter.update(zero=True)
-    t = findings.scatter_findings(rep)[1]["text"]
-    assert "What the randomness" not in t and " 2 entries are zero in every packing, by symmetry, and not judged." in t
-    assert t.startswith("4 of 4 entries lie within the scatter between packings (over 3 seeds, 1, 2, 3), 0 outside.")
+        if r.component == "C^M_13":
+            r.scatter["verdict"], r.scatter["zero"] = WITHIN, True
+    f = findings.scatter_findings(rep)
+    assert f[1]["text"] == ("3 of 3 entries lie within the scatter between packings (over 3 seeds, 4, 5, 6), 0 outside. "
+                            + WITHIN_TEXT + " 1 entry is zero in every packing, by symmetry, and not judged.")
 
 
 # ----------------------------------------------------------------------------- claims
@@ -742,3 +808,53 @@ def test_the_claims_of_the_text_by_hand():
     s5 = by["Section 5"][0]
     assert s5["paper"] == "B 0.18, C 0.39, 288 0.21, 576 0.13" and s5["ours"] == "B 0.21, C 0.40, 288 0.25, 576 0.25"
     assert s5["verdict"] == "holds"
+
+
+def test_rows_after_one_without_a_value_are_classified_too():
+    # a row not printed (or not computed) first: the rows after it still get their differences
+    r = _classified([("2", "C^m_11", "288", "RVE", None, 1.0), ("2", "C^m_22", "288", "RVE", 2.0, None),
+                     ("2", "C^m_11", "576", "RVE", 2.0, 3.0)])
+    assert (r[2].abs_diff, r[2].rel_diff, r[2].near_zero) == (1.0, 0.5, False)
+
+
+def test_the_k_findings_of_b_and_c_do_not_depend_on_the_assembly_before():
+    # A (then B) without a printed K_n^M: B and C (then C) still get their findings; C's K_ns^m is printed (its
+    # ratio listed), its K_s^g not computed (left out); C's ratio rM = 0.5, 4 rM^2 = 1: x = ours
+    from grainmech.runtime.report import findings
+
+    rep, regular, fits = _regular_case()
+    rep.rows = [r for r in rep.rows if r.table == "1" and r.tensor != "A"] + _rep([
+        ("4", "K_n^M", "A", "inverted", 0.0, 17.5, "kN/mm"),
+        ("4", "K_n^M", "B", "inverted", 10.0, 12.5, "kN/mm"),
+        ("4", "K_n^M", "C", "inverted", 8.0, 4.0, "kN/mm"),
+        ("4", "K_n^m", "C", "inverted", 2.0, 1.0, "kN/mm"),
+        ("4", "K_ns^m", "C", "inverted", 0.2, 0.1, "kN/mm"),
+        # half a unit 0.05 of 0.5: 0.55 and -0.55 differ from 0.5 and -0.5 by 0.05 up to one ulp (5e-17)
+        ("4", "K_n^g", "C", "inverted", 0.5, 0.55, "kN/mm"),
+        ("4", "K_ns^g", "C", "inverted", 0.5, -0.55, "kN/mm")]).rows
+    topics = [x["topic"] for x in findings.regular_findings(rep, regular, {})]
+    assert topics == ["Table 1, C^M and C^m", "Table 4, K^M of B", "Table 4, K^M of C", "Table 4, K^m and K^g of B",
+                      "Table 4, K^m and K^g of C"]
+    text = {x["topic"]: x for x in findings.regular_findings(rep, regular, {})}["Table 4, K^m and K^g of C"]
+    assert text["text"].startswith("Ours / paper: K_n^m 0.50, K_ns^m 0.50, the same 0.50 as K^M")
+    assert ("Ours divided by both (1.0): K_n^g 0.55 against 0.5 (agrees within the printed digit); K_ns^g -0.55 "
+            "against 0.5 (has the printed magnitude but the opposite sign).") in text["text"]
+    assert text["rows"] == ["4|K_n^m|C|inverted", "4|K_ns^m|C|inverted", "4|K_n^g|C|inverted", "4|K_ns^g|C|inverted"]
+    rep.rows = [r for r in rep.rows if (r.component, r.assembly) != ("K_n^M", "B")]
+    topics = [x["topic"] for x in findings.regular_findings(rep, regular, {})]
+    assert topics == ["Table 1, C^M and C^m", "Table 4, K^M of C", "Table 4, K^m and K^g of C"]
+
+
+def test_an_A_entry_needs_a_finding_above_five_percent_only():
+    from grainmech.runtime.report import findings
+
+    rep, regular, fits = _regular_case()
+    t1A = [r for r in rep.rows if r.table == "1" and r.tensor == "A" and not r.note]
+    for r in t1A:
+        r.rel_diff = 0.05                          # at the bound: no finding
+    rep.rows[rep.rows.index(t1A[0])].rel_diff = -0.05
+    topics = [x["topic"] for x in findings.regular_findings(rep, regular, fits)]
+    assert not [t for t in topics if t.startswith("Table 1, A_")]
+    t1A[1].rel_diff = -0.0500001
+    topics = [x["topic"] for x in findings.regular_findings(rep, regular, fits)]
+    assert [t for t in topics if t.startswith("Table 1, A_")] == [f"Table 1, {t1A[1].component} of {t1A[1].assembly}"]
