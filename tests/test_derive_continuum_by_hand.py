@@ -229,9 +229,11 @@ def test_module_spec_functions_arguments_and_wrappers(monkeypatch):
     spec = continuum.module_spec()
     assert spec.name == "dispersion_2d" and spec.command == "grainmech derive"
     assert spec.density_kind == "dispersion" and spec.density_text == ""
-    assert spec.title.startswith("Plane-wave dispersion of the Cauchy, strain-gradient, micromorphic, inertia-gradient "
-                                 "and relaxed micromorphic continua")
+    assert spec.title == ("Plane-wave dispersion of the Cauchy, strain-gradient, micromorphic, inertia-gradient and "
+                          "relaxed micromorphic continua (Misra & Poorsolhjouy 2015; Askes et al. 2008; Neff et al. 2014).")
+    # the module docstring from its second paragraph to the units, without the blank lines that follow them
     assert spec.description.startswith("Plane wave ``u = a exp(i(k.x - omega t))``")
+    assert spec.description.endswith("makes ``omega^2 = 1e15 K / rho`` in (rad/s)^2.")
     assert "(e) relaxed micromorphic" in spec.description and "The module is printed" not in spec.description
     assert spec.extra["template"] == "dispersion.tmpl.py"
     assert tuple(f.name for f in spec.functions) == continuum.MODELS
@@ -310,3 +312,7 @@ def test_render_spec_prints_a_module_that_computes_the_plane_wave_by_hand():
     # the header carries the hash of the spec with the template's source (and the templates it imports)
     assert f"# inputs sha256: {codegen.inputs_hash(spec, codegen.template_source('dispersion.tmpl.py'))}" in text
     assert namespace["__all__"] == ["cosserat"] and namespace["CHUNK"] == codegen.CHUNK
+    # the wrapper checks each array against the shape of the conventions, printed as a tuple
+    for line in ('C_M = _array(C_M, "C_M", (3, 3), True)', 'F = _array(F, "F", (3,), False)',
+                 'B = _array(B, "B", (2, 2), True)', 'k = _array(k, "k", (2,), False)'):
+        assert f"    {line}\n" in text, line
