@@ -129,7 +129,9 @@ def test_module_spec_function_arguments_and_wrapper():
     assert spec.name == "cosserat_2d" and spec.command == "grainmech derive"
     assert spec.title == "Plane-wave dispersion of a 2-D Cosserat (micropolar) continuum identified from grain assemblies."
     assert spec.description.startswith("Unknowns: the displacement ``u = (u1, u2)``")
-    assert "(rad/s)^2" in spec.description and "The module is printed" not in spec.description
+    # the module docstring from its second paragraph to the units, without the blank lines that follow them
+    assert spec.description.endswith("makes ``omega^2 = 1e15 K / rho`` in (rad/s)^2.")
+    assert "The module is printed" not in spec.description
     assert spec.density_kind == "cosserat" and spec.density_text == ""
     assert spec.extra["template"] == "dispersion.tmpl.py"
     (f,) = spec.functions
