@@ -299,7 +299,7 @@ def test_module_spec_names_the_module_its_density_and_its_shapes(monkeypatch):
     # the printed density is the Fourier form of eq. (17a) with a2..b6
     t = sp.Symbol("t")
     xi = (1 + sum(sp.Symbol(f"a{m}") * sp.cos(m * t) + sp.Symbol(f"b{m}") * sp.sin(m * t) for m in (2, 4, 6))) / (2 * sp.pi)
-    assert sp.simplify(sp.sympify(spec.density_text) - xi) == 0
+    assert sp.expand(sp.sympify(spec.density_text) - xi) == 0
 
 
 def test_render_renders_the_module_spec_with_codegen(monkeypatch):
