@@ -330,3 +330,30 @@ def test_orientation_sensitivity_of_a_zero_periodic_A_is_zero_not_nan(monkeypatc
     assert not np.any(r.A)
     o = r.diagnostics["tensors"]["A"]["orientation_sensitivity"]
     assert o["max_relative_difference"] == 0.0
+
+
+def test_periodic_C_M_of_a_bloch_system_is_the_reference_relaxed_C_M_with_one_shared_factor():
+    from grainmech.runtime.mechanics.dispersion import bloch_system
+
+    asm = vacancy_lattice(4, 4, [5])
+    want = reference.relaxed_M(asm, "C_M", "periodic", KN, KS)
+    for solver in ("auto", "splu"):
+        bs = bloch_system(asm, k_n=KN, k_s=KS)
+        got = idm.periodic_C_M(bs, solver)
+        # two relaxations (Schur complement, dense least squares) of a matrix of condition below 1e3: 1e-9 relative
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.abs(want).max())
+        cache = bs.factor_cache(solver)
+        assert len(cache.factors) == 1 and [f.solver for f in cache.factors] == ["splu"]
+    assert len(bloch_system(asm, k_n=KN, k_s=KS).factor_cache("auto").factors) == 0     # made on first use only
+
+
+def test_periodic_C_M_of_a_network_spanning_one_direction_is_a_floppy_mode_in_words():
+    from grainmech.runtime.mechanics.dispersion import bloch_system
+    from grainmech.runtime.mechanics.factor import FloppyModeError
+
+    chain = Assembly(centres=np.array([[0.5, 5.0], [1.5, 5.0]]), radii=np.array([0.5, 0.5]),
+                     cell=np.diag([2.0, 10.0]), name="chain")
+    with pytest.raises(FloppyModeError) as e:
+        idm.periodic_C_M(bloch_system(chain, k_n=KN, k_s=KS))
+    assert str(e.value) == ("floppy mode of the whole cell: the load-bearing contact network spans the periodic cell "
+                            "in 1 direction(s), not 2, so it cannot carry a macroscopic strain (bc='periodic')")
