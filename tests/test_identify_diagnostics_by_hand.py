@@ -345,6 +345,29 @@ def test_periodic_C_M_of_a_bloch_system_is_the_reference_relaxed_C_M_with_one_sh
         cache = bs.factor_cache(solver)
         assert len(cache.factors) == 1 and [f.solver for f in cache.factors] == ["splu"]
     assert len(bloch_system(asm, k_n=KN, k_s=KS).factor_cache("auto").factors) == 0     # made on first use only
+    bs = bloch_system(asm, k_n=KN, k_s=KS)
+    idm.periodic_C_M(bs)                                                   # the solver is 'auto' by default
+    assert len(bs.factor_cache("auto").factors) == 1
+
+
+def test_a_non_finite_periodic_C_M_is_an_error_naming_the_tensor_and_the_grain_count(monkeypatch):
+    # a Bloch system of checked constants gives a finite C^M, so the check is reached through a condensation
+    # that returns the tensor with one entry poisoned
+    from grainmech.errors import NonFiniteResultError
+    from grainmech.runtime.mechanics import experiments
+    from grainmech.runtime.mechanics.dispersion import bloch_system
+
+    real = experiments.condensation
+
+    def poisoned(*args, **kwargs):
+        M = real(*args, **kwargs)
+        M[0, 1] = np.nan
+        return M
+    monkeypatch.setattr(experiments, "condensation", poisoned)
+    with pytest.raises(NonFiniteResultError) as e:
+        idm.periodic_C_M(bloch_system(vacancy_lattice(4, 4, [5]), k_n=KN, k_s=KS))
+    assert str(e.value) == ("periodic_C_M['C_M'] has 1 non-finite entry (nan at [0, 1]) for n_grains=15; a non-finite "
+                            "result is never returned as data")
 
 
 def test_periodic_C_M_of_a_network_spanning_one_direction_is_a_floppy_mode_in_words():
