@@ -104,6 +104,7 @@ TARGETS = {
     "contacts": (["src/grainmech/runtime/mechanics/contacts.py"],
                  ["tests/test_contacts.py", "tests/test_fabric_3d_by_hand.py", "tests/test_experiments.py",
                   "tests/test_identify.py", "tests/test_reference_3d.py", "tests/test_contact_network_by_hand.py"]),
+    # test_identify_diagnostics_by_hand also reaches periodic_C_M (through a Bloch system), which no other file here calls
     "identify": (["src/grainmech/runtime/mechanics/identify.py"],
                  ["tests/test_identify.py", "tests/test_identify_3d.py", "tests/test_reference_3d.py",
                   "tests/test_identify_diagnostics_by_hand.py"]),
