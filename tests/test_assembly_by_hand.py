@@ -115,6 +115,8 @@ def test_the_grain_limit_of_the_builders_at_its_boundary(max_grains):
         lattices.bcc(1, 1, 3)
     assert str(e.value) == "bcc crystal 1 x 1 x 3: 6 grains is more than the 4 grainmech builds or reads"
     assert lattices.fcc(1, 1, 1).n_grains == 4
+    with pytest.raises(RefusedError, match="sc crystal 1 x 2 x 3: 6 grains is more than the 4"):
+        lattices.simple_cubic(1, 2, 3)
     max_grains(3)
     with pytest.raises(RefusedError, match="fcc crystal 1 x 1 x 1: 4 grains is more than the 3"):
         lattices.fcc(1, 1, 1)
@@ -245,6 +247,13 @@ def test_cubic_crystals_by_hand():
     d = lattices.diamond(1, 1, 1, diameter=math.sqrt(3))                # a = 4 d / sqrt 3 = 4
     want = [[2 * x, 2 * y, 2 * z] for x, y, z in fcc] + [[2 * x + 1, 2 * y + 1, 2 * z + 1] for x, y, z in fcc]
     assert close(d.centres, want) and close(d.cell, np.diag([4, 4, 4])) and d.name == "diamond 1x1x1"
+
+
+def test_cells_are_numbered_x_fastest_then_y_then_z():
+    s = lattices.cubic_crystal("sc", 1, 2, 2)              # the default diameter: 1 mm
+    assert close(s.centres, [[0, 0, 0], [0, 1, 0], [0, 0, 1], [0, 1, 1]]) and close(s.radii, [0.5] * 4)
+    s = lattices.simple_cubic(2, 2, 2)
+    assert close(s.centres, [[i, j, k] for k in range(2) for j in range(2) for i in range(2)])
 
 
 def test_the_default_diameter_is_1_mm_and_nearest_neighbours_touch():

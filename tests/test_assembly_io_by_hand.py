@@ -352,6 +352,8 @@ def test_a_packing_spec_passes_its_fields_and_names_the_overlap(stand_in):
     ("hexagonal:0x2:2", "assembly spec 'hexagonal:0x2:2': NX must be an integer, got '0x2'"),
     ("hexagonal:2:2.0", "assembly spec 'hexagonal:2:2.0': NY must be an integer, got '2.0'"),
     ("sc:1:1:z", "assembly spec 'sc:1:1:z': NZ must be an integer, got 'z'"),
+    ("sc:x:1:1", "assembly spec 'sc:x:1:1': NX must be an integer, got 'x'"),
+    ("bcc:1:y:1", "assembly spec 'bcc:1:y:1': NY must be an integer, got 'y'"),
     ("hexagonal:2:2:abc", "assembly spec 'hexagonal:2:2:abc': D must be a number of mm, got 'abc'"),
     ("sc:1:1:1:mm", "assembly spec 'sc:1:1:1:mm': D must be a number of mm, got 'mm'"),
     ("tridisperse:x:1", "assembly spec 'tridisperse:x:1': N must be an integer, got 'x'"),
@@ -414,3 +416,15 @@ def test_a_declared_count_beyond_int64_is_counted_exactly_and_refused(tmp_path):
     assert refusal(limits.npz_members, p, kind=RefusedError) == (
         f"{p}: member 'a' declares shape [4294967296, 4294967296] (1.84e+19 values), more than the 4e+07 an assembly "
         "may hold")
+
+
+def test_an_archive_whose_data_fails_its_checksum_is_refused_after_its_headers_pass(tmp_path):
+    # a stored (uncompressed) member of 16 kB with its last byte changed: its header and size are right, and the
+    # header is read from its first few kB, so only reading the data to its end finds the CRC-32 mismatch
+    p = npz(tmp_path, radii=np.append(np.full(1999, 0.25), 0.123456789))
+    raw = bytearray(p.read_bytes())
+    at = bytes(raw).index(np.float64(0.123456789).tobytes())
+    raw[at] ^= 1
+    p.write_bytes(bytes(raw))
+    assert set(limits.npz_members(p)) == {"format", "version", "name", "centres", "radii", "cell"}
+    assert refusal(load, p).startswith(f"{p}: not a readable .npz assembly file (")
