@@ -278,6 +278,8 @@ def test_the_memory_refusals_name_the_rule_in_these_words(cholmod):
         w = refusal(limits.check_grains, 10, "w", True, 1000, 3, solver, kind=RefusedError)
         assert w == (f"w: identifying 10 spheres needs about {need / 2**30:.3g} GiB ({rule}), more than this "
                      f"machine's {1000 / 2**30:.3g} GiB"), solver
+        if solver == "auto":                                     # the default solver is "auto"
+            assert refusal(limits.check_grains, 10, "w", True, 1000, 3, kind=RefusedError) == w
 
 
 def test_the_memory_bound_at_its_boundary(monkeypatch):
