@@ -515,3 +515,33 @@ def test_a_cell_smaller_than_the_duplicate_distance_is_named():
     with pytest.raises(ValueError) as e:
         Assembly(centres=[[0.0, 0.0]], radii=[1.0], cell=np.diag([1e-12, 1e-12]))
     assert str(e.value) == "grain 0 coincides with its own periodic image: the cell is too small"
+
+
+@pytest.mark.parametrize("centres", [[[0.5, 2.0], [0.5, 0.0]], [[0.5, 0.0], [0.5, 2.0]], [[1.0, 0.3], [0.0, 0.3]]])
+def test_a_centre_on_the_far_edge_is_the_image_of_one_on_the_near_edge(centres):
+    # y = 2 is y = 0 one cell up (fractional 1 is accepted within FRACTION_TOL): distance 0 to another grain's
+    # image, a tie with the grain itself in the nearest-image search, whichever of the two it lists first
+    with pytest.raises(ValueError) as e:
+        Assembly(centres=centres, radii=[0.1, 0.1], cell=np.diag([1.0, 2.0]))
+    assert str(e.value) == (f"grains 0 and 1 are duplicates: centres {centres[0]} and {centres[1]} closer than 1e-10 mm "
+                            "(periodic distance)")
+
+
+def test_identical_centres_are_found_whatever_their_order():
+    # the pair at (0.2, 0.8) comes first by x, the pair at (0.6, 0.3) first by y: sorted by x, then y
+    cell = np.diag([1.0, 2.0])
+    with pytest.raises(ValueError) as e:
+        Assembly(centres=[[0.6, 0.3], [0.2, 0.8], [0.6, 0.3], [0.2, 0.8]], radii=[0.1] * 4, cell=cell)
+    assert str(e.value) == "grains 1 and 3 are duplicates: both centred at [0.2, 0.8] (2 coincident centre(s) in all)"
+    # one y shared by a third grain between the two identical ones
+    with pytest.raises(ValueError) as e:
+        Assembly(centres=[[0.3, 0.5], [0.6, 0.5], [0.3, 0.5]], radii=[0.1] * 3, cell=cell)
+    assert str(e.value) == "grains 0 and 2 are duplicates: both centred at [0.3, 0.5] (1 coincident centre(s) in all)"
+
+
+def test_the_singularity_bound_is_relative_to_the_product_of_the_column_lengths():
+    # columns (1, 0) and (1, 1.2e-12): |det| = 1.2e-12, the column lengths multiply to 1 + 1e-24 (the Frobenius norm
+    # of the cell would be sqrt 2 and refuse it); a grain small enough for the cell's widths
+    Assembly(centres=[[0.0, 0.0]], radii=[1e-13], cell=[[1.0, 1.0], [0.0, 1.2e-12]])
+    with pytest.raises(ValueError, match="singular"):
+        Assembly(centres=[[0.0, 0.0]], radii=[1e-13], cell=[[1.0, 1.0], [0.0, 0.8e-12]])
