@@ -545,3 +545,19 @@ def test_the_singularity_bound_is_relative_to_the_product_of_the_column_lengths(
     Assembly(centres=[[0.0, 0.0]], radii=[1e-13], cell=[[1.0, 1.0], [0.0, 1.2e-12]])
     with pytest.raises(ValueError, match="singular"):
         Assembly(centres=[[0.0, 0.0]], radii=[1e-13], cell=[[1.0, 1.0], [0.0, 0.8e-12]])
+
+
+def test_the_shapes_and_ranges_of_centres_and_anchors_in_these_words():
+    with pytest.raises(ValueError) as e:
+        _ok(centres=[[0.25, 0.5], [0.75, 1.5], [0.5, 1.0]])
+    assert str(e.value) == "centres has 3 rows but radii has 2 entries"
+    with pytest.raises(ValueError) as e:
+        _ok(anchor_branch=[[0.0, 1.0, 2.0], [0.0, 1.0, 2.0]])
+    assert str(e.value) == "anchor_branch must have shape [2, 2], got [2, 3]"
+    with pytest.raises(InputError) as e:
+        Assembly(centres=[[0.5, 0.5], [2e30, 0.5]], radii=[0.2, 0.2], cell=np.diag([1e30, 1e30]))
+    assert str(e.value).startswith("centres (mm) (grain, coordinate [1, 0]) = 2e+30 is out of range: it must be of "
+                                   "magnitude at most 1e+30")
+    s = Assembly(centres=[[0.5, 0.5, 0.5]], radii=[0.5], cell=np.eye(3), anchor_branch=[[np.nan, np.nan, np.nan]],
+                 boundary=[True])
+    assert s.anchor_branch.shape == (1, 3) and s.boundary.tolist() == [True]
