@@ -115,6 +115,8 @@ def test_the_grain_limit_of_the_builders_at_its_boundary(max_grains):
         lattices.bcc(1, 1, 3)
     assert str(e.value) == "bcc crystal 1 x 1 x 3: 6 grains is more than the 4 grainmech builds or reads"
     assert lattices.fcc(1, 1, 1).n_grains == 4
+    with pytest.raises(RefusedError, match="sc crystal 1 x 2 x 3: 6 grains is more than the 4"):
+        lattices.simple_cubic(1, 2, 3)
     max_grains(3)
     with pytest.raises(RefusedError, match="fcc crystal 1 x 1 x 1: 4 grains is more than the 3"):
         lattices.fcc(1, 1, 1)
@@ -245,6 +247,13 @@ def test_cubic_crystals_by_hand():
     d = lattices.diamond(1, 1, 1, diameter=math.sqrt(3))                # a = 4 d / sqrt 3 = 4
     want = [[2 * x, 2 * y, 2 * z] for x, y, z in fcc] + [[2 * x + 1, 2 * y + 1, 2 * z + 1] for x, y, z in fcc]
     assert close(d.centres, want) and close(d.cell, np.diag([4, 4, 4])) and d.name == "diamond 1x1x1"
+
+
+def test_cells_are_numbered_x_fastest_then_y_then_z():
+    s = lattices.cubic_crystal("sc", 1, 2, 2)              # the default diameter: 1 mm
+    assert close(s.centres, [[0, 0, 0], [0, 1, 0], [0, 0, 1], [0, 1, 1]]) and close(s.radii, [0.5] * 4)
+    s = lattices.simple_cubic(2, 2, 2)
+    assert close(s.centres, [[i, j, k] for k in range(2) for j in range(2) for i in range(2)])
 
 
 def test_the_default_diameter_is_1_mm_and_nearest_neighbours_touch():
@@ -506,3 +515,49 @@ def test_a_cell_smaller_than_the_duplicate_distance_is_named():
     with pytest.raises(ValueError) as e:
         Assembly(centres=[[0.0, 0.0]], radii=[1.0], cell=np.diag([1e-12, 1e-12]))
     assert str(e.value) == "grain 0 coincides with its own periodic image: the cell is too small"
+
+
+@pytest.mark.parametrize("centres", [[[0.5, 2.0], [0.5, 0.0]], [[0.5, 0.0], [0.5, 2.0]], [[1.0, 0.3], [0.0, 0.3]]])
+def test_a_centre_on_the_far_edge_is_the_image_of_one_on_the_near_edge(centres):
+    # y = 2 is y = 0 one cell up (fractional 1 is accepted within FRACTION_TOL): distance 0 to another grain's
+    # image, a tie with the grain itself in the nearest-image search, whichever of the two it lists first
+    with pytest.raises(ValueError) as e:
+        Assembly(centres=centres, radii=[0.1, 0.1], cell=np.diag([1.0, 2.0]))
+    assert str(e.value) == (f"grains 0 and 1 are duplicates: centres {centres[0]} and {centres[1]} closer than 1e-10 mm "
+                            "(periodic distance)")
+
+
+def test_identical_centres_are_found_whatever_their_order():
+    # the pair at (0.2, 0.8) comes first by x, the pair at (0.6, 0.3) first by y: sorted by x, then y
+    cell = np.diag([1.0, 2.0])
+    with pytest.raises(ValueError) as e:
+        Assembly(centres=[[0.6, 0.3], [0.2, 0.8], [0.6, 0.3], [0.2, 0.8]], radii=[0.1] * 4, cell=cell)
+    assert str(e.value) == "grains 1 and 3 are duplicates: both centred at [0.2, 0.8] (2 coincident centre(s) in all)"
+    # one y shared by a third grain between the two identical ones
+    with pytest.raises(ValueError) as e:
+        Assembly(centres=[[0.3, 0.5], [0.6, 0.5], [0.3, 0.5]], radii=[0.1] * 3, cell=cell)
+    assert str(e.value) == "grains 0 and 2 are duplicates: both centred at [0.3, 0.5] (1 coincident centre(s) in all)"
+
+
+def test_the_singularity_bound_is_relative_to_the_product_of_the_column_lengths():
+    # columns (1, 0) and (1, 1.2e-12): |det| = 1.2e-12, the column lengths multiply to 1 + 1e-24 (the Frobenius norm
+    # of the cell would be sqrt 2 and refuse it); a grain small enough for the cell's widths
+    Assembly(centres=[[0.0, 0.0]], radii=[1e-13], cell=[[1.0, 1.0], [0.0, 1.2e-12]])
+    with pytest.raises(ValueError, match="singular"):
+        Assembly(centres=[[0.0, 0.0]], radii=[1e-13], cell=[[1.0, 1.0], [0.0, 0.8e-12]])
+
+
+def test_the_shapes_and_ranges_of_centres_and_anchors_in_these_words():
+    with pytest.raises(ValueError) as e:
+        _ok(centres=[[0.25, 0.5], [0.75, 1.5], [0.5, 1.0]])
+    assert str(e.value) == "centres has 3 rows but radii has 2 entries"
+    with pytest.raises(ValueError) as e:
+        _ok(anchor_branch=[[0.0, 1.0, 2.0], [0.0, 1.0, 2.0]])
+    assert str(e.value) == "anchor_branch must have shape [2, 2], got [2, 3]"
+    with pytest.raises(InputError) as e:
+        Assembly(centres=[[0.5, 0.5], [2e30, 0.5]], radii=[0.2, 0.2], cell=np.diag([1e30, 1e30]))
+    assert str(e.value).startswith("centres (mm) (grain, coordinate [1, 0]) = 2e+30 is out of range: it must be of "
+                                   "magnitude at most 1e+30")
+    s = Assembly(centres=[[0.5, 0.5, 0.5]], radii=[0.5], cell=np.eye(3), anchor_branch=[[np.nan, np.nan, np.nan]],
+                 boundary=[True])
+    assert s.anchor_branch.shape == (1, 3) and s.boundary.tolist() == [True]
