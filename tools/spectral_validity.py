@@ -22,7 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))   # the checkout's grainmech
 
-PACKINGS = ("1152:1", "1152:2", "1152:3", "4608:1")
+PACKINGS = ("1152:1", "1152:2", "1152:3", "4608:1", "10000:1")
 K_N, K_S = 17.5, 8.75
 
 
