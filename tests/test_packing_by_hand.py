@@ -758,3 +758,18 @@ def test_compiled_path_without_contacts_and_its_rebuild_rule():
     assert rebuilt([0.149, 0.0], 0.5) == 0 and rebuilt([0.0, -0.151], 0.5) == 1  # moves and skin both scale by s
     assert rebuilt([0.0, 0.0], -0.139) == 0 and rebuilt([0.0, 0.0], -0.1400) == 1
     assert rebuilt([0.086, 0.086, 0.086], dim=3) == 0 and rebuilt([0.087, 0.087, 0.087], dim=3) == 1
+
+
+def test_minimisers_cap_a_step_at_a_tenth_of_the_smallest_radius():
+    # three disks R = 0.5 in a box of 2.85, the middle one 0.4 off its place: overlap 0.45 with its right
+    # neighbour, so the first direction F / 4 moves it by 0.1125; the cap 0.1 R_min = 0.05 cuts the step to that
+    from grainmech.runtime.packing.relax import relax_box, relax_pressure
+
+    sys = Soft(np.full(3, 0.5), 2.85)
+    x = np.array([[0.25, 1.0], [1.6, 1.0], [2.15, 1.0]])
+    y, st, it, ok = relax_box(sys, x, 1e-9, 1e-12, 1)
+    assert (it, ok) == (1, False) and abs(np.max(np.abs(y - x)) - 0.05) < 1e-15
+    # the enthalpy's first step too (lam in length units c = sqrt(3) mean(2 R) moves less than the disk)
+    xt, lam, st, it, ok = relax_pressure(sys, x, 0.0, 0.01, 1e-10, 1)
+    assert (it, ok) == (1, False) and abs(np.max(np.abs(xt - x)) - 0.05) < 1e-15
+    assert 0 < abs(math.sqrt(3.0) * lam) < 0.05
