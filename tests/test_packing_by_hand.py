@@ -773,3 +773,17 @@ def test_minimisers_cap_a_step_at_a_tenth_of_the_smallest_radius():
     xt, lam, st, it, ok = relax_pressure(sys, x, 0.0, 0.01, 1e-10, 1)
     assert (it, ok) == (1, False) and abs(np.max(np.abs(xt - x)) - 0.05) < 1e-15
     assert 0 < abs(math.sqrt(3.0) * lam) < 0.05
+
+
+@needs_numba
+def test_compiled_cell_list_grows_its_arrays_for_a_dense_cluster():
+    # 40 disks R = 1 within 0.5 of one point: every pair, 780 of them, is listed, more than the first capacity
+    # max(64, 8 n) = 320, so the arrays are doubled until they fit; the list is the tree's, and forces() (the numpy
+    # pass over the list) works on the compiled path's list too
+    rng = np.random.default_rng(3)
+    x = 5.0 + 0.5 * (rng.random((40, 2)) - 0.5)
+    fast, tree = Soft(np.ones(40), 10.0, kernel="numba"), Soft(np.ones(40), 10.0)
+    F = fast.forces(x)[0]
+    F_tree = tree.forces(x)[0]
+    assert fast.i.size == 780 and np.array_equal(fast.i, tree.i) and np.array_equal(fast.j, tree.j)
+    assert np.max(np.abs(F - F_tree)) < TOL * np.max(np.abs(F_tree))
