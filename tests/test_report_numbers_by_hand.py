@@ -645,6 +645,9 @@ def test_the_scatter_finding_without_entries_outside_or_zero_or_a_list_of_seeds(
     f = findings.scatter_findings(rep)
     assert f[1]["text"] == ("3 of 3 entries lie within the scatter between packings (over 3 seeds, 4, 5, 6), 0 outside. "
                             + WITHIN_TEXT + " 1 entry is zero in every packing, by symmetry, and not judged.")
+    rep.rows[[r.component for r in rep.rows].index("C^M_11")].scatter["zero"] = True
+    assert findings.scatter_findings(rep)[1]["text"].endswith(
+        " 2 entries are zero in every packing, by symmetry, and not judged.")
 
 
 # ----------------------------------------------------------------------------- claims
