@@ -167,7 +167,7 @@ def _scale_bessel(expr: sp.Expr) -> sp.Expr:
     return sp.powsimp(scaled, combine="exp")
 
 
-_MODULES = ["numpy", {"ive": lambda nu, x: ive(nu, x), "besseli": scipy.special.iv}]  # ive: defined below
+_MODULES = ["numpy", {"_ive": lambda nu, x: ive(nu, x), "besseli": scipy.special.iv}]  # IVE's name, symbols.py
 
 
 @lru_cache(maxsize=256)

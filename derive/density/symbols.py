@@ -9,7 +9,9 @@ from grainmech.derive.average import HARMONIC_SYMBOLS
 #: The angle of the contact normal ``n = (cos t, sin t)``, eq. (28).
 t = sp.Symbol("t", real=True)
 
-IVE = sp.Function("ive")   # exponentially scaled I_nu, evaluated by scipy.special.ive
+#: exponentially scaled I_nu, evaluated by ``grainmech.derive.numerics.ive``; named with a leading underscore, which no
+#: parameter of a density can have, so that a parameter named ``ive`` does not shadow it in the lambdified code
+IVE = sp.Function("_ive")
 
 
 def harmonic_symbol(kind: str, m: int) -> sp.Symbol:
