@@ -223,3 +223,19 @@ def test_a_product_of_von_mises_factors_with_one_argument_adds_their_concentrati
     assert exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.exp(2 * sp.cos(2 * T)), evaluate=False), 2) is None
     h = P("((1+cos(t))*exp(cos(2*t)))**2*((1+sin(t))*exp(cos(t)))**2").harmonics(order=2)
     assert h.method == "numeric"
+
+
+def test_a_parameter_named_ive_and_concentrations_past_scipys_range():
+    # a parameter may be named like the scaled Bessel function the numpy code calls: xi = ive exp(k cos 2t) /
+    # (2 pi I_0(k)) has a_2 = 2 ive I_1(k)/I_0(k) (Jacobi-Anger) and xi(0) = ive e^k / (2 pi I_0(k)); at ive = 1,
+    # k = 2: a_2 = 2 I_1(2)/I_0(2) = 1.39554931593, xi(0) = 0.51588541202 (mpmath); 1e-10 covers the 11 digits
+    d = P("ive*exp(k*cos(2*t))/(2*pi*besseli(0,k))")
+    a, b, _ = d.harmonics_numeric({"ive": 1.0, "k": 2.0})
+    assert a[2] == pytest.approx(1.39554931593, rel=1e-10) and b[2] == 0.0
+    assert d.numpy_function()(np.array([0.0]), ive=1.0, k=2.0)[0] == pytest.approx(0.51588541202, rel=1e-10)
+    # k = 1e10, where scipy's ive is NaN: the module's expansion, I_0(k) e^-k = (1 + 1/(8k)) / sqrt(2 pi k)
+    k = sp.Symbol("k", real=True)
+    assert evaluate(sp.besseli(0, k) * sp.exp(-k), {"k": 1e10}) == pytest.approx(
+        (1 + 1 / 8e10) / math.sqrt(2 * math.pi * 1e10), rel=1e-14)
+    vm = P("exp(k*cos(2*t))/(2*pi*besseli(0,k))").numpy_function()
+    assert vm(np.array([0.0]), k=1e10)[0] == pytest.approx(math.sqrt(2 * math.pi * 1e10) / (2 * math.pi), rel=1e-10)
