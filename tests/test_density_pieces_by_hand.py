@@ -13,6 +13,7 @@ factor are not decided (None).
 """
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -102,7 +103,9 @@ def test_xi_in_numpy_names_its_parameters_and_keeps_the_shape_of_t():
     out = f(np.array([[0.0, math.pi]]), e=0.5)
     assert out.shape == (1, 2) and out.dtype == float
     np.testing.assert_allclose(out, [[1.5 / (2 * math.pi), 0.5 / (2 * math.pi)]], rtol=1e-15)
-    assert f([0.0], e=1)[0] == pytest.approx(2 / (2 * math.pi), rel=1e-15)    # a list of angles, an integer value
+    # a list of angles (one an exact fraction), an integer value: read as floats
+    np.testing.assert_allclose(f([0.0, Fraction(1, 2)], e=1), [2 / (2 * math.pi), (1 + math.cos(0.5)) / (2 * math.pi)],
+                               rtol=1e-15)
     assert _raises(f, np.zeros(2)) == "xi takes the parameters ['e']: missing ['e'], unknown []"
     assert _raises(f, np.zeros(2), e=0.5, f=1) == "xi takes the parameters ['e']: missing [], unknown ['f']"
     # a constant xi is broadcast to the angles' shape (lambdify returns one number), as a copy that may be written
