@@ -189,6 +189,9 @@ def test_a_finite_or_undecided_density_passes_the_pole_check():
     # finite everywhere; a parameter in the denominator (1/(2 + a cos t) has poles only for |a| >= 2): not decided
     for text in ("(1+cos(t))/(2*pi)", "1/(2+cos(t))", "1/(2+a*cos(t))", "exp(k*cos(2*t))/(2*pi*besseli(0,k))"):
         assert D.check_integrable(P(text)) is None, text
+    # the zeros of cos t - t/10 (one near t = 1.43) have no closed form: sympy leaves them as a set of conditions,
+    # which is not decided, so the check passes and the sampled checks remain (the docstring's rule)
+    assert D.check_integrable(P("1/(cos(t) - t/10)")) is None
 
 
 # -- the exact reduction's arguments and products (derive/density/reduce.py) -----------------------------------------
