@@ -132,7 +132,9 @@ def test_inadmissible_texts_are_refused_before_the_harmonics():
 
 
 def test_the_metadata_of_an_exact_and_a_trapezoid_density():
-    forms, meta = U.density_forms("(1 + e*cos(2*t))/(2*pi)")
+    reported = []
+    forms, meta = U.density_forms("(1 + e*cos(2*t))/(2*pi)", report=reported.append)
+    assert reported == ["xi >= 0 (eq. 17a) only where |e| <= 1; the module does not check this"]
     assert meta == {"density": "(1 + e*cos(2*t))/(2*pi)", "kind": "expression", "params": ["e"], "method": "exact",
                     "normalize": False,
                     "notes": ["xi >= 0 (eq. 17a) only where |e| <= 1; the module does not check this"],
