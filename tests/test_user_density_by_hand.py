@@ -109,6 +109,8 @@ def test_a_density_with_parameters_and_no_closed_form_is_left_to_the_trapezoid_r
             f"computes a2..b6 by the 256-point trapezoid rule at call time, {how}",
             "xi >= 0 could not be decided for all parameter values; the module checks it at its quadrature points")
         assert u.density.expr == sp.exp(sp.Symbol("a", real=True) * sp.sin(t) ** 3) / (2 * sp.pi)
+    assert U.analyse_density("exp(a*b*sin(t)**3)/(2*pi)").notes[0].startswith(
+        "xi has free parameters (a, b) and no closed-form harmonics")
 
 
 def test_reserved_parameter_names_are_refused_in_words():
@@ -242,6 +244,10 @@ def test_the_spec_of_a_parametric_density_without_closed_form_prints_xi():
                                                                                  (), ())
     assert s.xi_expr == sp.exp(sp.Symbol("a", real=True) * sp.sin(t) ** 3) / (2 * sp.pi)
     assert s.extra == {"error_bound": None}
+    assert s.data[2] == ("NOTES", "xi has free parameters (a) and no closed-form harmonics: the module evaluates xi with "
+                         "numpy and computes a2..b6 by the 256-point trapezoid rule at call time, checking int xi dt = 1 "
+                         "there\nxi >= 0 could not be decided for all parameter values; the module checks it at its "
+                         "quadrature points")
     assert ("It has free parameters and no closed-form harmonics: the functions evaluate xi with numpy and compute "
             "a2..b6 by the 256-point periodic trapezoid rule at call time (``harmonics``), exact for trigonometric "
             "polynomials of degree < 250, otherwise with the aliasing error of harmonics of order >= 250 "
