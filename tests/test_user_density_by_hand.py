@@ -59,6 +59,8 @@ def test_an_exact_density_with_a_parameter_reports_where_it_is_nonnegative():
     assert U.analyse_density("(2 + sin(e)*cos(2*t))/(4*pi)").notes == ()
     assert _raises(U.analyse_density, "(1 + (2 + e**2)*cos(2*t))/(2*pi)") == (
         "xi = '(1 + (2 + e**2)*cos(2*t))/(2*pi)' is negative at some angle for every value of (e) (eq. 17a)")
+    assert _raises(U.analyse_density, "(1 + (2 + e**2 + f**2)*cos(2*t))/(2*pi)") == (
+        "xi = '(1 + (2 + e**2 + f**2)*cos(2*t))/(2*pi)' is negative at some angle for every value of (e, f) (eq. 17a)")
     # a cubic in cos t: sympy's rule for one harmonic does not apply, so the sign is not decided
     u = U.analyse_density("(1 + a*e*cos(t)**3)/(2*pi)")
     assert u.params == ("a", "e")
