@@ -198,7 +198,8 @@ def test_a_finite_or_undecided_density_passes_the_pole_check():
 # By hand: cos(2t + 1) = cos 1 cos 2t - sin 1 sin 2t, so (1 + cos(2t + 1))/(2 pi) has a_2 = cos 1, b_2 = -sin 1;
 # sin(-3t) = -sin 3t: b_3 = -1; cos(2(t - a)) has a_2 = cos 2a, b_2 = sin 2a.  Jacobi-Anger, exp(cos x) = I_0(1) +
 # 2 sum I_n(1) cos(n x): exp(cos(-2t + 1)) = exp(cos(2t - 1)) has a_2 = 2 pi 2 I_1(1) cos 1 and b_2 = 4 pi I_1(1) sin 1;
-# exp(cos t) exp(2 cos t) = exp(3 cos t) has A0 = 2 pi I_0(3), a_m = 4 pi I_m(3).  cos(t/2), cos(t^2) are no harmonics.
+# exp(cos 2t) exp(2 cos 2t) = exp(3 cos 2t) has A0 = 2 pi I_0(3), a_2 = 4 pi I_1(3).  cos(t/2), cos(t^2) are no
+# harmonics.
 
 
 def test_the_arguments_of_the_trigonometric_functions_are_integer_multiples_of_t_plus_a_phase():
@@ -220,11 +221,15 @@ def test_a_product_of_von_mises_factors_with_one_argument_adds_their_concentrati
     from grainmech.derive.density.reduce import exact_harmonics
     from grainmech.derive.density.symbols import t as T
 
-    # sympy merges exp(a) exp(b) in a text, so the product is built unevaluated
-    A0, coeffs, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.exp(2 * sp.cos(T)), evaluate=False), 2)
+    # sympy merges exp(a) exp(b) in a text, so the product is built unevaluated: exp(cos 2t) exp(2 cos 2t) =
+    # exp(3 cos 2t) has A0 = 2 pi I_0(3), a_2 = 4 pi I_1(3) and no odd harmonic
+    A0, coeffs, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(2 * T)), sp.exp(2 * sp.cos(2 * T)), evaluate=False), 2)
     assert sp.simplify(A0 - 2 * sp.pi * sp.besseli(0, 3)) == 0
-    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {
-        "a1": 4 * sp.pi * sp.besseli(1, 3), "b1": 0, "a2": 4 * sp.pi * sp.besseli(2, 3), "b2": 0}
+    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {"a1": 0, "b1": 0, "a2": 4 * sp.pi * sp.besseli(1, 3),
+                                                                 "b2": 0}
+    # a von Mises factor first, a polynomial after it: exp(cos t) cos t has A0 = int exp(cos t) cos t dt = 2 pi I_1(1)
+    A0, _, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.cos(T), evaluate=False), 1)
+    assert sp.simplify(A0 - 2 * sp.pi * sp.besseli(1, 1)) == 0
     # factors of different arguments (cos t and cos 2t) are not reduced: the numeric path takes them
     assert exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.exp(2 * sp.cos(2 * T)), evaluate=False), 2) is None
     h = P("((1+cos(t))*exp(cos(2*t)))**2*((1+sin(t))*exp(cos(t)))**2").harmonics(order=2)
