@@ -13,6 +13,7 @@ factor are not decided (None).
 """
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -102,7 +103,9 @@ def test_xi_in_numpy_names_its_parameters_and_keeps_the_shape_of_t():
     out = f(np.array([[0.0, math.pi]]), e=0.5)
     assert out.shape == (1, 2) and out.dtype == float
     np.testing.assert_allclose(out, [[1.5 / (2 * math.pi), 0.5 / (2 * math.pi)]], rtol=1e-15)
-    assert f([0.0], e=1)[0] == pytest.approx(2 / (2 * math.pi), rel=1e-15)    # a list of angles, an integer value
+    # a list of angles (one an exact fraction), an integer value: read as floats
+    np.testing.assert_allclose(f([0.0, Fraction(1, 2)], e=1), [2 / (2 * math.pi), (1 + math.cos(0.5)) / (2 * math.pi)],
+                               rtol=1e-15)
     assert _raises(f, np.zeros(2)) == "xi takes the parameters ['e']: missing ['e'], unknown []"
     assert _raises(f, np.zeros(2), e=0.5, f=1) == "xi takes the parameters ['e']: missing [], unknown ['f']"
     # a constant xi is broadcast to the angles' shape (lambdify returns one number), as a copy that may be written
@@ -186,13 +189,17 @@ def test_a_finite_or_undecided_density_passes_the_pole_check():
     # finite everywhere; a parameter in the denominator (1/(2 + a cos t) has poles only for |a| >= 2): not decided
     for text in ("(1+cos(t))/(2*pi)", "1/(2+cos(t))", "1/(2+a*cos(t))", "exp(k*cos(2*t))/(2*pi*besseli(0,k))"):
         assert D.check_integrable(P(text)) is None, text
+    # the zeros of cos t - t/10 (one near t = 1.43) have no closed form: sympy leaves them as a set of conditions,
+    # which is not decided, so the check passes and the sampled checks remain (the docstring's rule)
+    assert D.check_integrable(P("1/(cos(t) - t/10)")) is None
 
 
 # -- the exact reduction's arguments and products (derive/density/reduce.py) -----------------------------------------
 # By hand: cos(2t + 1) = cos 1 cos 2t - sin 1 sin 2t, so (1 + cos(2t + 1))/(2 pi) has a_2 = cos 1, b_2 = -sin 1;
 # sin(-3t) = -sin 3t: b_3 = -1; cos(2(t - a)) has a_2 = cos 2a, b_2 = sin 2a.  Jacobi-Anger, exp(cos x) = I_0(1) +
 # 2 sum I_n(1) cos(n x): exp(cos(-2t + 1)) = exp(cos(2t - 1)) has a_2 = 2 pi 2 I_1(1) cos 1 and b_2 = 4 pi I_1(1) sin 1;
-# exp(cos t) exp(2 cos t) = exp(3 cos t) has A0 = 2 pi I_0(3), a_m = 4 pi I_m(3).  cos(t/2), cos(t^2) are no harmonics.
+# exp(cos 2t) exp(2 cos 2t) = exp(3 cos 2t) has A0 = 2 pi I_0(3), a_2 = 4 pi I_1(3).  cos(t/2), cos(t^2) are no
+# harmonics.
 
 
 def test_the_arguments_of_the_trigonometric_functions_are_integer_multiples_of_t_plus_a_phase():
@@ -214,12 +221,32 @@ def test_a_product_of_von_mises_factors_with_one_argument_adds_their_concentrati
     from grainmech.derive.density.reduce import exact_harmonics
     from grainmech.derive.density.symbols import t as T
 
-    # sympy merges exp(a) exp(b) in a text, so the product is built unevaluated
-    A0, coeffs, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.exp(2 * sp.cos(T)), evaluate=False), 2)
+    # sympy merges exp(a) exp(b) in a text, so the product is built unevaluated: exp(cos 2t) exp(2 cos 2t) =
+    # exp(3 cos 2t) has A0 = 2 pi I_0(3), a_2 = 4 pi I_1(3) and no odd harmonic
+    A0, coeffs, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(2 * T)), sp.exp(2 * sp.cos(2 * T)), evaluate=False), 2)
     assert sp.simplify(A0 - 2 * sp.pi * sp.besseli(0, 3)) == 0
-    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {
-        "a1": 4 * sp.pi * sp.besseli(1, 3), "b1": 0, "a2": 4 * sp.pi * sp.besseli(2, 3), "b2": 0}
+    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {"a1": 0, "b1": 0, "a2": 4 * sp.pi * sp.besseli(1, 3),
+                                                                 "b2": 0}
+    # a von Mises factor first, a polynomial after it: exp(cos t) cos t has A0 = int exp(cos t) cos t dt = 2 pi I_1(1)
+    A0, _, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.cos(T), evaluate=False), 1)
+    assert sp.simplify(A0 - 2 * sp.pi * sp.besseli(1, 1)) == 0
     # factors of different arguments (cos t and cos 2t) are not reduced: the numeric path takes them
     assert exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.exp(2 * sp.cos(2 * T)), evaluate=False), 2) is None
     h = P("((1+cos(t))*exp(cos(2*t)))**2*((1+sin(t))*exp(cos(t)))**2").harmonics(order=2)
     assert h.method == "numeric"
+
+
+def test_a_parameter_named_ive_and_concentrations_past_scipys_range():
+    # a parameter may be named like the scaled Bessel function the numpy code calls: xi = ive exp(k cos 2t) /
+    # (2 pi I_0(k)) has a_2 = 2 ive I_1(k)/I_0(k) (Jacobi-Anger) and xi(0) = ive e^k / (2 pi I_0(k)); at ive = 1,
+    # k = 2: a_2 = 2 I_1(2)/I_0(2) = 1.39554931593, xi(0) = 0.51588541202 (mpmath); 1e-10 covers the 11 digits
+    d = P("ive*exp(k*cos(2*t))/(2*pi*besseli(0,k))")
+    a, b, _ = d.harmonics_numeric({"ive": 1.0, "k": 2.0})
+    assert a[2] == pytest.approx(1.39554931593, rel=1e-10) and b[2] == 0.0
+    assert d.numpy_function()(np.array([0.0]), ive=1.0, k=2.0)[0] == pytest.approx(0.51588541202, rel=1e-10)
+    # k = 1e10, where scipy's ive is NaN: the module's expansion, I_0(k) e^-k = (1 + 1/(8k)) / sqrt(2 pi k)
+    k = sp.Symbol("k", real=True)
+    assert evaluate(sp.besseli(0, k) * sp.exp(-k), {"k": 1e10}) == pytest.approx(
+        (1 + 1 / 8e10) / math.sqrt(2 * math.pi * 1e10), rel=1e-14)
+    vm = P("exp(k*cos(2*t))/(2*pi*besseli(0,k))").numpy_function()
+    assert vm(np.array([0.0]), k=1e10)[0] == pytest.approx(math.sqrt(2 * math.pi * 1e10) / (2 * math.pi), rel=1e-10)

@@ -59,6 +59,8 @@ def test_an_exact_density_with_a_parameter_reports_where_it_is_nonnegative():
     assert U.analyse_density("(2 + sin(e)*cos(2*t))/(4*pi)").notes == ()
     assert _raises(U.analyse_density, "(1 + (2 + e**2)*cos(2*t))/(2*pi)") == (
         "xi = '(1 + (2 + e**2)*cos(2*t))/(2*pi)' is negative at some angle for every value of (e) (eq. 17a)")
+    assert _raises(U.analyse_density, "(1 + (2 + e**2 + f**2)*cos(2*t))/(2*pi)") == (
+        "xi = '(1 + (2 + e**2 + f**2)*cos(2*t))/(2*pi)' is negative at some angle for every value of (e, f) (eq. 17a)")
     # a cubic in cos t: sympy's rule for one harmonic does not apply, so the sign is not decided
     u = U.analyse_density("(1 + a*e*cos(t)**3)/(2*pi)")
     assert u.params == ("a", "e")
@@ -109,6 +111,8 @@ def test_a_density_with_parameters_and_no_closed_form_is_left_to_the_trapezoid_r
             f"computes a2..b6 by the 256-point trapezoid rule at call time, {how}",
             "xi >= 0 could not be decided for all parameter values; the module checks it at its quadrature points")
         assert u.density.expr == sp.exp(sp.Symbol("a", real=True) * sp.sin(t) ** 3) / (2 * sp.pi)
+    assert U.analyse_density("exp(a*b*sin(t)**3)/(2*pi)").notes[0].startswith(
+        "xi has free parameters (a, b) and no closed-form harmonics")
 
 
 def test_reserved_parameter_names_are_refused_in_words():
@@ -132,7 +136,9 @@ def test_inadmissible_texts_are_refused_before_the_harmonics():
 
 
 def test_the_metadata_of_an_exact_and_a_trapezoid_density():
-    forms, meta = U.density_forms("(1 + e*cos(2*t))/(2*pi)")
+    reported = []
+    forms, meta = U.density_forms("(1 + e*cos(2*t))/(2*pi)", report=reported.append)
+    assert reported == ["xi >= 0 (eq. 17a) only where |e| <= 1; the module does not check this"]
     assert meta == {"density": "(1 + e*cos(2*t))/(2*pi)", "kind": "expression", "params": ["e"], "method": "exact",
                     "normalize": False,
                     "notes": ["xi >= 0 (eq. 17a) only where |e| <= 1; the module does not check this"],
@@ -240,6 +246,10 @@ def test_the_spec_of_a_parametric_density_without_closed_form_prints_xi():
                                                                                  (), ())
     assert s.xi_expr == sp.exp(sp.Symbol("a", real=True) * sp.sin(t) ** 3) / (2 * sp.pi)
     assert s.extra == {"error_bound": None}
+    assert s.data[2] == ("NOTES", "xi has free parameters (a) and no closed-form harmonics: the module evaluates xi with "
+                         "numpy and computes a2..b6 by the 256-point trapezoid rule at call time, checking int xi dt = 1 "
+                         "there\nxi >= 0 could not be decided for all parameter values; the module checks it at its "
+                         "quadrature points")
     assert ("It has free parameters and no closed-form harmonics: the functions evaluate xi with numpy and compute "
             "a2..b6 by the 256-point periodic trapezoid rule at call time (``harmonics``), exact for trigonometric "
             "polynomials of degree < 250, otherwise with the aliasing error of harmonics of order >= 250 "
