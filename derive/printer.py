@@ -61,7 +61,9 @@ class GrainmechPrinter(NumPyPrinter):
         return f"_ive({self._print(nu)}, {self._print(x)})"
 
     def _print_besseli(self, expr):
-        return self._print(bessel_to_ive(expr))
+        # parenthesised: the caller placed a function call here, so the product exp(|x|) * _ive(nu, x)
+        # must stay one factor (unbracketed, I_1/I_0 printed as exp*ive/exp*ive, a product of the two ive)
+        return f"({self._print(bessel_to_ive(expr))})"
 
     def require(self, *fqns: str) -> None:
         """Record names the template itself uses (``np.zeros``, ``np.broadcast``, ...)."""
