@@ -368,6 +368,9 @@ TARGETS = {
                          "tests/test_reproduce.py::test_one_seed_gives_no_verdict_and_the_finding_says_so"]),
     "report_claims": (["src/grainmech/runtime/report/claims.py"],
                       ["tests/test_report_numbers_by_hand.py", "tests/test_cli_wording.py"]),
+    # the numpy printer: the printed text of small sympy expressions and the imports it records, by hand (the
+    # closed-form tests read the committed generated/ modules, which a mutant of derive/ does not change)
+    "printer": (["src/grainmech/derive/printer.py"], ["tests/test_printer_by_hand.py"]),
 }
 
 
@@ -483,7 +486,6 @@ NOT_YET_TARGETED = {
     "derive/codegen.py": "the printed closed forms (a mutant changes generated/; derive --check in CI sees it)",
     "derive/codegen_2d.py": "the 2-D modules' functions",
     "derive/codegen_3d.py": "the 3-D modules' functions",
-    "derive/printer.py": "the numpy printer",
     "runtime/report/waves.py": "the report's long-wave section",
     "runtime/bench/reference.py": "the benchmarks' second implementation of eqs. (29)-(31)",
 }
