@@ -60,7 +60,7 @@ STATUSES = (EQUAL, EQUAL_UP_TO_FACTOR, "mismatch", "illegible", "missing")
 # ---------------------------------------------------------------------------
 
 
-def _K(s_sign: int = 1, coupling_sign: int = 1, k22_coupling_sign: int = 1):
+def signed_K(s_sign: int = 1, coupling_sign: int = 1, k22_coupling_sign: int = 1):
     """Eq. (34) with optional sign changes: s -> s_sign * s (eq. 28), k_ns -> coupling_sign * k_ns (eq. 33),
     and the k_ns term of K_22 alone multiplied by ``k22_coupling_sign``."""
     n = (c, s)
@@ -73,8 +73,8 @@ def _K(s_sign: int = 1, coupling_sign: int = 1, k22_coupling_sign: int = 1):
 
 
 def derive_A_g(**signs) -> np.ndarray:
-    """Eq. (31a), isotropic: ``(l^4 N_p/4) <K_il n_j n_k n_m n_n>`` as ``[2]*6`` with the signs of :func:`_K`."""
-    K = _K(**signs)
+    """Eq. (31a), isotropic: ``(l^4 N_p/4) <K_il n_j n_k n_m n_n>`` as ``[2]*6`` with the signs of :func:`signed_K`."""
+    K = signed_K(**signs)
     n = (c, s)
     out = np.empty((2,) * 6, dtype=object)
     for i, j, k, m, p, q in itertools.product(range(2), repeat=6):
@@ -82,7 +82,7 @@ def derive_A_g(**signs) -> np.ndarray:
     return out
 
 
-def _mirror_rows(A: np.ndarray) -> np.ndarray:
+def mirror_rows(A: np.ndarray) -> np.ndarray:
     """Rows i = 2 rebuilt from rows i = 1 by relabelling 1 <-> 2 *without* the k_ns sign change a reflection implies."""
     B = A.copy()
     flip = lambda idx: tuple(1 - x for x in idx)  # noqa: E731
@@ -104,7 +104,7 @@ def hypotheses() -> dict[str, tuple[str, sp.Matrix]]:
         "K22_coupling_reversed": ("the k_ns term of K_22 alone with the opposite sign (a slip in one component)",
                                   M(derive_A_g(k22_coupling_sign=-1))),
         "rows_i2_by_relabelling": ("rows 211..222 copied from rows 111..122 by 1<->2 relabelling, keeping k_ns "
-                                   "(a reflection reverses the (n, s) handedness and so k_ns)", M(_mirror_rows(base))),
+                                   "(a reflection reverses the (n, s) handedness and so k_ns)", M(mirror_rows(base))),
         "transposed": ("rows (lmn) and columns (ijk) swapped", M(base).T),
     }
     for pr in itertools.permutations(range(3)):
@@ -198,11 +198,11 @@ class AppendixReport:
         return "\n".join(lines)
 
 
-def _str(e: sp.Expr) -> str:
+def factored_str(e: sp.Expr) -> str:
     return str(sp.factor(e)) if e != 0 else "0"
 
 
-def _common_factor(pairs: list[tuple[sp.Expr, sp.Expr]]) -> tuple[sp.Expr, int, int]:
+def common_factor(pairs: list[tuple[sp.Expr, sp.Expr]]) -> tuple[sp.Expr, int, int]:
     """The most frequent ratio printed/derived over legible pairs with both nonzero: (ratio, how many, of how many)."""
     ratios = [sp.simplify(p / d) for p, d in pairs if p != 0 and d != 0]
     if not ratios:
@@ -211,7 +211,7 @@ def _common_factor(pairs: list[tuple[sp.Expr, sp.Expr]]) -> tuple[sp.Expr, int, 
     return ratio, count, len(ratios)
 
 
-def _compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
+def compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
                     named: dict[str, object] | None = None) -> tuple[list[Entry], sp.Expr, int, int]:
     named = named or {}
 
@@ -223,7 +223,7 @@ def _compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
 
     pairs = [(value(printed[i][j]), derived[i, j]) for i in range(derived.rows) for j in range(derived.cols)
              if value(printed[i][j]) is not None]
-    factor, count, total = _common_factor(pairs)
+    factor, count, total = common_factor(pairs)
     # positions of each named constant, to check eq. (36)'s pattern where the value is unknown
     positions: dict[str, list[tuple[int, int]]] = {}
     for i, row in enumerate(printed):
@@ -235,7 +235,7 @@ def _compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
         for j in range(derived.cols):
             p, d = printed[i][j], derived[i, j]
             v = value(p)
-            ds = _str(d)
+            ds = factored_str(d)
             if isinstance(p, Illegible):
                 note = f"transcribed as '{p.raw}'" + (f"; {p.reading}" if p.reading else "")
                 entries.append(Entry(name, i + 1, j + 1, "ILLEGIBLE", ds, "illegible", note, None, d))
@@ -254,7 +254,7 @@ def _compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
                     entries.append(Entry(name, i + 1, j + 1, "MISSING", ds, "missing", p.why, None, d))
                 continue
             ok = sp.simplify(v / factor - d) == 0
-            ps = _str(v) if not isinstance(p, Named) else f"{p.name} = {_str(v)}"
+            ps = factored_str(v) if not isinstance(p, Named) else f"{p.name} = {factored_str(v)}"
             note = ""
             if not ok:
                 r = sp.simplify(v / d) if d != 0 else None
@@ -327,7 +327,7 @@ def compare() -> AppendixReport:
     findings: list[str] = []
 
     # eq. (35)
-    e, f, n, tot = _compare_matrix("C^M", printed_C_M(), cf.C_M)
+    e, f, n, tot = compare_matrix("C^M", printed_C_M(), cf.C_M)
     entries += e
     factors.append({"matrix": "C^M", "factor": str(f),
                     "explanation": f"ratio printed/derived of {n} of {tot} legible nonzero entries"})
@@ -337,7 +337,7 @@ def compare() -> AppendixReport:
                     "2 eps12 of docs/conventions.md (a notational slip of the paper, not a different C33).")
 
     # eq. (36)
-    e, f, n, tot = _compare_matrix("C^m", printed_C_m(), cf.C_m, printed_C_m_constants())
+    e, f, n, tot = compare_matrix("C^m", printed_C_m(), cf.C_m, printed_C_m_constants())
     entries += e
     factors.append({"matrix": "C^m", "factor": str(f),
                     "explanation": f"ratio printed/derived of {n} of {tot} entries with a known value "
@@ -345,18 +345,18 @@ def compare() -> AppendixReport:
     findings.append("Eq. (36) C^m: the formulas of its constants are not in the transcription; only rows 1-2 of the pattern "
                     "are legible (rows 3-4 are repeated fragments, 8 entries illegible). The legible pattern "
                     "(C11 C12 C13 C14 / C12 C11 C13 C14) is consistent with the derivation, which gives "
-                    f"C^m_13 = {_str(cf.C_m[0, 2])}, C^m_14 = {_str(cf.C_m[0, 3])} = -C^m_13, "
-                    f"C^m_33 = C^m_44 = {_str(cf.C_m[2, 2])}, C^m_34 = {_str(cf.C_m[2, 3])}. The printed "
+                    f"C^m_13 = {factored_str(cf.C_m[0, 2])}, C^m_14 = {factored_str(cf.C_m[0, 3])} = -C^m_13, "
+                    f"C^m_33 = C^m_44 = {factored_str(cf.C_m[2, 2])}, C^m_34 = {factored_str(cf.C_m[2, 3])}. The printed "
                     "stress vector (s11, s22, s12, s12) should end in s21.")
 
     # eq. (37), A^g
     pe = printed_A_g_entries()
-    e, f, n, tot = _compare_matrix("A^g", printed_A_g(), cf.A_g)
+    e, f, n, tot = compare_matrix("A^g", printed_A_g(), cf.A_g)
     entries += e
     d111 = cf.A_g[0, 0]
     factors.append({"matrix": "A^g", "factor": str(f),
                     "explanation": f"ratio printed/derived of {n} of {tot} legible nonzero entries; printed "
-                                   f"prefactor (1/16) l^4 N_p vs derived {_str(d111 / (5 * k_n + k_s))}: "
+                                   f"prefactor (1/16) l^4 N_p vs derived {factored_str(d111 / (5 * k_n + k_s))}: "
                                    "eq. (37) drops the 1/4 of eq. (31a) (J_mn J_jk = (l^4/4) n n n n with "
                                    "J = l l/2, eq. 4); the entries carry no compensating 1/4"})
     findings.append(f"A^g factor {f}: (1/16) l^4 N_p (5k_n + k_s) is l^4 N_p <K_11 n1^4> = l^4 N_p (5k_n+k_s)/16 "
@@ -382,7 +382,7 @@ def compare() -> AppendixReport:
                       "or index order helps (A^g is symmetric and its n-factors commute).")
     for nm in ("K22_coupling_reversed", "rows_i2_by_relabelling"):
         H = hypotheses()[nm][1]
-        pred = ", ".join(f"({i + 1},{j + 1}) {_str(H[i, j] * 64 / (l**4 * N_p))}"
+        pred = ", ".join(f"({i + 1},{j + 1}) {factored_str(H[i, j] * 64 / (l**4 * N_p))}"
                          for i, j in ((4, 0), (7, 3), (3, 7), (5, 7)))
         findings.append(f"{nm} predicts, for illegible entries (x 64/(l^4N_p)): {pred}.")
     findings.append("Verdict on the k_ns signs: a typo of the paper, not a convention of ours. Both hypotheses "
@@ -393,7 +393,7 @@ def compare() -> AppendixReport:
     findings.append(_prefactor_evidence())
 
     # eq. (37), A^u
-    e, *_ = _compare_matrix("A^u", [[A_U_MISSING] * 8 for _ in range(8)], cf.A_u)
+    e, *_ = compare_matrix("A^u", [[A_U_MISSING] * 8 for _ in range(8)], cf.A_u)
     entries += e
     factors.append({"matrix": "A^u", "factor": "none", "explanation": A_U_MISSING.why})
     nz = sum(1 for x in cf.A_u if x != 0)

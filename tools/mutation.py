@@ -371,6 +371,11 @@ TARGETS = {
     # the numpy printer: the printed text of small sympy expressions and the imports it records, by hand (the
     # closed-form tests read the committed generated/ modules, which a mutant of derive/ does not change)
     "printer": (["src/grainmech/derive/printer.py"], ["tests/test_printer_by_hand.py"]),
+    # the appendix's verdicts: the comparison of hand-made printed/derived pairs, the report's counts, records and
+    # table, eq. (34) with its sign changes and two entries of eq. (31a) by hand (test_appendix.py runs compare(),
+    # the whole derivation and its hypotheses, at 5-30 s a test: minutes per mutant, so it is left out; compare's
+    # findings, the hypotheses and the tables' evidence are reached only through it)
+    "appendix": (["src/grainmech/derive/appendix.py"], ["tests/test_appendix_by_hand.py"]),
 }
 
 
@@ -482,7 +487,6 @@ NOT_TARGETED = {
 
 #: modules that compute a number or a key and have no target yet (docs/testing.md, "Not yet measured")
 NOT_YET_TARGETED = {
-    "derive/appendix.py": "the appendix's entry-by-entry verdicts",
     "derive/codegen.py": "the printed closed forms (a mutant changes generated/; derive --check in CI sees it)",
     "derive/codegen_2d.py": "the 2-D modules' functions",
     "derive/codegen_3d.py": "the 3-D modules' functions",
