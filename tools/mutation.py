@@ -376,6 +376,10 @@ TARGETS = {
     # the whole derivation and its hypotheses, at 5-30 s a test: minutes per mutant, so it is left out; compare's
     # findings, the hypotheses and the tables' evidence are reached only through it)
     "appendix": (["src/grainmech/derive/appendix.py"], ["tests/test_appendix_by_hand.py"]),
+    # the benchmarks' second implementation of eqs. (29)-(31): the integrands at hand angles, the rules, the tensors
+    # against eq. (35), Appendix I and scipy quadrature by hand (test_bench.py, which checks the benchmarks
+    # themselves against the same reference, is left out)
+    "bench_reference": (["src/grainmech/runtime/bench/reference.py"], ["tests/test_bench_reference_by_hand.py"]),
 }
 
 
@@ -491,7 +495,6 @@ NOT_YET_TARGETED = {
     "derive/codegen_2d.py": "the 2-D modules' functions",
     "derive/codegen_3d.py": "the 3-D modules' functions",
     "runtime/report/waves.py": "the report's long-wave section",
-    "runtime/bench/reference.py": "the benchmarks' second implementation of eqs. (29)-(31)",
 }
 
 

@@ -150,7 +150,8 @@ def quadrature_all(rule: str, n_points: int, p: dict, m: int, kappa, t0, chunk: 
 DEGREE = {"C_M": 4, "C_m": 4, "A_g": 6, "A_u": 2}
 
 
-_COEFS: dict = {}
+#: the coefficients of :func:`monomial_coefficients`, computed once per process
+COEFFICIENTS: dict = {}
 
 
 def monomial_coefficients() -> dict:
@@ -161,7 +162,7 @@ def monomial_coefficients() -> dict:
     angles, rounded to the dyadic rationals (multiples of 1/1024) that it must be; returns
     ``{key: [d + 1, entries] float array}`` (exact binary values).
     """
-    if not _COEFS:
+    if not COEFFICIENTS:
         for key in BASIS_KEYS:
             d = DEGREE[key[0]]
             tt = np.linspace(0.1, 1.4, d + 1)
@@ -170,8 +171,8 @@ def monomial_coefficients() -> dict:
             cr = np.round(c * 1024) / 1024
             if np.max(np.abs(c - cr)) > 1e-9:
                 raise AssertionError("integrand coefficients are not dyadic rationals")
-            _COEFS[key] = cr
-    return _COEFS
+            COEFFICIENTS[key] = cr
+    return COEFFICIENTS
 
 
 def quad_all(p: dict, idx: np.ndarray, kappa, t0) -> tuple[dict, float]:
