@@ -376,6 +376,10 @@ TARGETS = {
     # the whole derivation and its hypotheses, at 5-30 s a test: minutes per mutant, so it is left out; compare's
     # findings, the hypotheses and the tables' evidence are reached only through it)
     "appendix": (["src/grainmech/derive/appendix.py"], ["tests/test_appendix_by_hand.py"]),
+    # the long-wave section's table, findings and seed statistics from hand-made rows (test_dispersion_report.py and
+    # test_reproduce.py build the rows from assemblies through long waves and identify in slow fixtures, seconds to
+    # minutes a test, so they are left out: the rows themselves, _row and waves_data, are reached only through them)
+    "report_waves": (["src/grainmech/runtime/report/waves.py"], ["tests/test_report_waves_by_hand.py"]),
     # the benchmarks' second implementation of eqs. (29)-(31): the integrands at hand angles, the rules, the tensors
     # against eq. (35), Appendix I and scipy quadrature by hand (test_bench.py, which checks the benchmarks
     # themselves against the same reference, is left out)
@@ -494,7 +498,6 @@ NOT_YET_TARGETED = {
     "derive/codegen.py": "the printed closed forms (a mutant changes generated/; derive --check in CI sees it)",
     "derive/codegen_2d.py": "the 2-D modules' functions",
     "derive/codegen_3d.py": "the 3-D modules' functions",
-    "runtime/report/waves.py": "the report's long-wave section",
 }
 
 
