@@ -118,6 +118,11 @@ def test_quadrature_all_von_mises_against_the_bessel_ratios_and_chunks():
     xi = lambda t: math.exp(kappa * math.cos(2 * (t - 0.3))) / (2 * math.pi * iv(0, kappa))  # noqa: E731
     c4_03 = quad(lambda t: math.cos(t) ** 4 * xi(t), 0, 2 * math.pi, epsabs=0, epsrel=1e-13, limit=200)[0]
     assert out["C_M"][2, 0, 0] == pytest.approx(9.0 * c4_03, rel=1e-11)     # quad's epsrel 1e-13, O(1) integrand
+    # an odd moment tells the density at t0 = 0.3 from the one at -0.3: C_(11)(12) = l^2 N_p <c^3 s> with K = n n
+    c3s_03 = quad(lambda t: math.cos(t) ** 3 * math.sin(t) * xi(t), 0, 2 * math.pi, epsabs=0, epsrel=1e-13,
+                  limit=200)[0]
+    assert c3s_03 > 0.05
+    assert out["C_M"][2, 0, 2] == pytest.approx(9.0 * c3s_03, rel=1e-11)
 
 
 def test_monomial_coefficients_by_hand():
