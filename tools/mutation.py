@@ -369,6 +369,22 @@ TARGETS = {
                          "tests/test_reproduce.py::test_one_seed_gives_no_verdict_and_the_finding_says_so"]),
     "report_claims": (["src/grainmech/runtime/report/claims.py"],
                       ["tests/test_report_numbers_by_hand.py", "tests/test_cli_wording.py"]),
+    # the numpy printer: the printed text of small sympy expressions and the imports it records, by hand (the
+    # closed-form tests read the committed generated/ modules, which a mutant of derive/ does not change)
+    "printer": (["src/grainmech/derive/printer.py"], ["tests/test_printer_by_hand.py"]),
+    # the appendix's verdicts: the comparison of hand-made printed/derived pairs, the report's counts, records and
+    # table, eq. (34) with its sign changes and two entries of eq. (31a) by hand (test_appendix.py runs compare(),
+    # the whole derivation and its hypotheses, at 5-30 s a test: minutes per mutant, so it is left out; compare's
+    # findings, the hypotheses and the tables' evidence are reached only through it)
+    "appendix": (["src/grainmech/derive/appendix.py"], ["tests/test_appendix_by_hand.py"]),
+    # the long-wave section's table, findings and seed statistics from hand-made rows (test_dispersion_report.py and
+    # test_reproduce.py build the rows from assemblies through long waves and identify in slow fixtures, seconds to
+    # minutes a test, so they are left out: the rows themselves, _row and waves_data, are reached only through them)
+    "report_waves": (["src/grainmech/runtime/report/waves.py"], ["tests/test_report_waves_by_hand.py"]),
+    # the benchmarks' second implementation of eqs. (29)-(31): the integrands at hand angles, the rules, the tensors
+    # against eq. (35), Appendix I and scipy quadrature by hand (test_bench.py, which checks the benchmarks
+    # themselves against the same reference, is left out)
+    "bench_reference": (["src/grainmech/runtime/bench/reference.py"], ["tests/test_bench_reference_by_hand.py"]),
 }
 
 
@@ -480,13 +496,9 @@ NOT_TARGETED = {
 
 #: modules that compute a number or a key and have no target yet (docs/testing.md, "Not yet measured")
 NOT_YET_TARGETED = {
-    "derive/appendix.py": "the appendix's entry-by-entry verdicts",
     "derive/codegen.py": "the printed closed forms (a mutant changes generated/; derive --check in CI sees it)",
     "derive/codegen_2d.py": "the 2-D modules' functions",
     "derive/codegen_3d.py": "the 3-D modules' functions",
-    "derive/printer.py": "the numpy printer",
-    "runtime/report/waves.py": "the report's long-wave section",
-    "runtime/bench/reference.py": "the benchmarks' second implementation of eqs. (29)-(31)",
 }
 
 
