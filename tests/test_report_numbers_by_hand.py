@@ -861,3 +861,16 @@ def test_an_A_entry_needs_a_finding_above_five_percent_only():
     t1A[1].rel_diff = -0.0500001
     topics = [x["topic"] for x in findings.regular_findings(rep, regular, fits)]
     assert [t for t in topics if t.startswith("Table 1, A_")] == [f"Table 1, {t1A[1].component} of {t1A[1].assembly}"]
+
+
+def test_a_claims_verdict_for_each_pair_of_sides():
+    # the four combinations of the paper's numbers and ours, and a claim the paper gives no numbers for
+    from grainmech.runtime.report import claims
+
+    assert claims.claim_verdict(True, True) == "holds"
+    assert claims.claim_verdict(False, False) == "does not hold"
+    assert claims.claim_verdict(True, False) == "holds in the paper's numbers only"
+    assert claims.claim_verdict(False, True) == "holds in ours only"
+    assert claims.claim_verdict(None, True) == "holds" and claims.claim_verdict(None, False) == "does not hold"
+    # numpy booleans, as the checks produce them, read as their truth values
+    assert claims.claim_verdict(np.bool_(False), np.bool_(True)) == "holds in ours only"

@@ -18,7 +18,8 @@ HOLDS, FAILS, PAPER_ONLY, OURS_ONLY, PARTLY = ("holds", "does not hold", "holds 
                                               "holds in ours only", "partly")
 
 
-def _verdict(paper_ok: bool | None, ours_ok: bool) -> str:
+def claim_verdict(paper_ok: bool | None, ours_ok: bool) -> str:
+    """A claim's verdict from whether the paper's numbers (None: they state none) and ours satisfy it."""
     if paper_ok is None:
         return HOLDS if ours_ok else FAILS
     return {(True, True): HOLDS, (False, False): FAILS, (True, False): PAPER_ONLY, (False, True): OURS_ONLY}[
@@ -159,7 +160,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         + " (one printed decimal)",
         "largest deviation: " + ", ".join(f"{k} {rounded(v, np.abs(regular[k].C_M).max(), 'GPa')}"
                                           for k, v in dev.items()),
-        _verdict(max(pdev.values()) <= 0.1, max(dev.values()) < 1e-9))
+        claim_verdict(max(pdev.values()) <= 0.1, max(dev.values()) < 1e-9))
         | {"note": "C^M only: C^m of B and C is not isotropic (Table 1: C^m_11 = 1.6, C^m_22 = 6.6 GPa for B)."})
 
     # ---- Section 4.1: A densest, C loosest --------------------------------------------------------------
@@ -167,7 +168,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
     out.append(_claim(
         "Section 4.1", "Assembly A is the densest of the three, B is intermediate, and C is the loosest",
         "packing fraction (disk area / cell area)", "not printed",
-        ", ".join(f"{k} {v:.4f}" for k, v in phi.items()), _verdict(None, phi["A"] > phi["B"] > phi["C"])))
+        ", ".join(f"{k} {v:.4f}" for k, v in phi.items()), claim_verdict(None, phi["A"] > phi["B"] > phi["C"])))
 
     # ---- Section 4.1: fluctuation and second-gradient stiffness increase with defects (B -> C) -------
     pB, pC = _printed(1, "B"), _printed(1, "C")
@@ -201,7 +202,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         out.append(_claim(
             f"Section 4.2, N = {n}", "the \"unit cell\" results and the estimated RVEs have small differences",
             "largest |unit cell - RVE| of C^M (GPa)", f"{du:.1f} GPa (Table 2)", f"{ou:.2f} GPa",
-            _verdict(du < 0.1 * pr["C^M_11"], ou < 0.1 * hill["C_M"][0, 0])))
+            claim_verdict(du < 0.1 * pr["C^M_11"], ou < 0.1 * hill["C_M"][0, 0])))
         rel = {k: float(np.abs(model[k] - hill[k]).max() / np.abs(hill[k]).max()) for k in notation.TENSORS}
         pm_dev = max(abs(pm[k] - pr[k]) for k in pm if k.startswith("C^m_") and k != "C^m_12")
         out.append(_claim(
@@ -212,7 +213,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
             f"C^M, C^m: equal to the printed digit (apart from the copied C^m_12), largest other C^m difference "
             f"{pm_dev:.1f} GPa",
             f"C^M {rel['C_M']:.1e}, C^m {rel['C_m']:.1e}, A {rel['A']:.2f}",
-            _verdict(pm_dev < 0.15, rel["C_M"] < 0.01 and rel["C_m"] < 0.01)))
+            claim_verdict(pm_dev < 0.15, rel["C_M"] < 0.01 and rel["C_m"] < 0.01)))
         G = inv["A"].constants.get("G", float("nan"))
         kns = inv["C_m"].constants.get("K_ns^m", float("nan"))
         knm = inv["C_m"].constants.get("K_n^m", float("nan"))
@@ -220,12 +221,12 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
             f"Section 4.2, N = {n}", "the microscale moment stiffness coefficients, G, are negligible (of the order "
             "10^-16 N.mm)", "inverted G of the RVE's A (the grains have G = 0)", "not printed in Table 4",
             f"G = {1e3 * G:.3g} N mm (+- {1e3 * inv['A'].stderr.get('G', float('nan')):.2g})",
-            _verdict(None, abs(G) * 1e3 < 1e-6))
+            claim_verdict(None, abs(G) * 1e3 < 1e-6))
             | {"note": "A least-squares G absorbs part of the misfit of the isotropic model: not 1e-16 here."})
         out.append(_claim(
             f"Section 4.2, N = {n}", "the need for nonzero coupling terms, K_ns ... of smaller order than K_n and K_s",
             "K_ns^m / K_n^m of the RVE's inversion", f"{p4[str(n)].get('K_ns^m', float('nan')) / p4[str(n)]['K_n^m']:.3f}",
-            f"{kns / knm:.3f}", _verdict(True, abs(kns / knm) < 0.1)))
+            f"{kns / knm:.3f}", claim_verdict(True, abs(kns / knm) < 0.1)))
 
     # ---- Section 4.3 ---------------------------------------------------------------------------------------
     knA = p4["A"]["K_n^M"]
@@ -233,7 +234,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         "Section 4.3", "K_n^M and K_s^M ... for assembly A are 13% smaller than those used in discrete simulations",
         "1 - K^M / 17.5 (and / 8.75)", f"{1 - knA / K_N:.1%}, {1 - p4['A']['K_s^M'] / K_S:.1%}",
         f"{1 - t4[('K_n^M', 'A')].ours / K_N:.1%}, {1 - t4[('K_s^M', 'A')].ours / K_S:.1%}",
-        _verdict(abs(1 - knA / K_N - 0.13) < 0.01, abs(1 - t4[("K_n^M", "A")].ours / K_N - 0.13) < 0.01))
+        claim_verdict(abs(1 - knA / K_N - 0.13) < 0.01, abs(1 - t4[("K_n^M", "A")].ours / K_N - 0.13) < 0.01))
         | {"note": "Eq. (35) with the measured fabric of a perfect lattice returns the assigned constants exactly; "
                    "the 13 % is the fabric the paper used (see the findings on Table 4)."})
     kM = {x: (p4[x]["K_n^M"], t4[("K_n^M", x)].ours) for x in "ABC"}
@@ -241,7 +242,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         "Section 4.3", "As the regular assembly becomes more defective (B and C), the constants K_n^M and K_s^M "
         "become smaller", "K_n^M of A, B, C", ", ".join(f"{x} {v[0]:g}" for x, v in kM.items()),
         ", ".join(f"{x} {v[1]:.2f}" for x, v in kM.items()),
-        _verdict(kM["A"][0] > kM["B"][0] > kM["C"][0], kM["A"][1] > kM["B"][1] + 1e-9 > kM["C"][1] + 2e-9)))
+        claim_verdict(kM["A"][0] > kM["B"][0] > kM["C"][0], kM["A"][1] > kM["B"][1] + 1e-9 > kM["C"][1] + 2e-9)))
     ratio_p = {x: p4[x]["K_s^M"] / p4[x]["K_n^M"] for x in "ABC"}
     ratio_o = {x: t4[("K_s^M", x)].ours / t4[("K_n^M", x)].ours for x in "ABC"}
     out.append(_claim(
@@ -257,7 +258,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         f"K_n^m {km['B'][0]:g} -> {km['C'][0]:g}, K_n^g {p4['B']['K_n^g']:g} -> {p4['C']['K_n^g']:g}",
         f"K_n^m {km['B'][1]:.2f} -> {km['C'][1]:.2f}, K_n^g {t4[('K_n^g', 'B')].ours:.2f} -> "
         f"{t4[('K_n^g', 'C')].ours:.2f}",
-        _verdict(km["C"][0] > km["B"][0] and p4["C"]["K_n^g"] > p4["B"]["K_n^g"],
+        claim_verdict(km["C"][0] > km["B"][0] and p4["C"]["K_n^g"] > p4["B"]["K_n^g"],
                  km["C"][1] > km["B"][1] and t4[("K_n^g", "C")].ours > t4[("K_n^g", "B")].ours)))
     rm_p = {x: p4[x]["K_s^m"] / p4[x]["K_n^m"] for x in "BC"}
     rm_o = {x: t4[("K_s^m", x)].ours / t4[("K_n^m", x)].ours for x in "BC"}
@@ -266,7 +267,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         "... a coupling of the normal and shear behavior is also revealed",
         "K_s^m / K_n^m against 0.5, and K_ns^m", ", ".join(f"{x} {v:.2f}, K_ns^m {p4[x]['K_ns^m']:g}" for x, v in rm_p.items()),
         ", ".join(f"{x} {v:.2f}, K_ns^m {t4[('K_ns^m', x)].ours:.3f}" for x, v in rm_o.items()),
-        _verdict(all(abs(v - 0.5) > 0.05 for v in rm_p.values()), all(abs(v - 0.5) > 0.05 for v in rm_o.values()))))
+        claim_verdict(all(abs(v - 0.5) > 0.05 for v in rm_p.values()), all(abs(v - 0.5) > 0.05 for v in rm_o.values()))))
     sizes = sorted(rve)
     if len(sizes) >= 2:
         kp = [p4[str(n)]["K_n^m"] for n in sizes]
@@ -276,7 +277,7 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
             "the three irregular assemblies in which smaller particle numbers imply greater microstructural "
             "heterogeneity", f"K_n^m against N = {', '.join(map(str, sizes))}", ", ".join(f"{v:g}" for v in kp),
             ", ".join(f"{v:.2f}" for v in ko),
-            _verdict(all(a > b for a, b in zip(kp, kp[1:])), all(a > b for a, b in zip(ko, ko[1:])))))
+            claim_verdict(all(a > b for a, b in zip(kp, kp[1:])), all(a > b for a, b in zip(ko, ko[1:])))))
     rs_p = {x: p4[x]["K_n^m"] / p4[x]["K_n^M"] for x in ("B", "C", *map(str, sizes))}
     rs_o = {x: t4[("K_n^m", x)].ours / t4[("K_n^M", x)].ours for x in rs_p}
     out.append(_claim(
@@ -284,5 +285,5 @@ def check_claims(rep, regular: dict, rve: dict, d2: dict, K_N: float, K_S: float
         "largest values but the coefficients corresponding to displacement gradient fluctuations are also "
         "significant and of a similar order", "K_n^m / K_n^M",
         ", ".join(f"{x} {v:.2f}" for x, v in rs_p.items()), ", ".join(f"{x} {v:.2f}" for x, v in rs_o.items()),
-        _verdict(all(0.1 < v < 1 for v in rs_p.values()), all(0.1 < v < 1 for v in rs_o.values()))))
+        claim_verdict(all(0.1 < v < 1 for v in rs_p.values()), all(0.1 < v < 1 for v in rs_o.values()))))
     return out
