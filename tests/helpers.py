@@ -23,6 +23,19 @@ k_s = 5.0
 """
 
 
+def hermitian_tridiagonal(n, seed, extra=()):
+    """A complex Hermitian positive definite sparse matrix [n, n] in csc (a random tridiagonal, plus the pairs
+    ``extra``), diagonally dominant by 2 (condition number below ~10): a Bloch-like pattern built by hand."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(seed)
+    off = rng.normal(size=n - 1) + 1j * rng.normal(size=n - 1)
+    T = sp.diags([off.conj(), off], [-1, 1], shape=(n, n), format="lil")
+    for i, j in extra:
+        T[i, j], T[j, i] = 0.5j, -0.5j
+    return sp.csc_matrix(T + sp.eye(n) * (2.0 + 2.0 * np.abs(T).sum(axis=1).A.ravel().max()))
+
+
 def hexagonal_dynamical_matrix(k, kn, m, d=1.0):
     """``sum_b 2 k_n (1 - cos k.l_b) n_b n_b / m`` [2, 2] of the monatomic hexagonal lattice with central springs
     (bond length ``d``, grain mass ``m``) over its three bond directions 60 degrees apart (a textbook result)."""

@@ -27,6 +27,7 @@ import scipy.sparse as sp
 
 from grainmech.runtime.assembly import from_spec
 from grainmech.runtime.mechanics import bloch_eigen as be
+from helpers import hermitian_tridiagonal
 
 KN, KS, G_ROLL, G_TWIST = 17.5, 8.75, 0.3, 0.2
 RHO = 2650.0
@@ -207,15 +208,6 @@ def fake_cholmod(monkeypatch):
     return state
 
 
-def tridiagonal(n, seed, extra=()):
-    """A complex Hermitian positive definite sparse matrix (tridiagonal, plus the pairs ``extra``), diagonally
-    dominant by 2 (condition number below ~10)."""
-    rng = np.random.default_rng(seed)
-    off = rng.normal(size=n - 1) + 1j * rng.normal(size=n - 1)
-    T = sp.diags([off.conj(), off], [-1, 1], shape=(n, n), format="lil")
-    for i, j in extra:
-        T[i, j], T[j, i] = 0.5j, -0.5j
-    return sp.csc_matrix(T + sp.eye(n) * (2.0 + 2.0 * np.abs(T).sum(axis=1).A.ravel().max()))
 
 
 def test_cholmod_is_analysed_once_per_pattern_supernodal_on_sorted_indices(fake_cholmod):
@@ -223,10 +215,10 @@ def test_cholmod_is_analysed_once_per_pattern_supernodal_on_sorted_indices(fake_
     assert f.solver == "cholmod" and f.n_analyses == 0
     assert be.ShiftInvertFactor("auto").solver == "cholmod"     # importable: auto takes it
     b = np.arange(1.0, 21.0) + 1j
-    A1, A2 = tridiagonal(20, 1), tridiagonal(20, 2)               # one pattern, other numbers
-    A3 = tridiagonal(20, 3, [(0, 5)])                              # two more entries: same indptr shape, not same
-    A4 = tridiagonal(20, 4, [(0, 5), (3, 12)])
-    A5 = tridiagonal(20, 5, [(2, 5)])                              # as many entries as A3, in other places
+    A1, A2 = hermitian_tridiagonal(20, 1), hermitian_tridiagonal(20, 2)               # one pattern, other numbers
+    A3 = hermitian_tridiagonal(20, 3, [(0, 5)])                              # two more entries: same indptr shape, not same
+    A4 = hermitian_tridiagonal(20, 4, [(0, 5), (3, 12)])
+    A5 = hermitian_tridiagonal(20, 5, [(2, 5)])                              # as many entries as A3, in other places
     for A, want_analyses in ((A1, 1), (A2, 1), (A3, 2), (A3.copy(), 2), (A4, 3), (A5, 4), (A5.copy(), 4)):
         solve = f(A.copy())
         np.testing.assert_allclose(solve(b), np.linalg.solve(A.toarray(), b), rtol=1e-13)
@@ -240,7 +232,7 @@ def test_cholmod_is_analysed_once_per_pattern_supernodal_on_sorted_indices(fake_
 
 def test_cholmod_indices_are_sorted_before_the_pattern_is_compared(fake_cholmod):
     f = be.ShiftInvertFactor("cholmod")
-    A = tridiagonal(12, 6)
+    A = hermitian_tridiagonal(12, 6)
     f(A.copy())
     # the same matrix with the row indices of each column reversed (unsorted, same entries): the same pattern
     B = A.copy()
@@ -259,12 +251,12 @@ def test_a_cholmod_factor_that_solves_badly_is_refused_with_its_residual(fake_ch
     fake_cholmod["error"] = 1e-6
     with pytest.raises(FloatingPointError, match=r"^the CHOLMOD factorisation of K\(k\) - sigma I solves with "
                                                  r"relative residual 1\.0e-06; use solver='splu'$"):
-        be.ShiftInvertFactor("cholmod")(tridiagonal(16, 7))
+        be.ShiftInvertFactor("cholmod")(hermitian_tridiagonal(16, 7))
     fake_cholmod["error"] = 5e-9                    # below the bound 1e-8: accepted
-    be.ShiftInvertFactor("cholmod")(tridiagonal(16, 7))
+    be.ShiftInvertFactor("cholmod")(hermitian_tridiagonal(16, 7))
     fake_cholmod["error"] = np.nan                  # a NaN residual is not below the bound
     with pytest.raises(FloatingPointError, match=r"relative residual nan"):
-        be.ShiftInvertFactor("cholmod")(tridiagonal(16, 7))
+        be.ShiftInvertFactor("cholmod")(hermitian_tridiagonal(16, 7))
 
 
 def test_shift_invert_through_the_cholmod_side(fake_cholmod):

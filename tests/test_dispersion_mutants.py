@@ -7,6 +7,7 @@ import numpy as np
 
 from grainmech.runtime.mechanics.dispersion import dispersion
 from grainmech.runtime.packing import tridisperse
+from helpers import hermitian_tridiagonal
 
 KN, KS = 17.5, 8.75
 
@@ -24,17 +25,6 @@ def test_sparse_path_converges_twelve_branches_of_a_packing_to_round_off():
     np.testing.assert_allclose(s.omega, d.omega, rtol=1e-10, atol=1e-10 * d.omega.max())
 
 
-def _hermitian_pd(n, seed, extra=()):
-    """A complex Hermitian positive definite sparse matrix [n, n] (a shifted tridiagonal Bloch-like
-    pattern, plus the off-diagonal pairs ``extra``), built by hand."""
-    import scipy.sparse as sp
-
-    rng = np.random.default_rng(seed)
-    off = rng.normal(size=n - 1) + 1j * rng.normal(size=n - 1)
-    T = sp.diags([off.conj(), off], [-1, 1], shape=(n, n), format="lil")
-    for i, j in extra:
-        T[i, j], T[j, i] = 0.5j, -0.5j
-    return sp.csc_matrix(T + sp.eye(n) * (2.0 + 2.0 * np.abs(T).sum(axis=1).A.ravel().max()))
 
 
 def test_cholmod_factor_is_analysed_again_for_each_new_pattern():
@@ -48,8 +38,8 @@ def test_cholmod_factor_is_analysed_again_for_each_new_pattern():
 
     f = ShiftInvertFactor("cholmod")
     b = np.arange(1.0, 41.0) + 1j
-    for A in (_hermitian_pd(40, 1), _hermitian_pd(40, 2), _hermitian_pd(40, 3, [(0, 5)]),
-              _hermitian_pd(40, 4, [(0, 5), (3, 30)])):
+    for A in (hermitian_tridiagonal(40, 1), hermitian_tridiagonal(40, 2), hermitian_tridiagonal(40, 3, [(0, 5)]),
+              hermitian_tridiagonal(40, 4, [(0, 5), (3, 30)])):
         solve = f(A.copy())
         np.testing.assert_allclose(solve(b), np.linalg.solve(A.toarray(), b), rtol=1e-12)
     assert f.n_analyses == 3
@@ -79,4 +69,4 @@ def test_a_cholmod_factor_that_does_not_solve_its_matrix_is_refused(monkeypatch)
     monkeypatch.setattr(cholmod, "analyze", lambda A, **kw: Off(real_analyze(A, **kw)))
     with pytest.raises(FloatingPointError, match=r"CHOLMOD factorisation of K\(k\) - sigma I solves with "
                                                  r"relative residual 1\.0e-06; use solver='splu'"):
-        ShiftInvertFactor("cholmod")(_hermitian_pd(40, 1))
+        ShiftInvertFactor("cholmod")(hermitian_tridiagonal(40, 1))
