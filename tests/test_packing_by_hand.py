@@ -102,6 +102,17 @@ def test_dot_product_and_the_list_cut_off():
     assert SKIN == 0.3 and NEWTON_SHIFT == 1e-8
 
 
+def assert_five_disks_state_and_list(sys, st):
+    """The five disks' residual and overlaps (docstring of the test below) and their neighbour list: the four pairs
+    within sigma + skin, ordered by (i, j), with the image of j nearest to i."""
+    assert st.residual == pytest.approx(0.3 / (0.8 / 3), rel=TOL)
+    assert st.overlap == pytest.approx((0.2 + 0.2 / 1.8 + 0.2) / 3, rel=TOL)
+    assert st.overlap_max == pytest.approx(0.2, rel=TOL)
+    assert sys.i.tolist() == [0, 0, 0, 1] and sys.j.tolist() == [1, 2, 4, 3]
+    assert sys.sig.tolist() == [1.5, 1.8, 1.5, 1.0]
+    assert sys.shift.tolist() == [[0.0, 0.0], [0.0, 0.0], [-10.0, 0.0], [0.0, 0.0]]
+
+
 def test_forces_energy_and_virial_of_five_disks_by_hand():
     """Pairs by hand (d = x_j - x_i at the nearest image, sigma = R_i + R_j, delta = sigma - r):
 
@@ -123,13 +134,7 @@ def test_forces_energy_and_virial_of_five_disks_by_hand():
     F2, st, virial2 = sys.evaluate(X5)
     assert np.array_equal(F2, F) and virial2 == virial
     assert st.energy == pytest.approx(0.5 * (0.09 + 0.04 + 0.09), rel=TOL)
-    assert st.residual == pytest.approx(0.3 / (0.8 / 3), rel=TOL)
-    assert st.overlap == pytest.approx((0.2 + 0.2 / 1.8 + 0.2) / 3, rel=TOL)
-    assert st.overlap_max == pytest.approx(0.2, rel=TOL)
-    # the neighbour list: the four pairs within sigma + skin, ordered by (i, j), and the image of j nearest to i
-    assert sys.i.tolist() == [0, 0, 0, 1] and sys.j.tolist() == [1, 2, 4, 3]
-    assert sys.sig.tolist() == [1.5, 1.8, 1.5, 1.0]
-    assert sys.shift.tolist() == [[0.0, 0.0], [0.0, 0.0], [-10.0, 0.0], [0.0, 0.0]]
+    assert_five_disks_state_and_list(sys, st)
     assert sys.rebuilds == 1 and sys.evals == 2
     # the touching pairs with their geometry
     i, j, d, r, dl, sg = sys.pairs(X5)
@@ -716,12 +721,7 @@ def test_compiled_path_gives_the_five_disks_by_hand():
     F_hand = np.array([[0.0, -0.2], [0.3, 0.0], [0.0, 0.2], [0.0, 0.0], [-0.3, 0.0]])
     assert np.max(np.abs(F - F_hand)) < TOL and virial == pytest.approx(1.04, rel=TOL)
     assert st.F is F and st.energy == pytest.approx(0.11, rel=TOL)
-    assert st.residual == pytest.approx(0.3 / (0.8 / 3), rel=TOL)
-    assert st.overlap == pytest.approx((0.2 + 0.2 / 1.8 + 0.2) / 3, rel=TOL)
-    assert st.overlap_max == pytest.approx(0.2, rel=TOL)
-    assert sys.i.tolist() == [0, 0, 0, 1] and sys.j.tolist() == [1, 2, 4, 3]
-    assert sys.sig.tolist() == [1.5, 1.8, 1.5, 1.0]
-    assert sys.shift.tolist() == [[0.0, 0.0], [0.0, 0.0], [-10.0, 0.0], [0.0, 0.0]]
+    assert_five_disks_state_and_list(sys, st)
     assert sys.rebuilds == 1 and sys.evals == 1
     sys.evaluate(X5)
     assert sys.evals == 2
