@@ -234,15 +234,18 @@ def test_sphere_ensemble_seeds_packings_and_a_bad_member(tmp_path):
 
 # ----------------------------------------------------------------------------- the shipped scenes
 
-def test_shipped_3d_study_is_the_records_sizes_and_its_reduced_check_is_a_subset(tmp_path):
-    """disorder_scaling_3d.toml sweeps the sizes, seeds and overlaps of the hand-loop record; the reduced check
-    scene's members are members of the full study (same keys: the store serves both)."""
+def test_shipped_3d_study_holds_the_records_members_and_its_reduced_check(tmp_path):
+    """disorder_scaling_3d.toml sweeps N = 500 .. 32000 with seeds 1 .. 8 at both overlaps (issue #26: 1e3 .. 3e4
+    spheres, at least 8 seeds); the hand-loop record's members and the reduced check scene's are members of the
+    full study (same keys: the store serves them all)."""
     from grainmech.runtime.ensembles.ensemble import load_ensemble
 
     full = load_ensemble(EXAMPLES / "disorder_scaling_3d.toml", store=tmp_path / "store")
     rec = json.loads((ROOT / "docs/bench/disorder_scaling_3d.json").read_text(encoding="utf-8"))
     got = {(m.overrides["assembly.n_grains"], m.seed, m.overrides["assembly.overlap"]) for m in full.members}
-    assert got == {(r["n_grains"], r["seed"], r["overlap"]) for r in rec["members"]} and len(full.members) == 48
+    sizes, seeds, overlaps = (500, 1000, 2000, 4000, 8000, 16000, 32000), range(1, 9), (1e-2, 1e-3)
+    assert got == {(n, s, o) for n in sizes for s in seeds for o in overlaps} and len(full.members) == 112
+    assert {(r["n_grains"], r["seed"], r["overlap"]) for r in rec["members"]} <= got and len(rec["members"]) == 48
     assert all(m.error is None and m.scene.dim == 3 for m in full.members)
     reduced = load_ensemble(ROOT / "docs/bench/disorder_scaling_3d_reduced.toml", store=tmp_path / "store")
     assert {m.key for m in reduced.members} <= {m.key for m in full.members} and len(reduced.members) == 8
