@@ -36,7 +36,7 @@ NUMERICAL = frozenset("""
     test_dispersion_subspace_mutants test_ensemble_stats test_experiments test_factor test_identify
     test_identify_3d test_identify_diagnostics_by_hand test_identify_packing_3d test_inertia_gradient
     test_inertia_gradient_by_hand test_invert test_laws_boundaries_by_hand test_laws_intervals_by_hand
-    test_longwave_closed_form_by_hand test_longwave_labels_by_hand test_optical_by_hand test_optical_entries_by_hand test_packing
+    test_longwave_closed_form_by_hand test_longwave_labels_by_hand test_optical_by_hand test_optical_entries_by_hand test_optical_hfh_by_hand test_packing
     test_packing_3d test_packing_kernels_by_hand test_plane_wave_fit_pieces_by_hand test_readme
     test_relaxed_micromorphic test_relaxed_micromorphic_by_hand test_report_scatter_by_hand test_reproduce
     test_scene test_scene_3d test_shared_factor test_size_laws_by_hand test_spectral_3d test_spectral_by_hand

@@ -242,7 +242,8 @@ def test_model_modes_refusals_word_for_word():
     with pytest.raises(ValueError, match=_full("model 'micromorphic' needs C_m, ell2")):
         optical.model_modes("micromorphic", {"C_M": C_M, "A": np.eye(8)}, None, kv, RHO)
     with pytest.raises(ValueError, match=_full("model 'cauchy' has no optical branch; the models with one are "
-                                               "micromorphic, relaxed_micromorphic, cosserat")):
+                                               "micromorphic, relaxed_micromorphic, cosserat, "
+                                               "inertia_gradient_optical")):
         optical.model_modes("cauchy", MICRO, None, kv, RHO)
 
 

@@ -267,7 +267,8 @@ def test_study_refusals_name_the_choices():
     asm = paper_assembly("B")
     for kw, text in ((dict(models=("cauchy", "relaxed")),
                       "unknown model 'relaxed'; expected some of cauchy, gradient, micromorphic, "
-                      "inertia_gradient_longwave, inertia_gradient, relaxed_micromorphic, cosserat"),
+                      "inertia_gradient_longwave, inertia_gradient, relaxed_micromorphic, cosserat, "
+                      "inertia_gradient_optical"),
                      (dict(A_from="affine"), "unknown A source 'affine'; expected one of longwave, paper, periodic"),
                      (dict(micro_from="affine"), "the micromorphic model needs C^m, which the long waves do not "
                                                  "identify; micro_from must be one of paper, periodic, got 'affine'")):

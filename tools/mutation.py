@@ -385,6 +385,9 @@ TARGETS = {
     # against eq. (35), Appendix I and scipy quadrature by hand (test_bench.py, which checks the benchmarks
     # themselves against the same reference, is left out)
     "bench_reference": (["src/grainmech/runtime/bench/reference.py"], ["tests/test_bench_reference_by_hand.py"]),
+    # the lowest optical branch by high-frequency homogenisation: the Bloch expansion, the curvature against the
+    # triangular lattice's closed form and the dense spectrum's differences, the split, the refusals, the study entry
+    "optical_hfh": (["src/grainmech/runtime/mechanics/optical_hfh.py"], ["tests/test_optical_hfh_by_hand.py"]),
 }
 
 

@@ -45,10 +45,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--branches", type=int, default=6, help="number of branches (default 6)")
     parser.add_argument("--models", default=None,
                         help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient_longwave,"
-                             "inertia_gradient,relaxed_micromorphic,cosserat ('' for none; default "
+                             "inertia_gradient,relaxed_micromorphic,cosserat,inertia_gradient_optical ('' for none; default "
                              "cauchy,gradient,micromorphic); "
                              "spheres: of cauchy,inertia_gradient_longwave (default both). "
                              "inertia_gradient_longwave has l^2 = -d/c from the long waves (every constant determined); "
+                             "inertia_gradient_optical adds the lowest optical branch with its exact k = 0 cut-off and "
+                             "curvature (determined); "
                              "inertia_gradient and relaxed_micromorphic are fitted on the training directions "
                              "7.5 + 15 j deg and judged on the others; cosserat is refused where its "
                              "energy is indefinite (touching disks need G > K_s R^2)")
@@ -299,7 +301,8 @@ def dispersion_figure(r: dict):
     dirs = r["directions"]
     fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 5.2), squeeze=False)
     styles = {"cauchy": "-", "gradient": "--", "micromorphic": ":", "inertia_gradient": "-.", "cosserat": (0, (5, 1)),
-              "relaxed_micromorphic": (0, (3, 1, 1, 1)), "inertia_gradient_longwave": (0, (1, 1))}
+              "relaxed_micromorphic": (0, (3, 1, 1, 1)), "inertia_gradient_longwave": (0, (1, 1)),
+              "inertia_gradient_optical": (0, (5, 2, 1, 2))}
     for ax, e in zip(axes[0], dirs):
         k = np.array(e["k"])
         w = np.array(e["omega"])

@@ -12,11 +12,12 @@ place in the sorted order: where it crosses another branch the followed one is t
 the ``g`` followed ones: it does not depend on the basis the eigensolver returned, and ``multiplicity`` says ``g``.
 
 **Continua.**  The models with optical branches (the paper's micromorphic model with micro-inertia, the relaxed
-micromorphic and the Cosserat continua) have their own modes: the lowest optical branch of a model is, of its
+micromorphic and the Cosserat continua, and the acoustic inertia gradient with the optical branch of
+:mod:`.optical_hfh`) have their own modes: the lowest optical branch of a model is, of its
 ``k = 0`` modes with a displacement share below one half (at ``k = 0`` a model's displacement decouples from its
 micro fields, so the acoustic modes are pure displacement), the lowest, followed by its own modes (unit mass,
-as :func:`.branches.model_pair`), degenerate cut-offs as above.  The Cauchy, strain-gradient and inertia-gradient
-continua have no optical branch: their entry is ``null`` with ``NO_OPTICAL_REASON``.
+as :func:`.branches.model_pair`), degenerate cut-offs as above.  The Cauchy, strain-gradient and the other
+inertia-gradient continua have no optical branch: their entry is ``null`` with ``NO_OPTICAL_REASON``.
 
 **Validity** is :func:`.wave_models.validity` on the one branch: the last ``|k|`` before the first relative error
 above the tolerance, as a wavelength in mean diameters.  It starts at the first ``|k| > 0``, so the ``k = 0``
@@ -37,7 +38,7 @@ ZERO_TOL = 1e-9
 #: dense eigensolver's round-off (a few ulps of the largest eigenvalue), far below a split a 1 % validity can see
 DEGENERATE_TOL = 1e-7
 #: the models with optical branches, followed by their own modes (the displacement in rows 0, 1 of each mode)
-OPTICAL_MODELS = ("micromorphic", "relaxed_micromorphic", "cosserat")
+OPTICAL_MODELS = ("micromorphic", "relaxed_micromorphic", "cosserat", "inertia_gradient_optical")
 #: why a model has no optical-branch entry
 NO_OPTICAL_REASON = ("the model has the displacement as its only field, so its branches are the acoustic ones: "
                      "no optical branch to compare")
@@ -52,6 +53,8 @@ CUTOFF_ORIGIN = {
     "relaxed_micromorphic": ("exact by construction: the discrete k = 0 optical frequencies with the largest overlap "
                              "with the uniform micro-distortions, taken above the acoustic band (which need not "
                              "include the lowest optical one)"),
+    "inertia_gradient_optical": ("exact by construction: the lowest nonzero k = 0 frequency of the cell, with the exact "
+                                 "curvature of its branch there (optical_hfh)"),
     "cosserat": ("exact by construction where the uniform rotation is a k = 0 mode of the cell: kappa is the "
                  "condensed stiffness of the uniform rotation, whose static condensation leaves out the "
                  "fluctuations' inertia"),
@@ -138,7 +141,7 @@ def model_modes(model: str, constants, fitted, kv: np.ndarray, rho_bar: float) -
         w2, V = np.linalg.eigh(D)
         with np.errstate(invalid="ignore"):
             return np.where(w2 >= 0, np.sqrt(np.abs(w2)), np.nan), V
-    if model == "relaxed_micromorphic":
+    if model in ("relaxed_micromorphic", "inertia_gradient_optical"):
         return fitted.branches(kv)
     if model == "cosserat":
         from grainmech.runtime.mechanics.cosserat import cosserat_omega

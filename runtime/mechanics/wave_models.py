@@ -11,6 +11,10 @@ Models (generated/dispersion_2d.py, derived in derive/continuum.py):
   (:mod:`grainmech.runtime.mechanics.longwave`) and ``l_b^2 = -d_b / c_b`` where ``d_b < 0`` (else 0), static
   ``Lambda = 0`` (:class:`LongWaveInertiaGradient`): every constant determined, none fitted, stable by
   construction; the disks' form of ``wave_models_3d``'s model of the same name;
+* ``inertia_gradient_optical``: ``inertia_gradient_longwave`` for the acoustic branches and, as a second
+  field, the lowest optical branch ``(1 + k.L.k) omega^2 = omega_0^2 + k.T_+.k`` with the exact ``k = 0`` cut-off
+  and curvature ``T`` (:mod:`grainmech.runtime.mechanics.optical_hfh`, high-frequency homogenisation stabilised
+  by an inertia gradient): every constant determined, stable by construction (:class:`OpticalInertiaGradient`);
 * ``inertia_gradient``: C^M, a PSD A and PSD inertia gradients L, J
   (:mod:`grainmech.runtime.mechanics.inertia_gradient`: C^M and the long-wave d determined, the rest
   fitted on the training directions ``TRAINING_DEG``, judged on the others);
@@ -39,7 +43,9 @@ from grainmech.runtime.mechanics import optical
 from grainmech.runtime.mechanics import wave_constants as wc
 
 MODELS = ("cauchy", "gradient", "micromorphic", "inertia_gradient_longwave", "inertia_gradient", "relaxed_micromorphic",
-          "cosserat")
+          "cosserat", "inertia_gradient_optical")
+#: the models whose every constant is determined by the assembly, with their own branch functions
+DETERMINED_MODELS = ("cosserat", "inertia_gradient_longwave", "inertia_gradient_optical")
 #: the models fitted on the training directions and judged only on the others
 FITTED_MODELS = ("inertia_gradient", "relaxed_micromorphic")
 #: the models of generated/dispersion_2d.py that model_omega evaluates from their constants
@@ -135,6 +141,38 @@ class LongWaveInertiaGradient:
         return {"model": "inertia_gradient_longwave", "determined": list(self.determined), "fitted": [],
                 "rule": "rho_bar (1 + l^2 k^2) omega^2 = c k^2 per acoustic branch, l^2 = -d/c where d < 0",
                 "rho_bar": self.rho_bar}
+
+
+@dataclass(frozen=True)
+class OpticalInertiaGradient:
+    """``inertia_gradient_optical`` (module docstring): the determined acoustic inertia gradient ``acoustic`` (a
+    :class:`LongWaveInertiaGradient`) and the stabilised optical branch ``optical`` (an
+    :class:`.optical_hfh.HFHOptical`), two fields uncoupled at the order of their expansions."""
+
+    acoustic: LongWaveInertiaGradient
+    optical: object
+    fitted: tuple = ()
+    stable: bool = True     # both parts positive by construction
+
+    @property
+    def determined(self) -> tuple:
+        return tuple(self.acoustic.determined) + tuple(self.optical.determined)
+
+    def omega(self, wavevectors) -> np.ndarray:
+        """``omega`` [m, 2] rad/s, the acoustic pair (:meth:`LongWaveInertiaGradient.omega`)."""
+        return self.acoustic.omega(wavevectors)
+
+    def branches(self, wavevectors) -> tuple[np.ndarray, np.ndarray]:
+        """``(omega [m, 3] ascending, modes [m, 3, 3])``: the acoustic pair (rows 0, 1 of a mode: the displacement)
+        and the optical branch (row 2), each mode a unit vector of its field."""
+        w = np.column_stack([self.acoustic.omega(wavevectors), self.optical.omega(wavevectors)])
+        order = np.argsort(w, axis=1, kind="stable")
+        modes = np.eye(3)[:, order].transpose(1, 0, 2)
+        return np.take_along_axis(w, order, axis=1), modes
+
+    def to_dict(self) -> dict:
+        return {"model": "inertia_gradient_optical", "determined": list(self.determined), "fitted": [],
+                "acoustic": self.acoustic.to_dict(), "optical": self.optical.to_dict()}
 
 
 @dataclass(frozen=True)
@@ -292,6 +330,14 @@ def study(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.
     if "inertia_gradient_longwave" in models:
         fitted["inertia_gradient_longwave"] = LongWaveInertiaGradient(lw, rho_bar)
     refused = {}
+    if "inertia_gradient_optical" in models:
+        from grainmech.runtime.mechanics.optical_hfh import HFHOptical
+
+        try:
+            fitted["inertia_gradient_optical"] = OpticalInertiaGradient(LongWaveInertiaGradient(lw, rho_bar),
+                                                                         HFHOptical.from_bloch(bs))
+        except ValueError as e:
+            refused["inertia_gradient_optical"] = str(e)
     if "cosserat" in models:
         from grainmech.runtime.mechanics.cosserat import identify_cosserat
 
@@ -408,6 +454,8 @@ def model_acoustic(model: str, constants, fitted, kv, kmag, rho_bar):
     if model in ("inertia_gradient", "inertia_gradient_longwave"):
         w = fitted.omega(kv)
         return w, w
+    if model == "inertia_gradient_optical":
+        return fitted.branches(kv)[0], fitted.omega(kv)
     if model == "relaxed_micromorphic":
         return fitted.branches(kv)[0], fitted.omega(kv)
     from grainmech.runtime.mechanics import branches
@@ -437,7 +485,7 @@ def model_entry(model, constants, fitted, refused, kv, kmag, acoustic, rho_bar, 
         entry["fitted"] = list(fitted.fitted)
         if training_direction(angle):
             return dict(entry, validity=None, null=TRAINING_REASON)
-    if model in ("cosserat", "inertia_gradient_longwave"):
+    if model in DETERMINED_MODELS:
         entry["determined"] = list(fitted.determined)
         entry["fitted"] = list(fitted.fitted)
     entry["validity"] = [validity(kmag, acoustic, pair, t, d_mean).to_dict() for t in tolerances]

@@ -1,0 +1,150 @@
+"""The lowest optical branch by high-frequency homogenisation (runtime/mechanics/optical_hfh.py), against values
+obtained apart from it: the triangular lattice's closed-form dispersion expanded by sympy at the point its
+2-grain cell folds to k = 0, finite differences of the dense Bloch spectrum, and the split done by hand."""
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from grainmech.runtime.assembly import hexagonal, paper_assembly
+from grainmech.runtime.mechanics import optical_hfh as hfh
+from grainmech.runtime.mechanics.dispersion import bloch_system, dispersion
+
+KN, KS = 17.5, 8.75
+
+
+def primitive_curvature():
+    """``T / (K/m)`` [2, 2] of the lower branch of the triangular lattice (spacing 1 mm, central springs ``K``,
+    bonds at 0, 60, 120 deg) at the M point ``Q = (0, 2 pi / sqrt 3)``, and its ``omega^2 / (K/m)`` there, by
+    sympy: ``D(q) = sum_j 2 (1 - cos q.e_j) e_j e_j^T`` (K/m = 1); the lower eigenvalue of ``D(Q + t n)``,
+    ``lam0 + a t + b t^2``, is the root of ``det(D - lam I)`` order by order in ``t`` (no square root to expand)."""
+    t, a, b = sp.symbols("t a b", real=True)
+    bonds = [sp.Matrix([sp.cos(x), sp.sin(x)]) for x in (0, sp.pi / 3, 2 * sp.pi / 3)]
+    Q = sp.Matrix([0, 2 * sp.pi / sp.sqrt(3)])
+
+    def lower(n):
+        q = Q + t * sp.Matrix(n)
+        D = sum((2 * (1 - sp.cos((q.T * e)[0])) * e * e.T for e in bonds), sp.zeros(2, 2))
+        D = D.applyfunc(lambda x: sp.series(x, t, 0, 3).removeO())
+        lam0 = min(sp.Matrix(D.subs(t, 0)).eigenvals())              # D(Q) = diag(2, 6)
+        p = sp.expand((D - (lam0 + a * t + b * t ** 2) * sp.eye(2)).det())
+        sol = sp.solve([p.coeff(t, 1), p.coeff(t, 2).subs(a, sp.solve(p.coeff(t, 1), a)[0])], [a, b], dict=True)
+        return lam0, sp.nsimplify(sp.simplify(sol[0][b]))
+
+    lam0, t11 = lower((1, 0))
+    _, t22 = lower((0, 1))
+    _, tdd = lower((1 / sp.sqrt(2), 1 / sp.sqrt(2)))        # n.T.n = (T11 + T22) / 2 + T12
+    t12 = sp.simplify(tdd - (t11 + t22) / 2)
+    return float(lam0), np.array([[float(t11), float(t12)], [float(t12), float(t22)]])
+
+
+def test_the_triangular_lattices_folded_branch_has_the_curvature_of_its_closed_form():
+    bs = bloch_system(hexagonal(1, 2), k_n=KN, k_s=0.0)      # central springs: translations only, 4 DOFs
+    assert bs.n_dofs == 4 and np.allclose(bs.cell, [[1.0, 0.0], [0.0, np.sqrt(3)]], rtol=0, atol=1e-15)
+    km = KN / bs.mass[0]
+    lam0, T = primitive_curvature()
+    cur = hfh.optical_curvature(bs)
+    # the 2-grain cell's dense 4 x 4 eigen-decomposition: round-off a few ulps of the largest eigenvalue, 6 K/m
+    assert cur.omega0 ** 2 / km == pytest.approx(lam0, rel=1e-12) and lam0 == pytest.approx(2.0, rel=1e-15)
+    np.testing.assert_allclose(cur.T / km, T, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(np.linalg.eigvalsh(T), [-3 / 8, 7 / 8], rtol=0, atol=1e-14)   # sympy's exact values
+
+
+def branch_by_differences(bs, n, omega0, h):
+    """``n.T.n`` from the dense Bloch spectrum: the eigenvalue nearest ``omega0^2`` at ``k = h n`` and ``h n / 2``,
+    ``(omega^2 - omega0^2) / k^2`` Richardson-extrapolated (error O(h^4) beside O(h^2))."""
+    def f(s):
+        w = dispersion(None, np.array([[s * n[0], s * n[1]]]), bloch=bs, n_branches=bs.n_dofs, k_n=KN, k_s=KS,
+                       method="dense").omega[0]
+        w2 = w[np.argmin(np.abs(w ** 2 - omega0 ** 2))] ** 2
+        return (w2 - omega0 ** 2) / s ** 2
+
+    return (4 * f(h / 2) - f(h)) / 3
+
+
+@pytest.mark.parametrize("name, G", [("A", 4.375), ("B", 0.0), ("C", 4.375)])
+def test_the_curvature_is_the_dense_spectrums_along_three_directions(name, G):
+    bs = bloch_system(paper_assembly(name), k_n=KN, k_s=KS, G=G)
+    cur = hfh.optical_curvature(bs)
+    scale = np.max(np.abs(cur.T))
+    for ang in (0.0, 50.0, 110.0):          # no symmetry direction of B or C: a sign error in T12 shows
+        n = np.array([np.cos(np.deg2rad(ang)), np.sin(np.deg2rad(ang))])
+        got = n @ cur.T @ n
+        # h = 1e-2 /mm: Richardson leaves (h/k_zone)^4 ~ 1e-9 of the quartic term; round-off of the dense solve,
+        # 1e-15 of the largest omega^2 (at most 100 omega0^2 here) over h^2 T: below 1e-6 of T
+        assert got == pytest.approx(branch_by_differences(bs, n, cur.omega0, 1e-2), abs=1e-6 * scale)
+
+
+def test_the_split_by_hand_and_the_stable_branch():
+    plus, L = hfh.split_curvature(np.diag([2.0, -3.0]), 2.0)
+    np.testing.assert_array_equal(plus, np.diag([2.0, 0.0]))
+    np.testing.assert_array_equal(L, np.diag([0.0, 0.75]))
+    c, s = np.cos(0.3), np.sin(0.3)
+    R = np.array([[c, -s], [s, c]])
+    plus, L = hfh.split_curvature(R @ np.diag([2.0, -3.0]) @ R.T, 2.0)
+    # rotated: the parts rotate with T (round-off of a 2 x 2 eigen-decomposition, a few ulps of 3)
+    np.testing.assert_allclose(plus, R @ np.diag([2.0, 0.0]) @ R.T, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(L, R @ np.diag([0.0, 0.75]) @ R.T, rtol=0, atol=1e-14)
+    model = hfh.HFHOptical(omega0=2.0, T=R @ np.diag([2.0, -3.0]) @ R.T, T_plus=plus, L=L)
+    n = np.array([c, s]), np.array([-s, c])
+    # along the positive axis omega^2 = 4 + 2 k^2; along the negative one 4 / (1 + 0.75 k^2): by hand
+    k = np.array([0.0, 0.5, 3.0, 1e3])
+    np.testing.assert_allclose(model.omega(k[:, None] * n[0]) ** 2, 4 + 2 * k ** 2, rtol=1e-13)
+    np.testing.assert_allclose(model.omega(k[:, None] * n[1]) ** 2, 4 / (1 + 0.75 * k ** 2), rtol=1e-13)
+    assert model.stable and model.fitted == ()
+
+
+def test_on_the_assemblies_the_model_is_stable_and_exact_to_order_k2():
+    for name, G in (("A", 0.0), ("B", 4.375)):
+        bs = bloch_system(paper_assembly(name), k_n=KN, k_s=KS, G=G)
+        m = hfh.HFHOptical.from_bloch(bs)
+        assert np.all(np.linalg.eigvalsh(m.T_plus) >= 0) and np.all(np.linalg.eigvalsh(m.L) >= 0)
+        np.testing.assert_allclose(m.T_plus - m.omega0 ** 2 * m.L, m.T, rtol=0, atol=1e-12 * np.max(np.abs(m.T)))
+        ang = np.deg2rad(np.arange(0, 180, 7.0))
+        n = np.column_stack([np.cos(ang), np.sin(ang)])
+        assert np.all(np.isfinite(m.omega(1e4 * n))) and np.all(m.omega(1e4 * n) > 0)
+        k = 1e-4        # (omega^2 - omega0^2) / k^2 = n.T.n + O(k^2 |T| |L|): 1e-8 relative here
+        got = (m.omega(k * n) ** 2 - m.omega0 ** 2) / k ** 2
+        np.testing.assert_allclose(got, np.einsum("mi,ij,mj->m", n, m.T, n), rtol=0, atol=1e-6 * np.max(np.abs(m.T)))
+
+
+def test_a_degenerate_cut_off_and_a_cell_too_large_are_refused(monkeypatch):
+    bs = bloch_system(hexagonal(2, 2), k_n=KN, k_s=KS)      # the folded M points meet at k = 0
+    with pytest.raises(ValueError, match="lowest optical cut-off is 2-fold: the single-branch expansion"):
+        hfh.optical_curvature(bs)
+    monkeypatch.setattr(hfh, "DENSE_LIMIT", 5)
+    bs = bloch_system(hexagonal(1, 2), k_n=KN, k_s=KS)
+    with pytest.raises(ValueError, match=r"the cell has 6 DOFs, more than 5"):
+        hfh.optical_curvature(bs)
+
+
+def test_the_study_entry_is_determined_stable_and_exact_at_the_cut_off():
+    from grainmech.runtime.mechanics.wave_models import study
+
+    r = study(paper_assembly("A"), k_n=KN, k_s=KS, G=4.375, directions_deg=(30.0,), n_k=8,
+              models=("inertia_gradient_optical", "inertia_gradient_longwave"))
+    ident = r["identified"]["inertia_gradient_optical"]
+    assert ident["fitted"] == [] and "T (exact second-order expansion at k = 0)" in ident["determined"]
+    (e,) = r["directions"]
+    mine, lw = e["models"]["inertia_gradient_optical"], e["models"]["inertia_gradient_longwave"]
+    assert mine["stable"] is True and mine["validity"] == lw["validity"]     # the acoustic part is that model
+    opt = e["optical"]["models"]["inertia_gradient_optical"]
+    assert opt["cutoff_relative_error"] == 0.0 and opt["validity"][1]["wavelength_in_diameters"] is not None
+    assert e["optical"]["discrete"]["cutoff_rad_s"] == opt["cutoff_rad_s"]
+
+
+def test_the_documented_table_is_the_recorded_one():
+    """docs/dispersion.md quotes docs/bench/optical_hfh.json (written by tools/optical_hfh.py) row for row, and the
+    goal's verdict per case is the record's."""
+    from pathlib import Path
+
+    from grainmech import strict_json
+
+    root = Path(__file__).resolve().parents[1]
+    rec = strict_json.loads((root / "docs" / "bench" / "optical_hfh.json").read_text())
+    page = (root / "docs" / "dispersion.md").read_text()
+    rows = rec["markdown"][2:]
+    assert len(rows) == 8 and all(r in page for r in rows)
+    met = {c["case"] for c in rec["cases"] if c.get("goal_6d_at_5pct", {}).get("met")}
+    assert met == {"hexagonal, K_s = 0", "A, G > 0"}
+    assert "met on the hexagonal cell with central\n  springs and on A at `G > 0`" in page
