@@ -43,7 +43,7 @@ def test_the_triangular_lattices_folded_branch_has_the_curvature_of_its_closed_f
     assert bs.n_dofs == 4 and np.allclose(bs.cell, [[1.0, 0.0], [0.0, np.sqrt(3)]], rtol=0, atol=1e-15)
     km = KN / bs.mass[0]
     lam0, T = primitive_curvature()
-    cur = hfh.optical_curvature(bs)
+    cur = hfh.optical_expansion(bs)
     # the 2-grain cell's dense 4 x 4 eigen-decomposition: round-off a few ulps of the largest eigenvalue, 6 K/m
     assert cur.omega0 ** 2 / km == pytest.approx(lam0, rel=1e-12) and lam0 == pytest.approx(2.0, rel=1e-15)
     np.testing.assert_allclose(cur.T / km, T, rtol=0, atol=1e-11)
@@ -65,7 +65,7 @@ def branch_by_differences(bs, n, omega0, h):
 @pytest.mark.parametrize("name, G", [("A", 4.375), ("B", 0.0), ("C", 4.375)])
 def test_the_curvature_is_the_dense_spectrums_along_three_directions(name, G):
     bs = bloch_system(paper_assembly(name), k_n=KN, k_s=KS, G=G)
-    cur = hfh.optical_curvature(bs)
+    cur = hfh.optical_expansion(bs)
     scale = np.max(np.abs(cur.T))
     for ang in (0.0, 50.0, 110.0):          # no symmetry direction of B or C: a sign error in T12 shows
         n = np.array([np.cos(np.deg2rad(ang)), np.sin(np.deg2rad(ang))])
@@ -85,7 +85,7 @@ def test_the_split_by_hand_and_the_stable_branch():
     # rotated: the parts rotate with T (round-off of a 2 x 2 eigen-decomposition, a few ulps of 3)
     np.testing.assert_allclose(plus, R @ np.diag([2.0, 0.0]) @ R.T, rtol=0, atol=1e-14)
     np.testing.assert_allclose(L, R @ np.diag([0.0, 0.75]) @ R.T, rtol=0, atol=1e-14)
-    model = hfh.HFHOptical(omega0=2.0, T=R @ np.diag([2.0, -3.0]) @ R.T, T_plus=plus, L=L)
+    model = hfh.HFHOptical(omega0=2.0, W=R @ np.diag([2.0, -3.0]) @ R.T, W_plus=plus, L=L)
     n = np.array([c, s]), np.array([-s, c])
     # along the positive axis omega^2 = 4 + 2 k^2; along the negative one 4 / (1 + 0.75 k^2): by hand
     k = np.array([0.0, 0.5, 3.0, 1e3])
@@ -98,24 +98,62 @@ def test_on_the_assemblies_the_model_is_stable_and_exact_to_order_k2():
     for name, G in (("A", 0.0), ("B", 4.375)):
         bs = bloch_system(paper_assembly(name), k_n=KN, k_s=KS, G=G)
         m = hfh.HFHOptical.from_bloch(bs)
-        assert np.all(np.linalg.eigvalsh(m.T_plus) >= 0) and np.all(np.linalg.eigvalsh(m.L) >= 0)
-        np.testing.assert_allclose(m.T_plus - m.omega0 ** 2 * m.L, m.T, rtol=0, atol=1e-12 * np.max(np.abs(m.T)))
+        assert m.g == 1 and np.all(np.linalg.eigvalsh(m.W_plus) >= 0) and np.all(np.linalg.eigvalsh(m.L) >= 0)
+        np.testing.assert_allclose(m.W_plus - m.omega0 ** 2 * m.L, m.W, rtol=0, atol=1e-12 * np.max(np.abs(m.W)))
         ang = np.deg2rad(np.arange(0, 180, 7.0))
         n = np.column_stack([np.cos(ang), np.sin(ang)])
         assert np.all(np.isfinite(m.omega(1e4 * n))) and np.all(m.omega(1e4 * n) > 0)
         k = 1e-4        # (omega^2 - omega0^2) / k^2 = n.T.n + O(k^2 |T| |L|): 1e-8 relative here
         got = (m.omega(k * n) ** 2 - m.omega0 ** 2) / k ** 2
-        np.testing.assert_allclose(got, np.einsum("mi,ij,mj->m", n, m.T, n), rtol=0, atol=1e-6 * np.max(np.abs(m.T)))
+        np.testing.assert_allclose(got, np.einsum("mi,ij,mj->m", n, m.W, n), rtol=0, atol=1e-6 * np.max(np.abs(m.W)))
 
 
-def test_a_degenerate_cut_off_and_a_cell_too_large_are_refused(monkeypatch):
-    bs = bloch_system(hexagonal(2, 2), k_n=KN, k_s=KS)      # the folded M points meet at k = 0
-    with pytest.raises(ValueError, match="lowest optical cut-off is 2-fold: the single-branch expansion"):
-        hfh.optical_curvature(bs)
+def test_a_linear_splitting_and_a_cell_too_large_are_refused(monkeypatch):
+    # the 2 x 2 supercell of the 2-grain cell folds two branches onto k = 0 that cross there with opposite slopes:
+    # a 2-fold cut-off with a linear splitting (a few per cent of omega_0^2 at the scale 1/|l|, far above round-off)
+    bs = bloch_system(hexagonal(2, 2), k_n=KN, k_s=KS)
+    with pytest.raises(ValueError, match=r"^the 2-fold lowest optical cut-off splits linearly in \|k\| \(\|H1\| k = "
+                                         r"0\.0\d+ of omega_0\^2 at the cell's scale 1/\|l\|\): a linear coupling is not "
+                                         r"modelled, the energy would not be positive by construction$"):
+        hfh.optical_expansion(bs)
     monkeypatch.setattr(hfh, "DENSE_LIMIT", 5)
     bs = bloch_system(hexagonal(1, 2), k_n=KN, k_s=KS)
     with pytest.raises(ValueError, match=r"the cell has 6 DOFs, more than 5"):
-        hfh.optical_curvature(bs)
+        hfh.optical_expansion(bs)
+
+
+def degenerate_by_differences(bs, n, omega0, g, h):
+    """The ``g`` eigenvalues of ``H2(n)`` from the dense Bloch spectrum: the ``g`` values of ``omega^2`` nearest
+    ``omega0^2`` at ``k = h n`` and ``h n / 2``, sorted, ``(omega^2 - omega0^2) / k^2`` Richardson-extrapolated."""
+    def f(s):
+        w2 = dispersion(None, s * np.asarray(n)[None, :], bloch=bs, n_branches=bs.n_dofs, k_n=KN, k_s=KS,
+                        method="dense").omega[0] ** 2
+        near = np.sort(w2[np.argsort(np.abs(w2 - omega0 ** 2))[:g]])
+        return (near - omega0 ** 2) / s ** 2
+
+    return (4 * f(h / 2) - f(h)) / 3
+
+
+def test_the_simple_cubic_rotations_cut_off_by_hand_and_their_3_branches_by_differences():
+    from grainmech.runtime.assembly.lattices import simple_cubic
+
+    bs = bloch_system(simple_cubic(1, 1, 1), k_n=KN, k_s=KS)
+    m, inertia = bs.mass[bs.kind == 0][0], bs.mass[bs.kind == 3][0]
+    assert inertia == pytest.approx(0.4 * m * 0.5 ** 2, rel=1e-15)     # a solid sphere, R = 0.5 mm
+    ex = hfh.optical_expansion(bs)
+    # the uniform rotation w: 3 contacts per sphere, each stretched tangentially by 2 R (w x n), so the energy per
+    # sphere is 2 K_s R^2 sum_j |w x e_j|^2 = 4 K_s R^2 |w|^2 and omega_0^2 = 8 K_s R^2 / I (= 20 K_s / m)
+    assert ex.g == 3 and ex.omega0 ** 2 == pytest.approx(8 * KS * 0.25 / inertia, rel=1e-12)
+    scale = np.max(np.abs(ex.H2))
+    for n in ((1.0, 0.0, 0.0), (1.0, 2.0, 3.0), (-2.0, 0.5, 1.0)):
+        n = np.array(n) / np.linalg.norm(n)
+        got = np.linalg.eigvalsh(np.einsum("i,j,ijab->ab", n, n, ex.H2))
+        # bound as in the 2-D test: Richardson at h = 1e-2 /mm, round-off 1e-15 of omega_max^2 over h^2
+        np.testing.assert_allclose(got, degenerate_by_differences(bs, n, ex.omega0, 3, 1e-2), rtol=0, atol=1e-6 * scale)
+    model = hfh.HFHOptical.from_bloch(bs)
+    w, Y = model.branches(np.array([[0.0, 0.0, 0.0], [1e3, 2e3, -5e2]]))
+    assert w.shape == (2, 3) and np.allclose(w[0], ex.omega0, rtol=1e-15) and np.all(np.isfinite(w[1]) & (w[1] > 0))
+    np.testing.assert_allclose(np.einsum("mab,mac->mbc", Y, Y), np.broadcast_to(np.eye(3), (2, 3, 3)), atol=1e-14)
 
 
 def test_the_study_entry_is_determined_stable_and_exact_at_the_cut_off():
@@ -124,7 +162,7 @@ def test_the_study_entry_is_determined_stable_and_exact_at_the_cut_off():
     r = study(paper_assembly("A"), k_n=KN, k_s=KS, G=4.375, directions_deg=(30.0,), n_k=8,
               models=("inertia_gradient_optical", "inertia_gradient_longwave"))
     ident = r["identified"]["inertia_gradient_optical"]
-    assert ident["fitted"] == [] and "T (exact second-order expansion at k = 0)" in ident["determined"]
+    assert ident["fitted"] == [] and "H2 (exact second-order expansion at k = 0)" in ident["determined"]
     (e,) = r["directions"]
     mine, lw = e["models"]["inertia_gradient_optical"], e["models"]["inertia_gradient_longwave"]
     assert mine["stable"] is True and mine["validity"] == lw["validity"]     # the acoustic part is that model
@@ -144,7 +182,39 @@ def test_the_documented_table_is_the_recorded_one():
     rec = strict_json.loads((root / "docs" / "bench" / "optical_hfh.json").read_text())
     page = (root / "docs" / "dispersion.md").read_text()
     rows = rec["markdown"][2:]
-    assert len(rows) == 8 and all(r in page for r in rows)
+    assert len(rows) == 13 and all(r in page for r in rows)
     met = {c["case"] for c in rec["cases"] if c.get("goal_6d_at_5pct", {}).get("met")}
-    assert met == {"hexagonal, K_s = 0", "A, G > 0"}
-    assert "met on the hexagonal cell with central\n  springs and on A at `G > 0`" in page
+    assert met == {"hexagonal, K_s = 0", "A, G > 0", "sc", "bcc (G = 0.3, G_t = 0.1 kN mm)", "fcc",
+                   "fcc (G = G_t = 0.3 kN mm)"}
+    assert ("met on the hexagonal cell with central\n  springs, on A at `G > 0` and on the four cubic crystals, in "
+            "every direction; not met on A at `G = 0`, B, C and\n  the sphere packing") in page
+
+
+def test_the_3d_study_and_the_command_carry_the_optical_entry(capsys):
+    import json
+
+    from grainmech.runtime.assembly.lattices import simple_cubic
+    from grainmech.runtime.cli import main
+    from grainmech.runtime.mechanics.wave_models_3d import study_3d
+
+    asm = simple_cubic(1, 1, 1)
+    r = study_3d(asm, k_n=KN, k_s=KS, directions=((1.0, 2.0, 3.0),), n_k=8,
+                 models=("cauchy", "inertia_gradient_optical"))
+    (e,) = r["directions"]
+    bs = bloch_system(asm, k_n=KN, k_s=KS)
+    w0 = np.sqrt(8 * KS * 0.25 / bs.mass[bs.kind == 3][0])               # the uniform rotation, by hand (above)
+    assert e["optical"]["discrete"]["cutoff_rad_s"] == pytest.approx(w0, rel=1e-12)
+    assert e["optical"]["discrete"]["multiplicity"] == 3
+    opt = e["optical"]["models"]["inertia_gradient_optical"]
+    assert opt["cutoff_rad_s"] == pytest.approx(w0, rel=1e-12) and opt["cutoff_relative_error"] < 1e-12
+    assert e["models"]["inertia_gradient_optical"]["stable"] is True
+    assert r["identified"]["inertia_gradient_optical"]["optical"]["multiplicity"] == 3
+    assert "optical" not in study_3d(asm, k_n=KN, k_s=KS, directions=((1.0, 0.0, 0.0),), n_k=4)["directions"][0]
+    args = ["dispersion", "--assembly", "sc:1:1:1", "--nk", "8", "--direction", "1,2,3", "--models",
+            "inertia_gradient_optical"]
+    assert main(args + ["--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["directions"][0]["optical"]["discrete"]["cutoff_rad_s"] == pytest.approx(w0, rel=1e-12)
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert f"lowest optical branch: cut-off {w0:.5g} rad/s at k = 0, followed by its mode" in text

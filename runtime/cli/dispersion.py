@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient_longwave,"
                              "inertia_gradient,relaxed_micromorphic,cosserat,inertia_gradient_optical ('' for none; default "
                              "cauchy,gradient,micromorphic); "
-                             "spheres: of cauchy,inertia_gradient_longwave (default both). "
+                             "spheres: of cauchy,inertia_gradient_longwave,inertia_gradient_optical (default the first two). "
                              "inertia_gradient_longwave has l^2 = -d/c from the long waves (every constant determined); "
                              "inertia_gradient_optical adds the lowest optical branch with its exact k = 0 cut-off and "
                              "curvature (determined); "
@@ -148,10 +148,10 @@ def parse_directions(texts, dim: int) -> tuple:
 
 def _models(text: str | None, dim: int = 2, name: str = "") -> tuple[str, ...]:
     from grainmech.runtime.mechanics.wave_models import MODELS
-    from grainmech.runtime.mechanics.wave_models_3d import MODELS_3D, refuse_plane_models
+    from grainmech.runtime.mechanics.wave_models_3d import DEFAULT_MODELS_3D, refuse_plane_models
 
     if text is None:
-        return MODELS_3D if dim == 3 else ("cauchy", "gradient", "micromorphic")
+        return DEFAULT_MODELS_3D if dim == 3 else ("cauchy", "gradient", "micromorphic")
     models = tuple(m.strip() for m in str(text).split(",") if m.strip())
     if dim == 3:
         try:
@@ -206,7 +206,11 @@ def _text_3d(r: dict) -> list[str]:
         v = e["direction"]
         lines += ["", f"direction ({v[0]:g}, {v[1]:g}, {v[2]:g}), |k| up to {max(e['k']):.4g} 1/mm:"]
         for m, me in e["models"].items():
+            if me.get("refused"):
+                lines.append(f"  {m:<26} refused: {me['refused']}")
+                continue
             lines.append(f"  {m:<26} " + _validity_text(me["validity"]) + ("" if me["stable"] else " [unstable]"))
+        lines += _optical_text(e.get("optical"))
     return lines
 
 

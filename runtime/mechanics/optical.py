@@ -128,8 +128,8 @@ def discrete_optical(disc, mass: np.ndarray, k_mag: np.ndarray) -> OpticalBranch
 
 
 def model_modes(model: str, constants, fitted, kv: np.ndarray, rho_bar: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(omega [m, nb] ascending, NaN where omega^2 < 0; unit modes [m, nb, nb], displacement rows 0, 1)`` of a
-    model with optical branches at ``kv`` [m, 2] 1/mm."""
+    """``(omega [m, nb] ascending, NaN where omega^2 < 0; unit modes [m, nb, nb], the displacement in the first
+    ``dim`` rows)`` of a model with optical branches at ``kv`` [m, dim] 1/mm."""
     if model == "micromorphic":
         from grainmech.generated import dispersion_2d as gen
         from grainmech.runtime.mechanics.wave_models import NEEDS
@@ -155,7 +155,7 @@ def model_optical(model: str, constants, fitted, kv: np.ndarray, k_mag: np.ndarr
     w, V = model_modes(model, constants, fitted, kv, rho_bar)
     if np.any(~np.isfinite(w[0])):
         raise IndefiniteCutoff(f"model {model!r} has omega^2 < 0 at k = 0: {INDEFINITE_REASON}")
-    share = np.sum(np.abs(V[0, :2, :]) ** 2, axis=0)
+    share = np.sum(np.abs(V[0, :kv.shape[1], :]) ** 2, axis=0)      # the displacement rows: dim of them
     candidates = np.flatnonzero(share < 0.5)
     return follow_optical(w, V, np.ones(V.shape[1]), k_mag, candidates, nonzero=False)
 

@@ -26,11 +26,25 @@ gradient ``T_+``: both forms positive, so ``omega^2 > 0`` at every ``k``, and th
 ``omega_0^2 + k . T . k``, the exact one.  The split is the one that keeps both gradients as small as the
 expansion allows (no part of ``T`` is moved where it does not have to go).
 
-The model ``inertia_gradient_optical`` of ``wave_models`` is this optical branch beside the determined acoustic
-inertia gradient: two fields (displacement, optical amplitude), uncoupled at the order the two expansions keep,
-every constant determined.  A ``g``-fold cut-off (``optical.DEGENERATE_TOL``) has no single mode ``v``; it is
-refused (a ``g x g`` expansion would be needed).  The dense eigen-decomposition of ``D0`` limits the cell to
-``DENSE_LIMIT`` DOFs.
+**Degenerate cut-off.**  A ``g``-fold cut-off (``optical.DEGENERATE_TOL``; the rotations of the cubic crystals
+are 3- and 6-fold) has no single mode but a ``g``-dimensional eigenspace ``V`` [nd, g], and the same perturbation
+gives a ``g x g`` matrix (quasi-degenerate perturbation theory, ``a, b`` the members)::
+
+    H(k) = omega_0^2 I + k_i H1_i + k_i k_j H2_ij,   H1_i = V^T D1_i V,
+    H2_ij,ab = v_a^T D2_ij v_b + Re sum_(m not in V) (v_a^T D1_i v_m)(v_m^T D1_j v_b)^* / (omega_0^2 - omega_m^2)
+
+(symmetrised in ``ij`` and ``ab``), whose eigenvalues are the ``g`` branches to order ``k^2``.  Its quadratic
+part is one symmetric matrix ``W`` [dim g, dim g], ``W_(ia),(jb) = H2_ij,ab``, so that ``k . H2 . k = (k x I)^T
+W (k x I)``; ``W`` is split by its eigenvalues as ``T`` above (``g = 1``: ``W = T``): ``K(k) = omega_0^2 I + (k x
+I)^T W_+ (k x I)``, ``M(k) = I + (k x I)^T L (k x I)``, ``L = -W_- / omega_0^2``, both positive semi-definite,
+and the ``g`` branches solve ``K(k) x = omega^2 M(k) x``.  The split does not depend on the basis of ``V``.  A
+linear term ``H1`` (a splitting linear in ``|k|``, which a cell with a centre of inversion does not have) is
+refused: ``K(k)`` would not be positive by construction.  The dense eigen-decomposition of ``D0`` limits the
+cell to ``DENSE_LIMIT`` DOFs.
+
+The model ``inertia_gradient_optical`` of ``wave_models`` and ``wave_models_3d`` is these optical branches beside
+the determined acoustic inertia gradient: two fields (displacement, optical amplitudes), uncoupled at the order
+the two expansions keep, every constant determined; its lowest optical branch is the lowest of the ``g``.
 """
 
 from __future__ import annotations
@@ -42,9 +56,13 @@ import scipy.sparse as sp
 
 #: largest cell (DOFs) whose k = 0 spectrum is decomposed densely for the sum over modes
 DENSE_LIMIT = 4000
-#: why a degenerate lowest optical cut-off is refused
-DEGENERATE_REASON = ("the lowest optical cut-off is {g}-fold: the single-branch expansion needs a simple one (a "
-                     "g x g expansion of the degenerate modes would be needed)")
+#: a linear term ``|H1_i| k_zone`` below this fraction of ``omega_0^2`` is round-off (the couplings come out of a dense
+#: decomposition at a few ulps of the largest eigenvalue, which is at most ~1e3 omega_0^2 in the cells here)
+LINEAR_TOL = 1e-9
+#: why a degenerate cut-off whose modes couple at order k is refused
+LINEAR_REASON = ("the {g}-fold lowest optical cut-off splits linearly in |k| (|H1| k = {h:.3g} of omega_0^2 at the "
+                 "cell's scale 1/|l|): a linear coupling is not modelled, the energy would not be positive by "
+                 "construction")
 
 
 def bloch_expansion(bs) -> tuple[np.ndarray, list[sp.csr_matrix], list[list[sp.csr_matrix]]]:
@@ -83,22 +101,39 @@ def bloch_expansion(bs) -> tuple[np.ndarray, list[sp.csr_matrix], list[list[sp.c
 
 
 @dataclass(frozen=True)
-class OpticalCurvature:
-    """The lowest optical branch's exact expansion ``omega^2 = omega0^2 + k . T . k`` (module docstring).
+class OpticalExpansion:
+    """The lowest optical branches' exact expansion ``H(k) = omega0^2 I + k_i k_j H2_ij`` (module docstring).
 
-    ``omega0`` rad/s; ``T`` [dim, dim] (rad/s)^2 mm^2; ``mode`` [nd] the ``k = 0`` mode (``M^1/2``-normalised,
-    unit); ``index`` its place in the ascending ``k = 0`` spectrum.
+    ``omega0`` rad/s; ``H2`` [dim, dim, g, g] (rad/s)^2 mm^2, symmetric in ``ij`` and in ``ab``; ``modes`` [nd, g]
+    the ``k = 0`` modes (``M^1/2``-normalised, orthonormal); ``members`` their places in the ascending ``k = 0``
+    spectrum.  ``T`` [dim, dim] is ``H2[..., 0, 0]`` of a simple cut-off (``g = 1``).
     """
 
     omega0: float
-    T: np.ndarray
-    mode: np.ndarray
-    index: int
+    H2: np.ndarray
+    modes: np.ndarray
+    members: tuple
+
+    @property
+    def g(self) -> int:
+        return len(self.members)
+
+    @property
+    def T(self) -> np.ndarray:
+        if self.g != 1:
+            raise ValueError(f"T is the curvature of a simple cut-off; this one is {self.g}-fold: use H2")
+        return self.H2[:, :, 0, 0]
+
+    @property
+    def W(self) -> np.ndarray:
+        """``W`` [dim g, dim g], ``W_(ia),(jb) = H2_ij,ab``."""
+        dim, g = self.H2.shape[0], self.g
+        return self.H2.transpose(0, 2, 1, 3).reshape(dim * g, dim * g)
 
 
-def optical_curvature(bs) -> OpticalCurvature:
-    """The exact ``omega_0`` and ``T`` of the lowest optical branch of ``bs`` (module docstring).  ValueError for a
-    cell above ``DENSE_LIMIT`` DOFs, without optical branch, or with a degenerate lowest cut-off."""
+def optical_expansion(bs) -> OpticalExpansion:
+    """The exact ``omega_0`` and ``H2`` of the lowest optical branches of ``bs`` (module docstring).  ValueError
+    for a cell above ``DENSE_LIMIT`` DOFs, without optical branch, or whose degenerate modes couple at order k."""
     from grainmech.runtime.mechanics.optical import lowest_optical
 
     if bs.n_dofs > DENSE_LIMIT:
@@ -107,29 +142,34 @@ def optical_curvature(bs) -> OpticalCurvature:
     D0, D1, D2 = bloch_expansion(bs)
     lam, V = np.linalg.eigh(D0)
     members = lowest_optical(np.sqrt(np.clip(lam, 0.0, None)))
-    if len(members) != 1:
-        raise ValueError(DEGENERATE_REASON.format(g=len(members)))
-    (i0,) = members
-    v, lam0 = V[:, i0], float(lam[i0])
-    others = np.arange(lam.size) != i0
-    # the sum over the other modes, mode by mode: couplings <v|D1_i|m>, weights 1 / (lam0 - lam_m)
-    c = np.stack([V[:, others].T @ (D1[i] @ v) for i in range(bs.dim)])      # [dim, nd - 1], imaginary
+    S = np.array(members)
+    VS = V[:, S]
+    lam0 = float(np.mean(lam[S]))
+    others = np.setdiff1d(np.arange(lam.size), S)
+    dim, g = bs.dim, S.size
+    scale = 1.0 / float(np.max(np.linalg.norm(bs.l, axis=1)))
+    h1 = max(float(np.max(np.abs(VS.T @ (D1[i] @ VS)))) for i in range(dim)) * scale / lam0
+    if g > 1 and h1 > LINEAR_TOL:
+        raise ValueError(LINEAR_REASON.format(g=g, h=h1))
+    # the sum over the other modes: couplings <m|D1_i|v_a> [dim, n - g, g], weights 1 / (lam0 - lam_m)
+    c = np.stack([V[:, others].T @ (D1[i] @ VS) for i in range(dim)])
     w = 1.0 / (lam0 - lam[others])
-    T = np.empty((bs.dim, bs.dim))
-    for i in range(bs.dim):
-        for j in range(bs.dim):
-            T[i, j] = float(v @ (D2[i][j] @ v)) + float(np.real(np.sum(c[i] * np.conj(c[j]) * w)))
-    T = 0.5 * (T + T.T)
-    if not (np.isfinite(lam0) and np.all(np.isfinite(T))):
+    H2 = np.empty((dim, dim, g, g))
+    for i in range(dim):
+        for j in range(dim):
+            H2[i, j] = VS.T @ (D2[i][j] @ VS) + np.real(np.einsum("ma,m,mb->ab", np.conj(c[i]), w, c[j]))
+    H2 = 0.5 * (H2 + H2.transpose(1, 0, 2, 3))
+    H2 = 0.5 * (H2 + H2.transpose(0, 1, 3, 2))
+    if not (np.isfinite(lam0) and np.all(np.isfinite(H2))):
         raise ValueError("the optical expansion is not finite: the k = 0 spectrum has a non-finite value")
-    return OpticalCurvature(omega0=float(np.sqrt(lam0)), T=T, mode=v, index=int(i0))
+    return OpticalExpansion(omega0=float(np.sqrt(lam0)), H2=H2, modes=VS, members=tuple(int(i) for i in S))
 
 
-def split_curvature(T: np.ndarray, omega0: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(T_+, L)``: the positive part of ``T`` and ``L = -T_- / omega0^2`` (module docstring), both positive
-    semi-definite, with ``T_+ - omega0^2 L = T``."""
-    T = np.asarray(T, dtype=float)
-    ev, E = np.linalg.eigh(0.5 * (T + T.T))
+def split_curvature(W: np.ndarray, omega0: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(W_+, L)``: the positive part of the symmetric ``W`` (``T`` of a simple cut-off) and
+    ``L = -W_- / omega0^2`` (module docstring), both positive semi-definite, with ``W_+ - omega0^2 L = W``."""
+    W = np.asarray(W, dtype=float)
+    ev, E = np.linalg.eigh(0.5 * (W + W.T))
     plus = (E * np.clip(ev, 0.0, None)) @ E.T
     minus = (E * np.clip(ev, None, 0.0)) @ E.T
     return plus, -minus / omega0 ** 2
@@ -137,31 +177,48 @@ def split_curvature(T: np.ndarray, omega0: float) -> tuple[np.ndarray, np.ndarra
 
 @dataclass(frozen=True)
 class HFHOptical:
-    """The stabilised optical branch ``(1 + k . L . k) omega^2 = omega0^2 + k . T_+ . k`` (module docstring)."""
+    """The stabilised optical branches ``K(k) x = omega^2 M(k) x`` (module docstring): ``W_plus``, ``L``
+    [dim g, dim g]; for ``g = 1`` the scalar ``(1 + k.L.k) omega^2 = omega0^2 + k.T_+.k``."""
 
     omega0: float
-    T: np.ndarray
-    T_plus: np.ndarray
+    W: np.ndarray
+    W_plus: np.ndarray
     L: np.ndarray
-    determined: tuple = ("omega_0 (the k = 0 spectrum)", "T (exact second-order expansion at k = 0)",
-                         "T_+ and L = -T_- / omega_0^2 (the split of T by its eigenvalues)")
+    g: int = 1
+    determined: tuple = ("omega_0 and its modes (the k = 0 spectrum)", "H2 (exact second-order expansion at k = 0)",
+                         "W_+ and L = -W_- / omega_0^2 (the split of W by its eigenvalues)")
     fitted: tuple = ()
     stable: bool = True
 
     @classmethod
     def from_bloch(cls, bs) -> "HFHOptical":
-        cur = optical_curvature(bs)
-        plus, L = split_curvature(cur.T, cur.omega0)
-        return cls(omega0=cur.omega0, T=cur.T, T_plus=plus, L=L)
+        ex = optical_expansion(bs)
+        plus, L = split_curvature(ex.W, ex.omega0)
+        return cls(omega0=ex.omega0, W=ex.W, W_plus=plus, L=L, g=ex.g)
+
+    def branches(self, wavevectors) -> tuple[np.ndarray, np.ndarray]:
+        """``(omega [m, g] ascending rad/s, unit modes [m, g, g])`` at ``wavevectors`` [m, dim] 1/mm."""
+        k = np.asarray(wavevectors, dtype=float)
+        g = self.g
+        kI = np.einsum("mi,ab->miab", k, np.eye(g)).reshape(k.shape[0], -1, g)      # (k x I) [m, dim g, g]
+        K = self.omega0 ** 2 * np.eye(g) + np.einsum("mpa,pq,mqb->mab", kI, self.W_plus, kI)
+        M = np.eye(g) + np.einsum("mpa,pq,mqb->mab", kI, self.L, kI)
+        # M = R R^T (Cholesky, M positive definite): the branches are those of R^-1 K R^-T, its modes R^T x, unit
+        R = np.linalg.cholesky(M)
+        Ri = np.linalg.inv(R)
+        w2, Y = np.linalg.eigh(Ri @ K @ np.swapaxes(Ri, -1, -2))
+        return np.sqrt(w2), Y
 
     def omega(self, wavevectors) -> np.ndarray:
-        """``omega`` [m] rad/s of the optical branch at ``wavevectors`` [m, dim] 1/mm."""
-        k = np.asarray(wavevectors, dtype=float)
-        num = self.omega0 ** 2 + np.einsum("mi,ij,mj->m", k, self.T_plus, k)
-        den = 1.0 + np.einsum("mi,ij,mj->m", k, self.L, k)
-        return np.sqrt(num / den)
+        """``omega`` [m] rad/s of the lowest optical branch at ``wavevectors`` [m, dim] 1/mm."""
+        return self.branches(wavevectors)[0][:, 0]
 
     def to_dict(self) -> dict:
-        return {"rule": "(1 + k.L.k) omega^2 = omega_0^2 + k.T_+.k, T_+ - omega_0^2 L = T (the exact expansion)",
-                "omega0_rad_s": self.omega0, "T_rad2_s2_mm2": self.T.tolist(), "T_plus_rad2_s2_mm2":
-                self.T_plus.tolist(), "L_mm2": self.L.tolist(), "determined": list(self.determined), "fitted": []}
+        out = {"rule": ("K(k) x = omega^2 M(k) x, K = omega_0^2 I + (k x I)^T W_+ (k x I), M = I + (k x I)^T L (k x I), "
+                        "W_+ - omega_0^2 L = W (the exact expansion)"),
+               "omega0_rad_s": self.omega0, "multiplicity": self.g, "W_rad2_s2_mm2": self.W.tolist(),
+               "W_plus_rad2_s2_mm2": self.W_plus.tolist(), "L_mm2": self.L.tolist(),
+               "determined": list(self.determined), "fitted": []}
+        if self.g == 1:
+            out["T_rad2_s2_mm2"] = self.W.tolist()
+        return out

@@ -13,7 +13,7 @@ Models (generated/dispersion_2d.py, derived in derive/continuum.py):
   construction; the disks' form of ``wave_models_3d``'s model of the same name;
 * ``inertia_gradient_optical``: ``inertia_gradient_longwave`` for the acoustic branches and, as a second
   field, the lowest optical branch ``(1 + k.L.k) omega^2 = omega_0^2 + k.T_+.k`` with the exact ``k = 0`` cut-off
-  and curvature ``T`` (:mod:`grainmech.runtime.mechanics.optical_hfh`, high-frequency homogenisation stabilised
+  and curvature ``T`` (the ``g`` branches of a ``g``-fold cut-off alike) (:mod:`grainmech.runtime.mechanics.optical_hfh`, high-frequency homogenisation stabilised
   by an inertia gradient): every constant determined, stable by construction (:class:`OpticalInertiaGradient`);
 * ``inertia_gradient``: C^M, a PSD A and PSD inertia gradients L, J
   (:mod:`grainmech.runtime.mechanics.inertia_gradient`: C^M and the long-wave d determined, the rest
@@ -163,12 +163,17 @@ class OpticalInertiaGradient:
         return self.acoustic.omega(wavevectors)
 
     def branches(self, wavevectors) -> tuple[np.ndarray, np.ndarray]:
-        """``(omega [m, 3] ascending, modes [m, 3, 3])``: the acoustic pair (rows 0, 1 of a mode: the displacement)
-        and the optical branch (row 2), each mode a unit vector of its field."""
-        w = np.column_stack([self.acoustic.omega(wavevectors), self.optical.omega(wavevectors)])
+        """``(omega [m, nb] ascending, unit modes [m, nb, nb])``: the acoustic branches (the first rows of a mode:
+        the displacement, ``dim`` of them) and the ``g`` optical ones (the other rows, the optical amplitudes)."""
+        ac = self.acoustic.omega(wavevectors)
+        wo, Y = self.optical.branches(wavevectors)
+        m, na, g = ac.shape[0], ac.shape[1], wo.shape[1]
+        w = np.column_stack([ac, wo])
+        modes = np.zeros((m, na + g, na + g))
+        modes[:, :na, :na] = np.eye(na)
+        modes[:, na:, na:] = Y
         order = np.argsort(w, axis=1, kind="stable")
-        modes = np.eye(3)[:, order].transpose(1, 0, 2)
-        return np.take_along_axis(w, order, axis=1), modes
+        return np.take_along_axis(w, order, axis=1), np.take_along_axis(modes, order[:, None, :], axis=2)
 
     def to_dict(self) -> dict:
         return {"model": "inertia_gradient_optical", "determined": list(self.determined), "fitted": [],

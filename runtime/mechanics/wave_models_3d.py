@@ -12,6 +12,11 @@ assemblies").  Models:
   the static fourth-order term ``Lambda = 0``.  Its expansion ``rho_bar omega^2 = c k^2 - c l^2 k^4 + ...``
   has the assembly's ``d`` where the assembly softens; every constant is determined (none fitted),
   and it is stable by construction (``c > 0``, ``l^2 >= 0``: positive energy and inertia).
+* ``inertia_gradient_optical``: ``inertia_gradient_longwave`` and the ``g`` lowest optical branches of a
+  ``g``-fold cut-off with their exact ``k = 0`` frequency and curvature, the falling part as an inertia gradient
+  (:mod:`grainmech.runtime.mechanics.optical_hfh`; the cubic crystals' rotations are 3- and 6-fold); every
+  constant determined.  With it each line has an ``optical`` entry: the assembly's lowest optical branch followed
+  from its ``k = 0`` mode and the model's, as in 2-D (:mod:`grainmech.runtime.mechanics.optical`).
 
 The models of the plane (``gradient``, ``micromorphic``, the fitted ``inertia_gradient``,
 ``relaxed_micromorphic``, ``cosserat``) are written for disks (generated/dispersion_2d.py and the
@@ -26,12 +31,15 @@ exactly degenerate level first aligned with the previous wave vector's modes (:f
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from grainmech.runtime.mechanics.wave_models import shares_entry, validity
 
-MODELS_3D = ("cauchy", "inertia_gradient_longwave")
+MODELS_3D = ("cauchy", "inertia_gradient_longwave", "inertia_gradient_optical")
+#: the models of a study when none are named (the optical one needs the dense k = 0 spectrum, optical_hfh)
+DEFAULT_MODELS_3D = ("cauchy", "inertia_gradient_longwave")
 #: the models of the plane and why they are not built for spheres
 PLANE_ONLY = {
     "gradient": "its A is the 8x8 plane strain-gradient tensor of generated/dispersion_2d.py",
@@ -54,6 +62,32 @@ DEFAULT_DIRECTIONS = ((1, 0, 0), (1, 1, 0), (1, 1, 1))
 #: disks' 12, since a conventional cubic cell folds the acoustic branches into triples (fcc's longitudinal branch
 #: along [111] is the 15th sorted one near its zone boundary)
 FOLLOW_BRANCHES = 24
+
+
+@dataclass(frozen=True)
+class LongWaveInertiaGradient3D:
+    """``inertia_gradient_longwave`` of spheres at any wave vectors: ``long_wave`` a
+    :class:`grainmech.runtime.mechanics.longwave.LongWave` of spheres, ``rho_bar`` kg/m^3."""
+
+    long_wave: object
+    rho_bar: float
+    determined: tuple = ("c(n), d(n) (exact long waves)", "l^2(n) = -d/c where d < 0, else 0", "rho_bar")
+
+    def omega(self, wavevectors) -> np.ndarray:
+        """``omega`` [m, 3] rad/s at ``wavevectors`` [m, 3] 1/mm, the branches by ascending ``c`` of each one's
+        direction (at ``k = 0`` all three are 0)."""
+        from grainmech.runtime.mechanics.dispersion import KG_PER_M3
+
+        k = np.asarray(wavevectors, dtype=float)
+        kmag = np.linalg.norm(k, axis=1)
+        n = np.where(kmag[:, None] > 0, k / np.where(kmag > 0, kmag, 1.0)[:, None], np.array([1.0, 0.0, 0.0]))
+        c, d = self.long_wave.coefficients(n)
+        k2 = kmag[:, None] ** 2
+        return np.sqrt(c * k2 / (self.rho_bar * KG_PER_M3 * (1.0 + inertia_lengths(c, d) * k2)))
+
+    def to_dict(self) -> dict:
+        return {"model": "inertia_gradient_longwave", "determined": list(self.determined), "fitted": [],
+                "rho_bar": self.rho_bar}
 
 
 def refuse_plane_models(models, name: str) -> None:
@@ -206,7 +240,7 @@ def _unit(v) -> np.ndarray:
 
 
 def study_3d(assembly, *, k_n, k_s, G=0.0, G_t=None, rho=2650.0, directions=DEFAULT_DIRECTIONS, k_max=None, n_k=32,
-             n_branches=6, models=MODELS_3D, tolerances=(0.01, 0.05), method="auto") -> dict:
+             n_branches=6, models=DEFAULT_MODELS_3D, tolerances=(0.01, 0.05), method="auto") -> dict:
     """Discrete branches, continuum branches and validity ranges of a sphere assembly along ``directions`` [m, 3].
 
     ``k_max`` 1/mm (default: along each direction the boundary of the cell's first Brillouin zone); ``n_k`` wave
@@ -249,6 +283,17 @@ def study_3d(assembly, *, k_n, k_s, G=0.0, G_t=None, rho=2650.0, directions=DEFA
                          "diagnostics": lw.diagnostics},
            "directions": [], "warnings": []}
     stable_c = bool(positive_definite(np.asarray(C_M)))
+    optical_model, optical_refused = None, None
+    if "inertia_gradient_optical" in models:
+        from grainmech.runtime.mechanics.optical_hfh import HFHOptical
+        from grainmech.runtime.mechanics.wave_models import OpticalInertiaGradient
+
+        try:
+            optical_model = OpticalInertiaGradient(LongWaveInertiaGradient3D(lw, rho_bar), HFHOptical.from_bloch(bs))
+            out["identified"] = {"inertia_gradient_optical": optical_model.to_dict()}
+        except ValueError as e:
+            optical_refused = str(e)
+            out["identified"] = {"inertia_gradient_optical": {"refused": optical_refused}}
     zones = [zone_boundary_3d(bs.cell, u) for u in units]
     if k_max is not None and all(k_max > z * (1 + 1e-9) for z in zones):
         out["warnings"].append(f"k_max = {k_max:g}/mm passes the first Brillouin zone of the cell along every "
@@ -270,9 +315,15 @@ def study_3d(assembly, *, k_n, k_s, G=0.0, G_t=None, rho=2650.0, directions=DEFA
             entry["acoustic_note"] = ("the modes were not kept (too many DOFs times wave vectors), so the acoustic "
                                       "branches are the three lowest sorted ones")
         for m in models:
+            if m == "inertia_gradient_optical" and optical_refused is not None:
+                entry["models"][m] = {"stable": False, "refused": optical_refused, "omega": None, "validity": None}
+                continue
             if m == "cauchy":
                 w = cauchy_omega(C_M, kv, rho_bar)
                 me = {"stable": stable_c, "determined": ["C_M (periodic)", "rho_bar"], "fitted": []}
+            elif m == "inertia_gradient_optical":
+                w = inertia_gradient_omega(c, inertia_lengths(c, d), kmag, rho_bar)
+                me = {"stable": True, "determined": list(optical_model.determined), "fitted": []}
             else:
                 l2 = inertia_lengths(c, d)
                 w = inertia_gradient_omega(c, l2, kmag, rho_bar)
@@ -281,6 +332,14 @@ def study_3d(assembly, *, k_n, k_s, G=0.0, G_t=None, rho=2650.0, directions=DEFA
             me["omega"] = np.where(np.isfinite(w), w, None).tolist()
             me["validity"] = [validity(kmag, acoustic, w, t, d_mean, n_acoustic=3).to_dict() for t in tolerances]
             entry["models"][m] = me
+        if "inertia_gradient_optical" in models:
+            from grainmech.runtime.mechanics import optical
+
+            lowest = optical.discrete_optical(disc, bs.mass, kmag)
+            entry["optical"] = {"discrete": optical.discrete_entry(lowest), "models": {
+                "inertia_gradient_optical": optical.line_entry(
+                    "inertia_gradient_optical", None, optical_model, optical_refused, kv, kmag, rho_bar, lowest,
+                    tolerances, d_mean, training=False)}}
         out["directions"].append(entry)
     out["seconds"] = time.perf_counter() - t0
     return out
