@@ -333,7 +333,11 @@ TARGETS = {
                        "tests/test_packing.py::test_size_distribution_is_the_conventions_one",
                        "tests/test_packing_3d.py::test_size_counts_by_largest_remainder",
                        "tests/test_packing_3d.py::test_bad_arguments",
-                       "tests/test_packing_3d.py::test_stiffness_in_3d_is_the_derivative_of_the_forces"]),
+                       "tests/test_packing_3d.py::test_stiffness_in_3d_is_the_derivative_of_the_forces",
+                       # the minimisers' rules on one-coordinate stand-in energies: Newton's give-up decisions and
+                       # line search, finish_in_box's rounds, the L-BFGS restart, the compiled memory Ring (with
+                       # numba), the preconditioned finish, the enthalpy's scale c
+                       "tests/test_packing_relax_by_hand.py"]),
     # the densities' numerics (ive, the von Mises harmonics, the trapezoid rule): the density tests that reach them
     # through Density.harmonics and von_mises_harmonics, test_stress's four von Mises tests (its others are
     # assemblies at seconds a test that never call the module) and test_numerics_by_hand
