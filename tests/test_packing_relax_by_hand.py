@@ -50,7 +50,8 @@ class Line:
     """A stand-in system of one coordinate: ``points`` maps ``y`` (to 12 digits) to ``(E, dE/dy, d2E/dy2)``,
     ``default`` is returned elsewhere; or ``fun(y) -> (E, dE/dy, d2E/dy2)``.  The force is ``-dE/dy``, the residual
     ``|dE/dy|``, the overlap ``overlap(y)`` (1 unless given).  ``R`` sets the step cap ``0.1 R``.  Every point
-    evaluated is kept in ``seen``, every stiffness asked for in ``factorised``."""
+    evaluated is kept in ``seen``, every stiffness asked for in ``factorised``.  (``fun`` may also return a gradient
+    and a stiffness of several coordinates, positions [n, 1]: the residual is then ``max |dE/dy_i|``.)"""
 
     dim = 1
     kernel = "numpy"
@@ -71,12 +72,13 @@ class Line:
         y = float(np.ravel(x)[0])
         self.seen.append(y)
         E, g, _ = self.at(x)
-        F = np.array([[-g]])
-        return F, State(F, E, abs(g), 1.0, self.overlap(y)), 0.0
+        g = np.atleast_1d(np.asarray(g, dtype=float))
+        F = -g.reshape(-1, 1)
+        return F, State(F, E, float(np.max(np.abs(g))), 1.0, self.overlap(y)), 0.0
 
     def hessian(self, x, lam=0.0, **kw):
         self.factorised.append(float(np.ravel(x)[0]))
-        return sp.csc_matrix(np.array([[self.at(x)[2]]]))
+        return sp.csc_matrix(np.atleast_2d(np.asarray(self.at(x)[2], dtype=float)))
 
 
 def start(y):
@@ -92,6 +94,15 @@ def test_newton_gives_up_on_a_direction_that_is_not_a_descent():
     x, st, nf, ok = newton_steps(sys, x0, 1e-9, 1e-12)
     assert x is x0 and (nf, ok) == (1, False) and st.residual == 0.5 and st.energy == -0.125
     assert sys.seen == [0.5] and sys.factorised == [0.5]
+    # the same decision where a step along that direction would be accepted: F = 0.5, stiffness -1, p = -0.5,
+    # g.p = 0.25; the trial y = -0.5 is never evaluated
+    sys = Line({0.0: (0.0, -0.5, -1.0), -0.5: (-1.0, 0.0, 1.0)})
+    x, st, nf, ok = newton_steps(sys, start(0.0), 1e-9, 1e-12)
+    assert (float(x[0, 0]), nf, ok) == (0.0, 1, False) and sys.seen == [0.0]
+    # g.p = 0 exactly, not a descent either: two coordinates, F = (1, 1), stiffness diag(1, -1): p = (1, -1)
+    sys = Line(fun=lambda y: (0.0, [-1.0, -1.0], [[1.0, 0.0], [0.0, -1.0]]))
+    x, st, nf, ok = newton_steps(sys, np.zeros((2, 1)), 1e-9, 1e-12)
+    assert (nf, ok) == (1, False) and not x.any() and sys.seen == [0.0]
 
 
 def test_newton_returns_the_best_state_and_keeps_the_older_of_two_equal_residuals():
@@ -120,6 +131,8 @@ def test_newton_line_search_halves_or_takes_the_clamped_secant_root():
         ({1.0: (1.0, 0.05, 1.0), 0.9: done}, [0.0, 1.0, 0.9]),       # secant 1 / 1.05 lowered to 0.9
         ({1.0: (-1e-4 + 1e-12, 0.0, 1.0), 0.5: done}, [0.0, 1.0, 0.5]),  # Armijo: a fall of 1e-4 t |g.p| needed
         ({1.0: (-1.0, 0.9 + 1e-12, 1.0)}, [0.0, 1.0, 1.0 / 1.9]),  # dn just above 0.9 |g.p|: secant 1 / 1.9
+        ({1.0: (1.0, -1.0, 1.0), 0.5: (-1e-4, 0.0, 1.0)}, [0.0, 1.0, 0.5]),  # at t = 1/2 a fall of 0.5e-4 suffices
+        ({1.0: (1.0, -1.0, 1.0), 0.5: (-1.0, 3.0, 1.0)}, [0.0, 1.0, 0.5, 0.125]),  # halved, then secant 1/4 of 1/2
     ]
     for points, seen in cases:
         points = dict(points)
@@ -130,6 +143,10 @@ def test_newton_line_search_halves_or_takes_the_clamped_secant_root():
             points, sys.seen)
         assert ok is (st.residual < 1e-9)
         assert ok and nf == 1
+    # the curvature bound scales with |g.p|: F = 2, p = 2, g.p = -4, slope 2 at the trial (dE = 1) within 3.6
+    sys = Line({0.0: (0.0, -2.0, 1.0), 2.0: (-1.0, 1.0, -1.0)})
+    newton_steps(sys, start(0.0), 1e-9, 1e-12)
+    assert sys.seen == [0.0, 2.0]
     # both bounds met with equality at t = 1 (E = -1e-4, dn = 0.9): accepted; uphill from there (stiffness -1), so
     # Newton gives up with the better state y = 1 (residual 0.9) after two factorisations
     sys = Line({0.0: (0.0, -1.0, 1.0), 1.0: (-1e-4, 0.9, -1.0)})
@@ -192,6 +209,24 @@ def test_newton_gives_up_on_a_step_cut_below_a_quarter_without_a_lower_residual(
     assert sys.seen == [0.0, 0.2, 0.05] and (nf, ok) == (2, False) and sys.factorised == [0.0, 0.05]
 
 
+def test_newton_keeps_a_full_step_with_a_higher_residual():
+    # t = t0 = 1 accepted at y = 1 with |dE| = 2 > 1: not cut, so kept; uphill from there (stiffness -1): Newton
+    # gives up with two factorisations and the better state y = 0
+    sys = Line({0.0: (0.0, -1.0, 1.0), 1.0: (-1.0, -2.0, -1.0)})
+    x, st, nf, ok = newton_steps(sys, start(0.0), 1e-9, 1e-12)
+    assert float(x[0, 0]) == 0.0 and (nf, ok) == (2, False) and sys.factorised == [0.0, 1.0]
+
+
+def test_newton_gives_up_when_four_steps_do_not_lower_the_residual_tenfold():
+    # E = y^2 / 2 with a stiffness reported ten times too large: each step goes a tenth of the way, y_k = 0.9^k y0
+    # (accepted: E falls by 0.19 of itself, the slope -0.09 y^2 is negative); after four steps the residual is
+    # 0.9^4 = 0.66 of the start, not a tenth: Newton gives up there with four factorisations and that best state
+    sys = Line(fun=lambda y: (0.5 * y * y, y, 10.0))
+    x, st, nf, ok = newton_steps(sys, start(0.01), 1e-12, 1e-15)
+    assert (nf, ok) == (4, False) and float(x[0, 0]) == pytest.approx(0.01 * 0.9**4, rel=1e-14)
+    assert sys.factorised == pytest.approx([0.01 * 0.9**k for k in range(4)], rel=1e-14)
+
+
 def test_newton_step_is_capped_at_a_tenth_of_the_smallest_radius():
     # E = (y - 3)^2 / 2 from 0: the Newton step is 3; with R = 2 the cap 0.2 gives t0 = 0.2 / 3, y = 0.2
     sys = Line(fun=lambda y: (0.5 * (y - 3.0) ** 2, y - 3.0, 1.0), R=2.0)
@@ -217,6 +252,15 @@ def test_newton_iteration_bound_and_its_last_state():
     assert float(x[0, 0]) == 1.0 and (nf, ok) == (0, False)
     x, st, nf, ok = newton_steps(sys, start(1e-4), 1e-9, 1e-12, max_iter=0)
     assert (nf, ok) == (0, True)
+    # converged means below tol: a last state at exactly tol is not (the step from 0 to 1, |dE| = 0.5 there)
+    sys = Line({0.0: (0.0, -1.0, 1.0), 1.0: (-1.0, -0.5, 1.0)})
+    x, st, nf, ok = newton_steps(sys, start(0.0), 0.5, 1e-12, max_iter=1)
+    assert float(x[0, 0]) == 1.0 and (nf, ok) == (1, False)
+    # a start at exactly tol, or with its overlap exactly at the floor, is factorised
+    for tol, overlap in ((1.0, 1.0), (1e-9, 0.5)):
+        sys = Line({0.0: (0.0, -1.0, 1.0), 1.0: (-1.0, 0.0, 1.0)}, overlap=lambda y, o=overlap: o)
+        x, st, nf, ok = newton_steps(sys, start(0.0), tol, 0.5)
+        assert (float(x[0, 0]), nf, ok) == (1.0, 1, True)
 
 
 def test_newton_stops_below_the_overlap_floor():
@@ -252,6 +296,14 @@ def test_finish_in_box_alternates_lbfgs_and_newton():
     assert sys.factorised[0] == 0.5 and len(sys.factorised) == 1 + int(m.group(1))
 
 
+def test_finish_in_box_overlap_exactly_at_the_floor_is_not_below_it():
+    # the alternation of the test above with the overlap 0.5 everywhere and the floor 0.5: the same three rounds
+    sys = Line(fun=concave_then_convex, R=1.0, overlap=lambda y: 0.5)
+    lines = []
+    x, st, ok = finish_in_box(sys, start(0.5), 1e-10, 0.5, 200, lines.append)
+    assert ok and len(lines) == 3 and abs(float(x[0, 0]) - 1.0) < 1e-10
+
+
 def test_finish_in_box_returns_when_lbfgs_fails_or_reaches_the_floor():
     # L-BFGS allowed one iteration from y = 0.5: not at a tenth of the residual, so no second Newton attempt
     sys = Line(fun=concave_then_convex, R=1.0)
@@ -284,6 +336,13 @@ def test_finish_in_box_gives_up_after_forty_rounds():
     assert all(ln.startswith("  L-BFGS: ") for ln in lines[1::2])
     # each round ends below a tenth of the residual it started from (1.5 sqrt 0.3 = 0.82): below 1e-40 after 40
     assert 0.0 < st.residual < 1e-40
+    # with tol set to that last residual the rounds are the same (every earlier residual is above it, and each
+    # L-BFGS round's own tolerance is a tenth of Newton's residual): it ends exactly at tol, which is not converged
+    r = st.residual
+    sys = Line(fun=lambda y: (abs(y) ** 1.5, 1.5 * math.copysign(abs(y) ** 0.5, y), -1.0), R=100.0)
+    lines2 = []
+    x, st, ok = finish_in_box(sys, start(0.3), r, 1e-320, 10000, lines2.append)
+    assert lines2 == lines and st.residual == r and not ok
 
 
 def test_finish_in_box_without_newton_is_relax_box():
@@ -331,6 +390,43 @@ def test_lbfgs_restarts_when_an_indefinite_initial_inverse_hessian_loses_the_des
     assert np.max(np.abs(y - [0.5625, 0.4])) < TOL and (it, ok) == (2, False)
 
 
+def lbfgs_trials(points, E0=0.0, default=None, max_iter=1):
+    """The points L-BFGS evaluates from y = 0 with ``E = E0``, ``g = 1`` (first direction ``p = -g / 4``, ``g.p =
+    -1/4``, trial ``y = -t / 4``; accepted on ``E <= E0 - 2.5e-5 t + 1e-10 |E0|`` and slope ``dn = -g(y) / 4 <=
+    0.225``): ``points`` maps a trial ``y`` (to 12 digits) to ``(E, dE/dy)``, elsewhere ``default`` (accepted: ``E0 -
+    1``, slope 0).  Returns the trial points and the last iterate."""
+    seen = []
+
+    def fun(y):
+        seen.append(float(y[0]))
+        if len(seen) == 1:
+            return E0, np.array([1.0])
+        E, g = points.get(round(float(y[0]), 12), default or (E0 - 1.0, 0.0))
+        return E, np.array([g])
+
+    y = lbfgs(fun, np.array([0.0]), lambda: False, 1e9, max_iter)[0]
+    return seen[1:], float(y[0])
+
+
+def test_lbfgs_line_search_bounds_met_with_equality_and_its_clamps():
+    # the Armijo bound met with equality (E = 1e-4 t g.p at t = 1) and the slope bound (dn = 0.225): accepted
+    assert lbfgs_trials({-0.25: (1e-4 * -0.25, 0.0)})[0] == [-0.25]
+    assert lbfgs_trials({-0.25: (-1.0, -0.9)})[0] == [-0.25]
+    # the slope 0.3 (dE = -1.2) above 0.225: cut to the secant root, factor 0.25 / (0.3 + 0.25)
+    trials = lbfgs_trials({-0.25: (-1.0, -1.2)})[0]
+    assert trials == pytest.approx([-0.25, -0.25 * 0.25 / 0.55], abs=1e-15)
+    # energy up with the slope 0.01 > 0: the secant factor 0.25 / 0.26 lowered to 0.9
+    trials = lbfgs_trials({-0.25: (1.0, -0.04)})[0]
+    assert trials == pytest.approx([-0.25, -0.225], abs=1e-15)
+
+
+def test_lbfgs_takes_the_fortieth_trial_when_all_are_rejected():
+    # every trial up in energy with a falling slope: halved 39 times after the first, 40 trials in all, and the last
+    # is taken as the step (t = 2^-39)
+    trials, y = lbfgs_trials({}, default=(1.0, 1.0))
+    assert len(trials) == 40 and trials[-1] == y == -0.25 * 0.5**39
+
+
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_lbfgs_at_a_stationary_point_stays_there(kernel):
     # g = 0: g.p = 0 is not a descent, the restart's direction -g / 4 is zero, the step t = 1 stays put and is
@@ -369,6 +465,15 @@ def test_lbfgs_numba_kernel_uses_the_compiled_memory(monkeypatch):
     calls.clear()
     lbfgs(fun, np.array([1.0, 2.0]), lambda: False, 1e9, 2)
     assert calls == []
+    # the fixed box and the enthalpy with a system on the compiled path use it too
+    x = np.array([[0.5, 2.0], [2.45, 2.0], [4.3, 2.0]])
+    for kernel, used in (("numba", True), ("numpy", False)):
+        calls.clear()
+        relax_box(Soft(np.ones(3), 5.7, kernel=kernel), x, 1e-9, 1e-12, 2)
+        assert bool(calls) is used
+        calls.clear()
+        relax_pressure(Soft(np.ones(3), 5.7, kernel=kernel), x, 0.0, 0.01, 1e-10, 2)
+        assert bool(calls) is used
 
 
 # ----------------------------------------------------------------------------------------------------- Ring
@@ -381,6 +486,7 @@ def test_ring_keeps_the_newest_pairs_of_positive_curvature():
     # the compiled memory with 2 pairs: 3 slots; a pair is written into the free slot and kept when z.s > 0
     ring = Ring(2, 2)
     assert ring.S.shape == (3, 2) and ring.Y.shape == (3, 2) and ring.ZS.shape == (3,) and ring.memory == 2
+    assert ring.alphas.shape[0] >= ring.memory  # one coefficient per pair kept (numba does not check bounds)
     assert ring_state(ring) == (0, 0)
     g = np.array([1.0, 0.0])
     p, gp = ring.direction(np.array([2.0, -4.0]), None)  # no pair: p = -g / 4
@@ -455,6 +561,37 @@ def test_relax_pressure_first_step_scales_lam_by_c():
     # started at lam = 0.01 (the box 5.7 e^0.01, positions in the reference box): c lam enters as c 0.01
     xt, lam, st, it, ok = relax_pressure(sys, x, 0.01, 0.01, 1e-10, 0)
     assert lam == pytest.approx(0.01, rel=1e-15) and np.array_equal(xt, x)
+
+
+class Box:
+    """A stand-in for the enthalpy: one coordinate, no force, a residual ``r`` and a virial ``v P dim V`` (so the
+    mismatch ``|1 - virial / (dim P V)|`` is ``|1 - v|``, exactly 0 or 1 for ``v`` = 1 or 0)."""
+
+    n, dim, L0, kernel = 1, 1, 1.0, "numpy"
+    R = np.array([1.0])
+
+    def __init__(self, r, v, P):
+        self.r, self.v, self.P = r, v, P
+
+    def evaluate(self, x, lam=0.0):
+        F = np.zeros((1, 1))
+        V = (self.L0 * float(np.exp(lam))) ** self.dim
+        return F, State(F, 0.0, self.r, 0.0, 1.0), self.v * self.dim * self.P * V
+
+
+def test_stopping_rules_are_strict_at_their_tolerances():
+    # relax_pressure: the residual exactly at tol (mismatch 0), or the mismatch exactly at tol (residual 0): not
+    # done; at twice that tol done before any step
+    for r, v, tol in ((0.5, 1.0, 0.5), (0.0, 0.0, 1.0)):
+        xt, lam, st, it, ok = relax_pressure(Box(r, v, 0.01), start(0.0), 0.0, 0.01, tol, 2)
+        assert (it, ok) == (2, False)
+        xt, lam, st, it, ok = relax_pressure(Box(r, v, 0.01), start(0.0), 0.0, 0.01, 2.0 * tol, 2)
+        assert (it, ok) == (0, True)
+    # relax_box: the residual exactly at tol, or the overlap exactly at the floor: not done
+    sys = Line(fun=lambda y: (0.0, 0.5, 1.0), overlap=lambda y: 0.5)
+    assert relax_box(sys, start(0.0), 0.5, 1e-12, 2)[2:] == (2, False)
+    assert relax_box(sys, start(0.0), 1e-9, 0.5, 2)[2:] == (2, False)
+    assert relax_box(sys, start(0.0), 0.5 + 1e-12, 1e-12, 2)[2:] == (0, True)
 
 
 def test_relax_box_preconditioned_takes_the_newton_step_of_the_chain():
