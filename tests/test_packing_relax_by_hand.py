@@ -558,6 +558,15 @@ def test_relax_pressure_first_step_scales_lam_by_c():
     assert (it, ok) == (1, False)
     assert np.max(np.abs(xt - x - 0.25 * np.array([[0.05, 0.0], [-0.1, 0.0], [0.05, 0.0]]))) < 1e-15
     assert lam == pytest.approx(-0.0848 / 48.0, rel=1e-12)  # 0.0848 = 0.6498 - 0.565 to round-off 1e-16
+    # the same chain at R = 2 (every length doubled): forces, virial and 2 P V four times larger, c = 4 sqrt 3, so
+    # lam = -4 0.0848 / (4 c^2) is the same; the disks move by F / 4, the largest 0.05, within the cap 0.2
+    sys = Soft(np.full(3, 2.0), 11.4)
+    xt, lam, st, it, ok = relax_pressure(sys, 2.0 * x, 0.0, 0.01, 1e-10, 1)
+    # positions up to 8.6: the sum x + p rounds by half an ulp, 8.9e-16, so 4e-15 bounds it with the forces' own
+    # round-off
+    assert np.max(np.abs(xt - 2.0 * x - 0.5 * np.array([[0.05, 0.0], [-0.1, 0.0], [0.05, 0.0]]))) < 4e-15
+    assert lam == pytest.approx(-0.0848 / 48.0, rel=1e-12)
+    sys = Soft(np.ones(3), 5.7)
     # started at lam = 0.01 (the box 5.7 e^0.01, positions in the reference box): c lam enters as c 0.01
     xt, lam, st, it, ok = relax_pressure(sys, x, 0.01, 0.01, 1e-10, 0)
     assert lam == pytest.approx(0.01, rel=1e-15) and np.array_equal(xt, x)
