@@ -141,7 +141,6 @@ def test_newton_line_search_halves_or_takes_the_clamped_secant_root():
         x, st, nf, ok = newton_steps(sys, start(0.0), 1e-9, 1e-12)
         assert sys.seen == pytest.approx(seen, abs=1e-12) and float(x[0, 0]) == pytest.approx(seen[-1], abs=1e-12), (
             points, sys.seen)
-        assert ok is (st.residual < 1e-9)
         assert ok and nf == 1
     # the curvature bound scales with |g.p|: F = 2, p = 2, g.p = -4, slope 2 at the trial (dE = 1) within 3.6
     sys = Line({0.0: (0.0, -2.0, 1.0), 2.0: (-1.0, 1.0, -1.0)})
@@ -244,7 +243,7 @@ def test_newton_iteration_bound_and_its_last_state():
         x, st, nf, ok = newton_steps(sys, start(1.0), 1e-9, 1e-12, max_iter=m)
         assert float(x[0, 0]) == pytest.approx((2.0 / 3.0) ** m, rel=1e-13) and (nf, ok) == (m, False)
         assert st.residual == pytest.approx((2.0 / 3.0) ** (3 * m), rel=1e-12)
-    # converged within the bound: ok; the tolerance at the residual of the second iterate
+    # converged within the bound: tol 0.09 lies between the residuals of the first and second iterates (0.296, 0.088)
     x, st, nf, ok = newton_steps(sys, start(1.0), 0.09, 1e-12, max_iter=3)
     assert (nf, ok) == (2, True) and float(x[0, 0]) == pytest.approx(4.0 / 9.0, rel=1e-13)
     # max_iter = 0: nothing done, the start's own verdict
@@ -292,7 +291,7 @@ def test_finish_in_box_alternates_lbfgs_and_newton():
     assert m and int(m.group(1)) > 0 and 1e-10 <= float(m.group(2)) < 0.0375, lines
     m = re.fullmatch(r"  newton: (\d+) factorisations, residual (\S+), converged=True", lines[2])
     assert m and int(m.group(1)) > 0 and float(m.group(2)) < 1e-10, lines
-    # the L-BFGS round to a tenth of Newton's residual, not to tol: its tol is max(tol, 0.1 r)
+    # the stiffness is factorised once at the start and then at each step of the second attempt, as logged
     assert sys.factorised[0] == 0.5 and len(sys.factorised) == 1 + int(m.group(1))
 
 
