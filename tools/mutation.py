@@ -333,7 +333,10 @@ TARGETS = {
                        "tests/test_packing.py::test_size_distribution_is_the_conventions_one",
                        "tests/test_packing_3d.py::test_size_counts_by_largest_remainder",
                        "tests/test_packing_3d.py::test_bad_arguments",
-                       "tests/test_packing_3d.py::test_stiffness_in_3d_is_the_derivative_of_the_forces"]),
+                       "tests/test_packing_3d.py::test_stiffness_in_3d_is_the_derivative_of_the_forces",
+                       # jammed.py's protocol (draws, stages, ladder, rounds, log, refusals) with stand-in
+                       # minimisers that record their arguments and answer scripted states: 1 s in all
+                       "tests/test_packing_jammed_by_hand.py"]),
     # the densities' numerics (ive, the von Mises harmonics, the trapezoid rule): the density tests that reach them
     # through Density.harmonics and von_mises_harmonics, test_stress's four von Mises tests (its others are
     # assemblies at seconds a test that never call the module) and test_numerics_by_hand
