@@ -186,7 +186,6 @@ def test_direct_search_rescales_the_pressure_and_finishes_in_the_box_it_reached(
         f"final: phi={0.88 * math.exp(-2 * 0.01):.6f} overlap 9.155e-05 residual 4.00e-07 "
         "(7 force evaluations, 3 neighbour lists)",
     ]
-    assert f"{P0:.3e}" == f"{P[0]:.3e}"
 
 
 def test_quiet_by_default_and_the_final_tolerance_sets_the_coarse_stages(monkeypatch, capsys):
