@@ -337,7 +337,10 @@ TARGETS = {
                        # the minimisers' rules on one-coordinate stand-in energies: Newton's give-up decisions and
                        # line search, finish_in_box's rounds, the L-BFGS restart, the compiled memory Ring (with
                        # numba), the preconditioned finish, the enthalpy's scale c
-                       "tests/test_packing_relax_by_hand.py"]),
+                       "tests/test_packing_relax_by_hand.py",
+                       # jammed.py's protocol (draws, stages, ladder, rounds, log, refusals) with stand-in
+                       # minimisers that record their arguments and answer scripted states: 1 s in all
+                       "tests/test_packing_jammed_by_hand.py"]),
     # the densities' numerics (ive, the von Mises harmonics, the trapezoid rule): the density tests that reach them
     # through Density.harmonics and von_mises_harmonics, test_stress's four von Mises tests (its others are
     # assemblies at seconds a test that never call the module) and test_numerics_by_hand
