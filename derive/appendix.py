@@ -25,7 +25,10 @@ copy does not contain are :class:`Missing`, and eq. (36)'s named constants are
 explains most legible nonzero entries (the *factor*, reported separately), then
 compares every entry after removing it, and tests hypotheses for the
 mismatches by re-deriving ``A^g`` (eq. 31a) under alternative conventions with
-:func:`grainmech.derive.average.average`.
+:func:`grainmech.derive.average.average`.  Its decisions are taken by functions of their inputs
+(:func:`compare_with` of the closed forms and the hypotheses, :func:`hypothesis_matrices`,
+:func:`hypothesis_scores`, :func:`table3_sign_evidence`, :func:`prefactor_evidence` of the tables), so each
+can be checked on small hand-made inputs without the derivation.
 """
 
 from __future__ import annotations
@@ -95,14 +98,22 @@ def mirror_rows(A: np.ndarray) -> np.ndarray:
 @lru_cache(maxsize=None)
 def hypotheses() -> dict[str, tuple[str, sp.Matrix]]:
     """Alternative derivations of the isotropic A^g 8x8: name -> (description, matrix)."""
-    base = derive_A_g()
+    return hypothesis_matrices(derive_A_g(), derive_A_g(s_sign=-1), derive_A_g(coupling_sign=-1),
+                               derive_A_g(k22_coupling_sign=-1))
+
+
+def hypothesis_matrices(base: np.ndarray, s_reversed: np.ndarray, coupling_reversed: np.ndarray,
+                        k22_coupling_reversed: np.ndarray) -> dict[str, tuple[str, sp.Matrix]]:
+    """The hypotheses of :func:`hypotheses` from the ``[2]*6`` arrays of :func:`derive_A_g` (eq. 31a as derived,
+    then with ``s_sign=-1``, ``coupling_sign=-1``, ``k22_coupling_sign=-1``): name -> (description, 8x8 matrix).
+    The mirrored rows, the transposition and the 35 other index orders are rearrangements of ``base``."""
     M = lambda a: sp.Matrix(notation.A_matrix(a).tolist())  # noqa: E731
     out = {
         "conventions": ("eqs. (28), (31a), (34) as in docs/conventions.md", M(base)),
-        "s_reversed": ("s = (sin t, -cos t) instead of eq. (28)'s (-sin t, cos t)", M(derive_A_g(s_sign=-1))),
-        "coupling_reversed": ("k_ns -> -k_ns in eqs. (33)-(34)", M(derive_A_g(coupling_sign=-1))),
+        "s_reversed": ("s = (sin t, -cos t) instead of eq. (28)'s (-sin t, cos t)", M(s_reversed)),
+        "coupling_reversed": ("k_ns -> -k_ns in eqs. (33)-(34)", M(coupling_reversed)),
         "K22_coupling_reversed": ("the k_ns term of K_22 alone with the opposite sign (a slip in one component)",
-                                  M(derive_A_g(k22_coupling_sign=-1))),
+                                  M(k22_coupling_reversed)),
         "rows_i2_by_relabelling": ("rows 211..222 copied from rows 111..122 by 1<->2 relabelling, keeping k_ns "
                                    "(a reflection reverses the (n, s) handedness and so k_ns)", M(mirror_rows(base))),
         "transposed": ("rows (lmn) and columns (ijk) swapped", M(base).T),
@@ -264,33 +275,36 @@ def compare_matrix(name: str, printed: list[list[object]], derived: sp.Matrix,
     return entries, factor, count, total
 
 
-def _hypothesis_scores(printed_entries: list[list[object]], factor: sp.Expr) -> list[tuple[str, str, int, int, list]]:
-    """For each hypothesis: how many legible printed A^g entries (after ``factor``) it reproduces."""
+def hypothesis_scores(printed_entries: list[list[object]], factor: sp.Expr,
+                      hyps: dict[str, tuple[str, sp.Matrix]]) -> list[tuple[str, str, int, int, list]]:
+    """For each hypothesis of ``hyps`` (:func:`hypotheses`): how many legible printed A^g entries (after ``factor``)
+    it reproduces, as (name, description, reproduced, legible, the 1-based positions it misses), most first."""
     legible = [(i, j, printed_entries[i][j] * A_G_PRINTED_PREFACTOR / factor)
                for i in range(8) for j in range(8) if isinstance(printed_entries[i][j], sp.Expr)]
     out = []
-    for name, (desc, H) in hypotheses().items():
+    for name, (desc, H) in hyps.items():
         bad = [(i + 1, j + 1) for i, j, v in legible if sp.expand(v - H[i, j]) != 0]
         out.append((name, desc, len(legible) - len(bad), len(legible), bad))
     out.sort(key=lambda x: -x[2])
     return out
 
 
-def _table3_sign_evidence() -> str:
-    """Which k_ns signs of A^g did the authors' own "model results" (Table 3) use? Uses Tables 3-4 as printed."""
-    derived = hypotheses()["conventions"][1]
-    printed = hypotheses()["K22_coupling_reversed"][1]
+def table3_sign_evidence(derived: sp.Matrix, printed: sp.Matrix, value) -> str:
+    """Which k_ns signs of A^g did the authors' own "model results" (Table 3) use?
+
+    ``derived`` and ``printed`` are A^g 8x8 under the two sign choices (:func:`hypotheses`' ``conventions`` and
+    ``K22_coupling_reversed``); ``value(table, component, N, column)`` reads Tables 3-4 as printed
+    (:func:`printed_value`).  Each entry of :data:`TABLE_3_SIGN_ENTRIES` is predicted as ``A_111111`` of the table
+    times the entry's ratio to ``A_111111`` at Table 4's K^g, and votes for the closer choice where the two differ."""
     votes = Counter()
     detail = []
     for N in (576, 1152):  # N = 288's k_ns^g (1.2e-4) is too small to move the printed digit
-        kn, ks, kns = table_4_K_g(N)
+        kn, ks, kns = (value(4, c_, N, "inverted") for c_ in ("K_n^g", "K_s^g", "K_ns^g"))
         vals = {k_n: kn, k_s: ks, k_ns: kns}
-        model = table_3_model(N)
-        for comp, tv in model.items():
-            if comp == "A_111111":
-                continue
+        a0 = value(3, "A_111111", N, "model results")  # the ratio to A_111111 removes l^4 N_p
+        for comp in TABLE_3_SIGN_ENTRIES:
+            tv = value(3, comp, N, "model results")
             _, r, cc = notation.parse_component(comp)
-            a0 = model["A_111111"]  # the ratio to A_111111 removes l^4 N_p
             pd = a0 * float((derived[r, cc] / derived[0, 0]).subs(vals))
             pp = a0 * float((printed[r, cc] / printed[0, 0]).subs(vals))
             who = "derived" if abs(pd - tv) < abs(pp - tv) else "printed"
@@ -302,15 +316,18 @@ def _table3_sign_evidence() -> str:
             f"prints -2k_ns (N = 576, 1152; the i=l=1 block and row 1's 4k_ns agree with both): " + "; ".join(detail))
 
 
-def _prefactor_evidence() -> str:
-    """Implied length sqrt(l^4N_p / l^2N_p) from Tables 2-4 under the printed 1/16 and the derived 1/64."""
-    mean_r = sum(r * w for r, w in RADII_UM)
+def prefactor_evidence(value, radii=RADII_UM) -> str:
+    """Implied length sqrt(l^4N_p / l^2N_p) from Tables 2-4 under the printed 1/16 and the derived 1/64.
+
+    ``value(table, component, N, column)`` reads Tables 2-4 as printed (:func:`printed_value`); ``radii`` are
+    (radius in um, proportion) pairs (:data:`RADII_UM`)."""
+    mean_r = sum(r * w for r, w in radii)
     parts = []
     for N in (288, 576, 1152):
-        knM, ksM = (printed_value(4, c, N, "inverted") for c in ("K_n^M", "K_s^M"))
-        l2Np = printed_value(2, "C^M_11", N, "model results") * 8 / (3 * knM + ksM)   # eq. (35), kN/mm^2 per kN/mm
-        kng, ksg, _ = table_4_K_g(N)
-        l4Np_16 = printed_value(3, "A_111111", N, "model results") * 1e-5 * 16 / (5 * kng + ksg)  # eq. (37) as printed
+        knM, ksM = (value(4, c_, N, "inverted") for c_ in ("K_n^M", "K_s^M"))
+        l2Np = value(2, "C^M_11", N, "model results") * 8 / (3 * knM + ksM)   # eq. (35), kN/mm^2 per kN/mm
+        kng, ksg = (value(4, c_, N, "inverted") for c_ in ("K_n^g", "K_s^g"))
+        l4Np_16 = value(3, "A_111111", N, "model results") * 1e-5 * 16 / (5 * kng + ksg)  # eq. (37) as printed
         for pref, l4Np in (("1/16", l4Np_16), ("1/64", 4 * l4Np_16)):
             parts.append(f"N={N} {pref}: {1000 * np.sqrt(l4Np / l2Np):.0f} um")
     return ("Tables 2-4 cannot fix A^g's prefactor (l^4 N_p of the assemblies is not printed): the length "
@@ -321,7 +338,14 @@ def _prefactor_evidence() -> str:
 
 def compare() -> AppendixReport:
     """Compare eqs. (35)-(37) as printed with the derivation (``closed_forms(isotropic_harmonics())``)."""
-    cf = closed_forms(isotropic_harmonics())
+    return compare_with(closed_forms(isotropic_harmonics()), hypotheses())
+
+
+def compare_with(cf, hyps: dict[str, tuple[str, sp.Matrix]], value=printed_value) -> AppendixReport:
+    """The report of :func:`compare` for derived closed forms ``cf`` (``C_M`` 3x3, ``C_m`` 4x4, ``A_g`` and ``A_u``
+    8x8 sympy matrices, as :func:`grainmech.derive.tensors.closed_forms` gives), the hypotheses ``hyps`` (as
+    :func:`hypotheses`, with ``conventions``, ``K22_coupling_reversed`` and ``rows_i2_by_relabelling``) and the
+    tables read by ``value`` (:func:`printed_value`), against eqs. (35)-(37) as printed."""
     entries: list[Entry] = []
     factors: list[dict] = []
     findings: list[str] = []
@@ -370,7 +394,7 @@ def compare() -> AppendixReport:
             f"({x.row},{x.col}) printed {sp.factor(x.printed_expr / f)} vs derived {x.derived}" for x in mism)
             + ": all are k_ns entries of the i = l = 2 block (rows and columns 211..222) printed -2k_ns where "
               "the derivation gives +2k_ns; the printed matrix stays symmetric.")
-    scores = _hypothesis_scores(pe, f)
+    scores = hypothesis_scores(pe, f, hyps)
     full = [s_ for s_ in scores if s_[2] == s_[3]]
     top = ", ".join(f"{nm} {ok}/{tot_}" for nm, _, ok, tot_, _ in scores[:8])
     findings.append("Hypotheses for the A^g mismatches, re-derived with grainmech.derive.average.average (legible entries "
@@ -381,7 +405,7 @@ def compare() -> AppendixReport:
                       "the (i=l=1) block and row 1's 4k_ns that the paper prints as we derive them; no transposition "
                       "or index order helps (A^g is symmetric and its n-factors commute).")
     for nm in ("K22_coupling_reversed", "rows_i2_by_relabelling"):
-        H = hypotheses()[nm][1]
+        H = hyps[nm][1]
         pred = ", ".join(f"({i + 1},{j + 1}) {factored_str(H[i, j] * 64 / (l**4 * N_p))}"
                          for i, j in ((4, 0), (7, 3), (3, 7), (5, 7)))
         findings.append(f"{nm} predicts, for illegible entries (x 64/(l^4N_p)): {pred}.")
@@ -389,8 +413,8 @@ def compare() -> AppendixReport:
                     "that reproduce every legible entry are slips confined to the i=l=2 block (the garbled "
                     "'+k_ns' at (5,1) and '-k_s' at (8,4) point to 4k_ns and -4k_ns, i.e. a symmetric matrix "
                     "with only K_22's coupling sign slipped), and the paper's own computations used our signs: "
-                    + _table3_sign_evidence())
-    findings.append(_prefactor_evidence())
+                    + table3_sign_evidence(hyps["conventions"][1], hyps["K22_coupling_reversed"][1], value))
+    findings.append(prefactor_evidence(value))
 
     # eq. (37), A^u
     e, *_ = compare_matrix("A^u", [[A_U_MISSING] * 8 for _ in range(8)], cf.A_u)
