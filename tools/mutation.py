@@ -373,9 +373,10 @@ TARGETS = {
     # closed-form tests read the committed generated/ modules, which a mutant of derive/ does not change)
     "printer": (["src/grainmech/derive/printer.py"], ["tests/test_printer_by_hand.py"]),
     # the appendix's verdicts: the comparison of hand-made printed/derived pairs, the report's counts, records and
-    # table, eq. (34) with its sign changes and two entries of eq. (31a) by hand (test_appendix.py runs compare(),
-    # the whole derivation and its hypotheses, at 5-30 s a test: minutes per mutant, so it is left out; compare's
-    # findings, the hypotheses and the tables' evidence are reached only through it)
+    # table, eq. (34) with its sign changes and two entries of eq. (31a) by hand, the report's findings from hand-made
+    # closed forms and hypotheses (compare_with), the hypotheses' arrangements and scores, the tables' evidence from
+    # hand-made tables; compare() and hypotheses() once each on the derivation (test_appendix.py, which checks the
+    # derivation against sympy.integrate at 5-30 s a test, minutes per mutant, is left out)
     "appendix": (["src/grainmech/derive/appendix.py"], ["tests/test_appendix_by_hand.py"]),
     # the long-wave section's table, findings and seed statistics from hand-made rows (test_dispersion_report.py and
     # test_reproduce.py build the rows from assemblies through long waves and identify in slow fixtures, seconds to
