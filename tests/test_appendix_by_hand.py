@@ -4,6 +4,9 @@ The pairs are small matrices written here in two symbols; each expected entry (p
 text, status, note), factor, count, table line and record is written out by hand from the rules of
 the module's docstring.  The contact stiffness of eq. (34) and two entries of eq. (31a) are worked
 out by hand from eq. (28) with the isotropic averages <c^6> = 5/16, <c^4 s^2> = 1/16, <c^5 s> = 0.
+The whole report (entries, factors, findings in their words) is built from hand-made closed forms,
+hypotheses and Tables 2-4 chosen so that every count, ratio, vote and length follows by hand; the
+hypotheses' rearrangements are read off numbered arrays.
 """
 
 from __future__ import annotations
