@@ -426,6 +426,25 @@ def test_lbfgs_takes_the_fortieth_trial_when_all_are_rejected():
     assert len(trials) == 40 and trials[-1] == y == -0.25 * 0.5**39
 
 
+def test_lbfgs_pairs_the_taken_fortieth_trial_with_its_own_step():
+    # 40 trials rejected (energy up), the last, y40 = -2^-41, taken with the gradient 0.5 there: its pair is
+    # s = y40 - 0 and z = 0.5 - 1, so in one dimension the next direction is -(s / z) 0.5 = -2^-41 and the next
+    # trial y40 - 2^-41 = -2^-40, exact in binary (a pair with the step cut once more would halve it)
+    ys, y40 = [], -0.25 * 0.5 ** 39
+
+    def fun(y):
+        v = float(y[0])
+        ys.append(v)
+        if len(ys) == 1:
+            return 0.0, np.array([1.0])
+        if len(ys) <= 41:
+            return 1.0, np.array([0.5 if v == y40 else 1.0])
+        return -1.0, np.array([0.0])
+
+    lbfgs(fun, np.array([0.0]), lambda: False, 1e9, 2)
+    assert ys[40] == y40 and ys[41] == -(2.0 ** -40)
+
+
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_lbfgs_at_a_stationary_point_stays_there(kernel):
     # g = 0: g.p = 0 is not a descent, the restart's direction -g / 4 is zero, the step t = 1 stays put and is

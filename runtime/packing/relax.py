@@ -140,13 +140,14 @@ def lbfgs(fun, y: np.ndarray, done, cap: float, max_iter: int, memory: int | Non
         pm = mem.absmax(p)
         t = min(1.0, cap / pm) if pm > 0 else 1.0
         for _ in range(40):
-            yn = y + t * p
+            step = t                # the step of this trial: after 40 rejected trials the last one is taken,
+            yn = y + step * p       # and its secant pair must be that of yn, not of the step cut once more
             En, gn = fun(yn)
             dn = dot(gn, p)
-            if En <= E + 1e-4 * t * gp + 1e-10 * abs(E) and dn <= -0.9 * gp:
+            if En <= E + 1e-4 * step * gp + 1e-10 * abs(E) and dn <= -0.9 * gp:
                 break
             t *= min(0.9, max(0.1, -gp / (dn - gp))) if dn > 0 else 0.5
-        mem.push(t, p, gn, g)
+        mem.push(step, p, gn, g)
         y, g, E = yn, gn, En
     return y, max_iter, done()
 
@@ -208,8 +209,11 @@ def newton_steps(sys: Soft, x: np.ndarray, tol: float, floor: float, max_iter: i
     mode), an energy-decreasing line search on the gradient and a step cap.  It converges
     quadratically once the contact network is final and stable; it gives up (returns ``ok = False``
     and the best state reached, never a worse one) when a step is not a descent direction, when
-    the line search has to cut the step below 1/4 without lowering the residual, or when the
-    residual has not dropped tenfold in four steps.  Returns ``(x, state, factorisations, ok)``."""
+    the line search has to cut the step below 1/4 without lowering the residual, or when four steps
+    have not converged (the tenfold test below compares with the best residual, which from the
+    fifth iteration on is the current one or lower, so it holds whenever the residual is positive:
+    four Newton steps, then L-BFGS in :func:`finish_in_box`).  Returns ``(x, state, factorisations,
+    ok)``."""
     from scipy.sparse.linalg import splu
 
     st = sys.evaluate(x)[1]
