@@ -314,3 +314,28 @@ def test_sphere_scene_with_an_angle_direction_is_refused_before_any_work(tmp_pat
                  '[contacts]\nk_n = 17.5\nk_s = 8.75\n[dispersion]\ndirections = [0.0]\n')
     with pytest.raises(InputError, match=r"\[dispersion\] directions: 0.0 is an angle, the direction of disks"):
         load_scene(p)
+
+
+def test_sphere_scene_sets_the_sphere_continua_beside_the_branches(tmp_path):
+    """[dispersion] models on spheres runs wave_models_3d.study_3d: per model and direction stable and the
+    validity ranges, the optical model's lowest optical branch, in the document, the Markdown and the CSV."""
+    from grainmech.runtime.mechanics.dispersion import bloch_system
+    from grainmech.runtime.assembly.lattices import simple_cubic
+
+    body = CRYSTAL.replace('kind = "fcc"', 'kind = "sc"').format(
+        n=1, extra='[tensors]\nwanted = ["C_M"]\n[experiment]\nbc = "periodic"\n[average]\nvrh = false\n'
+                   '[dispersion]\ndirections = [[1.0, 2.0, 3.0]]\nn_k = 8\nmodels = ["cauchy", '
+                   '"inertia_gradient_optical"]\n')
+    s = _scene(tmp_path, body)
+    assert "continua beside the branches" in [st.name for st in sc.plan(s)]
+    doc = sc.run_scene(s)
+    cont = doc["dispersion"]["continua"]
+    assert set(cont["models"]) == {"cauchy", "inertia_gradient_optical"}
+    (row,) = cont["models"]["inertia_gradient_optical"]
+    bs = bloch_system(simple_cubic(1, 1, 1), k_n=K_N, k_s=K_S)
+    w0 = math.sqrt(8 * K_S * 0.25 / bs.mass[bs.kind == 3][0])      # the uniform rotation (test_optical_hfh_by_hand)
+    assert row["direction"] == [1.0, 2.0, 3.0] and row["stable"] is True
+    assert row["optical"]["cutoff_rad_s"] == pytest.approx(w0, rel=1e-12) and "optical" not in cont["models"]["cauchy"][0]
+    md, csv = (s.output.dir / "results.md").read_text(), (s.output.dir / "results.csv").read_text()
+    assert "| inertia_gradient_optical | [1, 2, 3] | True |" in md
+    assert 'continua,"[1, 2, 3]",inertia_gradient_optical 1 % wavelength,' in csv

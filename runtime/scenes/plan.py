@@ -228,7 +228,7 @@ def _dispersion_steps(scene: Scene) -> list[Step]:
     else:
         out.append(Step("long-wave expansion", "skip", "[dispersion] long_wave = false"))
     if dp.models:
-        out.append(Step("continua beside the branches", "run", f"{', '.join(dp.models)} along {dirs} deg: stable, "
+        out.append(Step("continua beside the branches", "run", f"{', '.join(dp.models)} along {dirs}: stable, "
                         "1 % and 5 % validity ranges against the acoustic branches followed by their modes "
                         "(fitted models on their own training directions)"))
     return out

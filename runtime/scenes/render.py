@@ -118,7 +118,7 @@ def render_csv(result: dict) -> str:
             for row in rows:
                 for v in row["validity"] or ():
                     wl = v["wavelength_in_diameters"]
-                    wr.writerow(["continua", f"{row['direction_deg']:g} deg", f"{m} {100 * v['tol']:g} % wavelength",
+                    wr.writerow(["continua", direction_label(row), f"{m} {100 * v['tol']:g} % wavelength",
                                  "" if wl is None else repr(float(wl)), "mean diameters"])
     return buf.getvalue()
 
@@ -155,16 +155,16 @@ def _md_dispersion(disp: dict) -> list[str]:
     if cont:
         out += ["Continua beside the branches (wavelength in mean diameters down to which each follows the acoustic "
                 "branches within 1 % / 5 %; docs/dispersion.md):", "",
-                "| model | direction (deg) | stable | 1 % / 5 % |", "|---|---|---|---|"]
+                "| model | direction | stable | 1 % / 5 % |", "|---|---|---|---|"]
         for m, rows in cont["models"].items():
             for row in rows:
                 if row["validity"] is None:
                     why = row.get("refused") or row.get("null", "")
-                    out.append(f"| {m} | {row['direction_deg']:g} | {row['stable']} | - ({why}) |")
+                    out.append(f"| {m} | {direction_label(row)} | {row['stable']} | - ({why}) |")
                     continue
                 vals = " / ".join("-" if v["wavelength_in_diameters"] is None else f"{v['wavelength_in_diameters']:.3g}"
                                   for v in row["validity"])
-                out.append(f"| {m} | {row['direction_deg']:g} | {row['stable']} | {vals} |")
+                out.append(f"| {m} | {direction_label(row)} | {row['stable']} | {vals} |")
         out.append("")
     for d in disp["directions"]:
         nb = len(d["labels"])

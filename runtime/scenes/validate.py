@@ -49,7 +49,7 @@ __all__ = ["load_scene", "parse_scene", "section_keys", "solver_names", "default
 
 def _dispersion(w, t: dict | None, has_assembly: bool, dim: int = 2) -> DispersionConfig:
     """[dispersion]: present means enabled unless ``enabled = false``; needs an [assembly].  ``dim = 3`` (spheres):
-    the directions are vectors, the eigensolvers those of spheres, no continua (:func:`_sphere_dispersion`)."""
+    the directions are vectors, the eigensolvers and the continua those of spheres (:func:`_sphere_dispersion`)."""
     if t is None:
         return DispersionConfig()
     check_keys(w, "dispersion", t, section_keys("dispersion"))
@@ -110,15 +110,17 @@ def _direction(w, v, dim: int):
 
 def _sphere_dispersion(w, dp: DispersionConfig) -> None:
     """What a sphere scene's [dispersion] cannot ask for: the folded-wave eigensolver (written for disks) and the
-    continua beside the branches (the scene step runs ``wave_models.study``, of disks; the sphere continua are
-    ``grainmech dispersion --models``)."""
+    continua of the plane (``wave_models_3d.PLANE_ONLY``, refused with the reason; the sphere continua are
+    ``wave_models_3d.MODELS_3D``, run by ``wave_models_3d.study_3d``)."""
+    from grainmech.runtime.mechanics.wave_models_3d import refuse_plane_models
+
     if dp.method == "subspace":
         raise w.err("dispersion", "method", "'subspace' (Rayleigh-Ritz on folded long waves) is written for disks "
                                             "(2-D); for spheres use 'auto', 'dense' or 'sparse'")
-    if dp.models:
-        raise w.err("dispersion", "models", f"{list(dp.models)}: the continua of a scene are those of disks (2-D); "
-                                            "for spheres remove the key, or run grainmech dispersion --models on "
-                                            "the assembly")
+    try:
+        refuse_plane_models(dp.models, "this sphere scene")
+    except ValueError as e:
+        raise w.err("dispersion", "models", str(e)) from None
 
 
 def _wave_models(w, models) -> tuple[str, ...]:
