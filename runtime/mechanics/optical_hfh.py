@@ -10,7 +10,7 @@ homogenisation" of Craster, Kaplunov & Pichugin 2010, Proc. R. Soc. A 466: 2341,
 
 with ``D(k) = M^-1/2 K(k) M^-1/2 = D0 + k_i D1_i + k_i k_j D2_ij + O(k^3)`` (:func:`bloch_expansion`), ``v`` the
 mode of ``omega_0`` (``D0 v = omega_0^2 v``) and the sum over every other mode of ``D0``, the acoustic ones
-included: their coupling at order ``k`` is what bends the branch.  ``T`` [2, 2] (rad/s)^2 mm^2 is exact, from
+included: their coupling at order ``k`` is what bends the branch.  ``T`` [dim, dim] (rad/s)^2 mm^2 is exact, from
 the assembly alone; nothing is fitted.
 
 **Stable continuum (decision).**  ``omega_0^2 + k . T . k`` turns negative at large ``k`` in every direction
@@ -56,8 +56,9 @@ import scipy.sparse as sp
 
 #: largest cell (DOFs) whose k = 0 spectrum is decomposed densely for the sum over modes
 DENSE_LIMIT = 4000
-#: a linear term ``|H1_i| k_zone`` below this fraction of ``omega_0^2`` is round-off (the couplings come out of a dense
-#: decomposition at a few ulps of the largest eigenvalue, which is at most ~1e3 omega_0^2 in the cells here)
+#: a linear term ``max |H1_i| / max |l|`` (its size at the cell's scale) below this fraction of ``omega_0^2`` is
+#: round-off: the couplings come out of a dense decomposition at a few ulps of the largest eigenvalue, at most
+#: ~1e3 omega_0^2 in the cells here
 LINEAR_TOL = 1e-9
 #: why a degenerate cut-off whose modes couple at order k is refused
 LINEAR_REASON = ("the {g}-fold lowest optical cut-off splits linearly in |k| (|H1| k = {h:.3g} of omega_0^2 at the "
