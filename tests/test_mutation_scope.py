@@ -8,6 +8,7 @@ none of them fails here, so what computes a number cannot land without a place i
 from __future__ import annotations
 
 import importlib.util
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -56,3 +57,6 @@ def test_the_modules_not_yet_measured_are_listed_in_the_testing_page():
     section = text.split("### Not yet measured", 1)[1].split("\n### ", 1)[0]
     for module in tool.NOT_YET_TARGETED:
         assert f"`{module}`" in section, module
+    # and no more: a module listed as a line of the section (`` - `path`: ``) is still in the list
+    listed = set(re.findall(r"^- `((?:derive|runtime)/[^`]+\.py)`", section, flags=re.MULTILINE))
+    assert listed <= set(tool.NOT_YET_TARGETED), sorted(listed - set(tool.NOT_YET_TARGETED))

@@ -385,6 +385,20 @@ TARGETS = {
     # against eq. (35), Appendix I and scipy quadrature by hand (test_bench.py, which checks the benchmarks
     # themselves against the same reference, is left out)
     "bench_reference": (["src/grainmech/runtime/bench/reference.py"], ["tests/test_bench_reference_by_hand.py"]),
+    # the code generator: a mutant changes the generated/ modules, which only `grainmech derive --check` compares, so
+    # test_codegen_by_hand renders small hand specs (2-D entries and 3-D table kernels, every harmonics mode, reshapes,
+    # aliases, user data) in memory, checks the text's documented structure and the inputs hash's payload, executes
+    # the text and compares its numbers with sympy; the specs of the committed modules on stand-in closed forms, the
+    # isotropic ones against eq. (35) and the Lame form.  Of test_codegen, the five tests that render in process or
+    # import one small module; its others regenerate every committed module (the full derivation, 20-60 s a test)
+    "codegen": (["src/grainmech/derive/codegen.py", "src/grainmech/derive/codegen_2d.py",
+                 "src/grainmech/derive/codegen_3d.py"],
+                ["tests/test_codegen_by_hand.py",
+                 "tests/test_codegen.py::test_inputs_hash_changes_with_the_template_and_the_density",
+                 "tests/test_codegen.py::test_every_character_class_round_trips_into_an_importable_module_as_data",
+                 "tests/test_codegen.py::test_user_text_in_title_or_command_is_refused_by_the_renderer",
+                 "tests/test_codegen.py::test_module_names_that_would_shadow_or_overflow_are_refused",
+                 "tests/test_codegen.py::test_3d_user_command_with_a_newline_is_data_not_code"]),
 }
 
 
@@ -495,11 +509,7 @@ NOT_TARGETED = {
 }
 
 #: modules that compute a number or a key and have no target yet (docs/testing.md, "Not yet measured")
-NOT_YET_TARGETED = {
-    "derive/codegen.py": "the printed closed forms (a mutant changes generated/; derive --check in CI sees it)",
-    "derive/codegen_2d.py": "the 2-D modules' functions",
-    "derive/codegen_3d.py": "the 3-D modules' functions",
-}
+NOT_YET_TARGETED: dict[str, str] = {}
 
 
 FRESH_CACHES = """
