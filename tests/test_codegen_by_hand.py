@@ -23,6 +23,7 @@ import inspect
 import json
 import types
 
+import jinja2
 import numpy as np
 import pytest
 import scipy.special
@@ -145,6 +146,12 @@ def test_the_2d_module_text_has_the_documented_structure():
     assert [a.arg for a in kernel.args.args] == ["out", *ARGS]
 
 
+def test_print_function_lays_out_entries_by_default():
+    p = codegen.print_function(F_spec(), spec([]), GrainmechPrinter())
+    assert [index for index, _ in p.assignments] == ["0, 0", "0, 2", "1, 1", "1, 2"]
+    assert p.values == [] and p.map == [] and p.arrays == ARGS and p.harmonics_call is False
+
+
 def test_shapes_doc_from_extra_replaces_the_paragraph_of_the_dimension():
     text = codegen.render(spec([F_spec()], extra={"shapes_doc": "Shapes: written here."}))
     doc = ast.get_docstring(ast.parse(text), clean=False)
@@ -250,6 +257,8 @@ def test_a_bessel_ratio_is_printed_with_the_scaled_function_and_scipy_is_importe
     doc = ast.get_docstring(ast.parse(text), clean=False)
     assert doc.endswith("This module needs numpy and scipy.special.\n")
     assert "import scipy.special\n" in text and "_ive(1, k_n)" in text
+    # numerics.ive's source verbatim, then its alias (the one implementation of the scaled Bessel function)
+    assert "\n\n\n" + inspect.getsource(numerics.ive).rstrip() + "\n\n\n_ive = ive\n" in text
     m = load(text)
     assert m.IVE_ASYMPTOTIC_FROM == numerics.IVE_ASYMPTOTIC_FROM
     x = np.array([0.5, 30.0, 800.0, 3e9])
@@ -260,9 +269,10 @@ def test_a_bessel_ratio_is_printed_with_the_scaled_function_and_scipy_is_importe
 
 # --------------------------------------------------------------------------- the 3-D "table" kernel
 
-#: [3, 3] with equal entries by symmetry: (0, 1) = (1, 0) and (0, 0) = (1, 1); columns in first appearance
+#: [3, 3] with equal entries by symmetry: (0, 1) = (1, 0) and (0, 0) = (1, 1); columns in first appearance;
+#: (k_n - k_s) shared by two distinct values
 TABLE = {(0, 0): k_n + 2 * k_s, (0, 1): l * (k_n - k_s), (1, 0): l * (k_n - k_s), (1, 1): k_n + 2 * k_s,
-         (2, 2): sp.sqrt(3) * N_p * l**2}
+         (2, 2): sp.sqrt(3) * N_p * l**2 * (k_n - k_s)}
 
 
 def table_spec(**kw):
@@ -276,6 +286,10 @@ def test_the_3d_kernel_computes_each_distinct_entry_once_and_scatters_it():
     assert m._MAP_T.tolist() == [1, 2, 0, 2, 1, 0, 0, 0, 3] and m._MAP_T.dtype == np.intp
     assert "    v = np.empty((len(out), 4))\n" in text and "    out = np.empty((n,) + shape)\n" in text
     assert codegen.CHUNK_DOC["table"] in text and codegen.SHAPES_DOC[3] in text
+    # the shared subexpression (k_n - k_s) of the distinct values gets a name of the hashed "_c" prefix
+    kernel = next(n for n in ast.parse(text).body if isinstance(n, ast.FunctionDef) and n.name == "_T")
+    local = [n.targets[0].id for n in kernel.body if isinstance(n, ast.Assign) and isinstance(n.targets[0], ast.Name)]
+    assert local[-1] == "v" and local[:-1] and all(x.startswith("_c") and x[2:].isdigit() for x in local[:-1])
     kn, ks = np.array([1.0, 2.0, 0.5]), np.array([[0.25], [1.5]])
     out = m.T(kn, ks, 1.2, 3.0)
     assert out.shape == (2, 3, 3, 3)
@@ -405,6 +419,9 @@ def test_template_source_is_the_template_and_the_templates_it_imports():
     assert codegen_3d.template_source() == module + "\n" + chunked
     env = codegen.environment()
     assert env.get_template("chunked.tmpl.py").module.chunked("zeros").endswith("return out.reshape(batch + shape)")
+    # a variable the render does not pass is an error, never an empty string in a module
+    with pytest.raises(jinja2.UndefinedError, match="'spec' is undefined"):
+        env.get_template(codegen.TEMPLATE).render()
 
 
 def hash_of(payload) -> str:
@@ -498,6 +515,7 @@ def test_2d_function_specs_and_the_pruned_kernels():
     # the pruned kernels: k_ns = 0 substituted, so the k_ns-only entry is gone
     assert dict(by["A_g_no_kns"].entries) == {(0, 7): 3 * k_n, (7, 1): 3 * l * k_s}
     assert dict(by["C_M_no_kns"].entries) == {(0, 2): k_n, (2, 1): l * k_s}
+    assert dict(by["C_m_no_kns"].entries) == {(0, 3): 2 * k_n, (3, 1): 2 * l * k_s}
     for f in specs:
         base = f.name.removesuffix("_no_kns")
         assert f.doc.startswith(codegen_2d.FUNCTION_DOCS[base]) and f.takes_params
@@ -687,7 +705,7 @@ def test_3d_package_modules_renders_the_two_specs(monkeypatch):
     out = codegen_3d.package_modules()
     assert sorted(out) == ["harm3_hand.py", "iso3_hand.py"]
     for text in out.values():
-        assert load(text).T(1.0, 0.5, 1.0, 1.0)[2, 2] == pytest.approx(np.sqrt(3), rel=RTOL)
+        assert load(text).T(1.0, 0.5, 1.0, 1.0)[2, 2] == pytest.approx(np.sqrt(3) / 2, rel=RTOL)
 
 
 @pytest.mark.parametrize("name", ["k_n", "G_t", "n2", "COEFFICIENTS", "a4_m3", "out", "sum", "phi_"])
@@ -710,13 +728,26 @@ def test_3d_density_forms_report_the_notes():
     assert d.params == ("e",)
     cf0, d0 = codegen_3d.density_forms("(1 + 0*theta)/(4*pi)", report=seen.append)
     assert d0.notes == () and len(seen) == 2
+    with pytest.raises(ValueError) as exc:     # not normalised unless asked for
+        codegen_3d.density_forms("1/(2*pi)")
+    assert str(exc.value) == ("xi = '1/(2*pi)' integrates to 2 over the sphere, not 1 (eq. 17b); normalise it "
+                              "(--normalize)")
     assert sp.simplify(cf0.C_M - codegen_3d.isotropic_forms().C_M) == sp.zeros(6, 6)
+
+
+#: The paragraph of every 3-D user module's description on how its coefficients are obtained.
+BODY_3D = ("Its spherical-harmonic coefficients of degrees 2, 4, 6 are exact (``grainmech.derive.sphere``:\n"
+           "term-by-term integration of the trigonometric polynomial, no quadrature) and are substituted into\n"
+           "the closed forms of ``generated/harmonics_3d.py``, which are exact for every density.")
 
 
 def test_3d_user_density_spec_in_plain_text_and_as_data():
     text = "(1 + e*cos(theta)**2)/(4*pi)"
     command = "grainmech derive --dim 3 --xi '(1 + e*cos(theta)**2)/(4*pi)' --name u3 --normalize"
-    s = codegen_3d.density_spec(text, "u3", command, normalize=True)
+    seen = []
+    s = codegen_3d.density_spec(text, "u3", command, normalize=True, report=seen.append)
+    assert seen == ["normalised: divided by int xi dOmega = e/3 + 1", "xi >= 0 (eq. 17b) is not checked for free "
+                    "parameters"]
     assert (s.name, s.command, s.density_kind, s.density_text, s.params, s.param_default, s.dim, s.harmonics,
             s.data) == ("u3", command, "sphere/expression", text, ("e",), None, 3, "none", ())
     assert s.extra["normalize"] is True and s.extra["reshapes"] == codegen_3d.RESHAPES
@@ -724,10 +755,7 @@ def test_3d_user_density_spec_in_plain_text_and_as_data():
     assert s.description == (
         "Density of contact directions on the sphere (eq. 17b), as given to ``grainmech derive --dim 3 --xi``:\n\n"
         f"    xi(theta, phi) = {text}\n\nnormalised (--normalize) to integrate to 1.\n\n"
-        "Its spherical-harmonic coefficients of degrees 2, 4, 6 are exact (``grainmech.derive.sphere``:\n"
-        "term-by-term integration of the trigonometric polynomial, no quadrature) and are substituted into\n"
-        "the closed forms of ``generated/harmonics_3d.py``, which are exact for every density.\n\n"
-        "Non-zero coefficients: a2_0 = 2*sqrt(5)*e/(5*e + 15).\n\n"
+        + BODY_3D + "\n\nNon-zero coefficients: a2_0 = 2*sqrt(5)*e/(5*e + 15).\n\n"
         "Every function takes the density's free parameters as keyword-only arguments: e (arrays broadcast with "
         "the other arguments).\n\n"
         "Note: normalised: divided by int xi dOmega = e/3 + 1\n"
@@ -745,9 +773,10 @@ def test_3d_user_density_spec_in_plain_text_and_as_data():
     assert q.command == "grainmech derive" and q.params == () and q.extra["normalize"] is False
     assert q.title == ("Closed forms of eqs. (29)-(31) in three dimensions for xi(theta, phi) = "
                        "DENSITY (the text as given, below).")
-    assert "\n\nAll coefficients of degrees 2, 4, 6 vanish: these are the isotropic closed forms." in q.description
-    assert "normalised (--normalize)" not in q.description and "keyword-only" not in q.description
-    assert "Note:" not in q.description and q.description == q.description.rstrip()
+    assert q.description == (
+        "Density of contact directions on the sphere (eq. 17b), as given to ``grainmech derive --dim 3 --xi``:\n\n"
+        "    xi(theta, phi) = DENSITY (the text as given, below)\n\n" + BODY_3D + "\n\n"
+        "All coefficients of degrees 2, 4, 6 vanish: these are the isotropic closed forms.")
     nl = codegen_3d.density_spec("(1 + 0*theta)/(4*pi)", "n3", "grainmech derive --out 'a\nb'")
     assert nl.data[1] == ("COMMAND", "grainmech derive --out 'a\nb'") and nl.command == "grainmech derive"
 
@@ -757,3 +786,17 @@ def test_inputs_of_the_3d_helpers_are_the_codegen_ones():
     assert codegen_3d.ALIASES == {"C_m_tensor": "C_M_tensor"} and codegen_3d.CHUNK == codegen.CHUNK
     assert dataclasses.is_dataclass(codegen_3d.isotropic_spec())
     assert tensors.k_ns == k_ns
+
+
+def test_3d_user_density_with_two_parameters_and_two_coefficients():
+    text = "(1 + e*(3*cos(theta)**2 - 1) + g*sin(theta)**2*cos(2*phi))/(4*pi)"
+    s = codegen_3d.density_spec(text, "u2", "grainmech derive --dim 3")
+    # a_lm = int xi Y_lm dOmega: Y_20 = sqrt(5)/2 (3 cos^2 - 1) and Y_22 = sqrt(15)/2 sin^2 cos 2 phi, so
+    # e (3 cos^2 - 1) = (2 e / sqrt 5) Y_20 and g sin^2 cos 2 phi = (2 g / sqrt 15) Y_22 (<Y_lm^2> = 1)
+    assert s.description == (
+        "Density of contact directions on the sphere (eq. 17b), as given to ``grainmech derive --dim 3 --xi``:\n\n"
+        f"    xi(theta, phi) = {text}\n\n" + BODY_3D + "\n\n"
+        "Non-zero coefficients: a2_0 = 2*sqrt(5)*e/5, a2_2 = 2*sqrt(15)*g/15.\n\n"
+        "Every function takes the density's free parameters as keyword-only arguments: e, g (arrays broadcast with "
+        "the other arguments).\n\nNote: xi >= 0 (eq. 17b) is not checked for free parameters")
+    assert s.params == ("e", "g") and s.command == "grainmech derive --dim 3" and s.extra["normalize"] is False
