@@ -422,6 +422,8 @@ def test_template_source_is_the_template_and_the_templates_it_imports():
     # a variable the render does not pass is an error, never an empty string in a module
     with pytest.raises(jinja2.UndefinedError, match="'spec' is undefined"):
         env.get_template(codegen.TEMPLATE).render()
+    with pytest.raises(jinja2.UndefinedError, match="'hash' is undefined"):   # a bare name too, not only attributes
+        env.from_string("# inputs sha256: {{ hash }}").render()
 
 
 def hash_of(payload) -> str:
