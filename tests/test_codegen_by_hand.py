@@ -207,7 +207,8 @@ def test_baked_harmonics_enter_only_the_functions_that_use_them():
     # the kernel of P has no harmonics among its arguments
     tree = ast.parse(text)
     kernels = {n.name: [a.arg for a in n.args.args] for n in tree.body if isinstance(n, ast.FunctionDef)}
-    assert kernels["_P"] == ["out", "k_n", "l"] and kernels["_H"] == ["out", "k_n", "k_s", *map(str, (a2, b2, a4, b4, a6, b6))]
+    assert kernels["_P"] == ["out", "k_n", "l"]
+    assert kernels["_H"] == ["out", "k_n", "k_s", "a2", "b2", "a4", "b4", "a6", "b6"]
     assert m.P(2.0, 3.0) == pytest.approx([6.0], rel=RTOL)
 
 
@@ -224,7 +225,7 @@ def test_exact_harmonics_in_the_parameters_are_evaluated_at_call_time():
     for i, v in enumerate(ev):
         h = (v / 2, 0.0, v**2 / 4, 0.0, 0.0, -v)
         want = [evalf(HARM[(j,)], {"k_n": 1.5, "k_s": 0.5, **harmonic_values(h)}) for j in range(2)]
-        np.testing.assert_allclose(got[i], want, rtol=RTOL, atol=1e-15)
+        np.testing.assert_allclose(got[i], want, rtol=RTOL, atol=1e-15)   # atol: a4 - b4 + 2 a6 b6 of 0.04 and 0.0
     # the density parameter is a required keyword of every function that takes parameters
     for f in (m.H, m.P):
         p = inspect.signature(f).parameters["e"]
@@ -240,6 +241,7 @@ def test_trapezoid_harmonics_of_a_printed_density():
     np.testing.assert_allclose(np.array(m.harmonics(e=0.5)), [0.5, 0, 0, 0.125, 0, 0], rtol=0, atol=1e-14)
     h = (0.5, 0.0, 0.0, 0.125, 0.0, 0.0)
     want = [evalf(HARM[(j,)], {"k_n": 1.5, "k_s": 0.5, **harmonic_values(h)}) for j in range(2)]
+    # the harmonics' 1e-15 rounding times k_n = 1.5 and the sum of four terms: 1e-13 absolute is a wide bound
     np.testing.assert_allclose(m.H(1.5, 0.5, e=0.5), want, rtol=0, atol=1e-13)
     with pytest.raises(ValueError, match=r"xi\(t\) < 0 for some t"):
         m.harmonics(e=1.5)
@@ -303,7 +305,7 @@ def test_the_3d_kernel_computes_each_distinct_entry_once_and_scatters_it():
     kn = np.linspace(0.2, 4.0, n)
     big = m.T(kn, 1.0, 1.0, 1.0)
     np.testing.assert_allclose(big[:, 1, 1], kn + 2.0, rtol=RTOL, atol=0)
-    np.testing.assert_allclose(big[:, 0, 1], kn - 1.0, rtol=RTOL, atol=1e-15)
+    np.testing.assert_allclose(big[:, 0, 1], kn - 1.0, rtol=RTOL, atol=1e-15)   # atol: kn - 1 near kn = 1
     assert not big[:, 2, 0].any()
 
 
@@ -542,6 +544,7 @@ def test_isotropic_2d_forms_are_eq_35_and_the_rendered_module_computes_them():
     assert m.__all__ == [f.name for f in codegen_2d.function_specs(cf)] + ["C_m_tensor"]
     kn, ks, kns, lv, Np = 17.5, 8.75, 1.5, 2.0, 0.3
     want = np.array(C.subs({k_n: kn, k_s: ks, l: lv, N_p: Np}).tolist(), dtype=float)
+    # atol: the zero entries C13, C23 (no term printed, or k_ns terms cancelling in the simplified form)
     np.testing.assert_allclose(m.C_M(kn, ks, kns, lv, Np), want, rtol=RTOL, atol=1e-15)
     np.testing.assert_allclose(m.C_M_no_kns(kn, ks, lv, Np), want, rtol=RTOL, atol=1e-15)
     # the tensor's C_1212 = l^2 N_p (k_n + 3 k_s)/8 (the unsymmetrised shear entry)
@@ -574,6 +577,7 @@ def test_fourier_forms_average_against_the_trapezoid_rule():
                   for m, a, b in ((2, a2, b2), (4, a4, b4), (6, a6, b6)))) / (2 * np.pi)
     K11 = 2.0 * c**2 + 0.7 * s**2 - 2 * 0.4 * c * s
     want = 1.1**2 * 0.9 * 2 * np.pi * np.mean(K11 * c * c * xi)
+    # the rounding of a 64-term mean of values of order 1: 1e-13 relative is a wide bound
     assert float(cf.C_M[0, 0].subs(vals)) == pytest.approx(want, rel=1e-13)
 
 
@@ -660,15 +664,15 @@ def test_isotropic_3d_forms_are_the_lame_form_and_the_rendered_module_computes_t
     s = codegen_3d.isotropic_spec()
     assert (s.name, s.command, s.density_kind, s.density_text, s.harmonics, s.dim, s.param_default, s.params,
             s.data) == ("closed_forms_3d", "grainmech derive", "sphere/isotropic", "1/(4*pi)", "none", 3, None, (), ())
-    assert s.extra == {"reshapes": {"A_g_tensor": "A_g", "A_u_tensor": "A_u"},
-                       "docs": {"A_g_tensor": codegen_3d.DOCS["A_g_tensor"], "A_u_tensor": codegen_3d.DOCS["A_u_tensor"]}}
+    docs = {name: codegen_3d.DOCS[name] for name in ("A_g_tensor", "A_u_tensor")}
+    assert s.extra == {"reshapes": {"A_g_tensor": "A_g", "A_u_tensor": "A_u"}, "docs": docs}
     assert s.title.startswith("Closed forms of eqs. (29)-(31) in three dimensions") and s.title.endswith("(eq. 17b).")
     assert s.description == codegen_3d.ISOTROPIC_DESCRIPTION
     m = load(codegen.render(s), "closed_forms_3d")
     assert m.__all__ == ["C_M", "C_m", "A_g", "A_u", "C_M_tensor", "A_g_tensor", "A_u_tensor", "C_m_tensor"]
     vals = {k_n: 17.5, k_s: 8.75, l: 2.0, N_p: 0.3}
     want = np.array(C.subs(vals).tolist(), dtype=float)
-    np.testing.assert_allclose(m.C_M(17.5, 8.75, 2.0, 0.3), want, rtol=RTOL, atol=1e-15)
+    np.testing.assert_allclose(m.C_M(17.5, 8.75, 2.0, 0.3), want, rtol=RTOL, atol=1e-15)   # atol: the zero entries
     Ag = m.A_g(17.5, 8.75, 2.0, 0.3)
     np.testing.assert_array_equal(m.A_g_tensor(17.5, 8.75, 2.0, 0.3), Ag.reshape((3,) * 6))
     # A^g_111111 = (l^4 N_p / 4) <K_11 n1^4> = (l^4 N_p / 4)(k_n <n1^6> + k_s <n1^4 - n1^6>), <n1^6> = 1/7, <n1^4> = 1/5
@@ -688,12 +692,12 @@ def test_the_harmonics_3d_spec(monkeypatch):
     assert s.description == codegen_3d.HARMONICS_DESCRIPTION
 
 
-def test_harmonic_forms_are_linear_in_the_coefficients():
+def test_harmonic_forms_at_one_coefficient_by_hand():
     cf = codegen_3d.harmonic_forms()
     l, N_p = tensors_3d.l, tensors_3d.N_p
-    # at a2_0 = x (the rest 0): xi = (1 + x Y_20)/4pi, Y_20 = sqrt(5)/2 (3 n3^2 - 1), so C^M_3333 = l^2 N_p
-    # <K_33 n3^2> = l^2 N_p k_n <n3^4> (K_33 n3^2 = k_n n3^4 + k_s (n3^2 - n3^4)... with k_s = 0): <n3^4> = 1/5 +
-    # x sqrt(5)/2 <(3 n3^2 - 1) n3^4>_iso = 1/5 + x sqrt(5)/2 (3/7 - 1/5) = 1/5 + 4 sqrt(5) x / 35
+    # at a2_0 = x, the other coefficients 0: xi = (1 + x Y_20)/4pi with Y_20 = sqrt(5)/2 (3 n3^2 - 1).  With
+    # k_s = 0, K_33 n3 n3 = k_n n3^4, so C^M_3333 = l^2 N_p k_n <n3^4>_xi, and over the sphere <n3^4> = 1/5,
+    # <n3^6> = 1/7: <n3^4>_xi = 1/5 + x sqrt(5)/2 (3/7 - 1/5) = 1/5 + 4 sqrt(5) x / 35
     x = sp.Symbol("a2_0", real=True)
     entry = cf.C_M[2, 2].subs({k_s: 0, l: 1, N_p: 1}).subs({s: 0 for s in cf.C_M[2, 2].free_symbols
                                                             if str(s) in sphere.COEFF_NAMES and s != x})
