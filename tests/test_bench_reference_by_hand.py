@@ -15,9 +15,9 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import iv
 
-from grainmech.runtime.bench.reference import (BASIS_KEYS, COEFFICIENTS, DEGREE, SHAPES, integrand_basis,
-                                               max_rel_error, monomial_coefficients, quad_all, quadrature_all,
-                                               quadrature_rule, reference_all)
+from grainmech.runtime.bench.reference import (BASIS_KEYS, COEFFICIENTS, DEGREE, SHAPES, independent_integrands,
+                                               integrand_basis, max_rel_error, monomial_coefficients, quad_all,
+                                               quadrature_all, quadrature_rule, reference_all)
 
 
 
@@ -139,30 +139,41 @@ def test_monomial_coefficients_by_hand():
     assert co[("A_u", "G")][:, 18].tolist() == [1, 0, 0]
 
 
-def test_quad_all_and_reference_all_against_the_closed_forms():
+# quad_all and reference_all in separate tests: a mutant of one runs only the tests that call it
+def test_quad_all_against_the_closed_forms():
     out, seconds = quad_all(P1, np.array([0]), None, np.zeros(1))
     assert seconds >= 0.0
     check_isotropic(out, 1e-12)          # quad at epsrel 1e-13 on polynomials in cos, sin
+
+
+def test_reference_all_against_the_closed_forms():
     ref = reference_all(P1, np.array([0]), None, np.zeros(1))
     check_isotropic(ref, 1e-14)          # 30-digit moments, rounded once to doubles
 
 
-def test_quad_all_and_reference_all_von_mises_against_scipy_quadrature():
-    # the moment <c^4> of the von Mises density at t0 = 0.3 by scipy quad written here, times l^2 N_p = 9
-    kappa, t0 = 3.0, 0.3
+def von_mises_c1111(kappa, t0):
+    """C_1111 of P1 on the von Mises density (kappa, t0) from its moments by scipy quad written here."""
     xi = lambda t: math.exp(kappa * math.cos(2 * (t - t0))) / (2 * math.pi * iv(0, kappa))  # noqa: E731
     c4 = quad(lambda t: math.cos(t) ** 4 * xi(t), 0, 2 * math.pi, epsabs=0, epsrel=1e-13, limit=200)[0]
     c2s2 = quad(lambda t: (math.cos(t) * math.sin(t)) ** 2 * xi(t), 0, 2 * math.pi, epsabs=0, epsrel=1e-13,
                 limit=200)[0]
     c3s = quad(lambda t: math.cos(t) ** 3 * math.sin(t) * xi(t), 0, 2 * math.pi, epsabs=0, epsrel=1e-13, limit=200)[0]
     # C_1111 = l^2 N_p (k_n <c^4> + k_s <c^2 s^2> - 2 k_ns <c^3 s>)
-    expected = 9.0 * (2 * c4 + 1 * c2s2 - 2 * 0.5 * c3s)
-    t0s = np.array([9.9, t0])          # the second set is the one asked for
-    got_q, _ = quad_all({k: np.repeat(v, 2) for k, v in P1.items()}, np.array([1]), kappa, t0s)
-    got_r = reference_all({k: np.repeat(v, 2) for k, v in P1.items()}, np.array([1]), kappa, t0s)
+    return 9.0 * (2 * c4 + 1 * c2s2 - 2 * 0.5 * c3s)
+
+
+def test_quad_all_von_mises_against_scipy_quadrature():
+    t0s = np.array([9.9, 0.3])          # the second set is the one asked for
+    got_q, _ = quad_all({k: np.repeat(v, 2) for k, v in P1.items()}, np.array([1]), 3.0, t0s)
     # both sides at quad's epsrel 1e-13 on O(1) integrands
-    assert got_q["C_M"][0, 0, 0] == pytest.approx(expected, rel=1e-11)
-    assert got_r["C_M"][0, 0, 0] == pytest.approx(expected, rel=1e-11)
+    assert got_q["C_M"][0, 0, 0] == pytest.approx(von_mises_c1111(3.0, 0.3), rel=1e-11)
+
+
+def test_reference_all_von_mises_against_scipy_quadrature():
+    # at 15 digits (the default 30 costs 2 s a call on this density): moments to about 1e-15, quad's epsrel 1e-13
+    t0s = np.array([9.9, 0.3])
+    got_r = reference_all({k: np.repeat(v, 2) for k, v in P1.items()}, np.array([1]), 3.0, t0s, dps=15)
+    assert got_r["C_M"][0, 0, 0] == pytest.approx(von_mises_c1111(3.0, 0.3), rel=1e-11)
 
 
 def test_max_rel_error_by_hand():
@@ -183,3 +194,121 @@ def test_max_rel_error_by_hand():
     half = {k: np.full((1,) + s, 0.5) for k, s in SHAPES.items()}
     off = {k: v + 0.1 for k, v in half.items()}
     assert max_rel_error(off, half) == pytest.approx(0.2, rel=1e-12)
+
+
+# three sets whose constants all differ (so no set's tensors equal another's) and whose von Mises orientations
+# differ: a value computed for the wrong set, or not computed, cannot match
+P3 = {"k_n": np.array([2.0, 1.0, 3.0]), "k_s": np.array([1.0, 0.25, 0.5]), "k_ns": np.array([0.5, -0.75, 0.2]),
+      "G": np.array([3.0, 0.5, -1.5]), "l": np.array([1.5, 1.0, 0.8]), "N_p": np.array([4.0, 6.0, 5.0])}
+T0 = np.array([0.3, 1.1, -0.7])
+
+
+def dense_reference(p, i, kappa, t0, n=256):
+    """Eqs. (29)-(31) of set ``i`` from the full-index integrands written here, by a 256-point periodic trapezoid
+    rule (exact for the degree-6 trigonometric polynomials times 1/(2 pi); for the von Mises density at kappa <= 3
+    its Fourier coefficients I_k(kappa)/I_0(kappa) are below 1e-60 past k = 128: the rule's error is round-off),
+    packed by the conventions' matrices (derive/notation.py)."""
+    from grainmech.derive import notation
+
+    t = 2 * np.pi * np.arange(n) / n
+    w = np.full(n, 2 * np.pi / n)
+    xi = (np.full(n, 1 / (2 * np.pi)) if kappa is None
+          else np.exp(kappa * np.cos(2 * (t - t0[i]))) / (2 * np.pi * iv(0, kappa)))
+    nn = np.stack([np.cos(t), np.sin(t)], 1)
+    ss = np.stack([-np.sin(t), np.cos(t)], 1)
+    K = (p["k_n"][i] * nn[:, :, None] * nn[:, None, :] + p["k_s"][i] * ss[:, :, None] * ss[:, None, :]
+         + p["k_ns"][i] * (nn[:, :, None] * ss[:, None, :] + ss[:, :, None] * nn[:, None, :]))
+    e = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    wx = w * xi
+    l2, l4 = p["l"][i] ** 2 * p["N_p"][i], p["l"][i] ** 4 * p["N_p"][i]
+    C = l2 * np.einsum("t,tik,tj,tl->ijkl", wx, K, nn, nn)                            # K_ik n_j n_l
+    Ag = l4 / 4 * np.einsum("t,til,tj,tk,tm,tn->ijklmn", wx, K, nn, nn, nn, nn)       # K_il n_j n_k n_m n_n / 4
+    Au = l2 * p["G"][i] * np.einsum("t,lm,ij,tk,tn->ijklmn", wx, e, e, nn, nn)        # G e_lm e_ij n_k n_n
+    return {"C_M": notation.C_M_matrix(C), "C_m": notation.C_m_matrix(C), "A_g": notation.A_matrix(Ag),
+            "A_u": notation.A_matrix(Au)}
+
+
+def check_against_dense(out, rows, sets, kappa, t0, tol):
+    """Every entry of the four tensors of ``out`` row ``rows[j]`` against the dense reference of set ``sets[j]``,
+    relative to the tensor's largest entry."""
+    for r, i in zip(rows, sets):
+        ref = dense_reference(P3, i, kappa, t0)
+        for k in SHAPES:
+            scale = np.max(np.abs(ref[k]))
+            assert scale > 0.1, k
+            assert out[k][r].shape == SHAPES[k]
+            assert np.max(np.abs(out[k][r] - ref[k])) <= tol * scale, (k, r, i)
+
+
+def poison_heap(m):
+    """Fill and free many arrays of the sizes ``quadrature_all`` allocates for ``m`` sets, so that memory it leaves
+    unwritten holds NaN (not the values of an earlier identical call)."""
+    junk = [np.full((m,) + s, np.nan) for _ in range(40) for s in SHAPES.values()]
+    del junk
+
+
+def test_quadrature_all_writes_every_set_of_every_chunk():
+    # three sets in chunks of 1 and of 2 (the last chunk short), the heap filled with NaN before each call
+    for chunk in (1, 2):
+        poison_heap(3)
+        out = quadrature_all("trapezoid", 64, P3, 3, 2.0, T0, chunk=chunk)
+        check_against_dense(out, [0, 1, 2], [0, 1, 2], 2.0, T0, 1e-13)   # 64 points: the rule's error < 1e-15
+    poison_heap(3)
+    out = quadrature_all("trapezoid", 16, P3, 3, None, T0, chunk=1)    # 16 points: exact on the isotropic density
+    check_against_dense(out, [0, 1, 2], [0, 1, 2], None, T0, 1e-13)
+
+
+def test_quad_all_two_sets_of_three_against_the_dense_reference():
+    # the sets 2 and 0 in that order: row r holds set idx[r]; quad at epsrel 1e-13 on smooth integrands
+    out, seconds = quad_all(P3, np.array([2, 0]), 3.0, T0)
+    assert seconds > 0.0
+    assert {k: v.shape for k, v in out.items()} == {k: (2,) + s for k, s in SHAPES.items()}
+    check_against_dense(out, [0, 1], [2, 0], 3.0, T0, 1e-12)
+
+
+def test_quad_all_isotropic_against_the_dense_reference():
+    out, _ = quad_all(P3, np.array([1]), None, T0)
+    check_against_dense(out, [0], [1], None, T0, 1e-12)
+
+
+def test_reference_all_von_mises_against_the_dense_reference():
+    # set 2 alone, t0 = -0.7 (a negative orientation: its breakpoints are not reduced mod pi), at 15 digits:
+    # the moments to about 1e-15, so 1e-13 of the tensor's scale bounds the sum of rounded terms
+    out = reference_all(P3, np.array([2]), 3.0, T0, dps=15)
+    assert {k: v.shape for k, v in out.items()} == {k: (1,) + s for k, s in SHAPES.items()}
+    check_against_dense(out, [0], [2], 3.0, T0, 1e-13)
+
+
+def test_reference_all_isotropic_against_the_dense_reference():
+    out = reference_all(P3, np.array([1]), None, T0)
+    check_against_dense(out, [0], [1], None, T0, 1e-13)
+
+
+def test_independent_integrands_against_the_formulas_at_hand_values():
+    import sympy as sp
+
+    t, entries = independent_integrands()
+    assert t.is_real
+    syms = {s.name: s for e in entries.values() for s in sp.sympify(e).free_symbols}
+    assert set(syms) == {"t", "k_n", "k_s", "k_ns", "G", "l", "N_p"}
+    assert all(syms[k].is_real for k in ("k_n", "k_s", "k_ns", "G")) and syms["l"].is_positive and syms["N_p"].is_positive
+    assert len(entries) == 16 + 64 + 64
+    assert {k[0] for k in entries} == {"C", "A_g", "A_u"}
+    # the integrands without the density, at set 0 of P3 and three angles, against dense_reference's formulas
+    # at one node with weight 1 / xi: a 1-point "rule" returns the integrand itself
+    vals = {syms[k]: float(P3[k][0]) for k in ("k_n", "k_s", "k_ns", "G", "l", "N_p")}
+    keys = list(entries)
+    f = sp.lambdify(t, [sp.sympify(entries[k]).subs(vals) for k in keys], "math")
+    for angle in (0.0, 0.4, 2.5):
+        got = dict(zip(keys, f(angle)))
+        n = np.array([math.cos(angle), math.sin(angle)])
+        s = np.array([-math.sin(angle), math.cos(angle)])
+        K = 2.0 * np.outer(n, n) + 1.0 * np.outer(s, s) + 0.5 * (np.outer(n, s) + np.outer(s, n))
+        e = np.array([[0.0, 1.0], [-1.0, 0.0]])
+        C = 9.0 * np.einsum("ik,j,l->ijkl", K, n, n)
+        Ag = 20.25 / 4 * np.einsum("il,j,k,m,n->ijklmn", K, n, n, n, n)
+        Au = 9.0 * 3.0 * np.einsum("lm,ij,k,n->ijklmn", e, e, n, n)
+        for name, full in (("C", C), ("A_g", Ag), ("A_u", Au)):
+            for idx in np.ndindex(full.shape):
+                # products of a few O(1) floats: round-off
+                assert got[(name, idx)] == pytest.approx(full[idx], rel=1e-13, abs=1e-13), (name, idx)

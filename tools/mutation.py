@@ -382,8 +382,10 @@ TARGETS = {
     # minutes a test, so they are left out: the rows themselves, _row and waves_data, are reached only through them)
     "report_waves": (["src/grainmech/runtime/report/waves.py"], ["tests/test_report_waves_by_hand.py"]),
     # the benchmarks' second implementation of eqs. (29)-(31): the integrands at hand angles, the rules, the tensors
-    # against eq. (35), Appendix I and scipy quadrature by hand (test_bench.py, which checks the benchmarks
-    # themselves against the same reference, is left out)
+    # against eq. (35), Appendix I, scipy quadrature and a dense trapezoid reference written in the test (per-entry
+    # quad on one or two sets, mpmath moments at 15 digits on the von Mises density: under a second a test), the
+    # sympy integrands at hand values (test_bench.py, which checks the benchmarks themselves against the same
+    # reference, is left out)
     "bench_reference": (["src/grainmech/runtime/bench/reference.py"], ["tests/test_bench_reference_by_hand.py"]),
 }
 
