@@ -1,4 +1,5 @@
-"""runtime/report/waves.py by hand: the section's table rows, findings and seed statistics from hand-made rows.
+"""runtime/report/waves.py by hand: the section's table rows, findings and seed statistics from hand-made rows; the
+rows of assemblies A and B against eq. (35), eq. (31a) and the consistent closed form, the section's assembly.
 
 The rows are records in the shape ``waves_data`` writes, with round numbers; every expected cell,
 sentence fragment, mean, standard deviation and slope is worked out here by hand.
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from grainmech.runtime.report.waves import (ROUND_OFF, SEED_QUANTITIES, findings, seed_markdown, seed_statistics,
@@ -197,3 +199,220 @@ def test_markdown_appends_the_seed_table_only_with_several_seeds():
     assert lines[k + 2:] == seed_markdown(seed_statistics(_seed_rows()))
     one = abc_rows() + _seed_rows()[:2]
     assert "Over the seeds" not in waves_markdown({"rows": one})
+
+
+# ---- the rows themselves: assembly_row, waves_data, waves_section on the paper's small assemblies ----------------------
+
+SQRT3 = math.sqrt(3.0)
+K_N, K_S = 17.5, 8.75            # the report's grain-pair constants (kN/mm), as docs/dispersion.md states them
+
+
+def closed_form_A():
+    """Assembly A (the hexagonal lattice of 1 mm disks, 2 grains per cell) by hand and by the consistent closed form.
+
+    Hand: 6 contacts per grain, 3 per grain and cell area sqrt(3)/2 mm^2, so l^2 N_p = l^4 N_p = 2 sqrt(3);
+    eq. (35): c_T(x1) = C_1212 = l^2 N_p (k_n + k_s)/8, c_L(x1) = C_1111 = l^2 N_p (3 k_n + k_s)/8 (the rotations
+    eliminated, the symmetric shear stiffness remains).  Eq. (31a): A^g_111111 = (l^4 N_p/4) <K_11 n1^4> with
+    <c^6> = (2 + 4/64)/6 and <s^2 c^4> = (4 * 3/64)/6 over the six directions, A^c = -A^g/3.  ``d`` over the
+    directions and its inertia part by the rotating closed form of derive/longwave.py (generated/longwave_2d.py,
+    not the Bloch perturbation the row runs): ``d = Lambda^r - c J^r`` per branch."""
+    from grainmech.generated import longwave_2d as L
+    from grainmech.runtime.mechanics.longwave_closed_form import closed_form_wave, measured_fabric
+    from grainmech.runtime.report.waves import ANGLES
+
+    l2Np = 2 * SQRT3
+    Ag = l2Np / 4 * (K_N * (2 + 4 / 64) / 6 + K_S * (12 / 64) / 6)
+    fab = measured_fabric(_paper("A"))
+    w0 = closed_form_wave(fab, np.array([0.0]), k_n=K_N, k_s=K_S)
+    J = L.inertia_rotating(K_N, K_S, 0.0, 0.0, 1.0, l2Np, np.array([1.0]), np.array([0.0]), **fab.harmonics_l4)
+    J_T = float(J[0, 1, 1])          # the T branch along x1 is polarised along x2
+    d_all = closed_form_wave(fab, ANGLES, k_n=K_N, k_s=K_S).d
+    return {"c": [l2Np * (K_N + K_S) / 8, l2Np * (3 * K_N + K_S) / 8], "Ag": Ag, "d": w0.d[0].tolist(),
+            "inertia_T": -l2Np * (K_N + K_S) / 8 * J_T, "d_range": [float(d_all.min()), float(d_all.max())]}
+
+
+def _paper(name):
+    from grainmech.runtime.assembly import paper_assembly
+
+    return paper_assembly(name)
+
+
+def _tile2(a):
+    from grainmech.runtime.assembly import tile
+
+    return tile(a, 2, 2)
+
+
+def _identify(asm, bc):
+    from grainmech.runtime.mechanics.identify import identify
+
+    return identify(asm, k_n=K_N, k_s=K_S, bc=bc, tensors=("A",))
+
+
+def close(x, y, rel):
+    return abs(x - y) <= rel * max(abs(y), 1e-300)
+
+
+ROW_KEYS = {"assembly", "n_grains", "c_x1", "d_x1", "d_x1_total", "d_range", "A111111", "fit", "orientation_sensitivity"}
+A_KEYS = {"longwave", "longwave_static", "longwave_determined", "paper", "periodic", "eq31a_fabric",
+          "consistent_fabric", "table3"}
+
+
+def test_row_of_assembly_A_by_hand_and_by_the_closed_form():
+    from grainmech.runtime.report import paper_tables, reproduce
+    from grainmech.runtime.report.waves import assembly_row
+
+    assert (reproduce.K_N, reproduce.K_S) == (K_N, K_S)
+    h = closed_form_A()
+    r = assembly_row(_paper("A"), "A unit cell", paper_tables.load(), None)
+    assert set(r) == ROW_KEYS and set(r["A111111"]) == A_KEYS and set(r["d_x1"]) == {"stiffness", "inertia", "coupling"}
+    assert r["assembly"] == "A unit cell" and r["n_grains"] == 2 and type(r["n_grains"]) is int
+    # the perturbation and the closed forms agree to 6e-16 on A (docs/dispersion.md); 1e-10 bounds their round-off
+    for got, want in zip(r["c_x1"], h["c"]):
+        assert close(got, want, 1e-10)
+    for got, want in zip(r["d_x1_total"], h["d"]):
+        assert close(got, want, 1e-10)
+    # T: inertia -c J^r, the rest static; L (polarised along x1): no rotation, no inertia; no k^3 coupling on a
+    # centro-symmetric lattice (round-off: 1e-12 of the row's d)
+    assert close(r["d_x1"]["inertia"][0], h["inertia_T"], 1e-10)
+    assert close(r["d_x1"]["stiffness"][0], h["d"][0] - h["inertia_T"], 1e-10)
+    assert close(r["d_x1"]["stiffness"][1], h["d"][1], 1e-10)
+    assert abs(r["d_x1"]["inertia"][1]) < 1e-12 and max(map(abs, r["d_x1"]["coupling"])) < 1e-12
+    assert all(type(x) is float for v in r["d_x1"].values() for x in v)
+    assert close(r["d_range"][0], h["d_range"][0], 1e-10) and close(r["d_range"][1], h["d_range"][1], 1e-10)
+    a = r["A111111"]
+    assert close(a["eq31a_fabric"], h["Ag"], 1e-12)                 # sums of a few doubles
+    assert close(a["consistent_fabric"], -h["Ag"] / 3, 1e-12)
+    # one grain per primitive cell: the L branch along x1 is d = A^c_111111 = Lambda_11[n1^4], static and total
+    assert close(a["longwave"], -h["Ag"] / 3, 1e-10) and close(a["longwave_static"], -h["Ag"] / 3, 1e-10)
+    assert a["longwave_determined"] is True
+    # every grain of A is a boundary grain of the paper's set: eq. (27) imposes the whole field, A vanishes
+    assert a["paper"] == 0.0
+    per = _identify(_paper("A"), "periodic")
+    assert close(a["periodic"], float(per.A[0, 0]), 1e-12)
+    assert r["orientation_sensitivity"] == per.diagnostics["tensors"]["A"]["orientation_sensitivity"][
+        "max_relative_difference"]
+    assert 0.0 < r["orientation_sensitivity"] < 1.0
+    assert a["table3"] is None
+    # 12 of the 15 plane-wave combinations are determined by d(n) (docs/dispersion.md); a quartic form: no residual
+    assert r["fit"]["rank"] == 12
+    assert 1.0 < r["fit"]["condition"] < 100.0 and 0.0 <= r["fit"]["residual"] < 1e-12
+
+
+def test_row_of_B_and_its_supercell_with_a_printed_size():
+    from grainmech.runtime.report import paper_tables
+    from grainmech.runtime.report.waves import assembly_row
+
+    printed = paper_tables.load()
+    u = assembly_row(_paper("B"), "B unit cell", printed, None)
+    s = assembly_row(_tile2(_paper("B")), "B 2x2", printed, 288)
+    assert (u["n_grains"], s["n_grains"]) == (7, 28)       # 2 x 4 sites, one vacant; four copies
+    # size objectivity of the long waves: the supercell's c, d and their parts are the unit cell's (round-off)
+    for key in ("c_x1", "d_x1_total", "d_range"):
+        for x, y in zip(s[key], u[key]):
+            assert close(x, y, 1e-9), key
+    for part in ("stiffness", "inertia"):
+        for x, y in zip(s["d_x1"][part], u["d_x1"][part]):
+            assert close(x, y, 1e-9), part
+    for r in (u, s):
+        d = r["d_x1"]
+        # the total is the sum of the three parts (B's grains are not all alike: an inertia part on both branches)
+        for j in range(2):
+            assert close(r["d_x1_total"][j], d["stiffness"][j] + d["inertia"][j] + d["coupling"][j], 1e-14)
+            assert abs(d["inertia"][j]) > 0.1
+        # the L branch along x1 is polarised along x1: Lambda_11[n1^4] = A_111111 is its d, total and static
+        assert close(r["A111111"]["longwave"], r["d_x1_total"][1], 1e-9)
+        assert close(r["A111111"]["longwave_static"], d["stiffness"][1], 1e-9)
+        assert r["d_range"][0] <= min(r["d_x1_total"]) and max(r["d_x1_total"]) <= r["d_range"][1]
+        assert close(r["A111111"]["consistent_fabric"], -r["A111111"]["eq31a_fabric"] / 3, 1e-12)
+    assert close(u["A111111"]["paper"], float(_identify(_paper("B"), "paper").A[0, 0]), 1e-12)
+    assert u["A111111"]["paper"] > 0.0
+    # Table 3 of the paper prints the unit-cell A_111111 of the 288-grain packing as 206.9 (x 1e-5 kN)
+    assert u["A111111"]["table3"] is None
+    assert s["A111111"]["table3"] == pytest.approx(206.9e-5, rel=1e-15)   # one division of two printed numbers
+
+
+@pytest.fixture
+def fake_packings(monkeypatch):
+    """Stand-ins for the tridisperse packing builder (a packing takes seconds to jam) and for the row of an
+    assembly (measured by the two tests above): each records its arguments; the row is the assembly's name, grain
+    count and the arguments it was given."""
+    from grainmech.runtime import packing
+    from grainmech.runtime.report import waves
+
+    calls = []
+
+    def tridisperse(n, seed, overlap):
+        calls.append((n, seed, overlap))
+        return _paper("A")
+
+    def assembly_row(asm, label, printed, size):
+        return {"assembly": label, "n_grains": int(asm.n_grains), "name": asm.name, "printed": printed,
+                "size": size}
+    monkeypatch.setattr(packing, "tridisperse", tridisperse)
+    monkeypatch.setattr(waves, "assembly_row", assembly_row)
+    return calls
+
+
+def test_waves_data_rows_of_the_paper_assemblies_and_the_packings(fake_packings):
+    from grainmech.runtime.report import paper_tables
+    from grainmech.runtime.report.waves import waves_data
+
+    mine = _paper("B")
+    data = waves_data(sizes=[1152, 288], seeds=(7, 9), assemblies={(288, 9): mine})
+    assert set(data) == {"k_n", "k_s", "overlap", "rows", "units"}
+    assert data["k_n"] == K_N and data["k_s"] == K_S and data["overlap"] == 1e-2
+    assert data["units"] == {"c": "GPa", "d": "kN (GPa mm^2)", "A": "kN"}
+    labels = [r["assembly"] for r in data["rows"]]
+    assert labels == ["A unit cell", "A 2x2", "B unit cell", "B 2x2", "C unit cell", "C 2x2",
+                      "tridisperse N=1152 seed=7", "tridisperse N=1152 seed=9", "tridisperse N=288 seed=7",
+                      "tridisperse N=288 seed=9"]
+    # A: 1 x 2 sites; B: 2 x 4, one vacant; C: 2 x 6, two vacant; the 2x2 supercells four times; the packings
+    # built by the stand-in are A (2 grains), the one passed in is B (7)
+    assert [r["n_grains"] for r in data["rows"]] == [2, 8, 7, 28, 10, 40, 2, 2, 2, 7]
+    assert [r["name"] for r in data["rows"][:6:2]] == ["A", "B", "C"]
+    assert data["rows"][9]["name"] == "B"
+    assert fake_packings == [(1152, 7, 1e-2), (1152, 9, 1e-2), (288, 7, 1e-2)]
+    # Table 3's size for the packings only; the paper's tables as loaded
+    assert [r["size"] for r in data["rows"]] == [None] * 6 + [1152, 1152, 288, 288]
+    printed = paper_tables.load()
+    assert all(r["printed"] == printed for r in data["rows"])
+
+
+def test_waves_data_sizes_by_default_quick_and_seed(fake_packings, monkeypatch):
+    from grainmech.runtime.report import waves
+    from grainmech.runtime.report.reproduce import SEED
+
+    assert (waves.SIZES, waves.QUICK_SIZES) == ((288, 1152, 4608), (288,))
+    monkeypatch.setattr(waves, "SIZES", (20, 30))         # only the sizes' source is changed, not the rows
+    monkeypatch.setattr(waves, "QUICK_SIZES", (40,))
+    rows = [r["assembly"] for r in waves.waves_data()["rows"][6:]]
+    assert rows == [f"tridisperse N=20 seed={SEED}", f"tridisperse N=30 seed={SEED}"]
+    assert [r["assembly"] for r in waves.waves_data(quick=True)["rows"][6:]] == [f"tridisperse N=40 seed={SEED}"]
+    assert [r["assembly"] for r in waves.waves_data(quick=True, sizes=())["rows"]][-1] == "C 2x2"
+    assert fake_packings == [(20, SEED, 1e-2), (30, SEED, 1e-2), (40, SEED, 1e-2)]
+
+
+def test_waves_section_with_and_without_validity(fake_packings, monkeypatch):
+    from grainmech.runtime.report import wave_validity, waves
+
+    asked = []
+
+    def validity_section(quick):
+        asked.append(quick)
+        return "## Validity\n", {"models": ["cauchy"]}
+    monkeypatch.setattr(wave_validity, "validity_section", validity_section)
+    monkeypatch.setattr(waves, "waves_markdown", lambda data: f"table of {len(data['rows'])} rows\n")
+    md, data = waves.waves_section(sizes=[50], seeds=(3,))
+    assert "validity" not in data and asked == []
+    assert [r["assembly"] for r in data["rows"]][-1] == "tridisperse N=50 seed=3"
+    assert md == "table of 7 rows\n"
+    md, data = waves.waves_section(quick=True, sizes=(), validity=True)
+    assert asked == [True]
+    assert data["validity"] == {"models": ["cauchy"]}
+    assert md == "table of 6 rows\n\n## Validity\n"
+    md, data = waves.waves_section(sizes=(), assemblies={(50, 3): _paper("C")}, validity=True)
+    assert asked == [True, False]
+    md, data = waves.waves_section(sizes=(50,), seeds=(3,), assemblies={(50, 3): _paper("C")})
+    assert data["rows"][-1]["name"] == "C"
+    assert fake_packings == [(50, 3, 1e-2)]

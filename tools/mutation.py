@@ -377,9 +377,10 @@ TARGETS = {
     # the whole derivation and its hypotheses, at 5-30 s a test: minutes per mutant, so it is left out; compare's
     # findings, the hypotheses and the tables' evidence are reached only through it)
     "appendix": (["src/grainmech/derive/appendix.py"], ["tests/test_appendix_by_hand.py"]),
-    # the long-wave section's table, findings and seed statistics from hand-made rows (test_dispersion_report.py and
-    # test_reproduce.py build the rows from assemblies through long waves and identify in slow fixtures, seconds to
-    # minutes a test, so they are left out: the rows themselves, _row and waves_data, are reached only through them)
+    # the long-wave section's table, findings and seed statistics from hand-made rows, the rows of assemblies A and B
+    # (under a second a row) against eq. (35), eq. (31a) and the consistent closed form, waves_data and waves_section
+    # with stand-ins for the row, the packing and the validity study (test_dispersion_report.py and test_reproduce.py
+    # build the rows of every assembly and packing in slow fixtures, seconds to minutes a test, so they are left out)
     "report_waves": (["src/grainmech/runtime/report/waves.py"], ["tests/test_report_waves_by_hand.py"]),
     # the benchmarks' second implementation of eqs. (29)-(31): the integrands at hand angles, the rules, the tensors
     # against eq. (35), Appendix I, scipy quadrature and a dense trapezoid reference written in the test (per-entry

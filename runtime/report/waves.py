@@ -33,7 +33,10 @@ QUICK_SIZES = (288,)
 ANGLES = np.linspace(0.0, np.pi, 73)[:-1]
 
 
-def _row(asm, label: str, printed, size: int | None) -> dict:
+def assembly_row(asm, label: str, printed, size: int | None) -> dict:
+    """The section's record of one assembly: long-wave ``c``, ``d`` and its parts along x1, ``d`` over the
+    directions, A_111111 the ways of the module docstring, the fit's diagnostics; ``printed`` (the paper's
+    tables) gives Table 3's value at ``size`` grains (None: no printed size)."""
     from grainmech.generated import fourier_2d
     from grainmech.runtime.mechanics import wave_constants as wc
     from grainmech.runtime.mechanics.identify import identify
@@ -82,12 +85,12 @@ def waves_data(quick: bool = False, sizes=None, seeds=(SEED,), assemblies=None) 
     rows = []
     for name in "ABC":
         unit = paper_assembly(name)
-        rows.append(_row(unit, f"{name} unit cell", printed, None))
-        rows.append(_row(tile(unit, 2, 2), f"{name} 2x2", printed, None))
+        rows.append(assembly_row(unit, f"{name} unit cell", printed, None))
+        rows.append(assembly_row(tile(unit, 2, 2), f"{name} 2x2", printed, None))
     for n in sizes:
         for seed in seeds:
             asm = (assemblies or {}).get((n, seed)) or tridisperse(n, seed, overlap=OVERLAP)
-            rows.append(_row(asm, f"tridisperse N={n} seed={seed}", printed, n))
+            rows.append(assembly_row(asm, f"tridisperse N={n} seed={seed}", printed, n))
     return {"k_n": K_N, "k_s": K_S, "overlap": OVERLAP, "rows": rows,
             "units": {"c": "GPa", "d": "kN (GPa mm^2)", "A": "kN"}}
 
