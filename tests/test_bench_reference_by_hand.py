@@ -312,3 +312,38 @@ def test_independent_integrands_against_the_formulas_at_hand_values():
             for idx in np.ndindex(full.shape):
                 # products of a few O(1) floats: round-off
                 assert got[(name, idx)] == pytest.approx(full[idx], rel=1e-13, abs=1e-13), (name, idx)
+
+
+def test_integrands_read_single_precision_angles_in_double():
+    # a float32 angle is read as the double it is; the integrands are double products (round-off 1e-15), not the
+    # float32 cosines (1e-7)
+    t32 = np.array([0.4], dtype=np.float32)
+    t = float(t32[0])
+    b = integrand_basis(t32)
+    assert b[("C_M", "k_n")].dtype == np.float64
+    assert b[("C_M", "k_n")][0, 0, 0] == pytest.approx(math.cos(t) ** 4, rel=1e-15, abs=0)
+    assert b[("A_g", "k_s")][0, 0, 0] == pytest.approx(math.sin(t) ** 2 * math.cos(t) ** 4 / 4, rel=1e-14, abs=0)
+
+
+def test_monomial_coefficients_refuse_integrands_that_are_not_dyadic(monkeypatch):
+    # the guard against a wrong basis: integrands a third of the true ones have coefficients k/3072, whose nearest
+    # multiple of 1/1024 is 1/3072 to 1/1536 away (far above the 1e-9 round-off bound and below 1)
+    from grainmech.runtime.bench import reference
+
+    true = reference.integrand_basis
+    monkeypatch.setattr(reference, "integrand_basis", lambda t: {k: v / 3.0 for k, v in true(t).items()})
+    try:
+        with pytest.raises(AssertionError) as err:
+            monomial_coefficients()
+        assert str(err.value) == "integrand coefficients are not dyadic rationals"
+    finally:
+        COEFFICIENTS.clear()
+
+
+def test_quad_all_times_its_own_work():
+    import time
+
+    before = time.perf_counter()
+    _, seconds = quad_all(P1, np.array([0]), None, np.zeros(1))
+    after = time.perf_counter()
+    assert 0.0 < seconds <= after - before
