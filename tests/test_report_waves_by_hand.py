@@ -304,7 +304,7 @@ def test_row_of_B_and_its_supercell_with_a_printed_size():
     from grainmech.runtime.report.waves import assembly_row
 
     printed = paper_tables.load()
-    u = assembly_row(_paper("B"), "B unit cell", printed, None)
+    u = assembly_row(_paper("B"), "B unit cell", printed, 4608)     # a size Table 3 does not print
     s = assembly_row(_tile2(_paper("B")), "B 2x2", printed, 288)
     assert (u["n_grains"], s["n_grains"]) == (7, 28)       # 2 x 4 sites, one vacant; four copies
     # size objectivity of the long waves: the supercell's c, d and their parts are the unit cell's (round-off)
@@ -327,9 +327,46 @@ def test_row_of_B_and_its_supercell_with_a_printed_size():
         assert close(r["A111111"]["consistent_fabric"], -r["A111111"]["eq31a_fabric"] / 3, 1e-12)
     assert close(u["A111111"]["paper"], float(_identify(_paper("B"), "paper").A[0, 0]), 1e-12)
     assert u["A111111"]["paper"] > 0.0
-    # Table 3 of the paper prints the unit-cell A_111111 of the 288-grain packing as 206.9 (x 1e-5 kN)
+    # Table 3 of the paper prints the unit-cell A_111111 of the 288-grain packing as 206.9 (x 1e-5 kN), none at 4608
     assert u["A111111"]["table3"] is None
     assert s["A111111"]["table3"] == pytest.approx(206.9e-5, rel=1e-15)   # one division of two printed numbers
+
+
+def vacancies(drop):
+    """hexagonal(4, 4) (16 sites, cell 4 x 2 sqrt(3) mm) without the sites ``drop``."""
+    from grainmech.runtime.assembly import Assembly, hexagonal
+
+    h = hexagonal(4, 4)
+    keep = np.setdiff1d(np.arange(h.n_grains), drop)
+    return Assembly(centres=h.centres[keep], radii=h.radii[keep], cell=h.cell, name="vacancies")
+
+
+def test_rows_of_hexagonal_cells_with_vacancies():
+    from grainmech.runtime.assembly import hexagonal
+    from grainmech.runtime.report import paper_tables
+    from grainmech.runtime.report.waves import assembly_row
+
+    x = hexagonal(4, 4).centres
+    assert np.allclose(x[1] - x[0], [1.0, 0.0]) and np.allclose(x[4] - x[0], [0.5, SQRT3 / 2])
+    printed = paper_tables.load()
+    # sites 0 and 4 (neighbours along 60 deg) vacant: of the 16 bonds of each direction (0, 60, 120 deg) each
+    # vacancy takes 2, the shared 60 deg bond once: 12, 13, 12 bonds of length 1 in the area 8 sqrt(3).  Eq. (31a):
+    # A^g_111111 = (1/(4 area)) sum_b K_11 c^4 with K_11 = k_n c^2 + k_s s^2 (k_ns = 0): k_n at 0 deg,
+    # (k_n + 3 k_s)/64 at 60 and 120 deg.  Its bonds are not mirror-symmetric about x1 (13 at 60 deg, 12 at 120),
+    # so a k_ns term (-2 k_ns c^5 s) would not vanish here
+    pair = assembly_row(vacancies([0, 4]), "pair", printed, None)
+    assert pair["n_grains"] == 14
+    Ag = (12 * K_N + 25 * (K_N + 3 * K_S) / 64) / (4 * 8 * SQRT3)
+    assert close(pair["A111111"]["eq31a_fabric"], Ag, 1e-12)             # sums of a few doubles
+    assert close(pair["A111111"]["consistent_fabric"], -Ag / 3, 1e-12)
+    # sites 0, 1, 4 (a triangle) vacant: 11 bonds of each direction; no centre of inversion, so the k^3 coupling
+    # enters d, and the total is the sum of the three parts
+    tri = assembly_row(vacancies([0, 1, 4]), "triangle", printed, None)
+    assert close(tri["A111111"]["eq31a_fabric"], (11 * K_N + 22 * (K_N + 3 * K_S) / 64) / (4 * 8 * SQRT3), 1e-12)
+    d = tri["d_x1"]
+    assert min(abs(x) for x in d["coupling"]) > 1e-3
+    for j in range(2):
+        assert close(tri["d_x1_total"][j], d["stiffness"][j] + d["inertia"][j] + d["coupling"][j], 1e-14)
 
 
 @pytest.fixture
@@ -413,6 +450,11 @@ def test_waves_section_with_and_without_validity(fake_packings, monkeypatch):
     assert md == "table of 6 rows\n\n## Validity\n"
     md, data = waves.waves_section(sizes=(), assemblies={(50, 3): _paper("C")}, validity=True)
     assert asked == [True, False]
+    # quick without sizes: the quick sizes
+    monkeypatch.setattr(waves, "SIZES", (70,))
+    monkeypatch.setattr(waves, "QUICK_SIZES", (60,))
+    md, data = waves.waves_section(quick=True, seeds=(3,), assemblies={(60, 3): _paper("C")})
+    assert [r["assembly"] for r in data["rows"]][6:] == ["tridisperse N=60 seed=3"]
     md, data = waves.waves_section(sizes=(50,), seeds=(3,), assemblies={(50, 3): _paper("C")})
     assert data["rows"][-1]["name"] == "C"
     assert fake_packings == [(50, 3, 1e-2)]
