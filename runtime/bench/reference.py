@@ -22,7 +22,7 @@ def independent_integrands():
     """The integrands of eqs. (29)-(31) written directly in sympy cos(t), sin(t) (not via grainmech.derive.average).
 
     Returns ``(t, entries)``: ``entries`` maps ``("C", idx)``, ``("A_g", idx)``, ``("A_u", idx)`` of the
-    full-index tensors to ``integrand * xi`` for the isotropic density.
+    full-index tensors to the integrand without the density (the caller multiplies by ``xi``).
     """
     import itertools
 
