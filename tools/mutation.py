@@ -385,13 +385,16 @@ TARGETS = {
     # hand-made tables; compare() and hypotheses() once each on the derivation (test_appendix.py, which checks the
     # derivation against sympy.integrate at 5-30 s a test, minutes per mutant, is left out)
     "appendix": (["src/grainmech/derive/appendix.py"], ["tests/test_appendix_by_hand.py"]),
-    # the long-wave section's table, findings and seed statistics from hand-made rows (test_dispersion_report.py and
-    # test_reproduce.py build the rows from assemblies through long waves and identify in slow fixtures, seconds to
-    # minutes a test, so they are left out: the rows themselves, _row and waves_data, are reached only through them)
+    # the long-wave section's table, findings and seed statistics from hand-made rows, the rows of assemblies A and B
+    # (under a second a row) against eq. (35), eq. (31a) and the consistent closed form, waves_data and waves_section
+    # with stand-ins for the row, the packing and the validity study (test_dispersion_report.py and test_reproduce.py
+    # build the rows of every assembly and packing in slow fixtures, seconds to minutes a test, so they are left out)
     "report_waves": (["src/grainmech/runtime/report/waves.py"], ["tests/test_report_waves_by_hand.py"]),
     # the benchmarks' second implementation of eqs. (29)-(31): the integrands at hand angles, the rules, the tensors
-    # against eq. (35), Appendix I and scipy quadrature by hand (test_bench.py, which checks the benchmarks
-    # themselves against the same reference, is left out)
+    # against eq. (35), Appendix I, scipy quadrature and a dense trapezoid reference written in the test (per-entry
+    # quad on one or two sets, mpmath moments at 15 digits on the von Mises density: under a second a test), the
+    # sympy integrands at hand values (test_bench.py, which checks the benchmarks themselves against the same
+    # reference, is left out)
     "bench_reference": (["src/grainmech/runtime/bench/reference.py"], ["tests/test_bench_reference_by_hand.py"]),
     # the lowest optical branch by high-frequency homogenisation: the Bloch expansion, the curvature against the
     # triangular lattice's closed form and the dense spectrum's differences, the split, the refusals, the study entry
