@@ -218,3 +218,53 @@ def test_the_3d_study_and_the_command_carry_the_optical_entry(capsys):
     assert main(args) == 0
     text = capsys.readouterr().out
     assert f"lowest optical branch: cut-off {w0:.5g} rad/s at k = 0, followed by its mode" in text
+
+
+def test_the_expansion_is_free_of_the_units_scale_and_its_modes_are_the_cut_offs():
+    """Scale invariance, by hand: on the central-spring cell omega_0^2 / (K/m) and T / (K/m) do not depend on K (a
+    stiffness of 1e-9 kN/mm puts every omega^2 below 1, where a clip of the zero modes' round-off at 1 instead of 0
+    would turn them into cut-offs); with the diameter doubled (m x 4, |l| x 2) T / (K/m) is 4 times larger
+    (mm^2), and the linear splitting of hexagonal(2, 2), measured at the scale 1/|l|, is unchanged."""
+    for kn in (KN, 1e-9):
+        bs = bloch_system(hexagonal(1, 2), k_n=kn, k_s=0.0)
+        km = kn / bs.mass[0]
+        ex = hfh.optical_expansion(bs)
+        assert ex.omega0 ** 2 / km == pytest.approx(2.0, rel=1e-12)
+        np.testing.assert_allclose(np.linalg.eigvalsh(ex.T / km), [-3 / 8, 7 / 8], rtol=0, atol=1e-11)
+        # the modes: K(0) u = omega_0^2 M u for u = M^-1/2 v, unit in the mass norm (v^T v = 1)
+        u = ex.modes / np.sqrt(bs.mass)[:, None]
+        res = bs.K(np.zeros(2)).toarray().real @ u - ex.omega0 ** 2 * bs.mass[:, None] * u
+        # round-off of the 4 x 4 eigen-decomposition: a few ulps of the largest term, 6 K/m m |u|
+        assert np.max(np.abs(res)) <= 1e-12 * ex.omega0 ** 2 * np.max(bs.mass) * np.max(np.abs(u))
+        assert ex.modes.shape == (4, 1)
+        np.testing.assert_allclose(ex.modes.T @ ex.modes, np.eye(1), rtol=0, atol=1e-14)
+    bs2 = bloch_system(hexagonal(1, 2, diameter=2.0), k_n=KN, k_s=0.0)
+    np.testing.assert_allclose(np.linalg.eigvalsh(hfh.optical_expansion(bs2).T / (KN / bs2.mass[0])),
+                               [-3 / 2, 7 / 2], rtol=0, atol=1e-10)
+    texts = []
+    for d in (1.0, 2.0):
+        with pytest.raises(ValueError) as err:
+            hfh.optical_expansion(bloch_system(hexagonal(2, 2, diameter=d), k_n=KN, k_s=KS))
+        texts.append(str(err.value))
+    assert texts[0] == texts[1]
+
+
+def test_the_dense_limit_is_inclusive(monkeypatch):
+    monkeypatch.setattr(hfh, "DENSE_LIMIT", 6)
+    assert hfh.optical_expansion(bloch_system(hexagonal(1, 2), k_n=KN, k_s=KS)).g == 1     # 6 DOFs: at the limit
+
+
+def test_the_model_record_by_hand():
+    model = hfh.HFHOptical(omega0=2.0, W=np.diag([2.0, -3.0]), W_plus=np.diag([2.0, 0.0]), L=np.diag([0.0, 0.75]))
+    assert model.to_dict() == {
+        "rule": ("K(k) x = omega^2 M(k) x, K = omega_0^2 I + (k x I)^T W_+ (k x I), M = I + (k x I)^T L (k x I), "
+                 "W_+ - omega_0^2 L = W (the exact expansion)"),
+        "omega0_rad_s": 2.0, "multiplicity": 1, "W_rad2_s2_mm2": [[2.0, 0.0], [0.0, -3.0]],
+        "W_plus_rad2_s2_mm2": [[2.0, 0.0], [0.0, 0.0]], "L_mm2": [[0.0, 0.0], [0.0, 0.75]],
+        "determined": ["omega_0 and its modes (the k = 0 spectrum)", "H2 (exact second-order expansion at k = 0)",
+                       "W_+ and L = -W_- / omega_0^2 (the split of W by its eigenvalues)"],
+        "fitted": [], "T_rad2_s2_mm2": [[2.0, 0.0], [0.0, -3.0]]}
+    three = hfh.HFHOptical(omega0=1.0, W=np.eye(6), W_plus=np.eye(6), L=np.zeros((6, 6)), g=3)
+    assert three.to_dict()["multiplicity"] == 3 and "T_rad2_s2_mm2" not in three.to_dict()
+    with pytest.raises(ValueError, match=r"^T is the curvature of a simple cut-off; this one is 3-fold: use H2$"):
+        hfh.OpticalExpansion(omega0=1.0, H2=np.zeros((2, 2, 3, 3)), modes=np.zeros((9, 3)), members=(3, 4, 5)).T
