@@ -367,8 +367,11 @@ TARGETS = {
                          "tests/test_reproduce.py::test_scatter_verdicts_on_constructed_values_follow_the_prediction_"
                          "interval_and_the_rounding",
                          "tests/test_reproduce.py::test_one_seed_gives_no_verdict_and_the_finding_says_so"]),
+    # the claims on hand-made runs (test_report_claims_by_hand: every field whole, each verdict on both sides of its
+    # bound, the other boundary modes through a stand-in identify) and on the real identification of A, B and C
     "report_claims": (["src/grainmech/runtime/report/claims.py"],
-                      ["tests/test_report_numbers_by_hand.py", "tests/test_cli_wording.py"]),
+                      ["tests/test_report_numbers_by_hand.py", "tests/test_cli_wording.py",
+                       "tests/test_report_claims_by_hand.py"]),
     # the numpy printer: the printed text of small sympy expressions and the imports it records, by hand (the
     # closed-form tests read the committed generated/ modules, which a mutant of derive/ does not change)
     "printer": (["src/grainmech/derive/printer.py"], ["tests/test_printer_by_hand.py"]),
