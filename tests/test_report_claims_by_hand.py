@@ -334,18 +334,24 @@ def test_every_claim_whole_on_hand_made_runs(monkeypatch):
         assert got == want
 
 
-def test_the_energy_claim_holds_read_without_the_half(monkeypatch):
-    # springs twice as stiff: W / eps_11^2 = 1/2 C_11 = 2 sqrt 3 (3 35 + 17.5) / 16 = 26.52 GPa, the printed 26.5;
-    # with the 1/2, 53.04
-    out = _claims(monkeypatch, k_n=35.0, k_s=17.5)
+@pytest.mark.parametrize("factor, read, with_half, sec43", [
+    # springs twice as stiff: W / eps_11^2 = 1/2 C_11 = 2 sqrt 3 (3 35 + 17.5) / 16 = 26.52 GPa, the printed 26.5,
+    # against 53.04 with the 1/2; Section 4.3 against the springs given: 1 - 15.2 / 35 = 1 - 7.6 / 17.5 = 56.6 %,
+    # ours 1 - 17.5 / 35 = 50 %
+    (2.0, "26.52", "53.04", ("56.6%, 56.6%", "50.0%, 50.0%")),
+    # 1.5 times: 19.89 GPa, 6.61 from 26.5, against 39.78 with the 1/2, 13.28 from it (and 26.5 itself is nearer
+    # 39.78 than 26.5 is); 1 - 15.2 / 26.25 = 42.1 %, 1 - 17.5 / 26.25 = 33.3 %
+    (1.5, "19.89", "39.78", ("42.1%, 42.1%", "33.3%, 33.3%")),
+])
+def test_the_energy_claim_holds_read_without_the_half(monkeypatch, factor, read, with_half, sec43):
+    k_n, k_s = factor * K_N, factor * K_S
+    out = _claims(monkeypatch, k_n=k_n, k_s=k_s)
     e = out[0]
-    c11 = L2NP_HEX * (3 * 35.0 + 17.5) / 8
+    c11 = L2NP_HEX * (3 * k_n + k_s) / 8
     assert e["check"].endswith(f"W = {0.5 * c11 * 1e-6:.4e} GPa; read with eq. (25) as printed, C^M_11 = W / "
-                               "eps_11^2 = 26.52 GPa, read with W = 1/2 C eps eps, C^M_11 = 53.04 GPa")
-    assert (e["ours"], e["verdict"]) == ("53.04 GPa (conventions: W = 1/2 e.C.e)", "holds")
-    # Section 4.3 against the springs given: 1 - 15.2 / 35 = 1 - 7.6 / 17.5 = 56.6 %, ours 1 - 17.5 / 35 = 50 %
-    assert (out[-7]["paper"], out[-7]["ours"], out[-7]["verdict"]) == ("56.6%, 56.6%", "50.0%, 50.0%",
-                                                                       "does not hold")
+                               f"eps_11^2 = {read} GPa, read with W = 1/2 C eps eps, C^M_11 = {with_half} GPa")
+    assert (e["ours"], e["verdict"]) == (f"{with_half} GPa (conventions: W = 1/2 e.C.e)", "holds")
+    assert (out[-7]["paper"], out[-7]["ours"], out[-7]["verdict"]) == (*sec43, "does not hold")
 
 
 @pytest.mark.parametrize("paper, periodic, affine, best, verdict", [
