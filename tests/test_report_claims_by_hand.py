@@ -80,8 +80,9 @@ def _table1(name: str, offsets: dict | None = None) -> SimpleNamespace:
 
 #: the paper mode (the runs' own tensors): B off by 0.25 in C^M_12, 0.5 in C^m_22, 2 N in A_222222; C off by 0.5 in
 #: C^M_11 and C^M_22, -0.25 in C^m_33, -1 N in A_111111; Table 1's tie A_212222 = A_221222 = 59.8 N of B and C
-#: moved to 60 N in both, which a double of A gives back exactly at both d^2 (59.8 N is not one at 1/27)
-TIE = {"A_212222": 0.2, "A_221222": 0.2}
+#: moved to 59.75 N in both, which a double of A gives back exactly at both d^2 (59.8 N is not one at 1/27), and
+#: where a factor 1.001 for the 1e3 of the printed unit would break the tie (C above B)
+TIE = {"A_212222": -0.05, "A_221222": -0.05}
 PAPER_OFF = {"B": {"C^M_12": 0.25, "C^m_22": 0.5, "A_222222": 2.0, **TIE},
              "C": {"C^M_11": 0.5, "C^M_22": 0.5, "C^m_33": -0.25, "A_111111": -1.0, **TIE}}
 #: the other modes (the stand-in for identify): largest misfits C^M 3.5, C^m 17.5, A 300 N (periodic) and C^M 0.25,
@@ -145,13 +146,14 @@ def _member(dC_M, model_off, G=None, G_err=None, kns=None, knm=None):
 def _rve():
     # 288: ident 1 GPa off (of 100: within 10 %); the model's C^M 1 % off exactly (the bound, not within it), A 30 %
     # 576: ident 10 GPa off (10 % of 100 exactly: not within); model 0.5 % off in C^M and C^m
-    # 1152: ident 5 GPa off; model's C^m 2 % off
-    return {288: _member(1.0, {"C_M": 1.0, "C_m": 0.0, "A": 3e-4}, G=2e-9, G_err=1e-9, kns=0.2, knm=4.0),
+    # 1152: ident 5 GPa off; model's C^m 1 % off exactly (101 - 100 = 1, 1 / 100 = 0.01: not within)
+    # the G error 1.249e-9 kN mm: 1.2e-06 N mm to two digits (1.3e-06 if its unit factor were 1001)
+    return {288: _member(1.0, {"C_M": 1.0, "C_m": 0.0, "A": 3e-4}, G=2e-9, G_err=1.249e-9, kns=0.2, knm=4.0),
             # G = 1e-6 N mm exactly in the bound's product |G| 1e3 (the double just below 1e-9 kN mm)
             576: _member(10.0, {"C_M": 0.5, "C_m": 0.5, "A": 0.0}, G=9.999999999999999e-10, G_err=5e-10,
                          kns=-1.0, knm=4.0),
             # no G in the inversion (a NaN G and error); K_ns^m / K_n^m = 0.4 / 4 = 0.1 exactly: not within 0.1
-            1152: _member(5.0, {"C_M": 0.5, "C_m": 2.0, "A": 0.0}, kns=0.4, knm=4.0)}
+            1152: _member(5.0, {"C_M": 0.5, "C_m": 1.0, "A": 0.0}, kns=0.4, knm=4.0)}
 
 
 def _claims(monkeypatch, regular=None, rve=None, ours4=None, other_off=None, k_n=K_N, k_s=K_S, calls=None):
@@ -176,7 +178,8 @@ def test_every_claim_whole_on_hand_made_runs(monkeypatch):
     reg = _regular()
     for k in ("212222", "221222"):
         _, i, j = notation.parse_component("A_" + k)
-        assert 1e3 * reg["B"].A[i, j] * D2["B"] == 1e3 * reg["C"].A[i, j] * D2["C"] == 60.0
+        assert 1e3 * reg["B"].A[i, j] * D2["B"] == 1e3 * reg["C"].A[i, j] * D2["C"] == 59.75
+        assert 1.001e3 * reg["C"].A[i, j] * D2["C"] > 1.001e3 * reg["B"].A[i, j] * D2["B"]
     assert calls == [("B", "periodic"), ("C", "periodic"), ("B", "affine"), ("C", "affine")]
 
     # eq. (35): C_11 = 2 sqrt 3 (3 K_n + K_s) / 8 = 26.52 GPa, W / V = 1/2 C_11 eps^2
@@ -184,16 +187,16 @@ def test_every_claim_whole_on_hand_made_runs(monkeypatch):
     w = 0.5 * c11 * 1e-6
     # Table 1, B -> C, ours: C^m 11 (1.6 -> 7.6), 22 (7.1 -> 8.8), 33 (4.7 -> 6.05), 44 (2.2 -> 7.6) rise, 13 and 24
     # tie (4 of 6); A in magnitude: 111111 (8.2 -> 59.4), 211211 and the five that B prints as 0 (7 of 18; 212222
-    # and 221222 tie at 60)
+    # and 221222 tie at 59.75)
     cmB = {"11": 1.6, "22": 7.1, "33": 4.7, "44": 2.2, "13": 2.7, "24": 3.8}
     cmC = {"11": 7.6, "22": 8.8, "33": 6.05, "44": 7.6, "12": -0.3, "13": 2.7, "24": 3.8, "34": -0.3}
     diag4 = {"11", "22", "33", "44"}
     aB = {"111111": 8.2, "112112": 24.7, "122122": 74, "211211": 11.5, "212212": 34.5, "222222": 105.6,
-          "111112": 14.2, "111122": 24.7, "112122": 42.7, "211212": 19.9, "211222": 34.5, "212222": 60.0,
-          "221222": 60.0}
+          "111112": 14.2, "111122": 24.7, "112122": 42.7, "211212": 19.9, "211222": 34.5, "212222": 59.75,
+          "221222": 59.75}
     aC = {"111111": 59.4, "112112": 14.6, "122122": 43.9, "211211": 56.5, "212212": 20.5, "222222": 61.4,
           "111112": 4.2, "111122": 7.3, "111211": 1.7, "111212": -1.5, "112211": -1.5, "111222": -2.5,
-          "122211": -2.5, "112122": 25.3, "211212": 5.9, "211222": 10.2, "212222": 60.0, "221222": 60.0}
+          "122211": -2.5, "112122": 25.3, "211212": 5.9, "211222": 10.2, "212222": 59.75, "221222": 59.75}
     diag8 = {"111111", "112112", "122122", "211211", "212212", "222222"}
     norms = (f"{_frob(cmB, diag4):.2f} -> {_frob(cmC, diag4):.2f} GPa, that of A {_frob(aB, diag8):.1f} -> "
              f"{_frob(aC, diag8):.1f} N")
@@ -278,11 +281,11 @@ def test_every_claim_whole_on_hand_made_runs(monkeypatch):
         # result equals the RVE's printed C^m but C^m_12; Table 4's K_ns^m / K_n^m: -0.0049 / 3.6, -0.026 / 2.3,
         # 0.011 / 1.7
         *sized(288, "0.3", "1.00 GPa", "holds", "C^M 1.0e-02, C^m 0.0e+00, A 0.30", "holds in the paper's numbers only",
-               "G = 2e-06 N mm (+- 1e-06)", "does not hold", "-0.001", "0.050", "holds"),
+               "G = 2e-06 N mm (+- 1.2e-06)", "does not hold", "-0.001", "0.050", "holds"),
         *sized(576, "0.2", "10.00 GPa", "holds in the paper's numbers only", "C^M 5.0e-03, C^m 5.0e-03, A 0.00",
                "holds", "G = 1e-06 N mm (+- 5e-07)", "does not hold", "-0.011", "-0.250",
                "holds in the paper's numbers only"),
-        *sized(1152, "0.2", "5.00 GPa", "holds", "C^M 5.0e-03, C^m 2.0e-02, A 0.00", "holds in the paper's numbers only",
+        *sized(1152, "0.2", "5.00 GPa", "holds", "C^M 5.0e-03, C^m 1.0e-02, A 0.00", "holds in the paper's numbers only",
                "G = nan N mm (+- nan)", "does not hold", "0.006", "0.100", "holds in the paper's numbers only"),
         # Table 4: 1 - 15.2 / 17.5 = 1 - 7.6 / 8.75 = 13.1 %
         {"where": "Section 4.3",
@@ -352,6 +355,16 @@ def test_the_energy_claim_holds_read_without_the_half(monkeypatch, factor, read,
                                f"eps_11^2 = {read} GPa, read with W = 1/2 C eps eps, C^M_11 = {with_half} GPa")
     assert (e["ours"], e["verdict"]) == (f"{with_half} GPa (conventions: W = 1/2 e.C.e)", "holds")
     assert (out[-7]["paper"], out[-7]["ours"], out[-7]["verdict"]) == (*sec43, "does not hold")
+
+
+def test_the_affine_energy_density_does_not_depend_on_the_disks_size():
+    # disks of diameter 2: contacts twice as long, a quarter of them per area, l^2 N_p = 2 sqrt 3 as for diameter 1
+    from grainmech.runtime.assembly import builders
+
+    w = claims.affine_energy_density(builders.paper_assembly("A", diameter=2.0), np.array([[1e-3, 0.0], [0.0, 0.0]]),
+                                     K_N, K_S)
+    # a sum of a few contacts' energies: a few ulp; 1e-12 leaves a margin of 1e3
+    assert w == pytest.approx(0.5 * L2NP_HEX * (3 * K_N + K_S) / 8 * 1e-6, rel=1e-12)
 
 
 @pytest.mark.parametrize("paper, periodic, affine, best, verdict", [
@@ -438,6 +451,12 @@ def test_assembly_a_has_no_fluctuation_or_second_gradient_stiffness_below_1e_9(m
     ({("K_n^M", "A"): 12.0 + 1e-9}, -6, "holds in the paper's numbers only"),   # A == B + 1e-9 exactly
     ({("K_n^M", "A"): 12.0}, -6, "holds in the paper's numbers only"),
     ({("K_n^M", "A"): 12.0 - 1e-9}, -6, "holds in the paper's numbers only"),
+    # ours on either side of the printed 15.2, 10.9, 8.4 (the paper's side reads the printed ones only)
+    ({("K_n^M", "A"): 10.0}, -6, "holds in the paper's numbers only"),
+    ({("K_n^M", "B"): 16.0}, -6, "holds"),
+    ({("K_n^M", "C"): 11.0}, -6, "holds"),
+    ({("K_n^m", "C"): 1.5}, -4, "holds in the paper's numbers only"),      # below the printed 2 of B
+    ({("K_n^m", "B"): 3.5}, -4, "holds"),                                  # above the printed 3.3 of C
     ({("K_n^g", "C"): 0.8}, -4, "holds in the paper's numbers only"),      # K_n^g falls
     ({("K_n^m", "C"): 2.5}, -4, "holds in the paper's numbers only"),      # K_n^m stays
     ({("K_n^g", "C"): 0.9}, -4, "holds in the paper's numbers only"),      # K_n^g stays
@@ -475,10 +494,11 @@ def test_the_k_n_m_order_needs_two_sizes_and_reads_consecutive_ones(monkeypatch)
 def test_missing_inverted_constants_read_as_nan(monkeypatch):
     rve = _rve()
     rve[288] = _member(1.0, {}, G=None, G_err=None, kns=None, knm=4.0)
-    rve[576] = _member(1.0, {}, G=0.0, G_err=None, kns=0.2, knm=None)
+    # 9.996e-10 kN mm: |G| 1e3 = 9.996e-7 N mm, below 1e-6 (but not with a factor 1001)
+    rve[576] = _member(1.0, {}, G=9.996e-10, G_err=None, kns=0.2, knm=None)
     out = _claims(monkeypatch, rve=rve)
     g288, k288, g576, k576 = out[9], out[10], out[13], out[14]
     assert (g288["ours"], g288["verdict"]) == ("G = nan N mm (+- nan)", "does not hold")
     assert (k288["ours"], k288["verdict"]) == ("nan", "holds in the paper's numbers only")
-    assert (g576["ours"], g576["verdict"]) == ("G = 0 N mm (+- nan)", "holds")
+    assert (g576["ours"], g576["verdict"]) == ("G = 1e-06 N mm (+- nan)", "holds")
     assert (k576["ours"], k576["verdict"]) == ("nan", "holds in the paper's numbers only")
