@@ -11,7 +11,8 @@ of docs/bench/cosserat.json, where the Cosserat energy is positive definite); ``
 Per case ``wave_models.study`` along ``wave_models.DIRECTIONS_DEG`` (every 15 deg, 32 wave vectors from 0 to the
 cell's first Brillouin zone boundary, every branch of the cell) with the models cauchy, gradient (long-wave A),
 micromorphic (paper protocol), relaxed_micromorphic (fitted on ``TRAINING_DEG``, judged on the others) and
-cosserat (refused at ``G = 0``); the inertia-gradient model has no optical branch (and its fit is not needed
+cosserat (refused at ``G = 0``) and inertia_gradient_optical (the exact cut-off and curvature,
+``optical_hfh.py``); the other inertia-gradient models have no optical branch (and its fit is not needed
 for one).  Recorded: each direction's discrete lowest optical branch (followed from its k = 0 mode,
 ``optical.py``) and each model's optical entry (cut-off, its error, the 1 % / 5 % wavelengths or why null);
 the complete and directional band gaps of the discrete spectrum and of every model (``band_gaps.py``, edges with
@@ -34,7 +35,7 @@ sys.path.insert(0, str(ROOT))   # the checkout's grainmech
 
 KN, KS, R = 17.5, 8.75, 0.5
 G_LIFTED = 2 * KS * R**2
-MODELS = ("cauchy", "gradient", "micromorphic", "relaxed_micromorphic", "cosserat")
+MODELS = ("cauchy", "gradient", "micromorphic", "relaxed_micromorphic", "cosserat", "inertia_gradient_optical")
 TOLERANCES = (0.01, 0.05)
 #: "A, B, C have no gap in their lowest 12 branches at G = 0": the record says which gaps lie there
 LOWEST = 12
@@ -219,12 +220,12 @@ def _range(values) -> str:
 
 def optical_rows(doc: dict) -> list[str]:
     rows = ["| case | discrete lowest optical cut-off (1e6 rad/s) | micromorphic: cut-off error; 1 % / 5 % | "
-            "relaxed micromorphic | Cosserat |", "|---|---|---|---|---|"]
+            "relaxed micromorphic | Cosserat | inertia_gradient_optical |", "|---|---|---|---|---|---|"]
     for c in doc["cases"]:
         lines = c["optical"]["lines"]
         cut = lines[0]["discrete"].get("cutoff_rad_s")
         cells = []
-        for m in ("micromorphic", "relaxed_micromorphic", "cosserat"):
+        for m in ("micromorphic", "relaxed_micromorphic", "cosserat", "inertia_gradient_optical"):
             if m not in lines[0]["models"]:
                 cells.append("- (no continuum: free uniform rotation)")
                 continue
