@@ -268,3 +268,24 @@ def test_the_model_record_by_hand():
     assert three.to_dict()["multiplicity"] == 3 and "T_rad2_s2_mm2" not in three.to_dict()
     with pytest.raises(ValueError, match=r"^T is the curvature of a simple cut-off; this one is 3-fold: use H2$"):
         hfh.OpticalExpansion(omega0=1.0, H2=np.zeros((2, 2, 3, 3)), modes=np.zeros((9, 3)), members=(3, 4, 5)).T
+
+
+def test_the_linear_splitting_is_measured_against_central_differences_of_the_bloch_matrix():
+    """The refusal's number, ``max_i |V^T D1_i V| / max |l| / omega_0^2``, with ``D1_i`` from central differences of
+    ``K(k)`` (``BlochSystem.K``, not the expansion) at ``k = +- h e_i`` and ``V`` the 2-fold modes of ``K(0)``; for
+    two modes ``V^T D1_i V`` is imaginary and antisymmetric, so its largest entry does not depend on their basis."""
+    import re
+
+    bs = bloch_system(hexagonal(2, 2), k_n=KN, k_s=KS)
+    s = 1 / np.sqrt(bs.mass)
+    D = lambda k: s[:, None] * bs.K(np.asarray(k, dtype=float)).toarray() * s[None, :]    # noqa: E731
+    lam, V = np.linalg.eigh(D((0.0, 0.0)).real)
+    i0 = int(np.flatnonzero(lam > 1e-9 * lam.max())[0])
+    VS, lam0 = V[:, i0:i0 + 2], lam[i0]
+    h = 1e-4       # central differences: error h^2 |D3| ~ 1e-8 of D1, round-off 1e-16 |D| / h ~ 1e-12
+    h1 = max(np.max(np.abs(VS.T @ ((D(h * e) - D(-h * e)) / (2 * h)) @ VS)) for e in np.eye(2))
+    expected = h1 / np.max(np.linalg.norm(bs.l, axis=1)) / lam0
+    with pytest.raises(ValueError) as err:
+        hfh.optical_expansion(bs)
+    got = float(re.search(r"\(\|H1\| k = ([0-9.e+-]+) of", str(err.value)).group(1))
+    assert got == pytest.approx(float(f"{expected:.3g}"), rel=0)

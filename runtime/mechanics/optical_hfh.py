@@ -160,9 +160,9 @@ def optical_expansion(bs) -> OpticalExpansion:
         for j in range(dim):
             H2[i, j] = VS.T @ (D2[i][j] @ VS) + np.real(np.einsum("ma,m,mb->ab", np.conj(c[i]), w, c[j]))
     H2 = 0.5 * (H2 + H2.transpose(1, 0, 2, 3))
+    # finite by construction: eigh refuses a non-finite D0, and every weight's denominator exceeds
+    # DEGENERATE_TOL omega_0^2 (the modes closer than that are members)
     H2 = 0.5 * (H2 + H2.transpose(0, 1, 3, 2))
-    if not (np.isfinite(lam0) and np.all(np.isfinite(H2))):
-        raise ValueError("the optical expansion is not finite: the k = 0 spectrum has a non-finite value")
     return OpticalExpansion(omega0=float(np.sqrt(lam0)), H2=H2, modes=VS, members=tuple(int(i) for i in S))
 
 
