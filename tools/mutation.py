@@ -79,7 +79,8 @@ TARGETS = {
     # the 3-D continua (Christoffel matrix, Cauchy branches, l^2 = -d/c), zone boundaries, degenerate levels and the
     # study of a sphere assembly: test_wave_models_3d is the only test file that imports the module
     "wave_models_3d": (["src/grainmech/runtime/mechanics/wave_models_3d.py"],
-                       ["tests/test_wave_models_3d.py", "tests/test_wave_models_3d_by_hand.py"]),
+                       ["tests/test_wave_models_3d.py", "tests/test_wave_models_3d_by_hand.py",
+                        "tests/test_optical_hfh_by_hand.py"]),     # the last: the optical model in 3-D
     # the folded-wave subspace path (method='subspace'): only these two files reach FoldedWaves
     "bloch_subspace": (["src/grainmech/runtime/mechanics/bloch_subspace.py"],
                        ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
@@ -95,7 +96,7 @@ TARGETS = {
     "wave_models": (["src/grainmech/runtime/mechanics/wave_models.py"],
                     ["tests/test_validity_cutoffs.py", "tests/test_wave_models_by_hand.py",
                      "tests/test_dispersion_models.py", "tests/test_dispersion_method_option.py",
-                     "tests/test_wave_models_3d.py"]),
+                     "tests/test_wave_models_3d.py", "tests/test_optical_hfh_by_hand.py"]),
     # the plane-wave part of A (the 15 sums, the design matrix, the fit)
     "wave_constants": (["src/grainmech/runtime/mechanics/wave_constants.py"],
                        ["tests/test_plane_wave_fit_by_hand.py", "tests/test_dispersion_gradient.py",
@@ -177,7 +178,8 @@ TARGETS = {
     "band_gaps": (["src/grainmech/runtime/mechanics/band_gaps.py"], ["tests/test_band_gaps_by_hand.py"]),
     # the lowest optical branch followed from its k = 0 mode, each continuum's beside it
     "optical": (["src/grainmech/runtime/mechanics/optical.py"],
-                ["tests/test_optical_by_hand.py", "tests/test_optical_entries_by_hand.py"]),
+                ["tests/test_optical_by_hand.py", "tests/test_optical_entries_by_hand.py",
+                 "tests/test_optical_hfh_by_hand.py"]),          # the last: the optical model's entries
     # the inertia-gradient continuum, its stability and its fit; without the fit on a known model (8 s) and the study
     # through wave_models (10 s): each surviving mutant of the fit would run them (the fit's residuals, Jacobian,
     # start, parametrisation and records are checked on small designs by test_inertia_gradient_by_hand);
