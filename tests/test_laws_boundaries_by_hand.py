@@ -146,3 +146,38 @@ def test_the_exponent_column_is_dropped_only_below_slope_rtol(ratio, columns):
     assert hw == pytest.approx(_linearised_half_widths(L, p_f, b_f, sem ** 2, n, columns), rel=1e-3)
     other = _linearised_half_widths(L, p_f, b_f, sem ** 2, n, 5 - columns)
     assert not np.allclose(hw, other, rtol=1e-2)            # the two rules differ on these data
+
+
+def _line_chi2(L, y, p):
+    """sum of squared residuals of the least-squares line ``a + b L^p`` (unit variances), by lstsq."""
+    X = np.stack([np.ones_like(L), L ** p], axis=1)
+    beta = np.linalg.lstsq(X, y, rcond=None)[0]
+    r = y - X @ beta
+    return float(r @ r)
+
+
+@pytest.mark.parametrize("end", ["low", "high"])
+def test_an_exponent_interval_starting_at_the_grids_second_point_ends_at_the_range(end):
+    # exact data a + b L^p with p between the grid's second and third exponent from one end of the range (-4 or
+    # 4); the sem is set so that the profile chi2 (minimum 0: exact data) is within 3.84 of it at the second
+    # exponent and beyond it at the end one.  The profile interval's first (last) point is the grid's second
+    # (second-last), so the interval reaches one grid step further: to the range's end itself, not open
+    grid = laws.exponent_grid()
+    L = np.array([1.0, 1.5, 2.0, 3.0, 4.0, 6.0])
+    edge, second, third = (grid[0], grid[1], grid[2]) if end == "low" else (grid[-1], grid[-2], grid[-3])
+    assert edge == (-laws.P_MAX if end == "low" else laws.P_MAX)
+    p_true = 0.5 * (second + third)
+    y = 1.0 + 0.5 * L ** p_true
+    s_edge, s_second = _line_chi2(L, y, edge), _line_chi2(L, y, second)
+    delta = stats.chi2.ppf(0.95, 1)
+    var = math.sqrt(s_edge * s_second) / delta        # the geometric mean of the two bounds on the variance
+    # the premise, by the independent profile (a factor 2.5 on either side of the 3.84 threshold)
+    assert s_edge / var > 2.5 * delta and s_second / var < delta / 2.5
+    f = laws.fit_size_laws(L, y, np.full(6, math.sqrt(var)), [8] * 6).fit("power")
+    # the exponent refined between grid points: 1e-6 of its value (the data are exact)
+    assert f.value("p") == pytest.approx(p_true, rel=1e-6)
+    # the end is a grid value, returned as is: exact
+    if end == "low":
+        assert f.ci_low[2] == -laws.P_MAX and f.ci_high[2] > p_true
+    else:
+        assert f.ci_high[2] == laws.P_MAX and f.ci_low[2] < p_true
