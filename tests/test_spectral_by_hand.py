@@ -605,3 +605,16 @@ def test_the_invariance_test_is_relative_to_the_largest_row_sum_of_kt():
     assert 1.5e-12 * row < beta < 0.5e-12 * total             # inside the window, by a factor 1.5 or more
     r = spf.spectral_function(None, k, k_n=None, k_s=None, n_steps=6, bloch=heavy)
     assert r.diagnostics["n_steps"][0] >= 2 and r.diagnostics["n_steps"][1] == 1
+
+
+def test_a_line_between_the_samples_of_a_coarse_grid_is_found_by_the_eta_grid():
+    # eta = 0.01 on [0, 4.86] (searched to 4.9): the search grid has 8 points per eta (3920 points).  The heavier line
+    # (0.6) sits halfway between two points of a 50-point grid of [0, 4.9] (0.1 apart), the lighter one (0.4) on one:
+    # a 50-point grid would see the heavier line only at 10 h from its centre, 1 % of its peak, and give the lighter
+    # one.  The lighter line's slope at 1.95 away moves the maximum by ~6e-11 (its slope over the heavier line's
+    # curvature), its tail widens the line by ~5e-6 of eta
+    eta, hi = 0.01, 4.86
+    step50 = (hi + 4 * eta) / 49
+    nodes = np.array([10.5 * step50, 30 * step50])
+    wp, g = spf.peak_and_width(nodes, np.array([0.6, 0.4]), eta, hi)
+    assert abs(wp - nodes[0]) <= 1e-8 and abs(g) <= 1e-4 * eta
