@@ -680,7 +680,8 @@ def test_the_mutation_targets_of_the_subspace_path_run_every_test_file_that_reac
     spec.loader.exec_module(tool)
     reach = sorted(f"tests/{p.name}" for p in (root / "tests").glob("test_*.py")
                    if any(w in p.read_text() for w in ("FoldedWaves", 'method="subspace"', "subspace_min_dofs")))
-    assert reach == ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]
+    assert reach == ["tests/test_bloch_subspace_by_hand.py", "tests/test_dispersion_subspace.py",
+                     "tests/test_dispersion_subspace_mutants.py"]
     files, tests = tool.TARGETS["bloch_subspace"]
     assert files == ["src/grainmech/runtime/mechanics/bloch_subspace.py"] and tests == reach
     assert set(reach) <= set(tool.TARGETS["dispersion"][1])

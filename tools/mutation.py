@@ -67,7 +67,8 @@ TARGETS = {
                     "tests/test_dispersion_gradient.py", "tests/test_dispersion_longwave.py",
                     "tests/test_dispersion_models.py", "tests/test_dispersion_mutants.py",
                     "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py",
-                    "tests/test_dispersion_3d_by_hand.py", "tests/test_dispersion_by_hand.py"]),
+                    "tests/test_dispersion_3d_by_hand.py", "tests/test_dispersion_by_hand.py",
+                    "tests/test_bloch_subspace_by_hand.py"]),
     # the eigensolvers alone (dense eigh, shift-invert Arnoldi, its SuperLU/CHOLMOD factor), measured apart from
     # dispersion.py: every test that reaches them through dispersion() in 2-D and 3-D, the subspace path's
     # fallback to shift-invert, the 3-D study's dense solves; test_bloch_eigen_by_hand reaches the CHOLMOD branch
@@ -80,9 +81,11 @@ TARGETS = {
     # study of a sphere assembly: test_wave_models_3d is the only test file that imports the module
     "wave_models_3d": (["src/grainmech/runtime/mechanics/wave_models_3d.py"],
                        ["tests/test_wave_models_3d.py", "tests/test_wave_models_3d_by_hand.py"]),
-    # the folded-wave subspace path (method='subspace'): only these two files reach FoldedWaves
+    # the folded-wave subspace path (method='subspace'): only these files reach FoldedWaves; test_bloch_subspace_by_hand
+    # also holds zone_boundary against the zone's definition (which no subspace test calls)
     "bloch_subspace": (["src/grainmech/runtime/mechanics/bloch_subspace.py"],
-                       ["tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
+                       ["tests/test_bloch_subspace_by_hand.py", "tests/test_dispersion_subspace.py",
+                        "tests/test_dispersion_subspace_mutants.py"]),
     "contact_space": (["src/grainmech/runtime/mechanics/contact_space.py"],
                       ["tests/test_contact_space.py", "tests/test_dispersion_subspace.py",
                        "tests/test_dispersion_subspace_mutants.py", "tests/test_dispersion_longwave.py"]),
