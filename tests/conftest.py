@@ -47,7 +47,7 @@ NUMERICAL = frozenset("""
     test_packing_by_hand test_report_numbers_by_hand test_scene_cache_by_hand test_spectral_lattice_3d_by_hand
     test_user_density_by_hand test_wave_validity_by_hand
     test_report_waves_by_hand test_bench_reference_by_hand
-    test_bloch_subspace_by_hand
+    test_bloch_subspace_by_hand test_longwave_by_hand
 """.split())
 
 

@@ -93,7 +93,9 @@ TARGETS = {
                  ["tests/test_dispersion_longwave.py", "tests/test_dispersion_3d.py", "tests/test_dispersion_gradient.py",
                   "tests/test_dispersion_continuum.py",
                   # the subspace path applies R_0 to complex residuals (every column of a block used)
-                  "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py"]),
+                  "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py",
+                  # the spheres' record, refusals and Christoffel matrix on fcc by hand, the factor's reuse
+                  "tests/test_longwave_by_hand.py"]),
     # the continua beside the assembly's branches and their validity range (1 % / 5 % cut-offs)
     "wave_models": (["src/grainmech/runtime/mechanics/wave_models.py"],
                     ["tests/test_validity_cutoffs.py", "tests/test_wave_models_by_hand.py",
