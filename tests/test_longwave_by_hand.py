@@ -100,3 +100,10 @@ def test_angles_default_to_disks_and_the_record_holds_them_as_floats():
     lw = long_wave(hexagonal(2, 2), k_n=KN, k_s=0.0, rho=RHO)
     rec = lw.to_dict([0, 90])
     assert rec["angles_deg"] == [0.0, 90.0] and all(type(a) is float for a in rec["angles_deg"])
+
+
+def test_the_twisting_stiffness_reaches_the_bloch_system_it_builds():
+    # long_wave builds its Bloch system from the constants given: a negative G_t is refused there, by name
+    with pytest.raises(ValueError) as err:
+        long_wave(from_spec("fcc:1:1:1"), k_n=KN, k_s=8.75, G=0.3, G_t=-1.0)
+    assert str(err.value) == "G_t: the contact stiffness must satisfy G_t >= 0; contact 0 has G_t=-1.0"
