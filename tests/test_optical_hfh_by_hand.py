@@ -289,3 +289,35 @@ def test_the_linear_splitting_is_measured_against_central_differences_of_the_blo
         hfh.optical_expansion(bs)
     got = float(re.search(r"\(\|H1\| k = ([0-9.e+-]+) of", str(err.value)).group(1))
     assert got == pytest.approx(float(f"{expected:.3g}"), rel=0)
+
+
+def test_the_3d_acoustic_part_by_its_formula_and_the_records():
+    """``LongWaveInertiaGradient3D.omega`` is ``sqrt(c k^2 / (rho_bar (1 + l^2 k^2)))`` with ``l^2 = -d/c`` where
+    ``d < 0`` (else 0), written out here from the long waves' ``c``, ``d`` per direction; ``k = 0`` gives 0."""
+    from grainmech.runtime.assembly.lattices import simple_cubic
+    from grainmech.runtime.mechanics.dispersion import KG_PER_M3
+    from grainmech.runtime.mechanics.longwave import long_wave
+    from grainmech.runtime.mechanics.wave_models import OpticalInertiaGradient
+    from grainmech.runtime.mechanics.wave_models_3d import LongWaveInertiaGradient3D
+
+    asm = simple_cubic(1, 1, 1)
+    bs = bloch_system(asm, k_n=KN, k_s=KS)
+    lw = long_wave(None, bloch=bs, k_n=KN, k_s=KS)
+    rho_bar = bs.mean_density / KG_PER_M3
+    model = LongWaveInertiaGradient3D(lw, rho_bar)
+    n = np.array([[1.0, 2.0, 3.0], [-2.0, 0.5, 1.0]])
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    k = np.array([0.3, 2.5])                                  # one |k| below 1 /mm, one above
+    c, d = lw.coefficients(n)
+    l2 = np.where(d < 0, -d / c, 0.0)
+    expected = np.sqrt(c * k[:, None] ** 2 / (bs.mean_density * (1 + l2 * k[:, None] ** 2)))
+    # rho_bar in kg/m^3 times KG_PER_M3 is bs.mean_density: the same product, a few ulps apart
+    np.testing.assert_allclose(model.omega(k[:, None] * n), expected, rtol=1e-14)
+    np.testing.assert_array_equal(model.omega(np.zeros((1, 3))), np.zeros((1, 3)))
+    assert model.to_dict() == {"model": "inertia_gradient_longwave", "fitted": [], "rho_bar": rho_bar,
+                               "determined": ["c(n), d(n) (exact long waves)", "l^2(n) = -d/c where d < 0, else 0",
+                                              "rho_bar"]}
+    both = OpticalInertiaGradient(model, hfh.HFHOptical.from_bloch(bs))
+    doc = both.to_dict()
+    assert doc["model"] == "inertia_gradient_optical" and doc["acoustic"] == model.to_dict()
+    assert doc["optical"]["multiplicity"] == 3 and doc["fitted"] == []
