@@ -318,6 +318,10 @@ def test_a_3d_reshape_is_the_row_major_tensor_of_its_matrix_and_passes_the_param
     text = codegen.render(s)
     m = load(text)
     assert m.__all__ == ["A_g", "A_g_tensor"] and m.COEFFICIENTS == ("c1", "c2")
+    one = load(codegen.render(spec([fn], dim=3, params=("e",), param_default="0.0",
+                                   extra={"reshapes": {"A_g_tensor": "A_g"}, "docs": {"A_g_tensor": "The tensor."},
+                                          "coefficients": ("c1",)})))
+    assert one.COEFFICIENTS == ("c1",)          # a tuple of one name, not the string "c1"
     assert "the 27x27 matrix is the [3]*6 tensor" in inspect.getdoc(m.A_g_tensor)
     assert inspect.getdoc(m.A_g_tensor).startswith("The tensor.")
     p = inspect.signature(m.A_g_tensor).parameters["e"]

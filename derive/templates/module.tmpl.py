@@ -27,7 +27,7 @@ __all__ = [{% for n in all_names %}"{{ n }}"{{ ", " if not loop.last }}{% endfor
 {%- if coefficient_names %}
 
 #: The harmonic coefficients a_lm of xi (keyword-only arguments), in signature order.
-COEFFICIENTS = ({% for n in coefficient_names %}"{{ n }}"{{ ", " if not loop.last }}{% endfor %})
+COEFFICIENTS = ({% for n in coefficient_names %}"{{ n }}"{{ ", " if not loop.last }}{% endfor %}{{ "," if coefficient_names | length == 1 }})
 {%- endif %}
 {%- if uses_ive %}
 
