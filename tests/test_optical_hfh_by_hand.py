@@ -321,3 +321,28 @@ def test_the_3d_acoustic_part_by_its_formula_and_the_records():
     doc = both.to_dict()
     assert doc["model"] == "inertia_gradient_optical" and doc["acoustic"] == model.to_dict()
     assert doc["optical"]["multiplicity"] == 3 and doc["fitted"] == []
+
+
+def test_a_refused_optical_model_in_3d_is_named_in_every_entry(monkeypatch):
+    from grainmech.runtime.assembly.lattices import simple_cubic
+    from grainmech.runtime.mechanics.wave_models_3d import study_3d
+
+    asm = simple_cubic(1, 1, 1)
+    r = study_3d(asm, k_n=KN, k_s=KS, directions=((1.0, 0.0, 0.0),), n_k=4, models=("inertia_gradient_optical",))
+    me = r["directions"][0]["models"]["inertia_gradient_optical"]
+    assert me["stable"] is True and me["fitted"] == [] and me["determined"] == [
+        "c(n), d(n) (exact long waves)", "l^2(n) = -d/c where d < 0, else 0", "rho_bar",
+        "omega_0 and its modes (the k = 0 spectrum)", "H2 (exact second-order expansion at k = 0)",
+        "W_+ and L = -W_- / omega_0^2 (the split of W by its eigenvalues)"]
+    monkeypatch.setattr(hfh, "DENSE_LIMIT", 5)               # sc has 6 DOFs: refused
+    why = "the optical expansion decomposes the k = 0 spectrum densely: the cell has 6 DOFs, more than 5"
+    r = study_3d(asm, k_n=KN, k_s=KS, directions=((1.0, 0.0, 0.0), (1.0, 1.0, 1.0)), n_k=4,
+                 models=("cauchy", "inertia_gradient_optical"))
+    assert r["identified"] == {"inertia_gradient_optical": {"refused": why}}
+    for e in r["directions"]:
+        assert e["models"]["inertia_gradient_optical"] == {"stable": False, "refused": why, "omega": None,
+                                                           "validity": None}
+        assert e["models"]["cauchy"]["validity"] is not None
+        assert e["optical"]["models"]["inertia_gradient_optical"] == {"validity": None,
+                                                                      "null": f"the model was refused: {why}"}
+        assert e["optical"]["discrete"]["multiplicity"] == 3
