@@ -472,6 +472,36 @@ def test_compute_entry_normalises_and_falls_back_to_the_trapezoid_rule(tmp_path)
     assert cache.compute_entry(s)["method"] == "trapezoid"
 
 
+def test_compute_entry_reports_the_trapezoid_bound_of_the_harmonics_it_keeps(tmp_path):
+    # the Poisson kernel xi = (1 - r^2) / (2 pi (1 - 2 r cos t + r^2)) at r = 2/7 (45 / (2 pi (53 - 28 cos t))):
+    # a_m = 2 r^m exactly and no closed form for the reduction, so the trapezoid rule runs.  On N points its
+    # estimate of a_m is the alias sum 2 (r^m + r^(N-m)) / (1 - r^N) (A0: (1 + r^N) / (1 - r^N)), and the bound it
+    # reports is the largest |N-point - N/2-point| difference over m = 0..6, the harmonics the entry keeps.  At
+    # N = 64 that is 1.43e-14 < 1e-13 (the rule stops there); over m = 0..7 it would be 5.0e-14 (r^25 against r^26)
+    from fractions import Fraction
+
+    r = Fraction(2, 7)
+
+    def alias_sum(N, m):
+        return (1 + r**N) / (1 - r**N) if m == 0 else 2 * (r**m + r**(N - m)) / (1 - r**N)
+
+    def bound(N, order):
+        return float(max(abs(alias_sum(N, m) - alias_sum(N // 2, m)) for m in range(order + 1)))
+
+    assert bound(64, 6) < 1e-13 * 1.0 < bound(32, 6)   # N = 64 is the first grid the rule accepts (scale 1)
+    s = sc.load_scene(write(tmp_path / "p", CLOSED_FORM_SCENE + '[density]\nkind = "expression"\n'
+                            'expr = "45/(2*pi*(53 - 28*cos(t)))"\nnormalize = false\n[output]\ncache_dir = "c"\n'))
+    e = cache.compute_entry(s)
+    assert e["method"] == "trapezoid" and e["A0"] == pytest.approx(1.0, abs=1e-15)
+    # FFT of 64 values of size < 0.3 in double precision: each coefficient within a few 1e-17 of its alias sum,
+    # so the reported difference within 1e-15 of the exact one (the bound over m = 0..7 is 3.6e-14 away)
+    assert e["error_bound"] == pytest.approx(bound(64, 6), abs=1e-15)
+    assert bound(64, 7) - bound(64, 6) > 3e-14
+    for m in (2, 4, 6):                               # a_m = 2 r^m, b_m = 0: within the bound and round-off
+        assert e["harmonics"][f"a{m}"] == pytest.approx(float(2 * r**m), abs=1e-15), m
+        assert e["harmonics"][f"b{m}"] == pytest.approx(0.0, abs=1e-15), m
+
+
 def test_write_entry_names_the_file_by_its_content(scene):
     entry = entry_by_hand(key=cache.cache_key(scene.density))
     p = cache.write_entry(scene, entry)

@@ -200,6 +200,18 @@ def test_the_spec_of_an_exact_density_without_parameters_bakes_its_harmonics():
     # the 30-digit value of an irrational harmonic, rounded once: 1/sqrt(2) to the nearest double
     s = U.density_spec("(1 + sqrt(2)/2*cos(2*t))/(2*pi)", "u1b", "c")
     assert s.harmonic_values[0] == 0.7071067811865476 == math.sqrt(0.5)
+    # a_2 = 1/(11 pi) = 0.0289372623803446049...: its nearest double is 0.028937262380344605, one ulp below the
+    # 0.02893726238034461 that a 53-bit evaluation (sympy's default 15 digits) rounds to, so only the 30 digits
+    # rounded once give it; the nearest double checked here against 1/(11 pi) at 40 digits (mpmath, not sympy)
+    import mpmath
+
+    with mpmath.workdps(40):
+        exact = mpmath.mpf(1) / (11 * mpmath.pi)
+        near = 0.028937262380344605
+        ulp = math.ulp(near)
+        assert abs(mpmath.mpf(near) - exact) < ulp / 2 < abs(mpmath.mpf(near + ulp) - exact)
+    s = U.density_spec("(1 + cos(2*t)/(11*pi))/(2*pi)", "u1c", "c")
+    assert s.harmonic_values == (near, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def test_the_spec_of_an_exact_density_with_parameters_evaluates_its_harmonics_at_call_time():
