@@ -13,6 +13,7 @@ times ``max(1, max |xi|)``.
 import math
 import re
 
+import numpy as np
 import pytest
 import sympy as sp
 
@@ -110,3 +111,35 @@ def test_a_condition_is_written_with_an_absolute_value_only_for_a_symmetric_inte
 def test_a_normalisation_in_a_parameter_that_is_one_for_every_value():
     # cosh^2 e - sinh^2 e = 1: the exact integral keeps the parameter, and sympy decides it is 1
     assert D.check_normalisation(P("(cosh(e)**2 - sinh(e)**2)/(2*pi)")) == 1.0
+
+
+def test_the_lowest_sampled_minima_are_refined_on_nested_65_point_grids():
+    # 25 samples t_k = 2 pi k / 25, spacing h0 = 2 pi / 25: the even k hold 10, the odd k = 2j + 1 the values
+    # 1 + v_j/100 below, so the local minima (no higher than either neighbour) are the 12 odd samples; the 8
+    # lowest (v = 0..7) are refined, lowest first.  Samples two apart would make other minima: v_j <= v_{j+1}
+    # holds only at j = 1, 3, 5, 7, 9, 11, v_j <= v_{j-1} only at j = 1, 3, 5, 7, 9, 11 too (6 either way)
+    from grainmech.derive.density.checks import lowest_value
+
+    v = [5, 3, 8, 1, 9, 2, 7, 4, 11, 6, 10, 0]
+    n = 25
+    tt = 2 * np.pi * np.arange(n) / n
+    x = np.full(n, 10.0)
+    x[1::2] = 1 + np.array(v) / 100
+    h0 = 2 * np.pi / n
+    grids = []
+
+    def f(g):
+        grids.append(np.array(g))
+        return 100.0 + np.abs(np.arange(g.size) - g.size // 2)   # lowest at the middle point: the centre stays
+
+    best = lowest_value(f, tt, x, {})
+    assert best == (float(tt[2 * 11 + 1]), 1.0)      # v = 0 at j = 11; no grid value is below the samples
+    assert len(grids) == 8 * 6 and all(g.size == 65 for g in grids)
+    lowest_first = [2 * v.index(k) + 1 for k in range(8)]
+    for r, k in enumerate(lowest_first):
+        for p in range(6):
+            g = grids[6 * r + p]
+            # grid points of size < 2 pi carry rounding of 1e-15, against half-widths down to 7.5e-9 (the sixth pass)
+            h = h0 / 32**p
+            assert g[32] == pytest.approx(tt[k], abs=1e-14), (k, p)
+            assert g[0] - g[32] == pytest.approx(-h, rel=1e-5) and g[-1] - g[32] == pytest.approx(h, rel=1e-5), (k, p)

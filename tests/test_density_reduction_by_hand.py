@@ -72,3 +72,18 @@ def test_too_large_tells_a_budget_overrun_from_a_small_or_irreducible_density():
     assert too_large(P("(1+cos(t))**2").expr) is False
     assert too_large(P("abs(cos(t))").expr) is False
     assert too_large(P("(1+cos(t))**64*(1+cos(3*t))**64*(1+sin(5*t))**64").expr) is True
+
+
+def test_the_work_budget_counts_every_term_product_of_the_whole_reduction():
+    # (1 + cos kt)^64 by repeated squaring: series of 3, 5, 9, 17, 33, 65 powers of z squared (9 + 25 + 81 + 289 +
+    # 1089 + 4225 products), then 1 x 129: 5847; the product of two such with k = 1 and 3 adds 1 x 129 and
+    # 129 x 129 (every power -256..256 then present: 513 of them): 28464 <= 30000, so it reduces
+    assert too_large(P("(1+cos(t))**64*(1+cos(3*t))**64").expr) is False
+    # (1 + cos 5t)^2 costs 3 x 3 + 1 x 5 and the product of the three 513 x 5 more: 31043 in all (31579 in the
+    # other order of the factors) > 30000, although no single product passes 16641
+    assert too_large(P("(1+cos(t))**64*(1+cos(3*t))**64*(1+cos(5*t))**2").expr) is True
+    # a product counts the terms of the coefficients, not only the powers of z: 180 parameters and cos t give
+    # 3 powers, the constant one a sum of 180 terms, so the square costs 182 x 182 = 33124 > 30000 (counting one
+    # term per power of either factor: 3 x 182, then 1 x 5 or 1 x 16653 for the square times 1, both < 30000)
+    many = "+".join(f"a{i}" for i in range(1, 181))
+    assert too_large(P(f"({many}+cos(t))**2").expr) is True

@@ -146,11 +146,12 @@ def nonnegativity_condition(d: Density):
     return _decide(sp.And(sp.Ge(A0, 0), sp.Ge(q, 0)))
 
 
-def _lowest_value(f, tt: np.ndarray, x: np.ndarray, vals: dict, n_minima: int = 8) -> tuple[float, float]:
+def lowest_value(f, tt: np.ndarray, x: np.ndarray, vals: dict, n_minima: int = 8) -> tuple[float, float]:
     """Lowest value of a periodic ``f`` sampled as ``x = f(tt)``: the lowest sampled local minima are
-    refined by nested grids (each pass shrinks the bracket 32-fold, 6 passes: ~1e-9 of the spacing),
-    because a narrow dip may fall between samples.  numpy only: scipy.optimize would import
-    scipy.sparse.linalg, which closed-form-only scenes must never load."""
+    refined by nested grids (the ``n_minima`` lowest; 65 points on ``c +- h``, ``h`` the sample spacing
+    at first; each pass re-centres on the grid's lowest point and shrinks the bracket 32-fold, 6
+    passes: ~1e-9 of the spacing), because a narrow dip may fall between samples.  numpy only:
+    scipy.optimize would import scipy.sparse.linalg, which closed-form-only scenes must never load."""
     is_min = (x <= np.roll(x, 1)) & (x <= np.roll(x, -1))
     cand = np.flatnonzero(is_min)
     best_t, best_x = float(tt[int(np.argmin(x))]), float(np.min(x))
@@ -226,7 +227,7 @@ def check_nonnegative(d: Density, values: dict | None = None, n_samples: int = 4
         raise ValueError(f"xi = {d.source!r} is not finite at t = {tt[bad[0]]:.6f} rad: xi = {x[bad[0]]}")
     scale = max(1.0, float(np.max(np.abs(x))))
     tol = 1e-12 * scale
-    best_t, best_x = _lowest_value(f, tt, x, vals)
+    best_t, best_x = lowest_value(f, tt, x, vals)
     if best_x < -tol:
         raise ValueError(f"xi = {d.source!r} is negative at t = {best_t:.6f} rad ({np.degrees(best_t):.3f} deg): "
                          f"xi = {best_x:.6g}; a density of contact directions must be >= 0 (eq. 17a)")
