@@ -48,6 +48,15 @@ def test_powers_refused_and_a_long_segment_cut_to_40_characters():
     assert D.parse_density("2**-1").expr == D.parse_density("1/2").expr
 
 
+def test_a_power_of_exactly_20000_bits_is_accepted_and_one_bit_count_more_refused():
+    # 2^624 has 625 bits (188 digits): to the 32nd that counts 32 x 625 = 20000 bits, the bound itself (the
+    # power is 2^19968, 19969 bits); to the 33rd 20625 bits, refused.  The same for the denominator of 1/2^624
+    big = str(2**624)
+    assert D.parse_density(big + "**32").expr == 2**19968
+    assert D.parse_density("(1/" + big + ")**32").expr * 2**19968 == 1
+    assert _refusal(big + "**33") == f"number too large: {(big + '**33')[:37] + '...'!r} at column 1 in xi expression"
+
+
 def test_a_keyword_argument_is_named_where_it_stands():
     # the outer call is checked before its arguments: its keyword, not the inner one, at column 18
     assert _refusal("sin(cos(t, k=1), k=2)") == "unsupported keyword argument 'k=' at column 18 in xi expression"

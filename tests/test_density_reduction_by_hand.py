@@ -87,3 +87,34 @@ def test_the_work_budget_counts_every_term_product_of_the_whole_reduction():
     # term per power of either factor: 3 x 182, then 1 x 5 or 1 x 16653 for the square times 1, both < 30000)
     many = "+".join(f"a{i}" for i in range(1, 181))
     assert too_large(P(f"({many}+cos(t))**2").expr) is True
+
+
+def test_the_von_mises_note_names_the_common_step_of_the_harmonics():
+    # z^p exp(B cos(k t + c)) has harmonics p + n k (Jacobi-Anger): their step is gcd(k, every p)
+    from grainmech.derive.density.reduce import exact_harmonics
+
+    def notes(text):
+        return exact_harmonics(P(text).expr, 6)[2]
+
+    tail = "; only the even ones up to 6 enter (29)-(31)"
+    # k = 2, p = 0: step 2
+    assert notes("exp(k*cos(2*t))/(2*pi*besseli(0,k))") == [f"von Mises factor: xi has harmonics of every even "
+                                                            f"order{tail}"]
+    # k = 2 times 1 + cos t (p = 0, 1, -1): step 1, and the even function has the odd cosines a1, a3, a5
+    assert notes("exp(cos(2*t))*(1+cos(t))") == [
+        "odd harmonics a1, a3, a5 are present in xi; they do not contribute to (29)-(31)",
+        f"von Mises factor: xi has harmonics of every order{tail}"]
+    # k = 3, p = 0: step 3, the harmonics 3 and 6 (a3 odd)
+    assert notes("exp(cos(3*t))/(2*pi*besseli(0,1))") == [
+        "odd harmonics a3 are present in xi; they do not contribute to (29)-(31)",
+        f"von Mises factor: xi has harmonics of every order divisible by 3{tail}"]
+
+
+def test_an_odd_harmonic_at_the_tolerance_itself_is_not_reported():
+    # the tolerance is the round-off allowance of numeric harmonics: |a_m| <= tol counts as zero
+    from grainmech.derive.density.reduce import odd_notes
+    from grainmech.derive.density.symbols import harmonic_symbol
+
+    coeffs = {harmonic_symbol("a", 1): 0.5, harmonic_symbol("b", 1): -0.25}
+    assert odd_notes(coeffs, 1, tol=0.5) == []
+    assert odd_notes(coeffs, 1, tol=0.25) == ["odd harmonics a1 are present in xi; they do not contribute to (29)-(31)"]
