@@ -118,3 +118,13 @@ def test_an_odd_harmonic_at_the_tolerance_itself_is_not_reported():
     coeffs = {harmonic_symbol("a", 1): 0.5, harmonic_symbol("b", 1): -0.25}
     assert odd_notes(coeffs, 1, tol=0.5) == []
     assert odd_notes(coeffs, 1, tol=0.25) == ["odd harmonics a1 are present in xi; they do not contribute to (29)-(31)"]
+
+
+def test_the_degree_note_names_harmonics_above_the_order_only():
+    from grainmech.derive.density.reduce import exact_harmonics
+
+    # 2 cos 8t = z^8 + z^-8: coefficients exactly 1, degree 8 above the order 6; cos 6t is of the order itself
+    assert exact_harmonics(P("1 + 2*cos(8*t)").expr, 6)[2] == [
+        "xi has harmonics up to order 8; those above 6 are not listed (none above 6 enters (29)-(31))"]
+    assert exact_harmonics(P("1 + 2*cos(8*t)").expr, 8)[2] == []
+    assert exact_harmonics(P("1 + cos(6*t)").expr, 6)[2] == []
