@@ -221,11 +221,12 @@ def test_a_product_of_von_mises_factors_with_one_argument_adds_their_concentrati
     from grainmech.derive.density.reduce import exact_harmonics
     from grainmech.derive.density.symbols import t as T
 
-    # sympy merges exp(a) exp(b) in a text, so the product is built unevaluated: exp(cos 2t) exp(2 cos 2t) =
-    # exp(3 cos 2t) has A0 = 2 pi I_0(3), a_2 = 4 pi I_1(3) and no odd harmonic
-    A0, coeffs, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(2 * T)), sp.exp(2 * sp.cos(2 * T)), evaluate=False), 2)
-    assert sp.simplify(A0 - 2 * sp.pi * sp.besseli(0, 3)) == 0
-    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {"a1": 0, "b1": 0, "a2": 4 * sp.pi * sp.besseli(1, 3),
+    # sympy merges exp(a) exp(b) in a text, so the product is built unevaluated: exp(cos 2t) exp(3 cos 2t) =
+    # exp(4 cos 2t) has A0 = 2 pi I_0(4), a_2 = 4 pi I_1(4) and no odd harmonic (the concentration 3 differs from
+    # the multiple 2 of t, so adding the multiple instead gives I(3))
+    A0, coeffs, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(2 * T)), sp.exp(3 * sp.cos(2 * T)), evaluate=False), 2)
+    assert sp.simplify(A0 - 2 * sp.pi * sp.besseli(0, 4)) == 0
+    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {"a1": 0, "b1": 0, "a2": 4 * sp.pi * sp.besseli(1, 4),
                                                                  "b2": 0}
     # a von Mises factor first, a polynomial after it: exp(cos t) cos t has A0 = int exp(cos t) cos t dt = 2 pi I_1(1)
     A0, _, _ = exact_harmonics(sp.Mul(sp.exp(sp.cos(T)), sp.cos(T), evaluate=False), 1)

@@ -128,3 +128,32 @@ def test_the_degree_note_names_harmonics_above_the_order_only():
         "xi has harmonics up to order 8; those above 6 are not listed (none above 6 enters (29)-(31))"]
     assert exact_harmonics(P("1 + 2*cos(8*t)").expr, 8)[2] == []
     assert exact_harmonics(P("1 + cos(6*t)").expr, 6)[2] == []
+
+
+def test_the_degree_budget_admits_harmonic_2_to_the_53_itself():
+    # (1 + cos(2^52 t))^2 has the harmonic 2^53 = MAX_DEGREE, kept; (1 + cos((2^52 + 1) t))^2 has 2^53 + 2, beyond
+    assert too_large(P(f"(1 + cos({2**52}*t))**2").expr) is False
+    assert too_large(P(f"(1 + cos({2**52 + 1}*t))**2").expr) is True
+
+
+def test_a_reduction_of_exactly_30000_term_products_is_within_the_budget():
+    # (a1 + .. + a148 + cos t)(b1 + .. + b197 + cos t): 150 and 199 terms; 1 x 150 for the first factor, 150 x 199
+    # for the second: 150 x 200 = 30000, the budget itself (in the other order 199 + 199 x 150 = 30049 would pass
+    # it); with a149 too, 151 x 200 = 30200 (or 199 x 153)
+    a = "+".join(f"a{i}" for i in range(1, 149))
+    b = "+".join(f"b{i}" for i in range(1, 198))
+    assert too_large(P(f"({a}+cos(t))*({b}+cos(t))").expr) is False
+    assert too_large(P(f"({a}+a149+cos(t))*({b}+cos(t))").expr) is True
+
+
+def test_a_sum_of_a_polynomial_and_a_von_mises_term_in_either_order():
+    # 1 + exp(cos 2t): A0 = 2 pi + 2 pi I_0(1), a_2 = 4 pi I_1(1); the sum is built unevaluated to fix the order of
+    # its terms (sympy puts the number first in a text)
+    from grainmech.derive.density.reduce import exact_harmonics
+    from grainmech.derive.density.symbols import t as T
+
+    for terms in ((sp.Integer(1), sp.exp(sp.cos(2 * T))), (sp.exp(sp.cos(2 * T)), sp.Integer(1))):
+        A0, coeffs, _ = exact_harmonics(sp.Add(*terms, evaluate=False), 2)
+        assert sp.simplify(A0 - 2 * sp.pi * (1 + sp.besseli(0, 1))) == 0, terms
+        assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {
+            "a1": 0, "b1": 0, "a2": 4 * sp.pi * sp.besseli(1, 1), "b2": 0}, terms
