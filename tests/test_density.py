@@ -323,7 +323,7 @@ UNSAFE = [
 
 
 # ASCII ids without escapes (the kappa as "?"): pytest matches an id it escapes, given on its command line,
-# only in the first session of a process, and mutmut runs several sessions in one
+# only in the first pytest run of a process, and mutmut runs pytest several times in one
 @pytest.mark.parametrize("text,token", UNSAFE, ids=[u[0][:30].encode("ascii", "replace").decode() for u in UNSAFE])
 def test_unsafe_or_invalid_text_is_rejected_naming_the_token(text, token):
     with pytest.raises(ValueError) as exc:

@@ -126,6 +126,9 @@ TARGETS = {
     "notation": (["src/grainmech/derive/notation.py", "src/grainmech/derive/notation_3d.py"],
                  ["tests/test_closed_forms.py", "tests/test_closed_forms_3d.py", "tests/test_averaging_3d.py",
                   "tests/test_notation_by_hand.py"]),
+    # the density pipeline: its tests and the by-hand files of each submodule (parser refusals, the reduction's products,
+    # budgets and notes, the checks' words and lowest_value's grids, the model's evaluation); every test parses a text,
+    # so the parser's mutants run last and longest
     "density": (["src/grainmech/derive/density/parser.py", "src/grainmech/derive/density/reduce.py",
                  "src/grainmech/derive/density/checks.py", "src/grainmech/derive/density/model.py"],
                 ["tests/test_density.py", "tests/test_fuzz.py", "tests/test_density_checks_by_hand.py",
