@@ -157,3 +157,15 @@ def test_a_sum_of_a_polynomial_and_a_von_mises_term_in_either_order():
         assert sp.simplify(A0 - 2 * sp.pi * (1 + sp.besseli(0, 1))) == 0, terms
         assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {
             "a1": 0, "b1": 0, "a2": 4 * sp.pi * sp.besseli(1, 1), "b2": 0}, terms
+
+
+def test_a_negative_power_of_a_von_mises_factor():
+    # a text never gives it (sympy writes 1/exp(x) as exp(-x)), so the power is built unevaluated:
+    # (2 exp(cos 2t))^-1 = exp(-cos 2t)/2 has A0 = pi I_0(1) and a_2 = 2 pi I_1(-1) = -2 pi I_1(1)
+    from grainmech.derive.density.reduce import exact_harmonics
+    from grainmech.derive.density.symbols import t as T
+
+    A0, coeffs, _ = exact_harmonics(sp.Pow(2 * sp.exp(sp.cos(2 * T)), -1, evaluate=False), 2)
+    assert sp.simplify(A0 - sp.pi * sp.besseli(0, 1)) == 0
+    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {"a1": 0, "b1": 0, "a2": -2 * sp.pi * sp.besseli(1, 1),
+                                                                 "b2": 0}
