@@ -133,3 +133,9 @@ def test_every_clashing_parameter_is_named():
     assert D.parse_density("(1 + a2*b2*cos(2*t))/(2*pi)").harmonics().notes == [
         "parameter(s) a2, b2 have the names of harmonic symbols: substitute these harmonics simultaneously "
         "(subs(..., simultaneous=True) or xreplace)"]
+
+
+def test_an_assignment_expression_is_refused_at_its_operator():
+    # "(x := t)": the operator starts at column 4 (after "(x "), in "1 + (x := t)" at column 8
+    assert _refusal("(x := t)") == "unsupported assignment ':=' at column 4 in xi expression"
+    assert _refusal("1 + (x := t)") == "unsupported assignment ':=' at column 8 in xi expression"
