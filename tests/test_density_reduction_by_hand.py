@@ -72,3 +72,100 @@ def test_too_large_tells_a_budget_overrun_from_a_small_or_irreducible_density():
     assert too_large(P("(1+cos(t))**2").expr) is False
     assert too_large(P("abs(cos(t))").expr) is False
     assert too_large(P("(1+cos(t))**64*(1+cos(3*t))**64*(1+sin(5*t))**64").expr) is True
+
+
+def test_the_work_budget_counts_every_term_product_of_the_whole_reduction():
+    # (1 + cos kt)^64 by repeated squaring: series of 3, 5, 9, 17, 33, 65 powers of z squared (9 + 25 + 81 + 289 +
+    # 1089 + 4225 products), then 1 x 129: 5847; the product of two such with k = 1 and 3 adds 1 x 129 and
+    # 129 x 129 (every power -256..256 then present: 513 of them): 28464 <= 30000, so it reduces
+    assert too_large(P("(1+cos(t))**64*(1+cos(3*t))**64").expr) is False
+    # (1 + cos 5t)^2 costs 3 x 3 + 1 x 5 and the product of the three 513 x 5 more: 31043 in all (31579 in the
+    # other order of the factors) > 30000, although no single product passes 16641
+    assert too_large(P("(1+cos(t))**64*(1+cos(3*t))**64*(1+cos(5*t))**2").expr) is True
+    # a product counts the terms of the coefficients, not only the powers of z: 180 parameters and cos t give
+    # 3 powers, the constant one a sum of 180 terms, so the square costs 182 x 182 = 33124 > 30000 (counting one
+    # term per power of either factor: 3 x 182, then 1 x 5 or 1 x 16653 for the square times 1, both < 30000)
+    many = "+".join(f"a{i}" for i in range(1, 181))
+    assert too_large(P(f"({many}+cos(t))**2").expr) is True
+
+
+def test_the_von_mises_note_names_the_common_step_of_the_harmonics():
+    # z^p exp(B cos(k t + c)) has harmonics p + n k (Jacobi-Anger): their step is gcd(k, every p)
+    from grainmech.derive.density.reduce import exact_harmonics
+
+    def notes(text):
+        return exact_harmonics(P(text).expr, 6)[2]
+
+    tail = "; only the even ones up to 6 enter (29)-(31)"
+    # k = 2, p = 0: step 2
+    assert notes("exp(k*cos(2*t))/(2*pi*besseli(0,k))") == [f"von Mises factor: xi has harmonics of every even "
+                                                            f"order{tail}"]
+    # k = 2 times 1 + cos t (p = 0, 1, -1): step 1, and the even function has the odd cosines a1, a3, a5
+    assert notes("exp(cos(2*t))*(1+cos(t))") == [
+        "odd harmonics a1, a3, a5 are present in xi; they do not contribute to (29)-(31)",
+        f"von Mises factor: xi has harmonics of every order{tail}"]
+    # k = 3, p = 0: step 3, the harmonics 3 and 6 (a3 odd)
+    assert notes("exp(cos(3*t))/(2*pi*besseli(0,1))") == [
+        "odd harmonics a3 are present in xi; they do not contribute to (29)-(31)",
+        f"von Mises factor: xi has harmonics of every order divisible by 3{tail}"]
+
+
+def test_an_odd_harmonic_at_the_tolerance_itself_is_not_reported():
+    # the tolerance is the round-off allowance of numeric harmonics: |a_m| <= tol counts as zero
+    from grainmech.derive.density.reduce import odd_notes
+    from grainmech.derive.density.symbols import harmonic_symbol
+
+    coeffs = {harmonic_symbol("a", 1): 0.5, harmonic_symbol("b", 1): -0.25}
+    assert odd_notes(coeffs, 1, tol=0.5) == []
+    assert odd_notes(coeffs, 1, tol=0.25) == ["odd harmonics a1 are present in xi; they do not contribute to (29)-(31)"]
+
+
+def test_the_degree_note_names_harmonics_above_the_order_only():
+    from grainmech.derive.density.reduce import exact_harmonics
+
+    # 2 cos 8t = z^8 + z^-8: coefficients exactly 1, degree 8 above the order 6; cos 6t is of the order itself
+    assert exact_harmonics(P("1 + 2*cos(8*t)").expr, 6)[2] == [
+        "xi has harmonics up to order 8; those above 6 are not listed (none above 6 enters (29)-(31))"]
+    assert exact_harmonics(P("1 + 2*cos(8*t)").expr, 8)[2] == []
+    assert exact_harmonics(P("1 + cos(6*t)").expr, 6)[2] == []
+
+
+def test_the_degree_budget_admits_harmonic_2_to_the_53_itself():
+    # (1 + cos(2^52 t))^2 has the harmonic 2^53 = MAX_DEGREE, kept; (1 + cos((2^52 + 1) t))^2 has 2^53 + 2, beyond
+    assert too_large(P(f"(1 + cos({2**52}*t))**2").expr) is False
+    assert too_large(P(f"(1 + cos({2**52 + 1}*t))**2").expr) is True
+
+
+def test_a_reduction_of_exactly_30000_term_products_is_within_the_budget():
+    # (a1 + .. + a148 + cos t)(b1 + .. + b197 + cos t): 150 and 199 terms; 1 x 150 for the first factor, 150 x 199
+    # for the second: 150 x 200 = 30000, the budget itself (in the other order 199 + 199 x 150 = 30049 would pass
+    # it); with a149 too, 151 x 200 = 30200 (or 199 x 153)
+    a = "+".join(f"a{i}" for i in range(1, 149))
+    b = "+".join(f"b{i}" for i in range(1, 198))
+    assert too_large(P(f"({a}+cos(t))*({b}+cos(t))").expr) is False
+    assert too_large(P(f"({a}+a149+cos(t))*({b}+cos(t))").expr) is True
+
+
+def test_a_sum_of_a_polynomial_and_a_von_mises_term_in_either_order():
+    # 1 + exp(cos 2t): A0 = 2 pi + 2 pi I_0(1), a_2 = 4 pi I_1(1); the sum is built unevaluated to fix the order of
+    # its terms (sympy puts the number first in a text)
+    from grainmech.derive.density.reduce import exact_harmonics
+    from grainmech.derive.density.symbols import t as T
+
+    for terms in ((sp.Integer(1), sp.exp(sp.cos(2 * T))), (sp.exp(sp.cos(2 * T)), sp.Integer(1))):
+        A0, coeffs, _ = exact_harmonics(sp.Add(*terms, evaluate=False), 2)
+        assert sp.simplify(A0 - 2 * sp.pi * (1 + sp.besseli(0, 1))) == 0, terms
+        assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {
+            "a1": 0, "b1": 0, "a2": 4 * sp.pi * sp.besseli(1, 1), "b2": 0}, terms
+
+
+def test_a_negative_power_of_a_von_mises_factor():
+    # a text never gives it (sympy writes 1/exp(x) as exp(-x)), so the power is built unevaluated:
+    # (2 exp(cos 2t))^-1 = exp(-cos 2t)/2 has A0 = pi I_0(1) and a_2 = 2 pi I_1(-1) = -2 pi I_1(1)
+    from grainmech.derive.density.reduce import exact_harmonics
+    from grainmech.derive.density.symbols import t as T
+
+    A0, coeffs, _ = exact_harmonics(sp.Pow(2 * sp.exp(sp.cos(2 * T)), -1, evaluate=False), 2)
+    assert sp.simplify(A0 - sp.pi * sp.besseli(0, 1)) == 0
+    assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {"a1": 0, "b1": 0, "a2": -2 * sp.pi * sp.besseli(1, 1),
+                                                                 "b2": 0}
