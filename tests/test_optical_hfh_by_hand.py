@@ -328,8 +328,12 @@ def test_a_refused_optical_model_in_3d_is_named_in_every_entry(monkeypatch):
     from grainmech.runtime.mechanics.wave_models_3d import study_3d
 
     asm = simple_cubic(1, 1, 1)
-    r = study_3d(asm, k_n=KN, k_s=KS, directions=((1.0, 0.0, 0.0),), n_k=4, models=("inertia_gradient_optical",))
+    r = study_3d(asm, k_n=KN, k_s=KS, directions=((1.0, 2.0, 3.0),), n_k=8,
+                 models=("inertia_gradient_optical", "inertia_gradient_longwave"))
     me = r["directions"][0]["models"]["inertia_gradient_optical"]
+    lw = r["directions"][0]["models"]["inertia_gradient_longwave"]
+    # its acoustic part is the long-wave inertia gradient (l^2 = -d/c > 0 on a branch here): the same validity
+    assert max(lw["l2"]) > 0 and me["validity"] == lw["validity"] and me["omega"] == lw["omega"]
     assert me["stable"] is True and me["fitted"] == [] and me["determined"] == [
         "c(n), d(n) (exact long waves)", "l^2(n) = -d/c where d < 0, else 0", "rho_bar",
         "omega_0 and its modes (the k = 0 spectrum)", "H2 (exact second-order expansion at k = 0)",
@@ -337,7 +341,7 @@ def test_a_refused_optical_model_in_3d_is_named_in_every_entry(monkeypatch):
     monkeypatch.setattr(hfh, "DENSE_LIMIT", 5)               # sc has 6 DOFs: refused
     why = "the optical expansion decomposes the k = 0 spectrum densely: the cell has 6 DOFs, more than 5"
     r = study_3d(asm, k_n=KN, k_s=KS, directions=((1.0, 0.0, 0.0), (1.0, 1.0, 1.0)), n_k=4,
-                 models=("cauchy", "inertia_gradient_optical"))
+                 models=("inertia_gradient_optical", "cauchy"))          # the refused one first: cauchy follows
     assert r["identified"] == {"inertia_gradient_optical": {"refused": why}}
     for e in r["directions"]:
         assert e["models"]["inertia_gradient_optical"] == {"stable": False, "refused": why, "omega": None,
