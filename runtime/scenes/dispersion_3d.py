@@ -66,20 +66,8 @@ def continua_3d(asm, dp, c) -> dict:
     (``wave_models_3d.study_3d``), and the lowest optical branch where a model has one."""
     from grainmech.runtime.mechanics.wave_models_3d import study_3d
     from grainmech.runtime.scenes.dims import G_t_of
+    from grainmech.runtime.scenes.execute import continua_document
 
     r = study_3d(asm, k_n=c.k_n, k_s=c.k_s, G=c.G, G_t=G_t_of(c), rho=dp.rho, directions=dp.directions,
                  k_max=dp.k_max if dp.k_max > 0 else None, n_k=dp.n_k, models=dp.models, method=dp.method)
-    per = {}
-    for m in dp.models:
-        rows = []
-        for e in r["directions"]:
-            me = e["models"][m]
-            row = {"direction": list(e["direction"]), "stable": me["stable"], "validity": me["validity"],
-                   **{k: me[k] for k in ("refused", "null") if k in me}}
-            opt = (e.get("optical") or {}).get("models", {}).get(m)
-            if opt is not None:
-                row["optical"] = {k: v for k, v in opt.items() if k != "omega"}
-            rows.append(row)
-        per[m] = rows
-    return {"models": per, "training_directions_deg": [], "identified": r.get("identified", {}),
-            "warnings": r["warnings"]}
+    return continua_document(r, dp.models, lambda e: {"direction": list(e["direction"])})

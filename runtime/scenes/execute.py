@@ -263,15 +263,27 @@ def continua(asm, dp, c) -> dict:
 
     r = study(asm, k_n=c.k_n, k_s=c.k_s, k_ns=c.k_ns, G=c.G, rho=dp.rho, directions_deg=dp.directions,
               k_max=dp.k_max if dp.k_max > 0 else None, n_k=dp.n_k, models=dp.models, method=dp.method)
+    return continua_document(r, dp.models, lambda e: {"direction_deg": e["angle_deg"]})
+
+
+def continua_document(r: dict, models, where) -> dict:
+    """The ``continua`` part of a scene's dispersion document from a study ``r`` (``wave_models.study`` or
+    ``wave_models_3d.study_3d``): per model and direction ``where(entry)`` (the direction's key), ``stable``, the
+    validity ranges (or why none), and the lowest optical branch where the model has one that was judged (its
+    cut-off, error and validity; no branches)."""
     per = {}
-    for m in dp.models:
+    for m in models:
         rows = []
         for e in r["directions"]:
             me = e["models"][m]
-            rows.append({"direction_deg": e["angle_deg"], "stable": me["stable"], "validity": me["validity"],
-                         **{k: me[k] for k in ("refused", "null") if k in me}})
+            row = {**where(e), "stable": me["stable"], "validity": me["validity"],
+                   **{k: me[k] for k in ("refused", "null") if k in me}}
+            opt = (e.get("optical") or {}).get("models", {}).get(m)
+            if opt is not None and "cutoff_rad_s" in opt:
+                row["optical"] = {k: v for k, v in opt.items() if k != "omega"}
+            rows.append(row)
         per[m] = rows
-    return {"models": per, "training_directions_deg": r["training_directions_deg"],
+    return {"models": per, "training_directions_deg": r.get("training_directions_deg", []),
             "identified": r.get("identified", {}), "warnings": r["warnings"]}
 
 
