@@ -98,7 +98,12 @@ def test_on_the_assemblies_the_model_is_stable_and_exact_to_order_k2():
     for name, G in (("A", 0.0), ("B", 4.375)):
         bs = bloch_system(paper_assembly(name), k_n=KN, k_s=KS, G=G)
         m = hfh.HFHOptical.from_bloch(bs)
-        assert m.g == 1 and np.all(np.linalg.eigvalsh(m.W_plus) >= 0) and np.all(np.linalg.eigvalsh(m.L) >= 0)
+        # PSD up to the round-off of the 2 x 2 split E diag E^T: a few ulps of the largest eigenvalue, on any
+        # BLAS kernel (an exact zero eigenvalue comes out as +-1e-31 of a scale of 1)
+        for P in (m.W_plus, m.L):
+            ev = np.linalg.eigvalsh(P)
+            assert np.all(ev >= -1e-14 * np.max(np.abs(ev)))
+        assert m.g == 1
         np.testing.assert_allclose(m.W_plus - m.omega0 ** 2 * m.L, m.W, rtol=0, atol=1e-12 * np.max(np.abs(m.W)))
         ang = np.deg2rad(np.arange(0, 180, 7.0))
         n = np.column_stack([np.cos(ang), np.sin(ang)])
