@@ -77,8 +77,9 @@ def test_the_curvature_is_the_dense_spectrums_along_three_directions(name, G):
 
 def test_the_split_by_hand_and_the_stable_branch():
     plus, L = hfh.split_curvature(np.diag([2.0, -3.0]), 2.0)
-    np.testing.assert_array_equal(plus, np.diag([2.0, 0.0]))
-    np.testing.assert_array_equal(L, np.diag([0.0, 0.75]))
+    # a diagonal T: its eigen-decomposition is exact up to signs and order, the parts to an ulp or so
+    np.testing.assert_allclose(plus, np.diag([2.0, 0.0]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(L, np.diag([0.0, 0.75]), rtol=0, atol=1e-15)
     c, s = np.cos(0.3), np.sin(0.3)
     R = np.array([[c, -s], [s, c]])
     plus, L = hfh.split_curvature(R @ np.diag([2.0, -3.0]) @ R.T, 2.0)
@@ -172,8 +173,9 @@ def test_the_study_entry_is_determined_stable_and_exact_at_the_cut_off():
     mine, lw = e["models"]["inertia_gradient_optical"], e["models"]["inertia_gradient_longwave"]
     assert mine["stable"] is True and mine["validity"] == lw["validity"]     # the acoustic part is that model
     opt = e["optical"]["models"]["inertia_gradient_optical"]
-    assert opt["cutoff_relative_error"] == 0.0 and opt["validity"][1]["wavelength_in_diameters"] is not None
-    assert e["optical"]["discrete"]["cutoff_rad_s"] == opt["cutoff_rad_s"]
+    # the same k = 0 eigenvalue from two dense decompositions (D0 of the expansion, K(0) with M): a few ulps apart
+    assert opt["cutoff_relative_error"] < 1e-12 and opt["validity"][1]["wavelength_in_diameters"] is not None
+    assert e["optical"]["discrete"]["cutoff_rad_s"] == pytest.approx(opt["cutoff_rad_s"], rel=1e-12)
 
 
 def test_the_documented_table_is_the_recorded_one():
