@@ -13,8 +13,9 @@ Models (generated/dispersion_2d.py, derived in derive/continuum.py):
   construction; the disks' form of ``wave_models_3d``'s model of the same name;
 * ``inertia_gradient_optical``: ``inertia_gradient_longwave`` for the acoustic branches and, as a second
   field, the lowest optical branch ``(1 + k.L.k) omega^2 = omega_0^2 + k.T_+.k`` with the exact ``k = 0`` cut-off
-  and curvature ``T`` (the ``g`` branches of a ``g``-fold cut-off alike) (:mod:`grainmech.runtime.mechanics.optical_hfh`, high-frequency homogenisation stabilised
-  by an inertia gradient): every constant determined, stable by construction (:class:`OpticalInertiaGradient`);
+  and curvature ``T``, the ``g`` branches of a ``g``-fold cut-off alike
+  (:mod:`grainmech.runtime.mechanics.optical_hfh`, high-frequency homogenisation stabilised by an inertia
+  gradient): every constant determined, stable by construction (:class:`OpticalInertiaGradient`);
 * ``inertia_gradient``: C^M, a PSD A and PSD inertia gradients L, J
   (:mod:`grainmech.runtime.mechanics.inertia_gradient`: C^M and the long-wave d determined, the rest
   fitted on the training directions ``TRAINING_DEG``, judged on the others);
