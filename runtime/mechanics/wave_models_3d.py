@@ -321,14 +321,12 @@ def study_3d(assembly, *, k_n, k_s, G=0.0, G_t=None, rho=2650.0, directions=DEFA
             if m == "cauchy":
                 w = cauchy_omega(C_M, kv, rho_bar)
                 me = {"stable": stable_c, "determined": ["C_M (periodic)", "rho_bar"], "fitted": []}
-            elif m == "inertia_gradient_optical":
-                w = inertia_gradient_omega(c, inertia_lengths(c, d), kmag, rho_bar)
-                me = {"stable": True, "determined": list(optical_model.determined), "fitted": []}
-            else:
+            else:   # the long-wave inertia gradient, alone or as the acoustic part of the optical model
                 l2 = inertia_lengths(c, d)
                 w = inertia_gradient_omega(c, l2, kmag, rho_bar)
-                me = {"stable": True, "determined": ["c(n), d(n) (exact long waves)", "rho_bar"], "fitted": [],
-                      "l2": l2.tolist()}
+                determined = (list(optical_model.determined) if m == "inertia_gradient_optical"
+                              else ["c(n), d(n) (exact long waves)", "rho_bar"])
+                me = {"stable": True, "determined": determined, "fitted": [], "l2": l2.tolist()}
             me["omega"] = np.where(np.isfinite(w), w, None).tolist()
             me["validity"] = [validity(kmag, acoustic, w, t, d_mean, n_acoustic=3).to_dict() for t in tolerances]
             entry["models"][m] = me
