@@ -244,14 +244,15 @@ def test_the_reduced_studys_tables_in_docs_are_those_of_its_record():
     section = text[text.index("**Reduced study**"):text.index("**In 3-D**")]
     rows = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines() if line.startswith("| d_")]
     g = lambda x: f"{x:.4g}"                                        # noqa: E731
-    assert rec["status"] == "complete: all 48 members done"
+    assert rec["status"] == "complete: all 64 members done"
     qs = {"d_L": "long_wave:d_0deg_2", "d_T": "long_wave:d_0deg_1"}
     pts = {(p["values"]["assembly.overlap"], p["values"]["assembly.n_grains"]): p["statistics"] for p in rec["points"]}
-    means = [r for r in rows if len(r) == 5]
+    sizes = (288, 1152, 4608, 18432)
+    means = [r for r in rows if len(r) == 2 + len(sizes)]
     fits = [r for r in rows if len(r) == 8]
     assert len(means) == len(fits) == 4
     for name, ov, *cells in means:
-        st = [pts[(float(ov), n)][qs[name]] for n in (288, 1152, 4608)]
+        st = [pts[(float(ov), n)][qs[name]] for n in sizes]
         assert cells == [f"{g(s['mean'])} +- {s['std']:.2g}" for s in st]
 
     def ci(f, k):
