@@ -3,6 +3,7 @@
 
     grainmech run docs/bench/disorder_scaling_reduced.toml --store STORE      # writes ensemble.json
     python tools/disorder_scaling.py ENSEMBLE.json [--out docs/bench/disorder_scaling.json]
+                                     [--figure docs/bench/disorder_scaling.png]
     python tools/disorder_scaling.py --refit docs/bench/disorder_scaling.json --out docs/bench/disorder_scaling.json
 
 Reads the ensemble document (strict JSON), fits the laws of every long-wave ``c``, ``d`` over the sizes and
@@ -56,6 +57,8 @@ def main(argv=None) -> int:
     ap.add_argument("ensemble_json", nargs="?")
     ap.add_argument("--refit", metavar="RECORD", default=None)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--figure", metavar="PNG", default=None,
+                    help="also write the laws' figure (d against L with bands, Gamma against k) of the record")
     args = ap.parse_args(argv)
     if (args.ensemble_json is None) == (args.refit is None):
         ap.error("give either an ensemble.json or --refit RECORD")
@@ -72,6 +75,14 @@ def main(argv=None) -> int:
             print(grp["values"], q, r.get("verdict", r.get("skipped")), r.get("reason", ""))
     if args.out:
         atomic_write_text(Path(args.out), strict_json.dumps(rec, indent=1) + "\n")
+    if args.figure:
+        from grainmech.atomic import atomic_write
+        from grainmech.runtime.ensembles.report import render_laws_figure
+
+        png = render_laws_figure(rec)
+        if png is None:
+            raise SystemExit("no figure: the record has no fitted law, or matplotlib is missing")
+        atomic_write(Path(args.figure), lambda fh: fh.write(png))
     return 0
 
 

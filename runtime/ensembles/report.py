@@ -200,6 +200,7 @@ def render_laws_figure(doc: dict) -> bytes | None:
             for name, f in r["fits"].items():
                 ax.plot(x, _size_curve(name, f, x), styles[name], lw=1, label=name)
             ax.set_xscale("log")
+            _label_points(ax, L)
             ax.set_xlabel("L = N^(1/D)")
             ax.set_ylabel(f"{q.split(':')[1]} (kN)")
             ax.set_title(f"{q} ({rest}): {r['verdict']}", fontsize=8)
@@ -212,6 +213,7 @@ def render_laws_figure(doc: dict) -> bytes | None:
                 ax.plot(x, _damping_curve(name, f, x, lw["dim"]), styles[name], lw=1, label=name)
             ax.set_xscale("log")
             ax.set_yscale("log")
+            _label_points(ax, k)
             ax.set_xlabel("k (1/mm)")
             ax.set_ylabel("Gamma (rad/s)")
             ax.set_title(f"{r['polarisation']}, N={r['values'].get('assembly.n_grains')} ({rest}): "
@@ -225,6 +227,16 @@ def render_laws_figure(doc: dict) -> bytes | None:
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
     return buf.getvalue()
+
+
+def _label_points(ax, x) -> None:
+    """Ticks of a log axis at the data's own abscissae: the default minor labels of a log axis spanning less
+    than a decade print over each other."""
+    from matplotlib.ticker import NullFormatter, NullLocator
+
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks(x, [f"{v:.3g}" for v in x])
 
 
 def render_figure(doc: dict) -> bytes | None:
