@@ -168,6 +168,29 @@ def branches_of(C_e, C_micro, mu_c, mu_e_Lc2, J, rho_bar, wavevectors):
     return np.sqrt(np.maximum(w2, 0.0)), Y
 
 
+def omega_slope(omega, w) -> np.ndarray:
+    """The derivative ``d(omega / w) / d lambda`` [broadcast shape] of a branch clipped at zero, ``omega =
+    sqrt(max(lambda, 0))`` with ``lambda = omega^2`` the eigenvalue (:func:`branches_of`) and ``w`` the reference
+    frequency of the relative residual ``omega / w - 1``; the Jacobian multiplies it with ``d lambda``::
+
+        d(omega / w) / d lambda = 1 / (2 omega w)    where omega > 0
+                                = 0                  where omega = 0
+
+    At ``omega = 0`` the rule is the left-hand derivative: ``omega = 0`` comes from ``lambda <= 0``, where the
+    clipped ``omega`` is constant, so its residual does not move with ``lambda``; the right-hand one, ``1 / (2
+    sqrt(lambda) w)`` as ``lambda -> 0+``, is infinite, and a least-squares step needs a finite Jacobian.  No
+    warning is raised there.  ``omega`` must be finite and non-negative (a clipped square root), ``w`` finite and
+    positive (a training frequency)."""
+    omega, w = np.asarray(omega), np.asarray(w)
+    if not np.all(np.isfinite(omega) & (omega >= 0)):
+        raise ValueError(f"omega must be finite and >= 0 (a branch clipped at zero), got {omega.tolist()}")
+    if not np.all(np.isfinite(w) & (w > 0)):
+        raise ValueError(f"the reference frequencies w must be finite and positive, got {w.tolist()}")
+    # 1 / 0 = inf where omega = 0 is computed and then discarded by the where: only that division is silenced
+    with np.errstate(divide="ignore"):
+        return np.where(omega > 0, 1.0 / (2.0 * omega * w), 0.0)
+
+
 def acoustic_by_share(w: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """The two branches [m, 2] with the largest displacement share ``|y_1|^2 + |y_2|^2``, ascending."""
     share = np.sum(Y[..., :2, :] ** 2, axis=-2)
@@ -359,7 +382,8 @@ class _Problem:
     derivatives ``d lambda = x.(dK - lambda dM).x`` (``x.M.x = 1``, ``K`` linear in ``C_e, C_micro, mu_c,
     mu_e L_c^2``, ``M = diag(I, J)``) through the derivatives of the constants with respect to the parameters;
     those (a map of 14-18 parameters to 26 numbers, through a matrix square root and exponential) and the
-    closed-form ``d`` rows by central differences with the step ``FD_STEP``."""
+    closed-form ``d`` rows by central differences with the step ``FD_STEP``; the frequencies' ``d omega / d lambda``
+    by :func:`omega_slope` (zero on a branch clipped at ``omega = 0``)."""
 
     def __init__(self, unpack, rho_bar, d_exact, d_scale, nd, k, w):
         self.unpack, self.rho_bar, self.d_exact, self.d_scale, self.nd = unpack, rho_bar, d_exact, d_scale, nd
@@ -403,9 +427,7 @@ class _Problem:
         dlam = xKx - lp[..., None] * xJx
         wm = np.sqrt(np.maximum(lp, 0.0))
         e = wm / self.w - 1.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dw = np.where(wm > 0, 1.0 / (2.0 * wm * self.w), 0.0)
-        J_w = ((soft_l1_slope(e) * dw)[..., None] * dlam).reshape(-1, n)
+        J_w = ((soft_l1_slope(e) * omega_slope(wm, self.w))[..., None] * dlam).reshape(-1, n)
         stacked = [np.stack([np.asarray(c[i], dtype=float) for c in plus + minus]) for i in range(5)]
         d = self._d(stacked)
         J_d = ((d[:n] - d[n:]) / (2 * h)).T
