@@ -1,5 +1,6 @@
 """``runtime/mechanics/relaxed_micromorphic.py`` by hand: the fit's deterministic start and its records, the
-cut-offs it imposes or chooses, the k = 0 cut-offs of an assembly, the branch picking, the refusals' words.
+cut-offs it imposes or chooses, the k = 0 cut-offs of an assembly, the branch picking, the refusals' words, the
+Jacobian's ``d(omega / w) / d lambda`` at and above ``omega = 0``.
 
 A fit stopped after its first evaluation (``max_nfev=1``) returns the best of its ``STARTS``, which the module
 docstring defines: ``D = f_D C^M`` (so ``C_micro = (1 + f_D) C^M``, ``C_e = (1 + f_D) C^M / f_D``), ``mu_c = f_c
@@ -368,6 +369,40 @@ def test_followed_indices_pick_by_the_displacement_share_at_the_shortest_wave_an
     np.testing.assert_array_equal(got, [[2, 4], [3, 5], [3, 5], [1, 4]])
     w = np.tile(np.arange(10.0, 16.0), (4, 1))
     np.testing.assert_array_equal(rm.follow_lines(w, Y, k), [[12.0, 14.0], [13.0, 15.0], [13.0, 15.0], [11.0, 14.0]])
+
+
+def test_omega_slope_at_zero_above_zero_and_on_a_vector_of_both_without_a_warning():
+    """``d(omega / w) / d lambda`` of ``omega = sqrt(max(lambda, 0))`` by hand: ``1 / (2 omega w)`` for ``omega > 0``
+    (``omega = 2, w = 5``: 1 / 20; ``omega = 1/2, w = 5``: 1 / 5; ``omega = 1/2, w = 1/2``: 2; ``omega = 2, w = 8``:
+    1 / 32), 0 at ``omega = 0`` (the left-hand derivative: the clipped branch is constant for ``lambda <= 0``), and
+    no warning there (the ``1 / 0`` the ``where`` discards is silenced).  Each nonzero entry is one IEEE division
+    of 1 by an exact product of halves and small integers, correctly rounded as the decimal literal is: exact."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert rm.omega_slope(0.0, 5.0) == 0.0
+        assert rm.omega_slope(2.0, 5.0) == 0.05
+        assert rm.omega_slope(0.5, 5.0) == 0.2
+        np.testing.assert_array_equal(rm.omega_slope([0.0, 0.5, 2.0, 0.0, 0.5], [3.0, 5.0, 8.0, 0.5, 0.5]),
+                                      [0.0, 0.2, 0.03125, 0.0, 2.0])
+        # the Jacobian's shapes: omega [m, 2] against w [m, 2], and one w for all
+        np.testing.assert_array_equal(rm.omega_slope(np.array([[0.0, 2.0], [0.5, 0.0]]), np.array([[1.0, 8.0],
+                                                                                                   [5.0, 2.0]])),
+                                      [[0.0, 0.03125], [0.2, 0.0]])
+        np.testing.assert_array_equal(rm.omega_slope([[0.0, 2.0]], 0.5), [[0.0, 0.5]])
+
+
+@pytest.mark.parametrize("omega, w, words", [
+    ([0.0, -1.0], 1.0, "omega must be finite and >= 0 (a branch clipped at zero), got [0.0, -1.0]"),
+    ([np.nan], 1.0, "omega must be finite and >= 0 (a branch clipped at zero), got [nan]"),
+    ([np.inf, 1.0], 1.0, "omega must be finite and >= 0 (a branch clipped at zero), got [inf, 1.0]"),
+    (1.0, [2.0, 0.0], "the reference frequencies w must be finite and positive, got [2.0, 0.0]"),
+    (1.0, -2.0, "the reference frequencies w must be finite and positive, got -2.0"),
+    (1.0, [np.inf], "the reference frequencies w must be finite and positive, got [inf]"),
+])
+def test_omega_slope_refuses_what_no_clipped_branch_gives(omega, w, words):
+    with pytest.raises(ValueError) as err:
+        rm.omega_slope(omega, w)
+    assert str(err.value) == words      # the whole text: nothing before or after it
 
 
 def test_residuals_and_jacobian_below_one_rad_per_second():
