@@ -49,7 +49,7 @@ NUMERICAL = frozenset("""
     test_report_waves_by_hand test_bench_reference_by_hand
     test_bloch_subspace_by_hand test_codegen_by_hand test_longwave_by_hand test_packing_jammed_by_hand
     test_packing_relax_by_hand test_report_claims_by_hand
-    test_unfold
+    test_unfold test_unfold_by_hand
 """.split())
 
 

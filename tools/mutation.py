@@ -412,7 +412,7 @@ TARGETS = {
     # the lowest optical branch by high-frequency homogenisation: the Bloch expansion, the curvature against the
     # triangular lattice's closed form and the dense spectrum's differences, the split, the refusals, the study entry
     "optical_hfh": (["src/grainmech/runtime/mechanics/optical_hfh.py"], ["tests/test_optical_hfh_by_hand.py"]),
-    "unfold": (["src/grainmech/runtime/mechanics/unfold.py"], ["tests/test_unfold.py"]),
+    "unfold": (["src/grainmech/runtime/mechanics/unfold.py"], ["tests/test_unfold.py", "tests/test_unfold_by_hand.py"]),
     # the code generator: a mutant changes the generated/ modules, which only `grainmech derive --check` compares, so
     # test_codegen_by_hand renders small hand specs (2-D entries and 3-D table kernels, every harmonics mode, reshapes,
     # aliases, user data) in memory, checks the text's documented structure and the inputs hash's payload, executes

@@ -39,11 +39,10 @@ def probes(bs, polarisations: np.ndarray) -> np.ndarray:
     """``[nd, p]`` real: the plane waves' Bloch vectors ``q`` (module docstring) for the unit polarisations
     ``polarisations`` [p, dim], each of unit M-norm."""
     e = np.asarray(polarisations, dtype=float)
-    dim = bs.dim
-    trans = bs.kind < dim
+    trans = bs.kind < bs.dim
     total = float(bs.mass[bs.kind == 0].sum())
     q = np.zeros((bs.n_dofs, e.shape[0]))
-    q[trans] = e[:, np.minimum(bs.kind[trans], dim - 1)].T / np.sqrt(total)
+    q[trans] = e[:, bs.kind[trans]].T / np.sqrt(total)
     return q
 
 
@@ -107,6 +106,16 @@ def unfolded_branches(bs, wavevectors, polarisations) -> dict:
     return {"k": kmag, "omega": omega, "omega_max_weight": top, "weight": weight, "end_k": ends}
 
 
+def stopped_by_end(k: np.ndarray, k_last: float, whole_range: bool, first_end: float | None) -> bool:
+    """Whether a validity range along ``k`` [m] (ascending), whose last ``|k|`` within tolerance is ``k_last`` (NaN:
+    none), stops at a branch's end rather than at a model error: the first ``|k|`` after it, where the comparison
+    failed, is at or past ``first_end``, the first ``|k|`` without a dominant mode (None: the branches never end)."""
+    if first_end is None or whole_range:
+        return False
+    after = k[k > k_last] if k_last == k_last else k
+    return bool(after.size and after[0] >= first_end)
+
+
 #: the continua judged against the unfolded branches: those whose constants the cell determines, none fitted
 MODELS = ("cauchy", "inertia_gradient_longwave")
 
@@ -124,9 +133,8 @@ def study_unfolded(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
     from grainmech.runtime.mechanics.longwave import long_wave
     from grainmech.runtime.mechanics.wave_models import LongWaveInertiaGradient, model_omega, validity
 
-    if getattr(assembly, "dim", 2) != 2:
-        raise ValueError(f"study_unfolded judges the continua of disk assemblies (2-D); {getattr(assembly, 'name', '')!r}"
-                         " is 3-D")
+    if assembly.dim != 2:
+        raise ValueError(f"study_unfolded judges the continua of disk assemblies (2-D); {assembly.name!r} is 3-D")
     if not (isinstance(min_wavelength_d, (int, float)) and np.isfinite(min_wavelength_d) and min_wavelength_d >= 2):
         # below 2 d the plane wave aliases on the grains (k d > pi): not a wave a continuum describes
         raise ValueError(f"min_wavelength_d must be a number >= 2 (mean diameters), got {min_wavelength_d!r}")
@@ -144,13 +152,12 @@ def study_unfolded(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
     continua = {"cauchy": lambda kv: model_omega("cauchy", {"C_M": C_M}, kv, rho_bar),
                 "inertia_gradient_longwave": LongWaveInertiaGradient(lw, rho_bar).omega}
     k_max = 2 * np.pi / (min_wavelength_d * d_mean)
-    out = {"assembly": getattr(assembly, "name", "assembly"), "units": {"k": "1/mm", "omega": "rad/s"},
+    out = {"assembly": assembly.name, "units": {"k": "1/mm", "omega": "rad/s"},
            "mean_diameter_mm": d_mean, "rho_bar": rho_bar, "k_max": k_max, "dominant": DOMINANT,
            "directions": []}
     for ang in directions_deg:
         kv = direction(float(ang), k_max, int(n_k))[1:]          # k = 0 has no plane wave to unfold
-        n = kv[0] / np.linalg.norm(kv[0])
-        _, E = np.linalg.eigh(lw.christoffel(n[None, :])[0])      # long-wave polarisations, ascending c
+        _, E = np.linalg.eigh(lw.christoffel(kv[:1])[0])         # long-wave polarisations, ascending c (n = k / |k|)
         disc = unfolded_branches(bs, kv, E.T)
         entry = {"angle_deg": float(ang), "k": disc["k"].tolist(), "omega_max_weight": disc["omega_max_weight"].tolist(),
                  "weight": disc["weight"].tolist(), "polarisations": E.T.tolist(),
@@ -163,12 +170,7 @@ def study_unfolded(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
             rows = []
             for tol in tolerances:
                 v = validity(disc["k"], disc["omega"], w, tol, d_mean)
-                nxt = disc["k"][disc["k"] > v.k] if v.k == v.k else disc["k"][:1]
-                row = v.to_dict()
-                # the range stops at a branch's end (not at a model error) when the next |k| has no dominant mode
-                row["limited_by_end"] = bool(first_end is not None and not v.whole_range and nxt.size
-                                             and nxt[0] >= first_end)
-                rows.append(row)
+                rows.append({**v.to_dict(), "limited_by_end": stopped_by_end(disc["k"], v.k, v.whole_range, first_end)})
             entry["models"][m] = {"omega": w.tolist(), "validity": rows}
         out["directions"].append(entry)
     return out
