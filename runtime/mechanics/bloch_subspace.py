@@ -260,7 +260,7 @@ class FoldedWaves:
         return A.conj()
 
     @staticmethod
-    def _ritz(A: np.ndarray, Mg: np.ndarray):
+    def ritz(A: np.ndarray, Mg: np.ndarray):
         """Rayleigh-Ritz of the pencil ``(A, Mg)``: all Ritz values ascending, the coefficients [c, r]."""
         # column scaling: E and correctors differ in size; a zero column (the residual of an exact Ritz pair,
         # e.g. the two zero modes at k_r = 0 with nb = 2) gets s = 0 and is dropped with the dependent ones
@@ -295,7 +295,7 @@ class FoldedWaves:
         space = {"S": [V], "W": [W], "DW": [DW],
                  "A": self._gram_h(W) if cs.D is None else self._gram(W, DW),
                  "M": self._gram_h(self._sqrt_mass[:, None] * V)}          # V^H M V
-        theta, C = self._ritz(space["A"], space["M"])
+        theta, C = self.ritz(space["A"], space["M"])
         if theta.size < nb:
             raise FloatingPointError(f"the folded-wave basis has rank {theta.size} < {nb} branches")
         est = self._estimate_and_extend(space, Bk, BkH, theta[:nb], C[:, :nb])
@@ -304,11 +304,11 @@ class FoldedWaves:
         if redo.size:
             # the second stage, on the branches whose first estimate is above tol only: the others keep theirs,
             # which bounds their refined values as well (Ritz values only fall as the space grows)
-            theta, C = self._ritz(space["A"], space["M"])
+            theta, C = self.ritz(space["A"], space["M"])
             est = est.copy()
             est[redo] = self._estimate_and_extend(space, Bk, BkH, theta[redo], C[:, redo])
             stages = 2
-        theta2, C2 = self._ritz(space["A"], space["M"])
+        theta2, C2 = self.ritz(space["A"], space["M"])
         C2 = C2[:, :nb]
         # U^H M U = C2^H M2 C2 (= 1 up to round-off): normalised on the small matrix, not on [nd, nb]
         Mg = space["M"]

@@ -49,7 +49,7 @@ Spheres (3-D): the same expansion with ``E`` [nd, 3] (the three uniform translat
 ``n = (n1, n2, n3)`` (monomials keyed by their three exponents) and the 3x3 problem; ``R_0`` is the solve of
 the 3-D periodic identification.  Where ``H_2`` has a repeated eigenvalue (the two transverse branches
 along a cube axis or diagonal of a cubic crystal) the ``k^4`` term is the eigenvalue problem of the
-effective matrix restricted to that eigenspace (degenerate perturbation theory, :func:`_branch_d`), so
+effective matrix restricted to that eigenspace (degenerate perturbation theory, :func:`branch_parts`), so
 ``d`` does not depend on the arbitrary basis ``eigh`` returns there.
 
 Units: ``c`` in GPa (kN/mm^2), ``d`` in GPa mm^2 = kN, ``rho_bar`` in kN s^2/mm^4 (x 1e15 for
@@ -326,7 +326,7 @@ class LongWave:
         m = self.mass
         c = h / self.volume
         if self.dim == 3:
-            return c, _branch_parts(h, a, H3, H4, J, m, self.volume)
+            return c, branch_parts(h, a, H3, H4, J, m, self.volume)
         parts = {p: np.empty_like(c) for p in ("stiffness", "inertia", "coupling")}
         for i in range(2):
             ai = a[:, :, i]
@@ -363,14 +363,16 @@ class LongWave:
                 "rho_bar": self.rho_bar / KG_PER_M3, "diagnostics": self.diagnostics}
 
 
-#: eigenvalues of ``H_2`` closer than this (relative to the largest) are one degenerate level (:func:`_branch_parts`):
+#: eigenvalues of ``H_2`` closer than this (relative to the largest) are one degenerate level (:func:`branch_parts`):
 #: round-off of a cubic crystal's equal transverse pair is ~1e-15, and a pair split by more than 1e-9 is
 #: resolved by the non-degenerate formula (whose coupling terms are then divided by that gap)
 DEGENERATE_RTOL = 1e-9
 
 
-def _branch_parts(h, a, H3, H4, J, m, V) -> dict:
-    """The parts of ``d`` [m, dim] (as :meth:`LongWave.coefficient_parts`) for any number of branches, with
+def branch_parts(h, a, H3, H4, J, m, V) -> dict:
+    """The parts of ``d`` [m, dim] (as :meth:`LongWave.coefficient_parts`) for any number of branches, from
+    ``h`` [m, dim] the eigenvalues of ``H_2`` at each direction (ascending), ``a`` [m, dim, dim] their eigenvectors
+    (columns), ``H3``, ``H4``, ``J`` [m, dim, dim] at the same directions, the mass ``m`` and the volume ``V``; with
     degenerate levels of ``H_2`` treated exactly: on the eigenspace ``P`` of a level ``h`` the ``k^4`` term
     is the Hermitian matrix ``W = P^H (H_4 - (h/m) J) P + sum_{j outside} P^H H_3 a_j a_j^H H_3 P / (h - h_j)``
     whose eigenvalues are the level's ``m nu4`` (``H_3`` inside a level would split it at order ``k^3``;
