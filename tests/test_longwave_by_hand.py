@@ -5,6 +5,11 @@ per primitive cell, no internal relaxation): ``m omega^2 = sum_b k_n (1 - cos(k.
 neighbours, so with ``1 - cos x = x^2/2 - x^4/24`` and ``V_g = d^3 / sqrt(2)`` per grain the Christoffel matrix is
 ``sum_b k_n (u.l_b)^2 n_b n_b / (2 V_g)``, its eigenvalues are ``c`` and, for a non-degenerate branch of
 eigenvector ``a``, ``d = -a.(sum_b k_n (u.l_b)^4 n_b n_b / 24).a / V_g`` (written out below, apart from the code).
+
+The parts of ``d`` (``LongWave.coefficient_parts``, ``branch_parts``) are also checked on hand-made 2x2 and 3x3
+matrices whose levels, eigenvectors and parts are worked out by hand in the tests: an exactly degenerate 2-D
+``H_2`` without coupling, pairs split on either side of the relative degeneracy bound at levels of 1e-3 and 1e3
+kN/mm, and an accidental degeneracy whose ``S``, ``I``, ``C`` on the level are not multiples of the identity.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import pytest
 
 from grainmech.runtime.assembly import from_spec, hexagonal
 from grainmech.runtime.mechanics.dispersion import bloch_system
-from grainmech.runtime.mechanics.longwave import long_wave, unit_directions
+from grainmech.runtime.mechanics.longwave import DEGENERATE_RTOL, LongWave, branch_parts, long_wave, unit_directions
 
 KN = 17.5
 RHO = 2650.0
@@ -107,3 +112,82 @@ def test_the_twisting_stiffness_reaches_the_bloch_system_it_builds():
     with pytest.raises(ValueError) as err:
         long_wave(from_spec("fcc:1:1:1"), k_n=KN, k_s=8.75, G=0.3, G_t=-1.0)
     assert str(err.value) == "G_t: the contact stiffness must satisfy G_t >= 0; contact 0 has G_t=-1.0"
+
+
+def test_an_exactly_degenerate_two_branch_level_without_coupling_has_no_coupling_part():
+    # H_2(n) = 3 (n.n) I, H_4(n) = 5 (n.n)^2 I, J(n) = 0.5 (n.n) I, H_3 = 0: both branches are one exactly
+    # degenerate level (gap 0) with zero coupling, so by hand c = 3/V, stiffness 5/V, inertia -(3/m) 0.5/V and
+    # coupling 0 (not 0/0) for every direction, m = 2 kN s^2/mm, V = 4 mm^2
+    eye, zero = np.eye(2, dtype=complex), np.zeros((2, 2), dtype=complex)
+    lw = LongWave(H2={(2, 0): 3 * eye, (1, 1): zero, (0, 2): 3 * eye}, H3={(3, 0): zero, (0, 3): zero},
+                  H4={(4, 0): 5 * eye, (2, 2): 10 * eye, (0, 4): 5 * eye}, J={(2, 0): 0.5 * eye, (0, 2): 0.5 * eye},
+                  mass=2.0, volume=4.0)
+    c, parts = lw.coefficient_parts(np.array([[1.0, 0.0], [0.0, 1.0], [3.0, 4.0], [1.0, 1.0]]))
+    # bound: n is normalised to within 2 ulp of 1, so n.n and (n.n)^2 are 1 to 1e-15
+    np.testing.assert_allclose(c, np.full((4, 2), 0.75), rtol=1e-14)
+    np.testing.assert_allclose(parts["stiffness"], np.full((4, 2), 1.25), rtol=1e-14)
+    np.testing.assert_allclose(parts["inertia"], np.full((4, 2), -0.1875), rtol=1e-14)
+    assert np.array_equal(parts["coupling"], np.zeros((4, 2)))
+
+
+def _pair_split(s, split, g=1.0):
+    """Inputs of ``branch_parts``: levels ``s (1, 1 + split, 3)`` on the axes (``a = I``), ``H_3 = i g`` between the
+    first two branches only (Hermitian), ``H_4 = diag(2, 5, 7)``, ``J = 0``, ``m = V = 1``."""
+    h = s * np.array([[1.0, 1.0 + split, 3.0]])
+    H3 = np.zeros((1, 3, 3), dtype=complex)
+    H3[0, 0, 1], H3[0, 1, 0] = 1j * g, -1j * g
+    return h, np.eye(3)[None], H3, np.diag([2.0, 5.0, 7.0])[None].astype(complex), np.zeros((1, 3, 3)), 1.0, 1.0
+
+
+@pytest.mark.parametrize("s", [1e-3, 1e3])
+def test_a_pair_split_by_more_than_the_relative_bound_is_two_levels_at_every_scale(s):
+    # split 1e-7 relative to the largest level 3 s (above DEGENERATE_RTOL = 1e-9): two levels, so by the
+    # non-degenerate formula the coupling part of branch 0 is |H3_01|^2 / (h_0 - h_1) and of branch 1 the opposite
+    assert DEGENERATE_RTOL == 1e-9
+    h, a, H3, H4, J, m, V = _pair_split(s, 1e-7)
+    parts = branch_parts(h, a, H3, H4, J, m, V)
+    gap = h[0, 0] - h[0, 1]
+    # bound: one division of the same doubles by hand and in the code (to round-off of the 1x1 level's eigh)
+    np.testing.assert_allclose(parts["coupling"], [[1.0 / gap, -1.0 / gap, 0.0]], rtol=1e-12)
+    np.testing.assert_allclose(parts["stiffness"], [[2.0, 5.0, 7.0]], rtol=1e-15)
+    assert np.array_equal(parts["inertia"], np.zeros((1, 3)))
+
+
+@pytest.mark.parametrize("s", [1e-3, 1e3])
+def test_a_pair_split_by_less_than_the_relative_bound_is_one_level_at_every_scale(s):
+    # split 1e-11 relative: one level, whose W = diag(2, 5) (H_3 inside a level is not carried, and nothing couples
+    # it to the third branch), so no coupling part and the stiffness 2, 5 on the axes
+    parts = branch_parts(*_pair_split(s, 1e-11))
+    assert np.array_equal(parts["coupling"], np.zeros((1, 3)))
+    # bound: eigh of a diagonal 2x2 returns its axes to round-off
+    np.testing.assert_allclose(parts["stiffness"], [[2.0, 5.0, 7.0]], rtol=1e-15)
+
+
+def _accidental_level():
+    """Inputs of ``branch_parts`` whose first two branches are one accidental level ``h = 1`` (the third ``h = 3``),
+    ``m = 2``, ``V = 4``: on the level ``S = [[4, 1], [1, 1.5]]``, ``I = -(1/2) J = [[-2, -1], [-1, -1]]``,
+    ``C = v v^H / (1 - 3)`` with ``v = (2i, i)``: ``[[-2, -1], [-1, -0.5]]``, none a multiple of the identity."""
+    h = np.array([1.0, 1.0, 3.0])
+    H4 = np.array([[4.0, 1.0, 0.7], [1.0, 1.5, 0.0], [0.7, 0.0, 6.0]])
+    J = np.array([[4.0, 2.0, 0.3], [2.0, 2.0, 0.0], [0.3, 0.0, 1.0]])
+    H3 = 1j * np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 1.0], [-2.0, -1.0, 0.0]])
+    return h, H3, H4, J
+
+
+def test_an_accidental_degeneracy_is_read_on_the_eigenvectors_of_its_level_matrix():
+    # W = S + I + C = [[0, -1], [-1, 0]]: eigenvalues -1 on b = (1, 1)/sqrt 2 and +1 on (1, -1)/sqrt 2, so each part
+    # is (X_00 + X_11)/2 +- X_01 there: S 3.75, 1.75; I -2.5, -0.5; C -2.25, -0.25.  The third branch alone:
+    # S = 6, I = -(3/2) 1 = -1.5, C = (|2i|^2 + |i|^2) / (3 - 1) = 2.5.  All over V = 4.
+    h, H3, H4, J = _accidental_level()
+    # the same problem in a rotated frame: eigenvectors a = Q, matrices Q X Q^T (Q orthogonal, by Rodrigues)
+    axis = np.array([1.0, 2.0, 2.0]) / 3.0
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    Q = np.eye(3) + np.sin(0.7) * K + (1.0 - np.cos(0.7)) * K @ K
+    rot = lambda X: Q @ X @ Q.T  # noqa: E731
+    parts = branch_parts(np.stack([h, h]), np.stack([np.eye(3), Q]), np.stack([H3, rot(H3)]),
+                         np.stack([H4, rot(H4)]), np.stack([J, rot(J)]), 2.0, 4.0)
+    expected = {"stiffness": [3.75, 1.75, 6.0], "inertia": [-2.5, -0.5, -1.5], "coupling": [-2.25, -0.25, 2.5]}
+    for name, values in expected.items():
+        # bound: entries of order 1 through 3x3 rotations and a 2x2 eigh, round-off 1e-15 each
+        np.testing.assert_allclose(parts[name], np.array([values, values]) / 4.0, rtol=1e-12, atol=1e-14,
+                                   err_msg=name)
