@@ -6,12 +6,18 @@ subspace tests (test_dispersion_subspace*.py) do not call it.  The reference is 
 apart from the code's formula and its reduced basis: ``t n`` is in the zone while it is at least as near to 0
 as to every reciprocal vector, each of ``i b_1 + j b_2`` with ``|i|, |j| <= 30`` of the basis as given (not
 reduced), and the boundary is found by bisection on ``t``.
+
+``FoldedWaves.ritz`` (the Rayleigh-Ritz step of every wave vector) is checked on small pencils made here: a basis
+whose columns' M-norms are far below 1 (and far apart) against the same basis unscaled, with the Ritz values of
+``scipy.linalg.eigh`` of the dense unscaled pencil, and a unit-diagonal Gram whose smallest eigenvalue is just below
+or above the cut of near-dependent directions, with the Ritz values from the 2x2 determinant by hand.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from grainmech.runtime.assembly import from_spec
 from grainmech.runtime.mechanics.bloch_subspace import FoldedWaves, reciprocal, zone_boundary
@@ -97,3 +103,50 @@ def test_folded_waves_refuse_a_sphere_assembly_in_these_words():
         FoldedWaves(bs)
     assert str(err.value) == ("method='subspace' is for disks (2-D): its folded long waves are built on two "
                               "translations and one rotation per grain; the Bloch system is 3-D")
+
+
+@pytest.mark.parametrize("scale", [(1e-12, 1e-1, 1e-4), (1e6, 1.0, 1e-6), (1.0, 1.0, 1.0)])
+def test_ritz_values_do_not_depend_on_the_size_of_the_basis_columns(scale):
+    # the span of V diag(t) is that of V, so its Ritz values and Ritz vectors are those of the unscaled pencil,
+    # whatever the columns' M-norms (here 4e-23 .. 4e13 kN s^2/mm; in the first set all below 1, the smallest
+    # 3e-22 of the largest: without the column scaling the cut of near-dependent directions would drop it)
+    rng = np.random.default_rng(3)
+    V0 = rng.standard_normal((6, 3)) + 1j * rng.standard_normal((6, 3))
+    mass = rng.uniform(0.5, 2.0, 6)
+    R = rng.standard_normal((6, 6))
+    K = R @ R.T + 6.0 * np.eye(6)                  # positive definite
+    ref, C0 = scipy.linalg.eigh(V0.conj().T @ K @ V0, V0.conj().T @ (mass[:, None] * V0))
+    V = V0 * np.asarray(scale)[None, :]
+    theta, C = FoldedWaves.ritz(V.conj().T @ K @ V, V.conj().T @ (mass[:, None] * V))
+    assert theta.shape == (3,)
+    # bound: a well-conditioned 3x3 pencil (Ritz values 5.1, 6.9, 15.4) after the scaling, round-off 1e-15 each
+    np.testing.assert_allclose(theta, ref, rtol=1e-12)
+    U, U0 = V @ C, V0 @ C0
+    # M-normalised, and each Ritz vector that of the unscaled pencil up to its phase (distinct Ritz values)
+    np.testing.assert_allclose(U.conj().T @ (mass[:, None] * U), np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.diag(U.conj().T @ (mass[:, None] * U0))), np.ones(3), rtol=1e-12)
+
+
+@pytest.mark.parametrize("power", [40, 38])
+def test_ritz_drops_a_direction_dependent_to_below_1e_12_of_the_largest_gram_eigenvalue(power):
+    # unit-diagonal Gram [[1, r], [r, 1]], r = 1 - e: eigenvalues e and 2 - e on (1, -1) and (1, 1) / sqrt 2.
+    # The cut keeps a direction above 1e-12 times the largest (2 - e): e = 2^-40 = 9.1e-13 is dropped, leaving the
+    # Ritz value of (1, 1) alone, (a + 2 b + c) / (2 (1 + r)); e = 2^-38 = 3.6e-12 is kept, and the Ritz values
+    # are the roots of det(A - theta M) = (1 - r^2) theta^2 - (a + c - 2 b r) theta + (a c - b^2)
+    a, b, c = 3.0, 1.0, 2.0
+    e = 2.0**-power
+    r = 1.0 - e                                   # exact in binary
+    theta, _ = FoldedWaves.ritz(np.array([[a, b], [b, c]], dtype=complex),
+                                np.array([[1.0, r], [r, 1.0]], dtype=complex))
+    if power == 40:
+        assert theta.shape == (1,)
+        # bound: a 2x2 eigh of entries of order 1, round-off 1e-15
+        np.testing.assert_allclose(theta, [(a + 2 * b + c) / (2 * (1 + r))], rtol=1e-13)
+        return
+    qa, qb, qc = e * (2.0 - e), a + c - 2 * b * r, a * c - b * b
+    disc = np.sqrt(qb * qb - 4 * qa * qc)
+    assert theta.shape == (2,)
+    # bounds: the small root is well conditioned (round-off 1e-15); the large one, (a - 2b + c) / (2 e) = 4e11,
+    # rests on the Gram's eigenvalue e = 3.6e-12, which eigh gives to 2 eps = 4.4e-16 absolute: 1.2e-4 relative
+    np.testing.assert_allclose(theta[0], 2 * qc / (qb + disc), rtol=1e-12)
+    np.testing.assert_allclose(theta[1], (qb + disc) / (2 * qa), rtol=1e-3)
