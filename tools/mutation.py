@@ -83,7 +83,8 @@ TARGETS = {
                        ["tests/test_wave_models_3d.py", "tests/test_wave_models_3d_by_hand.py",
                         "tests/test_optical_hfh_by_hand.py"]),     # the last: the optical model in 3-D
     # the folded-wave subspace path (method='subspace'): only these files reach FoldedWaves; test_bloch_subspace_by_hand
-    # also holds zone_boundary against the zone's definition (which no subspace test calls)
+    # also holds zone_boundary against the zone's definition (which no subspace test calls) and FoldedWaves.ritz on
+    # pencils made by hand (column M-norms and near-dependent directions no assembly's basis has)
     "bloch_subspace": (["src/grainmech/runtime/mechanics/bloch_subspace.py"],
                        ["tests/test_bloch_subspace_by_hand.py", "tests/test_dispersion_subspace.py",
                         "tests/test_dispersion_subspace_mutants.py"]),
@@ -95,7 +96,8 @@ TARGETS = {
                   "tests/test_dispersion_continuum.py",
                   # the subspace path applies R_0 to complex residuals (every column of a block used)
                   "tests/test_dispersion_subspace.py", "tests/test_dispersion_subspace_mutants.py",
-                  # the spheres' record, refusals and Christoffel matrix on fcc by hand, the factor's reuse
+                  # the spheres' record, refusals and Christoffel matrix on fcc by hand, the factor's reuse, the parts
+                  # of d on hand-made matrices (exact and accidental degeneracies, the degeneracy bound)
                   "tests/test_longwave_by_hand.py"]),
     # the continua beside the assembly's branches and their validity range (1 % / 5 % cut-offs)
     "wave_models": (["src/grainmech/runtime/mechanics/wave_models.py"],
