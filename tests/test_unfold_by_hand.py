@@ -68,7 +68,23 @@ def test_a_zero_mode_has_omega_zero_and_round_off_negatives_are_clipped():
     assert omega[0] == 0.0 and omega[1] == 0.0
 
 
-@pytest.mark.parametrize("low", [-2.0, -1.5])
+def test_a_negative_omega2_at_the_allowance_itself_is_clipped():
+    # 64 n eps |lambda|max = 6 * 2^-43 exactly, and a diagonal matrix's eigenvalues are its entries, unrounded
+    floor = 64 * 8 * EPS * 6.0
+    bs = stand_in([-floor, 3.0, 1.0, 4.0, 2.0, 5.0, 2.0, 6.0])
+    omega, _ = unfold.weights(bs, np.array([0.1, 0.0]), unfold.probes(bs, np.eye(2)))
+    assert omega[0] == 0.0
+
+
+def test_the_allowance_scales_with_the_largest_omega2_even_below_one():
+    """Entries of order 1e-3 (rad/s)^2: the allowance is 64 n eps 6e-3, so -1.5 times that is refused."""
+    floor = 64 * 8 * EPS * 6e-3
+    bs = stand_in(np.array([-1.5 * floor / 1e-3, 3.0, 1.0, 4.0, 2.0, 5.0, 2.0, 6.0]) * 1e-3)
+    with pytest.raises(FloatingPointError, match="negative beyond round-off"):
+        unfold.weights(bs, np.array([0.1, 0.0]), unfold.probes(bs, np.eye(2)))
+
+
+@pytest.mark.parametrize("low", [-2.0, -1.5, -1.0078125])      # the last: 64.5 / 64 of the allowance
 def test_a_negative_omega2_beyond_round_off_is_refused(low):
     floor = 64 * 8 * EPS * 6.0
     bs = stand_in([low * floor, 3.0, 1.0, 4.0, 2.0, 5.0, 2.0, 6.0])
@@ -91,20 +107,19 @@ def test_level_sums_at_a_split_equal_to_the_tolerance():
     np.testing.assert_array_equal(unfold.level_sums(np.array([0.0, 1.0, 1.5]), w, 0.25)[:, 0], [0.25, 0.5, 0.125])
 
 
-@pytest.mark.parametrize("k_last, whole, first_end, expected", [
-    (0.2, False, 0.3, True),        # the next |k| (0.3) is the first end
-    (0.2, False, 0.25, True),       # ... or past it
-    (0.2, False, 0.4, False),       # the model missed at 0.3, before the end at 0.4
-    (0.3, False, 0.5, False),       # missed at 0.4; an end at the |k| after (0.5) does not count
-    (0.4, True, 0.5, False),        # the whole range within tolerance: nothing stopped it
-    (0.2, False, None, False),      # no branch ends
-    (float("nan"), False, 0.1, True),   # a miss at the first |k|, which is an end
-    (float("nan"), False, 0.2, False),  # a miss at the first |k|, before the end
-    (0.5, False, 0.1, False),       # the last |k|: nothing after it
+@pytest.mark.parametrize("k_last, first_end, expected", [
+    (0.2, 0.3, True),               # the next |k| (0.3) is the first end
+    (0.2, 0.25, True),              # ... or past it
+    (0.2, 0.4, False),              # the model missed at 0.3, before the end at 0.4
+    (0.3, 0.5, False),              # missed at 0.4; an end at the |k| after (0.5) does not count
+    (0.5, 0.1, False),              # the whole line within tolerance: nothing after its last |k|
+    (0.2, None, False),             # no branch ends
+    (float("nan"), 0.1, True),      # a miss at the first |k|, which is an end
+    (float("nan"), 0.2, False),     # a miss at the first |k|, before the end
 ])
-def test_stopped_by_end_by_hand(k_last, whole, first_end, expected):
+def test_stopped_by_end_by_hand(k_last, first_end, expected):
     k = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
-    assert unfold.stopped_by_end(k, k_last, whole, first_end) is expected
+    assert unfold.stopped_by_end(k, k_last, first_end) is expected
 
 
 def scaled(asm, s: float) -> Assembly:

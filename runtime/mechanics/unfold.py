@@ -106,11 +106,12 @@ def unfolded_branches(bs, wavevectors, polarisations) -> dict:
     return {"k": kmag, "omega": omega, "omega_max_weight": top, "weight": weight, "end_k": ends}
 
 
-def stopped_by_end(k: np.ndarray, k_last: float, whole_range: bool, first_end: float | None) -> bool:
+def stopped_by_end(k: np.ndarray, k_last: float, first_end: float | None) -> bool:
     """Whether a validity range along ``k`` [m] (ascending), whose last ``|k|`` within tolerance is ``k_last`` (NaN:
     none), stops at a branch's end rather than at a model error: the first ``|k|`` after it, where the comparison
-    failed, is at or past ``first_end``, the first ``|k|`` without a dominant mode (None: the branches never end)."""
-    if first_end is None or whole_range:
+    failed, is at or past ``first_end``, the first ``|k|`` without a dominant mode (None: the branches never end).
+    A range over the whole line has nothing after it."""
+    if first_end is None:
         return False
     after = k[k > k_last] if k_last == k_last else k
     return bool(after.size and after[0] >= first_end)
@@ -170,7 +171,7 @@ def study_unfolded(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
             rows = []
             for tol in tolerances:
                 v = validity(disc["k"], disc["omega"], w, tol, d_mean)
-                rows.append({**v.to_dict(), "limited_by_end": stopped_by_end(disc["k"], v.k, v.whole_range, first_end)})
+                rows.append({**v.to_dict(), "limited_by_end": stopped_by_end(disc["k"], v.k, first_end)})
             entry["models"][m] = {"omega": w.tolist(), "validity": rows}
         out["directions"].append(entry)
     return out
