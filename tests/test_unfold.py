@@ -213,3 +213,48 @@ def test_the_documented_table_is_the_recorded_one():
         assert f"| {min(ratio):.2f}-{max(ratio):.2f} |" in row
         ends = [x for e in c["directions"] for x in e["end_wavelength_d"] if x is not None]
         assert ("never" in row) if not ends else (f"{g(min(ends))}" in row and f"{g(max(ends))}" in row)
+
+
+def test_the_command_line_prints_the_lattices_unfolded_branches_as_strict_json(capsys):
+    """``grainmech dispersion --unfold --json`` on the central-spring lattice: the branches are the one-grain
+    lattice's closed form at every |k| to k d = pi, and no branch ends."""
+    import json
+
+    from grainmech.runtime import cli
+
+    assert cli.main(["dispersion", "--assembly", "hexagonal:1:2", "--ks", "0", "--unfold", "--direction", "90",
+                     "--nk", "9", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
+    (e,) = doc["directions"]
+    k = np.asarray(e["k"])
+    np.testing.assert_allclose(k, np.pi * np.arange(1, 9) / 8, rtol=4 * EPS)
+    bs = bloch_system(hexagonal(1, 2), k_n=K_N, k_s=0.0)
+    exact = lattice_omega2(k[:, None] * np.array([0.0, 1.0]), K_N, float(bs.mass[bs.kind == 0][0]))
+    got = np.sort(np.asarray(e["omega_max_weight"]) ** 2, axis=1)
+    assert np.max(np.abs(got - exact)) <= 64 * 4 * EPS * (12 * K_N / float(bs.mass[0]))
+    assert e["end_k"] == [None, None]
+
+
+def test_the_command_line_prints_every_direction_in_text(capsys):
+    from grainmech.runtime import cli
+
+    assert cli.main(["dispersion", "--assembly", "B", "--unfold", "--nk", "6"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("assembly B: unfolded acoustic branches to a wavelength of 2 d (d = 1 mm)")
+    assert [float(line.split()[0]) for line in out[1:]] == [15.0 * j for j in range(12)]
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--assembly", "sc:1:1:1"], "--unfold is for disks (2-D)"),
+    (["--assembly", "B", "--kmax", "2"], "--unfold takes --direction and --nk"),
+    (["--assembly", "B", "--models", "cauchy"], "--unfold takes --direction and --nk"),
+    (["--assembly", "B", "--path", "0,0;1,0"], "--unfold takes --direction and --nk"),
+    (["--assembly", "B", "--nk", "1"], "--nk"),
+    (["--assembly", "B", "--kn", "-1"], "--kn"),
+    (["--assembly", "B", "--direction", "1,0,0"], "direction"),
+])
+def test_the_command_line_refuses_what_unfold_does_not_take(extra, words, capsys):
+    from grainmech.runtime import cli
+
+    assert cli.main(["dispersion", "--unfold"] + extra) != 0
+    assert words in capsys.readouterr().err

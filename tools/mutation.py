@@ -524,6 +524,7 @@ NOT_TARGETED = {
     "runtime/cli/derive.py": "argument checks and files of grainmech derive (the numbers: derive/)",
     "runtime/cli/dispersion.py": "argument checks and printing of grainmech dispersion",
     "runtime/cli/dispersion_spectral.py": "argument checks and printing of grainmech dispersion --spectral",
+    "runtime/cli/dispersion_unfold.py": "grainmech dispersion --unfold: prints the record of unfold.study_unfolded",
     "runtime/cli/identify.py": "argument checks and printing of grainmech identify",
     "runtime/cli/invert.py": "argument checks and printing of grainmech invert",
     "runtime/cli/plausible.py": "the unit-range warnings' text",

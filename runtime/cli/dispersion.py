@@ -77,6 +77,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --spectral: a wave vector 'k1,k2' in 1/mm on the cell's reciprocal lattice "
                              "(repeatable; default: --nk lattice vectors up to --kmax along each --direction)")
     parser.add_argument("--steps", type=int, default=1000, help="with --spectral: Lanczos steps (default 1000)")
+    parser.add_argument("--unfold", action="store_true",
+                        help="disks: Cauchy and the long-wave inertia gradient against the acoustic branches unfolded "
+                             "past the cell's first zone (the dominant Bloch mode of each branch's plane wave), to a "
+                             "wavelength of 2 d along each --direction (default every 15 deg), --nk wave vectors; "
+                             "1 %% and 5 %% wavelengths and where the branches end (docs/dispersion.md)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.add_argument("--out", default=None, help="folder for dispersion.json and dispersion.png")
     from grainmech.runtime.cli import plausible
@@ -354,6 +359,27 @@ def _check_sphere_options(args) -> None:
                          "are computed in Python (grainmech.runtime.mechanics.spectral.spectral_functions)")
 
 
+def _unfold(args) -> int:
+    """``--unfold``: its options checked before anything is built, then :mod:`.dispersion_unfold`."""
+    from grainmech.runtime.bounds import count, number
+    from grainmech.runtime.cli.dispersion_unfold import run_unfold
+
+    if args.path is not None or args.out or args.kmax is not None or args.models is not None:
+        raise ValueError("--unfold takes --direction and --nk (the line runs to a wavelength of 2 d and judges "
+                         "cauchy and inertia_gradient_longwave), not --path, --out, --kmax or --models")
+    if spec_dim(args.assembly) == 3:
+        raise ValueError("--unfold is for disks (2-D); a sphere cell's branches are compared in "
+                         "grainmech.runtime.mechanics.wave_models_3d")
+    count("--nk", args.nk, 2, 4096)
+    for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
+                       ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
+                       ("--rho", args.rho, {"positive": True})):
+        number(opt, v, **kw)
+    if args.direction:
+        args.direction = list(parse_directions(args.direction, 2))
+    return run_unfold(args)
+
+
 def run(args) -> int:
     from pathlib import Path
 
@@ -375,6 +401,8 @@ def run(args) -> int:
         return run_spectral(args)
     if args.wavevector:
         raise ValueError("--wavevector needs --spectral")
+    if args.unfold:
+        return _unfold(args)
     dim = spec_dim(args.assembly)
     models = _models(args.models, dim or 2, args.assembly) if dim is not None else None
     if args.method not in METHODS:
