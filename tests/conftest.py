@@ -50,6 +50,7 @@ NUMERICAL = frozenset("""
     test_bloch_subspace_by_hand test_codegen_by_hand test_longwave_by_hand test_packing_jammed_by_hand
     test_packing_relax_by_hand test_report_claims_by_hand
     test_unfold
+    test_ensemble_member_by_hand
 """.split())
 
 

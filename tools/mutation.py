@@ -167,9 +167,10 @@ TARGETS = {
                "--deselect", "tests/test_store.py::test_interrupted_run_reruns_only_unfinished_members_and_tampered_"
                "entries_are_recomputed"]),
     # the keys, sweeps, seeds, member plan and size bound without Dask (test_ensemble.py's five tests that start a cluster
-    # are left out: a Dask cluster's tests hang in mutmut's forked processes; measured with --only on those functions)
-    "ensemble": (["src/grainmech/runtime/ensembles/ensemble.py", "src/grainmech/runtime/ensembles/member.py",
-                  "src/grainmech/runtime/ensembles/cluster.py"],
+    # are left out: a Dask cluster's tests hang in mutmut's forked processes; measured with --only on those functions);
+    # a member's run, its packing task and its spectral payload called in this process (test_ensemble_member_by_hand),
+    # the spheres' payload and mode spacing by test_disorder_3d's two tests of them (its others run scenes and ensembles)
+    "ensemble": (["src/grainmech/runtime/ensembles/ensemble.py", "src/grainmech/runtime/ensembles/member.py"],
                  ["tests/test_ensemble.py", "tests/test_store_keys_mutants.py", "tests/test_ensemble_sweeps_by_hand.py",
                   "--deselect", "tests/test_ensemble.py::test_members_on_the_cluster_equal_the_scene_run_directly",
                   "--deselect", "tests/test_ensemble.py::test_a_worker_killed_mid_member_gives_the_numbers_of_an_"
@@ -178,7 +179,10 @@ TARGETS = {
                   "--deselect", "tests/test_ensemble.py::test_the_command_lines_out_may_be_anywhere_and_a_scene_files_"
                   "dir_stays_inside",
                   "--deselect", "tests/test_ensemble.py::test_the_embedded_cluster_says_nothing_when_another_cluster_holds_"
-                  "the_dashboard_port"]),
+                  "the_dashboard_port",
+                  "tests/test_ensemble_member_by_hand.py",
+                  "tests/test_disorder_3d.py::test_mode_spacing_and_lattice_vectors_in_3d",
+                  "tests/test_disorder_3d.py::test_member_spectral_payload_of_an_fcc_crystal_is_its_closed_form_delta"]),
     # the branches followed by mode overlap (the acoustic pair of the continua's fits)
     "branches": (["src/grainmech/runtime/mechanics/branches.py"],
                  ["tests/test_inertia_gradient.py", "tests/test_branches_by_hand.py", "tests/test_wave_models_3d.py"]),
@@ -534,6 +538,9 @@ NOT_TARGETED = {
        for name in ("assemblies", "benchmarks", "closed_forms", "closed_forms_3d", "derive", "dispersion", "ensemble",
                     "evaluators", "harness", "identify", "identify_3d", "models", "packing", "solvers", "spectral",
                     "summary")},
+    "runtime/ensembles/cluster.py": "the Dask client (embedded or existing), its signals, logs and progress line; "
+                                    "execute submits the members and gathers their records, whose numbers reach the "
+                                    "store through member.py and the statistics through run.py's reading of it",
 }
 
 #: modules that compute a number or a key and have no target yet (docs/testing.md, "Not yet measured")
