@@ -193,10 +193,10 @@ def test_what_the_scene_run_of_a_member_is_given_and_its_failures(tmp_path, monk
     monkeypatch.setattr(sc, "run_scene", lambda scene: ping(12))
     rec = mb.run_member(task)
     assert (rec["error"], rec["packing_built"]) == ("ValueError: deep", False)
-    # the traceback keeps the six outermost frames only (run_member's first)
+    # the traceback keeps the six outermost frames only (run_member's first; under mutmut its name has a suffix)
     tb = store.get_failed(m.key)["traceback"]
     frames = [ln for ln in tb.splitlines() if ln.startswith('  File "')]
-    assert len(frames) == 6 and "in run_member" in frames[0] and "in <lambda>" in frames[1]
+    assert len(frames) == 6 and 'member.py"' in frames[0] and "run_member" in frames[0] and "in <lambda>" in frames[1]
     assert [f.rsplit(" ", 1)[1] for f in frames[2:]] == ["ping", "pong", "ping", "pong"]
     assert list((store.root / "running").iterdir()) == [] and _scratch_left(store) == []
 
