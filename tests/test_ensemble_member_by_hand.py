@@ -14,15 +14,19 @@ import json
 import math
 import os
 import socket
+import time
 
 import numpy as np
 import pytest
 
 from grainmech.runtime import assembly as am
+from grainmech.runtime.assembly import from_spec
 from grainmech.runtime.ensembles import ensemble as en
 from grainmech.runtime.ensembles import member as mb
 from grainmech.runtime.ensembles.store import Store
 from grainmech.runtime.scenes import scene as sc
+from grainmech.runtime.mechanics.dispersion import bloch_system
+from grainmech.runtime.mechanics.spectral import lattice_wavevectors, lattice_wavevectors_3d, spectral_functions
 from grainmech.runtime.scenes.schema import ContactsConfig
 
 KN = 17.5
@@ -73,7 +77,9 @@ def test_members_run_here_store_their_numbers_and_build_their_packing_once(tmp_p
     tasks = [mb.task_of(m, ens.store) for m in ens.members]
     assert tasks[0]["packing_key"] == tasks[1]["packing_key"] and tasks[0]["key"] != tasks[1]["key"]
     for i, (m, task, k_s) in enumerate(zip(ens.members, tasks, (2.0, 3.0))):
+        t0 = time.perf_counter()
         rec = mb.run_member(task)
+        assert 0 < rec["seconds"] <= time.perf_counter() - t0     # the member's own time, within the call's
         assert set(rec) == RECORD_KEYS
         assert (rec["key"], rec["status"], rec["worker"], rec["error"]) == (m.key, "done", _worker(), None)
         assert rec["packing_built"] is (i == 0)                # the second member reads the first one's packing
@@ -111,7 +117,9 @@ def test_a_closed_form_member_has_no_packing(tmp_path):
 def test_a_shared_packing_task_builds_once_and_says_why_it_failed(tmp_path):
     ens = _ensemble(tmp_path, PAPER)
     task = mb.task_of(ens.members[0], ens.store)
+    t0 = time.perf_counter()
     first = mb.build_packing(task)
+    assert 0 < first["seconds"] <= time.perf_counter() - t0
     assert set(first) == {"key", "status", "built", "seconds", "error"}
     assert (first["key"], first["status"], first["built"], first["error"]) == (task["packing_key"], "done", True, None)
     assert isinstance(first["seconds"], float) and first["seconds"] > 0
@@ -124,7 +132,9 @@ def test_a_shared_packing_task_builds_once_and_says_why_it_failed(tmp_path):
     bad = dict(task, toml=task["toml"].replace('"name" = "A"', '"name" = "Z"'))
     with pytest.raises(Exception) as exc:
         sc.parse_scene(bad["toml"], tmp_path / "ens.toml", out=None)
+    t0 = time.perf_counter()
     got = mb.build_packing(bad)
+    assert 0 < got["seconds"] <= time.perf_counter() - t0
     assert (got["key"], got["status"], got["built"]) == (task["packing_key"], "failed", False)
     assert got["error"] == f"packing: {type(exc.value).__name__}: {exc.value}"
     assert isinstance(got["seconds"], float) and got["seconds"] > 0
@@ -134,7 +144,9 @@ def test_a_member_whose_packing_task_failed_records_that_error(tmp_path):
     ens = _ensemble(tmp_path, PAPER)
     m = ens.members[0]
     store = Store(ens.store)
+    t0 = time.perf_counter()
     rec = mb.run_member(mb.task_of(m, ens.store), {"status": "failed", "error": "packing: ValueError: floppy"})
+    assert 0 < rec["seconds"] <= time.perf_counter() - t0
     assert set(rec) == RECORD_KEYS
     assert (rec["key"], rec["status"], rec["worker"], rec["packing_built"]) == (m.key, "failed", _worker(), False)
     assert rec["error"] == "RuntimeError: packing: ValueError: floppy"
@@ -264,3 +276,90 @@ def test_mode_spacings_by_hand_in_both_dimensions():
     assert got == pytest.approx(want, rel=4 * np.finfo(float).eps)
     assert all(type(s) is float or isinstance(s, np.floating) for s in got)
 
+
+
+def test_the_command_lines_out_and_allow_outside_reach_the_members_scene(tmp_path):
+    (tmp_path / "scenes").mkdir()
+    p = tmp_path / "scenes" / "ens.toml"
+    p.write_text(PAPER, encoding="utf-8")
+    # --out outside the scene's folder: the member's scene takes it as the command line's, not as the file's dir
+    ens = en.load_ensemble(p, store=tmp_path / "store", out=tmp_path / "elsewhere")
+    task = mb.task_of(ens.members[0], ens.store)
+    assert mb.build_packing(task)["status"] == "done" and mb.run_member(task)["status"] == "done"
+    assert not (tmp_path / "elsewhere").exists()
+    # a cache folder outside the scene's folder, under --allow-outside: the members are allowed it too
+    p.write_text(PAPER + '[output]\ncache_dir = "../cache"\n', encoding="utf-8")
+    ens = en.load_ensemble(p, store=tmp_path / "store2", allow_outside=True)
+    m = ens.members[1]
+    task = mb.task_of(m, ens.store, allow_outside=True)
+    assert mb.build_packing(task)["status"] == "done" and mb.run_member(task)["status"] == "done"
+    # a task without the flag is not (the safe default), in the scene rule's words
+    bare = {k: v for k, v in task.items() if k != "allow_outside"}
+    got = mb.build_packing(bare)
+    assert got["status"] == "failed" and "leaves the scene's folder" in got["error"]
+    rec = mb.run_member(bare)
+    assert rec["status"] == "failed" and "leaves the scene's folder" in rec["error"]
+    assert rec["error"].startswith("InputError: ")
+
+
+def test_a_scratch_folder_left_by_a_killed_worker_is_reused(tmp_path):
+    # a worker killed mid member leaves its scratch folder; a new worker with the same host and pid (pids are
+    # reused) runs that member again in the same folder
+    ens = _ensemble(tmp_path, PAPER)
+    m = ens.members[0]
+    store = Store(ens.store).create()
+    stale = store.scratch(m.key)
+    stale.mkdir(parents=True)                  # killed before its scene wrote anything
+    rec = mb.run_member(mb.task_of(m, ens.store))
+    assert (rec["status"], rec["error"]) == ("done", None) and not stale.exists()
+
+
+def _reference(asm, kv, c, rho, pols, steps, three):
+    # the spectral functions of kv on a Bloch system built here with every constant of the contacts
+    extra = {"G_t": c.G if c.G_t is None else c.G_t} if three else {}
+    bs = bloch_system(asm, k_n=c.k_n, k_s=c.k_s, k_ns=c.k_ns, G=c.G, rho=rho, **extra)
+    return {f.polarisation: f.omega for f in spectral_functions(None, kv, k_n=c.k_n, k_s=c.k_s, polarisations=pols,
+                                                                n_steps=steps, bloch=bs)}
+
+
+# the payload and the reference run the same operations on the same arrays: equal to round-off (1e-12 relative);
+# every constant varied below moves the peaks by more than 1e-5 relative
+SAME = 1e-12
+
+
+def test_the_spectral_payload_passes_every_constant_and_the_steps_of_disks():
+    asm = am.paper_assembly("A")
+    pols = ["longitudinal", "transverse"]
+    # a skipped |k| first: the next one is still computed
+    spec = {"k": [1.0, 6.0], "direction": 0.0, "steps": 2, "polarisations": pols}
+    c = ContactsConfig(k_n=KN, k_s=8.0, k_ns=1.0, G=1.0)
+    out = mb.spectral_payload(asm, spec, c, 2650.0)
+    assert [s["k_requested"] for s in out["skipped"]] == [1.0] and len(out["wavevectors"]) == 1
+    kv = lattice_wavevectors(asm.cell, 0.0, [6.0])[0]
+    got = {p: v["omega"] for p, v in out["wavevectors"][0]["polarisations"].items()}
+    want = _reference(asm, kv, c, 2650.0, pols, 2, False)
+    assert got == pytest.approx(want, rel=SAME)
+    for other in (_reference(asm, kv, ContactsConfig(k_n=KN, k_s=8.0, G=1.0), 2650.0, pols, 2, False),
+                  _reference(asm, kv, c, 2650.0, pols, 1000, False)):       # without k_ns, with 1000 steps
+        assert max(abs(got[p] / other[p] - 1) for p in pols) > 1e-5
+    # disks record |k| as hypot of the wave vector, the numbers they always had: here it differs from
+    # the Euclidean norm in the last bit
+    row = mb.spectral_payload(asm, dict(spec, k=[25.0], direction=51.25), ContactsConfig(k_n=KN, k_s=0.0),
+                              2650.0)["wavevectors"][0]
+    wv = row["wavevector"]
+    assert row["k"] == math.hypot(*wv) and math.hypot(*wv) != float(np.linalg.norm(wv))
+
+
+def test_the_spectral_payload_of_spheres_passes_their_twisting_stiffness():
+    asm = from_spec("fcc:2:2:2")
+    pols = ["longitudinal", "transverse1", "transverse2"]
+    spec = {"k": [2.3], "direction": [1.0, 0.0, 0.0], "steps": 3, "polarisations": pols}
+    kv = lattice_wavevectors_3d(asm.cell, [1.0, 0.0, 0.0], [2.3])[0]
+    for c in (ContactsConfig(k_n=KN, k_s=8.0, G=2.0, G_t=0.5), ContactsConfig(k_n=KN, k_s=8.0, G=2.0)):
+        got = {p: v["omega"] for p, v in mb.spectral_payload(asm, spec, c, 2650.0)["wavevectors"][0][
+            "polarisations"].items()}
+        assert got == pytest.approx(_reference(asm, kv, c, 2650.0, pols, 3, True), rel=SAME)
+    # G_t = 0.5 and G_t = G = 2 differ, and so do G = 2 and G = 0
+    a = _reference(asm, kv, ContactsConfig(k_n=KN, k_s=8.0, G=2.0, G_t=0.5), 2650.0, pols, 3, True)
+    for c in (ContactsConfig(k_n=KN, k_s=8.0, G=2.0), ContactsConfig(k_n=KN, k_s=8.0, G=0.0, G_t=0.5)):
+        assert abs(a["transverse1"] / _reference(asm, kv, c, 2650.0, pols, 3, True)["transverse1"] - 1) > 1e-5
