@@ -372,12 +372,14 @@ def package_modules() -> dict[str, str]:
     from grainmech.derive import codegen_2d, codegen_3d  # the specs of each dimension (they import this module)
     from grainmech.derive import continuum  # plane-wave dispersion: its own template, this printer and hash
     from grainmech.derive import cosserat  # the Cosserat continuum's plane waves (the dispersion template)
+    from grainmech.derive import cosserat_3d  # its 3-D sibling for sphere assemblies (the same template)
     from grainmech.derive import longwave  # the consistent long-wave closed form (k^4 terms of delta)
 
     out = codegen_2d.package_modules()
     out.update(codegen_3d.package_modules())
     out[f"{continuum.MODULE}.py"] = continuum.render()
     out[f"{cosserat.MODULE}.py"] = cosserat.render()
+    out[f"{cosserat_3d.MODULE}.py"] = cosserat_3d.render()
     out[f"{longwave.MODULE}.py"] = longwave.render()
     return out
 

@@ -21,10 +21,10 @@ from grainmech.runtime.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
 #: the closed forms of eqs. (29)-(31) in 2-D and 3-D, then the plane-wave dispersion of the continua
-#: (derive/continuum.py), the Cosserat continuum's (derive/cosserat.py) and the consistent long-wave closed form
-#: (derive/longwave.py)
+#: (derive/continuum.py), the Cosserat continuum's (derive/cosserat.py, derive/cosserat_3d.py) and the consistent
+#: long-wave closed form (derive/longwave.py)
 CLOSED_FORM_MODULES = ("closed_forms_2d.py", "fourier_2d.py", "closed_forms_3d.py", "harmonics_3d.py")
-MODULES = CLOSED_FORM_MODULES + ("dispersion_2d.py", "cosserat_2d.py", "longwave_2d.py")
+MODULES = CLOSED_FORM_MODULES + ("dispersion_2d.py", "cosserat_2d.py", "cosserat_3d.py", "longwave_2d.py")
 
 
 def run_cli(*args, env=None):
@@ -117,7 +117,8 @@ def test_check_reports_drift_with_a_diff_summary(tmp_path, capsys):
 
 def test_generated_modules_import_no_sympy_jinja2_or_scipy():
     assert_imports_leave_out("grainmech.generated.fourier_2d, grainmech.generated.closed_forms_2d, "
-                             "grainmech.generated.longwave_2d, grainmech.generated.cosserat_2d",
+                             "grainmech.generated.longwave_2d, grainmech.generated.cosserat_2d, "
+                             "grainmech.generated.cosserat_3d",
                              ("sympy", "jinja2", "scipy", "derive"), timeout=60)
 
 

@@ -469,16 +469,17 @@ def test_inputs_hash_is_the_sha256_of_the_documented_payload():
 # --------------------------------------------------------------------------- the module entry points
 
 def test_package_modules_joins_the_2d_3d_and_continuum_modules(monkeypatch):
-    from grainmech.derive import continuum, cosserat, longwave
+    from grainmech.derive import continuum, cosserat, cosserat_3d, longwave
 
     monkeypatch.setattr(codegen_2d, "package_modules", lambda: {"a_2d.py": "A", "b_2d.py": "B"})
     monkeypatch.setattr(codegen_3d, "package_modules", lambda: {"c_3d.py": "C"})
-    for mod, text in ((continuum, "D"), (cosserat, "E"), (longwave, "F")):
+    for mod, text in ((continuum, "D"), (cosserat, "E"), (cosserat_3d, "G"), (longwave, "F")):
         monkeypatch.setattr(mod, "render", lambda text=text: text)
     assert codegen.package_modules() == {"a_2d.py": "A", "b_2d.py": "B", "c_3d.py": "C",
                                          f"{continuum.MODULE}.py": "D", f"{cosserat.MODULE}.py": "E",
-                                         f"{longwave.MODULE}.py": "F"}
-    assert (continuum.MODULE, cosserat.MODULE, longwave.MODULE) == ("dispersion_2d", "cosserat_2d", "longwave_2d")
+                                         f"{cosserat_3d.MODULE}.py": "G", f"{longwave.MODULE}.py": "F"}
+    assert (continuum.MODULE, cosserat.MODULE, cosserat_3d.MODULE, longwave.MODULE) == (
+        "dispersion_2d", "cosserat_2d", "cosserat_3d", "longwave_2d")
 
 
 def test_names_of_the_user_density_and_the_2d_specs_are_reachable_from_codegen():
