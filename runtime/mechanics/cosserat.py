@@ -77,7 +77,8 @@ ORDER_UNKNOWNS = {0: ("kappa",), 1: ("F",), 2: ("C_M", "B")}
 
 @dataclass(frozen=True)
 class Condensed:
-    """The condensed Bloch matrix ``H(eps n) = H_0 + eps H_1(n) + eps^2 H_2(n)`` over ``(U1, U2, W)``.
+    """The condensed Bloch matrix ``H(eps n) = H_0 + eps H_1(n) + eps^2 H_2(n)`` over ``(U1, U2, W)`` (spheres:
+    ``(U1, U2, U3, W1, W2, W3)``, [6, 6] matrices keyed by three exponents; :mod:`.cosserat_3d`).
 
     ``H`` : {p: {(a, b): [3, 3] complex}} the coefficient of ``n1^a n2^b`` of ``H_p`` (kN/mm, kN, kN mm with the
     powers of mm of ``k``); ``mass`` [3] ``diag(E^T M E)`` (kN s^2/mm, kN s^2 mm); ``volume`` mm^3.
@@ -89,44 +90,50 @@ class Condensed:
     diagnostics: dict = field(default_factory=dict)
 
     def at(self, p: int, n: np.ndarray) -> np.ndarray:
-        """``H_p(n)`` [m, 3, 3] complex at the directions ``n`` [m, 2]."""
+        """``H_p(n)`` [m, 3, 3] complex at the directions ``n`` [m, 2] (spheres: [m, 6, 6] at [m, 3])."""
         n = np.atleast_2d(np.asarray(n, dtype=float))
-        out = np.zeros((n.shape[0], 3, 3), dtype=complex)
-        for (a, b), v in self.H[p].items():
-            out += (n[:, 0] ** a * n[:, 1] ** b)[:, None, None] * v[None]
+        size = self.mass.shape[0]
+        out = np.zeros((n.shape[0], size, size), dtype=complex)
+        for key, v in self.H[p].items():
+            out += np.prod(n ** np.asarray(key)[None, :], axis=1)[:, None, None] * v[None]
         return out
 
 
 def macro_fields(bs: BlochSystem) -> np.ndarray:
-    """``E`` [nd, 3]: the uniform translations and the uniform rotation of the grains."""
-    return np.stack([bs.kind == 0, bs.kind == 1, bs.kind == 2], axis=1).astype(float)
+    """``E`` [nd, 3]: the uniform translations and the uniform rotation of the grains (spheres: [nd, 6], the three
+    translations and the three rotations, in the DOF kinds' order)."""
+    n = 3 if bs.dim == 2 else 6
+    return np.stack([bs.kind == i for i in range(n)], axis=1).astype(float)
 
 
 def condense(bs: BlochSystem, solver: str = "auto") -> Condensed:
     """The static condensation of ``K(k)`` onto :func:`macro_fields` to order ``k^2`` (module docstring).
 
     ``bs`` must keep the rotations and have ``K_s > 0`` on some contact (``K_0`` then vanishes only on the
-    uniform translations)."""
+    uniform translations).  Disks and spheres: with the rotation columns ``E_w`` [nd, r] (r = 1 or 3) and
+    ``Z = R_0 M E_w``, the projection is ``R r = R_0 r - Z (E_w^T M Z)^-1 Z^T r``."""
     t0 = time.perf_counter()
     system = bs.system
+    dim = bs.dim
     exp = ex.make_experiment(system, "C_M", "periodic")
     factor = bs.factor_cache(solver).get(exp)      # the long waves' factor when they ran on the same system
     x = Expansion(bs, factor, ~exp.prescribed)
     E = macro_fields(bs)
-    K0 = bs.K(np.zeros(2)).real.tocsr()
-    Ew = E[:, 2]
-    z = x.R0({(0, 0): (bs.mass * Ew)[:, None]})[(0, 0)][:, 0]
-    zMz = float(Ew @ (bs.mass * z))
+    K0 = bs.K(np.zeros(dim)).real.tocsr()
+    zero = (0,) * dim
+    Ew = E[:, dim:]
+    Z = x.R0({zero: bs.mass[:, None] * Ew})[zero]
+    S = Ew.T @ (bs.mass[:, None] * Z)          # E_w^T M R_0 M E_w: symmetric positive definite (R_0 is)
 
     def R(X: dict) -> dict:
         Y = x.R0(X)
-        return {key: Y[key] - np.outer(z, z @ X[key]) / zMz for key in X}
+        return {key: Y[key] - Z @ np.linalg.solve(S, Z.T @ X[key]) for key in X}
 
     def K(q: int, X: dict) -> dict:
         return {key: K0 @ v for key, v in X.items()} if q == 0 else x.K(q, X)
 
-    E0 = {(0, 0): E}
-    V = [{(0, 0): E - R(K(0, E0))[(0, 0)]}]
+    E0 = {zero: E}
+    V = [{zero: E - R(K(0, E0))[zero]}]
     for p in (1, 2):
         V.append({key: -v for key, v in R(total(*((1, K(q, V[p - q])) for q in range(1, p + 1)))).items()})
     H = {p: total(*((1, inner(E0, K(q, V[p - q]))) for q in range(p + 1))) for p in range(3)}
