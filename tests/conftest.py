@@ -27,6 +27,7 @@ NUMERICAL = frozenset("""
     test_assembly_dim test_average_tensors test_averaging test_averaging_3d test_band_gaps_by_hand
     test_bloch_eigen_by_hand test_branches_by_hand test_cg
     test_closed_forms test_closed_forms_3d test_contact_network_by_hand test_contact_space test_contacts test_cosserat
+    test_cosserat_3d
     test_cosserat_by_hand
     test_damping_laws_by_hand test_density test_density_checks_by_hand test_density_model_by_hand
     test_density_reduction_by_hand
