@@ -270,3 +270,65 @@ def test_the_curvature_projection_keeps_the_plane_wave_matrix():
     D, l = spd(3, 1.0), rng.standard_normal(3)
     Bc = np.einsum("ik,j,l->ijkl", D, l, l).reshape(9, 9)
     np.testing.assert_allclose(c3.symmetrise_curvature(Bc), Bc, rtol=0, atol=1e-15 * np.abs(Bc).max())
+
+
+# ---- the model of the sphere studies and of `grainmech dispersion --models cosserat` -----------------------------
+
+def test_study_3d_carries_the_cosserat_branches_and_their_validity():
+    """On sc:1:1:1 (one sphere, no fluctuation) the model's six branches at k = 0 are 0 and the hand cut-off
+    sqrt(20 K_s / m); its acoustic triple follows the dense Bloch branches of the same line to O(k^2)."""
+    from grainmech.runtime.mechanics import wave_models_3d as w3
+
+    r = w3.study_3d(simple_cubic(1, 1, 1), k_n=KN, k_s=KS, G=G, G_t=GT, rho=RHO, directions=[(1, 2, 3)], n_k=8,
+                    models=("cosserat",))
+    assert r["identified"]["cosserat"]["stable"] is True
+    e = r["directions"][0]
+    me = e["models"]["cosserat"]
+    assert me["stable"] is True and me["fitted"] == ["F", "C_M"] and len(me["validity"]) == 2
+    w = np.array(me["omega"])
+    assert w.shape == (8, 6)
+    m = RHO * KG_PER_M3 * np.pi / 6
+    # the identification's and a 6x6 eigenproblem's round-off: 1e3 ulps relative to the cut-off
+    np.testing.assert_allclose(w[0], [0, 0, 0] + [np.sqrt(20 * KS / m)] * 3, rtol=1e3 * EPS,
+                               atol=1e-6 * np.sqrt(20 * KS / m))
+    bs = bloch_system(simple_cubic(1, 1, 1), k_n=KN, k_s=KS, G=G, G_t=GT, rho=RHO)
+    k1 = e["k"][1] * np.array(e["unit"])
+    ref = bloch_omega(bs, k1)[:3]
+    kd = e["k"][1]          # d = 1 mm
+    # the O(k^2) relative error of the acoustic branches (the test above): (k d)^2 / 10 bounds it on this lattice
+    assert np.all(np.abs(np.sort(w[1, :3]) - ref) / ref < kd**2 / 10)
+    v = me["validity"][0]
+    assert v["tol"] == 0.01 and v["k_per_mm"] is not None and v["k_per_mm"] >= e["k"][1]
+
+
+def test_study_3d_refuses_the_cosserat_model_by_name_where_B_is_indefinite():
+    from grainmech.runtime.mechanics import wave_models_3d as w3
+
+    r = w3.study_3d(simple_cubic(1, 1, 1), k_n=KN, k_s=KS, directions=[(1, 0, 0)], n_k=4,
+                    models=("cauchy", "cosserat"))
+    why = r["identified"]["cosserat"]["refused"]
+    assert "curvature stiffness B is not positive definite" in why
+    me = r["directions"][0]["models"]["cosserat"]
+    assert me == {"stable": False, "refused": why, "omega": None, "validity": None}
+    assert r["directions"][0]["models"]["cauchy"]["validity"] is not None
+
+
+@pytest.mark.parametrize("spec", ["sc:1:1:1", "bcc:1:1:1", "fcc:1:1:1", "spheres:64:3"])
+def test_cli_dispersion_models_cosserat_on_crystals_and_a_packing(capsys, spec):
+    import json
+
+    from grainmech.runtime.cli import main
+
+    code = main(["dispersion", "--assembly", spec, "--G", "5", "--models", "cauchy,cosserat", "--direction", "1,1,0",
+                 "--nk", "6", "--json"])
+    out = capsys.readouterr().out
+    assert code == 0
+    r = json.loads(out)
+    me = r["directions"][0]["models"]["cosserat"]
+    ident = r["identified"]["cosserat"]
+    if "refused" in ident:      # refused by name, never silent numbers
+        assert me["refused"] == ident["refused"] and me["validity"] is None
+        assert "not positive definite" in ident["refused"]
+        return
+    assert me["stable"] is True and np.shape(me["omega"]) == (6, 6) and len(me["validity"]) == 2
+    assert ident["stable"] is True and len(ident["B"]) == 9

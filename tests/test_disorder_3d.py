@@ -166,8 +166,9 @@ def test_mode_spacing_and_lattice_vectors_in_3d():
     ("[dispersion]\ndirections = [[1.0, 0.0]]\n", r"\[dispersion\] directions: expected a vector of three numbers"),
     ("[dispersion]\ndirections = [[0.0, 0.0, 0.0]]\n", r"\[dispersion\] directions: .*zero vector"),
     ("[dispersion]\nmethod = \"subspace\"\n", r"\[dispersion\] method: 'subspace'.*disks"),
-    ("[dispersion]\nmodels = [\"cosserat\"]\n", r"\[dispersion\] models: model 'cosserat' is 2-D only \(its "
-                                                r"micro-rotation is the disks' one rotation per grain\)"),
+    ("[dispersion]\nmodels = [\"relaxed_micromorphic\"]\n", r"\[dispersion\] models: model 'relaxed_micromorphic' is "
+                                                            r"2-D only \(its micro-distortion has the plane's four "
+                                                            r"components\)"),
     ("[dispersion]\nmodels = [\"cauchy\", \"foo\"]\n", r"\[dispersion\] models: unknown model 'foo'"),
 ])
 def test_sphere_dispersion_refusals_name_the_key(tmp_path, extra, match):

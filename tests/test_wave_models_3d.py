@@ -106,7 +106,7 @@ def test_study_follows_the_fcc_acoustic_branches_and_finds_the_cauchy_range_by_h
 
 def test_plane_models_are_refused_on_spheres_by_name():
     asm = from_spec("sc:1:1:1")
-    for m in ("gradient", "micromorphic", "cosserat", "relaxed_micromorphic", "inertia_gradient"):
+    for m in ("gradient", "micromorphic", "relaxed_micromorphic", "inertia_gradient"):
         with pytest.raises(ValueError, match=rf"^model '{m}' is 2-D only \(.*\); 'sc 1x1x1' is a 3-D assembly"):
             w3.study_3d(asm, k_n=KN, k_s=KS, models=("cauchy", m))
     with pytest.raises(ValueError, match=r"^unknown model 'foo'"):
@@ -153,7 +153,7 @@ def test_cli_on_a_sphere_crystal_with_vector_directions(capsys):
 @pytest.mark.parametrize("argv,message", [
     (["--assembly", "sc:1:1:1", "--direction", "30"], "the assembly is 3-D (spheres), whose direction is a vector"),
     (["--assembly", "A", "--direction", "1,1,0"], "is a vector, but the assembly is 2-D (disks)"),
-    (["--assembly", "sc:1:1:1", "--models", "cosserat"], "model 'cosserat' is 2-D only"),
+    (["--assembly", "sc:1:1:1", "--models", "micromorphic"], "model 'micromorphic' is 2-D only"),
     (["--assembly", "A", "--models", "relaxed"], "unknown model 'relaxed'"),
     (["--assembly", "sc:1:1:1", "--path", "0,0;1,1"], "a 2-D point on a 3-D assembly of spheres"),
     (["--assembly", "A", "--path", "0,0,0;1,1,1"], "a 3-D point on a 2-D assembly of disks"),

@@ -379,12 +379,12 @@ def test_study_refusals_name_what_is_wrong():
                                              rf"got \[{', '.join(str(float(x)) for x in bad)}\]$"):
             w3.study_3d(sc, k_n=KN, k_s=1.0, directions=[bad])
     with pytest.raises(ValueError, match=r"^unknown model 'foo'; for a 3-D assembly expected some of cauchy, "
-                                         r"inertia_gradient_longwave, inertia_gradient_optical$"):
+                                         r"inertia_gradient_longwave, inertia_gradient_optical, cosserat$"):
         w3.refuse_plane_models(("cauchy", "foo"), "x")
-    with pytest.raises(ValueError, match=r"^model 'cosserat' is 2-D only \(its micro-rotation is the disks' one "
-                                         r"rotation per grain\); 'x' is a 3-D assembly \(spheres\), whose models are "
-                                         r"cauchy, inertia_gradient_longwave, inertia_gradient_optical$"):
-        w3.refuse_plane_models(["cosserat"], "x")
+    with pytest.raises(ValueError, match=r"^model 'relaxed_micromorphic' is 2-D only \(its micro-distortion has the "
+                                         r"plane's four components\); 'x' is a 3-D assembly \(spheres\), whose models "
+                                         r"are cauchy, inertia_gradient_longwave, inertia_gradient_optical, cosserat$"):
+        w3.refuse_plane_models(["relaxed_micromorphic"], "x")
     w3.refuse_plane_models(w3.MODELS_3D, "x")
 
 

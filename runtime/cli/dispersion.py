@@ -47,13 +47,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="comma-separated subset of cauchy,gradient,micromorphic,inertia_gradient_longwave,"
                              "inertia_gradient,relaxed_micromorphic,cosserat,inertia_gradient_optical ('' for none; default "
                              "cauchy,gradient,micromorphic); "
-                             "spheres: of cauchy,inertia_gradient_longwave,inertia_gradient_optical (default the first two). "
+                             "spheres: of cauchy,inertia_gradient_longwave,inertia_gradient_optical,cosserat (default the first two). "
                              "inertia_gradient_longwave has l^2 = -d/c from the long waves (every constant determined); "
                              "inertia_gradient_optical adds the lowest optical branch with its exact k = 0 cut-off and "
                              "curvature (determined); "
                              "inertia_gradient and relaxed_micromorphic are fitted on the training directions "
                              "7.5 + 15 j deg and judged on the others; cosserat is refused where its "
-                             "energy is indefinite (touching disks need G > K_s R^2)")
+                             "energy is indefinite (touching disks need G > K_s R^2; touching spheres G > K_s R^2 and G_t > 0)")
     parser.add_argument("--A-from", dest="A_from", default="longwave",
                         help="A of the gradient model: longwave (fit of the expansion), paper or periodic (identify)")
     parser.add_argument("--micro-from", dest="micro_from", default="paper",

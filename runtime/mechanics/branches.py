@@ -107,22 +107,24 @@ def acoustic(modes: np.ndarray, mass: np.ndarray, kind: np.ndarray, k_mag: np.nd
     return start, picked
 
 
-def model_pair(omega: np.ndarray, modes: np.ndarray, k_mag: np.ndarray) -> np.ndarray:
+def model_pair(omega: np.ndarray, modes: np.ndarray, k_mag: np.ndarray, n_acoustic: int = 2) -> np.ndarray:
     """The acoustic pair [m, 2] of a continuum's branches ``omega`` [m, nb] (ascending per wave vector) with unit
     eigenvectors ``modes`` [m, nb, nb] whose first two rows are the displacement, along a line ``k_mag`` [m]: the
     two branches with the largest displacement share at the first ``|k| > 0``, followed by mode overlap (unit
-    mass), ascending there; at ``k = 0`` the two lowest."""
+    mass), ascending there; at ``k = 0`` the two lowest.  ``n_acoustic = 3``: the three acoustic branches of a
+    sphere continuum [m, 3], whose first three rows are the displacement."""
+    n = int(n_acoustic)
     omega = np.asarray(omega)
     k_mag = np.asarray(k_mag, dtype=float)
     positive = np.flatnonzero(k_mag > 0)
     if positive.size == 0:
         raise ValueError("the line holds no wave vector with |k| > 0: no branch can be followed")
     start = int(positive[0])
-    share = np.sum(np.abs(np.asarray(modes)[start, :2, :]) ** 2, axis=0)
-    picked = np.sort(np.argsort(-share, kind="stable")[:2])
+    share = np.sum(np.abs(np.asarray(modes)[start, :n, :]) ** 2, axis=0)
+    picked = np.sort(np.argsort(-share, kind="stable")[:n])
     pair = follow(modes, np.ones(np.shape(modes)[1]), start).take(omega)[:, picked]
     zero = k_mag == 0
-    pair[zero] = omega[zero][:, :2]
+    pair[zero] = omega[zero][:, :n]
     return pair
 
 

@@ -17,10 +17,14 @@ assemblies").  Models:
   (:mod:`grainmech.runtime.mechanics.optical_hfh`; the cubic crystals' rotations are 3- and 6-fold); every
   constant determined.  With it each line has an ``optical`` entry: the assembly's lowest optical branch followed
   from its ``k = 0`` mode and the model's, as in 2-D (:mod:`grainmech.runtime.mechanics.optical`).
+* ``cosserat``: the spheres' rotations as a micro-rotation [3] (:mod:`grainmech.runtime.mechanics.cosserat_3d`,
+  every constant determined by condensation, ``C`` and ``F`` by least squares on the condensed orders; refused by
+  name where its energy is indefinite).  Its six branches are the entry's ``omega``; the three acoustic ones,
+  picked by their displacement share at the first ``|k| > 0`` and followed by their modes, are judged.
 
 The models of the plane (``gradient``, ``micromorphic``, the fitted ``inertia_gradient``,
-``relaxed_micromorphic``, ``cosserat``) are written for disks (generated/dispersion_2d.py and the
-modules beside it) and refuse spheres by name.
+``relaxed_micromorphic``) are written for disks (generated/dispersion_2d.py and the modules beside it) and
+refuse spheres by name.
 
 Validity (:func:`wave_models.validity` with three branches): along a line from ``k = 0`` the last
 ``|k|`` before the first relative frequency error above the tolerance on any of the three acoustic
@@ -37,7 +41,7 @@ import numpy as np
 
 from grainmech.runtime.mechanics.wave_models import shares_entry, validity
 
-MODELS_3D = ("cauchy", "inertia_gradient_longwave", "inertia_gradient_optical")
+MODELS_3D = ("cauchy", "inertia_gradient_longwave", "inertia_gradient_optical", "cosserat")
 #: the models of a study when none are named (the optical one needs the dense k = 0 spectrum, optical_hfh)
 DEFAULT_MODELS_3D = ("cauchy", "inertia_gradient_longwave")
 #: the models of the plane and why they are not built for spheres
@@ -47,7 +51,6 @@ PLANE_ONLY = {
     "inertia_gradient": "the fitted inertia gradient has the plane tensors L, J of inertia_gradient.py; "
                         "for spheres use inertia_gradient_longwave",
     "relaxed_micromorphic": "its micro-distortion has the plane's four components",
-    "cosserat": "its micro-rotation is the disks' one rotation per grain",
 }
 #: the 13 symmetry axes of the cube (3 four-fold <100>, 6 two-fold <110>, 4 three-fold <111>) and three general
 #: directions, so a packing (no symmetry) is judged off the axes too
@@ -294,6 +297,16 @@ def study_3d(assembly, *, k_n, k_s, G=0.0, G_t=None, rho=2650.0, directions=DEFA
         except ValueError as e:
             optical_refused = str(e)
             out["identified"] = {"inertia_gradient_optical": {"refused": optical_refused}}
+    cosserat, cosserat_refused = None, None
+    if "cosserat" in models:
+        from grainmech.runtime.mechanics.cosserat_3d import identify_cosserat_3d
+
+        try:
+            cosserat = identify_cosserat_3d(bloch=bs, k_n=k_n, k_s=k_s)
+            out.setdefault("identified", {})["cosserat"] = cosserat.to_dict()
+        except ValueError as e:
+            cosserat_refused = str(e)
+            out.setdefault("identified", {})["cosserat"] = {"refused": cosserat_refused}
     zones = [zone_boundary_3d(bs.cell, u) for u in units]
     if k_max is not None and all(k_max > z * (1 + 1e-9) for z in zones):
         out["warnings"].append(f"k_max = {k_max:g}/mm passes the first Brillouin zone of the cell along every "
@@ -318,6 +331,9 @@ def study_3d(assembly, *, k_n, k_s, G=0.0, G_t=None, rho=2650.0, directions=DEFA
             if m == "inertia_gradient_optical" and optical_refused is not None:
                 entry["models"][m] = {"stable": False, "refused": optical_refused, "omega": None, "validity": None}
                 continue
+            if m == "cosserat":
+                entry["models"][m] = cosserat_entry(cosserat, cosserat_refused, kv, kmag, acoustic, tolerances, d_mean)
+                continue
             if m == "cauchy":
                 w = cauchy_omega(C_M, kv, rho_bar)
                 me = {"stable": stable_c, "determined": ["C_M (periodic)", "rho_bar"], "fitted": []}
@@ -341,3 +357,18 @@ def study_3d(assembly, *, k_n, k_s, G=0.0, G_t=None, rho=2650.0, directions=DEFA
         out["directions"].append(entry)
     out["seconds"] = time.perf_counter() - t0
     return out
+
+
+def cosserat_entry(constants, refused, kv, kmag, acoustic, tolerances, d_mean) -> dict:
+    """The ``cosserat`` model's JSON entry along one line: its six branches, ``stable``, and the validity of its
+    three acoustic branches (:func:`.branches.model_pair`), or why it was refused."""
+    if refused is not None:
+        return {"stable": False, "refused": refused, "omega": None, "validity": None}
+    from grainmech.runtime.mechanics import branches
+    from grainmech.runtime.mechanics.cosserat_3d import cosserat_omega_3d
+
+    w, V = cosserat_omega_3d(constants, kv)
+    triple = branches.model_pair(w, V, kmag, n_acoustic=3)
+    return {"stable": bool(constants.stable), "determined": list(constants.determined),
+            "fitted": list(constants.fitted), "omega": w.tolist(),
+            "validity": [validity(kmag, acoustic, triple, t, d_mean, n_acoustic=3).to_dict() for t in tolerances]}
