@@ -332,3 +332,18 @@ def test_cli_dispersion_models_cosserat_on_crystals_and_a_packing(capsys, spec):
         return
     assert me["stable"] is True and np.shape(me["omega"]) == (6, 6) and len(me["validity"]) == 2
     assert ident["stable"] is True and len(ident["B"]) == 9
+
+
+def test_the_documented_table_is_the_recorded_one():
+    """docs/dispersion.md quotes docs/bench/cosserat_3d.json (written by tools/cosserat_3d.py): every row of the
+    recorded table stands in the page as it is, and the crystals' recorded G* is the simple cubic hand value
+    K_s R^2 (G = G_t: B's smallest eigenvalue min(G_t, G - K_s R^2) / d), to the bisection's 4 K_s R^2 / 2^30."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    doc = strict_json.loads((root / "docs" / "bench" / "cosserat_3d.json").read_text())
+    page = (root / "docs" / "dispersion.md").read_text()
+    rows = doc["markdown"].splitlines()[2:]
+    assert len(rows) == 3 * len(doc["assemblies"]) and all(r in page for r in rows)
+    sc = next(a for a in doc["assemblies"] if a["assembly"] == "sc:1:1:1")
+    assert sc["G_star_over_K_s_R2"] == pytest.approx(1.0, abs=4 / 2**30 * 2)

@@ -536,7 +536,11 @@ NOT_TARGETED = {
 }
 
 #: modules that compute a number or a key and have no target yet (docs/testing.md, "Not yet measured")
-NOT_YET_TARGETED: dict[str, str] = {}
+NOT_YET_TARGETED: dict[str, str] = {
+    "derive/cosserat_3d.py": "the 3-D Cosserat continuum's plane-wave matrix, spec and rendering",
+    "runtime/mechanics/cosserat_3d.py": "the 3-D Cosserat constants matched on a condensed sphere cell, their "
+                                        "stability, refusals and branches",
+}
 
 
 FRESH_CACHES = """
