@@ -157,3 +157,19 @@ def test_acoustic_branches_follow_from_the_first_positive_k_and_take_the_lowest_
     # no k = 0 sampled: nothing replaced
     followed, _ = branches.acoustic_branches(omega[1:], modes[1:], MASS, KIND, [1.0, 2.0])
     assert followed.tolist() == [[2.0, 6.0], [3.0, 4.0]]
+
+
+def test_model_pair_picks_the_three_displacement_branches_of_a_sphere_continuum():
+    """Six branches over (u1, u2, u3, phi'1, phi'2, phi'3): at every k the modes are unit vectors, the displacement
+    ones in the columns 1, 3, 4 of the ascending order (hand-placed), the rotations in 0, 2, 5; with n_acoustic = 3
+    the triple is omega[:, [1, 3, 4]], and at k = 0 the three lowest."""
+    k = np.array([0.0, 0.1, 0.2])
+    omega = np.array([[0.0, 0.0, 0.0, 5.0, 5.0, 5.0], [1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [1.5, 2.5, 3.5, 4.5, 5.5, 6.5]])
+    modes = np.zeros((3, 6, 6))
+    for col, row in zip((1, 3, 4, 0, 2, 5), range(6)):     # displacement rows 0, 1, 2 to columns 1, 3, 4
+        modes[1:, row, col] = 1.0
+    modes[0] = np.eye(6)
+    triple = branches.model_pair(omega, modes, k, n_acoustic=3)
+    np.testing.assert_array_equal(triple[1:], omega[1:, [1, 3, 4]])
+    np.testing.assert_array_equal(triple[0], [0.0, 0.0, 0.0])
+    assert branches.model_pair(omega, modes, k).shape == (3, 2)      # the disks' pair by default
