@@ -347,3 +347,15 @@ def test_the_documented_table_is_the_recorded_one():
     assert len(rows) == 3 * len(doc["assemblies"]) and all(r in page for r in rows)
     sc = next(a for a in doc["assemblies"] if a["assembly"] == "sc:1:1:1")
     assert sc["G_star_over_K_s_R2"] == pytest.approx(1.0, abs=4 / 2**30 * 2)
+
+
+def test_a_non_finite_condensation_is_an_error_and_a_disk_condensation_is_refused():
+    from grainmech.errors import NonFiniteResultError
+    from grainmech.runtime.mechanics.cosserat import Condensed
+
+    H = {p: {(0, 0, 0): np.eye(6, dtype=complex)} for p in range(3)}
+    H[2][(0, 0, 0)][4, 4] = np.nan
+    with pytest.raises(NonFiniteResultError, match=r"cosserat_3d constants\['C_M'\] has .* non-finite"):
+        c3.match_constants(Condensed(H=H, mass=np.ones(6), volume=1.0, diagnostics={"n_grains": 1}))
+    with pytest.raises(ValueError, match="6 macro fields, got 3"):
+        c3.match_constants(Condensed(H={}, mass=np.ones(3), volume=1.0))

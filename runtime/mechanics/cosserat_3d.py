@@ -45,6 +45,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from grainmech.generated import cosserat_3d as gen
+from grainmech.runtime.bounds import finite_result
 from grainmech.runtime.mechanics.cosserat import Condensed, condense, positive_definite
 from grainmech.runtime.mechanics.dispersion import KG_PER_M3, RHO_DEFAULT, BlochSystem, bloch_system
 
@@ -194,6 +195,9 @@ def match_constants(cond: Condensed) -> CosseratConstants3D:
         scale = np.linalg.norm(target)
         residuals[f"k{p}"] = float(np.linalg.norm(A @ sol - t) / scale) if scale > 0 else 0.0
     C, F, kappa, B = unpack(theta)
+    # a non-finite condensation (never expected from a finite Bloch matrix) is an error, never constants
+    finite_result("cosserat_3d constants", {"C_M": C, "F": F, "kappa": kappa, "B": B},
+                  f"{cond.diagnostics.get('n_grains', '?')} spheres")
     m = cond.mass
     out = CosseratConstants3D(C_M=C, F=F, kappa=kappa, B=symmetrise_curvature(B),
                               rho=float(m[0] / cond.volume / KG_PER_M3), j=float(m[3] / m[0]),
