@@ -313,22 +313,25 @@ def test_study_3d_refuses_the_cosserat_model_by_name_where_B_is_indefinite():
     assert r["directions"][0]["models"]["cauchy"]["validity"] is not None
 
 
-@pytest.mark.parametrize("spec", ["sc:1:1:1", "bcc:1:1:1", "fcc:1:1:1", "spheres:64:3"])
-def test_cli_dispersion_models_cosserat_on_crystals_and_a_packing(capsys, spec):
+@pytest.mark.parametrize("spec, G_", [("sc:1:1:1", "5"), ("bcc:1:1:1", "5"), ("fcc:1:1:1", "5"), ("spheres:64:3", "5"),
+                                      ("fcc:1:1:1", "0")])
+def test_cli_dispersion_models_cosserat_on_crystals_and_a_packing(capsys, spec, G_):
+    """G = 5 kN mm is above K_s R^2 on every assembly (2.19 kN mm on the crystals, R = 0.5 mm; far more on the
+    packing's R ~ 0.02 mm): stable; fcc at G = 0: refused for B by name, as sc by hand."""
     import json
 
     from grainmech.runtime.cli import main
 
-    code = main(["dispersion", "--assembly", spec, "--G", "5", "--models", "cauchy,cosserat", "--direction", "1,1,0",
+    code = main(["dispersion", "--assembly", spec, "--G", G_, "--models", "cauchy,cosserat", "--direction", "1,1,0",
                  "--nk", "6", "--json"])
     out = capsys.readouterr().out
     assert code == 0
     r = json.loads(out)
     me = r["directions"][0]["models"]["cosserat"]
     ident = r["identified"]["cosserat"]
-    if "refused" in ident:      # refused by name, never silent numbers
-        assert me["refused"] == ident["refused"] and me["validity"] is None
-        assert "not positive definite" in ident["refused"]
+    if G_ == "0":
+        assert "curvature stiffness B is not positive definite" in ident["refused"]
+        assert me == {"stable": False, "refused": ident["refused"], "omega": None, "validity": None}
         return
     assert me["stable"] is True and np.shape(me["omega"]) == (6, 6) and len(me["validity"]) == 2
     assert ident["stable"] is True and len(ident["B"]) == 9
