@@ -169,3 +169,20 @@ def test_a_negative_power_of_a_von_mises_factor():
     assert sp.simplify(A0 - sp.pi * sp.besseli(0, 1)) == 0
     assert {str(s): sp.simplify(v) for s, v in coeffs.items()} == {"a1": 0, "b1": 0, "a2": -2 * sp.pi * sp.besseli(1, 1),
                                                                  "b2": 0}
+
+
+def test_real_part_tells_an_imaginary_part_that_only_simplifies_to_zero_from_a_nonzero_one():
+    # the reduction's internal check: an imaginary part is refused only if neither expand nor simplify makes it 0.
+    # I (sin^2 a + cos^2 a - 1) is 0 (Pythagoras) but expand leaves it as three terms, so only simplify decides;
+    # I a for a real a and I itself are truly nonzero and refused in the check's words, naming the part
+    from grainmech.derive.density.reduce import real_part
+
+    a = sp.Symbol("a", real=True)
+    assert sp.expand(sp.sin(a)**2 + sp.cos(a)**2 - 1) != 0      # expand alone does not see the identity
+    assert real_part(2 + sp.I * (sp.sin(a)**2 + sp.cos(a)**2 - 1)) == 2
+    assert real_part(sp.cos(a)**2 + sp.sin(a)**2 + sp.I * (sp.sin(a)**2 + sp.cos(a)**2 - 1)) == 1
+    with pytest.raises(ValueError) as err:
+        real_part(1 + sp.I * a)
+    assert str(err.value) == "internal error: harmonic with imaginary part a"
+    with pytest.raises(ValueError, match=r"^internal error: harmonic with imaginary part 1$"):
+        real_part(3 + sp.I)
