@@ -186,3 +186,13 @@ def test_real_part_tells_an_imaginary_part_that_only_simplifies_to_zero_from_a_n
     assert str(err.value) == "internal error: harmonic with imaginary part a"
     with pytest.raises(ValueError, match=r"^internal error: harmonic with imaginary part 1$"):
         real_part(3 + sp.I)
+
+
+def test_a_negative_power_of_a_sum_that_reduces_to_a_constant():
+    # b + a (sin^2 t + cos^2 t) = a + b (Pythagoras), which sympy leaves unsimplified, so the inverse is of a sum whose
+    # series is the single constant z^0 (a + b) without a von Mises factor: xi = 1/(a + b), A0 = 2 pi/(a + b), every
+    # harmonic 0
+    A0, coeffs = _exact("1/(b + a*(sin(t)**2 + cos(t)**2))")
+    a, b = sp.symbols("a b", real=True)
+    assert sp.simplify(A0 - 2 * sp.pi / (a + b)) == 0
+    assert coeffs == {}
