@@ -7,6 +7,7 @@ is about 85000 bits) and a negative power of zero.
 """
 
 import pytest
+import sympy as sp
 
 from grainmech.derive import density as D
 
@@ -139,3 +140,21 @@ def test_an_assignment_expression_is_refused_at_its_operator():
     # "(x := t)": the operator starts at column 4 (after "(x "), in "1 + (x := t)" at column 8
     assert _refusal("(x := t)") == "unsupported assignment ':=' at column 4 in xi expression"
     assert _refusal("1 + (x := t)") == "unsupported assignment ':=' at column 8 in xi expression"
+
+
+def test_the_whole_text_is_checked_before_it_is_parsed():
+    # the type, the length (2000 characters accepted, 2001 not), every character (printable ASCII, line breaks and
+    # tabs) and blank text, each refused in its own words before the text reaches Python's parser
+    assert _refusal(3) == "xi expression must be a string, got int"
+    assert D.parse_density("1" + " " * 1999).expr == 1
+    assert _refusal("1" + " " * 2000) == "xi expression is 2001 characters long; at most 2000 are accepted"
+    assert _refusal("1 + \u00e9") == "unsupported character '\u00e9' at column 5 in xi expression"
+    assert D.parse_density("1 +\n\tcos(t)").expr == 1 + sp.cos(D.t)
+    assert _refusal(" \n\t ") == "empty xi expression"
+
+
+def test_a_syntax_error_is_placed_in_the_users_text_on_any_line():
+    # "1 + * 2": the "*" that Python cannot place is the 5th character; in "1 +\n* 2" it is the 5th as well (the line
+    # break counts): the column is counted in the user's text, without the "(" the parser adds in front
+    for text in ("1 + * 2", "1 +\n* 2"):
+        assert _refusal(text).startswith("syntax error in xi expression at column 5 (near '* 2'): "), text
