@@ -158,3 +158,12 @@ def test_a_syntax_error_is_placed_in_the_users_text_on_any_line():
     # break counts): the column is counted in the user's text, without the "(" the parser adds in front
     for text in ("1 + * 2", "1 +\n* 2"):
         assert _refusal(text).startswith("syntax error in xi expression at column 5 (near '* 2'): "), text
+    # at the first character, column 1; "near" quotes the ten characters from the column on
+    assert _refusal("* 2").startswith("syntax error in xi expression at column 1 (near '* 2'): ")
+    assert _refusal("1 + * 2 + 3 + 4 + 5").startswith("syntax error in xi expression at column 5 (near '* 2 + 3 + '): ")
+
+
+def test_an_imaginary_text_is_refused_by_the_parser_in_its_words():
+    # sqrt(-1) cos t = I cos t: the parser names the text and what it evaluates to
+    assert _refusal("sqrt(-1)*cos(t)") == ("xi = 'sqrt(-1)*cos(t)' is not real: it evaluates to I*cos(t), which "
+                                           "contains the imaginary unit")
