@@ -167,3 +167,10 @@ def test_an_imaginary_text_is_refused_by_the_parser_in_its_words():
     # sqrt(-1) cos t = I cos t: the parser names the text and what it evaluates to
     assert _refusal("sqrt(-1)*cos(t)") == ("xi = 'sqrt(-1)*cos(t)' is not real: it evaluates to I*cos(t), which "
                                            "contains the imaginary unit")
+
+
+@pytest.mark.parametrize("text,value", [("log(0)*t", "zoo*t"), ("0*log(0) + t", "nan"), ("abs(log(0))*t", "oo*t"),
+                                        ("-abs(log(0))*t", "-oo*t")])
+def test_every_kind_of_infinity_is_refused_by_the_parser_in_its_words(text, value):
+    # log(0) is the complex infinity zoo, 0 zoo is undefined (nan), |zoo| = oo: each named with what xi evaluates to
+    assert _refusal(text) == f"xi = {text!r} is not finite: it evaluates to {value}"
