@@ -10,6 +10,7 @@ import math
 import re
 
 import pytest
+import sympy as sp
 
 from grainmech.derive import density as D
 from grainmech.derive.density.model import check_values
@@ -84,3 +85,20 @@ def test_harmonics_notes_and_numeric_harmonics_by_hand():
                                                                                    rel=1e-12)
     assert re.fullmatch(r"no closed form: trapezoid rule, \|error\| <= \S+ \(difference of the N and N/2 point "
                         r"estimates\)", h.notes[0])
+
+
+def test_a_density_built_directly_is_checked_in_words():
+    # what Density itself refuses (the parser refuses the same earlier, in its own words): a non-sympy expression,
+    # an unknown kind, parameters other than the free symbols, the imaginary unit, and each infinity
+    a = sp.Symbol("a", real=True)
+
+    def refusal(expr, params=(), kind="expression"):
+        return _raises(D.Density, expr=expr, params=params, source="s", kind=kind)
+
+    assert refusal("x") == "Density.expr must be a sympy expression, got str"
+    assert refusal(D.t, kind="other") == "Density.kind must be isotropic, fourier or expression, got 'other'"
+    assert refusal(a * D.t) == "Density.params () differ from the free symbols (a,) of xi"
+    assert refusal(sp.I * D.t) == "xi = I*t is not real: it contains the imaginary unit"
+    for expr, shown in ((sp.zoo * D.t, "zoo*t"), (sp.nan, "nan"), (sp.oo * D.t, "oo*t"), (-sp.oo * D.t, "-oo*t")):
+        assert refusal(expr) == f"xi = {shown} is not finite (a division by zero?)"
+    assert D.Density(expr=a * D.t, params=(a,), source="s", kind="expression").params == (a,)
