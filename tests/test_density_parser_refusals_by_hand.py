@@ -174,3 +174,9 @@ def test_an_imaginary_text_is_refused_by_the_parser_in_its_words():
 def test_every_kind_of_infinity_is_refused_by_the_parser_in_its_words(text, value):
     # log(0) is the complex infinity zoo, 0 zoo is undefined (nan), |zoo| = oo: each named with what xi evaluates to
     assert _refusal(text) == f"xi = {text!r} is not finite: it evaluates to {value}"
+
+
+@pytest.mark.parametrize("text,kind", [("(t, t)", "Tuple"), ("[t]", "List"), ("{t}", "Set")])
+def test_any_other_syntax_is_refused_with_the_name_of_its_node(text, kind):
+    # the parser's last refusal names the kind of Python syntax it met and quotes it, from column 1 here
+    assert _refusal(text) == f"unsupported syntax ({kind}) {text!r} at column 1 in xi expression"
