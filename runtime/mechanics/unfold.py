@@ -48,15 +48,16 @@ def probes(bs, polarisations: np.ndarray) -> np.ndarray:
 
 def weights(bs, k, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(omega [nd] rad/s ascending, w [nd, p])``: the Bloch frequencies at one wave vector ``k`` [dim] 1/mm
-    (dense: the cells this module serves have tens of DOFs) and the weights of the probes ``q`` [nd, p] on their
-    modes, summed over each degenerate level (:func:`level_sums`); FloatingPointError where an ``omega^2`` is negative beyond the eigensolver's round-off."""
+    (dense: the cells this module serves have tens to hundreds of DOFs) and the weights of the probes ``q``
+    [nd, p] on their modes, summed over each degenerate level (:func:`level_sums`); FloatingPointError where an
+    ``omega^2`` is negative beyond the eigensolver's round-off."""
     s = 1.0 / np.sqrt(bs.mass)
     A = bs.K(np.asarray(k, dtype=float)).toarray() * s[:, None] * s[None, :]      # M^-1/2 K M^-1/2
     lam, Y = np.linalg.eigh(A)
     # v_j = M^-1/2 y_j, so v_j^H M q = y_j^H M^1/2 q
     w = np.abs(Y.conj().T @ (np.sqrt(bs.mass)[:, None] * q)) ** 2
-    # K(k) is positive semi-definite: a negative lambda is eigh's round-off, at most a few n eps |A| (n <= 64 DOFs
-    # here), or the sign of a defect in K
+    # K(k) is positive semi-definite: a negative lambda is eigh's round-off, which is bounded by a modest multiple
+    # of n eps |A| (the allowance below takes 64), or the sign of a defect in K
     floor = 64 * A.shape[0] * np.finfo(float).eps * max(float(np.max(np.abs(lam))), 1e-300)
     if not np.all(np.isfinite(lam)) or np.any(lam < -floor):
         raise FloatingPointError(f"Bloch omega^2 at k = {np.asarray(k).tolist()} /mm: min {lam.min():.3e} is "
