@@ -178,11 +178,40 @@ def test_bad_study_arguments_are_refused(kwargs, match):
         unfold.study_unfolded(hexagonal(1, 2), k_n=K_N, k_s=0.0, **kwargs)
 
 
-def test_spheres_and_large_cells_are_refused():
+def test_the_conventional_fcc_cell_unfolds_to_the_primitive_lattice():
+    """fcc:1:1:1 (four spheres in the cubic cell) with central springs, along the cube's three axes to k d = pi:
+    the plane wave of each long-wave polarisation sits on one level, at the primitive one-sphere fcc lattice's
+    frequencies (tests/test_dispersion_3d.py's closed form over its 12 bonds)."""
+    from test_dispersion_3d import fcc_closed_form
+
     from grainmech.runtime.assembly.spec import from_spec
 
-    with pytest.raises(ValueError, match="disk assemblies"):
-        unfold.study_unfolded(from_spec("sc:1:1:1"), k_n=K_N, k_s=8.75)
+    asm = from_spec("fcc:1:1:1")
+    r = unfold.study_unfolded(asm, k_n=K_N, k_s=0.0, directions=((1, 0, 0), (1, 1, 0), (1, 1, 1)), n_k=25)
+    bs = bloch_system(asm, k_n=K_N, k_s=0.0)
+    mass = float(bs.mass[0])
+    for e in r["directions"]:
+        assert e["end_k"] == [None, None, None]
+        n = np.asarray(e["direction"]) / np.linalg.norm(e["direction"])
+        kv = np.asarray(e["k"])[:, None] * n
+        exact = np.array([fcc_closed_form(k, K_N, mass) for k in kv])
+        got = np.sort(np.asarray(e["omega_max_weight"]) ** 2, axis=1)
+        lam_max = 2 * 12 * K_N / mass                      # Gershgorin: 12 bonds, each at most 2 K_n / m
+        assert np.max(np.abs(got - exact)) <= 64 * bs.n_dofs * EPS * lam_max
+        np.testing.assert_allclose(e["weight"], 1.0, rtol=0, atol=64 * bs.n_dofs * EPS)
+        for m in unfold.MODELS:
+            assert len(e["models"][m]["omega"][0]) == 3
+
+
+def test_sphere_options_and_large_cells_are_refused():
+    from grainmech.runtime.assembly.spec import from_spec
+
+    with pytest.raises(ValueError, match="k_ns must be 0 for spheres"):
+        unfold.study_unfolded(from_spec("sc:1:1:1"), k_n=K_N, k_s=8.75, k_ns=1.0)
+    with pytest.raises(ValueError, match="a finite nonzero vector of three components"):
+        unfold.study_unfolded(from_spec("sc:1:1:1"), k_n=K_N, k_s=8.75, directions=((0, 0, 0),))
+    with pytest.raises(ValueError, match="G_t"):
+        unfold.study_unfolded(hexagonal(1, 2), k_n=K_N, k_s=8.75, G_t=1.0)
     with pytest.raises(ValueError, match="spectral functions"):
         unfold.study_unfolded(hexagonal(16, 14), k_n=K_N, k_s=8.75)     # 224 grains, 672 DOFs
 
@@ -238,6 +267,10 @@ def test_the_command_line_prints_the_lattices_unfolded_branches_as_strict_json(c
 def test_the_command_line_prints_every_direction_in_text(capsys):
     from grainmech.runtime import cli
 
+    assert cli.main(["dispersion", "--assembly", "sc:1:1:1", "--unfold", "--nk", "6"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in out[1:]] == ["[1,0,0]", "[1,1,0]", "[1,1,1]"]
+
     assert cli.main(["dispersion", "--assembly", "B", "--unfold", "--nk", "6"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("assembly B: unfolded acoustic branches to a wavelength of 2 d (d = 1 mm)")
@@ -245,7 +278,9 @@ def test_the_command_line_prints_every_direction_in_text(capsys):
 
 
 @pytest.mark.parametrize("extra, words", [
-    (["--assembly", "sc:1:1:1"], "--unfold is for disks (2-D)"),
+    (["--assembly", "sc:1:1:1", "--kns", "1"], "--kns must be 0 for spheres"),
+    (["--assembly", "B", "--Gt", "1"], "--Gt is for spheres"),
+    (["--assembly", "sc:1:1:1", "--direction", "30"], "direction"),
     (["--assembly", "B", "--kmax", "2"], "--unfold takes --direction and --nk"),
     (["--assembly", "B", "--models", "cauchy"], "--unfold takes --direction and --nk"),
     (["--assembly", "B", "--path", "0,0;1,0"], "--unfold takes --direction and --nk"),

@@ -228,9 +228,11 @@ def test_the_refusals_words():
     from grainmech.runtime.assembly.spec import from_spec
 
     with pytest.raises(ValueError) as e:
-        unfold.study_unfolded(from_spec("sc:1:1:1"), k_n=K_N, k_s=8.75)
-    assert str(e.value) == ("study_unfolded judges the continua of disk assemblies (2-D); "
-                            f"{from_spec('sc:1:1:1').name!r} is 3-D")
+        unfold.study_unfolded(from_spec("sc:1:1:1"), k_n=K_N, k_s=8.75, k_ns=0.5)
+    assert str(e.value) == "k_ns must be 0 for spheres: a contact isotropic in its tangent plane has no K_ns"
+    with pytest.raises(ValueError) as e:
+        unfold.study_unfolded(hexagonal(1, 2), k_n=K_N, k_s=8.75, G_t=0.0)
+    assert str(e.value) == "G_t (twisting) is for spheres; disks have one rotation and G only"
     with pytest.raises(ValueError) as e:
         unfold.study_unfolded(hexagonal(16, 14), k_n=K_N, k_s=8.75)
     assert str(e.value) == ("study_unfolded decomposes the Bloch matrix densely at every wave vector: 672 DOFs is a "
@@ -249,3 +251,37 @@ def test_integer_wave_vectors_are_read_as_floats():
     a = unfold.unfolded_branches(bs, np.array([[1, 0], [2, 1]]), np.eye(2))
     b = unfold.unfolded_branches(bs, np.array([[1.0, 0.0], [2.0, 1.0]]), np.eye(2))
     np.testing.assert_array_equal(a["omega_max_weight"], b["omega_max_weight"])
+
+
+def last_within(k, disc, model, tol):
+    """The last |k| before the first one where any branch's relative error exceeds tol (or has no dominant mode),
+    by a plain loop over the wave vectors."""
+    last = None
+    for kk, wd, wm in zip(k, disc, model):
+        if any(not (w_d > 0) or abs(w_m - w_d) / w_d > tol for w_d, w_m in zip(wd, wm)):
+            break
+        last = kk
+    return last
+
+
+def test_a_sphere_study_judges_all_three_branches_and_passes_the_twisting_stiffness():
+    """bcc with G = 0.3, G_t = 0.1 kN mm along [1,1,1]: the record's key is the direction; the branches are those of
+    unfolded_branches on the Bloch system built with G_t (another G_t moves them); each range is the plain loop's
+    over all three branches."""
+    from grainmech.runtime.assembly.spec import from_spec
+
+    asm = from_spec("bcc:1:1:1")
+    r = unfold.study_unfolded(asm, k_n=K_N, k_s=8.75, G=0.3, G_t=0.1, directions=((1, 1, 1),), n_k=33)
+    (e,) = r["directions"]
+    assert e["direction"] == [1.0, 1.0, 1.0] and "angle_deg" not in e
+    kv = np.asarray(e["k"])[:, None] * np.ones(3) / math.sqrt(3)
+    direct = unfold.unfolded_branches(bloch_system(asm, k_n=K_N, k_s=8.75, G=0.3, G_t=0.1), kv,
+                                      np.asarray(e["polarisations"]))
+    np.testing.assert_allclose(e["omega_max_weight"], direct["omega_max_weight"], rtol=1e-12)
+    other = unfold.study_unfolded(asm, k_n=K_N, k_s=8.75, G=0.3, G_t=0.3, directions=((1, 1, 1),), n_k=33)
+    assert np.max(np.abs(np.asarray(other["directions"][0]["omega_max_weight"]) - np.asarray(e["omega_max_weight"]))) \
+        > 1e-6 * np.max(e["omega_max_weight"])
+    disc = np.where(np.asarray(e["weight"]) > unfold.DOMINANT, np.asarray(e["omega_max_weight"]), np.nan)
+    for m in unfold.MODELS:
+        for v in e["models"][m]["validity"]:
+            assert v["k_per_mm"] == last_within(e["k"], disc, e["models"][m]["omega"], v["tol"])

@@ -5,9 +5,11 @@
     python tools/unfolded_validity.py --table docs/bench/unfolded_validity.json     # the docs' table
 
 For the cases of the reproduction's validity table (``grainmech.runtime.report.wave_validity.cases``: the hexagonal
-lattice with central springs, assemblies A, B, C; ``d = 1 mm``, ``K_n = 2 K_s = 17.5 kN/mm``, ``G = 0``):
-:func:`grainmech.runtime.mechanics.unfold.study_unfolded` along every 15 degrees from ``k = 0`` to a wavelength
-of 2 mean diameters (``N_K`` wave vectors), Cauchy and the long-wave inertia gradient (``l^2 = -d/c``).  Per case
+lattice with central springs, assemblies A, B, C; ``d = 1 mm``, ``K_n = 2 K_s = 17.5 kN/mm``, ``G = 0``) along
+every 15 degrees, and for the sphere crystals of tools/waves_3d.py and a 64-sphere packing (``CASES_3D``) along
+the 13 symmetry axes of the cube and 3 general directions: :func:`grainmech.runtime.mechanics.unfold.study_unfolded`
+from ``k = 0`` to a wavelength of 2 mean diameters (``N_K`` wave vectors), Cauchy and the long-wave inertia
+gradient (``l^2 = -d/c``).  Per case
 and model: the 1 % and 5 % wavelengths over the directions, how many ranges stop at a branch's end rather than at
 a model error, the ratio of Cauchy's 1 % wavelength to the inertia gradient's per direction, and where the
 unfolded branches end.  Written atomically, strict JSON; prints the summary.
@@ -75,22 +77,42 @@ def table(doc: dict) -> list[str]:
     return rows
 
 
+#: the sphere crystals of tools/waves_3d.py and one packing small enough for dense decompositions:
+#: (name, spec, k_s, G, G_t); bcc needs a rolling stiffness (with G = G_t = 0 its rotations have gear modes)
+CASES_3D = (("sc", "sc:1:1:1", 8.75, 0.0, 0.0),
+            ("bcc (G = 0.3, G_t = 0.1 kN mm)", "bcc:1:1:1", 8.75, 0.3, 0.1),
+            ("fcc", "fcc:1:1:1", 8.75, 0.0, 0.0),
+            ("fcc, K_s = 0", "fcc:1:1:1", 0.0, 0.0, 0.0),
+            ("spheres:64:0", "spheres:64:0", 8.75, 0.0, 0.0))
+
+
+def cases():
+    """``[(name, assembly, k_s, G, G_t)]``: the reproduction's disk cases (G = 0), then the sphere cases."""
+    from grainmech.runtime.assembly.spec import from_spec
+    from grainmech.runtime.report.wave_validity import cases as disk_cases
+
+    return ([(n, a, ks, 0.0, None) for n, a, ks in disk_cases()]
+            + [(n, from_spec(s), ks, g, gt) for n, s, ks, g, gt in CASES_3D])
+
+
 def record() -> dict:
     from grainmech.runtime.mechanics.unfold import study_unfolded
     from grainmech.runtime.mechanics.wave_models import DIRECTIONS_DEG
+    from grainmech.runtime.mechanics.wave_models_3d import DIRECTIONS_3D
     from grainmech.runtime.report.reproduce import K_N
-    from grainmech.runtime.report.wave_validity import cases
 
     out = []
-    for name, asm, ks in cases():
+    for name, asm, ks, g, gt in cases():
         t0 = time.perf_counter()
-        r = study_unfolded(asm, k_n=K_N, k_s=ks, directions_deg=DIRECTIONS_DEG, n_k=N_K)
+        r = study_unfolded(asm, k_n=K_N, k_s=ks, G=g, G_t=gt, directions_deg=DIRECTIONS_DEG, directions=DIRECTIONS_3D,
+                           n_k=N_K)
         # per direction the ranges and the branch ends; the branches themselves (n_k x 2 per line and model) are
         # what study_unfolded returns, not kept here
-        lines = [{"angle_deg": e["angle_deg"], "end_wavelength_d": e["end_wavelength_d"],
+        lines = [{("angle_deg" if "angle_deg" in e else "direction"): e.get("angle_deg", e.get("direction")),
+                  "end_wavelength_d": e["end_wavelength_d"],
                   "polarisations": e["polarisations"],
                   "models": {m: v["validity"] for m, v in e["models"].items()}} for e in r["directions"]]
-        out.append({"assembly": name, "k_s": ks, "seconds": time.perf_counter() - t0,
+        out.append({"assembly": name, "k_s": ks, "G": g, "G_t": gt, "seconds": time.perf_counter() - t0,
                     "mean_diameter_mm": r["mean_diameter_mm"], "summary": summarise(r), "directions": lines})
     return {"what": "validity ranges (1 %, 5 %) of the determined continua against the unfolded acoustic branches "
                     "(the dominant Bloch mode of each branch's plane wave) along every 15 deg, to a wavelength of 2 d",

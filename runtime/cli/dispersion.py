@@ -78,9 +78,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(repeatable; default: --nk lattice vectors up to --kmax along each --direction)")
     parser.add_argument("--steps", type=int, default=1000, help="with --spectral: Lanczos steps (default 1000)")
     parser.add_argument("--unfold", action="store_true",
-                        help="disks: Cauchy and the long-wave inertia gradient against the acoustic branches unfolded "
+                        help="Cauchy and the long-wave inertia gradient against the acoustic branches unfolded "
                              "past the cell's first zone (the dominant Bloch mode of each branch's plane wave), to a "
-                             "wavelength of 2 d along each --direction (default every 15 deg), --nk wave vectors; "
+                             "wavelength of 2 d along each --direction (default: disks every 15 deg, spheres the "
+                             "cube axes 1,0,0 1,1,0 1,1,1), --nk wave vectors; "
                              "1 %% and 5 %% wavelengths and where the branches end (docs/dispersion.md)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.add_argument("--out", default=None, help="folder for dispersion.json and dispersion.png")
@@ -367,16 +368,20 @@ def _unfold(args) -> int:
     if args.path is not None or args.out or args.kmax is not None or args.models is not None:
         raise ValueError("--unfold takes --direction and --nk (the line runs to a wavelength of 2 d and judges "
                          "cauchy and inertia_gradient_longwave), not --path, --out, --kmax or --models")
-    if spec_dim(args.assembly) == 3:
-        raise ValueError("--unfold is for disks (2-D); a sphere cell's branches are compared in "
-                         "grainmech.runtime.mechanics.wave_models_3d")
+    dim = spec_dim(args.assembly)
+    if dim == 3:
+        _check_sphere_options(args)
+    elif args.G_t is not None:
+        raise ValueError("--Gt is for spheres (3-D): a disk has one rotation and G only")
     count("--nk", args.nk, 2, 4096)
     for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
                        ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
                        ("--rho", args.rho, {"positive": True})):
         number(opt, v, **kw)
+    if args.G_t is not None:
+        number("--Gt", args.G_t, nonnegative=True)
     if args.direction:
-        args.direction = list(parse_directions(args.direction, 2))
+        args.direction = list(parse_directions(args.direction, dim or 2))
     return run_unfold(args)
 
 

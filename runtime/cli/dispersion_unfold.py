@@ -1,7 +1,8 @@
 """``grainmech dispersion --unfold``: the determined continua against a cell's acoustic branches unfolded past its
 first zone (runtime/mechanics/unfold.py; docs/dispersion.md, "Through the fold: the unfolded branches").
 
-Per ``--direction`` (default every 15 degrees over a half turn) ``--nk`` wave vectors from ``k = 0`` to a
+Per ``--direction`` (disks: default every 15 degrees over a half turn; spheres: vectors, default the cube axes
+``1,0,0``, ``1,1,0``, ``1,1,1``) ``--nk`` wave vectors from ``k = 0`` to a
 wavelength of 2 mean diameters: per model (Cauchy, the long-wave inertia gradient) the wavelengths down to which it
 follows the unfolded branches within 1 % and 5 %, whether a range stopped at a branch's end, and where the
 branches end.  Dense decompositions: cells of up to a few hundred grains.
@@ -19,10 +20,12 @@ def run_unfold(args) -> int:
     from grainmech.runtime.mechanics.unfold import MODELS, study_unfolded
 
     asm = from_spec(args.assembly)
-    if asm.dim != 2:
-        raise ValueError(f"--unfold: the unfolded branches are built for disks (2-D) only; {asm.name!r} is {asm.dim}-D")
-    r = study_unfolded(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, rho=args.rho,
-                       directions_deg=tuple(args.direction or DIRECTIONS_DEG), n_k=args.nk)
+    if asm.dim == 2:
+        where = {"directions_deg": tuple(args.direction or DIRECTIONS_DEG)}
+    else:
+        where = {"directions": tuple(args.direction or ((1, 0, 0), (1, 1, 0), (1, 1, 1)))}
+    r = study_unfolded(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, G_t=args.G_t, rho=args.rho,
+                       n_k=args.nk, **where)
     if args.json:
         print(strict_json.dumps(r, indent=1))
         return 0
@@ -34,7 +37,8 @@ def run_unfold(args) -> int:
         for m in MODELS:
             v1, v5 = e["models"][m]["validity"][:2]
             cells.append(f"{m} 1 % {_wavelength(v1)} / 5 % {_wavelength(v5)}")
-        print(f"  {e['angle_deg']:6.1f} deg  ends {ends};  " + ";  ".join(cells))
+        where = f"{e['angle_deg']:6.1f} deg" if "angle_deg" in e else "[" + ",".join(f"{x:g}" for x in e["direction"]) + "]"
+        print(f"  {where}  ends {ends};  " + ";  ".join(cells))
     return 0
 
 

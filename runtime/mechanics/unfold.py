@@ -122,27 +122,38 @@ def stopped_by_end(k: np.ndarray, k_last: float, first_end: float | None) -> boo
 MODELS = ("cauchy", "inertia_gradient_longwave")
 
 
-def study_unfolded(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, directions_deg=(0.0, 90.0),
-                   min_wavelength_d=2.0, n_k=96, tolerances=(0.01, 0.05)) -> dict:
-    """Per direction the unfolded acoustic branches of a disk cell from ``k = 0`` to the wavelength
+def study_unfolded(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, G_t=None, rho=2650.0, directions_deg=(0.0, 90.0),
+                   directions=((1, 0, 0), (1, 1, 0), (1, 1, 1)), min_wavelength_d=2.0, n_k=96,
+                   tolerances=(0.01, 0.05)) -> dict:
+    """Per direction (disks: ``directions_deg``, angles; spheres: ``directions``, vectors ``[n1, n2, n3]``) the
+    unfolded acoustic branches of a cell from ``k = 0`` to the wavelength
     ``min_wavelength_d`` mean diameters (``n_k`` wave vectors), the determined continua's branches (``MODELS``) and
     their validity (:func:`grainmech.runtime.mechanics.wave_models.validity`: a wave vector where a branch has no
     dominant mode counts as a miss, so a range ends at the first miss or the first branch end; ``limited_by_end``
     says which).  JSON-ready (per direction ``omega_max_weight`` and ``weight``: the branch is the first where the
     second exceeds ``dominant``); numbers in the units their names give."""
-    from grainmech.runtime.mechanics.dispersion import KG_PER_M3, bloch_system, direction
+    from grainmech.runtime.mechanics.dispersion import KG_PER_M3, bloch_system, direction, direction_3d
     from grainmech.runtime.mechanics.identify import periodic_C_M
     from grainmech.runtime.mechanics.longwave import long_wave
     from grainmech.runtime.mechanics.wave_models import LongWaveInertiaGradient, model_omega, validity
+    from grainmech.runtime.mechanics.wave_models_3d import LongWaveInertiaGradient3D, cauchy_omega
 
-    if assembly.dim != 2:
-        raise ValueError(f"study_unfolded judges the continua of disk assemblies (2-D); {assembly.name!r} is 3-D")
+    dim = assembly.dim
+    if dim == 3 and k_ns != 0:
+        raise ValueError("k_ns must be 0 for spheres: a contact isotropic in its tangent plane has no K_ns")
+    if dim == 2 and G_t is not None:
+        raise ValueError("G_t (twisting) is for spheres; disks have one rotation and G only")
     if not (isinstance(min_wavelength_d, (int, float)) and np.isfinite(min_wavelength_d) and min_wavelength_d >= 2):
         # below 2 d the plane wave aliases on the grains (k d > pi): not a wave a continuum describes
         raise ValueError(f"min_wavelength_d must be a number >= 2 (mean diameters), got {min_wavelength_d!r}")
     if not (isinstance(n_k, (int, np.integer)) and 2 <= n_k <= 4096):
         raise ValueError(f"n_k must be an integer in 2..4096, got {n_k!r}")
-    consts = dict(k_n=k_n, k_s=k_s, k_ns=k_ns, G=G)
+    consts = dict(k_n=k_n, k_s=k_s, k_ns=k_ns, G=G) if dim == 2 else dict(k_n=k_n, k_s=k_s, G=G, G_t=G_t)
+    line = (lambda where, k_max: direction(where, k_max, int(n_k))) if dim == 2 else \
+        (lambda where, k_max: direction_3d(where, k_max, int(n_k)))
+    wheres = [float(a) for a in directions_deg] if dim == 2 else [[float(x) for x in v] for v in directions]
+    for where in wheres:
+        line(where, 1.0)                # a bad direction is refused before the Bloch system is built
     bs = bloch_system(assembly, rho=rho, **consts)
     if bs.n_dofs > 600:
         raise ValueError(f"study_unfolded decomposes the Bloch matrix densely at every wave vector: {bs.n_dofs} DOFs "
@@ -151,17 +162,19 @@ def study_unfolded(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
     d_mean = float(2 * np.mean(bs.system.radii[bs.system.load_bearing]))
     C_M = periodic_C_M(bs)
     lw = long_wave(None, bloch=bs, **consts)
-    continua = {"cauchy": lambda kv: model_omega("cauchy", {"C_M": C_M}, kv, rho_bar),
-                "inertia_gradient_longwave": LongWaveInertiaGradient(lw, rho_bar).omega}
+    continua = ({"cauchy": lambda kv: model_omega("cauchy", {"C_M": C_M}, kv, rho_bar),
+                 "inertia_gradient_longwave": LongWaveInertiaGradient(lw, rho_bar).omega} if dim == 2 else
+                {"cauchy": lambda kv: cauchy_omega(C_M, kv, rho_bar),
+                 "inertia_gradient_longwave": LongWaveInertiaGradient3D(lw, rho_bar).omega})
     k_max = 2 * np.pi / (min_wavelength_d * d_mean)
     out = {"assembly": assembly.name, "units": {"k": "1/mm", "omega": "rad/s"},
            "mean_diameter_mm": d_mean, "rho_bar": rho_bar, "k_max": k_max, "dominant": DOMINANT,
            "directions": []}
-    for ang in directions_deg:
-        kv = direction(float(ang), k_max, int(n_k))[1:]          # k = 0 has no plane wave to unfold
+    for where in wheres:
+        kv = line(where, k_max)[1:]                              # k = 0 has no plane wave to unfold
         _, E = np.linalg.eigh(lw.christoffel(kv[:1])[0])         # long-wave polarisations, ascending c (n = k / |k|)
         disc = unfolded_branches(bs, kv, E.T)
-        entry = {"angle_deg": float(ang), "k": disc["k"].tolist(), "omega_max_weight": disc["omega_max_weight"].tolist(),
+        entry = {("angle_deg" if dim == 2 else "direction"): where, "k": disc["k"].tolist(), "omega_max_weight": disc["omega_max_weight"].tolist(),
                  "weight": disc["weight"].tolist(), "polarisations": E.T.tolist(),
                  "end_k": disc["end_k"], "end_wavelength_d": [None if e is None else 2 * np.pi / (e * d_mean)
                                                               for e in disc["end_k"]],
@@ -171,7 +184,7 @@ def study_unfolded(assembly, *, k_n, k_s, k_ns=0.0, G=0.0, rho=2650.0, direction
             w = continua[m](kv)
             rows = []
             for tol in tolerances:
-                v = validity(disc["k"], disc["omega"], w, tol, d_mean)
+                v = validity(disc["k"], disc["omega"], w, tol, d_mean, n_acoustic=dim)
                 rows.append({**v.to_dict(), "limited_by_end": stopped_by_end(disc["k"], v.k, first_end)})
             entry["models"][m] = {"omega": w.tolist(), "validity": rows}
         out["directions"].append(entry)
