@@ -52,6 +52,7 @@ NUMERICAL = frozenset("""
     test_packing_relax_by_hand test_report_claims_by_hand
     test_unfold test_unfold_by_hand
     test_ensemble_member_by_hand
+    test_cosserat_3d_by_hand
 """.split())
 
 

@@ -433,6 +433,15 @@ TARGETS = {
                  "tests/test_codegen.py::test_user_text_in_title_or_command_is_refused_by_the_renderer",
                  "tests/test_codegen.py::test_module_names_that_would_shadow_or_overflow_are_refused",
                  "tests/test_codegen.py::test_3d_user_command_with_a_newline_is_data_not_code"]),
+    # the 3-D Cosserat constants of a condensed sphere cell (matching order by order, stability, refusals, branches):
+    # test_cosserat_3d (every test under a second: the simple cubic lattice by hand, the Bloch spectrum, supercells,
+    # the sphere study and the command line) and test_cosserat_3d_by_hand (hand-made condensed matrices)
+    "cosserat_3d": (["src/grainmech/runtime/mechanics/cosserat_3d.py"],
+                    ["tests/test_cosserat_3d.py", "tests/test_cosserat_3d_by_hand.py"]),
+    # the 3-D Cosserat continuum's plane-wave matrix: a mutant of derive/ leaves the committed generated/cosserat_3d.py
+    # as it is (test_cosserat_3d checks that module only), so test_cosserat_3d_by_hand calls the derivation (the
+    # pieces, the Hessian against a numpy plane-wave Hessian written in the test, the spec, the rendered module)
+    "derive_cosserat_3d": (["src/grainmech/derive/cosserat_3d.py"], ["tests/test_cosserat_3d_by_hand.py"]),
 }
 
 
@@ -547,11 +556,7 @@ NOT_TARGETED = {
 }
 
 #: modules that compute a number or a key and have no target yet (docs/testing.md, "Not yet measured")
-NOT_YET_TARGETED: dict[str, str] = {
-    "derive/cosserat_3d.py": "the 3-D Cosserat continuum's plane-wave matrix, spec and rendering",
-    "runtime/mechanics/cosserat_3d.py": "the 3-D Cosserat constants matched on a condensed sphere cell, their "
-                                        "stability, refusals and branches",
-}
+NOT_YET_TARGETED: dict[str, str] = {}
 
 
 FRESH_CACHES = """
