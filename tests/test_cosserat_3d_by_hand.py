@@ -334,6 +334,10 @@ def test_terms_without_a_cosserat_place_stay_in_the_residuals_and_the_imaginary_
     assert c.residual == c.residuals["k1"] and c.residuals["k0"] < 1e-12 and c.residuals["k2"] < 1e-12
     np.testing.assert_allclose(c.F, F0, rtol=0, atol=1e-10 * np.abs(F0).max())
     assert c.diagnostics["imaginary_part"] == pytest.approx(0.125, rel=1e-12)
+    # the residual is relative: the same cell at 1e-4 of its stiffness (every order's norm below 1) has the same one
+    small = HandCell(1e-4 * C0, 1e-4 * F0, 1e-4 * KAPPA0, 1e-4 * B0, extra={1: lambda n: 1e-4 * x1(n)})
+    assert np.linalg.norm(1e-4 * (K1 + X)) < 1
+    assert c3.match_constants(small).residuals["k1"] == pytest.approx(want, rel=1e-10)
 
 
 def test_the_match_refuses_a_disk_condensation_and_names_a_non_finite_one():
@@ -365,6 +369,9 @@ def test_stability_needs_each_part_positive():
     assert not c3.is_stable(constants(B=np.diag([1.0] * 8 + [-1.0])))
     assert not c3.is_stable(constants(rho=0.0)) and not c3.is_stable(constants(j=0.0))
     assert not c3.is_stable(constants(rho=-1.0)) and not c3.is_stable(constants(j=-1.0))
+    # any positive inertia, however small in these units
+    assert c3.is_stable(constants(rho=0.5, j=0.25)) and c3.refusal(constants(rho=0.5, j=0.25)) is None
+    assert c3.refusal(constants(rho=0.0)).startswith("the inertia is not positive definite (rho = 0 kg/m^3")
     # a coupling F that makes [[C, F^T], [F, kappa]] indefinite although C and kappa are positive:
     # e = e1, r = -e1 gives C_11 - 2 F_11 + kappa_11 = 1 - 4 + 1.5 < 0
     F = np.zeros((3, 6))
@@ -420,6 +427,11 @@ def test_the_branches_are_the_hand_dynamical_matrix_eigenpairs():
     # k = 0: three translations at exactly zero (the translation rows of D vanish), rotations at kappa / (rho j)
     np.testing.assert_array_equal(w[1, :3], 0.0)
     np.testing.assert_allclose(w[1, 3:] ** 2, np.linalg.eigvalsh(KAPPA0) * UNIT / (RHO0 * J0), rtol=1e-12)
+    # |k| = 1e-9 1/mm: the acoustic omega^2 (~1e-5 (rad/s)^2) is below the eigensolver's round-off (eps times the
+    # largest, ~1e-2), which may come out negative: the branches are still finite, at least 0 and that small
+    w, _ = c3.cosserat_omega_3d(c, [[1e-9, 2e-9, -1e-9], [0.0, 3e-9, 1e-9]])
+    top = np.linalg.eigvalsh(dynamical_by_hand(k=np.zeros(3))).max()
+    assert np.all(np.isfinite(w)) and np.all(w >= 0) and np.all(w[:, :3] ** 2 <= 1e-12 * top)
 
 
 def test_the_branches_refuse_unstable_constants_and_bad_wavevectors_by_name():
