@@ -194,10 +194,13 @@ def match_constants(cond: Condensed) -> CosseratConstants3D:
             s += size
         scale = np.linalg.norm(target)
         residuals[f"k{p}"] = float(np.linalg.norm(A @ sol - t) / scale) if scale > 0 else 0.0
+        # a non-finite condensation (never expected from a finite Bloch matrix) is an error, never constants; checked
+        # per order, before the next order hands these constants to the generated function (whose own check would
+        # name its argument, not the condensation)
+        found = dict(zip(("C_M", "F", "kappa", "B"), unpack(theta)))
+        finite_result("cosserat_3d constants", {name: found[name] for name in ORDER_UNKNOWNS[p]},
+                      f"{cond.diagnostics.get('n_grains', '?')} spheres")
     C, F, kappa, B = unpack(theta)
-    # a non-finite condensation (never expected from a finite Bloch matrix) is an error, never constants
-    finite_result("cosserat_3d constants", {"C_M": C, "F": F, "kappa": kappa, "B": B},
-                  f"{cond.diagnostics.get('n_grains', '?')} spheres")
     m = cond.mass
     out = CosseratConstants3D(C_M=C, F=F, kappa=kappa, B=symmetrise_curvature(B),
                               rho=float(m[0] / cond.volume / KG_PER_M3), j=float(m[3] / m[0]),
