@@ -275,7 +275,8 @@ class HandCell:
         return np.array([orders_by_hand(*self.constants, row)[p] + self.extra.get(p, lambda r: 0)(row) for row in n])
 
     def at(self, p, n):
-        return self.volume * (T @ self.real_orders(p, np.atleast_2d(n)) @ T.conj().T)
+        with np.errstate(invalid="ignore"):      # an inf of the non-finite cells times a zero of T is NaN, as meant
+            return self.volume * (T @ self.real_orders(p, np.atleast_2d(n)) @ T.conj().T)
 
 
 def test_the_match_gives_the_constants_of_a_hand_cell_back():
@@ -351,6 +352,15 @@ def test_the_match_refuses_a_disk_condensation_and_names_a_non_finite_one():
     bad.diagnostics = {}
     with pytest.raises(NonFiniteResultError, match=r"for \? spheres"):
         c3.match_constants(bad)
+    # an inf in order k^0 (or k^1) makes kappa (or F) non-finite: named as such, before the next order uses it
+    for p, name in ((0, "kappa"), (1, "F")):
+        def x(n):
+            X = np.zeros((6, 6))
+            X[4, 4 if p == 0 else 1] = np.inf
+            return X
+
+        with pytest.raises(NonFiniteResultError, match=rf"^cosserat_3d constants\['{name}'\] has .* for 7 spheres; "):
+            c3.match_constants(HandCell(C0, F0, KAPPA0, B0, extra={p: x}))
 
 
 # ---- stability and refusals -------------------------------------------------------------------------------------
