@@ -130,6 +130,25 @@ def test_an_exactly_degenerate_two_branch_level_without_coupling_has_no_coupling
     assert np.array_equal(parts["coupling"], np.zeros((4, 2)))
 
 
+def test_an_exactly_degenerate_two_branch_level_coupled_at_k3_is_refused():
+    # the level of the test above with H_3(n) = n1^3 [[0, i], [-i, 0]]: along x1 the degenerate pair is coupled
+    # (|H3_01|^2 = 1), so omega^2 splits linearly in k and d would be +-inf; along x2 H_3 vanishes
+    from grainmech.errors import NonFiniteResultError
+
+    eye, zero = np.eye(2, dtype=complex), np.zeros((2, 2), dtype=complex)
+    lw = LongWave(H2={(2, 0): 3 * eye, (1, 1): zero, (0, 2): 3 * eye},
+                  H3={(3, 0): np.array([[0, 1j], [-1j, 0]]), (0, 3): zero},
+                  H4={(4, 0): 5 * eye, (2, 2): 10 * eye, (0, 4): 5 * eye}, J={(2, 0): 0.5 * eye, (0, 2): 0.5 * eye},
+                  mass=2.0, volume=4.0)
+    c, parts = lw.coefficient_parts(np.array([[0.0, 1.0]]))
+    assert np.array_equal(parts["coupling"], np.zeros((1, 2)))
+    with pytest.raises(NonFiniteResultError) as e:
+        lw.coefficient_parts(np.array([[0.0, 1.0], [1.0, 0.0]]))
+    assert str(e.value) == ("long-wave d along n = [1.0, 0.0]: the two acoustic branches are degenerate (c = 0.75 GPa) "
+                            "and coupled at order k^3, so their omega^2 has no k^4 term (the branches split linearly "
+                            "in k) and d does not exist there")
+
+
 def _pair_split(s, split, g=1.0):
     """Inputs of ``branch_parts``: levels ``s (1, 1 + split, 3)`` on the axes (``a = I``), ``H_3 = i g`` between the
     first two branches only (Hermitian), ``H_4 = diag(2, 5, 7)``, ``J = 0``, ``m = V = 1``."""

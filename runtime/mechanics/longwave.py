@@ -335,6 +335,16 @@ class LongWave:
             inert = -(h[:, i] / m) * np.einsum("mk,mkl,ml->m", ai.conj(), J, ai).real
             gap = h[:, i] - h[:, 1 - i]
             coupling = np.abs(np.einsum("mk,mkl,ml->m", aj.conj(), H3, ai)) ** 2
+            split = (gap == 0.0) & (coupling != 0.0)
+            if np.any(split):
+                # a degenerate pair coupled at k^3 splits linearly in k: omega^2 has no k^4 term, and d would be inf
+                j = int(np.argmax(split))
+                from grainmech.errors import NonFiniteResultError
+
+                raise NonFiniteResultError(
+                    f"long-wave d along n = {n[j].tolist()}: the two acoustic branches are degenerate (c = "
+                    f"{c[j, i]:.6g} GPa) and coupled at order k^3, so their omega^2 has no k^4 term (the branches "
+                    "split linearly in k) and d does not exist there")
             with np.errstate(divide="ignore", invalid="ignore"):
                 second = np.where(coupling == 0.0, 0.0, coupling / gap)
             parts["stiffness"][:, i] = stiff / self.volume
