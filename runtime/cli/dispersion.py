@@ -360,9 +360,21 @@ def _check_sphere_options(args) -> None:
                          "are computed in Python (grainmech.runtime.mechanics.spectral.spectral_functions)")
 
 
+def check_constants(args) -> None:
+    """The grain-pair constants and the density of the command line, each a finite number in its range
+    (runtime/bounds.py), before anything is built."""
+    from grainmech.runtime.bounds import number
+
+    for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
+                       ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
+                       ("--rho", args.rho, {"positive": True}), ("--Gt", args.G_t, {"nonnegative": True})):
+        if v is not None:
+            number(opt, v, **kw)
+
+
 def _unfold(args) -> int:
     """``--unfold``: its options checked before anything is built, then :mod:`.dispersion_unfold`."""
-    from grainmech.runtime.bounds import count, number
+    from grainmech.runtime.bounds import count
     from grainmech.runtime.cli.dispersion_unfold import run_unfold
 
     if args.path is not None or args.out or args.kmax is not None or args.models is not None:
@@ -374,12 +386,7 @@ def _unfold(args) -> int:
     elif args.G_t is not None:
         raise ValueError("--Gt is for spheres (3-D): a disk has one rotation and G only")
     count("--nk", args.nk, 2, 4096)
-    for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
-                       ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
-                       ("--rho", args.rho, {"positive": True})):
-        number(opt, v, **kw)
-    if args.G_t is not None:
-        number("--Gt", args.G_t, nonnegative=True)
+    check_constants(args)
     if args.direction:
         args.direction = list(parse_directions(args.direction, dim or 2))
     return run_unfold(args)
@@ -420,13 +427,9 @@ def run(args) -> int:
     # every number of the command line checked before anything is built (runtime/bounds.py)
     count("--nk", args.nk, 2, MAX_N_K, MAX_N_K_WHY)
     count("--branches", args.branches, 1, 10_000)
-    for opt, v, kw in (("--kn", args.kn, {"positive": True}), ("--ks", args.ks, {"nonnegative": True}),
-                       ("--kns", args.kns, {}), ("--G", args.G, {"nonnegative": True}),
-                       ("--rho", args.rho, {"positive": True}), ("--kmax", args.kmax, {"positive": True})):
-        if v is not None:
-            number(opt, v, **kw)
-    if args.G_t is not None:
-        number("--Gt", args.G_t, nonnegative=True)
+    check_constants(args)
+    if args.kmax is not None:
+        number("--kmax", args.kmax, positive=True)
     directions = parse_directions(args.direction or (), dim) if dim is not None else None
     from grainmech.runtime.cli import plausible
 

@@ -10,20 +10,18 @@ branches end.  Dense decompositions: cells of up to a few hundred grains.
 
 from __future__ import annotations
 
-#: the judged directions when none is given (the validity record's: every 15 degrees)
-DIRECTIONS_DEG = tuple(15.0 * j for j in range(12))
-
-
 def run_unfold(args) -> int:
     from grainmech import strict_json
     from grainmech.runtime.assembly import from_spec
     from grainmech.runtime.mechanics.unfold import MODELS, study_unfolded
+    from grainmech.runtime.mechanics.wave_models import DIRECTIONS_DEG
+    from grainmech.runtime.mechanics.wave_models_3d import DEFAULT_DIRECTIONS
 
     asm = from_spec(args.assembly)
     if asm.dim == 2:
         where = {"directions_deg": tuple(args.direction or DIRECTIONS_DEG)}
     else:
-        where = {"directions": tuple(args.direction or ((1, 0, 0), (1, 1, 0), (1, 1, 1)))}
+        where = {"directions": tuple(args.direction or DEFAULT_DIRECTIONS)}
     r = study_unfolded(asm, k_n=args.kn, k_s=args.ks, k_ns=args.kns, G=args.G, G_t=args.G_t, rho=args.rho,
                        n_k=args.nk, **where)
     if args.json:
